@@ -1,0 +1,1 @@
+"""rcmcal's builtin plugins, registered through the ``rcmcal`` entry-point group."""

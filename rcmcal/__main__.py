@@ -1,0 +1,5 @@
+import sys
+
+from rcmcal.cli import main
+
+sys.exit(main())

@@ -1,0 +1,83 @@
+"""The ``rcmcal`` command line: parse, call the library, print.
+
+Each subcommand lives in a module of :mod:`rcmcal.commands` with a ``register(subparsers)``
+function; heavy imports happen inside the command, never at start-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+import warnings
+
+from rcmcal import __version__
+from rcmcal.errors import RcmcalError
+
+COMMAND_MODULES = (
+    "rcmcal.commands.listing",
+    "rcmcal.commands.trajectory",
+    "rcmcal.commands.protocol",
+    "rcmcal.commands.vision",
+    "rcmcal.commands.calibrate",
+    "rcmcal.commands.train",
+    "rcmcal.commands.scaffold",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit code 2), as every other bad input."""
+
+    def error(self, message: str) -> None:  # noqa: D401
+        self.exit(2, f"rcmcal: error: {message} (see `{self.prog} --help`)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="rcmcal",
+        description="Calibrate software-RCM surgical robots: analysis, protocol, vision, loop.",
+    )
+    parser.add_argument("--version", action="version", version=f"rcmcal {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:  # a command module not written yet
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+    print(f"rcmcal: warning: {message}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    warnings.showwarning = _show_warning
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="rcmcal: %(message)s",
+    )
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except RcmcalError as exc:
+        print(f"rcmcal: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rcmcal: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,23 @@
+"""Exceptions that mean "bad input": the CLI prints them as one line and exits with code 2."""
+
+from __future__ import annotations
+
+
+class RcmcalError(Exception):
+    """Base class of every error rcmcal reports to users as bad input or usage (exit code 2)."""
+
+
+class RobotModelError(RcmcalError):
+    """A URDF cannot be used: unreadable, malformed, no movable joints, unknown frame, ..."""
+
+
+class ManeuverError(RcmcalError):
+    """A pivot maneuver cannot be executed: outside the joint limits, or the IK fails."""
+
+
+class PluginError(RcmcalError):
+    """A plugin is broken, or two plugins register the same name."""
+
+
+class UnknownNameError(RcmcalError):
+    """A robot, segmenter or driver name that no plugin registers."""

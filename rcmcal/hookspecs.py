@@ -1,0 +1,70 @@
+"""Every hook of rcmcal's plugin system (pluggy project name ``rcmcal``).
+
+A plugin is a module (or object) with functions named like the hooks below, decorated with
+:data:`rcmcal.hookimpl`, and registered through the entry-point group ``rcmcal``::
+
+    [project.entry-points.rcmcal]
+    myrobot = "myrobot_plugin"
+
+Each hook returns a list of typed descriptors (:mod:`rcmcal.descriptors`); names must be unique
+across all installed plugins.
+"""
+
+from __future__ import annotations
+
+import pluggy
+
+from rcmcal.descriptors import DriverSpec, RobotSpec, SegmenterSpec
+
+hookspec = pluggy.HookspecMarker("rcmcal")
+
+
+@hookspec
+def rcmcal_robots() -> list[RobotSpec]:
+    """Register robots.
+
+    Returns:
+        A list of :class:`~rcmcal.descriptors.RobotSpec`, one per robot.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_robots():
+            return [RobotSpec(name="myarm", description="6-DoF arm with a needle",
+                              urdf=str(Path(__file__).with_name("myarm.urdf")),
+                              tip_frame="needle_tip", instrument_parameters=("tool.z",))]
+    """
+
+
+@hookspec
+def rcmcal_segmenters() -> list[SegmenterSpec]:
+    """Register segmentation backends that find the needle and its shoulder in a frame.
+
+    Returns:
+        A list of :class:`~rcmcal.descriptors.SegmenterSpec`. ``factory()`` returns an object
+        with ``segment(image) -> rcmcal.vision.segment.Segmentation``.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_segmenters():
+            return [SegmenterSpec(name="mynet", description="my network",
+                                  factory=MyNetSegmenter, requires=("onnxruntime",))]
+    """
+
+
+@hookspec
+def rcmcal_drivers() -> list[DriverSpec]:
+    """Register robot drivers that execute maneuvers and return camera frames.
+
+    Returns:
+        A list of :class:`~rcmcal.descriptors.DriverSpec`. ``factory(**options)`` returns a
+        driver (see :class:`rcmcal.calibration.Driver`).
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_drivers():
+            return [DriverSpec(name="myrobot", description="my lab's robot over TCP",
+                               factory=MyRobotDriver)]
+    """

@@ -1,0 +1,1 @@
+"""The URDF files of the shipped robots, package data found with importlib.resources."""

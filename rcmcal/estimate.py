@@ -88,7 +88,9 @@ def line_distances(point: np.ndarray, points: np.ndarray, directions: np.ndarray
 
 def _check_observations(shoulders: np.ndarray, directions: np.ndarray) -> np.ndarray:
     if shoulders.ndim != 2 or shoulders.shape[1] != 2 or directions.shape != shoulders.shape:
-        raise EstimationError("observations must be two (N, 2) arrays of shoulder points and directions")
+        raise EstimationError(
+            "observations must be two (N, 2) arrays of shoulder points and directions"
+        )
     if len(shoulders) < MIN_OBSERVATIONS:
         raise EstimationError(
             f"too few usable observations: {len(shoulders)} (at least {MIN_OBSERVATIONS} needed)"

@@ -1,0 +1,94 @@
+"""``rcmcal robots`` and ``rcmcal plugins``: what is installed."""
+
+from __future__ import annotations
+
+import argparse
+
+from rcmcal.commands.common import print_json, print_table
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    robots = sub.add_parser("robots", help="list the registered robots")
+    robots.add_argument("--json", action="store_true", help="print one JSON document")
+    robots.set_defaults(func=run_robots)
+    plugins = sub.add_parser("plugins", help="list the loaded plugins and what they provide")
+    plugins.add_argument("--json", action="store_true", help="print one JSON document")
+    plugins.set_defaults(func=run_plugins)
+
+
+def robot_rows() -> list[dict]:
+    from rcmcal.plugins import default_registry
+    from rcmcal.robot import RobotModel
+
+    registry = default_registry()
+    rows = []
+    for name in sorted(registry.robots):
+        spec = registry.robots[name]
+        model = RobotModel.load(spec.urdf)
+        rows.append(
+            {
+                "name": name,
+                "description": spec.description,
+                "plugin": registry.origin[("robot", name)],
+                "urdf": spec.urdf,
+                "dof": model.dof,
+                "tip_frame": spec.tip_frame,
+            }
+        )
+    return rows
+
+
+def run_robots(args: argparse.Namespace) -> int:
+    rows = robot_rows()
+    if args.json:
+        print_json(rows)
+    else:
+        print_table(
+            ["name", "dof", "plugin", "description"],
+            [[r["name"], r["dof"], r["plugin"], r["description"]] for r in rows],
+        )
+    return 0
+
+
+def plugin_rows() -> list[dict]:
+    from rcmcal.plugins import default_registry
+
+    registry = default_registry()
+    provided: dict[str, list[str]] = {}
+    for (kind, item), plugin in sorted(registry.origin.items()):
+        provided.setdefault(plugin, []).append(f"{kind}:{item}")
+    rows = []
+    for info in registry.plugins:
+        row = {
+            "name": info.name,
+            "distribution": info.distribution,
+            "version": info.version,
+            "hooks": list(info.hooks),
+            "provides": provided.get(info.name, []),
+            "status": "failed" if info.error else "loaded",
+        }
+        if info.error:
+            row["error"] = info.error
+        rows.append(row)
+    return rows
+
+
+def run_plugins(args: argparse.Namespace) -> int:
+    rows = plugin_rows()
+    if args.json:
+        print_json(rows)
+    else:
+        print_table(
+            ["name", "distribution", "version", "status", "provides"],
+            [
+                [
+                    r["name"],
+                    r["distribution"],
+                    r["version"],
+                    r["status"] if r["status"] == "loaded" else f"failed: {r['error']}",
+                    ", ".join(r["provides"]) or "-",
+                ]
+                for r in rows
+            ],
+        )
+    return 0

@@ -1,0 +1,63 @@
+"""``rcmcal trajectory``: the joint trajectory of one plane's pivot maneuver, as CSV."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import sys
+
+from rcmcal.commands.common import atomic_write_text
+from rcmcal.commands.robot_args import add_robot_arguments, robot_from_args
+from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "trajectory",
+        help="export the joint trajectory of a software-RCM pivot maneuver (CSV)",
+        description="Joint trajectory of a symmetric pivot about the RCM point in one plane: "
+        "one row per sample with the time, the commanded angle and every joint (rad or m).",
+    )
+    add_robot_arguments(parser)
+    parser.add_argument(
+        "--plane", required=True, help="working plane (e.g. xz; see `rcmcal protocol`)"
+    )
+    parser.add_argument("--amplitude-deg", type=float, default=math.degrees(DEFAULT_AMPLITUDE_RAD))
+    parser.add_argument("--repetitions", type=int, default=DEFAULT_REPETITIONS)
+    parser.add_argument("--samples-per-cycle", type=int, default=60)
+    parser.add_argument("-o", "--output", help="CSV file (default: stdout)")
+    parser.set_defaults(func=run)
+
+
+def maneuver_csv(maneuver: Maneuver) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["time_s", "angle_deg", *maneuver.joint_names])
+    for t, angle, q in zip(maneuver.times_s, maneuver.angles_rad, maneuver.q):
+        writer.writerow([f"{t:.6f}", f"{math.degrees(angle):.9f}", *(repr(float(v)) for v in q)])
+    return buffer.getvalue()
+
+
+def run(args: argparse.Namespace) -> int:
+    setup = robot_from_args(args)
+    spec = setup.plane_spec(args.plane)
+    controller = setup.controller()
+    maneuver = controller.maneuver(
+        spec.name,
+        spec.normal,
+        amplitude_rad=math.radians(args.amplitude_deg),
+        repetitions=args.repetitions,
+        samples_per_cycle=args.samples_per_cycle,
+    )
+    text = maneuver_csv(maneuver)
+    if args.output:
+        atomic_write_text(args.output, text)
+        print(
+            f"wrote {len(maneuver.q)} samples of plane {spec.name} to {args.output}",
+            file=sys.stderr,
+        )
+    else:
+        sys.stdout.write(text)
+    return 0

@@ -1,0 +1,260 @@
+"""Software RCM: joint configurations that pivot the needle about the remote center of motion.
+
+The task is 5-D: the tip position (3) and the needle direction (2; the roll about the needle is
+free). It is solved by damped least squares on Pinocchio frame Jacobians, each sample starting
+from the previous one, so a redundant robot makes the smallest joint motion between samples.
+
+Units: metres and radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from rcmcal.errors import ManeuverError
+from rcmcal.robot import RobotModel
+
+#: Tip position residual (m) and direction residual (rad) an IK solution must reach.
+IK_TOLERANCE = 1e-12
+IK_MAX_ITERATIONS = 60
+#: Damping of the least-squares step (dimensionless, relative to the task scale).
+IK_DAMPING = 1e-9
+#: Length (m) that weighs direction errors against position errors in the IK.
+DIRECTION_WEIGHT_M = 0.05
+#: Largest joint step of one IK iteration (m or rad); larger steps are scaled down.
+IK_MAX_STEP = 0.2
+
+#: Maneuver defaults (the paper's: +-6 degrees, two times; a 15 fps camera).
+DEFAULT_AMPLITUDE_RAD = math.radians(6.0)
+DEFAULT_REPETITIONS = 2
+DEFAULT_PERIOD_S = 4.0
+DEFAULT_FRAME_RATE_HZ = 15.0
+
+
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix about a unit ``axis`` by ``angle`` (rad)."""
+    return pin.exp3(np.asarray(axis, dtype=float) * angle)
+
+
+def perpendicular_basis(direction: np.ndarray) -> np.ndarray:
+    """(2, 3) orthonormal rows perpendicular to a unit ``direction``."""
+    helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
+    b1 = np.cross(direction, helper)
+    b1 /= np.linalg.norm(b1)
+    return np.vstack([b1, np.cross(direction, b1)])
+
+
+@dataclass(frozen=True)
+class NeedleState:
+    """Needle tip position (m) and unit direction hub -> tip, world frame."""
+
+    tip: np.ndarray
+    direction: np.ndarray
+
+    def point_at(self, distance_from_tip: float) -> np.ndarray:
+        """The point on the needle line ``distance_from_tip`` (m) back from the tip."""
+        return self.tip - distance_from_tip * self.direction
+
+
+@dataclass
+class Needle:
+    """The needle of a robot: its tip frame and its axis in that frame."""
+
+    robot: RobotModel
+    tip_frame: str
+    axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+
+    def __post_init__(self) -> None:
+        self.frame_id = self.robot.frame_id(self.tip_frame)
+        axis = np.asarray(self.axis, dtype=float)
+        norm = np.linalg.norm(axis)
+        if axis.shape != (3,) or norm < 1e-12:
+            raise ManeuverError(f"needle axis must be a non-zero 3-vector, got {self.axis!r}")
+        self.axis = axis / norm
+
+    def on(self, robot: RobotModel) -> Needle:
+        """The same needle on another (e.g. perturbed) copy of the robot."""
+        return Needle(robot, self.tip_frame, self.axis)
+
+    def state(self, q: np.ndarray) -> NeedleState:
+        pose = self.robot.frame_pose(q, self.frame_id)
+        return NeedleState(pose.translation.copy(), pose.rotation @ self.axis)
+
+    def states(self, trajectory: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tips (N, 3) and directions (N, 3) along a joint trajectory (N, nq)."""
+        tips = np.empty((len(trajectory), 3))
+        directions = np.empty((len(trajectory), 3))
+        model, data, fid = self.robot.model, self.robot.data, self.frame_id
+        for k, q in enumerate(trajectory):
+            pin.forwardKinematics(model, data, q)
+            pose = pin.updateFramePlacement(model, data, fid)
+            tips[k] = pose.translation
+            directions[k] = pose.rotation @ self.axis
+        return tips, directions
+
+    def task_jacobian(self, q: np.ndarray, basis: np.ndarray) -> np.ndarray:
+        """(5, nv) Jacobian of the tip velocity and of the angular velocity's components along
+        ``basis`` (two unit vectors perpendicular to the needle; the roll about it is free)."""
+        jac = pin.computeFrameJacobian(
+            self.robot.model, self.robot.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return np.vstack([jac[:3], DIRECTION_WEIGHT_M * (basis @ jac[3:])])
+
+
+def solve_needle_pose(
+    needle: Needle,
+    target_tip: np.ndarray,
+    target_direction: np.ndarray,
+    q_start: np.ndarray,
+    what: str = "the target pose",
+) -> np.ndarray:
+    """Joint configuration putting the tip at ``target_tip`` with the needle along
+    ``target_direction`` (roll free), starting from ``q_start``. Raises ManeuverError."""
+    q = np.array(q_start, dtype=float)
+    target_direction = target_direction / np.linalg.norm(target_direction)
+    basis = perpendicular_basis(target_direction)
+    model = needle.robot.model
+    error_norm = math.inf
+    for _ in range(IK_MAX_ITERATIONS):
+        state = needle.state(q)
+        position_error = target_tip - state.tip
+        # the rotation vector turning the needle onto the target, less its roll component
+        direction_error = basis @ np.cross(state.direction, target_direction)
+        error = np.concatenate([position_error, DIRECTION_WEIGHT_M * direction_error])
+        error_norm = float(np.linalg.norm(error))
+        if (
+            np.linalg.norm(position_error) < IK_TOLERANCE
+            and np.linalg.norm(direction_error) < IK_TOLERANCE
+        ):
+            return q
+        jac = needle.task_jacobian(q, basis)
+        gram = jac @ jac.T + (IK_DAMPING**2) * np.eye(5)
+        step = jac.T @ np.linalg.solve(gram, error)
+        largest = float(np.max(np.abs(step)))
+        if largest > IK_MAX_STEP:
+            step *= IK_MAX_STEP / largest
+        q = pin.integrate(model, q, step)
+    if error_norm < 1e-9:  # converged to numerical precision, just short of the strict bound
+        return q
+    raise ManeuverError(
+        f"inverse kinematics did not converge for {what}: residual {error_norm * 1e3:.3g} mm "
+        f"after {IK_MAX_ITERATIONS} iterations (pose unreachable or singular)"
+    )
+
+
+@dataclass(frozen=True)
+class Maneuver:
+    """The joint trajectory of a symmetric pivot about the RCM point in one plane.
+
+    Attributes:
+        plane_name: name of the working plane.
+        normal: unit pivot axis = plane normal (world).
+        angles_rad: commanded pivot angle per sample.
+        times_s: sample times.
+        q: (N, nq) joint configurations of the software model.
+        joint_names: names of the columns of ``q``.
+        rcm_point: the software RCM point (world, m).
+        rcm_distance_m: RCM distance from the tip.
+    """
+
+    plane_name: str
+    normal: np.ndarray
+    angles_rad: np.ndarray
+    times_s: np.ndarray
+    q: np.ndarray
+    joint_names: tuple[str, ...]
+    rcm_point: np.ndarray
+    rcm_distance_m: float
+
+
+def pivot_angles(
+    amplitude_rad: float = DEFAULT_AMPLITUDE_RAD,
+    repetitions: int = DEFAULT_REPETITIONS,
+    samples_per_cycle: int = int(DEFAULT_PERIOD_S * DEFAULT_FRAME_RATE_HZ),
+    period_s: float = DEFAULT_PERIOD_S,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and angles (rad) of a symmetric pivot 0 -> +A -> -A -> 0, ``repetitions`` times.
+
+    The angle follows a sine, as a smooth motion does; each sweep from -A to +A holds
+    ``samples_per_cycle / 2`` samples.
+    """
+    if amplitude_rad <= 0 or repetitions < 1 or samples_per_cycle < 8:
+        raise ManeuverError(
+            "a maneuver needs a positive amplitude, at least one repetition and 8 samples per cycle"
+        )
+    count = repetitions * samples_per_cycle + 1
+    phase = np.arange(count) / samples_per_cycle
+    return phase * period_s, amplitude_rad * np.sin(2 * np.pi * phase)
+
+
+class RcmController:
+    """Software RCM for one robot: the needle and the RCM point defined at a home pose."""
+
+    def __init__(self, needle: Needle, home: np.ndarray, rcm_distance_m: float) -> None:
+        self.needle = needle
+        self.robot = needle.robot
+        self.home = np.asarray(home, dtype=float)
+        self.rcm_distance_m = float(rcm_distance_m)
+        problems = self.robot.limit_violations(self.home)
+        if problems:
+            raise ManeuverError(f"the home pose is outside the joint limits: {problems[0]}")
+        self.home_state = needle.state(self.home)
+        self.rcm_point = self.home_state.point_at(self.rcm_distance_m)
+
+    def pose_at(self, normal: np.ndarray, angle_rad: float, q_start: np.ndarray) -> np.ndarray:
+        """Configuration with the needle pivoted by ``angle_rad`` about ``normal`` through the RCM."""
+        direction = rotation_about(normal, angle_rad) @ self.home_state.direction
+        tip = self.rcm_point + self.rcm_distance_m * direction
+        what = f"pivot angle {math.degrees(angle_rad):+.2f} deg"
+        return solve_needle_pose(self.needle, tip, direction, q_start, what)
+
+    def maneuver(
+        self,
+        plane_name: str,
+        normal: np.ndarray,
+        amplitude_rad: float = DEFAULT_AMPLITUDE_RAD,
+        repetitions: int = DEFAULT_REPETITIONS,
+        samples_per_cycle: int = int(DEFAULT_PERIOD_S * DEFAULT_FRAME_RATE_HZ),
+        period_s: float = DEFAULT_PERIOD_S,
+    ) -> Maneuver:
+        """The symmetric pivot about ``normal`` (a unit vector perpendicular to the needle).
+
+        Raises ManeuverError naming the angle and the joint when a sample leaves the joint
+        limits, or the residual when the IK fails.
+        """
+        normal = np.asarray(normal, dtype=float)
+        normal = normal / np.linalg.norm(normal)
+        if abs(normal @ self.home_state.direction) > 1e-6:
+            raise ManeuverError("the pivot axis must be perpendicular to the needle")
+        times, angles = pivot_angles(amplitude_rad, repetitions, samples_per_cycle, period_s)
+        # one sweep's distinct angles are solved once; the repetitions reuse them
+        solved: dict[float, np.ndarray] = {}
+        q_prev = self.home
+        trajectory = np.empty((len(angles), self.robot.dof))
+        for k, angle in enumerate(angles):
+            key = round(float(angle), 15)
+            if key not in solved:
+                q = self.pose_at(normal, float(angle), q_prev)
+                problems = self.robot.limit_violations(q)
+                if problems:
+                    raise ManeuverError(
+                        f"the maneuver in plane {plane_name} leaves the joint limits at pivot "
+                        f"angle {math.degrees(angle):+.2f} deg: {problems[0]}"
+                    )
+                solved[key] = q
+            trajectory[k] = solved[key]
+            q_prev = trajectory[k]
+        return Maneuver(
+            plane_name=plane_name,
+            normal=normal,
+            angles_rad=angles,
+            times_s=times,
+            q=trajectory,
+            joint_names=self.robot.joint_names,
+            rcm_point=self.rcm_point.copy(),
+            rcm_distance_m=self.rcm_distance_m,
+        )

@@ -187,13 +187,20 @@ def resolve_robot(
     needle_length_m: float | None = None,
     rcm_distance_m: float | None = None,
     registry=None,  # noqa: ANN001 - rcmcal.plugins.PluginRegistry
+    spec: RobotSpec | None = None,
 ) -> RobotSetup:
-    """Resolve a registered robot name or a URDF path, applying the overrides."""
+    """Resolve a registered robot name or a URDF path, applying the overrides.
+
+    ``spec`` declares the robot directly (e.g. from a YAML robot spec); ``robot`` is then only
+    used in messages.
+    """
     from rcmcal.plugins import default_registry
 
     registry = registry or default_registry()
     looks_like_path = robot.endswith(".urdf") or "/" in robot or Path(robot).exists()
-    if robot in registry.robots and not Path(robot).is_file():
+    if spec is not None:
+        registered = True
+    elif robot in registry.robots and not Path(robot).is_file():
         spec, registered = registry.robot(robot), True
     elif looks_like_path:
         model = RobotModel.load(robot)

@@ -33,6 +33,11 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
 
 def robot_from_args(args: argparse.Namespace) -> RobotSetup:
     mm = lambda v: None if v is None else v * 1e-3  # noqa: E731
+    spec = None
+    if getattr(args, "spec", None):
+        from rcmcal.robotspec import load_robot_spec
+
+        spec = load_robot_spec(args.spec)
     return resolve_robot(
         args.robot,
         tip_frame=args.tip_frame,
@@ -40,4 +45,5 @@ def robot_from_args(args: argparse.Namespace) -> RobotSetup:
         home=args.home,
         needle_length_m=mm(args.needle_length_mm),
         rcm_distance_m=mm(args.rcm_distance_mm),
+        spec=spec,
     )

@@ -34,10 +34,13 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
 def robot_from_args(args: argparse.Namespace) -> RobotSetup:
     mm = lambda v: None if v is None else v * 1e-3  # noqa: E731
     spec = None
-    if getattr(args, "spec", None):
+    spec_file = getattr(args, "spec", None)
+    if not spec_file and args.robot.endswith((".yaml", ".yml")):
+        spec_file = args.robot  # ROBOT may itself be a YAML robot spec
+    if spec_file:
         from rcmcal.robotspec import load_robot_spec
 
-        spec = load_robot_spec(args.spec)
+        spec = load_robot_spec(spec_file)
     return resolve_robot(
         args.robot,
         tip_frame=args.tip_frame,

@@ -1,0 +1,182 @@
+"""The builtin OpenCV segmentation backend (``--segmenter opencv``).
+
+No training and no per-dataset tuning; it relies only on what a backlit side view guarantees:
+
+1. The background is a smooth backlight: a robust low-order polynomial fit per channel
+   (objects excluded by iterated outlier rejection) gives it, vignetting and gradients included.
+2. Needle and hub differ from it: the colour difference relative to the local background
+   level, thresholded from the measured noise (MAD), finds them whatever their colour or
+   brightness.
+3. The needle is a long thin body of constant width, the hub is wider: a morphological opening
+   sized from the needle's own width (distance-transform ridge) separates them.
+
+It works on a strided subsample of the frame (about 1000 px across), so it is fast; the
+sub-pixel measurement is done later at full resolution (:mod:`rcmcal.vision.observe`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import rcmcal
+from rcmcal.descriptors import SegmenterSpec
+
+#: Target size of the working subsample (longest side, pixels).
+WORK_SIZE_PX = 600
+#: Relative colour difference below which nothing is foreground, whatever the noise.
+MIN_CONTRAST = 0.06
+#: Foreground threshold in noise standard deviations.
+NOISE_SIGMAS = 6.0
+#: Hub must be at least this much wider than the needle (ratio of half-widths).
+HUB_WIDTH_RATIO = 1.7
+
+
+def _poly_terms(x: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
+    cols = [x**i * y**j for i in range(degree + 1) for j in range(degree + 1 - i)]
+    return np.stack(cols, axis=-1)
+
+
+def fit_background(small: np.ndarray, degree: int = 4, grid_step: int = 8) -> tuple:
+    """Robust smooth background of a (h, w, C) float image: (background, inlier mask, noise).
+
+    The fit runs on a coarse grid; the result is upsampled bilinearly.
+    """
+    import cv2
+
+    h, w, c = small.shape
+    coarse = small[grid_step // 2 :: grid_step, grid_step // 2 :: grid_step]
+    ch, cw = coarse.shape[:2]
+    yy, xx = np.mgrid[0:ch, 0:cw]
+    x = (xx.ravel() / max(cw - 1, 1)) * 2 - 1
+    y = (yy.ravel() / max(ch - 1, 1)) * 2 - 1
+    A = _poly_terms(x, y, degree)
+    vals = coarse.reshape(-1, c).astype(np.float64)
+    lum = vals.mean(axis=1)
+    keep = np.ones(len(lum), bool)
+    coef = None
+    for _ in range(4):
+        Ak = A[keep]
+        coef = np.linalg.solve(Ak.T @ Ak + 1e-9 * np.eye(A.shape[1]), Ak.T @ vals[keep])
+        fit = A @ coef
+        res = np.linalg.norm(vals - fit, axis=1) / np.maximum(np.abs(fit.mean(axis=1)), 1e-6)
+        scale = 1.4826 * np.median(res[keep]) + 1e-6
+        new_keep = res < max(4.0 * scale, 0.5 * MIN_CONTRAST)
+        if new_keep.sum() < A.shape[1] * 4 or np.array_equal(new_keep, keep):
+            break
+        keep = new_keep
+    bg_coarse = (A @ coef).reshape(ch, cw, c).astype(np.float32)
+    bg = cv2.resize(bg_coarse, (w, h), interpolation=cv2.INTER_LINEAR)
+    if bg.ndim == 2:
+        bg = bg[:, :, None]
+    return bg, float(np.median(lum[keep])) if keep.any() else 0.0
+
+
+class OpenCVSegmenter:
+    """Backlit needle and hub segmentation by background modelling and morphology."""
+
+    name = "opencv"
+
+    def __init__(self, work_size_px: int = WORK_SIZE_PX):
+        self.work_size_px = work_size_px
+
+    def segment(self, image: np.ndarray):  # noqa: ANN201
+        import cv2
+
+        from rcmcal.vision.segment import Segmentation, SegmentationError
+
+        arr = np.asarray(image)
+        if arr.ndim == 3 and arr.shape[2] == 4:
+            arr = arr[:, :, :3]
+        if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] not in (1, 3)):
+            raise SegmentationError(f"unsupported image shape {arr.shape}")
+        H, W = arr.shape[:2]
+        k = max(1, int(round(max(H, W) / self.work_size_px)))
+        full = 65535.0 if arr.dtype == np.uint16 else (255.0 if arr.dtype == np.uint8 else 1.0)
+        small = arr[::k, ::k].astype(np.float32)
+        small *= np.float32(1.0 / full)
+        if small.ndim == 2:
+            small = small[:, :, None]
+        h, w, c = small.shape
+        if h < 16 or w < 16:
+            raise SegmentationError(f"image too small: {W}x{H}")
+        bg, level = fit_background(small)
+        if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
+            return Segmentation.rejected("blank frame (no backlight or no contrast)", (h, w))
+        inv_lum = 1.0 / np.maximum(bg.mean(axis=2), 1e-3)
+        diff = small - bg
+        diff = cv2.blur(diff, (3, 3))  # noise down by 3, edges barely moved at this scale
+        if diff.ndim == 2:
+            diff = diff[:, :, None]
+        sq = diff[:, :, 0] * diff[:, :, 0]
+        for ch in range(1, c):
+            sq += diff[:, :, ch] * diff[:, :, ch]
+        contrast = np.sqrt(sq) * inv_lum * np.float32(1.0 / np.sqrt(c))
+        # noise of the contrast on the background: median of a chi(c)/sqrt(c) variable
+        chi_median = {1: 0.6745, 3: 0.8880}[c]
+        sigma = float(np.median(contrast[::3, ::3])) / chi_median + 1e-4
+        thr = max(MIN_CONTRAST, NOISE_SIGMAS * sigma)
+        fg = (contrast > thr).astype(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
+        if n <= 1:
+            return Segmentation.rejected(
+                "no needle found (nothing differs from the background)", (h, w)
+            )
+        # keep objects of a meaningful size, at least 15% of the largest one
+        areas = stats[1:, cv2.CC_STAT_AREA]
+        big = 1 + np.flatnonzero(areas >= max(12, 0.15 * areas.max()))
+        lut = np.zeros(n, np.uint8)
+        lut[big] = 1
+        obj = lut[labels]
+        dist = cv2.distanceTransform(obj, cv2.DIST_L2, 5)
+        ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
+        vals = dist[ridge]
+        if vals.size < 10:
+            return Segmentation.rejected("no needle found (no elongated object)", (h, w))
+        hist = np.bincount(np.round(vals * 2).astype(int))
+        r_needle = max(float(np.argmax(hist[2:]) + 2) / 2.0, 1.0)
+        rho = r_needle * HUB_WIDTH_RATIO + 0.5
+        core = (dist > rho).astype(np.uint8)
+        ksize = 2 * int(np.ceil(rho)) + 1
+        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize))
+        hub = cv2.dilate(core, disk) & obj
+        needle = obj & (1 - cv2.dilate(hub, np.ones((3, 3), np.uint8)))
+        # the needle: the largest remaining component
+        n2, lab2, st2, _ = cv2.connectedComponentsWithStats(needle, connectivity=8)
+        if n2 <= 1:
+            return Segmentation.rejected("no needle found (only wide objects)", (h, w))
+        best = 1 + int(np.argmax(st2[1:, cv2.CC_STAT_AREA]))
+        needle_mask = lab2 == best
+        # the hub: the hub component that touches the needle (the largest if several)
+        shoulder_mask = np.zeros((h, w), bool)
+        if core.any():
+            n3, lab3, st3, _ = cv2.connectedComponentsWithStats(hub, connectivity=8)
+            grown = cv2.dilate(needle_mask.astype(np.uint8), np.ones((5, 5), np.uint8))
+            touching = np.unique(lab3[(grown > 0) & (lab3 > 0)])
+            if touching.size:
+                pick = touching[np.argmax(st3[touching, cv2.CC_STAT_AREA])]
+                shoulder_mask = lab3 == pick
+        return Segmentation(
+            needle_mask=needle_mask,
+            shoulder_mask=shoulder_mask,
+            scale=float(k),
+            offset=0.0,
+            info={
+                "needle_radius_px": r_needle * k,
+                "noise": sigma,
+                "threshold": thr,
+                "background_level": level,
+            },
+        )
+
+
+@rcmcal.hookimpl
+def rcmcal_segmenters() -> list[SegmenterSpec]:
+    return [
+        SegmenterSpec(
+            name="opencv",
+            description="classical backlit segmentation (background model + morphology), no GPU",
+            factory=OpenCVSegmenter,
+            requires=("cv2",),
+            install_hint="pip install opencv-python-headless",
+        )
+    ]

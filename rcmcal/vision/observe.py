@@ -1,0 +1,390 @@
+"""Per-frame observation: the needle's center line, its shoulder point, which end is the tip.
+
+The segmentation (any backend) only locates the needle and the hub coarsely. The measurement
+is made at full resolution in the image, in strips resampled along the needle:
+
+1. Center line. Across the needle, each strip column is a profile through the shaft; its two
+   edges are found where the profile crosses half-way between the local background and the
+   shaft level (linear interpolation between samples: sub-pixel). Their midpoints are center
+   points; symmetric effects (blur, the threshold level, shading) cancel in the midpoint. A
+   robust (Huber, IRLS) ORTHOGONAL line fit through the center points gives the center line:
+   total least squares, so any orientation works (no y-on-x regression).
+2. Shoulder point. Beside the shaft, each strip row crosses the hub's front face; the face
+   edge is where the colour changes half-way from the background to the hub (projection on the
+   background-to-hub colour difference, so a hub that differs only in colour works as well as
+   one that differs in brightness). A line through these face points, intersected with the
+   center line, is the shoulder point.
+3. Tip. The end of the shaft away from the hub.
+
+With a camera (``--camera``), the measured points are undistorted before fitting. Frames that
+cannot be measured are rejected with a reason; nothing is guessed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rcmcal.vision.segment import Segmentation
+
+# rejection reasons (stable texts: they are counted and shown to users)
+REASON_NO_NEEDLE = "no needle found"
+REASON_BORDER = "needle cut by the image border"
+REASON_NO_HUB = "no hub (shoulder) found"
+REASON_HUB_DETACHED = "hub not at an end of the needle"
+REASON_NO_EDGES = "needle edges not measurable"
+REASON_NO_FACE = "shoulder face not measurable"
+
+#: Huber tuning constant (in robust standard deviations): 95 % efficiency on Gaussian noise.
+HUBER_K = 1.345
+
+
+@dataclass(frozen=True)
+class FrameObservation:
+    """One frame's measurement, image pixel coordinates (undistorted when a camera is given).
+
+    Attributes:
+        ok: the frame gave a measurement.
+        reason: why not, when ``ok`` is false.
+        shoulder_px: (u, v) shoulder point.
+        direction_px: unit needle direction hub -> tip, image axes (u right, v down).
+        tip_px: approximate tip position (end of the shaft on the center line).
+        width_px: measured needle width.
+        line_rms_px: RMS orthogonal residual of the center points about the fitted line.
+        points: center points used in the line fit.
+        face_points: face-edge points used for the shoulder.
+    """
+
+    ok: bool
+    reason: str | None = None
+    shoulder_px: np.ndarray | None = None
+    direction_px: np.ndarray | None = None
+    tip_px: np.ndarray | None = None
+    width_px: float = float("nan")
+    line_rms_px: float = float("nan")
+    points: int = 0
+    face_points: int = 0
+
+
+def _reject(reason: str) -> FrameObservation:
+    return FrameObservation(ok=False, reason=reason)
+
+
+def huber_line_fit(
+    points: np.ndarray, k: float = HUBER_K, iterations: int = 20
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """Robust orthogonal line fit (Huber M-estimator by iteratively reweighted PCA).
+
+    Returns ``(centroid, unit direction, rms orthogonal residual of inliers, weights)``.
+    """
+    p = np.asarray(points, float)
+    w = np.ones(len(p))
+    c = p.mean(axis=0)
+    direction = np.array([1.0, 0.0])
+    for _ in range(iterations):
+        c = (w[:, None] * p).sum(axis=0) / w.sum()
+        x = p - c
+        cov = (w[:, None] * x).T @ x
+        evals, evecs = np.linalg.eigh(cov)
+        direction = evecs[:, 1]
+        normal = evecs[:, 0]
+        r = x @ normal
+        scale = 1.4826 * np.median(np.abs(r)) + 1e-9
+        new_w = np.minimum(1.0, k * scale / np.maximum(np.abs(r), 1e-12))
+        if np.max(np.abs(new_w - w)) < 1e-4:
+            w = new_w
+            break
+        w = new_w
+    r = (p - c) @ np.array([-direction[1], direction[0]])
+    inl = w >= 1.0
+    rms = float(np.sqrt(np.mean(r[inl] ** 2))) if inl.any() else float("nan")
+    return c, direction, rms, w
+
+
+def _warp_strip(image: np.ndarray, origin, e_t, e_s, cols: int, rows: int) -> np.ndarray:  # noqa: ANN001
+    """Resample ``image`` on the grid ``origin + x * e_t + y * e_s`` (x < cols, y < rows)."""
+    import cv2
+
+    M = np.array([[e_t[0], e_s[0], origin[0]], [e_t[1], e_s[1], origin[1]]], dtype=np.float64)
+    out = cv2.warpAffine(
+        image,
+        M,
+        (int(cols), int(rows)),
+        flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    out = out.astype(np.float32, copy=False)
+    if out.ndim == 2:
+        out = out[:, :, None]
+    return out
+
+
+def _gray(strip: np.ndarray) -> np.ndarray:
+    if strip.shape[2] == 1:
+        return strip[:, :, 0]
+    return strip[:, :, 0] * 0.114 + strip[:, :, 1] * 0.587 + strip[:, :, 2] * 0.299
+
+
+def _smooth(x: np.ndarray, n: int) -> np.ndarray:
+    import cv2
+
+    n = max(1, min(int(n), x.size))
+    if n <= 1:
+        return x
+    return cv2.blur(
+        x.reshape(1, -1).astype(np.float32), (n, 1), borderType=cv2.BORDER_REPLICATE
+    ).ravel()
+
+
+def _edge_centers(gray: np.ndarray, half: int, r0: float):  # noqa: ANN202
+    """Sub-pixel edge pairs per strip column: (centre offset, width, valid mask)."""
+    rows, cols = gray.shape
+    nb = max(3, rows // 12)
+    bg_top = _smooth(gray[:nb].mean(axis=0), 15)
+    bg_bot = _smooth(gray[-nb:].mean(axis=0), 15)
+    core = max(1, int(round(0.35 * r0)))
+    level = _smooth(gray[half - core : half + core + 1].mean(axis=0), 15)
+    g = gray
+    if np.median(level) > np.median(0.5 * (bg_top + bg_bot)):  # a bright needle: flip
+        g, bg_top, bg_bot, level = -g, -bg_top, -bg_bot, -level
+    contrast = 0.5 * (bg_top + bg_bot) - level
+    tau_top = 0.5 * (bg_top + level)
+    tau_bot = 0.5 * (bg_bot + level)
+    idx = np.arange(cols)
+    dark_top = g[: half + 1] < tau_top[None, :]
+    i_top = np.argmax(dark_top, axis=0)
+    ok_top = dark_top[i_top, idx] & (i_top > 0)
+    i_top = np.maximum(i_top, 1)
+    g1, g0 = g[i_top - 1, idx], g[i_top, idx]
+    s_top = (i_top - 1) + (g1 - tau_top) / np.where(g1 - g0 == 0, 1e-9, g1 - g0)
+    dark_bot = g[half:][::-1] < tau_bot[None, :]
+    j = np.argmax(dark_bot, axis=0)
+    i_bot = rows - 1 - j
+    ok_bot = dark_bot[j, idx] & (i_bot < rows - 1)
+    i_bot = np.minimum(i_bot, rows - 2)
+    h0, h1 = g[i_bot, idx], g[i_bot + 1, idx]
+    s_bot = i_bot + (tau_bot - h0) / np.where(h1 - h0 == 0, 1e-9, h1 - h0)
+    width = s_bot - s_top
+    center = 0.5 * (s_top + s_bot) - half
+    noise = 1.4826 * np.median(np.abs(np.diff(gray[:nb], axis=1))) / np.sqrt(2) + 1e-6
+    valid = ok_top & ok_bot & (contrast > 4 * noise) & (width > 0.5)
+    if valid.sum() >= 5:
+        med = np.median(width[valid])
+        valid &= np.abs(width - med) < 0.25 * med + 1.0
+    return center, width, valid
+
+
+def observe_frame(
+    image: np.ndarray,
+    segmentation: Segmentation,
+    camera=None,  # noqa: ANN001
+) -> FrameObservation:
+    """Measure one frame from its segmentation (see the module docstring).
+
+    Args:
+        image: the frame, (H, W) grey or (H, W, 3) BGR (uint8, uint16 or float).
+        segmentation: masks from any backend.
+        camera: optional :class:`~rcmcal.vision.camera.Camera`; its distortion is removed
+            from the measured points.
+    """
+    img = np.asarray(image)
+    if img.ndim == 3 and img.shape[2] == 4:
+        img = img[:, :, :3]
+    if img.dtype not in (np.uint8, np.uint16, np.float32):
+        img = img.astype(np.float32)
+    H, W = img.shape[:2]
+    seg = segmentation
+    if seg.reason:
+        return _reject(seg.reason)
+    k = float(seg.scale)
+    rc = np.argwhere(seg.needle_mask)
+    if len(rc) < 8:
+        return _reject(REASON_NO_NEEDLE)
+    mh, mw = seg.needle_mask.shape
+    pts = seg.to_image(rc)
+    c = pts.mean(axis=0)
+    x = pts - c
+    evals, evecs = np.linalg.eigh(x.T @ x / len(x))
+    e = evecs[:, 1]
+    t = x @ e
+    t_min, t_max = float(t.min()) - 0.5 * k, float(t.max()) + 0.5 * k
+    length = t_max - t_min
+    width0 = len(rc) * k * k / max(length, 1e-9)
+    if length < 6 * width0 or length < 20:
+        return _reject(REASON_NO_NEEDLE + " (no elongated object)")
+    hub_rc = np.argwhere(seg.shoulder_mask)
+    if len(hub_rc) < 4:
+        return _reject(REASON_NO_HUB)
+    hub = seg.to_image(hub_rc)
+    th = (hub - c) @ e
+    if np.median(th) < 0:
+        e_t = e
+        shoulder0, tip0 = c + t_min * e, c + t_max * e
+    else:
+        e_t = -e
+        shoulder0, tip0 = c + t_max * e, c + t_min * e
+    gap = float(np.min(np.linalg.norm(hub - shoulder0[None, :], axis=1)))
+    if gap > max(3 * width0, 6 * k):
+        return _reject(REASON_HUB_DETACHED)
+    border = k + 1.0
+    touches = (rc[:, 0].min() == 0 or rc[:, 1].min() == 0 or rc[:, 0].max() == mh - 1) or rc[
+        :, 1
+    ].max() == mw - 1
+    if touches or not (border <= tip0[0] <= W - 1 - border and border <= tip0[1] <= H - 1 - border):
+        return _reject(REASON_BORDER)
+
+    # ---- center line from sub-pixel edge pairs at full resolution ---------------------------
+    r0 = max(0.5 * width0, 1.5)
+    half = int(np.ceil(1.6 * r0 + 12))
+    start = 1.2 * r0 + 2 * k + 6  # clear of the hub face
+    stop = 1.2 * r0 + 2 * k + 6  # clear of the bevelled tip
+    e_line, p_line = e_t, shoulder0
+    center_pts = None
+    for _ in range(2):
+        e_s = np.array([-e_line[1], e_line[0]])
+        t0 = float((shoulder0 - p_line) @ e_line) + start
+        t1 = float((tip0 - p_line) @ e_line) - stop
+        cols = int(t1 - t0)
+        if cols < 10:
+            return _reject(REASON_NO_EDGES)
+        origin = p_line + t0 * e_line - half * e_s
+        strip = _warp_strip(img, origin, e_line, e_s, cols, 2 * half + 1)
+        center, width, valid = _edge_centers(_gray(strip), half, r0)
+        if valid.sum() < max(10, 0.3 * cols):
+            return _reject(REASON_NO_EDGES)
+        xs = np.flatnonzero(valid).astype(float)
+        raw = (origin + half * e_s)[None, :] + xs[:, None] * e_line[None, :]
+        raw = raw + center[valid][:, None] * e_s[None, :]
+        cen, dirn, _, _ = huber_line_fit(raw)
+        if dirn @ e_line < 0:
+            dirn = -dirn
+        # realign the strip when the coarse axis was off by more than a pixel at its ends
+        off = np.abs((raw[[0, -1]] - cen) @ np.array([-e_line[1], e_line[0]]))
+        drift = float(np.max(np.abs((raw[[0, -1]] - cen) @ np.array([-dirn[1], dirn[0]]) - off)))
+        center_pts = raw
+        widths = width[valid]
+        moved = float(np.abs((cen - p_line) @ e_s))
+        p_line, e_line = cen, dirn
+        if drift < 1.0 and moved < 1.0:
+            break
+    assert center_pts is not None
+    pts_u = center_pts if camera is None else camera.undistort_pixels(center_pts)
+    c_fit, d_fit, rms, w_fit = huber_line_fit(pts_u)
+    if d_fit @ e_line < 0:
+        d_fit = -d_fit
+    r_fine = 0.5 * float(np.median(widths))
+
+    # ---- tip: end of the shaft along the center line ----------------------------------------
+    e_s = np.array([-e_line[1], e_line[0]])
+    t_tip0 = float((tip0 - p_line) @ e_line)
+    ext = 2 * r0 + 3 * k + 10
+    ta = t_tip0 - ext
+    tip_strip = _gray(
+        _warp_strip(img, p_line + ta * e_line - 2 * e_s, e_line, e_s, int(2 * ext), 5)
+    )
+    prof = tip_strip.mean(axis=0)
+    bg_level = prof[-3:].mean()
+    sh_level = prof[:3].mean()
+    half_level = 0.5 * (bg_level + sh_level)
+    dark = (prof - half_level) * np.sign(bg_level - sh_level) < 0
+    last = np.flatnonzero(dark)
+    t_tip = ta + (float(last.max()) if last.size else ext)
+    tip_px = p_line + t_tip * e_line
+    margin = 2.0
+    if not (margin <= tip_px[0] <= W - 1 - margin and margin <= tip_px[1] <= H - 1 - margin) or (
+        last.size and last.max() >= prof.size - 2
+    ):
+        return _reject(REASON_BORDER)
+
+    # ---- shoulder: hub face edge beside the shaft, intersected with the center line ---------
+    hub_s = np.abs((hub - p_line) @ e_s)
+    near = np.abs((hub - shoulder0) @ e_line) < 4 * r0 + 4 * k
+    r_hub = float(np.max(hub_s[near])) if near.any() else float(np.max(hub_s))
+    rows_half = int(np.ceil(min(r_hub + 2 * k + 6, 12 * r0 + 20)))
+    reach = 2 * r0 + 4 * k + 20
+    t_sh0 = float((shoulder0 - p_line) @ e_line)
+    f_origin = p_line + (t_sh0 - reach) * e_line - rows_half * e_s
+    fcols = int(2 * reach) + 1
+    fstrip = _warp_strip(img, f_origin, e_line, e_s, fcols, 2 * rows_half + 1)
+    gap_cols = int(np.ceil(2 * k + 10))
+    back = fstrip[:, : max(int(reach) - gap_cols, 3)]
+    front = fstrip[:, min(int(reach) + gap_cols, fcols - 3) :]
+    bg_row = np.median(front, axis=1)  # (rows, C)
+    hub_row = np.median(back[:, -max(8, int(r0)) :], axis=1)
+    v = hub_row - bg_row
+    v2 = np.sum(v * v, axis=1)
+    lum = np.maximum(np.abs(bg_row.mean(axis=1)), 1e-6)
+    noise = 1.4826 * np.median(np.abs(np.diff(front, axis=1)), axis=(1, 2)) / np.sqrt(2) + 1e-6
+    s_rows = np.arange(2 * rows_half + 1) - rows_half
+    clear = np.abs(s_rows) > 1.25 * r_fine + 6
+    distinct = np.sqrt(v2) > np.maximum(6 * noise, 0.03 * lum)
+    usable = clear & distinct
+    # drop the rows next to the hub's outer edge on each side (corner blur)
+    for side in (s_rows > 0, s_rows < 0):
+        idx = np.flatnonzero(usable & side)
+        if idx.size:
+            order = idx if side[-1] else idx[::-1]
+            # rows contiguous from the shaft outwards, minus the outermost few
+            run = [order[0]]
+            for i in order[1:]:
+                if abs(i - run[-1]) == 1:
+                    run.append(i)
+                else:
+                    break
+            keep = set(run[: max(len(run) - max(3, int(0.15 * len(run))), 0)])
+            for i in idx:
+                if i not in keep:
+                    usable[i] = False
+    rows_ok = np.flatnonzero(usable)
+    if rows_ok.size < 3:
+        return _reject(REASON_NO_FACE)
+    fs = fstrip[rows_ok] - bg_row[rows_ok][:, None, :]
+    proj = np.einsum("rtc,rc->rt", fs, v[rows_ok]) / v2[rows_ok][:, None]  # 0 bg, 1 hub
+    above = proj >= 0.5
+    # scanning from the front (tip side) backwards: first column at the hub level
+    rev = above[:, ::-1]
+    j = np.argmax(rev, axis=1)
+    found = rev[np.arange(len(j)), j] & (j > 0)
+    ci = fcols - 1 - j  # first hub column counted from the front; its right neighbour is bg
+    ci = np.clip(ci, 0, fcols - 2)
+    pa = proj[np.arange(len(ci)), ci]
+    pb = proj[np.arange(len(ci)), ci + 1]
+    t_face = ci + (pa - 0.5) / np.where(pa - pb == 0, 1e-9, pa - pb)
+    found &= (ci > 2) & (ci < fcols - 3)
+    if found.sum() < 3:
+        return _reject(REASON_NO_FACE)
+    rows_f = rows_ok[found]
+    tf = t_face[found]
+    # outliers (a row whose crossing belongs to something else)
+    med = np.median(tf)
+    mad = 1.4826 * np.median(np.abs(tf - med)) + 0.05
+    good = np.abs(tf - med) < max(4 * mad, 2.0)
+    rows_f, tf = rows_f[good], tf[good]
+    if rows_f.size < 3:
+        return _reject(REASON_NO_FACE)
+    face_pts = f_origin[None, :] + tf[:, None] * e_line[None, :] + rows_f[:, None] * e_s[None, :]
+    if camera is not None:
+        face_pts = camera.undistort_pixels(face_pts)
+    # face line: through the face points, fitted as t = a + b s in the needle's frame
+    n_fit = np.array([-d_fit[1], d_fit[0]])
+    ss = (face_pts - c_fit) @ n_fit
+    tt = (face_pts - c_fit) @ d_fit
+    if np.ptp(ss) > 1e-6 and (np.any(ss > 0) and np.any(ss < 0)):
+        A = np.stack([np.ones_like(ss), ss], axis=1)
+        coef, *_ = np.linalg.lstsq(A, tt, rcond=None)
+        t_sh = float(coef[0])
+    else:
+        t_sh = float(np.median(tt))
+    shoulder = c_fit + t_sh * d_fit
+    tip = tip_px if camera is None else camera.undistort_pixels(tip_px[None, :])[0]
+    return FrameObservation(
+        ok=True,
+        shoulder_px=shoulder,
+        direction_px=d_fit,
+        tip_px=tip,
+        width_px=2 * r_fine,
+        line_rms_px=rms,
+        points=int(len(pts_u)),
+        face_points=int(rows_f.size),
+    )

@@ -1,0 +1,564 @@
+"""Synthetic camera frames: a needle with its plastic hub on a backlit background, checkerboards.
+
+The needle is a metal cylinder (23G: 0.64 mm) lying in the camera's working plane, seen as a
+dark, shaded silhouette with a specular highlight; the hub (shoulder) is a translucent plastic
+body behind the shoulder point with its own colour or grey level; its front face at the
+shoulder point is flat and perpendicular to the needle. The background is a backlight with a
+linear gradient and vignetting. Sensor noise (read + shot) and defocus blur (Gaussian) are
+added. Everything is deterministic for a given seed.
+
+Speed: the background (and its noise) is computed once per renderer; each frame renders only
+the needle's neighbourhood, in horizontal bands that hug the needle, with anti-aliased edges
+computed analytically (exact coverage across the edge, so edges are sub-pixel accurate).
+
+Geometry per frame: shoulder point and needle direction (hub -> tip) in plane coordinates
+(metres) of a :class:`~rcmcal.vision.camera.Plane`, the needle length (shoulder to tip), and the
+camera (:func:`~rcmcal.vision.camera.plane_camera` gives the simulated rig).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from rcmcal.vision.camera import Camera, CameraError, Plane, plane_camera
+
+#: Outer diameters of common needle gauges, metres.
+GAUGE_DIAMETER_M = {
+    18: 1.27e-3,
+    20: 0.908e-3,
+    21: 0.819e-3,
+    22: 0.718e-3,
+    23: 0.642e-3,
+    25: 0.514e-3,
+    27: 0.413e-3,
+    30: 0.311e-3,
+}
+
+
+@dataclass(frozen=True)
+class Look:
+    """How a frame looks. Levels are fractions of the full scale; colours are (B, G, R).
+
+    Attributes:
+        gauge: needle gauge (sets the diameter through :data:`GAUGE_DIAMETER_M`).
+        needle_diameter_m: overrides the gauge when set.
+        needle_level: needle brightness relative to the local background (dark metal).
+        needle_highlight: strength of the specular stripe (relative to the background).
+        highlight_offset: stripe position across the needle, in needle radii (-1..1).
+        highlight_width: stripe width, in needle radii.
+        tip_bevel_m: axial length of the bevelled tip cut (0: flat tip).
+        hub_transmittance: hub colour as a per-channel transmittance of the backlight.
+        hub_front_radius_m, hub_radius_m: hub radius at its front face and behind the taper.
+        hub_taper_m, hub_length_m: taper length, total hub length (from the shoulder back).
+        hub_edge_dark: darkening of the hub's silhouette edges (refraction), 0..1.
+        needle_in_hub: visibility of the needle through the translucent hub, 0..1.
+        background_level: mean backlight level.
+        background_tint: backlight colour (multiplies the level per channel).
+        gradient: relative brightness change across the image diagonal.
+        gradient_angle_deg: direction of the gradient in the image.
+        vignetting: relative brightness drop in the image corners.
+        noise_std: read noise (standard deviation, fraction of full scale).
+        shot_noise: shot-noise factor: variance grows by ``shot_noise * level``.
+        blur_sigma_px: defocus blur, Gaussian sigma in pixels.
+        color: three-channel (BGR) frames; else single-channel.
+        bit_depth: 8 or 16 bits per sample.
+    """
+
+    gauge: int = 23
+    needle_diameter_m: float | None = None
+    needle_level: float = 0.12
+    needle_highlight: float = 0.30
+    highlight_offset: float = -0.3
+    highlight_width: float = 0.15
+    tip_bevel_m: float = 0.6e-3
+    hub_transmittance: tuple[float, float, float] = (0.50, 0.50, 0.50)
+    hub_front_radius_m: float = 0.9e-3
+    hub_radius_m: float = 1.6e-3
+    hub_taper_m: float = 1.5e-3
+    hub_length_m: float = 9.0e-3
+    hub_edge_dark: float = 0.5
+    needle_in_hub: float = 0.4
+    background_level: float = 0.82
+    background_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    gradient: float = 0.10
+    gradient_angle_deg: float = 30.0
+    vignetting: float = 0.25
+    noise_std: float = 0.008
+    shot_noise: float = 0.0002
+    blur_sigma_px: float = 1.2
+    color: bool = False
+    bit_depth: int = 8
+
+    @property
+    def needle_radius_m(self) -> float:
+        if self.needle_diameter_m is not None:
+            return 0.5 * self.needle_diameter_m
+        try:
+            return 0.5 * GAUGE_DIAMETER_M[self.gauge]
+        except KeyError:
+            known = ", ".join(str(g) for g in sorted(GAUGE_DIAMETER_M))
+            raise CameraError(f"unknown needle gauge {self.gauge} (known: {known})") from None
+
+    def with_(self, **changes) -> Look:  # noqa: ANN003
+        return replace(self, **changes)
+
+
+#: A few deliberately different looks (for robustness tests and benchmarks).
+LOOKS: dict[str, Look] = {
+    "default": Look(),
+    "color-orange-hub": Look(
+        color=True, hub_transmittance=(0.15, 0.55, 0.95), background_tint=(1.0, 0.97, 0.92)
+    ),
+    "color-blue-hub": Look(
+        color=True,
+        hub_transmittance=(0.9, 0.55, 0.25),
+        background_tint=(0.92, 1.0, 1.0),
+        needle_level=0.2,
+        needle_highlight=0.5,
+    ),
+    "dim-noisy": Look(
+        background_level=0.35, noise_std=0.02, gradient=0.25, vignetting=0.45, needle_level=0.25
+    ),
+    "bright-blurry": Look(
+        background_level=0.95, blur_sigma_px=3.0, needle_highlight=0.1, hub_transmittance=(0.7,) * 3
+    ),
+    "dark-hub": Look(hub_transmittance=(0.2, 0.2, 0.2), needle_in_hub=0.0, hub_edge_dark=0.2),
+    "thin-27g": Look(gauge=27, needle_level=0.3, hub_front_radius_m=0.7e-3, blur_sigma_px=0.8),
+}
+
+
+def _smoothstep_coverage(dist_px: np.ndarray) -> np.ndarray:
+    """Coverage of a pixel by a half-plane at signed distance ``dist_px`` (inside positive)."""
+    return np.clip(dist_px + 0.5, 0.0, 1.0)
+
+
+def _background(camera: Camera, look: Look) -> np.ndarray:
+    """Noise-free backlight image, float32 (H, W, C)."""
+    h, w = camera.height, camera.width
+    u = (np.arange(w, dtype=np.float32) - (w - 1) / 2) / max(w, h)
+    v = (np.arange(h, dtype=np.float32) - (h - 1) / 2) / max(w, h)
+    ang = np.deg2rad(look.gradient_angle_deg)
+    grad = 1.0 + look.gradient * (np.cos(ang) * u[None, :] + np.sin(ang) * v[:, None]) * 1.4
+    rmax2 = float(u[-1] ** 2 + v[-1] ** 2)
+    vig = 1.0 - look.vignetting * (u[None, :] ** 2 + v[:, None] ** 2) / rmax2
+    base = (look.background_level * grad * vig).astype(np.float32)
+    tint = np.asarray(look.background_tint, np.float32)
+    if look.color:
+        return base[:, :, None] * tint[None, None, :]
+    return (base * float(tint.mean()))[:, :, None]
+
+
+def _to_dtype(image: np.ndarray, bit_depth: int) -> np.ndarray:
+    full = 255.0 if bit_depth == 8 else 65535.0
+    out = np.clip(image * full + 0.5, 0, full)
+    return out.astype(np.uint8 if bit_depth == 8 else np.uint16)
+
+
+def _clip_polygon_rows(poly: np.ndarray, v0: float, v1: float) -> tuple[float, float] | None:
+    """u-range of a convex polygon (pixels) within the row band v0 <= v <= v1."""
+    pts = []
+    n = len(poly)
+    for i in range(n):
+        p, q = poly[i], poly[(i + 1) % n]
+        if v0 <= p[1] <= v1:
+            pts.append(p[0])
+        for vv in (v0, v1):
+            if (p[1] - vv) * (q[1] - vv) < 0:
+                f = (vv - p[1]) / (q[1] - p[1])
+                pts.append(p[0] + f * (q[0] - p[0]))
+    if not pts:
+        return None
+    return min(pts), max(pts)
+
+
+class NeedleRenderer:
+    """Renders needle frames for one camera, working plane and look (background cached).
+
+    Args:
+        camera: the camera (without distortion: the needle renderer draws an ideal pinhole).
+        plane: the working plane the needle lies in.
+        look: appearance settings.
+        seed: seeds the noise (and nothing else: geometry is given per frame).
+    """
+
+    BAND_ROWS = 48
+
+    def __init__(self, camera: Camera, plane: Plane, look: Look | None = None, seed: int = 0):
+        if camera.has_distortion:
+            raise CameraError("the needle renderer draws undistorted frames: give dist = 0")
+        if (look or Look()).bit_depth not in (8, 16):
+            raise CameraError("bit_depth must be 8 or 16")
+        self.camera = camera
+        self.plane = plane
+        self.look = look or Look()
+        self.seed = seed
+        self._rng = np.random.default_rng(seed)
+        self._H = camera.plane_homography(plane)
+        self._Hinv = np.linalg.inv(self._H)
+        self._affine = abs(self._H[2, 0]) < 1e-12 * abs(self._H[2, 2]) and abs(
+            self._H[2, 1]
+        ) < 1e-12 * abs(self._H[2, 2])
+        self._bg = _background(camera, self.look)
+        channels = self._bg.shape[2]
+        # a pool of unit-variance noise, sliced at random offsets per frame
+        pool = camera.height * camera.width * channels + (1 << 20)
+        self._noise = self._rng.standard_normal(pool, dtype=np.float32)
+        noisy = self._bg + self._noise_std(self._bg) * self._noise[: self._bg.size].reshape(
+            self._bg.shape
+        )
+        self._bg_frame = _to_dtype(noisy, self.look.bit_depth)
+
+    def _noise_std(self, level: np.ndarray) -> np.ndarray:
+        look = self.look
+        var = np.maximum(level, 0.0) * np.float32(look.shot_noise) + np.float32(look.noise_std**2)
+        return np.sqrt(var, out=var)
+
+    def _pixel_polygon(self, t0, t1, r, origin, d, perp) -> np.ndarray:  # noqa: ANN001
+        corners = [origin + t * d + s * perp for t, s in ((t0, -r), (t1, -r), (t1, r), (t0, r))]
+        h = self._H @ np.vstack([np.array(corners).T, np.ones(4)])
+        return (h[:2] / h[2]).T
+
+    def render(
+        self,
+        shoulder_m: np.ndarray,
+        direction: np.ndarray,
+        needle_length_m: float,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """One frame (uint8 or uint16; (H, W) mono or (H, W, 3) BGR).
+
+        Args:
+            shoulder_m: (2,) shoulder point, plane coordinates (m).
+            direction: (2,) needle direction hub -> tip, plane coordinates.
+            needle_length_m: shoulder-to-tip length (m).
+            rng: noise generator for this frame (default: the renderer's own sequence).
+        """
+        import cv2
+
+        rng = rng or self._rng
+        look = self.look
+        cam = self.camera
+        S = np.asarray(shoulder_m, float)
+        d = np.asarray(direction, float)
+        d = d / np.linalg.norm(d)
+        perp = np.array([-d[1], d[0]])
+        L = float(needle_length_m)
+        r_n = look.needle_radius_m
+        r_f, r_h = look.hub_front_radius_m, max(look.hub_radius_m, look.hub_front_radius_m)
+        taper = max(look.hub_taper_m, 1e-9)
+        hub_len = look.hub_length_m
+        px_m = self.camera.pixel_size_at(self.plane, S)
+        sigma = max(look.blur_sigma_px, 0.0)
+        margin = int(np.ceil(4 * sigma)) + 3
+
+        polys = [
+            self._pixel_polygon(-1e-9, L, r_n, S, d, perp),
+            self._pixel_polygon(-hub_len, 1e-9, r_h, S, d, perp),
+        ]
+        allpts = np.vstack(polys)
+        u0 = max(int(np.floor(allpts[:, 0].min())) - margin, 0)
+        u1 = min(int(np.ceil(allpts[:, 0].max())) + margin + 1, cam.width)
+        v0 = max(int(np.floor(allpts[:, 1].min())) - margin, 0)
+        v1 = min(int(np.ceil(allpts[:, 1].max())) + margin + 1, cam.height)
+        out = self._bg_frame.copy()
+        if u1 <= u0 or v1 <= v0:
+            return out if look.color else out[:, :, 0]
+        channels = self._bg.shape[2]
+        hub_t = np.asarray(look.hub_transmittance, np.float64)
+        if not look.color:
+            hub_t = np.array([hub_t.mean()])
+        log_hub = np.log(np.clip(hub_t, 1e-6, 1.0)).astype(np.float32)
+        grow = margin + 1.0
+        rn = r_n / px_m
+        rf_px, rh_px, taper_px = r_f / px_m, r_h / px_m, taper / px_m
+        L_px, bevel_px, hub_px = L / px_m, look.tip_bevel_m / px_m, hub_len / px_m
+        Hi = self._Hinv / self._Hinv[2, 2]
+        for b0 in range(v0, v1, self.BAND_ROWS):
+            b1 = min(b0 + self.BAND_ROWS, v1)
+            # rows computed: the band plus the blur margin (blurred, then only the band is kept)
+            e0, e1 = max(b0 - margin, 0), min(b1 + margin, cam.height)
+            spans = [_clip_polygon_rows(p, e0 - grow, e1 - 1 + grow) for p in polys]
+            spans = [s for s in spans if s is not None]
+            if not spans:
+                continue
+            bu0 = max(int(np.floor(min(s[0] for s in spans) - grow)), u0)
+            bu1 = min(int(np.ceil(max(s[1] for s in spans) + grow)) + 1, u1)
+            if bu1 <= bu0:
+                continue
+            uu = np.arange(bu0, bu1, dtype=np.float64)
+            vv = np.arange(e0, e1, dtype=np.float64)
+            if self._affine:
+                # plane coordinates relative to the shoulder, affine in (u, v)
+                a0 = Hi[0, 0] * bu0 + Hi[0, 1] * e0 + Hi[0, 2] - S[0]
+                c0 = Hi[1, 0] * bu0 + Hi[1, 1] * e0 + Hi[1, 2] - S[1]
+                du, dv = uu - bu0, vv - e0
+                t_u = (Hi[0, 0] * d[0] + Hi[1, 0] * d[1]) / px_m
+                t_v = (Hi[0, 1] * d[0] + Hi[1, 1] * d[1]) / px_m
+                s_u = (Hi[0, 0] * perp[0] + Hi[1, 0] * perp[1]) / px_m
+                s_v = (Hi[0, 1] * perp[0] + Hi[1, 1] * perp[1]) / px_m
+                t0c = (a0 * d[0] + c0 * d[1]) / px_m
+                s0c = (a0 * perp[0] + c0 * perp[1]) / px_m
+                t = (t0c + t_v * dv)[:, None].astype(np.float32) + (t_u * du)[None, :].astype(
+                    np.float32
+                )
+                s = (s0c + s_v * dv)[:, None].astype(np.float32) + (s_u * du)[None, :].astype(
+                    np.float32
+                )
+            else:
+                U, V = np.meshgrid(uu, vv)
+                hw = self._Hinv @ np.stack([U.ravel(), V.ravel(), np.ones(U.size)])
+                a = (hw[0] / hw[2]).reshape(U.shape) - S[0]
+                c = (hw[1] / hw[2]).reshape(U.shape) - S[1]
+                t = ((a * d[0] + c * d[1]) / px_m).astype(np.float32)
+                s = ((a * perp[0] + c * perp[1]) / px_m).astype(np.float32)
+            # all lengths below in pixels; t along the needle from the shoulder, s across
+            abs_s = np.abs(s)
+            x = np.clip(s * np.float32(1.0 / rn), -1.0, 1.0)
+            in_needle = _smoothstep_coverage(rn - abs_s)
+            # needle: flat at the shoulder (t = 0), bevelled tip (t = L at x = +1)
+            t_end = (L_px - 0.5 * bevel_px) + np.float32(0.5 * bevel_px) * x
+            cov_n = in_needle * np.clip(np.minimum(t, t_end - t) + 0.5, 0.0, 1.0)
+            shade = np.sqrt(np.maximum(1.0 - x * x, 0.0))
+            shade *= np.float32(0.45 * look.needle_level)
+            shade += np.float32(0.55 * look.needle_level)
+            g = (x - np.float32(look.highlight_offset)) * np.float32(1.0 / look.highlight_width)
+            shade += np.float32(look.needle_highlight) * np.exp(-0.5 * g * g)
+            absorb_n = cov_n * (1.0 - shade)
+            # hub: flat front face at t = 0, conical taper to r_h, then cylindrical
+            r_t = rf_px + (rh_px - rf_px) * np.clip(t * np.float32(-1.0 / taper_px), 0.0, 1.0)
+            cov_h = _smoothstep_coverage(r_t - abs_s) * np.clip(
+                np.minimum(-t, t + np.float32(hub_px)) + 0.5, 0.0, 1.0
+            )
+            xh = np.minimum(abs_s / r_t, 1.0)
+            thick = 0.35 + np.sqrt(1.0 - xh * xh)
+            xh3 = xh * xh * xh
+            common = (1.0 - np.float32(look.hub_edge_dark) * xh3 * xh3) * (
+                1.0 - np.float32(look.needle_in_hub * (1.0 - look.needle_level)) * in_needle
+            )
+            bg = self._bg[e0:e1, bu0:bu1]
+            img = np.empty((e1 - e0, bu1 - bu0, channels), np.float32)
+            for ch in range(channels):
+                hub_val = np.exp(thick * log_hub[ch]) * common
+                img[:, :, ch] = bg[:, :, ch] * (1.0 - absorb_n - cov_h * (1.0 - hub_val))
+            if sigma > 0:
+                img = cv2.GaussianBlur(img, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+                if img.ndim == 2:
+                    img = img[:, :, None]
+            img = img[b0 - e0 : b1 - e0]
+            off = int(rng.integers(0, self._noise.size - img.size))
+            noise = self._noise[off : off + img.size].reshape(img.shape)
+            img += self._noise_std(img) * noise
+            out[b0:b1, bu0:bu1] = _to_dtype(img, look.bit_depth)
+        return out if look.color else out[:, :, 0]
+
+
+def render_needle(
+    camera: Camera,
+    plane: Plane,
+    shoulder_m,
+    direction,
+    needle_length_m: float,
+    look: Look | None = None,
+    seed: int = 0,
+) -> np.ndarray:  # noqa: ANN001
+    """One frame (convenience wrapper around :class:`NeedleRenderer`)."""
+    return NeedleRenderer(camera, plane, look, seed).render(shoulder_m, direction, needle_length_m)
+
+
+def write_frames(
+    folder: str | os.PathLike,
+    frames,
+    start: int = 0,
+    ext: str = ".png",
+) -> list[Path]:  # noqa: ANN001
+    """Write frames as ``frame_0000.png ...`` (fast PNG compression). Returns the paths."""
+    import cv2
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    params = [cv2.IMWRITE_PNG_COMPRESSION, 1] if ext.lower() == ".png" else []
+    paths = []
+    for i, frame in enumerate(frames, start):
+        p = out / f"frame_{i:04d}{ext}"
+        if not cv2.imwrite(str(p), frame, params):
+            raise CameraError(f"cannot write {p}")
+        paths.append(p)
+    return paths
+
+
+def render_maneuver(
+    folder: str | os.PathLike | None,
+    shoulders_m: np.ndarray,
+    directions: np.ndarray,
+    needle_length_m: float,
+    camera: Camera | None = None,
+    plane: Plane | None = None,
+    look: Look | None = None,
+    seed: int = 0,
+) -> list[np.ndarray] | list[Path]:
+    """Render one maneuver: frame i shows the needle at ``shoulders_m[i]``, ``directions[i]``.
+
+    Args:
+        folder: where to write ``frame_0000.png ...``; ``None`` returns the frames in memory.
+        shoulders_m: (N, 2) shoulder points, plane coordinates (m).
+        directions: (N, 2) needle directions hub -> tip, plane coordinates.
+        needle_length_m: shoulder-to-tip length (m).
+        camera, plane: default: the simulated rig of the plane z = 0 (e1 = x, e2 = y) centred on
+            the mean of shoulder and tip (paper camera, 0.016 mm per pixel).
+    """
+    shoulders_m = np.atleast_2d(np.asarray(shoulders_m, float))
+    directions = np.atleast_2d(np.asarray(directions, float))
+    if plane is None:
+        plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    if camera is None:
+        dn = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+        mid = np.mean(shoulders_m + 0.5 * needle_length_m * dn, axis=0)
+        camera = plane_camera(plane, center=tuple(mid))
+    renderer = NeedleRenderer(camera, plane, look, seed)
+    frames = (renderer.render(s, d, needle_length_m) for s, d in zip(shoulders_m, directions))
+    if folder is None:
+        return list(frames)
+    return write_frames(folder, frames)
+
+
+# ---- checkerboards ----------------------------------------------------------------------------
+
+
+def board_points(pattern: tuple[int, int] = (9, 7), square_m: float = 1e-3) -> np.ndarray:
+    """Inner-corner coordinates on the board (z = 0), OpenCV's order (row by row), metres."""
+    cols, rows = pattern
+    grid = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2).astype(np.float64) * square_m
+    return np.hstack([grid, np.zeros((len(grid), 1))])
+
+
+def board_center(pattern: tuple[int, int] = (9, 7), square_m: float = 1e-3) -> np.ndarray:
+    """Centre of the inner-corner grid, board coordinates (m)."""
+    return np.array([(pattern[0] - 1) * square_m / 2, (pattern[1] - 1) * square_m / 2, 0.0])
+
+
+def look_at_board(
+    distance_m: float,
+    tilt_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    offset_m: tuple[float, float] = (0.0, 0.0),
+    pattern: tuple[int, int] = (9, 7),
+    square_m: float = 1e-3,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Board pose in the camera frame (R, t: board -> camera) for a board facing the camera.
+
+    The board centre sits at ``(offset, distance)`` in the camera frame; ``tilt_deg`` rotates
+    the board about its own x, y and z axes.
+    """
+    import cv2
+
+    rx, ry, rz = np.deg2rad(tilt_deg)
+    R = (
+        cv2.Rodrigues(np.array([rx, 0.0, 0.0]))[0]
+        @ cv2.Rodrigues(np.array([0.0, ry, 0.0]))[0]
+        @ cv2.Rodrigues(np.array([0.0, 0.0, rz]))[0]
+    )
+    c = board_center(pattern, square_m)
+    t = np.array([offset_m[0], offset_m[1], distance_m]) - R @ c
+    return R, t
+
+
+class _IdealGridCache:
+    def __init__(self) -> None:
+        self.key = None
+        self.grid = None
+
+    def get(self, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+        """Ideal normalized coordinates of every (distorted) pixel centre of ``camera``."""
+        key = (camera.width, camera.height, camera.K.tobytes(), camera.dist.tobytes())
+        if key != self.key:
+            import cv2
+
+            u, v = np.meshgrid(
+                np.arange(camera.width, dtype=np.float32),
+                np.arange(camera.height, dtype=np.float32),
+            )
+            pts = np.stack([u.ravel(), v.ravel()], 1).reshape(-1, 1, 2)
+            if camera.has_distortion:
+                xy = cv2.undistortPointsIter(
+                    pts,
+                    camera.K,
+                    camera.dist,
+                    None,
+                    None,
+                    (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-9),
+                ).reshape(-1, 2)
+            else:
+                Kinv = np.linalg.inv(camera.K)
+                xy = (pts.reshape(-1, 2) @ Kinv[:2, :2].T + Kinv[:2, 2]).astype(np.float32)
+            self.grid = (
+                xy[:, 0].reshape(camera.height, camera.width).astype(np.float64),
+                xy[:, 1].reshape(camera.height, camera.width).astype(np.float64),
+            )
+            self.key = key
+        return self.grid
+
+
+_GRID = _IdealGridCache()
+
+
+def render_checkerboard(
+    camera: Camera,
+    R_board: np.ndarray,
+    t_board: np.ndarray,
+    pattern: tuple[int, int] = (9, 7),
+    square_m: float = 1e-3,
+    noise_std: float = 0.01,
+    blur_sigma_px: float = 0.8,
+    seed: int = 0,
+) -> np.ndarray:
+    """A grey frame of a checkerboard (``pattern`` inner corners) at pose (R, t) board->camera.
+
+    The camera's distortion is applied exactly (each pixel is traced back through it).
+    """
+    import cv2
+
+    xn, yn = _GRID.get(camera)
+    # ray through each pixel, intersected with the board plane z_b = 0
+    Rt = np.asarray(R_board, float).T
+    tb = np.asarray(t_board, float)
+    # board coords X_b = Rt (lambda * ray - t); z_b = 0 -> lambda = (Rt t)_z / (Rt ray)_z
+    rz = Rt[2, 0] * xn + Rt[2, 1] * yn + Rt[2, 2]
+    lam = (Rt[2] @ tb) / rz
+    bx = Rt[0, 0] * xn * lam + Rt[0, 1] * yn * lam + Rt[0, 2] * lam - Rt[0] @ tb
+    by = Rt[1, 0] * xn * lam + Rt[1, 1] * yn * lam + Rt[1, 2] * lam - Rt[1] @ tb
+    # pixel footprint on the board (m), for anti-aliasing
+    px = float(np.median(lam[::16, ::16])) / camera.K[0, 0]
+    cols, rows = pattern
+
+    def wave(coord: np.ndarray) -> np.ndarray:
+        q = coord / square_m
+        m = np.floor(q)
+        dist = np.minimum(q - m, m + 1 - q) * square_m
+        sign = 1.0 - 2.0 * (np.mod(m, 2.0))
+        return sign * np.clip(2.0 * dist / px, 0.0, 1.0)
+
+    checker = 0.5 * (1.0 + wave(bx) * wave(by))  # 1 = white, 0 = black
+    inside = (
+        _smoothstep_coverage((bx + square_m) / px)
+        * _smoothstep_coverage((cols * square_m - bx) / px)
+        * _smoothstep_coverage((by + square_m) / px)
+        * _smoothstep_coverage((rows * square_m - by) / px)
+    )
+    white, black, paper = 0.85, 0.08, 0.85
+    val = paper * (1 - inside) + inside * (black + (white - black) * checker)
+    border = (
+        _smoothstep_coverage((bx + 2.5 * square_m) / px)
+        * _smoothstep_coverage(((cols + 1.5) * square_m - bx) / px)
+        * _smoothstep_coverage((by + 2.5 * square_m) / px)
+        * _smoothstep_coverage(((rows + 1.5) * square_m - by) / px)
+    )
+    val = 0.45 * (1 - border) + border * val
+    val = np.where(lam > 0, val, 0.45).astype(np.float32)
+    if blur_sigma_px > 0:
+        val = cv2.GaussianBlur(val, (0, 0), blur_sigma_px)
+    rng = np.random.default_rng(seed)
+    val = val + noise_std * rng.standard_normal(val.shape, dtype=np.float32)
+    return _to_dtype(val, 8)

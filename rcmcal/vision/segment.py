@@ -1,0 +1,107 @@
+"""The segmenter protocol: a backend finds the needle and its plastic shoulder (hub) in a frame.
+
+A backend (registered through the ``rcmcal_segmenters`` hook) is any object with
+``segment(image) -> Segmentation``. Masks may be at a reduced resolution: ``scale`` and
+``offset`` map a mask pixel centre to image pixel coordinates (``image = mask * scale +
+offset``). The per-frame observation (:mod:`rcmcal.vision.observe`) uses the masks only to
+locate the needle and the hub coarsely, then measures edges at full resolution in the image
+itself, so a backend need not be sub-pixel accurate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from rcmcal.errors import RcmcalError
+
+
+class SegmentationError(RcmcalError):
+    """A frame cannot be segmented at all (unsupported image type)."""
+
+
+@dataclass
+class Segmentation:
+    """Needle and shoulder masks of one frame.
+
+    Attributes:
+        needle_mask: boolean mask of the needle shaft (without the hub).
+        shoulder_mask: boolean mask of the plastic shoulder (hub).
+        scale: image pixels per mask pixel.
+        offset: image coordinate of the centre of mask pixel (0, 0), per axis.
+        reason: set when the backend rejects the frame (``"blank frame"`` ...): why.
+        info: backend-specific extras (e.g. ``needle_radius_px``), for diagnostics.
+    """
+
+    needle_mask: np.ndarray
+    shoulder_mask: np.ndarray
+    scale: float = 1.0
+    offset: float = 0.0
+    reason: str | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def to_image(self, rows_cols: np.ndarray) -> np.ndarray:
+        """Image pixel coordinates (u, v) of mask pixel indices (row, col), shape (N, 2)."""
+        rc = np.asarray(rows_cols, float).reshape(-1, 2)
+        return np.stack([rc[:, 1], rc[:, 0]], axis=1) * self.scale + self.offset
+
+    @classmethod
+    def rejected(cls, reason: str, shape: tuple[int, int] = (1, 1)) -> Segmentation:
+        empty = np.zeros(shape, bool)
+        return cls(empty, empty.copy(), reason=reason)
+
+
+@runtime_checkable
+class Segmenter(Protocol):
+    """What a segmentation backend provides."""
+
+    def segment(self, image: np.ndarray) -> Segmentation:
+        """Segment one frame: (H, W) grey or (H, W, 3) BGR, uint8, uint16 or float."""
+        ...
+
+
+def as_float_image(image: np.ndarray) -> np.ndarray:
+    """A frame as float32 (H, W, C) with C in (1, 3); alpha dropped. Values keep their scale."""
+    arr = np.asarray(image)
+    if arr.ndim == 2:
+        arr = arr[:, :, None]
+    if arr.ndim != 3 or arr.shape[2] not in (1, 3, 4) or arr.shape[0] < 8 or arr.shape[1] < 8:
+        raise SegmentationError(f"unsupported image shape {arr.shape} (need H x W [x 1/3/4])")
+    if arr.shape[2] == 4:
+        arr = arr[:, :, :3]
+    if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+        raise SegmentationError(f"unsupported image type {arr.dtype}")
+    return arr.astype(np.float32, copy=False)
+
+
+def gray_of(image: np.ndarray) -> np.ndarray:
+    """Luminance (float32, (H, W)) of a (H, W, C) float image (BGR weights)."""
+    if image.shape[2] == 1:
+        return image[:, :, 0]
+    return image[:, :, 0] * 0.114 + image[:, :, 1] * 0.587 + image[:, :, 2] * 0.299
+
+
+def default_segmenter() -> Segmenter:
+    """The builtin OpenCV backend (imported lazily)."""
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
+    return OpenCVSegmenter()
+
+
+def get_segmenter(name: str | None) -> Segmenter:
+    """A segmenter by registered name (``None``: the OpenCV backend, without plugin loading)."""
+    if name is None:
+        return default_segmenter()
+    from rcmcal.plugins import default_registry
+
+    spec = default_registry().segmenter(name)
+    if not spec.available:
+        hint = f"; {spec.install_hint}" if spec.install_hint else ""
+        missing = ", ".join(spec.requires)
+        raise RcmcalError(f"segmenter {name!r} needs {missing}, which is not installed{hint}")
+    seg = spec.factory()
+    if not callable(getattr(seg, "segment", None)):
+        raise RcmcalError(f"segmenter {name!r}: its factory returned no segment() method")
+    return seg

@@ -1,0 +1,225 @@
+"""What plugin authors import in their tests.
+
+::
+
+    import myarm_plugin
+    from rcmcal.testing import check_plugin, check_robot_spec, registry_with
+
+    def test_robot_contract():
+        registry = registry_with(myarm_plugin)  # only this plugin: no entry points
+        check_robot_spec(registry.robot("myarm"))  # raises RobotContractError listing problems
+
+    def test_every_robot_of_the_plugin():
+        check_plugin(myarm_plugin)
+
+:func:`check_robot_spec` is the contract every robot must meet before ``rcmcal protocol`` and
+``rcmcal calibrate`` can use it: the URDF loads; it has at least 5 movable joints; the tip frame
+exists; the needle axis is a direction; the home pose names existing joints and lies within
+the joint limits; aliases and instrument parameters name real parameters; the RCM distance
+lies within the needle; the planes (given or derived) contain the needle; and the pivot
+maneuver is reachable within the joint limits in both planes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any
+
+from rcmcal.descriptors import RobotSpec
+from rcmcal.errors import RcmcalError
+from rcmcal.plugins import PluginRegistry, build_registry
+from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD
+
+__all__ = [
+    "ContractReport",
+    "RobotContractError",
+    "check_plugin",
+    "check_robot_spec",
+    "registry_with",
+]
+
+
+class RobotContractError(RcmcalError, AssertionError):
+    """A robot spec breaks the contract; the message lists every problem found.
+
+    It is an :class:`AssertionError` too, so pytest shows it as a plain test failure.
+    """
+
+
+@dataclass
+class ContractReport:
+    """What :func:`check_robot_spec` found.
+
+    Attributes:
+        robot: the robot's name.
+        passed: the checks that passed, in order (one line each).
+        problems: what breaks the contract (empty when the robot is usable).
+        warnings: what works but is probably not what the author meant.
+    """
+
+    robot: str
+    passed: list[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def summary(self) -> str:
+        lines = [f"robot {self.robot}: {'ok' if self.ok else 'contract broken'}"]
+        lines += [f"  problem: {p}" for p in self.problems]
+        lines += [f"  warning: {w}" for w in self.warnings]
+        lines += [f"  ok: {p}" for p in self.passed]
+        return "\n".join(lines)
+
+
+def registry_with(*plugins: Any, distribution: str = "local") -> PluginRegistry:
+    """A fresh plugin registry holding only ``plugins`` (modules or objects with
+    ``@rcmcal.hookimpl`` functions): no entry points, so installed plugins cannot interfere.
+
+    Raises :class:`~rcmcal.errors.PluginError` when a hook returns the wrong type or two
+    plugins register the same name.
+    """
+    entries = []
+    for index, plugin in enumerate(plugins):
+        name = getattr(plugin, "__name__", None) or f"{type(plugin).__name__}-{index}"
+        entries.append((plugin, name, distribution, "0"))
+    return build_registry(entries, entry_points=False)
+
+
+def check_robot_spec(
+    spec: RobotSpec,
+    amplitude_deg: float = math.degrees(DEFAULT_AMPLITUDE_RAD),
+    raise_on_failure: bool = True,
+) -> ContractReport:
+    """Check that a robot spec meets rcmcal's contract (see the module docstring).
+
+    Args:
+        spec: the robot, e.g. ``registry_with(plugin).robot("myarm")`` or
+            :func:`rcmcal.robotspec.load_robot_spec`.
+        amplitude_deg: pivot amplitude the maneuvers are checked with (the default
+            maneuver's, 6 degrees).
+        raise_on_failure: raise :class:`RobotContractError` when a problem is found;
+            otherwise return the report.
+    """
+    report = ContractReport(robot=getattr(spec, "name", repr(spec)))
+    _run_checks(spec, math.radians(amplitude_deg), report)
+    if report.problems and raise_on_failure:
+        raise RobotContractError(report.summary())
+    return report
+
+
+def check_plugin(
+    plugin: Any | ModuleType, raise_on_failure: bool = True
+) -> dict[str, ContractReport]:
+    """:func:`check_robot_spec` for every robot a plugin registers (at least one)."""
+    registry = registry_with(plugin)
+    if not registry.robots:
+        name = getattr(plugin, "__name__", repr(plugin))
+        raise RobotContractError(f"plugin {name} registers no robot (no rcmcal_robots hook?)")
+    reports = {
+        name: check_robot_spec(spec, raise_on_failure=False)
+        for name, spec in sorted(registry.robots.items())
+    }
+    broken = [r for r in reports.values() if r.problems]
+    if broken and raise_on_failure:
+        raise RobotContractError("\n".join(r.summary() for r in broken))
+    return reports
+
+
+def _run_checks(spec: Any, amplitude_rad: float, report: ContractReport) -> None:
+    import numpy as np
+
+    from rcmcal.plugins import PluginRegistry, new_manager
+    from rcmcal.rcm import Needle
+    from rcmcal.robot import RobotModel
+    from rcmcal.setup import MIN_MOVABLE_JOINTS, resolve_robot
+
+    problems, passed = report.problems, report.passed
+    if not isinstance(spec, RobotSpec):
+        problems.append(f"expected a RobotSpec, got {type(spec).__name__}")
+        return
+    if not spec.description:
+        report.warnings.append("no description (shown by `rcmcal robots`)")
+    try:
+        model = RobotModel.load(spec.urdf)
+    except RcmcalError as exc:
+        problems.append(f"URDF does not load: {exc}")
+        return
+    passed.append(f"URDF loads: {spec.urdf}")
+    if model.dof < MIN_MOVABLE_JOINTS:
+        problems.append(
+            f"{model.dof} movable joint(s); a software RCM needs at least {MIN_MOVABLE_JOINTS}"
+        )
+        return
+    passed.append(f"{model.dof} movable joints: {', '.join(model.joint_names)}")
+    if not model.model.existFrame(spec.tip_frame):
+        problems.append(
+            f"tip frame {spec.tip_frame!r} does not exist in the URDF (the end of its longest "
+            f"chain is {model.longest_chain_end()!r})"
+        )
+        return
+    passed.append(f"tip frame {spec.tip_frame!r} exists")
+    try:
+        needle = Needle(model, spec.tip_frame, np.array(spec.needle_axis, dtype=float))
+    except (RcmcalError, ValueError) as exc:
+        problems.append(f"needle axis: {exc}")
+        return
+    unknown = [j for j in spec.home if j not in model.joint_names]
+    if unknown:
+        problems.append(
+            f"home pose names unknown joint(s) {', '.join(map(repr, unknown))} "
+            f"(movable joints: {', '.join(model.joint_names)})"
+        )
+        return
+    q_home = model.configuration(spec.home)
+    violations = model.limit_violations(q_home)
+    if violations:
+        problems.append(f"home pose outside the joint limits: {'; '.join(violations)}")
+        return
+    passed.append("home pose within the joint limits")
+    parameter_names = {p.name for p in model.parameters}
+    for alias, target in spec.aliases.items():
+        if target not in parameter_names:
+            problems.append(f"alias {alias!r} -> {target!r}: no such parameter in the URDF")
+    for name in spec.instrument_parameters:
+        if name not in spec.aliases and name not in parameter_names:
+            problems.append(f"instrument parameter {name!r} is neither an alias nor a parameter")
+    if problems:
+        return
+    if spec.instrument_parameters:
+        passed.append(f"instrument parameters: {', '.join(spec.instrument_parameters)}")
+    else:
+        report.warnings.append(
+            "no instrument parameters: `rcmcal calibrate` will have nothing to adjust"
+        )
+    empty = PluginRegistry(manager=new_manager())
+    try:
+        setup = resolve_robot(spec.name, spec=spec, registry=empty)
+    except RcmcalError as exc:
+        problems.append(str(exc))
+        return
+    state = needle.state(setup.home)
+    passed.append(
+        "needle at home: tip "
+        + ", ".join(f"{v * 1e3:.1f}" for v in state.tip)
+        + " mm, direction "
+        + ", ".join(f"{v:+.3f}" for v in state.direction)
+    )
+    try:
+        controller = setup.controller()
+    except RcmcalError as exc:
+        problems.append(str(exc))
+        return
+    for plane in setup.plane_specs:
+        try:
+            controller.maneuver(plane.name, np.array(plane.normal), amplitude_rad=amplitude_rad)
+        except RcmcalError as exc:
+            problems.append(f"maneuver in plane {plane.name}: {exc}")
+        else:
+            passed.append(
+                f"maneuver of +-{math.degrees(amplitude_rad):g} deg reachable in plane {plane.name}"
+            )

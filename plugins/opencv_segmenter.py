@@ -75,6 +75,8 @@ class OpenCVSegmenter:
     """Backlit needle and hub segmentation by background modelling and morphology."""
 
     name = "opencv"
+    #: stateless: frames may be segmented in parallel threads
+    thread_safe = True
 
     def __init__(self, work_size_px: int = WORK_SIZE_PX):
         self.work_size_px = work_size_px

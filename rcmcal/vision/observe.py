@@ -172,7 +172,13 @@ def _edge_centers(gray: np.ndarray, half: int, r0: float):  # noqa: ANN202
     if valid.sum() >= 5:
         med = np.median(width[valid])
         valid &= np.abs(width - med) < 0.25 * med + 1.0
-    return center, width, valid
+    # edge blur: a Gaussian-blurred step of height C has the peak slope C / (sigma sqrt(2 pi))
+    slope = 0.5 * (np.abs(g1 - g0) + np.abs(h1 - h0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sig = (0.5 * (bg_top + bg_bot) - level) / (np.sqrt(2 * np.pi) * slope)
+    sig = sig[valid & np.isfinite(sig)]
+    blur = float(np.median(sig)) if sig.size else 1.0
+    return center, width, valid, blur
 
 
 def observe_frame(
@@ -250,7 +256,7 @@ def observe_frame(
             return _reject(REASON_NO_EDGES)
         origin = p_line + t0 * e_line - half * e_s
         strip = _warp_strip(img, origin, e_line, e_s, cols, 2 * half + 1)
-        center, width, valid = _edge_centers(_gray(strip), half, r0)
+        center, width, valid, blur = _edge_centers(_gray(strip), half, r0)
         if valid.sum() < max(10, 0.3 * cols):
             return _reject(REASON_NO_EDGES)
         xs = np.flatnonzero(valid).astype(float)
@@ -320,22 +326,6 @@ def observe_frame(
     clear = np.abs(s_rows) > 1.25 * r_fine + 6
     distinct = np.sqrt(v2) > np.maximum(6 * noise, 0.03 * lum)
     usable = clear & distinct
-    # drop the rows next to the hub's outer edge on each side (corner blur)
-    for side in (s_rows > 0, s_rows < 0):
-        idx = np.flatnonzero(usable & side)
-        if idx.size:
-            order = idx if side[-1] else idx[::-1]
-            # rows contiguous from the shaft outwards, minus the outermost few
-            run = [order[0]]
-            for i in order[1:]:
-                if abs(i - run[-1]) == 1:
-                    run.append(i)
-                else:
-                    break
-            keep = set(run[: max(len(run) - max(3, int(0.15 * len(run))), 0)])
-            for i in idx:
-                if i not in keep:
-                    usable[i] = False
     rows_ok = np.flatnonzero(usable)
     if rows_ok.size < 3:
         return _reject(REASON_NO_FACE)
@@ -356,12 +346,60 @@ def observe_frame(
         return _reject(REASON_NO_FACE)
     rows_f = rows_ok[found]
     tf = t_face[found]
+    # the face: rows grown outwards from the shaft while the crossing stays level with the
+    # rows before (stops at the hub's corner, where the crossing runs back along its side)
+    tol = 0.5 + 0.3 * max(blur, 0.0)
+    keep_rows = []
+    for sign in (1, -1):
+        side = np.flatnonzero(np.sign(rows_f - rows_half) == sign)
+        side = side[np.argsort(np.abs(rows_f[side] - rows_half))]
+        acc: list[int] = []
+        for i in side:
+            if acc and abs(int(rows_f[i]) - int(rows_f[acc[-1]])) != 1:
+                break
+            if acc and abs(tf[i] - np.median(tf[acc])) > tol:
+                break
+            acc.append(int(i))
+        if len(acc) >= 3:
+            acc = acc[:-1]  # the last row may already touch the corner
+        keep_rows.extend(acc)
+    if len(keep_rows) < 2:
+        return _reject(REASON_NO_FACE)
+    keep_rows = np.array(sorted(keep_rows))
+    rows_f, tf = rows_f[keep_rows], tf[keep_rows]
+    # second pass: background and hub levels taken right beside each row's first crossing, so a
+    # hub whose look changes behind its face (taper, thickness) does not bias the crossing
+    off = 2.5 * max(blur, 0.5) + 1.5
+    win = max(4.0, 1.5 * blur)
+    cols_idx = np.arange(fcols)[None, :]
+    sub = fstrip[rows_f]
+    hub_win = (cols_idx >= (tf - off - win)[:, None]) & (cols_idx <= (tf - off)[:, None])
+    bg_win = (cols_idx >= (tf + off)[:, None]) & (cols_idx <= (tf + off + win)[:, None])
+    enough = (hub_win.sum(axis=1) >= 2) & (bg_win.sum(axis=1) >= 2)
+    if enough.sum() >= 2:
+        rows_f, tf, sub = rows_f[enough], tf[enough], sub[enough]
+        hub_win, bg_win = hub_win[enough], bg_win[enough]
+        hub_lv = np.einsum("rt,rtc->rc", hub_win, sub) / hub_win.sum(axis=1)[:, None]
+        bg_lv = np.einsum("rt,rtc->rc", bg_win, sub) / bg_win.sum(axis=1)[:, None]
+        vv = hub_lv - bg_lv
+        vv2 = np.maximum(np.sum(vv * vv, axis=1), 1e-12)
+        proj2 = np.einsum("rtc,rc->rt", sub - bg_lv[:, None, :], vv) / vv2[:, None]
+        # the front-most hub-to-background crossing within +-off of the first estimate
+        cross = (proj2[:, :-1] >= 0.5) & (proj2[:, 1:] < 0.5)
+        near = np.abs(cols_idx[:, :-1] + 0.5 - tf[:, None]) <= off
+        cand = (cross & near)[:, ::-1]
+        has = cand.any(axis=1)
+        lo = (fcols - 2) - np.argmax(cand, axis=1)
+        rr = np.arange(len(rows_f))
+        pa, pb = proj2[rr, lo], proj2[rr, lo + 1]
+        t2 = lo + (pa - 0.5) / np.where(pa - pb == 0, 1e-9, pa - pb)
+        tf = np.where(has, t2, tf)
     # outliers (a row whose crossing belongs to something else)
     med = np.median(tf)
     mad = 1.4826 * np.median(np.abs(tf - med)) + 0.05
     good = np.abs(tf - med) < max(4 * mad, 2.0)
     rows_f, tf = rows_f[good], tf[good]
-    if rows_f.size < 3:
+    if rows_f.size < 2:
         return _reject(REASON_NO_FACE)
     face_pts = f_origin[None, :] + tf[:, None] * e_line[None, :] + rows_f[:, None] * e_s[None, :]
     if camera is not None:

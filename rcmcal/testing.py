@@ -28,7 +28,7 @@ from types import ModuleType
 from typing import Any
 
 from rcmcal.descriptors import RobotSpec
-from rcmcal.errors import RcmcalError
+from rcmcal.errors import PluginError, RcmcalError
 from rcmcal.plugins import PluginRegistry, build_registry
 from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD
 
@@ -83,9 +83,14 @@ def registry_with(*plugins: Any, distribution: str = "local") -> PluginRegistry:
     Raises :class:`~rcmcal.errors.PluginError` when a hook returns the wrong type or two
     plugins register the same name.
     """
-    entries = []
+    entries, used = [], set()
     for index, plugin in enumerate(plugins):
-        name = getattr(plugin, "__name__", None) or f"{type(plugin).__name__}-{index}"
+        if any(plugin is other for other, *_ in entries):
+            raise PluginError(f"plugin {plugin!r} is given twice")
+        name = getattr(plugin, "__name__", None) or type(plugin).__name__
+        if name in used:  # two objects of one name: pluggy needs distinct plugin names
+            name = f"{name}-{index}"
+        used.add(name)
         entries.append((plugin, name, distribution, "0"))
     return build_registry(entries, entry_points=False)
 

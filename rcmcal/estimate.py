@@ -74,7 +74,8 @@ def least_squares_point(points: np.ndarray, directions: np.ndarray) -> np.ndarra
     projectors = np.eye(dim)[None, :, :] - d[:, :, None] * d[:, None, :]
     lhs = projectors.sum(axis=0)
     rhs = np.einsum("kij,kj->i", projectors, a)
-    if np.linalg.cond(lhs) > 1e12:
+    eigenvalues = np.linalg.eigvalsh(lhs)
+    if eigenvalues[0] <= 1e-12 * eigenvalues[-1]:
         raise EstimationError("the needle lines are parallel: no intersection point to estimate")
     return np.linalg.solve(lhs, rhs)
 
@@ -116,11 +117,11 @@ def radial_deviation(
     ``phi``, which works for any orientation and for sweeps that pass the same points twice.
     """
     phi = angles - middle_angle
-    degree = min(TRAJECTORY_POLY_DEGREE, len(np.unique(np.round(phi, 12))) - 1)
-    coeff_x = np.polynomial.polynomial.polyfit(phi, shoulders[:, 0], degree)
-    coeff_y = np.polynomial.polynomial.polyfit(phi, shoulders[:, 1], degree)
-    shoulder_mid = np.array([coeff_x[0], coeff_y[0]])
-    tangent = np.array([coeff_x[1], coeff_y[1]])  # d s / d phi at phi = 0
+    scale = max(float(np.max(np.abs(phi))), 1e-12)  # fit in phi / scale for conditioning
+    vander = np.vander(phi / scale, TRAJECTORY_POLY_DEGREE + 1, increasing=True)
+    coeff, *_ = np.linalg.lstsq(vander, shoulders, rcond=None)
+    shoulder_mid = coeff[0]
+    tangent = coeff[1] / scale  # d s / d phi at phi = 0
     radius = shoulder_mid - rcm_point
     # a point rotating counter-clockwise about the RCM moves along J @ radius
     ideal = np.array([-radius[1], radius[0]])

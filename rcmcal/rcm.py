@@ -1,8 +1,12 @@
 """Software RCM: joint configurations that pivot the needle about the remote center of motion.
 
-The task is 5-D: the tip position (3) and the needle direction (2; the roll about the needle is
-free). It is solved by damped least squares on Pinocchio frame Jacobians, each sample starting
-from the previous one, so a redundant robot makes the smallest joint motion between samples.
+The task of a 5-joint robot is 5-D: the tip position (3) and the needle direction (2; the roll
+about the needle is free, it cannot be controlled). A robot with six or more joints also holds
+the roll: the tool turns rigidly by the pivot rotation, as an SRCM controller of an arm does,
+so an error in the tool keeps its direction relative to the plane (NOTES.md section 4; the
+paper's Table 2 relies on it). Any further redundancy (seven or more joints) is resolved by
+the smallest joint motion: damped least squares on Pinocchio frame Jacobians, each sample
+starting from the previous one.
 
 Units: metres and radians.
 """
@@ -96,9 +100,15 @@ class Needle:
             directions[k] = pose.rotation @ self.axis
         return tips, directions
 
+    def maneuver_states(self, maneuver: Maneuver) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`states` along a maneuver, each distinct configuration computed once."""
+        tips, directions = self.states(maneuver.distinct_q)
+        return tips[maneuver.sample_index], directions[maneuver.sample_index]
+
     def task_jacobian(self, q: np.ndarray, basis: np.ndarray) -> np.ndarray:
-        """(5, nv) Jacobian of the tip velocity and of the angular velocity's components along
-        ``basis`` (two unit vectors perpendicular to the needle; the roll about it is free)."""
+        """(3 + len(basis), nv) Jacobian of the tip velocity and of the angular velocity's
+        components along ``basis`` (two unit vectors perpendicular to the needle when the roll
+        is free, the identity when it is held)."""
         jac = pin.computeFrameJacobian(
             self.robot.model, self.robot.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED
         )
@@ -111,19 +121,26 @@ def solve_needle_pose(
     target_direction: np.ndarray,
     q_start: np.ndarray,
     what: str = "the target pose",
+    target_rotation: np.ndarray | None = None,
 ) -> np.ndarray:
     """Joint configuration putting the tip at ``target_tip`` with the needle along
-    ``target_direction`` (roll free), starting from ``q_start``. Raises ManeuverError."""
+    ``target_direction``, starting from ``q_start``. With ``target_rotation`` (the tip frame's
+    world orientation) the roll is held too; otherwise it is free. Raises ManeuverError."""
     q = np.array(q_start, dtype=float)
     target_direction = target_direction / np.linalg.norm(target_direction)
-    basis = perpendicular_basis(target_direction)
+    basis = np.eye(3) if target_rotation is not None else perpendicular_basis(target_direction)
+    rows = 3 + len(basis)
     model = needle.robot.model
     error_norm = math.inf
     for _ in range(IK_MAX_ITERATIONS):
         state = needle.state(q)
         position_error = target_tip - state.tip
-        # the rotation vector turning the needle onto the target, less its roll component
-        direction_error = basis @ np.cross(state.direction, target_direction)
+        if target_rotation is not None:
+            rotation = needle.robot.data.oMf[needle.frame_id].rotation
+            direction_error = pin.log3(target_rotation @ rotation.T)
+        else:
+            # the rotation vector turning the needle onto the target, less its roll component
+            direction_error = basis @ np.cross(state.direction, target_direction)
         error = np.concatenate([position_error, DIRECTION_WEIGHT_M * direction_error])
         error_norm = float(np.linalg.norm(error))
         if (
@@ -132,7 +149,7 @@ def solve_needle_pose(
         ):
             return q
         jac = needle.task_jacobian(q, basis)
-        gram = jac @ jac.T + (IK_DAMPING**2) * np.eye(5)
+        gram = jac @ jac.T + (IK_DAMPING**2) * np.eye(rows)
         step = jac.T @ np.linalg.solve(gram, error)
         largest = float(np.max(np.abs(step)))
         if largest > IK_MAX_STEP:
@@ -159,6 +176,8 @@ class Maneuver:
         joint_names: names of the columns of ``q``.
         rcm_point: the software RCM point (world, m).
         rcm_distance_m: RCM distance from the tip.
+        distinct_q: the distinct configurations of ``q`` (a repeated pivot revisits them).
+        sample_index: ``q == distinct_q[sample_index]``.
     """
 
     plane_name: str
@@ -169,6 +188,8 @@ class Maneuver:
     joint_names: tuple[str, ...]
     rcm_point: np.ndarray
     rcm_distance_m: float
+    distinct_q: np.ndarray
+    sample_index: np.ndarray
 
 
 def pivot_angles(
@@ -194,7 +215,15 @@ def pivot_angles(
 class RcmController:
     """Software RCM for one robot: the needle and the RCM point defined at a home pose."""
 
-    def __init__(self, needle: Needle, home: np.ndarray, rcm_distance_m: float) -> None:
+    def __init__(
+        self,
+        needle: Needle,
+        home: np.ndarray,
+        rcm_distance_m: float,
+        hold_roll: bool | None = None,
+    ) -> None:
+        """``hold_roll``: keep the tool's roll about the needle (default: when the robot has
+        six or more joints)."""
         self.needle = needle
         self.robot = needle.robot
         self.home = np.asarray(home, dtype=float)
@@ -202,15 +231,21 @@ class RcmController:
         problems = self.robot.limit_violations(self.home)
         if problems:
             raise ManeuverError(f"the home pose is outside the joint limits: {problems[0]}")
+        self.hold_roll = self.robot.dof >= 6 if hold_roll is None else hold_roll
+        if self.hold_roll and self.robot.dof < 6:
+            raise ManeuverError("holding the needle's roll needs at least six joints")
         self.home_state = needle.state(self.home)
+        self.home_rotation = self.robot.frame_pose(self.home, needle.frame_id).rotation.copy()
         self.rcm_point = self.home_state.point_at(self.rcm_distance_m)
 
     def pose_at(self, normal: np.ndarray, angle_rad: float, q_start: np.ndarray) -> np.ndarray:
         """Configuration with the needle pivoted by ``angle_rad`` about ``normal`` through the RCM."""
-        direction = rotation_about(normal, angle_rad) @ self.home_state.direction
+        pivot = rotation_about(normal, angle_rad)
+        direction = pivot @ self.home_state.direction
         tip = self.rcm_point + self.rcm_distance_m * direction
         what = f"pivot angle {math.degrees(angle_rad):+.2f} deg"
-        return solve_needle_pose(self.needle, tip, direction, q_start, what)
+        rotation = pivot @ self.home_rotation if self.hold_roll else None
+        return solve_needle_pose(self.needle, tip, direction, q_start, what, rotation)
 
     def maneuver(
         self,
@@ -233,6 +268,8 @@ class RcmController:
         times, angles = pivot_angles(amplitude_rad, repetitions, samples_per_cycle, period_s)
         # one sweep's distinct angles are solved once; the repetitions reuse them
         solved: dict[float, np.ndarray] = {}
+        index: dict[float, int] = {}
+        sample_index = np.empty(len(angles), dtype=int)
         q_prev = self.home
         trajectory = np.empty((len(angles), self.robot.dof))
         for k, angle in enumerate(angles):
@@ -246,7 +283,9 @@ class RcmController:
                         f"angle {math.degrees(angle):+.2f} deg: {problems[0]}"
                     )
                 solved[key] = q
+                index[key] = len(index)
             trajectory[k] = solved[key]
+            sample_index[k] = index[key]
             q_prev = trajectory[k]
         return Maneuver(
             plane_name=plane_name,
@@ -257,4 +296,6 @@ class RcmController:
             joint_names=self.robot.joint_names,
             rcm_point=self.rcm_point.copy(),
             rcm_distance_m=self.rcm_distance_m,
+            distinct_q=np.array(list(solved.values())),
+            sample_index=sample_index,
         )

@@ -198,7 +198,8 @@ class RobotModel:
             if kind == "continuous":
                 lower, upper = -CONTINUOUS_RANGE_RAD, CONTINUOUS_RANGE_RAD
             if element.find("mimic") is not None:
-                raise RobotModelError(f"{self.source}: mimic joint {name!r} is not supported")
+                kind = "fixed"  # mimic joints (gripper fingers) are frozen at their zero
+                lower, upper = -math.inf, math.inf
             joints.append(
                 _Joint(name, kind, parent.get("link"), child.get("link"), axis, lower, upper)
             )
@@ -236,6 +237,10 @@ class RobotModel:
                 for element in link.findall(tag):
                     link.remove(element)
         for joint in robot.findall("joint"):
+            mimic = joint.find("mimic")
+            if mimic is not None:
+                joint.remove(mimic)
+                joint.set("type", "fixed")
             if joint.get("type") == "continuous":
                 joint.set("type", "revolute")
                 limit = joint.find("limit")
@@ -338,9 +343,12 @@ class RobotModel:
                     poses[joint.child] = (jid, pin.SE3.Identity())
                 else:
                     poses[joint.child] = (parent_id, placement)
-                    for frame_name in (joint.name, joint.child):
-                        if model.existFrame(frame_name):
-                            fid = model.getFrameId(frame_name)
+                    for frame_name, kind in (
+                        (joint.name, pin.FrameType.FIXED_JOINT),
+                        (joint.child, pin.FrameType.BODY),
+                    ):
+                        if model.existFrame(frame_name, kind):
+                            fid = model.getFrameId(frame_name, kind)
                             frame = model.frames[fid]
                             frame.placement = placement
                             model.frames[fid] = frame
@@ -354,12 +362,19 @@ class RobotModel:
         return self.model.nq
 
     def frame_id(self, name: str) -> int:
-        if not self.model.existFrame(name):
-            raise RobotModelError(
-                f"frame {name!r} does not exist in {self.source} (links: "
-                f"{', '.join(self.link_names()[-5:])}, ...)"
-            )
-        return self.model.getFrameId(name)
+        """Id of the frame ``name``: a link's body frame first, else a joint's frame."""
+        for kind in (
+            pin.FrameType.BODY,
+            pin.FrameType.FIXED_JOINT,
+            pin.FrameType.JOINT,
+            pin.FrameType.OP_FRAME,
+        ):
+            if self.model.existFrame(name, kind):
+                return self.model.getFrameId(name, kind)
+        raise RobotModelError(
+            f"frame {name!r} does not exist in {self.source} (last links: "
+            f"{', '.join(self.link_names()[-5:])}); give an existing link with --tip-frame"
+        )
 
     def link_names(self) -> list[str]:
         return [self._root_link] + [j.child for j in self._joints]
@@ -381,6 +396,18 @@ class RobotModel:
                     known.add(joint.child)
                     pending.remove(joint)
         return ordered
+
+    def tool_joints(self, frame_name: str) -> list[str]:
+        """The fixed joints between the last movable joint and ``frame_name`` (a link or a
+        fixed joint), root side first: the rigid tool that carries the needle."""
+        parent_joint = {j.child: j for j in self._joints}
+        by_name = {j.name: j for j in self._joints}
+        chain = []
+        joint = by_name.get(frame_name) or parent_joint.get(frame_name)
+        while joint is not None and joint.type not in MOVABLE_TYPES:
+            chain.append(joint.name)
+            joint = parent_joint.get(joint.parent)
+        return chain[::-1]
 
     def configuration(self, joint_values: Mapping[str, float] | None = None) -> np.ndarray:
         """Pinocchio configuration from ``{joint name: value}`` (missing joints: 0)."""

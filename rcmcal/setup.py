@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -143,9 +144,11 @@ def parse_home(text: str, model: RobotModel) -> dict[str, float]:
 
 
 def task_conditioning(needle: Needle, q: np.ndarray) -> float:
-    """Smallest singular value of the 5-D needle task Jacobian at ``q`` (m per unit joint)."""
+    """Smallest singular value of the needle task Jacobian at ``q`` (m per unit joint): the
+    5-D task (tip, needle direction), or the 6-D one (roll held) for six or more joints."""
     state = needle.state(q)
-    jac = needle.task_jacobian(q, perpendicular_basis(state.direction))
+    basis = np.eye(3) if needle.robot.dof >= 6 else perpendicular_basis(state.direction)
+    jac = needle.task_jacobian(q, basis)
     return float(np.linalg.svd(jac, compute_uv=False)[-1])
 
 
@@ -155,7 +158,7 @@ def well_conditioned_home(model: RobotModel, needle: Needle, seed: int = HOME_SE
     Candidates are the zero pose and the middle of the joint ranges (when within limits) and
     :data:`HOME_CANDIDATES` seeded random poses drawn from the middle :data:`HOME_RANGE_FRACTION`
     of every range (continuous joints: +-pi). The winner maximises the smallest singular value
-    of the task Jacobian (tip velocity and needle-direction rate weighted by
+    of the task Jacobian (:func:`task_conditioning`; angular rows weighted by
     :data:`~rcmcal.rcm.DIRECTION_WEIGHT_M`): the direction the needle task is weakest in.
     """
     lower = np.maximum(model.lower, -math.pi)
@@ -176,7 +179,52 @@ def well_conditioned_home(model: RobotModel, needle: Needle, seed: int = HOME_SE
             f"{model.source}: found no pose where the needle can be moved in all 5 task "
             "directions (tip position and needle direction); give one with --home"
         )
+    aligned = _axis_aligned(model, needle, best)
+    if aligned is not None and task_conditioning(needle, aligned) >= HOME_ALIGNED_KEEP * best_score:
+        return aligned
     return best
+
+
+#: An axis-aligned home is preferred when it keeps this fraction of the best conditioning.
+HOME_ALIGNED_KEEP = 0.5
+
+
+def _snap_rotation(rotation: np.ndarray) -> np.ndarray | None:
+    """The signed permutation matrix nearest to ``rotation`` (None when ambiguous)."""
+    snapped = np.zeros((3, 3))
+    used = set()
+    for col in range(3):
+        row = int(np.argmax(np.abs(rotation[:, col])))
+        if row in used:
+            return None
+        used.add(row)
+        snapped[row, col] = np.sign(rotation[row, col])
+    return snapped if np.linalg.det(snapped) > 0 else None
+
+
+def _axis_aligned(model: RobotModel, needle: Needle, q: np.ndarray) -> np.ndarray | None:
+    """``q`` turned, tip in place, so the tip frame's axes lie along world axes: the working
+    planes then get names (xz, yz, ...) and the tool's own axes lie in them."""
+    from rcmcal.errors import ManeuverError
+    from rcmcal.rcm import solve_needle_pose
+
+    pose = model.frame_pose(q, needle.frame_id)
+    target = _snap_rotation(pose.rotation)
+    if target is None:
+        return None
+    direction = target @ needle.axis
+    try:
+        aligned = solve_needle_pose(
+            needle,
+            pose.translation.copy(),
+            direction,
+            q,
+            "the axis-aligned home",
+            target if model.dof >= 6 else None,
+        )
+    except ManeuverError:
+        return None
+    return None if model.limit_violations(aligned) else aligned
 
 
 def resolve_robot(
@@ -186,6 +234,7 @@ def resolve_robot(
     home: str | None = None,
     needle_length_m: float | None = None,
     rcm_distance_m: float | None = None,
+    instrument: Sequence[str] | None = None,
     registry=None,  # noqa: ANN001 - rcmcal.plugins.PluginRegistry
     spec: RobotSpec | None = None,
 ) -> RobotSetup:
@@ -231,6 +280,12 @@ def resolve_robot(
         changes["needle_length_m"] = needle_length_m
     if rcm_distance_m is not None:
         changes["rcm_distance_m"] = rcm_distance_m
+    if instrument:
+        changes["instrument_parameters"] = tuple(instrument)
+    elif not registered:
+        # a bare URDF: the needle holder is the rigid tool after the last movable joint
+        tool = model.tool_joints(changes.get("tip_frame", spec.tip_frame))
+        changes["instrument_parameters"] = tuple(f"{j}.{c}" for j in tool for c in ("x", "y", "z"))
     if changes:
         spec = _replace(spec, **changes)
     if not 0 < spec.rcm_distance_m < spec.needle_length_m:
@@ -260,6 +315,8 @@ def resolve_robot(
     aliases = dict(spec.aliases)
     for target in aliases.values():
         model.parameter(target)
+    for name in spec.instrument_parameters:
+        model.parameter(aliases.get(name, name))
     for spec_plane in plane_specs:
         expected = plane_name(np.array(spec_plane.normal), spec_plane.name)
         if expected in ("xy", "xz", "yz") and expected != spec_plane.name:

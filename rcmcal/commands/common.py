@@ -52,8 +52,9 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
-def print_table(headers: list[str], rows: list[list[Any]], file=sys.stdout) -> None:  # noqa: ANN001
-    """A plain, aligned text table."""
+def print_table(headers: list[str], rows: list[list[Any]], file=None) -> None:  # noqa: ANN001
+    """A plain, aligned text table (on stdout unless ``file`` is given)."""
+    file = file or sys.stdout
     cells = [[str(h) for h in headers]] + [[str(c) for c in row] for row in rows]
     widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
     for index, row in enumerate(cells):

@@ -24,6 +24,11 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         "(prismatic), comma list in joint order or name=value pairs",
     )
     parser.add_argument(
+        "--instrument",
+        help="instrument parameters, comma separated (default: the robot's, or the x y z of the "
+        "fixed joints between the last movable joint and the tip frame)",
+    )
+    parser.add_argument(
         "--needle-length-mm", type=float, help="shoulder-to-tip length (default 35)"
     )
     parser.add_argument(
@@ -49,4 +54,7 @@ def robot_from_args(args: argparse.Namespace) -> RobotSetup:
         needle_length_m=mm(args.needle_length_mm),
         rcm_distance_m=mm(args.rcm_distance_mm),
         spec=spec,
+        instrument=[n.strip() for n in args.instrument.split(",") if n.strip()]
+        if args.instrument
+        else None,
     )

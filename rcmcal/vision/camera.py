@@ -133,17 +133,8 @@ class Camera:
         pts = np.asarray(pixels, float).reshape(-1, 1, 2)
         if not self.has_distortion or len(pts) == 0:
             return pts.reshape(-1, 2).copy()
-        import cv2
 
-        out = cv2.undistortPointsIter(
-            pts,
-            self.K,
-            self.dist,
-            None,
-            self.K,
-            (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10),
-        )
-        return out.reshape(-1, 2)
+        return undistort_points(pts, self.K, self.dist, P=self.K)
 
     def plane_homography(self, plane: Plane) -> np.ndarray:
         """3x3 homography from plane coordinates (m) to ideal pixels (no distortion)."""
@@ -237,6 +228,24 @@ def distort_normalized(x: np.ndarray, y: np.ndarray, dist: np.ndarray) -> tuple:
     xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
     yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
     return xd, yd
+
+
+def undistort_points(
+    points: np.ndarray, K: np.ndarray, dist: np.ndarray, P: np.ndarray | None = None
+) -> np.ndarray:
+    """Ideal coordinates (N, 2) of distorted pixels, iterated to convergence.
+
+    With ``P`` the result is in pixels of camera matrix ``P``; without, normalized coordinates.
+    """
+    import cv2
+
+    pts = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 1, 2))
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)
+    try:
+        out = cv2.undistortPoints(pts, K, dist, R=None, P=P, criteria=crit)
+    except (TypeError, cv2.error):  # OpenCV 4: the iterating variant has its own name
+        out = cv2.undistortPointsIter(pts, K, dist, None, P, crit)
+    return np.asarray(out).reshape(-1, 2)
 
 
 def load_camera(path: str | os.PathLike) -> Camera:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rcmcal.vision.camera import Camera, CameraError, Plane, plane_camera
+from rcmcal.vision.camera import Camera, CameraError, Plane, plane_camera, undistort_points
 
 #: Outer diameters of common needle gauges, metres.
 GAUGE_DIAMETER_M = {
@@ -474,22 +474,13 @@ class _IdealGridCache:
         """Ideal normalized coordinates of every (distorted) pixel centre of ``camera``."""
         key = (camera.width, camera.height, camera.K.tobytes(), camera.dist.tobytes())
         if key != self.key:
-            import cv2
-
             u, v = np.meshgrid(
                 np.arange(camera.width, dtype=np.float32),
                 np.arange(camera.height, dtype=np.float32),
             )
             pts = np.stack([u.ravel(), v.ravel()], 1).reshape(-1, 1, 2)
             if camera.has_distortion:
-                xy = cv2.undistortPointsIter(
-                    pts,
-                    camera.K,
-                    camera.dist,
-                    None,
-                    None,
-                    (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-9),
-                ).reshape(-1, 2)
+                xy = undistort_points(pts, camera.K, camera.dist).astype(np.float32)
             else:
                 Kinv = np.linalg.inv(camera.K)
                 xy = (pts.reshape(-1, 2) @ Kinv[:2, :2].T + Kinv[:2, 2]).astype(np.float32)
@@ -520,17 +511,52 @@ def render_checkerboard(
     """
     import cv2
 
-    xn, yn = _GRID.get(camera)
-    # ray through each pixel, intersected with the board plane z_b = 0
-    Rt = np.asarray(R_board, float).T
+    cols, rows = pattern
+    Rb = np.asarray(R_board, float)
     tb = np.asarray(t_board, float)
-    # board coords X_b = Rt (lambda * ray - t); z_b = 0 -> lambda = (Rt t)_z / (Rt ray)_z
-    rz = Rt[2, 0] * xn + Rt[2, 1] * yn + Rt[2, 2]
-    lam = (Rt[2] @ tb) / rz
-    bx = Rt[0, 0] * xn * lam + Rt[0, 1] * yn * lam + Rt[0, 2] * lam - Rt[0] @ tb
-    by = Rt[1, 0] * xn * lam + Rt[1, 1] * yn * lam + Rt[1, 2] * lam - Rt[1] @ tb
-    # pixel footprint on the board (m), for anti-aliasing
-    px = float(np.median(lam[::16, ::16])) / camera.K[0, 0]
+    # only the pixels the board (with its paper border) covers are computed
+    ring = np.linspace(0.0, 1.0, 16)
+    x0, x1 = -2.5 * square_m, (cols + 1.5) * square_m
+    y0, y1 = -2.5 * square_m, (rows + 1.5) * square_m
+    outline = np.concatenate(
+        [
+            np.stack([x0 + (x1 - x0) * ring, np.full(16, y0)], 1),
+            np.stack([x0 + (x1 - x0) * ring, np.full(16, y1)], 1),
+            np.stack([np.full(16, x0), y0 + (y1 - y0) * ring], 1),
+            np.stack([np.full(16, x1), y0 + (y1 - y0) * ring], 1),
+        ]
+    )
+    outline_cam = np.hstack([outline, np.zeros((len(outline), 1))]) @ Rb.T + tb
+    frame = np.full((camera.height, camera.width), 0.45, np.float32)
+    if np.any(outline_cam[:, 2] <= 0):
+        raise CameraError("the board is (partly) behind the camera")
+    pix = Camera(camera.width, camera.height, camera.K, camera.dist).project(outline_cam)
+    pad = int(np.ceil(4 * blur_sigma_px)) + 4
+    u0 = int(np.clip(np.floor(pix[:, 0].min()) - pad, 0, camera.width))
+    u1 = int(np.clip(np.ceil(pix[:, 0].max()) + pad + 1, 0, camera.width))
+    v0 = int(np.clip(np.floor(pix[:, 1].min()) - pad, 0, camera.height))
+    v1 = int(np.clip(np.ceil(pix[:, 1].max()) + pad + 1, 0, camera.height))
+    if u1 > u0 and v1 > v0:
+        xn_all, yn_all = _GRID.get(camera)
+        xn, yn = xn_all[v0:v1, u0:u1], yn_all[v0:v1, u0:u1]
+        # ray through each pixel meets the board plane z_b = 0:
+        # X_b = Rt (lambda * ray - t), lambda = (Rt t)_z / (Rt ray)_z
+        Rt = Rb.T
+        rz = Rt[2, 0] * xn + Rt[2, 1] * yn + Rt[2, 2]
+        lam = (Rt[2] @ tb) / rz
+        bx = (Rt[0, 0] * xn + Rt[0, 1] * yn + Rt[0, 2]) * lam - Rt[0] @ tb
+        by = (Rt[1, 0] * xn + Rt[1, 1] * yn + Rt[1, 2]) * lam - Rt[1] @ tb
+        px = float(np.median(lam[::8, ::8])) / camera.K[0, 0]  # pixel footprint on the board
+        frame[v0:v1, u0:u1] = _board_values(bx, by, lam, px, pattern, square_m)
+    val = frame
+    if blur_sigma_px > 0:
+        val = cv2.GaussianBlur(val, (0, 0), blur_sigma_px)
+    rng = np.random.default_rng(seed)
+    val = val + noise_std * rng.standard_normal(val.shape, dtype=np.float32)
+    return _to_dtype(val, 8)
+
+
+def _board_values(bx, by, lam, px, pattern, square_m) -> np.ndarray:  # noqa: ANN001
     cols, rows = pattern
 
     def wave(coord: np.ndarray) -> np.ndarray:
@@ -556,9 +582,4 @@ def render_checkerboard(
         * _smoothstep_coverage(((rows + 1.5) * square_m - by) / px)
     )
     val = 0.45 * (1 - border) + border * val
-    val = np.where(lam > 0, val, 0.45).astype(np.float32)
-    if blur_sigma_px > 0:
-        val = cv2.GaussianBlur(val, (0, 0), blur_sigma_px)
-    rng = np.random.default_rng(seed)
-    val = val + noise_std * rng.standard_normal(val.shape, dtype=np.float32)
-    return _to_dtype(val, 8)
+    return np.where(lam > 0, val, 0.45).astype(np.float32)

@@ -1,0 +1,201 @@
+"""``rcmcal segmenters``, ``rcmcal evaluate``, ``rcmcal camera-calibrate`` (and ``simulate``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rcmcal.commands.common import print_json, print_table
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    seg = sub.add_parser("segmenters", help="list the segmentation backends")
+    seg.add_argument("--json", action="store_true", help="print one JSON document")
+    seg.set_defaults(func=run_segmenters)
+
+    ev = sub.add_parser(
+        "evaluate",
+        help="measure the RCM of one recorded pivot maneuver from its camera frames",
+        description="Measure the RCM distance from the tip and the radial deviation of one "
+        "pivot maneuver from its frames (every image file of DIR, in file-name order).",
+    )
+    ev.add_argument("dir", metavar="DIR", help="folder of frames (png, jpg, tif, bmp, ...)")
+    scale = ev.add_mutually_exclusive_group(required=True)
+    scale.add_argument(
+        "--pixel-size-mm", type=float, help="millimetres per pixel at the needle's plane"
+    )
+    scale.add_argument(
+        "--camera",
+        metavar="CAMERA.yaml",
+        help="camera file from `rcmcal camera-calibrate` (pixel size; also undistorts)",
+    )
+    ev.add_argument(
+        "--needle-length-mm", type=float, required=True, help="shoulder-to-tip needle length"
+    )
+    ev.add_argument("--segmenter", default="opencv", help="segmentation backend (default opencv)")
+    ev.add_argument("--json", action="store_true", help="print one JSON document")
+    ev.set_defaults(func=run_evaluate)
+
+    cc = sub.add_parser(
+        "camera-calibrate",
+        help="calibrate a camera from checkerboard images (Zhang)",
+        description="Zhang calibration from checkerboard images; the pixel size is the one at "
+        "the board of the first image (put it in the needle's plane).",
+    )
+    cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (first: at the plane)")
+    cc.add_argument(
+        "--pattern", default="9x7", help="inner corners per row x per column (default 9x7)"
+    )
+    cc.add_argument("--square-mm", type=float, default=1.0, help="square size (default 1.0)")
+    cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
+    cc.add_argument("--json", action="store_true", help="print one JSON document")
+    cc.set_defaults(func=run_camera_calibrate)
+
+    try:  # simulate needs the robot model (rcmcal.robot / rcmcal.rcm)
+        from rcmcal.vision import simulate as _sim  # noqa: F401
+    except ImportError:
+        return
+    sm = sub.add_parser(
+        "simulate",
+        help="render the camera frames of one maneuver of a (perturbed) robot",
+        description="Render the frames of one pivot maneuver of the physical robot (nominal "
+        "plus --perturb) driven by the nominal software model; writes DIR/frame_0000.png ... "
+        "and DIR/truth.json computed from the geometry.",
+    )
+    from rcmcal.commands.robot_args import add_robot_arguments
+
+    add_robot_arguments(sm)
+    sm.add_argument("--plane", required=True, help="working plane name (see `rcmcal protocol`)")
+    sm.add_argument(
+        "--perturb",
+        default="",
+        help="physical errors NAME=VALUE,... (mm, or degrees for angular parameters)",
+    )
+    sm.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    sm.add_argument("--frames", type=int, default=60, help="number of frames (default 60)")
+    sm.add_argument("--width", type=int, default=4024, help="image width (default 4024)")
+    sm.add_argument("--height", type=int, default=3036, help="image height (default 3036)")
+    sm.add_argument(
+        "--pixel-size-mm", type=float, default=0.016, help="mm per pixel at the plane (0.016)"
+    )
+    sm.add_argument("--amplitude-deg", type=float, default=6.0, help="pivot amplitude (6)")
+    sm.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder")
+    sm.add_argument("--json", action="store_true", help="print truth.json's content")
+    sm.set_defaults(func=run_simulate)
+
+
+def segmenter_rows() -> list[dict]:
+    from rcmcal.plugins import default_registry
+
+    registry = default_registry()
+    rows = []
+    for name in sorted(registry.segmenters):
+        spec = registry.segmenters[name]
+        rows.append(
+            {
+                "name": name,
+                "plugin": registry.origin[("segmenter", name)],
+                "description": spec.description,
+                "available": bool(spec.available),
+            }
+        )
+    return rows
+
+
+def run_segmenters(args: argparse.Namespace) -> int:
+    rows = segmenter_rows()
+    if args.json:
+        print_json(rows)
+    else:
+        print_table(
+            ["name", "available", "plugin", "description"],
+            [
+                [r["name"], "yes" if r["available"] else "no", r["plugin"], r["description"]]
+                for r in rows
+            ],
+        )
+        missing = [r["name"] for r in rows if not r["available"]]
+        if missing:
+            from rcmcal.plugins import default_registry
+
+            for name in missing:
+                hint = default_registry().segmenters[name].install_hint
+                if hint:
+                    print(f"\n{name}: {hint}")
+    return 0
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from rcmcal.vision.camera import load_camera
+    from rcmcal.vision.evaluate import evaluate_folder
+    from rcmcal.vision.segment import get_segmenter
+
+    camera = load_camera(args.camera) if args.camera else None
+    segmenter = get_segmenter(args.segmenter)
+    result = evaluate_folder(
+        args.dir,
+        pixel_size_mm=args.pixel_size_mm,
+        needle_length_mm=args.needle_length_mm,
+        segmenter=segmenter,
+        camera=camera,
+    )
+    result["segmenter"] = args.segmenter
+    if args.json:
+        print_json(result)
+        return 0
+    print(f"frames            {result['frames_used']} used of {result['frames']}")
+    print(
+        f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm (+- {result['rcm_to_tip_std_mm']:.3f})"
+    )
+    print(
+        f"radial deviation  {result['deviation_deg']:+.3f} deg "
+        f"(+- {result['deviation_std_deg']:.3f})"
+    )
+    print(f"RCM in the image  ({result['rcm_px'][0]:.1f}, {result['rcm_px'][1]:.1f}) px")
+    for text in result["warnings"]:
+        print(f"warning: {text}", file=sys.stderr)
+    return 0
+
+
+def run_camera_calibrate(args: argparse.Namespace) -> int:
+    from rcmcal.vision.calibrate_camera import (
+        calibrate_camera,
+        calibration_yaml_extra,
+        parse_pattern,
+    )
+    from rcmcal.vision.camera import save_camera
+
+    pattern = parse_pattern(args.pattern)
+    cal = calibrate_camera(args.images, pattern=pattern, square_mm=args.square_mm)
+    doc = cal.to_json()
+    if args.output:
+        save_camera(args.output, cal.camera, calibration_yaml_extra(cal, pattern, args.square_mm))
+        doc["output"] = args.output
+    if args.json:
+        print_json(doc)
+        return 0
+    print(f"images used   {cal.images_used} of {cal.images_total}")
+    print(f"RMS error     {cal.rms_px:.3f} px")
+    print(f"pixel size    {cal.pixel_size_mm:.5f} mm at the first image's board")
+    K = cal.camera.K
+    print(f"focal length  {K[0, 0]:.1f}, {K[1, 1]:.1f} px; centre {K[0, 2]:.1f}, {K[1, 2]:.1f}")
+    print("distortion    " + ", ".join(f"{v:.4g}" for v in cal.camera.dist))
+    for text in cal.rejected:
+        print(f"warning: skipped {text}", file=sys.stderr)
+    if args.output:
+        print(f"wrote {args.output}")
+    return 0
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    from rcmcal.vision.simulate import simulate_from_args
+
+    truth = simulate_from_args(args)
+    if args.json:
+        print_json(truth)
+    else:
+        print(
+            f"wrote {truth['frames']} frames to {args.output}: RCM {truth['rcm_to_tip_mm']:.3f} mm "
+            f"from the tip, deviation {truth['deviation_deg']:+.3f} deg (truth.json)"
+        )
+    return 0

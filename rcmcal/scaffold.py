@@ -418,8 +418,9 @@ def _test_module(name: str, module: str) -> str:
     return f'''\
 """Tests of the {name} plugin, with rcmcal's test kit (rcmcal.testing)."""
 
-import {module}
 from rcmcal.testing import check_plugin, registry_with
+
+import {module}
 
 
 def test_the_plugin_registers_the_robot():

@@ -60,3 +60,49 @@ def stage_maneuver(
     shoulders = q[None, :] + np.einsum("kij,j->ki", rots, s0 - q)
     directions = np.einsum("kij,j->ki", rots, d0)
     return PlaneManeuver(shoulders, directions, float(needle_length), theta)
+
+
+def truth_of(maneuver: PlaneManeuver) -> dict:
+    """The geometric truth of a maneuver: the shared estimator on the exact 2-D geometry."""
+    from rcmcal.estimate import estimate_rcm
+
+    est = estimate_rcm(maneuver.shoulders, maneuver.directions, maneuver.needle_length)
+    return {
+        "rcm_to_tip_mm": float(est.rcm_to_tip * 1e3),
+        "deviation_deg": float(np.rad2deg(est.deviation_rad)),
+        "rcm_m": est.rcm_point.tolist(),
+    }
+
+
+def render_plane_maneuver(
+    maneuver: PlaneManeuver,
+    pixel_size_m: float = 0.016e-3,
+    width: int = 4024,
+    height: int = 3036,
+    look=None,  # noqa: ANN001
+    seed: int = 0,
+    plane=None,  # noqa: ANN001
+    center=None,  # noqa: ANN001
+):  # noqa: ANN201
+    """Frames of ``maneuver`` seen by the simulated camera of its plane: (frames, camera, plane).
+
+    The camera is centred on the mean needle midpoint unless ``center`` (plane coordinates, m)
+    is given.
+    """
+    from rcmcal.vision.camera import Plane, plane_camera
+    from rcmcal.vision.render import NeedleRenderer
+
+    if plane is None:
+        plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    if center is None:
+        mids = maneuver.shoulders + 0.5 * maneuver.needle_length * maneuver.directions
+        center = tuple(np.mean(mids, axis=0))
+    camera = plane_camera(
+        plane, pixel_size_m=pixel_size_m, width=width, height=height, center=center
+    )
+    renderer = NeedleRenderer(camera, plane, look, seed)
+    frames = [
+        renderer.render(s, d, maneuver.needle_length)
+        for s, d in zip(maneuver.shoulders, maneuver.directions)
+    ]
+    return frames, camera, plane

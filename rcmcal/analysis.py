@@ -195,9 +195,13 @@ class PlaneAnalyzer:
             for plane in self.planes
         }
 
-    def sensitivity(self, names: Sequence[str], step_scale: float = 1.0) -> np.ndarray:
+    def sensitivity(
+        self, names: Sequence[str], around: RobotModel | None = None, step_scale: float = 1.0
+    ) -> np.ndarray:
         """(2 * planes, len(names)) central-difference derivatives of (position_mm,
-        deviation_deg) per plane with respect to each physical parameter, per mm or degree."""
+        deviation_deg) per plane with respect to each physical parameter, per mm or degree,
+        at the physical robot ``around`` (default: equal to the software model)."""
+        around = around or self.software
         columns = []
         for name in names:
             unit_si = user_scale(self.software, name)
@@ -206,8 +210,8 @@ class PlaneAnalyzer:
                 if self.software.parameter(name).is_angular
                 else SENSITIVITY_STEP_MM
             ) * step_scale
-            plus = self.measure(self.software.with_deltas({name: step_user * unit_si}))
-            minus = self.measure(self.software.with_deltas({name: -step_user * unit_si}))
+            plus = self.measure(around.with_deltas({name: step_user * unit_si}))
+            minus = self.measure(around.with_deltas({name: -step_user * unit_si}))
             column = []
             for plane in self.planes:
                 p, m = plus[plane.name], minus[plane.name]

@@ -285,3 +285,67 @@ def check_robot(protocol: dict[str, Any], checksum: str, source: str = "the prot
             f"{protocol['urdf_checksum'][:12]}..., this robot's is {checksum[:12]}...); "
             "run `rcmcal protocol` for this robot"
         )
+
+
+def setup_from_protocol(protocol: dict[str, Any], robot: str | None = None):  # noqa: ANN201
+    """The robot a protocol was made for, with the protocol's tip frame, needle, home pose,
+    aliases, instrument parameters and planes. ``robot`` (name or URDF) overrides where the
+    URDF is found; a registered name is looked up, else the protocol's ``urdf`` path is used."""
+    from rcmcal.descriptors import PlaneSpec, RobotSpec
+    from rcmcal.plugins import default_registry
+    from rcmcal.setup import resolve_robot
+
+    registry = default_registry()
+    name = robot or protocol["robot"]
+    if name in registry.robots and not Path(name).is_file():
+        urdf = registry.robot(name).urdf
+    elif robot:
+        urdf = robot
+    else:
+        urdf = protocol.get("urdf", "")
+    if not urdf or not Path(urdf).is_file():
+        raise ProtocolError(
+            f"cannot find the URDF of robot {name!r} ({urdf or 'no urdf in the protocol'}); "
+            "give the robot name or URDF path"
+        )
+    home = {}
+    for item in protocol.get("home", []):
+        value = float(item["value"])
+        home[item["joint"]] = value * 1e-3 if item["unit"] == "mm" else math.radians(value)
+    aliases = {
+        p["name"]: p["urdf_parameter"]
+        for p in protocol["parameters"]
+        if p["name"] != p["urdf_parameter"]
+    }
+    spec = RobotSpec(
+        name=protocol["robot"],
+        description=f"from protocol of {protocol['robot']}",
+        urdf=str(urdf),
+        tip_frame=protocol["tip_frame"],
+        needle_axis=tuple(float(v) for v in protocol.get("needle_axis", (0.0, 0.0, 1.0))),
+        home=home,
+        aliases=aliases,
+        instrument_parameters=tuple(p["name"] for p in protocol["parameters"] if p["instrument"]),
+        planes=tuple(
+            PlaneSpec(p["name"], tuple(float(v) for v in p["normal"])) for p in protocol["planes"]
+        ),
+        needle_length_m=float(protocol["needle_length_mm"]) * 1e-3,
+        rcm_distance_m=float(protocol["rcm_distance_mm"]) * 1e-3,
+    )
+    return resolve_robot(name, spec=spec)
+
+
+def with_software_urdf(setup, urdf: str | Path):  # noqa: ANN001, ANN201
+    """``setup`` whose software model takes its parameter values from another URDF file of
+    the same robot (e.g. the previous calibration's output)."""
+    from dataclasses import replace
+
+    from rcmcal.robot import RobotModel
+
+    current = RobotModel.load(urdf)
+    if current.checksum != setup.model.checksum:
+        raise ProtocolError(
+            f"{urdf} is not the same robot as {setup.spec.urdf} (different URDF structure)"
+        )
+    software = setup.model.with_values(current.values)
+    return replace(setup, model=software, needle=setup.needle.on(software))

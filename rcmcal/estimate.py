@@ -108,6 +108,20 @@ def _check_observations(shoulders: np.ndarray, directions: np.ndarray) -> np.nda
     return angles
 
 
+def shoulder_fit(
+    shoulders: np.ndarray, angles: np.ndarray, middle_angle: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Polynomial fit ``s(phi)`` of the shoulder trajectory in the needle angle ``phi`` (rad,
+    relative to ``middle_angle``): the fitted point at ``phi = 0``, the tangent ``ds/dphi``
+    there, and the coefficients (rows: powers of ``phi``, columns: x, y)."""
+    phi = angles - middle_angle
+    scale = max(float(np.max(np.abs(phi))), 1e-12)  # fit in phi / scale for conditioning
+    vander = np.vander(phi / scale, TRAJECTORY_POLY_DEGREE + 1, increasing=True)
+    coeff, *_ = np.linalg.lstsq(vander, shoulders, rcond=None)
+    coeff = coeff / (scale ** np.arange(TRAJECTORY_POLY_DEGREE + 1))[:, None]
+    return coeff[0], coeff[1], coeff
+
+
 def radial_deviation(
     shoulders: np.ndarray, angles: np.ndarray, rcm_point: np.ndarray, middle_angle: float
 ) -> float:
@@ -116,12 +130,7 @@ def radial_deviation(
     The trajectory is fitted as ``s(phi)`` with a polynomial per coordinate in the needle angle
     ``phi``, which works for any orientation and for sweeps that pass the same points twice.
     """
-    phi = angles - middle_angle
-    scale = max(float(np.max(np.abs(phi))), 1e-12)  # fit in phi / scale for conditioning
-    vander = np.vander(phi / scale, TRAJECTORY_POLY_DEGREE + 1, increasing=True)
-    coeff, *_ = np.linalg.lstsq(vander, shoulders, rcond=None)
-    shoulder_mid = coeff[0]
-    tangent = coeff[1] / scale  # d s / d phi at phi = 0
+    shoulder_mid, tangent, _ = shoulder_fit(shoulders, angles, middle_angle)
     radius = shoulder_mid - rcm_point
     # a point rotating counter-clockwise about the RCM moves along J @ radius
     ideal = np.array([-radius[1], radius[0]])

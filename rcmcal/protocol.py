@@ -308,6 +308,9 @@ def setup_from_protocol(protocol: dict[str, Any], robot: str | None = None):  # 
             f"cannot find the URDF of robot {name!r} ({urdf or 'no urdf in the protocol'}); "
             "give the robot name or URDF path"
         )
+    from rcmcal.robot import RobotModel
+
+    check_robot(protocol, RobotModel.load(urdf).checksum, f"the protocol of {protocol['robot']!r}")
     home = {}
     for item in protocol.get("home", []):
         value = float(item["value"])

@@ -1,0 +1,216 @@
+"""The adjust-test loop on the simulated driver (reduced camera resolution and frame count)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from rcmcal.analysis import AnalysisSettings, analyse
+from rcmcal.calibration import CalibrationLoop, LoopSettings
+from rcmcal.cli import main
+from rcmcal.errors import ManeuverError
+from rcmcal.protocol import build_protocol
+from rcmcal.robot import RobotModel
+from rcmcal.simulation import CameraSettings, SimulatedSession, check_trajectory, parse_perturbation
+from rcmcal.update import PlaneError, rules_update
+
+FAST_CAMERA = CameraSettings(width=1600, height=1200, pixel_size_mm=0.04)
+PAPER_CORRECTIONS = "d5=2.65,o2=-1.8,l2=-1.42"
+
+
+def fast_protocol(setup):
+    return build_protocol(analyse(setup, AnalysisSettings(samples_per_cycle=24)))
+
+
+@pytest.fixture(scope="module")
+def eye_protocol(eye5dof):
+    return fast_protocol(eye5dof)
+
+
+@pytest.fixture(scope="module")
+def vs_protocol(vs060):
+    return fast_protocol(vs060)
+
+
+def run(setup, protocol, perturb, method="gauss-newton", **settings):
+    session = SimulatedSession(setup, parse_perturbation(setup, perturb), FAST_CAMERA)
+    loop = CalibrationLoop(setup, protocol, session, LoopSettings(method=method, **settings))
+    return loop.run(), session
+
+
+def test_paper_corrections_come_back(eye5dof, eye_protocol):
+    result, session = run(eye5dof, eye_protocol, PAPER_CORRECTIONS)
+    assert result.converged
+    assert result.maneuvers == {"xz": 2, "xy": 2}  # one update, then the verifying maneuver
+    truth = session.truth()
+    for alias in ("d5", "o2", "l2"):
+        name = eye5dof.canonical(alias)
+        assert abs(result.software.values[name] - truth.values[name]) < 0.05e-3, alias
+
+
+def test_vs060_random_assembly_converges_in_one_update(vs060, vs_protocol):
+    session = SimulatedSession(
+        vs060, {"joint_6.z": 1.7e-3, "holder_d6.x": -2.2e-3, "holder_d7.y": 2.9e-3}, FAST_CAMERA
+    )
+    result = CalibrationLoop(vs060, vs_protocol, session, LoopSettings()).run()
+    assert result.converged and result.maneuvers == {"xz": 2, "yz": 2}
+
+
+def test_rules_method_converges_plane_by_plane(eye5dof, eye_protocol):
+    result, _ = run(eye5dof, eye_protocol, PAPER_CORRECTIONS, method="rules")
+    assert result.converged
+    assert all(n >= 2 for n in result.maneuvers.values())
+    for error in result.final.values():
+        assert abs(error.position_error_mm) < 0.5 and abs(error.deviation_deg) < 1.0
+
+
+def test_wrong_gains_stop_the_loop(eye5dof, eye_protocol):
+    import copy
+
+    bad = copy.deepcopy(eye_protocol)
+    for step in bad["steps"]:
+        for role in ("position", "deviation"):
+            step["gains"][role] = {n: -3 * g for n, g in step["gains"][role].items()}
+    result, _ = run(eye5dof, bad, "d5=1.0", method="rules", max_step_mm=50.0)
+    assert not result.converged
+    assert "grew on two consecutive" in result.stop_reason
+
+
+def test_updates_are_bounded(eye5dof, eye_protocol):
+    changes = rules_update(eye5dof, eye_protocol, "xz", PlaneError(40.0, 0.0), max_step_mm=5.0)
+    assert changes[eye5dof.canonical("d5")] == pytest.approx(5.0)
+
+
+def test_trajectory_outside_limits_is_refused_before_moving(eye5dof):
+    q = np.zeros((3, 5))
+    q[2, 3] = 1.0  # theta2 at 57 degrees
+    with pytest.raises(ManeuverError, match="refusing to move"):
+        check_trajectory(eye5dof.model, eye5dof.model.joint_names, q)
+    jump = np.zeros((2, 5))
+    jump[1, 3] = 0.2
+    with pytest.raises(ManeuverError, match="jumps"):
+        check_trajectory(eye5dof.model, eye5dof.model.joint_names, jump)
+
+
+CLI_FAST = ["--width", "1600", "--height", "1200", "--pixel-size-mm", "0.04"]
+
+
+@pytest.fixture(scope="module")
+def fast_protocol_file(tmp_path_factory, eye5dof):
+    import yaml
+
+    from rcmcal.protocol import dump_yaml
+
+    path = tmp_path_factory.mktemp("cal") / "eye.yaml"
+    path.write_text(dump_yaml(fast_protocol(eye5dof)))
+    yaml.safe_load(path.read_text())
+    return path
+
+
+def test_cli_calibrate_json_urdf_and_report(tmp_path, capsys, fast_protocol_file):
+    out_urdf, report = tmp_path / "cal.urdf", tmp_path / "report.html"
+    code = main(
+        [
+            "calibrate",
+            "eye5dof",
+            "--protocol",
+            str(fast_protocol_file),
+            "--perturb",
+            PAPER_CORRECTIONS,
+            *CLI_FAST,
+            "-o",
+            str(out_urdf),
+            "--report",
+            str(report),
+            "--json",
+        ]
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and doc["converged"]
+    for key in (
+        "converged",
+        "method",
+        "maneuvers",
+        "iterations",
+        "final",
+        "parameters",
+        "output_urdf",
+    ):
+        assert key in doc
+    assert doc["parameters"]["d5"]["calibrated"] == pytest.approx(68.55, abs=0.05)
+    assert doc["parameters"]["d5"]["nominal"] == pytest.approx(65.9)
+    calibrated = RobotModel.load(out_urdf)
+    assert calibrated.values["d5.x"] == pytest.approx(0.06855, abs=5e-5)
+    assert RobotModel.from_xml(calibrated.to_xml()).values == calibrated.values
+    text = report.read_text()
+    assert "<table>" in text and "Iterations" in text and "converged" in text
+
+
+def test_cli_not_converged_exits_1(tmp_path, capsys, fast_protocol_file):
+    target = tmp_path / "cal.urdf"
+    code = main(
+        [
+            "calibrate",
+            "eye5dof",
+            "--protocol",
+            str(fast_protocol_file),
+            "--perturb",
+            "o1=3",
+            *CLI_FAST,
+            "--max-iterations",
+            "1",
+            "--tolerance-mm",
+            "0.01",
+            "-o",
+            str(target),
+            "--json",
+        ]
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 1 and not doc["converged"]
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["calibrate", "eye5dof", "--driver", "nope"], "unknown driver 'nope'"),
+        (["calibrate", "eye5dof", "--perturb", "d9=1"], "unknown parameter 'd9'"),
+        (["calibrate", "eye5dof", "--perturb", "d5"], "NAME=VALUE"),
+        (["calibrate", "eye5dof", "--segmenter", "nope"], "nope"),
+        (["calibrate", "eye5dof", "--protocol", "/no/such.yaml"], "not found"),
+        (["calibrate", "vs060", "--protocol", "PROTOCOL"], "different robot"),
+    ],
+)
+def test_calibrate_bad_input(capsys, argv, message, fast_protocol_file, tmp_path):
+    argv = [str(fast_protocol_file) if a == "PROTOCOL" else a for a in argv]
+    code = main(argv + ["-o", str(tmp_path / "x.urdf")])
+    _, err = capsys.readouterr()
+    assert code == 2 and message in err, err
+    assert not (tmp_path / "x.urdf").exists()
+
+
+def test_update_command_from_evaluate_results(tmp_path, capsys, fast_protocol_file, eye5dof):
+    import yaml
+
+    from rcmcal.analysis import PlaneAnalyzer
+    from rcmcal.update import analysis_settings
+
+    protocol = yaml.safe_load(fast_protocol_file.read_text())
+    physical = eye5dof.model.with_deltas(parse_perturbation(eye5dof, PAPER_CORRECTIONS))
+    measured = PlaneAnalyzer(eye5dof, analysis_settings(protocol)).measure(physical)
+    files = []
+    for plane, m in measured.items():
+        path = tmp_path / f"{plane}.json"
+        path.write_text(
+            json.dumps({"rcm_to_tip_mm": m.rcm_to_tip_mm, "deviation_deg": m.deviation_deg})
+        )
+        files += ["--measured", f"{plane}={path}"]
+    out = tmp_path / "next.urdf"
+    code = main(["update", "--protocol", str(fast_protocol_file), *files, "-o", str(out), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert doc["updates"]["d5"] == pytest.approx(2.65, abs=1e-6)
+    assert doc["updates"]["o2"] == pytest.approx(-1.8, abs=1e-6)
+    assert RobotModel.load(out).values["l2.y"] == pytest.approx(0.04758, abs=1e-9)

@@ -257,14 +257,36 @@ where = ["src"]
 """
 
 
-def _can_build_offline() -> bool:
-    """setuptools can build wheels without downloading anything (it, or `wheel`, is here)."""
+BUILD_BACKEND = "setuptools>=70.1"  # builds wheels by itself (older ones need `wheel` too)
+
+
+def _can_build_here() -> bool:
+    """This environment's setuptools builds wheels without downloading anything."""
     try:
         import setuptools
     except ImportError:
         return False
     version = tuple(int(p) for p in re.findall(r"\d+", setuptools.__version__)[:2])
     return version >= (70, 1) or importlib.util.find_spec("wheel") is not None
+
+
+def build_backend_path() -> str | None:
+    """A folder to put on PYTHONPATH so pip can build without isolation: none needed when
+    this environment can build; else a cached ``pip install --target`` of setuptools (one
+    download per machine, instead of one isolated build environment per package)."""
+    if _can_build_here():
+        return ""
+    target = CACHE / f"build-backend-py{sys.version_info[0]}{sys.version_info[1]}"
+    if not (target / "setuptools").is_dir():
+        partial = target.with_name(target.name + ".part")
+        shutil.rmtree(partial, ignore_errors=True)
+        command = [sys.executable, "-m", "pip", "install", "-q", "--target", str(partial)]
+        done = subprocess.run([*command, BUILD_BACKEND], capture_output=True, text=True)
+        if done.returncode != 0:
+            return None
+        shutil.rmtree(target, ignore_errors=True)
+        partial.rename(target)
+    return str(target)
 
 
 class CleanEnv:
@@ -291,9 +313,13 @@ class CleanEnv:
 
     def pip_install(self, *paths: Path) -> None:
         command = [self.python, "-m", "pip", "install", "-q", "--no-input", *map(str, paths)]
-        if _can_build_offline():
+        env = dict(self.env)
+        backend = build_backend_path()
+        if backend is not None:  # else pip fetches the backend itself (isolated builds)
             command.insert(5, "--no-build-isolation")
-        done = subprocess.run(command, capture_output=True, text=True, env=self.env)
+            if backend:
+                env["PYTHONPATH"] = backend
+        done = subprocess.run(command, capture_output=True, text=True, env=env)
         if done.returncode != 0:
             text = done.stdout + done.stderr
             if re.search(r"(?i)no matching distribution|connection|network|resolve", text):
@@ -304,9 +330,24 @@ class CleanEnv:
         return rcmcal(*args, cwd=cwd, python=self.python, env=self.env)
 
 
-@pytest.fixture(scope="module")
+EXAMPLE_PLUGIN = ROOT / "examples" / "rcmcal-example-arm"
+
+
+_INSTALLED: list[tuple[CleanEnv, Path]] = []  # built once per session, for every test module
+
+
+@pytest.fixture(scope="session")
 def installed(tmp_path_factory):
-    """The UR5 scaffolded into a plugin and pip-installed beside a broken plugin."""
+    """A clean environment with three plugins pip-installed (as wheels): the UR5 scaffolded
+    into a plugin, the example third-party plugin of examples/, and a broken plugin.
+
+    Other test modules import this fixture; the environment is built once for all of them."""
+    if not _INSTALLED:
+        _INSTALLED.append(_build_installed(tmp_path_factory))
+    return _INSTALLED[0]
+
+
+def _build_installed(tmp_path_factory) -> tuple[CleanEnv, Path]:  # noqa: ANN001
     urdf = public_urdf()
     work = tmp_path_factory.mktemp("public-plugin")
     done = rcmcal("new-plugin", PUBLIC_ROBOT, "--urdf", str(urdf), "-o", "plugin", cwd=work)
@@ -315,8 +356,12 @@ def installed(tmp_path_factory):
     (broken / "src" / "rcmcal_broken_on_purpose").mkdir(parents=True)
     (broken / "src" / "rcmcal_broken_on_purpose" / "__init__.py").write_text(BROKEN_MODULE)
     (broken / "pyproject.toml").write_text(BROKEN_PYPROJECT)
+    # a copy: pip builds in the source tree (build/, *.egg-info), which must stay clean
+    example = work / "example-arm"
+    ignore = shutil.ignore_patterns("build", "*.egg-info", "__pycache__", ".pytest_cache")
+    shutil.copytree(EXAMPLE_PLUGIN, example, ignore=ignore)
     env = CleanEnv(work / "venv")
-    env.pip_install(work / "plugin", broken)
+    env.pip_install(work / "plugin", broken, example)
     return env, work
 
 
@@ -354,10 +399,24 @@ def test_every_command_still_works_beside_the_broken_plugin(installed):
     assert done.returncode == 0
     commands = re.findall(r"^    (\S+)\s", done.stdout.split("positional arguments:")[1], re.M)
     assert {"robots", "plugins", "trajectory", "new-plugin"} <= set(commands)
-    for command in commands:
-        help_run = env.rcmcal(command, "--help", cwd=work)
-        assert help_run.returncode == 0, (command, help_run.stderr)
-        assert "Traceback" not in help_run.stderr, command
+    # every command's --help, in one process (each import of rcmcal costs a second)
+    script = (
+        "import contextlib, io, json, sys\n"
+        "from rcmcal.cli import main\n"
+        "codes = {}\n"
+        "for command in sys.argv[1:]:\n"
+        "    with contextlib.redirect_stdout(io.StringIO()):\n"
+        "        try:\n"
+        "            codes[command] = main([command, '--help'])\n"
+        "        except SystemExit as exc:\n"
+        "            codes[command] = exc.code\n"
+        "print(json.dumps(codes))\n"
+    )
+    helps = subprocess.run(
+        [env.python, "-c", script, *commands], capture_output=True, text=True, env=env.env
+    )
+    assert helps.returncode == 0 and "Traceback" not in helps.stderr, helps.stderr
+    assert json.loads(helps.stdout) == dict.fromkeys(commands, 0)
     trajectory = env.rcmcal("trajectory", "vs060", "--plane", "xz", "-o", "vs060.csv", cwd=work)
     assert trajectory.returncode == 0, trajectory.stderr
 
@@ -381,14 +440,14 @@ def test_rcmcal_protocol_and_the_maneuver_on_the_installed_plugin(installed):
 def test_the_scaffolded_tests_pass_in_the_clean_environment(installed):
     env, work = installed
     done = subprocess.run(
-        [env.python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"],
+        [env.python, "-m", "pytest", "-o", "addopts=", "-p", "no:cacheprovider", "tests"],
         capture_output=True,
         text=True,
         cwd=work / "plugin",
         env=env.env,
     )
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "2 passed" in done.stdout
+    assert " 2 passed" in done.stdout, done.stdout
 
 
 def test_the_public_urdf_is_not_ours():

@@ -1,0 +1,67 @@
+"""The calibration protocol of a robot through the Python API (what `rcmcal protocol` does).
+
+    python examples/api_protocol.py [ROBOT] [-o protocol.yaml]
+
+ROBOT is a registered name (default eye5dof), a URDF path or a YAML robot spec. Prints which
+parameter moves the RCM or tilts the needle in which plane, and the steps of the protocol.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from rcmcal.analysis import AnalysisSettings, analyse
+from rcmcal.protocol import build_protocol, dump_yaml
+from rcmcal.setup import resolve_robot
+
+
+def robot_setup(robot: str):  # noqa: ANN201 - rcmcal.setup.RobotSetup
+    if robot.endswith((".yaml", ".yml")):
+        from rcmcal.robotspec import load_robot_spec
+
+        return resolve_robot(robot, spec=load_robot_spec(robot))
+    return resolve_robot(robot)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("robot", nargs="?", default="eye5dof")
+    parser.add_argument("-o", "--output", help="write the protocol (YAML)")
+    args = parser.parse_args()
+
+    setup = robot_setup(args.robot)  # SI inside: m, rad
+    settings = AnalysisSettings()  # the paper's maneuver: +-6 deg, 5 mm / 1 deg ablation steps
+    analysis = analyse(setup, settings, tolerance_mm=0.5, tolerance_deg=1.0)
+    protocol = build_protocol(analysis, tolerance_mm=0.5, tolerance_deg=1.0)  # mm and degrees
+
+    planes = [plane["name"] for plane in protocol["planes"]]
+    print(f"{protocol['robot']}: {protocol['dof']} joints, planes {' and '.join(planes)}")
+    affecting = [
+        parameter
+        for parameter in protocol["parameters"]
+        if any(parameter["effects"][p]["class"] != "none" for p in planes)
+    ]
+    print(f"{len(affecting)} of {len(protocol['parameters'])} parameters affect the RCM;")
+    print("the instrument parameters (+delta on the physical robot, software nominal):")
+    for parameter in (p for p in affecting if p["instrument"]):
+        effects = parameter["effects"]
+        cells = " ".join(
+            f"{effects[p]['position_mm']:+8.3f} mm {effects[p]['deviation_deg']:+7.3f} deg"
+            for p in planes
+        )
+        print(f"  {parameter['name']:<12} {cells}")
+    for step in protocol["steps"]:
+        print(
+            f"step {step['plane']}: position <- {', '.join(step['position']) or '-'}; "
+            f"deviation <- {', '.join(step['deviation']) or '-'}"
+        )
+    for warning in protocol["warnings"]:
+        print(f"warning: {warning}")
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as file:
+            file.write(dump_yaml(protocol))
+        print(f"wrote {args.output}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""A simulated calibration through the Python API (what `rcmcal calibrate` does).
+
+    python examples/api_simulated_calibration.py [ROBOT] [--perturb d5=1.5,o2=-1] [-o out.urdf]
+
+The physical robot is the nominal one plus ``--perturb`` (mm, or degrees for angles), hidden
+behind the simulated driver ``sim``: the loop sees it only through rendered camera frames.
+Smaller frames than the default camera's (1600 x 1200 pixels of 0.04 mm instead of 4024 x
+3036 of 0.016 mm) keep the example quick.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from rcmcal.analysis import analyse
+from rcmcal.calibration import CalibrationLoop, LoopSettings, parameter_table
+from rcmcal.plugins import default_registry
+from rcmcal.protocol import build_protocol
+from rcmcal.setup import resolve_robot
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("robot", nargs="?", default="eye5dof")
+    parser.add_argument("--perturb", default="d5=1.5,o2=-1.0", help="NAME=VALUE,... (mm, deg)")
+    parser.add_argument("--width", type=int, default=1600)
+    parser.add_argument("--height", type=int, default=1200)
+    parser.add_argument("--pixel-size-mm", type=float, default=0.04, help="at the plane")
+    parser.add_argument("-o", "--output", help="write the calibrated URDF")
+    args = parser.parse_args()
+
+    setup = resolve_robot(args.robot)
+    protocol = build_protocol(analyse(setup))  # or rcmcal.protocol.load_protocol("p.yaml")
+
+    # A driver plugin makes the session; "sim" is rcmcal's builtin one.
+    driver = default_registry().driver("sim")
+    session = driver.factory(
+        setup=setup,
+        perturb=args.perturb,
+        width=args.width,
+        height=args.height,
+        pixel_size_mm=args.pixel_size_mm,
+    )
+    settings = LoopSettings(method="gauss-newton", tolerance_mm=0.5, tolerance_deg=1.0)
+    result = CalibrationLoop(setup, protocol, session, settings, progress=print).run()
+
+    print(f"converged: {result.converged} ({result.stop_reason}); maneuvers {result.maneuvers}")
+    for plane, error in result.final.items():
+        print(
+            f"final {plane}: position error {error.position_error_mm:+.3f} mm, "
+            f"deviation {error.deviation_deg:+.3f} deg"
+        )
+    instrument = [setup.canonical(p["name"]) for p in protocol["parameters"] if p["instrument"]]
+    for name, row in parameter_table(setup, result.software, instrument).items():
+        print(f"{name:>6}: {row['nominal']:9.3f} -> {row['calibrated']:9.3f} {row['unit']}")
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as file:
+            file.write(result.software.to_xml())  # the calibrated URDF
+        print(f"wrote {args.output}")
+
+
+if __name__ == "__main__":
+    main()

@@ -104,7 +104,10 @@ class OpenCVSegmenter:
         bg, level = fit_background(small)
         if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
             return Segmentation.rejected("blank frame (no backlight or no contrast)", (h, w))
-        inv_lum = 1.0 / np.maximum(bg.mean(axis=2), 1e-3)
+        lum = bg[:, :, 0].copy()
+        for ch in range(1, c):
+            lum += bg[:, :, ch]
+        inv_lum = 1.0 / np.maximum(lum * np.float32(1.0 / c), 1e-3)
         diff = small - bg
         diff = cv2.blur(diff, (3, 3))  # noise down by 3, edges barely moved at this scale
         if diff.ndim == 2:
@@ -128,7 +131,13 @@ class OpenCVSegmenter:
         big = 1 + np.flatnonzero(areas >= max(12, 0.15 * areas.max()))
         lut = np.zeros(n, np.uint8)
         lut[big] = 1
-        obj = lut[labels]
+        # the rest works on the objects' bounding box (padded with background)
+        x0 = int(stats[big, cv2.CC_STAT_LEFT].min())
+        y0 = int(stats[big, cv2.CC_STAT_TOP].min())
+        x1 = int((stats[big, cv2.CC_STAT_LEFT] + stats[big, cv2.CC_STAT_WIDTH]).max())
+        y1 = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
+        obj = np.zeros((y1 - y0 + 4, x1 - x0 + 4), np.uint8)
+        obj[2:-2, 2:-2] = lut[labels[y0:y1, x0:x1]]
         dist = cv2.distanceTransform(obj, cv2.DIST_L2, 5)
         ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
         vals = dist[ridge]
@@ -147,16 +156,20 @@ class OpenCVSegmenter:
         if n2 <= 1:
             return Segmentation.rejected("no needle found (only wide objects)", (h, w))
         best = 1 + int(np.argmax(st2[1:, cv2.CC_STAT_AREA]))
-        needle_mask = lab2 == best
+        needle_crop = lab2 == best
         # the hub: the hub component that touches the needle (the largest if several)
-        shoulder_mask = np.zeros((h, w), bool)
+        hub_crop = np.zeros_like(needle_crop)
         if core.any():
             n3, lab3, st3, _ = cv2.connectedComponentsWithStats(hub, connectivity=8)
-            grown = cv2.dilate(needle_mask.astype(np.uint8), np.ones((5, 5), np.uint8))
+            grown = cv2.dilate(needle_crop.astype(np.uint8), np.ones((5, 5), np.uint8))
             touching = np.unique(lab3[(grown > 0) & (lab3 > 0)])
             if touching.size:
                 pick = touching[np.argmax(st3[touching, cv2.CC_STAT_AREA])]
-                shoulder_mask = lab3 == pick
+                hub_crop = lab3 == pick
+        needle_mask = np.zeros((h, w), bool)
+        shoulder_mask = np.zeros((h, w), bool)
+        needle_mask[y0:y1, x0:x1] = needle_crop[2:-2, 2:-2]
+        shoulder_mask[y0:y1, x0:x1] = hub_crop[2:-2, 2:-2]
         return Segmentation(
             needle_mask=needle_mask,
             shoulder_mask=shoulder_mask,

@@ -316,12 +316,12 @@ def observe_frame(
     gap_cols = int(np.ceil(2 * k + 10))
     back = fstrip[:, : max(int(reach) - gap_cols, 3)]
     front = fstrip[:, min(int(reach) + gap_cols, fcols - 3) :]
-    bg_row = np.median(front, axis=1)  # (rows, C)
-    hub_row = np.median(back[:, -max(8, int(r0)) :], axis=1)
+    bg_row = front.mean(axis=1)  # (rows, C)
+    hub_row = back[:, -max(8, int(r0)) :].mean(axis=1)
     v = hub_row - bg_row
     v2 = np.sum(v * v, axis=1)
     lum = np.maximum(np.abs(bg_row.mean(axis=1)), 1e-6)
-    noise = 1.4826 * np.median(np.abs(np.diff(front, axis=1)), axis=(1, 2)) / np.sqrt(2) + 1e-6
+    noise = 1.2533 * np.abs(np.diff(front, axis=1)).mean(axis=(1, 2)) / np.sqrt(2) + 1e-6
     s_rows = np.arange(2 * rows_half + 1) - rows_half
     clear = np.abs(s_rows) > 1.25 * r_fine + 6
     distinct = np.sqrt(v2) > np.maximum(6 * noise, 0.03 * lum)
@@ -354,12 +354,14 @@ def observe_frame(
         side = np.flatnonzero(np.sign(rows_f - rows_half) == sign)
         side = side[np.argsort(np.abs(rows_f[side] - rows_half))]
         acc: list[int] = []
+        total = 0.0
         for i in side:
             if acc and abs(int(rows_f[i]) - int(rows_f[acc[-1]])) != 1:
                 break
-            if acc and abs(tf[i] - np.median(tf[acc])) > tol:
+            if acc and abs(tf[i] - total / len(acc)) > tol:
                 break
             acc.append(int(i))
+            total += float(tf[i])
         if len(acc) >= 3:
             acc = acc[:-1]  # the last row may already touch the corner
         keep_rows.extend(acc)

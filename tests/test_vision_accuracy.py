@@ -72,3 +72,18 @@ def test_rotation_stage_validation_scenario():
     result, truth = _check(m, 0.032e-3, 2012, 1518, LOOKS["default"].with_(blur_sigma_px=0.6), 11)
     assert abs(truth["rcm_to_tip_mm"] - 20.0) < 1e-9
     assert abs(truth["deviation_deg"]) < 1e-9
+
+
+@pytest.mark.parametrize("scale", [6, 8])
+def test_coarse_pixels_stay_close_and_warn(scale):
+    """A needle only 5-7 px wide: no silent bias beyond a fraction of a pixel, and a warning."""
+    m = stage_maneuver(needle_angle=np.pi, lateral_offset=1e-3, frames=30)
+    truth = truth_of(m)
+    px = 0.016e-3 * scale
+    frames, _, _ = render_plane_maneuver(
+        m, px, 4024 // scale, 3036 // scale, look=LOOKS["default"].with_(blur_sigma_px=0.4), seed=1
+    )
+    result = evaluate_frames(frames, pixel_size_mm=px * 1e3, needle_length_mm=35.0)
+    assert abs(result["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]) < 0.5 * px * 1e3
+    assert abs(result["deviation_deg"] - truth["deviation_deg"]) < 0.15
+    assert any("px wide" in w for w in result["warnings"])

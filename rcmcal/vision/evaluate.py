@@ -49,6 +49,8 @@ IMAGE_EXTENSIONS = (
 REASON_UNREADABLE = "unreadable or corrupt image"
 #: Bootstrap resamples for the uncertainty.
 BOOTSTRAP_SAMPLES = 200
+#: Needle width (px) below which the result carries a precision warning.
+NARROW_NEEDLE_PX = 8.0
 #: Relative mismatch between measured and given needle length that triggers a warning.
 LENGTH_WARNING_FRACTION = 0.05
 
@@ -166,6 +168,12 @@ def evaluate_observations(
             )
     else:
         measured = float("nan")
+    width = float(np.median([o.width_px for o in used]))
+    if width < NARROW_NEEDLE_PX:
+        warnings.append(
+            f"the needle is only {width:.1f} px wide in the frames: expect errors of a few "
+            "hundredths of a mm; a finer pixel size measures better"
+        )
     if est.rcm_to_tip <= 0 or est.rcm_to_tip >= 2 * needle_length_mm:
         warnings.append(
             f"the RCM lies {est.rcm_to_tip:.2f} mm from the tip, outside the needle: "

@@ -323,7 +323,7 @@ def observe_frame(
     lum = np.maximum(np.abs(bg_row.mean(axis=1)), 1e-6)
     noise = 1.2533 * np.abs(np.diff(front, axis=1)).mean(axis=(1, 2)) / np.sqrt(2) + 1e-6
     s_rows = np.arange(2 * rows_half + 1) - rows_half
-    clear = np.abs(s_rows) > 1.25 * r_fine + 6
+    clear = np.abs(s_rows) > r_fine + 2.5 * max(blur, 0.5) + 2.0  # clear of the shaft
     distinct = np.sqrt(v2) > np.maximum(6 * noise, 0.03 * lum)
     usable = clear & distinct
     rows_ok = np.flatnonzero(usable)

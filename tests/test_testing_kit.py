@@ -158,3 +158,28 @@ def test_check_plugin_checks_every_robot_and_needs_one():
         check_plugin(plugin_of(ARM, other))
     with pytest.raises(RobotContractError, match="registers no robot"):
         check_plugin(types.SimpleNamespace(__name__="empty"))
+
+
+def test_registry_with_collects_segmenters_and_drivers():
+    from rcmcal.descriptors import DriverSpec, SegmenterSpec
+
+    @rcmcal.hookimpl
+    def rcmcal_segmenters():
+        return [
+            SegmenterSpec("kit-seg", "a segmenter", factory=object),
+            SegmenterSpec("kit-net", "needs a module", factory=object, requires=("no_such_mod",)),
+        ]
+
+    @rcmcal.hookimpl
+    def rcmcal_drivers():
+        return [DriverSpec("kit-driver", "a driver", factory=dict)]
+
+    plugin = types.SimpleNamespace(
+        __name__="kit_vision", rcmcal_segmenters=rcmcal_segmenters, rcmcal_drivers=rcmcal_drivers
+    )
+    registry = registry_with(plugin)
+    assert registry.segmenter("kit-seg").available
+    assert not registry.segmenter("kit-net").available
+    assert registry.driver("kit-driver").factory(setup=None) == {"setup": None}
+    assert registry.plugins[0].hooks == ("rcmcal_segmenters", "rcmcal_drivers")
+    assert not registry.robots

@@ -1,0 +1,185 @@
+"""The docs: every hook documented (signature and example) and exercised by a test; the
+Python examples work; the shell commands the docs show work when followed literally.
+
+Convention in docs/*.md: ```sh blocks run as written, in order, in one empty folder (with
+``examples/`` reachable), and are tested here when every rcmcal command they use exists in
+``rcmcal --help``; ```text blocks are templates with the reader's names in capitals.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import re
+import stat
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rcmcal import hookspecs
+from rcmcal.descriptors import RobotSpec
+from rcmcal.plugins import HOOK_NAMES
+from rcmcal.robotspec import load_robot_spec
+from rcmcal.testing import registry_with
+from tests.test_scaffold import CleanEnv, build_backend_path
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+GUIDE = DOCS / "plugins.md"
+DOC_FILES = ("plugins.md", "user-guide.md")
+FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```", re.M | re.S)
+
+
+def blocks(path: Path, language: str) -> list[str]:
+    return [body for lang, body in FENCE.findall(path.read_text()) if lang == language]
+
+
+def hookspec_names() -> list[str]:
+    return [
+        name
+        for name, fn in inspect.getmembers(hookspecs, inspect.isfunction)
+        if name.startswith("rcmcal_")
+    ]
+
+
+def test_the_plugin_manager_knows_every_hookspec():
+    assert sorted(hookspec_names()) == sorted(HOOK_NAMES)
+
+
+@pytest.mark.parametrize("name", hookspec_names())
+def test_every_hook_is_documented_with_its_signature_and_an_example(name):
+    guide = GUIDE.read_text()
+    returns = inspect.signature(getattr(hookspecs, name)).return_annotation
+    heading = f"### `{name}() -> {returns}`"
+    assert heading in guide, f"docs/plugins.md lacks the heading {heading}"
+    section = guide.split(heading, 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
+    examples = re.findall(r"```python\n(.*?)```", section, re.S)
+    assert any(f"def {name}()" in code and "@rcmcal.hookimpl" in code for code in examples), (
+        f"docs/plugins.md: the section of {name} has no example implementing it"
+    )
+
+
+@pytest.mark.parametrize("name", hookspec_names())
+def test_every_hook_is_exercised_by_a_test(name):
+    users = [
+        path.name
+        for path in sorted((ROOT / "tests").glob("test_*.py"))
+        if path.name != "test_docs.py" and name in path.read_text()
+    ]
+    assert users, f"no test under tests/ implements or calls the hook {name}"
+
+
+@pytest.mark.parametrize("doc", DOC_FILES)
+def test_the_python_examples_compile(doc):
+    for index, code in enumerate(blocks(DOCS / doc, "python")):
+        compile(code, f"{doc}[python block {index}]", "exec")
+
+
+def _run_example(code: str, module_name: str = "docs_example") -> types.ModuleType:
+    module = types.ModuleType(module_name)
+    exec(compile(code, f"<{module_name}>", "exec"), module.__dict__)
+    return module
+
+
+def _example_for(hook: str) -> str:
+    return next(code for code in blocks(GUIDE, "python") if f"def {hook}()" in code)
+
+
+def test_the_robot_example_registers_a_robot(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "examples" / "rcmcal-example-arm" / "src"))
+    # its URDF is package data: run it as the module of an existing package
+    module = _run_example(_example_for("rcmcal_robots"), "rcmcal_example_arm")
+    spec = registry_with(module).robot("myarm")
+    assert isinstance(spec, RobotSpec) and spec.urdf.endswith("urdf/myarm.urdf")
+    assert spec.instrument_parameters == ("t1", "t2")
+
+
+def test_the_segmenter_example_segments_a_frame():
+    module = _run_example(_example_for("rcmcal_segmenters"))
+    spec = registry_with(module).segmenter("dark")
+    frame = np.full((40, 60, 3), 220, np.uint8)
+    frame[18:22, 5:50] = 80  # the needle
+    frame[15:25, 45:55] = 10  # its shoulder
+    seg = spec.factory().segment(frame)
+    assert seg.needle_mask.sum() > seg.shoulder_mask.sum() > 0 and spec.available
+
+
+def test_the_driver_example_makes_a_session():
+    module = _run_example(_example_for("rcmcal_drivers"))
+    session = registry_with(module).driver("lab").factory(setup=None, seed=0, width=10)
+    session.cameras.start("xz")
+    session.robot.execute(["j"], np.zeros(2), np.zeros((2, 1)))
+    assert session.cameras.stop() == [] and session.cameras.pixel_size_mm("xz") > 0
+
+
+def test_the_yaml_robot_spec_of_the_guide_is_valid(tmp_path):
+    (yaml_text,) = [b for b in blocks(GUIDE, "yaml") if "tip_frame" in b]
+    urdf = ROOT / "examples/rcmcal-example-arm/src/rcmcal_example_arm/urdf/example_arm.urdf"
+    (tmp_path / "example_arm.urdf").write_bytes(urdf.read_bytes())
+    (tmp_path / "myarm.yaml").write_text(yaml_text)
+    spec = load_robot_spec(tmp_path / "myarm.yaml")
+    assert spec.name == "myarm" and len(spec.planes) == 2
+
+
+# -- the shell commands, followed literally ----------------------------------------------
+
+
+def _commands() -> set[str]:
+    done = subprocess.run(
+        [sys.executable, "-m", "rcmcal", "--help"], capture_output=True, text=True
+    )
+    listing = done.stdout.split("positional arguments:")[1].split("options:")[0]
+    return set(re.findall(r"^    (\S+)", listing, re.M))
+
+
+def _script(path: Path, text: str) -> None:
+    path.write_text("#!/bin/sh\n" + text)
+    path.chmod(path.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+
+
+def _shell_env(tmp_path: Path) -> dict[str, str]:
+    """A clean environment whose bin/ has `rcmcal` and `pip` (this environment's packages
+    visible, what the docs install going into the clean one only)."""
+    env = CleanEnv(tmp_path / "venv")
+    bin_dir = Path(env.python).parent
+    _script(bin_dir / "rcmcal", f'exec "{env.python}" -m rcmcal "$@"\n')
+    backend = build_backend_path()
+    pip_env = ""
+    if backend is not None:
+        pip_env = "PIP_NO_BUILD_ISOLATION=0 " + (f'PYTHONPATH="{backend}" ' if backend else "")
+    _script(bin_dir / "pip", f'{pip_env}exec "{env.python}" -m pip "$@"\n')
+    variables = dict(env.env)
+    variables["PATH"] = f"{bin_dir}{os.pathsep}{variables.get('PATH', '')}"
+    return variables
+
+
+@pytest.mark.parametrize("doc", DOC_FILES)
+def test_the_shell_commands_of_the_docs_work(doc, tmp_path):
+    available = _commands()
+    env = _shell_env(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "examples").symlink_to(ROOT / "examples")
+    ran, skipped = 0, []
+    for index, block in enumerate(blocks(DOCS / doc, "sh")):
+        used = re.findall(r"^rcmcal\s+([a-z][\w-]*)", block, re.M)
+        missing = sorted(set(used) - available)
+        if missing:
+            skipped.append((index, missing))  # a command that has not landed yet
+            continue
+        done = subprocess.run(
+            ["bash", "-euo", "pipefail", "-c", block],
+            capture_output=True,
+            text=True,
+            cwd=work,
+            env=env,
+        )
+        assert done.returncode == 0, f"{doc} sh block {index}:\n{block}\n{done.stderr[-2000:]}"
+        assert "Traceback" not in done.stderr, f"{doc} sh block {index}:\n{done.stderr}"
+        ran += 1
+    assert ran >= 3, (ran, skipped)
+    assert not skipped or all(m for _, m in skipped)

@@ -162,3 +162,18 @@ def test_huber_line_fit_is_orthogonal_and_robust():
         assert abs(e @ n) < 1e-3
         assert abs((c - np.array([3.0, -2.0])) @ n) < 0.02
         assert rms < 0.08
+
+
+def test_ground_truth_masks_match_segmentation():
+    """The renderer's ground-truth masks (for training backends) agree with the segmenter."""
+    look = HALF["color-orange-hub"]
+    img, shoulder, d = _frame(look, 160.0, seed=4)
+    seg = SEG.segment(img)
+    needle, hub = _renderer(look, 4).masks(shoulder, d, 0.035, stride=int(seg.scale))
+    assert needle.shape == seg.needle_mask.shape
+
+    def iou(a, b):
+        return (a & b).sum() / (a | b).sum()
+
+    assert iou(needle, seg.needle_mask) > 0.6
+    assert iou(hub, seg.shoulder_mask) > 0.8

@@ -355,6 +355,40 @@ class NeedleRenderer:
             out[b0:b1, bu0:bu1] = _to_dtype(img, look.bit_depth)
         return out if look.color else out[:, :, 0]
 
+    def masks(
+        self,
+        shoulder_m: np.ndarray,
+        direction: np.ndarray,
+        needle_length_m: float,
+        stride: int = 1,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Ground-truth needle and hub masks of :meth:`render`'s geometry (for training and tests).
+
+        Pixel centres are sampled every ``stride`` pixels (mask pixel (i, j) = image pixel
+        (i * stride, j * stride)); a pixel belongs to a part when its centre lies inside it.
+        """
+        look = self.look
+        S = np.asarray(shoulder_m, float)
+        d = np.asarray(direction, float)
+        d = d / np.linalg.norm(d)
+        perp = np.array([-d[1], d[0]])
+        u = np.arange(0, self.camera.width, stride, dtype=np.float64)
+        v = np.arange(0, self.camera.height, stride, dtype=np.float64)
+        U, V = np.meshgrid(u, v)
+        hw = self._Hinv @ np.stack([U.ravel(), V.ravel(), np.ones(U.size)])
+        a = (hw[0] / hw[2]).reshape(U.shape) - S[0]
+        c = (hw[1] / hw[2]).reshape(U.shape) - S[1]
+        t = a * d[0] + c * d[1]
+        s = a * perp[0] + c * perp[1]
+        r_n = look.needle_radius_m
+        x = np.clip(s / r_n, -1.0, 1.0)
+        t_end = needle_length_m - look.tip_bevel_m * (1.0 - x) * 0.5
+        needle = (np.abs(s) <= r_n) & (t >= 0) & (t <= t_end)
+        r_f, r_h = look.hub_front_radius_m, max(look.hub_radius_m, look.hub_front_radius_m)
+        r_t = r_f + (r_h - r_f) * np.clip(-t / max(look.hub_taper_m, 1e-9), 0.0, 1.0)
+        hub = (np.abs(s) <= r_t) & (t < 0) & (t >= -look.hub_length_m)
+        return needle, hub
+
 
 def render_needle(
     camera: Camera,

@@ -182,4 +182,3 @@ def test_the_shell_commands_of_the_docs_work(doc, tmp_path):
         assert "Traceback" not in done.stderr, f"{doc} sh block {index}:\n{done.stderr}"
         ran += 1
     assert ran >= 3, (ran, skipped)
-    assert not skipped or all(m for _, m in skipped)

@@ -35,7 +35,7 @@ from rcmcal.update import (
     analysis_settings,
     apply_changes,
     error_norm,
-    gauss_newton_update,
+    gauss_newton_step,
     rules_update,
     within_tolerance,
 )
@@ -43,6 +43,8 @@ from rcmcal.update import (
 log = logging.getLogger(__name__)
 
 DEFAULT_MAX_ITERATIONS = 6
+#: The Gauss-Newton loop stops when an update leaves more than this fraction of the error.
+NO_PROGRESS_FRACTION = 0.9
 
 
 class RobotDriver(Protocol):
@@ -227,7 +229,7 @@ class CalibrationLoop:
                 return self._result(
                     True, {p: m.error for p, m in latest.items()}, "within tolerance"
                 )
-            updates = gauss_newton_update(
+            updates, unexplained = gauss_newton_step(
                 self.setup,
                 self.software,
                 self.protocol,
@@ -240,13 +242,28 @@ class CalibrationLoop:
             self._apply(updates)
             latest = {plane: self.measure(plane) for plane in self.plane_order}
             history.append(max(self._norm(m.error) for m in latest.values()))
+            if all(self._ok(m.error) for m in latest.values()):
+                continue  # recorded and returned at the top of the loop
             if _grew_twice(history):
                 return self._stopped(latest, "the error grew on two consecutive iterations")
+            if unexplained > 1.0:
+                return self._stopped(
+                    latest,
+                    f"the instrument parameters cannot explain the measurements (their best fit "
+                    f"leaves {unexplained:.1f} x the tolerance): a parameter outside the protocol "
+                    "is off (see the protocol's identifiability.observed_by)",
+                )
+            if history[-1] > NO_PROGRESS_FRACTION * history[-2]:
+                return self._stopped(latest, "no progress: the update did not reduce the error")
+        if all(self._ok(m.error) for m in latest.values()):
+            for plane, m in latest.items():
+                self._record(plane, m, {})
+            return self._result(True, {p: m.error for p, m in latest.items()}, "within tolerance")
         for plane, m in latest.items():
             self._record(plane, m, {})
-        final = {p: m.error for p, m in latest.items()}
-        ok = all(self._ok(e) for e in final.values())
-        return self._result(ok, final, "within tolerance" if ok else "iteration limit reached")
+        return self._result(
+            False, {p: m.error for p, m in latest.items()}, "iteration limit reached"
+        )
 
     def _run_rules(self) -> CalibrationResult:
         final: dict[str, PlaneError] = {}

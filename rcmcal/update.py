@@ -107,7 +107,21 @@ def gauss_newton_update(
     max_step_mm: float = MAX_STEP_MM,
     max_step_deg: float = MAX_STEP_DEG,
 ) -> dict[str, float]:
-    """Least-squares update over every measured plane: ``{URDF parameter: change (mm or deg)}``.
+    """Least-squares update over every measured plane: ``{URDF parameter: change (mm or deg)}``."""
+    return gauss_newton_step(setup, software, protocol, errors, max_step_mm, max_step_deg)[0]
+
+
+def gauss_newton_step(
+    setup: RobotSetup,
+    software: RobotModel,
+    protocol: Mapping,
+    errors: Mapping[str, PlaneError],
+    max_step_mm: float = MAX_STEP_MM,
+    max_step_deg: float = MAX_STEP_DEG,
+) -> tuple[dict[str, float], float]:
+    """The update and what it cannot explain: the largest predicted remaining error after the
+    update, in units of the tolerance (above 1: the instrument parameters alone cannot bring
+    the measurements within tolerance; some other parameter is off).
 
     Args:
         software: the software model the measured maneuvers were commanded with.
@@ -162,7 +176,8 @@ def gauss_newton_update(
         residual = weight * (predict(x) - target)
         if np.max(np.abs(step)) < 1e-7:
             break
-    return _bound(setup, dict(zip(names, x.tolist())), max_step_mm, max_step_deg)
+    unexplained = float(np.max(np.abs(residual)))
+    return _bound(setup, dict(zip(names, x.tolist())), max_step_mm, max_step_deg), unexplained
 
 
 def apply_changes(software: RobotModel, changes_user: Mapping[str, float]) -> RobotModel:

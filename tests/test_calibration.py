@@ -214,3 +214,12 @@ def test_update_command_from_evaluate_results(tmp_path, capsys, fast_protocol_fi
     assert doc["updates"]["d5"] == pytest.approx(2.65, abs=1e-6)
     assert doc["updates"]["o2"] == pytest.approx(-1.8, abs=1e-6)
     assert RobotModel.load(out).values["l2.y"] == pytest.approx(0.04758, abs=1e-9)
+
+
+def test_error_outside_the_instrument_parameters_is_reported(eye5dof, eye_protocol):
+    """o1 is not an instrument parameter: XZ position sees d5 + o1, XY sees d5 alone, so the
+    best fit splits the error and the loop says it cannot explain the measurements."""
+    result, _ = run(eye5dof, eye_protocol, "o1=2.0")
+    assert not result.converged
+    assert "cannot explain the measurements" in result.stop_reason
+    assert result.maneuvers == {"xz": 2, "xy": 2}

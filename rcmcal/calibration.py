@@ -159,6 +159,7 @@ class CalibrationLoop:
             pixel_size_mm=cameras.pixel_size_mm(plane),
             needle_length_mm=self.setup.needle_length_m * 1e3,
             segmenter=self.settings.segmenter,
+            include_observations=True,
         )
         error = PlaneError(
             evaluation["rcm_to_tip_mm"] - self.setup.rcm_distance_m * 1e3,

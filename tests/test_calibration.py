@@ -146,6 +146,7 @@ def test_cli_calibrate_json_urdf_and_report(tmp_path, capsys, fast_protocol_file
     assert RobotModel.from_xml(calibrated.to_xml()).values == calibrated.values
     text = report.read_text()
     assert "<table>" in text and "Iterations" in text and "converged" in text
+    assert text.count("data:image/png;base64,") == 2  # before/after figure per plane
 
 
 def test_cli_not_converged_exits_1(tmp_path, capsys, fast_protocol_file):

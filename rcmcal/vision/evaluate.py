@@ -125,6 +125,7 @@ def evaluate_observations(
     extra_rejections: Counter | None = None,
     warnings: list[str] | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
+    include_observations: bool = False,
 ) -> dict[str, Any]:
     """RCM result (``rcmcal evaluate``'s JSON) from per-frame observations."""
     _check_settings(pixel_size_mm, needle_length_mm)
@@ -180,7 +181,7 @@ def evaluate_observations(
             "is this a pivot maneuver?"
         )
     rcm_px = plane_mm_to_image(est.rcm_point[None, :], pixel_size_mm)[0]
-    return {
+    result = {
         "frames": int(total),
         "frames_used": len(used),
         "rcm_to_tip_mm": float(est.rcm_to_tip),
@@ -196,6 +197,12 @@ def evaluate_observations(
         "needle_length_measured_mm": measured,
         "pixel_size_mm": float(pixel_size_mm),
     }
+    if include_observations:  # the estimator's input, for figures (plane mm, right-handed)
+        result["observations"] = {
+            "shoulders_mm": shoulders.tolist(),
+            "directions": directions.tolist(),
+        }
+    return result
 
 
 def _check_settings(pixel_size_mm: float | None, needle_length_mm: float) -> None:
@@ -257,6 +264,7 @@ def evaluate_frames(
     camera: Camera | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
+    include_observations: bool = False,
 ) -> dict[str, Any]:
     """Evaluate one maneuver from in-memory frames (the calibration loop's entry point).
 
@@ -266,6 +274,8 @@ def evaluate_frames(
         needle_length_mm: shoulder-to-tip needle length.
         segmenter: a segmenter object, a registered name, or ``None`` for OpenCV.
         camera: optional camera: its distortion is removed from the measurements.
+        include_observations: add the per-frame shoulder points and needle directions (plane
+            mm, the estimator's input) under ``observations``.
 
     Returns:
         The ``rcmcal evaluate`` result (see SPEC.md), plus diagnostics.
@@ -284,7 +294,11 @@ def evaluate_frames(
     _check_camera_size(camera, first, "frame 0")
     observations = _map(lambda f: observe_image(np.asarray(f), seg, camera), frames, seg, workers)
     return evaluate_observations(
-        observations, pixel_size_mm, needle_length_mm, bootstrap_samples=bootstrap_samples
+        observations,
+        pixel_size_mm,
+        needle_length_mm,
+        bootstrap_samples=bootstrap_samples,
+        include_observations=include_observations,
     )
 
 

@@ -19,7 +19,13 @@ from rcmcal.analysis import PlaneAnalyzer, analyse, user_scale
 from rcmcal.calibration import CalibrationLoop, LoopSettings
 from rcmcal.protocol import build_protocol
 from rcmcal.setup import resolve_robot
-from rcmcal.simulation import CameraSettings, SimulatedCameras, SimulatedSession, parse_perturbation, random_assembly
+from rcmcal.simulation import (
+    CameraSettings,
+    SimulatedCameras,
+    SimulatedSession,
+    parse_perturbation,
+    random_assembly,
+)
 from rcmcal.update import analysis_settings
 
 TIMES: dict[str, float] = defaultdict(float)
@@ -42,7 +48,9 @@ def instrument() -> None:
     SimulatedCameras.stop = timed("render_s", SimulatedCameras.stop)
     evaluate_module.evaluate_frames = timed("evaluate_s", evaluate_module.evaluate_frames)
     CalibrationLoop._maneuver = timed("ik_maneuver_s", CalibrationLoop._maneuver)
-    calibration_module.gauss_newton_update = timed("update_s", calibration_module.gauss_newton_update)
+    calibration_module.gauss_newton_update = timed(
+        "update_s", calibration_module.gauss_newton_update
+    )
     calibration_module.rules_update = timed("update_s", calibration_module.rules_update)
 
 
@@ -50,23 +58,38 @@ def scenario(setup, protocol, deltas, camera, method, tol_mm, tol_deg, label):  
     TIMES.clear()
     session = SimulatedSession(setup, deltas, camera)
     start = time.perf_counter()
-    result = CalibrationLoop(setup, protocol, session, LoopSettings(method, tol_mm, tol_deg, 8)).run()
+    result = CalibrationLoop(
+        setup, protocol, session, LoopSettings(method, tol_mm, tol_deg, 8)
+    ).run()
     wall = time.perf_counter() - start
     physical = session.truth()
-    true = PlaneAnalyzer(setup, analysis_settings(protocol), software=result.software).measure(physical)
+    true = PlaneAnalyzer(setup, analysis_settings(protocol), software=result.software).measure(
+        physical
+    )
     names = setup.instrument_parameters
     return {
         "scenario": label,
         "robot": setup.name,
         "method": method,
         "tolerance": [tol_mm, tol_deg],
-        "perturbation": {setup.display(n): round(v / user_scale(setup.model, n), 4) for n, v in deltas.items()},
+        "perturbation": {
+            setup.display(n): round(v / user_scale(setup.model, n), 4) for n, v in deltas.items()
+        },
         "converged": result.converged,
         "maneuvers": result.maneuvers,
-        "final_measured": {p: [round(e.position_error_mm, 4), round(e.deviation_deg, 4)] for p, e in result.final.items()},
-        "final_true": {p: [round(m.position_mm, 4), round(m.deviation_deg, 4)] for p, m in true.items()},
-        "parameter_error": {setup.display(n): round((result.software.values[n] - physical.values[n])
-                                                    / user_scale(physical, n), 4) for n in names},
+        "final_measured": {
+            p: [round(e.position_error_mm, 4), round(e.deviation_deg, 4)]
+            for p, e in result.final.items()
+        },
+        "final_true": {
+            p: [round(m.position_mm, 4), round(m.deviation_deg, 4)] for p, m in true.items()
+        },
+        "parameter_error": {
+            setup.display(n): round(
+                (result.software.values[n] - physical.values[n]) / user_scale(physical, n), 4
+            )
+            for n in names
+        },
         "wall_s": round(wall, 2),
         "time_s": {k: round(v, 2) for k, v in TIMES.items()},
     }
@@ -86,15 +109,38 @@ def main() -> None:
         for seed in seeds:
             deltas = random_assembly(setup, seed)
             for method in ("gauss-newton", "rules"):
-                runs.append(scenario(setup, protocol, deltas, camera, method, 0.5, 1.0, f"seed {seed}"))
-            runs.append(scenario(setup, protocol, deltas, camera, "gauss-newton", 0.05, 0.1, f"seed {seed} tight"))
+                runs.append(
+                    scenario(setup, protocol, deltas, camera, method, 0.5, 1.0, f"seed {seed}")
+                )
+            runs.append(
+                scenario(
+                    setup, protocol, deltas, camera, "gauss-newton", 0.05, 0.1, f"seed {seed} tight"
+                )
+            )
         if robot == "eye5dof":
             paper = parse_perturbation(setup, "d5=2.65,o2=-1.8,l2=-1.42")
             for method in ("gauss-newton", "rules"):
-                runs.append(scenario(setup, protocol, paper, camera, method, 0.5, 1.0, "paper corrections"))
+                runs.append(
+                    scenario(setup, protocol, paper, camera, method, 0.5, 1.0, "paper corrections")
+                )
             o1 = parse_perturbation(setup, "o1=2.0")
-            runs.append(scenario(setup, protocol, o1, camera, "gauss-newton", 0.5, 1.0, "o1 +2 mm (not instrument)"))
-    print(json.dumps({"python": platform.python_version(), "camera": vars(camera), "runs": runs}, indent=1))
+            runs.append(
+                scenario(
+                    setup,
+                    protocol,
+                    o1,
+                    camera,
+                    "gauss-newton",
+                    0.5,
+                    1.0,
+                    "o1 +2 mm (not instrument)",
+                )
+            )
+    print(
+        json.dumps(
+            {"python": platform.python_version(), "camera": vars(camera), "runs": runs}, indent=1
+        )
+    )
 
 
 if __name__ == "__main__":

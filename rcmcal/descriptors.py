@@ -82,7 +82,8 @@ class DriverSpec:
     Attributes:
         name: registered name (``--driver NAME``).
         description: one line.
-        factory: called with keyword arguments (see :mod:`rcmcal.calibration`), returns a driver.
+        factory: called as ``factory(setup=RobotSetup, **options)``, returns a driver session
+            (:class:`rcmcal.calibration.DriverSession`).
     """
 
     name: str

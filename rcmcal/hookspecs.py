@@ -58,8 +58,10 @@ def rcmcal_drivers() -> list[DriverSpec]:
     """Register robot drivers that execute maneuvers and return camera frames.
 
     Returns:
-        A list of :class:`~rcmcal.descriptors.DriverSpec`. ``factory(**options)`` returns a
-        driver (see :class:`rcmcal.calibration.Driver`).
+        A list of :class:`~rcmcal.descriptors.DriverSpec`. ``factory(setup=RobotSetup,
+        **options)`` returns a session with ``robot.execute(joint_names, times_s, q)`` and
+        ``cameras.start(plane)``, ``cameras.stop() -> frames``, ``cameras.pixel_size_mm(plane)``
+        (see :class:`rcmcal.calibration.DriverSession` and docs/calibration.md).
 
     Example::
 

@@ -118,9 +118,21 @@ def build_registry(
     candidates.extend(plugins or [])
     for plugin, name, dist, version in candidates:
         registry.manager.register(plugin, name=name)
+        try:
+            _collect(registry, plugin, name, dist)
+        except _BrokenHook as exc:  # imports, but its hook fails: skipped like an import error
+            if _strict() or not entry_points:
+                raise PluginError(str(exc)) from exc
+            warnings.warn(f"{exc}; skipped", RuntimeWarning, stacklevel=2)
+            registry.manager.unregister(plugin)
+            registry.plugins.append(PluginInfo(name, dist, version, (), str(exc)))
+            continue
         registry.plugins.append(PluginInfo(name, dist, version, _hooks_of(plugin)))
-        _collect(registry, plugin, name, dist)
     return registry
+
+
+class _BrokenHook(Exception):
+    """A plugin's hook raised or returned something that is not its descriptor type."""
 
 
 def _ep_key(ep: importlib.metadata.EntryPoint) -> tuple[str, str]:
@@ -134,6 +146,7 @@ def _collect(registry: PluginRegistry, plugin: Any, name: str, dist: str) -> Non
         "rcmcal_drivers": ("driver", registry.drivers, DriverSpec),
     }
     dists = {info.name: info.distribution for info in registry.plugins}
+    collected = []  # check everything first, then register all or nothing
     for hook, (kind, table, expected) in tables.items():
         impl = getattr(plugin, hook, None)
         if not callable(impl):
@@ -141,22 +154,28 @@ def _collect(registry: PluginRegistry, plugin: Any, name: str, dist: str) -> Non
         try:
             items = list(impl() or [])
         except Exception as exc:
-            raise PluginError(f"plugin {name!r} from {dist}: {hook}() raised {exc}") from exc
+            raise _BrokenHook(
+                f"plugin {name!r} from {dist}: {hook}() raised {type(exc).__name__}: {exc}"
+            ) from exc
         for item in items:
             if not isinstance(item, expected):
-                raise PluginError(
+                raise _BrokenHook(
                     f"plugin {name!r} from {dist}: {hook}() must return {expected.__name__} "
                     f"objects, got {type(item).__name__}"
                 )
-            if item.name in table:
-                other = registry.origin[(kind, item.name)]
+            if item.name in table or any(
+                item.name == c[2].name and kind == c[0] for c in collected
+            ):
+                other = registry.origin.get((kind, item.name), name)
                 raise PluginError(
                     f"{kind} name {item.name!r} is registered twice: by plugin {other!r} "
                     f"(distribution {dists.get(other, '?')}) and by plugin {name!r} "
                     f"(distribution {dist}); uninstall one of them"
                 )
-            table[item.name] = item
-            registry.origin[(kind, item.name)] = name
+            collected.append((kind, table, item))
+    for kind, table, item in collected:
+        table[item.name] = item
+        registry.origin[(kind, item.name)] = name
 
 
 @lru_cache(maxsize=1)

@@ -299,6 +299,10 @@ def setup_from_protocol(protocol: dict[str, Any], robot: str | None = None):  # 
     name = robot or protocol["robot"]
     if name in registry.robots and not Path(name).is_file():
         urdf = registry.robot(name).urdf
+    elif robot and robot.endswith((".yaml", ".yml")):
+        from rcmcal.robotspec import load_robot_spec
+
+        urdf = load_robot_spec(robot).urdf
     elif robot:
         urdf = robot
     else:

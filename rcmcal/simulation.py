@@ -78,7 +78,7 @@ def check_trajectory(model: RobotModel, joint_names: Sequence[str], q: np.ndarra
     for i, name in enumerate(joint_names):
         prismatic = model.movable_joint(name).type == "prismatic"
         limit = MAX_JOINT_STEP_M if prismatic else MAX_JOINT_STEP_RAD
-        if len(steps) and steps[:, i].max() > limit:
+        if len(steps) and steps[:, i].max() > limit * (1 + 1e-9):
             k = int(steps[:, i].argmax())
             raise ManeuverError(
                 f"refusing to move: joint {name!r} jumps by {steps[k, i]:.4g} between samples "

@@ -96,3 +96,24 @@ def test_every_hook_has_a_documented_spec():
     for name in HOOK_NAMES:
         doc = getattr(hookspecs, name).__doc__
         assert doc and "Returns" in doc and "Example" in doc, name
+
+
+RAISING_HOOK = """
+import rcmcal
+
+@rcmcal.hookimpl
+def rcmcal_robots():
+    raise RuntimeError("hook broken on purpose")
+"""
+
+
+def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch):
+    activate(monkeypatch, make_distribution(tmp_path, "fake-hook", "fake_hook", RAISING_HOOK))
+    monkeypatch.delenv("RCMCAL_STRICT_PLUGINS", raising=False)
+    with pytest.warns(RuntimeWarning, match="fake_hook.*hook broken on purpose.*skipped"):
+        registry = build_registry()
+    assert "eye5dof" in registry.robots
+    assert any(i.name == "fake_hook" and i.error for i in registry.plugins)
+    monkeypatch.setenv("RCMCAL_STRICT_PLUGINS", "1")
+    with pytest.raises(PluginError, match="hook broken on purpose"):
+        build_registry()

@@ -87,6 +87,7 @@ def _load_protocol_and_setup(
     tolerance_deg: float,
 ):  # noqa: ANN202
     from rcmcal.analysis import analyse
+    from rcmcal.commands.robot_args import robot_setup
     from rcmcal.protocol import (
         build_protocol,
         check_robot,
@@ -94,14 +95,13 @@ def _load_protocol_and_setup(
         setup_from_protocol,
         with_software_urdf,
     )
-    from rcmcal.setup import resolve_robot
 
     if protocol_file:
         protocol = load_protocol(protocol_file)
         setup = setup_from_protocol(protocol, robot)
         check_robot(protocol, setup.model.checksum, f"protocol {protocol_file}")
     else:
-        setup = resolve_robot(robot)
+        setup = robot_setup(robot)
         protocol = build_protocol(
             analyse(setup, tolerance_mm=tolerance_mm, tolerance_deg=tolerance_deg),
             tolerance_mm,

@@ -45,7 +45,15 @@ def run_robots(args: argparse.Namespace) -> int:
     else:
         print_table(
             ["name", "dof", "plugin", "description"],
-            [[r["name"], r["dof"], r["plugin"], r["description"]] for r in rows],
+            [
+                [
+                    r["name"],
+                    "?" if r["dof"] is None else r["dof"],
+                    r["plugin"],
+                    r["description"] + (f" (error: {r['error']})" if "error" in r else ""),
+                ]
+                for r in rows
+            ],
         )
     return 0
 

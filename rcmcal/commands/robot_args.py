@@ -8,7 +8,21 @@ from rcmcal.setup import RobotSetup, resolve_robot
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("robot", metavar="ROBOT", help="registered robot name or URDF path")
+    parser.add_argument(
+        "robot", metavar="ROBOT", help="registered robot name, URDF path or YAML robot spec"
+    )
+    parser.add_argument(
+        "--spec",
+        metavar="FILE.yaml",
+        help="declare the robot with a YAML robot spec (docs/plugins.md); a ROBOT ending in "
+        ".yaml or .yml is one too",
+    )
+    parser.add_argument(
+        "--urdf",
+        metavar="CURRENT.urdf",
+        help="take the software's parameter values from this URDF of the same robot "
+        "(e.g. the last calibration's output)",
+    )
     parser.add_argument(
         "--tip-frame",
         help="frame at the needle tip (default: the robot's, or the end of the longest chain)",
@@ -36,25 +50,35 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def robot_from_args(args: argparse.Namespace) -> RobotSetup:
-    mm = lambda v: None if v is None else v * 1e-3  # noqa: E731
+def robot_setup(robot: str, spec_file: str | None = None, **overrides) -> RobotSetup:  # noqa: ANN003
+    """:func:`resolve_robot`, reading a YAML robot spec when given or when ROBOT is one."""
+    if not spec_file and robot.endswith((".yaml", ".yml")):
+        spec_file = robot
     spec = None
-    spec_file = getattr(args, "spec", None)
-    if not spec_file and args.robot.endswith((".yaml", ".yml")):
-        spec_file = args.robot  # ROBOT may itself be a YAML robot spec
     if spec_file:
         from rcmcal.robotspec import load_robot_spec
 
         spec = load_robot_spec(spec_file)
-    return resolve_robot(
+    return resolve_robot(robot, spec=spec, **overrides)
+
+
+def robot_from_args(args: argparse.Namespace) -> RobotSetup:
+    mm = lambda v: None if v is None else v * 1e-3  # noqa: E731
+    instrument = (
+        [n.strip() for n in args.instrument.split(",") if n.strip()] if args.instrument else None
+    )
+    setup = robot_setup(
         args.robot,
+        getattr(args, "spec", None),
         tip_frame=args.tip_frame,
         needle_axis=args.needle_axis,
         home=args.home,
         needle_length_m=mm(args.needle_length_mm),
         rcm_distance_m=mm(args.rcm_distance_mm),
-        spec=spec,
-        instrument=[n.strip() for n in args.instrument.split(",") if n.strip()]
-        if args.instrument
-        else None,
+        instrument=instrument,
     )
+    if getattr(args, "urdf", None):
+        from rcmcal.protocol import with_software_urdf
+
+        setup = with_software_urdf(setup, args.urdf)
+    return setup

@@ -248,11 +248,17 @@ class CalibrationLoop:
             if _grew_twice(history):
                 return self._stopped(latest, "the error grew on two consecutive iterations")
             if unexplained > 1.0:
+                suspects = likely_causes(self.protocol, {p: m.error for p, m in latest.items()})
+                hint = (
+                    f"; the remaining error looks like {' or '.join(suspects)}"
+                    if suspects
+                    else " (see the protocol's identifiability.observed_by)"
+                )
                 return self._stopped(
                     latest,
                     f"the instrument parameters cannot explain the measurements (their best fit "
                     f"leaves {unexplained:.1f} x the tolerance): a parameter outside the protocol "
-                    "is off (see the protocol's identifiability.observed_by)",
+                    f"is off{hint}",
                 )
             if history[-1] > NO_PROGRESS_FRACTION * history[-2]:
                 return self._stopped(latest, "no progress: the update did not reduce the error")
@@ -324,6 +330,60 @@ class CalibrationLoop:
             self._record(plane, m, {})
         self.progress(f"stopped: {reason}")
         return self._result(False, {p: m.error for p, m in latest.items()}, reason)
+
+
+#: A non-instrument parameter "looks like" the remaining error when its sensitivity column,
+#: outside the instrument parameters' span, is this parallel to it (cosine).
+SUSPECT_COSINE = 0.95
+
+
+def likely_causes(
+    protocol: Mapping[str, Any], errors: Mapping[str, PlaneError], most: int = 3
+) -> list[str]:
+    """Named non-instrument parameters whose effect (from the protocol's sensitivity matrix,
+    outside the span of the instrument parameters) matches the remaining error's pattern."""
+    sens = protocol["sensitivity"]
+    rows = [(r["plane"], r["quantity"]) for r in sens["rows"]]
+    names = sens["parameters"]
+    matrix = np.array(sens["matrix"], dtype=float)
+    keep = [i for i, (plane, _) in enumerate(rows) if plane in errors]
+    tol = protocol["tolerance"]
+    scale = np.array(
+        [tol["position_mm"] if q == "position_mm" else tol["deviation_deg"] for _, q in rows]
+    )[keep]
+    matrix = matrix[keep] / scale[:, None]
+    residual = (
+        np.array(
+            [
+                errors[p].position_error_mm if q == "position_mm" else errors[p].deviation_deg
+                for p, q in (rows[i] for i in keep)
+            ]
+        )
+        / scale
+    )
+    instrument = {p["name"] for p in protocol["parameters"] if p["instrument"]}
+    aliased = {p["name"] for p in protocol["parameters"] if p["name"] != p["urdf_parameter"]}
+    inst_cols = matrix[:, [j for j, n in enumerate(names) if n in instrument]]
+    basis = (
+        np.linalg.svd(inst_cols, full_matrices=False)[0]
+        if inst_cols.size
+        else np.zeros((len(keep), 0))
+    )
+    project = lambda v: v - basis @ (basis.T @ v)  # noqa: E731
+    r = project(residual)
+    if np.linalg.norm(r) < 1e-9:
+        return []
+    scores = []
+    for j, name in enumerate(names):
+        if name in instrument:
+            continue
+        c = project(matrix[:, j])
+        norm = np.linalg.norm(c)
+        if norm > 1e-9:
+            cosine = abs(float(c @ r)) / (norm * np.linalg.norm(r))
+            if cosine >= SUSPECT_COSINE:
+                scores.append((name not in aliased, -cosine, name))
+    return [name for _, _, name in sorted(scores)[:most]]
 
 
 def _grew_twice(history: list[float]) -> bool:

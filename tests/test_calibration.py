@@ -223,4 +223,5 @@ def test_error_outside_the_instrument_parameters_is_reported(eye5dof, eye_protoc
     result, _ = run(eye5dof, eye_protocol, "o1=2.0")
     assert not result.converged
     assert "cannot explain the measurements" in result.stop_reason
+    assert "looks like o1" in result.stop_reason
     assert result.maneuvers == {"xz": 2, "xy": 2}

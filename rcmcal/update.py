@@ -99,18 +99,6 @@ def rules_update(
     return _bound(setup, changes, max_step_mm, max_step_deg)
 
 
-def gauss_newton_update(
-    setup: RobotSetup,
-    software: RobotModel,
-    protocol: Mapping,
-    errors: Mapping[str, PlaneError],
-    max_step_mm: float = MAX_STEP_MM,
-    max_step_deg: float = MAX_STEP_DEG,
-) -> dict[str, float]:
-    """Least-squares update over every measured plane: ``{URDF parameter: change (mm or deg)}``."""
-    return gauss_newton_step(setup, software, protocol, errors, max_step_mm, max_step_deg)[0]
-
-
 def gauss_newton_step(
     setup: RobotSetup,
     software: RobotModel,

@@ -296,7 +296,7 @@ def _read_measurements(items: list[str], planes: list[str]) -> dict[str, dict]:
 
 def run_update(args: argparse.Namespace) -> int:
     from rcmcal.calibration import parameter_table
-    from rcmcal.update import PlaneError, apply_changes, gauss_newton_update, rules_update
+    from rcmcal.update import PlaneError, apply_changes, gauss_newton_step, rules_update
 
     _positive(args, "max_step_mm", "max_step_deg")
     protocol, setup = _load_protocol_and_setup(None, args.protocol, args.urdf, 0.5, 1.0)
@@ -308,9 +308,15 @@ def run_update(args: argparse.Namespace) -> int:
         for p, r in measured.items()
     }
     if args.method == "gauss-newton":
-        changes = gauss_newton_update(
+        changes, unexplained = gauss_newton_step(
             setup, setup.model, protocol, errors, args.max_step_mm, args.max_step_deg
         )
+        if unexplained > 1.0:
+            print(
+                f"rcmcal: warning: the instrument parameters cannot explain the measurements "
+                f"(best fit leaves {unexplained:.1f} x the tolerance)",
+                file=sys.stderr,
+            )
     else:
         changes = {}
         for plane, error in errors.items():

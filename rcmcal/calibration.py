@@ -150,6 +150,10 @@ class CalibrationLoop:
         maneuver = self._maneuver(plane)
         check_trajectory(self.software, maneuver.joint_names, maneuver.q)  # before anything moves
         cameras, robot = self.session.cameras, self.session.robot
+        self.progress(
+            f"plane {plane} maneuver {self.maneuvers[plane] + 1}: pivoting +-"
+            f"{self.maneuver_settings.amplitude_deg:g} deg, {len(maneuver.q)} samples ..."
+        )
         cameras.start(plane)
         robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
         frames = cameras.stop()

@@ -61,6 +61,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
     p.add_argument(
+        "--init",
+        metavar="WEIGHTS.pt",
+        help="start from these weights ('shipped': the shipped ones), e.g. to fine-tune them "
+        "on a lab's images",
+    )
+    p.add_argument(
         "--write-dataset",
         metavar="DIR",
         help="only write the --synthetic samples as a dataset folder (no training, no torch)",
@@ -88,6 +94,8 @@ def _command_line(args: argparse.Namespace) -> str:
     ):
         if value != default:
             parts += [flag, str(value)]
+    if args.init:
+        parts += ["--init", args.init]
     parts += ["--seed", str(args.seed), "-o", args.output]
     return " ".join(shlex.quote(p) for p in parts)
 
@@ -177,18 +185,26 @@ def run_train(args: argparse.Namespace) -> int:
             val_set = _synthetic(n_val, val_seed, "held-out")
             sources.append(f"held out: synthetic {n_val} (seed {val_seed})")
     checkpoint = args.checkpoint or f"{args.output}.ckpt"
-    result = T.train(train_set, val_set, config, checkpoint=checkpoint, resume=args.resume)
+    init = None
+    if args.init:
+        from rcmcal.unet.inference import shipped_weights
+
+        init = shipped_weights() if args.init == "shipped" else args.init
+    result = T.train(
+        train_set, val_set, config, checkpoint=checkpoint, resume=args.resume, init=init
+    )
     meta = {
         "command": _command_line(args),
         "seed": args.seed,
         "data": sources,
+        "init": str(init) if init else None,
         "train_samples": result.train_samples,
         "held_out_samples": result.val_samples,
         "held_out_iou": {k: round(v, 4) for k, v in result.iou.items()},
         "epochs": args.epochs,
         "train_seconds": round(result.seconds, 1),
         "device": args.device,
-        "torch": __import__("torch").__version__,
+        "torch": str(__import__("torch").__version__),
         **T.describe(result.model),
         "final_loss": round(result.history[-1]["loss"], 4) if result.history else None,
     }

@@ -16,7 +16,7 @@ they are. The synthetic generator renders straight at the working resolution.
 Domain randomisation (:func:`random_scene`): background brightness, tint, gradient and
 vignetting; needle level and specular highlight; hub colour (grey or coloured, translucent),
 front and back radius, taper, length, edge darkening, needle visibility through the hub;
-needle gauge, length and bevel; pixel size (the needle 2-14 px wide at the working
+needle gauge, length and bevel; pixel size (the needle 2.5-10 px wide at the working
 resolution); position and orientation (any angle, either end in view, the needle cut by the
 image border); defocus blur; read and shot noise; 8 or 16 bit; JPEG compression; a few empty
 frames. Every sample is drawn from a seeded generator: the same seed gives the same dataset.
@@ -63,8 +63,8 @@ class SyntheticConfig:
 
     width: int = 160
     height: int = 160
-    pixel_size_mm: tuple[float, float] = (0.06, 0.25)
-    needle_width_px: tuple[float, float] = (2.0, 14.0)
+    pixel_size_mm: tuple[float, float] = (0.07, 0.22)
+    needle_width_px: tuple[float, float] = (2.5, 10.0)
     needle_length_mm: tuple[float, float] = (8.0, 50.0)
     supersample: tuple[int, ...] = (1, 2, 3)
     color_fraction: float = 0.5
@@ -179,7 +179,7 @@ def random_scene(rng: np.random.Generator, config: SyntheticConfig) -> dict:
     else:
         hub_t = np.full(3, rng.uniform(0.12, 0.8))
         tint = np.ones(3)
-    r_f = r_n + rng.uniform(0.25e-3, 1.1e-3)
+    r_f = max(1.7 * r_n, r_n + rng.uniform(0.3e-3, 1.1e-3))
     look = Look(
         gauge=gauge,
         needle_level=float(rng.uniform(0.04, 0.45)),

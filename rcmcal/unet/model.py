@@ -12,7 +12,7 @@ import torch
 from torch import nn
 
 #: Channel widths per level (the last one is the bottleneck).
-DEFAULT_WIDTHS = (12, 24, 48, 64)
+DEFAULT_WIDTHS = (8, 16, 32, 64)
 IN_CHANNELS = 3
 NUM_CLASSES = 3
 

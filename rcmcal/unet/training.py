@@ -137,7 +137,7 @@ def _batch(samples: Sequence[Sample], size: int, rng: np.random.Generator, devic
     pairs = [_crop(s, size, rng) for s in samples]
     x = torch.from_numpy(np.stack([p[0] for p in pairs]).astype(np.float32)).permute(0, 3, 1, 2)
     y = torch.from_numpy(np.stack([p[1] for p in pairs]).astype(np.int64))
-    return x.contiguous().to(device), y.to(device)
+    return x.to(device).contiguous(memory_format=torch.channels_last), y.to(device)
 
 
 def _pad_to(x: torch.Tensor, multiple: int) -> tuple[torch.Tensor, int, int]:
@@ -186,6 +186,7 @@ def predict(model: UNet, image: np.ndarray, device: str = "cpu") -> np.ndarray:
     """Class map (uint8, (H, W)) of a normalized working-resolution image."""
     x = torch.from_numpy(np.ascontiguousarray(image, dtype=np.float32)).permute(2, 0, 1)[None]
     x, h, w = _pad_to(x.to(device), model.multiple)
+    x = x.contiguous(memory_format=torch.channels_last)
     return model(x)[0, :, :h, :w].argmax(0).to(torch.uint8).cpu().numpy()
 
 
@@ -243,7 +244,7 @@ def load_weights(path: str | os.PathLike, device: str = "cpu") -> tuple[UNet, di
         raise RcmcalError(f"{p}: weights format version {doc['version']} is newer than rcmcal's")
     model = UNet(tuple(doc["widths"]))
     model.load_state_dict(doc["state_dict"])
-    return model.to(device).eval(), doc
+    return model.to(device).to(memory_format=torch.channels_last).eval(), doc
 
 
 def _resolve_device(device: str) -> str:
@@ -266,6 +267,7 @@ def train(
     progress: bool = True,
     on_epoch: Callable[[dict[str, float]], None] | None = None,
     max_steps: int | None = None,
+    init: str | os.PathLike | None = None,
 ) -> TrainResult:
     """Train a U-Net; returns the model (eval mode) and its held-out IoU per class.
 
@@ -274,6 +276,7 @@ def train(
             :func:`folder_set`, :func:`split`).
         checkpoint: written after every epoch; with ``resume``, training continues from it.
         max_steps: stop after this many optimisation steps (tests).
+        init: start from these weights (fine-tuning; their channel widths win).
     """
     if not train_samples:
         raise TrainingError("no training samples")
@@ -282,7 +285,12 @@ def train(
         torch.set_num_threads(int(config.threads))
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    model = UNet(tuple(config.widths)).to(device)
+    if init is not None:
+        model, _ = load_weights(init, device)
+        config.widths = model.widths
+        model.train()
+    else:
+        model = UNet(tuple(config.widths)).to(device).to(memory_format=torch.channels_last)
     steps_per_epoch = max(1, math.ceil(len(train_samples) / config.batch_size))
     total = steps_per_epoch * config.epochs
     if max_steps is not None:
@@ -295,6 +303,15 @@ def train(
     start_epoch, history = 0, []
     if resume and checkpoint and Path(checkpoint).is_file():
         state = torch.load(checkpoint, map_location=device, weights_only=False)
+        saved = state.get("config", {})
+        for key in ("epochs", "batch_size", "widths"):
+            if key in saved and tuple(np.atleast_1d(saved[key])) != tuple(
+                np.atleast_1d(getattr(config, key))
+            ):
+                raise TrainingError(
+                    f"checkpoint {checkpoint} was made with {key} {saved[key]}, not "
+                    f"{getattr(config, key)}: resume with the settings it was started with"
+                )
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])

@@ -47,10 +47,13 @@ def _run(code: str) -> subprocess.CompletedProcess:
 
 
 HIDE_TORCH = "import sys\nsys.modules['torch'] = None\n"
+#: the unet plugin in the default registry (added by hand where the entry point is missing)
 UNET_REGISTRY = """
 import rcmcal.plugins as P
 import rcmcal_plugins.unet_segmenter as U
-registry = P.build_registry(plugins=[(U, "unet", "rcmcal", "0")])
+registry = P.build_registry()
+if "unet" not in registry.segmenters:
+    registry = P.build_registry(plugins=[(U, "unet", "rcmcal", "0")])
 P.default_registry = lambda: registry
 """
 
@@ -254,7 +257,7 @@ def test_tiny_training_run_checkpoints_and_resumes(tmp_path: Path) -> None:
     )
 
     tr, va = _tiny_sets()
-    config = TrainConfig(epochs=4, batch_size=3, crop_px=64, widths=(4, 8, 16), seed=1)
+    config = TrainConfig(epochs=4, batch_size=3, crop_px=64, widths=(4, 8, 16), seed=1, threads=1)
     ckpt = tmp_path / "c.ckpt"
 
     def interrupt(entry: dict) -> None:
@@ -269,7 +272,7 @@ def test_tiny_training_run_checkpoints_and_resumes(tmp_path: Path) -> None:
     assert [h["epoch"] for h in res.history] == [1, 2, 3, 4]
     assert all(np.isfinite(h["loss"]) for h in res.history)
     assert set(res.iou) == {"needle", "shoulder"}
-    other = TrainConfig(epochs=6, batch_size=3, crop_px=64, widths=(4, 8, 16), seed=1)
+    other = TrainConfig(epochs=6, batch_size=3, crop_px=64, widths=(4, 8, 16), seed=1, threads=1)
     with pytest.raises(TrainingError, match="made with epochs 4"):
         train(tr, va, other, checkpoint=ckpt, resume=True, progress=False)
     path = save_weights(tmp_path / "w.pt", weights_document(res.model, config, {"seed": 1}))
@@ -302,6 +305,8 @@ def test_train_command_tiny(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
             "4,8",
             "--seed",
             "2",
+            "--threads",
+            "1",
             "-o",
             str(out),
             "--json",
@@ -323,6 +328,7 @@ def test_train_command_on_a_dataset_folder(tmp_path: Path, capsys: pytest.Captur
     write_dataset(tmp_path / "ds", 4, seed=8)
     out = tmp_path / "lab.pt"
     args = ["train", str(tmp_path / "ds"), "--epochs", "1", "--crop", "64", "--init", "shipped"]
+    args += ["--threads", "1"]
     assert main([*args, "-o", str(out), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["train_samples"] == 3 and doc["held_out_samples"] == 1

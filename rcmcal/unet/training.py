@@ -281,8 +281,38 @@ def train(
     if not train_samples:
         raise TrainingError("no training samples")
     device = _resolve_device(config.device)
+    threads = torch.get_num_threads()
     if config.threads:
         torch.set_num_threads(int(config.threads))
+    try:
+        return _train(
+            train_samples,
+            val_samples,
+            config,
+            device,
+            checkpoint,
+            resume,
+            progress,
+            on_epoch,
+            max_steps,
+            init,
+        )
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _train(
+    train_samples,
+    val_samples,
+    config,
+    device,
+    checkpoint,
+    resume,
+    progress,
+    on_epoch,
+    max_steps,
+    init,
+) -> TrainResult:  # noqa: ANN001
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     if init is not None:

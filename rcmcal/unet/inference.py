@@ -56,12 +56,17 @@ def _clean(needle: np.ndarray, shoulder: np.ndarray, min_area: int) -> tuple:
     if len(pts) >= 3:  # fragments of a thin needle lie on the best component's line
         c = pts.mean(axis=0)
         _, vecs = np.linalg.eigh(np.cov((pts - c).T))
-        normal = vecs[:, 0]
-        width = max(areas[best - 1] / max(np.ptp((pts - c) @ vecs[:, 1]), 1.0), 1.0)
+        normal, axis = vecs[:, 0], vecs[:, 1]
+        along = (pts - c) @ axis
+        length = max(float(np.ptp(along)), 1.0)
+        width = max(areas[best - 1] / length, 1.0)
+        reach = 3 * width + 6.0  # gaps of a broken-up thin needle, not specks further out
         for i in range(1, n):
             if i != best and areas[i - 1] >= min_area:
                 rc = np.array([cen[i][1], cen[i][0]])
-                if abs((rc - c) @ normal) <= 1.5 * width + 1.0:
+                t = float((rc - c) @ axis)
+                gap = max(t - along.max(), along.min() - t, 0.0)
+                if abs((rc - c) @ normal) <= 1.5 * width + 1.0 and gap <= reach:
                     keep.append(i)
     needle_out = np.isin(lab, keep)
     n3, lab3, st3, _ = cv2.connectedComponentsWithStats(shoulder.astype(np.uint8), connectivity=8)

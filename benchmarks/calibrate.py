@@ -48,9 +48,7 @@ def instrument() -> None:
     SimulatedCameras.stop = timed("render_s", SimulatedCameras.stop)
     evaluate_module.evaluate_frames = timed("evaluate_s", evaluate_module.evaluate_frames)
     CalibrationLoop._maneuver = timed("ik_maneuver_s", CalibrationLoop._maneuver)
-    calibration_module.gauss_newton_step = timed(
-        "update_s", calibration_module.gauss_newton_step
-    )
+    calibration_module.gauss_newton_step = timed("update_s", calibration_module.gauss_newton_step)
     calibration_module.rules_update = timed("update_s", calibration_module.rules_update)
 
 

@@ -13,7 +13,6 @@ import os
 import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
-from types import ModuleType
 from typing import Any
 
 import pluggy
@@ -182,8 +181,3 @@ def _collect(registry: PluginRegistry, plugin: Any, name: str, dist: str) -> Non
 def default_registry() -> PluginRegistry:
     """The registry of every installed plugin (loaded once per process)."""
     return build_registry()
-
-
-def load_module_plugin(module: ModuleType, distribution: str = "local") -> PluginRegistry:
-    """A registry holding only ``module`` (no entry points): for plugin authors' tests."""
-    return build_registry([(module, module.__name__, distribution, "0")], entry_points=False)

@@ -302,14 +302,6 @@ class RobotModel:
             {n: self.values[n] + d for n, d in deltas.items() if self.parameter(n)}
         )
 
-    def deltas(self) -> dict[str, float]:
-        """Parameters whose value differs from the file's nominal value, and by how much (SI)."""
-        return {
-            p.name: self.values[p.name] - p.nominal
-            for p in self.parameters
-            if self.values[p.name] != p.nominal
-        }
-
     def _origin(self, joint: str) -> pin.SE3:
         v = self.values
         return origin_transform(*(v[f"{joint}.{c}"] for c in ORIGIN_COMPONENTS))

@@ -126,10 +126,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cell(effect: dict) -> str:
-    return effect["class"]
-
-
 def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # noqa: ANN001
     out = out or sys.stdout
     planes = [p["name"] for p in protocol["planes"]]

@@ -18,7 +18,7 @@ import rcmcal.calibration as calibration_module
 from rcmcal.analysis import PlaneAnalyzer, analyse, user_scale
 from rcmcal.calibration import CalibrationLoop, LoopSettings
 from rcmcal.protocol import build_protocol
-from rcmcal.setup import resolve_robot
+from rcmcal.robot_setup import resolve_robot
 from rcmcal.simulation import (
     CameraSettings,
     SimulatedCameras,

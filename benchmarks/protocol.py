@@ -13,7 +13,7 @@ import time
 
 from rcmcal.analysis import analyse
 from rcmcal.protocol import build_protocol
-from rcmcal.setup import resolve_robot
+from rcmcal.robot_setup import resolve_robot
 
 
 def main(repeats: int = 3) -> None:

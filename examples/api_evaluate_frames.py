@@ -18,7 +18,7 @@ from rcmcal.vision.evaluate import evaluate_folder
 
 
 def simulated_frames(folder: Path, pixel_size_mm: float) -> dict:
-    from rcmcal.setup import resolve_robot
+    from rcmcal.robot_setup import resolve_robot
     from rcmcal.vision.simulate import simulate_maneuver
 
     setup = resolve_robot("eye5dof")

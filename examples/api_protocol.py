@@ -12,10 +12,10 @@ import argparse
 
 from rcmcal.analysis import AnalysisSettings, analyse
 from rcmcal.protocol import build_protocol, dump_yaml
-from rcmcal.setup import resolve_robot
+from rcmcal.robot_setup import resolve_robot
 
 
-def robot_setup(robot: str):  # noqa: ANN201 - rcmcal.setup.RobotSetup
+def robot_setup(robot: str):  # noqa: ANN201 - rcmcal.robot_setup.RobotSetup
     if robot.endswith((".yaml", ".yml")):
         from rcmcal.robotspec import load_robot_spec
 

@@ -16,7 +16,7 @@ from rcmcal.analysis import analyse
 from rcmcal.calibration import CalibrationLoop, LoopSettings, parameter_table
 from rcmcal.plugins import default_registry
 from rcmcal.protocol import build_protocol
-from rcmcal.setup import resolve_robot
+from rcmcal.robot_setup import resolve_robot
 
 
 def main() -> None:

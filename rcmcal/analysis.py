@@ -19,7 +19,7 @@ from rcmcal.estimate import estimate_rcm
 from rcmcal.planes import WorkingPlane
 from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
 from rcmcal.robot import RobotModel
-from rcmcal.setup import RobotSetup
+from rcmcal.robot_setup import RobotSetup
 
 #: A parameter changed by +delta "affects the position" in a plane when the RCM distance from
 #: the tip moves by more than this (mm); "affects the deviation" above this many degrees.

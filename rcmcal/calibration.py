@@ -24,10 +24,9 @@ import numpy as np
 
 from rcmcal.analysis import user_scale, user_unit
 from rcmcal.errors import RcmcalError
-from rcmcal.rcm import Maneuver
+from rcmcal.rcm import Maneuver, check_trajectory
 from rcmcal.robot import RobotModel
-from rcmcal.setup import RobotSetup
-from rcmcal.simulation import check_trajectory
+from rcmcal.robot_setup import RobotSetup
 from rcmcal.update import (
     MAX_STEP_DEG,
     MAX_STEP_MM,

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
 import warnings
 
@@ -20,6 +21,7 @@ COMMAND_MODULES = (
     "rcmcal.commands.trajectory",
     "rcmcal.commands.protocol",
     "rcmcal.commands.vision",
+    "rcmcal.commands.simulate",
     "rcmcal.commands.calibrate",
     "rcmcal.commands.train",
     "rcmcal.commands.scaffold",
@@ -56,8 +58,15 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):  #
     print(f"rcmcal: warning: {message}", file=sys.stderr)
 
 
+def _terminate(signum, frame):  # noqa: ANN001
+    """SIGTERM ends a run like Ctrl-C: outputs are written atomically, so nothing is left."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.showwarning = _show_warning
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
@@ -77,6 +86,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # a file that vanished or cannot be read between checks and use
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"rcmcal: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -21,3 +21,7 @@ class PluginError(RcmcalError):
 
 class UnknownNameError(RcmcalError):
     """A robot, segmenter or driver name that no plugin registers."""
+
+
+class OutputError(RcmcalError):
+    """An output cannot be written, or would overwrite an input or another output."""

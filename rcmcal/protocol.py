@@ -293,7 +293,7 @@ def setup_from_protocol(protocol: dict[str, Any], robot: str | None = None):  # 
     URDF is found; a registered name is looked up, else the protocol's ``urdf`` path is used."""
     from rcmcal.descriptors import PlaneSpec, RobotSpec
     from rcmcal.plugins import default_registry
-    from rcmcal.setup import resolve_robot
+    from rcmcal.robot_setup import resolve_robot
 
     registry = default_registry()
     name = robot or protocol["robot"]

@@ -14,6 +14,7 @@ Units: metres and radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +38,10 @@ DEFAULT_AMPLITUDE_RAD = math.radians(6.0)
 DEFAULT_REPETITIONS = 2
 DEFAULT_PERIOD_S = 4.0
 DEFAULT_FRAME_RATE_HZ = 15.0
+#: Largest joint change between consecutive samples a driver accepts (rad or m): a trajectory
+#: that jumps more is refused before anything moves.
+MAX_JOINT_STEP_RAD = math.radians(3.0)
+MAX_JOINT_STEP_M = 0.005
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -299,3 +304,25 @@ class RcmController:
             distinct_q=np.array(list(solved.values())),
             sample_index=sample_index,
         )
+
+
+def check_trajectory(model: RobotModel, joint_names: Sequence[str], q: np.ndarray) -> None:
+    """Refuse, before anything moves, a trajectory outside the joint limits or with jumps."""
+    if tuple(joint_names) != model.joint_names:
+        raise ManeuverError(
+            f"trajectory joints {list(joint_names)} do not match the robot's {list(model.joint_names)}"
+        )
+    for k, sample in enumerate(q):
+        problems = model.limit_violations(sample)
+        if problems:
+            raise ManeuverError(f"refusing to move: sample {k}: {problems[0]}")
+    steps = np.abs(np.diff(q, axis=0))
+    for i, name in enumerate(joint_names):
+        prismatic = model.movable_joint(name).type == "prismatic"
+        limit = MAX_JOINT_STEP_M if prismatic else MAX_JOINT_STEP_RAD
+        if len(steps) and steps[:, i].max() > limit * (1 + 1e-9):
+            k = int(steps[:, i].argmax())
+            raise ManeuverError(
+                f"refusing to move: joint {name!r} jumps by {steps[k, i]:.4g} between samples "
+                f"{k} and {k + 1} (at most {limit:.4g} {'m' if prismatic else 'rad'})"
+            )

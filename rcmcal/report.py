@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.commands.common import atomic_write_text
 from rcmcal.estimate import estimate_rcm, needle_angles, shoulder_fit, unit_rows
+from rcmcal.io import atomic_write_text
 
 STYLE = """
 body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222}

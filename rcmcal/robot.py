@@ -401,6 +401,12 @@ class RobotModel:
             joint = parent_joint.get(joint.parent)
         return chain[::-1]
 
+    def parent_joint(self, frame_name: str) -> str | None:
+        """The joint named ``frame_name``, or the joint whose child link it is (None: root)."""
+        if any(j.name == frame_name for j in self._joints):
+            return frame_name
+        return next((j.name for j in self._joints if j.child == frame_name), None)
+
     def configuration(self, joint_values: Mapping[str, float] | None = None) -> np.ndarray:
         """Pinocchio configuration from ``{joint name: value}`` (missing joints: 0)."""
         q = np.zeros(self.model.nq)

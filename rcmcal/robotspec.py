@@ -341,7 +341,7 @@ def dump_robot_spec(
     comments += "# home: degrees for revolute joints, millimetres for prismatic joints\n"
     text = comments + body
     if path is not None:
-        from rcmcal.commands.common import atomic_write_text
+        from rcmcal.io import atomic_write_text
 
         atomic_write_text(path, text)
     return text

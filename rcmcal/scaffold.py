@@ -6,7 +6,7 @@ derived from the URDF, the choices only the author can make marked ``TODO(author
 as package data found with :mod:`importlib.resources`, a test that runs
 :func:`rcmcal.testing.check_plugin`, and a README.
 
-What is derived (the bare-URDF defaults of :func:`rcmcal.setup.resolve_robot`): the tip frame
+What is derived (the bare-URDF defaults of :func:`rcmcal.robot_setup.resolve_robot`): the tip frame
 (the end of the longest chain), the needle axis (+z of the tip frame), a well-conditioned home
 pose within the joint limits, the planes (from the needle at home), and candidate instrument
 parameters (the translations of the fixed joints between the last movable joint and the tip).
@@ -27,7 +27,7 @@ from pathlib import Path
 from rcmcal import __version__
 from rcmcal.descriptors import RobotSpec
 from rcmcal.errors import RcmcalError
-from rcmcal.robot import MOVABLE_TYPES, RobotModel
+from rcmcal.robot import RobotModel
 
 NAME_PATTERN = re.compile(r"^[a-z][a-z0-9]*([-_][a-z0-9]+)*$")
 #: Decimal places of the home pose written into the robot module (degrees or mm).
@@ -107,24 +107,6 @@ def chain_to(joints: list[_UrdfJoint], frame: str) -> list[_UrdfJoint]:
     return chain[::-1]
 
 
-def instrument_candidates(joints: list[_UrdfJoint], tip_frame: str) -> list[str]:
-    """What a new instrument changes: the translations of the fixed joints after the last
-    movable joint on the way to the tip (all three of the one that places the tip, the
-    non-zero ones of the others); the last movable joint's when the tip is on a moving link."""
-    chain = chain_to(joints, tip_frame)
-    movable = [k for k, j in enumerate(chain) if j.type in MOVABLE_TYPES]
-    tool = chain[movable[-1] + 1 :] if movable else chain
-    if not tool:
-        return [f"{chain[movable[-1]].name}.{axis}" for axis in "xyz"] if movable else []
-    names = [
-        f"{j.name}.{axis}"
-        for j in tool[:-1]
-        for axis, value in zip("xyz", j.xyz)
-        if abs(value) > 1e-12
-    ]
-    return names + [f"{tool[-1].name}.{axis}" for axis in "xyz"]
-
-
 def _check_output(directory: Path) -> None:
     if directory.exists():
         if not directory.is_dir():
@@ -144,7 +126,7 @@ def derive_spec(
 ) -> tuple[RobotSpec, RobotModel, list[_UrdfJoint]]:
     """The robot spec derived from a bare URDF (SI units; the URDF path as given)."""
     from rcmcal.plugins import PluginRegistry, new_manager
-    from rcmcal.setup import resolve_robot
+    from rcmcal.robot_setup import resolve_robot
 
     model = RobotModel.load(urdf)
     empty = PluginRegistry(manager=new_manager())
@@ -163,7 +145,7 @@ def derive_spec(
         needle_axis=tuple(float(v) for v in setup.spec.needle_axis),
         home=home,
         aliases={},
-        instrument_parameters=tuple(instrument_candidates(joints, setup.spec.tip_frame)),
+        instrument_parameters=setup.spec.instrument_parameters,
         planes=(),
     )
     return spec, model, joints
@@ -350,7 +332,7 @@ NEEDLE_AXIS = {_vector(spec.needle_axis)}
 
 # TODO(author): the pose the calibration starts from: degrees for revolute joints,
 # millimetres for prismatic ones. Derived: a well-conditioned pose inside the joint limits
-# (rcmcal.setup.well_conditioned_home), where the needle can move in all five task directions.
+# (rcmcal.robot_setup.well_conditioned_home), where the needle can move in all five task directions.
 # There the needle tip is at ({tip}) mm, pointing ({direction}).
 # Replace it with your robot's working pose, away from singularities and the joint limits.
 HOME = {{

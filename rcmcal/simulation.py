@@ -17,21 +17,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rcmcal.analysis import observe_plane, user_scale
-from rcmcal.errors import ManeuverError, RcmcalError
+from rcmcal.errors import RcmcalError
 from rcmcal.estimate import estimate_rcm
 from rcmcal.planes import WorkingPlane
-from rcmcal.rcm import Maneuver
+from rcmcal.rcm import Maneuver, check_trajectory
 from rcmcal.robot import RobotModel
-from rcmcal.setup import RobotSetup
+from rcmcal.robot_setup import RobotSetup
 
 #: A random instrument assembly moves every instrument parameter by a uniform draw within
 #: +-this many mm (translations) or degrees (rotations).
 RANDOM_ASSEMBLY_MM = 3.0
 RANDOM_ASSEMBLY_DEG = 3.0
-#: Largest joint change between consecutive samples a driver accepts (rad or m): a trajectory
-#: that jumps more is refused before anything moves.
-MAX_JOINT_STEP_RAD = math.radians(3.0)
-MAX_JOINT_STEP_M = 0.005
 
 
 def parse_perturbation(setup: RobotSetup, text: str | None) -> dict[str, float]:
@@ -62,28 +58,6 @@ def random_assembly(setup: RobotSetup, seed: int) -> dict[str, float]:
         size = RANDOM_ASSEMBLY_DEG if setup.model.parameter(name).is_angular else RANDOM_ASSEMBLY_MM
         deltas[name] = float(rng.uniform(-size, size)) * user_scale(setup.model, name)
     return deltas
-
-
-def check_trajectory(model: RobotModel, joint_names: Sequence[str], q: np.ndarray) -> None:
-    """Refuse, before anything moves, a trajectory outside the joint limits or with jumps."""
-    if tuple(joint_names) != model.joint_names:
-        raise ManeuverError(
-            f"trajectory joints {list(joint_names)} do not match the robot's {list(model.joint_names)}"
-        )
-    for k, sample in enumerate(q):
-        problems = model.limit_violations(sample)
-        if problems:
-            raise ManeuverError(f"refusing to move: sample {k}: {problems[0]}")
-    steps = np.abs(np.diff(q, axis=0))
-    for i, name in enumerate(joint_names):
-        prismatic = model.movable_joint(name).type == "prismatic"
-        limit = MAX_JOINT_STEP_M if prismatic else MAX_JOINT_STEP_RAD
-        if len(steps) and steps[:, i].max() > limit * (1 + 1e-9):
-            k = int(steps[:, i].argmax())
-            raise ManeuverError(
-                f"refusing to move: joint {name!r} jumps by {steps[k, i]:.4g} between samples "
-                f"{k} and {k + 1} (at most {limit:.4g} {'m' if prismatic else 'rad'})"
-            )
 
 
 @dataclass

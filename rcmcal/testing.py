@@ -141,7 +141,7 @@ def _run_checks(spec: Any, amplitude_rad: float, report: ContractReport) -> None
     from rcmcal.plugins import PluginRegistry, new_manager
     from rcmcal.rcm import Needle
     from rcmcal.robot import RobotModel
-    from rcmcal.setup import MIN_MOVABLE_JOINTS, resolve_robot
+    from rcmcal.robot_setup import MIN_MOVABLE_JOINTS, resolve_robot
 
     problems, passed = report.problems, report.passed
     if not isinstance(spec, RobotSpec):

@@ -25,7 +25,7 @@ import numpy as np
 from rcmcal.analysis import AnalysisSettings, PlaneAnalyzer, user_scale
 from rcmcal.errors import RcmcalError
 from rcmcal.robot import RobotModel
-from rcmcal.setup import RobotSetup
+from rcmcal.robot_setup import RobotSetup
 
 METHODS = ("gauss-newton", "rules")
 #: Largest change of one parameter in one update (a safety bound for a physical robot).

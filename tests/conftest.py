@@ -1,10 +1,13 @@
-"""Shared fixtures: the shipped robots, resolved once per test session."""
+"""Shared fixtures: the shipped robots, resolved once per test session, and the CLI runner."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import pytest
 
-from rcmcal.setup import resolve_robot
+from rcmcal.cli import main
+from rcmcal.robot_setup import resolve_robot
 
 
 @pytest.fixture(scope="session")
@@ -15,3 +18,32 @@ def eye5dof():
 @pytest.fixture(scope="session")
 def vs060():
     return resolve_robot("vs060")
+
+
+@dataclass(frozen=True)
+class CliResult:
+    """What one in-process ``rcmcal`` call returned and printed."""
+
+    code: int
+    out: str
+    err: str
+
+    @property
+    def err_lines(self) -> list[str]:
+        return [line for line in self.err.splitlines() if line.strip()]
+
+
+@pytest.fixture()
+def cli(capsys):
+    """Run ``rcmcal ARGV...`` in this process: ``cli("robots", "--json").code``."""
+
+    def run(*argv: str) -> CliResult:
+        capsys.readouterr()
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as exc:  # argparse usage errors and --help
+            code = exc.code if isinstance(exc.code, int) else 2
+        out, err = capsys.readouterr()
+        return CliResult(code, out, err)
+
+    return run

@@ -12,8 +12,9 @@ from rcmcal.calibration import CalibrationLoop, LoopSettings
 from rcmcal.cli import main
 from rcmcal.errors import ManeuverError
 from rcmcal.protocol import build_protocol
+from rcmcal.rcm import check_trajectory
 from rcmcal.robot import RobotModel
-from rcmcal.simulation import CameraSettings, SimulatedSession, check_trajectory, parse_perturbation
+from rcmcal.simulation import CameraSettings, SimulatedSession, parse_perturbation
 from rcmcal.update import PlaneError, rules_update
 
 FAST_CAMERA = CameraSettings(width=1600, height=1200, pixel_size_mm=0.04)

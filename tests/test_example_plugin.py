@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from rcmcal.plugins import build_registry
-from rcmcal.setup import resolve_robot
+from rcmcal.robot_setup import resolve_robot
 from rcmcal.testing import check_plugin, registry_with
 from tests.test_scaffold import installed  # noqa: F401  (the session's clean environment)
 

@@ -8,8 +8,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rcmcal.commands.common import atomic_write_text, print_json, print_table
+from rcmcal.commands.common import print_table
 from rcmcal.errors import RcmcalError
+from rcmcal.io import atomic_write_text, print_json
 from rcmcal.update import MAX_STEP_DEG, MAX_STEP_MM, METHODS
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from rcmcal.commands.common import print_json, print_table
+from rcmcal.commands.common import print_table
+from rcmcal.io import print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:

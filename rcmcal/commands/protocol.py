@@ -12,9 +12,10 @@ from rcmcal.analysis import (
     POSITION_THRESHOLD_MM,
     AnalysisSettings,
 )
-from rcmcal.commands.common import atomic_write_text, print_json, print_table
+from rcmcal.commands.common import print_table
 from rcmcal.commands.robot_args import add_robot_arguments, robot_from_args
 from rcmcal.errors import RcmcalError
+from rcmcal.io import atomic_write_text, print_json
 from rcmcal.protocol import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from rcmcal.setup import RobotSetup, resolve_robot
+from rcmcal.robot_setup import RobotSetup, resolve_robot
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:

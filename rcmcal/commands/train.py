@@ -12,8 +12,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from rcmcal.commands.common import print_json
 from rcmcal.errors import RcmcalError
+from rcmcal.io import print_json
 
 INSTALL_HINT = "pip install 'rcmcal[unet]'"
 #: IoU below which a warning says the weights are probably not good enough.

@@ -8,8 +8,8 @@ import io
 import math
 import sys
 
-from rcmcal.commands.common import atomic_write_text
 from rcmcal.commands.robot_args import add_robot_arguments, robot_from_args
+from rcmcal.io import atomic_write_text
 from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver
 
 

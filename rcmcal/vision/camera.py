@@ -272,7 +272,7 @@ def camera_yaml_text(camera: Camera, extra: dict | None = None) -> str:
 
 def save_camera(path: str | os.PathLike, camera: Camera, extra: dict | None = None) -> Path:
     """Write a camera YAML file atomically."""
-    from rcmcal.commands.common import atomic_write_text
+    from rcmcal.io import atomic_write_text
 
     return atomic_write_text(path, camera_yaml_text(camera, extra))
 

@@ -39,15 +39,15 @@ def simulate_maneuver(
     """Render one maneuver to ``output/frame_0000.png ...`` and write ``truth.json``.
 
     Args:
-        setup: a :class:`rcmcal.setup.RobotSetup`.
+        setup: a :class:`rcmcal.robot_setup.RobotSetup`.
         plane_name: working plane (one of the setup's two).
         perturb: physical errors ``NAME=VALUE,...`` (mm or deg); none: the nominal robot.
         frames: number of frames over the whole maneuver (two pivot cycles).
     Returns:
         The truth document (also written as ``truth.json``).
     """
-    from rcmcal.commands.common import atomic_write_text, to_json_text
     from rcmcal.estimate import estimate_rcm
+    from rcmcal.io import atomic_write_text, to_json_text
     from rcmcal.simulation import (
         CameraSettings,
         SimulatedSession,

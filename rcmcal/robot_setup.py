@@ -283,9 +283,8 @@ def resolve_robot(
     if instrument:
         changes["instrument_parameters"] = tuple(instrument)
     elif not registered:
-        # a bare URDF: the needle holder is the rigid tool after the last movable joint
-        tool = model.tool_joints(changes.get("tip_frame", spec.tip_frame))
-        changes["instrument_parameters"] = tuple(f"{j}.{c}" for j in tool for c in ("x", "y", "z"))
+        tip = changes.get("tip_frame", spec.tip_frame)
+        changes["instrument_parameters"] = default_instrument_parameters(model, tip)
     if changes:
         spec = _replace(spec, **changes)
     if not 0 < spec.rcm_distance_m < spec.needle_length_m:
@@ -322,6 +321,27 @@ def resolve_robot(
         if expected in ("xy", "xz", "yz") and expected != spec_plane.name:
             raise RcmcalError(f"plane {spec_plane.name!r} has a normal that names it {expected!r}")
     return RobotSetup(spec.name, spec, model, needle, q_home, plane_specs, aliases, registered)
+
+
+def default_instrument_parameters(model: RobotModel, tip_frame: str) -> tuple[str, ...]:
+    """What a new instrument (needle holder, cannula) changes, for a robot that does not say.
+
+    The translations of the fixed joints between the last movable joint and the tip: all three
+    of the one that places the tip, the non-zero ones of the others. When the tip sits on a
+    moving link, the three translations of the last movable joint. The one rule of
+    ``rcmcal protocol`` on a bare URDF and of ``rcmcal new-plugin``.
+    """
+    tool = model.tool_joints(tip_frame)
+    if not tool:
+        parent = model.parent_joint(tip_frame)
+        return tuple(f"{parent}.{axis}" for axis in "xyz") if parent else ()
+    names = [
+        f"{joint}.{axis}"
+        for joint in tool[:-1]
+        for axis in "xyz"
+        if abs(model.parameter(f"{joint}.{axis}").nominal) > 1e-12
+    ]
+    return tuple(names + [f"{tool[-1]}.{axis}" for axis in "xyz"])
 
 
 def _replace(spec: RobotSpec, **changes) -> RobotSpec:  # noqa: ANN003

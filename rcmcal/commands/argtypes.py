@@ -1,0 +1,73 @@
+"""argparse ``type=`` converters for numbers: finite, in range, integers where counts are meant.
+
+A bad value becomes argparse's one-line usage error (exit code 2), e.g.
+``argument --tolerance-mm: 'nan' is not a finite number``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+#: Counts and seeds above this are refused: they only ever come from a typo or a fuzzer.
+MAX_COUNT = 10**9
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def finite(text: str) -> float:
+    """Any finite number."""
+    return _number(text)
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    value = _number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be greater than 0")
+    return value
+
+
+def non_negative(text: str) -> float:
+    """A finite number >= 0."""
+    value = _number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must not be negative")
+    return value
+
+
+def fraction(text: str) -> float:
+    """A number in the open interval (0, 1)."""
+    value = _number(text)
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must lie between 0 and 1")
+    return value
+
+
+def integer(low: int = 0, high: int = MAX_COUNT) -> Callable[[str], int]:
+    """An integer within ``[low, high]`` (``--seed``: ``integer(0)``, counts: ``integer(1)``)."""
+
+    def convert(text: str) -> int:
+        try:
+            value = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text!r} must lie between {low} and {high}")
+        return value
+
+    convert.__name__ = "integer"  # argparse names the type in its messages
+    return convert
+
+
+count = integer(1)
+seed = integer(0, 2**32 - 1)

@@ -1,0 +1,121 @@
+"""The I/O edge: atomic file writes, output-path checks and strict JSON.
+
+Every file rcmcal writes goes through :func:`atomic_write`: the content lands in a temporary
+file beside the target and is moved onto it only once complete, so a failure (full disk,
+interrupt) never leaves a half-written file. ``OSError`` while writing becomes an
+:class:`~rcmcal.errors.OutputError` that names the path (the CLI prints it as one line, exit 2).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rcmcal.errors import OutputError
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def finite_or_none(document: Any) -> Any:
+    """``document`` with every non-finite float (NaN, +-inf) replaced by ``None`` (JSON null):
+    JSON has no NaN, and a reader must see "no value", not a number."""
+    if isinstance(document, float | np.floating):
+        return float(document) if math.isfinite(document) else None
+    if isinstance(document, dict):
+        return {k: finite_or_none(v) for k, v in document.items()}
+    if isinstance(document, list | tuple):
+        return [finite_or_none(v) for v in document]
+    if isinstance(document, np.ndarray):
+        return finite_or_none(document.tolist())
+    return document
+
+
+def to_json_text(document: Any) -> str:
+    """Strict JSON text (non-finite numbers as null), indented, with a final newline."""
+    return json.dumps(finite_or_none(document), indent=2, default=_jsonable, allow_nan=False) + "\n"
+
+
+def print_json(document: Any) -> None:
+    """Print exactly one JSON document on stdout."""
+    sys.stdout.write(to_json_text(document))
+
+
+def check_outputs(outputs: Iterable[str | os.PathLike | None], inputs: Iterable[Any] = ()) -> None:
+    """Refuse outputs that would destroy an input or each other, before anything is computed.
+
+    Args:
+        outputs: the paths a command will write (``None`` entries are ignored).
+        inputs: the files it reads (``None`` and non-path entries are ignored).
+
+    Raises:
+        OutputError: two outputs are the same file, an output is one of the inputs, or an
+            output is an existing directory.
+    """
+    seen: dict[Path, str] = {}
+    read = {_identity(p): str(p) for p in inputs if isinstance(p, str | os.PathLike) and p}
+    for out in outputs:
+        if out is None or out == "":
+            continue
+        key = _identity(out)
+        if Path(out).is_dir():
+            raise OutputError(f"output {out} is an existing directory; give a file name")
+        if key in seen:
+            raise OutputError(f"two outputs name the same file: {seen[key]} and {out}")
+        if key in read:
+            raise OutputError(f"output {out} is also an input ({read[key]}); give another name")
+        seen[key] = str(out)
+
+
+def _identity(path: str | os.PathLike) -> Path:
+    return Path(os.path.abspath(os.path.expanduser(os.fspath(path))))
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
+    """Call ``write(tmp_path)`` then move the result onto ``path``: never a half-written file.
+
+    Raises:
+        OutputError: the file cannot be written (read-only, full disk, a directory, ...).
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise OutputError(f"cannot write {target}: it is a directory")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+    os.close(fd)
+    tmp_path = Path(tmp)
+    umask = os.umask(0)
+    os.umask(umask)
+    try:
+        os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+        write(tmp_path)
+        os.replace(tmp_path, target)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+    return target
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

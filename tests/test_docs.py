@@ -22,7 +22,7 @@ import pytest
 
 from rcmcal import hookspecs
 from rcmcal.descriptors import RobotSpec
-from rcmcal.plugins import HOOK_NAMES
+from rcmcal.plugins import hook_names
 from rcmcal.robotspec import load_robot_spec
 from rcmcal.testing import registry_with
 from tests.test_scaffold import CleanEnv, build_backend_path
@@ -47,7 +47,7 @@ def hookspec_names() -> list[str]:
 
 
 def test_the_plugin_manager_knows_every_hookspec():
-    assert sorted(hookspec_names()) == sorted(HOOK_NAMES)
+    assert sorted(hookspec_names()) == sorted(hook_names())
 
 
 @pytest.mark.parametrize("name", hookspec_names())

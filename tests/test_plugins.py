@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
+import json
 
 import pytest
 
 from rcmcal import hookspecs
 from rcmcal.errors import PluginError, UnknownNameError
-from rcmcal.plugins import HOOK_NAMES, build_registry
+from rcmcal.plugins import build_registry, default_registry, hook_names
 from tests.plugin_fixtures import activate, make_distribution
 
 BROKEN = "raise ImportError('this plugin is broken on purpose')\n"
@@ -79,21 +77,32 @@ def test_unknown_name_lists_the_registered_ones():
         build_registry().robot("nope")
 
 
-def test_cli_listing_survives_a_broken_plugin(tmp_path):
-    root = make_distribution(tmp_path, "fake-broken", "fake_broken", BROKEN)
-    env = dict(os.environ, PYTHONPATH=f"{root}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
-    env.pop("RCMCAL_STRICT_PLUGINS", None)
-    for command in (["--help"], ["robots"], ["plugins"]):
-        done = subprocess.run(
-            [sys.executable, "-m", "rcmcal", *command], capture_output=True, text=True, env=env
-        )
-        assert done.returncode == 0, done.stderr
-        assert "Traceback" not in done.stderr
-    assert "failed" in done.stdout and "broken on purpose" in done.stdout
+@pytest.fixture()
+def installed(tmp_path, monkeypatch):
+    """Install a throw-away plugin for in-process CLI calls (the registry is rebuilt)."""
+    monkeypatch.delenv("RCMCAL_STRICT_PLUGINS", raising=False)
+
+    def install(module: str, source: str) -> None:
+        root = tmp_path / module
+        activate(monkeypatch, make_distribution(root, module.replace("_", "-"), module, source))
+        default_registry.cache_clear()
+
+    yield install
+    default_registry.cache_clear()
+
+
+def test_cli_listing_survives_a_broken_plugin(installed, cli):
+    installed("fake_broken", BROKEN)
+    assert cli("--help").code == 0
+    for command in (["robots"], ["plugins"]):
+        done = cli(*command)
+        assert done.code == 0, done.err
+        assert "Traceback" not in done.err
+    assert "failed" in done.out and "broken on purpose" in done.out
 
 
 def test_every_hook_has_a_documented_spec():
-    for name in HOOK_NAMES:
+    for name in hook_names():
         doc = getattr(hookspecs, name).__doc__
         assert doc and "Returns" in doc and "Example" in doc, name
 
@@ -117,3 +126,105 @@ def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch):
     monkeypatch.setenv("RCMCAL_STRICT_PLUGINS", "1")
     with pytest.raises(PluginError, match="hook broken on purpose"):
         build_registry()
+
+
+MISSPELT = """
+import rcmcal
+from rcmcal.descriptors import DriverSpec
+
+@rcmcal.hookimpl
+def rcmcal_robot():
+    return []
+
+@rcmcal.hookimpl
+def rcmcal_drivers():
+    return [DriverSpec(name="misspelt-driver", description="never registered", factory=dict)]
+"""
+
+
+def test_a_misspelt_hook_is_reported_and_the_plugin_skipped(tmp_path, monkeypatch):
+    activate(monkeypatch, make_distribution(tmp_path, "fake-typo", "fake_typo", MISSPELT))
+    monkeypatch.delenv("RCMCAL_STRICT_PLUGINS", raising=False)
+    with pytest.warns(
+        RuntimeWarning, match="fake_typo.*unknown hook 'rcmcal_robot'.*did you mean 'rcmcal_robots'"
+    ):
+        registry = build_registry()
+    assert "misspelt-driver" not in registry.drivers  # all or nothing: its good hook too
+    assert "eye5dof" in registry.robots
+    assert any(i.name == "fake_typo" and "rcmcal_robot" in i.error for i in registry.plugins)
+    monkeypatch.setenv("RCMCAL_STRICT_PLUGINS", "1")
+    with pytest.raises(PluginError, match="unknown hook 'rcmcal_robot'"):
+        build_registry()
+
+
+UNDECORATED = """
+import rcmcal
+from rcmcal.descriptors import DriverSpec, RobotSpec
+
+def rcmcal_robots():
+    return [RobotSpec(name="ghost", description="never registered", urdf="x.urdf", tip_frame="t")]
+
+@rcmcal.hookimpl
+def rcmcal_drivers():
+    return [DriverSpec(name="undecorated-driver", description="registered", factory=dict)]
+"""
+
+
+def test_an_undecorated_hook_is_ignored_with_a_warning(tmp_path, monkeypatch):
+    activate(monkeypatch, make_distribution(tmp_path, "fake-plain", "fake_plain", UNDECORATED))
+    with pytest.warns(RuntimeWarning, match="fake_plain.*rcmcal_robots.*not decorated.*ignored"):
+        registry = build_registry()
+    assert "ghost" not in registry.robots
+    assert "undecorated-driver" in registry.drivers  # the decorated hook still counts
+    info = next(i for i in registry.plugins if i.name == "fake_plain")
+    assert info.hooks == ("rcmcal_drivers",) and info.error is None
+
+
+PRINTS = """
+import rcmcal
+from rcmcal.descriptors import DriverSpec
+print("hello from a chatty plugin")
+
+@rcmcal.hookimpl
+def rcmcal_drivers():
+    print("and again from its hook")
+    return [DriverSpec(name="chatty", description="prints", factory=dict)]
+"""
+
+
+def test_what_a_plugin_prints_never_reaches_json(installed, cli):
+    installed("fake_chatty", PRINTS)
+    for command in ("robots", "plugins"):
+        done = cli(command, "--json")
+        assert done.code == 0, done.err
+        assert "hello" not in done.out and "again" not in done.out
+        json.loads(done.out)
+    rows = json.loads(cli("plugins", "--json").out)
+    assert {"name": "fake_chatty", "status": "loaded"}.items() <= next(
+        r for r in rows if r["name"] == "fake_chatty"
+    ).items()
+
+
+@pytest.mark.parametrize(
+    "source",
+    [
+        "import sys\nsys.exit(3)\n",
+        "raise SystemExit('bye')\n",
+        "raise KeyboardInterrupt\n",
+        "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_robots():\n    raise SystemExit(1)\n",
+        "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_robots():\n    raise KeyboardInterrupt\n",
+    ],
+    ids=["sys.exit", "SystemExit", "KeyboardInterrupt", "hook-exit", "hook-interrupt"],
+)
+def test_exit_and_interrupt_from_a_plugin_are_failures_like_any_other(installed, cli, source):
+    installed("fake_quitter", source)
+    done = cli("robots", "--json")
+    assert done.code == 0, done.err
+    assert {"eye5dof", "vs060"} <= {row["name"] for row in json.loads(done.out)}
+    assert len(done.err_lines) == 1 and "fake_quitter" in done.err and "skipped" in done.err
+
+
+def test_hooks_are_called_through_the_hook_caller_one_plugin_at_a_time():
+    registry = build_registry()
+    every = registry.manager.hook.rcmcal_robots()  # pluggy's own caller sees every plugin
+    assert sorted(spec.name for specs in every for spec in specs) == sorted(registry.robots)

@@ -228,3 +228,38 @@ def test_hooks_are_called_through_the_hook_caller_one_plugin_at_a_time():
     registry = build_registry()
     every = registry.manager.hook.rcmcal_robots()  # pluggy's own caller sees every plugin
     assert sorted(spec.name for specs in every for spec in specs) == sorted(registry.robots)
+
+
+BAD_URDFS = """
+from pathlib import Path
+
+import rcmcal
+from rcmcal.descriptors import RobotSpec
+
+HERE = Path(__file__).parent
+(HERE / "malformed.urdf").write_text("<robot name='m'><link name='a'></robot>")
+
+
+@rcmcal.hookimpl
+def rcmcal_robots():
+    return [
+        RobotSpec(name="missing-arm", description="no URDF", urdf=str(HERE / "none.urdf"),
+                  tip_frame="t"),
+        RobotSpec(name="malformed-arm", description="bad URDF", urdf=str(HERE / "malformed.urdf"),
+                  tip_frame="t"),
+    ]
+"""
+
+
+def test_robots_lists_a_robot_whose_urdf_is_missing_or_malformed(installed, cli):
+    installed("fake_bad_urdf", BAD_URDFS)
+    done = cli("robots", "--json")
+    assert done.code == 0, done.err
+    rows = {row["name"]: row for row in json.loads(done.out)}
+    assert rows["eye5dof"]["dof"] == 5 and "error" not in rows["eye5dof"]
+    for name in ("missing-arm", "malformed-arm"):
+        assert rows[name]["dof"] is None and rows[name]["error"], rows[name]
+        assert "\n" not in rows[name]["error"]
+    table = cli("robots")
+    assert table.code == 0 and "vs060" in table.out
+    assert "missing-arm" in table.out and "(error: " in table.out

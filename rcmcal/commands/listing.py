@@ -18,25 +18,39 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def robot_rows() -> list[dict]:
+    """One row per registered robot; a robot whose URDF is missing or malformed is listed
+    with ``dof: null`` and its ``error``, and never stops the listing of the others."""
     from rcmcal.plugins import default_registry
-    from rcmcal.robot import RobotModel
 
     registry = default_registry()
     rows = []
     for name in sorted(registry.robots):
         spec = registry.robots[name]
-        model = RobotModel.load(spec.urdf)
-        rows.append(
-            {
-                "name": name,
-                "description": spec.description,
-                "plugin": registry.origin[("robot", name)],
-                "urdf": spec.urdf,
-                "dof": model.dof,
-                "tip_frame": spec.tip_frame,
-            }
-        )
+        row = {
+            "name": name,
+            "description": spec.description,
+            "plugin": registry.origin[("robot", name)],
+            "urdf": spec.urdf,
+            "dof": None,
+            "tip_frame": spec.tip_frame,
+        }
+        dof, error = _dof(spec.urdf)
+        row["dof"] = dof
+        if error:
+            row["error"] = error
+        rows.append(row)
     return rows
+
+
+def _dof(urdf: str) -> tuple[int | None, str | None]:
+    """(movable joints, None) of a URDF, or (None, why it does not load) on one line."""
+    from rcmcal.robot import RobotModel
+
+    try:
+        return RobotModel.load(urdf).dof, None
+    except Exception as exc:  # one robot's broken URDF must not hide the others
+        lines = str(exc).strip().splitlines() or [type(exc).__name__]
+        return None, lines[0]
 
 
 def run_robots(args: argparse.Namespace) -> int:

@@ -453,3 +453,61 @@ def test_weights_from_the_environment(tmp_path: Path, monkeypatch: pytest.Monkey
     with pytest.raises(RcmcalError, match="cannot read U-Net weights"):
         UNetSegmenter()
     assert os.environ[WEIGHTS_ENV].endswith("junk.pt")
+
+
+# ---- checkpoints and weights carry tensors, not code -----------------------------------------
+
+
+class _Payload:
+    """Unpickling this runs ``exec``: it writes the marker file."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):  # noqa: ANN204
+        return (exec, (f"open({str(self.marker)!r}, 'w').write('ran')",))
+
+
+def crafted(tmp_path: Path, name: str = "crafted.pt") -> tuple[Path, Path]:
+    """A torch file whose pickle would run code, and the marker that code would write."""
+    torch = pytest.importorskip("torch")
+    marker = tmp_path / "payload-ran"
+    path = tmp_path / name
+    torch.save({"model": _Payload(marker), "format": "rcmcal-unet"}, path)
+    return path, marker
+
+
+TINY = ["--synthetic", "2", "--held-out", "1", "--epochs", "1", "--crop", "64"]
+TINY += ["--batch-size", "2", "--widths", "4,8", "--threads", "1"]
+
+
+@pytest.mark.parametrize("flag", ["--resume", "--init"])
+def test_a_crafted_checkpoint_is_refused_and_runs_nothing(tmp_path, cli, flag) -> None:
+    path, marker = crafted(tmp_path)
+    out = tmp_path / "w.pt"
+    extra = ["--resume", "--checkpoint", str(path)] if flag == "--resume" else ["--init", str(path)]
+    done = cli("train", *TINY, *extra, "-o", out)
+    assert done.code == 2 and len(done.err_lines) == 1, done.err
+    assert "refused" in done.err and str(path) in done.err and "Traceback" not in done.err
+    assert not marker.exists()  # the payload never ran
+    assert not out.exists() and not Path(f"{out}.json").exists()
+
+
+def test_crafted_weights_from_the_environment_are_refused(tmp_path, monkeypatch) -> None:
+    from rcmcal.errors import RcmcalError
+    from rcmcal.unet.inference import WEIGHTS_ENV, UNetSegmenter
+
+    path, marker = crafted(tmp_path)
+    monkeypatch.setenv(WEIGHTS_ENV, str(path))
+    with pytest.raises(RcmcalError, match="refused to read U-Net weights") as info:
+        UNetSegmenter()
+    assert "\n" not in str(info.value) and not marker.exists()
+
+
+def test_a_checkpoint_with_wrong_contents_is_one_line(tmp_path, cli) -> None:
+    torch = pytest.importorskip("torch")
+    path = tmp_path / "odd.ckpt"
+    torch.save({"model": [1, 2], "epoch": "one"}, path)
+    done = cli("train", *TINY, "--resume", "--checkpoint", path, "-o", tmp_path / "w.pt")
+    assert done.code == 2 and len(done.err_lines) == 1, done.err
+    assert "checkpoint" in done.err and "'model' must be a dict" in done.err

@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import json
 import shlex
 import sys
 from pathlib import Path
 
+from rcmcal.commands.argtypes import count, fraction, integer, positive, seed
 from rcmcal.errors import RcmcalError
-from rcmcal.io import print_json
+from rcmcal.io import atomic_write_text, check_outputs, print_json, to_json_text
 
 INSTALL_HINT = "pip install 'rcmcal[unet]'"
 #: IoU below which a warning says the weights are probably not good enough.
@@ -31,28 +31,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         "RCMCAL_UNET_WEIGHTS=weights.pt rcmcal evaluate ... --segmenter unet.",
     )
     p.add_argument("dataset", metavar="DATASET", nargs="?", help="labelled dataset folder")
-    p.add_argument("--synthetic", type=int, default=0, metavar="N", help="synthetic samples")
+    p.add_argument("--synthetic", type=integer(0), default=0, metavar="N", help="synthetic samples")
     p.add_argument(
         "--held-out",
-        type=int,
+        type=count,
         default=None,
         metavar="N",
         help="synthetic held-out samples, drawn from another seed (default N/10, at least 50); "
         "with DATASET the held-out images are --val-fraction of it",
     )
     p.add_argument(
-        "--val-fraction", type=float, default=0.1, help="share of DATASET held out (0.1)"
+        "--val-fraction", type=fraction, default=0.1, help="share of DATASET held out (0.1)"
     )
-    p.add_argument("--epochs", type=int, default=20, help="passes over the data (20)")
-    p.add_argument("--batch-size", type=int, default=16, help="crops per step (16)")
-    p.add_argument("--crop", type=int, default=128, help="training crop size, px (128)")
-    p.add_argument("--lr", type=float, default=4e-3, help="peak learning rate (4e-3)")
+    p.add_argument("--epochs", type=count, default=20, help="passes over the data (20)")
+    p.add_argument("--batch-size", type=count, default=16, help="crops per step (16)")
+    p.add_argument(
+        "--crop", type=integer(16, 4096), default=128, help="training crop size, px (128)"
+    )
+    p.add_argument("--lr", type=positive, default=4e-3, help="peak learning rate (4e-3)")
     p.add_argument(
         "--widths", default="8,16,32,64", help="U-Net channels per level (8,16,32,64: ~120k)"
     )
     p.add_argument("--device", default="cpu", help="cpu or cuda (cpu)")
-    p.add_argument("--threads", type=int, default=None, help="CPU threads for torch")
-    p.add_argument("--seed", type=int, default=0, help="seed of data, split and training (0)")
+    p.add_argument("--threads", type=integer(1, 1024), default=None, help="CPU threads for torch")
+    p.add_argument("--seed", type=seed, default=0, help="seed of data, split and training (0)")
     p.add_argument("-o", "--output", default="unet.pt", metavar="WEIGHTS.pt", help="(unet.pt)")
     p.add_argument(
         "--checkpoint",
@@ -136,24 +138,17 @@ def _check_args(args: argparse.Namespace) -> tuple[int, ...]:
 def run_train(args: argparse.Namespace) -> int:
     widths = _check_args(args)
     if args.write_dataset:
-        from rcmcal.unet.data import write_dataset
-
-        if args.synthetic <= 0:
-            raise RcmcalError("--write-dataset needs --synthetic N")
-        root = write_dataset(
-            args.write_dataset, args.synthetic, seed=args.seed, progress=_progress("render")
-        )
-        doc = {"dataset": str(root), "samples": args.synthetic, "seed": args.seed}
-        if args.json:
-            print_json(doc)
-        else:
-            print(f"wrote {args.synthetic} images and labels to {root}")
-        return 0
+        return _write_dataset(args)
     if importlib.util.find_spec("torch") is None:
         raise RcmcalError(f"rcmcal train needs torch, which is not installed; {INSTALL_HINT}")
     from rcmcal.unet import data as unet_data
     from rcmcal.unet import training as T
 
+    checkpoint = args.checkpoint or f"{args.output}.ckpt"
+    check_outputs([args.output, f"{args.output}.json", checkpoint], [args.dataset])
+    init = _init_weights(args.init)
+    if args.resume and Path(checkpoint).is_file():
+        T.read_checkpoint(checkpoint)  # tensors only, checked before any rendering
     if args.dataset:
         unet_data.list_dataset(args.dataset)  # precise errors before any rendering
     config = T.TrainConfig(
@@ -168,6 +163,51 @@ def run_train(args: argparse.Namespace) -> int:
         threads=args.threads,
     )
     T._resolve_device(args.device)
+    train_set, val_set, sources = _samples(args)
+    result = T.train(
+        train_set, val_set, config, checkpoint=checkpoint, resume=args.resume, init=init
+    )
+    meta = _meta(args, result, sources, init)
+    out = T.save_weights(args.output, T.weights_document(result.model, config, meta))
+    atomic_write_text(f"{out}.json", to_json_text(meta))
+    _report(args, result, meta, out, checkpoint)
+    return 0
+
+
+def _write_dataset(args: argparse.Namespace) -> int:
+    """``--write-dataset DIR``: render the synthetic samples as a dataset folder, no torch."""
+    from rcmcal.unet.data import write_dataset
+
+    if args.synthetic <= 0:
+        raise RcmcalError("--write-dataset needs --synthetic N")
+    root = write_dataset(
+        args.write_dataset, args.synthetic, seed=args.seed, progress=_progress("render")
+    )
+    doc = {"dataset": str(root), "samples": args.synthetic, "seed": args.seed}
+    if args.json:
+        print_json(doc)
+    else:
+        print(f"wrote {args.synthetic} images and labels to {root}")
+    return 0
+
+
+def _init_weights(init: str | None) -> Path | str | None:
+    """The ``--init`` weights, read once here (tensors only) so a bad file stops at once."""
+    if not init:
+        return None
+    from rcmcal.unet.inference import shipped_weights
+    from rcmcal.unet.training import load_weights
+
+    path = shipped_weights() if init == "shipped" else init
+    load_weights(path)
+    return path
+
+
+def _samples(args: argparse.Namespace) -> tuple[list, list, list[str]]:
+    """(training samples, held-out samples, where they come from) of the dataset and the
+    synthetic frames."""
+    from rcmcal.unet import training as T
+
     train_set: list = []
     val_set: list = []
     sources = []
@@ -184,16 +224,14 @@ def run_train(args: argparse.Namespace) -> int:
             val_seed = args.seed + T.HELD_OUT_SEED_OFFSET
             val_set = _synthetic(n_val, val_seed, "held-out")
             sources.append(f"held out: synthetic {n_val} (seed {val_seed})")
-    checkpoint = args.checkpoint or f"{args.output}.ckpt"
-    init = None
-    if args.init:
-        from rcmcal.unet.inference import shipped_weights
+    return train_set, val_set, sources
 
-        init = shipped_weights() if args.init == "shipped" else args.init
-    result = T.train(
-        train_set, val_set, config, checkpoint=checkpoint, resume=args.resume, init=init
-    )
-    meta = {
+
+def _meta(args: argparse.Namespace, result, sources: list[str], init) -> dict:  # noqa: ANN001
+    """What the weights' JSON sidecar records: command, data, scores, timing."""
+    from rcmcal.unet import training as T
+
+    return {
         "command": _command_line(args),
         "seed": args.seed,
         "data": sources,
@@ -208,8 +246,9 @@ def run_train(args: argparse.Namespace) -> int:
         **T.describe(result.model),
         "final_loss": round(result.history[-1]["loss"], 4) if result.history else None,
     }
-    out = T.save_weights(args.output, T.weights_document(result.model, config, meta))
-    Path(f"{out}.json").write_text(json.dumps(meta, indent=2) + "\n")
+
+
+def _report(args: argparse.Namespace, result, meta: dict, out: Path, checkpoint: str) -> None:  # noqa: ANN001
     doc = {"output": str(out), "checkpoint": checkpoint, **meta}
     if args.json:
         print_json(doc)
@@ -227,7 +266,6 @@ def run_train(args: argparse.Namespace) -> int:
             "or on more data",
             file=sys.stderr,
         )
-    return 0
 
 
 def _synthetic(n: int, seed: int, label: str) -> list:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import pickle
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -220,31 +221,91 @@ def weights_document(
 
 
 def save_weights(path: str | os.PathLike, document: dict[str, Any]) -> Path:
-    out = Path(path)
-    if out.parent and not out.parent.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    torch.save(document, tmp)
-    os.replace(tmp, out)
-    return out
+    """Write a weights document or a checkpoint atomically (never a half-written file)."""
+    from rcmcal.io import atomic_write
+
+    return atomic_write(path, lambda tmp: torch.save(document, tmp))
+
+
+def safe_load(path: str | os.PathLike, what: str, device: str = "cpu") -> Any:
+    """``torch.load(..., weights_only=True)``: tensors and built-in types only, so a crafted
+    pickle that would build any other object (and run code doing so) is refused.
+
+    Raises:
+        RcmcalError: one line naming the file: missing, not a torch file, or refused.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise RcmcalError(f"{what} {p} not found")
+    try:
+        return torch.load(p, map_location=device, weights_only=True)
+    except pickle.UnpicklingError as exc:
+        refused = [line.strip() for line in str(exc).splitlines() if "Unsupported global" in line]
+        if refused:  # weights_only refused to build an object: code, not tensors
+            raise RcmcalError(
+                f"refused to read {what} {p}: it holds Python objects, not only tensors "
+                f"({refused[0].rstrip('.')}); loading it could run code"
+            ) from None
+        raise RcmcalError(f"cannot read {what} {p}: {_first_line(exc)}") from None
+    except Exception as exc:  # corrupt, truncated or foreign file
+        raise RcmcalError(f"cannot read {what} {p}: {_first_line(exc)}") from None
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else type(exc).__name__
 
 
 def load_weights(path: str | os.PathLike, device: str = "cpu") -> tuple[UNet, dict[str, Any]]:
     """A model (eval mode) and its weights document; no network, no code execution."""
+    doc = safe_load(path, "U-Net weights", device)
     p = Path(path)
-    if not p.is_file():
-        raise RcmcalError(f"U-Net weights {p} not found")
-    try:
-        doc = torch.load(p, map_location=device, weights_only=True)
-    except Exception as exc:  # corrupt or foreign file
-        raise RcmcalError(f"cannot read U-Net weights {p}: {exc}") from None
     if not isinstance(doc, dict) or doc.get("format") != WEIGHTS_FORMAT:
         raise RcmcalError(f"{p} is not an rcmcal U-Net weights file (from `rcmcal train`)")
-    if int(doc.get("version", 0)) > WEIGHTS_VERSION:
-        raise RcmcalError(f"{p}: weights format version {doc['version']} is newer than rcmcal's")
-    model = UNet(tuple(doc["widths"]))
-    model.load_state_dict(doc["state_dict"])
+    version = doc.get("version", 0)
+    if not isinstance(version, int) or version > WEIGHTS_VERSION:
+        raise RcmcalError(f"{p}: weights format version {version!r} is not one rcmcal reads")
+    widths = doc.get("widths")
+    if not isinstance(widths, list | tuple) or not all(
+        isinstance(w, int) and w > 0 for w in widths
+    ):
+        raise RcmcalError(f"{p}: 'widths' must be a list of positive integers, got {widths!r}")
+    model = UNet(tuple(widths))
+    _load_state(model, doc.get("state_dict"), p)
     return model.to(device).to(memory_format=torch.channels_last).eval(), doc
+
+
+def _load_state(module: Any, state: Any, path: Path, key: str = "state_dict") -> None:
+    """``module.load_state_dict(state)``, a mismatch as one line naming the file."""
+    try:
+        module.load_state_dict(state)
+    except Exception as exc:  # wrong shapes, missing keys, not a mapping
+        raise RcmcalError(f"{path}: {key!r} does not fit: {_first_line(exc)}") from None
+
+
+#: The keys of a training checkpoint, and the type each holds.
+CHECKPOINT_KEYS = {
+    "model": dict,
+    "optimizer": dict,
+    "scheduler": dict,
+    "epoch": int,
+    "history": list,
+    "config": dict,
+}
+
+
+def read_checkpoint(path: str | os.PathLike, device: str = "cpu") -> dict[str, Any]:
+    """A training checkpoint (tensors only, :func:`safe_load`), its keys and types checked."""
+    state = safe_load(path, "checkpoint", device)
+    if not isinstance(state, dict):
+        raise RcmcalError(f"checkpoint {path}: not a checkpoint of `rcmcal train`")
+    for key, kind in CHECKPOINT_KEYS.items():
+        if not isinstance(state.get(key), kind) or isinstance(state.get(key), bool):
+            raise RcmcalError(
+                f"checkpoint {path}: {key!r} must be a {kind.__name__}, got "
+                f"{type(state.get(key)).__name__}"
+            )
+    return state
 
 
 def _resolve_device(device: str) -> str:
@@ -332,22 +393,8 @@ def _train(
     weights = torch.tensor(config.class_weights, dtype=torch.float32, device=device)
     start_epoch, history = 0, []
     if resume and checkpoint and Path(checkpoint).is_file():
-        state = torch.load(checkpoint, map_location=device, weights_only=False)
-        saved = state.get("config", {})
-        for key in ("epochs", "batch_size", "widths"):
-            if key in saved and tuple(np.atleast_1d(saved[key])) != tuple(
-                np.atleast_1d(getattr(config, key))
-            ):
-                raise TrainingError(
-                    f"checkpoint {checkpoint} was made with {key} {saved[key]}, not "
-                    f"{getattr(config, key)}: resume with the settings it was started with"
-                )
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        start_epoch, history = int(state["epoch"]) + 1, list(state.get("history", []))
+        start_epoch, history = _resume(checkpoint, config, device, model, opt, sched)
         rng = np.random.default_rng([config.seed, start_epoch])
-        log.info("resumed from %s at epoch %d", checkpoint, start_epoch + 1)
     t0 = time.monotonic()
     bar = ProgressBar(total, "train") if progress else None
     step = start_epoch * steps_per_epoch
@@ -396,6 +443,26 @@ def _train(
         val_samples=len(val_samples),
         seconds=time.monotonic() - t0,
     )
+
+
+def _resume(checkpoint, config, device, model, opt, sched) -> tuple[int, list]:  # noqa: ANN001
+    """Load a checkpoint into the model, optimizer and schedule; (next epoch, history)."""
+    state = read_checkpoint(checkpoint, device)
+    saved = state["config"]
+    for key in ("epochs", "batch_size", "widths"):
+        if key in saved and tuple(np.atleast_1d(saved[key])) != tuple(
+            np.atleast_1d(getattr(config, key))
+        ):
+            raise TrainingError(
+                f"checkpoint {checkpoint} was made with {key} {saved[key]}, not "
+                f"{getattr(config, key)}: resume with the settings it was started with"
+            )
+    path = Path(checkpoint)
+    _load_state(model, state["model"], path, "model")
+    _load_state(opt, state["optimizer"], path, "optimizer")
+    _load_state(sched, state["scheduler"], path, "scheduler")
+    log.info("resumed from %s at epoch %d", checkpoint, state["epoch"] + 2)
+    return state["epoch"] + 1, list(state["history"])
 
 
 def describe(model: UNet) -> dict[str, Any]:

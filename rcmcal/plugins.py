@@ -197,11 +197,14 @@ def build_registry(
     return registry
 
 
-def _skip(registry: PluginRegistry, info: PluginInfo, strict: bool = False) -> None:
+def _skip(
+    registry: PluginRegistry, info: PluginInfo, message: str | None = None, strict: bool = False
+) -> None:
     """Record a plugin that cannot be used; an error in strict mode, else a warning."""
+    message = message or info.error
     if strict or _strict():
-        raise PluginError(info.error)
-    warnings.warn(f"{info.error}; skipped", RuntimeWarning, stacklevel=3)
+        raise PluginError(message)
+    warnings.warn(f"{message}; skipped", RuntimeWarning, stacklevel=3)
     registry.plugins.append(info)
 
 
@@ -215,8 +218,9 @@ def _load_entry_points(registry: PluginRegistry) -> list[tuple[Any, str, str, st
             with _captured(ep.name, "import"):
                 module = ep.load()
         except PLUGIN_FAILURES as exc:  # a broken plugin must never break the tool
-            error = f"plugin {ep.name!r} from {dist} failed to load ({_reason(exc)})"
-            _skip(registry, PluginInfo(ep.name, dist, version, (), error))
+            reason = _reason(exc)
+            message = f"plugin {ep.name!r} from {dist} failed to load ({reason})"
+            _skip(registry, PluginInfo(ep.name, dist, version, (), reason), message)
             continue
         candidates.append((module, ep.name, dist, version))
     return candidates

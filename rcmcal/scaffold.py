@@ -10,15 +10,23 @@ What is derived (the bare-URDF defaults of :func:`rcmcal.robot_setup.resolve_rob
 (the end of the longest chain), the needle axis (+z of the tip frame), a well-conditioned home
 pose within the joint limits, the planes (from the needle at home), and candidate instrument
 parameters (the translations of the fixed joints between the last movable joint and the tip).
+
+Names from the URDF (robot, links, joints) are data, never code: they enter the generated
+Python only as ``repr`` literals, and comments and the README only as ``ascii`` literals (one
+line, quoted, escaped), whatever they hold (newlines, quotes, backslashes, unicode). Every
+generated module is parsed back and its values compared with what was meant before anything is
+written; the package is built in a temporary folder and moved into place whole.
 """
 
 from __future__ import annotations
 
-import json
+import ast
 import keyword
 import math
+import os
 import re
 import shutil
+import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -30,6 +38,10 @@ from rcmcal.errors import RcmcalError
 from rcmcal.robot import RobotModel
 
 NAME_PATTERN = re.compile(r"^[a-z][a-z0-9]*([-_][a-z0-9]+)*$")
+#: Longest robot name accepted: it names a folder, a distribution and a module.
+MAX_NAME_LENGTH = 64
+#: Longest file name kept for the packaged URDF (the rest of the name is cut).
+MAX_URDF_NAME = 100
 #: Decimal places of the home pose written into the robot module (degrees or mm).
 HOME_DECIMALS = 3
 
@@ -54,6 +66,11 @@ class ScaffoldResult:
 
 def names_for(name: str) -> tuple[str, str]:
     """(distribution, import name) of the plugin package for robot ``name``."""
+    if len(name) > MAX_NAME_LENGTH:
+        raise ScaffoldError(
+            f"robot name {name[:20]!r}... is {len(name)} characters long; use at most "
+            f"{MAX_NAME_LENGTH}"
+        )
     if not NAME_PATTERN.match(name):
         raise ScaffoldError(
             f"robot name {name!r}: use lowercase letters and digits, words joined by - or _ "
@@ -67,43 +84,19 @@ def names_for(name: str) -> tuple[str, str]:
     return distribution, module
 
 
-@dataclass(frozen=True)
-class _UrdfJoint:
-    name: str
-    type: str
-    parent: str
-    child: str
-    xyz: tuple[float, float, float]
-
-
-def _joints(urdf_text: str) -> list[_UrdfJoint]:
-    root = ET.fromstring(urdf_text)
-    joints = []
-    for element in root.findall("joint"):
-        origin = element.find("origin")
-        xyz_text = origin.get("xyz", "0 0 0") if origin is not None else "0 0 0"
-        joints.append(
-            _UrdfJoint(
-                element.get("name"),
-                element.get("type"),
-                element.find("parent").get("link"),
-                element.find("child").get("link"),
-                tuple(float(v) for v in xyz_text.split()),
-            )
-        )
-    return joints
-
-
-def chain_to(joints: list[_UrdfJoint], frame: str) -> list[_UrdfJoint]:
-    """The joints from the root to link (or joint) ``frame``, root first."""
-    by_child = {j.child: j for j in joints}
-    by_name = {j.name: j for j in joints}
-    link = by_name[frame].child if frame in by_name and frame not in by_child else frame
-    chain = []
-    while link in by_child:
-        joint = by_child[link]
-        chain.append(joint)
-        link = joint.parent
+def chain_links(urdf_text: str, frame: str) -> list[str]:
+    """The links from the root to link (or joint) ``frame``, root first (a URDF that
+    :class:`~rcmcal.robot.RobotModel` has already loaded)."""
+    parent_of, child_of = {}, {}
+    for joint in ET.fromstring(urdf_text).findall("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is not None and child is not None:
+            parent_of[child.get("link")] = parent.get("link")
+            child_of[joint.get("name")] = child.get("link")
+    link = child_of.get(frame, frame) if frame not in parent_of else frame
+    chain = [link]
+    while chain[-1] in parent_of and len(chain) <= len(parent_of):
+        chain.append(parent_of[chain[-1]])
     return chain[::-1]
 
 
@@ -123,15 +116,15 @@ def derive_spec(
     urdf: Path,
     tip_frame: str | None = None,
     needle_axis: str | None = None,
-) -> tuple[RobotSpec, RobotModel, list[_UrdfJoint]]:
+) -> tuple[RobotSpec, RobotModel]:
     """The robot spec derived from a bare URDF (SI units; the URDF path as given)."""
-    from rcmcal.plugins import PluginRegistry, new_manager
+    from rcmcal.plugins import empty_registry
     from rcmcal.robot_setup import resolve_robot
 
     model = RobotModel.load(urdf)
-    empty = PluginRegistry(manager=new_manager())
-    setup = resolve_robot(str(urdf), tip_frame=tip_frame, needle_axis=needle_axis, registry=empty)
-    joints = _joints(urdf.read_text(encoding="utf-8"))
+    setup = resolve_robot(
+        str(urdf), tip_frame=tip_frame, needle_axis=needle_axis, registry=empty_registry()
+    )
     home = {}
     for joint_name, value in zip(model.joint_names, setup.home):
         kind = model.movable_joint(joint_name).type
@@ -139,7 +132,7 @@ def derive_spec(
         home[joint_name] = shown * 1e-3 if kind == "prismatic" else math.radians(shown)
     spec = RobotSpec(
         name=name,
-        description=f"{model.name} ({model.dof}-DoF) from {urdf.name}",
+        description=f"{_one_line(model.name)} ({model.dof}-DoF) from {_one_line(urdf.name)}",
         urdf=str(urdf),
         tip_frame=setup.spec.tip_frame,
         needle_axis=tuple(float(v) for v in setup.spec.needle_axis),
@@ -148,7 +141,21 @@ def derive_spec(
         instrument_parameters=setup.spec.instrument_parameters,
         planes=(),
     )
-    return spec, model, joints
+    return spec, model
+
+
+def _one_line(text: str, limit: int = 60) -> str:
+    """``text`` with its whitespace runs (newlines included) as single spaces, cut to
+    ``limit`` characters: fit for a one-line description."""
+    flat = " ".join(str(text).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+def packaged_urdf_name(urdf: Path) -> str:
+    """The URDF's file name inside the package: safe characters only, ``.urdf`` at the end."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", urdf.name).strip("._") or "robot"
+    stem = stem.removesuffix(".urdf")[:MAX_URDF_NAME]
+    return f"{stem}.urdf"
 
 
 def scaffold_plugin(
@@ -159,7 +166,8 @@ def scaffold_plugin(
     needle_axis: str | None = None,
 ) -> ScaffoldResult:
     """Write the plugin package for robot ``name`` from ``urdf`` into ``output``
-    (default ``./rcmcal-NAME``). Refuses an existing non-empty folder."""
+    (default ``./rcmcal-NAME``). Refuses an existing non-empty folder; writes nothing unless
+    the whole package is written."""
     from rcmcal.plugins import default_registry
     from rcmcal.testing import check_robot_spec
 
@@ -174,34 +182,94 @@ def scaffold_plugin(
             f"a robot named {name!r} is already registered (see `rcmcal robots`); "
             "two plugins registering one name conflict, so choose another name"
         )
-    spec, model, joints = derive_spec(name, urdf, tip_frame, needle_axis)
+    spec, model = derive_spec(name, urdf, tip_frame, needle_axis)
     report = check_robot_spec(spec, raise_on_failure=False)
-
-    package = directory / "src" / module
-    urdf_name = re.sub(r"[^A-Za-z0-9._-]+", "_", urdf.name)
-    if not urdf_name.endswith(".urdf"):
-        urdf_name += ".urdf"
-    result = ScaffoldResult(directory, distribution, module, name, spec)
-    result.warnings = [*report.problems, *report.warnings]
+    urdf_name = packaged_urdf_name(urdf)
+    robot_module = _robot_module(name, spec, model, urdf, urdf_name)
+    _verify_module(robot_module, _expected_values(spec, urdf_name))
     files = {
-        directory / "pyproject.toml": _pyproject(name, distribution, module),
-        package / "__init__.py": _robot_module(name, module, spec, model, joints, urdf, urdf_name),
-        directory / "tests" / f"test_{module}.py": _test_module(name, module),
-        directory / "README.md": _readme(name, distribution, module, urdf_name, spec),
+        Path("pyproject.toml"): _pyproject(name, distribution, module),
+        Path("src", module, "__init__.py"): robot_module,
+        Path("tests", f"test_{module}.py"): _test_module(name, module),
+        Path("README.md"): _readme(name, distribution, module, urdf_name, spec),
     }
-    (package / "urdf").mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(urdf, package / "urdf" / urdf_name)
-    result.files.append(package / "urdf" / urdf_name)
-    for path, text in files.items():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, encoding="utf-8")
-        result.files.append(path)
+    written = _write_package(directory, files, urdf, Path("src", module, "urdf", urdf_name))
+    result = ScaffoldResult(directory, distribution, module, name, spec, written)
+    result.warnings = [*report.problems, *report.warnings]
     result.todos = [
         line.strip()
-        for line in files[package / "__init__.py"].splitlines()
+        for line in robot_module.splitlines()
         if "TODO(author)" in line and line.strip().startswith("#")
     ]
     return result
+
+
+def _write_package(directory: Path, files: dict[Path, str], urdf: Path, urdf_to: Path) -> list:
+    """Write ``files`` (relative paths) and the URDF into a temporary folder beside
+    ``directory``, then move it into place: a failure leaves nothing behind."""
+    parent = directory.absolute().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{directory.name[:40]}.", dir=parent))
+    except OSError as exc:
+        raise ScaffoldError(f"cannot write {directory}: {exc.strerror or exc}") from None
+    try:
+        (staging / urdf_to).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(urdf, staging / urdf_to)
+        for relative, text in files.items():
+            (staging / relative).parent.mkdir(parents=True, exist_ok=True)
+            (staging / relative).write_text(text, encoding="utf-8")
+        if directory.is_dir():  # empty (checked): replaced by the finished package
+            directory.rmdir()
+        os.replace(staging, directory)
+    except OSError as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise ScaffoldError(f"cannot write {directory}: {exc.strerror or exc}") from None
+    return [directory / urdf_to, *(directory / relative for relative in files)]
+
+
+def _expected_values(spec: RobotSpec, urdf_name: str) -> dict[str, object]:
+    """What the generated robot module's literals must evaluate to."""
+    return {
+        "ROBOT_NAME": spec.name,
+        "URDF_FILE": urdf_name,
+        "DESCRIPTION": spec.description,
+        "TIP_FRAME": spec.tip_frame,
+        "INSTRUMENT_PARAMETERS": tuple(spec.instrument_parameters),
+        "HOME": list(spec.home),  # the keys; the values are rounded for people
+    }
+
+
+#: The only statements and functions a generated robot module holds at its top level.
+_ALLOWED_STATEMENTS = (ast.Expr, ast.Import, ast.ImportFrom, ast.Assign, ast.AnnAssign)
+_ALLOWED_FUNCTIONS = frozenset({"urdf_path", "home_si", "rcmcal_robots"})
+
+
+def _verify_module(text: str, expected: dict[str, object]) -> None:
+    """Parse the generated module back: only docstring, imports, literal assignments and
+    functions at its top level, and each literal equal to what was meant."""
+    try:
+        tree = ast.parse(text)
+    except SyntaxError as exc:  # pragma: no cover - a template bug, never the user's input
+        raise ScaffoldError(f"generated robot module does not parse: {exc}") from None
+    values = {}
+    for index, node in enumerate(tree.body):
+        if isinstance(node, ast.FunctionDef) and node.name in _ALLOWED_FUNCTIONS:
+            continue
+        is_docstring = index == 0 and isinstance(node, ast.Expr)
+        if not isinstance(node, _ALLOWED_STATEMENTS) or (
+            isinstance(node, ast.Expr) and not is_docstring
+        ):
+            raise ScaffoldError(
+                f"generated robot module: unexpected statement at line {node.lineno}"
+            )
+        if isinstance(node, ast.Assign | ast.AnnAssign):
+            target = node.targets[0] if isinstance(node, ast.Assign) else node.target
+            values[target.id] = ast.literal_eval(node.value)
+    for key, value in expected.items():
+        got = list(values.get(key, {})) if key == "HOME" else values.get(key)
+        if got != value:  # pragma: no cover - a template bug, never the user's input
+            raise ScaffoldError(f"generated robot module: {key} is {got!r}, not {value!r}")
 
 
 # -- templates ---------------------------------------------------------------------------
@@ -237,8 +305,18 @@ where = ["src"]
 
 
 def _q(text: str) -> str:
-    """A double-quoted Python string literal."""
-    return json.dumps(text)
+    """A Python string literal of ``text`` (``repr``: one line, every quote and control
+    character escaped), safe for any name from a URDF; double-quoted when that needs no
+    escape, as ``ruff format`` writes it."""
+    literal = repr(str(text))
+    if literal.startswith("'") and "'" not in text and '"' not in text:
+        literal = f'"{literal[1:-1]}"'
+    return literal
+
+
+def _shown(text: str) -> str:
+    """``text`` for comments and the README: quoted, escaped, ASCII, on one line."""
+    return ascii(str(text))
 
 
 def _str_tuple(items: list[str]) -> str:
@@ -255,23 +333,10 @@ def _vector(values) -> str:  # noqa: ANN001
     return "(" + ", ".join(repr(round(float(v), 12) + 0.0) for v in values) + ")"
 
 
-def _robot_module(
-    name: str,
-    module: str,
-    spec: RobotSpec,
-    model: RobotModel,
-    joints: list[_UrdfJoint],
-    urdf: Path,
-    urdf_name: str,
-) -> str:
-    from rcmcal.planes import derive_plane_specs
-    from rcmcal.rcm import Needle
-
-    needle = Needle(model, spec.tip_frame, spec.needle_axis)
-    q_home = model.configuration(spec.home)
-    state = needle.state(q_home)
-    planes = derive_plane_specs(state.direction)
-    home_lines, prismatic = [], []
+def _home_lines(spec: RobotSpec, model: RobotModel) -> tuple[list[str], list[str]]:
+    """The lines of the HOME dict (degrees or mm, the limits in a comment) and the names of
+    the prismatic joints."""
+    lines, prismatic = [], []
     for k, joint_name in enumerate(model.joint_names):
         kind = model.movable_joint(joint_name).type
         if kind == "prismatic":
@@ -281,15 +346,24 @@ def _robot_module(
         else:
             value, unit = math.degrees(spec.home[joint_name]), "deg"
             lo, hi = math.degrees(model.lower[k]), math.degrees(model.upper[k])
-        limits = f"limits [{lo:.1f}, {hi:.1f}] {unit}"
-        if kind == "continuous":
-            limits = "continuous"
-        home_lines.append(f"    {_q(joint_name)}: {_fmt(value)},  # {limits}")
-    chain = [j.child for j in chain_to(joints, spec.tip_frame)]
-    tool_links = ", ".join(chain[-4:])
+        limits = "continuous" if kind == "continuous" else f"limits [{lo:.1f}, {hi:.1f}] {unit}"
+        lines.append(f"    {_q(joint_name)}: {_fmt(value)},  # {limits}")
+    return lines, prismatic
+
+
+def _robot_module(name: str, spec: RobotSpec, model: RobotModel, urdf: Path, urdf_name: str) -> str:
+    from rcmcal.planes import derive_plane_specs
+    from rcmcal.rcm import Needle
+
+    needle = Needle(model, spec.tip_frame, spec.needle_axis)
+    state = needle.state(model.configuration(spec.home))
+    planes = derive_plane_specs(state.direction)
+    home_lines, prismatic = _home_lines(spec, model)
+    chain = chain_links(urdf.read_text(encoding="utf-8"), spec.tip_frame)
+    tool_links = "\n".join(f"#   {_shown(link)}" for link in chain[-4:])
     instrument = "".join(f"    {_q(p)},\n" for p in spec.instrument_parameters)
     alias_examples = "".join(
-        f'    # "t{k}": {_q(p)},\n' for k, p in enumerate(spec.instrument_parameters, start=1)
+        f"    # 't{k}': {_shown(p)},\n" for k, p in enumerate(spec.instrument_parameters, start=1)
     )
     plane_lines = "\n".join(f"#   {p.name}: normal {_vector(p.normal)}" for p in planes)
     tip = ", ".join(f"{v * 1e3:.1f}" for v in state.tip)
@@ -297,10 +371,10 @@ def _robot_module(
     return f'''\
 """rcmcal robot plugin: {name}.
 
-Generated by ``rcmcal new-plugin {name} --urdf {urdf.name}`` (rcmcal {__version__}) from
-``{model.name}`` ({model.dof} movable joints). Every value below was derived from the URDF;
-the lines marked ``TODO(author)`` are decisions only you can make. Run ``pytest`` after each
-change: it runs rcmcal's contract check (:func:`rcmcal.testing.check_plugin`).
+Generated by ``rcmcal new-plugin`` (rcmcal {__version__}) from a URDF with {model.dof} movable
+joints (the URDF's file and robot names are in the comment below). Every value below was
+derived from the URDF; the lines marked ``TODO(author)`` are decisions only you can make. Run
+``pytest`` after each change: it runs rcmcal's contract check (:func:`rcmcal.testing.check_plugin`).
 
 Units: :class:`~rcmcal.descriptors.RobotSpec` takes SI (metres, radians), as URDF does.
 ``HOME`` below is in degrees (millimetres for prismatic joints), the needle in millimetres;
@@ -315,15 +389,16 @@ from importlib import resources
 import rcmcal
 from rcmcal.descriptors import PlaneSpec, RobotSpec
 
+# From the URDF file {_shown(urdf.name)}, robot {_shown(model.name)}.
 ROBOT_NAME = {_q(name)}
-URDF_FILE = {_q(urdf_name)}  # package data: urdf/{urdf_name}
+URDF_FILE = {_q(urdf_name)}  # package data: the folder urdf/ beside this module
 
 # TODO(author): one line shown by `rcmcal robots`.
 DESCRIPTION = {_q(spec.description)}
 
 # TODO(author): the frame at the needle tip. Derived: the end of the URDF's longest chain,
 # whose last links are
-#   {tool_links}
+{tool_links}
 # Add a fixed joint and a link for your needle's tip to the URDF if it has none; name it here.
 TIP_FRAME = {_q(spec.tip_frame)}
 
@@ -332,8 +407,8 @@ NEEDLE_AXIS = {_vector(spec.needle_axis)}
 
 # TODO(author): the pose the calibration starts from: degrees for revolute joints,
 # millimetres for prismatic ones. Derived: a well-conditioned pose inside the joint limits
-# (rcmcal.robot_setup.well_conditioned_home), where the needle can move in all five task directions.
-# There the needle tip is at ({tip}) mm, pointing ({direction}).
+# (rcmcal.robot_setup.well_conditioned_home), where the needle can move in all five task
+# directions. There the needle tip is at ({tip}) mm, pointing ({direction}).
 # Replace it with your robot's working pose, away from singularities and the joint limits.
 HOME = {{
 {chr(10).join(home_lines)}
@@ -430,7 +505,7 @@ def _readme(name: str, distribution: str, module: str, urdf_name: str, spec: Rob
         The robot module `src/{module}/__init__.py` holds values derived from the URDF.
         Decide each line marked `TODO(author)`:
 
-        - `TIP_FRAME` (derived: `{spec.tip_frame}`, the end of the longest chain) and
+        - `TIP_FRAME` (derived: {_shown(spec.tip_frame)}, the end of the longest chain) and
           `NEEDLE_AXIS` (derived: +z of the tip frame);
         - `HOME`, in degrees (mm for prismatic joints), derived: a well-conditioned pose;
         - `ALIASES` and `INSTRUMENT_PARAMETERS` (derived: the tool's fixed-joint translations);

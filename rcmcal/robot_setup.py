@@ -287,6 +287,9 @@ def resolve_robot(
         changes["instrument_parameters"] = default_instrument_parameters(model, tip)
     if changes:
         spec = _replace(spec, **changes)
+    from rcmcal.robotspec import check_spec
+
+    check_spec(spec, model, f"robot {robot}", check_home=registered and not home)
     if not 0 < spec.rcm_distance_m < spec.needle_length_m:
         raise RcmcalError(
             f"the RCM distance from the tip ({spec.rcm_distance_m * 1e3:g} mm) must lie between 0 "

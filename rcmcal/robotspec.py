@@ -21,9 +21,13 @@ use (millimetres and degrees)::
     needle_length_mm: 35         # optional (default 35)
     rcm_distance_mm: 20          # optional (default 20)
 
-:func:`load_robot_spec` validates every field (unknown keys, types, the URDF, joints, frames,
-parameter names) and raises :class:`RobotSpecError` naming the file, the key and the fix.
-:func:`dump_robot_spec` writes a spec back (SI in, mm and degrees out).
+:func:`load_robot_spec` checks the YAML's shape (unknown keys, types, units) and then the
+spec against its URDF with :func:`spec_problems`, raising :class:`RobotSpecError` naming the
+file, the key and the fix. :func:`spec_problems` is the one robot-spec validation: the YAML
+loader, :func:`rcmcal.robot_setup.resolve_robot` (through :func:`check_spec`) and
+:func:`rcmcal.testing.check_robot_spec` all use it, so a robot declared in YAML, by a plugin or
+by a test meets the same rules. :func:`dump_robot_spec` writes a spec back (SI in, mm and
+degrees out).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ from __future__ import annotations
 import difflib
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +45,7 @@ import yaml
 from rcmcal.descriptors import PlaneSpec, RobotSpec
 from rcmcal.errors import RcmcalError
 from rcmcal.robot import RobotModel
+from rcmcal.robot_setup import MIN_MOVABLE_JOINTS
 
 FORMAT_VERSION = 1
 REQUIRED_KEYS = ("name", "urdf", "tip_frame")
@@ -133,6 +139,196 @@ def _axis(value: Any, where: str, fail) -> tuple[float, float, float]:  # noqa: 
     return tuple(v / norm for v in vector)
 
 
+# -- the one robot-spec validation ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SpecProblem:
+    """One way a robot spec does not fit its URDF.
+
+    Attributes:
+        key: the :class:`~rcmcal.descriptors.RobotSpec` field at fault (``tip_frame``,
+            ``home``, ``aliases.t1``, ...).
+        message: what is wrong and what the URDF offers instead, one line.
+    """
+
+    key: str
+    message: str
+
+
+def spec_problems(spec: RobotSpec, model: RobotModel, check_home: bool = True) -> list[SpecProblem]:
+    """Every way ``spec`` (SI units) does not fit its URDF ``model``; empty when it is usable.
+
+    ``check_home=False`` leaves the home pose out (a bare URDF's home is found later, or
+    given on the command line).
+
+    Checks, in order: at least :data:`~rcmcal.robot_setup.MIN_MOVABLE_JOINTS` movable joints; the tip frame exists
+    (the checks after it need it); the needle axis is a finite non-zero 3-vector; the home pose
+    names movable joints, holds finite numbers (m or rad) and lies within the joint limits;
+    aliases name parameters and shadow none; instrument parameters are aliases or parameters,
+    each once; there are zero or two planes, named apart, with finite non-zero normals whose
+    axis names (xy, xz, yz) match; the needle length is positive and the RCM distance from the
+    tip lies within it (m).
+    """
+    problems: list[SpecProblem] = []
+
+    def add(key: str, message: str) -> None:
+        problems.append(SpecProblem(key, message))
+
+    if model.dof < MIN_MOVABLE_JOINTS:
+        add(
+            "urdf",
+            f"{model.dof} movable joint(s); a software RCM needs at least {MIN_MOVABLE_JOINTS} "
+            "(tip position and needle direction)",
+        )
+        return problems
+    urdf = Path(str(model.source)).name
+    tip = spec.tip_frame
+    if not isinstance(tip, str) or not tip or not model.model.existFrame(tip):
+        add(
+            "tip_frame",
+            f"tip frame {tip!r} does not exist in {urdf}{_suggest(str(tip), model.link_names())}; "
+            f"the end of its longest chain is {model.longest_chain_end()!r}",
+        )
+        return problems
+    vector = _vector_problem(spec.needle_axis)
+    if vector:
+        add("needle_axis", f"needle axis {vector}")
+    if check_home:
+        _home_problems(spec.home, model, add)
+    _name_problems(spec, model, urdf, add)
+    _plane_problems(spec.planes, add)
+    _needle_problems(spec.needle_length_m, spec.rcm_distance_m, add)
+    return problems
+
+
+def check_spec(
+    spec: RobotSpec, model: RobotModel, where: str | None = None, check_home: bool = True
+) -> None:
+    """Raise :class:`RobotSpecError` with the first of :func:`spec_problems`, prefixed by
+    ``where`` (default: ``robot NAME``)."""
+    problems = spec_problems(spec, model, check_home)
+    if problems:
+        raise RobotSpecError(f"{where or f'robot {spec.name}'}: {problems[0].message}")
+
+
+def _vector_problem(value: object) -> str | None:
+    """Why ``value`` is not a finite non-zero 3-vector (None when it is)."""
+    if not isinstance(value, tuple | list) or len(value) != 3:
+        return f"must be three numbers, got {value!r}"
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        return f"must be three numbers, got {value!r}"
+    if not all(math.isfinite(v) for v in value):
+        return f"must be finite, got {tuple(value)!r}"
+    if math.sqrt(sum(v * v for v in value)) < 1e-12:
+        return "must not be the zero vector"
+    return None
+
+
+def _home_problems(home: object, model: RobotModel, add: Callable[[str, str], None]) -> None:
+    if not isinstance(home, Mapping):
+        add("home", f"home pose must map joint names to values, got {type(home).__name__}")
+        return
+    unknown = [joint for joint in home if joint not in model.joint_names]
+    if unknown:
+        add(
+            "home",
+            f"home pose names unknown joint{'s' if len(unknown) > 1 else ''} "
+            f"{', '.join(map(repr, unknown))}"
+            f"{_suggest(str(unknown[0]), model.joint_names)} "
+            f"(movable joints: {', '.join(model.joint_names)})",
+        )
+        return
+    bad = {j: v for j, v in home.items() if isinstance(v, bool) or not _finite(v)}
+    if bad:
+        joint, value = next(iter(bad.items()))
+        add("home", f"home pose: joint {joint!r} must be a finite number (m or rad), got {value!r}")
+        return
+    violations = model.limit_violations(model.configuration(home))
+    if violations:
+        add("home", f"home pose outside the joint limits: {'; '.join(violations)}")
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+def _name_problems(
+    spec: RobotSpec, model: RobotModel, urdf: str, add: Callable[[str, str], None]
+) -> None:
+    """Aliases name parameters and shadow none; instrument parameters exist, each once."""
+    parameters = [p.name for p in model.parameters]
+    aliases = spec.aliases if isinstance(spec.aliases, Mapping) else {}
+    if not isinstance(spec.aliases, Mapping):
+        add("aliases", f"aliases must map short names to parameters, got {spec.aliases!r}")
+    for alias, target in aliases.items():
+        if target not in parameters:
+            add(
+                f"aliases.{alias}",
+                f"alias {alias!r} -> {target!r}: not a parameter of {urdf}"
+                f"{_suggest(str(target), parameters)} (parameters are <joint>.<component>, "
+                "component one of x y z roll pitch yaw offset)",
+            )
+        elif alias in parameters:
+            add("aliases", f"alias {alias!r} is already a parameter name")
+    instrument = spec.instrument_parameters
+    if not isinstance(instrument, tuple | list):
+        add("instrument_parameters", f"must be a list of parameter names, got {instrument!r}")
+        return
+    known = [*aliases, *parameters]
+    for item in instrument:
+        if item not in aliases and item not in parameters:
+            add(
+                "instrument_parameters",
+                f"instrument parameter {item!r}: unknown parameter {item!r}, neither an alias "
+                f"nor a parameter of {urdf}{_suggest(str(item), known)}",
+            )
+    if len(set(instrument)) != len(instrument):
+        add("instrument_parameters", "an instrument parameter is listed twice")
+
+
+def _plane_problems(planes: object, add: Callable[[str, str], None]) -> None:
+    """Zero planes (derived) or two, named apart, normals finite, axis names matching."""
+    import numpy as np
+
+    from rcmcal.planes import plane_name
+
+    if not isinstance(planes, tuple | list) or len(planes) not in (0, 2):
+        count = len(planes) if isinstance(planes, tuple | list) else type(planes).__name__
+        add("planes", f"a robot fixes exactly two working planes (or none), not {count}")
+        return
+    if not all(isinstance(p, PlaneSpec) for p in planes):
+        add("planes", "planes must be PlaneSpec(name, normal) entries")
+        return
+    if planes and planes[0].name == planes[1].name:
+        add("planes", f"both planes are named {planes[0].name!r}")
+        return
+    for index, plane in enumerate(planes):
+        vector = _vector_problem(plane.normal)
+        if vector:
+            add(f"planes[{index}]", f"the normal of plane {plane.name!r} {vector}")
+            return
+        expected = plane_name(np.array(plane.normal, dtype=float), plane.name)
+        if expected in ("xy", "xz", "yz") and expected != plane.name:
+            add(f"planes[{index}]", f"plane {plane.name!r} has a normal that names it {expected!r}")
+
+
+def _needle_problems(length_m: object, rcm_m: object, add: Callable[[str, str], None]) -> None:
+    if isinstance(length_m, bool) or not _finite(length_m) or length_m <= 0:
+        add("needle_length_m", f"the needle length must be a positive length (m), got {length_m!r}")
+        return
+    if isinstance(rcm_m, bool) or not _finite(rcm_m) or not 0 < rcm_m < length_m:
+        shown = f"{rcm_m * 1e3:g} mm" if _finite(rcm_m) else repr(rcm_m)
+        add(
+            "rcm_distance_m",
+            f"the RCM distance from the tip ({shown}) must lie between 0 and the needle "
+            f"length ({length_m * 1e3:g} mm)",
+        )
+
+
+# -- the YAML edge ---------------------------------------------------------------------------
+
+
 def load_robot_spec(path: str | os.PathLike) -> RobotSpec:
     """Read and validate a YAML robot spec; returns a :class:`RobotSpec` in SI units.
 
@@ -154,32 +350,72 @@ def load_robot_spec(path: str | os.PathLike) -> RobotSpec:
     return robot_spec_from_dict(data, path)
 
 
+#: How a problem's RobotSpec field (SI) is named in the YAML (mm, degrees).
+_YAML_KEYS = {
+    "home": "'home' (degrees for revolute joints, mm for prismatic)",
+    "needle_length_m": "'needle_length_mm'",
+    "rcm_distance_m": "'rcm_distance_mm'",
+}
+
+
 def robot_spec_from_dict(data: Any, path: str | os.PathLike = "<robot spec>") -> RobotSpec:
-    """Validate a parsed robot spec (see the module docstring); ``path`` locates the URDF."""
+    """Validate a parsed robot spec (see the module docstring); ``path`` locates the URDF.
+
+    The YAML's shape and units are checked here; the spec against its URDF by
+    :func:`spec_problems`, the first problem raised naming its YAML key.
+    """
     path = Path(path)
+    reader = _Reader(path, _checked_keys(data, path))
+    name = reader.string("name")
+    description = reader.string("description", f"robot spec {path.name}")
+    urdf, model = _urdf(reader, path)
+    spec = RobotSpec(
+        name=name,
+        description=description,
+        urdf=str(urdf.resolve()),
+        tip_frame=reader.string("tip_frame"),
+        needle_axis=_axis(reader.data.get("needle_axis", "z"), "'needle_axis'", reader.fail),
+        home=_home_si(reader, model),
+        aliases=_aliases(reader),
+        instrument_parameters=_instrument(reader),
+        planes=_planes(reader.data.get("planes"), reader),
+        needle_length_m=reader.number("needle_length_mm", DEFAULT_NEEDLE_LENGTH_MM) * 1e-3,
+        rcm_distance_m=reader.number("rcm_distance_mm", DEFAULT_RCM_DISTANCE_MM) * 1e-3,
+    )
+    problems = spec_problems(spec, model)
+    if problems:
+        key = problems[0].key
+        raise reader.fail(f"{_YAML_KEYS.get(key, repr(key))}: {problems[0].message}")
+    return spec
+
+
+def _checked_keys(data: Any, path: Path) -> Mapping[str, Any]:
+    """``data`` when it is a mapping with known keys, the required ones and our version."""
     if not isinstance(data, Mapping):
         raise RobotSpecError(
             f"robot spec {path}: expected a mapping of keys ({', '.join(REQUIRED_KEYS)}, ...), "
             f"got {_shown(data)}"
         )
-    reader = _Reader(path, data)
+    fail = _Reader(path, data).fail
     for key in data:
         if key not in KNOWN_KEYS:
-            raise reader.fail(
+            raise fail(
                 f"unknown key {key!r}{_suggest(str(key), KNOWN_KEYS)}; "
                 f"known keys: {', '.join(KNOWN_KEYS)}"
             )
     if "format_version" in data and data["format_version"] != FORMAT_VERSION:
-        raise reader.fail(
+        raise fail(
             f"format_version {data['format_version']!r} is not supported "
             f"(this rcmcal reads version {FORMAT_VERSION})"
         )
     for key in REQUIRED_KEYS:
         if key not in data:
-            raise reader.fail(f"missing required key {key!r}")
+            raise fail(f"missing required key {key!r}")
+    return data
 
-    name = reader.string("name")
-    description = reader.string("description", f"robot spec {path.name}")
+
+def _urdf(reader: _Reader, path: Path) -> tuple[Path, RobotModel]:
+    """The URDF path (relative to the spec) and its model."""
     urdf_text = reader.string("urdf")
     urdf = Path(urdf_text).expanduser()
     if not urdf.is_absolute():
@@ -190,94 +426,49 @@ def robot_spec_from_dict(data: Any, path: str | os.PathLike = "<robot spec>") ->
             "a relative path is relative to the robot spec)"
         )
     try:
-        model = RobotModel.load(urdf)
+        return urdf, RobotModel.load(urdf)
     except RcmcalError as exc:
         raise reader.fail(f"'urdf': {exc}") from None
 
-    tip_frame = reader.string("tip_frame")
-    if not model.model.existFrame(tip_frame):
-        links = model.link_names()
-        raise reader.fail(
-            f"'tip_frame': {tip_frame!r} is not a frame of {urdf.name}"
-            f"{_suggest(tip_frame, links)}; the end of its longest chain is "
-            f"{model.longest_chain_end()!r}"
-        )
-    needle_axis = _axis(data.get("needle_axis", "z"), "'needle_axis'", reader.fail)
 
+def _home_si(reader: _Reader, model: RobotModel) -> dict[str, float]:
+    """``home`` in SI: degrees -> rad for revolute joints, mm -> m for prismatic ones (an
+    unknown joint is kept as given, for :func:`spec_problems` to name)."""
     home: dict[str, float] = {}
     for joint_name, value in reader.mapping("home").items():
-        if joint_name not in model.joint_names:
-            raise reader.fail(
-                f"'home': unknown joint {joint_name!r}{_suggest(joint_name, model.joint_names)} "
-                f"(movable joints: {', '.join(model.joint_names)})"
-            )
         number = _as_number(value, f"'home.{joint_name}'", reader.fail)
-        joint = model.movable_joint(joint_name)
-        home[joint_name] = number * 1e-3 if joint.type == "prismatic" else math.radians(number)
-    q_home = model.configuration(home)
-    problems = model.limit_violations(q_home)
-    if problems:
-        raise reader.fail(f"'home' (degrees for revolute joints, mm for prismatic): {problems[0]}")
+        if joint_name not in model.joint_names:
+            home[joint_name] = number
+            continue
+        prismatic = model.movable_joint(joint_name).type == "prismatic"
+        home[joint_name] = number * 1e-3 if prismatic else math.radians(number)
+    return home
 
-    parameter_names = [p.name for p in model.parameters]
-    aliases: dict[str, str] = {}
+
+def _aliases(reader: _Reader) -> dict[str, str]:
+    aliases = {}
     for alias, target in reader.mapping("aliases").items():
         if not isinstance(target, str):
             raise reader.fail(f"'aliases.{alias}' must be a parameter name, got {_shown(target)}")
-        if target not in parameter_names:
-            raise reader.fail(
-                f"'aliases.{alias}': {target!r} is not a parameter of {urdf.name}"
-                f"{_suggest(target, parameter_names)} (parameters are <joint>.<component>, "
-                "component one of x y z roll pitch yaw offset)"
-            )
-        if alias in parameter_names:
-            raise reader.fail(f"'aliases': alias {alias!r} is already a parameter name")
         aliases[alias] = target
+    return aliases
 
-    instrument = data.get("instrument_parameters") or []
+
+def _instrument(reader: _Reader) -> tuple[str, ...]:
+    instrument = reader.data.get("instrument_parameters") or []
     if not isinstance(instrument, list | tuple) or not all(isinstance(v, str) for v in instrument):
         raise reader.fail(
             f"'instrument_parameters' must be a list of parameter names, got {_shown(instrument)}"
         )
-    known_names = list(aliases) + parameter_names
-    for item in instrument:
-        if item not in aliases and item not in parameter_names:
-            raise reader.fail(
-                f"'instrument_parameters': {item!r} is neither an alias nor a parameter of "
-                f"{urdf.name}{_suggest(item, known_names)}"
-            )
-    if len(set(instrument)) != len(instrument):
-        raise reader.fail("'instrument_parameters' lists a parameter twice")
-
-    planes = _planes(data.get("planes"), reader)
-    needle_length_mm = reader.number("needle_length_mm", DEFAULT_NEEDLE_LENGTH_MM)
-    rcm_distance_mm = reader.number("rcm_distance_mm", DEFAULT_RCM_DISTANCE_MM)
-    if needle_length_mm <= 0:
-        raise reader.fail(f"'needle_length_mm' must be positive, got {needle_length_mm:g}")
-    if not 0 < rcm_distance_mm < needle_length_mm:
-        raise reader.fail(
-            f"'rcm_distance_mm' ({rcm_distance_mm:g}) must lie between 0 and "
-            f"'needle_length_mm' ({needle_length_mm:g})"
-        )
-    return RobotSpec(
-        name=name,
-        description=description,
-        urdf=str(urdf.resolve()),
-        tip_frame=tip_frame,
-        needle_axis=needle_axis,
-        home=home,
-        aliases=aliases,
-        instrument_parameters=tuple(instrument),
-        planes=planes,
-        needle_length_m=needle_length_mm * 1e-3,
-        rcm_distance_m=rcm_distance_mm * 1e-3,
-    )
+    return tuple(instrument)
 
 
 def _planes(value: Any, reader: _Reader) -> tuple[PlaneSpec, ...]:
+    """The planes' shape (a list of {name, normal}); how many, and their names, are checked
+    by :func:`spec_problems`."""
     if value is None or value == []:
         return ()
-    if not isinstance(value, list) or len(value) != 2:
+    if not isinstance(value, list):
         raise reader.fail(
             "'planes' must be a list of exactly two {name, normal} entries (or left out to "
             f"derive them from the needle), got {_shown(value)}"
@@ -292,8 +483,6 @@ def _planes(value: Any, reader: _Reader) -> tuple[PlaneSpec, ...]:
         planes.append(
             PlaneSpec(item["name"], _axis(item["normal"], f"{where}.normal", reader.fail))
         )
-    if planes[0].name == planes[1].name:
-        raise reader.fail(f"'planes': both planes are named {planes[0].name!r}")
     return tuple(planes)
 
 

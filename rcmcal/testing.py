@@ -13,11 +13,13 @@
         check_plugin(myarm_plugin)
 
 :func:`check_robot_spec` is the contract every robot must meet before ``rcmcal protocol`` and
-``rcmcal calibrate`` can use it: the URDF loads; it has at least 5 movable joints; the tip frame
-exists; the needle axis is a direction; the home pose names existing joints and lies within
-the joint limits; aliases and instrument parameters name real parameters; the RCM distance
-lies within the needle; the planes (given or derived) contain the needle; and the pivot
-maneuver is reachable within the joint limits in both planes.
+``rcmcal calibrate`` can use it: the URDF loads; the spec fits it
+(:func:`rcmcal.robotspec.spec_problems`, the same validation the YAML loader and
+``resolve_robot`` apply: at least 5 movable joints, the tip frame exists, the needle axis is a
+direction, the home pose names existing joints and lies within the joint limits, aliases and
+instrument parameters name real parameters, the planes are consistent, the RCM distance lies
+within the needle); the planes (given or derived) contain the needle; and the pivot maneuver
+is reachable within the joint limits in both planes.
 """
 
 from __future__ import annotations
@@ -136,95 +138,64 @@ def check_plugin(
 
 
 def _run_checks(spec: Any, amplitude_rad: float, report: ContractReport) -> None:
-    import numpy as np
-
-    from rcmcal.plugins import PluginRegistry, new_manager
-    from rcmcal.rcm import Needle
     from rcmcal.robot import RobotModel
-    from rcmcal.robot_setup import MIN_MOVABLE_JOINTS, resolve_robot
+    from rcmcal.robotspec import spec_problems
 
-    problems, passed = report.problems, report.passed
     if not isinstance(spec, RobotSpec):
-        problems.append(f"expected a RobotSpec, got {type(spec).__name__}")
+        report.problems.append(f"expected a RobotSpec, got {type(spec).__name__}")
         return
     if not spec.description:
         report.warnings.append("no description (shown by `rcmcal robots`)")
     try:
         model = RobotModel.load(spec.urdf)
-    except RcmcalError as exc:
-        problems.append(f"URDF does not load: {exc}")
+    except (RcmcalError, OSError, TypeError) as exc:
+        report.problems.append(f"URDF does not load: {exc}")
         return
-    passed.append(f"URDF loads: {spec.urdf}")
-    if model.dof < MIN_MOVABLE_JOINTS:
-        problems.append(
-            f"{model.dof} movable joint(s); a software RCM needs at least {MIN_MOVABLE_JOINTS}"
-        )
-        return
-    passed.append(f"{model.dof} movable joints: {', '.join(model.joint_names)}")
-    if not model.model.existFrame(spec.tip_frame):
-        problems.append(
-            f"tip frame {spec.tip_frame!r} does not exist in the URDF (the end of its longest "
-            f"chain is {model.longest_chain_end()!r})"
-        )
-        return
-    passed.append(f"tip frame {spec.tip_frame!r} exists")
-    try:
-        needle = Needle(model, spec.tip_frame, np.array(spec.needle_axis, dtype=float))
-    except (RcmcalError, ValueError) as exc:
-        problems.append(f"needle axis: {exc}")
-        return
-    unknown = [j for j in spec.home if j not in model.joint_names]
-    if unknown:
-        problems.append(
-            f"home pose names unknown joint(s) {', '.join(map(repr, unknown))} "
-            f"(movable joints: {', '.join(model.joint_names)})"
-        )
-        return
-    q_home = model.configuration(spec.home)
-    violations = model.limit_violations(q_home)
-    if violations:
-        problems.append(f"home pose outside the joint limits: {'; '.join(violations)}")
-        return
-    passed.append("home pose within the joint limits")
-    parameter_names = {p.name for p in model.parameters}
-    for alias, target in spec.aliases.items():
-        if target not in parameter_names:
-            problems.append(f"alias {alias!r} -> {target!r}: no such parameter in the URDF")
-    for name in spec.instrument_parameters:
-        if name not in spec.aliases and name not in parameter_names:
-            problems.append(f"instrument parameter {name!r} is neither an alias nor a parameter")
+    report.passed.append(f"URDF loads: {spec.urdf}")
+    problems = spec_problems(spec, model)  # the one robot-spec validation (rcmcal.robotspec)
     if problems:
+        report.problems.extend(problem.message for problem in problems)
         return
+    report.passed += [
+        f"{model.dof} movable joints: {', '.join(model.joint_names)}",
+        f"tip frame {spec.tip_frame!r} exists",
+        "home pose within the joint limits",
+    ]
     if spec.instrument_parameters:
-        passed.append(f"instrument parameters: {', '.join(spec.instrument_parameters)}")
+        report.passed.append(f"instrument parameters: {', '.join(spec.instrument_parameters)}")
     else:
         report.warnings.append(
             "no instrument parameters: `rcmcal calibrate` will have nothing to adjust"
         )
-    empty = PluginRegistry(manager=new_manager())
+    _check_maneuvers(spec, amplitude_rad, report)
+
+
+def _check_maneuvers(spec: RobotSpec, amplitude_rad: float, report: ContractReport) -> None:
+    """The needle at home, and the pivot maneuver reachable in both planes."""
+    import numpy as np
+
+    from rcmcal.plugins import empty_registry
+    from rcmcal.robot_setup import resolve_robot
+
     try:
-        setup = resolve_robot(spec.name, spec=spec, registry=empty)
+        setup = resolve_robot(spec.name, spec=spec, registry=empty_registry())
+        controller = setup.controller()
     except RcmcalError as exc:
-        problems.append(str(exc))
+        report.problems.append(str(exc))
         return
-    state = needle.state(setup.home)
-    passed.append(
+    state = setup.needle.state(setup.home)
+    report.passed.append(
         "needle at home: tip "
         + ", ".join(f"{v * 1e3:.1f}" for v in state.tip)
         + " mm, direction "
         + ", ".join(f"{v:+.3f}" for v in state.direction)
     )
-    try:
-        controller = setup.controller()
-    except RcmcalError as exc:
-        problems.append(str(exc))
-        return
     for plane in setup.plane_specs:
         try:
             controller.maneuver(plane.name, np.array(plane.normal), amplitude_rad=amplitude_rad)
         except RcmcalError as exc:
-            problems.append(f"maneuver in plane {plane.name}: {exc}")
+            report.problems.append(f"maneuver in plane {plane.name}: {exc}")
         else:
-            passed.append(
+            report.passed.append(
                 f"maneuver of +-{math.degrees(amplitude_rad):g} deg reachable in plane {plane.name}"
             )

@@ -118,7 +118,7 @@ def test_a_missing_tip_frame():
 
 def test_a_home_pose_outside_the_limits_or_naming_unknown_joints():
     expect_problem(replace(ARM, home={**ARM_HOME, "elbow": 3.0}), "joint 'elbow' at 171.89 deg")
-    expect_problem(replace(ARM, home={"knee": 0.1}), "unknown joint(s) 'knee'")
+    expect_problem(replace(ARM, home={"knee": 0.1}), "unknown joint 'knee'")
 
 
 def test_aliases_and_instrument_parameters_must_exist():

@@ -78,8 +78,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except RcmcalError as exc:
-        print(f"rcmcal: error: {exc}", file=sys.stderr)
+    except RcmcalError as exc:  # one line, even when a name in it holds a newline
+        message = str(exc).replace("\r", "\\r").replace("\n", "\\n")
+        print(f"rcmcal: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("rcmcal: interrupted", file=sys.stderr)

@@ -63,6 +63,8 @@ OPTIONAL_KEYS = (
 KNOWN_KEYS = REQUIRED_KEYS + OPTIONAL_KEYS
 DEFAULT_NEEDLE_LENGTH_MM = 35.0
 DEFAULT_RCM_DISTANCE_MM = 20.0
+#: Longest needle (shoulder to tip) a spec may declare, m: longer is a unit mistake.
+MAX_NEEDLE_LENGTH_M = 1.0
 _NAMED_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
@@ -314,8 +316,16 @@ def _plane_problems(planes: object, add: Callable[[str, str], None]) -> None:
 
 
 def _needle_problems(length_m: object, rcm_m: object, add: Callable[[str, str], None]) -> None:
-    if isinstance(length_m, bool) or not _finite(length_m) or length_m <= 0:
-        add("needle_length_m", f"the needle length must be a positive length (m), got {length_m!r}")
+    if (
+        isinstance(length_m, bool)
+        or not _finite(length_m)
+        or not 0 < length_m <= MAX_NEEDLE_LENGTH_M
+    ):
+        add(
+            "needle_length_m",
+            f"the needle length must be a length within (0, {MAX_NEEDLE_LENGTH_M:g}] m, "
+            f"got {length_m!r} m",
+        )
         return
     if isinstance(rcm_m, bool) or not _finite(rcm_m) or not 0 < rcm_m < length_m:
         shown = f"{rcm_m * 1e3:g} mm" if _finite(rcm_m) else repr(rcm_m)
@@ -342,6 +352,8 @@ def load_robot_spec(path: str | os.PathLike) -> RobotSpec:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotSpecError(f"cannot read robot spec {path}: {exc}") from None
+    except RecursionError:
+        raise RobotSpecError(f"robot spec {path}: invalid YAML: nested too deeply") from None
     except yaml.YAMLError as exc:
         where = getattr(exc, "problem_mark", None)
         line = f" at line {where.line + 1}" if where is not None else ""
@@ -403,7 +415,8 @@ def _checked_keys(data: Any, path: Path) -> Mapping[str, Any]:
                 f"unknown key {key!r}{_suggest(str(key), KNOWN_KEYS)}; "
                 f"known keys: {', '.join(KNOWN_KEYS)}"
             )
-    if "format_version" in data and data["format_version"] != FORMAT_VERSION:
+    version = data.get("format_version", FORMAT_VERSION)
+    if type(version) is not int or version != FORMAT_VERSION:
         raise fail(
             f"format_version {data['format_version']!r} is not supported "
             f"(this rcmcal reads version {FORMAT_VERSION})"

@@ -420,15 +420,7 @@ def _train(
         entry = {"epoch": epoch + 1, "loss": running / max(n, 1), "steps": step}
         history.append(entry)
         if checkpoint:
-            state = {
-                "model": model.state_dict(),
-                "optimizer": opt.state_dict(),
-                "scheduler": sched.state_dict(),
-                "epoch": epoch,
-                "history": history,
-                "config": asdict(config),
-            }
-            save_weights(checkpoint, state)
+            _save_checkpoint(checkpoint, model, opt, sched, epoch, history, config)
         if on_epoch:
             on_epoch(entry)
         if step >= total:
@@ -443,6 +435,19 @@ def _train(
         val_samples=len(val_samples),
         seconds=time.monotonic() - t0,
     )
+
+
+def _save_checkpoint(checkpoint, model, opt, sched, epoch, history, config) -> None:  # noqa: ANN001
+    """Write what :func:`_resume` reads (tensors and built-in types only: ``weights_only``)."""
+    state = {
+        "model": model.state_dict(),
+        "optimizer": opt.state_dict(),
+        "scheduler": sched.state_dict(),
+        "epoch": epoch,
+        "history": history,
+        "config": asdict(config),
+    }
+    save_weights(checkpoint, state)
 
 
 def _resume(checkpoint, config, device, model, opt, sched) -> tuple[int, list]:  # noqa: ANN001

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -176,23 +174,19 @@ def test_dump_and_load_round_trip(folder):
     )
 
 
-def rcmcal(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "rcmcal", *args], capture_output=True, text=True, cwd=cwd
-    )
-
-
-def test_a_yaml_spec_is_a_robot_on_the_command_line(folder):
+def test_a_yaml_spec_is_a_robot_on_the_command_line(folder, cli, monkeypatch):
     write(folder, VALID)
-    done = rcmcal("trajectory", "robot.yaml", "--plane", "yz", "-o", "traj.csv", cwd=folder)
-    assert done.returncode == 0, done.stderr
+    monkeypatch.chdir(folder)
+    done = cli("trajectory", "robot.yaml", "--plane", "yz", "-o", "traj.csv")
+    assert done.code == 0, done.err
     header = (folder / "traj.csv").read_text().splitlines()[0]
     assert header.startswith("time_s,angle_deg,waist,shoulder")
 
 
-def test_a_bad_yaml_spec_on_the_command_line_is_one_line_and_exit_2(folder):
+def test_a_bad_yaml_spec_on_the_command_line_is_one_line_and_exit_2(folder, cli, monkeypatch):
     write(folder, changed(home={"elbw": 3}))
-    done = rcmcal("trajectory", "robot.yaml", "--plane", "yz", cwd=folder)
-    assert done.returncode == 2
-    assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1
-    assert "unknown joint 'elbw'" in done.stderr
+    monkeypatch.chdir(folder)
+    done = cli("trajectory", "robot.yaml", "--plane", "yz")
+    assert done.code == 2
+    assert "Traceback" not in done.err and len(done.err_lines) == 1
+    assert "unknown joint 'elbw'" in done.err

@@ -149,17 +149,20 @@ def test_the_generated_code_is_lint_clean(scaffolded):
         assert done.returncode == 0, done.stdout + done.stderr
 
 
-def test_the_cli_scaffolds_and_says_what_next(tmp_path):
+def test_the_cli_scaffolds_and_says_what_next(tmp_path, cli, monkeypatch):
     (tmp_path / "empty").mkdir()  # an existing empty folder is fine
-    done = rcmcal("new-plugin", "bench-arm", "--urdf", str(ARM_URDF), "-o", "empty", cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
-    assert "TODO(author)" in done.stdout and "rcmcal protocol bench-arm" in done.stdout
+    monkeypatch.chdir(tmp_path)
+    done = cli("new-plugin", "bench-arm", "--urdf", ARM_URDF, "-o", "empty")
+    assert done.code == 0, done.err
+    assert "TODO(author)" in done.out and "rcmcal protocol bench-arm" in done.out
     assert (tmp_path / "empty/src/rcmcal_bench_arm/__init__.py").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]  # no staging folder left
 
 
-def test_the_default_output_folder(tmp_path):
-    done = rcmcal("new-plugin", "bench-arm", "--urdf", str(ARM_URDF), cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
+def test_the_default_output_folder(tmp_path, cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    done = cli("new-plugin", "bench-arm", "--urdf", ARM_URDF)
+    assert done.code == 0, done.err
     assert (tmp_path / "rcmcal-bench-arm/pyproject.toml").is_file()
 
 
@@ -172,27 +175,30 @@ def test_the_default_output_folder(tmp_path):
         (["bench-arm", "-o", "new", "--tip-frame", "nope"], "frame 'nope' does not exist"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message, cli, monkeypatch):
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "keep.txt").write_text("mine")
-    done = rcmcal("new-plugin", args[0], "--urdf", str(ARM_URDF), *args[1:], cwd=tmp_path)
-    assert done.returncode == 2
-    assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1
-    assert message in done.stderr
+    monkeypatch.chdir(tmp_path)
+    done = cli("new-plugin", args[0], "--urdf", ARM_URDF, *args[1:])
+    assert done.code == 2
+    assert "Traceback" not in done.err and len(done.err_lines) == 1
+    assert message in done.err
     assert (tmp_path / "full" / "keep.txt").read_text() == "mine"  # nothing overwritten
-    assert not (tmp_path / "new").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["full"]  # nothing else written
 
 
-def test_a_urdf_rcmcal_cannot_use(tmp_path):
+def test_a_urdf_rcmcal_cannot_use(tmp_path, cli, monkeypatch):
     short = tmp_path / "short.urdf"
     text = ARM_URDF.read_text()
     for joint in ("forearm_roll", "wrist_roll"):  # 4 movable joints are too few
         text = re.sub(rf'(<joint name="{joint}" type=)"revolute"', r'\1"fixed"', text)
     short.write_text(text)
-    done = rcmcal("new-plugin", "short", "--urdf", str(short), "-o", "x", cwd=tmp_path)
-    assert done.returncode == 2 and "4 movable joint(s)" in done.stderr
-    done = rcmcal("new-plugin", "short", "--urdf", "none.urdf", "-o", "x", cwd=tmp_path)
-    assert done.returncode == 2 and "URDF file not found: none.urdf" in done.stderr
+    monkeypatch.chdir(tmp_path)
+    done = cli("new-plugin", "short", "--urdf", short, "-o", "x")
+    assert done.code == 2 and "4 movable joint(s)" in done.err
+    done = cli("new-plugin", "short", "--urdf", "none.urdf", "-o", "x")
+    assert done.code == 2 and "URDF file not found: none.urdf" in done.err
+    assert not (tmp_path / "x").exists()
 
 
 # -- a public URDF, pip-installed in a clean environment -----------------------------------

@@ -7,7 +7,9 @@ A plugin is a module (or object) with functions named like the hooks below, deco
     myrobot = "myrobot_plugin"
 
 Each hook returns a list of typed descriptors (:mod:`rcmcal.descriptors`); names must be unique
-across all installed plugins.
+across all installed plugins. This module is the one list of hooks: :func:`rcmcal.plugins.hooks`
+reads each hook's name (``rcmcal_<kind>s``, filling the registry table ``<kind>s``) and its
+descriptor type (the return annotation) from the functions below. See docs/plugins.md.
 """
 
 from __future__ import annotations

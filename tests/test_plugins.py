@@ -8,7 +8,7 @@ import pytest
 
 from rcmcal import hookspecs
 from rcmcal.errors import PluginError, UnknownNameError
-from rcmcal.plugins import build_registry, default_registry, hook_names
+from rcmcal.plugins import build_registry, default_registry, hook_names, hooks
 from tests.plugin_fixtures import activate, make_distribution
 
 BROKEN = "raise ImportError('this plugin is broken on purpose')\n"
@@ -263,3 +263,13 @@ def test_robots_lists_a_robot_whose_urdf_is_missing_or_malformed(installed, cli)
     table = cli("robots")
     assert table.code == 0 and "vs060" in table.out
     assert "missing-arm" in table.out and "(error: " in table.out
+
+
+def test_every_hook_comes_from_the_hookspecs_and_fills_a_registry_table():
+    registry = build_registry()
+    for hook in hooks():
+        assert getattr(hookspecs, hook.name).__doc__, hook.name
+        assert isinstance(getattr(registry, hook.table), dict), hook.table
+        assert all(isinstance(d, hook.returns) for d in getattr(registry, hook.table).values())
+    assert [hook.name for hook in hooks()] == list(hook_names())
+    assert {hook.kind for hook in hooks()} == {kind for kind, _ in registry.origin}

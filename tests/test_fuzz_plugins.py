@@ -201,6 +201,40 @@ def test_the_unbroken_spec_plugin_works(plugin, cli, tmp_path):
     assert (tmp_path / "t.csv").is_file()
 
 
+# -- plugin robots whose URDF is malformed ----------------------------------------------
+
+_ARM = ARM_URDF.read_text()
+BAD_URDFS = {
+    "empty": "",
+    "binary": "\x00\x01\udcff",
+    "not-xml": "hello",
+    "not-a-robot": "<foo/>",
+    "no-links": "<robot name='r'/>",
+    "undefined-link": _ARM.replace('<child link="turret"/>', '<child link="nowhere"/>'),
+    "nan-origin": _ARM.replace('xyz="0 0 0.200"', 'xyz="0 0 nan"'),
+    "inf-limit": _ARM.replace('lower="-2.967"', 'lower="-inf"'),
+    "bad-number": _ARM.replace('xyz="0 0 0.200"', 'xyz="0 0 abc"'),
+    "external-entity": '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM '
+    '"file:///etc/passwd">]><robot name="&x;"><link name="a"/></robot>',
+}
+
+
+@pytest.mark.parametrize("text", BAD_URDFS.values(), ids=BAD_URDFS.keys())
+def test_a_plugin_robot_with_a_malformed_urdf(plugin, cli, tmp_path, text):
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text(text, encoding="utf-8", errors="surrogateescape")
+    plugin(SPEC_PLUGIN.format(urdf=str(urdf), override=""))
+    out = tmp_path / "out"
+    out.mkdir()
+    done = cli("trajectory", "fuzz-arm", "--plane", "xz", "-o", out / "t.csv")
+    assert_one_line_exit_2(done, out, set())
+    listing = cli("robots", "--json")
+    assert listing.code == 0, listing.err
+    rows = {row["name"]: row for row in json.loads(listing.out)}
+    assert rows["fuzz-arm"]["dof"] is None and rows["fuzz-arm"]["error"]
+    assert rows["vs060"]["dof"] == 6
+
+
 # -- hostile YAML robot specs ------------------------------------------------------------
 
 GOOD_YAML = {
@@ -408,6 +442,7 @@ def test_fuzz_case_counts():
         "broken plugins (listing)": len(BROKEN_PLUGINS),
         "broken plugins (strict)": len(BROKEN_PLUGINS),
         "robot specs from a plugin": len(SPEC_CASES),
+        "plugin robots with a malformed URDF": len(BAD_URDFS),
         "YAML robot specs": len(YAML_CASES),
         "names on the command line": 2 * len(NAMES),
         "checkpoints and weights": 3 * len(CHECKPOINT_NAMES),

@@ -26,16 +26,15 @@ def robot_rows() -> list[dict]:
     rows = []
     for name in sorted(registry.robots):
         spec = registry.robots[name]
+        dof, error = _dof(spec.urdf)
         row = {
             "name": name,
             "description": spec.description,
             "plugin": registry.origin[("robot", name)],
             "urdf": spec.urdf,
-            "dof": None,
+            "dof": dof,
             "tip_frame": spec.tip_frame,
         }
-        dof, error = _dof(spec.urdf)
-        row["dof"] = dof
         if error:
             row["error"] = error
         rows.append(row)

@@ -8,7 +8,6 @@ import cv2
 import numpy as np
 import pytest
 
-from rcmcal.cli import main
 from rcmcal.vision.calibrate_camera import (
     CalibrationError,
     calibrate_camera,
@@ -122,7 +121,7 @@ def test_calibration_pixel_size_within_half_percent(dist):
     assert np.allclose(cal.camera.K[:2, :2], cam.K[:2, :2], rtol=0.01)
 
 
-def test_camera_calibrate_cli_writes_a_camera_evaluate_accepts(tmp_path, capsys):
+def test_camera_calibrate_cli_writes_a_camera_evaluate_accepts(tmp_path, cli):
     _, images, truth = _boards(np.zeros(5), n=6, seed=3)
     paths = []
     for i, img in enumerate(images):
@@ -131,23 +130,20 @@ def test_camera_calibrate_cli_writes_a_camera_evaluate_accepts(tmp_path, capsys)
     # an image without a board is skipped (not the first)
     cv2.imwrite(str(tmp_path / "blank.png"), np.full((H, W), 128, np.uint8))
     out = tmp_path / "cam.yaml"
-    code = main(
-        [
-            "camera-calibrate",
-            *paths,
-            str(tmp_path / "blank.png"),
-            "--pattern",
-            "9x7",
-            "--square-mm",
-            "1.0",
-            "-o",
-            str(out),
-            "--json",
-        ]
+    r = cli(
+        "camera-calibrate",
+        *paths,
+        tmp_path / "blank.png",
+        "--pattern",
+        "9x7",
+        "--square-mm",
+        "1.0",
+        "-o",
+        out,
+        "--json",
     )
-    captured = capsys.readouterr()
-    assert code == 0, captured.err
-    doc = json.loads(captured.out)
+    assert r.code == 0, r.err
+    doc = json.loads(r.out)
     assert {"images_used", "rms_px", "camera_matrix", "dist_coeffs", "pixel_size_mm"} <= set(doc)
     assert doc["images_used"] == 6
     assert abs(doc["pixel_size_mm"] * 1e-3 / truth - 1) < 0.005
@@ -156,25 +152,26 @@ def test_camera_calibrate_cli_writes_a_camera_evaluate_accepts(tmp_path, capsys)
     assert (cam.width, cam.height) == (W, H)
 
 
-def test_camera_calibrate_bad_input(tmp_path, capsys):
+def test_camera_calibrate_bad_input(tmp_path, cli):
     blank = tmp_path / "blank.png"
     cv2.imwrite(str(blank), np.full((200, 300), 128, np.uint8))
-    assert main(["camera-calibrate", str(blank)]) == 2
-    err = capsys.readouterr().err
-    assert "no 9x7 board" in err and "Traceback" not in err
-    assert main(["camera-calibrate", str(tmp_path / "missing.png")]) == 2
-    assert "no such file" in capsys.readouterr().err
+    r = cli("camera-calibrate", blank)
+    assert r.code == 2 and len(r.err_lines) == 1
+    assert "no 9x7 board" in r.err and "Traceback" not in r.err
+    r = cli("camera-calibrate", tmp_path / "missing.png")
+    assert r.code == 2 and "no such file" in r.err
     _, images, _ = _boards(np.zeros(5), n=2)
     p = [str(tmp_path / f"b{i}.png") for i in range(2)]
     for path, img in zip(p, images):
         cv2.imwrite(path, img)
-    assert main(["camera-calibrate", *p]) == 2
-    assert "at least 3" in capsys.readouterr().err
+    r = cli("camera-calibrate", *p)
+    assert r.code == 2 and "at least 3" in r.err
 
 
-def test_segmenters_listing(capsys):
-    assert main(["segmenters", "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out)
+def test_segmenters_listing(cli):
+    r = cli("segmenters", "--json")
+    assert r.code == 0
+    rows = json.loads(r.out)
     opencv = [r for r in rows if r["name"] == "opencv"]
     assert opencv and opencv[0]["available"] is True
     assert set(opencv[0]) >= {"name", "plugin", "description", "available"}

@@ -10,7 +10,6 @@ import cv2
 import numpy as np
 import pytest
 
-from rcmcal.cli import main
 from rcmcal.vision.camera import Camera, save_camera
 from rcmcal.vision.evaluate import VisionInputError, evaluate_folder, evaluate_frames
 from rcmcal.vision.maneuver import render_plane_maneuver, stage_maneuver, truth_of
@@ -45,14 +44,14 @@ def frames_dir(tmp_path, maneuver):
     return tmp_path / "frames"
 
 
-def run_cli(args, capsys):
-    code = main(args)
-    out, err = capsys.readouterr()
-    return code, out, err
+def run_cli(cli, args):
+    r = cli(*args)
+    return r.code, r.out, r.err
 
 
-def test_cli_json_contract(frames_dir, maneuver, capsys):
+def test_cli_json_contract(frames_dir, maneuver, cli):
     code, out, err = run_cli(
+        cli,
         [
             "evaluate",
             str(frames_dir),
@@ -62,7 +61,6 @@ def test_cli_json_contract(frames_dir, maneuver, capsys):
             "35",
             "--json",
         ],
-        capsys,
     )
     assert code == 0, err
     doc = json.loads(out)
@@ -77,10 +75,10 @@ def test_cli_json_contract(frames_dir, maneuver, capsys):
     assert doc["rcm_to_tip_std_mm"] >= 0 and doc["deviation_std_deg"] >= 0
 
 
-def test_cli_human_output(frames_dir, capsys):
+def test_cli_human_output(frames_dir, cli):
     code, out, _ = run_cli(
+        cli,
         ["evaluate", str(frames_dir), "--pixel-size-mm", str(PX_MM), "--needle-length-mm", "35"],
-        capsys,
     )
     assert code == 0 and "RCM to tip" in out
 
@@ -102,12 +100,13 @@ def test_other_formats_and_order(tmp_path, maneuver):
     assert abs(res["deviation_deg"] - truth["deviation_deg"]) < 0.15
 
 
-def test_camera_file_gives_pixel_size(tmp_path, frames_dir, maneuver, capsys):
+def test_camera_file_gives_pixel_size(tmp_path, frames_dir, maneuver, cli):
     cam = maneuver[2].with_pixel_size(PX_MM * 1e-3)
     save_camera(
         tmp_path / "cam.yaml", Camera(cam.width, cam.height, cam.K, pixel_size_m=cam.pixel_size_m)
     )
     code, out, err = run_cli(
+        cli,
         [
             "evaluate",
             str(frames_dir),
@@ -117,7 +116,6 @@ def test_camera_file_gives_pixel_size(tmp_path, frames_dir, maneuver, capsys):
             "35",
             "--json",
         ],
-        capsys,
     )
     assert code == 0, err
     ref = evaluate_folder(frames_dir, pixel_size_mm=PX_MM, needle_length_mm=35.0)
@@ -145,17 +143,18 @@ def test_camera_undistorts(maneuver):
     assert err_good < err_naive
 
 
-def _expect_exit2(args, capsys, fragment):
-    code, out, err = run_cli(args, capsys)
+def _expect_exit2(cli, args, fragment):
+    code, out, err = run_cli(cli, args)
     assert code == 2
     assert out == ""
     assert "Traceback" not in err and fragment in err, err
     assert len(err.strip().splitlines()) == 1
 
 
-def test_empty_folder(tmp_path, capsys):
+def test_empty_folder(tmp_path, cli):
     (tmp_path / "empty").mkdir()
     _expect_exit2(
+        cli,
         [
             "evaluate",
             str(tmp_path / "empty"),
@@ -164,13 +163,13 @@ def test_empty_folder(tmp_path, capsys):
             "--needle-length-mm",
             "35",
         ],
-        capsys,
         "no image files",
     )
 
 
-def test_missing_folder(tmp_path, capsys):
+def test_missing_folder(tmp_path, cli):
     _expect_exit2(
+        cli,
         [
             "evaluate",
             str(tmp_path / "nope"),
@@ -179,24 +178,23 @@ def test_missing_folder(tmp_path, capsys):
             "--needle-length-mm",
             "35",
         ],
-        capsys,
         "does not exist",
     )
 
 
-def test_all_corrupt(tmp_path, capsys):
+def test_all_corrupt(tmp_path, cli):
     d = tmp_path / "bad"
     d.mkdir()
     for i in range(4):
         (d / f"frame_{i:04d}.png").write_bytes(b"\x89PNG not really" * 10)
     _expect_exit2(
+        cli,
         ["evaluate", str(d), "--pixel-size-mm", "0.016", "--needle-length-mm", "35"],
-        capsys,
         "could be decoded",
     )
 
 
-def test_some_corrupt_are_counted(frames_dir, capsys):
+def test_some_corrupt_are_counted(frames_dir, cli):
     (frames_dir / "frame_0003.png").write_bytes(b"garbage")
     (frames_dir / "frame_0100.png").write_bytes(b"")
     res = evaluate_folder(frames_dir, pixel_size_mm=PX_MM, needle_length_mm=35.0)
@@ -205,18 +203,19 @@ def test_some_corrupt_are_counted(frames_dir, capsys):
     assert any("could not be decoded" in w for w in res["warnings"])
 
 
-def test_different_sizes(frames_dir, capsys):
+def test_different_sizes(frames_dir, cli):
     cv2.imwrite(str(frames_dir / "frame_0007.png"), np.full((100, 120), 200, np.uint8))
     _expect_exit2(
+        cli,
         ["evaluate", str(frames_dir), "--pixel-size-mm", str(PX_MM), "--needle-length-mm", "35"],
-        capsys,
         "different sizes",
     )
 
 
-def test_all_black(tmp_path, capsys):
+def test_all_black(tmp_path, cli):
     write_frames(tmp_path / "black", [np.zeros((H, W), np.uint8)] * 8)
     _expect_exit2(
+        cli,
         [
             "evaluate",
             str(tmp_path / "black"),
@@ -225,12 +224,11 @@ def test_all_black(tmp_path, capsys):
             "--needle-length-mm",
             "35",
         ],
-        capsys,
         "blank frame",
     )
 
 
-def test_no_hub(tmp_path, capsys):
+def test_no_hub(tmp_path, cli):
     m = stage_maneuver(needle_angle=np.pi, frames=8)
     look = LOOKS["default"].with_(
         hub_transmittance=(1.0,) * 3, hub_edge_dark=0.0, needle_in_hub=0.0
@@ -238,6 +236,7 @@ def test_no_hub(tmp_path, capsys):
     frames, _, _ = render_plane_maneuver(m, PX_MM * 1e-3, W, H, look=look)
     write_frames(tmp_path / "nohub", frames)
     _expect_exit2(
+        cli,
         [
             "evaluate",
             str(tmp_path / "nohub"),
@@ -246,7 +245,6 @@ def test_no_hub(tmp_path, capsys):
             "--needle-length-mm",
             "35",
         ],
-        capsys,
         "no hub",
     )
 
@@ -261,9 +259,10 @@ def test_some_frames_rejected_rest_used(maneuver):
     assert res["warnings"]
 
 
-def test_too_little_spread(tmp_path, maneuver, capsys):
+def test_too_little_spread(tmp_path, maneuver, cli):
     write_frames(tmp_path / "still", [maneuver[1][0]] * 6)
     _expect_exit2(
+        cli,
         [
             "evaluate",
             str(tmp_path / "still"),
@@ -272,24 +271,24 @@ def test_too_little_spread(tmp_path, maneuver, capsys):
             "--needle-length-mm",
             "35",
         ],
-        capsys,
         "spread",
     )
 
 
-def test_bad_settings(frames_dir, capsys, tmp_path):
+def test_bad_settings(frames_dir, cli, tmp_path):
     _expect_exit2(
+        cli,
         ["evaluate", str(frames_dir), "--pixel-size-mm", "-1", "--needle-length-mm", "35"],
-        capsys,
-        "pixel size",
+        "--pixel-size-mm",
     )
     _expect_exit2(
+        cli,
         ["evaluate", str(frames_dir), "--pixel-size-mm", "0.06", "--needle-length-mm", "0"],
-        capsys,
-        "needle length",
+        "--needle-length-mm",
     )
     (tmp_path / "c.yaml").write_text("image_width: 10\n")
     _expect_exit2(
+        cli,
         [
             "evaluate",
             str(frames_dir),
@@ -298,10 +297,10 @@ def test_bad_settings(frames_dir, capsys, tmp_path):
             "--needle-length-mm",
             "35",
         ],
-        capsys,
         "missing key",
     )
     _expect_exit2(
+        cli,
         [
             "evaluate",
             str(frames_dir),
@@ -312,7 +311,6 @@ def test_bad_settings(frames_dir, capsys, tmp_path):
             "--segmenter",
             "nope",
         ],
-        capsys,
         "unknown segmenter",
     )
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rcmcal.commands.argtypes import positive
 from rcmcal.commands.common import print_table
-from rcmcal.io import print_json
+from rcmcal.io import check_outputs, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,15 +24,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("dir", metavar="DIR", help="folder of frames (png, jpg, tif, bmp, ...)")
     scale = ev.add_mutually_exclusive_group(required=True)
     scale.add_argument(
-        "--pixel-size-mm", type=float, help="millimetres per pixel at the needle's plane"
+        "--pixel-size-mm", type=positive, help="millimetres per pixel at the needle's plane"
     )
     scale.add_argument(
         "--camera",
         metavar="CAMERA.yaml",
-        help="camera file from `rcmcal camera-calibrate` (pixel size; also undistorts)",
+        help="camera file (OpenCV FileStorage or ROS camera_info YAML, e.g. from `rcmcal "
+        "camera-calibrate`): undistorts, then measures in the plane through its plane pose",
     )
     ev.add_argument(
-        "--needle-length-mm", type=float, required=True, help="shoulder-to-tip needle length"
+        "--needle-length-mm", type=positive, required=True, help="shoulder-to-tip needle length"
     )
     ev.add_argument("--segmenter", default="opencv", help="segmentation backend (default opencv)")
     ev.add_argument("--json", action="store_true", help="print one JSON document")
@@ -40,14 +42,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     cc = sub.add_parser(
         "camera-calibrate",
         help="calibrate a camera from checkerboard images (Zhang)",
-        description="Zhang calibration from checkerboard images; the pixel size is the one at "
-        "the board of the first image (put it in the needle's plane).",
+        description="Zhang calibration from checkerboard images. The camera file (OpenCV "
+        "FileStorage YAML) holds K, the distortion and the pose of the first image's board: "
+        "put that board in the needle's plane.",
     )
     cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (first: at the plane)")
     cc.add_argument(
         "--pattern", default="9x7", help="inner corners per row x per column (default 9x7)"
     )
-    cc.add_argument("--square-mm", type=float, default=1.0, help="square size (default 1.0)")
+    cc.add_argument("--square-mm", type=positive, default=1.0, help="square size (default 1.0)")
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
     cc.set_defaults(func=run_camera_calibrate)
@@ -94,24 +97,48 @@ def run_segmenters(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Library argument names -> the flags that set them, for messages that reach users.
+_FLAG_OF = {
+    "pixel_size_mm": "--pixel-size-mm",
+    "needle_length_mm": "--needle-length-mm",
+    "square_mm": "--square-mm",
+}
+
+
+def _cli_message(exc: Exception) -> str:
+    text = str(exc)
+    for name, flag in _FLAG_OF.items():
+        text = text.replace(name, flag)
+    return text
+
+
 def run_evaluate(args: argparse.Namespace) -> int:
-    from rcmcal.vision.camera import load_camera
+    from rcmcal.errors import RcmcalError
+    from rcmcal.vision.camera_model import CameraModel
     from rcmcal.vision.evaluate import evaluate_folder
     from rcmcal.vision.segment import get_segmenter
 
-    camera = load_camera(args.camera) if args.camera else None
+    camera = CameraModel.load(args.camera) if args.camera else None
     segmenter = get_segmenter(args.segmenter)
-    result = evaluate_folder(
-        args.dir,
-        pixel_size_mm=args.pixel_size_mm,
-        needle_length_mm=args.needle_length_mm,
-        segmenter=segmenter,
-        camera=camera,
-    )
+    try:
+        result = evaluate_folder(
+            args.dir,
+            pixel_size_mm=args.pixel_size_mm,
+            needle_length_mm=args.needle_length_mm,
+            segmenter=segmenter,
+            camera=camera,
+        )
+    except RcmcalError as exc:
+        raise type(exc)(_cli_message(exc)) from None
     result["segmenter"] = args.segmenter
     if args.json:
         print_json(result)
         return 0
+    _print_evaluation(result)
+    return 0
+
+
+def _print_evaluation(result: dict) -> None:
     print(f"frames            {result['frames_used']} used of {result['frames']}")
     print(
         f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm (+- {result['rcm_to_tip_std_mm']:.3f})"
@@ -121,24 +148,31 @@ def run_evaluate(args: argparse.Namespace) -> int:
         f"(+- {result['deviation_std_deg']:.3f})"
     )
     print(f"RCM in the image  ({result['rcm_px'][0]:.1f}, {result['rcm_px'][1]:.1f}) px")
+    print(
+        f"measured through  {'the camera model' if result['scale'] == 'camera' else 'the pixel size'}"
+    )
     for text in result["warnings"]:
         print(f"warning: {text}", file=sys.stderr)
-    return 0
 
 
 def run_camera_calibrate(args: argparse.Namespace) -> int:
+    from rcmcal.errors import RcmcalError
     from rcmcal.vision.calibrate_camera import (
         calibrate_camera,
         calibration_yaml_extra,
         parse_pattern,
     )
-    from rcmcal.vision.camera import save_camera
 
-    pattern = parse_pattern(args.pattern)
-    cal = calibrate_camera(args.images, pattern=pattern, square_mm=args.square_mm)
+    if args.output:
+        check_outputs([args.output], args.images)
+    try:
+        pattern = parse_pattern(args.pattern)
+        cal = calibrate_camera(args.images, pattern=pattern, square_mm=args.square_mm)
+    except RcmcalError as exc:
+        raise type(exc)(_cli_message(exc)) from None
     doc = cal.to_json()
     if args.output:
-        save_camera(args.output, cal.camera, calibration_yaml_extra(cal, pattern, args.square_mm))
+        cal.model.save(args.output, calibration_yaml_extra(cal, pattern, args.square_mm))
         doc["output"] = args.output
     if args.json:
         print_json(doc)

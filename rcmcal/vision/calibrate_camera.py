@@ -1,10 +1,10 @@
 """Camera calibration from checkerboard images (Zhang's method through OpenCV).
 
 The paper's board: 9 x 7 inner corners (OpenCV's pattern convention: corners, not squares) of
-1 mm squares. The resulting camera's extrinsics are the board pose of the first image
-(world = that board's frame), and its pixel size is the one at that board: put the board in the
-needle's plane for the first image (NOTES.md section 5: a board 1 mm off the needle's plane at
-150 mm gives a 0.67 % scale error).
+1 mm squares. The resulting camera model's plane pose is the board pose of the first image, and its
+pixel size is the one at that board: put the board in the needle's plane for the first image
+(a board 1 mm off the needle's plane at 150 mm gives a 0.67 % scale error; see
+docs/vision.md and :mod:`rcmcal.vision.camera_model`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.vision.camera import Camera, Plane
+from rcmcal.vision.camera import Camera, CameraError, Plane
+from rcmcal.vision.camera_model import CameraModel
 
 #: Fewest usable board views Zhang's method gets a full intrinsic matrix from.
 MIN_VIEWS = 3
@@ -38,6 +39,7 @@ class CameraCalibration:
     pixel_size_mm: float
     rejected: list[str] = field(default_factory=list)
     per_view_rms_px: list[float] = field(default_factory=list)
+    model: CameraModel | None = None
 
     def to_json(self) -> dict:
         return {
@@ -50,11 +52,17 @@ class CameraCalibration:
             "image_width": self.camera.width,
             "image_height": self.camera.height,
             "rejected": list(self.rejected),
+            "plane_rvec": None if self.model is None else self.model.plane_rvec.tolist(),
+            "plane_tvec_mm": None if self.model is None else (self.model.plane_tvec * 1e3).tolist(),
         }
 
 
+#: Most inner corners per side a board pattern may have.
+MAX_PATTERN_SIDE = 200
+
+
 def parse_pattern(text: str) -> tuple[int, int]:
-    """``"9x7"`` -> (9, 7) inner corners (columns, rows)."""
+    """``"9x7"`` -> (9, 7) inner corners (columns, rows), each side 2 .. MAX_PATTERN_SIDE."""
     try:
         cols, rows = (int(v) for v in str(text).lower().replace("*", "x").split("x"))
     except ValueError:
@@ -63,6 +71,10 @@ def parse_pattern(text: str) -> tuple[int, int]:
         ) from None
     if cols < 2 or rows < 2:
         raise CalibrationError(f"a pattern needs at least 2x2 inner corners, got {text!r}")
+    if cols > MAX_PATTERN_SIDE or rows > MAX_PATTERN_SIDE:
+        raise CalibrationError(
+            f"pattern {text!r} is too large (at most {MAX_PATTERN_SIDE} inner corners a side)"
+        )
     return cols, rows
 
 
@@ -133,53 +145,42 @@ def pixel_size_at_board(
     return cam.pixel_size_at(plane, center)
 
 
-def calibrate_camera(
-    images: Sequence[np.ndarray | str | os.PathLike],
-    pattern: tuple[int, int] = (9, 7),
-    square_mm: float = 1.0,
-    names: Sequence[str] | None = None,
-) -> CameraCalibration:
-    """Zhang calibration from board images (arrays or files); pixel size at the first board.
+def _labels(images: Sequence, names: Sequence[str] | None) -> list[str]:
+    if names is not None:
+        return list(names)
+    return [
+        str(im) if isinstance(im, (str, os.PathLike)) else f"image {i}"
+        for i, im in enumerate(images)
+    ]
 
-    Raises :class:`CalibrationError` when the first image shows no board, when fewer than
-    :data:`MIN_VIEWS` images do, or when the images differ in size.
-    """
-    import cv2
 
-    from rcmcal.vision.evaluate import read_frame
+def _load_view(item: np.ndarray | str | os.PathLike, label: str, first: bool) -> np.ndarray | None:
+    """The image of one view (None: unreadable, skipped); the first view must be readable."""
+    from rcmcal.vision.frames import read_frame
 
-    if not images:
-        raise CalibrationError("no images given")
-    if not (square_mm > 0 and np.isfinite(square_mm)):
-        raise CalibrationError(f"--square-mm must be positive, got {square_mm}")
-    square_m = square_mm * 1e-3
-    labels = (
-        list(names)
-        if names is not None
-        else [
-            str(im) if isinstance(im, (str, os.PathLike)) else f"image {i}"
-            for i, im in enumerate(images)
-        ]
-    )
+    if not isinstance(item, (str, os.PathLike)):
+        return np.asarray(item)
+    image = read_frame(item)
+    if image is None:
+        if not Path(item).exists():
+            raise CalibrationError(f"{item}: no such file")
+        if first:
+            raise CalibrationError(f"{label} cannot be decoded (it sets the plane pose)")
+    return image
+
+
+def _board_views(
+    images: Sequence, pattern: tuple[int, int], labels: list[str]
+) -> tuple[list[np.ndarray], list[int], list[str], tuple[int, int]]:
+    """Corners of every view that shows the board: (corners, used indices, rejected, size)."""
     cols, rows = pattern
-    obj = np.zeros((cols * rows, 3), np.float32)
-    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_m
-    object_points, image_points, used, rejected = [], [], [], []
+    corners_all, used, rejected = [], [], []
     size = None
     for i, item in enumerate(images):
-        if isinstance(item, (str, os.PathLike)):
-            image = read_frame(item)
-            if image is None:
-                if not Path(item).exists():
-                    raise CalibrationError(f"{item}: no such file")
-                rejected.append(f"{labels[i]}: unreadable image")
-                if i == 0:
-                    raise CalibrationError(
-                        f"{labels[i]} cannot be decoded (it sets the pixel size)"
-                    )
-                continue
-        else:
-            image = np.asarray(item)
+        image = _load_view(item, labels[i], i == 0)
+        if image is None:
+            rejected.append(f"{labels[i]}: unreadable image")
+            continue
         h, w = image.shape[:2]
         if size is None:
             size = (w, h)
@@ -193,23 +194,53 @@ def calibrate_camera(
             if i == 0:
                 raise CalibrationError(
                     f"no {cols}x{rows} board found in {labels[0]}, the first image (its board "
-                    "sets the pixel size); check --pattern (inner corners) and the image"
+                    "sets the plane pose); check the pattern (inner corners) and the image"
                 )
             rejected.append(f"{labels[i]}: no {cols}x{rows} board found")
             continue
-        object_points.append(obj)
-        image_points.append(corners.astype(np.float32).reshape(-1, 1, 2))
+        corners_all.append(corners)
         used.append(i)
+    assert size is not None
+    return corners_all, used, rejected, size
+
+
+def calibrate_camera(
+    images: Sequence[np.ndarray | str | os.PathLike],
+    pattern: tuple[int, int] = (9, 7),
+    square_mm: float = 1.0,
+    names: Sequence[str] | None = None,
+) -> CameraCalibration:
+    """Zhang calibration from board images (arrays or files); plane pose of the first board.
+
+    Raises :class:`CalibrationError` when the first image shows no board, when fewer than
+    :data:`MIN_VIEWS` images do, or when the images differ in size.
+    """
+    import cv2
+
+    if not images:
+        raise CalibrationError("no images given")
+    if not (np.isfinite(square_mm) and square_mm > 0):
+        raise CalibrationError(f"square_mm must be a positive number, got {square_mm}")
+    square_m = square_mm * 1e-3
+    labels = _labels(images, names)
+    corners, used, rejected, size = _board_views(images, pattern, labels)
+    cols, rows = pattern
     if len(used) < MIN_VIEWS:
         raise CalibrationError(
             f"only {len(used)} image(s) with a {cols}x{rows} board; at least {MIN_VIEWS} views "
             "at different tilts are needed"
         )
-    flags = 0
+    obj = np.zeros((cols * rows, 3), np.float32)
+    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_m
+    object_points = [obj] * len(used)
+    image_points = [c.astype(np.float32).reshape(-1, 1, 2) for c in corners]
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-12)
-    rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
-        object_points, image_points, size, None, None, flags=flags, criteria=crit
-    )
+    try:
+        rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
+            object_points, image_points, size, None, None, flags=0, criteria=crit
+        )
+    except cv2.error:
+        rms, K = float("nan"), np.zeros((3, 3))
     if not np.isfinite(rms) or K[0, 0] <= 0:
         raise CalibrationError("the calibration did not converge: add views at different tilts")
     per_view = []
@@ -217,35 +248,44 @@ def calibrate_camera(
         proj, _ = cv2.projectPoints(op, rv, tv, K, dist)
         per_view.append(float(np.sqrt(np.mean(np.sum((proj - ip) ** 2, axis=2)))))
     pixel = pixel_size_at_board(K, rvecs[0], tvecs[0], pattern, square_m)
-    R0 = cv2.Rodrigues(rvecs[0])[0]
-    camera = Camera(
-        width=int(size[0]),
-        height=int(size[1]),
-        K=K,
-        dist=np.asarray(dist, float).ravel(),
-        R=R0,
-        t=np.asarray(tvecs[0], float).ravel(),
-        pixel_size_m=pixel,
-    )
+    model = _model(size, K, dist, rvecs[0], tvecs[0], float(rms), pixel)
     return CameraCalibration(
-        camera=camera,
+        camera=model.to_camera(),
         rms_px=float(rms),
         images_used=len(used),
         images_total=len(images),
         pixel_size_mm=pixel * 1e3,
         rejected=rejected,
         per_view_rms_px=per_view,
+        model=model,
     )
+
+
+def _model(size, K, dist, rvec, tvec, rms: float, pixel_m: float) -> CameraModel:  # noqa: ANN001
+    try:
+        return CameraModel(
+            width=int(size[0]),
+            height=int(size[1]),
+            K=K,
+            dist=np.asarray(dist, float).ravel(),
+            plane_rvec=np.asarray(rvec, float).ravel(),
+            plane_tvec=np.asarray(tvec, float).ravel(),
+            rms_px=rms,
+            pixel_size_mm=pixel_m * 1e3,
+            source="the calibration",
+        )
+    except CameraError as exc:
+        raise CalibrationError(f"the calibration gave an unusable camera ({exc})") from None
 
 
 def calibration_yaml_extra(
     cal: CameraCalibration, pattern: tuple[int, int], square_mm: float
 ) -> dict:
-    """Extra keys written beside the camera in the YAML file (for people; ignored on load)."""
+    """Extra keys written beside the camera in the file (for people; ignored on load)."""
     return {
-        "rms_px": cal.rms_px,
         "images_used": cal.images_used,
         "pattern": f"{pattern[0]}x{pattern[1]}",
         "square_mm": float(square_mm),
-        "pixel_size_note": "at the board of the first image (world frame = that board)",
+        "pixel_size_mm": float(cal.pixel_size_mm),
+        "plane_note": "plane pose = the board of the first image (board -> camera, metres)",
     }

@@ -169,32 +169,6 @@ class Camera:
             doc["pixel_size_mm"] = float(self.pixel_size_m * 1e3)
         return doc
 
-    @classmethod
-    def from_dict(cls, doc: dict, source: str = "camera") -> Camera:
-        if not isinstance(doc, dict):
-            raise CameraError(f"{source}: not a camera description (expected a mapping)")
-        version = doc.get("format_version", CAMERA_FORMAT_VERSION)
-        if version != CAMERA_FORMAT_VERSION:
-            raise CameraError(f"{source}: unsupported format_version {version!r}")
-        missing = [k for k in ("image_width", "image_height", "camera_matrix") if k not in doc]
-        if missing:
-            raise CameraError(f"{source}: missing key(s) {', '.join(missing)}")
-        try:
-            pixel = doc.get("pixel_size_mm")
-            return cls(
-                width=int(doc["image_width"]),
-                height=int(doc["image_height"]),
-                K=np.asarray(doc["camera_matrix"], float),
-                dist=np.asarray(doc.get("dist_coeffs") or [0.0] * 5, float),
-                R=np.asarray(doc.get("rotation", np.eye(3).tolist()), float),
-                t=np.asarray(doc.get("translation_m", [0.0, 0.0, 0.0]), float),
-                pixel_size_m=None if pixel is None else float(pixel) * 1e-3,
-            )
-        except CameraError as exc:
-            raise CameraError(f"{source}: {exc}") from None
-        except (TypeError, ValueError) as exc:
-            raise CameraError(f"{source}: malformed value ({exc})") from None
-
 
 def validate_camera(camera: Camera) -> None:
     """Raise :class:`CameraError` unless the camera parameters are usable."""
@@ -249,20 +223,18 @@ def undistort_points(
 
 
 def load_camera(path: str | os.PathLike) -> Camera:
-    """Read a camera YAML file (as written by :func:`save_camera` / ``rcmcal camera-calibrate``)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CameraError(f"cannot read camera file {p}: {exc.strerror or exc}") from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise CameraError(f"camera file {p} is not valid YAML: {exc}") from None
-    return Camera.from_dict(doc, source=str(p))
+    """Read any camera file (see :mod:`rcmcal.vision.camera_files`) as a :class:`Camera`.
+
+    World = the plane's board frame when the file has a plane pose; the pixel size is the
+    file's ``pixel_size_mm`` when given.
+    """
+    from rcmcal.vision.camera_files import load_camera_model
+
+    return load_camera_model(path).to_camera()
 
 
 def camera_yaml_text(camera: Camera, extra: dict | None = None) -> str:
+    """rcmcal's earlier camera format (still read; ``camera-calibrate`` writes FileStorage)."""
     doc = camera.to_dict()
     if extra:
         doc.update(extra)
@@ -271,7 +243,7 @@ def camera_yaml_text(camera: Camera, extra: dict | None = None) -> str:
 
 
 def save_camera(path: str | os.PathLike, camera: Camera, extra: dict | None = None) -> Path:
-    """Write a camera YAML file atomically."""
+    """Write a camera file in rcmcal's earlier format, atomically."""
     from rcmcal.io import atomic_write_text
 
     return atomic_write_text(path, camera_yaml_text(camera, extra))
@@ -313,13 +285,6 @@ def plane_to_pixels(camera: Camera, plane: Plane, coords: np.ndarray) -> np.ndar
     """Ideal pixel coordinates (N, 2) of plane coordinates (N, 2), metres."""
     c = np.atleast_2d(np.asarray(coords, float))
     h = camera.plane_homography(plane) @ np.vstack([c.T, np.ones(len(c))])
-    return (h[:2] / h[2]).T
-
-
-def pixels_to_plane(camera: Camera, plane: Plane, pixels: np.ndarray) -> np.ndarray:
-    """Plane coordinates (N, 2, m) of ideal pixel coordinates (N, 2)."""
-    p = np.atleast_2d(np.asarray(pixels, float))
-    h = np.linalg.solve(camera.plane_homography(plane), np.vstack([p.T, np.ones(len(p))]))
     return (h[:2] / h[2]).T
 
 

@@ -1,8 +1,10 @@
 """RCM from camera frames: frames -> per-frame observations -> the shared RCM estimator.
 
-Image coordinates (u right, v down) are turned into right-handed plane coordinates in
-millimetres as ``(u, -v) * pixel_size_mm`` before they reach :func:`rcmcal.estimate.estimate_rcm`
-(which the analyzer also uses, on exact geometry). Uncertainty: bootstrap over frames.
+Each frame's observation (ideal image pixels: u right, v down) is mapped into right-handed plane
+coordinates in millimetres by a :mod:`rcmcal.vision.plane_map` map before it reaches
+:func:`rcmcal.estimate.estimate_rcm` (which the analyzer also uses, on exact geometry): through
+the camera model (undistortion, then the plane's homography) when one with a plane pose is
+given, else ``(u, -v) * pixel_size_mm``. Uncertainty: bootstrap over frames.
 
 Two entry points: :func:`evaluate_frames` (in-memory frames, for the calibration loop) and
 :func:`evaluate_folder` (a recorded maneuver on disk, ``rcmcal evaluate``).
@@ -12,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -21,31 +22,21 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.errors import RcmcalError
 from rcmcal.estimate import EstimationError, bootstrap_std, estimate_rcm
-from rcmcal.vision.camera import Camera, image_to_plane_mm, plane_mm_to_image
+from rcmcal.vision.camera import Camera
+from rcmcal.vision.camera_model import CameraModel
+from rcmcal.vision.frames import (  # noqa: F401 - re-exported: the frame I/O lived here
+    IMAGE_EXTENSIONS,
+    VisionInputError,
+    list_frames,
+    read_frame,
+)
 from rcmcal.vision.observe import FrameObservation, observe_frame
+from rcmcal.vision.plane_map import PixelScale, PlaneMap, PlaneMetric, directions_mm
 from rcmcal.vision.segment import SegmentationError, Segmenter, get_segmenter
 
 log = logging.getLogger(__name__)
 
-#: File extensions read as frames (case-insensitive); everything else in the folder is ignored.
-IMAGE_EXTENSIONS = (
-    ".png",
-    ".jpg",
-    ".jpeg",
-    ".jpe",
-    ".tif",
-    ".tiff",
-    ".bmp",
-    ".dib",
-    ".webp",
-    ".pgm",
-    ".ppm",
-    ".pbm",
-    ".pnm",
-    ".jp2",
-)
 REASON_UNREADABLE = "unreadable or corrupt image"
 #: Bootstrap resamples for the uncertainty.
 BOOTSTRAP_SAMPLES = 200
@@ -55,61 +46,15 @@ NARROW_NEEDLE_PX = 8.0
 LENGTH_WARNING_FRACTION = 0.05
 
 
-class VisionInputError(RcmcalError):
-    """Frames or settings that cannot be evaluated (empty folder, mixed sizes, ...)."""
-
-
-def _natural_key(path: Path) -> list:
-    return [int(tok) if tok.isdigit() else tok.lower() for tok in re.split(r"(\d+)", path.name)]
-
-
-def list_frames(folder: str | os.PathLike) -> list[Path]:
-    """Image files of ``folder`` in file-name order (numbers compared as numbers)."""
-    root = Path(folder)
-    if not root.exists():
-        raise VisionInputError(f"frames folder {root} does not exist")
-    if not root.is_dir():
-        raise VisionInputError(f"{root} is not a folder (give the folder holding the frames)")
-    files = [p for p in root.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_EXTENSIONS]
-    if not files:
-        raise VisionInputError(
-            f"no image files in {root} (looked for {', '.join(IMAGE_EXTENSIONS[:6])}, ...)"
-        )
-    return sorted(files, key=_natural_key)
-
-
-def read_frame(path: str | os.PathLike) -> np.ndarray | None:
-    """Decode an image file (8/16-bit, grey/colour kept as stored); ``None`` when unreadable."""
-    import cv2
-
-    try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-    except OSError:
-        return None
-    if data.size == 0:
-        return None
-    try:
-        image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
-    except cv2.error:
-        return None
-    if image is None or image.ndim not in (2, 3) or image.size == 0:
-        return None
-    if image.ndim == 3 and image.shape[2] == 4:
-        image = image[:, :, :3]
-    elif image.ndim == 3 and image.shape[2] == 1:
-        image = image[:, :, 0]
-    return image
-
-
-def observe_image(
-    image: np.ndarray, segmenter: Segmenter, camera: Camera | None = None
+def segment_and_observe(
+    image: np.ndarray, segmenter: Segmenter, lens: Any = None
 ) -> FrameObservation:
-    """Segment and observe one frame; bad frames come back rejected, never raise."""
+    """Segment and observe one frame (``lens``: undistorts); bad frames come back rejected."""
     try:
         seg = segmenter.segment(image)
     except SegmentationError as exc:
         return FrameObservation(ok=False, reason=str(exc))
-    return observe_frame(image, seg, camera)
+    return observe_frame(image, seg, lens)
 
 
 def _summarise_rejections(rejected: Counter, total: int) -> str:
@@ -117,18 +62,65 @@ def _summarise_rejections(rejected: Counter, total: int) -> str:
     return f"{sum(rejected.values())} of {total} frames rejected ({parts})"
 
 
+def _plane_inputs(used: list[FrameObservation], plane_map: PlaneMap) -> tuple:
+    """Shoulder points (mm) and unit directions of the used frames, in the plane."""
+    shoulders_px = np.array([o.shoulder_px for o in used])
+    dirs_px = np.array([o.direction_px for o in used])
+    return plane_map.to_plane_mm(shoulders_px), directions_mm(plane_map, shoulders_px, dirs_px)
+
+
+def _measured_length_mm(used: list[FrameObservation], plane_map: PlaneMap) -> float:
+    with_tip = [o for o in used if o.tip_px is not None]
+    if not with_tip:
+        return float("nan")
+    tips = plane_map.to_plane_mm(np.array([o.tip_px for o in with_tip]))
+    shoulders = plane_map.to_plane_mm(np.array([o.shoulder_px for o in with_tip]))
+    return float(np.median(np.linalg.norm(tips - shoulders, axis=1)))
+
+
+def _quality_warnings(
+    used: list[FrameObservation], measured: float, rcm_to_tip: float, needle_length_mm: float
+) -> list[str]:
+    warnings = []
+    if np.isfinite(measured) and (
+        abs(measured - needle_length_mm) > LENGTH_WARNING_FRACTION * needle_length_mm
+    ):
+        warnings.append(
+            f"the needle measures {measured:.2f} mm from shoulder to tip in the frames, "
+            f"not {needle_length_mm:g} mm: check the needle length and the camera's scale"
+        )
+    width = float(np.median([o.width_px for o in used]))
+    if width < NARROW_NEEDLE_PX:
+        warnings.append(
+            f"the needle is only {width:.1f} px wide in the frames: expect errors of a few "
+            "hundredths of a mm; a finer pixel size measures better"
+        )
+    if rcm_to_tip <= 0 or rcm_to_tip >= 2 * needle_length_mm:
+        warnings.append(
+            f"the RCM lies {rcm_to_tip:.2f} mm from the tip, outside the needle: "
+            "is this a pivot maneuver?"
+        )
+    return warnings
+
+
 def evaluate_observations(
     observations: Sequence[FrameObservation],
-    pixel_size_mm: float,
-    needle_length_mm: float,
+    pixel_size_mm: float | None = None,
+    needle_length_mm: float = 35.0,
     frames_total: int | None = None,
     extra_rejections: Counter | None = None,
     warnings: list[str] | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     include_observations: bool = False,
+    plane_map: PlaneMap | None = None,
 ) -> dict[str, Any]:
-    """RCM result (``rcmcal evaluate``'s JSON) from per-frame observations."""
-    _check_settings(pixel_size_mm, needle_length_mm)
+    """RCM result (``rcmcal evaluate``'s JSON) from per-frame observations (ideal pixels).
+
+    ``plane_map`` turns pixels into plane millimetres; without it, ``pixel_size_mm`` (mm per
+    pixel at the needle's plane) does. ``needle_length_mm``: shoulder to tip.
+    """
+    plane_map = plane_map or PixelScale(_checked_pixel_size(pixel_size_mm))
+    _check_length(needle_length_mm)
     warnings = list(warnings or [])
     rejected = Counter(extra_rejections or {})
     used = [o for o in observations if o.ok]
@@ -143,44 +135,18 @@ def evaluate_observations(
     if rejected:
         warnings.append(_summarise_rejections(rejected, total))
     if not used:
-        raise VisionInputError(
-            "no usable frames: " + (_summarise_rejections(rejected, total) if rejected else "none")
-        )
-    shoulders = image_to_plane_mm(np.array([o.shoulder_px for o in used]), pixel_size_mm)
-    dirs_px = np.array([o.direction_px for o in used])
-    directions = np.stack([dirs_px[:, 0], -dirs_px[:, 1]], axis=1)
+        detail = _summarise_rejections(rejected, total) if rejected else "none"
+        raise VisionInputError("no usable frames: " + detail)
+    shoulders, directions = _plane_inputs(used, plane_map)
     try:
         est = estimate_rcm(shoulders, directions, needle_length_mm)
     except EstimationError as exc:
         detail = f"; {_summarise_rejections(rejected, total)}" if rejected else ""
         raise EstimationError(f"{exc}{detail}") from None
     std_mm, std_rad = bootstrap_std(shoulders, directions, needle_length_mm, bootstrap_samples)
-    tips = [o.tip_px for o in used if o.tip_px is not None]
-    if tips:
-        lengths = np.linalg.norm(
-            np.array(tips) - np.array([o.shoulder_px for o in used if o.tip_px is not None]),
-            axis=1,
-        )
-        measured = float(np.median(lengths)) * pixel_size_mm
-        if abs(measured - needle_length_mm) > LENGTH_WARNING_FRACTION * needle_length_mm:
-            warnings.append(
-                f"the needle measures {measured:.2f} mm from shoulder to tip in the frames, "
-                f"not {needle_length_mm:g} mm: check --needle-length-mm and the pixel size"
-            )
-    else:
-        measured = float("nan")
-    width = float(np.median([o.width_px for o in used]))
-    if width < NARROW_NEEDLE_PX:
-        warnings.append(
-            f"the needle is only {width:.1f} px wide in the frames: expect errors of a few "
-            "hundredths of a mm; a finer pixel size measures better"
-        )
-    if est.rcm_to_tip <= 0 or est.rcm_to_tip >= 2 * needle_length_mm:
-        warnings.append(
-            f"the RCM lies {est.rcm_to_tip:.2f} mm from the tip, outside the needle: "
-            "is this a pivot maneuver?"
-        )
-    rcm_px = plane_mm_to_image(est.rcm_point[None, :], pixel_size_mm)[0]
+    measured = _measured_length_mm(used, plane_map)
+    warnings += _quality_warnings(used, measured, est.rcm_to_tip, needle_length_mm)
+    rcm_px = plane_map.to_image_px(est.rcm_point[None, :])[0]
     result = {
         "frames": int(total),
         "frames_used": len(used),
@@ -195,7 +161,8 @@ def evaluate_observations(
         "angle_spread_deg": float(np.rad2deg(est.angle_spread_rad)),
         "line_residual_rms_mm": float(est.line_residual_rms),
         "needle_length_measured_mm": measured,
-        "pixel_size_mm": float(pixel_size_mm),
+        "pixel_size_mm": float(plane_map.pixel_size_mm),
+        "scale": plane_map.kind,
     }
     if include_observations:  # the estimator's input, for figures (plane mm, right-handed)
         result["observations"] = {
@@ -205,31 +172,51 @@ def evaluate_observations(
     return result
 
 
-def _check_settings(pixel_size_mm: float | None, needle_length_mm: float) -> None:
+def _checked_pixel_size(pixel_size_mm: float | None) -> float:
     if pixel_size_mm is None or not np.isfinite(pixel_size_mm) or pixel_size_mm <= 0:
-        raise VisionInputError(f"the pixel size must be a positive number, got {pixel_size_mm}")
+        raise VisionInputError(
+            f"pixel_size_mm must be a positive number of mm, got {pixel_size_mm}"
+        )
+    return float(pixel_size_mm)
+
+
+def _check_length(needle_length_mm: float) -> None:
     if not np.isfinite(needle_length_mm) or needle_length_mm <= 0:
         raise VisionInputError(
-            f"the needle length must be a positive number of mm, got {needle_length_mm}"
+            f"needle_length_mm must be a positive number of mm, got {needle_length_mm}"
         )
 
 
-def _resolve(
-    pixel_size_mm: float | None, camera: Camera | None, segmenter: Segmenter | str | None
-) -> tuple[float, Segmenter]:
-    if camera is not None and pixel_size_mm is None:
-        if camera.pixel_size_m is None:
+def plane_map_for(
+    pixel_size_mm: float | None = None, camera: Camera | CameraModel | None = None
+) -> PlaneMap:
+    """The map from ideal pixels to plane mm for these settings.
+
+    A :class:`CameraModel` with a plane pose measures through the plane (unless
+    ``pixel_size_mm`` is given, which then overrides its scale, the lens still undistorting).
+    Otherwise the pixel size (given, or the camera's own) scales undistorted pixels.
+    """
+    if isinstance(camera, CameraModel) and camera.has_plane and pixel_size_mm is None:
+        return PlaneMetric(camera)
+    if pixel_size_mm is None and camera is not None:
+        own = camera.pixel_size_mm if isinstance(camera, CameraModel) else None
+        if isinstance(camera, Camera) and camera.pixel_size_m is not None:
+            own = camera.pixel_size_m * 1e3
+        if own is None:
             raise VisionInputError(
-                "the camera file has no pixel_size_mm: give --pixel-size-mm, or calibrate with "
-                "`rcmcal camera-calibrate` (board in the needle's plane in the first image)"
+                "the camera has no plane pose and no pixel size: give pixel_size_mm, or "
+                "calibrate with `rcmcal camera-calibrate` (board in the needle's plane first)"
             )
-        pixel_size_mm = camera.pixel_size_m * 1e3
+        pixel_size_mm = own
     if pixel_size_mm is None:
-        raise VisionInputError("give the pixel size (--pixel-size-mm) or a camera (--camera)")
-    seg = segmenter if (segmenter is not None and not isinstance(segmenter, str)) else None
-    if seg is None:
-        seg = get_segmenter(segmenter if isinstance(segmenter, str) else None)
-    return float(pixel_size_mm), seg
+        raise VisionInputError("give pixel_size_mm or a camera model")
+    return PixelScale(_checked_pixel_size(pixel_size_mm), camera)
+
+
+def _resolve_segmenter(segmenter: Segmenter | str | None) -> Segmenter:
+    if segmenter is not None and not isinstance(segmenter, str):
+        return segmenter
+    return get_segmenter(segmenter)
 
 
 def _workers(segmenter: Segmenter, workers: int | None) -> int:
@@ -248,7 +235,7 @@ def _check_size(shape: tuple[int, ...], first: tuple[int, ...], name: str, first
         )
 
 
-def _check_camera_size(camera: Camera | None, shape: tuple[int, ...], name: str) -> None:
+def _check_camera_size(camera: Any, shape: tuple[int, ...], name: str) -> None:
     if camera is not None and (camera.width, camera.height) != (shape[1], shape[0]):
         raise VisionInputError(
             f"{name} is {shape[1]}x{shape[0]} but the camera file is for "
@@ -261,30 +248,35 @@ def evaluate_frames(
     pixel_size_mm: float | None = None,
     needle_length_mm: float = 35.0,
     segmenter: Segmenter | str | None = None,
-    camera: Camera | None = None,
+    camera: Camera | CameraModel | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     include_observations: bool = False,
+    camera_model: CameraModel | None = None,
 ) -> dict[str, Any]:
     """Evaluate one maneuver from in-memory frames (the calibration loop's entry point).
 
     Args:
         frames: the maneuver's frames in order, (H, W) grey or (H, W, 3) BGR arrays.
-        pixel_size_mm: millimetres per pixel at the needle's plane (or from ``camera``).
+        pixel_size_mm: millimetres per pixel at the needle's plane (the fallback scale).
         needle_length_mm: shoulder-to-tip needle length.
-        segmenter: a segmenter object, a registered name, or ``None`` for OpenCV.
-        camera: optional camera: its distortion is removed from the measurements.
+        segmenter: a segmenter object, a registered name, or ``None`` for the default.
+        camera: a :class:`CameraModel` (with a plane pose: measured through it) or a
+            :class:`~rcmcal.vision.camera.Camera` (its distortion removed, its pixel size).
+        camera_model: the same as ``camera`` (the name the calibration loop uses).
         include_observations: add the per-frame shoulder points and needle directions (plane
             mm, the estimator's input) under ``observations``.
 
     Returns:
-        The ``rcmcal evaluate`` result (see SPEC.md), plus diagnostics.
+        The ``rcmcal evaluate`` result (docs/vision.md, "evaluate"), plus diagnostics.
     """
+    camera = camera_model if camera_model is not None else camera
     frames = list(frames)
     if not frames:
         raise VisionInputError("no frames to evaluate")
-    pixel_size_mm, seg = _resolve(pixel_size_mm, camera, segmenter)
-    _check_settings(pixel_size_mm, needle_length_mm)
+    plane_map = plane_map_for(pixel_size_mm, camera)
+    _check_length(needle_length_mm)
+    seg = _resolve_segmenter(segmenter)
     first = np.asarray(frames[0]).shape
     for i, f in enumerate(frames):
         arr = np.asarray(f)
@@ -292,13 +284,16 @@ def evaluate_frames(
             raise VisionInputError(f"frame {i} is not an image (shape {arr.shape})")
         _check_size(arr.shape, first, f"frame {i}", "frame 0")
     _check_camera_size(camera, first, "frame 0")
-    observations = _map(lambda f: observe_image(np.asarray(f), seg, camera), frames, seg, workers)
+    lens = plane_map.lens
+    observations = _map(
+        lambda f: segment_and_observe(np.asarray(f), seg, lens), frames, seg, workers
+    )
     return evaluate_observations(
         observations,
-        pixel_size_mm,
-        needle_length_mm,
+        needle_length_mm=needle_length_mm,
         bootstrap_samples=bootstrap_samples,
         include_observations=include_observations,
+        plane_map=plane_map,
     )
 
 
@@ -315,7 +310,7 @@ def evaluate_folder(
     pixel_size_mm: float | None = None,
     needle_length_mm: float = 35.0,
     segmenter: Segmenter | str | None = None,
-    camera: Camera | None = None,
+    camera: Camera | CameraModel | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
 ) -> dict[str, Any]:
@@ -325,19 +320,17 @@ def evaluate_folder(
     Unreadable files are rejected (counted, named in a warning); mixed image sizes are an error.
     """
     paths = list_frames(folder)
-    pixel_size_mm, seg = _resolve(pixel_size_mm, camera, segmenter)
-    _check_settings(pixel_size_mm, needle_length_mm)
+    plane_map = plane_map_for(pixel_size_mm, camera)
+    _check_length(needle_length_mm)
+    seg = _resolve_segmenter(segmenter)
 
     def work(path: Path) -> tuple[tuple[int, ...] | None, FrameObservation | None]:
         image = read_frame(path)
         if image is None:
             return None, None
-        if camera is not None and (camera.width, camera.height) != (
-            image.shape[1],
-            image.shape[0],
-        ):
+        if camera is not None and (camera.width, camera.height) != image.shape[1::-1]:
             return image.shape, None  # reported below, in order
-        return image.shape, observe_image(image, seg, camera)
+        return image.shape, segment_and_observe(image, seg, plane_map.lens)
 
     results = _map(work, paths, seg, workers)
     unreadable = [p.name for p, (shape, _) in zip(paths, results) if shape is None]
@@ -357,14 +350,12 @@ def evaluate_folder(
         extra[REASON_UNREADABLE] = len(unreadable)
         names = ", ".join(unreadable[:3]) + (" ..." if len(unreadable) > 3 else "")
         warnings.append(f"{len(unreadable)} file(s) could not be decoded: {names}")
-    observations = [obs for _, _, obs in readable]
-    result = evaluate_observations(
-        observations,
-        pixel_size_mm,
-        needle_length_mm,
+    return evaluate_observations(
+        [obs for _, _, obs in readable],
+        needle_length_mm=needle_length_mm,
         frames_total=len(paths),
         extra_rejections=extra,
         warnings=warnings,
         bootstrap_samples=bootstrap_samples,
+        plane_map=plane_map,
     )
-    return result

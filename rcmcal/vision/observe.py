@@ -16,8 +16,10 @@ is made at full resolution in the image, in strips resampled along the needle:
    center line, is the shoulder point.
 3. Tip. The end of the shaft away from the hub.
 
-With a camera (``--camera``), the measured points are undistorted before fitting. Frames that
-cannot be measured are rejected with a reason; nothing is guessed.
+With a camera model, the measured points (center points, face points, tip) are undistorted
+before the lines are fitted: the observation is in ideal pixels, and
+:mod:`rcmcal.vision.evaluate` maps it into the plane. Frames that cannot be measured are
+rejected with a reason; nothing is guessed.
 """
 
 from __future__ import annotations
@@ -181,84 +183,108 @@ def _edge_centers(gray: np.ndarray, half: int, r0: float):  # noqa: ANN202
     return center, width, valid, blur
 
 
-def observe_frame(
-    image: np.ndarray,
-    segmentation: Segmentation,
-    camera=None,  # noqa: ANN001
-) -> FrameObservation:
-    """Measure one frame from its segmentation (see the module docstring).
+class _Rejected(Exception):
+    """Internal: the frame cannot be measured, for ``reason``."""
 
-    Args:
-        image: the frame, (H, W) grey or (H, W, 3) BGR (uint8, uint16 or float).
-        segmentation: masks from any backend.
-        camera: optional :class:`~rcmcal.vision.camera.Camera`; its distortion is removed
-            from the measured points.
-    """
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class _Coarse:
+    """The segmentation's coarse needle: axis, ends and scale, image pixels."""
+
+    e_t: np.ndarray  # unit axis hub -> tip
+    shoulder0: np.ndarray
+    tip0: np.ndarray
+    width0: float  # coarse needle width
+    k: float  # image pixels per mask pixel
+    hub: np.ndarray  # hub pixel centres (N, 2)
+
+
+@dataclass(frozen=True)
+class _Line:
+    """The sub-pixel center line: center points, the realigned axis, widths, edge blur."""
+
+    points: np.ndarray
+    p_line: np.ndarray
+    e_line: np.ndarray
+    widths: np.ndarray
+    blur: float
+
+
+def _as_image(image: np.ndarray) -> np.ndarray:
     img = np.asarray(image)
     if img.ndim == 3 and img.shape[2] == 4:
         img = img[:, :, :3]
     if img.dtype not in (np.uint8, np.uint16, np.float32):
         img = img.astype(np.float32)
-    H, W = img.shape[:2]
-    seg = segmentation
+    return img
+
+
+def _coarse_needle(seg: Segmentation, W: int, H: int) -> _Coarse:
+    """Axis, hub end and tip end of the needle from the masks (section 0: locate)."""
     if seg.reason:
-        return _reject(seg.reason)
+        raise _Rejected(seg.reason)
     k = float(seg.scale)
     rc = np.argwhere(seg.needle_mask)
     if len(rc) < 8:
-        return _reject(REASON_NO_NEEDLE)
+        raise _Rejected(REASON_NO_NEEDLE)
     mh, mw = seg.needle_mask.shape
     pts = seg.to_image(rc)
     c = pts.mean(axis=0)
     x = pts - c
-    evals, evecs = np.linalg.eigh(x.T @ x / len(x))
+    _, evecs = np.linalg.eigh(x.T @ x / len(x))
     e = evecs[:, 1]
     t = x @ e
     t_min, t_max = float(t.min()) - 0.5 * k, float(t.max()) + 0.5 * k
     length = t_max - t_min
     width0 = len(rc) * k * k / max(length, 1e-9)
     if length < 6 * width0 or length < 20:
-        return _reject(REASON_NO_NEEDLE + " (no elongated object)")
+        raise _Rejected(REASON_NO_NEEDLE + " (no elongated object)")
     hub_rc = np.argwhere(seg.shoulder_mask)
     if len(hub_rc) < 4:
-        return _reject(REASON_NO_HUB)
+        raise _Rejected(REASON_NO_HUB)
     hub = seg.to_image(hub_rc)
-    th = (hub - c) @ e
-    if np.median(th) < 0:
-        e_t = e
-        shoulder0, tip0 = c + t_min * e, c + t_max * e
+    if np.median((hub - c) @ e) < 0:
+        e_t, shoulder0, tip0 = e, c + t_min * e, c + t_max * e
     else:
-        e_t = -e
-        shoulder0, tip0 = c + t_max * e, c + t_min * e
+        e_t, shoulder0, tip0 = -e, c + t_max * e, c + t_min * e
     gap = float(np.min(np.linalg.norm(hub - shoulder0[None, :], axis=1)))
     if gap > max(3 * width0, 6 * k):
-        return _reject(REASON_HUB_DETACHED)
+        raise _Rejected(REASON_HUB_DETACHED)
     border = k + 1.0
-    touches = (rc[:, 0].min() == 0 or rc[:, 1].min() == 0 or rc[:, 0].max() == mh - 1) or rc[
-        :, 1
-    ].max() == mw - 1
+    touches = (
+        rc[:, 0].min() == 0
+        or rc[:, 1].min() == 0
+        or rc[:, 0].max() == mh - 1
+        or rc[:, 1].max() == mw - 1
+    )
     if touches or not (border <= tip0[0] <= W - 1 - border and border <= tip0[1] <= H - 1 - border):
-        return _reject(REASON_BORDER)
+        raise _Rejected(REASON_BORDER)
+    return _Coarse(e_t, shoulder0, tip0, width0, k, hub)
 
-    # ---- center line from sub-pixel edge pairs at full resolution ---------------------------
-    r0 = max(0.5 * width0, 1.5)
+
+def _center_line(img: np.ndarray, co: _Coarse, r0: float) -> _Line:
+    """Section 1: sub-pixel edge pairs at full resolution, strip realigned up to twice."""
     half = int(np.ceil(1.6 * r0 + 12))
-    start = 1.2 * r0 + 2 * k + 6  # clear of the hub face
-    stop = 1.2 * r0 + 2 * k + 6  # clear of the bevelled tip
-    e_line, p_line = e_t, shoulder0
-    center_pts = None
+    start = 1.2 * r0 + 2 * co.k + 6  # clear of the hub face
+    stop = 1.2 * r0 + 2 * co.k + 6  # clear of the bevelled tip
+    e_line, p_line = co.e_t, co.shoulder0
+    line = None
     for _ in range(2):
         e_s = np.array([-e_line[1], e_line[0]])
-        t0 = float((shoulder0 - p_line) @ e_line) + start
-        t1 = float((tip0 - p_line) @ e_line) - stop
+        t0 = float((co.shoulder0 - p_line) @ e_line) + start
+        t1 = float((co.tip0 - p_line) @ e_line) - stop
         cols = int(t1 - t0)
         if cols < 10:
-            return _reject(REASON_NO_EDGES)
+            raise _Rejected(REASON_NO_EDGES)
         origin = p_line + t0 * e_line - half * e_s
         strip = _warp_strip(img, origin, e_line, e_s, cols, 2 * half + 1)
         center, width, valid, blur = _edge_centers(_gray(strip), half, r0)
         if valid.sum() < max(10, 0.3 * cols):
-            return _reject(REASON_NO_EDGES)
+            raise _Rejected(REASON_NO_EDGES)
         xs = np.flatnonzero(valid).astype(float)
         raw = (origin + half * e_s)[None, :] + xs[:, None] * e_line[None, :]
         raw = raw + center[valid][:, None] * e_s[None, :]
@@ -268,23 +294,22 @@ def observe_frame(
         # realign the strip when the coarse axis was off by more than a pixel at its ends
         off = np.abs((raw[[0, -1]] - cen) @ np.array([-e_line[1], e_line[0]]))
         drift = float(np.max(np.abs((raw[[0, -1]] - cen) @ np.array([-dirn[1], dirn[0]]) - off)))
-        center_pts = raw
-        widths = width[valid]
         moved = float(np.abs((cen - p_line) @ e_s))
+        line = _Line(raw, cen, dirn, width[valid], blur)
         p_line, e_line = cen, dirn
         if drift < 1.0 and moved < 1.0:
             break
-    assert center_pts is not None
-    pts_u = center_pts if camera is None else camera.undistort_pixels(center_pts)
-    c_fit, d_fit, rms, w_fit = huber_line_fit(pts_u)
-    if d_fit @ e_line < 0:
-        d_fit = -d_fit
-    r_fine = 0.5 * float(np.median(widths))
+    assert line is not None
+    return line
 
-    # ---- tip: end of the shaft along the center line ----------------------------------------
+
+def _tip_point(img: np.ndarray, line: _Line, co: _Coarse, r0: float) -> np.ndarray:
+    """Section 2: the end of the shaft along the center line (image pixels)."""
+    H, W = img.shape[:2]
+    p_line, e_line = line.p_line, line.e_line
     e_s = np.array([-e_line[1], e_line[0]])
-    t_tip0 = float((tip0 - p_line) @ e_line)
-    ext = 2 * r0 + 3 * k + 10
+    t_tip0 = float((co.tip0 - p_line) @ e_line)
+    ext = 2 * r0 + 3 * co.k + 10
     ta = t_tip0 - ext
     tip_strip = _gray(
         _warp_strip(img, p_line + ta * e_line - 2 * e_s, e_line, e_s, int(2 * ext), 5)
@@ -298,18 +323,34 @@ def observe_frame(
     t_tip = ta + (float(last.max()) if last.size else ext)
     tip_px = p_line + t_tip * e_line
     margin = 2.0
-    if not (margin <= tip_px[0] <= W - 1 - margin and margin <= tip_px[1] <= H - 1 - margin) or (
-        last.size and last.max() >= prof.size - 2
-    ):
-        return _reject(REASON_BORDER)
+    inside = margin <= tip_px[0] <= W - 1 - margin and margin <= tip_px[1] <= H - 1 - margin
+    if not inside or (last.size and last.max() >= prof.size - 2):
+        raise _Rejected(REASON_BORDER)
+    return tip_px
 
-    # ---- shoulder: hub face edge beside the shaft, intersected with the center line ---------
-    hub_s = np.abs((hub - p_line) @ e_s)
-    near = np.abs((hub - shoulder0) @ e_line) < 4 * r0 + 4 * k
+
+@dataclass(frozen=True)
+class _FaceStrip:
+    """The strip across the hub face: samples, its frame, the first-pass crossings."""
+
+    strip: np.ndarray  # (rows, cols, C)
+    origin: np.ndarray
+    rows_half: int
+    rows: np.ndarray  # strip rows with a crossing
+    t: np.ndarray  # crossing column per row (sub-pixel)
+
+
+def _face_crossings(img: np.ndarray, line: _Line, co: _Coarse, r0: float) -> _FaceStrip:
+    """Section 3a: per strip row beside the shaft, where the colour turns hub -> background."""
+    p_line, e_line, k, blur = line.p_line, line.e_line, co.k, line.blur
+    e_s = np.array([-e_line[1], e_line[0]])
+    r_fine = 0.5 * float(np.median(line.widths))
+    hub_s = np.abs((co.hub - p_line) @ e_s)
+    near = np.abs((co.hub - co.shoulder0) @ e_line) < 4 * r0 + 4 * k
     r_hub = float(np.max(hub_s[near])) if near.any() else float(np.max(hub_s))
     rows_half = int(np.ceil(min(r_hub + 2 * k + 6, 12 * r0 + 20)))
     reach = 2 * r0 + 4 * k + 20
-    t_sh0 = float((shoulder0 - p_line) @ e_line)
+    t_sh0 = float((co.shoulder0 - p_line) @ e_line)
     f_origin = p_line + (t_sh0 - reach) * e_line - rows_half * e_s
     fcols = int(2 * reach) + 1
     fstrip = _warp_strip(img, f_origin, e_line, e_s, fcols, 2 * rows_half + 1)
@@ -325,31 +366,33 @@ def observe_frame(
     s_rows = np.arange(2 * rows_half + 1) - rows_half
     clear = np.abs(s_rows) > r_fine + 2.5 * max(blur, 0.5) + 2.0  # clear of the shaft
     distinct = np.sqrt(v2) > np.maximum(6 * noise, 0.03 * lum)
-    usable = clear & distinct
-    rows_ok = np.flatnonzero(usable)
+    rows_ok = np.flatnonzero(clear & distinct)
     if rows_ok.size < 3:
-        return _reject(REASON_NO_FACE)
+        raise _Rejected(REASON_NO_FACE)
     fs = fstrip[rows_ok] - bg_row[rows_ok][:, None, :]
     proj = np.einsum("rtc,rc->rt", fs, v[rows_ok]) / v2[rows_ok][:, None]  # 0 bg, 1 hub
-    above = proj >= 0.5
     # scanning from the front (tip side) backwards: first column at the hub level
-    rev = above[:, ::-1]
+    rev = (proj >= 0.5)[:, ::-1]
     j = np.argmax(rev, axis=1)
     found = rev[np.arange(len(j)), j] & (j > 0)
-    ci = fcols - 1 - j  # first hub column counted from the front; its right neighbour is bg
-    ci = np.clip(ci, 0, fcols - 2)
+    ci = np.clip(fcols - 1 - j, 0, fcols - 2)  # first hub column from the front; then bg
     pa = proj[np.arange(len(ci)), ci]
     pb = proj[np.arange(len(ci)), ci + 1]
     t_face = ci + (pa - 0.5) / np.where(pa - pb == 0, 1e-9, pa - pb)
     found &= (ci > 2) & (ci < fcols - 3)
     if found.sum() < 3:
-        return _reject(REASON_NO_FACE)
-    rows_f = rows_ok[found]
-    tf = t_face[found]
-    # the face: rows grown outwards from the shaft while the crossing stays level with the
-    # rows before (stops at the hub's corner, where the crossing runs back along its side)
+        raise _Rejected(REASON_NO_FACE)
+    return _FaceStrip(fstrip, f_origin, rows_half, rows_ok[found], t_face[found])
+
+
+def _face_rows(rows_f: np.ndarray, tf: np.ndarray, rows_half: int, blur: float) -> np.ndarray:
+    """Section 3b: indices of the face rows, grown outwards from the shaft on each side.
+
+    Rows are added while the crossing stays level with the rows before; growth stops at the
+    hub's corner, where the crossing runs back along its side.
+    """
     tol = 0.5 + 0.3 * max(blur, 0.0)
-    keep_rows = []
+    keep: list[int] = []
     for sign in (1, -1):
         side = np.flatnonzero(np.sign(rows_f - rows_half) == sign)
         side = side[np.argsort(np.abs(rows_f[side] - rows_half))]
@@ -364,13 +407,21 @@ def observe_frame(
             total += float(tf[i])
         if len(acc) >= 3:
             acc = acc[:-1]  # the last row may already touch the corner
-        keep_rows.extend(acc)
-    if len(keep_rows) < 2:
-        return _reject(REASON_NO_FACE)
-    keep_rows = np.array(sorted(keep_rows))
-    rows_f, tf = rows_f[keep_rows], tf[keep_rows]
-    # second pass: background and hub levels taken right beside each row's first crossing, so a
-    # hub whose look changes behind its face (taper, thickness) does not bias the crossing
+        keep.extend(acc)
+    if len(keep) < 2:
+        raise _Rejected(REASON_NO_FACE)
+    return np.array(sorted(keep))
+
+
+def _refine_crossings(
+    fstrip: np.ndarray, rows_f: np.ndarray, tf: np.ndarray, blur: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Section 3c: each row's crossing again, levels taken right beside the first estimate.
+
+    A hub whose look changes behind its face (taper, thickness) then does not bias the
+    crossing. Rows whose crossing belongs to something else are dropped (median test).
+    """
+    fcols = fstrip.shape[1]
     off = 2.5 * max(blur, 0.5) + 1.5
     win = max(4.0, 1.5 * blur)
     cols_idx = np.arange(fcols)[None, :]
@@ -396,17 +447,16 @@ def observe_frame(
         pa, pb = proj2[rr, lo], proj2[rr, lo + 1]
         t2 = lo + (pa - 0.5) / np.where(pa - pb == 0, 1e-9, pa - pb)
         tf = np.where(has, t2, tf)
-    # outliers (a row whose crossing belongs to something else)
     med = np.median(tf)
     mad = 1.4826 * np.median(np.abs(tf - med)) + 0.05
     good = np.abs(tf - med) < max(4 * mad, 2.0)
-    rows_f, tf = rows_f[good], tf[good]
-    if rows_f.size < 2:
-        return _reject(REASON_NO_FACE)
-    face_pts = f_origin[None, :] + tf[:, None] * e_line[None, :] + rows_f[:, None] * e_s[None, :]
-    if camera is not None:
-        face_pts = camera.undistort_pixels(face_pts)
-    # face line: through the face points, fitted as t = a + b s in the needle's frame
+    if good.sum() < 2:
+        raise _Rejected(REASON_NO_FACE)
+    return rows_f[good], tf[good]
+
+
+def _shoulder_on_line(face_pts: np.ndarray, c_fit: np.ndarray, d_fit: np.ndarray) -> np.ndarray:
+    """Section 4: the face line (t = a + b s in the needle's frame) meets the center line."""
     n_fit = np.array([-d_fit[1], d_fit[0]])
     ss = (face_pts - c_fit) @ n_fit
     tt = (face_pts - c_fit) @ d_fit
@@ -416,14 +466,50 @@ def observe_frame(
         t_sh = float(coef[0])
     else:
         t_sh = float(np.median(tt))
-    shoulder = c_fit + t_sh * d_fit
-    tip = tip_px if camera is None else camera.undistort_pixels(tip_px[None, :])[0]
+    return c_fit + t_sh * d_fit
+
+
+def observe_frame(
+    image: np.ndarray,
+    segmentation: Segmentation,
+    camera=None,  # noqa: ANN001
+) -> FrameObservation:
+    """Measure one frame from its segmentation (see the module docstring).
+
+    Args:
+        image: the frame, (H, W) grey or (H, W, 3) BGR (uint8, uint16 or float).
+        segmentation: masks from any backend.
+        camera: optional object with ``undistort_pixels((N, 2) px) -> (N, 2) px`` (a
+            :class:`~rcmcal.vision.camera_model.CameraModel` or
+            :class:`~rcmcal.vision.camera.Camera`): the measured points are undistorted
+            before the lines are fitted, and the result is in ideal (undistorted) pixels.
+    """
+    img = _as_image(image)
+    H, W = img.shape[:2]
+    try:
+        co = _coarse_needle(segmentation, W, H)
+        r0 = max(0.5 * co.width0, 1.5)
+        line = _center_line(img, co, r0)
+        tip_px = _tip_point(img, line, co, r0)
+        face = _face_crossings(img, line, co, r0)
+        keep = _face_rows(face.rows, face.t, face.rows_half, line.blur)
+        rows_f, tf = _refine_crossings(face.strip, face.rows[keep], face.t[keep], line.blur)
+    except _Rejected as exc:
+        return _reject(exc.reason)
+    undistort = (lambda p: p) if camera is None else camera.undistort_pixels
+    pts_u = undistort(line.points)
+    c_fit, d_fit, rms, _ = huber_line_fit(pts_u)
+    if d_fit @ line.e_line < 0:
+        d_fit = -d_fit
+    e_s = np.array([-line.e_line[1], line.e_line[0]])
+    face_pts = face.origin[None, :] + tf[:, None] * line.e_line[None, :]
+    face_pts = undistort(face_pts + rows_f[:, None] * e_s[None, :])
     return FrameObservation(
         ok=True,
-        shoulder_px=shoulder,
+        shoulder_px=_shoulder_on_line(face_pts, c_fit, d_fit),
         direction_px=d_fit,
-        tip_px=tip,
-        width_px=2 * r_fine,
+        tip_px=undistort(tip_px[None, :])[0],
+        width_px=float(np.median(line.widths)),
         line_rms_px=rms,
         points=int(len(pts_u)),
         face_points=int(rows_f.size),

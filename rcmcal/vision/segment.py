@@ -83,19 +83,15 @@ def gray_of(image: np.ndarray) -> np.ndarray:
     return image[:, :, 0] * 0.114 + image[:, :, 1] * 0.587 + image[:, :, 2] * 0.299
 
 
-def default_segmenter() -> Segmenter:
-    """The builtin OpenCV backend (imported lazily)."""
-    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
-
-    return OpenCVSegmenter()
+#: The segmenter used when none is named.
+DEFAULT_SEGMENTER = "opencv"
 
 
-def get_segmenter(name: str | None) -> Segmenter:
-    """A segmenter by registered name (``None``: the OpenCV backend, without plugin loading)."""
-    if name is None:
-        return default_segmenter()
+def get_segmenter(name: str | None = None) -> Segmenter:
+    """A segmenter by registered name, through the plugin registry (``None``: the default)."""
     from rcmcal.plugins import default_registry
 
+    name = DEFAULT_SEGMENTER if name is None else name
     spec = default_registry().segmenter(name)
     if not spec.available:
         hint = f"; {spec.install_hint}" if spec.install_hint else ""

@@ -1,0 +1,179 @@
+"""Frame files: listing a recorded maneuver and decoding its images safely.
+
+Decoding is guarded at the edge: the image size is read from the file header before any pixel
+is decoded (a 30000 x 30000 PNG of a few hundred kilobytes would otherwise become gigabytes),
+and the C libraries' own messages (libpng, libjpeg, OpenCV's log) are kept off stderr, so a
+corrupt file is one line from the caller, not a screenful of library warnings.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import threading
+import warnings
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from rcmcal.errors import RcmcalError
+
+#: File extensions read as frames (case-insensitive); everything else in the folder is ignored.
+IMAGE_EXTENSIONS = (
+    ".png",
+    ".jpg",
+    ".jpeg",
+    ".jpe",
+    ".tif",
+    ".tiff",
+    ".bmp",
+    ".dib",
+    ".webp",
+    ".pgm",
+    ".ppm",
+    ".pbm",
+    ".pnm",
+    ".jp2",
+)
+#: Largest frame decoded, pixels (64 Mpx: five times the paper's 12-MP camera).
+MAX_IMAGE_PIXELS = 64 * 2**20
+#: Largest frame file read, bytes.
+MAX_FILE_BYTES = 1 << 30
+
+_STDERR_LOCK = threading.Lock()
+
+
+class VisionInputError(RcmcalError):
+    """Frames or settings that cannot be evaluated (empty folder, mixed sizes, ...)."""
+
+
+def _natural_key(path: Path) -> list:
+    return [int(tok) if tok.isdigit() else tok.lower() for tok in re.split(r"(\d+)", path.name)]
+
+
+def list_frames(folder: str | os.PathLike) -> list[Path]:
+    """Image files of ``folder`` in file-name order (numbers compared as numbers)."""
+    root = Path(folder)
+    if not root.exists():
+        raise VisionInputError(f"frames folder {root} does not exist")
+    if not root.is_dir():
+        raise VisionInputError(f"{root} is not a folder (give the folder holding the frames)")
+    files = [p for p in root.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_EXTENSIONS]
+    if not files:
+        raise VisionInputError(
+            f"no image files in {root} (looked for {', '.join(IMAGE_EXTENSIONS[:6])}, ...)"
+        )
+    return sorted(files, key=_natural_key)
+
+
+@contextmanager
+def quiet_stderr():
+    """Send what C libraries write to file descriptor 2 into a discarded file meanwhile.
+
+    Serialised by a lock: the descriptor is process-wide. Python's own ``sys.stderr`` is
+    flushed first so nothing of ours is lost.
+    """
+    import sys
+
+    with _STDERR_LOCK:
+        try:
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+        try:
+            saved = os.dup(2)
+        except OSError:  # no descriptor 2 (a daemon): nothing to protect
+            yield
+            return
+        try:
+            with tempfile.TemporaryFile() as sink:
+                os.dup2(sink.fileno(), 2)
+                try:
+                    yield
+                finally:
+                    os.dup2(saved, 2)
+        finally:
+            os.close(saved)
+
+
+def header_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) from an image file's header, without decoding pixels; None if unknown.
+
+    Raises :class:`VisionInputError` for a header that declares a decompression bomb.
+    """
+    import io
+
+    try:
+        from PIL import Image
+    except ImportError:  # Pillow comes with matplotlib; without it, OpenCV's own limit applies
+        return None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Image.open(io.BytesIO(data)) as im:
+                return int(im.size[0]), int(im.size[1])
+    except Image.DecompressionBombError as exc:
+        raise VisionInputError(f"image too large ({exc})") from None
+    except Exception:  # noqa: BLE001 - any parse failure: Pillow does not know it, OpenCV decides
+        return None
+
+
+def _check_pixels(size: tuple[int, int] | None, name: str) -> None:
+    if size is None:
+        return
+    w, h = size
+    if w * h > MAX_IMAGE_PIXELS:
+        raise VisionInputError(
+            f"{name}: image of {w} x {h} px is larger than the {MAX_IMAGE_PIXELS // 2**20} Mpx "
+            "limit; not decoded"
+        )
+
+
+def decode_image(data: bytes | np.ndarray, name: str = "image") -> np.ndarray | None:
+    """Decode encoded image bytes (8/16-bit, grey or BGR as stored); None when corrupt.
+
+    Raises :class:`VisionInputError` when the header declares more than
+    :data:`MAX_IMAGE_PIXELS` pixels (checked before decoding).
+    """
+    import cv2
+
+    buf = np.frombuffer(data, np.uint8) if isinstance(data, (bytes, bytearray)) else data
+    if buf.size == 0:
+        return None
+    try:
+        size = header_size(buf.tobytes())
+    except VisionInputError as exc:
+        raise VisionInputError(f"{name}: {exc}") from None
+    _check_pixels(size, name)
+    with quiet_stderr():
+        try:
+            image = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+        except cv2.error:
+            return None
+    if image is None or image.ndim not in (2, 3) or image.size == 0:
+        return None
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = image[:, :, :3]
+    elif image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    elif image.ndim == 3 and image.shape[2] != 3:
+        return None
+    _check_pixels((image.shape[1], image.shape[0]), name)
+    return image
+
+
+def read_frame(path: str | os.PathLike) -> np.ndarray | None:
+    """Decode an image file (8/16-bit, grey/colour kept as stored); ``None`` when unreadable.
+
+    Raises :class:`VisionInputError` for a file or image beyond the size limits.
+    """
+    p = Path(path)
+    try:
+        if p.stat().st_size > MAX_FILE_BYTES:
+            raise VisionInputError(f"{p}: file larger than {MAX_FILE_BYTES >> 20} MB; not read")
+        data = np.fromfile(str(p), dtype=np.uint8)
+    except OSError:
+        return None
+    return decode_image(data, str(p))

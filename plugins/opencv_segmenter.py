@@ -71,6 +71,86 @@ def fit_background(small: np.ndarray, degree: int = 4, grid_step: int = 8) -> tu
     return bg, float(np.median(lum[keep])) if keep.any() else 0.0
 
 
+def _reduced(image: np.ndarray, work_size_px: int) -> tuple[np.ndarray, int]:
+    """The frame at the working resolution, float32 (h, w, c) in [0, 1], and its step k."""
+    from rcmcal.vision.segment import SegmentationError
+
+    arr = np.asarray(image)
+    if arr.ndim == 3 and arr.shape[2] == 4:
+        arr = arr[:, :, :3]
+    if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] not in (1, 3)):
+        raise SegmentationError(f"unsupported image shape {arr.shape}")
+    H, W = arr.shape[:2]
+    k = max(1, int(round(max(H, W) / work_size_px)))
+    full = 65535.0 if arr.dtype == np.uint16 else (255.0 if arr.dtype == np.uint8 else 1.0)
+    small = arr[::k, ::k].astype(np.float32)
+    small *= np.float32(1.0 / full)
+    if small.ndim == 2:
+        small = small[:, :, None]
+    if small.shape[0] < 16 or small.shape[1] < 16:
+        raise SegmentationError(f"image too small: {W}x{H}")
+    return small, k
+
+
+def _foreground(small: np.ndarray, bg: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Pixels that differ from the background model: (mask uint8, noise sigma, threshold)."""
+    import cv2
+
+    c = small.shape[2]
+    lum = bg[:, :, 0].copy()
+    for ch in range(1, c):
+        lum += bg[:, :, ch]
+    inv_lum = 1.0 / np.maximum(lum * np.float32(1.0 / c), 1e-3)
+    diff = small - bg
+    diff = cv2.blur(diff, (3, 3))  # noise down by 3, edges barely moved at this scale
+    if diff.ndim == 2:
+        diff = diff[:, :, None]
+    sq = diff[:, :, 0] * diff[:, :, 0]
+    for ch in range(1, c):
+        sq += diff[:, :, ch] * diff[:, :, ch]
+    contrast = np.sqrt(sq) * inv_lum * np.float32(1.0 / np.sqrt(c))
+    # noise of the contrast on the background: median of a chi(c)/sqrt(c) variable
+    chi_median = {1: 0.6745, 3: 0.8880}[c]
+    sigma = float(np.median(contrast[::3, ::3])) / chi_median + 1e-4
+    thr = max(MIN_CONTRAST, NOISE_SIGMAS * sigma)
+    return (contrast > thr).astype(np.uint8), sigma, thr
+
+
+def _split_needle_hub(obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | str:
+    """Needle and hub masks of the object crop by width (distance transform); or a reason."""
+    import cv2
+
+    dist = cv2.distanceTransform(obj, cv2.DIST_L2, 5)
+    ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
+    vals = dist[ridge]
+    if vals.size < 10:
+        return "no needle found (no elongated object)"
+    hist = np.bincount(np.round(vals * 2).astype(int))
+    r_needle = max(float(np.argmax(hist[2:]) + 2) / 2.0, 1.0)
+    rho = r_needle * HUB_WIDTH_RATIO + 0.5
+    core = (dist > rho).astype(np.uint8)
+    ksize = 2 * int(np.ceil(rho)) + 1
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize))
+    hub = cv2.dilate(core, disk) & obj
+    needle = obj & (1 - cv2.dilate(hub, np.ones((3, 3), np.uint8)))
+    # the needle: the largest remaining component
+    n2, lab2, st2, _ = cv2.connectedComponentsWithStats(needle, connectivity=8)
+    if n2 <= 1:
+        return "no needle found (only wide objects)"
+    best = 1 + int(np.argmax(st2[1:, cv2.CC_STAT_AREA]))
+    needle_crop = lab2 == best
+    # the hub: the hub component that touches the needle (the largest if several)
+    hub_crop = np.zeros_like(needle_crop)
+    if core.any():
+        _, lab3, st3, _ = cv2.connectedComponentsWithStats(hub, connectivity=8)
+        grown = cv2.dilate(needle_crop.astype(np.uint8), np.ones((5, 5), np.uint8))
+        touching = np.unique(lab3[(grown > 0) & (lab3 > 0)])
+        if touching.size:
+            pick = touching[np.argmax(st3[touching, cv2.CC_STAT_AREA])]
+            hub_crop = lab3 == pick
+    return needle_crop, hub_crop, r_needle
+
+
 class OpenCVSegmenter:
     """Backlit needle and hub segmentation by background modelling and morphology."""
 
@@ -84,43 +164,14 @@ class OpenCVSegmenter:
     def segment(self, image: np.ndarray):  # noqa: ANN201
         import cv2
 
-        from rcmcal.vision.segment import Segmentation, SegmentationError
+        from rcmcal.vision.segment import Segmentation
 
-        arr = np.asarray(image)
-        if arr.ndim == 3 and arr.shape[2] == 4:
-            arr = arr[:, :, :3]
-        if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] not in (1, 3)):
-            raise SegmentationError(f"unsupported image shape {arr.shape}")
-        H, W = arr.shape[:2]
-        k = max(1, int(round(max(H, W) / self.work_size_px)))
-        full = 65535.0 if arr.dtype == np.uint16 else (255.0 if arr.dtype == np.uint8 else 1.0)
-        small = arr[::k, ::k].astype(np.float32)
-        small *= np.float32(1.0 / full)
-        if small.ndim == 2:
-            small = small[:, :, None]
-        h, w, c = small.shape
-        if h < 16 or w < 16:
-            raise SegmentationError(f"image too small: {W}x{H}")
+        small, k = _reduced(image, self.work_size_px)
+        h, w, _ = small.shape
         bg, level = fit_background(small)
         if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
             return Segmentation.rejected("blank frame (no backlight or no contrast)", (h, w))
-        lum = bg[:, :, 0].copy()
-        for ch in range(1, c):
-            lum += bg[:, :, ch]
-        inv_lum = 1.0 / np.maximum(lum * np.float32(1.0 / c), 1e-3)
-        diff = small - bg
-        diff = cv2.blur(diff, (3, 3))  # noise down by 3, edges barely moved at this scale
-        if diff.ndim == 2:
-            diff = diff[:, :, None]
-        sq = diff[:, :, 0] * diff[:, :, 0]
-        for ch in range(1, c):
-            sq += diff[:, :, ch] * diff[:, :, ch]
-        contrast = np.sqrt(sq) * inv_lum * np.float32(1.0 / np.sqrt(c))
-        # noise of the contrast on the background: median of a chi(c)/sqrt(c) variable
-        chi_median = {1: 0.6745, 3: 0.8880}[c]
-        sigma = float(np.median(contrast[::3, ::3])) / chi_median + 1e-4
-        thr = max(MIN_CONTRAST, NOISE_SIGMAS * sigma)
-        fg = (contrast > thr).astype(np.uint8)
+        fg, sigma, thr = _foreground(small, bg)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
         if n <= 1:
             return Segmentation.rejected(
@@ -138,34 +189,10 @@ class OpenCVSegmenter:
         y1 = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
         obj = np.zeros((y1 - y0 + 4, x1 - x0 + 4), np.uint8)
         obj[2:-2, 2:-2] = lut[labels[y0:y1, x0:x1]]
-        dist = cv2.distanceTransform(obj, cv2.DIST_L2, 5)
-        ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
-        vals = dist[ridge]
-        if vals.size < 10:
-            return Segmentation.rejected("no needle found (no elongated object)", (h, w))
-        hist = np.bincount(np.round(vals * 2).astype(int))
-        r_needle = max(float(np.argmax(hist[2:]) + 2) / 2.0, 1.0)
-        rho = r_needle * HUB_WIDTH_RATIO + 0.5
-        core = (dist > rho).astype(np.uint8)
-        ksize = 2 * int(np.ceil(rho)) + 1
-        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize))
-        hub = cv2.dilate(core, disk) & obj
-        needle = obj & (1 - cv2.dilate(hub, np.ones((3, 3), np.uint8)))
-        # the needle: the largest remaining component
-        n2, lab2, st2, _ = cv2.connectedComponentsWithStats(needle, connectivity=8)
-        if n2 <= 1:
-            return Segmentation.rejected("no needle found (only wide objects)", (h, w))
-        best = 1 + int(np.argmax(st2[1:, cv2.CC_STAT_AREA]))
-        needle_crop = lab2 == best
-        # the hub: the hub component that touches the needle (the largest if several)
-        hub_crop = np.zeros_like(needle_crop)
-        if core.any():
-            n3, lab3, st3, _ = cv2.connectedComponentsWithStats(hub, connectivity=8)
-            grown = cv2.dilate(needle_crop.astype(np.uint8), np.ones((5, 5), np.uint8))
-            touching = np.unique(lab3[(grown > 0) & (lab3 > 0)])
-            if touching.size:
-                pick = touching[np.argmax(st3[touching, cv2.CC_STAT_AREA])]
-                hub_crop = lab3 == pick
+        split = _split_needle_hub(obj)
+        if isinstance(split, str):
+            return Segmentation.rejected(split, (h, w))
+        needle_crop, hub_crop, r_needle = split
         needle_mask = np.zeros((h, w), bool)
         shoulder_mask = np.zeros((h, w), bool)
         needle_mask[y0:y1, x0:x1] = needle_crop[2:-2, 2:-2]

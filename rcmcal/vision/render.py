@@ -179,7 +179,8 @@ class NeedleRenderer:
     """Renders needle frames for one camera, working plane and look (background cached).
 
     Args:
-        camera: the camera (without distortion: the needle renderer draws an ideal pinhole).
+        camera: the camera; its distortion is applied exactly (each pixel traced back through
+            the lens), and any pose (a tilted view gives perspective).
         plane: the working plane the needle lies in.
         look: appearance settings.
         seed: seeds the noise (and nothing else: geometry is given per frame).
@@ -188,8 +189,6 @@ class NeedleRenderer:
     BAND_ROWS = 48
 
     def __init__(self, camera: Camera, plane: Plane, look: Look | None = None, seed: int = 0):
-        if camera.has_distortion:
-            raise CameraError("the needle renderer draws undistorted frames: give dist = 0")
         if (look or Look()).bit_depth not in (8, 16):
             raise CameraError("bit_depth must be 8 or 16")
         self.camera = camera
@@ -218,9 +217,113 @@ class NeedleRenderer:
         return np.sqrt(var, out=var)
 
     def _pixel_polygon(self, t0, t1, r, origin, d, perp) -> np.ndarray:  # noqa: ANN001
-        corners = [origin + t * d + s * perp for t, s in ((t0, -r), (t1, -r), (t1, r), (t0, r))]
-        h = self._H @ np.vstack([np.array(corners).T, np.ones(4)])
-        return (h[:2] / h[2]).T
+        """Image pixels of a needle-frame rectangle's outline (distorted when the lens is)."""
+        ring = np.linspace(0.0, 1.0, 9 if self.camera.has_distortion else 2)
+        corners = [(t0, -r), (t1, -r), (t1, r), (t0, r), (t0, -r)]
+        pts = []
+        for (ta, sa), (tb, sb) in zip(corners[:-1], corners[1:]):
+            for f in ring[:-1]:
+                t, s = ta + f * (tb - ta), sa + f * (sb - sa)
+                pts.append(origin + t * d + s * perp)
+        h = self._H @ np.vstack([np.array(pts).T, np.ones(len(pts))])
+        ideal = (h[:2] / h[2]).T
+        if not self.camera.has_distortion:
+            return ideal
+        return _distort_ideal(self.camera, ideal)
+
+    def _band_coords(self, uu, vv, S, d, perp, px_m):  # noqa: ANN001, ANN202
+        """Needle-frame coordinates (t along, s across; pixels) of every pixel centre of a band."""
+        Hi = self._Hinv / self._Hinv[2, 2]
+        bu0, e0 = uu[0], vv[0]
+        if self._affine and not self.camera.has_distortion:
+            # plane coordinates relative to the shoulder, affine in (u, v)
+            a0 = Hi[0, 0] * bu0 + Hi[0, 1] * e0 + Hi[0, 2] - S[0]
+            c0 = Hi[1, 0] * bu0 + Hi[1, 1] * e0 + Hi[1, 2] - S[1]
+            du, dv = uu - bu0, vv - e0
+            t_u = (Hi[0, 0] * d[0] + Hi[1, 0] * d[1]) / px_m
+            t_v = (Hi[0, 1] * d[0] + Hi[1, 1] * d[1]) / px_m
+            s_u = (Hi[0, 0] * perp[0] + Hi[1, 0] * perp[1]) / px_m
+            s_v = (Hi[0, 1] * perp[0] + Hi[1, 1] * perp[1]) / px_m
+            t0c = (a0 * d[0] + c0 * d[1]) / px_m
+            s0c = (a0 * perp[0] + c0 * perp[1]) / px_m
+            t = (t0c + t_v * dv)[:, None].astype(np.float32) + (t_u * du)[None, :].astype(
+                np.float32
+            )
+            s = (s0c + s_v * dv)[:, None].astype(np.float32) + (s_u * du)[None, :].astype(
+                np.float32
+            )
+            return t, s
+        if self.camera.has_distortion:
+            xn_all, yn_all = _GRID.get(self.camera)
+            rows = slice(int(vv[0]), int(vv[-1]) + 1)
+            cols = slice(int(uu[0]), int(uu[-1]) + 1)
+            K = self.camera.K
+            xn, yn = xn_all[rows, cols], yn_all[rows, cols]
+            U = K[0, 0] * xn + K[0, 1] * yn + K[0, 2]
+            V = K[1, 1] * yn + K[1, 2]
+        else:
+            U, V = np.meshgrid(uu, vv)
+        hw = self._Hinv @ np.stack([U.ravel(), V.ravel(), np.ones(U.size)])
+        a = (hw[0] / hw[2]).reshape(U.shape) - S[0]
+        c = (hw[1] / hw[2]).reshape(U.shape) - S[1]
+        t = ((a * d[0] + c * d[1]) / px_m).astype(np.float32)
+        s = ((a * perp[0] + c * perp[1]) / px_m).astype(np.float32)
+        return t, s
+
+    def _shade(self, t: np.ndarray, s: np.ndarray, bg: np.ndarray, g: dict) -> np.ndarray:
+        """The band's noise-free image from its needle-frame coordinates (lengths in pixels)."""
+        look = self.look
+        abs_s = np.abs(s)
+        rn = g["rn"]
+        x = np.clip(s * np.float32(1.0 / rn), -1.0, 1.0)
+        in_needle = _smoothstep_coverage(rn - abs_s)
+        # needle: flat at the shoulder (t = 0), bevelled tip (t = L at x = +1)
+        t_end = (g["L_px"] - 0.5 * g["bevel_px"]) + np.float32(0.5 * g["bevel_px"]) * x
+        cov_n = in_needle * np.clip(np.minimum(t, t_end - t) + 0.5, 0.0, 1.0)
+        shade = np.sqrt(np.maximum(1.0 - x * x, 0.0))
+        shade *= np.float32(0.45 * look.needle_level)
+        shade += np.float32(0.55 * look.needle_level)
+        hl = (x - np.float32(look.highlight_offset)) * np.float32(1.0 / look.highlight_width)
+        shade += np.float32(look.needle_highlight) * np.exp(-0.5 * hl * hl)
+        absorb_n = cov_n * (1.0 - shade)
+        # hub: flat front face at t = 0, conical taper to r_h, then cylindrical
+        rf_px, rh_px = g["rf_px"], g["rh_px"]
+        r_t = rf_px + (rh_px - rf_px) * np.clip(t * np.float32(-1.0 / g["taper_px"]), 0.0, 1.0)
+        cov_h = _smoothstep_coverage(r_t - abs_s) * np.clip(
+            np.minimum(-t, t + np.float32(g["hub_px"])) + 0.5, 0.0, 1.0
+        )
+        xh = np.minimum(abs_s / r_t, 1.0)
+        thick = 0.35 + np.sqrt(1.0 - xh * xh)
+        xh3 = xh * xh * xh
+        common = (1.0 - np.float32(look.hub_edge_dark) * xh3 * xh3) * (
+            1.0 - np.float32(look.needle_in_hub * (1.0 - look.needle_level)) * in_needle
+        )
+        img = np.empty(bg.shape, np.float32)
+        for ch in range(bg.shape[2]):
+            hub_val = np.exp(thick * g["log_hub"][ch]) * common
+            img[:, :, ch] = bg[:, :, ch] * (1.0 - absorb_n - cov_h * (1.0 - hub_val))
+        return img
+
+    def _geometry(self, S: np.ndarray, d: np.ndarray, L: float) -> dict:
+        """Per-frame sizes in pixels at the shoulder, and the hub's log transmittance."""
+        look = self.look
+        px_m = self.camera.pixel_size_at(self.plane, S)
+        r_f, r_h = look.hub_front_radius_m, max(look.hub_radius_m, look.hub_front_radius_m)
+        hub_t = np.asarray(look.hub_transmittance, np.float64)
+        if not look.color:
+            hub_t = np.array([hub_t.mean()])
+        return {
+            "px_m": px_m,
+            "rn": look.needle_radius_m / px_m,
+            "rf_px": r_f / px_m,
+            "rh_px": r_h / px_m,
+            "r_h": r_h,
+            "taper_px": max(look.hub_taper_m, 1e-9) / px_m,
+            "L_px": L / px_m,
+            "bevel_px": look.tip_bevel_m / px_m,
+            "hub_px": look.hub_length_m / px_m,
+            "log_hub": np.log(np.clip(hub_t, 1e-6, 1.0)).astype(np.float32),
+        }
 
     def render(
         self,
@@ -240,24 +343,18 @@ class NeedleRenderer:
         import cv2
 
         rng = rng or self._rng
-        look = self.look
-        cam = self.camera
+        look, cam = self.look, self.camera
         S = np.asarray(shoulder_m, float)
         d = np.asarray(direction, float)
         d = d / np.linalg.norm(d)
         perp = np.array([-d[1], d[0]])
         L = float(needle_length_m)
-        r_n = look.needle_radius_m
-        r_f, r_h = look.hub_front_radius_m, max(look.hub_radius_m, look.hub_front_radius_m)
-        taper = max(look.hub_taper_m, 1e-9)
-        hub_len = look.hub_length_m
-        px_m = self.camera.pixel_size_at(self.plane, S)
+        g = self._geometry(S, d, L)
         sigma = max(look.blur_sigma_px, 0.0)
         margin = int(np.ceil(4 * sigma)) + 3
-
         polys = [
-            self._pixel_polygon(-1e-9, L, r_n, S, d, perp),
-            self._pixel_polygon(-hub_len, 1e-9, r_h, S, d, perp),
+            self._pixel_polygon(-1e-9, L, look.needle_radius_m, S, d, perp),
+            self._pixel_polygon(-look.hub_length_m, 1e-9, g["r_h"], S, d, perp),
         ]
         allpts = np.vstack(polys)
         u0 = max(int(np.floor(allpts[:, 0].min())) - margin, 0)
@@ -265,85 +362,23 @@ class NeedleRenderer:
         v0 = max(int(np.floor(allpts[:, 1].min())) - margin, 0)
         v1 = min(int(np.ceil(allpts[:, 1].max())) + margin + 1, cam.height)
         out = self._bg_frame.copy()
-        if u1 <= u0 or v1 <= v0:
-            return out if look.color else out[:, :, 0]
-        channels = self._bg.shape[2]
-        hub_t = np.asarray(look.hub_transmittance, np.float64)
-        if not look.color:
-            hub_t = np.array([hub_t.mean()])
-        log_hub = np.log(np.clip(hub_t, 1e-6, 1.0)).astype(np.float32)
-        grow = margin + 1.0
-        rn = r_n / px_m
-        rf_px, rh_px, taper_px = r_f / px_m, r_h / px_m, taper / px_m
-        L_px, bevel_px, hub_px = L / px_m, look.tip_bevel_m / px_m, hub_len / px_m
-        Hi = self._Hinv / self._Hinv[2, 2]
-        for b0 in range(v0, v1, self.BAND_ROWS):
+        grow = margin + 1.0 + (2.0 if cam.has_distortion else 0.0)
+        for b0 in range(v0, v1, self.BAND_ROWS) if (u1 > u0 and v1 > v0) else ():
             b1 = min(b0 + self.BAND_ROWS, v1)
             # rows computed: the band plus the blur margin (blurred, then only the band is kept)
             e0, e1 = max(b0 - margin, 0), min(b1 + margin, cam.height)
             spans = [_clip_polygon_rows(p, e0 - grow, e1 - 1 + grow) for p in polys]
-            spans = [s for s in spans if s is not None]
+            spans = [sp for sp in spans if sp is not None]
             if not spans:
                 continue
-            bu0 = max(int(np.floor(min(s[0] for s in spans) - grow)), u0)
-            bu1 = min(int(np.ceil(max(s[1] for s in spans) + grow)) + 1, u1)
+            bu0 = max(int(np.floor(min(sp[0] for sp in spans) - grow)), u0)
+            bu1 = min(int(np.ceil(max(sp[1] for sp in spans) + grow)) + 1, u1)
             if bu1 <= bu0:
                 continue
             uu = np.arange(bu0, bu1, dtype=np.float64)
             vv = np.arange(e0, e1, dtype=np.float64)
-            if self._affine:
-                # plane coordinates relative to the shoulder, affine in (u, v)
-                a0 = Hi[0, 0] * bu0 + Hi[0, 1] * e0 + Hi[0, 2] - S[0]
-                c0 = Hi[1, 0] * bu0 + Hi[1, 1] * e0 + Hi[1, 2] - S[1]
-                du, dv = uu - bu0, vv - e0
-                t_u = (Hi[0, 0] * d[0] + Hi[1, 0] * d[1]) / px_m
-                t_v = (Hi[0, 1] * d[0] + Hi[1, 1] * d[1]) / px_m
-                s_u = (Hi[0, 0] * perp[0] + Hi[1, 0] * perp[1]) / px_m
-                s_v = (Hi[0, 1] * perp[0] + Hi[1, 1] * perp[1]) / px_m
-                t0c = (a0 * d[0] + c0 * d[1]) / px_m
-                s0c = (a0 * perp[0] + c0 * perp[1]) / px_m
-                t = (t0c + t_v * dv)[:, None].astype(np.float32) + (t_u * du)[None, :].astype(
-                    np.float32
-                )
-                s = (s0c + s_v * dv)[:, None].astype(np.float32) + (s_u * du)[None, :].astype(
-                    np.float32
-                )
-            else:
-                U, V = np.meshgrid(uu, vv)
-                hw = self._Hinv @ np.stack([U.ravel(), V.ravel(), np.ones(U.size)])
-                a = (hw[0] / hw[2]).reshape(U.shape) - S[0]
-                c = (hw[1] / hw[2]).reshape(U.shape) - S[1]
-                t = ((a * d[0] + c * d[1]) / px_m).astype(np.float32)
-                s = ((a * perp[0] + c * perp[1]) / px_m).astype(np.float32)
-            # all lengths below in pixels; t along the needle from the shoulder, s across
-            abs_s = np.abs(s)
-            x = np.clip(s * np.float32(1.0 / rn), -1.0, 1.0)
-            in_needle = _smoothstep_coverage(rn - abs_s)
-            # needle: flat at the shoulder (t = 0), bevelled tip (t = L at x = +1)
-            t_end = (L_px - 0.5 * bevel_px) + np.float32(0.5 * bevel_px) * x
-            cov_n = in_needle * np.clip(np.minimum(t, t_end - t) + 0.5, 0.0, 1.0)
-            shade = np.sqrt(np.maximum(1.0 - x * x, 0.0))
-            shade *= np.float32(0.45 * look.needle_level)
-            shade += np.float32(0.55 * look.needle_level)
-            g = (x - np.float32(look.highlight_offset)) * np.float32(1.0 / look.highlight_width)
-            shade += np.float32(look.needle_highlight) * np.exp(-0.5 * g * g)
-            absorb_n = cov_n * (1.0 - shade)
-            # hub: flat front face at t = 0, conical taper to r_h, then cylindrical
-            r_t = rf_px + (rh_px - rf_px) * np.clip(t * np.float32(-1.0 / taper_px), 0.0, 1.0)
-            cov_h = _smoothstep_coverage(r_t - abs_s) * np.clip(
-                np.minimum(-t, t + np.float32(hub_px)) + 0.5, 0.0, 1.0
-            )
-            xh = np.minimum(abs_s / r_t, 1.0)
-            thick = 0.35 + np.sqrt(1.0 - xh * xh)
-            xh3 = xh * xh * xh
-            common = (1.0 - np.float32(look.hub_edge_dark) * xh3 * xh3) * (
-                1.0 - np.float32(look.needle_in_hub * (1.0 - look.needle_level)) * in_needle
-            )
-            bg = self._bg[e0:e1, bu0:bu1]
-            img = np.empty((e1 - e0, bu1 - bu0, channels), np.float32)
-            for ch in range(channels):
-                hub_val = np.exp(thick * log_hub[ch]) * common
-                img[:, :, ch] = bg[:, :, ch] * (1.0 - absorb_n - cov_h * (1.0 - hub_val))
+            t, s = self._band_coords(uu, vv, S, d, perp, g["px_m"])
+            img = self._shade(t, s, self._bg[e0:e1, bu0:bu1], g)
             if sigma > 0:
                 img = cv2.GaussianBlur(img, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
                 if img.ndim == 2:
@@ -375,6 +410,10 @@ class NeedleRenderer:
         u = np.arange(0, self.camera.width, stride, dtype=np.float64)
         v = np.arange(0, self.camera.height, stride, dtype=np.float64)
         U, V = np.meshgrid(u, v)
+        if self.camera.has_distortion:  # trace each pixel back through the lens
+            xn, yn = (g[::stride, ::stride] for g in _GRID.get(self.camera))
+            K = self.camera.K
+            U, V = K[0, 0] * xn + K[0, 1] * yn + K[0, 2], K[1, 1] * yn + K[1, 2]
         hw = self._Hinv @ np.stack([U.ravel(), V.ravel(), np.ones(U.size)])
         a = (hw[0] / hw[2]).reshape(U.shape) - S[0]
         c = (hw[1] / hw[2]).reshape(U.shape) - S[1]
@@ -527,6 +566,17 @@ class _IdealGridCache:
 
 
 _GRID = _IdealGridCache()
+
+
+def _distort_ideal(camera: Camera, ideal_px: np.ndarray) -> np.ndarray:
+    """Distorted pixel coordinates of ideal ones (same K)."""
+    from rcmcal.vision.camera import distort_normalized
+
+    Kinv = np.linalg.inv(camera.K)
+    xn = np.asarray(ideal_px, float) @ Kinv[:2, :2].T + Kinv[:2, 2]
+    xd, yd = distort_normalized(xn[:, 0], xn[:, 1], camera.dist)
+    K = camera.K
+    return np.stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]], axis=1)
 
 
 def render_checkerboard(

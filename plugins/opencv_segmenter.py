@@ -37,7 +37,7 @@ def _poly_terms(x: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
 
 
 def fit_background(small: np.ndarray, degree: int = 4, grid_step: int = 8) -> tuple:
-    """Robust smooth background of a (h, w, C) float image: (background, inlier mask, noise).
+    """Robust smooth background of a (h, w, C) float image: (background, median inlier level).
 
     The fit runs on a coarse grid; the result is upsampled bilinearly.
     """
@@ -180,6 +180,8 @@ class OpenCVSegmenter:
         # keep objects of a meaningful size, at least 15% of the largest one
         areas = stats[1:, cv2.CC_STAT_AREA]
         big = 1 + np.flatnonzero(areas >= max(12, 0.15 * areas.max()))
+        if big.size == 0:
+            return Segmentation.rejected("no needle found (only small specks)", (h, w))
         lut = np.zeros(n, np.uint8)
         lut[big] = 1
         # the rest works on the objects' bounding box (padded with background)

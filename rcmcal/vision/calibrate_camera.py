@@ -91,6 +91,8 @@ def find_corners(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | Non
         g = (255 * (g - g.min()) / max(np.ptp(g), 1e-12)).astype(np.uint8)
     else:
         g = np.ascontiguousarray(gray)
+    if min(g.shape) < 4 * (max(pattern) + 1) or g.ndim != 2:
+        return None  # too small to hold the board
     scale = min(1.0, 1200.0 / max(g.shape))
     small = (
         g if scale == 1.0 else cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)

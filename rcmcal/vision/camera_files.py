@@ -41,6 +41,10 @@ MAX_IMAGE_SIDE_PX = 65536
 DISTORTION_ROUND_TRIP_PX = 0.5
 #: ... or when it moves a pixel of the frame by more than this fraction of the image diagonal.
 MAX_DISTORTION_SHIFT = 0.5
+#: The plane must be seen at less than about 84 degrees from its normal.
+MIN_VIEW_COSINE = 0.1
+#: Undistortion may scale a frame corner's distance from the centre by at most this (or 1/it).
+MAX_DISTORTION_SCALE = 4.0
 _DIST_SIZES = (4, 5, 8, 12, 14)
 
 
@@ -256,8 +260,8 @@ def validate_model(m: CameraModel) -> None:
             )
         if np.linalg.norm(m.plane_rvec) > 4 * np.pi:
             raise _fail(src, "plane_rvec", m.plane_rvec.tolist(), "not a rotation vector")
-        H = m.homography()
-        if not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-300:
+        normal = m.R[:, 2]
+        if abs(normal @ t) / np.linalg.norm(t) < MIN_VIEW_COSINE:
             raise _fail(src, "plane_rvec", m.plane_rvec.tolist(), "the plane is seen edge-on")
 
 
@@ -276,6 +280,11 @@ def _check_distortion(m: CameraModel) -> None:
     miss = np.linalg.norm(back - grid, axis=1)
     shift = np.linalg.norm(ideal - grid, axis=1)
     ok = np.all(np.isfinite(miss)) and np.all(np.isfinite(shift))
+    if ok:
+        c = m.K[:2, 2]
+        far = np.linalg.norm(grid - c, axis=1) > 0.25 * diag
+        ratio = np.linalg.norm(ideal[far] - c, axis=1) / np.linalg.norm(grid[far] - c, axis=1)
+        ok = bool(np.all(ratio < MAX_DISTORTION_SCALE) and np.all(ratio > 1 / MAX_DISTORTION_SCALE))
     if not ok or miss.max() > DISTORTION_ROUND_TRIP_PX or shift.max() > MAX_DISTORTION_SHIFT * diag:
         raise _fail(
             m.source,

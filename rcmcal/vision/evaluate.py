@@ -203,8 +203,9 @@ def plane_map_for(
         if isinstance(camera, Camera) and camera.pixel_size_m is not None:
             own = camera.pixel_size_m * 1e3
         if own is None:
+            source = getattr(camera, "source", "the camera")
             raise VisionInputError(
-                "the camera has no plane pose and no pixel size: give pixel_size_mm, or "
+                f"{source} has no plane pose and no pixel size: give pixel_size_mm, or "
                 "calibrate with `rcmcal camera-calibrate` (board in the needle's plane first)"
             )
         pixel_size_mm = own
@@ -282,6 +283,8 @@ def evaluate_frames(
         arr = np.asarray(f)
         if arr.ndim not in (2, 3) or arr.size == 0:
             raise VisionInputError(f"frame {i} is not an image (shape {arr.shape})")
+        if np.issubdtype(arr.dtype, np.floating) and not np.all(np.isfinite(arr)):
+            raise VisionInputError(f"frame {i} holds NaN or infinite samples")
         _check_size(arr.shape, first, f"frame {i}", "frame 0")
     _check_camera_size(camera, first, "frame 0")
     lens = plane_map.lens

@@ -115,7 +115,12 @@ def header_size(data: bytes) -> tuple[int, int] | None:
             with Image.open(io.BytesIO(data)) as im:
                 return int(im.size[0]), int(im.size[1])
     except Image.DecompressionBombError as exc:
-        raise VisionInputError(f"image too large ({exc})") from None
+        pixels = re.search(r"\((\d+) pixels\)", str(exc))
+        count = f"{int(pixels.group(1))} px" if pixels else "too many pixels"
+        raise VisionInputError(
+            f"image too large ({count}, more than the {MAX_IMAGE_PIXELS // 2**20} Mpx limit); "
+            "not decoded"
+        ) from None
     except Exception:  # noqa: BLE001 - any parse failure: Pillow does not know it, OpenCV decides
         return None
 
@@ -160,6 +165,8 @@ def decode_image(data: bytes | np.ndarray, name: str = "image") -> np.ndarray | 
         image = image[:, :, 0]
     elif image.ndim == 3 and image.shape[2] != 3:
         return None
+    if np.issubdtype(image.dtype, np.floating) and not np.all(np.isfinite(image)):
+        return None  # NaN or infinite samples (float TIFF, EXR): not a frame
     _check_pixels((image.shape[1], image.shape[0]), name)
     return image
 

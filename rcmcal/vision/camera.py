@@ -67,11 +67,6 @@ class Plane:
         c = np.atleast_2d(np.asarray(coords, float))
         return self.origin[None, :] + c[:, :1] * self.e1[None, :] + c[:, 1:2] * self.e2[None, :]
 
-    def to_plane(self, points: np.ndarray) -> np.ndarray:
-        """Plane coordinates of (N, 3) world points (their projection onto the plane)."""
-        rel = np.atleast_2d(np.asarray(points, float)) - self.origin[None, :]
-        return np.stack([rel @ self.e1, rel @ self.e2], axis=1)
-
 
 @dataclass(frozen=True)
 class Camera:
@@ -256,29 +251,48 @@ def plane_camera(
     height: int = PAPER_HEIGHT_PX,
     working_distance_m: float = DEFAULT_WORKING_DISTANCE_M,
     center: tuple[float, float] = (0.0, 0.0),
+    tilt_deg: tuple[float, float] = (0.0, 0.0),
+    dist: np.ndarray | None = None,
 ) -> Camera:
-    """The simulated camera of a working plane.
+    """The simulated (pinhole) camera of a working plane.
 
-    It looks along ``-normal`` from ``working_distance_m`` on the plane's +normal side, with
-    image u along e1 and v along -e2, and a focal length giving ``pixel_size_m`` at the plane.
-    The plane point ``center`` (plane coordinates, m) maps to the image centre
-    ``((width - 1) / 2, (height - 1) / 2)``.
+    Untilted, it looks along ``-normal`` from ``working_distance_m`` on the plane's +normal
+    side, with image u along e1 and v along -e2, and a focal length giving ``pixel_size_m`` at
+    the plane. The plane point ``center`` (plane coordinates, m) maps to the principal point,
+    the image centre ``((width - 1) / 2, (height - 1) / 2)``.
+
+    Args:
+        tilt_deg: the camera orbits ``center`` by these angles about its own x and y axes
+            (degrees), still at ``working_distance_m`` and looking at it: a perspective view.
+        dist: lens distortion (OpenCV order ``k1, k2, p1, p2[, k3]``); none by default.
     """
-    if pixel_size_m <= 0 or working_distance_m <= 0:
+    if not (pixel_size_m > 0 and working_distance_m > 0):
         raise CameraError("pixel size and working distance must be positive")
     n = plane.normal
     rot = np.stack([plane.e1, -plane.e2, -n])  # rows: camera x, y, z in world
-    c_world = plane.to_world(np.asarray(center, float))[0] + working_distance_m * n
+    ax, ay = np.deg2rad(np.asarray(tilt_deg, float))
+    rx = np.array([[1, 0, 0], [0, np.cos(ax), -np.sin(ax)], [0, np.sin(ax), np.cos(ax)]])
+    ry = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0], [-np.sin(ay), 0, np.cos(ay)]])
+    rot = rx @ ry @ rot
+    c_world = plane.to_world(np.asarray(center, float))[0] - working_distance_m * rot[2]
     f = working_distance_m / pixel_size_m
     K = np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
     return Camera(
         width=int(width),
         height=int(height),
         K=K,
+        dist=np.zeros(5) if dist is None else np.asarray(dist, float),
         R=rot,
         t=-rot @ c_world,
         pixel_size_m=pixel_size_m,
     )
+
+
+def radial_k1_for_corner_shift(camera: Camera, fraction: float) -> float:
+    """k1 that moves the image corner radially by ``fraction`` of its distance from the centre."""
+    corner = np.array([camera.width - 1.0, camera.height - 1.0]) - camera.K[:2, 2]
+    r2 = float(np.sum((corner / np.diag(camera.K)[:2]) ** 2))
+    return fraction / r2
 
 
 def plane_to_pixels(camera: Camera, plane: Plane, coords: np.ndarray) -> np.ndarray:

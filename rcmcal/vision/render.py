@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rcmcal.vision.camera import Camera, CameraError, Plane, plane_camera, undistort_points
+from rcmcal.vision.camera import Camera, CameraError, Plane, undistort_points
 
 #: Outer diameters of common needle gauges, metres.
 GAUGE_DIAMETER_M = {
@@ -429,19 +429,6 @@ class NeedleRenderer:
         return needle, hub
 
 
-def render_needle(
-    camera: Camera,
-    plane: Plane,
-    shoulder_m,
-    direction,
-    needle_length_m: float,
-    look: Look | None = None,
-    seed: int = 0,
-) -> np.ndarray:  # noqa: ANN001
-    """One frame (convenience wrapper around :class:`NeedleRenderer`)."""
-    return NeedleRenderer(camera, plane, look, seed).render(shoulder_m, direction, needle_length_m)
-
-
 def write_frames(
     folder: str | os.PathLike,
     frames,
@@ -463,49 +450,7 @@ def write_frames(
     return paths
 
 
-def render_maneuver(
-    folder: str | os.PathLike | None,
-    shoulders_m: np.ndarray,
-    directions: np.ndarray,
-    needle_length_m: float,
-    camera: Camera | None = None,
-    plane: Plane | None = None,
-    look: Look | None = None,
-    seed: int = 0,
-) -> list[np.ndarray] | list[Path]:
-    """Render one maneuver: frame i shows the needle at ``shoulders_m[i]``, ``directions[i]``.
-
-    Args:
-        folder: where to write ``frame_0000.png ...``; ``None`` returns the frames in memory.
-        shoulders_m: (N, 2) shoulder points, plane coordinates (m).
-        directions: (N, 2) needle directions hub -> tip, plane coordinates.
-        needle_length_m: shoulder-to-tip length (m).
-        camera, plane: default: the simulated rig of the plane z = 0 (e1 = x, e2 = y) centred on
-            the mean of shoulder and tip (paper camera, 0.016 mm per pixel).
-    """
-    shoulders_m = np.atleast_2d(np.asarray(shoulders_m, float))
-    directions = np.atleast_2d(np.asarray(directions, float))
-    if plane is None:
-        plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
-    if camera is None:
-        dn = directions / np.linalg.norm(directions, axis=1, keepdims=True)
-        mid = np.mean(shoulders_m + 0.5 * needle_length_m * dn, axis=0)
-        camera = plane_camera(plane, center=tuple(mid))
-    renderer = NeedleRenderer(camera, plane, look, seed)
-    frames = (renderer.render(s, d, needle_length_m) for s, d in zip(shoulders_m, directions))
-    if folder is None:
-        return list(frames)
-    return write_frames(folder, frames)
-
-
 # ---- checkerboards ----------------------------------------------------------------------------
-
-
-def board_points(pattern: tuple[int, int] = (9, 7), square_m: float = 1e-3) -> np.ndarray:
-    """Inner-corner coordinates on the board (z = 0), OpenCV's order (row by row), metres."""
-    cols, rows = pattern
-    grid = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2).astype(np.float64) * square_m
-    return np.hstack([grid, np.zeros((len(grid), 1))])
 
 
 def board_center(pattern: tuple[int, int] = (9, 7), square_m: float = 1e-3) -> np.ndarray:

@@ -62,27 +62,6 @@ class Segmenter(Protocol):
         ...
 
 
-def as_float_image(image: np.ndarray) -> np.ndarray:
-    """A frame as float32 (H, W, C) with C in (1, 3); alpha dropped. Values keep their scale."""
-    arr = np.asarray(image)
-    if arr.ndim == 2:
-        arr = arr[:, :, None]
-    if arr.ndim != 3 or arr.shape[2] not in (1, 3, 4) or arr.shape[0] < 8 or arr.shape[1] < 8:
-        raise SegmentationError(f"unsupported image shape {arr.shape} (need H x W [x 1/3/4])")
-    if arr.shape[2] == 4:
-        arr = arr[:, :, :3]
-    if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
-        raise SegmentationError(f"unsupported image type {arr.dtype}")
-    return arr.astype(np.float32, copy=False)
-
-
-def gray_of(image: np.ndarray) -> np.ndarray:
-    """Luminance (float32, (H, W)) of a (H, W, C) float image (BGR weights)."""
-    if image.shape[2] == 1:
-        return image[:, :, 0]
-    return image[:, :, 0] * 0.114 + image[:, :, 1] * 0.587 + image[:, :, 2] * 0.299
-
-
 #: The segmenter used when none is named.
 DEFAULT_SEGMENTER = "opencv"
 

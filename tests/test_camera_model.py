@@ -226,3 +226,61 @@ def test_calibration_recovers_camera_and_plane_and_measures_through_it():
     px = cam.project(PLANE.to_world(pts_mm * 1e-3))
     back = model.ideal_to_plane_mm(model.undistort_pixels(px))
     assert np.max(np.linalg.norm(back - pts_mm, axis=1)) < 0.05
+
+
+def _displacement(model_or_cam, pts):
+    return model_or_cam.undistort_pixels(pts) - pts
+
+
+@pytest.mark.parametrize("shift, allowed", [(0.0, {"none", "k1"}), (-0.01, {"k1", "k1 k2"})])
+def test_distortion_model_chosen_by_evidence(shift, allowed):
+    """No spurious k2/k3: the implied undistortion is within 0.5 px over the central 80 %."""
+    cam = _camera(corner_shift=shift)
+    cal = calibrate_camera(_board_views(cam, seed=4), pattern=(9, 7), square_mm=2.0)
+    assert cal.distortion_model in allowed, (cal.distortion_model, cal.holdout_rms_px)
+    u, v = np.meshgrid(np.linspace(0.1 * W, 0.9 * W, 15), np.linspace(0.1 * H, 0.9 * H, 15))
+    pts = np.stack([u.ravel(), v.ravel()], axis=1)
+    err = _displacement(cal.model, pts) - _displacement(cam, pts)
+    assert np.max(np.linalg.norm(err, axis=1)) < 0.5
+
+
+def test_parallel_views_are_refused(cli, tmp_path):
+    cam = _camera()
+    paths = []
+    for i in range(4):
+        R, t = look_at_board(
+            Z * (1 + 0.03 * i), (0.0, 0.0, 0.0), (0.004 * i - 0.006, 0.0), (9, 7), 2e-3
+        )
+        paths.append(tmp_path / f"b{i}.png")
+        cv2.imwrite(str(paths[-1]), render_checkerboard(cam, R, t, (9, 7), 2e-3, seed=i))
+    r = cli("camera-calibrate", *paths, "--square-mm", "2", "-o", tmp_path / "cam.yaml")
+    assert r.code == 2 and len(r.err_lines) == 1 and "parallel" in r.err
+    assert not (tmp_path / "cam.yaml").exists()
+
+
+def test_evaluate_through_a_calibrated_camera_file(cli, tmp_path):
+    """Boards and needle through one tilted, distorted camera: camera-calibrate, then evaluate."""
+    import json
+
+    from rcmcal.vision.render import write_frames
+
+    m = _maneuver()
+    truth = truth_of(m)
+    cam = _camera(tilt=(8.0, 0.0), corner_shift=-0.01, center=(0.0, 0.0))
+    boards = []
+    for i, img in enumerate(_board_views(cam, seed=7)):
+        boards.append(tmp_path / f"board_{i}.png")
+        cv2.imwrite(str(boards[-1]), img)
+    out = tmp_path / "cam.yaml"
+    r = cli(
+        "camera-calibrate", *boards, "--pattern", "9x7", "--square-mm", "2", "-o", out, "--json"
+    )
+    assert r.code == 0, r.err
+    write_frames(tmp_path / "frames", _frames(m, cam))
+    common = ("evaluate", tmp_path / "frames", "--needle-length-mm", "35", "--json")
+    by_model = json.loads(cli(*common, "--camera", out).out)
+    pixel = json.loads(r.out)["pixel_size_mm"]
+    by_px = json.loads(cli(*common, "--pixel-size-mm", pixel).out)
+    err = by_model["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
+    err_px = by_px["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
+    assert abs(err) < 0.01 and abs(err_px) > 0.05, (err, err_px)

@@ -19,9 +19,12 @@ import numpy as np
 from rcmcal.errors import RcmcalError
 from rcmcal.vision.camera import Camera, CameraError, Plane
 from rcmcal.vision.camera_model import CameraModel
+from rcmcal.vision.lens_model import _calibrate, choose_lens_model
 
 #: Fewest usable board views Zhang's method gets a full intrinsic matrix from.
 MIN_VIEWS = 3
+#: The views' board normals must spread by at least this much (degrees).
+MIN_TILT_SPREAD_DEG = 10.0
 
 
 class CalibrationError(RcmcalError):
@@ -40,6 +43,8 @@ class CameraCalibration:
     rejected: list[str] = field(default_factory=list)
     per_view_rms_px: list[float] = field(default_factory=list)
     model: CameraModel | None = None
+    distortion_model: str = ""
+    holdout_rms_px: float = float("nan")
 
     def to_json(self) -> dict:
         return {
@@ -52,6 +57,8 @@ class CameraCalibration:
             "image_width": self.camera.width,
             "image_height": self.camera.height,
             "rejected": list(self.rejected),
+            "distortion_model": self.distortion_model,
+            "holdout_rms_px": self.holdout_rms_px,
             "plane_rvec": None if self.model is None else self.model.plane_rvec.tolist(),
             "plane_tvec_mm": None if self.model is None else (self.model.plane_tvec * 1e3).tolist(),
         }
@@ -236,15 +243,12 @@ def calibrate_camera(
     obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_m
     object_points = [obj] * len(used)
     image_points = [c.astype(np.float32).reshape(-1, 1, 2) for c in corners]
-    crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-12)
-    try:
-        rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
-            object_points, image_points, size, None, None, flags=0, criteria=crit
-        )
-    except cv2.error:
-        rms, K = float("nan"), np.zeros((3, 3))
-    if not np.isfinite(rms) or K[0, 0] <= 0:
+    lens = choose_lens_model(object_points, image_points, size)
+    fit = _calibrate(object_points, image_points, size, lens.flags)
+    if fit is None:
         raise CalibrationError("the calibration did not converge: add views at different tilts")
+    rms, K, dist, rvecs, tvecs = fit
+    _check_tilts(rvecs)
     per_view = []
     for op, ip, rv, tv in zip(object_points, image_points, rvecs, tvecs):
         proj, _ = cv2.projectPoints(op, rv, tv, K, dist)
@@ -260,7 +264,23 @@ def calibrate_camera(
         rejected=rejected,
         per_view_rms_px=per_view,
         model=model,
+        distortion_model=lens.name,
+        holdout_rms_px=lens.holdout_rms_px,
     )
+
+
+def _check_tilts(rvecs: Sequence[np.ndarray]) -> None:
+    """Zhang's method needs boards at different orientations: refuse parallel views."""
+    import cv2
+
+    normals = np.array([cv2.Rodrigues(np.asarray(r, float))[0][:, 2] for r in rvecs])
+    cosines = np.clip(np.abs(normals @ normals.T), 0.0, 1.0)
+    spread_deg = float(np.rad2deg(np.arccos(cosines.min())))
+    if spread_deg < MIN_TILT_SPREAD_DEG:
+        raise CalibrationError(
+            f"the board views are all parallel (within {spread_deg:.1f} deg): tilt the board "
+            f"by at least {MIN_TILT_SPREAD_DEG:g} deg between views"
+        )
 
 
 def _model(size, K, dist, rvec, tvec, rms: float, pixel_m: float) -> CameraModel:  # noqa: ANN001

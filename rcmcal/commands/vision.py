@@ -8,6 +8,7 @@ import sys
 from rcmcal.commands.argtypes import positive
 from rcmcal.commands.common import print_table
 from rcmcal.io import check_outputs, print_json
+from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     ev.add_argument(
         "--needle-length-mm", type=positive, required=True, help="shoulder-to-tip needle length"
+    )
+    ev.add_argument(
+        "--needle-diameter-mm",
+        type=positive,
+        default=NEEDLE_DIAMETER_MM,
+        help=f"needle outer diameter, for the depth check (default {NEEDLE_DIAMETER_MM}: 23G)",
     )
     ev.add_argument("--segmenter", default="opencv", help="segmentation backend (default opencv)")
     ev.add_argument("--json", action="store_true", help="print one JSON document")
@@ -102,6 +109,7 @@ _FLAG_OF = {
     "pixel_size_mm": "--pixel-size-mm",
     "needle_length_mm": "--needle-length-mm",
     "square_mm": "--square-mm",
+    "needle_diameter_mm": "--needle-diameter-mm",
 }
 
 
@@ -127,6 +135,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             needle_length_mm=args.needle_length_mm,
             segmenter=segmenter,
             camera=camera,
+            needle_diameter_mm=args.needle_diameter_mm,
         )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None

@@ -160,6 +160,11 @@ class CameraModel:
         jac = (H[:2, :2] * p[2] - np.outer(p[:2], H[2, :2])) / p[2] ** 2
         return float(1.0 / np.sqrt(abs(np.linalg.det(jac))))
 
+    def working_distance_mm(self) -> float:
+        """Distance of the camera centre from the plane, millimetres."""
+        centre_b = -self.R.T @ self.plane_tvec
+        return float(abs(centre_b[2]) * 1e3)
+
     def nominal_pixel_size_mm(self) -> float:
         """Millimetres per pixel at the plane point seen at the image centre (or the fallback)."""
         if not self.has_plane:

@@ -31,6 +31,7 @@ from rcmcal.vision.frames import (  # noqa: F401 - re-exported: the frame I/O li
     list_frames,
     read_frame,
 )
+from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM, needle_depth
 from rcmcal.vision.observe import FrameObservation, observe_frame
 from rcmcal.vision.plane_map import PixelScale, PlaneMap, PlaneMetric, directions_mm
 from rcmcal.vision.segment import SegmentationError, Segmenter, get_segmenter
@@ -113,6 +114,7 @@ def evaluate_observations(
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     include_observations: bool = False,
     plane_map: PlaneMap | None = None,
+    needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
 ) -> dict[str, Any]:
     """RCM result (``rcmcal evaluate``'s JSON) from per-frame observations (ideal pixels).
 
@@ -146,6 +148,8 @@ def evaluate_observations(
     std_mm, std_rad = bootstrap_std(shoulders, directions, needle_length_mm, bootstrap_samples)
     measured = _measured_length_mm(used, plane_map)
     warnings += _quality_warnings(used, measured, est.rcm_to_tip, needle_length_mm)
+    depth = needle_depth(used, plane_map, needle_diameter_mm)
+    warnings += depth.warnings(est.shoulder_to_rcm)
     rcm_px = plane_map.to_image_px(est.rcm_point[None, :])[0]
     result = {
         "frames": int(total),
@@ -163,6 +167,8 @@ def evaluate_observations(
         "needle_length_measured_mm": measured,
         "pixel_size_mm": float(plane_map.pixel_size_mm),
         "scale": plane_map.kind,
+        "needle_diameter_measured_mm": depth.measured_diameter_mm,
+        "needle_depth_mm": depth.depth_mm,
     }
     if include_observations:  # the estimator's input, for figures (plane mm, right-handed)
         result["observations"] = {
@@ -254,6 +260,7 @@ def evaluate_frames(
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     include_observations: bool = False,
     camera_model: CameraModel | None = None,
+    needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
 ) -> dict[str, Any]:
     """Evaluate one maneuver from in-memory frames (the calibration loop's entry point).
 
@@ -267,6 +274,7 @@ def evaluate_frames(
         camera_model: the same as ``camera`` (the name the calibration loop uses).
         include_observations: add the per-frame shoulder points and needle directions (plane
             mm, the estimator's input) under ``observations``.
+        needle_diameter_mm: the gauge's outer diameter, for the depth check.
 
     Returns:
         The ``rcmcal evaluate`` result (docs/vision.md, "evaluate"), plus diagnostics.
@@ -297,6 +305,7 @@ def evaluate_frames(
         bootstrap_samples=bootstrap_samples,
         include_observations=include_observations,
         plane_map=plane_map,
+        needle_diameter_mm=needle_diameter_mm,
     )
 
 
@@ -316,6 +325,7 @@ def evaluate_folder(
     camera: Camera | CameraModel | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
+    needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
 ) -> dict[str, Any]:
     """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order.
 
@@ -361,4 +371,5 @@ def evaluate_folder(
         warnings=warnings,
         bootstrap_samples=bootstrap_samples,
         plane_map=plane_map,
+        needle_diameter_mm=needle_diameter_mm,
     )

@@ -37,6 +37,10 @@ class PlaneMap(Protocol):
 
     def to_image_px(self, coords_mm: np.ndarray) -> np.ndarray: ...
 
+    def mm_per_px(self, ideal_px: np.ndarray) -> float: ...
+
+    def working_distance_mm(self) -> float | None: ...
+
 
 class PixelScale:
     """Orthographic fallback: ``(u, -v) * pixel_size_mm`` of (undistorted) pixels."""
@@ -52,6 +56,12 @@ class PixelScale:
 
     def to_image_px(self, coords_mm: np.ndarray) -> np.ndarray:
         return plane_mm_to_image(coords_mm, self.pixel_size_mm)
+
+    def mm_per_px(self, ideal_px: np.ndarray) -> float:
+        return self.pixel_size_mm
+
+    def working_distance_mm(self) -> float | None:
+        return None  # an orthographic scale knows no distance
 
 
 class PlaneMetric:
@@ -71,6 +81,12 @@ class PlaneMetric:
 
     def to_image_px(self, coords_mm: np.ndarray) -> np.ndarray:
         return self.model.plane_mm_to_image(coords_mm)
+
+    def mm_per_px(self, ideal_px: np.ndarray) -> float:
+        return self.model.pixel_size_at_mm(self.to_plane_mm(np.asarray(ideal_px)[None, :])[0])
+
+    def working_distance_mm(self) -> float | None:
+        return self.model.working_distance_mm()
 
 
 def directions_mm(

@@ -284,3 +284,47 @@ def test_evaluate_through_a_calibrated_camera_file(cli, tmp_path):
     err = by_model["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
     err_px = by_px["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
     assert abs(err) < 0.01 and abs(err_px) > 0.05, (err, err_px)
+
+
+# ---- thick parts: the hub face seen obliquely --------------------------------------------------------
+
+
+@pytest.mark.parametrize("hub_off_axis_mm", [5.0, 10.0, 15.0])
+def test_thick_part_model_removes_the_oblique_face_bias(hub_off_axis_mm):
+    """Needle and hub rendered as cylinders in perspective; the hub 5-15 mm off the axis."""
+    m = _maneuver()
+    truth = truth_of(m)
+    shoulder = np.mean(m.shoulders, axis=0)
+    cam = _camera(center=tuple(shoulder - [hub_off_axis_mm * 1e-3, 0.0]))
+    look = LOOKS["default"].with_(blur_sigma_px=0.6)
+    renderer = NeedleRenderer(cam, PLANE, look, 1, solids=True)
+    frames = [renderer.render(s, d, m.needle_length) for s, d in zip(m.shoulders, m.directions)]
+    model = CameraModel.from_camera(cam)
+    flat = evaluate_frames(frames, needle_length_mm=35.0, camera_model=model)
+    hub_mm = 2e3 * look.hub_front_radius_m
+    thick = evaluate_frames(
+        frames, needle_length_mm=35.0, camera_model=model, hub_diameter_mm=hub_mm
+    )
+    bias = flat["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
+    err = thick["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
+    # the face moves by up to x r / Z: 0.03 mm at 5 mm, 0.09 mm at 15 mm (r = 0.9 mm, Z = 150)
+    assert bias > 0.3 * hub_off_axis_mm * 0.9 / 150, bias
+    assert abs(err) < 0.01, (err, bias)
+
+
+def test_hub_diameter_needs_a_camera_model():
+    from rcmcal.vision.evaluate import VisionInputError
+
+    with pytest.raises(VisionInputError, match="camera model"):
+        evaluate_frames([np.zeros((64, 64), np.uint8)], pixel_size_mm=0.05, hub_diameter_mm=1.8)
+
+
+def test_chord_of_a_fronto_ray_is_the_flat_silhouette():
+    from rcmcal.vision.thick_parts import chord_offsets
+
+    s = np.linspace(-1.0, 1.0, 5)
+    inside, lo, hi = chord_offsets(s, 1.0, np.zeros(5), np.zeros(5))
+    assert np.allclose(inside, 1.0 - np.abs(s)) and np.allclose(lo, 0) and np.allclose(hi, 0)
+    # a ray sloping along the axis by k sees the face of radius r extended by k sqrt(r^2 - s^2)
+    _, lo, _ = chord_offsets(np.array([0.0, 0.6]), 1.0, np.array([0.1, 0.1]), np.zeros(2))
+    assert np.allclose(lo, [-0.1, -0.08])

@@ -42,6 +42,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=NEEDLE_DIAMETER_MM,
         help=f"needle outer diameter, for the depth check (default {NEEDLE_DIAMETER_MM}: 23G)",
     )
+    ev.add_argument(
+        "--hub-diameter-mm",
+        type=positive,
+        help="diameter of the hub's front face: with --camera, the shoulder is found under the "
+        "pinhole from the face's silhouette (thick-part model; off by default)",
+    )
     ev.add_argument("--segmenter", default="opencv", help="segmentation backend (default opencv)")
     ev.add_argument("--json", action="store_true", help="print one JSON document")
     ev.set_defaults(func=run_evaluate)
@@ -110,6 +116,7 @@ _FLAG_OF = {
     "needle_length_mm": "--needle-length-mm",
     "square_mm": "--square-mm",
     "needle_diameter_mm": "--needle-diameter-mm",
+    "hub_diameter_mm": "--hub-diameter-mm",
 }
 
 
@@ -136,6 +143,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             segmenter=segmenter,
             camera=camera,
             needle_diameter_mm=args.needle_diameter_mm,
+            hub_diameter_mm=args.hub_diameter_mm,
         )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None

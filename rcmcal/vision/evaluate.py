@@ -33,7 +33,13 @@ from rcmcal.vision.frames import (  # noqa: F401 - re-exported: the frame I/O li
 )
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM, needle_depth
 from rcmcal.vision.observe import FrameObservation, observe_frame
-from rcmcal.vision.plane_map import PixelScale, PlaneMap, PlaneMetric, directions_mm
+from rcmcal.vision.plane_map import (
+    PixelScale,
+    PlaneMap,
+    PlaneMetric,
+    directions_mm,
+    shoulders_mm,
+)
 from rcmcal.vision.segment import SegmentationError, Segmenter, get_segmenter
 
 log = logging.getLogger(__name__)
@@ -67,7 +73,7 @@ def _plane_inputs(used: list[FrameObservation], plane_map: PlaneMap) -> tuple:
     """Shoulder points (mm) and unit directions of the used frames, in the plane."""
     shoulders_px = np.array([o.shoulder_px for o in used])
     dirs_px = np.array([o.direction_px for o in used])
-    return plane_map.to_plane_mm(shoulders_px), directions_mm(plane_map, shoulders_px, dirs_px)
+    return shoulders_mm(plane_map, used), directions_mm(plane_map, shoulders_px, dirs_px)
 
 
 def _measured_length_mm(used: list[FrameObservation], plane_map: PlaneMap) -> float:
@@ -194,16 +200,24 @@ def _check_length(needle_length_mm: float) -> None:
 
 
 def plane_map_for(
-    pixel_size_mm: float | None = None, camera: Camera | CameraModel | None = None
+    pixel_size_mm: float | None = None,
+    camera: Camera | CameraModel | None = None,
+    hub_diameter_mm: float | None = None,
 ) -> PlaneMap:
     """The map from ideal pixels to plane mm for these settings.
 
     A :class:`CameraModel` with a plane pose measures through the plane (unless
     ``pixel_size_mm`` is given, which then overrides its scale, the lens still undistorting).
     Otherwise the pixel size (given, or the camera's own) scales undistorted pixels.
+    ``hub_diameter_mm`` (the hub's front face) turns on the thick-part model
+    (:mod:`rcmcal.vision.thick_parts`), which needs a camera model.
     """
     if isinstance(camera, CameraModel) and camera.has_plane and pixel_size_mm is None:
-        return PlaneMetric(camera)
+        return PlaneMetric(camera, hub_diameter_mm)
+    if hub_diameter_mm is not None:
+        raise VisionInputError(
+            "hub_diameter_mm (the thick-part model) needs a camera model with a plane pose"
+        )
     if pixel_size_mm is None and camera is not None:
         own = camera.pixel_size_mm if isinstance(camera, CameraModel) else None
         if isinstance(camera, Camera) and camera.pixel_size_m is not None:
@@ -261,6 +275,7 @@ def evaluate_frames(
     include_observations: bool = False,
     camera_model: CameraModel | None = None,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
+    hub_diameter_mm: float | None = None,
 ) -> dict[str, Any]:
     """Evaluate one maneuver from in-memory frames (the calibration loop's entry point).
 
@@ -275,6 +290,8 @@ def evaluate_frames(
         include_observations: add the per-frame shoulder points and needle directions (plane
             mm, the estimator's input) under ``observations``.
         needle_diameter_mm: the gauge's outer diameter, for the depth check.
+        hub_diameter_mm: the hub's front-face diameter: with a camera model, the shoulder is
+            found under the pinhole from the face's silhouette (thick-part model).
 
     Returns:
         The ``rcmcal evaluate`` result (docs/vision.md, "evaluate"), plus diagnostics.
@@ -283,7 +300,7 @@ def evaluate_frames(
     frames = list(frames)
     if not frames:
         raise VisionInputError("no frames to evaluate")
-    plane_map = plane_map_for(pixel_size_mm, camera)
+    plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
     seg = _resolve_segmenter(segmenter)
     first = np.asarray(frames[0]).shape
@@ -326,6 +343,7 @@ def evaluate_folder(
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
+    hub_diameter_mm: float | None = None,
 ) -> dict[str, Any]:
     """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order.
 
@@ -333,7 +351,7 @@ def evaluate_folder(
     Unreadable files are rejected (counted, named in a warning); mixed image sizes are an error.
     """
     paths = list_frames(folder)
-    plane_map = plane_map_for(pixel_size_mm, camera)
+    plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
     seg = _resolve_segmenter(segmenter)
 

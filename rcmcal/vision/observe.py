@@ -56,6 +56,8 @@ class FrameObservation:
         line_rms_px: RMS orthogonal residual of the center points about the fitted line.
         points: center points used in the line fit.
         face_points: face-edge points used for the shoulder.
+        face_px: (N, 2) those face-edge points (for the thick-part model).
+        axis_px: a point of the center line (with ``direction_px``, the line).
     """
 
     ok: bool
@@ -67,6 +69,8 @@ class FrameObservation:
     line_rms_px: float = float("nan")
     points: int = 0
     face_points: int = 0
+    face_px: np.ndarray | None = None
+    axis_px: np.ndarray | None = None
 
 
 def _reject(reason: str) -> FrameObservation:
@@ -455,18 +459,22 @@ def _refine_crossings(
     return rows_f[good], tf[good]
 
 
-def _shoulder_on_line(face_pts: np.ndarray, c_fit: np.ndarray, d_fit: np.ndarray) -> np.ndarray:
-    """Section 4: the face line (t = a + b s in the needle's frame) meets the center line."""
-    n_fit = np.array([-d_fit[1], d_fit[0]])
-    ss = (face_pts - c_fit) @ n_fit
-    tt = (face_pts - c_fit) @ d_fit
+def face_line_offset(ss: np.ndarray, tt: np.ndarray) -> float:
+    """Where the face line ``t = a + b s`` (face points at (s, t) in the needle's frame) meets
+    the center line ``s = 0``: ``a`` (the median t when the points are all on one side)."""
     if np.ptp(ss) > 1e-6 and (np.any(ss > 0) and np.any(ss < 0)):
         A = np.stack([np.ones_like(ss), ss], axis=1)
         coef, *_ = np.linalg.lstsq(A, tt, rcond=None)
-        t_sh = float(coef[0])
-    else:
-        t_sh = float(np.median(tt))
-    return c_fit + t_sh * d_fit
+        return float(coef[0])
+    return float(np.median(tt))
+
+
+def _shoulder_on_line(face_pts: np.ndarray, c_fit: np.ndarray, d_fit: np.ndarray) -> np.ndarray:
+    """Section 4: the face line meets the center line: the shoulder point."""
+    n_fit = np.array([-d_fit[1], d_fit[0]])
+    ss = (face_pts - c_fit) @ n_fit
+    tt = (face_pts - c_fit) @ d_fit
+    return c_fit + face_line_offset(ss, tt) * d_fit
 
 
 def observe_frame(
@@ -513,4 +521,6 @@ def observe_frame(
         line_rms_px=rms,
         points=int(len(pts_u)),
         face_points=int(rows_f.size),
+        face_px=face_pts,
+        axis_px=c_fit,
     )

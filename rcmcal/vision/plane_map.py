@@ -69,10 +69,11 @@ class PlaneMetric:
 
     kind = "camera"
 
-    def __init__(self, model: CameraModel) -> None:
+    def __init__(self, model: CameraModel, hub_diameter_mm: float | None = None) -> None:
         if not model.has_plane:
             raise RcmcalError(f"{model.source}: the camera model has no plane pose")
         self.model = model
+        self.hub_diameter_mm = hub_diameter_mm
         self.lens = model
         self.pixel_size_mm = model.nominal_pixel_size_mm()
 
@@ -87,6 +88,22 @@ class PlaneMetric:
 
     def working_distance_mm(self) -> float | None:
         return self.model.working_distance_mm()
+
+
+def shoulders_mm(plane_map: PlaneMap, observations: list) -> np.ndarray:
+    """Shoulder points (N, 2, plane mm) of observations; through the thick-part model when the
+    map is a :class:`PlaneMetric` that knows the hub's diameter."""
+    hub = getattr(plane_map, "hub_diameter_mm", None)
+    if hub is None:
+        return plane_map.to_plane_mm(np.array([o.shoulder_px for o in observations]))
+    from rcmcal.vision.thick_parts import shoulder_mm
+
+    return np.array(
+        [
+            shoulder_mm(plane_map.model, o.face_px, o.axis_px, o.direction_px, 0.5 * hub)
+            for o in observations
+        ]
+    )
 
 
 def directions_mm(

@@ -184,13 +184,25 @@ class NeedleRenderer:
         plane: the working plane the needle lies in.
         look: appearance settings.
         seed: seeds the noise (and nothing else: geometry is given per frame).
+        solids: draw the needle and the hub's front as cylinders (axis in the plane) seen in
+            perspective, so an off-axis hub face is seen obliquely and its silhouette moves by
+            about ``x r / Z`` towards the tip (:mod:`rcmcal.vision.thick_parts`); else flat
+            silhouettes in the plane (the default, which the estimator's tests assume).
     """
 
     BAND_ROWS = 48
 
-    def __init__(self, camera: Camera, plane: Plane, look: Look | None = None, seed: int = 0):
+    def __init__(
+        self,
+        camera: Camera,
+        plane: Plane,
+        look: Look | None = None,
+        seed: int = 0,
+        solids: bool = False,
+    ):
         if (look or Look()).bit_depth not in (8, 16):
             raise CameraError("bit_depth must be 8 or 16")
+        self.solids = bool(solids)
         self.camera = camera
         self.plane = plane
         self.look = look or Look()
@@ -270,8 +282,39 @@ class NeedleRenderer:
         s = ((a * perp[0] + c * perp[1]) / px_m).astype(np.float32)
         return t, s
 
-    def _shade(self, t: np.ndarray, s: np.ndarray, bg: np.ndarray, g: dict) -> np.ndarray:
+    def _obliquity(self, uu, vv, d, perp):  # noqa: ANN001, ANN202
+        """Per pixel: the ray's change of (t, s) per unit height above the plane (k_t, k_s)."""
+        cam = self.camera
+        if cam.has_distortion:
+            xn_all, yn_all = _GRID.get(cam)
+            rows = slice(int(vv[0]), int(vv[-1]) + 1)
+            cols = slice(int(uu[0]), int(uu[-1]) + 1)
+            xn, yn = xn_all[rows, cols], yn_all[rows, cols]
+        else:
+            Kinv = np.linalg.inv(cam.K)
+            U, V = np.meshgrid(uu, vv)
+            xn = Kinv[0, 0] * U + Kinv[0, 1] * V + Kinv[0, 2]
+            yn = Kinv[1, 1] * V + Kinv[1, 2]
+        p = self.plane
+        axes = [cam.R @ (v[0] * p.e1 + v[1] * p.e2) for v in (d, perp)] + [cam.R @ p.normal]
+
+        def dot(a):  # noqa: ANN001, ANN202 - ray (xn, yn, 1) in camera axes dotted with a
+            return a[0] * xn + a[1] * yn + a[2]
+
+        wn = dot(axes[2])
+        return (dot(axes[0]) / wn).astype(np.float32), (dot(axes[1]) / wn).astype(np.float32)
+
+    def _shade(
+        self,
+        t: np.ndarray,
+        s: np.ndarray,
+        bg: np.ndarray,
+        g: dict,
+        k=None,  # noqa: ANN001
+    ) -> np.ndarray:
         """The band's noise-free image from its needle-frame coordinates (lengths in pixels)."""
+        from rcmcal.vision.thick_parts import chord_offsets
+
         look = self.look
         abs_s = np.abs(s)
         rn = g["rn"]
@@ -279,7 +322,11 @@ class NeedleRenderer:
         in_needle = _smoothstep_coverage(rn - abs_s)
         # needle: flat at the shoulder (t = 0), bevelled tip (t = L at x = +1)
         t_end = (g["L_px"] - 0.5 * g["bevel_px"]) + np.float32(0.5 * g["bevel_px"]) * x
-        cov_n = in_needle * np.clip(np.minimum(t, t_end - t) + 0.5, 0.0, 1.0)
+        lo_n = hi_n = 0.0
+        if k is not None:  # a cylinder in perspective: the ray spans a chord of t values
+            inside, lo_n, hi_n = chord_offsets(s, rn, *k)
+            in_needle = _smoothstep_coverage(inside)
+        cov_n = in_needle * np.clip(np.minimum(t + hi_n, t_end - t - lo_n) + 0.5, 0.0, 1.0)
         shade = np.sqrt(np.maximum(1.0 - x * x, 0.0))
         shade *= np.float32(0.45 * look.needle_level)
         shade += np.float32(0.55 * look.needle_level)
@@ -289,8 +336,12 @@ class NeedleRenderer:
         # hub: flat front face at t = 0, conical taper to r_h, then cylindrical
         rf_px, rh_px = g["rf_px"], g["rh_px"]
         r_t = rf_px + (rh_px - rf_px) * np.clip(t * np.float32(-1.0 / g["taper_px"]), 0.0, 1.0)
+        face = -t  # distance behind the flat front face
+        if k is not None:  # the front face (radius r_f) seen obliquely: chord's nearest t
+            inside_f, lo_f, _ = chord_offsets(s, rf_px, *k)
+            face = np.where(inside_f > 0, -(t + lo_f), face)
         cov_h = _smoothstep_coverage(r_t - abs_s) * np.clip(
-            np.minimum(-t, t + np.float32(g["hub_px"])) + 0.5, 0.0, 1.0
+            np.minimum(face, t + np.float32(g["hub_px"])) + 0.5, 0.0, 1.0
         )
         xh = np.minimum(abs_s / r_t, 1.0)
         thick = 0.35 + np.sqrt(1.0 - xh * xh)
@@ -378,7 +429,8 @@ class NeedleRenderer:
             uu = np.arange(bu0, bu1, dtype=np.float64)
             vv = np.arange(e0, e1, dtype=np.float64)
             t, s = self._band_coords(uu, vv, S, d, perp, g["px_m"])
-            img = self._shade(t, s, self._bg[e0:e1, bu0:bu1], g)
+            k = self._obliquity(uu, vv, d, perp) if self.solids else None
+            img = self._shade(t, s, self._bg[e0:e1, bu0:bu1], g, k)
             if sigma > 0:
                 img = cv2.GaussianBlur(img, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
                 if img.ndim == 2:

@@ -14,6 +14,13 @@ Measured (all on one core, ``cv2.setNumThreads(1)``, unless a key says otherwise
 - ``validation_stage``: the paper's Fig. 12 setup, a perfect rotation stage turning the needle
   +-14 degrees three times about a known point: detection error of the RCM position and of the
   deviation (the paper: 0.144 mm and 0.29 degree).
+
+    python benchmarks/vision.py --camera-models [--scale 2]   # only the camera-model table
+
+- ``camera_models``: one maneuver per effect (lens, tilt, hub off the optical axis with the
+  needle and hub as cylinders in perspective, needle depth) through a pinhole at Z = 150 mm,
+  at 1 / scale of the paper's resolution; the same frames evaluated through the pixel size,
+  the camera model, and the camera model with the thick-part model: error against the truth.
 """
 
 from __future__ import annotations
@@ -265,11 +272,78 @@ def bench_validation_stage(frames: int) -> dict:
     }
 
 
+CAMERA_EFFECTS = [  # name, tilt (deg), corner shift, hub off axis (mm), depth (mm), solids
+    ("none (fronto-parallel, no lens)", (0.0, 0.0), 0.0, None, 0.0, False),
+    ("lens k1: image corner -1 %", (0.0, 0.0), -0.01, None, 0.0, False),
+    ("lens k1: image corner +1 %", (0.0, 0.0), 0.01, None, 0.0, False),
+    ("camera tilted 10 deg", (10.0, 0.0), 0.0, None, 0.0, False),
+    ("tilted 10 + 5 deg and lens -1 %", (10.0, 5.0), -0.01, None, 0.0, False),
+    ("hub 5 mm off axis, thick parts", (0.0, 0.0), 0.0, 5.0, 0.0, True),
+    ("hub 10 mm off axis, thick parts", (0.0, 0.0), 0.0, 10.0, 0.0, True),
+    ("hub 15 mm off axis, thick parts", (0.0, 0.0), 0.0, 15.0, 0.0, True),
+    ("needle 2 mm towards the camera", (0.0, 0.0), 0.0, None, 2.0, False),
+    ("needle 2 mm away from the camera", (0.0, 0.0), 0.0, None, -2.0, False),
+]
+
+
+def bench_camera_models(scale: int, frames: int) -> list[dict]:
+    from rcmcal.vision.camera import Plane, plane_camera, radial_k1_for_corner_shift
+    from rcmcal.vision.camera_model import CameraModel
+    from rcmcal.vision.render import NeedleRenderer
+
+    w, h, px = W // scale, H // scale, PX * scale
+    plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.8e-3, frames=frames)
+    truth = truth_of(m)
+    look = LOOKS["default"].with_(blur_sigma_px=1.2 / scale)
+    mid = np.mean(m.shoulders + 0.5 * m.needle_length * m.directions, axis=0)
+    shoulder = np.mean(m.shoulders, axis=0)
+    rows = []
+    for name, tilt, corner, hub_off, depth, solids in CAMERA_EFFECTS:
+        centre = tuple(mid if hub_off is None else shoulder - [hub_off * 1e-3, 0.0])
+        k1 = radial_k1_for_corner_shift(plane_camera(plane, px, w, h, 0.15, centre), corner)
+        cam = plane_camera(plane, px, w, h, 0.15, centre, tilt, [k1, 0, 0, 0, 0])
+        needle_plane = Plane(np.array([0.0, 0.0, depth * 1e-3]), plane.e1, plane.e2)
+        renderer = NeedleRenderer(cam, needle_plane, look, seed=1, solids=solids)
+        fr = [renderer.render(s, d, m.needle_length) for s, d in zip(m.shoulders, m.directions)]
+        model = CameraModel.from_camera(cam)
+        runs = {
+            "pixel_size": evaluate_frames(
+                fr, pixel_size_mm=model.nominal_pixel_size_mm(), needle_length_mm=35.0
+            ),
+            "camera": evaluate_frames(fr, needle_length_mm=35.0, camera_model=model),
+            "camera_thick": evaluate_frames(
+                fr,
+                needle_length_mm=35.0,
+                camera_model=model,
+                hub_diameter_mm=2e3 * look.hub_front_radius_m,
+            ),
+        }
+        row = {"effect": name, "k1": round(k1, 4)}
+        for key, r in runs.items():
+            row[key] = {
+                "rcm_to_tip_error_mm": round(r["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"], 4),
+                "deviation_error_deg": round(r["deviation_deg"] - truth["deviation_deg"], 4),
+            }
+        row["camera"]["needle_depth_mm"] = round(runs["camera"]["needle_depth_mm"], 2)
+        row["rcm_to_tip_std_mm"] = round(runs["camera"]["rcm_to_tip_std_mm"], 4)
+        row["deviation_std_deg"] = round(runs["camera"]["deviation_std_deg"], 4)
+        rows.append(row)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer frames and cases")
+    ap.add_argument("--camera-models", action="store_true", help="only the camera-model table")
+    ap.add_argument("--scale", type=int, default=2, help="resolution 1/scale (--camera-models)")
+    ap.add_argument("--frames", type=int, default=24, help="frames per maneuver (--camera-models)")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
+    if args.camera_models:
+        rows = bench_camera_models(args.scale, args.frames)
+        print(json.dumps({"camera_models": rows, "scale": args.scale}, indent=2))
+        return 0
     q = args.quick
     with tempfile.TemporaryDirectory() as tmp:
         doc = {

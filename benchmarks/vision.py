@@ -18,7 +18,8 @@ Measured (all on one core, ``cv2.setNumThreads(1)``, unless a key says otherwise
     python benchmarks/vision.py --camera-models [--scale 2]   # only the camera-model table
 
 - ``camera_models``: one maneuver per effect (lens, tilt, hub off the optical axis with the
-  needle and hub as cylinders in perspective, needle depth) through a pinhole at Z = 150 mm,
+  needle and hub as cylinders in perspective, needle depth) through a pinhole at Z = 150 mm
+  (every effect but the first rendered with the needle and hub as cylinders in perspective),
   at 1 / scale of the paper's resolution; the same frames evaluated through the pixel size,
   the camera model, and the camera model with the thick-part model: error against the truth.
 """
@@ -273,16 +274,17 @@ def bench_validation_stage(frames: int) -> dict:
 
 
 CAMERA_EFFECTS = [  # name, tilt (deg), corner shift, hub off axis (mm), depth (mm), solids
-    ("none (fronto-parallel, no lens)", (0.0, 0.0), 0.0, None, 0.0, False),
-    ("lens k1: image corner -1 %", (0.0, 0.0), -0.01, None, 0.0, False),
-    ("lens k1: image corner +1 %", (0.0, 0.0), 0.01, None, 0.0, False),
-    ("camera tilted 10 deg", (10.0, 0.0), 0.0, None, 0.0, False),
-    ("tilted 10 + 5 deg and lens -1 %", (10.0, 5.0), -0.01, None, 0.0, False),
-    ("hub 5 mm off axis, thick parts", (0.0, 0.0), 0.0, 5.0, 0.0, True),
-    ("hub 10 mm off axis, thick parts", (0.0, 0.0), 0.0, 10.0, 0.0, True),
-    ("hub 15 mm off axis, thick parts", (0.0, 0.0), 0.0, 15.0, 0.0, True),
-    ("needle 2 mm towards the camera", (0.0, 0.0), 0.0, None, 2.0, False),
-    ("needle 2 mm away from the camera", (0.0, 0.0), 0.0, None, -2.0, False),
+    ("flat silhouettes, fronto-parallel, no lens", (0.0, 0.0), 0.0, None, 0.0, False),
+    ("thick parts only (hub 17.5 mm off axis)", (0.0, 0.0), 0.0, None, 0.0, True),
+    ("lens k1: image corner -1 %", (0.0, 0.0), -0.01, None, 0.0, True),
+    ("lens k1: image corner +1 %", (0.0, 0.0), 0.01, None, 0.0, True),
+    ("camera tilted 10 deg", (10.0, 0.0), 0.0, None, 0.0, True),
+    ("tilted 10 + 5 deg and lens -1 %", (10.0, 5.0), -0.01, None, 0.0, True),
+    ("hub 5 mm off axis", (0.0, 0.0), 0.0, 5.0, 0.0, True),
+    ("hub 10 mm off axis", (0.0, 0.0), 0.0, 10.0, 0.0, True),
+    ("hub 15 mm off axis", (0.0, 0.0), 0.0, 15.0, 0.0, True),
+    ("needle 2 mm towards the camera", (0.0, 0.0), 0.0, None, 2.0, True),
+    ("needle 2 mm away from the camera", (0.0, 0.0), 0.0, None, -2.0, True),
 ]
 
 
@@ -312,13 +314,14 @@ def bench_camera_models(scale: int, frames: int) -> list[dict]:
                 fr, pixel_size_mm=model.nominal_pixel_size_mm(), needle_length_mm=35.0
             ),
             "camera": evaluate_frames(fr, needle_length_mm=35.0, camera_model=model),
-            "camera_thick": evaluate_frames(
+        }
+        if solids:  # the thick-part model describes cylinders, not the flat renderer
+            runs["camera_thick"] = evaluate_frames(
                 fr,
                 needle_length_mm=35.0,
                 camera_model=model,
                 hub_diameter_mm=2e3 * look.hub_front_radius_m,
-            ),
-        }
+            )
         row = {"effect": name, "k1": round(k1, 4)}
         for key, r in runs.items():
             row[key] = {

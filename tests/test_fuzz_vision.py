@@ -405,3 +405,35 @@ def fuzz_counts() -> dict:
 
 if __name__ == "__main__":
     print(json.dumps(fuzz_counts()))
+
+
+def test_evaluate_json_is_strict(cli, tmp_path, monkeypatch):
+    """Non-finite diagnostics (no tip found, a degenerate bootstrap) print as null, not NaN."""
+    import rcmcal.vision.evaluate as ev
+
+    def fake(*args, **kwargs):
+        return {
+            "frames": 3,
+            "frames_used": 3,
+            "rcm_to_tip_mm": 20.0,
+            "deviation_deg": 0.1,
+            "rcm_px": [1.0, 2.0],
+            "rcm_to_tip_std_mm": float("nan"),
+            "deviation_std_deg": float("inf"),
+            "needle_length_measured_mm": float("nan"),
+            "warnings": [],
+            "scale": "pixel_size",
+        }
+
+    monkeypatch.setattr(ev, "evaluate_folder", fake)
+    (tmp_path / "f").mkdir()
+    r = cli(
+        "evaluate", tmp_path / "f", "--pixel-size-mm", "0.016", "--needle-length-mm", "35", "--json"
+    )
+    assert r.code == 0, r.err
+
+    def refuse(name):
+        raise AssertionError(f"{name} in --json output")
+
+    doc = json.loads(r.out, parse_constant=refuse)
+    assert doc["rcm_to_tip_std_mm"] is None and doc["needle_length_measured_mm"] is None

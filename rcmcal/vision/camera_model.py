@@ -183,7 +183,7 @@ class CameraModel:
             width=self.width,
             height=self.height,
             K=self.K,
-            dist=self.dist if self.dist.size in (4, 5, 8, 12, 14) else np.zeros(5),
+            dist=self.dist,
             R=self.R if self.has_plane else np.eye(3),
             t=self.plane_tvec if self.has_plane else np.zeros(3),
             pixel_size_m=None if pixel is None else pixel * 1e-3,

@@ -328,3 +328,21 @@ def test_chord_of_a_fronto_ray_is_the_flat_silhouette():
     # a ray sloping along the axis by k sees the face of radius r extended by k sqrt(r^2 - s^2)
     _, lo, _ = chord_offsets(np.array([0.0, 0.6]), 1.0, np.array([0.1, 0.1]), np.zeros(2))
     assert np.allclose(lo, [-0.1, -0.08])
+
+
+def test_camera_specs_per_plane(tmp_path):
+    from rcmcal.vision.camera_files import camera_models_from_specs
+
+    path = tmp_path / "xz.yaml"
+    CameraModel.from_camera(_camera()).save(path)
+    models = camera_models_from_specs([f"xz={path}"])
+    assert set(models) == {"xz"} and models["xz"].has_plane
+    for bad, fragment in [
+        ("xz", "PLANE=CAMERA"),
+        ("=a.yaml", "PLANE=CAMERA"),
+        (f"xz={path}", "twice"),
+    ]:
+        with pytest.raises(CameraError, match=fragment):
+            camera_models_from_specs([f"xz={path}", bad] if fragment == "twice" else [bad])
+    with pytest.raises(CameraError, match="cannot read"):
+        camera_models_from_specs([f"yz={tmp_path / 'missing.yaml'}"])

@@ -334,3 +334,22 @@ def save_camera_model(path: str | os.PathLike, m: CameraModel, extra: dict | Non
     from rcmcal.io import atomic_write_text
 
     return atomic_write_text(path, camera_model_text(m, extra))
+
+
+def camera_models_from_specs(specs: list[str] | tuple[str, ...]) -> dict[str, CameraModel]:
+    """``["xz=cam_xz.yaml", "yz=cam_yz.yaml"]`` -> {plane name: loaded camera model}.
+
+    For the calibration loop's ``--camera PLANE=CAMERA.yaml`` (one per plane). Raises
+    :class:`CameraError` for a spec without ``=``, an empty plane name, a plane given twice, or
+    a camera file that does not load.
+    """
+    models: dict[str, CameraModel] = {}
+    for spec in specs:
+        plane, sep, path = str(spec).partition("=")
+        plane = plane.strip()
+        if not sep or not plane or not path.strip():
+            raise CameraError(f"camera spec {spec!r} must look like PLANE=CAMERA.yaml")
+        if plane in models:
+            raise CameraError(f"camera spec {spec!r}: plane {plane!r} is given twice")
+        models[plane] = load_camera_model(path.strip())
+    return models

@@ -8,6 +8,8 @@ about the normal (the convention of :mod:`rcmcal.estimate`).
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +22,41 @@ AXES = "xyz"
 NAMING_TOLERANCE_RAD = math.radians(1.0)
 #: World axes tried, in this order, as the first plane's normal (y first: the side view).
 NORMAL_PREFERENCE = (1, 0, 2)
+
+
+_NAMED_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+def parse_axis(value: str | Sequence[float], what: str) -> tuple[float, float, float]:
+    """A unit axis from ``x``, ``-z``, ``+y``, ``"ax,ay,az"`` / ``"ax ay az"`` or three numbers.
+
+    The one axis parser (needle axes, plane normals). Raises :class:`RcmcalError` naming
+    ``what`` (e.g. ``"needle axis"``), never a command-line flag.
+    """
+    usage = f"{what} must be x, y, z, -x, -y, -z or three numbers ax,ay,az"
+    if isinstance(value, str):
+        text = value.strip().lower()
+        key = text.lstrip("+-")
+        if key in _NAMED_AXES:
+            sign = -1.0 if text.startswith("-") else 1.0
+            return tuple(sign * v for v in _NAMED_AXES[key])
+        parts = [v for v in re.split(r"[,\s]+", text) if v]
+    elif isinstance(value, Sequence):
+        parts = list(value)
+    else:
+        raise RcmcalError(f"{usage}, got {value!r}")
+    if len(parts) != 3 or any(isinstance(v, bool) for v in parts):
+        raise RcmcalError(f"{usage}, got {value!r}")
+    try:
+        vector = np.array([float(v) for v in parts])
+    except (TypeError, ValueError):
+        raise RcmcalError(f"{usage}, got {value!r}") from None
+    if not np.all(np.isfinite(vector)):
+        raise RcmcalError(f"{what} must be finite, got {value!r}")
+    norm = float(np.linalg.norm(vector))
+    if norm < 1e-12:
+        raise RcmcalError(f"{what} must not be the zero vector")
+    return tuple(float(v) for v in vector / norm)
 
 
 def plane_name(normal: np.ndarray, fallback: str) -> str:

@@ -99,7 +99,7 @@ class Needle:
         directions = np.empty((len(trajectory), 3))
         model, data, fid = self.robot.model, self.robot.data, self.frame_id
         for k, q in enumerate(trajectory):
-            pin.forwardKinematics(model, data, q)
+            pin.forwardKinematics(model, data, self.robot.pinocchio_q(q))
             pose = pin.updateFramePlacement(model, data, fid)
             tips[k] = pose.translation
             directions[k] = pose.rotation @ self.axis
@@ -114,9 +114,7 @@ class Needle:
         """(3 + len(basis), nv) Jacobian of the tip velocity and of the angular velocity's
         components along ``basis`` (two unit vectors perpendicular to the needle when the roll
         is free, the identity when it is held)."""
-        jac = pin.computeFrameJacobian(
-            self.robot.model, self.robot.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
+        jac = self.robot.frame_jacobian(q, self.frame_id)
         return np.vstack([jac[:3], DIRECTION_WEIGHT_M * (basis @ jac[3:])])
 
 
@@ -135,7 +133,6 @@ def solve_needle_pose(
     target_direction = target_direction / np.linalg.norm(target_direction)
     basis = np.eye(3) if target_rotation is not None else perpendicular_basis(target_direction)
     rows = 3 + len(basis)
-    model = needle.robot.model
     error_norm = math.inf
     for _ in range(IK_MAX_ITERATIONS):
         state = needle.state(q)
@@ -159,7 +156,7 @@ def solve_needle_pose(
         largest = float(np.max(np.abs(step)))
         if largest > IK_MAX_STEP:
             step *= IK_MAX_STEP / largest
-        q = pin.integrate(model, q, step)
+        q = q + step  # every coordinate is a revolute or prismatic joint: integration is a sum
     if error_norm < 1e-9:  # converged to numerical precision, just short of the strict bound
         return q
     raise ManeuverError(

@@ -1,12 +1,18 @@
 """A robot loaded from URDF, with named kinematic parameters and Pinocchio kinematics.
 
-yourdfpy parses and checks the file's structure; Pinocchio computes the kinematics. Units are SI
-(m, rad) as in URDF.
+:mod:`rcmcal.descriptions` reads and checks the file's structure; Pinocchio computes the
+kinematics. Units are SI (m, rad) as in URDF.
 
-Kinematic parameters are every joint origin's ``x y z roll pitch yaw`` and a zero ``offset`` of
-every movable joint, named ``<joint>.<component>``. Pinocchio merges fixed joints into frames,
-so a perturbed copy re-composes the joint and frame placements from the URDF origins itself
-(:meth:`RobotModel.with_values`): no re-parsing, and fixed-joint parameters work.
+The robot is the chain from the root to the tip frame: when a tip is given, joints off that
+chain (other arms, legs, fingers) are left out of the model: they cannot move the tip, so they
+are neither degrees of freedom nor analysed parameters (their URDF values are written back
+unchanged). Mimic joints on the chain follow their leader, ``value = multiplier * q + offset``;
+the robot's coordinates are the independent joints only.
+
+Kinematic parameters are every chain joint origin's ``x y z roll pitch yaw`` and a zero
+``offset`` of every movable joint, named ``<joint>.<component>``. Pinocchio merges fixed joints
+into frames, so a perturbed copy re-composes the joint and frame placements from the URDF
+origins itself (:meth:`RobotModel.with_values`): no re-parsing, and fixed-joint parameters work.
 """
 
 from __future__ import annotations
@@ -15,7 +21,6 @@ import contextlib
 import copy
 import hashlib
 import io
-import logging
 import math
 import os
 import xml.etree.ElementTree as ET
@@ -27,14 +32,23 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from rcmcal.descriptions import (
+    JointInfo,
+    chain_to,
+    floats,
+    kinematic_copy,
+    parse_xml,
+    read_structure,
+)
 from rcmcal.errors import RobotModelError
 
 ORIGIN_COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
 COMPONENTS = ORIGIN_COMPONENTS + ("offset",)
-MOVABLE_TYPES = ("revolute", "continuous", "prismatic")
 #: Range given to continuous joints in the Pinocchio model (they become bounded revolute joints
 #: so that every movable joint has exactly one configuration coordinate), radians.
 CONTINUOUS_RANGE_RAD = 4 * math.pi
+
+_Joint = JointInfo
 
 
 def shipped_urdf(filename: str) -> str:
@@ -63,29 +77,6 @@ class Parameter:
         return self.unit == "rad"
 
 
-@dataclass(frozen=True)
-class _Joint:
-    name: str
-    type: str
-    parent: str
-    child: str
-    axis: np.ndarray
-    lower: float
-    upper: float
-
-
-def _floats(text: str | None, count: int, what: str) -> list[float]:
-    if text is None:
-        return [0.0] * count
-    try:
-        values = [float(v) for v in text.split()]
-    except ValueError:
-        raise RobotModelError(f"{what}: not numbers: {text!r}") from None
-    if len(values) != count:
-        raise RobotModelError(f"{what}: expected {count} numbers, got {text!r}")
-    return values
-
-
 def _fmt(value: float) -> str:
     return repr(float(value))
 
@@ -97,150 +88,122 @@ def origin_transform(
     return pin.SE3(pin.rpy.rpyToMatrix(roll, pitch, yaw), np.array([x, y, z]))
 
 
+def read_urdf_bytes(path: str | Path) -> bytes:
+    """The bytes of a URDF file; :class:`RobotModelError` when missing or unreadable."""
+    path = Path(path)
+    if not path.exists():
+        raise RobotModelError(f"URDF file not found: {path}")
+    if not path.is_file():
+        raise RobotModelError(f"not a file: {path}")
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise RobotModelError(f"cannot read URDF {path}: {exc.strerror or exc}") from None
+
+
 class RobotModel:
     """A URDF robot: parameters, Pinocchio model, joint limits; cheap perturbed copies.
 
-    Build it with :meth:`load` (file) or :meth:`from_xml` (string).
+    Build it with :meth:`load` (file) or :meth:`from_xml` (string). With ``tip_frame`` the
+    model is the chain from the root to that frame; without, the whole file.
     """
 
-    def __init__(self, tree: ET.ElementTree, source: str) -> None:
+    def __init__(self, tree: ET.ElementTree, source: str, tip_frame: str | None = None) -> None:
         self._tree = tree
         self.source = source
         root = tree.getroot()
-        if root.tag != "robot":
-            raise RobotModelError(
-                f"{source}: not a URDF (root element <{root.tag}>, expected <robot>)"
-            )
         self.name = root.get("name", "robot")
-        self._joints, self._root_link = self._read_structure(root)
+        self.all_joints, self._root_link = read_structure(root, source)
+        self.tip_frame = tip_frame
+        self._joints = (
+            chain_to(tip_frame, self.all_joints, source) if tip_frame else list(self.all_joints)
+        )
+        if not any(j.movable for j in self._joints):
+            where = f"the chain to {tip_frame!r}" if tip_frame else "the URDF"
+            raise RobotModelError(f"{source}: {where} has no movable joints")
         self.parameters: tuple[Parameter, ...] = tuple(self._read_parameters(root))
         self._by_name = {p.name: p for p in self.parameters}
         self.values: dict[str, float] = {p.name: p.nominal for p in self.parameters}
         self.model = self._build_pinocchio(root)
         self.data = self.model.createData()
-        self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
-        movable = {j.name: j for j in self._joints if j.type in MOVABLE_TYPES}
-        self.lower = np.array([movable[n].lower for n in self.joint_names])
-        self.upper = np.array([movable[n].upper for n in self.joint_names])
-        self._link_parent_joint = {j.child: j for j in self._joints}
+        self._set_coordinates()
+        self._apply_placements()
         self.checksum = hashlib.sha256(self._structure_text().encode()).hexdigest()
+
+    def _set_coordinates(self) -> None:
+        """The robot's coordinates (independent joints) and the map to Pinocchio's."""
+        by_name = {j.name: j for j in self.all_joints}
+        pin_names = tuple(self.model.names[1:])
+        active: list[str] = []
+        for name in pin_names:
+            mimic = by_name[name].mimic
+            leader = name if mimic is None else mimic.joint
+            if leader not in active:
+                active.append(leader)
+        self.joint_names: tuple[str, ...] = tuple(active)
+        self._pin_names = pin_names
+        self.mimic_joints = tuple(n for n in pin_names if by_name[n].mimic is not None)
+        mapping = np.zeros((len(pin_names), len(active)))
+        shift = np.zeros(len(pin_names))
+        for i, name in enumerate(pin_names):
+            mimic = by_name[name].mimic
+            if mimic is None:
+                mapping[i, active.index(name)] = 1.0
+            else:
+                mapping[i, active.index(mimic.joint)] = mimic.multiplier
+                shift[i] = mimic.offset
+        identity = mapping.shape[0] == mapping.shape[1] and np.array_equal(
+            mapping, np.eye(len(active))
+        )
+        self._mimic_map = None if identity else (mapping, shift)
+        joints = [by_name[n] for n in active]
+        self.lower = np.array([j.lower for j in joints])
+        self.upper = np.array([j.upper for j in joints])
+        self.velocity_limits = np.array([j.velocity for j in joints])
 
     # -- loading -------------------------------------------------------------------------
 
     @classmethod
-    def load(cls, path: str | Path) -> RobotModel:
+    def load(cls, path: str | Path, tip_frame: str | None = None) -> RobotModel:
         """Load a URDF file. Raises :class:`RobotModelError` with a one-line reason."""
-        path = Path(path)
-        if not path.exists():
-            raise RobotModelError(f"URDF file not found: {path}")
-        if not path.is_file():
-            raise RobotModelError(f"not a file: {path}")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise RobotModelError(f"cannot read URDF {path}: {exc}") from None
-        return cls.from_xml(text, source=str(path))
+        return cls.from_xml(read_urdf_bytes(path), source=str(path), tip_frame=tip_frame)
 
     @classmethod
-    def from_xml(cls, text: str, source: str = "<string>") -> RobotModel:
-        try:
-            parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
-            tree = ET.ElementTree(ET.fromstring(text, parser=parser))
-        except ET.ParseError as exc:
-            raise RobotModelError(f"malformed URDF {source}: {exc}") from None
-        if tree.getroot().tag != "robot":
-            raise RobotModelError(
-                f"{source}: not a URDF (root element <{tree.getroot().tag}>, expected <robot>)"
-            )
-        _check_with_yourdfpy(text, source)
-        return cls(tree, source)
-
-    def _read_structure(self, root: ET.Element) -> tuple[list[_Joint], str]:
-        links = [link.get("name") for link in root.findall("link")]
-        joints: list[_Joint] = []
-        for element in root.findall("joint"):
-            name, kind = element.get("name"), element.get("type")
-            parent, child = element.find("parent"), element.find("child")
-            if not name or parent is None or child is None:
-                raise RobotModelError(f"{self.source}: a joint lacks its name, parent or child")
-            if kind in ("floating", "planar"):
-                raise RobotModelError(
-                    f"{self.source}: joint {name!r} is {kind}; only revolute, continuous, "
-                    "prismatic and fixed joints are supported"
-                )
-            if kind not in MOVABLE_TYPES + ("fixed",):
-                raise RobotModelError(f"{self.source}: joint {name!r} has unknown type {kind!r}")
-            axis_el = element.find("axis")
-            axis = np.array(
-                _floats(None if axis_el is None else axis_el.get("xyz"), 3, name)
-                if axis_el is not None
-                else [1.0, 0.0, 0.0]
-            )
-            if kind in MOVABLE_TYPES:
-                norm = np.linalg.norm(axis)
-                if norm < 1e-12:
-                    raise RobotModelError(f"{self.source}: joint {name!r} has a zero axis")
-                axis = axis / norm
-            lower, upper = -math.inf, math.inf
-            limit = element.find("limit")
-            if kind in ("revolute", "prismatic") and limit is None:
-                raise RobotModelError(
-                    f"{self.source}: {kind} joint {name!r} has no <limit> element"
-                )
-            if parent.get("link") not in links or child.get("link") not in links:
-                raise RobotModelError(
-                    f"{self.source}: joint {name!r} refers to a link that is not defined "
-                    f"({parent.get('link')!r} -> {child.get('link')!r})"
-                )
-            if kind in ("revolute", "prismatic") and limit is not None:
-                lower = float(limit.get("lower", "0"))
-                upper = float(limit.get("upper", "0"))
-            if kind == "continuous":
-                lower, upper = -CONTINUOUS_RANGE_RAD, CONTINUOUS_RANGE_RAD
-            if element.find("mimic") is not None:
-                kind = "fixed"  # mimic joints (gripper fingers) are frozen at their zero
-                lower, upper = -math.inf, math.inf
-            joints.append(
-                _Joint(name, kind, parent.get("link"), child.get("link"), axis, lower, upper)
-            )
-        children = {j.child for j in joints}
-        roots = [link for link in links if link not in children]
-        if len(roots) != 1:
-            raise RobotModelError(f"{self.source}: expected one root link, found {roots or 'none'}")
-        if not any(j.type in MOVABLE_TYPES for j in joints):
-            raise RobotModelError(f"{self.source}: the URDF has no movable joints")
-        return joints, roots[0]
+    def from_xml(
+        cls, text: str | bytes, source: str = "<string>", tip_frame: str | None = None
+    ) -> RobotModel:
+        """Build from URDF text; the structure is checked before Pinocchio sees it."""
+        return cls(parse_xml(text, source), source, tip_frame)
 
     def _read_parameters(self, root: ET.Element) -> Iterable[Parameter]:
-        kinds = {j.name: j.type for j in self._joints}
-        for element in root.findall("joint"):
-            name = element.get("name")
-            origin = element.find("origin")
-            xyz = _floats(
-                None if origin is None else origin.get("xyz"), 3, f"joint {name} origin xyz"
-            )
-            rpy = _floats(
-                None if origin is None else origin.get("rpy"), 3, f"joint {name} origin rpy"
-            )
+        elements = {e.get("name"): e for e in root.findall("joint")}
+        for joint in self._joints:
+            origin = elements[joint.name].find("origin")
+            where = f"joint {joint.name!r} origin"
+            xyz = floats(None if origin is None else origin.get("xyz"), 3, where, self.source)
+            rpy = floats(None if origin is None else origin.get("rpy"), 3, where, self.source)
             for component, value in zip(ORIGIN_COMPONENTS, xyz + rpy):
                 unit = "m" if component in ("x", "y", "z") else "rad"
-                yield Parameter(f"{name}.{component}", name, component, unit, value)
-            if kinds[name] in MOVABLE_TYPES:
-                unit = "m" if kinds[name] == "prismatic" else "rad"
-                yield Parameter(f"{name}.offset", name, "offset", unit, 0.0)
+                yield Parameter(f"{joint.name}.{component}", joint.name, component, unit, value)
+            if joint.movable:
+                unit = "m" if joint.type == "prismatic" else "rad"
+                yield Parameter(f"{joint.name}.offset", joint.name, "offset", unit, 0.0)
 
     def _kinematic_xml(self, root: ET.Element) -> str:
-        """The URDF reduced to what Pinocchio needs: no meshes, continuous joints bounded."""
-        robot = copy.deepcopy(root)
+        """The chain as Pinocchio needs it: no meshes, no mimic, continuous joints bounded."""
+        robot = kinematic_copy(root)
+        on_chain = {j.name for j in self._joints}
+        links = {self._root_link} | {j.child for j in self._joints}
         for link in robot.findall("link"):
-            for tag in ("visual", "collision"):
-                for element in link.findall(tag):
-                    link.remove(element)
+            if link.get("name") not in links:
+                robot.remove(link)
         for joint in robot.findall("joint"):
+            if joint.get("name") not in on_chain:
+                robot.remove(joint)
+                continue
             mimic = joint.find("mimic")
             if mimic is not None:
                 joint.remove(mimic)
-                joint.set("type", "fixed")
             if joint.get("type") == "continuous":
                 joint.set("type", "revolute")
                 limit = joint.find("limit")
@@ -261,9 +224,9 @@ class RobotModel:
         return model
 
     def _structure_text(self) -> str:
-        rows = [
+        rows = [  # the whole file, whatever the tip: copies on other chains compare equal
             f"{j.name}|{j.type}|{j.parent}|{j.child}|{j.axis.round(12).tolist()}"
-            for j in self._joints
+            for j in self.all_joints
         ]
         return "\n".join(rows)
 
@@ -279,8 +242,8 @@ class RobotModel:
             ) from None
 
     def movable_joint(self, name: str) -> _Joint:
-        for joint in self._joints:
-            if joint.name == name and joint.type in MOVABLE_TYPES:
+        for joint in self.all_joints:
+            if joint.name == name and joint.movable:
                 return joint
         raise RobotModelError(f"unknown movable joint {name!r}")
 
@@ -319,39 +282,31 @@ class RobotModel:
         model = self.model
         # link -> (Pinocchio joint id it moves with, its placement in that joint's frame)
         poses: dict[str, tuple[int, pin.SE3]] = {self._root_link: (0, pin.SE3.Identity())}
-        pending = list(self._joints)
-        while pending:
-            progressed = False
-            for joint in list(pending):
-                if joint.parent not in poses:
-                    continue
-                pending.remove(joint)
-                progressed = True
-                parent_id, parent_pose = poses[joint.parent]
-                placement = parent_pose * self._origin(joint.name)
-                if joint.type in MOVABLE_TYPES:
-                    jid = model.getJointId(joint.name)
-                    model.jointPlacements[jid] = placement * self._offset_motion(joint)
-                    poses[joint.child] = (jid, pin.SE3.Identity())
-                else:
-                    poses[joint.child] = (parent_id, placement)
-                    for frame_name, kind in (
-                        (joint.name, pin.FrameType.FIXED_JOINT),
-                        (joint.child, pin.FrameType.BODY),
-                    ):
-                        if model.existFrame(frame_name, kind):
-                            fid = model.getFrameId(frame_name, kind)
-                            frame = model.frames[fid]
-                            frame.placement = placement
-                            model.frames[fid] = frame
-            if not progressed:
-                raise RobotModelError(f"{self.source}: joints do not form a tree")
+        for joint in self._ordered:
+            parent_id, parent_pose = poses[joint.parent]
+            placement = parent_pose * self._origin(joint.name)
+            if joint.movable:
+                jid = model.getJointId(joint.name)
+                model.jointPlacements[jid] = placement * self._offset_motion(joint)
+                poses[joint.child] = (jid, pin.SE3.Identity())
+                continue
+            poses[joint.child] = (parent_id, placement)
+            for frame_name, kind in (
+                (joint.name, pin.FrameType.FIXED_JOINT),
+                (joint.child, pin.FrameType.BODY),
+            ):
+                if model.existFrame(frame_name, kind):
+                    fid = model.getFrameId(frame_name, kind)
+                    frame = model.frames[fid]
+                    frame.placement = placement
+                    model.frames[fid] = frame
 
     # -- kinematics ----------------------------------------------------------------------
 
     @property
     def dof(self) -> int:
-        return self.model.nq
+        """Independent joints of the chain (mimic joints follow their leader)."""
+        return len(self.joint_names)
 
     def frame_id(self, name: str) -> int:
         """Id of the frame ``name``: a link's body frame first, else a joint's frame."""
@@ -365,7 +320,7 @@ class RobotModel:
                 return self.model.getFrameId(name, kind)
         raise RobotModelError(
             f"frame {name!r} does not exist in {self.source} (last links: "
-            f"{', '.join(self.link_names()[-5:])}); give an existing link with --tip-frame"
+            f"{', '.join(self.link_names()[-5:])}); give an existing link as the tip frame"
         )
 
     def link_names(self) -> list[str]:
@@ -374,19 +329,24 @@ class RobotModel:
     def longest_chain_end(self) -> str:
         """The link at the end of the longest chain from the root (ties: the later link)."""
         depth = {self._root_link: 0}
-        for joint in self._ordered_joints():
+        for joint in self._ordered:
             depth[joint.child] = depth[joint.parent] + 1
         best = max(depth.values())
         return [link for link, d in depth.items() if d == best][-1]
 
-    def _ordered_joints(self) -> list[_Joint]:
-        ordered, known, pending = [], {self._root_link}, list(self._joints)
-        while pending:
-            for joint in list(pending):
-                if joint.parent in known:
-                    ordered.append(joint)
-                    known.add(joint.child)
-                    pending.remove(joint)
+    @property
+    def _ordered(self) -> list[_Joint]:
+        """The modelled joints, each after the joint of its parent link."""
+        if self.tip_frame:
+            return self._joints
+        children: dict[str, list[_Joint]] = {}
+        for joint in self._joints:
+            children.setdefault(joint.parent, []).append(joint)
+        ordered, stack = [], [self._root_link]
+        while stack:
+            for joint in reversed(children.get(stack.pop(), [])):
+                ordered.append(joint)
+                stack.append(joint.child)
         return ordered
 
     def tool_joints(self, frame_name: str) -> list[str]:
@@ -396,7 +356,7 @@ class RobotModel:
         by_name = {j.name: j for j in self._joints}
         chain = []
         joint = by_name.get(frame_name) or parent_joint.get(frame_name)
-        while joint is not None and joint.type not in MOVABLE_TYPES:
+        while joint is not None and not joint.movable:
             chain.append(joint.name)
             joint = parent_joint.get(joint.parent)
         return chain[::-1]
@@ -408,30 +368,52 @@ class RobotModel:
         return next((j.name for j in self._joints if j.child == frame_name), None)
 
     def configuration(self, joint_values: Mapping[str, float] | None = None) -> np.ndarray:
-        """Pinocchio configuration from ``{joint name: value}`` (missing joints: 0)."""
-        q = np.zeros(self.model.nq)
+        """Configuration from ``{joint name: value}`` (missing joints: 0).
+
+        Joints off the chain are refused; a mimic joint is set through its leader.
+        """
+        q = np.zeros(self.dof)
         for name, value in (joint_values or {}).items():
             if name not in self.joint_names:
                 raise RobotModelError(
-                    f"unknown joint {name!r} in the pose (movable joints: {', '.join(self.joint_names)})"
+                    f"unknown joint {name!r} in the pose (the chain's joints: "
+                    f"{', '.join(self.joint_names)})"
                 )
             q[self.joint_names.index(name)] = value
         return q
 
+    def pinocchio_q(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration (mimic joints included) from the robot's coordinates."""
+        if self._mimic_map is None:
+            return q
+        mapping, shift = self._mimic_map
+        return mapping @ np.asarray(q, dtype=float) + shift
+
     def frame_pose(self, q: np.ndarray, frame_id: int) -> pin.SE3:
-        pin.forwardKinematics(self.model, self.data, q)
+        pin.forwardKinematics(self.model, self.data, self.pinocchio_q(q))
         return pin.updateFramePlacement(self.model, self.data, frame_id)
 
+    def frame_jacobian(self, q: np.ndarray, frame_id: int) -> np.ndarray:
+        """(6, dof) Jacobian of a frame, world-aligned, in the robot's coordinates."""
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, self.pinocchio_q(q), frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return jac if self._mimic_map is None else jac @ self._mimic_map[0]
+
     def limit_violations(self, q: np.ndarray, tolerance: float = 1e-9) -> list[str]:
-        """Human-readable descriptions of the joints of ``q`` outside their limits."""
+        """Human-readable descriptions of the joints of ``q`` outside their limits
+        (mimic joints included, at the value their leader gives them)."""
         problems = []
-        for i, name in enumerate(self.joint_names):
-            if not (self.lower[i] - tolerance <= q[i] <= self.upper[i] + tolerance):
-                joint = self.movable_joint(name)
+        names, values = self.joint_names, np.asarray(q, dtype=float)
+        if self._mimic_map is not None:
+            names, values = self._pin_names, self.pinocchio_q(values)
+        for name, value in zip(names, values):
+            joint = self.movable_joint(name)
+            if not (joint.lower - tolerance <= value <= joint.upper + tolerance):
                 scale, unit = (1e3, "mm") if joint.type == "prismatic" else (180 / math.pi, "deg")
                 problems.append(
-                    f"joint {name!r} at {q[i] * scale:.2f} {unit} is outside its limits "
-                    f"[{self.lower[i] * scale:.2f}, {self.upper[i] * scale:.2f}] {unit}"
+                    f"joint {name!r} at {value * scale:.2f} {unit} is outside its limits "
+                    f"[{joint.lower * scale:.2f}, {joint.upper * scale:.2f}] {unit}"
                 )
         return problems
 
@@ -448,9 +430,11 @@ class RobotModel:
         joints = {j.name: j for j in self._joints}
         for element in tree.getroot().findall("joint"):
             name = element.get("name")
-            joint = joints[name]
+            joint = joints.get(name)
+            if joint is None:  # off the chain: not modelled, written unchanged
+                continue
             placement = self._origin(name)
-            if joint.type in MOVABLE_TYPES and self.values[f"{name}.offset"] != 0.0:
+            if joint.movable and self.values[f"{name}.offset"] != 0.0:
                 placement = placement * self._offset_motion(joint)
                 xyz, rpy = placement.translation, pin.rpy.matrixToRpy(placement.rotation)
             else:
@@ -482,27 +466,3 @@ def _quiet_native_stderr():
     finally:
         os.dup2(saved, 2)
         os.close(saved)
-
-
-def _check_with_yourdfpy(text: str, source: str) -> None:
-    """Parse with yourdfpy (without meshes) so structural errors are reported early."""
-    import yourdfpy
-
-    yourdfpy_log = logging.getLogger("yourdfpy")
-    level = yourdfpy_log.level
-    yourdfpy_log.setLevel(logging.CRITICAL)  # it logs parse details; we report one line
-    try:
-        urdf = yourdfpy.URDF.load(
-            io.BytesIO(text.encode("utf-8")),
-            build_scene_graph=False,
-            build_collision_scene_graph=False,
-            load_meshes=False,
-            load_collision_meshes=False,
-        )
-    except Exception as exc:  # yourdfpy raises lxml and value errors of many kinds
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotModelError(f"malformed URDF {source}: {first}") from None
-    finally:
-        yourdfpy_log.setLevel(level)
-    if urdf.robot is None:
-        raise RobotModelError(f"malformed URDF {source}: no <robot> element")

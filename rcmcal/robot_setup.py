@@ -1,24 +1,24 @@
-"""Resolve ``ROBOT`` (a registered name or a URDF path) into everything the commands need.
+"""Build a :class:`RobotSetup`, everything the commands need, from a resolved :class:`RobotSpec`.
 
-A registered robot brings its tip frame, needle axis, home pose, aliases, instrument
-parameters and planes. A bare URDF gets defaults, each overridable: the tip frame at the end of
-the longest chain, the needle along the tip frame's +z, a well-conditioned home pose
-(:func:`well_conditioned_home`) and derived planes. Units: SI.
+No registry here: :mod:`rcmcal.resolve` turns ``ROBOT`` (a registered name, a URDF or xacro
+path) into a spec and calls :func:`setup_robot`. A registered robot brings its tip frame,
+needle axis, home pose, aliases, instrument parameters and planes. A bare URDF gets defaults,
+each overridable: the tip frame of :func:`rcmcal.descriptions.choose_tip`, the needle along
+the tip frame's +z, a well-conditioned home pose (:func:`well_conditioned_home`) and derived
+planes. Units: SI.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from rcmcal.descriptors import PlaneSpec, RobotSpec
 from rcmcal.errors import RcmcalError, RobotModelError
-from rcmcal.planes import WorkingPlane, derive_plane_specs, plane_name
+from rcmcal.planes import WorkingPlane, derive_plane_specs, parse_axis, plane_name
 from rcmcal.rcm import DIRECTION_WEIGHT_M, Needle, RcmController, perpendicular_basis
 from rcmcal.robot import RobotModel
 
@@ -43,6 +43,8 @@ class RobotSetup:
     plane_specs: tuple[PlaneSpec, PlaneSpec]
     aliases: dict[str, str] = field(default_factory=dict)
     registered: bool = False
+    #: Why the tip frame is the one it is (``protocol --json`` gives it).
+    tip_frame_reason: str = ""
 
     @property
     def needle_length_m(self) -> float:
@@ -94,52 +96,35 @@ class RobotSetup:
         return tuple(self.canonical(n) for n in self.spec.instrument_parameters)
 
 
-def _parse_axis(text: str) -> tuple[float, float, float]:
-    named = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
-    t = text.strip().lower()
-    sign = -1.0 if t.startswith("-") else 1.0
-    key = t.lstrip("+-")
-    if key in named:
-        return tuple(sign * v for v in named[key])
-    try:
-        values = tuple(float(v) for v in re.split(r"[,\s]+", t) if v)
-    except ValueError:
-        values = ()
-    if len(values) != 3 or not any(values):
-        raise RcmcalError(
-            f"needle axis {text!r}: give x, y, z, -x, ... or three numbers 'ax,ay,az'"
-        )
-    return values
-
-
 def parse_home(text: str, model: RobotModel) -> dict[str, float]:
-    """``--home``: joint values in degrees (revolute) or mm (prismatic), as a comma list in
-    joint order or ``name=value`` pairs."""
+    """The ``home`` argument: joint values in degrees (revolute) or mm (prismatic), as a comma
+    list in the chain's joint order or ``name=value`` pairs (joints not named stay at 0)."""
     items = [item.strip() for item in text.split(",") if item.strip()]
-    pairs: list[tuple[str, str]] = []
-    if all("=" in item for item in items):
-        pairs = [tuple(item.split("=", 1)) for item in items]
-    elif any("=" in item for item in items):
-        raise RcmcalError("--home: use either a plain comma list or name=value pairs, not both")
+    named = [item for item in items if "=" in item]
+    if named and len(named) != len(items):
+        raise RcmcalError("home: use either a plain comma list or name=value pairs, not both")
+    if named:
+        pairs = [tuple(part.strip() for part in item.split("=", 1)) for item in items]
+    elif len(items) != model.dof:
+        raise RcmcalError(
+            f"home: expected {model.dof} values ({', '.join(model.joint_names)}), got {len(items)}"
+        )
     else:
-        if len(items) != model.dof:
-            raise RcmcalError(
-                f"--home: expected {model.dof} values ({', '.join(model.joint_names)}), got {len(items)}"
-            )
         pairs = list(zip(model.joint_names, items))
     home = {}
     for name, value in pairs:
-        name = name.strip()
-        joint = model.movable_joint(name) if name in model.joint_names else None
-        if joint is None:
+        if name not in model.joint_names:
             raise RcmcalError(
-                f"--home: unknown joint {name!r} (joints: {', '.join(model.joint_names)})"
+                f"home: unknown joint {name!r} (the chain's joints: {', '.join(model.joint_names)})"
             )
         try:
             number = float(value)
         except ValueError:
-            raise RcmcalError(f"--home: {value!r} is not a number") from None
-        home[name] = number * 1e-3 if joint.type == "prismatic" else math.radians(number)
+            raise RcmcalError(f"home: {value!r} is not a number") from None
+        if not math.isfinite(number):
+            raise RcmcalError(f"home: {name} must be finite, got {value!r}")
+        prismatic = model.movable_joint(name).type == "prismatic"
+        home[name] = number * 1e-3 if prismatic else math.radians(number)
     return home
 
 
@@ -227,74 +212,47 @@ def _axis_aligned(model: RobotModel, needle: Needle, q: np.ndarray) -> np.ndarra
     return None if model.limit_violations(aligned) else aligned
 
 
-def resolve_robot(
-    robot: str,
-    tip_frame: str | None = None,
-    needle_axis: str | None = None,
-    home: str | None = None,
-    needle_length_m: float | None = None,
-    rcm_distance_m: float | None = None,
-    instrument: Sequence[str] | None = None,
-    registry=None,  # noqa: ANN001 - rcmcal.plugins.PluginRegistry
-    spec: RobotSpec | None = None,
-) -> RobotSetup:
-    """Resolve a registered robot name or a URDF path, applying the overrides.
+@dataclass(frozen=True)
+class Overrides:
+    """What the user may override on any robot (SI units; ``None``: the spec's or the default).
 
-    ``spec`` declares the robot directly (e.g. from a YAML robot spec); ``robot`` is then only
-    used in messages.
+    ``needle_axis`` and ``home`` are text as typed (:func:`rcmcal.planes.parse_axis`,
+    :func:`parse_home`); ``instrument`` lists parameter names or aliases.
     """
-    from rcmcal.plugins import default_registry
 
-    registry = registry or default_registry()
-    looks_like_path = robot.endswith(".urdf") or "/" in robot or Path(robot).exists()
-    if spec is not None:
-        registered = True
-    elif robot in registry.robots and not Path(robot).is_file():
-        spec, registered = registry.robot(robot), True
-    elif looks_like_path:
-        model = RobotModel.load(robot)
-        spec, registered = (
-            RobotSpec(
-                name=model.name,
-                description=f"URDF {robot}",
-                urdf=robot,
-                tip_frame=model.longest_chain_end(),
-            ),
-            False,
-        )
-    else:
-        registry.robot(robot)  # raises "unknown robot" with the registered names
-        raise AssertionError
-    model = RobotModel.load(spec.urdf)
+    tip_frame: str | None = None
+    needle_axis: str | None = None
+    home: str | None = None
+    needle_length_m: float | None = None
+    rcm_distance_m: float | None = None
+    instrument: Sequence[str] | None = None
+
+
+def setup_robot(
+    spec: RobotSpec,
+    overrides: Overrides = Overrides(),
+    registered: bool = True,
+    model: RobotModel | None = None,
+) -> RobotSetup:
+    """The :class:`RobotSetup` of a resolved robot ``spec`` with ``overrides`` applied.
+
+    ``registered`` is False for a bare URDF (its spec is derived): its instrument parameters
+    and home pose are then the defaults. ``model``: the spec's URDF already loaded (to the
+    final tip frame), to avoid loading it twice.
+    """
+    tip = overrides.tip_frame or spec.tip_frame
+    if model is None or model.tip_frame != tip:
+        model = RobotModel.load(spec.urdf, tip_frame=tip)
     if model.dof < MIN_MOVABLE_JOINTS:
         raise RobotModelError(
-            f"{robot} has {model.dof} movable joint(s); a software RCM needs at least "
+            f"{spec.name}: the chain to {tip!r} has {model.dof} movable joint(s) "
+            f"({', '.join(model.joint_names)}); a software RCM needs at least "
             f"{MIN_MOVABLE_JOINTS} (tip position and needle direction)"
         )
-    changes = {}
-    if tip_frame:
-        changes["tip_frame"] = tip_frame
-    if needle_axis:
-        changes["needle_axis"] = _parse_axis(needle_axis)
-    if needle_length_m is not None:
-        changes["needle_length_m"] = needle_length_m
-    if rcm_distance_m is not None:
-        changes["rcm_distance_m"] = rcm_distance_m
-    if instrument:
-        changes["instrument_parameters"] = tuple(instrument)
-    elif not registered:
-        tip = changes.get("tip_frame", spec.tip_frame)
-        changes["instrument_parameters"] = default_instrument_parameters(model, tip)
-    if changes:
-        spec = _replace(spec, **changes)
-    if not 0 < spec.rcm_distance_m < spec.needle_length_m:
-        raise RcmcalError(
-            f"the RCM distance from the tip ({spec.rcm_distance_m * 1e3:g} mm) must lie between 0 "
-            f"and the needle length ({spec.needle_length_m * 1e3:g} mm)"
-        )
+    spec = _with_overrides(spec, overrides, registered, model)
     needle = Needle(model, spec.tip_frame, np.array(spec.needle_axis, dtype=float))
-    if home:
-        q_home = model.configuration(parse_home(home, model))
+    if overrides.home:
+        q_home = model.configuration(parse_home(overrides.home, model))
     elif registered:
         q_home = model.configuration(spec.home)
     else:
@@ -302,8 +260,45 @@ def resolve_robot(
     problems = model.limit_violations(q_home)
     if problems:
         raise RcmcalError(f"the home pose is outside the joint limits: {problems[0]}")
-    direction = needle.state(q_home).direction
-    if spec.planes and not (tip_frame or needle_axis or home):
+    keep_planes = not (overrides.tip_frame or overrides.needle_axis or overrides.home)
+    plane_specs = _plane_specs(spec, needle.state(q_home).direction, keep_planes)
+    aliases = dict(spec.aliases)
+    for target in aliases.values():
+        model.parameter(target)
+    for name in spec.instrument_parameters:
+        model.parameter(aliases.get(name, name))
+    return RobotSetup(spec.name, spec, model, needle, q_home, plane_specs, aliases, registered)
+
+
+def _with_overrides(
+    spec: RobotSpec, overrides: Overrides, registered: bool, model: RobotModel
+) -> RobotSpec:
+    changes: dict[str, object] = {}
+    if overrides.tip_frame:
+        changes["tip_frame"] = overrides.tip_frame
+    if overrides.needle_axis:
+        changes["needle_axis"] = parse_axis(overrides.needle_axis, "needle axis")
+    if overrides.needle_length_m is not None:
+        changes["needle_length_m"] = overrides.needle_length_m
+    if overrides.rcm_distance_m is not None:
+        changes["rcm_distance_m"] = overrides.rcm_distance_m
+    if overrides.instrument:
+        changes["instrument_parameters"] = tuple(overrides.instrument)
+    elif not registered:
+        tip = changes.get("tip_frame", spec.tip_frame)
+        changes["instrument_parameters"] = default_instrument_parameters(model, tip)
+    spec = replace(spec, **changes) if changes else spec
+    if not 0 < spec.rcm_distance_m < spec.needle_length_m:
+        raise RcmcalError(
+            f"the RCM distance from the tip ({spec.rcm_distance_m * 1e3:g} mm) must lie between 0 "
+            f"and the needle length ({spec.needle_length_m * 1e3:g} mm)"
+        )
+    return spec
+
+
+def _plane_specs(spec: RobotSpec, direction: np.ndarray, keep: bool) -> tuple[PlaneSpec, PlaneSpec]:
+    """The spec's planes (unless ``keep`` is False), else two derived from the needle."""
+    if spec.planes and keep:
         if len(spec.planes) != 2:
             raise RcmcalError(
                 f"robot {spec.name} must fix exactly two planes, not {len(spec.planes)}"
@@ -311,16 +306,11 @@ def resolve_robot(
         plane_specs = tuple(spec.planes)
     else:
         plane_specs = derive_plane_specs(direction)
-    aliases = dict(spec.aliases)
-    for target in aliases.values():
-        model.parameter(target)
-    for name in spec.instrument_parameters:
-        model.parameter(aliases.get(name, name))
     for spec_plane in plane_specs:
         expected = plane_name(np.array(spec_plane.normal), spec_plane.name)
         if expected in ("xy", "xz", "yz") and expected != spec_plane.name:
             raise RcmcalError(f"plane {spec_plane.name!r} has a normal that names it {expected!r}")
-    return RobotSetup(spec.name, spec, model, needle, q_home, plane_specs, aliases, registered)
+    return plane_specs
 
 
 def default_instrument_parameters(model: RobotModel, tip_frame: str) -> tuple[str, ...]:
@@ -344,7 +334,9 @@ def default_instrument_parameters(model: RobotModel, tip_frame: str) -> tuple[st
     return tuple(names + [f"{tool[-1]}.{axis}" for axis in "xyz"])
 
 
-def _replace(spec: RobotSpec, **changes) -> RobotSpec:  # noqa: ANN003
-    from dataclasses import replace
+def __getattr__(name: str):  # noqa: ANN202 - compatibility: resolve_robot moved to rcmcal.resolve
+    if name == "resolve_robot":
+        from rcmcal.resolve import resolve_robot
 
-    return replace(spec, **changes)
+        return resolve_robot
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

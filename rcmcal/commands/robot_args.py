@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from rcmcal.robot_setup import RobotSetup, resolve_robot
+from rcmcal.resolve import resolve_robot
+from rcmcal.robot_setup import RobotSetup
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:

@@ -14,16 +14,20 @@ bad tree) ever sees it. Units: SI (m, rad), as in URDF.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
+import os
 import re
 import xml.etree.ElementTree as ET
 import xml.parsers.expat
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from rcmcal.errors import RobotModelError
+from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
 
 #: File names taken as robot descriptions (not registered names).
 DESCRIPTION_SUFFIXES = (".urdf", ".URDF", ".xacro")
@@ -390,7 +394,6 @@ def chain_to(frame: str, joints: list[JointInfo], source: str) -> list[JointInfo
 def yourdfpy_check(data: bytes, source: str) -> None:
     """A second opinion from yourdfpy (slow to import: for contract checks and tests, not the
     hot path). Raises :class:`RobotModelError` with its first line."""
-    import io
     import logging
 
     import yourdfpy
@@ -488,3 +491,140 @@ def choose_tip(joints: list[JointInfo], root_link: str, source: str) -> tuple[st
 
 def _ancestors(link: str, chain) -> set[str]:  # noqa: ANN001
     return {j.parent for j in chain(link)}
+
+
+# -- xacro and package paths -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DescriptionOptions:
+    """How a description file is read: xacro arguments and the folders packages are found in.
+
+    ``package_paths`` are searched first, then ``ROS_PACKAGE_PATH`` and ``AMENT_PREFIX_PATH``
+    (``<prefix>/share/<package>``). A folder is a package (its ``package.xml`` names it, or its
+    name is the package's) or holds packages (up to two levels down).
+    """
+
+    xacro_args: tuple[tuple[str, str], ...] = ()
+    package_paths: tuple[str, ...] = ()
+
+
+def parse_xacro_arg(text: str) -> tuple[str, str]:
+    """``NAME:=VALUE`` (xacro's own syntax) -> ``(NAME, VALUE)``."""
+    name, sep, value = text.partition(":=")
+    if not sep or not name.strip():
+        raise ArgumentError("xacro_arg", f"{text!r}: give NAME:=VALUE")
+    return name.strip(), value
+
+
+def _package_name(folder: Path) -> str | None:
+    manifest = folder / "package.xml"
+    if not manifest.is_file():
+        return None
+    try:
+        name = parse_xml(manifest.read_bytes(), str(manifest)).getroot().find("name")
+    except (OSError, RobotModelError):
+        return None
+    return None if name is None or not name.text else name.text.strip()
+
+
+def _search_roots(options: DescriptionOptions) -> list[tuple[str, Path]]:
+    roots = [("package path", Path(p)) for p in options.package_paths]
+    for entry in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep):
+        if entry:
+            roots.append(("ROS_PACKAGE_PATH", Path(entry)))
+    for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if entry:
+            roots.append(("AMENT_PREFIX_PATH", Path(entry) / "share"))
+    return roots
+
+
+def _package_in(root: Path, name: str) -> Path | None:
+    """``root`` itself, or a folder up to two levels below it, that is package ``name``."""
+    level = [root]
+    for _ in range(3):
+        for folder in level:
+            if folder.name == name or _package_name(folder) == name:
+                return folder
+        level = [c for folder in level for c in sorted(folder.iterdir()) if c.is_dir()]
+    return None
+
+
+def find_package(name: str, options: DescriptionOptions) -> Path:
+    """The folder of ROS package ``name``. Raises :class:`ArgumentError` naming it."""
+    roots = _search_roots(options)
+    for _, root in roots:
+        found = _package_in(root, name) if root.is_dir() else None
+        if found is not None:
+            return found
+    searched = ", ".join(dict.fromkeys(kind for kind, _ in roots)) or "no folders given"
+    raise ArgumentError(
+        "package_path",
+        f"ROS package {name!r} not found (searched: {searched}); give the folder that holds it",
+    )
+
+
+def read_description(path: str | Path, options: DescriptionOptions | None = None) -> bytes:
+    """The URDF bytes of a description file: a URDF as is, a ``.xacro`` expanded."""
+    options = options or DescriptionOptions()
+    path = Path(path)
+    if not path.exists():
+        raise RobotModelError(f"URDF file not found: {path}")
+    if not path.is_file():
+        raise RobotModelError(f"not a file: {path}")
+    if path.suffix == ".xacro":
+        return expand_xacro(path, options)
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise RobotModelError(f"cannot read URDF {path}: {exc.strerror or exc}") from None
+
+
+def expand_xacro(path: Path, options: DescriptionOptions) -> bytes:
+    """Expand a xacro file with the ``xacro`` package (``pip install 'rcmcal[xacro]'``)."""
+    try:
+        import xacro
+        import xacro.substitution_args as substitution
+    except ImportError:
+        raise RobotModelError(
+            f"{path} is a xacro file; expanding it needs the xacro package: "
+            "pip install 'rcmcal[xacro]'"
+        ) from None
+
+    def find(package: str) -> str:
+        return str(find_package(package, options))
+
+    saved = substitution._eval_find, substitution._eval_dict.get("find")
+    substitution._eval_find = substitution._eval_dict["find"] = find
+    chatter = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+            doc = xacro.process_file(str(path), mappings=dict(options.xacro_args))
+        return doc.toxml(encoding="utf-8")
+    except (RobotModelError, ArgumentError):
+        raise
+    except Exception as exc:  # xacro raises its own, expat's, KeyError-like and name errors
+        raise RobotModelError(f"xacro cannot expand {path}: {_xacro_reason(exc)}") from None
+    except SystemExit:
+        raise RobotModelError(
+            f"xacro cannot expand {path}: {_first_line(chatter.getvalue())}"
+        ) from None
+    finally:
+        substitution._eval_find, substitution._eval_dict["find"] = saved
+
+
+def _first_line(text: str) -> str:
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[0] if lines else "unknown error"
+
+
+def _xacro_reason(exc: BaseException) -> str:
+    inner = exc
+    while getattr(inner, "exc", None) is not None:
+        inner = inner.exc
+        if isinstance(inner, RcmcalError):
+            raise inner
+    name = type(exc).__name__
+    if name == "ArgException":
+        return f"undefined xacro argument {exc.args[0]!r}; give it as NAME:=VALUE"
+    return _first_line(str(exc)) if str(exc).strip() else name

@@ -25,3 +25,15 @@ class UnknownNameError(RcmcalError):
 
 class OutputError(RcmcalError):
     """An output cannot be written, or would overwrite an input or another output."""
+
+
+class ArgumentError(RcmcalError):
+    """A bad value of one named library argument (``home``, ``needle_axis``, ...).
+
+    The message names the argument as the library knows it; the CLI shows it as its flag.
+    """
+
+    def __init__(self, argument: str, message: str) -> None:
+        super().__init__(f"{argument}: {message}")
+        self.argument = argument
+        self.message = message

@@ -8,7 +8,7 @@ Coordinates are a right-handed 2-D frame of the plane (first axis x second axis 
 normal). Image pipelines must flip the image's downward v axis to keep that handedness,
 otherwise the sign of the deviation flips.
 
-The method (paper Eq. 3-6, NOTES.md section 2):
+The method (paper Eq. 3-6; docs/analysis.md, Method step 4):
 
 - RCM point: the least-squares nearest point to all needle center lines (Eq. 3).
 - RCM distance from the tip: needle length minus the mean distance from the shoulder point to

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rcmcal.descriptors import PlaneSpec
-from rcmcal.errors import RcmcalError
+from rcmcal.errors import ArgumentError, RcmcalError
 
 AXES = "xyz"
 #: A plane is named after two world axes when its normal lies within this angle of the third.
@@ -27,13 +27,13 @@ NORMAL_PREFERENCE = (1, 0, 2)
 _NAMED_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
-def parse_axis(value: str | Sequence[float], what: str) -> tuple[float, float, float]:
+def parse_axis(value: str | Sequence[float], argument: str) -> tuple[float, float, float]:
     """A unit axis from ``x``, ``-z``, ``+y``, ``"ax,ay,az"`` / ``"ax ay az"`` or three numbers.
 
-    The one axis parser (needle axes, plane normals). Raises :class:`RcmcalError` naming
-    ``what`` (e.g. ``"needle axis"``), never a command-line flag.
+    The one axis parser (needle axes, plane normals). Raises :class:`ArgumentError` naming
+    ``argument`` (e.g. ``"needle_axis"``), never a command-line flag.
     """
-    usage = f"{what} must be x, y, z, -x, -y, -z or three numbers ax,ay,az"
+    usage = "give x, y, z, -x, -y, -z or three numbers ax,ay,az"
     if isinstance(value, str):
         text = value.strip().lower()
         key = text.lstrip("+-")
@@ -44,18 +44,18 @@ def parse_axis(value: str | Sequence[float], what: str) -> tuple[float, float, f
     elif isinstance(value, Sequence):
         parts = list(value)
     else:
-        raise RcmcalError(f"{usage}, got {value!r}")
+        raise ArgumentError(argument, f"{value!r}: {usage}")
     if len(parts) != 3 or any(isinstance(v, bool) for v in parts):
-        raise RcmcalError(f"{usage}, got {value!r}")
+        raise ArgumentError(argument, f"{value!r}: {usage}")
     try:
         vector = np.array([float(v) for v in parts])
     except (TypeError, ValueError):
-        raise RcmcalError(f"{usage}, got {value!r}") from None
+        raise ArgumentError(argument, f"{value!r}: {usage}") from None
     if not np.all(np.isfinite(vector)):
-        raise RcmcalError(f"{what} must be finite, got {value!r}")
+        raise ArgumentError(argument, f"must be finite, got {value!r}")
     norm = float(np.linalg.norm(vector))
     if norm < 1e-12:
-        raise RcmcalError(f"{what} must not be the zero vector")
+        raise ArgumentError(argument, "must not be the zero vector")
     return tuple(float(v) for v in vector / norm)
 
 

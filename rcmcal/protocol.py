@@ -102,6 +102,7 @@ def build_protocol(
         "urdf_checksum": model.checksum,
         "dof": model.dof,
         "tip_frame": setup.spec.tip_frame,
+        "tip_frame_reason": setup.tip_frame_reason,
         "needle_axis": [float(v) for v in setup.needle.axis],
         "home": [
             {"joint": n, "value": _r(v * 1e3, 9), "unit": "mm"}

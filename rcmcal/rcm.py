@@ -3,9 +3,9 @@
 The task of a 5-joint robot is 5-D: the tip position (3) and the needle direction (2; the roll
 about the needle is free, it cannot be controlled). A robot with six or more joints also holds
 the roll: the tool turns rigidly by the pivot rotation, as an SRCM controller of an arm does,
-so an error in the tool keeps its direction relative to the plane (NOTES.md section 4; the
-paper's Table 2 relies on it). Any further redundancy (seven or more joints) is resolved by
-the smallest joint motion: damped least squares on Pinocchio frame Jacobians, each sample
+so an error in the tool keeps its direction relative to the plane (docs/analysis.md,
+Method step 3; the paper's Table 2 relies on it). Any further redundancy (seven or more joints)
+is resolved by the smallest joint motion: damped least squares on Pinocchio frame Jacobians, each sample
 starting from the previous one.
 
 Units: metres and radians.

@@ -13,7 +13,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from rcmcal.descriptions import DESCRIPTION_SUFFIXES, choose_tip, gripper_joints
+from rcmcal.descriptions import (
+    DESCRIPTION_SUFFIXES,
+    DescriptionOptions,
+    choose_tip,
+    gripper_joints,
+)
 from rcmcal.descriptors import RobotSpec
 from rcmcal.robot import RobotModel
 from rcmcal.robot_setup import Overrides, RobotSetup, setup_robot
@@ -35,7 +40,12 @@ def looks_like_path(robot: str) -> bool:
     return robot.endswith(DESCRIPTION_SUFFIXES) or "/" in robot or Path(robot).is_file()
 
 
-def lookup_robot(robot: str, registry, tip_frame: str | None = None) -> ResolvedRobot:  # noqa: ANN001
+def lookup_robot(
+    robot: str,
+    registry,  # noqa: ANN001 - rcmcal.plugins.PluginRegistry, or None: the installed one
+    tip_frame: str | None = None,
+    description: DescriptionOptions | None = None,
+) -> ResolvedRobot:
     """A registered name (looked up in ``registry``) or a description file.
 
     An existing file is a file; when it also is a registered name, a warning says so.
@@ -53,7 +63,7 @@ def lookup_robot(robot: str, registry, tip_frame: str | None = None) -> Resolved
                 f"(to use the registered robot, run from another folder)",
                 stacklevel=2,
             )
-        return bare_description(robot, tip_frame)
+        return bare_description(robot, tip_frame, description)
     if registry is None:
         from rcmcal.plugins import default_registry
 
@@ -62,14 +72,17 @@ def lookup_robot(robot: str, registry, tip_frame: str | None = None) -> Resolved
     return ResolvedRobot(spec, True, "the robot's plugin declares it")
 
 
-def bare_description(path: str, tip_frame: str | None = None) -> ResolvedRobot:
+def bare_description(
+    path: str, tip_frame: str | None = None, description: DescriptionOptions | None = None
+) -> ResolvedRobot:
     """The derived spec of a bare URDF (or xacro) file: the default tip and its reason."""
-    whole = RobotModel.load(path)
+    whole = RobotModel.load(path, description=description)
     if tip_frame:
         tip, reason = tip_frame, "given"
     else:
         tip, reason = choose_tip(whole.all_joints, whole.link_names()[0], path)
-    model = RobotModel.load(path, tip_frame=tip)
+    model = RobotModel(whole._tree, whole.source, tip)  # the same text, no second expansion
+    model.description = whole.description
     grippers = gripper_joints(model._joints)
     if grippers:
         warnings.warn(
@@ -91,17 +104,20 @@ def resolve_robot(
     instrument: Sequence[str] | None = None,
     registry=None,  # noqa: ANN001 - rcmcal.plugins.PluginRegistry; default: the installed one
     spec: RobotSpec | None = None,
+    description: DescriptionOptions | None = None,
 ) -> RobotSetup:
     """Resolve a registered robot name or a description path, applying the overrides.
 
     ``spec`` declares the robot directly (e.g. from a YAML robot spec); ``robot`` is then only
-    used in messages.
+    used in messages. ``description``: xacro arguments and package paths.
     """
     if spec is not None:
         resolved = ResolvedRobot(spec, True, "the robot spec declares it")
     else:
-        resolved = lookup_robot(robot, registry, tip_frame)
-    overrides = Overrides(tip_frame, needle_axis, home, needle_length_m, rcm_distance_m, instrument)
+        resolved = lookup_robot(robot, registry, tip_frame, description)
+    overrides = Overrides(
+        tip_frame, needle_axis, home, needle_length_m, rcm_distance_m, instrument, description
+    )
     setup = setup_robot(resolved.spec, overrides, resolved.registered, resolved.model)
     reason = "given" if tip_frame else resolved.tip_frame_reason
     setup.tip_frame_reason = reason

@@ -33,11 +33,13 @@ import numpy as np
 import pinocchio as pin
 
 from rcmcal.descriptions import (
+    DescriptionOptions,
     JointInfo,
     chain_to,
     floats,
     kinematic_copy,
     parse_xml,
+    read_description,
     read_structure,
 )
 from rcmcal.errors import RobotModelError
@@ -88,19 +90,6 @@ def origin_transform(
     return pin.SE3(pin.rpy.rpyToMatrix(roll, pitch, yaw), np.array([x, y, z]))
 
 
-def read_urdf_bytes(path: str | Path) -> bytes:
-    """The bytes of a URDF file; :class:`RobotModelError` when missing or unreadable."""
-    path = Path(path)
-    if not path.exists():
-        raise RobotModelError(f"URDF file not found: {path}")
-    if not path.is_file():
-        raise RobotModelError(f"not a file: {path}")
-    try:
-        return path.read_bytes()
-    except OSError as exc:
-        raise RobotModelError(f"cannot read URDF {path}: {exc.strerror or exc}") from None
-
-
 class RobotModel:
     """A URDF robot: parameters, Pinocchio model, joint limits; cheap perturbed copies.
 
@@ -111,6 +100,8 @@ class RobotModel:
     def __init__(self, tree: ET.ElementTree, source: str, tip_frame: str | None = None) -> None:
         self._tree = tree
         self.source = source
+        #: How the file was read (xacro arguments, package paths), for reloading it.
+        self.description = DescriptionOptions()
         root = tree.getroot()
         self.name = root.get("name", "robot")
         self.all_joints, self._root_link = read_structure(root, source)
@@ -164,9 +155,17 @@ class RobotModel:
     # -- loading -------------------------------------------------------------------------
 
     @classmethod
-    def load(cls, path: str | Path, tip_frame: str | None = None) -> RobotModel:
-        """Load a URDF file. Raises :class:`RobotModelError` with a one-line reason."""
-        return cls.from_xml(read_urdf_bytes(path), source=str(path), tip_frame=tip_frame)
+    def load(
+        cls,
+        path: str | Path,
+        tip_frame: str | None = None,
+        description: DescriptionOptions | None = None,
+    ) -> RobotModel:
+        """Load a URDF (or xacro) file. Raises :class:`RobotModelError` with a one-line reason."""
+        description = description or DescriptionOptions()
+        model = cls.from_xml(read_description(path, description), str(path), tip_frame)
+        model.description = description
+        return model
 
     @classmethod
     def from_xml(

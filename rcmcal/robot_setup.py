@@ -16,8 +16,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from rcmcal.descriptions import DescriptionOptions
 from rcmcal.descriptors import PlaneSpec, RobotSpec
-from rcmcal.errors import RcmcalError, RobotModelError
+from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
 from rcmcal.planes import WorkingPlane, derive_plane_specs, parse_axis, plane_name
 from rcmcal.rcm import DIRECTION_WEIGHT_M, Needle, RcmController, perpendicular_basis
 from rcmcal.robot import RobotModel
@@ -102,27 +103,29 @@ def parse_home(text: str, model: RobotModel) -> dict[str, float]:
     items = [item.strip() for item in text.split(",") if item.strip()]
     named = [item for item in items if "=" in item]
     if named and len(named) != len(items):
-        raise RcmcalError("home: use either a plain comma list or name=value pairs, not both")
+        raise ArgumentError("home", "use either a plain comma list or name=value pairs, not both")
     if named:
         pairs = [tuple(part.strip() for part in item.split("=", 1)) for item in items]
     elif len(items) != model.dof:
-        raise RcmcalError(
-            f"home: expected {model.dof} values ({', '.join(model.joint_names)}), got {len(items)}"
+        raise ArgumentError(
+            "home",
+            f"expected {model.dof} values ({', '.join(model.joint_names)}), got {len(items)}",
         )
     else:
         pairs = list(zip(model.joint_names, items))
     home = {}
     for name, value in pairs:
         if name not in model.joint_names:
-            raise RcmcalError(
-                f"home: unknown joint {name!r} (the chain's joints: {', '.join(model.joint_names)})"
+            raise ArgumentError(
+                "home",
+                f"unknown joint {name!r} (the chain's joints: {', '.join(model.joint_names)})",
             )
         try:
             number = float(value)
         except ValueError:
-            raise RcmcalError(f"home: {value!r} is not a number") from None
+            raise ArgumentError("home", f"{value!r} is not a number") from None
         if not math.isfinite(number):
-            raise RcmcalError(f"home: {name} must be finite, got {value!r}")
+            raise ArgumentError("home", f"{name} must be finite, got {value!r}")
         prismatic = model.movable_joint(name).type == "prismatic"
         home[name] = number * 1e-3 if prismatic else math.radians(number)
     return home
@@ -162,7 +165,7 @@ def well_conditioned_home(model: RobotModel, needle: Needle, seed: int = HOME_SE
     if best is None or best_score < 1e-6 * DIRECTION_WEIGHT_M:
         raise RcmcalError(
             f"{model.source}: found no pose where the needle can be moved in all 5 task "
-            "directions (tip position and needle direction); give one with --home"
+            "directions (tip position and needle direction); give a home pose"
         )
     aligned = _axis_aligned(model, needle, best)
     if aligned is not None and task_conditioning(needle, aligned) >= HOME_ALIGNED_KEEP * best_score:
@@ -217,7 +220,8 @@ class Overrides:
     """What the user may override on any robot (SI units; ``None``: the spec's or the default).
 
     ``needle_axis`` and ``home`` are text as typed (:func:`rcmcal.planes.parse_axis`,
-    :func:`parse_home`); ``instrument`` lists parameter names or aliases.
+    :func:`parse_home`); ``instrument`` lists parameter names or aliases; ``description``
+    says how to read a xacro file (arguments, package paths).
     """
 
     tip_frame: str | None = None
@@ -226,6 +230,7 @@ class Overrides:
     needle_length_m: float | None = None
     rcm_distance_m: float | None = None
     instrument: Sequence[str] | None = None
+    description: DescriptionOptions | None = None
 
 
 def setup_robot(
@@ -242,7 +247,7 @@ def setup_robot(
     """
     tip = overrides.tip_frame or spec.tip_frame
     if model is None or model.tip_frame != tip:
-        model = RobotModel.load(spec.urdf, tip_frame=tip)
+        model = RobotModel.load(spec.urdf, tip, overrides.description)
     if model.dof < MIN_MOVABLE_JOINTS:
         raise RobotModelError(
             f"{spec.name}: the chain to {tip!r} has {model.dof} movable joint(s) "
@@ -277,7 +282,7 @@ def _with_overrides(
     if overrides.tip_frame:
         changes["tip_frame"] = overrides.tip_frame
     if overrides.needle_axis:
-        changes["needle_axis"] = parse_axis(overrides.needle_axis, "needle axis")
+        changes["needle_axis"] = parse_axis(overrides.needle_axis, "needle_axis")
     if overrides.needle_length_m is not None:
         changes["needle_length_m"] = overrides.needle_length_m
     if overrides.rcm_distance_m is not None:

@@ -47,7 +47,8 @@ def test_perfect_pivot_any_orientation(heading):
 
 @pytest.mark.parametrize("offset", [-5.0, -1.8, 1.0, 5.0])
 def test_sideways_offset_gives_deviation_of_the_closed_form(offset):
-    """NOTES.md: a perpendicular offset e tilts the trajectory by atan(e / 15 mm), signed."""
+    """A perpendicular offset e tilts the trajectory by atan(e / (L - r)) = atan(e / 15 mm),
+    signed (docs/analysis.md: o2 and l2 of eye5dof)."""
     d0 = np.array([0.0, -1.0])
     shoulders, directions = pivot(np.zeros(2), d0, offset, ANGLES)
     est = estimate_rcm(shoulders, directions, 35.0)

@@ -14,7 +14,8 @@ PAPER_MM = {"d1": 101.0, "d3": 63.1, "d5": 65.9, "o1": 4.5, "o2": 17.7, "l1": 29
 
 
 def eq7(q: np.ndarray, p: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-    """Corrected Eq. 7 of the paper (NOTES.md section 3): tip position and needle direction."""
+    """Eq. 7 of the paper, corrected (as printed, p_x has ``l2*s2`` where ``l2*s4`` is meant; with
+    it the three lines agree): tip position and needle direction."""
     qx, qy, qz, t2, t4 = q
     c2, s2, c4, s4 = np.cos(t2), np.sin(t2), np.cos(t4), np.sin(t4)
     u = p["d5"] * c4 + p["l2"] * s4 + p["o1"]
@@ -52,7 +53,7 @@ def test_eye5dof_matches_corrected_eq7(eye5dof, perturbed):
 
 
 def test_direction_is_derivative_of_tip_by_d5(eye5dof):
-    """NOTES.md: the needle direction (hub -> tip) equals d tip / d d5."""
+    """Eq. 7: the needle direction (hub -> tip) equals d tip / d d5."""
     q = np.array([0.01, -0.02, 0.003, 0.2, -0.15])
     step = 1e-6
     name = eye5dof.canonical("d5")

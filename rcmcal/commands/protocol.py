@@ -131,7 +131,8 @@ def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # no
     out = out or sys.stdout
     planes = [p["name"] for p in protocol["planes"]]
     print(
-        f"robot {protocol['robot']} ({protocol['dof']} joints), tip frame {protocol['tip_frame']}, "
+        f"robot {protocol['robot']} ({protocol['dof']} joints), tip frame {protocol['tip_frame']}"
+        f"{' (' + protocol['tip_frame_reason'] + ')' if protocol.get('tip_frame_reason') else ''}, "
         f"RCM {protocol['rcm_distance_mm']:g} mm from the tip, maneuver +-{protocol['amplitude_deg']:g} deg "
         f"x{protocol['repetitions']}, delta {protocol['delta_mm']:g} mm / {protocol['delta_deg']:g} deg",
         file=out,

@@ -1,16 +1,34 @@
-"""Arguments shared by commands that take ``ROBOT``: tip frame, needle, home, RCM distance."""
+"""Arguments shared by commands that take ``ROBOT``: xacro arguments and package paths, tip
+frame, needle, home, RCM distance."""
 
 from __future__ import annotations
 
 import argparse
 
+from rcmcal.descriptions import DescriptionOptions, parse_xacro_arg
+from rcmcal.errors import ArgumentError, RcmcalError
 from rcmcal.resolve import resolve_robot
 from rcmcal.robot_setup import RobotSetup
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "robot", metavar="ROBOT", help="registered robot name, URDF path or YAML robot spec"
+        "robot",
+        metavar="ROBOT",
+        help="registered robot name, URDF or xacro path, or YAML robot spec",
+    )
+    parser.add_argument(
+        "--xacro-arg",
+        action="append",
+        metavar="NAME:=VALUE",
+        help="argument of a xacro ROBOT (repeatable)",
+    )
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        metavar="DIR",
+        help="folder holding ROS packages for $(find PKG) in a xacro ROBOT (repeatable; "
+        "ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are searched too)",
     )
     parser.add_argument(
         "--spec",
@@ -26,7 +44,8 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--tip-frame",
-        help="frame at the needle tip (default: the robot's, or the end of the longest chain)",
+        help="frame at the needle tip (default: the robot's, or a link named like a tool frame, "
+        "else the end of the longest chain without gripper joints)",
     )
     parser.add_argument(
         "--needle-axis",
@@ -35,8 +54,8 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--home",
-        help="home pose: joint values in deg (revolute) / mm "
-        "(prismatic), comma list in joint order or name=value pairs",
+        help="home pose: joint values in deg (revolute) / mm (prismatic) of the chain to the "
+        "tip, comma list in joint order or name=value pairs",
     )
     parser.add_argument(
         "--instrument",
@@ -63,12 +82,33 @@ def robot_setup(robot: str, spec_file: str | None = None, **overrides) -> RobotS
     return resolve_robot(robot, spec=spec, **overrides)
 
 
+def description_from_args(args: argparse.Namespace) -> DescriptionOptions:
+    """The xacro arguments and package paths of the command line."""
+    return DescriptionOptions(
+        tuple(parse_xacro_arg(a) for a in getattr(args, "xacro_arg", None) or ()),
+        tuple(getattr(args, "package_path", None) or ()),
+    )
+
+
 def robot_from_args(args: argparse.Namespace) -> RobotSetup:
+    """The robot of a command line; library argument errors are shown with their flags."""
+    try:
+        setup = _robot_setup_from_args(args)
+    except ArgumentError as exc:
+        raise RcmcalError(f"--{exc.argument.replace('_', '-')}: {exc.message}") from None
+    if getattr(args, "urdf", None):
+        from rcmcal.protocol import with_software_urdf
+
+        setup = with_software_urdf(setup, args.urdf)
+    return setup
+
+
+def _robot_setup_from_args(args: argparse.Namespace) -> RobotSetup:
     mm = lambda v: None if v is None else v * 1e-3  # noqa: E731
     instrument = (
         [n.strip() for n in args.instrument.split(",") if n.strip()] if args.instrument else None
     )
-    setup = robot_setup(
+    return robot_setup(
         args.robot,
         getattr(args, "spec", None),
         tip_frame=args.tip_frame,
@@ -77,9 +117,5 @@ def robot_from_args(args: argparse.Namespace) -> RobotSetup:
         needle_length_m=mm(args.needle_length_mm),
         rcm_distance_m=mm(args.rcm_distance_mm),
         instrument=instrument,
+        description=description_from_args(args),
     )
-    if getattr(args, "urdf", None):
-        from rcmcal.protocol import with_software_urdf
-
-        setup = with_software_urdf(setup, args.urdf)
-    return setup

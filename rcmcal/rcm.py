@@ -21,6 +21,13 @@ import numpy as np
 import pinocchio as pin
 
 from rcmcal.errors import ManeuverError
+from rcmcal.pivot import (  # noqa: F401 - the maneuver defaults, also importable from here
+    DEFAULT_AMPLITUDE_RAD,
+    DEFAULT_FRAME_RATE_HZ,
+    DEFAULT_PERIOD_S,
+    DEFAULT_REPETITIONS,
+    pivot_angles,
+)
 from rcmcal.robot import RobotModel
 
 #: Tip position residual (m) and direction residual (rad) an IK solution must reach.
@@ -33,11 +40,6 @@ DIRECTION_WEIGHT_M = 0.05
 #: Largest joint step of one IK iteration (m or rad); larger steps are scaled down.
 IK_MAX_STEP = 0.2
 
-#: Maneuver defaults (the paper's: +-6 degrees, two times; a 15 fps camera).
-DEFAULT_AMPLITUDE_RAD = math.radians(6.0)
-DEFAULT_REPETITIONS = 2
-DEFAULT_PERIOD_S = 4.0
-DEFAULT_FRAME_RATE_HZ = 15.0
 #: Largest joint change between consecutive samples a driver accepts (rad or m): a trajectory
 #: that jumps more is refused before anything moves.
 MAX_JOINT_STEP_RAD = math.radians(3.0)
@@ -180,6 +182,9 @@ class Maneuver:
         rcm_distance_m: RCM distance from the tip.
         distinct_q: the distinct configurations of ``q`` (a repeated pivot revisits them).
         sample_index: ``q == distinct_q[sample_index]``.
+        velocity_stretch: how much slower than planned the maneuver runs so that every joint
+            stays within its URDF velocity limit (1.0: as planned).
+        limiting_joint: the joint that decided the stretch (None when not stretched).
     """
 
     plane_name: str
@@ -192,26 +197,8 @@ class Maneuver:
     rcm_distance_m: float
     distinct_q: np.ndarray
     sample_index: np.ndarray
-
-
-def pivot_angles(
-    amplitude_rad: float = DEFAULT_AMPLITUDE_RAD,
-    repetitions: int = DEFAULT_REPETITIONS,
-    samples_per_cycle: int = int(DEFAULT_PERIOD_S * DEFAULT_FRAME_RATE_HZ),
-    period_s: float = DEFAULT_PERIOD_S,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Times (s) and angles (rad) of a symmetric pivot 0 -> +A -> -A -> 0, ``repetitions`` times.
-
-    The angle follows a sine, as a smooth motion does; each sweep from -A to +A holds
-    ``samples_per_cycle / 2`` samples.
-    """
-    if amplitude_rad <= 0 or repetitions < 1 or samples_per_cycle < 8:
-        raise ManeuverError(
-            "a maneuver needs a positive amplitude, at least one repetition and 8 samples per cycle"
-        )
-    count = repetitions * samples_per_cycle + 1
-    phase = np.arange(count) / samples_per_cycle
-    return phase * period_s, amplitude_rad * np.sin(2 * np.pi * phase)
+    velocity_stretch: float = 1.0
+    limiting_joint: str | None = None
 
 
 class RcmController:
@@ -268,12 +255,33 @@ class RcmController:
         if abs(normal @ self.home_state.direction) > 1e-6:
             raise ManeuverError("the pivot axis must be perpendicular to the needle")
         times, angles = pivot_angles(amplitude_rad, repetitions, samples_per_cycle, period_s)
-        # one sweep's distinct angles are solved once; the repetitions reuse them
+        distinct, sample_index = self._solve_sweep(plane_name, normal, angles)
+        trajectory = distinct[sample_index]
+        stretch, joint = velocity_stretch(self.robot, trajectory, times)
+        return Maneuver(
+            plane_name=plane_name,
+            normal=normal,
+            angles_rad=angles,
+            times_s=times * stretch,
+            q=trajectory,
+            joint_names=self.robot.joint_names,
+            rcm_point=self.rcm_point.copy(),
+            rcm_distance_m=self.rcm_distance_m,
+            distinct_q=distinct,
+            sample_index=sample_index,
+            velocity_stretch=stretch,
+            limiting_joint=joint,
+        )
+
+    def _solve_sweep(
+        self, plane_name: str, normal: np.ndarray, angles: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The distinct configurations of the pivot angles (one sweep's angles are solved once;
+        the repetitions reuse them) and each sample's index into them."""
         solved: dict[float, np.ndarray] = {}
         index: dict[float, int] = {}
         sample_index = np.empty(len(angles), dtype=int)
         q_prev = self.home
-        trajectory = np.empty((len(angles), self.robot.dof))
         for k, angle in enumerate(angles):
             key = round(float(angle), 15)
             if key not in solved:
@@ -286,25 +294,44 @@ class RcmController:
                     )
                 solved[key] = q
                 index[key] = len(index)
-            trajectory[k] = solved[key]
             sample_index[k] = index[key]
-            q_prev = trajectory[k]
-        return Maneuver(
-            plane_name=plane_name,
-            normal=normal,
-            angles_rad=angles,
-            times_s=times,
-            q=trajectory,
-            joint_names=self.robot.joint_names,
-            rcm_point=self.rcm_point.copy(),
-            rcm_distance_m=self.rcm_distance_m,
-            distinct_q=np.array(list(solved.values())),
-            sample_index=sample_index,
-        )
+            q_prev = solved[key]
+        return np.array(list(solved.values())), sample_index
 
 
-def check_trajectory(model: RobotModel, joint_names: Sequence[str], q: np.ndarray) -> None:
-    """Refuse, before anything moves, a trajectory outside the joint limits or with jumps."""
+#: Margin kept below a joint's velocity limit when a maneuver's timing is stretched.
+VELOCITY_MARGIN = 1.05
+
+
+def joint_speeds(q: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """(N - 1, nq) joint speeds between consecutive samples (m/s or rad/s)."""
+    dt = np.diff(np.asarray(times_s, dtype=float))
+    return np.abs(np.diff(np.asarray(q, dtype=float), axis=0)) / dt[:, None]
+
+
+def velocity_stretch(
+    robot: RobotModel, q: np.ndarray, times_s: np.ndarray
+) -> tuple[float, str | None]:
+    """How much slower a trajectory must run for every joint to stay within its URDF velocity
+    limit (with :data:`VELOCITY_MARGIN`), and the joint that decides (1.0 and None: as fast as
+    planned)."""
+    if len(q) < 2:
+        return 1.0, None
+    ratio = joint_speeds(q, times_s).max(axis=0) / robot.velocity_limits
+    worst = int(np.argmax(ratio))
+    if ratio[worst] * VELOCITY_MARGIN <= 1.0:
+        return 1.0, None
+    return float(ratio[worst] * VELOCITY_MARGIN), robot.joint_names[worst]
+
+
+def check_trajectory(
+    model: RobotModel,
+    joint_names: Sequence[str],
+    q: np.ndarray,
+    times_s: np.ndarray | None = None,
+) -> None:
+    """Refuse, before anything moves, a trajectory outside the joint limits, with jumps, or
+    (given its ``times_s``) faster than a joint's URDF velocity limit."""
     if tuple(joint_names) != model.joint_names:
         raise ManeuverError(
             f"trajectory joints {list(joint_names)} do not match the robot's {list(model.joint_names)}"
@@ -322,4 +349,15 @@ def check_trajectory(model: RobotModel, joint_names: Sequence[str], q: np.ndarra
             raise ManeuverError(
                 f"refusing to move: joint {name!r} jumps by {steps[k, i]:.4g} between samples "
                 f"{k} and {k + 1} (at most {limit:.4g} {'m' if prismatic else 'rad'})"
+            )
+    if times_s is not None and len(q) > 1:
+        speeds = joint_speeds(q, times_s)
+        over = speeds / model.velocity_limits
+        k, i = np.unravel_index(int(np.argmax(over)), over.shape)
+        if over[k, i] > 1 + 1e-9:
+            unit = "m/s" if model.movable_joint(joint_names[i]).type == "prismatic" else "rad/s"
+            raise ManeuverError(
+                f"refusing to move: joint {joint_names[i]!r} moves at {speeds[k, i]:.4g} {unit} "
+                f"between samples {k} and {k + 1}, above its velocity limit "
+                f"{model.velocity_limits[i]:.4g} {unit}"
             )

@@ -4,11 +4,13 @@ frame, needle, home, RCM distance."""
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from rcmcal.descriptions import DescriptionOptions, parse_xacro_arg
 from rcmcal.errors import ArgumentError, RcmcalError
-from rcmcal.resolve import resolve_robot
-from rcmcal.robot_setup import RobotSetup
+
+if TYPE_CHECKING:  # the kinematics (Pinocchio) are imported when a command runs, not at start-up
+    from rcmcal.descriptions import DescriptionOptions
+    from rcmcal.robot_setup import RobotSetup
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
@@ -71,7 +73,10 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def robot_setup(robot: str, spec_file: str | None = None, **overrides) -> RobotSetup:  # noqa: ANN003
-    """:func:`resolve_robot`, reading a YAML robot spec when given or when ROBOT is one."""
+    """:func:`~rcmcal.resolve.resolve_robot`, reading a YAML robot spec when given or when
+    ROBOT is one."""
+    from rcmcal.resolve import resolve_robot
+
     if not spec_file and robot.endswith((".yaml", ".yml")):
         spec_file = robot
     spec = None
@@ -84,6 +89,8 @@ def robot_setup(robot: str, spec_file: str | None = None, **overrides) -> RobotS
 
 def description_from_args(args: argparse.Namespace) -> DescriptionOptions:
     """The xacro arguments and package paths of the command line."""
+    from rcmcal.descriptions import DescriptionOptions, parse_xacro_arg
+
     return DescriptionOptions(
         tuple(parse_xacro_arg(a) for a in getattr(args, "xacro_arg", None) or ()),
         tuple(getattr(args, "package_path", None) or ()),

@@ -7,10 +7,15 @@ import csv
 import io
 import math
 import sys
+import warnings
+from typing import TYPE_CHECKING
 
 from rcmcal.commands.robot_args import add_robot_arguments, robot_from_args
 from rcmcal.io import atomic_write_text
-from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver
+from rcmcal.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
+
+if TYPE_CHECKING:
+    from rcmcal.rcm import Maneuver
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -51,6 +56,12 @@ def run(args: argparse.Namespace) -> int:
         repetitions=args.repetitions,
         samples_per_cycle=args.samples_per_cycle,
     )
+    if maneuver.velocity_stretch > 1.0:
+        warnings.warn(
+            f"the maneuver runs {maneuver.velocity_stretch:.2f} times slower than planned so that "
+            f"joint {maneuver.limiting_joint!r} stays within its URDF velocity limit",
+            stacklevel=1,
+        )
     text = maneuver_csv(maneuver)
     if args.output:
         atomic_write_text(args.output, text)

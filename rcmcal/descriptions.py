@@ -557,7 +557,9 @@ def find_package(name: str, options: DescriptionOptions) -> Path:
         found = _package_in(root, name) if root.is_dir() else None
         if found is not None:
             return found
-    searched = ", ".join(dict.fromkeys(kind for kind, _ in roots)) or "no folders given"
+    searched = ", ".join(f"{kind} {root}" for kind, root in roots[:4]) or (
+        "no package path given; ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are unset"
+    )
     raise ArgumentError(
         "package_path",
         f"ROS package {name!r} not found (searched: {searched}); give the folder that holds it",
@@ -592,7 +594,7 @@ def expand_xacro(path: Path, options: DescriptionOptions) -> bytes:
         ) from None
 
     def find(package: str) -> str:
-        return str(find_package(package, options))
+        return str(find_package(package, options).resolve())
 
     saved = substitution._eval_find, substitution._eval_dict.get("find")
     substitution._eval_find = substitution._eval_dict["find"] = find
@@ -619,12 +621,14 @@ def _first_line(text: str) -> str:
 
 
 def _xacro_reason(exc: BaseException) -> str:
-    inner = exc
-    while getattr(inner, "exc", None) is not None:
-        inner = inner.exc
+    chain = [exc]
+    while getattr(chain[-1], "exc", None) is not None and len(chain) < 20:
+        chain.append(chain[-1].exc)
+    for inner in chain:
         if isinstance(inner, RcmcalError):
             raise inner
-    name = type(exc).__name__
-    if name == "ArgException":
-        return f"undefined xacro argument {exc.args[0]!r}; give it as NAME:=VALUE"
-    return _first_line(str(exc)) if str(exc).strip() else name
+        if type(inner).__name__ == "ArgException" and inner.args:
+            return f"undefined xacro argument {inner.args[0]!r}; give it as NAME:=VALUE"
+    if type(exc).__name__ == "XacroException" and exc.args and exc.args[0]:
+        return _first_line(str(exc.args[0]))
+    return _first_line(str(exc)) if str(exc).strip() else type(exc).__name__

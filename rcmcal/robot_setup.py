@@ -10,11 +10,14 @@ planes. Units: SI.
 
 from __future__ import annotations
 
+import logging
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import pinocchio as pin
 
 from rcmcal.descriptions import DescriptionOptions
 from rcmcal.descriptors import PlaneSpec, RobotSpec
@@ -22,6 +25,8 @@ from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
 from rcmcal.planes import WorkingPlane, derive_plane_specs, parse_axis, plane_name
 from rcmcal.rcm import DIRECTION_WEIGHT_M, Needle, RcmController, perpendicular_basis
 from rcmcal.robot import RobotModel
+
+logger = logging.getLogger(__name__)
 
 #: A task needs at least this many movable joints (tip position 3 + needle direction 2).
 MIN_MOVABLE_JOINTS = 5
@@ -140,14 +145,48 @@ def task_conditioning(needle: Needle, q: np.ndarray) -> float:
     return float(np.linalg.svd(jac, compute_uv=False)[-1])
 
 
+#: A home is rejected when its needle, mostly horizontal (direction's vertical part below
+#: this), points toward the base's vertical axis within :data:`HOME_COLUMN_ANGLE_DEG`.
+HOME_HORIZONTAL_NEEDLE = 0.7
+HOME_COLUMN_ANGLE_DEG = 45.0
+
+
+def home_rejection(model: RobotModel, needle: Needle, q: np.ndarray) -> str | None:
+    """The rule a home candidate breaks, or None: ``"below the mounting plane"`` (a moving
+    link or the tip on the other side of the base's xy plane than the robot stands on),
+    ``"pointing into the robot's column"`` (the needle aims at the base's vertical axis)."""
+    pin_model, data = model.model, model.data
+    pin.forwardKinematics(pin_model, data, model.pinocchio_q(q))
+    pin.updateFramePlacements(pin_model, data)
+    side = 1.0 if pin_model.jointPlacements[1].translation[2] >= 0 else -1.0
+    for fid, frame in enumerate(pin_model.frames):
+        if frame.parentJoint > 0 and side * data.oMf[fid].translation[2] < -1e-9:
+            return "below the mounting plane"
+    state = needle.state(q)
+    toward_axis = -state.tip[:2]
+    horizontal = state.direction[:2]
+    if (
+        abs(state.direction[2]) < HOME_HORIZONTAL_NEEDLE
+        and np.linalg.norm(toward_axis) > 1e-9
+        and horizontal @ toward_axis
+        > math.cos(math.radians(HOME_COLUMN_ANGLE_DEG))
+        * np.linalg.norm(horizontal)
+        * np.linalg.norm(toward_axis)
+    ):
+        return "pointing into the robot's column"
+    return None
+
+
 def well_conditioned_home(model: RobotModel, needle: Needle, seed: int = HOME_SEED) -> np.ndarray:
-    """A home pose within the joint limits, away from singularities of the 5-D needle task.
+    """A sensible home pose within the joint limits, away from singularities of the needle task.
 
     Candidates are the zero pose and the middle of the joint ranges (when within limits) and
     :data:`HOME_CANDIDATES` seeded random poses drawn from the middle :data:`HOME_RANGE_FRACTION`
-    of every range (continuous joints: +-pi). The winner maximises the smallest singular value
-    of the task Jacobian (:func:`task_conditioning`; angular rows weighted by
-    :data:`~rcmcal.rcm.DIRECTION_WEIGHT_M`): the direction the needle task is weakest in.
+    of every range (continuous joints: +-pi), less those :func:`home_rejection` refuses (the
+    rules and counts are logged; when every candidate breaks a rule, the rules are waived with
+    a warning). The winner maximises the smallest singular value of the task Jacobian
+    (:func:`task_conditioning`; angular rows weighted by :data:`~rcmcal.rcm.DIRECTION_WEIGHT_M`):
+    the direction the needle task is weakest in.
     """
     lower = np.maximum(model.lower, -math.pi)
     upper = np.minimum(model.upper, math.pi)
@@ -155,26 +194,59 @@ def well_conditioned_home(model: RobotModel, needle: Needle, seed: int = HOME_SE
     rng = np.random.default_rng(seed)
     candidates = [np.zeros(model.dof), middle]
     candidates += list(middle + half * rng.uniform(-1.0, 1.0, (HOME_CANDIDATES, model.dof)))
-    best, best_score = None, -1.0
+    candidates = [q for q in candidates if not model.limit_violations(q)]
+    rejected: dict[str, int] = {}
+    sensible = []
     for q in candidates:
-        if model.limit_violations(q):
-            continue
-        score = task_conditioning(needle, q)
-        if score > best_score:
-            best, best_score = q, score
-    if best is None or best_score < 1e-6 * DIRECTION_WEIGHT_M:
+        rule = home_rejection(model, needle, q)
+        if rule is None:
+            sensible.append(q)
+        else:
+            rejected[rule] = rejected.get(rule, 0) + 1
+    if rejected:
+        counts = ", ".join(f"{n} {rule}" for rule, n in rejected.items())
+        logger.info(
+            "home: %d of %d candidates rejected (%s)",
+            sum(rejected.values()),
+            len(candidates),
+            counts,
+        )
+    if not sensible and candidates:
+        warnings.warn(
+            f"{model.source}: every home candidate is {', or '.join(rejected)}; "
+            "choosing among them anyway (give a home pose)",
+            stacklevel=2,
+        )
+    ranked = _ranked(needle, sensible or candidates)
+    if not ranked or ranked[0][0] < 1e-6 * DIRECTION_WEIGHT_M:
         raise RcmcalError(
             f"{model.source}: found no pose where the needle can be moved in all 5 task "
             "directions (tip position and needle direction); give a home pose"
         )
-    aligned = _axis_aligned(model, needle, best)
-    if aligned is not None and task_conditioning(needle, aligned) >= HOME_ALIGNED_KEEP * best_score:
-        return aligned
-    return best
+    best_score = ranked[0][0]
+    for score, q in ranked[:HOME_ALIGNED_TRIES]:
+        if score < HOME_ALIGNED_KEEP * best_score:
+            break
+        aligned = _axis_aligned(model, needle, q)
+        if (
+            aligned is not None
+            and task_conditioning(needle, aligned) >= HOME_ALIGNED_KEEP * best_score
+            and (not sensible or home_rejection(model, needle, aligned) is None)
+        ):
+            return aligned
+    return ranked[0][1]
 
 
-#: An axis-aligned home is preferred when it keeps this fraction of the best conditioning.
+def _ranked(needle: Needle, candidates: list[np.ndarray]) -> list[tuple[float, np.ndarray]]:
+    """The candidates with their task conditioning, best first."""
+    scored = [(task_conditioning(needle, q), k) for k, q in enumerate(candidates)]
+    return [(score, candidates[k]) for score, k in sorted(scored, key=lambda t: -t[0])]
+
+
+#: An axis-aligned home is preferred when it keeps this fraction of the best conditioning; the
+#: best :data:`HOME_ALIGNED_TRIES` candidates are tried in turn.
 HOME_ALIGNED_KEEP = 0.5
+HOME_ALIGNED_TRIES = 8
 
 
 def _snap_rotation(rotation: np.ndarray) -> np.ndarray | None:

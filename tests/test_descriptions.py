@@ -381,3 +381,31 @@ def test_the_kinematic_model_is_pinocchio_s_of_the_chain(vs060):
     model = vs060.model
     assert model.model.nq == model.dof == 6
     assert isinstance(model.model, pin.Model)
+
+
+# -- the default home --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "urdf",
+    [
+        "robots/urdf/vs060.urdf",
+        "examples/rcmcal-example-arm/src/rcmcal_example_arm/urdf/example_arm.urdf",
+    ],
+)
+def test_the_default_home_is_sensible(urdf):
+    from rcmcal.robot_setup import home_rejection
+
+    setup = resolve_robot(urdf)
+    assert home_rejection(setup.model, setup.needle, setup.home) is None
+    assert [p.name for p in setup.plane_specs][0] == "xz"  # axis-aligned: named planes
+
+
+def test_home_rules_reject_a_wrist_below_the_mounting_plane_and_a_needle_into_the_column(vs060):
+    from rcmcal.robot_setup import home_rejection
+
+    model, needle = vs060.model, vs060.needle
+    down = model.configuration({"joint_2": math.radians(110), "joint_3": math.radians(90)})
+    assert home_rejection(model, needle, down) == "below the mounting plane"
+    state = needle.state(vs060.home)
+    assert state.tip[2] > 0 and home_rejection(model, needle, vs060.home) is None

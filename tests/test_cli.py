@@ -6,20 +6,13 @@ import csv
 import json
 import subprocess
 import sys
+from dataclasses import astuple
 
 import pytest
 
-from rcmcal.cli import main
 
-
-def run_cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def test_robots_json(capsys):
-    code, out, _ = run_cli(capsys, "robots", "--json")
+def test_robots_json(cli):
+    code, out, _ = astuple(cli("robots", "--json"))
     assert code == 0
     rows = {r["name"]: r for r in json.loads(out)}
     assert rows["eye5dof"]["dof"] == 5 and rows["vs060"]["dof"] == 6
@@ -27,17 +20,17 @@ def test_robots_json(capsys):
     assert set(rows["vs060"]) >= {"name", "description", "plugin", "urdf", "dof", "tip_frame"}
 
 
-def test_plugins_json(capsys):
-    code, out, _ = run_cli(capsys, "plugins", "--json")
+def test_plugins_json(cli):
+    code, out, _ = astuple(cli("plugins", "--json"))
     rows = {r["name"]: r for r in json.loads(out)}
     assert code == 0
     assert rows["vs060"]["distribution"] == "rcmcal"
     assert rows["vs060"]["hooks"] == ["rcmcal_robots"]
 
 
-def test_trajectory_csv(tmp_path, capsys):
+def test_trajectory_csv(tmp_path, cli):
     out_file = tmp_path / "traj.csv"
-    code, _, err = run_cli(capsys, "trajectory", "vs060", "--plane", "xz", "-o", str(out_file))
+    code, _, err = astuple(cli("trajectory", "vs060", "--plane", "xz", "-o", str(out_file)))
     assert code == 0 and "wrote 121 samples" in err
     rows = list(csv.reader(out_file.open()))
     assert rows[0] == [
@@ -55,11 +48,11 @@ def test_trajectory_csv(tmp_path, capsys):
     assert max(angles) == pytest.approx(6.0) and min(angles) == pytest.approx(-6.0)
 
 
-def test_trajectory_of_a_urdf_path(capsys):
+def test_trajectory_of_a_urdf_path(cli):
     # a bare URDF: the tip frame is the end of the longest chain; at this home the needle
     # points along -x, so the derived planes are xz and xy
-    code, out, _ = run_cli(
-        capsys, "trajectory", "robots/urdf/eye5dof.urdf", "--plane", "xy", "--home", "0,0,0,0,0"
+    code, out, _ = astuple(
+        cli("trajectory", "robots/urdf/eye5dof.urdf", "--plane", "xy", "--home", "0,0,0,0,0")
     )
     assert code == 0
     assert out.splitlines()[0] == "time_s,angle_deg,x,y,z,theta2,theta4"
@@ -74,24 +67,18 @@ def test_trajectory_of_a_urdf_path(capsys):
         (["trajectory", "eye5dof", "--plane", "xz", "--amplitude-deg", "45"], "joint limits"),
         (["trajectory", "eye5dof", "--plane", "xz", "--tip-frame", "nope"], "frame 'nope'"),
         (["trajectory", "eye5dof", "--plane", "xz", "--home", "1,2"], "expected 5 values"),
+        (["trajectory", "eye5dof", "--plane", "xz", "--home", "x=nan"], "--home: unknown joint"),
+        (["trajectory", "eye5dof", "--plane", "xz", "--needle-axis", "up"], "--needle-axis: 'up'"),
+        (["trajectory", "eye5dof", "--plane", "xz", "--needle-axis", "0,0,0"], "zero vector"),
         (["trajectory"], "required"),
     ],
 )
-def test_bad_input_exits_2_with_one_line(argv, message, capsys):
-    with pytest.raises(SystemExit) if argv == ["trajectory"] else _nothing():
-        code, _, err = run_cli(capsys, *argv)
-        assert code == 2
-        assert message in err
-        assert len(err.strip().splitlines()) == 1, err
-        assert "Traceback" not in err
-
-
-class _nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
+def test_bad_input_exits_2_with_one_line(argv, message, cli):
+    result = cli(*argv)
+    assert result.code == 2
+    assert message in result.err
+    assert len(result.err_lines) == 1, result.err
+    assert "Traceback" not in result.err
 
 
 @pytest.mark.parametrize(
@@ -113,14 +100,14 @@ def test_bad_urdf_file_through_the_cli(tmp_path, content, message):
     assert message in done.stderr and "Traceback" not in done.stderr
 
 
-def test_too_few_joints(tmp_path, capsys):
+def test_too_few_joints(tmp_path, cli):
     path = tmp_path / "arm.urdf"
     path.write_text(
         '<robot name="a"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
         '<parent link="a"/><child link="b"/><axis xyz="0 0 1"/>'
         '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
     )
-    code, _, err = run_cli(capsys, "trajectory", str(path), "--plane", "xz")
+    code, _, err = astuple(cli("trajectory", str(path), "--plane", "xz"))
     assert code == 2 and "at least 5" in err
 
 

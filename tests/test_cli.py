@@ -67,7 +67,7 @@ def test_trajectory_of_a_urdf_path(cli):
         (["trajectory", "eye5dof", "--plane", "xz", "--amplitude-deg", "45"], "joint limits"),
         (["trajectory", "eye5dof", "--plane", "xz", "--tip-frame", "nope"], "frame 'nope'"),
         (["trajectory", "eye5dof", "--plane", "xz", "--home", "1,2"], "expected 5 values"),
-        (["trajectory", "eye5dof", "--plane", "xz", "--home", "x=nan"], "--home: unknown joint"),
+        (["trajectory", "eye5dof", "--plane", "xz", "--home", "x=nan"], "--home: x must be finite"),
         (["trajectory", "eye5dof", "--plane", "xz", "--needle-axis", "up"], "--needle-axis: 'up'"),
         (["trajectory", "eye5dof", "--plane", "xz", "--needle-axis", "0,0,0"], "zero vector"),
         (["trajectory"], "required"),

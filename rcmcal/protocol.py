@@ -350,7 +350,7 @@ def with_software_urdf(setup, urdf: str | Path):  # noqa: ANN001, ANN201
 
     from rcmcal.robot import RobotModel
 
-    current = RobotModel.load(urdf)
+    current = RobotModel.load(urdf, setup.model.tip_frame, setup.model.description)
     if current.checksum != setup.model.checksum:
         raise ProtocolError(
             f"{urdf} is not the same robot as {setup.spec.urdf} (different URDF structure)"

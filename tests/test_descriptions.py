@@ -409,3 +409,14 @@ def test_home_rules_reject_a_wrist_below_the_mounting_plane_and_a_needle_into_th
     assert home_rejection(model, needle, down) == "below the mounting plane"
     state = needle.state(vs060.home)
     assert state.tip[2] > 0 and home_rejection(model, needle, vs060.home) is None
+
+
+def test_the_software_urdf_of_a_humanoid_arm_is_read_on_its_chain(tmp_path, cli):
+    path = write(tmp_path, humanoid())
+    current = write(
+        tmp_path,
+        humanoid().replace('xyz="0 0 0.1"/><axis', 'xyz="0 0 0.1"/><axis', 1),
+        "current.urdf",
+    )
+    result = cli("trajectory", path, "--urdf", current, "--plane", "xz", "-o", tmp_path / "t.csv")
+    assert result.code == 0, result.err

@@ -282,3 +282,14 @@ def test_valid_variants_load(edit, tmp_path, cli):
     _write(path, edit(arm()))
     result = cli("trajectory", path, "--plane", "xz", "-o", tmp_path / "out.csv")
     assert result.code == 0, result.err
+
+
+@pytest.mark.parametrize("case", ["disconnected cycle", "two parents", "cycle through the root"])
+def test_a_robot_spec_pointing_to_a_malformed_urdf_is_one_line(case, tmp_path, cli):
+    (tmp_path / "bad.urdf").write_text(STRUCTURE[case]())
+    spec = tmp_path / "robot.yaml"
+    spec.write_text("name: bad\nurdf: bad.urdf\ntip_frame: tool\n")
+    with hang_guard():
+        result = cli("protocol", spec, "-o", tmp_path / "out.yaml")
+    assert result.code == 2 and len(result.err_lines) == 1, result.err
+    assert not (tmp_path / "out.yaml").exists()

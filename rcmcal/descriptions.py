@@ -423,8 +423,12 @@ def yourdfpy_check(data: bytes, source: str) -> None:
 
 #: Frame names a person would pick as the tip, most specific first (matched as name words).
 TIP_WORDS = ("needle", "tcp", "tool", "ee", "end_effector", "eef", "flange", "tip")
-#: Joints and links named with these words belong to a hand or gripper, never to the arm.
-GRIPPER_WORDS = ("finger", "gripper", "jaw", "claw", "thumb", "knuckle", "hand", "palm")
+#: Names containing these belong to a finger or jaw: never the tip, never an arm joint.
+FINGER_PARTS = ("finger", "jaw", "claw", "thumb", "knuckle")
+#: Joints named with these (or a finger part) belong to a hand or gripper, never to the arm;
+#: links so named are tip candidates only when named like a tool frame too (``hand_tcp``).
+GRIPPER_PARTS = FINGER_PARTS + ("gripper", "palm")
+GRIPPER_WORDS = ("hand",)
 
 
 def _words(name: str) -> list[str]:
@@ -439,17 +443,23 @@ def _has_word(name: str, words: Iterable[str]) -> str | None:
     return None
 
 
+def gripper_like(name: str) -> bool:
+    """Named like a part of a hand or gripper (``fr3_leftfinger``, ``gripper_joint``, ...)."""
+    lowered = name.lower()
+    return any(p in lowered for p in GRIPPER_PARTS) or _has_word(name, GRIPPER_WORDS) is not None
+
+
 def gripper_joints(chain: Iterable[JointInfo]) -> list[str]:
     """The movable joints of ``chain`` named like hand or gripper joints."""
-    return [j.name for j in chain if j.movable and _has_word(j.name, GRIPPER_WORDS)]
+    return [j.name for j in chain if j.movable and gripper_like(j.name)]
 
 
 def choose_tip(joints: list[JointInfo], root_link: str, source: str) -> tuple[str, str]:
     """The default tip frame of a bare URDF and the reason it was chosen.
 
     A link named like a tool frame (:data:`TIP_WORDS`, most specific word first, the deepest
-    of one chain) not behind gripper joints; else the end of the longest chain that passes no
-    gripper joint and is no finger link. Equally plausible candidates on different branches
+    of one chain) not behind gripper joints and no finger part; else the end of the longest
+    chain that passes no gripper joint and is no gripper link. Equally plausible candidates on different branches
     are refused with the list.
     """
     parent_of = {j.child: j for j in joints}
@@ -462,13 +472,11 @@ def choose_tip(joints: list[JointInfo], root_link: str, source: str) -> tuple[st
         return out
 
     links = [root_link] + [j.child for j in joints]
-    arm = [
-        link
-        for link in links
-        if not gripper_joints(chain(link)) and not _has_word(link, GRIPPER_WORDS)
-    ]
+    reachable = [link for link in links if not gripper_joints(chain(link))]
+    tools = [link for link in reachable if not any(p in link.lower() for p in FINGER_PARTS)]
+    arm = [link for link in reachable if not gripper_like(link)]
     for word in TIP_WORDS:
-        named = [link for link in arm if _has_word(link, (word,))]
+        named = [link for link in tools if _has_word(link, (word,))]
         if named:
             ends = [
                 n for n in named if not any(n != m and n in _ancestors(m, chain) for m in named)

@@ -393,22 +393,16 @@ def _plane_specs(spec: RobotSpec, direction: np.ndarray, keep: bool) -> tuple[Pl
 def default_instrument_parameters(model: RobotModel, tip_frame: str) -> tuple[str, ...]:
     """What a new instrument (needle holder, cannula) changes, for a robot that does not say.
 
-    The translations of the fixed joints between the last movable joint and the tip: all three
-    of the one that places the tip, the non-zero ones of the others. When the tip sits on a
-    moving link, the three translations of the last movable joint. The one rule of
+    The fixed joints between the last movable joint and the tip form one rigid tool; its
+    translation is what an instrument changes, and the three translations of the joint that
+    places the tip span it (the translations of the tool's other joints act along the same
+    directions: adding them would make the set unidentifiable). When the tip sits on a moving
+    link, the three translations of the last movable joint. The one rule of
     ``rcmcal protocol`` on a bare URDF and of ``rcmcal new-plugin``.
     """
     tool = model.tool_joints(tip_frame)
-    if not tool:
-        parent = model.parent_joint(tip_frame)
-        return tuple(f"{parent}.{axis}" for axis in "xyz") if parent else ()
-    names = [
-        f"{joint}.{axis}"
-        for joint in tool[:-1]
-        for axis in "xyz"
-        if abs(model.parameter(f"{joint}.{axis}").nominal) > 1e-12
-    ]
-    return tuple(names + [f"{tool[-1]}.{axis}" for axis in "xyz"])
+    joint = tool[-1] if tool else model.parent_joint(tip_frame)
+    return tuple(f"{joint}.{axis}" for axis in "xyz") if joint else ()
 
 
 def __getattr__(name: str):  # noqa: ANN202 - compatibility: resolve_robot moved to rcmcal.resolve

@@ -420,3 +420,16 @@ def test_the_software_urdf_of_a_humanoid_arm_is_read_on_its_chain(tmp_path, cli)
     )
     result = cli("trajectory", path, "--urdf", current, "--plane", "xz", "-o", tmp_path / "t.csv")
     assert result.code == 0, result.err
+
+
+@needs_xacro
+def test_a_franka_arm_from_its_xacro_gets_its_tcp_7_dof_and_an_identifiable_instrument(cli):
+    fr3 = PACKAGES / "franka_description" / "robots" / "fr3" / "fr3.urdf.xacro"
+    result = cli("protocol", fr3, "--package-path", PACKAGES, "--json")
+    assert result.code == 0, result.err
+    protocol = json.loads(result.out)
+    assert protocol["tip_frame"] == "fr3_hand_tcp" and protocol["dof"] == 7
+    instrument = {p["name"] for p in protocol["parameters"] if p["instrument"]}
+    assert instrument == {f"fr3_hand_tcp_joint.{c}" for c in "xyz"}
+    assert set(protocol["identifiability"]["identifiable"]) == instrument
+    assert not any("finger" in p["joint"] for p in protocol["parameters"])

@@ -139,13 +139,11 @@ def test_shipped_urdf_path(capsys):
     doc = json.loads(out)
     assert doc["dof"] == 6 and len(doc["planes"]) == 2
     assert doc["tip_frame"] == "needle_tip"
-    # the bare URDF's instrument parameters default to the holder (fixed joints after joint 6):
-    # the non-zero translations of holder_d6 and holder_d7, all three of the joint at the tip
+    # the bare URDF's instrument parameters default to the tool (fixed joints after joint 6):
+    # the three translations of the joint that places the tip, an identifiable set
     instrument = {p["name"] for p in doc["parameters"] if p["instrument"]}
-    nominal = {p["name"]: p["nominal"] for p in doc["parameters"]}
-    holder = {f"{j}.{c}" for j in ("holder_d6", "holder_d7") for c in "xyz"}
-    assert instrument == {n for n in holder if nominal[n] != 0} | {f"needle.{c}" for c in "xyz"}
-    assert instrument & holder
+    assert instrument == {f"needle.{c}" for c in "xyz"}
+    assert set(doc["identifiability"]["identifiable"]) == instrument
 
 
 @pytest.mark.parametrize(

@@ -104,14 +104,9 @@ def test_what_is_derived_from_the_urdf(scaffolded):
     assert module.NEEDLE_AXIS == (0.0, 0.0, 1.0)
     assert set(module.HOME) == set(model.joint_names)
     assert not model.limit_violations(model.configuration(module.home_si()))
-    # the tool: the fixed joints after the last movable joint (holder, needle)
-    assert module.INSTRUMENT_PARAMETERS == (
-        "holder.y",
-        "holder.z",
-        "needle.x",
-        "needle.y",
-        "needle.z",
-    )
+    # the tool: the fixed joints after the last movable joint (holder, needle); the joint that
+    # places the tip spans its translation
+    assert module.INSTRUMENT_PARAMETERS == ("needle.x", "needle.y", "needle.z")
     assert module.PLANES == () and module.ALIASES == {}
     assert (module.NEEDLE_LENGTH_MM, module.RCM_DISTANCE_MM) == (35.0, 20.0)
 

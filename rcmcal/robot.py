@@ -23,6 +23,7 @@ import hashlib
 import io
 import math
 import os
+import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -116,10 +117,20 @@ class RobotModel:
         self._by_name = {p.name: p for p in self.parameters}
         self.values: dict[str, float] = {p.name: p.nominal for p in self.parameters}
         self.model = self._build_pinocchio(root)
-        self.data = self.model.createData()
+        self._data = _ThreadData(self.model)
         self._set_coordinates()
         self._apply_placements()
         self.checksum = hashlib.sha256(self._structure_text().encode()).hexdigest()
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's workspace for this thread, shared by the copies of this model.
+
+        Every computation fills it from scratch, and the copies (:meth:`with_values`) differ
+        only in placements, so one per thread serves them all: creating one costs about as
+        much as an analysis step on a 100-joint chain.
+        """
+        return self._data.get()
 
     def _set_coordinates(self) -> None:
         """The robot's coordinates (independent joints) and the map to Pinocchio's."""
@@ -255,7 +266,6 @@ class RobotModel:
             clone.values[name] = float(value)
         clone.model = pin.Model(self.model)
         clone._apply_placements()
-        clone.data = clone.model.createData()
         return clone
 
     def with_deltas(self, deltas: Mapping[str, float]) -> RobotModel:
@@ -448,6 +458,22 @@ class RobotModel:
         buffer = io.StringIO()
         tree.write(buffer, encoding="unicode", xml_declaration=True)
         return buffer.getvalue() + "\n"
+
+
+class _ThreadData(threading.local):
+    """One :class:`pinocchio.Data` per thread for a model structure, created on first use."""
+
+    def __init__(self, model: pin.Model) -> None:
+        self._model = model
+        self._data: pin.Data | None = None
+
+    def __reduce__(self) -> tuple:  # a copy in another process starts with its own workspace
+        return (_ThreadData, (self._model,))
+
+    def get(self) -> pin.Data:
+        if self._data is None:
+            self._data = self._model.createData()
+        return self._data
 
 
 @contextlib.contextmanager

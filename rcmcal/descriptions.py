@@ -640,3 +640,16 @@ def _xacro_reason(exc: BaseException) -> str:
     if type(exc).__name__ == "XacroException" and exc.args and exc.args[0]:
         return _first_line(str(exc.args[0]))
     return _first_line(str(exc)) if str(exc).strip() else type(exc).__name__
+
+
+def chain_dof(
+    path: str | Path, tip_frame: str | None, options: DescriptionOptions | None = None
+) -> int:
+    """Degrees of freedom of the chain to ``tip_frame`` (the whole file when None), from the
+    XML alone: no kinematics library is imported (``rcmcal robots`` stays fast)."""
+    joints, _ = read_structure(
+        parse_xml(read_description(path, options), str(path)).getroot(), str(path)
+    )
+    chain = chain_to(tip_frame, joints, str(path)) if tip_frame else joints
+    independent = {j.mimic.joint if j.mimic else j.name for j in chain if j.movable}
+    return len(independent)

@@ -18,21 +18,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def robot_rows() -> list[dict]:
+    from rcmcal.descriptions import chain_dof
     from rcmcal.plugins import default_registry
-    from rcmcal.robot import RobotModel
 
     registry = default_registry()
     rows = []
     for name in sorted(registry.robots):
         spec = registry.robots[name]
-        model = RobotModel.load(spec.urdf)
         rows.append(
             {
                 "name": name,
                 "description": spec.description,
                 "plugin": registry.origin[("robot", name)],
                 "urdf": spec.urdf,
-                "dof": model.dof,
+                "dof": chain_dof(spec.urdf, spec.tip_frame),
                 "tip_frame": spec.tip_frame,
             }
         )

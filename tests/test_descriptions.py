@@ -433,3 +433,12 @@ def test_a_franka_arm_from_its_xacro_gets_its_tcp_7_dof_and_an_identifiable_inst
     assert instrument == {f"fr3_hand_tcp_joint.{c}" for c in "xyz"}
     assert set(protocol["identifiability"]["identifiable"]) == instrument
     assert not any("finger" in p["joint"] for p in protocol["parameters"])
+
+
+def test_chain_dof_from_the_xml_alone(tmp_path):
+    from rcmcal.descriptions import chain_dof
+
+    path = write(tmp_path, humanoid())
+    assert chain_dof(path, "r_tool") == 8 and chain_dof(path, None) == 29
+    assert chain_dof(write(tmp_path, parallelogram(True), "p.urdf"), "tip") == 6
+    assert chain_dof(write(tmp_path, gripper_arm(), "g.urdf"), "finger_right") == 6

@@ -158,10 +158,10 @@ class RobotModel:
             mapping, np.eye(len(active))
         )
         self._mimic_map = None if identity else (mapping, shift)
-        joints = [by_name[n] for n in active]
-        self.lower = np.array([j.lower for j in joints])
-        self.upper = np.array([j.upper for j in joints])
-        self.velocity_limits = np.array([j.velocity for j in joints])
+        self._bounds = {n: _bounds(by_name[n]) for n in (*active, *pin_names)}
+        self.lower = np.array([self._bounds[n][0] for n in active])
+        self.upper = np.array([self._bounds[n][1] for n in active])
+        self.velocity_limits = np.array([by_name[n].velocity for n in active])
 
     # -- loading -------------------------------------------------------------------------
 
@@ -417,12 +417,13 @@ class RobotModel:
         if self._mimic_map is not None:
             names, values = self._pin_names, self.pinocchio_q(values)
         for name, value in zip(names, values):
-            joint = self.movable_joint(name)
-            if not (joint.lower - tolerance <= value <= joint.upper + tolerance):
-                scale, unit = (1e3, "mm") if joint.type == "prismatic" else (180 / math.pi, "deg")
+            lower, upper = self._bounds[name]
+            if not (lower - tolerance <= value <= upper + tolerance):
+                prismatic = self.movable_joint(name).type == "prismatic"
+                scale, unit = (1e3, "mm") if prismatic else (180 / math.pi, "deg")
                 problems.append(
                     f"joint {name!r} at {value * scale:.2f} {unit} is outside its limits "
-                    f"[{joint.lower * scale:.2f}, {joint.upper * scale:.2f}] {unit}"
+                    f"[{lower * scale:.2f}, {upper * scale:.2f}] {unit}"
                 )
         return problems
 
@@ -458,6 +459,13 @@ class RobotModel:
         buffer = io.StringIO()
         tree.write(buffer, encoding="unicode", xml_declaration=True)
         return buffer.getvalue() + "\n"
+
+
+def _bounds(joint: _Joint) -> tuple[float, float]:
+    """A joint's position limits as modelled (continuous joints: +-CONTINUOUS_RANGE_RAD)."""
+    if joint.type == "continuous":
+        return -CONTINUOUS_RANGE_RAD, CONTINUOUS_RANGE_RAD
+    return joint.lower, joint.upper
 
 
 class _ThreadData(threading.local):

@@ -258,14 +258,14 @@ class RobotModel:
         raise RobotModelError(f"unknown movable joint {name!r}")
 
     def with_values(self, changes: Mapping[str, float]) -> RobotModel:
-        """A copy with parameters set to absolute values (SI). Costs a model copy, no parsing."""
+        """A copy with parameters set to absolute values (SI). Costs a model copy, no parsing;
+        only the placements the changed joints move are re-composed."""
         clone = copy.copy(self)
         clone.values = dict(self.values)
         for name, value in changes.items():
-            self.parameter(name)
-            clone.values[name] = float(value)
+            clone.values[self.parameter(name).name] = float(value)
         clone.model = pin.Model(self.model)
-        clone._apply_placements()
+        clone._apply_placements({self._by_name[n].joint for n in changes})
         return clone
 
     def with_deltas(self, deltas: Mapping[str, float]) -> RobotModel:
@@ -286,29 +286,32 @@ class RobotModel:
             return pin.SE3(np.eye(3), joint.axis * offset)
         return pin.SE3(pin.exp3(joint.axis * offset), np.zeros(3))
 
-    def _apply_placements(self) -> None:
-        """Re-compose every joint and frame placement from the URDF origins (fixed joints too)."""
+    def _apply_placements(self, changed: set[str] | None = None) -> None:
+        """Re-compose the joint and frame placements from the URDF origins (fixed joints too):
+        all of them, or those that the ``changed`` joints move (a movable joint's placement is
+        relative to the previous movable joint, so a change stops there)."""
         model = self.model
-        # link -> (Pinocchio joint id it moves with, its placement in that joint's frame)
-        poses: dict[str, tuple[int, pin.SE3]] = {self._root_link: (0, pin.SE3.Identity())}
-        for joint in self._ordered:
+        if changed is None:
+            self._plan = _placement_plan(model, self._ordered)
+            # link -> (Pinocchio joint id it moves with, its placement in that joint's frame)
+            self._poses = {self._root_link: (0, pin.SE3.Identity())}
+        poses, dirty = dict(self._poses), set()
+        for joint, jid, frame_ids in self._plan:
+            if changed is not None and joint.name not in changed and joint.parent not in dirty:
+                continue
             parent_id, parent_pose = poses[joint.parent]
             placement = parent_pose * self._origin(joint.name)
             if joint.movable:
-                jid = model.getJointId(joint.name)
                 model.jointPlacements[jid] = placement * self._offset_motion(joint)
                 poses[joint.child] = (jid, pin.SE3.Identity())
                 continue
             poses[joint.child] = (parent_id, placement)
-            for frame_name, kind in (
-                (joint.name, pin.FrameType.FIXED_JOINT),
-                (joint.child, pin.FrameType.BODY),
-            ):
-                if model.existFrame(frame_name, kind):
-                    fid = model.getFrameId(frame_name, kind)
-                    frame = model.frames[fid]
-                    frame.placement = placement
-                    model.frames[fid] = frame
+            dirty.add(joint.child)
+            for fid in frame_ids:
+                frame = model.frames[fid]
+                frame.placement = placement
+                model.frames[fid] = frame
+        self._poses = poses
 
     # -- kinematics ----------------------------------------------------------------------
 
@@ -459,6 +462,28 @@ class RobotModel:
         buffer = io.StringIO()
         tree.write(buffer, encoding="unicode", xml_declaration=True)
         return buffer.getvalue() + "\n"
+
+
+def _placement_plan(
+    model: pin.Model, ordered: list[_Joint]
+) -> list[tuple[_Joint, int, tuple[int, ...]]]:
+    """Each joint, root side first, with its Pinocchio joint id (movable) or the ids of the
+    frames it places (fixed: its own frame and its child link's)."""
+    plan = []
+    for joint in ordered:
+        if joint.movable:
+            plan.append((joint, model.getJointId(joint.name), ()))
+            continue
+        frames = tuple(
+            model.getFrameId(name, kind)
+            for name, kind in (
+                (joint.name, pin.FrameType.FIXED_JOINT),
+                (joint.child, pin.FrameType.BODY),
+            )
+            if model.existFrame(name, kind)
+        )
+        plan.append((joint, 0, frames))
+    return plan
 
 
 def _bounds(joint: _Joint) -> tuple[float, float]:

@@ -103,6 +103,22 @@ def test_perturbed_copy_equals_reparsed_urdf(vs060, change):
         np.testing.assert_allclose(pa.direction, pb.direction, atol=1e-12)
 
 
+def test_chained_incremental_copies_equal_the_reparsed_urdf(eye5dof):
+    """Copies of copies re-compose only what changed; the result is the whole file's."""
+    rng = np.random.default_rng(11)
+    model = eye5dof.model
+    names = [p.name for p in model.parameters]
+    for _ in range(30):
+        chosen = rng.choice(names, size=3, replace=False)
+        model = model.with_deltas({n: float(rng.uniform(-0.01, 0.01)) for n in chosen})
+    reparsed = _rebuilt(model)
+    a, b = eye5dof.needle.on(model), eye5dof.needle.on(reparsed)
+    for _ in range(20):
+        q = rng.uniform(model.lower, model.upper)
+        np.testing.assert_allclose(a.state(q).tip, b.state(q).tip, atol=1e-12)
+        np.testing.assert_allclose(a.state(q).direction, b.state(q).direction, atol=1e-12)
+
+
 def test_fixed_joint_parameter_moves_the_tip(eye5dof):
     q = np.zeros(5)
     base = eye5dof.needle.state(q)

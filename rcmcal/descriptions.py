@@ -41,7 +41,8 @@ _NUMERIC = {
     ("origin", "rpy"): 3,
     ("axis", "xyz"): 3,
 }
-_LIMIT_ATTRIBUTES = ("lower", "upper", "velocity", "effort")
+#: Elements whose attributes are all single numbers (``<mimic joint=...>`` aside).
+_SCALAR_ELEMENTS = ("limit", "mimic", "mass", "inertia", "dynamics", "safety_controller")
 
 
 @dataclass(frozen=True)
@@ -180,7 +181,7 @@ def _check_numbers(root: ET.Element, source: str) -> None:
                 if (element.tag, attribute) in _NUMERIC:
                     where = f"{label} <{element.tag} {attribute}>"
                     floats(element.get(attribute), _NUMERIC[element.tag, attribute], where, source)
-            if element.tag in ("limit", "mimic", "mass", "inertia"):
+            if element.tag in _SCALAR_ELEMENTS:
                 for attribute, text in element.attrib.items():
                     if attribute not in ("joint",) and not is_namespaced(attribute):
                         floats(text, 1, f"{label} <{element.tag} {attribute}>", source)
@@ -604,6 +605,8 @@ def expand_xacro(path: Path, options: DescriptionOptions) -> bytes:
     def find(package: str) -> str:
         return str(find_package(package, options).resolve())
 
+    # xacro resolves $(find) through a module global (ROS's package index); ours is swapped in
+    # for this expansion only (xacro itself keeps global state: one expansion at a time)
     saved = substitution._eval_find, substitution._eval_dict.get("find")
     substitution._eval_find = substitution._eval_dict["find"] = find
     chatter = io.StringIO()

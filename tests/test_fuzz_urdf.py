@@ -130,6 +130,8 @@ NUMBERS |= {
     "inertia nan": _replace('ixx="0.1"', 'ixx="nan"'),
     "inertial origin inf": _replace('<origin xyz="0 0 0"/>', '<origin xyz="inf 0 0"/>'),
     "tool origin inf": _replace('<origin xyz="0 0 0.05"/>', '<origin xyz="0 0 inf"/>'),
+    "dynamics damping nan": lambda: arm(extra='<dynamics damping="nan" friction="0"/>'),
+    "effort inf": _replace('effort="10"', 'effort="inf"'),
 }
 
 SYNTAX = {

@@ -81,9 +81,8 @@ def bare_description(
         tip, reason = tip_frame, "given"
     else:
         tip, reason = choose_tip(whole.all_joints, whole.link_names()[0], path)
-    model = RobotModel(whole._tree, whole.source, tip)  # the same text, no second expansion
-    model.description = whole.description
-    grippers = gripper_joints(model._joints)
+    model = whole.on_chain(tip)  # the same text, no second expansion
+    grippers = gripper_joints(model.chain)
     if grippers:
         warnings.warn(
             f"the chain to the tip {tip!r} contains gripper-like joints "

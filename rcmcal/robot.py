@@ -123,6 +123,11 @@ class RobotModel:
         self.checksum = hashlib.sha256(self._structure_text().encode()).hexdigest()
 
     @property
+    def chain(self) -> tuple[_Joint, ...]:
+        """The modelled joints: root to tip (or the whole file), movable and fixed."""
+        return tuple(self._joints)
+
+    @property
     def data(self) -> pin.Data:
         """Pinocchio's workspace for this thread, shared by the copies of this model.
 
@@ -184,6 +189,12 @@ class RobotModel:
     ) -> RobotModel:
         """Build from URDF text; the structure is checked before Pinocchio sees it."""
         return cls(parse_xml(text, source), source, tip_frame)
+
+    def on_chain(self, tip_frame: str) -> RobotModel:
+        """The same file (nominal values) modelled as the chain to ``tip_frame``."""
+        model = RobotModel(self._tree, self.source, tip_frame)
+        model.description = self.description
+        return model
 
     def _read_parameters(self, root: ET.Element) -> Iterable[Parameter]:
         elements = {e.get("name"): e for e in root.findall("joint")}

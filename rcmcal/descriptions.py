@@ -368,17 +368,17 @@ def _check_mimics(joints: list[JointInfo], source: str) -> None:
 
 
 def chain_to(frame: str, joints: list[JointInfo], source: str) -> list[JointInfo]:
-    """The joints from the root to ``frame`` (a link, or a joint: up to its child), root first.
+    """The joints from the root to ``frame`` (a link, else a joint: up to its child), root first.
 
     Raises :class:`RobotModelError` when no link or joint has that name.
     """
     by_name = {j.name: j for j in joints}
     parent_of = {j.child: j for j in joints}
     links = {j.parent for j in joints} | set(parent_of)
-    if frame in by_name:
-        link = by_name[frame].child
-    elif frame in links:
+    if frame in links:  # a link first, as Pinocchio's frames: a joint may share its name
         link = frame
+    elif frame in by_name:
+        link = by_name[frame].child
     else:
         last = [j.child for j in joints][-5:]
         raise RobotModelError(
@@ -460,7 +460,8 @@ def choose_tip(joints: list[JointInfo], root_link: str, source: str) -> tuple[st
 
     A link named like a tool frame (:data:`TIP_WORDS`, most specific word first, the deepest
     of one chain) not behind gripper joints and no finger part; else the end of the longest
-    chain that passes no gripper joint and is no gripper link. Equally plausible candidates on different branches
+    chain that passes no gripper joint and is no finger part (a gripper's base link is the
+    tool). Equally plausible links on different branches are refused with the list. Equally plausible candidates on different branches
     are refused with the list.
     """
     parent_of = {j.child: j for j in joints}
@@ -475,7 +476,6 @@ def choose_tip(joints: list[JointInfo], root_link: str, source: str) -> tuple[st
     links = [root_link] + [j.child for j in joints]
     reachable = [link for link in links if not gripper_joints(chain(link))]
     tools = [link for link in reachable if not any(p in link.lower() for p in FINGER_PARTS)]
-    arm = [link for link in reachable if not gripper_like(link)]
     for word in TIP_WORDS:
         named = [link for link in tools if _has_word(link, (word,))]
         if named:
@@ -488,9 +488,15 @@ def choose_tip(joints: list[JointInfo], root_link: str, source: str) -> tuple[st
                     "as the tip frame"
                 )
             return ends[0], f"named like a tool frame ({word!r})"
-    depth = {link: (sum(j.movable for j in chain(link)), len(chain(link))) for link in arm}
+    depth = {link: (sum(j.movable for j in chain(link)), len(chain(link))) for link in tools}
     best = max(depth.values())
-    tip = [link for link in arm if depth[link] == best][-1]
+    ends = [link for link in tools if depth[link] == best]
+    if len(ends) > 1:
+        raise RobotModelError(
+            f"{source}: several chains end {best[0]} movable joints from the root "
+            f"({_listed(ends)}); choose the tip frame"
+        )
+    tip = ends[0]
     skipped = sorted({g for link in links for g in gripper_joints(chain(link))})
     why = f"end of the longest chain ({best[0]} movable joints)"
     if skipped:

@@ -442,3 +442,19 @@ def test_chain_dof_from_the_xml_alone(tmp_path):
     assert chain_dof(path, "r_tool") == 8 and chain_dof(path, None) == 29
     assert chain_dof(write(tmp_path, parallelogram(True), "p.urdf"), "tip") == 6
     assert chain_dof(write(tmp_path, gripper_arm(), "g.urdf"), "finger_right") == 6
+
+
+def test_a_link_and_a_joint_of_the_same_name_mean_the_link(tmp_path, cli):
+    """so100-like: the gripper's base link and the jaw joint are both named "gripper"."""
+    text = robot(
+        link("base"),
+        arm("a", "base", ("0 0 1", "0 1 0", "0 1 0", "0 1 0")),
+        link("gripper"),
+        joint("wrist_roll", "a4", "gripper", axis="0 0 1"),
+        link("jaw"),
+        joint("gripper", "gripper", "jaw", axis="1 0 0"),
+    )
+    result = cli("protocol", write(tmp_path, text), "--needle-axis", "x", "--json")
+    assert result.code == 0, result.err
+    protocol = json.loads(result.out)
+    assert protocol["tip_frame"] == "gripper" and protocol["dof"] == 5

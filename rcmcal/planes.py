@@ -8,18 +8,55 @@ about the normal (the convention of :mod:`rcmcal.estimate`).
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from rcmcal.descriptors import PlaneSpec
-from rcmcal.errors import RcmcalError
+from rcmcal.errors import ArgumentError, RcmcalError
 
 AXES = "xyz"
 #: A plane is named after two world axes when its normal lies within this angle of the third.
 NAMING_TOLERANCE_RAD = math.radians(1.0)
 #: World axes tried, in this order, as the first plane's normal (y first: the side view).
 NORMAL_PREFERENCE = (1, 0, 2)
+
+
+_NAMED_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+def parse_axis(value: str | Sequence[float], argument: str) -> tuple[float, float, float]:
+    """A unit axis from ``x``, ``-z``, ``+y``, ``"ax,ay,az"`` / ``"ax ay az"`` or three numbers.
+
+    The one axis parser (needle axes, plane normals). Raises :class:`ArgumentError` naming
+    ``argument`` (e.g. ``"needle_axis"``), never a command-line flag.
+    """
+    usage = "give x, y, z, -x, -y, -z or three numbers ax,ay,az"
+    if isinstance(value, str):
+        text = value.strip().lower()
+        key = text.lstrip("+-")
+        if key in _NAMED_AXES:
+            sign = -1.0 if text.startswith("-") else 1.0
+            return tuple(sign * v for v in _NAMED_AXES[key])
+        parts = [v for v in re.split(r"[,\s]+", text) if v]
+    elif isinstance(value, Sequence):
+        parts = list(value)
+    else:
+        raise ArgumentError(argument, f"{value!r}: {usage}")
+    if len(parts) != 3 or any(isinstance(v, bool) for v in parts):
+        raise ArgumentError(argument, f"{value!r}: {usage}")
+    try:
+        vector = np.array([float(v) for v in parts])
+    except (TypeError, ValueError):
+        raise ArgumentError(argument, f"{value!r}: {usage}") from None
+    if not np.all(np.isfinite(vector)):
+        raise ArgumentError(argument, f"must be finite, got {value!r}")
+    norm = float(np.linalg.norm(vector))
+    if norm < 1e-12:
+        raise ArgumentError(argument, "must not be the zero vector")
+    return tuple(float(v) for v in vector / norm)
 
 
 def plane_name(normal: np.ndarray, fallback: str) -> str:

@@ -102,6 +102,7 @@ def build_protocol(
         "urdf_checksum": model.checksum,
         "dof": model.dof,
         "tip_frame": setup.spec.tip_frame,
+        "tip_frame_reason": setup.tip_frame_reason,
         "needle_axis": [float(v) for v in setup.needle.axis],
         "home": [
             {"joint": n, "value": _r(v * 1e3, 9), "unit": "mm"}
@@ -349,7 +350,7 @@ def with_software_urdf(setup, urdf: str | Path):  # noqa: ANN001, ANN201
 
     from rcmcal.robot import RobotModel
 
-    current = RobotModel.load(urdf)
+    current = RobotModel.load(urdf, setup.model.tip_frame, setup.model.description)
     if current.checksum != setup.model.checksum:
         raise ProtocolError(
             f"{urdf} is not the same robot as {setup.spec.urdf} (different URDF structure)"

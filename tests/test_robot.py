@@ -14,7 +14,8 @@ PAPER_MM = {"d1": 101.0, "d3": 63.1, "d5": 65.9, "o1": 4.5, "o2": 17.7, "l1": 29
 
 
 def eq7(q: np.ndarray, p: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-    """Corrected Eq. 7 of the paper (NOTES.md section 3): tip position and needle direction."""
+    """Eq. 7 of the paper, corrected (as printed, p_x has ``l2*s2`` where ``l2*s4`` is meant; with
+    it the three lines agree): tip position and needle direction."""
     qx, qy, qz, t2, t4 = q
     c2, s2, c4, s4 = np.cos(t2), np.sin(t2), np.cos(t4), np.sin(t4)
     u = p["d5"] * c4 + p["l2"] * s4 + p["o1"]
@@ -52,7 +53,7 @@ def test_eye5dof_matches_corrected_eq7(eye5dof, perturbed):
 
 
 def test_direction_is_derivative_of_tip_by_d5(eye5dof):
-    """NOTES.md: the needle direction (hub -> tip) equals d tip / d d5."""
+    """Eq. 7: the needle direction (hub -> tip) equals d tip / d d5."""
     q = np.array([0.01, -0.02, 0.003, 0.2, -0.15])
     step = 1e-6
     name = eye5dof.canonical("d5")
@@ -100,6 +101,22 @@ def test_perturbed_copy_equals_reparsed_urdf(vs060, change):
         pa, pb = a.state(q), b.state(q)
         np.testing.assert_allclose(pa.tip, pb.tip, atol=1e-12)
         np.testing.assert_allclose(pa.direction, pb.direction, atol=1e-12)
+
+
+def test_chained_incremental_copies_equal_the_reparsed_urdf(eye5dof):
+    """Copies of copies re-compose only what changed; the result is the whole file's."""
+    rng = np.random.default_rng(11)
+    model = eye5dof.model
+    names = [p.name for p in model.parameters]
+    for _ in range(30):
+        chosen = rng.choice(names, size=3, replace=False)
+        model = model.with_deltas({n: float(rng.uniform(-0.01, 0.01)) for n in chosen})
+    reparsed = _rebuilt(model)
+    a, b = eye5dof.needle.on(model), eye5dof.needle.on(reparsed)
+    for _ in range(20):
+        q = rng.uniform(model.lower, model.upper)
+        np.testing.assert_allclose(a.state(q).tip, b.state(q).tip, atol=1e-12)
+        np.testing.assert_allclose(a.state(q).direction, b.state(q).direction, atol=1e-12)
 
 
 def test_fixed_joint_parameter_moves_the_tip(eye5dof):

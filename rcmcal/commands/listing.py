@@ -26,7 +26,7 @@ def robot_rows() -> list[dict]:
     rows = []
     for name in sorted(registry.robots):
         spec = registry.robots[name]
-        dof, error = _dof(spec.urdf)
+        dof, error = _dof(spec.urdf, spec.tip_frame)
         row = {
             "name": name,
             "description": spec.description,
@@ -41,12 +41,12 @@ def robot_rows() -> list[dict]:
     return rows
 
 
-def _dof(urdf: str) -> tuple[int | None, str | None]:
-    """(movable joints, None) of a URDF, or (None, why it does not load) on one line."""
-    from rcmcal.robot import RobotModel
+def _dof(urdf: str, tip_frame: str) -> tuple[int | None, str | None]:
+    """(movable joints on the chain to the tip, None), or (None, why the URDF does not load)."""
+    from rcmcal.descriptions import chain_dof
 
     try:
-        return RobotModel.load(urdf).dof, None
+        return chain_dof(urdf, tip_frame), None
     except Exception as exc:  # one robot's broken URDF must not hide the others
         lines = str(exc).strip().splitlines() or [type(exc).__name__]
         return None, lines[0]

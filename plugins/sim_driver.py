@@ -17,9 +17,9 @@ def make_session(
     setup: Any,
     perturb: str | None = None,
     seed: int = 0,
-    width: int = 4024,
-    height: int = 3036,
-    pixel_size_mm: float = 0.016,
+    width: int | None = None,
+    height: int | None = None,
+    pixel_size_mm: float | None = None,
     **_: Any,
 ):  # noqa: ANN201
     from rcmcal.simulation import (
@@ -28,6 +28,11 @@ def make_session(
         parse_perturbation,
         random_assembly,
     )
+
+    default = CameraSettings()  # the paper's camera: the one place of its defaults
+    width = default.width if width is None else width
+    height = default.height if height is None else height
+    pixel_size_mm = default.pixel_size_mm if pixel_size_mm is None else pixel_size_mm
 
     deltas = parse_perturbation(setup, perturb) if perturb else random_assembly(setup, seed)
     cameras = CameraSettings(

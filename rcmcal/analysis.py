@@ -15,11 +15,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rcmcal.errors import RcmcalError
 from rcmcal.estimate import estimate_rcm
 from rcmcal.planes import WorkingPlane
 from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
 from rcmcal.robot import RobotModel
 from rcmcal.robot_setup import RobotSetup
+from rcmcal.units import user_scale, user_unit
+
+__all__ = ["user_scale", "user_unit"]  # re-exported: the one conversion is rcmcal.units
 
 #: A parameter changed by +delta "affects the position" in a plane when the RCM distance from
 #: the tip moves by more than this (mm); "affects the deviation" above this many degrees.
@@ -42,6 +46,36 @@ OUT_OF_PLANE_TILT_DEG = 0.5
 OUT_OF_PLANE_RANGE_MM = 0.1
 
 CLASSES = ("none", "pos", "dev", "pos+dev")
+#: The calibration tolerance by default: the paper's 0.5 mm on the RCM position, 1 degree on
+#: the deviation.
+DEFAULT_TOLERANCE_MM = 0.5
+DEFAULT_TOLERANCE_DEG = 1.0
+QUANTITIES = ("position_mm", "deviation_deg")
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """The calibration tolerance: RCM position (mm) and radial deviation (degrees). One value
+    serves both the stop rule and the least-squares weighting."""
+
+    position_mm: float = DEFAULT_TOLERANCE_MM
+    deviation_deg: float = DEFAULT_TOLERANCE_DEG
+
+    def __post_init__(self) -> None:
+        for name in ("position_mm", "deviation_deg"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise RcmcalError(f"tolerance {name} must be a number, got {value!r}")
+            if not (math.isfinite(value) and value > 0):
+                raise RcmcalError(f"tolerance {name} must be finite and positive, got {value!r}")
+
+    def of(self, quantity: str) -> float:
+        """The tolerance of ``position_mm`` or ``deviation_deg``."""
+        return self.position_mm if quantity == "position_mm" else self.deviation_deg
+
+    def scale(self, rows: Sequence[tuple[str, str]]) -> np.ndarray:
+        """Per-row divisors (rows: ``(plane, quantity)``) in units of the tolerance."""
+        return np.array([self.of(q) for _, q in rows], dtype=float)
 
 
 def classify(
@@ -80,7 +114,7 @@ class PlaneObservations:
     offset_range_m: float
 
 
-def observe_plane(
+def project_maneuver(
     needle: Needle, maneuver: Maneuver, plane: WorkingPlane, needle_length_m: float
 ) -> PlaneObservations:
     """Project the needle of ``needle.robot`` executing ``maneuver`` into ``plane``."""
@@ -101,7 +135,7 @@ def measure_plane(
     needle: Needle, maneuver: Maneuver, plane: WorkingPlane, needle_length_m: float
 ) -> PlaneMeasurement:
     """Run the estimator on the exact geometry of ``needle.robot`` executing ``maneuver``."""
-    obs = observe_plane(needle, maneuver, plane, needle_length_m)
+    obs = project_maneuver(needle, maneuver, plane, needle_length_m)
     est = estimate_rcm(obs.shoulders, obs.directions, needle_length_m)
     return PlaneMeasurement(
         rcm_to_tip_mm=est.rcm_to_tip * 1e3,
@@ -123,7 +157,7 @@ class Effect:
     range_mm: float
 
 
-@dataclass
+@dataclass(frozen=True)
 class AnalysisSettings:
     """Maneuver and ablation settings (user units: mm, degrees)."""
 
@@ -152,15 +186,6 @@ class Analysis:
     identifiability: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     maneuvers: dict[str, Maneuver] = field(default_factory=dict)
-
-
-def user_scale(model: RobotModel, name: str) -> float:
-    """SI units per user unit of a parameter: 1e-3 (mm) or pi/180 (degree)."""
-    return math.radians(1.0) if model.parameter(name).is_angular else 1e-3
-
-
-def user_unit(model: RobotModel, name: str) -> str:
-    return "deg" if model.parameter(name).is_angular else "mm"
 
 
 class PlaneAnalyzer:
@@ -224,13 +249,6 @@ class PlaneAnalyzer:
         return [(p.name, q) for p in self.planes for q in ("position_mm", "deviation_deg")]
 
 
-def tolerance_scale(
-    rows: list[tuple[str, str]], tolerance_mm: float, tolerance_deg: float
-) -> np.ndarray:
-    """Per-row divisors that express each measurement in units of its tolerance."""
-    return np.array([tolerance_mm if q == "position_mm" else tolerance_deg for _, q in rows])
-
-
 def coupled_groups(names: Sequence[str], matrix: np.ndarray) -> list[list[str]]:
     """Groups of parameters whose (scaled) sensitivity columns are parallel: they act only
     jointly on what the two planes measure."""
@@ -283,8 +301,7 @@ def identifiability(names: Sequence[str], block: np.ndarray, rows: list[tuple[st
 def analyse(
     setup: RobotSetup,
     settings: AnalysisSettings | None = None,
-    tolerance_mm: float = 0.5,
-    tolerance_deg: float = 1.0,
+    tolerance: Tolerance | None = None,
 ) -> Analysis:
     """Ablation of every parameter in both planes, sensitivity matrix, coupling, checks."""
     settings = settings or AnalysisSettings()
@@ -319,7 +336,7 @@ def analyse(
 
     rows = analyzer.sensitivity_rows()
     matrix = analyzer.sensitivity(names)
-    scale = tolerance_scale(rows, tolerance_mm, tolerance_deg)[:, None]
+    scale = (tolerance or Tolerance()).scale(rows)[:, None]
     scaled = matrix / scale
     coupled = coupled_groups(names, scaled)
     inst_names = [n for n in names if n in instrument]

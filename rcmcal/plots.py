@@ -10,8 +10,9 @@ import math
 import re
 from pathlib import Path
 
-from rcmcal.analysis import Analysis, observe_plane, user_scale
+from rcmcal.analysis import Analysis, project_maneuver
 from rcmcal.estimate import estimate_rcm
+from rcmcal.units import user_scale
 
 
 def _safe(name: str) -> str:
@@ -40,7 +41,7 @@ def plot_ablation(
     out.mkdir(parents=True, exist_ok=True)
     length = setup.needle_length_m
     ideal = {
-        p.name: observe_plane(setup.needle, analysis.maneuvers[p.name], p, length)
+        p.name: project_maneuver(setup.needle, analysis.maneuvers[p.name], p, length)
         for p in analysis.planes
     }
     written = []
@@ -54,7 +55,7 @@ def plot_ablation(
                 ("ideal", ideal[plane.name], "0.55"),
                 (
                     f"{setup.display(name)} {delta_user:+g} {'deg' if param.is_angular else 'mm'}",
-                    observe_plane(physical, analysis.maneuvers[plane.name], plane, length),
+                    project_maneuver(physical, analysis.maneuvers[plane.name], plane, length),
                     "tab:red",
                 ),
             ):

@@ -2,20 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
 from rcmcal.analysis import AnalysisSettings, analyse
-from rcmcal.calibration import CalibrationLoop, LoopSettings
-from rcmcal.cli import main
+from rcmcal.calibration import (
+    CalibrationLoop,
+    GeometricMeasurement,
+    LoopSettings,
+    PlaneError,
+    StepBounds,
+    rules_update,
+    run_calibration,
+)
 from rcmcal.errors import ManeuverError
-from rcmcal.protocol import build_protocol
+from rcmcal.protocol import build_protocol, load_protocol
 from rcmcal.rcm import check_trajectory
 from rcmcal.robot import RobotModel
 from rcmcal.simulation import CameraSettings, SimulatedSession, parse_perturbation
-from rcmcal.update import PlaneError, rules_update
 
 FAST_CAMERA = CameraSettings(width=1600, height=1200, pixel_size_mm=0.04)
 PAPER_CORRECTIONS = "d5=2.65,o2=-1.8,l2=-1.42"
@@ -67,20 +74,26 @@ def test_rules_method_converges_plane_by_plane(eye5dof, eye_protocol):
         assert abs(error.position_error_mm) < 0.5 and abs(error.deviation_deg) < 1.0
 
 
-def test_wrong_gains_stop_the_loop(eye5dof, eye_protocol):
-    import copy
+def scaled_gains(protocol, factor):
+    steps = tuple(
+        dataclasses.replace(
+            s, gains={r: {n: factor * g for n, g in t.items()} for r, t in s.gains.items()}
+        )
+        for s in protocol.steps
+    )
+    return dataclasses.replace(protocol, steps=steps)
 
-    bad = copy.deepcopy(eye_protocol)
-    for step in bad["steps"]:
-        for role in ("position", "deviation"):
-            step["gains"][role] = {n: -3 * g for n, g in step["gains"][role].items()}
+
+def test_wrong_gains_stop_the_loop(eye5dof, eye_protocol):
+    bad = scaled_gains(eye_protocol, -3)
     result, _ = run(eye5dof, bad, "d5=1.0", method="rules", max_step_mm=50.0)
     assert not result.converged
     assert "grew on two consecutive" in result.stop_reason
 
 
 def test_updates_are_bounded(eye5dof, eye_protocol):
-    changes = rules_update(eye5dof, eye_protocol, "xz", PlaneError(40.0, 0.0), max_step_mm=5.0)
+    bounds = StepBounds(max_step_mm=5.0)
+    changes = rules_update(eye_protocol, "xz", PlaneError(40.0, 0.0), bounds, eye5dof.model)
     assert changes[eye5dof.canonical("d5")] == pytest.approx(5.0)
 
 
@@ -110,26 +123,24 @@ def fast_protocol_file(tmp_path_factory, eye5dof):
     return path
 
 
-def test_cli_calibrate_json_urdf_and_report(tmp_path, capsys, fast_protocol_file):
+def test_cli_calibrate_json_urdf_and_report(tmp_path, cli, fast_protocol_file):
     out_urdf, report = tmp_path / "cal.urdf", tmp_path / "report.html"
-    code = main(
-        [
-            "calibrate",
-            "eye5dof",
-            "--protocol",
-            str(fast_protocol_file),
-            "--perturb",
-            PAPER_CORRECTIONS,
-            *CLI_FAST,
-            "-o",
-            str(out_urdf),
-            "--report",
-            str(report),
-            "--json",
-        ]
+    res = cli(
+        "calibrate",
+        "eye5dof",
+        "--protocol",
+        str(fast_protocol_file),
+        "--perturb",
+        PAPER_CORRECTIONS,
+        *CLI_FAST,
+        "-o",
+        str(out_urdf),
+        "--report",
+        str(report),
+        "--json",
     )
-    doc = json.loads(capsys.readouterr().out)
-    assert code == 0 and doc["converged"]
+    doc = json.loads(res.out)
+    assert res.code == 0 and doc["converged"]
     for key in (
         "converged",
         "method",
@@ -150,28 +161,27 @@ def test_cli_calibrate_json_urdf_and_report(tmp_path, capsys, fast_protocol_file
     assert text.count("data:image/png;base64,") == 2  # before/after figure per plane
 
 
-def test_cli_not_converged_exits_1(tmp_path, capsys, fast_protocol_file):
+def test_cli_not_converged_exits_1(tmp_path, cli, fast_protocol_file):
     target = tmp_path / "cal.urdf"
-    code = main(
-        [
-            "calibrate",
-            "eye5dof",
-            "--protocol",
-            str(fast_protocol_file),
-            "--perturb",
-            "o1=3",
-            *CLI_FAST,
-            "--max-iterations",
-            "1",
-            "--tolerance-mm",
-            "0.01",
-            "-o",
-            str(target),
-            "--json",
-        ]
+    res = cli(
+        "calibrate",
+        "eye5dof",
+        "--protocol",
+        str(fast_protocol_file),
+        "--perturb",
+        "o1=3",
+        *CLI_FAST,
+        "--max-iterations",
+        "1",
+        "--tolerance-mm",
+        "0.01",
+        "-o",
+        str(target),
+        "--json",
     )
-    doc = json.loads(capsys.readouterr().out)
-    assert code == 1 and not doc["converged"]
+    doc = json.loads(res.out)
+    assert res.code == 1 and not doc["converged"]
+    assert RobotModel.load(target).checksum  # the best verified parameters, a loadable URDF
 
 
 @pytest.mark.parametrize(
@@ -185,23 +195,19 @@ def test_cli_not_converged_exits_1(tmp_path, capsys, fast_protocol_file):
         (["calibrate", "vs060", "--protocol", "PROTOCOL"], "different robot"),
     ],
 )
-def test_calibrate_bad_input(capsys, argv, message, fast_protocol_file, tmp_path):
+def test_calibrate_bad_input(cli, argv, message, fast_protocol_file, tmp_path):
     argv = [str(fast_protocol_file) if a == "PROTOCOL" else a for a in argv]
-    code = main(argv + ["-o", str(tmp_path / "x.urdf")])
-    _, err = capsys.readouterr()
-    assert code == 2 and message in err, err
+    res = cli(*argv, "-o", str(tmp_path / "x.urdf"))
+    assert res.code == 2 and message in res.err and len(res.err_lines) == 1, res.err
     assert not (tmp_path / "x.urdf").exists()
 
 
-def test_update_command_from_evaluate_results(tmp_path, capsys, fast_protocol_file, eye5dof):
-    import yaml
-
+def measured_files(tmp_path, setup, protocol_file, perturb):
     from rcmcal.analysis import PlaneAnalyzer
-    from rcmcal.update import analysis_settings
 
-    protocol = yaml.safe_load(fast_protocol_file.read_text())
-    physical = eye5dof.model.with_deltas(parse_perturbation(eye5dof, PAPER_CORRECTIONS))
-    measured = PlaneAnalyzer(eye5dof, analysis_settings(protocol)).measure(physical)
+    protocol = load_protocol(protocol_file)
+    physical = setup.model.with_deltas(parse_perturbation(setup, perturb))
+    measured = PlaneAnalyzer(setup, protocol.maneuver).measure(physical)
     files = []
     for plane, m in measured.items():
         path = tmp_path / f"{plane}.json"
@@ -209,10 +215,15 @@ def test_update_command_from_evaluate_results(tmp_path, capsys, fast_protocol_fi
             json.dumps({"rcm_to_tip_mm": m.rcm_to_tip_mm, "deviation_deg": m.deviation_deg})
         )
         files += ["--measured", f"{plane}={path}"]
+    return files
+
+
+def test_update_command_from_evaluate_results(tmp_path, cli, fast_protocol_file, eye5dof):
+    files = measured_files(tmp_path, eye5dof, fast_protocol_file, PAPER_CORRECTIONS)
     out = tmp_path / "next.urdf"
-    code = main(["update", "--protocol", str(fast_protocol_file), *files, "-o", str(out), "--json"])
-    doc = json.loads(capsys.readouterr().out)
-    assert code == 0
+    res = cli("update", "--protocol", fast_protocol_file, *files, "-o", out, "--json")
+    doc = json.loads(res.out)
+    assert res.code == 0
     assert doc["updates"]["d5"] == pytest.approx(2.65, abs=1e-6)
     assert doc["updates"]["o2"] == pytest.approx(-1.8, abs=1e-6)
     assert RobotModel.load(out).values["l2.y"] == pytest.approx(0.04758, abs=1e-9)
@@ -226,3 +237,95 @@ def test_error_outside_the_instrument_parameters_is_reported(eye5dof, eye_protoc
     assert "cannot explain the measurements" in result.stop_reason
     assert "looks like o1" in result.stop_reason
     assert result.maneuvers == {"xz": 2, "xy": 2}
+
+
+# -- the measurement seam, the best verified parameters, the rules fix, write safety --------
+
+
+def test_geometric_measurement_plugs_into_run_calibration(eye5dof, eye_protocol):
+    physical = eye5dof.model.with_deltas(parse_perturbation(eye5dof, PAPER_CORRECTIONS))
+    result = run_calibration(eye5dof, eye_protocol, GeometricMeasurement(eye5dof, physical))
+    assert result.converged and result.maneuvers == {"xz": 2, "xy": 2}
+    name = eye5dof.canonical("d5")
+    assert result.software.values[name] == pytest.approx(physical.values[name], abs=1e-6)
+
+
+class WorseEveryTime:
+    """A measurement source whose position error grows by 1 mm with every maneuver, whatever
+    is commanded."""
+
+    def __init__(self, target_mm):
+        self.target_mm, self.calls = target_mm, 0
+
+    def measure(self, plane, maneuver):
+        from rcmcal.calibration import PlaneReading
+
+        self.calls += 1
+        return PlaneReading(self.target_mm + 1.0 * self.calls, 0.0)
+
+
+def test_a_diverging_loop_returns_the_best_verified_parameters(eye5dof, eye_protocol):
+    source = WorseEveryTime(eye_protocol.rcm_distance_mm)
+    result = run_calibration(eye5dof, eye_protocol, source)
+    assert not result.converged and "best verified" in result.stop_reason
+    assert result.last_software.values != result.software.values
+    # the first maneuvers (the starting model, measured in both planes) had the smallest error
+    assert result.software.values == eye5dof.model.values
+    first = {m.plane: m.error for m in result.measurements[:2]}
+    assert result.final == first
+
+
+def test_a_rules_loop_diverging_in_its_first_plane_returns_the_start(eye5dof, eye_protocol):
+    physical = eye5dof.model.with_deltas(parse_perturbation(eye5dof, "d5=1.0"))
+    bad = scaled_gains(eye_protocol, -3)
+    settings = LoopSettings(method="rules", max_step_mm=50.0)
+    result = run_calibration(eye5dof, bad, GeometricMeasurement(eye5dof, physical), settings)
+    assert not result.converged and "starting parameters" in result.stop_reason
+    assert result.software.values == eye5dof.model.values
+    assert result.last_software.values != eye5dof.model.values
+
+
+def test_rules_with_both_planes_measured_correct_d5_once(
+    tmp_path, cli, fast_protocol_file, eye5dof
+):
+    """Issue 10: d5 is the position parameter of both planes; both see the same 1.5 mm."""
+    files = measured_files(tmp_path, eye5dof, fast_protocol_file, "d5=1.5")
+    results = {}
+    for method in ("rules", "gauss-newton"):
+        out = tmp_path / f"{method}.urdf"
+        res = cli("update", "--protocol", fast_protocol_file, *files, "--method", method,
+                  "-o", out, "--json")  # fmt: skip
+        assert res.code == 0, res.err
+        results[method] = json.loads(res.out)["updates"]["d5"]
+    assert results["rules"] == pytest.approx(1.5, abs=0.01)
+    assert results["gauss-newton"] == pytest.approx(1.5, abs=0.01)
+
+
+def test_calibrate_refuses_report_onto_the_urdf(cli, tmp_path, fast_protocol_file):
+    same = tmp_path / "x.out"
+    res = cli("calibrate", "eye5dof", "--protocol", fast_protocol_file, "-o", same,
+              "--report", same)  # fmt: skip
+    assert res.code == 2 and len(res.err_lines) == 1 and "same file" in res.err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_update_refuses_to_overwrite_its_protocol(cli, tmp_path, fast_protocol_file, eye5dof):
+    import shutil
+
+    protocol = tmp_path / "p.yaml"
+    shutil.copy(fast_protocol_file, protocol)
+    before = protocol.read_text()
+    files = measured_files(tmp_path, eye5dof, protocol, "d5=1")
+    res = cli("update", "--protocol", protocol, *files, "-o", protocol)
+    assert res.code == 2 and len(res.err_lines) == 1 and "also an input" in res.err
+    assert protocol.read_text() == before
+
+
+@pytest.mark.parametrize("value", ["NaN", "Infinity", "true", '"1"', "1e400"])
+def test_update_refuses_a_non_finite_measurement(cli, tmp_path, fast_protocol_file, value):
+    bad = tmp_path / "xz.json"
+    bad.write_text(f'{{"rcm_to_tip_mm": {value}, "deviation_deg": 0.0}}')
+    out = tmp_path / "next.urdf"
+    res = cli("update", "--protocol", fast_protocol_file, "--measured", f"xz={bad}", "-o", out)
+    assert res.code == 2 and len(res.err_lines) == 1, res.err
+    assert str(bad) in res.err and not out.exists()

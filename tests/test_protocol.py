@@ -8,14 +8,17 @@ import pytest
 import yaml
 
 from rcmcal.cli import main
-from rcmcal.protocol import ProtocolError, check_robot, load_protocol
+from rcmcal.protocol import Protocol, ProtocolError, check_robot, load_protocol
 from tests.public_urdfs import public_urdf
 
 
-def run_cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+@pytest.fixture()
+def run_cli(cli):
+    def run(*argv):
+        res = cli(*argv)
+        return res.code, res.out, res.err
+
+    return run
 
 
 @pytest.fixture(scope="module")
@@ -25,8 +28,8 @@ def eye_protocol_file(tmp_path_factory):
     return path
 
 
-def test_protocol_json_keys_and_steps(capsys):
-    code, out, _ = run_cli(capsys, "protocol", "eye5dof", "--json")
+def test_protocol_json_keys_and_steps(run_cli):
+    code, out, _ = run_cli("protocol", "eye5dof", "--json")
     assert code == 0
     doc = json.loads(out)
     for key in (
@@ -58,8 +61,8 @@ def test_protocol_json_keys_and_steps(capsys):
     assert any("o2" in g and "l1" in g for g in doc["coupled"])
 
 
-def test_human_output_has_the_paper_table(capsys):
-    code, out, _ = run_cli(capsys, "protocol", "vs060")
+def test_human_output_has_the_paper_table(run_cli):
+    code, out, _ = run_cli("protocol", "vs060")
     assert code == 0
     assert "Named parameters (paper layout)" in out
     assert "plane xz: position -> adjust d6" in out and "deviation -> adjust d4" in out
@@ -68,8 +71,10 @@ def test_human_output_has_the_paper_table(capsys):
 
 def test_yaml_file_round_trips_and_validates(eye_protocol_file, eye5dof):
     doc = load_protocol(eye_protocol_file)
-    assert doc["format_version"] == 1
-    assert len(doc["sensitivity"]["matrix"]) == 4
+    assert doc.format_version == 1
+    assert len(doc.sensitivity.matrix) == 4
+    assert doc.to_dict() == yaml.safe_load(eye_protocol_file.read_text())  # same file format
+    assert Protocol.from_dict(doc.to_dict()) == doc
     check_robot(doc, eye5dof.model.checksum)
     with pytest.raises(ProtocolError, match="different robot"):
         check_robot(doc, "0" * 64)
@@ -87,6 +92,21 @@ def test_yaml_file_round_trips_and_validates(eye_protocol_file, eye5dof):
         (lambda d: d["planes"].pop(), "exactly two planes"),
         (lambda d: d["tolerance"].update(position_mm=-1), "tolerance.position_mm"),
         (lambda d: d["sensitivity"]["matrix"].pop(), "sensitivity.matrix"),
+        (
+            lambda d: d["parameters"][0].update(effects=[]),
+            r"parameters\[0\].effects: expected a mapping",
+        ),
+        (lambda d: d.update(home="0,0,0"), "home: expected a list, got '0,0,0'"),
+        (lambda d: d.pop("identifiability"), "identifiability: missing"),
+        (lambda d: d["parameters"][3].pop("instrument"), r"parameters\[3\].instrument: missing"),
+        (lambda d: d.update(repetitions=10**9), "repetitions: expected an integer within"),
+        (lambda d: d.update(samples_per_cycle=10**7), "samples_per_cycle: expected an integer"),
+        (lambda d: d.update(rcm_distance_mm=True), "rcm_distance_mm: expected a number, got True"),
+        (lambda d: d["tolerance"].update(deviation_deg=float("nan")), "expected a finite number"),
+        (
+            lambda d: d["identifiability"]["identifiable"].append("o1"),
+            "'o1' is not an instrument parameter",
+        ),
     ],
 )
 def test_invalid_protocol_files_are_refused_precisely(tmp_path, eye_protocol_file, mutate, message):
@@ -105,8 +125,8 @@ def test_not_yaml_is_refused(tmp_path):
         load_protocol(bad)
 
 
-def test_plot_writes_figures(tmp_path, capsys):
-    code, _, err = run_cli(capsys, "protocol", "eye5dof", "--plot", str(tmp_path), "--json")
+def test_plot_writes_figures(tmp_path, run_cli):
+    code, _, err = run_cli("protocol", "eye5dof", "--plot", str(tmp_path), "--json")
     assert code == 0
     names = {p.name for p in tmp_path.glob("*.png")}
     assert {"o2.png", "l1.png", "d5.png", "l2.png"} <= names
@@ -117,24 +137,27 @@ def test_plot_writes_figures(tmp_path, capsys):
     [
         (["protocol", "eye5dof", "--tip-frame", "nope"], "frame 'nope' does not exist"),
         (["protocol", "eye5dof", "--amplitude-deg", "40"], "joint limits"),
-        (["protocol", "eye5dof", "--delta-mm", "0"], "--delta-mm must be positive"),
+        (
+            ["protocol", "eye5dof", "--delta-mm", "0"],
+            "argument --delta-mm: '0' must be greater than 0",
+        ),
         (["protocol", "eye5dof", "--instrument", "d9"], "unknown parameter 'd9'"),
     ],
 )
-def test_protocol_bad_input(capsys, argv, message):
-    code, out, err = run_cli(capsys, *argv)
+def test_protocol_bad_input(run_cli, argv, message):
+    code, out, err = run_cli(*argv)
     assert code == 2 and message in err and out == ""
     assert len(err.strip().splitlines()) == 1
 
 
-def test_failed_protocol_writes_nothing(tmp_path, capsys):
+def test_failed_protocol_writes_nothing(tmp_path, run_cli):
     target = tmp_path / "p.yaml"
-    code, _, _ = run_cli(capsys, "protocol", "eye5dof", "--amplitude-deg", "40", "-o", str(target))
+    code, _, _ = run_cli("protocol", "eye5dof", "--amplitude-deg", "40", "-o", str(target))
     assert code == 2 and not target.exists() and list(tmp_path.iterdir()) == []
 
 
-def test_shipped_urdf_path(capsys):
-    code, out, _ = run_cli(capsys, "protocol", "robots/urdf/vs060.urdf", "--json")
+def test_shipped_urdf_path(run_cli):
+    code, out, _ = run_cli("protocol", "robots/urdf/vs060.urdf", "--json")
     assert code == 0
     doc = json.loads(out)
     assert doc["dof"] == 6 and len(doc["planes"]) == 2
@@ -157,10 +180,10 @@ def test_shipped_urdf_path(capsys):
         ("kinova_description/robots/kinova.urdf", None),
     ],
 )
-def test_public_urdfs_get_a_protocol(capsys, relative, tip):
+def test_public_urdfs_get_a_protocol(run_cli, relative, tip):
     path = public_urdf(relative)
     argv = ["protocol", str(path), "--json"] + (["--tip-frame", tip] if tip else [])
-    code, out, err = run_cli(capsys, *argv)
+    code, out, err = run_cli(*argv)
     assert code == 0, err
     doc = json.loads(out)
     assert len(doc["planes"]) == 2 and doc["dof"] >= 5
@@ -169,12 +192,12 @@ def test_public_urdfs_get_a_protocol(capsys, relative, tip):
     assert doc["identifiability"]["rank"] >= 1
 
 
-def test_public_urdf_with_too_few_joints_is_refused(capsys, tmp_path):
+def test_public_urdf_with_too_few_joints_is_refused(run_cli, tmp_path):
     path = public_urdf("ur_description/urdf/ur5_robot.urdf")
     text = path.read_text()
     for joint in ("wrist_1_joint", "wrist_2_joint"):
         text = text.replace(f'name="{joint}" type="revolute"', f'name="{joint}" type="fixed"')
     short = tmp_path / "ur5_4dof.urdf"
     short.write_text(text)
-    code, _, err = run_cli(capsys, "protocol", str(short))
+    code, _, err = run_cli("protocol", str(short))
     assert code == 2 and "at least 5" in err

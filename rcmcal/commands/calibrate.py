@@ -3,23 +3,42 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
+from rcmcal.calibration.safety import MAX_STEP_DEG, MAX_STEP_MM
+from rcmcal.calibration.update import METHODS
+from rcmcal.commands.argtypes import integer, positive, seed
 from rcmcal.commands.common import print_table
-from rcmcal.errors import RcmcalError
-from rcmcal.io import atomic_write_text, print_json
-from rcmcal.update import MAX_STEP_DEG, MAX_STEP_MM, METHODS
+from rcmcal.io import atomic_write_text, check_outputs, print_json
+from rcmcal.simulation import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
+
+IMAGE_SIZE = integer(64, 16_384)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def _step_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--max-step-mm",
+        type=positive,
+        default=MAX_STEP_MM,
+        help=f"bound of one update of a translation ({MAX_STEP_MM:g} mm)",
+    )
+    parser.add_argument(
+        "--max-step-deg",
+        type=positive,
+        default=MAX_STEP_DEG,
+        help=f"bound of one update of a rotation ({MAX_STEP_DEG:g} deg)",
+    )
+
+
+def _register_calibrate(sub: argparse._SubParsersAction) -> None:
     cal = sub.add_parser(
         "calibrate",
         help="run the adjust-test calibration loop (simulated robot by default)",
         description="Maneuver in each plane, measure the RCM from the camera frames, update the "
-        "software's instrument parameters, repeat until within tolerance; writes the calibrated URDF.",
+        "software's instrument parameters, repeat until within tolerance; writes the calibrated "
+        "URDF (the best verified parameters when the loop stops without converging).",
     )
     cal.add_argument("robot", metavar="ROBOT", help="registered robot name or URDF path")
     cal.add_argument(
@@ -28,32 +47,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--urdf", metavar="CURRENT.urdf", help="start from these software values")
     cal.add_argument("--driver", default="sim", help="robot driver plugin (default: sim)")
     cal.add_argument("--perturb", help="sim: physical errors NAME=VALUE,... (mm or deg)")
-    cal.add_argument("--seed", type=int, default=0, help="sim: random instrument assembly seed (0)")
-    cal.add_argument("--width", type=int, default=4024, help="sim: image width (4024)")
-    cal.add_argument("--height", type=int, default=3036, help="sim: image height (3036)")
-    cal.add_argument("--pixel-size-mm", type=float, default=0.016, help="sim: mm per pixel (0.016)")
+    cal.add_argument(
+        "--seed", type=seed, default=0, help="sim: random instrument assembly seed (0)"
+    )
+    cal.add_argument(
+        "--width", type=IMAGE_SIZE, default=CAMERA_WIDTH, help=f"sim: image width ({CAMERA_WIDTH})"
+    )
+    cal.add_argument(
+        "--height",
+        type=IMAGE_SIZE,
+        default=CAMERA_HEIGHT,
+        help=f"sim: image height ({CAMERA_HEIGHT})",
+    )
+    cal.add_argument(
+        "--pixel-size-mm",
+        type=positive,
+        default=CAMERA_PIXEL_SIZE_MM,
+        help=f"sim: mm per pixel ({CAMERA_PIXEL_SIZE_MM:g})",
+    )
     cal.add_argument("--segmenter", default="opencv", help="segmentation backend (opencv)")
     cal.add_argument("--method", choices=METHODS, default="gauss-newton", help="update method")
-    cal.add_argument("--tolerance-mm", type=float, default=0.5, help="position tolerance (0.5)")
-    cal.add_argument("--tolerance-deg", type=float, default=1.0, help="deviation tolerance (1.0)")
-    cal.add_argument("--max-iterations", type=int, default=6, help="updates per plane at most (6)")
     cal.add_argument(
-        "--max-step-mm",
-        type=float,
-        default=MAX_STEP_MM,
-        help=f"bound of one update of a translation ({MAX_STEP_MM:g} mm)",
+        "--tolerance-mm",
+        type=positive,
+        help="position tolerance (default: the protocol's; 0.5 for a new analysis)",
     )
     cal.add_argument(
-        "--max-step-deg",
-        type=float,
-        default=MAX_STEP_DEG,
-        help=f"bound of one update of a rotation ({MAX_STEP_DEG:g} deg)",
+        "--tolerance-deg",
+        type=positive,
+        help="deviation tolerance (default: the protocol's; 1.0 for a new analysis)",
     )
+    cal.add_argument(
+        "--max-iterations", type=integer(1, 100), default=6, help="updates per plane at most (6)"
+    )
+    _step_arguments(cal)
     cal.add_argument("-o", "--output", metavar="CALIBRATED.urdf", help="write the calibrated URDF")
     cal.add_argument("--report", metavar="REPORT.html", help="write a self-contained HTML report")
     cal.add_argument("--json", action="store_true", help="print one JSON document")
     cal.set_defaults(func=run_calibrate)
 
+
+def register(sub: argparse._SubParsersAction) -> None:
+    _register_calibrate(sub)
     up = sub.add_parser(
         "update",
         help="compute the next software parameters from measurements (offline step)",
@@ -70,8 +105,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     up.add_argument("--urdf", metavar="CURRENT.urdf", help="the software values the maneuvers used")
     up.add_argument("--method", choices=METHODS, default="gauss-newton", help="update method")
-    up.add_argument("--max-step-mm", type=float, default=MAX_STEP_MM)
-    up.add_argument("--max-step-deg", type=float, default=MAX_STEP_DEG)
+    _step_arguments(up)
     up.add_argument("-o", "--output", required=True, metavar="NEXT.urdf", help="the next URDF")
     up.add_argument("--json", action="store_true", help="print one JSON document")
     up.set_defaults(func=run_update)
@@ -80,13 +114,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 # -- shared ---------------------------------------------------------------------------------
 
 
-def _load_protocol_and_setup(
-    robot: str | None,
-    protocol_file: str | None,
-    urdf: str | None,
-    tolerance_mm: float,
-    tolerance_deg: float,
-):  # noqa: ANN202
+def _tolerance(args: argparse.Namespace, protocol=None):  # noqa: ANN001, ANN202
+    """The CLI's tolerance override, completed from the protocol (or the defaults)."""
+    from rcmcal.analysis import Tolerance
+
+    if args.tolerance_mm is None and args.tolerance_deg is None:
+        return None
+    base = protocol.tolerance if protocol is not None else Tolerance()
+    return Tolerance(
+        base.position_mm if args.tolerance_mm is None else args.tolerance_mm,
+        base.deviation_deg if args.tolerance_deg is None else args.tolerance_deg,
+    )
+
+
+def _load_protocol_and_setup(robot: str | None, protocol_file: str | None, urdf: str | None):  # noqa: ANN202
     from rcmcal.analysis import analyse
     from rcmcal.commands.robot_args import robot_setup
     from rcmcal.protocol import (
@@ -103,38 +144,25 @@ def _load_protocol_and_setup(
         check_robot(protocol, setup.model.checksum, f"protocol {protocol_file}")
     else:
         setup = robot_setup(robot)
-        protocol = build_protocol(
-            analyse(setup, tolerance_mm=tolerance_mm, tolerance_deg=tolerance_deg),
-            tolerance_mm,
-            tolerance_deg,
-        )
+        protocol = build_protocol(analyse(setup))
     if urdf:
         setup = with_software_urdf(setup, urdf)
         check_robot(protocol, setup.model.checksum, f"protocol for {urdf}")
     return protocol, setup
 
 
-def _positive(args: argparse.Namespace, *names: str) -> None:
-    for name in names:
-        if getattr(args, name) <= 0:
-            raise RcmcalError(f"--{name.replace('_', '-')} must be positive")
+def _inputs(*paths: str | None) -> list[str]:
+    return [p for p in paths if p and Path(p).is_file()]
 
 
 # -- calibrate ------------------------------------------------------------------------------
 
 
-def run_calibrate(args: argparse.Namespace) -> int:
-    from rcmcal.calibration import CalibrationLoop, LoopSettings, parameter_table
+def _session(args: argparse.Namespace, setup):  # noqa: ANN001, ANN202
     from rcmcal.plugins import default_registry
-    from rcmcal.vision.segment import get_segmenter
 
-    _positive(args, "tolerance_mm", "tolerance_deg", "max_step_mm", "max_step_deg", "pixel_size_mm")
-    get_segmenter(args.segmenter)  # fail early on an unknown or unavailable backend
     driver = default_registry().driver(args.driver)
-    protocol, setup = _load_protocol_and_setup(
-        args.robot, args.protocol, args.urdf, args.tolerance_mm, args.tolerance_deg
-    )
-    session = driver.factory(
+    return driver.factory(
         setup=setup,
         perturb=args.perturb,
         seed=args.seed,
@@ -142,30 +170,13 @@ def run_calibrate(args: argparse.Namespace) -> int:
         height=args.height,
         pixel_size_mm=args.pixel_size_mm,
     )
-    quiet = args.json
-    progress = (
-        (lambda text: None) if quiet else (lambda text: print(text, file=sys.stderr, flush=True))
-    )
-    if not quiet:
-        print(
-            f"calibrating {setup.name} with {args.driver} driver, method {args.method}, tolerance "
-            f"{args.tolerance_mm:g} mm / {args.tolerance_deg:g} deg",
-            file=sys.stderr,
-        )
-        if hasattr(session, "describe"):
-            print(session.describe(), file=sys.stderr)
-    settings = LoopSettings(
-        args.method,
-        args.tolerance_mm,
-        args.tolerance_deg,
-        args.max_iterations,
-        args.max_step_mm,
-        args.max_step_deg,
-        args.segmenter,
-    )
-    loop = CalibrationLoop(setup, protocol, session, settings, progress)
-    result = loop.run()
-    instrument = [setup.canonical(p["name"]) for p in protocol["parameters"] if p["instrument"]]
+
+
+def _calibration_document(args, setup, protocol, result, session) -> dict[str, Any]:  # noqa: ANN001
+    from rcmcal.calibration import parameter_table
+
+    instrument = list(protocol.instrument_parameters)
+    tolerance = protocol.tolerance
     document: dict[str, Any] = {
         "robot": setup.name,
         "converged": result.converged,
@@ -179,47 +190,57 @@ def run_calibrate(args: argparse.Namespace) -> int:
         },
         "parameters": parameter_table(setup, result.software, instrument),
         "output_urdf": args.output,
-        "tolerance": {"position_mm": args.tolerance_mm, "deviation_deg": args.tolerance_deg},
+        "tolerance": {
+            "position_mm": tolerance.position_mm,
+            "deviation_deg": tolerance.deviation_deg,
+        },
     }
     if hasattr(session, "truth"):
-        document["simulation"] = simulation_truth(
-            setup, protocol, session, result.software, instrument
+        from rcmcal.simulation import simulation_truth
+
+        document["simulation"] = simulation_truth(setup, protocol, session.truth(), result.software)
+    return document
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    from rcmcal.calibration import LoopSettings, run_calibration
+    from rcmcal.vision.segment import get_segmenter
+
+    check_outputs([args.output, args.report], _inputs(args.protocol, args.urdf, args.robot))
+    settings = LoopSettings(
+        args.method, args.max_iterations, args.max_step_mm, args.max_step_deg, args.segmenter
+    )
+    get_segmenter(args.segmenter)  # fail early on an unknown or unavailable backend
+    protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf)
+    protocol = protocol.with_tolerance(_tolerance(args, protocol))
+    session = _session(args, setup)
+    quiet = args.json
+    progress = (
+        (lambda text: None) if quiet else (lambda text: print(text, file=sys.stderr, flush=True))
+    )
+    if not quiet:
+        t = protocol.tolerance
+        print(
+            f"calibrating {setup.name} with {args.driver} driver, method {args.method}, tolerance "
+            f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
+            file=sys.stderr,
         )
+        if hasattr(session, "describe"):
+            print(session.describe(), file=sys.stderr)
+    result = run_calibration(setup, protocol, session, settings, progress)
+    document = _calibration_document(args, setup, protocol, result, session)
     if args.output:
         atomic_write_text(args.output, result.software.to_xml())
     if args.report:
         from rcmcal.report import write_report
 
-        write_report(args.report, setup, protocol, result, document, session)
+        write_report(args.report, setup, protocol, result, document)
         document["report"] = args.report
     if args.json:
         print_json(document)
     else:
         print_calibration(document)
     return 0 if result.converged else 1
-
-
-def simulation_truth(setup, protocol, session, software, instrument) -> dict[str, Any]:  # noqa: ANN001
-    """What the hidden physical robot says (reports only): true parameters and true errors."""
-    from rcmcal.analysis import PlaneAnalyzer, user_scale
-    from rcmcal.update import analysis_settings
-
-    physical = session.truth()
-    analyzer = PlaneAnalyzer(setup, analysis_settings(protocol), software=software)
-    true_errors = analyzer.measure(physical)
-    return {
-        "physical_parameters": {
-            setup.display(n): physical.values[n] / user_scale(physical, n) for n in instrument
-        },
-        "true_final": {
-            p: {"position_error_mm": m.position_mm, "deviation_deg": m.deviation_deg}
-            for p, m in true_errors.items()
-        },
-        "parameter_error": {
-            setup.display(n): (software.values[n] - physical.values[n]) / user_scale(physical, n)
-            for n in instrument
-        },
-    }
 
 
 def print_calibration(doc: dict[str, Any]) -> None:
@@ -265,53 +286,18 @@ def print_calibration(doc: dict[str, Any]) -> None:
 # -- update ---------------------------------------------------------------------------------
 
 
-def _read_measurements(items: list[str], planes: list[str]) -> dict[str, dict]:
-    measured: dict[str, dict] = {}
-    for item in items:
-        plane, _, path = item.partition("=") if "=" in item else ("", "", item)
-        file = Path(path)
-        if not file.is_file():
-            raise RcmcalError(f"measurement file not found: {file}")
-        try:
-            doc = json.loads(file.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise RcmcalError(f"{file}: not JSON ({exc})") from None
-        entries = {plane: doc} if plane else doc
-        if not isinstance(entries, dict):
-            raise RcmcalError(f"{file}: expected an `rcmcal evaluate` result or {{PLANE: result}}")
-        for name, result in entries.items():
-            if name not in planes:
-                raise RcmcalError(
-                    f"{file}: unknown plane {name!r} (protocol planes: {', '.join(planes)})"
-                )
-            if not isinstance(result, dict) or not all(
-                isinstance(result.get(k), (int, float)) for k in ("rcm_to_tip_mm", "deviation_deg")
-            ):
-                raise RcmcalError(
-                    f"{file}: plane {name}: needs rcm_to_tip_mm and deviation_deg "
-                    "(the JSON of `rcmcal evaluate`)"
-                )
-            measured[name] = result
-    return measured
-
-
 def run_update(args: argparse.Namespace) -> int:
-    from rcmcal.calibration import parameter_table
-    from rcmcal.update import PlaneError, apply_changes, gauss_newton_step, rules_update
+    from rcmcal.calibration import StepBounds, check_update, parameter_table
+    from rcmcal.calibration.measured import read_measured
+    from rcmcal.calibration.update import gauss_newton_step, rules_updates
 
-    _positive(args, "max_step_mm", "max_step_deg")
-    protocol, setup = _load_protocol_and_setup(None, args.protocol, args.urdf, 0.5, 1.0)
-    planes = [p["name"] for p in protocol["planes"]]
-    measured = _read_measurements(args.measured, planes)
-    target_mm = protocol["rcm_distance_mm"]
-    errors = {
-        p: PlaneError(r["rcm_to_tip_mm"] - target_mm, r["deviation_deg"])
-        for p, r in measured.items()
-    }
+    measured_files = [m.partition("=")[2] if "=" in m else m for m in args.measured]
+    check_outputs([args.output], _inputs(args.protocol, args.urdf, *measured_files))
+    bounds = StepBounds(args.max_step_mm, args.max_step_deg)
+    protocol, setup = _load_protocol_and_setup(None, args.protocol, args.urdf)
+    errors = read_measured(args.measured, protocol.plane_names, protocol.rcm_distance_mm)
     if args.method == "gauss-newton":
-        changes, unexplained = gauss_newton_step(
-            setup, setup.model, protocol, errors, args.max_step_mm, args.max_step_deg
-        )
+        changes, unexplained = gauss_newton_step(setup, setup.model, protocol, errors, bounds)
         if unexplained > 1.0:
             print(
                 f"rcmcal: warning: the instrument parameters cannot explain the measurements "
@@ -319,13 +305,10 @@ def run_update(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     else:
-        changes = {}
-        for plane, error in errors.items():
-            for name, value in rules_update(
-                setup, protocol, plane, error, args.max_step_mm, args.max_step_deg
-            ).items():
-                changes[name] = changes.get(name, 0.0) + value
-    software = apply_changes(setup.model, changes)
+        changes = rules_updates(protocol, errors, bounds, setup.model)
+    software = check_update(
+        setup.model, changes, bounds, protocol.instrument_parameters, protocol.display
+    )
     atomic_write_text(args.output, software.to_xml())
     document = {
         "method": args.method,
@@ -333,7 +316,7 @@ def run_update(args: argparse.Namespace) -> int:
             p: {"position_error_mm": e.position_error_mm, "deviation_deg": e.deviation_deg}
             for p, e in errors.items()
         },
-        "updates": {setup.display(n): v for n, v in changes.items()},
+        "updates": {protocol.display(n): v for n, v in changes.items()},
         "parameters": parameter_table(setup, software, list(changes)),
         "output_urdf": args.output,
     }

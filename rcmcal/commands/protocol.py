@@ -8,15 +8,18 @@ import sys
 from rcmcal.analysis import (
     DEFAULT_DELTA_DEG,
     DEFAULT_DELTA_MM,
+    DEFAULT_TOLERANCE_DEG,
+    DEFAULT_TOLERANCE_MM,
     DEVIATION_THRESHOLD_DEG,
     POSITION_THRESHOLD_MM,
     AnalysisSettings,
+    Tolerance,
 )
+from rcmcal.commands.argtypes import integer, positive
 from rcmcal.commands.common import print_table
 from rcmcal.commands.robot_args import add_robot_arguments, robot_from_args
-from rcmcal.errors import RcmcalError
-from rcmcal.io import atomic_write_text, print_json
-from rcmcal.protocol import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM
+from rcmcal.io import atomic_write_text, check_outputs, print_json
+from rcmcal.protocol_schema import MAX_REPETITIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,41 +31,46 @@ def register(sub: argparse._SubParsersAction) -> None:
         "planes, and write the calibration protocol (YAML).",
     )
     add_robot_arguments(parser)
-    parser.add_argument("--amplitude-deg", type=float, default=6.0, help="pivot amplitude (6)")
-    parser.add_argument("--repetitions", type=int, default=2, help="pivots per maneuver (2)")
+    parser.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
+    parser.add_argument(
+        "--repetitions",
+        type=integer(1, MAX_REPETITIONS),
+        default=2,
+        help=f"pivots per maneuver (2; at most {MAX_REPETITIONS})",
+    )
     parser.add_argument(
         "--delta-mm",
-        type=float,
+        type=positive,
         default=DEFAULT_DELTA_MM,
         help=f"ablation step of translations ({DEFAULT_DELTA_MM:g})",
     )
     parser.add_argument(
         "--delta-deg",
-        type=float,
+        type=positive,
         default=DEFAULT_DELTA_DEG,
         help=f"ablation step of rotations and joint offsets ({DEFAULT_DELTA_DEG:g})",
     )
     parser.add_argument(
         "--threshold-mm",
-        type=float,
+        type=positive,
         default=POSITION_THRESHOLD_MM,
         help=f"position effect counted above this ({POSITION_THRESHOLD_MM:g} mm)",
     )
     parser.add_argument(
         "--threshold-deg",
-        type=float,
+        type=positive,
         default=DEVIATION_THRESHOLD_DEG,
         help=f"deviation effect counted above this ({DEVIATION_THRESHOLD_DEG:g} deg)",
     )
     parser.add_argument(
         "--tolerance-mm",
-        type=float,
+        type=positive,
         default=DEFAULT_TOLERANCE_MM,
         help=f"calibration tolerance on the RCM position ({DEFAULT_TOLERANCE_MM:g})",
     )
     parser.add_argument(
         "--tolerance-deg",
-        type=float,
+        type=positive,
         default=DEFAULT_TOLERANCE_DEG,
         help=f"calibration tolerance on the deviation ({DEFAULT_TOLERANCE_DEG:g})",
     )
@@ -79,27 +87,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _check_settings(args: argparse.Namespace) -> None:
-    for flag in (
-        "amplitude_deg",
-        "delta_mm",
-        "delta_deg",
-        "tolerance_mm",
-        "tolerance_deg",
-        "threshold_mm",
-        "threshold_deg",
-    ):
-        if getattr(args, flag) <= 0:
-            raise RcmcalError(f"--{flag.replace('_', '-')} must be positive")
-    if args.repetitions < 1:
-        raise RcmcalError("--repetitions must be at least 1")
-
-
 def run(args: argparse.Namespace) -> int:
     from rcmcal.analysis import analyse
     from rcmcal.protocol import build_protocol, dump_yaml
 
-    _check_settings(args)
+    check_outputs([args.output], [args.robot])
     setup = robot_from_args(args)
     settings = AnalysisSettings(
         amplitude_deg=args.amplitude_deg,
@@ -109,8 +101,9 @@ def run(args: argparse.Namespace) -> int:
         position_threshold_mm=args.threshold_mm,
         deviation_threshold_deg=args.threshold_deg,
     )
-    analysis = analyse(setup, settings, args.tolerance_mm, args.tolerance_deg)
-    protocol = build_protocol(analysis, args.tolerance_mm, args.tolerance_deg)
+    tolerance = Tolerance(args.tolerance_mm, args.tolerance_deg)
+    analysis = analyse(setup, settings, tolerance)
+    protocol = build_protocol(analysis, tolerance)
     if args.plot:
         from rcmcal.plots import plot_ablation
 
@@ -119,9 +112,9 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         atomic_write_text(args.output, dump_yaml(protocol))
     if args.json:
-        print_json(protocol)
+        print_json(protocol.to_dict())
     else:
-        print_human(protocol, show_all=args.all)
+        print_human(protocol.to_dict(), show_all=args.all)
         if args.output:
             print(f"\nprotocol written to {args.output}")
     return 0

@@ -4,8 +4,20 @@ from __future__ import annotations
 
 import argparse
 
+from rcmcal.commands.argtypes import integer, positive, seed
 from rcmcal.commands.robot_args import add_robot_arguments
 from rcmcal.io import print_json
+from rcmcal.simulation import (
+    CAMERA_HEIGHT,
+    CAMERA_PIXEL_SIZE_MM,
+    CAMERA_WIDTH,
+    MAX_FRAMES,
+    MAX_IMAGE_SIZE,
+    MIN_FRAMES,
+    MIN_IMAGE_SIZE,
+)
+
+IMAGE_SIZE = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,23 +35,59 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="",
         help="physical errors NAME=VALUE,... (mm, or degrees for angular parameters)",
     )
-    sm.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    sm.add_argument("--frames", type=int, default=60, help="number of frames (default 60)")
-    sm.add_argument("--width", type=int, default=4024, help="image width (default 4024)")
-    sm.add_argument("--height", type=int, default=3036, help="image height (default 3036)")
+    sm.add_argument("--seed", type=seed, default=0, help="noise seed (default 0)")
     sm.add_argument(
-        "--pixel-size-mm", type=float, default=0.016, help="mm per pixel at the plane (0.016)"
+        "--frames",
+        type=integer(MIN_FRAMES, MAX_FRAMES),
+        default=60,
+        help=f"number of frames (default 60, at least {MIN_FRAMES})",
     )
-    sm.add_argument("--amplitude-deg", type=float, default=6.0, help="pivot amplitude (6)")
+    sm.add_argument(
+        "--width", type=IMAGE_SIZE, default=CAMERA_WIDTH, help=f"image width ({CAMERA_WIDTH})"
+    )
+    sm.add_argument(
+        "--height", type=IMAGE_SIZE, default=CAMERA_HEIGHT, help=f"image height ({CAMERA_HEIGHT})"
+    )
+    sm.add_argument(
+        "--pixel-size-mm",
+        type=positive,
+        default=CAMERA_PIXEL_SIZE_MM,
+        help=f"mm per pixel at the plane ({CAMERA_PIXEL_SIZE_MM:g})",
+    )
+    sm.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
     sm.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder")
+    sm.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the frame_*.png and truth.json of an earlier run in DIR",
+    )
     sm.add_argument("--json", action="store_true", help="print truth.json's content")
     sm.set_defaults(func=run_simulate)
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    from rcmcal.vision.simulate import simulate_from_args
+    from pathlib import Path
 
-    truth = simulate_from_args(args)
+    from rcmcal.commands.robot_args import robot_from_args
+    from rcmcal.simulation import (
+        CameraSettings,
+        ManeuverFrames,
+        check_frame_folder,
+        parse_perturbation,
+        simulate_maneuver,
+    )
+
+    check_frame_folder(Path(args.output), args.overwrite)  # before the robot is resolved
+    setup = robot_from_args(args)
+    job = ManeuverFrames(
+        plane=args.plane,
+        frames=args.frames,
+        amplitude_deg=args.amplitude_deg,
+        camera=CameraSettings(args.width, args.height, args.pixel_size_mm),
+        seed=args.seed,
+        perturbation=parse_perturbation(setup, args.perturb),
+    )
+    truth = simulate_maneuver(setup, job, args.output, overwrite=args.overwrite)
     if args.json:
         print_json(truth)
     else:

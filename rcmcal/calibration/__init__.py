@@ -1,0 +1,71 @@
+"""Calibration: the loop (:mod:`.loop`), the update methods (:mod:`.update`), the one safety
+envelope (:mod:`.safety`), the measurement seam (:mod:`.measure`) and the likely-cause
+diagnosis (:mod:`.diagnosis`).
+
+The entry point::
+
+    from rcmcal.calibration import GeometricMeasurement, LoopSettings, run_calibration
+
+    result = run_calibration(setup, protocol, GeometricMeasurement(setup, physical),
+                             LoopSettings(method="gauss-newton"))
+"""
+
+from rcmcal.calibration.diagnosis import likely_causes
+from rcmcal.calibration.loop import (
+    CalibrationLoop,
+    CalibrationResult,
+    LoopSettings,
+    Measurement,
+    parameter_table,
+    run_calibration,
+)
+from rcmcal.calibration.measure import (
+    DriverSession,
+    FrameMeasurement,
+    FrameSource,
+    GeometricMeasurement,
+    MeasurementSource,
+    PlaneReading,
+    RobotDriver,
+)
+from rcmcal.calibration.safety import (
+    MAX_STEP_DEG,
+    MAX_STEP_MM,
+    StepBounds,
+    UnsafeUpdateError,
+    check_update,
+)
+from rcmcal.calibration.update import (
+    METHODS,
+    PlaneError,
+    gauss_newton_step,
+    rules_update,
+    rules_updates,
+)
+
+__all__ = [
+    "MAX_STEP_DEG",
+    "MAX_STEP_MM",
+    "METHODS",
+    "CalibrationLoop",
+    "CalibrationResult",
+    "DriverSession",
+    "FrameMeasurement",
+    "FrameSource",
+    "GeometricMeasurement",
+    "LoopSettings",
+    "Measurement",
+    "MeasurementSource",
+    "PlaneError",
+    "PlaneReading",
+    "RobotDriver",
+    "StepBounds",
+    "UnsafeUpdateError",
+    "check_update",
+    "gauss_newton_step",
+    "likely_causes",
+    "parameter_table",
+    "rules_update",
+    "rules_updates",
+    "run_calibration",
+]

@@ -1,0 +1,186 @@
+"""The update step: new software parameter values from RCM measurements in the working planes.
+
+Two methods, selectable so they can be compared (:data:`METHODS`):
+
+- ``gauss-newton``: a damped, bounded least-squares fit over all planes' measurements. The
+  model is the analysis itself: the measured errors are what the software model would see if
+  the physical instrument parameters were ``software + x``; ``x`` is found by Gauss-Newton,
+  starting from the protocol's sensitivity matrix and re-linearised at each inner step. Only
+  identifiable instrument parameters move; rows are weighted by the protocol's tolerance.
+- ``rules``: the paper's per-plane rules: the plane's position parameter changes by its gain
+  times the position error, its deviation parameter by its gain times the deviation. With
+  several planes measured at once (:func:`rules_updates`), a parameter is corrected by the first
+  plane (protocol order) whose step names it, never once per plane.
+
+Every change is clipped to the step bounds here, and verified by
+:func:`rcmcal.calibration.safety.check_update` before it is applied. Units: mm and degrees at
+the interface, SI inside the models.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from rcmcal.analysis import PlaneAnalyzer
+from rcmcal.calibration.safety import StepBounds
+from rcmcal.errors import RcmcalError
+from rcmcal.protocol import ROLE_QUANTITY, Protocol
+from rcmcal.robot import RobotModel
+from rcmcal.robot_setup import RobotSetup
+from rcmcal.units import user_scale
+
+METHODS = ("gauss-newton", "rules")
+#: Inner Gauss-Newton iterations and Levenberg-Marquardt damping (relative to J^T J's scale).
+GN_ITERATIONS = 6
+GN_DAMPING = 1e-6
+
+
+@dataclass(frozen=True)
+class PlaneError:
+    """A plane's measured error: RCM distance from the tip minus target (mm), deviation (deg)."""
+
+    position_error_mm: float
+    deviation_deg: float
+
+    def of(self, quantity: str) -> float:
+        """``position_mm`` -> the position error, ``deviation_deg`` -> the deviation."""
+        return self.position_error_mm if quantity == "position_mm" else self.deviation_deg
+
+    @property
+    def finite(self) -> bool:
+        return all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in (self.position_error_mm, self.deviation_deg)
+        )
+
+
+def within_tolerance(error: PlaneError, protocol: Protocol) -> bool:
+    """Both the position error and the deviation strictly inside the protocol's tolerance."""
+    return error_norm(error, protocol) < 1.0
+
+
+def error_norm(error: PlaneError, protocol: Protocol) -> float:
+    """A plane's error in units of the tolerance (the larger of the two ratios; inf when the
+    measurement is not finite)."""
+    if not error.finite:
+        return math.inf
+    t = protocol.tolerance
+    return max(
+        abs(error.position_error_mm) / t.position_mm, abs(error.deviation_deg) / t.deviation_deg
+    )
+
+
+def _check_errors(errors: Mapping[str, PlaneError]) -> None:
+    for plane, error in errors.items():
+        if not error.finite:
+            raise RcmcalError(
+                f"the measurement of plane {plane} is not a finite number "
+                f"({error.position_error_mm!r} mm, {error.deviation_deg!r} deg)"
+            )
+
+
+def rules_update(
+    protocol: Protocol,
+    plane: str,
+    error: PlaneError,
+    bounds: StepBounds,
+    model: RobotModel,
+) -> dict[str, float]:
+    """The paper's rules for one plane: ``{canonical parameter: change (mm or deg)}``, clipped
+    to ``bounds``."""
+    return rules_updates(protocol, {plane: error}, bounds, model)
+
+
+def rules_updates(
+    protocol: Protocol,
+    errors: Mapping[str, PlaneError],
+    bounds: StepBounds,
+    model: RobotModel,
+) -> dict[str, float]:
+    """The rules over every measured plane in protocol order; a parameter already corrected
+    by an earlier plane for the same role is not corrected again (both planes measured the
+    same software, so both saw the same error of it)."""
+    _check_errors(errors)
+    changes: dict[str, float] = {}
+    corrected: set[tuple[str, str]] = set()
+    for plane in errors:
+        if protocol.step(plane) is None:
+            raise RcmcalError(f"the protocol has no step for plane {plane!r}")
+    for step in (s for s in protocol.steps if s.plane in errors):
+        error = errors[step.plane]
+        for role, quantity in ROLE_QUANTITY.items():
+            names = step.names(role)
+            if not names:
+                continue
+            gains = step.gains[role]
+            # several candidates: the most sensitive one (smallest gain) corrects this error
+            name = min(names, key=lambda n: abs(gains[n]))
+            if (name, role) in corrected:
+                continue
+            corrected.add((name, role))
+            changes[name] = changes.get(name, 0.0) + gains[name] * error.of(quantity)
+    return bounds.clip(model, changes)
+
+
+def _weights_and_target(protocol, rows, errors) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+    weight = 1.0 / protocol.tolerance.scale(rows)
+    target = np.array([errors[p].of(q) for p, q in rows], dtype=float)
+    return weight, target
+
+
+def gauss_newton_step(
+    setup: RobotSetup,
+    software: RobotModel,
+    protocol: Protocol,
+    errors: Mapping[str, PlaneError],
+    bounds: StepBounds,
+) -> tuple[dict[str, float], float]:
+    """The update and what it cannot explain: the largest predicted remaining error after the
+    update, in units of the tolerance (above 1: the instrument parameters alone cannot bring
+    the measurements within tolerance; some other parameter is off).
+
+    Args:
+        software: the software model the measured maneuvers were commanded with.
+        errors: the latest measurement of each plane.
+    """
+    _check_errors(errors)
+    names = [
+        n for n in protocol.identifiability.identifiable if n in protocol.instrument_parameters
+    ]
+    if not names:
+        raise RcmcalError("the protocol has no identifiable instrument parameters to update")
+    analyzer = PlaneAnalyzer(setup, protocol.maneuver, software=software)
+    all_rows = analyzer.sensitivity_rows()
+    rows = [(p, q) for p, q in all_rows if p in errors]
+    if not rows:
+        raise RcmcalError("no measurement of a protocol plane to update from")
+    weight, target = _weights_and_target(protocol, rows, errors)
+    scale = np.array([user_scale(software, n) for n in names])
+    index = [all_rows.index(r) for r in rows]
+
+    def physical(x_user: np.ndarray) -> RobotModel:
+        return software.with_deltas({n: v * s for n, v, s in zip(names, x_user, scale)})
+
+    def predict(x_user: np.ndarray) -> np.ndarray:
+        measured = analyzer.measure(physical(x_user))
+        return np.array([getattr(measured[p], q) for p, q in rows])
+
+    x = np.zeros(len(names))
+    residual = weight * (predict(x) - target)
+    for _ in range(GN_ITERATIONS):
+        jac = weight[:, None] * analyzer.sensitivity(names, around=physical(x))[index]
+        gram = jac.T @ jac
+        damping = GN_DAMPING * max(float(np.trace(gram)), 1e-12)
+        step = -np.linalg.solve(gram + damping * np.eye(len(names)), jac.T @ residual)
+        if not np.all(np.isfinite(step)):
+            break
+        x = x + step
+        residual = weight * (predict(x) - target)
+        if np.max(np.abs(step)) < 1e-7:
+            break
+    unexplained = float(np.max(np.abs(residual)))
+    return bounds.clip(software, dict(zip(names, x.tolist()))), unexplained

@@ -1,0 +1,55 @@
+"""User units (mm, degrees) and SI (m, rad): the one conversion, by joint type or parameter kind.
+
+Shown to users: millimetres for translations and prismatic joints, degrees for rotations,
+joint offsets of revolute joints and revolute joints. Inside: metres and radians.
+"""
+
+from __future__ import annotations
+
+import math
+
+from rcmcal.errors import RcmcalError
+
+MM = 1e-3  #: metres per millimetre
+DEG = math.pi / 180.0  #: radians per degree
+#: SI units per user unit.
+SCALES = {"mm": MM, "deg": DEG}
+PRISMATIC = "prismatic"
+
+
+def unit_scale(unit: str) -> float:
+    """SI per user unit: ``mm`` -> 1e-3 (m per mm), ``deg`` -> pi/180 (rad per degree)."""
+    try:
+        return SCALES[unit]
+    except KeyError:
+        raise RcmcalError(f"unknown unit {unit!r} (mm or deg)") from None
+
+
+def joint_unit(joint_type: str) -> str:
+    """``mm`` for a prismatic joint, ``deg`` for a revolute or continuous one."""
+    return "mm" if joint_type == PRISMATIC else "deg"
+
+
+def joint_scale(joint_type: str) -> float:
+    """SI per user unit of a joint's value (m per mm or rad per degree)."""
+    return unit_scale(joint_unit(joint_type))
+
+
+def user_unit(model, name: str) -> str:  # noqa: ANN001 - rcmcal.robot.RobotModel
+    """``deg`` for an angular kinematic parameter, ``mm`` for a translation."""
+    return "deg" if model.parameter(name).is_angular else "mm"
+
+
+def user_scale(model, name: str) -> float:  # noqa: ANN001 - rcmcal.robot.RobotModel
+    """SI per user unit of a kinematic parameter: 1e-3 (mm) or pi/180 (degree)."""
+    return unit_scale(user_unit(model, name))
+
+
+def to_user(model, name: str, value_si: float) -> float:  # noqa: ANN001
+    """A parameter value (m or rad) in mm or degrees."""
+    return value_si / user_scale(model, name)
+
+
+def to_si(model, name: str, value_user: float) -> float:  # noqa: ANN001
+    """A parameter value in mm or degrees, in m or rad."""
+    return value_user * user_scale(model, name)

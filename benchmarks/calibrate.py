@@ -9,13 +9,14 @@ The true errors come from the hidden physical parameters (exact geometry), not f
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import time
 from collections import defaultdict
 
-import rcmcal.calibration as calibration_module
-from rcmcal.analysis import PlaneAnalyzer, analyse, user_scale
+import rcmcal.calibration.loop as calibration_module
+from rcmcal.analysis import PlaneAnalyzer, Tolerance, analyse
 from rcmcal.calibration import CalibrationLoop, LoopSettings
 from rcmcal.protocol import build_protocol
 from rcmcal.robot_setup import resolve_robot
@@ -26,7 +27,7 @@ from rcmcal.simulation import (
     parse_perturbation,
     random_assembly,
 )
-from rcmcal.update import analysis_settings
+from rcmcal.units import user_scale
 
 TIMES: dict[str, float] = defaultdict(float)
 
@@ -56,12 +57,11 @@ def scenario(setup, protocol, deltas, camera, method, tol_mm, tol_deg, label):  
     TIMES.clear()
     session = SimulatedSession(setup, deltas, camera)
     start = time.perf_counter()
-    result = CalibrationLoop(
-        setup, protocol, session, LoopSettings(method, tol_mm, tol_deg, 8)
-    ).run()
+    protocol = protocol.with_tolerance(Tolerance(tol_mm, tol_deg))
+    result = CalibrationLoop(setup, protocol, session, LoopSettings(method, 8)).run()
     wall = time.perf_counter() - start
     physical = session.truth()
-    true = PlaneAnalyzer(setup, analysis_settings(protocol), software=result.software).measure(
+    true = PlaneAnalyzer(setup, protocol.maneuver, software=result.software).measure(
         physical
     )
     names = setup.instrument_parameters
@@ -136,7 +136,7 @@ def main() -> None:
             )
     print(
         json.dumps(
-            {"python": platform.python_version(), "camera": vars(camera), "runs": runs}, indent=1
+            {"python": platform.python_version(), "camera": dataclasses.asdict(camera), "runs": runs}, indent=1
         )
     )
 

@@ -25,7 +25,7 @@ def main(repeats: int = 3) -> None:
             start = time.perf_counter()
             analysis = analyse(setup)
             mid = time.perf_counter()
-            build_protocol(analysis)
+            build_protocol(analysis).to_dict()
             best, best_doc = min(best, mid - start), min(best_doc, time.perf_counter() - mid)
         planes = len(analysis.planes)
         results["robots"][name] = {

@@ -19,19 +19,21 @@ from rcmcal.vision.evaluate import evaluate_folder
 
 def simulated_frames(folder: Path, pixel_size_mm: float) -> dict:
     from rcmcal.robot_setup import resolve_robot
-    from rcmcal.vision.simulate import simulate_maneuver
+    from rcmcal.simulation import (
+        CameraSettings,
+        ManeuverFrames,
+        parse_perturbation,
+        simulate_maneuver,
+    )
 
     setup = resolve_robot("eye5dof")
-    return simulate_maneuver(
-        setup,
-        "xz",
-        folder,
-        perturb="d5=2",
+    job = ManeuverFrames(
+        plane="xz",
         frames=40,
-        width=1600,
-        height=1200,
-        pixel_size_mm=pixel_size_mm,
+        camera=CameraSettings(width=1600, height=1200, pixel_size_mm=pixel_size_mm),
+        perturbation=parse_perturbation(setup, "d5=2"),
     )
+    return simulate_maneuver(setup, job, folder, overwrite=True)
 
 
 def main() -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from rcmcal.analysis import AnalysisSettings, analyse
+from rcmcal.analysis import AnalysisSettings, Tolerance, analyse
 from rcmcal.protocol import build_protocol, dump_yaml
 from rcmcal.robot_setup import resolve_robot
 
@@ -31,31 +31,33 @@ def main() -> None:
 
     setup = robot_setup(args.robot)  # SI inside: m, rad
     settings = AnalysisSettings()  # the paper's maneuver: +-6 deg, 5 mm / 1 deg ablation steps
-    analysis = analyse(setup, settings, tolerance_mm=0.5, tolerance_deg=1.0)
-    protocol = build_protocol(analysis, tolerance_mm=0.5, tolerance_deg=1.0)  # mm and degrees
+    tolerance = Tolerance(position_mm=0.5, deviation_deg=1.0)
+    analysis = analyse(setup, settings, tolerance)
+    protocol = build_protocol(analysis, tolerance)  # a typed Protocol, mm and degrees
 
-    planes = [plane["name"] for plane in protocol["planes"]]
-    print(f"{protocol['robot']}: {protocol['dof']} joints, planes {' and '.join(planes)}")
+    planes = protocol.plane_names
+    print(f"{protocol.robot}: {protocol.dof} joints, planes {' and '.join(planes)}")
     affecting = [
         parameter
-        for parameter in protocol["parameters"]
-        if any(parameter["effects"][p]["class"] != "none" for p in planes)
+        for parameter in protocol.parameters
+        if any(parameter.effects[p].cls != "none" for p in planes)
     ]
-    print(f"{len(affecting)} of {len(protocol['parameters'])} parameters affect the RCM;")
+    print(f"{len(affecting)} of {len(protocol.parameters)} parameters affect the RCM;")
     print("the instrument parameters (+delta on the physical robot, software nominal):")
-    for parameter in (p for p in affecting if p["instrument"]):
-        effects = parameter["effects"]
+    for parameter in (p for p in affecting if p.instrument):
+        effects = parameter.effects
         cells = " ".join(
-            f"{effects[p]['position_mm']:+8.3f} mm {effects[p]['deviation_deg']:+7.3f} deg"
+            f"{effects[p].position_mm:+8.3f} mm {effects[p].deviation_deg:+7.3f} deg"
             for p in planes
         )
-        print(f"  {parameter['name']:<12} {cells}")
-    for step in protocol["steps"]:
+        print(f"  {parameter.display:<12} {cells}")
+    show = protocol.display
+    for step in protocol.steps:
         print(
-            f"step {step['plane']}: position <- {', '.join(step['position']) or '-'}; "
-            f"deviation <- {', '.join(step['deviation']) or '-'}"
+            f"step {step.plane}: position <- {', '.join(map(show, step.position)) or '-'}; "
+            f"deviation <- {', '.join(map(show, step.deviation)) or '-'}"
         )
-    for warning in protocol["warnings"]:
+    for warning in protocol.warnings:
         print(f"warning: {warning}")
     if args.output:
         with open(args.output, "w", encoding="utf-8") as file:

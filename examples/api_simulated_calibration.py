@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 
 from rcmcal.analysis import analyse
-from rcmcal.calibration import CalibrationLoop, LoopSettings, parameter_table
+from rcmcal.calibration import LoopSettings, parameter_table, run_calibration
 from rcmcal.plugins import default_registry
 from rcmcal.protocol import build_protocol
 from rcmcal.robot_setup import resolve_robot
@@ -41,8 +41,8 @@ def main() -> None:
         height=args.height,
         pixel_size_mm=args.pixel_size_mm,
     )
-    settings = LoopSettings(method="gauss-newton", tolerance_mm=0.5, tolerance_deg=1.0)
-    result = CalibrationLoop(setup, protocol, session, settings, progress=print).run()
+    settings = LoopSettings(method="gauss-newton")  # the tolerance is the protocol's
+    result = run_calibration(setup, protocol, session, settings, progress=print)
 
     print(f"converged: {result.converged} ({result.stop_reason}); maneuvers {result.maneuvers}")
     for plane, error in result.final.items():
@@ -50,7 +50,7 @@ def main() -> None:
             f"final {plane}: position error {error.position_error_mm:+.3f} mm, "
             f"deviation {error.deviation_deg:+.3f} deg"
         )
-    instrument = [setup.canonical(p["name"]) for p in protocol["parameters"] if p["instrument"]]
+    instrument = protocol.instrument_parameters
     for name, row in parameter_table(setup, result.software, instrument).items():
         print(f"{name:>6}: {row['nominal']:9.3f} -> {row['calibrated']:9.3f} {row['unit']}")
     if args.output:

@@ -21,9 +21,7 @@ from rcmcal.planes import WorkingPlane
 from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
 from rcmcal.robot import RobotModel
 from rcmcal.robot_setup import RobotSetup
-from rcmcal.units import user_scale, user_unit
-
-__all__ = ["user_scale", "user_unit"]  # re-exported: the one conversion is rcmcal.units
+from rcmcal.units import user_scale, user_unit  # noqa: F401 - user_unit re-exported
 
 #: A parameter changed by +delta "affects the position" in a plane when the RCM distance from
 #: the tip moves by more than this (mm); "affects the deviation" above this many degrees.
@@ -312,11 +310,7 @@ def analyse(
 
     effects: dict[str, dict[str, Effect]] = {}
     for name in names:
-        delta = (
-            math.radians(settings.delta_deg)
-            if model.parameter(name).is_angular
-            else settings.delta_mm * 1e-3
-        )
+        delta = _ablation_size(model, name, settings) * user_scale(model, name)
         measured = analyzer.measure(model.with_deltas({name: delta}))
         effects[name] = {
             plane: Effect(

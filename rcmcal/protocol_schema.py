@@ -356,6 +356,13 @@ def _tolerance(r: _Reader, doc: dict) -> Tolerance:
     )
 
 
+def _optional_string(r: _Reader, doc: dict, key: str) -> str:
+    value = doc.get(key, "")
+    if not isinstance(value, str) or len(value) > 10_000:
+        r.fail(key, f"expected a string, got {r.got(value)}")
+    return value
+
+
 def parse_protocol(document: Any, source: str = "<protocol>") -> Protocol:
     """Validate and type a protocol document. Raises ProtocolError at the first problem."""
     r = _Reader(source)
@@ -374,7 +381,7 @@ def parse_protocol(document: Any, source: str = "<protocol>") -> Protocol:
     coupled = r.list(document.get("coupled", []), "coupled")
     return Protocol(
         robot=r.string(r.key(document, "robot", ""), "robot"),
-        urdf=str(document.get("urdf", "")) if isinstance(document.get("urdf", ""), str) else "",
+        urdf=_optional_string(r, document, "urdf"),
         urdf_checksum=r.string(r.key(document, "urdf_checksum", ""), "urdf_checksum"),
         dof=r.integer(r.key(document, "dof", ""), "dof", 1, MAX_DOF),
         tip_frame=r.string(r.key(document, "tip_frame", ""), "tip_frame"),

@@ -230,7 +230,7 @@ def simulation_truth(
 
 #: The paper's maneuver repeats the pivot twice.
 REPETITIONS = 2
-MIN_FRAMES = 9
+MIN_FRAMES = 16  #: two pivots of at least 8 samples each
 MAX_FRAMES = 10_000
 MIN_IMAGE_SIZE, MAX_IMAGE_SIZE = 64, 16_384
 FRAME_PATTERN = re.compile(r"^frame_\d+\.png$")

@@ -37,6 +37,8 @@ METHODS = ("gauss-newton", "rules")
 #: Inner Gauss-Newton iterations and Levenberg-Marquardt damping (relative to J^T J's scale).
 GN_ITERATIONS = 6
 GN_DAMPING = 1e-6
+#: The inner Gauss-Newton iterate stays within this many step bounds of the software model.
+INNER_REACH = 4.0
 
 
 @dataclass(frozen=True)
@@ -169,18 +171,24 @@ def gauss_newton_step(
         measured = analyzer.measure(physical(x_user))
         return np.array([getattr(measured[p], q) for p, q in rows])
 
+    # the inner iterate stays within a few step bounds: beyond them the update is clipped anyway
+    reach = INNER_REACH * np.array([bounds.limit(software, n) for n in names])
     x = np.zeros(len(names))
-    residual = weight * (predict(x) - target)
-    for _ in range(GN_ITERATIONS):
-        jac = weight[:, None] * analyzer.sensitivity(names, around=physical(x))[index]
-        gram = jac.T @ jac
-        damping = GN_DAMPING * max(float(np.trace(gram)), 1e-12)
-        step = -np.linalg.solve(gram + damping * np.eye(len(names)), jac.T @ residual)
-        if not np.all(np.isfinite(step)):
-            break
-        x = x + step
+    with np.errstate(all="ignore"):
         residual = weight * (predict(x) - target)
-        if np.max(np.abs(step)) < 1e-7:
-            break
+        for _ in range(GN_ITERATIONS):
+            jac = weight[:, None] * analyzer.sensitivity(names, around=physical(x))[index]
+            gram = jac.T @ jac
+            damping = GN_DAMPING * max(float(np.trace(gram)), 1e-12)
+            try:
+                step = -np.linalg.solve(gram + damping * np.eye(len(names)), jac.T @ residual)
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(step)):
+                break
+            x = np.clip(x + step, -reach, reach)
+            residual = weight * (predict(x) - target)
+            if np.max(np.abs(step)) < 1e-7:
+                break
     unexplained = float(np.max(np.abs(residual)))
     return bounds.clip(software, dict(zip(names, x.tolist()))), unexplained

@@ -105,6 +105,52 @@ def _table(headers: list[str], rows: list[list[Any]]) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+def _final_table(document: Mapping[str, Any]) -> str:
+    """The verifying maneuver's errors per plane (and the true ones in simulation)."""
+    e = html.escape
+    sim = document.get("simulation")
+    rows = []
+    for plane, err in document["final"].items():
+        ok = (
+            abs(err["position_error_mm"]) < document["tolerance"]["position_mm"]
+            and abs(err["deviation_deg"]) < document["tolerance"]["deviation_deg"]
+        )
+        row = [
+            e(plane),
+            f"{err['position_error_mm']:+.3f}",
+            f"{err['deviation_deg']:+.3f}",
+            "<span class='ok'>yes</span>" if ok else "<span class='bad'>no</span>",
+        ]
+        if sim:
+            t = sim["true_final"][plane]
+            row += [f"{t['position_error_mm']:+.3f}", f"{t['deviation_deg']:+.3f}"]
+        rows.append(row)
+    headers = ["plane", "position error (mm)", "deviation (deg)", "within tolerance"]
+    if sim:
+        headers += ["true position error (mm)", "true deviation (deg)"]
+    return _table(headers, rows)
+
+
+def _parameters_table(document: Mapping[str, Any]) -> str:
+    """Nominal vs calibrated parameters (mm, degrees), the paper's Table 4 layout."""
+    e = html.escape
+    sim = document.get("simulation")
+    prow = []
+    for name, p in document["parameters"].items():
+        row = [
+            e(name),
+            p["unit"],
+            f"{p['nominal']:.3f}",
+            f"{p['calibrated']:.3f}",
+            f"{p['calibrated'] - p['nominal']:+.3f}",
+        ]
+        if sim:
+            row.append(f"{sim['physical_parameters'][name]:.3f}")
+        prow.append(row)
+    headers = ["parameter", "unit", "nominal", "calibrated", "change"]
+    return _table(headers + (["true (simulation)"] if sim else []), prow)
+
+
 def render_report(setup: Any, protocol: Protocol, result: Any, document: Mapping[str, Any]) -> str:
     """The report page of a calibration: ``result`` (a ``CalibrationResult``) and its CLI
     ``document`` (the ``rcmcal calibrate --json`` content; mm and degrees)."""
@@ -135,47 +181,9 @@ def render_report(setup: Any, protocol: Protocol, result: Any, document: Mapping
         ),
         "<h2>Verifying maneuver</h2>",
     ]
-    sim = document.get("simulation")
-    rows = []
-    for plane, err in document["final"].items():
-        ok = (
-            abs(err["position_error_mm"]) < document["tolerance"]["position_mm"]
-            and abs(err["deviation_deg"]) < document["tolerance"]["deviation_deg"]
-        )
-        row = [
-            e(plane),
-            f"{err['position_error_mm']:+.3f}",
-            f"{err['deviation_deg']:+.3f}",
-            "<span class='ok'>yes</span>" if ok else "<span class='bad'>no</span>",
-        ]
-        if sim:
-            t = sim["true_final"][plane]
-            row += [f"{t['position_error_mm']:+.3f}", f"{t['deviation_deg']:+.3f}"]
-        rows.append(row)
-    headers = ["plane", "position error (mm)", "deviation (deg)", "within tolerance"]
-    if sim:
-        headers += ["true position error (mm)", "true deviation (deg)"]
-    parts.append(_table(headers, rows))
+    parts.append(_final_table(document))
     parts.append("<h2>Parameters (Table 4 layout)</h2>")
-    prow = []
-    for name, p in document["parameters"].items():
-        row = [
-            e(name),
-            p["unit"],
-            f"{p['nominal']:.3f}",
-            f"{p['calibrated']:.3f}",
-            f"{p['calibrated'] - p['nominal']:+.3f}",
-        ]
-        if sim:
-            row.append(f"{sim['physical_parameters'][name]:.3f}")
-        prow.append(row)
-    parts.append(
-        _table(
-            ["parameter", "unit", "nominal", "calibrated", "change"]
-            + (["true (simulation)"] if sim else []),
-            prow,
-        )
-    )
+    parts.append(_parameters_table(document))
     figures = plane_figures(result.measurements, setup.needle_length_m * 1e3)
     if figures:
         parts.append("<h2>Before and after (Fig. 4c style)</h2>")

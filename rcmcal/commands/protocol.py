@@ -177,6 +177,12 @@ def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # no
     ]
     for group in coupled:
         print(f"  acts only jointly: {', '.join(group)}", file=out)
+    _print_steps(protocol, out)
+    for warning in protocol["warnings"]:
+        print(f"warning: {warning}", file=out)
+
+
+def _print_steps(protocol: dict, out) -> None:  # noqa: ANN001
     print(
         f"\nCalibration steps (tolerance {protocol['tolerance']['position_mm']:g} mm, "
         f"{protocol['tolerance']['deviation_deg']:g} deg):",
@@ -200,5 +206,3 @@ def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # no
             f"  {i}. plane {step['plane']}: position -> adjust {pos}; deviation -> adjust {dev}",
             file=out,
         )
-    for warning in protocol["warnings"]:
-        print(f"warning: {warning}", file=out)

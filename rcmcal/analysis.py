@@ -21,7 +21,7 @@ from rcmcal.planes import WorkingPlane
 from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
 from rcmcal.robot import RobotModel
 from rcmcal.robot_setup import RobotSetup
-from rcmcal.units import user_scale, user_unit  # noqa: F401 - user_unit re-exported
+from rcmcal.units import user_scale
 
 #: A parameter changed by +delta "affects the position" in a plane when the RCM distance from
 #: the tip moves by more than this (mm); "affects the deviation" above this many degrees.

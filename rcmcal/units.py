@@ -43,13 +43,3 @@ def user_unit(model, name: str) -> str:  # noqa: ANN001 - rcmcal.robot.RobotMode
 def user_scale(model, name: str) -> float:  # noqa: ANN001 - rcmcal.robot.RobotModel
     """SI per user unit of a kinematic parameter: 1e-3 (mm) or pi/180 (degree)."""
     return unit_scale(user_unit(model, name))
-
-
-def to_user(model, name: str, value_si: float) -> float:  # noqa: ANN001
-    """A parameter value (m or rad) in mm or degrees."""
-    return value_si / user_scale(model, name)
-
-
-def to_si(model, name: str, value_user: float) -> float:  # noqa: ANN001
-    """A parameter value in mm or degrees, in m or rad."""
-    return value_user * user_scale(model, name)

@@ -17,9 +17,11 @@ from typing import Any
 
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from rcmcal.analysis import AnalysisSettings, analyse
-from rcmcal.protocol import build_protocol, dump_yaml
+from rcmcal.protocol import Protocol, ProtocolError, build_protocol, dump_yaml
 
 #: Keys the loader requires (dropping one must be refused); the others have defaults.
 REQUIRED = {
@@ -52,6 +54,11 @@ BAD_MAPPING = [None, "x", 1, [], True]
 def document(eye5dof) -> dict:
     protocol = build_protocol(analyse(eye5dof, AnalysisSettings(samples_per_cycle=24)))
     return yaml.safe_load(dump_yaml(protocol))
+
+
+@pytest.fixture(scope="module")
+def document_once(document) -> dict:
+    return document
 
 
 @pytest.fixture(scope="module")
@@ -134,8 +141,20 @@ def protocol_cases(document: dict) -> Iterator[tuple[str, str]]:
     ]  # fmt: skip
 
 
+def run(cli, *argv):
+    """The CLI's result, or the exception that escaped it (a traceback a user would see)."""
+    try:
+        return cli(*argv)
+    except Exception as exc:  # noqa: BLE001 - a crash is a failing case, reported with the rest
+        return exc
+
+
 def check(res, out_dir: Path) -> str:
     """'' when the case behaved (exit 2, one stderr line, no stdout, no file), else why."""
+    if isinstance(res, Exception):
+        for left in out_dir.iterdir():
+            left.unlink()
+        return f"traceback: {type(res).__name__}: {str(res)[:80]}"
     problems = []
     if res.code != 2:
         problems.append(f"exit {res.code}")
@@ -157,7 +176,7 @@ def test_malformed_protocols(cli, tmp_path, document, measured):
     for label, text in protocol_cases(document):
         count += 1
         bad.write_text(text, encoding="utf-8", errors="surrogateescape")
-        res = cli("update", "--protocol", bad, "--measured", f"xz={measured}",
+        res = run(cli, "update", "--protocol", bad, "--measured", f"xz={measured}",
                   "-o", out_dir / "next.urdf")  # fmt: skip
         problem = check(res, out_dir)
         if problem:
@@ -206,13 +225,13 @@ def test_malformed_measured_files(cli, tmp_path, document):
             count += 1
             if text is not None:
                 m.write_text(text, encoding="utf-8", errors="surrogateescape")
-            res = cli("update", "--protocol", protocol, "--measured", item, "--method", method,
+            res = run(cli, "update", "--protocol", protocol, "--measured", item, "--method", method,
                       "-o", out_dir / "next.urdf")  # fmt: skip
             problem = check(res, out_dir)
             if problem:
                 failures.append(f"{method} {label}: {problem}")
     m.write_text(json.dumps({"rcm_to_tip_mm": 21.0, "deviation_deg": 0.5}))
-    res = cli("update", "--protocol", protocol, "--measured", f"xz={m}", "--measured", f"xz={m}",
+    res = run(cli, "update", "--protocol", protocol, "--measured", f"xz={m}", "--measured", f"xz={m}",
               "-o", out_dir / "next.urdf")  # fmt: skip
     count += 1
     if check(res, out_dir):
@@ -274,7 +293,7 @@ def test_bad_command_line_numbers_and_outputs(cli, tmp_path, document, measured)
     failures, count = [], 0
     for label, argv in number_cases(protocol, measured):
         count += 1
-        res = cli(*[a.replace("OUT", str(out_dir)) for a in argv])
+        res = run(cli, *[a.replace("OUT", str(out_dir)) for a in argv])
         problem = check(res, out_dir)
         if problem:
             failures.append(f"{label}: {problem}")
@@ -283,3 +302,33 @@ def test_bad_command_line_numbers_and_outputs(cli, tmp_path, document, measured)
     assert (protocol.read_text(), measured.read_text()) == before
     assert count > 200
     assert failures == [], f"{len(failures)} of {count} cases:\n" + "\n".join(failures)
+
+
+json_values = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**15), 10**15)
+    | st.floats(allow_nan=True, allow_infinity=True)
+    | st.text(max_size=20),
+    lambda children: (
+        st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=8), children, max_size=4)
+    ),
+    max_leaves=10,
+)
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_random_documents_are_refused_or_round_trip(document_once, data):
+    """Any value at any field: the loader refuses it with a ProtocolError, or what it accepts
+    is a protocol that writes back to a document it reads again unchanged."""
+    fields = list(paths(document_once))
+    path, _, _ = data.draw(st.sampled_from(fields))
+    value = data.draw(json_values)
+    doc = mutated(document_once, path, value, drop=data.draw(st.booleans()))
+    try:
+        protocol = Protocol.from_dict(doc, "fuzz.yaml")
+    except ProtocolError as exc:
+        assert str(exc).startswith("protocol fuzz.yaml: ") and "\n" not in str(exc)
+        return
+    assert Protocol.from_dict(protocol.to_dict()) == protocol

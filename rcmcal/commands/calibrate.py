@@ -127,7 +127,9 @@ def _tolerance(args: argparse.Namespace, protocol=None):  # noqa: ANN001, ANN202
     )
 
 
-def _load_protocol_and_setup(robot: str | None, protocol_file: str | None, urdf: str | None):  # noqa: ANN202
+def _load_protocol_and_setup(
+    robot: str | None, protocol_file: str | None, urdf: str | None, tolerance=None
+):  # noqa: ANN001, ANN202
     from rcmcal.analysis import analyse
     from rcmcal.commands.robot_args import robot_setup
     from rcmcal.protocol import (
@@ -144,7 +146,7 @@ def _load_protocol_and_setup(robot: str | None, protocol_file: str | None, urdf:
         check_robot(protocol, setup.model.checksum, f"protocol {protocol_file}")
     else:
         setup = robot_setup(robot)
-        protocol = build_protocol(analyse(setup))
+        protocol = build_protocol(analyse(setup, tolerance=tolerance), tolerance)
     if urdf:
         setup = with_software_urdf(setup, urdf)
         check_robot(protocol, setup.model.checksum, f"protocol for {urdf}")
@@ -211,7 +213,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         args.method, args.max_iterations, args.max_step_mm, args.max_step_deg, args.segmenter
     )
     get_segmenter(args.segmenter)  # fail early on an unknown or unavailable backend
-    protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf)
+    override = None if args.protocol else _tolerance(args)
+    protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf, override)
     protocol = protocol.with_tolerance(_tolerance(args, protocol))
     session = _session(args, setup)
     quiet = args.json

@@ -329,3 +329,17 @@ def test_update_refuses_a_non_finite_measurement(cli, tmp_path, fast_protocol_fi
     res = cli("update", "--protocol", fast_protocol_file, "--measured", f"xz={bad}", "-o", out)
     assert res.code == 2 and len(res.err_lines) == 1, res.err
     assert str(bad) in res.err and not out.exists()
+
+
+def test_update_refuses_a_protocol_that_would_move_o1(cli, tmp_path, fast_protocol_file, eye5dof):
+    import yaml
+
+    doc = yaml.safe_load(fast_protocol_file.read_text())
+    doc["identifiability"]["identifiable"].append("o1")
+    edited = tmp_path / "edited.yaml"
+    edited.write_text(yaml.safe_dump(doc))
+    files = measured_files(tmp_path, eye5dof, fast_protocol_file, "o1=1")
+    out = tmp_path / "next.urdf"
+    res = cli("update", "--protocol", edited, *files, "-o", out)
+    assert res.code == 2 and len(res.err_lines) == 1 and not out.exists()
+    assert "'o1' is not an instrument parameter" in res.err and str(edited) in res.err

@@ -36,7 +36,7 @@ from rcmcal.calibration.update import (
     gauss_newton_step,
     rules_update,
 )
-from rcmcal.errors import RcmcalError
+from rcmcal.errors import ManeuverError, RcmcalError
 from rcmcal.protocol import Protocol
 from rcmcal.rcm import Maneuver, check_trajectory
 from rcmcal.robot import RobotModel
@@ -171,8 +171,13 @@ class CalibrationLoop:
 
     def measure(self, plane: str) -> Measurement:
         """Command one maneuver in ``plane`` with the current software model and measure it."""
-        maneuver = self._maneuver(plane)
-        check_trajectory(self.software, maneuver.joint_names, maneuver.q)  # before anything moves
+        try:
+            maneuver = self._maneuver(plane)
+            check_trajectory(self.software, maneuver.joint_names, maneuver.q)  # before it moves
+        except ManeuverError as exc:
+            if self.software.values == self.setup.model.values:
+                raise  # the starting model cannot pivot: bad input, nothing to fall back on
+            raise _Stop(f"the updated model cannot pivot in plane {plane} ({exc})") from None
         self.progress(
             f"plane {plane} maneuver {self.maneuvers[plane] + 1}: pivoting +-"
             f"{self.protocol.maneuver.amplitude_deg:g} deg, {len(maneuver.q)} samples ..."

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from rcmcal.analysis import (
     DEFAULT_DELTA_DEG,
@@ -91,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
     from rcmcal.analysis import analyse
     from rcmcal.protocol import build_protocol, dump_yaml
 
-    check_outputs([args.output], [args.robot])
+    inputs = [p for p in (args.robot, getattr(args, "spec", None)) if p and Path(p).is_file()]
+    check_outputs([args.output], inputs)
     setup = robot_from_args(args)
     settings = AnalysisSettings(
         amplitude_deg=args.amplitude_deg,

@@ -165,6 +165,8 @@ def check(res, out_dir: Path) -> str:
     left = sorted(p.name for p in out_dir.iterdir()) if out_dir.exists() else []
     if left:
         problems.append(f"left {left}")
+    for path in out_dir.iterdir():  # a clean folder for the next case
+        path.unlink()
     return "; ".join(problems)
 
 
@@ -181,8 +183,6 @@ def test_malformed_protocols(cli, tmp_path, document, measured):
         problem = check(res, out_dir)
         if problem:
             failures.append(f"{label}: {problem}")
-        for left in out_dir.iterdir():
-            left.unlink()
     assert count > 500
     assert failures == [], f"{len(failures)} of {count} cases:\n" + "\n".join(failures[:40])
 
@@ -297,8 +297,6 @@ def test_bad_command_line_numbers_and_outputs(cli, tmp_path, document, measured)
         problem = check(res, out_dir)
         if problem:
             failures.append(f"{label}: {problem}")
-        for left in out_dir.iterdir():
-            left.unlink()
     assert (protocol.read_text(), measured.read_text()) == before
     assert count > 200
     assert failures == [], f"{len(failures)} of {count} cases:\n" + "\n".join(failures)

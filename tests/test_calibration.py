@@ -343,3 +343,21 @@ def test_update_refuses_a_protocol_that_would_move_o1(cli, tmp_path, fast_protoc
     res = cli("update", "--protocol", edited, *files, "-o", out)
     assert res.code == 2 and len(res.err_lines) == 1 and not out.exists()
     assert "'o1' is not an instrument parameter" in res.err and str(edited) in res.err
+
+
+def test_the_tolerance_has_one_source(eye5dof, eye_protocol):
+    """A replaced tolerance changes both the stop rule and the Gauss-Newton weighting."""
+    from rcmcal.analysis import Tolerance
+    from rcmcal.calibration import gauss_newton_step
+
+    physical = eye5dof.model.with_deltas(parse_perturbation(eye5dof, "d5=0.3"))
+    source = GeometricMeasurement(eye5dof, physical)
+    loose = run_calibration(eye5dof, eye_protocol, source)
+    tight = run_calibration(eye5dof, eye_protocol.with_tolerance(Tolerance(0.1, 1.0)), source)
+    assert loose.maneuvers == {"xz": 1, "xy": 1} and tight.maneuvers == {"xz": 2, "xy": 2}
+    errors = {"xz": PlaneError(1.0, 0.0), "xy": PlaneError(-1.0, 0.0)}  # o1-like: unexplained
+    bounds = StepBounds()
+    _, at_half = gauss_newton_step(eye5dof, eye5dof.model, eye_protocol, errors, bounds)
+    tenth = eye_protocol.with_tolerance(Tolerance(0.1, 1.0))
+    _, at_tenth = gauss_newton_step(eye5dof, eye5dof.model, tenth, errors, bounds)
+    assert at_tenth == pytest.approx(5 * at_half, rel=1e-3)

@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "rcmcal.commands.vision",
     "rcmcal.commands.simulate",
     "rcmcal.commands.calibrate",
+    "rcmcal.commands.record",
     "rcmcal.commands.train",
     "rcmcal.commands.scaffold",
 )

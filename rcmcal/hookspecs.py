@@ -15,6 +15,7 @@ from __future__ import annotations
 import pluggy
 
 from rcmcal.descriptors import DriverSpec, RobotSpec, SegmenterSpec
+from rcmcal.drivers.spec import CameraDriverSpec, RobotDriverSpec
 
 hookspec = pluggy.HookspecMarker("rcmcal")
 
@@ -69,4 +70,43 @@ def rcmcal_drivers() -> list[DriverSpec]:
         def rcmcal_drivers():
             return [DriverSpec(name="myrobot", description="my lab's robot over TCP",
                                factory=MyRobotDriver)]
+    """
+
+
+@hookspec
+def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
+    """Register camera drivers (one camera per working plane).
+
+    Returns:
+        A list of :class:`~rcmcal.drivers.spec.CameraDriverSpec`. ``factory(**options)``
+        returns a :class:`~rcmcal.drivers.frames.CameraDriver`: ``open()``, ``close()``,
+        ``grab(count, timeout_s) -> [Frame]``, ``start()``, ``stop() -> [Frame]``. Declare
+        every option (:class:`~rcmcal.drivers.options.DriverOption`); values arrive typed.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_camera_drivers():
+            return [CameraDriverSpec(name="mycam", description="my lab's camera",
+                                     factory=MyCamera,
+                                     options=(DriverOption("ip", "str", help="address"),))]
+    """
+
+
+@hookspec
+def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
+    """Register robot drivers that execute joint trajectories.
+
+    Returns:
+        A list of :class:`~rcmcal.drivers.spec.RobotDriverSpec`. ``factory(setup=RobotSetup,
+        **options)`` returns an object with ``execute(joint_names, times_s, q) -> q_actual``
+        (rad or m per joint, one row per sample); it must refuse what it cannot do safely.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_robot_drivers():
+            return [RobotDriverSpec(name="myrobot", description="my robot over TCP",
+                                    factory=MyRobot,
+                                    options=(DriverOption("host", "str", help="controller"),))]
     """

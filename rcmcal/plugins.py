@@ -19,13 +19,20 @@ import pluggy
 
 from rcmcal import hookspecs
 from rcmcal.descriptors import DriverSpec, RobotSpec, SegmenterSpec
+from rcmcal.drivers.spec import CameraDriverSpec, RobotDriverSpec
 from rcmcal.errors import PluginError, UnknownNameError
 
 log = logging.getLogger(__name__)
 
 ENTRY_POINT_GROUP = "rcmcal"
 STRICT_ENV = "RCMCAL_STRICT_PLUGINS"
-HOOK_NAMES = ("rcmcal_robots", "rcmcal_segmenters", "rcmcal_drivers")
+HOOK_NAMES = (
+    "rcmcal_robots",
+    "rcmcal_segmenters",
+    "rcmcal_drivers",
+    "rcmcal_camera_drivers",
+    "rcmcal_robot_drivers",
+)
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,8 @@ class PluginRegistry:
     robots: dict[str, RobotSpec] = field(default_factory=dict)
     segmenters: dict[str, SegmenterSpec] = field(default_factory=dict)
     drivers: dict[str, DriverSpec] = field(default_factory=dict)
+    camera_drivers: dict[str, CameraDriverSpec] = field(default_factory=dict)
+    robot_drivers: dict[str, RobotDriverSpec] = field(default_factory=dict)
     #: descriptor name -> plugin name that registered it, per kind
     origin: dict[tuple[str, str], str] = field(default_factory=dict)
 
@@ -59,6 +68,12 @@ class PluginRegistry:
 
     def driver(self, name: str) -> DriverSpec:
         return _lookup(self.drivers, name, "driver", "rcmcal plugins")
+
+    def camera_driver(self, name: str) -> CameraDriverSpec:
+        return _lookup(self.camera_drivers, name, "camera driver", "rcmcal plugins")
+
+    def robot_driver(self, name: str) -> RobotDriverSpec:
+        return _lookup(self.robot_drivers, name, "robot driver", "rcmcal plugins")
 
 
 def _lookup(table: dict[str, Any], name: str, kind: str, listing: str) -> Any:
@@ -143,6 +158,8 @@ def _collect(registry: PluginRegistry, plugin: Any, name: str, dist: str) -> Non
         "rcmcal_robots": ("robot", registry.robots, RobotSpec),
         "rcmcal_segmenters": ("segmenter", registry.segmenters, SegmenterSpec),
         "rcmcal_drivers": ("driver", registry.drivers, DriverSpec),
+        "rcmcal_camera_drivers": ("camera driver", registry.camera_drivers, CameraDriverSpec),
+        "rcmcal_robot_drivers": ("robot driver", registry.robot_drivers, RobotDriverSpec),
     }
     dists = {info.name: info.distribution for info in registry.plugins}
     collected = []  # check everything first, then register all or nothing

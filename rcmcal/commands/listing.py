@@ -76,9 +76,33 @@ def plugin_rows() -> list[dict]:
             "provides": provided.get(info.name, []),
             "status": "failed" if info.error else "loaded",
         }
+        drivers = _driver_rows(registry, info.name)
+        if drivers:
+            row["drivers"] = drivers
         if info.error:
             row["error"] = info.error
         rows.append(row)
+    return rows
+
+
+def _driver_rows(registry, plugin: str) -> list[dict]:  # noqa: ANN001 - PluginRegistry
+    """The camera and robot drivers ``plugin`` provides, with their declared options."""
+    rows = []
+    for kind, table in (
+        ("camera driver", registry.camera_drivers),
+        ("robot driver", registry.robot_drivers),
+    ):
+        for name, spec in sorted(table.items()):
+            if registry.origin.get((kind, name)) != plugin:
+                continue
+            rows.append(
+                {
+                    "kind": kind,
+                    "name": name,
+                    "available": spec.available,
+                    "options": [option.to_json() for option in spec.options],
+                }
+            )
     return rows
 
 

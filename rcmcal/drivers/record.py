@@ -1,0 +1,106 @@
+"""Grab frames from a camera driver into a folder that ``rcmcal evaluate`` reads.
+
+The frames go to a temporary sibling folder first and are moved into place only when all of
+them are written, so an interrupted or failed recording leaves nothing behind.
+``frames.json`` beside them holds each frame's timestamps.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from rcmcal.drivers.frames import CameraDriver, CameraError
+from rcmcal.errors import OutputError
+from rcmcal.io import to_json_text
+
+#: Frames one recording may hold at most (a 15 fps camera for about 18 minutes).
+MAX_RECORD_FRAMES = 16384
+
+
+def record(
+    camera: CameraDriver,
+    frames: int,
+    output: str | os.PathLike,
+    timeout_s: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    describe: dict | None = None,
+) -> dict:
+    """Grab ``frames`` frames from ``camera`` (opened and closed here) into ``output``.
+
+    Args:
+        frames: how many frames (1 to :data:`MAX_RECORD_FRAMES`).
+        output: a folder that does not exist yet, or an empty one.
+        timeout_s: longest wait for one frame, s (None: the driver's own setting).
+        progress: called as ``progress(done, total)`` after each frame.
+        describe: extra keys for ``frames.json`` (driver name, options).
+    Returns:
+        The ``frames.json`` document.
+    """
+    if not 1 <= frames <= MAX_RECORD_FRAMES:
+        raise CameraError(f"frames must lie between 1 and {MAX_RECORD_FRAMES}, got {frames}")
+    target = Path(output)
+    _check_target(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
+    try:
+        grabbed = _grab_into(camera, frames, staging, timeout_s, progress)
+        document = {**(describe or {}), "frames": grabbed}
+        (staging / "frames.json").write_text(to_json_text(document), encoding="utf-8")
+        os.chmod(staging, 0o777 & ~_umask())
+        if target.exists():
+            target.rmdir()  # empty, checked above
+        os.replace(staging, target)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+    return document
+
+
+def _grab_into(
+    camera: CameraDriver,
+    frames: int,
+    folder: Path,
+    timeout_s: float | None,
+    progress: Callable[[int, int], None] | None,
+) -> list[dict]:
+    """Grab and write the frames one by one (only their metadata stays in memory)."""
+    import cv2
+
+    grabbed: list[dict] = []
+    camera.open()
+    try:
+        while len(grabbed) < frames:
+            batch = camera.grab(1, timeout_s)
+            if not batch:
+                raise CameraError(f"the camera stopped after {len(grabbed)} of {frames} frames")
+            frame = batch[0]
+            name = folder / f"frame_{len(grabbed):04d}.png"
+            if not cv2.imwrite(str(name), np.ascontiguousarray(frame.image)):
+                raise OutputError(f"cannot write {name}")
+            grabbed.append({**frame.metadata(), "index": len(grabbed), "file": name.name})
+            if progress:
+                progress(len(grabbed), frames)
+    finally:
+        camera.close()
+    return grabbed
+
+
+def _check_target(target: Path) -> None:
+    if target.exists() and not target.is_dir():
+        raise OutputError(f"output {target} exists and is not a folder")
+    if target.is_dir() and any(target.iterdir()):
+        raise OutputError(f"output folder {target} is not empty; give a new or empty folder")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -1,0 +1,48 @@
+"""Descriptors of the two driver plugin kinds: robot drivers and camera drivers.
+
+Units: as each option declares (:class:`~rcmcal.drivers.options.DriverOption`).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from rcmcal.drivers.options import DriverOption
+
+
+@dataclass(frozen=True)
+class _DriverSpecBase:
+    name: str
+    description: str
+    factory: Callable[..., Any]
+    options: tuple[DriverOption, ...] = ()
+    requires: tuple[str, ...] = ()
+    install_hint: str = ""
+
+    @property
+    def available(self) -> bool:
+        """True when every required module can be imported (checked without importing it)."""
+        return all(importlib.util.find_spec(module) is not None for module in self.requires)
+
+    def check_available(self) -> None:
+        from rcmcal.errors import RcmcalError
+
+        if not self.available:
+            missing = ", ".join(m for m in self.requires if importlib.util.find_spec(m) is None)
+            hint = f"; {self.install_hint}" if self.install_hint else ""
+            raise RcmcalError(f"driver {self.name!r} needs {missing}{hint}")
+
+
+@dataclass(frozen=True)
+class CameraDriverSpec(_DriverSpecBase):
+    """A camera driver: ``factory(**options)`` returns a
+    :class:`~rcmcal.drivers.frames.CameraDriver` (not yet opened)."""
+
+
+@dataclass(frozen=True)
+class RobotDriverSpec(_DriverSpecBase):
+    """A robot driver: ``factory(setup=RobotSetup, **options)`` returns an object with
+    ``execute(joint_names, times_s, q) -> q_actual`` (rad or m per joint)."""

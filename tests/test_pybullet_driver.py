@@ -1,0 +1,65 @@
+"""The PyBullet dry-run robot driver: executes maneuvers, refuses what a robot could not do."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
+
+from rcmcal_plugins.pybullet_driver import PyBulletRobot  # noqa: E402
+
+from rcmcal.errors import ManeuverError, RcmcalError  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def eye_maneuver(eye5dof):
+    spec = eye5dof.plane_specs[0]
+    return eye5dof.controller().maneuver(spec.name, np.asarray(spec.normal, float))
+
+
+def test_executes_a_maneuver_and_tracks_it(eye5dof, eye_maneuver, capfd):
+    robot = PyBulletRobot(eye5dof, seed=3)
+    reached = robot.execute(eye_maneuver.joint_names, eye_maneuver.times_s, eye_maneuver.q)
+    robot.close()
+    assert reached.shape == eye_maneuver.q.shape
+    lag = np.abs(reached - eye_maneuver.q).max(axis=0)
+    assert lag.max() < math.radians(0.5) and lag.max() > 0  # physics, not a copy of the command
+    assert capfd.readouterr().out == ""  # PyBullet's own prints never reach stdout
+
+
+def test_a_maneuver_too_fast_for_the_motors_is_refused(eye5dof, eye_maneuver):
+    robot = PyBulletRobot(eye5dof)
+    with pytest.raises(ManeuverError, match=r"trails its command by .* at sample \d+"):
+        robot.execute(eye_maneuver.joint_names, eye_maneuver.times_s / 30, eye_maneuver.q)
+
+
+def test_limits_are_checked_before_the_physics_starts(eye5dof, eye_maneuver):
+    robot = PyBulletRobot(eye5dof)
+    q = eye_maneuver.q.copy()
+    q[5:, 0] += 1.0  # the first prismatic joint far outside its +-50 mm
+    with pytest.raises(ManeuverError, match="refusing to move"):
+        robot.execute(eye_maneuver.joint_names, eye_maneuver.times_s, q)
+    assert robot._client is None  # PyBullet was never started
+
+
+def test_a_model_pybullet_reads_differently_is_refused(eye5dof, eye_maneuver):
+    robot = PyBulletRobot(eye5dof)
+    robot._connect()  # PyBullet loads the nominal robot ...
+    robot.physical = eye5dof.model.with_deltas(
+        {eye5dof.canonical("d5"): 0.001}
+    )  # ... rcmcal another
+    with pytest.raises(RcmcalError, match=r"PyBullet places 'needle_tip' 1 mm from"):
+        robot.execute(eye_maneuver.joint_names, eye_maneuver.times_s, eye_maneuver.q)
+
+
+def test_seed_draws_the_physical_robot(eye5dof):
+    nominal, drawn = PyBulletRobot(eye5dof), PyBulletRobot(eye5dof, seed=7)
+    name = eye5dof.instrument_parameters[0]
+    assert drawn.physical.parameter(name).nominal != nominal.physical.parameter(name).nominal
+    assert (
+        PyBulletRobot(eye5dof, seed=7).physical.parameter(name).nominal
+        == drawn.physical.parameter(name).nominal
+    )

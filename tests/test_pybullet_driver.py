@@ -58,8 +58,5 @@ def test_a_model_pybullet_reads_differently_is_refused(eye5dof, eye_maneuver):
 def test_seed_draws_the_physical_robot(eye5dof):
     nominal, drawn = PyBulletRobot(eye5dof), PyBulletRobot(eye5dof, seed=7)
     name = eye5dof.instrument_parameters[0]
-    assert drawn.physical.parameter(name).nominal != nominal.physical.parameter(name).nominal
-    assert (
-        PyBulletRobot(eye5dof, seed=7).physical.parameter(name).nominal
-        == drawn.physical.parameter(name).nominal
-    )
+    assert drawn.physical.values[name] != nominal.physical.values[name]
+    assert PyBulletRobot(eye5dof, seed=7).physical.values[name] == drawn.physical.values[name]

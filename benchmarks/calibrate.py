@@ -61,9 +61,7 @@ def scenario(setup, protocol, deltas, camera, method, tol_mm, tol_deg, label):  
     result = CalibrationLoop(setup, protocol, session, LoopSettings(method, 8)).run()
     wall = time.perf_counter() - start
     physical = session.truth()
-    true = PlaneAnalyzer(setup, protocol.maneuver, software=result.software).measure(
-        physical
-    )
+    true = PlaneAnalyzer(setup, protocol.maneuver, software=result.software).measure(physical)
     names = setup.instrument_parameters
     return {
         "scenario": label,
@@ -136,7 +134,12 @@ def main() -> None:
             )
     print(
         json.dumps(
-            {"python": platform.python_version(), "camera": dataclasses.asdict(camera), "runs": runs}, indent=1
+            {
+                "python": platform.python_version(),
+                "camera": dataclasses.asdict(camera),
+                "runs": runs,
+            },
+            indent=1,
         )
     )
 

@@ -102,6 +102,7 @@ class PyBulletRobot:
         }
         self.tracking["continuous"] = self.tracking["revolute"]
         self.max_mismatch_m = max_model_mismatch_mm * 1e-3
+        self.reached: np.ndarray | None = None  #: the states of the last execution (sim cameras)
         # a real controller compensates gravity; PyBullet gives links without <inertial> 1 kg
         self.gravity_m_s2 = 9.81 if gravity else 0.0
         self._client = None
@@ -170,7 +171,8 @@ class PyBulletRobot:
                 self._pb.stepSimulation(physicsClientId=self._client)
             reached.append(self._states(indices))
             self._check_tracking(joint_names, k, q[k], reached[-1])
-        return np.array(reached)
+        self.reached = np.array(reached)
+        return self.reached
 
     def _drive(self, indices: list[int], names: Sequence[str], target: np.ndarray) -> None:
         for index, name, value in zip(indices, names, target):

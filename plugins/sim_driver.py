@@ -11,6 +11,7 @@ from typing import Any
 
 import rcmcal
 from rcmcal.descriptors import DriverSpec
+from rcmcal.drivers.spec import CameraDriverSpec, RobotDriverSpec
 
 
 def make_session(
@@ -49,5 +50,49 @@ def rcmcal_drivers() -> list[DriverSpec]:
             description="simulated robot (nominal + --perturb, or a random instrument assembly "
             "from --seed) and cameras",
             factory=make_session,
+        )
+    ]
+
+
+def _sim_robot(setup: Any, **options: Any):  # noqa: ANN202
+    from rcmcal.drivers.sim import SimRobotDriver
+
+    return SimRobotDriver(setup, **options)
+
+
+def _sim_camera(**options: Any):  # noqa: ANN202
+    from rcmcal.drivers.sim import SimCamera
+
+    return SimCamera(**options)
+
+
+def _options(kind: str):  # noqa: ANN202 - the options, without importing the simulator early
+    from rcmcal.drivers import sim
+
+    return sim.ROBOT_OPTIONS if kind == "robot" else sim.CAMERA_OPTIONS
+
+
+@rcmcal.hookimpl
+def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
+    return [
+        RobotDriverSpec(
+            name="sim",
+            description="simulated physical robot: nominal + perturb, or a random instrument "
+            "assembly from seed",
+            factory=_sim_robot,
+            options=_options("robot"),
+        )
+    ]
+
+
+@rcmcal.hookimpl
+def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
+    return [
+        CameraDriverSpec(
+            name="sim",
+            description="simulated camera on one plane, rendering the sim or pybullet robot",
+            factory=_sim_camera,
+            options=_options("camera"),
+            context=("setup", "plane", "robot"),
         )
     ]

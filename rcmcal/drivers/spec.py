@@ -36,10 +36,26 @@ class _DriverSpecBase:
             raise RcmcalError(f"driver {self.name!r} needs {missing}{hint}")
 
 
+#: What a camera factory may ask for besides its options (``CameraDriverSpec.context``).
+CAMERA_CONTEXT = ("setup", "plane", "robot")
+
+
 @dataclass(frozen=True)
 class CameraDriverSpec(_DriverSpecBase):
     """A camera driver: ``factory(**options)`` returns a
-    :class:`~rcmcal.drivers.frames.CameraDriver` (not yet opened)."""
+    :class:`~rcmcal.drivers.frames.CameraDriver` (not yet opened).
+
+    ``context`` names what else the factory receives as keyword arguments: ``setup`` (the
+    :class:`~rcmcal.robot_setup.RobotSetup`), ``plane`` (the plane's name), ``robot`` (the robot
+    driver, for simulated cameras that render it).
+    """
+
+    context: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        unknown = [c for c in self.context if c not in CAMERA_CONTEXT]
+        if unknown:
+            raise ValueError(f"camera driver {self.name!r}: unknown context {unknown}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,115 @@
+"""The simulator as the two driver kinds: the ``sim`` robot driver and the ``sim`` camera.
+
+The robot is the nominal one plus ``perturb`` (``NAME=VALUE,...`` mm or deg) or a random
+instrument assembly drawn from ``seed``; it executes what it is commanded and keeps what it
+reached. A ``sim`` camera watches one plane and renders the physical robot at the states the
+robot driver reached (a ``sim`` robot, or the ``pybullet`` dry run): frames are the only thing
+the loop sees. Units: SI inside; options in mm, px.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from rcmcal.drivers.frames import Frame, now_s
+from rcmcal.drivers.options import DriverOption
+from rcmcal.errors import RcmcalError
+from rcmcal.rcm import check_trajectory
+from rcmcal.simulation import (
+    CAMERA_HEIGHT,
+    CAMERA_PIXEL_SIZE_MM,
+    CAMERA_WIDTH,
+    CameraSettings,
+    SimulatedCameras,
+    SimulatedRobot,
+    parse_perturbation,
+    random_assembly,
+)
+
+ROBOT_OPTIONS = (
+    DriverOption("perturb", "str", None, help="physical errors NAME=VALUE,... (mm or deg)"),
+    DriverOption("seed", "int", 0, help="random instrument assembly (without perturb)", minimum=0),
+)
+CAMERA_OPTIONS = (
+    DriverOption("width", "int", CAMERA_WIDTH, "px", "image width", minimum=64, maximum=20000),
+    DriverOption("height", "int", CAMERA_HEIGHT, "px", "image height", minimum=64, maximum=20000),
+    DriverOption(
+        "pixel_size_mm",
+        "float",
+        CAMERA_PIXEL_SIZE_MM,
+        "mm",
+        "mm per pixel at the plane",
+        minimum=1e-5,
+        maximum=10.0,
+    ),
+    DriverOption("look_seed", "int", 0, help="noise and lighting seed", minimum=0),
+)
+
+
+class SimRobotDriver:
+    """The simulated physical robot (see the module docstring)."""
+
+    def __init__(self, setup, perturb: str | None = None, seed: int = 0) -> None:  # noqa: ANN001
+        self.setup = setup
+        deltas = parse_perturbation(setup, perturb) if perturb else random_assembly(setup, seed)
+        self.physical = setup.model.with_deltas(deltas)
+        self.reached: np.ndarray | None = None
+
+    def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        check_trajectory(self.physical, joint_names, np.asarray(q))
+        self.reached = np.array(q, dtype=float)
+        return self.reached
+
+
+class SimCamera:
+    """A simulated camera on one plane, rendering what ``robot`` reached since :meth:`start`."""
+
+    def __init__(
+        self,
+        setup,  # noqa: ANN001 - RobotSetup
+        plane: str,
+        robot,  # noqa: ANN001 - a robot driver with ``physical`` and ``reached``
+        width: int = CAMERA_WIDTH,
+        height: int = CAMERA_HEIGHT,
+        pixel_size_mm: float = CAMERA_PIXEL_SIZE_MM,
+        look_seed: int = 0,
+    ) -> None:
+        if not hasattr(robot, "physical") or not hasattr(robot, "reached"):
+            raise RcmcalError(
+                "the sim camera renders a simulated robot: use it with the sim or pybullet robot driver"
+            )
+        self.plane, self.robot, self.pixel_size_mm = plane, robot, pixel_size_mm
+        planes = {p.name: p for p in setup.planes(setup.controller())}
+        if plane not in planes:
+            raise RcmcalError(f"the sim camera's plane {plane!r} is not one of {', '.join(planes)}")
+        settings = CameraSettings(width, height, pixel_size_mm, look_seed)
+        self._scene = SimulatedCameras(setup, SimulatedRobot(robot.physical), planes, settings)
+        self._count = 0
+
+    def open(self) -> None:
+        self._count = 0
+
+    def close(self) -> None:
+        pass
+
+    def start(self) -> None:
+        self.robot.reached = None
+
+    def stop(self) -> list[Frame]:
+        if self.robot.reached is None:
+            raise RcmcalError(f"the sim camera of plane {self.plane} saw no motion")
+        self._scene.robot.model = self.robot.physical
+        self._scene.robot.executed = self.robot.reached
+        self._scene.start(self.plane)
+        self._scene.robot.executed = self.robot.reached
+        images = self._scene.stop()
+        frames = []
+        for image in images:
+            frames.append(Frame(image, self._count, now_s()))
+            self._count += 1
+        return frames
+
+    def grab(self, count: int, timeout_s: float | None = None) -> list[Frame]:
+        raise RcmcalError("the sim camera renders maneuvers only; it cannot record on its own")

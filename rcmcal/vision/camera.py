@@ -67,11 +67,6 @@ class Plane:
         c = np.atleast_2d(np.asarray(coords, float))
         return self.origin[None, :] + c[:, :1] * self.e1[None, :] + c[:, 1:2] * self.e2[None, :]
 
-    def to_plane(self, points: np.ndarray) -> np.ndarray:
-        """Plane coordinates of (N, 3) world points (their projection onto the plane)."""
-        rel = np.atleast_2d(np.asarray(points, float)) - self.origin[None, :]
-        return np.stack([rel @ self.e1, rel @ self.e2], axis=1)
-
 
 @dataclass(frozen=True)
 class Camera:
@@ -169,32 +164,6 @@ class Camera:
             doc["pixel_size_mm"] = float(self.pixel_size_m * 1e3)
         return doc
 
-    @classmethod
-    def from_dict(cls, doc: dict, source: str = "camera") -> Camera:
-        if not isinstance(doc, dict):
-            raise CameraError(f"{source}: not a camera description (expected a mapping)")
-        version = doc.get("format_version", CAMERA_FORMAT_VERSION)
-        if version != CAMERA_FORMAT_VERSION:
-            raise CameraError(f"{source}: unsupported format_version {version!r}")
-        missing = [k for k in ("image_width", "image_height", "camera_matrix") if k not in doc]
-        if missing:
-            raise CameraError(f"{source}: missing key(s) {', '.join(missing)}")
-        try:
-            pixel = doc.get("pixel_size_mm")
-            return cls(
-                width=int(doc["image_width"]),
-                height=int(doc["image_height"]),
-                K=np.asarray(doc["camera_matrix"], float),
-                dist=np.asarray(doc.get("dist_coeffs") or [0.0] * 5, float),
-                R=np.asarray(doc.get("rotation", np.eye(3).tolist()), float),
-                t=np.asarray(doc.get("translation_m", [0.0, 0.0, 0.0]), float),
-                pixel_size_m=None if pixel is None else float(pixel) * 1e-3,
-            )
-        except CameraError as exc:
-            raise CameraError(f"{source}: {exc}") from None
-        except (TypeError, ValueError) as exc:
-            raise CameraError(f"{source}: malformed value ({exc})") from None
-
 
 def validate_camera(camera: Camera) -> None:
     """Raise :class:`CameraError` unless the camera parameters are usable."""
@@ -249,20 +218,18 @@ def undistort_points(
 
 
 def load_camera(path: str | os.PathLike) -> Camera:
-    """Read a camera YAML file (as written by :func:`save_camera` / ``rcmcal camera-calibrate``)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CameraError(f"cannot read camera file {p}: {exc.strerror or exc}") from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise CameraError(f"camera file {p} is not valid YAML: {exc}") from None
-    return Camera.from_dict(doc, source=str(p))
+    """Read any camera file (see :mod:`rcmcal.vision.camera_files`) as a :class:`Camera`.
+
+    World = the plane's board frame when the file has a plane pose; the pixel size is the
+    file's ``pixel_size_mm`` when given.
+    """
+    from rcmcal.vision.camera_files import load_camera_model
+
+    return load_camera_model(path).to_camera()
 
 
 def camera_yaml_text(camera: Camera, extra: dict | None = None) -> str:
+    """rcmcal's earlier camera format (still read; ``camera-calibrate`` writes FileStorage)."""
     doc = camera.to_dict()
     if extra:
         doc.update(extra)
@@ -271,7 +238,7 @@ def camera_yaml_text(camera: Camera, extra: dict | None = None) -> str:
 
 
 def save_camera(path: str | os.PathLike, camera: Camera, extra: dict | None = None) -> Path:
-    """Write a camera YAML file atomically."""
+    """Write a camera file in rcmcal's earlier format, atomically."""
     from rcmcal.io import atomic_write_text
 
     return atomic_write_text(path, camera_yaml_text(camera, extra))
@@ -284,42 +251,54 @@ def plane_camera(
     height: int = PAPER_HEIGHT_PX,
     working_distance_m: float = DEFAULT_WORKING_DISTANCE_M,
     center: tuple[float, float] = (0.0, 0.0),
+    tilt_deg: tuple[float, float] = (0.0, 0.0),
+    dist: np.ndarray | None = None,
 ) -> Camera:
-    """The simulated camera of a working plane.
+    """The simulated (pinhole) camera of a working plane.
 
-    It looks along ``-normal`` from ``working_distance_m`` on the plane's +normal side, with
-    image u along e1 and v along -e2, and a focal length giving ``pixel_size_m`` at the plane.
-    The plane point ``center`` (plane coordinates, m) maps to the image centre
-    ``((width - 1) / 2, (height - 1) / 2)``.
+    Untilted, it looks along ``-normal`` from ``working_distance_m`` on the plane's +normal
+    side, with image u along e1 and v along -e2, and a focal length giving ``pixel_size_m`` at
+    the plane. The plane point ``center`` (plane coordinates, m) maps to the principal point,
+    the image centre ``((width - 1) / 2, (height - 1) / 2)``.
+
+    Args:
+        tilt_deg: the camera orbits ``center`` by these angles about its own x and y axes
+            (degrees), still at ``working_distance_m`` and looking at it: a perspective view.
+        dist: lens distortion (OpenCV order ``k1, k2, p1, p2[, k3]``); none by default.
     """
-    if pixel_size_m <= 0 or working_distance_m <= 0:
+    if not (pixel_size_m > 0 and working_distance_m > 0):
         raise CameraError("pixel size and working distance must be positive")
     n = plane.normal
     rot = np.stack([plane.e1, -plane.e2, -n])  # rows: camera x, y, z in world
-    c_world = plane.to_world(np.asarray(center, float))[0] + working_distance_m * n
+    ax, ay = np.deg2rad(np.asarray(tilt_deg, float))
+    rx = np.array([[1, 0, 0], [0, np.cos(ax), -np.sin(ax)], [0, np.sin(ax), np.cos(ax)]])
+    ry = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0], [-np.sin(ay), 0, np.cos(ay)]])
+    rot = rx @ ry @ rot
+    c_world = plane.to_world(np.asarray(center, float))[0] - working_distance_m * rot[2]
     f = working_distance_m / pixel_size_m
     K = np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
     return Camera(
         width=int(width),
         height=int(height),
         K=K,
+        dist=np.zeros(5) if dist is None else np.asarray(dist, float),
         R=rot,
         t=-rot @ c_world,
         pixel_size_m=pixel_size_m,
     )
 
 
+def radial_k1_for_corner_shift(camera: Camera, fraction: float) -> float:
+    """k1 that moves the image corner radially by ``fraction`` of its distance from the centre."""
+    corner = np.array([camera.width - 1.0, camera.height - 1.0]) - camera.K[:2, 2]
+    r2 = float(np.sum((corner / np.diag(camera.K)[:2]) ** 2))
+    return fraction / r2
+
+
 def plane_to_pixels(camera: Camera, plane: Plane, coords: np.ndarray) -> np.ndarray:
     """Ideal pixel coordinates (N, 2) of plane coordinates (N, 2), metres."""
     c = np.atleast_2d(np.asarray(coords, float))
     h = camera.plane_homography(plane) @ np.vstack([c.T, np.ones(len(c))])
-    return (h[:2] / h[2]).T
-
-
-def pixels_to_plane(camera: Camera, plane: Plane, pixels: np.ndarray) -> np.ndarray:
-    """Plane coordinates (N, 2, m) of ideal pixel coordinates (N, 2)."""
-    p = np.atleast_2d(np.asarray(pixels, float))
-    h = np.linalg.solve(camera.plane_homography(plane), np.vstack([p.T, np.ones(len(p))]))
     return (h[:2] / h[2]).T
 
 

@@ -1,0 +1,129 @@
+"""The rig flags of ``rcmcal calibrate``: robot driver, a camera per plane, their options.
+
+``--rig FILE`` gives all of it at once (:mod:`rcmcal.rig`); the flags override the file.
+Without any of them the simulator runs: the ``sim`` robot (``--perturb``, ``--seed``) watched by
+``sim`` cameras (``--width``, ``--height``, ``--pixel-size-mm``). ``--dry-run`` swaps the
+robot for the PyBullet physics dry run and the cameras for simulated ones, keeping everything
+else (protocol, planes, tolerance, method), so a rig's calibration is rehearsed before it moves.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+from rcmcal.errors import RcmcalError
+from rcmcal.rig import CameraChoice, DriverChoice, Rig
+
+SIM = "sim"
+DRY_RUN_ROBOT = "pybullet"
+
+
+def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("rig (robot driver and cameras; default: the simulator)")
+    group.add_argument("--rig", metavar="RIG.yaml", help="robot driver, cameras and settings")
+    group.add_argument("--robot-driver", metavar="NAME", help="robot driver (`rcmcal plugins`)")
+    group.add_argument(
+        "--robot-option", action="append", default=[], metavar="K=V", help="robot driver option"
+    )
+    group.add_argument("--camera-driver", metavar="NAME", help="camera driver for every plane")
+    group.add_argument(
+        "--camera-option",
+        action="append",
+        default=[],
+        metavar="[PLANE:]K=V",
+        help="camera driver option, for one plane or (without PLANE:) for all",
+    )
+    group.add_argument(
+        "--camera",
+        action="append",
+        default=[],
+        metavar="PLANE=CAMERA.yaml",
+        help="camera file of a plane (camera-calibrate's output)",
+    )
+    group.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="rehearse: the PyBullet robot and simulated cameras instead of the rig's drivers",
+    )
+
+
+def uses_rig(args: argparse.Namespace) -> bool:
+    """True when any rig flag is given (else the legacy ``--driver`` session runs)."""
+    return bool(
+        args.rig
+        or args.robot_driver
+        or args.robot_option
+        or args.camera_driver
+        or args.camera_option
+        or args.camera
+        or args.dry_run
+    )
+
+
+def rig_choices(
+    args: argparse.Namespace, rig: Rig | None, planes: list[str]
+) -> tuple[DriverChoice, dict[str, CameraChoice]]:
+    """The robot driver and the camera of every plane, from the rig file and the flags.
+
+    The simulator shorthands (``--perturb``, ``--seed``, ``--width``, ``--height``,
+    ``--pixel-size-mm``) become options of the ``sim`` drivers (``--seed`` also of the dry run).
+    """
+    from rcmcal.drivers.options import split_option, split_plane_option
+
+    robot = rig.robot if rig and rig.robot else DriverChoice(SIM)
+    if args.dry_run:
+        robot = DriverChoice(DRY_RUN_ROBOT)
+    elif args.robot_driver and args.robot_driver != robot.driver:
+        robot = DriverChoice(args.robot_driver)
+    robot_options = dict(robot.options)
+    robot_options.update(_sim_robot_options(args, robot.driver))
+    robot_options.update(split_option(text, "--robot-option") for text in args.robot_option)
+    robot = replace(robot, options=robot_options)
+
+    cameras = {}
+    for plane in planes:
+        base = (rig.cameras.get(plane) if rig else None) or CameraChoice(SIM)
+        if args.dry_run:
+            base = CameraChoice(SIM)
+        elif args.camera_driver and args.camera_driver != base.driver:
+            base = CameraChoice(args.camera_driver, {}, base.camera_file)
+        cameras[plane] = replace(
+            base, options={**base.options, **_sim_camera_options(args, base.driver)}
+        )
+    for text in args.camera_option:
+        plane, key, value = split_plane_option(text, "--camera-option")
+        for name in [plane] if plane else planes:
+            if name not in cameras:
+                raise RcmcalError(
+                    f"--camera-option {text!r}: no plane {name!r} (planes: {', '.join(planes)})"
+                )
+            cameras[name] = replace(cameras[name], options={**cameras[name].options, key: value})
+    for text in args.camera:
+        plane, sep, path = text.partition("=")
+        if not sep or plane not in cameras:
+            raise RcmcalError(
+                f"--camera {text!r}: give PLANE=CAMERA.yaml with PLANE one of {', '.join(planes)}"
+            )
+        cameras[plane] = replace(cameras[plane], camera_file=path)
+    return robot, cameras
+
+
+def _sim_robot_options(args: argparse.Namespace, driver: str) -> dict:
+    options = {}
+    if driver in (SIM, DRY_RUN_ROBOT) and getattr(args, "seed", None) is not None:
+        options["seed"] = args.seed
+    if driver == SIM and getattr(args, "perturb", None):
+        options["perturb"] = args.perturb
+    return options
+
+
+def _sim_camera_options(args: argparse.Namespace, driver: str) -> dict:
+    if driver != SIM:
+        return {}
+    keys = (("width", "width"), ("height", "height"), ("pixel_size_mm", "pixel_size_mm"))
+    return {
+        option: getattr(args, flag)
+        for option, flag in keys
+        if getattr(args, flag, None) is not None
+    }

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -104,16 +102,25 @@ def test_prismatic_home_values_are_millimetres(folder):
         (changed(name=None), "missing required key 'name'"),
         (changed(name=3), "'name' must be a non-empty string, got int 3"),
         (changed(urdf="nowhere.urdf"), "'urdf': file 'nowhere.urdf' not found"),
-        (changed(tip_frame="needle_tp"), r"'needle_tp' is not a frame.*did you mean 'needle_tip'"),
+        (
+            changed(tip_frame="needle_tp"),
+            r"tip frame 'needle_tp' does not exist.*did you mean 'needle_tip'",
+        ),
         (changed(needle_axis="w"), "'needle_axis' must be x, y, z"),
         (changed(needle_axis=[0, 0, 0]), "'needle_axis' must not be the zero vector"),
-        (changed(home={"elbw": 3}), r"'home': unknown joint 'elbw' \(did you mean 'elbow'\?\)"),
+        (changed(home={"elbw": 3}), r"'home'.*unknown joint 'elbw' \(did you mean 'elbow'\?\)"),
         (changed(home={"elbow": "ninety"}), "'home.elbow' must be a number, got str"),
         (changed(home={"elbow": 170}), "'home'.*degrees.*joint 'elbow' at 170.00 deg is outside"),
         (changed(home=[1, 2]), "'home' must be a mapping"),
-        (changed(aliases={"t1": "holder.w"}), r"'aliases.t1': 'holder.w' is not a parameter"),
+        (
+            changed(aliases={"t1": "holder.w"}),
+            r"'aliases.t1': alias 't1' -> 'holder.w': not a parameter",
+        ),
         (changed(aliases={"holder.z": "holder.z"}), "alias 'holder.z' is already a parameter"),
-        (changed(instrument_parameters=["t9"]), "'t9' is neither an alias nor a parameter"),
+        (
+            changed(instrument_parameters=["t9"]),
+            "unknown parameter 't9', neither an alias nor a parameter",
+        ),
         (changed(instrument_parameters="t1"), "'instrument_parameters' must be a list"),
         (changed(planes=[{"name": "xz", "normal": [0, 1, 0]}]), "exactly two"),
         (
@@ -123,7 +130,10 @@ def test_prismatic_home_values_are_millimetres(folder):
             "both planes are named 'a'",
         ),
         (changed(needle_length_mm="35 mm"), "'needle_length_mm' must be a number"),
-        (changed(rcm_distance_mm=40), r"'rcm_distance_mm' \(40\) must lie between 0 and"),
+        (
+            changed(rcm_distance_mm=40),
+            r"'rcm_distance_mm': the RCM distance from the tip \(40 mm\) must lie between 0 and",
+        ),
         (changed(format_version=2), "format_version 2 is not supported"),
         ("name: [unclosed\n", "invalid YAML at line"),
         ("- just\n- a list\n", "expected a mapping"),
@@ -164,23 +174,19 @@ def test_dump_and_load_round_trip(folder):
     )
 
 
-def rcmcal(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "rcmcal", *args], capture_output=True, text=True, cwd=cwd
-    )
-
-
-def test_a_yaml_spec_is_a_robot_on_the_command_line(folder):
+def test_a_yaml_spec_is_a_robot_on_the_command_line(folder, cli, monkeypatch):
     write(folder, VALID)
-    done = rcmcal("trajectory", "robot.yaml", "--plane", "yz", "-o", "traj.csv", cwd=folder)
-    assert done.returncode == 0, done.stderr
+    monkeypatch.chdir(folder)
+    done = cli("trajectory", "robot.yaml", "--plane", "yz", "-o", "traj.csv")
+    assert done.code == 0, done.err
     header = (folder / "traj.csv").read_text().splitlines()[0]
     assert header.startswith("time_s,angle_deg,waist,shoulder")
 
 
-def test_a_bad_yaml_spec_on_the_command_line_is_one_line_and_exit_2(folder):
+def test_a_bad_yaml_spec_on_the_command_line_is_one_line_and_exit_2(folder, cli, monkeypatch):
     write(folder, changed(home={"elbw": 3}))
-    done = rcmcal("trajectory", "robot.yaml", "--plane", "yz", cwd=folder)
-    assert done.returncode == 2
-    assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1
-    assert "unknown joint 'elbw'" in done.stderr
+    monkeypatch.chdir(folder)
+    done = cli("trajectory", "robot.yaml", "--plane", "yz")
+    assert done.code == 2
+    assert "Traceback" not in done.err and len(done.err_lines) == 1
+    assert "unknown joint 'elbw'" in done.err

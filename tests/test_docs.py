@@ -116,6 +116,27 @@ def test_the_driver_example_makes_a_session():
     assert session.cameras.stop() == [] and session.cameras.pixel_size_mm("xz") > 0
 
 
+def test_the_camera_driver_example_grabs_frames():
+    from rcmcal.drivers.options import parse_options
+
+    module = _run_example(_example_for("rcmcal_camera_drivers"))
+    spec = registry_with(module).camera_driver("labcam")
+    camera = spec.factory(**parse_options(spec.options, {"exposure_us": "5000"}, spec.name))
+    camera.open()
+    camera.start()
+    frames = camera.stop()
+    camera.close()
+    assert camera.exposure_us == 5000.0 and [f.index for f in frames] == list(range(len(frames)))
+
+
+def test_the_robot_driver_example_executes(eye5dof):
+    module = _run_example(_example_for("rcmcal_robot_drivers"))
+    spec = registry_with(module).robot_driver("labarm")
+    robot = spec.factory(setup=eye5dof, host="10.0.0.2")
+    q = np.zeros((3, eye5dof.model.dof))
+    assert robot.host == "10.0.0.2" and np.array_equal(robot.execute([], np.zeros(3), q), q)
+
+
 def test_the_yaml_robot_spec_of_the_guide_is_valid(tmp_path):
     (yaml_text,) = [b for b in blocks(GUIDE, "yaml") if "tip_frame" in b]
     urdf = ROOT / "examples/rcmcal-example-arm/src/rcmcal_example_arm/urdf/example_arm.urdf"

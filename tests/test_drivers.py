@@ -352,3 +352,27 @@ def test_basler_pixel_formats(maneuver_dir, tmp_path):
     assert done.returncode == 0, done.stderr
     assert done.stdout.split("\n")[:3] == ["Mono8 2 uint8", "BayerRG8 3 uint8", "RGB8 3 uint8"]
     assert BaslerCamera  # importable without a camera
+
+
+def test_third_party_drivers_register_through_the_hooks():
+    import types
+
+    import rcmcal
+    from rcmcal.drivers.spec import CameraDriverSpec, RobotDriverSpec
+    from rcmcal.testing import registry_with
+
+    plugin = types.SimpleNamespace(
+        rcmcal_camera_drivers=rcmcal.hookimpl(
+            lambda: [CameraDriverSpec("labcam", "lab camera", object, (DriverOption("ip", "str"),))]
+        ),
+        rcmcal_robot_drivers=rcmcal.hookimpl(
+            lambda: [RobotDriverSpec("labarm", "lab arm", object)]
+        ),
+    )
+    plugin.rcmcal_camera_drivers.__name__ = "rcmcal_camera_drivers"
+    plugin.rcmcal_robot_drivers.__name__ = "rcmcal_robot_drivers"
+    registry = registry_with(plugin)
+    assert registry.camera_driver("labcam").options[0].name == "ip"
+    assert registry.robot_driver("labarm").description == "lab arm"
+    with pytest.raises(Exception, match="unknown camera driver 'nope'"):
+        registry.camera_driver("nope")

@@ -102,15 +102,15 @@ def _driver_rows(registry, plugin: str) -> list[dict]:  # noqa: ANN001 - PluginR
     """The camera and robot drivers ``plugin`` provides, with their declared options."""
     rows = []
     for kind, table in (
-        ("camera driver", registry.camera_drivers),
-        ("robot driver", registry.robot_drivers),
+        ("camera_driver", registry.camera_drivers),
+        ("robot_driver", registry.robot_drivers),
     ):
         for name, spec in sorted(table.items()):
             if registry.origin.get((kind, name)) != plugin:
                 continue
             rows.append(
                 {
-                    "kind": kind,
+                    "kind": kind.replace("_", " "),
                     "name": name,
                     "available": spec.available,
                     "options": [option.to_json() for option in spec.options],

@@ -173,6 +173,6 @@ def _plane_camera(setup: Any, registry: Any, plane: str, choice: Any, robot: Any
     pixel_size = getattr(driver, "pixel_size_mm", None)
     if model is None and pixel_size is None:
         raise RcmcalError(
-            f"plane {plane}: camera {spec.name!r} needs a camera file (camera PLANE=CAMERA.yaml)"
+            f"plane {plane}: camera {spec.name!r} gives no scale; it needs the plane's camera file (from camera-calibrate)"
         )
     return PlaneCamera(driver, model, pixel_size)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -11,6 +12,8 @@ from rcmcal.calibration.safety import MAX_STEP_DEG, MAX_STEP_MM
 from rcmcal.calibration.update import METHODS
 from rcmcal.commands.argtypes import integer, positive, seed
 from rcmcal.commands.common import print_table
+from rcmcal.commands.rig_args import add_rig_arguments
+from rcmcal.errors import RcmcalError
 from rcmcal.io import atomic_write_text, check_outputs, print_json
 from rcmcal.simulation import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
 
@@ -45,28 +48,25 @@ def _register_calibrate(sub: argparse._SubParsersAction) -> None:
         "--protocol", metavar="FILE", help="protocol file (default: analyse the robot now)"
     )
     cal.add_argument("--urdf", metavar="CURRENT.urdf", help="start from these software values")
-    cal.add_argument("--driver", default="sim", help="robot driver plugin (default: sim)")
+    cal.add_argument(
+        "--driver",
+        help="a driver-session plugin (rcmcal_drivers) instead of robot and camera drivers",
+    )
     cal.add_argument("--perturb", help="sim: physical errors NAME=VALUE,... (mm or deg)")
-    cal.add_argument(
-        "--seed", type=seed, default=0, help="sim: random instrument assembly seed (0)"
-    )
-    cal.add_argument(
-        "--width", type=IMAGE_SIZE, default=CAMERA_WIDTH, help=f"sim: image width ({CAMERA_WIDTH})"
-    )
+    cal.add_argument("--seed", type=seed, help="sim: random instrument assembly seed (0)")
+    cal.add_argument("--width", type=IMAGE_SIZE, help=f"sim: image width ({CAMERA_WIDTH})")
     cal.add_argument(
         "--height",
         type=IMAGE_SIZE,
-        default=CAMERA_HEIGHT,
         help=f"sim: image height ({CAMERA_HEIGHT})",
     )
     cal.add_argument(
         "--pixel-size-mm",
         type=positive,
-        default=CAMERA_PIXEL_SIZE_MM,
         help=f"sim: mm per pixel ({CAMERA_PIXEL_SIZE_MM:g})",
     )
-    cal.add_argument("--segmenter", default="opencv", help="segmentation backend (opencv)")
-    cal.add_argument("--method", choices=METHODS, default="gauss-newton", help="update method")
+    cal.add_argument("--segmenter", help="segmentation backend (default: the rig's, or opencv)")
+    cal.add_argument("--method", choices=METHODS, help="update method (default: gauss-newton)")
     cal.add_argument(
         "--tolerance-mm",
         type=positive,
@@ -78,9 +78,10 @@ def _register_calibrate(sub: argparse._SubParsersAction) -> None:
         help="deviation tolerance (default: the protocol's; 1.0 for a new analysis)",
     )
     cal.add_argument(
-        "--max-iterations", type=integer(1, 100), default=6, help="updates per plane at most (6)"
+        "--max-iterations", type=integer(1, 100), help="updates per plane at most (default 6)"
     )
     _step_arguments(cal)
+    add_rig_arguments(cal)
     cal.add_argument("-o", "--output", metavar="CALIBRATED.urdf", help="write the calibrated URDF")
     cal.add_argument("--report", metavar="REPORT.html", help="write a self-contained HTML report")
     cal.add_argument("--json", action="store_true", help="print one JSON document")
@@ -160,17 +161,50 @@ def _inputs(*paths: str | None) -> list[str]:
 # -- calibrate ------------------------------------------------------------------------------
 
 
-def _session(args: argparse.Namespace, setup):  # noqa: ANN001, ANN202
+def _session(args: argparse.Namespace, setup, rig):  # noqa: ANN001, ANN202
+    """A driver-session plugin (``--driver``), or a robot driver and a camera per plane."""
+    from rcmcal.calibration.rig_session import build_rig_measurement
+    from rcmcal.commands.rig_args import rig_choices, uses_rig
     from rcmcal.plugins import default_registry
 
-    driver = default_registry().driver(args.driver)
-    return driver.factory(
-        setup=setup,
-        perturb=args.perturb,
-        seed=args.seed,
-        width=args.width,
-        height=args.height,
-        pixel_size_mm=args.pixel_size_mm,
+    registry = default_registry()
+    if args.driver:
+        if uses_rig(args):
+            raise RcmcalError(
+                "--driver names a driver session: give it, or the rig flags, not both"
+            )
+        return registry.driver(args.driver).factory(
+            setup=setup,
+            perturb=args.perturb,
+            seed=0 if args.seed is None else args.seed,
+            width=args.width,
+            height=args.height,
+            pixel_size_mm=args.pixel_size_mm,
+        )
+    robot, cameras = rig_choices(args, rig, [spec.name for spec in setup.plane_specs])
+    return build_rig_measurement(
+        setup, registry, robot, cameras, setup.needle_length_m * 1e3, args.segmenter
+    )
+
+
+def _loop_settings(args: argparse.Namespace, rig):  # noqa: ANN001, ANN202
+    """Method, iteration limit and segmenter: the flags, else the rig file, else the defaults."""
+    from rcmcal.calibration import LoopSettings
+
+    def pick(flag, key, default):  # noqa: ANN001, ANN202
+        value = getattr(args, flag)
+        if value is None and rig is not None:
+            value = getattr(rig, key)
+        return default if value is None else value
+
+    defaults = LoopSettings()
+    args.segmenter = pick("segmenter", "segmenter", defaults.segmenter)
+    return LoopSettings(
+        pick("method", "method", defaults.method),
+        pick("max_iterations", "max_iterations", defaults.max_iterations),
+        args.max_step_mm,
+        args.max_step_deg,
+        args.segmenter,
     )
 
 
@@ -197,26 +231,31 @@ def _calibration_document(args, setup, protocol, result, session) -> dict[str, A
             "deviation_deg": tolerance.deviation_deg,
         },
     }
-    if hasattr(session, "truth"):
+    truth = session.truth() if hasattr(session, "truth") else None
+    if truth is not None:  # a simulated or dry-run robot: what the hidden robot says
         from rcmcal.simulation import simulation_truth
 
-        document["simulation"] = simulation_truth(setup, protocol, session.truth(), result.software)
+        document["simulation"] = simulation_truth(setup, protocol, truth, result.software)
+        for name, value in document["simulation"]["physical_parameters"].items():
+            if name in document["parameters"]:
+                document["parameters"][name]["true"] = value
     return document
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    from rcmcal.calibration import LoopSettings, run_calibration
+    from rcmcal.calibration import run_calibration
     from rcmcal.vision.segment import get_segmenter
 
-    check_outputs([args.output, args.report], _inputs(args.protocol, args.urdf, args.robot))
-    settings = LoopSettings(
-        args.method, args.max_iterations, args.max_step_mm, args.max_step_deg, args.segmenter
+    check_outputs(
+        [args.output, args.report], _inputs(args.protocol, args.urdf, args.robot, args.rig)
     )
+    rig = _rig(args)
+    settings = _loop_settings(args, rig)
     get_segmenter(args.segmenter)  # fail early on an unknown or unavailable backend
     override = None if args.protocol else _tolerance(args)
     protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf, override)
     protocol = protocol.with_tolerance(_tolerance(args, protocol))
-    session = _session(args, setup)
+    session = _session(args, setup, rig)
     quiet = args.json
     progress = (
         (lambda text: None) if quiet else (lambda text: print(text, file=sys.stderr, flush=True))
@@ -224,13 +263,17 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if not quiet:
         t = protocol.tolerance
         print(
-            f"calibrating {setup.name} with {args.driver} driver, method {args.method}, tolerance "
+            f"calibrating {setup.name} with {_describe_drivers(args, session)}, method "
+            f"{settings.method}, tolerance "
             f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
             file=sys.stderr,
         )
         if hasattr(session, "describe"):
             print(session.describe(), file=sys.stderr)
-    result = run_calibration(setup, protocol, session, settings, progress)
+    with contextlib.ExitStack() as stack:
+        if hasattr(session, "open"):  # every camera opens before anything moves
+            stack.enter_context(session)
+        result = run_calibration(setup, protocol, session, settings, progress)
     document = _calibration_document(args, setup, protocol, result, session)
     if args.output:
         atomic_write_text(args.output, result.software.to_xml())
@@ -244,6 +287,29 @@ def run_calibrate(args: argparse.Namespace) -> int:
     else:
         print_calibration(document)
     return 0 if result.converged else 1
+
+
+def _rig(args: argparse.Namespace):  # noqa: ANN202 - rcmcal.rig.Rig | None
+    """The rig file, whose tolerance (when given) acts as the ``--tolerance-*`` flags."""
+    if not args.rig:
+        return None
+    from rcmcal.rig import load_rig
+
+    rig = load_rig(args.rig)
+    if args.tolerance_mm is None:
+        args.tolerance_mm = rig.tolerance_mm
+    if args.tolerance_deg is None:
+        args.tolerance_deg = rig.tolerance_deg
+    return rig
+
+
+def _describe_drivers(args: argparse.Namespace, session) -> str:  # noqa: ANN001
+    if args.driver:
+        return f"the {args.driver} driver session"
+    cameras = ", ".join(
+        f"{plane} {type(camera.driver).__name__}" for plane, camera in session.plane_cameras.items()
+    )
+    return f"robot driver {type(session.robot_driver).__name__}, cameras {cameras}"
 
 
 def print_calibration(doc: dict[str, Any]) -> None:

@@ -1,0 +1,80 @@
+"""``rcmcal calibrate`` with a rig: robot and camera drivers, the rig file, the dry run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+SMALL = ["--width", "2000", "--height", "1500", "--pixel-size-mm", "0.032"]
+SMALL_CAMERA = "{driver: sim, options: {width: 2000, height: 1500, pixel_size_mm: 0.032}}"
+
+
+def test_a_rig_file_drives_the_loop(cli, tmp_path):
+    pytest.importorskip("pybullet")
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(
+        f"robot: {{driver: pybullet, options: {{seed: 5}}}}\n"
+        f"cameras: {{xz: {SMALL_CAMERA}, xy: {SMALL_CAMERA}}}\n"
+        "tolerance: {position_mm: 0.2, deviation_deg: 0.5}\nmethod: rules\n"
+    )
+    out = tmp_path / "calibrated.urdf"
+    result = cli("calibrate", "eye5dof", "--rig", rig, "-o", out, "--json")
+    assert result.code == 0, result.err
+    doc = json.loads(result.out)
+    assert doc["converged"] and doc["method"] == "rules"
+    assert doc["tolerance"] == {"position_mm": 0.2, "deviation_deg": 0.5}
+    assert all("true" in p for p in doc["parameters"].values())  # the dry run's hidden robot
+    for plane, true in doc["simulation"]["true_final"].items():  # within tolerance in truth too
+        assert abs(true["position_error_mm"]) < 0.2 and abs(true["deviation_deg"]) < 0.5, plane
+    assert out.is_file()
+
+
+def test_the_dry_run_replaces_the_rigs_drivers(cli, tmp_path):
+    pytest.importorskip("pybullet")
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(
+        "robot: {driver: labarm, options: {host: 10.0.0.2}}\n"
+        "cameras: {xz: {driver: basler}, xy: {driver: basler}}\n"
+    )
+    result = cli("calibrate", "eye5dof", "--rig", rig, "--dry-run", "--seed", "2", *SMALL, "--json")
+    assert result.code == 0, result.err
+    doc = json.loads(result.out)
+    assert doc["converged"] and set(doc["simulation"]["true_final"]) == {"xz", "xy"}
+    assert all("true" in p for p in doc["parameters"].values())
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--robot-driver", "nope"], "unknown robot driver 'nope'"),
+        (["--robot-option", "sed=3"], "did you mean 'seed'"),
+        (["--camera-option", "xz:widht=3"], "did you mean 'width'"),
+        (["--camera-option", "yz:width=3"], "no plane 'yz'"),
+        (["--camera", "xz"], "give PLANE=CAMERA.yaml"),
+        (["--camera-driver", "opencv", "--camera-option", "source=0"], "gives no scale"),
+        (["--driver", "sim", "--robot-driver", "sim"], "not both"),
+        (["--rig", "missing.yaml"], "cannot read rig file"),
+    ],
+)
+def test_bad_rig_flags_are_one_line(cli, tmp_path, argv, message):
+    out = tmp_path / "out.urdf"
+    result = cli("calibrate", "eye5dof", *argv, "-o", out)
+    assert result.code == 2 and message in result.err and len(result.err_lines) == 1
+    assert not out.exists()
+
+
+def test_a_missing_camera_stops_before_the_robot_moves(cli, tmp_path):
+    pytest.importorskip("pypylon")
+    # no PYLON_CAMEMU: no camera at all; the simulated robot would record any motion
+    result = cli(
+        "calibrate",
+        "eye5dof",
+        "--camera-driver",
+        "basler",
+        "--camera-option",
+        "xz:serial=40012345",
+        "--camera",
+        f"xz={tmp_path / 'none.yaml'}",
+    )
+    assert result.code == 2 and len(result.err_lines) == 1

@@ -34,6 +34,7 @@ import pluggy
 
 from rcmcal import hookspecs
 from rcmcal.descriptors import DriverSpec, RobotSpec, SegmenterSpec
+from rcmcal.drivers.spec import CameraDriverSpec, RobotDriverSpec
 from rcmcal.errors import PluginError, UnknownNameError
 
 log = logging.getLogger(__name__)
@@ -70,6 +71,8 @@ class PluginRegistry:
     robots: dict[str, RobotSpec] = field(default_factory=dict)
     segmenters: dict[str, SegmenterSpec] = field(default_factory=dict)
     drivers: dict[str, DriverSpec] = field(default_factory=dict)
+    camera_drivers: dict[str, CameraDriverSpec] = field(default_factory=dict)
+    robot_drivers: dict[str, RobotDriverSpec] = field(default_factory=dict)
     #: descriptor name -> plugin name that registered it, per kind
     origin: dict[tuple[str, str], str] = field(default_factory=dict)
 
@@ -81,6 +84,12 @@ class PluginRegistry:
 
     def driver(self, name: str) -> DriverSpec:
         return _lookup(self.drivers, name, "driver", "rcmcal plugins")
+
+    def camera_driver(self, name: str) -> CameraDriverSpec:
+        return _lookup(self.camera_drivers, name, "camera driver", "rcmcal plugins")
+
+    def robot_driver(self, name: str) -> RobotDriverSpec:
+        return _lookup(self.robot_drivers, name, "robot driver", "rcmcal plugins")
 
 
 def empty_registry() -> PluginRegistry:

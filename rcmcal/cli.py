@@ -65,9 +65,19 @@ def _terminate(signum, frame):  # noqa: ANN001
 
 
 def main(argv: list[str] | None = None) -> int:
-    warnings.showwarning = _show_warning
-    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+    """Run one ``rcmcal`` command; SIGTERM is handled like Ctrl-C while it runs."""
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return _main(argv)
+    finally:
+        if previous is signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str] | None) -> int:
+    warnings.showwarning = _show_warning
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(

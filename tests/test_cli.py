@@ -123,3 +123,22 @@ def test_commands_do_not_import_torch():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_sigterm_ends_a_run_like_ctrl_c_and_leaves_nothing(tmp_path):
+    import signal
+
+    out = tmp_path / "calibrated.urdf"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "rcmcal", "calibrate", "eye5dof", "-o", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    first = process.stderr.readline()  # the loop has started
+    assert first.startswith("calibrating eye5dof"), first
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130
+    assert err.strip().splitlines()[-1] == "rcmcal: interrupted"
+    assert list(tmp_path.iterdir()) == []

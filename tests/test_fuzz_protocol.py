@@ -39,7 +39,7 @@ OPTIONAL = {
     "identifiability.parameters",
 }
 #: Keys whose value is not read (free text), or where any value of the kind is valid.
-FREE = {"units", "condition_number", "urdf"}
+FREE = {"units", "condition_number", "urdf", "tip_frame_reason"}
 POSITIVE = {"rcm_distance_mm", "needle_length_mm", "amplitude_deg", "delta_mm", "delta_deg"}
 BAD_ANY = [None, "text", [1], {"a": 1}]
 BAD_NUMBER = [None, True, False, "1.0", [1.0], {}, math.nan, math.inf, -math.inf, 1e12]

@@ -116,7 +116,7 @@ def test_a_camera_that_delivers_nothing_is_an_error(eye5dof):
         (
             DriverChoice("sim"),
             {"xz": CameraChoice("opencv", {"source": "0"}), "xy": CameraChoice("sim")},
-            "needs a camera file",
+            "gives no scale",
         ),
     ],
 )

@@ -44,6 +44,7 @@ from rcmcal.descriptions import (
     read_structure,
 )
 from rcmcal.errors import RobotModelError
+from rcmcal.units import joint_scale, joint_unit
 
 ORIGIN_COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
 COMPONENTS = ORIGIN_COMPONENTS + ("offset",)
@@ -433,8 +434,8 @@ class RobotModel:
         for name, value in zip(names, values):
             lower, upper = self._bounds[name]
             if not (lower - tolerance <= value <= upper + tolerance):
-                prismatic = self.movable_joint(name).type == "prismatic"
-                scale, unit = (1e3, "mm") if prismatic else (180 / math.pi, "deg")
+                kind = self.movable_joint(name).type
+                scale, unit = 1.0 / joint_scale(kind), joint_unit(kind)
                 problems.append(
                     f"joint {name!r} at {value * scale:.2f} {unit} is outside its limits "
                     f"[{lower * scale:.2f}, {upper * scale:.2f}] {unit}"

@@ -25,6 +25,7 @@ from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
 from rcmcal.planes import WorkingPlane, derive_plane_specs, parse_axis, plane_name
 from rcmcal.rcm import DIRECTION_WEIGHT_M, Needle, RcmController, perpendicular_basis
 from rcmcal.robot import RobotModel
+from rcmcal.units import joint_scale
 
 logger = logging.getLogger(__name__)
 
@@ -131,8 +132,7 @@ def parse_home(text: str, model: RobotModel) -> dict[str, float]:
             raise ArgumentError("home", f"{value!r} is not a number") from None
         if not math.isfinite(number):
             raise ArgumentError("home", f"{name} must be finite, got {value!r}")
-        prismatic = model.movable_joint(name).type == "prismatic"
-        home[name] = number * 1e-3 if prismatic else math.radians(number)
+        home[name] = number * joint_scale(model.movable_joint(name).type)
     return home
 
 

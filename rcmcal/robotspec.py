@@ -43,9 +43,10 @@ from typing import Any
 import yaml
 
 from rcmcal.descriptors import PlaneSpec, RobotSpec
-from rcmcal.errors import RcmcalError
+from rcmcal.errors import ArgumentError, RcmcalError
 from rcmcal.robot import RobotModel
 from rcmcal.robot_setup import MIN_MOVABLE_JOINTS
+from rcmcal.units import joint_scale
 
 FORMAT_VERSION = 1
 REQUIRED_KEYS = ("name", "urdf", "tip_frame")
@@ -65,7 +66,6 @@ DEFAULT_NEEDLE_LENGTH_MM = 35.0
 DEFAULT_RCM_DISTANCE_MM = 20.0
 #: Longest needle (shoulder to tip) a spec may declare, m: longer is a unit mistake.
 MAX_NEEDLE_LENGTH_M = 1.0
-_NAMED_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
 class RobotSpecError(RcmcalError):
@@ -125,20 +125,15 @@ def _as_number(value: Any, where: str, fail) -> float:  # noqa: ANN001
 
 
 def _axis(value: Any, where: str, fail) -> tuple[float, float, float]:  # noqa: ANN001
-    if isinstance(value, str):
-        text = value.strip().lower()
-        sign = -1.0 if text.startswith("-") else 1.0
-        key = text.lstrip("+-")
-        if key in _NAMED_AXES:
-            return tuple(sign * v for v in _NAMED_AXES[key])
-        raise fail(f"{where} must be x, y, z, -x, -y, -z or [ax, ay, az], got {value!r}")
-    if not isinstance(value, list | tuple) or len(value) != 3:
+    """A unit axis through the one axis parser (:func:`rcmcal.planes.parse_axis`)."""
+    from rcmcal.planes import parse_axis
+
+    if not isinstance(value, str | list | tuple):
         raise fail(f"{where} must be x, y, z, -x, -y, -z or [ax, ay, az], got {_shown(value)}")
-    vector = tuple(_as_number(v, f"{where}[{i}]", fail) for i, v in enumerate(value))
-    norm = math.sqrt(sum(v * v for v in vector))
-    if norm < 1e-12:
-        raise fail(f"{where} must not be the zero vector")
-    return tuple(v / norm for v in vector)
+    try:
+        return parse_axis(value, where)
+    except ArgumentError as exc:
+        raise fail(f"{where}: {exc.message}") from None
 
 
 # -- the one robot-spec validation ---------------------------------------------------------
@@ -453,8 +448,7 @@ def _home_si(reader: _Reader, model: RobotModel) -> dict[str, float]:
         if joint_name not in model.joint_names:
             home[joint_name] = number
             continue
-        prismatic = model.movable_joint(joint_name).type == "prismatic"
-        home[joint_name] = number * 1e-3 if prismatic else math.radians(number)
+        home[joint_name] = number * joint_scale(model.movable_joint(joint_name).type)
     return home
 
 
@@ -508,8 +502,7 @@ def robot_spec_to_dict(spec: RobotSpec, relative_to: str | os.PathLike | None = 
         urdf = Path(os.path.relpath(urdf.resolve(), Path(relative_to).resolve()))
     home = {}
     for joint, value in spec.home.items():
-        kind = model.movable_joint(joint).type
-        home[joint] = round(value * 1e3 if kind == "prismatic" else math.degrees(value), 9)
+        home[joint] = round(value / joint_scale(model.movable_joint(joint).type), 9)
     document: dict[str, Any] = {
         "format_version": FORMAT_VERSION,
         "name": spec.name,

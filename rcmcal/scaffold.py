@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import ast
 import keyword
-import math
 import os
 import re
 import shutil
@@ -36,6 +35,7 @@ from rcmcal import __version__
 from rcmcal.descriptors import RobotSpec
 from rcmcal.errors import RcmcalError
 from rcmcal.robot import RobotModel
+from rcmcal.units import joint_scale, joint_unit
 
 NAME_PATTERN = re.compile(r"^[a-z][a-z0-9]*([-_][a-z0-9]+)*$")
 #: Longest robot name accepted: it names a folder, a distribution and a module.
@@ -127,9 +127,8 @@ def derive_spec(
     )
     home = {}
     for joint_name, value in zip(model.joint_names, setup.home):
-        kind = model.movable_joint(joint_name).type
-        shown = round(value * 1e3 if kind == "prismatic" else math.degrees(value), HOME_DECIMALS)
-        home[joint_name] = shown * 1e-3 if kind == "prismatic" else math.radians(shown)
+        scale = joint_scale(model.movable_joint(joint_name).type)
+        home[joint_name] = round(value / scale, HOME_DECIMALS) * scale  # as the file shows it
     spec = RobotSpec(
         name=name,
         description=f"{_one_line(model.name)} ({model.dof}-DoF) from {_one_line(urdf.name)}",
@@ -341,11 +340,9 @@ def _home_lines(spec: RobotSpec, model: RobotModel) -> tuple[list[str], list[str
         kind = model.movable_joint(joint_name).type
         if kind == "prismatic":
             prismatic.append(joint_name)
-            value, unit = spec.home[joint_name] * 1e3, "mm"
-            lo, hi = model.lower[k] * 1e3, model.upper[k] * 1e3
-        else:
-            value, unit = math.degrees(spec.home[joint_name]), "deg"
-            lo, hi = math.degrees(model.lower[k]), math.degrees(model.upper[k])
+        scale, unit = joint_scale(kind), joint_unit(kind)
+        value = spec.home[joint_name] / scale
+        lo, hi = model.lower[k] / scale, model.upper[k] / scale
         limits = "continuous" if kind == "continuous" else f"limits [{lo:.1f}, {hi:.1f}] {unit}"
         lines.append(f"    {_q(joint_name)}: {_fmt(value)},  # {limits}")
     return lines, prismatic

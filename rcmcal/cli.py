@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "rcmcal.commands.calibrate",
     "rcmcal.commands.train",
     "rcmcal.commands.scaffold",
+    "rcmcal.commands.study",
 )
 
 

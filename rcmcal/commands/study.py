@@ -1,0 +1,388 @@
+"""``rcmcal study`` (Monte-Carlo tolerance study on Dask) and ``rcmcal study-fit-model``
+(fit the fast measurement model's constants from rendered frames)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from rcmcal.commands import argtypes
+from rcmcal.errors import RcmcalError
+
+MODEL_CHOICES = ("fast", "render")
+
+
+def _loop_arguments(parser: argparse.ArgumentParser) -> None:
+    from rcmcal.update import MAX_STEP_DEG, MAX_STEP_MM, METHODS
+
+    parser.add_argument("robot", metavar="ROBOT", help="registered robot name or URDF path")
+    parser.add_argument("--protocol", metavar="FILE", help="protocol file (default: analyse now)")
+    parser.add_argument(
+        "--tolerances",
+        metavar="TOL.yaml",
+        help="per-parameter error distributions, mm or deg (default: instrument uniform +-2, "
+        "named arm parameters normal sigma 0.05; docs/study.md)",
+    )
+    parser.add_argument("--method", choices=METHODS, default="gauss-newton", help="update method")
+    parser.add_argument("--tolerance-mm", type=argtypes.positive, default=0.5, help="(0.5)")
+    parser.add_argument("--tolerance-deg", type=argtypes.positive, default=1.0, help="(1.0)")
+    parser.add_argument("--max-iterations", type=argtypes.count, default=6, help="(6)")
+    parser.add_argument("--max-step-mm", type=argtypes.positive, default=MAX_STEP_MM)
+    parser.add_argument("--max-step-deg", type=argtypes.positive, default=MAX_STEP_DEG)
+    parser.add_argument("--width", type=argtypes.count, default=4024, help="render: px (4024)")
+    parser.add_argument("--height", type=argtypes.count, default=3036, help="render: px (3036)")
+    parser.add_argument(
+        "--pixel-size-mm", type=argtypes.positive, default=0.016, help="render: mm/px (0.016)"
+    )
+    parser.add_argument("--segmenter", default="opencv", help="render: segmenter (opencv)")
+    parser.add_argument("--seed", type=argtypes.seed, default=0, help="first sample's seed (0)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=argtypes.count, default=1, help="embedded LocalCluster processes (1)"
+    )
+    where.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    st = sub.add_parser(
+        "study",
+        help="Monte-Carlo tolerance study of the calibration (Dask)",
+        description="Calibrate N simulated assemblies drawn from per-parameter tolerances; one "
+        "CSV row per sample in -o DIR, a summary (JSON) and an HTML report.",
+    )
+    _loop_arguments(st)
+    st.add_argument("--samples", type=argtypes.count, metavar="N", help="assemblies (N >= 1)")
+    st.add_argument("-o", "--output", required=True, metavar="STUDY_DIR", help="study directory")
+    st.add_argument("--model", choices=MODEL_CHOICES, default="fast", help="measurement (fast)")
+    st.add_argument(
+        "--fast-model", metavar="MODEL.yaml", help="fast-model constants (default: shipped)"
+    )
+    st.add_argument("--resume", action="store_true", help="continue the study in STUDY_DIR")
+    st.add_argument(
+        "--replay",
+        type=argtypes.seed,
+        metavar="SEED",
+        help="re-run one sample as `rcmcal calibrate` (rendered frames) with its report",
+    )
+    st.add_argument("--json", action="store_true", help="print one JSON document")
+    st.set_defaults(func=run_study)
+
+    fit = sub.add_parser(
+        "study-fit-model",
+        help="fit the study's fast measurement model from rendered frames",
+        description="Render the nominal maneuvers of N seeded assemblies with the given camera, "
+        "measure them with the image pipeline and fit per-plane bias and noise.",
+    )
+    _loop_arguments(fit)
+    fit.add_argument("--samples", type=argtypes.count, default=20, metavar="N", help="(20)")
+    fit.add_argument("-o", "--output", required=True, metavar="MODEL.yaml", help="output file")
+    fit.add_argument("--json", action="store_true", help="print one JSON document")
+    fit.set_defaults(func=run_fit_model)
+
+
+# -- shared --------------------------------------------------------------------------------
+
+
+def _config(args: argparse.Namespace, model: str, fast_model: Any = None):  # noqa: ANN202
+    from rcmcal.study.runner import StudyConfig, build_protocol
+    from rcmcal.study.tolerances import default_tolerances, load_tolerances, to_document
+
+    protocol, setup = build_protocol(
+        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg
+    )
+    tolerances = (
+        load_tolerances(setup, args.tolerances) if args.tolerances else default_tolerances(setup)
+    )
+    config = StudyConfig(
+        robot=args.robot,
+        protocol=protocol,
+        tolerances=to_document(tolerances),
+        model=model,
+        fast_model=fast_model,
+        method=args.method,
+        tolerance_mm=args.tolerance_mm,
+        tolerance_deg=args.tolerance_deg,
+        max_iterations=args.max_iterations,
+        max_step_mm=args.max_step_mm,
+        max_step_deg=args.max_step_deg,
+        width=args.width,
+        height=args.height,
+        pixel_size_mm=args.pixel_size_mm,
+        segmenter=args.segmenter,
+    )
+    return config, setup
+
+
+def _settings(config: Any) -> dict[str, Any]:
+    """What a resumed study must share (besides robot and protocol)."""
+    return {
+        "model": config.model,
+        "method": config.method,
+        "tolerance": {"position_mm": config.tolerance_mm, "deviation_deg": config.tolerance_deg},
+        "max_iterations": config.max_iterations,
+        "max_step": {"mm": config.max_step_mm, "deg": config.max_step_deg},
+        "camera": {
+            "width": config.width,
+            "height": config.height,
+            "pixel_size_mm": config.pixel_size_mm,
+            "segmenter": config.segmenter,
+        },
+        "fast_model": config.fast_model,
+        "tolerances": config.tolerances,
+    }
+
+
+def _executor(args: argparse.Namespace):  # noqa: ANN202
+    from rcmcal.study.executor import Executor
+
+    return Executor(workers=args.workers, address=args.scheduler)
+
+
+def _progress(args: argparse.Namespace, total: int, done: int):  # noqa: ANN202
+    from rcmcal.study.progress import ProgressBar
+
+    if args.json:
+        return None
+    return ProgressBar(total, done)
+
+
+# -- study ---------------------------------------------------------------------------------
+
+
+def run_study(args: argparse.Namespace) -> int:
+    if args.replay is not None:
+        return run_replay(args)
+    if args.samples is None:
+        raise RcmcalError("--samples N is required (N >= 1 assemblies)")
+    from rcmcal.io import atomic_write_text, print_json, to_json_text
+    from rcmcal.study.fast_model import load_fast_model
+    from rcmcal.study.report import write_report
+    from rcmcal.study.runner import dump_protocol, protocol_digest, run_chunk
+    from rcmcal.study.store import ResultStore
+    from rcmcal.study.summary import summarise
+
+    store = ResultStore(args.output)
+    if Path(args.output).exists() and not Path(args.output).is_dir():
+        raise RcmcalError(f"-o {args.output} is a file; give a study directory")
+    if store.exists() and not args.resume:
+        raise RcmcalError(
+            f"{args.output} already holds a study; add --resume to continue it or give a new -o"
+        )
+    if args.resume and not store.exists():
+        raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
+    executor = _executor(args)  # an unreachable scheduler fails here, before any work
+    try:
+        fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
+        config, setup = _config(args, args.model, fast)
+        meta = {
+            "robot": setup.name,
+            "robot_argument": args.robot,
+            "urdf_checksum": setup.model.checksum,
+            "protocol_digest": protocol_digest(config.protocol),
+            "first_seed": args.seed,
+            "settings": _settings(config),
+            "tolerances": config.tolerances,
+        }
+        if args.resume:
+            store.check_resume(meta)
+            done = store.done_seeds()
+        else:
+            done = set()
+        meta["samples"] = args.samples
+        store.write_meta(meta)
+        atomic_write_text(Path(args.output) / "protocol.yaml", dump_protocol(config.protocol))
+        wanted = range(args.seed, args.seed + args.samples)
+        seeds = [s for s in wanted if s not in done]
+        bar = _progress(args, args.samples, args.samples - len(seeds))
+        try:
+            for rows in executor.map_chunks(run_chunk, config, seeds):
+                store.append(rows)
+                if bar:
+                    bar.update(len(rows))
+        finally:
+            store.close()
+            if bar:
+                bar.close()
+    finally:
+        executor.close()
+    wanted_set = set(wanted)
+    rows = sorted(
+        (r for r in store.iter_rows() if r["seed"] in wanted_set), key=lambda r: r["seed"]
+    )
+    planes = [s["plane"] for s in config.protocol["steps"]]
+    summary = summarise(rows, planes, args.tolerance_mm, args.tolerance_deg)
+    out = Path(args.output)
+    document = {
+        "robot": setup.name,
+        "model": args.model,
+        **summary,
+        "samples_csv": str(store.samples_path),
+        "report": str(out / "report.html"),
+        "summary_json": str(out / "summary.json"),
+    }
+    atomic_write_text(out / "summary.json", to_json_text(document))
+    write_report(out / "report.html", meta, summary, rows)
+    if args.json:
+        print_json(document)
+    else:
+        print_summary(document)
+    return 0
+
+
+def print_summary(doc: dict[str, Any]) -> None:
+    from rcmcal.commands.common import print_table
+
+    low, high = doc["success_ci"]
+    print(
+        f"{doc['robot']}: {doc['successes']}/{doc['samples']} calibrated within tolerance "
+        f"({100 * doc['success_rate']:.1f} %, 95 % CI {100 * low:.1f}-{100 * high:.1f} %)"
+    )
+    rows = [
+        [
+            p,
+            f"{m['mean']:.2f}" if m["mean"] is not None else "-",
+            m["max"] if m["max"] is not None else "-",
+            _f(doc["residual"][p]["position_mm_p95"]),
+            _f(doc["residual"][p]["deviation_deg_p95"]),
+        ]
+        for p, m in doc["maneuvers"].items()
+    ]
+    print()
+    print_table(["plane", "maneuvers mean", "max", "|pos| p95 mm", "|dev| p95 deg"], rows)
+    failures = ", ".join(f"{c} {n}" for c, n in doc["failures"].items() if n) or "none"
+    print(f"\nfailures: {failures}")
+    if doc["sensitivity"]:
+        top = doc["sensitivity"][0]
+        print(f"drives failures most: {top['parameter']} (index {top['failure_index']:.2f})")
+    print(f"rows: {doc['samples_csv']}\nreport: {doc['report']}")
+
+
+def _f(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    """``--replay SEED``: the sample as a normal ``rcmcal calibrate`` run, with its report."""
+    from rcmcal.cli import main
+    from rcmcal.study.runner import build_protocol
+    from rcmcal.study.store import ResultStore
+    from rcmcal.study.tolerances import (
+        default_tolerances,
+        draw_assembly,
+        load_tolerances,
+        parse_tolerances,
+    )
+
+    store = ResultStore(args.output)
+    out = Path(args.output)
+    protocol_file = out / "protocol.yaml"
+    if store.exists() and protocol_file.is_file():
+        meta = store.read_meta()
+        settings = meta["settings"]
+        _, setup = build_protocol(args.robot, str(protocol_file), 0.5, 1.0)
+        if setup.model.checksum != meta["urdf_checksum"]:
+            raise RcmcalError(f"--replay: {args.output} is a study of robot {meta['robot']}")
+        tolerances = parse_tolerances(setup, settings["tolerances"], str(store.meta_path))
+        camera, tol = settings["camera"], settings["tolerance"]
+        loop = [
+            "--method", settings["method"],
+            "--tolerance-mm", str(tol["position_mm"]),
+            "--tolerance-deg", str(tol["deviation_deg"]),
+            "--max-iterations", str(settings["max_iterations"]),
+            "--max-step-mm", str(settings["max_step"]["mm"]),
+            "--max-step-deg", str(settings["max_step"]["deg"]),
+            "--width", str(camera["width"]),
+            "--height", str(camera["height"]),
+            "--pixel-size-mm", str(camera["pixel_size_mm"]),
+            "--segmenter", camera["segmenter"],
+        ]  # fmt: skip
+        protocol = ["--protocol", str(protocol_file)]
+    else:
+        _, setup = build_protocol(args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg)
+        tolerances = (
+            load_tolerances(setup, args.tolerances)
+            if args.tolerances
+            else default_tolerances(setup)
+        )
+        loop = [
+            "--method", args.method,
+            "--tolerance-mm", str(args.tolerance_mm),
+            "--tolerance-deg", str(args.tolerance_deg),
+            "--max-iterations", str(args.max_iterations),
+            "--max-step-mm", str(args.max_step_mm),
+            "--max-step-deg", str(args.max_step_deg),
+            "--width", str(args.width),
+            "--height", str(args.height),
+            "--pixel-size-mm", str(args.pixel_size_mm),
+            "--segmenter", args.segmenter,
+        ]  # fmt: skip
+        protocol = ["--protocol", args.protocol] if args.protocol else []
+    assembly = draw_assembly(tolerances, args.replay)
+    seed = args.replay
+    argv = [
+        "calibrate",
+        args.robot,
+        *protocol,
+        "--perturb",
+        assembly.perturb_text(),
+        "--seed",
+        str(seed),
+        *loop,
+        "-o",
+        str(out / f"replay_{seed}.urdf"),
+        "--report",
+        str(out / f"replay_{seed}.html"),
+    ] + (["--json"] if args.json else [])
+    if not args.json:
+        print(f"replaying sample {seed}: rcmcal {' '.join(argv)}", file=sys.stderr)
+    return main(argv)
+
+
+# -- fit-model -----------------------------------------------------------------------------
+
+
+def run_fit_model(args: argparse.Namespace) -> int:
+    from rcmcal.io import atomic_write_text, print_json
+    from rcmcal.study.fit import fit_fast_model
+    from rcmcal.study.runner import render_residuals
+
+    executor = _executor(args)
+    try:
+        config, setup = _config(args, "render")
+        seeds = list(range(args.seed, args.seed + args.samples))
+        bar = _progress(args, len(seeds), 0)
+        residuals = []
+        for rows in executor.map_chunks(render_residuals, config, seeds, chunk=1):
+            residuals.extend(rows)
+            if bar:
+                bar.update(1)
+        if bar:
+            bar.close()
+    finally:
+        executor.close()
+    camera = {"width": args.width, "height": args.height, "pixel_size_mm": args.pixel_size_mm}
+    fit = {
+        "robot": setup.name,
+        "samples": args.samples,
+        "first_seed": args.seed,
+        "segmenter": args.segmenter,
+        "command": "rcmcal study-fit-model " + " ".join(sys.argv[2:]) if sys.argv[1:2] else "",
+    }
+    model = fit_fast_model(residuals, camera, fit)
+    import yaml
+
+    document = model.to_document()
+    atomic_write_text(args.output, yaml.safe_dump(document, sort_keys=False))
+    if args.json:
+        print_json({**document, "output": args.output})
+    else:
+        for plane, n in document["planes"].items():
+            print(
+                f"plane {plane}: position bias {n['position_bias_mm']:+.4f} mm, sigma "
+                f"{n['position_sigma_mm']:.4f} mm; deviation bias {n['deviation_bias_deg']:+.4f} "
+                f"deg, sigma {n['deviation_sigma_deg']:.4f} deg"
+            )
+        print(f"wrote {args.output}")
+    return 0

@@ -1,0 +1,127 @@
+"""The fast measurement model: exact geometry plus a per-plane noise and bias.
+
+Instead of rendering frames, segmenting them and estimating the RCM, the fast model runs the
+estimator on the exact needle geometry of the physical robot executing the commanded maneuver
+(:func:`rcmcal.simulation.truth_of_maneuver`) and adds, per plane and quantity, a bias and a
+normal noise whose constants were fitted from rendered frames (``rcmcal study-fit-model``;
+:data:`DEFAULT_MODEL_FILE` is fitted for the default camera, 4024 x 3036 px at 0.016 mm/px).
+
+Units: mm and degrees.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rcmcal.errors import RcmcalError
+
+DEFAULT_MODEL_FILE = "fast_model_default.yaml"
+FIELDS = ("position_bias_mm", "position_sigma_mm", "deviation_bias_deg", "deviation_sigma_deg")
+
+
+@dataclass(frozen=True)
+class PlaneNoise:
+    """Measured minus true, in one plane: bias (mean) and sigma (standard deviation)."""
+
+    position_bias_mm: float = 0.0
+    position_sigma_mm: float = 0.0
+    deviation_bias_deg: float = 0.0
+    deviation_sigma_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class FastModel:
+    """Noise per plane name; ``default`` serves planes the fit did not name.
+
+    Attributes:
+        camera: the camera the constants were fitted for (width, height px; pixel_size_mm).
+        planes: plane name -> noise.
+        default: the noise of any other plane (the mean of the fitted planes).
+        fit: how the constants were obtained (samples, robot, command), for the record.
+    """
+
+    camera: dict[str, float]
+    planes: dict[str, PlaneNoise]
+    default: PlaneNoise
+    fit: dict[str, Any]
+
+    def noise(self, plane: str) -> PlaneNoise:
+        return self.planes.get(plane, self.default)
+
+    def measure(
+        self,
+        plane: str,
+        true_position_mm: float,
+        true_deviation_deg: float,
+        rng: np.random.Generator,
+    ) -> tuple[float, float]:
+        """One noisy measurement (mm, deg) of a maneuver whose exact estimate is given."""
+        n = self.noise(plane)
+        z = rng.standard_normal(2)
+        return (
+            true_position_mm + n.position_bias_mm + n.position_sigma_mm * float(z[0]),
+            true_deviation_deg + n.deviation_bias_deg + n.deviation_sigma_deg * float(z[1]),
+        )
+
+    def to_document(self) -> dict[str, Any]:
+        return {
+            "format_version": 1,
+            "camera": dict(self.camera),
+            "planes": {p: asdict(n) for p, n in self.planes.items()},
+            "default": asdict(self.default),
+            "fit": dict(self.fit),
+        }
+
+
+def _noise(doc: Any, where: str) -> PlaneNoise:
+    if not isinstance(doc, Mapping):
+        raise RcmcalError(f"{where}: expected a mapping of {', '.join(FIELDS)}")
+    values = {}
+    for key in FIELDS:
+        value = doc.get(key, 0.0)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise RcmcalError(f"{where}: {key} must be a number")
+        if key.endswith("sigma_mm") or key.endswith("sigma_deg"):
+            if value < 0:
+                raise RcmcalError(f"{where}: {key} must not be negative")
+        values[key] = float(value)
+    return PlaneNoise(**values)
+
+
+def from_document(doc: Any, source: str = "fast model") -> FastModel:
+    if not isinstance(doc, Mapping) or not isinstance(doc.get("planes"), Mapping):
+        raise RcmcalError(f"{source}: expected a fast-model file (`planes:` per plane noise)")
+    planes = {str(p): _noise(n, f"{source}: plane {p}") for p, n in doc["planes"].items()}
+    if "default" in doc:
+        default = _noise(doc["default"], f"{source}: default")
+    else:
+        default = mean_noise(list(planes.values()))
+    return FastModel(dict(doc.get("camera", {})), planes, default, dict(doc.get("fit", {})))
+
+
+def mean_noise(noises: list[PlaneNoise]) -> PlaneNoise:
+    if not noises:
+        return PlaneNoise()
+    return PlaneNoise(*(float(np.mean([getattr(n, f) for n in noises])) for f in FIELDS))
+
+
+def load_fast_model(path: str | Path | None = None) -> FastModel:
+    """The fitted constants in ``path``, or the shipped ones of the default camera."""
+    import yaml
+
+    if path is None:
+        text = resources.files("rcmcal.study").joinpath(DEFAULT_MODEL_FILE).read_text()
+        return from_document(yaml.safe_load(text), DEFAULT_MODEL_FILE)
+    file = Path(path)
+    if not file.is_file():
+        raise RcmcalError(f"fast-model file not found: {file}")
+    try:
+        return from_document(yaml.safe_load(file.read_text()), str(file))
+    except yaml.YAMLError as exc:
+        raise RcmcalError(f"{file}: not YAML ({str(exc).splitlines()[0]})") from None

@@ -1,0 +1,245 @@
+"""The study report: one self-contained HTML page (figures embedded as PNG), in the style of
+the calibration report (:mod:`rcmcal.report`), and the summary JSON beside it.
+
+Sections: success rate with its Wilson interval, maneuvers per plane (histograms), final true
+residuals per plane (histograms with the tolerance), failures by cause, the worst samples with
+their seeds (``rcmcal study --replay SEED`` re-runs one), and which tolerance drives failures.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rcmcal.io import atomic_write_text
+
+STYLE = """
+body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222}
+table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}
+th{background:#eee}td:first-child,th:first-child{text-align:left}.ok{color:#080}.bad{color:#b00}
+img{max-width:100%}
+"""
+
+
+def _png(fig: Any) -> str:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=90)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows
+    )
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _img(data: str, alt: str) -> str:
+    return f"<img alt='{html.escape(alt)}' src='data:image/png;base64,{data}'>"
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def figures(
+    rows: Sequence[Mapping[str, Any]],
+    planes: Sequence[str],
+    summary: Mapping[str, Any],
+    tol: Mapping,
+) -> dict[str, str]:
+    """PNG (base64) figures: maneuvers, residuals and sensitivity."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def col(key: str) -> np.ndarray:
+        v = np.array([float(r.get(key, np.nan)) for r in rows], float)
+        return v[np.isfinite(v)]
+
+    out = {}
+    fig, axes = plt.subplots(1, len(planes), figsize=(5 * len(planes), 3.2), squeeze=False)
+    for ax, p in zip(axes[0], planes):
+        m = col(f"maneuvers_{p}").astype(int)
+        if len(m):
+            ax.hist(m, bins=np.arange(m.min() - 0.5, m.max() + 1.5), color="tab:blue", rwidth=0.8)
+        ax.set_title(f"plane {p}: maneuvers per calibration")
+        ax.set_xlabel("maneuvers")
+        ax.set_ylabel("samples")
+    fig.tight_layout()
+    out["maneuvers"] = _png(fig)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, len(planes), figsize=(5 * len(planes), 6), squeeze=False)
+    for j, p in enumerate(planes):
+        for i, (key, unit, limit) in enumerate(
+            (
+                ("true_position_mm", "mm", tol["position_mm"]),
+                ("true_deviation_deg", "deg", tol["deviation_deg"]),
+            )
+        ):
+            ax = axes[i][j]
+            values = col(f"{key}_{p}")
+            if len(values):
+                ax.hist(values, bins=30, color="tab:blue" if i == 0 else "tab:orange")
+            for x in (-limit, limit):
+                ax.axvline(x, color="tab:red", lw=1, ls="--")
+            what = "position error" if i == 0 else "deviation"
+            ax.set_title(f"plane {p}: final true {what}")
+            ax.set_xlabel(unit)
+            ax.set_ylabel("samples")
+    fig.tight_layout()
+    out["residuals"] = _png(fig)
+    plt.close(fig)
+
+    sens = summary.get("sensitivity", [])[:6]
+    if sens:
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        width = 0.8 / len(sens)
+        for k, s in enumerate(sens):
+            rates = [
+                b["success_rate"] if b["success_rate"] is not None else np.nan
+                for b in s["success_by_abs_error"]
+            ]
+            ax.bar(
+                np.arange(len(rates)) + k * width,
+                rates,
+                width,
+                label=f"{s['parameter']} ({s['unit']})",
+            )
+        ax.set_xticks(np.arange(len(rates)) + 0.4 - width / 2)
+        ax.set_xticklabels([f"quartile {i + 1}" for i in range(len(rates))])
+        ax.set_ylabel("success rate")
+        ax.set_ylim(0, 1.05)
+        ax.set_title("success rate by quartile of |drawn error|")
+        ax.legend(fontsize=8, ncol=3)
+        fig.tight_layout()
+        out["sensitivity"] = _png(fig)
+        plt.close(fig)
+    return out
+
+
+def render_report(
+    meta: Mapping[str, Any], summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]
+) -> str:
+    e = html.escape
+    planes = list(summary["maneuvers"])
+    tol = meta["settings"]["tolerance"]
+    low, high = summary["success_ci"]
+    rate = summary["success_rate"]
+    parts = [
+        f"<!doctype html><html><head><meta charset='utf-8'><title>rcmcal study: {e(meta['robot'])}"
+        f"</title><style>{STYLE}</style></head><body>",
+        f"<h1>Tolerance study of {e(meta['robot'])}</h1>",
+        f"<p>{summary['samples']} simulated assemblies, {e(meta['settings']['model'])} measurement "
+        f"model, method {e(meta['settings']['method'])}, tolerance {tol['position_mm']:g} mm / "
+        f"{tol['deviation_deg']:g} deg. Success: the loop converged and the hidden robot's final "
+        "error is within tolerance in every plane.</p>",
+        f"<h2>Success rate: {_fmt(100 * rate if rate is not None else None, 1)} % "
+        f"(95 % Wilson interval {100 * low:.1f} - {100 * high:.1f} %)</h2>",
+        "<h2>Tolerances drawn</h2>",
+        _table(
+            ["parameter", "distribution", "size"],
+            [
+                [n, t["distribution"], f"{t.get('sigma', t.get('half_width'))}"]
+                for n, t in meta["tolerances"]["parameters"].items()
+            ],
+        ),
+    ]
+    figs = figures(rows, planes, summary, tol)
+    parts.append("<h2>Maneuvers per plane</h2>")
+    parts.append(
+        _table(
+            ["plane", "mean", "max", "histogram (maneuvers: samples)"],
+            [
+                [
+                    p,
+                    _fmt(m["mean"], 2),
+                    m["max"],
+                    ", ".join(f"{k}: {v}" for k, v in m["histogram"].items()),
+                ]
+                for p, m in summary["maneuvers"].items()
+            ],
+        )
+    )
+    parts.append(_img(figs["maneuvers"], "maneuvers per plane"))
+    parts.append("<h2>Final true residuals</h2>")
+    parts.append(
+        _table(
+            [
+                "plane",
+                "|position| p95 (mm)",
+                "|position| max (mm)",
+                "|deviation| p95 (deg)",
+                "|deviation| max (deg)",
+            ],
+            [
+                [
+                    p,
+                    _fmt(r["position_mm_p95"]),
+                    _fmt(r["position_mm_max"]),
+                    _fmt(r["deviation_deg_p95"]),
+                    _fmt(r["deviation_deg_max"]),
+                ]
+                for p, r in summary["residual"].items()
+            ],
+        )
+    )
+    parts.append(_img(figs["residuals"], "final true residuals"))
+    parts.append("<h2>Failures by cause</h2>")
+    parts.append(_table(["cause", "samples"], [[c, n] for c, n in summary["failures"].items()]))
+    parts.append(
+        "<h2>Worst samples</h2><p>Re-run one with <code>rcmcal study ROBOT -o DIR --replay SEED</code>.</p>"
+    )
+    parts.append(
+        _table(
+            ["seed", "success", "cause", "residual / tolerance", "drawn errors"],
+            [
+                [
+                    w["seed"],
+                    "yes" if w["success"] else "no",
+                    w["cause"],
+                    _fmt(w["residual_over_tolerance"], 2),
+                    ", ".join(f"{k} {v:+.3f}" for k, v in w["drawn"].items()),
+                ]
+                for w in summary["worst"]
+            ],
+        )
+    )
+    parts.append("<h2>Which tolerance drives failures</h2>")
+    parts.append(
+        "<p>Failure index: the share of the failures' variance that the parameter's drawn error "
+        "explains alone (a binned first-order Sobol index, 0 to 1).</p>"
+    )
+    parts.append(
+        _table(
+            ["parameter", "unit", "failure index"]
+            + [f"success, |error| quartile {i + 1}" for i in range(4)],
+            [
+                [s["parameter"], s["unit"], _fmt(s["failure_index"])]
+                + [_fmt(b["success_rate"], 2) for b in s["success_by_abs_error"]]
+                for s in summary["sensitivity"]
+            ],
+        )
+    )
+    if "sensitivity" in figs:
+        parts.append(_img(figs["sensitivity"], "success rate by drawn error"))
+    parts.append(
+        f"<p><small>protocol {e(meta['protocol_digest'])}, URDF structure "
+        f"{e(meta['urdf_checksum'][:12])}; generated by rcmcal study</small></p></body></html>"
+    )
+    return "\n".join(parts)
+
+
+def write_report(
+    path: str | Path, meta: Mapping[str, Any], summary: Mapping[str, Any], rows: Sequence[Mapping]
+) -> Path:
+    return atomic_write_text(path, render_report(meta, summary, rows))

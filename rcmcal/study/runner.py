@@ -1,0 +1,374 @@
+"""The one adapter into the calibration API: one study sample = one unchanged calibration.
+
+Everything the study needs from the loop, the protocol and the simulation goes through this
+module (see docs/study.md, "The seam"), so a change of that API is re-pointed here alone:
+
+- :func:`load_context` builds the robot setup from the protocol document
+  (:func:`rcmcal.protocol.setup_from_protocol`), once per worker process;
+- :func:`run_sample` draws the seed's assembly, builds the simulated physical robot
+  (:class:`rcmcal.simulation.SimulatedSession`) and runs
+  :class:`rcmcal.calibration.CalibrationLoop` unchanged, except for the measurement source:
+  ``render`` uses the session's cameras and the image pipeline (exactly what ``rcmcal
+  calibrate --perturb ... --seed SEED`` runs); ``fast`` replaces "render + segment + estimate"
+  of one maneuver by :class:`~rcmcal.study.fast_model.FastModel` on the exact geometry;
+- the true final residuals come from the hidden physical robot, as ``calibrate``'s report.
+
+Maneuvers are cached per software model (:class:`_SharedManeuvers`): every sample's first
+maneuvers and first update run the same nominal model, so their inverse kinematics is solved
+once per worker. Units: mm and degrees in rows, SI inside.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from rcmcal.calibration import CalibrationLoop, LoopSettings, Measurement
+from rcmcal.errors import RcmcalError
+from rcmcal.rcm import check_trajectory
+from rcmcal.robot_setup import RobotSetup
+from rcmcal.study.fast_model import FastModel, from_document
+from rcmcal.study.tolerances import Tolerance, draw_assembly, parse_tolerances
+from rcmcal.update import PlaneError, analysis_settings
+
+MODELS = ("fast", "render")
+#: Failure causes (a row's ``cause``); ``none`` for a success.
+CAUSES = (
+    "diverged",
+    "unexplained_error",
+    "iteration_limit",
+    "no_progress",
+    "earlier_plane",
+    "false_convergence",
+    "error",
+)
+#: Maneuvers kept per worker by the software-model cache (memory stays bounded).
+MANEUVER_CACHE_SIZE = 256
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Everything a worker needs to run any sample (plain data: it travels to the cluster).
+
+    Attributes:
+        robot: registered name or URDF path (must resolve on the workers too).
+        protocol: the protocol document (mm/deg), as ``rcmcal protocol`` writes it.
+        tolerances: the tolerance document (:func:`rcmcal.study.tolerances.to_document`).
+        model: ``fast`` or ``render``.
+        fast_model: the fast-model document (its fitted constants).
+        method, tolerance_mm, tolerance_deg, max_iterations, max_step_mm, max_step_deg:
+            the loop's settings, as ``rcmcal calibrate`` takes them (mm, deg).
+        width, height, pixel_size_mm, segmenter: the simulated cameras (``render`` only).
+    """
+
+    robot: str
+    protocol: Mapping[str, Any]
+    tolerances: Mapping[str, Any]
+    model: str = "fast"
+    fast_model: Mapping[str, Any] | None = None
+    method: str = "gauss-newton"
+    tolerance_mm: float = 0.5
+    tolerance_deg: float = 1.0
+    max_iterations: int = 6
+    max_step_mm: float = 5.0
+    max_step_deg: float = 5.0
+    width: int = 4024
+    height: int = 3036
+    pixel_size_mm: float = 0.016
+    segmenter: str = "opencv"
+
+    @cached_property
+    def key(self) -> str:
+        """A digest of the whole configuration (worker-side context cache key)."""
+        text = json.dumps({f.name: getattr(self, f.name) for f in fields(self)}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def protocol_digest(protocol: Mapping[str, Any]) -> str:
+    """A digest of a protocol document: a resumed study must use the same one."""
+    return hashlib.sha256(json.dumps(protocol, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# -- the robot and its protocol ----------------------------------------------------------
+
+
+def build_protocol(
+    robot: str, protocol_file: str | None, tolerance_mm: float, tolerance_deg: float
+) -> tuple[dict[str, Any], RobotSetup]:
+    """The protocol document (loaded, else analysed now, as ``calibrate`` does) and setup."""
+    from rcmcal.protocol import load_protocol, setup_from_protocol
+
+    if protocol_file:
+        protocol = load_protocol(protocol_file)
+    else:
+        from rcmcal.analysis import analyse
+        from rcmcal.commands.robot_args import robot_setup
+        from rcmcal.protocol import build_protocol as from_analysis
+
+        analysed = analyse(
+            robot_setup(robot), tolerance_mm=tolerance_mm, tolerance_deg=tolerance_deg
+        )
+        protocol = json.loads(json.dumps(from_analysis(analysed, tolerance_mm, tolerance_deg)))
+    return protocol, setup_from_protocol(protocol, robot)
+
+
+def dump_protocol(protocol: Mapping[str, Any]) -> str:
+    from rcmcal.protocol import dump_yaml
+
+    return dump_yaml(dict(protocol))
+
+
+class _SharedManeuvers(RobotSetup):
+    """A setup whose controllers share maneuvers by software model (an LRU cache).
+
+    A maneuver is a pure function of the software parameter values, the RCM distance and the
+    maneuver settings, so a cached one is the one the controller would compute."""
+
+    _cache: OrderedDict
+
+    def controller(self, rcm_distance_m: float | None = None, model: Any = None):  # noqa: ANN201
+        controller = RobotSetup.controller(self, rcm_distance_m, model)
+        values = tuple(sorted((model or self.model).values.items()))
+        compute, cache = controller.maneuver, self._cache
+
+        def maneuver(plane_name: str, normal: Any, **settings: Any):  # noqa: ANN202
+            key = (
+                values,
+                controller.rcm_distance_m,
+                plane_name,
+                tuple(np.round(np.asarray(normal, float), 12)),
+                tuple(sorted(settings.items())),
+            )
+            if key in cache:
+                cache.move_to_end(key)
+                return cache[key]
+            result = compute(plane_name, normal, **settings)
+            cache[key] = result
+            if len(cache) > MANEUVER_CACHE_SIZE:
+                cache.popitem(last=False)
+            return result
+
+        controller.maneuver = maneuver
+        return controller
+
+
+def _shared(setup: RobotSetup) -> _SharedManeuvers:
+    shared = _SharedManeuvers(**{f.name: getattr(setup, f.name) for f in fields(setup)})
+    shared._cache = OrderedDict()
+    return shared
+
+
+@dataclass
+class Context:
+    """A worker's prepared study: setup, tolerances and fast model (built once per config)."""
+
+    config: StudyConfig
+    setup: RobotSetup
+    tolerances: list[Tolerance]
+    fast_model: FastModel | None
+
+
+_CONTEXTS: dict[str, Context] = {}
+
+
+def load_context(config: StudyConfig) -> Context:
+    """The prepared context of ``config``, cached per process."""
+    key = config.key
+    if key not in _CONTEXTS:
+        from rcmcal.protocol import setup_from_protocol
+
+        setup = _shared(setup_from_protocol(dict(config.protocol), config.robot))
+        tolerances = parse_tolerances(setup, config.tolerances)
+        fast = from_document(config.fast_model) if config.model == "fast" else None
+        _CONTEXTS.clear()  # one study at a time per worker
+        _CONTEXTS[key] = Context(config, setup, tolerances, fast)
+    return _CONTEXTS[key]
+
+
+# -- the measurement source --------------------------------------------------------------
+
+
+class _FastLoop(CalibrationLoop):
+    """The unchanged loop with one seam replaced: measuring a maneuver.
+
+    Today's loop measures inside :meth:`CalibrationLoop.measure` (frames -> evaluate); the
+    study needs "measure(plane, maneuver, software) -> PlaneError" as an injectable source.
+    Until the loop takes one, this subclass overrides :meth:`measure` with the same
+    bookkeeping (trajectory check, robot executes, maneuver count, measurement record)."""
+
+    def __init__(self, *args: Any, fast_model: FastModel, rng: np.random.Generator, **kw: Any):
+        super().__init__(*args, **kw)
+        self.fast_model = fast_model
+        self.rng = rng
+
+    def measure(self, plane: str) -> Measurement:
+        from rcmcal.simulation import truth_of_maneuver
+
+        maneuver = self._maneuver(plane)
+        check_trajectory(self.software, maneuver.joint_names, maneuver.q)
+        self.session.robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
+        self.maneuvers[plane] += 1
+        truth = truth_of_maneuver(
+            self.setup, self.session.truth(), maneuver, self.session.planes[plane]
+        )
+        rcm_to_tip_mm, deviation_deg = self.fast_model.measure(
+            plane, truth["rcm_to_tip_mm"], truth["deviation_deg"], self.rng
+        )
+        frames = len(maneuver.q)
+        evaluation = {
+            "rcm_to_tip_mm": rcm_to_tip_mm,
+            "deviation_deg": deviation_deg,
+            "frames": frames,
+            "frames_used": frames,
+            "model": "fast",
+        }
+        error = PlaneError(rcm_to_tip_mm - self.setup.rcm_distance_m * 1e3, deviation_deg)
+        m = Measurement(plane, error, evaluation, dict(self.software.values))
+        self.measurements.append(m)
+        return m
+
+
+def make_session(context: Context, seed: int, deltas: Mapping[str, float]):  # noqa: ANN201
+    """The simulated physical robot and cameras of one sample (``look_seed`` = seed, as the
+    ``sim`` driver of ``rcmcal calibrate --seed SEED`` builds them)."""
+    from rcmcal.simulation import CameraSettings, SimulatedSession
+
+    c = context.config
+    cameras = CameraSettings(c.width, c.height, c.pixel_size_mm, look_seed=seed)
+    return SimulatedSession(context.setup, dict(deltas), cameras)
+
+
+def calibrate_sample(context: Context, seed: int) -> tuple[Any, Any, Any]:
+    """Run the loop for ``seed``: (assembly, session, CalibrationResult)."""
+    c = context.config
+    assembly = draw_assembly(context.tolerances, seed)
+    session = make_session(context, seed, assembly.deltas)
+    settings = LoopSettings(
+        c.method,
+        c.tolerance_mm,
+        c.tolerance_deg,
+        c.max_iterations,
+        c.max_step_mm,
+        c.max_step_deg,
+        c.segmenter,
+    )
+    args = (context.setup, dict(c.protocol), session, settings, lambda text: None)
+    if c.model == "fast":
+        rng = np.random.default_rng([seed, 1])
+        loop: CalibrationLoop = _FastLoop(*args, fast_model=context.fast_model, rng=rng)
+    else:
+        loop = CalibrationLoop(*args)
+    return assembly, session, loop.run()
+
+
+def cause_of(stop_reason: str) -> str:
+    """The failure cause of a loop's stop reason (``none`` when it converged)."""
+    reason = stop_reason.lower()
+    for needle, cause in (
+        ("within tolerance", "none"),
+        ("iteration limit", "iteration_limit"),
+        ("grew", "diverged"),
+        ("cannot explain", "unexplained_error"),
+        ("no progress", "no_progress"),
+        ("earlier plane", "earlier_plane"),
+    ):
+        if needle in reason:
+            return cause
+    return "error"
+
+
+def true_residuals(context: Context, software: Any, physical: Any) -> dict[str, Any]:
+    """The hidden physical robot's errors under the final software: {plane: (mm, deg)}."""
+    from rcmcal.analysis import PlaneAnalyzer
+
+    analyzer = PlaneAnalyzer(
+        context.setup, analysis_settings(context.config.protocol), software=software
+    )
+    return {p: (m.position_mm, m.deviation_deg) for p, m in analyzer.measure(physical).items()}
+
+
+def run_sample(config: StudyConfig, seed: int) -> dict[str, Any]:
+    """One study sample: its row (seed, outcome, cause, maneuvers, residuals, drawn errors)."""
+    start = time.perf_counter()
+    context = load_context(config)
+    planes = [s["plane"] for s in config.protocol["steps"]]
+    assembly = draw_assembly(context.tolerances, seed)
+    row: dict[str, Any] = {"seed": seed}
+    try:
+        assembly, session, result = calibrate_sample(context, seed)
+    except Exception as exc:  # noqa: BLE001 - a sample's failure is a row, never the study's
+        text = str(exc) if isinstance(exc, RcmcalError) else f"{type(exc).__name__}: {exc}"
+        row.update(success=0, converged=0, cause="error", stop_reason=text)
+        row.update({f"maneuvers_{p}": math.nan for p in planes})
+        for p in planes:
+            row.update({f"true_position_mm_{p}": math.nan, f"true_deviation_deg_{p}": math.nan})
+    else:
+        true = true_residuals(context, result.software, session.truth())
+        truly_ok = all(
+            abs(true[p][0]) < config.tolerance_mm and abs(true[p][1]) < config.tolerance_deg
+            for p in planes
+        )
+        cause = cause_of(result.stop_reason)
+        if cause == "none" and not truly_ok:
+            cause = "false_convergence"
+        row.update(
+            success=int(result.converged and truly_ok),
+            converged=int(result.converged),
+            cause=cause,
+            stop_reason=result.stop_reason,
+        )
+        row.update({f"maneuvers_{p}": result.maneuvers.get(p, 0) for p in planes})
+        for p in planes:
+            row[f"true_position_mm_{p}"] = true[p][0]
+            row[f"true_deviation_deg_{p}"] = true[p][1]
+    for t in context.tolerances:
+        row[f"drawn_{t.name}_{t.unit}"] = assembly.errors[t.name]
+    row["elapsed_s"] = time.perf_counter() - start
+    return row
+
+
+def run_chunk(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
+    """:func:`run_sample` for several seeds (one Dask task)."""
+    return [run_sample(config, s) for s in seeds]
+
+
+def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
+    """Measured (rendered frames -> segment -> estimate) minus exact geometry, for the nominal
+    first maneuver of each plane of each seed's assembly: the data the fast model is fitted
+    from. Rows ``{seed, plane, position_mm, deviation_deg}`` (mm, deg); failures are skipped."""
+    from rcmcal.simulation import truth_of_maneuver
+
+    context = load_context(config)
+    c = config
+    settings = LoopSettings(c.method, c.tolerance_mm, c.tolerance_deg, segmenter=c.segmenter)
+    out = []
+    for seed in seeds:
+        assembly = draw_assembly(context.tolerances, seed)
+        session = make_session(context, seed, assembly.deltas)
+        loop = CalibrationLoop(context.setup, dict(c.protocol), session, settings, lambda t: None)
+        for plane in loop.plane_order:
+            try:
+                m = loop.measure(plane)
+            except RcmcalError:
+                continue
+            truth = truth_of_maneuver(
+                context.setup, session.truth(), loop._maneuver(plane), session.planes[plane]
+            )
+            out.append(
+                {
+                    "seed": seed,
+                    "plane": plane,
+                    "position_mm": m.evaluation["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
+                    "deviation_deg": m.evaluation["deviation_deg"] - truth["deviation_deg"],
+                }
+            )
+    return out

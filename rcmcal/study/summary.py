@@ -1,0 +1,176 @@
+"""The study's figures from its rows: success rate with a Wilson interval, maneuvers and true
+residuals per plane, failures by cause, the worst samples, and which tolerance drives failures.
+
+Units: mm and degrees, as in the rows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from rcmcal.study.runner import CAUSES
+
+#: z of the two-sided 95 % interval.
+Z95 = 1.959963984540054
+WORST = 5
+#: Quantile bins of a drawn error for the success-rate table and the first-order index.
+BINS = 4
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (fractions in [0, 1])."""
+    if n <= 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _column(rows: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
+    return np.array([float(r.get(key, math.nan)) for r in rows], dtype=float)
+
+
+def _finite(values: np.ndarray) -> np.ndarray:
+    return values[np.isfinite(values)]
+
+
+def _p95(values: np.ndarray) -> float | None:
+    values = _finite(values)
+    return float(np.percentile(np.abs(values), 95)) if len(values) else None
+
+
+def first_order_index(x: np.ndarray, y: np.ndarray, bins: int = BINS) -> float:
+    """Var(E[y | bin of x]) / Var(y): the share of y's variance one input explains alone
+    (a binned first-order Sobol index; 0 when y does not vary)."""
+    keep = np.isfinite(x)
+    x, y = x[keep], y[keep]
+    if len(y) < 2 * bins or np.var(y) == 0:
+        return 0.0
+    edges = np.quantile(x, np.linspace(0, 1, bins + 1))
+    which = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, bins - 1)
+    means = np.array(
+        [y[which == b].mean() if np.any(which == b) else y.mean() for b in range(bins)]
+    )
+    weights = np.array([np.mean(which == b) for b in range(bins)])
+    return float(np.sum(weights * (means - y.mean()) ** 2) / np.var(y))
+
+
+def sensitivity(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per drawn parameter: success rate per quartile of |drawn error| and the first-order
+    index of failure; sorted, the parameter that drives failures first."""
+    success = _column(rows, "success")
+    result = []
+    for key in [k for k in (rows[0] if rows else {}) if k.startswith("drawn_")]:
+        name, unit = key[len("drawn_") :].rsplit("_", 1)
+        x = _column(rows, key)
+        size = np.abs(x)
+        edges = np.quantile(size, np.linspace(0, 1, BINS + 1)) if len(size) else np.zeros(BINS + 1)
+        which = np.clip(np.searchsorted(edges, size, side="right") - 1, 0, BINS - 1)
+        table = []
+        for b in range(BINS):
+            mask = which == b
+            table.append(
+                {
+                    "abs_error_from": float(edges[b]),
+                    "abs_error_to": float(edges[b + 1]),
+                    "samples": int(mask.sum()),
+                    "success_rate": float(success[mask].mean()) if mask.any() else None,
+                }
+            )
+        result.append(
+            {
+                "parameter": name,
+                "unit": unit,
+                "failure_index": first_order_index(x, 1.0 - success),
+                "success_by_abs_error": table,
+            }
+        )
+    return sorted(result, key=lambda r: -r["failure_index"])
+
+
+def summarise(
+    rows: Sequence[Mapping[str, Any]],
+    planes: Sequence[str],
+    tolerance_mm: float,
+    tolerance_deg: float,
+) -> dict[str, Any]:
+    """The summary document (SPEC.md ``rcmcal study`` keys and more)."""
+    n = len(rows)
+    success = _column(rows, "success")
+    wins = int(np.nansum(success))
+    low, high = wilson_interval(wins, n)
+    maneuvers, residual = {}, {}
+    for p in planes:
+        m = _finite(_column(rows, f"maneuvers_{p}"))
+        values, counts = np.unique(m.astype(int), return_counts=True) if len(m) else ([], [])
+        maneuvers[p] = {
+            "mean": float(m.mean()) if len(m) else None,
+            "max": int(m.max()) if len(m) else None,
+            "histogram": {str(int(v)): int(c) for v, c in zip(values, counts)},
+        }
+        pos, dev = _column(rows, f"true_position_mm_{p}"), _column(rows, f"true_deviation_deg_{p}")
+        residual[p] = {
+            "position_mm_p95": _p95(pos),
+            "deviation_deg_p95": _p95(dev),
+            "position_mm_max": float(np.max(np.abs(_finite(pos)))) if len(_finite(pos)) else None,
+            "deviation_deg_max": float(np.max(np.abs(_finite(dev)))) if len(_finite(dev)) else None,
+        }
+    failures = {c: 0 for c in CAUSES}
+    for r in rows:
+        if not r.get("success") and r.get("cause") != "none":
+            failures[str(r.get("cause"))] = failures.get(str(r.get("cause")), 0) + 1
+    return {
+        "samples": n,
+        "successes": wins,
+        "success_rate": wins / n if n else None,
+        "success_ci": [low, high],
+        "maneuvers": maneuvers,
+        "residual": residual,
+        "failures": failures,
+        "worst": worst_samples(rows, planes, tolerance_mm, tolerance_deg),
+        "sensitivity": sensitivity(rows),
+        "samples_per_s": _rate(rows),
+    }
+
+
+def _norm(row: Mapping[str, Any], planes: Sequence[str], mm: float, deg: float) -> float:
+    values = []
+    for p in planes:
+        values.append(abs(float(row.get(f"true_position_mm_{p}", math.nan))) / mm)
+        values.append(abs(float(row.get(f"true_deviation_deg_{p}", math.nan))) / deg)
+    values = [v for v in values if math.isfinite(v)]
+    return max(values) if values else math.inf
+
+
+def worst_samples(
+    rows: Sequence[Mapping[str, Any]],
+    planes: Sequence[str],
+    mm: float,
+    deg: float,
+    most: int = WORST,
+) -> list[dict[str, Any]]:
+    """The samples farthest from tolerance (true residual / tolerance, failures first)."""
+    ranked = sorted(rows, key=lambda r: (bool(r.get("success")), -_norm(r, planes, mm, deg)))
+    out = []
+    for r in ranked[:most]:
+        entry = {
+            "seed": int(r["seed"]),
+            "success": bool(r.get("success")),
+            "cause": r.get("cause"),
+            "stop_reason": r.get("stop_reason"),
+            "residual_over_tolerance": _norm(r, planes, mm, deg),
+        }
+        entry["drawn"] = {k[len("drawn_") :]: r[k] for k in r if k.startswith("drawn_")}
+        out.append(entry)
+    return out
+
+
+def _rate(rows: Sequence[Mapping[str, Any]]) -> float | None:
+    """Samples per second per worker core (from each sample's own elapsed time)."""
+    elapsed = _finite(_column(rows, "elapsed_s"))
+    return float(len(elapsed) / elapsed.sum()) if len(elapsed) and elapsed.sum() > 0 else None

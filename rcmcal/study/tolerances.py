@@ -1,0 +1,166 @@
+"""Per-parameter tolerance distributions and the seeded draw of one assembly.
+
+A tolerance file (YAML) names parameters by alias or ``<joint>.<component>`` and gives each a
+distribution in the parameter's user unit (mm for translations, degrees for rotations)::
+
+    parameters:
+      d5: {distribution: uniform, half_width: 2.0}   # mm: the physical d5 is nominal +- 2 mm
+      l1: {distribution: normal, sigma: 0.05}        # mm: standard deviation
+
+Defaults (:func:`default_tolerances`, the paper's setting): every instrument parameter uniform
+within +-:data:`INSTRUMENT_HALF_WIDTH` (mm or deg, the range of the paper's re-assembly
+experiment, Fig. 10), every other named (aliased) arm parameter normal with sigma
+:data:`ARM_SIGMA` (mm or deg, machining). Parameters not listed stay exact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rcmcal.errors import RcmcalError
+
+#: Default half-width of an instrument parameter's uniform assembly error (mm or deg).
+INSTRUMENT_HALF_WIDTH = 2.0
+#: Default standard deviation of an arm parameter's machining error (mm or deg).
+ARM_SIGMA = 0.05
+DISTRIBUTIONS = ("normal", "uniform")
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """One parameter's error distribution, in its user unit (mm or deg).
+
+    Attributes:
+        name: the display name (alias if the robot has one).
+        parameter: the URDF parameter name (``<joint>.<component>``).
+        distribution: ``normal`` (``size`` is sigma) or ``uniform`` (``size`` is the half-width).
+        size: sigma or half-width, mm or deg, >= 0.
+        unit: ``mm`` or ``deg``.
+        scale: SI units per user unit (1e-3 or pi/180).
+    """
+
+    name: str
+    parameter: str
+    distribution: str
+    size: float
+    unit: str
+    scale: float
+
+    def describe(self) -> str:
+        kind = "sigma" if self.distribution == "normal" else "+-"
+        return f"{self.name}: {self.distribution} {kind} {self.size:g} {self.unit}"
+
+
+def _make(setup: Any, name: str, distribution: str, size: float) -> Tolerance:
+    canonical = setup.canonical(name)
+    angular = setup.model.parameter(canonical).is_angular
+    return Tolerance(
+        setup.display(canonical),
+        canonical,
+        distribution,
+        float(size),
+        "deg" if angular else "mm",
+        math.radians(1.0) if angular else 1e-3,
+    )
+
+
+def default_tolerances(setup: Any) -> list[Tolerance]:
+    """The paper's tolerances: instrument uniform +-2, named arm parameters normal sigma 0.05."""
+    instrument = list(setup.instrument_parameters)
+    arm = [p for p in setup.aliases.values() if p not in instrument]
+    return [_make(setup, n, "uniform", INSTRUMENT_HALF_WIDTH) for n in instrument] + [
+        _make(setup, n, "normal", ARM_SIGMA) for n in arm
+    ]
+
+
+def parse_tolerances(setup: Any, document: Any, source: str = "tolerances") -> list[Tolerance]:
+    """Validate a tolerance document (see the module docstring). Raises RcmcalError."""
+    if not isinstance(document, Mapping) or not isinstance(document.get("parameters"), Mapping):
+        raise RcmcalError(f"{source}: expected a mapping with a `parameters:` mapping")
+    known = [setup.display(p.name) for p in setup.model.parameters]
+    tolerances: list[Tolerance] = []
+    for name, spec in document["parameters"].items():
+        where = f"{source}: parameter {name}"
+        try:
+            setup.canonical(str(name))
+        except RcmcalError:
+            hint = ", ".join(a for a in setup.aliases) or ", ".join(known[:6])
+            raise RcmcalError(
+                f"{where}: unknown parameter of robot {setup.name} (e.g. {hint}; or "
+                "<urdf joint>.<x|y|z|roll|pitch|yaw|offset>)"
+            ) from None
+        if not isinstance(spec, Mapping):
+            raise RcmcalError(f"{where}: expected {{distribution: normal, sigma: S}}")
+        distribution = spec.get("distribution", "normal" if "sigma" in spec else "uniform")
+        if distribution not in DISTRIBUTIONS:
+            raise RcmcalError(f"{where}: distribution must be normal or uniform")
+        key = "sigma" if distribution == "normal" else "half_width"
+        size = spec.get(key)
+        if isinstance(size, bool) or not isinstance(size, int | float) or not math.isfinite(size):
+            raise RcmcalError(f"{where}: {distribution} needs a finite number `{key}` (mm or deg)")
+        if size < 0:
+            raise RcmcalError(f"{where}: {key} must not be negative (got {size:g})")
+        unknown = set(spec) - {"distribution", key}
+        if unknown:
+            raise RcmcalError(f"{where}: unknown key {sorted(unknown)[0]!r} (use {key})")
+        tolerances.append(_make(setup, str(name), distribution, size))
+    if len({t.parameter for t in tolerances}) != len(tolerances):
+        raise RcmcalError(f"{source}: a parameter is listed twice (alias and URDF name?)")
+    return tolerances
+
+
+def load_tolerances(setup: Any, path: str | Path) -> list[Tolerance]:
+    import yaml
+
+    file = Path(path)
+    if not file.is_file():
+        raise RcmcalError(f"tolerance file not found: {file}")
+    try:
+        document = yaml.safe_load(file.read_text())
+    except yaml.YAMLError as exc:
+        raise RcmcalError(f"{file}: not YAML ({str(exc).splitlines()[0]})") from None
+    return parse_tolerances(setup, document, str(file))
+
+
+def to_document(tolerances: Sequence[Tolerance]) -> dict[str, Any]:
+    """The tolerance file content (YAML/JSON) of ``tolerances``."""
+    key = {"normal": "sigma", "uniform": "half_width"}
+    return {
+        "parameters": {
+            t.name: {"distribution": t.distribution, key[t.distribution]: t.size}
+            for t in tolerances
+        }
+    }
+
+
+@dataclass(frozen=True)
+class Assembly:
+    """One drawn physical robot: errors in user units (mm/deg) and SI deltas by URDF name."""
+
+    seed: int
+    errors: dict[str, float]  #: display name -> drawn error (mm or deg)
+    deltas: dict[str, float]  #: URDF parameter -> SI delta
+
+    def perturb_text(self) -> str:
+        """The ``--perturb NAME=VALUE,...`` of ``rcmcal calibrate`` that builds this robot."""
+        return ",".join(f"{n}={v!r}" for n, v in self.errors.items())
+
+
+def draw_assembly(tolerances: Sequence[Tolerance], seed: int) -> Assembly:
+    """The assembly of ``seed``: one draw per tolerance, in order, from ``default_rng(seed)``."""
+    rng = np.random.default_rng([seed, 0])  # stream 0: the assembly; the fast model uses 1
+    errors: dict[str, float] = {}
+    deltas: dict[str, float] = {}
+    for t in tolerances:
+        # one standard draw per tolerance, scaled: the stream never depends on the sizes
+        unit = rng.standard_normal() if t.distribution == "normal" else rng.uniform(-1.0, 1.0)
+        value = float(unit) * t.size
+        errors[t.name] = value
+        deltas[t.parameter] = value * t.scale
+    return Assembly(seed, errors, deltas)

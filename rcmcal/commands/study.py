@@ -172,10 +172,10 @@ def run_study(args: argparse.Namespace) -> int:
         )
     if args.resume and not store.exists():
         raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
-    executor = _executor(args)  # an unreachable scheduler fails here, before any work
+    fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
+    config, setup = _config(args, args.model, fast)  # bad tolerances fail here
+    executor = _executor(args)  # an unreachable scheduler fails here, before any sample
     try:
-        fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
-        config, setup = _config(args, args.model, fast)
         meta = {
             "robot": setup.name,
             "robot_argument": args.robot,
@@ -348,9 +348,9 @@ def run_fit_model(args: argparse.Namespace) -> int:
     from rcmcal.study.fit import fit_fast_model
     from rcmcal.study.runner import render_residuals
 
+    config, setup = _config(args, "render")
     executor = _executor(args)
     try:
-        config, setup = _config(args, "render")
         seeds = list(range(args.seed, args.seed + args.samples))
         bar = _progress(args, len(seeds), 0)
         residuals = []

@@ -65,7 +65,7 @@ class Executor:
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=workers > 1 if processes is None else processes,
-                dashboard_address=None,
+                dashboard_address=":0",
                 silence_logs=logging.CRITICAL,
             )
             self.client = distributed.Client(self.cluster, set_as_default=False)

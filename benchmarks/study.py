@@ -27,6 +27,8 @@ import time
 import tracemalloc
 from pathlib import Path
 
+import numpy as np
+
 
 def _rcmcal(*argv: str) -> dict:
     done = subprocess.run(
@@ -87,25 +89,59 @@ def agreement(args: argparse.Namespace) -> dict:
     camera = ["--width", str(args.width), "--height", str(args.height),
               "--pixel-size-mm", str(args.pixel_size_mm)]  # fmt: skip
     workers = ["--workers", str(args.workers)]
+    loop = ["--tolerance-mm", str(args.tolerance_mm), "--tolerance-deg", str(args.tolerance_deg)]
     with tempfile.TemporaryDirectory() as tmp:
-        model = Path(tmp) / "model.yaml"
+        model = Path(args.fast_model or Path(tmp) / "model.yaml")
         start = time.perf_counter()
-        fitted = _rcmcal("study-fit-model", args.robot, "--samples", str(args.fit_samples),
-                         "--seed", "100000", "-o", str(model), *camera, *workers)  # fmt: skip
+        if args.fast_model:
+            import yaml
+
+            fitted = yaml.safe_load(model.read_text())
+        else:
+            fitted = _rcmcal("study-fit-model", args.robot, "--samples", str(args.fit_samples),
+                             "--seed", "100000", "-o", str(model), *camera, *workers)  # fmt: skip
         fit_s = time.perf_counter() - start
         start = time.perf_counter()
         render = _rcmcal("study", args.robot, "--samples", str(args.samples), "-o",
-                         str(Path(tmp) / "render"), "--model", "render", *camera, *workers)  # fmt: skip
+                         str(Path(tmp) / "render"), "--model", "render", *camera, *workers, *loop)  # fmt: skip
         render_s = time.perf_counter() - start
         fast = _rcmcal("study", args.robot, "--samples", str(args.samples), "-o",
                        str(Path(tmp) / "fast"), "--model", "fast", "--fast-model", str(model),
-                       *camera)  # fmt: skip
+                       *camera, *loop)  # fmt: skip
         from rcmcal.study.store import ResultStore
 
-        by_seed = {
-            name: {r["seed"]: r["success"] for r in ResultStore(Path(tmp) / name).iter_rows()}
+        rows = {
+            name: {r["seed"]: r for r in ResultStore(Path(tmp) / name).iter_rows()}
             for name in ("render", "fast")
         }
+        if args.keep:
+            import shutil
+
+            shutil.copytree(tmp, args.keep, dirs_exist_ok=True)
+    by_seed = {name: {s: r["success"] for s, r in rs.items()} for name, rs in rows.items()}
+    planes = [
+        k[len("maneuvers_") :]
+        for k in next(iter(rows["render"].values()))
+        if k.startswith("maneuvers_")
+    ]
+    residual_difference = {
+        f"{q}_{p}": float(
+            np.mean(
+                [
+                    abs(r[f"true_{q}_{p}"] - rows["fast"][s][f"true_{q}_{p}"])
+                    for s, r in rows["render"].items()
+                ]
+            )
+        )
+        for p in planes
+        for q in ("position_mm", "deviation_deg")
+    }
+    same_maneuvers = np.mean(
+        [
+            all(r[f"maneuvers_{p}"] == rows["fast"][s][f"maneuvers_{p}"] for p in planes)
+            for s, r in rows["render"].items()
+        ]
+    )
     n = args.samples
     p1, p2 = render["success_rate"], fast["success_rate"]
     pooled = (p1 + p2) / 2
@@ -121,6 +157,9 @@ def agreement(args: argparse.Namespace) -> dict:
         "z": (p1 - p2) / se,
         "within_monte_carlo_error": abs(p1 - p2) <= 1.96 * se,
         "per_seed_agreement": same / n,
+        "per_seed_same_maneuvers": float(same_maneuvers),
+        "mean_abs_true_residual_difference": residual_difference,
+        "tolerance": {"position_mm": args.tolerance_mm, "deviation_deg": args.tolerance_deg},
         "render_wall_s": render_s,
     }
 
@@ -136,6 +175,10 @@ def main() -> None:
     parser.add_argument("--width", type=int, default=503)
     parser.add_argument("--height", type=int, default=380)
     parser.add_argument("--pixel-size-mm", type=float, default=0.128)
+    parser.add_argument("--tolerance-mm", type=float, default=0.5)
+    parser.add_argument("--tolerance-deg", type=float, default=1.0)
+    parser.add_argument("--fast-model", help="fitted constants (default: fit them now)")
+    parser.add_argument("--keep", help="copy the studies' directories here")
     args = parser.parse_args()
     doc: dict = {
         "machine": platform.processor() or platform.machine(),

@@ -289,3 +289,24 @@ def test_stop_reasons_map_to_causes():
     assert (
         cause_of("the instrument parameters cannot explain the measurements") == "unexplained_error"
     )
+
+
+def test_dask_is_imported_only_by_a_study():
+    code = (
+        "import sys, rcmcal.cli; rcmcal.cli.build_parser(); "
+        "print(any(m.split('.')[0] in ('dask', 'distributed') for m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
+
+
+def test_progress_bar_counts_rate_and_eta():
+    import io
+
+    from rcmcal.study.progress import ProgressBar
+
+    stream = io.StringIO()
+    bar = ProgressBar(10, done=4, stream=stream)
+    bar.update(6)
+    text = stream.getvalue()
+    assert "10/10 samples" in text and "/s" in text and "ETA" in text

@@ -39,7 +39,7 @@ def _rcmcal(*argv: str) -> dict:
     return json.loads(done.stdout)
 
 
-def speed(samples: int, robot: str) -> dict:
+def speed(samples: int, robot: str, memory_samples: list[int]) -> dict:
     from rcmcal.study.fast_model import load_fast_model
     from rcmcal.study.runner import StudyConfig, build_protocol, run_sample
     from rcmcal.study.tolerances import default_tolerances, to_document
@@ -66,7 +66,7 @@ def speed(samples: int, robot: str) -> dict:
     memory = {}
     from rcmcal.cli import main
 
-    for n in (samples, samples * 4):
+    for n in memory_samples:
         with tempfile.TemporaryDirectory() as tmp:
             tracemalloc.start()
             sys.stdout = open(os.devnull, "w")  # noqa: SIM115
@@ -178,6 +178,7 @@ def main() -> None:
     parser.add_argument("--tolerance-mm", type=float, default=0.5)
     parser.add_argument("--tolerance-deg", type=float, default=1.0)
     parser.add_argument("--fast-model", help="fitted constants (default: fit them now)")
+    parser.add_argument("--memory-samples", default="200,1000", help="study sizes (comma)")
     parser.add_argument("--keep", help="copy the studies' directories here")
     args = parser.parse_args()
     doc: dict = {
@@ -185,7 +186,8 @@ def main() -> None:
         "python": sys.version.split()[0],
     }
     if args.speed or not args.agreement:
-        doc["speed"] = speed(args.samples, args.robot)
+        sizes = [int(v) for v in args.memory_samples.split(",")]
+        doc["speed"] = speed(args.samples, args.robot, sizes)
     if args.agreement:
         doc["agreement"] = agreement(args)
     print(json.dumps(doc, indent=2))

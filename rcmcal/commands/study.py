@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -196,6 +197,7 @@ def run_study(args: argparse.Namespace) -> int:
         wanted = range(args.seed, args.seed + args.samples)
         seeds = [s for s in wanted if s not in done]
         bar = _progress(args, args.samples, args.samples - len(seeds))
+        started = time.monotonic()
         try:
             for rows in executor.map_chunks(run_chunk, config, seeds):
                 store.append(rows)
@@ -205,6 +207,7 @@ def run_study(args: argparse.Namespace) -> int:
             store.close()
             if bar:
                 bar.close()
+        wall_s = time.monotonic() - started
     finally:
         executor.close()
     wanted_set = set(wanted)
@@ -218,6 +221,11 @@ def run_study(args: argparse.Namespace) -> int:
         "robot": setup.name,
         "model": args.model,
         **summary,
+        "run": {
+            "samples": len(seeds),
+            "wall_s": wall_s,
+            "samples_per_s": len(seeds) / max(wall_s, 1e-9),
+        },
         "samples_csv": str(store.samples_path),
         "report": str(out / "report.html"),
         "summary_json": str(out / "summary.json"),

@@ -136,7 +136,7 @@ def summarise(
         "failures": failures,
         "worst": worst_samples(rows, planes, tolerance_mm, tolerance_deg),
         "sensitivity": sensitivity(rows),
-        "samples_per_s": _rate(rows),
+        "worker_samples_per_s": _rate(rows),
     }
 
 
@@ -173,6 +173,7 @@ def worst_samples(
 
 
 def _rate(rows: Sequence[Mapping[str, Any]]) -> float | None:
-    """Samples per second per worker core (from each sample's own elapsed time)."""
+    """Samples per second per worker core, from each sample's own elapsed time (s; a
+    worker's first sample includes its warm-up)."""
     elapsed = _finite(_column(rows, "elapsed_s"))
     return float(len(elapsed) / elapsed.sum()) if len(elapsed) and elapsed.sum() > 0 else None

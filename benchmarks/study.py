@@ -20,6 +20,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -102,8 +103,12 @@ def agreement(args: argparse.Namespace) -> dict:
                              "--seed", "100000", "-o", str(model), *camera, *workers)  # fmt: skip
         fit_s = time.perf_counter() - start
         start = time.perf_counter()
-        render = _rcmcal("study", args.robot, "--samples", str(args.samples), "-o",
-                         str(Path(tmp) / "render"), "--model", "render", *camera, *workers, *loop)  # fmt: skip
+        if args.render_from:  # a finished render study of the same seeds and settings
+            shutil.copytree(args.render_from, Path(tmp) / "render")
+            render = json.loads((Path(tmp) / "render" / "summary.json").read_text())
+        else:
+            render = _rcmcal("study", args.robot, "--samples", str(args.samples), "-o",
+                             str(Path(tmp) / "render"), "--model", "render", *camera, *workers, *loop)  # fmt: skip
         render_s = time.perf_counter() - start
         fast = _rcmcal("study", args.robot, "--samples", str(args.samples), "-o",
                        str(Path(tmp) / "fast"), "--model", "fast", "--fast-model", str(model),
@@ -115,8 +120,6 @@ def agreement(args: argparse.Namespace) -> dict:
             for name in ("render", "fast")
         }
         if args.keep:
-            import shutil
-
             shutil.copytree(tmp, args.keep, dirs_exist_ok=True)
     by_seed = {name: {s: r["success"] for s, r in rs.items()} for name, rs in rows.items()}
     planes = [
@@ -179,6 +182,7 @@ def main() -> None:
     parser.add_argument("--tolerance-deg", type=float, default=1.0)
     parser.add_argument("--fast-model", help="fitted constants (default: fit them now)")
     parser.add_argument("--memory-samples", default="200,1000", help="study sizes (comma)")
+    parser.add_argument("--render-from", help="reuse this render study directory")
     parser.add_argument("--keep", help="copy the studies' directories here")
     args = parser.parse_args()
     doc: dict = {

@@ -258,26 +258,39 @@ def test_first_order_index_finds_the_driving_parameter():
     assert first_order_index(other, fail) < 0.05
 
 
-def test_fit_recovers_bias_and_noise():
+def test_fit_separates_the_per_calibration_offset_from_the_per_maneuver_noise():
     rng = np.random.default_rng(1)
-    residuals = [
-        {"plane": "xz", "position_mm": float(p), "deviation_deg": float(d)}
-        for p, d in zip(rng.normal(0.1, 0.05, 400), rng.normal(-0.2, 0.3, 400))
-    ]
-    model = fit_fast_model(residuals, {"width": 1}, {})
-    noise = model.noise("xz")
-    assert noise.position_bias_mm == pytest.approx(0.1, abs=0.01)
-    assert noise.position_sigma_mm == pytest.approx(0.05, rel=0.15)
-    assert noise.deviation_bias_deg == pytest.approx(-0.2, abs=0.05)
-    assert model.noise("other") == model.default
+    residuals = []
+    for seed in range(300):
+        offset = rng.normal(0.1, 0.2)  # persists over one calibration's maneuvers
+        for _ in range(3):
+            residuals.append(
+                {"seed": seed, "plane": "xz", "position_mm": offset + rng.normal(0, 0.05),
+                 "deviation_deg": float(rng.normal(-0.2, 0.3))}
+            )  # fmt: skip
+    noise = fit_fast_model(residuals, {"width": 1}, {}).noise("xz")
+    assert noise.position_bias_mm == pytest.approx(0.1, abs=0.04)
+    assert noise.position_sigma_mm == pytest.approx(0.05, rel=0.1)
+    assert noise.position_sample_sigma_mm == pytest.approx(0.2, rel=0.15)
+    assert noise.deviation_sigma_deg == pytest.approx(0.3, rel=0.1)
+    assert noise.deviation_sample_sigma_deg < 0.1
+    assert (
+        fit_fast_model(residuals, {}, {}).noise("other")
+        == fit_fast_model(residuals, {}, {}).default
+    )
 
 
 def test_fast_model_noise_has_its_fitted_spread():
     from rcmcal.study.fast_model import FastModel
 
-    model = FastModel({}, {"xz": PlaneNoise(0.2, 0.1, 0.0, 0.5)}, PlaneNoise(), {})
+    noise = PlaneNoise(position_bias_mm=0.2, position_sigma_mm=0.1, deviation_sigma_deg=0.5,
+                       deviation_sample_sigma_deg=0.3)  # fmt: skip
+    model = FastModel({}, {"xz": noise}, PlaneNoise(), {})
     rng = np.random.default_rng(2)
-    draws = np.array([model.measure("xz", 20.0, 1.0, rng) for _ in range(2000)])
+    offsets = [model.sample_offsets("xz", rng) for _ in range(2000)]
+    assert np.mean([o[0] for o in offsets]) == pytest.approx(0.2, abs=1e-9)
+    assert np.std([o[1] for o in offsets]) == pytest.approx(0.3, rel=0.1)
+    draws = np.array([model.measure("xz", 20.0, 1.0, rng, (0.2, 0.0)) for _ in range(2000)])
     assert draws[:, 0].mean() == pytest.approx(20.2, abs=0.01)
     assert draws[:, 1].std() == pytest.approx(0.5, rel=0.1)
 

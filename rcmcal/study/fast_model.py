@@ -2,8 +2,14 @@
 
 Instead of rendering frames, segmenting them and estimating the RCM, the fast model runs the
 estimator on the exact needle geometry of the physical robot executing the commanded maneuver
-(:func:`rcmcal.simulation.truth_of_maneuver`) and adds, per plane and quantity, a bias and a
-normal noise whose constants were fitted from rendered frames (``rcmcal study-fit-model``;
+(:func:`rcmcal.simulation.truth_of_maneuver`) and adds, per plane and quantity::
+
+    measured = exact + bias + u + e,   u ~ N(0, sample_sigma^2) once per calibration,
+                                       e ~ N(0, sigma^2) per maneuver
+
+The image pipeline's error is mostly a function of the needle's pose in the pixels, so it
+persists over the maneuvers of one calibration (``u``) and only partly varies between them
+(``e``). The constants were fitted from rendered calibrations (``rcmcal study-fit-model``;
 :data:`DEFAULT_MODEL_FILE` is fitted for the default camera, 4024 x 3036 px at 0.016 mm/px).
 
 Units: mm and degrees.
@@ -22,17 +28,27 @@ import numpy as np
 from rcmcal.errors import RcmcalError
 
 DEFAULT_MODEL_FILE = "fast_model_default.yaml"
-FIELDS = ("position_bias_mm", "position_sigma_mm", "deviation_bias_deg", "deviation_sigma_deg")
+FIELDS = (
+    "position_bias_mm",
+    "position_sigma_mm",
+    "position_sample_sigma_mm",
+    "deviation_bias_deg",
+    "deviation_sigma_deg",
+    "deviation_sample_sigma_deg",
+)
 
 
 @dataclass(frozen=True)
 class PlaneNoise:
-    """Measured minus true, in one plane: bias (mean) and sigma (standard deviation)."""
+    """Measured minus true, in one plane: bias (mean), sigma (standard deviation between the
+    maneuvers of one calibration) and sample_sigma (of the per-calibration offset)."""
 
     position_bias_mm: float = 0.0
     position_sigma_mm: float = 0.0
+    position_sample_sigma_mm: float = 0.0
     deviation_bias_deg: float = 0.0
     deviation_sigma_deg: float = 0.0
+    deviation_sample_sigma_deg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -54,19 +70,30 @@ class FastModel:
     def noise(self, plane: str) -> PlaneNoise:
         return self.planes.get(plane, self.default)
 
+    def sample_offsets(self, plane: str, rng: np.random.Generator) -> tuple[float, float]:
+        """One calibration's persistent offset in ``plane``: bias + u (mm, deg)."""
+        n = self.noise(plane)
+        z = rng.standard_normal(2)
+        return (
+            n.position_bias_mm + n.position_sample_sigma_mm * float(z[0]),
+            n.deviation_bias_deg + n.deviation_sample_sigma_deg * float(z[1]),
+        )
+
     def measure(
         self,
         plane: str,
         true_position_mm: float,
         true_deviation_deg: float,
         rng: np.random.Generator,
+        offsets: tuple[float, float] = (0.0, 0.0),
     ) -> tuple[float, float]:
-        """One noisy measurement (mm, deg) of a maneuver whose exact estimate is given."""
+        """One noisy measurement (mm, deg) of a maneuver whose exact estimate is given, with
+        the calibration's ``offsets`` (:meth:`sample_offsets`: the bias is part of them)."""
         n = self.noise(plane)
         z = rng.standard_normal(2)
         return (
-            true_position_mm + n.position_bias_mm + n.position_sigma_mm * float(z[0]),
-            true_deviation_deg + n.deviation_bias_deg + n.deviation_sigma_deg * float(z[1]),
+            true_position_mm + offsets[0] + n.position_sigma_mm * float(z[0]),
+            true_deviation_deg + offsets[1] + n.deviation_sigma_deg * float(z[1]),
         )
 
     def to_document(self) -> dict[str, Any]:
@@ -87,7 +114,7 @@ def _noise(doc: Any, where: str) -> PlaneNoise:
         value = doc.get(key, 0.0)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise RcmcalError(f"{where}: {key} must be a number")
-        if key.endswith("sigma_mm") or key.endswith("sigma_deg"):
+        if "sigma" in key:
             if value < 0:
                 raise RcmcalError(f"{where}: {key} must not be negative")
         values[key] = float(value)

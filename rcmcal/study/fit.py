@@ -1,9 +1,11 @@
 """Fitting the fast model's constants from rendered frames (``rcmcal study-fit-model``).
 
-For each seeded assembly, the nominal first maneuver of each plane is rendered with the given
-camera, segmented and estimated (the full image pipeline), and compared with the estimator on
-the exact geometry. Per plane: bias = mean of measured minus true, sigma = its standard
-deviation (ddof 1). Units: mm and degrees.
+For each seeded assembly a whole calibration runs on rendered frames with the given camera
+(the full image pipeline); each maneuver's measurement is compared with the estimator on the
+exact geometry of the same maneuver. Per plane and quantity, a one-way random-effects fit of
+measured minus true over the calibrations: bias = the grand mean, sigma = the pooled standard
+deviation within a calibration, sample_sigma = the standard deviation of the per-calibration
+means less the within part (method of moments, >= 0). Units: mm and degrees.
 """
 
 from __future__ import annotations
@@ -17,21 +19,41 @@ from rcmcal.errors import RcmcalError
 from rcmcal.study.fast_model import FastModel, PlaneNoise, mean_noise
 
 
+def random_effects(groups: Sequence[np.ndarray]) -> tuple[float, float, float]:
+    """(mean, within sigma, between sigma) of grouped values (method of moments)."""
+    values = np.concatenate(groups)
+    within = [g - g.mean() for g in groups if len(g) > 1]
+    dof = sum(len(g) - 1 for g in groups if len(g) > 1)
+    s2_within = float(sum((w**2).sum() for w in within) / dof) if dof else 0.0
+    means = np.array([g.mean() for g in groups])
+    sizes = np.array([len(g) for g in groups], float)
+    s2_means = float(means.var(ddof=1)) if len(means) > 1 else 0.0
+    s2_between = max(0.0, s2_means - s2_within * float(np.mean(1.0 / sizes)))
+    return float(values.mean()), s2_within**0.5, s2_between**0.5
+
+
 def fit_fast_model(
     residuals: Sequence[Mapping[str, Any]], camera: Mapping[str, float], fit: Mapping[str, Any]
 ) -> FastModel:
-    """The fast model of ``residuals`` (rows of :func:`rcmcal.study.runner.render_residuals`)."""
+    """The fast model of ``residuals`` (rows of :func:`rcmcal.study.runner.render_residuals`;
+    rows without a ``seed`` count as one calibration each)."""
     planes: dict[str, PlaneNoise] = {}
     for plane in sorted({str(r["plane"]) for r in residuals}):
-        pos = np.array([r["position_mm"] for r in residuals if r["plane"] == plane], float)
-        dev = np.array([r["deviation_deg"] for r in residuals if r["plane"] == plane], float)
-        if len(pos) < 2:
+        mine = [r for r in residuals if r["plane"] == plane]
+        if len(mine) < 2:
             raise RcmcalError(
                 f"plane {plane}: fewer than 2 rendered maneuvers measured; more samples"
             )
-        planes[plane] = PlaneNoise(
-            float(pos.mean()), float(pos.std(ddof=1)), float(dev.mean()), float(dev.std(ddof=1))
-        )
+        keys = [r.get("seed", i) for i, r in enumerate(mine)]
+        fitted = {}
+        for quantity in ("position_mm", "deviation_deg"):
+            groups = [
+                np.array([r[quantity] for r, k in zip(mine, keys) if k == key], float)
+                for key in dict.fromkeys(keys)
+            ]
+            fitted[quantity] = random_effects(groups)
+        (pb, pw, ps), (db, dw, ds) = fitted["position_mm"], fitted["deviation_deg"]
+        planes[plane] = PlaneNoise(pb, pw, ps, db, dw, ds)
     if not planes:
         raise RcmcalError("no rendered maneuver could be measured; check the camera settings")
     counts = {p: sum(1 for r in residuals if r["plane"] == p) for p in planes}

@@ -209,6 +209,7 @@ class _FastLoop(CalibrationLoop):
         super().__init__(*args, **kw)
         self.fast_model = fast_model
         self.rng = rng
+        self.offsets = {p: fast_model.sample_offsets(p, rng) for p in self.plane_order}
 
     def measure(self, plane: str) -> Measurement:
         from rcmcal.simulation import truth_of_maneuver
@@ -221,7 +222,7 @@ class _FastLoop(CalibrationLoop):
             self.setup, self.session.truth(), maneuver, self.session.planes[plane]
         )
         rcm_to_tip_mm, deviation_deg = self.fast_model.measure(
-            plane, truth["rcm_to_tip_mm"], truth["deviation_deg"], self.rng
+            plane, truth["rcm_to_tip_mm"], truth["deviation_deg"], self.rng, self.offsets[plane]
         )
         frames = len(maneuver.q)
         evaluation = {
@@ -342,31 +343,40 @@ def run_chunk(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
 
 
 def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
-    """Measured (rendered frames -> segment -> estimate) minus exact geometry, for the nominal
-    first maneuver of each plane of each seed's assembly: the data the fast model is fitted
-    from. Rows ``{seed, plane, position_mm, deviation_deg}`` (mm, deg); failures are skipped."""
+    """Measured (rendered frames -> segment -> estimate) minus exact geometry, for every
+    maneuver of each seed's rendered calibration: the data the fast model is fitted from.
+    Rows ``{seed, plane, maneuver, position_mm, deviation_deg}`` (mm, deg); a calibration that
+    fails before measuring is skipped."""
     from rcmcal.simulation import truth_of_maneuver
 
     context = load_context(config)
-    c = config
-    settings = LoopSettings(c.method, c.tolerance_mm, c.tolerance_deg, segmenter=c.segmenter)
     out = []
     for seed in seeds:
-        assembly = draw_assembly(context.tolerances, seed)
-        session = make_session(context, seed, assembly.deltas)
-        loop = CalibrationLoop(context.setup, dict(c.protocol), session, settings, lambda t: None)
-        for plane in loop.plane_order:
-            try:
-                m = loop.measure(plane)
-            except RcmcalError:
-                continue
-            truth = truth_of_maneuver(
-                context.setup, session.truth(), loop._maneuver(plane), session.planes[plane]
+        try:
+            _, session, result = calibrate_sample(context, seed)
+        except RcmcalError:
+            continue
+        counts: dict[str, int] = {}
+        for m in result.measurements:
+            software = context.setup.model.with_values(m.software)
+            controller = context.setup.controller(model=software)
+            s = analysis_settings(config.protocol)
+            maneuver = controller.maneuver(
+                m.plane,
+                context.setup.plane_spec(m.plane).normal,
+                amplitude_rad=math.radians(s.amplitude_deg),
+                repetitions=s.repetitions,
+                samples_per_cycle=s.samples_per_cycle,
             )
+            truth = truth_of_maneuver(
+                context.setup, session.truth(), maneuver, session.planes[m.plane]
+            )
+            counts[m.plane] = counts.get(m.plane, 0) + 1
             out.append(
                 {
                     "seed": seed,
-                    "plane": plane,
+                    "plane": m.plane,
+                    "maneuver": counts[m.plane],
                     "position_mm": m.evaluation["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
                     "deviation_deg": m.evaluation["deviation_deg"] - truth["deviation_deg"],
                 }

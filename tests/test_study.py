@@ -264,15 +264,19 @@ def test_fit_separates_the_per_calibration_offset_from_the_per_maneuver_noise():
     for seed in range(300):
         offset = rng.normal(0.1, 0.2)  # persists over one calibration's maneuvers
         for _ in range(3):
+            exact_deg = rng.uniform(-6, 6)
             residuals.append(
                 {"seed": seed, "plane": "xz", "position_mm": offset + rng.normal(0, 0.05),
-                 "deviation_deg": float(rng.normal(-0.2, 0.3))}
+                 "deviation_deg": float(rng.normal(-0.2, 0.3)) + 0.05 * exact_deg,
+                 "exact_deviation_deg": exact_deg, "exact_position_mm": rng.uniform(-2, 2)}
             )  # fmt: skip
     noise = fit_fast_model(residuals, {"width": 1}, {}).noise("xz")
     assert noise.position_bias_mm == pytest.approx(0.1, abs=0.04)
     assert noise.position_sigma_mm == pytest.approx(0.05, rel=0.1)
     assert noise.position_sample_sigma_mm == pytest.approx(0.2, rel=0.15)
     assert noise.deviation_sigma_deg == pytest.approx(0.3, rel=0.1)
+    assert noise.deviation_gain == pytest.approx(0.05, abs=0.01)
+    assert abs(noise.position_gain) < 0.02
     assert noise.deviation_sample_sigma_deg < 0.1
     assert (
         fit_fast_model(residuals, {}, {}).noise("other")

@@ -79,6 +79,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     _loop_arguments(fit)
     fit.add_argument("--samples", type=argtypes.count, default=20, metavar="N", help="(20)")
     fit.add_argument("-o", "--output", required=True, metavar="MODEL.yaml", help="output file")
+    fit.add_argument(
+        "--from-residuals",
+        metavar="FILE.csv",
+        help="refit from the residuals a previous fit wrote (MODEL.residuals.csv), no rendering",
+    )
     fit.add_argument("--json", action="store_true", help="print one JSON document")
     fit.set_defaults(func=run_fit_model)
 
@@ -357,19 +362,10 @@ def run_fit_model(args: argparse.Namespace) -> int:
     from rcmcal.study.runner import render_residuals
 
     config, setup = _config(args, "render")
-    executor = _executor(args)
-    try:
-        seeds = list(range(args.seed, args.seed + args.samples))
-        bar = _progress(args, len(seeds), 0)
-        residuals = []
-        for rows in executor.map_chunks(render_residuals, config, seeds, chunk=1):
-            residuals.extend(rows)
-            if bar:
-                bar.update(1)
-        if bar:
-            bar.close()
-    finally:
-        executor.close()
+    if args.from_residuals:
+        residuals = _read_residuals(Path(args.from_residuals))
+    else:
+        residuals = _render_residuals(args, config, render_residuals)
     camera = {"width": args.width, "height": args.height, "pixel_size_mm": args.pixel_size_mm}
     fit = {
         "robot": setup.name,
@@ -378,7 +374,9 @@ def run_fit_model(args: argparse.Namespace) -> int:
         "segmenter": args.segmenter,
         "command": "rcmcal study-fit-model " + " ".join(sys.argv[2:]) if sys.argv[1:2] else "",
     }
-    model = fit_fast_model(residuals, camera, fit)
+    model = fit_fast_model(residuals, camera, fit, setup.rcm_distance_m * 1e3)
+    if not args.from_residuals:
+        _write_residuals(Path(args.output).with_suffix(".residuals.csv"), residuals)
     import yaml
 
     document = model.to_document()
@@ -394,3 +392,53 @@ def run_fit_model(args: argparse.Namespace) -> int:
             )
         print(f"wrote {args.output}")
     return 0
+
+
+def _write_residuals(path: Path, rows: list[dict]) -> None:
+    """The measured-minus-exact rows the fit used, for the record (CSV; mm, deg)."""
+    import csv
+    import io
+
+    from rcmcal.io import atomic_write_text
+
+    if not rows:
+        return
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, buffer.getvalue())
+
+
+def _render_residuals(args: argparse.Namespace, config: Any, function: Any) -> list[dict]:
+    executor = _executor(args)
+    try:
+        seeds = list(range(args.seed, args.seed + args.samples))
+        bar = _progress(args, len(seeds), 0)
+        residuals = []
+        for rows in executor.map_chunks(function, config, seeds, chunk=1):
+            residuals.extend(rows)
+            if bar:
+                bar.update(1)
+        if bar:
+            bar.close()
+    finally:
+        executor.close()
+    return residuals
+
+
+def _read_residuals(path: Path) -> list[dict]:
+    import csv
+
+    from rcmcal.study.store import parse_value
+
+    if not path.is_file():
+        raise RcmcalError(f"residuals file not found: {path}")
+    with path.open(newline="") as handle:
+        rows = [{k: parse_value(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+    needed = {"plane", "position_mm", "deviation_deg"}
+    if not rows or not needed <= set(rows[0]):
+        raise RcmcalError(f"{path}: expected the residuals CSV of `rcmcal study-fit-model`")
+    for row in rows:
+        row["plane"] = str(row["plane"])
+    return rows

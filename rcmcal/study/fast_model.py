@@ -4,8 +4,8 @@ Instead of rendering frames, segmenting them and estimating the RCM, the fast mo
 estimator on the exact needle geometry of the physical robot executing the commanded maneuver
 (:func:`rcmcal.simulation.truth_of_maneuver`) and adds, per plane and quantity::
 
-    measured = exact + bias + u + e,   u ~ N(0, sample_sigma^2) once per calibration,
-                                       e ~ N(0, sigma^2) per maneuver
+    measured = exact + gain * exact + bias + u + e,
+        u ~ N(0, sample_sigma^2) once per calibration,  e ~ N(0, sigma^2) per maneuver
 
 The image pipeline's error is mostly a function of the needle's pose in the pixels, so it
 persists over the maneuvers of one calibration (``u``) and only partly varies between them
@@ -29,6 +29,8 @@ from rcmcal.errors import RcmcalError
 
 DEFAULT_MODEL_FILE = "fast_model_default.yaml"
 FIELDS = (
+    "position_gain",
+    "deviation_gain",
     "position_bias_mm",
     "position_sigma_mm",
     "position_sample_sigma_mm",
@@ -41,7 +43,11 @@ FIELDS = (
 @dataclass(frozen=True)
 class PlaneNoise:
     """Measured minus true, in one plane: bias (mean), sigma (standard deviation between the
-    maneuvers of one calibration) and sample_sigma (of the per-calibration offset)."""
+    maneuvers of one calibration), sample_sigma (of the per-calibration offset) and gain (the
+    error per unit of the exact value: the pipeline's scale error, dimensionless)."""
+
+    position_gain: float = 0.0
+    deviation_gain: float = 0.0
 
     position_bias_mm: float = 0.0
     position_sigma_mm: float = 0.0
@@ -66,6 +72,9 @@ class FastModel:
     planes: dict[str, PlaneNoise]
     default: PlaneNoise
     fit: dict[str, Any]
+    #: the RCM distance the position gain refers to (the exact position error is the RCM
+    #: distance from the tip minus this, mm)
+    rcm_distance_mm: float = 20.0
 
     def noise(self, plane: str) -> PlaneNoise:
         return self.planes.get(plane, self.default)
@@ -91,9 +100,15 @@ class FastModel:
         the calibration's ``offsets`` (:meth:`sample_offsets`: the bias is part of them)."""
         n = self.noise(plane)
         z = rng.standard_normal(2)
+        exact_position_mm = true_position_mm - self.rcm_distance_mm
         return (
-            true_position_mm + offsets[0] + n.position_sigma_mm * float(z[0]),
-            true_deviation_deg + offsets[1] + n.deviation_sigma_deg * float(z[1]),
+            true_position_mm
+            + n.position_gain * exact_position_mm
+            + offsets[0]
+            + n.position_sigma_mm * float(z[0]),
+            true_deviation_deg * (1.0 + n.deviation_gain)
+            + offsets[1]
+            + n.deviation_sigma_deg * float(z[1]),
         )
 
     def to_document(self) -> dict[str, Any]:
@@ -103,6 +118,7 @@ class FastModel:
             "planes": {p: asdict(n) for p, n in self.planes.items()},
             "default": asdict(self.default),
             "fit": dict(self.fit),
+            "rcm_distance_mm": self.rcm_distance_mm,
         }
 
 
@@ -129,13 +145,18 @@ def from_document(doc: Any, source: str = "fast model") -> FastModel:
         default = _noise(doc["default"], f"{source}: default")
     else:
         default = mean_noise(list(planes.values()))
-    return FastModel(dict(doc.get("camera", {})), planes, default, dict(doc.get("fit", {})))
+    distance = doc.get("rcm_distance_mm", 20.0)
+    if isinstance(distance, bool) or not isinstance(distance, int | float):
+        raise RcmcalError(f"{source}: rcm_distance_mm must be a number")
+    return FastModel(
+        dict(doc.get("camera", {})), planes, default, dict(doc.get("fit", {})), float(distance)
+    )
 
 
 def mean_noise(noises: list[PlaneNoise]) -> PlaneNoise:
     if not noises:
         return PlaneNoise()
-    return PlaneNoise(*(float(np.mean([getattr(n, f) for n in noises])) for f in FIELDS))
+    return PlaneNoise(**{f: float(np.mean([getattr(n, f) for n in noises])) for f in FIELDS})
 
 
 def load_fast_model(path: str | Path | None = None) -> FastModel:

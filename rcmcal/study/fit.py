@@ -2,10 +2,11 @@
 
 For each seeded assembly a whole calibration runs on rendered frames with the given camera
 (the full image pipeline); each maneuver's measurement is compared with the estimator on the
-exact geometry of the same maneuver. Per plane and quantity, a one-way random-effects fit of
-measured minus true over the calibrations: bias = the grand mean, sigma = the pooled standard
-deviation within a calibration, sample_sigma = the standard deviation of the per-calibration
-means less the within part (method of moments, >= 0). Units: mm and degrees.
+exact geometry of the same maneuver. Per plane and quantity, the error (measured minus exact)
+is regressed on the exact value (least squares: bias + gain * exact), and its residual gets a
+one-way random-effects fit over the calibrations: sigma = the pooled standard deviation within
+a calibration, sample_sigma = the standard deviation of the per-calibration means less the
+within part (method of moments, >= 0). Units: mm and degrees.
 """
 
 from __future__ import annotations
@@ -17,6 +18,14 @@ import numpy as np
 
 from rcmcal.errors import RcmcalError
 from rcmcal.study.fast_model import FastModel, PlaneNoise, mean_noise
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Least-squares (intercept, slope) of y on x; slope 0 when x does not vary."""
+    if np.ptp(x) < 1e-12:
+        return float(y.mean()), 0.0
+    slope, intercept = np.polyfit(x, y, 1)
+    return float(intercept), float(slope)
 
 
 def random_effects(groups: Sequence[np.ndarray]) -> tuple[float, float, float]:
@@ -33,7 +42,10 @@ def random_effects(groups: Sequence[np.ndarray]) -> tuple[float, float, float]:
 
 
 def fit_fast_model(
-    residuals: Sequence[Mapping[str, Any]], camera: Mapping[str, float], fit: Mapping[str, Any]
+    residuals: Sequence[Mapping[str, Any]],
+    camera: Mapping[str, float],
+    fit: Mapping[str, Any],
+    rcm_distance_mm: float = 20.0,
 ) -> FastModel:
     """The fast model of ``residuals`` (rows of :func:`rcmcal.study.runner.render_residuals`;
     rows without a ``seed`` count as one calibration each)."""
@@ -47,13 +59,18 @@ def fit_fast_model(
         keys = [r.get("seed", i) for i, r in enumerate(mine)]
         fitted = {}
         for quantity in ("position_mm", "deviation_deg"):
+            error = np.array([r[quantity] for r in mine], float)
+            exact = np.array([r.get(f"exact_{quantity}", 0.0) for r in mine], float)
+            bias, gain = _line(exact, error)
+            rest = error - bias - gain * exact
             groups = [
-                np.array([r[quantity] for r, k in zip(mine, keys) if k == key], float)
+                np.array([v for v, k in zip(rest, keys) if k == key], float)
                 for key in dict.fromkeys(keys)
             ]
-            fitted[quantity] = random_effects(groups)
-        (pb, pw, ps), (db, dw, ds) = fitted["position_mm"], fitted["deviation_deg"]
-        planes[plane] = PlaneNoise(pb, pw, ps, db, dw, ds)
+            _, within, between = random_effects(groups)
+            fitted[quantity] = (gain, bias, within, between)
+        (pg, pb, pw, ps), (dg, db, dw, ds) = fitted["position_mm"], fitted["deviation_deg"]
+        planes[plane] = PlaneNoise(pg, dg, pb, pw, ps, db, dw, ds)
     if not planes:
         raise RcmcalError("no rendered maneuver could be measured; check the camera settings")
     counts = {p: sum(1 for r in residuals if r["plane"] == p) for p in planes}

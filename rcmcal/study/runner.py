@@ -345,7 +345,8 @@ def run_chunk(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
 def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
     """Measured (rendered frames -> segment -> estimate) minus exact geometry, for every
     maneuver of each seed's rendered calibration: the data the fast model is fitted from.
-    Rows ``{seed, plane, maneuver, position_mm, deviation_deg}`` (mm, deg); a calibration that
+    Rows ``{seed, plane, maneuver, position_mm, deviation_deg, exact_position_mm,
+    exact_deviation_deg}`` (errors, and the exact values they were made at; mm, deg); one that
     fails before measuring is skipped."""
     from rcmcal.simulation import truth_of_maneuver
 
@@ -379,6 +380,9 @@ def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, An
                     "maneuver": counts[m.plane],
                     "position_mm": m.evaluation["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
                     "deviation_deg": m.evaluation["deviation_deg"] - truth["deviation_deg"],
+                    "exact_position_mm": truth["rcm_to_tip_mm"]
+                    - context.setup.rcm_distance_m * 1e3,
+                    "exact_deviation_deg": truth["deviation_deg"],
                 }
             )
     return out

@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -80,11 +81,20 @@ def test_fast_sample_is_reproducible_and_independent_of_order(fast_config):
     assert first[0]["drawn_d5_mm"] != first[1]["drawn_d5_mm"]
 
 
-def test_render_sample_equals_the_calibrate_run_of_its_replay(cli, tmp_path):
-    out = tmp_path / "study"
-    r = cli("study", "eye5dof", "--samples", "1", "--seed", "5", "-o", out, "--model", "render",
-            *SMALL_CAMERA, "--json")  # fmt: skip
-    assert r.code == 0, r.err
+@pytest.fixture(scope="module")
+def render_study(tmp_path_factory):
+    """A one-sample render study (seed 5) on the small camera."""
+    from rcmcal.cli import main
+
+    out = tmp_path_factory.mktemp("render") / "study"
+    argv = ["study", "eye5dof", "--samples", "1", "--seed", "5", "-o", str(out), "--model",
+            "render", *SMALL_CAMERA, "--json"]  # fmt: skip
+    assert main(argv) == 0
+    return out
+
+
+def test_render_sample_equals_the_calibrate_run_of_its_replay(cli, render_study):
+    out = render_study
     [row] = ResultStore(out).read_rows()
     replay = cli("study", "eye5dof", "-o", out, "--replay", "5", "--json")
     assert replay.code in (0, 1), replay.err
@@ -99,6 +109,22 @@ def test_render_sample_equals_the_calibrate_run_of_its_replay(cli, tmp_path):
         assert row[f"true_deviation_deg_{plane}"] == pytest.approx(true["deviation_deg"], abs=1e-9)
     assert bool(row["converged"]) == doc["converged"]
     assert (out / "replay_5.html").is_file() and (out / "replay_5.urdf").is_file()
+
+
+def test_fast_model_fitted_for_a_camera_agrees_with_its_render(cli, render_study, tmp_path):
+    model = Path(__file__).parent / "data" / "fast_model_503x380.yaml"
+    r = cli("study", "eye5dof", "--samples", "1", "--seed", "5", "-o", tmp_path / "fast",
+            "--fast-model", model, *SMALL_CAMERA, "--json")  # fmt: skip
+    assert r.code == 0, r.err
+    [fast] = ResultStore(tmp_path / "fast").read_rows()
+    [render] = ResultStore(render_study).read_rows()
+    assert fast["success"] == render["success"]
+    for plane in ("xz", "xy"):
+        assert fast[f"maneuvers_{plane}"] == render[f"maneuvers_{plane}"]
+        # the camera's 0.25 mm bias reaches the true residual in both
+        assert fast[f"true_position_mm_{plane}"] == pytest.approx(
+            render[f"true_position_mm_{plane}"], abs=0.02
+        )
 
 
 # -- the command -------------------------------------------------------------------------

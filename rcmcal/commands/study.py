@@ -178,6 +178,10 @@ def run_study(args: argparse.Namespace) -> int:
         )
     if args.resume and not store.exists():
         raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
+    if args.scheduler:  # an unreachable scheduler fails first, in seconds
+        from rcmcal.study.executor import probe_scheduler
+
+        probe_scheduler(args.scheduler)
     fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
     config, setup = _config(args, args.model, fast)  # bad tolerances fail here
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample

@@ -35,6 +35,40 @@ def _import_distributed():  # noqa: ANN202
     return distributed
 
 
+def _client_class(distributed):  # noqa: ANN001, ANN202
+    class QuietClient(distributed.Client):
+        """A Client whose failed start leaves nothing to close (no 10 s wait at exit)."""
+
+        def __init__(self, *args, **kwargs):  # noqa: ANN002, ANN003
+            try:
+                super().__init__(*args, **kwargs)
+            except BaseException:
+                self.status = "closed"
+                raise
+
+    return QuietClient
+
+
+def probe_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    """Fail fast, naming ``address``, when no scheduler can listen there: a malformed address
+    or a TCP port that refuses or does not answer within ``timeout_s`` (s). No dask import."""
+    import socket
+
+    scheme, _, rest = address.rpartition("://")
+    host, _, port_text = rest.rpartition(":")
+    if scheme not in ("", "tcp", "tls") or not host or not port_text.isdigit():
+        raise RcmcalError(f"cannot reach the Dask scheduler at {address}: expected tcp://HOST:PORT")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port_text)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise RcmcalError(
+            f"cannot reach the Dask scheduler at {address} ({reason}); start it or check the "
+            "address"
+        ) from None
+
+
 class Executor:
     """A Dask client on an embedded cluster (``workers`` processes, one thread each) or on
     the scheduler at ``address``. Use as a context manager."""
@@ -50,15 +84,16 @@ class Executor:
         self.address = address
         self.cluster = None
         if address:
+            probe_scheduler(address, timeout_s)
             try:
-                self.client = distributed.Client(
+                self.client = _client_class(distributed)(
                     address, timeout=f"{timeout_s}s", set_as_default=False
                 )
-            except (OSError, TimeoutError, ValueError) as exc:
+            except Exception as exc:  # noqa: BLE001 - whatever answers there is no scheduler
                 reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
                 raise RcmcalError(
                     f"cannot reach the Dask scheduler at {address} ({reason[:120]}); "
-                    "start it or check the address"
+                    "is a Dask scheduler listening there?"
                 ) from None
         else:
             self.cluster = distributed.LocalCluster(

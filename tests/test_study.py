@@ -155,8 +155,13 @@ def test_study_on_an_external_scheduler(cli, tmp_path):
     from distributed import LocalCluster
 
     with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
+        n_workers=1,
+        threads_per_worker=1,
+        processes=False,
+        protocol="tcp://",
+        dashboard_address=":0",
     ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://")  # a real socket, as on a cluster
         r = cli("study", "eye5dof", "--samples", "3", "-o", tmp_path / "s",
                 "--scheduler", cluster.scheduler_address, "--json")  # fmt: skip
     assert r.code == 0, r.err

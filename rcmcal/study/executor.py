@@ -55,6 +55,8 @@ def probe_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
     import socket
 
     scheme, _, rest = address.rpartition("://")
+    if scheme in ("inproc", "ucx", "ws", "wss"):
+        return  # other Dask transports: the client's own timeout applies
     host, _, port_text = rest.rpartition(":")
     if scheme not in ("", "tcp", "tls") or not host or not port_text.isdigit():
         raise RcmcalError(f"cannot reach the Dask scheduler at {address}: expected tcp://HOST:PORT")

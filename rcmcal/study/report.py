@@ -120,7 +120,7 @@ def figures(
         ax.set_ylabel("success rate")
         ax.set_ylim(0, 1.05)
         ax.set_title("success rate by quartile of |drawn error|")
-        ax.legend(fontsize=8, ncol=3)
+        ax.legend(fontsize=8, ncol=3, loc="lower left")
         fig.tight_layout()
         out["sensitivity"] = _png(fig)
         plt.close(fig)

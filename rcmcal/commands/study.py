@@ -27,11 +27,21 @@ def _loop_arguments(parser: argparse.ArgumentParser) -> None:
         "named arm parameters normal sigma 0.05; docs/study.md)",
     )
     parser.add_argument("--method", choices=METHODS, default="gauss-newton", help="update method")
-    parser.add_argument("--tolerance-mm", type=argtypes.positive, default=0.5, help="(0.5)")
-    parser.add_argument("--tolerance-deg", type=argtypes.positive, default=1.0, help="(1.0)")
-    parser.add_argument("--max-iterations", type=argtypes.count, default=6, help="(6)")
-    parser.add_argument("--max-step-mm", type=argtypes.positive, default=MAX_STEP_MM)
-    parser.add_argument("--max-step-deg", type=argtypes.positive, default=MAX_STEP_DEG)
+    parser.add_argument(
+        "--tolerance-mm", type=argtypes.positive, default=0.5, help="position tolerance (0.5)"
+    )
+    parser.add_argument(
+        "--tolerance-deg", type=argtypes.positive, default=1.0, help="deviation tolerance (1.0)"
+    )
+    parser.add_argument(
+        "--max-iterations", type=argtypes.count, default=6, help="updates per plane at most (6)"
+    )
+    parser.add_argument(
+        "--max-step-mm", type=argtypes.positive, default=MAX_STEP_MM, help="update bound (mm)"
+    )
+    parser.add_argument(
+        "--max-step-deg", type=argtypes.positive, default=MAX_STEP_DEG, help="update bound (deg)"
+    )
     parser.add_argument("--width", type=argtypes.count, default=4024, help="render: px (4024)")
     parser.add_argument("--height", type=argtypes.count, default=3036, help="render: px (3036)")
     parser.add_argument(

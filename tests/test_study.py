@@ -358,3 +358,15 @@ def test_progress_bar_counts_rate_and_eta():
     bar.update(6)
     text = stream.getvalue()
     assert "10/10 samples" in text and "/s" in text and "ETA" in text
+
+
+def test_refit_from_the_shipped_residuals_gives_the_shipped_constants(cli, tmp_path):
+    import yaml
+
+    shipped = Path(__file__).parents[1] / "rcmcal" / "study"
+    r = cli("study-fit-model", "eye5dof", "--from-residuals",
+            shipped / "fast_model_default.residuals.csv", "-o", tmp_path / "m.yaml", "--json")  # fmt: skip
+    assert r.code == 0, r.err
+    refit = yaml.safe_load((tmp_path / "m.yaml").read_text())
+    assert refit["planes"] == load_fast_model().to_document()["planes"]
+    assert refit["fit"]["samples"] == 6

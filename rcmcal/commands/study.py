@@ -372,25 +372,26 @@ def run_replay(args: argparse.Namespace) -> int:
 
 def run_fit_model(args: argparse.Namespace) -> int:
     from rcmcal.io import atomic_write_text, print_json
-    from rcmcal.study.fit import fit_fast_model
+    from rcmcal.study.fit import fit_fast_model, read_residuals, write_residuals
     from rcmcal.study.runner import render_residuals
 
     config, setup = _config(args, "render")
     if args.from_residuals:
-        residuals = _read_residuals(Path(args.from_residuals))
+        residuals = read_residuals(Path(args.from_residuals))
     else:
         residuals = _render_residuals(args, config, render_residuals)
     camera = {"width": args.width, "height": args.height, "pixel_size_mm": args.pixel_size_mm}
+    seeds = sorted({int(r["seed"]) for r in residuals if "seed" in r})
     fit = {
         "robot": setup.name,
-        "samples": args.samples,
-        "first_seed": args.seed,
+        "samples": len(seeds) if args.from_residuals else args.samples,
+        "first_seed": seeds[0] if args.from_residuals and seeds else args.seed,
         "segmenter": args.segmenter,
         "command": "rcmcal study-fit-model " + " ".join(sys.argv[2:]) if sys.argv[1:2] else "",
     }
     model = fit_fast_model(residuals, camera, fit, setup.rcm_distance_m * 1e3)
     if not args.from_residuals:
-        _write_residuals(Path(args.output).with_suffix(".residuals.csv"), residuals)
+        write_residuals(Path(args.output).with_suffix(".residuals.csv"), residuals)
     import yaml
 
     document = model.to_document()
@@ -408,22 +409,6 @@ def run_fit_model(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_residuals(path: Path, rows: list[dict]) -> None:
-    """The measured-minus-exact rows the fit used, for the record (CSV; mm, deg)."""
-    import csv
-    import io
-
-    from rcmcal.io import atomic_write_text
-
-    if not rows:
-        return
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(path, buffer.getvalue())
-
-
 def _render_residuals(args: argparse.Namespace, config: Any, function: Any) -> list[dict]:
     executor = _executor(args)
     try:
@@ -439,20 +424,3 @@ def _render_residuals(args: argparse.Namespace, config: Any, function: Any) -> l
     finally:
         executor.close()
     return residuals
-
-
-def _read_residuals(path: Path) -> list[dict]:
-    import csv
-
-    from rcmcal.study.store import parse_value
-
-    if not path.is_file():
-        raise RcmcalError(f"residuals file not found: {path}")
-    with path.open(newline="") as handle:
-        rows = [{k: parse_value(v) for k, v in row.items()} for row in csv.DictReader(handle)]
-    needed = {"plane", "position_mm", "deviation_deg"}
-    if not rows or not needed <= set(rows[0]):
-        raise RcmcalError(f"{path}: expected the residuals CSV of `rcmcal study-fit-model`")
-    for row in rows:
-        row["plane"] = str(row["plane"])
-    return rows

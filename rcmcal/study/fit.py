@@ -11,7 +11,10 @@ within part (method of moments, >= 0). Units: mm and degrees.
 
 from __future__ import annotations
 
+import csv
+import io
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -77,3 +80,31 @@ def fit_fast_model(
     return FastModel(
         dict(camera), planes, mean_noise(list(planes.values())), {**fit, "maneuvers": counts}
     )
+
+
+def write_residuals(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    """The measured-minus-exact rows a fit used, for the record (CSV; mm, deg)."""
+    from rcmcal.io import atomic_write_text
+
+    if not rows:
+        return
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, buffer.getvalue())
+
+
+def read_residuals(path: Path) -> list[dict[str, Any]]:
+    """Rows written by :func:`write_residuals`. Raises RcmcalError."""
+    from rcmcal.study.store import parse_value
+
+    if not path.is_file():
+        raise RcmcalError(f"residuals file not found: {path}")
+    with path.open(newline="") as handle:
+        rows = [{k: parse_value(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+    if not rows or not {"plane", "position_mm", "deviation_deg"} <= set(rows[0]):
+        raise RcmcalError(f"{path}: expected the residuals CSV of `rcmcal study-fit-model`")
+    for row in rows:
+        row["plane"] = str(row["plane"])
+    return rows

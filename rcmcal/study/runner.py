@@ -140,18 +140,19 @@ class _SharedManeuvers(RobotSetup):
         values = tuple(sorted((model or self.model).values.items()))
         compute, cache = controller.maneuver, self._cache
 
-        def maneuver(plane_name: str, normal: Any, **settings: Any):  # noqa: ANN202
+        def maneuver(plane_name: str, normal: Any, *rest: Any, **settings: Any):  # noqa: ANN202
             key = (
                 values,
                 controller.rcm_distance_m,
                 plane_name,
                 tuple(np.round(np.asarray(normal, float), 12)),
+                rest,
                 tuple(sorted(settings.items())),
             )
             if key in cache:
                 cache.move_to_end(key)
                 return cache[key]
-            result = compute(plane_name, normal, **settings)
+            result = compute(plane_name, normal, *rest, **settings)
             cache[key] = result
             if len(cache) > MANEUVER_CACHE_SIZE:
                 cache.popitem(last=False)

@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "rcmcal.commands.simulate",
     "rcmcal.commands.calibrate",
     "rcmcal.commands.record",
+    "rcmcal.commands.study",
     "rcmcal.commands.train",
     "rcmcal.commands.scaffold",
 )

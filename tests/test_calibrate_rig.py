@@ -78,3 +78,12 @@ def test_a_missing_camera_stops_before_the_robot_moves(cli, tmp_path):
         f"xz={tmp_path / 'none.yaml'}",
     )
     assert result.code == 2 and len(result.err_lines) == 1
+
+
+def test_the_default_simulator_is_the_sim_driver_session(cli):
+    """The two driver kinds (sim robot + sim cameras) and the legacy ``--driver sim`` session
+    are the same simulator: the same frames, the same measurements, the same updates."""
+    argv = ["calibrate", "eye5dof", "--perturb", "d5=1.2,o2=-0.7", "--seed", "5", *SMALL, "--json"]
+    kinds, session = cli(*argv), cli(*argv, "--driver", "sim")
+    assert kinds.code == session.code == 0, kinds.err + session.err
+    assert json.loads(kinds.out)["iterations"] == json.loads(session.out)["iterations"]

@@ -122,6 +122,7 @@ def _sim_camera_options(args: argparse.Namespace, driver: str) -> dict:
     if driver != SIM:
         return {}
     keys = (("width", "width"), ("height", "height"), ("pixel_size_mm", "pixel_size_mm"))
+    keys += (("look_seed", "seed"),)  # a seed draws the assembly and the cameras' noise
     return {
         option: getattr(args, flag)
         for option, flag in keys

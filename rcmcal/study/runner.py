@@ -1,0 +1,366 @@
+"""The one adapter into the calibration API: one study sample = one unchanged calibration.
+
+Everything the study needs from the loop, the protocol and the simulation goes through this
+module (see docs/study.md, "The seam"), so a change of that API is re-pointed here alone:
+
+- :func:`load_context` builds the robot setup from the protocol document
+  (:func:`rcmcal.protocol.setup_from_protocol`), once per worker process;
+- :func:`run_sample` draws the seed's assembly, builds the simulated physical robot
+  (:class:`rcmcal.simulation.SimulatedSession`) and runs
+  :func:`rcmcal.calibration.run_calibration` unchanged, with its measurement source:
+  ``render`` uses the session's cameras and the image pipeline (exactly what ``rcmcal
+  calibrate --driver sim --perturb ... --seed SEED`` runs); ``fast`` is
+  :class:`FastMeasurement`, the loop's geometric source
+  (:class:`~rcmcal.calibration.GeometricMeasurement`) with the fitted noise and bias of
+  :class:`~rcmcal.study.fast_model.FastModel` added;
+- the true final residuals come from the hidden physical robot, as ``calibrate``'s report.
+
+Maneuvers are cached per software model (:class:`_SharedManeuvers`): every sample's first
+maneuvers and first update run the same nominal model, so their inverse kinematics is solved
+once per worker. Units: mm and degrees in rows, SI inside.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from rcmcal.calibration import GeometricMeasurement, LoopSettings, PlaneReading, run_calibration
+from rcmcal.errors import RcmcalError
+from rcmcal.protocol import Protocol
+from rcmcal.rcm import Maneuver
+from rcmcal.robot_setup import RobotSetup
+from rcmcal.study.fast_model import FastModel, from_document
+from rcmcal.study.tolerances import Tolerance, draw_assembly, parse_tolerances
+
+MODELS = ("fast", "render")
+#: Failure causes (a row's ``cause``); ``none`` for a success.
+CAUSES = (
+    "diverged",
+    "unexplained_error",
+    "iteration_limit",
+    "no_progress",
+    "earlier_plane",
+    "false_convergence",
+    "error",
+)
+#: Maneuvers kept per worker by the software-model cache (memory stays bounded).
+MANEUVER_CACHE_SIZE = 256
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Everything a worker needs to run any sample (plain data: it travels to the cluster).
+
+    Attributes:
+        robot: registered name or URDF path (must resolve on the workers too).
+        protocol: the protocol document (mm/deg), as ``rcmcal protocol`` writes it.
+        tolerances: the tolerance document (:func:`rcmcal.study.tolerances.to_document`).
+        model: ``fast`` or ``render``.
+        fast_model: the fast-model document (its fitted constants).
+        method, tolerance_mm, tolerance_deg, max_iterations, max_step_mm, max_step_deg:
+            the loop's settings, as ``rcmcal calibrate`` takes them (mm, deg).
+        width, height, pixel_size_mm, segmenter: the simulated cameras (``render`` only).
+    """
+
+    robot: str
+    protocol: Mapping[str, Any]
+    tolerances: Mapping[str, Any]
+    model: str = "fast"
+    fast_model: Mapping[str, Any] | None = None
+    method: str = "gauss-newton"
+    tolerance_mm: float = 0.5
+    tolerance_deg: float = 1.0
+    max_iterations: int = 6
+    max_step_mm: float = 5.0
+    max_step_deg: float = 5.0
+    width: int = 4024
+    height: int = 3036
+    pixel_size_mm: float = 0.016
+    segmenter: str = "opencv"
+
+    @cached_property
+    def key(self) -> str:
+        """A digest of the whole configuration (worker-side context cache key)."""
+        text = json.dumps({f.name: getattr(self, f.name) for f in fields(self)}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def protocol_digest(protocol: Mapping[str, Any]) -> str:
+    """A digest of a protocol document: a resumed study must use the same one."""
+    return hashlib.sha256(json.dumps(protocol, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# -- the robot and its protocol ----------------------------------------------------------
+
+
+def build_protocol(
+    robot: str, protocol_file: str | None, tolerance_mm: float, tolerance_deg: float
+) -> tuple[dict[str, Any], RobotSetup]:
+    """The protocol document (loaded, else analysed now, as ``calibrate`` does) with the
+    study's tolerance, and the setup. A document, not a :class:`Protocol`: it travels to the
+    workers as plain data."""
+    from rcmcal.analysis import Tolerance as LoopTolerance
+    from rcmcal.protocol import load_protocol, setup_from_protocol
+
+    tolerance = LoopTolerance(tolerance_mm, tolerance_deg)
+    if protocol_file:
+        protocol = load_protocol(protocol_file).with_tolerance(tolerance)
+    else:
+        from rcmcal.analysis import analyse
+        from rcmcal.protocol import build_protocol as from_analysis
+        from rcmcal.resolve import resolve_robot
+
+        protocol = from_analysis(analyse(resolve_robot(robot), tolerance=tolerance), tolerance)
+    document = json.loads(json.dumps(protocol.to_dict()))
+    return document, setup_from_protocol(protocol, robot)
+
+
+def typed_protocol(document: Mapping[str, Any]) -> Protocol:
+    """The :class:`Protocol` of a study's protocol document."""
+    return Protocol.from_dict(dict(document), "the study's protocol")
+
+
+def dump_protocol(protocol: Mapping[str, Any]) -> str:
+    from rcmcal.protocol import dump_yaml
+
+    return dump_yaml(typed_protocol(protocol))
+
+
+class _SharedManeuvers(RobotSetup):
+    """A setup whose controllers share maneuvers by software model (an LRU cache).
+
+    A maneuver is a pure function of the software parameter values, the RCM distance and the
+    maneuver settings, so a cached one is the one the controller would compute."""
+
+    _cache: OrderedDict
+
+    def controller(self, rcm_distance_m: float | None = None, model: Any = None):  # noqa: ANN201
+        controller = RobotSetup.controller(self, rcm_distance_m, model)
+        values = tuple(sorted((model or self.model).values.items()))
+        compute, cache = controller.maneuver, self._cache
+
+        def maneuver(plane_name: str, normal: Any, *rest: Any, **settings: Any):  # noqa: ANN202
+            key = (
+                values,
+                controller.rcm_distance_m,
+                plane_name,
+                tuple(np.round(np.asarray(normal, float), 12)),
+                rest,
+                tuple(sorted(settings.items())),
+            )
+            if key in cache:
+                cache.move_to_end(key)
+                return cache[key]
+            result = compute(plane_name, normal, *rest, **settings)
+            cache[key] = result
+            if len(cache) > MANEUVER_CACHE_SIZE:
+                cache.popitem(last=False)
+            return result
+
+        controller.maneuver = maneuver
+        return controller
+
+
+def _shared(setup: RobotSetup) -> _SharedManeuvers:
+    shared = _SharedManeuvers(**{f.name: getattr(setup, f.name) for f in fields(setup)})
+    shared._cache = OrderedDict()
+    return shared
+
+
+@dataclass
+class Context:
+    """A worker's prepared study: setup, tolerances and fast model (built once per config)."""
+
+    config: StudyConfig
+    setup: RobotSetup
+    protocol: Protocol
+    tolerances: list[Tolerance]
+    fast_model: FastModel | None
+
+
+_CONTEXTS: dict[str, Context] = {}
+
+
+def load_context(config: StudyConfig) -> Context:
+    """The prepared context of ``config``, cached per process."""
+    key = config.key
+    if key not in _CONTEXTS:
+        from rcmcal.protocol import setup_from_protocol
+
+        protocol = typed_protocol(config.protocol)
+        setup = _shared(setup_from_protocol(protocol, config.robot))
+        tolerances = parse_tolerances(setup, config.tolerances)
+        fast = from_document(config.fast_model) if config.model == "fast" else None
+        _CONTEXTS.clear()  # one study at a time per worker
+        _CONTEXTS[key] = Context(config, setup, protocol, tolerances, fast)
+    return _CONTEXTS[key]
+
+
+# -- the measurement source --------------------------------------------------------------
+
+
+class FastMeasurement(GeometricMeasurement):
+    """The fast measurement source: the exact needle geometry of the hidden physical robot
+    through the loop's estimator, plus the fast model's gain, bias, per-calibration offset and
+    per-maneuver noise (fitted from rendered frames, :mod:`rcmcal.study.fit`)."""
+
+    def __init__(
+        self, setup: RobotSetup, physical: Any, model: FastModel, rng: np.random.Generator
+    ):
+        super().__init__(setup, physical)
+        self.model, self.rng = model, rng
+        self.offsets = {p: model.sample_offsets(p, rng) for p in self.planes}
+
+    def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
+        exact = super().measure(plane, maneuver)
+        rcm_to_tip_mm, deviation_deg = self.model.measure(
+            plane, exact.rcm_to_tip_mm, exact.deviation_deg, self.rng, self.offsets[plane]
+        )
+        frames = len(maneuver.q)
+        details = {"frames": frames, "frames_used": frames, "model": "fast"}
+        return PlaneReading(rcm_to_tip_mm, deviation_deg, details)
+
+
+def make_session(context: Context, seed: int, deltas: Mapping[str, float]):  # noqa: ANN201
+    """The simulated physical robot and cameras of one sample (``look_seed`` = seed, as the
+    ``sim`` driver of ``rcmcal calibrate --seed SEED`` builds them)."""
+    from rcmcal.simulation import CameraSettings, SimulatedSession
+
+    c = context.config
+    cameras = CameraSettings(c.width, c.height, c.pixel_size_mm, look_seed=seed)
+    return SimulatedSession(context.setup, dict(deltas), cameras)
+
+
+def calibrate_sample(context: Context, seed: int) -> tuple[Any, Any, Any]:
+    """Run the loop for ``seed``: (assembly, session, CalibrationResult)."""
+    c = context.config
+    assembly = draw_assembly(context.tolerances, seed)
+    session = make_session(context, seed, assembly.deltas)
+    settings = LoopSettings(c.method, c.max_iterations, c.max_step_mm, c.max_step_deg, c.segmenter)
+    source: Any = session
+    if c.model == "fast":
+        rng = np.random.default_rng([seed, 1])
+        source = FastMeasurement(context.setup, session.truth(), context.fast_model, rng)
+    result = run_calibration(context.setup, context.protocol, source, settings, lambda text: None)
+    return assembly, session, result
+
+
+def cause_of(stop_reason: str) -> str:
+    """The failure cause of a loop's stop reason (``none`` when it converged)."""
+    reason = stop_reason.lower()
+    for needle, cause in (
+        ("within tolerance", "none"),
+        ("iteration limit", "iteration_limit"),
+        ("grew", "diverged"),
+        ("cannot explain", "unexplained_error"),
+        ("no progress", "no_progress"),
+        ("earlier plane", "earlier_plane"),
+    ):
+        if needle in reason:
+            return cause
+    return "error"
+
+
+def true_residuals(context: Context, software: Any, physical: Any) -> dict[str, Any]:
+    """The hidden physical robot's errors under the final software: {plane: (mm, deg)}."""
+    from rcmcal.analysis import PlaneAnalyzer
+
+    analyzer = PlaneAnalyzer(context.setup, context.protocol.maneuver, software=software)
+    return {p: (m.position_mm, m.deviation_deg) for p, m in analyzer.measure(physical).items()}
+
+
+def run_sample(config: StudyConfig, seed: int) -> dict[str, Any]:
+    """One study sample: its row (seed, outcome, cause, maneuvers, residuals, drawn errors)."""
+    start = time.perf_counter()
+    context = load_context(config)
+    planes = [s["plane"] for s in config.protocol["steps"]]
+    assembly = draw_assembly(context.tolerances, seed)
+    row: dict[str, Any] = {"seed": seed}
+    try:
+        assembly, session, result = calibrate_sample(context, seed)
+    except Exception as exc:  # noqa: BLE001 - a sample's failure is a row, never the study's
+        text = str(exc) if isinstance(exc, RcmcalError) else f"{type(exc).__name__}: {exc}"
+        row.update(success=0, converged=0, cause="error", stop_reason=text)
+        row.update({f"maneuvers_{p}": math.nan for p in planes})
+        for p in planes:
+            row.update({f"true_position_mm_{p}": math.nan, f"true_deviation_deg_{p}": math.nan})
+    else:
+        true = true_residuals(context, result.software, session.truth())
+        truly_ok = all(
+            abs(true[p][0]) < config.tolerance_mm and abs(true[p][1]) < config.tolerance_deg
+            for p in planes
+        )
+        cause = cause_of(result.stop_reason)
+        if cause == "none" and not truly_ok:
+            cause = "false_convergence"
+        row.update(
+            success=int(result.converged and truly_ok),
+            converged=int(result.converged),
+            cause=cause,
+            stop_reason=result.stop_reason,
+        )
+        row.update({f"maneuvers_{p}": result.maneuvers.get(p, 0) for p in planes})
+        for p in planes:
+            row[f"true_position_mm_{p}"] = true[p][0]
+            row[f"true_deviation_deg_{p}"] = true[p][1]
+    for t in context.tolerances:
+        row[f"drawn_{t.name}_{t.unit}"] = assembly.errors[t.name]
+    row["elapsed_s"] = time.perf_counter() - start
+    return row
+
+
+def run_chunk(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
+    """:func:`run_sample` for several seeds (one Dask task)."""
+    return [run_sample(config, s) for s in seeds]
+
+
+def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
+    """Measured (rendered frames -> segment -> estimate) minus exact geometry, for every
+    maneuver of each seed's rendered calibration: the data the fast model is fitted from.
+    Rows ``{seed, plane, maneuver, position_mm, deviation_deg, exact_position_mm,
+    exact_deviation_deg}`` (errors, and the exact values they were made at; mm, deg); one that
+    fails before measuring is skipped."""
+    context = load_context(config)
+    out = []
+    for seed in seeds:
+        try:
+            _, session, result = calibrate_sample(context, seed)
+        except RcmcalError:
+            continue
+        exact_source = GeometricMeasurement(context.setup, session.truth())
+        counts: dict[str, int] = {}
+        for m in result.measurements:
+            software = context.setup.model.with_values(m.software)
+            controller = context.setup.controller(model=software)
+            s = context.protocol.maneuver
+            maneuver = controller.maneuver(
+                m.plane,
+                context.setup.plane_spec(m.plane).normal,
+                amplitude_rad=math.radians(s.amplitude_deg),
+                repetitions=s.repetitions,
+                samples_per_cycle=s.samples_per_cycle,
+            )
+            exact = exact_source.measure(m.plane, maneuver)
+            counts[m.plane] = counts.get(m.plane, 0) + 1
+            out.append(
+                {
+                    "seed": seed,
+                    "plane": m.plane,
+                    "maneuver": counts[m.plane],
+                    "position_mm": m.evaluation["rcm_to_tip_mm"] - exact.rcm_to_tip_mm,
+                    "deviation_deg": m.evaluation["deviation_deg"] - exact.deviation_deg,
+                    "exact_position_mm": exact.rcm_to_tip_mm - context.setup.rcm_distance_m * 1e3,
+                    "exact_deviation_deg": exact.deviation_deg,
+                }
+            )
+    return out

@@ -171,69 +171,24 @@ def _progress(args: argparse.Namespace, total: int, done: int):  # noqa: ANN202
 def run_study(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return run_replay(args)
-    if args.samples is None:
-        raise RcmcalError("--samples N is required (N >= 1 assemblies)")
     from rcmcal.io import atomic_write_text, print_json, to_json_text
     from rcmcal.study.fast_model import load_fast_model
     from rcmcal.study.report import write_report
-    from rcmcal.study.runner import dump_protocol, protocol_digest, run_chunk
     from rcmcal.study.store import ResultStore
     from rcmcal.study.summary import summarise
 
     store = ResultStore(args.output)
-    if Path(args.output).exists() and not Path(args.output).is_dir():
-        raise RcmcalError(f"-o {args.output} is a file; give a study directory")
-    if store.exists() and not args.resume:
-        raise RcmcalError(
-            f"{args.output} already holds a study; add --resume to continue it or give a new -o"
-        )
-    if args.resume and not store.exists():
-        raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
-    if args.scheduler:  # an unreachable scheduler fails first, in seconds
-        from rcmcal.study.executor import probe_scheduler
-
-        probe_scheduler(args.scheduler)
+    _check_study_folder(args, store)
     fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
     config, setup = _config(args, args.model, fast)  # bad tolerances fail here
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample
     try:
-        meta = {
-            "robot": setup.name,
-            "robot_argument": args.robot,
-            "urdf_checksum": setup.model.checksum,
-            "protocol_digest": protocol_digest(config.protocol),
-            "first_seed": args.seed,
-            "settings": _settings(config),
-            "tolerances": config.tolerances,
-        }
-        if args.resume:
-            store.check_resume(meta)
-            done = store.done_seeds()
-        else:
-            done = set()
-        meta["samples"] = args.samples
-        store.write_meta(meta)
-        atomic_write_text(Path(args.output) / "protocol.yaml", dump_protocol(config.protocol))
-        wanted = range(args.seed, args.seed + args.samples)
-        seeds = [s for s in wanted if s not in done]
-        bar = _progress(args, args.samples, args.samples - len(seeds))
-        started = time.monotonic()
-        try:
-            for rows in executor.map_chunks(run_chunk, config, seeds):
-                store.append(rows)
-                if bar:
-                    bar.update(len(rows))
-        finally:
-            store.close()
-            if bar:
-                bar.close()
-        wall_s = time.monotonic() - started
+        meta, seeds = _start_store(args, store, config, setup)
+        wall_s = _run_samples(args, store, executor, config, seeds)
     finally:
         executor.close()
-    wanted_set = set(wanted)
-    rows = sorted(
-        (r for r in store.iter_rows() if r["seed"] in wanted_set), key=lambda r: r["seed"]
-    )
+    wanted = set(range(args.seed, args.seed + args.samples))
+    rows = sorted((r for r in store.iter_rows() if r["seed"] in wanted), key=lambda r: r["seed"])
     planes = [s["plane"] for s in config.protocol["steps"]]
     summary = summarise(rows, planes, args.tolerance_mm, args.tolerance_deg)
     out = Path(args.output)
@@ -257,6 +212,67 @@ def run_study(args: argparse.Namespace) -> int:
     else:
         print_summary(document)
     return 0
+
+
+def _check_study_folder(args: argparse.Namespace, store) -> None:  # noqa: ANN001 - ResultStore
+    """Refuse, before anything runs: no sample count, a file as the folder, a study there
+    without --resume, --resume without a study, an unreachable scheduler (in seconds)."""
+    if args.samples is None:
+        raise RcmcalError("--samples N is required (N >= 1 assemblies)")
+    if Path(args.output).exists() and not Path(args.output).is_dir():
+        raise RcmcalError(f"-o {args.output} is a file; give a study directory")
+    if store.exists() and not args.resume:
+        raise RcmcalError(
+            f"{args.output} already holds a study; add --resume to continue it or give a new -o"
+        )
+    if args.resume and not store.exists():
+        raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
+    if args.scheduler:
+        from rcmcal.study.executor import probe_scheduler
+
+        probe_scheduler(args.scheduler)
+
+
+def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, list[int]]:  # noqa: ANN001
+    """Write (or, resuming, check) the study's metadata and protocol; the seeds still to run."""
+    from rcmcal.io import atomic_write_text
+    from rcmcal.study.runner import dump_protocol, protocol_digest
+
+    meta = {
+        "robot": setup.name,
+        "robot_argument": args.robot,
+        "urdf_checksum": setup.model.checksum,
+        "protocol_digest": protocol_digest(config.protocol),
+        "first_seed": args.seed,
+        "settings": _settings(config),
+        "tolerances": config.tolerances,
+    }
+    done: set[int] = set()
+    if args.resume:
+        store.check_resume(meta)
+        done = store.done_seeds()
+    meta["samples"] = args.samples
+    store.write_meta(meta)
+    atomic_write_text(Path(args.output) / "protocol.yaml", dump_protocol(config.protocol))
+    return meta, [s for s in range(args.seed, args.seed + args.samples) if s not in done]
+
+
+def _run_samples(args: argparse.Namespace, store, executor, config, seeds: list[int]) -> float:  # noqa: ANN001
+    """Run ``seeds`` on the executor, each row on disk as it finishes; the wall time, s."""
+    from rcmcal.study.runner import run_chunk
+
+    bar = _progress(args, args.samples, args.samples - len(seeds))
+    started = time.monotonic()
+    try:
+        for rows in executor.map_chunks(run_chunk, config, seeds):
+            store.append(rows)
+            if bar:
+                bar.update(len(rows))
+    finally:
+        store.close()
+        if bar:
+            bar.close()
+    return time.monotonic() - started
 
 
 def print_summary(doc: dict[str, Any]) -> None:

@@ -1,0 +1,129 @@
+"""Hardware-path timings: the PyBullet dry run, recording through OpenCV and pylon's emulation.
+
+    python benchmarks/hardware.py [--frames 40] [--repeat 3]
+
+Prints one JSON document. Frames are a simulated eye5dof maneuver (1600 x 1200 px, 0.04 mm/px).
+Basler figures need the basler extra; pylon's emulation is started with PYLON_CAMEMU=1 in a
+child process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+
+def _best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def _frames(folder: Path, count: int) -> None:
+    from rcmcal.cli import main
+
+    argv = ["simulate", "eye5dof", "--plane", "xz", "--frames", str(count), "--width", "1600"]
+    assert main([*argv, "--height", "1200", "--pixel-size-mm", "0.04", "-o", str(folder)]) == 0
+
+
+def dry_run(repeat: int) -> dict:
+    from rcmcal_plugins.pybullet_driver import PyBulletRobot
+
+    from rcmcal.resolve import resolve_robot
+
+    out = {}
+    for name in ("eye5dof", "vs060"):
+        setup = resolve_robot(name)
+        spec = setup.plane_specs[0]
+        maneuver = setup.controller().maneuver(spec.name, np.asarray(spec.normal, float))
+        robot = PyBulletRobot(setup, seed=1)
+        start = time.perf_counter()
+        robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)  # includes loading
+        first = time.perf_counter() - start
+        again = _best(
+            lambda: robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q), repeat
+        )
+        out[name] = {
+            "samples": len(maneuver.q),
+            "maneuver_duration_s": float(maneuver.times_s[-1]),
+            "first_execute_s": first,
+            "execute_s": again,
+            "max_lag": float(np.abs(robot.reached - maneuver.q).max()),
+        }
+        robot.close()
+    return out
+
+
+def record_opencv(folder: Path, work: Path, frames: int, repeat: int) -> dict:
+    from rcmcal.cli import main
+
+    video = work / "maneuver.mkv"
+    files = sorted(folder.glob("frame_*.png"))
+    first = cv2.imread(str(files[0]))
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 15.0, first.shape[1::-1])
+    for name in files:
+        writer.write(cv2.imread(str(name)))
+    writer.release()
+    counter = iter(range(10**6))
+
+    def once() -> None:
+        out = work / f"cv{next(counter)}"
+        argv = ["record", "--camera-driver", "opencv", "--camera-option", f"source={video}"]
+        assert main([*argv, "--frames", str(frames), "-o", str(out)]) == 0
+
+    seconds = _best(once, repeat)
+    return {"frames": frames, "wall_s": seconds, "frames_per_s": frames / seconds}
+
+
+def record_basler(folder: Path, work: Path, frames: int) -> dict | None:
+    try:
+        import pypylon  # noqa: F401
+    except ImportError:
+        return None
+    pfs = work / "replay.pfs"
+    pfs.write_text(
+        "# {05D8C294-F295-4dfb-9D01-096BD04049F4}\n# GenApi persistence file (version 3.5.0)\n"
+        f"Width\t1600\nHeight\t1200\nPixelFormat\tMono8\nTestImageSelector\tOff\n"
+        f"ImageFileMode\tOn\nImageFilename\t{folder}\n"
+    )
+    out = work / "basler"
+    env = {**os.environ, "PYLON_CAMEMU": "1"}
+    argv = [sys.executable, "-m", "rcmcal", "record", "--camera-driver", "basler"]
+    argv += ["--camera-option", f"pfs={pfs}", "--camera-option", "trigger=software"]
+    start = time.perf_counter()
+    subprocess.run([*argv, "--frames", str(frames), "-o", str(out)], check=True, env=env)
+    seconds = time.perf_counter() - start
+    return {"frames": frames, "wall_s_with_startup": seconds, "frames_per_s": frames / seconds}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=40)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        folder = work / "frames"
+        _frames(folder, args.frames)
+        result = {
+            "pybullet_dry_run": dry_run(args.repeat),
+            "record_opencv_ffv1": record_opencv(folder, work, args.frames, args.repeat),
+            "record_basler_emulation": record_basler(folder, work, args.frames),
+        }
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -17,11 +17,10 @@ Units: options in mm, degrees, s; SI inside.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -29,6 +28,7 @@ import rcmcal
 from rcmcal.drivers.options import DriverOption
 from rcmcal.drivers.spec import RobotDriverSpec
 from rcmcal.errors import ManeuverError, RcmcalError
+from rcmcal.io import quiet_fd
 
 #: PyBullet's default physics step, s.
 TIME_STEP_S = 1.0 / 240.0
@@ -54,22 +54,6 @@ OPTIONS = (
         minimum=0.0,
     ),
 )
-
-
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """PyBullet prints to the C-level stdout (build time, missing inertia); keep --json clean."""
-    import sys
-
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 class PyBulletRobot:
@@ -110,7 +94,7 @@ class PyBulletRobot:
     # -- the PyBullet world ---------------------------------------------------------------
 
     def _connect(self) -> None:
-        with _quiet_stdout():
+        with quiet_fd(1):  # PyBullet prints to the C stdout: keep --json clean
             import pybullet
 
             self._pb = pybullet

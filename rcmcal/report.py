@@ -28,7 +28,8 @@ img{max-width:100%}
 """
 
 
-def _png(fig: Any) -> str:
+def figure_png(fig: Any) -> str:
+    """A matplotlib figure as base64 PNG text (for an ``<img src="data:...">``)."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=90)
     return base64.b64encode(buffer.getvalue()).decode("ascii")
@@ -94,7 +95,7 @@ def plane_figures(measurements: list, needle_length_mm: float) -> dict[str, str]
             f"{plane}: after (verifying maneuver)",
         )
         fig.tight_layout()
-        figures[plane] = _png(fig)
+        figures[plane] = figure_png(fig)
         plt.close(fig)
     return figures
 

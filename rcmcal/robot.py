@@ -17,12 +17,10 @@ origins itself (:meth:`RobotModel.with_values`): no re-parsing, and fixed-joint 
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import hashlib
 import io
 import math
-import os
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
@@ -44,6 +42,7 @@ from rcmcal.descriptions import (
     read_structure,
 )
 from rcmcal.errors import RobotModelError
+from rcmcal.io import quiet_fd
 from rcmcal.units import joint_scale, joint_unit
 
 ORIGIN_COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -237,7 +236,7 @@ class RobotModel:
 
     def _build_pinocchio(self, root: ET.Element) -> pin.Model:
         try:
-            with _quiet_native_stderr():  # urdfdom prints its own messages; we report one line
+            with quiet_fd(2):  # urdfdom prints its own messages; we report one line
                 model = pin.buildModelFromXML(self._kinematic_xml(root))
         except (RuntimeError, ValueError) as exc:
             raise RobotModelError(f"Pinocchio cannot build {self.source}: {exc}") from None
@@ -519,20 +518,3 @@ class _ThreadData(threading.local):
         if self._data is None:
             self._data = self._model.createData()
         return self._data
-
-
-@contextlib.contextmanager
-def _quiet_native_stderr():
-    """Silence what C++ libraries write to file descriptor 2 (restored afterwards)."""
-    try:
-        saved = os.dup(2)
-    except OSError:
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)

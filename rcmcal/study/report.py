@@ -8,9 +8,7 @@ their seeds (``rcmcal study --replay SEED`` re-runs one), and which tolerance dr
 
 from __future__ import annotations
 
-import base64
 import html
-import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,19 +16,7 @@ from typing import Any
 import numpy as np
 
 from rcmcal.io import atomic_write_text
-
-STYLE = """
-body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222}
-table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}
-th{background:#eee}td:first-child,th:first-child{text-align:left}.ok{color:#080}.bad{color:#b00}
-img{max-width:100%}
-"""
-
-
-def _png(fig: Any) -> str:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
-    return base64.b64encode(buffer.getvalue()).decode("ascii")
+from rcmcal.report import STYLE, figure_png
 
 
 def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
@@ -75,7 +61,7 @@ def figures(
         ax.set_xlabel("maneuvers")
         ax.set_ylabel("samples")
     fig.tight_layout()
-    out["maneuvers"] = _png(fig)
+    out["maneuvers"] = figure_png(fig)
     plt.close(fig)
 
     fig, axes = plt.subplots(2, len(planes), figsize=(5 * len(planes), 6), squeeze=False)
@@ -97,7 +83,7 @@ def figures(
             ax.set_xlabel(unit)
             ax.set_ylabel("samples")
     fig.tight_layout()
-    out["residuals"] = _png(fig)
+    out["residuals"] = figure_png(fig)
     plt.close(fig)
 
     sens = summary.get("sensitivity", [])[:6]
@@ -122,7 +108,7 @@ def figures(
         ax.set_title("success rate by quartile of |drawn error|")
         ax.legend(fontsize=8, ncol=3, loc="lower left")
         fig.tight_layout()
-        out["sensitivity"] = _png(fig)
+        out["sensitivity"] = figure_png(fig)
         plt.close(fig)
     return out
 

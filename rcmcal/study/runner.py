@@ -34,11 +34,21 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.calibration import GeometricMeasurement, LoopSettings, PlaneReading, run_calibration
+from rcmcal.analysis import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM
+from rcmcal.calibration import (
+    MAX_STEP_DEG,
+    MAX_STEP_MM,
+    GeometricMeasurement,
+    LoopSettings,
+    PlaneReading,
+    run_calibration,
+)
+from rcmcal.calibration.loop import DEFAULT_MAX_ITERATIONS
 from rcmcal.errors import RcmcalError
 from rcmcal.protocol import Protocol
 from rcmcal.rcm import Maneuver
 from rcmcal.robot_setup import RobotSetup
+from rcmcal.simulation import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
 from rcmcal.study.fast_model import FastModel, from_document
 from rcmcal.study.tolerances import Tolerance, draw_assembly, parse_tolerances
 
@@ -78,14 +88,14 @@ class StudyConfig:
     model: str = "fast"
     fast_model: Mapping[str, Any] | None = None
     method: str = "gauss-newton"
-    tolerance_mm: float = 0.5
-    tolerance_deg: float = 1.0
-    max_iterations: int = 6
-    max_step_mm: float = 5.0
-    max_step_deg: float = 5.0
-    width: int = 4024
-    height: int = 3036
-    pixel_size_mm: float = 0.016
+    tolerance_mm: float = DEFAULT_TOLERANCE_MM
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    max_iterations: int = DEFAULT_MAX_ITERATIONS
+    max_step_mm: float = MAX_STEP_MM
+    max_step_deg: float = MAX_STEP_DEG
+    width: int = CAMERA_WIDTH
+    height: int = CAMERA_HEIGHT
+    pixel_size_mm: float = CAMERA_PIXEL_SIZE_MM
     segmenter: str = "opencv"
 
     @cached_property

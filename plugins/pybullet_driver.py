@@ -7,6 +7,7 @@ with the URDF's velocity and effort limits. The driver returns the joint states 
 reached, and refuses (nothing further moves) when:
 
 - the trajectory leaves the joint limits or jumps (the same check a real driver runs);
+- two links that are not parent and child collide (their ``<collision>`` shapes);
 - a joint trails its command by more than ``max_tracking_deg`` / ``max_tracking_mm``: the
   timing asks more than the motors give;
 - PyBullet's own URDF parser places the tip differently from rcmcal's Pinocchio model (more
@@ -103,7 +104,11 @@ class PyBulletRobot:
                 handle.write(self.physical.to_xml())
             try:
                 self._body = pybullet.loadURDF(
-                    handle.name, useFixedBase=True, physicsClientId=self._client
+                    handle.name,
+                    useFixedBase=True,
+                    flags=pybullet.URDF_USE_SELF_COLLISION
+                    | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
+                    physicsClientId=self._client,
                 )
             except pybullet.error as exc:
                 raise RcmcalError(f"PyBullet cannot load {self.physical.source}: {exc}") from None
@@ -140,13 +145,15 @@ class PyBulletRobot:
         from rcmcal.rcm import check_trajectory
 
         q = np.asarray(q, dtype=float)
-        check_trajectory(self.setup.model, joint_names, q)  # before anything moves
+        check_trajectory(self.setup.model, joint_names, q, np.asarray(times_s))  # before it moves
         if self._client is None:
             self._connect()
         self._check_model(joint_names, q[0])
         indices = [self._joints[name] for name in joint_names]
         for index, value in zip(indices, q[0]):
             self._pb.resetJointState(self._body, index, float(value), physicsClientId=self._client)
+        self._pb.performCollisionDetection(physicsClientId=self._client)
+        self._check_self_collision(0)  # the start pose itself
         reached = [q[0].copy()]
         for k in range(1, len(q)):
             steps = max(1, round(float(times_s[k] - times_s[k - 1]) / TIME_STEP_S))
@@ -154,6 +161,7 @@ class PyBulletRobot:
             for _ in range(steps):
                 self._pb.stepSimulation(physicsClientId=self._client)
             reached.append(self._states(indices))
+            self._check_self_collision(k)  # first: a collision also makes the joints lag
             self._check_tracking(joint_names, k, q[k], reached[-1])
         self.reached = np.array(reached)
         return self.reached
@@ -187,6 +195,19 @@ class PyBulletRobot:
                     f"{unit} at sample {k} (at most {self.tracking[kind] * scale:.3g} {unit}); "
                     "slow the maneuver down or check the velocity and effort limits"
                 )
+
+    def _check_self_collision(self, k: int) -> None:
+        """Refuse when two links that are not parent and child touch (their URDF ``<collision>``
+        shapes; a description without them cannot collide)."""
+        contacts = self._pb.getContactPoints(
+            bodyA=self._body, bodyB=self._body, physicsClientId=self._client
+        )
+        if contacts:
+            names = {index: name for name, index in self._links.items()}
+            a, b = names.get(contacts[0][3], "base"), names.get(contacts[0][4], "base")
+            raise ManeuverError(
+                f"dry run: links {a!r} and {b!r} collide at sample {k}; nothing further moves"
+            )
 
     def _check_model(self, names: Sequence[str], q0: np.ndarray) -> None:
         """PyBullet's reading of the URDF places the tip where Pinocchio does."""

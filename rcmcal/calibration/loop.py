@@ -173,7 +173,7 @@ class CalibrationLoop:
         """Command one maneuver in ``plane`` with the current software model and measure it."""
         try:
             maneuver = self._maneuver(plane)
-            check_trajectory(self.software, maneuver.joint_names, maneuver.q)  # before it moves
+            check_trajectory(self.software, maneuver.joint_names, maneuver.q, maneuver.times_s)
         except ManeuverError as exc:
             if self.software.values == self.setup.model.values:
                 raise  # the starting model cannot pivot: bad input, nothing to fall back on

@@ -89,6 +89,9 @@ class RigMeasurement:
         camera.driver.start()
         try:
             reached = self.robot_driver.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
+        except BaseException:  # Ctrl-C, SIGTERM or a driver error mid-maneuver: stop the robot
+            self._stop_robot()
+            raise
         finally:
             frames = camera.driver.stop()
         if not frames:
@@ -107,6 +110,16 @@ class RigMeasurement:
             lag = np.abs(np.asarray(reached) - maneuver.q)
             details["tracking_error_max"] = float(lag.max()) if lag.size else 0.0
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], details)
+
+    def _stop_robot(self) -> None:
+        """Ask the robot driver to stop (drivers that can, have ``stop()``); never raises, so
+        the interrupt or error that caused it is the one reported."""
+        stop = getattr(self.robot_driver, "stop", None)
+        if stop is not None:
+            try:
+                stop()
+            except Exception:  # noqa: BLE001 - already unwinding from the first failure
+                pass
 
     def truth(self):  # noqa: ANN201 - RobotModel | None
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""

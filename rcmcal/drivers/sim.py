@@ -58,7 +58,7 @@ class SimRobotDriver:
         self.reached: np.ndarray | None = None
 
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> np.ndarray:
-        check_trajectory(self.physical, joint_names, np.asarray(q))
+        check_trajectory(self.physical, joint_names, np.asarray(q), np.asarray(times_s))
         self.reached = np.array(q, dtype=float)
         return self.reached
 

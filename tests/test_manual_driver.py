@@ -139,3 +139,67 @@ def test_listed_by_rcmcal_plugins(cli):
 def test_factory_refuses_a_bad_wait(eye5dof, tmp_path):
     with pytest.raises(RcmcalError):
         ManualRobot(eye5dof, folder=str(tmp_path), wait="later")
+
+
+class FolderCamera:
+    """A camera whose ``stop()`` hands back a recorded maneuver's frames (as ``wait=frames``
+    expects of a camera that waits for them)."""
+
+    def __init__(self, folder):
+        self.folder, self.started = folder, 0
+
+    def open(self):
+        pass
+
+    def close(self):
+        pass
+
+    def start(self):
+        self.started += 1
+
+    def stop(self):
+        import cv2
+
+        from rcmcal.drivers.frames import Frame
+
+        paths = sorted(self.folder.glob("frame_*.png"))
+        return [
+            Frame(cv2.imread(str(p), cv2.IMREAD_UNCHANGED), i, float(i))
+            for i, p in enumerate(paths)
+        ]
+
+
+@pytest.fixture(scope="module")
+def recorded(maneuver, tmp_path_factory):
+    """A simulated maneuver's frames (small, 30 of them), recorded once."""
+    from rcmcal.cli import main
+
+    frames = tmp_path_factory.mktemp("frames")
+    args = ["--frames", "30", "--width", "800", "--height", "600", "--pixel-size-mm", "0.08"]
+    assert (
+        main(["simulate", "eye5dof", "--plane", maneuver.plane_name, *args, "-o", str(frames)]) == 0
+    )
+    return frames
+
+
+@pytest.mark.parametrize("wait", ["enter", "frames"])
+def test_composes_with_the_rig_measurement(
+    eye5dof, maneuver, recorded, tmp_path, monkeypatch, wait
+):
+    from rcmcal.calibration.rig_session import PlaneCamera, RigMeasurement
+
+    frames = recorded
+    monkeypatch.setattr(sys, "stdin", io.StringIO("\n" if wait == "enter" else ""))
+    camera = FolderCamera(frames)
+    rig = RigMeasurement(
+        robot(eye5dof, tmp_path, wait=wait),
+        {maneuver.plane_name: PlaneCamera(camera, pixel_size_mm=0.08)},
+        needle_length_mm=35.0,
+    )
+    with rig:
+        reading = rig.measure(maneuver.plane_name, maneuver)
+    assert camera.started == 1
+    assert (tmp_path / "out" / "maneuver_001.yaml").is_file()
+    assert "tracking_error_max" not in reading.details  # the manual robot reports no states
+    truth = json.loads((frames / "truth.json").read_text())
+    assert reading.details["rcm_to_tip_mm"] == pytest.approx(truth["rcm_to_tip_mm"], abs=0.1)

@@ -163,7 +163,11 @@ class ManualRobot:
             flush=True,
         )
         if self.wait == "enter":
-            self._wait_for_enter()
+            try:
+                self._wait_for_enter()
+            except KeyboardInterrupt:  # Ctrl-C (or SIGTERM) while the robot may be moving
+                self.stop()
+                raise
         return None
 
     def _wait_for_enter(self) -> None:

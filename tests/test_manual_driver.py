@@ -203,3 +203,41 @@ def test_composes_with_the_rig_measurement(
     assert "tracking_error_max" not in reading.details  # the manual robot reports no states
     truth = json.loads((frames / "truth.json").read_text())
     assert reading.details["rcm_to_tip_mm"] == pytest.approx(truth["rcm_to_tip_mm"], abs=0.1)
+
+
+def test_ctrl_c_while_waiting_tells_the_operator(eye5dof, maneuver, tmp_path, monkeypatch, capsys):
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("builtins.input", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        robot(eye5dof, tmp_path).execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
+    assert "stop the robot" in capsys.readouterr().err
+    assert (tmp_path / "out" / "maneuver_001.yaml").is_file()  # whole files, kept
+
+
+def test_the_rig_files_of_the_hardware_doc_are_valid(tmp_path):
+    """Every ```yaml rig block of docs/hardware.md loads, and its options fit the drivers."""
+    import re
+    from pathlib import Path
+
+    from rcmcal_plugins import basler_camera
+
+    from rcmcal.rig import load_rig
+    from rcmcal.testing import registry_with
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "hardware.md").read_text()
+    rigs = [b for b in re.findall(r"^```yaml\n(.*?)^```", doc, re.M | re.S) if "cameras:" in b]
+    assert rigs
+    registry = registry_with(manual_driver, basler_camera)
+    for index, text in enumerate(rigs):
+        for name in re.findall(r"camera_file:\s*(\S+)", text):
+            (tmp_path / name).write_text("camera file stand-in\n")
+        (tmp_path / f"rig{index}.yaml").write_text(text)
+        rig = load_rig(tmp_path / f"rig{index}.yaml")
+        driver = registry.robot_driver(rig.robot.driver)
+        parse_options(driver.options, rig.robot.options, driver.name)
+        assert set(rig.cameras) == {"xz", "xy"}
+        for camera in rig.cameras.values():
+            spec = registry.camera_driver(camera.driver)
+            parse_options(spec.options, camera.options, spec.name)

@@ -154,7 +154,7 @@ class ManualRobot:
             )
         print(
             f"\nrcmcal manual driver, maneuver {number}: wrote {csv_path} (time_s and joints in "
-            f"degrees / mm) and {yaml_path} (ROS trajectory_msgs/JointTrajectory, rad / m), "
+            f"degrees / mm) and {yaml_path} (ROS 2 trajectory_msgs/msg/JointTrajectory, rad / m), "
             f"{len(times_s)} samples over {duration:.1f} s for joints {', '.join(joint_names)}. "
             "Move the robot to the first sample's pose, then run the trajectory on its controller "
             f'(ROS 2: ros2 topic pub --once TOPIC trajectory_msgs/msg/JointTrajectory "$(cat {yaml_path})"); '

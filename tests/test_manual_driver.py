@@ -241,3 +241,15 @@ def test_the_rig_files_of_the_hardware_doc_are_valid(tmp_path):
         for camera in rig.cameras.values():
             spec = registry.camera_driver(camera.driver)
             parse_options(spec.options, camera.options, spec.name)
+
+
+def test_no_enter_within_the_timeout_is_one_line(eye5dof, maneuver, tmp_path, monkeypatch):
+    import os
+
+    read, write = os.pipe()  # a real descriptor that never becomes readable
+    with os.fdopen(read) as stdin, os.fdopen(write, "w"):
+        monkeypatch.setattr(sys, "stdin", stdin)
+        driver = robot(eye5dof, tmp_path, timeout_s="0.05")
+        with pytest.raises(RcmcalError, match=r"no Enter within 0.05 s") as info:
+            driver.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
+    assert "\n" not in str(info.value)

@@ -376,3 +376,21 @@ def test_third_party_drivers_register_through_the_hooks():
     assert registry.robot_driver("labarm").description == "lab arm"
     with pytest.raises(Exception, match="unknown camera driver 'nope'"):
         registry.camera_driver("nope")
+
+
+def test_a_background_capture_is_bounded_in_memory(monkeypatch):
+    import time
+
+    from rcmcal.drivers import frames as frames_module
+    from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
+
+    class Endless(BackgroundCapture):
+        def grab(self, count, timeout_s=None):
+            return [Frame(np.zeros((100, 100), np.uint8), 0, now_s())]
+
+    monkeypatch.setattr(frames_module, "MAX_BACKGROUND_BYTES", 10 * 100 * 100)
+    camera = Endless()
+    camera.start()
+    time.sleep(0.2)
+    with pytest.raises(CameraError, match="holds 10 frames"):
+        camera.stop()

@@ -22,8 +22,10 @@ import numpy as np
 
 from rcmcal.errors import RcmcalError
 
-#: Frames one background capture keeps at most (a 15 fps camera for about 18 minutes).
+#: Frames one background capture keeps at most (a 15 fps camera for about 18 minutes) ...
 MAX_BACKGROUND_FRAMES = 16384
+#: ... and bytes (about 330 frames of 12 MP): a maneuver that runs longer is an error.
+MAX_BACKGROUND_BYTES = 4 * 2**30
 
 
 class CameraError(RcmcalError):
@@ -88,8 +90,15 @@ class BackgroundCapture:
         self._thread.start()
 
     def _run(self) -> None:
+        held = 0
         try:
-            while not self._stopping.is_set() and len(self._frames) < MAX_BACKGROUND_FRAMES:
+            while not self._stopping.is_set():
+                if len(self._frames) >= MAX_BACKGROUND_FRAMES or held >= MAX_BACKGROUND_BYTES:
+                    raise CameraError(
+                        f"the capture holds {len(self._frames)} frames ({held / 2**30:.1f} GiB) "
+                        "and the motion has not ended; stopped capturing (a hardware trigger "
+                        "captures only while the robot moves)"
+                    )
                 frames = self.grab(1)
                 if not frames:
                     break
@@ -98,6 +107,7 @@ class BackgroundCapture:
                 self._frames.append(
                     Frame(frame.image, index, frame.host_time_s, frame.camera_time_s)
                 )
+                held += frame.image.nbytes
         except BaseException as exc:  # handed to the caller by stop()
             self._error = exc
 

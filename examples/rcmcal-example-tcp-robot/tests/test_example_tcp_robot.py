@@ -238,3 +238,13 @@ def test_the_fake_server_runs_from_the_command_line(setup):
     finally:
         process.terminate()
         process.wait(10)
+
+
+def test_the_readme_python_example_runs():
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    (block,) = [b.split("```", 1)[0] for b in readme.split("```python\n")[1:]]
+    namespace: dict = {}
+    exec(compile(block, "README.md", "exec"), namespace)
+    np.testing.assert_array_equal(namespace["reached"], namespace["maneuver"].q)

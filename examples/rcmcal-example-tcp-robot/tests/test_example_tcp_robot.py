@@ -16,7 +16,9 @@ import rcmcal_example_tcp_robot
 from rcmcal_example_tcp_robot import TcpRobot
 from rcmcal_example_tcp_robot.fake_server import FakeController
 
+import rcmcal
 from rcmcal.drivers.options import DriverOptionError, parse_options
+from rcmcal.drivers.spec import RobotDriverSpec
 from rcmcal.errors import RcmcalError
 from rcmcal.resolve import resolve_robot
 from rcmcal.testing import registry_with
@@ -248,3 +250,45 @@ def test_the_readme_python_example_runs():
     namespace: dict = {}
     exec(compile(block, "README.md", "exec"), namespace)
     np.testing.assert_array_equal(namespace["reached"], namespace["maneuver"].q)
+
+
+class _WatchedTcpRobot(TcpRobot):
+    """The TCP driver with what rcmcal's simulated cameras render: the robot that moves (here the
+    nominal model: the fake controller reaches what it is told) and the states it reached."""
+
+    def __init__(self, setup, **options) -> None:  # noqa: ANN001
+        super().__init__(setup, **options)
+        self.physical = setup.model
+
+
+class _WatchedPlugin:
+    @staticmethod
+    @rcmcal.hookimpl
+    def rcmcal_robot_drivers():  # noqa: ANN205
+        return [
+            RobotDriverSpec(
+                name="example-tcp-watched",
+                description="example-tcp, watched by simulated cameras (test)",
+                factory=_WatchedTcpRobot,
+                options=rcmcal_example_tcp_robot.OPTIONS,
+            )
+        ]
+
+
+def test_a_plane_is_measured_through_the_tcp_driver(server, setup, maneuver):
+    """rcmcal's rig path end to end: the driver built from its options by rcmcal, a maneuver
+    over TCP, simulated cameras rendering the reached states, the RCM measured from the frames."""
+    from rcmcal_plugins import sim_driver
+
+    from rcmcal.calibration.rig_session import build_rig_measurement
+    from rcmcal.rig import CameraChoice, DriverChoice
+
+    registry = registry_with(sim_driver, _WatchedPlugin())
+    robot = DriverChoice("example-tcp-watched", {"host": server.host, "port": str(server.port)})
+    cameras = {spec.name: CameraChoice("sim") for spec in setup.plane_specs}
+    rig = build_rig_measurement(setup, registry, robot, cameras, needle_length_mm=35.0)
+    with rig:
+        reading = rig.measure(maneuver.plane_name, maneuver)
+    assert [r["cmd"] for r in server.requests] == ["hello", "trajectory"]
+    assert reading.details["tracking_error_max"] == 0.0
+    assert reading.rcm_to_tip_mm == pytest.approx(setup.rcm_distance_m * 1e3, abs=0.2)

@@ -44,7 +44,6 @@ class TcpRobot:
         port: int = 5555,
         timeout_s: float = 5.0,
         speed_scale: float = 1.0,
-        **_ignored: Any,
     ) -> None:
         if not 0.0 < speed_scale <= 1.0:
             raise RcmcalError(f"example-tcp: speed_scale {speed_scale!r} is not in (0, 1]")

@@ -99,14 +99,33 @@ CAMERA_HEIGHT = 3036
 CAMERA_PIXEL_SIZE_MM = 0.016
 
 
+#: The simulated camera's distance from its plane (mm): a pinhole at about the paper's 150 mm.
+CAMERA_WORKING_DISTANCE_MM = 150.0
+
+
 @dataclass(frozen=True)
 class CameraSettings:
-    """Simulated camera settings (the paper's camera by default): pixels, mm per pixel."""
+    """Simulated camera settings (the paper's camera by default).
+
+    Attributes:
+        width, height: image size, px.
+        pixel_size_mm: mm per pixel at the plane (at the point the camera looks at).
+        look_seed: noise and lighting seed.
+        working_distance_mm: the pinhole's distance from the plane, mm.
+        tilt_deg: the camera orbits the point it looks at by these angles about its own x and
+            y axes (degrees): a perspective view of the plane.
+        k1: radial lens distortion (OpenCV's k1; 0: none).
+        solids: draw needle and hub as cylinders in perspective (the hub face seen obliquely).
+    """
 
     width: int = CAMERA_WIDTH
     height: int = CAMERA_HEIGHT
     pixel_size_mm: float = CAMERA_PIXEL_SIZE_MM
     look_seed: int = 0
+    working_distance_mm: float = CAMERA_WORKING_DISTANCE_MM
+    tilt_deg: tuple[float, float] = (0.0, 0.0)
+    k1: float = 0.0
+    solids: bool = False
 
 
 def vision_plane(plane: WorkingPlane):  # noqa: ANN201 - rcmcal.vision.camera.Plane
@@ -134,12 +153,33 @@ class SimulatedCameras:
         length = self.setup.needle_length_m
         # centred on the middle of the needle at home, which the plane's first axis follows
         centre = (self.setup.rcm_distance_m - 0.5 * length, 0.0)
+        settings = self.settings
         return plane_camera(
             vision_plane(plane),
-            self.settings.pixel_size_mm * 1e-3,
-            self.settings.width,
-            self.settings.height,
+            settings.pixel_size_mm * 1e-3,
+            settings.width,
+            settings.height,
+            working_distance_m=settings.working_distance_mm * 1e-3,
             center=centre,
+            tilt_deg=tuple(settings.tilt_deg),
+            dist=np.array([settings.k1, 0.0, 0.0, 0.0, 0.0]) if settings.k1 else None,
+        )
+
+    def camera_model(self, plane_name: str):  # noqa: ANN201 - rcmcal.vision.camera_model.CameraModel
+        """The true camera file of a plane's camera: its K, distortion and the plane's pose in
+        the plane's own coordinates (origin at the RCM, axes e1, e2, normal): what
+        ``camera-calibrate`` measures with the board in the needle's plane."""
+        import cv2
+
+        from rcmcal.vision.camera_model import CameraModel
+
+        camera, plane = self.camera(plane_name), self.planes[plane_name]
+        board = np.stack([plane.basis[0], plane.basis[1], plane.normal], axis=1)  # columns
+        rotation = camera.R @ board
+        translation = camera.R @ plane.origin + camera.t
+        rvec = cv2.Rodrigues(rotation)[0].ravel()
+        return CameraModel(
+            camera.width, camera.height, camera.K, camera.dist, rvec, translation, 0.0
         )
 
     def pixel_size_mm(self, plane_name: str) -> float:
@@ -151,7 +191,10 @@ class SimulatedCameras:
         if plane_name not in self._renderers:
             seed = self.settings.look_seed * 1000 + list(self.planes).index(plane_name)
             self._renderers[plane_name] = NeedleRenderer(
-                self.camera(plane_name), vision_plane(self.planes[plane_name]), seed=seed
+                self.camera(plane_name),
+                vision_plane(self.planes[plane_name]),
+                seed=seed,
+                solids=self.settings.solids,
             )
         return self._renderers[plane_name]
 
@@ -233,6 +276,8 @@ REPETITIONS = 2
 MIN_FRAMES = 16  #: two pivots of at least 8 samples each
 MAX_FRAMES = 10_000
 MIN_IMAGE_SIZE, MAX_IMAGE_SIZE = 64, 16_384
+#: The true camera file ``simulate`` writes beside the frames (``evaluate --camera``).
+CAMERA_FILE = "camera.yaml"
 FRAME_PATTERN = re.compile(r"^frame_\d+\.png$")
 
 
@@ -329,9 +374,10 @@ def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> 
     est = estimate_rcm(shoulders, directions, setup.needle_length_m)
     camera = session.cameras.camera(job.plane)
     plane = vision_plane(session.planes[job.plane])
-    renderer = NeedleRenderer(camera, plane, look, job.seed)
+    renderer = NeedleRenderer(camera, plane, look, job.seed, solids=job.camera.solids)
     length = setup.needle_length_m
     write_frames(folder, (renderer.render(s, d, length) for s, d in zip(shoulders, directions)))
+    session.cameras.camera_model(job.plane).save(folder / CAMERA_FILE)
     truth = {
         "plane": job.plane,
         "pixel_size_mm": float(job.camera.pixel_size_mm),
@@ -348,6 +394,7 @@ def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> 
         "seed": int(job.seed),
         "robot": setup.name,
         "camera": camera.to_dict(),
+        "camera_file": CAMERA_FILE,
     }
     atomic_write_text(folder / "truth.json", to_json_text(truth))
     return truth

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from rcmcal.commands.argtypes import integer, positive, seed
+from rcmcal.commands.argtypes import finite, integer, positive, seed
 from rcmcal.commands.robot_args import add_robot_arguments
 from rcmcal.io import print_json
 from rcmcal.simulation import (
     CAMERA_HEIGHT,
     CAMERA_PIXEL_SIZE_MM,
     CAMERA_WIDTH,
+    CAMERA_WORKING_DISTANCE_MM,
     MAX_FRAMES,
     MAX_IMAGE_SIZE,
     MIN_FRAMES,
@@ -18,6 +19,19 @@ from rcmcal.simulation import (
 )
 
 IMAGE_SIZE = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
+#: Largest camera tilt, degrees (beyond it the plane is seen too obliquely to measure).
+MAX_TILT_DEG = 60.0
+
+
+def _tilt(text: str) -> tuple[float, float]:
+    """``AX,AY`` in degrees, each within +-MAX_TILT_DEG."""
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"{text!r} is not AX,AY (two angles in degrees)")
+    angles = tuple(finite(p) for p in parts)
+    if any(abs(a) > MAX_TILT_DEG for a in angles):
+        raise argparse.ArgumentTypeError(f"{text!r}: each angle within +-{MAX_TILT_DEG:g} deg")
+    return angles
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,6 +69,24 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"mm per pixel at the plane ({CAMERA_PIXEL_SIZE_MM:g})",
     )
     sm.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
+    lens = sm.add_argument_group("the simulated camera's lens and view (pinhole)")
+    lens.add_argument(
+        "--working-distance-mm",
+        type=positive,
+        default=CAMERA_WORKING_DISTANCE_MM,
+        help=f"the camera's distance from the plane ({CAMERA_WORKING_DISTANCE_MM:g})",
+    )
+    lens.add_argument(
+        "--tilt-deg",
+        type=_tilt,
+        default=(0.0, 0.0),
+        metavar="AX,AY",
+        help="tilt the camera about its x and y axes (degrees; 0,0)",
+    )
+    lens.add_argument("--k1", type=finite, default=0.0, help="radial lens distortion k1 (0)")
+    lens.add_argument(
+        "--solids", action="store_true", help="needle and hub as cylinders in perspective"
+    )
     sm.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder")
     sm.add_argument(
         "--overwrite",
@@ -83,7 +115,15 @@ def run_simulate(args: argparse.Namespace) -> int:
         plane=args.plane,
         frames=args.frames,
         amplitude_deg=args.amplitude_deg,
-        camera=CameraSettings(args.width, args.height, args.pixel_size_mm),
+        camera=CameraSettings(
+            args.width,
+            args.height,
+            args.pixel_size_mm,
+            working_distance_mm=args.working_distance_mm,
+            tilt_deg=args.tilt_deg,
+            k1=args.k1,
+            solids=args.solids,
+        ),
         seed=args.seed,
         perturbation=parse_perturbation(setup, args.perturb),
     )
@@ -93,6 +133,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         print(
             f"wrote {truth['frames']} frames to {args.output}: RCM {truth['rcm_to_tip_mm']:.3f} mm "
-            f"from the tip, deviation {truth['deviation_deg']:+.3f} deg (truth.json)"
+            f"from the tip, deviation {truth['deviation_deg']:+.3f} deg (truth.json; the true "
+            f"camera file: {truth['camera_file']})"
         )
     return 0

@@ -1,0 +1,83 @@
+"""Live-measurement benchmark: ms per 12-MP frame, full-frame path vs tracked window. JSON.
+
+    python benchmarks/live.py [--frames 60] [--runs 3]
+
+One pivot maneuver (+-6 deg, 60 samples per cycle, one cycle, 4024 x 3036 uint8 grey, the
+``default`` look) is rendered once and held in memory, as grabbed buffers would be. Each run
+measures every frame through the full-frame path (``segment_and_observe``) and through one
+:class:`~rcmcal.vision.live.LiveTracker` (the first frame is a full-frame search); one core,
+``cv2.setNumThreads(1)``. Reported: the best run's mean ms per frame, and the median per frame
+over all runs; the tracker's counts; the largest per-frame disagreement between the two paths.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import cv2
+import numpy as np
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
+from rcmcal.vision.evaluate import segment_and_observe
+from rcmcal.vision.live import LiveTracker
+from rcmcal.vision.maneuver import render_plane_maneuver, stage_maneuver
+
+W, H, PX = 4024, 3036, 0.016e-3
+
+
+def _timed(fn, frames):  # noqa: ANN001, ANN202
+    out, times = [], []
+    for f in frames:
+        t = time.perf_counter()
+        out.append(fn(f))
+        times.append(time.perf_counter() - t)
+    return out, times
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--runs", type=int, default=3)
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+    m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.7e-3, cycles=1, frames=args.frames)
+    frames, _, _ = render_plane_maneuver(m, PX, W, H, seed=2)
+    seg = OpenCVSegmenter()
+    full_runs, tracked_runs, all_full, all_tracked = [], [], [], []
+    for _ in range(args.runs):
+        full, tf = _timed(lambda f: segment_and_observe(f, seg), frames)
+        tracker = LiveTracker(seg)
+        tracked, tt = _timed(tracker.observe, frames)
+        full_runs.append(float(np.mean(tf)))
+        tracked_runs.append(float(np.mean(tt)))
+        all_full += tf
+        all_tracked += tt
+    ds = max(float(np.abs(a.shoulder_px - b.shoulder_px).max()) for a, b in zip(full, tracked))
+    dd = max(float(np.abs(a.direction_px - b.direction_px).max()) for a, b in zip(full, tracked))
+    doc = {
+        "image": {"width": W, "height": H, "dtype": "uint8"},
+        "frames": args.frames,
+        "runs": args.runs,
+        "one_core": True,
+        "full_frame_ms": {
+            "best_run_mean": round(min(full_runs) * 1e3, 2),
+            "median_frame": round(float(np.median(all_full)) * 1e3, 2),
+        },
+        "tracked_ms": {
+            "best_run_mean": round(min(tracked_runs) * 1e3, 2),
+            "median_frame": round(float(np.median(all_tracked)) * 1e3, 2),
+        },
+        "tracker": vars(tracker.stats),
+        "all_ok": all(o.ok for o in tracked) and all(o.ok for o in full),
+        "max_shoulder_diff_px": round(ds, 5),
+        "max_direction_diff": float(f"{dd:.3g}"),
+    }
+    print(json.dumps(doc, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

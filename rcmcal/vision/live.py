@@ -31,6 +31,9 @@ AMPLITUDE_DEG = 6.0
 SAMPLES_PER_CYCLE = 60
 #: Safety factor on the largest motion between two frames.
 MARGIN_FACTOR = 3.0
+#: Backlight around the needle, as a fraction of its length: the ROI's own background fit
+#: needs enough of it beside a wide hub (a hub filling the ROI's edge reads as foreground).
+CONTEXT_FRACTION = 0.1
 #: Smallest ROI side, in segmenter strides (the background fit needs a few grid cells).
 MIN_ROI_STRIDES = 64
 
@@ -100,7 +103,7 @@ class LiveTracker:
     def _roi(self, H: int, W: int, k: int) -> tuple[int, int, int, int]:
         u0, v0, u1, v1 = self._box  # type: ignore[misc]
         length = float(np.hypot(u1 - u0, v1 - v0))
-        margin = MARGIN_FACTOR * self.step_rad * length + 4 * k + 16
+        margin = (MARGIN_FACTOR * self.step_rad + CONTEXT_FRACTION) * length + 4 * k + 16
         lo_u, hi_u = u0 - margin, u1 + margin
         lo_v, hi_v = v0 - margin, v1 + margin
         min_side = MIN_ROI_STRIDES * k

@@ -102,3 +102,24 @@ def test_first_frame_and_reset(frames, segmenter):
     tracker.reset()
     tracker.observe(frames[1])
     assert tracker.stats.full == 2
+
+
+def test_colour_frames_tracked(segmenter):
+    m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.5e-3, frames=8)
+    fr, _, _ = render_plane_maneuver(m, PX_MM * 1e-3, W, H, look=LOOKS["color-orange-hub"], seed=4)
+    tracker = LiveTracker(segmenter)
+    for f in fr:
+        _same(segment_and_observe(f, segmenter), tracker.observe(f))
+    assert tracker.stats.tracked == len(fr) - 1
+
+
+def test_other_segmenters_use_the_full_frame(frames, segmenter):
+    class Wrapped:  # a segmenter without a stride: never tracked
+        def segment(self, image):  # noqa: ANN001, ANN202
+            return segmenter.segment(image)
+
+    tracker = LiveTracker(Wrapped())
+    for f in frames[:3]:
+        o = tracker.observe(f)
+        np.testing.assert_array_equal(o.shoulder_px, segment_and_observe(f, segmenter).shoulder_px)
+    assert tracker.stats.full == 3 and tracker.stats.tracked == 0

@@ -91,12 +91,16 @@ class LiveTracker:
     def _stride(self, H: int, W: int) -> int:
         return max(1, int(round(max(H, W) / self.segmenter.work_size_px)))
 
-    def _roi_segmenter(self, k: int, side: int) -> Segmenter:
+    def _roi_segmenter(self, k: int, side: int) -> Segmenter | None:
         # a segmenter whose stride on the ROI is the full frame's stride k
         key = (k, side)
         seg = self._roi_segmenters.get(key)
         if seg is None:
-            seg = type(self.segmenter)(work_size_px=side / k)
+            try:
+                seg = type(self.segmenter)(work_size_px=side / k)
+            except TypeError:  # a subclass with another constructor: full frames only
+                self._trackable = False
+                return None
             self._roi_segmenters[key] = seg
         return seg
 
@@ -120,6 +124,8 @@ class LiveTracker:
         crop = image[y0:y1, x0:x1]
         side = max(x1 - x0, y1 - y0)
         roi_seg = self._roi_segmenter(k, side)
+        if roi_seg is None:
+            return None
         try:
             s = roi_seg.segment(crop)
         except SegmentationError:

@@ -9,8 +9,11 @@ ROI's border (it moved farther than the margin, or the frame is cut).
 
 Exact mapping: the ROI's corner is a multiple of the segmenter's stride ``k`` of the full
 frame, and the ROI is segmented at that same stride, so every mask pixel of the ROI is a mask
-pixel of the full frame's grid. The ROI's masks are pasted into a full-frame mask at
-``corner / k``; the observation then runs on the full frame itself (same strips, same
+pixel of the full frame's grid: the ROI's masks keep their size and carry the corner as their
+offset (``image = mask * k + corner``, exact), so locating the needle costs the ROI's mask, not
+the sensor's. A needle touching the ROI's border where that is not the image border is lost; on
+the image border the mask's border test is the full frame's. The observation runs on the full
+frame itself (same strips, same
 interpolation, same border checks). Only the segmentation's own background fit and threshold
 see the ROI instead of the sensor, so a mask may differ from the full-frame one by a boundary
 pixel; the measurement is made at full resolution from the image and uses the masks only to
@@ -143,13 +146,15 @@ class LiveTracker:
                 return None
             if (rows[-1] == mh - 1 and y1 < H) or (cols[-1] == mw - 1 and x1 < W):
                 return None
-        fh, fw = -(-H // k), -(-W // k)  # the full frame's mask grid (arr[::k, ::k])
-        r0, c0 = y0 // k, x0 // k
-        needle = np.zeros((fh, fw), bool)
-        hub = np.zeros((fh, fw), bool)
-        needle[r0 : r0 + mh, c0 : c0 + mw] = s.needle_mask
-        hub[r0 : r0 + mh, c0 : c0 + mw] = s.shoulder_mask
-        full_seg = Segmentation(needle, hub, scale=float(k), offset=0.0, info=dict(s.info))
+        # the window's mask grid is the full frame's (arr[::k, ::k]) shifted by corner / k: its
+        # pixel (r, c) is the image point (c * k + x0, r * k + y0), exact in floating point
+        full_seg = Segmentation(
+            s.needle_mask,
+            s.shoulder_mask,
+            scale=float(k),
+            offset=np.array([float(x0), float(y0)]),  # (u, v): broadcasts in to_image
+            info=dict(s.info),
+        )
         obs = observe_frame(image, full_seg, self.lens)
         if not obs.ok:
             return None
@@ -189,12 +194,13 @@ def _box_of(seg: Segmentation) -> tuple[int, int, int, int]:
     m = seg.needle_mask | seg.shoulder_mask
     rows = np.flatnonzero(m.any(axis=1))
     cols = np.flatnonzero(m.any(axis=0))
-    k, off = float(seg.scale), float(seg.offset)
+    k = float(seg.scale)
+    ou, ov = np.broadcast_to(np.asarray(seg.offset, float), (2,))
     return (
-        int(cols[0] * k + off - k),
-        int(rows[0] * k + off - k),
-        int(np.ceil(cols[-1] * k + off + k)),
-        int(np.ceil(rows[-1] * k + off + k)),
+        int(cols[0] * k + ou - k),
+        int(rows[0] * k + ov - k),
+        int(np.ceil(cols[-1] * k + ou + k)),
+        int(np.ceil(rows[-1] * k + ov + k)),
     )
 
 

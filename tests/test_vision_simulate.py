@@ -112,3 +112,38 @@ def test_a_disk_that_fills_mid_simulate_leaves_nothing(tmp_path, cli, monkeypatc
     res = cli("simulate", "eye5dof", "--plane", "xz", *SMALL, "-o", tmp_path / "frames")
     assert res.code == 2 and len(res.err_lines) == 1 and "No space left" in res.err, res.err
     assert len(written) == 4 and list(tmp_path.iterdir()) == []
+
+
+def test_a_tilted_distorted_pinhole_is_measured_through_its_camera_file(cli, tmp_path):
+    """simulate writes the true camera file beside the frames; evaluate through it removes the
+    perspective and lens errors that the single pixel size leaves."""
+    import json
+
+    out = tmp_path / "pinhole"
+    result = cli("simulate", "eye5dof", "--plane", "xz", "--perturb", "d5=1", "--frames", "40",
+                 "--width", "2000", "--height", "1500", "--pixel-size-mm", "0.032",
+                 "--tilt-deg", "10,5", "--k1", "-0.05", "-o", out)  # fmt: skip
+    assert result.code == 0, result.err
+    truth = json.loads((out / "truth.json").read_text())
+    assert truth["camera_file"] == "camera.yaml" and (out / "camera.yaml").is_file()
+    errors = {}
+    for name, scale in (("pixel", ["--pixel-size-mm", "0.032"]),
+                        ("camera", ["--camera", out / "camera.yaml"])):  # fmt: skip
+        r = cli("evaluate", out, *scale, "--needle-length-mm", "35", "--json")
+        assert r.code == 0, r.err
+        doc = json.loads(r.out)
+        errors[name] = (doc["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
+                        doc["deviation_deg"] - truth["deviation_deg"])  # fmt: skip
+    assert abs(errors["camera"][0]) < 0.01 and abs(errors["camera"][1]) < 0.01
+    assert abs(errors["pixel"][0]) > 0.05 or abs(errors["pixel"][1]) > 0.05
+
+
+@pytest.mark.parametrize("flag, value, message", [
+    ("--tilt-deg", "10", "AX,AY"), ("--tilt-deg", "90,0", "within"), ("--k1", "nan", "finite"),
+    ("--working-distance-mm", "0", "greater than 0"),
+])  # fmt: skip
+def test_bad_lens_flags_are_one_line(cli, tmp_path, flag, value, message):
+    out = tmp_path / "o"
+    result = cli("simulate", "eye5dof", "--plane", "xz", flag, value, "-o", out)
+    assert result.code == 2 and message in result.err and len(result.err_lines) == 1
+    assert not out.exists()

@@ -184,6 +184,8 @@ def _plane_camera(setup: Any, registry: Any, plane: str, choice: Any, robot: Any
 
         model = load_camera_model(choice.camera_file)
     pixel_size = getattr(driver, "pixel_size_mm", None)
+    if model is None and pixel_size is None:  # a simulated lens: its own, true camera file
+        model = getattr(driver, "camera_model", None)
     if model is None and pixel_size is None:
         raise RcmcalError(
             f"plane {plane}: camera {spec.name!r} gives no scale; it needs the plane's camera file (from camera-calibrate)"

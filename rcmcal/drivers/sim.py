@@ -21,6 +21,7 @@ from rcmcal.simulation import (
     CAMERA_HEIGHT,
     CAMERA_PIXEL_SIZE_MM,
     CAMERA_WIDTH,
+    CAMERA_WORKING_DISTANCE_MM,
     CameraSettings,
     SimulatedCameras,
     SimulatedRobot,
@@ -45,6 +46,22 @@ CAMERA_OPTIONS = (
         maximum=10.0,
     ),
     DriverOption("look_seed", "int", 0, help="noise and lighting seed", minimum=0),
+    DriverOption(
+        "working_distance_mm",
+        "float",
+        CAMERA_WORKING_DISTANCE_MM,
+        "mm",
+        "pinhole to plane",
+        minimum=1.0,
+    ),
+    DriverOption(
+        "tilt_x_deg", "float", 0.0, "deg", "camera tilt about its x axis", minimum=-60, maximum=60
+    ),
+    DriverOption(
+        "tilt_y_deg", "float", 0.0, "deg", "camera tilt about its y axis", minimum=-60, maximum=60
+    ),
+    DriverOption("k1", "float", 0.0, help="radial lens distortion", minimum=-1.0, maximum=1.0),
+    DriverOption("solids", "bool", False, help="needle and hub as cylinders in perspective"),
 )
 
 
@@ -75,6 +92,11 @@ class SimCamera:
         height: int = CAMERA_HEIGHT,
         pixel_size_mm: float = CAMERA_PIXEL_SIZE_MM,
         look_seed: int = 0,
+        working_distance_mm: float = CAMERA_WORKING_DISTANCE_MM,
+        tilt_x_deg: float = 0.0,
+        tilt_y_deg: float = 0.0,
+        k1: float = 0.0,
+        solids: bool = False,
     ) -> None:
         if not hasattr(robot, "physical") or not hasattr(robot, "reached"):
             raise RcmcalError(
@@ -84,8 +106,20 @@ class SimCamera:
         planes = {p.name: p for p in setup.planes(setup.controller())}
         if plane not in planes:
             raise RcmcalError(f"the sim camera's plane {plane!r} is not one of {', '.join(planes)}")
-        settings = CameraSettings(width, height, pixel_size_mm, look_seed)
+        settings = CameraSettings(
+            width,
+            height,
+            pixel_size_mm,
+            look_seed,
+            working_distance_mm,
+            (tilt_x_deg, tilt_y_deg),
+            k1,
+            solids,
+        )
         self._scene = SimulatedCameras(setup, SimulatedRobot(robot.physical), planes, settings)
+        if settings.tilt_deg != (0.0, 0.0) or settings.k1:  # only the camera file scales it
+            self.pixel_size_mm = None
+        self.camera_model = self._scene.camera_model(plane)  #: the true camera file
         self._count = 0
 
     def open(self) -> None:

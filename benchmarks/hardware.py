@@ -92,6 +92,13 @@ def record_basler(folder: Path, work: Path, frames: int) -> dict | None:
         import pypylon  # noqa: F401
     except ImportError:
         return None
+    import shutil
+
+    images = work / "replay-images"  # pylon's emulation reads every file there as an image
+    images.mkdir()
+    for frame in folder.glob("frame_*.png"):
+        shutil.copy(frame, images / frame.name)
+    folder = images
     pfs = work / "replay.pfs"
     pfs.write_text(
         "# {05D8C294-F295-4dfb-9D01-096BD04049F4}\n# GenApi persistence file (version 3.5.0)\n"

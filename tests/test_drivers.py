@@ -237,6 +237,15 @@ def _rcmcal(*argv: str, cameras: int | None = 1) -> subprocess.CompletedProcess:
 
 
 def _replay_pfs(tmp_path: Path, folder: Path, width: int = 1600, height: int = 1200) -> Path:
+    """A feature file that replays ``folder``'s frames; pylon's emulation reads every file of
+    its image folder as an image, so the frames are copied into one of their own."""
+    import shutil
+
+    images = tmp_path / "replay-images"
+    images.mkdir(exist_ok=True)
+    for frame in folder.glob("frame_*.png"):
+        shutil.copy(frame, images / frame.name)
+    folder = images
     pfs = tmp_path / "replay.pfs"
     pfs.write_text(
         PFS_HEADER + f"Width\t{width}\nHeight\t{height}\nPixelFormat\tMono8\n"

@@ -297,7 +297,7 @@ def print_summary(doc: dict[str, Any]) -> None:
     print_table(["plane", "maneuvers mean", "max", "|pos| p95 mm", "|dev| p95 deg"], rows)
     failures = ", ".join(f"{c} {n}" for c, n in doc["failures"].items() if n) or "none"
     print(f"\nfailures: {failures}")
-    if doc["sensitivity"]:
+    if doc["sensitivity"] and any(doc["failures"].values()):  # nothing to attribute otherwise
         top = doc["sensitivity"][0]
         print(f"drives failures most: {top['parameter']} (index {top['failure_index']:.2f})")
     print(f"rows: {doc['samples_csv']}\nreport: {doc['report']}")

@@ -51,6 +51,23 @@ class RobotSpec:
     rcm_distance_m: float = 0.020
 
 
+def missing_modules(requires: tuple[str, ...]) -> list[str]:
+    """The modules of ``requires`` that cannot be imported (checked without importing them)."""
+    return [module for module in requires if importlib.util.find_spec(module) is None]
+
+
+def check_requirements(kind: str, name: str, requires: tuple[str, ...], install_hint: str) -> None:
+    """Raise one line naming what a plugin's ``kind`` ``name`` needs and how to install it."""
+    from rcmcal.errors import RcmcalError
+
+    missing = missing_modules(requires)
+    if missing:
+        hint = f"; {install_hint}" if install_hint else ""
+        raise RcmcalError(
+            f"{kind} {name!r} needs {', '.join(missing)}, which is not installed{hint}"
+        )
+
+
 @dataclass(frozen=True)
 class SegmenterSpec:
     """A segmentation backend.
@@ -72,7 +89,10 @@ class SegmenterSpec:
     @property
     def available(self) -> bool:
         """True when every required module can be imported (checked without importing it)."""
-        return all(importlib.util.find_spec(module) is not None for module in self.requires)
+        return not missing_modules(self.requires)
+
+    def check_available(self) -> None:
+        check_requirements("segmenter", self.name, self.requires, self.install_hint)
 
 
 @dataclass(frozen=True)

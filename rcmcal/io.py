@@ -12,6 +12,7 @@ import contextlib
 import json
 import math
 import os
+import shutil
 import sys
 import tempfile
 from collections.abc import Callable, Iterable, Iterator
@@ -87,6 +88,48 @@ def _identity(path: str | os.PathLike) -> Path:
     return Path(os.path.abspath(os.path.expanduser(os.fspath(path))))
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _replace_empty(staging: Path, target: Path) -> None:
+    if target.exists():
+        target.rmdir()  # an empty folder (callers check first)
+    os.replace(staging, target)
+
+
+@contextlib.contextmanager
+def staged_folder(
+    target: str | os.PathLike, publish: Callable[[Path, Path], None] = _replace_empty
+) -> Iterator[Path]:
+    """A temporary sibling folder of ``target`` to write a set of files into; when the block
+    ends without an error, ``publish(staging, target)`` moves them into place (by default the
+    whole folder, onto a ``target`` that is absent or empty). On any error nothing is left.
+
+    Raises:
+        OutputError: the folder cannot be made or written (read-only, full disk, ...).
+    """
+    target = Path(target)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(
+            tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+        )
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+    try:
+        yield staging
+        os.chmod(staging, 0o777 & ~_umask())  # mkdtemp makes 0700; give the usual permissions
+        publish(staging, target)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+
+
 def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` then move the result onto ``path``: never a half-written file.
 
@@ -103,10 +146,8 @@ def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path
         raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
     os.close(fd)
     tmp_path = Path(tmp)
-    umask = os.umask(0)
-    os.umask(umask)
     try:
-        os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
         write(tmp_path)
         os.replace(tmp_path, target)
     except OSError as exc:

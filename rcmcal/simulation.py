@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import shutil
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -422,25 +420,18 @@ def simulate_maneuver(
             (see :func:`check_frame_folder`) or cannot be written.
     """
     from rcmcal.errors import OutputError
+    from rcmcal.io import staged_folder
 
     job.check(setup)
     out = Path(output)
     check_frame_folder(out, overwrite)
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
-    except OSError as exc:
-        raise OutputError(f"cannot write {out}: {exc.strerror or exc}") from None
-    try:
-        truth = _render(setup, job, staging, look)
-        _publish(staging, out)
-    except OSError as exc:
-        raise OutputError(f"cannot write {out}: {exc.strerror or exc}") from None
+        with staged_folder(out, _publish) as staging:
+            truth = _render(setup, job, staging, look)
+    except OutputError:
+        raise
     except Exception as exc:  # noqa: BLE001 - CameraError from a full disk, among others
         if isinstance(exc, RcmcalError) and "cannot write" not in str(exc):
             raise
         raise OutputError(f"cannot write {out}: {exc}") from None
-    finally:
-        if staging.exists():
-            shutil.rmtree(staging, ignore_errors=True)
     return truth

@@ -8,8 +8,6 @@ them are written, so an interrupted or failed recording leaves nothing behind.
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,7 +15,7 @@ import numpy as np
 
 from rcmcal.drivers.frames import CameraDriver, CameraError
 from rcmcal.errors import OutputError
-from rcmcal.io import to_json_text
+from rcmcal.io import staged_folder, to_json_text
 
 #: Frames one recording may hold at most (a 15 fps camera for about 18 minutes).
 MAX_RECORD_FRAMES = 16384
@@ -46,21 +44,10 @@ def record(
         raise CameraError(f"frames must lie between 1 and {MAX_RECORD_FRAMES}, got {frames}")
     target = Path(output)
     _check_target(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
-    try:
+    with staged_folder(target) as staging:
         grabbed = _grab_into(camera, frames, staging, timeout_s, progress)
         document = {**(describe or {}), "frames": grabbed}
         (staging / "frames.json").write_text(to_json_text(document), encoding="utf-8")
-        os.chmod(staging, 0o777 & ~_umask())
-        if target.exists():
-            target.rmdir()  # empty, checked above
-        os.replace(staging, target)
-    except OSError as exc:
-        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
-    finally:
-        if staging.exists():
-            shutil.rmtree(staging, ignore_errors=True)
     return document
 
 
@@ -98,9 +85,3 @@ def _check_target(target: Path) -> None:
         raise OutputError(f"output {target} exists and is not a folder")
     if target.is_dir() and any(target.iterdir()):
         raise OutputError(f"output folder {target} is not empty; give a new or empty folder")
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

@@ -5,11 +5,11 @@ Units: as each option declares (:class:`~rcmcal.drivers.options.DriverOption`).
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from rcmcal.descriptors import check_requirements, missing_modules
 from rcmcal.drivers.options import DriverOption
 
 
@@ -25,15 +25,10 @@ class _DriverSpecBase:
     @property
     def available(self) -> bool:
         """True when every required module can be imported (checked without importing it)."""
-        return all(importlib.util.find_spec(module) is not None for module in self.requires)
+        return not missing_modules(self.requires)
 
     def check_available(self) -> None:
-        from rcmcal.errors import RcmcalError
-
-        if not self.available:
-            missing = ", ".join(m for m in self.requires if importlib.util.find_spec(m) is None)
-            hint = f"; {self.install_hint}" if self.install_hint else ""
-            raise RcmcalError(f"driver {self.name!r} needs {missing}{hint}")
+        check_requirements("driver", self.name, self.requires, self.install_hint)
 
 
 #: What a camera factory may ask for besides its options (``CameraDriverSpec.context``).

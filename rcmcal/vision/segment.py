@@ -72,10 +72,7 @@ def get_segmenter(name: str | None = None) -> Segmenter:
 
     name = DEFAULT_SEGMENTER if name is None else name
     spec = default_registry().segmenter(name)
-    if not spec.available:
-        hint = f"; {spec.install_hint}" if spec.install_hint else ""
-        missing = ", ".join(spec.requires)
-        raise RcmcalError(f"segmenter {name!r} needs {missing}, which is not installed{hint}")
+    spec.check_available()
     seg = spec.factory()
     if not callable(getattr(seg, "segment", None)):
         raise RcmcalError(f"segmenter {name!r}: its factory returned no segment() method")

@@ -207,6 +207,7 @@ class PlaneAnalyzer:
             )
             for plane in self.planes
         }
+        self._at_software: dict[tuple, np.ndarray] = {}
 
     def measure(self, physical: RobotModel) -> dict[str, PlaneMeasurement]:
         """Both planes' measurements of ``physical`` executing the software's maneuvers."""
@@ -223,8 +224,18 @@ class PlaneAnalyzer:
     ) -> np.ndarray:
         """(2 * planes, len(names)) central-difference derivatives of (position_mm,
         deviation_deg) per plane with respect to each physical parameter, per mm or degree,
-        at the physical robot ``around`` (default: equal to the software model)."""
-        around = around or self.software
+        at the physical robot ``around`` (default: equal to the software model; that one is
+        computed once per analyzer)."""
+        if around is None:
+            key = (tuple(names), step_scale)
+            if key not in self._at_software:
+                self._at_software[key] = self._sensitivity(names, self.software, step_scale)
+            return self._at_software[key].copy()
+        return self._sensitivity(names, around, step_scale)
+
+    def _sensitivity(
+        self, names: Sequence[str], around: RobotModel, step_scale: float
+    ) -> np.ndarray:
         columns = []
         for name in names:
             unit_si = user_scale(self.software, name)

@@ -21,6 +21,7 @@ The method (paper Eq. 3-6; docs/analysis.md, Method step 4):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,9 +59,12 @@ def unit_rows(vectors: np.ndarray) -> np.ndarray:
 
 
 def needle_angles(directions: np.ndarray) -> np.ndarray:
-    """Angle of each 2-D direction (radians), unwrapped so a sweep is continuous."""
-    d = unit_rows(directions)
-    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    """Angle of each 2-D direction (radians; any length), unwrapped so a sweep is continuous."""
+    d = np.asarray(directions, dtype=float)
+    angles = np.arctan2(d[:, 1], d[:, 0])
+    if len(angles) < 2 or np.all(np.abs(np.diff(angles)) < np.pi):
+        return angles  # nothing to unwrap (the usual sweep; np.unwrap costs ~40 us)
+    return np.unwrap(angles)
 
 
 def least_squares_point(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -68,15 +72,25 @@ def least_squares_point(points: np.ndarray, directions: np.ndarray) -> np.ndarra
 
     Raises :class:`EstimationError` when the lines are (nearly) parallel.
     """
-    d = unit_rows(directions)
-    a = np.asarray(points, dtype=float)
-    dim = a.shape[1]
-    projectors = np.eye(dim)[None, :, :] - d[:, :, None] * d[:, None, :]
-    lhs = projectors.sum(axis=0)
-    rhs = np.einsum("kij,kj->i", projectors, a)
-    eigenvalues = np.linalg.eigvalsh(lhs)
-    if eigenvalues[0] <= 1e-12 * eigenvalues[-1]:
+    return _nearest_point(np.asarray(points, dtype=float), unit_rows(directions))
+
+
+def _nearest_point(a: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """:func:`least_squares_point` of lines through ``a`` along unit rows ``d``."""
+    # sum over lines of the projector (I - d d^T) perpendicular to each line, and of it times a
+    lhs = len(d) * np.eye(a.shape[1]) - d.T @ d
+    rhs = a.sum(axis=0) - d.T @ np.einsum("ij,ij->i", d, a)
+    if len(lhs) == 2:  # closed form of the plane's 2 x 2 case (eigvalsh + solve cost ~25 us)
+        (p, r), (_, t) = lhs
+        half_trace, det = 0.5 * (p + t), p * t - r * r
+        spread = math.sqrt(max(half_trace * half_trace - det, 0.0))
+        smallest, largest = half_trace - spread, half_trace + spread
+    else:
+        smallest, *_, largest = np.linalg.eigvalsh(lhs)
+    if smallest <= 1e-12 * largest:
         raise EstimationError("the needle lines are parallel: no intersection point to estimate")
+    if len(lhs) == 2:
+        return np.array([t * rhs[0] - r * rhs[1], p * rhs[1] - r * rhs[0]]) / det
     return np.linalg.solve(lhs, rhs)
 
 
@@ -117,7 +131,9 @@ def shoulder_fit(
     phi = angles - middle_angle
     scale = max(float(np.max(np.abs(phi))), 1e-12)  # fit in phi / scale for conditioning
     vander = np.vander(phi / scale, TRAJECTORY_POLY_DEGREE + 1, increasing=True)
-    coeff, *_ = np.linalg.lstsq(vander, shoulders, rcond=None)
+    # normal equations: phi / scale lies in [-1, 1], so the Gram matrix of this low degree is
+    # well conditioned (and solving it is several times cheaper than an SVD)
+    coeff = np.linalg.solve(vander.T @ vander, vander.T @ shoulders)
     coeff = coeff / (scale ** np.arange(TRAJECTORY_POLY_DEGREE + 1))[:, None]
     return coeff[0], coeff[1], coeff
 
@@ -152,12 +168,13 @@ def estimate_rcm(
     directions = np.asarray(directions, dtype=float)
     angles = _check_observations(shoulders, directions)
     d = unit_rows(directions)
-    rcm = least_squares_point(shoulders, d)
-    along = np.einsum("ij,ij->i", rcm[None, :] - shoulders, d)
-    shoulder_to_rcm = float(along.mean())
+    rcm = _nearest_point(shoulders, d)
+    rel = rcm[None, :] - shoulders
+    shoulder_to_rcm = float(np.einsum("ij,ij->i", rel, d).mean())
     middle = 0.5 * (angles.max() + angles.min())
     deviation = radial_deviation(shoulders, angles, rcm, middle)
-    residual = float(np.sqrt(np.mean(line_distances(rcm, shoulders, d) ** 2)))
+    across = rel[:, 0] * d[:, 1] - rel[:, 1] * d[:, 0]  # signed distances to the center lines
+    residual = math.sqrt(float(across @ across) / len(across))
     return RcmEstimate(
         rcm_point=rcm,
         rcm_to_tip=needle_length - shoulder_to_rcm,

@@ -53,10 +53,20 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 def perpendicular_basis(direction: np.ndarray) -> np.ndarray:
     """(2, 3) orthonormal rows perpendicular to a unit ``direction``."""
-    helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
-    b1 = np.cross(direction, helper)
-    b1 /= np.linalg.norm(b1)
-    return np.vstack([b1, np.cross(direction, b1)])
+    d = np.asarray(direction, dtype=float)
+    helper = np.zeros(3)
+    helper[int(abs(d).argmin())] = 1.0
+    b1 = cross3(d, helper)
+    b1 /= math.sqrt(b1 @ b1)
+    return np.array([b1, cross3(d, b1)])
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors (``np.cross`` costs ~40 us a call; this ~2 us: the IK's
+    inner loop calls it once per iteration)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 @dataclass(frozen=True)
@@ -130,32 +140,35 @@ def solve_needle_pose(
 ) -> np.ndarray:
     """Joint configuration putting the tip at ``target_tip`` with the needle along
     ``target_direction``, starting from ``q_start``. With ``target_rotation`` (the tip frame's
-    world orientation) the roll is held too; otherwise it is free. Raises ManeuverError."""
+    world orientation) the roll is held too; otherwise it is free. Raises ManeuverError.
+
+    Damped Newton steps on the task Jacobian; one Pinocchio call per iteration (the frame
+    Jacobian, which also places the frame)."""
+    robot, frame_id, axis = needle.robot, needle.frame_id, needle.axis
     q = np.array(q_start, dtype=float)
-    target_direction = target_direction / np.linalg.norm(target_direction)
+    target_direction = target_direction / math.sqrt(target_direction @ target_direction)
     basis = np.eye(3) if target_rotation is not None else perpendicular_basis(target_direction)
-    rows = 3 + len(basis)
+    damping = (IK_DAMPING**2) * np.eye(3 + len(basis))
     error_norm = math.inf
     for _ in range(IK_MAX_ITERATIONS):
-        state = needle.state(q)
-        position_error = target_tip - state.tip
+        full = robot.frame_jacobian(q, frame_id)
+        pose = robot.data.oMf[frame_id]
+        position_error = target_tip - pose.translation
+        rotation = pose.rotation
         if target_rotation is not None:
-            rotation = needle.robot.data.oMf[needle.frame_id].rotation
             direction_error = pin.log3(target_rotation @ rotation.T)
         else:
             # the rotation vector turning the needle onto the target, less its roll component
-            direction_error = basis @ np.cross(state.direction, target_direction)
-        error = np.concatenate([position_error, DIRECTION_WEIGHT_M * direction_error])
-        error_norm = float(np.linalg.norm(error))
-        if (
-            np.linalg.norm(position_error) < IK_TOLERANCE
-            and np.linalg.norm(direction_error) < IK_TOLERANCE
-        ):
+            direction_error = basis @ cross3(rotation @ axis, target_direction)
+        position_sq = float(position_error @ position_error)
+        direction_sq = float(direction_error @ direction_error)
+        error_norm = math.sqrt(position_sq + DIRECTION_WEIGHT_M**2 * direction_sq)
+        if position_sq < IK_TOLERANCE**2 and direction_sq < IK_TOLERANCE**2:
             return q
-        jac = needle.task_jacobian(q, basis)
-        gram = jac @ jac.T + (IK_DAMPING**2) * np.eye(rows)
-        step = jac.T @ np.linalg.solve(gram, error)
-        largest = float(np.max(np.abs(step)))
+        jac = np.concatenate((full[:3], DIRECTION_WEIGHT_M * (basis @ full[3:])))
+        error = np.concatenate((position_error, DIRECTION_WEIGHT_M * direction_error))
+        step = jac.T @ np.linalg.solve(jac @ jac.T + damping, error)
+        largest = float(abs(step).max())
         if largest > IK_MAX_STEP:
             step *= IK_MAX_STEP / largest
         q = q + step  # every coordinate is a revolute or prismatic joint: integration is a sum
@@ -336,10 +349,11 @@ def check_trajectory(
         raise ManeuverError(
             f"trajectory joints {list(joint_names)} do not match the robot's {list(model.joint_names)}"
         )
-    for k, sample in enumerate(q):
-        problems = model.limit_violations(sample)
-        if problems:
-            raise ManeuverError(f"refusing to move: sample {k}: {problems[0]}")
+    if not model.within_limits(q):
+        for k, sample in enumerate(q):
+            problems = model.limit_violations(sample)
+            if problems:
+                raise ManeuverError(f"refusing to move: sample {k}: {problems[0]}")
     steps = np.abs(np.diff(q, axis=0))
     for i, name in enumerate(joint_names):
         prismatic = model.movable_joint(name).type == "prismatic"

@@ -167,6 +167,9 @@ class RobotModel:
         self.lower = np.array([self._bounds[n][0] for n in active])
         self.upper = np.array([self._bounds[n][1] for n in active])
         self.velocity_limits = np.array([by_name[n].velocity for n in active])
+        # the limits in Pinocchio's coordinates (mimic joints included), for the fast check
+        self._pin_lower = np.array([self._bounds[n][0] for n in pin_names])
+        self._pin_upper = np.array([self._bounds[n][1] for n in pin_names])
 
     # -- loading -------------------------------------------------------------------------
 
@@ -423,9 +426,23 @@ class RobotModel:
         )
         return jac if self._mimic_map is None else jac @ self._mimic_map[0]
 
+    def within_limits(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
+        """Whether every joint of ``q`` (one configuration, or rows of them) is within its
+        limits, mimic joints included (a NaN is not)."""
+        values = np.asarray(q, dtype=float)
+        if self._mimic_map is not None:
+            mapping, shift = self._mimic_map
+            values = values @ mapping.T + shift
+        return bool(
+            np.all(values >= self._pin_lower - tolerance)
+            and np.all(values <= self._pin_upper + tolerance)
+        )
+
     def limit_violations(self, q: np.ndarray, tolerance: float = 1e-9) -> list[str]:
         """Human-readable descriptions of the joints of ``q`` outside their limits
         (mimic joints included, at the value their leader gives them)."""
+        if self.within_limits(q, tolerance):
+            return []  # the usual case, vectorised (the loop below costs ~20 us a call)
         problems = []
         names, values = self.joint_names, np.asarray(q, dtype=float)
         if self._mimic_map is not None:

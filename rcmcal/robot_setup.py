@@ -69,6 +69,14 @@ class RobotSetup:
         distance = self.rcm_distance_m if rcm_distance_m is None else rcm_distance_m
         return RcmController(needle, self.home, distance)
 
+    def plane_analyzer(self, settings, software: RobotModel | None = None):  # noqa: ANN001, ANN201
+        """The :class:`rcmcal.analysis.PlaneAnalyzer` of ``software`` (default: this model)
+        under the maneuver ``settings`` (:class:`rcmcal.analysis.AnalysisSettings`). A seam: a
+        setup that runs many calibrations (the study) shares analyzers by software model."""
+        from rcmcal.analysis import PlaneAnalyzer
+
+        return PlaneAnalyzer(self, settings, software=software)
+
     def planes(self, controller: RcmController) -> tuple[WorkingPlane, WorkingPlane]:
         direction = controller.home_state.direction
         return tuple(

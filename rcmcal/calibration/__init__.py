@@ -34,6 +34,7 @@ from rcmcal.calibration.safety import (
     StepBounds,
     UnsafeUpdateError,
     check_update,
+    verified_urdf,
 )
 from rcmcal.calibration.update import (
     METHODS,
@@ -68,4 +69,5 @@ __all__ = [
     "rules_update",
     "rules_updates",
     "run_calibration",
+    "verified_urdf",
 ]

@@ -7,8 +7,10 @@ for rotations and joint offsets). It is accepted only when
 - it touches instrument parameters only (the protocol's ``instrument: true``);
 - every change is a real, finite number (a boolean is not a number);
 - every change lies within the step bounds (:class:`StepBounds`, themselves finite and > 0);
-- the updated model's values are finite, its URDF text loads again with the same values, and
-  its forward kinematics at the home pose is finite.
+- the updated model's values are finite and its forward kinematics at the zero pose is finite.
+
+A model's URDF text is written only through :func:`verified_urdf`, which loads it again first
+(a text that would not load, or that loads non-finite values, is refused).
 """
 
 from __future__ import annotations
@@ -112,14 +114,22 @@ def _check_model(model: RobotModel) -> None:
     bad = [n for n, v in model.values.items() if not math.isfinite(v)]
     if bad:
         raise UnsafeUpdateError(f"refusing the update: {bad[0]} would not be finite")
-    try:
-        reloaded = RobotModel.from_xml(model.to_xml(), "<updated URDF>")
-    except RcmcalError as exc:
-        raise UnsafeUpdateError(f"refusing the update: its URDF does not load ({exc})") from None
-    if any(not math.isfinite(v) for v in reloaded.values.values()):
-        raise UnsafeUpdateError("refusing the update: its URDF holds a non-finite value")
     q = np.zeros(model.model.nq)
     for frame in range(model.model.nframes):
         pose = model.frame_pose(q, frame)
         if not (np.all(np.isfinite(pose.translation)) and np.all(np.isfinite(pose.rotation))):
             raise UnsafeUpdateError("refusing the update: its kinematics is not finite")
+
+
+def verified_urdf(model: RobotModel) -> str:
+    """The URDF text of ``model``, once it loads again with finite values (the one way an
+    updated model is written). Raises :class:`UnsafeUpdateError`."""
+    _check_model(model)
+    text = model.to_xml()
+    try:
+        reloaded = RobotModel.from_xml(text, "<updated URDF>")
+    except RcmcalError as exc:
+        raise UnsafeUpdateError(f"refusing to write the URDF: it does not load ({exc})") from None
+    if any(not math.isfinite(v) for v in reloaded.values.values()):
+        raise UnsafeUpdateError("refusing to write the URDF: it holds a non-finite value")
+    return text

@@ -4,8 +4,10 @@ Two methods, selectable so they can be compared (:data:`METHODS`):
 
 - ``gauss-newton``: a damped, bounded least-squares fit over all planes' measurements. The
   model is the analysis itself: the measured errors are what the software model would see if
-  the physical instrument parameters were ``software + x``; ``x`` is found by Gauss-Newton,
-  starting from the protocol's sensitivity matrix and re-linearised at each inner step. Only
+  the physical instrument parameters were ``software + x``; ``x`` is found by damped Gauss-Newton
+  on the sensitivity at the software model (computed once per software model) with secant
+  (Broyden) updates, re-linearised at the iterate only when the steps stop shrinking fast: the
+  model is nearly linear over a step bound, so it reaches the same least-squares fit. Only
   identifiable instrument parameters move; rows are weighted by the protocol's tolerance.
 - ``rules``: the paper's per-plane rules: the plane's position parameter changes by its gain
   times the position error, its deviation parameter by its gain times the deviation. With
@@ -25,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rcmcal.analysis import PlaneAnalyzer
 from rcmcal.calibration.safety import StepBounds
 from rcmcal.errors import RcmcalError
 from rcmcal.protocol import ROLE_QUANTITY, Protocol
@@ -35,8 +36,13 @@ from rcmcal.units import user_scale
 
 METHODS = ("gauss-newton", "rules")
 #: Inner Gauss-Newton iterations and Levenberg-Marquardt damping (relative to J^T J's scale).
-GN_ITERATIONS = 6
+GN_ITERATIONS = 12
 GN_DAMPING = 1e-6
+#: The inner iterations stop when a step is below this (mm or deg).
+GN_STEP_TOLERANCE = 1e-6
+#: The inner iterations update their Jacobian by secants while each step is at most this
+#: fraction of the one before; a slower convergence re-evaluates it at the iterate.
+JACOBIAN_REFRESH_RATIO = 0.25
 #: The inner Gauss-Newton iterate stays within this many step bounds of the software model.
 INNER_REACH = 4.0
 
@@ -155,7 +161,7 @@ def gauss_newton_step(
     ]
     if not names:
         raise RcmcalError("the protocol has no identifiable instrument parameters to update")
-    analyzer = PlaneAnalyzer(setup, protocol.maneuver, software=software)
+    analyzer = setup.plane_analyzer(protocol.maneuver, software)
     all_rows = analyzer.sensitivity_rows()
     rows = [(p, q) for p, q in all_rows if p in errors]
     if not rows:
@@ -176,8 +182,12 @@ def gauss_newton_step(
     x = np.zeros(len(names))
     with np.errstate(all="ignore"):
         residual = weight * (predict(x) - target)
+        # the Jacobian at the software model (computed once per analyzer), then secant
+        # (Broyden) updates from each step; re-evaluated at the iterate only when the steps
+        # stop shrinking fast (a strongly nonlinear model)
+        jac = weight[:, None] * analyzer.sensitivity(names)[index]
+        previous_step = math.inf
         for _ in range(GN_ITERATIONS):
-            jac = weight[:, None] * analyzer.sensitivity(names, around=physical(x))[index]
             gram = jac.T @ jac
             damping = GN_DAMPING * max(float(np.trace(gram)), 1e-12)
             try:
@@ -186,9 +196,17 @@ def gauss_newton_step(
                 break
             if not np.all(np.isfinite(step)):
                 break
-            x = np.clip(x + step, -reach, reach)
-            residual = weight * (predict(x) - target)
-            if np.max(np.abs(step)) < 1e-7:
+            moved = np.clip(x + step, -reach, reach) - x
+            x = x + moved
+            change, residual = -residual, weight * (predict(x) - target)
+            change += residual
+            size = float(np.max(np.abs(moved)))
+            if size < GN_STEP_TOLERANCE:
                 break
+            if size > JACOBIAN_REFRESH_RATIO * previous_step:
+                jac = weight[:, None] * analyzer.sensitivity(names, around=physical(x))[index]
+            else:
+                jac = jac + np.outer(change - jac @ moved, moved) / float(moved @ moved)
+            previous_step = size
     unexplained = float(np.max(np.abs(residual)))
     return bounds.clip(software, dict(zip(names, x.tolist()))), unexplained

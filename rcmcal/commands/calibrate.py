@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rcmcal.calibration.safety import MAX_STEP_DEG, MAX_STEP_MM
+from rcmcal.calibration.safety import MAX_STEP_DEG, MAX_STEP_MM, verified_urdf
 from rcmcal.calibration.update import METHODS
 from rcmcal.commands.argtypes import integer, positive, seed
 from rcmcal.commands.common import print_table
@@ -276,7 +276,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         result = run_calibration(setup, protocol, session, settings, progress)
     document = _calibration_document(args, setup, protocol, result, session)
     if args.output:
-        atomic_write_text(args.output, result.software.to_xml())
+        atomic_write_text(args.output, verified_urdf(result.software))
     if args.report:
         from rcmcal.report import write_report
 
@@ -378,7 +378,7 @@ def run_update(args: argparse.Namespace) -> int:
     software = check_update(
         setup.model, changes, bounds, protocol.instrument_parameters, protocol.display
     )
-    atomic_write_text(args.output, software.to_xml())
+    atomic_write_text(args.output, verified_urdf(software))
     document = {
         "method": args.method,
         "measured": {

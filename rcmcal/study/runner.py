@@ -63,7 +63,7 @@ CAUSES = (
     "false_convergence",
     "error",
 )
-#: Maneuvers kept per worker by the software-model cache (memory stays bounded).
+#: Maneuvers and analyzers kept per worker by the software-model cache (memory stays bounded).
 MANEUVER_CACHE_SIZE = 256
 
 
@@ -147,7 +147,8 @@ def dump_protocol(protocol: Mapping[str, Any]) -> str:
 
 
 class _SharedManeuvers(RobotSetup):
-    """A setup whose controllers share maneuvers by software model (an LRU cache).
+    """A setup whose controllers share maneuvers, and whose analyzers are shared, by software
+    model (one LRU cache).
 
     A maneuver is a pure function of the software parameter values, the RCM distance and the
     maneuver settings, so a cached one is the one the controller would compute."""
@@ -179,6 +180,20 @@ class _SharedManeuvers(RobotSetup):
 
         controller.maneuver = maneuver
         return controller
+
+    def plane_analyzer(self, settings, software=None):  # noqa: ANN001, ANN201
+        """Analyzers shared by software model: the nominal one (every sample's first update)
+        keeps its maneuvers and its sensitivity across samples."""
+        key = ("analyzer", tuple(sorted((software or self.model).values.items())), settings)
+        cache = self._cache
+        if key in cache:
+            cache.move_to_end(key)
+            return cache[key]
+        analyzer = RobotSetup.plane_analyzer(self, settings, software)
+        cache[key] = analyzer
+        if len(cache) > MANEUVER_CACHE_SIZE:
+            cache.popitem(last=False)
+        return analyzer
 
 
 def _shared(setup: RobotSetup) -> _SharedManeuvers:
@@ -283,9 +298,7 @@ def cause_of(stop_reason: str) -> str:
 
 def true_residuals(context: Context, software: Any, physical: Any) -> dict[str, Any]:
     """The hidden physical robot's errors under the final software: {plane: (mm, deg)}."""
-    from rcmcal.analysis import PlaneAnalyzer
-
-    analyzer = PlaneAnalyzer(context.setup, context.protocol.maneuver, software=software)
+    analyzer = context.setup.plane_analyzer(context.protocol.maneuver, software)
     return {p: (m.position_mm, m.deviation_deg) for p, m in analyzer.measure(physical).items()}
 
 

@@ -294,11 +294,18 @@ class RcmController:
         solved: dict[float, np.ndarray] = {}
         index: dict[float, int] = {}
         sample_index = np.empty(len(angles), dtype=int)
-        q_prev = self.home
+        q_prev, previous = self.home, None  # previous: the (angle, q) visited before q_prev
+        angle_prev = 0.0
         for k, angle in enumerate(angles):
             key = round(float(angle), 15)
             if key not in solved:
-                q = self.pose_at(normal, float(angle), q_prev)
+                start = q_prev
+                if previous is not None and previous[0] != angle_prev:
+                    # continue the sweep's path linearly in the angle: the inverse kinematics
+                    # then starts within a second-order error of the solution
+                    slope = (q_prev - previous[1]) / (angle_prev - previous[0])
+                    start = q_prev + slope * (float(angle) - angle_prev)
+                q = self.pose_at(normal, float(angle), start)
                 problems = self.robot.limit_violations(q)
                 if problems:
                     raise ManeuverError(
@@ -308,7 +315,9 @@ class RcmController:
                 solved[key] = q
                 index[key] = len(index)
             sample_index[k] = index[key]
-            q_prev = solved[key]
+            if float(angle) != angle_prev:
+                previous = (angle_prev, q_prev)
+            q_prev, angle_prev = solved[key], float(angle)
         return np.array(list(solved.values())), sample_index
 
 

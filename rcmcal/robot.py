@@ -434,8 +434,8 @@ class RobotModel:
             mapping, shift = self._mimic_map
             values = values @ mapping.T + shift
         return bool(
-            np.all(values >= self._pin_lower - tolerance)
-            and np.all(values <= self._pin_upper + tolerance)
+            (values >= self._pin_lower - tolerance).all()
+            and (values <= self._pin_upper + tolerance).all()
         )
 
     def limit_violations(self, q: np.ndarray, tolerance: float = 1e-9) -> list[str]:

@@ -10,6 +10,11 @@ maneuver and never overwriting an earlier one (``maneuver_001.csv``, ``maneuver_
   ``positions`` in SI (rad, m) and ``time_from_start: {sec, nanosec}``, e.g. for
   ``ros2 topic pub --once TOPIC trajectory_msgs/msg/JointTrajectory "$(cat maneuver_001.yaml)"``.
 
+A trajectory outside the joint limits, or beyond the velocity limits or the rig's
+``joint_limits`` (accelerations), is refused before anything is written: what the operator
+runs has been checked as a driver that moves the robot itself checks it, and carries the
+loop's time stamps, slowed to fit those limits.
+
 Both files are written atomically. The driver then tells the operator on stderr which files to
 run and what happens next, and waits:
 
@@ -82,6 +87,7 @@ class ManualRobot:
         folder: str = DEFAULT_FOLDER,
         wait: str = "enter",
         timeout_s: float = 0.0,
+        joint_limits=None,  # noqa: ANN001 - rcmcal.joint_limits.JointLimits | None
     ) -> None:
         if wait not in ("enter", "frames"):
             raise RcmcalError(
@@ -91,6 +97,8 @@ class ManualRobot:
         self.folder = Path(folder)
         self.wait = wait
         self.timeout_s = float(timeout_s)
+        self.limits = joint_limits  #: the rig's joint limits (accelerations), or None
+        self._told_to_stop = False
         self.written: list[tuple[Path, Path]] = []  #: (csv, yaml) of every maneuver so far
 
     # -- files ------------------------------------------------------------------------------
@@ -137,8 +145,13 @@ class ManualRobot:
     # -- the driver -------------------------------------------------------------------------
 
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> None:
-        """Write the trajectory, tell the operator, wait (Enter, or not at all); ``None``."""
+        """Check and write the trajectory, tell the operator, wait (Enter, or not at all);
+        ``None``."""
+        from rcmcal.rcm import check_trajectory
+
         times_s = np.asarray(times_s, dtype=float)
+        check_trajectory(self.setup.model, joint_names, np.asarray(q), times_s, self.limits)
+        self._told_to_stop = False
         csv_path, yaml_path = self.write(joint_names, times_s, q)
         number = len(self.written)
         duration = float(times_s[-1] - times_s[0]) if len(times_s) else 0.0
@@ -190,7 +203,10 @@ class ManualRobot:
             ) from None
 
     def stop(self) -> None:
-        """rcmcal cannot stop this robot: tell the operator to."""
+        """rcmcal cannot stop this robot: tell the operator to (once per maneuver)."""
+        if self._told_to_stop:
+            return
+        self._told_to_stop = True
         print(
             "rcmcal manual driver: the calibration stopped; stop the robot on its controller now.",
             file=sys.stderr,
@@ -260,5 +276,6 @@ def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
             description="an operator runs each written trajectory (CSV, ROS YAML) on the robot",
             factory=ManualRobot,
             options=OPTIONS,
+            context=("joint_limits",),
         )
     ]

@@ -6,7 +6,8 @@ in headless ``DIRECT`` mode and executes each commanded trajectory under positio
 with the URDF's velocity and effort limits. The driver returns the joint states PyBullet
 reached, and refuses (nothing further moves) when:
 
-- the trajectory leaves the joint limits or jumps (the same check a real driver runs);
+- the trajectory leaves the joint limits, jumps, or exceeds the velocity limits or the
+  acceleration limits of the rig's ``joint_limits`` (the same check a real driver runs);
 - two links that are not parent and child collide (their ``<collision>`` shapes);
 - a joint trails its command by more than ``max_tracking_deg`` / ``max_tracking_mm``: the
   timing asks more than the motors give;
@@ -69,10 +70,12 @@ class PyBulletRobot:
         max_tracking_mm: float = 0.5,
         max_model_mismatch_mm: float = 0.01,
         gravity: bool = False,
+        joint_limits=None,  # noqa: ANN001 - rcmcal.joint_limits.JointLimits | None
     ) -> None:
         from rcmcal.robot import RobotModel
 
         self.setup = setup
+        self.limits = joint_limits  #: the rig's joint limits (accelerations), or None
         if urdf is not None:
             self.physical = RobotModel.load(urdf)
         elif seed is not None:
@@ -145,7 +148,7 @@ class PyBulletRobot:
         from rcmcal.rcm import check_trajectory
 
         q = np.asarray(q, dtype=float)
-        check_trajectory(self.setup.model, joint_names, q, np.asarray(times_s))  # before it moves
+        check_trajectory(self.setup.model, joint_names, q, np.asarray(times_s), self.limits)
         if self._client is None:
             self._connect()
         self._check_model(joint_names, q[0])
@@ -241,5 +244,6 @@ def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
             options=OPTIONS,
             requires=("pybullet",),
             install_hint="pip install 'rcmcal[pybullet]'",
+            context=("joint_limits",),
         )
     ]

@@ -81,6 +81,7 @@ def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
             "assembly from seed",
             factory=_sim_robot,
             options=_options("robot"),
+            context=("joint_limits",),
         )
     ]
 

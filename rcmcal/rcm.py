@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from rcmcal.errors import ManeuverError
+from rcmcal.joint_limits import JointLimits, acceleration_problem, acceleration_stretch
 from rcmcal.pivot import (  # noqa: F401 - the maneuver defaults, also importable from here
     DEFAULT_AMPLITUDE_RAD,
     DEFAULT_FRAME_RATE_HZ,
@@ -183,8 +184,10 @@ class Maneuver:
         distinct_q: the distinct configurations of ``q`` (a repeated pivot revisits them).
         sample_index: ``q == distinct_q[sample_index]``.
         velocity_stretch: how much slower than planned the maneuver runs so that every joint
-            stays within its URDF velocity limit (1.0: as planned).
+            stays within its velocity limit (the URDF's, or a tighter one of the joint limits)
+            and its acceleration limit (of the joint limits) (1.0: as planned).
         limiting_joint: the joint that decided the stretch (None when not stretched).
+        limited_by: ``"velocity"`` or ``"acceleration"``: which of its limits decided.
     """
 
     plane_name: str
@@ -199,6 +202,7 @@ class Maneuver:
     sample_index: np.ndarray
     velocity_stretch: float = 1.0
     limiting_joint: str | None = None
+    limited_by: str | None = None
 
 
 class RcmController:
@@ -244,8 +248,11 @@ class RcmController:
         repetitions: int = DEFAULT_REPETITIONS,
         samples_per_cycle: int = int(DEFAULT_PERIOD_S * DEFAULT_FRAME_RATE_HZ),
         period_s: float = DEFAULT_PERIOD_S,
+        joint_limits: JointLimits | None = None,
     ) -> Maneuver:
-        """The symmetric pivot about ``normal`` (a unit vector perpendicular to the needle).
+        """The symmetric pivot about ``normal`` (a unit vector perpendicular to the needle),
+        slowed down where needed to keep the velocity limits and ``joint_limits``'
+        acceleration limits (:func:`velocity_stretch`).
 
         Raises ManeuverError naming the angle and the joint when a sample leaves the joint
         limits, or the residual when the IK fails.
@@ -257,7 +264,7 @@ class RcmController:
         times, angles = pivot_angles(amplitude_rad, repetitions, samples_per_cycle, period_s)
         distinct, sample_index = self._solve_sweep(plane_name, normal, angles)
         trajectory = distinct[sample_index]
-        stretch, joint = velocity_stretch(self.robot, trajectory, times)
+        stretch, joint, limit = velocity_stretch(self.robot, trajectory, times, joint_limits)
         return Maneuver(
             plane_name=plane_name,
             normal=normal,
@@ -271,6 +278,7 @@ class RcmController:
             sample_index=sample_index,
             velocity_stretch=stretch,
             limiting_joint=joint,
+            limited_by=limit,
         )
 
     def _solve_sweep(
@@ -310,18 +318,35 @@ def joint_speeds(q: np.ndarray, times_s: np.ndarray) -> np.ndarray:
 
 
 def velocity_stretch(
-    robot: RobotModel, q: np.ndarray, times_s: np.ndarray
-) -> tuple[float, str | None]:
-    """How much slower a trajectory must run for every joint to stay within its URDF velocity
-    limit (with :data:`VELOCITY_MARGIN`), and the joint that decides (1.0 and None: as fast as
-    planned)."""
+    robot: RobotModel,
+    q: np.ndarray,
+    times_s: np.ndarray,
+    joint_limits: JointLimits | None = None,
+) -> tuple[float, str | None, str | None]:
+    """How much slower a trajectory must run for every joint to stay within its velocity limit
+    (the URDF's, or the tighter one of ``joint_limits``; with :data:`VELOCITY_MARGIN`) and within
+    its acceleration limit of ``joint_limits``, the joint that decides and which of its limits
+    (``"velocity"`` or ``"acceleration"``); 1.0, None, None: as fast as planned.
+
+    Running ``s`` times slower divides velocities by ``s`` and accelerations by ``s**2``: the
+    stretch is the larger of the two that are needed (:mod:`rcmcal.joint_limits`)."""
     if len(q) < 2:
-        return 1.0, None
-    ratio = joint_speeds(q, times_s).max(axis=0) / robot.velocity_limits
+        return 1.0, None, None
+    limits = robot.velocity_limits if joint_limits is None else joint_limits.velocities(robot)
+    ratio = joint_speeds(q, times_s).max(axis=0) / limits
     worst = int(np.argmax(ratio))
-    if ratio[worst] * VELOCITY_MARGIN <= 1.0:
-        return 1.0, None
-    return float(ratio[worst] * VELOCITY_MARGIN), robot.joint_names[worst]
+    stretch, joint, kind = 1.0, None, None
+    if ratio[worst] * VELOCITY_MARGIN > 1.0:
+        stretch, joint, kind = (
+            float(ratio[worst] * VELOCITY_MARGIN),
+            robot.joint_names[worst],
+            "velocity",
+        )
+    if joint_limits is not None:
+        needed, index = acceleration_stretch(q, times_s, joint_limits.accelerations(robot))
+        if index is not None and needed > stretch:
+            stretch, joint, kind = needed, robot.joint_names[index], "acceleration"
+    return stretch, joint, kind
 
 
 def check_trajectory(
@@ -329,9 +354,12 @@ def check_trajectory(
     joint_names: Sequence[str],
     q: np.ndarray,
     times_s: np.ndarray | None = None,
+    joint_limits: JointLimits | None = None,
 ) -> None:
     """Refuse, before anything moves, a trajectory outside the joint limits, with jumps, or
-    (given its ``times_s``) faster than a joint's URDF velocity limit."""
+    (given its ``times_s``) faster than a joint's velocity limit (the URDF's, or the tighter one
+    of ``joint_limits``) or accelerating more than ``joint_limits`` allow (second differences
+    at the time stamps, from rest and back: :func:`rcmcal.joint_limits.joint_accelerations`)."""
     if tuple(joint_names) != model.joint_names:
         raise ManeuverError(
             f"trajectory joints {list(joint_names)} do not match the robot's {list(model.joint_names)}"
@@ -350,14 +378,34 @@ def check_trajectory(
                 f"refusing to move: joint {name!r} jumps by {steps[k, i]:.4g} between samples "
                 f"{k} and {k + 1} (at most {limit:.4g} {'m' if prismatic else 'rad'})"
             )
-    if times_s is not None and len(q) > 1:
-        speeds = joint_speeds(q, times_s)
-        over = speeds / model.velocity_limits
-        k, i = np.unravel_index(int(np.argmax(over)), over.shape)
-        if over[k, i] > 1 + 1e-9:
-            unit = "m/s" if model.movable_joint(joint_names[i]).type == "prismatic" else "rad/s"
-            raise ManeuverError(
-                f"refusing to move: joint {joint_names[i]!r} moves at {speeds[k, i]:.4g} {unit} "
-                f"between samples {k} and {k + 1}, above its velocity limit "
-                f"{model.velocity_limits[i]:.4g} {unit}"
-            )
+    if times_s is None or len(q) < 2:
+        return
+    times_s = np.asarray(times_s, dtype=float)
+    if (
+        times_s.shape != (len(q),)
+        or not np.isfinite(times_s).all()
+        or (np.diff(times_s) <= 0).any()
+    ):
+        raise ManeuverError(
+            f"refusing to move: the trajectory needs {len(q)} finite, increasing time stamps"
+        )
+    velocity_limits = (
+        model.velocity_limits if joint_limits is None else joint_limits.velocities(model)
+    )
+    speeds = joint_speeds(q, times_s)
+    over = speeds / velocity_limits
+    k, i = np.unravel_index(int(np.argmax(over)), over.shape)
+    if over[k, i] > 1 + 1e-9:
+        unit = "m/s" if model.movable_joint(joint_names[i]).type == "prismatic" else "rad/s"
+        raise ManeuverError(
+            f"refusing to move: joint {joint_names[i]!r} moves at {speeds[k, i]:.4g} {unit} "
+            f"between samples {k} and {k + 1}, above its velocity limit "
+            f"{velocity_limits[i]:.4g} {unit}"
+        )
+    if joint_limits is not None:
+        types = [model.movable_joint(name).type for name in joint_names]
+        problem = acceleration_problem(
+            joint_names, types, q, times_s, joint_limits.accelerations(model), joint_limits.source
+        )
+        if problem:
+            raise ManeuverError(f"refusing to move: {problem}")

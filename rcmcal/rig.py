@@ -5,6 +5,7 @@
     robot:
       driver: pybullet              # a registered robot driver (`rcmcal plugins`)
       options: {seed: 3}
+      joint_limits: joint_limits.yaml   # optional: MoveIt-style acceleration limits
     cameras:                        # one per working plane, by plane name
       xz: {driver: basler, options: {serial: "40012345", pfs: xz.pfs}, camera_file: xz.yaml}
       xy: {driver: basler, options: {serial: "40012346"}, camera_file: xy.yaml}
@@ -13,9 +14,10 @@
     max_iterations: 6
     segmenter: opencv
 
-Relative paths (``camera_file``, and options named ``pfs``, ``urdf`` or ``source`` that name an
+Relative paths (``camera_file``, ``robot.joint_limits``, and options named ``pfs``, ``urdf`` or ``source`` that name an
 existing file beside the rig) are taken relative to the rig file. Everything is validated on
-load; an error names the file and the key.
+load (the joint limits file too, :mod:`rcmcal.joint_limits`); an error names the file and
+the key.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from typing import Any
 from rcmcal.errors import RcmcalError
 
 TOP_KEYS = ("robot", "cameras", "tolerance", "method", "max_iterations", "segmenter")
-DRIVER_KEYS = ("driver", "options")
+ROBOT_KEYS = ("driver", "options", "joint_limits")
 CAMERA_KEYS = ("driver", "options", "camera_file")
 TOLERANCE_KEYS = ("position_mm", "deviation_deg")
 #: Options whose value is a path, resolved relative to the rig file.
@@ -51,6 +53,13 @@ class DriverChoice:
 
 
 @dataclass(frozen=True)
+class RobotChoice(DriverChoice):
+    """The robot driver, its options, and a joint limits file (None: the URDF's limits only)."""
+
+    joint_limits: str | None = None
+
+
+@dataclass(frozen=True)
 class CameraChoice(DriverChoice):
     """A plane's camera: driver, options, and the camera file (None: the pixel-size fallback)."""
 
@@ -62,7 +71,7 @@ class Rig:
     """A validated rig file. ``None`` fields were not given (the command's defaults apply)."""
 
     source: str
-    robot: DriverChoice | None = None
+    robot: RobotChoice | None = None
     cameras: Mapping[str, CameraChoice] = field(default_factory=dict)
     tolerance_mm: float | None = None
     tolerance_deg: float | None = None
@@ -93,7 +102,7 @@ def parse_rig(document: Any, source: str, base: Path) -> Rig:
     """A :class:`Rig` from a parsed YAML document; relative paths are taken from ``base``."""
     mapping = _mapping(document, source, "the rig")
     _known_keys(mapping, TOP_KEYS, source, "")
-    robot = _driver(mapping["robot"], source, "robot", base) if "robot" in mapping else None
+    robot = _robot(mapping["robot"], source, base) if "robot" in mapping else None
     cameras = {}
     for plane, entry in _mapping(mapping.get("cameras", {}), source, "cameras").items():
         if not isinstance(plane, str) or not plane:
@@ -113,10 +122,23 @@ def parse_rig(document: Any, source: str, base: Path) -> Rig:
     )
 
 
-def _driver(entry: Any, source: str, key: str, base: Path) -> DriverChoice:
-    mapping = _mapping(entry, source, key)
-    _known_keys(mapping, DRIVER_KEYS, source, f"{key}.")
-    return DriverChoice(_name(mapping, source, key), _options(mapping, source, key, base))
+def _robot(entry: Any, source: str, base: Path) -> RobotChoice:
+    mapping = _mapping(entry, source, "robot")
+    _known_keys(mapping, ROBOT_KEYS, source, "robot.")
+    limits = _text(mapping.get("joint_limits"), source, "robot.joint_limits")
+    if limits is not None:
+        from rcmcal.joint_limits import JointLimitsError, load_joint_limits
+
+        limits = str(_relative(limits, base))
+        if not Path(limits).is_file():
+            raise RigError(f"{source}: robot.joint_limits: {limits} not found")
+        try:
+            load_joint_limits(limits)
+        except JointLimitsError as exc:
+            raise RigError(f"{source}: robot.joint_limits: {exc}") from None
+    return RobotChoice(
+        _name(mapping, source, "robot"), _options(mapping, source, "robot", base), limits
+    )
 
 
 def _camera(entry: Any, source: str, key: str, base: Path) -> CameraChoice:

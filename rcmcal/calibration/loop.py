@@ -6,10 +6,12 @@ what it measured (frames through the segmenter and estimator by default; a fast 
 in a study), and updates the instrument parameters (:mod:`rcmcal.calibration.update`).
 
 Safety: every commanded trajectory is checked against the joint limits and for jumps before the
-source sees it; every update passes the safety envelope
-(:func:`rcmcal.calibration.safety.check_update`); a loop whose error grows on two consecutive
-iterations stops. A loop that stops without converging returns the best *verified* software
-model (measured in every plane, smallest error in tolerance units), never the last one.
+source sees it, and against the velocity and acceleration limits (the URDF's and the source's
+``joint_limits``, :mod:`rcmcal.joint_limits`; maneuvers are slowed to fit them); every update
+passes the safety envelope (:func:`rcmcal.calibration.safety.check_update`); a loop whose error
+grows on two consecutive iterations stops. A loop that stops without converging returns the best
+*verified* software model (measured in every plane, smallest error in tolerance units), never
+the last one.
 """
 
 from __future__ import annotations
@@ -154,6 +156,7 @@ class CalibrationLoop:
         self.maneuvers = {p: 0 for p in self.plane_order}
         self.iterations: list[dict[str, Any]] = []
         self.measurements: list[Measurement] = []
+        self.joint_limits = getattr(self.source, "joint_limits", None)  # a rig's; None: URDF's
 
     # -- one maneuver --------------------------------------------------------------------
 
@@ -167,13 +170,16 @@ class CalibrationLoop:
             amplitude_rad=math.radians(s.amplitude_deg),
             repetitions=s.repetitions,
             samples_per_cycle=s.samples_per_cycle,
+            joint_limits=self.joint_limits,
         )
 
     def measure(self, plane: str) -> Measurement:
         """Command one maneuver in ``plane`` with the current software model and measure it."""
         try:
             maneuver = self._maneuver(plane)
-            check_trajectory(self.software, maneuver.joint_names, maneuver.q, maneuver.times_s)
+            check_trajectory(
+                self.software, maneuver.joint_names, maneuver.q, maneuver.times_s, self.joint_limits
+            )
         except ManeuverError as exc:
             if self.software.values == self.setup.model.values:
                 raise  # the starting model cannot pivot: bad input, nothing to fall back on

@@ -18,6 +18,8 @@ from rcmcal.io import atomic_write_text, check_outputs, print_json
 from rcmcal.simulation import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
 
 IMAGE_SIZE = integer(64, 16_384)
+#: Appended to ``-o`` for the folder of an interrupted maneuver's frames.
+INTERRUPTED_SUFFIX = ".interrupted-frames"
 
 
 def _step_arguments(parser: argparse.ArgumentParser) -> None:
@@ -83,6 +85,12 @@ def _register_calibrate(sub: argparse._SubParsersAction) -> None:
     _step_arguments(cal)
     add_rig_arguments(cal)
     cal.add_argument("-o", "--output", metavar="CALIBRATED.urdf", help="write the calibrated URDF")
+    cal.add_argument(
+        "--keep-frames",
+        metavar="DIR",
+        help="where Ctrl-C or SIGTERM mid-maneuver keeps the frames grabbed so far (default: "
+        f"CALIBRATED.urdf{INTERRUPTED_SUFFIX} beside -o; without either they are not kept)",
+    )
     cal.add_argument("--report", metavar="REPORT.html", help="write a self-contained HTML report")
     cal.add_argument("--json", action="store_true", help="print one JSON document")
     cal.set_defaults(func=run_calibrate)
@@ -249,6 +257,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     check_outputs(
         [args.output, args.report], _inputs(args.protocol, args.urdf, args.robot, args.rig)
     )
+    if args.keep_frames:
+        _check_keep_folder(Path(args.keep_frames))
     rig = _rig(args)
     settings = _loop_settings(args, rig)
     get_segmenter(args.segmenter)  # fail early on an unknown or unavailable backend
@@ -270,10 +280,14 @@ def run_calibrate(args: argparse.Namespace) -> int:
         )
         if hasattr(session, "describe"):
             print(session.describe(), file=sys.stderr)
-    with contextlib.ExitStack() as stack:
-        if hasattr(session, "open"):  # every camera opens before anything moves
-            stack.enter_context(session)
-        result = run_calibration(setup, protocol, session, settings, progress)
+    try:
+        with contextlib.ExitStack() as stack:
+            if hasattr(session, "open"):  # every camera opens before anything moves
+                stack.enter_context(session)
+            result = run_calibration(setup, protocol, session, settings, progress)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
+        _keep_interrupted_frames(args, setup, session)
+        raise
     document = _calibration_document(args, setup, protocol, result, session)
     if args.output:
         atomic_write_text(args.output, result.software.to_xml())
@@ -301,6 +315,80 @@ def _rig(args: argparse.Namespace):  # noqa: ANN202 - rcmcal.rig.Rig | None
     if args.tolerance_deg is None:
         args.tolerance_deg = rig.tolerance_deg
     return rig
+
+
+def _check_keep_folder(folder: Path) -> None:
+    """``--keep-frames`` must be a new or an empty folder (checked before anything moves)."""
+    from rcmcal.errors import OutputError
+
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"--keep-frames {folder} exists and is not a folder")
+    if folder.is_dir() and any(folder.iterdir()):
+        raise OutputError(f"--keep-frames {folder} is not empty; give a new or empty folder")
+
+
+def _keep_folder(args: argparse.Namespace) -> Path | None:
+    """``--keep-frames``, else a free ``OUTPUT.interrupted-frames`` (``-2``, ``-3`` ... when an
+    earlier interrupt left one), else None (no ``-o``: nothing is kept)."""
+    if args.keep_frames:
+        return Path(args.keep_frames)
+    if not args.output:
+        return None
+    base = Path(f"{args.output}{INTERRUPTED_SUFFIX}")
+    candidate, number = base, 1
+    while candidate.exists() and not (candidate.is_dir() and not any(candidate.iterdir())):
+        number += 1
+        candidate = base.with_name(f"{base.name}-{number}")
+    return candidate
+
+
+def _keep_interrupted_frames(args: argparse.Namespace, setup, session) -> None:  # noqa: ANN001
+    """Write the frames an interrupt cut short into a folder ``rcmcal evaluate`` reads (all or
+    nothing), and say so in one line on stderr. A second interrupt abandons the writing."""
+    from rcmcal.drivers.record import write_frames
+
+    held = getattr(session, "interrupted", None)
+    if held is None:
+        return
+    what = f"{len(held.frames)} frames of plane {held.plane} (maneuver {held.number}"
+    what += ", complete)" if held.complete else f", {len(held.maneuver.q)} samples commanded)"
+    target = _keep_folder(args)
+    if target is None:
+        print(
+            f"rcmcal: the {what} were not kept (give -o or --keep-frames DIR to keep them)",
+            file=sys.stderr,
+        )
+        return
+    camera = held.camera
+    document = {
+        "interrupted": True,
+        "robot": setup.name,
+        "plane": held.plane,
+        "maneuver": held.number,
+        "complete": held.complete,
+        "commanded_samples": len(held.maneuver.q),
+        "camera_driver": type(camera.driver).__name__,
+        "camera_file": camera.camera_file,
+        "pixel_size_mm": camera.pixel_size_mm,
+        "needle_length_mm": session.needle_length_mm,
+        "rcm_distance_mm": held.maneuver.rcm_distance_m * 1e3,
+    }
+    try:
+        write_frames(held.frames, target, document)
+    except RcmcalError as exc:
+        print(f"rcmcal: the {what} could not be kept: {exc}", file=sys.stderr)
+        return
+    if camera.camera_file:
+        scale = f"--camera {camera.camera_file}"
+    elif camera.pixel_size_mm is not None:
+        scale = f"--pixel-size-mm {camera.pixel_size_mm:g}"
+    else:
+        scale = "--camera CAMERA.yaml"
+    print(
+        f"rcmcal: kept the {what} in {target}; measure them with `rcmcal evaluate {target} "
+        f"{scale} --needle-length-mm {session.needle_length_mm:g}`",
+        file=sys.stderr,
+    )
 
 
 def _describe_drivers(args: argparse.Namespace, session) -> str:  # noqa: ANN001

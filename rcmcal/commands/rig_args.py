@@ -4,7 +4,10 @@
 Without any of them the simulator runs: the ``sim`` robot (``--perturb``, ``--seed``) watched by
 ``sim`` cameras (``--width``, ``--height``, ``--pixel-size-mm``). ``--dry-run`` swaps the
 robot for the PyBullet physics dry run and the cameras for simulated ones, keeping everything
-else (protocol, planes, tolerance, method), so a rig's calibration is rehearsed before it moves.
+else (protocol, planes, tolerance, method, joint limits), so a rig's calibration is rehearsed
+before it moves. ``--joint-limits FILE`` (a MoveIt-style ``joint_limits.yaml``,
+:mod:`rcmcal.joint_limits`) adds acceleration limits to the URDF's velocity limits, for every
+robot driver, the dry run included.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import argparse
 from dataclasses import replace
 
 from rcmcal.errors import RcmcalError
-from rcmcal.rig import CameraChoice, DriverChoice, Rig
+from rcmcal.rig import CameraChoice, Rig, RobotChoice
 
 SIM = "sim"
 DRY_RUN_ROBOT = "pybullet"
@@ -25,6 +28,12 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--robot-driver", metavar="NAME", help="robot driver (`rcmcal plugins`)")
     group.add_argument(
         "--robot-option", action="append", default=[], metavar="K=V", help="robot driver option"
+    )
+    group.add_argument(
+        "--joint-limits",
+        metavar="FILE",
+        help="MoveIt-style joint_limits.yaml: acceleration limits (rad/s^2, m/s^2), tighter "
+        "velocity limits; maneuvers are slowed to fit, anything beyond them refused",
     )
     group.add_argument("--camera-driver", metavar="NAME", help="camera driver for every plane")
     group.add_argument(
@@ -54,6 +63,7 @@ def uses_rig(args: argparse.Namespace) -> bool:
         args.rig
         or args.robot_driver
         or args.robot_option
+        or getattr(args, "joint_limits", None)
         or args.camera_driver
         or args.camera_option
         or args.camera
@@ -63,19 +73,23 @@ def uses_rig(args: argparse.Namespace) -> bool:
 
 def rig_choices(
     args: argparse.Namespace, rig: Rig | None, planes: list[str]
-) -> tuple[DriverChoice, dict[str, CameraChoice]]:
+) -> tuple[RobotChoice, dict[str, CameraChoice]]:
     """The robot driver and the camera of every plane, from the rig file and the flags.
 
     The simulator shorthands (``--perturb``, ``--seed``, ``--width``, ``--height``,
     ``--pixel-size-mm``) become options of the ``sim`` drivers (``--seed`` also of the dry run).
+    The joint limits (``--joint-limits``, else the rig's) stay with the robot whichever driver
+    runs it.
     """
     from rcmcal.drivers.options import split_option, split_plane_option
 
-    robot = rig.robot if rig and rig.robot else DriverChoice(SIM)
+    robot = rig.robot if rig and rig.robot else RobotChoice(SIM)
+    limits = getattr(args, "joint_limits", None) or robot.joint_limits
     if args.dry_run:
-        robot = DriverChoice(DRY_RUN_ROBOT)
+        robot = RobotChoice(DRY_RUN_ROBOT)
     elif args.robot_driver and args.robot_driver != robot.driver:
-        robot = DriverChoice(args.robot_driver)
+        robot = RobotChoice(args.robot_driver)
+    robot = replace(robot, joint_limits=limits)
     robot_options = dict(robot.options)
     robot_options.update(_sim_robot_options(args, robot.driver))
     robot_options.update(split_option(text, "--robot-option") for text in args.robot_option)

@@ -4,7 +4,9 @@ A camera driver (a plugin's ``factory(**options)``) returns an object with:
 
 - ``open()`` / ``close()``: acquire and release the device (``close`` is safe to call twice);
 - ``grab(count, timeout_s) -> list[Frame]``: ``count`` frames now, in order;
-- ``start()`` / ``stop() -> list[Frame]``: capture in the background while the robot moves.
+- ``start()`` / ``stop() -> list[Frame]``: capture in the background while the robot moves;
+- optionally ``abort() -> list[Frame]``: after an interrupt, stop capturing at once without
+  waiting for the rest of the maneuver; the frames captured so far.
 
 :class:`BackgroundCapture` gives ``start``/``stop`` to any driver that can ``grab(1)``.
 Timestamps: ``host_time_s`` is :func:`time.monotonic` when the frame arrived;
@@ -26,6 +28,8 @@ from rcmcal.errors import RcmcalError
 MAX_BACKGROUND_FRAMES = 16384
 #: ... and bytes (about 330 frames of 12 MP): a maneuver that runs longer is an error.
 MAX_BACKGROUND_BYTES = 4 * 2**30
+#: Longest wait (s) of :meth:`BackgroundCapture.abort` for the grab under way to return.
+ABORT_WAIT_S = 1.0
 
 
 class CameraError(RcmcalError):
@@ -116,6 +120,16 @@ class BackgroundCapture:
         self._thread.join()
         if self._error is not None:
             raise self._error
+        return list(self._frames)
+
+    def abort(self) -> list[Frame]:
+        """Stop capturing after an interrupt; the frames so far (never raises the thread's
+        error). Waits at most :data:`ABORT_WAIT_S` for a grab under way."""
+        stopping = getattr(self, "_stopping", None)
+        if stopping is None:  # never started
+            return []
+        stopping.set()
+        self._thread.join(ABORT_WAIT_S)
         return list(self._frames)
 
 

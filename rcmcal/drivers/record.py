@@ -2,18 +2,19 @@
 
 The frames go to a temporary sibling folder first and are moved into place only when all of
 them are written, so an interrupted or failed recording leaves nothing behind.
-``frames.json`` beside them holds each frame's timestamps.
+``frames.json`` beside them holds each frame's timestamps. :func:`write_frames` writes frames
+already grabbed (an interrupted maneuver's) the same way.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from rcmcal.drivers.frames import CameraDriver, CameraError
+from rcmcal.drivers.frames import CameraDriver, CameraError, Frame
 from rcmcal.errors import OutputError
 from rcmcal.io import staged_folder, to_json_text
 
@@ -51,6 +52,31 @@ def record(
     return document
 
 
+def write_frames(
+    frames: Sequence[Frame], output: str | os.PathLike, describe: dict | None = None
+) -> dict:
+    """Write grabbed ``frames`` into ``output`` (absent or empty) as :func:`record` does:
+    ``frame_0000.png`` ... and ``frames.json`` (``describe``'s keys and each frame's row),
+    all or nothing. Returns the ``frames.json`` document."""
+    target = Path(output)
+    _check_target(target)
+    with staged_folder(target) as staging:
+        rows = [_write_frame(staging, index, frame) for index, frame in enumerate(frames)]
+        document = {**(describe or {}), "frames": rows}
+        (staging / "frames.json").write_text(to_json_text(document), encoding="utf-8")
+    return document
+
+
+def _write_frame(folder: Path, index: int, frame: Frame) -> dict:
+    """Write one frame as ``frame_NNNN.png``; its ``frames.json`` row."""
+    import cv2
+
+    name = folder / f"frame_{index:04d}.png"
+    if not cv2.imwrite(str(name), np.ascontiguousarray(frame.image)):
+        raise OutputError(f"cannot write {name}")
+    return {**frame.metadata(), "index": index, "file": name.name}
+
+
 def _grab_into(
     camera: CameraDriver,
     frames: int,
@@ -59,8 +85,6 @@ def _grab_into(
     progress: Callable[[int, int], None] | None,
 ) -> list[dict]:
     """Grab and write the frames one by one (only their metadata stays in memory)."""
-    import cv2
-
     grabbed: list[dict] = []
     camera.open()
     try:
@@ -68,11 +92,7 @@ def _grab_into(
             batch = camera.grab(1, timeout_s)
             if not batch:
                 raise CameraError(f"the camera stopped after {len(grabbed)} of {frames} frames")
-            frame = batch[0]
-            name = folder / f"frame_{len(grabbed):04d}.png"
-            if not cv2.imwrite(str(name), np.ascontiguousarray(frame.image)):
-                raise OutputError(f"cannot write {name}")
-            grabbed.append({**frame.metadata(), "index": len(grabbed), "file": name.name})
+            grabbed.append(_write_frame(folder, len(grabbed), batch[0]))
             if progress:
                 progress(len(grabbed), frames)
     finally:

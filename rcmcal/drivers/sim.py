@@ -4,7 +4,9 @@ The robot is the nominal one plus ``perturb`` (``NAME=VALUE,...`` mm or deg) or 
 instrument assembly drawn from ``seed``; it executes what it is commanded and keeps what it
 reached. A ``sim`` camera watches one plane and renders the physical robot at the states the
 robot driver reached (a ``sim`` robot, or the ``pybullet`` dry run): frames are the only thing
-the loop sees. Units: SI inside; options in mm, px.
+the loop sees. The robot refuses, as a real driver would, a trajectory outside the joint limits,
+the URDF's velocity limits or the rig's ``joint_limits`` (accelerations). Units: SI inside;
+options in mm, px.
 """
 
 from __future__ import annotations
@@ -68,14 +70,23 @@ CAMERA_OPTIONS = (
 class SimRobotDriver:
     """The simulated physical robot (see the module docstring)."""
 
-    def __init__(self, setup, perturb: str | None = None, seed: int = 0) -> None:  # noqa: ANN001
+    def __init__(
+        self,
+        setup,  # noqa: ANN001 - RobotSetup
+        perturb: str | None = None,
+        seed: int = 0,
+        joint_limits=None,  # noqa: ANN001 - rcmcal.joint_limits.JointLimits | None
+    ) -> None:
         self.setup = setup
         deltas = parse_perturbation(setup, perturb) if perturb else random_assembly(setup, seed)
         self.physical = setup.model.with_deltas(deltas)
+        self.limits = joint_limits
         self.reached: np.ndarray | None = None
 
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> np.ndarray:
-        check_trajectory(self.physical, joint_names, np.asarray(q), np.asarray(times_s))
+        check_trajectory(
+            self.physical, joint_names, np.asarray(q), np.asarray(times_s), self.limits
+        )
         self.reached = np.array(q, dtype=float)
         return self.reached
 

@@ -53,7 +53,30 @@ class CameraDriverSpec(_DriverSpecBase):
             raise ValueError(f"camera driver {self.name!r}: unknown context {unknown}")
 
 
+#: What a robot factory may ask for besides ``setup`` and its options (``RobotDriverSpec.context``).
+ROBOT_CONTEXT = ("joint_limits",)
+
+
 @dataclass(frozen=True)
 class RobotDriverSpec(_DriverSpecBase):
     """A robot driver: ``factory(setup=RobotSetup, **options)`` returns an object with
-    ``execute(joint_names, times_s, q) -> q_actual`` (rad or m per joint)."""
+    ``execute(joint_names, times_s, q) -> q_actual`` (rad or m per joint), and optionally
+    ``stop()`` (called on Ctrl-C, SIGTERM or an error mid-maneuver) and ``close()``.
+
+    ``context`` names what else the factory receives as keyword arguments: ``joint_limits``
+    (the :class:`~rcmcal.joint_limits.JointLimits` of ``--joint-limits`` or the rig file, or
+    None), for a driver that checks each trajectory again before it moves.
+
+    A driver that knows its robot's acceleration limits (a controller that reports them, say)
+    declares them as a ``joint_limits`` attribute of the object the factory returns: a
+    :class:`~rcmcal.joint_limits.JointLimits`, or the mapping of a MoveIt ``joint_limits.yaml``
+    (``{NAME: {has_acceleration_limits: true, max_acceleration: X}}``, SI). The loop then keeps
+    every maneuver within them too (per joint, the smallest limit of all sources applies).
+    """
+
+    context: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        unknown = [c for c in self.context if c not in ROBOT_CONTEXT]
+        if unknown:
+            raise ValueError(f"robot driver {self.name!r}: unknown context {unknown}")

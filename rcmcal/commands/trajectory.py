@@ -32,6 +32,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--amplitude-deg", type=float, default=math.degrees(DEFAULT_AMPLITUDE_RAD))
     parser.add_argument("--repetitions", type=int, default=DEFAULT_REPETITIONS)
     parser.add_argument("--samples-per-cycle", type=int, default=60)
+    parser.add_argument(
+        "--joint-limits",
+        metavar="FILE",
+        help="MoveIt-style joint_limits.yaml: the times are slowed to fit its acceleration "
+        "(rad/s^2, m/s^2) and velocity limits too",
+    )
     parser.add_argument("-o", "--output", help="CSV file (default: stdout)")
     parser.set_defaults(func=run)
 
@@ -48,6 +54,11 @@ def maneuver_csv(maneuver: Maneuver) -> str:
 def run(args: argparse.Namespace) -> int:
     setup = robot_from_args(args)
     spec = setup.plane_spec(args.plane)
+    limits = None
+    if args.joint_limits:
+        from rcmcal.joint_limits import load_joint_limits
+
+        limits = load_joint_limits(args.joint_limits).check(setup.model)
     controller = setup.controller()
     maneuver = controller.maneuver(
         spec.name,
@@ -55,11 +66,12 @@ def run(args: argparse.Namespace) -> int:
         amplitude_rad=math.radians(args.amplitude_deg),
         repetitions=args.repetitions,
         samples_per_cycle=args.samples_per_cycle,
+        joint_limits=limits,
     )
     if maneuver.velocity_stretch > 1.0:
         warnings.warn(
             f"the maneuver runs {maneuver.velocity_stretch:.2f} times slower than planned so that "
-            f"joint {maneuver.limiting_joint!r} stays within its URDF velocity limit",
+            f"joint {maneuver.limiting_joint!r} stays within its {maneuver.limited_by} limit",
             stacklevel=1,
         )
     text = maneuver_csv(maneuver)

@@ -431,26 +431,44 @@ def test_calibrate_slows_every_maneuver_to_fit_and_converges(cli, tmp_path, monk
     assert all(duration > 8.0 * 1.5 for duration, _ in seen)  # 8 s as planned, ~2.3 x slower
 
 
-def test_a_rig_file_names_the_joint_limits(cli, tmp_path):
+def test_a_rig_file_names_the_joint_limits(cli, tmp_path, monkeypatch):
+    from rcmcal.calibration import loop as loop_module
+
+    seen = []
+    original = loop_module.check_trajectory
+
+    def spy(model, names, q, times, limits=None):
+        seen.append(limits)
+        return original(model, names, q, times, limits)
+
+    monkeypatch.setattr(loop_module, "check_trajectory", spy)
     path = limits_file(tmp_path, {"theta2": {"max_acceleration": THETA2_LIMIT}}, "limits.yaml")
     rig = tmp_path / "rig.yaml"
     rig.write_text("robot:\n  driver: sim\n  joint_limits: limits.yaml\n")
-    from rcmcal.rig import load_rig
+    wide = ("--tolerance-mm", "50", "--tolerance-deg", "50")  # one maneuver per plane
+    result = cli("calibrate", "eye5dof", "--rig", rig, *SMALL, *wide, "--json")
+    assert result.code == 0, result.err
+    assert [limits.source for limits in seen] == [str(path)] * 2  # relative to the rig file
 
-    assert load_rig(rig).robot.joint_limits == str(path)
-    result = cli(
-        "calibrate",
-        "eye5dof",
-        "--rig",
-        rig,
-        "--seed",
-        "2",
-        *SMALL,
-        "--max-iterations",
-        "1",
-        "--json",
+
+def test_the_flag_overrides_the_rig_and_the_dry_run_keeps_them(tmp_path):
+    from argparse import Namespace
+
+    from rcmcal.commands.rig_args import rig_choices
+    from rcmcal.rig import RobotChoice, parse_rig
+
+    rig = parse_rig({"robot": {"driver": "manual", "joint_limits": None}}, "rig.yaml", tmp_path)
+    rig = type(rig)(rig.source, RobotChoice("manual", {}, "rig-limits.yaml"))
+    flags = dict(
+        robot_driver=None, robot_option=[], camera_driver=None, camera_option=[], camera=[]
     )
-    assert result.code in (0, 1), result.err
+    args = Namespace(**flags, dry_run=False, joint_limits=None)
+    assert rig_choices(args, rig, ["xz", "xy"])[0].joint_limits == "rig-limits.yaml"
+    args = Namespace(**flags, dry_run=True, joint_limits=None)
+    robot = rig_choices(args, rig, ["xz", "xy"])[0]
+    assert (robot.driver, robot.joint_limits) == ("pybullet", "rig-limits.yaml")
+    args = Namespace(**flags, dry_run=False, joint_limits="mine.yaml")
+    assert rig_choices(args, rig, ["xz", "xy"])[0].joint_limits == "mine.yaml"
 
 
 @pytest.mark.parametrize(
@@ -495,3 +513,23 @@ def test_the_trajectory_command_exports_the_slowed_times(cli, tmp_path):
     last = [float(text.strip().splitlines()[-1].split(",")[0]) for text in (plain.out, slowed.out)]
     assert last[1] > 2 * last[0]
     assert "stays within its acceleration limit" in slowed.err
+
+
+def test_the_joint_limits_file_of_the_hardware_doc_slows_eye5dof_as_it_says(eye5dof, plane):
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "hardware.md").read_text()
+    blocks = [
+        b
+        for b in re.findall(r"^```yaml\n(.*?)^```", doc, re.M | re.S)
+        if "joint_limits:" in b and "cameras:" not in b
+    ]
+    assert len(blocks) == 1
+    limits = parse_joint_limits(yaml.safe_load(blocks[0]), "doc").check(eye5dof.model)
+    stretched = {}
+    for spec in eye5dof.plane_specs:
+        m = eye5dof.controller().maneuver(
+            spec.name, np.asarray(spec.normal, float), joint_limits=limits
+        )
+        stretched[spec.name] = (round(m.velocity_stretch, 2), m.limiting_joint, m.limited_by)
+    assert stretched == {"xz": (1.14, "z", "acceleration"), "xy": (1.14, "theta4", "acceleration")}

@@ -280,6 +280,13 @@ def run_calibrate(args: argparse.Namespace) -> int:
         )
         if hasattr(session, "describe"):
             print(session.describe(), file=sys.stderr)
+        limits = getattr(session, "joint_limits", None)
+        if limits:
+            print(
+                f"joint limits: {limits.source} (acceleration limits on "
+                f"{', '.join(limits.max_acceleration) or 'no joint'}; maneuvers slowed to fit)",
+                file=sys.stderr,
+            )
     try:
         with contextlib.ExitStack() as stack:
             if hasattr(session, "open"):  # every camera opens before anything moves

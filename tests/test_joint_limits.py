@@ -533,3 +533,31 @@ def test_the_joint_limits_file_of_the_hardware_doc_slows_eye5dof_as_it_says(eye5
         )
         stretched[spec.name] = (round(m.velocity_stretch, 2), m.limiting_joint, m.limited_by)
     assert stretched == {"xz": (1.14, "z", "acceleration"), "xy": (1.14, "theta4", "acceleration")}
+
+
+def test_an_unslowed_maneuver_is_refused_by_the_cli_before_anything_moves(
+    cli, tmp_path, monkeypatch
+):
+    """The backstop: were a maneuver not slowed (here the stretch is switched off), the loop
+    refuses it in one line, exit 2, before the robot driver is called and without output."""
+    from rcmcal.drivers.sim import SimRobotDriver
+
+    moves = []
+    monkeypatch.setattr("rcmcal.rcm.velocity_stretch", lambda *args: (1.0, None, None))
+    monkeypatch.setattr(SimRobotDriver, "execute", lambda self, *args: moves.append(args))
+    path = limits_file(tmp_path, {"theta2": {"max_acceleration": THETA2_LIMIT}})
+    out = tmp_path / "calibrated.urdf"
+    result = cli("calibrate", "eye5dof", *SMALL, "--joint-limits", path, "-o", out)
+    assert result.code == 2 and len(result.err_lines) == 3, result.err  # header (2), error (1)
+    assert re.match(
+        r"rcmcal: error: refusing to move: joint 'theta2' accelerates at 2.463 rad/s\^2 at "
+        r"sample (0|120) .*above its acceleration limit 0.5 rad/s\^2",
+        result.err_lines[-1],
+    ), result.err
+    assert moves == [] and not out.exists()
+
+
+def test_joint_limits_need_the_robot_and_camera_drivers(cli, tmp_path):
+    path = limits_file(tmp_path, {"theta2": {"max_acceleration": 1.0}})
+    result = cli("calibrate", "eye5dof", "--driver", "sim", "--joint-limits", path)
+    assert result.code == 2 and "not both" in result.err

@@ -14,10 +14,10 @@
     max_iterations: 6
     segmenter: opencv
 
-Relative paths (``camera_file``, ``robot.joint_limits``, and options named ``pfs``, ``urdf`` or ``source`` that name an
-existing file beside the rig) are taken relative to the rig file. Everything is validated on
-load (the joint limits file too, :mod:`rcmcal.joint_limits`); an error names the file and
-the key.
+Relative paths (``camera_file``, ``robot.joint_limits``, and options named ``pfs``, ``urdf``
+or ``source`` that name an existing file beside the rig) are taken relative to the rig file.
+Everything is validated on load (the joint limits file too, :mod:`rcmcal.joint_limits`); an
+error names the file and the key.
 """
 
 from __future__ import annotations

@@ -561,3 +561,29 @@ def test_joint_limits_need_the_robot_and_camera_drivers(cli, tmp_path):
     path = limits_file(tmp_path, {"theta2": {"max_acceleration": 1.0}})
     result = cli("calibrate", "eye5dof", "--driver", "sim", "--joint-limits", path)
     assert result.code == 2 and "not both" in result.err
+
+
+def test_the_dry_run_runs_the_slowed_maneuvers_with_the_rigs_limits(cli, tmp_path, monkeypatch):
+    pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
+    from rcmcal_plugins.pybullet_driver import PyBulletRobot
+
+    runs = []
+    original = PyBulletRobot.execute
+
+    def spy(self, joint_names, times_s, q):
+        runs.append((self.limits, times_s[-1] - times_s[0]))
+        return original(self, joint_names, times_s, q)
+
+    monkeypatch.setattr(PyBulletRobot, "execute", spy)
+    limit = {"max_acceleration": THETA2_LIMIT}
+    path = limits_file(tmp_path, {"theta2": limit, "theta4": limit}, "limits.yaml")
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(
+        "robot: {driver: labarm, joint_limits: limits.yaml}\n"
+        "cameras: {xz: {driver: basler}, xy: {driver: basler}}\n"
+    )
+    wide = ("--tolerance-mm", "50", "--tolerance-deg", "50")  # one maneuver per plane
+    result = cli("calibrate", "eye5dof", "--rig", rig, "--dry-run", *SMALL, *wide, "--json")
+    assert result.code == 0, result.err
+    assert len(runs) == 2
+    assert all(limits.source == str(path) and duration > 12.0 for limits, duration in runs)

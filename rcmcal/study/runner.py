@@ -167,7 +167,8 @@ class _SharedManeuvers(RobotSetup):
                 plane_name,
                 tuple(np.round(np.asarray(normal, float), 12)),
                 rest,
-                tuple(sorted(settings.items())),
+                # a setting left at its default (None) is the same maneuver as one not given
+                tuple(sorted((k, v) for k, v in settings.items() if v is not None)),
             )
             if key in cache:
                 cache.move_to_end(key)

@@ -6,8 +6,10 @@ One pivot maneuver (+-6 deg, 60 samples per cycle, one cycle, 4024 x 3036 uint8 
 ``default`` look) is rendered once and held in memory, as grabbed buffers would be. Each run
 measures every frame through the full-frame path (``segment_and_observe``) and through one
 :class:`~rcmcal.vision.live.LiveTracker` (the first frame is a full-frame search); one core,
-``cv2.setNumThreads(1)``. Reported: the best run's mean ms per frame, and the median per frame
-over all runs; the tracker's counts; the largest per-frame disagreement between the two paths.
+``cv2.setNumThreads(1)``. Reported per path, wall clock (``perf_counter``) and CPU time
+(``process_time``, all threads of the process): the best run's mean ms per frame, and the
+median per frame over all runs; the tracker's counts; the largest per-frame disagreement
+between the two paths (shoulder point in px, unit direction).
 """
 
 from __future__ import annotations
@@ -29,12 +31,25 @@ W, H, PX = 4024, 3036, 0.016e-3
 
 
 def _timed(fn, frames):  # noqa: ANN001, ANN202
-    out, times = [], []
+    """Outputs, wall seconds and CPU seconds per frame."""
+    out, wall, cpu = [], [], []
     for f in frames:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out.append(fn(f))
-        times.append(time.perf_counter() - t)
-    return out, times
+        cpu.append(time.process_time() - c)
+        wall.append(time.perf_counter() - t)
+    return out, np.array(wall), np.array(cpu)
+
+
+def _summary(runs: list[tuple[np.ndarray, np.ndarray]]) -> dict:
+    """Best run's mean and overall median per frame, wall and CPU, ms."""
+    doc = {}
+    for i, name in ((0, "wall"), (1, "cpu")):
+        doc[f"{name}_best_run_mean"] = round(min(float(r[i].mean()) for r in runs) * 1e3, 2)
+        doc[f"{name}_median_frame"] = round(
+            float(np.median(np.concatenate([r[i] for r in runs]))) * 1e3, 2
+        )
+    return doc
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,15 +61,13 @@ def main(argv: list[str] | None = None) -> int:
     m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.7e-3, cycles=1, frames=args.frames)
     frames, _, _ = render_plane_maneuver(m, PX, W, H, seed=2)
     seg = OpenCVSegmenter()
-    full_runs, tracked_runs, all_full, all_tracked = [], [], [], []
+    full_runs, tracked_runs = [], []
     for _ in range(args.runs):
-        full, tf = _timed(lambda f: segment_and_observe(f, seg), frames)
+        full, wf, cf = _timed(lambda f: segment_and_observe(f, seg), frames)
         tracker = LiveTracker(seg)
-        tracked, tt = _timed(tracker.observe, frames)
-        full_runs.append(float(np.mean(tf)))
-        tracked_runs.append(float(np.mean(tt)))
-        all_full += tf
-        all_tracked += tt
+        tracked, wt, ct = _timed(tracker.observe, frames)
+        full_runs.append((wf, cf))
+        tracked_runs.append((wt, ct))
     ds = max(float(np.abs(a.shoulder_px - b.shoulder_px).max()) for a, b in zip(full, tracked))
     dd = max(float(np.abs(a.direction_px - b.direction_px).max()) for a, b in zip(full, tracked))
     doc = {
@@ -62,18 +75,12 @@ def main(argv: list[str] | None = None) -> int:
         "frames": args.frames,
         "runs": args.runs,
         "one_core": True,
-        "full_frame_ms": {
-            "best_run_mean": round(min(full_runs) * 1e3, 2),
-            "median_frame": round(float(np.median(all_full)) * 1e3, 2),
-        },
-        "tracked_ms": {
-            "best_run_mean": round(min(tracked_runs) * 1e3, 2),
-            "median_frame": round(float(np.median(all_tracked)) * 1e3, 2),
-        },
+        "full_frame_ms": _summary(full_runs),
+        "tracked_ms": _summary(tracked_runs),
         "tracker": vars(tracker.stats),
         "all_ok": all(o.ok for o in tracked) and all(o.ok for o in full),
-        "max_shoulder_diff_px": round(ds, 5),
-        "max_direction_diff": float(f"{dd:.3g}"),
+        "max_shoulder_diff_px": ds,
+        "max_direction_diff": dd,
     }
     print(json.dumps(doc, indent=2))
     return 0

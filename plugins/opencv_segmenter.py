@@ -16,6 +16,8 @@ sub-pixel measurement is done later at full resolution (:mod:`rcmcal.vision.obse
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 import rcmcal
@@ -41,22 +43,47 @@ def fit_background(small: np.ndarray, degree: int = 4, grid_step: int = 8) -> tu
 
     The fit runs on a coarse grid; the result is upsampled bilinearly.
     """
-    import cv2
+    h, w, _ = small.shape
+    half = grid_step // 2
+    return fit_background_grid(small[half::grid_step, half::grid_step], h, w, degree)
 
-    h, w, c = small.shape
-    coarse = small[grid_step // 2 :: grid_step, grid_step // 2 :: grid_step]
-    ch, cw = coarse.shape[:2]
+
+@functools.lru_cache(maxsize=16)
+def _grid_terms(ch: int, cw: int, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """The polynomial design matrix of a (ch, cw) grid on [-1, 1]^2 and its Gram matrix
+    (read-only, cached: every frame of a camera has the same grid)."""
     yy, xx = np.mgrid[0:ch, 0:cw]
     x = (xx.ravel() / max(cw - 1, 1)) * 2 - 1
     y = (yy.ravel() / max(ch - 1, 1)) * 2 - 1
-    A = _poly_terms(x, y, degree)
+    A = np.ascontiguousarray(_poly_terms(x, y, degree))
+    gram = A.T @ A + 1e-9 * np.eye(A.shape[1])
+    A.flags.writeable = False
+    gram.flags.writeable = False
+    return A, gram
+
+
+def fit_background_grid(coarse: np.ndarray, h: int, w: int, degree: int = 4) -> tuple:
+    """:func:`fit_background` from its coarse grid samples (ch, cw, C), upsampled to (h, w).
+
+    Least squares over the inliers: their normal equations are the whole grid's (cached) less
+    the rejected samples' (few: the needle covers a small part of the frame).
+    """
+    import cv2
+
+    ch, cw, c = coarse.shape
+    A, gram = _grid_terms(ch, cw, degree)
     vals = coarse.reshape(-1, c).astype(np.float64)
+    rhs = A.T @ vals
     lum = vals.mean(axis=1)
     keep = np.ones(len(lum), bool)
     coef = None
     for _ in range(4):
-        Ak = A[keep]
-        coef = np.linalg.solve(Ak.T @ Ak + 1e-9 * np.eye(A.shape[1]), Ak.T @ vals[keep])
+        out = np.flatnonzero(~keep)
+        if out.size:
+            Ao = A[out]
+            coef = np.linalg.solve(gram - Ao.T @ Ao, rhs - Ao.T @ vals[out])
+        else:
+            coef = np.linalg.solve(gram, rhs)
         fit = A @ coef
         res = np.linalg.norm(vals - fit, axis=1) / np.maximum(np.abs(fit.mean(axis=1)), 1e-6)
         scale = 1.4826 * np.median(res[keep]) + 1e-6
@@ -71,8 +98,8 @@ def fit_background(small: np.ndarray, degree: int = 4, grid_step: int = 8) -> tu
     return bg, float(np.median(lum[keep])) if keep.any() else 0.0
 
 
-def _reduced(image: np.ndarray, work_size_px: int) -> tuple[np.ndarray, int]:
-    """The frame at the working resolution, float32 (h, w, c) in [0, 1], and its step k."""
+def _checked(image: np.ndarray) -> tuple[np.ndarray, float]:
+    """The frame as (H, W) or (H, W, C) with C in (1, 3), and its full-scale value."""
     from rcmcal.vision.segment import SegmentationError
 
     arr = np.asarray(image)
@@ -80,20 +107,36 @@ def _reduced(image: np.ndarray, work_size_px: int) -> tuple[np.ndarray, int]:
         arr = arr[:, :, :3]
     if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] not in (1, 3)):
         raise SegmentationError(f"unsupported image shape {arr.shape}")
-    H, W = arr.shape[:2]
-    k = max(1, int(round(max(H, W) / work_size_px)))
     full = 65535.0 if arr.dtype == np.uint16 else (255.0 if arr.dtype == np.uint8 else 1.0)
-    small = arr[::k, ::k].astype(np.float32)
-    small *= np.float32(1.0 / full)
-    if small.ndim == 2:
-        small = small[:, :, None]
+    return arr, full
+
+
+def work_stride(shape: tuple[int, ...], work_size_px: float = WORK_SIZE_PX) -> int:
+    """Image pixels per working-grid pixel (the subsampling step k) for a frame shape."""
+    return max(1, int(round(max(shape[0], shape[1]) / work_size_px)))
+
+
+def _as_work(samples: np.ndarray, full: float) -> np.ndarray:
+    out = samples.astype(np.float32)
+    out *= np.float32(1.0 / full)
+    return out if out.ndim == 3 else out[:, :, None]
+
+
+def _reduced(image: np.ndarray, work_size_px: int) -> tuple[np.ndarray, int]:
+    """The frame at the working resolution, float32 (h, w, c) in [0, 1], and its step k."""
+    from rcmcal.vision.segment import SegmentationError
+
+    arr, full = _checked(image)
+    H, W = arr.shape[:2]
+    k = work_stride(arr.shape, work_size_px)
+    small = _as_work(arr[::k, ::k], full)
     if small.shape[0] < 16 or small.shape[1] < 16:
         raise SegmentationError(f"image too small: {W}x{H}")
     return small, k
 
 
-def _foreground(small: np.ndarray, bg: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Pixels that differ from the background model: (mask uint8, noise sigma, threshold)."""
+def _contrast(small: np.ndarray, bg: np.ndarray) -> np.ndarray:
+    """Colour difference from the background relative to its level, 3 x 3 averaged."""
     import cv2
 
     c = small.shape[2]
@@ -108,12 +151,38 @@ def _foreground(small: np.ndarray, bg: np.ndarray) -> tuple[np.ndarray, float, f
     sq = diff[:, :, 0] * diff[:, :, 0]
     for ch in range(1, c):
         sq += diff[:, :, ch] * diff[:, :, ch]
-    contrast = np.sqrt(sq) * inv_lum * np.float32(1.0 / np.sqrt(c))
+    return np.sqrt(sq) * inv_lum * np.float32(1.0 / np.sqrt(c))
+
+
+def _foreground(small: np.ndarray, bg: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Pixels that differ from the background model: (mask uint8, noise sigma, threshold)."""
+    contrast = _contrast(small, bg)
     # noise of the contrast on the background: median of a chi(c)/sqrt(c) variable
-    chi_median = {1: 0.6745, 3: 0.8880}[c]
+    chi_median = {1: 0.6745, 3: 0.8880}[small.shape[2]]
     sigma = float(np.median(contrast[::3, ::3])) / chi_median + 1e-4
     thr = max(MIN_CONTRAST, NOISE_SIGMAS * sigma)
     return (contrast > thr).astype(np.uint8), sigma, thr
+
+
+def _dilate_sparse(mask: np.ndarray, ksize: int) -> np.ndarray:
+    """``cv2.dilate(mask, ellipse(ksize))``, computed only around the mask's set pixels.
+
+    The same pixels (dilation is local, and outside the image nothing is set); a large
+    elliptic kernel costs per pixel, and the hub's core is a small part of the object crop.
+    """
+    import cv2
+
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize))
+    rows = np.flatnonzero(mask.any(axis=1))
+    out = np.zeros_like(mask)
+    if rows.size == 0:
+        return out
+    cols = np.flatnonzero(mask.any(axis=0))
+    r = ksize // 2
+    y0, y1 = max(0, rows[0] - r), min(mask.shape[0], rows[-1] + r + 1)
+    x0, x1 = max(0, cols[0] - r), min(mask.shape[1], cols[-1] + r + 1)
+    out[y0:y1, x0:x1] = cv2.dilate(mask[y0:y1, x0:x1], disk)
+    return out
 
 
 def _split_needle_hub(obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | str:
@@ -130,8 +199,7 @@ def _split_needle_hub(obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] |
     rho = r_needle * HUB_WIDTH_RATIO + 0.5
     core = (dist > rho).astype(np.uint8)
     ksize = 2 * int(np.ceil(rho)) + 1
-    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize))
-    hub = cv2.dilate(core, disk) & obj
+    hub = _dilate_sparse(core, ksize) & obj
     needle = obj & (1 - cv2.dilate(hub, np.ones((3, 3), np.uint8)))
     # the needle: the largest remaining component
     n2, lab2, st2, _ = cv2.connectedComponentsWithStats(needle, connectivity=8)
@@ -162,8 +230,6 @@ class OpenCVSegmenter:
         self.work_size_px = work_size_px
 
     def segment(self, image: np.ndarray):  # noqa: ANN201
-        import cv2
-
         from rcmcal.vision.segment import Segmentation
 
         small, k = _reduced(image, self.work_size_px)
@@ -172,45 +238,93 @@ class OpenCVSegmenter:
         if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
             return Segmentation.rejected("blank frame (no backlight or no contrast)", (h, w))
         fg, sigma, thr = _foreground(small, bg)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
-        if n <= 1:
-            return Segmentation.rejected(
-                "no needle found (nothing differs from the background)", (h, w)
-            )
-        # keep objects of a meaningful size, at least 15% of the largest one
-        areas = stats[1:, cv2.CC_STAT_AREA]
-        big = 1 + np.flatnonzero(areas >= max(12, 0.15 * areas.max()))
-        if big.size == 0:
-            return Segmentation.rejected("no needle found (only small specks)", (h, w))
-        lut = np.zeros(n, np.uint8)
-        lut[big] = 1
-        # the rest works on the objects' bounding box (padded with background)
-        x0 = int(stats[big, cv2.CC_STAT_LEFT].min())
-        y0 = int(stats[big, cv2.CC_STAT_TOP].min())
-        x1 = int((stats[big, cv2.CC_STAT_LEFT] + stats[big, cv2.CC_STAT_WIDTH]).max())
-        y1 = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
-        obj = np.zeros((y1 - y0 + 4, x1 - x0 + 4), np.uint8)
-        obj[2:-2, 2:-2] = lut[labels[y0:y1, x0:x1]]
-        split = _split_needle_hub(obj)
-        if isinstance(split, str):
-            return Segmentation.rejected(split, (h, w))
-        needle_crop, hub_crop, r_needle = split
-        needle_mask = np.zeros((h, w), bool)
-        shoulder_mask = np.zeros((h, w), bool)
-        needle_mask[y0:y1, x0:x1] = needle_crop[2:-2, 2:-2]
-        shoulder_mask[y0:y1, x0:x1] = hub_crop[2:-2, 2:-2]
-        return Segmentation(
-            needle_mask=needle_mask,
-            shoulder_mask=shoulder_mask,
-            scale=float(k),
-            offset=0.0,
-            info={
-                "needle_radius_px": r_needle * k,
-                "noise": sigma,
-                "threshold": thr,
-                "background_level": level,
-            },
+        info = {"noise": sigma, "threshold": thr, "background_level": level}
+        return _objects(fg, k, (0, 0), info)
+
+    def segment_window(
+        self, image: np.ndarray, rows: tuple[int, int], cols: tuple[int, int], threshold: float
+    ):  # noqa: ANN201
+        """The full frame's segmentation, computed only in a window of its working grid.
+
+        ``rows`` and ``cols`` are ``[start, stop)`` ranges of the working grid (the
+        ``image[::k, ::k]`` samples, ``k`` = :func:`work_stride`); ``threshold`` is the
+        foreground threshold of a full-frame segmentation of the same camera (its
+        ``info["threshold"]``: the noise is the sensor's, not the frame's). The background is
+        fitted on the whole frame's coarse grid, as :meth:`segment` does, and the contrast is
+        computed with a one-sample apron, so inside the window every contrast sample is the
+        full frame's. The masks keep the window's size; ``offset`` maps them into the image.
+        What can differ from :meth:`segment`: objects cut by the window's edge (the caller
+        checks that the needle and hub are not), and other objects outside it.
+        """
+        from rcmcal.vision.segment import Segmentation
+
+        arr, full = _checked(image)
+        k = work_stride(arr.shape, self.work_size_px)
+        h = -(-arr.shape[0] // k)
+        w = -(-arr.shape[1] // k)
+        r0, r1 = max(0, int(rows[0])), min(h, int(rows[1]))
+        c0, c1 = max(0, int(cols[0])), min(w, int(cols[1]))
+        if r1 - r0 < 16 or c1 - c0 < 16 or h < 16 or w < 16:
+            return Segmentation.rejected("window too small", (max(r1 - r0, 1), max(c1 - c0, 1)))
+        bg_full, level = fit_background_grid(
+            _as_work(arr[4 * k :: 8 * k, 4 * k :: 8 * k], full), h, w
         )
+        a0, a1 = max(0, r0 - 1), min(h, r1 + 1)  # the apron the 3 x 3 average reads
+        b0, b1 = max(0, c0 - 1), min(w, c1 + 1)
+        small = _as_work(arr[a0 * k : a1 * k : k, b0 * k : b1 * k : k], full)
+        shape = (r1 - r0, c1 - c0)
+        if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
+            return Segmentation.rejected("blank frame (no backlight or no contrast)", shape)
+        contrast = _contrast(small, bg_full[a0:a1, b0:b1])
+        contrast = contrast[r0 - a0 : r0 - a0 + shape[0], c0 - b0 : c0 - b0 + shape[1]]
+        fg = (contrast > threshold).astype(np.uint8)
+        info = {"threshold": float(threshold), "background_level": level}
+        return _objects(fg, k, (r0, c0), info)
+
+
+def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict):  # noqa: ANN202
+    """Needle and hub masks from the foreground of a working grid (or a window of it whose
+    first sample is the grid's ``corner`` (row, col))."""
+    import cv2
+
+    from rcmcal.vision.segment import Segmentation
+
+    h, w = fg.shape
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
+    if n <= 1:
+        return Segmentation.rejected(
+            "no needle found (nothing differs from the background)", (h, w)
+        )
+    # keep objects of a meaningful size, at least 15% of the largest one
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    big = 1 + np.flatnonzero(areas >= max(12, 0.15 * areas.max()))
+    if big.size == 0:
+        return Segmentation.rejected("no needle found (only small specks)", (h, w))
+    lut = np.zeros(n, np.uint8)
+    lut[big] = 1
+    # the rest works on the objects' bounding box (padded with background)
+    x0 = int(stats[big, cv2.CC_STAT_LEFT].min())
+    y0 = int(stats[big, cv2.CC_STAT_TOP].min())
+    x1 = int((stats[big, cv2.CC_STAT_LEFT] + stats[big, cv2.CC_STAT_WIDTH]).max())
+    y1 = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
+    obj = np.zeros((y1 - y0 + 4, x1 - x0 + 4), np.uint8)
+    obj[2:-2, 2:-2] = lut[labels[y0:y1, x0:x1]]
+    split = _split_needle_hub(obj)
+    if isinstance(split, str):
+        return Segmentation.rejected(split, (h, w))
+    needle_crop, hub_crop, r_needle = split
+    needle_mask = np.zeros((h, w), bool)
+    shoulder_mask = np.zeros((h, w), bool)
+    needle_mask[y0:y1, x0:x1] = needle_crop[2:-2, 2:-2]
+    shoulder_mask[y0:y1, x0:x1] = hub_crop[2:-2, 2:-2]
+    offset = 0.0 if corner == (0, 0) else np.array([corner[1] * k, corner[0] * k], float)
+    return Segmentation(
+        needle_mask=needle_mask,
+        shoulder_mask=shoulder_mask,
+        scale=float(k),
+        offset=offset,
+        info={"needle_radius_px": r_needle * k, **info},
+    )
 
 
 @rcmcal.hookimpl

@@ -1,23 +1,21 @@
-"""Live measurement: track the needle's window from frame to frame (opt-in).
+"""Live measurement: track the needle's window from frame to frame.
 
 The full-frame path (:func:`rcmcal.vision.evaluate.segment_and_observe`) segments the whole
-sensor on every frame. A :class:`LiveTracker` segments only a region of interest (ROI) around
-the previous frame's needle and hub, widened by a margin that covers the motion between two
-frames of a pivot maneuver, then observes the frame as usual. It falls back to the full-frame
-path on the first frame, after a rejected frame, and whenever the needle or the hub touches the
-ROI's border (it moved farther than the margin, or the frame is cut).
+sensor on every frame. A :class:`LiveTracker` segments only a window around the previous
+frame's needle and hub, widened by a margin that covers the motion between two frames of a
+pivot maneuver, then observes the frame as usual. It falls back to the full-frame path on the
+first frame, after a rejected frame, and whenever the needle or the hub touches the window's
+border (it moved farther than the margin, or the frame is cut).
 
-Exact mapping: the ROI's corner is a multiple of the segmenter's stride ``k`` of the full
-frame, and the ROI is segmented at that same stride, so every mask pixel of the ROI is a mask
-pixel of the full frame's grid: the ROI's masks keep their size and carry the corner as their
-offset (``image = mask * k + corner``, exact), so locating the needle costs the ROI's mask, not
-the sensor's. A needle touching the ROI's border where that is not the image border is lost; on
-the image border the mask's border test is the full frame's. The observation runs on the full
-frame itself (same strips, same
-interpolation, same border checks). Only the segmentation's own background fit and threshold
-see the ROI instead of the sensor, so a mask may differ from the full-frame one by a boundary
-pixel; the measurement is made at full resolution from the image and uses the masks only to
-place its strips.
+Same result as the full frame: the window is a window of the segmenter's own working grid
+(``segment_window`` of the builtin ``opencv`` segmenter), whose background is fitted on the
+whole frame's coarse grid and whose foreground threshold is the last full-frame one, so inside
+the window the masks are the full frame's, pixel for pixel, and the observation (made at full
+resolution on the full image, same strips) is the same to the last bit. It can differ only
+when the threshold is set by the noise (not by the contrast floor) and the noise estimate of
+this frame differs from the last full frame's, or when another object outside the window
+changes the full frame's needle-width estimate. Segmenters without ``segment_window`` are used
+on the full frame only.
 """
 
 from __future__ import annotations
@@ -34,11 +32,8 @@ AMPLITUDE_DEG = 6.0
 SAMPLES_PER_CYCLE = 60
 #: Safety factor on the largest motion between two frames.
 MARGIN_FACTOR = 3.0
-#: Backlight around the needle, as a fraction of its length: the ROI's own background fit
-#: needs enough of it beside a wide hub (a hub filling the ROI's edge reads as foreground).
-CONTEXT_FRACTION = 0.1
-#: Smallest ROI side, in segmenter strides (the background fit needs a few grid cells).
-MIN_ROI_STRIDES = 64
+#: Smallest window side, in working-grid samples.
+MIN_WINDOW_SAMPLES = 24
 
 
 @dataclass
@@ -54,9 +49,8 @@ class LiveTracker:
     """Segment and observe frames one by one, searching only around the last needle.
 
     Args:
-        segmenter: a stride-based segmenter (the builtin ``opencv`` one: an object with a
-            ``work_size_px`` attribute and a class that takes it). Other segmenters are used
-            on the full frame only.
+        segmenter: any segmenter; one with ``segment_window`` (the builtin ``opencv``) is
+            tracked, others are used on the full frame.
         lens: passed to :func:`observe_frame` (undistortion).
         amplitude_deg, samples_per_cycle: the pivot motion the margin must cover.
     """
@@ -74,8 +68,9 @@ class LiveTracker:
         self.step_rad = np.deg2rad(amplitude_deg) * 2 * np.pi / samples_per_cycle
         self.stats = LiveStats()
         self._box: tuple[int, int, int, int] | None = None  # needle + hub, image px
-        self._roi_segmenters: dict[int, Segmenter] = {}
-        self._trackable = hasattr(segmenter, "work_size_px")
+        self._k = 1  # image px per working-grid sample of the last full frame
+        self._threshold: float | None = None
+        self._trackable = callable(getattr(segmenter, "segment_window", None))
 
     def reset(self) -> None:
         """Forget the last needle: the next frame is searched on the full frame."""
@@ -89,48 +84,32 @@ class LiveTracker:
             seg = self.segmenter.segment(image)
         except SegmentationError as exc:
             return FrameObservation(ok=False, reason=str(exc)), None
+        threshold = seg.info.get("threshold")
+        if not seg.reason and threshold is not None:
+            self._threshold = float(threshold)
+            self._k = max(1, int(round(float(seg.scale))))
         return observe_frame(image, seg, self.lens), seg
 
-    def _stride(self, H: int, W: int) -> int:
-        return max(1, int(round(max(H, W) / self.segmenter.work_size_px)))
-
-    def _roi_segmenter(self, k: int, side: int) -> Segmenter | None:
-        # a segmenter whose stride on the ROI is the full frame's stride k
-        key = (k, side)
-        seg = self._roi_segmenters.get(key)
-        if seg is None:
-            try:
-                seg = type(self.segmenter)(work_size_px=side / k)
-            except TypeError:  # a subclass with another constructor: full frames only
-                self._trackable = False
-                return None
-            self._roi_segmenters[key] = seg
-        return seg
-
-    def _roi(self, H: int, W: int, k: int) -> tuple[int, int, int, int]:
+    def _window(self, H: int, W: int) -> tuple[tuple[int, int], tuple[int, int]]:
+        """Working-grid rows and columns ``[start, stop)`` around the last needle."""
+        k = self._k
         u0, v0, u1, v1 = self._box  # type: ignore[misc]
         length = float(np.hypot(u1 - u0, v1 - v0))
-        margin = (MARGIN_FACTOR * self.step_rad + CONTEXT_FRACTION) * length + 4 * k + 16
-        lo_u, hi_u = u0 - margin, u1 + margin
-        lo_v, hi_v = v0 - margin, v1 + margin
-        min_side = MIN_ROI_STRIDES * k
-        x0, x1 = _span(lo_u, hi_u, W, k, min_side)
-        y0, y1 = _span(lo_v, hi_v, H, k, min_side)
-        return x0, y0, x1, y1
+        margin = MARGIN_FACTOR * self.step_rad * length + 4 * k + 16
+        h, w = -(-H // k), -(-W // k)
+        return _span(v0 - margin, v1 + margin, h, k), _span(u0 - margin, u1 + margin, w, k)
 
     def _tracked(self, image: np.ndarray) -> tuple[FrameObservation, Segmentation] | None:
-        H, W = image.shape[:2]
-        k = self._stride(H, W)
-        x0, y0, x1, y1 = self._roi(H, W, k)
-        if (x1 - x0) >= W and (y1 - y0) >= H:
-            return None  # the ROI is the frame
-        crop = image[y0:y1, x0:x1]
-        side = max(x1 - x0, y1 - y0)
-        roi_seg = self._roi_segmenter(k, side)
-        if roi_seg is None:
+        if self._threshold is None:
             return None
+        H, W = image.shape[:2]
+        k = self._k
+        (r0, r1), (c0, c1) = self._window(H, W)
+        h, w = -(-H // k), -(-W // k)
+        if r1 - r0 >= h and c1 - c0 >= w:
+            return None  # the window is the frame
         try:
-            s = roi_seg.segment(crop)
+            s = self.segmenter.segment_window(image, (r0, r1), (c0, c1), self._threshold)
         except SegmentationError:
             return None
         if s.reason or float(s.scale) != k:
@@ -141,24 +120,15 @@ class LiveTracker:
             cols = np.flatnonzero(mask.any(axis=0))
             if rows.size == 0:
                 return None
-            # touching the ROI's border (where the ROI is not the frame's border): lost
-            if (rows[0] == 0 and y0 > 0) or (cols[0] == 0 and x0 > 0):
+            # touching the window's border (where it is not the frame's border): lost
+            if (rows[0] == 0 and r0 > 0) or (cols[0] == 0 and c0 > 0):
                 return None
-            if (rows[-1] == mh - 1 and y1 < H) or (cols[-1] == mw - 1 and x1 < W):
+            if (rows[-1] == mh - 1 and r1 < h) or (cols[-1] == mw - 1 and c1 < w):
                 return None
-        # the window's mask grid is the full frame's (arr[::k, ::k]) shifted by corner / k: its
-        # pixel (r, c) is the image point (c * k + x0, r * k + y0), exact in floating point
-        full_seg = Segmentation(
-            s.needle_mask,
-            s.shoulder_mask,
-            scale=float(k),
-            offset=np.array([float(x0), float(y0)]),  # (u, v): broadcasts in to_image
-            info=dict(s.info),
-        )
-        obs = observe_frame(image, full_seg, self.lens)
+        obs = observe_frame(image, s, self.lens)
         if not obs.ok:
             return None
-        return obs, full_seg
+        return obs, s
 
     # -- per frame -------------------------------------------------------------------------
 
@@ -179,13 +149,13 @@ class LiveTracker:
         return obs
 
 
-def _span(lo: float, hi: float, n: int, k: int, min_side: int) -> tuple[int, int]:
-    """``[a, b)`` covering ``[lo, hi]`` within ``[0, n)``, ``a`` a multiple of ``k``."""
-    if hi - lo < min_side:
+def _span(lo: float, hi: float, n: int, k: int) -> tuple[int, int]:
+    """Working-grid ``[a, b)`` (samples of stride ``k``) covering image px ``[lo, hi]``."""
+    if hi - lo < MIN_WINDOW_SAMPLES * k:
         mid = 0.5 * (lo + hi)
-        lo, hi = mid - 0.5 * min_side, mid + 0.5 * min_side
-    a = max(0, int(np.floor(lo / k)) * k)
-    b = min(n, int(np.ceil(hi)) + 1)
+        lo, hi = mid - 0.5 * MIN_WINDOW_SAMPLES * k, mid + 0.5 * MIN_WINDOW_SAMPLES * k
+    a = max(0, int(np.floor(lo / k)))
+    b = min(n, int(np.ceil(hi / k)) + 1)
     return a, b
 
 

@@ -77,32 +77,46 @@ def _reject(reason: str) -> FrameObservation:
     return FrameObservation(ok=False, reason=reason)
 
 
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a 1-D array by one partition (no NaN check)."""
+    n = x.size
+    m = n // 2
+    if n % 2:
+        return float(np.partition(x, m)[m])
+    part = np.partition(x, (m - 1, m))
+    return 0.5 * (float(part[m - 1]) + float(part[m]))
+
+
 def huber_line_fit(
     points: np.ndarray, k: float = HUBER_K, iterations: int = 20
 ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """Robust orthogonal line fit (Huber M-estimator by iteratively reweighted PCA).
 
-    Returns ``(centroid, unit direction, rms orthogonal residual of inliers, weights)``.
+    Returns ``(centroid, unit direction, rms orthogonal residual of inliers, weights)``. The
+    direction's sign is arbitrary. The principal axis of the weighted 2 x 2 scatter matrix
+    is taken in closed form (half the angle of ``(sxx - syy, 2 sxy)``).
     """
     p = np.asarray(points, float)
+    px, py = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
     w = np.ones(len(p))
-    c = p.mean(axis=0)
     direction = np.array([1.0, 0.0])
+    c = np.array([px.mean(), py.mean()])
     for _ in range(iterations):
-        c = (w[:, None] * p).sum(axis=0) / w.sum()
-        x = p - c
-        cov = (w[:, None] * x).T @ x
-        evals, evecs = np.linalg.eigh(cov)
-        direction = evecs[:, 1]
-        normal = evecs[:, 0]
-        r = x @ normal
-        scale = 1.4826 * np.median(np.abs(r)) + 1e-9
-        new_w = np.minimum(1.0, k * scale / np.maximum(np.abs(r), 1e-12))
+        sw = w.sum()
+        c = np.array([w @ px, w @ py]) / sw
+        x, y = px - c[0], py - c[1]
+        wx, wy = w * x, w * y
+        sxx, sxy, syy = wx @ x, wx @ y, wy @ y
+        theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+        direction = np.array([np.cos(theta), np.sin(theta)])
+        r = np.abs(y * direction[0] - x * direction[1])
+        scale = 1.4826 * _median(r) + 1e-9
+        new_w = np.minimum(1.0, k * scale / np.maximum(r, 1e-12))
         if np.max(np.abs(new_w - w)) < 1e-4:
             w = new_w
             break
         w = new_w
-    r = (p - c) @ np.array([-direction[1], direction[0]])
+    r = (py - c[1]) * direction[0] - (px - c[0]) * direction[1]
     inl = w >= 1.0
     rms = float(np.sqrt(np.mean(r[inl] ** 2))) if inl.any() else float("nan")
     return c, direction, rms, w
@@ -152,7 +166,7 @@ def _edge_centers(gray: np.ndarray, half: int, r0: float):  # noqa: ANN202
     core = max(1, int(round(0.35 * r0)))
     level = _smooth(gray[half - core : half + core + 1].mean(axis=0), 15)
     g = gray
-    if np.median(level) > np.median(0.5 * (bg_top + bg_bot)):  # a bright needle: flip
+    if _median(level) > _median(0.5 * (bg_top + bg_bot)):  # a bright needle: flip
         g, bg_top, bg_bot, level = -g, -bg_top, -bg_bot, -level
     contrast = 0.5 * (bg_top + bg_bot) - level
     tau_top = 0.5 * (bg_top + level)
@@ -173,17 +187,17 @@ def _edge_centers(gray: np.ndarray, half: int, r0: float):  # noqa: ANN202
     s_bot = i_bot + (tau_bot - h0) / np.where(h1 - h0 == 0, 1e-9, h1 - h0)
     width = s_bot - s_top
     center = 0.5 * (s_top + s_bot) - half
-    noise = 1.4826 * np.median(np.abs(np.diff(gray[:nb], axis=1))) / np.sqrt(2) + 1e-6
+    noise = 1.4826 * _median(np.abs(np.diff(gray[:nb], axis=1)).ravel()) / np.sqrt(2) + 1e-6
     valid = ok_top & ok_bot & (contrast > 4 * noise) & (width > 0.5)
     if valid.sum() >= 5:
-        med = np.median(width[valid])
+        med = _median(width[valid])
         valid &= np.abs(width - med) < 0.25 * med + 1.0
     # edge blur: a Gaussian-blurred step of height C has the peak slope C / (sigma sqrt(2 pi))
     slope = 0.5 * (np.abs(g1 - g0) + np.abs(h1 - h0))
     with np.errstate(divide="ignore", invalid="ignore"):
         sig = (0.5 * (bg_top + bg_bot) - level) / (np.sqrt(2 * np.pi) * slope)
     sig = sig[valid & np.isfinite(sig)]
-    blur = float(np.median(sig)) if sig.size else 1.0
+    blur = _median(sig) if sig.size else 1.0
     return center, width, valid, blur
 
 
@@ -216,6 +230,7 @@ class _Line:
     e_line: np.ndarray
     widths: np.ndarray
     blur: float
+    rms: float  # of the fit through ``points`` that gave ``p_line``, ``e_line``
 
 
 def _as_image(image: np.ndarray) -> np.ndarray:
@@ -255,7 +270,8 @@ def _coarse_needle(seg: Segmentation, W: int, H: int) -> _Coarse:
         e_t, shoulder0, tip0 = e, c + t_min * e, c + t_max * e
     else:
         e_t, shoulder0, tip0 = -e, c + t_max * e, c + t_min * e
-    gap = float(np.min(np.linalg.norm(hub - shoulder0[None, :], axis=1)))
+    dh = hub - shoulder0[None, :]
+    gap = float(np.sqrt(np.min(dh[:, 0] ** 2 + dh[:, 1] ** 2)))
     if gap > max(3 * width0, 6 * k):
         raise _Rejected(REASON_HUB_DETACHED)
     border = k + 1.0
@@ -292,14 +308,14 @@ def _center_line(img: np.ndarray, co: _Coarse, r0: float) -> _Line:
         xs = np.flatnonzero(valid).astype(float)
         raw = (origin + half * e_s)[None, :] + xs[:, None] * e_line[None, :]
         raw = raw + center[valid][:, None] * e_s[None, :]
-        cen, dirn, _, _ = huber_line_fit(raw)
+        cen, dirn, rms, _ = huber_line_fit(raw)
         if dirn @ e_line < 0:
             dirn = -dirn
         # realign the strip when the coarse axis was off by more than a pixel at its ends
         off = np.abs((raw[[0, -1]] - cen) @ np.array([-e_line[1], e_line[0]]))
         drift = float(np.max(np.abs((raw[[0, -1]] - cen) @ np.array([-dirn[1], dirn[0]]) - off)))
         moved = float(np.abs((cen - p_line) @ e_s))
-        line = _Line(raw, cen, dirn, width[valid], blur)
+        line = _Line(raw, cen, dirn, width[valid], blur, rms)
         p_line, e_line = cen, dirn
         if drift < 1.0 and moved < 1.0:
             break
@@ -477,6 +493,10 @@ def _shoulder_on_line(face_pts: np.ndarray, c_fit: np.ndarray, d_fit: np.ndarray
     return c_fit + face_line_offset(ss, tt) * d_fit
 
 
+def _identity(p: np.ndarray) -> np.ndarray:
+    return p
+
+
 def observe_frame(
     image: np.ndarray,
     segmentation: Segmentation,
@@ -504,11 +524,16 @@ def observe_frame(
         rows_f, tf = _refine_crossings(face.strip, face.rows[keep], face.t[keep], line.blur)
     except _Rejected as exc:
         return _reject(exc.reason)
-    undistort = (lambda p: p) if camera is None else camera.undistort_pixels
-    pts_u = undistort(line.points)
-    c_fit, d_fit, rms, _ = huber_line_fit(pts_u)
-    if d_fit @ line.e_line < 0:
-        d_fit = -d_fit
+    if camera is None:  # the center line's own fit is the fit of these points
+        undistort = _identity
+        pts_u = line.points
+        c_fit, d_fit, rms = line.p_line, line.e_line, line.rms
+    else:
+        undistort = camera.undistort_pixels
+        pts_u = undistort(line.points)
+        c_fit, d_fit, rms, _ = huber_line_fit(pts_u)
+        if d_fit @ line.e_line < 0:
+            d_fit = -d_fit
     e_s = np.array([-line.e_line[1], line.e_line[0]])
     face_pts = face.origin[None, :] + tf[:, None] * line.e_line[None, :]
     face_pts = undistort(face_pts + rows_f[:, None] * e_s[None, :])

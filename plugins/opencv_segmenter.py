@@ -45,7 +45,8 @@ def fit_background(small: np.ndarray, degree: int = 4, grid_step: int = 8) -> tu
     """
     h, w, _ = small.shape
     half = grid_step // 2
-    return fit_background_grid(small[half::grid_step, half::grid_step], h, w, degree)
+    coef, shape, level = fit_background_grid(small[half::grid_step, half::grid_step], degree)
+    return upsample(coef, shape, h, w), level
 
 
 @functools.lru_cache(maxsize=16)
@@ -62,13 +63,14 @@ def _grid_terms(ch: int, cw: int, degree: int) -> tuple[np.ndarray, np.ndarray]:
     return A, gram
 
 
-def fit_background_grid(coarse: np.ndarray, h: int, w: int, degree: int = 4) -> tuple:
-    """:func:`fit_background` from its coarse grid samples (ch, cw, C), upsampled to (h, w).
+def fit_background_grid(coarse: np.ndarray, degree: int = 4) -> tuple:
+    """The background on its coarse grid samples (ch, cw, C): (grid values, grid shape,
+    median inlier level); :func:`upsample` turns the values into the working grid.
 
     Least squares over the inliers: their normal equations are the whole grid's (cached) less
     the rejected samples' (few: the needle covers a small part of the frame).
     """
-    import cv2
+    from rcmcal.vision.observe import median_1d
 
     ch, cw, c = coarse.shape
     A, gram = _grid_terms(ch, cw, degree)
@@ -85,17 +87,46 @@ def fit_background_grid(coarse: np.ndarray, h: int, w: int, degree: int = 4) -> 
         else:
             coef = np.linalg.solve(gram, rhs)
         fit = A @ coef
-        res = np.linalg.norm(vals - fit, axis=1) / np.maximum(np.abs(fit.mean(axis=1)), 1e-6)
-        scale = 1.4826 * np.median(res[keep]) + 1e-6
+        dev = np.abs(vals[:, 0] - fit[:, 0]) if c == 1 else np.linalg.norm(vals - fit, axis=1)
+        res = dev / np.maximum(np.abs(fit.mean(axis=1)), 1e-6)
+        scale = 1.4826 * median_1d(res[keep]) + 1e-6
         new_keep = res < max(4.0 * scale, 0.5 * MIN_CONTRAST)
         if new_keep.sum() < A.shape[1] * 4 or np.array_equal(new_keep, keep):
             break
         keep = new_keep
     bg_coarse = (A @ coef).reshape(ch, cw, c).astype(np.float32)
-    bg = cv2.resize(bg_coarse, (w, h), interpolation=cv2.INTER_LINEAR)
-    if bg.ndim == 2:
-        bg = bg[:, :, None]
-    return bg, float(np.median(lum[keep])) if keep.any() else 0.0
+    return bg_coarse, (ch, cw), median_1d(lum[keep]) if keep.any() else 0.0
+
+
+def _linear_taps(n_src: int, n_dst: int, lo: int, hi: int) -> tuple:
+    """Bilinear taps of destination samples ``lo..hi-1`` (pixel centres aligned, edges
+    clamped): source indices i0, i1 and the weight of i1 (float32)."""
+    f = (np.arange(lo, hi) + 0.5) * (n_src / n_dst) - 0.5
+    f = np.clip(f, 0.0, n_src - 1)
+    i0 = np.minimum(np.floor(f).astype(np.intp), max(n_src - 2, 0))
+    i1 = np.minimum(i0 + 1, n_src - 1)
+    return i0, i1, (f - i0).astype(np.float32)[:, None]
+
+
+def upsample(
+    bg_coarse: np.ndarray,
+    shape: tuple[int, int],
+    h: int,
+    w: int,
+    rows: tuple[int, int] | None = None,
+    cols: tuple[int, int] | None = None,
+) -> np.ndarray:
+    """The coarse background bilinearly upsampled to (h, w), or only its ``rows`` x ``cols``
+    window: each sample is computed by the same operations either way, so a window is the
+    full upsampling's window to the last bit."""
+    ch, cw = shape
+    r0, r1 = rows or (0, h)
+    c0, c1 = cols or (0, w)
+    y0, y1, fy = _linear_taps(ch, h, r0, r1)
+    x0, x1, fx = _linear_taps(cw, w, c0, c1)
+    # horizontal on the coarse rows, then vertical: (cw) -> (c1 - c0), (ch) -> (r1 - r0)
+    across = bg_coarse[:, x0] * (np.float32(1) - fx) + bg_coarse[:, x1] * fx
+    return across[y0] * (np.float32(1) - fy)[:, :, None] + across[y1] * fy[:, :, None]
 
 
 def _checked(image: np.ndarray) -> tuple[np.ndarray, float]:
@@ -164,25 +195,26 @@ def _foreground(small: np.ndarray, bg: np.ndarray) -> tuple[np.ndarray, float, f
     return (contrast > thr).astype(np.uint8), sigma, thr
 
 
-def _dilate_sparse(mask: np.ndarray, ksize: int) -> np.ndarray:
-    """``cv2.dilate(mask, ellipse(ksize))``, computed only around the mask's set pixels.
+def _dilate_sparse(mask: np.ndarray, ksize: int) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """``cv2.dilate(mask, ellipse(ksize))``, computed only around the mask's set pixels, and
+    the box (y0, y1, x0, x1) outside which the result is empty.
 
     The same pixels (dilation is local, and outside the image nothing is set); a large
     elliptic kernel costs per pixel, and the hub's core is a small part of the object crop.
     """
     import cv2
 
-    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize))
-    rows = np.flatnonzero(mask.any(axis=1))
     out = np.zeros_like(mask)
+    rows = np.flatnonzero(mask.any(axis=1))
     if rows.size == 0:
-        return out
+        return out, (0, 0, 0, 0)
     cols = np.flatnonzero(mask.any(axis=0))
     r = ksize // 2
     y0, y1 = max(0, rows[0] - r), min(mask.shape[0], rows[-1] + r + 1)
     x0, x1 = max(0, cols[0] - r), min(mask.shape[1], cols[-1] + r + 1)
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize))
     out[y0:y1, x0:x1] = cv2.dilate(mask[y0:y1, x0:x1], disk)
-    return out
+    return out, (int(y0), int(y1), int(x0), int(x1))
 
 
 def _split_needle_hub(obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | str:
@@ -199,7 +231,8 @@ def _split_needle_hub(obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] |
     rho = r_needle * HUB_WIDTH_RATIO + 0.5
     core = (dist > rho).astype(np.uint8)
     ksize = 2 * int(np.ceil(rho)) + 1
-    hub = _dilate_sparse(core, ksize) & obj
+    grown_core, (y0, y1, x0, x1) = _dilate_sparse(core, ksize)
+    hub = grown_core & obj
     needle = obj & (1 - cv2.dilate(hub, np.ones((3, 3), np.uint8)))
     # the needle: the largest remaining component
     n2, lab2, st2, _ = cv2.connectedComponentsWithStats(needle, connectivity=8)
@@ -208,14 +241,18 @@ def _split_needle_hub(obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] |
     best = 1 + int(np.argmax(st2[1:, cv2.CC_STAT_AREA]))
     needle_crop = lab2 == best
     # the hub: the hub component that touches the needle (the largest if several)
+    # (labelled within the hub's box: the same components, in the same raster order)
     hub_crop = np.zeros_like(needle_crop)
-    if core.any():
-        _, lab3, st3, _ = cv2.connectedComponentsWithStats(hub, connectivity=8)
-        grown = cv2.dilate(needle_crop.astype(np.uint8), np.ones((5, 5), np.uint8))
+    if y1 > y0:
+        _, lab3, st3, _ = cv2.connectedComponentsWithStats(hub[y0:y1, x0:x1], connectivity=8)
+        ya, yb = max(0, y0 - 2), min(obj.shape[0], y1 + 2)  # the 5 x 5 dilation's reach
+        xa, xb = max(0, x0 - 2), min(obj.shape[1], x1 + 2)
+        grown = cv2.dilate(needle_crop[ya:yb, xa:xb].astype(np.uint8), np.ones((5, 5), np.uint8))
+        grown = grown[y0 - ya : y0 - ya + (y1 - y0), x0 - xa : x0 - xa + (x1 - x0)]
         touching = np.unique(lab3[(grown > 0) & (lab3 > 0)])
         if touching.size:
             pick = touching[np.argmax(st3[touching, cv2.CC_STAT_AREA])]
-            hub_crop = lab3 == pick
+            hub_crop[y0:y1, x0:x1] = lab3 == pick
     return needle_crop, hub_crop, r_needle
 
 
@@ -266,8 +303,8 @@ class OpenCVSegmenter:
         c0, c1 = max(0, int(cols[0])), min(w, int(cols[1]))
         if r1 - r0 < 16 or c1 - c0 < 16 or h < 16 or w < 16:
             return Segmentation.rejected("window too small", (max(r1 - r0, 1), max(c1 - c0, 1)))
-        bg_full, level = fit_background_grid(
-            _as_work(arr[4 * k :: 8 * k, 4 * k :: 8 * k], full), h, w
+        bg_coarse, grid, level = fit_background_grid(
+            _as_work(arr[4 * k :: 8 * k, 4 * k :: 8 * k], full)
         )
         a0, a1 = max(0, r0 - 1), min(h, r1 + 1)  # the apron the 3 x 3 average reads
         b0, b1 = max(0, c0 - 1), min(w, c1 + 1)
@@ -275,7 +312,7 @@ class OpenCVSegmenter:
         shape = (r1 - r0, c1 - c0)
         if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
             return Segmentation.rejected("blank frame (no backlight or no contrast)", shape)
-        contrast = _contrast(small, bg_full[a0:a1, b0:b1])
+        contrast = _contrast(small, upsample(bg_coarse, grid, h, w, (a0, a1), (b0, b1)))
         contrast = contrast[r0 - a0 : r0 - a0 + shape[0], c0 - b0 : c0 - b0 + shape[1]]
         fg = (contrast > threshold).astype(np.uint8)
         info = {"threshold": float(threshold), "background_level": level}

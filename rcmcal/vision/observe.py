@@ -77,8 +77,8 @@ def _reject(reason: str) -> FrameObservation:
     return FrameObservation(ok=False, reason=reason)
 
 
-def _median(x: np.ndarray) -> float:
-    """``np.median`` of a 1-D array by one partition (no NaN check)."""
+def median_1d(x: np.ndarray) -> float:
+    """``np.median`` of a 1-D array by one partition (no NaN check), as a float."""
     n = x.size
     m = n // 2
     if n % 2:
@@ -110,7 +110,7 @@ def huber_line_fit(
         theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
         direction = np.array([np.cos(theta), np.sin(theta)])
         r = np.abs(y * direction[0] - x * direction[1])
-        scale = 1.4826 * _median(r) + 1e-9
+        scale = 1.4826 * median_1d(r) + 1e-9
         new_w = np.minimum(1.0, k * scale / np.maximum(r, 1e-12))
         if np.max(np.abs(new_w - w)) < 1e-4:
             w = new_w
@@ -165,39 +165,46 @@ def _edge_centers(gray: np.ndarray, half: int, r0: float):  # noqa: ANN202
     bg_bot = _smooth(gray[-nb:].mean(axis=0), 15)
     core = max(1, int(round(0.35 * r0)))
     level = _smooth(gray[half - core : half + core + 1].mean(axis=0), 15)
-    g = gray
-    if _median(level) > _median(0.5 * (bg_top + bg_bot)):  # a bright needle: flip
-        g, bg_top, bg_bot, level = -g, -bg_top, -bg_bot, -level
+    # a bright needle is measured as the dark one of the negated strip; the strip itself is
+    # not negated (-g < tau is g > -tau, exactly), only the levels and the picked samples
+    flip = median_1d(level) > median_1d(0.5 * (bg_top + bg_bot))
+    if flip:
+        bg_top, bg_bot, level = -bg_top, -bg_bot, -level
     contrast = 0.5 * (bg_top + bg_bot) - level
     tau_top = 0.5 * (bg_top + level)
     tau_bot = 0.5 * (bg_bot + level)
     idx = np.arange(cols)
-    dark_top = g[: half + 1] < tau_top[None, :]
+    if flip:
+        dark_top = gray[: half + 1] > -tau_top[None, :]
+        dark_bot = gray[half:][::-1] > -tau_bot[None, :]
+    else:
+        dark_top = gray[: half + 1] < tau_top[None, :]
+        dark_bot = gray[half:][::-1] < tau_bot[None, :]
+    sign = np.float32(-1.0 if flip else 1.0)
     i_top = np.argmax(dark_top, axis=0)
     ok_top = dark_top[i_top, idx] & (i_top > 0)
     i_top = np.maximum(i_top, 1)
-    g1, g0 = g[i_top - 1, idx], g[i_top, idx]
+    g1, g0 = sign * gray[i_top - 1, idx], sign * gray[i_top, idx]
     s_top = (i_top - 1) + (g1 - tau_top) / np.where(g1 - g0 == 0, 1e-9, g1 - g0)
-    dark_bot = g[half:][::-1] < tau_bot[None, :]
     j = np.argmax(dark_bot, axis=0)
     i_bot = rows - 1 - j
     ok_bot = dark_bot[j, idx] & (i_bot < rows - 1)
     i_bot = np.minimum(i_bot, rows - 2)
-    h0, h1 = g[i_bot, idx], g[i_bot + 1, idx]
+    h0, h1 = sign * gray[i_bot, idx], sign * gray[i_bot + 1, idx]
     s_bot = i_bot + (tau_bot - h0) / np.where(h1 - h0 == 0, 1e-9, h1 - h0)
     width = s_bot - s_top
     center = 0.5 * (s_top + s_bot) - half
-    noise = 1.4826 * _median(np.abs(np.diff(gray[:nb], axis=1)).ravel()) / np.sqrt(2) + 1e-6
+    noise = 1.4826 * median_1d(np.abs(np.diff(gray[:nb], axis=1)).ravel()) / np.sqrt(2) + 1e-6
     valid = ok_top & ok_bot & (contrast > 4 * noise) & (width > 0.5)
     if valid.sum() >= 5:
-        med = _median(width[valid])
+        med = median_1d(width[valid])
         valid &= np.abs(width - med) < 0.25 * med + 1.0
     # edge blur: a Gaussian-blurred step of height C has the peak slope C / (sigma sqrt(2 pi))
     slope = 0.5 * (np.abs(g1 - g0) + np.abs(h1 - h0))
     with np.errstate(divide="ignore", invalid="ignore"):
         sig = (0.5 * (bg_top + bg_bot) - level) / (np.sqrt(2 * np.pi) * slope)
     sig = sig[valid & np.isfinite(sig)]
-    blur = _median(sig) if sig.size else 1.0
+    blur = median_1d(sig) if sig.size else 1.0
     return center, width, valid, blur
 
 
@@ -266,7 +273,7 @@ def _coarse_needle(seg: Segmentation, W: int, H: int) -> _Coarse:
     if len(hub_rc) < 4:
         raise _Rejected(REASON_NO_HUB)
     hub = seg.to_image(hub_rc)
-    if np.median((hub - c) @ e) < 0:
+    if median_1d((hub - c) @ e) < 0:
         e_t, shoulder0, tip0 = e, c + t_min * e, c + t_max * e
     else:
         e_t, shoulder0, tip0 = -e, c + t_max * e, c + t_min * e
@@ -364,7 +371,7 @@ def _face_crossings(img: np.ndarray, line: _Line, co: _Coarse, r0: float) -> _Fa
     """Section 3a: per strip row beside the shaft, where the colour turns hub -> background."""
     p_line, e_line, k, blur = line.p_line, line.e_line, co.k, line.blur
     e_s = np.array([-e_line[1], e_line[0]])
-    r_fine = 0.5 * float(np.median(line.widths))
+    r_fine = 0.5 * median_1d(line.widths)
     hub_s = np.abs((co.hub - p_line) @ e_s)
     near = np.abs((co.hub - co.shoulder0) @ e_line) < 4 * r0 + 4 * k
     r_hub = float(np.max(hub_s[near])) if near.any() else float(np.max(hub_s))
@@ -467,8 +474,8 @@ def _refine_crossings(
         pa, pb = proj2[rr, lo], proj2[rr, lo + 1]
         t2 = lo + (pa - 0.5) / np.where(pa - pb == 0, 1e-9, pa - pb)
         tf = np.where(has, t2, tf)
-    med = np.median(tf)
-    mad = 1.4826 * np.median(np.abs(tf - med)) + 0.05
+    med = median_1d(tf)
+    mad = 1.4826 * median_1d(np.abs(tf - med)) + 0.05
     good = np.abs(tf - med) < max(4 * mad, 2.0)
     if good.sum() < 2:
         raise _Rejected(REASON_NO_FACE)
@@ -542,7 +549,7 @@ def observe_frame(
         shoulder_px=_shoulder_on_line(face_pts, c_fit, d_fit),
         direction_px=d_fit,
         tip_px=undistort(tip_px[None, :])[0],
-        width_px=float(np.median(line.widths)),
+        width_px=median_1d(line.widths),
         line_rms_px=rms,
         points=int(len(pts_u)),
         face_points=int(rows_f.size),

@@ -31,6 +31,9 @@ MIN_CONTRAST = 0.06
 NOISE_SIGMAS = 6.0
 #: Hub must be at least this much wider than the needle (ratio of half-widths).
 HUB_WIDTH_RATIO = 1.7
+#: A window reuses an earlier frame's threshold while the noise term stays below this fraction
+#: of the contrast floor (the noise estimate varies by about 2 % between frames).
+REUSE_MARGIN = 0.8
 
 
 def _poly_terms(x: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
@@ -275,21 +278,26 @@ class OpenCVSegmenter:
         if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
             return Segmentation.rejected("blank frame (no backlight or no contrast)", (h, w))
         fg, sigma, thr = _foreground(small, bg)
-        info = {"noise": sigma, "threshold": thr, "background_level": level}
-        return _objects(fg, k, (0, 0), info)
+        return _objects(fg, k, (0, 0), _info(sigma, thr, level))
 
     def segment_window(
-        self, image: np.ndarray, rows: tuple[int, int], cols: tuple[int, int], threshold: float
+        self,
+        image: np.ndarray,
+        rows: tuple[int, int],
+        cols: tuple[int, int],
+        threshold: float | None = None,
     ):  # noqa: ANN201
         """The full frame's segmentation, computed only in a window of its working grid.
 
         ``rows`` and ``cols`` are ``[start, stop)`` ranges of the working grid (the
-        ``image[::k, ::k]`` samples, ``k`` = :func:`work_stride`); ``threshold`` is the
-        foreground threshold of a full-frame segmentation of the same camera (its
-        ``info["threshold"]``: the noise is the sensor's, not the frame's). The background is
-        fitted on the whole frame's coarse grid, as :meth:`segment` does, and the contrast is
+        ``image[::k, ::k]`` samples, ``k`` = :func:`work_stride`). The background is fitted
+        on the whole frame's coarse grid, as :meth:`segment` does, and the contrast is
         computed with a one-sample apron, so inside the window every contrast sample is the
-        full frame's. The masks keep the window's size; ``offset`` maps them into the image.
+        full frame's. ``threshold``: the foreground threshold, the ``info["window_threshold"]``
+        of an earlier segmentation of the same camera (set when the contrast floor, not the
+        noise, fixed it, with a margin: it is then this frame's threshold too); ``None``
+        estimates this frame's noise on the whole working grid as :meth:`segment` does (exact,
+        and slower). The masks keep the window's size; ``offset`` maps them into the image.
         What can differ from :meth:`segment`: objects cut by the window's edge (the caller
         checks that the needle and hub are not), and other objects outside it.
         """
@@ -301,22 +309,40 @@ class OpenCVSegmenter:
         w = -(-arr.shape[1] // k)
         r0, r1 = max(0, int(rows[0])), min(h, int(rows[1]))
         c0, c1 = max(0, int(cols[0])), min(w, int(cols[1]))
+        shape = (max(r1 - r0, 1), max(c1 - c0, 1))
         if r1 - r0 < 16 or c1 - c0 < 16 or h < 16 or w < 16:
-            return Segmentation.rejected("window too small", (max(r1 - r0, 1), max(c1 - c0, 1)))
+            return Segmentation.rejected("window too small", shape)
         bg_coarse, grid, level = fit_background_grid(
             _as_work(arr[4 * k :: 8 * k, 4 * k :: 8 * k], full)
         )
+        if threshold is None:  # the frame's own noise, on the whole grid
+            small = _as_work(arr[::k, ::k], full)
+            if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
+                return Segmentation.rejected("blank frame (no backlight or no contrast)", shape)
+            fg, sigma, thr = _foreground(small, upsample(bg_coarse, grid, h, w))
+            return _objects(fg[r0:r1, c0:c1], k, (r0, c0), _info(sigma, thr, level))
         a0, a1 = max(0, r0 - 1), min(h, r1 + 1)  # the apron the 3 x 3 average reads
         b0, b1 = max(0, c0 - 1), min(w, c1 + 1)
         small = _as_work(arr[a0 * k : a1 * k : k, b0 * k : b1 * k : k], full)
-        shape = (r1 - r0, c1 - c0)
         if level < 0.02 or float(small.max()) - float(small.min()) < 0.02:
             return Segmentation.rejected("blank frame (no backlight or no contrast)", shape)
         contrast = _contrast(small, upsample(bg_coarse, grid, h, w, (a0, a1), (b0, b1)))
-        contrast = contrast[r0 - a0 : r0 - a0 + shape[0], c0 - b0 : c0 - b0 + shape[1]]
+        contrast = contrast[r0 - a0 : r1 - a0, c0 - b0 : c1 - b0]
         fg = (contrast > threshold).astype(np.uint8)
-        info = {"threshold": float(threshold), "background_level": level}
-        return _objects(fg, k, (r0, c0), info)
+        info = {"threshold": float(threshold), "window_threshold": float(threshold)}
+        return _objects(fg, k, (r0, c0), {**info, "background_level": level})
+
+
+def _info(sigma: float, thr: float, level: float) -> dict:
+    """A segmentation's diagnostics; ``window_threshold`` when the contrast floor set the
+    threshold with a margin (``REUSE_MARGIN``) the frame-to-frame noise estimate stays in."""
+    reusable = NOISE_SIGMAS * sigma < REUSE_MARGIN * MIN_CONTRAST
+    return {
+        "noise": sigma,
+        "threshold": thr,
+        "background_level": level,
+        "window_threshold": thr if reusable else None,
+    }
 
 
 def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict):  # noqa: ANN202

@@ -13,10 +13,6 @@ from rcmcal.vision.segment import get_segmenter
 
 PX_MM = 0.064  # quarter resolution keeps these tests fast
 W, H = 1006, 759
-# the tracked masks come from a background fitted in the window, not on the whole sensor: a
-# boundary mask pixel may differ, which moves the strips and the result by noise-level amounts
-SHOULDER_TOL_PX = 0.05
-DIRECTION_TOL = 1e-4
 
 
 def _render(center=None, frames=30, offset=0.8e-3):  # noqa: ANN001, ANN202
@@ -36,11 +32,13 @@ def segmenter():
     return get_segmenter("opencv")
 
 
-def _same(a, b, tol=SHOULDER_TOL_PX) -> None:  # noqa: ANN001
+def _same(a, b) -> None:  # noqa: ANN001
+    """The tracked observation is the full-frame one, to the last bit."""
     assert a.ok and b.ok, (a.reason, b.reason)
-    assert np.abs(a.shoulder_px - b.shoulder_px).max() < tol
-    assert np.abs(a.direction_px - b.direction_px).max() < DIRECTION_TOL
-    assert np.abs(a.tip_px - b.tip_px).max() < 2.0
+    np.testing.assert_array_equal(a.shoulder_px, b.shoulder_px)
+    np.testing.assert_array_equal(a.direction_px, b.direction_px)
+    np.testing.assert_array_equal(a.tip_px, b.tip_px)
+    assert a.points == b.points and a.face_points == b.face_points
 
 
 def test_tracked_matches_full_frame(frames, segmenter):
@@ -57,11 +55,39 @@ def test_tracked_matches_full_frame(frames, segmenter):
 
 def test_tracked_rcm_matches(frames):
     kw = {"pixel_size_mm": PX_MM, "needle_length_mm": 35.0, "bootstrap_samples": 20}
-    a = evaluate_frames(frames, **kw)
-    b = evaluate_frames(frames, track=True, **kw)
+    a = evaluate_frames(frames, track=False, **kw)
+    b = evaluate_frames(frames, **kw)  # tracked: the default
     assert b["frames_used"] == a["frames_used"] == len(frames)
-    assert abs(a["rcm_to_tip_mm"] - b["rcm_to_tip_mm"]) < 5e-3
-    assert abs(a["deviation_deg"] - b["deviation_deg"]) < 5e-3
+    assert a["rcm_to_tip_mm"] == b["rcm_to_tip_mm"]
+    assert a["deviation_deg"] == b["deviation_deg"]
+
+
+def test_noise_set_threshold_still_exact(segmenter, look="dim-noisy"):
+    """Where the noise, not the contrast floor, sets the threshold, each window takes the
+    frame's own noise estimate: the masks, and so the observations, stay the full frame's."""
+    m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.8e-3, frames=12)
+    fr, _, _ = render_plane_maneuver(m, PX_MM * 1e-3, W, H, look=LOOKS[look], seed=3)
+    tracker = LiveTracker(segmenter)
+    measured = 0
+    for f in fr:
+        full, tracked = segment_and_observe(f, segmenter), tracker.observe(f)
+        if full.ok:
+            _same(full, tracked)
+            measured += 1
+        else:  # a frame this noisy can be rejected: then by both paths, for the same reason
+            assert not tracked.ok and tracked.reason == full.reason
+    assert measured >= len(fr) // 2 and tracker.stats.tracked >= measured - 1
+
+
+def test_window_threshold_reused_only_below_the_floor(frames, segmenter):
+    from rcmcal_plugins.opencv_segmenter import MIN_CONTRAST
+
+    info = segmenter.segment(frames[0]).info
+    assert info["threshold"] == MIN_CONTRAST and info["window_threshold"] == MIN_CONTRAST
+    m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.8e-3, frames=2)
+    noisy, _, _ = render_plane_maneuver(m, PX_MM * 1e-3, W, H, look=LOOKS["dim-noisy"], seed=3)
+    info = segmenter.segment(noisy[0]).info
+    assert info["threshold"] > MIN_CONTRAST and info["window_threshold"] is None
 
 
 def test_blank_frame_falls_back(frames, segmenter):
@@ -123,3 +149,66 @@ def test_other_segmenters_use_the_full_frame(frames, segmenter):
         o = tracker.observe(f)
         np.testing.assert_array_equal(o.shoulder_px, segment_and_observe(f, segmenter).shoulder_px)
     assert tracker.stats.full == 3 and tracker.stats.tracked == 0
+
+
+class _Replay:
+    """A driver session that replays one maneuver's frames (rendered once by the simulator)."""
+
+    def __init__(self, session, plane, maneuver):  # noqa: ANN001
+        session.cameras.start(plane)
+        session.robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
+        self.frames = session.cameras.stop()
+        self.px = session.cameras.pixel_size_mm(plane)
+        self.robot = self
+        self.cameras = self
+
+    def execute(self, joint_names, times_s, q) -> None:  # noqa: ANN001
+        pass
+
+    def start(self, plane: str) -> None:
+        pass
+
+    def stop(self) -> list:
+        return list(self.frames)
+
+    def pixel_size_mm(self, plane: str) -> float:
+        return self.px
+
+
+def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
+    """The calibration loop's frame measurement tracks the needle by default; the RCM it
+    measures on a rendered maneuver is the untracked one, exactly."""
+    import math
+
+    from rcmcal.calibration.measure import FrameMeasurement
+    from rcmcal.simulation import CameraSettings, SimulatedSession, parse_perturbation
+    from rcmcal.vision import live
+
+    session = SimulatedSession(
+        eye5dof,
+        parse_perturbation(eye5dof, "d5=2.65,o2=-1.8"),
+        CameraSettings(width=1600, height=1200, pixel_size_mm=0.04),
+    )
+    spec = eye5dof.plane_specs[0]
+    plane = spec.name
+    maneuver = eye5dof.controller().maneuver(
+        plane, spec.normal, amplitude_rad=math.radians(6.0), repetitions=1, samples_per_cycle=24
+    )
+    replay = _Replay(session, plane, maneuver)
+    stats = []
+    real = live.observe_tracked
+
+    def spy(frames, segmenter, lens=None):  # noqa: ANN001, ANN202
+        obs, st = real(frames, segmenter, lens)
+        stats.append(st)
+        return obs, st
+
+    monkeypatch.setattr(live, "observe_tracked", spy)
+    length = eye5dof.needle_length_m * 1e3
+    tracked = FrameMeasurement(replay, length).measure(plane, maneuver)
+    full = FrameMeasurement(replay, length, track=False).measure(plane, maneuver)
+    assert len(stats) == 1 and stats[0].tracked == len(replay.frames) - 1
+    assert full.details["frames_used"] == tracked.details["frames_used"] == len(replay.frames)
+    assert tracked.rcm_to_tip_mm == full.rcm_to_tip_mm
+    assert tracked.deviation_deg == full.deviation_deg
+    assert tracked.details["observations"] == full.details["observations"]

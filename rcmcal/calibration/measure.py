@@ -69,12 +69,24 @@ class DriverSession(Protocol):
 
 class FrameMeasurement:
     """The default source: the driver executes, the cameras give frames, the segmenter and the
-    estimator measure (:func:`rcmcal.vision.evaluate.evaluate_frames`)."""
+    estimator measure (:func:`rcmcal.vision.evaluate.evaluate_frames`).
 
-    def __init__(self, session: DriverSession, needle_length_mm: float, segmenter: str = "opencv"):
+    ``track`` (default on): follow the needle's window from frame to frame
+    (:mod:`rcmcal.vision.live`; the same result as measuring every frame on its own, at about
+    half the CPU time); ``False`` measures every frame on the full frame.
+    """
+
+    def __init__(
+        self,
+        session: DriverSession,
+        needle_length_mm: float,
+        segmenter: str = "opencv",
+        track: bool = True,
+    ):
         self.session = session
         self.needle_length_mm = needle_length_mm
         self.segmenter = segmenter
+        self.track = track
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
         from rcmcal.vision.evaluate import evaluate_frames
@@ -89,6 +101,7 @@ class FrameMeasurement:
             needle_length_mm=self.needle_length_mm,
             segmenter=self.segmenter,
             include_observations=True,
+            track=self.track,
         )
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], evaluation)
 

@@ -276,7 +276,7 @@ def evaluate_frames(
     camera_model: CameraModel | None = None,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
     hub_diameter_mm: float | None = None,
-    track: bool = False,
+    track: bool = True,
 ) -> dict[str, Any]:
     """Evaluate one maneuver from in-memory frames (the calibration loop's entry point).
 
@@ -293,12 +293,12 @@ def evaluate_frames(
         needle_diameter_mm: the gauge's outer diameter, for the depth check.
         hub_diameter_mm: the hub's front-face diameter: with a camera model, the shoulder is
             found under the pinhole from the face's silhouette (thick-part model).
-        track: opt-in live path: segment each frame only in a window around the previous
-            frame's needle (:class:`rcmcal.vision.live.LiveTracker`, one thread, in order),
-            falling back to the full frame when the needle is lost. Masks then come from a
-            local background fit, so results can differ from the default path by a few
-            thousandths of a pixel per frame.
-
+        track: the live path (the default): segment each frame only in a window around the
+            previous frame's needle (:class:`rcmcal.vision.live.LiveTracker`, in order, one
+            thread), falling back to the full frame when the needle is lost. With a segmenter
+            that can segment a window (the builtin ``opencv``) the result is the full-frame
+            one to the last bit, at about half the CPU time; other segmenters measure every
+            frame on its own. ``False``: every frame on its own, in parallel threads.
     Returns:
         The ``rcmcal evaluate`` result (docs/vision.md, "evaluate"), plus diagnostics.
     """
@@ -319,7 +319,7 @@ def evaluate_frames(
         _check_size(arr.shape, first, f"frame {i}", "frame 0")
     _check_camera_size(camera, first, "frame 0")
     lens = plane_map.lens
-    if track:
+    if track and callable(getattr(seg, "segment_window", None)):
         from rcmcal.vision.live import observe_tracked
 
         observations, _ = observe_tracked(frames, seg, lens)

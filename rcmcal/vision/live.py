@@ -8,14 +8,15 @@ first frame, after a rejected frame, and whenever the needle or the hub touches 
 border (it moved farther than the margin, or the frame is cut).
 
 Same result as the full frame: the window is a window of the segmenter's own working grid
-(``segment_window`` of the builtin ``opencv`` segmenter), whose background is fitted on the
-whole frame's coarse grid and whose foreground threshold is the last full-frame one, so inside
-the window the masks are the full frame's, pixel for pixel, and the observation (made at full
-resolution on the full image, same strips) is the same to the last bit. It can differ only
-when the threshold is set by the noise (not by the contrast floor) and the noise estimate of
-this frame differs from the last full frame's, or when another object outside the window
-changes the full frame's needle-width estimate. Segmenters without ``segment_window`` are used
-on the full frame only.
+(``segment_window`` of the builtin ``opencv`` segmenter). Its background is fitted on the whole
+frame's coarse grid, and its foreground threshold is the full frame's: the contrast floor,
+reused from the last frame while the noise stays well below it (the usual backlit case, and the
+fast one), else the frame's own noise estimate on the whole working grid (a noisy frame: exact,
+but it costs most of a full-frame segmentation). Inside the window the masks are then the full
+frame's, pixel for pixel, and the observation (made at full resolution on the full image, same
+strips) is the same to the last bit. Only another object elsewhere in the frame, which the full
+frame's needle-width estimate would see and the window does not, can make them differ.
+Segmenters without ``segment_window`` are used on the full frame only.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ class LiveTracker:
         self.stats = LiveStats()
         self._box: tuple[int, int, int, int] | None = None  # needle + hub, image px
         self._k = 1  # image px per working-grid sample of the last full frame
-        self._threshold: float | None = None
+        self._threshold: float | None = None  # the last segmentation's window_threshold
         self._trackable = callable(getattr(segmenter, "segment_window", None))
 
     def reset(self) -> None:
@@ -84,9 +85,7 @@ class LiveTracker:
             seg = self.segmenter.segment(image)
         except SegmentationError as exc:
             return FrameObservation(ok=False, reason=str(exc)), None
-        threshold = seg.info.get("threshold")
-        if not seg.reason and threshold is not None:
-            self._threshold = float(threshold)
+        if not seg.reason:
             self._k = max(1, int(round(float(seg.scale))))
         return observe_frame(image, seg, self.lens), seg
 
@@ -100,8 +99,6 @@ class LiveTracker:
         return _span(v0 - margin, v1 + margin, h, k), _span(u0 - margin, u1 + margin, w, k)
 
     def _tracked(self, image: np.ndarray) -> tuple[FrameObservation, Segmentation] | None:
-        if self._threshold is None:
-            return None
         H, W = image.shape[:2]
         k = self._k
         (r0, r1), (c0, c1) = self._window(H, W)
@@ -146,6 +143,8 @@ class LiveTracker:
             out = self._full(image)
         obs, seg = out
         self._box = _box_of(seg) if obs.ok and seg is not None else None
+        if seg is not None and not seg.reason:
+            self._threshold = seg.info.get("window_threshold")
         return obs
 
 

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import logging
 import os
-from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections import Counter, deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -345,6 +345,23 @@ def _map(fn: Callable, items: list, seg: Segmenter, workers: int | None) -> list
         return list(pool.map(fn, items))
 
 
+def _decoded_in_order(paths: list[Path], workers: int) -> Iterator[np.ndarray | None]:
+    """The frames of ``paths`` in order (``None``: unreadable), decoded ahead in ``workers``
+    threads, at most ``2 * workers`` frames held at a time."""
+    if workers <= 1:
+        for p in paths:
+            yield read_frame(p)
+        return
+    ahead: deque = deque()
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for p in paths:
+            ahead.append(pool.submit(read_frame, p))
+            if len(ahead) >= 2 * workers:
+                yield ahead.popleft().result()
+        while ahead:
+            yield ahead.popleft().result()
+
+
 def evaluate_folder(
     folder: str | os.PathLike,
     pixel_size_mm: float | None = None,
@@ -355,26 +372,48 @@ def evaluate_folder(
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
     hub_diameter_mm: float | None = None,
+    track: bool = True,
 ) -> dict[str, Any]:
     """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order.
 
-    Frames are decoded and measured in parallel threads and never all held in memory.
-    Unreadable files are rejected (counted, named in a warning); mixed image sizes are an error.
+    Frames are decoded in parallel threads and never all held in memory. ``track`` (the
+    default): the frames are measured in file order through one
+    :class:`~rcmcal.vision.live.LiveTracker` (the same result as measuring each on its own,
+    see :func:`evaluate_frames`), while the next ones decode; ``False``: each frame is decoded
+    and measured on its own, in parallel. Unreadable files are rejected (counted, named in a
+    warning); mixed image sizes are an error.
     """
     paths = list_frames(folder)
     plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
     seg = _resolve_segmenter(segmenter)
 
+    def wrong_size(image: np.ndarray) -> bool:
+        return camera is not None and (camera.width, camera.height) != image.shape[1::-1]
+
     def work(path: Path) -> tuple[tuple[int, ...] | None, FrameObservation | None]:
         image = read_frame(path)
         if image is None:
             return None, None
-        if camera is not None and (camera.width, camera.height) != image.shape[1::-1]:
+        if wrong_size(image):
             return image.shape, None  # reported below, in order
         return image.shape, segment_and_observe(image, seg, plane_map.lens)
 
-    results = _map(work, paths, seg, workers)
+    if track and callable(getattr(seg, "segment_window", None)):
+        from rcmcal.vision.live import LiveTracker
+
+        tracker = LiveTracker(seg, plane_map.lens)
+        results = []
+        for image in _decoded_in_order(paths, _workers(seg, workers)):
+            if image is None:
+                tracker.reset()
+                results.append((None, None))
+            elif wrong_size(image):
+                results.append((image.shape, None))
+            else:
+                results.append((image.shape, tracker.observe(image)))
+    else:
+        results = _map(work, paths, seg, workers)
     unreadable = [p.name for p, (shape, _) in zip(paths, results) if shape is None]
     readable = [(p, shape, obs) for p, (shape, obs) in zip(paths, results) if shape is not None]
     if not readable:

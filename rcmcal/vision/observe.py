@@ -24,6 +24,7 @@ rejected with a reason; nothing is guessed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,24 +100,24 @@ def huber_line_fit(
     p = np.asarray(points, float)
     px, py = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
     w = np.ones(len(p))
-    direction = np.array([1.0, 0.0])
-    c = np.array([px.mean(), py.mean()])
-    for _ in range(iterations):
-        sw = w.sum()
-        c = np.array([w @ px, w @ py]) / sw
-        x, y = px - c[0], py - c[1]
-        wx, wy = w * x, w * y
-        sxx, sxy, syy = wx @ x, wx @ y, wy @ y
-        theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
-        direction = np.array([np.cos(theta), np.sin(theta)])
-        r = np.abs(y * direction[0] - x * direction[1])
+    cx, cy, cos, sin = float(px.mean()), float(py.mean()), 1.0, 0.0
+    for _ in range(iterations):  # scalars as Python floats: these arrays are short
+        sw = float(w.sum())
+        cx, cy = float(w @ px) / sw, float(w @ py) / sw
+        x, y = px - cx, py - cy
+        wx = w * x
+        sxx, sxy, syy = float(wx @ x), float(wx @ y), float((w * y) @ y)
+        theta = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+        cos, sin = math.cos(theta), math.sin(theta)
+        r = np.abs(y * cos - x * sin)
         scale = 1.4826 * median_1d(r) + 1e-9
-        new_w = np.minimum(1.0, k * scale / np.maximum(r, 1e-12))
-        if np.max(np.abs(new_w - w)) < 1e-4:
-            w = new_w
-            break
+        new_w = np.minimum(1.0, (k * scale) / np.maximum(r, 1e-12))
+        done = float(np.max(np.abs(new_w - w))) < 1e-4
         w = new_w
-    r = (py - c[1]) * direction[0] - (px - c[0]) * direction[1]
+        if done:
+            break
+    c, direction = np.array([cx, cy]), np.array([cos, sin])
+    r = (py - cy) * cos - (px - cx) * sin
     inl = w >= 1.0
     rms = float(np.sqrt(np.mean(r[inl] ** 2))) if inl.any() else float("nan")
     return c, direction, rms, w

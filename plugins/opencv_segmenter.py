@@ -127,9 +127,10 @@ def upsample(
     c0, c1 = cols or (0, w)
     y0, y1, fy = _linear_taps(ch, h, r0, r1)
     x0, x1, fx = _linear_taps(cw, w, c0, c1)
-    # horizontal on the coarse rows, then vertical: (cw) -> (c1 - c0), (ch) -> (r1 - r0)
-    across = bg_coarse[:, x0] * (np.float32(1) - fx) + bg_coarse[:, x1] * fx
-    return across[y0] * (np.float32(1) - fy)[:, :, None] + across[y1] * fy[:, :, None]
+    # vertical on the coarse grid (few columns), then horizontal: (ch) -> (r1 - r0) rows,
+    # then (cw) -> (c1 - c0) columns
+    down = bg_coarse[y0] * (np.float32(1) - fy)[:, :, None] + bg_coarse[y1] * fy[:, :, None]
+    return down[:, x0] * (np.float32(1) - fx) + down[:, x1] * fx
 
 
 def _checked(image: np.ndarray) -> tuple[np.ndarray, float]:

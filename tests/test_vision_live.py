@@ -212,3 +212,24 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
     assert tracked.rcm_to_tip_mm == full.rcm_to_tip_mm
     assert tracked.deviation_deg == full.deviation_deg
     assert tracked.details["observations"] == full.details["observations"]
+
+
+def test_reused_threshold_is_rechecked(frames, segmenter, monkeypatch):
+    from rcmcal.vision import live
+
+    monkeypatch.setattr(live, "NOISE_RECHECK_FRAMES", 3)
+    passed = []
+
+    class Recording:
+        def segment(self, image):  # noqa: ANN001, ANN202
+            return segmenter.segment(image)
+
+        def segment_window(self, image, rows, cols, threshold):  # noqa: ANN001, ANN202
+            passed.append(threshold)
+            return segmenter.segment_window(image, rows, cols, threshold)
+
+    tracker = LiveTracker(Recording())
+    for f in frames[:9]:
+        _same(segment_and_observe(f, segmenter), tracker.observe(f))
+    # three reuses of the contrast floor, then the frame's own noise estimate, and again
+    assert [t is None for t in passed] == [False, False, False, True] * 2

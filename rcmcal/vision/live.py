@@ -11,8 +11,9 @@ Same result as the full frame: the window is a window of the segmenter's own wor
 (``segment_window`` of the builtin ``opencv`` segmenter). Its background is fitted on the whole
 frame's coarse grid, and its foreground threshold is the full frame's: the contrast floor,
 reused from the last frame while the noise stays well below it (the usual backlit case, and the
-fast one), else the frame's own noise estimate on the whole working grid (a noisy frame: exact,
-but it costs most of a full-frame segmentation). Inside the window the masks are then the full
+fast one; the noise is estimated on a whole frame again every ``NOISE_RECHECK_FRAMES``), else
+the frame's own noise estimate on the whole working grid (a noisy frame: exact, but it costs
+most of a full-frame segmentation). Inside the window the masks are then the full
 frame's, pixel for pixel, and the observation (made at full resolution on the full image, same
 strips) is the same to the last bit. Only another object elsewhere in the frame, which the full
 frame's needle-width estimate would see and the window does not, can make them differ.
@@ -35,6 +36,10 @@ SAMPLES_PER_CYCLE = 60
 MARGIN_FACTOR = 3.0
 #: Smallest window side, in working-grid samples.
 MIN_WINDOW_SAMPLES = 24
+#: Frames a reused foreground threshold is trusted for before the noise is estimated again on
+#: the whole frame (about a second at the cameras' frame rates; the noise follows exposure,
+#: gain and light, which do not change within a maneuver).
+NOISE_RECHECK_FRAMES = 30
 
 
 @dataclass
@@ -71,6 +76,7 @@ class LiveTracker:
         self._box: tuple[int, int, int, int] | None = None  # needle + hub, image px
         self._k = 1  # image px per working-grid sample of the last full frame
         self._threshold: float | None = None  # the last segmentation's window_threshold
+        self._reused = 0  # tracked frames since the noise was last estimated on a full frame
         self._trackable = callable(getattr(segmenter, "segment_window", None))
 
     def reset(self) -> None:
@@ -87,6 +93,7 @@ class LiveTracker:
             return FrameObservation(ok=False, reason=str(exc)), None
         if not seg.reason:
             self._k = max(1, int(round(float(seg.scale))))
+            self._reused = 0
         return observe_frame(image, seg, self.lens), seg
 
     def _window(self, H: int, W: int) -> tuple[tuple[int, int], tuple[int, int]]:
@@ -105,10 +112,12 @@ class LiveTracker:
         h, w = -(-H // k), -(-W // k)
         if r1 - r0 >= h and c1 - c0 >= w:
             return None  # the window is the frame
+        threshold = self._threshold if self._reused < NOISE_RECHECK_FRAMES else None
         try:
-            s = self.segmenter.segment_window(image, (r0, r1), (c0, c1), self._threshold)
+            s = self.segmenter.segment_window(image, (r0, r1), (c0, c1), threshold)
         except SegmentationError:
             return None
+        self._reused = self._reused + 1 if threshold is not None else 0
         if s.reason or float(s.scale) != k:
             return None
         mh, mw = s.needle_mask.shape

@@ -298,7 +298,9 @@ def evaluate_frames(
             thread), falling back to the full frame when the needle is lost. With a segmenter
             that can segment a window (the builtin ``opencv``) the result is the full-frame
             one to the last bit, at about half the CPU time; other segmenters measure every
-            frame on its own. ``False``: every frame on its own, in parallel threads.
+            frame on its own. ``False``: every frame on its own, in parallel threads
+            (``workers`` of them; tracking uses one).
+
     Returns:
         The ``rcmcal evaluate`` result (docs/vision.md, "evaluate"), plus diagnostics.
     """

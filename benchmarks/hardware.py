@@ -1,6 +1,6 @@
 """Hardware-path timings: the PyBullet dry run, recording through OpenCV and pylon's emulation.
 
-    python benchmarks/hardware.py [--frames 40] [--repeat 3]
+    python benchmarks/hardware.py [--frames 40] [--repeat 3] [--calibration]
 
 Prints one JSON document. Frames are a simulated eye5dof maneuver (1600 x 1200 px, 0.04 mm/px).
 Basler figures need the basler extra; pylon's emulation is started with PYLON_CAMEMU=1 in a
@@ -115,10 +115,64 @@ def record_basler(folder: Path, work: Path, frames: int) -> dict | None:
     return {"frames": frames, "wall_s_with_startup": seconds, "frames_per_s": frames / seconds}
 
 
+def _evaluate(folder: Path) -> dict:
+    """``rcmcal evaluate``'s RCM of a folder (mm, deg)."""
+    done = subprocess.run(
+        [sys.executable, "-m", "rcmcal", "evaluate", str(folder), "--pixel-size-mm", "0.04",
+         "--needle-length-mm", "35", "--json"],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    doc = json.loads(done.stdout)
+    return {k: doc[k] for k in ("rcm_to_tip_mm", "deviation_deg", "frames_used")}
+
+
+def dry_run_calibration() -> dict:
+    """``calibrate`` of the same drawn eye5dof assembly (seed 3) by the sim robot and by the
+    PyBullet dry run, 2000 x 1500 px sim cameras: maneuvers, the hidden robot's errors after
+    calibration, the physics' largest joint tracking error (rad or m), and the wall time."""
+    from rcmcal.analysis import PlaneAnalyzer, analyse
+    from rcmcal.calibration import LoopSettings, run_calibration
+    from rcmcal.calibration.rig_session import build_rig_measurement
+    from rcmcal.plugins import default_registry
+    from rcmcal.protocol import build_protocol
+    from rcmcal.resolve import resolve_robot
+    from rcmcal.rig import CameraChoice, DriverChoice
+
+    setup = resolve_robot("eye5dof")
+    protocol = build_protocol(analyse(setup))
+    small = {"width": 2000, "height": 1500, "pixel_size_mm": 0.032}
+    cameras = {p.name: CameraChoice("sim", dict(small)) for p in setup.plane_specs}
+    out = {}
+    for robot in ("sim", "pybullet"):
+        start = time.perf_counter()
+        source = build_rig_measurement(
+            setup, default_registry(), DriverChoice(robot, {"seed": 3}), cameras, 35.0
+        )
+        with source:
+            result = run_calibration(setup, protocol, source, LoopSettings())
+            truth = source.truth()
+        true = PlaneAnalyzer(setup, protocol.maneuver, software=result.software).measure(truth)
+        lags = [m.evaluation.get("tracking_error_max", 0.0) for m in result.measurements]
+        out[robot] = {
+            "converged": result.converged,
+            "maneuvers": result.maneuvers,
+            "true_residual": {
+                p: {"position_mm": t.position_mm, "deviation_deg": t.deviation_deg}
+                for p, t in true.items()
+            },
+            "max_tracking_error_rad_or_m": float(max(lags)),  # largest joint lag
+            "wall_s": time.perf_counter() - start,
+        }
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=40)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument(
+        "--calibration", action="store_true", help="also calibrate by sim and by the dry run"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -129,6 +183,12 @@ def main() -> None:
             "record_opencv_ffv1": record_opencv(folder, work, args.frames, args.repeat),
             "record_basler_emulation": record_basler(folder, work, args.frames),
         }
+        result["rcm_folder"] = _evaluate(folder)
+        for name, sub in (("rcm_opencv_recorded", "cv0"), ("rcm_basler_emulated", "basler")):
+            if (work / sub).is_dir():
+                result[name] = _evaluate(work / sub)
+        if args.calibration:
+            result["dry_run_calibration"] = dry_run_calibration()
     print(json.dumps(result, indent=2))
 
 

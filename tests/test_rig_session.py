@@ -133,3 +133,35 @@ def test_the_sim_camera_needs_a_simulated_robot(eye5dof):
 
     with pytest.raises(RcmcalError, match="sim or pybullet robot driver"):
         SimCamera(eye5dof, "xz", _Robot())
+
+
+def test_the_dry_run_calibrates_like_the_sim_robot(eye5dof):
+    """The issue's bar: ``--robot-driver pybullet`` converges like ``sim`` on the same drawn
+    assembly (seed), with the physics' tracking lag in the frames."""
+    pytest.importorskip("pybullet")
+    from rcmcal.analysis import PlaneAnalyzer, analyse
+    from rcmcal.protocol import build_protocol
+
+    protocol = build_protocol(analyse(eye5dof))
+    outcomes = {}
+    for robot in ("sim", "pybullet"):
+        source = build_rig_measurement(
+            eye5dof,
+            default_registry(),
+            DriverChoice(robot, {"seed": 3}),
+            _sim_cameras(eye5dof),
+            35.0,
+        )
+        with source:
+            result = run_calibration(eye5dof, protocol, source, LoopSettings())
+            truth = source.truth()
+        analyzer = PlaneAnalyzer(eye5dof, protocol.maneuver, software=result.software)
+        outcomes[robot] = (result, analyzer.measure(truth))
+    (sim, sim_true), (bullet, bullet_true) = outcomes["sim"], outcomes["pybullet"]
+    assert sim.converged and bullet.converged
+    assert bullet.maneuvers == sim.maneuvers == {"xz": 2, "xy": 2}
+    for plane, true in bullet_true.items():  # the hidden robot's errors after calibration
+        assert abs(true.position_mm) < 0.05 and abs(true.deviation_deg) < 0.1, plane
+        assert abs(sim_true[plane].position_mm) < 0.05, plane
+    lags = [m.evaluation.get("tracking_error_max", 0.0) for m in bullet.measurements]
+    assert max(lags) > 0  # the physics did lag behind the commanded trajectory

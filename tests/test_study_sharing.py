@@ -38,6 +38,7 @@ def _sweeps(monkeypatch) -> list[int]:
 
 
 def test_each_sample_solves_only_its_updated_models(config, monkeypatch):
+    runner._CONTEXTS.clear()  # a fresh worker (other tests may have run these seeds)
     run_sample(config, 10**6)  # warm-up: the nominal maneuvers, analyzer and sensitivity
     calls = _sweeps(monkeypatch)
     rows = [run_sample(config, seed) for seed in range(4)]

@@ -187,10 +187,9 @@ def run_study(args: argparse.Namespace) -> int:
         wall_s = _run_samples(args, store, executor, config, seeds)
     finally:
         executor.close()
-    wanted = set(range(args.seed, args.seed + args.samples))
-    rows = sorted((r for r in store.iter_rows() if r["seed"] in wanted), key=lambda r: r["seed"])
+    columns = store.read_columns(range(args.seed, args.seed + args.samples))  # seed order
     planes = [s["plane"] for s in config.protocol["steps"]]
-    summary = summarise(rows, planes, args.tolerance_mm, args.tolerance_deg)
+    summary = summarise(columns, planes, args.tolerance_mm, args.tolerance_deg)
     out = Path(args.output)
     document = {
         "robot": setup.name,
@@ -206,7 +205,7 @@ def run_study(args: argparse.Namespace) -> int:
         "summary_json": str(out / "summary.json"),
     }
     atomic_write_text(out / "summary.json", to_json_text(document))
-    write_report(out / "report.html", meta, summary, rows)
+    write_report(out / "report.html", meta, summary, columns)
     if args.json:
         print_json(document)
     else:

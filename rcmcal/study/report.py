@@ -17,6 +17,7 @@ import numpy as np
 
 from rcmcal.io import atomic_write_text
 from rcmcal.report import STYLE, figure_png
+from rcmcal.study.store import StudyColumns
 
 
 def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
@@ -36,19 +37,22 @@ def _fmt(value: Any, digits: int = 3) -> str:
 
 
 def figures(
-    rows: Sequence[Mapping[str, Any]],
+    rows: StudyColumns | Sequence[Mapping[str, Any]],
     planes: Sequence[str],
     summary: Mapping[str, Any],
     tol: Mapping,
 ) -> dict[str, str]:
-    """PNG (base64) figures: maneuvers, residuals and sensitivity."""
+    """PNG (base64) figures: maneuvers, residuals and sensitivity, from the study's columns
+    (or rows in memory)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    columns = rows if isinstance(rows, StudyColumns) else StudyColumns.from_rows(rows)
+
     def col(key: str) -> np.ndarray:
-        v = np.array([float(r.get(key, np.nan)) for r in rows], float)
+        v = columns.column(key)
         return v[np.isfinite(v)]
 
     out = {}
@@ -114,7 +118,9 @@ def figures(
 
 
 def render_report(
-    meta: Mapping[str, Any], summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]
+    meta: Mapping[str, Any],
+    summary: Mapping[str, Any],
+    rows: StudyColumns | Sequence[Mapping[str, Any]],
 ) -> str:
     """The self-contained HTML report of a study (figures embedded as PNG)."""
     e = html.escape
@@ -226,6 +232,9 @@ def _sensitivity_section(summary: Mapping[str, Any], figs: Mapping[str, str]) ->
 
 
 def write_report(
-    path: str | Path, meta: Mapping[str, Any], summary: Mapping[str, Any], rows: Sequence[Mapping]
+    path: str | Path,
+    meta: Mapping[str, Any],
+    summary: Mapping[str, Any],
+    rows: StudyColumns | Sequence[Mapping],
 ) -> Path:
     return atomic_write_text(path, render_report(meta, summary, rows))

@@ -4,18 +4,27 @@ per finished sample, appended and flushed as each finishes).
 A killed study loses at most the samples in flight: every row is written whole and fsynced;
 a torn last line (the kill landed mid-write) is dropped on resume. ``--resume`` refuses a study
 of another robot or protocol.
+
+Reading is streamed: :meth:`ResultStore.read_columns` keeps only the numeric columns, as
+float64 arrays (8 bytes a cell), and the failure cause as a small code, so the summary and the
+report of a 20,000-sample study hold a few MB, not a dict of strings per row;
+:meth:`ResultStore.rows_at` re-reads the few whole rows the report names (the worst samples).
 """
 
 from __future__ import annotations
 
+import array
 import csv
 import io
 import json
 import math
 import os
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rcmcal.errors import RcmcalError
 from rcmcal.io import atomic_write_text, to_json_text
@@ -23,6 +32,10 @@ from rcmcal.io import atomic_write_text, to_json_text
 META = "study.json"
 SAMPLES = "samples.csv"
 FORMAT_VERSION = 1
+#: Columns kept as text (everything else is read as a number, NaN where empty or not one).
+TEXT_COLUMNS = ("cause", "stop_reason")
+#: Bytes read at a time, from the end, to find a torn last line.
+REPAIR_BLOCK = 1 << 16
 
 
 def _format(value: Any) -> str:
@@ -41,6 +54,114 @@ def parse_value(text: str) -> Any:
         except ValueError:
             continue
     return text
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text) if text else math.nan
+    except ValueError:
+        return math.nan
+
+
+@dataclass
+class StudyColumns:
+    """A study's rows as columns, sorted by seed (stable: the file's order among equal seeds).
+
+    Attributes:
+        names: the header, in file order.
+        seed: each row's seed (int64).
+        numeric: float64 arrays of every column but :data:`TEXT_COLUMNS` (mm, deg, s as in
+            the rows; NaN where empty).
+        cause: each row's ``cause`` as an index into ``causes`` (int32); ``causes`` holds the
+            cells as written (``"nan"`` for an empty one, as :func:`parse_value` reads it).
+        line: each row's position among the file's whole rows (for :meth:`rows`).
+    """
+
+    names: list[str]
+    seed: np.ndarray
+    numeric: dict[str, np.ndarray]
+    cause: np.ndarray
+    causes: list[str]
+    line: np.ndarray
+    fetch: Callable[[Collection[int]], dict[int, dict[str, Any]]] = field(repr=False)
+
+    def __len__(self) -> int:
+        return len(self.seed)
+
+    def column(self, key: str) -> np.ndarray:
+        """A numeric column (all NaN when the study has no such column)."""
+        values = self.numeric.get(key)
+        return values if values is not None else np.full(len(self), math.nan)
+
+    def rows(self, positions: Sequence[int]) -> list[dict[str, Any]]:
+        """The whole rows (parsed as :meth:`ResultStore.iter_rows` does) at ``positions`` of
+        this seed order."""
+        lines = [int(self.line[i]) for i in positions]
+        found = self.fetch(set(lines))
+        return [found[n] for n in lines]
+
+    @classmethod
+    def from_rows(cls, rows: Sequence[Mapping[str, Any]]) -> StudyColumns:
+        """Columns of rows held in memory (parsed values, as :meth:`ResultStore.iter_rows`
+        gives them)."""
+        names = list(rows[0]) if rows else []
+        texts = [[_format(r.get(k, "")) for k in names] for r in rows]
+        columns = _Builder(names)
+        for n, cells in enumerate(texts):
+            columns.add(cells, n)
+        kept = [dict(r) for r in rows]
+        return columns.build(lambda lines: {n: kept[n] for n in lines})
+
+
+class _Builder:
+    """Accumulates rows (their CSV cells) into compact columns."""
+
+    def __init__(self, names: list[str]) -> None:
+        self.names = names
+        self.numeric_at = [(i, k) for i, k in enumerate(names) if k not in TEXT_COLUMNS]
+        self.values = {k: array.array("d") for _, k in self.numeric_at}
+        self.seed_at = names.index("seed") if "seed" in names else None
+        self.cause_at = names.index("cause") if "cause" in names else None
+        self.seeds, self.lines, self.codes = array.array("q"), array.array("q"), array.array("i")
+        self.causes: dict[str, int] = {}
+
+    def seed(self, cells: Sequence[str]) -> int | None:
+        if self.seed_at is None:
+            return None
+        try:
+            return int(cells[self.seed_at])
+        except ValueError:
+            return None
+
+    def add(self, cells: Sequence[str], line: int, seed: int | None = None) -> None:
+        seed = self.seed(cells) if seed is None else seed
+        if seed is None:
+            return
+        self.seeds.append(seed)
+        self.lines.append(line)
+        for i, k in self.numeric_at:
+            self.values[k].append(_number(cells[i]))
+        cause = cells[self.cause_at] if self.cause_at is not None else ""
+        cause = cause or "nan"
+        self.codes.append(self.causes.setdefault(cause, len(self.causes)))
+
+    def build(self, fetch: Callable[[Collection[int]], dict[int, dict[str, Any]]]) -> StudyColumns:
+        seed = np.frombuffer(self.seeds, dtype=np.int64) if self.seeds else np.zeros(0, np.int64)
+        order = np.argsort(seed, kind="stable")
+
+        def arranged(values: array.array, dtype: Any) -> np.ndarray:
+            data = np.frombuffer(values, dtype=dtype) if values else np.zeros(0, dtype)
+            return data[order]
+
+        return StudyColumns(
+            names=self.names,
+            seed=seed[order],
+            numeric={k: arranged(v, np.float64) for k, v in self.values.items()},
+            cause=arranged(self.codes, np.int32),
+            causes=list(self.causes),
+            line=arranged(self.lines, np.int64),
+            fetch=fetch,
+        )
 
 
 class ResultStore:
@@ -98,18 +219,75 @@ class ResultStore:
                     continue  # a torn line
                 yield {k: parse_value(v) for k, v in row.items()}
 
+    def _whole_rows(self) -> Iterator[tuple[list[str], list[str]]]:
+        """(header, cells) of each whole row, streamed; a torn or blank line is skipped (as
+        :class:`csv.DictReader` reading :meth:`iter_rows` skips it)."""
+        if not self.samples_path.is_file():
+            return
+        with self.samples_path.open(newline="") as handle:
+            reader = csv.reader(handle)
+            header = next(reader, None)
+            if header is None:
+                return
+            for cells in reader:
+                if len(cells) == len(header):
+                    yield header, cells
+
+    def read_columns(self, seeds: range | None = None) -> StudyColumns:
+        """The rows (of ``seeds`` only, when given) as :class:`StudyColumns`, streamed: memory
+        is the columns' (about 8 bytes a numeric cell), not the rows'."""
+        builder: _Builder | None = None
+        for line, (header, cells) in enumerate(self._whole_rows()):
+            if builder is None:
+                builder = _Builder(header)
+            seed = builder.seed(cells)
+            if seed is not None and (seeds is None or seed in seeds):
+                builder.add(cells, line, seed)
+        return (builder or _Builder([])).build(self._rows_at)
+
+    def _rows_at(self, lines: Collection[int]) -> dict[int, dict[str, Any]]:
+        """The whole rows at these positions (0 = the first whole row), parsed."""
+        wanted: set[int] = set(lines)
+        found: dict[int, dict[str, Any]] = {}
+        if not wanted:
+            return found
+        for line, (header, cells) in enumerate(self._whole_rows()):
+            if line in wanted:
+                found[line] = {k: parse_value(v) for k, v in zip(header, cells)}
+                if len(found) == len(wanted):
+                    break
+        return found
+
     def done_seeds(self) -> set[int]:
         """Seeds already on disk (a torn last line is cut off first)."""
         self._repair()
-        return {int(r["seed"]) for r in self.iter_rows()}
+        seeds = set()
+        for header, cells in self._whole_rows():
+            seed = parse_value(cells[header.index("seed")]) if "seed" in header else None
+            if isinstance(seed, int):
+                seeds.add(seed)
+        return seeds
 
     def _repair(self) -> None:
         if not self.samples_path.is_file():
             return
-        data = self.samples_path.read_bytes()
-        if data and not data.endswith(b"\n"):
-            keep = data[: data.rfind(b"\n") + 1]
-            atomic_write_text(self.samples_path, keep.decode("utf-8"))
+        with self.samples_path.open("rb+") as handle:
+            end = handle.seek(0, os.SEEK_END)
+            position = end
+            while position > 0:  # back from the end to the last newline, a block at a time
+                start = max(0, position - REPAIR_BLOCK)
+                handle.seek(start)
+                block = handle.read(position - start)
+                if start + len(block) == end and block.endswith(b"\n"):
+                    return  # whole
+                cut = block.rfind(b"\n")
+                if cut >= 0:
+                    position = start + cut + 1
+                    break
+                position = start
+            handle.truncate(position)
+            handle.flush()
+            os.fsync(handle.fileno())
 
     def append(self, rows: Sequence[Mapping[str, Any]]) -> None:
         """Write ``rows`` whole and flush them to disk now."""

@@ -1,6 +1,10 @@
 """The study's figures from its rows: success rate with a Wilson interval, maneuvers and true
 residuals per plane, failures by cause, the worst samples, and which tolerance drives failures.
 
+Computed from columns (:class:`~rcmcal.study.store.StudyColumns`: float64 arrays read from
+``samples.csv``), never from a dict per row, so memory grows by about 8 bytes a numeric cell;
+the worst samples are ranked on the columns and only those few rows are read whole.
+
 Units: mm and degrees, as in the rows.
 """
 
@@ -13,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rcmcal.study.runner import CAUSES
+from rcmcal.study.store import StudyColumns
 
 #: z of the two-sided 95 % interval.
 Z95 = 1.959963984540054
@@ -33,8 +38,8 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     return (low, high)
 
 
-def _column(rows: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
-    return np.array([float(r.get(key, math.nan)) for r in rows], dtype=float)
+def _columns(rows: StudyColumns | Sequence[Mapping[str, Any]]) -> StudyColumns:
+    return rows if isinstance(rows, StudyColumns) else StudyColumns.from_rows(rows)
 
 
 def _finite(values: np.ndarray) -> np.ndarray:
@@ -62,14 +67,15 @@ def first_order_index(x: np.ndarray, y: np.ndarray, bins: int = BINS) -> float:
     return float(np.sum(weights * (means - y.mean()) ** 2) / np.var(y))
 
 
-def sensitivity(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def sensitivity(rows: StudyColumns | Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per drawn parameter: success rate per quartile of |drawn error| and the first-order
     index of failure; sorted, the parameter that drives failures first."""
-    success = _column(rows, "success")
+    columns = _columns(rows)
+    success = columns.column("success")
     result = []
-    for key in [k for k in (rows[0] if rows else {}) if k.startswith("drawn_")]:
+    for key in [k for k in (columns.names if len(columns) else []) if k.startswith("drawn_")]:
         name, unit = key[len("drawn_") :].rsplit("_", 1)
-        x = _column(rows, key)
+        x = columns.column(key)
         size = np.abs(x)
         edges = np.quantile(size, np.linspace(0, 1, BINS + 1)) if len(size) else np.zeros(BINS + 1)
         which = np.clip(np.searchsorted(edges, size, side="right") - 1, 0, BINS - 1)
@@ -96,36 +102,35 @@ def sensitivity(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def summarise(
-    rows: Sequence[Mapping[str, Any]],
+    rows: StudyColumns | Sequence[Mapping[str, Any]],
     planes: Sequence[str],
     tolerance_mm: float,
     tolerance_deg: float,
 ) -> dict[str, Any]:
-    """The summary document (SPEC.md ``rcmcal study`` keys and more)."""
-    n = len(rows)
-    success = _column(rows, "success")
+    """The summary document (SPEC.md ``rcmcal study`` keys and more), from the study's
+    columns (or rows in memory, converted to columns)."""
+    columns = _columns(rows)
+    n = len(columns)
+    success = columns.column("success")
     wins = int(np.nansum(success))
     low, high = wilson_interval(wins, n)
     maneuvers, residual = {}, {}
     for p in planes:
-        m = _finite(_column(rows, f"maneuvers_{p}"))
+        m = _finite(columns.column(f"maneuvers_{p}"))
         values, counts = np.unique(m.astype(int), return_counts=True) if len(m) else ([], [])
         maneuvers[p] = {
             "mean": float(m.mean()) if len(m) else None,
             "max": int(m.max()) if len(m) else None,
             "histogram": {str(int(v)): int(c) for v, c in zip(values, counts)},
         }
-        pos, dev = _column(rows, f"true_position_mm_{p}"), _column(rows, f"true_deviation_deg_{p}")
+        pos = columns.column(f"true_position_mm_{p}")
+        dev = columns.column(f"true_deviation_deg_{p}")
         residual[p] = {
             "position_mm_p95": _p95(pos),
             "deviation_deg_p95": _p95(dev),
             "position_mm_max": float(np.max(np.abs(_finite(pos)))) if len(_finite(pos)) else None,
             "deviation_deg_max": float(np.max(np.abs(_finite(dev)))) if len(_finite(dev)) else None,
         }
-    failures = {c: 0 for c in CAUSES}
-    for r in rows:
-        if not r.get("success") and r.get("cause") != "none":
-            failures[str(r.get("cause"))] = failures.get(str(r.get("cause")), 0) + 1
     return {
         "samples": n,
         "successes": wins,
@@ -133,47 +138,71 @@ def summarise(
         "success_ci": [low, high],
         "maneuvers": maneuvers,
         "residual": residual,
-        "failures": failures,
-        "worst": worst_samples(rows, planes, tolerance_mm, tolerance_deg),
-        "sensitivity": sensitivity(rows),
-        "worker_samples_per_s": _rate(rows),
+        "failures": failures_by_cause(columns),
+        "worst": worst_samples(columns, planes, tolerance_mm, tolerance_deg),
+        "sensitivity": sensitivity(columns),
+        "worker_samples_per_s": _rate(columns),
     }
 
 
-def _norm(row: Mapping[str, Any], planes: Sequence[str], mm: float, deg: float) -> float:
-    values = []
+def failures_by_cause(columns: StudyColumns) -> dict[str, int]:
+    """Samples that failed, by cause: every cause of :data:`CAUSES` (0 when none), then any
+    other cause in seed order of its first failure."""
+    success = columns.column("success")
+    failed = (success == 0) & (columns.cause != _code(columns, "none"))
+    codes, first, counts = np.unique(columns.cause[failed], return_index=True, return_counts=True)
+    failures = {c: 0 for c in CAUSES}
+    for i in np.argsort(first, kind="stable"):
+        name = columns.causes[codes[i]]
+        failures[name] = failures.get(name, 0) + int(counts[i])
+    return failures
+
+
+def _code(columns: StudyColumns, cause: str) -> int:
+    return columns.causes.index(cause) if cause in columns.causes else -1
+
+
+def _norms(columns: StudyColumns, planes: Sequence[str], mm: float, deg: float) -> np.ndarray:
+    """Per row: the largest finite |true residual| / tolerance over the planes (inf if none)."""
+    parts = [np.zeros((len(columns), 0))]
     for p in planes:
-        values.append(abs(float(row.get(f"true_position_mm_{p}", math.nan))) / mm)
-        values.append(abs(float(row.get(f"true_deviation_deg_{p}", math.nan))) / deg)
-    values = [v for v in values if math.isfinite(v)]
-    return max(values) if values else math.inf
+        parts.append(np.abs(columns.column(f"true_position_mm_{p}"))[:, None] / mm)
+        parts.append(np.abs(columns.column(f"true_deviation_deg_{p}"))[:, None] / deg)
+    values = np.hstack(parts)
+    finite = np.isfinite(values)
+    largest = np.max(np.where(finite, values, -np.inf), axis=1, initial=-np.inf)
+    return np.where(finite.any(axis=1), largest, np.inf)
 
 
 def worst_samples(
-    rows: Sequence[Mapping[str, Any]],
+    rows: StudyColumns | Sequence[Mapping[str, Any]],
     planes: Sequence[str],
     mm: float,
     deg: float,
     most: int = WORST,
 ) -> list[dict[str, Any]]:
-    """The samples farthest from tolerance (true residual / tolerance, failures first)."""
-    ranked = sorted(rows, key=lambda r: (bool(r.get("success")), -_norm(r, planes, mm, deg)))
+    """The samples farthest from tolerance (true residual / tolerance, failures first; among
+    equals, the lower seed first). Ranked on the columns; only these rows are read whole."""
+    columns = _columns(rows)
+    norms = _norms(columns, planes, mm, deg)
+    succeeded = columns.column("success") != 0  # NaN counts as a success, as bool(nan)
+    ranked = np.lexsort((np.arange(len(columns)), -norms, succeeded))[:most]
     out = []
-    for r in ranked[:most]:
+    for i, r in zip(ranked, columns.rows(ranked)):
         entry = {
             "seed": int(r["seed"]),
             "success": bool(r.get("success")),
             "cause": r.get("cause"),
             "stop_reason": r.get("stop_reason"),
-            "residual_over_tolerance": _norm(r, planes, mm, deg),
+            "residual_over_tolerance": float(norms[i]),
         }
         entry["drawn"] = {k[len("drawn_") :]: r[k] for k in r if k.startswith("drawn_")}
         out.append(entry)
     return out
 
 
-def _rate(rows: Sequence[Mapping[str, Any]]) -> float | None:
+def _rate(columns: StudyColumns) -> float | None:
     """Samples per second per worker core, from each sample's own elapsed time (s; a
     worker's first sample includes its warm-up)."""
-    elapsed = _finite(_column(rows, "elapsed_s"))
+    elapsed = _finite(columns.column("elapsed_s"))
     return float(len(elapsed) / elapsed.sum()) if len(elapsed) and elapsed.sum() > 0 else None

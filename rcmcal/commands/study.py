@@ -4,8 +4,10 @@
 from __future__ import annotations
 
 import argparse
+import array
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -232,7 +234,7 @@ def _check_study_folder(args: argparse.Namespace, store) -> None:  # noqa: ANN00
         probe_scheduler(args.scheduler)
 
 
-def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, list[int]]:  # noqa: ANN001
+def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, Sequence[int]]:  # noqa: ANN001
     """Write (or, resuming, check) the study's metadata and protocol; the seeds still to run."""
     from rcmcal.io import atomic_write_text
     from rcmcal.study.runner import dump_protocol, protocol_digest
@@ -253,16 +255,21 @@ def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, 
     meta["samples"] = args.samples
     store.write_meta(meta)
     atomic_write_text(Path(args.output) / "protocol.yaml", dump_protocol(config.protocol))
-    return meta, [s for s in range(args.seed, args.seed + args.samples) if s not in done]
+    todo = array.array(
+        "q", (s for s in range(args.seed, args.seed + args.samples) if s not in done)
+    )
+    return meta, todo  # 8 bytes a seed
 
 
-def _run_samples(args: argparse.Namespace, store, executor, config, seeds: list[int]) -> float:  # noqa: ANN001
+def _run_samples(args: argparse.Namespace, store, executor, config, seeds: Sequence[int]) -> float:  # noqa: ANN001
     """Run ``seeds`` on the executor, each row on disk as it finishes; the wall time, s."""
     from rcmcal.study.runner import run_chunk
 
     bar = _progress(args, args.samples, args.samples - len(seeds))
     started = time.monotonic()
     try:
+        if len(seeds):
+            executor.warm_up(warm_worker, config, int(seeds[0]))
         for rows in executor.map_chunks(run_chunk, config, seeds):
             store.append(rows)
             if bar:
@@ -272,6 +279,35 @@ def _run_samples(args: argparse.Namespace, store, executor, config, seeds: list[
         if bar:
             bar.close()
     return time.monotonic() - started
+
+
+def warm_worker(config: Any, seed: int | None = None) -> dict[str, Any]:
+    """A worker's fixed costs, paid once before its first chunk (all workers at once): one
+    thread for OpenCV (the render model's pipeline; BLAS and OpenMP are at one thread from the
+    nanny's environment), the study's context, and, with ``seed``, one fast sample thrown
+    away, which solves the nominal maneuvers every sample starts with. Seconds of each, and
+    the thread settings found."""
+    import os
+
+    from rcmcal.study.runner import load_context, run_sample
+
+    found = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    if config.model == "render":
+        import cv2
+
+        cv2.setNumThreads(1)
+        found["cv2_threads"] = cv2.getNumThreads()
+    started = time.perf_counter()
+    load_context(config)
+    context_s = time.perf_counter() - started
+    if seed is not None and config.model == "fast":
+        run_sample(config, seed)  # its row is dropped; seed runs again, to the same row
+    return {
+        "context_s": context_s,
+        "first_sample_s": time.perf_counter() - started - context_s,
+        "pid": os.getpid(),
+        **found,
+    }
 
 
 def print_summary(doc: dict[str, Any]) -> None:
@@ -430,6 +466,7 @@ def _render_residuals(args: argparse.Namespace, config: Any, function: Any) -> l
     try:
         seeds = list(range(args.seed, args.seed + args.samples))
         bar = _progress(args, len(seeds), 0)
+        executor.warm_up(warm_worker, config)  # one OpenCV thread per worker process
         residuals = []
         for rows in executor.map_chunks(function, config, seeds, chunk=1):
             residuals.extend(rows)

@@ -4,12 +4,19 @@ Samples go out in small chunks (one task each); at most :data:`IN_FLIGHT_PER_WOR
 per worker are submitted at a time and each finished chunk's rows go to the caller at once, so
 the client's memory stays flat however many samples the study has, and a killed study loses
 only the chunks in flight. The only module of rcmcal that imports dask.
+
+The embedded cluster is ``workers`` single-threaded worker *processes* (one GIL each; Dask's
+nanny starts them with ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS``
+at 1, so K workers use K cores), with Dask's own sampling off (:data:`QUIET`): the worker's
+statistical profiler samples every thread's stack every 10 ms, which a CPU-bound study pays
+for on the same cores.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
@@ -21,6 +28,19 @@ IN_FLIGHT_PER_WORKER = 3
 MAX_CHUNK = 8
 #: Seconds to wait for an external scheduler before giving up.
 CONNECT_TIMEOUT_S = 5.0
+#: Dask settings of the client: its message streams keep the last 1,000 messages sent (about
+#: 4 KB a task), 2,000 chunks' worth of memory for debugging; 20 here.
+CLIENT = {"distributed.admin.low-level-log-length": 20}
+#: ... and of the embedded cluster: no per-thread profiler, GIL monitor or 20 ms event-loop
+#: tick; resource monitors at 1-5 s instead of 0.1-0.5 s.
+QUIET = {
+    **CLIENT,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 def _import_distributed():  # noqa: ANN202
@@ -72,25 +92,30 @@ def probe_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
 
 
 class Executor:
-    """A Dask client on an embedded cluster (``workers`` processes, one thread each) or on
-    the scheduler at ``address``. Use as a context manager."""
+    """A Dask client on an embedded cluster (``workers`` processes, one thread each; threads
+    of this process with ``processes=False``) or on the scheduler at ``address``. Use as a
+    context manager. ``startup_s``: seconds the cluster and client took to start."""
 
     def __init__(
         self,
         workers: int = 1,
         address: str | None = None,
-        processes: bool | None = None,
+        processes: bool = True,
         timeout_s: float = CONNECT_TIMEOUT_S,
     ) -> None:
         distributed = _import_distributed()
+        import dask
+
+        started = time.perf_counter()
         self.address = address
         self.cluster = None
         if address:
             probe_scheduler(address, timeout_s)
             try:
-                self.client = _client_class(distributed)(
-                    address, timeout=f"{timeout_s}s", set_as_default=False
-                )
+                with dask.config.set(CLIENT):
+                    self.client = _client_class(distributed)(
+                        address, timeout=f"{timeout_s}s", set_as_default=False
+                    )
             except Exception as exc:  # noqa: BLE001 - whatever answers there is no scheduler
                 reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
                 raise RcmcalError(
@@ -98,17 +123,30 @@ class Executor:
                     "is a Dask scheduler listening there?"
                 ) from None
         else:
-            self.cluster = distributed.LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=workers > 1 if processes is None else processes,
-                dashboard_address=":0",
-                silence_logs=logging.CRITICAL,
-            )
-            self.client = distributed.Client(self.cluster, set_as_default=False)
+            with dask.config.set(QUIET):  # the nanny hands it on to its worker process
+                self.cluster = distributed.LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=processes,
+                    dashboard_address=":0",
+                    silence_logs=logging.CRITICAL,
+                )
+                self.client = distributed.Client(self.cluster, set_as_default=False)
+        self.startup_s = time.perf_counter() - started
+        self.warm_up_s = 0.0
 
     def workers(self) -> int:
         return max(1, len(self.client.scheduler_info().get("workers", {})))
+
+    def warm_up(self, function: Callable[..., Any], *args: Any) -> dict[str, Any]:
+        """Run ``function(*args)`` once on every worker, all at once (the per-process fixed
+        costs: imports, the study's context, its first maneuvers); {worker: result}. Its wall
+        time goes to ``warm_up_s`` (s). A worker that joins later warms on its first chunk."""
+        started = time.perf_counter()
+        try:
+            return self.client.run(function, *args)
+        finally:
+            self.warm_up_s += time.perf_counter() - started
 
     def __enter__(self) -> Executor:
         return self

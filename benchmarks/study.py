@@ -155,6 +155,7 @@ def study_run(config, workers: int, samples: int) -> dict:  # noqa: ANN001
         "sampling_wall_s": sampling,
         "samples_per_s": samples / sampling,
         "worker_cpu_ms_per_sample": 1e3 * worker_cpu / samples,
+        "cores_busy": worker_cpu / sampling,  # the workers' CPU over the wall: <= workers
         "client_cpu_ms_per_sample": 1e3 * client_cpu / samples,
         "load_before_after": [load_before, _load()],
         "successes": successes,
@@ -194,6 +195,10 @@ def scaling(config, samples: int, repeat: int) -> dict:  # noqa: ANN001
         "worker_cpu_ms_per_sample": {
             f"{w}_worker": _stats([r["worker_cpu_ms_per_sample"] for r in rs])
             for w, rs in runs.items()
+        },
+        # the speedup the cores the workers got explain (1 on a machine of idle cores)
+        "cores_busy": {
+            f"{w}_worker": _stats([r["cores_busy"] for r in rs]) for w, rs in runs.items()
         },
         "runs": runs,
     }

@@ -202,7 +202,7 @@ def worst_samples(
 
 
 def _rate(columns: StudyColumns) -> float | None:
-    """Samples per second per worker core, from each sample's own elapsed time (s; a
-    worker's first sample includes its warm-up)."""
+    """Samples per second per worker core, from each sample's own elapsed time (s; the
+    workers warm up before their first sample, so none includes it)."""
     elapsed = _finite(columns.column("elapsed_s"))
     return float(len(elapsed) / elapsed.sum()) if len(elapsed) and elapsed.sum() > 0 else None

@@ -87,3 +87,31 @@ def test_the_default_simulator_is_the_sim_driver_session(cli):
     kinds, session = cli(*argv), cli(*argv, "--driver", "sim")
     assert kinds.code == session.code == 0, kinds.err + session.err
     assert json.loads(kinds.out)["iterations"] == json.loads(session.out)["iterations"]
+
+
+def test_no_track_reaches_the_frame_measurements(monkeypatch):
+    """``--no-track`` reaches both frame measurements: the sim session's and a rig's."""
+    from rcmcal.calibration import LoopSettings
+    from rcmcal.calibration.measure import FrameMeasurement, as_measurement_source
+    from rcmcal.calibration.rig_session import build_rig_measurement
+    from rcmcal.cli import build_parser
+    from rcmcal.commands.calibrate import _loop_settings
+    from rcmcal.plugins import default_registry
+    from rcmcal.resolve import resolve_robot
+    from rcmcal.rig import CameraChoice, DriverChoice
+
+    args = build_parser().parse_args(["calibrate", "eye5dof", "--no-track"])
+    assert _loop_settings(args, None).track is False
+    assert build_parser().parse_args(["calibrate", "eye5dof"]).track is True
+    setup = resolve_robot("eye5dof")
+
+    class Session:
+        robot, cameras = object(), {}
+
+    source = as_measurement_source(Session(), setup, "opencv", LoopSettings(track=False).track)
+    assert isinstance(source, FrameMeasurement) and source.track is False
+    cameras = {p.name: CameraChoice("sim", {}) for p in setup.plane_specs}
+    rig = build_rig_measurement(
+        setup, default_registry(), DriverChoice("sim", {}), cameras, 35.0, track=False
+    )
+    assert rig.track is False

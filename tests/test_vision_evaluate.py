@@ -340,3 +340,23 @@ def test_entry_point_subprocess(frames_dir):
         check=True,
     )
     assert KEYS <= set(json.loads(out.stdout))
+
+
+def test_no_track_measures_the_same(frames_dir, cli, monkeypatch):
+    from rcmcal.vision.live import LiveTracker
+
+    tracked_frames = []
+    observe = LiveTracker.observe
+    monkeypatch.setattr(
+        LiveTracker, "observe", lambda self, f: tracked_frames.append(1) or observe(self, f)
+    )
+    argv = ("evaluate", frames_dir, "--pixel-size-mm", PX_MM, "--needle-length-mm", 35, "--json")
+    tracked = cli(*argv)
+    assert tracked_frames  # the default follows the needle's window
+    tracked_frames.clear()
+    full = cli(*argv, "--no-track")
+    assert not tracked_frames
+    assert tracked.code == full.code == 0, full.err
+    a, b = json.loads(tracked.out), json.loads(full.out)
+    for key in ("rcm_to_tip_mm", "deviation_deg", "frames_used"):
+        assert a[key] == b[key], key

@@ -64,6 +64,8 @@ class LoopSettings:
     max_step_mm: float = MAX_STEP_MM  #: bound of one update of a translation (mm)
     max_step_deg: float = MAX_STEP_DEG  #: bound of one update of a rotation (degrees)
     segmenter: str = "opencv"  #: of the default frame measurement
+    #: follow the needle's window from frame to frame (exact; False: segment every full frame)
+    track: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -149,7 +151,9 @@ class CalibrationLoop:
         self.setup = setup
         self.protocol = protocol
         self.settings = settings or LoopSettings()
-        self.source = as_measurement_source(source, setup, self.settings.segmenter)
+        self.source = as_measurement_source(
+            source, setup, self.settings.segmenter, self.settings.track
+        )
         self.progress = progress or (lambda text: log.info(text))
         self.plane_order = [step.plane for step in protocol.steps]
         self.software = setup.model

@@ -123,11 +123,15 @@ class GeometricMeasurement:
 
 
 def as_measurement_source(
-    source: MeasurementSource | DriverSession, setup: RobotSetup, segmenter: str = "opencv"
+    source: MeasurementSource | DriverSession,
+    setup: RobotSetup,
+    segmenter: str = "opencv",
+    track: bool = True,
 ) -> MeasurementSource:
-    """A measurement source as it is, a driver session wrapped in :class:`FrameMeasurement`."""
+    """A measurement source as it is, a driver session wrapped in :class:`FrameMeasurement`
+    (with ``segmenter`` and ``track``)."""
     if hasattr(source, "robot") and hasattr(source, "cameras"):
-        return FrameMeasurement(source, setup.needle_length_m * 1e3, segmenter)
+        return FrameMeasurement(source, setup.needle_length_m * 1e3, segmenter, track=track)
     if isinstance(source, MeasurementSource):
         return source
     raise TypeError(

@@ -83,8 +83,10 @@ class RigMeasurement:
         needle_length_mm: float,
         segmenter: str = "opencv",
         joint_limits: JointLimits | None = None,
+        track: bool = True,
     ) -> None:
         self.robot_driver = robot
+        self.track = track  #: follow the needle's window (exact; False: every full frame)
         self.plane_cameras = dict(cameras)
         self.needle_length_mm = needle_length_mm
         self.segmenter = segmenter
@@ -150,6 +152,7 @@ class RigMeasurement:
                 needle_length_mm=self.needle_length_mm,
                 segmenter=self.segmenter,
                 include_observations=True,
+                track=self.track,
             )
         except KeyboardInterrupt:  # grabbed in full, not yet measured: keep them too
             self.interrupted = InterruptedManeuver(plane, number, maneuver, frames, True, camera)
@@ -199,6 +202,7 @@ def build_rig_measurement(
     cameras: Mapping[str, Any],
     needle_length_mm: float,
     segmenter: str = "opencv",
+    track: bool = True,
 ) -> RigMeasurement:
     """A :class:`RigMeasurement` from driver choices (not yet opened).
 
@@ -209,6 +213,7 @@ def build_rig_measurement(
             file) or a :class:`~rcmcal.rig.DriverChoice`.
         cameras: ``{plane: CameraChoice}``, one per plane of the protocol.
         needle_length_mm: shoulder-to-tip length, mm.
+        segmenter, track: how frames are measured (:func:`rcmcal.vision.evaluate.evaluate_frames`).
 
     The joint limits are the file's (checked against the robot's joints) and what the robot
     driver declares (its ``joint_limits`` attribute), per joint the smaller.
@@ -249,7 +254,7 @@ def build_rig_measurement(
                 f"no camera for plane {plane} (give one per plane: {', '.join(planes)})"
             )
         built[plane] = _plane_camera(setup, registry, plane, cameras[plane], robot_driver)
-    return RigMeasurement(robot_driver, built, needle_length_mm, segmenter, limits)
+    return RigMeasurement(robot_driver, built, needle_length_mm, segmenter, limits, track)
 
 
 def _plane_camera(setup: Any, registry: Any, plane: str, choice: Any, robot: Any) -> PlaneCamera:

@@ -68,6 +68,13 @@ def _register_calibrate(sub: argparse._SubParsersAction) -> None:
         help=f"sim: mm per pixel ({CAMERA_PIXEL_SIZE_MM:g})",
     )
     cal.add_argument("--segmenter", help="segmentation backend (default: the rig's, or opencv)")
+    cal.add_argument(
+        "--no-track",
+        dest="track",
+        action="store_false",
+        help="segment every full frame instead of following the needle's window (same result, "
+        "about twice the time per frame)",
+    )
     cal.add_argument("--method", choices=METHODS, help="update method (default: gauss-newton)")
     cal.add_argument(
         "--tolerance-mm",
@@ -191,7 +198,7 @@ def _session(args: argparse.Namespace, setup, rig):  # noqa: ANN001, ANN202
         )
     robot, cameras = rig_choices(args, rig, [spec.name for spec in setup.plane_specs])
     return build_rig_measurement(
-        setup, registry, robot, cameras, setup.needle_length_m * 1e3, args.segmenter
+        setup, registry, robot, cameras, setup.needle_length_m * 1e3, args.segmenter, args.track
     )
 
 
@@ -213,6 +220,7 @@ def _loop_settings(args: argparse.Namespace, rig):  # noqa: ANN001, ANN202
         args.max_step_mm,
         args.max_step_deg,
         args.segmenter,
+        args.track,
     )
 
 

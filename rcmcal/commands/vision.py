@@ -49,6 +49,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "pinhole from the face's silhouette (thick-part model; off by default)",
     )
     ev.add_argument("--segmenter", default="opencv", help="segmentation backend (default opencv)")
+    ev.add_argument(
+        "--no-track",
+        dest="track",
+        action="store_false",
+        help="segment every full frame instead of following the needle's window (same result)",
+    )
     ev.add_argument("--json", action="store_true", help="print one JSON document")
     ev.set_defaults(func=run_evaluate)
 
@@ -144,6 +150,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             camera=camera,
             needle_diameter_mm=args.needle_diameter_mm,
             hub_diameter_mm=args.hub_diameter_mm,
+            track=args.track,
         )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None

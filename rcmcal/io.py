@@ -181,3 +181,21 @@ def quiet_fd(fd: int) -> Iterator[None]:
     finally:
         os.dup2(saved, fd)
         os.close(saved)
+
+
+def read_yaml_file(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
+    """The YAML document of the file ``path``, or ``error`` with one line naming ``what`` (e.g.
+    "rig file") and the path: an unreadable file, a non-UTF-8 one, or invalid YAML."""
+    import yaml
+
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(
+            f"cannot read {what} {source}: {getattr(exc, 'strerror', None) or exc}"
+        ) from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise error(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None

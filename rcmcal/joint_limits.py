@@ -42,7 +42,6 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -154,19 +153,10 @@ class JointLimits:
 
 def load_joint_limits(path: str | os.PathLike) -> JointLimits:
     """Read a MoveIt-style ``joint_limits.yaml`` (see the module docstring)."""
-    import yaml
+    from rcmcal.io import read_yaml_file
 
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise JointLimitsError(
-            f"cannot read joint limits file {source}: {getattr(exc, 'strerror', None) or exc}"
-        ) from None
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise JointLimitsError(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    document = read_yaml_file(path, "joint limits file", JointLimitsError)
     return parse_joint_limits(document, source)
 
 

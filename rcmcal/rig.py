@@ -82,19 +82,10 @@ class Rig:
 
 def load_rig(path: str | os.PathLike) -> Rig:
     """Read and validate a rig file (YAML)."""
-    import yaml
+    from rcmcal.io import read_yaml_file
 
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RigError(
-            f"cannot read rig file {source}: {getattr(exc, 'strerror', None) or exc}"
-        ) from None
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise RigError(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    document = read_yaml_file(path, "rig file", RigError)
     return parse_rig(document, source, Path(path).resolve().parent)
 
 

@@ -20,6 +20,23 @@ def vs060():
     return resolve_robot("vs060")
 
 
+@pytest.fixture(scope="module")
+def fast_config():
+    """A fast-model study of eye5dof at the default tolerances (:class:`StudyConfig`)."""
+    from rcmcal.study.fast_model import load_fast_model
+    from rcmcal.study.runner import StudyConfig, build_protocol
+    from rcmcal.study.tolerances import default_tolerances, to_document
+
+    protocol, setup = build_protocol("eye5dof", None, 0.5, 1.0)
+    return StudyConfig(
+        "eye5dof",
+        protocol,
+        to_document(default_tolerances(setup)),
+        "fast",
+        load_fast_model().to_document(),
+    )
+
+
 @dataclass(frozen=True)
 class CliResult:
     """What one in-process ``rcmcal`` call returned and printed."""

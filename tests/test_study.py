@@ -19,25 +19,13 @@ pytest.importorskip("distributed")
 
 from rcmcal.study.fast_model import PlaneNoise, load_fast_model  # noqa: E402
 from rcmcal.study.fit import fit_fast_model  # noqa: E402
-from rcmcal.study.runner import StudyConfig, build_protocol, cause_of, run_sample  # noqa: E402
+from rcmcal.study.runner import cause_of, run_sample  # noqa: E402
 from rcmcal.study.store import ResultStore  # noqa: E402
 from rcmcal.study.summary import first_order_index, wilson_interval  # noqa: E402
-from rcmcal.study.tolerances import default_tolerances, draw_assembly, to_document  # noqa: E402
+from rcmcal.study.tolerances import default_tolerances, draw_assembly  # noqa: E402
 
 #: A small camera with the paper's field of view (64 x 49 mm), to keep rendering cheap.
 SMALL_CAMERA = ("--width", "503", "--height", "380", "--pixel-size-mm", "0.128")
-
-
-@pytest.fixture(scope="module")
-def fast_config():
-    protocol, setup = build_protocol("eye5dof", None, 0.5, 1.0)
-    return StudyConfig(
-        "eye5dof",
-        protocol,
-        to_document(default_tolerances(setup)),
-        "fast",
-        load_fast_model().to_document(),
-    )
 
 
 def _without_time(row: dict) -> dict:

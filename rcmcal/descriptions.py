@@ -14,10 +14,8 @@ bad tree) ever sees it. Units: SI (m, rad), as in URDF.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import math
-import os
 import re
 import xml.etree.ElementTree as ET
 import xml.parsers.expat
@@ -27,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
+from rcmcal import ros_packages
+from rcmcal.errors import ArgumentError, RobotModelError
+from rcmcal.xacro_sandbox import expand_xacro
 
 #: File names taken as robot descriptions (not registered names).
 DESCRIPTION_SUFFIXES = (".urdf", ".URDF", ".xacro")
@@ -532,53 +532,9 @@ def parse_xacro_arg(text: str) -> tuple[str, str]:
     return name.strip(), value
 
 
-def _package_name(folder: Path) -> str | None:
-    manifest = folder / "package.xml"
-    if not manifest.is_file():
-        return None
-    try:
-        name = parse_xml(manifest.read_bytes(), str(manifest)).getroot().find("name")
-    except (OSError, RobotModelError):
-        return None
-    return None if name is None or not name.text else name.text.strip()
-
-
-def _search_roots(options: DescriptionOptions) -> list[tuple[str, Path]]:
-    roots = [("package path", Path(p)) for p in options.package_paths]
-    for entry in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep):
-        if entry:
-            roots.append(("ROS_PACKAGE_PATH", Path(entry)))
-    for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if entry:
-            roots.append(("AMENT_PREFIX_PATH", Path(entry) / "share"))
-    return roots
-
-
-def _package_in(root: Path, name: str) -> Path | None:
-    """``root`` itself, or a folder up to two levels below it, that is package ``name``."""
-    level = [root]
-    for _ in range(3):
-        for folder in level:
-            if folder.name == name or _package_name(folder) == name:
-                return folder
-        level = [c for folder in level for c in sorted(folder.iterdir()) if c.is_dir()]
-    return None
-
-
 def find_package(name: str, options: DescriptionOptions) -> Path:
     """The folder of ROS package ``name``. Raises :class:`ArgumentError` naming it."""
-    roots = _search_roots(options)
-    for _, root in roots:
-        found = _package_in(root, name) if root.is_dir() else None
-        if found is not None:
-            return found
-    searched = ", ".join(f"{kind} {root}" for kind, root in roots[:4]) or (
-        "no package path given; ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are unset"
-    )
-    raise ArgumentError(
-        "package_path",
-        f"ROS package {name!r} not found (searched: {searched}); give the folder that holds it",
-    )
+    return ros_packages.find_package(name, options.package_paths)
 
 
 def read_description(path: str | Path, options: DescriptionOptions | None = None) -> bytes:
@@ -590,65 +546,11 @@ def read_description(path: str | Path, options: DescriptionOptions | None = None
     if not path.is_file():
         raise RobotModelError(f"not a file: {path}")
     if path.suffix == ".xacro":
-        return expand_xacro(path, options)
+        return expand_xacro(path, options.xacro_args, options.package_paths)
     try:
         return path.read_bytes()
     except OSError as exc:
         raise RobotModelError(f"cannot read URDF {path}: {exc.strerror or exc}") from None
-
-
-def expand_xacro(path: Path, options: DescriptionOptions) -> bytes:
-    """Expand a xacro file with the ``xacro`` package (``pip install 'rcmcal[xacro]'``)."""
-    try:
-        import xacro
-        import xacro.substitution_args as substitution
-    except ImportError:
-        raise RobotModelError(
-            f"{path} is a xacro file; expanding it needs the xacro package: "
-            "pip install 'rcmcal[xacro]'"
-        ) from None
-
-    def find(package: str) -> str:
-        return str(find_package(package, options).resolve())
-
-    # xacro resolves $(find) through a module global (ROS's package index); ours is swapped in
-    # for this expansion only (xacro itself keeps global state: one expansion at a time)
-    saved = substitution._eval_find, substitution._eval_dict.get("find")
-    substitution._eval_find = substitution._eval_dict["find"] = find
-    chatter = io.StringIO()
-    try:
-        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
-            doc = xacro.process_file(str(path), mappings=dict(options.xacro_args))
-        return doc.toxml(encoding="utf-8")
-    except (RobotModelError, ArgumentError):
-        raise
-    except Exception as exc:  # xacro raises its own, expat's, KeyError-like and name errors
-        raise RobotModelError(f"xacro cannot expand {path}: {_xacro_reason(exc)}") from None
-    except SystemExit:
-        raise RobotModelError(
-            f"xacro cannot expand {path}: {_first_line(chatter.getvalue())}"
-        ) from None
-    finally:
-        substitution._eval_find, substitution._eval_dict["find"] = saved
-
-
-def _first_line(text: str) -> str:
-    lines = [line.strip() for line in text.splitlines() if line.strip()]
-    return lines[0] if lines else "unknown error"
-
-
-def _xacro_reason(exc: BaseException) -> str:
-    chain = [exc]
-    while getattr(chain[-1], "exc", None) is not None and len(chain) < 20:
-        chain.append(chain[-1].exc)
-    for inner in chain:
-        if isinstance(inner, RcmcalError):
-            raise inner
-        if type(inner).__name__ == "ArgException" and inner.args:
-            return f"undefined xacro argument {inner.args[0]!r}; give it as NAME:=VALUE"
-    if type(exc).__name__ == "XacroException" and exc.args and exc.args[0]:
-        return _first_line(str(exc.args[0]))
-    return _first_line(str(exc)) if str(exc).strip() else type(exc).__name__
 
 
 def chain_dof(

@@ -38,6 +38,8 @@ CAMERA_KEYS = ("driver", "options", "camera_file")
 TOLERANCE_KEYS = ("position_mm", "deviation_deg")
 #: Options whose value is a path, resolved relative to the rig file.
 PATH_OPTIONS = ("pfs", "urdf", "source")
+#: Options that identify a device, named in the banner (the first one given).
+IDENTITY_OPTIONS = ("serial", "topic", "source", "device", "url")
 
 
 class RigError(RcmcalError):
@@ -50,6 +52,14 @@ class DriverChoice:
 
     driver: str
     options: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """The driver's name and what identifies its device (``basler (serial 40012345)``)."""
+        for key in IDENTITY_OPTIONS:
+            if self.options.get(key) not in (None, ""):
+                return f"{self.driver} ({key} {self.options[key]})"
+        return self.driver
 
 
 @dataclass(frozen=True)

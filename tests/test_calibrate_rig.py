@@ -115,3 +115,62 @@ def test_no_track_reaches_the_frame_measurements(monkeypatch):
         setup, default_registry(), DriverChoice("sim", {}), cameras, 35.0, track=False
     )
     assert rig.track is False
+
+
+# -- rigs are exact: no plane is measured by a camera nobody asked for ------------------------
+
+
+def _rig_file(tmp_path, cameras: str) -> str:
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(f"robot: {{driver: labarm}}\ncameras: {cameras}\n")
+    return str(rig)
+
+
+@pytest.mark.parametrize(
+    "cameras, message",
+    [
+        (  # a misspelt plane: xz would have fallen back to a simulated camera
+            "{zx: {driver: basler, options: {serial: '1'}}, xy: {driver: basler}}",
+            "cameras.zx: the robot has no plane 'zx' (planes: xz, xy); did you mean xz?",
+        ),
+        (  # a camera for a plane the robot lacks was dropped silently
+            "{xz: {driver: basler}, xy: {driver: basler}, yz: {driver: basler}}",
+            "cameras.yz: the robot has no plane 'yz'",
+        ),
+        (  # a real camera on one plane, none on the other
+            "{xz: {driver: basler}}",
+            "plane xy has no camera, while plane xz is measured by a basler camera",
+        ),
+        (  # likewise with simulated cameras named explicitly beside a real one
+            f"{{xz: {SMALL_CAMERA}, xyy: {{driver: basler}}}}",
+            "did you mean xy?",
+        ),
+    ],
+)
+def test_a_rig_names_exactly_the_robots_planes(cli, tmp_path, cameras, message):
+    out = tmp_path / "out.urdf"
+    result = cli("calibrate", "eye5dof", "--rig", _rig_file(tmp_path, cameras), "-o", out)
+    assert result.code == 2 and len(result.err_lines) == 1, result.err
+    assert message in result.err
+    assert not out.exists()
+
+
+def test_a_misspelt_plane_in_the_flags_gets_a_did_you_mean(cli, tmp_path):
+    result = cli("calibrate", "eye5dof", "--camera", f"zx={tmp_path / 'c.yaml'}")
+    assert result.code == 2 and "no plane 'zx'" in result.err and "did you mean xz?" in result.err
+
+
+def test_the_dry_run_alone_fills_the_planes_with_simulated_cameras(cli, tmp_path):
+    pytest.importorskip("pybullet")
+    rig = _rig_file(tmp_path, "{xz: {driver: basler, options: {serial: '40012345'}}}")
+    result = cli("calibrate", "eye5dof", "--rig", rig, "--dry-run", *SMALL, "--max-iterations", "1")
+    assert result.code in (0, 1), result.err
+    assert "cameras xz sim, xy sim" in result.err  # asked for: simulation
+
+
+def test_the_banner_names_each_camera_driver_and_its_device():
+    from rcmcal.rig import CameraChoice
+
+    assert CameraChoice("basler", {"serial": "40012345"}).label == "basler (serial 40012345)"
+    assert CameraChoice("ros", {"topic": "/cam_xz/image_raw"}).label == "ros (topic /cam_xz/image_raw)"
+    assert CameraChoice("sim", {"width": 2000}).label == "sim"

@@ -45,6 +45,7 @@ class PlaneCamera:
     camera_model: Any = None
     pixel_size_mm: float | None = None
     camera_file: str | None = None  #: where ``camera_model`` was read from, for messages
+    label: str = ""  #: the driver's name and its device (serial, topic), for the banner
 
     def __post_init__(self) -> None:
         if self.camera_model is None and self.pixel_size_mm is None:
@@ -84,8 +85,10 @@ class RigMeasurement:
         segmenter: str = "opencv",
         joint_limits: JointLimits | None = None,
         track: bool = True,
+        robot_label: str = "",
     ) -> None:
         self.robot_driver = robot
+        self.robot_label = robot_label  #: the robot driver's name and device, for the banner
         self.track = track  #: follow the needle's window (exact; False: every full frame)
         self.plane_cameras = dict(cameras)
         self.needle_length_mm = needle_length_mm
@@ -254,7 +257,8 @@ def build_rig_measurement(
                 f"no camera for plane {plane} (give one per plane: {', '.join(planes)})"
             )
         built[plane] = _plane_camera(setup, registry, plane, cameras[plane], robot_driver)
-    return RigMeasurement(robot_driver, built, needle_length_mm, segmenter, limits, track)
+    label = getattr(robot, "label", robot_spec.name)
+    return RigMeasurement(robot_driver, built, needle_length_mm, segmenter, limits, track, label)
 
 
 def _plane_camera(setup: Any, registry: Any, plane: str, choice: Any, robot: Any) -> PlaneCamera:
@@ -277,4 +281,6 @@ def _plane_camera(setup: Any, registry: Any, plane: str, choice: Any, robot: Any
         raise RcmcalError(
             f"plane {plane}: camera {spec.name!r} gives no scale; it needs the plane's camera file (from camera-calibrate)"
         )
-    return PlaneCamera(driver, model, pixel_size, getattr(choice, "camera_file", None))
+    camera_file = getattr(choice, "camera_file", None)
+    label = getattr(choice, "label", spec.name)
+    return PlaneCamera(driver, model, pixel_size, camera_file, label)

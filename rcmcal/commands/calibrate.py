@@ -410,9 +410,11 @@ def _describe_drivers(args: argparse.Namespace, session) -> str:  # noqa: ANN001
     if args.driver:
         return f"the {args.driver} driver session"
     cameras = ", ".join(
-        f"{plane} {type(camera.driver).__name__}" for plane, camera in session.plane_cameras.items()
+        f"{plane} {camera.label or type(camera.driver).__name__}"
+        for plane, camera in session.plane_cameras.items()
     )
-    return f"robot driver {type(session.robot_driver).__name__}, cameras {cameras}"
+    robot = session.robot_label or type(session.robot_driver).__name__
+    return f"robot driver {robot}, cameras {cameras}"
 
 
 def print_calibration(doc: dict[str, Any]) -> None:

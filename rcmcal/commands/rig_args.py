@@ -13,8 +13,10 @@ robot driver, the dry run included.
 from __future__ import annotations
 
 import argparse
+import difflib
 from dataclasses import replace
 
+from rcmcal.drivers.options import split_plane_option
 from rcmcal.errors import RcmcalError
 from rcmcal.rig import CameraChoice, Rig, RobotChoice
 
@@ -81,7 +83,7 @@ def rig_choices(
     The joint limits (``--joint-limits``, else the rig's) stay with the robot whichever driver
     runs it.
     """
-    from rcmcal.drivers.options import split_option, split_plane_option
+    from rcmcal.drivers.options import split_option
 
     robot = rig.robot if rig and rig.robot else RobotChoice(SIM)
     limits = getattr(args, "joint_limits", None) or robot.joint_limits
@@ -95,9 +97,33 @@ def rig_choices(
     robot_options.update(split_option(text, "--robot-option") for text in args.robot_option)
     robot = replace(robot, options=robot_options)
 
+    cameras = _camera_choices(args, rig, planes)
+    return robot, cameras
+
+
+def _camera_choices(
+    args: argparse.Namespace, rig: Rig | None, planes: list[str]
+) -> dict[str, CameraChoice]:
+    """The camera of every plane. Exact: a camera for a plane the robot lacks is refused, and
+    when the rig or ``--camera-driver`` names a real camera every plane must have one (only the
+    dry run, which asks for simulation, fills planes with simulated cameras)."""
+    given = dict(rig.cameras) if rig else {}
+    source = rig.source if rig else ""
+    for plane in given:
+        _check_plane(plane, planes, f"{source}: cameras.{plane}")
+    real = [p for p, c in given.items() if c.driver != SIM]
+    if args.camera_driver and args.camera_driver != SIM:
+        real = planes
+    missing = [p for p in planes if p not in given]
+    if real and missing and not args.camera_driver and not args.dry_run:
+        raise RcmcalError(
+            f"{source}: plane {missing[0]} has no camera, while plane {real[0]} is measured by "
+            f"a {given[real[0]].driver} camera; give every plane a camera "
+            f"(planes: {', '.join(planes)}), none would be simulated"
+        )
     cameras = {}
     for plane in planes:
-        base = (rig.cameras.get(plane) if rig else None) or CameraChoice(SIM)
+        base = given.get(plane) or CameraChoice(SIM)
         if args.dry_run:
             base = CameraChoice(SIM)
         elif args.camera_driver and args.camera_driver != base.driver:
@@ -108,19 +134,27 @@ def rig_choices(
     for text in args.camera_option:
         plane, key, value = split_plane_option(text, "--camera-option")
         for name in [plane] if plane else planes:
-            if name not in cameras:
-                raise RcmcalError(
-                    f"--camera-option {text!r}: no plane {name!r} (planes: {', '.join(planes)})"
-                )
+            _check_plane(name, planes, f"--camera-option {text!r}")
             cameras[name] = replace(cameras[name], options={**cameras[name].options, key: value})
     for text in args.camera:
         plane, sep, path = text.partition("=")
-        if not sep or plane not in cameras:
+        if not sep:
             raise RcmcalError(
                 f"--camera {text!r}: give PLANE=CAMERA.yaml with PLANE one of {', '.join(planes)}"
             )
+        _check_plane(plane, planes, f"--camera {text!r}")
         cameras[plane] = replace(cameras[plane], camera_file=path)
-    return robot, cameras
+    return cameras
+
+
+def _check_plane(plane: str, planes: list[str], where: str) -> None:
+    """Refuse a plane the robot does not have, with a did-you-mean."""
+    if plane in planes:
+        return
+    swapped = [p for p in planes if sorted(p) == sorted(plane)]  # zx for xz
+    close = swapped or difflib.get_close_matches(plane, planes, n=1)
+    hint = f"; did you mean {close[0]}?" if close else ""
+    raise RcmcalError(f"{where}: the robot has no plane {plane!r} (planes: {', '.join(planes)}){hint}")
 
 
 def _sim_robot_options(args: argparse.Namespace, driver: str) -> dict:

@@ -16,11 +16,11 @@ import time
 from collections import defaultdict
 
 import rcmcal.calibration.loop as calibration_module
-from rcmcal.analysis import PlaneAnalyzer, Tolerance, analyse
+from rcmcal.analysis.analyzer import PlaneAnalyzer, Tolerance, analyse
+from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import CalibrationLoop, LoopSettings
-from rcmcal.protocol import build_protocol
-from rcmcal.robot_setup import resolve_robot
-from rcmcal.simulation import (
+from rcmcal.robot.setup import resolve_robot
+from rcmcal.sim.world import (
     CameraSettings,
     SimulatedCameras,
     SimulatedSession,

@@ -79,8 +79,8 @@ def startup(repeats: int) -> dict[str, float]:
 
 
 def analyse(path: str) -> dict[str, float]:
-    from rcmcal.analysis import analyse
-    from rcmcal.resolve import resolve_robot
+    from rcmcal.analysis.analyzer import analyse
+    from rcmcal.robot.resolve import resolve_robot
 
     start = time.perf_counter()
     setup = resolve_robot(path)

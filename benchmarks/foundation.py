@@ -9,7 +9,7 @@ import json
 import platform
 import time
 
-from rcmcal.resolve import resolve_robot
+from rcmcal.robot.resolve import resolve_robot
 
 
 def best_of(fn, repeats: int = 5, number: int = 1) -> float:  # noqa: ANN001

@@ -32,16 +32,15 @@ def _best(fn, repeat: int) -> float:
 
 
 def _frames(folder: Path, count: int) -> None:
-    from rcmcal.cli import main
+    from rcmcal.cli.main import main
 
     argv = ["simulate", "eye5dof", "--plane", "xz", "--frames", str(count), "--width", "1600"]
     assert main([*argv, "--height", "1200", "--pixel-size-mm", "0.04", "-o", str(folder)]) == 0
 
 
 def dry_run(repeat: int) -> dict:
-    from rcmcal_plugins.pybullet_driver import PyBulletRobot
-
-    from rcmcal.resolve import resolve_robot
+    from rcmcal.robot.resolve import resolve_robot
+    from rcmcal_builtin.pybullet_driver import PyBulletRobot
 
     out = {}
     for name in ("eye5dof", "vs060"):
@@ -67,7 +66,7 @@ def dry_run(repeat: int) -> dict:
 
 
 def record_opencv(folder: Path, work: Path, frames: int, repeat: int) -> dict:
-    from rcmcal.cli import main
+    from rcmcal.cli.main import main
 
     video = work / "maneuver.mkv"
     files = sorted(folder.glob("frame_*.png"))
@@ -130,13 +129,13 @@ def dry_run_calibration() -> dict:
     """``calibrate`` of the same drawn eye5dof assembly (seed 3) by the sim robot and by the
     PyBullet dry run, 2000 x 1500 px sim cameras: maneuvers, the hidden robot's errors after
     calibration, the physics' largest joint tracking error (rad or m), and the wall time."""
-    from rcmcal.analysis import PlaneAnalyzer, analyse
+    from rcmcal.analysis.analyzer import PlaneAnalyzer, analyse
+    from rcmcal.analysis.protocol import build_protocol
     from rcmcal.calibration import LoopSettings, run_calibration
-    from rcmcal.calibration.rig_session import build_rig_measurement
-    from rcmcal.plugins import default_registry
-    from rcmcal.protocol import build_protocol
-    from rcmcal.resolve import resolve_robot
-    from rcmcal.rig import CameraChoice, DriverChoice
+    from rcmcal.drivers.rig import CameraChoice, DriverChoice
+    from rcmcal.drivers.rig_session import build_rig_measurement
+    from rcmcal.plugin.manager import default_registry
+    from rcmcal.robot.resolve import resolve_robot
 
     setup = resolve_robot("eye5dof")
     protocol = build_protocol(analyse(setup))

@@ -31,9 +31,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.vision.evaluate import evaluate_folder
 from rcmcal.vision.frames import read_frame
-from rcmcal.vision.maneuver import render_plane_maneuver, stage_maneuver
 
 W, H, PX = 4024, 3036, 0.016e-3
 

@@ -1,6 +1,6 @@
 """Analysis time of ``rcmcal protocol`` for each shipped robot, every parameter analysed.
 
-Prints one JSON document: best of several runs of :func:`rcmcal.analysis.analyse` (ablation
+Prints one JSON document: best of several runs of :func:`rcmcal.analysis.analyzer.analyse` (ablation
 of every parameter in both planes + the central-difference sensitivity matrix), and of
 building the protocol document. Run: ``python benchmarks/protocol.py``.
 """
@@ -11,9 +11,9 @@ import json
 import platform
 import time
 
-from rcmcal.analysis import analyse
-from rcmcal.protocol import build_protocol
-from rcmcal.robot_setup import resolve_robot
+from rcmcal.analysis.analyzer import analyse
+from rcmcal.analysis.protocol import build_protocol
+from rcmcal.robot.setup import resolve_robot
 
 
 def main(repeats: int = 3) -> None:

@@ -114,7 +114,7 @@ def ceiling(seconds: float = 3.0) -> dict:
 def study_run(config, workers: int, samples: int) -> dict:  # noqa: ANN001
     """One embedded study of seeds 0..samples-1 on ``workers`` worker processes, rows to a
     temporary store, as ``rcmcal study`` runs it; its times (s) and CPU (s per sample)."""
-    from rcmcal.commands.study import warm_worker
+    from rcmcal.cli.commands.study import warm_worker
     from rcmcal.study.executor import Executor
     from rcmcal.study.runner import run_chunk
     from rcmcal.study.store import ResultStore
@@ -257,7 +257,7 @@ def memory_child(n: int, mode: str, robot: str) -> dict:
     """One study of ``n`` samples in this fresh process: peak memory of the client."""
     import rcmcal.study.report
     import rcmcal.study.summary
-    from rcmcal.cli import main
+    from rcmcal.cli.main import main
     from rcmcal.study import runner
     from rcmcal.study.store import ResultStore
 

@@ -30,13 +30,13 @@ import time
 import numpy as np
 import torch
 
+from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
+from rcmcal.sim.render import LOOKS
 from rcmcal.unet.data import prepare, synthetic_samples
 from rcmcal.unet.inference import UNetSegmenter
 from rcmcal.unet.training import iou_counts, iou_of, predict
 from rcmcal.vision.evaluate import evaluate_frames
-from rcmcal.vision.maneuver import render_plane_maneuver, stage_maneuver, truth_of
 from rcmcal.vision.observe import observe_frame
-from rcmcal.vision.render import LOOKS
 
 W, H, PX = 4024, 3036, 0.016e-3
 BENCH_SEED = 777_777
@@ -48,7 +48,7 @@ def _ms(samples: list[float]) -> dict:
 
 
 def bench_inference(unet: UNetSegmenter, frames: list[np.ndarray]) -> dict:
-    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     out = {}
     for name, seg in (("unet", unet), ("opencv", OpenCVSegmenter())):

@@ -36,12 +36,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
+from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
+from rcmcal.sim.render import LOOKS, write_frames
 from rcmcal.vision.evaluate import evaluate_folder, evaluate_frames, list_frames, read_frame
-from rcmcal.vision.maneuver import render_plane_maneuver, stage_maneuver, truth_of
 from rcmcal.vision.observe import observe_frame
-from rcmcal.vision.render import LOOKS, write_frames
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 W, H, PX = 4024, 3036, 0.016e-3
 
@@ -101,7 +101,7 @@ def naive_observe(image: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def naive_evaluate(folder: Path, pixel_size_mm: float, needle_length_mm: float) -> dict:
-    from rcmcal.estimate import estimate_rcm
+    from rcmcal.geometry.estimate import estimate_rcm
 
     shoulders, dirs = [], []
     for p in list_frames(folder):
@@ -123,8 +123,8 @@ def bench_render(repeats: int) -> dict:
     out = {}
     for name in ("default", "color-orange-hub"):
         m = stage_maneuver(needle_angle=np.pi, frames=repeats)
+        from rcmcal.sim.render import NeedleRenderer
         from rcmcal.vision.camera import Plane, plane_camera
-        from rcmcal.vision.render import NeedleRenderer
 
         plane = Plane(np.zeros(3), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))
         cam = plane_camera(plane, PX, W, H, center=(-0.0075, 0.0))
@@ -289,9 +289,9 @@ CAMERA_EFFECTS = [  # name, tilt (deg), corner shift, hub off axis (mm), depth (
 
 
 def bench_camera_models(scale: int, frames: int) -> list[dict]:
+    from rcmcal.sim.render import NeedleRenderer
     from rcmcal.vision.camera import Plane, plane_camera, radial_k1_for_corner_shift
     from rcmcal.vision.camera_model import CameraModel
-    from rcmcal.vision.render import NeedleRenderer
 
     w, h, px = W // scale, H // scale, PX * scale
     plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))

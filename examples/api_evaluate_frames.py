@@ -18,8 +18,8 @@ from rcmcal.vision.evaluate import evaluate_folder
 
 
 def simulated_frames(folder: Path, pixel_size_mm: float) -> dict:
-    from rcmcal.robot_setup import resolve_robot
-    from rcmcal.simulation import (
+    from rcmcal.robot.setup import resolve_robot
+    from rcmcal.sim.world import (
         CameraSettings,
         ManeuverFrames,
         parse_perturbation,

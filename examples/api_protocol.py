@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import argparse
 
-from rcmcal.analysis import AnalysisSettings, Tolerance, analyse
-from rcmcal.protocol import build_protocol, dump_yaml
-from rcmcal.robot_setup import resolve_robot
+from rcmcal.analysis.analyzer import AnalysisSettings, Tolerance, analyse
+from rcmcal.analysis.protocol import build_protocol, dump_yaml
+from rcmcal.robot.setup import resolve_robot
 
 
-def robot_setup(robot: str):  # noqa: ANN201 - rcmcal.robot_setup.RobotSetup
+def robot_setup(robot: str):  # noqa: ANN201 - rcmcal.robot.setup.RobotSetup
     if robot.endswith((".yaml", ".yml")):
-        from rcmcal.robotspec import load_robot_spec
+        from rcmcal.robot.spec import load_robot_spec
 
         return resolve_robot(robot, spec=load_robot_spec(robot))
     return resolve_robot(robot)

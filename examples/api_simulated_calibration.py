@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import argparse
 
-from rcmcal.analysis import analyse
+from rcmcal.analysis.analyzer import analyse
+from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import LoopSettings, parameter_table, run_calibration
-from rcmcal.plugins import default_registry
-from rcmcal.protocol import build_protocol
-from rcmcal.robot_setup import resolve_robot
+from rcmcal.plugin.manager import default_registry
+from rcmcal.robot.setup import resolve_robot
 
 
 def main() -> None:
@@ -30,7 +30,7 @@ def main() -> None:
     args = parser.parse_args()
 
     setup = resolve_robot(args.robot)
-    protocol = build_protocol(analyse(setup))  # or rcmcal.protocol.load_protocol("p.yaml")
+    protocol = build_protocol(analyse(setup))  # or rcmcal.analysis.protocol.load_protocol("p.yaml")
 
     # A driver plugin makes the session; "sim" is rcmcal's builtin one.
     driver = default_registry().driver("sim")

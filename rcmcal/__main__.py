@@ -1,5 +1,5 @@
 import sys
 
-from rcmcal.cli import main
+from rcmcal.cli.main import main
 
 sys.exit(main())

@@ -14,7 +14,7 @@
 
 :func:`check_robot_spec` is the contract every robot must meet before ``rcmcal protocol`` and
 ``rcmcal calibrate`` can use it: the URDF loads; the spec fits it
-(:func:`rcmcal.robotspec.spec_problems`, the same validation the YAML loader and
+(:func:`rcmcal.robot.spec.spec_problems`, the same validation the YAML loader and
 ``resolve_robot`` apply: at least 5 movable joints, the tip frame exists, the needle axis is a
 direction, the home pose names existing joints and lies within the joint limits, aliases and
 instrument parameters name real parameters, the planes are consistent, the RCM distance lies
@@ -29,10 +29,10 @@ from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any
 
-from rcmcal.descriptors import RobotSpec
 from rcmcal.errors import PluginError, RcmcalError
-from rcmcal.plugins import PluginRegistry, build_registry
-from rcmcal.rcm import DEFAULT_AMPLITUDE_RAD
+from rcmcal.plugin.manager import PluginRegistry, build_registry
+from rcmcal.plugin.specs import RobotSpec
+from rcmcal.robot.rcm import DEFAULT_AMPLITUDE_RAD
 
 __all__ = [
     "ContractReport",
@@ -106,7 +106,7 @@ def check_robot_spec(
 
     Args:
         spec: the robot, e.g. ``registry_with(plugin).robot("myarm")`` or
-            :func:`rcmcal.robotspec.load_robot_spec`.
+            :func:`rcmcal.robot.spec.load_robot_spec`.
         amplitude_deg: pivot amplitude the maneuvers are checked with (the default
             maneuver's, 6 degrees).
         raise_on_failure: raise :class:`RobotContractError` when a problem is found;
@@ -138,8 +138,8 @@ def check_plugin(
 
 
 def _run_checks(spec: Any, amplitude_rad: float, report: ContractReport) -> None:
-    from rcmcal.robot import RobotModel
-    from rcmcal.robotspec import spec_problems
+    from rcmcal.robot.model import RobotModel
+    from rcmcal.robot.spec import spec_problems
 
     if not isinstance(spec, RobotSpec):
         report.problems.append(f"expected a RobotSpec, got {type(spec).__name__}")
@@ -152,7 +152,7 @@ def _run_checks(spec: Any, amplitude_rad: float, report: ContractReport) -> None
         report.problems.append(f"URDF does not load: {exc}")
         return
     report.passed.append(f"URDF loads: {spec.urdf}")
-    problems = spec_problems(spec, model)  # the one robot-spec validation (rcmcal.robotspec)
+    problems = spec_problems(spec, model)  # the one robot-spec validation (rcmcal.robot.spec)
     if problems:
         report.problems.extend(problem.message for problem in problems)
         return
@@ -174,8 +174,8 @@ def _check_maneuvers(spec: RobotSpec, amplitude_rad: float, report: ContractRepo
     """The needle at home, and the pivot maneuver reachable in both planes."""
     import numpy as np
 
-    from rcmcal.plugins import empty_registry
-    from rcmcal.robot_setup import resolve_robot
+    from rcmcal.plugin.manager import empty_registry
+    from rcmcal.robot.setup import resolve_robot
 
     try:
         setup = resolve_robot(spec.name, spec=spec, registry=empty_registry())

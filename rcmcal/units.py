@@ -35,11 +35,11 @@ def joint_scale(joint_type: str) -> float:
     return unit_scale(joint_unit(joint_type))
 
 
-def user_unit(model, name: str) -> str:  # noqa: ANN001 - rcmcal.robot.RobotModel
+def user_unit(model, name: str) -> str:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
     """``deg`` for an angular kinematic parameter, ``mm`` for a translation."""
     return "deg" if model.parameter(name).is_angular else "mm"
 
 
-def user_scale(model, name: str) -> float:  # noqa: ANN001 - rcmcal.robot.RobotModel
+def user_scale(model, name: str) -> float:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
     """SI per user unit of a kinematic parameter: 1e-3 (mm) or pi/180 (degree)."""
     return unit_scale(user_unit(model, name))

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import pytest
 
-from rcmcal.cli import main
-from rcmcal.robot_setup import resolve_robot
+from rcmcal.cli.main import main
+from rcmcal.robot.setup import resolve_robot
 
 
 @pytest.fixture(scope="session")

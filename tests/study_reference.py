@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from rcmcal.io import atomic_write_text
-from rcmcal.report import STYLE, figure_png
+from rcmcal.report.html import STYLE, figure_png
 from rcmcal.study.runner import CAUSES
 
 #: z of the two-sided 95 % interval.

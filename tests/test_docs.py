@@ -20,12 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rcmcal import hookspecs
-from rcmcal.descriptors import RobotSpec
-from rcmcal.plugins import hook_names
-from rcmcal.robotspec import load_robot_spec
+from rcmcal.plugin import hookspecs
+from rcmcal.plugin.manager import hook_names
+from rcmcal.plugin.specs import RobotSpec
+from rcmcal.robot.spec import load_robot_spec
 from rcmcal.testing import registry_with
-from tests.test_scaffold import CleanEnv, build_backend_path
+from tests.cli.test_scaffold import CleanEnv, build_backend_path
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rcmcal.plugins import build_registry
-from rcmcal.robot_setup import resolve_robot
+from rcmcal.plugin.manager import build_registry
+from rcmcal.robot.setup import resolve_robot
 from rcmcal.testing import check_plugin, registry_with
-from tests.test_scaffold import installed  # noqa: F401  (the session's clean environment)
+from tests.cli.test_scaffold import installed  # noqa: F401  (the session's clean environment)
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rcmcal-example-arm"
 

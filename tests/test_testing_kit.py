@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 import rcmcal
-from rcmcal.descriptors import PlaneSpec, RobotSpec
 from rcmcal.errors import PluginError, RcmcalError
-from rcmcal.plugins import default_registry
+from rcmcal.plugin.manager import default_registry
+from rcmcal.plugin.specs import PlaneSpec, RobotSpec
 from rcmcal.testing import (
     RobotContractError,
     check_plugin,
@@ -161,7 +161,7 @@ def test_check_plugin_checks_every_robot_and_needs_one():
 
 
 def test_registry_with_collects_segmenters_and_drivers():
-    from rcmcal.descriptors import DriverSpec, SegmenterSpec
+    from rcmcal.plugin.specs import DriverSpec, SegmenterSpec
 
     @rcmcal.hookimpl
     def rcmcal_segmenters():

@@ -6,8 +6,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from rcmcal.analysis.protocol import Protocol
 from rcmcal.calibration.update import PlaneError
-from rcmcal.protocol import Protocol
 
 #: A non-instrument parameter "looks like" the remaining error when its sensitivity column,
 #: outside the instrument parameters' span, is this parallel to it (cosine).

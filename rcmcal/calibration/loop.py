@@ -7,7 +7,7 @@ in a study), and updates the instrument parameters (:mod:`rcmcal.calibration.upd
 
 Safety: every commanded trajectory is checked against the joint limits and for jumps before the
 source sees it, and against the velocity and acceleration limits (the URDF's and the source's
-``joint_limits``, :mod:`rcmcal.joint_limits`; maneuvers are slowed to fit them); every update
+``joint_limits``, :mod:`rcmcal.robot.limits`; maneuvers are slowed to fit them); every update
 passes the safety envelope (:func:`rcmcal.calibration.safety.check_update`); a loop whose error
 grows on two consecutive iterations stops. A loop that stops without converging returns the best
 *verified* software model (measured in every plane, smallest error in tolerance units), never
@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from rcmcal.analysis.protocol import Protocol
 from rcmcal.calibration.diagnosis import likely_causes
 from rcmcal.calibration.measure import DriverSession, MeasurementSource, as_measurement_source
 from rcmcal.calibration.safety import (
@@ -39,10 +40,9 @@ from rcmcal.calibration.update import (
     rules_update,
 )
 from rcmcal.errors import ManeuverError, RcmcalError
-from rcmcal.protocol import Protocol
-from rcmcal.rcm import Maneuver, check_trajectory
-from rcmcal.robot import RobotModel
-from rcmcal.robot_setup import RobotSetup
+from rcmcal.robot.model import RobotModel
+from rcmcal.robot.rcm import Maneuver, check_trajectory
+from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import user_scale, user_unit
 
 log = logging.getLogger(__name__)

@@ -19,9 +19,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from rcmcal.rcm import Maneuver
-from rcmcal.robot import RobotModel
-from rcmcal.robot_setup import RobotSetup
+from rcmcal.robot.model import RobotModel
+from rcmcal.robot.rcm import Maneuver
+from rcmcal.robot.setup import RobotSetup
 
 
 @dataclass(frozen=True)
@@ -116,7 +116,7 @@ class GeometricMeasurement:
         self.planes = {p.name: p for p in setup.planes(setup.controller())}
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
-        from rcmcal.analysis import measure_plane
+        from rcmcal.analysis.analyzer import measure_plane
 
         m = measure_plane(self.needle, maneuver, self.planes[plane], self.setup.needle_length_m)
         return PlaneReading(m.rcm_to_tip_mm, m.deviation_deg, {"frames": len(maneuver.q)})

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.robot import RobotModel
+from rcmcal.robot.model import RobotModel
 from rcmcal.units import user_scale
 
 #: Largest change of one parameter in one update (a safety bound for a physical robot).

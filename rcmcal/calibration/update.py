@@ -27,11 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rcmcal.analysis.protocol import ROLE_QUANTITY, Protocol
 from rcmcal.calibration.safety import StepBounds
 from rcmcal.errors import RcmcalError
-from rcmcal.protocol import ROLE_QUANTITY, Protocol
-from rcmcal.robot import RobotModel
-from rcmcal.robot_setup import RobotSetup
+from rcmcal.robot.model import RobotModel
+from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import user_scale
 
 METHODS = ("gauss-newton", "rules")

@@ -1,5 +1,5 @@
 """The study report: one self-contained HTML page (figures embedded as PNG), in the style of
-the calibration report (:mod:`rcmcal.report`), and the summary JSON beside it.
+the calibration report (:mod:`rcmcal.report.html`), and the summary JSON beside it.
 
 Sections: success rate with its Wilson interval, maneuvers per plane (histograms), final true
 residuals per plane (histograms with the tolerance), failures by cause, the worst samples with
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from rcmcal.io import atomic_write_text
-from rcmcal.report import STYLE, figure_png
+from rcmcal.report.html import STYLE, figure_png
 from rcmcal.study.store import StudyColumns
 
 

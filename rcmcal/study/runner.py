@@ -4,9 +4,9 @@ Everything the study needs from the loop, the protocol and the simulation goes t
 module (see docs/study.md, "The seam"), so a change of that API is re-pointed here alone:
 
 - :func:`load_context` builds the robot setup from the protocol document
-  (:func:`rcmcal.protocol.setup_from_protocol`), once per worker process;
+  (:func:`rcmcal.analysis.protocol.setup_from_protocol`), once per worker process;
 - :func:`run_sample` draws the seed's assembly, builds the simulated physical robot
-  (:class:`rcmcal.simulation.SimulatedSession`) and runs
+  (:class:`rcmcal.sim.world.SimulatedSession`) and runs
   :func:`rcmcal.calibration.run_calibration` unchanged, with its measurement source:
   ``render`` uses the session's cameras and the image pipeline (exactly what ``rcmcal
   calibrate --driver sim --perturb ... --seed SEED`` runs); ``fast`` is
@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.analysis import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM
+from rcmcal.analysis.analyzer import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM
+from rcmcal.analysis.protocol import Protocol
 from rcmcal.calibration import (
     MAX_STEP_DEG,
     MAX_STEP_MM,
@@ -45,10 +46,9 @@ from rcmcal.calibration import (
 )
 from rcmcal.calibration.loop import DEFAULT_MAX_ITERATIONS
 from rcmcal.errors import RcmcalError
-from rcmcal.protocol import Protocol
-from rcmcal.rcm import Maneuver
-from rcmcal.robot_setup import RobotSetup
-from rcmcal.simulation import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
+from rcmcal.robot.rcm import Maneuver
+from rcmcal.robot.setup import RobotSetup
+from rcmcal.sim.world import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
 from rcmcal.study.fast_model import FastModel, from_document
 from rcmcal.study.tolerances import Tolerance, draw_assembly, parse_tolerances
 
@@ -119,16 +119,16 @@ def build_protocol(
     """The protocol document (loaded, else analysed now, as ``calibrate`` does) with the
     study's tolerance, and the setup. A document, not a :class:`Protocol`: it travels to the
     workers as plain data."""
-    from rcmcal.analysis import Tolerance as LoopTolerance
-    from rcmcal.protocol import load_protocol, setup_from_protocol
+    from rcmcal.analysis.analyzer import Tolerance as LoopTolerance
+    from rcmcal.analysis.protocol import load_protocol, setup_from_protocol
 
     tolerance = LoopTolerance(tolerance_mm, tolerance_deg)
     if protocol_file:
         protocol = load_protocol(protocol_file).with_tolerance(tolerance)
     else:
-        from rcmcal.analysis import analyse
-        from rcmcal.protocol import build_protocol as from_analysis
-        from rcmcal.resolve import resolve_robot
+        from rcmcal.analysis.analyzer import analyse
+        from rcmcal.analysis.protocol import build_protocol as from_analysis
+        from rcmcal.robot.resolve import resolve_robot
 
         protocol = from_analysis(analyse(resolve_robot(robot), tolerance=tolerance), tolerance)
     document = json.loads(json.dumps(protocol.to_dict()))
@@ -141,7 +141,7 @@ def typed_protocol(document: Mapping[str, Any]) -> Protocol:
 
 
 def dump_protocol(protocol: Mapping[str, Any]) -> str:
-    from rcmcal.protocol import dump_yaml
+    from rcmcal.analysis.protocol import dump_yaml
 
     return dump_yaml(typed_protocol(protocol))
 
@@ -221,7 +221,7 @@ def load_context(config: StudyConfig) -> Context:
     """The prepared context of ``config``, cached per process."""
     key = config.key
     if key not in _CONTEXTS:
-        from rcmcal.protocol import setup_from_protocol
+        from rcmcal.analysis.protocol import setup_from_protocol
 
         protocol = typed_protocol(config.protocol)
         setup = _shared(setup_from_protocol(protocol, config.robot))
@@ -260,7 +260,7 @@ class FastMeasurement(GeometricMeasurement):
 def make_session(context: Context, seed: int, deltas: Mapping[str, float]):  # noqa: ANN201
     """The simulated physical robot and cameras of one sample (``look_seed`` = seed, as the
     ``sim`` driver of ``rcmcal calibrate --seed SEED`` builds them)."""
-    from rcmcal.simulation import CameraSettings, SimulatedSession
+    from rcmcal.sim.world import CameraSettings, SimulatedSession
 
     c = context.config
     cameras = CameraSettings(c.width, c.height, c.pixel_size_mm, look_seed=seed)

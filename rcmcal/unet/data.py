@@ -160,7 +160,7 @@ def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
 
 def random_scene(rng: np.random.Generator, config: SyntheticConfig) -> dict:
     """Draw one scene: the look, the pixel size, the needle geometry, post-processing."""
-    from rcmcal.vision.render import GAUGE_DIAMETER_M, Look
+    from rcmcal.sim.render import GAUGE_DIAMETER_M, Look
 
     gauges = sorted(GAUGE_DIAMETER_M)
     for _ in range(100):
@@ -269,8 +269,8 @@ def render_scene(scene: dict, width: int, height: int) -> np.ndarray:
     """The frame of a scene at the working resolution (rendered supersampled, then reduced)."""
     import cv2
 
+    from rcmcal.sim.render import NeedleRenderer
     from rcmcal.vision.camera import Plane, plane_camera
-    from rcmcal.vision.render import NeedleRenderer
 
     r = int(scene["supersample"])
     plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))

@@ -19,7 +19,7 @@ import numpy as np
 from rcmcal.errors import RcmcalError
 from rcmcal.vision.camera import Camera, CameraError, Plane
 from rcmcal.vision.camera_model import CameraModel
-from rcmcal.vision.lens_model import _calibrate, choose_lens_model
+from rcmcal.vision.lens import _calibrate, choose_lens_model
 
 #: Fewest usable board views Zhang's method gets a full intrinsic matrix from.
 MIN_VIEWS = 3

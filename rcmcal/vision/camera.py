@@ -9,7 +9,7 @@ A working plane is ``(origin P, in-plane basis e1, e2)`` with unit normal ``n = 
 (world frame). Plane coordinates of a world point X are ``((X - P) . e1, (X - P) . e2)``.
 The simulated camera of a plane sits on its +n side looking along -n, with image u along e1
 and image v along -e2, so plane coordinates are proportional to ``(u - cx, -(v - cy))``:
-right-handed, as :mod:`rcmcal.estimate` expects.
+right-handed, as :mod:`rcmcal.geometry.estimate` expects.
 """
 
 from __future__ import annotations

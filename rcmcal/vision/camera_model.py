@@ -9,7 +9,7 @@ the first calibration view (put it where the needle moves); its pose ``plane_rve
 
 Plane coordinates are millimetres in the board's frame, seen from the camera: ``(x_b, -y_b)``
 when the camera is on the board's -z side (OpenCV's usual board frame), so that they are
-right-handed as :mod:`rcmcal.estimate` expects and agree in orientation with the pixel-size
+right-handed as :mod:`rcmcal.geometry.estimate` expects and agree in orientation with the pixel-size
 fallback ``(u, -v) * s`` of :mod:`rcmcal.vision.camera`.
 
 Files (docs/vision.md, "Camera files"): :mod:`rcmcal.vision.camera_files` reads OpenCV FileStorage

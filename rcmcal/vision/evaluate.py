@@ -2,7 +2,7 @@
 
 Each frame's observation (ideal image pixels: u right, v down) is mapped into right-handed plane
 coordinates in millimetres by a :mod:`rcmcal.vision.plane_map` map before it reaches
-:func:`rcmcal.estimate.estimate_rcm` (which the analyzer also uses, on exact geometry): through
+:func:`rcmcal.geometry.estimate.estimate_rcm` (which the analyzer also uses, on exact geometry): through
 the camera model (undistortion, then the plane's homography) when one with a plane pose is
 given, else ``(u, -v) * pixel_size_mm``. Uncertainty: bootstrap over frames.
 
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.estimate import EstimationError, bootstrap_std, estimate_rcm
+from rcmcal.geometry.estimate import EstimationError, bootstrap_std, estimate_rcm
 from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.frames import (  # noqa: F401 - re-exported: the frame I/O lived here

@@ -68,7 +68,7 @@ DEFAULT_SEGMENTER = "opencv"
 
 def get_segmenter(name: str | None = None) -> Segmenter:
     """A segmenter by registered name, through the plugin registry (``None``: the default)."""
-    from rcmcal.plugins import default_registry
+    from rcmcal.plugin.manager import default_registry
 
     name = DEFAULT_SEGMENTER if name is None else name
     spec = default_registry().segmenter(name)

@@ -18,9 +18,9 @@ from rcmcal_example_tcp_robot.fake_server import FakeController
 
 import rcmcal
 from rcmcal.drivers.options import DriverOptionError, parse_options
-from rcmcal.drivers.spec import RobotDriverSpec
 from rcmcal.errors import RcmcalError
-from rcmcal.resolve import resolve_robot
+from rcmcal.plugin.driver_specs import RobotDriverSpec
+from rcmcal.robot.resolve import resolve_robot
 from rcmcal.testing import registry_with
 
 
@@ -278,10 +278,9 @@ class _WatchedPlugin:
 def test_a_plane_is_measured_through_the_tcp_driver(server, setup, maneuver):
     """rcmcal's rig path end to end: the driver built from its options by rcmcal, a maneuver
     over TCP, simulated cameras rendering the reached states, the RCM measured from the frames."""
-    from rcmcal_plugins import sim_driver
-
-    from rcmcal.calibration.rig_session import build_rig_measurement
-    from rcmcal.rig import CameraChoice, DriverChoice
+    from rcmcal.drivers.rig import CameraChoice, DriverChoice
+    from rcmcal.drivers.rig_session import build_rig_measurement
+    from rcmcal_builtin import sim_driver
 
     registry = registry_with(sim_driver, _WatchedPlugin())
     robot = DriverChoice("example-tcp-watched", {"host": server.host, "port": str(server.port)})

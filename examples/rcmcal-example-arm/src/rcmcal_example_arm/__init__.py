@@ -29,7 +29,7 @@ import math
 from importlib import resources
 
 import rcmcal
-from rcmcal.descriptors import PlaneSpec, RobotSpec
+from rcmcal.plugin.specs import PlaneSpec, RobotSpec
 
 __version__ = "0.1.0"
 

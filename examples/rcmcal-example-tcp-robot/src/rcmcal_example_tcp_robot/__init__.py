@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import rcmcal
 from rcmcal.drivers.options import DriverOption
-from rcmcal.drivers.spec import RobotDriverSpec
+from rcmcal.plugin.driver_specs import RobotDriverSpec
 from rcmcal_example_tcp_robot.driver import PROTOCOL_VERSION, TcpRobot
 
 __version__ = "0.1.0"

@@ -39,7 +39,7 @@ class TcpRobot:
 
     def __init__(
         self,
-        setup=None,  # noqa: ANN001 - rcmcal.robot_setup.RobotSetup (None: no model checks)
+        setup=None,  # noqa: ANN001 - rcmcal.robot.setup.RobotSetup (None: no model checks)
         host: str = "127.0.0.1",
         port: int = 5555,
         timeout_s: float = 5.0,
@@ -169,7 +169,7 @@ class TcpRobot:
             raise RcmcalError("example-tcp: trajectory times must increase")
         self.check_joints(joint_names)  # before anything moves
         if self.setup is not None:
-            from rcmcal.rcm import check_trajectory
+            from rcmcal.robot.rcm import check_trajectory
 
             check_trajectory(self.setup.model, joint_names, q)  # limits and jumps, again
         points = [{"t": float(t), "q": row.tolist()} for t, row in zip(times, q)]

@@ -158,7 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--refuse", metavar="MESSAGE", help="refuse every trajectory")
     args = parser.parse_args(argv)
     if args.robot:
-        from rcmcal.resolve import resolve_robot
+        from rcmcal.robot.resolve import resolve_robot
 
         names = list(resolve_robot(args.robot).model.joint_names)
     else:

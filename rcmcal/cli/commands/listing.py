@@ -1,0 +1,140 @@
+"""``rcmcal robots`` and ``rcmcal plugins``: what is installed."""
+
+from __future__ import annotations
+
+import argparse
+
+from rcmcal.cli.commands.common import print_table
+from rcmcal.io import print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    robots = sub.add_parser("robots", help="list the registered robots")
+    robots.add_argument("--json", action="store_true", help="print one JSON document")
+    robots.set_defaults(func=run_robots)
+    plugins = sub.add_parser("plugins", help="list the loaded plugins and what they provide")
+    plugins.add_argument("--json", action="store_true", help="print one JSON document")
+    plugins.set_defaults(func=run_plugins)
+
+
+def robot_rows() -> list[dict]:
+    """One row per registered robot; a robot whose URDF is missing or malformed is listed
+    with ``dof: null`` and its ``error``, and never stops the listing of the others."""
+    from rcmcal.plugin.manager import default_registry
+
+    registry = default_registry()
+    rows = []
+    for name in sorted(registry.robots):
+        spec = registry.robots[name]
+        dof, error = _dof(spec.urdf, spec.tip_frame)
+        row = {
+            "name": name,
+            "description": spec.description,
+            "plugin": registry.origin[("robot", name)],
+            "urdf": spec.urdf,
+            "dof": dof,
+            "tip_frame": spec.tip_frame,
+        }
+        if error:
+            row["error"] = error
+        rows.append(row)
+    return rows
+
+
+def _dof(urdf: str, tip_frame: str) -> tuple[int | None, str | None]:
+    """(movable joints on the chain to the tip, None), or (None, why the URDF does not load)."""
+    from rcmcal.robot.description import chain_dof
+
+    try:
+        return chain_dof(urdf, tip_frame), None
+    except Exception as exc:  # one robot's broken URDF must not hide the others
+        lines = str(exc).strip().splitlines() or [type(exc).__name__]
+        return None, lines[0]
+
+
+def run_robots(args: argparse.Namespace) -> int:
+    rows = robot_rows()
+    if args.json:
+        print_json(rows)
+    else:
+        print_table(
+            ["name", "dof", "plugin", "description"],
+            [
+                [
+                    r["name"],
+                    "?" if r["dof"] is None else r["dof"],
+                    r["plugin"],
+                    r["description"] + (f" (error: {r['error']})" if "error" in r else ""),
+                ]
+                for r in rows
+            ],
+        )
+    return 0
+
+
+def plugin_rows() -> list[dict]:
+    from rcmcal.plugin.manager import default_registry
+
+    registry = default_registry()
+    provided: dict[str, list[str]] = {}
+    for (kind, item), plugin in sorted(registry.origin.items()):
+        provided.setdefault(plugin, []).append(f"{kind}:{item}")
+    rows = []
+    for info in registry.plugins:
+        row = {
+            "name": info.name,
+            "distribution": info.distribution,
+            "version": info.version,
+            "hooks": list(info.hooks),
+            "provides": provided.get(info.name, []),
+            "status": "failed" if info.error else "loaded",
+        }
+        drivers = _driver_rows(registry, info.name)
+        if drivers:
+            row["drivers"] = drivers
+        if info.error:
+            row["error"] = info.error
+        rows.append(row)
+    return rows
+
+
+def _driver_rows(registry, plugin: str) -> list[dict]:  # noqa: ANN001 - PluginRegistry
+    """The camera and robot drivers ``plugin`` provides, with their declared options."""
+    rows = []
+    for kind, table in (
+        ("camera_driver", registry.camera_drivers),
+        ("robot_driver", registry.robot_drivers),
+    ):
+        for name, spec in sorted(table.items()):
+            if registry.origin.get((kind, name)) != plugin:
+                continue
+            rows.append(
+                {
+                    "kind": kind.replace("_", " "),
+                    "name": name,
+                    "available": spec.available,
+                    "options": [option.to_json() for option in spec.options],
+                }
+            )
+    return rows
+
+
+def run_plugins(args: argparse.Namespace) -> int:
+    rows = plugin_rows()
+    if args.json:
+        print_json(rows)
+    else:
+        print_table(
+            ["name", "distribution", "version", "status", "provides"],
+            [
+                [
+                    r["name"],
+                    r["distribution"],
+                    r["version"],
+                    r["status"] if r["status"] == "loaded" else f"failed: {r['error']}",
+                    ", ".join(r["provides"]) or "-",
+                ]
+                for r in rows
+            ],
+        )
+    return 0

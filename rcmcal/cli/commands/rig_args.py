@@ -1,0 +1,178 @@
+"""The rig flags of ``rcmcal calibrate``: robot driver, a camera per plane, their options.
+
+``--rig FILE`` gives all of it at once (:mod:`rcmcal.drivers.rig`); the flags override the file.
+Without any of them the simulator runs: the ``sim`` robot (``--perturb``, ``--seed``) watched by
+``sim`` cameras (``--width``, ``--height``, ``--pixel-size-mm``). ``--dry-run`` swaps the
+robot for the PyBullet physics dry run and the cameras for simulated ones, keeping everything
+else (protocol, planes, tolerance, method, joint limits), so a rig's calibration is rehearsed
+before it moves. ``--joint-limits FILE`` (a MoveIt-style ``joint_limits.yaml``,
+:mod:`rcmcal.robot.limits`) adds acceleration limits to the URDF's velocity limits, for every
+robot driver, the dry run included.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+from dataclasses import replace
+
+from rcmcal.drivers.options import split_plane_option
+from rcmcal.drivers.rig import CameraChoice, Rig, RobotChoice
+from rcmcal.errors import RcmcalError
+
+SIM = "sim"
+DRY_RUN_ROBOT = "pybullet"
+
+
+def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("rig (robot driver and cameras; default: the simulator)")
+    group.add_argument("--rig", metavar="RIG.yaml", help="robot driver, cameras and settings")
+    group.add_argument("--robot-driver", metavar="NAME", help="robot driver (`rcmcal plugins`)")
+    group.add_argument(
+        "--robot-option", action="append", default=[], metavar="K=V", help="robot driver option"
+    )
+    group.add_argument(
+        "--joint-limits",
+        metavar="FILE",
+        help="MoveIt-style joint_limits.yaml: acceleration limits (rad/s^2, m/s^2), tighter "
+        "velocity limits; maneuvers are slowed to fit, anything beyond them refused",
+    )
+    group.add_argument("--camera-driver", metavar="NAME", help="camera driver for every plane")
+    group.add_argument(
+        "--camera-option",
+        action="append",
+        default=[],
+        metavar="[PLANE:]K=V",
+        help="camera driver option, for one plane or (without PLANE:) for all",
+    )
+    group.add_argument(
+        "--camera",
+        action="append",
+        default=[],
+        metavar="PLANE=CAMERA.yaml",
+        help="camera file of a plane (camera-calibrate's output)",
+    )
+    group.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="rehearse: the PyBullet robot and simulated cameras instead of the rig's drivers",
+    )
+
+
+def uses_rig(args: argparse.Namespace) -> bool:
+    """True when any rig flag is given (else the legacy ``--driver`` session runs)."""
+    return bool(
+        args.rig
+        or args.robot_driver
+        or args.robot_option
+        or getattr(args, "joint_limits", None)
+        or args.camera_driver
+        or args.camera_option
+        or args.camera
+        or args.dry_run
+    )
+
+
+def rig_choices(
+    args: argparse.Namespace, rig: Rig | None, planes: list[str]
+) -> tuple[RobotChoice, dict[str, CameraChoice]]:
+    """The robot driver and the camera of every plane, from the rig file and the flags.
+
+    The simulator shorthands (``--perturb``, ``--seed``, ``--width``, ``--height``,
+    ``--pixel-size-mm``) become options of the ``sim`` drivers (``--seed`` also of the dry run).
+    The joint limits (``--joint-limits``, else the rig's) stay with the robot whichever driver
+    runs it.
+    """
+    from rcmcal.drivers.options import split_option
+
+    robot = rig.robot if rig and rig.robot else RobotChoice(SIM)
+    limits = getattr(args, "joint_limits", None) or robot.joint_limits
+    if args.dry_run:
+        robot = RobotChoice(DRY_RUN_ROBOT)
+    elif args.robot_driver and args.robot_driver != robot.driver:
+        robot = RobotChoice(args.robot_driver)
+    robot = replace(robot, joint_limits=limits)
+    robot_options = dict(robot.options)
+    robot_options.update(_sim_robot_options(args, robot.driver))
+    robot_options.update(split_option(text, "--robot-option") for text in args.robot_option)
+    robot = replace(robot, options=robot_options)
+
+    cameras = _camera_choices(args, rig, planes)
+    return robot, cameras
+
+
+def _camera_choices(
+    args: argparse.Namespace, rig: Rig | None, planes: list[str]
+) -> dict[str, CameraChoice]:
+    """The camera of every plane. Exact: a camera for a plane the robot lacks is refused, and
+    when the rig or ``--camera-driver`` names a real camera every plane must have one (only the
+    dry run, which asks for simulation, fills planes with simulated cameras)."""
+    given = dict(rig.cameras) if rig else {}
+    source = rig.source if rig else ""
+    for plane in given:
+        _check_plane(plane, planes, f"{source}: cameras.{plane}")
+    real = [p for p, c in given.items() if c.driver != SIM]
+    if args.camera_driver and args.camera_driver != SIM:
+        real = planes
+    missing = [p for p in planes if p not in given]
+    if real and missing and not args.camera_driver and not args.dry_run:
+        raise RcmcalError(
+            f"{source}: plane {missing[0]} has no camera, while plane {real[0]} is measured by "
+            f"a {given[real[0]].driver} camera; give every plane a camera "
+            f"(planes: {', '.join(planes)}), none would be simulated"
+        )
+    cameras = {}
+    for plane in planes:
+        base = given.get(plane) or CameraChoice(SIM)
+        if args.dry_run:
+            base = CameraChoice(SIM)
+        elif args.camera_driver and args.camera_driver != base.driver:
+            base = CameraChoice(args.camera_driver, {}, base.camera_file)
+        cameras[plane] = replace(
+            base, options={**base.options, **_sim_camera_options(args, base.driver)}
+        )
+    for text in args.camera_option:
+        plane, key, value = split_plane_option(text, "--camera-option")
+        for name in [plane] if plane else planes:
+            _check_plane(name, planes, f"--camera-option {text!r}")
+            cameras[name] = replace(cameras[name], options={**cameras[name].options, key: value})
+    for text in args.camera:
+        plane, sep, path = text.partition("=")
+        if not sep:
+            raise RcmcalError(
+                f"--camera {text!r}: give PLANE=CAMERA.yaml with PLANE one of {', '.join(planes)}"
+            )
+        _check_plane(plane, planes, f"--camera {text!r}")
+        cameras[plane] = replace(cameras[plane], camera_file=path)
+    return cameras
+
+
+def _check_plane(plane: str, planes: list[str], where: str) -> None:
+    """Refuse a plane the robot does not have, with a did-you-mean."""
+    if plane in planes:
+        return
+    swapped = [p for p in planes if sorted(p) == sorted(plane)]  # zx for xz
+    close = swapped or difflib.get_close_matches(plane, planes, n=1)
+    hint = f"; did you mean {close[0]}?" if close else ""
+    raise RcmcalError(f"{where}: the robot has no plane {plane!r} (planes: {', '.join(planes)}){hint}")
+
+
+def _sim_robot_options(args: argparse.Namespace, driver: str) -> dict:
+    options = {}
+    if driver in (SIM, DRY_RUN_ROBOT) and getattr(args, "seed", None) is not None:
+        options["seed"] = args.seed
+    if driver == SIM and getattr(args, "perturb", None):
+        options["perturb"] = args.perturb
+    return options
+
+
+def _sim_camera_options(args: argparse.Namespace, driver: str) -> dict:
+    if driver != SIM:
+        return {}
+    keys = (("width", "width"), ("height", "height"), ("pixel_size_mm", "pixel_size_mm"))
+    keys += (("look_seed", "seed"),)  # a seed draws the assembly and the cameras' noise
+    return {
+        option: getattr(args, flag)
+        for option, flag in keys
+        if getattr(args, flag, None) is not None
+    }

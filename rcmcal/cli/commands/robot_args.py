@@ -1,0 +1,128 @@
+"""Arguments shared by commands that take ``ROBOT``: xacro arguments and package paths, tip
+frame, needle, home, RCM distance."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+from rcmcal.errors import ArgumentError, RcmcalError
+
+if TYPE_CHECKING:  # the kinematics (Pinocchio) are imported when a command runs, not at start-up
+    from rcmcal.robot.description import DescriptionOptions
+    from rcmcal.robot.setup import RobotSetup
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "robot",
+        metavar="ROBOT",
+        help="registered robot name, URDF or xacro path, or YAML robot spec",
+    )
+    parser.add_argument(
+        "--xacro-arg",
+        action="append",
+        metavar="NAME:=VALUE",
+        help="argument of a xacro ROBOT (repeatable)",
+    )
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        metavar="DIR",
+        help="folder holding ROS packages for $(find PKG) in a xacro ROBOT (repeatable; "
+        "ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are searched too)",
+    )
+    parser.add_argument(
+        "--spec",
+        metavar="FILE.yaml",
+        help="declare the robot with a YAML robot spec (docs/plugins.md); a ROBOT ending in "
+        ".yaml or .yml is one too",
+    )
+    parser.add_argument(
+        "--urdf",
+        metavar="CURRENT.urdf",
+        help="take the software's parameter values from this URDF of the same robot "
+        "(e.g. the last calibration's output)",
+    )
+    parser.add_argument(
+        "--tip-frame",
+        help="frame at the needle tip (default: the robot's, or a link named like a tool frame, "
+        "else the end of the longest chain without gripper joints)",
+    )
+    parser.add_argument(
+        "--needle-axis",
+        help="needle direction hub->tip in the tip frame: x, -z, "
+        "or 'ax,ay,az' (default: the robot's, or +z)",
+    )
+    parser.add_argument(
+        "--home",
+        help="home pose: joint values in deg (revolute) / mm (prismatic) of the chain to the "
+        "tip, comma list in joint order or name=value pairs",
+    )
+    parser.add_argument(
+        "--instrument",
+        help="instrument parameters, comma separated (default: the robot's, or the x y z of the "
+        "fixed joints between the last movable joint and the tip frame)",
+    )
+    parser.add_argument(
+        "--needle-length-mm", type=float, help="shoulder-to-tip length (default 35)"
+    )
+    parser.add_argument(
+        "--rcm-distance-mm", type=float, help="RCM distance from the tip (default 20)"
+    )
+
+
+def robot_setup(robot: str, spec_file: str | None = None, **overrides) -> RobotSetup:  # noqa: ANN003
+    """:func:`~rcmcal.robot.resolve.resolve_robot`, reading a YAML robot spec when given or when
+    ROBOT is one."""
+    from rcmcal.robot.resolve import resolve_robot
+
+    if not spec_file and robot.endswith((".yaml", ".yml")):
+        spec_file = robot
+    spec = None
+    if spec_file:
+        from rcmcal.robot.spec import load_robot_spec
+
+        spec = load_robot_spec(spec_file)
+    return resolve_robot(robot, spec=spec, **overrides)
+
+
+def description_from_args(args: argparse.Namespace) -> DescriptionOptions:
+    """The xacro arguments and package paths of the command line."""
+    from rcmcal.robot.description import DescriptionOptions, parse_xacro_arg
+
+    return DescriptionOptions(
+        tuple(parse_xacro_arg(a) for a in getattr(args, "xacro_arg", None) or ()),
+        tuple(getattr(args, "package_path", None) or ()),
+    )
+
+
+def robot_from_args(args: argparse.Namespace) -> RobotSetup:
+    """The robot of a command line; library argument errors are shown with their flags."""
+    try:
+        setup = _robot_setup_from_args(args)
+    except ArgumentError as exc:
+        raise RcmcalError(f"--{exc.argument.replace('_', '-')}: {exc.message}") from None
+    if getattr(args, "urdf", None):
+        from rcmcal.analysis.protocol import with_software_urdf
+
+        setup = with_software_urdf(setup, args.urdf)
+    return setup
+
+
+def _robot_setup_from_args(args: argparse.Namespace) -> RobotSetup:
+    mm = lambda v: None if v is None else v * 1e-3  # noqa: E731
+    instrument = (
+        [n.strip() for n in args.instrument.split(",") if n.strip()] if args.instrument else None
+    )
+    return robot_setup(
+        args.robot,
+        getattr(args, "spec", None),
+        tip_frame=args.tip_frame,
+        needle_axis=args.needle_axis,
+        home=args.home,
+        needle_length_m=mm(args.needle_length_mm),
+        rcm_distance_m=mm(args.rcm_distance_mm),
+        instrument=instrument,
+        description=description_from_args(args),
+    )

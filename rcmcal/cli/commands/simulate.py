@@ -1,0 +1,139 @@
+"""``rcmcal simulate``: render the camera frames of one maneuver of a perturbed robot."""
+
+from __future__ import annotations
+
+import argparse
+
+from rcmcal.cli.commands.argtypes import finite, integer, positive, seed
+from rcmcal.cli.commands.robot_args import add_robot_arguments
+from rcmcal.io import print_json
+from rcmcal.sim.world import (
+    CAMERA_HEIGHT,
+    CAMERA_PIXEL_SIZE_MM,
+    CAMERA_WIDTH,
+    CAMERA_WORKING_DISTANCE_MM,
+    MAX_FRAMES,
+    MAX_IMAGE_SIZE,
+    MIN_FRAMES,
+    MIN_IMAGE_SIZE,
+)
+
+IMAGE_SIZE = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
+#: Largest camera tilt, degrees (beyond it the plane is seen too obliquely to measure).
+MAX_TILT_DEG = 60.0
+
+
+def _tilt(text: str) -> tuple[float, float]:
+    """``AX,AY`` in degrees, each within +-MAX_TILT_DEG."""
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"{text!r} is not AX,AY (two angles in degrees)")
+    angles = tuple(finite(p) for p in parts)
+    if any(abs(a) > MAX_TILT_DEG for a in angles):
+        raise argparse.ArgumentTypeError(f"{text!r}: each angle within +-{MAX_TILT_DEG:g} deg")
+    return angles
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    sm = sub.add_parser(
+        "simulate",
+        help="render the camera frames of one maneuver of a (perturbed) robot",
+        description="Render the frames of one pivot maneuver of the physical robot (nominal "
+        "plus --perturb) driven by the nominal software model; writes DIR/frame_0000.png ... "
+        "and DIR/truth.json computed from the geometry.",
+    )
+    add_robot_arguments(sm)
+    sm.add_argument("--plane", required=True, help="working plane name (see `rcmcal protocol`)")
+    sm.add_argument(
+        "--perturb",
+        default="",
+        help="physical errors NAME=VALUE,... (mm, or degrees for angular parameters)",
+    )
+    sm.add_argument("--seed", type=seed, default=0, help="noise seed (default 0)")
+    sm.add_argument(
+        "--frames",
+        type=integer(MIN_FRAMES, MAX_FRAMES),
+        default=60,
+        help=f"number of frames (default 60, at least {MIN_FRAMES})",
+    )
+    sm.add_argument(
+        "--width", type=IMAGE_SIZE, default=CAMERA_WIDTH, help=f"image width ({CAMERA_WIDTH})"
+    )
+    sm.add_argument(
+        "--height", type=IMAGE_SIZE, default=CAMERA_HEIGHT, help=f"image height ({CAMERA_HEIGHT})"
+    )
+    sm.add_argument(
+        "--pixel-size-mm",
+        type=positive,
+        default=CAMERA_PIXEL_SIZE_MM,
+        help=f"mm per pixel at the plane ({CAMERA_PIXEL_SIZE_MM:g})",
+    )
+    sm.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
+    lens = sm.add_argument_group("the simulated camera's lens and view (pinhole)")
+    lens.add_argument(
+        "--working-distance-mm",
+        type=positive,
+        default=CAMERA_WORKING_DISTANCE_MM,
+        help=f"the camera's distance from the plane ({CAMERA_WORKING_DISTANCE_MM:g})",
+    )
+    lens.add_argument(
+        "--tilt-deg",
+        type=_tilt,
+        default=(0.0, 0.0),
+        metavar="AX,AY",
+        help="tilt the camera about its x and y axes (degrees; 0,0)",
+    )
+    lens.add_argument("--k1", type=finite, default=0.0, help="radial lens distortion k1 (0)")
+    lens.add_argument(
+        "--solids", action="store_true", help="needle and hub as cylinders in perspective"
+    )
+    sm.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder")
+    sm.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the frame_*.png and truth.json of an earlier run in DIR",
+    )
+    sm.add_argument("--json", action="store_true", help="print truth.json's content")
+    sm.set_defaults(func=run_simulate)
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from rcmcal.cli.commands.robot_args import robot_from_args
+    from rcmcal.sim.world import (
+        CameraSettings,
+        ManeuverFrames,
+        check_frame_folder,
+        parse_perturbation,
+        simulate_maneuver,
+    )
+
+    check_frame_folder(Path(args.output), args.overwrite)  # before the robot is resolved
+    setup = robot_from_args(args)
+    job = ManeuverFrames(
+        plane=args.plane,
+        frames=args.frames,
+        amplitude_deg=args.amplitude_deg,
+        camera=CameraSettings(
+            args.width,
+            args.height,
+            args.pixel_size_mm,
+            working_distance_mm=args.working_distance_mm,
+            tilt_deg=args.tilt_deg,
+            k1=args.k1,
+            solids=args.solids,
+        ),
+        seed=args.seed,
+        perturbation=parse_perturbation(setup, args.perturb),
+    )
+    truth = simulate_maneuver(setup, job, args.output, overwrite=args.overwrite)
+    if args.json:
+        print_json(truth)
+    else:
+        print(
+            f"wrote {truth['frames']} frames to {args.output}: RCM {truth['rcm_to_tip_mm']:.3f} mm "
+            f"from the tip, deviation {truth['deviation_deg']:+.3f} deg (truth.json; the true "
+            f"camera file: {truth['camera_file']})"
+        )
+    return 0

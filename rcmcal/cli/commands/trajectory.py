@@ -1,0 +1,86 @@
+"""``rcmcal trajectory``: the joint trajectory of one plane's pivot maneuver, as CSV."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import sys
+import warnings
+from typing import TYPE_CHECKING
+
+from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
+from rcmcal.geometry.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
+from rcmcal.io import atomic_write_text
+
+if TYPE_CHECKING:
+    from rcmcal.robot.rcm import Maneuver
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "trajectory",
+        help="export the joint trajectory of a software-RCM pivot maneuver (CSV)",
+        description="Joint trajectory of a symmetric pivot about the RCM point in one plane: "
+        "one row per sample with the time, the commanded angle and every joint (rad or m).",
+    )
+    add_robot_arguments(parser)
+    parser.add_argument(
+        "--plane", required=True, help="working plane (e.g. xz; see `rcmcal protocol`)"
+    )
+    parser.add_argument("--amplitude-deg", type=float, default=math.degrees(DEFAULT_AMPLITUDE_RAD))
+    parser.add_argument("--repetitions", type=int, default=DEFAULT_REPETITIONS)
+    parser.add_argument("--samples-per-cycle", type=int, default=60)
+    parser.add_argument(
+        "--joint-limits",
+        metavar="FILE",
+        help="MoveIt-style joint_limits.yaml: the times are slowed to fit its acceleration "
+        "(rad/s^2, m/s^2) and velocity limits too",
+    )
+    parser.add_argument("-o", "--output", help="CSV file (default: stdout)")
+    parser.set_defaults(func=run)
+
+
+def maneuver_csv(maneuver: Maneuver) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["time_s", "angle_deg", *maneuver.joint_names])
+    for t, angle, q in zip(maneuver.times_s, maneuver.angles_rad, maneuver.q):
+        writer.writerow([f"{t:.6f}", f"{math.degrees(angle):.9f}", *(repr(float(v)) for v in q)])
+    return buffer.getvalue()
+
+
+def run(args: argparse.Namespace) -> int:
+    setup = robot_from_args(args)
+    spec = setup.plane_spec(args.plane)
+    limits = None
+    if args.joint_limits:
+        from rcmcal.robot.limits import load_joint_limits
+
+        limits = load_joint_limits(args.joint_limits).check(setup.model)
+    controller = setup.controller()
+    maneuver = controller.maneuver(
+        spec.name,
+        spec.normal,
+        amplitude_rad=math.radians(args.amplitude_deg),
+        repetitions=args.repetitions,
+        samples_per_cycle=args.samples_per_cycle,
+        joint_limits=limits,
+    )
+    if maneuver.velocity_stretch > 1.0:
+        warnings.warn(
+            f"the maneuver runs {maneuver.velocity_stretch:.2f} times slower than planned so that "
+            f"joint {maneuver.limiting_joint!r} stays within its {maneuver.limited_by} limit",
+            stacklevel=1,
+        )
+    text = maneuver_csv(maneuver)
+    if args.output:
+        atomic_write_text(args.output, text)
+        print(
+            f"wrote {len(maneuver.q)} samples of plane {spec.name} to {args.output}",
+            file=sys.stderr,
+        )
+    else:
+        sys.stdout.write(text)
+    return 0

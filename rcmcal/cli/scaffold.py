@@ -1,0 +1,525 @@
+"""``rcmcal new-plugin``: scaffold a pip-installable robot plugin package from a URDF.
+
+The package (``rcmcal-NAME/``) holds a pyproject with the ``rcmcal`` entry point, the robot
+module (a :class:`~rcmcal.plugin.specs.RobotSpec` whose every field is filled with what can be
+derived from the URDF, the choices only the author can make marked ``TODO(author)``), the URDF
+as package data found with :mod:`importlib.resources`, a test that runs
+:func:`rcmcal.testing.check_plugin`, and a README.
+
+What is derived (the bare-URDF defaults of :func:`rcmcal.robot.setup.resolve_robot`): the tip frame
+(the end of the longest chain), the needle axis (+z of the tip frame), a well-conditioned home
+pose within the joint limits, the planes (from the needle at home), and candidate instrument
+parameters (the translations of the fixed joints between the last movable joint and the tip).
+
+Names from the URDF (robot, links, joints) are data, never code: they enter the generated
+Python only as ``repr`` literals, and comments and the README only as ``ascii`` literals (one
+line, quoted, escaped), whatever they hold (newlines, quotes, backslashes, unicode). Every
+generated module is parsed back and its values compared with what was meant before anything is
+written; the package is built in a temporary folder and moved into place whole.
+"""
+
+from __future__ import annotations
+
+import ast
+import keyword
+import os
+import re
+import shutil
+import tempfile
+import textwrap
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rcmcal import __version__
+from rcmcal.errors import RcmcalError
+from rcmcal.plugin.specs import RobotSpec
+from rcmcal.robot.model import RobotModel
+from rcmcal.units import joint_scale, joint_unit
+
+NAME_PATTERN = re.compile(r"^[a-z][a-z0-9]*([-_][a-z0-9]+)*$")
+#: Longest robot name accepted: it names a folder, a distribution and a module.
+MAX_NAME_LENGTH = 64
+#: Longest file name kept for the packaged URDF (the rest of the name is cut).
+MAX_URDF_NAME = 100
+#: Decimal places of the home pose written into the robot module (degrees or mm).
+HOME_DECIMALS = 3
+
+
+class ScaffoldError(RcmcalError):
+    """The plugin cannot be scaffolded: bad name, unusable URDF, output folder not empty."""
+
+
+@dataclass
+class ScaffoldResult:
+    """What :func:`scaffold_plugin` wrote and derived."""
+
+    directory: Path
+    distribution: str
+    module: str
+    robot: str
+    spec: RobotSpec
+    files: list[Path] = field(default_factory=list)
+    todos: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+def names_for(name: str) -> tuple[str, str]:
+    """(distribution, import name) of the plugin package for robot ``name``."""
+    if len(name) > MAX_NAME_LENGTH:
+        raise ScaffoldError(
+            f"robot name {name[:20]!r}... is {len(name)} characters long; use at most "
+            f"{MAX_NAME_LENGTH}"
+        )
+    if not NAME_PATTERN.match(name):
+        raise ScaffoldError(
+            f"robot name {name!r}: use lowercase letters and digits, words joined by - or _ "
+            "(e.g. ur5-needle), starting with a letter"
+        )
+    stem = name.replace("_", "-")
+    distribution = f"rcmcal-{stem}"
+    module = "rcmcal_" + stem.replace("-", "_")
+    if keyword.iskeyword(module) or not module.isidentifier():  # pragma: no cover - defensive
+        raise ScaffoldError(f"robot name {name!r} gives no valid Python module name")
+    return distribution, module
+
+
+def chain_links(urdf_text: str, frame: str) -> list[str]:
+    """The links from the root to link (or joint) ``frame``, root first (a URDF that
+    :class:`~rcmcal.robot.model.RobotModel` has already loaded)."""
+    parent_of, child_of = {}, {}
+    for joint in ET.fromstring(urdf_text).findall("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is not None and child is not None:
+            parent_of[child.get("link")] = parent.get("link")
+            child_of[joint.get("name")] = child.get("link")
+    link = child_of.get(frame, frame) if frame not in parent_of else frame
+    chain = [link]
+    while chain[-1] in parent_of and len(chain) <= len(parent_of):
+        chain.append(parent_of[chain[-1]])
+    return chain[::-1]
+
+
+def _check_output(directory: Path) -> None:
+    if directory.exists():
+        if not directory.is_dir():
+            raise ScaffoldError(f"{directory} exists and is not a folder; choose another with -o")
+        if any(directory.iterdir()):
+            raise ScaffoldError(
+                f"{directory} exists and is not empty; refusing to overwrite it "
+                "(choose another folder with -o, or remove it)"
+            )
+
+
+def derive_spec(
+    name: str,
+    urdf: Path,
+    tip_frame: str | None = None,
+    needle_axis: str | None = None,
+) -> tuple[RobotSpec, RobotModel]:
+    """The robot spec derived from a bare URDF (SI units; the URDF path as given)."""
+    from rcmcal.plugin.manager import empty_registry
+    from rcmcal.robot.setup import resolve_robot
+
+    model = RobotModel.load(urdf)
+    setup = resolve_robot(
+        str(urdf), tip_frame=tip_frame, needle_axis=needle_axis, registry=empty_registry()
+    )
+    home = {}
+    for joint_name, value in zip(model.joint_names, setup.home):
+        scale = joint_scale(model.movable_joint(joint_name).type)
+        home[joint_name] = round(value / scale, HOME_DECIMALS) * scale  # as the file shows it
+    spec = RobotSpec(
+        name=name,
+        description=f"{_one_line(model.name)} ({model.dof}-DoF) from {_one_line(urdf.name)}",
+        urdf=str(urdf),
+        tip_frame=setup.spec.tip_frame,
+        needle_axis=tuple(float(v) for v in setup.spec.needle_axis),
+        home=home,
+        aliases={},
+        instrument_parameters=setup.spec.instrument_parameters,
+        planes=(),
+    )
+    return spec, model
+
+
+def _one_line(text: str, limit: int = 60) -> str:
+    """``text`` with its whitespace runs (newlines included) as single spaces, cut to
+    ``limit`` characters: fit for a one-line description."""
+    flat = " ".join(str(text).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+def packaged_urdf_name(urdf: Path) -> str:
+    """The URDF's file name inside the package: safe characters only, ``.urdf`` at the end."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", urdf.name).strip("._") or "robot"
+    stem = stem.removesuffix(".urdf")[:MAX_URDF_NAME]
+    return f"{stem}.urdf"
+
+
+def scaffold_plugin(
+    name: str,
+    urdf: str | Path,
+    output: str | Path | None = None,
+    tip_frame: str | None = None,
+    needle_axis: str | None = None,
+) -> ScaffoldResult:
+    """Write the plugin package for robot ``name`` from ``urdf`` into ``output``
+    (default ``./rcmcal-NAME``). Refuses an existing non-empty folder; writes nothing unless
+    the whole package is written."""
+    from rcmcal.plugin.manager import default_registry
+    from rcmcal.testing import check_robot_spec
+
+    distribution, module = names_for(name)
+    directory = Path(output) if output is not None else Path(distribution)
+    _check_output(directory)
+    urdf = Path(urdf)
+    if not urdf.is_file():
+        raise ScaffoldError(f"URDF file not found: {urdf}")
+    if name in default_registry().robots:
+        raise ScaffoldError(
+            f"a robot named {name!r} is already registered (see `rcmcal robots`); "
+            "two plugins registering one name conflict, so choose another name"
+        )
+    spec, model = derive_spec(name, urdf, tip_frame, needle_axis)
+    report = check_robot_spec(spec, raise_on_failure=False)
+    urdf_name = packaged_urdf_name(urdf)
+    robot_module = _robot_module(name, spec, model, urdf, urdf_name)
+    _verify_module(robot_module, _expected_values(spec, urdf_name))
+    files = {
+        Path("pyproject.toml"): _pyproject(name, distribution, module),
+        Path("src", module, "__init__.py"): robot_module,
+        Path("tests", f"test_{module}.py"): _test_module(name, module),
+        Path("README.md"): _readme(name, distribution, module, urdf_name, spec),
+    }
+    written = _write_package(directory, files, urdf, Path("src", module, "urdf", urdf_name))
+    result = ScaffoldResult(directory, distribution, module, name, spec, written)
+    result.warnings = [*report.problems, *report.warnings]
+    result.todos = [
+        line.strip()
+        for line in robot_module.splitlines()
+        if "TODO(author)" in line and line.strip().startswith("#")
+    ]
+    return result
+
+
+def _write_package(directory: Path, files: dict[Path, str], urdf: Path, urdf_to: Path) -> list:
+    """Write ``files`` (relative paths) and the URDF into a temporary folder beside
+    ``directory``, then move it into place: a failure leaves nothing behind."""
+    parent = directory.absolute().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{directory.name[:40]}.", dir=parent))
+    except OSError as exc:
+        raise ScaffoldError(f"cannot write {directory}: {exc.strerror or exc}") from None
+    try:
+        (staging / urdf_to).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(urdf, staging / urdf_to)
+        for relative, text in files.items():
+            (staging / relative).parent.mkdir(parents=True, exist_ok=True)
+            (staging / relative).write_text(text, encoding="utf-8")
+        if directory.is_dir():  # empty (checked): replaced by the finished package
+            directory.rmdir()
+        os.replace(staging, directory)
+    except OSError as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise ScaffoldError(f"cannot write {directory}: {exc.strerror or exc}") from None
+    return [directory / urdf_to, *(directory / relative for relative in files)]
+
+
+def _expected_values(spec: RobotSpec, urdf_name: str) -> dict[str, object]:
+    """What the generated robot module's literals must evaluate to."""
+    return {
+        "ROBOT_NAME": spec.name,
+        "URDF_FILE": urdf_name,
+        "DESCRIPTION": spec.description,
+        "TIP_FRAME": spec.tip_frame,
+        "INSTRUMENT_PARAMETERS": tuple(spec.instrument_parameters),
+        "HOME": list(spec.home),  # the keys; the values are rounded for people
+    }
+
+
+#: The only statements and functions a generated robot module holds at its top level.
+_ALLOWED_STATEMENTS = (ast.Expr, ast.Import, ast.ImportFrom, ast.Assign, ast.AnnAssign)
+_ALLOWED_FUNCTIONS = frozenset({"urdf_path", "home_si", "rcmcal_robots"})
+
+
+def _verify_module(text: str, expected: dict[str, object]) -> None:
+    """Parse the generated module back: only docstring, imports, literal assignments and
+    functions at its top level, and each literal equal to what was meant."""
+    try:
+        tree = ast.parse(text)
+    except SyntaxError as exc:  # pragma: no cover - a template bug, never the user's input
+        raise ScaffoldError(f"generated robot module does not parse: {exc}") from None
+    values = {}
+    for index, node in enumerate(tree.body):
+        if isinstance(node, ast.FunctionDef) and node.name in _ALLOWED_FUNCTIONS:
+            continue
+        is_docstring = index == 0 and isinstance(node, ast.Expr)
+        if not isinstance(node, _ALLOWED_STATEMENTS) or (
+            isinstance(node, ast.Expr) and not is_docstring
+        ):
+            raise ScaffoldError(
+                f"generated robot module: unexpected statement at line {node.lineno}"
+            )
+        if isinstance(node, ast.Assign | ast.AnnAssign):
+            target = node.targets[0] if isinstance(node, ast.Assign) else node.target
+            values[target.id] = ast.literal_eval(node.value)
+    for key, value in expected.items():
+        got = list(values.get(key, {})) if key == "HOME" else values.get(key)
+        if got != value:  # pragma: no cover - a template bug, never the user's input
+            raise ScaffoldError(f"generated robot module: {key} is {got!r}, not {value!r}")
+
+
+# -- templates ---------------------------------------------------------------------------
+
+
+def _pyproject(name: str, distribution: str, module: str) -> str:
+    return f"""\
+[build-system]
+requires = ["setuptools>=61"]
+build-backend = "setuptools.build_meta"
+
+[project]
+name = "{distribution}"
+version = "0.1.0"
+description = "rcmcal robot plugin: {name}"
+readme = "README.md"
+requires-python = ">=3.10"
+dependencies = ["rcmcal>=0.1"]
+
+[project.optional-dependencies]
+test = ["pytest>=7"]
+
+# The entry point rcmcal discovers: `rcmcal robots` lists the robot once this is installed.
+[project.entry-points.rcmcal]
+{name} = "{module}"
+
+[tool.setuptools.packages.find]
+where = ["src"]
+
+[tool.setuptools.package-data]
+{module} = ["urdf/*.urdf"]
+"""
+
+
+def _q(text: str) -> str:
+    """A Python string literal of ``text`` (``repr``: one line, every quote and control
+    character escaped), safe for any name from a URDF; double-quoted when that needs no
+    escape, as ``ruff format`` writes it."""
+    literal = repr(str(text))
+    if literal.startswith("'") and "'" not in text and '"' not in text:
+        literal = f'"{literal[1:-1]}"'
+    return literal
+
+
+def _shown(text: str) -> str:
+    """``text`` for comments and the README: quoted, escaped, ASCII, on one line."""
+    return ascii(str(text))
+
+
+def _str_tuple(items: list[str]) -> str:
+    inner = ", ".join(_q(item) for item in items)
+    return f"({inner},)" if len(items) == 1 else f"({inner})"
+
+
+def _fmt(value: float) -> str:
+    text = f"{value:.{HOME_DECIMALS}f}".rstrip("0")
+    return text + "0" if text.endswith(".") else text
+
+
+def _vector(values) -> str:  # noqa: ANN001
+    return "(" + ", ".join(repr(round(float(v), 12) + 0.0) for v in values) + ")"
+
+
+def _home_lines(spec: RobotSpec, model: RobotModel) -> tuple[list[str], list[str]]:
+    """The lines of the HOME dict (degrees or mm, the limits in a comment) and the names of
+    the prismatic joints."""
+    lines, prismatic = [], []
+    for k, joint_name in enumerate(model.joint_names):
+        kind = model.movable_joint(joint_name).type
+        if kind == "prismatic":
+            prismatic.append(joint_name)
+        scale, unit = joint_scale(kind), joint_unit(kind)
+        value = spec.home[joint_name] / scale
+        lo, hi = model.lower[k] / scale, model.upper[k] / scale
+        limits = "continuous" if kind == "continuous" else f"limits [{lo:.1f}, {hi:.1f}] {unit}"
+        lines.append(f"    {_q(joint_name)}: {_fmt(value)},  # {limits}")
+    return lines, prismatic
+
+
+def _robot_module(name: str, spec: RobotSpec, model: RobotModel, urdf: Path, urdf_name: str) -> str:
+    from rcmcal.geometry.plane import derive_plane_specs
+    from rcmcal.robot.rcm import Needle
+
+    needle = Needle(model, spec.tip_frame, spec.needle_axis)
+    state = needle.state(model.configuration(spec.home))
+    planes = derive_plane_specs(state.direction)
+    home_lines, prismatic = _home_lines(spec, model)
+    chain = chain_links(urdf.read_text(encoding="utf-8"), spec.tip_frame)
+    tool_links = "\n".join(f"#   {_shown(link)}" for link in chain[-4:])
+    instrument = "".join(f"    {_q(p)},\n" for p in spec.instrument_parameters)
+    alias_examples = "".join(
+        f"    # 't{k}': {_shown(p)},\n" for k, p in enumerate(spec.instrument_parameters, start=1)
+    )
+    plane_lines = "\n".join(f"#   {p.name}: normal {_vector(p.normal)}" for p in planes)
+    tip = ", ".join(f"{v * 1e3:.1f}" for v in state.tip)
+    direction = ", ".join(f"{v:+.3f}" for v in state.direction)
+    return f'''\
+"""rcmcal robot plugin: {name}.
+
+Generated by ``rcmcal new-plugin`` (rcmcal {__version__}) from a URDF with {model.dof} movable
+joints (the URDF's file and robot names are in the comment below). Every value below was
+derived from the URDF; the lines marked ``TODO(author)`` are decisions only you can make. Run
+``pytest`` after each change: it runs rcmcal's contract check (:func:`rcmcal.testing.check_plugin`).
+
+Units: :class:`~rcmcal.plugin.specs.RobotSpec` takes SI (metres, radians), as URDF does.
+``HOME`` below is in degrees (millimetres for prismatic joints), the needle in millimetres;
+both are converted in :func:`rcmcal_robots`.
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+
+import rcmcal
+from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+
+# From the URDF file {_shown(urdf.name)}, robot {_shown(model.name)}.
+ROBOT_NAME = {_q(name)}
+URDF_FILE = {_q(urdf_name)}  # package data: the folder urdf/ beside this module
+
+# TODO(author): one line shown by `rcmcal robots`.
+DESCRIPTION = {_q(spec.description)}
+
+# TODO(author): the frame at the needle tip. Derived: the end of the URDF's longest chain,
+# whose last links are
+{tool_links}
+# Add a fixed joint and a link for your needle's tip to the URDF if it has none; name it here.
+TIP_FRAME = {_q(spec.tip_frame)}
+
+# TODO(author): the needle direction, hub -> tip, in TIP_FRAME (a unit vector). Derived: +z.
+NEEDLE_AXIS = {_vector(spec.needle_axis)}
+
+# TODO(author): the pose the calibration starts from: degrees for revolute joints,
+# millimetres for prismatic ones. Derived: a well-conditioned pose inside the joint limits
+# (rcmcal.robot.setup.well_conditioned_home), where the needle can move in all five task
+# directions. There the needle tip is at ({tip}) mm, pointing ({direction}).
+# Replace it with your robot's working pose, away from singularities and the joint limits.
+HOME = {{
+{chr(10).join(home_lines)}
+}}
+PRISMATIC_JOINTS = {_str_tuple(prismatic)}  # joints whose HOME value is in millimetres
+
+# TODO(author): short names for the parameters you talk about (a paper's d1, d2, ...).
+# Every parameter is "<urdf joint>.<component>", component one of x y z roll pitch yaw offset.
+ALIASES: dict[str, str] = {{
+{alias_examples}}}
+
+# TODO(author): the parameters a new instrument (needle holder, cannula) changes: the ones a
+# calibration adjusts (aliases allowed). Derived: the translations of the fixed joints between
+# the last movable joint and the tip frame.
+INSTRUMENT_PARAMETERS = (
+{instrument})
+
+# TODO(author): fix the two working planes once your camera views are set up, e.g.
+# (PlaneSpec("xz", (0.0, 1.0, 0.0)), PlaneSpec("yz", (1.0, 0.0, 0.0))); each normal (world
+# frame) must be perpendicular to the needle at home. Empty: derived from the needle at home,
+# which at the home pose above gives
+{plane_lines}
+PLANES: tuple[PlaneSpec, ...] = ()
+
+# TODO(author): your needle: shoulder-to-tip length, and the RCM distance from the tip (mm).
+NEEDLE_LENGTH_MM = {_fmt(spec.needle_length_m * 1e3)}
+RCM_DISTANCE_MM = {_fmt(spec.rcm_distance_m * 1e3)}
+
+
+def urdf_path() -> str:
+    """The packaged URDF, found with importlib.resources (wheel and editable install alike)."""
+    return str(resources.files(__name__) / "urdf" / URDF_FILE)
+
+
+def home_si() -> dict[str, float]:
+    """HOME in SI units (radians, metres)."""
+    return {{
+        joint: value * 1e-3 if joint in PRISMATIC_JOINTS else math.radians(value)
+        for joint, value in HOME.items()
+    }}
+
+
+@rcmcal.hookimpl
+def rcmcal_robots() -> list[RobotSpec]:
+    return [
+        RobotSpec(
+            name=ROBOT_NAME,
+            description=DESCRIPTION,
+            urdf=urdf_path(),
+            tip_frame=TIP_FRAME,
+            needle_axis=NEEDLE_AXIS,
+            home=home_si(),
+            aliases=ALIASES,
+            instrument_parameters=INSTRUMENT_PARAMETERS,
+            planes=PLANES,
+            needle_length_m=NEEDLE_LENGTH_MM * 1e-3,
+            rcm_distance_m=RCM_DISTANCE_MM * 1e-3,
+        )
+    ]
+'''
+
+
+def _test_module(name: str, module: str) -> str:
+    return f'''\
+"""Tests of the {name} plugin, with rcmcal's test kit (rcmcal.testing)."""
+
+from rcmcal.testing import check_plugin, registry_with
+
+import {module}
+
+
+def test_the_plugin_registers_the_robot():
+    registry = registry_with({module})  # only this plugin, no installed entry points
+    assert {_q(name)} in registry.robots
+
+
+def test_the_robot_meets_the_contract():
+    # URDF loads, tip frame exists, home within limits, maneuvers reachable in both planes
+    check_plugin({module})
+'''
+
+
+def _readme(name: str, distribution: str, module: str, urdf_name: str, spec: RobotSpec) -> str:
+    return textwrap.dedent(
+        f"""\
+        # {distribution}
+
+        An rcmcal robot plugin: registers the robot `{name}`
+        (URDF `src/{module}/urdf/{urdf_name}`) through the `rcmcal` entry-point group.
+        Scaffolded by `rcmcal new-plugin`.
+
+        ## Finish it
+
+        The robot module `src/{module}/__init__.py` holds values derived from the URDF.
+        Decide each line marked `TODO(author)`:
+
+        - `TIP_FRAME` (derived: {_shown(spec.tip_frame)}, the end of the longest chain) and
+          `NEEDLE_AXIS` (derived: +z of the tip frame);
+        - `HOME`, in degrees (mm for prismatic joints), derived: a well-conditioned pose;
+        - `ALIASES` and `INSTRUMENT_PARAMETERS` (derived: the tool's fixed-joint translations);
+        - `PLANES` (derived from the needle at home), `NEEDLE_LENGTH_MM`, `RCM_DISTANCE_MM`.
+
+        Only the URDF's kinematics are used: meshes are not copied and not needed.
+
+        ## Install, check, use
+
+        ```sh
+        pip install -e '.[test]'
+        python -m pytest          # rcmcal.testing's contract check
+        rcmcal robots             # lists {name}
+        rcmcal protocol {name}    # the calibration protocol
+        rcmcal trajectory {name} --plane PLANE -o traj.csv
+        ```
+
+        See rcmcal's `docs/plugins.md` for every hook and `docs/user-guide.md` to calibrate.
+        """
+    )

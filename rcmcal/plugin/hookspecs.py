@@ -1,0 +1,114 @@
+"""Every hook of rcmcal's plugin system (pluggy project name ``rcmcal``).
+
+A plugin is a module (or object) with functions named like the hooks below, decorated with
+:data:`rcmcal.hookimpl`, and registered through the entry-point group ``rcmcal``::
+
+    [project.entry-points.rcmcal]
+    myrobot = "myrobot_plugin"
+
+Each hook returns a list of typed descriptors (:mod:`rcmcal.plugin.specs`); names must be unique
+across all installed plugins. This module is the one list of hooks: :func:`rcmcal.plugin.manager.hooks`
+reads each hook's name (``rcmcal_<kind>s``, filling the registry table ``<kind>s``) and its
+descriptor type (the return annotation) from the functions below. See docs/plugins.md.
+"""
+
+from __future__ import annotations
+
+import pluggy
+
+from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
+from rcmcal.plugin.specs import DriverSpec, RobotSpec, SegmenterSpec
+
+hookspec = pluggy.HookspecMarker("rcmcal")
+
+
+@hookspec
+def rcmcal_robots() -> list[RobotSpec]:
+    """Register robots.
+
+    Returns:
+        A list of :class:`~rcmcal.plugin.specs.RobotSpec`, one per robot.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_robots():
+            return [RobotSpec(name="myarm", description="6-DoF arm with a needle",
+                              urdf=str(Path(__file__).with_name("myarm.urdf")),
+                              tip_frame="needle_tip", instrument_parameters=("tool.z",))]
+    """
+
+
+@hookspec
+def rcmcal_segmenters() -> list[SegmenterSpec]:
+    """Register segmentation backends that find the needle and its shoulder in a frame.
+
+    Returns:
+        A list of :class:`~rcmcal.plugin.specs.SegmenterSpec`. ``factory()`` returns an object
+        with ``segment(image) -> rcmcal.vision.segment.Segmentation``.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_segmenters():
+            return [SegmenterSpec(name="mynet", description="my network",
+                                  factory=MyNetSegmenter, requires=("onnxruntime",))]
+    """
+
+
+@hookspec
+def rcmcal_drivers() -> list[DriverSpec]:
+    """Register robot drivers that execute maneuvers and return camera frames.
+
+    Returns:
+        A list of :class:`~rcmcal.plugin.specs.DriverSpec`. ``factory(setup=RobotSetup,
+        **options)`` returns a session with ``robot.execute(joint_names, times_s, q)`` and
+        ``cameras.start(plane)``, ``cameras.stop() -> frames``, ``cameras.pixel_size_mm(plane)``
+        (see :class:`rcmcal.calibration.DriverSession` and docs/calibration.md).
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_drivers():
+            return [DriverSpec(name="myrobot", description="my lab's robot over TCP",
+                               factory=MyRobotDriver)]
+    """
+
+
+@hookspec
+def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
+    """Register camera drivers (one camera per working plane).
+
+    Returns:
+        A list of :class:`~rcmcal.plugin.driver_specs.CameraDriverSpec`. ``factory(**options)``
+        returns a :class:`~rcmcal.drivers.frames.CameraDriver`: ``open()``, ``close()``,
+        ``grab(count, timeout_s) -> [Frame]``, ``start()``, ``stop() -> [Frame]``. Declare
+        every option (:class:`~rcmcal.drivers.options.DriverOption`); values arrive typed.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_camera_drivers():
+            return [CameraDriverSpec(name="mycam", description="my lab's camera",
+                                     factory=MyCamera,
+                                     options=(DriverOption("ip", "str", help="address"),))]
+    """
+
+
+@hookspec
+def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
+    """Register robot drivers that execute joint trajectories.
+
+    Returns:
+        A list of :class:`~rcmcal.plugin.driver_specs.RobotDriverSpec`. ``factory(setup=RobotSetup,
+        **options)`` returns an object with ``execute(joint_names, times_s, q) -> q_actual``
+        (rad or m per joint, one row per sample); it must refuse what it cannot do safely.
+
+    Example::
+
+        @rcmcal.hookimpl
+        def rcmcal_robot_drivers():
+            return [RobotDriverSpec(name="myrobot", description="my robot over TCP",
+                                    factory=MyRobot,
+                                    options=(DriverOption("host", "str", help="controller"),))]
+    """

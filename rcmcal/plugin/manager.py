@@ -1,0 +1,341 @@
+"""The plugin manager: discovery through the ``rcmcal`` entry-point group, registries by name.
+
+Hooks are the functions of :mod:`rcmcal.plugin.hookspecs`; a plugin implements one by decorating a
+function of that name with :data:`rcmcal.hookimpl`. rcmcal calls it through pluggy's hook
+caller (``manager.hook.rcmcal_robots()``) of a manager holding that plugin alone, one plugin at
+a time, so that one broken plugin never takes the others down; the registry's own manager then
+holds every plugin that passed. A plugin is skipped, with a warning, when it fails to import (any
+exception, ``SystemExit`` and ``KeyboardInterrupt`` included), implements a hook rcmcal does
+not know (``rcmcal_robot`` for ``rcmcal_robots``), or its hook raises or returns the wrong type;
+``RCMCAL_STRICT_PLUGINS=1`` turns that into an error. What a plugin prints on stdout while it is
+imported or its hooks run is captured (logged with ``-v``), so it never corrupts ``--json``. An
+undecorated function named like a hook is not a hook: it is ignored with a warning. Two plugins
+registering the same name are rejected with a message naming both distributions. See
+docs/plugins.md.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import difflib
+import importlib.metadata
+import inspect
+import io
+import logging
+import os
+import typing
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import pluggy
+
+from rcmcal.errors import PluginError, UnknownNameError
+from rcmcal.plugin import hookspecs
+from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
+from rcmcal.plugin.specs import DriverSpec, RobotSpec, SegmenterSpec
+
+log = logging.getLogger(__name__)
+
+ENTRY_POINT_GROUP = "rcmcal"
+STRICT_ENV = "RCMCAL_STRICT_PLUGINS"
+HOOK_PREFIX = "rcmcal_"
+#: What a failing plugin may raise and still be skipped rather than end the process.
+PLUGIN_FAILURES = (Exception, SystemExit, KeyboardInterrupt)
+#: Characters of a plugin's captured stdout shown in the log.
+CAPTURED_SHOWN = 200
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    """One loaded (or failed) plugin: where it comes from and what it provides."""
+
+    name: str
+    distribution: str
+    version: str
+    hooks: tuple[str, ...] = ()
+    error: str | None = None
+
+
+@dataclass
+class PluginRegistry:
+    """Loaded plugins and what they register, each name mapped to its descriptor.
+
+    Each hook ``rcmcal_<kind>s`` of :mod:`rcmcal.plugin.hookspecs` fills the table ``<kind>s``.
+    """
+
+    manager: pluggy.PluginManager
+    plugins: list[PluginInfo] = field(default_factory=list)
+    robots: dict[str, RobotSpec] = field(default_factory=dict)
+    segmenters: dict[str, SegmenterSpec] = field(default_factory=dict)
+    drivers: dict[str, DriverSpec] = field(default_factory=dict)
+    camera_drivers: dict[str, CameraDriverSpec] = field(default_factory=dict)
+    robot_drivers: dict[str, RobotDriverSpec] = field(default_factory=dict)
+    #: descriptor name -> plugin name that registered it, per kind
+    origin: dict[tuple[str, str], str] = field(default_factory=dict)
+
+    def robot(self, name: str) -> RobotSpec:
+        return _lookup(self.robots, name, "robot", "rcmcal robots")
+
+    def segmenter(self, name: str) -> SegmenterSpec:
+        return _lookup(self.segmenters, name, "segmenter", "rcmcal segmenters")
+
+    def driver(self, name: str) -> DriverSpec:
+        return _lookup(self.drivers, name, "driver", "rcmcal plugins")
+
+    def camera_driver(self, name: str) -> CameraDriverSpec:
+        return _lookup(self.camera_drivers, name, "camera driver", "rcmcal plugins")
+
+    def robot_driver(self, name: str) -> RobotDriverSpec:
+        return _lookup(self.robot_drivers, name, "robot driver", "rcmcal plugins")
+
+
+def empty_registry() -> PluginRegistry:
+    """A registry with no plugins at all (a robot given by its spec needs nothing else)."""
+    return PluginRegistry(manager=new_manager())
+
+
+def _lookup(table: dict[str, Any], name: str, kind: str, listing: str) -> Any:
+    try:
+        return table[name]
+    except KeyError:
+        known = ", ".join(sorted(table)) or "none"
+        raise UnknownNameError(
+            f"unknown {kind} {name!r} (registered: {known}; see `{listing}`)"
+        ) from None
+
+
+@dataclass(frozen=True)
+class Hook:
+    """One hookspec of :mod:`rcmcal.plugin.hookspecs`: ``rcmcal_<kind>s() -> list[<returns>]``."""
+
+    name: str
+    kind: str
+    table: str
+    returns: type
+
+
+@lru_cache(maxsize=1)
+def hooks() -> tuple[Hook, ...]:
+    """Every hook, in the order :mod:`rcmcal.plugin.hookspecs` defines them; the descriptor type each
+    returns is read from the hookspec's return annotation."""
+    manager = new_manager()
+    found = []
+    for name, function in vars(hookspecs).items():
+        if not name.startswith(HOOK_PREFIX) or manager.parse_hookspec_opts(hookspecs, name) is None:
+            continue
+        (returns,) = typing.get_args(typing.get_type_hints(function)["return"])
+        table = name.removeprefix(HOOK_PREFIX)
+        found.append(Hook(name, table.removesuffix("s"), table, returns))
+    return tuple(found)
+
+
+def hook_names() -> tuple[str, ...]:
+    """The names of every hook (from :mod:`rcmcal.plugin.hookspecs`)."""
+    return tuple(hook.name for hook in hooks())
+
+
+def new_manager() -> pluggy.PluginManager:
+    """A plugin manager with rcmcal's hookspecs and no plugins."""
+    manager = pluggy.PluginManager("rcmcal")
+    manager.add_hookspecs(hookspecs)
+    return manager
+
+
+def _strict() -> bool:
+    return os.environ.get(STRICT_ENV, "").strip() not in ("", "0", "false", "no")
+
+
+class _BrokenPlugin(Exception):
+    """A plugin that imports but cannot be used: unknown hook, a hook that raises or returns
+    something that is not its descriptor type."""
+
+
+@contextlib.contextmanager
+def _captured(plugin: str, what: str) -> Iterator[None]:
+    """Capture what a plugin prints on stdout (it would corrupt ``--json``); logged."""
+    buffer = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(buffer):
+            yield
+    finally:
+        text = buffer.getvalue()
+        if text:
+            log.info(
+                "plugin %r printed during %s (captured): %r", plugin, what, text[:CAPTURED_SHOWN]
+            )
+
+
+def _reason(exc: BaseException) -> str:
+    """One line: the exception's type and its first line (a plugin's message may be long)."""
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
+
+
+def build_registry(
+    plugins: list[tuple[Any, str, str, str]] | None = None,
+    entry_points: bool = True,
+) -> PluginRegistry:
+    """Load plugins and collect their descriptors.
+
+    Args:
+        plugins: extra ``(plugin_object, name, distribution, version)`` to register (tests,
+            :mod:`rcmcal.testing`).
+        entry_points: also discover the ``rcmcal`` entry-point group. Without it (the test
+            kit), a broken plugin raises :class:`~rcmcal.errors.PluginError` instead of being
+            skipped.
+    """
+    registry = empty_registry()
+    candidates = _load_entry_points(registry) if entry_points else []
+    candidates.extend(plugins or [])
+    for plugin, name, dist, version in candidates:
+        where = f"plugin {name!r} from {dist}"
+        try:
+            solo = _solo_manager(plugin, name, where)
+            _collect(registry, solo, plugin, name, dist)
+            _join(registry.manager, plugin, name, where)
+        except _BrokenPlugin as exc:
+            _skip(registry, PluginInfo(name, dist, version, (), str(exc)), strict=not entry_points)
+            continue
+        implemented = {caller.name for caller in solo.get_hookcallers(plugin) or []}
+        hooks_of = tuple(hook for hook in hook_names() if hook in implemented)
+        registry.plugins.append(PluginInfo(name, dist, version, hooks_of))
+    registry.manager.check_pending()  # every hook registered has a spec
+    return registry
+
+
+def _skip(
+    registry: PluginRegistry, info: PluginInfo, message: str | None = None, strict: bool = False
+) -> None:
+    """Record a plugin that cannot be used; an error in strict mode, else a warning."""
+    message = message or info.error
+    if strict or _strict():
+        raise PluginError(message)
+    warnings.warn(f"{message}; skipped", RuntimeWarning, stacklevel=3)
+    registry.plugins.append(info)
+
+
+def _load_entry_points(registry: PluginRegistry) -> list[tuple[Any, str, str, str]]:
+    """Import every plugin of the entry-point group; a failure is recorded and skipped."""
+    candidates = []
+    for ep in sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP), key=_ep_key):
+        dist = ep.dist.name if ep.dist is not None else "unknown"
+        version = ep.dist.version if ep.dist is not None else "unknown"
+        try:
+            with _captured(ep.name, "import"):
+                module = ep.load()
+        except PLUGIN_FAILURES as exc:  # a broken plugin must never break the tool
+            reason = _reason(exc)
+            message = f"plugin {ep.name!r} from {dist} failed to load ({reason})"
+            _skip(registry, PluginInfo(ep.name, dist, version, (), reason), message)
+            continue
+        candidates.append((module, ep.name, dist, version))
+    return candidates
+
+
+def _ep_key(ep: importlib.metadata.EntryPoint) -> tuple[str, str]:
+    return (ep.dist.name if ep.dist is not None else "", ep.name)
+
+
+def _solo_manager(plugin: Any, name: str, where: str) -> pluggy.PluginManager:
+    """A manager holding only ``plugin``, whose hook callers call it alone. Raises
+    :class:`_BrokenPlugin` for a hook rcmcal does not know or arguments that do not match."""
+    manager = new_manager()
+    _warn_undecorated(manager, plugin, where)
+    try:
+        manager.register(plugin, name=name)
+    except (ValueError, pluggy.PluginValidationError) as exc:
+        raise _BrokenPlugin(f"{where}: {_reason(exc)}") from None
+    known = hook_names()
+    implemented = {caller.name for caller in manager.get_hookcallers(plugin) or []}
+    for hook in sorted(implemented - set(known)):
+        close = difflib.get_close_matches(hook, known, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise _BrokenPlugin(
+            f"{where}: unknown hook {hook!r}{hint}; rcmcal's hooks are {', '.join(known)}"
+        )
+    manager.check_pending()
+    return manager
+
+
+def _join(manager: pluggy.PluginManager, plugin: Any, name: str, where: str) -> None:
+    """Register a checked plugin with the registry's manager (whose hooks call them all)."""
+    try:
+        manager.register(plugin, name=name)
+    except ValueError as exc:  # two entry points of one name
+        raise _BrokenPlugin(f"{where}: {_reason(exc)}") from None
+
+
+def _warn_undecorated(manager: pluggy.PluginManager, plugin: Any, where: str) -> None:
+    """Warn about functions named like hooks but not decorated with ``@rcmcal.hookimpl``."""
+    for attribute in dir(plugin):
+        if not attribute.startswith(HOOK_PREFIX):
+            continue
+        value = inspect.getattr_static(plugin, attribute, None)
+        if isinstance(value, staticmethod | classmethod):
+            value = value.__func__
+        if not inspect.isfunction(value):
+            continue
+        if manager.parse_hookimpl_opts(plugin, attribute) is None:
+            warnings.warn(
+                f"{where}: {attribute}() is not decorated with @rcmcal.hookimpl, so it is not "
+                "a hook; ignored",
+                RuntimeWarning,
+                stacklevel=4,
+            )
+
+
+def _call_one(solo: pluggy.PluginManager, hook: Hook, where: str) -> list:
+    """The descriptors a plugin returns from ``hook``, called through the hook caller of its
+    own manager; raises :class:`_BrokenPlugin` on any failure or a wrong type."""
+    try:
+        with _captured(where, hook.name):
+            results = getattr(solo.hook, hook.name)()
+        items = [item for result in results for item in (result or [])]
+    except PLUGIN_FAILURES as exc:
+        raise _BrokenPlugin(f"{where}: {hook.name}() raised {_reason(exc)}") from None
+    for item in items:
+        if not isinstance(item, hook.returns):
+            raise _BrokenPlugin(
+                f"{where}: {hook.name}() must return {hook.returns.__name__} objects, "
+                f"got {type(item).__name__}"
+            )
+    return items
+
+
+def _collect(
+    registry: PluginRegistry, solo: pluggy.PluginManager, plugin: Any, name: str, dist: str
+) -> None:
+    """Call each hook of ``plugin`` and add its descriptors: all of them or none."""
+    where = f"plugin {name!r} from {dist}"
+    implemented = {caller.name for caller in solo.get_hookcallers(plugin) or []}
+    collected: list[tuple[Hook, Any]] = []  # check everything first, then register
+    for hook in hooks():
+        if hook.name not in implemented:
+            continue
+        for item in _call_one(solo, hook, where):
+            table = getattr(registry, hook.table)
+            if item.name in table or any(h == hook and i.name == item.name for h, i in collected):
+                raise PluginError(_duplicate(registry, hook.kind, item.name, name, dist))
+            collected.append((hook, item))
+    for hook, item in collected:
+        getattr(registry, hook.table)[item.name] = item
+        registry.origin[(hook.kind, item.name)] = name
+
+
+def _duplicate(registry: PluginRegistry, kind: str, item: str, name: str, dist: str) -> str:
+    dists = {info.name: info.distribution for info in registry.plugins}
+    other = registry.origin.get((kind, item), name)
+    return (
+        f"{kind} name {item!r} is registered twice: by plugin {other!r} "
+        f"(distribution {dists.get(other, dist if other == name else '?')}) and by plugin "
+        f"{name!r} (distribution {dist}); uninstall one of them"
+    )
+
+
+@lru_cache(maxsize=1)
+def default_registry() -> PluginRegistry:
+    """The registry of every installed plugin (loaded once per process)."""
+    return build_registry()

@@ -1,0 +1,290 @@
+"""Joint acceleration limits (and tighter velocity limits) beyond the URDF's, and the
+accelerations of a sampled trajectory.
+
+A URDF declares each joint's velocity limit but no acceleration limit. Those come from a
+MoveIt-style ``joint_limits.yaml`` (``rcmcal calibrate --joint-limits FILE``, or the rig file's
+``robot: joint_limits: FILE``)::
+
+    joint_limits:
+      shoulder:                      # a joint of the robot's URDF
+        has_velocity_limits: true
+        max_velocity: 1.0            # rad/s (m/s for a prismatic joint)
+        has_acceleration_limits: true
+        max_acceleration: 2.0        # rad/s^2 (m/s^2 for a prismatic joint)
+
+or from a robot driver that declares them (its ``joint_limits`` attribute: the same mapping, or
+a :class:`JointLimits`). Where several sources limit a joint, the smallest limit applies; a
+file's velocity limit only ever tightens the URDF's. A joint no source names has no
+acceleration limit. The other MoveIt keys (position, jerk and effort limits, the default
+scaling factors) are accepted and not used. A joint of the URDF off the modelled chain (a
+gripper, say) is ignored; a name the URDF does not have is an error. A mimic joint's limit
+bounds its leader by ``limit / |multiplier|``.
+
+Accelerations (:func:`joint_accelerations`) are second differences of the sampled trajectory
+at its own time stamps (which need not be evenly spaced)::
+
+    v_k = (q_{k+1} - q_k) / (t_{k+1} - t_k)
+    a_k = 2 (v_k - v_{k-1}) / (t_{k+1} - t_{k-1})
+
+The robot is at rest before the first sample and after the last (it waits at the start pose,
+and stops at the end): the first and last samples' accelerations are the step from rest to
+the first velocity and from the last velocity to rest, ``v_0 / dt_0`` and ``v_last / dt_last``.
+Running a trajectory ``s`` times slower divides its velocities by ``s`` and its accelerations
+by ``s**2`` (:func:`acceleration_stretch`).
+
+Units: SI (rad, m, s); accelerations in rad/s^2 or m/s^2 per joint type.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rcmcal.errors import RcmcalError
+
+#: Margin kept below a joint's acceleration limit when a maneuver's timing is stretched.
+ACCELERATION_MARGIN = 1.05
+#: Keys of one joint's entry in a joint_limits.yaml (MoveIt's; the unused ones are accepted).
+JOINT_KEYS = (
+    "has_velocity_limits",
+    "max_velocity",
+    "has_acceleration_limits",
+    "max_acceleration",
+    "has_deceleration_limits",
+    "max_deceleration",
+    "has_jerk_limits",
+    "max_jerk",
+    "has_effort_limits",
+    "max_effort",
+    "has_position_limits",
+    "min_position",
+    "max_position",
+    "angle_wraparound",
+)
+TOP_KEYS = (
+    "joint_limits",
+    "default_velocity_scaling_factor",
+    "default_acceleration_scaling_factor",
+)
+
+
+class JointLimitsError(RcmcalError):
+    """A joint limits file or declaration that cannot be used."""
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Limits by joint name, SI.
+
+    Attributes:
+        max_velocity: rad/s or m/s; tightens the URDF's velocity limit where smaller.
+        max_acceleration: rad/s^2 or m/s^2.
+        source: where they come from (a file name, a driver), for messages.
+    """
+
+    max_velocity: Mapping[str, float] = field(default_factory=dict)
+    max_acceleration: Mapping[str, float] = field(default_factory=dict)
+    source: str = "joint limits"
+
+    def __bool__(self) -> bool:
+        return bool(self.max_velocity or self.max_acceleration)
+
+    def tightest(self, other: JointLimits | None) -> JointLimits:
+        """Both sets of limits at once: per joint the smaller of the two."""
+        if not other:
+            return self
+        if not self:
+            return other
+
+        def merge(a: Mapping[str, float], b: Mapping[str, float]) -> dict[str, float]:
+            merged = dict(a)
+            for name, value in b.items():
+                merged[name] = min(value, merged.get(name, math.inf))
+            return merged
+
+        return JointLimits(
+            merge(self.max_velocity, other.max_velocity),
+            merge(self.max_acceleration, other.max_acceleration),
+            f"{self.source} and {other.source}",
+        )
+
+    def velocities(self, model) -> np.ndarray:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+        """Velocity limit per joint of ``model.joint_names``: the URDF's or these, the smaller."""
+        return np.minimum(model.velocity_limits, self._on_model(model, self.max_velocity))
+
+    def accelerations(self, model) -> np.ndarray:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+        """Acceleration limit per joint of ``model.joint_names`` (infinite where none)."""
+        return self._on_model(model, self.max_acceleration)
+
+    def check(self, model) -> JointLimits:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+        """Raise :class:`JointLimitsError` for a joint name the robot's URDF does not have."""
+        self._on_model(model, self.max_velocity)
+        self._on_model(model, self.max_acceleration)
+        return self
+
+    def _on_model(self, model, limits: Mapping[str, float]) -> np.ndarray:  # noqa: ANN001
+        by_name = {j.name: j for j in model.all_joints}
+        values = np.full(len(model.joint_names), math.inf)
+        for name, value in limits.items():
+            joint = by_name.get(name)
+            if joint is None:
+                close = difflib.get_close_matches(name, list(by_name), n=1)
+                hint = f"; did you mean {close[0]}?" if close else ""
+                raise JointLimitsError(
+                    f"{self.source}: joint_limits.{name}: the robot has no joint {name!r} "
+                    f"(its joints: {', '.join(model.joint_names)}){hint}"
+                )
+            if joint.mimic is not None:  # |a_follower| = |multiplier| |a_leader|
+                name = joint.mimic.joint
+                if joint.mimic.multiplier == 0:
+                    continue
+                value = value / abs(joint.mimic.multiplier)
+            if name in model.joint_names:  # joints off the modelled chain never move
+                i = model.joint_names.index(name)
+                values[i] = min(values[i], value)
+        return values
+
+
+def load_joint_limits(path: str | os.PathLike) -> JointLimits:
+    """Read a MoveIt-style ``joint_limits.yaml`` (see the module docstring)."""
+    from rcmcal.io import read_yaml_file
+
+    source = str(path)
+    document = read_yaml_file(path, "joint limits file", JointLimitsError)
+    return parse_joint_limits(document, source)
+
+
+def parse_joint_limits(document: Any, source: str = "joint limits") -> JointLimits:
+    """:class:`JointLimits` from a parsed ``joint_limits.yaml`` document (``{joint_limits:
+    {NAME: {...}}}``), or from its inner ``{NAME: {...}}`` mapping (a driver's declaration)."""
+    if isinstance(document, JointLimits):
+        return document
+    if not isinstance(document, Mapping):
+        raise JointLimitsError(
+            f"{source}: expected a mapping with joint_limits, got {_kind(document)}"
+        )
+    if "joint_limits" in document:
+        _known(document, TOP_KEYS, source, "")
+        joints = document["joint_limits"]
+        if not isinstance(joints, Mapping):
+            raise JointLimitsError(
+                f"{source}: joint_limits must be a mapping of joint names, got {_kind(joints)}"
+            )
+    else:
+        joints = document
+    velocity: dict[str, float] = {}
+    acceleration: dict[str, float] = {}
+    for name, entry in joints.items():
+        key = f"joint_limits.{name}"
+        if not isinstance(name, str) or not name:
+            raise JointLimitsError(
+                f"{source}: joint_limits: joint names must be text, got {name!r}"
+            )
+        if not isinstance(entry, Mapping):
+            raise JointLimitsError(f"{source}: {key} must be a mapping, got {_kind(entry)}")
+        _known(entry, JOINT_KEYS, source, f"{key}.")
+        for kind, target in (("velocity", velocity), ("acceleration", acceleration)):
+            value = _limit(entry, kind, source, key)
+            if value is not None:
+                target[name] = value
+    return JointLimits(velocity, acceleration, source)
+
+
+def _limit(entry: Mapping, kind: str, source: str, key: str) -> float | None:
+    flag, name = f"has_{kind}_limits", f"max_{kind}"
+    has = entry.get(flag, name in entry)
+    if not isinstance(has, bool):
+        raise JointLimitsError(f"{source}: {key}.{flag} must be true or false, got {has!r}")
+    if not has:
+        return None
+    if name not in entry:
+        raise JointLimitsError(f"{source}: {key}.{flag} is true but {key}.{name} is missing")
+    value = entry[name]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise JointLimitsError(f"{source}: {key}.{name} must be a number, got {value!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise JointLimitsError(f"{source}: {key}.{name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+def _known(mapping: Mapping, known: tuple[str, ...], source: str, prefix: str) -> None:
+    for key in mapping:
+        if key not in known:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            hint = f"; did you mean {prefix}{close[0]}?" if close else ""
+            raise JointLimitsError(f"{source}: unknown key {prefix}{key}{hint}")
+
+
+def _kind(value: Any) -> str:
+    return "nothing" if value is None else type(value).__name__
+
+
+# -- accelerations of a sampled trajectory ------------------------------------------------------
+
+
+def joint_accelerations(q: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """(N, nq) accelerations at each sample (rad/s^2 or m/s^2), at rest before the first and
+    after the last sample (see the module docstring); zeros for fewer than two samples."""
+    q = np.asarray(q, dtype=float)
+    t = np.asarray(times_s, dtype=float)
+    if len(q) < 2:
+        return np.zeros_like(q)
+    dt = np.diff(t)
+    velocity = np.diff(q, axis=0) / dt[:, None]
+    rest = np.zeros((1, q.shape[1]))
+    padded = np.vstack([rest, velocity, rest])  # rest before sample 0 and after sample N-1
+    spans = np.concatenate([[dt[0]], dt, [dt[-1]]])  # the rest lasts one step on either side
+    return 2.0 * np.diff(padded, axis=0) / (spans[:-1] + spans[1:])[:, None]
+
+
+def acceleration_stretch(
+    q: np.ndarray, times_s: np.ndarray, limits: np.ndarray
+) -> tuple[float, int | None]:
+    """How much slower a trajectory must run for every joint's acceleration to stay within
+    ``limits`` (per joint; with :data:`ACCELERATION_MARGIN`), and the index of the joint that
+    decides (1.0 and None: fast enough as planned)."""
+    limits = np.asarray(limits, dtype=float)
+    if len(q) < 2 or not np.isfinite(limits).any():
+        return 1.0, None
+    ratio = np.abs(joint_accelerations(q, times_s)).max(axis=0) / limits
+    worst = int(np.argmax(ratio))
+    if ratio[worst] * ACCELERATION_MARGIN <= 1.0:
+        return 1.0, None
+    return float(math.sqrt(ratio[worst] * ACCELERATION_MARGIN)), worst
+
+
+def acceleration_problem(
+    joint_names: Sequence[str],
+    joint_types: Sequence[str],
+    q: np.ndarray,
+    times_s: np.ndarray,
+    limits: np.ndarray,
+    source: str = "",
+) -> str | None:
+    """One line naming the joint, sample, acceleration and limit of the worst excess over
+    ``limits`` (per joint), or None when every sample keeps within them."""
+    limits = np.asarray(limits, dtype=float)
+    if len(q) < 2 or not np.isfinite(limits).any():
+        return None
+    accelerations = np.abs(joint_accelerations(q, times_s))
+    over = accelerations / limits
+    k, i = np.unravel_index(int(np.argmax(over)), over.shape)
+    if over[k, i] <= 1 + 1e-9:
+        return None
+    unit = "m/s^2" if joint_types[i] == "prismatic" else "rad/s^2"
+    where = f"sample {k}"
+    if k == 0:
+        where += " (starting from rest)"
+    elif k == len(q) - 1:
+        where += " (stopping at the end)"
+    origin = f" ({source})" if source else ""
+    return (
+        f"joint {joint_names[i]!r} accelerates at {accelerations[k, i]:.4g} {unit} at {where}, "
+        f"above its acceleration limit {limits[i]:.4g} {unit}{origin}"
+    )

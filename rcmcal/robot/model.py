@@ -1,0 +1,537 @@
+"""A robot loaded from URDF, with named kinematic parameters and Pinocchio kinematics.
+
+:mod:`rcmcal.robot.description` reads and checks the file's structure; Pinocchio computes the
+kinematics. Units are SI (m, rad) as in URDF.
+
+The robot is the chain from the root to the tip frame: when a tip is given, joints off that
+chain (other arms, legs, fingers) are left out of the model: they cannot move the tip, so they
+are neither degrees of freedom nor analysed parameters (their URDF values are written back
+unchanged). Mimic joints on the chain follow their leader, ``value = multiplier * q + offset``;
+the robot's coordinates are the independent joints only.
+
+Kinematic parameters are every chain joint origin's ``x y z roll pitch yaw`` and a zero
+``offset`` of every movable joint, named ``<joint>.<component>``. Pinocchio merges fixed joints
+into frames, so a perturbed copy re-composes the joint and frame placements from the URDF
+origins itself (:meth:`RobotModel.with_values`): no re-parsing, and fixed-joint parameters work.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import io
+import math
+import threading
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from rcmcal.errors import RobotModelError
+from rcmcal.io import quiet_fd
+from rcmcal.robot.description import (
+    DescriptionOptions,
+    JointInfo,
+    chain_to,
+    floats,
+    kinematic_copy,
+    parse_xml,
+    read_description,
+    read_structure,
+)
+from rcmcal.units import joint_scale, joint_unit
+
+ORIGIN_COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
+COMPONENTS = ORIGIN_COMPONENTS + ("offset",)
+#: Range given to continuous joints in the Pinocchio model (they become bounded revolute joints
+#: so that every movable joint has exactly one configuration coordinate), radians.
+CONTINUOUS_RANGE_RAD = 4 * math.pi
+
+_Joint = JointInfo
+
+
+def shipped_urdf(filename: str) -> str:
+    """Path of a URDF shipped in ``robots/urdf/`` (works in editable installs and wheels)."""
+    path = resources.files("rcmcal_robots") / "urdf" / filename
+    if not path.is_file():
+        raise RobotModelError(f"shipped URDF {filename!r} is missing from the installation")
+    return str(path)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One kinematic parameter of a URDF.
+
+    ``unit`` is ``"m"`` for translations and prismatic offsets, ``"rad"`` otherwise.
+    """
+
+    name: str
+    joint: str
+    component: str
+    unit: str
+    nominal: float
+
+    @property
+    def is_angular(self) -> bool:
+        return self.unit == "rad"
+
+
+def _fmt(value: float) -> str:
+    return repr(float(value))
+
+
+def origin_transform(
+    x: float, y: float, z: float, roll: float, pitch: float, yaw: float
+) -> pin.SE3:
+    """The URDF origin transform (translation, then fixed-axis roll-pitch-yaw)."""
+    return pin.SE3(pin.rpy.rpyToMatrix(roll, pitch, yaw), np.array([x, y, z]))
+
+
+class RobotModel:
+    """A URDF robot: parameters, Pinocchio model, joint limits; cheap perturbed copies.
+
+    Build it with :meth:`load` (file) or :meth:`from_xml` (string). With ``tip_frame`` the
+    model is the chain from the root to that frame; without, the whole file.
+    """
+
+    def __init__(self, tree: ET.ElementTree, source: str, tip_frame: str | None = None) -> None:
+        self._tree = tree
+        self.source = source
+        #: How the file was read (xacro arguments, package paths), for reloading it.
+        self.description = DescriptionOptions()
+        root = tree.getroot()
+        self.name = root.get("name", "robot")
+        self.all_joints, self._root_link = read_structure(root, source)
+        self.tip_frame = tip_frame
+        self._joints = (
+            chain_to(tip_frame, self.all_joints, source) if tip_frame else list(self.all_joints)
+        )
+        if not any(j.movable for j in self._joints):
+            where = f"the chain to {tip_frame!r}" if tip_frame else "the URDF"
+            raise RobotModelError(f"{source}: {where} has no movable joints")
+        self.parameters: tuple[Parameter, ...] = tuple(self._read_parameters(root))
+        self._by_name = {p.name: p for p in self.parameters}
+        self.values: dict[str, float] = {p.name: p.nominal for p in self.parameters}
+        self.model = self._build_pinocchio(root)
+        self._data = _ThreadData(self.model)
+        self._set_coordinates()
+        self._apply_placements()
+        self.checksum = hashlib.sha256(self._structure_text().encode()).hexdigest()
+
+    @property
+    def chain(self) -> tuple[_Joint, ...]:
+        """The modelled joints: root to tip (or the whole file), movable and fixed."""
+        return tuple(self._joints)
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's workspace for this thread, shared by the copies of this model.
+
+        Every computation fills it from scratch, and the copies (:meth:`with_values`) differ
+        only in placements, so one per thread serves them all: creating one costs about as
+        much as an analysis step on a 100-joint chain.
+        """
+        return self._data.get()
+
+    def _set_coordinates(self) -> None:
+        """The robot's coordinates (independent joints) and the map to Pinocchio's."""
+        by_name = {j.name: j for j in self.all_joints}
+        pin_names = tuple(self.model.names[1:])
+        active: list[str] = []
+        for name in pin_names:
+            mimic = by_name[name].mimic
+            leader = name if mimic is None else mimic.joint
+            if leader not in active:
+                active.append(leader)
+        self.joint_names: tuple[str, ...] = tuple(active)
+        self._pin_names = pin_names
+        self.mimic_joints = tuple(n for n in pin_names if by_name[n].mimic is not None)
+        mapping = np.zeros((len(pin_names), len(active)))
+        shift = np.zeros(len(pin_names))
+        for i, name in enumerate(pin_names):
+            mimic = by_name[name].mimic
+            if mimic is None:
+                mapping[i, active.index(name)] = 1.0
+            else:
+                mapping[i, active.index(mimic.joint)] = mimic.multiplier
+                shift[i] = mimic.offset
+        identity = mapping.shape[0] == mapping.shape[1] and np.array_equal(
+            mapping, np.eye(len(active))
+        )
+        self._mimic_map = None if identity else (mapping, shift)
+        self._bounds = {n: _bounds(by_name[n]) for n in (*active, *pin_names)}
+        self.lower = np.array([self._bounds[n][0] for n in active])
+        self.upper = np.array([self._bounds[n][1] for n in active])
+        self.velocity_limits = np.array([by_name[n].velocity for n in active])
+        # the limits in Pinocchio's coordinates (mimic joints included), for the fast check
+        self._pin_lower = np.array([self._bounds[n][0] for n in pin_names])
+        self._pin_upper = np.array([self._bounds[n][1] for n in pin_names])
+
+    # -- loading -------------------------------------------------------------------------
+
+    @classmethod
+    def load(
+        cls,
+        path: str | Path,
+        tip_frame: str | None = None,
+        description: DescriptionOptions | None = None,
+    ) -> RobotModel:
+        """Load a URDF (or xacro) file. Raises :class:`RobotModelError` with a one-line reason."""
+        description = description or DescriptionOptions()
+        model = cls.from_xml(read_description(path, description), str(path), tip_frame)
+        model.description = description
+        return model
+
+    @classmethod
+    def from_xml(
+        cls, text: str | bytes, source: str = "<string>", tip_frame: str | None = None
+    ) -> RobotModel:
+        """Build from URDF text; the structure is checked before Pinocchio sees it."""
+        return cls(parse_xml(text, source), source, tip_frame)
+
+    def on_chain(self, tip_frame: str) -> RobotModel:
+        """The same file (nominal values) modelled as the chain to ``tip_frame``."""
+        model = RobotModel(self._tree, self.source, tip_frame)
+        model.description = self.description
+        return model
+
+    def _read_parameters(self, root: ET.Element) -> Iterable[Parameter]:
+        elements = {e.get("name"): e for e in root.findall("joint")}
+        for joint in self._joints:
+            origin = elements[joint.name].find("origin")
+            where = f"joint {joint.name!r} origin"
+            xyz = floats(None if origin is None else origin.get("xyz"), 3, where, self.source)
+            rpy = floats(None if origin is None else origin.get("rpy"), 3, where, self.source)
+            for component, value in zip(ORIGIN_COMPONENTS, xyz + rpy):
+                unit = "m" if component in ("x", "y", "z") else "rad"
+                yield Parameter(f"{joint.name}.{component}", joint.name, component, unit, value)
+            if joint.movable:
+                unit = "m" if joint.type == "prismatic" else "rad"
+                yield Parameter(f"{joint.name}.offset", joint.name, "offset", unit, 0.0)
+
+    def _kinematic_xml(self, root: ET.Element) -> str:
+        """The chain as Pinocchio needs it: no meshes, no mimic, continuous joints bounded."""
+        robot = kinematic_copy(root)
+        on_chain = {j.name for j in self._joints}
+        links = {self._root_link} | {j.child for j in self._joints}
+        for link in robot.findall("link"):
+            if link.get("name") not in links:
+                robot.remove(link)
+        for joint in robot.findall("joint"):
+            if joint.get("name") not in on_chain:
+                robot.remove(joint)
+                continue
+            mimic = joint.find("mimic")
+            if mimic is not None:
+                joint.remove(mimic)
+            if joint.get("type") == "continuous":
+                joint.set("type", "revolute")
+                limit = joint.find("limit")
+                if limit is None:
+                    limit = ET.SubElement(joint, "limit", effort="1", velocity="1")
+                limit.set("lower", _fmt(-CONTINUOUS_RANGE_RAD))
+                limit.set("upper", _fmt(CONTINUOUS_RANGE_RAD))
+        return ET.tostring(robot, encoding="unicode")
+
+    def _build_pinocchio(self, root: ET.Element) -> pin.Model:
+        try:
+            with quiet_fd(2):  # urdfdom prints its own messages; we report one line
+                model = pin.buildModelFromXML(self._kinematic_xml(root))
+        except (RuntimeError, ValueError) as exc:
+            raise RobotModelError(f"Pinocchio cannot build {self.source}: {exc}") from None
+        if model.nq != model.nv:
+            raise RobotModelError(f"{self.source}: unsupported joint types (nq != nv)")
+        return model
+
+    def _structure_text(self) -> str:
+        rows = [  # the whole file, whatever the tip: copies on other chains compare equal
+            f"{j.name}|{j.type}|{j.parent}|{j.child}|{j.axis.round(12).tolist()}"
+            for j in self.all_joints
+        ]
+        return "\n".join(rows)
+
+    # -- parameters ----------------------------------------------------------------------
+
+    def parameter(self, name: str) -> Parameter:
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise RobotModelError(
+                f"unknown parameter {name!r} (use <joint>.<component>, component one of "
+                f"{', '.join(COMPONENTS)}, or a robot alias)"
+            ) from None
+
+    def movable_joint(self, name: str) -> _Joint:
+        for joint in self.all_joints:
+            if joint.name == name and joint.movable:
+                return joint
+        raise RobotModelError(f"unknown movable joint {name!r}")
+
+    def with_values(self, changes: Mapping[str, float]) -> RobotModel:
+        """A copy with parameters set to absolute values (SI). Costs a model copy, no parsing;
+        only the placements the changed joints move are re-composed."""
+        clone = copy.copy(self)
+        clone.values = dict(self.values)
+        for name, value in changes.items():
+            clone.values[self.parameter(name).name] = float(value)
+        clone.model = pin.Model(self.model)
+        clone._apply_placements({self._by_name[n].joint for n in changes})
+        return clone
+
+    def with_deltas(self, deltas: Mapping[str, float]) -> RobotModel:
+        """A copy with parameters changed by ``deltas`` (SI)."""
+        return self.with_values(
+            {n: self.values[n] + d for n, d in deltas.items() if self.parameter(n)}
+        )
+
+    def _origin(self, joint: str) -> pin.SE3:
+        v = self.values
+        return origin_transform(*(v[f"{joint}.{c}"] for c in ORIGIN_COMPONENTS))
+
+    def _offset_motion(self, joint: _Joint) -> pin.SE3:
+        offset = self.values[f"{joint.name}.offset"]
+        if offset == 0.0:
+            return pin.SE3.Identity()
+        if joint.type == "prismatic":
+            return pin.SE3(np.eye(3), joint.axis * offset)
+        return pin.SE3(pin.exp3(joint.axis * offset), np.zeros(3))
+
+    def _apply_placements(self, changed: set[str] | None = None) -> None:
+        """Re-compose the joint and frame placements from the URDF origins (fixed joints too):
+        all of them, or those that the ``changed`` joints move (a movable joint's placement is
+        relative to the previous movable joint, so a change stops there)."""
+        model = self.model
+        if changed is None:
+            self._plan = _placement_plan(model, self._ordered)
+            # link -> (Pinocchio joint id it moves with, its placement in that joint's frame)
+            self._poses = {self._root_link: (0, pin.SE3.Identity())}
+        poses, dirty = dict(self._poses), set()
+        for joint, jid, frame_ids in self._plan:
+            if changed is not None and joint.name not in changed and joint.parent not in dirty:
+                continue
+            parent_id, parent_pose = poses[joint.parent]
+            placement = parent_pose * self._origin(joint.name)
+            if joint.movable:
+                model.jointPlacements[jid] = placement * self._offset_motion(joint)
+                poses[joint.child] = (jid, pin.SE3.Identity())
+                continue
+            poses[joint.child] = (parent_id, placement)
+            dirty.add(joint.child)
+            for fid in frame_ids:
+                frame = model.frames[fid]
+                frame.placement = placement
+                model.frames[fid] = frame
+        self._poses = poses
+
+    # -- kinematics ----------------------------------------------------------------------
+
+    @property
+    def dof(self) -> int:
+        """Independent joints of the chain (mimic joints follow their leader)."""
+        return len(self.joint_names)
+
+    def frame_id(self, name: str) -> int:
+        """Id of the frame ``name``: a link's body frame first, else a joint's frame."""
+        for kind in (
+            pin.FrameType.BODY,
+            pin.FrameType.FIXED_JOINT,
+            pin.FrameType.JOINT,
+            pin.FrameType.OP_FRAME,
+        ):
+            if self.model.existFrame(name, kind):
+                return self.model.getFrameId(name, kind)
+        raise RobotModelError(
+            f"frame {name!r} does not exist in {self.source} (last links: "
+            f"{', '.join(self.link_names()[-5:])}); give an existing link as the tip frame"
+        )
+
+    def link_names(self) -> list[str]:
+        return [self._root_link] + [j.child for j in self._joints]
+
+    def longest_chain_end(self) -> str:
+        """The link at the end of the longest chain from the root (ties: the later link)."""
+        depth = {self._root_link: 0}
+        for joint in self._ordered:
+            depth[joint.child] = depth[joint.parent] + 1
+        best = max(depth.values())
+        return [link for link, d in depth.items() if d == best][-1]
+
+    @property
+    def _ordered(self) -> list[_Joint]:
+        """The modelled joints, each after the joint of its parent link."""
+        if self.tip_frame:
+            return self._joints
+        children: dict[str, list[_Joint]] = {}
+        for joint in self._joints:
+            children.setdefault(joint.parent, []).append(joint)
+        ordered, stack = [], [self._root_link]
+        while stack:
+            for joint in reversed(children.get(stack.pop(), [])):
+                ordered.append(joint)
+                stack.append(joint.child)
+        return ordered
+
+    def tool_joints(self, frame_name: str) -> list[str]:
+        """The fixed joints between the last movable joint and ``frame_name`` (a link or a
+        fixed joint), root side first: the rigid tool that carries the needle."""
+        parent_joint = {j.child: j for j in self._joints}
+        by_name = {j.name: j for j in self._joints}
+        chain = []
+        joint = by_name.get(frame_name) or parent_joint.get(frame_name)
+        while joint is not None and not joint.movable:
+            chain.append(joint.name)
+            joint = parent_joint.get(joint.parent)
+        return chain[::-1]
+
+    def parent_joint(self, frame_name: str) -> str | None:
+        """The joint named ``frame_name``, or the joint whose child link it is (None: root)."""
+        if any(j.name == frame_name for j in self._joints):
+            return frame_name
+        return next((j.name for j in self._joints if j.child == frame_name), None)
+
+    def configuration(self, joint_values: Mapping[str, float] | None = None) -> np.ndarray:
+        """Configuration from ``{joint name: value}`` (missing joints: 0).
+
+        Joints off the chain are refused; a mimic joint is set through its leader.
+        """
+        q = np.zeros(self.dof)
+        for name, value in (joint_values or {}).items():
+            if name not in self.joint_names:
+                raise RobotModelError(
+                    f"unknown joint {name!r} in the pose (the chain's joints: "
+                    f"{', '.join(self.joint_names)})"
+                )
+            q[self.joint_names.index(name)] = value
+        return q
+
+    def pinocchio_q(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration (mimic joints included) from the robot's coordinates."""
+        if self._mimic_map is None:
+            return q
+        mapping, shift = self._mimic_map
+        return mapping @ np.asarray(q, dtype=float) + shift
+
+    def frame_pose(self, q: np.ndarray, frame_id: int) -> pin.SE3:
+        pin.forwardKinematics(self.model, self.data, self.pinocchio_q(q))
+        return pin.updateFramePlacement(self.model, self.data, frame_id)
+
+    def frame_jacobian(self, q: np.ndarray, frame_id: int) -> np.ndarray:
+        """(6, dof) Jacobian of a frame, world-aligned, in the robot's coordinates."""
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, self.pinocchio_q(q), frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return jac if self._mimic_map is None else jac @ self._mimic_map[0]
+
+    def within_limits(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
+        """Whether every joint of ``q`` (one configuration, or rows of them) is within its
+        limits, mimic joints included (a NaN is not)."""
+        values = np.asarray(q, dtype=float)
+        if self._mimic_map is not None:
+            mapping, shift = self._mimic_map
+            values = values @ mapping.T + shift
+        return bool(
+            (values >= self._pin_lower - tolerance).all()
+            and (values <= self._pin_upper + tolerance).all()
+        )
+
+    def limit_violations(self, q: np.ndarray, tolerance: float = 1e-9) -> list[str]:
+        """Human-readable descriptions of the joints of ``q`` outside their limits
+        (mimic joints included, at the value their leader gives them)."""
+        if self.within_limits(q, tolerance):
+            return []  # the usual case, vectorised (the loop below costs ~20 us a call)
+        problems = []
+        names, values = self.joint_names, np.asarray(q, dtype=float)
+        if self._mimic_map is not None:
+            names, values = self._pin_names, self.pinocchio_q(values)
+        for name, value in zip(names, values):
+            lower, upper = self._bounds[name]
+            if not (lower - tolerance <= value <= upper + tolerance):
+                kind = self.movable_joint(name).type
+                scale, unit = 1.0 / joint_scale(kind), joint_unit(kind)
+                problems.append(
+                    f"joint {name!r} at {value * scale:.2f} {unit} is outside its limits "
+                    f"[{lower * scale:.2f}, {upper * scale:.2f}] {unit}"
+                )
+        return problems
+
+    # -- writing -------------------------------------------------------------------------
+
+    def to_xml(self) -> str:
+        """The URDF text with the current parameter values (joint offsets folded into origins).
+
+        A joint's zero offset has no URDF field; ``origin * J(offset) = origin'`` holds exactly
+        for revolute and prismatic joints, so it is written into the origin and reads back as
+        offset 0 with the same kinematics.
+        """
+        tree = copy.deepcopy(self._tree)
+        joints = {j.name: j for j in self._joints}
+        for element in tree.getroot().findall("joint"):
+            name = element.get("name")
+            joint = joints.get(name)
+            if joint is None:  # off the chain: not modelled, written unchanged
+                continue
+            placement = self._origin(name)
+            if joint.movable and self.values[f"{name}.offset"] != 0.0:
+                placement = placement * self._offset_motion(joint)
+                xyz, rpy = placement.translation, pin.rpy.matrixToRpy(placement.rotation)
+            else:
+                xyz = [self.values[f"{name}.{c}"] for c in ("x", "y", "z")]
+                rpy = [self.values[f"{name}.{c}"] for c in ("roll", "pitch", "yaw")]
+            origin = element.find("origin")
+            if origin is None:
+                origin = ET.Element("origin")
+                element.insert(0, origin)
+            origin.set("xyz", " ".join(_fmt(v) for v in xyz))
+            origin.set("rpy", " ".join(_fmt(v) for v in rpy))
+        buffer = io.StringIO()
+        tree.write(buffer, encoding="unicode", xml_declaration=True)
+        return buffer.getvalue() + "\n"
+
+
+def _placement_plan(
+    model: pin.Model, ordered: list[_Joint]
+) -> list[tuple[_Joint, int, tuple[int, ...]]]:
+    """Each joint, root side first, with its Pinocchio joint id (movable) or the ids of the
+    frames it places (fixed: its own frame and its child link's)."""
+    plan = []
+    for joint in ordered:
+        if joint.movable:
+            plan.append((joint, model.getJointId(joint.name), ()))
+            continue
+        frames = tuple(
+            model.getFrameId(name, kind)
+            for name, kind in (
+                (joint.name, pin.FrameType.FIXED_JOINT),
+                (joint.child, pin.FrameType.BODY),
+            )
+            if model.existFrame(name, kind)
+        )
+        plan.append((joint, 0, frames))
+    return plan
+
+
+def _bounds(joint: _Joint) -> tuple[float, float]:
+    """A joint's position limits as modelled (continuous joints: +-CONTINUOUS_RANGE_RAD)."""
+    if joint.type == "continuous":
+        return -CONTINUOUS_RANGE_RAD, CONTINUOUS_RANGE_RAD
+    return joint.lower, joint.upper
+
+
+class _ThreadData(threading.local):
+    """One :class:`pinocchio.Data` per thread for a model structure, created on first use."""
+
+    def __init__(self, model: pin.Model) -> None:
+        self._model = model
+        self._data: pin.Data | None = None
+
+    def __reduce__(self) -> tuple:  # a copy in another process starts with its own workspace
+        return (_ThreadData, (self._model,))
+
+    def get(self) -> pin.Data:
+        if self._data is None:
+            self._data = self._model.createData()
+        return self._data

@@ -1,0 +1,542 @@
+"""YAML robot specs: declare a robot without Python, beside its URDF.
+
+A robot spec has the fields of :class:`~rcmcal.plugin.specs.RobotSpec`, in the units people
+use (millimetres and degrees)::
+
+    format_version: 1            # optional; the only version so far
+    name: myarm                  # required: the name shown in messages and reports
+    description: my lab's arm    # optional
+    urdf: myarm.urdf             # required: path relative to this YAML file (or absolute)
+    tip_frame: needle_tip        # required: a frame (link) of the URDF at the needle tip
+    needle_axis: z               # optional (default z): x, -y, ... or [ax, ay, az], tip frame
+    home:                        # optional: joint -> value; DEGREES for revolute and
+      joint_2: 20                #   continuous joints, MILLIMETRES for prismatic ones;
+      joint_3: 100               #   missing joints are 0
+    aliases:                     # optional: short name -> <joint>.<component>
+      d6: holder.x
+    instrument_parameters: [d6, holder.y]   # optional: aliases or parameter names
+    planes:                      # optional: exactly two working planes, world normals
+      - {name: xz, normal: [0, 1, 0]}
+      - {name: yz, normal: [1, 0, 0]}
+    needle_length_mm: 35         # optional (default 35)
+    rcm_distance_mm: 20          # optional (default 20)
+
+:func:`load_robot_spec` checks the YAML's shape (unknown keys, types, units) and then the
+spec against its URDF with :func:`spec_problems`, raising :class:`RobotSpecError` naming the
+file, the key and the fix. :func:`spec_problems` is the one robot-spec validation: the YAML
+loader, :func:`rcmcal.robot.setup.resolve_robot` (through :func:`check_spec`) and
+:func:`rcmcal.testing.check_robot_spec` all use it, so a robot declared in YAML, by a plugin or
+by a test meets the same rules. :func:`dump_robot_spec` writes a spec back (SI in, mm and
+degrees out).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rcmcal.errors import ArgumentError, RcmcalError
+from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.robot.model import RobotModel
+from rcmcal.robot.setup import MIN_MOVABLE_JOINTS
+from rcmcal.units import joint_scale
+
+FORMAT_VERSION = 1
+REQUIRED_KEYS = ("name", "urdf", "tip_frame")
+OPTIONAL_KEYS = (
+    "format_version",
+    "description",
+    "needle_axis",
+    "home",
+    "aliases",
+    "instrument_parameters",
+    "planes",
+    "needle_length_mm",
+    "rcm_distance_mm",
+)
+KNOWN_KEYS = REQUIRED_KEYS + OPTIONAL_KEYS
+DEFAULT_NEEDLE_LENGTH_MM = 35.0
+DEFAULT_RCM_DISTANCE_MM = 20.0
+#: Longest needle (shoulder to tip) a spec may declare, m: longer is a unit mistake.
+MAX_NEEDLE_LENGTH_M = 1.0
+
+
+class RobotSpecError(RcmcalError):
+    """A YAML robot spec is malformed or does not match its URDF."""
+
+
+def _suggest(word: str, choices: list[str] | tuple[str, ...]) -> str:
+    close = difflib.get_close_matches(word, list(choices), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+class _Reader:
+    """Typed access to the spec's keys, every error prefixed with the file name."""
+
+    def __init__(self, path: Path, data: Mapping[str, Any]) -> None:
+        self.path = path
+        self.data = data
+
+    def fail(self, message: str) -> RobotSpecError:
+        return RobotSpecError(f"robot spec {self.path}: {message}")
+
+    def string(self, key: str, default: str | None = None) -> str:
+        if key not in self.data:
+            if default is None:
+                raise self.fail(f"missing required key {key!r}")
+            return default
+        value = self.data[key]
+        if not isinstance(value, str) or not value.strip():
+            raise self.fail(f"{key!r} must be a non-empty string, got {_shown(value)}")
+        return value.strip()
+
+    def number(self, key: str, default: float, where: str | None = None) -> float:
+        value = self.data.get(key, default)
+        return _as_number(value, where or repr(key), self.fail)
+
+    def mapping(self, key: str) -> Mapping[str, Any]:
+        value = self.data.get(key) or {}
+        if not isinstance(value, Mapping):
+            raise self.fail(f"{key!r} must be a mapping (name: value), got {_shown(value)}")
+        for name in value:
+            if not isinstance(name, str):
+                raise self.fail(f"{key!r}: keys must be strings, got {_shown(name)}")
+        return value
+
+
+def _shown(value: Any) -> str:
+    kind = "null" if value is None else type(value).__name__
+    return f"{kind} {value!r}" if value is not None else kind
+
+
+def _as_number(value: Any, where: str, fail) -> float:  # noqa: ANN001
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise fail(f"{where} must be a number, got {_shown(value)}")
+    if not math.isfinite(value):
+        raise fail(f"{where} must be finite, got {value!r}")
+    return float(value)
+
+
+def _axis(value: Any, where: str, fail) -> tuple[float, float, float]:  # noqa: ANN001
+    """A unit axis through the one axis parser (:func:`rcmcal.geometry.plane.parse_axis`)."""
+    from rcmcal.geometry.plane import parse_axis
+
+    if not isinstance(value, str | list | tuple):
+        raise fail(f"{where} must be x, y, z, -x, -y, -z or [ax, ay, az], got {_shown(value)}")
+    try:
+        return parse_axis(value, where)
+    except ArgumentError as exc:
+        raise fail(f"{where}: {exc.message}") from None
+
+
+# -- the one robot-spec validation ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SpecProblem:
+    """One way a robot spec does not fit its URDF.
+
+    Attributes:
+        key: the :class:`~rcmcal.plugin.specs.RobotSpec` field at fault (``tip_frame``,
+            ``home``, ``aliases.t1``, ...).
+        message: what is wrong and what the URDF offers instead, one line.
+    """
+
+    key: str
+    message: str
+
+
+def spec_problems(spec: RobotSpec, model: RobotModel, check_home: bool = True) -> list[SpecProblem]:
+    """Every way ``spec`` (SI units) does not fit its URDF ``model``; empty when it is usable.
+
+    ``check_home=False`` leaves the home pose out (a bare URDF's home is found later, or
+    given on the command line).
+
+    Checks, in order: at least :data:`~rcmcal.robot.setup.MIN_MOVABLE_JOINTS` movable joints; the tip frame exists
+    (the checks after it need it); the needle axis is a finite non-zero 3-vector; the home pose
+    names movable joints, holds finite numbers (m or rad) and lies within the joint limits;
+    aliases name parameters and shadow none; instrument parameters are aliases or parameters,
+    each once; there are zero or two planes, named apart, with finite non-zero normals whose
+    axis names (xy, xz, yz) match; the needle length is positive and the RCM distance from the
+    tip lies within it (m).
+    """
+    problems: list[SpecProblem] = []
+
+    def add(key: str, message: str) -> None:
+        problems.append(SpecProblem(key, message))
+
+    if model.dof < MIN_MOVABLE_JOINTS:
+        add(
+            "urdf",
+            f"{model.dof} movable joint(s); a software RCM needs at least {MIN_MOVABLE_JOINTS} "
+            "(tip position and needle direction)",
+        )
+        return problems
+    urdf = Path(str(model.source)).name
+    tip = spec.tip_frame
+    if not isinstance(tip, str) or not tip or not model.model.existFrame(tip):
+        add(
+            "tip_frame",
+            f"tip frame {tip!r} does not exist in {urdf}{_suggest(str(tip), model.link_names())}; "
+            f"the end of its longest chain is {model.longest_chain_end()!r}",
+        )
+        return problems
+    vector = _vector_problem(spec.needle_axis)
+    if vector:
+        add("needle_axis", f"needle axis {vector}")
+    if check_home:
+        _home_problems(spec.home, model, add)
+    _name_problems(spec, model, urdf, add)
+    _plane_problems(spec.planes, add)
+    _needle_problems(spec.needle_length_m, spec.rcm_distance_m, add)
+    return problems
+
+
+def check_spec(
+    spec: RobotSpec, model: RobotModel, where: str | None = None, check_home: bool = True
+) -> None:
+    """Raise :class:`RobotSpecError` with the first of :func:`spec_problems`, prefixed by
+    ``where`` (default: ``robot NAME``)."""
+    problems = spec_problems(spec, model, check_home)
+    if problems:
+        raise RobotSpecError(f"{where or f'robot {spec.name}'}: {problems[0].message}")
+
+
+def _vector_problem(value: object) -> str | None:
+    """Why ``value`` is not a finite non-zero 3-vector (None when it is)."""
+    if not isinstance(value, tuple | list) or len(value) != 3:
+        return f"must be three numbers, got {value!r}"
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        return f"must be three numbers, got {value!r}"
+    if not all(math.isfinite(v) for v in value):
+        return f"must be finite, got {tuple(value)!r}"
+    if math.sqrt(sum(v * v for v in value)) < 1e-12:
+        return "must not be the zero vector"
+    return None
+
+
+def _home_problems(home: object, model: RobotModel, add: Callable[[str, str], None]) -> None:
+    if not isinstance(home, Mapping):
+        add("home", f"home pose must map joint names to values, got {type(home).__name__}")
+        return
+    unknown = [joint for joint in home if joint not in model.joint_names]
+    if unknown:
+        add(
+            "home",
+            f"home pose names unknown joint{'s' if len(unknown) > 1 else ''} "
+            f"{', '.join(map(repr, unknown))}"
+            f"{_suggest(str(unknown[0]), model.joint_names)} "
+            f"(movable joints: {', '.join(model.joint_names)})",
+        )
+        return
+    bad = {j: v for j, v in home.items() if isinstance(v, bool) or not _finite(v)}
+    if bad:
+        joint, value = next(iter(bad.items()))
+        add("home", f"home pose: joint {joint!r} must be a finite number (m or rad), got {value!r}")
+        return
+    violations = model.limit_violations(model.configuration(home))
+    if violations:
+        add("home", f"home pose outside the joint limits: {'; '.join(violations)}")
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+def _name_problems(
+    spec: RobotSpec, model: RobotModel, urdf: str, add: Callable[[str, str], None]
+) -> None:
+    """Aliases name parameters and shadow none; instrument parameters exist, each once."""
+    parameters = [p.name for p in model.parameters]
+    aliases = spec.aliases if isinstance(spec.aliases, Mapping) else {}
+    if not isinstance(spec.aliases, Mapping):
+        add("aliases", f"aliases must map short names to parameters, got {spec.aliases!r}")
+    for alias, target in aliases.items():
+        if target not in parameters:
+            add(
+                f"aliases.{alias}",
+                f"alias {alias!r} -> {target!r}: not a parameter of {urdf}"
+                f"{_suggest(str(target), parameters)} (parameters are <joint>.<component>, "
+                "component one of x y z roll pitch yaw offset)",
+            )
+        elif alias in parameters:
+            add("aliases", f"alias {alias!r} is already a parameter name")
+    instrument = spec.instrument_parameters
+    if not isinstance(instrument, tuple | list):
+        add("instrument_parameters", f"must be a list of parameter names, got {instrument!r}")
+        return
+    known = [*aliases, *parameters]
+    for item in instrument:
+        if item not in aliases and item not in parameters:
+            add(
+                "instrument_parameters",
+                f"instrument parameter {item!r}: unknown parameter {item!r}, neither an alias "
+                f"nor a parameter of {urdf}{_suggest(str(item), known)}",
+            )
+    if len(set(instrument)) != len(instrument):
+        add("instrument_parameters", "an instrument parameter is listed twice")
+
+
+def _plane_problems(planes: object, add: Callable[[str, str], None]) -> None:
+    """Zero planes (derived) or two, named apart, normals finite, axis names matching."""
+    import numpy as np
+
+    from rcmcal.geometry.plane import plane_name
+
+    if not isinstance(planes, tuple | list) or len(planes) not in (0, 2):
+        count = len(planes) if isinstance(planes, tuple | list) else type(planes).__name__
+        add("planes", f"a robot fixes exactly two working planes (or none), not {count}")
+        return
+    if not all(isinstance(p, PlaneSpec) for p in planes):
+        add("planes", "planes must be PlaneSpec(name, normal) entries")
+        return
+    if planes and planes[0].name == planes[1].name:
+        add("planes", f"both planes are named {planes[0].name!r}")
+        return
+    for index, plane in enumerate(planes):
+        vector = _vector_problem(plane.normal)
+        if vector:
+            add(f"planes[{index}]", f"the normal of plane {plane.name!r} {vector}")
+            return
+        expected = plane_name(np.array(plane.normal, dtype=float), plane.name)
+        if expected in ("xy", "xz", "yz") and expected != plane.name:
+            add(f"planes[{index}]", f"plane {plane.name!r} has a normal that names it {expected!r}")
+
+
+def _needle_problems(length_m: object, rcm_m: object, add: Callable[[str, str], None]) -> None:
+    if (
+        isinstance(length_m, bool)
+        or not _finite(length_m)
+        or not 0 < length_m <= MAX_NEEDLE_LENGTH_M
+    ):
+        add(
+            "needle_length_m",
+            f"the needle length must be a length within (0, {MAX_NEEDLE_LENGTH_M:g}] m, "
+            f"got {length_m!r} m",
+        )
+        return
+    if isinstance(rcm_m, bool) or not _finite(rcm_m) or not 0 < rcm_m < length_m:
+        shown = f"{rcm_m * 1e3:g} mm" if _finite(rcm_m) else repr(rcm_m)
+        add(
+            "rcm_distance_m",
+            f"the RCM distance from the tip ({shown}) must lie between 0 and the needle "
+            f"length ({length_m * 1e3:g} mm)",
+        )
+
+
+# -- the YAML edge ---------------------------------------------------------------------------
+
+
+def load_robot_spec(path: str | os.PathLike) -> RobotSpec:
+    """Read and validate a YAML robot spec; returns a :class:`RobotSpec` in SI units.
+
+    The URDF path is resolved relative to the YAML file. Raises :class:`RobotSpecError`
+    (exit code 2 on the command line) naming the file, the key and what to do.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RobotSpecError(f"robot spec not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RobotSpecError(f"cannot read robot spec {path}: {exc}") from None
+    except RecursionError:
+        raise RobotSpecError(f"robot spec {path}: invalid YAML: nested too deeply") from None
+    except yaml.YAMLError as exc:
+        where = getattr(exc, "problem_mark", None)
+        line = f" at line {where.line + 1}" if where is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise RobotSpecError(f"robot spec {path}: invalid YAML{line}: {problem}") from None
+    return robot_spec_from_dict(data, path)
+
+
+#: How a problem's RobotSpec field (SI) is named in the YAML (mm, degrees).
+_YAML_KEYS = {
+    "home": "'home' (degrees for revolute joints, mm for prismatic)",
+    "needle_length_m": "'needle_length_mm'",
+    "rcm_distance_m": "'rcm_distance_mm'",
+}
+
+
+def robot_spec_from_dict(data: Any, path: str | os.PathLike = "<robot spec>") -> RobotSpec:
+    """Validate a parsed robot spec (see the module docstring); ``path`` locates the URDF.
+
+    The YAML's shape and units are checked here; the spec against its URDF by
+    :func:`spec_problems`, the first problem raised naming its YAML key.
+    """
+    path = Path(path)
+    reader = _Reader(path, _checked_keys(data, path))
+    name = reader.string("name")
+    description = reader.string("description", f"robot spec {path.name}")
+    urdf, model = _urdf(reader, path)
+    spec = RobotSpec(
+        name=name,
+        description=description,
+        urdf=str(urdf.resolve()),
+        tip_frame=reader.string("tip_frame"),
+        needle_axis=_axis(reader.data.get("needle_axis", "z"), "'needle_axis'", reader.fail),
+        home=_home_si(reader, model),
+        aliases=_aliases(reader),
+        instrument_parameters=_instrument(reader),
+        planes=_planes(reader.data.get("planes"), reader),
+        needle_length_m=reader.number("needle_length_mm", DEFAULT_NEEDLE_LENGTH_MM) * 1e-3,
+        rcm_distance_m=reader.number("rcm_distance_mm", DEFAULT_RCM_DISTANCE_MM) * 1e-3,
+    )
+    problems = spec_problems(spec, model)
+    if problems:
+        key = problems[0].key
+        raise reader.fail(f"{_YAML_KEYS.get(key, repr(key))}: {problems[0].message}")
+    return spec
+
+
+def _checked_keys(data: Any, path: Path) -> Mapping[str, Any]:
+    """``data`` when it is a mapping with known keys, the required ones and our version."""
+    if not isinstance(data, Mapping):
+        raise RobotSpecError(
+            f"robot spec {path}: expected a mapping of keys ({', '.join(REQUIRED_KEYS)}, ...), "
+            f"got {_shown(data)}"
+        )
+    fail = _Reader(path, data).fail
+    for key in data:
+        if key not in KNOWN_KEYS:
+            raise fail(
+                f"unknown key {key!r}{_suggest(str(key), KNOWN_KEYS)}; "
+                f"known keys: {', '.join(KNOWN_KEYS)}"
+            )
+    version = data.get("format_version", FORMAT_VERSION)
+    if type(version) is not int or version != FORMAT_VERSION:
+        raise fail(
+            f"format_version {data['format_version']!r} is not supported "
+            f"(this rcmcal reads version {FORMAT_VERSION})"
+        )
+    for key in REQUIRED_KEYS:
+        if key not in data:
+            raise fail(f"missing required key {key!r}")
+    return data
+
+
+def _urdf(reader: _Reader, path: Path) -> tuple[Path, RobotModel]:
+    """The URDF path (relative to the spec) and its model."""
+    urdf_text = reader.string("urdf")
+    urdf = Path(urdf_text).expanduser()
+    if not urdf.is_absolute():
+        urdf = path.parent / urdf
+    if not urdf.is_file():
+        raise reader.fail(
+            f"'urdf': file {urdf_text!r} not found (looked for {urdf}; "
+            "a relative path is relative to the robot spec)"
+        )
+    try:
+        return urdf, RobotModel.load(urdf)
+    except RcmcalError as exc:
+        raise reader.fail(f"'urdf': {exc}") from None
+
+
+def _home_si(reader: _Reader, model: RobotModel) -> dict[str, float]:
+    """``home`` in SI: degrees -> rad for revolute joints, mm -> m for prismatic ones (an
+    unknown joint is kept as given, for :func:`spec_problems` to name)."""
+    home: dict[str, float] = {}
+    for joint_name, value in reader.mapping("home").items():
+        number = _as_number(value, f"'home.{joint_name}'", reader.fail)
+        if joint_name not in model.joint_names:
+            home[joint_name] = number
+            continue
+        home[joint_name] = number * joint_scale(model.movable_joint(joint_name).type)
+    return home
+
+
+def _aliases(reader: _Reader) -> dict[str, str]:
+    aliases = {}
+    for alias, target in reader.mapping("aliases").items():
+        if not isinstance(target, str):
+            raise reader.fail(f"'aliases.{alias}' must be a parameter name, got {_shown(target)}")
+        aliases[alias] = target
+    return aliases
+
+
+def _instrument(reader: _Reader) -> tuple[str, ...]:
+    instrument = reader.data.get("instrument_parameters") or []
+    if not isinstance(instrument, list | tuple) or not all(isinstance(v, str) for v in instrument):
+        raise reader.fail(
+            f"'instrument_parameters' must be a list of parameter names, got {_shown(instrument)}"
+        )
+    return tuple(instrument)
+
+
+def _planes(value: Any, reader: _Reader) -> tuple[PlaneSpec, ...]:
+    """The planes' shape (a list of {name, normal}); how many, and their names, are checked
+    by :func:`spec_problems`."""
+    if value is None or value == []:
+        return ()
+    if not isinstance(value, list):
+        raise reader.fail(
+            "'planes' must be a list of exactly two {name, normal} entries (or left out to "
+            f"derive them from the needle), got {_shown(value)}"
+        )
+    planes = []
+    for index, item in enumerate(value):
+        where = f"'planes[{index}]'"
+        if not isinstance(item, Mapping) or set(item) != {"name", "normal"}:
+            raise reader.fail(f"{where} must be a mapping with keys name and normal, got {item!r}")
+        if not isinstance(item["name"], str) or not item["name"]:
+            raise reader.fail(f"{where}.name must be a string, got {_shown(item['name'])}")
+        planes.append(
+            PlaneSpec(item["name"], _axis(item["normal"], f"{where}.normal", reader.fail))
+        )
+    return tuple(planes)
+
+
+def robot_spec_to_dict(spec: RobotSpec, relative_to: str | os.PathLike | None = None) -> dict:
+    """The YAML-ready form of ``spec`` (mm, degrees); the URDF path relative to
+    ``relative_to`` (a directory) when given."""
+    model = RobotModel.load(spec.urdf)
+    urdf = Path(spec.urdf)
+    if relative_to is not None:
+        urdf = Path(os.path.relpath(urdf.resolve(), Path(relative_to).resolve()))
+    home = {}
+    for joint, value in spec.home.items():
+        home[joint] = round(value / joint_scale(model.movable_joint(joint).type), 9)
+    document: dict[str, Any] = {
+        "format_version": FORMAT_VERSION,
+        "name": spec.name,
+        "description": spec.description,
+        "urdf": urdf.as_posix(),
+        "tip_frame": spec.tip_frame,
+        "needle_axis": [float(v) for v in spec.needle_axis],
+        "home": home,
+        "aliases": dict(spec.aliases),
+        "instrument_parameters": list(spec.instrument_parameters),
+        "needle_length_mm": round(spec.needle_length_m * 1e3, 9),
+        "rcm_distance_mm": round(spec.rcm_distance_m * 1e3, 9),
+    }
+    if spec.planes:
+        document["planes"] = [
+            {"name": p.name, "normal": [float(v) for v in p.normal]} for p in spec.planes
+        ]
+    return document
+
+
+def dump_robot_spec(
+    spec: RobotSpec, path: str | os.PathLike | None = None, header: str = ""
+) -> str:
+    """YAML text of ``spec`` (URDF path relative to ``path``'s folder); written to ``path``
+    when given. ``header`` is prepended as ``#`` comment lines."""
+    folder = Path(path).parent if path is not None else None
+    body = yaml.safe_dump(
+        robot_spec_to_dict(spec, relative_to=folder), sort_keys=False, default_flow_style=None
+    )
+    comments = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
+    comments += "# home: degrees for revolute joints, millimetres for prismatic joints\n"
+    text = comments + body
+    if path is not None:
+        from rcmcal.io import atomic_write_text
+
+        atomic_write_text(path, text)
+    return text

@@ -1,0 +1,176 @@
+"""``rcmcal calibrate`` with a rig: robot and camera drivers, the rig file, the dry run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+SMALL = ["--width", "2000", "--height", "1500", "--pixel-size-mm", "0.032"]
+SMALL_CAMERA = "{driver: sim, options: {width: 2000, height: 1500, pixel_size_mm: 0.032}}"
+
+
+def test_a_rig_file_drives_the_loop(cli, tmp_path):
+    pytest.importorskip("pybullet")
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(
+        f"robot: {{driver: pybullet, options: {{seed: 5}}}}\n"
+        f"cameras: {{xz: {SMALL_CAMERA}, xy: {SMALL_CAMERA}}}\n"
+        "tolerance: {position_mm: 0.2, deviation_deg: 0.5}\nmethod: rules\n"
+    )
+    out = tmp_path / "calibrated.urdf"
+    result = cli("calibrate", "eye5dof", "--rig", rig, "-o", out, "--json")
+    assert result.code == 0, result.err
+    doc = json.loads(result.out)
+    assert doc["converged"] and doc["method"] == "rules"
+    assert doc["tolerance"] == {"position_mm": 0.2, "deviation_deg": 0.5}
+    assert all("true" in p for p in doc["parameters"].values())  # the dry run's hidden robot
+    for plane, true in doc["simulation"]["true_final"].items():  # within tolerance in truth too
+        assert abs(true["position_error_mm"]) < 0.2 and abs(true["deviation_deg"]) < 0.5, plane
+    assert out.is_file()
+
+
+def test_the_dry_run_replaces_the_rigs_drivers(cli, tmp_path):
+    pytest.importorskip("pybullet")
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(
+        "robot: {driver: labarm, options: {host: 10.0.0.2}}\n"
+        "cameras: {xz: {driver: basler}, xy: {driver: basler}}\n"
+    )
+    result = cli("calibrate", "eye5dof", "--rig", rig, "--dry-run", "--seed", "2", *SMALL, "--json")
+    assert result.code == 0, result.err
+    doc = json.loads(result.out)
+    assert doc["converged"] and set(doc["simulation"]["true_final"]) == {"xz", "xy"}
+    assert all("true" in p for p in doc["parameters"].values())
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--robot-driver", "nope"], "unknown robot driver 'nope'"),
+        (["--robot-option", "sed=3"], "did you mean 'seed'"),
+        (["--camera-option", "xz:widht=3"], "did you mean 'width'"),
+        (["--camera-option", "yz:width=3"], "no plane 'yz'"),
+        (["--camera", "xz"], "give PLANE=CAMERA.yaml"),
+        (["--camera-driver", "opencv", "--camera-option", "source=0"], "gives no scale"),
+        (["--driver", "sim", "--robot-driver", "sim"], "not both"),
+        (["--rig", "missing.yaml"], "cannot read rig file"),
+    ],
+)
+def test_bad_rig_flags_are_one_line(cli, tmp_path, argv, message):
+    out = tmp_path / "out.urdf"
+    result = cli("calibrate", "eye5dof", *argv, "-o", out)
+    assert result.code == 2 and message in result.err and len(result.err_lines) == 1
+    assert not out.exists()
+
+
+def test_a_missing_camera_stops_before_the_robot_moves(cli, tmp_path):
+    pytest.importorskip("pypylon")
+    # no PYLON_CAMEMU: no camera at all; the simulated robot would record any motion
+    result = cli(
+        "calibrate",
+        "eye5dof",
+        "--camera-driver",
+        "basler",
+        "--camera-option",
+        "xz:serial=40012345",
+        "--camera",
+        f"xz={tmp_path / 'none.yaml'}",
+    )
+    assert result.code == 2 and len(result.err_lines) == 1
+
+
+def test_the_default_simulator_is_the_sim_driver_session(cli):
+    """The two driver kinds (sim robot + sim cameras) and the legacy ``--driver sim`` session
+    are the same simulator: the same frames, the same measurements, the same updates."""
+    argv = ["calibrate", "eye5dof", "--perturb", "d5=1.2,o2=-0.7", "--seed", "5", *SMALL, "--json"]
+    kinds, session = cli(*argv), cli(*argv, "--driver", "sim")
+    assert kinds.code == session.code == 0, kinds.err + session.err
+    assert json.loads(kinds.out)["iterations"] == json.loads(session.out)["iterations"]
+
+
+def test_no_track_reaches_the_frame_measurements(monkeypatch):
+    """``--no-track`` reaches both frame measurements: the sim session's and a rig's."""
+    from rcmcal.calibration import LoopSettings
+    from rcmcal.calibration.measure import FrameMeasurement, as_measurement_source
+    from rcmcal.cli.commands.calibrate import _loop_settings
+    from rcmcal.cli.main import build_parser
+    from rcmcal.drivers.rig import CameraChoice, DriverChoice
+    from rcmcal.drivers.rig_session import build_rig_measurement
+    from rcmcal.plugin.manager import default_registry
+    from rcmcal.robot.resolve import resolve_robot
+
+    args = build_parser().parse_args(["calibrate", "eye5dof", "--no-track"])
+    assert _loop_settings(args, None).track is False
+    assert build_parser().parse_args(["calibrate", "eye5dof"]).track is True
+    setup = resolve_robot("eye5dof")
+
+    class Session:
+        robot, cameras = object(), {}
+
+    source = as_measurement_source(Session(), setup, "opencv", LoopSettings(track=False).track)
+    assert isinstance(source, FrameMeasurement) and source.track is False
+    cameras = {p.name: CameraChoice("sim", {}) for p in setup.plane_specs}
+    rig = build_rig_measurement(
+        setup, default_registry(), DriverChoice("sim", {}), cameras, 35.0, track=False
+    )
+    assert rig.track is False
+
+
+# -- rigs are exact: no plane is measured by a camera nobody asked for ------------------------
+
+
+def _rig_file(tmp_path, cameras: str) -> str:
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(f"robot: {{driver: labarm}}\ncameras: {cameras}\n")
+    return str(rig)
+
+
+@pytest.mark.parametrize(
+    "cameras, message",
+    [
+        (  # a misspelt plane: xz would have fallen back to a simulated camera
+            "{zx: {driver: basler, options: {serial: '1'}}, xy: {driver: basler}}",
+            "cameras.zx: the robot has no plane 'zx' (planes: xz, xy); did you mean xz?",
+        ),
+        (  # a camera for a plane the robot lacks was dropped silently
+            "{xz: {driver: basler}, xy: {driver: basler}, yz: {driver: basler}}",
+            "cameras.yz: the robot has no plane 'yz'",
+        ),
+        (  # a real camera on one plane, none on the other
+            "{xz: {driver: basler}}",
+            "plane xy has no camera, while plane xz is measured by a basler camera",
+        ),
+        (  # likewise with simulated cameras named explicitly beside a real one
+            f"{{xz: {SMALL_CAMERA}, xyy: {{driver: basler}}}}",
+            "did you mean xy?",
+        ),
+    ],
+)
+def test_a_rig_names_exactly_the_robots_planes(cli, tmp_path, cameras, message):
+    out = tmp_path / "out.urdf"
+    result = cli("calibrate", "eye5dof", "--rig", _rig_file(tmp_path, cameras), "-o", out)
+    assert result.code == 2 and len(result.err_lines) == 1, result.err
+    assert message in result.err
+    assert not out.exists()
+
+
+def test_a_misspelt_plane_in_the_flags_gets_a_did_you_mean(cli, tmp_path):
+    result = cli("calibrate", "eye5dof", "--camera", f"zx={tmp_path / 'c.yaml'}")
+    assert result.code == 2 and "no plane 'zx'" in result.err and "did you mean xz?" in result.err
+
+
+def test_the_dry_run_alone_fills_the_planes_with_simulated_cameras(cli, tmp_path):
+    pytest.importorskip("pybullet")
+    rig = _rig_file(tmp_path, "{xz: {driver: basler, options: {serial: '40012345'}}}")
+    result = cli("calibrate", "eye5dof", "--rig", rig, "--dry-run", *SMALL, "--max-iterations", "1")
+    assert result.code in (0, 1), result.err
+    assert "cameras xz sim, xy sim" in result.err  # asked for: simulation
+
+
+def test_the_banner_names_each_camera_driver_and_its_device():
+    from rcmcal.drivers.rig import CameraChoice
+
+    assert CameraChoice("basler", {"serial": "40012345"}).label == "basler (serial 40012345)"
+    assert CameraChoice("ros", {"topic": "/cam_xz/image_raw"}).label == "ros (topic /cam_xz/image_raw)"
+    assert CameraChoice("sim", {"width": 2000}).label == "sim"

@@ -1,0 +1,167 @@
+"""A robot driver and a camera per plane, composed into the loop's measurement source."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rcmcal.calibration import LoopSettings, run_calibration
+from rcmcal.drivers.frames import CameraError
+from rcmcal.drivers.rig import CameraChoice, DriverChoice
+from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement, build_rig_measurement
+from rcmcal.errors import RcmcalError
+from rcmcal.plugin.manager import default_registry
+
+#: Smaller frames than the paper's camera (the needle still spans about 10 px): quicker tests.
+SMALL = {"width": 2000, "height": 1500, "pixel_size_mm": 0.032}
+
+
+def _sim_cameras(setup, **options):
+    return {p.name: CameraChoice("sim", {**SMALL, **options}) for p in setup.plane_specs}
+
+
+def test_sim_robot_and_sim_cameras_calibrate(eye5dof):
+    from rcmcal.analysis.analyzer import analyse
+    from rcmcal.analysis.protocol import build_protocol
+
+    protocol = build_protocol(analyse(eye5dof))
+    source = build_rig_measurement(
+        eye5dof, default_registry(), DriverChoice("sim", {"seed": 3}), _sim_cameras(eye5dof), 35.0
+    )
+    with source:
+        result = run_calibration(eye5dof, protocol, source, LoopSettings())
+    assert result.converged and result.maneuvers == {"xz": 2, "xy": 2}
+    truth = source.truth()
+    for name in eye5dof.instrument_parameters:  # the hidden assembly, found through frames only
+        assert result.software.values[name] == pytest.approx(truth.values[name], abs=2e-5)
+        assert truth.values[name] != eye5dof.model.values[name]
+
+
+def test_the_dry_run_robot_feeds_the_sim_cameras(eye5dof):
+    pytest.importorskip("pybullet")
+    source = build_rig_measurement(
+        eye5dof,
+        default_registry(),
+        DriverChoice("pybullet", {"seed": 3}),
+        _sim_cameras(eye5dof),
+        35.0,
+    )
+    spec = eye5dof.plane_specs[0]
+    maneuver = eye5dof.controller().maneuver(spec.name, np.asarray(spec.normal, float))
+    with source:
+        reading = source.measure(spec.name, maneuver)
+    assert reading.details["frames_used"] == len(maneuver.q)
+    assert 0 < reading.details["tracking_error_max"] < 0.01  # the physics lags a little
+    assert abs(reading.rcm_to_tip_mm - 20.0) > 0.05  # the drawn assembly moves the RCM
+
+
+class _Robot:
+    def __init__(self):
+        self.moves = 0
+
+    def execute(self, joint_names, times_s, q):
+        self.moves += 1
+        return q
+
+
+class _Camera:
+    def __init__(self, fail=False):
+        self.fail, self.state = fail, "new"
+
+    def open(self):
+        if self.fail:
+            raise CameraError("no Basler camera with serial 40012345 (found: none)")
+        self.state = "open"
+
+    def close(self):
+        self.state = "closed"
+
+    def start(self):
+        pass
+
+    def stop(self):
+        return []
+
+
+def test_nothing_moves_when_a_camera_is_absent():
+    robot, good, bad = _Robot(), _Camera(), _Camera(fail=True)
+    source = RigMeasurement(
+        robot,
+        {"xz": PlaneCamera(good, pixel_size_mm=0.016), "xy": PlaneCamera(bad, pixel_size_mm=0.016)},
+        35.0,
+    )
+    with pytest.raises(CameraError, match="40012345"):
+        source.open()
+    assert robot.moves == 0 and good.state == "closed"
+
+
+def test_a_camera_that_delivers_nothing_is_an_error(eye5dof):
+    robot = _Robot()
+    source = RigMeasurement(robot, {"xz": PlaneCamera(_Camera(), pixel_size_mm=0.016)}, 35.0)
+    spec = eye5dof.plane_specs[0]
+    maneuver = eye5dof.controller().maneuver(spec.name, np.asarray(spec.normal, float))
+    with pytest.raises(RcmcalError, match="delivered no frames"):
+        source.measure("xz", maneuver)
+    with pytest.raises(RcmcalError, match="no camera watches plane 'xy'"):
+        source.measure("xy", maneuver)
+
+
+@pytest.mark.parametrize(
+    "robot, cameras, message",
+    [
+        (DriverChoice("nope"), None, "unknown robot driver 'nope'"),
+        (DriverChoice("sim", {"sed": 1}), None, "did you mean 'seed'"),
+        (DriverChoice("sim"), {"xz": CameraChoice("sim", SMALL)}, "no camera for plane xy"),
+        (DriverChoice("sim"), {"yz": CameraChoice("sim", SMALL)}, "unknown plane"),
+        (
+            DriverChoice("sim"),
+            {"xz": CameraChoice("opencv", {"source": "0"}), "xy": CameraChoice("sim")},
+            "gives no scale",
+        ),
+    ],
+)
+def test_bad_driver_choices_are_one_line(eye5dof, robot, cameras, message):
+    with pytest.raises(RcmcalError, match=message) as info:
+        build_rig_measurement(
+            eye5dof, default_registry(), robot, cameras or _sim_cameras(eye5dof), 35.0
+        )
+    assert "\n" not in str(info.value)
+
+
+def test_the_sim_camera_needs_a_simulated_robot(eye5dof):
+    from rcmcal.sim.drivers import SimCamera
+
+    with pytest.raises(RcmcalError, match="sim or pybullet robot driver"):
+        SimCamera(eye5dof, "xz", _Robot())
+
+
+def test_the_dry_run_calibrates_like_the_sim_robot(eye5dof):
+    """The issue's bar: ``--robot-driver pybullet`` converges like ``sim`` on the same drawn
+    assembly (seed), with the physics' tracking lag in the frames."""
+    pytest.importorskip("pybullet")
+    from rcmcal.analysis.analyzer import PlaneAnalyzer, analyse
+    from rcmcal.analysis.protocol import build_protocol
+
+    protocol = build_protocol(analyse(eye5dof))
+    outcomes = {}
+    for robot in ("sim", "pybullet"):
+        source = build_rig_measurement(
+            eye5dof,
+            default_registry(),
+            DriverChoice(robot, {"seed": 3}),
+            _sim_cameras(eye5dof),
+            35.0,
+        )
+        with source:
+            result = run_calibration(eye5dof, protocol, source, LoopSettings())
+            truth = source.truth()
+        analyzer = PlaneAnalyzer(eye5dof, protocol.maneuver, software=result.software)
+        outcomes[robot] = (result, analyzer.measure(truth))
+    (sim, sim_true), (bullet, bullet_true) = outcomes["sim"], outcomes["pybullet"]
+    assert sim.converged and bullet.converged
+    assert bullet.maneuvers == sim.maneuvers == {"xz": 2, "xy": 2}
+    for plane, true in bullet_true.items():  # the hidden robot's errors after calibration
+        assert abs(true.position_mm) < 0.05 and abs(true.deviation_deg) < 0.1, plane
+        assert abs(sim_true[plane].position_mm) < 0.05, plane
+    lags = [m.evaluation.get("tracking_error_max", 0.0) for m in bullet.measurements]
+    assert max(lags) > 0  # the physics did lag behind the commanded trajectory

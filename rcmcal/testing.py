@@ -31,8 +31,8 @@ from typing import Any
 
 from rcmcal.errors import PluginError, RcmcalError
 from rcmcal.plugin.manager import PluginRegistry, build_registry
-from rcmcal.plugin.specs import RobotSpec
 from rcmcal.robot.rcm import DEFAULT_AMPLITUDE_RAD
+from rcmcal.robot.spec import RobotSpec
 
 __all__ = [
     "ContractReport",

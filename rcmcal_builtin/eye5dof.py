@@ -23,8 +23,9 @@ Instrument parameters (what a new cannula changes): d5, o2, l2.
 from __future__ import annotations
 
 import rcmcal
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.robot.model import shipped_urdf
+from rcmcal.robot.spec import RobotSpec
 
 ALIASES = {
     "d1": "d1.z",

@@ -27,8 +27,9 @@ from __future__ import annotations
 import math
 
 import rcmcal
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.robot.model import shipped_urdf
+from rcmcal.robot.spec import RobotSpec
 
 ALIASES = {
     "d1": "joint_1.z",

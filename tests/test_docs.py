@@ -22,8 +22,7 @@ import pytest
 
 from rcmcal.plugin import hookspecs
 from rcmcal.plugin.manager import hook_names
-from rcmcal.plugin.specs import RobotSpec
-from rcmcal.robot.spec import load_robot_spec
+from rcmcal.robot.spec import RobotSpec, load_robot_spec
 from rcmcal.testing import registry_with
 from tests.cli.test_scaffold import CleanEnv, build_backend_path
 

@@ -11,8 +11,9 @@ import pytest
 
 import rcmcal
 from rcmcal.errors import PluginError, RcmcalError
+from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.plugin.manager import default_registry
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.robot.spec import RobotSpec
 from rcmcal.testing import (
     RobotContractError,
     check_plugin,

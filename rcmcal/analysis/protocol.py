@@ -391,9 +391,10 @@ def setup_from_protocol(protocol: Protocol, robot: str | None = None):  # noqa: 
     """The robot a protocol was made for, with the protocol's tip frame, needle, home pose,
     aliases, instrument parameters and planes. ``robot`` (name or URDF) overrides where the
     URDF is found; a registered name is looked up, else the protocol's ``urdf`` path is used."""
-    from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+    from rcmcal.geometry.plane import PlaneSpec
     from rcmcal.robot.model import RobotModel
     from rcmcal.robot.setup import resolve_robot
+    from rcmcal.robot.spec import RobotSpec
 
     urdf = _protocol_urdf(protocol, robot)
     model = RobotModel.load(urdf)

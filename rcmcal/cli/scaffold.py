@@ -1,7 +1,7 @@
 """``rcmcal new-plugin``: scaffold a pip-installable robot plugin package from a URDF.
 
 The package (``rcmcal-NAME/``) holds a pyproject with the ``rcmcal`` entry point, the robot
-module (a :class:`~rcmcal.plugin.specs.RobotSpec` whose every field is filled with what can be
+module (a :class:`~rcmcal.robot.spec.RobotSpec` whose every field is filled with what can be
 derived from the URDF, the choices only the author can make marked ``TODO(author)``), the URDF
 as package data found with :mod:`importlib.resources`, a test that runs
 :func:`rcmcal.testing.check_plugin`, and a README.
@@ -33,8 +33,8 @@ from pathlib import Path
 
 from rcmcal import __version__
 from rcmcal.errors import RcmcalError
-from rcmcal.plugin.specs import RobotSpec
 from rcmcal.robot.model import RobotModel
+from rcmcal.robot.spec import RobotSpec
 from rcmcal.units import joint_scale, joint_unit
 
 NAME_PATTERN = re.compile(r"^[a-z][a-z0-9]*([-_][a-z0-9]+)*$")
@@ -373,7 +373,7 @@ joints (the URDF's file and robot names are in the comment below). Every value b
 derived from the URDF; the lines marked ``TODO(author)`` are decisions only you can make. Run
 ``pytest`` after each change: it runs rcmcal's contract check (:func:`rcmcal.testing.check_plugin`).
 
-Units: :class:`~rcmcal.plugin.specs.RobotSpec` takes SI (metres, radians), as URDF does.
+Units: :class:`~rcmcal.robot.spec.RobotSpec` takes SI (metres, radians), as URDF does.
 ``HOME`` below is in degrees (millimetres for prismatic joints), the needle in millimetres;
 both are converted in :func:`rcmcal_robots`.
 """
@@ -384,7 +384,8 @@ import math
 from importlib import resources
 
 import rcmcal
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.geometry.plane import PlaneSpec
+from rcmcal.robot.spec import RobotSpec
 
 # From the URDF file {_shown(urdf.name)}, robot {_shown(model.name)}.
 ROBOT_NAME = {_q(name)}

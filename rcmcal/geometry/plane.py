@@ -15,13 +15,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from rcmcal.errors import ArgumentError, RcmcalError
-from rcmcal.plugin.specs import PlaneSpec
 
 AXES = "xyz"
 #: A plane is named after two world axes when its normal lies within this angle of the third.
 NAMING_TOLERANCE_RAD = math.radians(1.0)
 #: World axes tried, in this order, as the first plane's normal (y first: the side view).
 NORMAL_PREFERENCE = (1, 0, 2)
+
+
+@dataclass(frozen=True)
+class PlaneSpec:
+    """A working plane fixed by a robot plugin: its name and unit normal (world frame)."""
+
+    name: str
+    normal: tuple[float, float, float]
+
 
 
 _NAMED_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}

@@ -17,7 +17,8 @@ from __future__ import annotations
 import pluggy
 
 from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
-from rcmcal.plugin.specs import DriverSpec, RobotSpec, SegmenterSpec
+from rcmcal.plugin.specs import DriverSpec, SegmenterSpec
+from rcmcal.robot.spec import RobotSpec
 
 hookspec = pluggy.HookspecMarker("rcmcal")
 
@@ -27,7 +28,7 @@ def rcmcal_robots() -> list[RobotSpec]:
     """Register robots.
 
     Returns:
-        A list of :class:`~rcmcal.plugin.specs.RobotSpec`, one per robot.
+        A list of :class:`~rcmcal.robot.spec.RobotSpec`, one per robot.
 
     Example::
 

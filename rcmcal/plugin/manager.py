@@ -35,7 +35,8 @@ import pluggy
 from rcmcal.errors import PluginError, UnknownNameError
 from rcmcal.plugin import hookspecs
 from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
-from rcmcal.plugin.specs import DriverSpec, RobotSpec, SegmenterSpec
+from rcmcal.plugin.specs import DriverSpec, SegmenterSpec
+from rcmcal.robot.spec import RobotSpec
 
 log = logging.getLogger(__name__)
 

@@ -6,49 +6,9 @@ Units: lengths in metres, angles in radians, as in URDF and Pinocchio.
 from __future__ import annotations
 
 import importlib.util
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
-
-
-@dataclass(frozen=True)
-class PlaneSpec:
-    """A working plane fixed by a robot plugin: its name and unit normal (world frame)."""
-
-    name: str
-    normal: tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """A robot as a plugin registers it.
-
-    Attributes:
-        name: registered name, used as ``ROBOT`` on the command line.
-        description: one line shown by ``rcmcal robots``.
-        urdf: path of the URDF file (use :func:`rcmcal.robot.model.shipped_urdf` for package data).
-        tip_frame: name of the frame at the needle tip.
-        needle_axis: needle direction hub -> tip, in the tip frame (unit vector).
-        home: joint positions of the home pose, by joint name (m or rad); missing joints are 0.
-        aliases: paper-style names for parameters, ``{"d5": "d5.x"}``.
-        instrument_parameters: parameter names (aliases allowed) that change when an
-            instrument is assembled: the ones a calibration adjusts.
-        planes: optional fixed working planes (exactly two); derived when empty.
-        needle_length_m: shoulder-to-tip needle length.
-        rcm_distance_m: RCM distance from the tip.
-    """
-
-    name: str
-    description: str
-    urdf: str
-    tip_frame: str
-    needle_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    home: Mapping[str, float] = field(default_factory=dict)
-    aliases: Mapping[str, str] = field(default_factory=dict)
-    instrument_parameters: tuple[str, ...] = ()
-    planes: tuple[PlaneSpec, ...] = ()
-    needle_length_m: float = 0.035
-    rcm_distance_m: float = 0.020
 
 
 def missing_modules(requires: tuple[str, ...]) -> list[str]:

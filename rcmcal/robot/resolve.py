@@ -1,7 +1,7 @@
 """``ROBOT`` -> :class:`~rcmcal.robot.setup.RobotSetup`: the name lookup, with its registry.
 
 :func:`lookup_robot` turns a registered name or a description path (URDF, xacro) into a
-resolved :class:`~rcmcal.plugin.specs.RobotSpec`, taking the registry explicitly;
+resolved :class:`~rcmcal.robot.spec.RobotSpec`, taking the registry explicitly;
 :func:`rcmcal.robot.setup.setup_robot` builds the setup from it. :func:`resolve_robot` does
 both (the default registry is used only when a name has to be looked up).
 """
@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from rcmcal.plugin.specs import RobotSpec
 from rcmcal.robot.description import (
     DESCRIPTION_SUFFIXES,
     DescriptionOptions,
@@ -22,6 +21,7 @@ from rcmcal.robot.description import (
 )
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.setup import Overrides, RobotSetup, setup_robot
+from rcmcal.robot.spec import RobotSpec
 
 
 @dataclass(frozen=True)

@@ -20,17 +20,21 @@ import numpy as np
 import pinocchio as pin
 
 from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
-from rcmcal.geometry.plane import WorkingPlane, derive_plane_specs, parse_axis, plane_name
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.geometry.plane import (
+    PlaneSpec,
+    WorkingPlane,
+    derive_plane_specs,
+    parse_axis,
+    plane_name,
+)
 from rcmcal.robot.description import DescriptionOptions
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import DIRECTION_WEIGHT_M, Needle, RcmController, perpendicular_basis
+from rcmcal.robot.spec import MIN_MOVABLE_JOINTS, RobotSpec
 from rcmcal.units import joint_scale
 
 logger = logging.getLogger(__name__)
 
-#: A task needs at least this many movable joints (tip position 3 + needle direction 2).
-MIN_MOVABLE_JOINTS = 5
 #: Random candidates tried by :func:`well_conditioned_home`, and the fraction of each joint
 #: range (about its middle) they are drawn from, so the maneuver keeps room to move.
 HOME_CANDIDATES = 400

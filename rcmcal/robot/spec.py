@@ -1,6 +1,6 @@
 """YAML robot specs: declare a robot without Python, beside its URDF.
 
-A robot spec has the fields of :class:`~rcmcal.plugin.specs.RobotSpec`, in the units people
+A robot spec has the fields of :class:`~rcmcal.robot.spec.RobotSpec`, in the units people
 use (millimetres and degrees)::
 
     format_version: 1            # optional; the only version so far
@@ -36,17 +36,52 @@ import difflib
 import math
 import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from rcmcal.errors import ArgumentError, RcmcalError
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.robot.model import RobotModel
-from rcmcal.robot.setup import MIN_MOVABLE_JOINTS
 from rcmcal.units import joint_scale
+
+#: A software RCM needs at least this many movable joints (tip position and needle direction).
+MIN_MOVABLE_JOINTS = 5
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A robot as a plugin registers it.
+
+    Attributes:
+        name: registered name, used as ``ROBOT`` on the command line.
+        description: one line shown by ``rcmcal robots``.
+        urdf: path of the URDF file (use :func:`rcmcal.robot.model.shipped_urdf` for package data).
+        tip_frame: name of the frame at the needle tip.
+        needle_axis: needle direction hub -> tip, in the tip frame (unit vector).
+        home: joint positions of the home pose, by joint name (m or rad); missing joints are 0.
+        aliases: paper-style names for parameters, ``{"d5": "d5.x"}``.
+        instrument_parameters: parameter names (aliases allowed) that change when an
+            instrument is assembled: the ones a calibration adjusts.
+        planes: optional fixed working planes (exactly two); derived when empty.
+        needle_length_m: shoulder-to-tip needle length.
+        rcm_distance_m: RCM distance from the tip.
+    """
+
+    name: str
+    description: str
+    urdf: str
+    tip_frame: str
+    needle_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    home: Mapping[str, float] = field(default_factory=dict)
+    aliases: Mapping[str, str] = field(default_factory=dict)
+    instrument_parameters: tuple[str, ...] = ()
+    planes: tuple[PlaneSpec, ...] = ()
+    needle_length_m: float = 0.035
+    rcm_distance_m: float = 0.020
+
 
 FORMAT_VERSION = 1
 REQUIRED_KEYS = ("name", "urdf", "tip_frame")
@@ -144,7 +179,7 @@ class SpecProblem:
     """One way a robot spec does not fit its URDF.
 
     Attributes:
-        key: the :class:`~rcmcal.plugin.specs.RobotSpec` field at fault (``tip_frame``,
+        key: the :class:`~rcmcal.robot.spec.RobotSpec` field at fault (``tip_frame``,
             ``home``, ``aliases.t1``, ...).
         message: what is wrong and what the URDF offers instead, one line.
     """
@@ -159,7 +194,7 @@ def spec_problems(spec: RobotSpec, model: RobotModel, check_home: bool = True) -
     ``check_home=False`` leaves the home pose out (a bare URDF's home is found later, or
     given on the command line).
 
-    Checks, in order: at least :data:`~rcmcal.robot.setup.MIN_MOVABLE_JOINTS` movable joints; the tip frame exists
+    Checks, in order: at least :data:`MIN_MOVABLE_JOINTS` movable joints; the tip frame exists
     (the checks after it need it); the needle axis is a finite non-zero 3-vector; the home pose
     names movable joints, holds finite numbers (m or rad) and lies within the joint limits;
     aliases name parameters and shadow none; instrument parameters are aliases or parameters,

@@ -120,7 +120,8 @@ def test_a_broken_plugin_in_strict_mode_is_one_line_exit_2(
 SPEC_PLUGIN = """
 import math
 import rcmcal
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.geometry.plane import PlaneSpec
+from rcmcal.robot.spec import RobotSpec
 
 @rcmcal.hookimpl
 def rcmcal_robots():

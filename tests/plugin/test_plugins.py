@@ -14,7 +14,7 @@ from tests.plugin_fixtures import activate, make_distribution
 BROKEN = "raise ImportError('this plugin is broken on purpose')\n"
 DUPLICATE = """
 import rcmcal
-from rcmcal.plugin.specs import RobotSpec
+from rcmcal.robot.spec import RobotSpec
 
 @rcmcal.hookimpl
 def rcmcal_robots():
@@ -159,7 +159,8 @@ def test_a_misspelt_hook_is_reported_and_the_plugin_skipped(tmp_path, monkeypatc
 
 UNDECORATED = """
 import rcmcal
-from rcmcal.plugin.specs import DriverSpec, RobotSpec
+from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin.specs import DriverSpec
 
 def rcmcal_robots():
     return [RobotSpec(name="ghost", description="never registered", urdf="x.urdf", tip_frame="t")]
@@ -234,7 +235,7 @@ BAD_URDFS = """
 from pathlib import Path
 
 import rcmcal
-from rcmcal.plugin.specs import RobotSpec
+from rcmcal.robot.spec import RobotSpec
 
 HERE = Path(__file__).parent
 (HERE / "malformed.urdf").write_text("<robot name='m'><link name='a'></robot>")

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from rcmcal.errors import RcmcalError
-from rcmcal.plugin.specs import PlaneSpec
+from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.robot.spec import RobotSpecError, dump_robot_spec, load_robot_spec
 
 ROOT = Path(__file__).resolve().parents[2]

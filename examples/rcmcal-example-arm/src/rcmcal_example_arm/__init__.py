@@ -29,7 +29,8 @@ import math
 from importlib import resources
 
 import rcmcal
-from rcmcal.plugin.specs import PlaneSpec, RobotSpec
+from rcmcal.geometry.plane import PlaneSpec
+from rcmcal.robot.spec import RobotSpec
 
 __version__ = "0.1.0"
 

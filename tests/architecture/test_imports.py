@@ -1,0 +1,58 @@
+"""The house plan holds: no import cycle, no import from a lower package into a higher one,
+a small top level, and the command line starts without the heavy libraries."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from tests.architecture.imports import LAYERS, ROOT, cycles, graph, layer, modules, upward_imports
+
+
+def test_no_import_cycle_even_through_function_level_imports():
+    assert cycles(graph()) == []
+
+
+def test_no_package_imports_from_a_higher_one():
+    assert upward_imports(graph()) == []
+
+
+def test_every_module_has_a_layer():
+    assert [m for m in modules() if layer(m) < 0] == []
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    edges = {"a": {"b": 1}, "b": {"c": 1}, "c": {"a": 1}, "d": {"a": 1}}
+    assert cycles(edges) == [["a", "b", "c"]]
+    assert len(LAYERS) > 10
+
+
+def test_the_top_level_holds_at_most_six_modules():
+    top = sorted(p.name for p in (ROOT / "rcmcal").glob("*.py"))
+    assert len(top) <= 6, top
+
+
+def _imported_by(*argv: str) -> set[str]:
+    code = (
+        "import sys, json\n"
+        "from rcmcal.cli.main import main\n"
+        "try:\n"
+        f"    main({list(argv)!r})\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(json.dumps(sorted(sys.modules)), file=sys.stderr)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120
+    )
+    return set(json.loads(done.stderr.strip().splitlines()[-1]))
+
+
+def test_help_imports_neither_pinocchio_nor_opencv():
+    loaded = _imported_by("--help")
+    assert "pinocchio" not in loaded and "cv2" not in loaded
+
+
+def test_robots_imports_no_opencv():
+    assert "cv2" not in _imported_by("robots")

@@ -66,7 +66,7 @@ def test_every_hook_is_documented_with_its_signature_and_an_example(name):
 def test_every_hook_is_exercised_by_a_test(name):
     users = [
         path.name
-        for path in sorted((ROOT / "tests").glob("test_*.py"))
+        for path in sorted((ROOT / "tests").rglob("test_*.py"))
         if path.name != "test_docs.py" and name in path.read_text()
     ]
     assert users, f"no test under tests/ implements or calls the hook {name}"

@@ -31,7 +31,7 @@ from rcmcal.unet.data import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
-WEIGHTS = ROOT / "plugins" / "weights" / "unet.pt"
+WEIGHTS = ROOT / "rcmcal_builtin" / "weights" / "unet.pt"
 #: A seed no training run of the shipped weights used (training 0, held-out 1000003).
 TEST_SEED = 424_242
 

@@ -38,7 +38,7 @@ from rcmcal.calibration.safety import (
 )
 from rcmcal.calibration.update import (
     METHODS,
-    PlaneError,
+    PlaneResidual,
     gauss_newton_step,
     rules_update,
     rules_updates,
@@ -57,7 +57,7 @@ __all__ = [
     "LoopSettings",
     "Measurement",
     "MeasurementSource",
-    "PlaneError",
+    "PlaneResidual",
     "PlaneReading",
     "RobotDriver",
     "StepBounds",

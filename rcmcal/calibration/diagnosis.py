@@ -7,14 +7,16 @@ from collections.abc import Mapping
 import numpy as np
 
 from rcmcal.analysis.protocol import Protocol
-from rcmcal.calibration.update import PlaneError
+from rcmcal.calibration.update import PlaneResidual
 
 #: A non-instrument parameter "looks like" the remaining error when its sensitivity column,
 #: outside the instrument parameters' span, is this parallel to it (cosine).
 SUSPECT_COSINE = 0.95
 
 
-def likely_causes(protocol: Protocol, errors: Mapping[str, PlaneError], most: int = 3) -> list[str]:
+def likely_causes(
+    protocol: Protocol, errors: Mapping[str, PlaneResidual], most: int = 3
+) -> list[str]:
     """Display names of non-instrument parameters whose effect (from the protocol's sensitivity
     matrix, outside the span of the instrument parameters) matches the remaining error's
     pattern; named (aliased) parameters first, then by cosine."""

@@ -34,7 +34,7 @@ from rcmcal.calibration.safety import (
 )
 from rcmcal.calibration.update import (
     METHODS,
-    PlaneError,
+    PlaneResidual,
     error_norm,
     gauss_newton_step,
     rules_update,
@@ -91,7 +91,7 @@ class Measurement:
     """One executed maneuver and what it measured."""
 
     plane: str
-    error: PlaneError
+    error: PlaneResidual
     evaluation: Mapping[str, Any]  #: the reading's details (frames, observations, ...)
     software: dict[str, float]  #: the software parameter values it was commanded with (SI)
     model: RobotModel | None = None  #: the software model it was commanded with
@@ -106,7 +106,7 @@ class CalibrationResult:
     method: str
     maneuvers: dict[str, int]
     iterations: list[dict[str, Any]]
-    final: dict[str, PlaneError]
+    final: dict[str, PlaneResidual]
     software: RobotModel
     measurements: list[Measurement] = field(default_factory=list)
     stop_reason: str = ""
@@ -194,7 +194,7 @@ class CalibrationLoop:
         )
         reading = self.source.measure(plane, maneuver)
         self.maneuvers[plane] += 1
-        error = PlaneError(
+        error = PlaneResidual(
             reading.rcm_to_tip_mm - self.protocol.rcm_distance_mm, reading.deviation_deg
         )
         m = Measurement(plane, error, reading.details, dict(self.software.values), self.software)
@@ -210,10 +210,10 @@ class CalibrationLoop:
             raise _Stop(f"the measurement of plane {plane} is not a number")
         return m
 
-    def _ok(self, error: PlaneError) -> bool:
+    def _ok(self, error: PlaneResidual) -> bool:
         return self._norm(error) < 1.0
 
-    def _norm(self, error: PlaneError) -> float:
+    def _norm(self, error: PlaneResidual) -> float:
         return error_norm(error, self.protocol)
 
     def _record(self, plane: str, m: Measurement, updates: Mapping[str, float]) -> None:
@@ -310,7 +310,7 @@ class CalibrationLoop:
         return ""
 
     def _run_rules(self) -> CalibrationResult:
-        final: dict[str, PlaneError] = {}
+        final: dict[str, PlaneResidual] = {}
         for plane in self.plane_order:
             m, reason = self._rules_plane(plane)
             final[plane] = m.error
@@ -357,7 +357,7 @@ class CalibrationLoop:
 
     # -- results -------------------------------------------------------------------------
 
-    def _best_verified(self) -> tuple[RobotModel, dict[str, PlaneError]] | None:
+    def _best_verified(self) -> tuple[RobotModel, dict[str, PlaneResidual]] | None:
         """The software model measured in every plane with the smallest error (tolerance
         units), and those measurements; None when no model was measured in every plane."""
         states: dict[tuple, dict[str, Measurement]] = {}
@@ -377,7 +377,7 @@ class CalibrationLoop:
         return model, {p: by_plane[p].error for p in self.plane_order}
 
     def _result(
-        self, converged: bool, final: dict[str, PlaneError], reason: str
+        self, converged: bool, final: dict[str, PlaneResidual], reason: str
     ) -> CalibrationResult:
         software = self.software
         if not converged:

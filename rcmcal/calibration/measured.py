@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rcmcal.calibration.update import PlaneError
+from rcmcal.calibration.update import PlaneResidual
 from rcmcal.errors import RcmcalError
 
 #: A measured file larger than this is not an evaluate result.
@@ -58,10 +58,10 @@ def _value(file: Path, plane: str, result: Any, key: str) -> float:
 
 def read_measured(
     items: Sequence[str], planes: Sequence[str], rcm_distance_mm: float
-) -> dict[str, PlaneError]:
-    """``{plane: PlaneError}`` from ``PLANE=FILE`` or ``FILE`` items (``rcm_distance_mm``: the
+) -> dict[str, PlaneResidual]:
+    """``{plane: PlaneResidual}`` from ``PLANE=FILE`` or ``FILE`` items (``rcm_distance_mm``: the
     target RCM distance from the tip). Raises RcmcalError naming the file, key and value."""
-    errors: dict[str, PlaneError] = {}
+    errors: dict[str, PlaneResidual] = {}
     for item in items:
         plane, _, path = item.partition("=") if "=" in item else ("", "", item)
         file = Path(path)
@@ -77,5 +77,5 @@ def read_measured(
             if name in errors:
                 raise RcmcalError(f"{file}: plane {name} is measured twice")
             rcm, deviation = (_value(file, name, result, k) for k in KEYS)
-            errors[name] = PlaneError(rcm - rcm_distance_mm, deviation)
+            errors[name] = PlaneResidual(rcm - rcm_distance_mm, deviation)
     return errors

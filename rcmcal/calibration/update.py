@@ -48,8 +48,11 @@ INNER_REACH = 4.0
 
 
 @dataclass(frozen=True)
-class PlaneError:
-    """A plane's measured error: RCM distance from the tip minus target (mm), deviation (deg)."""
+class PlaneResidual:
+    """A plane's measured residual: RCM distance from the tip minus target (mm), deviation (deg).
+
+    What the loop measures in a plane and the update drives to zero; a value, not an exception.
+    """
 
     position_error_mm: float
     deviation_deg: float
@@ -66,12 +69,12 @@ class PlaneError:
         )
 
 
-def within_tolerance(error: PlaneError, protocol: Protocol) -> bool:
+def within_tolerance(error: PlaneResidual, protocol: Protocol) -> bool:
     """Both the position error and the deviation strictly inside the protocol's tolerance."""
     return error_norm(error, protocol) < 1.0
 
 
-def error_norm(error: PlaneError, protocol: Protocol) -> float:
+def error_norm(error: PlaneResidual, protocol: Protocol) -> float:
     """A plane's error in units of the tolerance (the larger of the two ratios; inf when the
     measurement is not finite)."""
     if not error.finite:
@@ -82,7 +85,7 @@ def error_norm(error: PlaneError, protocol: Protocol) -> float:
     )
 
 
-def _check_errors(errors: Mapping[str, PlaneError]) -> None:
+def _check_errors(errors: Mapping[str, PlaneResidual]) -> None:
     for plane, error in errors.items():
         if not error.finite:
             raise RcmcalError(
@@ -94,7 +97,7 @@ def _check_errors(errors: Mapping[str, PlaneError]) -> None:
 def rules_update(
     protocol: Protocol,
     plane: str,
-    error: PlaneError,
+    error: PlaneResidual,
     bounds: StepBounds,
     model: RobotModel,
 ) -> dict[str, float]:
@@ -105,7 +108,7 @@ def rules_update(
 
 def rules_updates(
     protocol: Protocol,
-    errors: Mapping[str, PlaneError],
+    errors: Mapping[str, PlaneResidual],
     bounds: StepBounds,
     model: RobotModel,
 ) -> dict[str, float]:
@@ -144,7 +147,7 @@ def gauss_newton_step(
     setup: RobotSetup,
     software: RobotModel,
     protocol: Protocol,
-    errors: Mapping[str, PlaneError],
+    errors: Mapping[str, PlaneResidual],
     bounds: StepBounds,
 ) -> tuple[dict[str, float], float]:
     """The update and what it cannot explain: the largest predicted remaining error after the

@@ -50,7 +50,7 @@ from rcmcal.robot.rcm import Maneuver
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.sim.world import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
 from rcmcal.study.fast_model import FastModel, from_document
-from rcmcal.study.tolerances import Tolerance, draw_assembly, parse_tolerances
+from rcmcal.study.tolerances import ParameterTolerance, draw_assembly, parse_tolerances
 
 MODELS = ("fast", "render")
 #: Failure causes (a row's ``cause``); ``none`` for a success.
@@ -119,10 +119,10 @@ def build_protocol(
     """The protocol document (loaded, else analysed now, as ``calibrate`` does) with the
     study's tolerance, and the setup. A document, not a :class:`Protocol`: it travels to the
     workers as plain data."""
-    from rcmcal.analysis.analyzer import Tolerance as LoopTolerance
+    from rcmcal.analysis.analyzer import Tolerance
     from rcmcal.analysis.protocol import load_protocol, setup_from_protocol
 
-    tolerance = LoopTolerance(tolerance_mm, tolerance_deg)
+    tolerance = Tolerance(tolerance_mm, tolerance_deg)
     if protocol_file:
         protocol = load_protocol(protocol_file).with_tolerance(tolerance)
     else:
@@ -210,7 +210,7 @@ class Context:
     config: StudyConfig
     setup: RobotSetup
     protocol: Protocol
-    tolerances: list[Tolerance]
+    tolerances: list[ParameterTolerance]
     fast_model: FastModel | None
 
 

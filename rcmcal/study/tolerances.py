@@ -33,8 +33,9 @@ DISTRIBUTIONS = ("normal", "uniform")
 
 
 @dataclass(frozen=True)
-class Tolerance:
-    """One parameter's error distribution, in its user unit (mm or deg).
+class ParameterTolerance:
+    """One parameter's manufacturing (assembly or machining) error distribution, in its user
+    unit (mm or deg).
 
     Attributes:
         name: the display name (alias if the robot has one).
@@ -57,10 +58,10 @@ class Tolerance:
         return f"{self.name}: {self.distribution} {kind} {self.size:g} {self.unit}"
 
 
-def _make(setup: Any, name: str, distribution: str, size: float) -> Tolerance:
+def _make(setup: Any, name: str, distribution: str, size: float) -> ParameterTolerance:
     canonical = setup.canonical(name)
     angular = setup.model.parameter(canonical).is_angular
-    return Tolerance(
+    return ParameterTolerance(
         setup.display(canonical),
         canonical,
         distribution,
@@ -70,7 +71,7 @@ def _make(setup: Any, name: str, distribution: str, size: float) -> Tolerance:
     )
 
 
-def default_tolerances(setup: Any) -> list[Tolerance]:
+def default_tolerances(setup: Any) -> list[ParameterTolerance]:
     """The paper's tolerances: instrument uniform +-2, named arm parameters normal sigma 0.05."""
     instrument = list(setup.instrument_parameters)
     arm = [p for p in setup.aliases.values() if p not in instrument]
@@ -79,12 +80,14 @@ def default_tolerances(setup: Any) -> list[Tolerance]:
     ]
 
 
-def parse_tolerances(setup: Any, document: Any, source: str = "tolerances") -> list[Tolerance]:
+def parse_tolerances(
+    setup: Any, document: Any, source: str = "tolerances"
+) -> list[ParameterTolerance]:
     """Validate a tolerance document (see the module docstring). Raises RcmcalError."""
     if not isinstance(document, Mapping) or not isinstance(document.get("parameters"), Mapping):
         raise RcmcalError(f"{source}: expected a mapping with a `parameters:` mapping")
     known = [setup.display(p.name) for p in setup.model.parameters]
-    tolerances: list[Tolerance] = []
+    tolerances: list[ParameterTolerance] = []
     for name, spec in document["parameters"].items():
         where = f"{source}: parameter {name}"
         try:
@@ -115,7 +118,7 @@ def parse_tolerances(setup: Any, document: Any, source: str = "tolerances") -> l
     return tolerances
 
 
-def load_tolerances(setup: Any, path: str | Path) -> list[Tolerance]:
+def load_tolerances(setup: Any, path: str | Path) -> list[ParameterTolerance]:
     import yaml
 
     file = Path(path)
@@ -128,7 +131,7 @@ def load_tolerances(setup: Any, path: str | Path) -> list[Tolerance]:
     return parse_tolerances(setup, document, str(file))
 
 
-def to_document(tolerances: Sequence[Tolerance]) -> dict[str, Any]:
+def to_document(tolerances: Sequence[ParameterTolerance]) -> dict[str, Any]:
     """The tolerance file content (YAML/JSON) of ``tolerances``."""
     key = {"normal": "sigma", "uniform": "half_width"}
     return {
@@ -152,7 +155,7 @@ class Assembly:
         return ",".join(f"{n}={v!r}" for n, v in self.errors.items())
 
 
-def draw_assembly(tolerances: Sequence[Tolerance], seed: int) -> Assembly:
+def draw_assembly(tolerances: Sequence[ParameterTolerance], seed: int) -> Assembly:
     """The assembly of ``seed``: one draw per tolerance, in order, from ``default_rng(seed)``."""
     rng = np.random.default_rng([seed, 0])  # stream 0: the assembly; the fast model uses 1
     errors: dict[str, float] = {}

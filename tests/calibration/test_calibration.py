@@ -14,7 +14,7 @@ from rcmcal.calibration import (
     CalibrationLoop,
     GeometricMeasurement,
     LoopSettings,
-    PlaneError,
+    PlaneResidual,
     StepBounds,
     rules_update,
     run_calibration,
@@ -93,7 +93,7 @@ def test_wrong_gains_stop_the_loop(eye5dof, eye_protocol):
 
 def test_updates_are_bounded(eye5dof, eye_protocol):
     bounds = StepBounds(max_step_mm=5.0)
-    changes = rules_update(eye_protocol, "xz", PlaneError(40.0, 0.0), bounds, eye5dof.model)
+    changes = rules_update(eye_protocol, "xz", PlaneResidual(40.0, 0.0), bounds, eye5dof.model)
     assert changes[eye5dof.canonical("d5")] == pytest.approx(5.0)
 
 
@@ -355,7 +355,7 @@ def test_the_tolerance_has_one_source(eye5dof, eye_protocol):
     loose = run_calibration(eye5dof, eye_protocol, source)
     tight = run_calibration(eye5dof, eye_protocol.with_tolerance(Tolerance(0.1, 1.0)), source)
     assert loose.maneuvers == {"xz": 1, "xy": 1} and tight.maneuvers == {"xz": 2, "xy": 2}
-    errors = {"xz": PlaneError(1.0, 0.0), "xy": PlaneError(-1.0, 0.0)}  # o1-like: unexplained
+    errors = {"xz": PlaneResidual(1.0, 0.0), "xy": PlaneResidual(-1.0, 0.0)}  # o1-like: unexplained
     bounds = StepBounds()
     _, at_half = gauss_newton_step(eye5dof, eye5dof.model, eye_protocol, errors, bounds)
     tenth = eye_protocol.with_tolerance(Tolerance(0.1, 1.0))

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
 from rcmcal.analysis.protocol import build_protocol, dump_yaml
 from rcmcal.calibration import (
-    PlaneError,
+    PlaneResidual,
     StepBounds,
     UnsafeUpdateError,
     check_update,
@@ -102,7 +102,7 @@ def hostile_protocol(protocol, gains, extra):
 )
 def test_rules_updates_never_leave_the_envelope(eye5dof, protocol, gains, errors, extra, bounds):
     bad = hostile_protocol(protocol, gains, extra)
-    measured = {p: PlaneError(*e) for p, e in zip(bad.plane_names, errors)}
+    measured = {p: PlaneResidual(*e) for p, e in zip(bad.plane_names, errors)}
     allowed = bad.instrument_parameters
     try:
         changes = rules_updates(bad, measured, bounds, eye5dof.model)
@@ -118,7 +118,7 @@ def test_rules_updates_never_leave_the_envelope(eye5dof, protocol, gains, errors
     bounds=bounds_strategy,
 )
 def test_gauss_newton_never_leaves_the_envelope(eye5dof, protocol, errors, bounds):
-    measured = {p: PlaneError(*e) for p, e in zip(protocol.plane_names, errors)}
+    measured = {p: PlaneResidual(*e) for p, e in zip(protocol.plane_names, errors)}
     allowed = protocol.instrument_parameters
     try:
         changes, _ = gauss_newton_step(eye5dof, eye5dof.model, protocol, measured, bounds)
@@ -136,7 +136,7 @@ def test_step_bounds_must_be_finite_and_positive(value):
 
 def test_a_huge_gain_is_bounded(eye5dof, protocol):
     bad = hostile_protocol(protocol, [1e6, 1e6], ())
-    changes = rules_updates(bad, {"xz": PlaneError(1.0, 0.0)}, StepBounds(), eye5dof.model)
+    changes = rules_updates(bad, {"xz": PlaneResidual(1.0, 0.0)}, StepBounds(), eye5dof.model)
     assert changes[eye5dof.canonical("d5")] == pytest.approx(5.0)
 
 

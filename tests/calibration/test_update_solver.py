@@ -15,7 +15,7 @@ import pytest
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
 from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import (
-    PlaneError,
+    PlaneResidual,
     StepBounds,
     UnsafeUpdateError,
     gauss_newton_step,
@@ -62,7 +62,7 @@ def textbook_gauss_newton(setup, protocol, errors, iterations=20):
     ],
 )
 def test_update_reaches_the_textbook_gauss_newton_fit(eye5dof, protocol, errors_mm_deg):
-    errors = {p: PlaneError(*v) for p, v in errors_mm_deg.items()}
+    errors = {p: PlaneResidual(*v) for p, v in errors_mm_deg.items()}
     assert set(errors) == {s.plane for s in protocol.steps}
     bounds = StepBounds(50.0, 50.0)  # wide: nothing is clipped, the fits must agree
     updates, unexplained = gauss_newton_step(eye5dof, eye5dof.model, protocol, errors, bounds)

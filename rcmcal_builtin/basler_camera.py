@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import rcmcal
-from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
+from rcmcal.drivers.frames import BackgroundCapture, CameraDeviceError, Frame, now_s
 from rcmcal.drivers.options import DriverOption
 from rcmcal.plugin.driver_specs import CameraDriverSpec
 
@@ -54,7 +54,7 @@ class BaslerCamera(BackgroundCapture):
         timeout_s: float = 5.0,
     ) -> None:
         if pfs is not None and not Path(pfs).is_file():
-            raise CameraError(f"basler camera: feature file {pfs} not found")
+            raise CameraDeviceError(f"basler camera: feature file {pfs} not found")
         self.serial, self.pfs = serial, pfs
         self.exposure_us, self.gain_db, self.pixel_format = exposure_us, gain_db, pixel_format
         self.trigger, self.trigger_line, self.timeout_s = trigger, trigger_line, timeout_s
@@ -80,7 +80,7 @@ class BaslerCamera(BackgroundCapture):
             self._configure(pylon)
         except genicam.GenericException as exc:
             self.close()
-            raise CameraError(f"{self.label}: {_first_line(exc)}") from None
+            raise CameraDeviceError(f"{self.label}: {_first_line(exc)}") from None
         self._converter = pylon.ImageFormatConverter()
         self._converter.OutputPixelFormat = pylon.PixelType_BGR8packed
         self._count = 0
@@ -95,7 +95,9 @@ class BaslerCamera(BackgroundCapture):
                 self.pixel_format if self.pixel_format in symbols else f"{self.pixel_format}Packed"
             )
             if wanted not in symbols:
-                raise CameraError(f"{self.label} does not offer pixel format {self.pixel_format}")
+                raise CameraDeviceError(
+                    f"{self.label} does not offer pixel format {self.pixel_format}"
+                )
             camera.PixelFormat.Value = wanted
         if self.exposure_us is not None:
             _set_first(camera, ("ExposureTime", "ExposureTimeAbs"), self.exposure_us)
@@ -139,17 +141,19 @@ class BaslerCamera(BackgroundCapture):
                 result = camera.RetrieveResult(timeout_ms, pylon.TimeoutHandling_Return)
                 frames.append(self._frame(result, timeout_ms))
         except genicam.TimeoutException:
-            raise CameraError(f"{self.label}: no frame within {timeout_ms / 1e3:g} s") from None
+            raise CameraDeviceError(
+                f"{self.label}: no frame within {timeout_ms / 1e3:g} s"
+            ) from None
         except genicam.GenericException as exc:
-            raise CameraError(f"{self.label}: {_first_line(exc)}") from None
+            raise CameraDeviceError(f"{self.label}: {_first_line(exc)}") from None
         return frames
 
     def _frame(self, result, timeout_ms: int) -> Frame:  # noqa: ANN001 - pylon GrabResult
         if result is None or not result.IsValid():
-            raise CameraError(f"{self.label}: no frame within {timeout_ms / 1e3:g} s")
+            raise CameraDeviceError(f"{self.label}: no frame within {timeout_ms / 1e3:g} s")
         try:
             if not result.GrabSucceeded():
-                raise CameraError(f"{self.label}: grab failed ({result.ErrorDescription})")
+                raise CameraDeviceError(f"{self.label}: grab failed ({result.ErrorDescription})")
             mono = result.PixelType in _mono_types()
             image = result.Array.copy() if mono else self._converter.Convert(result).Array.copy()
             stamp = result.TimeStamp
@@ -174,20 +178,20 @@ def _mono_types() -> set:
 def _find_device(pylon, serial: str | None):  # noqa: ANN001, ANN202 - pypylon objects
     devices = list(pylon.TlFactory.GetInstance().EnumerateDevices())
     if not devices:
-        raise CameraError(
+        raise CameraDeviceError(
             f"no Basler camera found{f' (serial {serial})' if serial else ''}; check the cable and "
             "that no other program holds it"
         )
     if serial is None:
         if len(devices) > 1:
             found = ", ".join(d.GetSerialNumber() for d in devices)
-            raise CameraError(f"{len(devices)} Basler cameras found ({found}); give serial=")
+            raise CameraDeviceError(f"{len(devices)} Basler cameras found ({found}); give serial=")
         return devices[0]
     for device in devices:
         if device.GetSerialNumber() == serial:
             return device
     found = ", ".join(d.GetSerialNumber() for d in devices)
-    raise CameraError(f"no Basler camera with serial {serial} (found: {found})")
+    raise CameraDeviceError(f"no Basler camera with serial {serial} (found: {found})")
 
 
 def _set_first(camera, names: tuple[str, ...], value: float) -> None:  # noqa: ANN001
@@ -200,7 +204,7 @@ def _set_first(camera, names: tuple[str, ...], value: float) -> None:  # noqa: A
             except Exception:
                 node.SetValue(int(round(value)))
             return
-    raise CameraError(f"camera has none of the features {', '.join(names)}")
+    raise CameraDeviceError(f"camera has none of the features {', '.join(names)}")
 
 
 def _first_line(exc: Exception) -> str:

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 
 import rcmcal
-from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
+from rcmcal.drivers.frames import BackgroundCapture, CameraDeviceError, Frame, now_s
 from rcmcal.drivers.options import DriverOption
 from rcmcal.plugin.driver_specs import CameraDriverSpec
 
@@ -37,7 +37,7 @@ class OpenCVCamera(BackgroundCapture):
         timeout_s: float = 5.0,
     ) -> None:
         if not source:
-            raise CameraError("camera driver 'opencv' needs source=DEVICE|FILE|PATTERN|URL")
+            raise CameraDeviceError("camera driver 'opencv' needs source=DEVICE|FILE|PATTERN|URL")
         self.source = source
         self.requested = {"width": width, "height": height, "fps": fps}
         self.timeout_s = timeout_s
@@ -49,7 +49,7 @@ class OpenCVCamera(BackgroundCapture):
         if text.isdigit():
             return int(text)
         if "://" not in text and "%" not in text and not Path(text).exists():
-            raise CameraError(f"opencv camera source {text!r}: no such file or device")
+            raise CameraDeviceError(f"opencv camera source {text!r}: no such file or device")
         return os.path.expanduser(text)
 
     def open(self) -> None:
@@ -58,7 +58,7 @@ class OpenCVCamera(BackgroundCapture):
         target = self._target()
         capture = cv2.VideoCapture(target)
         if not capture.isOpened():
-            raise CameraError(f"opencv camera source {self.source!r} could not be opened")
+            raise CameraDeviceError(f"opencv camera source {self.source!r} could not be opened")
         props = {"width": cv2.CAP_PROP_FRAME_WIDTH, "height": cv2.CAP_PROP_FRAME_HEIGHT}
         props["fps"] = cv2.CAP_PROP_FPS
         if isinstance(target, int):
@@ -83,7 +83,7 @@ class OpenCVCamera(BackgroundCapture):
             if not ok or image is None:
                 if frames or self._count:
                     break  # the end of a file or sequence
-                raise CameraError(f"opencv camera source {self.source!r} delivered no frame")
+                raise CameraDeviceError(f"opencv camera source {self.source!r} delivered no frame")
             media_ms = self._capture.get(cv2.CAP_PROP_POS_MSEC)
             camera_time = media_ms / 1e3 if media_ms and media_ms > 0 else None
             if image.ndim == 3 and _is_gray(image):

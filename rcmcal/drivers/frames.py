@@ -32,7 +32,7 @@ MAX_BACKGROUND_BYTES = 4 * 2**30
 ABORT_WAIT_S = 1.0
 
 
-class CameraError(RcmcalError):
+class CameraDeviceError(RcmcalError):
     """A camera that is absent, unreachable, times out or delivers no image."""
 
 
@@ -98,7 +98,7 @@ class BackgroundCapture:
         try:
             while not self._stopping.is_set():
                 if len(self._frames) >= MAX_BACKGROUND_FRAMES or held >= MAX_BACKGROUND_BYTES:
-                    raise CameraError(
+                    raise CameraDeviceError(
                         f"the capture holds {len(self._frames)} frames ({held / 2**30:.1f} GiB) "
                         "and the motion has not ended; stopped capturing (a hardware trigger "
                         "captures only while the robot moves)"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rcmcal.drivers.frames import CameraDriver, CameraError, Frame
+from rcmcal.drivers.frames import CameraDeviceError, CameraDriver, Frame
 from rcmcal.errors import OutputError
 from rcmcal.io import staged_folder, to_json_text
 
@@ -42,7 +42,7 @@ def record(
         The ``frames.json`` document.
     """
     if not 1 <= frames <= MAX_RECORD_FRAMES:
-        raise CameraError(f"frames must lie between 1 and {MAX_RECORD_FRAMES}, got {frames}")
+        raise CameraDeviceError(f"frames must lie between 1 and {MAX_RECORD_FRAMES}, got {frames}")
     target = Path(output)
     _check_target(target)
     with staged_folder(target) as staging:
@@ -91,7 +91,9 @@ def _grab_into(
         while len(grabbed) < frames:
             batch = camera.grab(1, timeout_s)
             if not batch:
-                raise CameraError(f"the camera stopped after {len(grabbed)} of {frames} frames")
+                raise CameraDeviceError(
+                    f"the camera stopped after {len(grabbed)} of {frames} frames"
+                )
             grabbed.append(_write_frame(folder, len(grabbed), batch[0]))
             if progress:
                 progress(len(grabbed), frames)

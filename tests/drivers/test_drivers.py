@@ -391,7 +391,7 @@ def test_a_background_capture_is_bounded_in_memory(monkeypatch):
     import time
 
     from rcmcal.drivers import frames as frames_module
-    from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
+    from rcmcal.drivers.frames import BackgroundCapture, CameraDeviceError, Frame, now_s
 
     class Endless(BackgroundCapture):
         def grab(self, count, timeout_s=None):
@@ -401,5 +401,5 @@ def test_a_background_capture_is_bounded_in_memory(monkeypatch):
     camera = Endless()
     camera.start()
     time.sleep(0.2)
-    with pytest.raises(CameraError, match="holds 10 frames"):
+    with pytest.raises(CameraDeviceError, match="holds 10 frames"):
         camera.stop()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rcmcal.calibration import LoopSettings, run_calibration
-from rcmcal.drivers.frames import CameraError
+from rcmcal.drivers.frames import CameraDeviceError
 from rcmcal.drivers.rig import CameraChoice, DriverChoice
 from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement, build_rig_measurement
 from rcmcal.errors import RcmcalError
@@ -70,7 +70,7 @@ class _Camera:
 
     def open(self):
         if self.fail:
-            raise CameraError("no Basler camera with serial 40012345 (found: none)")
+            raise CameraDeviceError("no Basler camera with serial 40012345 (found: none)")
         self.state = "open"
 
     def close(self):
@@ -90,7 +90,7 @@ def test_nothing_moves_when_a_camera_is_absent():
         {"xz": PlaneCamera(good, pixel_size_mm=0.016), "xy": PlaneCamera(bad, pixel_size_mm=0.016)},
         35.0,
     )
-    with pytest.raises(CameraError, match="40012345"):
+    with pytest.raises(CameraDeviceError, match="40012345"):
         source.open()
     assert robot.moves == 0 and good.state == "closed"
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from rcmcal.analysis.analyzer import QUANTITIES, Analysis, AnalysisSettings, Tolerance
 from rcmcal.errors import RcmcalError
+from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.units import joint_scale, joint_unit, user_scale, user_unit
 
 FORMAT_VERSION = 1
@@ -28,14 +29,6 @@ ROLE_QUANTITY = {"position": "position_mm", "deviation": "deviation_deg"}
 
 class ProtocolError(RcmcalError):
     """A protocol file that cannot be used."""
-
-
-@dataclass(frozen=True)
-class PlaneEntry:
-    """A working plane: its name and unit normal (world frame)."""
-
-    name: str
-    normal: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -127,7 +120,7 @@ class Protocol:
     rcm_distance_mm: float
     needle_length_mm: float
     maneuver: AnalysisSettings
-    planes: tuple[PlaneEntry, PlaneEntry]
+    planes: tuple[PlaneSpec, PlaneSpec]
     parameters: tuple[ParameterEntry, ...]
     coupled: tuple[tuple[str, ...], ...]
     identifiability: Identifiability
@@ -294,7 +287,7 @@ def build_protocol(analysis: Analysis, tolerance: Tolerance | None = None) -> Pr
         needle_length_mm=_r(setup.needle_length_m * 1e3),
         maneuver=maneuver,
         planes=tuple(
-            PlaneEntry(p.name, tuple(_r(v, 12) for v in p.normal)) for p in analysis.planes
+            PlaneSpec(p.name, tuple(_r(v, 12) for v in p.normal)) for p in analysis.planes
         ),
         parameters=_parameter_entries(analysis),
         coupled=tuple(tuple(group) for group in analysis.coupled),
@@ -436,7 +429,6 @@ __all__ = [
     "HomeValue",
     "Identifiability",
     "ParameterEntry",
-    "PlaneEntry",
     "Protocol",
     "ProtocolError",
     "Sensitivity",

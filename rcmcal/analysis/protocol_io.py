@@ -19,12 +19,12 @@ from rcmcal.analysis.protocol import (
     HomeValue,
     Identifiability,
     ParameterEntry,
-    PlaneEntry,
     Protocol,
     ProtocolError,
     Sensitivity,
     Step,
 )
+from rcmcal.geometry.plane import PlaneSpec
 
 #: Ranges of the maneuver settings a protocol may hold (beyond them: a typo or a hostile file).
 MAX_REPETITIONS = 20
@@ -115,7 +115,7 @@ class _Reader:
 # -- reading -------------------------------------------------------------------------------
 
 
-def _planes(r: _Reader, doc: dict) -> tuple[PlaneEntry, PlaneEntry]:
+def _planes(r: _Reader, doc: dict) -> tuple[PlaneSpec, PlaneSpec]:
     planes = r.list(r.key(doc, "planes", ""), "planes", most=100)
     if len(planes) != 2:
         r.fail("planes", f"expected exactly two planes, got {len(planes)}")
@@ -126,7 +126,7 @@ def _planes(r: _Reader, doc: dict) -> tuple[PlaneEntry, PlaneEntry]:
         normal = r.vector(r.key(plane, "normal", f"planes[{i}]."), f"planes[{i}].normal")
         if not math.isclose(math.hypot(*normal), 1.0, abs_tol=1e-6):
             r.fail(f"planes[{i}].normal", f"must be a unit vector, got {list(normal)}")
-        entries.append(PlaneEntry(name, normal))
+        entries.append(PlaneSpec(name, normal))
     if entries[0].name == entries[1].name:
         r.fail("planes", f"two planes are named {entries[0].name!r}")
     return tuple(entries)

@@ -123,8 +123,9 @@ def bench_render(repeats: int) -> dict:
     out = {}
     for name in ("default", "color-orange-hub"):
         m = stage_maneuver(needle_angle=np.pi, frames=repeats)
+        from rcmcal.geometry.plane import Plane
         from rcmcal.sim.render import NeedleRenderer
-        from rcmcal.vision.camera import Plane, plane_camera
+        from rcmcal.vision.camera import plane_camera
 
         plane = Plane(np.zeros(3), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))
         cam = plane_camera(plane, PX, W, H, center=(-0.0075, 0.0))
@@ -289,8 +290,9 @@ CAMERA_EFFECTS = [  # name, tilt (deg), corner shift, hub off axis (mm), depth (
 
 
 def bench_camera_models(scale: int, frames: int) -> list[dict]:
+    from rcmcal.geometry.plane import Plane
     from rcmcal.sim.render import NeedleRenderer
-    from rcmcal.vision.camera import Plane, plane_camera, radial_k1_for_corner_shift
+    from rcmcal.vision.camera import plane_camera, radial_k1_for_corner_shift
     from rcmcal.vision.camera_model import CameraModel
 
     w, h, px = W // scale, H // scale, PX * scale

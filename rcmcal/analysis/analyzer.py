@@ -17,7 +17,7 @@ import numpy as np
 
 from rcmcal.errors import RcmcalError
 from rcmcal.geometry.estimate import estimate_rcm
-from rcmcal.geometry.plane import WorkingPlane
+from rcmcal.geometry.plane import Plane
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
 from rcmcal.robot.setup import RobotSetup
@@ -113,7 +113,7 @@ class PlaneObservations:
 
 
 def project_maneuver(
-    needle: Needle, maneuver: Maneuver, plane: WorkingPlane, needle_length_m: float
+    needle: Needle, maneuver: Maneuver, plane: Plane, needle_length_m: float
 ) -> PlaneObservations:
     """Project the needle of ``needle.robot`` executing ``maneuver`` into ``plane``."""
     tips, directions = needle.maneuver_states(maneuver)
@@ -130,7 +130,7 @@ def project_maneuver(
 
 
 def measure_plane(
-    needle: Needle, maneuver: Maneuver, plane: WorkingPlane, needle_length_m: float
+    needle: Needle, maneuver: Maneuver, plane: Plane, needle_length_m: float
 ) -> PlaneMeasurement:
     """Run the estimator on the exact geometry of ``needle.robot`` executing ``maneuver``."""
     obs = project_maneuver(needle, maneuver, plane, needle_length_m)
@@ -174,7 +174,7 @@ class Analysis:
 
     setup: RobotSetup
     settings: AnalysisSettings
-    planes: tuple[WorkingPlane, WorkingPlane]
+    planes: tuple[Plane, Plane]
     parameters: list[str]
     effects: dict[str, dict[str, Effect]]  #: parameter -> plane -> effect
     #: rows (plane, quantity) x columns ``parameters``; per mm or per degree of the parameter

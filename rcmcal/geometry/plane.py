@@ -1,8 +1,10 @@
-"""The two orthogonal working planes that contain the needle, and projection into them.
+"""Planes: the two orthogonal working planes that contain the needle, and projection into them.
 
-Units: metres. A plane's 2-D frame has its origin at the RCM point, its first axis along the
-needle at the home pose and its second axis ``normal x first``, so the frame is right-handed
-about the normal (the convention of :mod:`rcmcal.geometry.estimate`).
+Units: metres. A working plane's 2-D frame has its origin at the RCM point, its first axis
+along the needle at the home pose and its second axis ``normal x first``, so the frame is
+right-handed about the normal (the convention of :mod:`rcmcal.geometry.estimate`).
+:class:`Plane` is the one plane type of rcmcal (working planes, calibration boards, the planes
+simulated cameras look at); :class:`PlaneSpec` is a plugin's declaration of a working plane.
 """
 
 from __future__ import annotations
@@ -29,7 +31,6 @@ class PlaneSpec:
 
     name: str
     normal: tuple[float, float, float]
-
 
 
 _NAMED_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -104,16 +105,60 @@ def derive_plane_specs(direction: np.ndarray) -> tuple[PlaneSpec, PlaneSpec]:
 
 
 @dataclass(frozen=True)
-class WorkingPlane:
-    """A working plane: name, unit normal, origin (the RCM point) and in-plane basis (2, 3)."""
+class Plane:
+    """A plane in the world: origin (m), orthonormal in-plane basis ``e1, e2`` and a name.
 
-    name: str
-    normal: np.ndarray
+    Its unit normal is ``e1 x e2``. Plane coordinates of a world point X are
+    ``((X - origin) . e1, (X - origin) . e2)`` (m), right-handed about the normal. A working
+    plane (:meth:`from_spec`) is named after its :class:`PlaneSpec`; other planes (a
+    calibration board, a simulated camera's plane) may go unnamed.
+    """
+
     origin: np.ndarray
-    basis: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    name: str = ""
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit normal ``e1 x e2`` (world)."""
+        return np.cross(self.e1, self.e2)
+
+    @property
+    def basis(self) -> np.ndarray:
+        """(2, 3) rows ``e1``, ``e2``."""
+        return np.vstack([self.e1, self.e2])
 
     @classmethod
-    def from_spec(cls, spec: PlaneSpec, origin: np.ndarray, direction: np.ndarray) -> WorkingPlane:
+    def from_normal(
+        cls,
+        origin: Sequence[float] | np.ndarray,
+        normal: Sequence[float] | np.ndarray,
+        e1_hint: Sequence[float] | np.ndarray = (1.0, 0.0, 0.0),
+        name: str = "",
+    ) -> Plane:
+        """A plane through ``origin`` (m) with ``normal``; e1 is ``e1_hint`` projected into it.
+
+        Raises:
+            ArgumentError: ``e1_hint`` is parallel to the normal.
+        """
+        n = np.asarray(normal, dtype=float)
+        n = n / np.linalg.norm(n)
+        hint = np.asarray(e1_hint, dtype=float)
+        e1 = hint - (hint @ n) * n
+        if np.linalg.norm(e1) < 1e-9:
+            raise ArgumentError("e1_hint", "is parallel to the plane normal")
+        e1 = e1 / np.linalg.norm(e1)
+        return cls(np.array(origin, dtype=float), e1, np.cross(n, e1), name)
+
+    @classmethod
+    def from_spec(cls, spec: PlaneSpec, origin: np.ndarray, direction: np.ndarray) -> Plane:
+        """The working plane of ``spec`` through ``origin`` (the RCM point, m), its first axis
+        along the needle ``direction`` (world, at home).
+
+        Raises:
+            RcmcalError: the spec's normal is not perpendicular to the needle.
+        """
         normal = np.asarray(spec.normal, dtype=float)
         normal = normal / np.linalg.norm(normal)
         d = np.asarray(direction, dtype=float)
@@ -122,12 +167,12 @@ class WorkingPlane:
                 f"plane {spec.name} does not contain the needle (normal . needle = "
                 f"{normal @ d / np.linalg.norm(d):.3g}); give a normal perpendicular to the needle"
             )
-        first = d - (d @ normal) * normal
-        first /= np.linalg.norm(first)
-        second = np.cross(normal, first)
-        return cls(
-            spec.name, normal, np.asarray(origin, dtype=float).copy(), np.vstack([first, second])
-        )
+        return cls.from_normal(origin, normal, d, spec.name)
+
+    def to_world(self, coords: np.ndarray) -> np.ndarray:
+        """(N, 3) world points of (N, 2) plane coordinates (m)."""
+        c = np.atleast_2d(np.asarray(coords, dtype=float))
+        return self.origin[None, :] + c[:, :1] * self.e1[None, :] + c[:, 1:2] * self.e2[None, :]
 
     def project_points(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) world points -> (N, 2) plane coordinates (m)."""

@@ -21,8 +21,8 @@ import pinocchio as pin
 
 from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
 from rcmcal.geometry.plane import (
+    Plane,
     PlaneSpec,
-    WorkingPlane,
     derive_plane_specs,
     parse_axis,
     plane_name,
@@ -81,11 +81,9 @@ class RobotSetup:
 
         return PlaneAnalyzer(self, settings, software=software)
 
-    def planes(self, controller: RcmController) -> tuple[WorkingPlane, WorkingPlane]:
+    def planes(self, controller: RcmController) -> tuple[Plane, Plane]:
         direction = controller.home_state.direction
-        return tuple(
-            WorkingPlane.from_spec(s, controller.rcm_point, direction) for s in self.plane_specs
-        )
+        return tuple(Plane.from_spec(s, controller.rcm_point, direction) for s in self.plane_specs)
 
     def plane_spec(self, name: str) -> PlaneSpec:
         for spec in self.plane_specs:

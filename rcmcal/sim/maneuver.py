@@ -7,9 +7,17 @@ motion shows a radial deviation. All lengths in metres, plane coordinates, angle
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from rcmcal.geometry.plane import Plane
+
+if TYPE_CHECKING:
+    from rcmcal.sim.render import Look
+    from rcmcal.vision.camera import Camera
 
 
 @dataclass(frozen=True)
@@ -28,7 +36,7 @@ def rotation(theta: float) -> np.ndarray:
 
 
 def stage_maneuver(
-    pivot=(0.0, 0.0),  # noqa: ANN001
+    pivot: Sequence[float] | np.ndarray = (0.0, 0.0),
     needle_angle: float = np.pi,
     needle_length: float = 0.035,
     rcm_to_tip: float = 0.020,
@@ -79,18 +87,18 @@ def render_plane_maneuver(
     pixel_size_m: float = 0.016e-3,
     width: int = 4024,
     height: int = 3036,
-    look=None,  # noqa: ANN001
+    look: Look | None = None,
     seed: int = 0,
-    plane=None,  # noqa: ANN001
-    center=None,  # noqa: ANN001
-):  # noqa: ANN201
+    plane: Plane | None = None,
+    center: Sequence[float] | None = None,
+) -> tuple[list[np.ndarray], Camera, Plane]:
     """Frames of ``maneuver`` seen by the simulated camera of its plane: (frames, camera, plane).
 
     The camera is centred on the mean needle midpoint unless ``center`` (plane coordinates, m)
     is given.
     """
     from rcmcal.sim.render import NeedleRenderer
-    from rcmcal.vision.camera import Plane, plane_camera
+    from rcmcal.vision.camera import plane_camera
 
     if plane is None:
         plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))

@@ -12,19 +12,23 @@ the needle's neighbourhood, in horizontal bands that hug the needle, with anti-a
 computed analytically (exact coverage across the edge, so edges are sub-pixel accurate).
 
 Geometry per frame: shoulder point and needle direction (hub -> tip) in plane coordinates
-(metres) of a :class:`~rcmcal.vision.camera.Plane`, the needle length (shoulder to tip), and the
+(metres) of a :class:`~rcmcal.geometry.plane.Plane`, the needle length (shoulder to tip), and the
 camera (:func:`~rcmcal.vision.camera.plane_camera` gives the simulated rig).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from rcmcal.vision.camera import Camera, CameraError, Plane, undistort_points
+from rcmcal.errors import ArgumentError, RcmcalError
+from rcmcal.geometry.plane import Plane
+from rcmcal.vision.camera import Camera, CameraModelError, undistort_points
 
 #: Outer diameters of common needle gauges, metres.
 GAUGE_DIAMETER_M = {
@@ -101,9 +105,11 @@ class Look:
             return 0.5 * GAUGE_DIAMETER_M[self.gauge]
         except KeyError:
             known = ", ".join(str(g) for g in sorted(GAUGE_DIAMETER_M))
-            raise CameraError(f"unknown needle gauge {self.gauge} (known: {known})") from None
+            raise ArgumentError(
+                "gauge", f"unknown needle gauge {self.gauge} (known: {known})"
+            ) from None
 
-    def with_(self, **changes) -> Look:  # noqa: ANN003
+    def with_(self, **changes: Any) -> Look:
         return replace(self, **changes)
 
 
@@ -199,9 +205,9 @@ class NeedleRenderer:
         look: Look | None = None,
         seed: int = 0,
         solids: bool = False,
-    ):
+    ) -> None:
         if (look or Look()).bit_depth not in (8, 16):
-            raise CameraError("bit_depth must be 8 or 16")
+            raise ArgumentError("bit_depth", "must be 8 or 16")
         self.solids = bool(solids)
         self.camera = camera
         self.plane = plane
@@ -228,8 +234,20 @@ class NeedleRenderer:
         var = np.maximum(level, 0.0) * np.float32(look.shot_noise) + np.float32(look.noise_std**2)
         return np.sqrt(var, out=var)
 
-    def _pixel_polygon(self, t0, t1, r, origin, d, perp) -> np.ndarray:  # noqa: ANN001
-        """Image pixels of a needle-frame rectangle's outline (distorted when the lens is)."""
+    def _pixel_polygon(
+        self,
+        t0: float,
+        t1: float,
+        r: float,
+        origin: np.ndarray,
+        d: np.ndarray,
+        perp: np.ndarray,
+    ) -> np.ndarray:
+        """Image pixels of a needle-frame rectangle's outline (distorted when the lens is).
+
+        The rectangle spans ``t0..t1`` along ``d`` and ``-r..r`` along ``perp`` from ``origin``
+        (plane coordinates, m).
+        """
         ring = np.linspace(0.0, 1.0, 9 if self.camera.has_distortion else 2)
         corners = [(t0, -r), (t1, -r), (t1, r), (t0, r), (t0, -r)]
         pts = []
@@ -243,7 +261,15 @@ class NeedleRenderer:
             return ideal
         return _distort_ideal(self.camera, ideal)
 
-    def _band_coords(self, uu, vv, S, d, perp, px_m):  # noqa: ANN001, ANN202
+    def _band_coords(
+        self,
+        uu: np.ndarray,
+        vv: np.ndarray,
+        S: np.ndarray,
+        d: np.ndarray,
+        perp: np.ndarray,
+        px_m: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Needle-frame coordinates (t along, s across; pixels) of every pixel centre of a band."""
         Hi = self._Hinv / self._Hinv[2, 2]
         bu0, e0 = uu[0], vv[0]
@@ -282,7 +308,9 @@ class NeedleRenderer:
         s = ((a * perp[0] + c * perp[1]) / px_m).astype(np.float32)
         return t, s
 
-    def _obliquity(self, uu, vv, d, perp):  # noqa: ANN001, ANN202
+    def _obliquity(
+        self, uu: np.ndarray, vv: np.ndarray, d: np.ndarray, perp: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Per pixel: the ray's change of (t, s) per unit height above the plane (k_t, k_s)."""
         cam = self.camera
         if cam.has_distortion:
@@ -298,65 +326,15 @@ class NeedleRenderer:
         p = self.plane
         axes = [cam.R @ (v[0] * p.e1 + v[1] * p.e2) for v in (d, perp)] + [cam.R @ p.normal]
 
-        def dot(a):  # noqa: ANN001, ANN202 - ray (xn, yn, 1) in camera axes dotted with a
+        def dot(a: np.ndarray) -> np.ndarray:  # the ray (xn, yn, 1), camera axes, dotted with a
             return a[0] * xn + a[1] * yn + a[2]
 
         wn = dot(axes[2])
         return (dot(axes[0]) / wn).astype(np.float32), (dot(axes[1]) / wn).astype(np.float32)
 
-    def _shade(
-        self,
-        t: np.ndarray,
-        s: np.ndarray,
-        bg: np.ndarray,
-        g: dict,
-        k=None,  # noqa: ANN001
-    ) -> np.ndarray:
-        """The band's noise-free image from its needle-frame coordinates (lengths in pixels)."""
-        from rcmcal.vision.thick_parts import chord_offsets
-
-        look = self.look
-        abs_s = np.abs(s)
-        rn = g["rn"]
-        x = np.clip(s * np.float32(1.0 / rn), -1.0, 1.0)
-        in_needle = _smoothstep_coverage(rn - abs_s)
-        # needle: flat at the shoulder (t = 0), bevelled tip (t = L at x = +1)
-        t_end = (g["L_px"] - 0.5 * g["bevel_px"]) + np.float32(0.5 * g["bevel_px"]) * x
-        lo_n = hi_n = 0.0
-        if k is not None:  # a cylinder in perspective: the ray spans a chord of t values
-            inside, lo_n, hi_n = chord_offsets(s, rn, *k)
-            in_needle = _smoothstep_coverage(inside)
-        cov_n = in_needle * np.clip(np.minimum(t + hi_n, t_end - t - lo_n) + 0.5, 0.0, 1.0)
-        shade = np.sqrt(np.maximum(1.0 - x * x, 0.0))
-        shade *= np.float32(0.45 * look.needle_level)
-        shade += np.float32(0.55 * look.needle_level)
-        hl = (x - np.float32(look.highlight_offset)) * np.float32(1.0 / look.highlight_width)
-        shade += np.float32(look.needle_highlight) * np.exp(-0.5 * hl * hl)
-        absorb_n = cov_n * (1.0 - shade)
-        # hub: flat front face at t = 0, conical taper to r_h, then cylindrical
-        rf_px, rh_px = g["rf_px"], g["rh_px"]
-        r_t = rf_px + (rh_px - rf_px) * np.clip(t * np.float32(-1.0 / g["taper_px"]), 0.0, 1.0)
-        face = -t  # distance behind the flat front face
-        if k is not None:  # the front face (radius r_f) seen obliquely: chord's nearest t
-            inside_f, lo_f, _ = chord_offsets(s, rf_px, *k)
-            face = np.where(inside_f > 0, -(t + lo_f), face)
-        cov_h = _smoothstep_coverage(r_t - abs_s) * np.clip(
-            np.minimum(face, t + np.float32(g["hub_px"])) + 0.5, 0.0, 1.0
-        )
-        xh = np.minimum(abs_s / r_t, 1.0)
-        thick = 0.35 + np.sqrt(1.0 - xh * xh)
-        xh3 = xh * xh * xh
-        common = (1.0 - np.float32(look.hub_edge_dark) * xh3 * xh3) * (
-            1.0 - np.float32(look.needle_in_hub * (1.0 - look.needle_level)) * in_needle
-        )
-        img = np.empty(bg.shape, np.float32)
-        for ch in range(bg.shape[2]):
-            hub_val = np.exp(thick * g["log_hub"][ch]) * common
-            img[:, :, ch] = bg[:, :, ch] * (1.0 - absorb_n - cov_h * (1.0 - hub_val))
-        return img
-
-    def _geometry(self, S: np.ndarray, d: np.ndarray, L: float) -> dict:
-        """Per-frame sizes in pixels at the shoulder, and the hub's log transmittance."""
+    def _geometry(self, S: np.ndarray, d: np.ndarray, L: float) -> dict[str, Any]:
+        """Per-frame sizes in pixels at the shoulder (``px_m``: m per pixel, ``r_h``: hub radius,
+        m), and the hub's log transmittance."""
         look = self.look
         px_m = self.camera.pixel_size_at(self.plane, S)
         r_f, r_h = look.hub_front_radius_m, max(look.hub_radius_m, look.hub_front_radius_m)
@@ -391,14 +369,9 @@ class NeedleRenderer:
             needle_length_m: shoulder-to-tip length (m).
             rng: noise generator for this frame (default: the renderer's own sequence).
         """
-        import cv2
-
         rng = rng or self._rng
         look, cam = self.look, self.camera
-        S = np.asarray(shoulder_m, float)
-        d = np.asarray(direction, float)
-        d = d / np.linalg.norm(d)
-        perp = np.array([-d[1], d[0]])
+        S, d, perp = _needle_axes(shoulder_m, direction)
         L = float(needle_length_m)
         g = self._geometry(S, d, L)
         sigma = max(look.blur_sigma_px, 0.0)
@@ -407,40 +380,54 @@ class NeedleRenderer:
             self._pixel_polygon(-1e-9, L, look.needle_radius_m, S, d, perp),
             self._pixel_polygon(-look.hub_length_m, 1e-9, g["r_h"], S, d, perp),
         ]
-        allpts = np.vstack(polys)
-        u0 = max(int(np.floor(allpts[:, 0].min())) - margin, 0)
-        u1 = min(int(np.ceil(allpts[:, 0].max())) + margin + 1, cam.width)
-        v0 = max(int(np.floor(allpts[:, 1].min())) - margin, 0)
-        v1 = min(int(np.ceil(allpts[:, 1].max())) + margin + 1, cam.height)
+        u0, u1, v0, v1 = _extent(np.vstack(polys), margin, cam)
         out = self._bg_frame.copy()
         grow = margin + 1.0 + (2.0 if cam.has_distortion else 0.0)
         for b0 in range(v0, v1, self.BAND_ROWS) if (u1 > u0 and v1 > v0) else ():
             b1 = min(b0 + self.BAND_ROWS, v1)
             # rows computed: the band plus the blur margin (blurred, then only the band is kept)
             e0, e1 = max(b0 - margin, 0), min(b1 + margin, cam.height)
-            spans = [_clip_polygon_rows(p, e0 - grow, e1 - 1 + grow) for p in polys]
-            spans = [sp for sp in spans if sp is not None]
-            if not spans:
+            columns = _band_columns(polys, e0 - grow, e1 - 1 + grow, grow, u0, u1)
+            if columns is None:
                 continue
-            bu0 = max(int(np.floor(min(sp[0] for sp in spans) - grow)), u0)
-            bu1 = min(int(np.ceil(max(sp[1] for sp in spans) + grow)) + 1, u1)
-            if bu1 <= bu0:
-                continue
+            bu0, bu1 = columns
             uu = np.arange(bu0, bu1, dtype=np.float64)
             vv = np.arange(e0, e1, dtype=np.float64)
-            t, s = self._band_coords(uu, vv, S, d, perp, g["px_m"])
-            k = self._obliquity(uu, vv, d, perp) if self.solids else None
-            img = self._shade(t, s, self._bg[e0:e1, bu0:bu1], g, k)
-            if sigma > 0:
-                img = cv2.GaussianBlur(img, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
-                if img.ndim == 2:
-                    img = img[:, :, None]
-            img = img[b0 - e0 : b1 - e0]
-            off = int(rng.integers(0, self._noise.size - img.size))
-            noise = self._noise[off : off + img.size].reshape(img.shape)
-            img += self._noise_std(img) * noise
-            out[b0:b1, bu0:bu1] = _to_dtype(img, look.bit_depth)
+            img = self._band_image(uu, vv, S, d, perp, g, sigma)[b0 - e0 : b1 - e0]
+            out[b0:b1, bu0:bu1] = self._with_noise(img, rng)
         return out if look.color else out[:, :, 0]
+
+    def _band_image(
+        self,
+        uu: np.ndarray,
+        vv: np.ndarray,
+        S: np.ndarray,
+        d: np.ndarray,
+        perp: np.ndarray,
+        g: dict[str, Any],
+        sigma: float,
+    ) -> np.ndarray:
+        """The noise-free, blurred (``sigma`` px) image of the pixel columns ``uu`` and rows
+        ``vv`` (float32, (rows, columns, channels))."""
+        import cv2
+
+        t, s = self._band_coords(uu, vv, S, d, perp, g["px_m"])
+        k = self._obliquity(uu, vv, d, perp) if self.solids else None
+        rows = slice(int(vv[0]), int(vv[-1]) + 1)
+        cols = slice(int(uu[0]), int(uu[-1]) + 1)
+        img = _shade(self.look, t, s, self._bg[rows, cols], g, k)
+        if sigma > 0:
+            img = cv2.GaussianBlur(img, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+            if img.ndim == 2:
+                img = img[:, :, None]
+        return img
+
+    def _with_noise(self, img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``img`` with sensor noise from a random slice of the pool, in the frame's dtype."""
+        off = int(rng.integers(0, self._noise.size - img.size))
+        noise = self._noise[off : off + img.size].reshape(img.shape)
+        img += self._noise_std(img) * noise
+        return _to_dtype(img, self.look.bit_depth)
 
     def masks(
         self,
@@ -455,10 +442,7 @@ class NeedleRenderer:
         (i * stride, j * stride)); a pixel belongs to a part when its centre lies inside it.
         """
         look = self.look
-        S = np.asarray(shoulder_m, float)
-        d = np.asarray(direction, float)
-        d = d / np.linalg.norm(d)
-        perp = np.array([-d[1], d[0]])
+        S, d, perp = _needle_axes(shoulder_m, direction)
         u = np.arange(0, self.camera.width, stride, dtype=np.float64)
         v = np.arange(0, self.camera.height, stride, dtype=np.float64)
         U, V = np.meshgrid(u, v)
@@ -481,12 +465,100 @@ class NeedleRenderer:
         return needle, hub
 
 
+def _needle_axes(
+    shoulder_m: np.ndarray, direction: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shoulder (m), unit direction and its left normal, plane coordinates."""
+    S = np.asarray(shoulder_m, float)
+    d = np.asarray(direction, float)
+    d = d / np.linalg.norm(d)
+    return S, d, np.array([-d[1], d[0]])
+
+
+def _extent(points_px: np.ndarray, margin: int, camera: Camera) -> tuple[int, int, int, int]:
+    """Pixel box ``u0, u1, v0, v1`` (end exclusive) of ``points_px`` plus ``margin``, clipped."""
+    u0 = max(int(np.floor(points_px[:, 0].min())) - margin, 0)
+    u1 = min(int(np.ceil(points_px[:, 0].max())) + margin + 1, camera.width)
+    v0 = max(int(np.floor(points_px[:, 1].min())) - margin, 0)
+    v1 = min(int(np.ceil(points_px[:, 1].max())) + margin + 1, camera.height)
+    return u0, u1, v0, v1
+
+
+def _band_columns(
+    polys: list[np.ndarray], v0: float, v1: float, grow: float, u0: int, u1: int
+) -> tuple[int, int] | None:
+    """Columns ``bu0, bu1`` (end exclusive, within ``u0..u1``) the polygons cover in the rows
+    ``v0..v1``, widened by ``grow`` pixels; None when they cover none."""
+    spans = [_clip_polygon_rows(p, v0, v1) for p in polys]
+    spans = [sp for sp in spans if sp is not None]
+    if not spans:
+        return None
+    bu0 = max(int(np.floor(min(sp[0] for sp in spans) - grow)), u0)
+    bu1 = min(int(np.ceil(max(sp[1] for sp in spans) + grow)) + 1, u1)
+    return (bu0, bu1) if bu1 > bu0 else None
+
+
+def _shade(
+    look: Look,
+    t: np.ndarray,
+    s: np.ndarray,
+    bg: np.ndarray,
+    g: dict[str, Any],
+    k: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """The band's noise-free image from its needle-frame coordinates (lengths in pixels).
+
+    ``g``: the frame's sizes (:meth:`NeedleRenderer._geometry`); ``k``: the rays' obliquity
+    (solids only).
+    """
+    from rcmcal.vision.thick_parts import chord_offsets
+
+    abs_s = np.abs(s)
+    rn = g["rn"]
+    x = np.clip(s * np.float32(1.0 / rn), -1.0, 1.0)
+    in_needle = _smoothstep_coverage(rn - abs_s)
+    # needle: flat at the shoulder (t = 0), bevelled tip (t = L at x = +1)
+    t_end = (g["L_px"] - 0.5 * g["bevel_px"]) + np.float32(0.5 * g["bevel_px"]) * x
+    lo_n = hi_n = 0.0
+    if k is not None:  # a cylinder in perspective: the ray spans a chord of t values
+        inside, lo_n, hi_n = chord_offsets(s, rn, *k)
+        in_needle = _smoothstep_coverage(inside)
+    cov_n = in_needle * np.clip(np.minimum(t + hi_n, t_end - t - lo_n) + 0.5, 0.0, 1.0)
+    shade = np.sqrt(np.maximum(1.0 - x * x, 0.0))
+    shade *= np.float32(0.45 * look.needle_level)
+    shade += np.float32(0.55 * look.needle_level)
+    hl = (x - np.float32(look.highlight_offset)) * np.float32(1.0 / look.highlight_width)
+    shade += np.float32(look.needle_highlight) * np.exp(-0.5 * hl * hl)
+    absorb_n = cov_n * (1.0 - shade)
+    # hub: flat front face at t = 0, conical taper to r_h, then cylindrical
+    rf_px, rh_px = g["rf_px"], g["rh_px"]
+    r_t = rf_px + (rh_px - rf_px) * np.clip(t * np.float32(-1.0 / g["taper_px"]), 0.0, 1.0)
+    face = -t  # distance behind the flat front face
+    if k is not None:  # the front face (radius r_f) seen obliquely: chord's nearest t
+        inside_f, lo_f, _ = chord_offsets(s, rf_px, *k)
+        face = np.where(inside_f > 0, -(t + lo_f), face)
+    cov_h = _smoothstep_coverage(r_t - abs_s) * np.clip(
+        np.minimum(face, t + np.float32(g["hub_px"])) + 0.5, 0.0, 1.0
+    )
+    xh = np.minimum(abs_s / r_t, 1.0)
+    thick = 0.35 + np.sqrt(1.0 - xh * xh)
+    xh3 = xh * xh * xh
+    common = (1.0 - np.float32(look.hub_edge_dark) * xh3 * xh3) * (
+        1.0 - np.float32(look.needle_in_hub * (1.0 - look.needle_level)) * in_needle
+    )
+    img = np.empty(bg.shape, np.float32)
+    for ch in range(bg.shape[2]):
+        hub_val = np.exp(thick * g["log_hub"][ch]) * common
+        img[:, :, ch] = bg[:, :, ch] * (1.0 - absorb_n - cov_h * (1.0 - hub_val))
+    return img
+
+
 def write_frames(
     folder: str | os.PathLike,
-    frames,
+    frames: Iterable[np.ndarray],
     start: int = 0,
     ext: str = ".png",
-) -> list[Path]:  # noqa: ANN001
+) -> list[Path]:
     """Write frames as ``frame_0000.png ...`` (fast PNG compression). Returns the paths."""
     import cv2
 
@@ -497,7 +569,7 @@ def write_frames(
     for i, frame in enumerate(frames, start):
         p = out / f"frame_{i:04d}{ext}"
         if not cv2.imwrite(str(p), frame, params):
-            raise CameraError(f"cannot write {p}")
+            raise RcmcalError(f"cannot write {p}")
         paths.append(p)
     return paths
 
@@ -610,7 +682,7 @@ def render_checkerboard(
     outline_cam = np.hstack([outline, np.zeros((len(outline), 1))]) @ Rb.T + tb
     frame = np.full((camera.height, camera.width), 0.45, np.float32)
     if np.any(outline_cam[:, 2] <= 0):
-        raise CameraError("the board is (partly) behind the camera")
+        raise CameraModelError("the board is (partly) behind the camera")
     pix = Camera(camera.width, camera.height, camera.K, camera.dist).project(outline_cam)
     pad = int(np.ceil(4 * blur_sigma_px)) + 4
     u0 = int(np.clip(np.floor(pix[:, 0].min()) - pad, 0, camera.width))
@@ -637,7 +709,16 @@ def render_checkerboard(
     return _to_dtype(val, 8)
 
 
-def _board_values(bx, by, lam, px, pattern, square_m) -> np.ndarray:  # noqa: ANN001
+def _board_values(
+    bx: np.ndarray,
+    by: np.ndarray,
+    lam: np.ndarray,
+    px: float,
+    pattern: tuple[int, int],
+    square_m: float,
+) -> np.ndarray:
+    """Board grey levels at board points ``(bx, by)`` (m) of rays of depth ``lam`` (m) and
+    footprint ``px`` (m per pixel), anti-aliased; 0.45 where the ray misses the board."""
     cols, rows = pattern
 
     def wave(coord: np.ndarray) -> np.ndarray:

@@ -16,16 +16,22 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.geometry.plane import WorkingPlane
+from rcmcal.geometry.plane import Plane
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import user_scale, user_unit
+
+if TYPE_CHECKING:
+    from rcmcal.analysis.protocol import Protocol
+    from rcmcal.sim.render import NeedleRenderer
+    from rcmcal.vision.camera import Camera
+    from rcmcal.vision.camera_model import CameraModel
 
 #: A random instrument assembly moves every instrument parameter by a uniform draw within
 #: +-this many mm (translations) or degrees (rotations).
@@ -126,25 +132,20 @@ class CameraSettings:
     solids: bool = False
 
 
-def vision_plane(plane: WorkingPlane):  # noqa: ANN201 - rcmcal.vision.camera.Plane
-    from rcmcal.vision.camera import Plane
-
-    return Plane(plane.origin.copy(), plane.basis[0].copy(), plane.basis[1].copy())
-
-
 @dataclass
 class SimulatedCameras:
     """One simulated camera per working plane, watching a :class:`SimulatedRobot`."""
 
     setup: RobotSetup
     robot: SimulatedRobot
-    planes: Mapping[str, WorkingPlane]
+    planes: Mapping[str, Plane]
     settings: CameraSettings = field(default_factory=CameraSettings)
     _renderers: dict = field(default_factory=dict)
     _recording: str | None = None
     _count: int = 0
 
-    def camera(self, plane_name: str):  # noqa: ANN201 - rcmcal.vision.camera.Camera
+    def camera(self, plane_name: str) -> Camera:
+        """The simulated pinhole camera of a plane, as :attr:`settings` describe it."""
         from rcmcal.vision.camera import plane_camera
 
         plane = self.planes[plane_name]
@@ -153,7 +154,7 @@ class SimulatedCameras:
         centre = (self.setup.rcm_distance_m - 0.5 * length, 0.0)
         settings = self.settings
         return plane_camera(
-            vision_plane(plane),
+            plane,
             settings.pixel_size_mm * 1e-3,
             settings.width,
             settings.height,
@@ -163,7 +164,7 @@ class SimulatedCameras:
             dist=np.array([settings.k1, 0.0, 0.0, 0.0, 0.0]) if settings.k1 else None,
         )
 
-    def camera_model(self, plane_name: str):  # noqa: ANN201 - rcmcal.vision.camera_model.CameraModel
+    def camera_model(self, plane_name: str) -> CameraModel:
         """The true camera file of a plane's camera: its K, distortion and the plane's pose in
         the plane's own coordinates (origin at the RCM, axes e1, e2, normal): what
         ``camera-calibrate`` measures with the board in the needle's plane."""
@@ -172,7 +173,7 @@ class SimulatedCameras:
         from rcmcal.vision.camera_model import CameraModel
 
         camera, plane = self.camera(plane_name), self.planes[plane_name]
-        board = np.stack([plane.basis[0], plane.basis[1], plane.normal], axis=1)  # columns
+        board = np.stack([plane.e1, plane.e2, plane.normal], axis=1)  # columns
         rotation = camera.R @ board
         translation = camera.R @ plane.origin + camera.t
         rvec = cv2.Rodrigues(rotation)[0].ravel()
@@ -183,14 +184,14 @@ class SimulatedCameras:
     def pixel_size_mm(self, plane_name: str) -> float:
         return self.settings.pixel_size_mm
 
-    def _renderer(self, plane_name: str):  # noqa: ANN202
+    def _renderer(self, plane_name: str) -> NeedleRenderer:
         from rcmcal.sim.render import NeedleRenderer
 
         if plane_name not in self._renderers:
             seed = self.settings.look_seed * 1000 + list(self.planes).index(plane_name)
             self._renderers[plane_name] = NeedleRenderer(
                 self.camera(plane_name),
-                vision_plane(self.planes[plane_name]),
+                self.planes[plane_name],
                 seed=seed,
                 solids=self.settings.solids,
             )
@@ -242,7 +243,7 @@ class SimulatedSession:
 
 def simulation_truth(
     setup: RobotSetup,
-    protocol,  # noqa: ANN001 - rcmcal.analysis.protocol.Protocol
+    protocol: Protocol,
     physical: RobotModel,
     software: RobotModel,
 ) -> dict[str, Any]:
@@ -356,6 +357,7 @@ def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> 
     from rcmcal.geometry.estimate import estimate_rcm
     from rcmcal.io import atomic_write_text, to_json_text
     from rcmcal.sim.render import NeedleRenderer, write_frames
+    from rcmcal.vision.camera_files import save_camera_model
 
     session = SimulatedSession(setup, dict(job.perturbation), job.camera)
     samples = job.frames - 1 if job.frames % 2 == 1 else job.frames
@@ -371,11 +373,11 @@ def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> 
     shoulders, directions = session.cameras.plane_geometry(job.plane, q)
     est = estimate_rcm(shoulders, directions, setup.needle_length_m)
     camera = session.cameras.camera(job.plane)
-    plane = vision_plane(session.planes[job.plane])
+    plane = session.planes[job.plane]
     renderer = NeedleRenderer(camera, plane, look, job.seed, solids=job.camera.solids)
     length = setup.needle_length_m
     write_frames(folder, (renderer.render(s, d, length) for s, d in zip(shoulders, directions)))
-    session.cameras.camera_model(job.plane).save(folder / CAMERA_FILE)
+    save_camera_model(folder / CAMERA_FILE, session.cameras.camera_model(job.plane))
     truth = {
         "plane": job.plane,
         "pixel_size_mm": float(job.camera.pixel_size_mm),
@@ -430,7 +432,7 @@ def simulate_maneuver(
             truth = _render(setup, job, staging, look)
     except OutputError:
         raise
-    except Exception as exc:  # noqa: BLE001 - CameraError from a full disk, among others
+    except Exception as exc:  # noqa: BLE001 - a frame not written (a full disk), among others
         if isinstance(exc, RcmcalError) and "cannot write" not in str(exc):
             raise
         raise OutputError(f"cannot write {out}: {exc}") from None

@@ -269,8 +269,9 @@ def render_scene(scene: dict, width: int, height: int) -> np.ndarray:
     """The frame of a scene at the working resolution (rendered supersampled, then reduced)."""
     import cv2
 
+    from rcmcal.geometry.plane import Plane
     from rcmcal.sim.render import NeedleRenderer
-    from rcmcal.vision.camera import Plane, plane_camera
+    from rcmcal.vision.camera import plane_camera
 
     r = int(scene["supersample"])
     plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.vision.camera import Camera, CameraError, Plane
+from rcmcal.geometry.plane import Plane
+from rcmcal.vision.camera import Camera, CameraModelError
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.lens import _calibrate, choose_lens_model
 
@@ -283,7 +284,17 @@ def _check_tilts(rvecs: Sequence[np.ndarray]) -> None:
         )
 
 
-def _model(size, K, dist, rvec, tvec, rms: float, pixel_m: float) -> CameraModel:  # noqa: ANN001
+def _model(
+    size: tuple[int, int],
+    K: np.ndarray,
+    dist: np.ndarray,
+    rvec: np.ndarray,
+    tvec: np.ndarray,
+    rms: float,
+    pixel_m: float,
+) -> CameraModel:
+    """The calibrated model: image ``size`` (px), the first view's board pose (``rvec``,
+    ``tvec`` m), ``rms`` (px) and ``pixel_m`` (m per pixel at the board)."""
     try:
         return CameraModel(
             width=int(size[0]),
@@ -296,7 +307,7 @@ def _model(size, K, dist, rvec, tvec, rms: float, pixel_m: float) -> CameraModel
             pixel_size_mm=pixel_m * 1e3,
             source="the calibration",
         )
-    except CameraError as exc:
+    except CameraModelError as exc:
         raise CalibrationError(f"the calibration gave an unusable camera ({exc})") from None
 
 

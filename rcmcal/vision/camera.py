@@ -1,12 +1,12 @@
-"""Pinhole cameras with OpenCV's conventions, their YAML files, and the simulated rig.
+"""Pinhole cameras with OpenCV's conventions, and the simulated rig (files: :mod:`.camera_files`).
 
 Conventions (OpenCV): pixel (u, v) with u to the right and v downwards, the centre of the
 top-left pixel at (0, 0); camera frame x right, y down, z forward (viewing direction);
 ``x_cam = R @ X_world + t``; intrinsics ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``;
 distortion ``(k1, k2, p1, p2[, k3[, k4, k5, k6]])``. Lengths in metres inside the code.
 
-A working plane is ``(origin P, in-plane basis e1, e2)`` with unit normal ``n = e1 x e2``
-(world frame). Plane coordinates of a world point X are ``((X - P) . e1, (X - P) . e2)``.
+A plane (:class:`rcmcal.geometry.plane.Plane`) is ``(origin P, in-plane basis e1, e2)`` with
+unit normal ``n = e1 x e2`` (world frame). Plane coordinates of a world point X are ``((X - P) . e1, (X - P) . e2)``.
 The simulated camera of a plane sits on its +n side looking along -n, with image u along e1
 and image v along -e2, so plane coordinates are proportional to ``(u - cx, -(v - cy))``:
 right-handed, as :mod:`rcmcal.geometry.estimate` expects.
@@ -14,14 +14,13 @@ right-handed, as :mod:`rcmcal.geometry.estimate` expects.
 
 from __future__ import annotations
 
-import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from rcmcal.errors import RcmcalError
+from rcmcal.geometry.plane import Plane
 
 #: Format version of camera YAML files written by rcmcal.
 CAMERA_FORMAT_VERSION = 1
@@ -34,38 +33,16 @@ PAPER_PIXEL_SIZE_M = 0.016e-3
 DEFAULT_WORKING_DISTANCE_M = 0.15
 
 
-class CameraError(RcmcalError):
-    """A camera file or camera parameters cannot be used."""
+class CameraModelError(RcmcalError):
+    """A camera file or camera parameters (intrinsics, distortion, pose) cannot be used."""
 
 
-@dataclass(frozen=True)
-class Plane:
-    """A working plane: origin (world, m) and orthonormal in-plane basis, ``e1 x e2 = normal``."""
-
-    origin: np.ndarray
-    e1: np.ndarray
-    e2: np.ndarray
-
-    @property
-    def normal(self) -> np.ndarray:
-        return np.cross(self.e1, self.e2)
-
-    @classmethod
-    def from_normal(cls, origin, normal, e1_hint=(1.0, 0.0, 0.0)) -> Plane:  # noqa: ANN001
-        """A plane through ``origin`` with ``normal``; e1 is ``e1_hint`` projected into it."""
-        n = np.asarray(normal, float)
-        n = n / np.linalg.norm(n)
-        hint = np.asarray(e1_hint, float)
-        e1 = hint - (hint @ n) * n
-        if np.linalg.norm(e1) < 1e-9:
-            raise CameraError("e1_hint is parallel to the plane normal")
-        e1 = e1 / np.linalg.norm(e1)
-        return cls(np.asarray(origin, float), e1, np.cross(n, e1))
-
-    def to_world(self, coords: np.ndarray) -> np.ndarray:
-        """World points of (N, 2) plane coordinates."""
-        c = np.atleast_2d(np.asarray(coords, float))
-        return self.origin[None, :] + c[:, :1] * self.e1[None, :] + c[:, 1:2] * self.e2[None, :]
+def camera_file_error(source: str, key: str, value: object, why: str) -> CameraModelError:
+    """The one-line error naming a camera file's ``source``, ``key`` and (shortened) ``value``."""
+    shown = repr(value)
+    if len(shown) > 60:
+        shown = shown[:57] + "..."
+    return CameraModelError(f"camera file {source}: {key} = {shown}: {why}")
 
 
 @dataclass(frozen=True)
@@ -114,7 +91,7 @@ class Camera:
         """Pixel coordinates (N, 2) of world points (N, 3)."""
         x = np.atleast_2d(np.asarray(points, float)) @ self.R.T + self.t[None, :]
         if np.any(x[:, 2] <= 0):
-            raise CameraError("a point lies behind the camera")
+            raise CameraModelError("a point lies behind the camera")
         xn = x[:, 0] / x[:, 2]
         yn = x[:, 1] / x[:, 2]
         if distort and self.has_distortion:
@@ -136,7 +113,9 @@ class Camera:
         cols = np.stack([self.R @ plane.e1, self.R @ plane.e2, self.R @ plane.origin + self.t], 1)
         return self.K @ cols
 
-    def pixel_size_at(self, plane: Plane, coords=(0.0, 0.0)) -> float:  # noqa: ANN001
+    def pixel_size_at(
+        self, plane: Plane, coords: Sequence[float] | np.ndarray = (0.0, 0.0)
+    ) -> float:
         """Metres per pixel at plane coordinates ``coords`` (square root of the area ratio)."""
         H = self.plane_homography(plane)
         a, b = float(coords[0]), float(coords[1])
@@ -166,25 +145,27 @@ class Camera:
 
 
 def validate_camera(camera: Camera) -> None:
-    """Raise :class:`CameraError` unless the camera parameters are usable."""
+    """Raise :class:`CameraModelError` unless the camera parameters are usable."""
     if camera.width <= 0 or camera.height <= 0:
-        raise CameraError(f"image size must be positive, got {camera.width}x{camera.height}")
+        raise CameraModelError(f"image size must be positive, got {camera.width}x{camera.height}")
     K = camera.K
     if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise CameraError("camera_matrix must be finite with positive focal lengths")
+        raise CameraModelError("camera_matrix must be finite with positive focal lengths")
     if abs(K[1, 0]) > 1e-12 or abs(K[2, 0]) > 1e-12 or abs(K[2, 1]) > 1e-12 or K[2, 2] != 1.0:
-        raise CameraError("camera_matrix must be upper triangular with K[2][2] = 1")
+        raise CameraModelError("camera_matrix must be upper triangular with K[2][2] = 1")
     if camera.dist.size not in (4, 5, 8, 12, 14):
-        raise CameraError(f"dist_coeffs must have 4, 5, 8, 12 or 14 values, got {camera.dist.size}")
+        raise CameraModelError(
+            f"dist_coeffs must have 4, 5, 8, 12 or 14 values, got {camera.dist.size}"
+        )
     if not np.all(np.isfinite(camera.dist)):
-        raise CameraError("dist_coeffs must be finite")
+        raise CameraModelError("dist_coeffs must be finite")
     R = camera.R
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
-        raise CameraError("rotation must be a proper rotation matrix")
+        raise CameraModelError("rotation must be a proper rotation matrix")
     if camera.t.shape != (3,) or not np.all(np.isfinite(camera.t)):
-        raise CameraError("translation_m must have 3 finite values")
+        raise CameraModelError("translation_m must have 3 finite values")
     if camera.pixel_size_m is not None and not (camera.pixel_size_m > 0):
-        raise CameraError("pixel_size_mm must be positive")
+        raise CameraModelError("pixel_size_mm must be positive")
 
 
 def distort_normalized(x: np.ndarray, y: np.ndarray, dist: np.ndarray) -> tuple:
@@ -217,33 +198,6 @@ def undistort_points(
     return np.asarray(out).reshape(-1, 2)
 
 
-def load_camera(path: str | os.PathLike) -> Camera:
-    """Read any camera file (see :mod:`rcmcal.vision.camera_files`) as a :class:`Camera`.
-
-    World = the plane's board frame when the file has a plane pose; the pixel size is the
-    file's ``pixel_size_mm`` when given.
-    """
-    from rcmcal.vision.camera_files import load_camera_model
-
-    return load_camera_model(path).to_camera()
-
-
-def camera_yaml_text(camera: Camera, extra: dict | None = None) -> str:
-    """rcmcal's earlier camera format (still read; ``camera-calibrate`` writes FileStorage)."""
-    doc = camera.to_dict()
-    if extra:
-        doc.update(extra)
-    header = "# rcmcal camera (OpenCV conventions: pixels, x right, y down; lengths in metres)\n"
-    return header + yaml.safe_dump(doc, sort_keys=False)
-
-
-def save_camera(path: str | os.PathLike, camera: Camera, extra: dict | None = None) -> Path:
-    """Write a camera file in rcmcal's earlier format, atomically."""
-    from rcmcal.io import atomic_write_text
-
-    return atomic_write_text(path, camera_yaml_text(camera, extra))
-
-
 def plane_camera(
     plane: Plane,
     pixel_size_m: float = PAPER_PIXEL_SIZE_M,
@@ -267,7 +221,7 @@ def plane_camera(
         dist: lens distortion (OpenCV order ``k1, k2, p1, p2[, k3]``); none by default.
     """
     if not (pixel_size_m > 0 and working_distance_m > 0):
-        raise CameraError("pixel size and working distance must be positive")
+        raise CameraModelError("pixel size and working distance must be positive")
     n = plane.normal
     rot = np.stack([plane.e1, -plane.e2, -n])  # rows: camera x, y, z in world
     ax, ay = np.deg2rad(np.asarray(tilt_deg, float))

@@ -13,7 +13,7 @@ Read (docs/vision.md, "Camera files"):
 
 Written: FileStorage YAML, which ``cv2.FileStorage`` reads back.
 
-Every value is checked before use, and a bad one is one :class:`CameraError` naming the file,
+Every value is checked before use, and a bad one is one :class:`CameraModelError` naming the file,
 the key and the value: types (a boolean is not a number), shapes, finiteness, ranges, and a
 distortion that the image cannot have (its inverse must exist over the frame).
 """
@@ -23,29 +23,19 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import yaml
 
-from rcmcal.vision.camera import CameraError
-
-if TYPE_CHECKING:
-    from rcmcal.vision.camera_model import CameraModel
+from rcmcal.io import atomic_write_text
+from rcmcal.vision.camera import Camera, CameraModelError, camera_file_error
+from rcmcal.vision.camera_model import DIST_SIZES, CameraModel
 
 #: Largest camera file read, bytes (a camera is a few hundred bytes).
 MAX_CAMERA_FILE_BYTES = 1 << 20
 #: Largest image side accepted, pixels.
 MAX_IMAGE_SIDE_PX = 65536
-#: Distortion is refused when undistorting and distorting again misses by more than this (px).
-DISTORTION_ROUND_TRIP_PX = 0.5
-#: ... or when it moves a pixel of the frame by more than this fraction of the image diagonal.
-MAX_DISTORTION_SHIFT = 0.5
-#: The plane must be seen at less than about 84 degrees from its normal.
-MIN_VIEW_COSINE = 0.1
-#: Undistortion may scale a frame corner's distance from the centre by at most this (or 1/it).
-MAX_DISTORTION_SCALE = 4.0
-_DIST_SIZES = (4, 5, 8, 12, 14)
 
 
 class _Loader(yaml.SafeLoader):
@@ -64,12 +54,12 @@ def _read_text(p: Path) -> str:
     try:
         size = p.stat().st_size
         if size > MAX_CAMERA_FILE_BYTES:
-            raise CameraError(f"camera file {p} is {size} bytes: not a camera file")
+            raise CameraModelError(f"camera file {p} is {size} bytes: not a camera file")
         return p.read_bytes().decode("utf-8")
     except OSError as exc:
-        raise CameraError(f"cannot read camera file {p}: {exc.strerror or exc}") from None
+        raise CameraModelError(f"cannot read camera file {p}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
-        raise CameraError(f"camera file {p} is not text (binary data)") from None
+        raise CameraModelError(f"camera file {p} is not text (binary data)") from None
 
 
 def parse_camera_text(text: str, source: str) -> dict:
@@ -78,16 +68,18 @@ def parse_camera_text(text: str, source: str) -> dict:
     if lines and lines[0].startswith("%YAML"):
         lines = lines[1:]
     if "\x00" in text:
-        raise CameraError(f"camera file {source} is not text (binary data)")
+        raise CameraModelError(f"camera file {source} is not text (binary data)")
     try:
         doc = yaml.load("\n".join(lines), Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise CameraError(f"camera file {source} is not valid YAML: {first}") from None
+        raise CameraModelError(f"camera file {source} is not valid YAML: {first}") from None
     except RecursionError:
-        raise CameraError(f"camera file {source}: nested too deeply") from None
+        raise CameraModelError(f"camera file {source}: nested too deeply") from None
     if not isinstance(doc, dict):
-        raise CameraError(f"camera file {source}: not a camera description (expected a mapping)")
+        raise CameraModelError(
+            f"camera file {source}: not a camera description (expected a mapping)"
+        )
     return doc
 
 
@@ -97,30 +89,32 @@ def load_camera_model(path: str | os.PathLike) -> CameraModel:
     return model_from_dict(parse_camera_text(_read_text(p), str(p)), str(p))
 
 
+def load_camera(path: str | os.PathLike) -> Camera:
+    """Read any camera file as a :class:`~rcmcal.vision.camera.Camera`.
+
+    World = the plane's board frame when the file has a plane pose; the pixel size is the
+    file's ``pixel_size_mm`` when given.
+    """
+    return load_camera_model(path).to_camera()
+
+
 # ---- values ------------------------------------------------------------------------------------
-
-
-def _fail(source: str, key: str, value: Any, why: str) -> CameraError:
-    shown = repr(value)
-    if len(shown) > 60:
-        shown = shown[:57] + "..."
-    return CameraError(f"camera file {source}: {key} = {shown}: {why}")
 
 
 def _number(value: Any, source: str, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(source, key, value, "not a number")
+        raise camera_file_error(source, key, value, "not a number")
     x = float(value)
     if not math.isfinite(x):
-        raise _fail(source, key, value, "not a finite number")
+        raise camera_file_error(source, key, value, "not a finite number")
     return x
 
 
 def _integer(value: Any, source: str, key: str, low: int, high: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise _fail(source, key, value, "not an integer")
+        raise camera_file_error(source, key, value, "not an integer")
     if not low <= value <= high:
-        raise _fail(source, key, value, f"must lie between {low} and {high}")
+        raise camera_file_error(source, key, value, f"must lie between {low} and {high}")
     return int(value)
 
 
@@ -130,27 +124,29 @@ def _matrix(doc: dict, key: str, source: str, sizes: tuple[int, ...]) -> np.ndar
     data = value
     if isinstance(value, dict):
         if "data" not in value:
-            raise _fail(source, key, value, "a matrix needs rows, cols and data")
+            raise camera_file_error(source, key, value, "a matrix needs rows, cols and data")
         data = value["data"]
         rows, cols = value.get("rows"), value.get("cols")
         if rows is not None or cols is not None:
             rows = _integer(rows, source, f"{key}.rows", 0, 64)
             cols = _integer(cols, source, f"{key}.cols", 0, 64)
             if not isinstance(data, list) or len(data) != rows * cols:
-                raise _fail(source, f"{key}.data", data, f"needs {rows} x {cols} values")
+                raise camera_file_error(
+                    source, f"{key}.data", data, f"needs {rows} x {cols} values"
+                )
     if isinstance(data, list) and data and all(isinstance(r, list) for r in data):
         if len(data) > 64 or any(len(r) > 64 for r in data):
-            raise _fail(source, key, value, "too many values")
+            raise camera_file_error(source, key, value, "too many values")
         data = [x for r in data for x in r]
     if not isinstance(data, list):
-        raise _fail(source, key, value, "malformed matrix (expected a list of numbers)")
+        raise camera_file_error(source, key, value, "malformed matrix (expected a list of numbers)")
     if len(data) not in sizes:
         sizes_text = ", ".join(str(s) for s in sizes)
-        raise _fail(source, key, value, f"needs {sizes_text} values, got {len(data)}")
+        raise camera_file_error(source, key, value, f"needs {sizes_text} values, got {len(data)}")
     return np.array([_number(x, source, f"{key}[{i}]") for i, x in enumerate(data)], float)
 
 
-def _optional_matrix(doc: dict, key: str, source: str, sizes: tuple[int, ...]):  # noqa: ANN202
+def _optional_matrix(doc: dict, key: str, source: str, sizes: tuple[int, ...]) -> np.ndarray | None:
     if doc.get(key) is None:
         return None
     return _matrix(doc, key, source, sizes)
@@ -158,26 +154,26 @@ def _optional_matrix(doc: dict, key: str, source: str, sizes: tuple[int, ...]): 
 
 def model_from_dict(doc: dict, source: str = "camera") -> CameraModel:
     """A :class:`CameraModel` from a parsed camera file (any supported format)."""
-    from rcmcal.vision.camera_model import CameraModel
-
     if "format_version" in doc or "dist_coeffs" in doc:
         return _legacy_model(doc, source)
     missing = [k for k in ("image_width", "image_height", "camera_matrix") if k not in doc]
     if missing:
-        raise CameraError(f"camera file {source}: missing key(s) {', '.join(missing)}")
+        raise CameraModelError(f"camera file {source}: missing key(s) {', '.join(missing)}")
     model = str(doc.get("distortion_model", "plumb_bob"))
     if model not in ("plumb_bob", "rational_polynomial", "radtan"):
-        raise _fail(source, "distortion_model", model, "only plumb_bob and rational_polynomial")
-    dist = _optional_matrix(doc, "distortion_coefficients", source, _DIST_SIZES)
+        raise camera_file_error(
+            source, "distortion_model", model, "only plumb_bob and rational_polynomial"
+        )
+    dist = _optional_matrix(doc, "distortion_coefficients", source, DIST_SIZES)
     rvec = _optional_matrix(doc, "plane_rvec", source, (3,))
     tvec = _optional_matrix(doc, "plane_tvec", source, (3,))
     if (rvec is None) != (tvec is None):
-        raise CameraError(f"camera file {source}: plane_rvec and plane_tvec go together")
+        raise CameraModelError(f"camera file {source}: plane_rvec and plane_tvec go together")
     rms = doc.get("rms_px", doc.get("avg_reprojection_error"))
     if rms is not None:
         rms = _number(rms, source, "rms_px")
         if rms < 0:
-            raise _fail(source, "rms_px", rms, "must not be negative")
+            raise camera_file_error(source, "rms_px", rms, "must not be negative")
     return CameraModel(
         width=_integer(doc["image_width"], source, "image_width", 1, MAX_IMAGE_SIDE_PX),
         height=_integer(doc["image_height"], source, "image_height", 1, MAX_IMAGE_SIDE_PX),
@@ -197,21 +193,19 @@ def _pixel_size(doc: dict, source: str) -> float | None:
         return None
     pixel = _number(pixel, source, "pixel_size_mm")
     if not 1e-6 <= pixel <= 1e3:
-        raise _fail(source, "pixel_size_mm", pixel, "must lie between 1e-6 and 1000")
+        raise camera_file_error(source, "pixel_size_mm", pixel, "must lie between 1e-6 and 1000")
     return pixel
 
 
 def _legacy_model(doc: dict, source: str) -> CameraModel:
     """rcmcal's first camera format: K, dist_coeffs and a pixel size (no plane pose used)."""
-    from rcmcal.vision.camera_model import CameraModel
-
     version = doc.get("format_version", 1)
     if version != 1 or isinstance(version, bool):
-        raise _fail(source, "format_version", version, "unsupported (expected 1)")
+        raise camera_file_error(source, "format_version", version, "unsupported (expected 1)")
     missing = [k for k in ("image_width", "image_height", "camera_matrix") if k not in doc]
     if missing:
-        raise CameraError(f"camera file {source}: missing key(s) {', '.join(missing)}")
-    dist = _optional_matrix(doc, "dist_coeffs", source, _DIST_SIZES)
+        raise CameraModelError(f"camera file {source}: missing key(s) {', '.join(missing)}")
+    dist = _optional_matrix(doc, "dist_coeffs", source, DIST_SIZES)
     pixel = _pixel_size(doc, source)
     for key, size in (("rotation", 9), ("translation_m", 3)):
         if doc.get(key) is not None:
@@ -226,74 +220,6 @@ def _legacy_model(doc: dict, source: str) -> CameraModel:
     )
 
 
-# ---- checks on the whole model ------------------------------------------------------------------
-
-
-def validate_model(m: CameraModel) -> None:
-    """Raise :class:`CameraError` (naming the file and key) unless ``m`` is usable."""
-    src = m.source
-    K = m.K
-    if not np.all(np.isfinite(K)):
-        raise _fail(src, "camera_matrix", K.ravel().tolist(), "not finite")
-    if abs(K[1, 0]) > 1e-12 or abs(K[2, 0]) > 1e-12 or abs(K[2, 1]) > 1e-12 or K[2, 2] != 1.0:
-        raise _fail(
-            src, "camera_matrix", K.ravel().tolist(), "must be [[fx,s,cx],[0,fy,cy],[0,0,1]]"
-        )
-    if not (K[0, 0] > 0 and K[1, 1] > 0):
-        raise _fail(src, "camera_matrix", K.ravel().tolist(), "focal lengths must be positive")
-    diag = float(np.hypot(m.width, m.height))
-    if max(K[0, 0], K[1, 1]) > 1e3 * diag or min(K[0, 0], K[1, 1]) < 1e-3 * diag:
-        raise _fail(src, "camera_matrix", [K[0, 0], K[1, 1]], "focal length absurd for the image")
-    if not (-m.width <= K[0, 2] <= 2 * m.width and -m.height <= K[1, 2] <= 2 * m.height):
-        raise _fail(src, "camera_matrix", [K[0, 2], K[1, 2]], "principal point far off the image")
-    if m.dist.size not in _DIST_SIZES or not np.all(np.isfinite(m.dist)):
-        raise _fail(
-            src, "distortion_coefficients", m.dist.tolist(), "needs 4, 5, 8, 12 or 14 finite values"
-        )
-    if m.has_distortion:
-        _check_distortion(m)
-    if m.plane_tvec is not None:
-        t = m.plane_tvec
-        if not 0 < t[2] < 1e3 or np.linalg.norm(t) > 1e3:
-            raise _fail(
-                src, "plane_tvec", t.tolist(), "the plane must lie in front of the camera (metres)"
-            )
-        if np.linalg.norm(m.plane_rvec) > 4 * np.pi:
-            raise _fail(src, "plane_rvec", m.plane_rvec.tolist(), "not a rotation vector")
-        normal = m.R[:, 2]
-        if abs(normal @ t) / np.linalg.norm(t) < MIN_VIEW_COSINE:
-            raise _fail(src, "plane_rvec", m.plane_rvec.tolist(), "the plane is seen edge-on")
-
-
-def _check_distortion(m: CameraModel) -> None:
-    """The distortion must be invertible over the frame, and move no pixel absurdly far."""
-    u = np.linspace(0, m.width - 1, 9)
-    v = np.linspace(0, m.height - 1, 7)
-    grid = np.stack(np.meshgrid(u, v), axis=-1).reshape(-1, 2)
-    with np.errstate(all="ignore"):
-        try:
-            ideal = m.undistort_pixels(grid)
-            back = m.distort_pixels(ideal)
-        except Exception:  # noqa: BLE001 - OpenCV refuses the coefficients: same message
-            ideal = back = np.full_like(grid, np.nan)
-    diag = float(np.hypot(m.width, m.height))
-    miss = np.linalg.norm(back - grid, axis=1)
-    shift = np.linalg.norm(ideal - grid, axis=1)
-    ok = np.all(np.isfinite(miss)) and np.all(np.isfinite(shift))
-    if ok:
-        c = m.K[:2, 2]
-        far = np.linalg.norm(grid - c, axis=1) > 0.25 * diag
-        ratio = np.linalg.norm(ideal[far] - c, axis=1) / np.linalg.norm(grid[far] - c, axis=1)
-        ok = bool(np.all(ratio < MAX_DISTORTION_SCALE) and np.all(ratio > 1 / MAX_DISTORTION_SCALE))
-    if not ok or miss.max() > DISTORTION_ROUND_TRIP_PX or shift.max() > MAX_DISTORTION_SHIFT * diag:
-        raise _fail(
-            m.source,
-            "distortion_coefficients",
-            m.dist.tolist(),
-            "absurd for this image (not invertible over the frame)",
-        )
-
-
 # ---- writing -------------------------------------------------------------------------------------
 
 
@@ -304,7 +230,7 @@ def _fs_matrix(name: str, values: np.ndarray, rows: int, cols: int) -> str:
 
 def _fs_scalar(name: str, value: Any) -> str:
     if isinstance(value, bool) or value is None:
-        raise CameraError(f"cannot write {name} = {value!r} into a camera file")
+        raise CameraModelError(f"cannot write {name} = {value!r} into a camera file")
     if isinstance(value, (int, np.integer)):
         return f"{name}: {int(value)}\n"
     if isinstance(value, (float, np.floating)):
@@ -331,16 +257,28 @@ def camera_model_text(m: CameraModel, extra: dict | None = None) -> str:
 
 def save_camera_model(path: str | os.PathLike, m: CameraModel, extra: dict | None = None) -> Path:
     """Write ``m`` as OpenCV FileStorage YAML, atomically."""
-    from rcmcal.io import atomic_write_text
-
     return atomic_write_text(path, camera_model_text(m, extra))
+
+
+def camera_yaml_text(camera: Camera, extra: dict | None = None) -> str:
+    """rcmcal's earlier camera format (still read; ``camera-calibrate`` writes FileStorage)."""
+    doc = camera.to_dict()
+    if extra:
+        doc.update(extra)
+    header = "# rcmcal camera (OpenCV conventions: pixels, x right, y down; lengths in metres)\n"
+    return header + yaml.safe_dump(doc, sort_keys=False)
+
+
+def save_camera(path: str | os.PathLike, camera: Camera, extra: dict | None = None) -> Path:
+    """Write a camera file in rcmcal's earlier format, atomically."""
+    return atomic_write_text(path, camera_yaml_text(camera, extra))
 
 
 def camera_models_from_specs(specs: list[str] | tuple[str, ...]) -> dict[str, CameraModel]:
     """``["xz=cam_xz.yaml", "yz=cam_yz.yaml"]`` -> {plane name: loaded camera model}.
 
     For the calibration loop's ``--camera PLANE=CAMERA.yaml`` (one per plane). Raises
-    :class:`CameraError` for a spec without ``=``, an empty plane name, a plane given twice, or
+    :class:`CameraModelError` for a spec without ``=``, an empty plane name, a plane given twice, or
     a camera file that does not load.
     """
     models: dict[str, CameraModel] = {}
@@ -348,8 +286,8 @@ def camera_models_from_specs(specs: list[str] | tuple[str, ...]) -> dict[str, Ca
         plane, sep, path = str(spec).partition("=")
         plane = plane.strip()
         if not sep or not plane or not path.strip():
-            raise CameraError(f"camera spec {spec!r} must look like PLANE=CAMERA.yaml")
+            raise CameraModelError(f"camera spec {spec!r} must look like PLANE=CAMERA.yaml")
         if plane in models:
-            raise CameraError(f"camera spec {spec!r}: plane {plane!r} is given twice")
+            raise CameraModelError(f"camera spec {spec!r}: plane {plane!r} is given twice")
         models[plane] = load_camera_model(path.strip())
     return models

@@ -18,12 +18,28 @@ YAML, ROS ``camera_info`` YAML and rcmcal's earlier format, and writes FileStora
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from rcmcal.vision.camera import Camera, CameraError, distort_normalized, undistort_points
+from rcmcal.vision.camera import (
+    Camera,
+    CameraModelError,
+    camera_file_error,
+    distort_normalized,
+    undistort_points,
+)
+
+#: The distortion vector lengths OpenCV knows.
+DIST_SIZES = (4, 5, 8, 12, 14)
+#: Distortion is refused when undistorting and distorting again misses by more than this (px).
+DISTORTION_ROUND_TRIP_PX = 0.5
+#: ... or when it moves a pixel of the frame by more than this fraction of the image diagonal.
+MAX_DISTORTION_SHIFT = 0.5
+#: The plane must be seen at less than about 84 degrees from its normal.
+MIN_VIEW_COSINE = 0.1
+#: Undistortion may scale a frame corner's distance from the centre by at most this (or 1/it).
+MAX_DISTORTION_SCALE = 4.0
 
 
 @dataclass(frozen=True)
@@ -59,24 +75,9 @@ class CameraModel:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, np.asarray(value, float).reshape(3))
-        from rcmcal.vision.camera_files import validate_model
-
         validate_model(self)
 
-    # ---- construction and files --------------------------------------------------------------
-
-    @classmethod
-    def load(cls, path: str | os.PathLike) -> CameraModel:
-        """Read a camera file: OpenCV FileStorage YAML, ROS camera_info YAML, or rcmcal's own."""
-        from rcmcal.vision.camera_files import load_camera_model
-
-        return load_camera_model(path)
-
-    def save(self, path: str | os.PathLike, extra: dict | None = None) -> os.PathLike:
-        """Write OpenCV FileStorage YAML (``cv2.FileStorage`` reads it), atomically."""
-        from rcmcal.vision.camera_files import save_camera_model
-
-        return save_camera_model(path, self, extra)
+    # ---- construction ------------------------------------------------------------------------
 
     @classmethod
     def from_camera(cls, camera: Camera, rms_px: float | None = None) -> CameraModel:
@@ -106,7 +107,7 @@ class CameraModel:
 
     def _need_plane(self) -> None:
         if not self.has_plane:
-            raise CameraError(
+            raise CameraModelError(
                 f"{self.source}: no plane pose (plane_rvec, plane_tvec): calibrate with "
                 "`rcmcal camera-calibrate`, the board in the needle's plane in the first image"
             )
@@ -187,4 +188,82 @@ class CameraModel:
             R=self.R if self.has_plane else np.eye(3),
             t=self.plane_tvec if self.has_plane else np.zeros(3),
             pixel_size_m=None if pixel is None else pixel * 1e-3,
+        )
+
+
+# ---- checks on the whole model ---------------------------------------------------------------
+
+
+def validate_model(m: CameraModel) -> None:
+    """Raise :class:`CameraModelError` (naming the file and key) unless ``m`` is usable."""
+    src = m.source
+    K = m.K
+    if not np.all(np.isfinite(K)):
+        raise camera_file_error(src, "camera_matrix", K.ravel().tolist(), "not finite")
+    if abs(K[1, 0]) > 1e-12 or abs(K[2, 0]) > 1e-12 or abs(K[2, 1]) > 1e-12 or K[2, 2] != 1.0:
+        raise camera_file_error(
+            src, "camera_matrix", K.ravel().tolist(), "must be [[fx,s,cx],[0,fy,cy],[0,0,1]]"
+        )
+    if not (K[0, 0] > 0 and K[1, 1] > 0):
+        raise camera_file_error(
+            src, "camera_matrix", K.ravel().tolist(), "focal lengths must be positive"
+        )
+    diag = float(np.hypot(m.width, m.height))
+    if max(K[0, 0], K[1, 1]) > 1e3 * diag or min(K[0, 0], K[1, 1]) < 1e-3 * diag:
+        raise camera_file_error(
+            src, "camera_matrix", [K[0, 0], K[1, 1]], "focal length absurd for the image"
+        )
+    if not (-m.width <= K[0, 2] <= 2 * m.width and -m.height <= K[1, 2] <= 2 * m.height):
+        raise camera_file_error(
+            src, "camera_matrix", [K[0, 2], K[1, 2]], "principal point far off the image"
+        )
+    if m.dist.size not in DIST_SIZES or not np.all(np.isfinite(m.dist)):
+        raise camera_file_error(
+            src, "distortion_coefficients", m.dist.tolist(), "needs 4, 5, 8, 12 or 14 finite values"
+        )
+    if m.has_distortion:
+        _check_distortion(m)
+    if m.plane_tvec is not None:
+        t = m.plane_tvec
+        if not 0 < t[2] < 1e3 or np.linalg.norm(t) > 1e3:
+            raise camera_file_error(
+                src, "plane_tvec", t.tolist(), "the plane must lie in front of the camera (metres)"
+            )
+        if np.linalg.norm(m.plane_rvec) > 4 * np.pi:
+            raise camera_file_error(
+                src, "plane_rvec", m.plane_rvec.tolist(), "not a rotation vector"
+            )
+        normal = m.R[:, 2]
+        if abs(normal @ t) / np.linalg.norm(t) < MIN_VIEW_COSINE:
+            raise camera_file_error(
+                src, "plane_rvec", m.plane_rvec.tolist(), "the plane is seen edge-on"
+            )
+
+
+def _check_distortion(m: CameraModel) -> None:
+    """The distortion must be invertible over the frame, and move no pixel absurdly far."""
+    u = np.linspace(0, m.width - 1, 9)
+    v = np.linspace(0, m.height - 1, 7)
+    grid = np.stack(np.meshgrid(u, v), axis=-1).reshape(-1, 2)
+    with np.errstate(all="ignore"):
+        try:
+            ideal = m.undistort_pixels(grid)
+            back = m.distort_pixels(ideal)
+        except Exception:  # noqa: BLE001 - OpenCV refuses the coefficients: same message
+            ideal = back = np.full_like(grid, np.nan)
+    diag = float(np.hypot(m.width, m.height))
+    miss = np.linalg.norm(back - grid, axis=1)
+    shift = np.linalg.norm(ideal - grid, axis=1)
+    ok = np.all(np.isfinite(miss)) and np.all(np.isfinite(shift))
+    if ok:
+        c = m.K[:2, 2]
+        far = np.linalg.norm(grid - c, axis=1) > 0.25 * diag
+        ratio = np.linalg.norm(ideal[far] - c, axis=1) / np.linalg.norm(grid[far] - c, axis=1)
+        ok = bool(np.all(ratio < MAX_DISTORTION_SCALE) and np.all(ratio > 1 / MAX_DISTORTION_SCALE))
+    if not ok or miss.max() > DISTORTION_ROUND_TRIP_PX or shift.max() > MAX_DISTORTION_SHIFT * diag:
+        raise camera_file_error(
+            m.source,
+            "distortion_coefficients",
+            m.dist.tolist(),
+            "absurd for this image (not invertible over the frame)",
         )

@@ -12,9 +12,15 @@ mismatch (:data:`WARN_SCALE`); it does not correct the measurement.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from rcmcal.vision.observe import FrameObservation
+    from rcmcal.vision.plane_map import PlaneMap
 
 #: Outer diameter of the paper's 23G cannula, millimetres (nominal 23G: 0.642 mm).
 NEEDLE_DIAMETER_MM = 0.642
@@ -50,8 +56,11 @@ class NeedleDepth:
         ]
 
 
-def needle_depth(observations: list, plane_map, diameter_mm: float) -> NeedleDepth:  # noqa: ANN001
-    """The depth estimate from the used frames' widths (``plane_map``: pixels -> plane mm)."""
+def needle_depth(
+    observations: Sequence[FrameObservation], plane_map: PlaneMap, diameter_mm: float
+) -> NeedleDepth:
+    """The depth estimate from the used frames' widths (``plane_map``: pixels -> plane mm) and
+    the gauge's ``diameter_mm``."""
     widths = []
     for o in observations:
         if o.tip_px is None or not np.isfinite(o.width_px):

@@ -392,8 +392,9 @@ def test_plugin_registers_and_builds_the_segmenter(unet) -> None:  # noqa: ANN00
 
 
 def test_full_resolution_frame_measured_sub_pixel(unet) -> None:  # noqa: ANN001
+    from rcmcal.geometry.plane import Plane
     from rcmcal.sim.render import LOOKS, NeedleRenderer
-    from rcmcal.vision.camera import Plane, plane_camera, plane_to_pixels
+    from rcmcal.vision.camera import plane_camera, plane_to_pixels
     from rcmcal.vision.observe import observe_frame
 
     plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))

@@ -12,11 +12,12 @@ import cv2
 import numpy as np
 import pytest
 
+from rcmcal.geometry.plane import Plane
 from rcmcal.sim.maneuver import stage_maneuver, truth_of
 from rcmcal.sim.render import LOOKS, NeedleRenderer, look_at_board, render_checkerboard
 from rcmcal.vision.calibrate_camera import calibrate_camera
-from rcmcal.vision.camera import CameraError, Plane, plane_camera, radial_k1_for_corner_shift
-from rcmcal.vision.camera_files import camera_model_text
+from rcmcal.vision.camera import CameraModelError, plane_camera, radial_k1_for_corner_shift
+from rcmcal.vision.camera_files import camera_model_text, load_camera_model, save_camera_model
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.evaluate import evaluate_frames
 
@@ -40,7 +41,7 @@ def test_filestorage_file_is_read_by_opencv_and_back(tmp_path):
     cam = _camera(tilt=(8.0, -4.0), corner_shift=-0.01)
     model = CameraModel.from_camera(cam, rms_px=0.12)
     path = tmp_path / "cam.yaml"
-    model.save(path, {"pixel_size_mm": 0.064})
+    save_camera_model(path, model, {"pixel_size_mm": 0.064})
     fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     assert np.allclose(fs.getNode("camera_matrix").mat(), cam.K)
     assert np.allclose(fs.getNode("distortion_coefficients").mat().ravel(), cam.dist)
@@ -48,7 +49,7 @@ def test_filestorage_file_is_read_by_opencv_and_back(tmp_path):
     assert np.allclose(fs.getNode("plane_tvec").mat().ravel(), cam.t)
     assert fs.getNode("rms_px").real() == pytest.approx(0.12)
     fs.release()
-    back = CameraModel.load(path)
+    back = load_camera_model(path)
     assert np.allclose(back.K, model.K) and np.allclose(back.dist, model.dist)
     assert np.allclose(back.plane_rvec, model.plane_rvec)
     assert np.allclose(back.plane_tvec, model.plane_tvec)
@@ -65,7 +66,7 @@ def test_file_written_by_opencv_is_read(tmp_path):
     fs.write("plane_rvec", np.zeros((3, 1)))
     fs.write("plane_tvec", np.array([[0.0], [0.0], [0.15]]))
     fs.release()
-    model = CameraModel.load(path)
+    model = load_camera_model(path)
     assert model.has_plane and model.dist[0] == pytest.approx(-0.1)
     assert model.nominal_pixel_size_mm() == pytest.approx(0.15e3 / 800, rel=1e-6)
 
@@ -97,15 +98,15 @@ projection_matrix:
 def test_ros_camera_info_is_read(tmp_path):
     path = tmp_path / "camera_info.yaml"
     path.write_text(ROS_CAMERA_INFO)
-    model = CameraModel.load(path)
+    model = load_camera_model(path)
     assert model.K[1, 1] == 805.0 and model.dist[3] == -0.002 and not model.has_plane
-    with pytest.raises(CameraError, match="no plane pose"):
+    with pytest.raises(CameraModelError, match="no plane pose"):
         model.homography()
     path.write_text(
         ROS_CAMERA_INFO + "plane_rvec: {rows: 3, cols: 1, data: [0, 0, 0]}\n"
         "plane_tvec: {rows: 3, cols: 1, data: [0, 0, 0.2]}\n"
     )
-    assert CameraModel.load(path).has_plane
+    assert load_camera_model(path).has_plane
 
 
 def test_text_is_filestorage():
@@ -334,7 +335,7 @@ def test_camera_specs_per_plane(tmp_path):
     from rcmcal.vision.camera_files import camera_models_from_specs
 
     path = tmp_path / "xz.yaml"
-    CameraModel.from_camera(_camera()).save(path)
+    save_camera_model(path, CameraModel.from_camera(_camera()))
     models = camera_models_from_specs([f"xz={path}"])
     assert set(models) == {"xz"} and models["xz"].has_plane
     for bad, fragment in [
@@ -342,7 +343,7 @@ def test_camera_specs_per_plane(tmp_path):
         ("=a.yaml", "PLANE=CAMERA"),
         (f"xz={path}", "twice"),
     ]:
-        with pytest.raises(CameraError, match=fragment):
+        with pytest.raises(CameraModelError, match=fragment):
             camera_models_from_specs([f"xz={path}", bad] if fragment == "twice" else [bad])
-    with pytest.raises(CameraError, match="cannot read"):
+    with pytest.raises(CameraModelError, match="cannot read"):
         camera_models_from_specs([f"yz={tmp_path / 'missing.yaml'}"])

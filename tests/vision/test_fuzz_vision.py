@@ -320,11 +320,11 @@ def test_good_camera_doc_is_accepted(tmp_path):
     """The fuzz cases above are mutations of a file that loads."""
     import yaml
 
-    from rcmcal.vision.camera_model import CameraModel
+    from rcmcal.vision.camera_files import load_camera_model
 
     p = tmp_path / "cam.yaml"
     p.write_text(yaml.safe_dump(GOOD))
-    model = CameraModel.load(p)
+    model = load_camera_model(p)
     assert model.has_plane and model.nominal_pixel_size_mm() == pytest.approx(0.15 / 800 * 1e3)
 
 

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from rcmcal.geometry.plane import Plane
 from rcmcal.sim.render import look_at_board, render_checkerboard
 from rcmcal.vision.calibrate_camera import (
     CalibrationError,
@@ -15,15 +16,8 @@ from rcmcal.vision.calibrate_camera import (
     parse_pattern,
     pixel_size_at_board,
 )
-from rcmcal.vision.camera import (
-    Camera,
-    CameraError,
-    Plane,
-    load_camera,
-    plane_camera,
-    plane_to_pixels,
-    save_camera,
-)
+from rcmcal.vision.camera import Camera, CameraModelError, plane_camera, plane_to_pixels
+from rcmcal.vision.camera_files import load_camera, save_camera
 
 
 def test_rig_conventions():
@@ -81,7 +75,7 @@ def test_yaml_round_trip(tmp_path):
 def test_bad_camera_files(tmp_path, text, fragment):
     p = tmp_path / "c.yaml"
     p.write_text(text)
-    with pytest.raises(CameraError, match=fragment):
+    with pytest.raises(CameraModelError, match=fragment):
         load_camera(p)
 
 

@@ -12,7 +12,8 @@ import pytest
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
 from rcmcal.sim.render import LOOKS, write_frames
-from rcmcal.vision.camera import Camera, save_camera
+from rcmcal.vision.camera import Camera
+from rcmcal.vision.camera_files import save_camera
 from rcmcal.vision.evaluate import VisionInputError, evaluate_folder, evaluate_frames
 
 PX_MM = 0.064  # quarter resolution keeps these tests fast

@@ -13,8 +13,9 @@ import cv2
 import numpy as np
 import pytest
 
+from rcmcal.geometry.plane import Plane
 from rcmcal.sim.render import LOOKS, Look, NeedleRenderer
-from rcmcal.vision.camera import Plane, plane_camera, plane_to_pixels
+from rcmcal.vision.camera import plane_camera, plane_to_pixels
 from rcmcal.vision.observe import (
     REASON_BORDER,
     REASON_NO_HUB,

@@ -135,11 +135,11 @@ def _cli_message(exc: Exception) -> str:
 
 def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
-    from rcmcal.vision.camera_model import CameraModel
+    from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import evaluate_folder
     from rcmcal.vision.segment import get_segmenter
 
-    camera = CameraModel.load(args.camera) if args.camera else None
+    camera = load_camera_model(args.camera) if args.camera else None
     segmenter = get_segmenter(args.segmenter)
     try:
         result = evaluate_folder(
@@ -186,6 +186,7 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         calibration_yaml_extra,
         parse_pattern,
     )
+    from rcmcal.vision.camera_files import save_camera_model
 
     if args.output:
         check_outputs([args.output], args.images)
@@ -196,7 +197,8 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         raise type(exc)(_cli_message(exc)) from None
     doc = cal.to_json()
     if args.output:
-        cal.model.save(args.output, calibration_yaml_extra(cal, pattern, args.square_mm))
+        extra = calibration_yaml_extra(cal, pattern, args.square_mm)
+        save_camera_model(args.output, cal.model, extra)
         doc["output"] = args.output
     if args.json:
         print_json(doc)

@@ -1,4 +1,4 @@
-"""The I/O edge: atomic file writes, output-path checks and strict JSON.
+"""The I/O edge: atomic file writes, output-path checks, strict JSON and typed document fields.
 
 Every file rcmcal writes goes through :func:`atomic_write`: the content lands in a temporary
 file beside the target and is moved onto it only once complete, so a failure (full disk,
@@ -15,9 +15,9 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -199,3 +199,157 @@ def read_yaml_file(path: str | os.PathLike, what: str, error: type[Exception]) -
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise error(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+
+
+class FieldReader:
+    """Typed access to the fields of a parsed document (YAML or JSON): each check returns the
+    value, or raises ``error`` with one line, ``PREFIX: WHERE: what is wrong``.
+
+    Two phrasings, each its documents' own (users and tests read them): a protocol's
+    ``KEY: expected a number, got 'x'`` (:meth:`key`, :meth:`mapping`, :meth:`list`,
+    :meth:`string`, :meth:`number` and the checks built on them) and a robot spec's
+    ``'KEY' must be a number, got str 'x'`` (:meth:`text`, :meth:`finite`, :meth:`table`).
+    """
+
+    def __init__(
+        self,
+        prefix: str,
+        error: Callable[[str], Exception],
+        largest: float = math.inf,
+        most: int | None = None,
+        longest: int | None = None,
+    ) -> None:
+        """``largest``: the default bound of :meth:`number`'s magnitude; ``most``: the default
+        longest :meth:`list`; ``longest``: the longest :meth:`string` (beyond them: a typo or a
+        hostile file)."""
+        self.prefix = prefix
+        self.error = error
+        self.largest = largest
+        self.most = most
+        self.longest = longest
+
+    def fail(self, *parts: str) -> NoReturn:
+        """Raise the error ``PREFIX: PART: PART ...`` (the one line: no chained cause)."""
+        raise self.error(": ".join((self.prefix, *parts))) from None
+
+    @staticmethod
+    def got(value: Any) -> str:
+        """``value`` as a message shows it: its repr, cut to 60 characters."""
+        text = repr(value)
+        return text if len(text) <= 60 else text[:57] + "..."
+
+    @staticmethod
+    def shown(value: Any) -> str:
+        """``value`` with its YAML type: ``str 'x'``, ``int 3``, ``null``."""
+        return "null" if value is None else f"{type(value).__name__} {value!r}"
+
+    @staticmethod
+    def is_number(value: Any) -> bool:
+        """An int or a float (a boolean is not a number)."""
+        return not isinstance(value, bool) and isinstance(value, int | float)
+
+    # -- a protocol's phrasing: ``KEY: expected ..., got VALUE`` ------------------------------
+
+    def key(self, mapping: Mapping[str, Any], key: str, where: str, default: Any = ...) -> Any:
+        """``mapping[key]``; ``default`` when absent (no default: ``WHERE KEY: missing``)."""
+        if key not in mapping:
+            if default is ...:
+                self.fail(f"{where}{key}", "missing")
+            return default
+        return mapping[key]
+
+    def mapping(self, value: Any, where: str) -> dict:
+        if not isinstance(value, dict):
+            self.fail(where, f"expected a mapping, got {self.got(value)}")
+        return value
+
+    def list(self, value: Any, where: str, most: int | None = None) -> list:
+        most = self.most if most is None else most
+        if not isinstance(value, list):
+            self.fail(where, f"expected a list, got {self.got(value)}")
+        if most is not None and len(value) > most:
+            self.fail(where, f"expected at most {most} entries, got {len(value)}")
+        return value
+
+    def string(self, value: Any, where: str) -> str:
+        if (
+            not isinstance(value, str)
+            or not value
+            or (self.longest is not None and len(value) > self.longest)
+        ):
+            self.fail(where, f"expected a non-empty string, got {self.got(value)}")
+        return value
+
+    def number(
+        self, value: Any, where: str, low: float | None = None, high: float | None = None
+    ) -> float:
+        """A finite number within ``[low, high]`` (default: within ``largest`` of 0)."""
+        low = -self.largest if low is None else low
+        high = self.largest if high is None else high
+        if not self.is_number(value):
+            self.fail(where, f"expected a number, got {self.got(value)}")
+        if not math.isfinite(value):
+            self.fail(where, f"expected a finite number, got {self.got(value)}")
+        if not low <= value <= high:
+            self.fail(where, f"expected a number within [{low:g}, {high:g}], got {value!r}")
+        return float(value)
+
+    def positive(self, value: Any, where: str, high: float | None = None) -> float:
+        number = self.number(value, where, high=high)
+        if number <= 0:
+            self.fail(where, f"expected a positive number, got {value!r}")
+        return number
+
+    def integer(self, value: Any, where: str, low: int, high: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(where, f"expected an integer, got {self.got(value)}")
+        if not low <= value <= high:
+            self.fail(where, f"expected an integer within [{low}, {high}], got {value!r}")
+        return value
+
+    def boolean(self, value: Any, where: str) -> bool:
+        if not isinstance(value, bool):
+            self.fail(where, f"expected true or false, got {self.got(value)}")
+        return value
+
+    def vector(self, value: Any, where: str) -> tuple[float, float, float]:
+        """Three finite numbers, not all zero."""
+        items = self.list(value, where, most=3)
+        if len(items) != 3:
+            self.fail(where, f"expected three numbers, got {self.got(value)}")
+        vector = tuple(self.number(v, f"{where}[{i}]") for i, v in enumerate(items))
+        if not any(vector):
+            self.fail(where, "must not be zero")
+        return vector
+
+    # -- a robot spec's phrasing: ``'KEY' must be ..., got TYPE VALUE`` -------------------------
+
+    def text(self, data: Mapping[str, Any], key: str, default: str | None = None) -> str:
+        """The stripped non-empty string ``data[key]``; ``default`` when absent (no default:
+        the key is required)."""
+        if key not in data:
+            if default is None:
+                self.fail(f"missing required key {key!r}")
+            return default
+        value = data[key]
+        if not isinstance(value, str) or not value.strip():
+            self.fail(f"{key!r} must be a non-empty string, got {self.shown(value)}")
+        return value.strip()
+
+    def finite(self, value: Any, where: str) -> float:
+        """A finite number; ``where`` names it in the message (``'home.elbow'``)."""
+        if not self.is_number(value):
+            self.fail(f"{where} must be a number, got {self.shown(value)}")
+        if not math.isfinite(value):
+            self.fail(f"{where} must be finite, got {value!r}")
+        return float(value)
+
+    def table(self, data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+        """The mapping ``data[key]`` with string keys (absent or empty: ``{}``)."""
+        value = data.get(key) or {}
+        if not isinstance(value, Mapping):
+            self.fail(f"{key!r} must be a mapping (name: value), got {self.shown(value)}")
+        for name in value:
+            if not isinstance(name, str):
+                self.fail(f"{key!r}: keys must be strings, got {self.shown(name)}")
+        return value

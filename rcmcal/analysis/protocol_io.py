@@ -9,7 +9,7 @@ document back (the file format of ``format_version`` 1).
 from __future__ import annotations
 
 import math
-from typing import Any, NoReturn
+from typing import Any
 
 from rcmcal.analysis.analyzer import CLASSES, QUANTITIES, AnalysisSettings, Tolerance
 from rcmcal.analysis.protocol import (
@@ -25,6 +25,7 @@ from rcmcal.analysis.protocol import (
     Sensitivity,
     Step,
 )
+from rcmcal.io import FieldReader
 
 #: Ranges of the maneuver settings a protocol may hold (beyond them: a typo or a hostile file).
 MAX_REPETITIONS = 20
@@ -34,88 +35,13 @@ MAX_LENGTH_MM = 10_000.0
 MAX_DOF = 100
 MAX_PARAMETERS = 10_000
 MAX_ABS_VALUE = 1e9  #: gains, sensitivities, nominal values, effects
-
-
-class _Reader:
-    """Typed field access that fails with the file, the key and the value."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, where: str, message: str) -> NoReturn:
-        raise ProtocolError(f"protocol {self.source}: {where}: {message}")
-
-    def got(self, value: Any) -> str:
-        text = repr(value)
-        return text if len(text) <= 60 else text[:57] + "..."
-
-    def key(self, mapping: dict, key: str, where: str, default: Any = ...) -> Any:
-        if key not in mapping:
-            if default is ...:
-                self.fail(f"{where}{key}", "missing")
-            return default
-        return mapping[key]
-
-    def mapping(self, value: Any, where: str) -> dict:
-        if not isinstance(value, dict):
-            self.fail(where, f"expected a mapping, got {self.got(value)}")
-        return value
-
-    def list(self, value: Any, where: str, most: int = MAX_PARAMETERS) -> list:
-        if not isinstance(value, list):
-            self.fail(where, f"expected a list, got {self.got(value)}")
-        if len(value) > most:
-            self.fail(where, f"expected at most {most} entries, got {len(value)}")
-        return value
-
-    def string(self, value: Any, where: str) -> str:
-        if not isinstance(value, str) or not value or len(value) > 1000:
-            self.fail(where, f"expected a non-empty string, got {self.got(value)}")
-        return value
-
-    def number(
-        self, value: Any, where: str, low: float = -MAX_ABS_VALUE, high: float = MAX_ABS_VALUE
-    ) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(where, f"expected a number, got {self.got(value)}")
-        if not math.isfinite(value):
-            self.fail(where, f"expected a finite number, got {self.got(value)}")
-        if not low <= value <= high:
-            self.fail(where, f"expected a number within [{low:g}, {high:g}], got {value!r}")
-        return float(value)
-
-    def positive(self, value: Any, where: str, high: float = MAX_ABS_VALUE) -> float:
-        number = self.number(value, where, high=high)
-        if number <= 0:
-            self.fail(where, f"expected a positive number, got {value!r}")
-        return number
-
-    def integer(self, value: Any, where: str, low: int, high: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(where, f"expected an integer, got {self.got(value)}")
-        if not low <= value <= high:
-            self.fail(where, f"expected an integer within [{low}, {high}], got {value!r}")
-        return value
-
-    def boolean(self, value: Any, where: str) -> bool:
-        if not isinstance(value, bool):
-            self.fail(where, f"expected true or false, got {self.got(value)}")
-        return value
-
-    def vector(self, value: Any, where: str) -> tuple[float, float, float]:
-        items = self.list(value, where, most=3)
-        if len(items) != 3:
-            self.fail(where, f"expected three numbers, got {self.got(value)}")
-        vector = tuple(self.number(v, f"{where}[{i}]") for i, v in enumerate(items))
-        if not any(vector):
-            self.fail(where, "must not be zero")
-        return vector
+MAX_STRING = 1000  #: characters of a name
 
 
 # -- reading -------------------------------------------------------------------------------
 
 
-def _planes(r: _Reader, doc: dict) -> tuple[PlaneEntry, PlaneEntry]:
+def _planes(r: FieldReader, doc: dict) -> tuple[PlaneEntry, PlaneEntry]:
     planes = r.list(r.key(doc, "planes", ""), "planes", most=100)
     if len(planes) != 2:
         r.fail("planes", f"expected exactly two planes, got {len(planes)}")
@@ -132,7 +58,7 @@ def _planes(r: _Reader, doc: dict) -> tuple[PlaneEntry, PlaneEntry]:
     return tuple(entries)
 
 
-def _effects(r: _Reader, value: Any, where: str, planes: tuple[str, ...]) -> dict:
+def _effects(r: FieldReader, value: Any, where: str, planes: tuple[str, ...]) -> dict:
     effects = r.mapping(value, where)
     out = {}
     for plane in planes:
@@ -155,7 +81,7 @@ def _effects(r: _Reader, value: Any, where: str, planes: tuple[str, ...]) -> dic
     return out
 
 
-def _parameters(r: _Reader, doc: dict, planes: tuple[str, ...]) -> tuple[ParameterEntry, ...]:
+def _parameters(r: FieldReader, doc: dict, planes: tuple[str, ...]) -> tuple[ParameterEntry, ...]:
     items = r.list(r.key(doc, "parameters", ""), "parameters")
     entries, seen = [], set()
     for i, item in enumerate(items):
@@ -189,7 +115,7 @@ def _parameters(r: _Reader, doc: dict, planes: tuple[str, ...]) -> tuple[Paramet
 class _Names:
     """Display or canonical names -> canonical names, with the protocol's instrument set."""
 
-    def __init__(self, r: _Reader, parameters: tuple[ParameterEntry, ...]) -> None:
+    def __init__(self, r: FieldReader, parameters: tuple[ParameterEntry, ...]) -> None:
         self.r = r
         self.canonical = {p.display: p.name for p in parameters} | {
             p.name: p.name for p in parameters
@@ -213,7 +139,7 @@ class _Names:
         return tuple(self.one(v, f"{where}[{j}]", instrument) for j, v in enumerate(items))
 
 
-def _steps(r: _Reader, doc: dict, planes: tuple[str, ...], names: _Names) -> tuple[Step, ...]:
+def _steps(r: FieldReader, doc: dict, planes: tuple[str, ...], names: _Names) -> tuple[Step, ...]:
     items = r.list(r.key(doc, "steps", ""), "steps", most=2)
     steps = []
     for i, item in enumerate(items):
@@ -245,7 +171,7 @@ def _steps(r: _Reader, doc: dict, planes: tuple[str, ...], names: _Names) -> tup
     return tuple(steps)
 
 
-def _sensitivity(r: _Reader, doc: dict, planes: tuple[str, ...], names: _Names) -> Sensitivity:
+def _sensitivity(r: FieldReader, doc: dict, planes: tuple[str, ...], names: _Names) -> Sensitivity:
     sens = r.mapping(r.key(doc, "sensitivity", ""), "sensitivity")
     rows_doc = r.list(r.key(sens, "rows", "sensitivity."), "sensitivity.rows", most=4)
     rows = []
@@ -277,7 +203,7 @@ def _sensitivity(r: _Reader, doc: dict, planes: tuple[str, ...], names: _Names) 
     return Sensitivity(tuple(rows), columns, values)
 
 
-def _identifiability(r: _Reader, doc: dict, names: _Names) -> Identifiability:
+def _identifiability(r: FieldReader, doc: dict, names: _Names) -> Identifiability:
     w = "identifiability"
     ident = r.mapping(r.key(doc, w, ""), w)
     condition = ident.get("condition_number")
@@ -303,7 +229,7 @@ def _identifiability(r: _Reader, doc: dict, names: _Names) -> Identifiability:
     )
 
 
-def _maneuver(r: _Reader, doc: dict) -> AnalysisSettings:
+def _maneuver(r: FieldReader, doc: dict) -> AnalysisSettings:
     base = AnalysisSettings()
     thresholds = r.mapping(doc.get("thresholds", {}), "thresholds")
     return AnalysisSettings(
@@ -330,7 +256,7 @@ def _maneuver(r: _Reader, doc: dict) -> AnalysisSettings:
     )
 
 
-def _home(r: _Reader, doc: dict) -> tuple[HomeValue, ...]:
+def _home(r: FieldReader, doc: dict) -> tuple[HomeValue, ...]:
     items = r.list(doc.get("home", []), "home", most=MAX_DOF)
     home = []
     for i, item in enumerate(items):
@@ -348,7 +274,7 @@ def _home(r: _Reader, doc: dict) -> tuple[HomeValue, ...]:
     return tuple(home)
 
 
-def _tolerance(r: _Reader, doc: dict) -> Tolerance:
+def _tolerance(r: FieldReader, doc: dict) -> Tolerance:
     tol = r.mapping(r.key(doc, "tolerance", ""), "tolerance")
     return Tolerance(
         r.positive(r.key(tol, "position_mm", "tolerance."), "tolerance.position_mm", 1e3),
@@ -356,7 +282,7 @@ def _tolerance(r: _Reader, doc: dict) -> Tolerance:
     )
 
 
-def _optional_string(r: _Reader, doc: dict, key: str) -> str:
+def _optional_string(r: FieldReader, doc: dict, key: str) -> str:
     value = doc.get(key, "")
     if not isinstance(value, str) or len(value) > 10_000:
         r.fail(key, f"expected a string, got {r.got(value)}")
@@ -365,9 +291,9 @@ def _optional_string(r: _Reader, doc: dict, key: str) -> str:
 
 def parse_protocol(document: Any, source: str = "<protocol>") -> Protocol:
     """Validate and type a protocol document. Raises ProtocolError at the first problem."""
-    r = _Reader(source)
+    r = FieldReader(f"protocol {source}", ProtocolError, MAX_ABS_VALUE, MAX_PARAMETERS, MAX_STRING)
     if not isinstance(document, dict):
-        raise ProtocolError(f"protocol {source}: expected a mapping at the top level")
+        r.fail("expected a mapping at the top level")
     version = r.key(document, "format_version", "")
     if version != FORMAT_VERSION or isinstance(version, bool):
         r.fail(

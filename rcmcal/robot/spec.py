@@ -43,7 +43,8 @@ from typing import Any
 import yaml
 
 from rcmcal.errors import ArgumentError, RcmcalError
-from rcmcal.geometry.plane import PlaneSpec
+from rcmcal.geometry.plane import PlaneSpec, parse_axis
+from rcmcal.io import FieldReader
 from rcmcal.robot.model import RobotModel
 from rcmcal.units import joint_scale
 
@@ -112,63 +113,21 @@ def _suggest(word: str, choices: list[str] | tuple[str, ...]) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
-class _Reader:
-    """Typed access to the spec's keys, every error prefixed with the file name."""
-
-    def __init__(self, path: Path, data: Mapping[str, Any]) -> None:
-        self.path = path
-        self.data = data
-
-    def fail(self, message: str) -> RobotSpecError:
-        return RobotSpecError(f"robot spec {self.path}: {message}")
-
-    def string(self, key: str, default: str | None = None) -> str:
-        if key not in self.data:
-            if default is None:
-                raise self.fail(f"missing required key {key!r}")
-            return default
-        value = self.data[key]
-        if not isinstance(value, str) or not value.strip():
-            raise self.fail(f"{key!r} must be a non-empty string, got {_shown(value)}")
-        return value.strip()
-
-    def number(self, key: str, default: float, where: str | None = None) -> float:
-        value = self.data.get(key, default)
-        return _as_number(value, where or repr(key), self.fail)
-
-    def mapping(self, key: str) -> Mapping[str, Any]:
-        value = self.data.get(key) or {}
-        if not isinstance(value, Mapping):
-            raise self.fail(f"{key!r} must be a mapping (name: value), got {_shown(value)}")
-        for name in value:
-            if not isinstance(name, str):
-                raise self.fail(f"{key!r}: keys must be strings, got {_shown(name)}")
-        return value
+def _reader(path: Path) -> FieldReader:
+    """The field reader of the spec file ``path``: every error prefixed with the file name."""
+    return FieldReader(f"robot spec {path}", RobotSpecError)
 
 
-def _shown(value: Any) -> str:
-    kind = "null" if value is None else type(value).__name__
-    return f"{kind} {value!r}" if value is not None else kind
-
-
-def _as_number(value: Any, where: str, fail) -> float:  # noqa: ANN001
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise fail(f"{where} must be a number, got {_shown(value)}")
-    if not math.isfinite(value):
-        raise fail(f"{where} must be finite, got {value!r}")
-    return float(value)
-
-
-def _axis(value: Any, where: str, fail) -> tuple[float, float, float]:  # noqa: ANN001
+def _axis(value: Any, where: str, reader: FieldReader) -> tuple[float, float, float]:
     """A unit axis through the one axis parser (:func:`rcmcal.geometry.plane.parse_axis`)."""
-    from rcmcal.geometry.plane import parse_axis
-
     if not isinstance(value, str | list | tuple):
-        raise fail(f"{where} must be x, y, z, -x, -y, -z or [ax, ay, az], got {_shown(value)}")
+        reader.fail(
+            f"{where} must be x, y, z, -x, -y, -z or [ax, ay, az], got {reader.shown(value)}"
+        )
     try:
         return parse_axis(value, where)
     except ArgumentError as exc:
-        raise fail(f"{where}: {exc.message}") from None
+        reader.fail(f"{where}: {exc.message}")
 
 
 # -- the one robot-spec validation ---------------------------------------------------------
@@ -375,6 +334,12 @@ def load_robot_spec(path: str | os.PathLike) -> RobotSpec:
     The URDF path is resolved relative to the YAML file. Raises :class:`RobotSpecError`
     (exit code 2 on the command line) naming the file, the key and what to do.
     """
+    return load_robot_spec_and_model(path)[0]
+
+
+def load_robot_spec_and_model(path: str | os.PathLike) -> tuple[RobotSpec, RobotModel]:
+    """:func:`load_robot_spec`, with the whole URDF it loaded to check the spec (a resolver
+    models the chain from it instead of loading the file again)."""
     path = Path(path)
     if not path.is_file():
         raise RobotSpecError(f"robot spec not found: {path}")
@@ -389,7 +354,7 @@ def load_robot_spec(path: str | os.PathLike) -> RobotSpec:
         line = f" at line {where.line + 1}" if where is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise RobotSpecError(f"robot spec {path}: invalid YAML{line}: {problem}") from None
-    return robot_spec_from_dict(data, path)
+    return _spec_and_model(data, path)
 
 
 #: How a problem's RobotSpec field (SI) is named in the YAML (mm, degrees).
@@ -406,80 +371,89 @@ def robot_spec_from_dict(data: Any, path: str | os.PathLike = "<robot spec>") ->
     The YAML's shape and units are checked here; the spec against its URDF by
     :func:`spec_problems`, the first problem raised naming its YAML key.
     """
+    return _spec_and_model(data, path)[0]
+
+
+def _spec_and_model(data: Any, path: str | os.PathLike) -> tuple[RobotSpec, RobotModel]:
     path = Path(path)
-    reader = _Reader(path, _checked_keys(data, path))
-    name = reader.string("name")
-    description = reader.string("description", f"robot spec {path.name}")
-    urdf, model = _urdf(reader, path)
+    reader = _reader(path)
+    data = _checked_keys(data, reader)
+    name = reader.text(data, "name")
+    description = reader.text(data, "description", f"robot spec {path.name}")
+    urdf, model = _urdf(reader, data, path)
     spec = RobotSpec(
         name=name,
         description=description,
         urdf=str(urdf.resolve()),
-        tip_frame=reader.string("tip_frame"),
-        needle_axis=_axis(reader.data.get("needle_axis", "z"), "'needle_axis'", reader.fail),
-        home=_home_si(reader, model),
-        aliases=_aliases(reader),
-        instrument_parameters=_instrument(reader),
-        planes=_planes(reader.data.get("planes"), reader),
-        needle_length_m=reader.number("needle_length_mm", DEFAULT_NEEDLE_LENGTH_MM) * 1e-3,
-        rcm_distance_m=reader.number("rcm_distance_mm", DEFAULT_RCM_DISTANCE_MM) * 1e-3,
+        tip_frame=reader.text(data, "tip_frame"),
+        needle_axis=_axis(data.get("needle_axis", "z"), "'needle_axis'", reader),
+        home=_home_si(reader, data, model),
+        aliases=_aliases(reader, data),
+        instrument_parameters=_instrument(reader, data),
+        planes=_planes(reader, data.get("planes")),
+        needle_length_m=_millimetres(reader, data, "needle_length_mm", DEFAULT_NEEDLE_LENGTH_MM),
+        rcm_distance_m=_millimetres(reader, data, "rcm_distance_mm", DEFAULT_RCM_DISTANCE_MM),
     )
     problems = spec_problems(spec, model)
     if problems:
         key = problems[0].key
-        raise reader.fail(f"{_YAML_KEYS.get(key, repr(key))}: {problems[0].message}")
-    return spec
+        reader.fail(f"{_YAML_KEYS.get(key, repr(key))}: {problems[0].message}")
+    return spec, model
 
 
-def _checked_keys(data: Any, path: Path) -> Mapping[str, Any]:
+def _millimetres(reader: FieldReader, data: Mapping[str, Any], key: str, default: float) -> float:
+    """The length ``data[key]`` (mm; ``default`` when absent) in metres."""
+    return reader.finite(data.get(key, default), repr(key)) * 1e-3
+
+
+def _checked_keys(data: Any, reader: FieldReader) -> Mapping[str, Any]:
     """``data`` when it is a mapping with known keys, the required ones and our version."""
     if not isinstance(data, Mapping):
-        raise RobotSpecError(
-            f"robot spec {path}: expected a mapping of keys ({', '.join(REQUIRED_KEYS)}, ...), "
-            f"got {_shown(data)}"
+        reader.fail(
+            f"expected a mapping of keys ({', '.join(REQUIRED_KEYS)}, ...), "
+            f"got {reader.shown(data)}"
         )
-    fail = _Reader(path, data).fail
     for key in data:
         if key not in KNOWN_KEYS:
-            raise fail(
+            reader.fail(
                 f"unknown key {key!r}{_suggest(str(key), KNOWN_KEYS)}; "
                 f"known keys: {', '.join(KNOWN_KEYS)}"
             )
     version = data.get("format_version", FORMAT_VERSION)
     if type(version) is not int or version != FORMAT_VERSION:
-        raise fail(
+        reader.fail(
             f"format_version {data['format_version']!r} is not supported "
             f"(this rcmcal reads version {FORMAT_VERSION})"
         )
     for key in REQUIRED_KEYS:
         if key not in data:
-            raise fail(f"missing required key {key!r}")
+            reader.fail(f"missing required key {key!r}")
     return data
 
 
-def _urdf(reader: _Reader, path: Path) -> tuple[Path, RobotModel]:
+def _urdf(reader: FieldReader, data: Mapping[str, Any], path: Path) -> tuple[Path, RobotModel]:
     """The URDF path (relative to the spec) and its model."""
-    urdf_text = reader.string("urdf")
+    urdf_text = reader.text(data, "urdf")
     urdf = Path(urdf_text).expanduser()
     if not urdf.is_absolute():
         urdf = path.parent / urdf
     if not urdf.is_file():
-        raise reader.fail(
+        reader.fail(
             f"'urdf': file {urdf_text!r} not found (looked for {urdf}; "
             "a relative path is relative to the robot spec)"
         )
     try:
         return urdf, RobotModel.load(urdf)
     except RcmcalError as exc:
-        raise reader.fail(f"'urdf': {exc}") from None
+        reader.fail(f"'urdf': {exc}")
 
 
-def _home_si(reader: _Reader, model: RobotModel) -> dict[str, float]:
+def _home_si(reader: FieldReader, data: Mapping[str, Any], model: RobotModel) -> dict[str, float]:
     """``home`` in SI: degrees -> rad for revolute joints, mm -> m for prismatic ones (an
     unknown joint is kept as given, for :func:`spec_problems` to name)."""
     home: dict[str, float] = {}
-    for joint_name, value in reader.mapping("home").items():
-        number = _as_number(value, f"'home.{joint_name}'", reader.fail)
+    for joint_name, value in reader.table(data, "home").items():
+        number = reader.finite(value, f"'home.{joint_name}'")
         if joint_name not in model.joint_names:
             home[joint_name] = number
             continue
@@ -487,44 +461,43 @@ def _home_si(reader: _Reader, model: RobotModel) -> dict[str, float]:
     return home
 
 
-def _aliases(reader: _Reader) -> dict[str, str]:
+def _aliases(reader: FieldReader, data: Mapping[str, Any]) -> dict[str, str]:
     aliases = {}
-    for alias, target in reader.mapping("aliases").items():
+    for alias, target in reader.table(data, "aliases").items():
         if not isinstance(target, str):
-            raise reader.fail(f"'aliases.{alias}' must be a parameter name, got {_shown(target)}")
+            reader.fail(f"'aliases.{alias}' must be a parameter name, got {reader.shown(target)}")
         aliases[alias] = target
     return aliases
 
 
-def _instrument(reader: _Reader) -> tuple[str, ...]:
-    instrument = reader.data.get("instrument_parameters") or []
+def _instrument(reader: FieldReader, data: Mapping[str, Any]) -> tuple[str, ...]:
+    instrument = data.get("instrument_parameters") or []
     if not isinstance(instrument, list | tuple) or not all(isinstance(v, str) for v in instrument):
-        raise reader.fail(
-            f"'instrument_parameters' must be a list of parameter names, got {_shown(instrument)}"
+        reader.fail(
+            "'instrument_parameters' must be a list of parameter names, "
+            f"got {reader.shown(instrument)}"
         )
     return tuple(instrument)
 
 
-def _planes(value: Any, reader: _Reader) -> tuple[PlaneSpec, ...]:
+def _planes(reader: FieldReader, value: Any) -> tuple[PlaneSpec, ...]:
     """The planes' shape (a list of {name, normal}); how many, and their names, are checked
     by :func:`spec_problems`."""
     if value is None or value == []:
         return ()
     if not isinstance(value, list):
-        raise reader.fail(
+        reader.fail(
             "'planes' must be a list of exactly two {name, normal} entries (or left out to "
-            f"derive them from the needle), got {_shown(value)}"
+            f"derive them from the needle), got {reader.shown(value)}"
         )
     planes = []
     for index, item in enumerate(value):
         where = f"'planes[{index}]'"
         if not isinstance(item, Mapping) or set(item) != {"name", "normal"}:
-            raise reader.fail(f"{where} must be a mapping with keys name and normal, got {item!r}")
+            reader.fail(f"{where} must be a mapping with keys name and normal, got {item!r}")
         if not isinstance(item["name"], str) or not item["name"]:
-            raise reader.fail(f"{where}.name must be a string, got {_shown(item['name'])}")
-        planes.append(
-            PlaneSpec(item["name"], _axis(item["normal"], f"{where}.normal", reader.fail))
-        )
+            reader.fail(f"{where}.name must be a string, got {reader.shown(item['name'])}")
+        planes.append(PlaneSpec(item["name"], _axis(item["normal"], f"{where}.normal", reader)))
     return tuple(planes)
 
 

@@ -19,7 +19,8 @@ import rcmcal.calibration.loop as calibration_module
 from rcmcal.analysis.analyzer import PlaneAnalyzer, Tolerance, analyse
 from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import CalibrationLoop, LoopSettings
-from rcmcal.robot.setup import resolve_robot
+from rcmcal.plugin.manager import default_registry
+from rcmcal.robot.resolve import resolve_robot
 from rcmcal.sim.world import (
     CameraSettings,
     SimulatedCameras,
@@ -100,7 +101,7 @@ def main() -> None:
     instrument()
     runs = []
     for robot in ("eye5dof", "vs060"):
-        setup = resolve_robot(robot)
+        setup = resolve_robot(robot, default_registry().robots)
         protocol = build_protocol(analyse(setup))
         for seed in seeds:
             deltas = random_assembly(setup, seed)

@@ -83,7 +83,7 @@ def analyse(path: str) -> dict[str, float]:
     from rcmcal.robot.resolve import resolve_robot
 
     start = time.perf_counter()
-    setup = resolve_robot(path)
+    setup = resolve_robot(path, {})
     resolved = time.perf_counter()
     analysis = analyse(setup)
     done = time.perf_counter()

@@ -9,6 +9,7 @@ import json
 import platform
 import time
 
+from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 
 
@@ -25,7 +26,7 @@ def best_of(fn, repeats: int = 5, number: int = 1) -> float:  # noqa: ANN001
 def main() -> None:
     results = {"python": platform.python_version(), "machine": platform.machine(), "robots": {}}
     for name in ("eye5dof", "vs060"):
-        setup = resolve_robot(name)
+        setup = resolve_robot(name, default_registry().robots)
         parameter = setup.canonical(setup.spec.instrument_parameters[0])
         perturb_s = best_of(lambda: setup.model.with_deltas({parameter: 1e-3}), number=200)
         controller = setup.controller()

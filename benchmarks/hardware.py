@@ -39,12 +39,13 @@ def _frames(folder: Path, count: int) -> None:
 
 
 def dry_run(repeat: int) -> dict:
+    from rcmcal.plugin.manager import default_registry
     from rcmcal.robot.resolve import resolve_robot
     from rcmcal_builtin.pybullet_driver import PyBulletRobot
 
     out = {}
     for name in ("eye5dof", "vs060"):
-        setup = resolve_robot(name)
+        setup = resolve_robot(name, default_registry().robots)
         spec = setup.plane_specs[0]
         maneuver = setup.controller().maneuver(spec.name, np.asarray(spec.normal, float))
         robot = PyBulletRobot(setup, seed=1)
@@ -137,7 +138,7 @@ def dry_run_calibration() -> dict:
     from rcmcal.plugin.manager import default_registry
     from rcmcal.robot.resolve import resolve_robot
 
-    setup = resolve_robot("eye5dof")
+    setup = resolve_robot("eye5dof", default_registry().robots)
     protocol = build_protocol(analyse(setup))
     small = {"width": 2000, "height": 1500, "pixel_size_mm": 0.032}
     cameras = {p.name: CameraChoice("sim", dict(small)) for p in setup.plane_specs}

@@ -13,19 +13,21 @@ import time
 
 from rcmcal.analysis.analyzer import analyse
 from rcmcal.analysis.protocol import build_protocol
-from rcmcal.robot.setup import resolve_robot
+from rcmcal.analysis.protocol_io import protocol_document
+from rcmcal.plugin.manager import default_registry
+from rcmcal.robot.resolve import resolve_robot
 
 
 def main(repeats: int = 3) -> None:
     results = {"python": platform.python_version(), "machine": platform.machine(), "robots": {}}
     for name in ("eye5dof", "vs060"):
-        setup = resolve_robot(name)
+        setup = resolve_robot(name, default_registry().robots)
         best, best_doc = float("inf"), float("inf")
         for _ in range(repeats):
             start = time.perf_counter()
             analysis = analyse(setup)
             mid = time.perf_counter()
-            build_protocol(analysis).to_dict()
+            protocol_document(build_protocol(analysis))
             best, best_doc = min(best, mid - start), min(best_doc, time.perf_counter() - mid)
         planes = len(analysis.planes)
         results["robots"][name] = {

@@ -44,8 +44,12 @@ import tempfile
 import time
 import tracemalloc
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from rcmcal.study.runner import StudyConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A pure-Python loop for the machine's two-process ceiling: iterations in ``seconds``.
@@ -68,14 +72,15 @@ def _rcmcal(*argv: str) -> dict:
     return json.loads(done.stdout)
 
 
-def _config(robot: str):  # noqa: ANN202
+def _config(robot: str) -> StudyConfig:
+    from rcmcal.plugin.manager import default_registry
     from rcmcal.study.fast_model import load_fast_model
     from rcmcal.study.runner import StudyConfig, build_protocol
     from rcmcal.study.tolerances import default_tolerances, to_document
 
-    protocol, setup = build_protocol(robot, None, 0.5, 1.0)
+    protocol, setup = build_protocol(robot, None, 0.5, 1.0, default_registry().robots)
     return StudyConfig(
-        robot, protocol, to_document(default_tolerances(setup)), "fast",
+        robot, setup.spec.urdf, protocol, to_document(default_tolerances(setup)), "fast",
         load_fast_model().to_document(),
     )  # fmt: skip
 

@@ -18,7 +18,8 @@ from rcmcal.vision.evaluate import evaluate_folder
 
 
 def simulated_frames(folder: Path, pixel_size_mm: float) -> dict:
-    from rcmcal.robot.setup import resolve_robot
+    from rcmcal.plugin.manager import default_registry
+    from rcmcal.robot.resolve import resolve_robot
     from rcmcal.sim.world import (
         CameraSettings,
         ManeuverFrames,
@@ -26,7 +27,7 @@ def simulated_frames(folder: Path, pixel_size_mm: float) -> dict:
         simulate_maneuver,
     )
 
-    setup = resolve_robot("eye5dof")
+    setup = resolve_robot("eye5dof", default_registry().robots)
     job = ManeuverFrames(
         plane="xz",
         frames=40,

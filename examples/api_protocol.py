@@ -11,16 +11,10 @@ from __future__ import annotations
 import argparse
 
 from rcmcal.analysis.analyzer import AnalysisSettings, Tolerance, analyse
-from rcmcal.analysis.protocol import build_protocol, dump_yaml
-from rcmcal.robot.setup import resolve_robot
-
-
-def robot_setup(robot: str):  # noqa: ANN201 - rcmcal.robot.setup.RobotSetup
-    if robot.endswith((".yaml", ".yml")):
-        from rcmcal.robot.spec import load_robot_spec
-
-        return resolve_robot(robot, spec=load_robot_spec(robot))
-    return resolve_robot(robot)
+from rcmcal.analysis.protocol import build_protocol
+from rcmcal.analysis.protocol_io import dump_yaml
+from rcmcal.plugin.manager import default_registry
+from rcmcal.robot.resolve import resolve_robot
 
 
 def main() -> None:
@@ -29,7 +23,7 @@ def main() -> None:
     parser.add_argument("-o", "--output", help="write the protocol (YAML)")
     args = parser.parse_args()
 
-    setup = robot_setup(args.robot)  # SI inside: m, rad
+    setup = resolve_robot(args.robot, default_registry().robots)  # SI inside: m, rad
     settings = AnalysisSettings()  # the paper's maneuver: +-6 deg, 5 mm / 1 deg ablation steps
     tolerance = Tolerance(position_mm=0.5, deviation_deg=1.0)
     analysis = analyse(setup, settings, tolerance)

@@ -16,7 +16,7 @@ from rcmcal.analysis.analyzer import analyse
 from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import LoopSettings, parameter_table, run_calibration
 from rcmcal.plugin.manager import default_registry
-from rcmcal.robot.setup import resolve_robot
+from rcmcal.robot.resolve import resolve_robot
 
 
 def main() -> None:
@@ -29,8 +29,10 @@ def main() -> None:
     parser.add_argument("-o", "--output", help="write the calibrated URDF")
     args = parser.parse_args()
 
-    setup = resolve_robot(args.robot)
-    protocol = build_protocol(analyse(setup))  # or rcmcal.analysis.protocol.load_protocol("p.yaml")
+    setup = resolve_robot(args.robot, default_registry().robots)
+    protocol = build_protocol(
+        analyse(setup)
+    )  # or rcmcal.analysis.protocol_io.load_protocol("p.yaml")
 
     # A driver plugin makes the session; "sim" is rcmcal's builtin one.
     driver = default_registry().driver("sim")

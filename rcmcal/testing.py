@@ -174,11 +174,10 @@ def _check_maneuvers(spec: RobotSpec, amplitude_rad: float, report: ContractRepo
     """The needle at home, and the pivot maneuver reachable in both planes."""
     import numpy as np
 
-    from rcmcal.plugin.manager import empty_registry
-    from rcmcal.robot.setup import resolve_robot
+    from rcmcal.robot.setup import setup_robot
 
     try:
-        setup = resolve_robot(spec.name, spec=spec, registry=empty_registry())
+        setup = setup_robot(spec)
         controller = setup.controller()
     except RcmcalError as exc:
         report.problems.append(str(exc))

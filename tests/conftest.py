@@ -7,17 +7,18 @@ from dataclasses import dataclass
 import pytest
 
 from rcmcal.cli.main import main
-from rcmcal.robot.setup import resolve_robot
+from rcmcal.plugin.manager import default_registry
+from rcmcal.robot.resolve import resolve_robot
 
 
 @pytest.fixture(scope="session")
 def eye5dof():
-    return resolve_robot("eye5dof")
+    return resolve_robot("eye5dof", default_registry().robots)
 
 
 @pytest.fixture(scope="session")
 def vs060():
-    return resolve_robot("vs060")
+    return resolve_robot("vs060", default_registry().robots)
 
 
 @pytest.fixture(scope="module")
@@ -27,9 +28,10 @@ def fast_config():
     from rcmcal.study.runner import StudyConfig, build_protocol
     from rcmcal.study.tolerances import default_tolerances, to_document
 
-    protocol, setup = build_protocol("eye5dof", None, 0.5, 1.0)
+    protocol, setup = build_protocol("eye5dof", None, 0.5, 1.0, default_registry().robots)
     return StudyConfig(
         "eye5dof",
+        setup.spec.urdf,
         protocol,
         to_document(default_tolerances(setup)),
         "fast",

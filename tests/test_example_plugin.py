@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from rcmcal.plugin.manager import build_registry
-from rcmcal.robot.setup import resolve_robot
+from rcmcal.robot.resolve import resolve_robot
 from rcmcal.testing import check_plugin, registry_with
 from tests.cli.test_scaffold import installed  # noqa: F401  (the session's clean environment)
 
@@ -48,7 +48,7 @@ def test_the_example_meets_the_contract(example):
 
 def test_the_example_robot_is_what_its_docstring_says(example):
     registry = registry_with(example)
-    setup = resolve_robot("example-arm", registry=registry)
+    setup = resolve_robot("example-arm", registry.robots)
     assert setup.model.dof == 6
     assert [s.name for s in setup.plane_specs] == ["xz", "yz"]
     state = setup.needle.state(setup.home)

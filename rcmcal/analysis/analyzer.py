@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +24,9 @@ from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import user_scale
+
+if TYPE_CHECKING:
+    from rcmcal.analysis.maneuver_cache import ManeuverCache
 
 #: A parameter changed by +delta "affects the position" in a plane when the RCM distance from
 #: the tip moves by more than this (mm); "affects the deviation" above this many degrees.
@@ -187,18 +192,27 @@ class Analysis:
 
 
 class PlaneAnalyzer:
-    """The nominal maneuvers of a software model, and measurements of physical variants."""
+    """The nominal maneuvers of a software model, and measurements of physical variants.
+
+    ``software``: the software model (default: the setup's); ``cache``: where its maneuvers
+    may already be (:class:`~rcmcal.analysis.maneuver_cache.ManeuverCache`; default: solved).
+    """
 
     def __init__(
-        self, setup: RobotSetup, settings: AnalysisSettings, software: RobotModel | None = None
-    ):
+        self,
+        setup: RobotSetup,
+        settings: AnalysisSettings,
+        software: RobotModel | None = None,
+        cache: ManeuverCache | None = None,
+    ) -> None:
         self.setup = setup
         self.settings = settings
         self.software = software or setup.model
         controller = setup.controller(model=self.software)
+        solve = controller.maneuver if cache is None else partial(cache.maneuver, controller)
         self.planes = setup.planes(controller)
         self.maneuvers = {
-            plane.name: controller.maneuver(
+            plane.name: solve(
                 plane.name,
                 plane.normal,
                 amplitude_rad=math.radians(settings.amplitude_deg),

@@ -2,9 +2,10 @@
 
 In the code a protocol is a typed, frozen :class:`Protocol`; parameter names inside it are
 canonical URDF parameter names (``d5.x``), with an alias map for display (``d5``). Dicts exist
-only at the file edge: :meth:`Protocol.to_dict` / :func:`dump_yaml` write the document (YAML on
-disk, the same content as JSON with ``--json``), and :func:`load_protocol` reads it through one
-validation layer (:mod:`rcmcal.analysis.protocol_io`) whose messages name the file, key and value.
+only at the file edge, :mod:`rcmcal.analysis.protocol_io`: ``protocol_document`` /
+``dump_yaml`` write the document (YAML on disk, the same content as JSON with ``--json``), and
+``load_protocol`` reads it through one validation layer whose messages name the file, key and
+value.
 User units throughout the document: mm and degrees.
 """
 
@@ -13,12 +14,15 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from rcmcal.analysis.analyzer import QUANTITIES, Analysis, AnalysisSettings, Tolerance
 from rcmcal.errors import RcmcalError
+from rcmcal.geometry.plane import PlaneSpec
+from rcmcal.robot.model import RobotModel, structure_mismatch
+from rcmcal.robot.resolve import DeclaredRobot
+from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import joint_scale, joint_unit, user_scale, user_unit
 
 FORMAT_VERSION = 1
@@ -183,22 +187,6 @@ class Protocol:
         stop rule and of the Gauss-Newton weighting."""
         return self if tolerance is None else replace(self, tolerance=tolerance)
 
-    # -- the file edge ---------------------------------------------------------------
-
-    def to_dict(self) -> dict[str, Any]:
-        """The protocol document (SPEC.md ``rcmcal protocol`` keys and more)."""
-        from rcmcal.analysis.protocol_io import protocol_document
-
-        return protocol_document(self)
-
-    @classmethod
-    def from_dict(cls, document: Any, source: str = "<protocol>") -> Protocol:
-        """Validate a protocol document and type it. Raises ProtocolError naming ``source``,
-        the key and the value."""
-        from rcmcal.analysis.protocol_io import parse_protocol
-
-        return parse_protocol(document, source)
-
 
 def _r(value: float, digits: int = 6) -> float:
     return float(round(float(value), digits))
@@ -310,116 +298,33 @@ def build_protocol(analysis: Analysis, tolerance: Tolerance | None = None) -> Pr
     )
 
 
-# -- files ---------------------------------------------------------------------------------
-
-
-def dump_yaml(protocol: Protocol) -> str:
-    """The protocol file's text (YAML, with a header line)."""
-    import yaml
-
-    header = "# rcmcal calibration protocol (units: mm and degrees)\n"
-    return header + yaml.safe_dump(
-        protocol.to_dict(), sort_keys=False, default_flow_style=None, width=100
-    )
-
-
-def load_protocol(path: str | Path) -> Protocol:
-    """Read and validate a protocol file (YAML or JSON). Raises ProtocolError."""
-    import yaml
-
-    path = Path(path)
-    if not path.is_file():
-        raise ProtocolError(f"protocol file not found: {path}")
-    try:
-        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
-        document = yaml.load(path.read_text(encoding="utf-8"), Loader=loader)  # noqa: S506
-    except (yaml.YAMLError, UnicodeDecodeError, RecursionError, ValueError) as exc:
-        first = (str(exc).splitlines() or [type(exc).__name__])[0]
-        raise ProtocolError(f"protocol {path}: not valid YAML ({first})") from None
-    return Protocol.from_dict(document, str(path))
-
-
 def check_robot(protocol: Protocol, checksum: str, source: str = "the protocol") -> None:
     """Refuse a protocol written for a robot with a different URDF structure."""
     if protocol.urdf_checksum != checksum:
-        raise ProtocolError(
-            f"{source} was generated for a different robot (URDF structure checksum "
-            f"{protocol.urdf_checksum[:12]}..., this robot's is {checksum[:12]}...); "
-            "run `rcmcal protocol` for this robot"
-        )
+        raise ProtocolError(structure_mismatch(source, protocol.urdf_checksum, checksum))
 
 
-def _protocol_urdf(protocol: Protocol, robot: str | None) -> str:
-    from rcmcal.plugin.manager import default_registry
-
-    registry = default_registry()
-    name = robot or protocol.robot
-    if name in registry.robots and not Path(name).is_file():
-        urdf = registry.robot(name).urdf
-    elif robot and robot.endswith((".yaml", ".yml")):
-        from rcmcal.robot.spec import load_robot_spec
-
-        urdf = load_robot_spec(robot).urdf
-    else:
-        urdf = robot or protocol.urdf
-    if not urdf or not Path(urdf).is_file():
-        raise ProtocolError(
-            f"cannot find the URDF of robot {name!r} ({urdf or 'no urdf in the protocol'}); "
-            "give the robot name or URDF path"
-        )
-    return str(urdf)
-
-
-def _home_si(protocol: Protocol, model) -> dict[str, float]:  # noqa: ANN001 - RobotModel
-    home = {}
-    for i, item in enumerate(protocol.home):
-        if item.joint not in model.joint_names:
-            raise ProtocolError(
-                f"protocol home[{i}].joint: {item.joint!r} is not a movable joint of the robot"
-            )
-        kind = model.movable_joint(item.joint).type
-        if item.unit != joint_unit(kind):
-            raise ProtocolError(
-                f"protocol home[{i}].unit: joint {item.joint} is {kind}, its unit is "
-                f"{joint_unit(kind)}, not {item.unit}"
-            )
-        home[item.joint] = item.value * joint_scale(kind)
-    return home
-
-
-def setup_from_protocol(protocol: Protocol, robot: str | None = None):  # noqa: ANN201
-    """The robot a protocol was made for, with the protocol's tip frame, needle, home pose,
-    aliases, instrument parameters and planes. ``robot`` (name or URDF) overrides where the
-    URDF is found; a registered name is looked up, else the protocol's ``urdf`` path is used."""
-    from rcmcal.geometry.plane import PlaneSpec
-    from rcmcal.robot.model import RobotModel
-    from rcmcal.robot.setup import resolve_robot
-    from rcmcal.robot.spec import RobotSpec
-
-    urdf = _protocol_urdf(protocol, robot)
-    model = RobotModel.load(urdf)
-    check_robot(protocol, model.checksum, f"the protocol of {protocol.robot!r}")
-    spec = RobotSpec(
+def declared_robot(protocol: Protocol) -> DeclaredRobot:
+    """The robot ``protocol`` was made for, as plain values for
+    :func:`rcmcal.robot.resolve.resolve_declared` (which finds and loads its URDF)."""
+    return DeclaredRobot(
         name=protocol.robot,
-        description=f"from protocol of {protocol.robot}",
-        urdf=urdf,
+        urdf=protocol.urdf,
+        checksum=protocol.urdf_checksum,
         tip_frame=protocol.tip_frame,
         needle_axis=protocol.needle_axis,
-        home=_home_si(protocol, model),
+        home=tuple((h.joint, h.value, h.unit) for h in protocol.home),
         aliases=protocol.aliases,
         instrument_parameters=tuple(protocol.display(n) for n in protocol.instrument_parameters),
         planes=tuple(PlaneSpec(p.name, p.normal) for p in protocol.planes),
         needle_length_m=protocol.needle_length_mm * 1e-3,
         rcm_distance_m=protocol.rcm_distance_mm * 1e-3,
     )
-    return resolve_robot(robot or protocol.robot, spec=spec)
 
 
-def with_software_urdf(setup, urdf: str | Path):  # noqa: ANN001, ANN201
+def with_software_urdf(setup: RobotSetup, urdf: str | Path) -> RobotSetup:
     """``setup`` whose software model takes its parameter values from another URDF file of
     the same robot (e.g. the previous calibration's output)."""
-    from rcmcal.robot.model import RobotModel
-
     current = RobotModel.load(urdf, setup.model.tip_frame, setup.model.description)
     if current.checksum != setup.model.checksum:
         raise ProtocolError(
@@ -443,8 +348,6 @@ __all__ = [
     "Step",
     "build_protocol",
     "check_robot",
-    "dump_yaml",
-    "load_protocol",
-    "setup_from_protocol",
+    "declared_robot",
     "with_software_urdf",
 ]

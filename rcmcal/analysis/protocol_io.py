@@ -3,12 +3,14 @@
 :func:`parse_protocol` checks every field (presence, type, range; booleans are not numbers,
 NaN and infinities are refused) and reports the first problem as
 ``protocol FILE: KEY: what is wrong (got VALUE)``. :func:`protocol_document` writes the same
-document back (the file format of ``format_version`` 1).
+document back (the file format of ``format_version`` 1). The files: :func:`load_protocol`
+reads one (YAML or JSON), :func:`dump_yaml` gives its text.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 from rcmcal.analysis.analyzer import CLASSES, QUANTITIES, AnalysisSettings, Tolerance
@@ -419,3 +421,32 @@ def protocol_document(protocol: Protocol) -> dict[str, Any]:
         },
         "warnings": list(protocol.warnings),
     }
+
+
+# -- files ---------------------------------------------------------------------------------
+
+
+def dump_yaml(protocol: Protocol) -> str:
+    """The protocol file's text (YAML, with a header line)."""
+    import yaml
+
+    header = "# rcmcal calibration protocol (units: mm and degrees)\n"
+    return header + yaml.safe_dump(
+        protocol_document(protocol), sort_keys=False, default_flow_style=None, width=100
+    )
+
+
+def load_protocol(path: str | Path) -> Protocol:
+    """Read and validate a protocol file (YAML or JSON). Raises ProtocolError."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ProtocolError(f"protocol file not found: {path}")
+    try:
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
+        document = yaml.load(path.read_text(encoding="utf-8"), Loader=loader)  # noqa: S506
+    except (yaml.YAMLError, UnicodeDecodeError, RecursionError, ValueError) as exc:
+        first = (str(exc).splitlines() or [type(exc).__name__])[0]
+        raise ProtocolError(f"protocol {path}: not valid YAML ({first})") from None
+    return parse_protocol(document, str(path))

@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from rcmcal.analysis.maneuver_cache import NO_CACHE, ManeuverCache
 from rcmcal.analysis.protocol import Protocol
 from rcmcal.calibration.diagnosis import likely_causes
 from rcmcal.calibration.measure import DriverSession, MeasurementSource, as_measurement_source
@@ -123,6 +124,7 @@ def run_calibration(
     source: MeasurementSource | DriverSession,
     settings: LoopSettings | None = None,
     progress: Progress | None = None,
+    cache: ManeuverCache = NO_CACHE,
 ) -> CalibrationResult:
     """Calibrate the instrument parameters of ``setup`` by the ``protocol``.
 
@@ -133,8 +135,9 @@ def run_calibration(
             a driver session (robot + cameras), measured from frames.
         settings: method, iteration limit, step bounds, segmenter.
         progress: called with one line of text per event (default: logging).
+        cache: maneuvers and analyzers shared with other calibrations of ``setup`` (a study).
     """
-    return CalibrationLoop(setup, protocol, source, settings, progress).run()
+    return CalibrationLoop(setup, protocol, source, settings, progress, cache).run()
 
 
 class CalibrationLoop:
@@ -147,8 +150,10 @@ class CalibrationLoop:
         source: MeasurementSource | DriverSession,
         settings: LoopSettings | None = None,
         progress: Progress | None = None,
+        cache: ManeuverCache = NO_CACHE,
     ) -> None:
         self.setup = setup
+        self.cache = cache
         self.protocol = protocol
         self.settings = settings or LoopSettings()
         self.source = as_measurement_source(
@@ -168,7 +173,8 @@ class CalibrationLoop:
         controller = self.setup.controller(model=self.software)
         spec = self.setup.plane_spec(plane)
         s = self.protocol.maneuver
-        return controller.maneuver(
+        return self.cache.maneuver(
+            controller,
             plane,
             spec.normal,
             amplitude_rad=math.radians(s.amplitude_deg),
@@ -272,7 +278,7 @@ class CalibrationLoop:
                 return self._converged(latest)
             errors = {p: m.error for p, m in latest.items()}
             updates, unexplained = gauss_newton_step(
-                self.setup, self.software, self.protocol, errors, self.settings.bounds
+                self.setup, self.software, self.protocol, errors, self.settings.bounds, self.cache
             )
             for index, (plane, m) in enumerate(latest.items()):
                 self._record(plane, m, updates if index == 0 else {})

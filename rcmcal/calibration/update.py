@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rcmcal.analysis.maneuver_cache import NO_CACHE, ManeuverCache
 from rcmcal.analysis.protocol import ROLE_QUANTITY, Protocol
 from rcmcal.calibration.safety import StepBounds
 from rcmcal.errors import RcmcalError
@@ -146,6 +147,7 @@ def gauss_newton_step(
     protocol: Protocol,
     errors: Mapping[str, PlaneError],
     bounds: StepBounds,
+    cache: ManeuverCache = NO_CACHE,
 ) -> tuple[dict[str, float], float]:
     """The update and what it cannot explain: the largest predicted remaining error after the
     update, in units of the tolerance (above 1: the instrument parameters alone cannot bring
@@ -154,6 +156,8 @@ def gauss_newton_step(
     Args:
         software: the software model the measured maneuvers were commanded with.
         errors: the latest measurement of each plane.
+        cache: where the analyzer of ``software`` may already be (several calibrations of
+            one setup share it); default: a new one.
     """
     _check_errors(errors)
     names = [
@@ -161,7 +165,7 @@ def gauss_newton_step(
     ]
     if not names:
         raise RcmcalError("the protocol has no identifiable instrument parameters to update")
-    analyzer = setup.plane_analyzer(protocol.maneuver, software)
+    analyzer = cache.analyzer(setup, protocol.maneuver, software)
     all_rows = analyzer.sensitivity_rows()
     rows = [(p, q) for p, q in all_rows if p in errors]
     if not rows:

@@ -6,7 +6,7 @@ derived from the URDF, the choices only the author can make marked ``TODO(author
 as package data found with :mod:`importlib.resources`, a test that runs
 :func:`rcmcal.testing.check_plugin`, and a README.
 
-What is derived (the bare-URDF defaults of :func:`rcmcal.robot.setup.resolve_robot`): the tip frame
+What is derived (the bare-URDF defaults of :func:`rcmcal.robot.resolve.resolve_robot`): the tip frame
 (the end of the longest chain), the needle axis (+z of the tip frame), a well-conditioned home
 pose within the joint limits, the planes (from the needle at home), and candidate instrument
 parameters (the translations of the fixed joints between the last movable joint and the tip).
@@ -118,13 +118,10 @@ def derive_spec(
     needle_axis: str | None = None,
 ) -> tuple[RobotSpec, RobotModel]:
     """The robot spec derived from a bare URDF (SI units; the URDF path as given)."""
-    from rcmcal.plugin.manager import empty_registry
-    from rcmcal.robot.setup import resolve_robot
+    from rcmcal.robot.resolve import resolve_robot
 
     model = RobotModel.load(urdf)
-    setup = resolve_robot(
-        str(urdf), tip_frame=tip_frame, needle_axis=needle_axis, registry=empty_registry()
-    )
+    setup = resolve_robot(str(urdf), {}, tip_frame=tip_frame, needle_axis=needle_axis)
     home = {}
     for joint_name, value in zip(model.joint_names, setup.home):
         scale = joint_scale(model.movable_joint(joint_name).type)

@@ -62,6 +62,16 @@ def shipped_urdf(filename: str) -> str:
     return str(path)
 
 
+def structure_mismatch(source: str, expected: str, actual: str) -> str:
+    """Why ``source`` (a protocol, ...) made for the URDF structure checksum ``expected`` does not
+    fit a robot whose checksum is ``actual`` (:attr:`RobotModel.checksum`)."""
+    return (
+        f"{source} was generated for a different robot (URDF structure checksum "
+        f"{expected[:12]}..., this robot's is {actual[:12]}...); "
+        "run `rcmcal protocol` for this robot"
+    )
+
+
 @dataclass(frozen=True)
 class Parameter:
     """One kinematic parameter of a URDF.

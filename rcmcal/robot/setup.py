@@ -1,7 +1,7 @@
 """Build a :class:`RobotSetup`, everything the commands need, from a resolved :class:`RobotSpec`.
 
 No registry here: :mod:`rcmcal.robot.resolve` turns ``ROBOT`` (a registered name, a URDF or xacro
-path) into a spec and calls :func:`setup_robot`. A registered robot brings its tip frame,
+path, a YAML robot spec) into a spec and calls :func:`setup_robot`. A registered robot brings its tip frame,
 needle axis, home pose, aliases, instrument parameters and planes. A bare URDF gets defaults,
 each overridable: the tip frame of :func:`rcmcal.robot.description.choose_tip`, the needle along
 the tip frame's +z, a well-conditioned home pose (:func:`well_conditioned_home`) and derived
@@ -72,14 +72,6 @@ class RobotSetup:
         needle = self.needle if model is None else self.needle.on(model)
         distance = self.rcm_distance_m if rcm_distance_m is None else rcm_distance_m
         return RcmController(needle, self.home, distance)
-
-    def plane_analyzer(self, settings, software: RobotModel | None = None):  # noqa: ANN001, ANN201
-        """The :class:`rcmcal.analysis.analyzer.PlaneAnalyzer` of ``software`` (default: this model)
-        under the maneuver ``settings`` (:class:`rcmcal.analysis.analyzer.AnalysisSettings`). A seam: a
-        setup that runs many calibrations (the study) shares analyzers by software model."""
-        from rcmcal.analysis.analyzer import PlaneAnalyzer
-
-        return PlaneAnalyzer(self, settings, software=software)
 
     def planes(self, controller: RcmController) -> tuple[WorkingPlane, WorkingPlane]:
         direction = controller.home_state.direction
@@ -326,12 +318,16 @@ def setup_robot(
     """The :class:`RobotSetup` of a resolved robot ``spec`` with ``overrides`` applied.
 
     ``registered`` is False for a bare URDF (its spec is derived): its instrument parameters
-    and home pose are then the defaults. ``model``: the spec's URDF already loaded (to the
-    final tip frame), to avoid loading it twice.
+    and home pose are then the defaults. ``model``: the spec's URDF already loaded (read with
+    ``overrides.description``; any tip frame), modelled on the final chain without reading the
+    file again.
     """
     tip = overrides.tip_frame or spec.tip_frame
-    if model is None or model.tip_frame != tip:
-        model = RobotModel.load(spec.urdf, tip, overrides.description)
+    description = overrides.description or DescriptionOptions()
+    if model is None or model.description != description:
+        model = RobotModel.load(spec.urdf, tip, description)
+    elif model.tip_frame != tip:
+        model = model.on_chain(tip)
     if model.dof < MIN_MOVABLE_JOINTS:
         raise RobotModelError(
             f"{spec.name}: the chain to {tip!r} has {model.dof} movable joint(s) "
@@ -418,11 +414,3 @@ def default_instrument_parameters(model: RobotModel, tip_frame: str) -> tuple[st
     tool = model.tool_joints(tip_frame)
     joint = tool[-1] if tool else model.parent_joint(tip_frame)
     return tuple(f"{joint}.{axis}" for axis in "xyz") if joint else ()
-
-
-def __getattr__(name: str):  # noqa: ANN202 - compatibility: resolve_robot moved to rcmcal.robot.resolve
-    if name == "resolve_robot":
-        from rcmcal.robot.resolve import resolve_robot
-
-        return resolve_robot
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

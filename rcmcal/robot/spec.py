@@ -24,7 +24,7 @@ use (millimetres and degrees)::
 :func:`load_robot_spec` checks the YAML's shape (unknown keys, types, units) and then the
 spec against its URDF with :func:`spec_problems`, raising :class:`RobotSpecError` naming the
 file, the key and the fix. :func:`spec_problems` is the one robot-spec validation: the YAML
-loader, :func:`rcmcal.robot.setup.resolve_robot` (through :func:`check_spec`) and
+loader, :func:`rcmcal.robot.resolve.resolve_robot` (through :func:`check_spec`) and
 :func:`rcmcal.testing.check_robot_spec` all use it, so a robot declared in YAML, by a plugin or
 by a test meets the same rules. :func:`dump_robot_spec` writes a spec back (SI in, mm and
 degrees out).

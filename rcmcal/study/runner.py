@@ -4,7 +4,7 @@ Everything the study needs from the loop, the protocol and the simulation goes t
 module (see docs/study.md, "The seam"), so a change of that API is re-pointed here alone:
 
 - :func:`load_context` builds the robot setup from the protocol document
-  (:func:`rcmcal.analysis.protocol.setup_from_protocol`), once per worker process;
+  (:func:`rcmcal.robot.resolve.resolve_declared`), once per worker process;
 - :func:`run_sample` draws the seed's assembly, builds the simulated physical robot
   (:class:`rcmcal.sim.world.SimulatedSession`) and runs
   :func:`rcmcal.calibration.run_calibration` unchanged, with its measurement source:
@@ -15,9 +15,10 @@ module (see docs/study.md, "The seam"), so a change of that API is re-pointed he
   :class:`~rcmcal.study.fast_model.FastModel` added;
 - the true final residuals come from the hidden physical robot, as ``calibrate``'s report.
 
-Maneuvers are cached per software model (:class:`_SharedManeuvers`): every sample's first
-maneuvers and first update run the same nominal model, so their inverse kinematics is solved
-once per worker. Units: mm and degrees in rows, SI inside.
+Maneuvers and analyzers are cached per software model (the context's
+:class:`~rcmcal.analysis.maneuver_cache.ManeuverCache`, passed to every calibration): every
+sample's first maneuvers and first update run the same nominal model, so their inverse
+kinematics is solved once per worker. Units: mm and degrees in rows, SI inside.
 """
 
 from __future__ import annotations
@@ -26,19 +27,32 @@ import hashlib
 import json
 import math
 import time
-from collections import OrderedDict
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from rcmcal.analysis.analyzer import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM
-from rcmcal.analysis.protocol import Protocol
+from rcmcal.analysis.analyzer import (
+    DEFAULT_TOLERANCE_DEG,
+    DEFAULT_TOLERANCE_MM,
+    analyse,
+)
+from rcmcal.analysis.analyzer import Tolerance as LoopTolerance
+from rcmcal.analysis.maneuver_cache import ManeuverCache
+from rcmcal.analysis.protocol import Protocol, declared_robot
+from rcmcal.analysis.protocol import build_protocol as protocol_of
+from rcmcal.analysis.protocol_io import (
+    dump_yaml,
+    load_protocol,
+    parse_protocol,
+    protocol_document,
+)
 from rcmcal.calibration import (
     MAX_STEP_DEG,
     MAX_STEP_MM,
+    CalibrationResult,
     GeometricMeasurement,
     LoopSettings,
     PlaneReading,
@@ -46,11 +60,20 @@ from rcmcal.calibration import (
 )
 from rcmcal.calibration.loop import DEFAULT_MAX_ITERATIONS
 from rcmcal.errors import RcmcalError
+from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import Maneuver
+from rcmcal.robot.resolve import resolve_declared, resolve_robot
 from rcmcal.robot.setup import RobotSetup
-from rcmcal.sim.world import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
+from rcmcal.robot.spec import RobotSpec
+from rcmcal.sim.world import (
+    CAMERA_HEIGHT,
+    CAMERA_PIXEL_SIZE_MM,
+    CAMERA_WIDTH,
+    CameraSettings,
+    SimulatedSession,
+)
 from rcmcal.study.fast_model import FastModel, from_document
-from rcmcal.study.tolerances import Tolerance, draw_assembly, parse_tolerances
+from rcmcal.study.tolerances import Assembly, Tolerance, draw_assembly, parse_tolerances
 
 MODELS = ("fast", "render")
 #: Failure causes (a row's ``cause``); ``none`` for a success.
@@ -63,8 +86,6 @@ CAUSES = (
     "false_convergence",
     "error",
 )
-#: Maneuvers and analyzers kept per worker by the software-model cache (memory stays bounded).
-MANEUVER_CACHE_SIZE = 256
 
 
 @dataclass(frozen=True)
@@ -72,7 +93,9 @@ class StudyConfig:
     """Everything a worker needs to run any sample (plain data: it travels to the cluster).
 
     Attributes:
-        robot: registered name or URDF path (must resolve on the workers too).
+        robot: the ``ROBOT`` argument (registered name, URDF path or YAML robot spec).
+        urdf: its URDF as the study's edge found it (:func:`build_protocol`'s setup:
+            ``setup.spec.urdf``); the workers load it (it must exist there too).
         protocol: the protocol document (mm/deg), as ``rcmcal protocol`` writes it.
         tolerances: the tolerance document (:func:`rcmcal.study.tolerances.to_document`).
         model: ``fast`` or ``render``.
@@ -83,6 +106,7 @@ class StudyConfig:
     """
 
     robot: str
+    urdf: str
     protocol: Mapping[str, Any]
     tolerances: Mapping[str, Any]
     model: str = "fast"
@@ -114,104 +138,49 @@ def protocol_digest(protocol: Mapping[str, Any]) -> str:
 
 
 def build_protocol(
-    robot: str, protocol_file: str | None, tolerance_mm: float, tolerance_deg: float
+    robot: str,
+    protocol_file: str | None,
+    tolerance_mm: float,
+    tolerance_deg: float,
+    registered: Mapping[str, RobotSpec],
 ) -> tuple[dict[str, Any], RobotSetup]:
     """The protocol document (loaded, else analysed now, as ``calibrate`` does) with the
-    study's tolerance, and the setup. A document, not a :class:`Protocol`: it travels to the
-    workers as plain data."""
-    from rcmcal.analysis.analyzer import Tolerance as LoopTolerance
-    from rcmcal.analysis.protocol import load_protocol, setup_from_protocol
-
+    study's tolerance, and the setup the workers will build from it (``registered``: the
+    registered robots, where ``robot`` is looked up). A document, not a :class:`Protocol`:
+    it travels to the workers as plain data."""
     tolerance = LoopTolerance(tolerance_mm, tolerance_deg)
     if protocol_file:
         protocol = load_protocol(protocol_file).with_tolerance(tolerance)
+        setup = resolve_declared(declared_robot(protocol), robot, registered)
     else:
-        from rcmcal.analysis.analyzer import analyse
-        from rcmcal.analysis.protocol import build_protocol as from_analysis
-        from rcmcal.robot.resolve import resolve_robot
-
-        protocol = from_analysis(analyse(resolve_robot(robot), tolerance=tolerance), tolerance)
-    document = json.loads(json.dumps(protocol.to_dict()))
-    return document, setup_from_protocol(protocol, robot)
+        analysed = resolve_robot(robot, registered)
+        protocol = protocol_of(analyse(analysed, tolerance=tolerance), tolerance)
+        # the workers' setup, from the protocol, on the model already loaded
+        setup = resolve_declared(declared_robot(protocol), robot, registered, analysed.model)
+    document = json.loads(json.dumps(protocol_document(protocol)))
+    return document, setup
 
 
 def typed_protocol(document: Mapping[str, Any]) -> Protocol:
     """The :class:`Protocol` of a study's protocol document."""
-    return Protocol.from_dict(dict(document), "the study's protocol")
+    return parse_protocol(dict(document), "the study's protocol")
 
 
 def dump_protocol(protocol: Mapping[str, Any]) -> str:
-    from rcmcal.analysis.protocol import dump_yaml
-
     return dump_yaml(typed_protocol(protocol))
-
-
-class _SharedManeuvers(RobotSetup):
-    """A setup whose controllers share maneuvers, and whose analyzers are shared, by software
-    model (one LRU cache).
-
-    A maneuver is a pure function of the software parameter values, the RCM distance and the
-    maneuver settings, so a cached one is the one the controller would compute."""
-
-    _cache: OrderedDict
-
-    def controller(self, rcm_distance_m: float | None = None, model: Any = None):  # noqa: ANN201
-        controller = RobotSetup.controller(self, rcm_distance_m, model)
-        values = tuple(sorted((model or self.model).values.items()))
-        compute, cache = controller.maneuver, self._cache
-
-        def maneuver(plane_name: str, normal: Any, *rest: Any, **settings: Any):  # noqa: ANN202
-            key = (
-                values,
-                controller.rcm_distance_m,
-                plane_name,
-                tuple(np.round(np.asarray(normal, float), 12)),
-                rest,
-                # a setting left at its default (None) is the same maneuver as one not given
-                tuple(sorted((k, v) for k, v in settings.items() if v is not None)),
-            )
-            if key in cache:
-                cache.move_to_end(key)
-                return cache[key]
-            result = compute(plane_name, normal, *rest, **settings)
-            cache[key] = result
-            if len(cache) > MANEUVER_CACHE_SIZE:
-                cache.popitem(last=False)
-            return result
-
-        controller.maneuver = maneuver
-        return controller
-
-    def plane_analyzer(self, settings, software=None):  # noqa: ANN001, ANN201
-        """Analyzers shared by software model: the nominal one (every sample's first update)
-        keeps its maneuvers and its sensitivity across samples."""
-        key = ("analyzer", tuple(sorted((software or self.model).values.items())), settings)
-        cache = self._cache
-        if key in cache:
-            cache.move_to_end(key)
-            return cache[key]
-        analyzer = RobotSetup.plane_analyzer(self, settings, software)
-        cache[key] = analyzer
-        if len(cache) > MANEUVER_CACHE_SIZE:
-            cache.popitem(last=False)
-        return analyzer
-
-
-def _shared(setup: RobotSetup) -> _SharedManeuvers:
-    shared = _SharedManeuvers(**{f.name: getattr(setup, f.name) for f in fields(setup)})
-    shared._cache = OrderedDict()
-    return shared
 
 
 @dataclass
 class Context:
-    """A worker's prepared study: setup, tolerances and fast model (built once per config)."""
+    """A worker's prepared study: setup, tolerances and fast model (built once per config),
+    and the maneuvers and analyzers its samples share."""
 
     config: StudyConfig
     setup: RobotSetup
     protocol: Protocol
     tolerances: list[Tolerance]
     fast_model: FastModel | None
+    cache: ManeuverCache = field(default_factory=ManeuverCache)
 
 
 _CONTEXTS: dict[str, Context] = {}
@@ -221,10 +190,8 @@ def load_context(config: StudyConfig) -> Context:
     """The prepared context of ``config``, cached per process."""
     key = config.key
     if key not in _CONTEXTS:
-        from rcmcal.analysis.protocol import setup_from_protocol
-
         protocol = typed_protocol(config.protocol)
-        setup = _shared(setup_from_protocol(protocol, config.robot))
+        setup = resolve_declared(declared_robot(protocol), config.urdf, {})
         tolerances = parse_tolerances(setup, config.tolerances)
         fast = from_document(config.fast_model) if config.model == "fast" else None
         _CONTEXTS.clear()  # one study at a time per worker
@@ -241,8 +208,12 @@ class FastMeasurement(GeometricMeasurement):
     per-maneuver noise (fitted from rendered frames, :mod:`rcmcal.study.fit`)."""
 
     def __init__(
-        self, setup: RobotSetup, physical: Any, model: FastModel, rng: np.random.Generator
-    ):
+        self,
+        setup: RobotSetup,
+        physical: RobotModel,
+        model: FastModel,
+        rng: np.random.Generator,
+    ) -> None:
         super().__init__(setup, physical)
         self.model, self.rng = model, rng
         self.offsets = {p: model.sample_offsets(p, rng) for p in self.planes}
@@ -257,18 +228,19 @@ class FastMeasurement(GeometricMeasurement):
         return PlaneReading(rcm_to_tip_mm, deviation_deg, details)
 
 
-def make_session(context: Context, seed: int, deltas: Mapping[str, float]):  # noqa: ANN201
+def make_session(context: Context, seed: int, deltas: Mapping[str, float]) -> SimulatedSession:
     """The simulated physical robot and cameras of one sample (``look_seed`` = seed, as the
     ``sim`` driver of ``rcmcal calibrate --seed SEED`` builds them)."""
-    from rcmcal.sim.world import CameraSettings, SimulatedSession
-
     c = context.config
     cameras = CameraSettings(c.width, c.height, c.pixel_size_mm, look_seed=seed)
     return SimulatedSession(context.setup, dict(deltas), cameras)
 
 
-def calibrate_sample(context: Context, seed: int) -> tuple[Any, Any, Any]:
-    """Run the loop for ``seed``: (assembly, session, CalibrationResult)."""
+def calibrate_sample(
+    context: Context, seed: int
+) -> tuple[Assembly, SimulatedSession, CalibrationResult]:
+    """Run the loop for ``seed``: (assembly, session, result), maneuvers shared with the
+    context's other samples."""
     c = context.config
     assembly = draw_assembly(context.tolerances, seed)
     session = make_session(context, seed, assembly.deltas)
@@ -277,7 +249,9 @@ def calibrate_sample(context: Context, seed: int) -> tuple[Any, Any, Any]:
     if c.model == "fast":
         rng = np.random.default_rng([seed, 1])
         source = FastMeasurement(context.setup, session.truth(), context.fast_model, rng)
-    result = run_calibration(context.setup, context.protocol, source, settings, lambda text: None)
+    result = run_calibration(
+        context.setup, context.protocol, source, settings, lambda text: None, context.cache
+    )
     return assembly, session, result
 
 
@@ -297,9 +271,11 @@ def cause_of(stop_reason: str) -> str:
     return "error"
 
 
-def true_residuals(context: Context, software: Any, physical: Any) -> dict[str, Any]:
+def true_residuals(
+    context: Context, software: RobotModel, physical: RobotModel
+) -> dict[str, tuple[float, float]]:
     """The hidden physical robot's errors under the final software: {plane: (mm, deg)}."""
-    analyzer = context.setup.plane_analyzer(context.protocol.maneuver, software)
+    analyzer = context.cache.analyzer(context.setup, context.protocol.maneuver, software)
     return {p: (m.position_mm, m.deviation_deg) for p, m in analyzer.measure(physical).items()}
 
 
@@ -367,7 +343,8 @@ def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, An
             software = context.setup.model.with_values(m.software)
             controller = context.setup.controller(model=software)
             s = context.protocol.maneuver
-            maneuver = controller.maneuver(
+            maneuver = context.cache.maneuver(
+                controller,
                 m.plane,
                 context.setup.plane_spec(m.plane).normal,
                 amplitude_rad=math.radians(s.amplitude_deg),

@@ -21,7 +21,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
-from rcmcal.analysis.protocol import Protocol, ProtocolError, build_protocol, dump_yaml
+from rcmcal.analysis.protocol import ProtocolError, build_protocol
+from rcmcal.analysis.protocol_io import dump_yaml, parse_protocol, protocol_document
 
 #: Keys the loader requires (dropping one must be refused); the others have defaults.
 REQUIRED = {
@@ -325,8 +326,8 @@ def test_random_documents_are_refused_or_round_trip(document_once, data):
     value = data.draw(json_values)
     doc = mutated(document_once, path, value, drop=data.draw(st.booleans()))
     try:
-        protocol = Protocol.from_dict(doc, "fuzz.yaml")
+        protocol = parse_protocol(doc, "fuzz.yaml")
     except ProtocolError as exc:
         assert str(exc).startswith("protocol fuzz.yaml: ") and "\n" not in str(exc)
         return
-    assert Protocol.from_dict(protocol.to_dict()) == protocol
+    assert parse_protocol(protocol_document(protocol)) == protocol

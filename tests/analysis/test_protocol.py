@@ -7,7 +7,8 @@ import json
 import pytest
 import yaml
 
-from rcmcal.analysis.protocol import Protocol, ProtocolError, check_robot, load_protocol
+from rcmcal.analysis.protocol import ProtocolError, check_robot
+from rcmcal.analysis.protocol_io import load_protocol, parse_protocol, protocol_document
 from rcmcal.cli.main import main
 from tests.public_urdfs import public_urdf
 
@@ -73,8 +74,10 @@ def test_yaml_file_round_trips_and_validates(eye_protocol_file, eye5dof):
     doc = load_protocol(eye_protocol_file)
     assert doc.format_version == 1
     assert len(doc.sensitivity.matrix) == 4
-    assert doc.to_dict() == yaml.safe_load(eye_protocol_file.read_text())  # same file format
-    assert Protocol.from_dict(doc.to_dict()) == doc
+    assert protocol_document(doc) == yaml.safe_load(
+        eye_protocol_file.read_text()
+    )  # same file format
+    assert parse_protocol(protocol_document(doc)) == doc
     check_robot(doc, eye5dof.model.checksum)
     with pytest.raises(ProtocolError, match="different robot"):
         check_robot(doc, "0" * 64)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
-from rcmcal.analysis.protocol import build_protocol, load_protocol
+from rcmcal.analysis.protocol import build_protocol
+from rcmcal.analysis.protocol_io import load_protocol
 from rcmcal.calibration import (
     CalibrationLoop,
     GeometricMeasurement,
@@ -115,7 +116,7 @@ CLI_FAST = ["--width", "1600", "--height", "1200", "--pixel-size-mm", "0.04"]
 def fast_protocol_file(tmp_path_factory, eye5dof):
     import yaml
 
-    from rcmcal.analysis.protocol import dump_yaml
+    from rcmcal.analysis.protocol_io import dump_yaml
 
     path = tmp_path_factory.mktemp("cal") / "eye.yaml"
     path.write_text(dump_yaml(fast_protocol(eye5dof)))

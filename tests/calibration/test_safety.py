@@ -17,7 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
-from rcmcal.analysis.protocol import build_protocol, dump_yaml
+from rcmcal.analysis.protocol import build_protocol
+from rcmcal.analysis.protocol_io import dump_yaml
 from rcmcal.calibration import (
     PlaneError,
     StepBounds,

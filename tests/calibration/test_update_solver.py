@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rcmcal.analysis.analyzer import AnalysisSettings, analyse
+from rcmcal.analysis.analyzer import AnalysisSettings, PlaneAnalyzer, analyse
 from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import (
     PlaneError,
@@ -34,7 +34,7 @@ def textbook_gauss_newton(setup, protocol, errors, iterations=20):
     names = [
         n for n in protocol.identifiability.identifiable if n in protocol.instrument_parameters
     ]
-    analyzer = setup.plane_analyzer(protocol.maneuver)
+    analyzer = PlaneAnalyzer(setup, protocol.maneuver)
     rows = analyzer.sensitivity_rows()
     weight = 1.0 / protocol.tolerance.scale(rows)
     target = np.array([errors[p].of(q) for p, q in rows])
@@ -75,7 +75,7 @@ def test_update_reaches_the_textbook_gauss_newton_fit(eye5dof, protocol, errors_
 
 
 def test_analyzer_computes_its_software_sensitivity_once(eye5dof, protocol, monkeypatch):
-    analyzer = eye5dof.plane_analyzer(protocol.maneuver)
+    analyzer = PlaneAnalyzer(eye5dof, protocol.maneuver)
     names = list(protocol.instrument_parameters)
     first = analyzer.sensitivity(names)
     calls = []

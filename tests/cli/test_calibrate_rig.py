@@ -103,7 +103,7 @@ def test_no_track_reaches_the_frame_measurements(monkeypatch):
     args = build_parser().parse_args(["calibrate", "eye5dof", "--no-track"])
     assert _loop_settings(args, None).track is False
     assert build_parser().parse_args(["calibrate", "eye5dof"]).track is True
-    setup = resolve_robot("eye5dof")
+    setup = resolve_robot("eye5dof", default_registry().robots)
 
     class Session:
         robot, cameras = object(), {}

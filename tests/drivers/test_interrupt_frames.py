@@ -162,11 +162,12 @@ def test_an_interrupt_keeps_the_frames_grabbed_and_writes_nothing_else(
 
 def _measure_first_frames_in_process(count: int) -> dict:
     """The first ``count`` frames of the same maneuver, rendered and measured in memory."""
-    from rcmcal.robot.setup import resolve_robot
+    from rcmcal.plugin.manager import default_registry
+    from rcmcal.robot.resolve import resolve_robot
     from rcmcal.sim.drivers import SimCamera, SimRobotDriver
     from rcmcal.vision.evaluate import evaluate_frames
 
-    setup = resolve_robot("eye5dof")
+    setup = resolve_robot("eye5dof", default_registry().robots)
     robot = SimRobotDriver(setup, seed=0)
     camera = SimCamera(setup, "xz", robot, width=640, height=480, pixel_size_mm=PIXEL_SIZE_MM)
     spec = setup.plane_spec("xz")

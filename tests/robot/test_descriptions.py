@@ -353,7 +353,7 @@ def test_a_maneuver_too_fast_for_a_joint_is_stretched_and_says_so(tmp_path, cli,
     times = [float(row.split(",")[0]) for row in result.out.splitlines()[1:]]
     assert times[-1] > 8.0  # planned: two 4 s cycles
     model = RobotModel.load(path)
-    maneuver = resolve_robot(path, home="0,0,0,0,0").controller().maneuver("xz", (0, 1, 0))
+    maneuver = resolve_robot(path, {}, home="0,0,0,0,0").controller().maneuver("xz", (0, 1, 0))
     check_trajectory(model, maneuver.joint_names, maneuver.q, maneuver.times_s)
     with pytest.raises(ManeuverError, match="above its velocity limit"):
         check_trajectory(model, maneuver.joint_names, maneuver.q, maneuver.times_s / 2)
@@ -396,7 +396,7 @@ def test_the_kinematic_model_is_pinocchio_s_of_the_chain(vs060):
 def test_the_default_home_is_sensible(urdf):
     from rcmcal.robot.setup import home_rejection
 
-    setup = resolve_robot(urdf)
+    setup = resolve_robot(urdf, {})
     assert home_rejection(setup.model, setup.needle, setup.home) is None
     assert [p.name for p in setup.plane_specs][0] == "xz"  # axis-aligned: named planes
 

@@ -20,13 +20,14 @@ import rcmcal
 from rcmcal.drivers.options import DriverOptionError, parse_options
 from rcmcal.errors import RcmcalError
 from rcmcal.plugin.driver_specs import RobotDriverSpec
+from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.testing import registry_with
 
 
 @pytest.fixture(scope="module")
 def setup():
-    return resolve_robot("eye5dof")
+    return resolve_robot("eye5dof", default_registry().robots)
 
 
 @pytest.fixture(scope="module")

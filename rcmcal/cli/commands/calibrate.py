@@ -150,15 +150,16 @@ def _load_protocol_and_setup(
     from rcmcal.analysis.protocol import (
         build_protocol,
         check_robot,
-        load_protocol,
-        setup_from_protocol,
+        declared_robot,
         with_software_urdf,
     )
-    from rcmcal.cli.commands.robot_args import robot_setup
+    from rcmcal.analysis.protocol_io import load_protocol
+    from rcmcal.cli.commands.robot_args import RegisteredRobots, robot_setup
+    from rcmcal.robot.resolve import resolve_declared
 
     if protocol_file:
         protocol = load_protocol(protocol_file)
-        setup = setup_from_protocol(protocol, robot)
+        setup = resolve_declared(declared_robot(protocol), robot, RegisteredRobots())
         check_robot(protocol, setup.model.checksum, f"protocol {protocol_file}")
     else:
         setup = robot_setup(robot)

@@ -90,7 +90,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from rcmcal.analysis.analyzer import analyse
-    from rcmcal.analysis.protocol import build_protocol, dump_yaml
+    from rcmcal.analysis.protocol import build_protocol
+    from rcmcal.analysis.protocol_io import dump_yaml, protocol_document
 
     inputs = [p for p in (args.robot, getattr(args, "spec", None)) if p and Path(p).is_file()]
     check_outputs([args.output], inputs)
@@ -114,9 +115,9 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         atomic_write_text(args.output, dump_yaml(protocol))
     if args.json:
-        print_json(protocol.to_dict())
+        print_json(protocol_document(protocol))
     else:
-        print_human(protocol.to_dict(), show_all=args.all)
+        print_human(protocol_document(protocol), show_all=args.all)
         if args.output:
             print(f"\nprotocol written to {args.output}")
     return 0

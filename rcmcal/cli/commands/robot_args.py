@@ -4,13 +4,34 @@ frame, needle, home, RCM distance."""
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+from collections.abc import Iterator, Mapping
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.errors import ArgumentError, RcmcalError
 
 if TYPE_CHECKING:  # the kinematics (Pinocchio) are imported when a command runs, not at start-up
     from rcmcal.robot.description import DescriptionOptions
     from rcmcal.robot.setup import RobotSetup
+    from rcmcal.robot.spec import RobotSpec
+
+
+class RegisteredRobots(Mapping[str, "RobotSpec"]):
+    """The installed plugins' robots by name (``default_registry().robots``), the plugins
+    discovered on first use: a URDF path or a YAML spec needs none of them."""
+
+    def _table(self) -> Mapping[str, RobotSpec]:
+        from rcmcal.plugin.manager import default_registry
+
+        return default_registry().robots
+
+    def __getitem__(self, name: str) -> RobotSpec:
+        return self._table()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._table())
+
+    def __len__(self) -> int:
+        return len(self._table())
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
@@ -72,19 +93,12 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def robot_setup(robot: str, spec_file: str | None = None, **overrides) -> RobotSetup:  # noqa: ANN003
-    """:func:`~rcmcal.robot.resolve.resolve_robot`, reading a YAML robot spec when given or when
-    ROBOT is one."""
+def robot_setup(robot: str, spec_file: str | None = None, **overrides: Any) -> RobotSetup:
+    """:func:`~rcmcal.robot.resolve.resolve_robot` among the installed robots (a YAML robot
+    spec when ``spec_file`` is given or ROBOT is one); ``overrides`` are its keywords."""
     from rcmcal.robot.resolve import resolve_robot
 
-    if not spec_file and robot.endswith((".yaml", ".yml")):
-        spec_file = robot
-    spec = None
-    if spec_file:
-        from rcmcal.robot.spec import load_robot_spec
-
-        spec = load_robot_spec(spec_file)
-    return resolve_robot(robot, spec=spec, **overrides)
+    return resolve_robot(robot, RegisteredRobots(), spec_file=spec_file, **overrides)
 
 
 def description_from_args(args: argparse.Namespace) -> DescriptionOptions:

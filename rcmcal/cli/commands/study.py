@@ -9,10 +9,18 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands import argtypes
+from rcmcal.cli.commands.robot_args import RegisteredRobots
 from rcmcal.errors import RcmcalError
+
+if TYPE_CHECKING:  # the study (Dask, Pinocchio) is imported when a command runs
+    from rcmcal.robot.setup import RobotSetup
+    from rcmcal.study.executor import Executor
+    from rcmcal.study.progress import ProgressBar
+    from rcmcal.study.runner import StudyConfig
+    from rcmcal.study.store import ResultStore
 
 MODEL_CHOICES = ("fast", "render")
 
@@ -104,18 +112,21 @@ def register(sub: argparse._SubParsersAction) -> None:
 # -- shared --------------------------------------------------------------------------------
 
 
-def _config(args: argparse.Namespace, model: str, fast_model: Any = None):  # noqa: ANN202
+def _config(
+    args: argparse.Namespace, model: str, fast_model: Any = None
+) -> tuple[StudyConfig, RobotSetup]:
     from rcmcal.study.runner import StudyConfig, build_protocol
     from rcmcal.study.tolerances import default_tolerances, load_tolerances, to_document
 
     protocol, setup = build_protocol(
-        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg
+        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg, RegisteredRobots()
     )
     tolerances = (
         load_tolerances(setup, args.tolerances) if args.tolerances else default_tolerances(setup)
     )
     config = StudyConfig(
         robot=args.robot,
+        urdf=setup.spec.urdf,
         protocol=protocol,
         tolerances=to_document(tolerances),
         model=model,
@@ -153,13 +164,13 @@ def _settings(config: Any) -> dict[str, Any]:
     }
 
 
-def _executor(args: argparse.Namespace):  # noqa: ANN202
+def _executor(args: argparse.Namespace) -> Executor:
     from rcmcal.study.executor import Executor
 
     return Executor(workers=args.workers, address=args.scheduler)
 
 
-def _progress(args: argparse.Namespace, total: int, done: int):  # noqa: ANN202
+def _progress(args: argparse.Namespace, total: int, done: int) -> ProgressBar | None:
     from rcmcal.study.progress import ProgressBar
 
     if args.json:
@@ -215,7 +226,7 @@ def run_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_study_folder(args: argparse.Namespace, store) -> None:  # noqa: ANN001 - ResultStore
+def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
     """Refuse, before anything runs: no sample count, a file as the folder, a study there
     without --resume, --resume without a study, an unreachable scheduler (in seconds)."""
     if args.samples is None:
@@ -234,7 +245,9 @@ def _check_study_folder(args: argparse.Namespace, store) -> None:  # noqa: ANN00
         probe_scheduler(args.scheduler)
 
 
-def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, Sequence[int]]:  # noqa: ANN001
+def _start_store(
+    args: argparse.Namespace, store: ResultStore, config: StudyConfig, setup: RobotSetup
+) -> tuple[dict, Sequence[int]]:
     """Write (or, resuming, check) the study's metadata and protocol; the seeds still to run."""
     from rcmcal.io import atomic_write_text
     from rcmcal.study.runner import dump_protocol, protocol_digest
@@ -261,7 +274,13 @@ def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, 
     return meta, todo  # 8 bytes a seed
 
 
-def _run_samples(args: argparse.Namespace, store, executor, config, seeds: Sequence[int]) -> float:  # noqa: ANN001
+def _run_samples(
+    args: argparse.Namespace,
+    store: ResultStore,
+    executor: Executor,
+    config: StudyConfig,
+    seeds: Sequence[int],
+) -> float:
     """Run ``seeds`` on the executor, each row on disk as it finishes; the wall time, s."""
     from rcmcal.study.runner import run_chunk
 
@@ -360,7 +379,7 @@ def run_replay(args: argparse.Namespace) -> int:
     if store.exists() and protocol_file.is_file():
         meta = store.read_meta()
         settings = meta["settings"]
-        _, setup = build_protocol(args.robot, str(protocol_file), 0.5, 1.0)
+        _, setup = build_protocol(args.robot, str(protocol_file), 0.5, 1.0, RegisteredRobots())
         if setup.model.checksum != meta["urdf_checksum"]:
             raise RcmcalError(f"--replay: {args.output} is a study of robot {meta['robot']}")
         tolerances = parse_tolerances(setup, settings["tolerances"], str(store.meta_path))
@@ -379,7 +398,9 @@ def run_replay(args: argparse.Namespace) -> int:
         ]  # fmt: skip
         protocol = ["--protocol", str(protocol_file)]
     else:
-        _, setup = build_protocol(args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg)
+        _, setup = build_protocol(
+            args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg, RegisteredRobots()
+        )
         tolerances = (
             load_tolerances(setup, args.tolerances)
             if args.tolerances

@@ -332,26 +332,7 @@ def analyse(
     model = setup.model
     names = [p.name for p in model.parameters]
     instrument = set(setup.instrument_parameters)
-
-    effects: dict[str, dict[str, Effect]] = {}
-    for name in names:
-        delta = _ablation_size(model, name, settings) * user_scale(model, name)
-        measured = analyzer.measure(model.with_deltas({name: delta}))
-        effects[name] = {
-            plane: Effect(
-                m.position_mm,
-                m.deviation_deg,
-                classify(
-                    m.position_mm,
-                    m.deviation_deg,
-                    settings.position_threshold_mm,
-                    settings.deviation_threshold_deg,
-                ),
-                m.out_of_plane_tilt_deg,
-                m.out_of_plane_range_mm,
-            )
-            for plane, m in measured.items()
-        }
+    effects = {name: ablation(analyzer, name) for name in names}
 
     rows = analyzer.sensitivity_rows()
     matrix = analyzer.sensitivity(names)
@@ -371,7 +352,51 @@ def analyse(
         for i, (plane, quantity) in enumerate(rows)
     }
     warnings = decomposability_warnings(setup, effects, inst_names)
-    if not inst_names:
+    warnings += instrument_warnings(setup, inst_names, coupled)
+    return Analysis(
+        setup=setup,
+        settings=settings,
+        planes=analyzer.planes,
+        parameters=names,
+        effects=effects,
+        sensitivity_rows=rows,
+        sensitivity=matrix,
+        coupled=coupled,
+        identifiability=ident,
+        warnings=warnings,
+        maneuvers=analyzer.maneuvers,
+    )
+
+
+def ablation(analyzer: PlaneAnalyzer, name: str) -> dict[str, Effect]:
+    """The effect in each plane of parameter ``name`` changed by the ablation step (the
+    settings' ``delta_mm`` or ``delta_deg``), classified by the settings' thresholds."""
+    model, settings = analyzer.software, analyzer.settings
+    delta = _ablation_size(model, name, settings) * user_scale(model, name)
+    measured = analyzer.measure(model.with_deltas({name: delta}))
+    return {
+        plane: Effect(
+            m.position_mm,
+            m.deviation_deg,
+            classify(
+                m.position_mm,
+                m.deviation_deg,
+                settings.position_threshold_mm,
+                settings.deviation_threshold_deg,
+            ),
+            m.out_of_plane_tilt_deg,
+            m.out_of_plane_range_mm,
+        )
+        for plane, m in measured.items()
+    }
+
+
+def instrument_warnings(
+    setup: RobotSetup, instrument: Sequence[str], coupled: Sequence[Sequence[str]]
+) -> list[str]:
+    """No instrument parameters at all, or one that acts only jointly with other parameters."""
+    warnings = []
+    if not instrument:
         warnings.append(
             "no instrument parameters: the steps adjust nothing; name the parameters a new "
             "instrument changes with --instrument (e.g. the needle holder's joint origin x,y,z)"
@@ -386,19 +411,7 @@ def analyse(
                     f"jointly with {', '.join(others[:4])}{' ...' if len(others) > 4 else ''}: the "
                     "calibration corrects their combination"
                 )
-    return Analysis(
-        setup=setup,
-        settings=settings,
-        planes=analyzer.planes,
-        parameters=names,
-        effects=effects,
-        sensitivity_rows=rows,
-        sensitivity=matrix,
-        coupled=coupled,
-        identifiability=ident,
-        warnings=warnings,
-        maneuvers=analyzer.maneuvers,
-    )
+    return warnings
 
 
 def _ablation_size(model: RobotModel, name: str, settings: AnalysisSettings) -> float:

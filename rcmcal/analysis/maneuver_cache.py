@@ -48,7 +48,10 @@ class ManeuverCache:
         **settings: Any,
     ) -> Maneuver:
         """``controller.maneuver(plane_name, normal, **settings)``, computed once per software
-        model (the controller's), RCM distance, plane and settings."""
+        model (the controller's), RCM distance, plane and settings (these hashable, unless
+        nothing is kept)."""
+        if self.size <= 0:
+            return controller.maneuver(plane_name, normal, **settings)
         key = (
             "maneuver",
             _values(controller.robot),
@@ -68,6 +71,8 @@ class ManeuverCache:
     ) -> PlaneAnalyzer:
         """The analyzer of ``software`` (default: the setup's model) under ``settings``, its
         maneuvers from this cache: the nominal one keeps its sensitivity across calibrations."""
+        if self.size <= 0:
+            return PlaneAnalyzer(setup, settings, software)
         key = ("analyzer", _values(software or setup.model), settings)
         return self._get(key, lambda: PlaneAnalyzer(setup, settings, software, cache=self))
 
@@ -75,11 +80,9 @@ class ManeuverCache:
         if key in self._entries:
             self._entries.move_to_end(key)
             return self._entries[key]
-        value = compute()
-        if self.size > 0:
-            self._entries[key] = value
-            if len(self._entries) > self.size:
-                self._entries.popitem(last=False)
+        value = self._entries[key] = compute()
+        if len(self._entries) > self.size:
+            self._entries.popitem(last=False)
         return value
 
 

@@ -19,7 +19,7 @@ import math
 import re
 import xml.etree.ElementTree as ET
 import xml.parsers.expat
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -504,7 +504,7 @@ def choose_tip(joints: list[JointInfo], root_link: str, source: str) -> tuple[st
     return tip, why
 
 
-def _ancestors(link: str, chain) -> set[str]:  # noqa: ANN001
+def _ancestors(link: str, chain: Callable[[str], list[JointInfo]]) -> set[str]:
     return {j.parent for j in chain(link)}
 
 

@@ -10,21 +10,19 @@ unchanged). Mimic joints on the chain follow their leader, ``value = multiplier 
 the robot's coordinates are the independent joints only.
 
 Kinematic parameters are every chain joint origin's ``x y z roll pitch yaw`` and a zero
-``offset`` of every movable joint, named ``<joint>.<component>``. Pinocchio merges fixed joints
-into frames, so a perturbed copy re-composes the joint and frame placements from the URDF
-origins itself (:meth:`RobotModel.with_values`): no re-parsing, and fixed-joint parameters work.
+``offset`` of every movable joint, named ``<joint>.<component>`` (:mod:`rcmcal.robot.origins`:
+read, composed into Pinocchio's placements, written back). A perturbed copy
+(:meth:`RobotModel.with_values`) re-composes only the placements it changes: no re-parsing, and
+fixed-joint parameters work. :mod:`rcmcal.robot.chain_model` builds the Pinocchio model.
 """
 
 from __future__ import annotations
 
 import copy
 import hashlib
-import io
-import math
 import threading
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
@@ -32,24 +30,17 @@ import numpy as np
 import pinocchio as pin
 
 from rcmcal.errors import RobotModelError
-from rcmcal.io import quiet_fd
+from rcmcal.robot.chain_model import CONTINUOUS_RANGE_RAD, build_chain_model
 from rcmcal.robot.description import (
     DescriptionOptions,
     JointInfo,
     chain_to,
-    floats,
-    kinematic_copy,
     parse_xml,
     read_description,
     read_structure,
 )
+from rcmcal.robot.origins import COMPONENTS, Parameter, Placements, read_parameters, write_urdf
 from rcmcal.units import joint_scale, joint_unit
-
-ORIGIN_COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
-COMPONENTS = ORIGIN_COMPONENTS + ("offset",)
-#: Range given to continuous joints in the Pinocchio model (they become bounded revolute joints
-#: so that every movable joint has exactly one configuration coordinate), radians.
-CONTINUOUS_RANGE_RAD = 4 * math.pi
 
 _Joint = JointInfo
 
@@ -70,35 +61,6 @@ def structure_mismatch(source: str, expected: str, actual: str) -> str:
         f"{expected[:12]}..., this robot's is {actual[:12]}...); "
         "run `rcmcal protocol` for this robot"
     )
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One kinematic parameter of a URDF.
-
-    ``unit`` is ``"m"`` for translations and prismatic offsets, ``"rad"`` otherwise.
-    """
-
-    name: str
-    joint: str
-    component: str
-    unit: str
-    nominal: float
-
-    @property
-    def is_angular(self) -> bool:
-        return self.unit == "rad"
-
-
-def _fmt(value: float) -> str:
-    return repr(float(value))
-
-
-def origin_transform(
-    x: float, y: float, z: float, roll: float, pitch: float, yaw: float
-) -> pin.SE3:
-    """The URDF origin transform (translation, then fixed-axis roll-pitch-yaw)."""
-    return pin.SE3(pin.rpy.rpyToMatrix(roll, pitch, yaw), np.array([x, y, z]))
 
 
 class RobotModel:
@@ -123,13 +85,15 @@ class RobotModel:
         if not any(j.movable for j in self._joints):
             where = f"the chain to {tip_frame!r}" if tip_frame else "the URDF"
             raise RobotModelError(f"{source}: {where} has no movable joints")
-        self.parameters: tuple[Parameter, ...] = tuple(self._read_parameters(root))
+        self.parameters: tuple[Parameter, ...] = tuple(read_parameters(root, self._joints, source))
         self._by_name = {p.name: p for p in self.parameters}
         self.values: dict[str, float] = {p.name: p.nominal for p in self.parameters}
-        self.model = self._build_pinocchio(root)
+        self.model = build_chain_model(root, self._joints, self._root_link, source)
         self._data = _ThreadData(self.model)
         self._set_coordinates()
-        self._apply_placements()
+        self._placements = Placements.compose(
+            self.model, self._ordered, self._root_link, self.values
+        )
         self.checksum = hashlib.sha256(self._structure_text().encode()).hexdigest()
 
     @property
@@ -209,54 +173,6 @@ class RobotModel:
         model.description = self.description
         return model
 
-    def _read_parameters(self, root: ET.Element) -> Iterable[Parameter]:
-        elements = {e.get("name"): e for e in root.findall("joint")}
-        for joint in self._joints:
-            origin = elements[joint.name].find("origin")
-            where = f"joint {joint.name!r} origin"
-            xyz = floats(None if origin is None else origin.get("xyz"), 3, where, self.source)
-            rpy = floats(None if origin is None else origin.get("rpy"), 3, where, self.source)
-            for component, value in zip(ORIGIN_COMPONENTS, xyz + rpy):
-                unit = "m" if component in ("x", "y", "z") else "rad"
-                yield Parameter(f"{joint.name}.{component}", joint.name, component, unit, value)
-            if joint.movable:
-                unit = "m" if joint.type == "prismatic" else "rad"
-                yield Parameter(f"{joint.name}.offset", joint.name, "offset", unit, 0.0)
-
-    def _kinematic_xml(self, root: ET.Element) -> str:
-        """The chain as Pinocchio needs it: no meshes, no mimic, continuous joints bounded."""
-        robot = kinematic_copy(root)
-        on_chain = {j.name for j in self._joints}
-        links = {self._root_link} | {j.child for j in self._joints}
-        for link in robot.findall("link"):
-            if link.get("name") not in links:
-                robot.remove(link)
-        for joint in robot.findall("joint"):
-            if joint.get("name") not in on_chain:
-                robot.remove(joint)
-                continue
-            mimic = joint.find("mimic")
-            if mimic is not None:
-                joint.remove(mimic)
-            if joint.get("type") == "continuous":
-                joint.set("type", "revolute")
-                limit = joint.find("limit")
-                if limit is None:
-                    limit = ET.SubElement(joint, "limit", effort="1", velocity="1")
-                limit.set("lower", _fmt(-CONTINUOUS_RANGE_RAD))
-                limit.set("upper", _fmt(CONTINUOUS_RANGE_RAD))
-        return ET.tostring(robot, encoding="unicode")
-
-    def _build_pinocchio(self, root: ET.Element) -> pin.Model:
-        try:
-            with quiet_fd(2):  # urdfdom prints its own messages; we report one line
-                model = pin.buildModelFromXML(self._kinematic_xml(root))
-        except (RuntimeError, ValueError) as exc:
-            raise RobotModelError(f"Pinocchio cannot build {self.source}: {exc}") from None
-        if model.nq != model.nv:
-            raise RobotModelError(f"{self.source}: unsupported joint types (nq != nv)")
-        return model
-
     def _structure_text(self) -> str:
         rows = [  # the whole file, whatever the tip: copies on other chains compare equal
             f"{j.name}|{j.type}|{j.parent}|{j.child}|{j.axis.round(12).tolist()}"
@@ -289,7 +205,8 @@ class RobotModel:
         for name, value in changes.items():
             clone.values[self.parameter(name).name] = float(value)
         clone.model = pin.Model(self.model)
-        clone._apply_placements({self._by_name[n].joint for n in changes})
+        changed = {self._by_name[n].joint for n in changes}
+        clone._placements = self._placements.update(clone.model, clone.values, changed)
         return clone
 
     def with_deltas(self, deltas: Mapping[str, float]) -> RobotModel:
@@ -297,45 +214,6 @@ class RobotModel:
         return self.with_values(
             {n: self.values[n] + d for n, d in deltas.items() if self.parameter(n)}
         )
-
-    def _origin(self, joint: str) -> pin.SE3:
-        v = self.values
-        return origin_transform(*(v[f"{joint}.{c}"] for c in ORIGIN_COMPONENTS))
-
-    def _offset_motion(self, joint: _Joint) -> pin.SE3:
-        offset = self.values[f"{joint.name}.offset"]
-        if offset == 0.0:
-            return pin.SE3.Identity()
-        if joint.type == "prismatic":
-            return pin.SE3(np.eye(3), joint.axis * offset)
-        return pin.SE3(pin.exp3(joint.axis * offset), np.zeros(3))
-
-    def _apply_placements(self, changed: set[str] | None = None) -> None:
-        """Re-compose the joint and frame placements from the URDF origins (fixed joints too):
-        all of them, or those that the ``changed`` joints move (a movable joint's placement is
-        relative to the previous movable joint, so a change stops there)."""
-        model = self.model
-        if changed is None:
-            self._plan = _placement_plan(model, self._ordered)
-            # link -> (Pinocchio joint id it moves with, its placement in that joint's frame)
-            self._poses = {self._root_link: (0, pin.SE3.Identity())}
-        poses, dirty = dict(self._poses), set()
-        for joint, jid, frame_ids in self._plan:
-            if changed is not None and joint.name not in changed and joint.parent not in dirty:
-                continue
-            parent_id, parent_pose = poses[joint.parent]
-            placement = parent_pose * self._origin(joint.name)
-            if joint.movable:
-                model.jointPlacements[jid] = placement * self._offset_motion(joint)
-                poses[joint.child] = (jid, pin.SE3.Identity())
-                continue
-            poses[joint.child] = (parent_id, placement)
-            dirty.add(joint.child)
-            for fid in frame_ids:
-                frame = model.frames[fid]
-                frame.placement = placement
-                model.frames[fid] = frame
-        self._poses = poses
 
     # -- kinematics ----------------------------------------------------------------------
 
@@ -471,57 +349,9 @@ class RobotModel:
     # -- writing -------------------------------------------------------------------------
 
     def to_xml(self) -> str:
-        """The URDF text with the current parameter values (joint offsets folded into origins).
-
-        A joint's zero offset has no URDF field; ``origin * J(offset) = origin'`` holds exactly
-        for revolute and prismatic joints, so it is written into the origin and reads back as
-        offset 0 with the same kinematics.
-        """
-        tree = copy.deepcopy(self._tree)
-        joints = {j.name: j for j in self._joints}
-        for element in tree.getroot().findall("joint"):
-            name = element.get("name")
-            joint = joints.get(name)
-            if joint is None:  # off the chain: not modelled, written unchanged
-                continue
-            placement = self._origin(name)
-            if joint.movable and self.values[f"{name}.offset"] != 0.0:
-                placement = placement * self._offset_motion(joint)
-                xyz, rpy = placement.translation, pin.rpy.matrixToRpy(placement.rotation)
-            else:
-                xyz = [self.values[f"{name}.{c}"] for c in ("x", "y", "z")]
-                rpy = [self.values[f"{name}.{c}"] for c in ("roll", "pitch", "yaw")]
-            origin = element.find("origin")
-            if origin is None:
-                origin = ET.Element("origin")
-                element.insert(0, origin)
-            origin.set("xyz", " ".join(_fmt(v) for v in xyz))
-            origin.set("rpy", " ".join(_fmt(v) for v in rpy))
-        buffer = io.StringIO()
-        tree.write(buffer, encoding="unicode", xml_declaration=True)
-        return buffer.getvalue() + "\n"
-
-
-def _placement_plan(
-    model: pin.Model, ordered: list[_Joint]
-) -> list[tuple[_Joint, int, tuple[int, ...]]]:
-    """Each joint, root side first, with its Pinocchio joint id (movable) or the ids of the
-    frames it places (fixed: its own frame and its child link's)."""
-    plan = []
-    for joint in ordered:
-        if joint.movable:
-            plan.append((joint, model.getJointId(joint.name), ()))
-            continue
-        frames = tuple(
-            model.getFrameId(name, kind)
-            for name, kind in (
-                (joint.name, pin.FrameType.FIXED_JOINT),
-                (joint.child, pin.FrameType.BODY),
-            )
-            if model.existFrame(name, kind)
-        )
-        plan.append((joint, 0, frames))
-    return plan
+        """The URDF text with the current parameter values (joint offsets folded into origins;
+        joints off the chain unchanged): :func:`rcmcal.robot.origins.write_urdf`."""
+        return write_urdf(self._tree, self._joints, self.values)
 
 
 def _bounds(joint: _Joint) -> tuple[float, float]:

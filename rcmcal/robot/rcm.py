@@ -401,9 +401,18 @@ def check_trajectory(
                 f"refusing to move: joint {name!r} jumps by {steps[k, i]:.4g} between samples "
                 f"{k} and {k + 1} (at most {limit:.4g} {'m' if prismatic else 'rad'})"
             )
-    if times_s is None or len(q) < 2:
-        return
-    times_s = np.asarray(times_s, dtype=float)
+    if times_s is not None and len(q) >= 2:
+        _check_timing(model, joint_names, q, np.asarray(times_s, dtype=float), joint_limits)
+
+
+def _check_timing(
+    model: RobotModel,
+    joint_names: Sequence[str],
+    q: np.ndarray,
+    times_s: np.ndarray,
+    joint_limits: JointLimits | None,
+) -> None:
+    """:func:`check_trajectory`'s time stamps, velocity and acceleration limits."""
     if (
         times_s.shape != (len(q),)
         or not np.isfinite(times_s).all()

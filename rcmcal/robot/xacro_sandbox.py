@@ -63,7 +63,9 @@ _ALLOWED_EVENTS = frozenset({"open", "os.listdir", "os.scandir", "glob.glob", "g
 _WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_CREAT | os.O_TRUNC | os.O_APPEND
 #: Modules xacro imports lazily, imported before the expansion starts.
 _PRELOADED = ("glob", "yaml", "xml.dom.minidom", "xml.dom.expatbuilder", "xml.dom.xmlbuilder")
-_CHILD = "import sys; sys.path.insert(0, sys.argv[1]); import rcmcal.robot.xacro_sandbox as s; s.child()"
+_CHILD = (
+    "import sys; sys.path.insert(0, sys.argv[1]); import rcmcal.robot.xacro_sandbox as s; s.child()"
+)
 
 
 def xacro_available() -> bool:

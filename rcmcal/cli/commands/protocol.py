@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TextIO
 
 from rcmcal.analysis.analyzer import (
     DEFAULT_DELTA_DEG,
@@ -123,7 +124,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # noqa: ANN001
+def print_human(protocol: dict, show_all: bool = False, out: TextIO | None = None) -> None:
+    """The protocol document as tables: the paper's layout of the named parameters, the
+    effects, the identifiability, the steps and the warnings."""
     out = out or sys.stdout
     planes = [p["name"] for p in protocol["planes"]]
     print(
@@ -161,6 +164,13 @@ def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # no
         rows.append(row)
     print_table(headers, rows, file=out)
     print("  * instrument parameter", file=out)
+    _print_identifiability(protocol, out)
+    _print_steps(protocol, out)
+    for warning in protocol["warnings"]:
+        print(f"warning: {warning}", file=out)
+
+
+def _print_identifiability(protocol: dict, out: TextIO) -> None:
     ident = protocol.get("identifiability", {})
     if ident.get("parameters"):
         print(
@@ -181,12 +191,9 @@ def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # no
     ]
     for group in coupled:
         print(f"  acts only jointly: {', '.join(group)}", file=out)
-    _print_steps(protocol, out)
-    for warning in protocol["warnings"]:
-        print(f"warning: {warning}", file=out)
 
 
-def _print_steps(protocol: dict, out) -> None:  # noqa: ANN001
+def _print_steps(protocol: dict, out: TextIO) -> None:
     print(
         f"\nCalibration steps (tolerance {protocol['tolerance']['position_mm']:g} mm, "
         f"{protocol['tolerance']['deviation_deg']:g} deg):",

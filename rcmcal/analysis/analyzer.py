@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +24,9 @@ from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import user_scale
+
+if TYPE_CHECKING:
+    from rcmcal.analysis.maneuver_cache import ManeuverCache
 
 #: A parameter changed by +delta "affects the position" in a plane when the RCM distance from
 #: the tip moves by more than this (mm); "affects the deviation" above this many degrees.
@@ -187,18 +192,27 @@ class Analysis:
 
 
 class PlaneAnalyzer:
-    """The nominal maneuvers of a software model, and measurements of physical variants."""
+    """The nominal maneuvers of a software model, and measurements of physical variants.
+
+    ``software``: the software model (default: the setup's); ``cache``: where its maneuvers
+    may already be (:class:`~rcmcal.analysis.maneuver_cache.ManeuverCache`; default: solved).
+    """
 
     def __init__(
-        self, setup: RobotSetup, settings: AnalysisSettings, software: RobotModel | None = None
-    ):
+        self,
+        setup: RobotSetup,
+        settings: AnalysisSettings,
+        software: RobotModel | None = None,
+        cache: ManeuverCache | None = None,
+    ) -> None:
         self.setup = setup
         self.settings = settings
         self.software = software or setup.model
         controller = setup.controller(model=self.software)
+        solve = controller.maneuver if cache is None else partial(cache.maneuver, controller)
         self.planes = setup.planes(controller)
         self.maneuvers = {
-            plane.name: controller.maneuver(
+            plane.name: solve(
                 plane.name,
                 plane.normal,
                 amplitude_rad=math.radians(settings.amplitude_deg),
@@ -318,26 +332,7 @@ def analyse(
     model = setup.model
     names = [p.name for p in model.parameters]
     instrument = set(setup.instrument_parameters)
-
-    effects: dict[str, dict[str, Effect]] = {}
-    for name in names:
-        delta = _ablation_size(model, name, settings) * user_scale(model, name)
-        measured = analyzer.measure(model.with_deltas({name: delta}))
-        effects[name] = {
-            plane: Effect(
-                m.position_mm,
-                m.deviation_deg,
-                classify(
-                    m.position_mm,
-                    m.deviation_deg,
-                    settings.position_threshold_mm,
-                    settings.deviation_threshold_deg,
-                ),
-                m.out_of_plane_tilt_deg,
-                m.out_of_plane_range_mm,
-            )
-            for plane, m in measured.items()
-        }
+    effects = {name: ablation(analyzer, name) for name in names}
 
     rows = analyzer.sensitivity_rows()
     matrix = analyzer.sensitivity(names)
@@ -357,7 +352,51 @@ def analyse(
         for i, (plane, quantity) in enumerate(rows)
     }
     warnings = decomposability_warnings(setup, effects, inst_names)
-    if not inst_names:
+    warnings += instrument_warnings(setup, inst_names, coupled)
+    return Analysis(
+        setup=setup,
+        settings=settings,
+        planes=analyzer.planes,
+        parameters=names,
+        effects=effects,
+        sensitivity_rows=rows,
+        sensitivity=matrix,
+        coupled=coupled,
+        identifiability=ident,
+        warnings=warnings,
+        maneuvers=analyzer.maneuvers,
+    )
+
+
+def ablation(analyzer: PlaneAnalyzer, name: str) -> dict[str, Effect]:
+    """The effect in each plane of parameter ``name`` changed by the ablation step (the
+    settings' ``delta_mm`` or ``delta_deg``), classified by the settings' thresholds."""
+    model, settings = analyzer.software, analyzer.settings
+    delta = _ablation_size(model, name, settings) * user_scale(model, name)
+    measured = analyzer.measure(model.with_deltas({name: delta}))
+    return {
+        plane: Effect(
+            m.position_mm,
+            m.deviation_deg,
+            classify(
+                m.position_mm,
+                m.deviation_deg,
+                settings.position_threshold_mm,
+                settings.deviation_threshold_deg,
+            ),
+            m.out_of_plane_tilt_deg,
+            m.out_of_plane_range_mm,
+        )
+        for plane, m in measured.items()
+    }
+
+
+def instrument_warnings(
+    setup: RobotSetup, instrument: Sequence[str], coupled: Sequence[Sequence[str]]
+) -> list[str]:
+    """No instrument parameters at all, or one that acts only jointly with other parameters."""
+    warnings = []
+    if not instrument:
         warnings.append(
             "no instrument parameters: the steps adjust nothing; name the parameters a new "
             "instrument changes with --instrument (e.g. the needle holder's joint origin x,y,z)"
@@ -372,19 +411,7 @@ def analyse(
                     f"jointly with {', '.join(others[:4])}{' ...' if len(others) > 4 else ''}: the "
                     "calibration corrects their combination"
                 )
-    return Analysis(
-        setup=setup,
-        settings=settings,
-        planes=analyzer.planes,
-        parameters=names,
-        effects=effects,
-        sensitivity_rows=rows,
-        sensitivity=matrix,
-        coupled=coupled,
-        identifiability=ident,
-        warnings=warnings,
-        maneuvers=analyzer.maneuvers,
-    )
+    return warnings
 
 
 def _ablation_size(model: RobotModel, name: str, settings: AnalysisSettings) -> float:

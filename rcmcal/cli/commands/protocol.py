@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TextIO
 
 from rcmcal.analysis.analyzer import (
     DEFAULT_DELTA_DEG,
@@ -90,7 +91,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from rcmcal.analysis.analyzer import analyse
-    from rcmcal.analysis.protocol import build_protocol, dump_yaml
+    from rcmcal.analysis.protocol import build_protocol
+    from rcmcal.analysis.protocol_io import dump_yaml, protocol_document
 
     inputs = [p for p in (args.robot, getattr(args, "spec", None)) if p and Path(p).is_file()]
     check_outputs([args.output], inputs)
@@ -114,15 +116,17 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         atomic_write_text(args.output, dump_yaml(protocol))
     if args.json:
-        print_json(protocol.to_dict())
+        print_json(protocol_document(protocol))
     else:
-        print_human(protocol.to_dict(), show_all=args.all)
+        print_human(protocol_document(protocol), show_all=args.all)
         if args.output:
             print(f"\nprotocol written to {args.output}")
     return 0
 
 
-def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # noqa: ANN001
+def print_human(protocol: dict, show_all: bool = False, out: TextIO | None = None) -> None:
+    """The protocol document as tables: the paper's layout of the named parameters, the
+    effects, the identifiability, the steps and the warnings."""
     out = out or sys.stdout
     planes = [p["name"] for p in protocol["planes"]]
     print(
@@ -160,6 +164,13 @@ def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # no
         rows.append(row)
     print_table(headers, rows, file=out)
     print("  * instrument parameter", file=out)
+    _print_identifiability(protocol, out)
+    _print_steps(protocol, out)
+    for warning in protocol["warnings"]:
+        print(f"warning: {warning}", file=out)
+
+
+def _print_identifiability(protocol: dict, out: TextIO) -> None:
     ident = protocol.get("identifiability", {})
     if ident.get("parameters"):
         print(
@@ -180,12 +191,9 @@ def print_human(protocol: dict, show_all: bool = False, out=None) -> None:  # no
     ]
     for group in coupled:
         print(f"  acts only jointly: {', '.join(group)}", file=out)
-    _print_steps(protocol, out)
-    for warning in protocol["warnings"]:
-        print(f"warning: {warning}", file=out)
 
 
-def _print_steps(protocol: dict, out) -> None:  # noqa: ANN001
+def _print_steps(protocol: dict, out: TextIO) -> None:
     print(
         f"\nCalibration steps (tolerance {protocol['tolerance']['position_mm']:g} mm, "
         f"{protocol['tolerance']['deviation_deg']:g} deg):",

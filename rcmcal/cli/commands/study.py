@@ -9,10 +9,19 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands import argtypes
+from rcmcal.cli.commands.robot_args import RegisteredRobots
 from rcmcal.errors import RcmcalError
+
+if TYPE_CHECKING:  # the study (Dask, Pinocchio) is imported when a command runs
+    from rcmcal.robot.setup import RobotSetup
+    from rcmcal.study.executor import Executor
+    from rcmcal.study.progress import ProgressBar
+    from rcmcal.study.runner import StudyConfig
+    from rcmcal.study.store import ResultStore
+    from rcmcal.study.tolerances import ParameterTolerance
 
 MODEL_CHOICES = ("fast", "render")
 
@@ -104,18 +113,21 @@ def register(sub: argparse._SubParsersAction) -> None:
 # -- shared --------------------------------------------------------------------------------
 
 
-def _config(args: argparse.Namespace, model: str, fast_model: Any = None):  # noqa: ANN202
+def _config(
+    args: argparse.Namespace, model: str, fast_model: Any = None
+) -> tuple[StudyConfig, RobotSetup]:
     from rcmcal.study.runner import StudyConfig, build_protocol
     from rcmcal.study.tolerances import default_tolerances, load_tolerances, to_document
 
     protocol, setup = build_protocol(
-        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg
+        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg, RegisteredRobots()
     )
     tolerances = (
         load_tolerances(setup, args.tolerances) if args.tolerances else default_tolerances(setup)
     )
     config = StudyConfig(
         robot=args.robot,
+        urdf=setup.spec.urdf,
         protocol=protocol,
         tolerances=to_document(tolerances),
         model=model,
@@ -153,13 +165,13 @@ def _settings(config: Any) -> dict[str, Any]:
     }
 
 
-def _executor(args: argparse.Namespace):  # noqa: ANN202
+def _executor(args: argparse.Namespace) -> Executor:
     from rcmcal.study.executor import Executor
 
     return Executor(workers=args.workers, address=args.scheduler)
 
 
-def _progress(args: argparse.Namespace, total: int, done: int):  # noqa: ANN202
+def _progress(args: argparse.Namespace, total: int, done: int) -> ProgressBar | None:
     from rcmcal.study.progress import ProgressBar
 
     if args.json:
@@ -215,7 +227,7 @@ def run_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_study_folder(args: argparse.Namespace, store) -> None:  # noqa: ANN001 - ResultStore
+def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
     """Refuse, before anything runs: no sample count, a file as the folder, a study there
     without --resume, --resume without a study, an unreachable scheduler (in seconds)."""
     if args.samples is None:
@@ -234,7 +246,9 @@ def _check_study_folder(args: argparse.Namespace, store) -> None:  # noqa: ANN00
         probe_scheduler(args.scheduler)
 
 
-def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, Sequence[int]]:  # noqa: ANN001
+def _start_store(
+    args: argparse.Namespace, store: ResultStore, config: StudyConfig, setup: RobotSetup
+) -> tuple[dict, Sequence[int]]:
     """Write (or, resuming, check) the study's metadata and protocol; the seeds still to run."""
     from rcmcal.io import atomic_write_text
     from rcmcal.study.runner import dump_protocol, protocol_digest
@@ -261,7 +275,13 @@ def _start_store(args: argparse.Namespace, store, config, setup) -> tuple[dict, 
     return meta, todo  # 8 bytes a seed
 
 
-def _run_samples(args: argparse.Namespace, store, executor, config, seeds: Sequence[int]) -> float:  # noqa: ANN001
+def _run_samples(
+    args: argparse.Namespace,
+    store: ResultStore,
+    executor: Executor,
+    config: StudyConfig,
+    seeds: Sequence[int],
+) -> float:
     """Run ``seeds`` on the executor, each row on disk as it finishes; the wall time, s."""
     from rcmcal.study.runner import run_chunk
 
@@ -345,58 +365,17 @@ def _f(value: float | None) -> str:
 def run_replay(args: argparse.Namespace) -> int:
     """``--replay SEED``: the sample as a normal ``rcmcal calibrate`` run, with its report."""
     from rcmcal.cli.main import main
-    from rcmcal.study.runner import build_protocol
     from rcmcal.study.store import ResultStore
-    from rcmcal.study.tolerances import (
-        default_tolerances,
-        draw_assembly,
-        load_tolerances,
-        parse_tolerances,
-    )
+    from rcmcal.study.tolerances import draw_assembly
 
     store = ResultStore(args.output)
     out = Path(args.output)
     protocol_file = out / "protocol.yaml"
     if store.exists() and protocol_file.is_file():
-        meta = store.read_meta()
-        settings = meta["settings"]
-        _, setup = build_protocol(args.robot, str(protocol_file), 0.5, 1.0)
-        if setup.model.checksum != meta["urdf_checksum"]:
-            raise RcmcalError(f"--replay: {args.output} is a study of robot {meta['robot']}")
-        tolerances = parse_tolerances(setup, settings["tolerances"], str(store.meta_path))
-        camera, tol = settings["camera"], settings["tolerance"]
-        loop = [
-            "--method", settings["method"],
-            "--tolerance-mm", str(tol["position_mm"]),
-            "--tolerance-deg", str(tol["deviation_deg"]),
-            "--max-iterations", str(settings["max_iterations"]),
-            "--max-step-mm", str(settings["max_step"]["mm"]),
-            "--max-step-deg", str(settings["max_step"]["deg"]),
-            "--width", str(camera["width"]),
-            "--height", str(camera["height"]),
-            "--pixel-size-mm", str(camera["pixel_size_mm"]),
-            "--segmenter", camera["segmenter"],
-        ]  # fmt: skip
+        tolerances, loop = _replay_settings_of_study(args, store, protocol_file)
         protocol = ["--protocol", str(protocol_file)]
     else:
-        _, setup = build_protocol(args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg)
-        tolerances = (
-            load_tolerances(setup, args.tolerances)
-            if args.tolerances
-            else default_tolerances(setup)
-        )
-        loop = [
-            "--method", args.method,
-            "--tolerance-mm", str(args.tolerance_mm),
-            "--tolerance-deg", str(args.tolerance_deg),
-            "--max-iterations", str(args.max_iterations),
-            "--max-step-mm", str(args.max_step_mm),
-            "--max-step-deg", str(args.max_step_deg),
-            "--width", str(args.width),
-            "--height", str(args.height),
-            "--pixel-size-mm", str(args.pixel_size_mm),
-            "--segmenter", args.segmenter,
-        ]  # fmt: skip
+        tolerances, loop = _replay_settings_of_args(args)
         protocol = ["--protocol", args.protocol] if args.protocol else []
     assembly = draw_assembly(tolerances, args.replay)
     seed = args.replay
@@ -417,6 +396,61 @@ def run_replay(args: argparse.Namespace) -> int:
     if not args.json:
         print(f"replaying sample {seed}: rcmcal {' '.join(argv)}", file=sys.stderr)
     return main(argv)
+
+
+def _replay_settings_of_study(
+    args: argparse.Namespace, store: ResultStore, protocol_file: Path
+) -> tuple[list[ParameterTolerance], list[str]]:
+    """The tolerances and ``calibrate`` loop flags of the study in ``store``."""
+    from rcmcal.study.runner import build_protocol
+    from rcmcal.study.tolerances import parse_tolerances
+
+    meta = store.read_meta()
+    settings = meta["settings"]
+    _, setup = build_protocol(args.robot, str(protocol_file), 0.5, 1.0, RegisteredRobots())
+    if setup.model.checksum != meta["urdf_checksum"]:
+        raise RcmcalError(f"--replay: {args.output} is a study of robot {meta['robot']}")
+    tolerances = parse_tolerances(setup, settings["tolerances"], str(store.meta_path))
+    camera, tol = settings["camera"], settings["tolerance"]
+    loop = [
+        "--method", settings["method"],
+        "--tolerance-mm", str(tol["position_mm"]),
+        "--tolerance-deg", str(tol["deviation_deg"]),
+        "--max-iterations", str(settings["max_iterations"]),
+        "--max-step-mm", str(settings["max_step"]["mm"]),
+        "--max-step-deg", str(settings["max_step"]["deg"]),
+        "--width", str(camera["width"]),
+        "--height", str(camera["height"]),
+        "--pixel-size-mm", str(camera["pixel_size_mm"]),
+        "--segmenter", camera["segmenter"],
+    ]  # fmt: skip
+    return tolerances, loop
+
+
+def _replay_settings_of_args(args: argparse.Namespace) -> tuple[list[ParameterTolerance], list[str]]:
+    """The tolerances and ``calibrate`` loop flags of the command line (no study yet)."""
+    from rcmcal.study.runner import build_protocol
+    from rcmcal.study.tolerances import default_tolerances, load_tolerances
+
+    _, setup = build_protocol(
+        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg, RegisteredRobots()
+    )
+    tolerances = (
+        load_tolerances(setup, args.tolerances) if args.tolerances else default_tolerances(setup)
+    )
+    loop = [
+        "--method", args.method,
+        "--tolerance-mm", str(args.tolerance_mm),
+        "--tolerance-deg", str(args.tolerance_deg),
+        "--max-iterations", str(args.max_iterations),
+        "--max-step-mm", str(args.max_step_mm),
+        "--max-step-deg", str(args.max_step_deg),
+        "--width", str(args.width),
+        "--height", str(args.height),
+        "--pixel-size-mm", str(args.pixel_size_mm),
+        "--segmenter", args.segmenter,
+    ]  # fmt: skip
+    return tolerances, loop
 
 
 # -- fit-model -----------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""What plugin authors import in their tests.
+"""What plugin authors import in their tests (their plugins import :mod:`rcmcal.plugin`).
 
 ::
 
@@ -20,26 +20,50 @@ direction, the home pose names existing joints and lies within the joint limits,
 instrument parameters name real parameters, the planes are consistent, the RCM distance lies
 within the needle); the planes (given or derived) contain the needle; and the pivot maneuver
 is reachable within the joint limits in both planes.
+
+A robot driver's tests take a robot's setup (:func:`robot_setup`) and one of its maneuvers,
+parse options as rcmcal does (:func:`driver_options`), and run the driver through rcmcal's rig
+path with simulated cameras (:func:`sim_rig`)::
+
+    import mydriver_plugin
+    from rcmcal.testing import robot_setup, sim_rig
+
+    def test_a_plane_is_measured():
+        setup = robot_setup("eye5dof")  # what the factory receives as ``setup``
+        controller = setup.controller()
+        plane = setup.planes(controller)[0]
+        maneuver = controller.maneuver(plane.name, plane.normal)
+        with sim_rig(setup, mydriver_plugin, "mydriver", {"host": "127.0.0.1"}) as rig:
+            reading = rig.measure(plane.name, maneuver)
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.errors import PluginError, RcmcalError
 from rcmcal.plugin.manager import PluginRegistry, build_registry
+from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec
 from rcmcal.robot.rcm import DEFAULT_AMPLITUDE_RAD
 from rcmcal.robot.spec import RobotSpec
+
+if TYPE_CHECKING:
+    from rcmcal.drivers.rig_session import RigMeasurement
+    from rcmcal.robot.setup import RobotSetup
 
 __all__ = [
     "ContractReport",
     "RobotContractError",
     "check_plugin",
     "check_robot_spec",
+    "driver_options",
     "registry_with",
+    "robot_setup",
+    "sim_rig",
 ]
 
 
@@ -80,7 +104,7 @@ class ContractReport:
 
 def registry_with(*plugins: Any, distribution: str = "local") -> PluginRegistry:
     """A fresh plugin registry holding only ``plugins`` (modules or objects with
-    ``@rcmcal.hookimpl`` functions): no entry points, so installed plugins cannot interfere.
+    ``@hookimpl`` functions): no entry points, so installed plugins cannot interfere.
 
     Raises :class:`~rcmcal.errors.PluginError` when a hook returns the wrong type or two
     plugins register the same name.
@@ -95,6 +119,65 @@ def registry_with(*plugins: Any, distribution: str = "local") -> PluginRegistry:
         used.add(name)
         entries.append((plugin, name, distribution, "0"))
     return build_registry(entries, entry_points=False)
+
+
+def robot_setup(robot: str, *plugins: Any) -> RobotSetup:
+    """The :class:`~rcmcal.robot.setup.RobotSetup` of a registered robot: what a robot driver's
+    factory receives as ``setup`` (``model.joint_names``, ``home`` in rad or m, the planes, and
+    ``controller().maneuver(plane, normal)`` for trajectories to execute).
+
+    The robot comes from ``plugins`` alone (as in :func:`registry_with`) when any are given,
+    else from the installed plugins (rcmcal's own robots ``eye5dof`` and ``vs060`` included).
+    """
+    from rcmcal.robot.resolve import resolve_robot
+
+    return resolve_robot(robot, registry=registry_with(*plugins) if plugins else None)
+
+
+def driver_options(
+    spec: RobotDriverSpec | CameraDriverSpec, given: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The options rcmcal passes to ``spec``'s factory for ``given`` (text, as from
+    ``--robot-option K=V``, or the values of a rig file): every declared default, overridden
+    by ``given``, typed and checked.
+
+    Raises:
+        rcmcal.plugin.DriverOptionError: an unknown option (naming the closest one) or a bad
+            value, the one line the user sees.
+    """
+    from rcmcal.drivers.options import parse_options
+
+    return parse_options(spec.options, given, spec.name)
+
+
+#: The camera driver of :func:`sim_rig`: rcmcal's simulated camera.
+SIM_CAMERA = "sim"
+
+
+def sim_rig(
+    setup: RobotSetup, plugin: Any, robot_driver: str, options: Mapping[str, Any] | None = None
+) -> RigMeasurement:
+    """The rig ``rcmcal calibrate`` measures with, for ``plugin``'s robot driver ``robot_driver``
+    built from ``options`` as rcmcal builds it (:func:`driver_options`), watched by rcmcal's
+    simulated camera on every plane of ``setup``: the whole rig path without hardware.
+
+    The simulated cameras render the driver's ``physical`` robot
+    (:class:`~rcmcal.plugin.RobotDriver`) at the joint states its ``execute`` returned, kept
+    as its ``reached`` attribute; a test can give a real driver both (``physical =
+    setup.model``). The rig is not yet opened: ``with sim_rig(...) as rig: reading =
+    rig.measure(plane, maneuver)`` executes the maneuver and measures the RCM from the frames
+    (``reading.rcm_to_tip_mm``, ``reading.deviation_deg``, ``reading.details``).
+    """
+    from rcmcal.drivers.rig import CameraChoice, DriverChoice
+    from rcmcal.drivers.rig_session import build_rig_measurement
+    from rcmcal.plugin.manager import default_registry
+
+    registry = registry_with(plugin)
+    if SIM_CAMERA not in registry.camera_drivers:
+        registry.camera_drivers[SIM_CAMERA] = default_registry().camera_driver(SIM_CAMERA)
+    cameras = {plane.name: CameraChoice(SIM_CAMERA) for plane in setup.plane_specs}
+    robot = DriverChoice(robot_driver, dict(options or {}))
+    return build_rig_measurement(setup, registry, robot, cameras, setup.needle_length_m * 1e3)
 
 
 def check_robot_spec(
@@ -175,7 +258,7 @@ def _check_maneuvers(spec: RobotSpec, amplitude_rad: float, report: ContractRepo
     import numpy as np
 
     from rcmcal.plugin.manager import empty_registry
-    from rcmcal.robot.setup import resolve_robot
+    from rcmcal.robot.resolve import resolve_robot
 
     try:
         setup = resolve_robot(spec.name, spec=spec, registry=empty_registry())

@@ -15,10 +15,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import rcmcal
-from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
-from rcmcal.drivers.options import DriverOption
-from rcmcal.plugin.driver_specs import CameraDriverSpec
+from rcmcal.plugin import (
+    BackgroundCapture,
+    CameraDriverSpec,
+    CameraError,
+    DriverOption,
+    Frame,
+    hookimpl,
+    now_s,
+)
 
 PIXEL_FORMATS = ("Mono8", "BayerRG8", "RGB8")
 TRIGGERS = ("off", "software", "hardware")
@@ -207,7 +212,7 @@ def _first_line(exc: Exception) -> str:
     return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
     return [
         CameraDriverSpec(

@@ -22,10 +22,7 @@ Instrument parameters (what a new cannula changes): d5, o2, l2.
 
 from __future__ import annotations
 
-import rcmcal
-from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.robot.model import shipped_urdf
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import PlaneSpec, RobotSpec, hookimpl, shipped_urdf
 
 ALIASES = {
     "d1": "d1.z",
@@ -38,7 +35,7 @@ ALIASES = {
 }
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots() -> list[RobotSpec]:
     return [
         RobotSpec(

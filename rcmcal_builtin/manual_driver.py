@@ -41,12 +41,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-import rcmcal
-from rcmcal.drivers.options import DriverOption
-from rcmcal.errors import RcmcalError
-from rcmcal.io import atomic_write_text
-from rcmcal.plugin.driver_specs import RobotDriverSpec
-from rcmcal.units import joint_scale, joint_unit
+from rcmcal.plugin import DriverOption, RcmcalError, RobotDriverSpec, check_trajectory, hookimpl
 
 DEFAULT_FOLDER = "rcmcal-maneuvers"
 #: Decimals of the CSV's joint values (degrees or mm) and times (s).
@@ -116,6 +111,8 @@ class ManualRobot:
         self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray
     ) -> tuple[Path, Path]:
         """Write the next maneuver's CSV and YAML; their paths."""
+        from rcmcal.io import atomic_write_text
+
         times_s = np.asarray(times_s, dtype=float)
         q = np.asarray(q, dtype=float).reshape(len(times_s), len(joint_names))
         if not (np.isfinite(q).all() and np.isfinite(times_s).all()):
@@ -147,8 +144,6 @@ class ManualRobot:
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> None:
         """Check and write the trajectory, tell the operator, wait (Enter, or not at all);
         ``None``."""
-        from rcmcal.robot.rcm import check_trajectory
-
         times_s = np.asarray(times_s, dtype=float)
         check_trajectory(self.setup.model, joint_names, np.asarray(q), times_s, self.limits)
         self._told_to_stop = False
@@ -216,6 +211,8 @@ class ManualRobot:
 
 def column_names(joint_names: Sequence[str], types: Sequence[str]) -> list[str]:
     """``time_s`` and ``<joint>_deg`` / ``<joint>_mm``."""
+    from rcmcal.units import joint_unit
+
     return ["time_s", *(f"{name}_{joint_unit(kind)}" for name, kind in zip(joint_names, types))]
 
 
@@ -225,6 +222,8 @@ def trajectory_csv(
     """The trajectory as CSV: time in s, joints in degrees or mm (``CSV_DECIMALS`` decimals)."""
     import csv
     import io
+
+    from rcmcal.units import joint_scale
 
     scales = np.array([joint_scale(kind) for kind in types])
     buffer = io.StringIO()
@@ -268,7 +267,7 @@ def trajectory_yaml(
     return header + yaml.safe_dump(document, sort_keys=False, default_flow_style=None, width=1000)
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
     return [
         RobotDriverSpec(

@@ -11,10 +11,15 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import rcmcal
-from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
-from rcmcal.drivers.options import DriverOption
-from rcmcal.plugin.driver_specs import CameraDriverSpec
+from rcmcal.plugin import (
+    BackgroundCapture,
+    CameraDriverSpec,
+    CameraError,
+    DriverOption,
+    Frame,
+    hookimpl,
+    now_s,
+)
 
 OPTIONS = (
     DriverOption("source", "str", None, help="device index, video file, image pattern or URL"),
@@ -100,7 +105,7 @@ def _is_gray(image) -> bool:  # noqa: ANN001 - numpy array
     )
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
     return [
         CameraDriverSpec(

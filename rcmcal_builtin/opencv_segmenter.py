@@ -20,8 +20,7 @@ import functools
 
 import numpy as np
 
-import rcmcal
-from rcmcal.plugin.specs import SegmenterSpec
+from rcmcal.plugin import Segmentation, SegmentationError, SegmenterSpec, hookimpl
 
 #: Target size of the working subsample (longest side, pixels).
 WORK_SIZE_PX = 600
@@ -135,8 +134,6 @@ def upsample(
 
 def _checked(image: np.ndarray) -> tuple[np.ndarray, float]:
     """The frame as (H, W) or (H, W, C) with C in (1, 3), and its full-scale value."""
-    from rcmcal.vision.segment import SegmentationError
-
     arr = np.asarray(image)
     if arr.ndim == 3 and arr.shape[2] == 4:
         arr = arr[:, :, :3]
@@ -159,8 +156,6 @@ def _as_work(samples: np.ndarray, full: float) -> np.ndarray:
 
 def _reduced(image: np.ndarray, work_size_px: int) -> tuple[np.ndarray, int]:
     """The frame at the working resolution, float32 (h, w, c) in [0, 1], and its step k."""
-    from rcmcal.vision.segment import SegmentationError
-
     arr, full = _checked(image)
     H, W = arr.shape[:2]
     k = work_stride(arr.shape, work_size_px)
@@ -271,8 +266,6 @@ class OpenCVSegmenter:
         self.work_size_px = work_size_px
 
     def segment(self, image: np.ndarray):  # noqa: ANN201
-        from rcmcal.vision.segment import Segmentation
-
         small, k = _reduced(image, self.work_size_px)
         h, w, _ = small.shape
         bg, level = fit_background(small)
@@ -302,8 +295,6 @@ class OpenCVSegmenter:
         What can differ from :meth:`segment`: objects cut by the window's edge (the caller
         checks that the needle and hub are not), and other objects outside it.
         """
-        from rcmcal.vision.segment import Segmentation
-
         arr, full = _checked(image)
         k = work_stride(arr.shape, self.work_size_px)
         h = -(-arr.shape[0] // k)
@@ -351,8 +342,6 @@ def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict):  # no
     first sample is the grid's ``corner`` (row, col))."""
     import cv2
 
-    from rcmcal.vision.segment import Segmentation
-
     h, w = fg.shape
     n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
     if n <= 1:
@@ -391,7 +380,7 @@ def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict):  # no
     )
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_segmenters() -> list[SegmenterSpec]:
     return [
         SegmenterSpec(

@@ -26,11 +26,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-import rcmcal
-from rcmcal.drivers.options import DriverOption
-from rcmcal.errors import ManeuverError, RcmcalError
-from rcmcal.io import quiet_fd
-from rcmcal.plugin.driver_specs import RobotDriverSpec
+from rcmcal.plugin import (
+    DriverOption,
+    ManeuverError,
+    RcmcalError,
+    RobotDriverSpec,
+    check_trajectory,
+    hookimpl,
+)
 
 #: PyBullet's default physics step, s.
 TIME_STEP_S = 1.0 / 240.0
@@ -98,6 +101,8 @@ class PyBulletRobot:
     # -- the PyBullet world ---------------------------------------------------------------
 
     def _connect(self) -> None:
+        from rcmcal.io import quiet_fd
+
         with quiet_fd(1):  # PyBullet prints to the C stdout: keep --json clean
             import pybullet
 
@@ -145,8 +150,6 @@ class PyBulletRobot:
 
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Run the trajectory (one row of joint values per sample, rad or m); the reached states."""
-        from rcmcal.robot.rcm import check_trajectory
-
         q = np.asarray(q, dtype=float)
         check_trajectory(self.setup.model, joint_names, q, np.asarray(times_s), self.limits)
         if self._client is None:
@@ -234,7 +237,7 @@ class PyBulletRobot:
             )
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
     return [
         RobotDriverSpec(

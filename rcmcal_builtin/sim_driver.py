@@ -9,9 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
-import rcmcal
-from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
-from rcmcal.plugin.specs import DriverSpec
+from rcmcal.plugin import CameraDriverSpec, RobotDriverSpec, hookimpl
+from rcmcal.plugin.specs import DriverSpec  # the legacy rcmcal_drivers hook (not in rcmcal.plugin)
 
 
 def make_session(
@@ -42,7 +41,7 @@ def make_session(
     return SimulatedSession(setup, deltas, cameras)
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_drivers() -> list[DriverSpec]:
     return [
         DriverSpec(
@@ -72,7 +71,7 @@ def _options(kind: str):  # noqa: ANN202 - the options, without importing the si
     return sim.ROBOT_OPTIONS if kind == "robot" else sim.CAMERA_OPTIONS
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
     return [
         RobotDriverSpec(
@@ -86,7 +85,7 @@ def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
     ]
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
     return [
         CameraDriverSpec(

@@ -12,9 +12,7 @@ runs without it.
 
 from __future__ import annotations
 
-import rcmcal
-from rcmcal.errors import RcmcalError
-from rcmcal.plugin.specs import SegmenterSpec
+from rcmcal.plugin import RcmcalError, SegmenterSpec, hookimpl
 
 INSTALL_HINT = "pip install 'rcmcal[unet]'"
 
@@ -30,7 +28,7 @@ def make_segmenter():  # noqa: ANN201
     return UNetSegmenter()
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_segmenters() -> list[SegmenterSpec]:
     return [
         SegmenterSpec(

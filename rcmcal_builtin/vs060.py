@@ -26,10 +26,7 @@ from __future__ import annotations
 
 import math
 
-import rcmcal
-from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.robot.model import shipped_urdf
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import PlaneSpec, RobotSpec, hookimpl, shipped_urdf
 
 ALIASES = {
     "d1": "joint_1.z",
@@ -51,7 +48,7 @@ HOME_DEG = {
 }
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots() -> list[RobotSpec]:
     return [
         RobotSpec(

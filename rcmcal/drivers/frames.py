@@ -17,12 +17,16 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from rcmcal.errors import RcmcalError
+
+if TYPE_CHECKING:
+    from rcmcal.vision.camera_model import CameraModel
 
 #: Frames one background capture keeps at most (a 15 fps camera for about 18 minutes) ...
 MAX_BACKGROUND_FRAMES = 16384
@@ -64,7 +68,22 @@ class Frame:
 
 
 class CameraDriver(Protocol):
-    """What a camera-driver factory returns (see the module docstring)."""
+    """What a camera-driver factory returns (see the module docstring).
+
+    Methods are required. Annotated attributes are optional: rcmcal looks each one up and does
+    without it when it is absent or ``None``.
+    """
+
+    #: Optional. After an interrupt: stop capturing at once, without waiting for the rest of
+    #: the maneuver, and return the frames captured so far. Without it rcmcal calls ``stop()``
+    #: (unless ``stop()`` is what was interrupted).
+    abort: Callable[[], list[Frame]] | None
+    #: Optional. mm per pixel at the needle's plane, when the camera knows its own scale; used
+    #: for a plane without a camera file.
+    pixel_size_mm: float | None
+    #: Optional. The camera's own calibrated model (a simulated lens knows its true one), used
+    #: for a plane with neither a camera file nor ``pixel_size_mm``.
+    camera_model: CameraModel | None
 
     def open(self) -> None: ...
 

@@ -1,7 +1,8 @@
 """Every hook of rcmcal's plugin system (pluggy project name ``rcmcal``).
 
 A plugin is a module (or object) with functions named like the hooks below, decorated with
-:data:`rcmcal.hookimpl`, and registered through the entry-point group ``rcmcal``::
+:data:`hookimpl` (imported from :mod:`rcmcal.plugin`), and registered through the entry-point
+group ``rcmcal``::
 
     [project.entry-points.rcmcal]
     myrobot = "myrobot_plugin"
@@ -16,11 +17,13 @@ from __future__ import annotations
 
 import pluggy
 
-from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
-from rcmcal.plugin.specs import DriverSpec, SegmenterSpec
+from rcmcal.plugin.specs import CameraDriverSpec, DriverSpec, RobotDriverSpec, SegmenterSpec
 from rcmcal.robot.spec import RobotSpec
 
+#: Marks the functions below as rcmcal's hooks (project name ``rcmcal``).
 hookspec = pluggy.HookspecMarker("rcmcal")
+#: Marks a plugin's function as the implementation of the hook of its name (``@hookimpl``).
+hookimpl = pluggy.HookimplMarker("rcmcal")
 
 
 @hookspec
@@ -32,7 +35,7 @@ def rcmcal_robots() -> list[RobotSpec]:
 
     Example::
 
-        @rcmcal.hookimpl
+        @hookimpl
         def rcmcal_robots():
             return [RobotSpec(name="myarm", description="6-DoF arm with a needle",
                               urdf=str(Path(__file__).with_name("myarm.urdf")),
@@ -45,12 +48,12 @@ def rcmcal_segmenters() -> list[SegmenterSpec]:
     """Register segmentation backends that find the needle and its shoulder in a frame.
 
     Returns:
-        A list of :class:`~rcmcal.plugin.specs.SegmenterSpec`. ``factory()`` returns an object
-        with ``segment(image) -> rcmcal.vision.segment.Segmentation``.
+        A list of :class:`~rcmcal.plugin.specs.SegmenterSpec`. ``factory()`` returns a
+        :class:`~rcmcal.vision.segment.Segmenter`: ``segment(image) -> Segmentation``.
 
     Example::
 
-        @rcmcal.hookimpl
+        @hookimpl
         def rcmcal_segmenters():
             return [SegmenterSpec(name="mynet", description="my network",
                                   factory=MyNetSegmenter, requires=("onnxruntime",))]
@@ -69,7 +72,7 @@ def rcmcal_drivers() -> list[DriverSpec]:
 
     Example::
 
-        @rcmcal.hookimpl
+        @hookimpl
         def rcmcal_drivers():
             return [DriverSpec(name="myrobot", description="my lab's robot over TCP",
                                factory=MyRobotDriver)]
@@ -81,14 +84,15 @@ def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
     """Register camera drivers (one camera per working plane).
 
     Returns:
-        A list of :class:`~rcmcal.plugin.driver_specs.CameraDriverSpec`. ``factory(**options)``
+        A list of :class:`~rcmcal.plugin.specs.CameraDriverSpec`. ``factory(**options)``
         returns a :class:`~rcmcal.drivers.frames.CameraDriver`: ``open()``, ``close()``,
-        ``grab(count, timeout_s) -> [Frame]``, ``start()``, ``stop() -> [Frame]``. Declare
+        ``grab(count, timeout_s) -> [Frame]``, ``start()``, ``stop() -> [Frame]``, optionally
+        ``abort()``, ``pixel_size_mm`` and ``camera_model``. Declare
         every option (:class:`~rcmcal.drivers.options.DriverOption`); values arrive typed.
 
     Example::
 
-        @rcmcal.hookimpl
+        @hookimpl
         def rcmcal_camera_drivers():
             return [CameraDriverSpec(name="mycam", description="my lab's camera",
                                      factory=MyCamera,
@@ -101,13 +105,15 @@ def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
     """Register robot drivers that execute joint trajectories.
 
     Returns:
-        A list of :class:`~rcmcal.plugin.driver_specs.RobotDriverSpec`. ``factory(setup=RobotSetup,
-        **options)`` returns an object with ``execute(joint_names, times_s, q) -> q_actual``
-        (rad or m per joint, one row per sample); it must refuse what it cannot do safely.
+        A list of :class:`~rcmcal.plugin.specs.RobotDriverSpec`. ``factory(setup=RobotSetup,
+        **options)`` returns a :class:`~rcmcal.plugin.robot_driver.RobotDriver`:
+        ``execute(joint_names, times_s, q) -> q_reached`` (rad or m per joint, one row per
+        sample), optionally ``stop()``, ``close()`` and ``joint_limits``; it must refuse what it
+        cannot do safely.
 
     Example::
 
-        @rcmcal.hookimpl
+        @hookimpl
         def rcmcal_robot_drivers():
             return [RobotDriverSpec(name="myrobot", description="my robot over TCP",
                                     factory=MyRobot,

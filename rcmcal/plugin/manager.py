@@ -1,7 +1,7 @@
 """The plugin manager: discovery through the ``rcmcal`` entry-point group, registries by name.
 
 Hooks are the functions of :mod:`rcmcal.plugin.hookspecs`; a plugin implements one by decorating a
-function of that name with :data:`rcmcal.hookimpl`. rcmcal calls it through pluggy's hook
+function of that name with :data:`rcmcal.plugin.hookimpl`. rcmcal calls it through pluggy's hook
 caller (``manager.hook.rcmcal_robots()``) of a manager holding that plugin alone, one plugin at
 a time, so that one broken plugin never takes the others down; the registry's own manager then
 holds every plugin that passed. A plugin is skipped, with a warning, when it fails to import (any
@@ -34,8 +34,7 @@ import pluggy
 
 from rcmcal.errors import PluginError, UnknownNameError
 from rcmcal.plugin import hookspecs
-from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
-from rcmcal.plugin.specs import DriverSpec, SegmenterSpec
+from rcmcal.plugin.specs import CameraDriverSpec, DriverSpec, RobotDriverSpec, SegmenterSpec
 from rcmcal.robot.spec import RobotSpec
 
 log = logging.getLogger(__name__)
@@ -270,7 +269,8 @@ def _join(manager: pluggy.PluginManager, plugin: Any, name: str, where: str) -> 
 
 
 def _warn_undecorated(manager: pluggy.PluginManager, plugin: Any, where: str) -> None:
-    """Warn about functions named like hooks but not decorated with ``@rcmcal.hookimpl``."""
+    """Warn about functions named like hooks but not decorated with ``@hookimpl``
+    (:data:`rcmcal.plugin.hookimpl`)."""
     for attribute in dir(plugin):
         if not attribute.startswith(HOOK_PREFIX):
             continue
@@ -281,8 +281,8 @@ def _warn_undecorated(manager: pluggy.PluginManager, plugin: Any, where: str) ->
             continue
         if manager.parse_hookimpl_opts(plugin, attribute) is None:
             warnings.warn(
-                f"{where}: {attribute}() is not decorated with @rcmcal.hookimpl, so it is not "
-                "a hook; ignored",
+                f"{where}: {attribute}() is not decorated with @hookimpl (from rcmcal.plugin), "
+                "so it is not a hook; ignored",
                 RuntimeWarning,
                 stacklevel=4,
             )

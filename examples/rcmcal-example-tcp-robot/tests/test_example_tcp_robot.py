@@ -16,17 +16,13 @@ import rcmcal_example_tcp_robot
 from rcmcal_example_tcp_robot import TcpRobot
 from rcmcal_example_tcp_robot.fake_server import FakeController
 
-import rcmcal
-from rcmcal.drivers.options import DriverOptionError, parse_options
-from rcmcal.errors import RcmcalError
-from rcmcal.plugin.driver_specs import RobotDriverSpec
-from rcmcal.robot.resolve import resolve_robot
-from rcmcal.testing import registry_with
+from rcmcal.plugin import DriverOptionError, RcmcalError, RobotDriverSpec, hookimpl
+from rcmcal.testing import driver_options, registry_with, robot_setup, sim_rig
 
 
 @pytest.fixture(scope="module")
 def setup():
-    return resolve_robot("eye5dof")
+    return robot_setup("eye5dof")
 
 
 @pytest.fixture(scope="module")
@@ -66,12 +62,12 @@ def test_the_plugin_registers_one_robot_driver():
 
 def test_options_are_typed_and_checked():
     spec = registry_with(rcmcal_example_tcp_robot).robot_driver("example-tcp")
-    values = parse_options(spec.options, {"port": "6000", "host": "10.0.0.2"}, spec.name)
+    values = driver_options(spec, {"port": "6000", "host": "10.0.0.2"})
     assert values == {"host": "10.0.0.2", "port": 6000, "timeout_s": 5.0, "speed_scale": 1.0}
     with pytest.raises(DriverOptionError, match="'port': 'x' is not an integer"):
-        parse_options(spec.options, {"port": "x"}, spec.name)
+        driver_options(spec, {"port": "x"})
     with pytest.raises(DriverOptionError, match="did you mean 'host'"):
-        parse_options(spec.options, {"hots": "a"}, spec.name)
+        driver_options(spec, {"hots": "a"})
 
 
 def test_installed_plugin_is_listed_by_rcmcal_plugins():
@@ -263,7 +259,7 @@ class _WatchedTcpRobot(TcpRobot):
 
 class _WatchedPlugin:
     @staticmethod
-    @rcmcal.hookimpl
+    @hookimpl
     def rcmcal_robot_drivers():  # noqa: ANN205
         return [
             RobotDriverSpec(
@@ -278,15 +274,8 @@ class _WatchedPlugin:
 def test_a_plane_is_measured_through_the_tcp_driver(server, setup, maneuver):
     """rcmcal's rig path end to end: the driver built from its options by rcmcal, a maneuver
     over TCP, simulated cameras rendering the reached states, the RCM measured from the frames."""
-    from rcmcal.drivers.rig import CameraChoice, DriverChoice
-    from rcmcal.drivers.rig_session import build_rig_measurement
-    from rcmcal_builtin import sim_driver
-
-    registry = registry_with(sim_driver, _WatchedPlugin())
-    robot = DriverChoice("example-tcp-watched", {"host": server.host, "port": str(server.port)})
-    cameras = {spec.name: CameraChoice("sim") for spec in setup.plane_specs}
-    rig = build_rig_measurement(setup, registry, robot, cameras, needle_length_mm=35.0)
-    with rig:
+    options = {"host": server.host, "port": str(server.port)}
+    with sim_rig(setup, _WatchedPlugin(), "example-tcp-watched", options) as rig:
         reading = rig.measure(maneuver.plane_name, maneuver)
     assert [r["cmd"] for r in server.requests] == ["hello", "trajectory"]
     assert reading.details["tracking_error_max"] == 0.0

@@ -28,9 +28,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 
-import rcmcal
-from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import PlaneSpec, RobotSpec, hookimpl
 
 __version__ = "0.1.0"
 
@@ -64,7 +62,7 @@ def urdf_path() -> str:
     return str(resources.files(__name__) / "urdf" / "example_arm.urdf")
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots() -> list[RobotSpec]:
     return [
         RobotSpec(

@@ -20,9 +20,7 @@ speed_scale       float        slows the motion down: times are divided by it, 0
 
 from __future__ import annotations
 
-import rcmcal
-from rcmcal.drivers.options import DriverOption
-from rcmcal.plugin.driver_specs import RobotDriverSpec
+from rcmcal.plugin import DriverOption, RobotDriverSpec, hookimpl
 from rcmcal_example_tcp_robot.driver import PROTOCOL_VERSION, TcpRobot
 
 __version__ = "0.1.0"
@@ -52,7 +50,7 @@ OPTIONS = (
 )
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
     return [
         RobotDriverSpec(

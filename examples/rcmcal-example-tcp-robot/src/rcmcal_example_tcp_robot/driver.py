@@ -14,7 +14,8 @@ client sends a request and reads exactly one reply. Angles in rad, lengths in m,
 
 The driver connects on the first motion, checks the controller's joints against the
 trajectory's before anything moves, and turns a refused connection, a timeout, a malformed or
-refused reply into one line, an :class:`~rcmcal.errors.RcmcalError` naming ``host:port``.
+refused reply into one line, an :class:`~rcmcal.plugin.RcmcalError` naming ``host:port``.
+It is a :class:`~rcmcal.plugin.RobotDriver`: ``execute``, ``stop`` and ``close``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.errors import RcmcalError
+from rcmcal.plugin import RcmcalError, check_trajectory
 
 PROTOCOL_VERSION = 1
 
@@ -169,8 +170,6 @@ class TcpRobot:
             raise RcmcalError("example-tcp: trajectory times must increase")
         self.check_joints(joint_names)  # before anything moves
         if self.setup is not None:
-            from rcmcal.robot.rcm import check_trajectory
-
             check_trajectory(self.setup.model, joint_names, q)  # limits and jumps, again
         points = [{"t": float(t), "q": row.tolist()} for t, row in zip(times, q)]
         message = {"cmd": "trajectory", "joint_names": list(joint_names), "points": points}

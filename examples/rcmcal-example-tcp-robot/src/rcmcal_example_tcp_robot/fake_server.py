@@ -158,9 +158,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--refuse", metavar="MESSAGE", help="refuse every trajectory")
     args = parser.parse_args(argv)
     if args.robot:
-        from rcmcal.robot.resolve import resolve_robot
+        from rcmcal.testing import robot_setup
 
-        names = list(resolve_robot(args.robot).model.joint_names)
+        names = list(robot_setup(args.robot).model.joint_names)
     else:
         names = [n.strip() for n in args.joints.split(",") if n.strip()]
     server = FakeController(

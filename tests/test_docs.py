@@ -57,7 +57,7 @@ def test_every_hook_is_documented_with_its_signature_and_an_example(name):
     assert heading in guide, f"docs/plugins.md lacks the heading {heading}"
     section = guide.split(heading, 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
     examples = re.findall(r"```python\n(.*?)```", section, re.S)
-    assert any(f"def {name}()" in code and "@rcmcal.hookimpl" in code for code in examples), (
+    assert any(f"def {name}()" in code and "@hookimpl" in code for code in examples), (
         f"docs/plugins.md: the section of {name} has no example implementing it"
     )
 
@@ -66,7 +66,7 @@ def test_every_hook_is_documented_with_its_signature_and_an_example(name):
 def test_every_hook_is_exercised_by_a_test(name):
     users = [
         path.name
-        for path in sorted((ROOT / "tests").glob("test_*.py"))
+        for path in sorted((ROOT / "tests").rglob("test_*.py"))
         if path.name != "test_docs.py" and name in path.read_text()
     ]
     assert users, f"no test under tests/ implements or calls the hook {name}"

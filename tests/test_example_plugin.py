@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 
 from rcmcal.plugin.manager import build_registry
-from rcmcal.robot.setup import resolve_robot
-from rcmcal.testing import check_plugin, registry_with
+from rcmcal.testing import check_plugin, robot_setup
 from tests.cli.test_scaffold import installed  # noqa: F401  (the session's clean environment)
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rcmcal-example-arm"
@@ -47,8 +46,7 @@ def test_the_example_meets_the_contract(example):
 
 
 def test_the_example_robot_is_what_its_docstring_says(example):
-    registry = registry_with(example)
-    setup = resolve_robot("example-arm", registry=registry)
+    setup = robot_setup("example-arm", example)
     assert setup.model.dof == 6
     assert [s.name for s in setup.plane_specs] == ["xz", "yz"]
     state = setup.needle.state(setup.home)

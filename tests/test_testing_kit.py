@@ -7,18 +7,29 @@ import types
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-import rcmcal
-from rcmcal.errors import PluginError, RcmcalError
-from rcmcal.geometry.plane import PlaneSpec
+from rcmcal.errors import PluginError
+from rcmcal.plugin import (
+    DriverOption,
+    DriverOptionError,
+    PlaneSpec,
+    RcmcalError,
+    RobotDriverSpec,
+    RobotSpec,
+    SegmenterSpec,
+    hookimpl,
+)
 from rcmcal.plugin.manager import default_registry
-from rcmcal.robot.spec import RobotSpec
 from rcmcal.testing import (
     RobotContractError,
     check_plugin,
     check_robot_spec,
+    driver_options,
     registry_with,
+    robot_setup,
+    sim_rig,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +63,7 @@ THREE_DOF = """<robot name="short">
 
 
 def plugin_of(*specs: RobotSpec) -> types.SimpleNamespace:
-    @rcmcal.hookimpl
+    @hookimpl
     def rcmcal_robots():
         return list(specs)
 
@@ -70,7 +81,7 @@ def test_registry_with_rejects_duplicates_and_wrong_types():
     with pytest.raises(PluginError, match="registered twice"):
         registry_with(plugin_of(ARM), types.SimpleNamespace(**vars(plugin_of(ARM))))
 
-    @rcmcal.hookimpl
+    @hookimpl
     def rcmcal_robots():
         return [{"name": "not a spec"}]
 
@@ -162,16 +173,16 @@ def test_check_plugin_checks_every_robot_and_needs_one():
 
 
 def test_registry_with_collects_segmenters_and_drivers():
-    from rcmcal.plugin.specs import DriverSpec, SegmenterSpec
+    from rcmcal.plugin.specs import DriverSpec  # the legacy hook, not in rcmcal.plugin
 
-    @rcmcal.hookimpl
+    @hookimpl
     def rcmcal_segmenters():
         return [
             SegmenterSpec("kit-seg", "a segmenter", factory=object),
             SegmenterSpec("kit-net", "needs a module", factory=object, requires=("no_such_mod",)),
         ]
 
-    @rcmcal.hookimpl
+    @hookimpl
     def rcmcal_drivers():
         return [DriverSpec("kit-driver", "a driver", factory=dict)]
 
@@ -184,3 +195,56 @@ def test_registry_with_collects_segmenters_and_drivers():
     assert registry.driver("kit-driver").factory(setup=None) == {"setup": None}
     assert registry.plugins[0].hooks == ("rcmcal_segmenters", "rcmcal_drivers")
     assert not registry.robots
+
+
+# -- robot drivers ------------------------------------------------------------------------
+
+
+class _PerfectArm:
+    """A robot driver reaching exactly what it is told; ``physical`` for the sim cameras."""
+
+    def __init__(self, setup, offset: float = 0.0) -> None:  # noqa: ANN001 - RobotSetup
+        self.physical, self.offset = setup.model, offset
+        self.reached = None
+
+    def execute(self, joint_names, times_s, q):  # noqa: ANN001, ANN201
+        self.reached = np.asarray(q, dtype=float) + self.offset
+        return self.reached
+
+
+class _ArmPlugin:
+    @staticmethod
+    @hookimpl
+    def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
+        option = DriverOption("offset", "float", 0.0, help="added to every state", maximum=0.1)
+        return [RobotDriverSpec("kit-perfect", "reaches what it is told", _PerfectArm, (option,))]
+
+
+def test_robot_setup_is_the_setup_of_an_installed_or_given_robot():
+    setup = robot_setup("eye5dof")
+    assert setup.model.joint_names == ("x", "y", "z", "theta2", "theta4")
+    assert robot_setup("kit-arm", plugin_of(ARM)).model.dof == 6
+    with pytest.raises(RcmcalError, match="unknown robot 'eye5dof'"):
+        robot_setup("eye5dof", plugin_of(ARM))  # only the given plugins
+
+
+def test_driver_options_are_typed_and_checked_as_rcmcal_does():
+    spec = registry_with(_ArmPlugin()).robot_driver("kit-perfect")
+    assert driver_options(spec, {}) == {"offset": 0.0}
+    assert driver_options(spec, {"offset": "0.01"}) == {"offset": 0.01}
+    with pytest.raises(DriverOptionError, match="'offset': '1' is above 0.1"):
+        driver_options(spec, {"offset": "1"})
+    with pytest.raises(DriverOptionError, match="did you mean 'offset'"):
+        driver_options(spec, {"ofset": "0"})
+
+
+def test_sim_rig_measures_a_plane_through_the_driver(eye5dof):
+    controller = eye5dof.controller()
+    plane = eye5dof.planes(controller)[0]
+    maneuver = controller.maneuver(plane.name, plane.normal)
+    with sim_rig(eye5dof, _ArmPlugin(), "kit-perfect", {"offset": "0.001"}) as rig:
+        reading = rig.measure(plane.name, maneuver)
+    assert reading.details["tracking_error_max"] == pytest.approx(0.001)
+    assert reading.rcm_to_tip_mm == pytest.approx(eye5dof.rcm_distance_m * 1e3, abs=0.5)
+    with pytest.raises(RcmcalError, match="unknown robot driver 'nope'"):
+        sim_rig(eye5dof, _ArmPlugin(), "nope")

@@ -373,7 +373,7 @@ joints (the URDF's file and robot names are in the comment below). Every value b
 derived from the URDF; the lines marked ``TODO(author)`` are decisions only you can make. Run
 ``pytest`` after each change: it runs rcmcal's contract check (:func:`rcmcal.testing.check_plugin`).
 
-Units: :class:`~rcmcal.robot.spec.RobotSpec` takes SI (metres, radians), as URDF does.
+Units: :class:`~rcmcal.plugin.RobotSpec` takes SI (metres, radians), as URDF does.
 ``HOME`` below is in degrees (millimetres for prismatic joints), the needle in millimetres;
 both are converted in :func:`rcmcal_robots`.
 """
@@ -383,9 +383,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 
-import rcmcal
-from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import PlaneSpec, RobotSpec, hookimpl
 
 # From the URDF file {_shown(urdf.name)}, robot {_shown(model.name)}.
 ROBOT_NAME = {_q(name)}
@@ -449,7 +447,7 @@ def home_si() -> dict[str, float]:
     }}
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots() -> list[RobotSpec]:
     return [
         RobotSpec(

@@ -36,7 +36,7 @@ class RobotDriver(Protocol):
     #: rad/s, m/s, rad/s^2, m/s^2. Every maneuver is kept within them (per joint, the smallest
     #: limit of all sources applies).
     joint_limits: JointLimits | Mapping[str, Mapping[str, Any]] | None
-    #: Optional, simulated robots only: the hidden physical robot the driver moves. rcmcal's
+    #: Optional. Simulated robots only: the hidden physical robot the driver moves. rcmcal's
     #: simulated cameras render it at the states of the last motion (``reached``, the array
     #: :meth:`execute` returned), and reports compare the calibration with it.
     physical: RobotModel | None

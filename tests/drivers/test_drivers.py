@@ -366,17 +366,14 @@ def test_basler_pixel_formats(maneuver_dir, tmp_path):
 def test_third_party_drivers_register_through_the_hooks():
     import types
 
-    import rcmcal
-    from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
+    from rcmcal.plugin import CameraDriverSpec, RobotDriverSpec, hookimpl
     from rcmcal.testing import registry_with
 
     plugin = types.SimpleNamespace(
-        rcmcal_camera_drivers=rcmcal.hookimpl(
+        rcmcal_camera_drivers=hookimpl(
             lambda: [CameraDriverSpec("labcam", "lab camera", object, (DriverOption("ip", "str"),))]
         ),
-        rcmcal_robot_drivers=rcmcal.hookimpl(
-            lambda: [RobotDriverSpec("labarm", "lab arm", object)]
-        ),
+        rcmcal_robot_drivers=hookimpl(lambda: [RobotDriverSpec("labarm", "lab arm", object)]),
     )
     plugin.rcmcal_camera_drivers.__name__ = "rcmcal_camera_drivers"
     plugin.rcmcal_robot_drivers.__name__ = "rcmcal_robot_drivers"

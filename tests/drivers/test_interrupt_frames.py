@@ -26,11 +26,8 @@ PLUGIN = f'''
 import sys
 import time
 
-import rcmcal
-from rcmcal.drivers.frames import BackgroundCapture
-from rcmcal.drivers.options import DriverOption
+from rcmcal.plugin import BackgroundCapture, CameraDriverSpec, DriverOption, RobotDriverSpec, hookimpl
 from rcmcal.sim.drivers import SimCamera, SimRobotDriver
-from rcmcal.plugin.driver_specs import CameraDriverSpec, RobotDriverSpec
 
 
 class StoppableRobot(SimRobotDriver):
@@ -76,13 +73,13 @@ class StallingCamera(BackgroundCapture):
             time.sleep(0.02)
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robot_drivers():
     option = DriverOption("seed", "int", 0, minimum=0)
     return [RobotDriverSpec("stoppable", "test", StoppableRobot, (option,), context=("joint_limits",))]
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_camera_drivers():
     option = DriverOption("deliver", "int", {DELIVERED}, minimum=1)
     return [CameraDriverSpec("stalling", "test", StallingCamera, (option,), context=("setup", "plane", "robot"))]

@@ -68,7 +68,7 @@ def plugin(tmp_path, monkeypatch):
 
 # -- hostile plugins ---------------------------------------------------------------------
 
-HOOK = "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_robots():\n    {body}\n"
+HOOK = "from rcmcal.plugin import hookimpl\n@hookimpl\ndef rcmcal_robots():\n    {body}\n"
 BROKEN_PLUGINS = {
     "import-error": "raise ImportError('nope')",
     "syntax-error": "def (:",
@@ -86,10 +86,10 @@ BROKEN_PLUGINS = {
     "hook-returns-int": HOOK.format(body="return 3"),
     "hook-returns-none-items": HOOK.format(body="return [None]"),
     "hook-generator-raises": HOOK.format(body="yield from (1 / 0 for _ in [0])"),
-    "hook-takes-arguments": "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_robots(config):\n"
+    "hook-takes-arguments": "from rcmcal.plugin import hookimpl\n@hookimpl\ndef rcmcal_robots(config):\n"
     "    return []\n",
-    "misspelt-hook": "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_robot():\n    return []\n",
-    "unknown-hook": "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_cameras():\n    return []\n",
+    "misspelt-hook": "from rcmcal.plugin import hookimpl\n@hookimpl\ndef rcmcal_robot():\n    return []\n",
+    "unknown-hook": "from rcmcal.plugin import hookimpl\n@hookimpl\ndef rcmcal_cameras():\n    return []\n",
     "prints-and-raises": "print('noise on stdout')\nraise ImportError('after printing')",
 }
 
@@ -119,11 +119,9 @@ def test_a_broken_plugin_in_strict_mode_is_one_line_exit_2(
 
 SPEC_PLUGIN = """
 import math
-import rcmcal
-from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import PlaneSpec, RobotSpec, hookimpl
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots():
     fields = dict(name="fuzz-arm", description="d", urdf={urdf!r}, tip_frame="needle_tip",
                   home=dict(shoulder=math.radians(30), elbow=math.radians(90),

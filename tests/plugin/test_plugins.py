@@ -13,18 +13,17 @@ from tests.plugin_fixtures import activate, make_distribution
 
 BROKEN = "raise ImportError('this plugin is broken on purpose')\n"
 DUPLICATE = """
-import rcmcal
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import RobotSpec, hookimpl
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots():
     return [RobotSpec(name="eye5dof", description="an impostor", urdf="x.urdf", tip_frame="t")]
 """
 GOOD = """
-import rcmcal
+from rcmcal.plugin import hookimpl
 from rcmcal.plugin.specs import DriverSpec
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_drivers():
     return [DriverSpec(name="fake-driver", description="a driver", factory=dict)]
 """
@@ -108,9 +107,9 @@ def test_every_hook_has_a_documented_spec():
 
 
 RAISING_HOOK = """
-import rcmcal
+from rcmcal.plugin import hookimpl
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots():
     raise RuntimeError("hook broken on purpose")
 """
@@ -129,14 +128,14 @@ def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch):
 
 
 MISSPELT = """
-import rcmcal
+from rcmcal.plugin import hookimpl
 from rcmcal.plugin.specs import DriverSpec
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robot():
     return []
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_drivers():
     return [DriverSpec(name="misspelt-driver", description="never registered", factory=dict)]
 """
@@ -158,14 +157,13 @@ def test_a_misspelt_hook_is_reported_and_the_plugin_skipped(tmp_path, monkeypatc
 
 
 UNDECORATED = """
-import rcmcal
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import RobotSpec, hookimpl
 from rcmcal.plugin.specs import DriverSpec
 
 def rcmcal_robots():
     return [RobotSpec(name="ghost", description="never registered", urdf="x.urdf", tip_frame="t")]
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_drivers():
     return [DriverSpec(name="undecorated-driver", description="registered", factory=dict)]
 """
@@ -182,11 +180,11 @@ def test_an_undecorated_hook_is_ignored_with_a_warning(tmp_path, monkeypatch):
 
 
 PRINTS = """
-import rcmcal
+from rcmcal.plugin import hookimpl
 from rcmcal.plugin.specs import DriverSpec
 print("hello from a chatty plugin")
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_drivers():
     print("and again from its hook")
     return [DriverSpec(name="chatty", description="prints", factory=dict)]
@@ -212,8 +210,8 @@ def test_what_a_plugin_prints_never_reaches_json(installed, cli):
         "import sys\nsys.exit(3)\n",
         "raise SystemExit('bye')\n",
         "raise KeyboardInterrupt\n",
-        "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_robots():\n    raise SystemExit(1)\n",
-        "import rcmcal\n@rcmcal.hookimpl\ndef rcmcal_robots():\n    raise KeyboardInterrupt\n",
+        "from rcmcal.plugin import hookimpl\n@hookimpl\ndef rcmcal_robots():\n    raise SystemExit(1)\n",
+        "from rcmcal.plugin import hookimpl\n@hookimpl\ndef rcmcal_robots():\n    raise KeyboardInterrupt\n",
     ],
     ids=["sys.exit", "SystemExit", "KeyboardInterrupt", "hook-exit", "hook-interrupt"],
 )
@@ -234,14 +232,13 @@ def test_hooks_are_called_through_the_hook_caller_one_plugin_at_a_time():
 BAD_URDFS = """
 from pathlib import Path
 
-import rcmcal
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.plugin import RobotSpec, hookimpl
 
 HERE = Path(__file__).parent
 (HERE / "malformed.urdf").write_text("<robot name='m'><link name='a'></robot>")
 
 
-@rcmcal.hookimpl
+@hookimpl
 def rcmcal_robots():
     return [
         RobotSpec(name="missing-arm", description="no URDF", urdf=str(HERE / "none.urdf"),

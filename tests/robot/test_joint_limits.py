@@ -346,14 +346,13 @@ class _DeclaringRobot:
 
 
 def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_path):
-    import rcmcal
     from rcmcal.drivers.rig import CameraChoice, RobotChoice
     from rcmcal.drivers.rig_session import build_rig_measurement
-    from rcmcal.plugin.driver_specs import RobotDriverSpec
+    from rcmcal.plugin import RobotDriverSpec, hookimpl
     from rcmcal.testing import registry_with
 
     class Plugin:
-        @rcmcal.hookimpl
+        @hookimpl
         def rcmcal_robot_drivers(self):
             return [
                 RobotDriverSpec("declaring", "test", _DeclaringRobot, context=("joint_limits",))
@@ -377,17 +376,16 @@ def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_pat
 
 
 def test_a_driver_declaring_an_unknown_joint_is_one_line(eye5dof):
-    import rcmcal
     from rcmcal.drivers.rig import RobotChoice
     from rcmcal.drivers.rig_session import build_rig_measurement
-    from rcmcal.plugin.driver_specs import RobotDriverSpec
+    from rcmcal.plugin import RobotDriverSpec, hookimpl
     from rcmcal.testing import registry_with
 
     class Bad(_DeclaringRobot):
         joint_limits = {"elbow": {"max_acceleration": 1.0}}
 
     class Plugin:
-        @rcmcal.hookimpl
+        @hookimpl
         def rcmcal_robot_drivers(self):
             return [RobotDriverSpec("bad", "test", Bad)]
 
@@ -398,7 +396,7 @@ def test_a_driver_declaring_an_unknown_joint_is_one_line(eye5dof):
 
 
 def test_an_unknown_robot_context_is_refused():
-    from rcmcal.plugin.driver_specs import RobotDriverSpec
+    from rcmcal.plugin import RobotDriverSpec
 
     with pytest.raises(ValueError, match="unknown context"):
         RobotDriverSpec("x", "x", object, context=("cameras",))

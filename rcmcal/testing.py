@@ -161,10 +161,10 @@ def sim_rig(
     built from ``options`` as rcmcal builds it (:func:`driver_options`), watched by rcmcal's
     simulated camera on every plane of ``setup``: the whole rig path without hardware.
 
-    The simulated cameras render the driver's ``physical`` robot
-    (:class:`~rcmcal.plugin.RobotDriver`) at the joint states its ``execute`` returned, kept
-    as its ``reached`` attribute; a test can give a real driver both (``physical =
-    setup.model``). The rig is not yet opened: ``with sim_rig(...) as rig: reading =
+    The simulated cameras render the driver's ``physical`` robot at its ``reached`` states
+    (:class:`~rcmcal.plugin.RobotDriver`: what ``execute`` returned last); a test subclass can
+    add them to a real driver (``physical = setup.model``, as the example-tcp tests do). The
+    rig is not yet opened: ``with sim_rig(...) as rig: reading =
     rig.measure(plane, maneuver)`` executes the maneuver and measures the RCM from the frames
     (``reading.rcm_to_tip_mm``, ``reading.deviation_deg``, ``reading.details``).
     """

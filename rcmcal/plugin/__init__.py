@@ -29,8 +29,8 @@ optional, looked up and done without when absent or ``None``):
 
 - :class:`Segmenter`: ``segment(image) -> Segmentation`` (coarse needle and shoulder masks);
 - :class:`RobotDriver`: ``execute(joint_names, times_s, q) -> q_reached``; optionally
-  ``stop()``, ``close()``, ``joint_limits``, ``physical``; built as
-  ``factory(setup=RobotSetup, **options)``;
+  ``stop()``, ``close()``, ``joint_limits``, and for simulated robots ``physical`` and
+  ``reached``; built as ``factory(setup=RobotSetup, **options)``;
 - :class:`CameraDriver`: ``open()``, ``close()``, ``grab(count, timeout_s) -> [Frame]``,
   ``start()``, ``stop() -> [Frame]``; optionally ``abort()``, ``pixel_size_mm``,
   ``camera_model``; :class:`BackgroundCapture` gives ``start``/``stop``/``abort`` from

@@ -37,9 +37,11 @@ class RobotDriver(Protocol):
     #: limit of all sources applies).
     joint_limits: JointLimits | Mapping[str, Mapping[str, Any]] | None
     #: Optional. Simulated robots only: the hidden physical robot the driver moves. rcmcal's
-    #: simulated cameras render it at the states of the last motion (``reached``, the array
-    #: :meth:`execute` returned), and reports compare the calibration with it.
+    #: simulated cameras render it at ``reached``, and reports compare the calibration with it.
     physical: RobotModel | None
+    #: Optional. Simulated robots only: the joint states of the last motion, what
+    #: :meth:`execute` returned (rad or m, one row per sample).
+    reached: np.ndarray | None
 
     def execute(
         self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray

@@ -32,6 +32,9 @@ class _Requirements:
     modules) and ``install_hint``; ``kind`` names the spec in messages."""
 
     kind: ClassVar[str] = "plugin"
+    name: str  # these three: fields of the dataclasses below
+    requires: tuple[str, ...]
+    install_hint: str
 
     @property
     def available(self) -> bool:

@@ -11,13 +11,17 @@ from __future__ import annotations
 import html
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rcmcal.io import atomic_write_text
 from rcmcal.report.html import STYLE, figure_png
 from rcmcal.study.store import StudyColumns
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
@@ -50,24 +54,48 @@ def figures(
     import matplotlib.pyplot as plt
 
     columns = rows if isinstance(rows, StudyColumns) else StudyColumns.from_rows(rows)
+    out = {
+        "maneuvers": _maneuvers_figure(plt, columns, planes),
+        "residuals": _residuals_figure(plt, columns, planes, tol),
+    }
+    sens = summary.get("sensitivity", [])[:6]
+    if sens:
+        out["sensitivity"] = _sensitivity_figure(plt, sens)
+    return out
 
-    def col(key: str) -> np.ndarray:
-        v = columns.column(key)
-        return v[np.isfinite(v)]
 
-    out = {}
+def _finite(columns: StudyColumns, key: str) -> np.ndarray:
+    """A column's finite values."""
+    v = columns.column(key)
+    return v[np.isfinite(v)]
+
+
+def _png(plt: ModuleType, fig: Figure) -> str:
+    """The figure laid out, as base64 PNG, and closed."""
+    fig.tight_layout()
+    data = figure_png(fig)
+    plt.close(fig)
+    return data
+
+
+def _maneuvers_figure(plt: ModuleType, columns: StudyColumns, planes: Sequence[str]) -> str:
+    """Histograms of the maneuvers per calibration, one per plane."""
     fig, axes = plt.subplots(1, len(planes), figsize=(5 * len(planes), 3.2), squeeze=False)
     for ax, p in zip(axes[0], planes):
-        m = col(f"maneuvers_{p}").astype(int)
+        m = _finite(columns, f"maneuvers_{p}").astype(int)
         if len(m):
             ax.hist(m, bins=np.arange(m.min() - 0.5, m.max() + 1.5), color="tab:blue", rwidth=0.8)
         ax.set_title(f"plane {p}: maneuvers per calibration")
         ax.set_xlabel("maneuvers")
         ax.set_ylabel("samples")
-    fig.tight_layout()
-    out["maneuvers"] = figure_png(fig)
-    plt.close(fig)
+    return _png(plt, fig)
 
+
+def _residuals_figure(
+    plt: ModuleType, columns: StudyColumns, planes: Sequence[str], tol: Mapping
+) -> str:
+    """Histograms of the final true position error (mm) and deviation (deg) per plane, with
+    the tolerance as dashed lines."""
     fig, axes = plt.subplots(2, len(planes), figsize=(5 * len(planes), 6), squeeze=False)
     for j, p in enumerate(planes):
         for i, (key, unit, limit) in enumerate(
@@ -77,7 +105,7 @@ def figures(
             )
         ):
             ax = axes[i][j]
-            values = col(f"{key}_{p}")
+            values = _finite(columns, f"{key}_{p}")
             if len(values):
                 ax.hist(values, bins=30, color="tab:blue" if i == 0 else "tab:orange")
             for x in (-limit, limit):
@@ -86,35 +114,31 @@ def figures(
             ax.set_title(f"plane {p}: final true {what}")
             ax.set_xlabel(unit)
             ax.set_ylabel("samples")
-    fig.tight_layout()
-    out["residuals"] = figure_png(fig)
-    plt.close(fig)
+    return _png(plt, fig)
 
-    sens = summary.get("sensitivity", [])[:6]
-    if sens:
-        fig, ax = plt.subplots(figsize=(8, 3.5))
-        width = 0.8 / len(sens)
-        for k, s in enumerate(sens):
-            rates = [
-                b["success_rate"] if b["success_rate"] is not None else np.nan
-                for b in s["success_by_abs_error"]
-            ]
-            ax.bar(
-                np.arange(len(rates)) + k * width,
-                rates,
-                width,
-                label=f"{s['parameter']} ({s['unit']})",
-            )
-        ax.set_xticks(np.arange(len(rates)) + 0.4 - width / 2)
-        ax.set_xticklabels([f"quartile {i + 1}" for i in range(len(rates))])
-        ax.set_ylabel("success rate")
-        ax.set_ylim(0, 1.05)
-        ax.set_title("success rate by quartile of |drawn error|")
-        ax.legend(fontsize=8, ncol=3, loc="lower left")
-        fig.tight_layout()
-        out["sensitivity"] = figure_png(fig)
-        plt.close(fig)
-    return out
+
+def _sensitivity_figure(plt: ModuleType, sens: Sequence[Mapping[str, Any]]) -> str:
+    """Bars of the success rate by quartile of each parameter's |drawn error|."""
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    width = 0.8 / len(sens)
+    for k, s in enumerate(sens):
+        rates = [
+            b["success_rate"] if b["success_rate"] is not None else np.nan
+            for b in s["success_by_abs_error"]
+        ]
+        ax.bar(
+            np.arange(len(rates)) + k * width,
+            rates,
+            width,
+            label=f"{s['parameter']} ({s['unit']})",
+        )
+    ax.set_xticks(np.arange(len(rates)) + 0.4 - width / 2)
+    ax.set_xticklabels([f"quartile {i + 1}" for i in range(len(rates))])
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1.05)
+    ax.set_title("success rate by quartile of |drawn error|")
+    ax.legend(fontsize=8, ncol=3, loc="lower left")
+    return _png(plt, fig)
 
 
 def render_report(

@@ -29,11 +29,15 @@ import os
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rcmcal.errors import RcmcalError
 from rcmcal.unet import CLASS_NAMES, work_factor
+
+if TYPE_CHECKING:
+    from rcmcal.sim.render import Look
 
 #: Format tag of ``dataset.json``.
 DATASET_FORMAT = "rcmcal-segmentation-dataset"
@@ -160,7 +164,30 @@ def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
 
 def random_scene(rng: np.random.Generator, config: SyntheticConfig) -> dict:
     """Draw one scene: the look, the pixel size, the needle geometry, post-processing."""
-    from rcmcal.sim.render import GAUGE_DIAMETER_M, Look
+    gauge, px_mm = _draw_gauge(rng, config)
+    look = _draw_look(rng, config, gauge)
+    r = int(rng.choice(config.supersample))
+    noise = _log_uniform(rng, 5e-4, 0.03)
+    blur = float(rng.uniform(0.0, 1.5))
+    look = look.with_(noise_std=noise * r, blur_sigma_px=blur * r)
+    shoulder, d, length_mm = _draw_placement(rng, config, px_mm)
+    jpeg = look.bit_depth == 8 and rng.random() < config.jpeg_fraction
+    return {
+        "look": look,
+        "pixel_size_mm": px_mm,
+        "supersample": r,
+        "shoulder_m": shoulder,
+        "direction": d,
+        "needle_length_m": length_mm * 1e-3,
+        "jpeg_quality": int(rng.integers(35, 96)) if jpeg else None,
+        "noise_seed": int(rng.integers(0, 2**31 - 1)),
+    }
+
+
+def _draw_gauge(rng: np.random.Generator, config: SyntheticConfig) -> tuple[int, float]:
+    """A needle gauge and a pixel size (mm) that make the needle ``config.needle_width_px``
+    wide (redrawn up to 100 times; the last draw otherwise)."""
+    from rcmcal.sim.render import GAUGE_DIAMETER_M
 
     gauges = sorted(GAUGE_DIAMETER_M)
     for _ in range(100):
@@ -169,8 +196,11 @@ def random_scene(rng: np.random.Generator, config: SyntheticConfig) -> dict:
         width_px = GAUGE_DIAMETER_M[gauge] * 1e3 / px_mm
         if config.needle_width_px[0] <= width_px <= config.needle_width_px[1]:
             break
-    r_n = 0.5 * GAUGE_DIAMETER_M[gauge]
-    color = bool(rng.random() < config.color_fraction)
+    return gauge, px_mm
+
+
+def _draw_colours(rng: np.random.Generator, color: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The hub's transmittance and the background tint per channel (grey: all equal)."""
     if color:
         hub_t = rng.uniform(0.08, 0.95, 3)
         if hub_t.min() > 0.7:
@@ -179,8 +209,18 @@ def random_scene(rng: np.random.Generator, config: SyntheticConfig) -> dict:
     else:
         hub_t = np.full(3, rng.uniform(0.12, 0.8))
         tint = np.ones(3)
+    return hub_t, tint
+
+
+def _draw_look(rng: np.random.Generator, config: SyntheticConfig, gauge: int) -> Look:
+    """The look of a scene (lengths in m) before noise and blur (set per supersampling)."""
+    from rcmcal.sim.render import GAUGE_DIAMETER_M, Look
+
+    r_n = 0.5 * GAUGE_DIAMETER_M[gauge]
+    color = bool(rng.random() < config.color_fraction)
+    hub_t, tint = _draw_colours(rng, color)
     r_f = max(1.7 * r_n, r_n + rng.uniform(0.3e-3, 1.1e-3))
-    look = Look(
+    return Look(
         gauge=gauge,
         needle_level=float(rng.uniform(0.04, 0.45)),
         needle_highlight=float(rng.uniform(0.0, 0.6)),
@@ -199,36 +239,29 @@ def random_scene(rng: np.random.Generator, config: SyntheticConfig) -> dict:
         gradient=float(rng.uniform(0.0, 0.35)),
         gradient_angle_deg=float(rng.uniform(0.0, 360.0)),
         vignetting=float(rng.uniform(0.0, 0.5)),
-        noise_std=0.0,  # set per supersampling below
+        noise_std=0.0,
         shot_noise=float(rng.uniform(0.0, 4e-4)),
         blur_sigma_px=0.0,
         color=color,
         bit_depth=16 if rng.random() < config.bit16_fraction else 8,
     )
-    r = int(rng.choice(config.supersample))
-    noise = _log_uniform(rng, 5e-4, 0.03)
-    blur = float(rng.uniform(0.0, 1.5))
-    look = look.with_(noise_std=noise * r, blur_sigma_px=blur * r)
+
+
+def _draw_placement(
+    rng: np.random.Generator, config: SyntheticConfig, px_mm: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Where the needle lies: ``(shoulder (m), direction (unit), length (mm))``; an anchor
+    (the shoulder or the tip) anywhere in the image, a little beyond its border; a few
+    needles far outside it (empty frames)."""
     length_mm = float(rng.uniform(*config.needle_length_mm))
     angle = float(rng.uniform(0.0, 2 * np.pi))
-    # an anchor (the shoulder or the tip) anywhere in the image, a little beyond its border
     half = 0.5 * np.array([config.width, config.height]) * px_mm * 1e-3
     anchor = rng.uniform(-0.95, 0.95, 2) * half
     d = np.array([np.cos(angle), np.sin(angle)])
     shoulder = anchor if rng.random() < 0.6 else anchor - length_mm * 1e-3 * d
     if rng.random() < config.empty_fraction:
         shoulder = shoulder + 100.0 * half.max() * np.array([1.0, 1.0])
-    jpeg = look.bit_depth == 8 and rng.random() < config.jpeg_fraction
-    return {
-        "look": look,
-        "pixel_size_mm": px_mm,
-        "supersample": r,
-        "shoulder_m": shoulder,
-        "direction": d,
-        "needle_length_m": length_mm * 1e-3,
-        "jpeg_quality": int(rng.integers(35, 96)) if jpeg else None,
-        "noise_seed": int(rng.integers(0, 2**31 - 1)),
-    }
+    return shoulder, d, length_mm
 
 
 def scene_labels(scene: dict, width: int, height: int) -> np.ndarray:

@@ -134,7 +134,9 @@ def _crop(sample: Sample, size: int, rng: np.random.Generator) -> tuple[np.ndarr
     return img, lab
 
 
-def _batch(samples: Sequence[Sample], size: int, rng: np.random.Generator, device: str):  # noqa: ANN202
+def _batch(
+    samples: Sequence[Sample], size: int, rng: np.random.Generator, device: str
+) -> tuple[torch.Tensor, torch.Tensor]:
     pairs = [_crop(s, size, rng) for s in samples]
     x = torch.from_numpy(np.stack([p[0] for p in pairs]).astype(np.float32)).permute(0, 3, 1, 2)
     y = torch.from_numpy(np.stack([p[1] for p in pairs]).astype(np.int64))
@@ -363,37 +365,28 @@ def train(
 
 
 def _train(
-    train_samples,
-    val_samples,
-    config,
-    device,
-    checkpoint,
-    resume,
-    progress,
-    on_epoch,
-    max_steps,
-    init,
-) -> TrainResult:  # noqa: ANN001
+    train_samples: list[Sample],
+    val_samples: list[Sample],
+    config: TrainConfig,
+    device: str,
+    checkpoint: str | os.PathLike | None,
+    resume: bool,
+    progress: bool,
+    on_epoch: Callable[[dict[str, float]], None] | None,
+    max_steps: int | None,
+    init: str | os.PathLike | None,
+) -> TrainResult:
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    if init is not None:
-        model, _ = load_weights(init, device)
-        config.widths = model.widths
-        model.train()
-    else:
-        model = UNet(tuple(config.widths)).to(device).to(memory_format=torch.channels_last)
+    model = _initial_model(config, device, init)
     steps_per_epoch = max(1, math.ceil(len(train_samples) / config.batch_size))
     total = steps_per_epoch * config.epochs
     if max_steps is not None:
         total = min(total, int(max_steps))
-    opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    sched = torch.optim.lr_scheduler.OneCycleLR(
-        opt, max_lr=config.lr, total_steps=max(total, 1), pct_start=0.15
-    )
-    weights = torch.tensor(config.class_weights, dtype=torch.float32, device=device)
+    run = _Run.start(model, config, device, total)
     start_epoch, history = 0, []
     if resume and checkpoint and Path(checkpoint).is_file():
-        start_epoch, history = _resume(checkpoint, config, device, model, opt, sched)
+        start_epoch, history = _resume(checkpoint, config, device, model, run.opt, run.sched)
         rng = np.random.default_rng([config.seed, start_epoch])
     t0 = time.monotonic()
     bar = ProgressBar(total, "train") if progress else None
@@ -401,35 +394,29 @@ def _train(
     model.train()
     for epoch in range(start_epoch, config.epochs):
         order = rng.permutation(len(train_samples))
+        batches = (
+            order[b * config.batch_size : (b + 1) * config.batch_size]
+            for b in range(min(steps_per_epoch, max(total - step, 0)))
+        )
         running, n = 0.0, 0
-        for b in range(steps_per_epoch):
-            if step >= total:
-                break
-            idx = order[b * config.batch_size : (b + 1) * config.batch_size]
-            x, y = _batch([train_samples[i] for i in idx], config.crop_px, rng, device)
-            loss = loss_fn(model(x), y, weights)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            sched.step()
+        for idx in batches:
+            running += run.step([train_samples[i] for i in idx], rng)
             step += 1
-            running += float(loss.detach())
             n += 1
             if bar:
                 bar.update(step, f"epoch {epoch + 1}/{config.epochs} loss {running / n:.3f}")
         entry = {"epoch": epoch + 1, "loss": running / max(n, 1), "steps": step}
         history.append(entry)
         if checkpoint:
-            _save_checkpoint(checkpoint, model, opt, sched, epoch, history, config)
+            _save_checkpoint(checkpoint, model, run.opt, run.sched, epoch, history, config)
         if on_epoch:
             on_epoch(entry)
         if step >= total:
             break
     model.eval()
-    iou = score(model, val_samples, device) if val_samples else {}
     return TrainResult(
         model=model,
-        iou=iou,
+        iou=score(model, val_samples, device) if val_samples else {},
         history=history,
         train_samples=len(train_samples),
         val_samples=len(val_samples),
@@ -437,7 +424,58 @@ def _train(
     )
 
 
-def _save_checkpoint(checkpoint, model, opt, sched, epoch, history, config) -> None:  # noqa: ANN001
+def _initial_model(config: TrainConfig, device: str, init: str | os.PathLike | None) -> UNet:
+    """A fresh U-Net of ``config.widths``, or the weights ``init`` (whose widths win: they are
+    written into ``config``), in training mode."""
+    if init is not None:
+        model, _ = load_weights(init, device)
+        config.widths = model.widths
+        model.train()
+        return model
+    return UNet(tuple(config.widths)).to(device).to(memory_format=torch.channels_last)
+
+
+@dataclass
+class _Run:
+    """The model with its optimiser, learning-rate schedule and class weights."""
+
+    model: UNet
+    opt: torch.optim.AdamW
+    sched: torch.optim.lr_scheduler.OneCycleLR
+    weights: torch.Tensor
+    crop_px: int
+    device: str
+
+    @classmethod
+    def start(cls, model: UNet, config: TrainConfig, device: str, total: int) -> _Run:
+        """AdamW with a one-cycle schedule over ``total`` steps."""
+        opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        sched = torch.optim.lr_scheduler.OneCycleLR(
+            opt, max_lr=config.lr, total_steps=max(total, 1), pct_start=0.15
+        )
+        weights = torch.tensor(config.class_weights, dtype=torch.float32, device=device)
+        return cls(model, opt, sched, weights, config.crop_px, device)
+
+    def step(self, samples: Sequence[Sample], rng: np.random.Generator) -> float:
+        """One optimisation step on random crops of ``samples``; the batch's loss."""
+        x, y = _batch(samples, self.crop_px, rng, self.device)
+        loss = loss_fn(self.model(x), y, self.weights)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        self.sched.step()
+        return float(loss.detach())
+
+
+def _save_checkpoint(
+    checkpoint: str | os.PathLike,
+    model: UNet,
+    opt: torch.optim.Optimizer,
+    sched: torch.optim.lr_scheduler.LRScheduler,
+    epoch: int,
+    history: list[dict[str, float]],
+    config: TrainConfig,
+) -> None:
     """Write what :func:`_resume` reads (tensors and built-in types only: ``weights_only``)."""
     state = {
         "model": model.state_dict(),
@@ -450,7 +488,14 @@ def _save_checkpoint(checkpoint, model, opt, sched, epoch, history, config) -> N
     save_weights(checkpoint, state)
 
 
-def _resume(checkpoint, config, device, model, opt, sched) -> tuple[int, list]:  # noqa: ANN001
+def _resume(
+    checkpoint: str | os.PathLike,
+    config: TrainConfig,
+    device: str,
+    model: UNet,
+    opt: torch.optim.Optimizer,
+    sched: torch.optim.lr_scheduler.LRScheduler,
+) -> tuple[int, list[dict[str, float]]]:
     """Load a checkpoint into the model, optimizer and schedule; (next epoch, history)."""
     state = read_checkpoint(checkpoint, device)
     saved = state["config"]

@@ -22,7 +22,7 @@ the interface, SI inside the models.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -177,36 +177,54 @@ def gauss_newton_step(
         measured = analyzer.measure(physical(x_user))
         return np.array([getattr(measured[p], q) for p, q in rows])
 
+    def jacobian(x_user: np.ndarray | None) -> np.ndarray:
+        # at the software model (computed once per analyzer) for None, else at the iterate
+        if x_user is None:
+            return weight[:, None] * analyzer.sensitivity(names)[index]
+        return weight[:, None] * analyzer.sensitivity(names, around=physical(x_user))[index]
+
     # the inner iterate stays within a few step bounds: beyond them the update is clipped anyway
     reach = INNER_REACH * np.array([bounds.limit(software, n) for n in names])
-    x = np.zeros(len(names))
+    x, residual = _secant_gauss_newton(lambda x: weight * (predict(x) - target), jacobian, reach)
+    unexplained = float(np.max(np.abs(residual)))
+    return bounds.clip(software, dict(zip(names, x.tolist()))), unexplained
+
+
+def _secant_gauss_newton(
+    residual_of: Callable[[np.ndarray], np.ndarray],
+    jacobian: Callable[[np.ndarray | None], np.ndarray],
+    reach: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Damped Gauss-Newton from 0 within ``[-reach, reach]``: ``(x, residual at x)``.
+
+    The Jacobian at 0 (``jacobian(None)``), then secant (Broyden) updates from each step;
+    re-evaluated at the iterate only when the steps stop shrinking fast (a strongly nonlinear
+    model). ``x`` in the units of ``reach`` (mm or deg).
+    """
+    x = np.zeros(len(reach))
     with np.errstate(all="ignore"):
-        residual = weight * (predict(x) - target)
-        # the Jacobian at the software model (computed once per analyzer), then secant
-        # (Broyden) updates from each step; re-evaluated at the iterate only when the steps
-        # stop shrinking fast (a strongly nonlinear model)
-        jac = weight[:, None] * analyzer.sensitivity(names)[index]
+        residual = residual_of(x)
+        jac = jacobian(None)
         previous_step = math.inf
         for _ in range(GN_ITERATIONS):
             gram = jac.T @ jac
             damping = GN_DAMPING * max(float(np.trace(gram)), 1e-12)
             try:
-                step = -np.linalg.solve(gram + damping * np.eye(len(names)), jac.T @ residual)
+                step = -np.linalg.solve(gram + damping * np.eye(len(x)), jac.T @ residual)
             except np.linalg.LinAlgError:
                 break
             if not np.all(np.isfinite(step)):
                 break
             moved = np.clip(x + step, -reach, reach) - x
             x = x + moved
-            change, residual = -residual, weight * (predict(x) - target)
+            change, residual = -residual, residual_of(x)
             change += residual
             size = float(np.max(np.abs(moved)))
             if size < GN_STEP_TOLERANCE:
                 break
             if size > JACOBIAN_REFRESH_RATIO * previous_step:
-                jac = weight[:, None] * analyzer.sensitivity(names, around=physical(x))[index]
+                jac = jacobian(x)
             else:
                 jac = jac + np.outer(change - jac @ moved, moved) / float(moved @ moved)
             previous_step = size
-    unexplained = float(np.max(np.abs(residual)))
-    return bounds.clip(software, dict(zip(names, x.tolist()))), unexplained
+    return x, residual

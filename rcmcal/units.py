@@ -7,8 +7,12 @@ joint offsets of revolute joints and revolute joints. Inside: metres and radians
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from rcmcal.errors import RcmcalError
+
+if TYPE_CHECKING:
+    from rcmcal.robot.model import RobotModel
 
 MM = 1e-3  #: metres per millimetre
 DEG = math.pi / 180.0  #: radians per degree
@@ -35,11 +39,11 @@ def joint_scale(joint_type: str) -> float:
     return unit_scale(joint_unit(joint_type))
 
 
-def user_unit(model, name: str) -> str:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+def user_unit(model: RobotModel, name: str) -> str:
     """``deg`` for an angular kinematic parameter, ``mm`` for a translation."""
     return "deg" if model.parameter(name).is_angular else "mm"
 
 
-def user_scale(model, name: str) -> float:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+def user_scale(model: RobotModel, name: str) -> float:
     """SI per user unit of a kinematic parameter: 1e-3 (mm) or pi/180 (degree)."""
     return unit_scale(user_unit(model, name))

@@ -37,6 +37,7 @@ import select
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
@@ -47,6 +48,10 @@ from rcmcal.errors import RcmcalError
 from rcmcal.io import atomic_write_text
 from rcmcal.plugin.driver_specs import RobotDriverSpec
 from rcmcal.units import joint_scale, joint_unit
+
+if TYPE_CHECKING:
+    from rcmcal.robot.limits import JointLimits
+    from rcmcal.robot.setup import RobotSetup
 
 DEFAULT_FOLDER = "rcmcal-maneuvers"
 #: Decimals of the CSV's joint values (degrees or mm) and times (s).
@@ -83,11 +88,11 @@ class ManualRobot:
 
     def __init__(
         self,
-        setup,  # noqa: ANN001 - rcmcal.robot.setup.RobotSetup
+        setup: RobotSetup,
         folder: str = DEFAULT_FOLDER,
         wait: str = "enter",
         timeout_s: float = 0.0,
-        joint_limits=None,  # noqa: ANN001 - rcmcal.robot.limits.JointLimits | None
+        joint_limits: JointLimits | None = None,
     ) -> None:
         if wait not in ("enter", "frames"):
             raise RcmcalError(

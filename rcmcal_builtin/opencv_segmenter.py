@@ -17,11 +17,15 @@ sub-pixel measurement is done later at full resolution (:mod:`rcmcal.vision.obse
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 import rcmcal
 from rcmcal.plugin.specs import SegmenterSpec
+
+if TYPE_CHECKING:
+    from rcmcal.vision.segment import Segmentation
 
 #: Target size of the working subsample (longest side, pixels).
 WORK_SIZE_PX = 600
@@ -270,7 +274,7 @@ class OpenCVSegmenter:
     def __init__(self, work_size_px: int = WORK_SIZE_PX):
         self.work_size_px = work_size_px
 
-    def segment(self, image: np.ndarray):  # noqa: ANN201
+    def segment(self, image: np.ndarray) -> Segmentation:
         from rcmcal.vision.segment import Segmentation
 
         small, k = _reduced(image, self.work_size_px)
@@ -287,7 +291,7 @@ class OpenCVSegmenter:
         rows: tuple[int, int],
         cols: tuple[int, int],
         threshold: float | None = None,
-    ):  # noqa: ANN201
+    ) -> Segmentation:
         """The full frame's segmentation, computed only in a window of its working grid.
 
         ``rows`` and ``cols`` are ``[start, stop)`` ranges of the working grid (the
@@ -346,7 +350,7 @@ def _info(sigma: float, thr: float, level: float) -> dict:
     }
 
 
-def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict):  # noqa: ANN202
+def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict) -> Segmentation:
     """Needle and hub masks from the foreground of a working grid (or a window of it whose
     first sample is the grid's ``corner`` (row, col))."""
     import cv2

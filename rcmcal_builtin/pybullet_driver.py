@@ -23,6 +23,7 @@ import math
 import os
 import tempfile
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,10 @@ from rcmcal.drivers.options import DriverOption
 from rcmcal.errors import ManeuverError, RcmcalError
 from rcmcal.io import quiet_fd
 from rcmcal.plugin.driver_specs import RobotDriverSpec
+
+if TYPE_CHECKING:
+    from rcmcal.robot.limits import JointLimits
+    from rcmcal.robot.setup import RobotSetup
 
 #: PyBullet's default physics step, s.
 TIME_STEP_S = 1.0 / 240.0
@@ -63,14 +68,14 @@ class PyBulletRobot:
 
     def __init__(
         self,
-        setup,  # noqa: ANN001 - rcmcal.robot.setup.RobotSetup
+        setup: RobotSetup,
         seed: int | None = None,
         urdf: str | None = None,
         max_tracking_deg: float = 0.5,
         max_tracking_mm: float = 0.5,
         max_model_mismatch_mm: float = 0.01,
         gravity: bool = False,
-        joint_limits=None,  # noqa: ANN001 - rcmcal.robot.limits.JointLimits | None
+        joint_limits: JointLimits | None = None,
     ) -> None:
         from rcmcal.robot.model import RobotModel
 

@@ -42,11 +42,14 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rcmcal.errors import RcmcalError
+
+if TYPE_CHECKING:
+    from rcmcal.robot.model import RobotModel
 
 #: Margin kept below a joint's acceleration limit when a maneuver's timing is stretched.
 ACCELERATION_MARGIN = 1.05
@@ -114,21 +117,21 @@ class JointLimits:
             f"{self.source} and {other.source}",
         )
 
-    def velocities(self, model) -> np.ndarray:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+    def velocities(self, model: RobotModel) -> np.ndarray:
         """Velocity limit per joint of ``model.joint_names``: the URDF's or these, the smaller."""
         return np.minimum(model.velocity_limits, self._on_model(model, self.max_velocity))
 
-    def accelerations(self, model) -> np.ndarray:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+    def accelerations(self, model: RobotModel) -> np.ndarray:
         """Acceleration limit per joint of ``model.joint_names`` (infinite where none)."""
         return self._on_model(model, self.max_acceleration)
 
-    def check(self, model) -> JointLimits:  # noqa: ANN001 - rcmcal.robot.model.RobotModel
+    def check(self, model: RobotModel) -> JointLimits:
         """Raise :class:`JointLimitsError` for a joint name the robot's URDF does not have."""
         self._on_model(model, self.max_velocity)
         self._on_model(model, self.max_acceleration)
         return self
 
-    def _on_model(self, model, limits: Mapping[str, float]) -> np.ndarray:  # noqa: ANN001
+    def _on_model(self, model: RobotModel, limits: Mapping[str, float]) -> np.ndarray:
         by_name = {j.name: j for j in model.all_joints}
         values = np.full(len(model.joint_names), math.inf)
         for name, value in limits.items():

@@ -18,9 +18,13 @@ import logging
 import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.errors import RcmcalError
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 #: Chunks submitted per worker before the first one returns.
 IN_FLIGHT_PER_WORKER = 3
@@ -43,7 +47,7 @@ QUIET = {
 }
 
 
-def _import_distributed():  # noqa: ANN202
+def _import_distributed() -> ModuleType:
     try:
         import distributed
     except ImportError:
@@ -55,11 +59,11 @@ def _import_distributed():  # noqa: ANN202
     return distributed
 
 
-def _client_class(distributed):  # noqa: ANN001, ANN202
+def _client_class(distributed: ModuleType) -> type[Client]:
     class QuietClient(distributed.Client):
         """A Client whose failed start leaves nothing to close (no 10 s wait at exit)."""
 
-        def __init__(self, *args, **kwargs):  # noqa: ANN002, ANN003
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
             try:
                 super().__init__(*args, **kwargs)
             except BaseException:

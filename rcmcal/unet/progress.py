@@ -5,12 +5,15 @@ from __future__ import annotations
 import math
 import sys
 import time
+from typing import TextIO
 
 
 class ProgressBar:
     """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
 
-    def __init__(self, total: int, label: str = "", stream=None, width: int = 28):  # noqa: ANN001
+    def __init__(
+        self, total: int, label: str = "", stream: TextIO | None = None, width: int = 28
+    ) -> None:
         self.total, self.label, self.width = max(int(total), 1), label, width
         self.stream = stream or sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pytest
@@ -22,6 +23,9 @@ from rcmcal.errors import RcmcalError
 from rcmcal.plugin.driver_specs import RobotDriverSpec
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.testing import registry_with
+
+if TYPE_CHECKING:
+    from rcmcal.robot.setup import RobotSetup
 
 
 @pytest.fixture(scope="module")
@@ -256,7 +260,7 @@ class _WatchedTcpRobot(TcpRobot):
     """The TCP driver with what rcmcal's simulated cameras render: the robot that moves (here the
     nominal model: the fake controller reaches what it is told) and the states it reached."""
 
-    def __init__(self, setup, **options) -> None:  # noqa: ANN001
+    def __init__(self, setup: RobotSetup, **options: Any) -> None:
         super().__init__(setup, **options)
         self.physical = setup.model
 
@@ -264,7 +268,7 @@ class _WatchedTcpRobot(TcpRobot):
 class _WatchedPlugin:
     @staticmethod
     @rcmcal.hookimpl
-    def rcmcal_robot_drivers():  # noqa: ANN205
+    def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
         return [
             RobotDriverSpec(
                 name="example-tcp-watched",

@@ -9,11 +9,16 @@ import argparse
 import importlib.util
 import shlex
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import count, fraction, integer, positive, seed
 from rcmcal.errors import RcmcalError
 from rcmcal.io import atomic_write_text, check_outputs, print_json, to_json_text
+
+if TYPE_CHECKING:
+    from rcmcal.unet.training import TrainResult
 
 INSTALL_HINT = "pip install 'rcmcal[unet]'"
 #: IoU below which a warning says the weights are probably not good enough.
@@ -102,7 +107,7 @@ def _command_line(args: argparse.Namespace) -> str:
     return " ".join(shlex.quote(p) for p in parts)
 
 
-def _progress(label: str):  # noqa: ANN202
+def _progress(label: str) -> Callable[[int, int], None]:
     from rcmcal.unet.progress import ProgressBar
 
     state: dict = {}
@@ -227,7 +232,9 @@ def _samples(args: argparse.Namespace) -> tuple[list, list, list[str]]:
     return train_set, val_set, sources
 
 
-def _meta(args: argparse.Namespace, result, sources: list[str], init) -> dict:  # noqa: ANN001
+def _meta(
+    args: argparse.Namespace, result: TrainResult, sources: list[str], init: Path | str | None
+) -> dict:
     """What the weights' JSON sidecar records: command, data, scores, timing."""
     from rcmcal.unet import training as T
 
@@ -248,7 +255,9 @@ def _meta(args: argparse.Namespace, result, sources: list[str], init) -> dict:  
     }
 
 
-def _report(args: argparse.Namespace, result, meta: dict, out: Path, checkpoint: str) -> None:  # noqa: ANN001
+def _report(
+    args: argparse.Namespace, result: TrainResult, meta: dict, out: Path, checkpoint: str
+) -> None:
     doc = {"output": str(out), "checkpoint": checkpoint, **meta}
     if args.json:
         print_json(doc)

@@ -23,6 +23,8 @@ from hypothesis import strategies as st
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
 from rcmcal.analysis.protocol import Protocol, ProtocolError, build_protocol, dump_yaml
 
+pytestmark = pytest.mark.slow
+
 #: Keys the loader requires (dropping one must be refused); the others have defaults.
 REQUIRED = {
     "format_version", "robot", "urdf_checksum", "dof", "tip_frame", "rcm_distance_mm",

@@ -125,6 +125,7 @@ def test_not_yaml_is_refused(tmp_path):
         load_protocol(bad)
 
 
+@pytest.mark.slow
 def test_plot_writes_figures(tmp_path, run_cli):
     code, _, err = run_cli("protocol", "eye5dof", "--plot", str(tmp_path), "--json")
     assert code == 0

@@ -48,6 +48,7 @@ def run(setup, protocol, perturb, method="gauss-newton", **settings):
     return loop.run(), session
 
 
+@pytest.mark.slow
 def test_paper_corrections_come_back(eye5dof, eye_protocol):
     result, session = run(eye5dof, eye_protocol, PAPER_CORRECTIONS)
     assert result.converged
@@ -58,6 +59,7 @@ def test_paper_corrections_come_back(eye5dof, eye_protocol):
         assert abs(result.software.values[name] - truth.values[name]) < 0.05e-3, alias
 
 
+@pytest.mark.slow
 def test_vs060_random_assembly_converges_in_one_update(vs060, vs_protocol):
     session = SimulatedSession(
         vs060, {"joint_6.z": 1.7e-3, "holder_d6.x": -2.2e-3, "holder_d7.y": 2.9e-3}, FAST_CAMERA
@@ -66,6 +68,7 @@ def test_vs060_random_assembly_converges_in_one_update(vs060, vs_protocol):
     assert result.converged and result.maneuvers == {"xz": 2, "yz": 2}
 
 
+@pytest.mark.slow
 def test_rules_method_converges_plane_by_plane(eye5dof, eye_protocol):
     result, _ = run(eye5dof, eye_protocol, PAPER_CORRECTIONS, method="rules")
     assert result.converged
@@ -84,6 +87,7 @@ def scaled_gains(protocol, factor):
     return dataclasses.replace(protocol, steps=steps)
 
 
+@pytest.mark.slow
 def test_wrong_gains_stop_the_loop(eye5dof, eye_protocol):
     bad = scaled_gains(eye_protocol, -3)
     result, _ = run(eye5dof, bad, "d5=1.0", method="rules", max_step_mm=50.0)
@@ -123,6 +127,7 @@ def fast_protocol_file(tmp_path_factory, eye5dof):
     return path
 
 
+@pytest.mark.slow
 def test_cli_calibrate_json_urdf_and_report(tmp_path, cli, fast_protocol_file):
     out_urdf, report = tmp_path / "cal.urdf", tmp_path / "report.html"
     res = cli(
@@ -161,6 +166,7 @@ def test_cli_calibrate_json_urdf_and_report(tmp_path, cli, fast_protocol_file):
     assert text.count("data:image/png;base64,") == 2  # before/after figure per plane
 
 
+@pytest.mark.slow
 def test_cli_not_converged_exits_1(tmp_path, cli, fast_protocol_file):
     target = tmp_path / "cal.urdf"
     res = cli(
@@ -229,6 +235,7 @@ def test_update_command_from_evaluate_results(tmp_path, cli, fast_protocol_file,
     assert RobotModel.load(out).values["l2.y"] == pytest.approx(0.04758, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_error_outside_the_instrument_parameters_is_reported(eye5dof, eye_protocol):
     """o1 is not an instrument parameter: XZ position sees d5 + o1, XY sees d5 alone, so the
     best fit splits the error and the loop says it cannot explain the measurements."""

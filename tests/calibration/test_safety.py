@@ -62,6 +62,7 @@ def assert_safe(before: RobotModel, after: RobotModel, bounds: StepBounds, allow
             assert abs(change) <= bounds.limit(before, name) + 1e-9, (name, change)
 
 
+@pytest.mark.slow
 @settings(max_examples=1500, deadline=None, suppress_health_check=FIXTURES)
 @given(
     changes=st.dictionaries(
@@ -93,6 +94,7 @@ def hostile_protocol(protocol, gains, extra):
     return dataclasses.replace(protocol, steps=tuple(steps))
 
 
+@pytest.mark.slow
 @settings(max_examples=1500, deadline=None, suppress_health_check=FIXTURES)
 @given(
     gains=st.lists(hostile, min_size=2, max_size=2),
@@ -112,6 +114,7 @@ def test_rules_updates_never_leave_the_envelope(eye5dof, protocol, gains, errors
     assert_safe(eye5dof.model, after, bounds, allowed)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=FIXTURES)
 @given(
     errors=st.lists(st.tuples(st.one_of(hostile, plausible), plausible), min_size=2, max_size=2),
@@ -152,6 +155,7 @@ def protocol_file(tmp_path_factory, protocol):
     return path
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=FIXTURES)
 @given(
     rcm=st.one_of(hostile, plausible),

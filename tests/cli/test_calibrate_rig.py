@@ -10,6 +10,7 @@ SMALL = ["--width", "2000", "--height", "1500", "--pixel-size-mm", "0.032"]
 SMALL_CAMERA = "{driver: sim, options: {width: 2000, height: 1500, pixel_size_mm: 0.032}}"
 
 
+@pytest.mark.slow
 def test_a_rig_file_drives_the_loop(cli, tmp_path):
     pytest.importorskip("pybullet")
     rig = tmp_path / "rig.yaml"
@@ -30,6 +31,7 @@ def test_a_rig_file_drives_the_loop(cli, tmp_path):
     assert out.is_file()
 
 
+@pytest.mark.slow
 def test_the_dry_run_replaces_the_rigs_drivers(cli, tmp_path):
     pytest.importorskip("pybullet")
     rig = tmp_path / "rig.yaml"
@@ -80,6 +82,7 @@ def test_a_missing_camera_stops_before_the_robot_moves(cli, tmp_path):
     assert result.code == 2 and len(result.err_lines) == 1
 
 
+@pytest.mark.slow
 def test_the_default_simulator_is_the_sim_driver_session(cli):
     """The two driver kinds (sim robot + sim cameras) and the legacy ``--driver sim`` session
     are the same simulator: the same frames, the same measurements, the same updates."""
@@ -160,6 +163,7 @@ def test_a_misspelt_plane_in_the_flags_gets_a_did_you_mean(cli, tmp_path):
     assert result.code == 2 and "no plane 'zx'" in result.err and "did you mean xz?" in result.err
 
 
+@pytest.mark.slow
 def test_the_dry_run_alone_fills_the_planes_with_simulated_cameras(cli, tmp_path):
     pytest.importorskip("pybullet")
     rig = _rig_file(tmp_path, "{xz: {driver: basler, options: {serial: '40012345'}}}")

@@ -81,6 +81,7 @@ def test_bad_input_exits_2_with_one_line(argv, message, cli):
     assert "Traceback" not in result.err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "content, message",
     [
@@ -111,6 +112,7 @@ def test_too_few_joints(tmp_path, cli):
     assert code == 2 and "at least 5" in err
 
 
+@pytest.mark.slow
 def test_commands_do_not_import_torch():
     code = (
         "import sys, contextlib, io\n"
@@ -125,6 +127,7 @@ def test_commands_do_not_import_torch():
     assert done.returncode == 0, done.stderr
 
 
+@pytest.mark.slow
 def test_sigterm_ends_a_run_like_ctrl_c_and_leaves_nothing(tmp_path):
     import signal
 

@@ -129,6 +129,7 @@ def test_every_decision_is_marked_for_the_author(scaffolded):
     assert len(result.todos) == 8
 
 
+@pytest.mark.slow
 def test_the_generated_code_is_lint_clean(scaffolded):
     ruff = shutil.which("ruff") or shutil.which("ruff", path=str(Path(sys.executable).parent))
     if ruff is None:
@@ -366,6 +367,7 @@ def _build_installed(tmp_path_factory) -> tuple[CleanEnv, Path]:  # noqa: ANN001
     return env, work
 
 
+@pytest.mark.slow
 def test_the_installed_plugin_appears_in_rcmcal_robots(installed):
     env, work = installed
     done = env.rcmcal("robots", "--json", cwd=work)
@@ -379,6 +381,7 @@ def test_the_installed_plugin_appears_in_rcmcal_robots(installed):
     assert "broken on purpose" in done.stderr and "Traceback" not in done.stderr
 
 
+@pytest.mark.slow
 def test_the_broken_plugin_is_reported_and_skipped(installed):
     env, work = installed
     done = env.rcmcal("plugins", "--json", cwd=work)
@@ -394,6 +397,7 @@ def test_the_broken_plugin_is_reported_and_skipped(installed):
     assert table.returncode == 0 and "failed: ImportError" in table.stdout
 
 
+@pytest.mark.slow
 def test_every_command_still_works_beside_the_broken_plugin(installed):
     env, work = installed
     done = env.rcmcal("--help", cwd=work)
@@ -422,6 +426,7 @@ def test_every_command_still_works_beside_the_broken_plugin(installed):
     assert trajectory.returncode == 0, trajectory.stderr
 
 
+@pytest.mark.slow
 def test_rcmcal_protocol_and_the_maneuver_on_the_installed_plugin(installed):
     env, work = installed
     help_text = env.rcmcal("--help", cwd=work).stdout
@@ -438,6 +443,7 @@ def test_rcmcal_protocol_and_the_maneuver_on_the_installed_plugin(installed):
         assert done.returncode == 0, done.stderr
 
 
+@pytest.mark.slow
 def test_the_scaffolded_tests_pass_in_the_clean_environment(installed):
     env, work = installed
     done = subprocess.run(
@@ -451,6 +457,7 @@ def test_the_scaffolded_tests_pass_in_the_clean_environment(installed):
     assert " 2 passed" in done.stdout, done.stdout
 
 
+@pytest.mark.slow
 def test_the_public_urdf_is_not_ours():
     urdf = public_urdf()
     text = urdf.read_text()
@@ -460,6 +467,7 @@ def test_the_public_urdf_is_not_ours():
 # -- hostile names: data, never code -------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_hostile_urdf_names_are_data_not_code(tmp_path, cli, monkeypatch):
     from tests.hostile_inputs import hostile_names, hostile_urdf
 

@@ -118,6 +118,7 @@ def _write_video(folder: Path, path: Path) -> None:
     writer.release()
 
 
+@pytest.mark.slow
 def test_opencv_video_measures_like_the_folder(cli, maneuver_dir, tmp_path):
     video = tmp_path / "maneuver.mkv"
     _write_video(maneuver_dir, video)
@@ -142,6 +143,7 @@ def test_opencv_video_measures_like_the_folder(cli, maneuver_dir, tmp_path):
     assert _measure(out) == pytest.approx(_measure(maneuver_dir), abs=1e-9)
 
 
+@pytest.mark.slow
 def test_opencv_image_pattern_and_short_source(cli, maneuver_dir, tmp_path):
     pattern = str(maneuver_dir / "frame_%04d.png")
     out = tmp_path / "pattern"
@@ -193,6 +195,7 @@ def test_opencv_bad_input_is_one_line(cli, tmp_path, argv, message):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_record_refuses_a_folder_with_files(cli, maneuver_dir):
     pattern = str(maneuver_dir / "frame_%04d.png")
     result = cli(
@@ -254,6 +257,7 @@ def _replay_pfs(tmp_path: Path, folder: Path, width: int = 1600, height: int = 1
     return pfs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("trigger", ["software", "off"])
 def test_basler_emulation_measures_like_the_folder(maneuver_dir, tmp_path, trigger):
     pfs = _replay_pfs(tmp_path, maneuver_dir)
@@ -280,6 +284,7 @@ def test_basler_emulation_measures_like_the_folder(maneuver_dir, tmp_path, trigg
     assert _measure(out) == pytest.approx(_measure(maneuver_dir), abs=1e-9)
 
 
+@pytest.mark.slow
 def test_basler_wrong_serial_and_no_camera_are_one_line(tmp_path):
     out = tmp_path / "out"
     wrong = _rcmcal(
@@ -312,6 +317,7 @@ def test_basler_wrong_serial_and_no_camera_are_one_line(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_basler_two_cameras_need_a_serial(tmp_path):
     done = _rcmcal(
         "record", "--camera-driver", "basler", "--frames", "1", "-o", tmp_path / "o", cameras=2
@@ -319,6 +325,7 @@ def test_basler_two_cameras_need_a_serial(tmp_path):
     assert done.returncode == 2 and "give serial=" in done.stderr
 
 
+@pytest.mark.slow
 def test_basler_timeout_names_the_serial(maneuver_dir, tmp_path):
     pfs = _replay_pfs(tmp_path, maneuver_dir)
     done = _rcmcal(
@@ -344,6 +351,7 @@ def test_basler_timeout_names_the_serial(maneuver_dir, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_basler_pixel_formats(maneuver_dir, tmp_path):
     """BayerRG8 and RGB8 arrive as BGR through pylon's converter; Mono8 as gray."""
     from rcmcal_builtin.basler_camera import BaslerCamera

@@ -119,6 +119,7 @@ def _interrupt_when_stalled(process: subprocess.Popen, signum: int) -> str:
     return "".join(seen) + rest
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_an_interrupt_keeps_the_frames_grabbed_and_writes_nothing_else(
     plugin_path, tmp_path, signum, cli
@@ -189,6 +190,7 @@ def _measure_first_frames_in_process(count: int) -> dict:
     )
 
 
+@pytest.mark.slow
 def test_without_an_output_the_frames_are_not_kept_and_it_says_so(plugin_path, tmp_path):
     process = _start(plugin_path)
     err = _interrupt_when_stalled(process, signal.SIGINT)
@@ -201,6 +203,7 @@ def test_without_an_output_the_frames_are_not_kept_and_it_says_so(plugin_path, t
     assert lines[-1] == "rcmcal: interrupted"
 
 
+@pytest.mark.slow
 def test_keep_frames_names_the_folder(plugin_path, tmp_path):
     folder = tmp_path / "kept"
     folder.mkdir()  # an empty folder is fine

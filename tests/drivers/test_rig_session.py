@@ -20,6 +20,7 @@ def _sim_cameras(setup, **options):
     return {p.name: CameraChoice("sim", {**SMALL, **options}) for p in setup.plane_specs}
 
 
+@pytest.mark.slow
 def test_sim_robot_and_sim_cameras_calibrate(eye5dof):
     from rcmcal.analysis.analyzer import analyse
     from rcmcal.analysis.protocol import build_protocol
@@ -37,6 +38,7 @@ def test_sim_robot_and_sim_cameras_calibrate(eye5dof):
         assert truth.values[name] != eye5dof.model.values[name]
 
 
+@pytest.mark.slow
 def test_the_dry_run_robot_feeds_the_sim_cameras(eye5dof):
     pytest.importorskip("pybullet")
     source = build_rig_measurement(
@@ -135,6 +137,7 @@ def test_the_sim_camera_needs_a_simulated_robot(eye5dof):
         SimCamera(eye5dof, "xz", _Robot())
 
 
+@pytest.mark.slow
 def test_the_dry_run_calibrates_like_the_sim_robot(eye5dof):
     """The issue's bar: ``--robot-driver pybullet`` converges like ``sim`` on the same drawn
     assembly (seed), with the physics' tracking lag in the frames."""

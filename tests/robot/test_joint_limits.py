@@ -409,6 +409,7 @@ def test_an_unknown_robot_context_is_refused():
 SMALL = ("--width", "640", "--height", "480", "--pixel-size-mm", "0.1")
 
 
+@pytest.mark.slow
 def test_calibrate_slows_every_maneuver_to_fit_and_converges(cli, tmp_path, monkeypatch):
     """The loop commands slowed maneuvers: the sim robot, which refuses anything beyond the
     limits, runs them all, and the calibration converges as without limits."""
@@ -431,6 +432,7 @@ def test_calibrate_slows_every_maneuver_to_fit_and_converges(cli, tmp_path, monk
     assert all(duration > 8.0 * 1.5 for duration, _ in seen)  # 8 s as planned, ~2.3 x slower
 
 
+@pytest.mark.slow
 def test_a_rig_file_names_the_joint_limits(cli, tmp_path, monkeypatch):
     from rcmcal.calibration import loop as loop_module
 
@@ -563,6 +565,7 @@ def test_joint_limits_need_the_robot_and_camera_drivers(cli, tmp_path):
     assert result.code == 2 and "not both" in result.err
 
 
+@pytest.mark.slow
 def test_the_dry_run_runs_the_slowed_maneuvers_with_the_rigs_limits(cli, tmp_path, monkeypatch):
     pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
     from rcmcal_builtin.pybullet_driver import PyBulletRobot

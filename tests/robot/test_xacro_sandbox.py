@@ -111,6 +111,7 @@ def test_a_file_in_a_package_path_given_is_read(tmp_path, cli):
     assert b'name="my_tip"' in expand_xacro(path, package_paths=(str(data),))
 
 
+@pytest.mark.slow
 def test_a_huge_power_stops_at_the_time_limit(tmp_path, cli):
     started = time.monotonic()
     err = refused(cli, hostile(tmp_path, '<link name="${10**10**8}"/>'))
@@ -130,6 +131,7 @@ def test_expression_check():
             check_expression(text)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "path, args, robot",
     [

@@ -10,6 +10,7 @@ import pytest
 SMALL = ["--frames", "41", "--width", "400", "--height", "300", "--pixel-size-mm", "0.2"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "plane, perturb",
     [("xz", "d5=2,o2=1")],
@@ -114,6 +115,7 @@ def test_a_disk_that_fills_mid_simulate_leaves_nothing(tmp_path, cli, monkeypatc
     assert len(written) == 4 and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_tilted_distorted_pinhole_is_measured_through_its_camera_file(cli, tmp_path):
     """simulate writes the true camera file beside the frames; evaluate through it removes the
     perspective and lens errors that the single pixel size leaves."""

@@ -81,6 +81,7 @@ def render_study(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_render_sample_equals_the_calibrate_run_of_its_replay(cli, render_study):
     out = render_study
     [row] = ResultStore(out).read_rows()
@@ -99,6 +100,7 @@ def test_render_sample_equals_the_calibrate_run_of_its_replay(cli, render_study)
     assert (out / "replay_5.html").is_file() and (out / "replay_5.urdf").is_file()
 
 
+@pytest.mark.slow
 def test_fast_model_fitted_for_a_camera_agrees_with_its_render(cli, render_study, tmp_path):
     model = Path(__file__).parents[1] / "data" / "fast_model_503x380.yaml"
     r = cli("study", "eye5dof", "--samples", "1", "--seed", "5", "-o", tmp_path / "fast",
@@ -118,6 +120,7 @@ def test_fast_model_fitted_for_a_camera_agrees_with_its_render(cli, render_study
 # -- the command -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_study_writes_rows_summary_and_report(cli, tmp_path):
     r = cli("study", "eye5dof", "--samples", "4", "-o", tmp_path / "s", "--json")
     assert r.code == 0, r.err
@@ -139,6 +142,7 @@ def test_study_writes_rows_summary_and_report(cli, tmp_path):
     assert json.loads((tmp_path / "s" / "summary.json").read_text())["samples"] == 4
 
 
+@pytest.mark.slow
 def test_study_on_an_external_scheduler(cli, tmp_path):
     from distributed import LocalCluster
 
@@ -157,6 +161,7 @@ def test_study_on_an_external_scheduler(cli, tmp_path):
     assert len(ResultStore(tmp_path / "s").read_rows()) == 3
 
 
+@pytest.mark.slow
 def test_resume_after_a_kill_loses_nothing_on_disk(cli, tmp_path):
     out = tmp_path / "killed"
     argv = [
@@ -241,6 +246,7 @@ def test_unreachable_scheduler_names_its_address(cli, tmp_path):
     _one_line_error(r, address)
 
 
+@pytest.mark.slow
 def test_resume_refuses_another_protocol_or_robot(cli, tmp_path):
     out = tmp_path / "s"
     assert cli("study", "eye5dof", "--samples", "1", "-o", out, "--json").code == 0
@@ -327,6 +333,7 @@ def test_stop_reasons_map_to_causes():
     )
 
 
+@pytest.mark.slow
 def test_dask_is_imported_only_by_a_study():
     code = (
         "import sys, rcmcal.cli.main; rcmcal.cli.main.build_parser(); "

@@ -35,6 +35,7 @@ def test_map_chunks_keeps_a_bounded_window_in_flight_and_returns_every_seed():
     assert len(window) == 100
 
 
+@pytest.mark.slow
 def test_warm_up_runs_once_on_every_worker_process():
     with Executor(workers=2) as executor:
         found = executor.warm_up(_where, "warm")

@@ -94,6 +94,7 @@ def test_columnar_summary_equals_the_row_dict_summary(tmp_path, n, failures):
     assert len(new["worst"]) == 5
 
 
+@pytest.mark.slow
 def test_columnar_report_equals_the_row_dict_report(tmp_path):
     store = _store(tmp_path, synthetic_rows(200, seed=3))
     wanted = range(200)

@@ -61,6 +61,7 @@ P.default_registry = lambda: registry
 # ---- torch stays out -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_rcmcal_and_other_commands_never_import_torch() -> None:
     r = _run(
         """
@@ -79,6 +80,7 @@ def test_rcmcal_and_other_commands_never_import_torch() -> None:
     assert "ok" in r.stdout
 
 
+@pytest.mark.slow
 def test_missing_torch_listed_unavailable_with_install_hint() -> None:
     r = _run(
         HIDE_TORCH
@@ -118,6 +120,7 @@ def test_missing_torch_listed_unavailable_with_install_hint() -> None:
     assert "Traceback" not in r.stdout + r.stderr
 
 
+@pytest.mark.slow
 def test_factory_with_broken_torch_says_how_to_install() -> None:
     r = _run(
         HIDE_TORCH
@@ -134,6 +137,7 @@ except RcmcalError as exc:
     assert "rcmcal[unet]" in r.stdout
 
 
+@pytest.mark.slow
 def test_write_dataset_without_torch(tmp_path: Path) -> None:
     r = _run(
         HIDE_TORCH
@@ -242,6 +246,7 @@ def _tiny_sets(n_train: int = 6, n_val: int = 2):  # noqa: ANN202
     return synthetic_set(n_train, 5), synthetic_set(n_val, 6)
 
 
+@pytest.mark.slow
 def test_tiny_training_run_checkpoints_and_resumes(tmp_path: Path) -> None:
     pytest.importorskip("torch")
     import torch
@@ -283,6 +288,7 @@ def test_tiny_training_run_checkpoints_and_resumes(tmp_path: Path) -> None:
     assert np.array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_train_command_tiny(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     pytest.importorskip("torch")
     from rcmcal.cli.main import main
@@ -321,6 +327,7 @@ def test_train_command_tiny(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
     assert json.loads(Path(f"{out}.json").read_text())["command"] == doc["command"]
 
 
+@pytest.mark.slow
 def test_train_command_on_a_dataset_folder(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     pytest.importorskip("torch")
     from rcmcal.cli.main import main
@@ -391,6 +398,7 @@ def test_plugin_registers_and_builds_the_segmenter(unet) -> None:  # noqa: ANN00
     assert callable(seg.segment) and seg.weights_path == WEIGHTS
 
 
+@pytest.mark.slow
 def test_full_resolution_frame_measured_sub_pixel(unet) -> None:  # noqa: ANN001
     from rcmcal.sim.render import LOOKS, NeedleRenderer
     from rcmcal.vision.camera import Plane, plane_camera, plane_to_pixels
@@ -424,6 +432,7 @@ def test_blank_and_bad_frames(unet) -> None:  # noqa: ANN001
         unet.segment(np.zeros((4, 4, 2), np.uint8))
 
 
+@pytest.mark.slow
 def test_evaluate_with_unet_matches_truth_and_opencv(unet) -> None:  # noqa: ANN001
     from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
     from rcmcal.vision.evaluate import evaluate_frames

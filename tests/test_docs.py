@@ -177,6 +177,7 @@ def _shell_env(tmp_path: Path) -> dict[str, str]:
     return variables
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("doc", DOC_FILES)
 def test_the_shell_commands_of_the_docs_work(doc, tmp_path):
     available = _commands()

@@ -77,6 +77,7 @@ def test_the_example_robot_is_what_its_docstring_says(example):
     assert setup.instrument_parameters == ("holder.z", "holder.y", "holder.x")
 
 
+@pytest.mark.slow
 def test_the_examples_own_tests_pass():
     env = dict(os.environ)
     if not example_installed():
@@ -111,6 +112,7 @@ def test_installed_here_it_is_registered_through_its_entry_point():
     assert info.distribution == "rcmcal-example-arm" and info.hooks == ("rcmcal_robots",)
 
 
+@pytest.mark.slow
 def test_pip_installed_in_a_clean_environment_it_works_through_the_cli(installed):  # noqa: F811
     env, work = installed
     done = env.rcmcal("robots", "--json", cwd=work)

@@ -7,6 +7,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from tests.architecture.imports import LAYERS, ROOT, cycles, graph, layer, modules, upward_imports
 
 
@@ -49,10 +51,12 @@ def _imported_by(*argv: str) -> set[str]:
     return set(json.loads(done.stderr.strip().splitlines()[-1]))
 
 
+@pytest.mark.slow
 def test_help_imports_neither_pinocchio_nor_opencv():
     loaded = _imported_by("--help")
     assert "pinocchio" not in loaded and "cv2" not in loaded
 
 
+@pytest.mark.slow
 def test_robots_imports_no_opencv():
     assert "cv2" not in _imported_by("robots")

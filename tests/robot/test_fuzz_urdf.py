@@ -238,6 +238,7 @@ def test_the_base_arm_is_valid(tmp_path, cli):
     assert (tmp_path / "out.csv").is_file()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 @pytest.mark.parametrize("make", CASES)
 def test_malformed_urdf_is_one_line_exit_2_and_no_file(make, command, tmp_path, cli):

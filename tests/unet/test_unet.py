@@ -365,6 +365,7 @@ def test_shipped_weights_small_and_documented() -> None:
     assert min(meta["held_out_iou"].values()) >= 0.9
 
 
+@pytest.mark.slow
 def test_shipped_weights_meet_the_iou_bar() -> None:
     pytest.importorskip("torch")
     from rcmcal.unet.data import prepare

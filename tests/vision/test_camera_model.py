@@ -174,6 +174,7 @@ def test_fronto_parallel_lensless_camera_gives_the_pixel_size_result():
     assert np.allclose(by_model["rcm_px"], by_px["rcm_px"], atol=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "tilt, shift, off_axis_mm, min_bias_mm",
     [
@@ -214,6 +215,7 @@ def _board_views(cam, n=10, seed=0):
     return [render_checkerboard(cam, R, t, (9, 7), 2e-3, seed=i) for i, (R, t) in enumerate(poses)]
 
 
+@pytest.mark.slow
 def test_calibration_recovers_camera_and_plane_and_measures_through_it():
     cam = _camera(tilt=(6.0, 0.0), corner_shift=-0.01, center=(0.0, 0.0))
     views = _board_views(cam)
@@ -232,6 +234,7 @@ def _displacement(model_or_cam, pts):
     return model_or_cam.undistort_pixels(pts) - pts
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("shift, allowed", [(0.0, {"none", "k1"}), (-0.01, {"k1", "k1 k2"})])
 def test_distortion_model_chosen_by_evidence(shift, allowed):
     """No spurious k2/k3: the implied undistortion is within 0.5 px over the central 80 %."""
@@ -244,6 +247,7 @@ def test_distortion_model_chosen_by_evidence(shift, allowed):
     assert np.max(np.linalg.norm(err, axis=1)) < 0.5
 
 
+@pytest.mark.slow
 def test_parallel_views_are_refused(cli, tmp_path):
     cam = _camera()
     paths = []
@@ -258,6 +262,7 @@ def test_parallel_views_are_refused(cli, tmp_path):
     assert not (tmp_path / "cam.yaml").exists()
 
 
+@pytest.mark.slow
 def test_evaluate_through_a_calibrated_camera_file(cli, tmp_path):
     """Boards and needle through one tilted, distorted camera: camera-calibrate, then evaluate."""
     import json

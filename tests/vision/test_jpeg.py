@@ -27,6 +27,7 @@ def jpeg_dir(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_tracked_folder_is_the_per_frame_result(jpeg_dir, workers):
     full = evaluate_folder(jpeg_dir, track=False, workers=workers, **KW)

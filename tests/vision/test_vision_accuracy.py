@@ -33,6 +33,7 @@ def _check(maneuver, pixel_size_m, width, height, look, seed):
     return result, truth
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "seed, angle_deg, offset_mm, rcm_mm, look",
     [
@@ -55,6 +56,7 @@ def test_half_resolution_accuracy(seed, angle_deg, offset_mm, rcm_mm, look):
     _check(m, 0.032e-3, 2012, 1518, lk, seed)
 
 
+@pytest.mark.slow
 def test_full_resolution_paper_settings():
     m = stage_maneuver(
         needle_angle=np.deg2rad(184.0), rcm_to_tip=0.0195, lateral_offset=-0.9e-3, frames=24
@@ -64,6 +66,7 @@ def test_full_resolution_paper_settings():
     assert result["deviation_std_deg"] < 0.05
 
 
+@pytest.mark.slow
 def test_rotation_stage_validation_scenario():
     """The paper's Fig. 12: +-14 degrees three times about a known point (offset 0)."""
     m = stage_maneuver(

@@ -110,6 +110,7 @@ def _boards(dist, n=8, seed=0):
     return cam, images, truth
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dist", [[0, 0, 0, 0, 0], [-0.12, 0.08, 0.0, 0.0, 0.0]])
 def test_calibration_pixel_size_within_half_percent(dist):
     cam, images, truth = _boards(np.array(dist, float))
@@ -121,6 +122,7 @@ def test_calibration_pixel_size_within_half_percent(dist):
     assert np.allclose(cal.camera.K[:2, :2], cam.K[:2, :2], rtol=0.01)
 
 
+@pytest.mark.slow
 def test_camera_calibrate_cli_writes_a_camera_evaluate_accepts(tmp_path, cli):
     _, images, truth = _boards(np.zeros(5), n=6, seed=3)
     paths = []

@@ -100,6 +100,7 @@ def test_other_formats_and_order(tmp_path, maneuver):
     assert abs(res["deviation_deg"] - truth["deviation_deg"]) < 0.15
 
 
+@pytest.mark.slow
 def test_camera_file_gives_pixel_size(tmp_path, frames_dir, maneuver, cli):
     cam = maneuver[2].with_pixel_size(PX_MM * 1e-3)
     save_camera(
@@ -122,6 +123,7 @@ def test_camera_file_gives_pixel_size(tmp_path, frames_dir, maneuver, cli):
     assert json.loads(out)["rcm_to_tip_mm"] == pytest.approx(ref["rcm_to_tip_mm"], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_camera_undistorts(maneuver):
     """Frames through a distorting lens, evaluated with that lens's camera, stay accurate."""
     m, frames, cam = maneuver
@@ -320,6 +322,7 @@ def test_python_api_rejects_empty():
         evaluate_frames([], pixel_size_mm=0.016, needle_length_mm=35.0)
 
 
+@pytest.mark.slow
 def test_entry_point_subprocess(frames_dir):
     """The installed console script answers with one JSON document (no traceback, no noise)."""
     out = subprocess.run(
@@ -342,6 +345,7 @@ def test_entry_point_subprocess(frames_dir):
     assert KEYS <= set(json.loads(out.stdout))
 
 
+@pytest.mark.slow
 def test_no_track_measures_the_same(frames_dir, cli, monkeypatch):
     from rcmcal.vision.live import LiveTracker
 

@@ -175,6 +175,7 @@ class _Replay:
         return self.px
 
 
+@pytest.mark.slow
 def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
     """The calibration loop's frame measurement tracks the needle by default; the RCM it
     measures on a rendered maneuver is the untracked one, exactly."""

@@ -182,6 +182,7 @@ def recorded(maneuver, tmp_path_factory):
     return frames
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("wait", ["enter", "frames"])
 def test_composes_with_the_rig_measurement(
     eye5dof, maneuver, recorded, tmp_path, monkeypatch, wait

@@ -370,6 +370,7 @@ def test_a_file_named_like_a_registered_robot_is_the_file_with_a_warning(
     assert json.loads(result.out)["robot"] == "test"
 
 
+@pytest.mark.slow
 def test_yourdfpy_agrees_with_the_shipped_and_generated_descriptions(tmp_path):
     for text in (gripper_arm(), humanoid(), parallelogram(True)):
         yourdfpy_check(text.encode(), "generated")
@@ -422,6 +423,7 @@ def test_the_software_urdf_of_a_humanoid_arm_is_read_on_its_chain(tmp_path, cli)
     assert result.code == 0, result.err
 
 
+@pytest.mark.slow
 @needs_xacro
 def test_a_franka_arm_from_its_xacro_gets_its_tcp_7_dof_and_an_identifiable_instrument(cli):
     fr3 = PACKAGES / "franka_description" / "robots" / "fr3" / "fr3.urdf.xacro"

@@ -76,6 +76,7 @@ def test_simulate_refuses_a_folder_with_other_images(tmp_path, cli):
     assert [p.name for p in out.iterdir()] == ["IMG_0001.jpg"]
 
 
+@pytest.mark.slow
 def test_simulate_never_deletes_frames_unasked(tmp_path, cli):
     out = tmp_path / "frames"
     assert cli("simulate", "eye5dof", "--plane", "xz", *SMALL, "-o", out).code == 0

@@ -294,6 +294,7 @@ def test_evaluate_through_a_calibrated_camera_file(cli, tmp_path):
 # ---- thick parts: the hub face seen obliquely --------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("hub_off_axis_mm", [5.0, 10.0, 15.0])
 def test_thick_part_model_removes_the_oblique_face_bias(hub_off_axis_mm):
     """Needle and hub rendered as cylinders in perspective; the hub 5-15 mm off the axis."""

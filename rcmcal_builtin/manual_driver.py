@@ -37,11 +37,16 @@ import select
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
 
 from rcmcal.plugin import DriverOption, RcmcalError, RobotDriverSpec, check_trajectory, hookimpl
+
+if TYPE_CHECKING:
+    from rcmcal.robot.limits import JointLimits
+    from rcmcal.robot.setup import RobotSetup
 
 DEFAULT_FOLDER = "rcmcal-maneuvers"
 #: Decimals of the CSV's joint values (degrees or mm) and times (s).
@@ -78,11 +83,11 @@ class ManualRobot:
 
     def __init__(
         self,
-        setup,  # noqa: ANN001 - rcmcal.robot.setup.RobotSetup
+        setup: RobotSetup,
         folder: str = DEFAULT_FOLDER,
         wait: str = "enter",
         timeout_s: float = 0.0,
-        joint_limits=None,  # noqa: ANN001 - rcmcal.robot.limits.JointLimits | None
+        joint_limits: JointLimits | None = None,
     ) -> None:
         if wait not in ("enter", "frames"):
             raise RcmcalError(

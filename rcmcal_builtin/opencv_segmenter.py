@@ -265,7 +265,7 @@ class OpenCVSegmenter:
     def __init__(self, work_size_px: int = WORK_SIZE_PX):
         self.work_size_px = work_size_px
 
-    def segment(self, image: np.ndarray):  # noqa: ANN201
+    def segment(self, image: np.ndarray) -> Segmentation:
         small, k = _reduced(image, self.work_size_px)
         h, w, _ = small.shape
         bg, level = fit_background(small)
@@ -280,7 +280,7 @@ class OpenCVSegmenter:
         rows: tuple[int, int],
         cols: tuple[int, int],
         threshold: float | None = None,
-    ):  # noqa: ANN201
+    ) -> Segmentation:
         """The full frame's segmentation, computed only in a window of its working grid.
 
         ``rows`` and ``cols`` are ``[start, stop)`` ranges of the working grid (the
@@ -337,7 +337,7 @@ def _info(sigma: float, thr: float, level: float) -> dict:
     }
 
 
-def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict):  # noqa: ANN202
+def _objects(fg: np.ndarray, k: int, corner: tuple[int, int], info: dict) -> Segmentation:
     """Needle and hub masks from the foreground of a working grid (or a window of it whose
     first sample is the grid's ``corner`` (row, col))."""
     import cv2

@@ -23,6 +23,7 @@ import math
 import os
 import tempfile
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,6 +35,10 @@ from rcmcal.plugin import (
     check_trajectory,
     hookimpl,
 )
+
+if TYPE_CHECKING:
+    from rcmcal.robot.limits import JointLimits
+    from rcmcal.robot.setup import RobotSetup
 
 #: PyBullet's default physics step, s.
 TIME_STEP_S = 1.0 / 240.0
@@ -66,14 +71,14 @@ class PyBulletRobot:
 
     def __init__(
         self,
-        setup,  # noqa: ANN001 - rcmcal.robot.setup.RobotSetup
+        setup: RobotSetup,
         seed: int | None = None,
         urdf: str | None = None,
         max_tracking_deg: float = 0.5,
         max_tracking_mm: float = 0.5,
         max_model_mismatch_mm: float = 0.01,
         gravity: bool = False,
-        joint_limits=None,  # noqa: ANN001 - rcmcal.robot.limits.JointLimits | None
+        joint_limits: JointLimits | None = None,
     ) -> None:
         from rcmcal.robot.model import RobotModel
 

@@ -24,6 +24,8 @@ from rcmcal.analysis.analyzer import AnalysisSettings, analyse
 from rcmcal.analysis.protocol import ProtocolError, build_protocol
 from rcmcal.analysis.protocol_io import dump_yaml, parse_protocol, protocol_document
 
+pytestmark = pytest.mark.slow
+
 #: Keys the loader requires (dropping one must be refused); the others have defaults.
 REQUIRED = {
     "format_version", "robot", "urdf_checksum", "dof", "tip_frame", "rcm_distance_mm",

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pytest
@@ -18,6 +19,9 @@ from rcmcal_example_tcp_robot.fake_server import FakeController
 
 from rcmcal.plugin import DriverOptionError, RcmcalError, RobotDriverSpec, hookimpl
 from rcmcal.testing import driver_options, registry_with, robot_setup, sim_rig
+
+if TYPE_CHECKING:
+    from rcmcal.robot.setup import RobotSetup
 
 
 @pytest.fixture(scope="module")
@@ -252,7 +256,7 @@ class _WatchedTcpRobot(TcpRobot):
     """The TCP driver with what rcmcal's simulated cameras render: the robot that moves (here the
     nominal model: the fake controller reaches what it is told) and the states it reached."""
 
-    def __init__(self, setup, **options) -> None:  # noqa: ANN001
+    def __init__(self, setup: RobotSetup, **options: Any) -> None:
         super().__init__(setup, **options)
         self.physical = setup.model
 
@@ -260,7 +264,7 @@ class _WatchedTcpRobot(TcpRobot):
 class _WatchedPlugin:
     @staticmethod
     @hookimpl
-    def rcmcal_robot_drivers():  # noqa: ANN205
+    def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
         return [
             RobotDriverSpec(
                 name="example-tcp-watched",

@@ -45,8 +45,7 @@ import yaml
 from rcmcal.plugin import DriverOption, RcmcalError, RobotDriverSpec, check_trajectory, hookimpl
 
 if TYPE_CHECKING:
-    from rcmcal.robot.limits import JointLimits
-    from rcmcal.robot.setup import RobotSetup
+    from rcmcal.plugin import JointLimits, RobotSetup
 
 DEFAULT_FOLDER = "rcmcal-maneuvers"
 #: Decimals of the CSV's joint values (degrees or mm) and times (s).

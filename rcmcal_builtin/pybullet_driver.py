@@ -37,8 +37,7 @@ from rcmcal.plugin import (
 )
 
 if TYPE_CHECKING:
-    from rcmcal.robot.limits import JointLimits
-    from rcmcal.robot.setup import RobotSetup
+    from rcmcal.plugin import JointLimits, RobotSetup
 
 #: PyBullet's default physics step, s.
 TIME_STEP_S = 1.0 / 240.0

@@ -59,6 +59,7 @@ from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec, SegmenterSpec
 from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.model import shipped_urdf
 from rcmcal.robot.rcm import check_trajectory
+from rcmcal.robot.setup import RobotSetup
 from rcmcal.robot.spec import RobotSpec
 from rcmcal.vision.segment import Segmentation, SegmentationError, Segmenter
 
@@ -76,6 +77,7 @@ __all__ = [
     "RcmcalError",
     "RobotDriver",
     "RobotDriverSpec",
+    "RobotSetup",
     "RobotSpec",
     "Segmentation",
     "SegmentationError",

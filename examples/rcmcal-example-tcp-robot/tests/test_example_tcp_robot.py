@@ -21,7 +21,7 @@ from rcmcal.plugin import DriverOptionError, RcmcalError, RobotDriverSpec, hooki
 from rcmcal.testing import driver_options, registry_with, robot_setup, sim_rig
 
 if TYPE_CHECKING:
-    from rcmcal.robot.setup import RobotSetup
+    from rcmcal.plugin import RobotSetup
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,8 @@ file (``pfs``, saved by pylon Viewer) and then from the explicit options, which 
 formats Mono8 (gray), BayerRG8 and RGB8 (converted to BGR by pylon's own converter) are
 handled. ``trigger``: ``off`` free-runs, ``software`` triggers each frame from rcmcal,
 ``hardware`` waits for ``trigger_line`` (the robot controller fires it). Every frame keeps the
-camera's timestamp (``camera_time_s``; ticks of 1 ns on USB3 cameras).
+camera's timestamp (``camera_time_s``; ticks of 1 ns on USB3 cameras). The frames arrive
+through :class:`~rcmcal.drivers.frames.BackgroundCapture` (a grab thread, a live camera).
 
 pylon's camera emulation (``PYLON_CAMEMU=N``) serves CI: a ``pfs`` with ``ImageFilename`` and
 ``ImageFileMode On`` replays a folder of images through the real pylon runtime.
@@ -14,6 +15,8 @@ pylon's camera emulation (``PYLON_CAMEMU=N``) serves CI: a ``pfs`` with ``ImageF
 from __future__ import annotations
 
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import rcmcal
 from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
@@ -85,7 +88,7 @@ class BaslerCamera(BackgroundCapture):
         self._converter.OutputPixelFormat = pylon.PixelType_BGR8packed
         self._count = 0
 
-    def _configure(self, pylon) -> None:  # noqa: ANN001 - the pypylon module
+    def _configure(self, pylon: ModuleType) -> None:
         camera = self._camera
         if self.pfs:
             pylon.FeaturePersistence.Load(self.pfs, camera.GetNodeMap(), True)
@@ -144,7 +147,8 @@ class BaslerCamera(BackgroundCapture):
             raise CameraError(f"{self.label}: {_first_line(exc)}") from None
         return frames
 
-    def _frame(self, result, timeout_ms: int) -> Frame:  # noqa: ANN001 - pylon GrabResult
+    def _frame(self, result: Any, timeout_ms: int) -> Frame:
+        """The frame of a pylon ``GrabResult`` (released here)."""
         if result is None or not result.IsValid():
             raise CameraError(f"{self.label}: no frame within {timeout_ms / 1e3:g} s")
         try:
@@ -171,7 +175,8 @@ def _mono_types() -> set:
     }
 
 
-def _find_device(pylon, serial: str | None):  # noqa: ANN001, ANN202 - pypylon objects
+def _find_device(pylon: ModuleType, serial: str | None) -> Any:
+    """The pylon ``DeviceInfo`` of the camera with ``serial`` (None: the only one)."""
     devices = list(pylon.TlFactory.GetInstance().EnumerateDevices())
     if not devices:
         raise CameraError(
@@ -190,7 +195,8 @@ def _find_device(pylon, serial: str | None):  # noqa: ANN001, ANN202 - pypylon o
     raise CameraError(f"no Basler camera with serial {serial} (found: {found})")
 
 
-def _set_first(camera, names: tuple[str, ...], value: float) -> None:  # noqa: ANN001
+def _set_first(camera: Any, names: tuple[str, ...], value: float) -> None:
+    """Set the first of the features ``names`` the pylon ``InstantCamera`` has."""
     nodemap = camera.GetNodeMap()
     for name in names:
         node = nodemap.GetNode(name)

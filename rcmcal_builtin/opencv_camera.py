@@ -3,13 +3,16 @@
 ``source`` is a device index (``0``), a video file, an image-sequence pattern
 (``frames/img_%04d.png``) or a stream URL (``rtsp://...``, ``http://...``). Each frame gets the
 host's arrival time and, for files and streams that carry one, the media timestamp
-(``CAP_PROP_POS_MSEC``) as its camera time.
+(``CAP_PROP_POS_MSEC``) as its camera time. A device or a stream is live (a grab thread keeps
+up with it); a file or a pattern is read as its frames are consumed, a few ahead.
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+
+import numpy as np
 
 import rcmcal
 from rcmcal.drivers.frames import BackgroundCapture, CameraError, Frame, now_s
@@ -43,6 +46,12 @@ class OpenCVCamera(BackgroundCapture):
         self.timeout_s = timeout_s
         self._capture = None
         self._count = 0
+
+    @property
+    def live(self) -> bool:
+        """A device index or a stream URL (True), not a file or an image pattern."""
+        text = self.source.strip()
+        return text.isdigit() or "://" in text
 
     def _target(self) -> int | str:
         text = self.source.strip()
@@ -93,7 +102,7 @@ class OpenCVCamera(BackgroundCapture):
         return frames
 
 
-def _is_gray(image) -> bool:  # noqa: ANN001 - numpy array
+def _is_gray(image: np.ndarray) -> bool:
     """True when a 3-channel image carries one gray channel three times (most gray files)."""
     return bool(
         (image[:, :, 0] == image[:, :, 1]).all() and (image[:, :, 1] == image[:, :, 2]).all()

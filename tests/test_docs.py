@@ -110,9 +110,11 @@ def test_the_segmenter_example_segments_a_frame():
 def test_the_driver_example_makes_a_session():
     module = _run_example(_example_for("rcmcal_drivers"))
     session = registry_with(module).driver("lab").factory(setup=None, seed=0, width=10)
-    session.cameras.start("xz")
+    camera = session.cameras["xz"]
+    camera.start()
     session.robot.execute(["j"], np.zeros(2), np.zeros((2, 1)))
-    assert session.cameras.stop() == [] and session.cameras.pixel_size_mm("xz") > 0
+    camera.stop()
+    assert list(camera.frames()) == [] and camera.pixel_size_mm > 0
 
 
 def test_the_camera_driver_example_grabs_frames():
@@ -123,7 +125,8 @@ def test_the_camera_driver_example_grabs_frames():
     camera = spec.factory(**parse_options(spec.options, {"exposure_us": "5000"}, spec.name))
     camera.open()
     camera.start()
-    frames = camera.stop()
+    camera.stop()
+    frames = list(camera.frames())
     camera.close()
     assert camera.exposure_us == 5000.0 and [f.index for f in frames] == list(range(len(frames)))
 

@@ -22,7 +22,6 @@ from rcmcal.calibration.loop import (
 from rcmcal.calibration.measure import (
     DriverSession,
     FrameMeasurement,
-    FrameSource,
     GeometricMeasurement,
     MeasurementSource,
     PlaneReading,
@@ -52,7 +51,6 @@ __all__ = [
     "CalibrationResult",
     "DriverSession",
     "FrameMeasurement",
-    "FrameSource",
     "GeometricMeasurement",
     "LoopSettings",
     "Measurement",

@@ -3,8 +3,9 @@
 The loop commands a maneuver (joint trajectory of the software model, already checked against
 the joint limits) and asks a source what it measured in that plane. Two sources ship:
 
-- :class:`FrameMeasurement` (the default): a driver session executes the maneuver, its cameras
-  return the frames, the segmenter and the estimator measure the RCM from them;
+- :class:`FrameMeasurement` (the default): a driver session executes the maneuver, the plane's
+  camera delivers the frames as they arrive, the segmenter and the estimator measure the RCM
+  from them meanwhile;
 - :class:`GeometricMeasurement`: the exact needle geometry of a known physical robot through the
   same estimator, no images (fast; for Monte-Carlo studies and tests).
 
@@ -13,15 +14,21 @@ A source of your own only needs ``measure(plane, maneuver) -> PlaneReading``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import threading
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from rcmcal.errors import RcmcalError
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import Maneuver
 from rcmcal.robot.setup import RobotSetup
+
+if TYPE_CHECKING:
+    from rcmcal.drivers.frames import CameraDriver, Frame
+    from rcmcal.vision.evaluate import FrameEvaluator
 
 
 @dataclass(frozen=True)
@@ -51,25 +58,112 @@ class RobotDriver(Protocol):
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> None: ...
 
 
-class FrameSource(Protocol):
-    def start(self, plane: str) -> None: ...
-
-    def stop(self) -> list[np.ndarray]: ...
-
-    def pixel_size_mm(self, plane: str) -> float: ...
-
-
 class DriverSession(Protocol):
     """A driver plugin's session: ``robot`` executes joint trajectories (rad or m per joint);
-    ``cameras`` record frames between ``start(plane)`` and ``stop()``."""
+    ``cameras`` has one camera per plane (the camera contract,
+    :class:`~rcmcal.drivers.frames.CameraDriver`: frames as they arrive between ``start()``
+    and ``stop()``)."""
 
     robot: RobotDriver
-    cameras: FrameSource
+    cameras: Mapping[str, CameraDriver]
+
+
+#: Longest wait (s), after an interrupt or error, for the frames that had arrived to be kept.
+DRAIN_WAIT_S = 10.0
+
+
+class FrameFeed:
+    """A camera's frames, measured in a thread as they arrive, while the robot moves.
+
+    Each frame goes first to ``keep`` (a rig's spool, for an interrupt), then, unless
+    :meth:`cancel` was called or measuring failed, to ``evaluator.add``: only its observation
+    stays. A measuring error stops the measuring, not the reading (a live camera's frames must
+    not pile up); it, or the camera's own error, is raised by :meth:`result`.
+    """
+
+    def __init__(
+        self,
+        frames: Iterator[Frame],
+        evaluator: FrameEvaluator,
+        keep: Callable[[Frame], None] | None = None,
+    ) -> None:
+        self.delivered = 0  #: frames the camera delivered
+        self.timestamps_s: list[float] = []  #: per frame: the camera's clock, else the host's
+        self._evaluator, self._keep = evaluator, keep
+        self._measuring = True
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(
+            target=self._run, args=(frames,), name="rcmcal-measure", daemon=True
+        )
+        self._thread.start()
+
+    def _run(self, frames: Iterator[Frame]) -> None:
+        try:
+            for frame in frames:
+                if self._keep is not None:
+                    self._keep(frame)
+                self.timestamps_s.append(frame.camera_time_s or frame.host_time_s)
+                self.delivered += 1
+                if self._measuring:
+                    try:
+                        self._evaluator.add(frame.image)
+                    except Exception as exc:  # noqa: BLE001 - raised by result()
+                        self._error, self._measuring = exc, False
+        except BaseException as exc:  # the camera's error: raised by result()
+            self._error = self._error or exc
+
+    def cancel(self) -> None:
+        """Measure no more frames (they are still read and kept)."""
+        self._measuring = False
+
+    def join(self, timeout_s: float | None = None) -> None:
+        """Wait (at most ``timeout_s``) until the camera's frames have ended."""
+        self._thread.join(timeout_s)
+
+    def result(self) -> dict[str, Any]:
+        """Wait for the last frame; the evaluation (:meth:`FrameEvaluator.result`)."""
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._evaluator.result()
+
+    def abandon(self, camera: CameraDriver) -> None:
+        """After an interrupt or error: stop measuring, abort the camera and wait (at most
+        :data:`DRAIN_WAIT_S`) for the frames that had arrived to be kept. Never raises an
+        ``Exception``, so the first failure is the one reported."""
+        self.cancel()
+        try:
+            camera.abort()
+        except Exception:  # noqa: BLE001 - already unwinding from the first failure
+            pass
+        self.join(DRAIN_WAIT_S)
+        self._evaluator.close()
+
+
+def frame_evaluator(
+    camera: CameraDriver,
+    needle_length_mm: float,
+    segmenter: str = "opencv",
+    track: bool = True,
+) -> FrameEvaluator:
+    """The evaluator of a camera's frames: its pixel size, else its own camera model."""
+    from rcmcal.vision.evaluate import FrameEvaluator
+
+    scale = camera.pixel_size_mm
+    return FrameEvaluator(
+        pixel_size_mm=scale,
+        camera=camera.camera_model if scale is None else None,
+        needle_length_mm=needle_length_mm,
+        segmenter=segmenter,
+        include_observations=True,
+        track=track,
+    )
 
 
 class FrameMeasurement:
-    """The default source: the driver executes, the cameras give frames, the segmenter and the
-    estimator measure (:func:`rcmcal.vision.evaluate.evaluate_frames`).
+    """The default source: the driver executes, the plane's camera delivers its frames as they
+    arrive, the segmenter and the estimator measure them meanwhile
+    (:class:`rcmcal.vision.evaluate.FrameEvaluator`, through a :class:`FrameFeed`).
 
     ``track`` (default on): follow the needle's window from frame to frame
     (:mod:`rcmcal.vision.live`; the same result as measuring every frame on its own, at about
@@ -89,20 +183,21 @@ class FrameMeasurement:
         self.track = track
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
-        from rcmcal.vision.evaluate import evaluate_frames
-
         cameras = self.session.cameras
-        cameras.start(plane)
-        self.session.robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
-        frames = cameras.stop()
-        evaluation = evaluate_frames(
-            frames,
-            pixel_size_mm=cameras.pixel_size_mm(plane),
-            needle_length_mm=self.needle_length_mm,
-            segmenter=self.segmenter,
-            include_observations=True,
-            track=self.track,
-        )
+        if plane not in cameras:
+            known = ", ".join(sorted(cameras)) or "none"
+            raise RcmcalError(f"no camera watches plane {plane!r} (cameras: {known})")
+        camera = cameras[plane]
+        evaluator = frame_evaluator(camera, self.needle_length_mm, self.segmenter, self.track)
+        camera.start()
+        feed = FrameFeed(camera.frames(), evaluator)
+        try:
+            self.session.robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
+            camera.stop()
+            evaluation = feed.result()
+        except BaseException:
+            feed.abandon(camera)
+            raise
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], evaluation)
 
 

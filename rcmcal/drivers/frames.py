@@ -1,35 +1,64 @@
-"""Camera frames with timestamps, the camera-driver interface, and a background grabber.
+"""Camera frames with timestamps, the one camera contract, and the queue and grabber behind it.
 
-A camera driver (a plugin's ``factory(**options)``) returns an object with:
+Every camera rcmcal reads (a camera-driver plugin's ``factory(**options)``, the simulator's
+cameras, a driver session's cameras) is a :class:`CameraDriver`:
 
 - ``open()`` / ``close()``: acquire and release the device (``close`` is safe to call twice);
-- ``grab(count, timeout_s) -> list[Frame]``: ``count`` frames now, in order;
-- ``start()`` / ``stop() -> list[Frame]``: capture in the background while the robot moves;
-- optionally ``abort() -> list[Frame]``: after an interrupt, stop capturing at once without
-  waiting for the rest of the maneuver; the frames captured so far.
+- ``start()``: begin capturing (a maneuver's frames, or a recording's);
+- ``frames() -> Iterator[Frame]``: the frames captured since ``start()``, in order, each one
+  as soon as it has arrived; it ends once ``stop()`` or ``abort()`` has been called and the
+  frames captured before have been delivered. A device error is raised by the iterator, after
+  the frames that came before it. One iterator per ``start()``;
+- ``stop()``: the motion is over; end capturing (the grab under way may still deliver);
+- ``abort()``: after an interrupt or an error: end capturing at once, without waiting for the
+  rest of the maneuver; ``frames()`` still delivers what had arrived, then ends;
+- ``pixel_size_mm``: mm per pixel at the needle's plane, or None (the plane's camera file,
+  from ``rcmcal camera-calibrate``, gives the scale);
+- ``camera_model``: the camera's own :class:`~rcmcal.vision.camera_model.CameraModel` (a
+  simulated lens knows it), or None.
 
-:class:`BackgroundCapture` gives ``start``/``stop`` to any driver that can ``grab(1)``.
-Timestamps: ``host_time_s`` is :func:`time.monotonic` when the frame arrived;
-``camera_time_s`` is the device's own clock when it has one (``None`` otherwise).
+Why an iterator, pulled by the consumer, rather than a callback pushed by the driver: the
+consumer sets the pace and the thread. Each frame is measured or written and dropped as it
+comes, so no command holds a maneuver's frames; a recorded source (a video file, a ROS 2 bag)
+is read only as fast as it is consumed; a device error arrives in the consumer's thread as an
+exception, in order after the frames before it; and Ctrl-C, which Python raises in the main
+thread only, never lands inside a driver's callback. A source that pushes (a ROS 2
+subscription's callback, a grab loop) hands its frames over through a :class:`FrameQueue`.
+
+:class:`BackgroundCapture` gives the contract to any driver that can ``grab(1)``: a thread
+grabs into a :class:`FrameQueue`. Timestamps: ``host_time_s`` is :func:`time.monotonic` when
+the frame arrived; ``camera_time_s`` is the device's own clock when it has one (``None``
+otherwise).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
+from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from rcmcal.errors import RcmcalError
 
-#: Frames one background capture keeps at most (a 15 fps camera for about 18 minutes) ...
+if TYPE_CHECKING:
+    from rcmcal.vision.camera_model import CameraModel
+
+#: Frames a live camera's queue holds at most, not yet consumed (a 15 fps camera for about 18
+#: minutes) ...
 MAX_BACKGROUND_FRAMES = 16384
-#: ... and bytes (about 330 frames of 12 MP): a maneuver that runs longer is an error.
+#: ... and bytes (about 330 frames of 12 MP): a consumer that far behind is an error.
 MAX_BACKGROUND_BYTES = 4 * 2**30
+#: Frames a recorded source (a file: nothing is lost by waiting) reads ahead of its consumer.
+READ_AHEAD_FRAMES = 8
 #: Longest wait (s) of :meth:`BackgroundCapture.abort` for the grab under way to return.
 ABORT_WAIT_S = 1.0
+#: How often (s) a recorded source waiting for its consumer checks that it should stop.
+_POLL_S = 0.05
 
 
 class CameraError(RcmcalError):
@@ -64,73 +93,149 @@ class Frame:
 
 
 class CameraDriver(Protocol):
-    """What a camera-driver factory returns (see the module docstring)."""
+    """The one camera contract (see the module docstring for each member)."""
+
+    #: mm per pixel at the needle's plane, or None (the plane's camera file gives the scale).
+    pixel_size_mm: float | None
+    #: the camera's own calibrated model (a simulated lens's true one), or None.
+    camera_model: CameraModel | None
 
     def open(self) -> None: ...
 
     def close(self) -> None: ...
 
-    def grab(self, count: int, timeout_s: float = 5.0) -> list[Frame]: ...
-
     def start(self) -> None: ...
 
-    def stop(self) -> list[Frame]: ...
+    def frames(self) -> Iterator[Frame]: ...
+
+    def stop(self) -> None: ...
+
+    def abort(self) -> None: ...
+
+
+class FrameQueue:
+    """Hands frames from the thread that receives them to one consumer's :meth:`frames`.
+
+    Each frame is re-indexed by its position in the capture. ``live`` (a camera that cannot
+    wait): :meth:`put` never blocks, and a consumer more than :data:`MAX_BACKGROUND_FRAMES`
+    frames or :data:`MAX_BACKGROUND_BYTES` behind fails the capture. Not live (a file, a bag):
+    :meth:`put` waits while :data:`READ_AHEAD_FRAMES` are held, until ``stopping`` is set.
+    """
+
+    def __init__(self, live: bool = True, stopping: threading.Event | None = None) -> None:
+        self.live = live
+        self._stopping = stopping or threading.Event()
+        self._items: deque[Frame] = deque()
+        self._bytes = 0
+        self._count = 0
+        self._ended = False
+        self._error: BaseException | None = None
+        self._ready = threading.Condition()
+
+    def put(self, frame: Frame) -> None:
+        """Queue one frame (dropped once the queue has ended).
+
+        Raises:
+            CameraError: a live queue holds too much (its consumer is too far behind).
+        """
+        with self._ready:
+            while not self.live and len(self._items) >= READ_AHEAD_FRAMES:
+                if self._ended or self._stopping.is_set():
+                    return
+                self._ready.wait(_POLL_S)
+            if self._ended:
+                return
+            held = len(self._items)
+            if held >= MAX_BACKGROUND_FRAMES or self._bytes >= MAX_BACKGROUND_BYTES:
+                raise CameraError(
+                    f"the capture holds {held} frames ({self._bytes / 2**30:.1f} GiB) "
+                    "and the motion has not ended; stopped capturing (a hardware trigger "
+                    "captures only while the robot moves)"
+                )
+            self._items.append(dataclasses.replace(frame, index=self._count))
+            self._count += 1
+            self._bytes += frame.image.nbytes
+            self._ready.notify_all()
+
+    def end(self, error: BaseException | None = None) -> None:
+        """No more frames: :meth:`frames` ends after those held (raising ``error``, if any).
+        Only the first call counts."""
+        with self._ready:
+            if not self._ended:
+                self._ended, self._error = True, error
+            self._ready.notify_all()
+
+    def frames(self) -> Iterator[Frame]:
+        """The queued frames in order, each as soon as it is there, until :meth:`end`."""
+        while True:
+            with self._ready:
+                while not self._items and not self._ended:
+                    self._ready.wait()
+                if not self._items:
+                    if self._error is not None:
+                        raise self._error
+                    return
+                frame = self._items.popleft()
+                self._bytes -= frame.image.nbytes
+                self._ready.notify_all()
+            yield frame
 
 
 class BackgroundCapture:
-    """``start``/``stop`` on top of ``grab(1)``: a thread grabs until stopped.
+    """The camera contract on top of ``grab(1)``: from :meth:`start` a thread grabs into a
+    :class:`FrameQueue` until :meth:`stop` or :meth:`abort`.
 
-    Subclasses implement ``grab``; an error in the thread is raised again by :meth:`stop`.
+    Subclasses implement ``open()``, ``close()`` and ``grab(count, timeout_s) -> list[Frame]``
+    (an empty list: the source has ended), set :attr:`pixel_size_mm` when they know their
+    scale, and :attr:`live` False for a recorded source (read on demand, a few frames ahead).
+    An error in the thread is raised by :meth:`frames` after the frames grabbed before it.
     """
 
-    def grab(self, count: int, timeout_s: float = 5.0) -> list[Frame]:  # pragma: no cover
+    #: mm per pixel at the needle's plane (None: the plane's camera file gives the scale).
+    pixel_size_mm: float | None = None
+    #: the camera's own calibrated model, when it has one.
+    camera_model: CameraModel | None = None
+    #: True: a device that cannot wait for rcmcal; False: a recording, read as consumed.
+    live: bool = True
+
+    def grab(self, count: int, timeout_s: float | None = None) -> list[Frame]:  # pragma: no cover
         raise NotImplementedError
 
     def start(self) -> None:
-        self._frames: list[Frame] = []
-        self._error: BaseException | None = None
         self._stopping = threading.Event()
+        self._queue = FrameQueue(self.live, self._stopping)
         self._thread = threading.Thread(target=self._run, name="rcmcal-capture", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
-        held = 0
+        error: BaseException | None = None
         try:
             while not self._stopping.is_set():
-                if len(self._frames) >= MAX_BACKGROUND_FRAMES or held >= MAX_BACKGROUND_BYTES:
-                    raise CameraError(
-                        f"the capture holds {len(self._frames)} frames ({held / 2**30:.1f} GiB) "
-                        "and the motion has not ended; stopped capturing (a hardware trigger "
-                        "captures only while the robot moves)"
-                    )
                 frames = self.grab(1)
                 if not frames:
                     break
-                index = len(self._frames)
-                frame = frames[0]
-                self._frames.append(
-                    Frame(frame.image, index, frame.host_time_s, frame.camera_time_s)
-                )
-                held += frame.image.nbytes
-        except BaseException as exc:  # handed to the caller by stop()
-            self._error = exc
+                self._queue.put(frames[0])
+        except BaseException as exc:  # handed to the consumer by frames()
+            error = exc
+        self._queue.end(error)
 
-    def stop(self) -> list[Frame]:
+    def frames(self) -> Iterator[Frame]:
+        return self._queue.frames()
+
+    def stop(self) -> None:
+        """End capturing; waits for the grab under way (its frame is still delivered)."""
         self._stopping.set()
         self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return list(self._frames)
 
-    def abort(self) -> list[Frame]:
-        """Stop capturing after an interrupt; the frames so far (never raises the thread's
-        error). Waits at most :data:`ABORT_WAIT_S` for a grab under way."""
+    def abort(self) -> None:
+        """End capturing after an interrupt: waits at most :data:`ABORT_WAIT_S` for the grab
+        under way; :meth:`frames` then delivers what had arrived and ends."""
         stopping = getattr(self, "_stopping", None)
         if stopping is None:  # never started
-            return []
+            return
         stopping.set()
         self._thread.join(ABORT_WAIT_S)
-        return list(self._frames)
+        self._queue.end()
 
 
 def now_s() -> float:

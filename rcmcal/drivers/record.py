@@ -1,15 +1,18 @@
-"""Grab frames from a camera driver into a folder that ``rcmcal evaluate`` reads.
+"""Record a camera's frames into a folder that ``rcmcal evaluate`` reads.
 
-The frames go to a temporary sibling folder first and are moved into place only when all of
-them are written, so an interrupted or failed recording leaves nothing behind.
-``frames.json`` beside them holds each frame's timestamps. :func:`write_frames` writes frames
-already grabbed (an interrupted maneuver's) the same way.
+Each frame is written as it arrives (the camera contract, :class:`~rcmcal.drivers.frames.
+CameraDriver`), so only the frames not yet written are in memory. They go to a temporary
+sibling folder first and are moved into place only when all of them are written, so an
+interrupted or failed recording leaves nothing behind. ``frames.json`` beside them holds each
+frame's timestamps. :func:`write_frames` writes frames already grabbed (an interrupted
+maneuver's, read back from the rig's spool one at a time) the same way.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
@@ -26,16 +29,14 @@ def record(
     camera: CameraDriver,
     frames: int,
     output: str | os.PathLike,
-    timeout_s: float | None = None,
     progress: Callable[[int, int], None] | None = None,
     describe: dict | None = None,
 ) -> dict:
-    """Grab ``frames`` frames from ``camera`` (opened and closed here) into ``output``.
+    """Record the first ``frames`` frames of ``camera`` (opened and closed here) into ``output``.
 
     Args:
         frames: how many frames (1 to :data:`MAX_RECORD_FRAMES`).
         output: a folder that does not exist yet, or an empty one.
-        timeout_s: longest wait for one frame, s (None: the driver's own setting).
         progress: called as ``progress(done, total)`` after each frame.
         describe: extra keys for ``frames.json`` (driver name, options).
     Returns:
@@ -46,14 +47,14 @@ def record(
     target = Path(output)
     _check_target(target)
     with staged_folder(target) as staging:
-        grabbed = _grab_into(camera, frames, staging, timeout_s, progress)
+        grabbed = _record_into(camera, frames, staging, progress)
         document = {**(describe or {}), "frames": grabbed}
         (staging / "frames.json").write_text(to_json_text(document), encoding="utf-8")
     return document
 
 
 def write_frames(
-    frames: Sequence[Frame], output: str | os.PathLike, describe: dict | None = None
+    frames: Iterable[Frame], output: str | os.PathLike, describe: dict | None = None
 ) -> dict:
     """Write grabbed ``frames`` into ``output`` (absent or empty) as :func:`record` does:
     ``frame_0000.png`` ... and ``frames.json`` (``describe``'s keys and each frame's row),
@@ -77,27 +78,34 @@ def _write_frame(folder: Path, index: int, frame: Frame) -> dict:
     return {**frame.metadata(), "index": index, "file": name.name}
 
 
-def _grab_into(
+def _record_into(
     camera: CameraDriver,
     frames: int,
     folder: Path,
-    timeout_s: float | None,
     progress: Callable[[int, int], None] | None,
 ) -> list[dict]:
-    """Grab and write the frames one by one (only their metadata stays in memory)."""
-    grabbed: list[dict] = []
+    """Write the frames one by one as they arrive (only their metadata stays in memory)."""
+    written: list[dict] = []
     camera.open()
     try:
-        while len(grabbed) < frames:
-            batch = camera.grab(1, timeout_s)
-            if not batch:
-                raise CameraError(f"the camera stopped after {len(grabbed)} of {frames} frames")
-            grabbed.append(_write_frame(folder, len(grabbed), batch[0]))
-            if progress:
-                progress(len(grabbed), frames)
+        camera.start()
+        try:
+            for frame in camera.frames():
+                written.append(_write_frame(folder, len(written), frame))
+                if progress:
+                    progress(len(written), frames)
+                if len(written) == frames:
+                    break
+        except BaseException:
+            with contextlib.suppress(Exception):  # the first failure is the one reported
+                camera.abort()
+            raise
+        camera.stop()
     finally:
         camera.close()
-    return grabbed
+    if len(written) < frames:
+        raise CameraError(f"the camera stopped after {len(written)} of {frames} frames")
+    return written
 
 
 def _check_target(target: Path) -> None:

@@ -2,33 +2,41 @@
 
 :class:`RigMeasurement` opens every camera before anything moves (a missing camera stops the
 run while the robot is still), then per maneuver: the plane's camera starts capturing, the
-robot driver executes the trajectory, the camera stops and hands back its frames, and the
-shared vision pipeline measures them, through the plane's camera model when one is given
-(:class:`~rcmcal.vision.camera_model.CameraModel`), else with the plane's pixel size.
+robot driver executes the trajectory, the camera stops; meanwhile the shared vision pipeline
+measures each frame as it arrives (:class:`~rcmcal.calibration.measure.FrameFeed`), through the
+plane's camera model when one is given (:class:`~rcmcal.vision.camera_model.CameraModel`), else
+with the plane's pixel size. A frame's pixels are dropped once it is measured and spooled.
 
 The rig's joint limits (:class:`~rcmcal.robot.limits.JointLimits`: a joint limits file and what
 the robot driver declares) are :attr:`RigMeasurement.joint_limits`; the loop slows every
 maneuver to fit them and refuses what exceeds them before anything moves.
 
 Ctrl-C or SIGTERM (a ``KeyboardInterrupt``) mid-maneuver calls the robot driver's ``stop()``,
-takes the frames grabbed so far from the camera (its ``abort()`` when it has one, which does
-not wait for the rest of the maneuver) and holds them, unmeasured, as
-:attr:`RigMeasurement.interrupted` for the caller to keep (``rcmcal calibrate`` writes them to
-a folder ``rcmcal evaluate`` reads); the interrupt itself goes on.
+ends the capture with the camera's ``abort()`` (no waiting for the rest of the maneuver) and
+holds the frames grabbed so far, unmeasured, as :attr:`RigMeasurement.interrupted` for the
+caller to keep (``rcmcal calibrate`` writes them to a folder ``rcmcal evaluate`` reads): they
+wait in a :class:`~rcmcal.drivers.spool.FrameSpool` on disk, not in memory. The interrupt itself
+goes on.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rcmcal.calibration.measure import PlaneReading
+from rcmcal.calibration.measure import FrameFeed, PlaneReading
+from rcmcal.drivers.frames import Frame
+from rcmcal.drivers.spool import FrameSpool
 from rcmcal.errors import RcmcalError
 from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.rcm import Maneuver
+
+if TYPE_CHECKING:
+    from rcmcal.vision.evaluate import FrameEvaluator
 
 
 @dataclass(frozen=True)
@@ -60,7 +68,8 @@ class InterruptedManeuver:
         plane: the plane's name.
         number: the plane's maneuver number, from 1.
         maneuver: what was commanded.
-        frames: the :class:`~rcmcal.drivers.frames.Frame` objects grabbed before the interrupt.
+        frames: the :class:`~rcmcal.drivers.frames.Frame` objects grabbed before the interrupt,
+            in order (read from the rig's spool one at a time: iterate, do not keep them all).
         complete: True when the camera had delivered the whole maneuver (the interrupt came
             while it was being measured).
         camera: the plane's camera (its scale, for measuring the frames later).
@@ -69,13 +78,17 @@ class InterruptedManeuver:
     plane: str
     number: int
     maneuver: Maneuver
-    frames: list
+    frames: Sequence[Frame]
     complete: bool
     camera: PlaneCamera
 
 
 class RigMeasurement:
-    """The loop's measurement source on a rig (see the module docstring)."""
+    """The loop's measurement source on a rig (see the module docstring).
+
+    ``spool_dir``: where the running maneuver's frames wait on disk for an interrupt to keep
+    them (:mod:`rcmcal.drivers.spool`; None: the system's temporary folder).
+    """
 
     def __init__(
         self,
@@ -86,6 +99,7 @@ class RigMeasurement:
         joint_limits: JointLimits | None = None,
         track: bool = True,
         robot_label: str = "",
+        spool_dir: str | os.PathLike | None = None,
     ) -> None:
         self.robot_driver = robot
         self.robot_label = robot_label  #: the robot driver's name and device, for the banner
@@ -94,6 +108,7 @@ class RigMeasurement:
         self.needle_length_mm = needle_length_mm
         self.segmenter = segmenter
         self.joint_limits = joint_limits  #: the rig's limits, for the loop (None: the URDF's)
+        self.spool_dir = spool_dir
         self.interrupted: InterruptedManeuver | None = None  #: set by an interrupt mid-maneuver
         self._numbers: dict[str, int] = {}
         self._opened: list[Any] = []
@@ -123,65 +138,58 @@ class RigMeasurement:
         self.close()
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
-        from rcmcal.vision.evaluate import evaluate_frames
-
+        """Execute ``maneuver`` while the plane's camera captures it; each frame is measured
+        as it arrives (and spooled, for an interrupt), only its observation kept."""
         if plane not in self.plane_cameras:
             known = ", ".join(sorted(self.plane_cameras)) or "none"
             raise RcmcalError(f"no camera watches plane {plane!r} (cameras: {known})")
         camera = self.plane_cameras[plane]
         number = self._numbers[plane] = self._numbers.get(plane, 0) + 1
         self.interrupted = None
+        evaluator = self._evaluator(camera)
+        spool = FrameSpool(self.spool_dir)
         camera.driver.start()
-        moving = True
+        feed = FrameFeed(camera.driver.frames(), evaluator, spool.add)
+        held = _Held(self, plane, number, maneuver, camera, spool)
+        stopped = False  # the camera's capture ended normally: the whole maneuver is coming
         try:
             reached = self.robot_driver.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
-            moving = False  # the robot driver is done; the camera may still wait for frames
-            frames = camera.driver.stop()
+            camera.driver.stop()  # the robot driver is done; the camera may still deliver
+            stopped = True
+            feed.join()
         except BaseException as exc:  # Ctrl-C, SIGTERM or a driver error mid-maneuver
             self._stop_robot()
-            grabbed = self._frames_so_far(camera.driver, stopping=not moving)
-            if isinstance(exc, KeyboardInterrupt) and grabbed:
-                self.interrupted = InterruptedManeuver(
-                    plane, number, maneuver, grabbed, False, camera
-                )
+            feed.abandon(camera.driver)
+            held.keep_if(isinstance(exc, KeyboardInterrupt), complete=stopped)
             raise
-        if not frames:
-            raise RcmcalError(f"the camera of plane {plane} delivered no frames")
         try:
-            evaluation = evaluate_frames(
-                [f.image for f in frames],
-                pixel_size_mm=camera.pixel_size_mm,
-                camera_model=camera.camera_model,
-                needle_length_mm=self.needle_length_mm,
-                segmenter=self.segmenter,
-                include_observations=True,
-                track=self.track,
-            )
+            if not feed.delivered:
+                raise RcmcalError(f"the camera of plane {plane} delivered no frames")
+            evaluation = feed.result()
         except KeyboardInterrupt:  # grabbed in full, not yet measured: keep them too
-            self.interrupted = InterruptedManeuver(plane, number, maneuver, frames, True, camera)
+            held.keep_if(True, complete=True)
             raise
+        finally:
+            evaluator.close()
+            spool.close()
         details = dict(evaluation)
-        details["timestamps_s"] = [f.camera_time_s or f.host_time_s for f in frames]
+        details["timestamps_s"] = list(feed.timestamps_s)
         if reached is not None:
             lag = np.abs(np.asarray(reached) - maneuver.q)
             details["tracking_error_max"] = float(lag.max()) if lag.size else 0.0
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], details)
 
-    @staticmethod
-    def _frames_so_far(driver: Any, stopping: bool) -> list:
-        """Stop the camera after an interrupt or error; the frames it had grabbed. Uses the
-        driver's ``abort()`` (no waiting for the rest of the maneuver) when it has one, else
-        ``stop()`` unless that is what was interrupted. Never raises an ``Exception``, so the
-        first failure is the one reported."""
-        abort = getattr(driver, "abort", None)
-        try:
-            if abort is not None:
-                return list(abort() or [])
-            if not stopping:
-                return list(driver.stop() or [])
-        except Exception:  # noqa: BLE001 - already unwinding from the first failure
-            pass
-        return []
+    def _evaluator(self, camera: PlaneCamera) -> FrameEvaluator:
+        from rcmcal.vision.evaluate import FrameEvaluator
+
+        return FrameEvaluator(
+            pixel_size_mm=camera.pixel_size_mm,
+            camera=camera.camera_model,
+            needle_length_mm=self.needle_length_mm,
+            segmenter=self.segmenter,
+            include_observations=True,
+            track=self.track,
+        )
 
     def _stop_robot(self) -> None:
         """Ask the robot driver to stop (drivers that can, have ``stop()``); never raises, so
@@ -196,6 +204,28 @@ class RigMeasurement:
     def truth(self):  # noqa: ANN201 - RobotModel | None
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""
         return getattr(self.robot_driver, "physical", None)
+
+
+@dataclass(frozen=True)
+class _Held:
+    """What an interrupt of one maneuver keeps: the frames its camera delivered, spooled."""
+
+    rig: RigMeasurement
+    plane: str
+    number: int
+    maneuver: Maneuver
+    camera: PlaneCamera
+    spool: FrameSpool
+
+    def keep_if(self, interrupted: bool, complete: bool) -> None:
+        """Hand the spooled frames to ``rig.interrupted`` (an interrupt, some frames), else
+        remove them."""
+        if interrupted and len(self.spool):
+            frames = self.spool.frames()
+            self.rig.interrupted = InterruptedManeuver(
+                self.plane, self.number, self.maneuver, frames, complete, self.camera
+            )
+        self.spool.close()
 
 
 def build_rig_measurement(

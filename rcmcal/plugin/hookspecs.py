@@ -64,8 +64,9 @@ def rcmcal_drivers() -> list[DriverSpec]:
     Returns:
         A list of :class:`~rcmcal.plugin.specs.DriverSpec`. ``factory(setup=RobotSetup,
         **options)`` returns a session with ``robot.execute(joint_names, times_s, q)`` and
-        ``cameras.start(plane)``, ``cameras.stop() -> frames``, ``cameras.pixel_size_mm(plane)``
-        (see :class:`rcmcal.calibration.DriverSession` and docs/calibration.md).
+        ``cameras``, ``{plane: camera}`` of the camera contract
+        (:class:`~rcmcal.drivers.frames.CameraDriver`; see
+        :class:`rcmcal.calibration.DriverSession` and docs/calibration.md).
 
     Example::
 
@@ -83,7 +84,9 @@ def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
     Returns:
         A list of :class:`~rcmcal.plugin.driver_specs.CameraDriverSpec`. ``factory(**options)``
         returns a :class:`~rcmcal.drivers.frames.CameraDriver`: ``open()``, ``close()``,
-        ``grab(count, timeout_s) -> [Frame]``, ``start()``, ``stop() -> [Frame]``. Declare
+        ``start()``, ``frames() -> Iterator[Frame]`` (as they arrive), ``stop()``, ``abort()``,
+        ``pixel_size_mm``, ``camera_model``
+        (:class:`~rcmcal.drivers.frames.BackgroundCapture` gives them to a ``grab(1)``). Declare
         every option (:class:`~rcmcal.drivers.options.DriverOption`); values arrive typed.
 
     Example::

@@ -12,19 +12,23 @@ options in mm, px.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
-from rcmcal.drivers.frames import Frame, now_s
 from rcmcal.drivers.options import DriverOption
 from rcmcal.errors import RcmcalError
+from rcmcal.robot.limits import JointLimits
+from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
+from rcmcal.robot.setup import RobotSetup
 from rcmcal.sim.world import (
     CAMERA_HEIGHT,
     CAMERA_PIXEL_SIZE_MM,
     CAMERA_WIDTH,
     CAMERA_WORKING_DISTANCE_MM,
     CameraSettings,
+    SimulatedCamera,
     SimulatedCameras,
     SimulatedRobot,
     parse_perturbation,
@@ -67,15 +71,22 @@ CAMERA_OPTIONS = (
 )
 
 
+class SimulatedMotion(Protocol):
+    """A robot driver a sim camera can watch (the ``sim`` robot, the ``pybullet`` dry run)."""
+
+    physical: RobotModel  #: the hidden physical robot
+    reached: np.ndarray | None  #: joint states of the last motion (rad or m), None: none yet
+
+
 class SimRobotDriver:
     """The simulated physical robot (see the module docstring)."""
 
     def __init__(
         self,
-        setup,  # noqa: ANN001 - RobotSetup
+        setup: RobotSetup,
         perturb: str | None = None,
         seed: int = 0,
-        joint_limits=None,  # noqa: ANN001 - rcmcal.robot.limits.JointLimits | None
+        joint_limits: JointLimits | None = None,
     ) -> None:
         self.setup = setup
         deltas = parse_perturbation(setup, perturb) if perturb else random_assembly(setup, seed)
@@ -91,14 +102,16 @@ class SimRobotDriver:
         return self.reached
 
 
-class SimCamera:
-    """A simulated camera on one plane, rendering what ``robot`` reached since :meth:`start`."""
+class SimCamera(SimulatedCamera):
+    """A simulated camera on one plane, rendering what ``robot`` reached since :meth:`start`
+    (the camera contract: frames rendered one by one as they are consumed, once the motion is
+    over)."""
 
     def __init__(
         self,
-        setup,  # noqa: ANN001 - RobotSetup
+        setup: RobotSetup,
         plane: str,
-        robot,  # noqa: ANN001 - a robot driver with ``physical`` and ``reached``
+        robot: SimulatedMotion,
         width: int = CAMERA_WIDTH,
         height: int = CAMERA_HEIGHT,
         pixel_size_mm: float = CAMERA_PIXEL_SIZE_MM,
@@ -113,7 +126,6 @@ class SimCamera:
             raise RcmcalError(
                 "the sim camera renders a simulated robot: use it with the sim or pybullet robot driver"
             )
-        self.plane, self.robot, self.pixel_size_mm = plane, robot, pixel_size_mm
         planes = {p.name: p for p in setup.planes(setup.controller())}
         if plane not in planes:
             raise RcmcalError(f"the sim camera's plane {plane!r} is not one of {', '.join(planes)}")
@@ -127,34 +139,16 @@ class SimCamera:
             k1,
             solids,
         )
-        self._scene = SimulatedCameras(setup, SimulatedRobot(robot.physical), planes, settings)
+        scene = SimulatedCameras(setup, SimulatedRobot(robot.physical), planes, settings)
+        super().__init__(scene, plane)
+        self.robot = robot
         if settings.tilt_deg != (0.0, 0.0) or settings.k1:  # only the camera file scales it
             self.pixel_size_mm = None
-        self.camera_model = self._scene.camera_model(plane)  #: the true camera file
-        self._count = 0
-
-    def open(self) -> None:
-        self._count = 0
-
-    def close(self) -> None:
-        pass
 
     def start(self) -> None:
+        super().start()
         self.robot.reached = None
 
-    def stop(self) -> list[Frame]:
-        if self.robot.reached is None:
-            raise RcmcalError(f"the sim camera of plane {self.plane} saw no motion")
-        self._scene.robot.model = self.robot.physical
-        self._scene.robot.executed = self.robot.reached
-        self._scene.start(self.plane)
-        self._scene.robot.executed = self.robot.reached
-        images = self._scene.stop()
-        frames = []
-        for image in images:
-            frames.append(Frame(image, self._count, now_s()))
-            self._count += 1
-        return frames
-
-    def grab(self, count: int, timeout_s: float | None = None) -> list[Frame]:
-        raise RcmcalError("the sim camera renders maneuvers only; it cannot record on its own")
+    def motion(self) -> np.ndarray | None:
+        self.scene.robot.model = self.robot.physical
+        return self.robot.reached

@@ -13,19 +13,26 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Mapping, Sequence
+import threading
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rcmcal.drivers.frames import Frame, now_s
 from rcmcal.errors import RcmcalError
 from rcmcal.geometry.plane import WorkingPlane
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import user_scale, user_unit
+
+if TYPE_CHECKING:
+    from rcmcal.sim.render import NeedleRenderer
+    from rcmcal.vision.camera import Camera
+    from rcmcal.vision.camera_model import CameraModel
 
 #: A random instrument assembly moves every instrument parameter by a uniform draw within
 #: +-this many mm (translations) or degrees (rotations).
@@ -141,10 +148,8 @@ class SimulatedCameras:
     planes: Mapping[str, WorkingPlane]
     settings: CameraSettings = field(default_factory=CameraSettings)
     _renderers: dict = field(default_factory=dict)
-    _recording: str | None = None
-    _count: int = 0
 
-    def camera(self, plane_name: str):  # noqa: ANN201 - rcmcal.vision.camera.Camera
+    def camera(self, plane_name: str) -> Camera:
         from rcmcal.vision.camera import plane_camera
 
         plane = self.planes[plane_name]
@@ -163,7 +168,7 @@ class SimulatedCameras:
             dist=np.array([settings.k1, 0.0, 0.0, 0.0, 0.0]) if settings.k1 else None,
         )
 
-    def camera_model(self, plane_name: str):  # noqa: ANN201 - rcmcal.vision.camera_model.CameraModel
+    def camera_model(self, plane_name: str) -> CameraModel:
         """The true camera file of a plane's camera: its K, distortion and the plane's pose in
         the plane's own coordinates (origin at the RCM, axes e1, e2, normal): what
         ``camera-calibrate`` measures with the board in the needle's plane."""
@@ -180,10 +185,7 @@ class SimulatedCameras:
             camera.width, camera.height, camera.K, camera.dist, rvec, translation, 0.0
         )
 
-    def pixel_size_mm(self, plane_name: str) -> float:
-        return self.settings.pixel_size_mm
-
-    def _renderer(self, plane_name: str):  # noqa: ANN202
+    def _renderer(self, plane_name: str) -> NeedleRenderer:
         from rcmcal.sim.render import NeedleRenderer
 
         if plane_name not in self._renderers:
@@ -196,21 +198,14 @@ class SimulatedCameras:
             )
         return self._renderers[plane_name]
 
-    def start(self, plane_name: str) -> None:
-        if plane_name not in self.planes:
-            raise RcmcalError(f"no simulated camera watches plane {plane_name!r}")
-        self._recording = plane_name
-        self.robot.executed = None
-
-    def stop(self) -> list[np.ndarray]:
-        """The frames of what the robot executed since :meth:`start`, one per sample."""
-        plane_name, self._recording = self._recording, None
-        if plane_name is None or self.robot.executed is None:
-            raise RcmcalError("the cameras recorded no motion")
-        shoulders, directions = self.plane_geometry(plane_name, self.robot.executed)
+    def render(self, plane_name: str, q: np.ndarray) -> Iterator[np.ndarray]:
+        """The frames of the physical robot at the joint states ``q``, one per sample, each
+        rendered when it is asked for."""
+        shoulders, directions = self.plane_geometry(plane_name, q)
         renderer = self._renderer(plane_name)
         length = self.setup.needle_length_m
-        return [renderer.render(s, d, length) for s, d in zip(shoulders, directions)]
+        for s, d in zip(shoulders, directions):
+            yield renderer.render(s, d, length)
 
     def plane_geometry(self, plane_name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Exact plane geometry (m) of the physical needle along ``q``: shoulders, directions."""
@@ -219,6 +214,57 @@ class SimulatedCameras:
         shoulders = tips - self.setup.needle_length_m * directions
         plane = self.planes[plane_name]
         return plane.project_points(shoulders), plane.project_directions(directions)
+
+
+class SimulatedCamera:
+    """One plane's simulated camera, the camera contract (:class:`~rcmcal.drivers.frames.
+    CameraDriver`) over a :class:`SimulatedCameras` scene.
+
+    It renders what the robot executed between :meth:`start` and :meth:`stop`, one frame per
+    sample: :meth:`frames` waits until the motion is over, then renders each frame when it is
+    asked for (a frame is never held longer than its consumer holds it).
+    """
+
+    def __init__(self, scene: SimulatedCameras, plane: str) -> None:
+        self.scene, self.plane = scene, plane
+        self.pixel_size_mm: float | None = scene.settings.pixel_size_mm  #: mm per px, plane
+        self.camera_model = scene.camera_model(plane)  #: the true camera file
+        self._over = threading.Event()  # stop() or abort() was called
+        self._aborted = False
+
+    def open(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def start(self) -> None:
+        self._over.clear()
+        self._aborted = False
+        self.scene.robot.executed = None
+
+    def stop(self) -> None:
+        self._over.set()
+
+    def abort(self) -> None:
+        self._aborted = True
+        self._over.set()
+
+    def motion(self) -> np.ndarray | None:
+        """The joint states executed since :meth:`start` (None: no motion)."""
+        return self.scene.robot.executed
+
+    def frames(self) -> Iterator[Frame]:
+        self._over.wait()
+        if self._aborted:
+            return
+        q = self.motion()
+        if q is None:
+            raise RcmcalError(f"the sim camera of plane {self.plane} saw no motion")
+        for index, image in enumerate(self.scene.render(self.plane, q)):
+            if self._aborted:
+                return
+            yield Frame(image, index, now_s())
 
 
 @dataclass
@@ -233,7 +279,9 @@ class SimulatedSession:
         self.robot = SimulatedRobot(self.setup.model.with_deltas(self.physical_deltas))
         nominal = self.setup.controller()
         self.planes = {p.name: p for p in self.setup.planes(nominal)}
-        self.cameras = SimulatedCameras(self.setup, self.robot, self.planes, self.camera_settings)
+        self.scene = SimulatedCameras(self.setup, self.robot, self.planes, self.camera_settings)
+        #: one camera per plane (the camera contract)
+        self.cameras = {name: SimulatedCamera(self.scene, name) for name in self.planes}
 
     def truth(self) -> RobotModel:
         """The hidden physical robot (for reports and tests only)."""
@@ -368,14 +416,14 @@ def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> 
     )
     q = maneuver.q[: job.frames]  # an even count drops the closing sample (the same as the first)
     session.robot.execute(maneuver.joint_names, maneuver.times_s[: job.frames], q)
-    shoulders, directions = session.cameras.plane_geometry(job.plane, q)
+    shoulders, directions = session.scene.plane_geometry(job.plane, q)
     est = estimate_rcm(shoulders, directions, setup.needle_length_m)
-    camera = session.cameras.camera(job.plane)
+    camera = session.scene.camera(job.plane)
     plane = vision_plane(session.planes[job.plane])
     renderer = NeedleRenderer(camera, plane, look, job.seed, solids=job.camera.solids)
     length = setup.needle_length_m
     write_frames(folder, (renderer.render(s, d, length) for s, d in zip(shoulders, directions)))
-    session.cameras.camera_model(job.plane).save(folder / CAMERA_FILE)
+    session.scene.camera_model(job.plane).save(folder / CAMERA_FILE)
     truth = {
         "plane": job.plane,
         "pixel_size_mm": float(job.camera.pixel_size_mm),

@@ -16,13 +16,13 @@ import logging
 import os
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rcmcal.geometry.estimate import EstimationError, bootstrap_std, estimate_rcm
+from rcmcal.geometry.estimate import EstimationError, RcmEstimate, bootstrap_std, estimate_rcm
 from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.frames import (  # noqa: F401 - re-exported: the frame I/O lived here
@@ -130,16 +130,7 @@ def evaluate_observations(
     plane_map = plane_map or PixelScale(_checked_pixel_size(pixel_size_mm))
     _check_length(needle_length_mm)
     warnings = list(warnings or [])
-    rejected = Counter(extra_rejections or {})
-    used = [o for o in observations if o.ok]
-    for o in observations:
-        if not o.ok:
-            rejected[o.reason or "rejected"] += 1
-    total = (
-        frames_total
-        if frames_total is not None
-        else len(observations) + sum((extra_rejections or {}).values())
-    )
+    used, rejected, total = _tally(observations, frames_total, extra_rejections)
     if rejected:
         warnings.append(_summarise_rejections(rejected, total))
     if not used:
@@ -156,15 +147,10 @@ def evaluate_observations(
     warnings += _quality_warnings(used, measured, est.rcm_to_tip, needle_length_mm)
     depth = needle_depth(used, plane_map, needle_diameter_mm)
     warnings += depth.warnings(est.shoulder_to_rcm)
-    rcm_px = plane_map.to_image_px(est.rcm_point[None, :])[0]
     result = {
         "frames": int(total),
         "frames_used": len(used),
-        "rcm_to_tip_mm": float(est.rcm_to_tip),
-        "deviation_deg": float(np.rad2deg(est.deviation_rad)),
-        "rcm_px": [float(rcm_px[0]), float(rcm_px[1])],
-        "rcm_to_tip_std_mm": float(std_mm),
-        "deviation_std_deg": float(np.rad2deg(std_rad)),
+        **_estimate_keys(est, plane_map, std_mm, std_rad),
         "warnings": warnings,
         "frames_rejected": dict(rejected),
         "shoulder_to_rcm_mm": float(est.shoulder_to_rcm),
@@ -182,6 +168,37 @@ def evaluate_observations(
             "directions": directions.tolist(),
         }
     return result
+
+
+def _tally(
+    observations: Sequence[FrameObservation],
+    frames_total: int | None,
+    extra_rejections: Counter | None,
+) -> tuple[list[FrameObservation], Counter, int]:
+    """The usable observations, the rejections by reason and the frame count."""
+    rejected = Counter(extra_rejections or {})
+    used = [o for o in observations if o.ok]
+    for o in observations:
+        if not o.ok:
+            rejected[o.reason or "rejected"] += 1
+    total = (
+        frames_total
+        if frames_total is not None
+        else len(observations) + sum((extra_rejections or {}).values())
+    )
+    return used, rejected, total
+
+
+def _estimate_keys(est: RcmEstimate, plane_map: PlaneMap, std_mm: float, std_rad: float) -> dict:
+    """The RCM and its uncertainty (mm, degrees; ``rcm_px``: image pixels)."""
+    rcm_px = plane_map.to_image_px(est.rcm_point[None, :])[0]
+    return {
+        "rcm_to_tip_mm": float(est.rcm_to_tip),
+        "deviation_deg": float(np.rad2deg(est.deviation_rad)),
+        "rcm_px": [float(rcm_px[0]), float(rcm_px[1])],
+        "rcm_to_tip_std_mm": float(std_mm),
+        "deviation_std_deg": float(np.rad2deg(std_rad)),
+    }
 
 
 def _checked_pixel_size(pixel_size_mm: float | None) -> float:
@@ -264,6 +281,139 @@ def _check_camera_size(camera: Any, shape: tuple[int, ...], name: str) -> None:
         )
 
 
+class FrameObserver:
+    """The observations of frames given one by one, in order (see :class:`FrameEvaluator`):
+    tracked through one :class:`~rcmcal.vision.live.LiveTracker`, or each frame on its own in
+    up to ``workers`` threads with at most twice as many frames in flight."""
+
+    def __init__(
+        self, segmenter: Segmenter, lens: Any, track: bool = True, workers: int | None = None
+    ) -> None:
+        self.observations: list[FrameObservation] = []
+        self._segmenter, self._lens = segmenter, lens
+        self._tracker = None
+        if track and callable(getattr(segmenter, "segment_window", None)):
+            from rcmcal.vision.live import LiveTracker
+
+            self._tracker = LiveTracker(segmenter, lens)
+        self._workers = 1 if self._tracker else _workers(segmenter, workers)
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: deque[Future] = deque()
+
+    def add(self, image: np.ndarray) -> None:
+        """Observe one frame (in a worker thread: its observation is collected in order)."""
+        if self._tracker is not None:
+            self.observations.append(self._tracker.observe(image))
+            return
+        if self._workers <= 1:
+            self.observations.append(segment_and_observe(image, self._segmenter, self._lens))
+            return
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=self._workers)
+        self._pending.append(
+            self._pool.submit(segment_and_observe, image, self._segmenter, self._lens)
+        )
+        while len(self._pending) >= 2 * self._workers:
+            self.observations.append(self._pending.popleft().result())
+
+    def finish(self) -> list[FrameObservation]:
+        """Every frame's observation, in order."""
+        while self._pending:
+            self.observations.append(self._pending.popleft().result())
+        self.close()
+        return self.observations
+
+    def close(self) -> None:
+        """Stop the worker threads (frames still waiting are dropped)."""
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+class FrameEvaluator:
+    """One maneuver's evaluation, fed a frame at a time as the frames arrive.
+
+    :meth:`add` checks, segments and observes each frame at once and keeps only its
+    observation, never its pixels; :meth:`result` measures the RCM once the maneuver is over.
+    The result is the one of :func:`evaluate_frames` on the same frames, to the last bit.
+
+    Args:
+        pixel_size_mm: millimetres per pixel at the needle's plane (the fallback scale).
+        needle_length_mm: shoulder-to-tip needle length.
+        segmenter: a segmenter object, a registered name, or ``None`` for the default.
+        camera: a :class:`CameraModel` (with a plane pose: measured through it) or a
+            :class:`~rcmcal.vision.camera.Camera` (its distortion removed, its pixel size).
+        workers: threads measuring untracked frames (default: the segmenter's choice).
+        include_observations: add the per-frame shoulder points and needle directions (plane
+            mm, the estimator's input) under ``observations``.
+        needle_diameter_mm: the gauge's outer diameter, for the depth check.
+        hub_diameter_mm: the hub's front-face diameter: with a camera model, the shoulder is
+            found under the pinhole from the face's silhouette (thick-part model).
+        track: the live path (the default): segment each frame only in a window around the
+            previous frame's needle (:class:`rcmcal.vision.live.LiveTracker`, in order, one
+            thread), falling back to the full frame when the needle is lost. With a segmenter
+            that can segment a window (the builtin ``opencv``) the result is the full-frame
+            one to the last bit, at about half the CPU time; other segmenters measure every
+            frame on its own. ``False``: every frame on its own, in parallel threads.
+
+    Raises:
+        VisionInputError: bad settings (here), a frame that is not an image or whose size
+            differs from the first frame's or the camera file's (:meth:`add`), no frames.
+    """
+
+    def __init__(
+        self,
+        pixel_size_mm: float | None = None,
+        needle_length_mm: float = 35.0,
+        segmenter: Segmenter | str | None = None,
+        camera: Camera | CameraModel | None = None,
+        workers: int | None = None,
+        bootstrap_samples: int = BOOTSTRAP_SAMPLES,
+        include_observations: bool = False,
+        needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
+        hub_diameter_mm: float | None = None,
+        track: bool = True,
+    ) -> None:
+        self.plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
+        _check_length(needle_length_mm)
+        seg = _resolve_segmenter(segmenter)
+        self.count = 0  #: frames added
+        self._camera = camera
+        self._first: tuple[int, ...] | None = None
+        self._observer = FrameObserver(seg, self.plane_map.lens, track, workers)
+        self._estimate = {
+            "needle_length_mm": needle_length_mm,
+            "bootstrap_samples": bootstrap_samples,
+            "include_observations": include_observations,
+            "needle_diameter_mm": needle_diameter_mm,
+        }
+
+    def add(self, image: np.ndarray) -> None:
+        """Check and observe the next frame, (H, W) grey or (H, W, 3) BGR."""
+        arr, i = np.asarray(image), self.count
+        if arr.ndim not in (2, 3) or arr.size == 0:
+            raise VisionInputError(f"frame {i} is not an image (shape {arr.shape})")
+        if np.issubdtype(arr.dtype, np.floating) and not np.all(np.isfinite(arr)):
+            raise VisionInputError(f"frame {i} holds NaN or infinite samples")
+        if self._first is None:
+            self._first = arr.shape
+            _check_camera_size(self._camera, arr.shape, "frame 0")
+        _check_size(arr.shape, self._first, f"frame {i}", "frame 0")
+        self.count += 1
+        self._observer.add(arr)
+
+    def result(self) -> dict[str, Any]:
+        """The ``rcmcal evaluate`` result of the frames added (docs/vision.md, "evaluate")."""
+        if not self.count:
+            raise VisionInputError("no frames to evaluate")
+        observations = self._observer.finish()
+        return evaluate_observations(observations, plane_map=self.plane_map, **self._estimate)
+
+    def close(self) -> None:
+        """Release the worker threads (after an error; :meth:`result` does it too)."""
+        self._observer.close()
+
+
 def evaluate_frames(
     frames: Iterable[np.ndarray],
     pixel_size_mm: float | None = None,
@@ -278,65 +428,34 @@ def evaluate_frames(
     hub_diameter_mm: float | None = None,
     track: bool = True,
 ) -> dict[str, Any]:
-    """Evaluate one maneuver from in-memory frames (the calibration loop's entry point).
+    """Evaluate one maneuver from frames in memory or arriving (an iterator is consumed a frame
+    at a time: only each frame's observation is kept).
 
-    Args:
-        frames: the maneuver's frames in order, (H, W) grey or (H, W, 3) BGR arrays.
-        pixel_size_mm: millimetres per pixel at the needle's plane (the fallback scale).
-        needle_length_mm: shoulder-to-tip needle length.
-        segmenter: a segmenter object, a registered name, or ``None`` for the default.
-        camera: a :class:`CameraModel` (with a plane pose: measured through it) or a
-            :class:`~rcmcal.vision.camera.Camera` (its distortion removed, its pixel size).
-        camera_model: the same as ``camera`` (the name the calibration loop uses).
-        include_observations: add the per-frame shoulder points and needle directions (plane
-            mm, the estimator's input) under ``observations``.
-        needle_diameter_mm: the gauge's outer diameter, for the depth check.
-        hub_diameter_mm: the hub's front-face diameter: with a camera model, the shoulder is
-            found under the pinhole from the face's silhouette (thick-part model).
-        track: the live path (the default): segment each frame only in a window around the
-            previous frame's needle (:class:`rcmcal.vision.live.LiveTracker`, in order, one
-            thread), falling back to the full frame when the needle is lost. With a segmenter
-            that can segment a window (the builtin ``opencv``) the result is the full-frame
-            one to the last bit, at about half the CPU time; other segmenters measure every
-            frame on its own. ``False``: every frame on its own, in parallel threads
-            (``workers`` of them; tracking uses one).
+    ``frames``: the maneuver's frames in order, (H, W) grey or (H, W, 3) BGR arrays;
+    ``camera_model`` is the same as ``camera`` (the name the calibration loop uses); the other
+    arguments are :class:`FrameEvaluator`'s.
 
     Returns:
         The ``rcmcal evaluate`` result (docs/vision.md, "evaluate"), plus diagnostics.
     """
-    camera = camera_model if camera_model is not None else camera
-    frames = list(frames)
-    if not frames:
-        raise VisionInputError("no frames to evaluate")
-    plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
-    _check_length(needle_length_mm)
-    seg = _resolve_segmenter(segmenter)
-    first = np.asarray(frames[0]).shape
-    for i, f in enumerate(frames):
-        arr = np.asarray(f)
-        if arr.ndim not in (2, 3) or arr.size == 0:
-            raise VisionInputError(f"frame {i} is not an image (shape {arr.shape})")
-        if np.issubdtype(arr.dtype, np.floating) and not np.all(np.isfinite(arr)):
-            raise VisionInputError(f"frame {i} holds NaN or infinite samples")
-        _check_size(arr.shape, first, f"frame {i}", "frame 0")
-    _check_camera_size(camera, first, "frame 0")
-    lens = plane_map.lens
-    if track and callable(getattr(seg, "segment_window", None)):
-        from rcmcal.vision.live import observe_tracked
-
-        observations, _ = observe_tracked(frames, seg, lens)
-    else:
-        observations = _map(
-            lambda f: segment_and_observe(np.asarray(f), seg, lens), frames, seg, workers
-        )
-    return evaluate_observations(
-        observations,
-        needle_length_mm=needle_length_mm,
-        bootstrap_samples=bootstrap_samples,
-        include_observations=include_observations,
-        plane_map=plane_map,
-        needle_diameter_mm=needle_diameter_mm,
+    evaluator = FrameEvaluator(
+        pixel_size_mm,
+        needle_length_mm,
+        segmenter,
+        camera_model if camera_model is not None else camera,
+        workers,
+        bootstrap_samples,
+        include_observations,
+        needle_diameter_mm,
+        hub_diameter_mm,
+        track,
     )
+    try:
+        for frame in frames:
+            evaluator.add(frame)
+        return evaluator.result()
+    finally:
+        evaluator.close()
 
 
 def _map(fn: Callable, items: list, seg: Segmenter, workers: int | None) -> list:
@@ -381,7 +500,7 @@ def evaluate_folder(
     Frames are decoded in parallel threads and never all held in memory. ``track`` (the
     default): the frames are measured in file order through one
     :class:`~rcmcal.vision.live.LiveTracker` (the same result as measuring each on its own,
-    see :func:`evaluate_frames`), while the next ones decode; ``False``: each frame is decoded
+    see :class:`FrameEvaluator`), while the next ones decode; ``False``: each frame is decoded
     and measured on its own, in parallel. Unreadable files are rejected (counted, named in a
     warning); mixed image sizes are an error.
     """
@@ -389,33 +508,71 @@ def evaluate_folder(
     plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
     seg = _resolve_segmenter(segmenter)
+    if track and callable(getattr(seg, "segment_window", None)):
+        results = _observe_files_tracked(paths, seg, plane_map.lens, camera, workers)
+    else:
+        results = _observe_files(paths, seg, plane_map.lens, camera, workers)
+    observations, warnings, extra = _check_files(folder, paths, results, camera)
+    return evaluate_observations(
+        observations,
+        needle_length_mm=needle_length_mm,
+        frames_total=len(paths),
+        extra_rejections=extra,
+        warnings=warnings,
+        bootstrap_samples=bootstrap_samples,
+        plane_map=plane_map,
+        needle_diameter_mm=needle_diameter_mm,
+    )
 
-    def wrong_size(image: np.ndarray) -> bool:
-        return camera is not None and (camera.width, camera.height) != image.shape[1::-1]
 
-    def work(path: Path) -> tuple[tuple[int, ...] | None, FrameObservation | None]:
+#: Per file: the image's shape (None: unreadable) and its observation (None: not observed).
+_FileResult = tuple[tuple[int, ...] | None, FrameObservation | None]
+
+
+def _wrong_size(camera: Camera | CameraModel | None, image: np.ndarray) -> bool:
+    return camera is not None and (camera.width, camera.height) != image.shape[1::-1]
+
+
+def _observe_files(
+    paths: list[Path], seg: Segmenter, lens: Any, camera: Any, workers: int | None
+) -> list[_FileResult]:
+    """Each file decoded and observed on its own, in parallel."""
+
+    def work(path: Path) -> _FileResult:
         image = read_frame(path)
         if image is None:
             return None, None
-        if wrong_size(image):
-            return image.shape, None  # reported below, in order
-        return image.shape, segment_and_observe(image, seg, plane_map.lens)
+        if _wrong_size(camera, image):
+            return image.shape, None  # reported by _check_files, in order
+        return image.shape, segment_and_observe(image, seg, lens)
 
-    if track and callable(getattr(seg, "segment_window", None)):
-        from rcmcal.vision.live import LiveTracker
+    return _map(work, paths, seg, workers)
 
-        tracker = LiveTracker(seg, plane_map.lens)
-        results = []
-        for image in _decoded_in_order(paths, _workers(seg, workers)):
-            if image is None:
-                tracker.reset()
-                results.append((None, None))
-            elif wrong_size(image):
-                results.append((image.shape, None))
-            else:
-                results.append((image.shape, tracker.observe(image)))
-    else:
-        results = _map(work, paths, seg, workers)
+
+def _observe_files_tracked(
+    paths: list[Path], seg: Segmenter, lens: Any, camera: Any, workers: int | None
+) -> list[_FileResult]:
+    """The files observed in order through one tracker while the next ones decode."""
+    from rcmcal.vision.live import LiveTracker
+
+    tracker = LiveTracker(seg, lens)
+    results: list[_FileResult] = []
+    for image in _decoded_in_order(paths, _workers(seg, workers)):
+        if image is None:
+            tracker.reset()
+            results.append((None, None))
+        elif _wrong_size(camera, image):
+            results.append((image.shape, None))
+        else:
+            results.append((image.shape, tracker.observe(image)))
+    return results
+
+
+def _check_files(
+    folder: str | os.PathLike, paths: list[Path], results: list[_FileResult], camera: Any
+) -> tuple[list[FrameObservation | None], list[str], Counter]:
+    """The readable files' observations, the warnings and the extra rejections; raises for
+    no readable file, mixed sizes, or a size the camera file is not for."""
     unreadable = [p.name for p, (shape, _) in zip(paths, results) if shape is None]
     readable = [(p, shape, obs) for p, (shape, obs) in zip(paths, results) if shape is not None]
     if not readable:
@@ -433,13 +590,4 @@ def evaluate_folder(
         extra[REASON_UNREADABLE] = len(unreadable)
         names = ", ".join(unreadable[:3]) + (" ..." if len(unreadable) > 3 else "")
         warnings.append(f"{len(unreadable)} file(s) could not be decoded: {names}")
-    return evaluate_observations(
-        [obs for _, _, obs in readable],
-        needle_length_mm=needle_length_mm,
-        frames_total=len(paths),
-        extra_rejections=extra,
-        warnings=warnings,
-        bootstrap_samples=bootstrap_samples,
-        plane_map=plane_map,
-        needle_diameter_mm=needle_diameter_mm,
-    )
+    return [obs for _, _, obs in readable], warnings, extra

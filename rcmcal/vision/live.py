@@ -23,11 +23,16 @@ Segmenters without ``segment_window`` are used on the full frame only.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rcmcal.vision.observe import FrameObservation, observe_frame
 from rcmcal.vision.segment import Segmentation, SegmentationError, Segmenter
+
+if TYPE_CHECKING:
+    from rcmcal.vision.camera import Camera
+    from rcmcal.vision.camera_model import CameraModel
 
 #: Pivot amplitude and sampling the default margin covers (+-6 deg, 60 samples per cycle).
 AMPLITUDE_DEG = 6.0
@@ -57,14 +62,14 @@ class LiveTracker:
     Args:
         segmenter: any segmenter; one with ``segment_window`` (the builtin ``opencv``) is
             tracked, others are used on the full frame.
-        lens: passed to :func:`observe_frame` (undistortion).
+        lens: passed to :func:`observe_frame` (undistortion; None: ideal pixels already).
         amplitude_deg, samples_per_cycle: the pivot motion the margin must cover.
     """
 
     def __init__(
         self,
         segmenter: Segmenter,
-        lens=None,  # noqa: ANN001
+        lens: Camera | CameraModel | None = None,
         amplitude_deg: float = AMPLITUDE_DEG,
         samples_per_cycle: int = SAMPLES_PER_CYCLE,
     ) -> None:
@@ -180,13 +185,3 @@ def _box_of(seg: Segmentation) -> tuple[int, int, int, int]:
         int(np.ceil(cols[-1] * k + ou + k)),
         int(np.ceil(rows[-1] * k + ov + k)),
     )
-
-
-def observe_tracked(
-    frames,
-    segmenter: Segmenter,
-    lens=None,  # noqa: ANN001
-) -> tuple[list[FrameObservation], LiveStats]:
-    """Observations of ``frames`` in order through one :class:`LiveTracker`."""
-    tracker = LiveTracker(segmenter, lens)
-    return [tracker.observe(f) for f in frames], tracker.stats

@@ -26,10 +26,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rcmcal.vision.segment import Segmentation
+
+if TYPE_CHECKING:
+    from rcmcal.vision.camera import Camera
+    from rcmcal.vision.camera_model import CameraModel
 
 # rejection reasons (stable texts: they are counted and shown to users)
 REASON_NO_NEEDLE = "no needle found"
@@ -123,7 +128,9 @@ def huber_line_fit(
     return c, direction, rms, w
 
 
-def _warp_strip(image: np.ndarray, origin, e_t, e_s, cols: int, rows: int) -> np.ndarray:  # noqa: ANN001
+def _warp_strip(
+    image: np.ndarray, origin: np.ndarray, e_t: np.ndarray, e_s: np.ndarray, cols: int, rows: int
+) -> np.ndarray:
     """Resample ``image`` on the grid ``origin + x * e_t + y * e_s`` (x < cols, y < rows)."""
     import cv2
 
@@ -158,8 +165,11 @@ def _smooth(x: np.ndarray, n: int) -> np.ndarray:
     ).ravel()
 
 
-def _edge_centers(gray: np.ndarray, half: int, r0: float):  # noqa: ANN202
-    """Sub-pixel edge pairs per strip column: (centre offset, width, valid mask)."""
+def _edge_centers(
+    gray: np.ndarray, half: int, r0: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Sub-pixel edge pairs per strip column: (centre offset, width, valid mask), px, and the
+    edges' blur (Gaussian sigma, px)."""
     rows, cols = gray.shape
     nb = max(3, rows // 12)
     bg_top = _smooth(gray[:nb].mean(axis=0), 15)
@@ -508,7 +518,7 @@ def _identity(p: np.ndarray) -> np.ndarray:
 def observe_frame(
     image: np.ndarray,
     segmentation: Segmentation,
-    camera=None,  # noqa: ANN001
+    camera: Camera | CameraModel | None = None,
 ) -> FrameObservation:
     """Measure one frame from its segmentation (see the module docstring).
 

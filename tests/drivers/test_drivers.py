@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import subprocess
@@ -352,7 +353,8 @@ def test_basler_pixel_formats(maneuver_dir, tmp_path):
         "import sys; from rcmcal_builtin.basler_camera import BaslerCamera\n"
         "for fmt in ('Mono8', 'BayerRG8', 'RGB8'):\n"
         "    cam = BaslerCamera(pixel_format=fmt, trigger='software'); cam.open()\n"
-        "    f = cam.grab(1)[0]; cam.close(); print(fmt, f.image.ndim, f.image.dtype)\n"
+        "    cam.start(); f = next(cam.frames()); cam.stop(); cam.close()\n"
+        "    print(fmt, f.image.ndim, f.image.dtype)\n"
     )
     env = {**os.environ, "PYLON_CAMEMU": "1"}
     done = subprocess.run(
@@ -400,6 +402,9 @@ def test_a_background_capture_is_bounded_in_memory(monkeypatch):
     monkeypatch.setattr(frames_module, "MAX_BACKGROUND_BYTES", 10 * 100 * 100)
     camera = Endless()
     camera.start()
-    time.sleep(0.2)
+    time.sleep(0.2)  # nobody consumes: the frames pile up until the bound
+    camera.stop()
+    frames = camera.frames()
+    assert [f.index for f in itertools.islice(frames, 10)] == list(range(10))
     with pytest.raises(CameraError, match="holds 10 frames"):
-        camera.stop()
+        next(frames)

@@ -3,6 +3,7 @@ far are kept in a folder ``rcmcal evaluate`` reads, and no output is written hal
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -63,10 +64,11 @@ class StallingCamera(BackgroundCapture):
             if self._stopping.wait(0.01):
                 return []
         if self.rendered is None:
-            self.rendered = self.sim.stop()
+            self.sim.stop()
+            self.rendered = self.sim.frames()
         if self.next < self.deliver:
             self.next += 1
-            return [self.rendered[self.next - 1]]
+            return [next(self.rendered)]
         print("TEST: stalled", file=sys.stderr, flush=True)
         self._stopping.wait()
         return []
@@ -183,7 +185,8 @@ def _measure_first_frames_in_process(count: int) -> dict:
     )
     camera.start()
     robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
-    frames = camera.stop()[:count]
+    camera.stop()
+    frames = list(itertools.islice(camera.frames(), count))
     return evaluate_frames(
         [f.image for f in frames], pixel_size_mm=PIXEL_SIZE_MM, needle_length_mm=35.0
     )
@@ -252,10 +255,11 @@ class _Robot:
 
 
 class _Camera(BackgroundCapture):
-    """Grabs blank frames until stopped; its stop() can fail."""
+    """Grabs blank frames until stopped (five, or none when ``deliver`` is False); its stop()
+    and abort() can fail."""
 
-    def __init__(self, fail_stop=False):
-        self.fail_stop = fail_stop
+    def __init__(self, fail=False, deliver=True):
+        self.fail, self.deliver, self.grabbed = fail, deliver, 0
 
     def open(self):
         pass
@@ -264,15 +268,21 @@ class _Camera(BackgroundCapture):
         pass
 
     def grab(self, count, timeout_s=None):
-        if len(self._frames) >= 5:
+        if not self.deliver or self.grabbed >= 5:
             self._stopping.wait()
             return []
+        self.grabbed += 1
         return [Frame(np.zeros((8, 8), np.uint8), 0, 0.0)]
 
     def stop(self):
-        if self.fail_stop:
+        if self.fail:
             raise RuntimeError("the camera broke while stopping")
-        return super().stop()
+        super().stop()
+
+    def abort(self):
+        if self.fail:
+            raise RuntimeError("the camera broke while stopping")
+        super().abort()
 
 
 @pytest.fixture(scope="module")
@@ -305,13 +315,14 @@ def test_an_interrupt_while_measuring_holds_the_complete_maneuver(maneuver, monk
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("rcmcal.vision.evaluate.evaluate_frames", interrupted)
+    # the frames are observed as they arrive; the RCM is measured once they are all in
+    monkeypatch.setattr("rcmcal.vision.evaluate.evaluate_observations", interrupted)
     camera = _Camera()
     rig = RigMeasurement(_Robot(), {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0)
     original = camera.stop
 
     def stop_when_grabbed():
-        while len(camera._frames) < 5:
+        while camera.grabbed < 5:
             pass
         return original()
 
@@ -323,8 +334,7 @@ def test_an_interrupt_while_measuring_holds_the_complete_maneuver(maneuver, monk
 
 def test_an_error_of_the_camera_while_unwinding_never_hides_the_interrupt(maneuver):
     robot = _Robot(interrupt=True)
-    camera = _Camera(fail_stop=True)
-    camera.abort = None  # a driver without abort(): stop() is tried, and fails
+    camera = _Camera(fail=True, deliver=False)  # its abort() fails
     rig = RigMeasurement(robot, {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0)
     with pytest.raises(KeyboardInterrupt):
         rig.measure("xz", maneuver)

@@ -79,8 +79,14 @@ class _Camera:
     def start(self):
         pass
 
+    def frames(self):
+        return iter(())
+
     def stop(self):
-        return []
+        pass
+
+    def abort(self):
+        pass
 
 
 def test_nothing_moves_when_a_camera_is_absent():

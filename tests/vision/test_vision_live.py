@@ -155,24 +155,29 @@ class _Replay:
     """A driver session that replays one maneuver's frames (rendered once by the simulator)."""
 
     def __init__(self, session, plane, maneuver):  # noqa: ANN001
-        session.cameras.start(plane)
+        camera = session.cameras[plane]
+        camera.start()
         session.robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
-        self.frames = session.cameras.stop()
-        self.px = session.cameras.pixel_size_mm(plane)
+        camera.stop()
+        self.grabbed = list(camera.frames())
+        self.pixel_size_mm, self.camera_model = camera.pixel_size_mm, None
         self.robot = self
-        self.cameras = self
+        self.cameras = {plane: self}
 
     def execute(self, joint_names, times_s, q) -> None:  # noqa: ANN001
         pass
 
-    def start(self, plane: str) -> None:
+    def start(self) -> None:
         pass
 
-    def stop(self) -> list:
-        return list(self.frames)
+    def frames(self):  # noqa: ANN201
+        return iter(self.grabbed)
 
-    def pixel_size_mm(self, plane: str) -> float:
-        return self.px
+    def stop(self) -> None:
+        pass
+
+    def abort(self) -> None:
+        pass
 
 
 def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
@@ -196,19 +201,18 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
     )
     replay = _Replay(session, plane, maneuver)
     stats = []
-    real = live.observe_tracked
+    real = live.LiveTracker.__init__
 
-    def spy(frames, segmenter, lens=None):  # noqa: ANN001, ANN202
-        obs, st = real(frames, segmenter, lens)
-        stats.append(st)
-        return obs, st
+    def spy(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        real(self, *args, **kwargs)
+        stats.append(self.stats)
 
-    monkeypatch.setattr(live, "observe_tracked", spy)
+    monkeypatch.setattr(live.LiveTracker, "__init__", spy)
     length = eye5dof.needle_length_m * 1e3
     tracked = FrameMeasurement(replay, length).measure(plane, maneuver)
     full = FrameMeasurement(replay, length, track=False).measure(plane, maneuver)
-    assert len(stats) == 1 and stats[0].tracked == len(replay.frames) - 1
-    assert full.details["frames_used"] == tracked.details["frames_used"] == len(replay.frames)
+    assert len(stats) == 1 and stats[0].tracked == len(replay.grabbed) - 1
+    assert full.details["frames_used"] == tracked.details["frames_used"] == len(replay.grabbed)
     assert tracked.rcm_to_tip_mm == full.rcm_to_tip_mm
     assert tracked.deviation_deg == full.deviation_deg
     assert tracked.details["observations"] == full.details["observations"]

@@ -22,7 +22,6 @@ from rcmcal.calibration import CalibrationLoop, LoopSettings
 from rcmcal.robot.setup import resolve_robot
 from rcmcal.sim.world import (
     CameraSettings,
-    SimulatedCameras,
     SimulatedSession,
     parse_perturbation,
     random_assembly,
@@ -44,10 +43,13 @@ def timed(name, fn):  # noqa: ANN001, ANN201
 
 
 def instrument() -> None:
-    import rcmcal.vision.evaluate as evaluate_module
+    from rcmcal.sim.render import NeedleRenderer
+    from rcmcal.vision.evaluate import FrameEvaluator
 
-    SimulatedCameras.stop = timed("render_s", SimulatedCameras.stop)
-    evaluate_module.evaluate_frames = timed("evaluate_s", evaluate_module.evaluate_frames)
+    # frames are rendered and evaluated one at a time, as the camera delivers them
+    NeedleRenderer.render = timed("render_s", NeedleRenderer.render)
+    FrameEvaluator.add = timed("evaluate_s", FrameEvaluator.add)
+    FrameEvaluator.result = timed("evaluate_s", FrameEvaluator.result)
     CalibrationLoop._maneuver = timed("ik_maneuver_s", CalibrationLoop._maneuver)
     calibration_module.gauss_newton_step = timed("update_s", calibration_module.gauss_newton_step)
     calibration_module.rules_update = timed("update_s", calibration_module.rules_update)

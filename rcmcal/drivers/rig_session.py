@@ -220,8 +220,8 @@ class _Held:
     def keep_if(self, interrupted: bool, complete: bool) -> None:
         """Hand the spooled frames to ``rig.interrupted`` (an interrupt, some frames), else
         remove them."""
-        if interrupted and len(self.spool):
-            frames = self.spool.frames()
+        frames = self.spool.frames() if interrupted else ()
+        if frames:
             self.rig.interrupted = InterruptedManeuver(
                 self.plane, self.number, self.maneuver, frames, complete, self.camera
             )

@@ -367,7 +367,7 @@ def check_frame_folder(out: Path, overwrite: bool = False) -> None:
     """Refuse a folder that is a file, holds images other than ``frame_*.png`` (``evaluate``
     would mix maneuvers), or holds frames of another maneuver unless ``overwrite``."""
     from rcmcal.errors import OutputError
-    from rcmcal.vision.evaluate import IMAGE_EXTENSIONS
+    from rcmcal.vision.frames import IMAGE_EXTENSIONS
 
     if out.exists() and not out.is_dir():
         raise OutputError(f"output {out} exists and is not a folder")

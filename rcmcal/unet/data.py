@@ -367,7 +367,7 @@ def list_dataset(folder: str | os.PathLike) -> list[tuple[Path, Path]]:
 
 def read_pair(image_path: Path, label_path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Decode one (image, labels) pair and check it."""
-    from rcmcal.vision.evaluate import read_frame
+    from rcmcal.vision.frames import read_frame
 
     image = read_frame(image_path)
     if image is None:

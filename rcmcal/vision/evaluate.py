@@ -25,12 +25,7 @@ import numpy as np
 from rcmcal.geometry.estimate import EstimationError, RcmEstimate, bootstrap_std, estimate_rcm
 from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_model import CameraModel
-from rcmcal.vision.frames import (  # noqa: F401 - re-exported: the frame I/O lived here
-    IMAGE_EXTENSIONS,
-    VisionInputError,
-    list_frames,
-    read_frame,
-)
+from rcmcal.vision.frames import VisionInputError, list_frames, read_frame
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM, needle_depth
 from rcmcal.vision.observe import FrameObservation, observe_frame
 from rcmcal.vision.plane_map import (

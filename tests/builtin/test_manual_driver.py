@@ -142,11 +142,15 @@ def test_factory_refuses_a_bad_wait(eye5dof, tmp_path):
 
 
 class FolderCamera:
-    """A camera whose ``stop()`` hands back a recorded maneuver's frames (as ``wait=frames``
-    expects of a camera that waits for them)."""
+    """A camera that delivers a recorded maneuver's frames once ``stop()`` is called (as
+    ``wait=frames`` expects of a camera that waits for them)."""
+
+    pixel_size_mm = camera_model = None
 
     def __init__(self, folder):
-        self.folder, self.started = folder, 0
+        import threading
+
+        self.folder, self.started, self.stopped = folder, 0, threading.Event()
 
     def open(self):
         pass
@@ -156,17 +160,22 @@ class FolderCamera:
 
     def start(self):
         self.started += 1
+        self.stopped.clear()
 
-    def stop(self):
+    def frames(self):
         import cv2
 
         from rcmcal.drivers.frames import Frame
 
-        paths = sorted(self.folder.glob("frame_*.png"))
-        return [
-            Frame(cv2.imread(str(p), cv2.IMREAD_UNCHANGED), i, float(i))
-            for i, p in enumerate(paths)
-        ]
+        self.stopped.wait()
+        for i, p in enumerate(sorted(self.folder.glob("frame_*.png"))):
+            yield Frame(cv2.imread(str(p), cv2.IMREAD_UNCHANGED), i, float(i))
+
+    def stop(self):
+        self.stopped.set()
+
+    def abort(self):
+        self.stopped.set()
 
 
 @pytest.fixture(scope="module")

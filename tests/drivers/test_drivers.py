@@ -215,6 +215,12 @@ def test_unknown_camera_driver(cli, tmp_path):
     assert result.code == 2 and "unknown camera driver 'nope'" in result.err
 
 
+def test_a_simulated_camera_does_not_record_on_its_own(cli, tmp_path):
+    result = cli("record", "--camera-driver", "sim", "--frames", "1", "-o", tmp_path / "x")
+    assert result.code == 2 and len(result.err_lines) == 1
+    assert "captures only inside `rcmcal calibrate`" in result.err
+
+
 # -- Basler through pylon's camera emulation --------------------------------------------------
 
 pypylon = pytest.importorskip("pypylon", reason="the basler extra is not installed")

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from rcmcal.cli.commands import argtypes
+from rcmcal.errors import RcmcalError
 from rcmcal.io import print_json
 
 
@@ -39,6 +40,11 @@ def run_record(args: argparse.Namespace) -> int:
 
     spec = default_registry().camera_driver(args.camera_driver)
     spec.check_available()
+    if spec.context:  # a simulated camera renders a robot's motion: there is none here
+        raise RcmcalError(
+            f"camera driver {spec.name!r} captures only inside `rcmcal calibrate` (it needs "
+            f"the {', '.join(spec.context)} of a rig); record from a real camera"
+        )
     given = [split_option(text, "--camera-option") for text in args.camera_option]
     options = parse_options(spec.options, given, spec.name)
     camera = spec.factory(**options)

@@ -36,6 +36,7 @@ from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.rcm import Maneuver
 
 if TYPE_CHECKING:
+    from rcmcal.robot.model import RobotModel
     from rcmcal.vision.evaluate import FrameEvaluator
 
 
@@ -201,7 +202,7 @@ class RigMeasurement:
             except Exception:  # noqa: BLE001 - already unwinding from the first failure
                 pass
 
-    def truth(self):  # noqa: ANN201 - RobotModel | None
+    def truth(self) -> RobotModel | None:
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""
         return getattr(self.robot_driver, "physical", None)
 

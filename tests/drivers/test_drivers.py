@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import subprocess
@@ -217,6 +218,12 @@ def test_unknown_camera_driver(cli, tmp_path):
     assert result.code == 2 and "unknown camera driver 'nope'" in result.err
 
 
+def test_a_simulated_camera_does_not_record_on_its_own(cli, tmp_path):
+    result = cli("record", "--camera-driver", "sim", "--frames", "1", "-o", tmp_path / "x")
+    assert result.code == 2 and len(result.err_lines) == 1
+    assert "captures only inside `rcmcal calibrate`" in result.err
+
+
 # -- Basler through pylon's camera emulation --------------------------------------------------
 
 pypylon = pytest.importorskip("pypylon", reason="the basler extra is not installed")
@@ -360,7 +367,8 @@ def test_basler_pixel_formats(maneuver_dir, tmp_path):
         "import sys; from rcmcal_builtin.basler_camera import BaslerCamera\n"
         "for fmt in ('Mono8', 'BayerRG8', 'RGB8'):\n"
         "    cam = BaslerCamera(pixel_format=fmt, trigger='software'); cam.open()\n"
-        "    f = cam.grab(1)[0]; cam.close(); print(fmt, f.image.ndim, f.image.dtype)\n"
+        "    cam.start(); f = next(cam.frames()); cam.stop(); cam.close()\n"
+        "    print(fmt, f.image.ndim, f.image.dtype)\n"
     )
     env = {**os.environ, "PYLON_CAMEMU": "1"}
     done = subprocess.run(
@@ -405,6 +413,9 @@ def test_a_background_capture_is_bounded_in_memory(monkeypatch):
     monkeypatch.setattr(frames_module, "MAX_BACKGROUND_BYTES", 10 * 100 * 100)
     camera = Endless()
     camera.start()
-    time.sleep(0.2)
+    time.sleep(0.2)  # nobody consumes: the frames pile up until the bound
+    camera.stop()
+    frames = camera.frames()
+    assert [f.index for f in itertools.islice(frames, 10)] == list(range(10))
     with pytest.raises(CameraDeviceError, match="holds 10 frames"):
-        camera.stop()
+        next(frames)

@@ -1,7 +1,10 @@
 """The ``rcmcal`` command line: parse, call the library, print.
 
 Each subcommand lives in a module of :mod:`rcmcal.cli.commands` with a ``register(subparsers)``
-function; heavy imports happen inside the command, never at start-up.
+function; heavy imports happen inside the command, never at start-up. A command whose arguments
+need the library's defaults (Pinocchio behind them) adds them when it is used:
+``sub.add_parser(NAME, configure=add_arguments)``, so building the parser and ``rcmcal --help``
+import neither Pinocchio nor OpenCV.
 """
 
 from __future__ import annotations
@@ -12,6 +15,9 @@ import logging
 import signal
 import sys
 import warnings
+from collections.abc import Callable, Sequence
+from types import FrameType
+from typing import Any, NoReturn, TextIO
 
 from rcmcal import __version__
 from rcmcal.errors import RcmcalError
@@ -31,9 +37,41 @@ COMMAND_MODULES = (
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line usage errors (exit code 2), as every other bad input."""
+    """argparse with one-line usage errors (exit code 2), as every other bad input.
 
-    def error(self, message: str) -> None:  # noqa: D401
+    ``configure(parser)``, when given, adds the arguments the first time the parser parses or
+    formats its help or usage (a subcommand's: only when that command is used).
+    """
+
+    def __init__(
+        self,
+        *args: Any,
+        configure: Callable[[argparse.ArgumentParser], None] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(*args, **kwargs)
+        self._configure = configure
+
+    def _configured(self) -> None:
+        configure, self._configure = self._configure, None
+        if configure is not None:
+            configure(self)
+
+    def parse_known_args(
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        self._configured()
+        return super().parse_known_args(args, namespace)
+
+    def format_usage(self) -> str:
+        self._configured()
+        return super().format_usage()
+
+    def format_help(self) -> str:
+        self._configured()
+        return super().format_help()
+
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"rcmcal: error: {message} (see `{self.prog} --help`)\n")
 
 
@@ -56,11 +94,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
     print(f"rcmcal: warning: {message}", file=sys.stderr)
 
 
-def _terminate(signum, frame):  # noqa: ANN001
+def _terminate(signum: int, frame: FrameType | None) -> NoReturn:
     """SIGTERM ends a run like Ctrl-C: outputs are written atomically, so nothing is left."""
     raise KeyboardInterrupt
 

@@ -18,7 +18,7 @@ from collections import defaultdict
 import rcmcal.calibration.loop as calibration_module
 from rcmcal.analysis.analyzer import PlaneAnalyzer, Tolerance, analyse
 from rcmcal.analysis.protocol import build_protocol
-from rcmcal.calibration import CalibrationLoop, LoopSettings
+from rcmcal.calibration import CalibrationLoop, FrameMeasurement, LoopSettings
 from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.sim.world import (
@@ -29,6 +29,7 @@ from rcmcal.sim.world import (
     random_assembly,
 )
 from rcmcal.units import user_scale
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 TIMES: dict[str, float] = defaultdict(float)
 
@@ -59,7 +60,8 @@ def scenario(setup, protocol, deltas, camera, method, tol_mm, tol_deg, label):  
     session = SimulatedSession(setup, deltas, camera)
     start = time.perf_counter()
     protocol = protocol.with_tolerance(Tolerance(tol_mm, tol_deg))
-    result = CalibrationLoop(setup, protocol, session, LoopSettings(method, 8)).run()
+    source = FrameMeasurement(session, setup.needle_length_m * 1e3, OpenCVSegmenter())
+    result = CalibrationLoop(setup, protocol, source, LoopSettings(method, 8)).run()
     wall = time.perf_counter() - start
     physical = session.truth()
     true = PlaneAnalyzer(setup, protocol.maneuver, software=result.software).measure(physical)

@@ -133,9 +133,9 @@ def dry_run_calibration() -> dict:
     from rcmcal.analysis.analyzer import PlaneAnalyzer, analyse
     from rcmcal.analysis.protocol import build_protocol
     from rcmcal.calibration import LoopSettings, run_calibration
-    from rcmcal.drivers.rig import CameraChoice, DriverChoice
-    from rcmcal.drivers.rig_session import build_rig_measurement
+    from rcmcal.drivers.rig import CameraChoice, RobotChoice
     from rcmcal.plugin.manager import default_registry
+    from rcmcal.plugin.resolve import build_rig_measurement, make_segmenter
     from rcmcal.robot.resolve import resolve_robot
 
     setup = resolve_robot("eye5dof", default_registry().robots)
@@ -145,8 +145,10 @@ def dry_run_calibration() -> dict:
     out = {}
     for robot in ("sim", "pybullet"):
         start = time.perf_counter()
+        registry = default_registry()
+        segmenter = make_segmenter("opencv", registry)
         source = build_rig_measurement(
-            setup, default_registry(), DriverChoice(robot, {"seed": 3}), cameras, 35.0
+            setup, registry, RobotChoice(robot, {"seed": 3}), cameras, segmenter
         )
         with source:
             result = run_calibration(setup, protocol, source, LoopSettings())

@@ -34,6 +34,10 @@ import numpy as np
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.vision.evaluate import evaluate_folder
 from rcmcal.vision.frames import read_frame
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
+
+#: What ``--segmenter opencv`` resolves to.
+SEGMENTER = OpenCVSegmenter()
 
 W, H, PX = 4024, 3036, 0.016e-3
 
@@ -67,7 +71,12 @@ def _evaluate(folder: Path, n: int, runs: int, track: bool) -> tuple[dict, dict]
     for _ in range(runs):
         t, p = time.perf_counter(), time.process_time()
         res = evaluate_folder(
-            folder, pixel_size_mm=PX * 1e3, needle_length_mm=35.0, workers=1, track=track
+            folder,
+            pixel_size_mm=PX * 1e3,
+            needle_length_mm=35.0,
+            segmenter=SEGMENTER,
+            workers=1,
+            track=track,
         )
         cpu.append([(time.process_time() - p) / n])
         wall.append([(time.perf_counter() - t) / n])

@@ -229,10 +229,10 @@ def speed(samples: int, repeat: int, robot: str) -> dict:
 # -- memory ------------------------------------------------------------------------------
 
 
-def synthetic_chunk(config, seeds: list[int]) -> list[dict]:  # noqa: ANN001
+def synthetic_chunk(config, seeds: list[int], segmenter=None) -> list[dict]:  # noqa: ANN001
     """Rows shaped as real ones (a real row of this worker, kept), re-drawn per seed: every
     numeric cell redrawn, 15 % failures (pickled by value to the workers: this is
-    ``__main__``)."""
+    ``__main__``); ``segmenter``, the command's for the render model, goes unused."""
     import numpy as np  # noqa: F811 - runs on a worker
 
     from rcmcal.study import runner

@@ -43,6 +43,9 @@ from rcmcal.vision.evaluate import evaluate_folder, evaluate_frames, list_frames
 from rcmcal.vision.observe import observe_frame
 from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
+#: What ``--segmenter opencv`` resolves to.
+SEGMENTER = OpenCVSegmenter()
+
 W, H, PX = 4024, 3036, 0.016e-3
 
 
@@ -174,11 +177,13 @@ def bench_evaluate(n_frames: int, workdir: Path) -> dict:
         read_frame(p)
     decode = (time.perf_counter() - t) / n_frames
     t = time.perf_counter()
-    ours = evaluate_folder(folder, pixel_size_mm=PX * 1e3, needle_length_mm=35.0, workers=1)
+    ours = evaluate_folder(
+        folder, pixel_size_mm=PX * 1e3, needle_length_mm=35.0, segmenter=SEGMENTER, workers=1
+    )
     ours_s = time.perf_counter() - t
     cv2.setNumThreads(0)
     t = time.perf_counter()
-    evaluate_folder(folder, pixel_size_mm=PX * 1e3, needle_length_mm=35.0)
+    evaluate_folder(folder, pixel_size_mm=PX * 1e3, needle_length_mm=35.0, segmenter=SEGMENTER)
     ours_par = time.perf_counter() - t
     cv2.setNumThreads(1)
     t = time.perf_counter()
@@ -227,7 +232,9 @@ def bench_accuracy(frames: int, cases: int) -> dict:
         )
         truth = truth_of(m)
         fr, _, _ = render_plane_maneuver(m, PX, W, H, look=LOOKS[look], seed=100 + i)
-        res = evaluate_frames(fr, pixel_size_mm=PX * 1e3, needle_length_mm=35.0)
+        res = evaluate_frames(
+            fr, pixel_size_mm=PX * 1e3, needle_length_mm=35.0, segmenter=SEGMENTER
+        )
         rows.append(
             {
                 "look": look,
@@ -262,7 +269,7 @@ def bench_validation_stage(frames: int) -> dict:
         rcm_to_tip=0.020,
     )
     fr, cam, plane = render_plane_maneuver(m, PX, W, H, look=LOOKS["default"], seed=9)
-    res = evaluate_frames(fr, pixel_size_mm=PX * 1e3, needle_length_mm=35.0)
+    res = evaluate_frames(fr, pixel_size_mm=PX * 1e3, needle_length_mm=35.0, segmenter=SEGMENTER)
     pivot_px = cam.project(plane.to_world(pivot[None, :]))[0]
     pos_err = float(np.linalg.norm(np.array(res["rcm_px"]) - pivot_px)) * PX * 1e3
     return {
@@ -313,14 +320,20 @@ def bench_camera_models(scale: int, frames: int) -> list[dict]:
         model = CameraModel.from_camera(cam)
         runs = {
             "pixel_size": evaluate_frames(
-                fr, pixel_size_mm=model.nominal_pixel_size_mm(), needle_length_mm=35.0
+                fr,
+                pixel_size_mm=model.nominal_pixel_size_mm(),
+                needle_length_mm=35.0,
+                segmenter=SEGMENTER,
             ),
-            "camera": evaluate_frames(fr, needle_length_mm=35.0, camera_model=model),
+            "camera": evaluate_frames(
+                fr, needle_length_mm=35.0, camera_model=model, segmenter=SEGMENTER
+            ),
         }
         if solids:  # the thick-part model describes cylinders, not the flat renderer
             runs["camera_thick"] = evaluate_frames(
                 fr,
                 needle_length_mm=35.0,
+                segmenter=SEGMENTER,
                 camera_model=model,
                 hub_diameter_mm=2e3 * look.hub_front_radius_m,
             )

@@ -14,6 +14,7 @@ import json
 import tempfile
 from pathlib import Path
 
+from rcmcal.plugin.manager import default_registry
 from rcmcal.vision.evaluate import evaluate_folder
 
 
@@ -49,8 +50,12 @@ def main() -> None:
         folder = Path(args.folder) if args.folder else Path(tmp)
         if args.folder is None:
             truth = simulated_frames(folder, args.pixel_size_mm)
+        segmenter = default_registry().segmenter("opencv").factory()  # or a plugin's
         result = evaluate_folder(
-            folder, pixel_size_mm=args.pixel_size_mm, needle_length_mm=args.needle_length_mm
+            folder,
+            pixel_size_mm=args.pixel_size_mm,
+            needle_length_mm=args.needle_length_mm,
+            segmenter=segmenter,
         )
     print(
         f"{result['frames_used']}/{result['frames']} frames: RCM {result['rcm_to_tip_mm']:.3f} "

@@ -3,7 +3,8 @@
     python examples/api_simulated_calibration.py [ROBOT] [--perturb d5=1.5,o2=-1] [-o out.urdf]
 
 The physical robot is the nominal one plus ``--perturb`` (mm, or degrees for angles), hidden
-behind the simulated driver ``sim``: the loop sees it only through rendered camera frames.
+behind the simulator's session: the loop sees it only through rendered camera frames, measured
+by the OpenCV segmenter (resolved by name once, through the plugin registry).
 Smaller frames than the default camera's (1600 x 1200 pixels of 0.04 mm instead of 4024 x
 3036 of 0.016 mm) keep the example quick.
 """
@@ -14,9 +15,10 @@ import argparse
 
 from rcmcal.analysis.analyzer import analyse
 from rcmcal.analysis.protocol import build_protocol
-from rcmcal.calibration import LoopSettings, parameter_table, run_calibration
+from rcmcal.calibration import CalibrationPlan, FrameMeasurement, LoopSettings, parameter_table
 from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
+from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
 
 
 def main() -> None:
@@ -34,17 +36,12 @@ def main() -> None:
         analyse(setup)
     )  # or rcmcal.analysis.protocol_io.load_protocol("p.yaml")
 
-    # A driver plugin makes the session; "sim" is rcmcal's builtin one.
-    driver = default_registry().driver("sim")
-    session = driver.factory(
-        setup=setup,
-        perturb=args.perturb,
-        width=args.width,
-        height=args.height,
-        pixel_size_mm=args.pixel_size_mm,
-    )
+    camera = CameraSettings(args.width, args.height, args.pixel_size_mm)
+    session = SimulatedSession(setup, parse_perturbation(setup, args.perturb), camera)
+    segmenter = default_registry().segmenter("opencv").factory()
+    source = FrameMeasurement(session, setup.needle_length_m * 1e3, segmenter)
     settings = LoopSettings(method="gauss-newton")  # the tolerance is the protocol's
-    result = run_calibration(setup, protocol, session, settings, progress=print)
+    result = CalibrationPlan(setup, protocol, source, settings).run(progress=print)
 
     print(f"converged: {result.converged} ({result.stop_reason}); maneuvers {result.maneuvers}")
     for plane, error in result.final.items():

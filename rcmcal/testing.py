@@ -154,6 +154,8 @@ def driver_options(
 
 #: The camera driver of :func:`sim_rig`: rcmcal's simulated camera.
 SIM_CAMERA = "sim"
+#: The segmenter :func:`sim_rig` measures the rendered frames with (rcmcal's builtin).
+SIM_SEGMENTER = "opencv"
 
 
 def sim_rig(
@@ -170,16 +172,17 @@ def sim_rig(
     rig.measure(plane, maneuver)`` executes the maneuver and measures the RCM from the frames
     (``reading.rcm_to_tip_mm``, ``reading.deviation_deg``, ``reading.details``).
     """
-    from rcmcal.drivers.rig import CameraChoice, DriverChoice
-    from rcmcal.drivers.rig_session import build_rig_measurement
+    from rcmcal.drivers.rig import CameraChoice, RobotChoice
     from rcmcal.plugin.manager import default_registry
+    from rcmcal.plugin.resolve import build_rig_measurement, make_segmenter
 
     registry = registry_with(plugin)
     if SIM_CAMERA not in registry.camera_drivers:
         registry.camera_drivers[SIM_CAMERA] = default_registry().camera_driver(SIM_CAMERA)
     cameras = {plane.name: CameraChoice(SIM_CAMERA) for plane in setup.plane_specs}
-    robot = DriverChoice(robot_driver, dict(options or {}))
-    return build_rig_measurement(setup, registry, robot, cameras, setup.needle_length_m * 1e3)
+    robot = RobotChoice(robot_driver, dict(options or {}))
+    segmenter = make_segmenter(SIM_SEGMENTER, default_registry())
+    return build_rig_measurement(setup, registry, robot, cameras, segmenter)
 
 
 def check_robot_spec(

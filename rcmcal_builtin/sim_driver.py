@@ -1,71 +1,43 @@
-"""The simulated driver ``sim``: a perturbed physical robot watched by simulated cameras.
+"""The simulator as the two driver kinds: the ``sim`` robot driver and the ``sim`` camera.
 
-Options (from ``rcmcal calibrate``): ``perturb`` (``NAME=VALUE,...`` mm or deg; without it a
-random instrument assembly within +-3 mm is drawn from ``seed``), ``seed``, ``width``,
-``height``, ``pixel_size_mm`` (the cameras).
+The ``sim`` robot is the nominal one plus ``perturb`` (``NAME=VALUE,...`` mm or deg), or a random
+instrument assembly (within +-3 mm or deg) drawn from ``seed``; a ``sim`` camera renders it on
+one plane (``width``, ``height``, ``pixel_size_mm``, ...). ``rcmcal calibrate`` runs them when no
+rig is given; ``--perturb``, ``--seed``, ``--width``, ``--height`` and ``--pixel-size-mm`` are
+their options.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rcmcal.plugin import CameraDriverSpec, RobotDriverSpec, hookimpl
-from rcmcal.plugin.specs import DriverSpec  # the legacy rcmcal_drivers hook (not in rcmcal.plugin)
+from rcmcal.plugin import (
+    CameraDriver,
+    CameraDriverSpec,
+    DriverOption,
+    RobotDriver,
+    RobotDriverSpec,
+    hookimpl,
+)
 
-
-def make_session(
-    setup: Any,
-    perturb: str | None = None,
-    seed: int = 0,
-    width: int | None = None,
-    height: int | None = None,
-    pixel_size_mm: float | None = None,
-    **_: Any,
-):  # noqa: ANN201
-    from rcmcal.sim.world import (
-        CameraSettings,
-        SimulatedSession,
-        parse_perturbation,
-        random_assembly,
-    )
-
-    default = CameraSettings()  # the paper's camera: the one place of its defaults
-    width = default.width if width is None else width
-    height = default.height if height is None else height
-    pixel_size_mm = default.pixel_size_mm if pixel_size_mm is None else pixel_size_mm
-
-    deltas = parse_perturbation(setup, perturb) if perturb else random_assembly(setup, seed)
-    cameras = CameraSettings(
-        width=width, height=height, pixel_size_mm=pixel_size_mm, look_seed=seed
-    )
-    return SimulatedSession(setup, deltas, cameras)
+if TYPE_CHECKING:
+    from rcmcal.robot.setup import RobotSetup
 
 
-@hookimpl
-def rcmcal_drivers() -> list[DriverSpec]:
-    return [
-        DriverSpec(
-            name="sim",
-            description="simulated robot (nominal + --perturb, or a random instrument assembly "
-            "from --seed) and cameras",
-            factory=make_session,
-        )
-    ]
-
-
-def _sim_robot(setup: Any, **options: Any):  # noqa: ANN202
+def _sim_robot(setup: RobotSetup, **options: Any) -> RobotDriver:
     from rcmcal.sim.drivers import SimRobotDriver
 
     return SimRobotDriver(setup, **options)
 
 
-def _sim_camera(**options: Any):  # noqa: ANN202
+def _sim_camera(**options: Any) -> CameraDriver:
     from rcmcal.sim.drivers import SimCamera
 
     return SimCamera(**options)
 
 
-def _options(kind: str):  # noqa: ANN202 - the options, without importing the simulator early
+def _options(kind: str) -> tuple[DriverOption, ...]:
+    """The options, without importing the simulator when the module is."""
     from rcmcal.sim import drivers as sim
 
     return sim.ROBOT_OPTIONS if kind == "robot" else sim.CAMERA_OPTIONS

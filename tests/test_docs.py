@@ -107,14 +107,6 @@ def test_the_segmenter_example_segments_a_frame():
     assert seg.needle_mask.sum() > seg.shoulder_mask.sum() > 0 and spec.available
 
 
-def test_the_driver_example_makes_a_session():
-    module = _run_example(_example_for("rcmcal_drivers"))
-    session = registry_with(module).driver("lab").factory(setup=None, seed=0, width=10)
-    session.cameras.start("xz")
-    session.robot.execute(["j"], np.zeros(2), np.zeros((2, 1)))
-    assert session.cameras.stop() == [] and session.cameras.pixel_size_mm("xz") > 0
-
-
 def test_the_camera_driver_example_grabs_frames():
     from rcmcal.drivers.options import parse_options
 

@@ -173,7 +173,7 @@ def test_check_plugin_checks_every_robot_and_needs_one():
 
 
 def test_registry_with_collects_segmenters_and_drivers():
-    from rcmcal.plugin.specs import DriverSpec  # the legacy hook, not in rcmcal.plugin
+    from rcmcal.plugin import RobotDriverSpec
 
     @hookimpl
     def rcmcal_segmenters():
@@ -183,17 +183,19 @@ def test_registry_with_collects_segmenters_and_drivers():
         ]
 
     @hookimpl
-    def rcmcal_drivers():
-        return [DriverSpec("kit-driver", "a driver", factory=dict)]
+    def rcmcal_robot_drivers():
+        return [RobotDriverSpec("kit-driver", "a driver", factory=dict)]
 
     plugin = types.SimpleNamespace(
-        __name__="kit_vision", rcmcal_segmenters=rcmcal_segmenters, rcmcal_drivers=rcmcal_drivers
+        __name__="kit_vision",
+        rcmcal_segmenters=rcmcal_segmenters,
+        rcmcal_robot_drivers=rcmcal_robot_drivers,
     )
     registry = registry_with(plugin)
     assert registry.segmenter("kit-seg").available
     assert not registry.segmenter("kit-net").available
-    assert registry.driver("kit-driver").factory(setup=None) == {"setup": None}
-    assert registry.plugins[0].hooks == ("rcmcal_segmenters", "rcmcal_drivers")
+    assert registry.robot_driver("kit-driver").factory(setup=None) == {"setup": None}
+    assert registry.plugins[0].hooks == ("rcmcal_segmenters", "rcmcal_robot_drivers")
     assert not registry.robots
 
 

@@ -1,13 +1,14 @@
-"""Calibration: the loop (:mod:`.loop`), the update methods (:mod:`.update`), the one safety
-envelope (:mod:`.safety`), the measurement seam (:mod:`.measure`) and the likely-cause
-diagnosis (:mod:`.diagnosis`).
+"""Calibration: the plan (:mod:`.plan`), the loop (:mod:`.loop`), the update methods
+(:mod:`.update`), the one safety envelope (:mod:`.safety`), the measurement seam
+(:mod:`.measure`) and the likely-cause diagnosis (:mod:`.diagnosis`).
 
 The entry point::
 
-    from rcmcal.calibration import GeometricMeasurement, LoopSettings, run_calibration
+    from rcmcal.calibration import CalibrationPlan, GeometricMeasurement, LoopSettings
 
-    result = run_calibration(setup, protocol, GeometricMeasurement(setup, physical),
-                             LoopSettings(method="gauss-newton"))
+    plan = CalibrationPlan(setup, protocol, GeometricMeasurement(setup, physical),
+                           LoopSettings(method="gauss-newton"))
+    result = plan.run()
 """
 
 from rcmcal.calibration.diagnosis import likely_causes
@@ -20,14 +21,13 @@ from rcmcal.calibration.loop import (
     run_calibration,
 )
 from rcmcal.calibration.measure import (
-    DriverSession,
     FrameMeasurement,
-    FrameSource,
+    FrameSession,
     GeometricMeasurement,
     MeasurementSource,
     PlaneReading,
-    RobotDriver,
 )
+from rcmcal.calibration.plan import CalibrationPlan
 from rcmcal.calibration.safety import (
     MAX_STEP_DEG,
     MAX_STEP_MM,
@@ -49,17 +49,16 @@ __all__ = [
     "MAX_STEP_MM",
     "METHODS",
     "CalibrationLoop",
+    "CalibrationPlan",
     "CalibrationResult",
-    "DriverSession",
     "FrameMeasurement",
-    "FrameSource",
+    "FrameSession",
     "GeometricMeasurement",
     "LoopSettings",
     "Measurement",
     "MeasurementSource",
     "PlaneResidual",
     "PlaneReading",
-    "RobotDriver",
     "StepBounds",
     "UnsafeUpdateError",
     "check_update",

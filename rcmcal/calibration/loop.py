@@ -1,9 +1,10 @@
 """The adjust-test calibration loop: maneuver, measure, update, repeat.
 
-The entry point is :func:`run_calibration`. Each iteration commands one pivot maneuver per
-plane from the current software model, asks a :class:`~rcmcal.calibration.measure.MeasurementSource`
-what it measured (frames through the segmenter and estimator by default; a fast geometric model
-in a study), and updates the instrument parameters (:mod:`rcmcal.calibration.update`).
+The entry point is :func:`run_calibration` (or :meth:`rcmcal.calibration.plan.CalibrationPlan.run`).
+Each iteration commands one pivot maneuver per plane from the current software model, asks a
+:class:`~rcmcal.calibration.measure.MeasurementSource` what it measured (a rig's frames through
+the segmenter and the estimator; a fast geometric model in a study), and updates the instrument
+parameters (:mod:`rcmcal.calibration.update`).
 
 Safety: every commanded trajectory is checked against the joint limits and for jumps before the
 source sees it, and against the velocity and acceleration limits (the URDF's and the source's
@@ -25,7 +26,7 @@ from typing import Any
 from rcmcal.analysis.maneuver_cache import NO_CACHE, ManeuverCache
 from rcmcal.analysis.protocol import Protocol
 from rcmcal.calibration.diagnosis import likely_causes
-from rcmcal.calibration.measure import DriverSession, MeasurementSource, as_measurement_source
+from rcmcal.calibration.measure import MeasurementSource
 from rcmcal.calibration.safety import (
     MAX_STEP_DEG,
     MAX_STEP_MM,
@@ -64,9 +65,6 @@ class LoopSettings:
     max_iterations: int = DEFAULT_MAX_ITERATIONS
     max_step_mm: float = MAX_STEP_MM  #: bound of one update of a translation (mm)
     max_step_deg: float = MAX_STEP_DEG  #: bound of one update of a rotation (degrees)
-    segmenter: str = "opencv"  #: of the default frame measurement
-    #: follow the needle's window from frame to frame (exact; False: segment every full frame)
-    track: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -121,7 +119,7 @@ class _Stop(Exception):
 def run_calibration(
     setup: RobotSetup,
     protocol: Protocol,
-    source: MeasurementSource | DriverSession,
+    source: MeasurementSource,
     settings: LoopSettings | None = None,
     progress: Progress | None = None,
     cache: ManeuverCache = NO_CACHE,
@@ -131,9 +129,9 @@ def run_calibration(
     Args:
         setup: the robot; its model is the starting software model.
         protocol: the protocol (its tolerance is the stop rule and the least-squares weighting).
-        source: a :class:`MeasurementSource` (``measure(plane, maneuver) -> PlaneReading``), or
-            a driver session (robot + cameras), measured from frames.
-        settings: method, iteration limit, step bounds, segmenter.
+        source: a :class:`MeasurementSource` (``measure(plane, maneuver) -> PlaneReading`` and
+            its ``joint_limits``).
+        settings: method, iteration limit, step bounds.
         progress: called with one line of text per event (default: logging).
         cache: maneuvers and analyzers shared with other calibrations of ``setup`` (a study).
     """
@@ -147,25 +145,28 @@ class CalibrationLoop:
         self,
         setup: RobotSetup,
         protocol: Protocol,
-        source: MeasurementSource | DriverSession,
+        source: MeasurementSource,
         settings: LoopSettings | None = None,
         progress: Progress | None = None,
         cache: ManeuverCache = NO_CACHE,
     ) -> None:
+        if not isinstance(source, MeasurementSource):
+            raise TypeError(
+                f"{type(source).__name__} is not a measurement source: it needs "
+                "measure(plane, maneuver) and joint_limits (see rcmcal.calibration.measure)"
+            )
         self.setup = setup
         self.cache = cache
         self.protocol = protocol
         self.settings = settings or LoopSettings()
-        self.source = as_measurement_source(
-            source, setup, self.settings.segmenter, self.settings.track
-        )
+        self.source = source
         self.progress = progress or (lambda text: log.info(text))
         self.plane_order = [step.plane for step in protocol.steps]
         self.software = setup.model
         self.maneuvers = {p: 0 for p in self.plane_order}
         self.iterations: list[dict[str, Any]] = []
         self.measurements: list[Measurement] = []
-        self.joint_limits = getattr(self.source, "joint_limits", None)  # a rig's; None: URDF's
+        self.joint_limits = source.joint_limits  # a rig's; None: the URDF's only
 
     # -- one maneuver --------------------------------------------------------------------
 

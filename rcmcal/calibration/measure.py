@@ -1,27 +1,36 @@
 """Where the loop's measurements come from: the :class:`MeasurementSource` seam.
 
 The loop commands a maneuver (joint trajectory of the software model, already checked against
-the joint limits) and asks a source what it measured in that plane. Two sources ship:
+the joint limits) and asks a source what it measured in that plane. Sources that ship:
 
-- :class:`FrameMeasurement` (the default): a driver session executes the maneuver, its cameras
-  return the frames, the segmenter and the estimator measure the RCM from them;
+- :class:`~rcmcal.drivers.rig_session.RigMeasurement` (``rcmcal calibrate``): a robot driver
+  executes the maneuver, the plane's camera driver returns the frames, the segmenter and the
+  estimator measure the RCM from them;
+- :class:`FrameMeasurement`: the same from a :class:`FrameSession` (a robot and cameras in one
+  object, the simulator's :class:`~rcmcal.sim.world.SimulatedSession`);
 - :class:`GeometricMeasurement`: the exact needle geometry of a known physical robot through the
   same estimator, no images (fast; for Monte-Carlo studies and tests).
 
-A source of your own only needs ``measure(plane, maneuver) -> PlaneReading``.
+A source of your own provides ``measure(plane, maneuver) -> PlaneReading`` and
+``joint_limits`` (``None``: the URDF's limits only); subclassing :class:`MeasurementSource`
+gives it ``joint_limits = None``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import Maneuver
 from rcmcal.robot.setup import RobotSetup
+
+if TYPE_CHECKING:
+    from rcmcal.vision.segment import Segmenter
 
 
 @dataclass(frozen=True)
@@ -42,16 +51,27 @@ class PlaneReading:
 
 @runtime_checkable
 class MeasurementSource(Protocol):
-    """Executes a maneuver in a plane and says what it measured."""
+    """Executes a maneuver in a plane and says what it measured.
+
+    ``joint_limits``: limits beyond the URDF's (acceleration, tighter velocity) that every
+    maneuver must keep (:class:`~rcmcal.robot.limits.JointLimits`; the loop slows a maneuver
+    to fit them and refuses what still exceeds them); ``None``: the URDF's limits only.
+    """
+
+    joint_limits: JointLimits | None = None
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading: ...
 
 
-class RobotDriver(Protocol):
-    def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> None: ...
+class SessionRobot(Protocol):
+    """Executes a joint trajectory (rad or m per joint, one row of ``q`` per time in s)."""
+
+    def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> Any: ...
 
 
-class FrameSource(Protocol):
+class SessionCameras(Protocol):
+    """Records frames of one plane between :meth:`start` and :meth:`stop`."""
+
     def start(self, plane: str) -> None: ...
 
     def stop(self) -> list[np.ndarray]: ...
@@ -59,30 +79,35 @@ class FrameSource(Protocol):
     def pixel_size_mm(self, plane: str) -> float: ...
 
 
-class DriverSession(Protocol):
-    """A driver plugin's session: ``robot`` executes joint trajectories (rad or m per joint);
-    ``cameras`` record frames between ``start(plane)`` and ``stop()``."""
+class FrameSession(Protocol):
+    """A robot and the cameras that watch it, in one object (what :class:`FrameMeasurement`
+    measures): ``robot`` executes, ``cameras`` record."""
 
-    robot: RobotDriver
-    cameras: FrameSource
+    robot: SessionRobot
+    cameras: SessionCameras
 
 
-class FrameMeasurement:
-    """The default source: the driver executes, the cameras give frames, the segmenter and the
-    estimator measure (:func:`rcmcal.vision.evaluate.evaluate_frames`).
+class FrameMeasurement(MeasurementSource):
+    """The session's robot executes, its cameras give frames, the segmenter and the estimator
+    measure (:func:`rcmcal.vision.evaluate.evaluate_frames`).
 
-    ``track`` (default on): follow the needle's window from frame to frame
-    (:mod:`rcmcal.vision.live`; the same result as measuring every frame on its own, at about
-    half the CPU time); ``False`` measures every frame on the full frame.
+    Args:
+        session: the robot and its cameras.
+        needle_length_mm: shoulder-to-tip length (mm).
+        segmenter: the segmentation backend (an instance, e.g. a
+            :class:`~rcmcal.plugin.specs.SegmenterSpec`'s ``factory()``).
+        track: follow the needle's window from frame to frame (:mod:`rcmcal.vision.live`;
+            the same result as measuring every frame on its own, at about half the CPU time);
+            ``False`` measures every frame on the full frame.
     """
 
     def __init__(
         self,
-        session: DriverSession,
+        session: FrameSession,
         needle_length_mm: float,
-        segmenter: str = "opencv",
+        segmenter: Segmenter,
         track: bool = True,
-    ):
+    ) -> None:
         self.session = session
         self.needle_length_mm = needle_length_mm
         self.segmenter = segmenter
@@ -106,7 +131,7 @@ class FrameMeasurement:
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], evaluation)
 
 
-class GeometricMeasurement:
+class GeometricMeasurement(MeasurementSource):
     """The exact geometry of ``physical`` (a hidden robot model) executing the commanded joints,
     projected into the plane and put through the estimator: no images, no noise."""
 
@@ -120,21 +145,3 @@ class GeometricMeasurement:
 
         m = measure_plane(self.needle, maneuver, self.planes[plane], self.setup.needle_length_m)
         return PlaneReading(m.rcm_to_tip_mm, m.deviation_deg, {"frames": len(maneuver.q)})
-
-
-def as_measurement_source(
-    source: MeasurementSource | DriverSession,
-    setup: RobotSetup,
-    segmenter: str = "opencv",
-    track: bool = True,
-) -> MeasurementSource:
-    """A measurement source as it is, a driver session wrapped in :class:`FrameMeasurement`
-    (with ``segmenter`` and ``track``)."""
-    if hasattr(source, "robot") and hasattr(source, "cameras"):
-        return FrameMeasurement(source, setup.needle_length_m * 1e3, segmenter, track=track)
-    if isinstance(source, MeasurementSource):
-        return source
-    raise TypeError(
-        f"{type(source).__name__} is neither a measurement source (measure(plane, maneuver)) "
-        "nor a driver session (robot, cameras)"
-    )

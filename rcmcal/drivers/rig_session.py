@@ -21,14 +21,18 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rcmcal.calibration.measure import PlaneReading
+from rcmcal.calibration.measure import MeasurementSource, PlaneReading
 from rcmcal.errors import RcmcalError
 from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.rcm import Maneuver
+
+if TYPE_CHECKING:
+    from rcmcal.robot.model import RobotModel
+    from rcmcal.vision.segment import Segmenter
 
 
 @dataclass(frozen=True)
@@ -74,15 +78,29 @@ class InterruptedManeuver:
     camera: PlaneCamera
 
 
-class RigMeasurement:
-    """The loop's measurement source on a rig (see the module docstring)."""
+class RigMeasurement(MeasurementSource):
+    """The loop's measurement source on a rig (see the module docstring).
+
+    Args:
+        robot: the robot driver (``execute(joint_names, times_s, q) -> q_reached | None``;
+            optionally ``stop()``, ``close()``, and ``physical``, the hidden robot model of a
+            simulated one).
+        cameras: the camera of every plane.
+        needle_length_mm: shoulder-to-tip length (mm).
+        segmenter: the segmentation backend (an instance).
+        joint_limits: the rig's limits beyond the URDF's (None: the URDF's only).
+        track: follow the needle's window (exact; False: segment every full frame).
+        robot_label: the robot driver's name and device, for the banner.
+
+    The command builds one with :func:`rcmcal.plugin.resolve.build_rig_measurement`.
+    """
 
     def __init__(
         self,
         robot: Any,
         cameras: Mapping[str, PlaneCamera],
         needle_length_mm: float,
-        segmenter: str = "opencv",
+        segmenter: Segmenter,
         joint_limits: JointLimits | None = None,
         track: bool = True,
         robot_label: str = "",
@@ -193,94 +211,6 @@ class RigMeasurement:
             except Exception:  # noqa: BLE001 - already unwinding from the first failure
                 pass
 
-    def truth(self):  # noqa: ANN201 - RobotModel | None
+    def truth(self) -> RobotModel | None:
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""
         return getattr(self.robot_driver, "physical", None)
-
-
-def build_rig_measurement(
-    setup: Any,
-    registry: Any,
-    robot: Any,
-    cameras: Mapping[str, Any],
-    needle_length_mm: float,
-    segmenter: str = "opencv",
-    track: bool = True,
-) -> RigMeasurement:
-    """A :class:`RigMeasurement` from driver choices (not yet opened).
-
-    Args:
-        setup: the :class:`~rcmcal.robot.setup.RobotSetup`.
-        registry: the :class:`~rcmcal.plugin.manager.PluginRegistry` the drivers come from.
-        robot: a :class:`~rcmcal.drivers.rig.RobotChoice` (driver name, raw options, joint limits
-            file) or a :class:`~rcmcal.drivers.rig.DriverChoice`.
-        cameras: ``{plane: CameraChoice}``, one per plane of the protocol.
-        needle_length_mm: shoulder-to-tip length, mm.
-        segmenter, track: how frames are measured (:func:`rcmcal.vision.evaluate.evaluate_frames`).
-
-    The joint limits are the file's (checked against the robot's joints) and what the robot
-    driver declares (its ``joint_limits`` attribute), per joint the smaller.
-
-    Raises:
-        RcmcalError: an unknown or unavailable driver, a bad option, a bad joint limits file,
-            a plane without a camera or without a scale (camera file or the driver's own pixel
-            size).
-    """
-    from rcmcal.drivers.options import parse_options
-    from rcmcal.robot.limits import load_joint_limits, parse_joint_limits
-
-    robot_spec = registry.robot_driver(robot.driver)
-    robot_spec.check_available()
-    limits_file = getattr(robot, "joint_limits", None)
-    limits = load_joint_limits(limits_file).check(setup.model) if limits_file else None
-    context = {"joint_limits": limits}
-    robot_driver = robot_spec.factory(
-        setup=setup,
-        **parse_options(robot_spec.options, robot.options, robot_spec.name),
-        **{k: context[k] for k in getattr(robot_spec, "context", ())},
-    )
-    declared = getattr(robot_driver, "joint_limits", None)
-    if declared is not None and declared is not limits:
-        where = f"robot driver {robot_spec.name!r}"
-        declared = parse_joint_limits(declared, where).check(setup.model)
-        limits = declared.tightest(limits)
-    planes = [spec.name for spec in setup.plane_specs]
-    extra = sorted(set(cameras) - set(planes))
-    if extra:
-        raise RcmcalError(
-            f"cameras for unknown plane(s) {', '.join(extra)} (planes: {', '.join(planes)})"
-        )
-    built = {}
-    for plane in planes:
-        if plane not in cameras:
-            raise RcmcalError(
-                f"no camera for plane {plane} (give one per plane: {', '.join(planes)})"
-            )
-        built[plane] = _plane_camera(setup, registry, plane, cameras[plane], robot_driver)
-    label = getattr(robot, "label", robot_spec.name)
-    return RigMeasurement(robot_driver, built, needle_length_mm, segmenter, limits, track, label)
-
-
-def _plane_camera(setup: Any, registry: Any, plane: str, choice: Any, robot: Any) -> PlaneCamera:
-    from rcmcal.drivers.options import parse_options
-
-    spec = registry.camera_driver(choice.driver)
-    spec.check_available()
-    options = parse_options(spec.options, choice.options, spec.name)
-    context = {"setup": setup, "plane": plane, "robot": robot}
-    driver = spec.factory(**options, **{k: context[k] for k in spec.context})
-    model = None
-    if getattr(choice, "camera_file", None):
-        from rcmcal.vision.camera_files import load_camera_model
-
-        model = load_camera_model(choice.camera_file)
-    pixel_size = getattr(driver, "pixel_size_mm", None)
-    if model is None and pixel_size is None:  # a simulated lens: its own, true camera file
-        model = getattr(driver, "camera_model", None)
-    if model is None and pixel_size is None:
-        raise RcmcalError(
-            f"plane {plane}: camera {spec.name!r} gives no scale; it needs the plane's camera file (from camera-calibrate)"
-        )
-    camera_file = getattr(choice, "camera_file", None)
-    label = getattr(choice, "label", spec.name)
-    return PlaneCamera(driver, model, pixel_size, camera_file, label)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import pluggy
 
-from rcmcal.plugin.specs import CameraDriverSpec, DriverSpec, RobotDriverSpec, SegmenterSpec
+from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec, SegmenterSpec
 from rcmcal.robot.spec import RobotSpec
 
 #: Marks the functions below as rcmcal's hooks (project name ``rcmcal``).
@@ -57,25 +57,6 @@ def rcmcal_segmenters() -> list[SegmenterSpec]:
         def rcmcal_segmenters():
             return [SegmenterSpec(name="mynet", description="my network",
                                   factory=MyNetSegmenter, requires=("onnxruntime",))]
-    """
-
-
-@hookspec
-def rcmcal_drivers() -> list[DriverSpec]:
-    """Register robot drivers that execute maneuvers and return camera frames.
-
-    Returns:
-        A list of :class:`~rcmcal.plugin.specs.DriverSpec`. ``factory(setup=RobotSetup,
-        **options)`` returns a session with ``robot.execute(joint_names, times_s, q)`` and
-        ``cameras.start(plane)``, ``cameras.stop() -> frames``, ``cameras.pixel_size_mm(plane)``
-        (see :class:`rcmcal.calibration.DriverSession` and docs/calibration.md).
-
-    Example::
-
-        @hookimpl
-        def rcmcal_drivers():
-            return [DriverSpec(name="myrobot", description="my lab's robot over TCP",
-                               factory=MyRobotDriver)]
     """
 
 

@@ -34,7 +34,7 @@ import pluggy
 
 from rcmcal.errors import PluginError, UnknownNameError
 from rcmcal.plugin import hookspecs
-from rcmcal.plugin.specs import CameraDriverSpec, DriverSpec, RobotDriverSpec, SegmenterSpec
+from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec, SegmenterSpec
 from rcmcal.robot.spec import RobotSpec
 
 log = logging.getLogger(__name__)
@@ -70,7 +70,6 @@ class PluginRegistry:
     plugins: list[PluginInfo] = field(default_factory=list)
     robots: dict[str, RobotSpec] = field(default_factory=dict)
     segmenters: dict[str, SegmenterSpec] = field(default_factory=dict)
-    drivers: dict[str, DriverSpec] = field(default_factory=dict)
     camera_drivers: dict[str, CameraDriverSpec] = field(default_factory=dict)
     robot_drivers: dict[str, RobotDriverSpec] = field(default_factory=dict)
     #: descriptor name -> plugin name that registered it, per kind
@@ -81,9 +80,6 @@ class PluginRegistry:
 
     def segmenter(self, name: str) -> SegmenterSpec:
         return _lookup(self.segmenters, name, "segmenter", "rcmcal segmenters")
-
-    def driver(self, name: str) -> DriverSpec:
-        return _lookup(self.drivers, name, "driver", "rcmcal plugins")
 
     def camera_driver(self, name: str) -> CameraDriverSpec:
         return _lookup(self.camera_drivers, name, "camera driver", "rcmcal plugins")

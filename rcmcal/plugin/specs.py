@@ -77,22 +77,6 @@ class SegmenterSpec(_Requirements):
 
 
 @dataclass(frozen=True)
-class DriverSpec:
-    """A robot driver: executes joint trajectories and hands back camera frames.
-
-    Attributes:
-        name: registered name (``--driver NAME``).
-        description: one line.
-        factory: called as ``factory(setup=RobotSetup, **options)``, returns a driver session
-            (:class:`rcmcal.calibration.DriverSession`).
-    """
-
-    name: str
-    description: str
-    factory: Callable[..., Any]
-
-
-@dataclass(frozen=True)
 class _DriverSpec(_Requirements):
     """The fields of both driver kinds; ``known_context`` is what ``context`` may name."""
 

@@ -8,8 +8,8 @@ module (see docs/study.md, "The seam"), so a change of that API is re-pointed he
 - :func:`run_sample` draws the seed's assembly, builds the simulated physical robot
   (:class:`rcmcal.sim.world.SimulatedSession`) and runs
   :func:`rcmcal.calibration.run_calibration` unchanged, with its measurement source:
-  ``render`` uses the session's cameras and the image pipeline (exactly what ``rcmcal
-  calibrate --driver sim --perturb ... --seed SEED`` runs); ``fast`` is
+  ``render`` uses the session's cameras and the image pipeline with the segmenter it is
+  given (exactly what ``rcmcal calibrate --perturb ... --seed SEED`` runs); ``fast`` is
   :class:`FastMeasurement`, the loop's geometric source
   (:class:`~rcmcal.calibration.GeometricMeasurement`) with the fitted noise and bias of
   :class:`~rcmcal.study.fast_model.FastModel` added;
@@ -53,8 +53,10 @@ from rcmcal.calibration import (
     MAX_STEP_DEG,
     MAX_STEP_MM,
     CalibrationResult,
+    FrameMeasurement,
     GeometricMeasurement,
     LoopSettings,
+    MeasurementSource,
     PlaneReading,
     run_calibration,
 )
@@ -74,6 +76,7 @@ from rcmcal.sim.world import (
 )
 from rcmcal.study.fast_model import FastModel, from_document
 from rcmcal.study.tolerances import Assembly, ParameterTolerance, draw_assembly, parse_tolerances
+from rcmcal.vision.segment import Segmenter
 
 MODELS = ("fast", "render")
 #: Failure causes (a row's ``cause``); ``none`` for a success.
@@ -237,18 +240,23 @@ def make_session(context: Context, seed: int, deltas: Mapping[str, float]) -> Si
 
 
 def calibrate_sample(
-    context: Context, seed: int
+    context: Context, seed: int, segmenter: Segmenter | None = None
 ) -> tuple[Assembly, SimulatedSession, CalibrationResult]:
     """Run the loop for ``seed``: (assembly, session, result), maneuvers shared with the
-    context's other samples."""
+    context's other samples. The ``render`` model measures the frames with ``segmenter``
+    (the instance of ``config.segmenter``)."""
     c = context.config
     assembly = draw_assembly(context.tolerances, seed)
     session = make_session(context, seed, assembly.deltas)
-    settings = LoopSettings(c.method, c.max_iterations, c.max_step_mm, c.max_step_deg, c.segmenter)
-    source: Any = session
+    settings = LoopSettings(c.method, c.max_iterations, c.max_step_mm, c.max_step_deg)
+    source: MeasurementSource
     if c.model == "fast":
         rng = np.random.default_rng([seed, 1])
         source = FastMeasurement(context.setup, session.truth(), context.fast_model, rng)
+    elif segmenter is None:
+        raise RcmcalError(f"the render model needs the segmenter {c.segmenter!r}, not given")
+    else:
+        source = FrameMeasurement(session, context.setup.needle_length_m * 1e3, segmenter)
     result = run_calibration(
         context.setup, context.protocol, source, settings, lambda text: None, context.cache
     )
@@ -279,15 +287,18 @@ def true_residuals(
     return {p: (m.position_mm, m.deviation_deg) for p, m in analyzer.measure(physical).items()}
 
 
-def run_sample(config: StudyConfig, seed: int) -> dict[str, Any]:
-    """One study sample: its row (seed, outcome, cause, maneuvers, residuals, drawn errors)."""
+def run_sample(
+    config: StudyConfig, seed: int, segmenter: Segmenter | None = None
+) -> dict[str, Any]:
+    """One study sample: its row (seed, outcome, cause, maneuvers, residuals, drawn errors);
+    ``segmenter``: the ``render`` model's."""
     start = time.perf_counter()
     context = load_context(config)
     planes = [s["plane"] for s in config.protocol["steps"]]
     assembly = draw_assembly(context.tolerances, seed)
     row: dict[str, Any] = {"seed": seed}
     try:
-        assembly, session, result = calibrate_sample(context, seed)
+        assembly, session, result = calibrate_sample(context, seed, segmenter)
     except Exception as exc:  # noqa: BLE001 - a sample's failure is a row, never the study's
         text = str(exc) if isinstance(exc, RcmcalError) else f"{type(exc).__name__}: {exc}"
         row.update(success=0, converged=0, cause="error", stop_reason=text)
@@ -319,12 +330,16 @@ def run_sample(config: StudyConfig, seed: int) -> dict[str, Any]:
     return row
 
 
-def run_chunk(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
+def run_chunk(
+    config: StudyConfig, seeds: list[int], segmenter: Segmenter | None = None
+) -> list[dict[str, Any]]:
     """:func:`run_sample` for several seeds (one Dask task)."""
-    return [run_sample(config, s) for s in seeds]
+    return [run_sample(config, s, segmenter) for s in seeds]
 
 
-def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, Any]]:
+def render_residuals(
+    config: StudyConfig, seeds: list[int], segmenter: Segmenter | None = None
+) -> list[dict[str, Any]]:
     """Measured (rendered frames -> segment -> estimate) minus exact geometry, for every
     maneuver of each seed's rendered calibration: the data the fast model is fitted from.
     Rows ``{seed, plane, maneuver, position_mm, deviation_deg, exact_position_mm,
@@ -334,7 +349,7 @@ def render_residuals(config: StudyConfig, seeds: list[int]) -> list[dict[str, An
     out = []
     for seed in seeds:
         try:
-            _, session, result = calibrate_sample(context, seed)
+            _, session, result = calibrate_sample(context, seed, segmenter)
         except RcmcalError:
             continue
         exact_source = GeometricMeasurement(context.setup, session.truth())

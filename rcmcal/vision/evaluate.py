@@ -40,7 +40,7 @@ from rcmcal.vision.plane_map import (
     directions_mm,
     shoulders_mm,
 )
-from rcmcal.vision.segment import SegmentationError, Segmenter, get_segmenter
+from rcmcal.vision.segment import SegmentationError, Segmenter
 
 log = logging.getLogger(__name__)
 
@@ -234,12 +234,6 @@ def plane_map_for(
     return PixelScale(_checked_pixel_size(pixel_size_mm), camera)
 
 
-def _resolve_segmenter(segmenter: Segmenter | str | None) -> Segmenter:
-    if segmenter is not None and not isinstance(segmenter, str):
-        return segmenter
-    return get_segmenter(segmenter)
-
-
 def _workers(segmenter: Segmenter, workers: int | None) -> int:
     if workers is not None:
         return max(1, int(workers))
@@ -268,7 +262,8 @@ def evaluate_frames(
     frames: Iterable[np.ndarray],
     pixel_size_mm: float | None = None,
     needle_length_mm: float = 35.0,
-    segmenter: Segmenter | str | None = None,
+    *,
+    segmenter: Segmenter,
     camera: Camera | CameraModel | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
@@ -284,7 +279,7 @@ def evaluate_frames(
         frames: the maneuver's frames in order, (H, W) grey or (H, W, 3) BGR arrays.
         pixel_size_mm: millimetres per pixel at the needle's plane (the fallback scale).
         needle_length_mm: shoulder-to-tip needle length.
-        segmenter: a segmenter object, a registered name, or ``None`` for the default.
+        segmenter: the segmentation backend (an instance; the command resolves its name).
         camera: a :class:`CameraModel` (with a plane pose: measured through it) or a
             :class:`~rcmcal.vision.camera.Camera` (its distortion removed, its pixel size).
         camera_model: the same as ``camera`` (the name the calibration loop uses).
@@ -310,7 +305,7 @@ def evaluate_frames(
         raise VisionInputError("no frames to evaluate")
     plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
-    seg = _resolve_segmenter(segmenter)
+    seg = segmenter
     first = np.asarray(frames[0]).shape
     for i, f in enumerate(frames):
         arr = np.asarray(f)
@@ -368,7 +363,8 @@ def evaluate_folder(
     folder: str | os.PathLike,
     pixel_size_mm: float | None = None,
     needle_length_mm: float = 35.0,
-    segmenter: Segmenter | str | None = None,
+    *,
+    segmenter: Segmenter,
     camera: Camera | CameraModel | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
@@ -388,7 +384,7 @@ def evaluate_folder(
     paths = list_frames(folder)
     plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
-    seg = _resolve_segmenter(segmenter)
+    seg = segmenter
 
     def wrong_size(image: np.ndarray) -> bool:
         return camera is not None and (camera.width, camera.height) != image.shape[1::-1]

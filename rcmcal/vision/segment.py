@@ -1,7 +1,8 @@
 """The segmenter protocol: a backend finds the needle and its plastic shoulder (hub) in a frame.
 
 A backend (registered through the ``rcmcal_segmenters`` hook) is any object with
-``segment(image) -> Segmentation``. Masks may be at a reduced resolution: ``scale`` and
+``segment(image) -> Segmentation``; the command resolves its name once and hands the instance
+to the vision pipeline. Masks may be at a reduced resolution: ``scale`` and
 ``offset`` map a mask pixel centre to image pixel coordinates (``image = mask * scale +
 offset``). The per-frame observation (:mod:`rcmcal.vision.observe`) uses the masks only to
 locate the needle and the hub coarsely, then measures edges at full resolution in the image
@@ -60,20 +61,3 @@ class Segmenter(Protocol):
     def segment(self, image: np.ndarray) -> Segmentation:
         """Segment one frame: (H, W) grey or (H, W, 3) BGR, uint8, uint16 or float."""
         ...
-
-
-#: The segmenter used when none is named.
-DEFAULT_SEGMENTER = "opencv"
-
-
-def get_segmenter(name: str | None = None) -> Segmenter:
-    """A segmenter by registered name, through the plugin registry (``None``: the default)."""
-    from rcmcal.plugin.manager import default_registry
-
-    name = DEFAULT_SEGMENTER if name is None else name
-    spec = default_registry().segmenter(name)
-    spec.check_available()
-    seg = spec.factory()
-    if not callable(getattr(seg, "segment", None)):
-        raise RcmcalError(f"segmenter {name!r}: its factory returned no segment() method")
-    return seg

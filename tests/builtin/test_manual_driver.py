@@ -188,6 +188,7 @@ def test_composes_with_the_rig_measurement(
     eye5dof, maneuver, recorded, tmp_path, monkeypatch, wait
 ):
     from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
+    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     frames = recorded
     monkeypatch.setattr(sys, "stdin", io.StringIO("\n" if wait == "enter" else ""))
@@ -196,6 +197,7 @@ def test_composes_with_the_rig_measurement(
         robot(eye5dof, tmp_path, wait=wait),
         {maneuver.plane_name: PlaneCamera(camera, pixel_size_mm=0.08)},
         needle_length_mm=35.0,
+        segmenter=OpenCVSegmenter(),
     )
     with rig:
         reading = rig.measure(maneuver.plane_name, maneuver)

@@ -13,8 +13,11 @@ from rcmcal.analysis.protocol import build_protocol
 from rcmcal.analysis.protocol_io import load_protocol
 from rcmcal.calibration import (
     CalibrationLoop,
+    FrameMeasurement,
     GeometricMeasurement,
     LoopSettings,
+    MeasurementSource,
+    PlaneReading,
     PlaneResidual,
     StepBounds,
     rules_update,
@@ -24,6 +27,7 @@ from rcmcal.errors import ManeuverError
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 FAST_CAMERA = CameraSettings(width=1600, height=1200, pixel_size_mm=0.04)
 PAPER_CORRECTIONS = "d5=2.65,o2=-1.8,l2=-1.42"
@@ -43,9 +47,15 @@ def vs_protocol(vs060):
     return fast_protocol(vs060)
 
 
+def frames_of(session):
+    """The session's frames, measured by the OpenCV segmenter and the estimator."""
+    return FrameMeasurement(session, session.setup.needle_length_m * 1e3, OpenCVSegmenter())
+
+
 def run(setup, protocol, perturb, method="gauss-newton", **settings):
     session = SimulatedSession(setup, parse_perturbation(setup, perturb), FAST_CAMERA)
-    loop = CalibrationLoop(setup, protocol, session, LoopSettings(method=method, **settings))
+    source = frames_of(session)
+    loop = CalibrationLoop(setup, protocol, source, LoopSettings(method=method, **settings))
     return loop.run(), session
 
 
@@ -65,7 +75,7 @@ def test_vs060_random_assembly_converges_in_one_update(vs060, vs_protocol):
     session = SimulatedSession(
         vs060, {"joint_6.z": 1.7e-3, "holder_d6.x": -2.2e-3, "holder_d7.y": 2.9e-3}, FAST_CAMERA
     )
-    result = CalibrationLoop(vs060, vs_protocol, session, LoopSettings()).run()
+    result = CalibrationLoop(vs060, vs_protocol, frames_of(session), LoopSettings()).run()
     assert result.converged and result.maneuvers == {"xz": 2, "yz": 2}
 
 
@@ -194,7 +204,7 @@ def test_cli_not_converged_exits_1(tmp_path, cli, fast_protocol_file):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["calibrate", "eye5dof", "--driver", "nope"], "unknown driver 'nope'"),
+        (["calibrate", "eye5dof", "--driver", "nope"], "unknown robot driver 'nope'"),
         (["calibrate", "eye5dof", "--perturb", "d9=1"], "unknown parameter 'd9'"),
         (["calibrate", "eye5dof", "--perturb", "d5"], "NAME=VALUE"),
         (["calibrate", "eye5dof", "--segmenter", "nope"], "nope"),
@@ -258,7 +268,7 @@ def test_geometric_measurement_plugs_into_run_calibration(eye5dof, eye_protocol)
     assert result.software.values[name] == pytest.approx(physical.values[name], abs=1e-6)
 
 
-class WorseEveryTime:
+class WorseEveryTime(MeasurementSource):
     """A measurement source whose position error grows by 1 mm with every maneuver, whatever
     is commanded."""
 
@@ -266,10 +276,31 @@ class WorseEveryTime:
         self.target_mm, self.calls = target_mm, 0
 
     def measure(self, plane, maneuver):
-        from rcmcal.calibration import PlaneReading
-
         self.calls += 1
         return PlaneReading(self.target_mm + 1.0 * self.calls, 0.0)
+
+
+def test_a_source_must_declare_its_joint_limits(eye5dof, eye_protocol):
+    """The loop reads what it needs from a source's type, no probing: ``measure`` and
+    ``joint_limits`` (subclassing ``MeasurementSource`` gives it ``None``)."""
+
+    class Bare:
+        def measure(self, plane, maneuver):
+            return PlaneReading(20.0, 0.0)
+
+    with pytest.raises(TypeError, match="measure\\(plane, maneuver\\) and joint_limits"):
+        run_calibration(eye5dof, eye_protocol, Bare())
+    assert WorseEveryTime(20.0).joint_limits is None
+
+
+def test_the_plan_runs_the_loop(eye5dof, eye_protocol):
+    from rcmcal.calibration import CalibrationPlan
+
+    physical = eye5dof.model.with_deltas(parse_perturbation(eye5dof, PAPER_CORRECTIONS))
+    plan = CalibrationPlan(eye5dof, eye_protocol, GeometricMeasurement(eye5dof, physical))
+    result = plan.run()
+    assert result.converged and result.maneuvers == {"xz": 2, "xy": 2}
+    assert plan.joint_limits is None and plan.settings == LoopSettings()
 
 
 def test_a_diverging_loop_returns_the_best_verified_parameters(eye5dof, eye_protocol):

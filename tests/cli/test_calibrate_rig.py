@@ -55,7 +55,9 @@ def test_the_dry_run_replaces_the_rigs_drivers(cli, tmp_path):
         (["--camera-option", "yz:width=3"], "no plane 'yz'"),
         (["--camera", "xz"], "give PLANE=CAMERA.yaml"),
         (["--camera-driver", "opencv", "--camera-option", "source=0"], "gives no scale"),
-        (["--driver", "sim", "--robot-driver", "sim"], "not both"),
+        (["--driver", "nope"], "unknown robot driver 'nope'"),  # the short form
+        (["--robot-driver", "pybullet", "--perturb", "d5=1"], "--perturb is an option of the sim"),
+        (["--camera-driver", "opencv", "--width", "640"], "--width is an option of the sim"),
         (["--rig", "missing.yaml"], "cannot read rig file"),
     ],
 )
@@ -83,41 +85,56 @@ def test_a_missing_camera_stops_before_the_robot_moves(cli, tmp_path):
 
 
 @pytest.mark.slow
-def test_the_default_simulator_is_the_sim_driver_session(cli):
-    """The two driver kinds (sim robot + sim cameras) and the legacy ``--driver sim`` session
-    are the same simulator: the same frames, the same measurements, the same updates."""
+def test_the_default_is_the_sim_robot_watched_by_sim_cameras(cli):
+    """Without rig flags ``calibrate`` runs the ``sim`` robot driver and ``sim`` cameras through
+    the rig path; ``--driver sim`` (the short form of ``--robot-driver sim``) and the two driver
+    kinds named in full are that same run: the same frames, measurements and updates."""
     argv = ["calibrate", "eye5dof", "--perturb", "d5=1.2,o2=-0.7", "--seed", "5", *SMALL, "--json"]
-    kinds, session = cli(*argv), cli(*argv, "--driver", "sim")
-    assert kinds.code == session.code == 0, kinds.err + session.err
-    assert json.loads(kinds.out)["iterations"] == json.loads(session.out)["iterations"]
+    default = cli(*argv)
+    short = cli(*argv, "--driver", "sim")
+    named = cli(*argv, "--robot-driver", "sim", "--camera-driver", "sim")
+    assert default.code == short.code == named.code == 0, default.err + short.err + named.err
+    iterations = json.loads(default.out)["iterations"]
+    assert json.loads(short.out)["iterations"] == json.loads(named.out)["iterations"] == iterations
+    assert "true" in json.loads(default.out)["parameters"]["d5"]  # the hidden sim robot
 
 
-def test_no_track_reaches_the_frame_measurements(monkeypatch):
-    """``--no-track`` reaches both frame measurements: the sim session's and a rig's."""
-    from rcmcal.calibration import LoopSettings
-    from rcmcal.calibration.measure import FrameMeasurement, as_measurement_source
-    from rcmcal.cli.commands.calibrate import _loop_settings
+def test_the_arguments_become_one_plan(tmp_path):
+    """Every name resolved once, at the command: the segmenter an instance, the rig's drivers
+    built, the tolerance, method and track settled, before anything moves."""
+    from rcmcal.calibration.plan import CalibrationPlan
+    from rcmcal.cli.commands.calibrate import build_plan
     from rcmcal.cli.main import build_parser
-    from rcmcal.drivers.rig import CameraChoice, DriverChoice
-    from rcmcal.drivers.rig_session import build_rig_measurement
-    from rcmcal.plugin.manager import default_registry
-    from rcmcal.robot.resolve import resolve_robot
+    from rcmcal.drivers.rig_session import RigMeasurement
 
-    args = build_parser().parse_args(["calibrate", "eye5dof", "--no-track"])
-    assert _loop_settings(args, None).track is False
-    assert build_parser().parse_args(["calibrate", "eye5dof"]).track is True
-    setup = resolve_robot("eye5dof", default_registry().robots)
+    rig = tmp_path / "rig.yaml"
+    rig.write_text("method: rules\nmax_iterations: 3\ntolerance: {position_mm: 0.3}\n")
+    argv = ["calibrate", "eye5dof", "--rig", str(rig), "--no-track", "--seed", "4", *SMALL]
+    args = build_parser().parse_args(argv)
+    assert args.track is False and build_parser().parse_args(argv[:2]).track is True
+    plan = build_plan(args)
+    assert isinstance(plan, CalibrationPlan) and isinstance(plan.source, RigMeasurement)
+    assert (plan.settings.method, plan.settings.max_iterations) == ("rules", 3)
+    assert plan.protocol.tolerance.position_mm == 0.3  # the rig's, the rest the protocol's
+    assert plan.protocol.tolerance.deviation_deg == 1.0
+    source = plan.source
+    assert callable(source.segmenter.segment) and source.track is False
+    assert source.robot_label == "sim" and set(source.plane_cameras) == {"xz", "xy"}
+    assert source.plane_cameras["xz"].pixel_size_mm == 0.032
+    assert plan.joint_limits is None and source.truth() is not None  # the hidden sim robot
+
+
+def test_a_frame_measurement_takes_its_segmenter_and_tracking():
+    from rcmcal.calibration import FrameMeasurement
+    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     class Session:
-        robot, cameras = object(), {}
+        robot, cameras = object(), object()
 
-    source = as_measurement_source(Session(), setup, "opencv", LoopSettings(track=False).track)
-    assert isinstance(source, FrameMeasurement) and source.track is False
-    cameras = {p.name: CameraChoice("sim", {}) for p in setup.plane_specs}
-    rig = build_rig_measurement(
-        setup, default_registry(), DriverChoice("sim", {}), cameras, 35.0, track=False
-    )
-    assert rig.track is False
+    segmenter = OpenCVSegmenter()
+    source = FrameMeasurement(Session(), 35.0, segmenter, track=False)
+    assert source.segmenter is segmenter and source.track is False
+    assert source.joint_limits is None
 
 
 # -- rigs are exact: no plane is measured by a camera nobody asked for ------------------------
@@ -176,5 +193,7 @@ def test_the_banner_names_each_camera_driver_and_its_device():
     from rcmcal.drivers.rig import CameraChoice
 
     assert CameraChoice("basler", {"serial": "40012345"}).label == "basler (serial 40012345)"
-    assert CameraChoice("ros", {"topic": "/cam_xz/image_raw"}).label == "ros (topic /cam_xz/image_raw)"
+    assert (
+        CameraChoice("ros", {"topic": "/cam_xz/image_raw"}).label == "ros (topic /cam_xz/image_raw)"
+    )
     assert CameraChoice("sim", {"width": 2000}).label == "sim"

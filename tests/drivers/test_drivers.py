@@ -19,6 +19,7 @@ from rcmcal.drivers.options import (
     split_plane_option,
 )
 from rcmcal.vision.evaluate import evaluate_folder
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 PX_MM = 0.04
 NEEDLE_MM = 35.0
@@ -37,7 +38,9 @@ def maneuver_dir(tmp_path_factory):
 
 
 def _measure(folder: Path) -> tuple[float, float]:
-    result = evaluate_folder(folder, pixel_size_mm=PX_MM, needle_length_mm=NEEDLE_MM)
+    result = evaluate_folder(
+        folder, pixel_size_mm=PX_MM, needle_length_mm=NEEDLE_MM, segmenter=OpenCVSegmenter()
+    )
     return result["rcm_to_tip_mm"], result["deviation_deg"]
 
 

@@ -15,7 +15,10 @@ import pytest
 
 from rcmcal.drivers.frames import BackgroundCapture, Frame
 from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 from tests.plugin_fixtures import make_distribution
+
+SEGMENTER = OpenCVSegmenter()
 
 #: Frames the stalling camera delivers before it goes quiet (of 121 in a maneuver).
 DELIVERED = 30
@@ -184,7 +187,10 @@ def _measure_first_frames_in_process(count: int) -> dict:
     robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
     frames = camera.stop()[:count]
     return evaluate_frames(
-        [f.image for f in frames], pixel_size_mm=PIXEL_SIZE_MM, needle_length_mm=35.0
+        [f.image for f in frames],
+        pixel_size_mm=PIXEL_SIZE_MM,
+        needle_length_mm=35.0,
+        segmenter=SEGMENTER,
     )
 
 
@@ -222,18 +228,15 @@ def test_a_nonempty_keep_frames_folder_is_refused_before_anything_moves(cli, tmp
 
 
 def test_an_earlier_interrupted_folder_is_never_overwritten(tmp_path):
-    from argparse import Namespace
+    from rcmcal.cli.commands.calibrate_output import _keep_folder
 
-    from rcmcal.cli.commands.calibrate import _keep_folder
-
-    out = tmp_path / "cal.urdf"
-    args = Namespace(keep_frames=None, output=str(out))
-    assert _keep_folder(args) == tmp_path / "cal.urdf.interrupted-frames"
+    out = str(tmp_path / "cal.urdf")
+    assert _keep_folder(None, out) == tmp_path / "cal.urdf.interrupted-frames"
     (tmp_path / "cal.urdf.interrupted-frames").mkdir()
-    assert _keep_folder(args) == tmp_path / "cal.urdf.interrupted-frames"  # empty: reused
+    assert _keep_folder(None, out) == tmp_path / "cal.urdf.interrupted-frames"  # empty: reused
     (tmp_path / "cal.urdf.interrupted-frames" / "frame_0000.png").write_bytes(b"x")
-    assert _keep_folder(args) == tmp_path / "cal.urdf.interrupted-frames-2"
-    assert _keep_folder(Namespace(keep_frames=None, output=None)) is None
+    assert _keep_folder(None, out) == tmp_path / "cal.urdf.interrupted-frames-2"
+    assert _keep_folder(None, None) is None
 
 
 # -- the rig measurement, in process ----------------------------------------------------------
@@ -284,7 +287,7 @@ def maneuver(eye5dof):
 
 def test_an_interrupt_while_moving_stops_the_robot_and_holds_the_frames(maneuver):
     robot, camera = _Robot(interrupt=True), _Camera()
-    rig = RigMeasurement(robot, {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0)
+    rig = RigMeasurement(robot, {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0, SEGMENTER)
     import time
 
     original = robot.execute
@@ -308,7 +311,7 @@ def test_an_interrupt_while_measuring_holds_the_complete_maneuver(maneuver, monk
 
     monkeypatch.setattr("rcmcal.vision.evaluate.evaluate_frames", interrupted)
     camera = _Camera()
-    rig = RigMeasurement(_Robot(), {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0)
+    rig = RigMeasurement(_Robot(), {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0, SEGMENTER)
     original = camera.stop
 
     def stop_when_grabbed():
@@ -326,7 +329,7 @@ def test_an_error_of_the_camera_while_unwinding_never_hides_the_interrupt(maneuv
     robot = _Robot(interrupt=True)
     camera = _Camera(fail_stop=True)
     camera.abort = None  # a driver without abort(): stop() is tried, and fails
-    rig = RigMeasurement(robot, {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0)
+    rig = RigMeasurement(robot, {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}, 35.0, SEGMENTER)
     with pytest.raises(KeyboardInterrupt):
         rig.measure("xz", maneuver)
     assert robot.stops == 1 and rig.interrupted is None  # no frames came back: nothing held
@@ -341,7 +344,7 @@ def test_a_driver_error_is_not_an_interrupt(maneuver):
             raise ManeuverError("dry run: links 'a' and 'b' collide at sample 3")
 
     robot = Refusing()
-    rig = RigMeasurement(robot, {"xz": PlaneCamera(_Camera(), pixel_size_mm=0.1)}, 35.0)
+    rig = RigMeasurement(robot, {"xz": PlaneCamera(_Camera(), pixel_size_mm=0.1)}, 35.0, SEGMENTER)
     with pytest.raises(ManeuverError, match="collide"):
         rig.measure("xz", maneuver)
     assert robot.stops == 1 and rig.interrupted is None

@@ -7,10 +7,11 @@ import pytest
 
 from rcmcal.calibration import LoopSettings, run_calibration
 from rcmcal.drivers.frames import CameraDeviceError
-from rcmcal.drivers.rig import CameraChoice, DriverChoice
-from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement, build_rig_measurement
+from rcmcal.drivers.rig import CameraChoice, RobotChoice
+from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
 from rcmcal.errors import RcmcalError
 from rcmcal.plugin.manager import default_registry
+from rcmcal.plugin.resolve import build_rig_measurement, make_segmenter
 
 #: Smaller frames than the paper's camera (the needle still spans about 10 px): quicker tests.
 SMALL = {"width": 2000, "height": 1500, "pixel_size_mm": 0.032}
@@ -20,15 +21,21 @@ def _sim_cameras(setup, **options):
     return {p.name: CameraChoice("sim", {**SMALL, **options}) for p in setup.plane_specs}
 
 
+def _rig(setup, robot, cameras):
+    """The rig of these driver choices, as ``rcmcal calibrate`` builds it."""
+    registry = default_registry()
+    return build_rig_measurement(
+        setup, registry, robot, cameras, make_segmenter("opencv", registry)
+    )
+
+
 @pytest.mark.slow
 def test_sim_robot_and_sim_cameras_calibrate(eye5dof):
     from rcmcal.analysis.analyzer import analyse
     from rcmcal.analysis.protocol import build_protocol
 
     protocol = build_protocol(analyse(eye5dof))
-    source = build_rig_measurement(
-        eye5dof, default_registry(), DriverChoice("sim", {"seed": 3}), _sim_cameras(eye5dof), 35.0
-    )
+    source = _rig(eye5dof, RobotChoice("sim", {"seed": 3}), _sim_cameras(eye5dof))
     with source:
         result = run_calibration(eye5dof, protocol, source, LoopSettings())
     assert result.converged and result.maneuvers == {"xz": 2, "xy": 2}
@@ -41,13 +48,7 @@ def test_sim_robot_and_sim_cameras_calibrate(eye5dof):
 @pytest.mark.slow
 def test_the_dry_run_robot_feeds_the_sim_cameras(eye5dof):
     pytest.importorskip("pybullet")
-    source = build_rig_measurement(
-        eye5dof,
-        default_registry(),
-        DriverChoice("pybullet", {"seed": 3}),
-        _sim_cameras(eye5dof),
-        35.0,
-    )
+    source = _rig(eye5dof, RobotChoice("pybullet", {"seed": 3}), _sim_cameras(eye5dof))
     spec = eye5dof.plane_specs[0]
     maneuver = eye5dof.controller().maneuver(spec.name, np.asarray(spec.normal, float))
     with source:
@@ -91,6 +92,7 @@ def test_nothing_moves_when_a_camera_is_absent():
         robot,
         {"xz": PlaneCamera(good, pixel_size_mm=0.016), "xy": PlaneCamera(bad, pixel_size_mm=0.016)},
         35.0,
+        make_segmenter("opencv"),
     )
     with pytest.raises(CameraDeviceError, match="40012345"):
         source.open()
@@ -99,7 +101,8 @@ def test_nothing_moves_when_a_camera_is_absent():
 
 def test_a_camera_that_delivers_nothing_is_an_error(eye5dof):
     robot = _Robot()
-    source = RigMeasurement(robot, {"xz": PlaneCamera(_Camera(), pixel_size_mm=0.016)}, 35.0)
+    cameras = {"xz": PlaneCamera(_Camera(), pixel_size_mm=0.016)}
+    source = RigMeasurement(robot, cameras, 35.0, make_segmenter("opencv"))
     spec = eye5dof.plane_specs[0]
     maneuver = eye5dof.controller().maneuver(spec.name, np.asarray(spec.normal, float))
     with pytest.raises(RcmcalError, match="delivered no frames"):
@@ -111,12 +114,12 @@ def test_a_camera_that_delivers_nothing_is_an_error(eye5dof):
 @pytest.mark.parametrize(
     "robot, cameras, message",
     [
-        (DriverChoice("nope"), None, "unknown robot driver 'nope'"),
-        (DriverChoice("sim", {"sed": 1}), None, "did you mean 'seed'"),
-        (DriverChoice("sim"), {"xz": CameraChoice("sim", SMALL)}, "no camera for plane xy"),
-        (DriverChoice("sim"), {"yz": CameraChoice("sim", SMALL)}, "unknown plane"),
+        (RobotChoice("nope"), None, "unknown robot driver 'nope'"),
+        (RobotChoice("sim", {"sed": 1}), None, "did you mean 'seed'"),
+        (RobotChoice("sim"), {"xz": CameraChoice("sim", SMALL)}, "no camera for plane xy"),
+        (RobotChoice("sim"), {"yz": CameraChoice("sim", SMALL)}, "unknown plane"),
         (
-            DriverChoice("sim"),
+            RobotChoice("sim"),
             {"xz": CameraChoice("opencv", {"source": "0"}), "xy": CameraChoice("sim")},
             "gives no scale",
         ),
@@ -124,9 +127,7 @@ def test_a_camera_that_delivers_nothing_is_an_error(eye5dof):
 )
 def test_bad_driver_choices_are_one_line(eye5dof, robot, cameras, message):
     with pytest.raises(RcmcalError, match=message) as info:
-        build_rig_measurement(
-            eye5dof, default_registry(), robot, cameras or _sim_cameras(eye5dof), 35.0
-        )
+        _rig(eye5dof, robot, cameras or _sim_cameras(eye5dof))
     assert "\n" not in str(info.value)
 
 
@@ -148,13 +149,7 @@ def test_the_dry_run_calibrates_like_the_sim_robot(eye5dof):
     protocol = build_protocol(analyse(eye5dof))
     outcomes = {}
     for robot in ("sim", "pybullet"):
-        source = build_rig_measurement(
-            eye5dof,
-            default_registry(),
-            DriverChoice(robot, {"seed": 3}),
-            _sim_cameras(eye5dof),
-            35.0,
-        )
+        source = _rig(eye5dof, RobotChoice(robot, {"seed": 3}), _sim_cameras(eye5dof))
         with source:
             result = run_calibration(eye5dof, protocol, source, LoopSettings())
             truth = source.truth()

@@ -22,12 +22,6 @@ EXAMPLES = sorted(ROOT.glob("examples/rcmcal-example-*"))
 GUIDE = ROOT / "docs" / "plugins.md"
 #: What a plugin may import of rcmcal.
 API = ("rcmcal.plugin", "rcmcal.testing")
-#: The legacy ``rcmcal_drivers`` hook's ``DriverSpec``, deliberately not in rcmcal.plugin: it
-#: goes with the hook and ``--driver`` (issue 19). Delete an entry once its import is gone.
-LEGACY = {
-    "rcmcal_builtin/sim_driver.py": "rcmcal.plugin.specs",
-    "docs/plugins.md": "rcmcal.plugin.specs",
-}
 PYTHON_BLOCK = re.compile(r"^```python\n(.*?)^```", re.M | re.S)
 
 
@@ -63,8 +57,7 @@ def _registration_imports(tree: ast.AST) -> Iterator[tuple[str, int]]:
 
 
 def _offending(imports: Iterator[tuple[str, int]], where: str) -> list[str]:
-    allowed = API + ((LEGACY[where],) if where in LEGACY else ())
-    return [f"{where}:{line}: {name}" for name, line in imports if name not in allowed]
+    return [f"{where}:{line}: {name}" for name, line in imports if name not in API]
 
 
 def _sources(folder: Path) -> list[Path]:
@@ -122,16 +115,6 @@ def test_the_check_finds_what_it_must():
     assert "rcmcal.sim.world" in {name for name, _ in _every_import(tree)}
 
 
-@pytest.mark.parametrize("where", sorted(LEGACY))
-def test_each_legacy_exception_is_still_needed(where):
-    text = (ROOT / where).read_text()
-    source = _python_blocks(ROOT / where) if where.endswith(".md") else text
-    names = {name for name, _ in _every_import(ast.parse(source))}
-    assert LEGACY[where] in names, (
-        f"{where} no longer imports {LEGACY[where]}: delete it from LEGACY"
-    )
-
-
 def test_the_top_level_package_holds_only_the_version():
     assert rcmcal.__all__ == ["__version__"]
     assert not hasattr(rcmcal, "hookimpl")
@@ -147,7 +130,9 @@ def test_every_name_of_the_plugin_api_is_importable():
 
 # -- the protocols declare what the rig reads ---------------------------------------------
 
-#: The variables of rcmcal/drivers/rig_session.py holding a driver, and the driver's protocol.
+#: The modules of the rig (its measurement, and its building from the plugins' factories).
+RIG_MODULES = ("rcmcal/drivers/rig_session.py", "rcmcal/plugin/resolve.py")
+#: The variables of the rig's modules holding a driver, and the driver's protocol.
 DRIVER_VARIABLES = {"robot_driver": RobotDriver, "driver": CameraDriver}
 
 
@@ -157,10 +142,15 @@ def _members(protocol: type) -> set[str]:
     }
 
 
-def _read_attributes() -> Iterator[tuple[type, str, int]]:
-    """``(protocol, attribute, line)`` of every ``getattr(driver, "name", ...)`` and
-    ``driver.name`` of the rig."""
-    tree = ast.parse((ROOT / "rcmcal/drivers/rig_session.py").read_text())
+def _read_attributes() -> Iterator[tuple[type, str, str]]:
+    """``(protocol, attribute, where)`` of every ``getattr(driver, "name", ...)`` and
+    ``driver.name`` of the rig's modules."""
+    for module in RIG_MODULES:
+        yield from _read_attributes_of(module)
+
+
+def _read_attributes_of(module: str) -> Iterator[tuple[type, str, str]]:
+    tree = ast.parse((ROOT / module).read_text())
     for node in ast.walk(tree):
         if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "getattr":
             target, name = node.args[0], node.args[1]
@@ -171,14 +161,14 @@ def _read_attributes() -> Iterator[tuple[type, str, int]]:
             continue
         variable = target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", "")
         if variable in DRIVER_VARIABLES and isinstance(attribute, str):
-            yield DRIVER_VARIABLES[variable], attribute, node.lineno
+            yield DRIVER_VARIABLES[variable], attribute, f"{module}:{node.lineno}"
 
 
 def test_every_attribute_the_rig_reads_from_a_driver_is_declared_on_its_protocol():
     read = list(_read_attributes())
     undeclared = [
-        f"rig_session.py:{line}: {protocol.__name__}.{attribute}"
-        for protocol, attribute, line in read
+        f"{where}: {protocol.__name__}.{attribute}"
+        for protocol, attribute, where in read
         if attribute not in _members(protocol)
     ]
     assert undeclared == []

@@ -20,12 +20,11 @@ def rcmcal_robots():
     return [RobotSpec(name="eye5dof", description="an impostor", urdf="x.urdf", tip_frame="t")]
 """
 GOOD = """
-from rcmcal.plugin import hookimpl
-from rcmcal.plugin.specs import DriverSpec
+from rcmcal.plugin import SegmenterSpec, hookimpl
 
 @hookimpl
-def rcmcal_drivers():
-    return [DriverSpec(name="fake-driver", description="a driver", factory=dict)]
+def rcmcal_segmenters():
+    return [SegmenterSpec(name="fake-segmenter", description="a segmenter", factory=dict)]
 """
 
 
@@ -41,7 +40,7 @@ def test_builtins_come_through_the_entry_point_group():
 def test_third_party_plugin_is_discovered(tmp_path, monkeypatch):
     activate(monkeypatch, make_distribution(tmp_path, "fake-good", "fake_good", GOOD))
     registry = build_registry()
-    assert registry.driver("fake-driver").description == "a driver"
+    assert registry.segmenter("fake-segmenter").description == "a segmenter"
     info = next(i for i in registry.plugins if i.name == "fake_good")
     assert (info.distribution, info.version) == ("fake-good", "1.2.3")
 
@@ -128,16 +127,15 @@ def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch):
 
 
 MISSPELT = """
-from rcmcal.plugin import hookimpl
-from rcmcal.plugin.specs import DriverSpec
+from rcmcal.plugin import SegmenterSpec, hookimpl
 
 @hookimpl
 def rcmcal_robot():
     return []
 
 @hookimpl
-def rcmcal_drivers():
-    return [DriverSpec(name="misspelt-driver", description="never registered", factory=dict)]
+def rcmcal_segmenters():
+    return [SegmenterSpec(name="misspelt-seg", description="never registered", factory=dict)]
 """
 
 
@@ -148,7 +146,7 @@ def test_a_misspelt_hook_is_reported_and_the_plugin_skipped(tmp_path, monkeypatc
         RuntimeWarning, match="fake_typo.*unknown hook 'rcmcal_robot'.*did you mean 'rcmcal_robots'"
     ):
         registry = build_registry()
-    assert "misspelt-driver" not in registry.drivers  # all or nothing: its good hook too
+    assert "misspelt-seg" not in registry.segmenters  # all or nothing: its good hook too
     assert "eye5dof" in registry.robots
     assert any(i.name == "fake_typo" and "rcmcal_robot" in i.error for i in registry.plugins)
     monkeypatch.setenv("RCMCAL_STRICT_PLUGINS", "1")
@@ -157,15 +155,14 @@ def test_a_misspelt_hook_is_reported_and_the_plugin_skipped(tmp_path, monkeypatc
 
 
 UNDECORATED = """
-from rcmcal.plugin import RobotSpec, hookimpl
-from rcmcal.plugin.specs import DriverSpec
+from rcmcal.plugin import RobotSpec, SegmenterSpec, hookimpl
 
 def rcmcal_robots():
     return [RobotSpec(name="ghost", description="never registered", urdf="x.urdf", tip_frame="t")]
 
 @hookimpl
-def rcmcal_drivers():
-    return [DriverSpec(name="undecorated-driver", description="registered", factory=dict)]
+def rcmcal_segmenters():
+    return [SegmenterSpec(name="undecorated-seg", description="registered", factory=dict)]
 """
 
 
@@ -174,20 +171,19 @@ def test_an_undecorated_hook_is_ignored_with_a_warning(tmp_path, monkeypatch):
     with pytest.warns(RuntimeWarning, match="fake_plain.*rcmcal_robots.*not decorated.*ignored"):
         registry = build_registry()
     assert "ghost" not in registry.robots
-    assert "undecorated-driver" in registry.drivers  # the decorated hook still counts
+    assert "undecorated-seg" in registry.segmenters  # the decorated hook still counts
     info = next(i for i in registry.plugins if i.name == "fake_plain")
-    assert info.hooks == ("rcmcal_drivers",) and info.error is None
+    assert info.hooks == ("rcmcal_segmenters",) and info.error is None
 
 
 PRINTS = """
-from rcmcal.plugin import hookimpl
-from rcmcal.plugin.specs import DriverSpec
+from rcmcal.plugin import SegmenterSpec, hookimpl
 print("hello from a chatty plugin")
 
 @hookimpl
-def rcmcal_drivers():
+def rcmcal_segmenters():
     print("and again from its hook")
-    return [DriverSpec(name="chatty", description="prints", factory=dict)]
+    return [SegmenterSpec(name="chatty", description="prints", factory=dict)]
 """
 
 

@@ -347,9 +347,10 @@ class _DeclaringRobot:
 
 def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_path):
     from rcmcal.drivers.rig import CameraChoice, RobotChoice
-    from rcmcal.drivers.rig_session import build_rig_measurement
     from rcmcal.plugin import RobotDriverSpec, hookimpl
+    from rcmcal.plugin.resolve import build_rig_measurement
     from rcmcal.testing import registry_with
+    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     class Plugin:
         @hookimpl
@@ -367,9 +368,8 @@ def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_pat
     cameras = {
         p.name: CameraChoice("sim", {"width": 400, "height": 300}) for p in eye5dof.plane_specs
     }
-    rig = build_rig_measurement(
-        eye5dof, registry, RobotChoice("declaring", {}, str(path)), cameras, 35.0
-    )
+    robot = RobotChoice("declaring", {}, str(path))
+    rig = build_rig_measurement(eye5dof, registry, robot, cameras, OpenCVSegmenter())
     assert rig.robot_driver.given.max_acceleration == {"theta2": 0.5, "theta4": 2.0}  # the file's
     assert rig.joint_limits.max_acceleration == {"theta2": 0.5, "theta4": 0.75}  # the tighter
     assert "robot driver 'declaring'" in rig.joint_limits.source
@@ -377,9 +377,10 @@ def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_pat
 
 def test_a_driver_declaring_an_unknown_joint_is_one_line(eye5dof):
     from rcmcal.drivers.rig import RobotChoice
-    from rcmcal.drivers.rig_session import build_rig_measurement
     from rcmcal.plugin import RobotDriverSpec, hookimpl
+    from rcmcal.plugin.resolve import build_rig_measurement
     from rcmcal.testing import registry_with
+    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     class Bad(_DeclaringRobot):
         joint_limits = {"elbow": {"max_acceleration": 1.0}}
@@ -392,7 +393,9 @@ def test_a_driver_declaring_an_unknown_joint_is_one_line(eye5dof):
     with pytest.raises(
         JointLimitsError, match="robot driver 'bad': joint_limits.elbow: the robot has no joint"
     ):
-        build_rig_measurement(eye5dof, registry_with(Plugin()), RobotChoice("bad"), {}, 35.0)
+        build_rig_measurement(
+            eye5dof, registry_with(Plugin()), RobotChoice("bad"), {}, OpenCVSegmenter()
+        )
 
 
 def test_an_unknown_robot_context_is_refused():
@@ -462,6 +465,7 @@ def test_the_flag_overrides_the_rig_and_the_dry_run_keeps_them(tmp_path):
     flags = dict(
         robot_driver=None, robot_option=[], camera_driver=None, camera_option=[], camera=[]
     )
+    flags.update(perturb=None, seed=None, width=None, height=None, pixel_size_mm=None)
     args = Namespace(**flags, dry_run=False, joint_limits=None)
     assert rig_choices(args, rig, ["xz", "xy"])[0].joint_limits == "rig-limits.yaml"
     args = Namespace(**flags, dry_run=True, joint_limits=None)
@@ -557,10 +561,15 @@ def test_an_unslowed_maneuver_is_refused_by_the_cli_before_anything_moves(
     assert moves == [] and not out.exists()
 
 
-def test_joint_limits_need_the_robot_and_camera_drivers(cli, tmp_path):
+@pytest.mark.slow
+def test_the_short_driver_flag_keeps_the_joint_limits(cli, tmp_path):
+    """``--driver sim`` is the short form of ``--robot-driver sim`` (issue 19), so the joint
+    limits apply to it as to any robot driver."""
     path = limits_file(tmp_path, {"theta2": {"max_acceleration": 1.0}})
-    result = cli("calibrate", "eye5dof", "--driver", "sim", "--joint-limits", path)
-    assert result.code == 2 and "not both" in result.err
+    wide = ("--tolerance-mm", "50", "--tolerance-deg", "50")  # one maneuver per plane
+    result = cli("calibrate", "eye5dof", "--driver", "sim", "--joint-limits", path, *SMALL, *wide)
+    assert result.code == 0, result.err
+    assert "with robot driver sim," in result.err and f"joint limits: {path}" in result.err
 
 
 @pytest.mark.slow

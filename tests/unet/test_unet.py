@@ -95,9 +95,9 @@ def test_missing_torch_listed_unavailable_with_install_hint() -> None:
             rows = {r["name"]: r for r in json.loads(buf.getvalue())}
             assert rows["unet"]["available"] is False, rows
             from rcmcal.errors import RcmcalError
-            from rcmcal.vision.segment import get_segmenter
+            from rcmcal.plugin.resolve import make_segmenter
             try:
-                get_segmenter("unet")
+                make_segmenter("unet")
             except RcmcalError as exc:
                 print("ERR", exc)
             err = io.StringIO()
@@ -438,12 +438,15 @@ def test_blank_and_bad_frames(unet) -> None:  # noqa: ANN001
 def test_evaluate_with_unet_matches_truth_and_opencv(unet) -> None:  # noqa: ANN001
     from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
     from rcmcal.vision.evaluate import evaluate_frames
+    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     m = stage_maneuver(needle_angle=np.deg2rad(160.0), lateral_offset=0.2e-3, frames=9)
     truth = truth_of(m)
     frames, _, _ = render_plane_maneuver(m, pixel_size_m=0.032e-3, width=2012, height=1518)
     res_u = evaluate_frames(frames, pixel_size_mm=0.032, needle_length_mm=35.0, segmenter=unet)
-    res_o = evaluate_frames(frames, pixel_size_mm=0.032, needle_length_mm=35.0)
+    res_o = evaluate_frames(
+        frames, pixel_size_mm=0.032, needle_length_mm=35.0, segmenter=OpenCVSegmenter()
+    )
     assert res_u["frames_used"] == 9
     assert abs(res_u["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]) < 0.05
     assert abs(res_u["deviation_deg"] - truth["deviation_deg"]) < 0.1

@@ -20,6 +20,10 @@ from rcmcal.vision.camera import CameraModelError, plane_camera, radial_k1_for_c
 from rcmcal.vision.camera_files import camera_model_text, load_camera_model, save_camera_model
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.evaluate import evaluate_frames
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
+
+#: What ``--segmenter opencv`` resolves to.
+SEGMENTER = OpenCVSegmenter()
 
 W, H, PX = 1006, 759, 0.064e-3  # quarter of the paper's sensor, 10 px across the needle
 Z = 0.15
@@ -159,9 +163,14 @@ def _centre(m):
 
 def _both(frames, model):
     by_px = evaluate_frames(
-        frames, pixel_size_mm=model.nominal_pixel_size_mm(), needle_length_mm=35.0
+        frames,
+        pixel_size_mm=model.nominal_pixel_size_mm(),
+        needle_length_mm=35.0,
+        segmenter=SEGMENTER,
     )
-    by_model = evaluate_frames(frames, needle_length_mm=35.0, camera_model=model)
+    by_model = evaluate_frames(
+        frames, needle_length_mm=35.0, camera_model=model, segmenter=SEGMENTER
+    )
     assert by_model["scale"] == "camera" and by_px["scale"] == "pixel_size"
     return by_px, by_model
 
@@ -307,10 +316,14 @@ def test_thick_part_model_removes_the_oblique_face_bias(hub_off_axis_mm):
     renderer = NeedleRenderer(cam, PLANE, look, 1, solids=True)
     frames = [renderer.render(s, d, m.needle_length) for s, d in zip(m.shoulders, m.directions)]
     model = CameraModel.from_camera(cam)
-    flat = evaluate_frames(frames, needle_length_mm=35.0, camera_model=model)
+    flat = evaluate_frames(frames, needle_length_mm=35.0, camera_model=model, segmenter=SEGMENTER)
     hub_mm = 2e3 * look.hub_front_radius_m
     thick = evaluate_frames(
-        frames, needle_length_mm=35.0, camera_model=model, hub_diameter_mm=hub_mm
+        frames,
+        needle_length_mm=35.0,
+        camera_model=model,
+        hub_diameter_mm=hub_mm,
+        segmenter=SEGMENTER,
     )
     bias = flat["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
     err = thick["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
@@ -323,7 +336,12 @@ def test_hub_diameter_needs_a_camera_model():
     from rcmcal.vision.evaluate import VisionInputError
 
     with pytest.raises(VisionInputError, match="camera model"):
-        evaluate_frames([np.zeros((64, 64), np.uint8)], pixel_size_mm=0.05, hub_diameter_mm=1.8)
+        evaluate_frames(
+            [np.zeros((64, 64), np.uint8)],
+            pixel_size_mm=0.05,
+            hub_diameter_mm=1.8,
+            segmenter=SEGMENTER,
+        )
 
 
 def test_chord_of_a_fronto_ray_is_the_flat_silhouette():

@@ -10,6 +10,10 @@ import pytest
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.sim.render import LOOKS
 from rcmcal.vision.evaluate import evaluate_folder
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
+
+#: What ``--segmenter opencv`` resolves to.
+SEGMENTER = OpenCVSegmenter()
 
 PX_MM = 0.064  # quarter resolution keeps these tests fast
 W, H = 1006, 759
@@ -30,8 +34,8 @@ def jpeg_dir(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_tracked_folder_is_the_per_frame_result(jpeg_dir, workers):
-    full = evaluate_folder(jpeg_dir, track=False, workers=workers, **KW)
-    tracked = evaluate_folder(jpeg_dir, workers=workers, **KW)
+    full = evaluate_folder(jpeg_dir, track=False, workers=workers, **KW, segmenter=SEGMENTER)
+    tracked = evaluate_folder(jpeg_dir, workers=workers, **KW, segmenter=SEGMENTER)
     assert tracked["frames_used"] == full["frames_used"] == 16
     for key in ("rcm_to_tip_mm", "deviation_deg", "rcm_px", "line_residual_rms_mm"):
         assert tracked[key] == full[key], key
@@ -43,8 +47,8 @@ def test_unreadable_frame_in_the_middle(jpeg_dir, tmp_path):
     for p in sorted(jpeg_dir.iterdir()):
         (d / p.name).write_bytes(p.read_bytes())
     (d / "frame_0005.jpg").write_bytes(b"\xff\xd8\xff\xe0 not a JPEG after all" * 4)
-    full = evaluate_folder(d, track=False, **KW)
-    tracked = evaluate_folder(d, **KW)
+    full = evaluate_folder(d, track=False, **KW, segmenter=SEGMENTER)
+    tracked = evaluate_folder(d, **KW, segmenter=SEGMENTER)
     assert (
         tracked["frames_rejected"] == full["frames_rejected"] == {"unreadable or corrupt image": 1}
     )

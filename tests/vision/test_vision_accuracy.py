@@ -14,6 +14,10 @@ import pytest
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
 from rcmcal.sim.render import LOOKS
 from rcmcal.vision.evaluate import evaluate_frames
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
+
+#: What ``--segmenter opencv`` resolves to.
+SEGMENTER = OpenCVSegmenter()
 
 TOL_MM = 0.02
 TOL_DEG = 0.05
@@ -24,7 +28,9 @@ def _check(maneuver, pixel_size_m, width, height, look, seed):
     frames, camera, _ = render_plane_maneuver(
         maneuver, pixel_size_m, width, height, look=look, seed=seed
     )
-    result = evaluate_frames(frames, pixel_size_mm=pixel_size_m * 1e3, needle_length_mm=35.0)
+    result = evaluate_frames(
+        frames, pixel_size_mm=pixel_size_m * 1e3, needle_length_mm=35.0, segmenter=SEGMENTER
+    )
     assert result["frames_used"] == len(frames)
     err_mm = result["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]
     err_deg = result["deviation_deg"] - truth["deviation_deg"]
@@ -86,7 +92,9 @@ def test_coarse_pixels_stay_close_and_warn(scale):
     frames, _, _ = render_plane_maneuver(
         m, px, 4024 // scale, 3036 // scale, look=LOOKS["default"].with_(blur_sigma_px=0.4), seed=1
     )
-    result = evaluate_frames(frames, pixel_size_mm=px * 1e3, needle_length_mm=35.0)
+    result = evaluate_frames(
+        frames, pixel_size_mm=px * 1e3, needle_length_mm=35.0, segmenter=SEGMENTER
+    )
     assert abs(result["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]) < 0.5 * px * 1e3
     assert abs(result["deviation_deg"] - truth["deviation_deg"]) < 0.15
     assert any("px wide" in w for w in result["warnings"])

@@ -15,6 +15,10 @@ from rcmcal.sim.render import LOOKS, write_frames
 from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_files import save_camera
 from rcmcal.vision.evaluate import VisionInputError, evaluate_folder, evaluate_frames
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
+
+#: What ``--segmenter opencv`` resolves to.
+SEGMENTER = OpenCVSegmenter()
 
 PX_MM = 0.064  # quarter resolution keeps these tests fast
 W, H = 1006, 759
@@ -94,7 +98,7 @@ def test_other_formats_and_order(tmp_path, maneuver):
         cv2.imwrite(str(folder / f"f{i}{ext}"), frame, params)
     (folder / "notes.txt").write_text("not a frame")
     (folder / "truth.json").write_text("{}")
-    res = evaluate_folder(folder, pixel_size_mm=PX_MM, needle_length_mm=35.0)
+    res = evaluate_folder(folder, pixel_size_mm=PX_MM, needle_length_mm=35.0, segmenter=SEGMENTER)
     truth = truth_of(maneuver[0])
     assert res["frames"] == 20
     assert abs(res["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]) < 0.05
@@ -120,7 +124,9 @@ def test_camera_file_gives_pixel_size(tmp_path, frames_dir, maneuver, cli):
         ],
     )
     assert code == 0, err
-    ref = evaluate_folder(frames_dir, pixel_size_mm=PX_MM, needle_length_mm=35.0)
+    ref = evaluate_folder(
+        frames_dir, pixel_size_mm=PX_MM, needle_length_mm=35.0, segmenter=SEGMENTER
+    )
     assert json.loads(out)["rcm_to_tip_mm"] == pytest.approx(ref["rcm_to_tip_mm"], abs=1e-9)
 
 
@@ -138,8 +144,8 @@ def test_camera_undistorts(maneuver):
         cv2.remap(f, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE) for f in frames
     ]
     truth = truth_of(m)
-    good = evaluate_frames(warped, needle_length_mm=35.0, camera=lens)
-    naive = evaluate_frames(warped, pixel_size_mm=PX_MM, needle_length_mm=35.0)
+    good = evaluate_frames(warped, needle_length_mm=35.0, camera=lens, segmenter=SEGMENTER)
+    naive = evaluate_frames(warped, pixel_size_mm=PX_MM, needle_length_mm=35.0, segmenter=SEGMENTER)
     err_good = abs(good["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"])
     err_naive = abs(naive["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"])
     assert err_good < 0.05
@@ -200,7 +206,9 @@ def test_all_corrupt(tmp_path, cli):
 def test_some_corrupt_are_counted(frames_dir, cli):
     (frames_dir / "frame_0003.png").write_bytes(b"garbage")
     (frames_dir / "frame_0100.png").write_bytes(b"")
-    res = evaluate_folder(frames_dir, pixel_size_mm=PX_MM, needle_length_mm=35.0)
+    res = evaluate_folder(
+        frames_dir, pixel_size_mm=PX_MM, needle_length_mm=35.0, segmenter=SEGMENTER
+    )
     assert res["frames"] == 21 and res["frames_used"] == 19
     assert res["frames_rejected"]["unreadable or corrupt image"] == 2
     assert any("could not be decoded" in w for w in res["warnings"])
@@ -256,7 +264,7 @@ def test_some_frames_rejected_rest_used(maneuver):
     frames = list(maneuver[1])
     frames[2] = np.zeros_like(frames[2])
     frames[5] = np.zeros_like(frames[5])
-    res = evaluate_frames(frames, pixel_size_mm=PX_MM, needle_length_mm=35.0)
+    res = evaluate_frames(frames, pixel_size_mm=PX_MM, needle_length_mm=35.0, segmenter=SEGMENTER)
     assert res["frames"] == 20 and res["frames_used"] == 18
     assert sum(res["frames_rejected"].values()) == 2
     assert res["warnings"]
@@ -320,7 +328,7 @@ def test_bad_settings(frames_dir, cli, tmp_path):
 
 def test_python_api_rejects_empty():
     with pytest.raises(VisionInputError):
-        evaluate_frames([], pixel_size_mm=0.016, needle_length_mm=35.0)
+        evaluate_frames([], pixel_size_mm=0.016, needle_length_mm=35.0, segmenter=SEGMENTER)
 
 
 @pytest.mark.slow

@@ -9,7 +9,10 @@ from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.sim.render import LOOKS
 from rcmcal.vision.evaluate import evaluate_frames, segment_and_observe
 from rcmcal.vision.live import LiveTracker
-from rcmcal.vision.segment import get_segmenter
+from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
+
+#: What ``--segmenter opencv`` resolves to.
+SEGMENTER = OpenCVSegmenter()
 
 PX_MM = 0.064  # quarter resolution keeps these tests fast
 W, H = 1006, 759
@@ -29,7 +32,7 @@ def frames():
 
 @pytest.fixture(scope="module")
 def segmenter():
-    return get_segmenter("opencv")
+    return SEGMENTER
 
 
 def _same(a, b) -> None:  # noqa: ANN001
@@ -55,8 +58,8 @@ def test_tracked_matches_full_frame(frames, segmenter):
 
 def test_tracked_rcm_matches(frames):
     kw = {"pixel_size_mm": PX_MM, "needle_length_mm": 35.0, "bootstrap_samples": 20}
-    a = evaluate_frames(frames, track=False, **kw)
-    b = evaluate_frames(frames, **kw)  # tracked: the default
+    a = evaluate_frames(frames, track=False, **kw, segmenter=SEGMENTER)
+    b = evaluate_frames(frames, **kw, segmenter=SEGMENTER)  # tracked: the default
     assert b["frames_used"] == a["frames_used"] == len(frames)
     assert a["rcm_to_tip_mm"] == b["rcm_to_tip_mm"]
     assert a["deviation_deg"] == b["deviation_deg"]
@@ -152,7 +155,7 @@ def test_other_segmenters_use_the_full_frame(frames, segmenter):
 
 
 class _Replay:
-    """A driver session that replays one maneuver's frames (rendered once by the simulator)."""
+    """A frame session that replays one maneuver's frames (rendered once by the simulator)."""
 
     def __init__(self, session, plane, maneuver):  # noqa: ANN001
         session.cameras.start(plane)
@@ -206,8 +209,8 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
 
     monkeypatch.setattr(live, "observe_tracked", spy)
     length = eye5dof.needle_length_m * 1e3
-    tracked = FrameMeasurement(replay, length).measure(plane, maneuver)
-    full = FrameMeasurement(replay, length, track=False).measure(plane, maneuver)
+    tracked = FrameMeasurement(replay, length, SEGMENTER).measure(plane, maneuver)
+    full = FrameMeasurement(replay, length, SEGMENTER, track=False).measure(plane, maneuver)
     assert len(stats) == 1 and stats[0].tracked == len(replay.frames) - 1
     assert full.details["frames_used"] == tracked.details["frames_used"] == len(replay.frames)
     assert tracked.rcm_to_tip_mm == full.rcm_to_tip_mm

@@ -1,28 +1,57 @@
-"""``rcmcal calibrate`` (the adjust-test loop) and ``rcmcal update`` (its offline step)."""
+"""``rcmcal calibrate`` (the adjust-test loop) and ``rcmcal update`` (its offline step).
+
+``calibrate`` turns its arguments, once, into a
+:class:`~rcmcal.calibration.plan.CalibrationPlan` (:func:`build_plan`): the robot, the protocol,
+the loop settings and the rig (robot driver, a camera per plane, the segmenter, the joint
+limits), every name resolved through the plugin registry here; the loop below never sees a
+name or ``args``. The outputs (``-o``, ``--report``, ``--json``, ``--keep-frames``) stay here.
+"""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, TypeVar
 
-from rcmcal.calibration.safety import MAX_STEP_DEG, MAX_STEP_MM, verified_urdf
-from rcmcal.calibration.update import METHODS
-from rcmcal.cli.commands.argtypes import integer, positive, seed
-from rcmcal.cli.commands.common import print_table
+from rcmcal.cli.commands.argtypes import integer, positive
+from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
 from rcmcal.cli.commands.rig_args import add_rig_arguments
-from rcmcal.errors import RcmcalError
 from rcmcal.io import atomic_write_text, check_outputs, print_json
-from rcmcal.sim.world import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
 
-IMAGE_SIZE = integer(64, 16_384)
-#: Appended to ``-o`` for the folder of an interrupted maneuver's frames.
-INTERRUPTED_SUFFIX = ".interrupted-frames"
+if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
+    from rcmcal.analysis.analyzer import Tolerance
+    from rcmcal.analysis.protocol import Protocol
+    from rcmcal.calibration.loop import LoopSettings
+    from rcmcal.calibration.plan import CalibrationPlan
+    from rcmcal.drivers.rig import Rig
+    from rcmcal.drivers.rig_session import RigMeasurement
+    from rcmcal.robot.setup import RobotSetup
+
+T = TypeVar("T")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    sub.add_parser(
+        "calibrate",
+        help="run the adjust-test calibration loop (simulated robot by default)",
+        description="Maneuver in each plane, measure the RCM from the camera frames, update the "
+        "software's instrument parameters, repeat until within tolerance; writes the calibrated "
+        "URDF (the best verified parameters when the loop stops without converging).",
+        configure=_calibrate_arguments,
+    )
+    sub.add_parser(
+        "update",
+        help="compute the next software parameters from measurements (offline step)",
+        description="From the `rcmcal evaluate` results of each plane, compute the next "
+        "software parameters and write the URDF (for labs without a driver plugin).",
+        configure=_update_arguments,
+    )
 
 
 def _step_arguments(parser: argparse.ArgumentParser) -> None:
+    from rcmcal.calibration.safety import MAX_STEP_DEG, MAX_STEP_MM
+
     parser.add_argument(
         "--max-step-mm",
         type=positive,
@@ -37,36 +66,29 @@ def _step_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _register_calibrate(sub: argparse._SubParsersAction) -> None:
-    cal = sub.add_parser(
-        "calibrate",
-        help="run the adjust-test calibration loop (simulated robot by default)",
-        description="Maneuver in each plane, measure the RCM from the camera frames, update the "
-        "software's instrument parameters, repeat until within tolerance; writes the calibrated "
-        "URDF (the best verified parameters when the loop stops without converging).",
-    )
+def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
     cal.add_argument("robot", metavar="ROBOT", help="registered robot name or URDF path")
     cal.add_argument(
         "--protocol", metavar="FILE", help="protocol file (default: analyse the robot now)"
     )
     cal.add_argument("--urdf", metavar="CURRENT.urdf", help="start from these software values")
+    _loop_arguments(cal)
+    add_rig_arguments(cal)
+    cal.add_argument("-o", "--output", metavar="CALIBRATED.urdf", help="write the calibrated URDF")
     cal.add_argument(
-        "--driver",
-        help="a driver-session plugin (rcmcal_drivers) instead of robot and camera drivers",
+        "--keep-frames",
+        metavar="DIR",
+        help="where Ctrl-C or SIGTERM mid-maneuver keeps the frames grabbed so far (default: "
+        f"CALIBRATED.urdf{INTERRUPTED_SUFFIX} beside -o; without either they are not kept)",
     )
-    cal.add_argument("--perturb", help="sim: physical errors NAME=VALUE,... (mm or deg)")
-    cal.add_argument("--seed", type=seed, help="sim: random instrument assembly seed (0)")
-    cal.add_argument("--width", type=IMAGE_SIZE, help=f"sim: image width ({CAMERA_WIDTH})")
-    cal.add_argument(
-        "--height",
-        type=IMAGE_SIZE,
-        help=f"sim: image height ({CAMERA_HEIGHT})",
-    )
-    cal.add_argument(
-        "--pixel-size-mm",
-        type=positive,
-        help=f"sim: mm per pixel ({CAMERA_PIXEL_SIZE_MM:g})",
-    )
+    cal.add_argument("--report", metavar="REPORT.html", help="write a self-contained HTML report")
+    cal.add_argument("--json", action="store_true", help="print one JSON document")
+    cal.set_defaults(func=run_calibrate)
+
+
+def _loop_arguments(cal: argparse.ArgumentParser) -> None:
+    from rcmcal.calibration.update import METHODS
+
     cal.add_argument("--segmenter", help="segmentation backend (default: the rig's, or opencv)")
     cal.add_argument(
         "--no-track",
@@ -90,27 +112,11 @@ def _register_calibrate(sub: argparse._SubParsersAction) -> None:
         "--max-iterations", type=integer(1, 100), help="updates per plane at most (default 6)"
     )
     _step_arguments(cal)
-    add_rig_arguments(cal)
-    cal.add_argument("-o", "--output", metavar="CALIBRATED.urdf", help="write the calibrated URDF")
-    cal.add_argument(
-        "--keep-frames",
-        metavar="DIR",
-        help="where Ctrl-C or SIGTERM mid-maneuver keeps the frames grabbed so far (default: "
-        f"CALIBRATED.urdf{INTERRUPTED_SUFFIX} beside -o; without either they are not kept)",
-    )
-    cal.add_argument("--report", metavar="REPORT.html", help="write a self-contained HTML report")
-    cal.add_argument("--json", action="store_true", help="print one JSON document")
-    cal.set_defaults(func=run_calibrate)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    _register_calibrate(sub)
-    up = sub.add_parser(
-        "update",
-        help="compute the next software parameters from measurements (offline step)",
-        description="From the `rcmcal evaluate` results of each plane, compute the next "
-        "software parameters and write the URDF (for labs without a driver plugin).",
-    )
+def _update_arguments(up: argparse.ArgumentParser) -> None:
+    from rcmcal.calibration.update import METHODS
+
     up.add_argument("--protocol", required=True, metavar="FILE", help="protocol file")
     up.add_argument(
         "--measured",
@@ -130,22 +136,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 # -- shared ---------------------------------------------------------------------------------
 
 
-def _tolerance(args: argparse.Namespace, protocol=None):  # noqa: ANN001, ANN202
-    """The CLI's tolerance override, completed from the protocol (or the defaults)."""
-    from rcmcal.analysis.analyzer import Tolerance
-
-    if args.tolerance_mm is None and args.tolerance_deg is None:
-        return None
-    base = protocol.tolerance if protocol is not None else Tolerance()
-    return Tolerance(
-        base.position_mm if args.tolerance_mm is None else args.tolerance_mm,
-        base.deviation_deg if args.tolerance_deg is None else args.tolerance_deg,
-    )
-
-
 def _load_protocol_and_setup(
-    robot: str | None, protocol_file: str | None, urdf: str | None, tolerance=None
-):  # noqa: ANN001, ANN202
+    robot: str | None,
+    protocol_file: str | None,
+    urdf: str | None,
+    tolerance: Tolerance | None = None,
+) -> tuple[Protocol, RobotSetup]:
     from rcmcal.analysis.analyzer import analyse
     from rcmcal.analysis.protocol import (
         build_protocol,
@@ -174,288 +170,111 @@ def _inputs(*paths: str | None) -> list[str]:
     return [p for p in paths if p and Path(p).is_file()]
 
 
-# -- calibrate ------------------------------------------------------------------------------
+# -- calibrate: the plan --------------------------------------------------------------------
 
 
-def _session(args: argparse.Namespace, setup, rig):  # noqa: ANN001, ANN202
-    """A driver-session plugin (``--driver``), or a robot driver and a camera per plane."""
-    from rcmcal.cli.commands.rig_args import rig_choices, uses_rig
-    from rcmcal.drivers.rig_session import build_rig_measurement
+def build_plan(args: argparse.Namespace) -> CalibrationPlan[RigMeasurement]:
+    """The plan of ``rcmcal calibrate``'s arguments: the flags, else the rig file, else the
+    defaults; every plugin name resolved here, once (the rig is built, not yet opened)."""
+    from rcmcal.calibration.plan import CalibrationPlan
+    from rcmcal.cli.commands.common import DEFAULT_SEGMENTER
+    from rcmcal.cli.commands.rig_args import rig_choices
+    from rcmcal.drivers.rig import load_rig
     from rcmcal.plugin.manager import default_registry
+    from rcmcal.plugin.resolve import build_rig_measurement, make_segmenter
 
+    rig = load_rig(args.rig) if args.rig else None
+    settings = _loop_settings(args, rig)
     registry = default_registry()
-    if args.driver:
-        if uses_rig(args):
-            raise RcmcalError(
-                "--driver names a driver session: give it, or the rig flags, not both"
-            )
-        return registry.driver(args.driver).factory(
-            setup=setup,
-            perturb=args.perturb,
-            seed=0 if args.seed is None else args.seed,
-            width=args.width,
-            height=args.height,
-            pixel_size_mm=args.pixel_size_mm,
-        )
+    name = _first(args.segmenter, rig and rig.segmenter, DEFAULT_SEGMENTER)
+    segmenter = make_segmenter(name, registry)  # an unknown backend fails before the analysis
+    tolerance_mm = _first(args.tolerance_mm, rig and rig.tolerance_mm)
+    tolerance_deg = _first(args.tolerance_deg, rig and rig.tolerance_deg)
+    analysed = None if args.protocol else _tolerance(tolerance_mm, tolerance_deg)
+    protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf, analysed)
+    protocol = protocol.with_tolerance(_tolerance(tolerance_mm, tolerance_deg, protocol))
     robot, cameras = rig_choices(args, rig, [spec.name for spec in setup.plane_specs])
-    return build_rig_measurement(
-        setup, registry, robot, cameras, setup.needle_length_m * 1e3, args.segmenter, args.track
+    source = build_rig_measurement(setup, registry, robot, cameras, segmenter, args.track)
+    return CalibrationPlan(setup, protocol, source, settings)
+
+
+def _first(*values: T | None) -> T | None:
+    """The first value that is not None (a flag, else the rig file's, else a default)."""
+    return next((value for value in values if value is not None), None)
+
+
+def _tolerance(
+    position_mm: float | None, deviation_deg: float | None, protocol: Protocol | None = None
+) -> Tolerance | None:
+    """The tolerance override (flags or rig file), completed from the protocol's (or the
+    defaults); None when neither is given."""
+    from rcmcal.analysis.analyzer import Tolerance
+
+    if position_mm is None and deviation_deg is None:
+        return None
+    base = protocol.tolerance if protocol is not None else Tolerance()
+    return Tolerance(
+        base.position_mm if position_mm is None else position_mm,
+        base.deviation_deg if deviation_deg is None else deviation_deg,
     )
 
 
-def _loop_settings(args: argparse.Namespace, rig):  # noqa: ANN001, ANN202
-    """Method, iteration limit and segmenter: the flags, else the rig file, else the defaults."""
-    from rcmcal.calibration import LoopSettings
-
-    def pick(flag, key, default):  # noqa: ANN001, ANN202
-        value = getattr(args, flag)
-        if value is None and rig is not None:
-            value = getattr(rig, key)
-        return default if value is None else value
+def _loop_settings(args: argparse.Namespace, rig: Rig | None) -> LoopSettings:
+    """Method and iteration limit: the flags, else the rig file, else the defaults."""
+    from rcmcal.calibration.loop import LoopSettings
 
     defaults = LoopSettings()
-    args.segmenter = pick("segmenter", "segmenter", defaults.segmenter)
     return LoopSettings(
-        pick("method", "method", defaults.method),
-        pick("max_iterations", "max_iterations", defaults.max_iterations),
+        _first(args.method, rig and rig.method, defaults.method),
+        _first(args.max_iterations, rig and rig.max_iterations, defaults.max_iterations),
         args.max_step_mm,
         args.max_step_deg,
-        args.segmenter,
-        args.track,
     )
 
 
-def _calibration_document(args, setup, protocol, result, session) -> dict[str, Any]:  # noqa: ANN001
-    from rcmcal.calibration import parameter_table
-
-    instrument = list(protocol.instrument_parameters)
-    tolerance = protocol.tolerance
-    document: dict[str, Any] = {
-        "robot": setup.name,
-        "converged": result.converged,
-        "stop_reason": result.stop_reason,
-        "method": result.method,
-        "maneuvers": result.maneuvers,
-        "iterations": result.iterations,
-        "final": {
-            p: {"position_error_mm": e.position_error_mm, "deviation_deg": e.deviation_deg}
-            for p, e in result.final.items()
-        },
-        "parameters": parameter_table(setup, result.software, instrument),
-        "output_urdf": args.output,
-        "tolerance": {
-            "position_mm": tolerance.position_mm,
-            "deviation_deg": tolerance.deviation_deg,
-        },
-    }
-    truth = session.truth() if hasattr(session, "truth") else None
-    if truth is not None:  # a simulated or dry-run robot: what the hidden robot says
-        from rcmcal.sim.world import simulation_truth
-
-        document["simulation"] = simulation_truth(setup, protocol, truth, result.software)
-        for name, value in document["simulation"]["physical_parameters"].items():
-            if name in document["parameters"]:
-                document["parameters"][name]["true"] = value
-    return document
+# -- calibrate: the run ---------------------------------------------------------------------
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    from rcmcal.calibration import run_calibration
-    from rcmcal.vision.segment import get_segmenter
+    from rcmcal.calibration.safety import verified_urdf
+    from rcmcal.cli.commands import calibrate_output as output
 
     check_outputs(
         [args.output, args.report], _inputs(args.protocol, args.urdf, args.robot, args.rig)
     )
     if args.keep_frames:
-        _check_keep_folder(Path(args.keep_frames))
-    rig = _rig(args)
-    settings = _loop_settings(args, rig)
-    get_segmenter(args.segmenter)  # fail early on an unknown or unavailable backend
-    override = None if args.protocol else _tolerance(args)
-    protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf, override)
-    protocol = protocol.with_tolerance(_tolerance(args, protocol))
-    session = _session(args, setup, rig)
-    quiet = args.json
-    progress = (
-        (lambda text: None) if quiet else (lambda text: print(text, file=sys.stderr, flush=True))
-    )
-    if not quiet:
-        t = protocol.tolerance
-        print(
-            f"calibrating {setup.name} with {_describe_drivers(args, session)}, method "
-            f"{settings.method}, tolerance "
-            f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
-            file=sys.stderr,
-        )
-        if hasattr(session, "describe"):
-            print(session.describe(), file=sys.stderr)
-        limits = getattr(session, "joint_limits", None)
-        if limits:
-            print(
-                f"joint limits: {limits.source} (acceleration limits on "
-                f"{', '.join(limits.max_acceleration) or 'no joint'}; maneuvers slowed to fit)",
-                file=sys.stderr,
-            )
+        output.check_keep_folder(Path(args.keep_frames))
+    plan = build_plan(args)
+    if not args.json:
+        output.print_banner(plan)
+    rig = plan.source
     try:
-        with contextlib.ExitStack() as stack:
-            if hasattr(session, "open"):  # every camera opens before anything moves
-                stack.enter_context(session)
-            result = run_calibration(setup, protocol, session, settings, progress)
+        with rig:  # every camera opens before anything moves
+            result = plan.run(_silent if args.json else _progress)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
-        _keep_interrupted_frames(args, setup, session)
+        output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
-    document = _calibration_document(args, setup, protocol, result, session)
+    document = output.calibration_document(plan, result, rig.truth(), args.output)
     if args.output:
         atomic_write_text(args.output, verified_urdf(result.software))
     if args.report:
         from rcmcal.report.html import write_report
 
-        write_report(args.report, setup, protocol, result, document)
+        write_report(args.report, plan.setup, plan.protocol, result, document)
         document["report"] = args.report
     if args.json:
         print_json(document)
     else:
-        print_calibration(document)
+        output.print_calibration(document)
     return 0 if result.converged else 1
 
 
-def _rig(args: argparse.Namespace):  # noqa: ANN202 - rcmcal.drivers.rig.Rig | None
-    """The rig file, whose tolerance (when given) acts as the ``--tolerance-*`` flags."""
-    if not args.rig:
-        return None
-    from rcmcal.drivers.rig import load_rig
-
-    rig = load_rig(args.rig)
-    if args.tolerance_mm is None:
-        args.tolerance_mm = rig.tolerance_mm
-    if args.tolerance_deg is None:
-        args.tolerance_deg = rig.tolerance_deg
-    return rig
+def _progress(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
 
-def _check_keep_folder(folder: Path) -> None:
-    """``--keep-frames`` must be a new or an empty folder (checked before anything moves)."""
-    from rcmcal.errors import OutputError
-
-    if folder.exists() and not folder.is_dir():
-        raise OutputError(f"--keep-frames {folder} exists and is not a folder")
-    if folder.is_dir() and any(folder.iterdir()):
-        raise OutputError(f"--keep-frames {folder} is not empty; give a new or empty folder")
-
-
-def _keep_folder(args: argparse.Namespace) -> Path | None:
-    """``--keep-frames``, else a free ``OUTPUT.interrupted-frames`` (``-2``, ``-3`` ... when an
-    earlier interrupt left one), else None (no ``-o``: nothing is kept)."""
-    if args.keep_frames:
-        return Path(args.keep_frames)
-    if not args.output:
-        return None
-    base = Path(f"{args.output}{INTERRUPTED_SUFFIX}")
-    candidate, number = base, 1
-    while candidate.exists() and not (candidate.is_dir() and not any(candidate.iterdir())):
-        number += 1
-        candidate = base.with_name(f"{base.name}-{number}")
-    return candidate
-
-
-def _keep_interrupted_frames(args: argparse.Namespace, setup, session) -> None:  # noqa: ANN001
-    """Write the frames an interrupt cut short into a folder ``rcmcal evaluate`` reads (all or
-    nothing), and say so in one line on stderr. A second interrupt abandons the writing."""
-    from rcmcal.drivers.record import write_frames
-
-    held = getattr(session, "interrupted", None)
-    if held is None:
-        return
-    what = f"{len(held.frames)} frames of plane {held.plane} (maneuver {held.number}"
-    what += ", complete)" if held.complete else f", {len(held.maneuver.q)} samples commanded)"
-    target = _keep_folder(args)
-    if target is None:
-        print(
-            f"rcmcal: the {what} were not kept (give -o or --keep-frames DIR to keep them)",
-            file=sys.stderr,
-        )
-        return
-    camera = held.camera
-    document = {
-        "interrupted": True,
-        "robot": setup.name,
-        "plane": held.plane,
-        "maneuver": held.number,
-        "complete": held.complete,
-        "commanded_samples": len(held.maneuver.q),
-        "camera_driver": type(camera.driver).__name__,
-        "camera_file": camera.camera_file,
-        "pixel_size_mm": camera.pixel_size_mm,
-        "needle_length_mm": session.needle_length_mm,
-        "rcm_distance_mm": held.maneuver.rcm_distance_m * 1e3,
-    }
-    try:
-        write_frames(held.frames, target, document)
-    except RcmcalError as exc:
-        print(f"rcmcal: the {what} could not be kept: {exc}", file=sys.stderr)
-        return
-    if camera.camera_file:
-        scale = f"--camera {camera.camera_file}"
-    elif camera.pixel_size_mm is not None:
-        scale = f"--pixel-size-mm {camera.pixel_size_mm:g}"
-    else:
-        scale = "--camera CAMERA.yaml"
-    print(
-        f"rcmcal: kept the {what} in {target}; measure them with `rcmcal evaluate {target} "
-        f"{scale} --needle-length-mm {session.needle_length_mm:g}`",
-        file=sys.stderr,
-    )
-
-
-def _describe_drivers(args: argparse.Namespace, session) -> str:  # noqa: ANN001
-    if args.driver:
-        return f"the {args.driver} driver session"
-    cameras = ", ".join(
-        f"{plane} {camera.label or type(camera.driver).__name__}"
-        for plane, camera in session.plane_cameras.items()
-    )
-    robot = session.robot_label or type(session.robot_driver).__name__
-    return f"robot driver {robot}, cameras {cameras}"
-
-
-def print_calibration(doc: dict[str, Any]) -> None:
-    print(
-        f"\n{'converged' if doc['converged'] else 'NOT converged'} ({doc['stop_reason']}); "
-        f"maneuvers per plane: " + ", ".join(f"{p} {n}" for p, n in doc["maneuvers"].items())
-    )
-    rows = [
-        [
-            i + 1,
-            it["plane"],
-            f"{it['position_error_mm']:+.3f}",
-            f"{it['deviation_deg']:+.3f}",
-            ", ".join(f"{n} {v:+.3f}" for n, v in it["updates"].items()) or "-",
-        ]
-        for i, it in enumerate(doc["iterations"])
-    ]
-    print()
-    print_table(["#", "plane", "position error mm", "deviation deg", "updates"], rows)
-    print()
-    sim = doc.get("simulation")
-    headers = ["parameter", "unit", "nominal", "calibrated"] + (["true"] if sim else [])
-    table = []
-    for name, p in doc["parameters"].items():
-        row = [name, p["unit"], f"{p['nominal']:.3f}", f"{p['calibrated']:.3f}"]
-        if sim:
-            row.append(f"{sim['physical_parameters'][name]:.3f}")
-        table.append(row)
-    print_table(headers, table)
-    print()
-    for plane, e in doc["final"].items():
-        line = f"final {plane}: position error {e['position_error_mm']:+.3f} mm, deviation {e['deviation_deg']:+.3f} deg"
-        if sim:
-            t = sim["true_final"][plane]
-            line += f" (true: {t['position_error_mm']:+.3f} mm, {t['deviation_deg']:+.3f} deg)"
-        print(line)
-    if doc.get("output_urdf"):
-        print(f"calibrated URDF: {doc['output_urdf']}")
-    if doc.get("report"):
-        print(f"report: {doc['report']}")
+def _silent(text: str) -> None:
+    """``--json``: the document alone, no progress lines."""
 
 
 # -- update ---------------------------------------------------------------------------------
@@ -464,6 +283,7 @@ def print_calibration(doc: dict[str, Any]) -> None:
 def run_update(args: argparse.Namespace) -> int:
     from rcmcal.calibration import StepBounds, check_update, parameter_table
     from rcmcal.calibration.measured import read_measured
+    from rcmcal.calibration.safety import verified_urdf
     from rcmcal.calibration.update import gauss_newton_step, rules_updates
 
     measured_files = [m.partition("=")[2] if "=" in m else m for m in args.measured]

@@ -5,6 +5,9 @@ from __future__ import annotations
 import sys
 from typing import Any
 
+#: The segmentation backend when neither the flags nor a rig file name one.
+DEFAULT_SEGMENTER = "opencv"
+
 
 def print_table(headers: list[str], rows: list[list[Any]], file=None) -> None:  # noqa: ANN001
     """A plain, aligned text table (on stdout unless ``file`` is given)."""

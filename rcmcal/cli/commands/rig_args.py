@@ -2,7 +2,9 @@
 
 ``--rig FILE`` gives all of it at once (:mod:`rcmcal.drivers.rig`); the flags override the file.
 Without any of them the simulator runs: the ``sim`` robot (``--perturb``, ``--seed``) watched by
-``sim`` cameras (``--width``, ``--height``, ``--pixel-size-mm``). ``--dry-run`` swaps the
+``sim`` cameras (``--width``, ``--height``, ``--pixel-size-mm``); those flags are options of the
+sim drivers and nothing else (one line, exit 2, when no sim driver runs to take them).
+``--driver NAME`` is the short form of ``--robot-driver NAME``. ``--dry-run`` swaps the
 robot for the PyBullet physics dry run and the cameras for simulated ones, keeping everything
 else (protocol, planes, tolerance, method, joint limits), so a rig's calibration is rehearsed
 before it moves. ``--joint-limits FILE`` (a MoveIt-style ``joint_limits.yaml``,
@@ -16,6 +18,7 @@ import argparse
 import difflib
 from dataclasses import replace
 
+from rcmcal.cli.commands.argtypes import integer, positive, seed
 from rcmcal.drivers.options import split_plane_option
 from rcmcal.drivers.rig import CameraChoice, Rig, RobotChoice
 from rcmcal.errors import RcmcalError
@@ -27,7 +30,12 @@ DRY_RUN_ROBOT = "pybullet"
 def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("rig (robot driver and cameras; default: the simulator)")
     group.add_argument("--rig", metavar="RIG.yaml", help="robot driver, cameras and settings")
-    group.add_argument("--robot-driver", metavar="NAME", help="robot driver (`rcmcal plugins`)")
+    group.add_argument(
+        "--robot-driver",
+        "--driver",
+        metavar="NAME",
+        help="robot driver (`rcmcal plugins`; default: the rig's, or sim)",
+    )
     group.add_argument(
         "--robot-option", action="append", default=[], metavar="K=V", help="robot driver option"
     )
@@ -57,19 +65,30 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="rehearse: the PyBullet robot and simulated cameras instead of the rig's drivers",
     )
+    _add_sim_arguments(parser)
 
 
-def uses_rig(args: argparse.Namespace) -> bool:
-    """True when any rig flag is given (else the legacy ``--driver`` session runs)."""
-    return bool(
-        args.rig
-        or args.robot_driver
-        or args.robot_option
-        or getattr(args, "joint_limits", None)
-        or args.camera_driver
-        or args.camera_option
-        or args.camera
-        or args.dry_run
+def _add_sim_arguments(parser: argparse.ArgumentParser) -> None:
+    from rcmcal.sim.world import (
+        CAMERA_HEIGHT,
+        CAMERA_PIXEL_SIZE_MM,
+        CAMERA_WIDTH,
+        MAX_IMAGE_SIZE,
+        MIN_IMAGE_SIZE,
+    )
+
+    size = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
+    sim = parser.add_argument_group("the simulator (options of the sim robot and sim cameras)")
+    sim.add_argument("--perturb", help="sim robot: physical errors NAME=VALUE,... (mm or deg)")
+    sim.add_argument(
+        "--seed", type=seed, help="sim robot and cameras, dry run: random assembly seed (0)"
+    )
+    sim.add_argument("--width", type=size, help=f"sim cameras: image width ({CAMERA_WIDTH})")
+    sim.add_argument("--height", type=size, help=f"sim cameras: image height ({CAMERA_HEIGHT})")
+    sim.add_argument(
+        "--pixel-size-mm",
+        type=positive,
+        help=f"sim cameras: mm per pixel ({CAMERA_PIXEL_SIZE_MM:g})",
     )
 
 
@@ -79,14 +98,14 @@ def rig_choices(
     """The robot driver and the camera of every plane, from the rig file and the flags.
 
     The simulator shorthands (``--perturb``, ``--seed``, ``--width``, ``--height``,
-    ``--pixel-size-mm``) become options of the ``sim`` drivers (``--seed`` also of the dry run).
-    The joint limits (``--joint-limits``, else the rig's) stay with the robot whichever driver
-    runs it.
+    ``--pixel-size-mm``) become options of the ``sim`` drivers (``--seed`` also of the dry run);
+    one that no driver of the rig takes is refused. The joint limits (``--joint-limits``, else
+    the rig's) stay with the robot whichever driver runs it.
     """
     from rcmcal.drivers.options import split_option
 
     robot = rig.robot if rig and rig.robot else RobotChoice(SIM)
-    limits = getattr(args, "joint_limits", None) or robot.joint_limits
+    limits = args.joint_limits or robot.joint_limits
     if args.dry_run:
         robot = RobotChoice(DRY_RUN_ROBOT)
     elif args.robot_driver and args.robot_driver != robot.driver:
@@ -98,7 +117,26 @@ def rig_choices(
     robot = replace(robot, options=robot_options)
 
     cameras = _camera_choices(args, rig, planes)
+    _check_sim_flags(args, robot.driver, {c.driver for c in cameras.values()})
     return robot, cameras
+
+
+def _check_sim_flags(args: argparse.Namespace, robot: str, cameras: set[str]) -> None:
+    """Refuse a simulator flag that no driver of the rig takes (it would be ignored)."""
+    takers = {
+        "--perturb": (args.perturb, robot == SIM),
+        "--seed": (args.seed, robot in (SIM, DRY_RUN_ROBOT) or SIM in cameras),
+        "--width": (args.width, SIM in cameras),
+        "--height": (args.height, SIM in cameras),
+        "--pixel-size-mm": (args.pixel_size_mm, SIM in cameras),
+    }
+    for flag, (value, taken) in takers.items():
+        if value is not None and not taken:
+            raise RcmcalError(
+                f"{flag} is an option of the simulator, and no sim driver runs (robot driver "
+                f"{robot}, cameras {', '.join(sorted(cameras))}); use --robot-option or "
+                "--camera-option for these drivers"
+            )
 
 
 def _camera_choices(
@@ -154,25 +192,27 @@ def _check_plane(plane: str, planes: list[str], where: str) -> None:
     swapped = [p for p in planes if sorted(p) == sorted(plane)]  # zx for xz
     close = swapped or difflib.get_close_matches(plane, planes, n=1)
     hint = f"; did you mean {close[0]}?" if close else ""
-    raise RcmcalError(f"{where}: the robot has no plane {plane!r} (planes: {', '.join(planes)}){hint}")
+    raise RcmcalError(
+        f"{where}: the robot has no plane {plane!r} (planes: {', '.join(planes)}){hint}"
+    )
 
 
-def _sim_robot_options(args: argparse.Namespace, driver: str) -> dict:
-    options = {}
-    if driver in (SIM, DRY_RUN_ROBOT) and getattr(args, "seed", None) is not None:
+def _sim_robot_options(args: argparse.Namespace, driver: str) -> dict[str, str | int]:
+    options: dict[str, str | int] = {}
+    if driver in (SIM, DRY_RUN_ROBOT) and args.seed is not None:
         options["seed"] = args.seed
-    if driver == SIM and getattr(args, "perturb", None):
+    if driver == SIM and args.perturb:
         options["perturb"] = args.perturb
     return options
 
 
-def _sim_camera_options(args: argparse.Namespace, driver: str) -> dict:
+def _sim_camera_options(args: argparse.Namespace, driver: str) -> dict[str, int | float]:
     if driver != SIM:
         return {}
-    keys = (("width", "width"), ("height", "height"), ("pixel_size_mm", "pixel_size_mm"))
-    keys += (("look_seed", "seed"),)  # a seed draws the assembly and the cameras' noise
-    return {
-        option: getattr(args, flag)
-        for option, flag in keys
-        if getattr(args, flag, None) is not None
+    given = {
+        "width": args.width,
+        "height": args.height,
+        "pixel_size_mm": args.pixel_size_mm,
+        "look_seed": args.seed,  # a seed draws the assembly and the cameras' noise
     }
+    return {option: value for option, value in given.items() if value is not None}

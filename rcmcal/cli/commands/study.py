@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import argparse
 import array
+import functools
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands import argtypes
+from rcmcal.cli.commands.common import DEFAULT_SEGMENTER
 from rcmcal.cli.commands.robot_args import RegisteredRobots
 from rcmcal.errors import RcmcalError
 
@@ -22,6 +24,7 @@ if TYPE_CHECKING:  # the study (Dask, Pinocchio) is imported when a command runs
     from rcmcal.study.runner import StudyConfig
     from rcmcal.study.store import ResultStore
     from rcmcal.study.tolerances import ParameterTolerance
+    from rcmcal.vision.segment import Segmenter
 
 MODEL_CHOICES = ("fast", "render")
 
@@ -59,7 +62,9 @@ def _loop_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--pixel-size-mm", type=argtypes.positive, default=0.016, help="render: mm/px (0.016)"
     )
-    parser.add_argument("--segmenter", default="opencv", help="render: segmenter (opencv)")
+    parser.add_argument(
+        "--segmenter", default=DEFAULT_SEGMENTER, help=f"render: segmenter ({DEFAULT_SEGMENTER})"
+    )
     parser.add_argument("--seed", type=argtypes.seed, default=0, help="first sample's seed (0)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
@@ -69,12 +74,23 @@ def _loop_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    st = sub.add_parser(
+    sub.add_parser(
         "study",
         help="Monte-Carlo tolerance study of the calibration (Dask)",
         description="Calibrate N simulated assemblies drawn from per-parameter tolerances; one "
         "CSV row per sample in -o DIR, a summary (JSON) and an HTML report.",
+        configure=_study_arguments,
     )
+    sub.add_parser(
+        "study-fit-model",
+        help="fit the study's fast measurement model from rendered frames",
+        description="Render the nominal maneuvers of N seeded assemblies with the given camera, "
+        "measure them with the image pipeline and fit per-plane bias and noise.",
+        configure=_fit_arguments,
+    )
+
+
+def _study_arguments(st: argparse.ArgumentParser) -> None:
     _loop_arguments(st)
     st.add_argument("--samples", type=argtypes.count, metavar="N", help="assemblies (N >= 1)")
     st.add_argument("-o", "--output", required=True, metavar="STUDY_DIR", help="study directory")
@@ -92,12 +108,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     st.add_argument("--json", action="store_true", help="print one JSON document")
     st.set_defaults(func=run_study)
 
-    fit = sub.add_parser(
-        "study-fit-model",
-        help="fit the study's fast measurement model from rendered frames",
-        description="Render the nominal maneuvers of N seeded assemblies with the given camera, "
-        "measure them with the image pipeline and fit per-plane bias and noise.",
-    )
+
+def _fit_arguments(fit: argparse.ArgumentParser) -> None:
     _loop_arguments(fit)
     fit.add_argument("--samples", type=argtypes.count, default=20, metavar="N", help="(20)")
     fit.add_argument("-o", "--output", required=True, metavar="MODEL.yaml", help="output file")
@@ -146,7 +158,7 @@ def _config(
     return config, setup
 
 
-def _settings(config: Any) -> dict[str, Any]:
+def _settings(config: StudyConfig) -> dict[str, Any]:
     """What a resumed study must share (besides robot and protocol)."""
     return {
         "model": config.model,
@@ -195,10 +207,11 @@ def run_study(args: argparse.Namespace) -> int:
     _check_study_folder(args, store)
     fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
     config, setup = _config(args, args.model, fast)  # bad tolerances fail here
+    segmenter = _segmenter(config)
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample
     try:
         meta, seeds = _start_store(args, store, config, setup)
-        wall_s = _run_samples(args, store, executor, config, seeds)
+        wall_s = _run_samples(args, store, executor, config, seeds, segmenter)
     finally:
         executor.close()
     columns = store.read_columns(range(args.seed, args.seed + args.samples))  # seed order
@@ -281,16 +294,18 @@ def _run_samples(
     executor: Executor,
     config: StudyConfig,
     seeds: Sequence[int],
+    segmenter: Segmenter | None,
 ) -> float:
     """Run ``seeds`` on the executor, each row on disk as it finishes; the wall time, s."""
     from rcmcal.study.runner import run_chunk
 
+    task = functools.partial(run_chunk, segmenter=segmenter)
     bar = _progress(args, args.samples, args.samples - len(seeds))
     started = time.monotonic()
     try:
         if len(seeds):
             executor.warm_up(warm_worker, config, int(seeds[0]))
-        for rows in executor.map_chunks(run_chunk, config, seeds):
+        for rows in executor.map_chunks(task, config, seeds):
             store.append(rows)
             if bar:
                 bar.update(len(rows))
@@ -301,7 +316,15 @@ def _run_samples(
     return time.monotonic() - started
 
 
-def warm_worker(config: Any, seed: int | None = None) -> dict[str, Any]:
+def _segmenter(config: StudyConfig) -> Segmenter | None:
+    """The ``render`` model's segmenter, resolved here once (an unknown or unavailable backend
+    fails before the cluster starts); the ``fast`` model measures no frames."""
+    from rcmcal.plugin.resolve import make_segmenter
+
+    return make_segmenter(config.segmenter) if config.model == "render" else None
+
+
+def warm_worker(config: StudyConfig, seed: int | None = None) -> dict[str, Any]:
     """A worker's fixed costs, paid once before its first chunk (all workers at once): one
     thread for OpenCV (the render model's pipeline; BLAS and OpenMP are at one thread from the
     nanny's environment), the study's context, and, with ``seed``, one fast sample thrown
@@ -465,7 +488,8 @@ def run_fit_model(args: argparse.Namespace) -> int:
     if args.from_residuals:
         residuals = read_residuals(Path(args.from_residuals))
     else:
-        residuals = _render_residuals(args, config, render_residuals)
+        task = functools.partial(render_residuals, segmenter=_segmenter(config))
+        residuals = _render_residuals(args, config, task)
     camera = {"width": args.width, "height": args.height, "pixel_size_mm": args.pixel_size_mm}
     seeds = sorted({int(r["seed"]) for r in residuals if "seed" in r})
     fit = {
@@ -495,7 +519,11 @@ def run_fit_model(args: argparse.Namespace) -> int:
     return 0
 
 
-def _render_residuals(args: argparse.Namespace, config: Any, function: Any) -> list[dict]:
+def _render_residuals(
+    args: argparse.Namespace,
+    config: StudyConfig,
+    function: Callable[[StudyConfig, list[int]], list[dict[str, Any]]],
+) -> list[dict[str, Any]]:
     executor = _executor(args)
     try:
         seeds = list(range(args.seed, args.seed + args.samples))

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from rcmcal.cli.commands.argtypes import positive
-from rcmcal.cli.commands.common import print_table
+from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
 from rcmcal.io import check_outputs, print_json
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
@@ -15,7 +15,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     seg = sub.add_parser("segmenters", help="list the segmentation backends")
     seg.add_argument("--json", action="store_true", help="print one JSON document")
     seg.set_defaults(func=run_segmenters)
+    _register_evaluate(sub)
+    _register_camera_calibrate(sub)
 
+
+def _register_evaluate(sub: argparse._SubParsersAction) -> None:
     ev = sub.add_parser(
         "evaluate",
         help="measure the RCM of one recorded pivot maneuver from its camera frames",
@@ -48,7 +52,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="diameter of the hub's front face: with --camera, the shoulder is found under the "
         "pinhole from the face's silhouette (thick-part model; off by default)",
     )
-    ev.add_argument("--segmenter", default="opencv", help="segmentation backend (default opencv)")
+    ev.add_argument(
+        "--segmenter",
+        default=DEFAULT_SEGMENTER,
+        help=f"segmentation backend (default {DEFAULT_SEGMENTER})",
+    )
     ev.add_argument(
         "--no-track",
         dest="track",
@@ -58,6 +66,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--json", action="store_true", help="print one JSON document")
     ev.set_defaults(func=run_evaluate)
 
+
+def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
     cc = sub.add_parser(
         "camera-calibrate",
         help="calibrate a camera from checkerboard images (Zhang)",
@@ -135,12 +145,12 @@ def _cli_message(exc: Exception) -> str:
 
 def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
+    from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import evaluate_folder
-    from rcmcal.vision.segment import get_segmenter
 
     camera = load_camera_model(args.camera) if args.camera else None
-    segmenter = get_segmenter(args.segmenter)
+    segmenter = make_segmenter(args.segmenter)
     try:
         result = evaluate_folder(
             args.dir,

@@ -1,0 +1,215 @@
+"""What ``rcmcal calibrate`` shows and writes: the banner, the JSON document (with the hidden
+robot's truth when the robot driver simulates one), the human summary, and the frames an
+interrupt cut short."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rcmcal.cli.commands.common import print_table
+from rcmcal.errors import RcmcalError
+
+if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
+    from rcmcal.calibration.loop import CalibrationResult
+    from rcmcal.calibration.plan import CalibrationPlan
+    from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
+    from rcmcal.robot.model import RobotModel
+    from rcmcal.robot.setup import RobotSetup
+
+#: Appended to ``-o`` for the folder of an interrupted maneuver's frames.
+INTERRUPTED_SUFFIX = ".interrupted-frames"
+
+
+def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
+    """The robot, its drivers and devices, the method, the tolerance and the joint limits."""
+    rig, t = plan.source, plan.protocol.tolerance
+    cameras = ", ".join(
+        f"{plane} {camera.label or type(camera.driver).__name__}"
+        for plane, camera in rig.plane_cameras.items()
+    )
+    robot = rig.robot_label or type(rig.robot_driver).__name__
+    print(
+        f"calibrating {plan.setup.name} with robot driver {robot}, cameras {cameras}, "
+        f"method {plan.settings.method}, tolerance "
+        f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
+        file=sys.stderr,
+    )
+    limits = rig.joint_limits
+    if limits:
+        print(
+            f"joint limits: {limits.source} (acceleration limits on "
+            f"{', '.join(limits.max_acceleration) or 'no joint'}; maneuvers slowed to fit)",
+            file=sys.stderr,
+        )
+
+
+def calibration_document(
+    plan: CalibrationPlan[RigMeasurement],
+    result: CalibrationResult,
+    physical: RobotModel | None,
+    output_urdf: str | None,
+) -> dict[str, Any]:
+    """The ``--json`` document; ``physical``: the hidden robot of a simulated or dry-run robot
+    driver (its values go to ``simulation`` and ``parameters.NAME.true``), else None."""
+    from rcmcal.calibration.loop import parameter_table
+
+    setup, protocol = plan.setup, plan.protocol
+    tolerance = protocol.tolerance
+    document: dict[str, Any] = {
+        "robot": setup.name,
+        "converged": result.converged,
+        "stop_reason": result.stop_reason,
+        "method": result.method,
+        "maneuvers": result.maneuvers,
+        "iterations": result.iterations,
+        "final": {
+            p: {"position_error_mm": e.position_error_mm, "deviation_deg": e.deviation_deg}
+            for p, e in result.final.items()
+        },
+        "parameters": parameter_table(setup, result.software, list(protocol.instrument_parameters)),
+        "output_urdf": output_urdf,
+        "tolerance": {
+            "position_mm": tolerance.position_mm,
+            "deviation_deg": tolerance.deviation_deg,
+        },
+    }
+    if physical is not None:
+        from rcmcal.sim.world import simulation_truth
+
+        document["simulation"] = simulation_truth(setup, protocol, physical, result.software)
+        for name, value in document["simulation"]["physical_parameters"].items():
+            if name in document["parameters"]:
+                document["parameters"][name]["true"] = value
+    return document
+
+
+def print_calibration(doc: dict[str, Any]) -> None:
+    print(
+        f"\n{'converged' if doc['converged'] else 'NOT converged'} ({doc['stop_reason']}); "
+        f"maneuvers per plane: " + ", ".join(f"{p} {n}" for p, n in doc["maneuvers"].items())
+    )
+    rows = [
+        [
+            i + 1,
+            it["plane"],
+            f"{it['position_error_mm']:+.3f}",
+            f"{it['deviation_deg']:+.3f}",
+            ", ".join(f"{n} {v:+.3f}" for n, v in it["updates"].items()) or "-",
+        ]
+        for i, it in enumerate(doc["iterations"])
+    ]
+    print()
+    print_table(["#", "plane", "position error mm", "deviation deg", "updates"], rows)
+    print()
+    _print_parameters(doc)
+    print()
+    sim = doc.get("simulation")
+    for plane, e in doc["final"].items():
+        line = (
+            f"final {plane}: position error {e['position_error_mm']:+.3f} mm, "
+            f"deviation {e['deviation_deg']:+.3f} deg"
+        )
+        if sim:
+            t = sim["true_final"][plane]
+            line += f" (true: {t['position_error_mm']:+.3f} mm, {t['deviation_deg']:+.3f} deg)"
+        print(line)
+    if doc.get("output_urdf"):
+        print(f"calibrated URDF: {doc['output_urdf']}")
+    if doc.get("report"):
+        print(f"report: {doc['report']}")
+
+
+def _print_parameters(doc: dict[str, Any]) -> None:
+    sim = doc.get("simulation")
+    headers = ["parameter", "unit", "nominal", "calibrated"] + (["true"] if sim else [])
+    table = []
+    for name, p in doc["parameters"].items():
+        row = [name, p["unit"], f"{p['nominal']:.3f}", f"{p['calibrated']:.3f}"]
+        if sim:
+            row.append(f"{sim['physical_parameters'][name]:.3f}")
+        table.append(row)
+    print_table(headers, table)
+
+
+# -- the frames of an interrupted maneuver --------------------------------------------------
+
+
+def check_keep_folder(folder: Path) -> None:
+    """``--keep-frames`` must be a new or an empty folder (checked before anything moves)."""
+    from rcmcal.errors import OutputError
+
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"--keep-frames {folder} exists and is not a folder")
+    if folder.is_dir() and any(folder.iterdir()):
+        raise OutputError(f"--keep-frames {folder} is not empty; give a new or empty folder")
+
+
+def _keep_folder(keep_frames: str | None, output: str | None) -> Path | None:
+    """``--keep-frames``, else a free ``OUTPUT.interrupted-frames`` (``-2``, ``-3`` ... when an
+    earlier interrupt left one), else None (no ``-o``: nothing is kept)."""
+    if keep_frames:
+        return Path(keep_frames)
+    if not output:
+        return None
+    base = Path(f"{output}{INTERRUPTED_SUFFIX}")
+    candidate, number = base, 1
+    while candidate.exists() and not (candidate.is_dir() and not any(candidate.iterdir())):
+        number += 1
+        candidate = base.with_name(f"{base.name}-{number}")
+    return candidate
+
+
+def keep_interrupted_frames(
+    rig: RigMeasurement, setup: RobotSetup, keep_frames: str | None, output: str | None
+) -> None:
+    """Write the frames an interrupt cut short into a folder ``rcmcal evaluate`` reads (all or
+    nothing), and say so in one line on stderr. A second interrupt abandons the writing."""
+    from rcmcal.drivers.record import write_frames
+
+    held = rig.interrupted
+    if held is None:
+        return
+    what = f"{len(held.frames)} frames of plane {held.plane} (maneuver {held.number}"
+    what += ", complete)" if held.complete else f", {len(held.maneuver.q)} samples commanded)"
+    target = _keep_folder(keep_frames, output)
+    if target is None:
+        print(
+            f"rcmcal: the {what} were not kept (give -o or --keep-frames DIR to keep them)",
+            file=sys.stderr,
+        )
+        return
+    camera = held.camera
+    document = {
+        "interrupted": True,
+        "robot": setup.name,
+        "plane": held.plane,
+        "maneuver": held.number,
+        "complete": held.complete,
+        "commanded_samples": len(held.maneuver.q),
+        "camera_driver": type(camera.driver).__name__,
+        "camera_file": camera.camera_file,
+        "pixel_size_mm": camera.pixel_size_mm,
+        "needle_length_mm": rig.needle_length_mm,
+        "rcm_distance_mm": held.maneuver.rcm_distance_m * 1e3,
+    }
+    try:
+        write_frames(held.frames, target, document)
+    except RcmcalError as exc:
+        print(f"rcmcal: the {what} could not be kept: {exc}", file=sys.stderr)
+        return
+    print(
+        f"rcmcal: kept the {what} in {target}; measure them with `rcmcal evaluate {target} "
+        f"{_scale_flag(camera)} --needle-length-mm {rig.needle_length_mm:g}`",
+        file=sys.stderr,
+    )
+
+
+def _scale_flag(camera: PlaneCamera) -> str:
+    """How ``rcmcal evaluate`` scales a plane camera's frames."""
+    if camera.camera_file:
+        return f"--camera {camera.camera_file}"
+    if camera.pixel_size_mm is not None:
+        return f"--pixel-size-mm {camera.pixel_size_mm:g}"
+    return "--camera CAMERA.yaml"

@@ -1,0 +1,142 @@
+"""Plugin names resolved through a registry into instances: a segmenter, and a rig's robot
+driver and camera drivers composed into its measurement source.
+
+A command (``rcmcal calibrate``, ``evaluate``, ``study``) calls these once, at its edge, and
+hands the instances down; nothing below the command looks a name up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
+from rcmcal.errors import RcmcalError
+from rcmcal.plugin.manager import PluginRegistry, default_registry
+
+if TYPE_CHECKING:
+    from rcmcal.drivers.rig import CameraChoice, RobotChoice
+    from rcmcal.plugin.robot_driver import RobotDriver
+    from rcmcal.robot.limits import JointLimits
+    from rcmcal.robot.setup import RobotSetup
+    from rcmcal.vision.segment import Segmenter
+
+
+def make_segmenter(name: str, registry: PluginRegistry | None = None) -> Segmenter:
+    """The segmenter registered as ``name`` (default registry: every installed plugin).
+
+    Raises:
+        RcmcalError: an unknown name, a backend whose requirements are missing, or a factory
+            that returned no ``segment()`` method.
+    """
+    registry = default_registry() if registry is None else registry
+    spec = registry.segmenter(name)
+    spec.check_available()
+    segmenter = spec.factory()
+    if not callable(getattr(segmenter, "segment", None)):
+        raise RcmcalError(f"segmenter {name!r}: its factory returned no segment() method")
+    return segmenter
+
+
+def build_rig_measurement(
+    setup: RobotSetup,
+    registry: PluginRegistry,
+    robot: RobotChoice,
+    cameras: Mapping[str, CameraChoice],
+    segmenter: Segmenter,
+    track: bool = True,
+) -> RigMeasurement:
+    """A :class:`~rcmcal.drivers.rig_session.RigMeasurement` from driver choices (not yet
+    opened).
+
+    Args:
+        setup: the robot; its planes each need a camera, its needle length (mm) is measured.
+        registry: where the drivers come from.
+        robot: the robot driver's name, raw options and joint limits file.
+        cameras: ``{plane: CameraChoice}``, one per plane of the robot.
+        segmenter, track: how frames are measured (:func:`rcmcal.vision.evaluate.evaluate_frames`).
+
+    The joint limits are the file's (checked against the robot's joints) and what the robot
+    driver declares (its ``joint_limits`` attribute), per joint the smaller.
+
+    Raises:
+        RcmcalError: an unknown or unavailable driver, a bad option, a bad joint limits file,
+            a plane without a camera or without a scale (camera file or the driver's own pixel
+            size).
+    """
+    robot_driver, limits, label = _robot_driver(setup, registry, robot)
+    planes = [spec.name for spec in setup.plane_specs]
+    extra = sorted(set(cameras) - set(planes))
+    if extra:
+        raise RcmcalError(
+            f"cameras for unknown plane(s) {', '.join(extra)} (planes: {', '.join(planes)})"
+        )
+    built = {}
+    for plane in planes:
+        if plane not in cameras:
+            raise RcmcalError(
+                f"no camera for plane {plane} (give one per plane: {', '.join(planes)})"
+            )
+        built[plane] = _plane_camera(setup, registry, plane, cameras[plane], robot_driver)
+    needle_length_mm = setup.needle_length_m * 1e3
+    return RigMeasurement(
+        robot_driver, built, needle_length_mm, segmenter, limits, track, robot_label=label
+    )
+
+
+def _robot_driver(
+    setup: RobotSetup, registry: PluginRegistry, robot: RobotChoice
+) -> tuple[RobotDriver, JointLimits | None, str]:
+    """The robot driver built from its options, the joint limits (the file's, tightened by what
+    the driver declares) and the banner's label."""
+    from rcmcal.drivers.options import parse_options
+    from rcmcal.robot.limits import load_joint_limits, parse_joint_limits
+
+    spec = registry.robot_driver(robot.driver)
+    spec.check_available()
+    limits = None
+    if robot.joint_limits:
+        limits = load_joint_limits(robot.joint_limits).check(setup.model)
+    context = {"joint_limits": limits}
+    robot_driver = spec.factory(
+        setup=setup,
+        **parse_options(spec.options, robot.options, spec.name),
+        **{k: context[k] for k in spec.context},
+    )
+    declared = getattr(robot_driver, "joint_limits", None)  # RobotDriver: optional
+    if declared is not None and declared is not limits:
+        where = f"robot driver {spec.name!r}"
+        limits = parse_joint_limits(declared, where).check(setup.model).tightest(limits)
+    return robot_driver, limits, robot.label
+
+
+def _plane_camera(
+    setup: RobotSetup,
+    registry: PluginRegistry,
+    plane: str,
+    choice: CameraChoice,
+    robot: RobotDriver,
+) -> PlaneCamera:
+    """A plane's camera driver built from its options, and its scale: the camera file's model,
+    else the driver's own pixel size, else (a simulated lens) the driver's true camera model."""
+    from rcmcal.drivers.options import parse_options
+
+    spec = registry.camera_driver(choice.driver)
+    spec.check_available()
+    options = parse_options(spec.options, choice.options, spec.name)
+    context = {"setup": setup, "plane": plane, "robot": robot}
+    driver = spec.factory(**options, **{k: context[k] for k in spec.context})
+    model = None
+    if choice.camera_file:
+        from rcmcal.vision.camera_files import load_camera_model
+
+        model = load_camera_model(choice.camera_file)
+    pixel_size = getattr(driver, "pixel_size_mm", None)
+    if model is None and pixel_size is None:  # a simulated lens: its own, true camera file
+        model = getattr(driver, "camera_model", None)
+    if model is None and pixel_size is None:
+        raise RcmcalError(
+            f"plane {plane}: camera {spec.name!r} gives no scale; it needs the plane's camera "
+            "file (from camera-calibrate)"
+        )
+    return PlaneCamera(driver, model, pixel_size, choice.camera_file, choice.label)

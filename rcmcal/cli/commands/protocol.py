@@ -7,17 +7,6 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from rcmcal.analysis.analyzer import (
-    DEFAULT_DELTA_DEG,
-    DEFAULT_DELTA_MM,
-    DEFAULT_TOLERANCE_DEG,
-    DEFAULT_TOLERANCE_MM,
-    DEVIATION_THRESHOLD_DEG,
-    POSITION_THRESHOLD_MM,
-    AnalysisSettings,
-    Tolerance,
-)
-from rcmcal.analysis.protocol_io import MAX_REPETITIONS
 from rcmcal.cli.commands.argtypes import integer, positive
 from rcmcal.cli.commands.common import print_table
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
@@ -25,14 +14,43 @@ from rcmcal.io import atomic_write_text, check_outputs, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser(
+    sub.add_parser(
         "protocol",
         help="analyse how every kinematic parameter affects the RCM and write the protocol",
         description="Perturb every kinematic parameter of the physical robot while the software "
         "model stays nominal, measure the RCM position and radial deviation in two working "
         "planes, and write the calibration protocol (YAML).",
+        configure=_arguments,
     )
+
+
+def _arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
+    _analysis_arguments(parser)
+    parser.add_argument(
+        "--all", action="store_true", help="list every parameter, not only those with an effect"
+    )
+    parser.add_argument(
+        "--plot", metavar="DIR", help="write per-parameter trajectory figures (PNG)"
+    )
+    parser.add_argument("-o", "--output", metavar="FILE.yaml", help="write the protocol file")
+    parser.add_argument(
+        "--json", action="store_true", help="print the protocol as one JSON document"
+    )
+    parser.set_defaults(func=run)
+
+
+def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
+    from rcmcal.analysis.analyzer import (
+        DEFAULT_DELTA_DEG,
+        DEFAULT_DELTA_MM,
+        DEFAULT_TOLERANCE_DEG,
+        DEFAULT_TOLERANCE_MM,
+        DEVIATION_THRESHOLD_DEG,
+        POSITION_THRESHOLD_MM,
+    )
+    from rcmcal.analysis.protocol_io import MAX_REPETITIONS
+
     parser.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
     parser.add_argument(
         "--repetitions",
@@ -76,21 +94,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=DEFAULT_TOLERANCE_DEG,
         help=f"calibration tolerance on the deviation ({DEFAULT_TOLERANCE_DEG:g})",
     )
-    parser.add_argument(
-        "--all", action="store_true", help="list every parameter, not only those with an effect"
-    )
-    parser.add_argument(
-        "--plot", metavar="DIR", help="write per-parameter trajectory figures (PNG)"
-    )
-    parser.add_argument("-o", "--output", metavar="FILE.yaml", help="write the protocol file")
-    parser.add_argument(
-        "--json", action="store_true", help="print the protocol as one JSON document"
-    )
-    parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from rcmcal.analysis.analyzer import analyse
+    from rcmcal.analysis.analyzer import AnalysisSettings, Tolerance, analyse
     from rcmcal.analysis.protocol import build_protocol
     from rcmcal.analysis.protocol_io import dump_yaml, protocol_document
 

@@ -7,18 +7,7 @@ import argparse
 from rcmcal.cli.commands.argtypes import finite, integer, positive, seed
 from rcmcal.cli.commands.robot_args import add_robot_arguments
 from rcmcal.io import print_json
-from rcmcal.sim.world import (
-    CAMERA_HEIGHT,
-    CAMERA_PIXEL_SIZE_MM,
-    CAMERA_WIDTH,
-    CAMERA_WORKING_DISTANCE_MM,
-    MAX_FRAMES,
-    MAX_IMAGE_SIZE,
-    MIN_FRAMES,
-    MIN_IMAGE_SIZE,
-)
 
-IMAGE_SIZE = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
 #: Largest camera tilt, degrees (beyond it the plane is seen too obliquely to measure).
 MAX_TILT_DEG = 60.0
 
@@ -35,13 +24,19 @@ def _tilt(text: str) -> tuple[float, float]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    sm = sub.add_parser(
+    sub.add_parser(
         "simulate",
         help="render the camera frames of one maneuver of a (perturbed) robot",
         description="Render the frames of one pivot maneuver of the physical robot (nominal "
         "plus --perturb) driven by the nominal software model; writes DIR/frame_0000.png ... "
         "and DIR/truth.json computed from the geometry.",
+        configure=_arguments,
     )
+
+
+def _arguments(sm: argparse.ArgumentParser) -> None:
+    from rcmcal.sim.world import MAX_FRAMES, MIN_FRAMES
+
     add_robot_arguments(sm)
     sm.add_argument("--plane", required=True, help="working plane name (see `rcmcal protocol`)")
     sm.add_argument(
@@ -56,11 +51,34 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=60,
         help=f"number of frames (default 60, at least {MIN_FRAMES})",
     )
+    sm.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
+    _camera_arguments(sm)
+    sm.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder")
     sm.add_argument(
-        "--width", type=IMAGE_SIZE, default=CAMERA_WIDTH, help=f"image width ({CAMERA_WIDTH})"
+        "--overwrite",
+        action="store_true",
+        help="replace the frame_*.png and truth.json of an earlier run in DIR",
+    )
+    sm.add_argument("--json", action="store_true", help="print truth.json's content")
+    sm.set_defaults(func=run_simulate)
+
+
+def _camera_arguments(sm: argparse.ArgumentParser) -> None:
+    from rcmcal.sim.world import (
+        CAMERA_HEIGHT,
+        CAMERA_PIXEL_SIZE_MM,
+        CAMERA_WIDTH,
+        CAMERA_WORKING_DISTANCE_MM,
+        MAX_IMAGE_SIZE,
+        MIN_IMAGE_SIZE,
+    )
+
+    size = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
+    sm.add_argument(
+        "--width", type=size, default=CAMERA_WIDTH, help=f"image width ({CAMERA_WIDTH})"
     )
     sm.add_argument(
-        "--height", type=IMAGE_SIZE, default=CAMERA_HEIGHT, help=f"image height ({CAMERA_HEIGHT})"
+        "--height", type=size, default=CAMERA_HEIGHT, help=f"image height ({CAMERA_HEIGHT})"
     )
     sm.add_argument(
         "--pixel-size-mm",
@@ -68,7 +86,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=CAMERA_PIXEL_SIZE_MM,
         help=f"mm per pixel at the plane ({CAMERA_PIXEL_SIZE_MM:g})",
     )
-    sm.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
     lens = sm.add_argument_group("the simulated camera's lens and view (pinhole)")
     lens.add_argument(
         "--working-distance-mm",
@@ -87,14 +104,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     lens.add_argument(
         "--solids", action="store_true", help="needle and hub as cylinders in perspective"
     )
-    sm.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder")
-    sm.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace the frame_*.png and truth.json of an earlier run in DIR",
-    )
-    sm.add_argument("--json", action="store_true", help="print truth.json's content")
-    sm.set_defaults(func=run_simulate)
 
 
 def run_simulate(args: argparse.Namespace) -> int:

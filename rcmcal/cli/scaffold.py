@@ -28,6 +28,7 @@ import shutil
 import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -325,7 +326,7 @@ def _fmt(value: float) -> str:
     return text + "0" if text.endswith(".") else text
 
 
-def _vector(values) -> str:  # noqa: ANN001
+def _vector(values: Iterable[float]) -> str:
     return "(" + ", ".join(repr(round(float(v), 12) + 0.0) for v in values) + ")"
 
 

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, TextIO
 
 #: The segmentation backend when neither the flags nor a rig file name one.
 DEFAULT_SEGMENTER = "opencv"
 
 
-def print_table(headers: list[str], rows: list[list[Any]], file=None) -> None:  # noqa: ANN001
+def print_table(headers: list[str], rows: list[list[Any]], file: TextIO | None = None) -> None:
     """A plain, aligned text table (on stdout unless ``file`` is given)."""
     file = file or sys.stdout
     cells = [[str(h) for h in headers]] + [[str(c) for c in row] for row in rows]

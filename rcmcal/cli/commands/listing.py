@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands.common import print_table
 from rcmcal.io import print_json
+
+if TYPE_CHECKING:  # the registry loads every plugin: when a command runs
+    from rcmcal.plugin.manager import PluginRegistry
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -98,7 +102,7 @@ def plugin_rows() -> list[dict]:
     return rows
 
 
-def _driver_rows(registry, plugin: str) -> list[dict]:  # noqa: ANN001 - PluginRegistry
+def _driver_rows(registry: PluginRegistry, plugin: str) -> list[dict[str, Any]]:
     """The camera and robot drivers ``plugin`` provides, with their declared options."""
     rows = []
     for kind, table in (

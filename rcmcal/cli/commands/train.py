@@ -110,7 +110,7 @@ def _command_line(args: argparse.Namespace) -> str:
 def _progress(label: str) -> Callable[[int, int], None]:
     from rcmcal.unet.progress import ProgressBar
 
-    state: dict = {}
+    state: dict[str, ProgressBar] = {}
 
     def update(done: int, total: int) -> None:
         if "bar" not in state:

@@ -35,7 +35,7 @@ from rcmcal.vision.plane_map import (
     directions_mm,
     shoulders_mm,
 )
-from rcmcal.vision.segment import SegmentationError, Segmenter, get_segmenter
+from rcmcal.vision.segment import SegmentationError, Segmenter
 
 log = logging.getLogger(__name__)
 
@@ -246,12 +246,6 @@ def plane_map_for(
     return PixelScale(_checked_pixel_size(pixel_size_mm), camera)
 
 
-def _resolve_segmenter(segmenter: Segmenter | str | None) -> Segmenter:
-    if segmenter is not None and not isinstance(segmenter, str):
-        return segmenter
-    return get_segmenter(segmenter)
-
-
 def _workers(segmenter: Segmenter, workers: int | None) -> int:
     if workers is not None:
         return max(1, int(workers))
@@ -371,7 +365,7 @@ class FrameEvaluator:
     ) -> None:
         self.plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
         _check_length(needle_length_mm)
-        seg = _resolve_segmenter(segmenter)
+        seg = segmenter
         self.count = 0  #: frames added
         self._camera = camera
         self._first: tuple[int, ...] | None = None
@@ -413,7 +407,8 @@ def evaluate_frames(
     frames: Iterable[np.ndarray],
     pixel_size_mm: float | None = None,
     needle_length_mm: float = 35.0,
-    segmenter: Segmenter | str | None = None,
+    *,
+    segmenter: Segmenter,
     camera: Camera | CameraModel | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
@@ -482,7 +477,8 @@ def evaluate_folder(
     folder: str | os.PathLike,
     pixel_size_mm: float | None = None,
     needle_length_mm: float = 35.0,
-    segmenter: Segmenter | str | None = None,
+    *,
+    segmenter: Segmenter,
     camera: Camera | CameraModel | None = None,
     workers: int | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
@@ -502,7 +498,7 @@ def evaluate_folder(
     paths = list_frames(folder)
     plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
-    seg = _resolve_segmenter(segmenter)
+    seg = segmenter
     if track and callable(getattr(seg, "segment_window", None)):
         results = _observe_files_tracked(paths, seg, plane_map.lens, camera, workers)
     else:

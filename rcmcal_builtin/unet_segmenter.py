@@ -12,12 +12,12 @@ runs without it.
 
 from __future__ import annotations
 
-from rcmcal.plugin import RcmcalError, SegmenterSpec, hookimpl
+from rcmcal.plugin import RcmcalError, Segmenter, SegmenterSpec, hookimpl
 
 INSTALL_HINT = "pip install 'rcmcal[unet]'"
 
 
-def make_segmenter():  # noqa: ANN201
+def make_segmenter() -> Segmenter:
     """The segmenter with the shipped weights (or ``$RCMCAL_UNET_WEIGHTS``)."""
     try:
         from rcmcal.unet.inference import UNetSegmenter

@@ -16,7 +16,7 @@ A model's URDF text is written only through :func:`verified_urdf`, which loads i
 from __future__ import annotations
 
 import math
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,7 +75,7 @@ def check_update(
     changes: Mapping[str, float],
     bounds: StepBounds,
     allowed: Collection[str],
-    display=str,  # noqa: ANN001 - name -> shown name
+    display: Callable[[str], str] = str,  # a parameter name -> the name shown to the user
 ) -> RobotModel:
     """The software model with ``changes`` (mm or deg) applied, once verified safe.
 

@@ -138,7 +138,10 @@ def rules_updates(
     return bounds.clip(model, changes)
 
 
-def _weights_and_target(protocol, rows, errors) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+def _weights_and_target(
+    protocol: Protocol, rows: list[tuple[str, str]], errors: Mapping[str, PlaneResidual]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row weights (1 / tolerance) and the measured errors (mm or deg) the update explains."""
     weight = 1.0 / protocol.tolerance.scale(rows)
     target = np.array([errors[p].of(q) for p, q in rows], dtype=float)
     return weight, target

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.plugin import RcmcalError, check_trajectory
+from rcmcal.plugin import RcmcalError, RobotSetup, check_trajectory
 
 PROTOCOL_VERSION = 1
 
@@ -40,7 +40,7 @@ class TcpRobot:
 
     def __init__(
         self,
-        setup=None,  # noqa: ANN001 - rcmcal.robot.setup.RobotSetup (None: no model checks)
+        setup: RobotSetup | None = None,  # None: no model checks
         host: str = "127.0.0.1",
         port: int = 5555,
         timeout_s: float = 5.0,

@@ -9,7 +9,8 @@ cameras, a driver session's cameras) is a :class:`CameraDriver`:
   as soon as it has arrived; it ends once ``stop()`` or ``abort()`` has been called and the
   frames captured before have been delivered. A device error is raised by the iterator, after
   the frames that came before it. One iterator per ``start()``;
-- ``stop()``: the motion is over; end capturing (the grab under way may still deliver);
+- ``stop()``: the motion is over; end capturing (the grab under way may still deliver; a
+  camera triggered by the robot controller may wait here for the maneuver's last frames);
 - ``abort()``: after an interrupt or an error: end capturing at once, without waiting for the
   rest of the maneuver; ``frames()`` still delivers what had arrived, then ends;
 - ``pixel_size_mm``: mm per pixel at the needle's plane, or None (the plane's camera file,

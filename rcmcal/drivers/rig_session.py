@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rcmcal.calibration.measure import FrameFeed, PlaneReading
-from rcmcal.drivers.frames import Frame
+from rcmcal.drivers.frames import CameraDriver, Frame
 from rcmcal.drivers.spool import FrameSpool
 from rcmcal.errors import RcmcalError
 from rcmcal.robot.limits import JointLimits
@@ -37,6 +37,7 @@ from rcmcal.robot.rcm import Maneuver
 
 if TYPE_CHECKING:
     from rcmcal.robot.model import RobotModel
+    from rcmcal.vision.camera_model import CameraModel
     from rcmcal.vision.evaluate import FrameEvaluator
 
 
@@ -45,13 +46,13 @@ class PlaneCamera:
     """A plane's camera driver (opened by :class:`RigMeasurement`) and how its pixels scale.
 
     Attributes:
-        driver: a :class:`~rcmcal.drivers.frames.CameraDriver`.
+        driver: the camera (the camera contract, :class:`~rcmcal.drivers.frames.CameraDriver`).
         camera_model: the plane's calibrated camera (a ``CameraModel``), or None.
         pixel_size_mm: mm per pixel at the needle's plane when there is no camera model.
     """
 
-    driver: Any
-    camera_model: Any = None
+    driver: CameraDriver
+    camera_model: CameraModel | None = None
     pixel_size_mm: float | None = None
     camera_file: str | None = None  #: where ``camera_model`` was read from, for messages
     label: str = ""  #: the driver's name and its device (serial, topic), for the banner

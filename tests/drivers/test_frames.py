@@ -119,7 +119,9 @@ def test_the_spool_gives_the_frames_back_and_removes_them(tmp_path):
     for value in range(5):
         spool.add(Frame(np.full((3, 3), value, np.uint16), value, 1.0 + value, 2.0 * value))
     frames = spool.frames()
-    assert len(frames) == 5 and frames[4].camera_time_s == 8.0 and frames[4].image.dtype == np.uint16
+    assert (
+        len(frames) == 5 and frames[4].camera_time_s == 8.0 and frames[4].image.dtype == np.uint16
+    )
     assert [int(f.image[0, 0]) for f in frames] == list(range(5))
     spool.close()  # the frames handed over stay
     assert len(list(tmp_path.iterdir())) == 1

@@ -175,7 +175,7 @@ def frame_evaluator(
     )
 
 
-class FrameMeasurement:
+class FrameMeasurement(MeasurementSource):
     """The default source: the driver executes, the plane's camera delivers its frames as they
     arrive, the segmenter and the estimator measure them meanwhile
     (:class:`rcmcal.vision.evaluate.FrameEvaluator`, through a :class:`FrameFeed`).

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rcmcal.calibration.measure import FrameFeed, PlaneReading
+from rcmcal.calibration.measure import FrameFeed, MeasurementSource, PlaneReading
 from rcmcal.drivers.frames import Frame
 from rcmcal.drivers.spool import FrameSpool
 from rcmcal.errors import RcmcalError
@@ -85,7 +85,7 @@ class InterruptedManeuver:
     camera: PlaneCamera
 
 
-class RigMeasurement:
+class RigMeasurement(MeasurementSource):
     """The loop's measurement source on a rig (see the module docstring).
 
     ``spool_dir``: where the running maneuver's frames wait on disk for an interrupt to keep

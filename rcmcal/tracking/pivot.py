@@ -1,0 +1,221 @@
+"""Pivot calibration of a tracked tool's tip: the tip in the marker frame and the pivot point in
+the tracker frame, by linear least squares over the poses (``R_i tip + t_i = pivot``).
+
+Units: millimetres (the poses' translations), degrees for the orientation spread.
+
+- Residual of pose ``i``: ``|R_i tip + t_i - pivot|``; the RMS residual is the square root of
+  the mean of the squared residual components (3 per pose).
+- Uncertainty: the least-squares covariance ``s^2 (A^T A)^-1`` with ``s^2`` the residual sum of
+  squares over ``3N - 6`` degrees of freedom (exact for isotropic noise on the translations).
+- Orientation spread: the largest angle between a pose's orientation and the mean orientation.
+- ``ransac``: seeded; minimal fits on 4 random poses, the one with most poses within
+  ``threshold_mm`` wins (ties: the smaller residual), refitted on its inliers; the rest are
+  reported as outliers.
+
+Degenerate data is refused in one line (:class:`~rcmcal.tracking.poses.TrackingError`): fewer
+than :data:`MIN_POSES` poses, too little rotation, rotation about one axis only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rcmcal.tracking.poses import PoseSeries, TrackingError
+
+MIN_POSES = 4
+#: Smallest orientation spread accepted (largest angle from the mean orientation), degrees.
+MIN_SPREAD_DEG = 5.0
+#: Smallest RMS rotation about the weakest pair of axes, degrees (below: one-axis rotation).
+MIN_AXIS_SPREAD_DEG = 1.0
+RANSAC_SAMPLE = 4
+RANSAC_ITERATIONS = 200
+DEFAULT_THRESHOLD_MM = 1.0
+METHODS = ("lsq", "ransac")
+
+
+@dataclass(frozen=True)
+class PivotResult:
+    """A pivot calibration (mm, degrees); ``residuals_mm`` and ``outliers`` cover every pose
+    given, ``rms_mm`` the poses used."""
+
+    tip_in_marker_mm: np.ndarray
+    tip_std_mm: np.ndarray
+    pivot_in_tracker_mm: np.ndarray
+    pivot_std_mm: np.ndarray
+    rms_mm: float
+    residuals_mm: np.ndarray
+    rotation_spread_deg: float
+    used: np.ndarray  #: boolean mask of the poses used
+    labels: tuple[str, ...]
+    method: str = "lsq"
+    threshold_mm: float | None = None
+    skipped: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def outliers(self) -> list[dict[str, Any]]:
+        return [
+            {"index": int(i), "pose": self.labels[i], "residual_mm": float(self.residuals_mm[i])}
+            for i in np.flatnonzero(~self.used)
+        ]
+
+    def to_json(self) -> dict[str, Any]:
+        """``rcmcal pivot --json``'s document."""
+        return {
+            "tip_in_marker_mm": self.tip_in_marker_mm.tolist(),
+            "tip_std_mm": self.tip_std_mm.tolist(),
+            "pivot_in_tracker_mm": self.pivot_in_tracker_mm.tolist(),
+            "pivot_std_mm": self.pivot_std_mm.tolist(),
+            "rms_mm": float(self.rms_mm),
+            "residuals_mm": self.residuals_mm.tolist(),
+            "rotation_spread_deg": float(self.rotation_spread_deg),
+            "poses_used": int(self.used.sum()),
+            "poses": int(len(self.used)),
+            "frames_skipped": int(self.skipped),
+            "outliers": self.outliers,
+            "method": self.method,
+            "threshold_mm": self.threshold_mm,
+            **self.extra,
+        }
+
+
+def mean_rotation(rotations: np.ndarray) -> np.ndarray:
+    """The chordal mean of (N, 3, 3) rotations: the rotation nearest to their sum."""
+    u, _, vt = np.linalg.svd(rotations.sum(axis=0))
+    return u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
+
+
+def rotation_spread_deg(rotations: np.ndarray) -> float:
+    """The largest angle (degrees) between a rotation and the mean rotation."""
+    mean = mean_rotation(rotations)
+    cosines = (np.einsum("ij,nij->n", mean, rotations) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)).max()))
+
+
+def _normal_equations(rotations: np.ndarray, translations: np.ndarray) -> tuple:
+    """``A^T A`` (6, 6) and ``A^T b`` (6,) of ``[R_i, -I] [tip; pivot] = -t_i``."""
+    n = len(rotations)
+    sum_r = rotations.sum(axis=0)
+    lhs = np.zeros((6, 6))
+    lhs[:3, :3] = n * np.eye(3)
+    lhs[:3, 3:] = -sum_r.T
+    lhs[3:, :3] = -sum_r
+    lhs[3:, 3:] = n * np.eye(3)
+    rhs = np.concatenate([-np.einsum("nji,nj->i", rotations, translations), translations.sum(0)])
+    return lhs, rhs
+
+
+def _residuals(rotations: np.ndarray, translations: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return np.einsum("nij,j->ni", rotations, x[:3]) + translations - x[3:]
+
+
+def check_rotation(rotations: np.ndarray) -> float:
+    """The orientation spread (degrees); refuses too little rotation or one axis only."""
+    spread = rotation_spread_deg(rotations)
+    if spread < MIN_SPREAD_DEG:
+        raise TrackingError(
+            f"too little rotation: the orientations spread {spread:.2f} deg from their mean "
+            f"(at least {MIN_SPREAD_DEG:g} deg needed); pivot the tool further"
+        )
+    mean = rotations.mean(axis=0)
+    weakest = np.linalg.eigvalsh(np.eye(3) - mean.T @ mean)[0]
+    axis_deg = math.degrees(math.sqrt(max(weakest, 0.0)))
+    if axis_deg < MIN_AXIS_SPREAD_DEG:
+        raise TrackingError(
+            f"the tool turned about one axis only ({axis_deg:.2f} deg about the others, at "
+            f"least {MIN_AXIS_SPREAD_DEG:g} needed): the tip along that axis is undetermined; "
+            "pivot it in two directions"
+        )
+    return spread
+
+
+def fit_pivot(rotations: np.ndarray, translations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares ``[tip, pivot]`` (6,) and its covariance (6, 6), mm."""
+    lhs, rhs = _normal_equations(rotations, translations)
+    x = np.linalg.solve(lhs, rhs)
+    r = _residuals(rotations, translations, x)
+    dof = max(3 * len(rotations) - 6, 1)
+    covariance = float(np.sum(r * r)) / dof * np.linalg.inv(lhs)
+    return x, covariance
+
+
+def _ransac_inliers(
+    rotations: np.ndarray, translations: np.ndarray, threshold_mm: float, seed: int
+) -> np.ndarray:
+    """The inlier mask of the best minimal fit (see the module docstring)."""
+    n = len(rotations)
+    rng = np.random.default_rng(seed)
+    # RANSAC_ITERATIONS samples of 4 distinct poses each (the 4 smallest of random keys)
+    picks = rng.random((RANSAC_ITERATIONS, n)).argpartition(RANSAC_SAMPLE, axis=1)[:, :RANSAC_SAMPLE]
+    r, t = rotations[picks], translations[picks]  # (K, 4, 3, 3), (K, 4, 3)
+    lhs = np.zeros((len(picks), 6, 6))
+    sum_r = r.sum(axis=1)
+    lhs[:, :3, :3] = lhs[:, 3:, 3:] = RANSAC_SAMPLE * np.eye(3)
+    lhs[:, :3, 3:] = -np.transpose(sum_r, (0, 2, 1))
+    lhs[:, 3:, :3] = -sum_r
+    rhs = np.concatenate([-np.einsum("knji,knj->ki", r, t), t.sum(axis=1)], axis=1)
+    good = np.abs(np.linalg.det(lhs)) > 1e-9
+    if not good.any():
+        raise TrackingError("RANSAC: every sample of 4 poses was degenerate")
+    x = np.linalg.solve(lhs[good], rhs[good][..., None])[..., 0]  # (K, 6)
+    res = rotations @ x[:, :3].T + (translations[:, :, None] - x[:, 3:].T[None])  # (N, 3, K)
+    dist = np.sqrt(np.einsum("nik,nik->kn", res, res))  # (K, N)
+    inside = dist < threshold_mm
+    counts = inside.sum(axis=1)
+    cost = np.where(inside, dist**2, threshold_mm**2).sum(axis=1)
+    best = np.lexsort((cost, -counts))[0]
+    return inside[best]
+
+
+def pivot_calibration(
+    poses: PoseSeries,
+    method: str = "lsq",
+    threshold_mm: float = DEFAULT_THRESHOLD_MM,
+    seed: int = 0,
+) -> PivotResult:
+    """Pivot calibration of ``poses`` (see the module docstring)."""
+    if method not in METHODS:
+        raise TrackingError(f"unknown pivot method {method!r} (methods: {', '.join(METHODS)})")
+    if len(poses) < MIN_POSES:
+        raise TrackingError(f"{len(poses)} poses: a pivot calibration needs at least {MIN_POSES}")
+    if not (math.isfinite(threshold_mm) and threshold_mm > 0):
+        raise TrackingError(
+            f"the RANSAC threshold must be a positive number of mm, got {threshold_mm}"
+        )
+    rotations, translations = poses.rotations, poses.translations
+    spread = check_rotation(rotations)
+    used = np.ones(len(poses), bool)
+    if method == "ransac":
+        used = _ransac_inliers(rotations, translations, threshold_mm, seed)
+        for _ in range(2):  # refit on the inliers, then take those of the refit
+            if used.sum() < MIN_POSES:
+                break
+            x, _ = fit_pivot(rotations[used], translations[used])
+            used = np.linalg.norm(_residuals(rotations, translations, x), axis=1) < threshold_mm
+        if used.sum() < MIN_POSES:
+            raise TrackingError(
+                f"RANSAC: only {int(used.sum())} poses lie within {threshold_mm:g} mm of a pivot; "
+                "raise --threshold-mm"
+            )
+        check_rotation(rotations[used])
+    x, covariance = fit_pivot(rotations[used], translations[used])
+    residuals = _residuals(rotations, translations, x)
+    std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    return PivotResult(
+        tip_in_marker_mm=x[:3],
+        tip_std_mm=std[:3],
+        pivot_in_tracker_mm=x[3:],
+        pivot_std_mm=std[3:],
+        rms_mm=float(np.sqrt(np.mean(residuals[used] ** 2))),
+        residuals_mm=np.linalg.norm(residuals, axis=1),
+        rotation_spread_deg=spread,
+        used=used,
+        labels=poses.labels,
+        method=method,
+        threshold_mm=threshold_mm if method == "ransac" else None,
+        skipped=poses.skipped,
+    )

@@ -1,0 +1,123 @@
+"""The pose files the field writes, read into one :class:`PoseSeries` (4x4 matrices, mm).
+
+- a folder of 4x4 homogeneous matrices, one text file (``.txt``, ``.4x4``) per pose, in
+  file-name order (scikit-surgery's layout); a single such file is one pose;
+- CSV with a timestamp, a translation and a quaternion per row (NDI Track's export): a header
+  row names the columns (``Tx Ty Tz``, ``Q0``/``Qw Qx Qy Qz``, optionally a time column and a
+  ``State``/``Status`` column whose rows other than OK are skipped and counted); without a
+  header the columns are ``time_s, tx, ty, tz, qw, qx, qy, qz``; rows whose translation is
+  empty or ``nan`` (a tool out of view) are skipped and counted;
+- PLUS sequence metafiles (``.mha``, ``.seq.mha``, ``.mhd``): the header's
+  ``Seq_Frame####_<Tool>ToTrackerTransform`` (16 numbers, row-major) and
+  ``..._<Tool>ToTrackerTransformStatus``; frames whose status is not OK are skipped and counted.
+
+Every pose must be rigid (a rotation and a translation; a last row ``0 0 0 1``): one line naming
+the file and the line (or frame) otherwise, a :class:`TrackingError` (exit code 2).
+Translations are millimetres (the trackers' unit).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rcmcal.errors import RcmcalError
+
+#: Matrix files of a pose folder.
+MATRIX_EXTENSIONS = (".txt", ".4x4")
+CSV_EXTENSIONS = (".csv",)
+PLUS_EXTENSIONS = (".mha", ".mhd")
+#: Largest deviation of a pose's rotation block from orthonormal (R^T R - I, any entry).
+RIGID_TOLERANCE = 1e-3
+#: Most poses one series holds (beyond it: a hostile file, not a maneuver).
+MAX_POSES = 2_000_000
+#: Statuses of a CSV or PLUS row that count as tracked.
+OK_STATUSES = ("ok", "enabled", "valid", "tracked", "visible")
+
+
+class TrackingError(RcmcalError):
+    """Tracked poses that cannot be used: a malformed file, non-rigid or degenerate data."""
+
+
+@dataclass(frozen=True)
+class PoseSeries:
+    """Tracked poses of one marker: ``matrices`` (N, 4, 4) marker-to-tracker (mm), ``times_s``
+    (N,; NaN where the file gives none), a label per pose (file and line or frame, for
+    messages), and how many frames were skipped (not tracked)."""
+
+    matrices: np.ndarray
+    times_s: np.ndarray
+    labels: tuple[str, ...]
+    skipped: int = 0
+
+    def __len__(self) -> int:
+        return len(self.matrices)
+
+    @property
+    def rotations(self) -> np.ndarray:
+        """(N, 3, 3) rotation blocks."""
+        return self.matrices[:, :3, :3]
+
+    @property
+    def translations(self) -> np.ndarray:
+        """(N, 3) translations (mm)."""
+        return self.matrices[:, :3, 3]
+
+    def subset(self, keep: np.ndarray) -> PoseSeries:
+        """The poses where ``keep`` (a boolean mask or indices) selects them."""
+        index = np.arange(len(self))[keep]
+        return PoseSeries(
+            self.matrices[index],
+            self.times_s[index],
+            tuple(self.labels[i] for i in index),
+            self.skipped,
+        )
+
+
+def series_of(
+    matrices: np.ndarray, times_s: np.ndarray | None = None, skipped: int = 0
+) -> PoseSeries:
+    """A checked series of in-memory poses (labels ``pose 0``, ``pose 1``, ...)."""
+    matrices = np.asarray(matrices, dtype=float).reshape(-1, 4, 4)
+    labels = tuple(f"pose {i}" for i in range(len(matrices)))
+    times = np.full(len(matrices), np.nan) if times_s is None else np.asarray(times_s, float)
+    for matrix, label in zip(matrices, labels):
+        check_rigid(matrix, label)
+    return PoseSeries(matrices, times, labels, skipped)
+
+
+def check_rigid(matrix: np.ndarray, where: str) -> None:
+    """Refuse a matrix that is not a finite rigid transform (one line naming ``where``)."""
+    if matrix.shape != (4, 4) or not np.all(np.isfinite(matrix)):
+        raise TrackingError(f"{where}: not a finite 4x4 matrix")
+    if np.max(np.abs(matrix[3] - (0.0, 0.0, 0.0, 1.0))) > 1e-6:
+        raise TrackingError(f"{where}: the last row is not 0 0 0 1: not a rigid transform")
+    rotation = matrix[:3, :3]
+    error = float(np.max(np.abs(rotation.T @ rotation - np.eye(3))))
+    if error > RIGID_TOLERANCE or np.linalg.det(rotation) <= 0:
+        raise TrackingError(
+            f"{where}: the rotation block is not a rotation (R^T R - I up to {error:.2g}, "
+            f"det {np.linalg.det(rotation):.3g}): not a rigid transform"
+        )
+
+
+def quaternion_matrix(
+    q: Sequence[float], t: Sequence[float], where: str
+) -> np.ndarray:
+    """The 4x4 transform of a unit quaternion ``(w, x, y, z)`` and a translation (mm)."""
+    w, x, y, z = (float(v) for v in q)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(norm) or abs(norm - 1.0) > RIGID_TOLERANCE:
+        raise TrackingError(f"{where}: the quaternion has norm {norm:.4g}, not 1: not a rotation")
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    matrix = np.eye(4)
+    matrix[:3, :3] = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    matrix[:3, 3] = [float(v) for v in t]
+    return matrix

@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "rcmcal.cli.commands.trajectory",
     "rcmcal.cli.commands.protocol",
     "rcmcal.cli.commands.vision",
+    "rcmcal.cli.commands.pivot",
     "rcmcal.cli.commands.simulate",
     "rcmcal.cli.commands.calibrate",
     "rcmcal.cli.commands.record",

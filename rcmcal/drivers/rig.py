@@ -9,12 +9,16 @@
     cameras:                        # one per working plane, by plane name
       xz: {driver: basler, options: {serial: "40012345", pfs: xz.pfs}, camera_file: xz.yaml}
       xy: {driver: basler, options: {serial: "40012346"}, camera_file: xy.yaml}
+    tracker:                        # optional: an optical tracker measures instead of the cameras
+      driver: ndi
+      options: {rom: needle.rom, serial_port: /dev/ttyUSB0}
+      tool: tool.yaml               # the needle in the marker frame (rcmcal pivot -o)
     tolerance: {position_mm: 0.5, deviation_deg: 1.0}
     method: gauss-newton
     max_iterations: 6
     segmenter: opencv
 
-Relative paths (``camera_file``, ``robot.joint_limits``, and options named ``pfs``, ``urdf``
+Relative paths (``camera_file``, ``robot.joint_limits``, ``tracker.tool``, and options named ``pfs``, ``urdf``
 or ``source`` that name an existing file beside the rig) are taken relative to the rig file.
 Everything is validated on load (the joint limits file too, :mod:`rcmcal.robot.limits`); an
 error names the file and the key.
@@ -32,12 +36,13 @@ from typing import Any
 
 from rcmcal.errors import RcmcalError
 
-TOP_KEYS = ("robot", "cameras", "tolerance", "method", "max_iterations", "segmenter")
+TOP_KEYS = ("robot", "cameras", "tracker", "tolerance", "method", "max_iterations", "segmenter")
 ROBOT_KEYS = ("driver", "options", "joint_limits")
 CAMERA_KEYS = ("driver", "options", "camera_file")
+TRACKER_KEYS = ("driver", "options", "tool")
 TOLERANCE_KEYS = ("position_mm", "deviation_deg")
 #: Options whose value is a path, resolved relative to the rig file.
-PATH_OPTIONS = ("pfs", "urdf", "source")
+PATH_OPTIONS = ("pfs", "urdf", "source", "rom")
 #: Options that identify a device, named in the banner (the first one given).
 IDENTITY_OPTIONS = ("serial", "topic", "source", "device", "url")
 
@@ -77,12 +82,21 @@ class CameraChoice(DriverChoice):
 
 
 @dataclass(frozen=True)
+class TrackerChoice(DriverChoice):
+    """The optical tracker: driver, options, and the tool file (None: the tracker's own tool,
+    a simulation's)."""
+
+    tool_file: str | None = None
+
+
+@dataclass(frozen=True)
 class Rig:
     """A validated rig file. ``None`` fields were not given (the command's defaults apply)."""
 
     source: str
     robot: RobotChoice | None = None
     cameras: Mapping[str, CameraChoice] = field(default_factory=dict)
+    tracker: TrackerChoice | None = None
     tolerance_mm: float | None = None
     tolerance_deg: float | None = None
     method: str | None = None
@@ -111,10 +125,12 @@ def parse_rig(document: Any, source: str, base: Path) -> Rig:
         cameras[plane] = _camera(entry, source, f"cameras.{plane}", base)
     tolerance = _mapping(mapping.get("tolerance", {}), source, "tolerance")
     _known_keys(tolerance, TOLERANCE_KEYS, source, "tolerance.")
+    tracker = _tracker(mapping["tracker"], source, base) if "tracker" in mapping else None
     return Rig(
         source=source,
         robot=robot,
         cameras=cameras,
+        tracker=tracker,
         tolerance_mm=_positive(tolerance.get("position_mm"), source, "tolerance.position_mm"),
         tolerance_deg=_positive(tolerance.get("deviation_deg"), source, "tolerance.deviation_deg"),
         method=_text(mapping.get("method"), source, "method"),
@@ -152,6 +168,19 @@ def _camera(entry: Any, source: str, key: str, base: Path) -> CameraChoice:
             raise RigError(f"{source}: {key}.camera_file: {camera_file} not found")
     return CameraChoice(
         _name(mapping, source, key), _options(mapping, source, key, base), camera_file
+    )
+
+
+def _tracker(entry: Any, source: str, base: Path) -> TrackerChoice:
+    mapping = _mapping(entry, source, "tracker")
+    _known_keys(mapping, TRACKER_KEYS, source, "tracker.")
+    tool = _text(mapping.get("tool"), source, "tracker.tool")
+    if tool is not None:
+        tool = str(_relative(tool, base))
+        if not Path(tool).is_file():
+            raise RigError(f"{source}: tracker.tool: {tool} not found")
+    return TrackerChoice(
+        _name(mapping, source, "tracker"), _options(mapping, source, "tracker", base), tool
     )
 
 

@@ -13,6 +13,7 @@ unique across every installed plugin::
     rcmcal_segmenters()      -> list[SegmenterSpec]     --segmenter NAME
     rcmcal_robot_drivers()   -> list[RobotDriverSpec]   --robot-driver NAME
     rcmcal_camera_drivers()  -> list[CameraDriverSpec]  --camera-driver NAME, one per plane
+    rcmcal_tracker_drivers() -> list[TrackerDriverSpec] --tracker-driver NAME
 
 For example::
 
@@ -34,7 +35,9 @@ optional, looked up and done without when absent or ``None``):
 - :class:`CameraDriver`: ``open()``, ``close()``, ``grab(count, timeout_s) -> [Frame]``,
   ``start()``, ``stop() -> [Frame]``; optionally ``abort()``, ``pixel_size_mm``,
   ``camera_model``; :class:`BackgroundCapture` gives ``start``/``stop``/``abort`` from
-  ``grab(1)``, :func:`now_s` is the host clock of :attr:`Frame.host_time_s`.
+  ``grab(1)``, :func:`now_s` is the host clock of :attr:`Frame.host_time_s`;
+- :class:`TrackerDriver`: ``open()``, ``close()``, ``start()``, ``stop()``,
+  ``poses() -> PoseSeries`` (4x4 marker poses, mm); optionally ``tool``.
 
 Driver options are declared as :class:`DriverOption` (name, type, default, unit, help, range):
 values arrive typed and checked. A robot driver re-checks each trajectory with
@@ -55,12 +58,19 @@ from rcmcal.errors import ManeuverError, RcmcalError
 from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.plugin.hookspecs import hookimpl
 from rcmcal.plugin.robot_driver import RobotDriver
-from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec, SegmenterSpec
+from rcmcal.plugin.specs import (
+    CameraDriverSpec,
+    RobotDriverSpec,
+    SegmenterSpec,
+    TrackerDriverSpec,
+)
 from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.model import shipped_urdf
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.robot.spec import RobotSpec
+from rcmcal.tracking.driver import TrackerDriver
+from rcmcal.tracking.poses import PoseSeries
 from rcmcal.vision.segment import Segmentation, SegmentationError, Segmenter
 
 __all__ = [
@@ -74,6 +84,7 @@ __all__ = [
     "JointLimits",
     "ManeuverError",
     "PlaneSpec",
+    "PoseSeries",
     "RcmcalError",
     "RobotDriver",
     "RobotDriverSpec",
@@ -83,6 +94,8 @@ __all__ = [
     "SegmentationError",
     "Segmenter",
     "SegmenterSpec",
+    "TrackerDriver",
+    "TrackerDriverSpec",
     "check_trajectory",
     "hookimpl",
     "now_s",

@@ -17,7 +17,12 @@ from __future__ import annotations
 
 import pluggy
 
-from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec, SegmenterSpec
+from rcmcal.plugin.specs import (
+    CameraDriverSpec,
+    RobotDriverSpec,
+    SegmenterSpec,
+    TrackerDriverSpec,
+)
 from rcmcal.robot.spec import RobotSpec
 
 #: Marks the functions below as rcmcal's hooks (project name ``rcmcal``).
@@ -100,4 +105,25 @@ def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
             return [RobotDriverSpec(name="myrobot", description="my robot over TCP",
                                     factory=MyRobot,
                                     options=(DriverOption("host", "str", help="controller"),))]
+    """
+
+
+@hookspec
+def rcmcal_tracker_drivers() -> list[TrackerDriverSpec]:
+    """Register optical tracker drivers (the loop's measurement instead of the cameras).
+
+    Returns:
+        A list of :class:`~rcmcal.plugin.specs.TrackerDriverSpec`. ``factory(**options)``
+        returns a :class:`~rcmcal.tracking.driver.TrackerDriver`: ``open()``, ``close()``,
+        ``start()``, ``stop()``, ``poses() -> PoseSeries`` (the marker's 4x4 poses in mm,
+        tracked between start and stop), optionally ``tool`` (a true tool definition).
+        Declare every option (:class:`~rcmcal.drivers.options.DriverOption`).
+
+    Example::
+
+        @hookimpl
+        def rcmcal_tracker_drivers():
+            return [TrackerDriverSpec(name="labtracker", description="my lab's tracker",
+                                      factory=LabTracker,
+                                      options=(DriverOption("host", "str", help="address"),))]
     """

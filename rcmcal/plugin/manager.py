@@ -34,7 +34,12 @@ import pluggy
 
 from rcmcal.errors import PluginError, UnknownNameError
 from rcmcal.plugin import hookspecs
-from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec, SegmenterSpec
+from rcmcal.plugin.specs import (
+    CameraDriverSpec,
+    RobotDriverSpec,
+    SegmenterSpec,
+    TrackerDriverSpec,
+)
 from rcmcal.robot.spec import RobotSpec
 
 log = logging.getLogger(__name__)
@@ -72,6 +77,7 @@ class PluginRegistry:
     segmenters: dict[str, SegmenterSpec] = field(default_factory=dict)
     camera_drivers: dict[str, CameraDriverSpec] = field(default_factory=dict)
     robot_drivers: dict[str, RobotDriverSpec] = field(default_factory=dict)
+    tracker_drivers: dict[str, TrackerDriverSpec] = field(default_factory=dict)
     #: descriptor name -> plugin name that registered it, per kind
     origin: dict[tuple[str, str], str] = field(default_factory=dict)
 
@@ -86,6 +92,9 @@ class PluginRegistry:
 
     def robot_driver(self, name: str) -> RobotDriverSpec:
         return _lookup(self.robot_drivers, name, "robot driver", "rcmcal plugins")
+
+    def tracker_driver(self, name: str) -> TrackerDriverSpec:
+        return _lookup(self.tracker_drivers, name, "tracker driver", "rcmcal plugins")
 
 
 def empty_registry() -> PluginRegistry:

@@ -1,5 +1,5 @@
 """Plugin names resolved through a registry into instances: a segmenter, and a rig's robot
-driver and camera drivers composed into its measurement source.
+driver and camera drivers (or its tracker driver) composed into its measurement source.
 
 A command (``rcmcal calibrate``, ``evaluate``, ``study``) calls these once, at its edge, and
 hands the instances down; nothing below the command looks a name up.
@@ -15,7 +15,8 @@ from rcmcal.errors import RcmcalError
 from rcmcal.plugin.manager import PluginRegistry, default_registry
 
 if TYPE_CHECKING:
-    from rcmcal.drivers.rig import CameraChoice, RobotChoice
+    from rcmcal.calibration.tracked import TrackerMeasurement
+    from rcmcal.drivers.rig import CameraChoice, RobotChoice, TrackerChoice
     from rcmcal.plugin.robot_driver import RobotDriver
     from rcmcal.robot.limits import JointLimits
     from rcmcal.robot.setup import RobotSetup
@@ -140,3 +141,27 @@ def _plane_camera(
             "file (from camera-calibrate)"
         )
     return PlaneCamera(driver, model, pixel_size, choice.camera_file, choice.label)
+
+
+def build_tracker_measurement(
+    setup: RobotSetup, registry: PluginRegistry, robot: RobotChoice, tracker: TrackerChoice
+) -> TrackerMeasurement:
+    """A :class:`~rcmcal.calibration.tracked.TrackerMeasurement` from driver choices (not yet
+    opened): the robot driver as for cameras, the tracker driver and its tool (the tool file,
+    else the tracker's own true tool, a simulation's).
+
+    Raises:
+        RcmcalError: an unknown or unavailable driver, a bad option, a bad tool file, no tool.
+    """
+    from rcmcal.calibration.tracked import TrackerMeasurement
+    from rcmcal.drivers.options import parse_options
+    from rcmcal.tracking.tool import load_tool
+
+    robot_driver, limits, label = _robot_driver(setup, registry, robot)
+    spec = registry.tracker_driver(tracker.driver)
+    spec.check_available()
+    options = parse_options(spec.options, tracker.options, spec.name)
+    context = {"setup": setup, "robot": robot_driver}
+    device = spec.factory(**options, **{k: context[k] for k in spec.context})
+    tool = load_tool(tracker.tool_file) if tracker.tool_file else None
+    return TrackerMeasurement(robot_driver, device, tool, limits, label, tracker.label)

@@ -1,9 +1,9 @@
 """Typed, named descriptors that plugin hooks return (frozen dataclasses): segmenters, robot
-drivers and camera drivers. Robots are :class:`~rcmcal.robot.spec.RobotSpec`.
+drivers, camera drivers and tracker drivers. Robots are :class:`~rcmcal.robot.spec.RobotSpec`.
 
 Each factory is typed against the protocol of what it must return:
 :class:`~rcmcal.vision.segment.Segmenter`, :class:`~rcmcal.plugin.robot_driver.RobotDriver`,
-:class:`~rcmcal.drivers.frames.CameraDriver`. A spec's ``requires`` lists the modules it needs:
+:class:`~rcmcal.drivers.frames.CameraDriver`, :class:`~rcmcal.tracking.driver.TrackerDriver`. A spec's ``requires`` lists the modules it needs:
 ``available`` checks them without importing them, ``check_available`` raises one line naming
 what is missing and ``install_hint``.
 
@@ -24,6 +24,7 @@ from rcmcal.errors import RcmcalError
 if TYPE_CHECKING:  # the protocols type the factories only
     from rcmcal.drivers.frames import CameraDriver
     from rcmcal.plugin.robot_driver import RobotDriver
+    from rcmcal.tracking.driver import TrackerDriver
     from rcmcal.vision.segment import Segmenter
 
 
@@ -152,3 +153,31 @@ class RobotDriverSpec(_DriverSpec):
     known_context: ClassVar[tuple[str, ...]] = ROBOT_CONTEXT
 
     factory: Callable[..., RobotDriver]
+
+
+#: What a tracker factory may ask for besides its options (``TrackerDriverSpec.context``).
+TRACKER_CONTEXT = ("setup", "robot")
+
+
+@dataclass(frozen=True)
+class TrackerDriverSpec(_DriverSpec):
+    """An optical tracker driver: the marker's poses during each maneuver, instead of cameras.
+
+    Attributes:
+        name: registered name (``--tracker-driver NAME``).
+        description: one line shown by ``rcmcal plugins``.
+        factory: ``factory(**options)`` returns a
+            :class:`~rcmcal.tracking.driver.TrackerDriver`, not yet opened.
+        options: every option the factory takes (:class:`~rcmcal.drivers.options.DriverOption`);
+            values arrive typed and checked.
+        requires: importable modules the driver needs (e.g. ``("sksurgerynditracker",)``).
+        install_hint: what to run when a required module is missing.
+        context: what else the factory receives as keyword arguments: ``setup`` (the
+            :class:`~rcmcal.robot.setup.RobotSetup`), ``robot`` (the robot driver, for a
+            simulated tracker that tracks it).
+    """
+
+    role: ClassVar[str] = "tracker driver"
+    known_context: ClassVar[tuple[str, ...]] = TRACKER_CONTEXT
+
+    factory: Callable[..., TrackerDriver]

@@ -6,9 +6,9 @@ along the needle and :data:`MARKER_SIDE_MM` to its side, turned); the tracker lo
 about 1.5 m (:data:`TRACKER_POSE`). Between :meth:`SimTracker.start` and
 :meth:`SimTracker.stop` it tracks what the robot driver reached (a ``sim`` robot, the
 ``pybullet`` dry run), ``oversample`` poses per commanded sample (a 60 Hz tracker on a 15 Hz
-trajectory; the joints interpolated linearly in between). Each pose gets Gaussian noise: on the
-marker's position ``noise_mm`` per axis, on its orientation ``noise_deg`` per axis (marker
-frame); a pose is dropped with probability ``drop_fraction`` (the marker out of view). The
+trajectory; the joints interpolated linearly in between). Each pose gets Gaussian noise of a
+3-D RMS of ``noise_mm`` on the marker's position and of ``noise_deg`` on its orientation (about
+the marker's own axes), as trackers state their RMS error; a pose is dropped with probability ``drop_fraction`` (the marker out of view). The
 true tool definition is :attr:`SimTracker.tool`. Units: mm and degrees at the interface.
 """
 
@@ -127,10 +127,11 @@ class SimTracker:
         exact = self.exact_poses(interpolate(np.asarray(reached, float), self.oversample))
         count = len(exact)
         noisy = exact.copy()
-        turns = self._rng.normal(0.0, np.radians(self.noise_deg), (count, 3))
+        per_axis = 1.0 / np.sqrt(3.0)  # the noise figures are 3-D RMS, as trackers specify
+        turns = self._rng.normal(0.0, per_axis * np.radians(self.noise_deg), (count, 3))
         for k in range(count):
             noisy[k, :3, :3] = exact[k, :3, :3] @ pin.exp3(turns[k])
-        noisy[:, :3, 3] += self._rng.normal(0.0, self.noise_mm, (count, 3))
+        noisy[:, :3, 3] += self._rng.normal(0.0, per_axis * self.noise_mm, (count, 3))
         keep = self._rng.random(count) >= self.drop_fraction
         times = np.full(count, np.nan)  # the simulation keeps no clock
         labels = tuple(f"sim pose {k}" for k in np.flatnonzero(keep))

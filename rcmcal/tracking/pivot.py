@@ -150,7 +150,9 @@ def _ransac_inliers(
     n = len(rotations)
     rng = np.random.default_rng(seed)
     # RANSAC_ITERATIONS samples of 4 distinct poses each (the 4 smallest of random keys)
-    picks = rng.random((RANSAC_ITERATIONS, n)).argpartition(RANSAC_SAMPLE, axis=1)[:, :RANSAC_SAMPLE]
+    picks = rng.random((RANSAC_ITERATIONS, n)).argpartition(RANSAC_SAMPLE, axis=1)[
+        :, :RANSAC_SAMPLE
+    ]
     r, t = rotations[picks], translations[picks]  # (K, 4, 3, 3), (K, 4, 3)
     lhs = np.zeros((len(picks), 6, 6))
     sum_r = r.sum(axis=1)

@@ -203,9 +203,7 @@ def _plus_tool(path: Path, tools: list[str], tool: str | None) -> str:
             raise TrackingError(f"{path}: no tool {tool!r} (its tools: {', '.join(tools)})")
         return tool
     if len(tools) > 1:
-        raise TrackingError(
-            f"{path}: several tools ({', '.join(tools)}); name one (--tool-name)"
-        )
+        raise TrackingError(f"{path}: several tools ({', '.join(tools)}); name one (--tool-name)")
     return tools[0]
 
 

@@ -104,9 +104,7 @@ def check_rigid(matrix: np.ndarray, where: str) -> None:
         )
 
 
-def quaternion_matrix(
-    q: Sequence[float], t: Sequence[float], where: str
-) -> np.ndarray:
+def quaternion_matrix(q: Sequence[float], t: Sequence[float], where: str) -> np.ndarray:
     """The 4x4 transform of a unit quaternion ``(w, x, y, z)`` and a translation (mm)."""
     w, x, y, z = (float(v) for v in q)
     norm = math.sqrt(w * w + x * x + y * y + z * z)

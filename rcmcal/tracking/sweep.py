@@ -50,14 +50,18 @@ def sweep_normal(rotations: np.ndarray) -> tuple[np.ndarray, float]:
 def turn_angles(rotations: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """Angle (rad) of each rotation about ``normal``, relative to the first pose."""
     relative = rotations @ rotations[0].T
-    sines = 0.5 * np.stack(
-        [
-            relative[:, 2, 1] - relative[:, 1, 2],
-            relative[:, 0, 2] - relative[:, 2, 0],
-            relative[:, 1, 0] - relative[:, 0, 1],
-        ],
-        axis=1,
-    ) @ normal
+    sines = (
+        0.5
+        * np.stack(
+            [
+                relative[:, 2, 1] - relative[:, 1, 2],
+                relative[:, 0, 2] - relative[:, 2, 0],
+                relative[:, 1, 0] - relative[:, 0, 1],
+            ],
+            axis=1,
+        )
+        @ normal
+    )
     cosines = 0.5 * (np.trace(relative, axis1=1, axis2=2) - 1.0)
     return np.arctan2(sines, np.clip(cosines, -1.0, 1.0))
 

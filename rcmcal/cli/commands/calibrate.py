@@ -24,6 +24,7 @@ if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at
     from rcmcal.analysis.protocol import Protocol
     from rcmcal.calibration.loop import LoopSettings
     from rcmcal.calibration.plan import CalibrationPlan
+    from rcmcal.calibration.tracked import TrackerMeasurement
     from rcmcal.drivers.rig import Rig
     from rcmcal.drivers.rig_session import RigMeasurement
     from rcmcal.robot.setup import RobotSetup
@@ -173,15 +174,21 @@ def _inputs(*paths: str | None) -> list[str]:
 # -- calibrate: the plan --------------------------------------------------------------------
 
 
-def build_plan(args: argparse.Namespace) -> CalibrationPlan[RigMeasurement]:
+def build_plan(
+    args: argparse.Namespace,
+) -> CalibrationPlan[RigMeasurement | TrackerMeasurement]:
     """The plan of ``rcmcal calibrate``'s arguments: the flags, else the rig file, else the
     defaults; every plugin name resolved here, once (the rig is built, not yet opened)."""
     from rcmcal.calibration.plan import CalibrationPlan
     from rcmcal.cli.commands.common import DEFAULT_SEGMENTER
-    from rcmcal.cli.commands.rig_args import rig_choices
+    from rcmcal.cli.commands.rig_args import rig_choices, tracker_choice
     from rcmcal.drivers.rig import load_rig
     from rcmcal.plugin.manager import default_registry
-    from rcmcal.plugin.resolve import build_rig_measurement, make_segmenter
+    from rcmcal.plugin.resolve import (
+        build_rig_measurement,
+        build_tracker_measurement,
+        make_segmenter,
+    )
 
     rig = load_rig(args.rig) if args.rig else None
     settings = _loop_settings(args, rig)
@@ -194,7 +201,11 @@ def build_plan(args: argparse.Namespace) -> CalibrationPlan[RigMeasurement]:
     protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf, analysed)
     protocol = protocol.with_tolerance(_tolerance(tolerance_mm, tolerance_deg, protocol))
     robot, cameras = rig_choices(args, rig, [spec.name for spec in setup.plane_specs])
-    source = build_rig_measurement(setup, registry, robot, cameras, segmenter, args.track)
+    tracker = tracker_choice(args, rig)
+    if tracker is not None:  # the tracker measures every plane instead of the cameras
+        source = build_tracker_measurement(setup, registry, robot, tracker)
+    else:
+        source = build_rig_measurement(setup, registry, robot, cameras, segmenter, args.track)
     return CalibrationPlan(setup, protocol, source, settings)
 
 

@@ -30,8 +30,10 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
         for plane, camera in rig.plane_cameras.items()
     )
     robot = rig.robot_label or type(rig.robot_driver).__name__
+    tracker = getattr(rig, "tracker_label", None)  # a TrackerMeasurement measures instead
+    measured = f"tracker {tracker}" if tracker else f"cameras {cameras}"
     print(
-        f"calibrating {plan.setup.name} with robot driver {robot}, cameras {cameras}, "
+        f"calibrating {plan.setup.name} with robot driver {robot}, {measured}, "
         f"method {plan.settings.method}, tolerance "
         f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
         file=sys.stderr,

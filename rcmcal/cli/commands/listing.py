@@ -103,11 +103,12 @@ def plugin_rows() -> list[dict]:
 
 
 def _driver_rows(registry: PluginRegistry, plugin: str) -> list[dict[str, Any]]:
-    """The camera and robot drivers ``plugin`` provides, with their declared options."""
+    """The camera, robot and tracker drivers ``plugin`` provides, with their declared options."""
     rows = []
     for kind, table in (
         ("camera_driver", registry.camera_drivers),
         ("robot_driver", registry.robot_drivers),
+        ("tracker_driver", registry.tracker_drivers),
     ):
         for name, spec in sorted(table.items()):
             if registry.origin.get((kind, name)) != plugin:

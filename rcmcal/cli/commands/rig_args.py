@@ -9,7 +9,9 @@ robot for the PyBullet physics dry run and the cameras for simulated ones, keepi
 else (protocol, planes, tolerance, method, joint limits), so a rig's calibration is rehearsed
 before it moves. ``--joint-limits FILE`` (a MoveIt-style ``joint_limits.yaml``,
 :mod:`rcmcal.robot.limits`) adds acceleration limits to the URDF's velocity limits, for every
-robot driver, the dry run included.
+robot driver, the dry run included. ``--tracker-driver NAME`` (with ``--tracker-option K=V``
+and ``--tool tool.yaml``, or the rig file's ``tracker:``) measures with an optical tracker
+instead of the cameras.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from dataclasses import replace
 
 from rcmcal.cli.commands.argtypes import integer, positive, seed
 from rcmcal.drivers.options import split_plane_option
-from rcmcal.drivers.rig import CameraChoice, Rig, RobotChoice
+from rcmcal.drivers.rig import CameraChoice, Rig, RobotChoice, TrackerChoice
 from rcmcal.errors import RcmcalError
 
 SIM = "sim"
@@ -65,7 +67,37 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="rehearse: the PyBullet robot and simulated cameras instead of the rig's drivers",
     )
+    _add_tracker_arguments(parser)
     _add_sim_arguments(parser)
+
+
+def _add_tracker_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("an optical tracker instead of the cameras")
+    group.add_argument(
+        "--tracker-driver", metavar="NAME", help="tracker driver (`rcmcal plugins`: sim, ndi, ...)"
+    )
+    group.add_argument(
+        "--tracker-option", action="append", default=[], metavar="K=V", help="tracker option"
+    )
+    group.add_argument(
+        "--tool", metavar="TOOL.yaml", help="the needle in the marker frame (`rcmcal pivot -o`)"
+    )
+
+
+def tracker_choice(args: argparse.Namespace, rig: Rig | None) -> TrackerChoice | None:
+    """The tracker from the rig file and the flags (None: the cameras measure)."""
+    from rcmcal.drivers.options import split_option
+
+    base = rig.tracker if rig else None
+    if args.tracker_driver and (base is None or args.tracker_driver != base.driver):
+        base = TrackerChoice(args.tracker_driver, {}, base.tool_file if base else None)
+    if base is None:
+        if args.tracker_option or args.tool:
+            raise RcmcalError("--tracker-option and --tool need a tracker: give --tracker-driver")
+        return None
+    options = dict(base.options)
+    options.update(split_option(text, "--tracker-option") for text in args.tracker_option)
+    return replace(base, options=options, tool_file=args.tool or base.tool_file)
 
 
 def _add_sim_arguments(parser: argparse.ArgumentParser) -> None:

@@ -7,6 +7,7 @@ import sys
 
 from rcmcal.cli.commands.argtypes import positive
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
+from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
 from rcmcal.io import check_outputs, print_json
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
@@ -26,8 +27,10 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         description="Measure the RCM distance from the tip and the radial deviation of one "
         "pivot maneuver from its frames (every image file of DIR, in file-name order).",
     )
-    ev.add_argument("dir", metavar="DIR", help="folder of frames (png, jpg, tif, bmp, ...)")
-    scale = ev.add_mutually_exclusive_group(required=True)
+    ev.add_argument(
+        "dir", metavar="DIR", nargs="?", help="folder of frames (png, jpg, tif, bmp, ...)"
+    )
+    scale = ev.add_mutually_exclusive_group()
     scale.add_argument(
         "--pixel-size-mm", type=positive, help="millimetres per pixel at the needle's plane"
     )
@@ -37,9 +40,7 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help="camera file (OpenCV FileStorage or ROS camera_info YAML, e.g. from `rcmcal "
         "camera-calibrate`): undistorts, then measures in the plane through its plane pose",
     )
-    ev.add_argument(
-        "--needle-length-mm", type=positive, required=True, help="shoulder-to-tip needle length"
-    )
+    ev.add_argument("--needle-length-mm", type=positive, help="shoulder-to-tip needle length")
     ev.add_argument(
         "--needle-diameter-mm",
         type=positive,
@@ -64,6 +65,7 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help="segment every full frame instead of following the needle's window (same result)",
     )
     ev.add_argument("--json", action="store_true", help="print one JSON document")
+    add_pose_arguments(ev)
     ev.set_defaults(func=run_evaluate)
 
 
@@ -149,6 +151,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import evaluate_folder
 
+    if args.poses:
+        return run_pose_evaluate(args)
+    _check_frame_arguments(args)
     camera = load_camera_model(args.camera) if args.camera else None
     segmenter = make_segmenter(args.segmenter)
     try:
@@ -170,6 +175,18 @@ def run_evaluate(args: argparse.Namespace) -> int:
         return 0
     _print_evaluation(result)
     return 0
+
+
+def _check_frame_arguments(args: argparse.Namespace) -> None:
+    """Frames need a folder, a scale and the needle length (--poses needs none of them)."""
+    from rcmcal.errors import RcmcalError
+
+    if args.dir is None:
+        raise RcmcalError("evaluate: give the frames' folder DIR (or --poses POSES --tool TOOL)")
+    if args.pixel_size_mm is None and args.camera is None:
+        raise RcmcalError("evaluate: one of --pixel-size-mm or --camera is required")
+    if args.needle_length_mm is None:
+        raise RcmcalError("evaluate: --needle-length-mm is required")
 
 
 def _print_evaluation(result: dict) -> None:

@@ -1,0 +1,189 @@
+"""``rcmcal pivot`` (pivot calibration of a tracked tool's tip) and the tracker half of
+``rcmcal evaluate`` (``--poses POSES --tool tool.yaml``: one maneuver measured by a tracker).
+
+``pivot -o tool.yaml`` writes the tool definition: the tip, the needle axis (from a second
+pivot ``--axis-from`` about a point further back on the needle, or given ``--axis``) and the
+needle length. Units: mm, degrees.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import TYPE_CHECKING, Any
+
+from rcmcal.cli.commands.argtypes import positive, seed
+from rcmcal.io import check_outputs, print_json
+
+if TYPE_CHECKING:
+    from rcmcal.tracking.pivot import PivotResult
+
+#: Shortest distance (mm) between the tip and the ``--axis-from`` point that defines an axis.
+MIN_AXIS_BASE_MM = 5.0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    sub.add_parser(
+        "pivot",
+        help="pivot calibration of a tracked tool's tip (least squares or RANSAC)",
+        description="Find the tip in the marker frame and the pivot in the tracker frame from "
+        "poses of a tool pivoted about its tip in a divot. POSES: folders of 4x4 matrix files, "
+        "matrix files, NDI Track CSV exports or PLUS .mha sequence files.",
+        configure=_pivot_arguments,
+    )
+
+
+def _pivot_arguments(pv: argparse.ArgumentParser) -> None:
+    from rcmcal.tracking.pivot import DEFAULT_THRESHOLD_MM, METHODS
+
+    pv.add_argument("poses", metavar="POSES", nargs="+", help="pose files or folders")
+    pv.add_argument("--method", choices=METHODS, default="lsq", help="lsq (default) or ransac")
+    pv.add_argument(
+        "--threshold-mm",
+        type=positive,
+        default=DEFAULT_THRESHOLD_MM,
+        help=f"ransac: inlier distance from the pivot ({DEFAULT_THRESHOLD_MM:g} mm)",
+    )
+    pv.add_argument("--seed", type=seed, default=0, help="ransac: random seed (0)")
+    pv.add_argument("--tool-name", help="the PLUS tool (<Tool>ToTrackerTransform) when several")
+    axis = pv.add_mutually_exclusive_group()
+    axis.add_argument(
+        "--axis-from",
+        metavar="POSES",
+        nargs="+",
+        help="-o: poses of a second pivot about a point further back on the needle axis",
+    )
+    axis.add_argument("--axis", help="-o: the needle axis (hub -> tip) in the marker frame")
+    pv.add_argument("--needle-length-mm", type=positive, help="-o: shoulder-to-tip length")
+    pv.add_argument("-o", "--output", metavar="TOOL.yaml", help="write the tool definition")
+    pv.add_argument("--json", action="store_true", help="print one JSON document")
+    pv.set_defaults(func=run_pivot)
+
+
+def run_pivot(args: argparse.Namespace) -> int:
+    from rcmcal.tracking.pivot import pivot_calibration
+    from rcmcal.tracking.pose_files import read_poses
+
+    if args.output:
+        check_outputs([args.output], args.poses)
+        if args.needle_length_mm is None or not (args.axis or args.axis_from):
+            raise _usage("-o needs --needle-length-mm and the axis (--axis-from or --axis)")
+    poses = read_poses(args.poses, args.tool_name)
+    result = pivot_calibration(poses, args.method, args.threshold_mm, args.seed)
+    document = result.to_json()
+    if args.output:
+        document["output"] = args.output
+        document["tool"] = _write_tool(args, result)
+    if args.json:
+        print_json(document)
+    else:
+        _print_pivot(document)
+    return 0
+
+
+def _usage(message: str) -> Exception:
+    from rcmcal.errors import RcmcalError
+
+    return RcmcalError(f"pivot: {message}")
+
+
+def _write_tool(args: argparse.Namespace, result: PivotResult) -> dict[str, Any]:
+    import numpy as np
+
+    from rcmcal.geometry.plane import parse_axis
+    from rcmcal.tracking.pivot import pivot_calibration
+    from rcmcal.tracking.pose_files import read_poses
+    from rcmcal.tracking.tool import ToolDefinition, save_tool
+
+    tip = result.tip_in_marker_mm
+    if args.axis_from:
+        back = read_poses(args.axis_from, args.tool_name)
+        other = pivot_calibration(back, args.method, args.threshold_mm, args.seed)
+        base = tip - other.tip_in_marker_mm
+        if np.linalg.norm(base) < MIN_AXIS_BASE_MM:
+            raise _usage(
+                f"--axis-from: its pivot lies {np.linalg.norm(base):.2f} mm from the tip "
+                f"(at least {MIN_AXIS_BASE_MM:g} mm needed for an axis)"
+            )
+        axis = base
+    else:
+        axis = np.array(parse_axis(args.axis, "axis"))
+    tool = ToolDefinition(tip, axis, args.needle_length_mm, "tool")
+    provenance = {"rms_mm": float(result.rms_mm), "poses_used": int(result.used.sum())}
+    save_tool(args.output, tool, provenance)
+    return tool.to_dict()
+
+
+def _print_pivot(doc: dict[str, Any]) -> None:
+    def triple(values: list[float]) -> str:
+        return ", ".join(f"{v:.3f}" for v in values)
+
+    print(f"poses              {doc['poses_used']} used of {doc['poses']} ({doc['method']})")
+    print(
+        f"tip in marker      ({triple(doc['tip_in_marker_mm'])}) mm "
+        f"+- ({triple(doc['tip_std_mm'])})"
+    )
+    print(
+        f"pivot in tracker   ({triple(doc['pivot_in_tracker_mm'])}) mm "
+        f"+- ({triple(doc['pivot_std_mm'])})"
+    )
+    print(f"RMS residual       {doc['rms_mm']:.3f} mm")
+    print(f"rotation spread    {doc['rotation_spread_deg']:.1f} deg")
+    for outlier in doc["outliers"]:
+        print(f"outlier            {outlier['pose']} ({outlier['residual_mm']:.2f} mm)")
+    if doc.get("output"):
+        print(f"wrote {doc['output']}")
+
+
+# -- rcmcal evaluate --poses ------------------------------------------------------------------
+
+
+def add_pose_arguments(ev: argparse.ArgumentParser) -> None:
+    """``evaluate``'s tracker flags: ``--poses``, ``--tool``, ``--plane``, ``--tool-name``."""
+    group = ev.add_argument_group("a tracker instead of frames")
+    group.add_argument("--poses", metavar="POSES", nargs="+", help="the maneuver's pose files")
+    group.add_argument("--tool", metavar="TOOL.yaml", help="the tool definition (rcmcal pivot -o)")
+    group.add_argument("--plane", default="", help="the plane's name, for the report")
+    group.add_argument("--tool-name", help="the PLUS tool (<Tool>ToTrackerTransform) when several")
+
+
+def run_pose_evaluate(args: argparse.Namespace) -> int:
+    """``rcmcal evaluate --poses POSES --tool tool.yaml``."""
+    from rcmcal.tracking.pose_files import read_poses
+    from rcmcal.tracking.sweep import evaluate_poses
+    from rcmcal.tracking.tool import load_tool
+
+    if not args.tool:
+        raise _evaluate_usage("--poses needs --tool TOOL.yaml (from `rcmcal pivot -o`)")
+    if args.dir or args.pixel_size_mm or args.camera:
+        raise _evaluate_usage(
+            "--poses measures poses: give no frame folder, --pixel-size-mm or --camera"
+        )
+    tool = load_tool(args.tool)
+    result = evaluate_poses(read_poses(args.poses, args.tool_name), tool, args.plane)
+    if args.json:
+        print_json(result)
+        return 0
+    print(f"poses             {result['frames_used']} used of {result['frames']}")
+    print(
+        f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm (+- {result['rcm_to_tip_std_mm']:.3f})"
+    )
+    print(
+        f"radial deviation  {result['deviation_deg']:+.3f} deg "
+        f"(+- {result['deviation_std_deg']:.3f})"
+    )
+    point = ", ".join(f"{v:.2f}" for v in result["rcm_point_mm"])
+    print(f"RCM in tracker    ({point}) mm, scatter {result['rcm_scatter_mm']:.3f} mm")
+    print(
+        f"out of plane      {result['out_of_plane_deviation_deg']:+.3f} deg, "
+        f"{result['out_of_plane_range_mm']:.3f} mm"
+    )
+    for text in result["warnings"]:
+        print(f"rcmcal: warning: {text}", file=sys.stderr)
+    return 0
+
+
+def _evaluate_usage(message: str) -> Exception:
+    from rcmcal.errors import RcmcalError
+
+    return RcmcalError(f"evaluate: {message}")

@@ -81,7 +81,7 @@ class NdiTracker:
         try:
             self._device = nditracker.NDITracker(self.settings)
         except Exception as exc:  # noqa: BLE001 - the library raises IOError, OSError, ValueError...
-            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0].rstrip(". ")
             raise TrackingError(
                 f"no NDI tracker answered ({self.where}): {first}; check its cable, power and port"
             ) from None

@@ -143,16 +143,19 @@ def fit_pivot(rotations: np.ndarray, translations: np.ndarray) -> tuple[np.ndarr
     return x, covariance
 
 
-def _ransac_inliers(
-    rotations: np.ndarray, translations: np.ndarray, threshold_mm: float, seed: int
-) -> np.ndarray:
-    """The inlier mask of the best minimal fit (see the module docstring)."""
-    n = len(rotations)
-    rng = np.random.default_rng(seed)
-    # RANSAC_ITERATIONS samples of 4 distinct poses each (the 4 smallest of random keys)
-    picks = rng.random((RANSAC_ITERATIONS, n)).argpartition(RANSAC_SAMPLE, axis=1)[
-        :, :RANSAC_SAMPLE
-    ]
+def _samples(n: int, rng: np.random.Generator) -> np.ndarray:
+    """(RANSAC_ITERATIONS, RANSAC_SAMPLE) indices, distinct within each row."""
+    picks = rng.integers(0, n, (RANSAC_ITERATIONS, RANSAC_SAMPLE))
+    while True:
+        ordered = np.sort(picks, axis=1)
+        repeated = np.any(ordered[:, 1:] == ordered[:, :-1], axis=1)
+        if not repeated.any():
+            return picks
+        picks[repeated] = rng.integers(0, n, (int(repeated.sum()), RANSAC_SAMPLE))
+
+
+def _minimal_fits(rotations: np.ndarray, translations: np.ndarray, picks: np.ndarray) -> np.ndarray:
+    """(K, 6) ``[tip, pivot]`` of each sample of poses (degenerate samples left out)."""
     r, t = rotations[picks], translations[picks]  # (K, 4, 3, 3), (K, 4, 3)
     lhs = np.zeros((len(picks), 6, 6))
     sum_r = r.sum(axis=1)
@@ -163,13 +166,39 @@ def _ransac_inliers(
     good = np.abs(np.linalg.det(lhs)) > 1e-9
     if not good.any():
         raise TrackingError("RANSAC: every sample of 4 poses was degenerate")
-    x = np.linalg.solve(lhs[good], rhs[good][..., None])[..., 0]  # (K, 6)
-    res = rotations @ x[:, :3].T + (translations[:, :, None] - x[:, 3:].T[None])  # (N, 3, K)
-    dist = np.sqrt(np.einsum("nik,nik->kn", res, res))  # (K, N)
-    inside = dist < threshold_mm
-    counts = inside.sum(axis=1)
-    cost = np.where(inside, dist**2, threshold_mm**2).sum(axis=1)
-    best = np.lexsort((cost, -counts))[0]
+    return np.linalg.solve(lhs[good], rhs[good][..., None])[..., 0]
+
+
+def _squared_distances(
+    rotations: np.ndarray, translations: np.ndarray, x: np.ndarray
+) -> np.ndarray:
+    """(K, N) ``|R_n tip_k + t_n - pivot_k|^2``, expanded into matrix products (no (N, 3, K)
+    temporary): ``|tip|^2 + |t - p|^2 + 2 tip . R^T t - 2 vec(R) . vec(p tip^T)``."""
+    tips, pivots = x[:, :3], x[:, 3:]
+    cross = np.einsum("ki,kj->kij", pivots, tips).reshape(len(x), 9)  # vec(p tip^T)
+    rotated_t = np.einsum("nji,nj->ni", rotations, translations)  # R^T t
+    d2 = (
+        (tips * tips).sum(axis=1)[:, None]
+        + (pivots * pivots).sum(axis=1)[:, None]
+        + (translations * translations).sum(axis=1)[None, :]
+        - 2.0 * pivots @ translations.T
+        + 2.0 * tips @ rotated_t.T
+        - 2.0 * cross @ rotations.reshape(len(rotations), 9).T
+    )
+    return np.maximum(d2, 0.0)
+
+
+def _ransac_inliers(
+    rotations: np.ndarray, translations: np.ndarray, threshold_mm: float, seed: int
+) -> np.ndarray:
+    """The inlier mask of the best minimal fit (see the module docstring)."""
+    rng = np.random.default_rng(seed)
+    x = _minimal_fits(rotations, translations, _samples(len(rotations), rng))
+    d2 = _squared_distances(rotations, translations, x)
+    limit = threshold_mm * threshold_mm
+    inside = d2 < limit
+    cost = np.minimum(d2, limit).sum(axis=1)
+    best = np.lexsort((cost, -inside.sum(axis=1)))[0]
     return inside[best]
 
 

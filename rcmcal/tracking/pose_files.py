@@ -25,6 +25,7 @@ from rcmcal.tracking.poses import (
     PLUS_EXTENSIONS,
     PoseSeries,
     TrackingError,
+    check_all_rigid,
     check_rigid,
     quaternion_matrix,
 )
@@ -56,7 +57,7 @@ def _read_text(path: Path) -> str:
 
 def _numbers(text: str, where: str) -> list[float]:
     try:
-        values = [float(v) for v in re.split(r"[,\s;]+", text.strip()) if v]
+        values = [float(v) for v in text.replace(",", " ").replace(";", " ").split()]
     except ValueError:
         raise TrackingError(f"{where}: expected numbers, got {text.strip()[:40]!r}") from None
     if not all(math.isfinite(v) for v in values):
@@ -186,14 +187,13 @@ def read_plus(path: Path, tool: str | None = None) -> PoseSeries:
         values = _numbers(text, where)
         if len(values) != 16:
             raise TrackingError(f"{where}: expected 16 numbers, got {len(values)}")
-        matrix = np.array(values).reshape(4, 4)
-        check_rigid(matrix, where)
-        matrices.append(matrix)
+        matrices.append(np.array(values).reshape(4, 4))
         stamp = stamps.get(frame)
         times.append(_numbers(stamp[0], f"{path}: line {stamp[1]}")[0] if stamp else math.nan)
-        labels.append(f"{path} frame {frame}")
+        labels.append(where)
     if not matrices:
         raise TrackingError(f"{path}: no {tool} frame has status OK ({skipped} skipped)")
+    check_all_rigid(np.array(matrices), labels)
     return PoseSeries(np.array(matrices), np.array(times), tuple(labels), skipped)
 
 

@@ -84,8 +84,7 @@ def series_of(
     matrices = np.asarray(matrices, dtype=float).reshape(-1, 4, 4)
     labels = tuple(f"pose {i}" for i in range(len(matrices)))
     times = np.full(len(matrices), np.nan) if times_s is None else np.asarray(times_s, float)
-    for matrix, label in zip(matrices, labels):
-        check_rigid(matrix, label)
+    check_all_rigid(matrices, labels)
     return PoseSeries(matrices, times, labels, skipped)
 
 
@@ -102,6 +101,24 @@ def check_rigid(matrix: np.ndarray, where: str) -> None:
             f"{where}: the rotation block is not a rotation (R^T R - I up to {error:.2g}, "
             f"det {np.linalg.det(rotation):.3g}): not a rigid transform"
         )
+
+
+def check_all_rigid(matrices: np.ndarray, labels: Sequence[str]) -> None:
+    """:func:`check_rigid` of (N, 4, 4) ``matrices`` at once; the first bad one is named."""
+    if len(matrices) == 0:
+        return
+    finite = np.all(np.isfinite(matrices.reshape(len(matrices), -1)), axis=1)
+    rotations = matrices[:, :3, :3]
+    gram = np.einsum("nji,njk->nik", rotations, rotations) - np.eye(3)
+    bad = (
+        ~finite
+        | (np.max(np.abs(matrices[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) > 1e-6)
+        | (np.max(np.abs(gram).reshape(len(matrices), -1), axis=1) > RIGID_TOLERANCE)
+        | (np.linalg.det(rotations) <= 0)
+    )
+    if bad.any():
+        first = int(np.argmax(bad))
+        check_rigid(matrices[first], labels[first])
 
 
 def quaternion_matrix(q: Sequence[float], t: Sequence[float], where: str) -> np.ndarray:

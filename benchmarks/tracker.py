@@ -23,6 +23,7 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ from tests.tracking.synthetic import (  # noqa: E402
 PERTURBATIONS = ("d5=1.5,o2=-1.0", "d5=2.65,o2=-1.8,l2=-1.42")
 
 
-def _median_ms(run, repeats: int) -> float:  # noqa: ANN001
+def _median_ms(run: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):
         start = time.perf_counter()

@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
-from rcmcal.vision.evaluate import segment_and_observe
+from rcmcal.vision.live import segment_and_observe
 from rcmcal.vision.live import LiveTracker
 from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 

@@ -261,6 +261,8 @@ class OpenCVSegmenter:
     name = "opencv"
     #: stateless: frames may be segmented in parallel threads
     thread_safe = True
+    #: the backlight's brightness is all it reads: files are decoded to luma only
+    image_need = "grey"
 
     def __init__(self, work_size_px: int = WORK_SIZE_PX):
         self.work_size_px = work_size_px

@@ -14,9 +14,8 @@ from __future__ import annotations
 
 import logging
 import os
-from collections import Counter, deque
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from collections import Counter
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +24,16 @@ import numpy as np
 from rcmcal.geometry.estimate import EstimationError, RcmEstimate, bootstrap_std, estimate_rcm
 from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_model import CameraModel
-from rcmcal.vision.frames import VisionInputError, list_frames, read_frame
+from rcmcal.vision.frames import VisionInputError, as_needed, image_need, list_frames
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM, needle_depth
-from rcmcal.vision.observe import FrameObservation, observe_frame
+from rcmcal.vision.observe import FrameObservation
+from rcmcal.vision.parallel import (
+    FileResult,
+    FrameCallback,
+    TrackerLanes,
+    observe_files,
+    resolve_workers,
+)
 from rcmcal.vision.plane_map import (
     PixelScale,
     PlaneMap,
@@ -35,7 +41,7 @@ from rcmcal.vision.plane_map import (
     directions_mm,
     shoulders_mm,
 )
-from rcmcal.vision.segment import SegmentationError, Segmenter
+from rcmcal.vision.segment import Segmenter
 
 log = logging.getLogger(__name__)
 
@@ -46,17 +52,6 @@ BOOTSTRAP_SAMPLES = 200
 NARROW_NEEDLE_PX = 8.0
 #: Relative mismatch between measured and given needle length that triggers a warning.
 LENGTH_WARNING_FRACTION = 0.05
-
-
-def segment_and_observe(
-    image: np.ndarray, segmenter: Segmenter, lens: Any = None
-) -> FrameObservation:
-    """Segment and observe one frame (``lens``: undistorts); bad frames come back rejected."""
-    try:
-        seg = segmenter.segment(image)
-    except SegmentationError as exc:
-        return FrameObservation(ok=False, reason=str(exc))
-    return observe_frame(image, seg, lens)
 
 
 def _summarise_rejections(rejected: Counter, total: int) -> str:
@@ -246,14 +241,6 @@ def plane_map_for(
     return PixelScale(_checked_pixel_size(pixel_size_mm), camera)
 
 
-def _workers(segmenter: Segmenter, workers: int | None) -> int:
-    if workers is not None:
-        return max(1, int(workers))
-    if not getattr(segmenter, "thread_safe", False):
-        return 1
-    return max(1, min(os.cpu_count() or 1, 8))
-
-
 def _check_size(shape: tuple[int, ...], first: tuple[int, ...], name: str, first_name: str) -> None:
     if shape[:2] != first[:2]:
         raise VisionInputError(
@@ -270,55 +257,6 @@ def _check_camera_size(camera: Any, shape: tuple[int, ...], name: str) -> None:
         )
 
 
-class FrameObserver:
-    """The observations of frames given one by one, in order (see :class:`FrameEvaluator`):
-    tracked through one :class:`~rcmcal.vision.live.LiveTracker`, or each frame on its own in
-    up to ``workers`` threads with at most twice as many frames in flight."""
-
-    def __init__(
-        self, segmenter: Segmenter, lens: Any, track: bool = True, workers: int | None = None
-    ) -> None:
-        self.observations: list[FrameObservation] = []
-        self._segmenter, self._lens = segmenter, lens
-        self._tracker = None
-        if track and callable(getattr(segmenter, "segment_window", None)):
-            from rcmcal.vision.live import LiveTracker
-
-            self._tracker = LiveTracker(segmenter, lens)
-        self._workers = 1 if self._tracker else _workers(segmenter, workers)
-        self._pool: ThreadPoolExecutor | None = None
-        self._pending: deque[Future] = deque()
-
-    def add(self, image: np.ndarray) -> None:
-        """Observe one frame (in a worker thread: its observation is collected in order)."""
-        if self._tracker is not None:
-            self.observations.append(self._tracker.observe(image))
-            return
-        if self._workers <= 1:
-            self.observations.append(segment_and_observe(image, self._segmenter, self._lens))
-            return
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=self._workers)
-        self._pending.append(
-            self._pool.submit(segment_and_observe, image, self._segmenter, self._lens)
-        )
-        while len(self._pending) >= 2 * self._workers:
-            self.observations.append(self._pending.popleft().result())
-
-    def finish(self) -> list[FrameObservation]:
-        """Every frame's observation, in order."""
-        while self._pending:
-            self.observations.append(self._pending.popleft().result())
-        self.close()
-        return self.observations
-
-    def close(self) -> None:
-        """Stop the worker threads (frames still waiting are dropped)."""
-        pool, self._pool = self._pool, None
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
-
-
 class FrameEvaluator:
     """One maneuver's evaluation, fed a frame at a time as the frames arrive.
 
@@ -332,7 +270,9 @@ class FrameEvaluator:
         segmenter: a segmenter object, a registered name, or ``None`` for the default.
         camera: a :class:`CameraModel` (with a plane pose: measured through it) or a
             :class:`~rcmcal.vision.camera.Camera` (its distortion removed, its pixel size).
-        workers: threads measuring untracked frames (default: the segmenter's choice).
+        workers: lanes (threads) measuring the frames, frame ``i`` in lane ``i mod workers``,
+            each tracking its own frames (default: one per available core for a
+            ``thread_safe`` segmenter, else 1); the same result, in the same order, as 1.
         include_observations: add the per-frame shoulder points and needle directions (plane
             mm, the estimator's input) under ``observations``.
         needle_diameter_mm: the gauge's outer diameter, for the depth check.
@@ -369,7 +309,10 @@ class FrameEvaluator:
         self.count = 0  #: frames added
         self._camera = camera
         self._first: tuple[int, ...] | None = None
-        self._observer = FrameObserver(seg, self.plane_map.lens, track, workers)
+        self._need = image_need(seg)
+        self._observer = TrackerLanes(
+            seg, self.plane_map.lens, track, resolve_workers(workers, seg)
+        )
         self._estimate = {
             "needle_length_mm": needle_length_mm,
             "bootstrap_samples": bootstrap_samples,
@@ -389,7 +332,7 @@ class FrameEvaluator:
             _check_camera_size(self._camera, arr.shape, "frame 0")
         _check_size(arr.shape, self._first, f"frame {i}", "frame 0")
         self.count += 1
-        self._observer.add(arr)
+        self._observer.add(as_needed(arr, self._need))
 
     def result(self) -> dict[str, Any]:
         """The ``rcmcal evaluate`` result of the frames added (docs/vision.md, "evaluate")."""
@@ -399,7 +342,7 @@ class FrameEvaluator:
         return evaluate_observations(observations, plane_map=self.plane_map, **self._estimate)
 
     def close(self) -> None:
-        """Release the worker threads (after an error; :meth:`result` does it too)."""
+        """Release the lanes' threads (after an error; :meth:`result` does it too)."""
         self._observer.close()
 
 
@@ -448,31 +391,6 @@ def evaluate_frames(
         evaluator.close()
 
 
-def _map(fn: Callable, items: list, seg: Segmenter, workers: int | None) -> list:
-    n = _workers(seg, workers)
-    if n <= 1 or len(items) <= 1:
-        return [fn(item) for item in items]
-    with ThreadPoolExecutor(max_workers=n) as pool:
-        return list(pool.map(fn, items))
-
-
-def _decoded_in_order(paths: list[Path], workers: int) -> Iterator[np.ndarray | None]:
-    """The frames of ``paths`` in order (``None``: unreadable), decoded ahead in ``workers``
-    threads, at most ``2 * workers`` frames held at a time."""
-    if workers <= 1:
-        for p in paths:
-            yield read_frame(p)
-        return
-    ahead: deque = deque()
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        for p in paths:
-            ahead.append(pool.submit(read_frame, p))
-            if len(ahead) >= 2 * workers:
-                yield ahead.popleft().result()
-        while ahead:
-            yield ahead.popleft().result()
-
-
 def evaluate_folder(
     folder: str | os.PathLike,
     pixel_size_mm: float | None = None,
@@ -485,24 +403,33 @@ def evaluate_folder(
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
     hub_diameter_mm: float | None = None,
     track: bool = True,
+    on_frame: FrameCallback | None = None,
 ) -> dict[str, Any]:
     """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order.
 
-    Frames are decoded in parallel threads and never all held in memory. ``track`` (the
-    default): the frames are measured in file order through one
-    :class:`~rcmcal.vision.live.LiveTracker` (the same result as measuring each on its own,
-    see :class:`FrameEvaluator`), while the next ones decode; ``False``: each frame is decoded
-    and measured on its own, in parallel. Unreadable files are rejected (counted, named in a
-    warning); mixed image sizes are an error.
+    Each frame is decoded as the segmenter needs it (luma only for a grey one) and never all
+    held in memory. ``workers`` processes (default: one per available core for a
+    ``thread_safe`` segmenter) each decode and measure contiguous runs of frames
+    (:func:`rcmcal.vision.parallel.observe_files`): the same result, in the same order, as one
+    worker. ``track`` (the default): within a run the needle's window is followed
+    (:class:`~rcmcal.vision.live.LiveTracker`, the full-frame result to the last bit, see
+    :class:`FrameEvaluator`); ``False``: each frame is measured on its own. ``on_frame(done,
+    total)`` is called once per frame, in order. Unreadable files are rejected (counted, named
+    in a warning); mixed image sizes are an error.
     """
     paths = list_frames(folder)
     plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
-    seg = segmenter
-    if track and callable(getattr(seg, "segment_window", None)):
-        results = _observe_files_tracked(paths, seg, plane_map.lens, camera, workers)
-    else:
-        results = _observe_files(paths, seg, plane_map.lens, camera, workers)
+    size = None if camera is None else (camera.width, camera.height)
+    results = observe_files(
+        paths,
+        segmenter,
+        plane_map.lens,
+        size,
+        resolve_workers(workers, segmenter),
+        track,
+        on_frame,
+    )
     observations, warnings, extra = _check_files(folder, paths, results, camera)
     return evaluate_observations(
         observations,
@@ -516,51 +443,8 @@ def evaluate_folder(
     )
 
 
-#: Per file: the image's shape (None: unreadable) and its observation (None: not observed).
-_FileResult = tuple[tuple[int, ...] | None, FrameObservation | None]
-
-
-def _wrong_size(camera: Camera | CameraModel | None, image: np.ndarray) -> bool:
-    return camera is not None and (camera.width, camera.height) != image.shape[1::-1]
-
-
-def _observe_files(
-    paths: list[Path], seg: Segmenter, lens: Any, camera: Any, workers: int | None
-) -> list[_FileResult]:
-    """Each file decoded and observed on its own, in parallel."""
-
-    def work(path: Path) -> _FileResult:
-        image = read_frame(path)
-        if image is None:
-            return None, None
-        if _wrong_size(camera, image):
-            return image.shape, None  # reported by _check_files, in order
-        return image.shape, segment_and_observe(image, seg, lens)
-
-    return _map(work, paths, seg, workers)
-
-
-def _observe_files_tracked(
-    paths: list[Path], seg: Segmenter, lens: Any, camera: Any, workers: int | None
-) -> list[_FileResult]:
-    """The files observed in order through one tracker while the next ones decode."""
-    from rcmcal.vision.live import LiveTracker
-
-    tracker = LiveTracker(seg, lens)
-    results: list[_FileResult] = []
-    for image in _decoded_in_order(paths, _workers(seg, workers)):
-        if image is None:
-            tracker.reset()
-            results.append((None, None))
-        elif _wrong_size(camera, image):
-            results.append((image.shape, None))
-        else:
-            results.append((image.shape, tracker.observe(image)))
-    return results
-
-
 def _check_files(
-    folder: str | os.PathLike, paths: list[Path], results: list[_FileResult], camera: Any
+    folder: str | os.PathLike, paths: list[Path], results: list[FileResult], camera: Any
 ) -> tuple[list[FrameObservation | None], list[str], Counter]:
     """The readable files' observations, the warnings and the extra rejections; raises for
     no readable file, mixed sizes, or a size the camera file is not for."""

@@ -4,15 +4,20 @@ Decoding is guarded at the edge: the image size is read from the file header bef
 is decoded (a 30000 x 30000 PNG of a few hundred kilobytes would otherwise become gigabytes),
 and the C libraries' own messages (libpng, libjpeg, OpenCV's log) are kept off stderr, so a
 corrupt file is one line from the caller, not a screenful of library warnings.
+
+Only what the segmenter needs is decoded (its ``image_need``, :data:`IMAGE_NEEDS`): ``"grey"``
+asks the decoder for luma alone (a colour JPEG's Y plane: no chroma transform, no colour
+conversion, no copy), ``"colour"`` for BGR, ``"stored"`` for what the file holds. Decoding
+threads run at once: the stderr guard is shared, not a lock held over the decode.
 """
 
 from __future__ import annotations
 
 import os
 import re
-import tempfile
 import threading
 import warnings
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -42,7 +47,12 @@ MAX_IMAGE_PIXELS = 64 * 2**20
 #: Largest frame file read, bytes.
 MAX_FILE_BYTES = 1 << 30
 
-_STDERR_LOCK = threading.Lock()
+#: What a segmenter may ask the frame reader for (its ``image_need`` attribute).
+IMAGE_NEEDS = ("grey", "colour", "stored")
+
+#: Guards the shared stderr redirection's count; never held while decoding.
+_QUIET_LOCK = threading.Lock()
+_QUIET: dict = {"users": 0, "saved": None}
 
 
 class VisionInputError(RcmcalError):
@@ -68,34 +78,78 @@ def list_frames(folder: str | os.PathLike) -> list[Path]:
     return sorted(files, key=_natural_key)
 
 
-@contextmanager
-def quiet_stderr():
-    """Send what C libraries write to file descriptor 2 into a discarded file meanwhile.
+def image_need(segmenter: object) -> str:
+    """The image a segmenter asks for: its ``image_need`` (one of :data:`IMAGE_NEEDS`), else
+    ``"stored"`` (the file's own channels)."""
+    need = getattr(segmenter, "image_need", "stored")
+    if need not in IMAGE_NEEDS:
+        raise VisionInputError(
+            f"segmenter image_need must be one of {', '.join(IMAGE_NEEDS)}, got {need!r}"
+        )
+    return need
 
-    Serialised by a lock: the descriptor is process-wide. Python's own ``sys.stderr`` is
-    flushed first so nothing of ours is lost.
+
+def as_needed(image: np.ndarray, need: str) -> np.ndarray:
+    """An in-memory frame as a segmenter needing ``need`` gets it from a file (BGR -> luma
+    with the JPEG weights for ``"grey"``, grey -> BGR for ``"colour"``), so frames in memory
+    and frames read from files are measured alike."""
+    import cv2
+
+    arr = np.asarray(image)
+    if arr.ndim == 3 and arr.shape[2] == 4:
+        arr = arr[:, :, :3]
+    if need == "grey" and arr.ndim == 3 and arr.shape[2] == 3:
+        if arr.dtype in (np.uint8, np.uint16, np.float32):
+            return cv2.cvtColor(np.ascontiguousarray(arr), cv2.COLOR_BGR2GRAY)
+        return arr @ np.array([0.114, 0.587, 0.299])
+    if arr.ndim == 3 and arr.shape[2] == 1:
+        arr = arr[:, :, 0]
+    if need == "colour" and arr.ndim == 2 and arr.dtype in (np.uint8, np.uint16, np.float32):
+        return cv2.cvtColor(arr, cv2.COLOR_GRAY2BGR)
+    return arr
+
+
+@contextmanager
+def quiet_stderr() -> Iterator[None]:
+    """Send what C libraries write to file descriptor 2 to the null device meanwhile.
+
+    The descriptor is process-wide, so the redirection is shared: the first thread in
+    redirects, the last one out restores, and threads decode at once (nothing is held while
+    they decode). Python's own ``sys.stderr`` is flushed first so nothing of ours is lost.
     """
+    with _QUIET_LOCK:
+        if _QUIET["users"] == 0:
+            _QUIET["saved"] = _redirect_stderr()
+        _QUIET["users"] += 1
+    try:
+        yield
+    finally:
+        with _QUIET_LOCK:
+            _QUIET["users"] -= 1
+            if _QUIET["users"] == 0 and _QUIET["saved"] is not None:
+                os.dup2(_QUIET["saved"], 2)
+                os.close(_QUIET["saved"])
+                _QUIET["saved"] = None
+
+
+def _redirect_stderr() -> int | None:
+    """Point descriptor 2 at the null device; the saved descriptor (None: there was none)."""
     import sys
 
-    with _STDERR_LOCK:
-        try:
-            sys.stderr.flush()
-        except (OSError, ValueError):
-            pass
-        try:
-            saved = os.dup(2)
-        except OSError:  # no descriptor 2 (a daemon): nothing to protect
-            yield
-            return
-        try:
-            with tempfile.TemporaryFile() as sink:
-                os.dup2(sink.fileno(), 2)
-                try:
-                    yield
-                finally:
-                    os.dup2(saved, 2)
-        finally:
-            os.close(saved)
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+    try:
+        saved = os.dup(2)
+    except OSError:  # no descriptor 2 (a daemon): nothing to protect
+        return None
+    sink = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(sink, 2)
+    finally:
+        os.close(sink)
+    return saved
 
 
 def header_size(data: bytes) -> tuple[int, int] | None:
@@ -136,8 +190,22 @@ def _check_pixels(size: tuple[int, int] | None, name: str) -> None:
         )
 
 
-def decode_image(data: bytes | np.ndarray, name: str = "image") -> np.ndarray | None:
-    """Decode encoded image bytes (8/16-bit, grey or BGR as stored); None when corrupt.
+def _read_flags(need: str) -> int:
+    """OpenCV's read flags for a need (8 or 16 bits kept either way)."""
+    import cv2
+
+    if need == "grey":
+        return cv2.IMREAD_GRAYSCALE | cv2.IMREAD_ANYDEPTH
+    if need == "colour":
+        return cv2.IMREAD_COLOR | cv2.IMREAD_ANYDEPTH
+    return cv2.IMREAD_UNCHANGED
+
+
+def decode_image(
+    data: bytes | np.ndarray, name: str = "image", need: str = "stored"
+) -> np.ndarray | None:
+    """Decode encoded image bytes (8/16-bit) as ``need`` asks (:data:`IMAGE_NEEDS`: luma
+    only, BGR, or grey or BGR as stored); None when corrupt.
 
     Raises :class:`VisionInputError` when the header declares more than
     :data:`MAX_IMAGE_PIXELS` pixels (checked before decoding).
@@ -154,7 +222,7 @@ def decode_image(data: bytes | np.ndarray, name: str = "image") -> np.ndarray | 
     _check_pixels(size, name)
     with quiet_stderr():
         try:
-            image = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+            image = cv2.imdecode(buf, _read_flags(need))
         except cv2.error:
             return None
     if image is None or image.ndim not in (2, 3) or image.size == 0:
@@ -171,8 +239,9 @@ def decode_image(data: bytes | np.ndarray, name: str = "image") -> np.ndarray | 
     return image
 
 
-def read_frame(path: str | os.PathLike) -> np.ndarray | None:
-    """Decode an image file (8/16-bit, grey/colour kept as stored); ``None`` when unreadable.
+def read_frame(path: str | os.PathLike, need: str = "stored") -> np.ndarray | None:
+    """Decode an image file (8/16-bit; ``need``: luma only, BGR, or as stored, see
+    :data:`IMAGE_NEEDS`); ``None`` when unreadable.
 
     Raises :class:`VisionInputError` for a file or image beyond the size limits.
     """
@@ -183,4 +252,4 @@ def read_frame(path: str | os.PathLike) -> np.ndarray | None:
         data = np.fromfile(str(p), dtype=np.uint8)
     except OSError:
         return None
-    return decode_image(data, str(p))
+    return decode_image(data, str(p), need)

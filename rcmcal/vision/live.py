@@ -1,6 +1,6 @@
 """Live measurement: track the needle's window from frame to frame.
 
-The full-frame path (:func:`rcmcal.vision.evaluate.segment_and_observe`) segments the whole
+The full-frame path (:func:`segment_and_observe`) segments the whole
 sensor on every frame. A :class:`LiveTracker` segments only a window around the previous
 frame's needle and hub, widened by a margin that covers the motion between two frames of a
 pivot maneuver, then observes the frame as usual. It falls back to the full-frame path on the
@@ -45,6 +45,18 @@ MIN_WINDOW_SAMPLES = 24
 #: the whole frame (about a second at the cameras' frame rates; the noise follows exposure,
 #: gain and light, which do not change within a maneuver).
 NOISE_RECHECK_FRAMES = 30
+
+
+def segment_and_observe(
+    image: np.ndarray, segmenter: Segmenter, lens: Camera | CameraModel | None = None
+) -> FrameObservation:
+    """Segment and observe one frame on its own, the full-frame path (``lens``: undistorts);
+    bad frames come back rejected."""
+    try:
+        seg = segmenter.segment(image)
+    except SegmentationError as exc:
+        return FrameObservation(ok=False, reason=str(exc))
+    return observe_frame(image, seg, lens)
 
 
 @dataclass

@@ -7,6 +7,10 @@ to the vision pipeline. Masks may be at a reduced resolution: ``scale`` and
 offset``). The per-frame observation (:mod:`rcmcal.vision.observe`) uses the masks only to
 locate the needle and the hub coarsely, then measures edges at full resolution in the image
 itself, so a backend need not be sub-pixel accurate.
+
+A backend may declare the image it needs as ``image_need``: ``"grey"`` (frame files are then
+decoded to luma only, and frames in memory converted to it), ``"colour"`` (BGR), or
+``"stored"`` (the default: as the file holds it); see :mod:`rcmcal.vision.frames`.
 """
 
 from __future__ import annotations

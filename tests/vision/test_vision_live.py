@@ -7,8 +7,8 @@ import pytest
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.sim.render import LOOKS
-from rcmcal.vision.evaluate import evaluate_frames, segment_and_observe
-from rcmcal.vision.live import LiveTracker
+from rcmcal.vision.evaluate import evaluate_frames
+from rcmcal.vision.live import LiveTracker, segment_and_observe
 from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 #: What ``--segmenter opencv`` resolves to.

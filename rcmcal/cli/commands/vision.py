@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rcmcal.cli.commands.argtypes import positive
+from rcmcal.cli.commands.argtypes import count, positive
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
 from rcmcal.io import check_outputs, print_json
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
@@ -62,6 +62,12 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         dest="track",
         action="store_false",
         help="segment every full frame instead of following the needle's window (same result)",
+    )
+    ev.add_argument(
+        "--workers",
+        type=count,
+        help="processes decoding and measuring the frames (default: one per available core); "
+        "the same result as 1",
     )
     ev.add_argument("--json", action="store_true", help="print one JSON document")
     ev.set_defaults(func=run_evaluate)
@@ -161,6 +167,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             needle_diameter_mm=args.needle_diameter_mm,
             hub_diameter_mm=args.hub_diameter_mm,
             track=args.track,
+            workers=args.workers,
         )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None

@@ -23,8 +23,7 @@ import cv2
 import numpy as np
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
-from rcmcal.vision.live import segment_and_observe
-from rcmcal.vision.live import LiveTracker
+from rcmcal.vision.live import LiveTracker, segment_and_observe
 from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 W, H, PX = 4024, 3036, 0.016e-3

@@ -18,9 +18,16 @@ import numpy as np
 
 from rcmcal.errors import RcmcalError
 from rcmcal.geometry.plane import Plane
+from rcmcal.vision.boards import BoardSpec, BoardView, detect
+from rcmcal.vision.calibration_quality import (
+    intrinsics_std,
+    outlier_views,
+    tilt_spread_deg,
+    weak_warnings,
+)
 from rcmcal.vision.camera import Camera, CameraModelError
 from rcmcal.vision.camera_model import CameraModel
-from rcmcal.vision.lens import _calibrate, choose_lens_model
+from rcmcal.vision.lens import choose_lens_model
 
 #: Fewest usable board views Zhang's method gets a full intrinsic matrix from.
 MIN_VIEWS = 3
@@ -46,6 +53,11 @@ class CameraCalibration:
     model: CameraModel | None = None
     distortion_model: str = ""
     holdout_rms_px: float = float("nan")
+    intrinsics_std: dict[str, float] = field(default_factory=dict)
+    views: list[str] = field(default_factory=list)
+    flagged_views: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    board: str = ""
 
     def to_json(self) -> dict:
         return {
@@ -58,6 +70,11 @@ class CameraCalibration:
             "image_width": self.camera.width,
             "image_height": self.camera.height,
             "rejected": list(self.rejected),
+            "intrinsics_std": dict(self.intrinsics_std),
+            "per_view_rms_px": dict(zip(self.views, self.per_view_rms_px)),
+            "flagged_views": list(self.flagged_views),
+            "warnings": list(self.warnings),
+            "board": self.board,
             "distortion_model": self.distortion_model,
             "holdout_rms_px": self.holdout_rms_px,
             "plane_rvec": None if self.model is None else self.model.plane_rvec.tolist(),
@@ -86,52 +103,6 @@ def parse_pattern(text: str) -> tuple[int, int]:
     return cols, rows
 
 
-def find_corners(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
-    """Sub-pixel inner corners (N, 2) of the board in a grey image, OpenCV's order; or None.
-
-    The board is found on a reduced copy (fast), then every corner is refined at full
-    resolution (``cornerSubPix``, window sized from the corner spacing).
-    """
-    import cv2
-
-    if gray.dtype != np.uint8:
-        g = gray.astype(np.float64)
-        g = (255 * (g - g.min()) / max(np.ptp(g), 1e-12)).astype(np.uint8)
-    else:
-        g = np.ascontiguousarray(gray)
-    if min(g.shape) < 4 * (max(pattern) + 1) or g.ndim != 2:
-        return None  # too small to hold the board
-    scale = min(1.0, 1200.0 / max(g.shape))
-    small = (
-        g if scale == 1.0 else cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-    )
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    ok, corners = cv2.findChessboardCorners(small, pattern, flags=flags)
-    if not ok:
-        try:
-            ok, corners = cv2.findChessboardCornersSB(
-                small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE
-            )
-        except cv2.error:
-            ok = False
-    if not ok or corners is None:
-        return None
-    pts = corners.reshape(-1, 2).astype(np.float64)
-    # pixel centres: (x + 0.5) / scale - 0.5 maps reduced to full-resolution coordinates
-    pts = (pts + 0.5) / scale - 0.5
-    grid = pts.reshape(pattern[1], pattern[0], 2)
-    spacing = min(
-        float(np.median(np.linalg.norm(np.diff(grid, axis=1), axis=2))),
-        float(np.median(np.linalg.norm(np.diff(grid, axis=0), axis=2))),
-    )
-    half = int(max(3, min(0.3 * spacing, 40)))
-    crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-5)
-    refined = cv2.cornerSubPix(
-        g, pts.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1), crit
-    )
-    return refined.reshape(-1, 2).astype(np.float64)
-
-
 def _to_gray(image: np.ndarray) -> np.ndarray:
     import cv2
 
@@ -145,14 +116,21 @@ def _to_gray(image: np.ndarray) -> np.ndarray:
 def pixel_size_at_board(
     K: np.ndarray, rvec: np.ndarray, tvec: np.ndarray, pattern: tuple[int, int], square_m: float
 ) -> float:
-    """Metres per pixel at the centre of the board's corner grid (ideal pinhole, no distortion)."""
+    """Metres per pixel at the centre of a chessboard's corner grid (ideal pinhole)."""
+    center = ((pattern[0] - 1) * square_m / 2, (pattern[1] - 1) * square_m / 2)
+    return _pixel_size_at(K, rvec, tvec, center)
+
+
+def _pixel_size_at(
+    K: np.ndarray, rvec: np.ndarray, tvec: np.ndarray, center_m: tuple[float, float]
+) -> float:
+    """Metres per pixel at a point (board coordinates, m) of the board (ideal pinhole)."""
     import cv2
 
     R = cv2.Rodrigues(np.asarray(rvec, float).reshape(3))[0]
     cam = Camera(width=1, height=1, K=K)
     plane = Plane(np.asarray(tvec, float).reshape(3), R[:, 0], R[:, 1])
-    center = ((pattern[0] - 1) * square_m / 2, (pattern[1] - 1) * square_m / 2)
-    return cam.pixel_size_at(plane, center)
+    return cam.pixel_size_at(plane, center_m)
 
 
 def _labels(images: Sequence, names: Sequence[str] | None) -> list[str]:
@@ -180,11 +158,11 @@ def _load_view(item: np.ndarray | str | os.PathLike, label: str, first: bool) ->
 
 
 def _board_views(
-    images: Sequence, pattern: tuple[int, int], labels: list[str]
-) -> tuple[list[np.ndarray], list[int], list[str], tuple[int, int]]:
-    """Corners of every view that shows the board: (corners, used indices, rejected, size)."""
-    cols, rows = pattern
-    corners_all, used, rejected = [], [], []
+    images: Sequence, board: BoardSpec, labels: list[str]
+) -> tuple[list[BoardView], list[int], list[str], tuple[int, int]]:
+    """The board of every view that shows one: (views, used indices, rejected with the
+    reason, image size)."""
+    views, used, rejected = [], [], []
     size = None
     for i, item in enumerate(images):
         image = _load_view(item, labels[i], i == 0)
@@ -199,19 +177,28 @@ def _board_views(
                 f"images of different sizes: {labels[i]} is {w}x{h}, the first is "
                 f"{size[0]}x{size[1]}"
             )
-        corners = find_corners(_to_gray(image), pattern)
-        if corners is None:
+        found = detect(board, _to_gray8(image))
+        if isinstance(found, str):
             if i == 0:
                 raise CalibrationError(
-                    f"no {cols}x{rows} board found in {labels[0]}, the first image (its board "
-                    "sets the plane pose); check the pattern (inner corners) and the image"
+                    f"{labels[0]}, the first image (its board sets the plane pose): {found}; "
+                    "check the board (--board, inner corners for a chessboard) and the image"
                 )
-            rejected.append(f"{labels[i]}: no {cols}x{rows} board found")
+            rejected.append(f"{labels[i]}: {found}")
             continue
-        corners_all.append(corners)
+        views.append(found)
         used.append(i)
     assert size is not None
-    return corners_all, used, rejected, size
+    return views, used, rejected, size
+
+
+def _to_gray8(image: np.ndarray) -> np.ndarray:
+    """A grey 8-bit image of a view (other depths stretched to 0..255)."""
+    g = _to_gray(image)
+    if g.dtype != np.uint8:
+        g = g.astype(np.float64)
+        g = (255 * (g - g.min()) / max(np.ptp(g), 1e-12)).astype(np.uint8)
+    return np.ascontiguousarray(g)
 
 
 def calibrate_camera(
@@ -219,43 +206,46 @@ def calibrate_camera(
     pattern: tuple[int, int] = (9, 7),
     square_mm: float = 1.0,
     names: Sequence[str] | None = None,
+    board: BoardSpec | None = None,
 ) -> CameraCalibration:
     """Zhang calibration from board images (arrays or files); plane pose of the first board.
 
-    Raises :class:`CalibrationError` when the first image shows no board, when fewer than
-    :data:`MIN_VIEWS` images do, or when the images differ in size.
+    ``board``: the board (:func:`rcmcal.vision.boards.parse_board`); default a chessboard of
+    ``pattern`` inner corners and ``square_mm`` squares. Raises :class:`CalibrationError`
+    when the first image shows no board, when fewer than :data:`MIN_VIEWS` images do, when
+    the views are all parallel, or when the images differ in size.
     """
-    import cv2
-
     if not images:
         raise CalibrationError("no images given")
-    if not (np.isfinite(square_mm) and square_mm > 0):
-        raise CalibrationError(f"square_mm must be a positive number, got {square_mm}")
-    square_m = square_mm * 1e-3
+    if board is None:
+        if not (np.isfinite(square_mm) and square_mm > 0):
+            raise CalibrationError(f"square_mm must be a positive number, got {square_mm}")
+        board = BoardSpec("chessboard", pattern[0], pattern[1], float(square_mm))
     labels = _labels(images, names)
-    corners, used, rejected, size = _board_views(images, pattern, labels)
-    cols, rows = pattern
+    views, used, rejected, size = _board_views(images, board, labels)
     if len(used) < MIN_VIEWS:
         raise CalibrationError(
-            f"only {len(used)} image(s) with a {cols}x{rows} board; at least {MIN_VIEWS} views "
+            f"only {len(used)} image(s) with a {board.label}; at least {MIN_VIEWS} views "
             "at different tilts are needed"
+            + (f" ({rejected[0]}{', ...' if len(rejected) > 1 else ''})" if rejected else "")
         )
-    obj = np.zeros((cols * rows, 3), np.float32)
-    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_m
-    object_points = [obj] * len(used)
-    image_points = [c.astype(np.float32).reshape(-1, 1, 2) for c in corners]
+    object_points = [v.object_points.astype(np.float32) for v in views]
+    image_points = [v.image_points.astype(np.float32).reshape(-1, 1, 2) for v in views]
     lens = choose_lens_model(object_points, image_points, size)
-    fit = _calibrate(object_points, image_points, size, lens.flags)
-    if fit is None:
-        raise CalibrationError("the calibration did not converge: add views at different tilts")
-    rms, K, dist, rvecs, tvecs = fit
+    fit = _calibrate_extended(object_points, image_points, size, lens.flags)
+    rms, K, dist, rvecs, tvecs, std, per_view = fit
     _check_tilts(rvecs)
-    per_view = []
-    for op, ip, rv, tv in zip(object_points, image_points, rvecs, tvecs):
-        proj, _ = cv2.projectPoints(op, rv, tv, K, dist)
-        per_view.append(float(np.sqrt(np.mean(np.sum((proj - ip) ** 2, axis=2)))))
-    pixel = pixel_size_at_board(K, rvecs[0], tvecs[0], pattern, square_m)
-    model = _model(size, K, dist, rvecs[0], tvecs[0], float(rms), pixel)
+    sigmas = intrinsics_std(std, np.asarray(dist).size)
+    pixel = _pixel_size_at(K, rvecs[0], tvecs[0], board.centre_m())
+    model = _model(size, K, dist, rvecs[0], tvecs[0], float(rms), pixel, sigmas)
+    view_labels = [labels[i] for i in used]
+    warnings = weak_warnings(sigmas, K, size, rvecs, image_points)
+    flagged = [view_labels[i] for i in outlier_views(per_view)]
+    if flagged:
+        warnings.append(
+            "view(s) far above the others' reprojection error (bad corners? remove them and "
+            "calibrate again): " + ", ".join(flagged)
+        )
     return CameraCalibration(
         camera=model.to_camera(),
         rms_px=float(rms),
@@ -267,16 +257,34 @@ def calibrate_camera(
         model=model,
         distortion_model=lens.name,
         holdout_rms_px=lens.holdout_rms_px,
+        intrinsics_std=sigmas,
+        views=view_labels,
+        flagged_views=flagged,
+        warnings=warnings,
+        board=board.text(),
     )
+
+
+def _calibrate_extended(obj: list, img: list, size: tuple[int, int], flags: int) -> tuple:
+    """(rms, K, dist, rvecs, tvecs, intrinsic deviations, per-view RMS list) or raises."""
+    import cv2
+
+    crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-12)
+    try:
+        rms, K, dist, rvecs, tvecs, std, _, per_view = cv2.calibrateCameraExtended(
+            obj, img, size, None, None, flags=flags, criteria=crit
+        )
+    except cv2.error:
+        rms = float("nan")
+    if not np.isfinite(rms) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise CalibrationError("the calibration did not converge: add views at different tilts")
+    per_view_rms = [float(v) for v in np.asarray(per_view, float).ravel()]
+    return float(rms), K, dist, rvecs, tvecs, np.asarray(std, float).ravel(), per_view_rms
 
 
 def _check_tilts(rvecs: Sequence[np.ndarray]) -> None:
     """Zhang's method needs boards at different orientations: refuse parallel views."""
-    import cv2
-
-    normals = np.array([cv2.Rodrigues(np.asarray(r, float))[0][:, 2] for r in rvecs])
-    cosines = np.clip(np.abs(normals @ normals.T), 0.0, 1.0)
-    spread_deg = float(np.rad2deg(np.arccos(cosines.min())))
+    spread_deg = tilt_spread_deg(rvecs)
     if spread_deg < MIN_TILT_SPREAD_DEG:
         raise CalibrationError(
             f"the board views are all parallel (within {spread_deg:.1f} deg): tilt the board "
@@ -292,9 +300,11 @@ def _model(
     tvec: np.ndarray,
     rms: float,
     pixel_m: float,
+    sigmas: dict[str, float] | None = None,
 ) -> CameraModel:
     """The calibrated model: image ``size`` (px), the first view's board pose (``rvec``,
-    ``tvec`` m), ``rms`` (px) and ``pixel_m`` (m per pixel at the board)."""
+    ``tvec`` m), ``rms`` (px), ``pixel_m`` (m per pixel at the board) and the intrinsics'
+    standard deviations."""
     try:
         return CameraModel(
             width=int(size[0]),
@@ -305,20 +315,19 @@ def _model(
             plane_tvec=np.asarray(tvec, float).ravel(),
             rms_px=rms,
             pixel_size_mm=pixel_m * 1e3,
+            intrinsics_std=sigmas,
             source="the calibration",
         )
     except CameraModelError as exc:
         raise CalibrationError(f"the calibration gave an unusable camera ({exc})") from None
 
 
-def calibration_yaml_extra(
-    cal: CameraCalibration, pattern: tuple[int, int], square_mm: float
-) -> dict:
+def calibration_yaml_extra(cal: CameraCalibration, board: BoardSpec) -> dict:
     """Extra keys written beside the camera in the file (for people; ignored on load)."""
     return {
         "images_used": cal.images_used,
-        "pattern": f"{pattern[0]}x{pattern[1]}",
-        "square_mm": float(square_mm),
+        "board": board.text(),
+        "square_mm": float(board.square_mm),
         "pixel_size_mm": float(cal.pixel_size_mm),
         "plane_note": "plane pose = the board of the first image (board -> camera, metres)",
     }

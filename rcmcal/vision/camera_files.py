@@ -4,7 +4,8 @@ Read (docs/vision.md, "Camera files"):
 
 - **OpenCV FileStorage YAML** (``%YAML:1.0`` or ``%YAML 1.2``, ``!!opencv-matrix`` nodes):
   ``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``, and
-  rcmcal's keys ``plane_rvec``, ``plane_tvec`` (metres), ``rms_px``.
+  rcmcal's keys ``plane_rvec``, ``plane_tvec`` (metres), ``rms_px``, ``intrinsics_std`` (a
+  mapping: ``fx``, ``fy``, ``cx``, ``cy`` in px, each distortion coefficient unitless).
 - **ROS camera_info YAML** (``camera_calibration`` output): the same names with ``{rows, cols,
   data}`` matrices, ``distortion_model`` ``plumb_bob`` or ``rational_polynomial``; the plane
   pose keys are read when present.
@@ -184,7 +185,24 @@ def model_from_dict(doc: dict, source: str = "camera") -> CameraModel:
         rms_px=rms,
         pixel_size_mm=_pixel_size(doc, source),
         source=source,
+        intrinsics_std=_intrinsics_std(doc, source),
     )
+
+
+def _intrinsics_std(doc: dict, source: str) -> dict[str, float] | None:
+    """``intrinsics_std``: a mapping of names to non-negative standard deviations."""
+    value = doc.get("intrinsics_std")
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise camera_file_error(source, "intrinsics_std", value, "must map names to numbers")
+    out = {}
+    for name, std in value.items():
+        number = _number(std, source, f"intrinsics_std.{name}")
+        if number < 0:
+            raise camera_file_error(source, f"intrinsics_std.{name}", std, "must not be negative")
+        out[str(name)] = number
+    return out
 
 
 def _pixel_size(doc: dict, source: str) -> float | None:
@@ -250,6 +268,9 @@ def camera_model_text(m: CameraModel, extra: dict | None = None) -> str:
         parts.append(_fs_matrix("plane_tvec", m.plane_tvec, 3, 1))
     if m.rms_px is not None:
         parts.append(_fs_scalar("rms_px", float(m.rms_px)))
+    if m.intrinsics_std:
+        parts.append("intrinsics_std:\n")
+        parts.extend("   " + _fs_scalar(k, float(v)) for k, v in m.intrinsics_std.items())
     for key, value in (extra or {}).items():
         parts.append(_fs_scalar(key, value))
     return "".join(parts)

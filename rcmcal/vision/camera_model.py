@@ -56,6 +56,9 @@ class CameraModel:
         pixel_size_mm: millimetres per pixel at the plane, for the fallback path of files that
             carry no plane pose (rcmcal's earlier format); None otherwise.
         source: where it was read from (for messages).
+        intrinsics_std: one standard deviation of ``fx``, ``fy``, ``cx``, ``cy`` (px) and of
+            each distortion coefficient (``k1`` ...; unitless), from the calibration's
+            covariance; None: unknown.
     """
 
     width: int
@@ -67,6 +70,7 @@ class CameraModel:
     rms_px: float | None = None
     pixel_size_mm: float | None = None
     source: str = "camera"
+    intrinsics_std: dict[str, float] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "K", np.asarray(self.K, float).reshape(3, 3))

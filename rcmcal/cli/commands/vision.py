@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import count, positive
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
 from rcmcal.io import check_outputs, print_json
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
+
+if TYPE_CHECKING:
+    from rcmcal.vision.boards import BoardSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -83,9 +87,15 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
     )
     cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (first: at the plane)")
     cc.add_argument(
-        "--pattern", default="9x7", help="inner corners per row x per column (default 9x7)"
+        "--pattern", help="chessboard: inner corners per row x per column (default 9x7)"
     )
-    cc.add_argument("--square-mm", type=positive, default=1.0, help="square size (default 1.0)")
+    cc.add_argument("--square-mm", type=positive, help="chessboard: square size (default 1.0)")
+    cc.add_argument(
+        "--board",
+        help="the board: chessboard:COLSxROWS:SQUARE_MM (inner corners, like --pattern) or "
+        "charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT (squares, e.g. "
+        "charuco:5x7:40:20:DICT_6X6_250; partial views are used)",
+    )
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
     cc.set_defaults(func=run_camera_calibrate)
@@ -196,25 +206,34 @@ def _print_evaluation(result: dict) -> None:
         print(f"warning: {text}", file=sys.stderr)
 
 
+def _board(args: argparse.Namespace) -> BoardSpec:
+    """The board of ``--board``, else the chessboard of ``--pattern`` and ``--square-mm``."""
+    from rcmcal.vision.boards import BoardError, BoardSpec, parse_board
+    from rcmcal.vision.calibrate_camera import parse_pattern
+
+    if args.board is not None:
+        if args.pattern is not None or args.square_mm is not None:
+            raise BoardError("give --board, or --pattern and --square-mm, not both")
+        return parse_board(args.board)
+    cols, rows = parse_pattern(args.pattern or "9x7")
+    return BoardSpec("chessboard", cols, rows, args.square_mm or 1.0)
+
+
 def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
-    from rcmcal.vision.calibrate_camera import (
-        calibrate_camera,
-        calibration_yaml_extra,
-        parse_pattern,
-    )
+    from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
     from rcmcal.vision.camera_files import save_camera_model
 
     if args.output:
         check_outputs([args.output], args.images)
     try:
-        pattern = parse_pattern(args.pattern)
-        cal = calibrate_camera(args.images, pattern=pattern, square_mm=args.square_mm)
+        board = _board(args)
+        cal = calibrate_camera(args.images, board=board)
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None
     doc = cal.to_json()
     if args.output:
-        extra = calibration_yaml_extra(cal, pattern, args.square_mm)
+        extra = calibration_yaml_extra(cal, board)
         save_camera_model(args.output, cal.model, extra)
         doc["output"] = args.output
     if args.json:
@@ -226,8 +245,18 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
     K = cal.camera.K
     print(f"focal length  {K[0, 0]:.1f}, {K[1, 1]:.1f} px; centre {K[0, 2]:.1f}, {K[1, 2]:.1f}")
     print("distortion    " + ", ".join(f"{v:.4g}" for v in cal.camera.dist))
+    sd = cal.intrinsics_std
+    print(
+        f"1 sigma       focal {sd['fx']:.2f}, {sd['fy']:.2f} px; centre {sd['cx']:.2f}, "
+        f"{sd['cy']:.2f} px"
+    )
+    for view, rms in zip(cal.views, cal.per_view_rms_px):
+        flag = "  (far above the others)" if view in cal.flagged_views else ""
+        print(f"  {rms:.3f} px  {view}{flag}")
     for text in cal.rejected:
         print(f"warning: skipped {text}", file=sys.stderr)
+    for text in cal.warnings:
+        print(f"warning: {text}", file=sys.stderr)
     if args.output:
         print(f"wrote {args.output}")
     return 0

@@ -160,10 +160,11 @@ def _detect_chessboard(board: BoardSpec, gray: np.ndarray) -> BoardView | str:
     return BoardView(obj, corners)
 
 
-def _reduced(gray: np.ndarray) -> tuple[np.ndarray, float]:
+def _reduced(gray: np.ndarray, side_px: float = 1200.0) -> tuple[np.ndarray, float]:
+    """A copy at most ``side_px`` on its longer side, and its scale."""
     import cv2
 
-    scale = min(1.0, 1200.0 / max(gray.shape))
+    scale = min(1.0, side_px / max(gray.shape))
     if scale == 1.0:
         return gray, scale
     return cv2.resize(gray, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA), scale
@@ -172,8 +173,13 @@ def _reduced(gray: np.ndarray) -> tuple[np.ndarray, float]:
 def _find(small: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
     import cv2
 
+    if min(small.shape) < 4 * (max(pattern) + 1):
+        return None  # too small to hold the board
     flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    ok, corners = cv2.findChessboardCorners(small, pattern, flags=flags)
+    try:
+        ok, corners = cv2.findChessboardCorners(small, pattern, flags=flags)
+    except cv2.error:
+        ok = False
     if not ok:
         try:
             ok, corners = cv2.findChessboardCornersSB(
@@ -215,22 +221,27 @@ def find_chessboard(gray: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
 
 
 def _why_no_chessboard(board: BoardSpec, gray: np.ndarray) -> str:
-    """Board cut by the frame's edge (a smaller part of it is found, touching the edge), too
-    blurred, or not found."""
+    """Board cut by the frame's edge (a smaller part of it is found, near the edge), too
+    blurred, or not found. One quick search for the part (a reduced copy, OpenCV's
+    sector-based detector)."""
     import cv2
 
-    small, scale = _reduced(gray)
+    small, _ = _reduced(gray, 600.0)
     h, w = small.shape
-    for cols, rows in ((board.cols - 2, board.rows), (board.cols, board.rows - 2),
-                       (board.cols - 2, board.rows - 2), (board.cols - 4, board.rows - 2)):
-        if min(cols, rows) < 3:
-            continue
-        pts = _find(small, (cols, rows))
-        if pts is None:
-            continue
-        grid = pts.reshape(rows, cols, 2)
-        spacing = float(np.median(np.linalg.norm(np.diff(grid, axis=1), axis=2)))
-        near = min(pts[:, 0].min(), pts[:, 1].min(), w - pts[:, 0].max(), h - pts[:, 1].max())
+    cols, rows = max(3, board.cols - 2), max(3, board.rows - 2)
+    if min(h, w) < 4 * (max(board.cols, board.rows) + 1):
+        return f"no {board.label} found (the image is too small to hold it)"
+    try:
+        ok, pts = cv2.findChessboardCornersSB(
+            small, (cols, rows), flags=cv2.CALIB_CB_NORMALIZE_IMAGE
+        )
+    except cv2.error:
+        ok = False
+    if ok and pts is not None:
+        pts = pts.reshape(rows, cols, 2)
+        spacing = float(np.median(np.linalg.norm(np.diff(pts, axis=1), axis=2)))
+        p = pts.reshape(-1, 2)
+        near = min(p[:, 0].min(), p[:, 1].min(), w - p[:, 0].max(), h - p[:, 1].max())
         if near < 2.5 * spacing:
             return f"{board.label} cut by the frame's edge (part of it found)"
         return f"{board.label} not found whole (part of it found: hidden, or the pattern size?)"

@@ -32,7 +32,7 @@ from rcmcal.vision.lens import choose_lens_model
 #: Fewest usable board views Zhang's method gets a full intrinsic matrix from.
 MIN_VIEWS = 3
 #: The views' board normals must spread by at least this much (degrees).
-MIN_TILT_SPREAD_DEG = 10.0
+MIN_TILT_SPREAD_DEG = 3.0
 
 
 class CalibrationError(RcmcalError):

@@ -364,6 +364,7 @@ def test_no_track_measures_the_same(frames_dir, cli, monkeypatch):
         LiveTracker, "observe", lambda self, f: tracked_frames.append(1) or observe(self, f)
     )
     argv = ("evaluate", frames_dir, "--pixel-size-mm", PX_MM, "--needle-length-mm", 35, "--json")
+    argv += ("--workers", 1)  # the spy sees this process only
     tracked = cli(*argv)
     assert tracked_frames  # the default follows the needle's window
     tracked_frames.clear()

@@ -215,7 +215,9 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
     length = eye5dof.needle_length_m * 1e3
     tracked = FrameMeasurement(replay, length, SEGMENTER).measure(plane, maneuver)
     full = FrameMeasurement(replay, length, SEGMENTER, track=False).measure(plane, maneuver)
-    assert len(stats) == 1 and stats[0].tracked == len(replay.grabbed) - 1
+    # one tracker per lane (a lane per core by default), each tracking all but its first frame
+    assert len(stats) >= 1
+    assert sum(s.tracked for s in stats) == len(replay.grabbed) - len(stats)
     assert full.details["frames_used"] == tracked.details["frames_used"] == len(replay.grabbed)
     assert tracked.rcm_to_tip_mm == full.rcm_to_tip_mm
     assert tracked.deviation_deg == full.deviation_deg

@@ -239,13 +239,7 @@ def calibrate_camera(
     pixel = _pixel_size_at(K, rvecs[0], tvecs[0], board.centre_m())
     model = _model(size, K, dist, rvecs[0], tvecs[0], float(rms), pixel, sigmas)
     view_labels = [labels[i] for i in used]
-    warnings = weak_warnings(sigmas, K, size, rvecs, image_points)
-    flagged = [view_labels[i] for i in outlier_views(per_view)]
-    if flagged:
-        warnings.append(
-            "view(s) far above the others' reprojection error (bad corners? remove them and "
-            "calibrate again): " + ", ".join(flagged)
-        )
+    warnings, flagged = _quality(sigmas, K, size, rvecs, image_points, per_view, view_labels)
     return CameraCalibration(
         camera=model.to_camera(),
         rms_px=float(rms),
@@ -263,6 +257,26 @@ def calibrate_camera(
         warnings=warnings,
         board=board.text(),
     )
+
+
+def _quality(
+    sigmas: dict[str, float],
+    K: np.ndarray,
+    size: tuple[int, int],
+    rvecs: Sequence[np.ndarray],
+    image_points: list[np.ndarray],
+    per_view: list[float],
+    view_labels: list[str],
+) -> tuple[list[str], list[str]]:
+    """The calibration's warnings (weak quantities, views far off) and the flagged views."""
+    warnings = weak_warnings(sigmas, K, size, rvecs, image_points)
+    flagged = [view_labels[i] for i in outlier_views(per_view)]
+    if flagged:
+        warnings.append(
+            "view(s) far above the others' reprojection error (bad corners? remove them and "
+            "calibrate again): " + ", ".join(flagged)
+        )
+    return warnings, flagged
 
 
 def _calibrate_extended(obj: list, img: list, size: tuple[int, int], flags: int) -> tuple:

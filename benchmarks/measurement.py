@@ -12,11 +12,13 @@ subprocess), runs alternating:
 
 - ``decode_floor_ms``: per frame, reading the file and ``cv2.imdecode(..., IMREAD_GRAYSCALE)``
   (luma alone) on one core (``taskset -c 0``), in a loop over the long folder's files, best
-  run; ``decode_colour_ms``: the same with ``IMREAD_COLOR``.
+  run (``decode_floor_cpu_ms``: its CPU time); ``decode_colour_ms``: ``IMREAD_COLOR``.
 - ``evaluate_1core_ms`` / ``evaluate_2core_ms``: ``rcmcal evaluate DIR --workers 1`` under
   ``taskset -c 0``, and ``--workers 2`` under ``taskset -c 0,1``: per frame beyond start-up,
   (t(long) - t(short)) / (frames - short), the median over runs of each folder's time.
-  ``ratio_1core_to_floor`` and ``speedup_2_over_1`` follow.
+  ``ratio_1core_to_floor`` and ``speedup_2_over_1`` follow; ``evaluate_1core_cpu_ms`` and
+  ``ratio_1core_to_floor_cpu``: the same from CPU time (user + system), which a loaded
+  machine disturbs less than the wall clock.
 - ``study``: ``rcmcal study eye5dof --samples N --workers W`` under ``taskset -c 0,1`` for
   the two ``--study-samples`` sizes: the marginal rate (calibrations per second between them)
   at workers 1 and 2, and their ratio.
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -47,12 +50,13 @@ DECODE = (
     "import sys, time, cv2, numpy as np, pathlib\n"
     "cv2.setNumThreads(1)\n"
     "files = sorted(pathlib.Path(sys.argv[1]).iterdir()); flag = int(sys.argv[2])\n"
-    "best = 1e9\n"
+    "best, cpu = 1e9, 1e9\n"
     "for _ in range(int(sys.argv[3])):\n"
-    "    t = time.perf_counter()\n"
+    "    t, c = time.perf_counter(), time.process_time()\n"
     "    for f in files: cv2.imdecode(np.fromfile(str(f), np.uint8), flag)\n"
     "    best = min(best, (time.perf_counter() - t) / len(files))\n"
-    "print(best * 1e3)\n"
+    "    cpu = min(cpu, (time.process_time() - c) / len(files))\n"
+    "print(best * 1e3, cpu * 1e3)\n"
 )
 
 
@@ -62,11 +66,16 @@ def _env() -> dict:
     return env
 
 
-def _timed(cmd: list[str], cores: str) -> float:
-    """Wall seconds of ``cmd`` run under ``taskset -c cores``."""
+def _timed(cmd: list[str], cores: str) -> tuple[float, float]:
+    """Wall seconds of ``cmd`` run under ``taskset -c cores``, and its CPU seconds (user +
+    system of the reaped child processes: the worker processes' share only where reaped)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(["taskset", "-c", cores, *cmd], check=True, env=_env(), capture_output=True)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
 def _write_frames(folder: Path, frames: list[np.ndarray], quality: int) -> None:
@@ -79,7 +88,8 @@ def _write_frames(folder: Path, frames: list[np.ndarray], quality: int) -> None:
         (folder / f"frame_{i:04d}.jpg").write_bytes(buf.tobytes())
 
 
-def _decode(folder: Path, flag: int, runs: int) -> float:
+def _decode(folder: Path, flag: int, runs: int) -> tuple[float, float]:
+    """Per-frame wall and CPU ms of reading and decoding the folder's files (best run)."""
     out = subprocess.run(
         ["taskset", "-c", "0", sys.executable, "-c", DECODE, str(folder), str(flag), str(runs)],
         check=True,
@@ -87,26 +97,33 @@ def _decode(folder: Path, flag: int, runs: int) -> float:
         capture_output=True,
         text=True,
     )
-    return round(float(out.stdout.strip()), 2)
+    wall, cpu = (float(v) for v in out.stdout.split())
+    return round(wall, 2), round(cpu, 2)
 
 
 def _evaluate(folders: dict[str, Path], counts: dict[str, int], runs: int) -> dict:
     """Per-frame evaluate time beyond start-up, ms, for 1 worker on 1 core and 2 on 2."""
     setups = {"1core": ("0", "1"), "2core": ("0,1", "2")}
     times: dict[str, dict[str, list[float]]] = {k: {"long": [], "short": []} for k in setups}
+    cpu: dict[str, list[float]] = {"long": [], "short": []}
     for _ in range(runs):
         for name, (cores, workers) in setups.items():
             for which in ("short", "long"):
                 cmd = [sys.executable, "-m", "rcmcal", "evaluate", str(folders[which])]
                 cmd += ["--pixel-size-mm", str(PX_M * 1e3), "--needle-length-mm", "35"]
                 cmd += ["--workers", workers, "--json"]
-                times[name][which].append(_timed(cmd, cores))
+                wall, used = _timed(cmd, cores)
+                times[name][which].append(wall)
+                if name == "1core":
+                    cpu[which].append(used)
     extra = counts["long"] - counts["short"]
     doc = {}
     for name, t in times.items():
         per = (statistics.median(t["long"]) - statistics.median(t["short"])) / extra
         doc[f"evaluate_{name}_ms"] = round(per * 1e3, 2)
         doc[f"evaluate_{name}_runs_s"] = {k: [round(v, 2) for v in vs] for k, vs in t.items()}
+    per_cpu = (statistics.median(cpu["long"]) - statistics.median(cpu["short"])) / extra
+    doc["evaluate_1core_cpu_ms"] = round(per_cpu * 1e3, 2)
     return doc
 
 
@@ -122,7 +139,7 @@ def _study(sizes: list[int], runs: int) -> dict:
                     cmd = [sys.executable, "-m", "rcmcal", "study", "eye5dof"]
                     cmd += ["--samples", str(n), "-o", str(Path(tmp) / "s")]
                     cmd += ["--workers", str(workers), "--json"]
-                    per_size[n].append(_timed(cmd, "0,1"))
+                    per_size[n].append(_timed(cmd, "0,1")[0])
         lo, hi = sizes
         dt = statistics.median(per_size[hi]) - statistics.median(per_size[lo])
         rates[workers] = (hi - lo) / dt
@@ -159,10 +176,12 @@ def main(argv: list[str] | None = None) -> int:
         _write_frames(folders["short"], list(frames[::step]), args.quality)
         counts = {"long": len(frames), "short": len(frames[::step])}
         del frames
-        doc["decode_floor_ms"] = _decode(folders["long"], cv2.IMREAD_GRAYSCALE, args.runs)
-        doc["decode_colour_ms"] = _decode(folders["long"], cv2.IMREAD_COLOR, args.runs)
+        floor, floor_cpu = _decode(folders["long"], cv2.IMREAD_GRAYSCALE, args.runs)
+        doc["decode_floor_ms"], doc["decode_floor_cpu_ms"] = floor, floor_cpu
+        doc["decode_colour_ms"] = _decode(folders["long"], cv2.IMREAD_COLOR, args.runs)[0]
         doc.update(_evaluate(folders, counts, args.runs))
-    doc["ratio_1core_to_floor"] = round(doc["evaluate_1core_ms"] / doc["decode_floor_ms"], 3)
+    doc["ratio_1core_to_floor"] = round(doc["evaluate_1core_ms"] / floor, 3)
+    doc["ratio_1core_to_floor_cpu"] = round(doc["evaluate_1core_cpu_ms"] / floor_cpu, 3)
     doc["speedup_2_over_1"] = round(doc["evaluate_1core_ms"] / doc["evaluate_2core_ms"], 3)
     if not args.no_study:
         doc["study"] = _study(args.study_samples, args.study_runs)

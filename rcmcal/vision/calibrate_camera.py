@@ -33,6 +33,8 @@ from rcmcal.vision.lens import choose_lens_model
 MIN_VIEWS = 3
 #: The views' board normals must spread by at least this much (degrees).
 MIN_TILT_SPREAD_DEG = 3.0
+#: A fitted focal length above this many image diagonals is parallel views' runaway fit.
+RUNAWAY_FOCAL_DIAGONALS = 10.0
 
 
 class CalibrationError(RcmcalError):
@@ -234,7 +236,7 @@ def calibrate_camera(
     lens = choose_lens_model(object_points, image_points, size)
     fit = _calibrate_extended(object_points, image_points, size, lens.flags)
     rms, K, dist, rvecs, tvecs, std, per_view = fit
-    _check_tilts(rvecs)
+    _check_tilts(rvecs, K, size)
     sigmas = intrinsics_std(std, np.asarray(dist).size)
     pixel = _pixel_size_at(K, rvecs[0], tvecs[0], board.centre_m())
     model = _model(size, K, dist, rvecs[0], tvecs[0], float(rms), pixel, sigmas)
@@ -296,9 +298,17 @@ def _calibrate_extended(obj: list, img: list, size: tuple[int, int], flags: int)
     return float(rms), K, dist, rvecs, tvecs, np.asarray(std, float).ravel(), per_view_rms
 
 
-def _check_tilts(rvecs: Sequence[np.ndarray]) -> None:
-    """Zhang's method needs boards at different orientations: refuse parallel views."""
+def _check_tilts(rvecs: Sequence[np.ndarray], K: np.ndarray, size: tuple[int, int]) -> None:
+    """Zhang's method needs boards at different orientations: refuse parallel views (normals
+    within :data:`MIN_TILT_SPREAD_DEG` under the fit, or a fit run off to a focal length of
+    :data:`RUNAWAY_FOCAL_DIAGONALS` image diagonals, the near-orthographic camera that parallel
+    views allow, under which any normals look alike)."""
     spread_deg = tilt_spread_deg(rvecs)
+    if max(K[0, 0], K[1, 1]) > RUNAWAY_FOCAL_DIAGONALS * float(np.hypot(*size)):
+        raise CalibrationError(
+            f"the board views are all parallel (the fit runs off to a focal length of "
+            f"{K[0, 0]:.0f} px): tilt the board by at least 10 deg between views"
+        )
     if spread_deg < MIN_TILT_SPREAD_DEG:
         raise CalibrationError(
             f"the board views are all parallel (within {spread_deg:.1f} deg): tilt the board "

@@ -1,4 +1,5 @@
-"""Exceptions that mean "bad input": the CLI prints them as one line and exits with code 2."""
+"""Exceptions that mean "bad input" (the CLI prints them as one line and exits with code 2),
+and :class:`Interrupted`, a signal (exit code 130)."""
 
 from __future__ import annotations
 
@@ -37,3 +38,12 @@ class ArgumentError(RcmcalError):
         super().__init__(f"{argument}: {message}")
         self.argument = argument
         self.message = message
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM received by the ``rcmcal`` program (raised by its signal handler).
+
+    A subclass of ``KeyboardInterrupt``, so every ``except KeyboardInterrupt`` still stops the
+    robot and cleans up; unlike a plugin that raises ``KeyboardInterrupt`` itself (skipped as a
+    broken plugin), it is never swallowed: the command ends with exit code 130.
+    """

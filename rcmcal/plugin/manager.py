@@ -5,8 +5,9 @@ function of that name with :data:`rcmcal.plugin.hookimpl`. rcmcal calls it throu
 caller (``manager.hook.rcmcal_robots()``) of a manager holding that plugin alone, one plugin at
 a time, so that one broken plugin never takes the others down; the registry's own manager then
 holds every plugin that passed. A plugin is skipped, with a warning, when it fails to import (any
-exception, ``SystemExit`` and ``KeyboardInterrupt`` included), implements a hook rcmcal does
-not know (``rcmcal_robot`` for ``rcmcal_robots``), or its hook raises or returns the wrong type;
+exception, ``SystemExit``, ``KeyboardInterrupt`` and other ``BaseException`` subclasses
+included; a real Ctrl-C or SIGTERM still ends the command), implements a hook rcmcal does not
+know (``rcmcal_robot`` for ``rcmcal_robots``), or its hook raises or returns the wrong type;
 ``RCMCAL_STRICT_PLUGINS=1`` turns that into an error. What a plugin prints on stdout while it is
 imported or its hooks run is captured (logged with ``-v``), so it never corrupts ``--json``. An
 undecorated function named like a hook is not a hook: it is ignored with a warning. Two plugins
@@ -32,7 +33,7 @@ from typing import Any
 
 import pluggy
 
-from rcmcal.errors import PluginError, UnknownNameError
+from rcmcal.errors import Interrupted, PluginError, UnknownNameError
 from rcmcal.plugin import hookspecs
 from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec, SegmenterSpec
 from rcmcal.robot.spec import RobotSpec
@@ -42,8 +43,10 @@ log = logging.getLogger(__name__)
 ENTRY_POINT_GROUP = "rcmcal"
 STRICT_ENV = "RCMCAL_STRICT_PLUGINS"
 HOOK_PREFIX = "rcmcal_"
-#: What a failing plugin may raise and still be skipped rather than end the process.
-PLUGIN_FAILURES = (Exception, SystemExit, KeyboardInterrupt)
+#: What a failing plugin may raise and still be skipped rather than end the process: anything
+#: (``SystemExit``, ``KeyboardInterrupt`` and other ``BaseException`` subclasses included) but
+#: a real signal, :class:`~rcmcal.errors.Interrupted`, re-raised before this is caught.
+PLUGIN_FAILURES = (BaseException,)
 #: Characters of a plugin's captured stdout shown in the log.
 CAPTURED_SHOWN = 200
 
@@ -222,6 +225,8 @@ def _load_entry_points(registry: PluginRegistry) -> list[tuple[Any, str, str, st
         try:
             with _captured(ep.name, "import"):
                 module = ep.load()
+        except Interrupted:  # Ctrl-C or SIGTERM while plugins import: the command ends
+            raise
         except PLUGIN_FAILURES as exc:  # a broken plugin must never break the tool
             reason = _reason(exc)
             message = f"plugin {ep.name!r} from {dist} failed to load ({reason})"
@@ -291,6 +296,8 @@ def _call_one(solo: pluggy.PluginManager, hook: Hook, where: str) -> list:
         with _captured(where, hook.name):
             results = getattr(solo.hook, hook.name)()
         items = [item for result in results for item in (result or [])]
+    except Interrupted:
+        raise
     except PLUGIN_FAILURES as exc:
         raise _BrokenPlugin(f"{where}: {hook.name}() raised {_reason(exc)}") from None
     for item in items:

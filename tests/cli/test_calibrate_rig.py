@@ -104,7 +104,7 @@ def test_the_arguments_become_one_plan(tmp_path):
     built, the tolerance, method and track settled, before anything moves."""
     from rcmcal.calibration.plan import CalibrationPlan
     from rcmcal.cli.commands.calibrate import build_plan
-    from rcmcal.cli.main import build_parser
+    from rcmcal.cli.parser import build_parser
     from rcmcal.drivers.rig_session import RigMeasurement
 
     rig = tmp_path / "rig.yaml"

@@ -336,7 +336,7 @@ def test_stop_reasons_map_to_causes():
 @pytest.mark.slow
 def test_dask_is_imported_only_by_a_study():
     code = (
-        "import sys, rcmcal.cli.main; rcmcal.cli.main.build_parser(); "
+        "import sys, rcmcal.cli.parser; rcmcal.cli.parser.build_parser(); "
         "print(any(m.split('.')[0] in ('dask', 'distributed') for m in sys.modules))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -68,7 +68,7 @@ def test_rcmcal_and_other_commands_never_import_torch() -> None:
         import sys
         import rcmcal, rcmcal.cli.main, rcmcal.unet, rcmcal.unet.data
         import rcmcal_builtin.unet_segmenter
-        from rcmcal.cli.main import build_parser
+        from rcmcal.cli.parser import build_parser
         build_parser()
         from rcmcal.cli.commands.vision import segmenter_rows
         segmenter_rows()

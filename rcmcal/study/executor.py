@@ -73,9 +73,20 @@ def _client_class(distributed: ModuleType) -> type[Client]:
     return QuietClient
 
 
+#: Most bytes of a Dask scheduler's greeting (its handshake is under 100 bytes).
+MAX_GREETING = 65536
+
+
 def probe_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
-    """Fail fast, naming ``address``, when no scheduler can listen there: a malformed address
-    or a TCP port that refuses or does not answer within ``timeout_s`` (s). No dask import."""
+    """Fail fast, naming ``address``, when no Dask scheduler listens there: a malformed
+    address, a TCP port that refuses or does not answer within ``timeout_s`` (s), or one that
+    answers but not with Dask's handshake (an HTTP server, say: the client would wait for over
+    a minute). No dask import.
+
+    A Dask scheduler greets each new ``tcp://`` connection first: 8 bytes (little-endian) of
+    frame length, then a msgpack frame naming ``compression``, ``python`` and
+    ``pickle-protocol``. Over ``tls://`` only the TCP connection is checked.
+    """
     import socket
 
     scheme, _, rest = address.rpartition("://")
@@ -85,14 +96,51 @@ def probe_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
     if scheme not in ("", "tcp", "tls") or not host or not port_text.isdigit():
         raise RcmcalError(f"cannot reach the Dask scheduler at {address}: expected tcp://HOST:PORT")
     try:
-        with socket.create_connection((host.strip("[]"), int(port_text)), timeout=timeout_s):
-            pass
+        with socket.create_connection((host.strip("[]"), int(port_text)), timeout=timeout_s) as s:
+            greeting = b"" if scheme == "tls" else _greeting(s, time.monotonic() + timeout_s)
     except OSError as exc:
         reason = exc.strerror or type(exc).__name__
         raise RcmcalError(
             f"cannot reach the Dask scheduler at {address} ({reason}); start it or check the "
             "address"
         ) from None
+    if scheme != "tls" and b"pickle-protocol" not in greeting:
+        raise RcmcalError(
+            f"{address} answers, but not as a Dask scheduler (no Dask handshake within "
+            f"{timeout_s:g} s); is it the scheduler's address (tcp://HOST:8786), not its "
+            "dashboard's?"
+        )
+
+
+def _greeting(sock: Any, deadline: float) -> bytes:
+    """The first message a Dask server sends on ``sock`` (b"" when it sends none, or not in
+    Dask's framing, before ``deadline``, a :func:`time.monotonic` time in s)."""
+    header = _receive(sock, 8, deadline)
+    if len(header) < 8:
+        return b""
+    length = int.from_bytes(header, "little")
+    if not 0 < length <= MAX_GREETING:
+        return b""
+    return _receive(sock, length, deadline)
+
+
+def _receive(sock: Any, size: int, deadline: float) -> bytes:
+    """Up to ``size`` bytes from ``sock``, fewer when it closes or ``deadline`` passes."""
+
+    data = b""
+    while len(data) < size:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        sock.settimeout(left)
+        try:
+            chunk = sock.recv(size - len(data))
+        except TimeoutError:
+            break
+        if not chunk:
+            break
+        data += chunk
+    return data
 
 
 class Executor:

@@ -2,7 +2,8 @@
 
 Every file rcmcal writes goes through :func:`atomic_write`: the content lands in a temporary
 file beside the target and is moved onto it only once complete, so a failure (full disk,
-interrupt) never leaves a half-written file. ``OSError`` while writing becomes an
+interrupt) never leaves a half-written file; a command's several outputs go through one
+:class:`OutputTransaction`, all of them written or none. ``OSError`` while writing becomes an
 :class:`~rcmcal.errors.OutputError` that names the path (the CLI prints it as one line, exit 2).
 """
 
@@ -161,6 +162,81 @@ def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+class OutputTransaction:
+    """Several output files written all or none: each is staged beside its target, and only
+    when every one is complete are they moved into place (an earlier version of a target is
+    put back if a later move fails). Use as a context manager: an error in the block, or
+    while staging, leaves no new file and every old one as it was.
+
+    ``stage(path)`` gives the file to write ``path``'s content into (a writer that itself
+    writes atomically may be handed it); ``write_text(path, text)`` stages text.
+
+    Raises:
+        OutputError: a target's folder cannot be written, or a move fails (naming the path).
+    """
+
+    def __init__(self) -> None:
+        self._staged: list[tuple[Path, Path]] = []  # (staged file, target)
+
+    def stage(self, path: str | os.PathLike) -> Path:
+        target = Path(path)
+        if target.is_dir():
+            raise OutputError(f"cannot write {target}: it is a directory")
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+            os.close(fd)
+            os.chmod(tmp, 0o666 & ~_umask())
+        except OSError as exc:
+            raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+        self._staged.append((Path(tmp), target))
+        return Path(tmp)
+
+    def write_text(self, path: str | os.PathLike, text: str) -> Path:
+        staged = self.stage(path)
+        try:
+            staged.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        return Path(path)
+
+    def __enter__(self) -> OutputTransaction:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, *rest: object) -> None:
+        try:
+            if kind is None:
+                self._publish()
+        finally:
+            for staged, _ in self._staged:
+                with contextlib.suppress(OSError):
+                    staged.unlink()
+
+    def _publish(self) -> None:
+        """Move every staged file onto its target; on a failure undo the moves made."""
+        done: list[tuple[Path, Path | None]] = []  # (target, its earlier version kept aside)
+        try:
+            for staged, target in self._staged:
+                kept = None
+                if target.exists():
+                    kept = staged.with_name(staged.name + ".old")
+                    os.replace(target, kept)
+                done.append((target, kept))
+                os.replace(staged, target)
+        except OSError as exc:
+            for target, kept in reversed(done):
+                with contextlib.suppress(OSError):
+                    if kept is not None:
+                        os.replace(kept, target)
+                    elif target.exists():
+                        target.unlink()
+            raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+        for _, kept in done:
+            if kept is not None:
+                with contextlib.suppress(OSError):
+                    kept.unlink()
 
 
 @contextlib.contextmanager

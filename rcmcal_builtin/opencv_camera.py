@@ -51,6 +51,8 @@ class OpenCVCamera(BackgroundCapture):
         self.timeout_s = timeout_s
         self._capture = None
         self._count = 0
+        #: (width, height) px of the frames, once opened (None: the source does not say)
+        self.frame_size: tuple[int, int] | None = None
 
     @property
     def live(self) -> bool:
@@ -80,6 +82,8 @@ class OpenCVCamera(BackgroundCapture):
                 if self.requested[key] is not None:
                     capture.set(prop, float(self.requested[key]))
         self._capture, self._count = capture, 0
+        size = (int(capture.get(props["width"])), int(capture.get(props["height"])))
+        self.frame_size = size if min(size) > 0 else None  # checked against the camera file
 
     def close(self) -> None:
         if self._capture is not None:

@@ -23,6 +23,15 @@ from typing import TextIO
 
 #: Bytes of native libraries' captured stderr shown when a command ends without a refusal.
 NATIVE_SHOWN = 4096
+#: The :class:`Chatter` of the command running now (innermost last).
+_ACTIVE: list[Chatter] = []
+
+
+def release() -> None:
+    """The running command's checks passed and its work begins: held warnings print now,
+    later ones at once (:meth:`Chatter.release`; nothing when no command runs)."""
+    if _ACTIVE:
+        _ACTIVE[-1].release()
 
 
 class Chatter:
@@ -86,11 +95,13 @@ def held_chatter() -> Iterator[Chatter]:
     with _native_stderr() as native:
         chatter = Chatter(native)
         warnings.showwarning = chatter.show_warning
+        _ACTIVE.append(chatter)
         clean = False
         try:
             yield chatter
             clean = True
         finally:
+            _ACTIVE.remove(chatter)
             warnings.showwarning = previous_show
             shown = chatter.native_text() if clean else ""
     if shown.strip():

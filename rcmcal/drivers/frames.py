@@ -16,7 +16,9 @@ cameras, a driver session's cameras) is a :class:`CameraDriver`:
 - ``pixel_size_mm``: mm per pixel at the needle's plane, or None (the plane's camera file,
   from ``rcmcal camera-calibrate``, gives the scale);
 - ``camera_model``: the camera's own :class:`~rcmcal.vision.camera_model.CameraModel` (a
-  simulated lens knows it), or None.
+  simulated lens knows it), or None;
+- ``frame_size`` (optional): ``(width, height)`` px of the frames once opened, checked against
+  the plane's camera file before anything moves (absent or None: checked on the frames).
 
 Why an iterator, pulled by the consumer, rather than a callback pushed by the driver: the
 consumer sets the pace and the thread. Each frame is measured or written and dropped as it

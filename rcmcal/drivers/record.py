@@ -46,10 +46,14 @@ def record(
         raise CameraDeviceError(f"frames must lie between 1 and {MAX_RECORD_FRAMES}, got {frames}")
     target = Path(output)
     _check_target(target)
-    with staged_folder(target) as staging:
-        grabbed = _record_into(camera, frames, staging, progress)
-        document = {**(describe or {}), "frames": grabbed}
-        (staging / "frames.json").write_text(to_json_text(document), encoding="utf-8")
+    camera.open()  # a camera that cannot open fails before anything is written
+    try:
+        with staged_folder(target) as staging:
+            grabbed = _record_into(camera, frames, staging, progress)
+            document = {**(describe or {}), "frames": grabbed}
+            (staging / "frames.json").write_text(to_json_text(document), encoding="utf-8")
+    finally:
+        camera.close()
     return document
 
 
@@ -84,25 +88,22 @@ def _record_into(
     folder: Path,
     progress: Callable[[int, int], None] | None,
 ) -> list[dict]:
-    """Write the frames one by one as they arrive (only their metadata stays in memory)."""
+    """Write the frames of the opened ``camera`` one by one as they arrive (only their metadata
+    stays in memory)."""
     written: list[dict] = []
-    camera.open()
+    camera.start()
     try:
-        camera.start()
-        try:
-            for frame in camera.frames():
-                written.append(_write_frame(folder, len(written), frame))
-                if progress:
-                    progress(len(written), frames)
-                if len(written) == frames:
-                    break
-        except BaseException:
-            with contextlib.suppress(Exception):  # the first failure is the one reported
-                camera.abort()
-            raise
-        camera.stop()
-    finally:
-        camera.close()
+        for frame in camera.frames():
+            written.append(_write_frame(folder, len(written), frame))
+            if progress:
+                progress(len(written), frames)
+            if len(written) == frames:
+                break
+    except BaseException:
+        with contextlib.suppress(Exception):  # the first failure is the one reported
+            camera.abort()
+        raise
+    camera.stop()
     if len(written) < frames:
         raise CameraDeviceError(f"the camera stopped after {len(written)} of {frames} frames")
     return written

@@ -8,15 +8,23 @@ hands the instances down; nothing below the command looks a name up.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
-from rcmcal.errors import RcmcalError
+from rcmcal.errors import Interrupted, PluginError, RcmcalError
 from rcmcal.plugin.manager import PluginRegistry, default_registry
 
+#: What a camera driver's factory must return: an object with these methods
+#: (:class:`~rcmcal.drivers.frames.CameraDriver`; ``abort`` is optional).
+CAMERA_METHODS = ("open", "close", "start", "frames", "stop")
+#: ... and a robot driver's (:class:`~rcmcal.plugin.robot_driver.RobotDriver`).
+ROBOT_METHODS = ("execute",)
+
 if TYPE_CHECKING:
+    from rcmcal.drivers.frames import CameraDriver
     from rcmcal.drivers.rig import CameraChoice, RobotChoice
     from rcmcal.plugin.robot_driver import RobotDriver
+    from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec
     from rcmcal.robot.limits import JointLimits
     from rcmcal.robot.setup import RobotSetup
     from rcmcal.vision.segment import Segmenter
@@ -98,11 +106,9 @@ def _robot_driver(
     if robot.joint_limits:
         limits = load_joint_limits(robot.joint_limits).check(setup.model)
     context = {"joint_limits": limits}
-    robot_driver = spec.factory(
-        setup=setup,
-        **parse_options(spec.options, robot.options, spec.name),
-        **{k: context[k] for k in spec.context},
-    )
+    options = parse_options(spec.options, robot.options, spec.name)
+    needed = {k: context[k] for k in spec.context}
+    robot_driver = built(spec, "robot driver", ROBOT_METHODS, setup=setup, **options, **needed)
     declared = getattr(robot_driver, "joint_limits", None)  # RobotDriver: optional
     if declared is not None and declared is not limits:
         where = f"robot driver {spec.name!r}"
@@ -125,7 +131,7 @@ def _plane_camera(
     spec.check_available()
     options = parse_options(spec.options, choice.options, spec.name)
     context = {"setup": setup, "plane": plane, "robot": robot}
-    driver = spec.factory(**options, **{k: context[k] for k in spec.context})
+    driver = make_camera_driver(spec, options, context)
     model = None
     if choice.camera_file:
         from rcmcal.vision.camera_files import load_camera_model
@@ -140,3 +146,49 @@ def _plane_camera(
             "file (from camera-calibrate)"
         )
     return PlaneCamera(driver, model, pixel_size, choice.camera_file, choice.label)
+
+
+def make_camera_driver(
+    spec: CameraDriverSpec, options: Mapping[str, Any], context: Mapping[str, Any] | None = None
+) -> CameraDriver:
+    """The camera driver of ``spec``'s factory called with ``options`` and the ``context``
+    entries it declares (a simulated camera's setup, plane and robot).
+
+    Raises:
+        PluginError: a context entry it needs is not given (``rcmcal record`` has no rig), the
+            factory raised, or it returned something without a camera driver's methods.
+    """
+    context = context or {}
+    missing = [key for key in spec.context if key not in context]
+    if missing:
+        raise PluginError(
+            f"camera driver {spec.name!r} captures only inside `rcmcal calibrate` (it needs "
+            f"the {', '.join(missing)} of a rig); record from a real camera"
+        )
+    return built(
+        spec, "camera driver", CAMERA_METHODS, **options, **{k: context[k] for k in spec.context}
+    )
+
+
+def built(
+    spec: CameraDriverSpec | RobotDriverSpec, kind: str, methods: tuple[str, ...], **arguments: Any
+) -> Any:
+    """``spec.factory(**arguments)``, checked: a plugin's factory that raises (anything but
+    rcmcal's own one-line errors and a real signal) or returns an object lacking ``methods``
+    is one line naming the driver."""
+    where = f"{kind} {spec.name!r}"
+    try:
+        driver = spec.factory(**arguments)
+    except (RcmcalError, Interrupted):
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a plugin's bug, reported as one line
+        lines = str(exc).strip().splitlines()
+        reason = f"{type(exc).__name__}: {lines[0][:200]}" if lines else type(exc).__name__
+        raise PluginError(f"{where}: its factory raised {reason}") from None
+    lacking = [name for name in methods if not callable(getattr(driver, name, None))]
+    if lacking:
+        raise PluginError(
+            f"{where}: its factory returned {type(driver).__name__}, not a {kind} (no "
+            f"{', '.join(f'{name}()' for name in lacking)})"
+        )
+    return driver

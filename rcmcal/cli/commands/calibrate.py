@@ -236,37 +236,38 @@ def _loop_settings(args: argparse.Namespace, rig: Rig | None) -> LoopSettings:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    from rcmcal.calibration.safety import verified_urdf
+    from rcmcal.cli import preflight
     from rcmcal.cli.commands import calibrate_output as output
 
     check_outputs(
         [args.output, args.report], _inputs(args.protocol, args.urdf, args.robot, args.rig)
     )
+    preflight.check_writable(_outputs(args))
     if args.keep_frames:
         output.check_keep_folder(Path(args.keep_frames))
     plan = build_plan(args)
-    if not args.json:
-        output.print_banner(plan)
     rig = plan.source
     try:
-        with rig:  # every camera opens before anything moves
+        with rig:  # every camera opens, at its calibrated size, before the banner and any move
+            preflight.check_camera_sizes(rig)
+            preflight.passed()
+            if not args.json:
+                output.print_banner(plan)
             result = plan.run(_silent if args.json else _progress)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
     document = output.calibration_document(plan, result, rig.truth(), args.output)
-    if args.output:
-        atomic_write_text(args.output, verified_urdf(result.software))
-    if args.report:
-        from rcmcal.report.html import write_report
-
-        write_report(args.report, plan.setup, plan.protocol, result, document)
-        document["report"] = args.report
+    output.write_outputs(plan, result, document, args.output, args.report)  # all or none
     if args.json:
         print_json(document)
     else:
         output.print_calibration(document)
     return 0 if result.converged else 1
+
+
+def _outputs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
+    return [("-o", args.output), ("--report", args.report), ("--keep-frames", args.keep_frames)]
 
 
 def _progress(text: str) -> None:

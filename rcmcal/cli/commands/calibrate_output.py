@@ -85,6 +85,29 @@ def calibration_document(
     return document
 
 
+def write_outputs(
+    plan: CalibrationPlan[RigMeasurement],
+    result: CalibrationResult,
+    document: dict[str, Any],
+    output_urdf: str | None,
+    report: str | None,
+) -> None:
+    """The calibrated URDF (``-o``) and the HTML report (``--report``): both written or
+    neither (:class:`~rcmcal.io.OutputTransaction`); ``document["report"]`` names the report."""
+    from rcmcal.calibration.safety import verified_urdf
+    from rcmcal.io import OutputTransaction
+
+    urdf = verified_urdf(result.software) if output_urdf else None
+    with OutputTransaction() as outputs:
+        if output_urdf and urdf is not None:
+            outputs.write_text(output_urdf, urdf)
+        if report:
+            from rcmcal.report.html import write_report
+
+            write_report(outputs.stage(report), plan.setup, plan.protocol, result, document)
+            document["report"] = report
+
+
 def print_calibration(doc: dict[str, Any]) -> None:
     print(
         f"\n{'converged' if doc['converged'] else 'NOT converged'} ({doc['stop_reason']}); "

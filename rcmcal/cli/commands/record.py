@@ -6,7 +6,6 @@ import argparse
 import sys
 
 from rcmcal.cli.commands import argtypes
-from rcmcal.errors import RcmcalError
 from rcmcal.io import print_json
 
 
@@ -34,20 +33,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_record(args: argparse.Namespace) -> int:
+    from rcmcal.cli.preflight import check_writable
     from rcmcal.drivers.options import parse_options, split_option
     from rcmcal.drivers.record import record
     from rcmcal.plugin.manager import default_registry
+    from rcmcal.plugin.resolve import make_camera_driver
 
+    check_writable([("-o", args.output)])
     spec = default_registry().camera_driver(args.camera_driver)
     spec.check_available()
-    if spec.context:  # a simulated camera renders a robot's motion: there is none here
-        raise RcmcalError(
-            f"camera driver {spec.name!r} captures only inside `rcmcal calibrate` (it needs "
-            f"the {', '.join(spec.context)} of a rig); record from a real camera"
-        )
     given = [split_option(text, "--camera-option") for text in args.camera_option]
     options = parse_options(spec.options, given, spec.name)
-    camera = spec.factory(**options)
+    camera = make_camera_driver(spec, options)  # a simulated camera needs a rig: refused
 
     def progress(done: int, total: int) -> None:
         if not args.json and sys.stderr.isatty():

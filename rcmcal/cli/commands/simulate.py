@@ -110,6 +110,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from rcmcal.cli.commands.robot_args import robot_from_args
+    from rcmcal.cli.preflight import check_writable
     from rcmcal.sim.world import (
         CameraSettings,
         ManeuverFrames,
@@ -119,6 +120,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     )
 
     check_frame_folder(Path(args.output), args.overwrite)  # before the robot is resolved
+    check_writable([("-o", args.output)])
     setup = robot_from_args(args)
     job = ManeuverFrames(
         plane=args.plane,

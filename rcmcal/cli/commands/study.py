@@ -253,6 +253,9 @@ def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
         )
     if args.resume and not store.exists():
         raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
+    from rcmcal.cli.preflight import check_writable
+
+    check_writable([("-o", args.output)])
     if args.scheduler:
         from rcmcal.study.executor import probe_scheduler
 
@@ -450,7 +453,9 @@ def _replay_settings_of_study(
     return tolerances, loop
 
 
-def _replay_settings_of_args(args: argparse.Namespace) -> tuple[list[ParameterTolerance], list[str]]:
+def _replay_settings_of_args(
+    args: argparse.Namespace,
+) -> tuple[list[ParameterTolerance], list[str]]:
     """The tolerances and ``calibrate`` loop flags of the command line (no study yet)."""
     from rcmcal.study.runner import build_protocol
     from rcmcal.study.tolerances import default_tolerances, load_tolerances

@@ -144,12 +144,14 @@ def _cli_message(exc: Exception) -> str:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    from rcmcal.cli.preflight import check_frame_size
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import evaluate_folder
 
     camera = load_camera_model(args.camera) if args.camera else None
+    check_frame_size(args.dir, camera, args.camera)  # before any frame is decoded
     segmenter = make_segmenter(args.segmenter)
     try:
         result = evaluate_folder(

@@ -1,0 +1,132 @@
+"""Checks before work: what a command would otherwise find only after a calibration's last
+maneuver, or after its banner. Each raises one line (exit code 2) and writes nothing.
+
+- :func:`check_writable`: every output (a file's folder, or a folder output's nearest existing
+  parent) is a folder this process may create files in; tried for real, with a file created
+  and removed at once, so read-only mounts and ACLs count too.
+- :func:`check_camera_sizes`: each opened plane camera that tells its frame size
+  (``frame_size``, optional on a :class:`~rcmcal.drivers.frames.CameraDriver`) delivers the
+  size its camera file was calibrated for.
+- :func:`check_frame_size`: the first frame of a recorded folder (its header, not its pixels)
+  has the camera file's size.
+
+The scheduler of ``rcmcal study --scheduler`` is checked by
+:func:`rcmcal.study.executor.probe_scheduler` (a Dask handshake with a timeout).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rcmcal.errors import OutputError
+
+if TYPE_CHECKING:
+    from rcmcal.drivers.rig_session import RigMeasurement
+
+#: Bytes of an image file read to find its size in the header.
+HEADER_BYTES = 1 << 16
+
+
+def check_writable(outputs: Iterable[tuple[str, str | os.PathLike | None]]) -> None:
+    """Refuse, naming the flag, an output that could not be written.
+
+    Args:
+        outputs: ``(flag, path)`` pairs, e.g. ``("-o", "arm.urdf")``; a None path is skipped.
+            A path that exists as a folder is checked as a folder output (its own files).
+
+    Raises:
+        OutputError: the folder it would be written in is not a folder, or cannot hold a new
+            file (read-only, no permission, full).
+    """
+    for flag, path in outputs:
+        if path is None or str(path) == "":
+            continue
+        target = Path(os.path.expanduser(os.fspath(path)))
+        folder = target if target.is_dir() else _nearest_existing(target.parent)
+        if not folder.is_dir():
+            raise OutputError(f"{flag} {path}: {folder} is not a folder")
+        try:
+            with tempfile.TemporaryFile(dir=folder, prefix=".rcmcal-check-"):
+                pass
+        except OSError as exc:
+            raise OutputError(
+                f"{flag} {path}: cannot write in {folder} ({exc.strerror or exc}); nothing was run"
+            ) from None
+
+
+def _nearest_existing(folder: Path) -> Path:
+    """``folder``, or its nearest parent that exists (outputs create missing folders)."""
+    folder = folder.absolute()
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
+
+
+def check_camera_sizes(rig: RigMeasurement) -> None:
+    """Each opened plane camera that reports ``frame_size`` (width, height, px) matches its
+    camera file's image size; a camera that does not report it is checked on its frames.
+
+    Raises:
+        CameraDeviceError: a size differs (naming the plane, the camera and the file).
+    """
+    from rcmcal.drivers.frames import CameraDeviceError
+
+    for plane, camera in rig.plane_cameras.items():
+        model = camera.camera_model
+        size = _frame_size(camera.driver)
+        if model is None or size is None or camera.camera_file is None:
+            continue
+        if size != (model.width, model.height):
+            label = camera.label or type(camera.driver).__name__
+            raise CameraDeviceError(
+                f"plane {plane}: camera {label} delivers {size[0]}x{size[1]} px frames, but its "
+                f"camera file {camera.camera_file} is for {model.width}x{model.height} px; give "
+                "the camera file of this camera at this resolution"
+            )
+
+
+def _frame_size(driver: Any) -> tuple[int, int] | None:
+    """A driver's ``frame_size`` as two positive ints, or None (not reported or not sane)."""
+    size = getattr(driver, "frame_size", None)
+    try:
+        width, height = (int(v) for v in size)
+    except (TypeError, ValueError):
+        return None
+    return (width, height) if width > 0 and height > 0 else None
+
+
+def check_frame_size(folder: str | os.PathLike, camera: Any, camera_file: str | None) -> None:
+    """The first image of ``folder`` (by :func:`~rcmcal.vision.frames.list_frames`' order)
+    has the size of ``camera`` (a camera model, or None: nothing to check), read from its
+    header. A file whose header does not tell is left to the evaluation.
+
+    Raises:
+        VisionInputError: the sizes differ, or the folder holds no frames.
+    """
+    from rcmcal.vision.frames import VisionInputError, header_size, list_frames
+
+    if camera is None:
+        return
+    first = list_frames(folder)[0]
+    try:
+        with open(first, "rb") as handle:
+            size = header_size(handle.read(HEADER_BYTES))
+    except OSError:
+        return  # the evaluation names an unreadable file
+    if size is not None and size != (camera.width, camera.height):
+        raise VisionInputError(
+            f"{first.name} is {size[0]}x{size[1]} but the camera file {camera_file} is for "
+            f"{camera.width}x{camera.height} images; nothing was measured"
+        )
+
+
+def passed() -> None:
+    """Every check passed and the work begins: warnings held so far print now, later ones at
+    once (:func:`rcmcal.cli.chatter.release`)."""
+    from rcmcal.cli.chatter import release
+
+    release()

@@ -164,6 +164,24 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def unwritable_reason(folder: str | os.PathLike) -> str | None:
+    """Why no file could be created in ``folder`` (or, when it does not exist yet, in its
+    nearest existing parent, where the missing folders would be made); None when one can.
+    Tried for real, with a file created and removed at once, so read-only mounts and access
+    lists count as well as permissions."""
+    path = Path(os.path.abspath(os.path.expanduser(os.fspath(folder))))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    if not path.is_dir():
+        return f"{path} is not a folder"
+    try:
+        with tempfile.TemporaryFile(dir=path, prefix=".rcmcal-check-"):
+            pass
+    except OSError as exc:
+        return f"cannot write in {path} ({exc.strerror or exc})"
+    return None
+
+
 class OutputTransaction:
     """Several output files written all or none: each is staged beside its target, and only
     when every one is complete are they moved into place (an earlier version of a target is

@@ -15,8 +15,8 @@ A trajectory outside the joint limits, or beyond the velocity limits or the rig'
 runs has been checked as a driver that moves the robot itself checks it, and carries the
 loop's time stamps, slowed to fit those limits.
 
-Both files are written atomically. The driver then tells the operator on stderr which files to
-run and what happens next, and waits:
+Both files are written atomically, both or neither. The driver then tells the operator on
+stderr which files to run and what happens next, and waits:
 
 - ``wait=enter``: until the operator presses Enter (one line on stdin), at most ``timeout_s``
   when given. No terminal (stdin at its end) is an error: one line, nothing measured.
@@ -24,6 +24,10 @@ run and what happens next, and waits:
   over: use it only with a camera driver whose ``stop()`` waits for the maneuver's frames (one
   triggered by the robot controller, say). rcmcal's builtin ``basler`` and ``opencv`` cameras
   stop at once: with them, use ``enter``.
+
+A folder that cannot be written is refused when the driver is made, before anything moves. A
+maneuver whose wait fails (no Enter: stdin ended, or the timeout passed) leaves no files, nor
+the folder the driver made for them; after Ctrl-C they stay (the operator may be running them).
 
 ``execute`` returns ``None``: the joint states the robot reached are not known to rcmcal.
 
@@ -99,6 +103,19 @@ class ManualRobot:
         self.limits = joint_limits  #: the rig's joint limits (accelerations), or None
         self._told_to_stop = False
         self.written: list[tuple[Path, Path]] = []  #: (csv, yaml) of every maneuver so far
+        self._made_folder = not self.folder.exists()  # removed again if it stays empty
+        self._check_folder()
+
+    def _check_folder(self) -> None:
+        """Refuse, before anything moves, a folder the trajectories could not be written in."""
+        from rcmcal.io import unwritable_reason
+
+        reason = unwritable_reason(self.folder)
+        if reason:
+            raise RcmcalError(
+                f"manual driver: cannot write the trajectories into {self.folder}: {reason}; "
+                "choose another folder (option folder)"
+            )
 
     # -- files ------------------------------------------------------------------------------
 
@@ -114,8 +131,8 @@ class ManualRobot:
     def write(
         self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray
     ) -> tuple[Path, Path]:
-        """Write the next maneuver's CSV and YAML; their paths."""
-        from rcmcal.io import atomic_write_text
+        """Write the next maneuver's CSV and YAML (both or neither); their paths."""
+        from rcmcal.io import OutputTransaction
 
         times_s = np.asarray(times_s, dtype=float)
         q = np.asarray(q, dtype=float).reshape(len(times_s), len(joint_names))
@@ -129,16 +146,18 @@ class ManualRobot:
             self.folder.mkdir(parents=True, exist_ok=True)
             number = self._next_number()
             stem = self.folder / f"maneuver_{number:03d}"
-            csv_path = atomic_write_text(
-                stem.with_suffix(".csv"), trajectory_csv(joint_names, types, times_s, q)
-            )
-            yaml_path = atomic_write_text(
-                stem.with_suffix(".yaml"), trajectory_yaml(joint_names, types, times_s, q)
-            )
-        except OSError as exc:
+            with OutputTransaction() as outputs:
+                csv_path = outputs.write_text(
+                    stem.with_suffix(".csv"), trajectory_csv(joint_names, types, times_s, q)
+                )
+                yaml_path = outputs.write_text(
+                    stem.with_suffix(".yaml"), trajectory_yaml(joint_names, types, times_s, q)
+                )
+        except (OSError, RcmcalError) as exc:
+            self._remove_folder_if_empty()
             raise RcmcalError(
                 f"manual driver: cannot write the trajectory into {self.folder}: "
-                f"{exc.strerror or exc}; choose another folder (option folder)"
+                f"{getattr(exc, 'strerror', None) or exc}; choose another folder (option folder)"
             ) from None
         self.written.append((csv_path, yaml_path))
         return csv_path, yaml_path
@@ -178,9 +197,23 @@ class ManualRobot:
             try:
                 self._wait_for_enter()
             except KeyboardInterrupt:  # Ctrl-C (or SIGTERM) while the robot may be moving
-                self.stop()
+                self.stop()  # the files stay: the operator may be running them
+                raise
+            except RcmcalError:  # no Enter: nothing was measured, the files go
+                self._remove_last()
                 raise
         return None
+
+    def _remove_last(self) -> None:
+        """Remove the last maneuver's files (and the folder, when this driver made it and it
+        is empty again)."""
+        for path in self.written.pop():
+            path.unlink(missing_ok=True)
+        self._remove_folder_if_empty()
+
+    def _remove_folder_if_empty(self) -> None:
+        if self._made_folder and self.folder.is_dir() and not any(self.folder.iterdir()):
+            self.folder.rmdir()
 
     def _wait_for_enter(self) -> None:
         if self.timeout_s > 0:

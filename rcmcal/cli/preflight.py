@@ -2,8 +2,7 @@
 maneuver, or after its banner. Each raises one line (exit code 2) and writes nothing.
 
 - :func:`check_writable`: every output (a file's folder, or a folder output's nearest existing
-  parent) is a folder this process may create files in; tried for real, with a file created
-  and removed at once, so read-only mounts and ACLs count too.
+  parent) is a folder this process may create files in (:func:`rcmcal.io.unwritable_reason`).
 - :func:`check_camera_sizes`: each opened plane camera that tells its frame size
   (``frame_size``, optional on a :class:`~rcmcal.drivers.frames.CameraDriver`) delivers the
   size its camera file was calibrated for.
@@ -17,12 +16,12 @@ The scheduler of ``rcmcal study --scheduler`` is checked by
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.errors import OutputError
+from rcmcal.io import unwritable_reason
 
 if TYPE_CHECKING:
     from rcmcal.drivers.rig_session import RigMeasurement
@@ -46,24 +45,9 @@ def check_writable(outputs: Iterable[tuple[str, str | os.PathLike | None]]) -> N
         if path is None or str(path) == "":
             continue
         target = Path(os.path.expanduser(os.fspath(path)))
-        folder = target if target.is_dir() else _nearest_existing(target.parent)
-        if not folder.is_dir():
-            raise OutputError(f"{flag} {path}: {folder} is not a folder")
-        try:
-            with tempfile.TemporaryFile(dir=folder, prefix=".rcmcal-check-"):
-                pass
-        except OSError as exc:
-            raise OutputError(
-                f"{flag} {path}: cannot write in {folder} ({exc.strerror or exc}); nothing was run"
-            ) from None
-
-
-def _nearest_existing(folder: Path) -> Path:
-    """``folder``, or its nearest parent that exists (outputs create missing folders)."""
-    folder = folder.absolute()
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    return folder
+        reason = unwritable_reason(target if target.is_dir() else target.parent)
+        if reason:
+            raise OutputError(f"{flag} {path}: {reason}; nothing was run")
 
 
 def check_camera_sizes(rig: RigMeasurement) -> None:

@@ -264,3 +264,40 @@ def test_no_enter_within_the_timeout_is_one_line(eye5dof, maneuver, tmp_path, mo
         with pytest.raises(RcmcalError, match=r"no Enter within 0.05 s") as info:
             driver.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("stdin", ["", None], ids=["stdin-ended", "timeout"])
+def test_a_failed_wait_leaves_no_files(eye5dof, maneuver, tmp_path, monkeypatch, stdin):
+    """No Enter (stdin at its end, or the timeout): the maneuver's files and the folder the
+    driver made are removed; files of earlier maneuvers stay."""
+    if stdin is None:
+        import os
+
+        read, write = os.pipe()  # a terminal nobody types into
+        monkeypatch.setattr(sys, "stdin", os.fdopen(read))
+        given = {"timeout_s": "0.05"}
+    else:
+        monkeypatch.setattr(sys, "stdin", io.StringIO(stdin))
+        given = {}
+    with pytest.raises(RcmcalError):
+        robot(eye5dof, tmp_path, **given).execute(
+            maneuver.joint_names, maneuver.times_s, maneuver.q
+        )
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "maneuver_001.csv").write_text("an earlier maneuver")
+    with pytest.raises(RcmcalError):
+        robot(eye5dof, tmp_path, **given).execute(
+            maneuver.joint_names, maneuver.times_s, maneuver.q
+        )
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["maneuver_001.csv"]
+    if stdin is None:
+        os.close(write)
+
+
+def test_a_folder_that_cannot_be_written_is_refused_when_made(eye5dof, tmp_path):
+    (tmp_path / "file").write_text("not a folder")
+    with pytest.raises(RcmcalError) as info:
+        ManualRobot(eye5dof, folder=str(tmp_path / "file" / "out"))
+    assert "option folder" in str(info.value) and "\n" not in str(info.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]

@@ -152,6 +152,27 @@ class _BrokenPlugin(Exception):
     something that is not its descriptor type."""
 
 
+class ExitCalled(BaseException):
+    """A plugin called ``os._exit`` while it was imported or its hook ran (refused: it would
+    end rcmcal with no word; ``rcmcal plugins --isolate`` also finds exits from C code)."""
+
+
+@contextlib.contextmanager
+def _no_exit() -> Iterator[None]:
+    """``os._exit`` raises :class:`ExitCalled` while the block runs (a plugin's import or
+    hook), instead of ending the process without a word."""
+    real = os._exit
+
+    def refuse(code: int = 0) -> typing.NoReturn:
+        raise ExitCalled(f"called os._exit({code})")
+
+    os._exit = refuse
+    try:
+        yield
+    finally:
+        os._exit = real
+
+
 @contextlib.contextmanager
 def _captured(plugin: str, what: str) -> Iterator[None]:
     """Capture what a plugin prints on stdout (it would corrupt ``--json``); logged."""
@@ -223,7 +244,7 @@ def _load_entry_points(registry: PluginRegistry) -> list[tuple[Any, str, str, st
         dist = ep.dist.name if ep.dist is not None else "unknown"
         version = ep.dist.version if ep.dist is not None else "unknown"
         try:
-            with _captured(ep.name, "import"):
+            with _captured(ep.name, "import"), _no_exit():
                 module = ep.load()
         except Interrupted:  # Ctrl-C or SIGTERM while plugins import: the command ends
             raise
@@ -293,9 +314,9 @@ def _call_one(solo: pluggy.PluginManager, hook: Hook, where: str) -> list:
     """The descriptors a plugin returns from ``hook``, called through the hook caller of its
     own manager; raises :class:`_BrokenPlugin` on any failure or a wrong type."""
     try:
-        with _captured(where, hook.name):
+        with _captured(where, hook.name), _no_exit():
             results = getattr(solo.hook, hook.name)()
-        items = [item for result in results for item in (result or [])]
+            items = [item for result in results for item in (result or [])]
     except Interrupted:
         raise
     except PLUGIN_FAILURES as exc:

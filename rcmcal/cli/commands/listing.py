@@ -18,6 +18,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     robots.set_defaults(func=run_robots)
     plugins = sub.add_parser("plugins", help="list the loaded plugins and what they provide")
     plugins.add_argument("--json", action="store_true", help="print one JSON document")
+    plugins.add_argument(
+        "--isolate",
+        nargs="*",
+        metavar="NAME",
+        help="import each plugin (or those NAMEd) in a child process of its own: names a "
+        "plugin that ends or hangs the process when imported (every command then ends with "
+        "no word)",
+    )
     plugins.set_defaults(func=run_plugins)
 
 
@@ -123,8 +131,33 @@ def _driver_rows(registry: PluginRegistry, plugin: str) -> list[dict[str, Any]]:
     return rows
 
 
+def isolated_rows(names: list[str]) -> list[dict]:
+    """:func:`plugin_rows`' rows from child processes (``--isolate``): one per plugin (those
+    of ``names``; all when empty), none of them imported here; a failed one is also a
+    warning."""
+    import warnings
+
+    from rcmcal.plugin.isolate import isolate_plugins
+
+    rows = []
+    for plugin in isolate_plugins(names):
+        row = {
+            "name": plugin.name,
+            "distribution": plugin.distribution,
+            "version": plugin.version,
+            "provides": plugin.provides,
+            "status": plugin.status,
+        }
+        if plugin.error:
+            row["error"] = plugin.error
+            where = f"plugin {plugin.name!r} from {plugin.distribution}"
+            warnings.warn(f"{where}: {plugin.error}", RuntimeWarning, stacklevel=2)
+        rows.append(row)
+    return rows
+
+
 def run_plugins(args: argparse.Namespace) -> int:
-    rows = plugin_rows()
+    rows = plugin_rows() if args.isolate is None else isolated_rows(args.isolate)
     if args.json:
         print_json(rows)
     else:

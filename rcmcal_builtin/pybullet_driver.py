@@ -38,7 +38,6 @@ from rcmcal.plugin import (
 
 if TYPE_CHECKING:
     from rcmcal.plugin import JointLimits, RobotSetup
-    from rcmcal.robot.model import RobotModel
 
 #: PyBullet's default physics step, s.
 TIME_STEP_S = 1.0 / 240.0
@@ -66,30 +65,6 @@ OPTIONS = (
 )
 
 
-def _physical_model(setup: RobotSetup, urdf: str) -> RobotModel:
-    """The robot of ``urdf`` as the physical one of ``setup``: the chain to the same tip with
-    the same movable joints (names and types; the values may differ), else one line naming
-    the file."""
-    from rcmcal.robot.model import RobotModel
-
-    where = f"robot driver 'pybullet': urdf={urdf}"
-    tip = setup.model.tip_frame or setup.model.longest_chain_end()
-    try:
-        physical = RobotModel.load(urdf).on_chain(tip)
-    except RcmcalError as exc:
-        raise RcmcalError(f"{where} is not a description of {setup.name}: {exc}") from None
-    expected = {(j.name, j.type) for j in setup.model.chain if j.movable}
-    found = {(j.name, j.type) for j in physical.chain if j.movable}
-    if expected != found:
-        missing = ", ".join(sorted(f"{n} ({t})" for n, t in expected - found)) or "none"
-        extra = ", ".join(sorted(f"{n} ({t})" for n, t in found - expected)) or "none"
-        raise RcmcalError(
-            f"{where} is not a description of {setup.name}: its chain to {tip!r} lacks the "
-            f"joints {missing} and has {extra} instead; give this robot's physical URDF"
-        )
-    return physical
-
-
 class PyBulletRobot:
     """The physical robot in PyBullet (see the module docstring)."""
 
@@ -107,7 +82,7 @@ class PyBulletRobot:
         self.setup = setup
         self.limits = joint_limits  #: the rig's joint limits (accelerations), or None
         if urdf is not None:
-            self.physical = _physical_model(setup, urdf)
+            self._load_physical(urdf)
         elif seed is not None:
             from rcmcal.sim.world import random_assembly
 
@@ -124,6 +99,30 @@ class PyBulletRobot:
         # a real controller compensates gravity; PyBullet gives links without <inertial> 1 kg
         self.gravity_m_s2 = 9.81 if gravity else 0.0
         self._client = None
+
+    def _load_physical(self, urdf: str) -> None:
+        """The robot of ``urdf`` as the physical one of the setup: the chain to the same tip
+        with the same movable joints (names and types; the values may differ), else one line
+        naming the file."""
+        from rcmcal.robot.model import RobotModel
+
+        setup = self.setup
+        where = f"robot driver 'pybullet': urdf={urdf}"
+        tip = setup.model.tip_frame or setup.model.longest_chain_end()
+        try:
+            physical = RobotModel.load(urdf).on_chain(tip)
+        except RcmcalError as exc:
+            raise RcmcalError(f"{where} is not a description of {setup.name}: {exc}") from None
+        expected = {(j.name, j.type) for j in setup.model.chain if j.movable}
+        found = {(j.name, j.type) for j in physical.chain if j.movable}
+        if expected != found:
+            missing = ", ".join(sorted(f"{n} ({t})" for n, t in expected - found)) or "none"
+            extra = ", ".join(sorted(f"{n} ({t})" for n, t in found - expected)) or "none"
+            raise RcmcalError(
+                f"{where} is not a description of {setup.name}: its chain to {tip!r} lacks "
+                f"the joints {missing} and has {extra} instead; give this robot's physical URDF"
+            )
+        self.physical = physical
 
     # -- the PyBullet world ---------------------------------------------------------------
 

@@ -86,3 +86,22 @@ def test_self_collision_stops_the_dry_run(eye5dof, eye_maneuver, tmp_path):
     robot = PyBulletRobot(eye5dof, urdf=str(urdf), max_model_mismatch_mm=1e6)
     with pytest.raises(ManeuverError, match=r"links '.*' and '.*' collide at sample \d+"):
         robot.execute(eye_maneuver.joint_names, eye_maneuver.times_s, eye_maneuver.q)
+
+
+def test_another_robots_urdf_is_one_line_before_anything_moves(eye5dof, vs060, cli, tmp_path):
+    """``urdf=`` of another robot: refused when the driver is made, naming the joints that
+    differ (it was a KeyError mid-maneuver)."""
+    with pytest.raises(RcmcalError) as info:
+        PyBulletRobot(eye5dof, urdf=vs060.spec.urdf)
+    message = str(info.value)
+    assert "not a description of eye5dof" in message and "joint_1" in message
+    assert "\n" not in message
+    done = cli("calibrate", "eye5dof", "--robot-driver", "pybullet", "--robot-option",
+               f"urdf={vs060.spec.urdf}", "-o", tmp_path / "arm.urdf")  # fmt: skip
+    assert done.code == 2 and len(done.err_lines) == 1 and "joint_1" in done.err
+    assert not (tmp_path / "arm.urdf").exists() and "calibrating" not in done.err
+
+
+def test_the_robots_own_urdf_is_accepted(eye5dof):
+    robot = PyBulletRobot(eye5dof, urdf=eye5dof.spec.urdf)
+    assert robot.physical.checksum == eye5dof.model.checksum

@@ -551,6 +551,22 @@ def test_native_chatter_and_warnings_are_shown_after_work():
     ]
 
 
+def test_ffmpegs_chatter_is_not_printed_before_the_one_line(tmp_path):
+    """A broken video: FFmpeg writes "moov atom not found" on descriptor 2 before rcmcal's
+    refusal; only the refusal is printed."""
+    video = tmp_path / "broken.mp4"
+    video.write_bytes(np.random.default_rng(0).integers(0, 256, 3000, dtype=np.uint8).tobytes())
+    out = tmp_path / "out"
+    out.mkdir()
+    argv = ["record", "--camera-driver", "opencv", "--camera-option", f"source={video}"]
+    process, err = _start([*argv, "--frames", "2", "-o", str(out / "rec")], out)
+    code, text, seconds, peak = _finish(process, err, time.monotonic())
+    assert code == 2 and text.splitlines() == [
+        f"rcmcal: error: opencv camera source '{video}' could not be opened"
+    ], text
+    assert seconds < MOST_S and peak < MOST_BYTES and not any(out.iterdir())
+
+
 def test_fuzz_flow_case_counts():
     """The suite's size, by category (reported in the closing note of issue 24)."""
     counts = {
@@ -560,7 +576,7 @@ def test_fuzz_flow_case_counts():
         "scheduler answering HTTP": 2,
         "plugin factories": 2 * len(FACTORIES),
         "plugin import failures": 2 * len(IMPORT_FAILURES) + len(ENDS_THE_PROCESS) + 2,
-        "native chatter": 2,
+        "native chatter": 3,
     }
     assert all(counts.values()) and sum(counts.values()) >= 70, counts
     print(json.dumps(counts, indent=1))

@@ -197,6 +197,7 @@ def _progress(args: argparse.Namespace, total: int, done: int) -> ProgressBar | 
 def run_study(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return run_replay(args)
+    from rcmcal.cli.preflight import passed
     from rcmcal.io import atomic_write_text, print_json, to_json_text
     from rcmcal.study.fast_model import load_fast_model
     from rcmcal.study.report import write_report
@@ -209,6 +210,7 @@ def run_study(args: argparse.Namespace) -> int:
     config, setup = _config(args, args.model, fast)  # bad tolerances fail here
     segmenter = _segmenter(config)
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample
+    passed()  # held warnings print now, later ones at once
     try:
         meta, seeds = _start_store(args, store, config, setup)
         wall_s = _run_samples(args, store, executor, config, seeds, segmenter)

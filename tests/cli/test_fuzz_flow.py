@@ -332,8 +332,8 @@ def _camera_cases(frames: Path, inputs: Path) -> dict[str, list[str]]:
 
 
 CAMERA_CASES = list(_camera_cases(Path("f"), Path("i")))
-#: the cases of ``calibrate`` analyse the robot first (seconds): these two are in the fast part
-FAST_CAMERA_CASES = ("missing source", "size mismatch on one plane", "evaluate size mismatch")
+#: ``calibrate`` analyses the robot before it makes the cameras (seconds): these are the fast part
+FAST_CAMERA_CASES = ("size mismatch on one plane", "evaluate size mismatch")
 
 
 @pytest.mark.parametrize(

@@ -209,6 +209,7 @@ def _unwritable_cases() -> dict[str, list[str]]:
         "simulate -o": ["simulate", "eye5dof", "--plane", "xz", "-o", "{bad}/sim"],
         "study -o": ["study", "eye5dof", "--samples", "1", "-o", "{bad}/study"],
         "calibrate -o /proc": ["calibrate", "eye5dof", "-o", "/proc/rcmcal-arm.urdf"],
+        "camera-calibrate -o": ["camera-calibrate", "{frame}", "-o", "{bad}/cam.yaml"],
     }  # fmt: skip
 
 
@@ -231,11 +232,13 @@ def test_an_output_that_cannot_be_written_is_refused_before_work(cli, tmp_path, 
     out.mkdir()
     (out / "file").write_text("a file, not a folder")
     given = {"bad": str(out / "file"), "out": str(out), "frames": str(frames / "frame_%04d.png")}
+    given["frame"] = str(frames / "frame_0000.png")
     before = _snapshot(out)
     started = time.process_time()
     done = cli(*(a.format(**given) for a in argv))
     _refused(done, out, before, started)
     assert "calibrating" not in done.err and "maneuver" not in done.err  # no banner, no move
+    assert given["bad"] in done.err or "/proc" in done.err, done.err  # the output is named
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")

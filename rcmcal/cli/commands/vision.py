@@ -201,7 +201,10 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.vision.camera_files import save_camera_model
 
     if args.output:
+        from rcmcal.cli.preflight import check_writable
+
         check_outputs([args.output], args.images)
+        check_writable([("-o", args.output)])  # before the images are searched
     try:
         pattern = parse_pattern(args.pattern)
         cal = calibrate_camera(args.images, pattern=pattern, square_mm=args.square_mm)

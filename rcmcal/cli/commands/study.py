@@ -197,6 +197,7 @@ def _progress(args: argparse.Namespace, total: int, done: int) -> ProgressBar | 
 def run_study(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return run_replay(args)
+    from rcmcal.cli.preflight import passed
     from rcmcal.io import atomic_write_text, print_json, to_json_text
     from rcmcal.study.fast_model import load_fast_model
     from rcmcal.study.report import write_report
@@ -209,6 +210,7 @@ def run_study(args: argparse.Namespace) -> int:
     config, setup = _config(args, args.model, fast)  # bad tolerances fail here
     segmenter = _segmenter(config)
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample
+    passed()  # held warnings print now, later ones at once
     try:
         meta, seeds = _start_store(args, store, config, setup)
         wall_s = _run_samples(args, store, executor, config, seeds, segmenter)
@@ -253,6 +255,9 @@ def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
         )
     if args.resume and not store.exists():
         raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
+    from rcmcal.cli.preflight import check_writable
+
+    check_writable([("-o", args.output)])
     if args.scheduler:
         from rcmcal.study.executor import probe_scheduler
 
@@ -450,7 +455,9 @@ def _replay_settings_of_study(
     return tolerances, loop
 
 
-def _replay_settings_of_args(args: argparse.Namespace) -> tuple[list[ParameterTolerance], list[str]]:
+def _replay_settings_of_args(
+    args: argparse.Namespace,
+) -> tuple[list[ParameterTolerance], list[str]]:
     """The tolerances and ``calibrate`` loop flags of the command line (no study yet)."""
     from rcmcal.study.runner import build_protocol
     from rcmcal.study.tolerances import default_tolerances, load_tolerances

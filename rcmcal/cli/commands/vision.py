@@ -162,6 +162,7 @@ def _cli_message(exc: Exception) -> str:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    from rcmcal.cli.preflight import check_frame_size
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.vision.camera_files import load_camera_model
@@ -171,6 +172,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         return run_pose_evaluate(args)
     _check_frame_arguments(args)
     camera = load_camera_model(args.camera) if args.camera else None
+    check_frame_size(args.dir, camera, args.camera)  # before any frame is decoded
     segmenter = make_segmenter(args.segmenter)
     try:
         result = evaluate_folder(
@@ -242,7 +244,10 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.vision.camera_files import save_camera_model
 
     if args.output:
+        from rcmcal.cli.preflight import check_writable
+
         check_outputs([args.output], args.images)
+        check_writable([("-o", args.output)])  # before the images are searched
     try:
         board = _board(args)
         cal = calibrate_camera(args.images, board=board)

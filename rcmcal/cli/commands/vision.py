@@ -24,9 +24,14 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         "evaluate",
         help="measure the RCM of one recorded pivot maneuver from its camera frames",
         description="Measure the RCM distance from the tip and the radial deviation of one "
-        "pivot maneuver from its frames (every image file of DIR, in file-name order).",
+        "pivot maneuver from its frames (every image file of DIR, in file-name order, or the "
+        "image topic of a ROS 1 or ROS 2 bag, docs/ros.md).",
     )
-    ev.add_argument("dir", metavar="DIR", help="folder of frames (png, jpg, tif, bmp, ...)")
+    ev.add_argument(
+        "dir",
+        metavar="DIR|BAG",
+        help="folder of frames (png, jpg, tif, bmp, ...), or a bag (.bag, .mcap, ROS 2 folder)",
+    )
     scale = ev.add_mutually_exclusive_group(required=True)
     scale.add_argument(
         "--pixel-size-mm", type=positive, help="millimetres per pixel at the needle's plane"
@@ -63,8 +68,17 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         action="store_false",
         help="segment every full frame instead of following the needle's window (same result)",
     )
+    _bag_arguments(ev)
     ev.add_argument("--json", action="store_true", help="print one JSON document")
     ev.set_defaults(func=run_evaluate)
+
+
+def _bag_arguments(ev: argparse.ArgumentParser) -> None:
+    bag = ev.add_argument_group("a bag instead of a folder (the ros extra)")
+    bag.add_argument("--image-topic", help="sensor_msgs/Image or CompressedImage topic")
+    bag.add_argument("--camera-info-topic", help="CameraInfo topic: K and the distortion")
+    bag.add_argument("--start-s", type=float, help="from this many s after the first message")
+    bag.add_argument("--end-s", type=float, help="until this many s after the first message")
 
 
 def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
@@ -149,19 +163,30 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import evaluate_folder
 
+    from rcmcal.ros.bags import is_bag
+
     camera = load_camera_model(args.camera) if args.camera else None
     segmenter = make_segmenter(args.segmenter)
+    settings = {
+        "pixel_size_mm": args.pixel_size_mm,
+        "needle_length_mm": args.needle_length_mm,
+        "segmenter": segmenter,
+        "camera": camera,
+        "needle_diameter_mm": args.needle_diameter_mm,
+        "hub_diameter_mm": args.hub_diameter_mm,
+        "track": args.track,
+    }
+    bag = {"camera_info_topic": args.camera_info_topic, "start_s": args.start_s}
+    bag.update(end_s=args.end_s)
     try:
-        result = evaluate_folder(
-            args.dir,
-            pixel_size_mm=args.pixel_size_mm,
-            needle_length_mm=args.needle_length_mm,
-            segmenter=segmenter,
-            camera=camera,
-            needle_diameter_mm=args.needle_diameter_mm,
-            hub_diameter_mm=args.hub_diameter_mm,
-            track=args.track,
-        )
+        if is_bag(args.dir):
+            from rcmcal.ros.bag_evaluate import evaluate_bag
+
+            result = evaluate_bag(args.dir, args.image_topic, **settings, **bag)
+        elif args.image_topic or any(v is not None for v in bag.values()):
+            raise RcmcalError(f"{args.dir} is not a bag: --image-topic and the like need one")
+        else:
+            result = evaluate_folder(args.dir, **settings)
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None
     result["segmenter"] = args.segmenter

@@ -21,3 +21,31 @@ def maneuver_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     argv += ["--height", str(HEIGHT), "--pixel-size-mm", str(PIXEL_SIZE_MM), "-o", str(out)]
     assert main(argv) == 0
     return out
+
+
+#: The builtin ROS drivers' entry points (pyproject.toml), for a checkout installed before them.
+ENTRY_POINTS = {"ros-robot": "rcmcal_builtin.ros_robot", "ros-camera": "rcmcal_builtin.ros_camera"}
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ros_entry_points(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Make the ``ros`` drivers' entry points visible when the installed metadata predates
+    them (an editable install is not re-run for each checkout); nothing when it has them."""
+    import importlib.metadata
+    import sys
+
+    from rcmcal.plugin.manager import default_registry
+
+    known = {ep.name for ep in importlib.metadata.entry_points(group="rcmcal")}
+    missing = {name: module for name, module in ENTRY_POINTS.items() if name not in known}
+    if not missing:
+        return
+    root = tmp_path_factory.mktemp("entry_points")
+    info = root / "rcmcal_ros_drivers-0.0.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: rcmcal-ros-drivers\nVersion: 0.0.0\n")
+    lines = "".join(f"{name} = {module}\n" for name, module in missing.items())
+    (info / "entry_points.txt").write_text(f"[rcmcal]\n{lines}")
+    sys.path.insert(0, str(root))
+    importlib.invalidate_caches()
+    default_registry.cache_clear()

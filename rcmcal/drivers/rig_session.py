@@ -167,6 +167,8 @@ class RigMeasurement(MeasurementSource):
             raise
         try:
             if not feed.delivered:
+                self._stop_robot()
+                _raise_camera_error(feed)  # the camera's own reason, when it gave one
                 raise RcmcalError(f"the camera of plane {plane} delivered no frames")
             evaluation = feed.result()
         except KeyboardInterrupt:  # grabbed in full, not yet measured: keep them too
@@ -207,6 +209,16 @@ class RigMeasurement(MeasurementSource):
     def truth(self) -> RobotModel | None:
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""
         return getattr(self.robot_driver, "physical", None)
+
+
+def _raise_camera_error(feed: FrameFeed) -> None:
+    """Raise the error that ended a feed without frames (a camera's), if any."""
+    from rcmcal.vision.frames import VisionInputError
+
+    try:
+        feed.result()
+    except VisionInputError:  # no frames and no error of the camera's: "no frames to evaluate"
+        return
 
 
 @dataclass(frozen=True)

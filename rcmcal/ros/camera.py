@@ -4,8 +4,9 @@ rosbridge, one camera per plane.
 ``topic`` (default ``/cam_{plane}/image_raw``, ``{plane}`` the plane's name) is subscribed
 from :meth:`RosCamera.start` to :meth:`RosCamera.stop`; a topic ending in ``/compressed`` is a
 ``CompressedImage``. Each message becomes a :class:`~rcmcal.drivers.frames.Frame` with its
-header stamp as the camera time; ``stop()`` keeps what arrives for ``settle_s`` more (frames
-still on the way), then ends. ``camera_info_topic`` (default: ``camera_info`` beside the image
+header stamp as the camera time; ``stop()`` waits for the frames still on the way: it ends
+the capture once none has arrived for ``settle_s`` (a camera that publishes all the time: after
+``timeout_s``, its last frames at the maneuver's final pose). ``camera_info_topic`` (default: ``camera_info`` beside the image
 topic; empty: none) gives K and the distortion when the plane has no camera file, with
 ``pixel_size_mm`` the scale (a ``CameraInfo`` has no plane pose); without it,
 ``pixel_size_mm`` alone scales the pixels. A frame that does not decode (an unknown encoding),
@@ -46,7 +47,8 @@ OPTIONS = (
     ),
     DriverOption("timeout_s", "float", 5.0, "s", "longest wait to connect and for a frame", minimum=0.1),
     DriverOption(
-        "settle_s", "float", 0.2, "s", "frames still accepted after the motion", minimum=0.0
+        "settle_s", "float", 0.5, "s", "the capture ends after this long without a frame",
+        minimum=0.0,
     ),
 )
 
@@ -70,7 +72,7 @@ class RosCamera:
         camera_info_topic: str = "auto",
         pixel_size_mm: float | None = None,
         timeout_s: float = 5.0,
-        settle_s: float = 0.2,
+        settle_s: float = 0.5,
     ) -> None:
         self.plane = plane
         self.topic = topic.replace("{plane}", plane)
@@ -168,10 +170,13 @@ class RosCamera:
         return self._queue.frames()
 
     def stop(self) -> None:
-        """End the capture once the frames on the way have arrived (``settle_s``)."""
-        deadline = time.monotonic() + self.settle_s
-        while time.monotonic() < deadline and not self.bridge.lost.is_set():
-            time.sleep(min(0.02, self.settle_s))
+        """End the capture once the frames on the way have arrived: when none has come for
+        ``settle_s`` (at most ``timeout_s`` after the motion)."""
+        deadline = time.monotonic() + self.timeout_s
+        while not self.bridge.lost.is_set() and time.monotonic() < deadline:
+            if time.monotonic() - self._last_arrival >= self.settle_s:
+                break
+            time.sleep(0.01)
         if self._count == 0 and self._subscriber is not None:
             self._fail(
                 CameraDeviceError(

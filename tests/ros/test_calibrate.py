@@ -34,10 +34,21 @@ def _server(setup, faults=()):
     return LoopbackRosbridge(setup, physical, settings, faults=faults)
 
 
-def _ros_args(url: str, *extra: str) -> list[str]:
+def _ros_args(url: str, *extra: str, timeout_s: float = 3) -> list[str]:
+    """The ros drivers on ``url`` (the loopback renders slower than real time on a loaded
+    machine: a long ``timeout_s`` gives its goals time)."""
     return ["--robot-driver", "ros", "--robot-option", f"url={url}", "--robot-option",
-            "timeout_s=3", "--camera-driver", "ros", "--camera-option", f"url={url}",
-            "--camera-option", f"pixel_size_mm={PIXEL_SIZE_MM}", *extra]
+            f"timeout_s={timeout_s}", "--camera-driver", "ros", "--camera-option", f"url={url}",
+            "--camera-option", f"pixel_size_mm={PIXEL_SIZE_MM}", "--camera-option",
+            f"timeout_s={timeout_s}", *extra]
+
+
+def protocol_setup(protocol_file: Path):
+    """The robot as ``calibrate --protocol`` resolves it (its instrument parameters in the
+    protocol's order, which ``random_assembly`` draws in)."""
+    from rcmcal.cli.commands.calibrate import _load_protocol_and_setup
+
+    return _load_protocol_and_setup("eye5dof", str(protocol_file), None)[1]
 
 
 def true_final(setup, protocol_file: Path, physical, urdf: Path) -> dict:
@@ -50,20 +61,21 @@ def true_final(setup, protocol_file: Path, physical, urdf: Path) -> dict:
 
 
 @pytest.mark.slow
-def test_the_loopback_calibration_converges_like_sim(cli, tmp_path, eye5dof, protocol_file):
+def test_the_loopback_calibration_converges_like_sim(cli, tmp_path, protocol_file):
     small = ["--width", WIDTH, "--height", HEIGHT, "--pixel-size-mm", PIXEL_SIZE_MM]
     sim = cli("calibrate", "eye5dof", "--protocol", protocol_file, "--seed", SEED, *small,
               "-o", tmp_path / "sim.urdf", "--json")
     assert sim.code == 0, sim.err
     sim_doc = json.loads(sim.out)
     out = tmp_path / "ros.urdf"
-    with _server(eye5dof) as server:
-        ros = cli("calibrate", "eye5dof", "--protocol", protocol_file, *_ros_args(server.url),
+    setup = protocol_setup(protocol_file)  # the assembly sim draws from the protocol's robot
+    with _server(setup) as server:
+        ros = cli("calibrate", "eye5dof", "--protocol", protocol_file, *_ros_args(server.url, timeout_s=120),
                   "-o", out, "--json")
     assert ros.code == 0, ros.err
     doc = json.loads(ros.out)
     assert doc["converged"] and doc["maneuvers"] == sim_doc["maneuvers"]
-    truth = true_final(eye5dof, protocol_file, server.scene.robot.model, out)
+    truth = true_final(setup, protocol_file, server.scene.robot.model, out)
     for plane, true in sim_doc["simulation"]["true_final"].items():
         assert abs(truth[plane]["position_error_mm"] - true["position_error_mm"]) < 0.005, plane
         assert abs(truth[plane]["deviation_deg"] - true["deviation_deg"]) < 0.005, plane

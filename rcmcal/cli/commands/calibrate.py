@@ -22,7 +22,7 @@ from rcmcal.io import atomic_write_text, check_outputs, print_json
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
     from rcmcal.analysis.analyzer import Tolerance
     from rcmcal.analysis.protocol import Protocol
-    from rcmcal.calibration.loop import LoopSettings
+    from rcmcal.calibration.loop import CalibrationResult, LoopSettings, Progress
     from rcmcal.calibration.plan import CalibrationPlan
     from rcmcal.drivers.rig import Rig
     from rcmcal.drivers.rig_session import RigMeasurement
@@ -82,6 +82,12 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
         f"CALIBRATED.urdf{INTERRUPTED_SUFFIX} beside -o; without either they are not kept)",
     )
     cal.add_argument("--report", metavar="REPORT.html", help="write a self-contained HTML report")
+    cal.add_argument(
+        "--log",
+        metavar="SESSION.mcap",
+        help="record the run as ROS 2 messages (frames, joint states, estimates, updates), "
+        "written even when the run fails (docs/ros.md; the ros extra)",
+    )
     cal.add_argument("--json", action="store_true", help="print one JSON document")
     cal.set_defaults(func=run_calibrate)
 
@@ -240,7 +246,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.cli.commands import calibrate_output as output
 
     check_outputs(
-        [args.output, args.report], _inputs(args.protocol, args.urdf, args.robot, args.rig)
+        [args.output, args.report, args.log],
+        _inputs(args.protocol, args.urdf, args.robot, args.rig),
     )
     if args.keep_frames:
         output.check_keep_folder(Path(args.keep_frames))
@@ -250,7 +257,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     rig = plan.source
     try:
         with rig:  # every camera opens before anything moves
-            result = plan.run(_silent if args.json else _progress)
+            result = _run(plan, args.log, _silent if args.json else _progress)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
@@ -267,6 +274,15 @@ def run_calibrate(args: argparse.Namespace) -> int:
     else:
         output.print_calibration(document)
     return 0 if result.converged else 1
+
+
+def _run(plan: CalibrationPlan[RigMeasurement], log: str | None, progress: Progress) -> CalibrationResult:
+    """The loop, with ``--log``'s session log around it when given."""
+    if log:
+        from rcmcal.ros.session_log import run_logged
+
+        return run_logged(plan, log, progress)
+    return plan.run(progress)
 
 
 def _progress(text: str) -> None:

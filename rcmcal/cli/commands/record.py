@@ -28,7 +28,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="a driver option (repeatable), e.g. serial=40012345 or source=video.mp4",
     )
     parser.add_argument("--frames", type=argtypes.count, required=True, help="frames to grab")
-    parser.add_argument("-o", "--output", metavar="DIR", required=True, help="new or empty folder")
+    parser.add_argument(
+        "-o", "--output", metavar="DIR|FILE.mcap", required=True, help="new or empty folder"
+    )
+    parser.add_argument(
+        "--format",
+        choices=("folder", "mcap"),
+        default="folder",
+        help="folder: PNG files and frames.json; mcap: a ROS 2 bag file (the ros extra)",
+    )
+    parser.add_argument("--topic", default="/rcmcal/image_raw", help="--format mcap: image topic")
     parser.add_argument("--json", action="store_true", help="print frames.json's content")
     parser.set_defaults(func=run_record)
 
@@ -53,7 +62,14 @@ def run_record(args: argparse.Namespace) -> int:
         if not args.json and sys.stderr.isatty():
             print(f"\rrecording {done}/{total}", end="" if done < total else "\n", file=sys.stderr)
 
-    document = record(
+    write = record
+    if args.format == "mcap":
+        from functools import partial
+
+        from rcmcal.ros.recording import record_bag
+
+        write = partial(record_bag, topic=args.topic)
+    document = write(
         camera,
         args.frames,
         args.output,
@@ -66,5 +82,6 @@ def run_record(args: argparse.Namespace) -> int:
     if args.json:
         print_json(document)
     else:
-        print(f"wrote {len(document['frames'])} frames to {args.output} (frames.json)")
+        where = "frames.json" if args.format == "folder" else f"topic {args.topic}"
+        print(f"wrote {len(document['frames'])} frames to {args.output} ({where})")
     return 0

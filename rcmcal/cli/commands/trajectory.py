@@ -38,7 +38,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="MoveIt-style joint_limits.yaml: the times are slowed to fit its acceleration "
         "(rad/s^2, m/s^2) and velocity limits too",
     )
-    parser.add_argument("-o", "--output", help="CSV file (default: stdout)")
+    parser.add_argument("-o", "--output", help="CSV file (default: stdout), or the bag")
+    parser.add_argument(
+        "--format",
+        choices=("csv", "mcap", "bag"),
+        default="csv",
+        help="csv; mcap: ROS 2, bag: ROS 1, one trajectory_msgs/JointTrajectory (the ros extra)",
+    )
+    parser.add_argument(
+        "--topic",
+        default="/joint_trajectory_controller/joint_trajectory",
+        help="--format mcap|bag: the trajectory's topic",
+    )
     parser.set_defaults(func=run)
 
 
@@ -74,6 +85,16 @@ def run(args: argparse.Namespace) -> int:
             f"joint {maneuver.limiting_joint!r} stays within its {maneuver.limited_by} limit",
             stacklevel=1,
         )
+    if args.format != "csv":
+        from rcmcal.errors import RcmcalError
+        from rcmcal.ros.recording import write_trajectory
+
+        if not args.output:
+            raise RcmcalError(f"--format {args.format} writes a bag: give -o FILE")
+        write_trajectory(args.output, args.format, maneuver.joint_names, maneuver.times_s,
+                         maneuver.q, args.topic)
+        print(f"wrote {len(maneuver.q)} samples of plane {spec.name} to {args.output}", file=sys.stderr)
+        return 0
     text = maneuver_csv(maneuver)
     if args.output:
         atomic_write_text(args.output, text)

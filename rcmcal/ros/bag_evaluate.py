@@ -77,7 +77,9 @@ def bag_camera_model(bag: Bag, topic: str, pixel_size_mm: float | None) -> Camer
     if bag.topics.get(topic) != CAMERA_INFO:
         raise BagError(f"bag {bag.path}: --camera-info-topic {topic} holds no CameraInfo")
     for message in bag.messages([topic]):
-        return camera_model_from_info(message.msg, f"bag {bag.path.name} topic {topic}", pixel_size_mm)
+        return camera_model_from_info(
+            message.msg, f"bag {bag.path.name} topic {topic}", pixel_size_mm
+        )
     raise BagError(f"bag {bag.path}: topic {topic} holds no message")
 
 
@@ -95,7 +97,9 @@ def joint_states(bag: Bag, start_s: float | None, end_s: float | None) -> dict[s
         )
         entry["messages"] += 1
         stamp = stamp_s(content.get("header"))
-        entry["first_stamp_s"] = entry["first_stamp_s"] if entry["first_stamp_s"] is not None else stamp
+        entry["first_stamp_s"] = (
+            entry["first_stamp_s"] if entry["first_stamp_s"] is not None else stamp
+        )
         entry["last_stamp_s"] = stamp
         for name, value in zip(names, positions):
             if name not in entry["range"]:
@@ -130,9 +134,7 @@ def evaluate_bag(
         topic = image_topic_of(bag, image_topic)
         if camera is None and camera_info_topic:
             camera = bag_camera_model(bag, camera_info_topic, pixel_size_mm)
-        evaluator = FrameEvaluator(
-            pixel_size_mm, needle_length_mm, segmenter, camera, **settings
-        )
+        evaluator = FrameEvaluator(pixel_size_mm, needle_length_mm, segmenter, camera, **settings)
         stamps: list[float | None] = []
         try:
             for stamp, image in bag_frames(bag, topic, start_s, end_s):

@@ -76,7 +76,11 @@ class Bag:
     def _target(self) -> tuple[str, Path]:
         """(``any`` or ``mcap``, the path to open)."""
         p = self.path
-        if p.is_file() and p.suffix.lower() in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
+        if (
+            p.is_file()
+            and p.suffix.lower() in (".db3", ".mcap")
+            and (p.parent / "metadata.yaml").is_file()
+        ):
             return "any", p.parent
         if p.is_file() and p.suffix.lower() == ".mcap":
             return "mcap", p

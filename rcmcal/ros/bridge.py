@@ -96,7 +96,9 @@ def _no_reconnect(ros: Any) -> None:
         factory._stop = True
 
 
-def guarded(callback: Callable[..., None], failed: Callable[[BaseException], None]) -> Callable[..., None]:
+def guarded(
+    callback: Callable[..., None], failed: Callable[[BaseException], None]
+) -> Callable[..., None]:
     """``callback`` for roslibpy's thread: an exception goes to ``failed``, not to roslibpy's
     log (where it would be lost)."""
 

@@ -45,9 +45,15 @@ OPTIONS = (
     DriverOption(
         "pixel_size_mm", "float", None, "mm", "mm per pixel at the plane", minimum=1e-6, maximum=1e3
     ),
-    DriverOption("timeout_s", "float", 5.0, "s", "longest wait to connect and for a frame", minimum=0.1),
     DriverOption(
-        "settle_s", "float", 0.5, "s", "the capture ends after this long without a frame",
+        "timeout_s", "float", 5.0, "s", "longest wait to connect and for a frame", minimum=0.1
+    ),
+    DriverOption(
+        "settle_s",
+        "float",
+        0.5,
+        "s",
+        "the capture ends after this long without a frame",
         minimum=0.0,
     ),
 )

@@ -41,9 +41,7 @@ def _roi_used(msg: Any) -> bool:
     return any(int(_field(roi, key) or 0) for key in ("x_offset", "y_offset", "height", "width"))
 
 
-def camera_model_from_info(
-    msg: Any, where: str, pixel_size_mm: float | None = None
-) -> CameraModel:
+def camera_model_from_info(msg: Any, where: str, pixel_size_mm: float | None = None) -> CameraModel:
     """The camera of a ``CameraInfo`` (``where``: its topic, for messages); ``pixel_size_mm``
     is the scale at the needle's plane (the message has no plane pose).
 

@@ -21,7 +21,12 @@ from rcmcal.errors import RcmcalError
 #: Encodings of one channel, and their sample type.
 _MONO = {"mono8": np.uint8, "8uc1": np.uint8, "mono16": np.uint16, "16uc1": np.uint16}
 #: Colour encodings of 8-bit samples: channels, and the OpenCV conversion to BGR (None: as is).
-_COLOUR = {"bgr8": (3, None), "rgb8": (3, "RGB2BGR"), "bgra8": (4, "BGRA2BGR"), "rgba8": (4, "RGBA2BGR")}
+_COLOUR = {
+    "bgr8": (3, None),
+    "rgb8": (3, "RGB2BGR"),
+    "bgra8": (4, "BGRA2BGR"),
+    "rgba8": (4, "RGBA2BGR"),
+}
 #: ROS Bayer patterns -> OpenCV's names for them (OpenCV counts from the second row).
 _BAYER = {
     "bayer_rggb8": "BayerBG2BGR",
@@ -56,8 +61,7 @@ def decode_image(fields: Mapping[str, Any], where: str) -> np.ndarray:
     key = encoding.lower()
     if key not in ENCODINGS:
         raise RosMessageError(
-            f"{where}: image encoding {encoding!r} is not one rcmcal reads "
-            f"({', '.join(ENCODINGS)})"
+            f"{where}: image encoding {encoding!r} is not one rcmcal reads ({', '.join(ENCODINGS)})"
         )
     if not (0 < height and 0 < width and height * width <= MAX_PIXELS):
         raise RosMessageError(f"{where}: image of {width} x {height} px is empty or too large")
@@ -127,7 +131,9 @@ def png_bytes(image: np.ndarray) -> bytes:
     """A frame as PNG (lossless; the session log's ``CompressedImage``)."""
     import cv2
 
-    ok, encoded = cv2.imencode(".png", np.ascontiguousarray(image), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    ok, encoded = cv2.imencode(
+        ".png", np.ascontiguousarray(image), [cv2.IMWRITE_PNG_COMPRESSION, 1]
+    )
     if not ok:
         raise RosMessageError(f"a frame of shape {image.shape} does not encode as PNG")
     return encoded.tobytes()

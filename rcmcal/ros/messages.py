@@ -40,10 +40,14 @@ def image(typestore: Any, frame: np.ndarray, stamp_s: float, frame_id: str = "")
     """A frame as a lossless ``sensor_msgs/Image`` (mono8, mono16 or bgr8)."""
     from rcmcal.ros.images import image_fields
 
-    return IMAGE, typestore.types[IMAGE](header=header(typestore, stamp_s, frame_id), **image_fields(frame))
+    return IMAGE, typestore.types[IMAGE](
+        header=header(typestore, stamp_s, frame_id), **image_fields(frame)
+    )
 
 
-def png_image(typestore: Any, frame: np.ndarray, stamp_s: float, frame_id: str = "") -> tuple[str, Any]:
+def png_image(
+    typestore: Any, frame: np.ndarray, stamp_s: float, frame_id: str = ""
+) -> tuple[str, Any]:
     """A frame as a PNG ``sensor_msgs/CompressedImage`` (lossless)."""
     from rcmcal.ros.images import png_bytes
 
@@ -111,4 +115,6 @@ def vector(typestore: Any, xyz: Sequence[float], stamp_s: float, frame_id: str) 
     """A ``geometry_msgs/Vector3Stamped``."""
     x, y, z = (float(v) for v in xyz)
     value = typestore.types["geometry_msgs/msg/Vector3"](x=x, y=y, z=z)
-    return VECTOR, typestore.types[VECTOR](header=header(typestore, stamp_s, frame_id), vector=value)
+    return VECTOR, typestore.types[VECTOR](
+        header=header(typestore, stamp_s, frame_id), vector=value
+    )

@@ -44,7 +44,9 @@ def record_bag(
             try:
                 for frame in camera.frames():
                     stamp = frame.camera_time_s if frame.camera_time_s is not None else time.time()
-                    writer.write(topic, *messages.image(writer.typestore, frame.image, stamp), time.time_ns())
+                    writer.write(
+                        topic, *messages.image(writer.typestore, frame.image, stamp), time.time_ns()
+                    )
                     rows.append({**frame.metadata(), "index": len(rows), "stamp_s": stamp})
                     if progress:
                         progress(len(rows), frames)

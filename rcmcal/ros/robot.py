@@ -79,7 +79,9 @@ def parse_joint_map(text: str | None, joints: Sequence[str]) -> dict[str, str]:
             continue
         urdf, sep, controller = (part.strip() for part in item.partition("="))
         if not sep or not urdf or not controller:
-            raise RcmcalError(f"robot driver 'ros' option joint_map: {item!r} is not URDF=CONTROLLER")
+            raise RcmcalError(
+                f"robot driver 'ros' option joint_map: {item!r} is not URDF=CONTROLLER"
+            )
         if urdf not in mapping:
             raise RcmcalError(
                 f"robot driver 'ros' option joint_map: the robot has no movable joint {urdf!r} "
@@ -98,8 +100,13 @@ def trajectory_message(names: Sequence[str], times_s: np.ndarray, q: np.ndarray)
     for t, row in zip(times, np.asarray(q, float)):
         sec, nanosec = divmod(round(float(t) * 1e9), 10**9)
         points.append(
-            {"positions": [float(v) for v in row], "velocities": [], "accelerations": [],
-             "effort": [], "time_from_start": {"sec": int(sec), "nanosec": int(nanosec)}}
+            {
+                "positions": [float(v) for v in row],
+                "velocities": [],
+                "accelerations": [],
+                "effort": [],
+                "time_from_start": {"sec": int(sec), "nanosec": int(nanosec)},
+            }
         )
     return {"joint_names": list(names), "points": points}
 
@@ -147,7 +154,9 @@ class RosRobot:
 
     # -- one maneuver -----------------------------------------------------------------------
 
-    def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> np.ndarray | None:
+    def execute(
+        self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray
+    ) -> np.ndarray | None:
         """Check, send and wait for one trajectory; the joint states reached (rad or m)."""
         times_s, q = np.asarray(times_s, float), np.asarray(q, float)
         check_trajectory(self.setup.model, joint_names, q, times_s, self.limits)
@@ -223,7 +232,9 @@ class RosRobot:
         detail = ", ".join(x for x in (named, reason) if x) or "no reason given"
         raise ManeuverError(f"{where}: goal {STATUS.get(code, code)} ({detail})")
 
-    def _publish(self, message: dict, names: Sequence[str], last: np.ndarray, duration: float) -> None:
+    def _publish(
+        self, message: dict, names: Sequence[str], last: np.ndarray, duration: float
+    ) -> None:
         import roslibpy
 
         ros = self.bridge.connect()
@@ -237,7 +248,9 @@ class RosRobot:
         while True:
             self.bridge.wait(threading.Event(), 0.02, f"the motion on topic {self.topic}")
             arrived = [m for _, m in self.states.since(mark)[-1:]]
-            at_end = arrived and all(abs(arrived[0].get(n, np.inf) - v) < ARRIVED for n, v in zip(names, last))
+            at_end = arrived and all(
+                abs(arrived[0].get(n, np.inf) - v) < ARRIVED for n, v in zip(names, last)
+            )
             if at_end and time.monotonic() - started >= duration:
                 return
             if time.monotonic() >= deadline:

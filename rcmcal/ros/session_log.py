@@ -92,14 +92,18 @@ class LoggedRobot:
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> Any:
         store, start = self._log.store, time.time()
         times = np.asarray(times_s, float) - float(times_s[0])
-        self._log.write("/rcmcal/trajectory", messages.joint_trajectory(store, joint_names, times, q, start))
+        self._log.write(
+            "/rcmcal/trajectory", messages.joint_trajectory(store, joint_names, times, q, start)
+        )
         for t, row in zip(times, np.asarray(q, float)):
             built = messages.joint_state(store, joint_names, row, start + t)
             self._log.write("/rcmcal/joint_states/commanded", built)
         reached = self._inner.execute(joint_names, times_s, q)
         if reached is not None:
             for t, row in zip(times, np.asarray(reached, float)):
-                self._log.write("/joint_states", messages.joint_state(store, joint_names, row, start + t))
+                self._log.write(
+                    "/joint_states", messages.joint_state(store, joint_names, row, start + t)
+                )
         return reached
 
 
@@ -153,9 +157,18 @@ class LoggedSource(MeasurementSource):
         details = dict(reading.details)
         stamps = [float(t) for t in details.get("timestamps_s", [])]
         self._observations(plane, details.get("observations") or {}, stamps)
-        estimate = {key: value for key, value in details.items() if key not in ("observations", "timestamps_s")}
-        estimate.update(plane=plane, maneuver=number, image_topic=image_topic(plane),
-                        rcm_to_tip_mm=reading.rcm_to_tip_mm, deviation_deg=reading.deviation_deg)
+        estimate = {
+            key: value
+            for key, value in details.items()
+            if key not in ("observations", "timestamps_s")
+        }
+        estimate.update(
+            plane=plane,
+            maneuver=number,
+            image_topic=image_topic(plane),
+            rcm_to_tip_mm=reading.rcm_to_tip_mm,
+            deviation_deg=reading.deviation_deg,
+        )
         if window:
             estimate["start_s"] = self.log.since_start_s(window[0])
             estimate["end_s"] = self.log.since_start_s(window[-1] + 1)
@@ -172,7 +185,9 @@ class LoggedSource(MeasurementSource):
             xyz = [shoulder[0] * 1e-3, shoulder[1] * 1e-3, 0.0]
             self.log.write(f"/rcmcal/{plane}/shoulder", messages.point(store, xyz, stamp, frame_id))
             vector = [direction[0], direction[1], 0.0]
-            self.log.write(f"/rcmcal/{plane}/needle_direction", messages.vector(store, vector, stamp, frame_id))
+            self.log.write(
+                f"/rcmcal/{plane}/needle_direction", messages.vector(store, vector, stamp, frame_id)
+            )
 
 
 def attach(log: SessionLog, rig: RigMeasurement) -> LoggedSource:
@@ -208,12 +223,23 @@ def run_logged(
         log.close()
 
 
-def _finish(log: SessionLog, plan: CalibrationPlan[RigMeasurement], result: CalibrationResult) -> None:
+def _finish(
+    log: SessionLog, plan: CalibrationPlan[RigMeasurement], result: CalibrationResult
+) -> None:
     """Each update and the final parameters (mm or degrees, as the report shows them)."""
     from rcmcal.calibration.loop import parameter_table
 
     for number, iteration in enumerate(result.iterations, 1):
         log.text("/rcmcal/updates", {"iteration": number, **iteration})
-    parameters = parameter_table(plan.setup, result.software, list(plan.protocol.instrument_parameters))
-    log.text("/rcmcal/parameters", {"converged": result.converged, "stop_reason": result.stop_reason,
-                                    "maneuvers": result.maneuvers, "parameters": parameters})
+    parameters = parameter_table(
+        plan.setup, result.software, list(plan.protocol.instrument_parameters)
+    )
+    log.text(
+        "/rcmcal/parameters",
+        {
+            "converged": result.converged,
+            "stop_reason": result.stop_reason,
+            "maneuvers": result.maneuvers,
+            "parameters": parameters,
+        },
+    )

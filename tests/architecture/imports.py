@@ -18,6 +18,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("rcmcal.tracking",),
     ("rcmcal.calibration",),
     ("rcmcal.drivers",),
+    ("rcmcal.ros",),
     ("rcmcal.sim",),
     ("rcmcal.report",),
     ("rcmcal.unet",),

@@ -43,7 +43,9 @@ def ros_entry_points(tmp_path_factory: pytest.TempPathFactory) -> None:
     root = tmp_path_factory.mktemp("entry_points")
     info = root / "rcmcal_ros_drivers-0.0.0.dist-info"
     info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: rcmcal-ros-drivers\nVersion: 0.0.0\n")
+    (info / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: rcmcal-ros-drivers\nVersion: 0.0.0\n"
+    )
     lines = "".join(f"{name} = {module}\n" for name, module in missing.items())
     (info / "entry_points.txt").write_text(f"[rcmcal]\n{lines}")
     sys.path.insert(0, str(root))

@@ -115,7 +115,9 @@ class LoopbackRosbridge:
         if op == "subscribe":
             self._subs.setdefault(topic, set()).add(ws)
             if topic.endswith("/camera_info"):
-                await self._send(ws, {"op": "publish", "topic": topic, "msg": self._camera_info(topic)})
+                await self._send(
+                    ws, {"op": "publish", "topic": topic, "msg": self._camera_info(topic)}
+                )
             elif topic == "/joint_states":
                 await self._send(ws, self._joint_state_message(self.state, time.time()))
         elif op == "unsubscribe":
@@ -144,8 +146,14 @@ class LoopbackRosbridge:
 
     async def _result(self, ws: Any, goal: str | None, status: int, values: Any, ok: bool) -> None:
         if ws is not None:
-            message = {"op": "action_result", "id": goal, "action": ACTION, "values": values,
-                       "status": status, "result": ok}
+            message = {
+                "op": "action_result",
+                "id": goal,
+                "action": ACTION,
+                "values": values,
+                "status": status,
+                "result": ok,
+            }
             await self._send(ws, message)
 
     # -- the controller ---------------------------------------------------------------------
@@ -157,7 +165,9 @@ class LoopbackRosbridge:
         order = [names.index(n) for n in self.controller_joints]
         points = trajectory["points"]
         q = np.array([[p["positions"][i] for i in order] for p in points], float)
-        t = np.array([p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in points])
+        t = np.array(
+            [p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in points]
+        )
         return t, q
 
     async def _execute(self, trajectory: Mapping[str, Any], ws: Any, goal: str | None) -> None:
@@ -176,7 +186,9 @@ class LoopbackRosbridge:
         start = time.time()
         for k in range(len(q)):
             if goal in self._cancel:
-                await self._result(ws, goal, 5, {"error_code": 0, "error_string": "canceled"}, False)
+                await self._result(
+                    ws, goal, 5, {"error_code": 0, "error_string": "canceled"}, False
+                )
                 return
             if k == len(q) // 2 and "disconnect" in self.faults:
                 for client in list(self._clients):
@@ -204,26 +216,44 @@ class LoopbackRosbridge:
         names, positions = list(self.controller_joints), [float(v) for v in q]
         if "missing_joint" in self.faults:
             names, positions = names[:-1], positions[:-1]
-        msg = {"header": _header(stamp, ""), "name": names, "position": positions,
-               "velocity": [], "effort": []}
+        msg = {
+            "header": _header(stamp, ""),
+            "name": names,
+            "position": positions,
+            "velocity": [],
+            "effort": [],
+        }
         return {"op": "publish", "topic": "/joint_states", "msg": msg}
 
     def _image(self, image: np.ndarray, stamp: float, plane: str) -> dict:
         encoding = "yuv422" if "encoding" in self.faults else "mono8"
         h, w = image.shape
-        return {"header": _header(stamp, f"cam_{plane}"), "height": h, "width": w,
-                "encoding": encoding, "is_bigendian": 0, "step": w,
-                "data": base64.b64encode(np.ascontiguousarray(image).tobytes()).decode("ascii")}
+        return {
+            "header": _header(stamp, f"cam_{plane}"),
+            "height": h,
+            "width": w,
+            "encoding": encoding,
+            "is_bigendian": 0,
+            "step": w,
+            "data": base64.b64encode(np.ascontiguousarray(image).tobytes()).decode("ascii"),
+        }
 
     def _camera_info(self, topic: str) -> dict:
         plane = topic.split("/")[1].removeprefix("cam_")
         model = self.scene.camera_model(plane)
-        return {"header": _header(time.time(), f"cam_{plane}"), "height": model.height,
-                "width": model.width, "distortion_model": "plumb_bob",
-                "d": [float(v) for v in model.dist], "k": [float(v) for v in model.K.ravel()],
-                "r": [1.0, 0, 0, 0, 1, 0, 0, 0, 1], "p": [0.0] * 12, "binning_x": 0,
-                "binning_y": 0, "roi": {"x_offset": 0, "y_offset": 0, "height": 0, "width": 0,
-                                        "do_rectify": False}}
+        return {
+            "header": _header(time.time(), f"cam_{plane}"),
+            "height": model.height,
+            "width": model.width,
+            "distortion_model": "plumb_bob",
+            "d": [float(v) for v in model.dist],
+            "k": [float(v) for v in model.K.ravel()],
+            "r": [1.0, 0, 0, 0, 1, 0, 0, 0, 1],
+            "p": [0.0] * 12,
+            "binning_x": 0,
+            "binning_y": 0,
+            "roi": {"x_offset": 0, "y_offset": 0, "height": 0, "width": 0, "do_rectify": False},
+        }
 
 
 def _header(stamp: float, frame_id: str) -> dict:

@@ -63,13 +63,25 @@ def write_mcap_ros2(path: Path, frames: list[np.ndarray], compressed: bool = Fal
                 msg = {"header": header, "format": "png", "data": data}
             else:
                 h, w = image.shape[:2]
-                msg = {"header": header, "height": h, "width": w, "encoding": "mono8",
-                       "is_bigendian": 0, "step": w, "data": image.tobytes()}
+                msg = {
+                    "header": header,
+                    "height": h,
+                    "width": w,
+                    "encoding": "mono8",
+                    "is_bigendian": 0,
+                    "step": w,
+                    "data": image.tobytes(),
+                }
             time = START_NS + k * PERIOD_NS
             topic = TOPIC.replace("image_raw", "image_raw/compressed") if compressed else TOPIC
             writer.write_message(topic, schema, msg, log_time=time, publish_time=time)
-            state = {"header": header, "name": ["j1", "j2"], "position": [0.01 * k, -0.5],
-                     "velocity": [], "effort": []}
+            state = {
+                "header": header,
+                "name": ["j1", "j2"],
+                "position": [0.01 * k, -0.5],
+                "velocity": [],
+                "effort": [],
+            }
             writer.write_message("/joint_states", joints, state, log_time=time, publish_time=time)
         writer.finish()
 
@@ -95,10 +107,20 @@ def write_rosbags(path: Path, frames: list[np.ndarray], ros1: bool) -> None:
             extra = {"seq": k} if ros1 else {}
             header = Header(stamp=Time(**_stamp(k)), frame_id="cam_xz", **extra)
             h, w = image.shape[:2]
-            msg = Image(header=header, height=h, width=w, encoding="mono8", is_bigendian=0,
-                        step=w, data=np.frombuffer(image.tobytes(), np.uint8))
-            raw = store.serialize_ros1(msg, Image.__msgtype__) if ros1 else store.serialize_cdr(
-                msg, Image.__msgtype__)
+            msg = Image(
+                header=header,
+                height=h,
+                width=w,
+                encoding="mono8",
+                is_bigendian=0,
+                step=w,
+                data=np.frombuffer(image.tobytes(), np.uint8),
+            )
+            raw = (
+                store.serialize_ros1(msg, Image.__msgtype__)
+                if ros1
+                else store.serialize_cdr(msg, Image.__msgtype__)
+            )
             writer.write(connection, START_NS + k * PERIOD_NS, raw)
 
 
@@ -114,7 +136,9 @@ def folder_result(maneuver_folder: Path) -> dict:
     from rcmcal.vision.evaluate import evaluate_folder
     from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
-    return evaluate_folder(maneuver_folder, PIXEL_SIZE_MM, NEEDLE_LENGTH_MM, segmenter=OpenCVSegmenter())
+    return evaluate_folder(
+        maneuver_folder, PIXEL_SIZE_MM, NEEDLE_LENGTH_MM, segmenter=OpenCVSegmenter()
+    )
 
 
 def _same(bag: dict, folder: dict) -> None:

@@ -37,10 +37,23 @@ def _server(setup, faults=()):
 def _ros_args(url: str, *extra: str, timeout_s: float = 3) -> list[str]:
     """The ros drivers on ``url`` (the loopback renders slower than real time on a loaded
     machine: a long ``timeout_s`` gives its goals time)."""
-    return ["--robot-driver", "ros", "--robot-option", f"url={url}", "--robot-option",
-            f"timeout_s={timeout_s}", "--camera-driver", "ros", "--camera-option", f"url={url}",
-            "--camera-option", f"pixel_size_mm={PIXEL_SIZE_MM}", "--camera-option",
-            f"timeout_s={timeout_s}", *extra]
+    return [
+        "--robot-driver",
+        "ros",
+        "--robot-option",
+        f"url={url}",
+        "--robot-option",
+        f"timeout_s={timeout_s}",
+        "--camera-driver",
+        "ros",
+        "--camera-option",
+        f"url={url}",
+        "--camera-option",
+        f"pixel_size_mm={PIXEL_SIZE_MM}",
+        "--camera-option",
+        f"timeout_s={timeout_s}",
+        *extra,
+    ]
 
 
 def protocol_setup(protocol_file: Path):
@@ -63,15 +76,33 @@ def true_final(setup, protocol_file: Path, physical, urdf: Path) -> dict:
 @pytest.mark.slow
 def test_the_loopback_calibration_converges_like_sim(cli, tmp_path, protocol_file):
     small = ["--width", WIDTH, "--height", HEIGHT, "--pixel-size-mm", PIXEL_SIZE_MM]
-    sim = cli("calibrate", "eye5dof", "--protocol", protocol_file, "--seed", SEED, *small,
-              "-o", tmp_path / "sim.urdf", "--json")
+    sim = cli(
+        "calibrate",
+        "eye5dof",
+        "--protocol",
+        protocol_file,
+        "--seed",
+        SEED,
+        *small,
+        "-o",
+        tmp_path / "sim.urdf",
+        "--json",
+    )
     assert sim.code == 0, sim.err
     sim_doc = json.loads(sim.out)
     out = tmp_path / "ros.urdf"
     setup = protocol_setup(protocol_file)  # the assembly sim draws from the protocol's robot
     with _server(setup) as server:
-        ros = cli("calibrate", "eye5dof", "--protocol", protocol_file, *_ros_args(server.url, timeout_s=120),
-                  "-o", out, "--json")
+        ros = cli(
+            "calibrate",
+            "eye5dof",
+            "--protocol",
+            protocol_file,
+            *_ros_args(server.url, timeout_s=120),
+            "-o",
+            out,
+            "--json",
+        )
     assert ros.code == 0, ros.err
     doc = json.loads(ros.out)
     assert doc["converged"] and doc["maneuvers"] == sim_doc["maneuvers"]
@@ -105,8 +136,9 @@ def test_each_fault_is_one_line_and_no_urdf(
     monkeypatch.setattr(RosRobot, "stop", lambda self: (stops.append(True), stop(self))[1])
     out = tmp_path / "calibrated.urdf"
     with _server(eye5dof, faults=[fault]) as server:
-        result = cli("calibrate", "eye5dof", "--protocol", protocol_file, *_ros_args(server.url),
-                     "-o", out)
+        result = cli(
+            "calibrate", "eye5dof", "--protocol", protocol_file, *_ros_args(server.url), "-o", out
+        )
     errors = [line for line in result.err_lines if line.startswith("rcmcal: ")]
     assert result.code == 2 and len(errors) == 1, result.err
     assert message in errors[0]

@@ -25,8 +25,9 @@ def maneuver(eye5dof):
     """A short pivot in plane xz (20 samples)."""
     spec = eye5dof.plane_spec("xz")
     controller = eye5dof.controller()
-    return controller.maneuver("xz", spec.normal, amplitude_rad=math.radians(5), repetitions=1,
-                               samples_per_cycle=20)
+    return controller.maneuver(
+        "xz", spec.normal, amplitude_rad=math.radians(5), repetitions=1, samples_per_cycle=20
+    )
 
 
 def _robot(setup, server, **options):
@@ -95,8 +96,11 @@ def test_the_camera_delivers_the_frames_sim_renders(eye5dof, maneuver):
 @pytest.mark.parametrize(
     "fault, kind, message",
     [
-        ("reject", ManeuverError, "action /joint_trajectory_controller/follow_joint_trajectory "
-         "rejected the goal"),
+        (
+            "reject",
+            ManeuverError,
+            "action /joint_trajectory_controller/follow_joint_trajectory rejected the goal",
+        ),
         ("abort", ManeuverError, "goal aborted (PATH_TOLERANCE_VIOLATED, path tolerance violated)"),
         ("missing_joint", ManeuverError, "/joint_states lacks joint(s) theta4"),
         ("disconnect", RcmcalError, "lost the rosbridge connection to ws://127.0.0.1:"),

@@ -21,8 +21,19 @@ pytest.importorskip("mcap_ros2")
 def test_record_writes_an_mcap_that_evaluates_like_the_folder(cli, tmp_path, maneuver_folder):
     out = tmp_path / "recording.mcap"
     source = f"source={maneuver_folder}/frame_%04d.png"
-    result = cli("record", "--camera-driver", "opencv", "--camera-option", source, "--frames",
-                 "40", "--format", "mcap", "-o", out)
+    result = cli(
+        "record",
+        "--camera-driver",
+        "opencv",
+        "--camera-option",
+        source,
+        "--frames",
+        "40",
+        "--format",
+        "mcap",
+        "-o",
+        out,
+    )
     assert result.code == 0, result.err
     images = read_log(out)["/rcmcal/image_raw"]
     assert len(images) == 40 and images[0][0] == "sensor_msgs/msg/Image"
@@ -39,8 +50,19 @@ def test_record_writes_an_mcap_that_evaluates_like_the_folder(cli, tmp_path, man
 def test_a_failed_recording_leaves_no_bag(cli, tmp_path, maneuver_folder):
     out = tmp_path / "recording.mcap"
     source = f"source={maneuver_folder}/frame_%04d.png"
-    result = cli("record", "--camera-driver", "opencv", "--camera-option", source, "--frames",
-                 "500", "--format", "mcap", "-o", out)  # the folder holds 40
+    result = cli(
+        "record",
+        "--camera-driver",
+        "opencv",
+        "--camera-option",
+        source,
+        "--frames",
+        "500",
+        "--format",
+        "mcap",
+        "-o",
+        out,
+    )  # the folder holds 40
     assert result.code == 2 and "stopped after 40 of 500 frames" in result.err
     assert list(tmp_path.iterdir()) == []
 
@@ -65,7 +87,9 @@ def test_the_trajectory_as_a_bag_matches_the_csv(cli, tmp_path, fmt):
     times = [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in msg.points]
     assert times == pytest.approx([float(row[0]) for row in rows[1:]], abs=1e-6)
     if fmt == "mcap":  # and the independent reader opens it
-        assert read_log(out)["/joint_trajectory_controller/joint_trajectory"][0][0] == message.msgtype
+        assert (
+            read_log(out)["/joint_trajectory_controller/joint_trajectory"][0][0] == message.msgtype
+        )
 
 
 def test_a_bag_format_needs_an_output(cli):

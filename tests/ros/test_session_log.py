@@ -8,12 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from tests.ros.conftest import HEIGHT, PIXEL_SIZE_MM, WIDTH
-
 pytest.importorskip("rosbags")
 pytest.importorskip("mcap_ros2")
 
-SMALL = ["--width", WIDTH, "--height", HEIGHT, "--pixel-size-mm", PIXEL_SIZE_MM]
+pytestmark = pytest.mark.slow  # a calibration (sim, then the loopback) per module
+
+#: Smaller still than the other ROS tests: a whole calibration renders here.
+PIXEL_SIZE_MM = 0.2
+SMALL = ["--width", 320, "--height", 240, "--pixel-size-mm", PIXEL_SIZE_MM]
 
 
 def read_log(path: Path) -> dict[str, list]:
@@ -50,7 +52,11 @@ def test_the_log_lists_every_topic(session):
         assert kinds[f"/rcmcal/{plane}/shoulder"] == "geometry_msgs/msg/PointStamped"
         assert kinds[f"/rcmcal/{plane}/needle_direction"] == "geometry_msgs/msg/Vector3Stamped"
         assert kinds[f"/rcmcal/{plane}/rcm_estimate"] == "std_msgs/msg/String"
-    assert kinds["/joint_states"] == kinds["/rcmcal/joint_states/commanded"] == "sensor_msgs/msg/JointState"
+    assert (
+        kinds["/joint_states"]
+        == kinds["/rcmcal/joint_states/commanded"]
+        == "sensor_msgs/msg/JointState"
+    )
     assert kinds["/rcmcal/trajectory"] == "trajectory_msgs/msg/JointTrajectory"
     for topic in ("/rcmcal/progress", "/rcmcal/updates", "/rcmcal/parameters"):
         assert kinds[topic] == "std_msgs/msg/String"
@@ -64,9 +70,21 @@ def test_the_logged_frames_evaluate_to_the_logged_estimate(cli, session):
     log, _, _ = session
     estimates = [json.loads(m.data) for _, m in read_log(log)["/rcmcal/xz/rcm_estimate"]]
     for estimate in estimates[:2]:
-        result = cli("evaluate", log, "--image-topic", estimate["image_topic"], "--start-s",
-                     repr(estimate["start_s"]), "--end-s", repr(estimate["end_s"]),
-                     "--pixel-size-mm", PIXEL_SIZE_MM, "--needle-length-mm", "35", "--json")
+        result = cli(
+            "evaluate",
+            log,
+            "--image-topic",
+            estimate["image_topic"],
+            "--start-s",
+            repr(estimate["start_s"]),
+            "--end-s",
+            repr(estimate["end_s"]),
+            "--pixel-size-mm",
+            PIXEL_SIZE_MM,
+            "--needle-length-mm",
+            "35",
+            "--json",
+        )
         assert result.code == 0, result.err
         doc = json.loads(result.out)
         assert doc["frames"] == estimate["frames"]

@@ -160,10 +160,9 @@ def _cli_message(exc: Exception) -> str:
 def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
+    from rcmcal.ros.bags import is_bag
     from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import evaluate_folder
-
-    from rcmcal.ros.bags import is_bag
 
     camera = load_camera_model(args.camera) if args.camera else None
     segmenter = make_segmenter(args.segmenter)

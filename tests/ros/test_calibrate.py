@@ -34,7 +34,7 @@ def _server(setup, faults=()):
     return LoopbackRosbridge(setup, physical, settings, faults=faults)
 
 
-def _ros_args(url: str, *extra: str, timeout_s: float = 3) -> list[str]:
+def _ros_args(url: str, *extra: str, timeout_s: float = 120) -> list[str]:
     """The ros drivers on ``url`` (the loopback renders slower than real time on a loaded
     machine: a long ``timeout_s`` gives its goals time)."""
     return [
@@ -98,7 +98,7 @@ def test_the_loopback_calibration_converges_like_sim(cli, tmp_path, protocol_fil
             "eye5dof",
             "--protocol",
             protocol_file,
-            *_ros_args(server.url, timeout_s=120),
+            *_ros_args(server.url),
             "-o",
             out,
             "--json",

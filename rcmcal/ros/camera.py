@@ -80,6 +80,8 @@ class RosCamera:
         timeout_s: float = 5.0,
         settle_s: float = 0.5,
     ) -> None:
+        if "{plane}" in topic and not plane:  # rcmcal record: no plane to name the topic
+            raise CameraDeviceError(f"camera driver 'ros': give topic=/NAME/image_raw ({topic})")
         self.plane = plane
         self.topic = topic.replace("{plane}", plane)
         self.info_topic = info_topic_of(self.topic, camera_info_topic.replace("{plane}", plane))

@@ -162,3 +162,46 @@ def test_camera_faults_are_one_line(eye5dof, maneuver, fault, message):
             camera.close()
             robot.close()
     assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_record_grabs_from_the_ros_camera(cli, tmp_path, eye5dof, maneuver):
+    import threading
+    import time
+
+    from tests.ros.test_session_log import read_log
+
+    out = tmp_path / "record.mcap"
+    with _server(eye5dof) as server:
+        robot = _robot(eye5dof, server)
+
+        def move_once_watched() -> None:  # the controller renders only while a goal runs
+            deadline = time.monotonic() + 30
+            while not server._subs.get("/cam_xz/image_raw") and time.monotonic() < deadline:
+                time.sleep(0.05)
+            robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
+
+        mover = threading.Thread(target=move_once_watched, daemon=True)
+        mover.start()
+        options = [f"url={server.url}", "topic=/cam_xz/image_raw", "camera_info_topic="]
+        argv = [a for o in options for a in ("--camera-option", o)]
+        result = cli(
+            "record",
+            "--camera-driver",
+            "ros",
+            *argv,
+            "--frames",
+            "20",
+            "--format",
+            "mcap",
+            "-o",
+            out,
+        )
+        mover.join(30)
+        robot.close()
+    assert result.code == 0, result.err
+    assert len(read_log(out)["/rcmcal/image_raw"]) == 20
+
+
+def test_record_needs_a_topic_without_a_plane(cli, tmp_path):
+    result = cli("record", "--camera-driver", "ros", "--frames", "1", "-o", tmp_path / "x")
+    assert result.code == 2 and "give topic=/NAME/image_raw" in result.err

@@ -49,14 +49,14 @@ def run_record(args: argparse.Namespace) -> int:
 
     spec = default_registry().camera_driver(args.camera_driver)
     spec.check_available()
-    if spec.context:  # a simulated camera renders a robot's motion: there is none here
+    if set(spec.context) - {"plane"}:  # a simulated camera renders a robot's motion
         raise RcmcalError(
             f"camera driver {spec.name!r} captures only inside `rcmcal calibrate` (it needs "
             f"the {', '.join(spec.context)} of a rig); record from a real camera"
         )
     given = [split_option(text, "--camera-option") for text in args.camera_option]
     options = parse_options(spec.options, given, spec.name)
-    camera = spec.factory(**options)
+    camera = spec.factory(**options, **({"plane": ""} if spec.context else {}))  # no plane
 
     def progress(done: int, total: int) -> None:
         if not args.json and sys.stderr.isatty():

@@ -18,6 +18,7 @@ import json
 import platform
 import threading
 import time
+from typing import Any
 
 import cv2
 import numpy as np
@@ -74,7 +75,7 @@ class Server:
             self.ready.set()
             await self._stop.wait()
 
-    async def _client(self, ws) -> None:  # noqa: ANN001
+    async def _client(self, ws: Any) -> None:
         async for raw in ws:
             if json.loads(raw).get("op") == "subscribe" and json.loads(raw)["topic"] == self.topic:
                 for _ in range(self.count):

@@ -22,7 +22,7 @@ from rcmcal.io import atomic_write_text, check_outputs, print_json
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
     from rcmcal.analysis.analyzer import Tolerance
     from rcmcal.analysis.protocol import Protocol
-    from rcmcal.calibration.loop import LoopSettings
+    from rcmcal.calibration.loop import CalibrationResult, LoopSettings, Progress
     from rcmcal.calibration.plan import CalibrationPlan
     from rcmcal.calibration.tracked import TrackerMeasurement
     from rcmcal.drivers.rig import Rig
@@ -83,6 +83,12 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
         f"CALIBRATED.urdf{INTERRUPTED_SUFFIX} beside -o; without either they are not kept)",
     )
     cal.add_argument("--report", metavar="REPORT.html", help="write a self-contained HTML report")
+    cal.add_argument(
+        "--log",
+        metavar="SESSION.mcap",
+        help="record the run as ROS 2 messages (frames, joint states, estimates, updates), "
+        "written even when the run fails (docs/ros.md; the ros extra)",
+    )
     cal.add_argument("--json", action="store_true", help="print one JSON document")
     cal.set_defaults(func=run_calibrate)
 
@@ -251,7 +257,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.cli.commands import calibrate_output as output
 
     check_outputs(
-        [args.output, args.report], _inputs(args.protocol, args.urdf, args.robot, args.rig)
+        [args.output, args.report, args.log],
+        _inputs(args.protocol, args.urdf, args.robot, args.rig),
     )
     preflight.check_writable(_outputs(args))
     if args.keep_frames:
@@ -264,7 +271,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
             preflight.passed()
             if not args.json:
                 output.print_banner(plan)
-            result = plan.run(_silent if args.json else _progress)
+            result = _run(plan, args.log, _silent if args.json else _progress)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
@@ -278,7 +285,25 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
 
 def _outputs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
-    return [("-o", args.output), ("--report", args.report), ("--keep-frames", args.keep_frames)]
+    return [
+        ("-o", args.output),
+        ("--report", args.report),
+        ("--keep-frames", args.keep_frames),
+        ("--log", args.log),
+    ]
+
+
+def _run(
+    plan: CalibrationPlan[RigMeasurement | TrackerMeasurement],
+    log: str | None,
+    progress: Progress,
+) -> CalibrationResult:
+    """The loop, with ``--log``'s session log around it when given."""
+    if log:
+        from rcmcal.ros.session_log import run_logged
+
+        return run_logged(plan, log, progress)
+    return plan.run(progress)
 
 
 def _progress(text: str) -> None:

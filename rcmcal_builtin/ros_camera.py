@@ -7,7 +7,34 @@ from __future__ import annotations
 
 from typing import Any
 
-from rcmcal.plugin import CameraDriver, CameraDriverSpec, hookimpl
+from rcmcal.plugin import CameraDriver, CameraDriverSpec, DriverOption, hookimpl
+
+DEFAULT_TOPIC = "/cam_{plane}/image_raw"
+
+OPTIONS = (
+    DriverOption("url", "str", "ws://localhost:9090", help="rosbridge WebSocket, ws://HOST:PORT"),
+    DriverOption("topic", "str", DEFAULT_TOPIC, help="image topic ({plane}: the plane's name)"),
+    DriverOption(
+        "camera_info_topic",
+        "str",
+        "auto",
+        help="CameraInfo topic (auto: camera_info beside the image topic; empty: none)",
+    ),
+    DriverOption(
+        "pixel_size_mm", "float", None, "mm", "mm per pixel at the plane", minimum=1e-6, maximum=1e3
+    ),
+    DriverOption(
+        "timeout_s", "float", 5.0, "s", "longest wait to connect and for a frame", minimum=0.1
+    ),
+    DriverOption(
+        "settle_s",
+        "float",
+        0.5,
+        "s",
+        "the capture ends after this long without a frame",
+        minimum=0.0,
+    ),
+)
 
 
 def _ros_camera(plane: str, **options: Any) -> CameraDriver:
@@ -18,9 +45,6 @@ def _ros_camera(plane: str, **options: Any) -> CameraDriver:
 
 @hookimpl
 def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
-    from rcmcal.ros import INSTALL_HINT
-    from rcmcal.ros.camera import OPTIONS
-
     return [
         CameraDriverSpec(
             name="ros",
@@ -28,7 +52,7 @@ def rcmcal_camera_drivers() -> list[CameraDriverSpec]:
             factory=_ros_camera,
             options=OPTIONS,
             requires=("roslibpy",),
-            install_hint=INSTALL_HINT,
+            install_hint="pip install 'rcmcal[ros]'",
             context=("plane",),
         )
     ]

@@ -8,10 +8,32 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from rcmcal.plugin import RobotDriver, RobotDriverSpec, hookimpl
+from rcmcal.plugin import DriverOption, RobotDriver, RobotDriverSpec, hookimpl
 
 if TYPE_CHECKING:
     from rcmcal.plugin import RobotSetup
+
+
+DEFAULT_ACTION = "/joint_trajectory_controller/follow_joint_trajectory"
+DEFAULT_URL = "ws://localhost:9090"
+
+OPTIONS = (
+    DriverOption("url", "str", DEFAULT_URL, help="rosbridge WebSocket, ws://HOST:PORT"),
+    DriverOption("action", "str", DEFAULT_ACTION, help="FollowJointTrajectory action"),
+    DriverOption(
+        "topic", "str", None, help="JointTrajectory topic instead of the action (no actions)"
+    ),
+    DriverOption("joint_map", "str", None, help="URDF=CONTROLLER joint names, comma-separated"),
+    DriverOption("joint_states", "str", "/joint_states", help="sensor_msgs/JointState topic"),
+    DriverOption(
+        "timeout_s",
+        "float",
+        10.0,
+        "s",
+        "longest wait to connect, for joint states, and for a result after the motion",
+        minimum=0.1,
+    ),
+)
 
 
 def _ros_robot(setup: RobotSetup, **options: Any) -> RobotDriver:
@@ -22,9 +44,6 @@ def _ros_robot(setup: RobotSetup, **options: Any) -> RobotDriver:
 
 @hookimpl
 def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
-    from rcmcal.ros import INSTALL_HINT
-    from rcmcal.ros.robot import OPTIONS
-
     return [
         RobotDriverSpec(
             name="ros",
@@ -32,7 +51,7 @@ def rcmcal_robot_drivers() -> list[RobotDriverSpec]:
             factory=_ros_robot,
             options=OPTIONS,
             requires=("roslibpy",),
-            install_hint=INSTALL_HINT,
+            install_hint="pip install 'rcmcal[ros]'",
             context=("joint_limits",),
         )
     ]

@@ -22,7 +22,6 @@ from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.drivers.frames import CameraDeviceError, Frame, FrameQueue, now_s
-from rcmcal.drivers.options import DriverOption
 from rcmcal.ros.bridge import Bridge, BridgeError, guarded
 from rcmcal.ros.images import decode_compressed, decode_image, stamp_s
 
@@ -32,31 +31,6 @@ if TYPE_CHECKING:
 DEFAULT_TOPIC = "/cam_{plane}/image_raw"
 IMAGE_TYPE = "sensor_msgs/msg/Image"
 COMPRESSED_TYPE = "sensor_msgs/msg/CompressedImage"
-
-OPTIONS = (
-    DriverOption("url", "str", "ws://localhost:9090", help="rosbridge WebSocket, ws://HOST:PORT"),
-    DriverOption("topic", "str", DEFAULT_TOPIC, help="image topic ({plane}: the plane's name)"),
-    DriverOption(
-        "camera_info_topic",
-        "str",
-        "auto",
-        help="CameraInfo topic (auto: camera_info beside the image topic; empty: none)",
-    ),
-    DriverOption(
-        "pixel_size_mm", "float", None, "mm", "mm per pixel at the plane", minimum=1e-6, maximum=1e3
-    ),
-    DriverOption(
-        "timeout_s", "float", 5.0, "s", "longest wait to connect and for a frame", minimum=0.1
-    ),
-    DriverOption(
-        "settle_s",
-        "float",
-        0.5,
-        "s",
-        "the capture ends after this long without a frame",
-        minimum=0.0,
-    ),
-)
 
 
 def info_topic_of(topic: str, option: str) -> str | None:

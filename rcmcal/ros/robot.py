@@ -24,7 +24,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rcmcal.drivers.options import DriverOption
 from rcmcal.errors import ManeuverError, RcmcalError
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.ros.bridge import Bridge, BridgeError
@@ -51,24 +50,6 @@ ERROR_CODES = {
 }
 #: Topic mode: the motion is over once the joint states are this close to the last sample.
 ARRIVED = 1e-4
-
-OPTIONS = (
-    DriverOption("url", "str", DEFAULT_URL, help="rosbridge WebSocket, ws://HOST:PORT"),
-    DriverOption("action", "str", DEFAULT_ACTION, help="FollowJointTrajectory action"),
-    DriverOption(
-        "topic", "str", None, help="JointTrajectory topic instead of the action (no actions)"
-    ),
-    DriverOption("joint_map", "str", None, help="URDF=CONTROLLER joint names, comma-separated"),
-    DriverOption("joint_states", "str", "/joint_states", help="sensor_msgs/JointState topic"),
-    DriverOption(
-        "timeout_s",
-        "float",
-        10.0,
-        "s",
-        "longest wait to connect, for joint states, and for a result after the motion",
-        minimum=0.1,
-    ),
-)
 
 
 def parse_joint_map(text: str | None, joints: Sequence[str]) -> dict[str, str]:

@@ -19,10 +19,12 @@ Units: options in mm, degrees, s; SI inside.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,12 +43,25 @@ if TYPE_CHECKING:
 
 #: PyBullet's default physics step, s.
 TIME_STEP_S = 1.0 / 240.0
+#: The instrument assembly a dry run rehearses unless told otherwise (``seed``, ``perfect``).
+DEFAULT_ASSEMBLY_SEED = 0
 
 OPTIONS = (
     DriverOption(
-        "seed", "int", None, help="random instrument assembly of the physical robot", minimum=0
+        "seed",
+        "int",
+        DEFAULT_ASSEMBLY_SEED,
+        help="random instrument assembly of the physical robot (the rehearsed one)",
+        minimum=0,
     ),
+    DriverOption("perfect", "bool", False, help="rehearse the nominal robot, no assembly errors"),
     DriverOption("urdf", "str", None, help="URDF of the physical robot (default: nominal + seed)"),
+    DriverOption(
+        "package_path",
+        "str",
+        None,
+        help=f"folders holding the meshes' ROS packages ({os.pathsep!r}-separated)",
+    ),
     DriverOption(
         "max_tracking_deg", "float", 0.5, "deg", "largest lag of a revolute joint", minimum=0.0
     ),
@@ -71,8 +86,10 @@ class PyBulletRobot:
     def __init__(
         self,
         setup: RobotSetup,
-        seed: int | None = None,
+        seed: int = DEFAULT_ASSEMBLY_SEED,
         urdf: str | None = None,
+        perfect: bool = False,
+        package_path: str | None = None,
         max_tracking_deg: float = 0.5,
         max_tracking_mm: float = 0.5,
         max_model_mismatch_mm: float = 0.01,
@@ -83,14 +100,25 @@ class PyBulletRobot:
 
         self.setup = setup
         self.limits = joint_limits  #: the rig's joint limits (accelerations), or None
+        self.assembly_seed: int | None = None  #: the rehearsed assembly's seed (None: none)
         if urdf is not None:
             self.physical = RobotModel.load(urdf)
-        elif seed is not None:
+        elif perfect:
+            self.physical = setup.model
+        else:
             from rcmcal.sim.world import random_assembly
 
             self.physical = setup.model.with_deltas(random_assembly(setup, seed))
-        else:
-            self.physical = setup.model
+            self.assembly_seed = seed
+        #: what is rehearsed, for the outputs' marks (``rcmcal calibrate --dry-run``)
+        self.rehearsal = {
+            "driver": "pybullet",
+            "assembly_seed": self.assembly_seed,
+            "perfect": urdf is None and perfect,
+            "physical_urdf": urdf,
+        }
+        self.package_paths = [p for p in (package_path or "").split(os.pathsep) if p]
+        self.package_paths += list(setup.model.description.package_paths)
         self.tracking = {
             "revolute": math.radians(max_tracking_deg),
             "prismatic": max_tracking_mm * 1e-3,
@@ -105,30 +133,41 @@ class PyBulletRobot:
     # -- the PyBullet world ---------------------------------------------------------------
 
     def _connect(self) -> None:
-        from rcmcal.io import quiet_fd
+        from rcmcal_builtin.pybullet_urdf import captured_output, prepare_urdf, pybullet_reason
 
-        with quiet_fd(1):  # PyBullet prints to the C stdout: keep --json clean
+        source = str(self.physical.source)
+        prepared = prepare_urdf(self.physical.to_xml(), source, self.package_paths)
+        for note in prepared.notes():
+            logging.getLogger(__name__).warning(note)
+        printed: list[str] = []  # PyBullet's banner and parser messages: kept off stderr
+        with tempfile.TemporaryDirectory() as folder, captured_output(printed):
             import pybullet
 
             self._pb = pybullet
             self._client = pybullet.connect(pybullet.DIRECT)
-            with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as handle:
-                handle.write(self.physical.to_xml())
+            path = Path(folder, "physical.urdf")
+            path.write_text(prepared.text, encoding="utf-8")
             try:
                 self._body = pybullet.loadURDF(
-                    handle.name,
+                    str(path),
                     useFixedBase=True,
                     flags=pybullet.URDF_USE_SELF_COLLISION
                     | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
                     physicsClientId=self._client,
                 )
             except pybullet.error as exc:
-                raise RcmcalError(f"PyBullet cannot load {self.physical.source}: {exc}") from None
-            finally:
-                os.unlink(handle.name)
+                load_error: str | None = str(exc).rstrip(".")
+            else:
+                load_error = None
+        if load_error is not None:
+            reason = pybullet_reason(printed)
+            raise RcmcalError(
+                f"PyBullet cannot load {source}: {load_error}" + (f" ({reason})" if reason else "")
+            )
         self._pb.setTimeStep(TIME_STEP_S, physicsClientId=self._client)
         self._pb.setGravity(0, 0, -self.gravity_m_s2, physicsClientId=self._client)
         self._joints, self._links = self._index_joints()
+        self.default_inertia = set(prepared.default_inertia)
 
     def _index_joints(self) -> tuple[dict[str, int], dict[str, int]]:
         pb, joints, links = self._pb, {}, {}

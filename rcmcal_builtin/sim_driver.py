@@ -3,8 +3,8 @@
 The ``sim`` robot is the nominal one plus ``perturb`` (``NAME=VALUE,...`` mm or deg), or a random
 instrument assembly (within +-3 mm or deg) drawn from ``seed``; a ``sim`` camera renders it on
 one plane (``width``, ``height``, ``pixel_size_mm``, ...). ``rcmcal calibrate`` runs them when no
-rig is given; ``--perturb``, ``--seed``, ``--width``, ``--height`` and ``--pixel-size-mm`` are
-their options.
+rig is given; ``--perturb``, ``--assembly-seed`` (``seed``), ``--noise-seed`` (``look_seed``),
+``--width``, ``--height`` and ``--pixel-size-mm`` are their options.
 """
 
 from __future__ import annotations

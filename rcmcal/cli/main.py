@@ -25,6 +25,7 @@ from rcmcal.errors import RcmcalError
 COMMAND_MODULES = (
     "rcmcal.cli.commands.listing",
     "rcmcal.cli.commands.trajectory",
+    "rcmcal.cli.commands.mount",
     "rcmcal.cli.commands.protocol",
     "rcmcal.cli.commands.vision",
     "rcmcal.cli.commands.simulate",

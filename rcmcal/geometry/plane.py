@@ -89,7 +89,7 @@ def derive_plane_specs(direction: np.ndarray) -> tuple[PlaneSpec, PlaneSpec]:
         e = np.eye(3)[k]
         candidate = e - (e @ d) * d
         norm = float(np.linalg.norm(candidate))
-        if norm > best_norm + 1e-9:
+        if norm > max(best_norm + 1e-9, 0.0):  # a needle along e: no candidate
             best, best_norm = candidate / norm, norm
     n1 = best
     n2 = np.cross(d, n1)

@@ -152,15 +152,21 @@ def _parameters_table(document: Mapping[str, Any]) -> str:
     return _table(headers + (["true (simulation)"] if sim else []), prow)
 
 
-def render_report(setup: Any, protocol: Protocol, result: Any, document: Mapping[str, Any]) -> str:
+def render_report(
+    setup: Any,
+    protocol: Protocol,
+    result: Any,
+    document: Mapping[str, Any],
+    title: str | None = None,
+) -> str:
     """The report page of a calibration: ``result`` (a ``CalibrationResult``) and its CLI
     ``document`` (the ``rcmcal calibrate --json`` content; mm and degrees)."""
     e = html.escape
     status = "converged" if document["converged"] else "NOT converged"
     parts = [
-        f"<!doctype html><html><head><meta charset='utf-8'><title>rcmcal report: {e(setup.name)}</title>",
+        f"<!doctype html><html><head><meta charset='utf-8'><title>rcmcal report: {e(title or setup.name)}</title>",
         f"<style>{STYLE}</style></head><body>",
-        f"<h1>RCM calibration of {e(setup.name)}</h1>",
+        f"<h1>{e(title or f'RCM calibration of {setup.name}')}</h1>",
         f"<p class='{'ok' if document['converged'] else 'bad'}'><b>{status}</b> ({e(document['stop_reason'])}); "
         f"method {e(document['method'])}; tolerance {document['tolerance']['position_mm']:g} mm / "
         f"{document['tolerance']['deviation_deg']:g} deg; maneuvers per plane: "
@@ -205,6 +211,7 @@ def write_report(
     protocol: Protocol,
     result: Any,
     document: Mapping[str, Any],
+    title: str | None = None,
 ) -> Path:
-    """Write the report atomically."""
-    return atomic_write_text(path, render_report(setup, protocol, result, document))
+    """Write the report atomically; ``title``: the heading (default: the calibration's)."""
+    return atomic_write_text(path, render_report(setup, protocol, result, document, title))

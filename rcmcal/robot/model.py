@@ -237,6 +237,12 @@ class RobotModel:
             f"{', '.join(self.link_names()[-5:])}); give an existing link as the tip frame"
         )
 
+    @property
+    def root(self) -> ET.Element:
+        """The file's ``<robot>`` element as read (visuals, collisions and inertials
+        included); read it, do not change it."""
+        return self._tree.getroot()
+
     def link_names(self) -> list[str]:
         return [self._root_link] + [j.child for j in self._joints]
 

@@ -26,6 +26,7 @@ from rcmcal.robot.description import (
     gripper_joints,
 )
 from rcmcal.robot.model import RobotModel, structure_mismatch
+from rcmcal.robot.mount import no_needle_warning, tip_has_needle
 from rcmcal.robot.setup import Overrides, RobotSetup, setup_robot
 from rcmcal.robot.spec import RobotSpec, load_robot_spec_and_model
 from rcmcal.units import joint_scale, joint_unit
@@ -110,6 +111,8 @@ def bare_description(
             f"({', '.join(grippers)}); give the arm's tool frame as the tip frame",
             stacklevel=2,
         )
+    if not tip_has_needle(model, tip):
+        warnings.warn(no_needle_warning(path, tip), stacklevel=2)
     spec = RobotSpec(name=model.name, description=f"URDF {path}", urdf=path, tip_frame=tip)
     return ResolvedRobot(spec, False, reason, model)
 
@@ -206,7 +209,10 @@ def resolve_declared(
         needle_length_m=declared.needle_length_m,
         rcm_distance_m=declared.rcm_distance_m,
     )
-    setup = setup_robot(spec, Overrides(), True, whole.on_chain(spec.tip_frame))
+    model = whole.on_chain(spec.tip_frame)
+    if declared.name not in registered and not tip_has_needle(model, spec.tip_frame):
+        warnings.warn(no_needle_warning(urdf, spec.tip_frame), stacklevel=2)
+    setup = setup_robot(spec, Overrides(), True, model)
     setup.tip_frame_reason = SPEC_TIP
     return setup
 

@@ -9,7 +9,7 @@ module (see docs/study.md, "The seam"), so a change of that API is re-pointed he
   (:class:`rcmcal.sim.world.SimulatedSession`) and runs
   :func:`rcmcal.calibration.run_calibration` unchanged, with its measurement source:
   ``render`` uses the session's cameras and the image pipeline with the segmenter it is
-  given (exactly what ``rcmcal calibrate --perturb ... --seed SEED`` runs); ``fast`` is
+  given (exactly what ``rcmcal calibrate --perturb ... --noise-seed SEED`` runs); ``fast`` is
   :class:`FastMeasurement`, the loop's geometric source
   (:class:`~rcmcal.calibration.GeometricMeasurement`) with the fitted noise and bias of
   :class:`~rcmcal.study.fast_model.FastModel` added;
@@ -233,7 +233,7 @@ class FastMeasurement(GeometricMeasurement):
 
 def make_session(context: Context, seed: int, deltas: Mapping[str, float]) -> SimulatedSession:
     """The simulated physical robot and cameras of one sample (``look_seed`` = seed, as the
-    ``sim`` driver of ``rcmcal calibrate --seed SEED`` builds them)."""
+    ``sim`` driver of ``rcmcal calibrate --noise-seed SEED`` builds them)."""
     c = context.config
     cameras = CameraSettings(c.width, c.height, c.pixel_size_mm, look_seed=seed)
     return SimulatedSession(context.setup, dict(deltas), cameras)

@@ -259,8 +259,8 @@ def number_cases(protocol: Path, measured: Path) -> Iterator[tuple[str, list[str
                  "--max-step-deg"):  # fmt: skip
         for bad in BAD_FLOATS:
             yield f"calibrate {flag} {bad}", [*cal, flag, bad, "-o", "OUT/c.urdf"]
-    for flag in ("--seed", "--width", "--height", "--max-iterations"):
-        counts = [b for b in BAD_COUNTS if not (flag == "--seed" and b == "0")]
+    for flag in ("--assembly-seed", "--noise-seed", "--width", "--height", "--max-iterations"):
+        counts = [b for b in BAD_COUNTS if not (flag.endswith("-seed") and b == "0")]
         for bad in counts + ["-5", "63" if flag in ("--width", "--height") else "-2"]:
             yield f"calibrate {flag} {bad}", [*cal, flag, bad, "-o", "OUT/c.urdf"]
     for bad in ["d5=nan", "d5=inf", "d5=-inf", "d5=1e9", "d5=", "d5", "=1", "d9=1", "d5=1,o2=x"]:
@@ -274,8 +274,8 @@ def number_cases(protocol: Path, measured: Path) -> Iterator[tuple[str, list[str
     for flag in ("--pixel-size-mm", "--amplitude-deg"):
         for bad in BAD_FLOATS:
             yield f"simulate {flag} {bad}", [*sim, flag, bad, "-o", "OUT/frames"]
-    for flag in ("--seed", "--frames", "--width", "--height"):
-        for bad in [b for b in BAD_COUNTS if not (flag == "--seed" and b == "0")]:
+    for flag in ("--noise-seed", "--assembly-seed", "--frames", "--width", "--height"):
+        for bad in [b for b in BAD_COUNTS if not (flag.endswith("-seed") and b == "0")]:
             yield f"simulate {flag} {bad}", [*sim, flag, bad, "-o", "OUT/frames"]
     for bad in ["d5=nan", "d5=inf", "d5=1e9", "d5", "d9=1"]:
         yield f"simulate --perturb {bad}", [*sim, "--perturb", bad, "-o", "OUT/frames"]

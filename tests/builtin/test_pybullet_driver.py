@@ -59,7 +59,7 @@ def test_limits_are_checked_before_the_physics_starts(eye5dof, eye_maneuver):
 
 
 def test_a_model_pybullet_reads_differently_is_refused(eye5dof, eye_maneuver):
-    robot = PyBulletRobot(eye5dof)
+    robot = PyBulletRobot(eye5dof, perfect=True)
     robot._connect()  # PyBullet loads the nominal robot ...
     robot.physical = eye5dof.model.with_deltas(
         {eye5dof.canonical("d5"): 0.001}
@@ -69,7 +69,7 @@ def test_a_model_pybullet_reads_differently_is_refused(eye5dof, eye_maneuver):
 
 
 def test_seed_draws_the_physical_robot(eye5dof):
-    nominal, drawn = PyBulletRobot(eye5dof), PyBulletRobot(eye5dof, seed=7)
+    nominal, drawn = PyBulletRobot(eye5dof, perfect=True), PyBulletRobot(eye5dof, seed=7)
     name = eye5dof.instrument_parameters[0]
     assert drawn.physical.values[name] != nominal.physical.values[name]
     assert PyBulletRobot(eye5dof, seed=7).physical.values[name] == drawn.physical.values[name]

@@ -39,7 +39,8 @@ def test_the_dry_run_replaces_the_rigs_drivers(cli, tmp_path):
         "robot: {driver: labarm, options: {host: 10.0.0.2}}\n"
         "cameras: {xz: {driver: basler}, xy: {driver: basler}}\n"
     )
-    result = cli("calibrate", "eye5dof", "--rig", rig, "--dry-run", "--seed", "2", *SMALL, "--json")
+    seeds = ["--assembly-seed", "2", "--noise-seed", "2"]
+    result = cli("calibrate", "eye5dof", "--rig", rig, "--dry-run", *seeds, *SMALL, "--json")
     assert result.code == 0, result.err
     doc = json.loads(result.out)
     assert doc["converged"] and set(doc["simulation"]["true_final"]) == {"xz", "xy"}
@@ -89,7 +90,8 @@ def test_the_default_is_the_sim_robot_watched_by_sim_cameras(cli):
     """Without rig flags ``calibrate`` runs the ``sim`` robot driver and ``sim`` cameras through
     the rig path; ``--driver sim`` (the short form of ``--robot-driver sim``) and the two driver
     kinds named in full are that same run: the same frames, measurements and updates."""
-    argv = ["calibrate", "eye5dof", "--perturb", "d5=1.2,o2=-0.7", "--seed", "5", *SMALL, "--json"]
+    argv = ["calibrate", "eye5dof", "--perturb", "d5=1.2,o2=-0.7", "--noise-seed", "5", *SMALL]
+    argv.append("--json")
     default = cli(*argv)
     short = cli(*argv, "--driver", "sim")
     named = cli(*argv, "--robot-driver", "sim", "--camera-driver", "sim")
@@ -109,7 +111,8 @@ def test_the_arguments_become_one_plan(tmp_path):
 
     rig = tmp_path / "rig.yaml"
     rig.write_text("method: rules\nmax_iterations: 3\ntolerance: {position_mm: 0.3}\n")
-    argv = ["calibrate", "eye5dof", "--rig", str(rig), "--no-track", "--seed", "4", *SMALL]
+    argv = ["calibrate", "eye5dof", "--rig", str(rig), "--no-track", "--assembly-seed", "4"]
+    argv += ["--noise-seed", "4", *SMALL]
     args = build_parser().parse_args(argv)
     assert args.track is False and build_parser().parse_args(argv[:2]).track is True
     plan = build_plan(args)

@@ -426,7 +426,8 @@ def test_calibrate_slows_every_maneuver_to_fit_and_converges(cli, tmp_path, monk
     monkeypatch.setattr(loop_module, "check_trajectory", spy)
     limit = {"max_acceleration": THETA2_LIMIT}  # theta2 pivots plane xz, theta4 plane xy
     path = limits_file(tmp_path, {"theta2": limit, "theta4": limit})
-    result = cli("calibrate", "eye5dof", "--seed", "2", *SMALL, "--joint-limits", path, "--json")
+    seeds = ["--assembly-seed", "2", "--noise-seed", "2"]
+    result = cli("calibrate", "eye5dof", *seeds, *SMALL, "--joint-limits", path, "--json")
     assert result.code == 0, result.err
     assert json.loads(result.out)["converged"]
     assert seen and all(limits is not None for _, limits in seen)
@@ -465,7 +466,8 @@ def test_the_flag_overrides_the_rig_and_the_dry_run_keeps_them(tmp_path):
     flags = dict(
         robot_driver=None, robot_option=[], camera_driver=None, camera_option=[], camera=[]
     )
-    flags.update(perturb=None, seed=None, width=None, height=None, pixel_size_mm=None)
+    flags.update(perturb=None, assembly_seed=None, noise_seed=None, perfect=False, package_path=[])
+    flags.update(width=None, height=None, pixel_size_mm=None)
     args = Namespace(**flags, dry_run=False, joint_limits=None)
     assert rig_choices(args, rig, ["xz", "xy"])[0].joint_limits == "rig-limits.yaml"
     args = Namespace(**flags, dry_run=True, joint_limits=None)

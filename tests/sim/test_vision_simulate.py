@@ -50,7 +50,7 @@ def test_simulate_bad_plane(tmp_path, cli):
 @pytest.mark.parametrize(
     "flags, message",
     [
-        (["--seed", "-1"], "--seed"),
+        (["--noise-seed", "-1"], "--noise-seed"),
         (["--perturb", "d5=nan"], "d5=nan is not a finite number"),
         (["--perturb", "d5=inf"], "d5=inf is not a finite number"),
         (["--perturb", "d5=1e9"], "within +-100 mm"),

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, TypeVar
 
 from rcmcal.cli.commands.argtypes import integer, positive
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
+from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
 from rcmcal.io import atomic_write_text, check_outputs, print_json
 
@@ -67,7 +68,11 @@ def _step_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
-    cal.add_argument("robot", metavar="ROBOT", help="registered robot name or URDF path")
+    cal.add_argument(
+        "robot",
+        metavar="ROBOT",
+        help="registered robot name, URDF or xacro path, or YAML robot spec (.yaml)",
+    )
     cal.add_argument(
         "--protocol", metavar="FILE", help="protocol file (default: analyse the robot now)"
     )
@@ -141,6 +146,7 @@ def _load_protocol_and_setup(
     protocol_file: str | None,
     urdf: str | None,
     tolerance: Tolerance | None = None,
+    package_paths: tuple[str, ...] = (),
 ) -> tuple[Protocol, RobotSetup]:
     from rcmcal.analysis.analyzer import analyse
     from rcmcal.analysis.protocol import (
@@ -151,6 +157,7 @@ def _load_protocol_and_setup(
     )
     from rcmcal.analysis.protocol_io import load_protocol
     from rcmcal.cli.commands.robot_args import RegisteredRobots, robot_setup
+    from rcmcal.robot.description import DescriptionOptions
     from rcmcal.robot.resolve import resolve_declared
 
     if protocol_file:
@@ -158,7 +165,7 @@ def _load_protocol_and_setup(
         setup = resolve_declared(declared_robot(protocol), robot, RegisteredRobots())
         check_robot(protocol, setup.model.checksum, f"protocol {protocol_file}")
     else:
-        setup = robot_setup(robot)
+        setup = robot_setup(robot, description=DescriptionOptions((), package_paths))
         protocol = build_protocol(analyse(setup, tolerance=tolerance), tolerance)
     if urdf:
         setup = with_software_urdf(setup, urdf)
@@ -191,7 +198,9 @@ def build_plan(args: argparse.Namespace) -> CalibrationPlan[RigMeasurement]:
     tolerance_mm = _first(args.tolerance_mm, rig and rig.tolerance_mm)
     tolerance_deg = _first(args.tolerance_deg, rig and rig.tolerance_deg)
     analysed = None if args.protocol else _tolerance(tolerance_mm, tolerance_deg)
-    protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf, analysed)
+    protocol, setup = _load_protocol_and_setup(
+        args.robot, args.protocol, args.urdf, analysed, tuple(getattr(args, "package_path", ()))
+    )
     protocol = protocol.with_tolerance(_tolerance(tolerance_mm, tolerance_deg, protocol))
     robot, cameras = rig_choices(args, rig, [spec.name for spec in setup.plane_specs])
     source = build_rig_measurement(setup, registry, robot, cameras, segmenter, args.track)
@@ -245,9 +254,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if args.keep_frames:
         output.check_keep_folder(Path(args.keep_frames))
     plan = build_plan(args)
+    rig = plan.source
+    rehearsal = rehearsal_of(rig.robot_driver)
     if not args.json:
         output.print_banner(plan)
-    rig = plan.source
+        if rehearsal:
+            print(rehearsal.line(), file=sys.stderr)
     try:
         with rig:  # every camera opens before anything moves
             result = plan.run(_silent if args.json else _progress)
@@ -255,12 +267,16 @@ def run_calibrate(args: argparse.Namespace) -> int:
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
     document = output.calibration_document(plan, result, rig.truth(), args.output)
+    if rehearsal:
+        document["rehearsal"] = rehearsal.document()
     if args.output:
-        atomic_write_text(args.output, verified_urdf(result.software))
+        text = verified_urdf(result.software)
+        atomic_write_text(args.output, rehearsal.mark(text) if rehearsal else text)
     if args.report:
         from rcmcal.report.html import write_report
 
-        write_report(args.report, plan.setup, plan.protocol, result, document)
+        title = rehearsal.title(plan.setup.name) if rehearsal else None
+        write_report(args.report, plan.setup, plan.protocol, result, document, title=title)
         document["report"] = args.report
     if args.json:
         print_json(document)

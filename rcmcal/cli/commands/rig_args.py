@@ -1,13 +1,15 @@
 """The rig flags of ``rcmcal calibrate``: robot driver, a camera per plane, their options.
 
 ``--rig FILE`` gives all of it at once (:mod:`rcmcal.drivers.rig`); the flags override the file.
-Without any of them the simulator runs: the ``sim`` robot (``--perturb``, ``--seed``) watched by
-``sim`` cameras (``--width``, ``--height``, ``--pixel-size-mm``); those flags are options of the
-sim drivers and nothing else (one line, exit 2, when no sim driver runs to take them).
-``--driver NAME`` is the short form of ``--robot-driver NAME``. ``--dry-run`` swaps the
-robot for the PyBullet physics dry run and the cameras for simulated ones, keeping everything
-else (protocol, planes, tolerance, method, joint limits), so a rig's calibration is rehearsed
-before it moves. ``--joint-limits FILE`` (a MoveIt-style ``joint_limits.yaml``,
+Without any of them the simulator runs: the ``sim`` robot (``--perturb``, ``--assembly-seed``)
+watched by ``sim`` cameras (``--noise-seed``, ``--width``, ``--height``, ``--pixel-size-mm``);
+those flags are options of the sim drivers and nothing else (one line, exit 2, when no sim
+driver runs to take them). ``--driver NAME`` is the short form of ``--robot-driver NAME``.
+``--dry-run`` swaps the robot for the PyBullet physics dry run and the cameras for simulated
+ones, keeping everything else (protocol, planes, tolerance, method, joint limits), so a rig's
+calibration is rehearsed before it moves: on an imperfect instrument assembly (its seed
+``--assembly-seed``, 0 unless given) unless ``--perfect``; ``--package-path`` finds the
+description's meshes. ``--joint-limits FILE`` (a MoveIt-style ``joint_limits.yaml``,
 :mod:`rcmcal.robot.limits`) adds acceleration limits to the URDF's velocity limits, for every
 robot driver, the dry run included.
 """
@@ -16,9 +18,11 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import os
 from dataclasses import replace
 
-from rcmcal.cli.commands.argtypes import integer, positive, seed
+from rcmcal.cli.commands.argtypes import integer, positive
+from rcmcal.cli.commands.seeds import add_seed_arguments
 from rcmcal.drivers.options import split_plane_option
 from rcmcal.drivers.rig import CameraChoice, Rig, RobotChoice
 from rcmcal.errors import RcmcalError
@@ -63,7 +67,21 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--dry-run",
         action="store_true",
-        help="rehearse: the PyBullet robot and simulated cameras instead of the rig's drivers",
+        help="rehearse: the PyBullet robot and simulated cameras instead of the rig's drivers; "
+        "the rehearsed robot has a random instrument assembly (--assembly-seed, 0 unless given)",
+    )
+    group.add_argument(
+        "--perfect",
+        action="store_true",
+        help="dry run: rehearse the nominal robot (no assembly errors, so no update is tried)",
+    )
+    group.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="folder holding ROS packages: the description's meshes (package://) for the dry "
+        "run, $(find PKG) of a xacro ROBOT (repeatable; a mesh found nowhere is left out)",
     )
     _add_sim_arguments(parser)
 
@@ -80,8 +98,10 @@ def _add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     size = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
     sim = parser.add_argument_group("the simulator (options of the sim robot and sim cameras)")
     sim.add_argument("--perturb", help="sim robot: physical errors NAME=VALUE,... (mm or deg)")
-    sim.add_argument(
-        "--seed", type=seed, help="sim robot and cameras, dry run: random assembly seed (0)"
+    add_seed_arguments(
+        sim,
+        "sim robot and dry run: the physical robot's random instrument assembly (0)",
+        "sim cameras: image noise and lighting (0)",
     )
     sim.add_argument("--width", type=size, help=f"sim cameras: image width ({CAMERA_WIDTH})")
     sim.add_argument("--height", type=size, help=f"sim cameras: image height ({CAMERA_HEIGHT})")
@@ -97,9 +117,10 @@ def rig_choices(
 ) -> tuple[RobotChoice, dict[str, CameraChoice]]:
     """The robot driver and the camera of every plane, from the rig file and the flags.
 
-    The simulator shorthands (``--perturb``, ``--seed``, ``--width``, ``--height``,
-    ``--pixel-size-mm``) become options of the ``sim`` drivers (``--seed`` also of the dry run);
-    one that no driver of the rig takes is refused. The joint limits (``--joint-limits``, else
+    The simulator shorthands (``--perturb``, ``--assembly-seed``, ``--noise-seed``,
+    ``--width``, ``--height``, ``--pixel-size-mm``) become options of the ``sim`` drivers
+    (``--assembly-seed``, ``--perfect`` and ``--package-path`` of the dry run); one that no
+    driver of the rig takes is refused. The joint limits (``--joint-limits``, else
     the rig's) stay with the robot whichever driver runs it.
     """
     from rcmcal.drivers.options import split_option
@@ -125,7 +146,9 @@ def _check_sim_flags(args: argparse.Namespace, robot: str, cameras: set[str]) ->
     """Refuse a simulator flag that no driver of the rig takes (it would be ignored)."""
     takers = {
         "--perturb": (args.perturb, robot == SIM),
-        "--seed": (args.seed, robot in (SIM, DRY_RUN_ROBOT) or SIM in cameras),
+        "--assembly-seed": (args.assembly_seed, robot in (SIM, DRY_RUN_ROBOT)),
+        "--noise-seed": (args.noise_seed, SIM in cameras),
+        "--perfect": (args.perfect or None, robot == DRY_RUN_ROBOT),
         "--width": (args.width, SIM in cameras),
         "--height": (args.height, SIM in cameras),
         "--pixel-size-mm": (args.pixel_size_mm, SIM in cameras),
@@ -198,11 +221,16 @@ def _check_plane(plane: str, planes: list[str], where: str) -> None:
 
 
 def _sim_robot_options(args: argparse.Namespace, driver: str) -> dict[str, str | int]:
+    """The simulator and dry-run flags that are options of the robot ``driver``."""
     options: dict[str, str | int] = {}
-    if driver in (SIM, DRY_RUN_ROBOT) and args.seed is not None:
-        options["seed"] = args.seed
+    if driver in (SIM, DRY_RUN_ROBOT) and args.assembly_seed is not None:
+        options["seed"] = args.assembly_seed
     if driver == SIM and args.perturb:
         options["perturb"] = args.perturb
+    if driver == DRY_RUN_ROBOT and args.perfect:
+        options["perfect"] = "true"
+    if driver == DRY_RUN_ROBOT and args.package_path:
+        options["package_path"] = os.pathsep.join(args.package_path)
     return options
 
 
@@ -213,6 +241,6 @@ def _sim_camera_options(args: argparse.Namespace, driver: str) -> dict[str, int 
         "width": args.width,
         "height": args.height,
         "pixel_size_mm": args.pixel_size_mm,
-        "look_seed": args.seed,  # a seed draws the assembly and the cameras' noise
+        "look_seed": args.noise_seed,
     }
     return {option: value for option, value in given.items() if value is not None}

@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from rcmcal.cli.commands.argtypes import finite, integer, positive, seed
+from rcmcal.cli.commands.argtypes import finite, integer, positive
 from rcmcal.cli.commands.robot_args import add_robot_arguments
+from rcmcal.cli.commands.seeds import add_seed_arguments
+from rcmcal.errors import RcmcalError
 from rcmcal.io import print_json
+
+if TYPE_CHECKING:
+    from rcmcal.robot.setup import RobotSetup
 
 #: Largest camera tilt, degrees (beyond it the plane is seen too obliquely to measure).
 MAX_TILT_DEG = 60.0
@@ -28,8 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "simulate",
         help="render the camera frames of one maneuver of a (perturbed) robot",
         description="Render the frames of one pivot maneuver of the physical robot (nominal "
-        "plus --perturb) driven by the nominal software model; writes DIR/frame_0000.png ... "
-        "and DIR/truth.json computed from the geometry.",
+        "plus --perturb, or a random assembly from --assembly-seed) driven by the software "
+        "model (nominal, or --urdf: the next round of the offline path, the same --perturb); "
+        "writes DIR/frame_0000.png ... and DIR/truth.json computed from the geometry.",
         configure=_arguments,
     )
 
@@ -42,9 +49,16 @@ def _arguments(sm: argparse.ArgumentParser) -> None:
     sm.add_argument(
         "--perturb",
         default="",
-        help="physical errors NAME=VALUE,... (mm, or degrees for angular parameters)",
+        help="physical errors NAME=VALUE,... (mm, or degrees for angular parameters), relative "
+        "to the nominal robot (ROBOT's own values) whatever --urdf says: --urdf changes the "
+        "software that drives it, not the physical robot",
     )
-    sm.add_argument("--seed", type=seed, default=0, help="noise seed (default 0)")
+    add_seed_arguments(
+        sm,
+        "physical errors: a random instrument assembly (+-3 mm or deg) instead of --perturb",
+        "image noise and lighting (0)",
+        noise_default=0,
+    )
     sm.add_argument(
         "--frames",
         type=integer(MIN_FRAMES, MAX_FRAMES),
@@ -114,12 +128,13 @@ def run_simulate(args: argparse.Namespace) -> int:
         CameraSettings,
         ManeuverFrames,
         check_frame_folder,
-        parse_perturbation,
         simulate_maneuver,
     )
 
     check_frame_folder(Path(args.output), args.overwrite)  # before the robot is resolved
     setup = robot_from_args(args)
+    if args.perturb and args.assembly_seed is not None:
+        raise RcmcalError("give --perturb or --assembly-seed, not both")
     job = ManeuverFrames(
         plane=args.plane,
         frames=args.frames,
@@ -133,8 +148,8 @@ def run_simulate(args: argparse.Namespace) -> int:
             k1=args.k1,
             solids=args.solids,
         ),
-        seed=args.seed,
-        perturbation=parse_perturbation(setup, args.perturb),
+        seed=args.noise_seed,
+        perturbation=physical_deltas(setup, args),
     )
     truth = simulate_maneuver(setup, job, args.output, overwrite=args.overwrite)
     if args.json:
@@ -146,3 +161,27 @@ def run_simulate(args: argparse.Namespace) -> int:
             f"camera file: {truth['camera_file']})"
         )
     return 0
+
+
+def physical_deltas(setup: RobotSetup, args: argparse.Namespace) -> dict[str, float]:
+    """The physical robot as deltas from ``setup``'s software model (SI): the nominal robot
+    plus ``--perturb`` (or the assembly of ``--assembly-seed``), whatever ``--urdf`` set the
+    software to. Without ``--urdf`` these are ``--perturb`` itself."""
+    from rcmcal.sim.world import parse_perturbation, random_assembly
+
+    if args.assembly_seed is not None:
+        wanted = random_assembly(setup, args.assembly_seed)
+    else:
+        wanted = parse_perturbation(setup, args.perturb)
+    if not getattr(args, "urdf", None):
+        return wanted
+    from rcmcal.robot.model import RobotModel
+
+    nominal = RobotModel.load(setup.spec.urdf, setup.model.tip_frame, setup.model.description)
+    software = setup.model.values
+    deltas = {}
+    for name, value in nominal.values.items():
+        delta = value + wanted.get(name, 0.0) - software[name]
+        if delta != 0.0:
+            deltas[name] = delta
+    return deltas

@@ -408,7 +408,7 @@ def run_replay(args: argparse.Namespace) -> int:
         *protocol,
         "--perturb",
         assembly.perturb_text(),
-        "--seed",
+        "--noise-seed",
         str(seed),
         *loop,
         "-o",

@@ -211,7 +211,7 @@ class PyBulletRobot:
                 self._pb.stepSimulation(physicsClientId=self._client)
             reached.append(self._states(indices))
             self._check_self_collision(k)  # first: a collision also makes the joints lag
-            self._check_tracking(joint_names, k, q[k], reached[-1])
+            self._check_tracking(joint_names, k, q, np.asarray(times_s), reached[-1])
         self.reached = np.array(reached)
         return self.reached
 
@@ -233,17 +233,36 @@ class PyBulletRobot:
         return np.array([s[0] for s in states])
 
     def _check_tracking(
-        self, names: Sequence[str], k: int, target: np.ndarray, reached: np.ndarray
+        self, names: Sequence[str], k: int, q: np.ndarray, times_s: np.ndarray, reached: np.ndarray
     ) -> None:
-        for name, want, got in zip(names, target, reached):
+        for j, (name, want, got) in enumerate(zip(names, q[k], reached)):
             kind = self.physical.movable_joint(name).type
             if abs(want - got) > self.tracking[kind]:
                 unit, scale = ("mm", 1e3) if kind == "prismatic" else ("deg", math.degrees(1.0))
                 raise ManeuverError(
                     f"dry run: joint {name!r} trails its command by {abs(want - got) * scale:.3g} "
-                    f"{unit} at sample {k} (at most {self.tracking[kind] * scale:.3g} {unit}); "
-                    "slow the maneuver down or check the velocity and effort limits"
+                    f"{unit} at sample {k} (at most {self.tracking[kind] * scale:.3g} {unit}): "
+                    + self._lag_reason(
+                        name, q[max(0, k - 2) : k + 1, j], times_s[max(0, k - 2) : k + 1]
+                    )
                 )
+
+    def _lag_reason(self, name: str, q: np.ndarray, times_s: np.ndarray) -> str:
+        """Why joint ``name`` lags (:mod:`rcmcal_builtin.pybullet_lag`), from its last commanded
+        samples ``q`` at ``times_s``."""
+        from rcmcal_builtin.pybullet_lag import joint_load, lag_reason
+
+        steps = np.diff(times_s)
+        velocity = float(np.diff(q)[-1] / steps[-1]) if len(q) > 1 else 0.0
+        acceleration = 0.0
+        if len(q) > 2:
+            acceleration = float(
+                (np.diff(q)[-1] / steps[-1] - np.diff(q)[-2] / steps[-2]) / steps[-1]
+            )
+        load = joint_load(
+            self._pb, self._client, self._body, self._joints[name], (velocity, acceleration)
+        )
+        return lag_reason(load, self.default_inertia)
 
     def _check_self_collision(self, k: int) -> None:
         """Refuse when two links that are not parent and child touch (their URDF ``<collision>``

@@ -113,9 +113,7 @@ def _default_inertial() -> ET.Element:
     inertial = ET.Element("inertial")
     ET.SubElement(inertial, "mass", value=f"{DEFAULT_LINK_MASS_KG:g}")
     value = f"{DEFAULT_LINK_INERTIA_KG_M2:g}"
-    ET.SubElement(
-        inertial, "inertia", ixx=value, ixy="0", ixz="0", iyy=value, iyz="0", izz=value
-    )
+    ET.SubElement(inertial, "inertia", ixx=value, ixy="0", ixz="0", iyy=value, iyz="0", izz=value)
     return inertial
 
 
@@ -171,7 +169,5 @@ def pybullet_reason(lines: Sequence[str]) -> str:
     ]
     if not marks and text:
         messages = [("Error", text)]
-    wanted = [
-        m for kind, m in messages if kind == "Error" or "cannot" in m.lower() or "find" in m
-    ]
+    wanted = [m for kind, m in messages if kind == "Error" or "cannot" in m.lower() or "find" in m]
     return "; ".join(dict.fromkeys(m for m in wanted if m))[:400]

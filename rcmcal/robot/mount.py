@@ -76,7 +76,7 @@ class Mount:
 
 
 def _fmt(values: tuple[float, ...] | list[float]) -> str:
-    return " ".join(f"{v:.9g}" for v in values)
+    return " ".join(f"{v:.15g}" for v in values)
 
 
 def _check(root: ET.Element, mount: Mount, source: str) -> None:

@@ -397,9 +397,12 @@ def check_trajectory(
         limit = MAX_JOINT_STEP_M if prismatic else MAX_JOINT_STEP_RAD
         if len(steps) and steps[:, i].max() > limit * (1 + 1e-9):
             k = int(steps[:, i].argmax())
+            scale, unit = (1e3, "mm") if prismatic else (math.degrees(1.0), "deg")
             raise ManeuverError(
-                f"refusing to move: joint {name!r} jumps by {steps[k, i]:.4g} between samples "
-                f"{k} and {k + 1} (at most {limit:.4g} {'m' if prismatic else 'rad'})"
+                f"refusing to move: joint {name!r} jumps by {steps[k, i] * scale:.3g} {unit} "
+                f"between samples {k} and {k + 1} (at most {limit * scale:.3g} {unit}); sample "
+                "the maneuver more finely (more frames or samples) or pivot less (a smaller "
+                "amplitude)"
             )
     if times_s is not None and len(q) >= 2:
         _check_timing(model, joint_names, q, np.asarray(times_s, dtype=float), joint_limits)
@@ -428,11 +431,12 @@ def _check_timing(
     over = speeds / velocity_limits
     k, i = np.unravel_index(int(np.argmax(over)), over.shape)
     if over[k, i] > 1 + 1e-9:
-        unit = "m/s" if model.movable_joint(joint_names[i]).type == "prismatic" else "rad/s"
+        prismatic = model.movable_joint(joint_names[i]).type == "prismatic"
+        scale, unit = (1e3, "mm/s") if prismatic else (math.degrees(1.0), "deg/s")
         raise ManeuverError(
-            f"refusing to move: joint {joint_names[i]!r} moves at {speeds[k, i]:.4g} {unit} "
-            f"between samples {k} and {k + 1}, above its velocity limit "
-            f"{velocity_limits[i]:.4g} {unit}"
+            f"refusing to move: joint {joint_names[i]!r} moves at {speeds[k, i] * scale:.4g} "
+            f"{unit} between samples {k} and {k + 1}, above its velocity limit "
+            f"{velocity_limits[i] * scale:.4g} {unit}; slow the maneuver down"
         )
     if joint_limits is not None:
         types = [model.movable_joint(name).type for name in joint_names]

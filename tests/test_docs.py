@@ -159,7 +159,8 @@ def _shell_env(tmp_path: Path) -> dict[str, str]:
     visible, what the docs install going into the clean one only)."""
     env = CleanEnv(tmp_path / "venv")
     bin_dir = Path(env.python).parent
-    _script(bin_dir / "rcmcal", f'exec "{env.python}" -m rcmcal "$@"\n')
+    # this checkout's rcmcal (the shared environment may hold another's), its plugins the env's
+    _script(bin_dir / "rcmcal", f'PYTHONPATH="{ROOT}" exec "{env.python}" -m rcmcal "$@"\n')
     backend = build_backend_path()
     pip_env = ""
     if backend is not None:
@@ -168,6 +169,24 @@ def _shell_env(tmp_path: Path) -> dict[str, str]:
     variables = dict(env.env)
     variables["PATH"] = f"{bin_dir}{os.pathsep}{variables.get('PATH', '')}"
     return variables
+
+
+#: The vendor's packages the guide's last section starts from, in the folder it runs in.
+VENDOR_PACKAGES = ("lbr_description", "lbr_ros2_control")
+
+
+def _run_block(doc: str, index: int, block: str, work: Path, env: dict[str, str]) -> str:
+    """Run one ``sh`` block in ``work``; its stderr."""
+    done = subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", block], capture_output=True, text=True, cwd=work, env=env
+    )
+    assert done.returncode == 0, f"{doc} sh block {index}:\n{block}\n{done.stderr[-2000:]}"
+    assert "Traceback" not in done.stderr, f"{doc} sh block {index}:\n{done.stderr}"
+    return done.stderr
+
+
+def _is_vendor_block(block: str) -> bool:
+    return "rcmcal mount" in block
 
 
 @pytest.mark.slow
@@ -185,14 +204,41 @@ def test_the_shell_commands_of_the_docs_work(doc, tmp_path):
         if missing:
             skipped.append((index, missing))  # a command that has not landed yet
             continue
-        done = subprocess.run(
-            ["bash", "-euo", "pipefail", "-c", block],
-            capture_output=True,
-            text=True,
-            cwd=work,
-            env=env,
-        )
-        assert done.returncode == 0, f"{doc} sh block {index}:\n{block}\n{done.stderr[-2000:]}"
-        assert "Traceback" not in done.stderr, f"{doc} sh block {index}:\n{done.stderr}"
+        if _is_vendor_block(block):
+            continue  # the test below runs it, from the vendor's packages
+        _run_block(doc, index, block, work, env)
         ran += 1
     assert ran >= 3, (ran, skipped)
+
+
+@pytest.mark.slow
+def test_the_guide_takes_a_vendors_description_to_a_rehearsed_calibration(tmp_path):
+    """The user guide's last section, followed literally from the KUKA LBR Med 7's packages
+    (tests/data/xacro, as lbr_fri_ros2_stack ships them): mount, new-plugin, pip install into a
+    clean environment, protocol, calibrate, and the rig's dry run, which exercises an update
+    and marks its outputs as a rehearsal's."""
+    import shutil
+
+    pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
+    pytest.importorskip("xacro", reason="the xacro extra is not installed")
+    env = _shell_env(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    for package in VENDOR_PACKAGES:
+        shutil.copytree(ROOT / "tests" / "data" / "xacro" / package, work / package)
+    (block,) = [b for b in blocks(DOCS / "user-guide.md", "sh") if _is_vendor_block(b)]
+    stderr = _run_block("user-guide.md", -1, block, work, env)
+    assert "rehearsal (pybullet dry run" in stderr and "--assembly-seed 0" in stderr
+    assert "left out" in stderr  # the vendor's meshes are not here: a note, not an error
+    rehearsal = (work / "med7.rehearsal.urdf").read_text()
+    assert "REHEARSAL" in rehearsal.splitlines()[1]
+    from rcmcal.robot.model import RobotModel
+
+    nominal = RobotModel.load(work / "med7_needle.urdf")
+    rehearsed = RobotModel.from_xml(rehearsal, "rehearsal")
+    changed = [n for n, v in nominal.values.items() if abs(rehearsed.values[n] - v) > 1e-6]
+    assert changed and all(n.startswith("needle_tip_needle_joint.") for n in changed)
+    assert "<h1>REHEARSAL (dry run)" in (work / "med7.rehearsal.html").read_text()
+    from rcmcal.plugin.manager import default_registry
+
+    assert "med7-needle" not in default_registry().robots  # installed in the clean env only

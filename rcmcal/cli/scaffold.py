@@ -117,12 +117,15 @@ def derive_spec(
     urdf: Path,
     tip_frame: str | None = None,
     needle_axis: str | None = None,
+    needle_length_m: float | None = None,
 ) -> tuple[RobotSpec, RobotModel]:
     """The robot spec derived from a bare URDF (SI units; the URDF path as given)."""
     from rcmcal.robot.resolve import resolve_robot
 
     model = RobotModel.load(urdf)
-    setup = resolve_robot(str(urdf), {}, tip_frame=tip_frame, needle_axis=needle_axis)
+    setup = resolve_robot(
+        str(urdf), {}, tip_frame=tip_frame, needle_axis=needle_axis, needle_length_m=needle_length_m
+    )
     home = {}
     for joint_name, value in zip(model.joint_names, setup.home):
         scale = joint_scale(model.movable_joint(joint_name).type)
@@ -137,6 +140,7 @@ def derive_spec(
         aliases={},
         instrument_parameters=setup.spec.instrument_parameters,
         planes=(),
+        needle_length_m=setup.spec.needle_length_m,
     )
     return spec, model
 
@@ -161,6 +165,7 @@ def scaffold_plugin(
     output: str | Path | None = None,
     tip_frame: str | None = None,
     needle_axis: str | None = None,
+    needle_length_m: float | None = None,
 ) -> ScaffoldResult:
     """Write the plugin package for robot ``name`` from ``urdf`` into ``output``
     (default ``./rcmcal-NAME``). Refuses an existing non-empty folder; writes nothing unless
@@ -179,7 +184,7 @@ def scaffold_plugin(
             f"a robot named {name!r} is already registered (see `rcmcal robots`); "
             "two plugins registering one name conflict, so choose another name"
         )
-    spec, model = derive_spec(name, urdf, tip_frame, needle_axis)
+    spec, model = derive_spec(name, urdf, tip_frame, needle_axis, needle_length_m)
     report = check_robot_spec(spec, raise_on_failure=False)
     urdf_name = packaged_urdf_name(urdf)
     robot_module = _robot_module(name, spec, model, urdf, urdf_name)

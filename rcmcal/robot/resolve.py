@@ -48,6 +48,7 @@ class ResolvedRobot:
     registered: bool
     tip_frame_reason: str
     model: RobotModel | None = None
+    derive_home: bool = False  #: a YAML spec without ``home``: the bare URDF's derived home
 
 
 def looks_like_path(robot: str) -> bool:
@@ -81,7 +82,7 @@ def lookup_robot(
     """
     if spec_file or robot.endswith(SPEC_SUFFIXES):
         spec, whole = load_robot_spec_and_model(spec_file or robot)
-        return ResolvedRobot(spec, True, SPEC_TIP, whole)
+        return ResolvedRobot(spec, True, SPEC_TIP, whole, derive_home=not spec.home)
     if looks_like_path(robot):
         bare_name = not robot.endswith(DESCRIPTION_SUFFIXES) and "/" not in robot
         if bare_name and robot in registered:
@@ -140,7 +141,9 @@ def resolve_robot(
     overrides = Overrides(
         tip_frame, needle_axis, home, needle_length_m, rcm_distance_m, instrument, description
     )
-    setup = setup_robot(resolved.spec, overrides, resolved.registered, resolved.model)
+    setup = setup_robot(
+        resolved.spec, overrides, resolved.registered, resolved.model, resolved.derive_home
+    )
     setup.tip_frame_reason = "given" if tip_frame else resolved.tip_frame_reason
     return setup
 

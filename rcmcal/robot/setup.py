@@ -312,13 +312,15 @@ def setup_robot(
     overrides: Overrides = Overrides(),
     registered: bool = True,
     model: RobotModel | None = None,
+    derive_home: bool = False,
 ) -> RobotSetup:
     """The :class:`RobotSetup` of a resolved robot ``spec`` with ``overrides`` applied.
 
     ``registered`` is False for a bare URDF (its spec is derived): its instrument parameters
     and home pose are then the defaults. ``model``: the spec's URDF already loaded (read with
     ``overrides.description``; any tip frame), modelled on the final chain without reading the
-    file again.
+    file again. ``derive_home``: the spec gives no home pose (a YAML spec without ``home``),
+    so it gets a bare URDF's derived one (:func:`well_conditioned_home`), not all zeros.
     """
     tip = overrides.tip_frame or spec.tip_frame
     description = overrides.description or DescriptionOptions()
@@ -336,7 +338,7 @@ def setup_robot(
     needle = Needle(model, spec.tip_frame, np.array(spec.needle_axis, dtype=float))
     if overrides.home:
         q_home = model.configuration(parse_home(overrides.home, model))
-    elif registered:
+    elif registered and not derive_home:
         q_home = model.configuration(spec.home)
     else:
         q_home = well_conditioned_home(model, needle)

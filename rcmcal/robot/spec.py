@@ -11,7 +11,7 @@ use (millimetres and degrees)::
     needle_axis: z               # optional (default z): x, -y, ... or [ax, ay, az], tip frame
     home:                        # optional: joint -> value; DEGREES for revolute and
       joint_2: 20                #   continuous joints, MILLIMETRES for prismatic ones;
-      joint_3: 100               #   missing joints are 0
+      joint_3: 100               #   missing joints are 0; without home: a bare URDF's derived one
     aliases:                     # optional: short name -> <joint>.<component>
       d6: holder.x
     instrument_parameters: [d6, holder.y]   # optional: aliases or parameter names

@@ -82,3 +82,13 @@ def test_mount_takes_xacro_and_writes_a_robot_spec(cli, tmp_path):
     bad = cli("mount", MED7, "--package-path", DATA, "--link", "flange", "-o", other)
     assert bad.code == 2 and len(bad.err_lines) == 1 and "no link 'flange'" in bad.err
     assert not other.exists()
+
+
+def test_a_yaml_spec_without_home_gets_the_bare_urdfs_derived_home(med7_text, tmp_path):
+    mounted = tmp_path / "mounted.urdf"
+    mounted.write_text(mount_instrument(med7_text, "med7", Mount("lbr_link_ee")))
+    spec = tmp_path / "arm.yaml"
+    spec.write_text("name: arm\nurdf: mounted.urdf\ntip_frame: needle_tip\n")
+    from_spec = resolve_robot(str(spec), {})
+    bare = resolve_robot(str(mounted), {})
+    assert np.allclose(from_spec.home, bare.home) and np.abs(from_spec.home).max() > 0.1

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
+from pathlib import Path
+
+from rcmcal.cli.commands.mount import add_mount_arguments, mount_from_args, mounted_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,7 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "appears in `rcmcal robots`.",
     )
     parser.add_argument("name", metavar="NAME", help="robot name, e.g. ur5-needle")
-    parser.add_argument("--urdf", required=True, metavar="PATH", help="the robot's URDF")
+    parser.add_argument(
+        "--urdf", required=True, metavar="PATH", help="the robot's URDF or xacro (expanded)"
+    )
     parser.add_argument(
         "-o",
         "--output",
@@ -29,19 +35,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--needle-axis", help="needle direction hub->tip in the tip frame (default: z)"
     )
+    parser.add_argument(
+        "--mount",
+        metavar="LINK",
+        help="first mount a needle holder and needle on LINK, as `rcmcal mount` does (its "
+        "options below; the tip frame is --tip-frame, default needle_tip)",
+    )
+    parser.add_argument("--xacro-arg", action="append", metavar="NAME:=VALUE")
+    parser.add_argument("--package-path", action="append", metavar="DIR")
+    add_mount_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from rcmcal.cli.scaffold import scaffold_plugin
 
-    result = scaffold_plugin(
-        args.name,
-        args.urdf,
-        args.output,
-        tip_frame=args.tip_frame,
-        needle_axis=args.needle_axis,
-    )
+    with tempfile.TemporaryDirectory() as folder:
+        urdf, tip_frame = _description(args, Path(folder))
+        result = scaffold_plugin(
+            args.name,
+            urdf,
+            args.output,
+            tip_frame=tip_frame,
+            needle_axis=args.needle_axis,
+            needle_length_m=args.needle_length_mm * 1e-3,
+        )
     print(f"wrote {result.distribution} (robot {result.robot}) in {result.directory}:")
     for path in result.files:
         print(f"  {path}")
@@ -51,3 +69,23 @@ def run(args: argparse.Namespace) -> int:
     for warning in result.warnings:
         print(f"rcmcal: warning: contract check of the derived robot: {warning}", file=sys.stderr)
     return 0
+
+
+def _description(args: argparse.Namespace, folder: Path) -> tuple[str, str | None]:
+    """The URDF to package and its tip frame: ``--urdf`` as given, or expanded (xacro) and
+    with the instrument of ``--mount`` added, written into ``folder``."""
+    urdf = args.urdf
+    if not args.mount and not urdf.endswith(".xacro"):
+        return urdf, args.tip_frame
+    stem = Path(urdf).name.removesuffix(".xacro").removesuffix(".urdf")
+    if args.mount:
+        mount = mount_from_args(args, args.mount)
+        path = folder / f"{stem}_mounted.urdf"
+        path.write_text(mounted_text(urdf, args, mount), encoding="utf-8")
+        return str(path), mount.tip_frame
+    from rcmcal.cli.commands.robot_args import description_from_args
+    from rcmcal.robot.description import read_description
+
+    path = folder / f"{stem}.urdf"
+    path.write_bytes(read_description(urdf, description_from_args(args)))
+    return str(path), args.tip_frame

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import re
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
@@ -53,6 +54,14 @@ def shipped_urdf(filename: str) -> str:
     return str(path)
 
 
+def header_comments(text: str | bytes) -> tuple[str, ...]:
+    """The comments before the ``<robot>`` element of URDF ``text`` (its header)."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    head = text.split("<robot", 1)[0] if "<robot" in text else ""
+    return tuple(re.findall(r"<!--(.*?)-->", head, re.S))
+
+
 def structure_mismatch(source: str, expected: str, actual: str) -> str:
     """Why ``source`` (a protocol, ...) made for the URDF structure checksum ``expected`` does not
     fit a robot whose checksum is ``actual`` (:attr:`RobotModel.checksum`)."""
@@ -79,6 +88,8 @@ class RobotModel:
         self.name = root.get("name", "robot")
         self.all_joints, self._root_link = read_structure(root, source)
         self.tip_frame = tip_frame
+        #: The comments before ``<robot>`` (a file's header), written back by :meth:`to_xml`.
+        self.header_comments: tuple[str, ...] = ()
         self._joints = (
             chain_to(tip_frame, self.all_joints, source) if tip_frame else list(self.all_joints)
         )
@@ -165,12 +176,15 @@ class RobotModel:
         cls, text: str | bytes, source: str = "<string>", tip_frame: str | None = None
     ) -> RobotModel:
         """Build from URDF text; the structure is checked before Pinocchio sees it."""
-        return cls(parse_xml(text, source), source, tip_frame)
+        model = cls(parse_xml(text, source), source, tip_frame)
+        model.header_comments = header_comments(text)
+        return model
 
     def on_chain(self, tip_frame: str) -> RobotModel:
         """The same file (nominal values) modelled as the chain to ``tip_frame``."""
         model = RobotModel(self._tree, self.source, tip_frame)
         model.description = self.description
+        model.header_comments = self.header_comments
         return model
 
     def _structure_text(self) -> str:
@@ -356,8 +370,14 @@ class RobotModel:
 
     def to_xml(self) -> str:
         """The URDF text with the current parameter values (joint offsets folded into origins;
-        joints off the chain unchanged): :func:`rcmcal.robot.origins.write_urdf`."""
-        return write_urdf(self._tree, self._joints, self.values)
+        joints off the chain unchanged): :func:`rcmcal.robot.origins.write_urdf`; the file's
+        header comments kept."""
+        text = write_urdf(self._tree, self._joints, self.values)
+        if not self.header_comments:
+            return text
+        head, sep, rest = text.partition("?>\n")
+        comments = "".join(f"<!--{c}-->\n" for c in self.header_comments)
+        return head + sep + comments + rest if sep else comments + text
 
 
 def _bounds(joint: _Joint) -> tuple[float, float]:

@@ -172,7 +172,10 @@ def mount_instrument(text: bytes | str, source: str, mount: Mount) -> str:
         element.tail = "\n  "
         root.append(element)
     ET.indent(root, space="  ")
-    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    from rcmcal.robot.model import header_comments
+
+    header = "".join(f"<!--{c}-->\n" for c in header_comments(text))
+    return '<?xml version="1.0"?>\n' + header + ET.tostring(root, encoding="unicode") + "\n"
 
 
 # -- does a tip carry an instrument? ----------------------------------------------------------

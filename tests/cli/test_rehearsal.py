@@ -101,3 +101,24 @@ def test_a_dry_run_rehearses_an_imperfect_assembly_and_says_so(cli, tmp_path):
     assert any(it["updates"] for it in doc["iterations"])  # an update was exercised
     assert "REHEARSAL" in out.read_text().splitlines()[1]
     assert "<h1>REHEARSAL (dry run)" in report.read_text()
+
+
+def test_update_names_nominal_current_and_next_and_says_whether_within_tolerance(
+    cli, tmp_path, eye5dof
+):
+    protocol = tmp_path / "p.yaml"
+    assert cli("protocol", "eye5dof", "-o", protocol).code == 0
+    measured = tmp_path / "m.json"
+    measured.write_text(json.dumps({"xz": {"rcm_to_tip_mm": 21.0, "deviation_deg": 0.0},
+                                    "xy": {"rcm_to_tip_mm": 21.0, "deviation_deg": 0.0}}))  # fmt: skip
+    current = tmp_path / "current.urdf"
+    current.write_text(eye5dof.model.with_deltas({eye5dof.canonical("d5"): 0.0005}).to_xml())
+    argv = ["update", "--protocol", protocol, "--measured", measured, "--json"]
+    doc = json.loads(cli(*argv, "--urdf", current, "-o", tmp_path / "n.urdf").out)
+    d5 = doc["parameters"]["d5"]
+    assert d5["current"] == pytest.approx(d5["nominal"] + 0.5)
+    assert doc["within_tolerance"] is False and set(doc["within_tolerance_planes"]) == {"xz", "xy"}
+    measured.write_text(json.dumps({"xz": {"rcm_to_tip_mm": 20.1, "deviation_deg": 0.1},
+                                    "xy": {"rcm_to_tip_mm": 20.1, "deviation_deg": 0.1}}))  # fmt: skip
+    doc = json.loads(cli(*argv, "-o", tmp_path / "m.urdf").out)
+    assert doc["within_tolerance"] is True and "current" not in doc["parameters"]["d5"]

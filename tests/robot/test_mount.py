@@ -92,3 +92,13 @@ def test_a_yaml_spec_without_home_gets_the_bare_urdfs_derived_home(med7_text, tm
     from_spec = resolve_robot(str(spec), {})
     bare = resolve_robot(str(mounted), {})
     assert np.allclose(from_spec.home, bare.home) and np.abs(from_spec.home).max() > 0.1
+
+
+def test_a_written_urdf_keeps_the_files_header_comments(med7_text):
+    text = med7_text.decode().replace("<robot", "<!-- the vendor's header -->\n<robot", 1)
+    mounted = mount_instrument(text, "med7", Mount("lbr_link_ee"))
+    assert "<!-- the vendor's header -->" in mounted.split("<robot")[0]
+    model = RobotModel.from_xml(mounted, "mounted", "needle_tip")
+    written = model.with_deltas({"needle_tip_needle_joint.z": 0.001}).to_xml()
+    assert "<!-- the vendor's header -->" in written.split("<robot")[0]
+    assert RobotModel.from_xml(written).values["needle_tip_needle_joint.z"] == pytest.approx(0.036)

@@ -297,10 +297,11 @@ def _silent(text: str) -> None:
 
 
 def run_update(args: argparse.Namespace) -> int:
-    from rcmcal.calibration import StepBounds, check_update, parameter_table
+    from rcmcal.calibration import StepBounds, check_update
     from rcmcal.calibration.measured import read_measured
     from rcmcal.calibration.safety import verified_urdf
     from rcmcal.calibration.update import gauss_newton_step, rules_updates
+    from rcmcal.cli.commands.update_output import tolerance_verdict, update_parameters
 
     measured_files = [m.partition("=")[2] if "=" in m else m for m in args.measured]
     check_outputs([args.output], _inputs(args.protocol, args.urdf, *measured_files))
@@ -328,7 +329,8 @@ def run_update(args: argparse.Namespace) -> int:
             for p, e in errors.items()
         },
         "updates": {protocol.display(n): v for n, v in changes.items()},
-        "parameters": parameter_table(setup, software, list(changes)),
+        "parameters": update_parameters(setup, software, list(changes), args.urdf),
+        **tolerance_verdict(protocol, errors),
         "output_urdf": args.output,
     }
     if args.json:
@@ -336,6 +338,9 @@ def run_update(args: argparse.Namespace) -> int:
     else:
         for name, value in document["updates"].items():
             p = document["parameters"][name]
-            print(f"{name}: {p['nominal']:.3f} -> {p['calibrated']:.3f} {p['unit']} ({value:+.3f})")
+            was = p.get("current", p["nominal"])
+            print(f"{name}: {was:.3f} -> {p['calibrated']:.3f} {p['unit']} ({value:+.3f})")
+        if document["within_tolerance"]:
+            print("the measurements are already within the protocol's tolerance")
         print(f"wrote {args.output}")
     return 0

@@ -62,6 +62,15 @@ def header_comments(text: str | bytes) -> tuple[str, ...]:
     return tuple(re.findall(r"<!--(.*?)-->", head, re.S))
 
 
+def with_header(text: str, comments: tuple[str, ...]) -> str:
+    """URDF ``text`` with header ``comments`` after its XML declaration."""
+    if not comments:
+        return text
+    head, sep, rest = text.partition("?>\n")
+    lines = "".join(f"<!--{c}-->\n" for c in comments)
+    return head + sep + lines + rest if sep else lines + text
+
+
 def structure_mismatch(source: str, expected: str, actual: str) -> str:
     """Why ``source`` (a protocol, ...) made for the URDF structure checksum ``expected`` does not
     fit a robot whose checksum is ``actual`` (:attr:`RobotModel.checksum`)."""
@@ -253,8 +262,7 @@ class RobotModel:
 
     @property
     def root(self) -> ET.Element:
-        """The file's ``<robot>`` element as read (visuals, collisions and inertials
-        included); read it, do not change it."""
+        """The file's ``<robot>`` element as read (visuals included); read, never change."""
         return self._tree.getroot()
 
     def link_names(self) -> list[str]:
@@ -372,12 +380,7 @@ class RobotModel:
         """The URDF text with the current parameter values (joint offsets folded into origins;
         joints off the chain unchanged): :func:`rcmcal.robot.origins.write_urdf`; the file's
         header comments kept."""
-        text = write_urdf(self._tree, self._joints, self.values)
-        if not self.header_comments:
-            return text
-        head, sep, rest = text.partition("?>\n")
-        comments = "".join(f"<!--{c}-->\n" for c in self.header_comments)
-        return head + sep + comments + rest if sep else comments + text
+        return with_header(write_urdf(self._tree, self._joints, self.values), self.header_comments)
 
 
 def _bounds(joint: _Joint) -> tuple[float, float]:

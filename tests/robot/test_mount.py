@@ -102,3 +102,20 @@ def test_a_written_urdf_keeps_the_files_header_comments(med7_text):
     written = model.with_deltas({"needle_tip_needle_joint.z": 0.001}).to_xml()
     assert "<!-- the vendor's header -->" in written.split("<robot")[0]
     assert RobotModel.from_xml(written).values["needle_tip_needle_joint.z"] == pytest.approx(0.036)
+
+
+@pytest.mark.slow
+def test_new_plugin_mounts_straight_from_the_vendors_xacro(cli, tmp_path):
+    pytest.importorskip("xacro", reason="the xacro extra is not installed")
+    common = ["--urdf", MED7, "--package-path", DATA]
+    bare = cli("new-plugin", "med7-bare", *common, "-o", tmp_path / "bare")
+    assert bare.code == 0, bare.err
+    assert "no needle-like link" in bare.err and f"rcmcal mount {MED7}" in bare.err
+    mounted = cli("new-plugin", "med7-needle", *common, "--mount", "lbr_link_ee",
+                  "--needle-length-mm", "40", "-o", tmp_path / "mounted")  # fmt: skip
+    assert mounted.code == 0, mounted.err
+    assert "needle-like" not in mounted.err
+    module = (tmp_path / "mounted" / "src" / "rcmcal_med7_needle" / "__init__.py").read_text()
+    assert 'TIP_FRAME = "needle_tip"' in module and "NEEDLE_LENGTH_MM = 40" in module
+    packaged = tmp_path / "mounted" / "src" / "rcmcal_med7_needle" / "urdf" / "med7_mounted.urdf"
+    assert "needle_tip_needle_joint" in packaged.read_text()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 from rcmcal.cli.commands.mount import add_mount_arguments, mount_from_args, mounted_text
@@ -50,7 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from rcmcal.cli.scaffold import scaffold_plugin
 
-    with tempfile.TemporaryDirectory() as folder:
+    with tempfile.TemporaryDirectory() as folder, warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
         urdf, tip_frame = _description(args, Path(folder))
         result = scaffold_plugin(
             args.name,
@@ -60,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
             needle_axis=args.needle_axis,
             needle_length_m=args.needle_length_mm * 1e-3,
         )
+    for warning in dict.fromkeys(str(w.message).replace(urdf, args.urdf) for w in seen):
+        print(f"rcmcal: warning: {warning}", file=sys.stderr)  # the user's file, not the copy
     print(f"wrote {result.distribution} (robot {result.robot}) in {result.directory}:")
     for path in result.files:
         print(f"  {path}")

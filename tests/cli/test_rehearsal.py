@@ -58,7 +58,7 @@ def test_replay_prints_the_noise_seed(cli, tmp_path):
 
 def _truth(cli, tmp_path, name, *argv):
     out = tmp_path / name
-    result = cli("simulate", "eye5dof", "--plane", "xz", "--width", "400",
+    result = cli("simulate", "eye5dof", "--plane", "xz", "--frames", "30", "--width", "400",
                  "--height", "300", "--pixel-size-mm", "0.16", "-o", out, "--json", *argv)  # fmt: skip
     assert result.code == 0, result.err
     return json.loads(result.out)
@@ -122,3 +122,9 @@ def test_update_names_nominal_current_and_next_and_says_whether_within_tolerance
                                     "xy": {"rcm_to_tip_mm": 20.1, "deviation_deg": 0.1}}))  # fmt: skip
     doc = json.loads(cli(*argv, "-o", tmp_path / "m.urdf").out)
     assert doc["within_tolerance"] is True and "current" not in doc["parameters"]["d5"]
+
+
+def test_a_perfect_rehearsal_has_no_assembly_seed(cli, tmp_path):
+    argv = ["calibrate", "eye5dof", "--dry-run", "--perfect", "--assembly-seed", "3"]
+    result = cli(*argv, "-o", tmp_path / "x.urdf")
+    assert result.code == 2 and "not both" in result.err and len(result.err_lines) == 1

@@ -222,6 +222,8 @@ def _check_plane(plane: str, planes: list[str], where: str) -> None:
 
 def _sim_robot_options(args: argparse.Namespace, driver: str) -> dict[str, str | int]:
     """The simulator and dry-run flags that are options of the robot ``driver``."""
+    if args.perfect and args.assembly_seed is not None:
+        raise RcmcalError("give --perfect (the nominal robot) or --assembly-seed N, not both")
     options: dict[str, str | int] = {}
     if driver in (SIM, DRY_RUN_ROBOT) and args.assembly_seed is not None:
         options["seed"] = args.assembly_seed

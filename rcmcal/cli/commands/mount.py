@@ -116,8 +116,15 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
         "--rcm-distance-mm", type=positive, help="the spec's RCM distance from the tip (20)"
     )
     parser.add_argument("--name", help="the spec's robot name (default: the URDF's)")
-    parser.add_argument("--xacro-arg", action="append", metavar="NAME:=VALUE")
-    parser.add_argument("--package-path", action="append", metavar="DIR")
+    parser.add_argument(
+        "--xacro-arg", action="append", metavar="NAME:=VALUE", help="argument of a xacro file"
+    )
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        metavar="DIR",
+        help="folder holding ROS packages for $(find PKG) of a xacro file (repeatable)",
+    )
     parser.add_argument("-o", "--output", required=True, metavar="MOUNTED.urdf")
     parser.add_argument(
         "--spec-output", metavar="MOUNTED.yaml", help="the robot spec (default: beside -o)"

@@ -42,8 +42,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="first mount a needle holder and needle on LINK, as `rcmcal mount` does (its "
         "options below; the tip frame is --tip-frame, default needle_tip)",
     )
-    parser.add_argument("--xacro-arg", action="append", metavar="NAME:=VALUE")
-    parser.add_argument("--package-path", action="append", metavar="DIR")
+    parser.add_argument(
+        "--xacro-arg", action="append", metavar="NAME:=VALUE", help="argument of a xacro file"
+    )
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        metavar="DIR",
+        help="folder holding ROS packages for $(find PKG) of a xacro file (repeatable)",
+    )
     add_mount_arguments(parser)
     parser.set_defaults(func=run)
 

@@ -19,6 +19,7 @@ from rcmcal import __version__
 COMMAND_MODULES = (
     "rcmcal.cli.commands.listing",
     "rcmcal.cli.commands.trajectory",
+    "rcmcal.cli.commands.mount",
     "rcmcal.cli.commands.protocol",
     "rcmcal.cli.commands.vision",
     "rcmcal.cli.commands.pivot",

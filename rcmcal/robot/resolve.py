@@ -26,6 +26,7 @@ from rcmcal.robot.description import (
     gripper_joints,
 )
 from rcmcal.robot.model import RobotModel, structure_mismatch
+from rcmcal.robot.mount import no_needle_warning, tip_has_needle
 from rcmcal.robot.setup import Overrides, RobotSetup, setup_robot
 from rcmcal.robot.spec import RobotSpec, load_robot_spec_and_model
 from rcmcal.units import joint_scale, joint_unit
@@ -47,6 +48,7 @@ class ResolvedRobot:
     registered: bool
     tip_frame_reason: str
     model: RobotModel | None = None
+    derive_home: bool = False  #: a YAML spec without ``home``: the bare URDF's derived home
 
 
 def looks_like_path(robot: str) -> bool:
@@ -80,7 +82,7 @@ def lookup_robot(
     """
     if spec_file or robot.endswith(SPEC_SUFFIXES):
         spec, whole = load_robot_spec_and_model(spec_file or robot)
-        return ResolvedRobot(spec, True, SPEC_TIP, whole)
+        return ResolvedRobot(spec, True, SPEC_TIP, whole, derive_home=not spec.home)
     if looks_like_path(robot):
         bare_name = not robot.endswith(DESCRIPTION_SUFFIXES) and "/" not in robot
         if bare_name and robot in registered:
@@ -110,6 +112,8 @@ def bare_description(
             f"({', '.join(grippers)}); give the arm's tool frame as the tip frame",
             stacklevel=2,
         )
+    if not tip_has_needle(model, tip):
+        warnings.warn(no_needle_warning(path, tip), stacklevel=2)
     spec = RobotSpec(name=model.name, description=f"URDF {path}", urdf=path, tip_frame=tip)
     return ResolvedRobot(spec, False, reason, model)
 
@@ -137,7 +141,9 @@ def resolve_robot(
     overrides = Overrides(
         tip_frame, needle_axis, home, needle_length_m, rcm_distance_m, instrument, description
     )
-    setup = setup_robot(resolved.spec, overrides, resolved.registered, resolved.model)
+    setup = setup_robot(
+        resolved.spec, overrides, resolved.registered, resolved.model, resolved.derive_home
+    )
     setup.tip_frame_reason = "given" if tip_frame else resolved.tip_frame_reason
     return setup
 
@@ -206,7 +212,10 @@ def resolve_declared(
         needle_length_m=declared.needle_length_m,
         rcm_distance_m=declared.rcm_distance_m,
     )
-    setup = setup_robot(spec, Overrides(), True, whole.on_chain(spec.tip_frame))
+    model = whole.on_chain(spec.tip_frame)
+    if declared.name not in registered and not tip_has_needle(model, spec.tip_frame):
+        warnings.warn(no_needle_warning(urdf, spec.tip_frame), stacklevel=2)
+    setup = setup_robot(spec, Overrides(), True, model)
     setup.tip_frame_reason = SPEC_TIP
     return setup
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, TypeVar
 
 from rcmcal.cli.commands.argtypes import integer, positive
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
+from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
 from rcmcal.io import atomic_write_text, check_outputs, print_json
 
@@ -68,7 +69,11 @@ def _step_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
-    cal.add_argument("robot", metavar="ROBOT", help="registered robot name or URDF path")
+    cal.add_argument(
+        "robot",
+        metavar="ROBOT",
+        help="registered robot name, URDF or xacro path, or YAML robot spec (.yaml)",
+    )
     cal.add_argument(
         "--protocol", metavar="FILE", help="protocol file (default: analyse the robot now)"
     )
@@ -148,6 +153,7 @@ def _load_protocol_and_setup(
     protocol_file: str | None,
     urdf: str | None,
     tolerance: Tolerance | None = None,
+    package_paths: tuple[str, ...] = (),
 ) -> tuple[Protocol, RobotSetup]:
     from rcmcal.analysis.analyzer import analyse
     from rcmcal.analysis.protocol import (
@@ -158,6 +164,7 @@ def _load_protocol_and_setup(
     )
     from rcmcal.analysis.protocol_io import load_protocol
     from rcmcal.cli.commands.robot_args import RegisteredRobots, robot_setup
+    from rcmcal.robot.description import DescriptionOptions
     from rcmcal.robot.resolve import resolve_declared
 
     if protocol_file:
@@ -165,7 +172,7 @@ def _load_protocol_and_setup(
         setup = resolve_declared(declared_robot(protocol), robot, RegisteredRobots())
         check_robot(protocol, setup.model.checksum, f"protocol {protocol_file}")
     else:
-        setup = robot_setup(robot)
+        setup = robot_setup(robot, description=DescriptionOptions((), package_paths))
         protocol = build_protocol(analyse(setup, tolerance=tolerance), tolerance)
     if urdf:
         setup = with_software_urdf(setup, urdf)
@@ -204,7 +211,9 @@ def build_plan(
     tolerance_mm = _first(args.tolerance_mm, rig and rig.tolerance_mm)
     tolerance_deg = _first(args.tolerance_deg, rig and rig.tolerance_deg)
     analysed = None if args.protocol else _tolerance(tolerance_mm, tolerance_deg)
-    protocol, setup = _load_protocol_and_setup(args.robot, args.protocol, args.urdf, analysed)
+    protocol, setup = _load_protocol_and_setup(
+        args.robot, args.protocol, args.urdf, analysed, tuple(getattr(args, "package_path", ()))
+    )
     protocol = protocol.with_tolerance(_tolerance(tolerance_mm, tolerance_deg, protocol))
     robot, cameras = rig_choices(args, rig, [spec.name for spec in setup.plane_specs])
     tracker = tracker_choice(args, rig)
@@ -265,18 +274,23 @@ def run_calibrate(args: argparse.Namespace) -> int:
         output.check_keep_folder(Path(args.keep_frames))
     plan = build_plan(args)
     rig = plan.source
+    rehearsal = rehearsal_of(getattr(rig, "robot_driver", None))
     try:
         with rig:  # every camera opens, at its calibrated size, before the banner and any move
             preflight.check_camera_sizes(rig)
             preflight.passed()
             if not args.json:
                 output.print_banner(plan)
+                if rehearsal:
+                    print(rehearsal.line(), file=sys.stderr)
             result = _run(plan, args.log, _silent if args.json else _progress)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
     document = output.calibration_document(plan, result, rig.truth(), args.output)
-    output.write_outputs(plan, result, document, args.output, args.report)  # all or none
+    if rehearsal:
+        document["rehearsal"] = rehearsal.document()
+    output.write_outputs(plan, result, document, args.output, args.report, rehearsal)  # all or none
     if args.json:
         print_json(document)
     else:
@@ -318,10 +332,11 @@ def _silent(text: str) -> None:
 
 
 def run_update(args: argparse.Namespace) -> int:
-    from rcmcal.calibration import StepBounds, check_update, parameter_table
+    from rcmcal.calibration import StepBounds, check_update
     from rcmcal.calibration.measured import read_measured
     from rcmcal.calibration.safety import verified_urdf
     from rcmcal.calibration.update import gauss_newton_step, rules_updates
+    from rcmcal.cli.commands.update_output import tolerance_verdict, update_parameters
 
     measured_files = [m.partition("=")[2] if "=" in m else m for m in args.measured]
     check_outputs([args.output], _inputs(args.protocol, args.urdf, *measured_files))
@@ -349,7 +364,8 @@ def run_update(args: argparse.Namespace) -> int:
             for p, e in errors.items()
         },
         "updates": {protocol.display(n): v for n, v in changes.items()},
-        "parameters": parameter_table(setup, software, list(changes)),
+        "parameters": update_parameters(setup, software, list(changes), args.urdf),
+        **tolerance_verdict(protocol, errors),
         "output_urdf": args.output,
     }
     if args.json:
@@ -357,6 +373,9 @@ def run_update(args: argparse.Namespace) -> int:
     else:
         for name, value in document["updates"].items():
             p = document["parameters"][name]
-            print(f"{name}: {p['nominal']:.3f} -> {p['calibrated']:.3f} {p['unit']} ({value:+.3f})")
+            was = p.get("current", p["nominal"])
+            print(f"{name}: {was:.3f} -> {p['calibrated']:.3f} {p['unit']} ({value:+.3f})")
+        if document["within_tolerance"]:
+            print("the measurements are already within the protocol's tolerance")
         print(f"wrote {args.output}")
     return 0

@@ -14,6 +14,7 @@ from rcmcal.errors import RcmcalError
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
     from rcmcal.calibration.loop import CalibrationResult
     from rcmcal.calibration.plan import CalibrationPlan
+    from rcmcal.cli.commands.rehearsal import Rehearsal
     from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
     from rcmcal.robot.model import RobotModel
     from rcmcal.robot.setup import RobotSetup
@@ -93,20 +94,25 @@ def write_outputs(
     document: dict[str, Any],
     output_urdf: str | None,
     report: str | None,
+    rehearsal: Rehearsal | None = None,
 ) -> None:
     """The calibrated URDF (``-o``) and the HTML report (``--report``): both written or
-    neither (:class:`~rcmcal.io.OutputTransaction`); ``document["report"]`` names the report."""
+    neither (:class:`~rcmcal.io.OutputTransaction`); ``document["report"]`` names the report.
+    A dry run's ``rehearsal`` marks both (the URDF's comment, the report's title)."""
     from rcmcal.calibration.safety import verified_urdf
     from rcmcal.io import OutputTransaction
 
     urdf = verified_urdf(result.software) if output_urdf else None
     with OutputTransaction() as outputs:
         if output_urdf and urdf is not None:
-            outputs.write_text(output_urdf, urdf)
+            outputs.write_text(output_urdf, rehearsal.mark(urdf) if rehearsal else urdf)
         if report:
             from rcmcal.report.html import write_report
 
-            write_report(outputs.stage(report), plan.setup, plan.protocol, result, document)
+            title = rehearsal.title(plan.setup.name) if rehearsal else None
+            write_report(
+                outputs.stage(report), plan.setup, plan.protocol, result, document, title=title
+            )
             document["report"] = report
 
 

@@ -9,15 +9,18 @@ interrupt) never leaves a half-written file. ``OSError`` while writing becomes a
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 import math
 import os
+import re
 import shutil
+import stat
 import sys
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, TextIO
 
 import numpy as np
 
@@ -183,22 +186,346 @@ def quiet_fd(fd: int) -> Iterator[None]:
         os.close(saved)
 
 
-def read_yaml_file(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
-    """The YAML document of the file ``path``, or ``error`` with one line naming ``what`` (e.g.
-    "rig file") and the path: an unreadable file, a non-UTF-8 one, or invalid YAML."""
+# -- reading: one reader for every document -------------------------------------------------
+
+#: Largest document read by default, bytes (rcmcal's documents are a few kB; a protocol ~30 kB).
+MAX_DOCUMENT_BYTES = 8 << 20
+#: Deepest nesting of lists and mappings in a document (rcmcal's own go 6 deep).
+MAX_DEPTH = 64
+#: Most nodes a YAML document may hold once its aliases are expanded (a protocol: ~4000).
+MAX_NODES = 200_000
+#: Longest prefix of a value quoted in an error message, characters.
+QUOTE_CHARS = 60
+
+_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def quote(value: Any, limit: int = QUOTE_CHARS) -> str:
+    """``repr(value)`` cut to ``limit`` characters, in time bounded by ``limit`` whatever the
+    value's size (a list of a billion entries, a 10**400 integer, a shared-alias tree)."""
+    parts: list[str] = []
+    budget = [limit + 4]
+
+    def put(text: str) -> bool:
+        parts.append(text[: budget[0]])
+        budget[0] -= len(text)
+        return budget[0] > 0
+
+    def walk(item: Any) -> bool:
+        if isinstance(item, list | tuple | dict):
+            opening, closing = (
+                ("{", "}") if isinstance(item, dict) else "[]" if isinstance(item, list) else "()"
+            )
+            if not put(opening):
+                return False
+            pairs = item.items() if isinstance(item, dict) else ((None, v) for v in item)
+            for i, (key, entry) in enumerate(pairs):
+                if (i and not put(", ")) or (key is not None and not (walk(key) and put(": "))):
+                    return False
+                if not walk(entry):
+                    return False
+            return put(closing)
+        if isinstance(item, int) and not isinstance(item, bool) and item.bit_length() > 128:
+            return put(f"<an integer of about {int(item.bit_length() * 0.30103)} digits>")
+        if isinstance(item, str | bytes) and len(item) > limit:
+            return put(repr(item[: limit + 1]))
+        return put(repr(item))
+
+    walk(value)
+    text = "".join(parts)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def cut(text: str, limit: int = 120) -> str:
+    """``text`` (a library's message, say) on one line, cut to ``limit`` characters."""
+    line = " ".join(str(text).split())
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _refuse(error: Callable[[str], Exception], message: str) -> NoReturn:
+    raise error(message) from None
+
+
+def _regular(
+    path: str | os.PathLike, what: str, error: Callable[[str], Exception]
+) -> os.stat_result:
+    """``os.stat`` of ``path``, refusing anything but a regular file (never opened to check)."""
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        if isinstance(exc, FileNotFoundError):
+            _refuse(error, f"cannot read {what} {os.fspath(path)}: not found")
+        _refuse(error, f"cannot read {what} {os.fspath(path)}: {exc.strerror or exc}")
+    for test, kind in _KINDS:
+        if test(info.st_mode):
+            _refuse(error, f"{what} {os.fspath(path)} is {kind}, not a regular file")
+    if not stat.S_ISREG(info.st_mode):
+        _refuse(error, f"{what} {os.fspath(path)} is not a regular file")
+    return info
+
+
+def open_regular_file(path: str | os.PathLike, what: str, error: Callable[[str], Exception]) -> int:
+    """A read-only descriptor of the regular file ``path`` (``what``, e.g. "rig file", names
+    it in errors). Devices, FIFOs, sockets and directories are refused from ``os.stat``,
+    before any open; the open itself never blocks (``O_NONBLOCK``) and is checked again.
+
+    Raises:
+        ``error``: one line naming ``what`` and the path.
+    """
+    before = _regular(path, what, error)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        _refuse(error, f"cannot read {what} {os.fspath(path)}: {exc.strerror or exc}")
+    after = os.fstat(fd)
+    if not stat.S_ISREG(after.st_mode) or (after.st_dev, after.st_ino) != (
+        before.st_dev,
+        before.st_ino,
+    ):
+        os.close(fd)
+        _refuse(error, f"{what} {os.fspath(path)} changed while opened; not a regular file")
+    return fd
+
+
+def read_file_bytes(
+    path: str | os.PathLike,
+    what: str,
+    error: Callable[[str], Exception],
+    limit: int = MAX_DOCUMENT_BYTES,
+) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them: ``limit + 1`` bytes
+    are read whatever the file says its size is (``/proc`` files say 0), and more is refused."""
+    fd = open_regular_file(path, what, error)
+    chunks: list[bytes] = []
+    left = limit + 1
+    try:
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 20))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+    except OSError as exc:
+        _refuse(error, f"cannot read {what} {os.fspath(path)}: {exc.strerror or exc}")
+    finally:
+        os.close(fd)
+    if left <= 0:
+        _refuse(error, f"{what} {os.fspath(path)} is larger than {_size(limit)}: not a {what}")
+    return b"".join(chunks)
+
+
+@contextlib.contextmanager
+def open_text_file(
+    path: str | os.PathLike, what: str, error: Callable[[str], Exception]
+) -> Iterator[TextIO]:
+    """The regular file ``path`` open as UTF-8 text for streaming (a CSV table: ``newline=""``).
+    Binary data met while reading, and a CSV reader's complaint (a NUL byte, a field over its
+    limit), become ``error`` with one line naming ``what`` and the path."""
+    fd = open_regular_file(path, what, error)
+    try:
+        with open(fd, encoding="utf-8", newline="") as handle:
+            yield handle
+    except UnicodeDecodeError as exc:
+        _refuse(
+            error, f"{what} {os.fspath(path)} is not UTF-8 text (binary data? byte {exc.start})"
+        )
+    except csv.Error as exc:
+        _refuse(error, f"{what} {os.fspath(path)}: not a CSV table ({cut(str(exc))})")
+
+
+def _size(count: int) -> str:
+    return f"{count >> 20} MiB" if count >= 1 << 20 else f"{count >> 10} kiB"
+
+
+def read_text_file(
+    path: str | os.PathLike,
+    what: str,
+    error: Callable[[str], Exception],
+    limit: int = MAX_DOCUMENT_BYTES,
+) -> str:
+    """:func:`read_file_bytes` decoded as UTF-8 text (a byte order mark dropped); binary data
+    (a NUL byte, invalid UTF-8) is refused in one line."""
+    data = read_file_bytes(path, what, error, limit)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        _refuse(
+            error,
+            f"{what} {os.fspath(path)} is not UTF-8 text (binary data? byte {exc.start})",
+        )
+    if "\x00" in text:
+        _refuse(error, f"{what} {os.fspath(path)} is not text (binary data: a NUL byte)")
+    return text
+
+
+def _yaml_loader() -> type:
     import yaml
 
-    source = str(path)
+    base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
+
+    class DocumentLoader(base):  # type: ignore[misc, valid-type]
+        """PyYAML's safe loader, with YAML 1.2 floats (``1e5``, ``1.0e308``: PyYAML's YAML 1.1
+        reads them as strings)."""
+
+    DocumentLoader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+        list("-+0123456789"),
+    )
+    return DocumentLoader
+
+
+#: The loader :func:`parse_yaml` uses by default (see :func:`yaml_loader`).
+_LOADERS: dict[str, type] = {}
+
+
+def yaml_loader() -> type:
+    """The safe YAML loader class of every document (subclass it to add a tag)."""
+    if "default" not in _LOADERS:
+        _LOADERS["default"] = _yaml_loader()
+    return _LOADERS["default"]
+
+
+def _check_structure(text: str, source: str, error: Callable[[str], Exception]) -> None:
+    """Refuse a YAML text nested over :data:`MAX_DEPTH` or expanding (through aliases) to more
+    than :data:`MAX_NODES` nodes, from its event stream alone: nothing is built."""
+    import yaml
+
+    starts = (yaml.SequenceStartEvent, yaml.MappingStartEvent)
+    ends = (yaml.SequenceEndEvent, yaml.MappingEndEvent)
+    anchors: dict[str, int] = {}
+    stack: list[tuple[int, str | None]] = []  # (nodes so far, anchor) per open collection
+    total = 0
+    for event in yaml.parse(text, Loader=yaml_loader()):
+        if isinstance(event, starts):
+            if len(stack) >= MAX_DEPTH:
+                _refuse(error, f"{source}: nested deeper than {MAX_DEPTH} levels")
+            stack.append((1, event.anchor))
+            continue
+        if isinstance(event, ends):
+            weight, anchor = stack.pop()
+        elif isinstance(event, yaml.AliasEvent):
+            weight, anchor = anchors.get(event.anchor, 1), None
+        elif isinstance(event, yaml.ScalarEvent):
+            weight, anchor = 1, event.anchor
+        else:
+            continue
+        if anchor is not None:
+            anchors[anchor] = weight
+        if stack:
+            stack[-1] = (stack[-1][0] + weight, stack[-1][1])
+        else:
+            total += weight
+        if total + sum(w for w, _ in stack) > MAX_NODES:
+            _refuse(
+                error,
+                f"{source}: expands to more than {MAX_NODES} values through its aliases "
+                "(an alias bomb?)",
+            )
+
+
+def parse_yaml(
+    text: str, source: str, error: Callable[[str], Exception], loader: type | None = None
+) -> Any:
+    """The YAML document of ``text`` (from ``source``, which errors name), loaded safely:
+    depth and alias expansion bounded (:func:`_check_structure`), no Python tags.
+
+    Raises:
+        ``error``: one line, ``SOURCE: not valid YAML (...)`` or the bound exceeded.
+    """
+    import yaml
+
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(
-            f"cannot read {what} {source}: {getattr(exc, 'strerror', None) or exc}"
-        ) from None
-    try:
-        return yaml.safe_load(text)
+        _check_structure(text, source, error)
+        return yaml.load(text, Loader=loader or yaml_loader())  # noqa: S506 - a SafeLoader
     except yaml.YAMLError as exc:
-        raise error(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or (str(exc).splitlines() or ["?"])[0]
+        _refuse(error, f"{source}: not valid YAML{where} ({cut(problem)})")
+    except (RecursionError, ValueError, OverflowError) as exc:
+        _refuse(error, f"{source}: not valid YAML ({cut(str(exc))})")
+
+
+def read_yaml_file(
+    path: str | os.PathLike,
+    what: str,
+    error: Callable[[str], Exception],
+    limit: int = MAX_DOCUMENT_BYTES,
+    loader: type | None = None,
+) -> Any:
+    """The YAML document of the regular file ``path``, or ``error`` with one line naming
+    ``what`` (e.g. "rig file") and the path: not a regular file, larger than ``limit`` bytes,
+    not UTF-8, not valid YAML, too deep or an alias bomb (see :func:`parse_yaml`)."""
+    text = read_text_file(path, what, error, limit)
+    return parse_yaml(text, f"{what} {os.fspath(path)}", error, loader)
+
+
+def _no_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
+def _depth(document: Any) -> int:
+    """The nesting depth of a parsed document (iterative: no recursion)."""
+    deepest, todo = 0, [(document, 0)]
+    while todo:
+        node, depth = todo.pop()
+        if isinstance(node, dict | list):
+            deepest = max(deepest, depth + 1)
+            if deepest > MAX_DEPTH:
+                return deepest
+            todo.extend((v, depth + 1) for v in (node.values() if isinstance(node, dict) else node))
+    return deepest
+
+
+def parse_json(text: str, source: str, error: Callable[[str], Exception]) -> Any:
+    """Strict JSON (no NaN or Infinity; integers of at most 30 digits; nesting bounded)."""
+
+    def integer(digits: str) -> int:
+        if len(digits.lstrip("-")) > 30:
+            raise ValueError(f"an integer of {len(digits)} digits")
+        return int(digits)
+
+    try:
+        document = json.loads(text, parse_constant=_no_constant, parse_int=integer)
+    except RecursionError:
+        _refuse(error, f"{source}: not JSON (nested deeper than {MAX_DEPTH} levels)")
+    except ValueError as exc:
+        _refuse(error, f"{source}: not JSON ({cut((str(exc).splitlines() or ['?'])[0])})")
+    if _depth(document) > MAX_DEPTH:
+        _refuse(error, f"{source}: not JSON (nested deeper than {MAX_DEPTH} levels)")
+    return document
+
+
+def read_json_file(
+    path: str | os.PathLike,
+    what: str,
+    error: Callable[[str], Exception],
+    limit: int = MAX_DOCUMENT_BYTES,
+) -> Any:
+    """The JSON document of the regular file ``path`` (:func:`read_text_file`, then
+    :func:`parse_json`), or ``error`` with one line."""
+    text = read_text_file(path, what, error, limit)
+    return parse_json(text, f"{what} {os.fspath(path)}", error)
+
+
+def out_of_range(value: Any, low: float, high: float, unit: str = "") -> str | None:
+    """None when ``value`` is a real finite number within ``[low, high]`` (a physical bound:
+    beyond it, a typo or a hostile file), else what is wrong, naming the range and the value:
+    ``must be a number within [1e-05, 1000] rad/s, got 5e-324``."""
+    unit = f" {unit}" if unit else ""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return f"must be a number (within [{low:g}, {high:g}]{unit}), got {quote(value)}"
+    if not (low <= value <= high and math.isfinite(value)):  # no float() of a huge int
+        return f"must be a number within [{low:g}, {high:g}]{unit}, got {quote(value)}"
+    return None
 
 
 class FieldReader:
@@ -234,14 +561,13 @@ class FieldReader:
 
     @staticmethod
     def got(value: Any) -> str:
-        """``value`` as a message shows it: its repr, cut to 60 characters."""
-        text = repr(value)
-        return text if len(text) <= 60 else text[:57] + "..."
+        """``value`` as a message shows it: its repr, cut to 60 characters (:func:`quote`)."""
+        return quote(value)
 
     @staticmethod
     def shown(value: Any) -> str:
         """``value`` with its YAML type: ``str 'x'``, ``int 3``, ``null``."""
-        return "null" if value is None else f"{type(value).__name__} {value!r}"
+        return "null" if value is None else f"{type(value).__name__} {quote(value)}"
 
     @staticmethod
     def is_number(value: Any) -> bool:
@@ -291,20 +617,20 @@ class FieldReader:
         if not math.isfinite(value):
             self.fail(where, f"expected a finite number, got {self.got(value)}")
         if not low <= value <= high:
-            self.fail(where, f"expected a number within [{low:g}, {high:g}], got {value!r}")
+            self.fail(where, f"expected a number within [{low:g}, {high:g}], got {quote(value)}")
         return float(value)
 
     def positive(self, value: Any, where: str, high: float | None = None) -> float:
         number = self.number(value, where, high=high)
         if number <= 0:
-            self.fail(where, f"expected a positive number, got {value!r}")
+            self.fail(where, f"expected a positive number, got {quote(value)}")
         return number
 
     def integer(self, value: Any, where: str, low: int, high: int) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(where, f"expected an integer, got {self.got(value)}")
         if not low <= value <= high:
-            self.fail(where, f"expected an integer within [{low}, {high}], got {value!r}")
+            self.fail(where, f"expected an integer within [{low}, {high}], got {quote(value)}")
         return value
 
     def boolean(self, value: Any, where: str) -> bool:
@@ -341,7 +667,7 @@ class FieldReader:
         if not self.is_number(value):
             self.fail(f"{where} must be a number, got {self.shown(value)}")
         if not math.isfinite(value):
-            self.fail(f"{where} must be finite, got {value!r}")
+            self.fail(f"{where} must be finite, got {quote(value)}")
         return float(value)
 
     def table(self, data: Mapping[str, Any], key: str) -> Mapping[str, Any]:

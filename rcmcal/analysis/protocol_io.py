@@ -27,7 +27,7 @@ from rcmcal.analysis.protocol import (
     Step,
 )
 from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.io import FieldReader
+from rcmcal.io import FieldReader, quote, read_yaml_file
 
 #: Ranges of the maneuver settings a protocol may hold (beyond them: a typo or a hostile file).
 MAX_REPETITIONS = 20
@@ -38,6 +38,8 @@ MAX_DOF = 100
 MAX_PARAMETERS = 10_000
 MAX_ABS_VALUE = 1e9  #: gains, sensitivities, nominal values, effects
 MAX_STRING = 1000  #: characters of a name
+#: Largest protocol file read, bytes (a protocol is some 30 kB).
+PROTOCOL_FILE_BYTES = 8 << 20
 
 
 # -- reading -------------------------------------------------------------------------------
@@ -56,7 +58,7 @@ def _planes(r: FieldReader, doc: dict) -> tuple[PlaneSpec, PlaneSpec]:
             r.fail(f"planes[{i}].normal", f"must be a unit vector, got {list(normal)}")
         entries.append(PlaneSpec(name, normal))
     if entries[0].name == entries[1].name:
-        r.fail("planes", f"two planes are named {entries[0].name!r}")
+        r.fail("planes", f"two planes are named {quote(entries[0].name)}")
     return tuple(entries)
 
 
@@ -95,7 +97,7 @@ def _parameters(r: FieldReader, doc: dict, planes: tuple[str, ...]) -> tuple[Par
         if unit not in ("mm", "deg"):
             r.fail(f"{w}.unit", f"must be mm or deg, got {r.got(unit)}")
         if display in seen or name in seen - {display}:
-            r.fail(f"{w}.name", f"parameter {display!r} appears twice")
+            r.fail(f"{w}.name", f"parameter {quote(display)} appears twice")
         seen.update({display, name})
         entries.append(
             ParameterEntry(
@@ -131,7 +133,7 @@ class _Names:
         if instrument and name not in self.instrument:
             self.r.fail(
                 where,
-                f"{value!r} is not an instrument parameter (an update moves only parameters "
+                f"{quote(value)} is not an instrument parameter (an update moves only parameters "
                 "with instrument: true)",
             )
         return name
@@ -151,7 +153,7 @@ def _steps(r: FieldReader, doc: dict, planes: tuple[str, ...], names: _Names) ->
         if plane not in planes:
             r.fail(f"{w}.plane", f"unknown plane {r.got(plane)} (planes: {', '.join(planes)})")
         if any(s.plane == plane for s in steps):
-            r.fail(f"{w}.plane", f"a second step for plane {plane!r}")
+            r.fail(f"{w}.plane", f"a second step for plane {quote(plane)}")
         chosen = {
             role: names.many(item.get(role, []), f"{w}.{role}", instrument=True)
             for role in ROLE_QUANTITY
@@ -168,7 +170,7 @@ def _steps(r: FieldReader, doc: dict, planes: tuple[str, ...], names: _Names) ->
             }
             for name in chosen[role]:
                 if name not in gains[role]:
-                    r.fail(f"{w}.gains.{role}", f"no gain for {name!r}")
+                    r.fail(f"{w}.gains.{role}", f"no gain for {quote(name)}")
         steps.append(Step(plane, chosen["position"], chosen["deviation"], gains))
     return tuple(steps)
 
@@ -438,15 +440,8 @@ def dump_yaml(protocol: Protocol) -> str:
 
 def load_protocol(path: str | Path) -> Protocol:
     """Read and validate a protocol file (YAML or JSON). Raises ProtocolError."""
-    import yaml
-
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ProtocolError(f"protocol file not found: {path}")
-    try:
-        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
-        document = yaml.load(path.read_text(encoding="utf-8"), Loader=loader)  # noqa: S506
-    except (yaml.YAMLError, UnicodeDecodeError, RecursionError, ValueError) as exc:
-        first = (str(exc).splitlines() or [type(exc).__name__])[0]
-        raise ProtocolError(f"protocol {path}: not valid YAML ({first})") from None
+    document = read_yaml_file(path, "protocol", ProtocolError, limit=PROTOCOL_FILE_BYTES)
     return parse_protocol(document, str(path))

@@ -7,36 +7,23 @@ Errors name the file, the key and the value.
 
 from __future__ import annotations
 
-import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from rcmcal.calibration.update import PlaneResidual
 from rcmcal.errors import RcmcalError
+from rcmcal.io import out_of_range, quote, read_json_file
 
 #: A measured file larger than this is not an evaluate result.
 MAX_BYTES = 10_000_000
 KEYS = ("rcm_to_tip_mm", "deviation_deg")
-
-
-def _refuse_constant(name: str) -> float:
-    raise ValueError(f"{name} is not a number JSON allows")
+#: Plausible magnitudes (high, unit) of a measured result: beyond them, not a measurement.
+RANGES = {"rcm_to_tip_mm": (10_000.0, "mm"), "deviation_deg": (180.0, "deg")}
 
 
 def _read_json(file: Path) -> Any:
-    if not file.is_file():
-        raise RcmcalError(f"measurement file not found: {file}")
-    if file.stat().st_size > MAX_BYTES:
-        raise RcmcalError(
-            f"{file}: larger than {MAX_BYTES // 1_000_000} MB, not an evaluate result"
-        )
-    try:
-        return json.loads(file.read_text(encoding="utf-8"), parse_constant=_refuse_constant)
-    except (ValueError, UnicodeDecodeError, RecursionError) as exc:
-        first = (str(exc).splitlines() or [type(exc).__name__])[0]
-        raise RcmcalError(f"{file}: not JSON ({first})") from None
+    return read_json_file(file, "measurement file", RcmcalError, limit=MAX_BYTES)
 
 
 def _value(file: Path, plane: str, result: Any, key: str) -> float:
@@ -51,8 +38,13 @@ def _value(file: Path, plane: str, result: Any, key: str) -> float:
             "the JSON of `rcmcal evaluate`)"
         )
     value = result[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise RcmcalError(f"{file}: plane {plane}: {key}: expected a finite number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise RcmcalError(
+            f"{file}: plane {plane}: {key}: expected a finite number, got {quote(value)}"
+        )
+    problem = out_of_range(value, -RANGES[key][0], *RANGES[key])
+    if problem:
+        raise RcmcalError(f"{file}: plane {plane}: {key}: expected a finite number; {problem}")
     return float(value)
 
 
@@ -72,7 +64,7 @@ def read_measured(
         for name, result in entries.items():
             if name not in planes:
                 raise RcmcalError(
-                    f"{file}: unknown plane {str(name)[:40]!r} (protocol planes: {', '.join(planes)})"
+                    f"{file}: unknown plane {quote(str(name)[:40])} (protocol planes: {', '.join(planes)})"
                 )
             if name in errors:
                 raise RcmcalError(f"{file}: plane {name} is measured twice")

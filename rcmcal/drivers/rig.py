@@ -23,7 +23,6 @@ error names the file and the key.
 from __future__ import annotations
 
 import difflib
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -31,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from rcmcal.errors import RcmcalError
+from rcmcal.io import out_of_range, quote, read_yaml_file
 
 TOP_KEYS = ("robot", "cameras", "tolerance", "method", "max_iterations", "segmenter")
 ROBOT_KEYS = ("driver", "options", "joint_limits")
@@ -39,6 +39,10 @@ TOLERANCE_KEYS = ("position_mm", "deviation_deg")
 #: Options whose value is a path, resolved relative to the rig file.
 PATH_OPTIONS = ("pfs", "urdf", "source")
 #: Options that identify a device, named in the banner (the first one given).
+#: Largest rig file read, bytes (a rig is a few hundred).
+RIG_FILE_BYTES = 1 << 20
+#: Plausible tolerances: (low, high, unit) by key (beyond them, a typo).
+TOLERANCE_RANGES = {"position_mm": (1e-3, 100.0, "mm"), "deviation_deg": (1e-3, 45.0, "deg")}
 IDENTITY_OPTIONS = ("serial", "topic", "source", "device", "url")
 
 
@@ -92,10 +96,8 @@ class Rig:
 
 def load_rig(path: str | os.PathLike) -> Rig:
     """Read and validate a rig file (YAML)."""
-    from rcmcal.io import read_yaml_file
-
     source = str(path)
-    document = read_yaml_file(path, "rig file", RigError)
+    document = read_yaml_file(path, "rig file", RigError, limit=RIG_FILE_BYTES)
     return parse_rig(document, source, Path(path).resolve().parent)
 
 
@@ -107,7 +109,7 @@ def parse_rig(document: Any, source: str, base: Path) -> Rig:
     cameras = {}
     for plane, entry in _mapping(mapping.get("cameras", {}), source, "cameras").items():
         if not isinstance(plane, str) or not plane:
-            raise RigError(f"{source}: cameras: plane names must be text, got {plane!r}")
+            raise RigError(f"{source}: cameras: plane names must be text, got {quote(plane)}")
         cameras[plane] = _camera(entry, source, f"cameras.{plane}", base)
     tolerance = _mapping(mapping.get("tolerance", {}), source, "tolerance")
     _known_keys(tolerance, TOLERANCE_KEYS, source, "tolerance.")
@@ -115,8 +117,8 @@ def parse_rig(document: Any, source: str, base: Path) -> Rig:
         source=source,
         robot=robot,
         cameras=cameras,
-        tolerance_mm=_positive(tolerance.get("position_mm"), source, "tolerance.position_mm"),
-        tolerance_deg=_positive(tolerance.get("deviation_deg"), source, "tolerance.deviation_deg"),
+        tolerance_mm=_tolerance(tolerance, "position_mm", source),
+        tolerance_deg=_tolerance(tolerance, "deviation_deg", source),
         method=_text(mapping.get("method"), source, "method"),
         max_iterations=_count(mapping.get("max_iterations"), source, "max_iterations"),
         segmenter=_text(mapping.get("segmenter"), source, "segmenter"),
@@ -168,10 +170,10 @@ def _options(mapping: Mapping, source: str, key: str, base: Path) -> dict[str, A
     options = dict(_mapping(mapping.get("options", {}) or {}, source, f"{key}.options"))
     for name, value in options.items():
         if not isinstance(name, str):
-            raise RigError(f"{source}: {key}.options: option names must be text, got {name!r}")
+            raise RigError(f"{source}: {key}.options: option names must be text, got {quote(name)}")
         if isinstance(value, Mapping | list) or value is None:
             raise RigError(
-                f"{source}: {key}.options.{name}: expected a single value, got {value!r}"
+                f"{source}: {key}.options.{name}: expected a single value, got {quote(value)}"
             )
         if name in PATH_OPTIONS and isinstance(value, str) and (base / value).exists():
             options[name] = str(_relative(value, base))
@@ -201,17 +203,19 @@ def _text(value: Any, source: str, key: str) -> str | None:
     if value is None:
         return None
     if not isinstance(value, str):
-        raise RigError(f"{source}: {key} must be text, got {value!r}")
+        raise RigError(f"{source}: {key} must be text, got {quote(value)}")
     return value
 
 
-def _positive(value: Any, source: str, key: str) -> float | None:
+def _tolerance(tolerance: Mapping, key: str, source: str) -> float | None:
+    value = tolerance.get(key)
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise RigError(f"{source}: {key} must be a number, got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise RigError(f"{source}: {key} must be a finite number > 0, got {value!r}")
+        raise RigError(f"{source}: tolerance.{key} must be a number, got {quote(value)}")
+    problem = out_of_range(value, *TOLERANCE_RANGES[key])
+    if problem:
+        raise RigError(f"{source}: tolerance.{key} must be a finite number > 0: {problem}")
     return float(value)
 
 
@@ -219,5 +223,5 @@ def _count(value: Any, source: str, key: str) -> int | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 1000:
-        raise RigError(f"{source}: {key} must be an integer from 1 to 1000, got {value!r}")
+        raise RigError(f"{source}: {key} must be an integer from 1 to 1000, got {quote(value)}")
     return value

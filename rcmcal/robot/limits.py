@@ -47,10 +47,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rcmcal.errors import RcmcalError
+from rcmcal.io import out_of_range, quote, read_yaml_file
 
 if TYPE_CHECKING:  # the model imports Pinocchio; limits files are read without it
     from rcmcal.robot.model import RobotModel
 
+#: Largest joint limits file read, bytes (a robot's limits fit in a few kB).
+LIMITS_FILE_BYTES = 1 << 20
+#: Plausible limits, (low, high, unit) in SI (rad or m per s, s^2): beyond them, a typo or a hostile
+#: file (a 5e-324 acceleration limit makes a trajectory of infinite duration).
+LIMIT_RANGES = {
+    "velocity": (1e-5, 1e3, "rad/s or m/s"),
+    "acceleration": (1e-5, 1e5, "rad/s^2 or m/s^2"),
+}
+#: Plausible joint positions (``min_position``, ``max_position``): rad or m, within this of 0.
+POSITION_RANGE = 100.0
 #: Margin kept below a joint's acceleration limit when a maneuver's timing is stretched.
 ACCELERATION_MARGIN = 1.05
 #: Keys of one joint's entry in a joint_limits.yaml (MoveIt's; the unused ones are accepted).
@@ -140,7 +151,7 @@ class JointLimits:
                 close = difflib.get_close_matches(name, list(by_name), n=1)
                 hint = f"; did you mean {close[0]}?" if close else ""
                 raise JointLimitsError(
-                    f"{self.source}: joint_limits.{name}: the robot has no joint {name!r} "
+                    f"{self.source}: joint_limits.{name}: the robot has no joint {quote(name)} "
                     f"(its joints: {', '.join(model.joint_names)}){hint}"
                 )
             if joint.mimic is not None:  # |a_follower| = |multiplier| |a_leader|
@@ -156,10 +167,8 @@ class JointLimits:
 
 def load_joint_limits(path: str | os.PathLike) -> JointLimits:
     """Read a MoveIt-style ``joint_limits.yaml`` (see the module docstring)."""
-    from rcmcal.io import read_yaml_file
-
     source = str(path)
-    document = read_yaml_file(path, "joint limits file", JointLimitsError)
+    document = read_yaml_file(path, "joint limits file", JointLimitsError, limit=LIMITS_FILE_BYTES)
     return parse_joint_limits(document, source)
 
 
@@ -187,11 +196,12 @@ def parse_joint_limits(document: Any, source: str = "joint limits") -> JointLimi
         key = f"joint_limits.{name}"
         if not isinstance(name, str) or not name:
             raise JointLimitsError(
-                f"{source}: joint_limits: joint names must be text, got {name!r}"
+                f"{source}: joint_limits: joint names must be text, got {quote(name)}"
             )
         if not isinstance(entry, Mapping):
             raise JointLimitsError(f"{source}: {key} must be a mapping, got {_kind(entry)}")
         _known(entry, JOINT_KEYS, source, f"{key}.")
+        _positions(entry, source, key)
         for kind, target in (("velocity", velocity), ("acceleration", acceleration)):
             value = _limit(entry, kind, source, key)
             if value is not None:
@@ -203,17 +213,36 @@ def _limit(entry: Mapping, kind: str, source: str, key: str) -> float | None:
     flag, name = f"has_{kind}_limits", f"max_{kind}"
     has = entry.get(flag, name in entry)
     if not isinstance(has, bool):
-        raise JointLimitsError(f"{source}: {key}.{flag} must be true or false, got {has!r}")
+        raise JointLimitsError(f"{source}: {key}.{flag} must be true or false, got {quote(has)}")
     if not has:
         return None
     if name not in entry:
         raise JointLimitsError(f"{source}: {key}.{flag} is true but {key}.{name} is missing")
     value = entry[name]
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise JointLimitsError(f"{source}: {key}.{name} must be a number, got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise JointLimitsError(f"{source}: {key}.{name} must be a finite number > 0, got {value!r}")
+        raise JointLimitsError(f"{source}: {key}.{name} must be a number, got {quote(value)}")
+    problem = out_of_range(value, *LIMIT_RANGES[kind])
+    if problem:
+        raise JointLimitsError(f"{source}: {key}.{name} must be a finite number > 0: {problem}")
     return float(value)
+
+
+def _positions(entry: Mapping, source: str, key: str) -> None:
+    """``min_position`` and ``max_position`` (not used) must still be plausible and ordered."""
+    has = entry.get("has_position_limits", "min_position" in entry or "max_position" in entry)
+    if not isinstance(has, bool):
+        raise JointLimitsError(
+            f"{source}: {key}.has_position_limits must be true or false, got {quote(has)}"
+        )
+    values = {}
+    for name in ("min_position", "max_position"):
+        if name in entry:
+            problem = out_of_range(entry[name], -POSITION_RANGE, POSITION_RANGE, "rad or m")
+            if problem:
+                raise JointLimitsError(f"{source}: {key}.{name} {problem}")
+            values[name] = entry[name]
+    if len(values) == 2 and values["min_position"] > values["max_position"]:
+        raise JointLimitsError(f"{source}: {key}.min_position is above {key}.max_position")
 
 
 def _known(mapping: Mapping, known: tuple[str, ...], source: str, prefix: str) -> None:
@@ -288,6 +317,6 @@ def acceleration_problem(
         where += " (stopping at the end)"
     origin = f" ({source})" if source else ""
     return (
-        f"joint {joint_names[i]!r} accelerates at {accelerations[k, i]:.4g} {unit} at {where}, "
+        f"joint {quote(joint_names[i])} accelerates at {accelerations[k, i]:.4g} {unit} at {where}, "
         f"above its acceleration limit {limits[i]:.4g} {unit}{origin}"
     )

@@ -44,12 +44,14 @@ import yaml
 
 from rcmcal.errors import ArgumentError, RcmcalError
 from rcmcal.geometry.plane import PlaneSpec, parse_axis
-from rcmcal.io import FieldReader
+from rcmcal.io import FieldReader, quote, read_yaml_file
 from rcmcal.robot.model import RobotModel
 from rcmcal.units import joint_scale
 
 #: A software RCM needs at least this many movable joints (tip position and needle direction).
 MIN_MOVABLE_JOINTS = 5
+#: Largest robot spec read, bytes (a spec is a few hundred).
+SPEC_FILE_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -110,7 +112,7 @@ class RobotSpecError(RcmcalError):
 
 def _suggest(word: str, choices: list[str] | tuple[str, ...]) -> str:
     close = difflib.get_close_matches(word, list(choices), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    return f" (did you mean {quote(close[0])}?)" if close else ""
 
 
 def _reader(path: Path) -> FieldReader:
@@ -178,8 +180,8 @@ def spec_problems(spec: RobotSpec, model: RobotModel, check_home: bool = True) -
     if not isinstance(tip, str) or not tip or not model.model.existFrame(tip):
         add(
             "tip_frame",
-            f"tip frame {tip!r} does not exist in {urdf}{_suggest(str(tip), model.link_names())}; "
-            f"the end of its longest chain is {model.longest_chain_end()!r}",
+            f"tip frame {quote(tip)} does not exist in {urdf}{_suggest(str(tip), model.link_names())}; "
+            f"the end of its longest chain is {quote(model.longest_chain_end())}",
         )
         return problems
     vector = _vector_problem(spec.needle_axis)
@@ -206,11 +208,11 @@ def check_spec(
 def _vector_problem(value: object) -> str | None:
     """Why ``value`` is not a finite non-zero 3-vector (None when it is)."""
     if not isinstance(value, tuple | list) or len(value) != 3:
-        return f"must be three numbers, got {value!r}"
+        return f"must be three numbers, got {quote(value)}"
     if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
-        return f"must be three numbers, got {value!r}"
+        return f"must be three numbers, got {quote(value)}"
     if not all(math.isfinite(v) for v in value):
-        return f"must be finite, got {tuple(value)!r}"
+        return f"must be finite, got {quote(tuple(value))}"
     if math.sqrt(sum(v * v for v in value)) < 1e-12:
         return "must not be the zero vector"
     return None
@@ -233,7 +235,10 @@ def _home_problems(home: object, model: RobotModel, add: Callable[[str, str], No
     bad = {j: v for j, v in home.items() if isinstance(v, bool) or not _finite(v)}
     if bad:
         joint, value = next(iter(bad.items()))
-        add("home", f"home pose: joint {joint!r} must be a finite number (m or rad), got {value!r}")
+        add(
+            "home",
+            f"home pose: joint {quote(joint)} must be a finite number (m or rad), got {quote(value)}",
+        )
         return
     violations = model.limit_violations(model.configuration(home))
     if violations:
@@ -251,27 +256,27 @@ def _name_problems(
     parameters = [p.name for p in model.parameters]
     aliases = spec.aliases if isinstance(spec.aliases, Mapping) else {}
     if not isinstance(spec.aliases, Mapping):
-        add("aliases", f"aliases must map short names to parameters, got {spec.aliases!r}")
+        add("aliases", f"aliases must map short names to parameters, got {quote(spec.aliases)}")
     for alias, target in aliases.items():
         if target not in parameters:
             add(
                 f"aliases.{alias}",
-                f"alias {alias!r} -> {target!r}: not a parameter of {urdf}"
+                f"alias {quote(alias)} -> {quote(target)}: not a parameter of {urdf}"
                 f"{_suggest(str(target), parameters)} (parameters are <joint>.<component>, "
                 "component one of x y z roll pitch yaw offset)",
             )
         elif alias in parameters:
-            add("aliases", f"alias {alias!r} is already a parameter name")
+            add("aliases", f"alias {quote(alias)} is already a parameter name")
     instrument = spec.instrument_parameters
     if not isinstance(instrument, tuple | list):
-        add("instrument_parameters", f"must be a list of parameter names, got {instrument!r}")
+        add("instrument_parameters", f"must be a list of parameter names, got {quote(instrument)}")
         return
     known = [*aliases, *parameters]
     for item in instrument:
         if item not in aliases and item not in parameters:
             add(
                 "instrument_parameters",
-                f"instrument parameter {item!r}: unknown parameter {item!r}, neither an alias "
+                f"instrument parameter {quote(item)}: unknown parameter {quote(item)}, neither an alias "
                 f"nor a parameter of {urdf}{_suggest(str(item), known)}",
             )
     if len(set(instrument)) != len(instrument):
@@ -292,16 +297,19 @@ def _plane_problems(planes: object, add: Callable[[str, str], None]) -> None:
         add("planes", "planes must be PlaneSpec(name, normal) entries")
         return
     if planes and planes[0].name == planes[1].name:
-        add("planes", f"both planes are named {planes[0].name!r}")
+        add("planes", f"both planes are named {quote(planes[0].name)}")
         return
     for index, plane in enumerate(planes):
         vector = _vector_problem(plane.normal)
         if vector:
-            add(f"planes[{index}]", f"the normal of plane {plane.name!r} {vector}")
+            add(f"planes[{index}]", f"the normal of plane {quote(plane.name)} {vector}")
             return
         expected = plane_name(np.array(plane.normal, dtype=float), plane.name)
         if expected in ("xy", "xz", "yz") and expected != plane.name:
-            add(f"planes[{index}]", f"plane {plane.name!r} has a normal that names it {expected!r}")
+            add(
+                f"planes[{index}]",
+                f"plane {quote(plane.name)} has a normal that names it {quote(expected)}",
+            )
 
 
 def _needle_problems(length_m: object, rcm_m: object, add: Callable[[str, str], None]) -> None:
@@ -313,7 +321,7 @@ def _needle_problems(length_m: object, rcm_m: object, add: Callable[[str, str], 
         add(
             "needle_length_m",
             f"the needle length must be a length within (0, {MAX_NEEDLE_LENGTH_M:g}] m, "
-            f"got {length_m!r} m",
+            f"got {quote(length_m)} m",
         )
         return
     if isinstance(rcm_m, bool) or not _finite(rcm_m) or not 0 < rcm_m < length_m:
@@ -341,19 +349,9 @@ def load_robot_spec_and_model(path: str | os.PathLike) -> tuple[RobotSpec, Robot
     """:func:`load_robot_spec`, with the whole URDF it loaded to check the spec (a resolver
     models the chain from it instead of loading the file again)."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise RobotSpecError(f"robot spec not found: {path}")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RobotSpecError(f"cannot read robot spec {path}: {exc}") from None
-    except RecursionError:
-        raise RobotSpecError(f"robot spec {path}: invalid YAML: nested too deeply") from None
-    except yaml.YAMLError as exc:
-        where = getattr(exc, "problem_mark", None)
-        line = f" at line {where.line + 1}" if where is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise RobotSpecError(f"robot spec {path}: invalid YAML{line}: {problem}") from None
+    data = read_yaml_file(path, "robot spec", RobotSpecError, limit=SPEC_FILE_BYTES)
     return _spec_and_model(data, path)
 
 
@@ -416,18 +414,18 @@ def _checked_keys(data: Any, reader: FieldReader) -> Mapping[str, Any]:
     for key in data:
         if key not in KNOWN_KEYS:
             reader.fail(
-                f"unknown key {key!r}{_suggest(str(key), KNOWN_KEYS)}; "
+                f"unknown key {quote(key)}{_suggest(str(key), KNOWN_KEYS)}; "
                 f"known keys: {', '.join(KNOWN_KEYS)}"
             )
     version = data.get("format_version", FORMAT_VERSION)
     if type(version) is not int or version != FORMAT_VERSION:
         reader.fail(
-            f"format_version {data['format_version']!r} is not supported "
+            f"format_version {quote(data['format_version'])} is not supported "
             f"(this rcmcal reads version {FORMAT_VERSION})"
         )
     for key in REQUIRED_KEYS:
         if key not in data:
-            reader.fail(f"missing required key {key!r}")
+            reader.fail(f"missing required key {quote(key)}")
     return data
 
 
@@ -439,7 +437,7 @@ def _urdf(reader: FieldReader, data: Mapping[str, Any], path: Path) -> tuple[Pat
         urdf = path.parent / urdf
     if not urdf.is_file():
         reader.fail(
-            f"'urdf': file {urdf_text!r} not found (looked for {urdf}; "
+            f"'urdf': file {quote(urdf_text)} not found (looked for {urdf}; "
             "a relative path is relative to the robot spec)"
         )
     try:
@@ -494,7 +492,7 @@ def _planes(reader: FieldReader, value: Any) -> tuple[PlaneSpec, ...]:
     for index, item in enumerate(value):
         where = f"'planes[{index}]'"
         if not isinstance(item, Mapping) or set(item) != {"name", "normal"}:
-            reader.fail(f"{where} must be a mapping with keys name and normal, got {item!r}")
+            reader.fail(f"{where} must be a mapping with keys name and normal, got {quote(item)}")
         if not isinstance(item["name"], str) or not item["name"]:
             reader.fail(f"{where}.name must be a string, got {reader.shown(item['name'])}")
         planes.append(PlaneSpec(item["name"], _axis(item["normal"], f"{where}.normal", reader)))

@@ -26,8 +26,16 @@ from typing import Any
 import numpy as np
 
 from rcmcal.errors import RcmcalError
+from rcmcal.io import out_of_range, parse_yaml, quote, read_yaml_file
 
 DEFAULT_MODEL_FILE = "fast_model_default.yaml"
+#: Largest fast-model file read, bytes.
+MODEL_FILE_BYTES = 1 << 20
+#: Plausible magnitudes besides 0: biases and sigmas (mm or deg), gains (a fraction), and the
+#: RCM distance (mm). Beyond them, a typo or a hostile file.
+SIZE_RANGE = (1e-12, 100.0)
+GAIN_RANGE = (1e-12, 1.0, "(a fraction)")
+RCM_DISTANCE_RANGE = (1e-3, 1000.0, "mm")
 FIELDS = (
     "position_gain",
     "deviation_gain",
@@ -129,25 +137,40 @@ def _noise(doc: Any, where: str) -> PlaneNoise:
     for key in FIELDS:
         value = doc.get(key, 0.0)
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise RcmcalError(f"{where}: {key} must be a number")
-        if "sigma" in key:
-            if value < 0:
-                raise RcmcalError(f"{where}: {key} must not be negative")
+            raise RcmcalError(f"{where}: {key} must be a number, got {quote(value)}")
+        if "sigma" in key and value < 0:
+            raise RcmcalError(f"{where}: {key} must not be negative")
+        low, high, unit = _range(key)
+        problem = None if value == 0 else out_of_range(abs(value), low, high, unit)
+        if problem:
+            sign = "|value| " if "sigma" not in key else ""
+            raise RcmcalError(f"{where}: {key} must be 0 or its {sign}{problem[len('must be ') :]}")
         values[key] = float(value)
     return PlaneNoise(**values)
+
+
+def _range(key: str) -> tuple[float, float, str]:
+    """The plausible magnitude of a field (besides 0): gains are fractions, the rest mm/deg."""
+    if key.endswith("_gain"):
+        return GAIN_RANGE
+    return (SIZE_RANGE[0], SIZE_RANGE[1], "mm" if key.endswith("_mm") else "deg")
 
 
 def from_document(doc: Any, source: str = "fast model") -> FastModel:
     if not isinstance(doc, Mapping) or not isinstance(doc.get("planes"), Mapping):
         raise RcmcalError(f"{source}: expected a fast-model file (`planes:` per plane noise)")
-    planes = {str(p): _noise(n, f"{source}: plane {p}") for p, n in doc["planes"].items()}
+    planes = {str(p): _noise(n, f"{source}: plane {quote(p)}") for p, n in doc["planes"].items()}
     if "default" in doc:
         default = _noise(doc["default"], f"{source}: default")
     else:
         default = mean_noise(list(planes.values()))
     distance = doc.get("rcm_distance_mm", 20.0)
-    if isinstance(distance, bool) or not isinstance(distance, int | float):
-        raise RcmcalError(f"{source}: rcm_distance_mm must be a number")
+    problem = out_of_range(distance, *RCM_DISTANCE_RANGE)
+    if problem:
+        raise RcmcalError(f"{source}: rcm_distance_mm {problem}")
+    for key in ("camera", "fit"):
+        if not isinstance(doc.get(key, {}), Mapping):
+            raise RcmcalError(f"{source}: {key} must be a mapping, got {quote(doc[key])}")
     return FastModel(
         dict(doc.get("camera", {})), planes, default, dict(doc.get("fit", {})), float(distance)
     )
@@ -161,15 +184,8 @@ def mean_noise(noises: list[PlaneNoise]) -> PlaneNoise:
 
 def load_fast_model(path: str | Path | None = None) -> FastModel:
     """The fitted constants in ``path``, or the shipped ones of the default camera."""
-    import yaml
-
     if path is None:
         text = resources.files("rcmcal.study").joinpath(DEFAULT_MODEL_FILE).read_text()
-        return from_document(yaml.safe_load(text), DEFAULT_MODEL_FILE)
-    file = Path(path)
-    if not file.is_file():
-        raise RcmcalError(f"fast-model file not found: {file}")
-    try:
-        return from_document(yaml.safe_load(file.read_text()), str(file))
-    except yaml.YAMLError as exc:
-        raise RcmcalError(f"{file}: not YAML ({str(exc).splitlines()[0]})") from None
+        return from_document(parse_yaml(text, DEFAULT_MODEL_FILE, RcmcalError), DEFAULT_MODEL_FILE)
+    document = read_yaml_file(path, "fast-model file", RcmcalError, limit=MODEL_FILE_BYTES)
+    return from_document(document, str(path))

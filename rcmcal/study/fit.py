@@ -97,12 +97,15 @@ def write_residuals(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
 
 def read_residuals(path: Path) -> list[dict[str, Any]]:
     """Rows written by :func:`write_residuals`. Raises RcmcalError."""
+    from rcmcal.io import open_text_file
     from rcmcal.study.store import parse_value
 
-    if not path.is_file():
-        raise RcmcalError(f"residuals file not found: {path}")
-    with path.open(newline="") as handle:
-        rows = [{k: parse_value(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+    with open_text_file(path, "residuals file", RcmcalError) as handle:
+        rows = [
+            {k: parse_value(v) for k, v in row.items()}
+            for row in csv.DictReader(handle)
+            if None not in row and None not in row.values()  # a torn or ragged row
+        ]
     if not rows or not {"plane", "position_mm", "deviation_deg"} <= set(rows[0]):
         raise RcmcalError(f"{path}: expected the residuals CSV of `rcmcal study-fit-model`")
     for row in rows:

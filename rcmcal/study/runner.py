@@ -287,6 +287,18 @@ def true_residuals(
     return {p: (m.position_mm, m.deviation_deg) for p, m in analyzer.measure(physical).items()}
 
 
+def sample_columns(config: StudyConfig) -> list[str]:
+    """The header of ``config``'s samples table: the keys of each :func:`run_sample` row, in
+    order (a resumed study's table must have exactly these)."""
+    planes = [s["plane"] for s in config.protocol["steps"]]
+    columns = ["seed", "success", "converged", "cause", "stop_reason"]
+    columns += [f"maneuvers_{p}" for p in planes]
+    for p in planes:
+        columns += [f"true_position_mm_{p}", f"true_deviation_deg_{p}"]
+    columns += [f"drawn_{t.name}_{t.unit}" for t in load_context(config).tolerances]
+    return [*columns, "elapsed_s"]
+
+
 def run_sample(
     config: StudyConfig, seed: int, segmenter: Segmenter | None = None
 ) -> dict[str, Any]:

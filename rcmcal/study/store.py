@@ -16,7 +16,6 @@ from __future__ import annotations
 import array
 import csv
 import io
-import json
 import math
 import os
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
@@ -27,15 +26,42 @@ from typing import Any
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.io import atomic_write_text, to_json_text
+from rcmcal.io import atomic_write_text, open_text_file, quote, read_json_file, to_json_text
 
 META = "study.json"
 SAMPLES = "samples.csv"
 FORMAT_VERSION = 1
 #: Columns kept as text (everything else is read as a number, NaN where empty or not one).
 TEXT_COLUMNS = ("cause", "stop_reason")
+#: Largest ``study.json`` read, bytes (a study's is a few kB).
+META_BYTES = 1 << 20
+#: What ``study.json`` must hold (dotted paths) for a study to resume, summarise or replay.
+META_KEYS = (
+    "robot",
+    "urdf_checksum",
+    "protocol_digest",
+    "settings.tolerance.position_mm",
+    "settings.tolerance.deviation_deg",
+    "settings.method",
+    "settings.max_iterations",
+    "settings.max_step.mm",
+    "settings.max_step.deg",
+    "settings.camera.width",
+    "settings.camera.height",
+    "settings.camera.pixel_size_mm",
+    "settings.camera.segmenter",
+    "settings.tolerances",
+)
 #: Bytes read at a time, from the end, to find a torn last line.
 REPAIR_BLOCK = 1 << 16
+
+
+def _difference(header: Sequence[str], columns: Sequence[str]) -> str:
+    """What differs between a table's header and the expected columns, briefly."""
+    for i, (found, wanted) in enumerate(zip(header, columns)):
+        if found != wanted:
+            return f"column {i + 1} is {quote(found, 40)}, expected {quote(wanted, 40)}"
+    return f"{len(header)} columns, expected {len(columns)}"
 
 
 def _format(value: Any) -> str:
@@ -180,16 +206,31 @@ class ResultStore:
         return self.meta_path.is_file()
 
     def read_meta(self) -> dict[str, Any]:
-        try:
-            return json.loads(self.meta_path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise RcmcalError(f"{self.meta_path}: not a study ({exc})") from None
+        """The study's ``study.json``, checked to hold what a study writes (one line if not)."""
+        meta = read_json_file(self.meta_path, "study file", RcmcalError, limit=META_BYTES)
+        where = f"{self.meta_path}: not a study of rcmcal"
+        if not isinstance(meta, dict):
+            raise RcmcalError(f"{where} (a {type(meta).__name__}, not a mapping)")
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise RcmcalError(
+                f"{where} (format_version {quote(meta.get('format_version'))}, "
+                f"expected {FORMAT_VERSION})"
+            )
+        for path in META_KEYS:
+            node: Any = meta
+            for key in path.split("."):
+                if not isinstance(node, dict) or key not in node:
+                    raise RcmcalError(f"{where} ({path} is missing)")
+                node = node[key]
+        return meta
 
     def write_meta(self, meta: Mapping[str, Any]) -> None:
         atomic_write_text(self.meta_path, to_json_text({"format_version": FORMAT_VERSION, **meta}))
 
-    def check_resume(self, meta: Mapping[str, Any]) -> None:
-        """Refuse to resume a study of another robot or protocol (or other settings)."""
+    def check_resume(self, meta: Mapping[str, Any], columns: Sequence[str]) -> None:
+        """Refuse to resume a study of another robot or protocol (or other settings), or one
+        whose samples table has another header than ``columns`` (nothing is ever appended to
+        a table that is not this study's)."""
         old = self.read_meta()
         for key, what in (
             ("robot", "robot"),
@@ -198,11 +239,30 @@ class ResultStore:
             ("settings", "study settings"),
         ):
             if old.get(key) != meta.get(key):
-                shown = old.get(key) if key == "robot" else str(old.get(key))[:12]
+                shown = quote(old.get(key)) if key == "robot" else quote(str(old.get(key)), 15)
                 raise RcmcalError(
                     f"--resume: {self.directory} holds a study of another {what} "
                     f"({shown}); give a new -o directory or the same options"
                 )
+        self.check_header(columns)
+
+    def check_header(self, columns: Sequence[str]) -> None:
+        """Refuse a samples table whose header is not ``columns`` (an absent or empty table
+        is fine); later rows are written in this order."""
+        header = self._header()
+        if header is not None and header != list(columns):
+            raise RcmcalError(
+                f"{self.samples_path} is not this study's table: {_difference(header, columns)}; "
+                "give a new -o directory"
+            )
+        self._columns = list(columns)
+
+    def _header(self) -> list[str] | None:
+        """The samples table's header (None: no table, or an empty one)."""
+        if not self.samples_path.exists():
+            return None
+        with open_text_file(self.samples_path, "samples table", RcmcalError) as handle:
+            return next(csv.reader(handle), None)
 
     # -- rows ----------------------------------------------------------------------------
 
@@ -210,9 +270,9 @@ class ResultStore:
         return list(self.iter_rows())
 
     def iter_rows(self) -> Iterator[dict[str, Any]]:
-        if not self.samples_path.is_file():
+        if not self.samples_path.exists():
             return
-        with self.samples_path.open(newline="") as handle:
+        with open_text_file(self.samples_path, "samples table", RcmcalError) as handle:
             reader = csv.DictReader(handle)
             for row in reader:
                 if None in row or any(v is None for v in row.values()):
@@ -222,9 +282,9 @@ class ResultStore:
     def _whole_rows(self) -> Iterator[tuple[list[str], list[str]]]:
         """(header, cells) of each whole row, streamed; a torn or blank line is skipped (as
         :class:`csv.DictReader` reading :meth:`iter_rows` skips it)."""
-        if not self.samples_path.is_file():
+        if not self.samples_path.exists():
             return
-        with self.samples_path.open(newline="") as handle:
+        with open_text_file(self.samples_path, "samples table", RcmcalError) as handle:
             reader = csv.reader(handle)
             header = next(reader, None)
             if header is None:
@@ -305,17 +365,14 @@ class ResultStore:
 
     def _open(self, columns: list[str]) -> None:
         self.directory.mkdir(parents=True, exist_ok=True)
-        new = not self.samples_path.is_file() or self.samples_path.stat().st_size == 0
-        if not new:
-            with self.samples_path.open(newline="") as handle:
-                columns = next(csv.reader(handle))
-        self._columns = columns
+        self.check_header(self._columns or columns)  # never append to another table
+        new = self._header() is None
         try:
             self._file = self.samples_path.open("a", newline="")
         except OSError as exc:
             raise RcmcalError(f"cannot write {self.samples_path}: {exc.strerror}") from None
         if new:
-            self._file.write(",".join(columns) + "\n")
+            self._file.write(",".join(self._columns) + "\n")
 
     def close(self) -> None:
         if self._file is not None:

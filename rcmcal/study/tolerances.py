@@ -24,12 +24,17 @@ from typing import Any
 import numpy as np
 
 from rcmcal.errors import RcmcalError
+from rcmcal.io import out_of_range, quote, read_yaml_file
 
 #: Default half-width of an instrument parameter's uniform assembly error (mm or deg).
 INSTRUMENT_HALF_WIDTH = 2.0
 #: Default standard deviation of an arm parameter's machining error (mm or deg).
 ARM_SIGMA = 0.05
 DISTRIBUTIONS = ("normal", "uniform")
+#: Plausible sigma or half-width (low, high, unit) besides 0: beyond, a typo or a hostile file.
+SIZE_RANGE = (1e-6, 100.0, "mm or deg")
+#: Largest tolerance file read, bytes.
+TOLERANCE_FILE_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -109,9 +114,12 @@ def parse_tolerances(
             raise RcmcalError(f"{where}: {distribution} needs a finite number `{key}` (mm or deg)")
         if size < 0:
             raise RcmcalError(f"{where}: {key} must not be negative (got {size:g})")
+        problem = out_of_range(size, *SIZE_RANGE) if size != 0 else None
+        if problem:
+            raise RcmcalError(f"{where}: {key} must be 0 or {problem[len('must be ') :]}")
         unknown = set(spec) - {"distribution", key}
         if unknown:
-            raise RcmcalError(f"{where}: unknown key {sorted(unknown)[0]!r} (use {key})")
+            raise RcmcalError(f"{where}: unknown key {quote(sorted(unknown)[0])} (use {key})")
         tolerances.append(_make(setup, str(name), distribution, size))
     if len({t.parameter for t in tolerances}) != len(tolerances):
         raise RcmcalError(f"{source}: a parameter is listed twice (alias and URDF name?)")
@@ -119,16 +127,9 @@ def parse_tolerances(
 
 
 def load_tolerances(setup: Any, path: str | Path) -> list[ParameterTolerance]:
-    import yaml
-
-    file = Path(path)
-    if not file.is_file():
-        raise RcmcalError(f"tolerance file not found: {file}")
-    try:
-        document = yaml.safe_load(file.read_text())
-    except yaml.YAMLError as exc:
-        raise RcmcalError(f"{file}: not YAML ({str(exc).splitlines()[0]})") from None
-    return parse_tolerances(setup, document, str(file))
+    """Read and validate a tolerance file (YAML). Raises RcmcalError in one line."""
+    document = read_yaml_file(path, "tolerance file", RcmcalError, limit=TOLERANCE_FILE_BYTES)
+    return parse_tolerances(setup, document, str(path))
 
 
 def to_document(tolerances: Sequence[ParameterTolerance]) -> dict[str, Any]:

@@ -21,6 +21,7 @@ import numpy as np
 
 from rcmcal.errors import RcmcalError
 from rcmcal.geometry.plane import Plane
+from rcmcal.io import quote
 
 #: Format version of camera YAML files written by rcmcal.
 CAMERA_FORMAT_VERSION = 1
@@ -39,10 +40,7 @@ class CameraModelError(RcmcalError):
 
 def camera_file_error(source: str, key: str, value: object, why: str) -> CameraModelError:
     """The one-line error naming a camera file's ``source``, ``key`` and (shortened) ``value``."""
-    shown = repr(value)
-    if len(shown) > 60:
-        shown = shown[:57] + "..."
-    return CameraModelError(f"camera file {source}: {key} = {shown}: {why}")
+    return CameraModelError(f"camera file {source}: {key} = {quote(value)}: {why}")
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ distortion that the image cannot have (its inverse must exist over the frame).
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from pathlib import Path
@@ -28,7 +29,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rcmcal.io import atomic_write_text
+from rcmcal.io import atomic_write_text, parse_yaml, read_text_file, yaml_loader
 from rcmcal.vision.camera import Camera, CameraModelError, camera_file_error
 from rcmcal.vision.camera_model import DIST_SIZES, CameraModel
 
@@ -38,28 +39,20 @@ MAX_CAMERA_FILE_BYTES = 1 << 20
 MAX_IMAGE_SIDE_PX = 65536
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that also knows OpenCV's ``!!opencv-matrix`` (as a plain mapping)."""
+@functools.cache
+def _loader() -> type:
+    """The documents' safe loader (:func:`rcmcal.io.yaml_loader`), which also knows OpenCV's
+    ``!!opencv-matrix`` (as a plain mapping)."""
 
+    class CameraLoader(yaml_loader()):  # type: ignore[misc]
+        pass
 
-def _opencv_matrix(loader: yaml.SafeLoader, node: yaml.Node) -> dict:
-    return loader.construct_mapping(node, deep=True)
+    def matrix(loader: yaml.SafeLoader, node: yaml.Node) -> dict:
+        return loader.construct_mapping(node, deep=True)
 
-
-_Loader.add_constructor("tag:yaml.org,2002:opencv-matrix", _opencv_matrix)
-_Loader.add_constructor("!opencv-matrix", _opencv_matrix)
-
-
-def _read_text(p: Path) -> str:
-    try:
-        size = p.stat().st_size
-        if size > MAX_CAMERA_FILE_BYTES:
-            raise CameraModelError(f"camera file {p} is {size} bytes: not a camera file")
-        return p.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise CameraModelError(f"cannot read camera file {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise CameraModelError(f"camera file {p} is not text (binary data)") from None
+    CameraLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", matrix)
+    CameraLoader.add_constructor("!opencv-matrix", matrix)
+    return CameraLoader
 
 
 def parse_camera_text(text: str, source: str) -> dict:
@@ -69,13 +62,7 @@ def parse_camera_text(text: str, source: str) -> dict:
         lines = lines[1:]
     if "\x00" in text:
         raise CameraModelError(f"camera file {source} is not text (binary data)")
-    try:
-        doc = yaml.load("\n".join(lines), Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise CameraModelError(f"camera file {source} is not valid YAML: {first}") from None
-    except RecursionError:
-        raise CameraModelError(f"camera file {source}: nested too deeply") from None
+    doc = parse_yaml("\n".join(lines), f"camera file {source}", CameraModelError, _loader())
     if not isinstance(doc, dict):
         raise CameraModelError(
             f"camera file {source}: not a camera description (expected a mapping)"
@@ -86,7 +73,8 @@ def parse_camera_text(text: str, source: str) -> dict:
 def load_camera_model(path: str | os.PathLike) -> CameraModel:
     """Read any supported camera file into a :class:`CameraModel`."""
     p = Path(path)
-    return model_from_dict(parse_camera_text(_read_text(p), str(p)), str(p))
+    text = read_text_file(p, "camera file", CameraModelError, MAX_CAMERA_FILE_BYTES)
+    return model_from_dict(parse_camera_text(text, str(p)), str(p))
 
 
 def load_camera(path: str | os.PathLike) -> Camera:

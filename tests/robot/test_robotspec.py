@@ -135,7 +135,7 @@ def test_prismatic_home_values_are_millimetres(folder):
             r"'rcm_distance_mm': the RCM distance from the tip \(40 mm\) must lie between 0 and",
         ),
         (changed(format_version=2), "format_version 2 is not supported"),
-        ("name: [unclosed\n", "invalid YAML at line"),
+        ("name: [unclosed\n", "not valid YAML at line"),
         ("- just\n- a list\n", "expected a mapping"),
     ],
 )

@@ -251,6 +251,11 @@ def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
         raise RcmcalError(
             f"{args.output} already holds a study; add --resume to continue it or give a new -o"
         )
+    if not store.exists() and store.samples_path.exists():
+        raise RcmcalError(
+            f"{args.output} holds a {store.samples_path.name} but no {store.meta_path.name}: "
+            "not a study of rcmcal; give a new -o directory"
+        )
     if args.resume and not store.exists():
         raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
     if args.scheduler:
@@ -264,7 +269,7 @@ def _start_store(
 ) -> tuple[dict, Sequence[int]]:
     """Write (or, resuming, check) the study's metadata and protocol; the seeds still to run."""
     from rcmcal.io import atomic_write_text
-    from rcmcal.study.runner import dump_protocol, protocol_digest
+    from rcmcal.study.runner import dump_protocol, protocol_digest, sample_columns
 
     meta = {
         "robot": setup.name,
@@ -276,9 +281,11 @@ def _start_store(
         "tolerances": config.tolerances,
     }
     done: set[int] = set()
+    columns = sample_columns(config)
     if args.resume:
-        store.check_resume(meta)
+        store.check_resume(meta, columns)
         done = store.done_seeds()
+    store.check_header(columns)
     meta["samples"] = args.samples
     store.write_meta(meta)
     atomic_write_text(Path(args.output) / "protocol.yaml", dump_protocol(config.protocol))

@@ -252,10 +252,11 @@ def _refuse(error: Callable[[str], Exception], message: str) -> NoReturn:
     raise error(message) from None
 
 
-def _regular(
+def check_regular_file(
     path: str | os.PathLike, what: str, error: Callable[[str], Exception]
 ) -> os.stat_result:
-    """``os.stat`` of ``path``, refusing anything but a regular file (never opened to check)."""
+    """``os.stat`` of ``path``, refusing anything but a regular file (never opened to check):
+    ``error`` with one line naming ``what`` and the path."""
     try:
         info = os.stat(path)
     except OSError as exc:
@@ -278,7 +279,7 @@ def open_regular_file(path: str | os.PathLike, what: str, error: Callable[[str],
     Raises:
         ``error``: one line naming ``what`` and the path.
     """
-    before = _regular(path, what, error)
+    before = check_regular_file(path, what, error)
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
     try:
         fd = os.open(path, flags | getattr(os, "O_CLOEXEC", 0))

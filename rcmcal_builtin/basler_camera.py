@@ -47,6 +47,27 @@ OPTIONS = (
 )
 
 
+#: Largest pylon feature file read, bytes (pylon Viewer saves some 10-50 kB).
+MAX_FEATURE_FILE_BYTES = 4 << 20
+
+
+def _check_feature_file(pfs: str) -> None:
+    """Refuse a feature file that is missing, not a regular file, too large, or holds no
+    feature (an empty ``.pfs`` would leave the camera, or pylon's emulation serving its test
+    pattern, as it is: recorded frames that are not the scene)."""
+    from rcmcal.io import read_file_bytes
+
+    if not Path(pfs).exists():
+        raise CameraDeviceError(f"basler camera: feature file {pfs} not found")
+    data = read_file_bytes(pfs, "basler camera: feature file", CameraDeviceError,
+                           limit=MAX_FEATURE_FILE_BYTES)  # fmt: skip
+    lines = [line.strip() for line in data.decode("latin-1").splitlines()]
+    if not any(line and not line.startswith("#") for line in lines):
+        raise CameraDeviceError(
+            f"basler camera: feature file {pfs} holds no features (save one with pylon Viewer)"
+        )
+
+
 class BaslerCamera(BackgroundCapture):
     """One Basler camera (see the module docstring)."""
 
@@ -61,8 +82,8 @@ class BaslerCamera(BackgroundCapture):
         trigger_line: str = "Line1",
         timeout_s: float = 5.0,
     ) -> None:
-        if pfs is not None and not Path(pfs).is_file():
-            raise CameraDeviceError(f"basler camera: feature file {pfs} not found")
+        if pfs is not None:
+            _check_feature_file(pfs)
         self.serial, self.pfs = serial, pfs
         self.exposure_us, self.gain_db, self.pixel_format = exposure_us, gain_db, pixel_format
         self.trigger, self.trigger_line, self.timeout_s = trigger, trigger_line, timeout_s

@@ -72,10 +72,32 @@ def _write_frame(folder: Path, index: int, frame: Frame) -> dict:
     """Write one frame as ``frame_NNNN.png``; its ``frames.json`` row."""
     import cv2
 
+    _check_image(frame, index)
     name = folder / f"frame_{index:04d}.png"
     if not cv2.imwrite(str(name), np.ascontiguousarray(frame.image)):
         raise OutputError(f"cannot write {name}")
     return {**frame.metadata(), "index": index, "file": name.name}
+
+
+def _check_image(frame: Frame, index: int) -> None:
+    """Refuse a frame that is not an image (a plugin's bug): not an array, empty, not gray or
+    BGR, not numbers, or with NaN or infinite pixels (which a PNG would silently clip)."""
+    image = getattr(frame, "image", None)
+    why = None
+    if not isinstance(image, np.ndarray):
+        why = f"a {type(image).__name__}, not an array"
+    elif image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] not in (1, 3, 4)):
+        why = f"shape {image.shape}, not (H, W) gray or (H, W, 3) BGR"
+    elif image.size == 0:
+        why = "empty"
+    elif image.dtype.kind not in "uif":
+        why = f"{image.dtype} pixels, not numbers"
+    elif image.dtype.kind == "f" and not np.isfinite(image).all():
+        why = f"{image.dtype} pixels with NaN or infinite values"
+    if why:
+        raise CameraDeviceError(
+            f"camera frame {index} is not an image: {why} (a Frame holds uint8 or uint16 pixels)"
+        )
 
 
 def _record_into(

@@ -42,7 +42,7 @@ PATH_OPTIONS = ("pfs", "urdf", "source")
 #: Largest rig file read, bytes (a rig is a few hundred).
 RIG_FILE_BYTES = 1 << 20
 #: Plausible tolerances: (low, high, unit) by key (beyond them, a typo).
-TOLERANCE_RANGES = {"position_mm": (1e-3, 100.0, "mm"), "deviation_deg": (1e-3, 45.0, "deg")}
+TOLERANCE_RANGES = {"position_mm": (1e-6, 1e3, "mm"), "deviation_deg": (1e-6, 180.0, "deg")}
 IDENTITY_OPTIONS = ("serial", "topic", "source", "device", "url")
 
 

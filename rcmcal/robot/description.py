@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from rcmcal.errors import ArgumentError, RobotModelError
+from rcmcal.io import read_file_bytes
 from rcmcal.robot import packages as ros_packages
 from rcmcal.robot.xacro_sandbox import expand_xacro
 
@@ -235,7 +236,9 @@ def _read_joint(element: ET.Element, links: set[str], source: str) -> JointInfo:
         if norm < 1e-12:
             raise RobotModelError(f"{source}: {where} has a zero axis")
         axis = axis / norm
-    return JointInfo(name, kind, ends[0], ends[1], axis, lower, upper, velocity, _mimic(element))
+    # a fixed joint's <mimic> (PAL's TALOS gripper) is ignored, as Pinocchio and ROS do
+    mimic = _mimic(element) if kind in MOVABLE_TYPES else None
+    return JointInfo(name, kind, ends[0], ends[1], axis, lower, upper, velocity, mimic)
 
 
 def _limits(element: ET.Element, kind: str, where: str, source: str) -> tuple[float, float, float]:
@@ -349,8 +352,6 @@ def _check_mimics(joints: list[JointInfo], source: str) -> None:
     for joint in joints:
         if joint.mimic is None:
             continue
-        if joint.type not in MOVABLE_TYPES:
-            raise RobotModelError(f"{source}: fixed joint {joint.name!r} has a <mimic>")
         leader = by_name.get(joint.mimic.joint)
         if leader is None or not leader.movable:
             raise RobotModelError(
@@ -547,10 +548,7 @@ def read_description(path: str | Path, options: DescriptionOptions | None = None
         raise RobotModelError(f"not a file: {path}")
     if path.suffix == ".xacro":
         return expand_xacro(path, options.xacro_args, options.package_paths)
-    try:
-        return path.read_bytes()
-    except OSError as exc:
-        raise RobotModelError(f"cannot read URDF {path}: {exc.strerror or exc}") from None
+    return read_file_bytes(path, "URDF", RobotModelError, limit=MAX_URDF_BYTES)
 
 
 def chain_dof(

@@ -278,11 +278,14 @@ class RcmController:
         distinct, sample_index = self._solve_sweep(plane_name, normal, angles)
         trajectory = distinct[sample_index]
         stretch, joint, limit = velocity_stretch(self.robot, trajectory, times, joint_limits)
+        with np.errstate(all="ignore"):  # an infinite stretch: 0 * inf, refused just below
+            stretched = times * stretch
+        _check_times(stretched, plane_name, joint, limit)
         return Maneuver(
             plane_name=plane_name,
             normal=normal,
             angles_rad=angles,
-            times_s=times * stretch,
+            times_s=stretched,
             q=trajectory,
             joint_names=self.robot.joint_names,
             rcm_point=self.rcm_point.copy(),
@@ -331,6 +334,25 @@ class RcmController:
 
 #: Margin kept below a joint's velocity limit when a maneuver's timing is stretched.
 VELOCITY_MARGIN = 1.05
+#: Longest plausible maneuver, s: a slower one comes from an implausible limit (a velocity of
+#: 1e-300 rad/s in a URDF), and its times are never written.
+MAX_MANEUVER_S = 3600.0
+
+
+def _check_times(times_s: np.ndarray, plane: str, joint: str | None, limit: str | None) -> None:
+    """Refuse a maneuver whose times are not finite and increasing, or that lasts longer than
+    :data:`MAX_MANEUVER_S`."""
+    span = float(times_s[-1] - times_s[0]) if len(times_s) else 0.0
+    cause = f" (the {limit} limit of joint {joint} slows it)" if joint else ""
+    if not np.isfinite(times_s).all() or not math.isfinite(span):
+        raise ManeuverError(f"plane {plane}: the maneuver's times are not finite{cause}")
+    if span > MAX_MANEUVER_S:
+        raise ManeuverError(
+            f"plane {plane}: the maneuver would last {span:.3g} s, over {MAX_MANEUVER_S:g} s"
+            f"{cause}; check the joint limits"
+        )
+    if len(times_s) > 1 and not (np.diff(times_s) > 0).all():
+        raise ManeuverError(f"plane {plane}: the maneuver's times do not increase{cause}")
 
 
 def joint_speeds(q: np.ndarray, times_s: np.ndarray) -> np.ndarray:
@@ -355,7 +377,8 @@ def velocity_stretch(
     if len(q) < 2:
         return 1.0, None, None
     limits = robot.velocity_limits if joint_limits is None else joint_limits.velocities(robot)
-    ratio = joint_speeds(q, times_s).max(axis=0) / limits
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # tiny limits: inf,
+        ratio = joint_speeds(q, times_s).max(axis=0) / limits  # refused by _check_times
     worst = int(np.argmax(ratio))
     stretch, joint, kind = 1.0, None, None
     if ratio[worst] * VELOCITY_MARGIN > 1.0:
@@ -365,7 +388,8 @@ def velocity_stretch(
             "velocity",
         )
     if joint_limits is not None:
-        needed, index = acceleration_stretch(q, times_s, joint_limits.accelerations(robot))
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            needed, index = acceleration_stretch(q, times_s, joint_limits.accelerations(robot))
         if index is not None and needed > stretch:
             stretch, joint, kind = needed, robot.joint_names[index], "acceleration"
     return stretch, joint, kind

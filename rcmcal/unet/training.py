@@ -236,21 +236,39 @@ def safe_load(path: str | os.PathLike, what: str, device: str = "cpu") -> Any:
     Raises:
         RcmcalError: one line naming the file: missing, not a torch file, or refused.
     """
+    from rcmcal.io import check_regular_file
+
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise RcmcalError(f"{what} {p} not found")
+    check_regular_file(p, what, RcmcalError)
     try:
         return torch.load(p, map_location=device, weights_only=True)
     except pickle.UnpicklingError as exc:
-        refused = [line.strip() for line in str(exc).splitlines() if "Unsupported global" in line]
-        if refused:  # weights_only refused to build an object: code, not tensors
-            raise RcmcalError(
-                f"refused to read {what} {p}: it holds Python objects, not only tensors "
-                f"({refused[0].rstrip('.')}); loading it could run code"
-            ) from None
-        raise RcmcalError(f"cannot read {what} {p}: {_first_line(exc)}") from None
+        if "Weights only load failed" not in str(exc):  # not a pickle at all
+            raise RcmcalError(f"cannot read {what} {p}: {_first_line(exc)}") from None
+        raise RcmcalError(_refusal(exc, what, p)) from None
     except Exception as exc:  # corrupt, truncated or foreign file
         raise RcmcalError(f"cannot read {what} {p}: {_first_line(exc)}") from None
+
+
+def _refusal(exc: pickle.UnpicklingError, what: str, path: Path) -> str:
+    """The one line for a pickle that ``weights_only`` refused: what it met (an object to
+    build, an opcode), never torch's advice to load it unsafely."""
+    found = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    detail = next(
+        (line for line in found if line.startswith(("Unsupported", "WeightsUnpickler error: U"))),
+        "",
+    )
+    detail = detail.removeprefix("WeightsUnpickler error: ").split(". Please use")[0]
+    detail = detail.split(" was not an allowed global")[0].rstrip(".")
+    if "Unsupported global" in detail:  # weights_only refused to build an object: code
+        return (
+            f"refused to read {what} {path}: it holds Python objects, not only tensors "
+            f"({detail}); loading it could run code"
+        )
+    shown = f" ({detail})" if detail else ""
+    return f"cannot read {what} {path}: not a torch file of tensors{shown}"
 
 
 def _first_line(exc: BaseException) -> str:

@@ -53,6 +53,21 @@ def fraction(text: str) -> float:
     return value
 
 
+def within(low: float, high: float) -> Callable[[str], float]:
+    """A finite number in ``(low, high]`` (a physical bound: beyond it, a typo)."""
+
+    def convert(text: str) -> float:
+        value = _number(text)
+        if not low < value <= high:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} must be above {low:g} and at most {high:g}"
+            )
+        return value
+
+    convert.__name__ = "number"
+    return convert
+
+
 def integer(low: int = 0, high: int = MAX_COUNT) -> Callable[[str], int]:
     """An integer within ``[low, high]`` (``--seed``: ``integer(0)``, counts: ``integer(1)``)."""
 
@@ -70,4 +85,7 @@ def integer(low: int = 0, high: int = MAX_COUNT) -> Callable[[str], int]:
 
 
 count = integer(1)
+#: Tolerances, with the protocol file's bounds (:mod:`rcmcal.analysis.protocol_io`): mm, deg.
+tolerance_mm = within(1e-6, 1e3)
+tolerance_deg = within(1e-6, 180.0)
 seed = integer(0, 2**32 - 1)

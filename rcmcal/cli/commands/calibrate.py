@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
-from rcmcal.cli.commands.argtypes import integer, positive
+from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, tolerance_mm
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
 from rcmcal.cli.commands.rig_args import add_rig_arguments
 from rcmcal.io import atomic_write_text, check_outputs, print_json
@@ -100,12 +100,12 @@ def _loop_arguments(cal: argparse.ArgumentParser) -> None:
     cal.add_argument("--method", choices=METHODS, help="update method (default: gauss-newton)")
     cal.add_argument(
         "--tolerance-mm",
-        type=positive,
+        type=tolerance_mm,
         help="position tolerance (default: the protocol's; 0.5 for a new analysis)",
     )
     cal.add_argument(
         "--tolerance-deg",
-        type=positive,
+        type=tolerance_deg,
         help="deviation tolerance (default: the protocol's; 1.0 for a new analysis)",
     )
     cal.add_argument(

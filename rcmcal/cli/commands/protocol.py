@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from rcmcal.cli.commands.argtypes import integer, positive
+from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, tolerance_mm
 from rcmcal.cli.commands.common import print_table
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
 from rcmcal.io import atomic_write_text, check_outputs, print_json
@@ -84,13 +84,13 @@ def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--tolerance-mm",
-        type=positive,
+        type=tolerance_mm,
         default=DEFAULT_TOLERANCE_MM,
         help=f"calibration tolerance on the RCM position ({DEFAULT_TOLERANCE_MM:g})",
     )
     parser.add_argument(
         "--tolerance-deg",
-        type=positive,
+        type=tolerance_deg,
         default=DEFAULT_TOLERANCE_DEG,
         help=f"calibration tolerance on the deviation ({DEFAULT_TOLERANCE_DEG:g})",
     )

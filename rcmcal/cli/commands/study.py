@@ -43,10 +43,13 @@ def _loop_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--method", choices=METHODS, default="gauss-newton", help="update method")
     parser.add_argument(
-        "--tolerance-mm", type=argtypes.positive, default=0.5, help="position tolerance (0.5)"
+        "--tolerance-mm", type=argtypes.tolerance_mm, default=0.5, help="position tolerance (0.5)"
     )
     parser.add_argument(
-        "--tolerance-deg", type=argtypes.positive, default=1.0, help="deviation tolerance (1.0)"
+        "--tolerance-deg",
+        type=argtypes.tolerance_deg,
+        default=1.0,
+        help="deviation tolerance (1.0)",
     )
     parser.add_argument(
         "--max-iterations", type=argtypes.count, default=6, help="updates per plane at most (6)"
@@ -457,7 +460,9 @@ def _replay_settings_of_study(
     return tolerances, loop
 
 
-def _replay_settings_of_args(args: argparse.Namespace) -> tuple[list[ParameterTolerance], list[str]]:
+def _replay_settings_of_args(
+    args: argparse.Namespace,
+) -> tuple[list[ParameterTolerance], list[str]]:
     """The tolerances and ``calibrate`` loop flags of the command line (no study yet)."""
     from rcmcal.study.runner import build_protocol
     from rcmcal.study.tolerances import default_tolerances, load_tolerances

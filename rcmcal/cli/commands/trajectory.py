@@ -10,6 +10,8 @@ import sys
 import warnings
 from typing import TYPE_CHECKING
 
+from rcmcal.analysis.protocol_io import MAX_AMPLITUDE_DEG, MAX_REPETITIONS, SAMPLES_PER_CYCLE
+from rcmcal.cli.commands.argtypes import integer, within
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
 from rcmcal.geometry.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
 from rcmcal.io import atomic_write_text
@@ -29,9 +31,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--plane", required=True, help="working plane (e.g. xz; see `rcmcal protocol`)"
     )
-    parser.add_argument("--amplitude-deg", type=float, default=math.degrees(DEFAULT_AMPLITUDE_RAD))
-    parser.add_argument("--repetitions", type=int, default=DEFAULT_REPETITIONS)
-    parser.add_argument("--samples-per-cycle", type=int, default=60)
+    parser.add_argument(
+        "--amplitude-deg",
+        type=within(0.0, MAX_AMPLITUDE_DEG),
+        default=math.degrees(DEFAULT_AMPLITUDE_RAD),
+        help=f"pivot amplitude, degrees (at most {MAX_AMPLITUDE_DEG:g})",
+    )
+    parser.add_argument(
+        "--repetitions",
+        type=integer(1, MAX_REPETITIONS),
+        default=DEFAULT_REPETITIONS,
+        help=f"pivots (at most {MAX_REPETITIONS})",
+    )
+    parser.add_argument(
+        "--samples-per-cycle",
+        type=integer(*SAMPLES_PER_CYCLE),
+        default=60,
+        help="samples per pivot ({}-{})".format(*SAMPLES_PER_CYCLE),
+    )
     parser.add_argument(
         "--joint-limits",
         metavar="FILE",

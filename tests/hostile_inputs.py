@@ -3,6 +3,8 @@ literal or a line if it were pasted into Python source, TOML or a message."""
 
 from __future__ import annotations
 
+import os
+import random
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -61,3 +63,44 @@ def hostile_urdf(path: Path, marker: Path) -> Path:
             element.set("name", names[JOINTS[element.get("name")]] + "_j")
     tree.write(path, encoding="unicode")
     return path
+
+
+# -- hostile files: devices, FIFOs, bombs, depth, binary (issue 24) ------------------------------
+
+
+def alias_bomb(levels: int = 9) -> str:
+    """A billion-laughs YAML document: under 1 kB, ``9**levels`` values once expanded."""
+    names = "abcdefghijklmnop"[: levels + 1]
+    lines = [f"{names[0]}: &{names[0]} [x, x, x, x, x, x, x, x, x]"]
+    for parent, child in zip(names, names[1:]):
+        lines.append(f"{child}: &{child} [" + ", ".join([f"*{parent}"] * 9) + "]")
+    return "\n".join(lines) + "\n"
+
+
+def hostile_files(folder: Path) -> dict[str, Path]:
+    """Category-labelled paths that are not documents: devices, a FIFO, a folder, a link to a
+    device, a sparse 100 MB file, and binary contents (each made in ``folder``)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    fifo = folder / "fifo.yaml"
+    os.mkfifo(fifo)
+    link = folder / "link.yaml"
+    link.symlink_to("/dev/zero")
+    sparse = folder / "sparse.yaml"
+    with sparse.open("wb") as handle:
+        handle.truncate(100 << 20)
+    made = {"device /dev/zero": Path("/dev/zero"), "device /dev/urandom": Path("/dev/urandom")}
+    made.update({"fifo": fifo, "directory": folder, "link to /dev/zero": link, "sparse 100 MB": sparse})
+    for label, content in BINARY_CONTENTS.items():
+        path = folder / f"{label.replace(' ', '-')}.yaml"
+        path.write_bytes(content)
+        made[f"binary: {label}"] = path
+    return made
+
+
+#: Binary contents no reader may decode (each must be one line).
+BINARY_CONTENTS = {
+    "random": bytes(random.Random(24).randrange(256) for _ in range(4096)),
+    "nul bytes": b"name: a\x00\x00\n",
+    "latin-1": "name: caf\xe9\n".encode("latin-1"),
+    "png": b"\x89PNG\r\n\x1a\n" + b"\x00" * 64,
+}

@@ -351,6 +351,20 @@ class _Reduce:
         return (self.function, self.arguments)
 
 
+def _torch_zip_with_pickle(payload: bytes) -> bytes:
+    """A torch zip file whose ``data.pkl`` is ``payload`` (a pickle torch's safe loader refuses
+    with its advice to load it unsafely, which rcmcal never prints)."""
+    import io
+    import zipfile
+
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        archive.writestr("file/data.pkl", payload)
+        archive.writestr("file/version", "3\n")
+        archive.writestr("file/byteorder", "little")
+    return buffer.getvalue()
+
+
 def _checkpoint_cases(marker: Path) -> dict[str, object]:
     """Name -> what to write: bytes as they are, anything else through ``torch.save``."""
     import os
@@ -365,6 +379,8 @@ def _checkpoint_cases(marker: Path) -> dict[str, object]:
         "text": b"not a torch file\n",
         "truncated-zip": b"PK\x03\x04" + b"\x00" * 20,
         "raw-pickle-exec": (b"cbuiltins\nexec\n(V" + run.encode() + b"\ntR."),
+        "zip-pickle-bad-opcode": _torch_zip_with_pickle(b"\x80\x02(ios\nsystem\nVtouch " + str(marker).encode() + b"\n."),
+        "zip-pickle-unknown-opcode": _torch_zip_with_pickle(b"\x80\x02\xff."),
         "list": [1, 2, 3],
         "wrong-keys": {"model": [1], "epoch": "one"},
         "weights-wrong-widths": {"format": "rcmcal-unet", "version": 1, "widths": [-1, "a"]},
@@ -433,6 +449,7 @@ def test_a_hostile_checkpoint_is_one_line_exit_2_and_runs_nothing(
         assert_one_line_exit_2(done, tmp_path, before)
     assert not marker.exists(), "the payload ran"
     assert str(path) in done.err
+    assert "weights_only" not in done.err, "torch's advice to load it unsafely"
 
 
 def test_fuzz_case_counts():

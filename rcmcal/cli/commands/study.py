@@ -211,9 +211,10 @@ def run_study(args: argparse.Namespace) -> int:
     fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
     config, setup = _config(args, args.model, fast)  # bad tolerances fail here
     segmenter = _segmenter(config)
+    meta, done = _check_store(args, store, config, setup)  # a foreign folder: before the cluster
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample
     try:
-        meta, seeds = _start_store(args, store, config, setup)
+        seeds = _start_store(args, store, config, meta, done)
         wall_s = _run_samples(args, store, executor, config, seeds, segmenter)
     finally:
         executor.close()
@@ -267,12 +268,12 @@ def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
         probe_scheduler(args.scheduler)
 
 
-def _start_store(
+def _check_store(
     args: argparse.Namespace, store: ResultStore, config: StudyConfig, setup: RobotSetup
-) -> tuple[dict, Sequence[int]]:
-    """Write (or, resuming, check) the study's metadata and protocol; the seeds still to run."""
-    from rcmcal.io import atomic_write_text
-    from rcmcal.study.runner import dump_protocol, protocol_digest, sample_columns
+) -> tuple[dict, set[int]]:
+    """The study's metadata, and (resuming) the seeds already done, once the folder is found to
+    hold this study (robot, protocol, settings, the table's header): nothing is written."""
+    from rcmcal.study.runner import protocol_digest, sample_columns
 
     meta = {
         "robot": setup.name,
@@ -289,13 +290,23 @@ def _start_store(
         store.check_resume(meta, columns)
         done = store.done_seeds()
     store.check_header(columns)
+    return meta, done
+
+
+def _start_store(
+    args: argparse.Namespace, store: ResultStore, config: StudyConfig, meta: dict, done: set[int]
+) -> Sequence[int]:
+    """Write the study's metadata and protocol; the seeds still to run."""
+    from rcmcal.io import atomic_write_text
+    from rcmcal.study.runner import dump_protocol
+
     meta["samples"] = args.samples
     store.write_meta(meta)
     atomic_write_text(Path(args.output) / "protocol.yaml", dump_protocol(config.protocol))
     todo = array.array(
         "q", (s for s in range(args.seed, args.seed + args.samples) if s not in done)
     )
-    return meta, todo  # 8 bytes a seed
+    return todo  # 8 bytes a seed
 
 
 def _run_samples(

@@ -10,8 +10,7 @@ import sys
 import warnings
 from typing import TYPE_CHECKING
 
-from rcmcal.analysis.protocol_io import MAX_AMPLITUDE_DEG, MAX_REPETITIONS, SAMPLES_PER_CYCLE
-from rcmcal.cli.commands.argtypes import integer, within
+from rcmcal.cli.commands.argtypes import count, positive
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
 from rcmcal.geometry.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
 from rcmcal.io import atomic_write_text
@@ -33,21 +32,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--amplitude-deg",
-        type=within(0.0, MAX_AMPLITUDE_DEG),
+        type=positive,
         default=math.degrees(DEFAULT_AMPLITUDE_RAD),
-        help=f"pivot amplitude, degrees (at most {MAX_AMPLITUDE_DEG:g})",
+        help="pivot amplitude, degrees (at most 60)",
     )
     parser.add_argument(
-        "--repetitions",
-        type=integer(1, MAX_REPETITIONS),
-        default=DEFAULT_REPETITIONS,
-        help=f"pivots (at most {MAX_REPETITIONS})",
+        "--repetitions", type=count, default=DEFAULT_REPETITIONS, help="pivots (at most 20)"
     )
     parser.add_argument(
-        "--samples-per-cycle",
-        type=integer(*SAMPLES_PER_CYCLE),
-        default=60,
-        help="samples per pivot ({}-{})".format(*SAMPLES_PER_CYCLE),
+        "--samples-per-cycle", type=count, default=60, help="samples per pivot (8 to 2000)"
     )
     parser.add_argument(
         "--joint-limits",
@@ -68,7 +61,26 @@ def maneuver_csv(maneuver: Maneuver) -> str:
     return buffer.getvalue()
 
 
+def _check_bounds(args: argparse.Namespace) -> None:
+    """The protocol file's bounds (imported here: ``--help`` stays free of Pinocchio)."""
+    from rcmcal.analysis.protocol_io import MAX_AMPLITUDE_DEG, MAX_REPETITIONS, SAMPLES_PER_CYCLE
+    from rcmcal.errors import ArgumentError
+
+    low, high = SAMPLES_PER_CYCLE
+    if not low <= args.samples_per_cycle <= high:
+        raise ArgumentError(
+            "--samples-per-cycle", f"{args.samples_per_cycle} must lie between {low} and {high}"
+        )
+    if args.repetitions > MAX_REPETITIONS:
+        raise ArgumentError("--repetitions", f"{args.repetitions} is over {MAX_REPETITIONS}")
+    if args.amplitude_deg > MAX_AMPLITUDE_DEG:
+        raise ArgumentError(
+            "--amplitude-deg", f"{args.amplitude_deg:g} deg is over {MAX_AMPLITUDE_DEG:g} deg"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_bounds(args)
     setup = robot_from_args(args)
     spec = setup.plane_spec(args.plane)
     limits = None

@@ -43,10 +43,13 @@ def _loop_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--method", choices=METHODS, default="gauss-newton", help="update method")
     parser.add_argument(
-        "--tolerance-mm", type=argtypes.positive, default=0.5, help="position tolerance (0.5)"
+        "--tolerance-mm", type=argtypes.tolerance_mm, default=0.5, help="position tolerance (0.5)"
     )
     parser.add_argument(
-        "--tolerance-deg", type=argtypes.positive, default=1.0, help="deviation tolerance (1.0)"
+        "--tolerance-deg",
+        type=argtypes.tolerance_deg,
+        default=1.0,
+        help="deviation tolerance (1.0)",
     )
     parser.add_argument(
         "--max-iterations", type=argtypes.count, default=6, help="updates per plane at most (6)"
@@ -209,10 +212,11 @@ def run_study(args: argparse.Namespace) -> int:
     fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
     config, setup = _config(args, args.model, fast)  # bad tolerances fail here
     segmenter = _segmenter(config)
+    meta, done = _check_store(args, store, config, setup)  # a foreign folder: before the cluster
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample
     passed()  # held warnings print now, later ones at once
     try:
-        meta, seeds = _start_store(args, store, config, setup)
+        seeds = _start_store(args, store, config, meta, done)
         wall_s = _run_samples(args, store, executor, config, seeds, segmenter)
     finally:
         executor.close()
@@ -253,6 +257,11 @@ def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
         raise RcmcalError(
             f"{args.output} already holds a study; add --resume to continue it or give a new -o"
         )
+    if not store.exists() and store.samples_path.exists():
+        raise RcmcalError(
+            f"{args.output} holds a {store.samples_path.name} but no {store.meta_path.name}: "
+            "not a study of rcmcal; give a new -o directory"
+        )
     if args.resume and not store.exists():
         raise RcmcalError(f"--resume: {args.output} holds no study (no {store.meta_path.name})")
     from rcmcal.cli.preflight import check_writable
@@ -264,12 +273,12 @@ def _check_study_folder(args: argparse.Namespace, store: ResultStore) -> None:
         probe_scheduler(args.scheduler)
 
 
-def _start_store(
+def _check_store(
     args: argparse.Namespace, store: ResultStore, config: StudyConfig, setup: RobotSetup
-) -> tuple[dict, Sequence[int]]:
-    """Write (or, resuming, check) the study's metadata and protocol; the seeds still to run."""
-    from rcmcal.io import atomic_write_text
-    from rcmcal.study.runner import dump_protocol, protocol_digest
+) -> tuple[dict, set[int]]:
+    """The study's metadata, and (resuming) the seeds already done, once the folder is found to
+    hold this study (robot, protocol, settings, the table's header): nothing is written."""
+    from rcmcal.study.runner import protocol_digest, sample_columns
 
     meta = {
         "robot": setup.name,
@@ -281,16 +290,28 @@ def _start_store(
         "tolerances": config.tolerances,
     }
     done: set[int] = set()
+    columns = sample_columns(config)
     if args.resume:
-        store.check_resume(meta)
+        store.check_resume(meta, columns)
         done = store.done_seeds()
+    store.check_header(columns)
+    return meta, done
+
+
+def _start_store(
+    args: argparse.Namespace, store: ResultStore, config: StudyConfig, meta: dict, done: set[int]
+) -> Sequence[int]:
+    """Write the study's metadata and protocol; the seeds still to run."""
+    from rcmcal.io import atomic_write_text
+    from rcmcal.study.runner import dump_protocol
+
     meta["samples"] = args.samples
     store.write_meta(meta)
     atomic_write_text(Path(args.output) / "protocol.yaml", dump_protocol(config.protocol))
     todo = array.array(
         "q", (s for s in range(args.seed, args.seed + args.samples) if s not in done)
     )
-    return meta, todo  # 8 bytes a seed
+    return todo  # 8 bytes a seed
 
 
 def _run_samples(

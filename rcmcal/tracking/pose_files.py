@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rcmcal.io import read_file_bytes
 from rcmcal.tracking.poses import (
     CSV_EXTENSIONS,
     MATRIX_EXTENSIONS,
@@ -41,18 +42,15 @@ _PLUS_TIME = re.compile(r"^Seq_Frame(\d+)_Timestamp$")
 
 
 def _read_text(path: Path) -> str:
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise TrackingError(f"{path}: larger than {MAX_FILE_BYTES >> 20} MiB: not a pose file")
-        data = path.read_bytes()
-    except OSError as exc:
-        raise TrackingError(f"cannot read pose file {path}: {exc.strerror or exc}") from None
+    """The text of a pose file (a PLUS metafile: its header, the pixel data after it left out),
+    through rcmcal's one bounded reader (regular files only, UTF-8)."""
+    data = read_file_bytes(path, "pose file", TrackingError, MAX_FILE_BYTES)
     if path.suffix.lower() in (".mha", ".mhd"):  # the header only; pixel data may follow
         data = data.split(b"ElementDataFile", 1)[0]
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise TrackingError(f"{path}: not a text file (not UTF-8)") from None
+        raise TrackingError(f"pose file {path} is not UTF-8 text (binary data?)") from None
 
 
 def _numbers(text: str, where: str) -> list[float]:

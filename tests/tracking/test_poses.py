@@ -64,7 +64,7 @@ def test_a_csv_without_header_is_time_translation_quaternion(tmp_path):
         ),
         (lambda p: p.write_text("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 1 1\n"), r"m\.txt: the last row"),
         (lambda p: p.write_text("1 0 0 0\n0 1 0 0\n"), r"m\.txt: expected 4 rows"),
-        (lambda p: p.write_bytes(b"\xff\xfe\x00"), r"not a text file"),
+        (lambda p: p.write_bytes(b"\xff\xfe\x00"), r"not UTF-8 text"),
     ],
 )
 def test_a_malformed_matrix_file_names_file_and_line(tmp_path, make, message):

@@ -5,7 +5,9 @@ run while the robot is still), then per maneuver: the plane's camera starts capt
 robot driver executes the trajectory, the camera stops; meanwhile the shared vision pipeline
 measures each frame as it arrives (:class:`~rcmcal.calibration.measure.FrameFeed`), through the
 plane's camera model when one is given (:class:`~rcmcal.vision.camera_model.CameraModel`), else
-with the plane's pixel size. A frame's pixels are dropped once it is measured and spooled.
+with the plane's pixel size. Each frame goes to disk as it arrives
+(:class:`~rcmcal.drivers.spool.FrameSpool`) and is measured as it is read back, so a camera
+faster than the measuring piles its frames up on disk, not in memory.
 
 The rig's joint limits (:class:`~rcmcal.robot.limits.JointLimits`: a joint limits file and what
 the robot driver declares) are :attr:`RigMeasurement.joint_limits`; the loop slows every
@@ -22,7 +24,7 @@ goes on.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -89,8 +91,9 @@ class InterruptedManeuver:
 class RigMeasurement(MeasurementSource):
     """The loop's measurement source on a rig (see the module docstring).
 
-    ``spool_dir``: where the running maneuver's frames wait on disk for an interrupt to keep
-    them (:mod:`rcmcal.drivers.spool`; None: the system's temporary folder).
+    ``spool_dir``: where the running maneuver's frames wait on disk to be measured, or for an
+    interrupt to keep them (:mod:`rcmcal.drivers.spool`; None: the system's temporary folder,
+    or ``/var/tmp`` when that is a tmpfs).
     """
 
     def __init__(
@@ -112,6 +115,8 @@ class RigMeasurement(MeasurementSource):
         self.segmenter = segmenter
         self.joint_limits = joint_limits  #: the rig's limits, for the loop (None: the URDF's)
         self.spool_dir = spool_dir
+        #: called as ``progress(frames measured, None, note)`` while a maneuver is measured
+        self.progress: Callable[..., None] | None = None
         self.interrupted: InterruptedManeuver | None = None  #: set by an interrupt mid-maneuver
         self._numbers: dict[str, int] = {}
         self._opened: list[Any] = []
@@ -141,8 +146,8 @@ class RigMeasurement(MeasurementSource):
         self.close()
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
-        """Execute ``maneuver`` while the plane's camera captures it; each frame is measured
-        as it arrives (and spooled, for an interrupt), only its observation kept."""
+        """Execute ``maneuver`` while the plane's camera captures it; each frame is spooled to
+        disk as it arrives and measured as it is read back, only its observation kept."""
         if plane not in self.plane_cameras:
             known = ", ".join(sorted(self.plane_cameras)) or "none"
             raise RcmcalError(f"no camera watches plane {plane!r} (cameras: {known})")
@@ -152,7 +157,8 @@ class RigMeasurement(MeasurementSource):
         evaluator = self._evaluator(camera)
         spool = FrameSpool(self.spool_dir)
         camera.driver.start()
-        feed = FrameFeed(camera.driver.frames(), evaluator, spool.add)
+        spool.take(camera.driver.frames())  # on disk as they arrive, measured as read back
+        feed = FrameFeed(spool.replay(self._ticker(plane)), evaluator)
         held = _Held(self, plane, number, maneuver, camera, spool)
         stopped = False  # the camera's capture ended normally: the whole maneuver is coming
         try:
@@ -181,6 +187,13 @@ class RigMeasurement(MeasurementSource):
             lag = np.abs(np.asarray(reached) - maneuver.q)
             details["tracking_error_max"] = float(lag.max()) if lag.size else 0.0
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], details)
+
+    def _ticker(self, plane: str) -> Callable[[int], None] | None:
+        """``progress(frames measured, None, plane)``, when there is a progress callback."""
+        progress = self.progress
+        if progress is None:
+            return None
+        return lambda count: progress(count, None, f"plane {plane}")
 
     def _evaluator(self, camera: PlaneCamera) -> FrameEvaluator:
         from rcmcal.vision.evaluate import FrameEvaluator

@@ -1,8 +1,12 @@
 """The calibration report: one self-contained HTML page (figures embedded as PNG data).
 
-It holds the iterations table, the before/after figures of each plane in the paper's Fig. 4c
-style (center lines, RCM point, shoulder trajectory and its tangent), the parameter table
-nominal vs calibrated (the paper's Table 3/4 layout) and the verifying maneuver's result.
+What a reader meets, in order: the verdict with the target and the tolerance stated; a summary
+figure of every plane's errors before and after, in tolerance units; per plane, the needle's
+centre lines around the target RCM before and after and the RCM point against its target, on
+one scale (:mod:`rcmcal.report.figures`); the verifying maneuver's result; the parameters
+(nominal, calibrated, change); the iterations; a glossary of the parameters and the terms.
+A dry run's report says it is a rehearsal (``rehearsal=True``), and any ``title`` replaces
+the heading.
 """
 
 from __future__ import annotations
@@ -14,90 +18,82 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from rcmcal.analysis.protocol import Protocol
-from rcmcal.geometry.estimate import estimate_rcm, needle_angles, shoulder_fit, unit_rows
 from rcmcal.io import atomic_write_text
+from rcmcal.report.figures import (
+    Errors,
+    Tolerance,
+    maneuver_view,
+    plane_figure,
+    pyplot,
+    summary_figure,
+)
 
 STYLE = """
-body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222}
+body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1200px;color:#222;padding:0 1em}
 table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}
 th{background:#eee}td:first-child,th:first-child{text-align:left}.ok{color:#080}.bad{color:#b00}
-img{max-width:100%}
+img{max-width:100%}.verdict{font-size:1.15em;padding:.6em 1em;border-radius:6px;background:#f4f6f8}
+.rehearsal{background:#fff3cd;border:1px solid #e0b400;padding:.6em 1em;border-radius:6px}
+dl dt{font-weight:bold;margin-top:.5em}dl dd{margin-left:1.5em}
 """
 
 
 def figure_png(fig: Any) -> str:
     """A matplotlib figure as base64 PNG text (for an ``<img src="data:...">``)."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
+    fig.savefig(buffer, format="png", dpi=90, bbox_inches="tight")
     return base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
-def _draw(ax: Any, observations: Mapping[str, Any], needle_length_mm: float, title: str) -> None:
-    shoulders = np.asarray(observations["shoulders_mm"], float)
-    directions = unit_rows(np.asarray(observations["directions"], float))
-    est = estimate_rcm(shoulders, directions, needle_length_mm)
-    for s, d in zip(shoulders[::2], directions[::2]):
-        tip = s + needle_length_mm * d
-        ax.plot([s[0], tip[0]], [s[1], tip[1]], color="tab:red", lw=0.5, alpha=0.5)
-    ax.plot(shoulders[:, 0], shoulders[:, 1], ".", color="tab:blue", ms=3, label="shoulder points")
-    angles = needle_angles(directions)
-    middle = 0.5 * (angles.max() + angles.min())
-    mid, tangent, coeff = shoulder_fit(shoulders, angles, middle)
-    phi = np.linspace(angles.min() - middle, angles.max() - middle, 50)
-    curve = np.vander(phi, len(coeff), increasing=True) @ coeff
-    ax.plot(curve[:, 0], curve[:, 1], color="tab:blue", lw=1, label="fitted trajectory")
-    t = tangent / np.linalg.norm(tangent) * 3.0
-    ax.plot(
-        [mid[0] - t[0], mid[0] + t[0]],
-        [mid[1] - t[1], mid[1] + t[1]],
-        color="k",
-        lw=1.2,
-        label="tangent at theta = 0",
-    )
-    ax.plot([mid[0], est.rcm_point[0]], [mid[1], est.rcm_point[1]], "--", color="0.4", lw=1)
-    ax.plot(
-        *est.rcm_point,
-        "o",
-        color="tab:green",
-        ms=6,
-        label=f"RCM: {est.rcm_to_tip:.3f} mm from tip, {np.degrees(est.deviation_rad):+.2f} deg",
-    )
-    ax.set_title(title)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("image u (mm)")
-    ax.set_ylabel("image -v (mm)")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=7)
+def _tolerance(document: Mapping[str, Any]) -> Tolerance:
+    t = document["tolerance"]
+    return Tolerance(float(t["position_mm"]), float(t["deviation_deg"]))
 
 
-def plane_figures(measurements: list, needle_length_mm: float) -> dict[str, str]:
-    """Base64 PNG per plane: first (before) and last (after) maneuver side by side."""
-    import matplotlib
+def _first_errors(measurements: list) -> dict[str, Errors]:
+    """Each plane's first measurement: the errors before calibration."""
+    first: dict[str, Errors] = {}
+    for m in measurements:
+        first.setdefault(m.plane, Errors(m.error.position_error_mm, m.error.deviation_deg))
+    return first
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
+def _final_errors(document: Mapping[str, Any]) -> dict[str, Errors]:
+    return {
+        p: Errors(e["position_error_mm"], e["deviation_deg"]) for p, e in document["final"].items()
+    }
+
+
+def plane_figures(
+    measurements: list, needle_length_mm: float, target_mm: float, tolerance: Tolerance
+) -> dict[str, str]:
+    """Base64 PNG per plane: its first (before) and last (after) maneuver on one scale."""
+    plt = pyplot()
     figures = {}
     planes = list(dict.fromkeys(m.plane for m in measurements))
     for plane in planes:
         runs = [m for m in measurements if m.plane == plane and "observations" in m.evaluation]
         if not runs:
             continue
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
-        _draw(axes[0], runs[0].evaluation["observations"], needle_length_mm, f"{plane}: before")
-        _draw(
-            axes[1],
-            runs[-1].evaluation["observations"],
-            needle_length_mm,
-            f"{plane}: after (verifying maneuver)",
+        before, after = (
+            maneuver_view(m.evaluation["observations"], needle_length_mm, target_mm)
+            for m in (runs[0], runs[-1])
         )
-        fig.tight_layout()
+        fig = plane_figure(plane, before, after, tolerance, target_mm, needle_length_mm)
         figures[plane] = figure_png(fig)
         plt.close(fig)
     return figures
+
+
+def _summary_png(measurements: list, document: Mapping[str, Any]) -> str | None:
+    before, after = _first_errors(measurements), _final_errors(document)
+    if not set(before) & set(after):
+        return None
+    fig = summary_figure(before, after, _tolerance(document))
+    data = figure_png(fig)
+    pyplot().close(fig)
+    return data
 
 
 def _table(headers: list[str], rows: list[list[Any]]) -> str:
@@ -133,7 +129,7 @@ def _final_table(document: Mapping[str, Any]) -> str:
 
 
 def _parameters_table(document: Mapping[str, Any]) -> str:
-    """Nominal vs calibrated parameters (mm, degrees), the paper's Table 4 layout."""
+    """Nominal vs calibrated parameters (mm, degrees) and the change."""
     e = html.escape
     sim = document.get("simulation")
     prow = []
@@ -148,54 +144,156 @@ def _parameters_table(document: Mapping[str, Any]) -> str:
         if sim:
             row.append(f"{sim['physical_parameters'][name]:.3f}")
         prow.append(row)
-    headers = ["parameter", "unit", "nominal", "calibrated", "change"]
+    headers = ["parameter", "unit", "before (nominal)", "after (calibrated)", "change"]
     return _table(headers + (["true (simulation)"] if sim else []), prow)
 
 
-def render_report(setup: Any, protocol: Protocol, result: Any, document: Mapping[str, Any]) -> str:
-    """The report page of a calibration: ``result`` (a ``CalibrationResult``) and its CLI
-    ``document`` (the ``rcmcal calibrate --json`` content; mm and degrees)."""
+def _iterations_table(document: Mapping[str, Any]) -> str:
     e = html.escape
-    status = "converged" if document["converged"] else "NOT converged"
-    parts = [
-        f"<!doctype html><html><head><meta charset='utf-8'><title>rcmcal report: {e(setup.name)}</title>",
-        f"<style>{STYLE}</style></head><body>",
-        f"<h1>RCM calibration of {e(setup.name)}</h1>",
-        f"<p class='{'ok' if document['converged'] else 'bad'}'><b>{status}</b> ({e(document['stop_reason'])}); "
-        f"method {e(document['method'])}; tolerance {document['tolerance']['position_mm']:g} mm / "
-        f"{document['tolerance']['deviation_deg']:g} deg; maneuvers per plane: "
-        + ", ".join(f"{e(p)} {n}" for p, n in document["maneuvers"].items())
-        + "</p>",
-        "<h2>Iterations</h2>",
-        _table(
-            ["#", "plane", "position error (mm)", "deviation (deg)", "updates"],
-            [
-                [
-                    i + 1,
-                    e(it["plane"]),
-                    f"{it['position_error_mm']:+.3f}",
-                    f"{it['deviation_deg']:+.3f}",
-                    e(", ".join(f"{n} {v:+.3f}" for n, v in it["updates"].items()) or "-"),
-                ]
-                for i, it in enumerate(document["iterations"])
-            ],
-        ),
-        "<h2>Verifying maneuver</h2>",
+    rows = [
+        [
+            i + 1,
+            e(it["plane"]),
+            f"{it['position_error_mm']:+.3f}",
+            f"{it['deviation_deg']:+.3f}",
+            e(", ".join(f"{n} {v:+.3f}" for n, v in it["updates"].items()) or "-"),
+        ]
+        for i, it in enumerate(document["iterations"])
     ]
-    parts.append(_final_table(document))
-    parts.append("<h2>Parameters (Table 4 layout)</h2>")
-    parts.append(_parameters_table(document))
-    figures = plane_figures(result.measurements, setup.needle_length_m * 1e3)
+    headers = ["#", "plane", "RCM-to-tip error (mm)", "deviation (deg)", "update applied"]
+    return _table(headers, rows)
+
+
+def _parameter_glossary(protocol: Protocol, names: list[str]) -> list[str]:
+    """One ``<dt>``/``<dd>`` pair per calibrated parameter: what it is in the URDF, and which
+    plane's error it corrects."""
+    e = html.escape
+    items = []
+    for display in names:
+        try:
+            entry = protocol.parameter(display)
+        except Exception:  # noqa: BLE001 - a name the protocol does not list: no entry
+            continue
+        kind = "a length" if entry.unit == "mm" else "an angle"
+        what = f"the {entry.component} component of joint <code>{e(entry.joint)}</code>'s origin"
+        roles = [
+            f"plane {e(step.plane)}'s {role}"
+            for step in protocol.steps
+            for role in ("position", "deviation")
+            if entry.name in step.names(role)
+        ]
+        corrects = f"; corrects {' and '.join(roles)}" if roles else ""
+        instrument = (
+            " Part of the instrument (a new needle holder changes it)." if entry.instrument else ""
+        )
+        items.append(
+            f"<dt>{e(display)} ({e(entry.unit)})</dt><dd>{kind}: {what} in the URDF "
+            f"(<code>{e(entry.name)}</code>), nominal {entry.nominal:.3f} {e(entry.unit)}"
+            f"{corrects}.{instrument}</dd>"
+        )
+    return items
+
+
+def _glossary(protocol: Protocol, document: Mapping[str, Any]) -> str:
+    target, tol = protocol.rcm_distance_mm, _tolerance(document)
+    terms = [
+        "<dt>RCM (remote centre of motion)</dt><dd>the point the needle pivots about. rcmcal "
+        "measures it from one maneuver: the least-squares crossing point of the needle's centre "
+        "lines, seen by the plane's camera.</dd>",
+        f"<dt>RCM-to-tip</dt><dd>the RCM's distance from the needle tip along the needle (mm). "
+        f"Target {target:g} mm; the <i>RCM-to-tip error</i> (position error) is the measured "
+        f"distance minus the target, within +-{tol.position_mm:g} mm to pass.</dd>",
+        f"<dt>deviation</dt><dd>how far the motion is from a pure rotation about the RCM: the "
+        f"angle (deg) between the path the needle's shoulder actually takes at the middle of "
+        f"the pivot and the circle about the RCM it would follow. 0 is a perfect pivot; within "
+        f"+-{tol.deviation_deg:g} deg to pass.</dd>",
+        "<dt>maneuver</dt><dd>one pivot of the needle in one working plane (the robot rocks the "
+        "needle back and forth about the commanded RCM while a camera films it).</dd>",
+        "<dt>verifying maneuver</dt><dd>the last maneuver of each plane, commanded with the "
+        "calibrated parameters: the result after calibration.</dd>",
+        "<dt>nominal / calibrated</dt><dd>the parameter values of the URDF before calibration, "
+        "and those written to the calibrated URDF.</dd>",
+    ]
+    terms += _parameter_glossary(protocol, list(document["parameters"]))
+    return "<dl>" + "".join(terms) + "</dl>"
+
+
+def _verdict(setup: Any, protocol: Protocol, document: Mapping[str, Any]) -> str:
+    e = html.escape
+    tol = _tolerance(document)
+    ok = document["converged"]
+    status = "Calibrated: within tolerance" if ok else "NOT calibrated: outside tolerance"
+    reason = document["stop_reason"]
+    why = "" if reason == "within tolerance" else f" ({e(reason)})"
+    maneuvers = ", ".join(f"{e(p)} {n}" for p, n in document["maneuvers"].items())
+    return (
+        f"<p class='verdict'><b class='{'ok' if ok else 'bad'}'>{status}</b>"
+        f"{why}.<br>Target: the RCM {protocol.rcm_distance_mm:g} mm "
+        f"from the needle tip, deviation 0 deg. Tolerance: +-{tol.position_mm:g} mm and "
+        f"+-{tol.deviation_deg:g} deg in every plane.<br>Method {e(document['method'])}; "
+        f"maneuvers per plane: {maneuvers}; needle {setup.needle_length_m * 1e3:g} mm "
+        "(shoulder to tip).</p>"
+    )
+
+
+def render_report(
+    setup: Any,
+    protocol: Protocol,
+    result: Any,
+    document: Mapping[str, Any],
+    title: str | None = None,
+    rehearsal: bool = False,
+) -> str:
+    """The report page of a calibration: ``result`` (a ``CalibrationResult``) and its CLI
+    ``document`` (the ``rcmcal calibrate --json`` content; mm and degrees).
+
+    Args:
+        title: the page's heading (default: "RCM calibration of ROBOT").
+        rehearsal: a dry run: the title and a banner say so.
+    """
+    e = html.escape
+    heading = title or f"RCM calibration of {setup.name}"
+    if rehearsal:
+        heading = f"Rehearsal (dry run): {heading}"
+    length_mm, target = setup.needle_length_m * 1e3, protocol.rcm_distance_mm
+    parts = [
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{e(heading)}</title>",
+        f"<style>{STYLE}</style></head><body>",
+        f"<h1>{e(heading)}</h1>",
+    ]
+    if rehearsal:
+        parts.append(
+            "<p class='rehearsal'><b>Rehearsal.</b> A dry run: the robot was simulated, no real "
+            "robot moved, and the calibrated URDF is marked as a rehearsal.</p>"
+        )
+    parts.append(_verdict(setup, protocol, document))
+    summary = _summary_png(result.measurements, document)
+    if summary:
+        parts.append("<h2>Before and after at a glance</h2>")
+        parts.append(f"<img alt='errors before and after' src='data:image/png;base64,{summary}'>")
+    figures = plane_figures(result.measurements, length_mm, target, _tolerance(document))
     if figures:
-        parts.append("<h2>Before and after (Fig. 4c style)</h2>")
+        parts.append("<h2>The needle's centre lines around the target RCM</h2>")
+        parts.append(
+            "<p>Each panel shows one maneuver in its own frame: the target RCM at the centre, "
+            "the needle pointing right. Calibrated, the lines cross on the target.</p>"
+        )
         for plane, data in figures.items():
             parts.append(
-                f"<h3>plane {e(plane)}</h3><img alt='plane {e(plane)}' src='data:image/png;base64,{data}'>"
+                f"<h3>plane {e(plane)}: before, after and the RCM point, on one scale (mm)</h3><img alt='plane {e(plane)}' src='data:image/png;base64,{data}'>"
             )
-    parts.append(
+    parts += [
+        "<h2>Result of the verifying maneuver</h2>",
+        _final_table(document),
+        "<h2>Parameters: before, after and change</h2>",
+        _parameters_table(document),
+        "<h2>Every maneuver</h2>",
+        _iterations_table(document),
+        "<h2>Glossary</h2>",
+        _glossary(protocol, document),
         f"<p><small>protocol for {e(protocol.robot)}, URDF structure "
-        f"{e(protocol.urdf_checksum[:12])}; generated by rcmcal</small></p></body></html>"
-    )
+        f"{e(protocol.urdf_checksum[:12])}; generated by rcmcal</small></p></body></html>",
+    ]
     return "\n".join(parts)
 
 
@@ -205,6 +303,9 @@ def write_report(
     protocol: Protocol,
     result: Any,
     document: Mapping[str, Any],
+    title: str | None = None,
+    rehearsal: bool = False,
 ) -> Path:
-    """Write the report atomically."""
-    return atomic_write_text(path, render_report(setup, protocol, result, document))
+    """Write the report atomically (``title``, ``rehearsal``: see :func:`render_report`)."""
+    page = render_report(setup, protocol, result, document, title, rehearsal)
+    return atomic_write_text(path, page)

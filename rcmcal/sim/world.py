@@ -14,7 +14,7 @@ import math
 import os
 import re
 import threading
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -395,7 +395,13 @@ def _publish(staging: Path, out: Path) -> None:
     staging.rmdir()
 
 
-def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> dict[str, Any]:
+def _render(
+    setup: RobotSetup,
+    job: ManeuverFrames,
+    folder: Path,
+    look: Any,
+    progress: Callable[[int, int], None] | None,
+) -> dict[str, Any]:
     from rcmcal.geometry.estimate import estimate_rcm
     from rcmcal.io import atomic_write_text, to_json_text
     from rcmcal.sim.render import NeedleRenderer, write_frames
@@ -418,7 +424,8 @@ def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> 
     plane = session.planes[job.plane]
     renderer = NeedleRenderer(camera, plane, look, job.seed, solids=job.camera.solids)
     length = setup.needle_length_m
-    write_frames(folder, (renderer.render(s, d, length) for s, d in zip(shoulders, directions)))
+    images = (renderer.render(s, d, length) for s, d in zip(shoulders, directions))
+    write_frames(folder, _counted(images, len(q), progress))
     save_camera_model(folder / CAMERA_FILE, session.scene.camera_model(job.plane))
     truth = {
         "plane": job.plane,
@@ -442,18 +449,32 @@ def _render(setup: RobotSetup, job: ManeuverFrames, folder: Path, look: Any) -> 
     return truth
 
 
+def _counted(
+    images: Iterator[np.ndarray], total: int, progress: Callable[[int, int], None] | None
+) -> Iterator[np.ndarray]:
+    """``images``, calling ``progress(done, total)`` as each one has been written."""
+    for done, image in enumerate(images):
+        if progress and done:
+            progress(done, total)
+        yield image
+    if progress:
+        progress(total, total)
+
+
 def simulate_maneuver(
     setup: RobotSetup,
     job: ManeuverFrames,
     output: str | Path,
     overwrite: bool = False,
     look: Any = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Render one maneuver to ``output/frame_0000.png ...`` and ``truth.json``.
 
     The nominal software model commands a symmetric pivot in ``job.plane``; the physical robot
     (nominal plus ``job.perturbation``) executes it; the plane's simulated camera renders each
-    sample. ``truth.json`` comes from the exact geometry, never from the images. Everything is
+    sample; ``progress(done, total)`` is called as each frame has been written.
+    ``truth.json`` comes from the exact geometry, never from the images. Everything is
     rendered into a temporary sibling folder first and moved into ``output`` only once complete:
     a failure (full disk, interrupt) leaves nothing.
 
@@ -471,7 +492,7 @@ def simulate_maneuver(
     check_frame_folder(out, overwrite)
     try:
         with staged_folder(out, _publish) as staging:
-            truth = _render(setup, job, staging, look)
+            truth = _render(setup, job, staging, look, progress)
     except OutputError:
         raise
     except Exception as exc:  # noqa: BLE001 - a frame not written (a full disk), among others

@@ -26,7 +26,6 @@ from rcmcal.errors import RcmcalError
 from rcmcal.unet import CLASS_NAMES, WORK_SIZE_PX
 from rcmcal.unet.data import SyntheticConfig, list_dataset, prepare, read_pair, synthetic_samples
 from rcmcal.unet.model import DEFAULT_WIDTHS, UNet, count_parameters
-from rcmcal.unet.progress import ProgressBar
 
 log = logging.getLogger(__name__)
 
@@ -327,7 +326,7 @@ def train(
     config: TrainConfig,
     checkpoint: str | os.PathLike | None = None,
     resume: bool = False,
-    progress: bool = True,
+    progress: Callable[..., None] | None = None,
     on_epoch: Callable[[dict[str, float]], None] | None = None,
     max_steps: int | None = None,
     init: str | os.PathLike | None = None,
@@ -338,6 +337,8 @@ def train(
         train_samples, val_samples: working-resolution samples (:func:`synthetic_set`,
             :func:`folder_set`, :func:`split`).
         checkpoint: written after every epoch; with ``resume``, training continues from it.
+        progress: called as ``progress(steps done, steps in all, note)`` after each step
+            (the note: epoch and running loss).
         max_steps: stop after this many optimisation steps (tests).
         init: start from these weights (fine-tuning; their channel widths win).
     """
@@ -371,7 +372,7 @@ def _train(
     device: str,
     checkpoint: str | os.PathLike | None,
     resume: bool,
-    progress: bool,
+    progress: Callable[..., None] | None,
     on_epoch: Callable[[dict[str, float]], None] | None,
     max_steps: int | None,
     init: str | os.PathLike | None,
@@ -389,7 +390,6 @@ def _train(
         start_epoch, history = _resume(checkpoint, config, device, model, run.opt, run.sched)
         rng = np.random.default_rng([config.seed, start_epoch])
     t0 = time.monotonic()
-    bar = ProgressBar(total, "train") if progress else None
     step = start_epoch * steps_per_epoch
     model.train()
     for epoch in range(start_epoch, config.epochs):
@@ -403,8 +403,8 @@ def _train(
             running += run.step([train_samples[i] for i in idx], rng)
             step += 1
             n += 1
-            if bar:
-                bar.update(step, f"epoch {epoch + 1}/{config.epochs} loss {running / n:.3f}")
+            if progress:
+                progress(step, total, f"epoch {epoch + 1}/{config.epochs} loss {running / n:.3f}")
         entry = {"epoch": epoch + 1, "loss": running / max(n, 1), "steps": step}
         history.append(entry)
         if checkpoint:

@@ -12,8 +12,10 @@ Two entry points: :func:`evaluate_frames` (in-memory frames, for the calibration
 
 from __future__ import annotations
 
+import itertools
 import logging
 import os
+import threading
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -485,8 +487,10 @@ def evaluate_folder(
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
     hub_diameter_mm: float | None = None,
     track: bool = True,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order.
+    """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order;
+    ``progress(done, total)`` is called as each file has been measured.
 
     Frames are decoded in parallel threads and never all held in memory. ``track`` (the
     default): the frames are measured in file order through one
@@ -499,10 +503,11 @@ def evaluate_folder(
     plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
     _check_length(needle_length_mm)
     seg = segmenter
+    tick = _ticker(progress, len(paths))
     if track and callable(getattr(seg, "segment_window", None)):
-        results = _observe_files_tracked(paths, seg, plane_map.lens, camera, workers)
+        results = _observe_files_tracked(paths, seg, plane_map.lens, camera, workers, tick)
     else:
-        results = _observe_files(paths, seg, plane_map.lens, camera, workers)
+        results = _observe_files(paths, seg, plane_map.lens, camera, workers, tick)
     observations, warnings, extra = _check_files(folder, paths, results, camera)
     return evaluate_observations(
         observations,
@@ -524,24 +529,49 @@ def _wrong_size(camera: Camera | CameraModel | None, image: np.ndarray) -> bool:
     return camera is not None and (camera.width, camera.height) != image.shape[1::-1]
 
 
+def _ticker(progress: Callable[[int, int], None] | None, total: int) -> Callable[[], None]:
+    """One more file done: ``progress(done, total)``, in order from any thread."""
+    count, lock = itertools.count(1), threading.Lock()
+
+    def tick() -> None:
+        if progress is not None:
+            with lock:
+                progress(next(count), total)
+
+    return tick
+
+
 def _observe_files(
-    paths: list[Path], seg: Segmenter, lens: Any, camera: Any, workers: int | None
+    paths: list[Path],
+    seg: Segmenter,
+    lens: Any,
+    camera: Any,
+    workers: int | None,
+    tick: Callable[[], None],
 ) -> list[_FileResult]:
     """Each file decoded and observed on its own, in parallel."""
 
     def work(path: Path) -> _FileResult:
-        image = read_frame(path)
-        if image is None:
-            return None, None
-        if _wrong_size(camera, image):
-            return image.shape, None  # reported by _check_files, in order
-        return image.shape, segment_and_observe(image, seg, lens)
+        try:
+            image = read_frame(path)
+            if image is None:
+                return None, None
+            if _wrong_size(camera, image):
+                return image.shape, None  # reported by _check_files, in order
+            return image.shape, segment_and_observe(image, seg, lens)
+        finally:
+            tick()
 
     return _map(work, paths, seg, workers)
 
 
 def _observe_files_tracked(
-    paths: list[Path], seg: Segmenter, lens: Any, camera: Any, workers: int | None
+    paths: list[Path],
+    seg: Segmenter,
+    lens: Any,
+    camera: Any,
+    workers: int | None,
+    tick: Callable[[], None],
 ) -> list[_FileResult]:
     """The files observed in order through one tracker while the next ones decode."""
     from rcmcal.vision.live import LiveTracker
@@ -556,6 +586,7 @@ def _observe_files_tracked(
             results.append((image.shape, None))
         else:
             results.append((image.shape, tracker.observe(image)))
+        tick()
     return results
 
 

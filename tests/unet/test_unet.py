@@ -270,16 +270,16 @@ def test_tiny_training_run_checkpoints_and_resumes(tmp_path: Path) -> None:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        train(tr, va, config, checkpoint=ckpt, progress=False, on_epoch=interrupt)
+        train(tr, va, config, checkpoint=ckpt, progress=None, on_epoch=interrupt)
     state = torch.load(ckpt, weights_only=False)
     assert state["epoch"] == 1 and len(state["history"]) == 2
-    res = train(tr, va, config, checkpoint=ckpt, resume=True, progress=False)
+    res = train(tr, va, config, checkpoint=ckpt, resume=True, progress=None)
     assert [h["epoch"] for h in res.history] == [1, 2, 3, 4]
     assert all(np.isfinite(h["loss"]) for h in res.history)
     assert set(res.iou) == {"needle", "shoulder"}
     other = TrainConfig(epochs=6, batch_size=3, crop_px=64, widths=(4, 8, 16), seed=1, threads=1)
     with pytest.raises(TrainingError, match="made with epochs 4"):
-        train(tr, va, other, checkpoint=ckpt, resume=True, progress=False)
+        train(tr, va, other, checkpoint=ckpt, resume=True, progress=None)
     path = save_weights(tmp_path / "w.pt", weights_document(res.model, config, {"seed": 1}))
     model, doc = load_weights(path)
     assert doc["meta"] == {"seed": 1}

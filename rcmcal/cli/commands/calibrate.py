@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, TypeVar
 from rcmcal.cli.commands.argtypes import integer, positive
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
 from rcmcal.cli.commands.rig_args import add_rig_arguments
+from rcmcal.cli.progress import Progress
 from rcmcal.io import atomic_write_text, check_outputs, print_json
 
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
@@ -248,9 +249,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if not args.json:
         output.print_banner(plan)
     rig = plan.source
+    progress = Progress.of(args)
+    rig.progress = progress.counter("frames measured")
     try:
-        with rig:  # every camera opens before anything moves
-            result = plan.run(_silent if args.json else _progress)
+        with rig, progress:  # every camera opens before anything moves
+            result = plan.run(progress.line)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
@@ -267,14 +270,6 @@ def run_calibrate(args: argparse.Namespace) -> int:
     else:
         output.print_calibration(document)
     return 0 if result.converged else 1
-
-
-def _progress(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def _silent(text: str) -> None:
-    """``--json``: the document alone, no progress lines."""
 
 
 # -- update ---------------------------------------------------------------------------------

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from rcmcal.cli.commands import argtypes
+from rcmcal.cli.progress import Progress
 from rcmcal.errors import RcmcalError
 from rcmcal.io import print_json
 
@@ -49,20 +49,17 @@ def run_record(args: argparse.Namespace) -> int:
     options = parse_options(spec.options, given, spec.name)
     camera = spec.factory(**options)
 
-    def progress(done: int, total: int) -> None:
-        if not args.json and sys.stderr.isatty():
-            print(f"\rrecording {done}/{total}", end="" if done < total else "\n", file=sys.stderr)
-
-    document = record(
-        camera,
-        args.frames,
-        args.output,
-        progress=progress,
-        describe={
-            "camera_driver": spec.name,
-            "options": {k: v for k, v in options.items() if v is not None},
-        },
-    )
+    with Progress.of(args) as progress:
+        document = record(
+            camera,
+            args.frames,
+            args.output,
+            progress=progress.counter("recording"),
+            describe={
+                "camera_driver": spec.name,
+                "options": {k: v for k, v in options.items() if v is not None},
+            },
+        )
     if args.json:
         print_json(document)
     else:

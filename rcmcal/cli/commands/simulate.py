@@ -110,6 +110,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from rcmcal.cli.commands.robot_args import robot_from_args
+    from rcmcal.cli.progress import Progress
     from rcmcal.sim.world import (
         CameraSettings,
         ManeuverFrames,
@@ -136,7 +137,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         seed=args.seed,
         perturbation=parse_perturbation(setup, args.perturb),
     )
-    truth = simulate_maneuver(setup, job, args.output, overwrite=args.overwrite)
+    with Progress.of(args) as progress:
+        tick = progress.counter("rendering")
+        truth = simulate_maneuver(setup, job, args.output, args.overwrite, progress=tick)
     if args.json:
         print_json(truth)
     else:

@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING, Any
 from rcmcal.cli.commands import argtypes
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER
 from rcmcal.cli.commands.robot_args import RegisteredRobots
+from rcmcal.cli.progress import Progress
 from rcmcal.errors import RcmcalError
 
 if TYPE_CHECKING:  # the study (Dask, Pinocchio) is imported when a command runs
     from rcmcal.robot.setup import RobotSetup
     from rcmcal.study.executor import Executor
-    from rcmcal.study.progress import ProgressBar
     from rcmcal.study.runner import StudyConfig
     from rcmcal.study.store import ResultStore
     from rcmcal.study.tolerances import ParameterTolerance
@@ -183,12 +183,6 @@ def _executor(args: argparse.Namespace) -> Executor:
     return Executor(workers=args.workers, address=args.scheduler)
 
 
-def _progress(args: argparse.Namespace, total: int, done: int) -> ProgressBar | None:
-    from rcmcal.study.progress import ProgressBar
-
-    if args.json:
-        return None
-    return ProgressBar(total, done)
 
 
 # -- study ---------------------------------------------------------------------------------
@@ -300,19 +294,20 @@ def _run_samples(
     from rcmcal.study.runner import run_chunk
 
     task = functools.partial(run_chunk, segmenter=segmenter)
-    bar = _progress(args, args.samples, args.samples - len(seeds))
+    progress = Progress.of(args)
+    tick = progress.counter("study", "sample")
+    done = args.samples - len(seeds)
     started = time.monotonic()
     try:
         if len(seeds):
             executor.warm_up(warm_worker, config, int(seeds[0]))
         for rows in executor.map_chunks(task, config, seeds):
             store.append(rows)
-            if bar:
-                bar.update(len(rows))
+            done += len(rows)
+            tick(done, args.samples)
     finally:
         store.close()
-        if bar:
-            bar.close()
+        progress.close()
     return time.monotonic() - started
 
 
@@ -525,17 +520,16 @@ def _render_residuals(
     function: Callable[[StudyConfig, list[int]], list[dict[str, Any]]],
 ) -> list[dict[str, Any]]:
     executor = _executor(args)
+    progress = Progress.of(args)
     try:
         seeds = list(range(args.seed, args.seed + args.samples))
-        bar = _progress(args, len(seeds), 0)
+        tick = progress.counter("residuals", "sample")
         executor.warm_up(warm_worker, config)  # one OpenCV thread per worker process
         residuals = []
-        for rows in executor.map_chunks(function, config, seeds, chunk=1):
+        for done, rows in enumerate(executor.map_chunks(function, config, seeds, chunk=1), 1):
             residuals.extend(rows)
-            if bar:
-                bar.update(1)
-        if bar:
-            bar.close()
+            tick(done, len(seeds))
     finally:
+        progress.close()
         executor.close()
     return residuals

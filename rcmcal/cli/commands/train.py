@@ -9,11 +9,11 @@ import argparse
 import importlib.util
 import shlex
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import count, fraction, integer, positive, seed
+from rcmcal.cli.progress import Progress, Tick
 from rcmcal.errors import RcmcalError
 from rcmcal.io import atomic_write_text, check_outputs, print_json, to_json_text
 
@@ -107,17 +107,9 @@ def _command_line(args: argparse.Namespace) -> str:
     return " ".join(shlex.quote(p) for p in parts)
 
 
-def _progress(label: str) -> Callable[[int, int], None]:
-    from rcmcal.unet.progress import ProgressBar
-
-    state: dict[str, ProgressBar] = {}
-
-    def update(done: int, total: int) -> None:
-        if "bar" not in state:
-            state["bar"] = ProgressBar(total, label)
-        state["bar"].update(done)
-
-    return update
+def _progress(args: argparse.Namespace, label: str) -> Tick:
+    """The bar ``label`` of images or steps (quiet under ``--json`` or off a terminal)."""
+    return Progress.of(args).counter(label, "image" if label != "train" else "step")
 
 
 def _check_args(args: argparse.Namespace) -> tuple[int, ...]:
@@ -170,7 +162,13 @@ def run_train(args: argparse.Namespace) -> int:
     T._resolve_device(args.device)
     train_set, val_set, sources = _samples(args)
     result = T.train(
-        train_set, val_set, config, checkpoint=checkpoint, resume=args.resume, init=init
+        train_set,
+        val_set,
+        config,
+        checkpoint=checkpoint,
+        resume=args.resume,
+        progress=_progress(args, "train"),
+        init=init,
     )
     meta = _meta(args, result, sources, init)
     out = T.save_weights(args.output, T.weights_document(result.model, config, meta))
@@ -186,7 +184,7 @@ def _write_dataset(args: argparse.Namespace) -> int:
     if args.synthetic <= 0:
         raise RcmcalError("--write-dataset needs --synthetic N")
     root = write_dataset(
-        args.write_dataset, args.synthetic, seed=args.seed, progress=_progress("render")
+        args.write_dataset, args.synthetic, seed=args.seed, progress=_progress(args, "render")
     )
     doc = {"dataset": str(root), "samples": args.synthetic, "seed": args.seed}
     if args.json:
@@ -222,12 +220,12 @@ def _samples(args: argparse.Namespace) -> tuple[list, list, list[str]]:
         train_set += tr
         sources.append(f"{args.dataset} ({len(lab)} images, {len(val_set)} held out)")
     if args.synthetic:
-        train_set += _synthetic(args.synthetic, args.seed, "render")
+        train_set += _synthetic(args.synthetic, args.seed, _progress(args, "render"))
         sources.append(f"synthetic {args.synthetic} (seed {args.seed})")
         if not args.dataset:
             n_val = args.held_out if args.held_out is not None else max(50, args.synthetic // 10)
             val_seed = args.seed + T.HELD_OUT_SEED_OFFSET
-            val_set = _synthetic(n_val, val_seed, "held-out")
+            val_set = _synthetic(n_val, val_seed, _progress(args, "held-out"))
             sources.append(f"held out: synthetic {n_val} (seed {val_seed})")
     return train_set, val_set, sources
 
@@ -277,14 +275,13 @@ def _report(
         )
 
 
-def _synthetic(n: int, seed: int, label: str) -> list:
+def _synthetic(n: int, seed: int, tick: Tick) -> list:
     from rcmcal.unet.data import prepare, synthetic_samples
     from rcmcal.unet.training import Sample
 
-    bar = _progress(label)
     out = []
     for i, (image, labels) in enumerate(synthetic_samples(n, seed)):
         small, lab, _ = prepare(image, labels)
         out.append(Sample(small.astype("float16"), lab, f"synthetic-{seed}-{i}"))
-        bar(i + 1, n)
+        tick(i + 1, n)
     return out

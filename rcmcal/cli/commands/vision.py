@@ -144,6 +144,7 @@ def _cli_message(exc: Exception) -> str:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    from rcmcal.cli.progress import Progress
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.vision.camera_files import load_camera_model
@@ -151,6 +152,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
     camera = load_camera_model(args.camera) if args.camera else None
     segmenter = make_segmenter(args.segmenter)
+    progress = Progress.of(args)
     try:
         result = evaluate_folder(
             args.dir,
@@ -161,9 +163,12 @@ def run_evaluate(args: argparse.Namespace) -> int:
             needle_diameter_mm=args.needle_diameter_mm,
             hub_diameter_mm=args.hub_diameter_mm,
             track=args.track,
+            progress=progress.counter("measuring"),
         )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None
+    finally:
+        progress.close()
     result["segmenter"] = args.segmenter
     if args.json:
         print_json(result)

@@ -1,0 +1,232 @@
+"""The calibration report's figures (matplotlib, imported only when drawing); lengths in mm.
+
+- :func:`summary_figure`: every plane's position error and deviation before and after, as
+  fractions of the tolerance, on one axis: what changed, at a glance.
+- :func:`plane_figure`: one plane's needle centre lines around the target RCM before and after,
+  and the measured RCM point against its target, all three panels on one scale.
+
+Each maneuver is drawn in its own frame: the origin is its target RCM (on the needle's centre
+line at the middle of the pivot, the protocol's RCM-to-tip distance from the tip), ``along``
+points from the RCM toward the tip, ``across`` is perpendicular in the image plane. So the
+before and after maneuvers, commanded from different software models, share one picture.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rcmcal.geometry.estimate import estimate_rcm, needle_angles, shoulder_fit, unit_rows
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+BEFORE, AFTER, TARGET = "#c0392b", "#1e8449", "#1f4e9c"  # red, green, blue
+#: Every how many frames a centre line is drawn.
+LINE_STRIDE = 2
+
+
+@dataclass(frozen=True)
+class Errors:
+    """One plane's measured errors: RCM-to-tip minus target (mm), deviation (degrees)."""
+
+    position_mm: float
+    deviation_deg: float
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    position_mm: float
+    deviation_deg: float
+
+
+@dataclass(frozen=True)
+class ManeuverView:
+    """One maneuver's observations in its target frame (mm): centre lines (shoulder, unit
+    direction hub -> tip), the measured RCM point, its errors."""
+
+    shoulders: np.ndarray  #: (N, 2) along, across
+    directions: np.ndarray  #: (N, 2)
+    rcm: np.ndarray  #: (2,) the measured RCM point
+    rcm_to_tip_mm: float
+    deviation_deg: float
+
+
+def pyplot() -> ModuleType:
+    """matplotlib's pyplot on the Agg backend (no display)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def maneuver_view(
+    observations: Mapping[str, Any], needle_length_mm: float, target_mm: float
+) -> ManeuverView:
+    """The maneuver's observations (``shoulders_mm``, ``directions``) in its target frame."""
+    shoulders = np.asarray(observations["shoulders_mm"], float)
+    directions = unit_rows(np.asarray(observations["directions"], float))
+    est = estimate_rcm(shoulders, directions, needle_length_mm)
+    angles = needle_angles(directions)
+    middle = 0.5 * (angles.max() + angles.min())
+    shoulder_mid, _, _ = shoulder_fit(shoulders, angles, middle)
+    axis = np.array([math.cos(middle), math.sin(middle)])
+    target = shoulder_mid + (needle_length_mm - target_mm) * axis
+    rotation = np.array([axis, [-axis[1], axis[0]]])  # rows: along, across
+    return ManeuverView(
+        (shoulders - target) @ rotation.T,
+        directions @ rotation.T,
+        rotation @ (est.rcm_point - target),
+        est.rcm_to_tip,
+        math.degrees(est.deviation_rad),
+    )
+
+
+def _half_width(views: Sequence[ManeuverView], tolerance: Tolerance) -> float:
+    """Half the side (mm) of the square around the target that every panel shows."""
+    reach = max(float(np.abs(v.rcm).max()) for v in views)
+    return max(3.0 * tolerance.position_mm, 1.6 * reach, 0.5)
+
+
+def _lines(ax: Axes, view: ManeuverView, colour: str, label: str, length_mm: float) -> None:
+    """The centre lines, shoulder to tip (every :data:`LINE_STRIDE`-th frame)."""
+    stride = slice(None, None, LINE_STRIDE)
+    for k, (s, d) in enumerate(zip(view.shoulders[stride], view.directions[stride])):
+        tip = s + length_mm * d
+        ax.plot(
+            [s[0], tip[0]],
+            [s[1], tip[1]],
+            color=colour,
+            lw=0.7,
+            alpha=0.55,
+            label=label if k == 0 else None,
+        )
+
+
+def _target(ax: Axes, tolerance: Tolerance, target_mm: float, half: float) -> None:
+    """The target point and the position tolerance band along the needle."""
+    ax.axvspan(
+        -tolerance.position_mm,
+        tolerance.position_mm,
+        color=TARGET,
+        alpha=0.08,
+        label=f"tolerance: RCM-to-tip within +-{tolerance.position_mm:g} mm",
+    )
+    ax.plot(
+        0, 0, "+", color=TARGET, ms=16, mew=2.2, label=f"target RCM: {target_mm:g} mm from the tip"
+    )
+    ax.set_xlim(-half, half)
+    ax.set_ylim(-half, half)
+    ax.set_aspect("equal")
+    ax.grid(True, lw=0.3)
+
+
+def _rcm_label(name: str, view: ManeuverView, target_mm: float) -> str:
+    error = view.rcm_to_tip_mm - target_mm
+    return f"{name} RCM: {error:+.3f} mm, deviation {view.deviation_deg:+.2f} deg"
+
+
+def _maneuver_panel(
+    ax: Axes, view: ManeuverView, which: str, colour: str, scene: dict[str, Any]
+) -> None:
+    _lines(ax, view, colour, f"{which}: needle centre lines", scene["length_mm"])
+    _target(ax, scene["tolerance"], scene["target_mm"], scene["half"])
+    ax.plot(
+        *view.rcm,
+        "o",
+        color=colour,
+        mec="k",
+        ms=8,
+        label=_rcm_label(f"{which}: measured", view, scene["target_mm"]),
+    )
+    ax.set_title(f"{which}: the lines cross at the measured RCM")
+    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
+
+
+def plane_figure(
+    plane: str,
+    before: ManeuverView,
+    after: ManeuverView,
+    tolerance: Tolerance,
+    target_mm: float,
+    length_mm: float,
+) -> Figure:
+    """One plane: before, after, and both RCM points against the target, on one scale."""
+    plt = pyplot()
+    half = _half_width([before, after], tolerance)
+    scene = {"tolerance": tolerance, "target_mm": target_mm, "half": half, "length_mm": length_mm}
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.4), sharex=True, sharey=True)
+    _maneuver_panel(axes[0], before, "before", BEFORE, scene)
+    _maneuver_panel(axes[1], after, "after", AFTER, scene)
+    ax = axes[2]
+    _target(ax, tolerance, target_mm, half)
+    ax.annotate(
+        "",
+        xy=after.rcm,
+        xytext=before.rcm,
+        arrowprops={"arrowstyle": "->", "color": "0.3", "lw": 1.2},
+    )
+    ax.plot(
+        *before.rcm, "o", color=BEFORE, mec="k", ms=9, label=_rcm_label("before", before, target_mm)
+    )
+    ax.plot(
+        *after.rcm, "o", color=AFTER, mec="k", ms=9, label=_rcm_label("after", after, target_mm)
+    )
+    ax.set_title("the RCM point against its target")
+    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    axes[0].set_ylabel("across the needle (mm from the target)")
+    fig.supxlabel("along the needle, toward the tip (mm from the target)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def summary_figure(
+    before: Mapping[str, Errors], after: Mapping[str, Errors], tolerance: Tolerance
+) -> Figure:
+    """Per plane, |position error| and |deviation| before and after in tolerance units."""
+    plt = pyplot()
+    rows = [
+        (
+            f"{plane}: {what}",
+            abs(getattr(before[plane], key)) / limit,
+            abs(getattr(after[plane], key)) / limit,
+            f"{getattr(before[plane], key):+.3f} {unit}",
+            f"{getattr(after[plane], key):+.3f} {unit}",
+        )
+        for plane in before
+        if plane in after
+        for what, key, limit, unit in (
+            ("RCM-to-tip error", "position_mm", tolerance.position_mm, "mm"),
+            ("deviation", "deviation_deg", tolerance.deviation_deg, "deg"),
+        )
+    ]
+    fig, ax = plt.subplots(figsize=(11, 0.7 + 0.62 * len(rows)))
+    y = np.arange(len(rows))[::-1]
+    ax.barh(y + 0.18, [r[1] for r in rows], 0.36, color=BEFORE, label="before calibration")
+    ax.barh(y - 0.18, [r[2] for r in rows], 0.36, color=AFTER, label="after calibration")
+    for yy, row in zip(y, rows):
+        ax.text(row[1], yy + 0.18, f" before {row[3]}", va="center", fontsize=8, color=BEFORE)
+        ax.text(row[2], yy - 0.18, f" after {row[4]}", va="center", fontsize=8, color=AFTER)
+    ax.axvline(
+        1.0,
+        color=TARGET,
+        ls="--",
+        lw=1.5,
+        label=f"tolerance ({tolerance.position_mm:g} mm, {tolerance.deviation_deg:g} deg)",
+    )
+    ax.set_yticks(y, [r[0] for r in rows])
+    ax.set_xlabel("error as a multiple of its tolerance (left of the dashed line: within)")
+    ax.set_xlim(0, max(1.5, 1.25 * max(max(r[1], r[2]) for r in rows)))
+    ax.grid(True, axis="x", lw=0.3)
+    ax.legend(fontsize=8, loc="lower right", framealpha=0.9)
+    ax.set_title("before and after, every plane on one scale")
+    fig.tight_layout()
+    return fig

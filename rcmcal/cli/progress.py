@@ -12,6 +12,8 @@ printed above the bar that is open, which they close.
 from __future__ import annotations
 
 import argparse
+import io
+import os
 import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, TextIO
@@ -23,6 +25,18 @@ if TYPE_CHECKING:  # tqdm is imported by the first bar: no cost for a quiet comm
 Tick = Callable[..., None]
 #: Seconds between redraws of a bar.
 REDRAW_S = 0.2
+#: Columns and lines of a terminal that does not say its size.
+DEFAULT_SIZE = (100, 24)
+
+
+def _size(stream: TextIO) -> tuple[int, int] | None:
+    """None: follow the terminal's size; else (columns, lines) for a stream that has none (a
+    pty without a size says 0 x 0, where tqdm would draw nothing)."""
+    try:
+        size = os.get_terminal_size(stream.fileno())
+    except (AttributeError, OSError, ValueError, io.UnsupportedOperation):
+        return DEFAULT_SIZE
+    return None if size.columns > 0 and size.lines > 0 else DEFAULT_SIZE
 
 
 class Progress:
@@ -68,13 +82,16 @@ class Progress:
             from tqdm import tqdm
 
             self._close_bar()
+            size = _size(self.stream)
             bar = self._bar = tqdm(
                 total=total,
                 desc=label,
-                unit=unit,
+                unit=f" {unit}s",
                 file=self.stream,
                 mininterval=REDRAW_S,
-                dynamic_ncols=True,
+                ncols=size and size[0],
+                nrows=size and size[1],
+                dynamic_ncols=size is None,
             )
             self._label = label
         if note:

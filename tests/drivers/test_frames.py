@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 import threading
 import time
 
@@ -141,3 +143,54 @@ def test_a_spool_that_cannot_be_written_is_one_error(tmp_path):
     with pytest.raises(Exception, match="cannot spool frames to"):
         spool.add(_frame())
     assert len(spool.frames()) == 0
+
+
+def _camera(count: int, error: Exception | None = None):
+    """A camera's frames, delivered at once (a camera far faster than its consumer)."""
+    for value in range(count):
+        yield Frame(np.full((30, 40), value, np.uint8), value, 10.0 + value, 0.5 * value)
+    if error is not None:
+        raise error
+
+
+def test_the_backlog_waits_on_disk_and_is_replayed_in_order(tmp_path):
+    spool = FrameSpool(tmp_path)
+    spool.take(_camera(20))
+    replay = spool.replay()
+    first = next(replay)
+    deadline = time.monotonic() + 10
+    while len(spool) < 20 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(spool) == 20  # taken from the camera while the consumer holds one frame
+    frames = [first, *replay]
+    assert [int(f.image[0, 0]) for f in frames] == list(range(20))
+    assert [(f.index, f.host_time_s, f.camera_time_s) for f in frames][5] == (5, 15.0, 2.5)
+    spool.close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_camera_error_ends_the_replay_after_the_frames_before_it(tmp_path):
+    spool = FrameSpool(tmp_path)
+    spool.take(_camera(3, RuntimeError("camera unplugged")))
+    seen = []
+    with pytest.raises(RuntimeError, match="unplugged"):
+        list(spool.replay(on_frame=seen.append))
+    assert seen == [1, 2, 3] and len(spool.frames()) == 3
+
+
+def test_a_spool_that_cannot_be_written_ends_the_replay_with_one_error(tmp_path):
+    spool = FrameSpool(tmp_path / "absent")
+    spool.take(_camera(4))
+    with pytest.raises(Exception, match="cannot spool frames to"):
+        list(spool.replay())
+    spool.close()
+
+
+def test_the_spool_avoids_a_tmpfs(monkeypatch):
+    from rcmcal.drivers import spool as spool_module
+
+    monkeypatch.setattr(spool_module, "_filesystem", lambda folder: "tmpfs")
+    expected = spool_module.DISK_TEMP if os.access(spool_module.DISK_TEMP, os.W_OK) else None
+    assert spool_module.spool_parent() == (expected or tempfile.gettempdir())
+    monkeypatch.setattr(spool_module, "_filesystem", lambda folder: "ext4")
+    assert spool_module.spool_parent() == tempfile.gettempdir()

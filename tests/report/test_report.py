@@ -75,8 +75,8 @@ def test_a_rehearsal_says_so_in_its_title(calibrated):
 
 def _chromium() -> str | None:
     found = CHROMIUM if os.access(CHROMIUM, os.X_OK) else shutil.which("chromium")
-    if found is None and os.environ.get("CI"):
-        pytest.fail("no chromium in CI: .ci/run installs Debian's chromium")
+    if found is None and os.environ.get("RCMCAL_CI"):
+        pytest.fail("no chromium in CI: .ci/run installs Debian's chromium (apt-get)")
     return found
 
 

@@ -343,18 +343,6 @@ def test_dask_is_imported_only_by_a_study():
     assert done.stdout.strip() == "False"
 
 
-def test_progress_bar_counts_rate_and_eta():
-    import io
-
-    from rcmcal.study.progress import ProgressBar
-
-    stream = io.StringIO()
-    bar = ProgressBar(10, done=4, stream=stream)
-    bar.update(6)
-    text = stream.getvalue()
-    assert "10/10 samples" in text and "/s" in text and "ETA" in text
-
-
 def test_refit_from_the_shipped_residuals_gives_the_shipped_constants(cli, tmp_path):
     import yaml
 

@@ -236,6 +236,30 @@ def _verdict(setup: Any, protocol: Protocol, document: Mapping[str, Any]) -> str
     )
 
 
+def _figure_sections(
+    measurements: list, document: Mapping[str, Any], length_mm: float, target_mm: float
+) -> list[str]:
+    """The summary figure and one figure per plane, with their headings."""
+    e = html.escape
+    parts = []
+    summary = _summary_png(measurements, document)
+    if summary:
+        parts.append("<h2>Before and after at a glance</h2>")
+        parts.append(f"<img alt='errors before and after' src='data:image/png;base64,{summary}'>")
+    figures = plane_figures(measurements, length_mm, target_mm, _tolerance(document))
+    if figures:
+        parts.append("<h2>The needle's centre lines around the target RCM</h2>")
+        parts.append(
+            "<p>Each panel shows one maneuver in its own frame: the target RCM at the centre, "
+            "the needle pointing right. Calibrated, the lines cross on the target.</p>"
+        )
+        for plane, data in figures.items():
+            parts.append(
+                f"<h3>plane {e(plane)}: before, after and the RCM point, on one scale (mm)</h3><img alt='plane {e(plane)}' src='data:image/png;base64,{data}'>"
+            )
+    return parts
+
+
 def render_report(
     setup: Any,
     protocol: Protocol,
@@ -267,21 +291,7 @@ def render_report(
             "robot moved, and the calibrated URDF is marked as a rehearsal.</p>"
         )
     parts.append(_verdict(setup, protocol, document))
-    summary = _summary_png(result.measurements, document)
-    if summary:
-        parts.append("<h2>Before and after at a glance</h2>")
-        parts.append(f"<img alt='errors before and after' src='data:image/png;base64,{summary}'>")
-    figures = plane_figures(result.measurements, length_mm, target, _tolerance(document))
-    if figures:
-        parts.append("<h2>The needle's centre lines around the target RCM</h2>")
-        parts.append(
-            "<p>Each panel shows one maneuver in its own frame: the target RCM at the centre, "
-            "the needle pointing right. Calibrated, the lines cross on the target.</p>"
-        )
-        for plane, data in figures.items():
-            parts.append(
-                f"<h3>plane {e(plane)}: before, after and the RCM point, on one scale (mm)</h3><img alt='plane {e(plane)}' src='data:image/png;base64,{data}'>"
-            )
+    parts += _figure_sections(result.measurements, document, length_mm, target)
     parts += [
         "<h2>Result of the verifying maneuver</h2>",
         _final_table(document),

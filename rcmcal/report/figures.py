@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rcmcal.analysis.analyzer import Tolerance
 from rcmcal.geometry.estimate import estimate_rcm, needle_angles, shoulder_fit, unit_rows
 
 if TYPE_CHECKING:
@@ -36,12 +37,6 @@ LINE_STRIDE = 2
 class Errors:
     """One plane's measured errors: RCM-to-tip minus target (mm), deviation (degrees)."""
 
-    position_mm: float
-    deviation_deg: float
-
-
-@dataclass(frozen=True)
-class Tolerance:
     position_mm: float
     deviation_deg: float
 

@@ -18,11 +18,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from rcmcal.analysis.analyzer import Tolerance
 from rcmcal.analysis.protocol import Protocol
 from rcmcal.io import atomic_write_text
 from rcmcal.report.figures import (
     Errors,
-    Tolerance,
     maneuver_view,
     plane_figure,
     pyplot,

@@ -9,8 +9,8 @@ from collections import defaultdict
 
 from tests.architecture.imports import ROOT, modules
 
-#: Public class names still defined twice, each left to its own part of issue 19.
-KNOWN_DUPLICATES = {"ProgressBar"}
+#: Public class names still defined twice (none since the progress bars became one module).
+KNOWN_DUPLICATES: set[str] = set()
 
 
 def _classes() -> list[tuple[str, ast.ClassDef]]:

@@ -405,7 +405,8 @@ def evaluate_folder(
     track: bool = True,
     on_frame: FrameCallback | None = None,
 ) -> dict[str, Any]:
-    """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order.
+    """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order;
+    ``progress(done, total)`` is called as each file has been measured.
 
     Each frame is decoded as the segmenter needs it (luma only for a grey one) and never all
     held in memory. ``workers`` processes (default: one per available core for a

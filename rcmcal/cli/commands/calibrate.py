@@ -18,12 +18,14 @@ from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, toler
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
 from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
+from rcmcal.cli.progress import Progress
 from rcmcal.io import atomic_write_text, check_outputs, print_json
 
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
     from rcmcal.analysis.analyzer import Tolerance
     from rcmcal.analysis.protocol import Protocol
-    from rcmcal.calibration.loop import CalibrationResult, LoopSettings, Progress
+    from rcmcal.calibration.loop import CalibrationResult, LoopSettings
+    from rcmcal.calibration.loop import Progress as LoopProgress
     from rcmcal.calibration.plan import CalibrationPlan
     from rcmcal.calibration.tracked import TrackerMeasurement
     from rcmcal.drivers.rig import Rig
@@ -275,15 +277,18 @@ def run_calibrate(args: argparse.Namespace) -> int:
     plan = build_plan(args)
     rig = plan.source
     rehearsal = rehearsal_of(getattr(rig, "robot_driver", None))
+    progress = Progress.of(args)
+    rig.progress = progress.counter("frames measured")
     try:
-        with rig:  # every camera opens, at its calibrated size, before the banner and any move
+        # every camera opens, at its calibrated size, before the banner and any move
+        with rig, progress:
             preflight.check_camera_sizes(rig)
             preflight.passed()
             if not args.json:
                 output.print_banner(plan)
                 if rehearsal:
                     print(rehearsal.line(), file=sys.stderr)
-            result = _run(plan, args.log, _silent if args.json else _progress)
+            result = _run(plan, args.log, progress.line)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
@@ -310,7 +315,7 @@ def _outputs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
 def _run(
     plan: CalibrationPlan[RigMeasurement | TrackerMeasurement],
     log: str | None,
-    progress: Progress,
+    progress: LoopProgress,
 ) -> CalibrationResult:
     """The loop, with ``--log``'s session log around it when given."""
     if log:
@@ -319,13 +324,6 @@ def _run(
         return run_logged(plan, log, progress)
     return plan.run(progress)
 
-
-def _progress(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def _silent(text: str) -> None:
-    """``--json``: the document alone, no progress lines."""
 
 
 # -- update ---------------------------------------------------------------------------------

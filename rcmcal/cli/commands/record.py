@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from rcmcal.cli.commands import argtypes
+from rcmcal.cli.progress import Progress
 from rcmcal.io import print_json
 
 
@@ -56,10 +56,6 @@ def run_record(args: argparse.Namespace) -> int:
     # a simulated camera needs a rig (refused); a camera that only wants its plane gets none
     camera = make_camera_driver(spec, options, {"plane": ""})
 
-    def progress(done: int, total: int) -> None:
-        if not args.json and sys.stderr.isatty():
-            print(f"\rrecording {done}/{total}", end="" if done < total else "\n", file=sys.stderr)
-
     write = record
     if args.format == "mcap":
         from functools import partial
@@ -67,16 +63,17 @@ def run_record(args: argparse.Namespace) -> int:
         from rcmcal.ros.recording import record_bag
 
         write = partial(record_bag, topic=args.topic)
-    document = write(
-        camera,
-        args.frames,
-        args.output,
-        progress=progress,
-        describe={
-            "camera_driver": spec.name,
-            "options": {k: v for k, v in options.items() if v is not None},
-        },
-    )
+    with Progress.of(args) as progress:
+        document = write(
+            camera,
+            args.frames,
+            args.output,
+            progress=progress.counter("recording"),
+            describe={
+                "camera_driver": spec.name,
+                "options": {k: v for k, v in options.items() if v is not None},
+            },
+        )
     if args.json:
         print_json(document)
     else:

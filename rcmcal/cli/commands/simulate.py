@@ -125,6 +125,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     from rcmcal.cli.commands.robot_args import robot_from_args
     from rcmcal.cli.preflight import check_writable
+    from rcmcal.cli.progress import Progress
     from rcmcal.sim.world import (
         CameraSettings,
         ManeuverFrames,
@@ -153,7 +154,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         seed=args.noise_seed,
         perturbation=physical_deltas(setup, args),
     )
-    truth = simulate_maneuver(setup, job, args.output, overwrite=args.overwrite)
+    with Progress.of(args) as progress:
+        tick = progress.counter("rendering")
+        truth = simulate_maneuver(setup, job, args.output, args.overwrite, progress=tick)
     if args.json:
         print_json(truth)
     else:

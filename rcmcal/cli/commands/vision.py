@@ -176,6 +176,7 @@ def _cli_message(exc: Exception) -> str:
 
 def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.cli.preflight import check_frame_size
+    from rcmcal.cli.progress import Progress
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.ros.bags import is_bag
@@ -200,6 +201,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     }
     bag = {"camera_info_topic": args.camera_info_topic, "start_s": args.start_s}
     bag.update(end_s=args.end_s)
+    progress = Progress.of(args)
     try:
         if is_bag(args.dir):
             from rcmcal.ros.bag_evaluate import evaluate_bag
@@ -208,9 +210,16 @@ def run_evaluate(args: argparse.Namespace) -> int:
         elif args.image_topic or any(v is not None for v in bag.values()):
             raise RcmcalError(f"{args.dir} is not a bag: --image-topic and the like need one")
         else:
-            result = evaluate_folder(args.dir, workers=args.workers, **settings)
+            result = evaluate_folder(
+                args.dir,
+                workers=args.workers,
+                on_frame=progress.counter("measuring"),
+                **settings,
+            )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None
+    finally:
+        progress.close()
     result["segmenter"] = args.segmenter
     if args.json:
         print_json(result)

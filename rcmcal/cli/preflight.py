@@ -50,7 +50,7 @@ def check_writable(outputs: Iterable[tuple[str, str | os.PathLike | None]]) -> N
             raise OutputError(f"{flag} {path}: {reason}; nothing was run")
 
 
-def check_camera_sizes(rig: RigMeasurement) -> None:
+def check_camera_sizes(rig: RigMeasurement | Any) -> None:
     """Each opened plane camera that reports ``frame_size`` (width, height, px) matches its
     camera file's image size; a camera that does not report it is checked on its frames.
 
@@ -59,7 +59,7 @@ def check_camera_sizes(rig: RigMeasurement) -> None:
     """
     from rcmcal.drivers.frames import CameraDeviceError
 
-    for plane, camera in rig.plane_cameras.items():
+    for plane, camera in getattr(rig, "plane_cameras", {}).items():  # a tracker: none
         model = camera.camera_model
         size = _frame_size(camera.driver)
         if model is None or size is None or camera.camera_file is None:

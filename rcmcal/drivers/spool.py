@@ -32,6 +32,8 @@ from rcmcal.errors import OutputError
 
 #: Where the spool goes when the system's temporary folder is a tmpfs (in memory).
 DISK_TEMP = "/var/tmp"
+#: Longest wait, seconds, for a camera's frames to end once the spool is finished.
+FINISH_TIMEOUT_S = 2.0
 
 
 class SpooledFrames(Sequence[Frame]):
@@ -151,10 +153,12 @@ class FrameSpool:
         return Frame(image, index, host_time_s, camera_time_s)
 
     def _finish(self) -> None:
-        """Wait until the camera's frames have ended and are written; no more are taken."""
+        """Wait until the camera's frames have ended and are written (at most
+        :data:`FINISH_TIMEOUT_S`: a camera whose abort failed may never end them); no more are
+        taken."""
         intake, self._intake = self._intake, None
         if intake is not None:
-            intake.join()
+            intake.join(FINISH_TIMEOUT_S)  # still running: a daemon thread that drops the rest
         with self._written:
             self._closed = True
             self._written.notify_all()

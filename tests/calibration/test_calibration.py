@@ -173,8 +173,8 @@ def test_cli_calibrate_json_urdf_and_report(tmp_path, cli, fast_protocol_file):
     assert calibrated.values["d5.x"] == pytest.approx(0.06855, abs=5e-5)
     assert RobotModel.from_xml(calibrated.to_xml()).values == calibrated.values
     text = report.read_text()
-    assert "<table>" in text and "Iterations" in text and "converged" in text
-    assert text.count("data:image/png;base64,") == 2  # before/after figure per plane
+    assert "<table>" in text and "Every maneuver" in text and "Calibrated: within tolerance" in text
+    assert text.count("data:image/png;base64,") == 3  # the summary, one figure per plane
 
 
 @pytest.mark.slow

@@ -81,7 +81,9 @@ def test_the_loopback_calibration_converges_like_sim(cli, tmp_path, protocol_fil
         "eye5dof",
         "--protocol",
         protocol_file,
-        "--seed",
+        "--assembly-seed",
+        SEED,
+        "--noise-seed",  # the loopback renders with look_seed=SEED too
         SEED,
         *small,
         "-o",

@@ -135,12 +135,16 @@ class FrameFeed:
         """Wait (at most ``timeout_s``) until the camera's frames have ended."""
         self._thread.join(timeout_s)
 
-    def result(self) -> dict[str, Any]:
-        """Wait for the last frame; the evaluation (:meth:`FrameEvaluator.result`)."""
+    def finished(self) -> FrameEvaluator:
+        """Wait for the last frame; the evaluator of every frame (its error raised here)."""
         self._thread.join()
         if self._error is not None:
             raise self._error
-        return self._evaluator.result()
+        return self._evaluator
+
+    def result(self) -> dict[str, Any]:
+        """Wait for the last frame; the evaluation (:meth:`FrameEvaluator.result`)."""
+        return self.finished().result()
 
     def abandon(self, camera: CameraDriver) -> None:
         """After an interrupt or error: stop measuring, abort the camera and wait (at most

@@ -106,8 +106,12 @@ class RigMeasurement(MeasurementSource):
         track: bool = True,
         robot_label: str = "",
         spool_dir: str | os.PathLike | None = None,
+        depth_from_side: bool = True,
     ) -> None:
         self.robot_driver = robot
+        #: measure the needle's depth through another plane's camera where both camera files
+        #: share a rig frame (:mod:`rcmcal.vision.needle_offset`), and correct the scale
+        self.depth_from_side = depth_from_side
         self.robot_label = robot_label  #: the robot driver's name and device, for the banner
         self.track = track  #: follow the needle's window (exact; False: every full frame)
         self.plane_cameras = dict(cameras)
@@ -154,41 +158,82 @@ class RigMeasurement(MeasurementSource):
         camera = self.plane_cameras[plane]
         number = self._numbers[plane] = self._numbers.get(plane, 0) + 1
         self.interrupted = None
-        evaluator = self._evaluator(camera)
-        spool = FrameSpool(self.spool_dir)
-        camera.driver.start()
-        spool.take(camera.driver.frames())  # on disk as they arrive, measured as read back
-        feed = FrameFeed(spool.replay(self._ticker(plane)), evaluator)
-        held = _Held(self, plane, number, maneuver, camera, spool)
+        side_name = self.side_camera(plane)
+        capture = _Capture(self, camera, self._ticker(plane))
+        captures = [capture]
+        held = _Held(self, plane, number, maneuver, camera, capture.spool)
         stopped = False  # the camera's capture ended normally: the whole maneuver is coming
         try:
+            if side_name is not None:  # it measures the needle's depth
+                captures.append(_Capture(self, self.plane_cameras[side_name]))
             reached = self.robot_driver.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
-            camera.driver.stop()  # the robot driver is done; the camera may still deliver
+            for c in captures:  # the robot driver is done; the cameras may still deliver
+                c.camera.driver.stop()
             stopped = True
-            feed.join()
+            for c in captures:
+                c.feed.join()
         except BaseException as exc:  # Ctrl-C, SIGTERM or a driver error mid-maneuver
             self._stop_robot()
-            feed.abandon(camera.driver)
+            for c in captures:
+                c.abandon()
             held.keep_if(isinstance(exc, KeyboardInterrupt), complete=stopped)
             raise
         try:
-            if not feed.delivered:
-                self._stop_robot()
-                _raise_camera_error(feed)  # the camera's own reason, when it gave one
-                raise RcmcalError(f"the camera of plane {plane} delivered no frames")
-            evaluation = feed.result()
+            evaluation = self._evaluate(plane, captures, side_name)
         except KeyboardInterrupt:  # grabbed in full, not yet measured: keep them too
             held.keep_if(True, complete=True)
             raise
         finally:
-            evaluator.close()
-            spool.close()
+            for c in captures:
+                c.close()
         details = dict(evaluation)
-        details["timestamps_s"] = list(feed.timestamps_s)
+        details["timestamps_s"] = list(capture.feed.timestamps_s)
         if reached is not None:
             lag = np.abs(np.asarray(reached) - maneuver.q)
             details["tracking_error_max"] = float(lag.max()) if lag.size else 0.0
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], details)
+
+    def side_camera(self, plane: str) -> str | None:
+        """The other plane whose camera measures this plane's needle depth: the first whose
+        camera file shares a rig frame with this plane's (None: no correction)."""
+        model = self.plane_cameras[plane].camera_model
+        if not self.depth_from_side or model is None or not model.has_rig_pose:
+            return None
+        for name, other in self.plane_cameras.items():
+            if name != plane and other.camera_model is not None:
+                if other.camera_model.has_rig_pose:
+                    return name
+        return None
+
+    def _evaluate(
+        self, plane: str, captures: list[_Capture], side_name: str | None
+    ) -> dict[str, Any]:
+        """The plane's evaluation once its frames are in; through the side camera's depth
+        when there is one (a depth it cannot measure is a warning, not an error)."""
+        from rcmcal.vision.needle_offset import NeedleOffsetError, needle_offset
+
+        capture, side = captures[0], (captures[1] if len(captures) > 1 else None)
+        feed = capture.feed
+        if not feed.delivered:
+            self._stop_robot()
+            _raise_camera_error(feed)  # the camera's own reason, when it gave one
+            raise RcmcalError(f"the camera of plane {plane} delivered no frames")
+        evaluator = feed.finished()
+        if side is None or side_name is None:
+            return evaluator.result()
+        try:
+            offset = needle_offset(
+                evaluator.observations(),
+                capture.camera.camera_model,
+                side.feed.finished().observations(),
+                self.plane_cameras[side_name].camera_model,
+                side_name,
+            )
+        except (NeedleOffsetError, RcmcalError) as exc:
+            evaluation = evaluator.result()
+            evaluation["warnings"].append(f"the needle's depth is not corrected: {exc}")
+            return evaluation
+        return evaluator.result(offset)
 
     def _ticker(self, plane: str) -> Callable[[int], None] | None:
         """``progress(frames measured, None, plane)``, when there is a progress callback."""
@@ -232,6 +277,31 @@ def _raise_camera_error(feed: FrameFeed) -> None:
         feed.result()
     except VisionInputError:  # no frames and no error of the camera's: "no frames to evaluate"
         return
+
+
+class _Capture:
+    """One camera capturing a maneuver: started at once, each frame spooled to disk as it
+    arrives and measured as it is read back (a :class:`FrameFeed`)."""
+
+    def __init__(
+        self,
+        rig: RigMeasurement,
+        camera: PlaneCamera,
+        ticker: Callable[[int], None] | None = None,
+    ) -> None:
+        self.camera = camera
+        self.evaluator = rig._evaluator(camera)
+        self.spool = FrameSpool(rig.spool_dir)
+        camera.driver.start()
+        self.spool.take(camera.driver.frames())  # on disk as they arrive, measured as read back
+        self.feed = FrameFeed(self.spool.replay(ticker), self.evaluator)
+
+    def abandon(self) -> None:
+        self.feed.abandon(self.camera.driver)
+
+    def close(self) -> None:
+        self.evaluator.close()
+        self.spool.close()
 
 
 @dataclass(frozen=True)

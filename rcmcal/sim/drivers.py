@@ -68,6 +68,18 @@ CAMERA_OPTIONS = (
     ),
     DriverOption("k1", "float", 0.0, help="radial lens distortion", minimum=-1.0, maximum=1.0),
     DriverOption("solids", "bool", False, help="needle and hub as cylinders in perspective"),
+    DriverOption(
+        "needle_depth_mm",
+        "float",
+        0.0,
+        "mm",
+        "the calibration board lay this far behind the needle (towards the camera: +)",
+        minimum=-50.0,
+        maximum=50.0,
+    ),
+    DriverOption(
+        "rig_frame", "bool", False, help="the camera file holds the board's pose in a rig frame"
+    ),
 )
 
 
@@ -121,6 +133,8 @@ class SimCamera(SimulatedCamera):
         tilt_y_deg: float = 0.0,
         k1: float = 0.0,
         solids: bool = False,
+        needle_depth_mm: float = 0.0,
+        rig_frame: bool = False,
     ) -> None:
         if not hasattr(robot, "physical") or not hasattr(robot, "reached"):
             raise RcmcalError(
@@ -138,11 +152,13 @@ class SimCamera(SimulatedCamera):
             (tilt_x_deg, tilt_y_deg),
             k1,
             solids,
+            needle_depth_mm,
+            rig_frame,
         )
         scene = SimulatedCameras(setup, SimulatedRobot(robot.physical), planes, settings)
         super().__init__(scene, plane)
         self.robot = robot
-        if settings.tilt_deg != (0.0, 0.0) or settings.k1:  # only the camera file scales it
+        if settings.measures_through_file:
             self.pixel_size_mm = None
 
     def start(self) -> None:

@@ -210,15 +210,12 @@ class NeedleRenderer:
             raise ArgumentError("bit_depth", "must be 8 or 16")
         self.solids = bool(solids)
         self.camera = camera
-        self.plane = plane
+        self.base_plane = plane
         self.look = look or Look()
         self.seed = seed
         self._rng = np.random.default_rng(seed)
-        self._H = camera.plane_homography(plane)
-        self._Hinv = np.linalg.inv(self._H)
-        self._affine = abs(self._H[2, 0]) < 1e-12 * abs(self._H[2, 2]) and abs(
-            self._H[2, 1]
-        ) < 1e-12 * abs(self._H[2, 2])
+        self._depth: float | None = None
+        self._at_depth(0.0)
         self._bg = _background(camera, self.look)
         channels = self._bg.shape[2]
         # a pool of unit-variance noise, sliced at random offsets per frame
@@ -228,6 +225,20 @@ class NeedleRenderer:
             self._bg.shape
         )
         self._bg_frame = _to_dtype(noisy, self.look.bit_depth)
+
+    def _at_depth(self, depth_m: float) -> None:
+        """Draw the needle in the plane ``depth_m`` metres off ``base_plane`` along its normal
+        (``plane``, and its homography)."""
+        if depth_m == self._depth:
+            return
+        base = self.base_plane
+        self.plane = Plane(base.origin + depth_m * base.normal, base.e1, base.e2, base.name)
+        self._H = self.camera.plane_homography(self.plane)
+        self._Hinv = np.linalg.inv(self._H)
+        self._affine = abs(self._H[2, 0]) < 1e-12 * abs(self._H[2, 2]) and abs(
+            self._H[2, 1]
+        ) < 1e-12 * abs(self._H[2, 2])
+        self._depth = depth_m
 
     def _noise_std(self, level: np.ndarray) -> np.ndarray:
         look = self.look
@@ -360,6 +371,7 @@ class NeedleRenderer:
         direction: np.ndarray,
         needle_length_m: float,
         rng: np.random.Generator | None = None,
+        depth_m: float = 0.0,
     ) -> np.ndarray:
         """One frame (uint8 or uint16; (H, W) mono or (H, W, 3) BGR).
 
@@ -368,7 +380,10 @@ class NeedleRenderer:
             direction: (2,) needle direction hub -> tip, plane coordinates.
             needle_length_m: shoulder-to-tip length (m).
             rng: noise generator for this frame (default: the renderer's own sequence).
+            depth_m: the needle lies in the plane this far off the renderer's plane along its
+                normal (m; the simulated cameras sit on the normal's side).
         """
+        self._at_depth(float(depth_m))
         rng = rng or self._rng
         look, cam = self.look, self.camera
         S, d, perp = _needle_axes(shoulder_m, direction)

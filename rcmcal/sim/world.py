@@ -122,6 +122,11 @@ class CameraSettings:
             y axes (degrees): a perspective view of the plane.
         k1: radial lens distortion (OpenCV's k1; 0: none).
         solids: draw needle and hub as cylinders in perspective (the hub face seen obliquely).
+        needle_depth_mm: the camera's calibration board lay this far behind the needle's
+            plane (the needle this far in front of it, towards the camera: +), so its camera
+            file measures on the wrong plane; 0: the board against the needle at home.
+        rig_frame: the camera file also carries the board's pose in the robot's base frame
+            (``rig_rvec``, ``rig_tvec``), shared by every camera of the scene.
     """
 
     width: int = CAMERA_WIDTH
@@ -132,22 +137,50 @@ class CameraSettings:
     tilt_deg: tuple[float, float] = (0.0, 0.0)
     k1: float = 0.0
     solids: bool = False
+    needle_depth_mm: float = 0.0
+    rig_frame: bool = False
+
+    @property
+    def measures_through_file(self) -> bool:
+        """Only the camera file scales this camera (perspective, a lens, a misplaced board)."""
+        return bool(
+            self.tilt_deg != (0.0, 0.0) or self.k1 or self.needle_depth_mm or self.rig_frame
+        )
 
 
 @dataclass
 class SimulatedCameras:
-    """One simulated camera per working plane, watching a :class:`SimulatedRobot`."""
+    """One simulated camera per working plane, watching a :class:`SimulatedRobot`.
+
+    Each camera looks at its working plane moved along the plane's normal to pass through the
+    physical needle's shoulder at home (where a lab puts the calibration board); the needle is
+    drawn at its true distance off that plane (the other plane's maneuver seen side-on).
+    """
 
     setup: RobotSetup
     robot: SimulatedRobot
     planes: Mapping[str, Plane]
     settings: CameraSettings = field(default_factory=CameraSettings)
     _renderers: dict = field(default_factory=dict)
+    _world_planes: dict = field(default_factory=dict)
+
+    def world_plane(self, plane_name: str) -> Plane:
+        """The plane a camera looks at: the working plane through the physical home shoulder."""
+        if plane_name not in self._world_planes:
+            plane = self.planes[plane_name]
+            needle = self.setup.needle.on(self.robot.model)
+            tips, directions = needle.states(np.asarray(self.setup.home, float)[None, :])
+            shoulder = tips[0] - self.setup.needle_length_m * directions[0]
+            offset = float((shoulder - plane.origin) @ plane.normal)
+            self._world_planes[plane_name] = Plane(
+                plane.origin + offset * plane.normal, plane.e1, plane.e2, plane.name
+            )
+        return self._world_planes[plane_name]
 
     def camera(self, plane_name: str) -> Camera:
         from rcmcal.vision.camera import plane_camera
 
-        plane = self.planes[plane_name]
+        plane = self.world_plane(plane_name)
         length = self.setup.needle_length_m
         # centred on the middle of the needle at home, which the plane's first axis follows
         centre = (self.setup.rcm_distance_m - 0.5 * length, 0.0)
@@ -171,13 +204,17 @@ class SimulatedCameras:
 
         from rcmcal.vision.camera_model import CameraModel
 
-        camera, plane = self.camera(plane_name), self.planes[plane_name]
+        camera, plane = self.camera(plane_name), self.world_plane(plane_name)
         board = np.stack([plane.e1, plane.e2, plane.normal], axis=1)  # columns
+        origin = plane.origin - self.settings.needle_depth_mm * 1e-3 * plane.normal
         rotation = camera.R @ board
-        translation = camera.R @ plane.origin + camera.t
+        translation = camera.R @ origin + camera.t
         rvec = cv2.Rodrigues(rotation)[0].ravel()
+        rig = {}
+        if self.settings.rig_frame:
+            rig = {"rig_rvec": cv2.Rodrigues(board)[0].ravel(), "rig_tvec": origin}
         return CameraModel(
-            camera.width, camera.height, camera.K, camera.dist, rvec, translation, 0.0
+            camera.width, camera.height, camera.K, camera.dist, rvec, translation, 0.0, **rig
         )
 
     def _renderer(self, plane_name: str) -> NeedleRenderer:
@@ -187,7 +224,7 @@ class SimulatedCameras:
             seed = self.settings.look_seed * 1000 + list(self.planes).index(plane_name)
             self._renderers[plane_name] = NeedleRenderer(
                 self.camera(plane_name),
-                self.planes[plane_name],
+                self.world_plane(plane_name),
                 seed=seed,
                 solids=self.settings.solids,
             )
@@ -196,19 +233,34 @@ class SimulatedCameras:
     def render(self, plane_name: str, q: np.ndarray) -> Iterator[np.ndarray]:
         """The frames of the physical robot at the joint states ``q``, one per sample, each
         rendered when it is asked for."""
-        shoulders, directions = self.plane_geometry(plane_name, q)
-        renderer = self._renderer(plane_name)
+        yield from self.render_with(self._renderer(plane_name), plane_name, q)
+
+    def render_with(
+        self, renderer: NeedleRenderer, plane_name: str, q: np.ndarray
+    ) -> Iterator[np.ndarray]:
+        """:meth:`render` through ``renderer`` (made on :meth:`world_plane`)."""
+        shoulders, directions, depths = self.needle_in_plane(plane_name, q)
         length = self.setup.needle_length_m
-        for s, d in zip(shoulders, directions):
-            yield renderer.render(s, d, length)
+        for s, d, depth in zip(shoulders, directions, depths):
+            yield renderer.render(s, d, length, depth_m=depth)
 
     def plane_geometry(self, plane_name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Exact plane geometry (m) of the physical needle along ``q``: shoulders, directions."""
+        shoulders, directions, _ = self.needle_in_plane(plane_name, q)
+        return shoulders, directions
+
+    def needle_in_plane(
+        self, plane_name: str, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The physical needle along ``q`` in a plane's coordinates (m): shoulders and
+        directions projected into it, and the shoulders' distances off the camera's
+        :meth:`world_plane` along its normal."""
         needle = self.setup.needle.on(self.robot.model)
         tips, directions = needle.states(q)
         shoulders = tips - self.setup.needle_length_m * directions
-        plane = self.planes[plane_name]
-        return plane.project_points(shoulders), plane.project_directions(directions)
+        plane, seen = self.planes[plane_name], self.world_plane(plane_name)
+        depths = (shoulders - seen.origin) @ seen.normal
+        return plane.project_points(shoulders), plane.project_directions(directions), depths
 
 
 class SimulatedCamera:
@@ -421,16 +473,15 @@ def _render(
     shoulders, directions = session.scene.plane_geometry(job.plane, q)
     est = estimate_rcm(shoulders, directions, setup.needle_length_m)
     camera = session.scene.camera(job.plane)
-    plane = session.planes[job.plane]
+    plane = session.scene.world_plane(job.plane)
     renderer = NeedleRenderer(camera, plane, look, job.seed, solids=job.camera.solids)
-    length = setup.needle_length_m
-    images = (renderer.render(s, d, length) for s, d in zip(shoulders, directions))
+    images = session.scene.render_with(renderer, job.plane, q)
     write_frames(folder, _counted(images, len(q), progress))
     save_camera_model(folder / CAMERA_FILE, session.scene.camera_model(job.plane))
     truth = {
         "plane": job.plane,
         "pixel_size_mm": float(job.camera.pixel_size_mm),
-        "needle_length_mm": float(length * 1e3),
+        "needle_length_mm": float(setup.needle_length_m * 1e3),
         "rcm_to_tip_mm": float(est.rcm_to_tip * 1e3),
         "deviation_deg": float(math.degrees(est.deviation_rad)),
         "perturbation": {

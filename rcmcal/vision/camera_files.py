@@ -158,6 +158,8 @@ def model_from_dict(doc: dict, source: str = "camera") -> CameraModel:
     tvec = _optional_matrix(doc, "plane_tvec", source, (3,))
     if (rvec is None) != (tvec is None):
         raise CameraModelError(f"camera file {source}: plane_rvec and plane_tvec go together")
+    rig_rvec = _optional_matrix(doc, "rig_rvec", source, (3,))
+    rig_tvec = _optional_matrix(doc, "rig_tvec", source, (3,))
     rms = doc.get("rms_px", doc.get("avg_reprojection_error"))
     if rms is not None:
         rms = _number(rms, source, "rms_px")
@@ -174,6 +176,8 @@ def model_from_dict(doc: dict, source: str = "camera") -> CameraModel:
         pixel_size_mm=_pixel_size(doc, source),
         source=source,
         intrinsics_std=_intrinsics_std(doc, source),
+        rig_rvec=rig_rvec,
+        rig_tvec=rig_tvec,
     )
 
 
@@ -254,6 +258,9 @@ def camera_model_text(m: CameraModel, extra: dict | None = None) -> str:
     if m.has_plane:
         parts.append(_fs_matrix("plane_rvec", m.plane_rvec, 3, 1))
         parts.append(_fs_matrix("plane_tvec", m.plane_tvec, 3, 1))
+    if m.has_rig_pose:
+        parts.append(_fs_matrix("rig_rvec", m.rig_rvec, 3, 1))
+        parts.append(_fs_matrix("rig_tvec", m.rig_tvec, 3, 1))
     if m.rms_px is not None:
         parts.append(_fs_scalar("rms_px", float(m.rms_px)))
     if m.intrinsics_std:

@@ -18,7 +18,7 @@ YAML, ROS ``camera_info`` YAML and rcmcal's earlier format, and writes FileStora
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -59,6 +59,9 @@ class CameraModel:
         intrinsics_std: one standard deviation of ``fx``, ``fy``, ``cx``, ``cy`` (px) and of
             each distortion coefficient (``k1`` ...; unitless), from the calibration's
             covariance; None: unknown.
+        rig_rvec, rig_tvec: the board's pose in the rig's common frame (board -> rig,
+            Rodrigues vector and metres), or None. Cameras whose files share one rig frame
+            can measure the needle together (:mod:`rcmcal.vision.needle_offset`).
     """
 
     width: int
@@ -71,11 +74,13 @@ class CameraModel:
     pixel_size_mm: float | None = None
     source: str = "camera"
     intrinsics_std: dict[str, float] | None = field(default=None, compare=False)
+    rig_rvec: np.ndarray | None = None
+    rig_tvec: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "K", np.asarray(self.K, float).reshape(3, 3))
         object.__setattr__(self, "dist", np.asarray(self.dist, float).ravel())
-        for name in ("plane_rvec", "plane_tvec"):
+        for name in ("plane_rvec", "plane_tvec", "rig_rvec", "rig_tvec"):
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, np.asarray(value, float).reshape(3))
@@ -179,6 +184,55 @@ class CameraModel:
         centre = np.array([[(self.width - 1) / 2.0, (self.height - 1) / 2.0]])
         return self.pixel_size_at_mm(self.ideal_to_plane_mm(self.undistort_pixels(centre))[0])
 
+    # ---- the rig frame shared with other cameras ----------------------------------------------
+
+    @property
+    def has_rig_pose(self) -> bool:
+        return self.has_plane and self.rig_rvec is not None and self.rig_tvec is not None
+
+    def _need_rig(self) -> None:
+        if not self.has_rig_pose:
+            raise CameraModelError(
+                f"{self.source}: no rig pose (rig_rvec, rig_tvec: the board in the rig's frame)"
+            )
+
+    @property
+    def R_rig(self) -> np.ndarray:
+        """Rotation board -> rig."""
+        import cv2
+
+        self._need_rig()
+        return cv2.Rodrigues(self.rig_rvec)[0]
+
+    def centre_rig_m(self) -> np.ndarray:
+        """The camera's centre in the rig frame (metres)."""
+        return self.R_rig @ (-self.R.T @ self.plane_tvec) + self.rig_tvec
+
+    def rays_rig(self, ideal_px: np.ndarray) -> np.ndarray:
+        """Unit directions (N, 3, rig frame) of the rays through ideal pixels (N, 2)."""
+        p = np.atleast_2d(np.asarray(ideal_px, float))
+        rays_cam = np.linalg.solve(self.K, np.vstack([p.T, np.ones(len(p))]))
+        rays = (self.R_rig @ self.R.T @ rays_cam).T
+        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+    def towards_camera_rig(self) -> np.ndarray:
+        """The board's unit normal pointing towards the camera, rig frame."""
+        return self.R_rig @ np.array([0.0, 0.0, self._flip])
+
+    def depth_off_board_m(self, points_rig: np.ndarray) -> np.ndarray:
+        """Distances (N,) of rig-frame points (N, 3, m) off the board plane, towards the
+        camera positive (metres)."""
+        return (np.atleast_2d(points_rig) - self.rig_tvec) @ self.towards_camera_rig()
+
+    def with_plane_offset(self, offset_m: float) -> CameraModel:
+        """The same camera measuring on the plane ``offset_m`` metres in front of its board
+        (towards the camera: +), same in-plane axes; a rig pose moves with it."""
+        shift_board = np.array([0.0, 0.0, self._flip * float(offset_m)])
+        changes: dict = {"plane_tvec": self.plane_tvec + self.R @ shift_board}
+        if self.has_rig_pose:
+            changes["rig_tvec"] = self.rig_tvec + self.R_rig @ shift_board
+        return replace(self, **changes)
+
     def to_camera(self) -> Camera:
         """The :class:`~rcmcal.vision.camera.Camera` with world = the board frame."""
         pixel = self.pixel_size_mm
@@ -242,6 +296,25 @@ def validate_model(m: CameraModel) -> None:
             raise camera_file_error(
                 src, "plane_rvec", m.plane_rvec.tolist(), "the plane is seen edge-on"
             )
+    _check_rig_pose(m)
+
+
+def _check_rig_pose(m: CameraModel) -> None:
+    """``rig_rvec`` and ``rig_tvec`` go together, with a plane pose, and are sane."""
+    if (m.rig_rvec is None) != (m.rig_tvec is None):
+        raise CameraModelError(f"camera file {m.source}: rig_rvec and rig_tvec go together")
+    if m.rig_rvec is None:
+        return
+    if not m.has_plane:
+        raise CameraModelError(
+            f"camera file {m.source}: a rig pose (rig_rvec, rig_tvec) needs a plane pose"
+        )
+    if np.linalg.norm(m.rig_rvec) > 4 * np.pi:
+        raise camera_file_error(m.source, "rig_rvec", m.rig_rvec.tolist(), "not a rotation vector")
+    if np.linalg.norm(m.rig_tvec) > 1e3:
+        raise camera_file_error(
+            m.source, "rig_tvec", m.rig_tvec.tolist(), "more than 1 km from the rig's origin"
+        )
 
 
 def _check_distortion(m: CameraModel) -> None:

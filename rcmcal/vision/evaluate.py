@@ -26,6 +26,7 @@ from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.frames import VisionInputError, as_needed, image_need, list_frames
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM, needle_depth
+from rcmcal.vision.needle_offset import NeedleOffset
 from rcmcal.vision.observe import FrameObservation
 from rcmcal.vision.parallel import (
     FileResult,
@@ -313,6 +314,7 @@ class FrameEvaluator:
         self._observer = TrackerLanes(
             seg, self.plane_map.lens, track, resolve_workers(workers, seg)
         )
+        self._observed: list[FrameObservation | None] | None = None
         self._estimate = {
             "needle_length_mm": needle_length_mm,
             "bootstrap_samples": bootstrap_samples,
@@ -334,12 +336,24 @@ class FrameEvaluator:
         self.count += 1
         self._observer.add(as_needed(arr, self._need))
 
-    def result(self) -> dict[str, Any]:
-        """The ``rcmcal evaluate`` result of the frames added (docs/vision.md, "evaluate")."""
+    def observations(self) -> list[FrameObservation | None]:
+        """Every added frame's observation (ideal pixels), in order, once all were added."""
         if not self.count:
             raise VisionInputError("no frames to evaluate")
-        observations = self._observer.finish()
-        return evaluate_observations(observations, plane_map=self.plane_map, **self._estimate)
+        if self._observed is None:
+            self._observed = list(self._observer.finish())
+        return self._observed
+
+    def result(self, offset: NeedleOffset | None = None) -> dict[str, Any]:
+        """The ``rcmcal evaluate`` result of the frames added (docs/vision.md, "evaluate");
+        with ``offset`` (the needle's depth off the board, measured through another camera)
+        on the plane at that depth, and the offset under ``depth_correction``."""
+        observations = self.observations()
+        plane_map = self.plane_map if offset is None else self.plane_map.at_depth(offset.depth_mm)
+        result = evaluate_observations(observations, plane_map=plane_map, **self._estimate)
+        if offset is not None:
+            result["depth_correction"] = offset.as_dict()
+        return result
 
     def close(self) -> None:
         """Release the lanes' threads (after an error; :meth:`result` does it too)."""

@@ -41,6 +41,8 @@ class PlaneMap(Protocol):
 
     def working_distance_mm(self) -> float | None: ...
 
+    def at_depth(self, depth_mm: float) -> PlaneMap: ...
+
 
 class PixelScale:
     """Orthographic fallback: ``(u, -v) * pixel_size_mm`` of (undistorted) pixels."""
@@ -62,6 +64,12 @@ class PixelScale:
 
     def working_distance_mm(self) -> float | None:
         return None  # an orthographic scale knows no distance
+
+    def at_depth(self, depth_mm: float) -> PlaneMap:
+        raise RcmcalError(
+            "a depth correction needs the camera model (a camera file with a plane pose), "
+            "not a pixel size"
+        )
 
 
 class PlaneMetric:
@@ -88,6 +96,10 @@ class PlaneMetric:
 
     def working_distance_mm(self) -> float | None:
         return self.model.working_distance_mm()
+
+    def at_depth(self, depth_mm: float) -> PlaneMap:
+        """The map onto the plane ``depth_mm`` in front of the board (towards the camera)."""
+        return PlaneMetric(self.model.with_plane_offset(depth_mm * 1e-3), self.hub_diameter_mm)
 
 
 def shoulders_mm(plane_map: PlaneMap, observations: list) -> np.ndarray:

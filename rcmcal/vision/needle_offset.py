@@ -87,7 +87,8 @@ def pair_indices(n: int, m: int) -> list[tuple[int, int]]:
 def _side_plane(side: CameraModel, obs: FrameObservation) -> tuple[np.ndarray, np.ndarray]:
     """The plane (a point on it, unit normal; rig frame, m) through the side camera's centre
     that holds the needle's axis as that camera sees it."""
-    p = np.asarray(obs.shoulder_px, float)
+    on_line = obs.axis_px if obs.axis_px is not None else obs.shoulder_px
+    p = np.asarray(on_line, float)
     q = p + _LINE_STEP_PX * np.asarray(obs.direction_px, float)
     rays = side.rays_rig(np.stack([p, q]))
     normal = np.cross(rays[0], rays[1])
@@ -140,9 +141,11 @@ def needle_offset(
             continue
         depths.append(float(plane_camera.depth_off_board_m(shoulder)[0]) * 1e3)
     if len(depths) < MIN_PAIRS:
-        why = f"; in {crossing_failures} the two cameras look along each other" if (
-            crossing_failures
-        ) else ""
+        why = (
+            f"; in {crossing_failures} the two cameras look along each other"
+            if (crossing_failures)
+            else ""
+        )
         raise NeedleOffsetError(
             f"the needle's depth through camera {side} needs {MIN_PAIRS} frame pairs in "
             f"which both cameras saw the needle, got {len(depths)}{why}"

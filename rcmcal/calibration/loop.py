@@ -208,6 +208,9 @@ class CalibrationLoop:
         self.measurements.append(m)
         used = reading.details.get("frames_used")
         frames = f" ({used}/{reading.details.get('frames')} frames)" if used is not None else ""
+        depth = reading.details.get("depth_correction")
+        if depth:
+            frames += f", needle {depth['depth_mm']:+.2f} mm off the board (camera {depth['from_camera']})"
         self.progress(
             f"plane {plane} maneuver {self.maneuvers[plane]}: position error "
             f"{error.position_error_mm:+.3f} mm, deviation {error.deviation_deg:+.3f} deg{frames}"
@@ -232,6 +235,9 @@ class CalibrationLoop:
                 "updates": {self.protocol.display(n): v for n, v in updates.items()},
             }
         )
+        depth = m.evaluation.get("depth_correction")
+        if depth:  # measured through the other plane's camera, and corrected for
+            self.iterations[-1]["needle_depth_mm"] = depth["depth_mm"]
 
     def _apply(self, updates: Mapping[str, float]) -> None:
         """Verify ``updates`` with the safety envelope, then make them the software model."""

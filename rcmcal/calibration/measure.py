@@ -179,6 +179,43 @@ def frame_evaluator(
     )
 
 
+def side_camera_name(cameras: Mapping[str, Any], plane: str) -> str | None:
+    """The other plane whose camera measures this plane's needle depth: the first whose camera
+    model (``camera_model``) shares a rig frame with this plane's; None: no correction."""
+    model = getattr(cameras[plane], "camera_model", None)
+    if model is None or not model.has_rig_pose:
+        return None
+    for name, other in cameras.items():
+        other_model = getattr(other, "camera_model", None)
+        if name != plane and other_model is not None and other_model.has_rig_pose:
+            return name
+    return None
+
+
+def evaluate_with_depth(
+    evaluator: FrameEvaluator,
+    model: Any,
+    side: tuple[str, FrameEvaluator, Any] | None,
+) -> dict[str, Any]:
+    """A plane's evaluation; with ``side`` (the other camera's name, evaluator and camera
+    model) on the plane at the needle's depth it measured (:mod:`rcmcal.vision.needle_offset`).
+    A depth it cannot measure is a warning on the evaluation, measured uncorrected."""
+    from rcmcal.vision.needle_offset import needle_offset
+
+    if side is None:
+        return evaluator.result()
+    name, side_evaluator, side_model = side
+    try:
+        offset = needle_offset(
+            evaluator.observations(), model, side_evaluator.observations(), side_model, name
+        )
+    except RcmcalError as exc:
+        evaluation = evaluator.result()
+        evaluation["warnings"].append(f"the needle's depth is not corrected: {exc}")
+        return evaluation
+    return evaluator.result(offset)
+
+
 class FrameMeasurement(MeasurementSource):
     """The default source: the driver executes, the plane's camera delivers its frames as they
     arrive, the segmenter and the estimator measure them meanwhile
@@ -207,20 +244,30 @@ class FrameMeasurement(MeasurementSource):
         self.track = track
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
+        """Execute ``maneuver`` while the plane's camera (and the camera that measures the
+        needle's depth, :func:`side_camera_name`) delivers its frames."""
         cameras = self.session.cameras
         if plane not in cameras:
             known = ", ".join(sorted(cameras)) or "none"
             raise RcmcalError(f"no camera watches plane {plane!r} (cameras: {known})")
-        camera = cameras[plane]
-        evaluator = frame_evaluator(camera, self.needle_length_mm, self.segmenter, self.track)
-        camera.start()
-        feed = FrameFeed(camera.frames(), evaluator)
+        side = side_camera_name(cameras, plane)
+        names = [plane] if side is None else [plane, side]
+        feeds: dict[str, FrameFeed] = {}
         try:
+            for name in names:
+                camera = cameras[name]
+                evaluator = frame_evaluator(camera, self.needle_length_mm, self.segmenter, self.track)
+                camera.start()
+                feeds[name] = FrameFeed(camera.frames(), evaluator)
             self.session.robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
-            camera.stop()
-            evaluation = feed.result()
+            for name in names:
+                cameras[name].stop()
+            evaluators = {name: feed.finished() for name, feed in feeds.items()}
+            other = None if side is None else (side, evaluators[side], cameras[side].camera_model)
+            evaluation = evaluate_with_depth(evaluators[plane], cameras[plane].camera_model, other)
         except BaseException:
-            feed.abandon(camera)
+            for name, feed in feeds.items():
+                feed.abandon(cameras[name])
             raise
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], evaluation)
 

@@ -30,7 +30,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rcmcal.calibration.measure import FrameFeed, MeasurementSource, PlaneReading
+from rcmcal.calibration.measure import (
+    FrameFeed,
+    MeasurementSource,
+    PlaneReading,
+    evaluate_with_depth,
+    side_camera_name,
+)
 from rcmcal.drivers.frames import CameraDriver, Frame
 from rcmcal.drivers.spool import FrameSpool
 from rcmcal.errors import RcmcalError
@@ -194,46 +200,26 @@ class RigMeasurement(MeasurementSource):
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], details)
 
     def side_camera(self, plane: str) -> str | None:
-        """The other plane whose camera measures this plane's needle depth: the first whose
-        camera file shares a rig frame with this plane's (None: no correction)."""
-        model = self.plane_cameras[plane].camera_model
-        if not self.depth_from_side or model is None or not model.has_rig_pose:
-            return None
-        for name, other in self.plane_cameras.items():
-            if name != plane and other.camera_model is not None:
-                if other.camera_model.has_rig_pose:
-                    return name
-        return None
+        """The other plane whose camera measures this plane's needle depth (None: no
+        correction; :func:`~rcmcal.calibration.measure.side_camera_name`)."""
+        return side_camera_name(self.plane_cameras, plane) if self.depth_from_side else None
 
     def _evaluate(
         self, plane: str, captures: list[_Capture], side_name: str | None
     ) -> dict[str, Any]:
         """The plane's evaluation once its frames are in; through the side camera's depth
-        when there is one (a depth it cannot measure is a warning, not an error)."""
-        from rcmcal.vision.needle_offset import NeedleOffsetError, needle_offset
-
-        capture, side = captures[0], (captures[1] if len(captures) > 1 else None)
+        when there is one."""
+        capture = captures[0]
         feed = capture.feed
         if not feed.delivered:
             self._stop_robot()
             _raise_camera_error(feed)  # the camera's own reason, when it gave one
             raise RcmcalError(f"the camera of plane {plane} delivered no frames")
-        evaluator = feed.finished()
-        if side is None or side_name is None:
-            return evaluator.result()
-        try:
-            offset = needle_offset(
-                evaluator.observations(),
-                capture.camera.camera_model,
-                side.feed.finished().observations(),
-                self.plane_cameras[side_name].camera_model,
-                side_name,
-            )
-        except (NeedleOffsetError, RcmcalError) as exc:
-            evaluation = evaluator.result()
-            evaluation["warnings"].append(f"the needle's depth is not corrected: {exc}")
-            return evaluation
-        return evaluator.result(offset)
+        side = None
+        if side_name is not None:
+            model = self.plane_cameras[side_name].camera_model
+            side = (side_name, captures[1].feed.finished(), model)
+        return evaluate_with_depth(feed.finished(), capture.camera.camera_model, side)
 
     def _ticker(self, plane: str) -> Callable[[int], None] | None:
         """``progress(frames measured, None, plane)``, when there is a progress callback."""

@@ -158,8 +158,6 @@ class SimCamera(SimulatedCamera):
         scene = SimulatedCameras(setup, SimulatedRobot(robot.physical), planes, settings)
         super().__init__(scene, plane)
         self.robot = robot
-        if settings.measures_through_file:
-            self.pixel_size_mm = None
 
     def start(self) -> None:
         super().start()

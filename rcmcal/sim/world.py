@@ -274,7 +274,10 @@ class SimulatedCamera:
 
     def __init__(self, scene: SimulatedCameras, plane: str) -> None:
         self.scene, self.plane = scene, plane
-        self.pixel_size_mm: float | None = scene.settings.pixel_size_mm  #: mm per px, plane
+        #: mm per px at the plane; None: only the camera file scales it
+        self.pixel_size_mm: float | None = (
+            None if scene.settings.measures_through_file else scene.settings.pixel_size_mm
+        )
         self.camera_model = scene.camera_model(plane)  #: the true camera file
         self._over = threading.Event()  # stop() or abort() was called
         self._aborted = False

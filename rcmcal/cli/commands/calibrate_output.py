@@ -39,6 +39,15 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
         f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
         file=sys.stderr,
     )
+    side = getattr(rig, "side_camera", None)
+    depth = {p: side(p) for p in rig.plane_cameras} if side and not tracker else {}
+    if any(depth.values()):
+        print(
+            "needle depth: measured through the other plane's camera ("
+            + ", ".join(f"plane {p} by camera {s}" for p, s in depth.items() if s)
+            + "; the camera files share a rig frame)",
+            file=sys.stderr,
+        )
     limits = rig.joint_limits
     if limits:
         print(

@@ -151,6 +151,7 @@ def evaluate_observations(
         "scale": plane_map.kind,
         "needle_diameter_measured_mm": depth.measured_diameter_mm,
         "needle_depth_mm": depth.depth_mm,
+        "needle_depth_std_mm": depth.depth_std_mm,
     }
     if include_observations:  # the estimator's input, for figures (plane mm, right-handed)
         result["observations"] = {

@@ -3,15 +3,19 @@
 A needle that lies ``dz`` off the plane the camera was calibrated on (towards the camera:
 positive) looks larger by ``Z / (Z - dz)`` at working distance ``Z``, and so does every length
 measured on it: 0.67 % per millimetre at 150 mm. Its apparent diameter against the known gauge
-(23G: 0.64 mm) shows it. The edge-pair width is measured to a few hundredths of a pixel on
-sharp frames, but shading and blur bias it: on rendered 10 px wide needles it reads 4 %
-wide (0.26 px) in the plane, while a 2 mm depth change moves it by 1.3 %. So the estimate is
-reported (``needle_diameter_measured_mm``, ``needle_depth_mm``) and warns only on a gross
-mismatch (:data:`WARN_SCALE`); it does not correct the measurement.
+(23G: 0.642 mm) shows it. The diameter is read between the silhouette's steepest points
+(:func:`rcmcal.vision.observe.silhouette_width`), which blur does not move; only the needle's
+shading near its edges does. On the renderer's looks (pinhole at 150 mm, +-2 mm and in the
+plane) it reads 0.03-0.16 px wide on 40 px needles (0.1-0.6 mm of depth) and 0.04-0.18 px on
+13-20 px ones: :data:`DIAMETER_BIAS_PX` bounds it. That is too much to correct the scale
+with (0.02 mm on the RCM distance needs the depth to about 0.1 mm), so the depth is reported
+(``needle_depth_mm`` with ``needle_depth_std_mm``: the spread over frames and the bias bound)
+and warned about when it matters; the correction comes from a second camera.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -24,53 +28,101 @@ if TYPE_CHECKING:
 
 #: Outer diameter of the paper's 23G cannula, millimetres (nominal 23G: 0.642 mm).
 NEEDLE_DIAMETER_MM = 0.642
-#: Warn when the apparent diameter differs from the gauge by more than this fraction.
+#: Without a working distance (pixel size only): warn when the apparent diameter differs from
+#: the gauge by more than this fraction.
 WARN_SCALE = 0.12
+#: Warn when the needle lies farther than this off the calibrated plane (mm) ...
+WARN_DEPTH_MM = 1.0
+#: ... or farther than this many of its standard deviations.
+WARN_SIGMAS = 3.0
+#: Bound of the diameter's model bias, px (the largest measured on the renderer's looks,
+#: always wide: shading within a blur width of the edge); one sigma of the reported depth.
+DIAMETER_BIAS_PX = 0.2
 
 
 @dataclass(frozen=True)
 class NeedleDepth:
-    """Apparent needle diameter (mm, in the plane), its ratio to the gauge, depth (mm)."""
+    """Apparent needle diameter (mm, in the plane), its ratio to the gauge, the depth (mm).
+
+    ``depth_std_mm``: one sigma of ``depth_mm``, the spread over frames and
+    :data:`DIAMETER_BIAS_PX` together; ``depth_mm`` needs the working distance (a camera
+    model), else both are None.
+    """
 
     measured_diameter_mm: float | None
     diameter_mm: float
     scale: float | None  # measured / nominal diameter
-    depth_mm: float | None  # off the plane towards the camera (needs the working distance)
+    depth_mm: float | None  # off the plane towards the camera
+    depth_std_mm: float | None = None
+
+    def significant(self) -> bool:
+        """The depth (or, without one, the scale) is far enough off to warn about."""
+        if self.scale is None:
+            return False
+        if self.depth_mm is None:
+            return abs(self.scale - 1.0) > WARN_SCALE
+        far = abs(self.depth_mm) > WARN_DEPTH_MM
+        std = self.depth_std_mm
+        return far or (std is not None and std > 0 and abs(self.depth_mm) > WARN_SIGMAS * std)
 
     def warnings(self, shoulder_to_rcm_mm: float) -> list[str]:
-        if self.scale is None or self.measured_diameter_mm is None:
+        if self.measured_diameter_mm is None or self.scale is None or not self.significant():
             return []
-        error_mm = abs(self.scale - 1.0) * abs(shoulder_to_rcm_mm)
-        if abs(self.scale - 1.0) <= WARN_SCALE:
-            return []
-        where = (
-            f"about {self.depth_mm:+.1f} mm off the calibrated plane (towards the camera: +)"
-            if self.depth_mm is not None
-            else "off the plane of the pixel size"
+        # lengths come out `scale` times too long: the RCM distance (length - shoulder-to-RCM)
+        # by -(scale - 1) * shoulder-to-RCM
+        cost_mm = -(self.scale - 1.0) * abs(shoulder_to_rcm_mm)
+        seen = (
+            f"the needle appears {self.measured_diameter_mm:.4f} mm wide, not "
+            f"{self.diameter_mm:g} mm"
         )
+        if self.depth_mm is None:
+            return [
+                f"{seen}: it lies off the plane of the pixel size, which scales lengths by "
+                f"{100 * (self.scale - 1):+.1f} % (about {cost_mm:+.2f} mm on the RCM distance); "
+                "calibrate with the board in the needle's plane, or check the needle diameter"
+            ]
         return [
-            f"the needle appears {self.measured_diameter_mm:.3f} mm wide, not "
-            f"{self.diameter_mm:g} mm: it lies {where}, which scales lengths by "
-            f"{100 * (self.scale - 1):+.1f} % (about {error_mm:.2f} mm on the RCM distance); "
-            "calibrate with the board in the needle's plane, or check the needle diameter"
+            f"{seen}: it lies {self.depth_mm:+.1f} +- {self.depth_std_mm:.1f} mm off the "
+            f"calibrated plane (towards the camera: +), which scales lengths by "
+            f"{100 * (self.scale - 1):+.2f} % (about {cost_mm:+.2f} mm on the RCM distance); "
+            "put the board in the needle's plane for the camera's first image, or measure the "
+            "depth through the other plane's camera (or check the needle diameter)"
         ]
+
+
+def _frame_diameters_mm(
+    observations: Sequence[FrameObservation], plane_map: PlaneMap
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per usable frame: the apparent diameter (mm in the plane) and mm per px there."""
+    widths, scales = [], []
+    for o in observations:
+        if o.tip_px is None or not np.isfinite(o.diameter_px):
+            continue
+        mid = 0.5 * (np.asarray(o.shoulder_px) + np.asarray(o.tip_px))
+        mm_px = plane_map.mm_per_px(mid)
+        widths.append(o.diameter_px * mm_px)
+        scales.append(mm_px)
+    return np.asarray(widths, float), np.asarray(scales, float)
 
 
 def needle_depth(
     observations: Sequence[FrameObservation], plane_map: PlaneMap, diameter_mm: float
 ) -> NeedleDepth:
-    """The depth estimate from the used frames' widths (``plane_map``: pixels -> plane mm) and
-    the gauge's ``diameter_mm``."""
-    widths = []
-    for o in observations:
-        if o.tip_px is None or not np.isfinite(o.width_px):
-            continue
-        mid = 0.5 * (np.asarray(o.shoulder_px) + np.asarray(o.tip_px))
-        widths.append(o.width_px * plane_map.mm_per_px(mid))
-    if not widths or not (diameter_mm > 0):
+    """The depth estimate from the used frames' diameters (``plane_map``: pixels -> plane mm)
+    and the gauge's ``diameter_mm``."""
+    widths, mm_px = _frame_diameters_mm(observations, plane_map)
+    if not widths.size or not (diameter_mm > 0):
         return NeedleDepth(None, diameter_mm, None, None)
     measured = float(np.median(widths))
     scale = measured / diameter_mm
     z_mm = plane_map.working_distance_mm()
-    depth = None if z_mm is None else float(z_mm * (1.0 - 1.0 / scale))
-    return NeedleDepth(measured, diameter_mm, scale, depth)
+    if z_mm is None:
+        return NeedleDepth(measured, diameter_mm, scale, None)
+    depth = float(z_mm * (1.0 - 1.0 / scale))
+    # the median's standard error over frames, and the bias bound, in diameter (mm)
+    spread = float(np.std(widths, ddof=1)) if widths.size > 1 else 0.0
+    sem = 1.2533 * spread / math.sqrt(widths.size)
+    bias = DIAMETER_BIAS_PX * float(np.median(mm_px))
+    # d depth / d measured = Z * nominal / measured^2
+    std = z_mm * diameter_mm / measured**2 * math.hypot(sem, bias)
+    return NeedleDepth(measured, diameter_mm, scale, depth, float(std))

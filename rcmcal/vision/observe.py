@@ -58,7 +58,9 @@ class FrameObservation:
         shoulder_px: (u, v) shoulder point.
         direction_px: unit needle direction hub -> tip, image axes (u right, v down).
         tip_px: approximate tip position (end of the shaft on the center line).
-        width_px: measured needle width.
+        width_px: measured needle width (edges at the half level: biased by blur and shading).
+        diameter_px: the silhouette's width between its edges' steepest points
+            (:func:`silhouette_width`), for the depth check.
         line_rms_px: RMS orthogonal residual of the center points about the fitted line.
         points: center points used in the line fit.
         face_points: face-edge points used for the shoulder.
@@ -72,6 +74,7 @@ class FrameObservation:
     direction_px: np.ndarray | None = None
     tip_px: np.ndarray | None = None
     width_px: float = float("nan")
+    diameter_px: float = float("nan")
     line_rms_px: float = float("nan")
     points: int = 0
     face_points: int = 0
@@ -225,6 +228,73 @@ def _edge_centers(
     return center, width, valid, blur
 
 
+#: Below this edge blur (Gaussian sigma, px) the gradient peak is undersampled: its parabola's
+#: vertex depends on the edge's sub-pixel phase, so the gradient's centroid is taken instead.
+SHARP_BLUR_PX = 0.7
+
+
+def _gradient_peaks(
+    grad: np.ndarray, guess: np.ndarray, blur: float
+) -> np.ndarray:
+    """Per column, the sub-pixel row of the largest ``grad`` (samples at rows ``i + 0.5``)
+    within 3 rows of ``guess``: the vertex of a parabola through the peak and its neighbours
+    or, for edges sharper than :data:`SHARP_BLUR_PX`, the centroid of the positive gradient
+    within ``1.5 * blur + 1`` rows of the peak."""
+    rows, cols = grad.shape
+    idx = np.arange(cols)
+    reach = int(np.ceil(1.5 * blur + 1)) if blur < SHARP_BLUR_PX else 1
+    lo, hi = reach + 3, rows - reach - 4
+    if hi < lo:
+        return np.full(cols, np.nan)
+    i0 = np.clip(np.round(guess - 0.5).astype(int), lo, hi)
+    near = np.stack([grad[i0 + k, idx] for k in range(-3, 4)])
+    peak = i0 + np.argmax(near, axis=0) - 3
+    if reach == 1:
+        y0, y1, y2 = (grad[peak + k, idx] for k in (-1, 0, 1))
+        den = y0 - 2.0 * y1 + y2
+        off = 0.5 * (y0 - y2) / np.where(den < 0, den, -1.0)
+        return np.where(den < 0, peak + 0.5 + off, np.nan)
+    ks = np.arange(-reach, reach + 1)
+    vals = np.maximum(np.stack([grad[peak + k, idx] for k in ks]), 0.0)
+    total = vals.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return peak + 0.5 + (ks[:, None] * vals).sum(axis=0) / total
+
+
+def silhouette_width(
+    gray: np.ndarray, top: np.ndarray, width: np.ndarray, valid: np.ndarray, blur: float
+) -> float:
+    """The needle's width (px) between its edges' steepest points, median over the columns.
+
+    The half-level edges of :func:`_edge_centers` sit where the profile crosses half-way to the
+    needle's core level; shading and a specular stripe make the core brighter than the
+    silhouette just inside its edge, which moves both edges outwards (on the renderer's 40 px
+    needles: +0.5 px, 1.9 mm of depth). A blurred step is steepest at the step itself,
+    whatever its levels, so the steepest point of each edge (the columns smoothed along the
+    needle first, against noise) reads the silhouette; what biases it is only the needle's
+    shading gradient within a blur width of its edge (``DIAMETER_BIAS_PX`` in
+    :mod:`rcmcal.vision.needle_depth`). ``top``, ``width``: the half-level edges (strip rows), ``blur``:
+    their Gaussian sigma (px).
+    """
+    import cv2
+
+    rows = gray.shape[0]
+    if valid.sum() < 5:
+        return float("nan")
+    smooth = cv2.blur(gray.astype(np.float32), (15, 1), borderType=cv2.BORDER_REPLICATE)
+    grad = np.diff(smooth, axis=0)
+    half = rows // 2
+    nb = max(3, rows // 12)
+    outside = 0.5 * (median_1d(smooth[:nb].ravel()) + median_1d(smooth[-nb:].ravel()))
+    dark = median_1d(smooth[half]) < outside
+    # the top edge falls into a dark needle, the bottom one rises out of it
+    e_top = _gradient_peaks(-grad if dark else grad, top, blur)
+    e_bot = _gradient_peaks(grad if dark else -grad, top + width, blur)
+    w = (e_bot - e_top)[valid]
+    w = w[np.isfinite(w)]
+    return median_1d(w) if w.size >= 5 else float("nan")
+
+
 class _Rejected(Exception):
     """Internal: the frame cannot be measured, for ``reason``."""
 
@@ -254,6 +324,7 @@ class _Line:
     e_line: np.ndarray
     widths: np.ndarray
     blur: float
+    diameter: float  # silhouette width for the depth check (:func:`silhouette_width`)
     rms: float  # of the fit through ``points`` that gave ``p_line``, ``e_line``
 
 
@@ -326,7 +397,8 @@ def _center_line(img: np.ndarray, co: _Coarse, r0: float) -> _Line:
             raise _Rejected(REASON_NO_EDGES)
         origin = p_line + t0 * e_line - half * e_s
         strip = _warp_strip(img, origin, e_line, e_s, cols, 2 * half + 1)
-        center, width, valid, blur = _edge_centers(_gray(strip), half, r0)
+        gray = _gray(strip)
+        center, width, valid, blur = _edge_centers(gray, half, r0)
         if valid.sum() < max(10, 0.3 * cols):
             raise _Rejected(REASON_NO_EDGES)
         xs = np.flatnonzero(valid).astype(float)
@@ -339,7 +411,8 @@ def _center_line(img: np.ndarray, co: _Coarse, r0: float) -> _Line:
         off = np.abs((raw[[0, -1]] - cen) @ np.array([-e_line[1], e_line[0]]))
         drift = float(np.max(np.abs((raw[[0, -1]] - cen) @ np.array([-dirn[1], dirn[0]]) - off)))
         moved = float(np.abs((cen - p_line) @ e_s))
-        line = _Line(raw, cen, dirn, width[valid], blur, rms)
+        diameter = silhouette_width(gray, half + center - 0.5 * width, width, valid, blur)
+        line = _Line(raw, cen, dirn, width[valid], blur, diameter, rms)
         p_line, e_line = cen, dirn
         if drift < 1.0 and moved < 1.0:
             break
@@ -567,6 +640,7 @@ def observe_frame(
         direction_px=d_fit,
         tip_px=undistort(tip_px[None, :])[0],
         width_px=median_1d(line.widths),
+        diameter_px=line.diameter,
         line_rms_px=rms,
         points=int(len(pts_u)),
         face_points=int(rows_f.size),

@@ -21,7 +21,9 @@ Measured (all on one core, ``cv2.setNumThreads(1)``, unless a key says otherwise
   needle and hub as cylinders in perspective, needle depth) through a pinhole at Z = 150 mm
   (every effect but the first rendered with the needle and hub as cylinders in perspective),
   at 1 / scale of the paper's resolution; the same frames evaluated through the pixel size,
-  the camera model, and the camera model with the thick-part model: error against the truth.
+  the camera model, and the camera model with the thick-part model: error against the truth;
+  and the needle's depth from its diameter (``needle_depth_mm``, ``needle_depth_std_mm``)
+  against the true one.
 """
 
 from __future__ import annotations
@@ -345,6 +347,8 @@ def bench_camera_models(scale: int, frames: int) -> list[dict]:
                 "deviation_error_deg": round(r["deviation_deg"] - truth["deviation_deg"], 4),
             }
         row["camera"]["needle_depth_mm"] = round(runs["camera"]["needle_depth_mm"], 2)
+        row["camera"]["needle_depth_std_mm"] = round(runs["camera"]["needle_depth_std_mm"], 2)
+        row["true_needle_depth_mm"] = depth
         row["rcm_to_tip_std_mm"] = round(runs["camera"]["rcm_to_tip_std_mm"], 4)
         row["deviation_std_deg"] = round(runs["camera"]["deviation_std_deg"], 4)
         rows.append(row)

@@ -233,9 +233,7 @@ def _edge_centers(
 SHARP_BLUR_PX = 0.7
 
 
-def _gradient_peaks(
-    grad: np.ndarray, guess: np.ndarray, blur: float
-) -> np.ndarray:
+def _gradient_peaks(grad: np.ndarray, guess: np.ndarray, blur: float) -> np.ndarray:
     """Per column, the sub-pixel row of the largest ``grad`` (samples at rows ``i + 0.5``)
     within 3 rows of ``guess``: the vertex of a parabola through the peak and its neighbours
     or, for edges sharper than :data:`SHARP_BLUR_PX`, the centroid of the positive gradient

@@ -65,3 +65,48 @@ def test_warning_rules() -> None:
     no_distance = NeedleDepth(0.70, 0.642, 0.70 / 0.642, None)
     assert not no_distance.significant()  # 9 %: only a gross mismatch without a distance
     assert NeedleDepth(0.80, 0.642, 0.80 / 0.642, None).warnings(15.0)
+
+
+def _strip(
+    width: float, sigma: float, edge_level: float, shading: float, half: int = 40
+) -> np.ndarray:
+    """A strip across a needle (rows) and along it (400 columns, its centre drifting by one
+    row as on a tilted needle): transmission ``edge_level + shading * sqrt(1 - x^2)`` inside
+    (x: -1..1 across), Gaussian blur ``sigma`` px, integrated over each pixel."""
+    step = 0.05
+    fine = np.arange(-0.5, 2 * half + 0.5, step) + 0.5 * step  # sub-samples of the rows
+    reach = int(6 * sigma / step)
+    kern = np.exp(-0.5 * (np.arange(-reach, reach + 1) * step / sigma) ** 2)
+    kern /= kern.sum()
+    cols = []
+    for centre in half + 0.3 + np.linspace(0.0, 1.0, 400):
+        x = (fine - centre) / (0.5 * width)
+        inside = np.abs(x) < 1
+        t = edge_level + shading * np.sqrt(np.clip(1 - x * x, 0, 1))
+        f = 1.0 + np.convolve(np.where(inside, t - 1.0, 0.0), kern, mode="same")
+        cols.append(f.reshape(2 * half + 1, -1).mean(axis=1))
+    return (200.0 * np.array(cols).T).astype(np.float32)
+
+
+def _widths(strip: np.ndarray) -> tuple[float, float]:
+    """(half-level width, steepest-point width) of a strip across the needle, px."""
+    from rcmcal.vision.observe import _edge_centers, silhouette_width
+
+    c, w, ok, blur = _edge_centers(strip, 40, 10.0)
+    return float(np.median(w[ok])), silhouette_width(strip, 40 + c - 0.5 * w, w, ok, blur)
+
+
+@pytest.mark.parametrize("sigma", [0.5, 1.2, 3.0])
+@pytest.mark.parametrize("edge_level", [0.07, 1.6])  # a dark needle and a bright one
+def test_silhouette_width_of_a_blurred_silhouette(sigma: float, edge_level: float) -> None:
+    _, steepest = _widths(_strip(20.3, sigma, edge_level, 0.0))
+    assert abs(steepest - 20.3) < 0.05
+
+
+@pytest.mark.parametrize("sigma", [1.2, 3.0])  # sharper, both read within 0.1 px
+def test_silhouette_width_of_shaded_metal(sigma: float) -> None:
+    # shaded like the renderer's default needle (brighter inwards): the half-level edges move
+    # out with the core level, the steepest points much less
+    half_level, steepest = _widths(_strip(20.3, sigma, 0.066, 0.054))
+    assert abs(steepest - 20.3) < 0.12
+    assert abs(steepest - 20.3) < 0.6 * abs(half_level - 20.3)

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from rcmcal.vision.camera_model import CameraModel
     from rcmcal.vision.observe import FrameObservation
     from rcmcal.vision.plane_map import PlaneMap
 
@@ -51,7 +52,7 @@ class NeedleDepth:
 
     measured_diameter_mm: float | None
     diameter_mm: float
-    scale: float | None  # measured / nominal diameter
+    scale: float | None  # lengths read this many times too long (pixel size: measured / nominal)
     depth_mm: float | None  # off the plane towards the camera
     depth_std_mm: float | None = None
 
@@ -90,39 +91,77 @@ class NeedleDepth:
         ]
 
 
-def _frame_diameters_mm(
-    observations: Sequence[FrameObservation], plane_map: PlaneMap
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per usable frame: the apparent diameter (mm in the plane) and mm per px there."""
-    widths, scales = [], []
-    for o in observations:
-        if o.tip_px is None or not np.isfinite(o.diameter_px):
-            continue
-        mid = 0.5 * (np.asarray(o.shoulder_px) + np.asarray(o.tip_px))
-        mm_px = plane_map.mm_per_px(mid)
-        widths.append(o.diameter_px * mm_px)
-        scales.append(mm_px)
-    return np.asarray(widths, float), np.asarray(scales, float)
+def _ray(K_inv: np.ndarray, px: np.ndarray) -> np.ndarray:
+    """Unit ray (camera frame) through the ideal pixel ``px``."""
+    v = K_inv @ np.array([px[0], px[1], 1.0])
+    return v / np.linalg.norm(v)
+
+
+def pinhole_depth(
+    model: CameraModel, mid_px: np.ndarray, dir_px: np.ndarray, width_px: float, radius_mm: float
+) -> tuple[float, float]:
+    """(depth off the plane towards the camera, mm; the length scale there) of a cylinder of
+    ``radius_mm`` whose center line passes the ideal pixel ``mid_px`` along ``dir_px``, seen
+    ``width_px`` wide across it.
+
+    Its silhouette spans the angle ``2 asin(r / D)`` at ``D`` from the camera centre, whatever
+    the view's tilt; the ray through ``mid_px`` meets the axis there (the axis is parallel to
+    the plane, so along the center line's back-projection on it), and meets the plane at ``L``:
+    the depth is ``(L - s) |n . ray|`` and lengths read ``L / s`` times too long.
+    """
+    K_inv = np.linalg.inv(model.K)
+    mid = np.asarray(mid_px, float)
+    d = np.asarray(dir_px, float) / np.linalg.norm(dir_px)
+    across = np.array([-d[1], d[0]])
+    a, b = _ray(K_inv, mid - 0.5 * width_px * across), _ray(K_inv, mid + 0.5 * width_px * across)
+    half_angle = math.asin(min(0.5 * float(np.linalg.norm(a - b)), 1.0))
+    dist = radius_mm / math.sin(max(half_angle, 1e-12))  # camera centre to the axis
+    R = _rotation(model.plane_rvec)
+    normal, point = R[:, 2], 1e3 * np.asarray(model.plane_tvec, float)
+    ray, ahead = _ray(K_inv, mid), _ray(K_inv, mid + 10.0 * d)
+    on_plane = (normal @ point) / (normal @ ray)
+    axis = ahead * (normal @ point) / (normal @ ahead) - on_plane * ray
+    axis /= np.linalg.norm(axis)
+    along = dist / math.sqrt(max(1.0 - float(ray @ axis) ** 2, 1e-12))
+    return float((on_plane - along) * abs(normal @ ray)), float(on_plane / along)
+
+
+def _rotation(rvec: np.ndarray) -> np.ndarray:
+    """The rotation matrix of a Rodrigues vector."""
+    import cv2
+
+    return cv2.Rodrigues(np.asarray(rvec, float).reshape(3, 1))[0]
 
 
 def needle_depth(
     observations: Sequence[FrameObservation], plane_map: PlaneMap, diameter_mm: float
 ) -> NeedleDepth:
     """The depth estimate from the used frames' diameters (``plane_map``: pixels -> plane mm)
-    and the gauge's ``diameter_mm``."""
-    widths, mm_px = _frame_diameters_mm(observations, plane_map)
-    if not widths.size or not (diameter_mm > 0):
+    and the gauge's ``diameter_mm``: through the pinhole of a camera model, else (pixel size
+    only) just the apparent diameter against the gauge."""
+    frames = [o for o in observations if o.tip_px is not None and np.isfinite(o.diameter_px)]
+    if not frames or not (diameter_mm > 0):
         return NeedleDepth(None, diameter_mm, None, None)
-    measured = float(np.median(widths))
-    scale = measured / diameter_mm
-    z_mm = plane_map.working_distance_mm()
-    if z_mm is None:
-        return NeedleDepth(measured, diameter_mm, scale, None)
-    depth = float(z_mm * (1.0 - 1.0 / scale))
-    # the median's standard error over frames, and the bias bound, in diameter (mm)
-    spread = float(np.std(widths, ddof=1)) if widths.size > 1 else 0.0
-    sem = 1.2533 * spread / math.sqrt(widths.size)
-    bias = DIAMETER_BIAS_PX * float(np.median(mm_px))
-    # d depth / d measured = Z * nominal / measured^2
-    std = z_mm * diameter_mm / measured**2 * math.hypot(sem, bias)
-    return NeedleDepth(measured, diameter_mm, scale, depth, float(std))
+    mids = [0.5 * (np.asarray(o.shoulder_px) + np.asarray(o.tip_px)) for o in frames]
+    mm_px = np.array([plane_map.mm_per_px(m) for m in mids])
+    measured = float(np.median(np.array([o.diameter_px for o in frames]) * mm_px))
+    model = getattr(plane_map, "model", None)
+    if model is None or plane_map.working_distance_mm() is None:
+        return NeedleDepth(measured, diameter_mm, measured / diameter_mm, None)
+    per_frame = np.array(
+        [
+            [
+                pinhole_depth(model, m, o.direction_px, o.diameter_px + bias, 0.5 * diameter_mm)
+                for m, o in zip(mids, frames)
+            ]
+            for bias in (0.0, DIAMETER_BIAS_PX)
+        ]
+    )  # (bias, frame, (depth, scale))
+    depths, scales = per_frame[0, :, 0], per_frame[0, :, 1]
+    depth = float(np.median(depths))
+    spread = float(np.std(depths, ddof=1)) if depths.size > 1 else 0.0
+    sem = 1.2533 * spread / math.sqrt(depths.size)  # the median's standard error
+    bias = float(np.median(np.abs(per_frame[1, :, 0] - depths)))
+    return NeedleDepth(
+        measured, diameter_mm, float(np.median(scales)), depth, math.hypot(sem, bias)
+    )

@@ -104,24 +104,29 @@ def pinhole_depth(
     ``radius_mm`` whose center line passes the ideal pixel ``mid_px`` along ``dir_px``, seen
     ``width_px`` wide across it.
 
-    Its silhouette spans the angle ``2 asin(r / D)`` at ``D`` from the camera centre, whatever
-    the view's tilt; the ray through ``mid_px`` meets the axis there (the axis is parallel to
-    the plane, so along the center line's back-projection on it), and meets the plane at ``L``:
-    the depth is ``(L - s) |n . ray|`` and lengths read ``L / s`` times too long.
+    Its silhouette's edges are the image lines of the two planes through the camera centre
+    tangent to it (both hold the axis' direction), which meet at the angle ``2 asin(r / D)``,
+    ``D`` from the centre to the axis, whatever the view's tilt. The ray through ``mid_px``
+    meets the axis at ``s`` (the axis is parallel to the plane, so along the center line's
+    back-projection on it), and the plane at ``L``: the depth is ``(L - s) |n . ray|`` and
+    lengths read ``L / s`` times too long.
     """
     K_inv = np.linalg.inv(model.K)
     mid = np.asarray(mid_px, float)
     d = np.asarray(dir_px, float) / np.linalg.norm(dir_px)
-    across = np.array([-d[1], d[0]])
-    a, b = _ray(K_inv, mid - 0.5 * width_px * across), _ray(K_inv, mid + 0.5 * width_px * across)
-    half_angle = math.asin(min(0.5 * float(np.linalg.norm(a - b)), 1.0))
-    dist = radius_mm / math.sin(max(half_angle, 1e-12))  # camera centre to the axis
     R = _rotation(model.plane_rvec)
     normal, point = R[:, 2], 1e3 * np.asarray(model.plane_tvec, float)
     ray, ahead = _ray(K_inv, mid), _ray(K_inv, mid + 10.0 * d)
     on_plane = (normal @ point) / (normal @ ray)
     axis = ahead * (normal @ point) / (normal @ ahead) - on_plane * ray
     axis /= np.linalg.norm(axis)
+    across = np.array([-d[1], d[0]])
+    tangents = []
+    for side in (-0.5, 0.5):  # the plane through each edge and the axis' direction
+        n = np.cross(_ray(K_inv, mid + side * width_px * across), axis)
+        tangents.append(n / np.linalg.norm(n))
+    full = math.asin(min(float(np.linalg.norm(np.cross(*tangents))), 1.0))
+    dist = radius_mm / math.sin(max(0.5 * full, 1e-12))  # camera centre to the axis
     along = dist / math.sqrt(max(1.0 - float(ray @ axis) ** 2, 1e-12))
     return float((on_plane - along) * abs(normal @ ray)), float(on_plane / along)
 

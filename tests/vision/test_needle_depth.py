@@ -21,15 +21,20 @@ BOARD = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
 
 
 @pytest.fixture(scope="module")
-def rig() -> tuple:
+def maneuver() -> tuple:
     m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.8e-3, frames=6)
-    mid = np.mean(m.shoulders + 0.5 * m.needle_length * m.directions, axis=0)
-    return m, plane_camera(BOARD, PX, W, H, Z, tuple(mid))
+    return m, tuple(np.mean(m.shoulders + 0.5 * m.needle_length * m.directions, axis=0))
 
 
-@pytest.mark.parametrize("depth_mm", [2.0, 0.0, -2.0])
-def test_depth_from_diameter_at_full_resolution(rig: tuple, depth_mm: float) -> None:
-    m, cam = rig
+@pytest.mark.parametrize(
+    ("depth_mm", "tilt_deg"),
+    [(2.0, (0.0, 0.0)), (0.0, (0.0, 0.0)), (-2.0, (0.0, 0.0)), (-2.0, (10.0, 5.0))],
+)
+def test_depth_from_diameter_at_full_resolution(
+    maneuver: tuple, depth_mm: float, tilt_deg: tuple[float, float]
+) -> None:
+    m, mid = maneuver
+    cam = plane_camera(BOARD, PX, W, H, Z, mid, tilt_deg)
     # the needle's plane: the board plane shifted along its normal (towards the camera: +)
     needle_plane = Plane(np.array([0.0, 0.0, depth_mm * 1e-3]), BOARD.e1, BOARD.e2)
     renderer = NeedleRenderer(cam, needle_plane, LOOKS["default"], seed=3, solids=True)

@@ -4,13 +4,15 @@ A needle that lies ``dz`` off the plane the camera was calibrated on (towards th
 positive) looks larger by ``Z / (Z - dz)`` at working distance ``Z``, and so does every length
 measured on it: 0.67 % per millimetre at 150 mm. Its apparent diameter against the known gauge
 (23G: 0.642 mm) shows it. The diameter is read between the silhouette's steepest points
-(:func:`rcmcal.vision.observe.silhouette_width`), which blur does not move; only the needle's
-shading near its edges does. On the renderer's looks (pinhole at 150 mm, +-2 mm and in the
-plane) it reads 0.03-0.16 px wide on 40 px needles (0.1-0.6 mm of depth) and 0.04-0.18 px on
-13-20 px ones: :data:`DIAMETER_BIAS_PX` bounds it. That is too much to correct the scale
-with (0.02 mm on the RCM distance needs the depth to about 0.1 mm), so the depth is reported
-(``needle_depth_mm`` with ``needle_depth_std_mm``: the spread over frames and the bias bound)
-and warned about when it matters; the correction comes from a second camera.
+(:func:`rcmcal.vision.observe.silhouette_width`), which blur does not move; through a camera
+model the needle is a cylinder seen through the pinhole (:func:`pinhole_depth`: its angular
+width gives its distance, for any tilt of the view). What biases it is the needle's shading
+near its edges: on the renderer's looks at the paper's resolution (pinhole at 150 mm, +-2 mm
+and in the plane) it reads 0.03-0.16 px wide on 40 px needles (0.1-0.6 mm of depth), and
+0.04-0.18 px on 13-20 px ones; :data:`DIAMETER_BIAS_PX` bounds it. That is too much to correct
+the scale with (0.02 mm on the RCM distance needs the depth to about 0.1 mm), so the depth is
+reported (``needle_depth_mm`` with ``needle_depth_std_mm``: the spread over frames and the
+bias bound) and warned about when it matters; the correction comes from a second camera.
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ rejected with a reason; nothing is guessed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -239,21 +239,24 @@ def _gradient_peaks(grad: np.ndarray, guess: np.ndarray, blur: float) -> np.ndar
     or, for edges sharper than :data:`SHARP_BLUR_PX`, the centroid of the positive gradient
     within ``1.5 * blur + 1`` rows of the peak."""
     rows, cols = grad.shape
-    idx = np.arange(cols)
     reach = int(np.ceil(1.5 * blur + 1)) if blur < SHARP_BLUR_PX else 1
     lo, hi = reach + 3, rows - reach - 4
     if hi < lo:
         return np.full(cols, np.nan)
     i0 = np.clip(np.round(guess - 0.5).astype(int), lo, hi)
-    near = np.stack([grad[i0 + k, idx] for k in range(-3, 4)])
-    peak = i0 + np.argmax(near, axis=0) - 3
+    window = np.abs(np.arange(rows)[:, None] - i0[None, :]) <= 3
+    peak = np.argmax(np.where(window, grad, -np.inf), axis=0)
+
+    def at(k: int) -> np.ndarray:
+        return np.take_along_axis(grad, (peak + k)[None, :], axis=0)[0]
+
     if reach == 1:
-        y0, y1, y2 = (grad[peak + k, idx] for k in (-1, 0, 1))
+        y0, y1, y2 = at(-1), at(0), at(1)
         den = y0 - 2.0 * y1 + y2
         off = 0.5 * (y0 - y2) / np.where(den < 0, den, -1.0)
         return np.where(den < 0, peak + 0.5 + off, np.nan)
     ks = np.arange(-reach, reach + 1)
-    vals = np.maximum(np.stack([grad[peak + k, idx] for k in ks]), 0.0)
+    vals = np.maximum(np.stack([at(int(k)) for k in ks]), 0.0)
     total = vals.sum(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         return peak + 0.5 + (ks[:, None] * vals).sum(axis=0) / total
@@ -271,26 +274,42 @@ def silhouette_width(
     whatever its levels, so the steepest point of each edge (the columns smoothed along the
     needle first, against noise) reads the silhouette; what biases it is only the needle's
     shading gradient within a blur width of its edge (``DIAMETER_BIAS_PX`` in
-    :mod:`rcmcal.vision.needle_depth`). ``top``, ``width``: the half-level edges (strip rows), ``blur``:
-    their Gaussian sigma (px).
+    :mod:`rcmcal.vision.needle_depth`). ``top``, ``width``: the half-level edges (strip rows),
+    ``blur``: their Gaussian sigma (px).
     """
-    import cv2
-
-    rows = gray.shape[0]
     if valid.sum() < 5:
         return float("nan")
-    smooth = cv2.blur(gray.astype(np.float32), (15, 1), borderType=cv2.BORDER_REPLICATE)
-    grad = np.diff(smooth, axis=0)
-    half = rows // 2
+    rows = gray.shape[0]
     nb = max(3, rows // 12)
-    outside = 0.5 * (median_1d(smooth[:nb].ravel()) + median_1d(smooth[-nb:].ravel()))
-    dark = median_1d(smooth[half]) < outside
+    dark = float(gray[rows // 2].mean()) < 0.5 * float(gray[:nb].mean() + gray[-nb:].mean())
     # the top edge falls into a dark needle, the bottom one rises out of it
-    e_top = _gradient_peaks(-grad if dark else grad, top, blur)
-    e_bot = _gradient_peaks(grad if dark else -grad, top + width, blur)
+    e_top = _edge_band_peaks(gray, top, valid, blur, -1.0 if dark else 1.0)
+    e_bot = _edge_band_peaks(gray, top + width, valid, blur, 1.0 if dark else -1.0)
     w = (e_bot - e_top)[valid]
     w = w[np.isfinite(w)]
     return median_1d(w) if w.size >= 5 else float("nan")
+
+
+def _edge_band_peaks(
+    gray: np.ndarray, guess: np.ndarray, valid: np.ndarray, blur: float, sign: float
+) -> np.ndarray:
+    """:func:`_gradient_peaks` of ``sign`` times the row gradient, computed only in the band of
+    rows around one edge (``guess``: its rows per column), columns smoothed along the needle
+    (15 columns) against noise."""
+    import cv2
+
+    reach = int(np.ceil(1.5 * blur + 1)) + 5
+    lo = max(int(np.floor(guess[valid].min())) - reach, 0)
+    hi = min(int(np.ceil(guess[valid].max())) + reach + 1, gray.shape[0])
+    band = cv2.blur(
+        np.ascontiguousarray(gray[lo:hi], dtype=np.float32),
+        (15, 1),
+        borderType=cv2.BORDER_REPLICATE,
+    )
+    grad = np.diff(band, axis=0)
+    grad *= np.float32(sign)
+    guess = np.clip(np.nan_to_num(guess - lo), 0, hi - lo - 1)
+    return lo + _gradient_peaks(grad, guess, blur)
 
 
 class _Rejected(Exception):
@@ -409,13 +428,13 @@ def _center_line(img: np.ndarray, co: _Coarse, r0: float) -> _Line:
         off = np.abs((raw[[0, -1]] - cen) @ np.array([-e_line[1], e_line[0]]))
         drift = float(np.max(np.abs((raw[[0, -1]] - cen) @ np.array([-dirn[1], dirn[0]]) - off)))
         moved = float(np.abs((cen - p_line) @ e_s))
-        diameter = silhouette_width(gray, half + center - 0.5 * width, width, valid, blur)
-        line = _Line(raw, cen, dirn, width[valid], blur, diameter, rms)
+        line = _Line(raw, cen, dirn, width[valid], blur, float("nan"), rms)
+        edges = (gray, half + center - 0.5 * width, width, valid, blur)
         p_line, e_line = cen, dirn
         if drift < 1.0 and moved < 1.0:
             break
     assert line is not None
-    return line
+    return replace(line, diameter=silhouette_width(*edges))  # of the final strip only
 
 
 def _tip_point(img: np.ndarray, line: _Line, co: _Coarse, r0: float) -> np.ndarray:

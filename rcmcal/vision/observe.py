@@ -235,7 +235,7 @@ SHARP_BLUR_PX = 0.7
 
 def _gradient_peaks(grad: np.ndarray, guess: np.ndarray, blur: float) -> np.ndarray:
     """Per column, the sub-pixel row of the largest ``grad`` (samples at rows ``i + 0.5``)
-    within 3 rows of ``guess``: the vertex of a parabola through the peak and its neighbours
+    within 3 rows of the span of ``guess``: the vertex of a parabola through the peak and its neighbours
     or, for edges sharper than :data:`SHARP_BLUR_PX`, the centroid of the positive gradient
     within ``1.5 * blur + 1`` rows of the peak."""
     rows, cols = grad.shape
@@ -243,9 +243,10 @@ def _gradient_peaks(grad: np.ndarray, guess: np.ndarray, blur: float) -> np.ndar
     lo, hi = reach + 3, rows - reach - 4
     if hi < lo:
         return np.full(cols, np.nan)
+    # one window of rows for all columns: the edge moves by less than a row along the strip
     i0 = np.clip(np.round(guess - 0.5).astype(int), lo, hi)
-    window = np.abs(np.arange(rows)[:, None] - i0[None, :]) <= 3
-    peak = np.argmax(np.where(window, grad, -np.inf), axis=0)
+    first, last = max(int(i0.min()) - 3, reach), min(int(i0.max()) + 3, rows - reach - 1)
+    peak = first + np.argmax(grad[first : last + 1], axis=0)
 
     def at(k: int) -> np.ndarray:
         return np.take_along_axis(grad, (peak + k)[None, :], axis=0)[0]

@@ -2,7 +2,7 @@
 workers. Prints one JSON document.
 
     python benchmarks/measurement.py [--frames 48] [--short 12] [--runs 3] [--quality 92]
-        [--study-samples 100 1100] [--no-study]
+        [--study-samples 100 1100] [--study-runs 1] [--no-study | --only-study]
 
 One pivot maneuver (+-6 deg, 4024 x 3036) is rendered once, tinted to colour (the backlight's
 B, G, R = 0.86, 0.96, 1.0) and written as JPEG files (OpenCV, ``--quality``): a folder of
@@ -21,7 +21,9 @@ subprocess), runs alternating:
   machine disturbs less than the wall clock.
 - ``study``: ``rcmcal study eye5dof --samples N --workers W`` under ``taskset -c 0,1`` for
   the two ``--study-samples`` sizes: the marginal rate (calibrations per second between them)
-  at workers 1 and 2, and their ratio.
+  at workers 1 and 2, and their ratio; ``cpu_ms_per_sample_workers_W``: the marginal CPU
+  time (user + system of the command and its reaped worker processes) per sample, which the
+  load disturbs less. ``--only-study`` runs this part alone.
 
 The machine may be shared: the load average (``os.getloadavg``) before and after is reported,
 and so are the spread of the runs (``*_runs_s``).
@@ -128,29 +130,45 @@ def _evaluate(folders: dict[str, Path], counts: dict[str, int], runs: int) -> di
 
 
 def _study(sizes: list[int], runs: int) -> dict:
-    """Marginal calibrations per second between two study sizes, workers 1 and 2."""
+    """Marginal calibrations per second between two study sizes, workers 1 and 2, and the
+    marginal CPU ms per sample (the command and its workers together)."""
+    doc: dict = {}
     rates = {}
     raw: dict[str, list[float]] = {}
     for workers in (1, 2):
-        per_size: dict[int, list[float]] = {n: [] for n in sizes}
+        walls: dict[int, list[float]] = {n: [] for n in sizes}
+        cpus: dict[int, list[float]] = {n: [] for n in sizes}
         for _ in range(runs):
             for n in sizes:
                 with tempfile.TemporaryDirectory() as tmp:
                     cmd = [sys.executable, "-m", "rcmcal", "study", "eye5dof"]
                     cmd += ["--samples", str(n), "-o", str(Path(tmp) / "s")]
                     cmd += ["--workers", str(workers), "--json"]
-                    per_size[n].append(_timed(cmd, "0,1")[0])
+                    wall, cpu = _timed(cmd, "0,1")
+                    walls[n].append(wall)
+                    cpus[n].append(cpu)
         lo, hi = sizes
-        dt = statistics.median(per_size[hi]) - statistics.median(per_size[lo])
+        dt = statistics.median(walls[hi]) - statistics.median(walls[lo])
         rates[workers] = (hi - lo) / dt
-        raw[f"workers_{workers}"] = [round(v, 2) for n in sizes for v in per_size[n]]
+        cpu_s = statistics.median(cpus[hi]) - statistics.median(cpus[lo])
+        doc[f"cpu_ms_per_sample_workers_{workers}"] = round(1e3 * cpu_s / (hi - lo), 2)
+        raw[f"workers_{workers}"] = [round(v, 2) for n in sizes for v in walls[n]]
     return {
         "marginal_per_s_workers_1": round(rates[1], 1),
         "marginal_per_s_workers_2": round(rates[2], 1),
         "speedup_2_over_1": round(rates[2] / rates[1], 3),
+        **doc,
         "sizes": sizes,
         "runs_s": raw,
     }
+
+
+def _only_study(args: argparse.Namespace) -> int:
+    load_before = os.getloadavg()
+    doc = {"study": _study(args.study_samples, args.study_runs)}
+    doc["load_average_before_after"] = [round(load_before[0], 2), round(os.getloadavg()[0], 2)]
+    print(json.dumps(doc, indent=2))
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -161,8 +179,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quality", type=int, default=92)
     ap.add_argument("--study-samples", type=int, nargs=2, default=[100, 1100])
     ap.add_argument("--study-runs", type=int, default=1)
-    ap.add_argument("--no-study", action="store_true")
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument("--no-study", action="store_true")
+    which.add_argument("--only-study", action="store_true")
     args = ap.parse_args(argv)
+    if args.only_study:
+        return _only_study(args)
     from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 
     load_before = os.getloadavg()

@@ -1,9 +1,15 @@
 """Runs study samples on Dask: an embedded ``LocalCluster`` or an existing scheduler.
 
-Samples go out in small chunks (one task each); at most :data:`IN_FLIGHT_PER_WORKER` chunks
-per worker are submitted at a time and each finished chunk's rows go to the caller at once, so
-the client's memory stays flat however many samples the study has, and a killed study loses
-only the chunks in flight. The only module of rcmcal that imports dask.
+Samples go out in chunks (one task each) sized to last about :data:`TASK_S` on a worker,
+from the time the chunks before took there, and never more than a share of what is left
+(guided scheduling: the last chunks are small, so the workers finish together). At most
+:data:`IN_FLIGHT_PER_WORKER` chunks per worker are submitted at a time and each finished
+chunk's rows go to the caller at once, so the client's memory stays flat however many samples
+the study has, and a killed study loses only the chunks in flight (a few seconds of work per
+worker). Dask costs about 10 ms of the client's CPU (scheduler and client, which share the
+cores with the workers) and 3-5 ms of a worker's per task whatever its size, so chunks of a
+fixed handful of fast samples spent 1-2 ms of every ~55 ms sample on Dask. The only module of
+rcmcal that imports dask.
 
 The embedded cluster is ``workers`` single-threaded worker *processes* (one GIL each; Dask's
 nanny starts them with ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS``
@@ -17,7 +23,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
@@ -26,10 +32,16 @@ from rcmcal.errors import RcmcalError
 if TYPE_CHECKING:
     from distributed import Client
 
-#: Chunks submitted per worker before the first one returns.
-IN_FLIGHT_PER_WORKER = 3
-#: Most samples in one task.
-MAX_CHUNK = 8
+#: Chunks submitted per worker before the first one returns: one running, one waiting.
+IN_FLIGHT_PER_WORKER = 2
+#: Most samples in one task (bounds the rows a chunk holds, and what a kill loses).
+MAX_CHUNK = 64
+#: Samples in each worker's first chunks, before any has been timed.
+FIRST_CHUNK = 2
+#: CPU seconds of a worker a chunk aims at (Dask's per-task cost: about 1.5 % of it).
+TASK_S = 1.0
+#: A chunk holds at most the samples left over this many per worker (the tail's balance).
+GUIDE = 3
 #: Seconds to wait for an external scheduler before giving up.
 CONNECT_TIMEOUT_S = 5.0
 #: Dask settings of the client: its message streams keep the last 1,000 messages sent (about
@@ -218,25 +230,76 @@ class Executor:
         seeds: Sequence[int],
         chunk: int | None = None,
     ) -> Iterator[list[dict]]:
-        """Yield ``function(config, chunk_of_seeds)`` results as they finish (any order)."""
+        """Yield ``function(config, chunk_of_seeds)`` results as they finish (any order);
+        ``chunk``: a fixed size, else :class:`ChunkSizer`'s."""
         distributed = _import_distributed()
         workers = self.workers()
-        size = chunk or max(1, min(MAX_CHUNK, math.ceil(len(seeds) / (workers * 4))))
-        chunks: Iterable[list[int]] = (
-            list(seeds[i : i + size]) for i in range(0, len(seeds), size)
-        )
-        chunks = iter(chunks)
+        sizer = ChunkSizer(len(seeds), workers, fixed=chunk)
         [shared] = self.client.scatter([config], broadcast=True, hash=False)
         queue = distributed.as_completed(loop=self.client.loop)
+        position = 0
+
+        def submit() -> None:
+            nonlocal position
+            size = sizer.next_size()
+            part = list(seeds[position : position + size])
+            position += len(part)
+            queue.add(self.client.submit(timed_call, function, shared, part, pure=False))
+
         for _ in range(workers * IN_FLIGHT_PER_WORKER):
-            part = next(chunks, None)
-            if part is None:
+            if position >= len(seeds):
                 break
-            queue.add(self.client.submit(function, shared, part, pure=False))
+            submit()
         for future in queue:
-            rows = future.result()
+            rows, seconds = future.result()
             future.release()
-            part = next(chunks, None)
-            if part is not None:
-                queue.add(self.client.submit(function, shared, part, pure=False))
+            sizer.finished(len(rows), seconds)
+            if position < len(seeds):
+                submit()
             yield rows
+
+
+def timed_call(
+    function: Callable[[Any, list[int]], list[dict]], config: Any, part: list[int]
+) -> tuple[list[dict], float]:
+    """``function(config, part)`` and the CPU seconds it took on the worker's thread (not the
+    wall: the chunk's size should not shrink when other programs load the machine)."""
+    started = time.thread_time()
+    rows = function(config, part)
+    return rows, time.thread_time() - started
+
+
+class ChunkSizer:
+    """Chunk sizes of ``total`` samples on ``workers`` workers: :data:`FIRST_CHUNK` until a
+    chunk has been timed, then the samples one worker runs in :data:`TASK_S` (seconds per
+    sample: a running mean, each chunk weighing half, so a slow first chunk, a worker's
+    imports say, is soon forgotten), at most the samples left over :data:`GUIDE` per worker
+    and :data:`MAX_CHUNK`, at least 1. ``fixed``: always that size."""
+
+    def __init__(self, total: int, workers: int, fixed: int | None = None) -> None:
+        self.left = total
+        self.workers = max(1, workers)
+        self.fixed = fixed
+        self.per_sample_s: float | None = None
+
+    def finished(self, samples: int, seconds: float) -> None:
+        """A chunk of ``samples`` took ``seconds`` (CPU s) on its worker."""
+        if samples <= 0:
+            return
+        latest = max(0.0, seconds) / samples
+        old = self.per_sample_s
+        self.per_sample_s = latest if old is None else 0.5 * (old + latest)
+
+    def next_size(self) -> int:
+        """The size of the next chunk (counted as submitted)."""
+        if self.fixed:
+            size = self.fixed
+        else:
+            size = FIRST_CHUNK
+            if self.per_sample_s is not None:
+                size = int(TASK_S / max(self.per_sample_s, 1e-9))
+            share = math.ceil(self.left / (self.workers * GUIDE))
+            size = max(1, min(size, share, MAX_CHUNK))
+        size = max(1, min(size, self.left)) if self.left else 0
+        self.left -= size
+        return size

@@ -21,9 +21,11 @@ subprocess), runs alternating:
   machine disturbs less than the wall clock.
 - ``study``: ``rcmcal study eye5dof --samples N --workers W`` under ``taskset -c 0,1`` for
   the two ``--study-samples`` sizes: the marginal rate (calibrations per second between them)
-  at workers 1 and 2, and their ratio; ``cpu_ms_per_sample_workers_W``: the marginal CPU
-  time (user + system of the command and its reaped worker processes) per sample, which the
-  load disturbs less. ``--only-study`` runs this part alone.
+  at workers 1 and 2, and their ratio (from the median run of each size, and from the
+  fastest: a run that another program slowed is not the study's);
+  ``cpu_ms_per_sample_workers_W``: the marginal CPU time (user + system of the command and
+  its reaped worker processes) per sample, which the load disturbs less. ``--only-study``
+  runs this part alone.
 
 The machine may be shared: the load average (``os.getloadavg``) before and after is reported,
 and so are the spread of the runs (``*_runs_s``).
@@ -133,7 +135,7 @@ def _study(sizes: list[int], runs: int) -> dict:
     """Marginal calibrations per second between two study sizes, workers 1 and 2, and the
     marginal CPU ms per sample (the command and its workers together)."""
     doc: dict = {}
-    rates = {}
+    rates, best = {}, {}
     raw: dict[str, list[float]] = {}
     for workers in (1, 2):
         walls: dict[int, list[float]] = {n: [] for n in sizes}
@@ -150,6 +152,7 @@ def _study(sizes: list[int], runs: int) -> dict:
         lo, hi = sizes
         dt = statistics.median(walls[hi]) - statistics.median(walls[lo])
         rates[workers] = (hi - lo) / dt
+        best[workers] = (hi - lo) / (min(walls[hi]) - min(walls[lo]))
         cpu_s = statistics.median(cpus[hi]) - statistics.median(cpus[lo])
         doc[f"cpu_ms_per_sample_workers_{workers}"] = round(1e3 * cpu_s / (hi - lo), 2)
         raw[f"workers_{workers}"] = [round(v, 2) for n in sizes for v in walls[n]]
@@ -157,6 +160,7 @@ def _study(sizes: list[int], runs: int) -> dict:
         "marginal_per_s_workers_1": round(rates[1], 1),
         "marginal_per_s_workers_2": round(rates[2], 1),
         "speedup_2_over_1": round(rates[2] / rates[1], 3),
+        "speedup_2_over_1_best_runs": round(best[2] / best[1], 3),
         **doc,
         "sizes": sizes,
         "runs_s": raw,

@@ -18,14 +18,25 @@ from rcmcal.errors import Interrupted, RcmcalError
 TYPE_CHECKING = False  # typing itself is not imported: it is most of this module's start-up
 if TYPE_CHECKING:
     from types import FrameType
-    from typing import NoReturn
+    from typing import Any, NoReturn
 
 #: The signals that end a run like Ctrl-C (outputs are written atomically, so nothing is left).
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+#: The signals received so far: a signal that lands inside C code (an extension module being
+#: imported) can come out as another error, an ImportError, which must still mean exit 130.
+RECEIVED: list[int] = []
+
+
 def _interrupt(signum: int, frame: FrameType | None) -> NoReturn:
+    RECEIVED.append(signum)
     raise Interrupted
+
+
+def _interrupted() -> int:
+    print("rcmcal: interrupted", file=sys.stderr)
+    return 130
 
 
 def _take(signum: int) -> object | None:
@@ -49,13 +60,17 @@ def main(argv: list[str] | None = None) -> int:
             previous = _take(signum)
             if previous is not None:
                 taken[signum] = previous
-        return _main(argv)
+        code = _main(argv)
     except KeyboardInterrupt:
-        print("rcmcal: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted()
+    except BaseException:
+        if RECEIVED:  # the interrupt, turned into another error on its way up
+            return _interrupted()
+        raise
     finally:
         for signum, previous in taken.items():
             signal.signal(signum, previous)  # type: ignore[arg-type]
+    return _interrupted() if RECEIVED else code
 
 
 def _main(argv: list[str] | None) -> int:
@@ -77,15 +92,23 @@ def _main(argv: list[str] | None) -> int:
             return 2
         try:
             code = int(args.func(args) or 0)
-        except RcmcalError as exc:  # one line, even when a name in it holds a newline
-            return chatter.fail(str(exc))
-        except BrokenPipeError:
-            return 0
-        except OSError as exc:  # a file that vanished or cannot be read between checks and use
-            where = f": {exc.filename}" if exc.filename else ""
-            return chatter.fail(f"{exc.strerror or exc}{where}")
+        except (RcmcalError, OSError) as exc:
+            if RECEIVED:  # not the command's failure: the interrupt, turned into an error
+                raise Interrupted from None
+            return _failure(chatter, exc)
         chatter.release()
         return code
+
+
+def _failure(chatter: Any, exc: RcmcalError | OSError) -> int:
+    """The command's refusal as one line (even when a name in it holds a newline), and its
+    exit code; a closed pipe is a normal end."""
+    if isinstance(exc, RcmcalError):
+        return chatter.fail(str(exc))
+    if isinstance(exc, BrokenPipeError):
+        return 0
+    where = f": {exc.filename}" if exc.filename else ""  # a file gone between checks and use
+    return chatter.fail(f"{exc.strerror or exc}{where}")
 
 
 if __name__ == "__main__":

@@ -583,3 +583,26 @@ def test_fuzz_flow_case_counts():
     }
     assert all(counts.values()) and sum(counts.values()) >= 70, counts
     print(json.dumps(counts, indent=1))
+
+
+def test_a_signal_that_comes_out_as_another_error_is_still_exit_130(monkeypatch, capsys):
+    """A signal inside C code (numpy's extension modules importing) surfaces as an
+    ImportError; once a signal was received, any error means the interrupt."""
+    from rcmcal.cli import main as program
+
+    def interrupted_import(argv):  # noqa: ANN001, ANN202
+        program.RECEIVED.append(signal.SIGINT)
+        raise ImportError('PyCapsule_Import could not import module "datetime"')
+
+    monkeypatch.setattr(program, "RECEIVED", [])
+    monkeypatch.setattr(program, "_main", interrupted_import)
+    assert program.main([]) == 130
+    assert capsys.readouterr().err.strip().splitlines() == ["rcmcal: interrupted"]
+    monkeypatch.setattr(program, "RECEIVED", [])
+
+    def broken(argv):  # noqa: ANN001, ANN202
+        raise ImportError("a real one")
+
+    monkeypatch.setattr(program, "_main", broken)
+    with pytest.raises(ImportError, match="a real one"):
+        program.main([])

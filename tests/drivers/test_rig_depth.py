@@ -57,8 +57,6 @@ def test_both_cameras_measure_a_needle_off_the_board_at_full_resolution(eye5dof,
     correction = reading.details["depth_correction"]
     assert correction["depth_mm"] == pytest.approx(depth_mm, abs=0.05)
     assert correction["from_camera"] == eye5dof.plane_specs[1].name
-    uncorrected, _ = _error_mm(eye5dof, _rig(eye5dof, depth_mm, False, FULL))
-    assert abs(uncorrected) > 0.15  # what the board's 2 mm cost without the other camera
 
 
 def test_the_other_camera_corrects_a_misplaced_board(eye5dof):
@@ -67,7 +65,7 @@ def test_the_other_camera_corrects_a_misplaced_board(eye5dof):
     assert abs(error) <= 0.03
     off, plain = _error_mm(eye5dof, _rig(eye5dof, 2.0, True, QUARTER, depth_from_side=False))
     assert "depth_correction" not in plain.details
-    assert abs(off) > 0.15
+    assert abs(off) > 0.15  # what the board's 2 mm cost without the other camera
 
 
 def test_without_a_shared_rig_frame_no_camera_measures_the_depth(eye5dof):

@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-SMALL = ["--width", "2000", "--height", "1500", "--pixel-size-mm", "0.032"]
-SMALL_CAMERA = "{driver: sim, options: {width: 2000, height: 1500, pixel_size_mm: 0.032}}"
+SMALL = ["--width", "1006", "--height", "759", "--pixel-size-mm", "0.064"]
+SMALL_CAMERA = "{driver: sim, options: {width: 1006, height: 759, pixel_size_mm: 0.064}}"
 
 
 @pytest.mark.slow
@@ -123,7 +123,7 @@ def test_the_arguments_become_one_plan(tmp_path):
     source = plan.source
     assert callable(source.segmenter.segment) and source.track is False
     assert source.robot_label == "sim" and set(source.plane_cameras) == {"xz", "xy"}
-    assert source.plane_cameras["xz"].pixel_size_mm == 0.032
+    assert source.plane_cameras["xz"].pixel_size_mm == 0.064
     assert plan.joint_limits is None and source.truth() is not None  # the hidden sim robot
 
 

@@ -10,7 +10,7 @@ import pytest
 from rcmcal.cli.commands.rehearsal import Rehearsal, rehearsal_of
 from rcmcal.robot.description import parse_xml
 
-SMALL = ["--width", "2000", "--height", "1500", "--pixel-size-mm", "0.032"]
+SMALL = ["--width", "1006", "--height", "759", "--pixel-size-mm", "0.064"]
 
 
 @pytest.mark.parametrize(

@@ -71,21 +71,141 @@ def check_outputs(outputs: Iterable[str | os.PathLike | None], inputs: Iterable[
 
     Raises:
         OutputError: two outputs are the same file, an output is one of the inputs, or an
-            output is an existing directory.
+            output is something no file can replace (:func:`output_target`: a directory, a
+            FIFO, a socket, a block device).
     """
     seen: dict[Path, str] = {}
     read = {_identity(p): str(p) for p in inputs if isinstance(p, str | os.PathLike) and p}
     for out in outputs:
         if out is None or out == "":
             continue
+        target = output_target(out)
         key = _identity(out)
-        if Path(out).is_dir():
-            raise OutputError(f"output {out} is an existing directory; give a file name")
-        if key in seen:
-            raise OutputError(f"two outputs name the same file: {seen[key]} and {out}")
-        if key in read:
-            raise OutputError(f"output {out} is also an input ({read[key]}); give another name")
-        seen[key] = str(out)
+        if target.in_place:
+            continue  # /dev/null twice, or /dev/stdout beside a file, is fine
+        if key in seen or target.path in seen:
+            raise OutputError(
+                f"two outputs name the same file: {seen.get(key, seen.get(target.path))} and {out}"
+            )
+        if key in read or target.path in read:
+            raise OutputError(
+                f"output {out} is also an input ({read.get(key, read.get(target.path))}); give another name"
+            )
+        seen[key] = seen[target.path] = str(out)
+
+
+#: Paths that name this process's own streams: written in place whatever they lead to (a
+#: pipe, a terminal, the file a shell redirected to), so ``-o /dev/stdout`` prints.
+_STREAM_PATH = re.compile(r"^/dev/(stdout|stderr|fd/\d+)$|^/proc/self/fd/\d+$")
+
+
+class OutputTarget:
+    """Where an output path leads and how it is written (see :func:`output_target`).
+
+    Attributes:
+        path: the file that is written: the path itself, or the file a symlink leads to.
+        in_place: True for a character device or one of the process's own streams
+            (``/dev/null``, ``/dev/stdout``): opened and written, never renamed over.
+    """
+
+    def __init__(self, path: Path, in_place: bool) -> None:
+        self.path, self.in_place = path, in_place
+
+
+def output_target(path: str | os.PathLike) -> OutputTarget:
+    """How an output at ``path`` is written, refusing a path no file can replace.
+
+    - absent or a regular file: a new file is staged beside it and renamed onto it (atomic);
+    - a symlink: followed; the file it leads to is replaced (the link stays a link), a
+      dangling link's target is created;
+    - a character device (``/dev/null``, ``/dev/full``, a terminal) or ``/dev/stdout``,
+      ``/dev/stderr``, ``/dev/fd/N``: written in place, never replaced;
+    - a directory, FIFO, socket or block device: refused.
+
+    Raises:
+        OutputError: the path is one of the refused kinds (one line, naming it).
+    """
+    given = os.fspath(path)
+    expanded = os.path.expanduser(given)
+    if _STREAM_PATH.match(os.path.abspath(expanded)):
+        return OutputTarget(Path(expanded), in_place=True)
+    resolved = Path(os.path.realpath(expanded))
+    try:
+        mode = os.stat(resolved).st_mode
+    except FileNotFoundError:
+        return OutputTarget(resolved, in_place=False)
+    except OSError as exc:
+        raise OutputError(f"cannot write {given}: {exc.strerror or exc}") from None
+    if stat.S_ISREG(mode):
+        return OutputTarget(resolved, in_place=False)
+    if stat.S_ISCHR(mode):
+        return OutputTarget(resolved, in_place=True)
+    kind = (
+        "a directory; give a file name"
+        if stat.S_ISDIR(mode)
+        else "a FIFO"
+        if stat.S_ISFIFO(mode)
+        else "a socket"
+        if stat.S_ISSOCK(mode)
+        else "a block device"
+        if stat.S_ISBLK(mode)
+        else "not a regular file"
+    )
+    raise OutputError(f"output {given} is {kind}; it is left as it is and nothing was run")
+
+
+def _write_in_place(staged: Path, target: Path) -> None:
+    """Copy ``staged`` into the device or stream ``target``, which is opened, never created
+    or replaced (appending, so a stream redirected to a file keeps what came before)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    fd = os.open(target, os.O_WRONLY | os.O_APPEND)
+    try:
+        with open(staged, "rb") as source:
+            while chunk := source.read(1 << 20):
+                view = memoryview(chunk)
+                while view:
+                    view = view[os.write(fd, view) :]
+    finally:
+        os.close(fd)
+
+
+def publish_file(staged: str | os.PathLike, path: str | os.PathLike) -> Path:
+    """Move a complete ``staged`` file onto the output ``path`` (:func:`output_target`'s
+    rules: renamed onto a file, copied into a device or stream). ``staged`` is gone after.
+
+    Raises:
+        OutputError: the path is refused, or the write or move fails (naming the path).
+    """
+    target = output_target(path)
+    try:
+        if target.in_place:
+            _write_in_place(Path(staged), target.path)
+        else:
+            os.replace(staged, target.path)
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(staged)
+    return Path(path)
+
+
+def _staging_file(target: OutputTarget, shown: str | os.PathLike) -> Path:
+    """A new empty file to write ``target``'s content into: beside it for a file (so the
+    rename is atomic), in the temporary folder for a device (never a file in ``/dev``)."""
+    name = target.path.name or "output"
+    try:
+        if target.in_place:
+            fd, tmp = tempfile.mkstemp(prefix=f".rcmcal-{name}.", suffix=".part")
+        else:
+            target.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".part", dir=target.path.parent)
+        os.close(fd)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+    except OSError as exc:
+        raise OutputError(f"cannot write {shown}: {exc.strerror or exc}") from None
+    return Path(tmp)
 
 
 def _identity(path: str | os.PathLike) -> Path:
@@ -116,6 +236,8 @@ def staged_folder(
         OutputError: the folder cannot be made or written (read-only, full disk, ...).
     """
     target = Path(target)
+    if os.path.lexists(target) and not target.is_dir():
+        raise OutputError(f"output {target} exists and is not a folder; give a new or empty folder")
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(
@@ -136,30 +258,22 @@ def staged_folder(
 
 def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` then move the result onto ``path``: never a half-written file.
+    A character device or ``/dev/stdout`` is written in place instead (:func:`output_target`).
 
     Raises:
-        OutputError: the file cannot be written (read-only, full disk, a directory, ...).
+        OutputError: the file cannot be written (read-only, full disk, a directory, a FIFO...).
     """
-    target = Path(path)
-    if target.is_dir():
-        raise OutputError(f"cannot write {target}: it is a directory")
+    target = output_target(path)
+    tmp_path = _staging_file(target, path)
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
-    except OSError as exc:
-        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
         write(tmp_path)
-        os.replace(tmp_path, target)
-    except OSError as exc:
-        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
-    finally:
-        if tmp_path.exists():
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
             tmp_path.unlink()
-    return target
+        if isinstance(exc, OSError):
+            raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        raise
+    return publish_file(tmp_path, path)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
@@ -202,18 +316,9 @@ class OutputTransaction:
         self._staged: list[tuple[Path, Path]] = []  # (staged file, target)
 
     def stage(self, path: str | os.PathLike) -> Path:
-        target = Path(path)
-        if target.is_dir():
-            raise OutputError(f"cannot write {target}: it is a directory")
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
-            os.close(fd)
-            os.chmod(tmp, 0o666 & ~_umask())
-        except OSError as exc:
-            raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
-        self._staged.append((Path(tmp), target))
-        return Path(tmp)
+        staged = _staging_file(output_target(path), path)
+        self._staged.append((staged, Path(path)))
+        return staged
 
     def write_text(self, path: str | os.PathLike, text: str) -> Path:
         staged = self.stage(path)
@@ -236,10 +341,17 @@ class OutputTransaction:
                     staged.unlink()
 
     def _publish(self) -> None:
-        """Move every staged file onto its target; on a failure undo the moves made."""
+        """Write the devices and streams, then move every staged file onto its target; on a
+        failed move undo the moves made (a device's output cannot be taken back, so devices
+        go first: a failure there leaves every file as it was)."""
+        devices = [(s, t) for s, t in self._staged if output_target(t).in_place]
+        files = [(s, output_target(t).path, t) for s, t in self._staged if (s, t) not in devices]
+        for staged, target in devices:
+            publish_file(staged, target)
         done: list[tuple[Path, Path | None]] = []  # (target, its earlier version kept aside)
         try:
-            for staged, target in self._staged:
+            for staged, target, shown in files:
+                failed = shown
                 kept = None
                 if target.exists():
                     kept = staged.with_name(staged.name + ".old")
@@ -253,7 +365,7 @@ class OutputTransaction:
                         os.replace(kept, target)
                     elif target.exists():
                         target.unlink()
-            raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+            raise OutputError(f"cannot write {failed}: {exc.strerror or exc}") from None
         for _, kept in done:
             if kept is not None:
                 with contextlib.suppress(OSError):

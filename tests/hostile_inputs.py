@@ -89,7 +89,9 @@ def hostile_files(folder: Path) -> dict[str, Path]:
     with sparse.open("wb") as handle:
         handle.truncate(100 << 20)
     made = {"device /dev/zero": Path("/dev/zero"), "device /dev/urandom": Path("/dev/urandom")}
-    made.update({"fifo": fifo, "directory": folder, "link to /dev/zero": link, "sparse 100 MB": sparse})
+    made.update(
+        {"fifo": fifo, "directory": folder, "link to /dev/zero": link, "sparse 100 MB": sparse}
+    )
     for label, content in BINARY_CONTENTS.items():
         path = folder / f"{label.replace(' ', '-')}.yaml"
         path.write_bytes(content)

@@ -256,7 +256,9 @@ class FrameMeasurement(MeasurementSource):
         try:
             for name in names:
                 camera = cameras[name]
-                evaluator = frame_evaluator(camera, self.needle_length_mm, self.segmenter, self.track)
+                evaluator = frame_evaluator(
+                    camera, self.needle_length_mm, self.segmenter, self.track
+                )
                 camera.start()
                 feeds[name] = FrameFeed(camera.frames(), evaluator)
             self.session.robot.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)

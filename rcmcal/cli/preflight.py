@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.errors import OutputError
-from rcmcal.io import unwritable_reason
+from rcmcal.io import output_target, unwritable_reason
 
 if TYPE_CHECKING:
     from rcmcal.drivers.rig_session import RigMeasurement
@@ -45,7 +45,17 @@ def check_writable(outputs: Iterable[tuple[str, str | os.PathLike | None]]) -> N
         if path is None or str(path) == "":
             continue
         target = Path(os.path.expanduser(os.fspath(path)))
-        reason = unwritable_reason(target if target.is_dir() else target.parent)
+        if target.is_dir():  # a folder output (simulate, record, study): its own files
+            reason = unwritable_reason(target)
+        else:
+            try:
+                leads_to = output_target(target)
+            except OutputError as exc:
+                raise OutputError(f"{flag} {exc}") from None
+            if leads_to.in_place:
+                reason = None if os.access(leads_to.path, os.W_OK) else "not writable"
+            else:
+                reason = unwritable_reason(leads_to.path.parent)
         if reason:
             raise OutputError(f"{flag} {path}: {reason}; nothing was run")
 

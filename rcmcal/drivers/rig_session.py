@@ -310,7 +310,3 @@ class _Held:
                 self.plane, self.number, self.maneuver, frames, complete, self.camera
             )
         self.spool.close()
-
-
-
-

@@ -499,10 +499,15 @@ def _planes(reader: FieldReader, value: Any) -> tuple[PlaneSpec, ...]:
     return tuple(planes)
 
 
-def robot_spec_to_dict(spec: RobotSpec, relative_to: str | os.PathLike | None = None) -> dict:
+def robot_spec_to_dict(
+    spec: RobotSpec,
+    relative_to: str | os.PathLike | None = None,
+    model: RobotModel | None = None,
+) -> dict:
     """The YAML-ready form of ``spec`` (mm, degrees); the URDF path relative to
-    ``relative_to`` (a directory) when given."""
-    model = RobotModel.load(spec.urdf)
+    ``relative_to`` (a directory) when given. ``model``: the URDF's model, when it is not
+    (yet) at ``spec.urdf``."""
+    model = model or RobotModel.load(spec.urdf)
     urdf = Path(spec.urdf)
     if relative_to is not None:
         urdf = Path(os.path.relpath(urdf.resolve(), Path(relative_to).resolve()))
@@ -530,18 +535,25 @@ def robot_spec_to_dict(spec: RobotSpec, relative_to: str | os.PathLike | None = 
 
 
 def dump_robot_spec(
-    spec: RobotSpec, path: str | os.PathLike | None = None, header: str = ""
+    spec: RobotSpec,
+    path: str | os.PathLike | None = None,
+    header: str = "",
+    write: bool = True,
+    model: RobotModel | None = None,
 ) -> str:
     """YAML text of ``spec`` (URDF path relative to ``path``'s folder); written to ``path``
-    when given. ``header`` is prepended as ``#`` comment lines."""
+    when given and ``write``. ``header`` is prepended as ``#`` comment lines. ``model``: the
+    URDF's model, when it is not (yet) at ``spec.urdf``."""
     folder = Path(path).parent if path is not None else None
     body = yaml.safe_dump(
-        robot_spec_to_dict(spec, relative_to=folder), sort_keys=False, default_flow_style=None
+        robot_spec_to_dict(spec, relative_to=folder, model=model),
+        sort_keys=False,
+        default_flow_style=None,
     )
     comments = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
     comments += "# home: degrees for revolute joints, millimetres for prismatic joints\n"
     text = comments + body
-    if path is not None:
+    if path is not None and write:
         from rcmcal.io import atomic_write_text
 
         atomic_write_text(path, text)

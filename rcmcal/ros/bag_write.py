@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from rcmcal.errors import OutputError
+from rcmcal.io import output_target, publish_file
 from rcmcal.ros import require
 
 #: ``format`` names: ROS 2 MCAP and ROS 1 bag.
@@ -39,11 +40,17 @@ class BagWriter:
         self.counts: dict[str, int] = {}
         self._lock = threading.Lock()
         self._connections: dict[str, Any] = {}
+        target = output_target(self.path)
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._staging = Path(
-                tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent)
-            )
+            if target.in_place:  # /dev/null: staged in the temporary folder, never in /dev
+                self._staging = Path(tempfile.mkdtemp(prefix=".rcmcal-bag.", suffix=".part"))
+            else:
+                target.path.parent.mkdir(parents=True, exist_ok=True)
+                self._staging = Path(
+                    tempfile.mkdtemp(
+                        prefix=f".{target.path.name}.", suffix=".part", dir=target.path.parent
+                    )
+                )
         except OSError as exc:
             raise OutputError(f"cannot write {self.path}: {exc.strerror or exc}") from None
         self._writer = self._open()
@@ -85,7 +92,7 @@ class BagWriter:
         try:
             writer.close()
             written = self._staging / ("bag/bag.mcap" if self.format == "mcap" else "bag.bag")
-            os.replace(written, self.path)
+            publish_file(written, self.path)
         except OSError as exc:
             raise OutputError(f"cannot write {self.path}: {exc.strerror or exc}") from None
         finally:

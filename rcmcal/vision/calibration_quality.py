@@ -86,9 +86,7 @@ def weak_warnings(
         advice.append("the board in the frame's corners (none in the " + ", ".join(missing) + ")")
     if not advice:
         advice.append("more views, tilted and spread over the frame")
-    return [
-        " and ".join(weak) + " weakly determined by these views; add " + " and ".join(advice)
-    ]
+    return [" and ".join(weak) + " weakly determined by these views; add " + " and ".join(advice)]
 
 
 def outlier_views(per_view_rms: Sequence[float]) -> list[int]:

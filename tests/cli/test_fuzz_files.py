@@ -133,7 +133,15 @@ READERS: dict[str, Callable[[Path, dict, Path], list[object]]] = {
     "tolerances": lambda p, g, o: _study(g, o / "s", "--tolerances", p),
     "fast model": lambda p, g, o: _study(g, o / "s", "--fast-model", p),
 }  # fmt: skip
-YAML_READERS = ("rig", "joint limits", "robot spec", "protocol", "camera", "tolerances", "fast model")
+YAML_READERS = (
+    "rig",
+    "joint limits",
+    "robot spec",
+    "protocol",
+    "camera",
+    "tolerances",
+    "fast model",
+)
 FILE_KINDS = ("device /dev/zero", "device /dev/urandom", "fifo", "directory", "link to /dev/zero",
               "sparse 100 MB", "binary: random", "binary: nul bytes", "binary: latin-1",
               "binary: png")  # fmt: skip

@@ -379,7 +379,9 @@ def _checkpoint_cases(marker: Path) -> dict[str, object]:
         "text": b"not a torch file\n",
         "truncated-zip": b"PK\x03\x04" + b"\x00" * 20,
         "raw-pickle-exec": (b"cbuiltins\nexec\n(V" + run.encode() + b"\ntR."),
-        "zip-pickle-bad-opcode": _torch_zip_with_pickle(b"\x80\x02(ios\nsystem\nVtouch " + str(marker).encode() + b"\n."),
+        "zip-pickle-bad-opcode": _torch_zip_with_pickle(
+            b"\x80\x02(ios\nsystem\nVtouch " + str(marker).encode() + b"\n."
+        ),
         "zip-pickle-unknown-opcode": _torch_zip_with_pickle(b"\x80\x02\xff."),
         "list": [1, 2, 3],
         "wrong-keys": {"model": [1], "epoch": "one"},

@@ -173,7 +173,12 @@ def test_every_attribute_the_rig_reads_from_a_driver_is_declared_on_its_protocol
     ]
     assert undeclared == []
     assert {a for p, a, _ in read if p is RobotDriver} >= {"execute", "stop", "close"}
-    assert {a for p, a, _ in read if p is CameraDriver} >= {"open", "frames", "stop", "pixel_size_mm"}
+    assert {a for p, a, _ in read if p is CameraDriver} >= {
+        "open",
+        "frames",
+        "stop",
+        "pixel_size_mm",
+    }
 
 
 def _comment_above(lines: list[str], index: int) -> list[str]:

@@ -119,3 +119,16 @@ def test_new_plugin_mounts_straight_from_the_vendors_xacro(cli, tmp_path):
     assert 'TIP_FRAME = "needle_tip"' in module and "NEEDLE_LENGTH_MM = 40" in module
     packaged = tmp_path / "mounted" / "src" / "rcmcal_med7_needle" / "urdf" / "med7_mounted.urdf"
     assert "needle_tip_needle_joint" in packaged.read_text()
+
+
+@pytest.mark.parametrize(
+    "flags", [["--rcm-distance-mm", "1000"], ["--tip-frame", "link_5"], ["--link", "nowhere"]]
+)
+def test_a_mount_that_fails_writes_nothing(cli, tmp_path, flags):
+    """All or nothing (issue 36): the description is resolved from a staged copy first."""
+    vs060 = Path(__file__).parents[2] / "robots" / "urdf" / "vs060.urdf"
+    link = [] if "--link" in flags else ["--link", "link_6"]
+    tip = [] if "--tip-frame" in flags else ["--tip-frame", "tip2"]
+    result = cli("mount", vs060, *link, *tip, *flags, "-o", tmp_path / "out.urdf")
+    assert result.code == 2 and len(result.err_lines) == 1, result.err
+    assert list(tmp_path.iterdir()) == []

@@ -87,7 +87,7 @@ def test_load_yaml_outside_the_package_paths_is_refused(tmp_path, cli):
     secret = tmp_path / "secret.yaml"
     secret.write_text("name: top-secret-joint\n")
     body = (
-        f"<xacro:property name=\"s\" value=\"${{xacro.load_yaml('{secret}')}}\"/>"
+        f'<xacro:property name="s" value="${{xacro.load_yaml(\'{secret}\')}}"/>'
         '<link name="${s.name}"/>'
     )
     err = refused(cli, hostile(tmp_path, body))
@@ -102,7 +102,7 @@ def test_a_file_in_a_package_path_given_is_read(tmp_path, cli):
     data.mkdir()
     (data / "names.yaml").write_text("tip: my_tip\n")
     body = (
-        f"<xacro:property name=\"s\" value=\"${{xacro.load_yaml('{data / 'names.yaml'}')}}\"/>"
+        f'<xacro:property name="s" value="${{xacro.load_yaml(\'{data / "names.yaml"}\')}}"/>'
         '<link name="${s.tip}"/>'
     )
     path = hostile(tmp_path, body)

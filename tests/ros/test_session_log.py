@@ -37,7 +37,15 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int, Path]:
 
     folder = tmp_path_factory.mktemp("session")
     log, out = folder / "session.mcap", folder / "calibrated.urdf"
-    argv = ["calibrate", "eye5dof", "--assembly-seed", "3", *map(str, SMALL), "--max-iterations", "1"]
+    argv = [
+        "calibrate",
+        "eye5dof",
+        "--assembly-seed",
+        "3",
+        *map(str, SMALL),
+        "--max-iterations",
+        "1",
+    ]
     code = main([*argv, "--log", str(log), "-o", str(out), "--json"])
     return log, code, out
 

@@ -52,9 +52,7 @@ def test_grey_need_decodes_luma_only(jpeg_dir):
 
 
 def test_sixteen_bit_grey_keeps_its_depth(tmp_path):
-    img = (np.arange(64 * 48 * 3, dtype=np.uint32).reshape(48, 64, 3) * 7 % 65535).astype(
-        np.uint16
-    )
+    img = (np.arange(64 * 48 * 3, dtype=np.uint32).reshape(48, 64, 3) * 7 % 65535).astype(np.uint16)
     assert cv2.imwrite(str(tmp_path / "a.png"), img)
     grey = read_frame(tmp_path / "a.png", "grey")
     assert grey.dtype == np.uint16 and grey.ndim == 2

@@ -59,9 +59,7 @@ def within(low: float, high: float) -> Callable[[str], float]:
     def convert(text: str) -> float:
         value = _number(text)
         if not low < value <= high:
-            raise argparse.ArgumentTypeError(
-                f"{text!r} must be above {low:g} and at most {high:g}"
-            )
+            raise argparse.ArgumentTypeError(f"{text!r} must be above {low:g} and at most {high:g}")
         return value
 
     convert.__name__ = "number"
@@ -89,3 +87,21 @@ count = integer(1)
 tolerance_mm = within(1e-6, 1e3)
 tolerance_deg = within(1e-6, 180.0)
 seed = integer(0, 2**32 - 1)
+
+
+def plugin_name(text: str) -> str:
+    """A driver's or segmenter's registered name: not empty, no surrounding blanks.
+
+    An empty name is refused rather than read as "none given": ``--tracker-driver ''`` must
+    never fall back to the simulated cameras on a rig that was meant to be measured.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            "an empty name; give a registered name (`rcmcal plugins` lists them)"
+        )
+    if text != text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} has blanks around the name")
+    return text
+
+
+plugin_name.__name__ = "name"

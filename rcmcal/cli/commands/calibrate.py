@@ -14,7 +14,13 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
-from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, tolerance_mm
+from rcmcal.cli.commands.argtypes import (
+    integer,
+    plugin_name,
+    positive,
+    tolerance_deg,
+    tolerance_mm,
+)
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
 from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
@@ -103,7 +109,9 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
 def _loop_arguments(cal: argparse.ArgumentParser) -> None:
     from rcmcal.calibration.update import METHODS
 
-    cal.add_argument("--segmenter", help="segmentation backend (default: the rig's, or opencv)")
+    cal.add_argument(
+        "--segmenter", type=plugin_name, help="segmentation backend (default: the rig's, or opencv)"
+    )
     cal.add_argument(
         "--no-track",
         dest="track",
@@ -323,7 +331,6 @@ def _run(
 
         return run_logged(plan, log, progress)
     return plan.run(progress)
-
 
 
 # -- update ---------------------------------------------------------------------------------

@@ -11,14 +11,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import finite, positive
-from rcmcal.io import atomic_write_text, check_outputs, print_json
+from rcmcal.errors import RcmcalError
+from rcmcal.io import OutputTransaction, check_outputs, output_target, print_json
 
 if TYPE_CHECKING:
+    from rcmcal.robot.model import RobotModel
     from rcmcal.robot.mount import Mount
+    from rcmcal.robot.spec import RobotSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -134,31 +138,23 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
-    from rcmcal.robot.resolve import resolve_robot
+    """Write the mounted description and its robot spec, both or neither: the description is
+    resolved from a staged copy before either output is put in place (a device output such as
+    ``-o /dev/null`` gets no spec beside it unless ``--spec-output`` names one)."""
     from rcmcal.robot.spec import dump_robot_spec
 
-    spec_path = args.spec_output or str(Path(args.output).with_suffix(".yaml"))
+    spec_path = args.spec_output or _default_spec_path(args.output)
     check_outputs([args.output, spec_path], [args.description])
     mount = mount_from_args(args, args.link)
-    atomic_write_text(args.output, mounted_text(args.description, args, mount))
-    rcm = None if args.rcm_distance_mm is None else args.rcm_distance_mm * 1e-3
-    setup = resolve_robot(
-        args.output,
-        {},
-        tip_frame=mount.tip_frame,
-        needle_length_m=mount.needle_length_m,
-        rcm_distance_m=rcm,
-    )
-    spec = replace(
-        setup.spec,
-        name=args.name or setup.spec.name,
-        description=f"{setup.spec.name} with the instrument of `rcmcal mount` on {mount.link}",
-        urdf=str(Path(args.output).resolve()),
-        home=dict(zip(setup.model.joint_names, map(float, setup.home))),
-    )
-    dump_robot_spec(spec, spec_path, header=f"written by `rcmcal mount` for {args.output}")
+    text = mounted_text(args.description, args, mount)
+    spec, model = _mounted_spec(args, mount, text)
+    with OutputTransaction() as outputs:
+        outputs.write_text(args.output, text)
+        if spec_path is not None:
+            header = f"written by `rcmcal mount` for {args.output}"
+            outputs.write_text(
+                spec_path, dump_robot_spec(spec, spec_path, header, write=False, model=model)
+            )
     document = {
         "output_urdf": args.output,
         "robot_spec": spec_path,
@@ -172,7 +168,53 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(
             f"wrote {args.output} (needle {mount.needle_length_m * 1e3:g} mm on {mount.link}, "
-            f"tip frame {mount.tip_frame}) and its robot spec {spec_path}; instrument "
+            f"tip frame {mount.tip_frame}) and its robot spec {spec_path or '(none)'}; instrument "
             f"parameters {', '.join(spec.instrument_parameters)}"
         )
     return 0
+
+
+def _default_spec_path(output: str) -> str | None:
+    """The spec beside the description (``arm.urdf`` -> ``arm.yaml``); none for a device or
+    stream output, whose folder (``/dev``) is no place for it."""
+    if output_target(output).in_place:
+        return None
+    return str(Path(output).with_suffix(".yaml"))
+
+
+def _mounted_spec(
+    args: argparse.Namespace, mount: Mount, text: str
+) -> tuple[RobotSpec, RobotModel]:
+    """The robot spec of the mounted description ``text``, resolved from a staged copy in
+    the output's folder (so relative mesh paths mean what they will mean there)."""
+    from dataclasses import replace
+
+    from rcmcal.robot.resolve import resolve_robot
+
+    target = output_target(args.output)
+    folder = None if target.in_place else target.path.parent
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".rcmcal-mount.", dir=folder) as staging:
+        staged = Path(staging) / (Path(args.output).stem + ".urdf")
+        staged.write_text(text, encoding="utf-8")
+        rcm = None if args.rcm_distance_mm is None else args.rcm_distance_mm * 1e-3
+        try:
+            setup = resolve_robot(
+                str(staged),
+                {},
+                tip_frame=mount.tip_frame,
+                needle_length_m=mount.needle_length_m,
+                rcm_distance_m=rcm,
+            )
+        except RcmcalError as exc:  # name the output, not the staged copy
+            raise type(exc)(str(exc).replace(str(staged), args.output)) from None
+    urdf = str(target.path) if not target.in_place else args.output
+    spec = replace(
+        setup.spec,
+        name=args.name or setup.spec.name,
+        description=f"{setup.spec.name} with the instrument of `rcmcal mount` on {mount.link}",
+        urdf=urdf,
+        home=dict(zip(setup.model.joint_names, map(float, setup.home))),
+    )
+    return spec, setup.model

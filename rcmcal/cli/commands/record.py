@@ -17,7 +17,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and their options) into DIR/frame_0000.png ... with DIR/frames.json (timestamps).",
     )
     parser.add_argument(
-        "--camera-driver", required=True, metavar="NAME", help="e.g. basler, opencv"
+        "--camera-driver",
+        required=True,
+        metavar="NAME",
+        type=argtypes.plugin_name,
+        help="e.g. basler, opencv",
     )
     parser.add_argument(
         "--camera-option",

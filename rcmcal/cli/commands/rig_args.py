@@ -23,7 +23,7 @@ import difflib
 import os
 from dataclasses import replace
 
-from rcmcal.cli.commands.argtypes import integer, positive
+from rcmcal.cli.commands.argtypes import integer, plugin_name, positive
 from rcmcal.cli.commands.seeds import add_seed_arguments
 from rcmcal.drivers.options import split_plane_option
 from rcmcal.drivers.rig import CameraChoice, Rig, RobotChoice, TrackerChoice
@@ -40,6 +40,7 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
         "--robot-driver",
         "--driver",
         metavar="NAME",
+        type=plugin_name,
         help="robot driver (`rcmcal plugins`; default: the rig's, or sim)",
     )
     group.add_argument(
@@ -51,7 +52,9 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
         help="MoveIt-style joint_limits.yaml: acceleration limits (rad/s^2, m/s^2), tighter "
         "velocity limits; maneuvers are slowed to fit, anything beyond them refused",
     )
-    group.add_argument("--camera-driver", metavar="NAME", help="camera driver for every plane")
+    group.add_argument(
+        "--camera-driver", metavar="NAME", type=plugin_name, help="camera driver for every plane"
+    )
     group.add_argument(
         "--camera-option",
         action="append",
@@ -92,7 +95,10 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
 def _add_tracker_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("an optical tracker instead of the cameras")
     group.add_argument(
-        "--tracker-driver", metavar="NAME", help="tracker driver (`rcmcal plugins`: sim, ndi, ...)"
+        "--tracker-driver",
+        metavar="NAME",
+        type=plugin_name,
+        help="tracker driver (`rcmcal plugins`: sim, ndi, ...)",
     )
     group.add_argument(
         "--tracker-option", action="append", default=[], metavar="K=V", help="tracker option"
@@ -107,7 +113,7 @@ def tracker_choice(args: argparse.Namespace, rig: Rig | None) -> TrackerChoice |
     from rcmcal.drivers.options import split_option
 
     base = rig.tracker if rig else None
-    if args.tracker_driver and (base is None or args.tracker_driver != base.driver):
+    if args.tracker_driver is not None and (base is None or args.tracker_driver != base.driver):
         base = TrackerChoice(args.tracker_driver, {}, base.tool_file if base else None)
     if base is None:
         if args.tracker_option or args.tool:
@@ -161,7 +167,7 @@ def rig_choices(
     limits = args.joint_limits or robot.joint_limits
     if args.dry_run:
         robot = RobotChoice(DRY_RUN_ROBOT)
-    elif args.robot_driver and args.robot_driver != robot.driver:
+    elif args.robot_driver is not None and args.robot_driver != robot.driver:
         robot = RobotChoice(args.robot_driver)
     robot = replace(robot, joint_limits=limits)
     robot_options = dict(robot.options)

@@ -66,7 +66,10 @@ def _loop_arguments(parser: argparse.ArgumentParser) -> None:
         "--pixel-size-mm", type=argtypes.positive, default=0.016, help="render: mm/px (0.016)"
     )
     parser.add_argument(
-        "--segmenter", default=DEFAULT_SEGMENTER, help=f"render: segmenter ({DEFAULT_SEGMENTER})"
+        "--segmenter",
+        default=DEFAULT_SEGMENTER,
+        type=argtypes.plugin_name,
+        help=f"render: segmenter ({DEFAULT_SEGMENTER})",
     )
     parser.add_argument("--seed", type=argtypes.seed, default=0, help="first sample's seed (0)")
     where = parser.add_mutually_exclusive_group()
@@ -184,8 +187,6 @@ def _executor(args: argparse.Namespace) -> Executor:
     from rcmcal.study.executor import Executor
 
     return Executor(workers=args.workers, address=args.scheduler)
-
-
 
 
 # -- study ---------------------------------------------------------------------------------

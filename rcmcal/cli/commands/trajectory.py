@@ -120,9 +120,13 @@ def run(args: argparse.Namespace) -> int:
 
         if not args.output:
             raise RcmcalError(f"--format {args.format} writes a bag: give -o FILE")
-        write_trajectory(args.output, args.format, maneuver.joint_names, maneuver.times_s,
-                         maneuver.q, args.topic)
-        print(f"wrote {len(maneuver.q)} samples of plane {spec.name} to {args.output}", file=sys.stderr)
+        write_trajectory(
+            args.output, args.format, maneuver.joint_names, maneuver.times_s, maneuver.q, args.topic
+        )
+        print(
+            f"wrote {len(maneuver.q)} samples of plane {spec.name} to {args.output}",
+            file=sys.stderr,
+        )
         return 0
     text = maneuver_csv(maneuver)
     if args.output:

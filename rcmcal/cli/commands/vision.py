@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from rcmcal.cli.commands.argtypes import count, positive
+from rcmcal.cli.commands.argtypes import count, plugin_name, positive
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
 from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
 from rcmcal.io import check_outputs, print_json
@@ -63,6 +63,7 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
     )
     ev.add_argument(
         "--segmenter",
+        type=plugin_name,
         default=DEFAULT_SEGMENTER,
         help=f"segmentation backend (default {DEFAULT_SEGMENTER})",
     )

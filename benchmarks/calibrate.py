@@ -15,6 +15,8 @@ import platform
 import time
 from collections import defaultdict
 
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
 import rcmcal.calibration.loop as calibration_module
 from rcmcal.analysis.analyzer import PlaneAnalyzer, Tolerance, analyse
 from rcmcal.analysis.protocol import build_protocol
@@ -28,7 +30,6 @@ from rcmcal.sim.world import (
     random_assembly,
 )
 from rcmcal.units import user_scale
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 TIMES: dict[str, float] = defaultdict(float)
 

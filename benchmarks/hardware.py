@@ -39,9 +39,10 @@ def _frames(folder: Path, count: int) -> None:
 
 
 def dry_run(repeat: int) -> dict:
+    from rcmcal_plugins.pybullet_driver import PyBulletRobot
+
     from rcmcal.plugin.manager import default_registry
     from rcmcal.robot.resolve import resolve_robot
-    from rcmcal_builtin.pybullet_driver import PyBulletRobot
 
     out = {}
     for name in ("eye5dof", "vs060"):

@@ -30,11 +30,11 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.vision.evaluate import evaluate_folder
 from rcmcal.vision.frames import read_frame
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 #: What ``--segmenter opencv`` resolves to.
 SEGMENTER = OpenCVSegmenter()

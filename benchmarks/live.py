@@ -21,10 +21,10 @@ import time
 
 import cv2
 import numpy as np
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.vision.live import LiveTracker, segment_and_observe
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 W, H, PX = 4024, 3036, 0.016e-3
 

@@ -48,7 +48,7 @@ def _ms(samples: list[float]) -> dict:
 
 
 def bench_inference(unet: UNetSegmenter, frames: list[np.ndarray]) -> dict:
-    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
     out = {}
     for name, seg in (("unet", unet), ("opencv", OpenCVSegmenter())):

@@ -38,13 +38,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
 from rcmcal.sim.render import LOOKS, write_frames
 from rcmcal.vision.evaluate import evaluate_folder, evaluate_frames
 from rcmcal.vision.frames import list_frames, read_frame
 from rcmcal.vision.observe import observe_frame
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 #: What ``--segmenter opencv`` resolves to.
 SEGMENTER = OpenCVSegmenter()

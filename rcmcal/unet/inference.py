@@ -31,8 +31,8 @@ SHIPPED_WEIGHTS = "unet.pt"
 
 
 def shipped_weights() -> Path:
-    """Path of the weights shipped in the package (``rcmcal_builtin/weights/unet.pt``)."""
-    return Path(str(resources.files("rcmcal_builtin") / "weights" / SHIPPED_WEIGHTS))
+    """Path of the weights shipped in the package (``rcmcal_plugins/weights/unet.pt``)."""
+    return Path(str(resources.files("rcmcal_plugins") / "weights" / SHIPPED_WEIGHTS))
 
 
 def _device(device: str | None) -> str:

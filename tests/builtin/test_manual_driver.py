@@ -10,12 +10,12 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from rcmcal_plugins import manual_driver
+from rcmcal_plugins.manual_driver import ManualRobot, rcmcal_robot_drivers
 
 from rcmcal.drivers.options import DriverOptionError, parse_options
 from rcmcal.errors import RcmcalError
 from rcmcal.units import joint_scale
-from rcmcal_builtin import manual_driver
-from rcmcal_builtin.manual_driver import ManualRobot, rcmcal_robot_drivers
 
 
 @pytest.fixture(scope="module")
@@ -196,8 +196,9 @@ def recorded(maneuver, tmp_path_factory):
 def test_composes_with_the_rig_measurement(
     eye5dof, maneuver, recorded, tmp_path, monkeypatch, wait
 ):
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
     from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
-    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     frames = recorded
     monkeypatch.setattr(sys, "stdin", io.StringIO("\n" if wait == "enter" else ""))
@@ -233,9 +234,10 @@ def test_the_rig_files_of_the_hardware_doc_are_valid(tmp_path):
     import re
     from pathlib import Path
 
+    from rcmcal_plugins import basler_camera
+
     from rcmcal.drivers.rig import load_rig
     from rcmcal.testing import registry_with
-    from rcmcal_builtin import basler_camera
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "hardware.md").read_text()
     rigs = [b for b in re.findall(r"^```yaml\n(.*?)^```", doc, re.M | re.S) if "cameras:" in b]

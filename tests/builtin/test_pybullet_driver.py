@@ -9,8 +9,9 @@ import pytest
 
 pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
 
+from rcmcal_plugins.pybullet_driver import PyBulletRobot  # noqa: E402
+
 from rcmcal.errors import ManeuverError, RcmcalError  # noqa: E402
-from rcmcal_builtin.pybullet_driver import PyBulletRobot  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -14,12 +14,13 @@ import pytest
 pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
 pytest.importorskip("xacro", reason="the xacro extra is not installed")
 
+from rcmcal_plugins.pybullet_driver import PyBulletRobot  # noqa: E402
+from rcmcal_plugins.pybullet_urdf import prepare_urdf, pybullet_reason  # noqa: E402
+
 from rcmcal.errors import ManeuverError, RcmcalError  # noqa: E402
 from rcmcal.robot.description import DescriptionOptions, read_description  # noqa: E402
 from rcmcal.robot.mount import Mount, mount_instrument  # noqa: E402
 from rcmcal.robot.resolve import resolve_robot  # noqa: E402
-from rcmcal_builtin.pybullet_driver import PyBulletRobot  # noqa: E402
-from rcmcal_builtin.pybullet_urdf import prepare_urdf, pybullet_reason  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data" / "xacro"
@@ -102,7 +103,7 @@ def test_a_description_pybullet_refuses_says_why_and_keeps_its_banner_off_stderr
     code = f"""
 import xml.etree.ElementTree as ET
 from rcmcal.robot.resolve import resolve_robot
-from rcmcal_builtin.pybullet_driver import PyBulletRobot
+from rcmcal_plugins.pybullet_driver import PyBulletRobot
 setup = resolve_robot("eye5dof.urdf", {{}}, tip_frame="needle_tip")
 root = ET.fromstring(setup.model.to_xml())
 link = root.find("link[@name='needle_tip']")

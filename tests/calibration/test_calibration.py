@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
 from rcmcal.analysis.protocol import build_protocol
@@ -27,7 +28,6 @@ from rcmcal.errors import ManeuverError
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 FAST_CAMERA = CameraSettings(width=1600, height=1200, pixel_size_mm=0.04)
 PAPER_CORRECTIONS = "d5=2.65,o2=-1.8,l2=-1.42"

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.calibration.measure import FrameMeasurement, GeometricMeasurement
 from rcmcal.sim.world import CameraSettings, SimulatedSession, random_assembly
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 
 @pytest.mark.parametrize("rig_frame", [True, False])

@@ -128,8 +128,9 @@ def test_the_arguments_become_one_plan(tmp_path):
 
 
 def test_a_frame_measurement_takes_its_segmenter_and_tracking():
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
     from rcmcal.calibration import FrameMeasurement
-    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     class Session:
         robot, cameras = object(), object()

@@ -477,8 +477,9 @@ def test_a_plugins_bad_frame_is_never_written(tmp_path, case):
 
 @pytest.mark.parametrize("content", ["", "\n\n", "# {05D8C294-F295-4dfb-9D01-096BD04049F4}\n"])
 def test_an_empty_pylon_feature_file_is_refused(tmp_path, content):
+    from rcmcal_plugins.basler_camera import BaslerCamera
+
     from rcmcal.drivers.frames import CameraDeviceError
-    from rcmcal_builtin.basler_camera import BaslerCamera
 
     pfs = tmp_path / "empty.pfs"
     pfs.write_text(content)

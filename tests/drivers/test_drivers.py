@@ -12,6 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.drivers.options import (
     DriverOption,
@@ -20,7 +21,6 @@ from rcmcal.drivers.options import (
     split_plane_option,
 )
 from rcmcal.vision.evaluate import evaluate_folder
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 PX_MM = 0.04
 NEEDLE_MM = 35.0
@@ -364,10 +364,10 @@ def test_basler_timeout_names_the_serial(maneuver_dir, tmp_path):
 @pytest.mark.slow
 def test_basler_pixel_formats(maneuver_dir, tmp_path):
     """BayerRG8 and RGB8 arrive as BGR through pylon's converter; Mono8 as gray."""
-    from rcmcal_builtin.basler_camera import BaslerCamera
+    from rcmcal_plugins.basler_camera import BaslerCamera
 
     script = (
-        "import sys; from rcmcal_builtin.basler_camera import BaslerCamera\n"
+        "import sys; from rcmcal_plugins.basler_camera import BaslerCamera\n"
         "for fmt in ('Mono8', 'BayerRG8', 'RGB8'):\n"
         "    cam = BaslerCamera(pixel_format=fmt, trigger='software'); cam.open()\n"
         "    cam.start(); f = next(cam.frames()); cam.stop(); cam.close()\n"

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.drivers.frames import BackgroundCapture, Frame
 from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 from tests.plugin_fixtures import make_distribution
 
 SEGMENTER = OpenCVSegmenter()

@@ -26,7 +26,7 @@ PYTHON_BLOCK = re.compile(r"^```python\n(.*?)^```", re.M | re.S)
 
 
 def _imported(node: ast.AST) -> list[str]:
-    """The rcmcal modules (and ``rcmcal_builtin``) an import statement names."""
+    """The rcmcal modules (and ``rcmcal_plugins``) an import statement names."""
     if isinstance(node, ast.Import):
         names = [alias.name for alias in node.names]
     elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
@@ -35,7 +35,7 @@ def _imported(node: ast.AST) -> list[str]:
             names = [f"rcmcal.{alias.name}" for alias in node.names]
     else:
         return []
-    return [n for n in names if n.split(".")[0] in ("rcmcal", "rcmcal_builtin")]
+    return [n for n in names if n.split(".")[0] in ("rcmcal", "rcmcal_plugins")]
 
 
 def _every_import(tree: ast.AST) -> Iterator[tuple[str, int]]:
@@ -82,7 +82,7 @@ def test_an_example_plugin_imports_rcmcal_only_through_the_plugin_api(example):
 
 def test_the_builtin_plugins_register_through_the_plugin_api():
     wrong = []
-    for path in _sources(ROOT / "rcmcal_builtin"):
+    for path in _sources(ROOT / "plugins"):
         tree = ast.parse(path.read_text(), str(path))
         wrong += _offending(_registration_imports(tree), str(path.relative_to(ROOT)))
     assert wrong == [], (

@@ -296,7 +296,7 @@ def test_the_sim_robot_refuses_what_the_limits_forbid(eye5dof, plane, planned, t
 
 def test_the_dry_run_refuses_before_the_physics_starts(eye5dof, plane, planned, theta2_limits):
     pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
-    from rcmcal_builtin.pybullet_driver import PyBulletRobot
+    from rcmcal_plugins.pybullet_driver import PyBulletRobot
 
     robot = PyBulletRobot(eye5dof, joint_limits=theta2_limits)
     with pytest.raises(ManeuverError, match="above its acceleration limit"):
@@ -313,7 +313,7 @@ def test_the_manual_driver_writes_the_slowed_times_and_refuses_the_others(
 ):
     import csv
 
-    from rcmcal_builtin.manual_driver import ManualRobot
+    from rcmcal_plugins.manual_driver import ManualRobot
 
     robot = ManualRobot(
         eye5dof, folder=str(tmp_path / "out"), wait="frames", joint_limits=theta2_limits
@@ -346,11 +346,12 @@ class _DeclaringRobot:
 
 
 def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_path):
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
     from rcmcal.drivers.rig import CameraChoice, RobotChoice
     from rcmcal.plugin import RobotDriverSpec, hookimpl
     from rcmcal.plugin.resolve import build_rig_measurement
     from rcmcal.testing import registry_with
-    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     class Plugin:
         @hookimpl
@@ -359,7 +360,7 @@ def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_pat
                 RobotDriverSpec("declaring", "test", _DeclaringRobot, context=("joint_limits",))
             ]
 
-    from rcmcal_builtin import sim_driver
+    from rcmcal_plugins import sim_driver
 
     registry = registry_with(Plugin(), sim_driver)
     path = limits_file(
@@ -376,11 +377,12 @@ def test_the_rig_combines_the_file_and_what_the_driver_declares(eye5dof, tmp_pat
 
 
 def test_a_driver_declaring_an_unknown_joint_is_one_line(eye5dof):
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
     from rcmcal.drivers.rig import RobotChoice
     from rcmcal.plugin import RobotDriverSpec, hookimpl
     from rcmcal.plugin.resolve import build_rig_measurement
     from rcmcal.testing import registry_with
-    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     class Bad(_DeclaringRobot):
         joint_limits = {"elbow": {"max_acceleration": 1.0}}
@@ -577,7 +579,7 @@ def test_the_short_driver_flag_keeps_the_joint_limits(cli, tmp_path):
 @pytest.mark.slow
 def test_the_dry_run_runs_the_slowed_maneuvers_with_the_rigs_limits(cli, tmp_path, monkeypatch):
     pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
-    from rcmcal_builtin.pybullet_driver import PyBulletRobot
+    from rcmcal_plugins.pybullet_driver import PyBulletRobot
 
     runs = []
     original = PyBulletRobot.execute

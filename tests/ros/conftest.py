@@ -24,7 +24,7 @@ def maneuver_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 #: The builtin ROS drivers' entry points (pyproject.toml), for a checkout installed before them.
-ENTRY_POINTS = {"ros-robot": "rcmcal_builtin.ros_robot", "ros-camera": "rcmcal_builtin.ros_camera"}
+ENTRY_POINTS = {"ros-robot": "rcmcal_plugins.ros_robot", "ros-camera": "rcmcal_plugins.ros_camera"}
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -133,8 +133,9 @@ def _evaluate(cli, source: Path, *extra: str) -> dict:
 
 @pytest.fixture(scope="module")
 def folder_result(maneuver_folder: Path) -> dict:
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
     from rcmcal.vision.evaluate import evaluate_folder
-    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     return evaluate_folder(
         maneuver_folder, PIXEL_SIZE_MM, NEEDLE_LENGTH_MM, segmenter=OpenCVSegmenter()

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from rcmcal_plugins import ndi_tracker, recorded_tracker, sim_tracker
 
 from rcmcal.analysis.analyzer import AnalysisSettings, analyse
 from rcmcal.analysis.protocol import build_protocol
@@ -20,7 +21,6 @@ from rcmcal.testing import registry_with
 from rcmcal.tracking.driver import RecordedTracker
 from rcmcal.tracking.ndi import NdiTracker
 from rcmcal.tracking.poses import TrackingError
-from rcmcal_builtin import ndi_tracker, recorded_tracker, sim_tracker
 from tests.tracking.synthetic import write_matrix_folder, write_plus
 
 PAPER_CORRECTIONS = "d5=2.65,o2=-1.8,l2=-1.42"

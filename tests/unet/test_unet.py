@@ -31,7 +31,7 @@ from rcmcal.unet.data import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
-WEIGHTS = ROOT / "rcmcal_builtin" / "weights" / "unet.pt"
+WEIGHTS = ROOT / "plugins" / "weights" / "unet.pt"
 #: A seed no training run of the shipped weights used (training 0, held-out 1000003).
 TEST_SEED = 424_242
 
@@ -50,7 +50,7 @@ HIDE_TORCH = "import sys\nsys.modules['torch'] = None\n"
 #: the unet plugin in the default registry (added by hand where the entry point is missing)
 UNET_REGISTRY = """
 import rcmcal.plugin.manager as P
-import rcmcal_builtin.unet_segmenter as U
+import rcmcal_plugins.unet_segmenter as U
 registry = P.build_registry()
 if "unet" not in registry.segmenters:
     registry = P.build_registry(plugins=[(U, "unet", "rcmcal", "0")])
@@ -67,7 +67,7 @@ def test_rcmcal_and_other_commands_never_import_torch() -> None:
         """
         import sys
         import rcmcal, rcmcal.cli.main, rcmcal.unet, rcmcal.unet.data
-        import rcmcal_builtin.unet_segmenter
+        import rcmcal_plugins.unet_segmenter
         from rcmcal.cli.parser import build_parser
         build_parser()
         from rcmcal.cli.commands.vision import segmenter_rows
@@ -125,7 +125,7 @@ def test_factory_with_broken_torch_says_how_to_install() -> None:
     r = _run(
         HIDE_TORCH
         + """
-import rcmcal_builtin.unet_segmenter as U
+import rcmcal_plugins.unet_segmenter as U
 from rcmcal.errors import RcmcalError
 try:
     U.make_segmenter()
@@ -389,8 +389,9 @@ def unet():  # noqa: ANN201
 
 
 def test_plugin_registers_and_builds_the_segmenter(unet) -> None:  # noqa: ANN001
+    import rcmcal_plugins.unet_segmenter as U
+
     import rcmcal.plugin.manager as P
-    import rcmcal_builtin.unet_segmenter as U
 
     registry = P.build_registry(plugins=[(U, "unet", "rcmcal", "0")], entry_points=False)
     spec = registry.segmenter("unet")
@@ -436,9 +437,10 @@ def test_blank_and_bad_frames(unet) -> None:  # noqa: ANN001
 
 @pytest.mark.slow
 def test_evaluate_with_unet_matches_truth_and_opencv(unet) -> None:  # noqa: ANN001
+    from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
+
     from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
     from rcmcal.vision.evaluate import evaluate_frames
-    from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
     m = stage_maneuver(needle_angle=np.deg2rad(160.0), lateral_offset=0.2e-3, frames=9)
     truth = truth_of(m)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.geometry.plane import Plane
 from rcmcal.sim.maneuver import stage_maneuver, truth_of
@@ -20,7 +21,6 @@ from rcmcal.vision.camera import CameraModelError, plane_camera, radial_k1_for_c
 from rcmcal.vision.camera_files import camera_model_text, load_camera_model, save_camera_model
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.evaluate import evaluate_frames
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 #: What ``--segmenter opencv`` resolves to.
 SEGMENTER = OpenCVSegmenter()

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.geometry.plane import Plane
 from rcmcal.sim.maneuver import stage_maneuver
@@ -14,7 +15,6 @@ from rcmcal.vision.camera import plane_camera
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.evaluate import evaluate_frames
 from rcmcal.vision.needle_depth import NeedleDepth
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 W, H, PX, Z = 4024, 3036, 0.016e-3, 0.150
 BOARD = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))

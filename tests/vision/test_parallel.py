@@ -8,6 +8,7 @@ import threading
 import cv2
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.sim.render import LOOKS
@@ -15,7 +16,6 @@ from rcmcal.vision import frames as frames_module
 from rcmcal.vision.evaluate import evaluate_folder, evaluate_frames
 from rcmcal.vision.frames import VisionInputError, as_needed, image_need, read_frame
 from rcmcal.vision.parallel import _runs, resolve_workers
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 SEGMENTER = OpenCVSegmenter()
 PX_MM = 0.128  # an eighth of the paper's resolution: fast

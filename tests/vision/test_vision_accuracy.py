@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
 from rcmcal.sim.render import LOOKS
 from rcmcal.vision.evaluate import evaluate_frames
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 #: What ``--segmenter opencv`` resolves to.
 SEGMENTER = OpenCVSegmenter()

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.sim.render import LOOKS
 from rcmcal.vision.evaluate import evaluate_frames
 from rcmcal.vision.live import LiveTracker, segment_and_observe
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 #: What ``--segmenter opencv`` resolves to.
 SEGMENTER = OpenCVSegmenter()
@@ -83,7 +83,7 @@ def test_noise_set_threshold_still_exact(segmenter, look="dim-noisy"):
 
 
 def test_window_threshold_reused_only_below_the_floor(frames, segmenter):
-    from rcmcal_builtin.opencv_segmenter import MIN_CONTRAST
+    from rcmcal_plugins.opencv_segmenter import MIN_CONTRAST
 
     info = segmenter.segment(frames[0]).info
     assert info["threshold"] == MIN_CONTRAST and info["window_threshold"] == MIN_CONTRAST

@@ -12,6 +12,7 @@ import zlib
 import cv2
 import numpy as np
 import pytest
+from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.geometry.plane import Plane
 from rcmcal.sim.render import LOOKS, Look, NeedleRenderer
@@ -23,7 +24,6 @@ from rcmcal.vision.observe import (
     observe_frame,
 )
 from rcmcal.vision.segment import Segmentation
-from rcmcal_builtin.opencv_segmenter import OpenCVSegmenter
 
 PLANE = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
 CAMERA = plane_camera(PLANE, pixel_size_m=0.032e-3, width=2012, height=1518)

@@ -155,7 +155,7 @@ class PyBulletRobot:
     # -- the PyBullet world ---------------------------------------------------------------
 
     def _connect(self) -> None:
-        from rcmcal_builtin.pybullet_urdf import captured_output, prepare_urdf, pybullet_reason
+        from rcmcal_plugins.pybullet_urdf import captured_output, prepare_urdf, pybullet_reason
 
         source = str(self.physical.source)
         prepared = prepare_urdf(self.physical.to_xml(), source, self.package_paths)
@@ -270,9 +270,9 @@ class PyBulletRobot:
                 )
 
     def _lag_reason(self, name: str, q: np.ndarray, times_s: np.ndarray) -> str:
-        """Why joint ``name`` lags (:mod:`rcmcal_builtin.pybullet_lag`), from its last commanded
+        """Why joint ``name`` lags (:mod:`rcmcal_plugins.pybullet_lag`), from its last commanded
         samples ``q`` at ``times_s``."""
-        from rcmcal_builtin.pybullet_lag import joint_load, lag_reason
+        from rcmcal_plugins.pybullet_lag import joint_load, lag_reason
 
         steps = np.diff(times_s)
         velocity = float(np.diff(q)[-1] / steps[-1]) if len(q) > 1 else 0.0

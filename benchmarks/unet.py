@@ -30,8 +30,8 @@ import time
 import numpy as np
 import torch
 
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
-from rcmcal.sim.render import LOOKS
 from rcmcal.unet.data import prepare, synthetic_samples
 from rcmcal.unet.inference import UNetSegmenter
 from rcmcal.unet.training import iou_counts, iou_of, predict

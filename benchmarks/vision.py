@@ -40,8 +40,9 @@ import cv2
 import numpy as np
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
+from rcmcal.sim.frame_files import write_frames
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
-from rcmcal.sim.render import LOOKS, write_frames
 from rcmcal.vision.evaluate import evaluate_folder, evaluate_frames
 from rcmcal.vision.frames import list_frames, read_frame
 from rcmcal.vision.observe import observe_frame

@@ -72,7 +72,7 @@ def fit_background_grid(coarse: np.ndarray, degree: int = 4) -> tuple:
     Least squares over the inliers: their normal equations are the whole grid's (cached) less
     the rejected samples' (few: the needle covers a small part of the frame).
     """
-    from rcmcal.vision.observe import median_1d
+    from rcmcal.vision.robust_line import median_1d
 
     ch, cw, c = coarse.shape
     A, gram = _grid_terms(ch, cw, degree)

@@ -120,7 +120,7 @@ def _default_inertial() -> ET.Element:
 def prepare_urdf(text: str, source: str, package_paths: Sequence[str] = ()) -> PreparedUrdf:
     """The URDF ``text`` (of the file ``source``, for relative meshes) ready for PyBullet
     (see the module docstring)."""
-    from rcmcal.robot.description import parse_xml
+    from rcmcal.robot.urdf_xml import parse_xml
 
     root = parse_xml(text, source).getroot()
     prepared = PreparedUrdf("")

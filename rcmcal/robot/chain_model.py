@@ -15,7 +15,8 @@ import pinocchio as pin
 
 from rcmcal.errors import RobotModelError
 from rcmcal.io import quiet_fd
-from rcmcal.robot.description import JointInfo, kinematic_copy
+from rcmcal.robot.urdf_joints import JointInfo
+from rcmcal.robot.urdf_xml import kinematic_copy
 
 #: Range given to continuous joints in the Pinocchio model (they become bounded revolute joints
 #: so that every movable joint has exactly one configuration coordinate), radians.

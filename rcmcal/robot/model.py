@@ -1,7 +1,7 @@
 """A robot loaded from URDF, with named kinematic parameters and Pinocchio kinematics.
 
-:mod:`rcmcal.robot.description` reads and checks the file's structure; Pinocchio computes the
-kinematics. Units are SI (m, rad) as in URDF.
+:mod:`rcmcal.robot.description` reads the file and :mod:`rcmcal.robot.urdf_joints` checks its
+structure; Pinocchio computes the kinematics. Units are SI (m, rad) as in URDF.
 
 The robot is the chain from the root to the tip frame: when a tip is given, joints off that
 chain (other arms, legs, fingers) are left out of the model: they cannot move the tip, so they
@@ -32,15 +32,10 @@ import pinocchio as pin
 
 from rcmcal.errors import RobotModelError
 from rcmcal.robot.chain_model import CONTINUOUS_RANGE_RAD, build_chain_model
-from rcmcal.robot.description import (
-    DescriptionOptions,
-    JointInfo,
-    chain_to,
-    parse_xml,
-    read_description,
-    read_structure,
-)
+from rcmcal.robot.description import DescriptionOptions, read_description
 from rcmcal.robot.origins import COMPONENTS, Parameter, Placements, read_parameters, write_urdf
+from rcmcal.robot.urdf_joints import JointInfo, chain_to, read_structure
+from rcmcal.robot.urdf_xml import parse_xml
 from rcmcal.units import joint_scale, joint_unit
 
 _Joint = JointInfo

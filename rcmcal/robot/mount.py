@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from rcmcal.errors import RobotModelError
-from rcmcal.robot.description import parse_xml
+from rcmcal.robot.urdf_xml import parse_xml
 
 if TYPE_CHECKING:
     from rcmcal.robot.model import RobotModel

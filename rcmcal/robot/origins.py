@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from rcmcal.robot.description import JointInfo, floats
+from rcmcal.robot.urdf_joints import JointInfo
+from rcmcal.robot.urdf_xml import floats
 
 ORIGIN_COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
 COMPONENTS = ORIGIN_COMPONENTS + ("offset",)

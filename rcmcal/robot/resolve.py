@@ -19,16 +19,12 @@ from pathlib import Path
 
 from rcmcal.errors import RobotModelError, UnknownNameError
 from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.robot.description import (
-    DESCRIPTION_SUFFIXES,
-    DescriptionOptions,
-    choose_tip,
-    gripper_joints,
-)
+from rcmcal.robot.description import DESCRIPTION_SUFFIXES, DescriptionOptions
 from rcmcal.robot.model import RobotModel, structure_mismatch
 from rcmcal.robot.mount import no_needle_warning, tip_has_needle
 from rcmcal.robot.setup import Overrides, RobotSetup, setup_robot
 from rcmcal.robot.spec import RobotSpec, load_robot_spec_and_model
+from rcmcal.robot.tip_choice import choose_tip, gripper_joints
 from rcmcal.units import joint_scale, joint_unit
 
 #: A ``ROBOT`` ending so is a YAML robot spec.

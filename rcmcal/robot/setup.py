@@ -3,7 +3,7 @@
 No registry here: :mod:`rcmcal.robot.resolve` turns ``ROBOT`` (a registered name, a URDF or xacro
 path, a YAML robot spec) into a spec and calls :func:`setup_robot`. A registered robot brings its tip frame,
 needle axis, home pose, aliases, instrument parameters and planes. A bare URDF gets defaults,
-each overridable: the tip frame of :func:`rcmcal.robot.description.choose_tip`, the needle along
+each overridable: the tip frame of :func:`rcmcal.robot.tip_choice.choose_tip`, the needle along
 the tip frame's +z, a well-conditioned home pose (:func:`well_conditioned_home`) and derived
 planes. Units: SI.
 """

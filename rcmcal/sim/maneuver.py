@@ -16,7 +16,7 @@ import numpy as np
 from rcmcal.geometry.plane import Plane
 
 if TYPE_CHECKING:
-    from rcmcal.sim.render import Look
+    from rcmcal.sim.looks import Look
     from rcmcal.vision.camera import Camera
 
 

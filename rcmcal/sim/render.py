@@ -1,4 +1,4 @@
-"""Synthetic camera frames: a needle with its plastic hub on a backlit background, checkerboards.
+"""Synthetic needle frames: a needle with its plastic hub on a backlit background.
 
 The needle is a metal cylinder (23G: 0.64 mm) lying in the camera's working plane, seen as a
 dark, shaded silhouette with a specular highlight; the hub (shoulder) is a translucent plastic
@@ -14,154 +14,24 @@ computed analytically (exact coverage across the edge, so edges are sub-pixel ac
 Geometry per frame: shoulder point and needle direction (hub -> tip) in plane coordinates
 (metres) of a :class:`~rcmcal.geometry.plane.Plane`, the needle length (shoulder to tip), and the
 camera (:func:`~rcmcal.vision.camera.plane_camera` gives the simulated rig).
+
+How the frame looks is a :class:`~rcmcal.sim.looks.Look` (:data:`~rcmcal.sim.looks.LOOKS`: a few
+deliberately different ones); the pixels' values are :mod:`rcmcal.sim.shading`'s; checkerboards
+are :mod:`rcmcal.sim.checkerboard`'s, frame files :mod:`rcmcal.sim.frame_files`'.
 """
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterable
-from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rcmcal.errors import ArgumentError, RcmcalError
+from rcmcal.errors import ArgumentError
 from rcmcal.geometry.plane import Plane
-from rcmcal.vision.camera import Camera, CameraModelError, undistort_points
-
-#: Outer diameters of common needle gauges, metres.
-GAUGE_DIAMETER_M = {
-    18: 1.27e-3,
-    20: 0.908e-3,
-    21: 0.819e-3,
-    22: 0.718e-3,
-    23: 0.642e-3,
-    25: 0.514e-3,
-    27: 0.413e-3,
-    30: 0.311e-3,
-}
-
-
-@dataclass(frozen=True)
-class Look:
-    """How a frame looks. Levels are fractions of the full scale; colours are (B, G, R).
-
-    Attributes:
-        gauge: needle gauge (sets the diameter through :data:`GAUGE_DIAMETER_M`).
-        needle_diameter_m: overrides the gauge when set.
-        needle_level: needle brightness relative to the local background (dark metal).
-        needle_highlight: strength of the specular stripe (relative to the background).
-        highlight_offset: stripe position across the needle, in needle radii (-1..1).
-        highlight_width: stripe width, in needle radii.
-        tip_bevel_m: axial length of the bevelled tip cut (0: flat tip).
-        hub_transmittance: hub colour as a per-channel transmittance of the backlight.
-        hub_front_radius_m, hub_radius_m: hub radius at its front face and behind the taper.
-        hub_taper_m, hub_length_m: taper length, total hub length (from the shoulder back).
-        hub_edge_dark: darkening of the hub's silhouette edges (refraction), 0..1.
-        needle_in_hub: visibility of the needle through the translucent hub, 0..1.
-        background_level: mean backlight level.
-        background_tint: backlight colour (multiplies the level per channel).
-        gradient: relative brightness change across the image diagonal.
-        gradient_angle_deg: direction of the gradient in the image.
-        vignetting: relative brightness drop in the image corners.
-        noise_std: read noise (standard deviation, fraction of full scale).
-        shot_noise: shot-noise factor: variance grows by ``shot_noise * level``.
-        blur_sigma_px: defocus blur, Gaussian sigma in pixels.
-        color: three-channel (BGR) frames; else single-channel.
-        bit_depth: 8 or 16 bits per sample.
-    """
-
-    gauge: int = 23
-    needle_diameter_m: float | None = None
-    needle_level: float = 0.12
-    needle_highlight: float = 0.30
-    highlight_offset: float = -0.3
-    highlight_width: float = 0.15
-    tip_bevel_m: float = 0.6e-3
-    hub_transmittance: tuple[float, float, float] = (0.50, 0.50, 0.50)
-    hub_front_radius_m: float = 0.9e-3
-    hub_radius_m: float = 1.6e-3
-    hub_taper_m: float = 1.5e-3
-    hub_length_m: float = 9.0e-3
-    hub_edge_dark: float = 0.5
-    needle_in_hub: float = 0.4
-    background_level: float = 0.82
-    background_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    gradient: float = 0.10
-    gradient_angle_deg: float = 30.0
-    vignetting: float = 0.25
-    noise_std: float = 0.008
-    shot_noise: float = 0.0002
-    blur_sigma_px: float = 1.2
-    color: bool = False
-    bit_depth: int = 8
-
-    @property
-    def needle_radius_m(self) -> float:
-        if self.needle_diameter_m is not None:
-            return 0.5 * self.needle_diameter_m
-        try:
-            return 0.5 * GAUGE_DIAMETER_M[self.gauge]
-        except KeyError:
-            known = ", ".join(str(g) for g in sorted(GAUGE_DIAMETER_M))
-            raise ArgumentError(
-                "gauge", f"unknown needle gauge {self.gauge} (known: {known})"
-            ) from None
-
-    def with_(self, **changes: Any) -> Look:
-        return replace(self, **changes)
-
-
-#: A few deliberately different looks (for robustness tests and benchmarks).
-LOOKS: dict[str, Look] = {
-    "default": Look(),
-    "color-orange-hub": Look(
-        color=True, hub_transmittance=(0.15, 0.55, 0.95), background_tint=(1.0, 0.97, 0.92)
-    ),
-    "color-blue-hub": Look(
-        color=True,
-        hub_transmittance=(0.9, 0.55, 0.25),
-        background_tint=(0.92, 1.0, 1.0),
-        needle_level=0.2,
-        needle_highlight=0.5,
-    ),
-    "dim-noisy": Look(
-        background_level=0.35, noise_std=0.02, gradient=0.25, vignetting=0.45, needle_level=0.25
-    ),
-    "bright-blurry": Look(
-        background_level=0.95, blur_sigma_px=3.0, needle_highlight=0.1, hub_transmittance=(0.7,) * 3
-    ),
-    "dark-hub": Look(hub_transmittance=(0.2, 0.2, 0.2), needle_in_hub=0.0, hub_edge_dark=0.2),
-    "thin-27g": Look(gauge=27, needle_level=0.3, hub_front_radius_m=0.7e-3, blur_sigma_px=0.8),
-}
-
-
-def _smoothstep_coverage(dist_px: np.ndarray) -> np.ndarray:
-    """Coverage of a pixel by a half-plane at signed distance ``dist_px`` (inside positive)."""
-    return np.clip(dist_px + 0.5, 0.0, 1.0)
-
-
-def _background(camera: Camera, look: Look) -> np.ndarray:
-    """Noise-free backlight image, float32 (H, W, C)."""
-    h, w = camera.height, camera.width
-    u = (np.arange(w, dtype=np.float32) - (w - 1) / 2) / max(w, h)
-    v = (np.arange(h, dtype=np.float32) - (h - 1) / 2) / max(w, h)
-    ang = np.deg2rad(look.gradient_angle_deg)
-    grad = 1.0 + look.gradient * (np.cos(ang) * u[None, :] + np.sin(ang) * v[:, None]) * 1.4
-    rmax2 = float(u[-1] ** 2 + v[-1] ** 2)
-    vig = 1.0 - look.vignetting * (u[None, :] ** 2 + v[:, None] ** 2) / rmax2
-    base = (look.background_level * grad * vig).astype(np.float32)
-    tint = np.asarray(look.background_tint, np.float32)
-    if look.color:
-        return base[:, :, None] * tint[None, None, :]
-    return (base * float(tint.mean()))[:, :, None]
-
-
-def _to_dtype(image: np.ndarray, bit_depth: int) -> np.ndarray:
-    full = 255.0 if bit_depth == 8 else 65535.0
-    out = np.clip(image * full + 0.5, 0, full)
-    return out.astype(np.uint8 if bit_depth == 8 else np.uint16)
+from rcmcal.sim.looks import Look
+from rcmcal.sim.raster import IDEAL_GRID, distort_ideal, to_samples
+from rcmcal.sim.shading import background, shade
+from rcmcal.vision.camera import Camera
 
 
 def _clip_polygon_rows(poly: np.ndarray, v0: float, v1: float) -> tuple[float, float] | None:
@@ -216,7 +86,7 @@ class NeedleRenderer:
         self._rng = np.random.default_rng(seed)
         self._depth: float | None = None
         self._at_depth(0.0)
-        self._bg = _background(camera, self.look)
+        self._bg = background(camera, self.look)
         channels = self._bg.shape[2]
         # a pool of unit-variance noise, sliced at random offsets per frame
         pool = camera.height * camera.width * channels + (1 << 20)
@@ -224,7 +94,7 @@ class NeedleRenderer:
         noisy = self._bg + self._noise_std(self._bg) * self._noise[: self._bg.size].reshape(
             self._bg.shape
         )
-        self._bg_frame = _to_dtype(noisy, self.look.bit_depth)
+        self._bg_frame = to_samples(noisy, self.look.bit_depth)
 
     def _at_depth(self, depth_m: float) -> None:
         """Draw the needle in the plane ``depth_m`` metres off ``base_plane`` along its normal
@@ -270,7 +140,7 @@ class NeedleRenderer:
         ideal = (h[:2] / h[2]).T
         if not self.camera.has_distortion:
             return ideal
-        return _distort_ideal(self.camera, ideal)
+        return distort_ideal(self.camera, ideal)
 
     def _band_coords(
         self,
@@ -303,7 +173,7 @@ class NeedleRenderer:
             )
             return t, s
         if self.camera.has_distortion:
-            xn_all, yn_all = _GRID.get(self.camera)
+            xn_all, yn_all = IDEAL_GRID.get(self.camera)
             rows = slice(int(vv[0]), int(vv[-1]) + 1)
             cols = slice(int(uu[0]), int(uu[-1]) + 1)
             K = self.camera.K
@@ -325,7 +195,7 @@ class NeedleRenderer:
         """Per pixel: the ray's change of (t, s) per unit height above the plane (k_t, k_s)."""
         cam = self.camera
         if cam.has_distortion:
-            xn_all, yn_all = _GRID.get(cam)
+            xn_all, yn_all = IDEAL_GRID.get(cam)
             rows = slice(int(vv[0]), int(vv[-1]) + 1)
             cols = slice(int(uu[0]), int(uu[-1]) + 1)
             xn, yn = xn_all[rows, cols], yn_all[rows, cols]
@@ -430,7 +300,7 @@ class NeedleRenderer:
         k = self._obliquity(uu, vv, d, perp) if self.solids else None
         rows = slice(int(vv[0]), int(vv[-1]) + 1)
         cols = slice(int(uu[0]), int(uu[-1]) + 1)
-        img = _shade(self.look, t, s, self._bg[rows, cols], g, k)
+        img = shade(self.look, t, s, self._bg[rows, cols], g, k)
         if sigma > 0:
             img = cv2.GaussianBlur(img, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
             if img.ndim == 2:
@@ -442,7 +312,7 @@ class NeedleRenderer:
         off = int(rng.integers(0, self._noise.size - img.size))
         noise = self._noise[off : off + img.size].reshape(img.shape)
         img += self._noise_std(img) * noise
-        return _to_dtype(img, self.look.bit_depth)
+        return to_samples(img, self.look.bit_depth)
 
     def masks(
         self,
@@ -462,7 +332,7 @@ class NeedleRenderer:
         v = np.arange(0, self.camera.height, stride, dtype=np.float64)
         U, V = np.meshgrid(u, v)
         if self.camera.has_distortion:  # trace each pixel back through the lens
-            xn, yn = (g[::stride, ::stride] for g in _GRID.get(self.camera))
+            xn, yn = (g[::stride, ::stride] for g in IDEAL_GRID.get(self.camera))
             K = self.camera.K
             U, V = K[0, 0] * xn + K[0, 1] * yn + K[0, 2], K[1, 1] * yn + K[1, 2]
         hw = self._Hinv @ np.stack([U.ravel(), V.ravel(), np.ones(U.size)])
@@ -511,252 +381,3 @@ def _band_columns(
     bu0 = max(int(np.floor(min(sp[0] for sp in spans) - grow)), u0)
     bu1 = min(int(np.ceil(max(sp[1] for sp in spans) + grow)) + 1, u1)
     return (bu0, bu1) if bu1 > bu0 else None
-
-
-def _shade(
-    look: Look,
-    t: np.ndarray,
-    s: np.ndarray,
-    bg: np.ndarray,
-    g: dict[str, Any],
-    k: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
-    """The band's noise-free image from its needle-frame coordinates (lengths in pixels).
-
-    ``g``: the frame's sizes (:meth:`NeedleRenderer._geometry`); ``k``: the rays' obliquity
-    (solids only).
-    """
-    from rcmcal.vision.thick_parts import chord_offsets
-
-    abs_s = np.abs(s)
-    rn = g["rn"]
-    x = np.clip(s * np.float32(1.0 / rn), -1.0, 1.0)
-    in_needle = _smoothstep_coverage(rn - abs_s)
-    # needle: flat at the shoulder (t = 0), bevelled tip (t = L at x = +1)
-    t_end = (g["L_px"] - 0.5 * g["bevel_px"]) + np.float32(0.5 * g["bevel_px"]) * x
-    lo_n = hi_n = 0.0
-    if k is not None:  # a cylinder in perspective: the ray spans a chord of t values
-        inside, lo_n, hi_n = chord_offsets(s, rn, *k)
-        in_needle = _smoothstep_coverage(inside)
-    cov_n = in_needle * np.clip(np.minimum(t + hi_n, t_end - t - lo_n) + 0.5, 0.0, 1.0)
-    shade = np.sqrt(np.maximum(1.0 - x * x, 0.0))
-    shade *= np.float32(0.45 * look.needle_level)
-    shade += np.float32(0.55 * look.needle_level)
-    hl = (x - np.float32(look.highlight_offset)) * np.float32(1.0 / look.highlight_width)
-    shade += np.float32(look.needle_highlight) * np.exp(-0.5 * hl * hl)
-    absorb_n = cov_n * (1.0 - shade)
-    # hub: flat front face at t = 0, conical taper to r_h, then cylindrical
-    rf_px, rh_px = g["rf_px"], g["rh_px"]
-    r_t = rf_px + (rh_px - rf_px) * np.clip(t * np.float32(-1.0 / g["taper_px"]), 0.0, 1.0)
-    face = -t  # distance behind the flat front face
-    if k is not None:  # the front face (radius r_f) seen obliquely: chord's nearest t
-        inside_f, lo_f, _ = chord_offsets(s, rf_px, *k)
-        face = np.where(inside_f > 0, -(t + lo_f), face)
-    cov_h = _smoothstep_coverage(r_t - abs_s) * np.clip(
-        np.minimum(face, t + np.float32(g["hub_px"])) + 0.5, 0.0, 1.0
-    )
-    xh = np.minimum(abs_s / r_t, 1.0)
-    thick = 0.35 + np.sqrt(1.0 - xh * xh)
-    xh3 = xh * xh * xh
-    common = (1.0 - np.float32(look.hub_edge_dark) * xh3 * xh3) * (
-        1.0 - np.float32(look.needle_in_hub * (1.0 - look.needle_level)) * in_needle
-    )
-    img = np.empty(bg.shape, np.float32)
-    for ch in range(bg.shape[2]):
-        hub_val = np.exp(thick * g["log_hub"][ch]) * common
-        img[:, :, ch] = bg[:, :, ch] * (1.0 - absorb_n - cov_h * (1.0 - hub_val))
-    return img
-
-
-def write_frames(
-    folder: str | os.PathLike,
-    frames: Iterable[np.ndarray],
-    start: int = 0,
-    ext: str = ".png",
-) -> list[Path]:
-    """Write frames as ``frame_0000.png ...`` (fast PNG compression). Returns the paths."""
-    import cv2
-
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    params = [cv2.IMWRITE_PNG_COMPRESSION, 1] if ext.lower() == ".png" else []
-    paths = []
-    for i, frame in enumerate(frames, start):
-        p = out / f"frame_{i:04d}{ext}"
-        if not cv2.imwrite(str(p), frame, params):
-            raise RcmcalError(f"cannot write {p}")
-        paths.append(p)
-    return paths
-
-
-# ---- checkerboards ----------------------------------------------------------------------------
-
-
-def board_center(pattern: tuple[int, int] = (9, 7), square_m: float = 1e-3) -> np.ndarray:
-    """Centre of the inner-corner grid, board coordinates (m)."""
-    return np.array([(pattern[0] - 1) * square_m / 2, (pattern[1] - 1) * square_m / 2, 0.0])
-
-
-def look_at_board(
-    distance_m: float,
-    tilt_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    offset_m: tuple[float, float] = (0.0, 0.0),
-    pattern: tuple[int, int] = (9, 7),
-    square_m: float = 1e-3,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Board pose in the camera frame (R, t: board -> camera) for a board facing the camera.
-
-    The board centre sits at ``(offset, distance)`` in the camera frame; ``tilt_deg`` rotates
-    the board about its own x, y and z axes.
-    """
-    import cv2
-
-    rx, ry, rz = np.deg2rad(tilt_deg)
-    R = (
-        cv2.Rodrigues(np.array([rx, 0.0, 0.0]))[0]
-        @ cv2.Rodrigues(np.array([0.0, ry, 0.0]))[0]
-        @ cv2.Rodrigues(np.array([0.0, 0.0, rz]))[0]
-    )
-    c = board_center(pattern, square_m)
-    t = np.array([offset_m[0], offset_m[1], distance_m]) - R @ c
-    return R, t
-
-
-class _IdealGridCache:
-    def __init__(self) -> None:
-        self.key = None
-        self.grid = None
-
-    def get(self, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
-        """Ideal normalized coordinates of every (distorted) pixel centre of ``camera``."""
-        key = (camera.width, camera.height, camera.K.tobytes(), camera.dist.tobytes())
-        if key != self.key:
-            u, v = np.meshgrid(
-                np.arange(camera.width, dtype=np.float32),
-                np.arange(camera.height, dtype=np.float32),
-            )
-            pts = np.stack([u.ravel(), v.ravel()], 1).reshape(-1, 1, 2)
-            if camera.has_distortion:
-                xy = undistort_points(pts, camera.K, camera.dist).astype(np.float32)
-            else:
-                Kinv = np.linalg.inv(camera.K)
-                xy = (pts.reshape(-1, 2) @ Kinv[:2, :2].T + Kinv[:2, 2]).astype(np.float32)
-            self.grid = (
-                xy[:, 0].reshape(camera.height, camera.width).astype(np.float64),
-                xy[:, 1].reshape(camera.height, camera.width).astype(np.float64),
-            )
-            self.key = key
-        return self.grid
-
-
-_GRID = _IdealGridCache()
-
-
-def _distort_ideal(camera: Camera, ideal_px: np.ndarray) -> np.ndarray:
-    """Distorted pixel coordinates of ideal ones (same K)."""
-    from rcmcal.vision.camera import distort_normalized
-
-    Kinv = np.linalg.inv(camera.K)
-    xn = np.asarray(ideal_px, float) @ Kinv[:2, :2].T + Kinv[:2, 2]
-    xd, yd = distort_normalized(xn[:, 0], xn[:, 1], camera.dist)
-    K = camera.K
-    return np.stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]], axis=1)
-
-
-def render_checkerboard(
-    camera: Camera,
-    R_board: np.ndarray,
-    t_board: np.ndarray,
-    pattern: tuple[int, int] = (9, 7),
-    square_m: float = 1e-3,
-    noise_std: float = 0.01,
-    blur_sigma_px: float = 0.8,
-    seed: int = 0,
-) -> np.ndarray:
-    """A grey frame of a checkerboard (``pattern`` inner corners) at pose (R, t) board->camera.
-
-    The camera's distortion is applied exactly (each pixel is traced back through it).
-    """
-    import cv2
-
-    cols, rows = pattern
-    Rb = np.asarray(R_board, float)
-    tb = np.asarray(t_board, float)
-    # only the pixels the board (with its paper border) covers are computed
-    ring = np.linspace(0.0, 1.0, 16)
-    x0, x1 = -2.5 * square_m, (cols + 1.5) * square_m
-    y0, y1 = -2.5 * square_m, (rows + 1.5) * square_m
-    outline = np.concatenate(
-        [
-            np.stack([x0 + (x1 - x0) * ring, np.full(16, y0)], 1),
-            np.stack([x0 + (x1 - x0) * ring, np.full(16, y1)], 1),
-            np.stack([np.full(16, x0), y0 + (y1 - y0) * ring], 1),
-            np.stack([np.full(16, x1), y0 + (y1 - y0) * ring], 1),
-        ]
-    )
-    outline_cam = np.hstack([outline, np.zeros((len(outline), 1))]) @ Rb.T + tb
-    frame = np.full((camera.height, camera.width), 0.45, np.float32)
-    if np.any(outline_cam[:, 2] <= 0):
-        raise CameraModelError("the board is (partly) behind the camera")
-    pix = Camera(camera.width, camera.height, camera.K, camera.dist).project(outline_cam)
-    pad = int(np.ceil(4 * blur_sigma_px)) + 4
-    u0 = int(np.clip(np.floor(pix[:, 0].min()) - pad, 0, camera.width))
-    u1 = int(np.clip(np.ceil(pix[:, 0].max()) + pad + 1, 0, camera.width))
-    v0 = int(np.clip(np.floor(pix[:, 1].min()) - pad, 0, camera.height))
-    v1 = int(np.clip(np.ceil(pix[:, 1].max()) + pad + 1, 0, camera.height))
-    if u1 > u0 and v1 > v0:
-        xn_all, yn_all = _GRID.get(camera)
-        xn, yn = xn_all[v0:v1, u0:u1], yn_all[v0:v1, u0:u1]
-        # ray through each pixel meets the board plane z_b = 0:
-        # X_b = Rt (lambda * ray - t), lambda = (Rt t)_z / (Rt ray)_z
-        Rt = Rb.T
-        rz = Rt[2, 0] * xn + Rt[2, 1] * yn + Rt[2, 2]
-        lam = (Rt[2] @ tb) / rz
-        bx = (Rt[0, 0] * xn + Rt[0, 1] * yn + Rt[0, 2]) * lam - Rt[0] @ tb
-        by = (Rt[1, 0] * xn + Rt[1, 1] * yn + Rt[1, 2]) * lam - Rt[1] @ tb
-        px = float(np.median(lam[::8, ::8])) / camera.K[0, 0]  # pixel footprint on the board
-        frame[v0:v1, u0:u1] = _board_values(bx, by, lam, px, pattern, square_m)
-    val = frame
-    if blur_sigma_px > 0:
-        val = cv2.GaussianBlur(val, (0, 0), blur_sigma_px)
-    rng = np.random.default_rng(seed)
-    val = val + noise_std * rng.standard_normal(val.shape, dtype=np.float32)
-    return _to_dtype(val, 8)
-
-
-def _board_values(
-    bx: np.ndarray,
-    by: np.ndarray,
-    lam: np.ndarray,
-    px: float,
-    pattern: tuple[int, int],
-    square_m: float,
-) -> np.ndarray:
-    """Board grey levels at board points ``(bx, by)`` (m) of rays of depth ``lam`` (m) and
-    footprint ``px`` (m per pixel), anti-aliased; 0.45 where the ray misses the board."""
-    cols, rows = pattern
-
-    def wave(coord: np.ndarray) -> np.ndarray:
-        q = coord / square_m
-        m = np.floor(q)
-        dist = np.minimum(q - m, m + 1 - q) * square_m
-        sign = 1.0 - 2.0 * (np.mod(m, 2.0))
-        return sign * np.clip(2.0 * dist / px, 0.0, 1.0)
-
-    checker = 0.5 * (1.0 + wave(bx) * wave(by))  # 1 = white, 0 = black
-    inside = (
-        _smoothstep_coverage((bx + square_m) / px)
-        * _smoothstep_coverage((cols * square_m - bx) / px)
-        * _smoothstep_coverage((by + square_m) / px)
-        * _smoothstep_coverage((rows * square_m - by) / px)
-    )
-    white, black, paper = 0.85, 0.08, 0.85
-    val = paper * (1 - inside) + inside * (black + (white - black) * checker)
-    border = (
-        _smoothstep_coverage((bx + 2.5 * square_m) / px)
-        * _smoothstep_coverage(((cols + 1.5) * square_m - bx) / px)
-        * _smoothstep_coverage((by + 2.5 * square_m) / px)
-        * _smoothstep_coverage(((rows + 1.5) * square_m - by) / px)
-    )
-    val = 0.45 * (1 - border) + border * val
-    return np.where(lam > 0, val, 0.45).astype(np.float32)

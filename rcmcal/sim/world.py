@@ -459,7 +459,8 @@ def _render(
 ) -> dict[str, Any]:
     from rcmcal.geometry.estimate import estimate_rcm
     from rcmcal.io import atomic_write_text, to_json_text
-    from rcmcal.sim.render import NeedleRenderer, write_frames
+    from rcmcal.sim.frame_files import write_frames
+    from rcmcal.sim.render import NeedleRenderer
     from rcmcal.vision.camera_files import save_camera_model
 
     session = SimulatedSession(setup, dict(job.perturbation), job.camera)

@@ -37,7 +37,7 @@ from rcmcal.errors import RcmcalError
 from rcmcal.unet import CLASS_NAMES, work_factor
 
 if TYPE_CHECKING:
-    from rcmcal.sim.render import Look
+    from rcmcal.sim.looks import Look
 
 #: Format tag of ``dataset.json``.
 DATASET_FORMAT = "rcmcal-segmentation-dataset"
@@ -187,7 +187,7 @@ def random_scene(rng: np.random.Generator, config: SyntheticConfig) -> dict:
 def _draw_gauge(rng: np.random.Generator, config: SyntheticConfig) -> tuple[int, float]:
     """A needle gauge and a pixel size (mm) that make the needle ``config.needle_width_px``
     wide (redrawn up to 100 times; the last draw otherwise)."""
-    from rcmcal.sim.render import GAUGE_DIAMETER_M
+    from rcmcal.sim.looks import GAUGE_DIAMETER_M
 
     gauges = sorted(GAUGE_DIAMETER_M)
     for _ in range(100):
@@ -214,7 +214,7 @@ def _draw_colours(rng: np.random.Generator, color: bool) -> tuple[np.ndarray, np
 
 def _draw_look(rng: np.random.Generator, config: SyntheticConfig, gauge: int) -> Look:
     """The look of a scene (lengths in m) before noise and blur (set per supersampling)."""
-    from rcmcal.sim.render import GAUGE_DIAMETER_M, Look
+    from rcmcal.sim.looks import GAUGE_DIAMETER_M, Look
 
     r_n = 0.5 * GAUGE_DIAMETER_M[gauge]
     color = bool(rng.random() < config.color_fraction)

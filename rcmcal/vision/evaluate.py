@@ -27,7 +27,7 @@ from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.frames import VisionInputError, as_needed, image_need, list_frames
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM, needle_depth
 from rcmcal.vision.needle_offset import NeedleOffset
-from rcmcal.vision.observe import FrameObservation
+from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.parallel import (
     FileResult,
     FrameCallback,

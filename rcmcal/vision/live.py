@@ -27,7 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rcmcal.vision.observe import FrameObservation, observe_frame
+from rcmcal.vision.observation import FrameObservation
+from rcmcal.vision.observe import observe_frame
 from rcmcal.vision.segment import Segmentation, SegmentationError, Segmenter
 
 if TYPE_CHECKING:

@@ -4,7 +4,7 @@ A needle that lies ``dz`` off the plane the camera was calibrated on (towards th
 positive) looks larger by ``Z / (Z - dz)`` at working distance ``Z``, and so does every length
 measured on it: 0.67 % per millimetre at 150 mm. Its apparent diameter against the known gauge
 (23G: 0.642 mm) shows it. The diameter is read between the silhouette's steepest points
-(:func:`rcmcal.vision.observe.silhouette_width`), which blur does not move; through a camera
+(:func:`rcmcal.vision.needle_strips.silhouette_width`), which blur does not move; through a camera
 model the needle is a cylinder seen through the pinhole (:func:`pinhole_depth`: its angular
 width gives its distance, for any tilt of the view). What biases it is the needle's shading
 near its edges: on the renderer's looks at the paper's resolution (pinhole at 150 mm, +-2 mm
@@ -26,7 +26,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from rcmcal.vision.camera_model import CameraModel
-    from rcmcal.vision.observe import FrameObservation
+    from rcmcal.vision.observation import FrameObservation
     from rcmcal.vision.plane_map import PlaneMap
 
 #: Outer diameter of the paper's 23G cannula, millimetres (nominal 23G: 0.642 mm).

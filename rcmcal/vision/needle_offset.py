@@ -32,7 +32,7 @@ from rcmcal.errors import RcmcalError
 
 if TYPE_CHECKING:
     from rcmcal.vision.camera_model import CameraModel
-    from rcmcal.vision.observe import FrameObservation
+    from rcmcal.vision.observation import FrameObservation
 
 #: Fewest frame pairs a depth is measured from.
 MIN_PAIRS = 3

@@ -36,7 +36,7 @@ import numpy as np
 
 from rcmcal.vision.frames import image_need, read_frame
 from rcmcal.vision.live import LiveTracker, segment_and_observe
-from rcmcal.vision.observe import FrameObservation
+from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.segment import Segmenter
 
 #: Per file: the image's shape (None: unreadable) and its observation (None: not observed).

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from rcmcal.vision.camera_model import CameraModel
-from rcmcal.vision.observe import face_line_offset
+from rcmcal.vision.hub_face import face_line_offset
 
 
 def chord_offsets(

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from rcmcal.cli.commands.rehearsal import Rehearsal, rehearsal_of
-from rcmcal.robot.description import parse_xml
+from rcmcal.robot.urdf_xml import parse_xml
 
 SMALL = ["--width", "1006", "--height", "759", "--pixel-size-mm", "0.064"]
 

@@ -15,18 +15,13 @@ import pinocchio as pin
 import pytest
 
 from rcmcal.errors import ArgumentError, ManeuverError, RobotModelError
-from rcmcal.robot.description import (
-    DescriptionOptions,
-    choose_tip,
-    find_package,
-    parse_xml,
-    read_description,
-    read_structure,
-    yourdfpy_check,
-)
+from rcmcal.robot.description import DescriptionOptions, find_package, read_description
 from rcmcal.robot.model import RobotModel, shipped_urdf
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.resolve import resolve_robot
+from rcmcal.robot.tip_choice import choose_tip
+from rcmcal.robot.urdf_joints import read_structure
+from rcmcal.robot.urdf_xml import parse_xml, yourdfpy_check
 
 DATA = Path(__file__).parents[1] / "data"
 PACKAGES = DATA / "xacro"

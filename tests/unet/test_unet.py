@@ -203,7 +203,7 @@ def test_randomisation_covers_the_listed_factors() -> None:
 
 
 def test_labels_follow_the_geometry() -> None:
-    from rcmcal.sim.render import Look
+    from rcmcal.sim.looks import Look
 
     scene = {
         "look": Look(tip_bevel_m=0.0),
@@ -403,7 +403,8 @@ def test_plugin_registers_and_builds_the_segmenter(unet) -> None:  # noqa: ANN00
 @pytest.mark.slow
 def test_full_resolution_frame_measured_sub_pixel(unet) -> None:  # noqa: ANN001
     from rcmcal.geometry.plane import Plane
-    from rcmcal.sim.render import LOOKS, NeedleRenderer
+    from rcmcal.sim.looks import LOOKS
+    from rcmcal.sim.render import NeedleRenderer
     from rcmcal.vision.camera import plane_camera, plane_to_pixels
     from rcmcal.vision.observe import observe_frame
 

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
-from rcmcal.sim.render import look_at_board, render_checkerboard
+from rcmcal.sim.checkerboard import look_at_board, render_checkerboard
 from rcmcal.vision.boards import BoardError, detect, parse_board
 from rcmcal.vision.calibrate_camera import calibrate_camera
 from rcmcal.vision.calibration_quality import outlier_views

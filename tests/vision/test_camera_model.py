@@ -14,8 +14,10 @@ import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.geometry.plane import Plane
+from rcmcal.sim.checkerboard import look_at_board, render_checkerboard
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import stage_maneuver, truth_of
-from rcmcal.sim.render import LOOKS, NeedleRenderer, look_at_board, render_checkerboard
+from rcmcal.sim.render import NeedleRenderer
 from rcmcal.vision.calibrate_camera import calibrate_camera
 from rcmcal.vision.camera import CameraModelError, plane_camera, radial_k1_for_corner_shift
 from rcmcal.vision.camera_files import camera_model_text, load_camera_model, save_camera_model
@@ -277,7 +279,7 @@ def test_evaluate_through_a_calibrated_camera_file(cli, tmp_path):
     """Boards and needle through one tilted, distorted camera: camera-calibrate, then evaluate."""
     import json
 
-    from rcmcal.sim.render import write_frames
+    from rcmcal.sim.frame_files import write_frames
 
     m = _maneuver()
     truth = truth_of(m)

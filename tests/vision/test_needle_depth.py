@@ -9,8 +9,9 @@ import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.geometry.plane import Plane
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import stage_maneuver
-from rcmcal.sim.render import LOOKS, NeedleRenderer
+from rcmcal.sim.render import NeedleRenderer
 from rcmcal.vision.camera import plane_camera
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.evaluate import evaluate_frames
@@ -95,7 +96,8 @@ def _strip(
 
 def _widths(strip: np.ndarray) -> tuple[float, float]:
     """(half-level width, steepest-point width) of a strip across the needle, px."""
-    from rcmcal.vision.observe import _edge_centers, silhouette_width
+    from rcmcal.vision.needle_strips import edge_centers as _edge_centers
+    from rcmcal.vision.needle_strips import silhouette_width
 
     c, w, ok, blur = _edge_centers(strip, 40, 10.0)
     return float(np.median(w[ok])), silhouette_width(strip, 40 + c - 0.5 * w, w, ok, blur)

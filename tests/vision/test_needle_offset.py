@@ -9,7 +9,7 @@ from rcmcal.sim.world import CameraSettings, SimulatedCameras, SimulatedRobot
 from rcmcal.vision.camera import CameraModelError
 from rcmcal.vision.camera_files import load_camera_model, save_camera_model
 from rcmcal.vision.needle_offset import NeedleOffsetError, needle_offset, pair_indices
-from rcmcal.vision.observe import FrameObservation
+from rcmcal.vision.observation import FrameObservation
 
 SMALL = CameraSettings(width=1006, height=759, pixel_size_mm=0.064, rig_frame=True)
 

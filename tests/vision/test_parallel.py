@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
-from rcmcal.sim.render import LOOKS
 from rcmcal.vision import frames as frames_module
 from rcmcal.vision.evaluate import evaluate_folder, evaluate_frames
 from rcmcal.vision.frames import VisionInputError, as_needed, image_need, read_frame

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
-from rcmcal.sim.render import LOOKS
 from rcmcal.vision.evaluate import evaluate_frames
 
 #: What ``--segmenter opencv`` resolves to.

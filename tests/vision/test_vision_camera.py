@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rcmcal.geometry.plane import Plane
-from rcmcal.sim.render import look_at_board, render_checkerboard
+from rcmcal.sim.checkerboard import look_at_board, render_checkerboard
 from rcmcal.vision.calibrate_camera import (
     CalibrationError,
     calibrate_camera,

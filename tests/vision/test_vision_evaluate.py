@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
+from rcmcal.sim.frame_files import write_frames
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
-from rcmcal.sim.render import LOOKS, write_frames
 from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_files import save_camera
 from rcmcal.vision.evaluate import VisionInputError, evaluate_folder, evaluate_frames

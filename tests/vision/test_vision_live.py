@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
+from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
-from rcmcal.sim.render import LOOKS
 from rcmcal.vision.evaluate import evaluate_frames
 from rcmcal.vision.live import LiveTracker, segment_and_observe
 

@@ -15,14 +15,12 @@ import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.geometry.plane import Plane
-from rcmcal.sim.render import LOOKS, Look, NeedleRenderer
+from rcmcal.sim.looks import LOOKS, Look
+from rcmcal.sim.render import NeedleRenderer
 from rcmcal.vision.camera import plane_camera, plane_to_pixels
-from rcmcal.vision.observe import (
-    REASON_BORDER,
-    REASON_NO_HUB,
-    huber_line_fit,
-    observe_frame,
-)
+from rcmcal.vision.observation import REASON_BORDER, REASON_NO_HUB
+from rcmcal.vision.observe import observe_frame
+from rcmcal.vision.robust_line import huber_line_fit
 from rcmcal.vision.segment import Segmentation
 
 PLANE = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))

@@ -23,12 +23,8 @@ from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import CalibrationLoop, FrameMeasurement, LoopSettings
 from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
-from rcmcal.sim.world import (
-    CameraSettings,
-    SimulatedSession,
-    parse_perturbation,
-    random_assembly,
-)
+from rcmcal.sim.scene import CameraSettings
+from rcmcal.sim.world import SimulatedSession, parse_perturbation, random_assembly
 from rcmcal.units import user_scale
 
 TIMES: dict[str, float] = defaultdict(float)

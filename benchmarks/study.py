@@ -119,7 +119,7 @@ def ceiling(seconds: float = 3.0) -> dict:
 def study_run(config, workers: int, samples: int) -> dict:  # noqa: ANN001
     """One embedded study of seeds 0..samples-1 on ``workers`` worker processes, rows to a
     temporary store, as ``rcmcal study`` runs it; its times (s) and CPU (s per sample)."""
-    from rcmcal.cli.commands.study import warm_worker
+    from rcmcal.cli.commands.study_setup import warm_worker
     from rcmcal.study.executor import Executor
     from rcmcal.study.runner import run_chunk
     from rcmcal.study.store import ResultStore

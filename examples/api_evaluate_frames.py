@@ -21,12 +21,9 @@ from rcmcal.vision.evaluate import evaluate_folder
 def simulated_frames(folder: Path, pixel_size_mm: float) -> dict:
     from rcmcal.plugin.manager import default_registry
     from rcmcal.robot.resolve import resolve_robot
-    from rcmcal.sim.world import (
-        CameraSettings,
-        ManeuverFrames,
-        parse_perturbation,
-        simulate_maneuver,
-    )
+    from rcmcal.sim.maneuver_frames import ManeuverFrames, simulate_maneuver
+    from rcmcal.sim.scene import CameraSettings
+    from rcmcal.sim.world import parse_perturbation
 
     setup = resolve_robot("eye5dof", default_registry().robots)
     job = ManeuverFrames(

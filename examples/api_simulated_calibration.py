@@ -18,7 +18,8 @@ from rcmcal.analysis.protocol import build_protocol
 from rcmcal.calibration import CalibrationPlan, FrameMeasurement, LoopSettings, parameter_table
 from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
-from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
+from rcmcal.sim.scene import CameraSettings
+from rcmcal.sim.world import SimulatedSession, parse_perturbation
 
 
 def main() -> None:

@@ -22,7 +22,7 @@ from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.setup import RobotSetup
-from rcmcal.sim.world import (
+from rcmcal.sim.scene import (
     CAMERA_HEIGHT,
     CAMERA_PIXEL_SIZE_MM,
     CAMERA_WIDTH,
@@ -31,9 +31,8 @@ from rcmcal.sim.world import (
     SimulatedCamera,
     SimulatedCameras,
     SimulatedRobot,
-    parse_perturbation,
-    random_assembly,
 )
+from rcmcal.sim.world import parse_perturbation, random_assembly
 
 ROBOT_OPTIONS = (
     DriverOption("perturb", "str", None, help="physical errors NAME=VALUE,... (mm or deg)"),

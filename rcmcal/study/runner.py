@@ -67,13 +67,8 @@ from rcmcal.robot.rcm import Maneuver
 from rcmcal.robot.resolve import resolve_declared, resolve_robot
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.robot.spec import RobotSpec
-from rcmcal.sim.world import (
-    CAMERA_HEIGHT,
-    CAMERA_PIXEL_SIZE_MM,
-    CAMERA_WIDTH,
-    CameraSettings,
-    SimulatedSession,
-)
+from rcmcal.sim.scene import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH, CameraSettings
+from rcmcal.sim.world import SimulatedSession
 from rcmcal.study.fast_model import FastModel, from_document
 from rcmcal.study.tolerances import Assembly, ParameterTolerance, draw_assembly, parse_tolerances
 from rcmcal.vision.segment import Segmenter

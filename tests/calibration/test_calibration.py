@@ -27,7 +27,8 @@ from rcmcal.calibration import (
 from rcmcal.errors import ManeuverError
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
-from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
+from rcmcal.sim.scene import CameraSettings
+from rcmcal.sim.world import SimulatedSession, parse_perturbation
 
 FAST_CAMERA = CameraSettings(width=1600, height=1200, pixel_size_mm=0.04)
 PAPER_CORRECTIONS = "d5=2.65,o2=-1.8,l2=-1.42"

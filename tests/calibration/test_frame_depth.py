@@ -8,7 +8,8 @@ import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.calibration.measure import FrameMeasurement, GeometricMeasurement
-from rcmcal.sim.world import CameraSettings, SimulatedSession, random_assembly
+from rcmcal.sim.scene import CameraSettings
+from rcmcal.sim.world import SimulatedSession, random_assembly
 
 
 @pytest.mark.parametrize("rig_frame", [True, False])

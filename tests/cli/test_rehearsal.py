@@ -51,7 +51,7 @@ def test_only_a_rehearsing_driver_makes_a_rehearsal():
 
 
 def test_replay_prints_the_noise_seed(cli, tmp_path):
-    from rcmcal.cli.commands import study
+    from rcmcal.cli.commands import study_replay as study
 
     assert "--noise-seed" in open(study.__file__).read().split("def run_replay")[1][:1500]
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.setup import RobotSetup
-from rcmcal.sim.world import CameraSettings, SimulatedCameras, SimulatedRobot
+from rcmcal.sim.scene import CameraSettings, SimulatedCameras, SimulatedRobot
 
 ACTION = "/joint_trajectory_controller/follow_joint_trajectory"
 TRAJECTORY_TOPIC = "/joint_trajectory_controller/joint_trajectory"

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from rcmcal.sim.world import CameraSettings, random_assembly
+from rcmcal.sim.scene import CameraSettings
+from rcmcal.sim.world import random_assembly
 from tests.ros.conftest import HEIGHT, PIXEL_SIZE_MM, WIDTH
 from tests.ros.rosbridge_server import LoopbackRosbridge
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rcmcal.errors import ManeuverError, RcmcalError
-from rcmcal.sim.world import CameraSettings, SimulatedCameras, SimulatedRobot
+from rcmcal.sim.scene import CameraSettings, SimulatedCameras, SimulatedRobot
 from tests.ros.conftest import HEIGHT, PIXEL_SIZE_MM, WIDTH
 from tests.ros.rosbridge_server import LoopbackRosbridge
 

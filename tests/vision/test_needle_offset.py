@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rcmcal.sim.world import CameraSettings, SimulatedCameras, SimulatedRobot
+from rcmcal.sim.scene import CameraSettings, SimulatedCameras, SimulatedRobot
 from rcmcal.vision.camera import CameraModelError
 from rcmcal.vision.camera_files import load_camera_model, save_camera_model
 from rcmcal.vision.needle_offset import NeedleOffsetError, needle_offset, pair_indices

@@ -190,7 +190,8 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
     import math
 
     from rcmcal.calibration.measure import FrameMeasurement
-    from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
+    from rcmcal.sim.scene import CameraSettings
+    from rcmcal.sim.world import SimulatedSession, parse_perturbation
     from rcmcal.vision import live
 
     session = SimulatedSession(

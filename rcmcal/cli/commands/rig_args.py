@@ -125,13 +125,8 @@ def tracker_choice(args: argparse.Namespace, rig: Rig | None) -> TrackerChoice |
 
 
 def _add_sim_arguments(parser: argparse.ArgumentParser) -> None:
-    from rcmcal.sim.world import (
-        CAMERA_HEIGHT,
-        CAMERA_PIXEL_SIZE_MM,
-        CAMERA_WIDTH,
-        MAX_IMAGE_SIZE,
-        MIN_IMAGE_SIZE,
-    )
+    from rcmcal.sim.maneuver_frames import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
+    from rcmcal.sim.scene import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH
 
     size = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
     sim = parser.add_argument_group("the simulator (options of the sim robot and sim cameras)")

@@ -42,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _arguments(sm: argparse.ArgumentParser) -> None:
-    from rcmcal.sim.world import MAX_FRAMES, MIN_FRAMES
+    from rcmcal.sim.maneuver_frames import MAX_FRAMES, MIN_FRAMES
 
     add_robot_arguments(sm)
     sm.add_argument("--plane", required=True, help="working plane name (see `rcmcal protocol`)")
@@ -78,13 +78,12 @@ def _arguments(sm: argparse.ArgumentParser) -> None:
 
 
 def _camera_arguments(sm: argparse.ArgumentParser) -> None:
-    from rcmcal.sim.world import (
+    from rcmcal.sim.maneuver_frames import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
+    from rcmcal.sim.scene import (
         CAMERA_HEIGHT,
         CAMERA_PIXEL_SIZE_MM,
         CAMERA_WIDTH,
         CAMERA_WORKING_DISTANCE_MM,
-        MAX_IMAGE_SIZE,
-        MIN_IMAGE_SIZE,
     )
 
     size = integer(MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
@@ -126,12 +125,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     from rcmcal.cli.commands.robot_args import robot_from_args
     from rcmcal.cli.preflight import check_writable
     from rcmcal.cli.progress import Progress
-    from rcmcal.sim.world import (
-        CameraSettings,
-        ManeuverFrames,
-        check_frame_folder,
-        simulate_maneuver,
-    )
+    from rcmcal.sim.maneuver_frames import ManeuverFrames, check_frame_folder, simulate_maneuver
+    from rcmcal.sim.scene import CameraSettings
 
     check_frame_folder(Path(args.output), args.overwrite)  # before the robot is resolved
     check_writable([("-o", args.output)])

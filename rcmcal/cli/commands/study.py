@@ -1,20 +1,29 @@
 """``rcmcal study`` (Monte-Carlo tolerance study on Dask) and ``rcmcal study-fit-model``
-(fit the fast measurement model's constants from rendered frames)."""
+(fit the fast measurement model's constants from rendered frames): their arguments, and the
+study's run. ``--replay`` is :mod:`~rcmcal.cli.commands.study_replay`'s, the fit
+:mod:`~rcmcal.cli.commands.study_fit`'s; both share :mod:`~rcmcal.cli.commands.study_setup`."""
 
 from __future__ import annotations
 
 import argparse
 import array
 import functools
-import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands import argtypes
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER
-from rcmcal.cli.commands.robot_args import RegisteredRobots
+from rcmcal.cli.commands.study_fit import run_fit_model
+from rcmcal.cli.commands.study_replay import run_replay
+from rcmcal.cli.commands.study_setup import (
+    render_segmenter,
+    resume_settings,
+    study_config,
+    warm_worker,
+)
+from rcmcal.cli.commands.study_setup import study_executor as _executor
 from rcmcal.cli.progress import Progress
 from rcmcal.errors import RcmcalError
 
@@ -23,7 +32,6 @@ if TYPE_CHECKING:  # the study (Dask, Pinocchio) is imported when a command runs
     from rcmcal.study.executor import Executor
     from rcmcal.study.runner import StudyConfig
     from rcmcal.study.store import ResultStore
-    from rcmcal.study.tolerances import ParameterTolerance
     from rcmcal.vision.segment import Segmenter
 
 MODEL_CHOICES = ("fast", "render")
@@ -128,70 +136,6 @@ def _fit_arguments(fit: argparse.ArgumentParser) -> None:
     fit.set_defaults(func=run_fit_model)
 
 
-# -- shared --------------------------------------------------------------------------------
-
-
-def _config(
-    args: argparse.Namespace, model: str, fast_model: Any = None
-) -> tuple[StudyConfig, RobotSetup]:
-    from rcmcal.study.runner import StudyConfig, build_protocol
-    from rcmcal.study.tolerances import default_tolerances, load_tolerances, to_document
-
-    protocol, setup = build_protocol(
-        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg, RegisteredRobots()
-    )
-    tolerances = (
-        load_tolerances(setup, args.tolerances) if args.tolerances else default_tolerances(setup)
-    )
-    config = StudyConfig(
-        robot=args.robot,
-        urdf=setup.spec.urdf,
-        protocol=protocol,
-        tolerances=to_document(tolerances),
-        model=model,
-        fast_model=fast_model,
-        method=args.method,
-        tolerance_mm=args.tolerance_mm,
-        tolerance_deg=args.tolerance_deg,
-        max_iterations=args.max_iterations,
-        max_step_mm=args.max_step_mm,
-        max_step_deg=args.max_step_deg,
-        width=args.width,
-        height=args.height,
-        pixel_size_mm=args.pixel_size_mm,
-        segmenter=args.segmenter,
-    )
-    return config, setup
-
-
-def _settings(config: StudyConfig) -> dict[str, Any]:
-    """What a resumed study must share (besides robot and protocol)."""
-    return {
-        "model": config.model,
-        "method": config.method,
-        "tolerance": {"position_mm": config.tolerance_mm, "deviation_deg": config.tolerance_deg},
-        "max_iterations": config.max_iterations,
-        "max_step": {"mm": config.max_step_mm, "deg": config.max_step_deg},
-        "camera": {
-            "width": config.width,
-            "height": config.height,
-            "pixel_size_mm": config.pixel_size_mm,
-            "segmenter": config.segmenter,
-        },
-        "fast_model": config.fast_model,
-        "tolerances": config.tolerances,
-    }
-
-
-def _executor(args: argparse.Namespace) -> Executor:
-    from rcmcal.study.executor import Executor
-
-    return Executor(workers=args.workers, address=args.scheduler)
-
-
-# -- study ---------------------------------------------------------------------------------
-
-
 def run_study(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return run_replay(args)
@@ -205,8 +149,8 @@ def run_study(args: argparse.Namespace) -> int:
     store = ResultStore(args.output)
     _check_study_folder(args, store)
     fast = load_fast_model(args.fast_model).to_document() if args.model == "fast" else None
-    config, setup = _config(args, args.model, fast)  # bad tolerances fail here
-    segmenter = _segmenter(config)
+    config, setup = study_config(args, args.model, fast)  # bad tolerances fail here
+    segmenter = render_segmenter(config)
     meta, done = _check_store(args, store, config, setup)  # a foreign folder: before the cluster
     executor = _executor(args)  # an unreachable scheduler fails here, before any sample
     passed()  # held warnings print now, later ones at once
@@ -281,7 +225,7 @@ def _check_store(
         "urdf_checksum": setup.model.checksum,
         "protocol_digest": protocol_digest(config.protocol),
         "first_seed": args.seed,
-        "settings": _settings(config),
+        "settings": resume_settings(config),
         "tolerances": config.tolerances,
     }
     done: set[int] = set()
@@ -338,43 +282,6 @@ def _run_samples(
     return time.monotonic() - started
 
 
-def _segmenter(config: StudyConfig) -> Segmenter | None:
-    """The ``render`` model's segmenter, resolved here once (an unknown or unavailable backend
-    fails before the cluster starts); the ``fast`` model measures no frames."""
-    from rcmcal.plugin.resolve import make_segmenter
-
-    return make_segmenter(config.segmenter) if config.model == "render" else None
-
-
-def warm_worker(config: StudyConfig, seed: int | None = None) -> dict[str, Any]:
-    """A worker's fixed costs, paid once before its first chunk (all workers at once): one
-    thread for OpenCV (the render model's pipeline; BLAS and OpenMP are at one thread from the
-    nanny's environment), the study's context, and, with ``seed``, one fast sample thrown
-    away, which solves the nominal maneuvers every sample starts with. Seconds of each, and
-    the thread settings found."""
-    import os
-
-    from rcmcal.study.runner import load_context, run_sample
-
-    found = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
-    if config.model == "render":
-        import cv2
-
-        cv2.setNumThreads(1)
-        found["cv2_threads"] = cv2.getNumThreads()
-    started = time.perf_counter()
-    load_context(config)
-    context_s = time.perf_counter() - started
-    if seed is not None and config.model == "fast":
-        run_sample(config, seed)  # its row is dropped; seed runs again, to the same row
-    return {
-        "context_s": context_s,
-        "first_sample_s": time.perf_counter() - started - context_s,
-        "pid": os.getpid(),
-        **found,
-    }
-
-
 def print_summary(doc: dict[str, Any]) -> None:
     from rcmcal.cli.commands.common import print_table
 
@@ -405,160 +312,3 @@ def print_summary(doc: dict[str, Any]) -> None:
 
 def _f(value: float | None) -> str:
     return "-" if value is None else f"{value:.3f}"
-
-
-def run_replay(args: argparse.Namespace) -> int:
-    """``--replay SEED``: the sample as a normal ``rcmcal calibrate`` run, with its report."""
-    from rcmcal.cli.main import main
-    from rcmcal.study.store import ResultStore
-    from rcmcal.study.tolerances import draw_assembly
-
-    store = ResultStore(args.output)
-    out = Path(args.output)
-    protocol_file = out / "protocol.yaml"
-    if store.exists() and protocol_file.is_file():
-        tolerances, loop = _replay_settings_of_study(args, store, protocol_file)
-        protocol = ["--protocol", str(protocol_file)]
-    else:
-        tolerances, loop = _replay_settings_of_args(args)
-        protocol = ["--protocol", args.protocol] if args.protocol else []
-    assembly = draw_assembly(tolerances, args.replay)
-    seed = args.replay
-    argv = [
-        "calibrate",
-        args.robot,
-        *protocol,
-        "--perturb",
-        assembly.perturb_text(),
-        "--noise-seed",
-        str(seed),
-        *loop,
-        "-o",
-        str(out / f"replay_{seed}.urdf"),
-        "--report",
-        str(out / f"replay_{seed}.html"),
-    ] + (["--json"] if args.json else [])
-    if not args.json:
-        print(f"replaying sample {seed}: rcmcal {' '.join(argv)}", file=sys.stderr)
-    return main(argv)
-
-
-def _replay_settings_of_study(
-    args: argparse.Namespace, store: ResultStore, protocol_file: Path
-) -> tuple[list[ParameterTolerance], list[str]]:
-    """The tolerances and ``calibrate`` loop flags of the study in ``store``."""
-    from rcmcal.study.runner import build_protocol
-    from rcmcal.study.tolerances import parse_tolerances
-
-    meta = store.read_meta()
-    settings = meta["settings"]
-    _, setup = build_protocol(args.robot, str(protocol_file), 0.5, 1.0, RegisteredRobots())
-    if setup.model.checksum != meta["urdf_checksum"]:
-        raise RcmcalError(f"--replay: {args.output} is a study of robot {meta['robot']}")
-    tolerances = parse_tolerances(setup, settings["tolerances"], str(store.meta_path))
-    camera, tol = settings["camera"], settings["tolerance"]
-    loop = [
-        "--method", settings["method"],
-        "--tolerance-mm", str(tol["position_mm"]),
-        "--tolerance-deg", str(tol["deviation_deg"]),
-        "--max-iterations", str(settings["max_iterations"]),
-        "--max-step-mm", str(settings["max_step"]["mm"]),
-        "--max-step-deg", str(settings["max_step"]["deg"]),
-        "--width", str(camera["width"]),
-        "--height", str(camera["height"]),
-        "--pixel-size-mm", str(camera["pixel_size_mm"]),
-        "--segmenter", camera["segmenter"],
-    ]  # fmt: skip
-    return tolerances, loop
-
-
-def _replay_settings_of_args(
-    args: argparse.Namespace,
-) -> tuple[list[ParameterTolerance], list[str]]:
-    """The tolerances and ``calibrate`` loop flags of the command line (no study yet)."""
-    from rcmcal.study.runner import build_protocol
-    from rcmcal.study.tolerances import default_tolerances, load_tolerances
-
-    _, setup = build_protocol(
-        args.robot, args.protocol, args.tolerance_mm, args.tolerance_deg, RegisteredRobots()
-    )
-    tolerances = (
-        load_tolerances(setup, args.tolerances) if args.tolerances else default_tolerances(setup)
-    )
-    loop = [
-        "--method", args.method,
-        "--tolerance-mm", str(args.tolerance_mm),
-        "--tolerance-deg", str(args.tolerance_deg),
-        "--max-iterations", str(args.max_iterations),
-        "--max-step-mm", str(args.max_step_mm),
-        "--max-step-deg", str(args.max_step_deg),
-        "--width", str(args.width),
-        "--height", str(args.height),
-        "--pixel-size-mm", str(args.pixel_size_mm),
-        "--segmenter", args.segmenter,
-    ]  # fmt: skip
-    return tolerances, loop
-
-
-# -- fit-model -----------------------------------------------------------------------------
-
-
-def run_fit_model(args: argparse.Namespace) -> int:
-    from rcmcal.io import atomic_write_text, print_json
-    from rcmcal.study.fit import fit_fast_model, read_residuals, write_residuals
-    from rcmcal.study.runner import render_residuals
-
-    config, setup = _config(args, "render")
-    if args.from_residuals:
-        residuals = read_residuals(Path(args.from_residuals))
-    else:
-        task = functools.partial(render_residuals, segmenter=_segmenter(config))
-        residuals = _render_residuals(args, config, task)
-    camera = {"width": args.width, "height": args.height, "pixel_size_mm": args.pixel_size_mm}
-    seeds = sorted({int(r["seed"]) for r in residuals if "seed" in r})
-    fit = {
-        "robot": setup.name,
-        "samples": len(seeds) if args.from_residuals else args.samples,
-        "first_seed": seeds[0] if args.from_residuals and seeds else args.seed,
-        "segmenter": args.segmenter,
-        "command": "rcmcal study-fit-model " + " ".join(sys.argv[2:]) if sys.argv[1:2] else "",
-    }
-    model = fit_fast_model(residuals, camera, fit, setup.rcm_distance_m * 1e3)
-    if not args.from_residuals:
-        write_residuals(Path(args.output).with_suffix(".residuals.csv"), residuals)
-    import yaml
-
-    document = model.to_document()
-    atomic_write_text(args.output, yaml.safe_dump(document, sort_keys=False))
-    if args.json:
-        print_json({**document, "output": args.output})
-    else:
-        for plane, n in document["planes"].items():
-            print(
-                f"plane {plane}: position bias {n['position_bias_mm']:+.4f} mm, sigma "
-                f"{n['position_sigma_mm']:.4f} mm; deviation bias {n['deviation_bias_deg']:+.4f} "
-                f"deg, sigma {n['deviation_sigma_deg']:.4f} deg"
-            )
-        print(f"wrote {args.output}")
-    return 0
-
-
-def _render_residuals(
-    args: argparse.Namespace,
-    config: StudyConfig,
-    function: Callable[[StudyConfig, list[int]], list[dict[str, Any]]],
-) -> list[dict[str, Any]]:
-    executor = _executor(args)
-    progress = Progress.of(args)
-    try:
-        seeds = list(range(args.seed, args.seed + args.samples))
-        tick = progress.counter("residuals", "sample")
-        executor.warm_up(warm_worker, config)  # one OpenCV thread per worker process
-        residuals = []
-        for done, rows in enumerate(executor.map_chunks(function, config, seeds, chunk=1), 1):
-            residuals.extend(rows)
-            tick(done, len(seeds))
-    finally:
-        progress.close()
-        executor.close()
-    return residuals

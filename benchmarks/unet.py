@@ -34,7 +34,7 @@ from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver, truth_of
 from rcmcal.unet.data import prepare, synthetic_samples
 from rcmcal.unet.inference import UNetSegmenter
-from rcmcal.unet.training import iou_counts, iou_of, predict
+from rcmcal.unet.scoring import iou_counts, iou_of, predict
 from rcmcal.vision.evaluate import evaluate_frames
 from rcmcal.vision.observe import observe_frame
 

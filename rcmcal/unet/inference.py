@@ -21,7 +21,8 @@ import torch
 from rcmcal.errors import RcmcalError
 from rcmcal.unet import NEEDLE, SHOULDER, work_factor
 from rcmcal.unet.data import normalize, reduce_image
-from rcmcal.unet.training import load_weights, predict
+from rcmcal.unet.scoring import predict
+from rcmcal.unet.weights import load_weights
 from rcmcal.vision.segment import Segmentation, SegmentationError
 
 #: Environment variables: a lab's own weights file, and the device (cpu, cuda).

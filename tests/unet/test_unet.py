@@ -241,7 +241,7 @@ def test_reduction_maps_mask_pixels_to_image_centres() -> None:
 
 
 def _tiny_sets(n_train: int = 6, n_val: int = 2):  # noqa: ANN202
-    from rcmcal.unet.training import synthetic_set
+    from rcmcal.unet.training_data import synthetic_set
 
     return synthetic_set(n_train, 5), synthetic_set(n_val, 6)
 
@@ -251,15 +251,10 @@ def test_tiny_training_run_checkpoints_and_resumes(tmp_path: Path) -> None:
     pytest.importorskip("torch")
     import torch
 
-    from rcmcal.unet.training import (
-        TrainConfig,
-        TrainingError,
-        load_weights,
-        predict,
-        save_weights,
-        train,
-        weights_document,
-    )
+    from rcmcal.unet.scoring import predict
+    from rcmcal.unet.train_config import TrainConfig, TrainingError
+    from rcmcal.unet.training import train
+    from rcmcal.unet.weights import load_weights, save_weights, weights_document
 
     tr, va = _tiny_sets()
     config = TrainConfig(epochs=4, batch_size=3, crop_px=64, widths=(4, 8, 16), seed=1, threads=1)
@@ -369,7 +364,8 @@ def test_shipped_weights_small_and_documented() -> None:
 def test_shipped_weights_meet_the_iou_bar() -> None:
     pytest.importorskip("torch")
     from rcmcal.unet.data import prepare
-    from rcmcal.unet.training import iou_counts, iou_of, load_weights, predict
+    from rcmcal.unet.scoring import iou_counts, iou_of, predict
+    from rcmcal.unet.weights import load_weights
 
     model, doc = load_weights(WEIGHTS)
     counts = np.zeros((len(CLASS_NAMES), 2), np.int64)

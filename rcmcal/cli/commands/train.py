@@ -18,7 +18,7 @@ from rcmcal.errors import RcmcalError
 from rcmcal.io import atomic_write_text, check_outputs, print_json, to_json_text
 
 if TYPE_CHECKING:
-    from rcmcal.unet.training import TrainResult
+    from rcmcal.unet.train_config import TrainResult
 
 INSTALL_HINT = "pip install 'rcmcal[unet]'"
 #: IoU below which a warning says the weights are probably not good enough.
@@ -139,16 +139,18 @@ def run_train(args: argparse.Namespace) -> int:
     if importlib.util.find_spec("torch") is None:
         raise RcmcalError(f"rcmcal train needs torch, which is not installed; {INSTALL_HINT}")
     from rcmcal.unet import data as unet_data
-    from rcmcal.unet import training as T
+    from rcmcal.unet.train_config import TrainConfig
+    from rcmcal.unet.training import resolve_device, train
+    from rcmcal.unet.weights import read_checkpoint, save_weights, weights_document
 
     checkpoint = args.checkpoint or f"{args.output}.ckpt"
     check_outputs([args.output, f"{args.output}.json", checkpoint], [args.dataset])
     init = _init_weights(args.init)
     if args.resume and Path(checkpoint).is_file():
-        T.read_checkpoint(checkpoint)  # tensors only, checked before any rendering
+        read_checkpoint(checkpoint)  # tensors only, checked before any rendering
     if args.dataset:
         unet_data.list_dataset(args.dataset)  # precise errors before any rendering
-    config = T.TrainConfig(
+    config = TrainConfig(
         epochs=args.epochs,
         batch_size=args.batch_size,
         crop_px=args.crop,
@@ -159,9 +161,9 @@ def run_train(args: argparse.Namespace) -> int:
         val_fraction=args.val_fraction,
         threads=args.threads,
     )
-    T._resolve_device(args.device)
+    resolve_device(args.device)
     train_set, val_set, sources = _samples(args)
-    result = T.train(
+    result = train(
         train_set,
         val_set,
         config,
@@ -171,7 +173,7 @@ def run_train(args: argparse.Namespace) -> int:
         init=init,
     )
     meta = _meta(args, result, sources, init)
-    out = T.save_weights(args.output, T.weights_document(result.model, config, meta))
+    out = save_weights(args.output, weights_document(result.model, config, meta))
     atomic_write_text(f"{out}.json", to_json_text(meta))
     _report(args, result, meta, out, checkpoint)
     return 0
@@ -199,7 +201,7 @@ def _init_weights(init: str | None) -> Path | str | None:
     if not init:
         return None
     from rcmcal.unet.inference import shipped_weights
-    from rcmcal.unet.training import load_weights
+    from rcmcal.unet.weights import load_weights
 
     path = shipped_weights() if init == "shipped" else init
     load_weights(path)
@@ -209,14 +211,15 @@ def _init_weights(init: str | None) -> Path | str | None:
 def _samples(args: argparse.Namespace) -> tuple[list, list, list[str]]:
     """(training samples, held-out samples, where they come from) of the dataset and the
     synthetic frames."""
-    from rcmcal.unet import training as T
+    from rcmcal.unet.train_config import HELD_OUT_SEED_OFFSET
+    from rcmcal.unet.training_data import folder_set, split
 
     train_set: list = []
     val_set: list = []
     sources = []
     if args.dataset:
-        lab = T.folder_set(args.dataset)
-        tr, val_set = T.split(lab, args.val_fraction, args.seed)
+        lab = folder_set(args.dataset)
+        tr, val_set = split(lab, args.val_fraction, args.seed)
         train_set += tr
         sources.append(f"{args.dataset} ({len(lab)} images, {len(val_set)} held out)")
     if args.synthetic:
@@ -224,7 +227,7 @@ def _samples(args: argparse.Namespace) -> tuple[list, list, list[str]]:
         sources.append(f"synthetic {args.synthetic} (seed {args.seed})")
         if not args.dataset:
             n_val = args.held_out if args.held_out is not None else max(50, args.synthetic // 10)
-            val_seed = args.seed + T.HELD_OUT_SEED_OFFSET
+            val_seed = args.seed + HELD_OUT_SEED_OFFSET
             val_set = _synthetic(n_val, val_seed, _progress(args, "held-out"))
             sources.append(f"held out: synthetic {n_val} (seed {val_seed})")
     return train_set, val_set, sources
@@ -234,7 +237,7 @@ def _meta(
     args: argparse.Namespace, result: TrainResult, sources: list[str], init: Path | str | None
 ) -> dict:
     """What the weights' JSON sidecar records: command, data, scores, timing."""
-    from rcmcal.unet import training as T
+    from rcmcal.unet.training import describe
 
     return {
         "command": _command_line(args),
@@ -248,7 +251,7 @@ def _meta(
         "train_seconds": round(result.seconds, 1),
         "device": args.device,
         "torch": str(__import__("torch").__version__),
-        **T.describe(result.model),
+        **describe(result.model),
         "final_loss": round(result.history[-1]["loss"], 4) if result.history else None,
     }
 
@@ -277,7 +280,7 @@ def _report(
 
 def _synthetic(n: int, seed: int, tick: Tick) -> list:
     from rcmcal.unet.data import prepare, synthetic_samples
-    from rcmcal.unet.training import Sample
+    from rcmcal.unet.training_data import Sample
 
     out = []
     for i, (image, labels) in enumerate(synthetic_samples(n, seed)):

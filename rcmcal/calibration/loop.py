@@ -54,7 +54,8 @@ MAX_ITERATIONS = 100
 #: The Gauss-Newton loop stops when an update leaves more than this fraction of the error.
 NO_PROGRESS_FRACTION = 0.9
 
-Progress = Callable[[str], None]
+#: Called with one line of text about the loop's progress (a maneuver done, an update made).
+ReportLine = Callable[[str], None]
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,7 @@ def run_calibration(
     protocol: Protocol,
     source: MeasurementSource,
     settings: LoopSettings | None = None,
-    progress: Progress | None = None,
+    progress: ReportLine | None = None,
     cache: ManeuverCache = NO_CACHE,
 ) -> CalibrationResult:
     """Calibrate the instrument parameters of ``setup`` by the ``protocol``.
@@ -147,7 +148,7 @@ class CalibrationLoop:
         protocol: Protocol,
         source: MeasurementSource,
         settings: LoopSettings | None = None,
-        progress: Progress | None = None,
+        progress: ReportLine | None = None,
         cache: ManeuverCache = NO_CACHE,
     ) -> None:
         if not isinstance(source, MeasurementSource):

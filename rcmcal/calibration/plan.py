@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Generic, TypeVar
 
 from rcmcal.analysis.protocol import Protocol
-from rcmcal.calibration.loop import CalibrationResult, LoopSettings, Progress, run_calibration
+from rcmcal.calibration.loop import CalibrationResult, LoopSettings, ReportLine, run_calibration
 from rcmcal.calibration.measure import MeasurementSource
 from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.setup import RobotSetup
@@ -47,6 +47,6 @@ class CalibrationPlan(Generic[SourceT]):
         """The limits beyond the URDF's every maneuver keeps (the source's; None: none)."""
         return self.source.joint_limits
 
-    def run(self, progress: Progress | None = None) -> CalibrationResult:
+    def run(self, progress: ReportLine | None = None) -> CalibrationResult:
         """Run the adjust-test loop (:func:`rcmcal.calibration.loop.run_calibration`)."""
         return run_calibration(self.setup, self.protocol, self.source, self.settings, progress)

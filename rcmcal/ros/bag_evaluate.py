@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rcmcal.ros.bags import Bag, BagError
-from rcmcal.ros.images import decode_compressed, decode_image, stamp_s
+from rcmcal.ros.images import decode_compressed, decode_raw_image, stamp_s
 
 if TYPE_CHECKING:
     from rcmcal.vision.camera_model import CameraModel
@@ -66,7 +66,7 @@ def bag_frames(
         if message.msgtype == COMPRESSED:
             image = decode_compressed(content, where)
         else:
-            image = decode_image(content, where)
+            image = decode_raw_image(content, where)
         yield stamp_s(content.get("header")), image
 
 

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from rcmcal.drivers.frames import CameraDeviceError, Frame, FrameQueue, now_s
 from rcmcal.ros.bridge import Bridge, BridgeError, guarded
-from rcmcal.ros.images import decode_compressed, decode_image, stamp_s
+from rcmcal.ros.images import decode_compressed, decode_raw_image, stamp_s
 
 if TYPE_CHECKING:
     from rcmcal.vision.camera_model import CameraModel
@@ -139,7 +139,7 @@ class RosCamera:
 
     def _on_image(self, msg: Mapping[str, Any]) -> None:
         where = f"camera driver 'ros' topic {self.topic}"
-        image = decode_compressed(msg, where) if self.compressed else decode_image(msg, where)
+        image = decode_compressed(msg, where) if self.compressed else decode_raw_image(msg, where)
         self._last_arrival = time.monotonic()
         self._queue.put(Frame(image, self._count, now_s(), stamp_s(msg.get("header", {}))))
         self._count += 1

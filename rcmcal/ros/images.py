@@ -3,7 +3,7 @@
 Encodings read: ``mono8``, ``mono16``, ``8UC1``, ``16UC1``, ``bgr8``, ``rgb8``, ``bgra8``,
 ``rgba8`` and the 8-bit Bayer patterns (``bayer_rggb8``, ``bayer_bggr8``, ``bayer_gbrg8``,
 ``bayer_grbg8``, demosaiced to BGR as ``cv_bridge`` does). A ``CompressedImage`` is any format
-OpenCV decodes (PNG, JPEG, ...), decoded through :func:`rcmcal.vision.frames.decode_image`'s
+OpenCV decodes (PNG, JPEG, ...), decoded through :func:`rcmcal.vision.frames.decode_image_bytes`'s
 size guard. Arrays come out ``(H, W)`` gray or ``(H, W, 3)`` BGR, uint8 or uint16, as every
 camera driver delivers them. Anything else is a :class:`RosMessageError` naming the topic.
 """
@@ -52,7 +52,7 @@ def message_bytes(data: Any) -> bytes:
     return np.asarray(data, dtype=np.uint8).tobytes()
 
 
-def decode_image(fields: Mapping[str, Any], where: str) -> np.ndarray:
+def decode_raw_image(fields: Mapping[str, Any], where: str) -> np.ndarray:
     """The array of a ``sensor_msgs/Image`` (its fields as a mapping), ``where``: the topic."""
     import cv2
 
@@ -89,12 +89,11 @@ def decode_image(fields: Mapping[str, Any], where: str) -> np.ndarray:
 
 def decode_compressed(fields: Mapping[str, Any], where: str) -> np.ndarray:
     """The array of a ``sensor_msgs/CompressedImage`` (PNG, JPEG, ... as OpenCV decodes)."""
-    from rcmcal.vision.frames import VisionInputError
-    from rcmcal.vision.frames import decode_image as decode_file
+    from rcmcal.vision.frames import VisionInputError, decode_image_bytes
 
     data = message_bytes(fields.get("data", b""))
     try:
-        image = decode_file(data, where)
+        image = decode_image_bytes(data, where)
     except VisionInputError as exc:
         raise RosMessageError(str(exc)) from None
     if image is None:

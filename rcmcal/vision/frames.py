@@ -201,7 +201,7 @@ def _read_flags(need: str) -> int:
     return cv2.IMREAD_UNCHANGED
 
 
-def decode_image(
+def decode_image_bytes(
     data: bytes | np.ndarray, name: str = "image", need: str = "stored"
 ) -> np.ndarray | None:
     """Decode encoded image bytes (8/16-bit) as ``need`` asks (:data:`IMAGE_NEEDS`: luma
@@ -252,4 +252,4 @@ def read_frame(path: str | os.PathLike, need: str = "stored") -> np.ndarray | No
         data = np.fromfile(str(p), dtype=np.uint8)
     except OSError:
         return None
-    return decode_image(data, str(p), need)
+    return decode_image_bytes(data, str(p), need)

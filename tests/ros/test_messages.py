@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rcmcal.ros.camera_info import camera_model_from_info
-from rcmcal.ros.images import RosMessageError, decode_compressed, decode_image, image_fields
+from rcmcal.ros.images import RosMessageError, decode_compressed, decode_raw_image, image_fields
 
 K = [800.0, 0, 320, 0, 800.0, 240, 0, 0, 1]
 BGR = np.random.default_rng(1).integers(0, 255, (48, 64, 3), dtype=np.uint8)
@@ -42,7 +42,7 @@ def _msg(image: np.ndarray, encoding: str, **extra) -> dict:
 )
 def test_colour_and_mono_encodings(encoding, source):
     expected = BGR[:, :, 0] if encoding == "mono8" else BGR
-    assert np.array_equal(decode_image(_msg(source, encoding), "t"), expected)
+    assert np.array_equal(decode_raw_image(_msg(source, encoding), "t"), expected)
 
 
 def test_mono16_big_endian_and_padded_rows():
@@ -51,12 +51,12 @@ def test_mono16_big_endian_and_padded_rows():
     padded[:, :64] = image
     msg = _msg(padded, "mono16", is_bigendian=1)
     msg["width"] = 64
-    assert np.array_equal(decode_image(msg, "t"), image)
+    assert np.array_equal(decode_raw_image(msg, "t"), image)
 
 
 def test_bayer_is_demosaiced_as_cv_bridge_does():
     raw = BGR[:, :, 1].copy()
-    got = decode_image(_msg(raw, "bayer_rggb8"), "t")
+    got = decode_raw_image(_msg(raw, "bayer_rggb8"), "t")
     assert got.shape == (48, 64, 3)
     assert np.array_equal(got, cv2.cvtColor(raw, cv2.COLOR_BayerBG2BGR))
 
@@ -64,7 +64,7 @@ def test_bayer_is_demosaiced_as_cv_bridge_does():
 def test_round_trip_and_png():
     fields = image_fields(BGR)
     fields["data"] = fields["data"].tobytes()
-    assert np.array_equal(decode_image(fields, "t"), BGR)
+    assert np.array_equal(decode_raw_image(fields, "t"), BGR)
     png = cv2.imencode(".png", BGR)[1].tobytes()
     assert np.array_equal(decode_compressed({"format": "png", "data": png}, "t"), BGR)
 
@@ -78,7 +78,7 @@ def test_round_trip_and_png():
 )
 def test_bad_images_are_one_line(msg, message):
     with pytest.raises(RosMessageError, match=message):
-        decode_image(msg, "/cam/image_raw")
+        decode_raw_image(msg, "/cam/image_raw")
 
 
 def test_camera_info_rep104():

@@ -30,8 +30,7 @@ from rcmcal.io import atomic_write_text, check_outputs, print_json
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
     from rcmcal.analysis.analyzer import Tolerance
     from rcmcal.analysis.protocol import Protocol
-    from rcmcal.calibration.loop import CalibrationResult, LoopSettings
-    from rcmcal.calibration.loop import Progress as LoopProgress
+    from rcmcal.calibration.loop import CalibrationResult, LoopSettings, ReportLine
     from rcmcal.calibration.plan import CalibrationPlan
     from rcmcal.calibration.tracked import TrackerMeasurement
     from rcmcal.drivers.rig import Rig
@@ -323,7 +322,7 @@ def _outputs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
 def _run(
     plan: CalibrationPlan[RigMeasurement | TrackerMeasurement],
     log: str | None,
-    progress: LoopProgress,
+    progress: ReportLine,
 ) -> CalibrationResult:
     """The loop, with ``--log``'s session log around it when given."""
     if log:

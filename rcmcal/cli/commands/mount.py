@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import finite, positive
+from rcmcal.cli.commands.robot_args import add_package_path_argument
 from rcmcal.errors import RcmcalError
 from rcmcal.io import OutputTransaction, check_outputs, output_target, print_json
 
@@ -123,12 +124,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--xacro-arg", action="append", metavar="NAME:=VALUE", help="argument of a xacro file"
     )
-    parser.add_argument(
-        "--package-path",
-        action="append",
-        metavar="DIR",
-        help="folder holding ROS packages for $(find PKG) of a xacro file (repeatable)",
-    )
+    add_package_path_argument(parser)
     parser.add_argument("-o", "--output", required=True, metavar="MOUNTED.urdf")
     parser.add_argument(
         "--spec-output", metavar="MOUNTED.yaml", help="the robot spec (default: beside -o)"

@@ -24,6 +24,7 @@ import os
 from dataclasses import replace
 
 from rcmcal.cli.commands.argtypes import integer, plugin_name, positive
+from rcmcal.cli.commands.robot_args import add_package_path_argument
 from rcmcal.cli.commands.seeds import add_seed_arguments
 from rcmcal.drivers.options import split_plane_option
 from rcmcal.drivers.rig import CameraChoice, Rig, RobotChoice, TrackerChoice
@@ -80,12 +81,9 @@ def add_rig_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="dry run: rehearse the nominal robot (no assembly errors, so no update is tried)",
     )
-    group.add_argument(
-        "--package-path",
-        action="append",
-        default=[],
-        metavar="DIR",
-        help="folder holding ROS packages: the description's meshes (package://) for the dry "
+    add_package_path_argument(
+        group,
+        "folder holding ROS packages: the description's meshes (package://) for the dry "
         "run, $(find PKG) of a xacro ROBOT (repeatable; a mesh found nowhere is left out)",
     )
     _add_tracker_arguments(parser)

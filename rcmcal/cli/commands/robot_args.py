@@ -34,6 +34,22 @@ class RegisteredRobots(Mapping[str, "RobotSpec"]):
         return len(self._table())
 
 
+#: What ``--package-path`` is for, unless a command says more.
+PACKAGE_PATH_HELP = (
+    "folder holding ROS packages for $(find PKG) of a xacro file (repeatable; "
+    "ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are searched too)"
+)
+
+
+def add_package_path_argument(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup, help: str = PACKAGE_PATH_HELP
+) -> None:
+    """``--package-path DIR`` (repeatable, ``args.package_path``: a list, or None when not
+    given), the one declaration every command that reads a xacro or a mesh shares; ``help``
+    says what the packages serve in that command."""
+    parser.add_argument("--package-path", action="append", metavar="DIR", help=help)
+
+
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "robot",
@@ -46,13 +62,7 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME:=VALUE",
         help="argument of a xacro ROBOT (repeatable)",
     )
-    parser.add_argument(
-        "--package-path",
-        action="append",
-        metavar="DIR",
-        help="folder holding ROS packages for $(find PKG) in a xacro ROBOT (repeatable; "
-        "ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are searched too)",
-    )
+    add_package_path_argument(parser)
     parser.add_argument(
         "--spec",
         metavar="FILE.yaml",

@@ -9,6 +9,7 @@ import warnings
 from pathlib import Path
 
 from rcmcal.cli.commands.mount import add_mount_arguments, mount_from_args, mounted_text
+from rcmcal.cli.commands.robot_args import add_package_path_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,12 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--xacro-arg", action="append", metavar="NAME:=VALUE", help="argument of a xacro file"
     )
-    parser.add_argument(
-        "--package-path",
-        action="append",
-        metavar="DIR",
-        help="folder holding ROS packages for $(find PKG) of a xacro file (repeatable)",
-    )
+    add_package_path_argument(parser)
     add_mount_arguments(parser)
     parser.set_defaults(func=run)
 

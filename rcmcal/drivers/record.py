@@ -5,7 +5,9 @@ CameraDriver`), so only the frames not yet written are in memory. They go to a t
 sibling folder first and are moved into place only when all of them are written, so an
 interrupted or failed recording leaves nothing behind. ``frames.json`` beside them holds each
 frame's timestamps. :func:`write_frames` writes frames already grabbed (an interrupted
-maneuver's, read back from the rig's spool one at a time) the same way.
+maneuver's, read back from the rig's spool one at a time) the same way. :func:`capture_frames`
+is the capture-and-abort loop itself, which ``record --format mcap`` (:mod:`rcmcal.ros.recording`)
+shares.
 """
 
 from __future__ import annotations
@@ -112,23 +114,46 @@ def _record_into(
 ) -> list[dict]:
     """Write the frames of the opened ``camera`` one by one as they arrive (only their metadata
     stays in memory)."""
-    written: list[dict] = []
+
+    def write(index: int, frame: Frame) -> dict:
+        return _write_frame(folder, index, frame)
+
+    return capture_frames(camera, frames, write, progress)
+
+
+def capture_frames(
+    camera: CameraDriver,
+    frames: int,
+    keep: Callable[[int, Frame], dict],
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict]:
+    """The capture loop of every recording: start the opened ``camera``, hand its first
+    ``frames`` frames to ``keep(index, frame)`` as they arrive (each frame is then dropped;
+    ``keep`` returns its row), call ``progress(done, frames)`` after each, and stop it.
+
+    Any failure (``keep``'s, the camera's, an interrupt) aborts the camera and is raised: the
+    first failure is the one reported, never one of the abort. Returns the rows, in order.
+
+    Raises:
+        CameraDeviceError: the camera stopped before ``frames`` frames.
+    """
+    rows: list[dict] = []
     camera.start()
     try:
         for frame in camera.frames():
-            written.append(_write_frame(folder, len(written), frame))
+            rows.append(keep(len(rows), frame))
             if progress:
-                progress(len(written), frames)
-            if len(written) == frames:
+                progress(len(rows), frames)
+            if len(rows) == frames:
                 break
     except BaseException:
         with contextlib.suppress(Exception):  # the first failure is the one reported
             camera.abort()
         raise
     camera.stop()
-    if len(written) < frames:
-        raise CameraDeviceError(f"the camera stopped after {len(written)} of {frames} frames")
-    return written
+    if len(rows) < frames:
+        raise CameraDeviceError(f"the camera stopped after {len(rows)} of {frames} frames")
+    return rows
 
 
 def _check_target(target: Path) -> None:

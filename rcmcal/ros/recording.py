@@ -10,14 +10,14 @@ what was recorded as one ``std_msgs/String`` (JSON) on ``/rcmcal/record``: all o
 
 from __future__ import annotations
 
-import contextlib
 import os
 import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from rcmcal.drivers.frames import CameraDeviceError, CameraDriver
+from rcmcal.drivers.frames import CameraDriver, Frame
+from rcmcal.drivers.record import capture_frames
 from rcmcal.ros import messages
 from rcmcal.ros.bag_write import BagWriter
 
@@ -36,31 +36,18 @@ def record_bag(
     """Record the first ``frames`` frames of ``camera`` (opened and closed here) into the MCAP
     file ``output``; the document of what was written (as ``frames.json``'s)."""
     writer = BagWriter(output, "mcap")
-    rows: list[dict] = []
+
+    def write(index: int, frame: Frame) -> dict:
+        stamp = frame.camera_time_s if frame.camera_time_s is not None else time.time()
+        writer.write(topic, *messages.image(writer.typestore, frame.image, stamp), time.time_ns())
+        return {**frame.metadata(), "index": index, "stamp_s": stamp}
+
     try:
         camera.open()
         try:
-            camera.start()
-            try:
-                for frame in camera.frames():
-                    stamp = frame.camera_time_s if frame.camera_time_s is not None else time.time()
-                    writer.write(
-                        topic, *messages.image(writer.typestore, frame.image, stamp), time.time_ns()
-                    )
-                    rows.append({**frame.metadata(), "index": len(rows), "stamp_s": stamp})
-                    if progress:
-                        progress(len(rows), frames)
-                    if len(rows) == frames:
-                        break
-            except BaseException:
-                with contextlib.suppress(Exception):  # the first failure is the one reported
-                    camera.abort()
-                raise
-            camera.stop()
+            rows = capture_frames(camera, frames, write, progress)
         finally:
             camera.close()
-        if len(rows) < frames:
-            raise CameraDeviceError(f"the camera stopped after {len(rows)} of {frames} frames")
         document = {**(describe or {}), "topic": topic, "frames": rows}
         writer.write("/rcmcal/record", *messages.text(writer.typestore, document), time.time_ns())
     except BaseException:

@@ -11,12 +11,12 @@ and one worker, wall clock (``perf_counter``) and CPU time (``process_time``) pe
   DCT scaling, which skips most of the inverse DCT but must still entropy-decode the whole
   scan; the least any decoder of a baseline JPEG without restart markers can do, crop or not);
 - ``read_frame``: rcmcal's guarded decode (header check, then full decode);
-- ``evaluate_tracked`` / ``evaluate_per_frame``: ``evaluate_folder`` with ``track`` on (the
+- ``evaluate_followed`` / ``evaluate_per_frame``: ``evaluate_folder`` with ``follow`` on (the
   default) and off, divided by the number of frames (listing, decoding, measuring, the
   estimator and its 200 bootstrap resamples), after one untimed warm-up call.
 
 Reported: the best run's mean, and the median per frame (decodes) or per run (evaluate) over all
-runs; the file size; and the RCM difference between the tracked and per-frame results.
+runs; the file size; and the RCM difference between the followed and per-frame results.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def _summary(wall: np.ndarray, cpu: np.ndarray) -> dict:
     }
 
 
-def _evaluate(folder: Path, n: int, runs: int, track: bool) -> tuple[dict, dict]:
+def _evaluate(folder: Path, n: int, runs: int, follow: bool) -> tuple[dict, dict]:
     wall, cpu, res = [], [], None
     for _ in range(runs):
         t, p = time.perf_counter(), time.process_time()
@@ -76,7 +76,7 @@ def _evaluate(folder: Path, n: int, runs: int, track: bool) -> tuple[dict, dict]
             needle_length_mm=35.0,
             segmenter=SEGMENTER,
             workers=1,
-            track=track,
+            follow=follow,
         )
         cpu.append([(time.process_time() - p) / n])
         wall.append([(time.perf_counter() - t) / n])
@@ -110,9 +110,9 @@ def main(argv: list[str] | None = None) -> int:
                 (folder / f"frame_{i:04d}.jpg").write_bytes(buf.tobytes())
                 blobs.append(buf)
             paths = sorted(folder.iterdir())
-            _evaluate(folder, len(paths), 1, track=True)  # warm-up: imports, plugin registry
-            tracked, res_t = _evaluate(folder, len(paths), args.runs, track=True)
-            per_frame, res_f = _evaluate(folder, len(paths), args.runs, track=False)
+            _evaluate(folder, len(paths), 1, follow=True)  # warm-up: imports, plugin registry
+            followed, res_t = _evaluate(folder, len(paths), args.runs, follow=True)
+            per_frame, res_f = _evaluate(folder, len(paths), args.runs, follow=False)
             doc["quality"][str(q)] = {
                 "mean_file_bytes": int(np.mean([b.size for b in blobs])),
                 "decode_full_ms": _per_item(
@@ -122,12 +122,12 @@ def main(argv: list[str] | None = None) -> int:
                     lambda b: cv2.imdecode(b, cv2.IMREAD_REDUCED_GRAYSCALE_8), blobs, args.runs
                 ),
                 "read_frame_ms": _per_item(read_frame, paths, args.runs),
-                "evaluate_tracked_ms_per_frame": tracked,
+                "evaluate_followed_ms_per_frame": followed,
                 "evaluate_per_frame_ms_per_frame": per_frame,
                 "frames_used": res_t["frames_used"],
-                "tracked_minus_per_frame_rcm_to_tip_mm": res_t["rcm_to_tip_mm"]
+                "followed_minus_per_frame_rcm_to_tip_mm": res_t["rcm_to_tip_mm"]
                 - res_f["rcm_to_tip_mm"],
-                "tracked_minus_per_frame_deviation_deg": res_t["deviation_deg"]
+                "followed_minus_per_frame_deviation_deg": res_t["deviation_deg"]
                 - res_f["deviation_deg"],
             }
     print(json.dumps(doc, indent=2))

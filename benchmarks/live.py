@@ -1,14 +1,14 @@
-"""Live-measurement benchmark: ms per 12-MP frame, full-frame path vs tracked window. JSON.
+"""Live-measurement benchmark: ms per 12-MP frame, full-frame path vs followed window. JSON.
 
     python benchmarks/live.py [--frames 60] [--runs 3]
 
 One pivot maneuver (+-6 deg, 60 samples per cycle, one cycle, 4024 x 3036 uint8 grey, the
 ``default`` look) is rendered once and held in memory, as grabbed buffers would be. Each run
 measures every frame through the full-frame path (``segment_and_observe``) and through one
-:class:`~rcmcal.vision.live.LiveTracker` (the first frame is a full-frame search); one core,
+:class:`~rcmcal.vision.live.NeedleFollower` (the first frame is a full-frame search); one core,
 ``cv2.setNumThreads(1)``. Reported per path, wall clock (``perf_counter``) and CPU time
 (``process_time``, all threads of the process): the best run's mean ms per frame, and the
-median per frame over all runs; the tracker's counts; the largest per-frame disagreement
+median per frame over all runs; the follower's counts; the largest per-frame disagreement
 between the two paths (shoulder point in px, unit direction).
 """
 
@@ -24,7 +24,7 @@ import numpy as np
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
-from rcmcal.vision.live import LiveTracker, segment_and_observe
+from rcmcal.vision.live import NeedleFollower, segment_and_observe
 
 W, H, PX = 4024, 3036, 0.016e-3
 
@@ -60,24 +60,24 @@ def main(argv: list[str] | None = None) -> int:
     m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.7e-3, cycles=1, frames=args.frames)
     frames, _, _ = render_plane_maneuver(m, PX, W, H, seed=2)
     seg = OpenCVSegmenter()
-    full_runs, tracked_runs = [], []
+    full_runs, followed_runs = [], []
     for _ in range(args.runs):
         full, wf, cf = _timed(lambda f: segment_and_observe(f, seg), frames)
-        tracker = LiveTracker(seg)
-        tracked, wt, ct = _timed(tracker.observe, frames)
+        follower = NeedleFollower(seg)
+        followed, wt, ct = _timed(follower.observe, frames)
         full_runs.append((wf, cf))
-        tracked_runs.append((wt, ct))
-    ds = max(float(np.abs(a.shoulder_px - b.shoulder_px).max()) for a, b in zip(full, tracked))
-    dd = max(float(np.abs(a.direction_px - b.direction_px).max()) for a, b in zip(full, tracked))
+        followed_runs.append((wt, ct))
+    ds = max(float(np.abs(a.shoulder_px - b.shoulder_px).max()) for a, b in zip(full, followed))
+    dd = max(float(np.abs(a.direction_px - b.direction_px).max()) for a, b in zip(full, followed))
     doc = {
         "image": {"width": W, "height": H, "dtype": "uint8"},
         "frames": args.frames,
         "runs": args.runs,
         "one_core": True,
         "full_frame_ms": _summary(full_runs),
-        "tracked_ms": _summary(tracked_runs),
-        "tracker": vars(tracker.stats),
-        "all_ok": all(o.ok for o in tracked) and all(o.ok for o in full),
+        "followed_ms": _summary(followed_runs),
+        "follower": vars(follower.stats),
+        "all_ok": all(o.ok for o in followed) and all(o.ok for o in full),
         "max_shoulder_diff_px": ds,
         "max_direction_diff": dd,
     }

@@ -163,7 +163,7 @@ def frame_evaluator(
     camera: CameraDriver,
     needle_length_mm: float,
     segmenter: Segmenter,
-    track: bool = True,
+    follow: bool = True,
 ) -> FrameEvaluator:
     """The evaluator of a camera's frames: its pixel size, else its own camera model."""
     from rcmcal.vision.evaluate import FrameEvaluator
@@ -175,7 +175,7 @@ def frame_evaluator(
         needle_length_mm=needle_length_mm,
         segmenter=segmenter,
         include_observations=True,
-        track=track,
+        follow=follow,
     )
 
 
@@ -226,7 +226,7 @@ class FrameMeasurement(MeasurementSource):
         needle_length_mm: shoulder-to-tip length (mm).
         segmenter: the segmentation backend (an instance, e.g. a
             :class:`~rcmcal.plugin.specs.SegmenterSpec`'s ``factory()``).
-        track: follow the needle's window from frame to frame (:mod:`rcmcal.vision.live`;
+        follow: follow the needle's window from frame to frame (:mod:`rcmcal.vision.live`;
             the same result as measuring every frame on its own, at about half the CPU time);
             ``False`` measures every frame on the full frame.
     """
@@ -236,12 +236,12 @@ class FrameMeasurement(MeasurementSource):
         session: FrameSession,
         needle_length_mm: float,
         segmenter: Segmenter,
-        track: bool = True,
+        follow: bool = True,
     ) -> None:
         self.session = session
         self.needle_length_mm = needle_length_mm
         self.segmenter = segmenter
-        self.track = track
+        self.follow = follow
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
         """Execute ``maneuver`` while the plane's camera (and the camera that measures the
@@ -257,7 +257,7 @@ class FrameMeasurement(MeasurementSource):
             for name in names:
                 camera = cameras[name]
                 evaluator = frame_evaluator(
-                    camera, self.needle_length_mm, self.segmenter, self.track
+                    camera, self.needle_length_mm, self.segmenter, self.follow
                 )
                 camera.start()
                 feeds[name] = FrameFeed(camera.frames(), evaluator)

@@ -109,7 +109,7 @@ class RigMeasurement(MeasurementSource):
         needle_length_mm: float,
         segmenter: Segmenter,
         joint_limits: JointLimits | None = None,
-        track: bool = True,
+        follow: bool = True,
         robot_label: str = "",
         spool_dir: str | os.PathLike | None = None,
         depth_from_side: bool = True,
@@ -119,7 +119,7 @@ class RigMeasurement(MeasurementSource):
         #: share a rig frame (:mod:`rcmcal.vision.needle_offset`), and correct the scale
         self.depth_from_side = depth_from_side
         self.robot_label = robot_label  #: the robot driver's name and device, for the banner
-        self.track = track  #: follow the needle's window (exact; False: every full frame)
+        self.follow = follow  #: follow the needle's window (exact; False: every full frame)
         self.plane_cameras = dict(cameras)
         self.needle_length_mm = needle_length_mm
         self.segmenter = segmenter
@@ -237,7 +237,7 @@ class RigMeasurement(MeasurementSource):
             needle_length_mm=self.needle_length_mm,
             segmenter=self.segmenter,
             include_observations=True,
-            track=self.track,
+            follow=self.follow,
         )
 
     def _stop_robot(self) -> None:

@@ -125,7 +125,7 @@ def evaluate_bag(
 ) -> dict[str, Any]:
     """The ``rcmcal evaluate`` result of a bag's image topic (see the module docstring);
     ``settings``: :class:`~rcmcal.vision.evaluate.FrameEvaluator`'s other arguments
-    (``needle_diameter_mm``, ``hub_diameter_mm``, ``track``)."""
+    (``needle_diameter_mm``, ``hub_diameter_mm``, ``follow``)."""
     from rcmcal.vision.evaluate import FrameEvaluator
 
     if start_s is not None and end_s is not None and end_s <= start_s:

@@ -30,8 +30,8 @@ from rcmcal.vision.needle_offset import NeedleOffset
 from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.parallel import (
     FileResult,
+    FollowerLanes,
     FrameCallback,
-    TrackerLanes,
     observe_files,
     resolve_workers,
 )
@@ -273,15 +273,15 @@ class FrameEvaluator:
         camera: a :class:`CameraModel` (with a plane pose: measured through it) or a
             :class:`~rcmcal.vision.camera.Camera` (its distortion removed, its pixel size).
         workers: lanes (threads) measuring the frames, frame ``i`` in lane ``i mod workers``,
-            each tracking its own frames (default: one per available core for a
+            each following the needle through its own frames (default: one per available core for a
             ``thread_safe`` segmenter, else 1); the same result, in the same order, as 1.
         include_observations: add the per-frame shoulder points and needle directions (plane
             mm, the estimator's input) under ``observations``.
         needle_diameter_mm: the gauge's outer diameter, for the depth check.
         hub_diameter_mm: the hub's front-face diameter: with a camera model, the shoulder is
             found under the pinhole from the face's silhouette (thick-part model).
-        track: the live path (the default): segment each frame only in a window around the
-            previous frame's needle (:class:`rcmcal.vision.live.LiveTracker`, in order, one
+        follow: the live path (the default): segment each frame only in a window around the
+            previous frame's needle (:class:`rcmcal.vision.live.NeedleFollower`, in order, one
             thread), falling back to the full frame when the needle is lost. With a segmenter
             that can segment a window (the builtin ``opencv``) the result is the full-frame
             one to the last bit, at about half the CPU time; other segmenters measure every
@@ -303,7 +303,7 @@ class FrameEvaluator:
         include_observations: bool = False,
         needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
         hub_diameter_mm: float | None = None,
-        track: bool = True,
+        follow: bool = True,
     ) -> None:
         self.plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
         _check_length(needle_length_mm)
@@ -312,8 +312,8 @@ class FrameEvaluator:
         self._camera = camera
         self._first: tuple[int, ...] | None = None
         self._need = image_need(seg)
-        self._observer = TrackerLanes(
-            seg, self.plane_map.lens, track, resolve_workers(workers, seg)
+        self._observer = FollowerLanes(
+            seg, self.plane_map.lens, follow, resolve_workers(workers, seg)
         )
         self._observed: list[FrameObservation | None] | None = None
         self._estimate = {
@@ -374,7 +374,7 @@ def evaluate_frames(
     camera_model: CameraModel | None = None,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
     hub_diameter_mm: float | None = None,
-    track: bool = True,
+    follow: bool = True,
 ) -> dict[str, Any]:
     """Evaluate one maneuver from frames in memory or arriving (an iterator is consumed a frame
     at a time: only each frame's observation is kept).
@@ -396,7 +396,7 @@ def evaluate_frames(
         include_observations,
         needle_diameter_mm,
         hub_diameter_mm,
-        track,
+        follow,
     )
     try:
         for frame in frames:
@@ -417,7 +417,7 @@ def evaluate_folder(
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
     hub_diameter_mm: float | None = None,
-    track: bool = True,
+    follow: bool = True,
     on_frame: FrameCallback | None = None,
 ) -> dict[str, Any]:
     """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order;
@@ -427,8 +427,8 @@ def evaluate_folder(
     held in memory. ``workers`` processes (default: one per available core for a
     ``thread_safe`` segmenter) each decode and measure contiguous runs of frames
     (:func:`rcmcal.vision.parallel.observe_files`): the same result, in the same order, as one
-    worker. ``track`` (the default): within a run the needle's window is followed
-    (:class:`~rcmcal.vision.live.LiveTracker`, the full-frame result to the last bit, see
+    worker. ``follow`` (the default): within a run the needle's window is followed
+    (:class:`~rcmcal.vision.live.NeedleFollower`, the full-frame result to the last bit, see
     :class:`FrameEvaluator`); ``False``: each frame is measured on its own. ``on_frame(done,
     total)`` is called once per frame, in order. Unreadable files are rejected (counted, named
     in a warning); mixed image sizes are an error.
@@ -443,7 +443,7 @@ def evaluate_folder(
         plane_map.lens,
         size,
         resolve_workers(workers, segmenter),
-        track,
+        follow,
         on_frame,
     )
     observations, warnings, extra = _check_files(folder, paths, results, camera)

@@ -1,7 +1,7 @@
-"""Live measurement: track the needle's window from frame to frame.
+"""Live measurement: follow the needle's window from frame to frame.
 
 The full-frame path (:func:`segment_and_observe`) segments the whole
-sensor on every frame. A :class:`LiveTracker` segments only a window around the previous
+sensor on every frame. A :class:`NeedleFollower` segments only a window around the previous
 frame's needle and hub, widened by a margin that covers the motion between two frames of a
 pivot maneuver, then observes the frame as usual. It falls back to the full-frame path on the
 first frame, after a rejected frame, and whenever the needle or the hub touches the window's
@@ -61,20 +61,20 @@ def segment_and_observe(
 
 
 @dataclass
-class LiveStats:
-    """How the frames were measured: tracked in the ROI, or on the full frame."""
+class FollowerStats:
+    """How the frames were measured: followed in the window, or on the full frame."""
 
-    tracked: int = 0
+    followed: int = 0
     full: int = 0
-    fallbacks: int = 0  # tracked attempts that had to be redone on the full frame
+    fallbacks: int = 0  # attempts in the window that had to be redone on the full frame
 
 
-class LiveTracker:
+class NeedleFollower:
     """Segment and observe frames one by one, searching only around the last needle.
 
     Args:
         segmenter: any segmenter; one with ``segment_window`` (the builtin ``opencv``) is
-            tracked, others are used on the full frame.
+            followed, others are used on the full frame.
         lens: passed to :func:`observe_frame` (undistortion; None: ideal pixels already).
         amplitude_deg, samples_per_cycle: the pivot motion the margin must cover.
     """
@@ -90,11 +90,11 @@ class LiveTracker:
         self.lens = lens
         # largest angular step of a sine of this amplitude sampled this often (rad)
         self.step_rad = np.deg2rad(amplitude_deg) * 2 * np.pi / samples_per_cycle
-        self.stats = LiveStats()
+        self.stats = FollowerStats()
         self._box: tuple[int, int, int, int] | None = None  # needle + hub, image px
         self._k = 1  # image px per working-grid sample of the last full frame
         self._threshold: float | None = None  # the last segmentation's window_threshold
-        self._reused = 0  # tracked frames since the noise was last estimated on a full frame
+        self._reused = 0  # frames in the window since the noise was last estimated on a full frame
         self._trackable = callable(getattr(segmenter, "segment_window", None))
 
     def reset(self) -> None:
@@ -123,7 +123,7 @@ class LiveTracker:
         h, w = -(-H // k), -(-W // k)
         return _span(v0 - margin, v1 + margin, h, k), _span(u0 - margin, u1 + margin, w, k)
 
-    def _tracked(self, image: np.ndarray) -> tuple[FrameObservation, Segmentation] | None:
+    def _in_window(self, image: np.ndarray) -> tuple[FrameObservation, Segmentation] | None:
         H, W = image.shape[:2]
         k = self._k
         (r0, r1), (c0, c1) = self._window(H, W)
@@ -157,15 +157,15 @@ class LiveTracker:
     # -- per frame -------------------------------------------------------------------------
 
     def observe(self, image: np.ndarray) -> FrameObservation:
-        """One frame's observation (tracked when possible, else full frame)."""
+        """One frame's observation (in the window when possible, else on the full frame)."""
         image = np.asarray(image)
         out = None
         if self._box is not None and self._trackable:
-            out = self._tracked(image)
+            out = self._in_window(image)
             if out is None:
                 self.stats.fallbacks += 1
             else:
-                self.stats.tracked += 1
+                self.stats.followed += 1
         if out is None:
             out = self._full(image)
         obs, seg = out

@@ -4,17 +4,17 @@ Two shapes of work:
 
 - **files** (:func:`observe_files`, ``rcmcal evaluate``): the folder is cut into contiguous
   runs of frames; each worker *process* decodes (only what the segmenter needs) and measures
-  its runs, tracking the needle within a run (:class:`~rcmcal.vision.live.LiveTracker`). The
+  its runs, following the needle within a run (:class:`~rcmcal.vision.live.NeedleFollower`). The
   parent only collects the small observations, in file order. Processes, because the
   segmenter and the observation hold Python's GIL for much of a frame; from a fork server
   (started once per process, the measurement imported), not forked from the caller: a
   forked OpenCV thread pool deadlocks. One worker: everything in the calling thread, no
   handoff at all.
-- **frames in memory** (:class:`TrackerLanes`, the calibration loop's cameras): frame ``i``
-  goes to lane ``i mod N``, one thread and one tracker per lane (a frame is not copied into
+- **frames in memory** (:class:`FollowerLanes`, the calibration loop's cameras): frame ``i``
+  goes to lane ``i mod N``, one thread and one follower per lane (a frame is not copied into
   another process).
 
-The same result either way: a tracked observation is the full-frame one to the last bit
+The same result either way: a followed observation is the full-frame one to the last bit
 (:mod:`rcmcal.vision.live`), so how the frames are shared out does not change it.
 """
 
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from rcmcal.vision.frames import image_need, read_frame
-from rcmcal.vision.live import LiveTracker, segment_and_observe
+from rcmcal.vision.live import NeedleFollower, segment_and_observe
 from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.segment import Segmenter
 
@@ -78,28 +78,28 @@ class _Job:
     segmenter: Segmenter
     lens: Any
     size: tuple[int, int] | None
-    track: bool
+    follow: bool
 
 
-def _trackable(segmenter: Segmenter) -> bool:
+def _followable(segmenter: Segmenter) -> bool:
     return callable(getattr(segmenter, "segment_window", None))
 
 
 def _observe_each(job: _Job, paths: list[Path]) -> Iterator[FileResult]:
-    """Decode and measure files in order, tracked through them all."""
-    seg, lens, size, track = job.segmenter, job.lens, job.size, job.track
+    """Decode and measure files in order, the needle followed through them all."""
+    seg, lens, size, follow = job.segmenter, job.lens, job.size, job.follow
     need = image_need(seg)
-    tracker = LiveTracker(seg, lens) if track and _trackable(seg) else None
+    follower = NeedleFollower(seg, lens) if follow and _followable(seg) else None
     for path in paths:
         image = read_frame(path, need)
         if image is None:
-            if tracker is not None:
-                tracker.reset()
+            if follower is not None:
+                follower.reset()
             yield None, None
         elif size is not None and size != image.shape[1::-1]:
             yield image.shape, None  # reported by the caller, in order
-        elif tracker is not None:
-            yield image.shape, tracker.observe(image)
+        elif follower is not None:
+            yield image.shape, follower.observe(image)
         else:
             yield image.shape, segment_and_observe(image, seg, lens)
 
@@ -114,7 +114,7 @@ def _observe_run(paths: list[Path]) -> list[FileResult]:
 
 
 def _runs(paths: list[Path], workers: int) -> list[list[Path]]:
-    """Contiguous runs of frames, two per worker (a run's first frame is not tracked)."""
+    """Contiguous runs of frames, two per worker (a run's first frame is not followed)."""
     n_runs = min(len(paths), 2 * workers)
     bounds = np.linspace(0, len(paths), n_runs + 1).round().astype(int)
     return [paths[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
@@ -167,16 +167,16 @@ def observe_files(
     lens: Any,
     size: tuple[int, int] | None,
     workers: int,
-    track: bool = True,
+    follow: bool = True,
     on_frame: FrameCallback | None = None,
 ) -> list[FileResult]:
     """Every file decoded and measured, in file order, in ``workers`` processes.
 
     ``size``: (width, height) the frames must have (the camera file's; others are not
-    observed); ``track``: follow the needle within each run of frames; ``on_frame``: called
+    observed); ``follow``: follow the needle within each run of frames; ``on_frame``: called
     per frame, in order, as the results come in.
     """
-    job = _Job(segmenter, lens, size, track)
+    job = _Job(segmenter, lens, size, follow)
     total = len(paths)
     results: list[FileResult] = []
     if workers <= 1 or total <= 1:  # one worker: no runs, no handoff, no thread
@@ -194,27 +194,27 @@ def observe_files(
 # -- frames in memory, in threads --------------------------------------------------------------
 
 
-class TrackerLanes:
+class FollowerLanes:
     """Observations of frames given one by one, in order, from ``workers`` lanes: frame ``i``
-    is measured by lane ``i mod workers`` (one thread and, with ``track``, one
-    :class:`LiveTracker` each), at most two frames per lane in flight."""
+    is measured by lane ``i mod workers`` (one thread and, with ``follow``, one
+    :class:`NeedleFollower` each), at most two frames per lane in flight."""
 
-    def __init__(self, segmenter: Segmenter, lens: Any, track: bool, workers: int) -> None:
+    def __init__(self, segmenter: Segmenter, lens: Any, follow: bool, workers: int) -> None:
         self.observations: list[FrameObservation] = []
         self._seg, self._lens = segmenter, lens
-        track = track and _trackable(segmenter)
+        follow = follow and _followable(segmenter)
         self._workers = max(1, workers)
-        self._trackers = [
-            LiveTracker(segmenter, lens) if track else None for _ in range(self._workers)
+        self._followers = [
+            NeedleFollower(segmenter, lens) if follow else None for _ in range(self._workers)
         ]
         self._lanes: list[ThreadPoolExecutor] = []
         self._pending: deque[Future] = deque()
         self._count = 0
 
     def _observe(self, lane: int, image: np.ndarray) -> FrameObservation:
-        tracker = self._trackers[lane]
-        if tracker is not None:
-            return tracker.observe(image)
+        follower = self._followers[lane]
+        if follower is not None:
+            return follower.observe(image)
         return segment_and_observe(image, self._seg, self._lens)
 
     def add(self, image: np.ndarray) -> None:

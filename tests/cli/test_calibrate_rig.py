@@ -111,23 +111,35 @@ def test_the_arguments_become_one_plan(tmp_path):
 
     rig = tmp_path / "rig.yaml"
     rig.write_text("method: rules\nmax_iterations: 3\ntolerance: {position_mm: 0.3}\n")
-    argv = ["calibrate", "eye5dof", "--rig", str(rig), "--no-track", "--assembly-seed", "4"]
+    argv = ["calibrate", "eye5dof", "--rig", str(rig), "--no-follow", "--assembly-seed", "4"]
     argv += ["--noise-seed", "4", *SMALL]
     args = build_parser().parse_args(argv)
-    assert args.track is False and build_parser().parse_args(argv[:2]).track is True
+    assert args.follow is False and build_parser().parse_args(argv[:2]).follow is True
     plan = build_plan(args)
     assert isinstance(plan, CalibrationPlan) and isinstance(plan.source, RigMeasurement)
     assert (plan.settings.method, plan.settings.max_iterations) == ("rules", 3)
     assert plan.protocol.tolerance.position_mm == 0.3  # the rig's, the rest the protocol's
     assert plan.protocol.tolerance.deviation_deg == 1.0
     source = plan.source
-    assert callable(source.segmenter.segment) and source.track is False
+    assert callable(source.segmenter.segment) and source.follow is False
     assert source.robot_label == "sim" and set(source.plane_cameras) == {"xz", "xy"}
     assert source.plane_cameras["xz"].pixel_size_mm == 0.064
     assert plan.joint_limits is None and source.truth() is not None  # the hidden sim robot
 
 
-def test_a_frame_measurement_takes_its_segmenter_and_tracking():
+@pytest.mark.parametrize(
+    "command",
+    [["calibrate", "eye5dof"], ["evaluate", "DIR", "--pixel-size-mm", "0.016"]],
+)
+def test_no_track_stays_the_older_name_of_no_follow(command):
+    from rcmcal.cli.parser import build_parser
+
+    assert build_parser().parse_args(command).follow is True
+    assert build_parser().parse_args([*command, "--no-track"]).follow is False
+    assert build_parser().parse_args([*command, "--no-follow"]).follow is False
+
+
+def test_a_frame_measurement_takes_its_segmenter_and_following():
     from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
     from rcmcal.calibration import FrameMeasurement
@@ -136,8 +148,8 @@ def test_a_frame_measurement_takes_its_segmenter_and_tracking():
         robot, cameras = object(), object()
 
     segmenter = OpenCVSegmenter()
-    source = FrameMeasurement(Session(), 35.0, segmenter, track=False)
-    assert source.segmenter is segmenter and source.track is False
+    source = FrameMeasurement(Session(), 35.0, segmenter, follow=False)
+    assert source.segmenter is segmenter and source.follow is False
     assert source.joint_limits is None
 
 

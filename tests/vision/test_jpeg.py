@@ -1,4 +1,4 @@
-"""``evaluate`` on JPEG folders: the tracked path (the default) is the per-frame one, exactly;
+"""``evaluate`` on JPEG folders: the followed path (the default) is the per-frame one, exactly;
 corrupt JPEGs are one line and exit 2."""
 
 from __future__ import annotations
@@ -33,12 +33,12 @@ def jpeg_dir(tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
-def test_tracked_folder_is_the_per_frame_result(jpeg_dir, workers):
-    full = evaluate_folder(jpeg_dir, track=False, workers=workers, **KW, segmenter=SEGMENTER)
-    tracked = evaluate_folder(jpeg_dir, workers=workers, **KW, segmenter=SEGMENTER)
-    assert tracked["frames_used"] == full["frames_used"] == 16
+def test_followed_folder_is_the_per_frame_result(jpeg_dir, workers):
+    full = evaluate_folder(jpeg_dir, follow=False, workers=workers, **KW, segmenter=SEGMENTER)
+    followed = evaluate_folder(jpeg_dir, workers=workers, **KW, segmenter=SEGMENTER)
+    assert followed["frames_used"] == full["frames_used"] == 16
     for key in ("rcm_to_tip_mm", "deviation_deg", "rcm_px", "line_residual_rms_mm"):
-        assert tracked[key] == full[key], key
+        assert followed[key] == full[key], key
 
 
 def test_unreadable_frame_in_the_middle(jpeg_dir, tmp_path):
@@ -47,12 +47,12 @@ def test_unreadable_frame_in_the_middle(jpeg_dir, tmp_path):
     for p in sorted(jpeg_dir.iterdir()):
         (d / p.name).write_bytes(p.read_bytes())
     (d / "frame_0005.jpg").write_bytes(b"\xff\xd8\xff\xe0 not a JPEG after all" * 4)
-    full = evaluate_folder(d, track=False, **KW, segmenter=SEGMENTER)
-    tracked = evaluate_folder(d, **KW, segmenter=SEGMENTER)
+    full = evaluate_folder(d, follow=False, **KW, segmenter=SEGMENTER)
+    followed = evaluate_folder(d, **KW, segmenter=SEGMENTER)
     assert (
-        tracked["frames_rejected"] == full["frames_rejected"] == {"unreadable or corrupt image": 1}
+        followed["frames_rejected"] == full["frames_rejected"] == {"unreadable or corrupt image": 1}
     )
-    assert tracked["rcm_to_tip_mm"] == full["rcm_to_tip_mm"]
+    assert followed["rcm_to_tip_mm"] == full["rcm_to_tip_mm"]
 
 
 def test_corrupt_jpegs_exit_2(tmp_path, cli):

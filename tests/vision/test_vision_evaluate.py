@@ -356,22 +356,22 @@ def test_entry_point_subprocess(frames_dir):
 
 
 @pytest.mark.slow
-def test_no_track_measures_the_same(frames_dir, cli, monkeypatch):
-    from rcmcal.vision.live import LiveTracker
+def test_no_follow_measures_the_same(frames_dir, cli, monkeypatch):
+    from rcmcal.vision.live import NeedleFollower
 
-    tracked_frames = []
-    observe = LiveTracker.observe
+    followed_frames = []
+    observe = NeedleFollower.observe
     monkeypatch.setattr(
-        LiveTracker, "observe", lambda self, f: tracked_frames.append(1) or observe(self, f)
+        NeedleFollower, "observe", lambda self, f: followed_frames.append(1) or observe(self, f)
     )
     argv = ("evaluate", frames_dir, "--pixel-size-mm", PX_MM, "--needle-length-mm", 35, "--json")
     argv += ("--workers", 1)  # the spy sees this process only
-    tracked = cli(*argv)
-    assert tracked_frames  # the default follows the needle's window
-    tracked_frames.clear()
-    full = cli(*argv, "--no-track")
-    assert not tracked_frames
-    assert tracked.code == full.code == 0, full.err
-    a, b = json.loads(tracked.out), json.loads(full.out)
+    followed = cli(*argv)
+    assert followed_frames  # the default follows the needle's window
+    followed_frames.clear()
+    full = cli(*argv, "--no-follow")
+    assert not followed_frames
+    assert followed.code == full.code == 0, full.err
+    a, b = json.loads(followed.out), json.loads(full.out)
     for key in ("rcm_to_tip_mm", "deviation_deg", "frames_used"):
         assert a[key] == b[key], key

@@ -1,4 +1,4 @@
-"""The live path: the needle's window tracked from frame to frame (rcmcal.vision.live)."""
+"""The live path: the needle's window followed from frame to frame (rcmcal.vision.live)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 from rcmcal.sim.looks import LOOKS
 from rcmcal.sim.maneuver import render_plane_maneuver, stage_maneuver
 from rcmcal.vision.evaluate import evaluate_frames
-from rcmcal.vision.live import LiveTracker, segment_and_observe
+from rcmcal.vision.live import NeedleFollower, segment_and_observe
 
 #: What ``--segmenter opencv`` resolves to.
 SEGMENTER = OpenCVSegmenter()
@@ -36,7 +36,7 @@ def segmenter():
 
 
 def _same(a, b) -> None:  # noqa: ANN001
-    """The tracked observation is the full-frame one, to the last bit."""
+    """The followed observation is the full-frame one, to the last bit."""
     assert a.ok and b.ok, (a.reason, b.reason)
     np.testing.assert_array_equal(a.shoulder_px, b.shoulder_px)
     np.testing.assert_array_equal(a.direction_px, b.direction_px)
@@ -44,22 +44,22 @@ def _same(a, b) -> None:  # noqa: ANN001
     assert a.points == b.points and a.face_points == b.face_points
 
 
-def test_tracked_matches_full_frame(frames, segmenter):
+def test_followed_matches_full_frame(frames, segmenter):
     full = [segment_and_observe(f, segmenter) for f in frames]
-    tracker = LiveTracker(segmenter)
-    tracked = [tracker.observe(f) for f in frames]
-    assert tracker.stats.full == 1 and tracker.stats.tracked == len(frames) - 1
-    assert tracker.stats.fallbacks == 0
-    # the first frame has nothing to track: the full-frame path, identical
-    np.testing.assert_array_equal(tracked[0].shoulder_px, full[0].shoulder_px)
-    for a, b in zip(full, tracked):
+    follower = NeedleFollower(segmenter)
+    followed = [follower.observe(f) for f in frames]
+    assert follower.stats.full == 1 and follower.stats.followed == len(frames) - 1
+    assert follower.stats.fallbacks == 0
+    # the first frame has nothing to follow: the full-frame path, identical
+    np.testing.assert_array_equal(followed[0].shoulder_px, full[0].shoulder_px)
+    for a, b in zip(full, followed):
         _same(a, b)
 
 
-def test_tracked_rcm_matches(frames):
+def test_followed_rcm_matches(frames):
     kw = {"pixel_size_mm": PX_MM, "needle_length_mm": 35.0, "bootstrap_samples": 20}
-    a = evaluate_frames(frames, track=False, **kw, segmenter=SEGMENTER)
-    b = evaluate_frames(frames, **kw, segmenter=SEGMENTER)  # tracked: the default
+    a = evaluate_frames(frames, follow=False, **kw, segmenter=SEGMENTER)
+    b = evaluate_frames(frames, **kw, segmenter=SEGMENTER)  # followed: the default
     assert b["frames_used"] == a["frames_used"] == len(frames)
     assert a["rcm_to_tip_mm"] == b["rcm_to_tip_mm"]
     assert a["deviation_deg"] == b["deviation_deg"]
@@ -70,16 +70,16 @@ def test_noise_set_threshold_still_exact(segmenter, look="dim-noisy"):
     frame's own noise estimate: the masks, and so the observations, stay the full frame's."""
     m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.8e-3, frames=12)
     fr, _, _ = render_plane_maneuver(m, PX_MM * 1e-3, W, H, look=LOOKS[look], seed=3)
-    tracker = LiveTracker(segmenter)
+    follower = NeedleFollower(segmenter)
     measured = 0
     for f in fr:
-        full, tracked = segment_and_observe(f, segmenter), tracker.observe(f)
+        full, followed = segment_and_observe(f, segmenter), follower.observe(f)
         if full.ok:
-            _same(full, tracked)
+            _same(full, followed)
             measured += 1
         else:  # a frame this noisy can be rejected: then by both paths, for the same reason
-            assert not tracked.ok and tracked.reason == full.reason
-    assert measured >= len(fr) // 2 and tracker.stats.tracked >= measured - 1
+            assert not followed.ok and followed.reason == full.reason
+    assert measured >= len(fr) // 2 and follower.stats.followed >= measured - 1
 
 
 def test_window_threshold_reused_only_below_the_floor(frames, segmenter):
@@ -95,13 +95,13 @@ def test_window_threshold_reused_only_below_the_floor(frames, segmenter):
 
 def test_blank_frame_falls_back(frames, segmenter):
     seq = list(frames[:4]) + [np.zeros_like(frames[0])] + list(frames[4:8])
-    tracker = LiveTracker(segmenter)
-    obs = [tracker.observe(f) for f in seq]
+    follower = NeedleFollower(segmenter)
+    obs = [follower.observe(f) for f in seq]
     blank = segment_and_observe(seq[4], segmenter)
     assert not obs[4].ok and obs[4].reason == blank.reason
-    # after the blank frame the needle is searched on the whole frame again, then tracked
-    assert tracker.stats.full == 3  # first frame, the blank's redo, the frame after it
-    assert tracker.stats.fallbacks == 1
+    # after the blank frame the needle is searched on the whole frame again, then followed
+    assert follower.stats.full == 3  # first frame, the blank's redo, the frame after it
+    assert follower.stats.fallbacks == 1
     np.testing.assert_array_equal(
         obs[5].shoulder_px, segment_and_observe(seq[5], segmenter).shoulder_px
     )
@@ -112,46 +112,46 @@ def test_blank_frame_falls_back(frames, segmenter):
 def test_jump_falls_back(frames, segmenter):
     jumped = _render(center=(-0.0175 + 0.010, 0.008), frames=30)
     seq = list(frames[:3]) + [jumped[3]] + [jumped[4]]
-    tracker = LiveTracker(segmenter)
-    obs = [tracker.observe(f) for f in seq]
-    assert tracker.stats.fallbacks == 1
+    follower = NeedleFollower(segmenter)
+    obs = [follower.observe(f) for f in seq]
+    assert follower.stats.fallbacks == 1
     ref = segment_and_observe(seq[3], segmenter)
     assert ref.ok
     np.testing.assert_array_equal(obs[3].shoulder_px, ref.shoulder_px)  # redone on the frame
-    _same(segment_and_observe(seq[4], segmenter), obs[4])  # and tracked from there
+    _same(segment_and_observe(seq[4], segmenter), obs[4])  # and followed from there
 
 
 def test_first_frame_and_reset(frames, segmenter):
-    tracker = LiveTracker(segmenter)
-    o = tracker.observe(frames[0])
+    follower = NeedleFollower(segmenter)
+    o = follower.observe(frames[0])
     np.testing.assert_array_equal(
         o.shoulder_px, segment_and_observe(frames[0], segmenter).shoulder_px
     )
-    assert tracker.stats.full == 1 and tracker.stats.tracked == 0
-    tracker.reset()
-    tracker.observe(frames[1])
-    assert tracker.stats.full == 2
+    assert follower.stats.full == 1 and follower.stats.followed == 0
+    follower.reset()
+    follower.observe(frames[1])
+    assert follower.stats.full == 2
 
 
-def test_colour_frames_tracked(segmenter):
+def test_colour_frames_followed(segmenter):
     m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.5e-3, frames=8)
     fr, _, _ = render_plane_maneuver(m, PX_MM * 1e-3, W, H, look=LOOKS["color-orange-hub"], seed=4)
-    tracker = LiveTracker(segmenter)
+    follower = NeedleFollower(segmenter)
     for f in fr:
-        _same(segment_and_observe(f, segmenter), tracker.observe(f))
-    assert tracker.stats.tracked == len(fr) - 1
+        _same(segment_and_observe(f, segmenter), follower.observe(f))
+    assert follower.stats.followed == len(fr) - 1
 
 
 def test_other_segmenters_use_the_full_frame(frames, segmenter):
-    class Wrapped:  # a segmenter without a stride: never tracked
+    class Wrapped:  # a segmenter without a stride: never followed
         def segment(self, image):  # noqa: ANN001, ANN202
             return segmenter.segment(image)
 
-    tracker = LiveTracker(Wrapped())
+    follower = NeedleFollower(Wrapped())
     for f in frames[:3]:
-        o = tracker.observe(f)
+        o = follower.observe(f)
         np.testing.assert_array_equal(o.shoulder_px, segment_and_observe(f, segmenter).shoulder_px)
-    assert tracker.stats.full == 3 and tracker.stats.tracked == 0
+    assert follower.stats.full == 3 and follower.stats.followed == 0
 
 
 class _Replay:
@@ -184,9 +184,9 @@ class _Replay:
 
 
 @pytest.mark.slow
-def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
-    """The calibration loop's frame measurement tracks the needle by default; the RCM it
-    measures on a rendered maneuver is the untracked one, exactly."""
+def test_frame_measurement_follows_by_default_same_rcm(eye5dof, monkeypatch):
+    """The calibration loop's frame measurement follows the needle by default; the RCM it
+    measures on a rendered maneuver is the full-frame one, exactly."""
     import math
 
     from rcmcal.calibration.measure import FrameMeasurement
@@ -206,23 +206,23 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
     )
     replay = _Replay(session, plane, maneuver)
     stats = []
-    real = live.LiveTracker.__init__
+    real = live.NeedleFollower.__init__
 
     def spy(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
         real(self, *args, **kwargs)
         stats.append(self.stats)
 
-    monkeypatch.setattr(live.LiveTracker, "__init__", spy)
+    monkeypatch.setattr(live.NeedleFollower, "__init__", spy)
     length = eye5dof.needle_length_m * 1e3
-    tracked = FrameMeasurement(replay, length, SEGMENTER).measure(plane, maneuver)
-    full = FrameMeasurement(replay, length, SEGMENTER, track=False).measure(plane, maneuver)
-    # one tracker per lane (a lane per core by default), each tracking all but its first frame
+    followed = FrameMeasurement(replay, length, SEGMENTER).measure(plane, maneuver)
+    full = FrameMeasurement(replay, length, SEGMENTER, follow=False).measure(plane, maneuver)
+    # one follower per lane (a lane per core by default), each following all but its first frame
     assert len(stats) >= 1
-    assert sum(s.tracked for s in stats) == len(replay.grabbed) - len(stats)
-    assert full.details["frames_used"] == tracked.details["frames_used"] == len(replay.grabbed)
-    assert tracked.rcm_to_tip_mm == full.rcm_to_tip_mm
-    assert tracked.deviation_deg == full.deviation_deg
-    assert tracked.details["observations"] == full.details["observations"]
+    assert sum(s.followed for s in stats) == len(replay.grabbed) - len(stats)
+    assert full.details["frames_used"] == followed.details["frames_used"] == len(replay.grabbed)
+    assert followed.rcm_to_tip_mm == full.rcm_to_tip_mm
+    assert followed.deviation_deg == full.deviation_deg
+    assert followed.details["observations"] == full.details["observations"]
 
 
 def test_reused_threshold_is_rechecked(frames, segmenter, monkeypatch):
@@ -239,8 +239,8 @@ def test_reused_threshold_is_rechecked(frames, segmenter, monkeypatch):
             passed.append(threshold)
             return segmenter.segment_window(image, rows, cols, threshold)
 
-    tracker = LiveTracker(Recording())
+    follower = NeedleFollower(Recording())
     for f in frames[:9]:
-        _same(segment_and_observe(f, segmenter), tracker.observe(f))
+        _same(segment_and_observe(f, segmenter), follower.observe(f))
     # three reuses of the contrast floor, then the frame's own noise estimate, and again
     assert [t is None for t in passed] == [False, False, False, True] * 2

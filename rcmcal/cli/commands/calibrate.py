@@ -112,8 +112,9 @@ def _loop_arguments(cal: argparse.ArgumentParser) -> None:
         "--segmenter", type=plugin_name, help="segmentation backend (default: the rig's, or opencv)"
     )
     cal.add_argument(
-        "--no-track",
-        dest="track",
+        "--no-follow",
+        "--no-track",  # the older name, kept for the scripts that use it
+        dest="follow",
         action="store_false",
         help="segment every full frame instead of following the needle's window (same result, "
         "about twice the time per frame)",
@@ -229,7 +230,7 @@ def build_plan(
     if tracker is not None:  # the tracker measures every plane instead of the cameras
         source = build_tracker_measurement(setup, registry, robot, tracker)
     else:
-        source = build_rig_measurement(setup, registry, robot, cameras, segmenter, args.track)
+        source = build_rig_measurement(setup, registry, robot, cameras, segmenter, args.follow)
     return CalibrationPlan(setup, protocol, source, settings)
 
 

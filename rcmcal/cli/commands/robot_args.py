@@ -44,10 +44,10 @@ PACKAGE_PATH_HELP = (
 def add_package_path_argument(
     parser: argparse.ArgumentParser | argparse._ArgumentGroup, help: str = PACKAGE_PATH_HELP
 ) -> None:
-    """``--package-path DIR`` (repeatable, ``args.package_path``: a list, or None when not
+    """``--package-path DIR`` (repeatable; ``args.package_path``: the list, empty when not
     given), the one declaration every command that reads a xacro or a mesh shares; ``help``
     says what the packages serve in that command."""
-    parser.add_argument("--package-path", action="append", metavar="DIR", help=help)
+    parser.add_argument("--package-path", action="append", default=[], metavar="DIR", help=help)
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:

@@ -68,8 +68,9 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help=f"segmentation backend (default {DEFAULT_SEGMENTER})",
     )
     ev.add_argument(
-        "--no-track",
-        dest="track",
+        "--no-follow",
+        "--no-track",  # the older name, kept for the scripts that use it
+        dest="follow",
         action="store_false",
         help="segment every full frame instead of following the needle's window (same result)",
     )
@@ -198,7 +199,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "camera": camera,
         "needle_diameter_mm": args.needle_diameter_mm,
         "hub_diameter_mm": args.hub_diameter_mm,
-        "track": args.track,
+        "follow": args.follow,
     }
     bag = {"camera_info_topic": args.camera_info_topic, "start_s": args.start_s}
     bag.update(end_s=args.end_s)

@@ -44,7 +44,7 @@ def shade(
 ) -> np.ndarray:
     """The band's noise-free image from its needle-frame coordinates (lengths in pixels).
 
-    ``g``: the frame's sizes (:meth:`NeedleRenderer._geometry`); ``k``: the rays' obliquity
+    ``g``: the frame's sizes (:meth:`rcmcal.sim.render.NeedleRenderer._geometry`); ``k``: the rays' obliquity
     (solids only).
     """
     from rcmcal.vision.thick_parts import chord_offsets

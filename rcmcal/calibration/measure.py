@@ -19,12 +19,11 @@ gives it ``joint_limits = None``.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
-import numpy as np
-
+from rcmcal.contracts import RobotDriver
 from rcmcal.errors import RcmcalError
 from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.model import RobotModel
@@ -67,19 +66,13 @@ class MeasurementSource(Protocol):
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading: ...
 
 
-class SessionRobot(Protocol):
-    """Executes a joint trajectory (rad or m per joint, one row of ``q`` per time in s)."""
-
-    def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> Any: ...
-
-
 class FrameSession(Protocol):
     """A driver plugin's session: ``robot`` executes joint trajectories (rad or m per joint);
     ``cameras`` has one camera per plane (the camera contract,
     :class:`~rcmcal.drivers.frames.CameraDriver`: frames as they arrive between ``start()``
     and ``stop()``)."""
 
-    robot: SessionRobot
+    robot: RobotDriver
     cameras: Mapping[str, CameraDriver]
 
 

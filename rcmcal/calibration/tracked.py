@@ -15,15 +15,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rcmcal.calibration.measure import MeasurementSource, PlaneReading
+from rcmcal.contracts import RobotDriver, ToolDefinition, TrackerDriver, complete
 from rcmcal.errors import RcmcalError
 from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.rcm import Maneuver
 from rcmcal.tracking.sweep import evaluate_poses
-from rcmcal.tracking.tool import ToolDefinition
 
 if TYPE_CHECKING:
     from rcmcal.robot.model import RobotModel
-    from rcmcal.tracking.driver import TrackerDriver
 
 
 def commanded_at_poses(maneuver: Maneuver, count: int) -> np.ndarray:
@@ -48,14 +47,16 @@ class TrackerMeasurement(MeasurementSource):
 
     def __init__(
         self,
-        robot: Any,
+        robot: RobotDriver,
         tracker: TrackerDriver,
         tool: ToolDefinition | None = None,
         joint_limits: JointLimits | None = None,
         robot_label: str = "",
         tracker_label: str = "",
     ) -> None:
-        tool = tool if tool is not None else getattr(tracker, "tool", None)
+        robot = complete(robot, "robot driver")  # optional members present, with defaults
+        tracker = complete(tracker, "tracker driver")
+        tool = tool if tool is not None else tracker.tool
         if tool is None:
             raise RcmcalError("the tracker needs a tool definition: give --tool tool.yaml")
         self.robot_driver, self.tracker, self.tool = robot, tracker, tool
@@ -73,9 +74,8 @@ class TrackerMeasurement(MeasurementSource):
         if self._opened:
             self._opened = False
             self.tracker.close()
-        close_robot = getattr(self.robot_driver, "close", None)
-        if close_robot is not None:
-            close_robot()
+        if self.robot_driver.close is not None:
+            self.robot_driver.close()
 
     def __enter__(self) -> TrackerMeasurement:
         self.open()
@@ -90,9 +90,8 @@ class TrackerMeasurement(MeasurementSource):
         try:
             self.robot_driver.execute(maneuver.joint_names, maneuver.times_s, maneuver.q)
         except BaseException:
-            stop = getattr(self.robot_driver, "stop", None)
-            if stop is not None:
-                stop()
+            if self.robot_driver.stop is not None:
+                self.robot_driver.stop()
             raise
         finally:
             self.tracker.stop()
@@ -108,4 +107,4 @@ class TrackerMeasurement(MeasurementSource):
 
     def truth(self) -> RobotModel | None:
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""
-        return getattr(self.robot_driver, "physical", None)
+        return self.robot_driver.physical

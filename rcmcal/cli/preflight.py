@@ -20,6 +20,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from rcmcal.contracts import complete
 from rcmcal.errors import OutputError
 from rcmcal.io import output_target, unwritable_reason
 
@@ -85,7 +86,7 @@ def check_camera_sizes(rig: RigMeasurement | Any) -> None:
 
 def _frame_size(driver: Any) -> tuple[int, int] | None:
     """A driver's ``frame_size`` as two positive ints, or None (not reported or not sane)."""
-    size = getattr(driver, "frame_size", None)
+    size = complete(driver, "camera driver").frame_size
     try:
         width, height = (int(v) for v in size)
     except (TypeError, ValueError):

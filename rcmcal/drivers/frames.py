@@ -41,15 +41,18 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Any
 
-import numpy as np
+from rcmcal.contracts import CameraDeviceError, CameraDriver, CameraDriverBase, Frame
 
-from rcmcal.errors import RcmcalError
-
-if TYPE_CHECKING:
-    from rcmcal.vision.camera_model import CameraModel
+__all__ = [
+    "BackgroundCapture",
+    "CameraDeviceError",
+    "CameraDriver",
+    "Frame",
+    "FrameQueue",
+    "now_s",
+]
 
 #: Frames a live camera's queue holds at most, not yet consumed (a 15 fps camera for about 18
 #: minutes) ...
@@ -62,64 +65,6 @@ READ_AHEAD_FRAMES = 8
 ABORT_WAIT_S = 1.0
 #: How often (s) a recorded source waiting for its consumer checks that it should stop.
 _POLL_S = 0.05
-
-
-class CameraDeviceError(RcmcalError):
-    """A camera that is absent, unreachable, times out or delivers no image."""
-
-
-@dataclass(frozen=True)
-class Frame:
-    """One image from a camera.
-
-    Attributes:
-        image: ``(H, W)`` gray or ``(H, W, 3)`` BGR, uint8 or uint16.
-        index: position in the capture (0, 1, ...).
-        host_time_s: :func:`time.monotonic` when the frame reached rcmcal, s.
-        camera_time_s: the camera's own timestamp in s, when the device gives one.
-    """
-
-    image: np.ndarray
-    index: int
-    host_time_s: float
-    camera_time_s: float | None = None
-
-    def metadata(self) -> dict:
-        """The JSON row of ``frames.json``."""
-        return {
-            "index": self.index,
-            "host_time_s": self.host_time_s,
-            "camera_time_s": self.camera_time_s,
-            "shape": list(self.image.shape),
-            "dtype": str(self.image.dtype),
-        }
-
-
-class CameraDriver(Protocol):
-    """The one camera contract (see the module docstring for each member).
-
-    Methods are required. Annotated attributes are optional: rcmcal looks each one up and does
-    without it when it is absent or ``None``.
-    """
-
-    #: Optional. mm per pixel at the needle's plane, when the camera knows its own scale; used
-    #: for a plane without a camera file.
-    pixel_size_mm: float | None
-    #: Optional. The camera's own calibrated model (a simulated lens knows its true one), used
-    #: for a plane with neither a camera file nor ``pixel_size_mm``.
-    camera_model: CameraModel | None
-
-    def open(self) -> None: ...
-
-    def close(self) -> None: ...
-
-    def start(self) -> None: ...
-
-    def frames(self) -> Iterator[Frame]: ...
-
-    def stop(self) -> None: ...
-
-    def abort(self) -> None: ...
 
 
 class FrameQueue:
@@ -190,7 +135,7 @@ class FrameQueue:
             yield frame
 
 
-class BackgroundCapture:
+class BackgroundCapture(CameraDriverBase):
     """The camera contract on top of ``grab(1)``: from :meth:`start` a thread grabs into a
     :class:`FrameQueue` until :meth:`stop` or :meth:`abort`.
 
@@ -203,7 +148,7 @@ class BackgroundCapture:
     #: mm per pixel at the needle's plane (None: the plane's camera file gives the scale).
     pixel_size_mm: float | None = None
     #: the camera's own calibrated model, when it has one.
-    camera_model: CameraModel | None = None
+    camera_model: Any = None
     #: True: a device that cannot wait for rcmcal; False: a recording, read as consumed.
     live: bool = True
 

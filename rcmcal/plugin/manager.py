@@ -10,9 +10,11 @@ included; a real Ctrl-C or SIGTERM still ends the command), implements a hook rc
 know (``rcmcal_robot`` for ``rcmcal_robots``), or its hook raises or returns the wrong type;
 ``RCMCAL_STRICT_PLUGINS=1`` turns that into an error. What a plugin prints on stdout while it is
 imported or its hooks run is captured (logged with ``-v``), so it never corrupts ``--json``. An
-undecorated function named like a hook is not a hook: it is ignored with a warning. Two plugins
-registering the same name are rejected with a message naming both distributions. See
-docs/plugins.md.
+undecorated function named like a hook is not a hook: it is ignored with a warning. A name
+already registered for its kind keeps its first owner (rcmcal's builtins load before any third
+party): the clashing entry alone is refused, with a warning naming both plugins and
+distributions, listed by ``rcmcal plugins`` (:class:`Clash`); the rest of that plugin loads and
+every other command works. See docs/plugins.md.
 """
 
 from __future__ import annotations
@@ -67,6 +69,26 @@ class PluginInfo:
     error: str | None = None
 
 
+@dataclass(frozen=True)
+class Clash:
+    """An entry refused because its name was taken: ``kind`` (a hook's, ``tracker_driver``)
+    and ``name``; the plugin (and distribution) refused, and the one that keeps the name."""
+
+    kind: str
+    name: str
+    plugin: str
+    distribution: str
+    kept_by: str
+    kept_distribution: str
+
+    def message(self) -> str:
+        return (
+            f"{self.kind.replace('_', ' ')} name {self.name!r} is registered twice: kept by "
+            f"plugin {self.kept_by!r} (distribution {self.kept_distribution}), refused from "
+            f"plugin {self.plugin!r} (distribution {self.distribution}); rename one of them"
+        )
+
+
 @dataclass
 class PluginRegistry:
     """Loaded plugins and what they register, each name mapped to its descriptor.
@@ -83,6 +105,13 @@ class PluginRegistry:
     tracker_drivers: dict[str, TrackerDriverSpec] = field(default_factory=dict)
     #: descriptor name -> plugin name that registered it, per kind
     origin: dict[tuple[str, str], str] = field(default_factory=dict)
+    #: entries refused because their name was already taken (first registered keeps it)
+    clashes: list[Clash] = field(default_factory=list)
+
+    def plugin_of(self, kind: str, name: str) -> str | None:
+        """The plugin that registered ``name`` as ``kind`` (``"camera driver"`` or
+        ``"camera_driver"``), or None (added by hand, as a test does)."""
+        return self.origin.get((kind.replace(" ", "_"), name))
 
     def robot(self, name: str) -> RobotSpec:
         return _lookup(self.robots, name, "robot", "rcmcal robots")
@@ -111,7 +140,8 @@ def _lookup(table: dict[str, Any], name: str, kind: str, listing: str) -> Any:
     except KeyError:
         known = ", ".join(sorted(table)) or "none"
         raise UnknownNameError(
-            f"unknown {kind} {name!r} (registered: {known}; see `{listing}`)"
+            f"unknown {kind} {name!r} (registered: {known}; see `{listing}`, which also names "
+            "the plugins that failed to load)"
         ) from None
 
 
@@ -223,7 +253,7 @@ def build_registry(
         where = f"plugin {name!r} from {dist}"
         try:
             solo = _solo_manager(plugin, name, where)
-            _collect(registry, solo, plugin, name, dist)
+            _collect(registry, solo, plugin, name, dist, strict=not entry_points)
             _join(registry.manager, plugin, name, where)
         except _BrokenPlugin as exc:
             _skip(registry, PluginInfo(name, dist, version, (), str(exc)), strict=not entry_points)
@@ -266,8 +296,14 @@ def _load_entry_points(registry: PluginRegistry) -> list[tuple[Any, str, str, st
     return candidates
 
 
-def _ep_key(ep: importlib.metadata.EntryPoint) -> tuple[str, str]:
-    return (ep.dist.name if ep.dist is not None else "", ep.name)
+#: The distribution of rcmcal's builtin plugins: loaded first, so their names are kept.
+BUILTIN_DISTRIBUTION = "rcmcal"
+
+
+def _ep_key(ep: importlib.metadata.EntryPoint) -> tuple[bool, str, str]:
+    """Builtins first, then by distribution and name: the first registered keeps a name."""
+    dist = ep.dist.name if ep.dist is not None else ""
+    return (dist != BUILTIN_DISTRIBUTION, dist, ep.name)
 
 
 def _solo_manager(plugin: Any, name: str, where: str) -> pluggy.PluginManager:
@@ -340,33 +376,43 @@ def _call_one(solo: pluggy.PluginManager, hook: Hook, where: str) -> list:
 
 
 def _collect(
-    registry: PluginRegistry, solo: pluggy.PluginManager, plugin: Any, name: str, dist: str
+    registry: PluginRegistry,
+    solo: pluggy.PluginManager,
+    plugin: Any,
+    name: str,
+    dist: str,
+    strict: bool = False,
 ) -> None:
-    """Call each hook of ``plugin`` and add its descriptors: all of them or none."""
+    """Call each hook of ``plugin`` and add its descriptors: all of them or none (a broken
+    hook). A name already taken for its kind is refused alone (:class:`Clash`, a warning; an
+    error when ``strict``); the plugin's other entries are added."""
     where = f"plugin {name!r} from {dist}"
     implemented = {caller.name for caller in solo.get_hookcallers(plugin) or []}
     collected: list[tuple[Hook, Any]] = []  # check everything first, then register
+    clashes: list[Clash] = []
     for hook in hooks():
         if hook.name not in implemented:
             continue
         for item in _call_one(solo, hook, where):
             table = getattr(registry, hook.table)
             if item.name in table or any(h == hook and i.name == item.name for h, i in collected):
-                raise PluginError(_duplicate(registry, hook.kind, item.name, name, dist))
+                clashes.append(_clash(registry, hook.kind, item.name, name, dist))
+                continue
             collected.append((hook, item))
+    for clash in clashes:
+        if strict or _strict():
+            raise PluginError(clash.message())
+        warnings.warn(f"{clash.message()}; refused", RuntimeWarning, stacklevel=3)
+    registry.clashes.extend(clashes)
     for hook, item in collected:
         getattr(registry, hook.table)[item.name] = item
         registry.origin[(hook.kind, item.name)] = name
 
 
-def _duplicate(registry: PluginRegistry, kind: str, item: str, name: str, dist: str) -> str:
+def _clash(registry: PluginRegistry, kind: str, item: str, name: str, dist: str) -> Clash:
     dists = {info.name: info.distribution for info in registry.plugins}
     other = registry.origin.get((kind, item), name)
-    return (
-        f"{kind} name {item!r} is registered twice: by plugin {other!r} "
-        f"(distribution {dists.get(other, dist if other == name else '?')}) and by plugin "
-        f"{name!r} (distribution {dist}); uninstall one of them"
-    )
+    return Clash(kind, item, name, dist, other, dists.get(other, dist if other == name else "?"))
 
 
 @lru_cache(maxsize=1)

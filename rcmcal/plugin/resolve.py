@@ -11,24 +11,17 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
-from rcmcal.errors import Interrupted, PluginError, RcmcalError
+from rcmcal.errors import PluginError, RcmcalError
+from rcmcal.plugin.build import build
 from rcmcal.plugin.manager import PluginRegistry, default_registry
-
-#: What a camera driver's factory must return: an object with these methods
-#: (:class:`~rcmcal.drivers.frames.CameraDriver`; ``abort`` is optional).
-CAMERA_METHODS = ("open", "close", "start", "frames", "stop")
-#: ... and a robot driver's (:class:`~rcmcal.plugin.robot_driver.RobotDriver`).
-ROBOT_METHODS = ("execute",)
 
 if TYPE_CHECKING:
     from rcmcal.calibration.tracked import TrackerMeasurement
-    from rcmcal.drivers.frames import CameraDriver
+    from rcmcal.contracts import CameraDriver, RobotDriver, Segmenter
     from rcmcal.drivers.rig import CameraChoice, RobotChoice, TrackerChoice
-    from rcmcal.plugin.robot_driver import RobotDriver
-    from rcmcal.plugin.specs import CameraDriverSpec, RobotDriverSpec
+    from rcmcal.plugin.specs import CameraDriverSpec
     from rcmcal.robot.limits import JointLimits
     from rcmcal.robot.setup import RobotSetup
-    from rcmcal.vision.segment import Segmenter
 
 
 def make_segmenter(name: str, registry: PluginRegistry | None = None) -> Segmenter:
@@ -36,15 +29,12 @@ def make_segmenter(name: str, registry: PluginRegistry | None = None) -> Segment
 
     Raises:
         RcmcalError: an unknown name, a backend whose requirements are missing, or a factory
-            that returned no ``segment()`` method.
+            that raised or returned no ``segment()`` method (:func:`~rcmcal.plugin.build.build`).
     """
     registry = default_registry() if registry is None else registry
     spec = registry.segmenter(name)
     spec.check_available()
-    segmenter = spec.factory()
-    if not callable(getattr(segmenter, "segment", None)):
-        raise RcmcalError(f"segmenter {name!r}: its factory returned no segment() method")
-    return segmenter
+    return build(spec, {}, registry.plugin_of("segmenter", name))
 
 
 def build_rig_measurement(
@@ -109,8 +99,9 @@ def _robot_driver(
     context = {"joint_limits": limits}
     options = parse_options(spec.options, robot.options, spec.name)
     needed = {k: context[k] for k in spec.context}
-    robot_driver = built(spec, "robot driver", ROBOT_METHODS, setup=setup, **options, **needed)
-    declared = getattr(robot_driver, "joint_limits", None)  # RobotDriver: optional
+    plugin = registry.plugin_of("robot driver", spec.name)
+    robot_driver = build(spec, {"setup": setup, **options, **needed}, plugin)
+    declared = robot_driver.joint_limits  # optional: None unless the driver declares limits
     if declared is not None and declared is not limits:
         where = f"robot driver {spec.name!r}"
         limits = parse_joint_limits(declared, where).check(setup.model).tightest(limits)
@@ -132,15 +123,17 @@ def _plane_camera(
     spec.check_available()
     options = parse_options(spec.options, choice.options, spec.name)
     context = {"setup": setup, "plane": plane, "robot": robot}
-    driver = make_camera_driver(spec, options, context)
+    driver = make_camera_driver(
+        spec, options, context, registry.plugin_of("camera driver", spec.name)
+    )
     model = None
     if choice.camera_file:
         from rcmcal.vision.camera_files import load_camera_model
 
         model = load_camera_model(choice.camera_file)
-    pixel_size = getattr(driver, "pixel_size_mm", None)
+    pixel_size = driver.pixel_size_mm
     if model is None and pixel_size is None:  # a simulated lens: its own, true camera file
-        model = getattr(driver, "camera_model", None)
+        model = driver.camera_model
     if model is None and pixel_size is None:
         raise RcmcalError(
             f"plane {plane}: camera {spec.name!r} gives no scale; it needs the plane's camera "
@@ -168,13 +161,17 @@ def build_tracker_measurement(
     spec.check_available()
     options = parse_options(spec.options, tracker.options, spec.name)
     context = {"setup": setup, "robot": robot_driver}
-    device = spec.factory(**options, **{k: context[k] for k in spec.context})
+    needed = {k: context[k] for k in spec.context}
+    device = build(spec, {**options, **needed}, registry.plugin_of("tracker driver", spec.name))
     tool = load_tool(tracker.tool_file) if tracker.tool_file else None
     return TrackerMeasurement(robot_driver, device, tool, limits, label, tracker.label)
 
 
 def make_camera_driver(
-    spec: CameraDriverSpec, options: Mapping[str, Any], context: Mapping[str, Any] | None = None
+    spec: CameraDriverSpec,
+    options: Mapping[str, Any],
+    context: Mapping[str, Any] | None = None,
+    plugin: str | None = None,
 ) -> CameraDriver:
     """The camera driver of ``spec``'s factory called with ``options`` and the ``context``
     entries it declares (a simulated camera's setup, plane and robot).
@@ -190,30 +187,5 @@ def make_camera_driver(
             f"camera driver {spec.name!r} captures only inside `rcmcal calibrate` (it needs "
             f"the {', '.join(missing)} of a rig); record from a real camera"
         )
-    return built(
-        spec, "camera driver", CAMERA_METHODS, **options, **{k: context[k] for k in spec.context}
-    )
-
-
-def built(
-    spec: CameraDriverSpec | RobotDriverSpec, kind: str, methods: tuple[str, ...], **arguments: Any
-) -> Any:
-    """``spec.factory(**arguments)``, checked: a plugin's factory that raises (anything but
-    rcmcal's own one-line errors and a real signal) or returns an object lacking ``methods``
-    is one line naming the driver."""
-    where = f"{kind} {spec.name!r}"
-    try:
-        driver = spec.factory(**arguments)
-    except (RcmcalError, Interrupted):
-        raise
-    except BaseException as exc:  # noqa: BLE001 - a plugin's bug, reported as one line
-        lines = str(exc).strip().splitlines()
-        reason = f"{type(exc).__name__}: {lines[0][:200]}" if lines else type(exc).__name__
-        raise PluginError(f"{where}: its factory raised {reason}") from None
-    lacking = [name for name in methods if not callable(getattr(driver, name, None))]
-    if lacking:
-        raise PluginError(
-            f"{where}: its factory returned {type(driver).__name__}, not a {kind} (no "
-            f"{', '.join(f'{name}()' for name in lacking)})"
-        )
-    return driver
+    needed = {k: context[k] for k in spec.context}
+    return build(spec, {**options, **needed}, plugin)

@@ -2,8 +2,10 @@
 drivers, camera drivers and tracker drivers. Robots are :class:`~rcmcal.robot.spec.RobotSpec`.
 
 Each factory is typed against the protocol of what it must return:
-:class:`~rcmcal.vision.segment.Segmenter`, :class:`~rcmcal.plugin.robot_driver.RobotDriver`,
-:class:`~rcmcal.drivers.frames.CameraDriver`, :class:`~rcmcal.tracking.driver.TrackerDriver`. A spec's ``requires`` lists the modules it needs:
+:class:`~rcmcal.contracts.Segmenter`, :class:`~rcmcal.contracts.RobotDriver`,
+:class:`~rcmcal.contracts.CameraDriver`, :class:`~rcmcal.contracts.TrackerDriver` (their
+optional members: :data:`rcmcal.contracts.OPTIONAL`). A spec's ``requires`` lists the modules
+it needs:
 ``available`` checks them without importing them, ``check_available`` raises one line naming
 what is missing and ``install_hint``.
 
@@ -22,10 +24,7 @@ from rcmcal.drivers.options import DriverOption
 from rcmcal.errors import RcmcalError
 
 if TYPE_CHECKING:  # the protocols type the factories only
-    from rcmcal.drivers.frames import CameraDriver
-    from rcmcal.plugin.robot_driver import RobotDriver
-    from rcmcal.tracking.driver import TrackerDriver
-    from rcmcal.vision.segment import Segmenter
+    from rcmcal.contracts import CameraDriver, RobotDriver, Segmenter, TrackerDriver
 
 
 class _Requirements:

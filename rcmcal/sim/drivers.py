@@ -12,14 +12,13 @@ options in mm, px.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
 
 import numpy as np
 
+from rcmcal.contracts import RobotDriver, RobotDriverBase, complete
 from rcmcal.drivers.options import DriverOption
 from rcmcal.errors import RcmcalError
 from rcmcal.robot.limits import JointLimits
-from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.sim.world import (
@@ -83,14 +82,7 @@ CAMERA_OPTIONS = (
 )
 
 
-class SimulatedMotion(Protocol):
-    """A robot driver a sim camera can watch (the ``sim`` robot, the ``pybullet`` dry run)."""
-
-    physical: RobotModel  #: the hidden physical robot
-    reached: np.ndarray | None  #: joint states of the last motion (rad or m), None: none yet
-
-
-class SimRobotDriver:
+class SimRobotDriver(RobotDriverBase):
     """The simulated physical robot (see the module docstring)."""
 
     def __init__(
@@ -123,7 +115,7 @@ class SimCamera(SimulatedCamera):
         self,
         setup: RobotSetup,
         plane: str,
-        robot: SimulatedMotion,
+        robot: RobotDriver,
         width: int = CAMERA_WIDTH,
         height: int = CAMERA_HEIGHT,
         pixel_size_mm: float = CAMERA_PIXEL_SIZE_MM,
@@ -136,7 +128,7 @@ class SimCamera(SimulatedCamera):
         needle_depth_mm: float = 0.0,
         rig_frame: bool = False,
     ) -> None:
-        if not hasattr(robot, "physical") or not hasattr(robot, "reached"):
+        if complete(robot, "robot driver").physical is None:  # physical and reached: sim only
             raise RcmcalError(
                 "the sim camera renders a simulated robot: use it with the sim or pybullet robot driver"
             )

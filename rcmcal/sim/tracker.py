@@ -19,13 +19,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from rcmcal.contracts import RobotDriver, TrackerDriverBase, complete
 from rcmcal.errors import RcmcalError
 from rcmcal.tracking.poses import PoseSeries
 from rcmcal.tracking.tool import ToolDefinition
 
 if TYPE_CHECKING:
     from rcmcal.robot.setup import RobotSetup
-    from rcmcal.sim.drivers import SimulatedMotion
 
 #: The marker's mount on the tip frame: back along the needle, to its side (mm), turned (rad).
 MARKER_BACK_MM = 90.0
@@ -64,20 +64,20 @@ def interpolate(q: np.ndarray, oversample: int) -> np.ndarray:
     return np.vstack([steps.reshape(-1, q.shape[1]), q[-1:]])
 
 
-class SimTracker:
+class SimTracker(TrackerDriverBase):
     """The simulated tracker of a simulated robot driver (see the module docstring)."""
 
     def __init__(
         self,
         setup: RobotSetup,
-        robot: SimulatedMotion,
+        robot: RobotDriver,
         noise_mm: float = DEFAULT_NOISE_MM,
         noise_deg: float = DEFAULT_NOISE_DEG,
         drop_fraction: float = 0.0,
         oversample: int = DEFAULT_OVERSAMPLE,
         seed: int = 0,
     ) -> None:
-        if not hasattr(robot, "physical") or not hasattr(robot, "reached"):
+        if complete(robot, "robot driver").physical is None:  # physical and reached: sim only
             raise RcmcalError(
                 "the sim tracker tracks a simulated robot: use it with the sim or pybullet "
                 "robot driver"

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Protocol, runtime_checkable
 
+from rcmcal.contracts import TrackerDriver, TrackerDriverBase
 from rcmcal.tracking.pose_files import read_poses
 from rcmcal.tracking.poses import (
     CSV_EXTENSIONS,
@@ -29,24 +29,7 @@ from rcmcal.tracking.poses import (
 )
 from rcmcal.tracking.tool import ToolDefinition
 
-
-@runtime_checkable
-class TrackerDriver(Protocol):
-    """What the loop needs of a tracker (see the module docstring)."""
-
-    #: Optional. The tool definition the tracker knows to be true (a simulated tracker); the
-    #: loop uses it when no ``--tool`` file is given.
-    tool: ToolDefinition | None
-
-    def open(self) -> None: ...
-
-    def close(self) -> None: ...
-
-    def start(self) -> None: ...
-
-    def stop(self) -> None: ...
-
-    def poses(self) -> PoseSeries: ...
+__all__ = ["RecordedTracker", "TrackerDriver", "recordings"]
 
 
 def recordings(source: str | os.PathLike) -> list[Path]:
@@ -75,7 +58,7 @@ def _is_matrix_folder(path: Path) -> bool:
     )
 
 
-class RecordedTracker:
+class RecordedTracker(TrackerDriverBase):
     """Replays recorded pose files: maneuver ``k`` gets the ``k``-th recording of ``source``
     (:func:`recordings`); a single recording is replayed for every maneuver."""
 

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from rcmcal.errors import RcmcalError
+from rcmcal.contracts import PoseSeries, TrackingError
+
+__all__ = ["PoseSeries", "TrackingError", "check_all_rigid", "check_rigid", "series_of"]
 
 #: Matrix files of a pose folder.
 MATRIX_EXTENSIONS = (".txt", ".4x4")
@@ -36,45 +37,6 @@ RIGID_TOLERANCE = 1e-3
 MAX_POSES = 2_000_000
 #: Statuses of a CSV or PLUS row that count as tracked.
 OK_STATUSES = ("ok", "enabled", "valid", "tracked", "visible")
-
-
-class TrackingError(RcmcalError):
-    """Tracked poses that cannot be used: a malformed file, non-rigid or degenerate data."""
-
-
-@dataclass(frozen=True)
-class PoseSeries:
-    """Tracked poses of one marker: ``matrices`` (N, 4, 4) marker-to-tracker (mm), ``times_s``
-    (N,; NaN where the file gives none), a label per pose (file and line or frame, for
-    messages), and how many frames were skipped (not tracked)."""
-
-    matrices: np.ndarray
-    times_s: np.ndarray
-    labels: tuple[str, ...]
-    skipped: int = 0
-
-    def __len__(self) -> int:
-        return len(self.matrices)
-
-    @property
-    def rotations(self) -> np.ndarray:
-        """(N, 3, 3) rotation blocks."""
-        return self.matrices[:, :3, :3]
-
-    @property
-    def translations(self) -> np.ndarray:
-        """(N, 3) translations (mm)."""
-        return self.matrices[:, :3, 3]
-
-    def subset(self, keep: np.ndarray) -> PoseSeries:
-        """The poses where ``keep`` (a boolean mask or indices) selects them."""
-        index = np.arange(len(self))[keep]
-        return PoseSeries(
-            self.matrices[index],
-            self.times_s[index],
-            tuple(self.labels[i] for i in index),
-            self.skipped,
-        )
 
 
 def series_of(

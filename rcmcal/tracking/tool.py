@@ -14,53 +14,15 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from rcmcal.tracking.poses import TrackingError
+from rcmcal.contracts import TOOL_MAX_MM, ToolDefinition, TrackingError
 
 KEYS = ("tool", "tip_in_marker_mm", "axis_in_marker", "needle_length_mm", "pivot")
 #: Largest coordinate or length accepted (mm): beyond it, a typo or metres for millimetres.
-MAX_MM = 10_000.0
-
-
-@dataclass(frozen=True)
-class ToolDefinition:
-    """A tracked needle: its tip (mm) and unit axis (hub -> tip) in the marker frame, and its
-    shoulder-to-tip length (mm)."""
-
-    tip_mm: np.ndarray
-    axis: np.ndarray
-    needle_length_mm: float
-    name: str = "tool"
-
-    def __post_init__(self) -> None:
-        axis = np.asarray(self.axis, dtype=float)
-        norm = float(np.linalg.norm(axis))
-        if axis.shape != (3,) or not np.isfinite(norm) or norm < 1e-9:
-            raise TrackingError(f"tool {self.name}: the needle axis must be a non-zero 3-vector")
-        object.__setattr__(self, "axis", axis / norm)
-        object.__setattr__(self, "tip_mm", np.asarray(self.tip_mm, dtype=float).reshape(3))
-        length = self.needle_length_mm
-        if not (np.isfinite(length) and 0 < length < MAX_MM):
-            raise TrackingError(
-                f"tool {self.name}: needle_length_mm must be within (0, {MAX_MM:g}), got {length}"
-            )
-
-    def lines(self, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Tips (N, 3, mm) and unit directions (N, 3) in the tracker frame of marker poses."""
-        rotations, translations = matrices[:, :3, :3], matrices[:, :3, 3]
-        return rotations @ self.tip_mm + translations, rotations @ self.axis
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "tool": self.name,
-            "tip_in_marker_mm": [float(v) for v in self.tip_mm],
-            "axis_in_marker": [float(v) for v in self.axis],
-            "needle_length_mm": float(self.needle_length_mm),
-        }
+MAX_MM = TOOL_MAX_MM
+__all__ = ["KEYS", "MAX_MM", "ToolDefinition", "load_tool", "save_tool"]
 
 
 def _vector(document: dict, key: str, source: str) -> np.ndarray:

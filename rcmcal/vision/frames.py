@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rcmcal.contracts import complete
 from rcmcal.errors import RcmcalError
 
 #: File extensions read as frames (case-insensitive); everything else in the folder is ignored.
@@ -81,7 +82,7 @@ def list_frames(folder: str | os.PathLike) -> list[Path]:
 def image_need(segmenter: object) -> str:
     """The image a segmenter asks for: its ``image_need`` (one of :data:`IMAGE_NEEDS`), else
     ``"stored"`` (the file's own channels)."""
-    need = getattr(segmenter, "image_need", "stored")
+    need = complete(segmenter, "segmenter").image_need
     if need not in IMAGE_NEEDS:
         raise VisionInputError(
             f"segmenter image_need must be one of {', '.join(IMAGE_NEEDS)}, got {need!r}"

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rcmcal.contracts import complete
 from rcmcal.vision.observe import FrameObservation, observe_frame
 from rcmcal.vision.segment import Segmentation, SegmentationError, Segmenter
 
@@ -94,7 +95,7 @@ class LiveTracker:
         self._k = 1  # image px per working-grid sample of the last full frame
         self._threshold: float | None = None  # the last segmentation's window_threshold
         self._reused = 0  # tracked frames since the noise was last estimated on a full frame
-        self._trackable = callable(getattr(segmenter, "segment_window", None))
+        self._trackable = callable(complete(segmenter, "segmenter").segment_window)
 
     def reset(self) -> None:
         """Forget the last needle: the next frame is searched on the full frame."""

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from rcmcal.contracts import complete
 from rcmcal.vision.frames import image_need, read_frame
 from rcmcal.vision.live import LiveTracker, segment_and_observe
 from rcmcal.vision.observe import FrameObservation
@@ -60,7 +61,7 @@ def resolve_workers(workers: int | None, segmenter: Segmenter | None = None) -> 
     or 1 for a segmenter that is not ``thread_safe`` (threads would share it)."""
     if workers is not None:
         return max(1, min(int(workers), MAX_WORKERS))
-    if segmenter is not None and not getattr(segmenter, "thread_safe", False):
+    if segmenter is not None and not complete(segmenter, "segmenter").thread_safe:
         return 1
     return min(available_cores(), MAX_WORKERS)
 
@@ -82,7 +83,7 @@ class _Job:
 
 
 def _trackable(segmenter: Segmenter) -> bool:
-    return callable(getattr(segmenter, "segment_window", None))
+    return callable(complete(segmenter, "segmenter").segment_window)
 
 
 def _observe_each(job: _Job, paths: list[Path]) -> Iterator[FileResult]:

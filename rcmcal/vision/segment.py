@@ -15,53 +15,6 @@ decoded to luma only, and frames in memory converted to it), ``"colour"`` (BGR),
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from rcmcal.contracts import Segmentation, SegmentationError, Segmenter, SegmenterBase
 
-import numpy as np
-
-from rcmcal.errors import RcmcalError
-
-
-class SegmentationError(RcmcalError):
-    """A frame cannot be segmented at all (unsupported image type)."""
-
-
-@dataclass
-class Segmentation:
-    """Needle and shoulder masks of one frame.
-
-    Attributes:
-        needle_mask: boolean mask of the needle shaft (without the hub).
-        shoulder_mask: boolean mask of the plastic shoulder (hub).
-        scale: image pixels per mask pixel.
-        offset: image coordinate of the centre of mask pixel (0, 0), per axis.
-        reason: set when the backend rejects the frame (``"blank frame"`` ...): why.
-        info: backend-specific extras (e.g. ``needle_radius_px``), for diagnostics.
-    """
-
-    needle_mask: np.ndarray
-    shoulder_mask: np.ndarray
-    scale: float = 1.0
-    offset: float = 0.0
-    reason: str | None = None
-    info: dict[str, Any] = field(default_factory=dict)
-
-    def to_image(self, rows_cols: np.ndarray) -> np.ndarray:
-        """Image pixel coordinates (u, v) of mask pixel indices (row, col), shape (N, 2)."""
-        rc = np.asarray(rows_cols, float).reshape(-1, 2)
-        return np.stack([rc[:, 1], rc[:, 0]], axis=1) * self.scale + self.offset
-
-    @classmethod
-    def rejected(cls, reason: str, shape: tuple[int, int] = (1, 1)) -> Segmentation:
-        empty = np.zeros(shape, bool)
-        return cls(empty, empty.copy(), reason=reason)
-
-
-@runtime_checkable
-class Segmenter(Protocol):
-    """What a segmentation backend provides."""
-
-    def segment(self, image: np.ndarray) -> Segmentation:
-        """Segment one frame: (H, W) grey or (H, W, 3) BGR, uint8, uint16 or float."""
-        ...
+__all__ = ["Segmentation", "SegmentationError", "Segmenter", "SegmenterBase"]

@@ -15,6 +15,7 @@ import pytest
 
 import rcmcal
 import rcmcal.plugin
+from rcmcal.contracts import BASES, KINDS, OPTIONAL, REQUIRED
 from rcmcal.plugin import CameraDriver, RobotDriver
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -136,10 +137,14 @@ RIG_MODULES = ("rcmcal/drivers/rig_session.py", "rcmcal/plugin/resolve.py")
 DRIVER_VARIABLES = {"robot_driver": RobotDriver, "driver": CameraDriver}
 
 
+#: The contract kind of each protocol (the keys of rcmcal.contracts' two tables).
+KIND = {RobotDriver: "robot driver", CameraDriver: "camera driver"}
+
+
 def _members(protocol: type) -> set[str]:
-    return set(protocol.__annotations__) | {
-        name for name, value in vars(protocol).items() if isinstance(value, types.FunctionType)
-    }
+    """What the contract declares: its required methods and its optional members."""
+    kind = KIND[protocol]
+    return set(REQUIRED[kind]) | {member.name for member in OPTIONAL[kind]}
 
 
 def _read_attributes() -> Iterator[tuple[type, str, str]]:
@@ -181,26 +186,19 @@ def test_every_attribute_the_rig_reads_from_a_driver_is_declared_on_its_protocol
     }
 
 
-def _comment_above(lines: list[str], index: int) -> list[str]:
-    """The ``#:`` lines right above ``lines[index]``."""
-    block: list[str] = []
-    while index > 0 and lines[index - 1].strip().startswith("#:"):
-        index -= 1
-        block.insert(0, lines[index].strip())
-    return block
-
-
-@pytest.mark.parametrize("protocol", [RobotDriver, CameraDriver], ids=lambda p: p.__name__)
-def test_each_optional_member_of_a_driver_protocol_says_so_and_what_it_means(protocol):
-    lines = inspect.getsource(protocol).splitlines()
-    optional = []
-    for index, line in enumerate(lines):
-        match = re.match(r"    (\w+): ", line)
-        if match:
-            block = _comment_above(lines, index)
-            assert block and block[0].startswith("#: Optional. "), match.group(1)
-            optional.append(match.group(1))
-    assert set(optional) == set(protocol.__annotations__) and optional
+@pytest.mark.parametrize("kind", KINDS)
+def test_each_optional_member_is_declared_once_with_its_default_and_what_it_means(kind):
+    protocol = {"robot driver": RobotDriver, "camera driver": CameraDriver}.get(kind)
+    base = BASES[kind]
+    for member in OPTIONAL[kind]:
+        assert len(member.doc) > 20, member.name
+        assert hasattr(base, member.name), f"{base.__name__} has no default {member.name}"
+        if member.like is None:
+            assert getattr(base, member.name) == member.default, member.name
+        # the protocol holds the required members only: isinstance never needs an optional one
+        if protocol is not None:
+            assert member.name not in protocol.__dict__.get("__annotations__", {}), member.name
+    assert set(REQUIRED[kind]).isdisjoint(m.name for m in OPTIONAL[kind])
 
 
 # -- the guide's example of a driver's tests runs -----------------------------------------

@@ -62,12 +62,19 @@ def test_strict_mode_turns_a_broken_plugin_into_an_error(tmp_path, monkeypatch):
         build_registry()
 
 
-def test_duplicate_names_are_rejected_naming_both_distributions(tmp_path, monkeypatch):
+def test_a_duplicate_name_is_refused_naming_both_distributions(tmp_path, monkeypatch):
     activate(monkeypatch, make_distribution(tmp_path, "fake-dup", "fake_dup", DUPLICATE))
-    with pytest.raises(PluginError) as info:
-        build_registry()
-    message = str(info.value)
+    monkeypatch.delenv("RCMCAL_STRICT_PLUGINS", raising=False)
+    with pytest.warns(RuntimeWarning) as seen:
+        registry = build_registry()
+    assert registry.robots["eye5dof"].description != "an impostor"  # the builtin keeps it
+    (clash,) = registry.clashes
+    message = " ".join(str(w.message) for w in seen)
     assert "eye5dof" in message and "rcmcal" in message and "fake-dup" in message
+    assert (clash.name, clash.plugin, clash.kept_distribution) == ("eye5dof", "fake_dup", "rcmcal")
+    monkeypatch.setenv("RCMCAL_STRICT_PLUGINS", "1")
+    with pytest.raises(PluginError, match="fake-dup"):
+        build_registry()
 
 
 def test_unknown_name_lists_the_registered_ones():

@@ -104,6 +104,12 @@ def plugin_rows() -> list[dict]:
         drivers = _driver_rows(registry, info.name)
         if drivers:
             row["drivers"] = drivers
+        refused = [c for c in registry.clashes if c.plugin == info.name]
+        if refused:  # a name another plugin registered first: this entry alone is refused
+            row["refused"] = [
+                {"kind": c.kind, "name": c.name, "kept_by": c.kept_by, "message": c.message()}
+                for c in refused
+            ]
         if info.error:
             row["error"] = info.error
         rows.append(row)
@@ -157,6 +163,15 @@ def isolated_rows(names: list[str]) -> list[dict]:
     return rows
 
 
+def _refused_text(row: dict) -> str:
+    """`` (refused: tracker_driver:sim, taken by plugin 'sim')`` for a row with clashes."""
+    refused = row.get("refused") or []
+    if not refused:
+        return ""
+    names = ", ".join(f"{c['kind']}:{c['name']}, taken by plugin {c['kept_by']!r}" for c in refused)
+    return f" (refused: {names})"
+
+
 def run_plugins(args: argparse.Namespace) -> int:
     rows = plugin_rows() if args.isolate is None else isolated_rows(args.isolate)
     if args.json:
@@ -170,7 +185,7 @@ def run_plugins(args: argparse.Namespace) -> int:
                     r["distribution"],
                     r["version"],
                     r["status"] if r["status"] == "loaded" else f"failed: {r['error']}",
-                    ", ".join(r["provides"]) or "-",
+                    (", ".join(r["provides"]) or "-") + _refused_text(r),
                 ]
                 for r in rows
             ],

@@ -12,6 +12,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from rcmcal.contracts import complete
+
 
 @dataclass(frozen=True)
 class Rehearsal:
@@ -71,7 +73,7 @@ class Rehearsal:
 
 def rehearsal_of(robot_driver: Any) -> Rehearsal | None:
     """The rehearsal a robot driver runs, or None (a real robot, the ``sim`` robot)."""
-    info = getattr(robot_driver, "rehearsal", None)
+    info = complete(robot_driver, "robot driver").rehearsal if robot_driver is not None else None
     if not isinstance(info, Mapping):
         return None
     return Rehearsal(

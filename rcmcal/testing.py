@@ -9,8 +9,8 @@
         registry = registry_with(myarm_plugin)  # only this plugin: no entry points
         check_robot_spec(registry.robot("myarm"))  # raises RobotContractError listing problems
 
-    def test_every_robot_of_the_plugin():
-        check_plugin(myarm_plugin)
+    def test_everything_the_plugin_registers():
+        check_plugin(myarm_plugin)  # robots, drivers of every kind, segmenters
 
 :func:`check_robot_spec` is the contract every robot must meet before ``rcmcal protocol`` and
 ``rcmcal calibrate`` can use it: the URDF loads; the spec fits it
@@ -20,6 +20,13 @@ direction, the home pose names existing joints and lies within the joint limits,
 instrument parameters name real parameters, the planes are consistent, the RCM distance lies
 within the needle); the planes (given or derived) contain the needle; and the pivot maneuver
 is reachable within the joint limits in both planes.
+
+:func:`check_plugin` checks everything a plugin registers: each robot (as above), each robot,
+camera and tracker driver built from its options' defaults (or ``options={"camera driver NAME":
+{...}}``) and
+run through one start/stop cycle, each segmenter given a synthetic frame
+(:mod:`rcmcal.plugin.checks` says what each cycle checks). Drivers are built for the plugin's
+first usable robot, else rcmcal's ``eye5dof``; those that watch a robot get the simulated one.
 
 A robot driver's tests take a robot's setup (:func:`robot_setup`) and one of its maneuvers,
 parse options as rcmcal does (:func:`driver_options`), and run the driver through rcmcal's rig
@@ -56,6 +63,7 @@ if TYPE_CHECKING:
     from rcmcal.robot.setup import RobotSetup
 
 __all__ = [
+    "ContractError",
     "ContractReport",
     "RobotContractError",
     "check_plugin",
@@ -64,14 +72,19 @@ __all__ = [
     "registry_with",
     "robot_setup",
     "sim_rig",
+    "sim_robot",
+    "synthetic_frame",
 ]
 
 
-class RobotContractError(RcmcalError, AssertionError):
-    """A robot spec breaks the contract; the message lists every problem found.
+class ContractError(RcmcalError, AssertionError):
+    """A plugin's robot, driver or segmenter breaks its contract; the message lists every
+    problem found. It is an :class:`AssertionError` too, so pytest shows it as a plain test
+    failure."""
 
-    It is an :class:`AssertionError` too, so pytest shows it as a plain test failure.
-    """
+
+class RobotContractError(ContractError):
+    """A robot spec breaks the contract (every problem found is a robot's)."""
 
 
 @dataclass
@@ -79,23 +92,26 @@ class ContractReport:
     """What :func:`check_robot_spec` found.
 
     Attributes:
-        robot: the robot's name.
+        robot: the name of what was checked (a robot's, or a driver's or segmenter's).
         passed: the checks that passed, in order (one line each).
         problems: what breaks the contract (empty when the robot is usable).
         warnings: what works but is probably not what the author meant.
+        kind: ``"robot"``, ``"robot driver"``, ``"camera driver"``, ``"tracker driver"`` or
+            ``"segmenter"``.
     """
 
     robot: str
     passed: list[str] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    kind: str = "robot"
 
     @property
     def ok(self) -> bool:
         return not self.problems
 
     def summary(self) -> str:
-        lines = [f"robot {self.robot}: {'ok' if self.ok else 'contract broken'}"]
+        lines = [f"{self.kind} {self.robot}: {'ok' if self.ok else 'contract broken'}"]
         lines += [f"  problem: {p}" for p in self.problems]
         lines += [f"  warning: {w}" for w in self.warnings]
         lines += [f"  ok: {p}" for p in self.passed]
@@ -152,6 +168,8 @@ def driver_options(
     return parse_options(spec.options, given, spec.name)
 
 
+#: The robot drivers are built for when the plugin registers none (:func:`check_plugin`).
+DRIVER_ROBOT = "eye5dof"
 #: The camera driver of :func:`sim_rig`: rcmcal's simulated camera.
 SIM_CAMERA = "sim"
 #: The segmenter :func:`sim_rig` measures the rendered frames with (rcmcal's builtin).
@@ -208,21 +226,94 @@ def check_robot_spec(
 
 
 def check_plugin(
-    plugin: Any | ModuleType, raise_on_failure: bool = True
+    plugin: Any | ModuleType,
+    raise_on_failure: bool = True,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
+    robot: str | None = None,
 ) -> dict[str, ContractReport]:
-    """:func:`check_robot_spec` for every robot a plugin registers (at least one)."""
+    """Check everything ``plugin`` registers (see the module docstring).
+
+    Args:
+        plugin: a module or object with ``@hookimpl`` functions.
+        raise_on_failure: raise :class:`ContractError` (:class:`RobotContractError` when only
+            robots broke it) listing every problem; otherwise return the reports.
+        options: a driver's options under its report's key (``"camera driver sim"``; text,
+            as ``--camera-option K=V`` gives them); the declared defaults otherwise.
+        robot: the registered robot the drivers are built for (default: the plugin's first
+            usable robot, else ``eye5dof``).
+
+    Returns:
+        A report per entry: a robot's under its name, the others under ``"KIND NAME"``
+        (``"tracker driver mytracker"``).
+    """
+    from rcmcal.plugin import checks
+
     registry = registry_with(plugin)
-    if not registry.robots:
-        name = getattr(plugin, "__name__", repr(plugin))
-        raise RobotContractError(f"plugin {name} registers no robot (no rcmcal_robots hook?)")
+    name = getattr(plugin, "__name__", repr(plugin))
+    tables = (registry.robot_drivers, registry.camera_drivers, registry.tracker_drivers)
+    if not registry.robots and not registry.segmenters and not any(tables):
+        raise ContractError(f"plugin {name} registers nothing (no rcmcal_* hook?)")
     reports = {
-        name: check_robot_spec(spec, raise_on_failure=False)
-        for name, spec in sorted(registry.robots.items())
+        robot_name: check_robot_spec(spec, raise_on_failure=False)
+        for robot_name, spec in sorted(registry.robots.items())
     }
+    options = options or {}
+    drivers = [
+        ("robot driver", registry.robot_drivers, checks.check_robot_driver),
+        ("camera driver", registry.camera_drivers, checks.check_camera_driver),
+        ("tracker driver", registry.tracker_drivers, checks.check_tracker_driver),
+    ]
+    setup = _driver_setup(registry, reports, robot) if any(tables) else None
+    for kind, table, check in drivers:
+        for driver, spec in sorted(table.items()):
+            found = check(spec, setup, options.get(f"{kind} {driver}"))
+            reports[f"{kind} {driver}"] = _report(kind, driver, found)
+    for segmenter, spec in sorted(registry.segmenters.items()):
+        reports[f"segmenter {segmenter}"] = _report(
+            "segmenter", segmenter, checks.check_segmenter(spec)
+        )
     broken = [r for r in reports.values() if r.problems]
     if broken and raise_on_failure:
-        raise RobotContractError("\n".join(r.summary() for r in broken))
+        error = RobotContractError if all(r.kind == "robot" for r in broken) else ContractError
+        raise error("\n".join(r.summary() for r in broken))
     return reports
+
+
+def _driver_setup(
+    registry: PluginRegistry, reports: Mapping[str, ContractReport], robot: str | None
+) -> RobotSetup:
+    """The robot the drivers are built for: ``robot``, else the plugin's first usable one,
+    else rcmcal's eye5dof."""
+    from rcmcal.robot.resolve import resolve_robot
+
+    if robot is None:
+        usable = [n for n, r in reports.items() if r.ok]
+        if usable:
+            return resolve_robot(usable[0], registry.robots)
+        robot = DRIVER_ROBOT
+    if robot in registry.robots:
+        return resolve_robot(robot, registry.robots)
+    return robot_setup(robot)
+
+
+def _report(kind: str, name: str, found: Any) -> ContractReport:
+    return ContractReport(name, found.passed, found.problems, found.warnings, kind)
+
+
+def synthetic_frame(colour: bool = False) -> Any:
+    """The frame :func:`check_plugin` segments: a dark needle below a hub on a light ground,
+    uint8 ``(240, 320)`` grey or ``(240, 320, 3)`` BGR."""
+    from rcmcal.plugin.checks import synthetic_frame as frame
+
+    return frame(colour)
+
+
+def sim_robot(setup: RobotSetup) -> Any:
+    """rcmcal's simulated robot driver for ``setup``: what a camera or tracker driver that
+    watches a robot (``context=("robot",)``) receives in tests."""
+    from rcmcal.plugin.checks import sim_robot as robot
+
+    return robot(setup)
 
 
 def _run_checks(spec: Any, amplitude_rad: float, report: ContractReport) -> None:

@@ -23,6 +23,7 @@ from rcmcal.plugin import (
 )
 from rcmcal.plugin.manager import default_registry
 from rcmcal.testing import (
+    ContractError,
     RobotContractError,
     check_plugin,
     check_robot_spec,
@@ -162,13 +163,13 @@ def test_the_contract_error_is_an_assertion_and_a_user_error():
     assert issubclass(RobotContractError, RcmcalError)
 
 
-def test_check_plugin_checks_every_robot_and_needs_one():
+def test_check_plugin_checks_every_robot_and_needs_something():
     other = replace(ARM, name="kit-arm-2", tip_frame="nowhere")
     reports = check_plugin(plugin_of(ARM, other), raise_on_failure=False)
     assert reports["kit-arm"].ok and not reports["kit-arm-2"].ok
     with pytest.raises(RobotContractError, match="robot kit-arm-2: contract broken"):
         check_plugin(plugin_of(ARM, other))
-    with pytest.raises(RobotContractError, match="registers no robot"):
+    with pytest.raises(ContractError, match="registers nothing"):
         check_plugin(types.SimpleNamespace(__name__="empty"))
 
 

@@ -5,7 +5,6 @@ attribute the rig reads from a driver is declared on the driver's protocol."""
 from __future__ import annotations
 
 import ast
-import inspect
 import re
 import types
 from collections.abc import Iterator

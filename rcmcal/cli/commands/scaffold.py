@@ -1,4 +1,5 @@
-"""``rcmcal new-plugin``: scaffold a pip-installable robot plugin package from a URDF."""
+"""``rcmcal new-plugin``: scaffold a pip-installable plugin package of any kind (a robot from a
+URDF by default)."""
 
 from __future__ import annotations
 
@@ -10,19 +11,29 @@ from pathlib import Path
 
 from rcmcal.cli.commands.mount import add_mount_arguments, mount_from_args, mounted_text
 
+#: Every --kind (kept here so that the parser imports nothing heavy).
+KINDS = ("robot", "robot-driver", "camera-driver", "tracker-driver", "segmenter")
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "new-plugin",
-        help="scaffold a pip-installable robot plugin package from a URDF",
-        description="Write a robot plugin package (pyproject with the rcmcal entry point, the "
-        "robot module with values derived from the URDF and TODO(author) marks, the URDF as "
-        "package data, a test using rcmcal.testing, a README). `pip install` it and the robot "
-        "appears in `rcmcal robots`.",
+        help="scaffold a pip-installable plugin package (a robot from a URDF, or a driver)",
+        description="Write a plugin package: a pyproject with the rcmcal entry point, the "
+        "module with TODO(author) marks, a test using rcmcal.testing, a README. --kind robot "
+        "(the default) derives the robot from --urdf and packages the URDF; the other kinds "
+        "write a stand-in that meets its contract. `pip install` it and it appears in "
+        "`rcmcal plugins`.",
     )
-    parser.add_argument("name", metavar="NAME", help="robot name, e.g. ur5-needle")
+    parser.add_argument("name", metavar="NAME", help="the plugin's name, e.g. ur5-needle")
     parser.add_argument(
-        "--urdf", required=True, metavar="PATH", help="the robot's URDF or xacro (expanded)"
+        "--kind",
+        choices=KINDS,
+        default="robot",
+        help="what the plugin registers (default: robot)",
+    )
+    parser.add_argument(
+        "--urdf", metavar="PATH", help="--kind robot only (required): the URDF or xacro"
     )
     parser.add_argument(
         "-o",
@@ -56,7 +67,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rcmcal.cli.scaffold import scaffold_plugin
+    from rcmcal.cli.scaffold import ScaffoldError, scaffold_plugin
+
+    if args.kind != "robot":
+        robot_only = [flag for flag, value in _robot_flags(args) if value]
+        if robot_only:
+            raise ScaffoldError(
+                f"{robot_only[0]} is for --kind robot only (a {args.kind} needs no URDF)"
+            )
+        return _run_driver(args)
+    if not args.urdf:
+        raise ScaffoldError("--kind robot needs --urdf PATH (the robot's URDF or xacro)")
 
     with tempfile.TemporaryDirectory() as folder, warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
@@ -79,6 +100,32 @@ def run(args: argparse.Namespace) -> int:
     print(f"  rcmcal robots && rcmcal protocol {result.robot}")
     for warning in result.warnings:
         print(f"rcmcal: warning: contract check of the derived robot: {warning}", file=sys.stderr)
+    return 0
+
+
+def _robot_flags(args: argparse.Namespace) -> list[tuple[str, object]]:
+    """The flags that only a robot's scaffold reads, with their values."""
+    return [
+        ("--urdf", args.urdf),
+        ("--mount", args.mount),
+        ("--tip-frame", args.tip_frame),
+        ("--needle-axis", args.needle_axis),
+        ("--xacro-arg", args.xacro_arg),
+        ("--package-path", args.package_path),
+    ]
+
+
+def _run_driver(args: argparse.Namespace) -> int:
+    from rcmcal.cli.scaffold import scaffold_driver
+
+    result = scaffold_driver(args.name, args.kind, args.output)
+    kind = args.kind.replace("-", " ")
+    print(f"wrote {result.distribution} ({kind} {result.name}) in {result.directory}:")
+    for path in result.files:
+        print(f"  {path}")
+    print(f"{len(result.todos)} TODO(author) marks in src/{result.module}/__init__.py. Next:")
+    print(f"  cd {result.directory} && pip install -e '.[test]' && python -m pytest")
+    print("  rcmcal plugins")
     return 0
 
 

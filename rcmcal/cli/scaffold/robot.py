@@ -1,4 +1,4 @@
-"""``rcmcal new-plugin``: scaffold a pip-installable robot plugin package from a URDF.
+"""``rcmcal new-plugin --kind robot``: scaffold a pip-installable robot plugin package from a URDF.
 
 The package (``rcmcal-NAME/``) holds a pyproject with the ``rcmcal`` entry point, the robot
 module (a :class:`~rcmcal.robot.spec.RobotSpec` whose every field is filled with what can be
@@ -21,11 +21,7 @@ written; the package is built in a temporary folder and moved into place whole.
 from __future__ import annotations
 
 import ast
-import keyword
-import os
 import re
-import shutil
-import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
@@ -33,22 +29,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rcmcal import __version__
-from rcmcal.errors import RcmcalError
+from rcmcal.cli.scaffold.common import (
+    ScaffoldError,
+    check_output,
+    names_for,
+    parses,
+    pyproject,
+    write_package,
+)
+from rcmcal.cli.scaffold.common import q as _q
+from rcmcal.cli.scaffold.common import shown as _shown
+from rcmcal.io import read_file_bytes
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.spec import RobotSpec
 from rcmcal.units import joint_scale, joint_unit
 
-NAME_PATTERN = re.compile(r"^[a-z][a-z0-9]*([-_][a-z0-9]+)*$")
-#: Longest robot name accepted: it names a folder, a distribution and a module.
-MAX_NAME_LENGTH = 64
+#: Largest URDF the scaffold reads (bytes), as rcmcal's description reader.
+MAX_URDF_BYTES = 64 * 1024 * 1024
 #: Longest file name kept for the packaged URDF (the rest of the name is cut).
 MAX_URDF_NAME = 100
 #: Decimal places of the home pose written into the robot module (degrees or mm).
 HOME_DECIMALS = 3
-
-
-class ScaffoldError(RcmcalError):
-    """The plugin cannot be scaffolded: bad name, unusable URDF, output folder not empty."""
 
 
 @dataclass
@@ -65,26 +66,6 @@ class ScaffoldResult:
     warnings: list[str] = field(default_factory=list)
 
 
-def names_for(name: str) -> tuple[str, str]:
-    """(distribution, import name) of the plugin package for robot ``name``."""
-    if len(name) > MAX_NAME_LENGTH:
-        raise ScaffoldError(
-            f"robot name {name[:20]!r}... is {len(name)} characters long; use at most "
-            f"{MAX_NAME_LENGTH}"
-        )
-    if not NAME_PATTERN.match(name):
-        raise ScaffoldError(
-            f"robot name {name!r}: use lowercase letters and digits, words joined by - or _ "
-            "(e.g. ur5-needle), starting with a letter"
-        )
-    stem = name.replace("_", "-")
-    distribution = f"rcmcal-{stem}"
-    module = "rcmcal_" + stem.replace("-", "_")
-    if keyword.iskeyword(module) or not module.isidentifier():  # pragma: no cover - defensive
-        raise ScaffoldError(f"robot name {name!r} gives no valid Python module name")
-    return distribution, module
-
-
 def chain_links(urdf_text: str, frame: str) -> list[str]:
     """The links from the root to link (or joint) ``frame``, root first (a URDF that
     :class:`~rcmcal.robot.model.RobotModel` has already loaded)."""
@@ -99,17 +80,6 @@ def chain_links(urdf_text: str, frame: str) -> list[str]:
     while chain[-1] in parent_of and len(chain) <= len(parent_of):
         chain.append(parent_of[chain[-1]])
     return chain[::-1]
-
-
-def _check_output(directory: Path) -> None:
-    if directory.exists():
-        if not directory.is_dir():
-            raise ScaffoldError(f"{directory} exists and is not a folder; choose another with -o")
-        if any(directory.iterdir()):
-            raise ScaffoldError(
-                f"{directory} exists and is not empty; refusing to overwrite it "
-                "(choose another folder with -o, or remove it)"
-            )
 
 
 def derive_spec(
@@ -175,10 +145,12 @@ def scaffold_plugin(
 
     distribution, module = names_for(name)
     directory = Path(output) if output is not None else Path(distribution)
-    _check_output(directory)
+    check_output(directory)
     urdf = Path(urdf)
-    if not urdf.is_file():
+    if not urdf.exists():
         raise ScaffoldError(f"URDF file not found: {urdf}")
+    # one bounded read of a regular file: what is packaged is what was checked
+    urdf_bytes = read_file_bytes(urdf, "URDF", ScaffoldError, limit=MAX_URDF_BYTES)
     if name in default_registry().robots:
         raise ScaffoldError(
             f"a robot named {name!r} is already registered (see `rcmcal robots`); "
@@ -187,15 +159,17 @@ def scaffold_plugin(
     spec, model = derive_spec(name, urdf, tip_frame, needle_axis, needle_length_m)
     report = check_robot_spec(spec, raise_on_failure=False)
     urdf_name = packaged_urdf_name(urdf)
-    robot_module = _robot_module(name, spec, model, urdf, urdf_name)
+    urdf_text = urdf_bytes.decode("utf-8", errors="replace")
+    robot_module = _robot_module(name, spec, model, urdf, urdf_name, urdf_text)
     _verify_module(robot_module, _expected_values(spec, urdf_name))
-    files = {
-        Path("pyproject.toml"): _pyproject(name, distribution, module),
+    files: dict[Path, str | bytes] = {
+        Path("src", module, "urdf", urdf_name): urdf_bytes,
+        Path("pyproject.toml"): pyproject(name, distribution, module, "robot", "urdf/*.urdf"),
         Path("src", module, "__init__.py"): robot_module,
         Path("tests", f"test_{module}.py"): _test_module(name, module),
         Path("README.md"): _readme(name, distribution, module, urdf_name, spec),
     }
-    written = _write_package(directory, files, urdf, Path("src", module, "urdf", urdf_name))
+    written = write_package(directory, files)
     result = ScaffoldResult(directory, distribution, module, name, spec, written)
     result.warnings = [*report.problems, *report.warnings]
     result.todos = [
@@ -204,30 +178,6 @@ def scaffold_plugin(
         if "TODO(author)" in line and line.strip().startswith("#")
     ]
     return result
-
-
-def _write_package(directory: Path, files: dict[Path, str], urdf: Path, urdf_to: Path) -> list:
-    """Write ``files`` (relative paths) and the URDF into a temporary folder beside
-    ``directory``, then move it into place: a failure leaves nothing behind."""
-    parent = directory.absolute().parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{directory.name[:40]}.", dir=parent))
-    except OSError as exc:
-        raise ScaffoldError(f"cannot write {directory}: {exc.strerror or exc}") from None
-    try:
-        (staging / urdf_to).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(urdf, staging / urdf_to)
-        for relative, text in files.items():
-            (staging / relative).parent.mkdir(parents=True, exist_ok=True)
-            (staging / relative).write_text(text, encoding="utf-8")
-        if directory.is_dir():  # empty (checked): replaced by the finished package
-            directory.rmdir()
-        os.replace(staging, directory)
-    except OSError as exc:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise ScaffoldError(f"cannot write {directory}: {exc.strerror or exc}") from None
-    return [directory / urdf_to, *(directory / relative for relative in files)]
 
 
 def _expected_values(spec: RobotSpec, urdf_name: str) -> dict[str, object]:
@@ -250,10 +200,7 @@ _ALLOWED_FUNCTIONS = frozenset({"urdf_path", "home_si", "rcmcal_robots"})
 def _verify_module(text: str, expected: dict[str, object]) -> None:
     """Parse the generated module back: only docstring, imports, literal assignments and
     functions at its top level, and each literal equal to what was meant."""
-    try:
-        tree = ast.parse(text)
-    except SyntaxError as exc:  # pragma: no cover - a template bug, never the user's input
-        raise ScaffoldError(f"generated robot module does not parse: {exc}") from None
+    tree = parses(text, "robot module")
     values = {}
     for index, node in enumerate(tree.body):
         if isinstance(node, ast.FunctionDef) and node.name in _ALLOWED_FUNCTIONS:
@@ -275,50 +222,6 @@ def _verify_module(text: str, expected: dict[str, object]) -> None:
 
 
 # -- templates ---------------------------------------------------------------------------
-
-
-def _pyproject(name: str, distribution: str, module: str) -> str:
-    return f"""\
-[build-system]
-requires = ["setuptools>=61"]
-build-backend = "setuptools.build_meta"
-
-[project]
-name = "{distribution}"
-version = "0.1.0"
-description = "rcmcal robot plugin: {name}"
-readme = "README.md"
-requires-python = ">=3.10"
-dependencies = ["rcmcal>=0.1"]
-
-[project.optional-dependencies]
-test = ["pytest>=7"]
-
-# The entry point rcmcal discovers: `rcmcal robots` lists the robot once this is installed.
-[project.entry-points.rcmcal]
-{name} = "{module}"
-
-[tool.setuptools.packages.find]
-where = ["src"]
-
-[tool.setuptools.package-data]
-{module} = ["urdf/*.urdf"]
-"""
-
-
-def _q(text: str) -> str:
-    """A Python string literal of ``text`` (``repr``: one line, every quote and control
-    character escaped), safe for any name from a URDF; double-quoted when that needs no
-    escape, as ``ruff format`` writes it."""
-    literal = repr(str(text))
-    if literal.startswith("'") and "'" not in text and '"' not in text:
-        literal = f'"{literal[1:-1]}"'
-    return literal
-
-
-def _shown(text: str) -> str:
-    """``text`` for comments and the README: quoted, escaped, ASCII, on one line."""
-    return ascii(str(text))
 
 
 def _str_tuple(items: list[str]) -> str:
@@ -351,7 +254,9 @@ def _home_lines(spec: RobotSpec, model: RobotModel) -> tuple[list[str], list[str
     return lines, prismatic
 
 
-def _robot_module(name: str, spec: RobotSpec, model: RobotModel, urdf: Path, urdf_name: str) -> str:
+def _robot_module(
+    name: str, spec: RobotSpec, model: RobotModel, urdf: Path, urdf_name: str, urdf_text: str
+) -> str:
     from rcmcal.geometry.plane import derive_plane_specs
     from rcmcal.robot.rcm import Needle
 
@@ -359,7 +264,7 @@ def _robot_module(name: str, spec: RobotSpec, model: RobotModel, urdf: Path, urd
     state = needle.state(model.configuration(spec.home))
     planes = derive_plane_specs(state.direction)
     home_lines, prismatic = _home_lines(spec, model)
-    chain = chain_links(urdf.read_text(encoding="utf-8"), spec.tip_frame)
+    chain = chain_links(urdf_text, spec.tip_frame)
     tool_links = "\n".join(f"#   {_shown(link)}" for link in chain[-4:])
     instrument = "".join(f"    {_q(p)},\n" for p in spec.instrument_parameters)
     alias_examples = "".join(

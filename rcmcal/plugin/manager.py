@@ -114,19 +114,19 @@ class PluginRegistry:
         return self.origin.get((kind.replace(" ", "_"), name))
 
     def robot(self, name: str) -> RobotSpec:
-        return _lookup(self.robots, name, "robot", "rcmcal robots")
+        return _lookup(self.robots, name, "robot", "rcmcal robots", self.plugins)
 
     def segmenter(self, name: str) -> SegmenterSpec:
-        return _lookup(self.segmenters, name, "segmenter", "rcmcal segmenters")
+        return _lookup(self.segmenters, name, "segmenter", "rcmcal segmenters", self.plugins)
 
     def camera_driver(self, name: str) -> CameraDriverSpec:
-        return _lookup(self.camera_drivers, name, "camera driver", "rcmcal plugins")
+        return _lookup(self.camera_drivers, name, "camera driver", "rcmcal plugins", self.plugins)
 
     def robot_driver(self, name: str) -> RobotDriverSpec:
-        return _lookup(self.robot_drivers, name, "robot driver", "rcmcal plugins")
+        return _lookup(self.robot_drivers, name, "robot driver", "rcmcal plugins", self.plugins)
 
     def tracker_driver(self, name: str) -> TrackerDriverSpec:
-        return _lookup(self.tracker_drivers, name, "tracker driver", "rcmcal plugins")
+        return _lookup(self.tracker_drivers, name, "tracker driver", "rcmcal plugins", self.plugins)
 
 
 def empty_registry() -> PluginRegistry:
@@ -134,14 +134,19 @@ def empty_registry() -> PluginRegistry:
     return PluginRegistry(manager=new_manager())
 
 
-def _lookup(table: dict[str, Any], name: str, kind: str, listing: str) -> Any:
+def _lookup(
+    table: dict[str, Any], name: str, kind: str, listing: str, plugins: list[PluginInfo]
+) -> Any:
+    """``table[name]``, else one line naming what is registered and the plugins that failed
+    to load (the name may be theirs)."""
     try:
         return table[name]
     except KeyError:
         known = ", ".join(sorted(table)) or "none"
+        failed = [f"{info.name!r} ({info.error})" for info in plugins if info.error]
+        hint = f"; plugins that failed to load: {', '.join(failed)}" if failed else ""
         raise UnknownNameError(
-            f"unknown {kind} {name!r} (registered: {known}; see `{listing}`, which also names "
-            "the plugins that failed to load)"
+            f"unknown {kind} {name!r} (registered: {known}; see `{listing}`){hint}"
         ) from None
 
 

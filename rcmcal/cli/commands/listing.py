@@ -168,7 +168,7 @@ def _refused_text(row: dict) -> str:
     refused = row.get("refused") or []
     if not refused:
         return ""
-    names = ", ".join(f"{c['kind']}:{c['name']}, taken by plugin {c['kept_by']!r}" for c in refused)
+    names = "; ".join(f"{c['kind']}:{c['name']} taken by plugin {c['kept_by']!r}" for c in refused)
     return f" (refused: {names})"
 
 

@@ -25,7 +25,12 @@ class RegisteredRobots(Mapping[str, "RobotSpec"]):
         return default_registry().robots
 
     def __getitem__(self, name: str) -> RobotSpec:
-        return self._table()[name]
+        from rcmcal.plugin.manager import default_registry
+
+        return default_registry().robot(name)  # unknown: one line naming the failed plugins
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._table()
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._table())

@@ -46,7 +46,11 @@ def test_only_a_rehearsing_driver_makes_a_rehearsal():
     class Driver:
         rehearsal = {"driver": "pybullet", "assembly_seed": 2, "perfect": False}
 
-    assert rehearsal_of(object()) is None
+    class Plain:  # declares no rehearsal: the contract's default, None
+        def execute(self, joint_names, times_s, q): ...
+
+    assert rehearsal_of(Plain()) is None
+    assert rehearsal_of(None) is None  # a rig without a robot driver
     assert rehearsal_of(Driver()).assembly_seed == 2
 
 

@@ -48,7 +48,11 @@ def test_grey_need_decodes_luma_only(jpeg_dir):
     assert stored.ndim == 3 and grey.ndim == 2 and grey.dtype == np.uint8
     np.testing.assert_array_equal(grey, cv2.imread(str(path), cv2.IMREAD_GRAYSCALE))
     assert image_need(SEGMENTER) == "grey"
-    assert image_need(object()) == "stored"
+
+    class Bare:  # declares no image_need: the contract's default
+        def segment(self, image): ...
+
+    assert image_need(Bare()) == "stored"
 
 
 def test_sixteen_bit_grey_keeps_its_depth(tmp_path):

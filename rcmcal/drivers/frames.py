@@ -1,7 +1,11 @@
-"""Camera frames with timestamps, the one camera contract, and the queue and grabber behind it.
+"""The one camera contract explained, and the queue and grabber behind it.
 
 Every camera rcmcal reads (a camera-driver plugin's ``factory(**options)``, the simulator's
-cameras, a driver session's cameras) is a :class:`CameraDriver`:
+cameras, a driver session's cameras) is a :class:`~rcmcal.contracts.CameraDriver` (declared in
+:mod:`rcmcal.contracts`, with :class:`~rcmcal.contracts.Frame`; re-exported here). Required:
+``open``, ``close``, ``start``, ``frames``, ``stop``; optional, with the defaults of
+``rcmcal.contracts.OPTIONAL["camera driver"]``: ``abort`` (default ``stop``),
+``pixel_size_mm``, ``camera_model``, ``frame_size`` (None):
 
 - ``open()`` / ``close()``: acquire and release the device (``close`` is safe to call twice);
 - ``start()``: begin capturing (a maneuver's frames, or a recording's);
@@ -11,11 +15,11 @@ cameras, a driver session's cameras) is a :class:`CameraDriver`:
   the frames that came before it. One iterator per ``start()``;
 - ``stop()``: the motion is over; end capturing (the grab under way may still deliver; a
   camera triggered by the robot controller may wait here for the maneuver's last frames);
-- ``abort()``: after an interrupt or an error: end capturing at once, without waiting for the
+- ``abort()`` (optional): after an interrupt or an error: end capturing at once, without waiting for the
   rest of the maneuver; ``frames()`` still delivers what had arrived, then ends;
-- ``pixel_size_mm``: mm per pixel at the needle's plane, or None (the plane's camera file,
+- ``pixel_size_mm`` (optional): mm per pixel at the needle's plane, or None (the plane's camera file,
   from ``rcmcal camera-calibrate``, gives the scale);
-- ``camera_model``: the camera's own :class:`~rcmcal.vision.camera_model.CameraModel` (a
+- ``camera_model`` (optional): the camera's own :class:`~rcmcal.vision.camera_model.CameraModel` (a
   simulated lens knows it), or None;
 - ``frame_size`` (optional): ``(width, height)`` px of the frames once opened, checked against
   the plane's camera file before anything moves (absent or None: checked on the frames).

@@ -1,4 +1,5 @@
-"""The tracker driver contract, and the driver of recorded pose files.
+"""The tracker driver contract explained (declared in :mod:`rcmcal.contracts`, re-exported
+here), and the driver of recorded pose files.
 
 A tracker driver (a plugin's ``TrackerDriverSpec.factory(**options)``) provides:
 
@@ -7,8 +8,9 @@ A tracker driver (a plugin's ``TrackerDriverSpec.factory(**options)``) provides:
 - ``stop()``: end tracking (the robot's motion is over);
 - ``poses() -> PoseSeries``: the marker's poses tracked between them (mm; frames the tracker
   did not see are counted in ``skipped``);
-- optionally ``tool``: the :class:`~rcmcal.tracking.tool.ToolDefinition` it knows to be true
-  (a simulated tracker), used when no ``--tool`` file is given.
+- optionally ``tool`` (default None, as :class:`~rcmcal.contracts.TrackerDriverBase` declares
+  it): the :class:`~rcmcal.contracts.ToolDefinition` it knows to be true (a simulated
+  tracker), used when no ``--tool`` file is given.
 
 :class:`RecordedTracker` replays pose files, one recording per maneuver.
 """

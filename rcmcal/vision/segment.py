@@ -1,4 +1,5 @@
-"""The segmenter protocol: a backend finds the needle and its plastic shoulder (hub) in a frame.
+"""The segmenter protocol explained (declared in :mod:`rcmcal.contracts`, re-exported here):
+a backend finds the needle and its plastic shoulder (hub) in a frame.
 
 A backend (registered through the ``rcmcal_segmenters`` hook) is any object with
 ``segment(image) -> Segmentation``; the command resolves its name once and hands the instance

@@ -161,3 +161,13 @@ def test_complete_gives_every_optional_member_its_default_once():
 
     with pytest.raises(PluginError, match="subclass rcmcal.plugin.SegmenterBase"):
         build(SegmenterSpec("s", "d", factory=Slotted), {})
+
+
+@pytest.mark.parametrize("body, said", [(RAISES, "raised ZeroDivisionError"), (JUNK, "int")])
+def test_record_builds_its_camera_through_the_same_path(broken_plugin, cli, tmp_path, body, said):
+    broken_plugin(body)
+    out = tmp_path / "frames"
+    done = cli("record", "--camera-driver", "bad-camera", "--frames", "1", "-o", out)
+    assert done.code == 2 and len(done.err_lines) == 1, done.err
+    assert "camera driver 'bad-camera' (plugin 'fake_factories')" in done.err and said in done.err
+    assert not out.exists()

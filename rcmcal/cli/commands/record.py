@@ -53,12 +53,14 @@ def run_record(args: argparse.Namespace) -> int:
     from rcmcal.plugin.resolve import make_camera_driver
 
     check_writable([("-o", args.output)])
-    spec = default_registry().camera_driver(args.camera_driver)
+    registry = default_registry()
+    spec = registry.camera_driver(args.camera_driver)
     spec.check_available()
     given = [split_option(text, "--camera-option") for text in args.camera_option]
     options = parse_options(spec.options, given, spec.name)
     # a simulated camera needs a rig (refused); a camera that only wants its plane gets none
-    camera = make_camera_driver(spec, options, {"plane": ""})
+    plugin = registry.plugin_of("camera driver", spec.name)
+    camera = make_camera_driver(spec, options, {"plane": ""}, plugin)
 
     write = record
     if args.format == "mcap":

@@ -176,26 +176,23 @@ def check_camera_driver(
         return found
     found.passed.append("open(), start(), stop() ran")
 
-    def read() -> list:
-        frames = []
+    def read() -> int:
+        """The frames delivered, each checked as it arrives (the first bad one raises)."""
+        count = 0
         for frame in camera.frames():
-            frames.append(frame)
-            if len(frames) >= MAX_FRAMES:
+            image = frame.image if isinstance(frame, Frame) else None
+            if not isinstance(image, np.ndarray):
+                raise TypeError(f"frame {count} is a {type(frame).__name__}, not a Frame")
+            if image.ndim not in (2, 3) or image.dtype not in (np.uint8, np.uint16):
+                raise TypeError(f"frame {count}: image {image.shape} {image.dtype}")
+            count += 1
+            if count >= MAX_FRAMES:
                 raise RuntimeError(f"frames() did not end after {MAX_FRAMES} frames and stop()")
-        return frames
+        return count
 
-    ok, frames = found.step("frames()", read)
-    for k, frame in enumerate(frames or []):
-        image = getattr(frame, "image", None)
-        if not isinstance(frame, Frame) or not isinstance(image, np.ndarray):
-            found.problems.append(f"frame {k}: a {type(frame).__name__}, not a Frame")
-            break
-        if image.ndim not in (2, 3) or image.dtype not in (np.uint8, np.uint16):
-            found.problems.append(f"frame {k}: image {image.shape} {image.dtype}")
-            break
-    else:
-        if ok:
-            found.passed.append(f"frames() delivered {len(frames)} frames, then ended")
+    ok, count = found.step("frames()", read)
+    if ok:
+        found.passed.append(f"frames() delivered {count} frames, then ended")
     if found.step("close", camera.close)[0]:
         found.passed.append("close() ran")
     return found

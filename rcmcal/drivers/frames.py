@@ -1,7 +1,11 @@
-"""Camera frames with timestamps, the one camera contract, and the queue and grabber behind it.
+"""The one camera contract explained, and the queue and grabber behind it.
 
 Every camera rcmcal reads (a camera-driver plugin's ``factory(**options)``, the simulator's
-cameras, a driver session's cameras) is a :class:`CameraDriver`:
+cameras, a driver session's cameras) is a :class:`~rcmcal.contracts.CameraDriver` (declared in
+:mod:`rcmcal.contracts`, with :class:`~rcmcal.contracts.Frame`; re-exported here). Required:
+``open``, ``close``, ``start``, ``frames``, ``stop``; optional, with the defaults of
+``rcmcal.contracts.OPTIONAL["camera driver"]``: ``abort`` (default ``stop``),
+``pixel_size_mm``, ``camera_model``, ``frame_size`` (None):
 
 - ``open()`` / ``close()``: acquire and release the device (``close`` is safe to call twice);
 - ``start()``: begin capturing (a maneuver's frames, or a recording's);
@@ -11,11 +15,11 @@ cameras, a driver session's cameras) is a :class:`CameraDriver`:
   the frames that came before it. One iterator per ``start()``;
 - ``stop()``: the motion is over; end capturing (the grab under way may still deliver; a
   camera triggered by the robot controller may wait here for the maneuver's last frames);
-- ``abort()``: after an interrupt or an error: end capturing at once, without waiting for the
+- ``abort()`` (optional): after an interrupt or an error: end capturing at once, without waiting for the
   rest of the maneuver; ``frames()`` still delivers what had arrived, then ends;
-- ``pixel_size_mm``: mm per pixel at the needle's plane, or None (the plane's camera file,
+- ``pixel_size_mm`` (optional): mm per pixel at the needle's plane, or None (the plane's camera file,
   from ``rcmcal camera-calibrate``, gives the scale);
-- ``camera_model``: the camera's own :class:`~rcmcal.vision.camera_model.CameraModel` (a
+- ``camera_model`` (optional): the camera's own :class:`~rcmcal.vision.camera_model.CameraModel` (a
   simulated lens knows it), or None;
 - ``frame_size`` (optional): ``(width, height)`` px of the frames once opened, checked against
   the plane's camera file before anything moves (absent or None: checked on the frames).
@@ -41,15 +45,18 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Any
 
-import numpy as np
+from rcmcal.contracts import CameraDeviceError, CameraDriver, CameraDriverBase, Frame
 
-from rcmcal.errors import RcmcalError
-
-if TYPE_CHECKING:
-    from rcmcal.vision.camera_model import CameraModel
+__all__ = [
+    "BackgroundCapture",
+    "CameraDeviceError",
+    "CameraDriver",
+    "Frame",
+    "FrameQueue",
+    "now_s",
+]
 
 #: Frames a live camera's queue holds at most, not yet consumed (a 15 fps camera for about 18
 #: minutes) ...
@@ -62,64 +69,6 @@ READ_AHEAD_FRAMES = 8
 ABORT_WAIT_S = 1.0
 #: How often (s) a recorded source waiting for its consumer checks that it should stop.
 _POLL_S = 0.05
-
-
-class CameraDeviceError(RcmcalError):
-    """A camera that is absent, unreachable, times out or delivers no image."""
-
-
-@dataclass(frozen=True)
-class Frame:
-    """One image from a camera.
-
-    Attributes:
-        image: ``(H, W)`` gray or ``(H, W, 3)`` BGR, uint8 or uint16.
-        index: position in the capture (0, 1, ...).
-        host_time_s: :func:`time.monotonic` when the frame reached rcmcal, s.
-        camera_time_s: the camera's own timestamp in s, when the device gives one.
-    """
-
-    image: np.ndarray
-    index: int
-    host_time_s: float
-    camera_time_s: float | None = None
-
-    def metadata(self) -> dict:
-        """The JSON row of ``frames.json``."""
-        return {
-            "index": self.index,
-            "host_time_s": self.host_time_s,
-            "camera_time_s": self.camera_time_s,
-            "shape": list(self.image.shape),
-            "dtype": str(self.image.dtype),
-        }
-
-
-class CameraDriver(Protocol):
-    """The one camera contract (see the module docstring for each member).
-
-    Methods are required. Annotated attributes are optional: rcmcal looks each one up and does
-    without it when it is absent or ``None``.
-    """
-
-    #: Optional. mm per pixel at the needle's plane, when the camera knows its own scale; used
-    #: for a plane without a camera file.
-    pixel_size_mm: float | None
-    #: Optional. The camera's own calibrated model (a simulated lens knows its true one), used
-    #: for a plane with neither a camera file nor ``pixel_size_mm``.
-    camera_model: CameraModel | None
-
-    def open(self) -> None: ...
-
-    def close(self) -> None: ...
-
-    def start(self) -> None: ...
-
-    def frames(self) -> Iterator[Frame]: ...
-
-    def stop(self) -> None: ...
-
-    def abort(self) -> None: ...
 
 
 class FrameQueue:
@@ -190,7 +139,7 @@ class FrameQueue:
             yield frame
 
 
-class BackgroundCapture:
+class BackgroundCapture(CameraDriverBase):
     """The camera contract on top of ``grab(1)``: from :meth:`start` a thread grabs into a
     :class:`FrameQueue` until :meth:`stop` or :meth:`abort`.
 
@@ -203,7 +152,7 @@ class BackgroundCapture:
     #: mm per pixel at the needle's plane (None: the plane's camera file gives the scale).
     pixel_size_mm: float | None = None
     #: the camera's own calibrated model, when it has one.
-    camera_model: CameraModel | None = None
+    camera_model: Any = None
     #: True: a device that cannot wait for rcmcal; False: a recording, read as consumed.
     live: bool = True
 

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rcmcal.contracts import complete
 from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.observe import observe_frame
 from rcmcal.vision.segment import Segmentation, SegmentationError, Segmenter
@@ -95,7 +96,7 @@ class NeedleFollower:
         self._k = 1  # image px per working-grid sample of the last full frame
         self._threshold: float | None = None  # the last segmentation's window_threshold
         self._reused = 0  # frames in the window since the noise was last estimated on a full frame
-        self._trackable = callable(getattr(segmenter, "segment_window", None))
+        self._followable = callable(complete(segmenter, "segmenter").segment_window)
 
     def reset(self) -> None:
         """Forget the last needle: the next frame is searched on the full frame."""
@@ -160,7 +161,7 @@ class NeedleFollower:
         """One frame's observation (in the window when possible, else on the full frame)."""
         image = np.asarray(image)
         out = None
-        if self._box is not None and self._trackable:
+        if self._box is not None and self._followable:
             out = self._in_window(image)
             if out is None:
                 self.stats.fallbacks += 1

@@ -55,7 +55,7 @@ def _check_feature_file(pfs: str) -> None:
     """Refuse a feature file that is missing, not a regular file, too large, or holds no
     feature (an empty ``.pfs`` would leave the camera, or pylon's emulation serving its test
     pattern, as it is: recorded frames that are not the scene)."""
-    from rcmcal.io import read_file_bytes
+    from rcmcal.files import read_file_bytes
 
     if not Path(pfs).exists():
         raise CameraDeviceError(f"basler camera: feature file {pfs} not found")

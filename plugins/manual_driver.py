@@ -108,7 +108,7 @@ class ManualRobot:
 
     def _check_folder(self) -> None:
         """Refuse, before anything moves, a folder the trajectories could not be written in."""
-        from rcmcal.io import unwritable_reason
+        from rcmcal.files import unwritable_reason
 
         reason = unwritable_reason(self.folder)
         if reason:
@@ -132,7 +132,7 @@ class ManualRobot:
         self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray
     ) -> tuple[Path, Path]:
         """Write the next maneuver's CSV and YAML (both or neither); their paths."""
-        from rcmcal.io import OutputTransaction
+        from rcmcal.files import OutputTransaction
 
         times_s = np.asarray(times_s, dtype=float)
         q = np.asarray(q, dtype=float).reshape(len(times_s), len(joint_names))

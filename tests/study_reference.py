@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.io import atomic_write_text
+from rcmcal.files import atomic_write_text
 from rcmcal.report.html import STYLE, figure_png
 from rcmcal.study.runner import CAUSES
 

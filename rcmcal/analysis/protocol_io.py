@@ -27,7 +27,7 @@ from rcmcal.analysis.protocol import (
     Step,
 )
 from rcmcal.geometry.plane import PlaneSpec
-from rcmcal.io import FieldReader, quote, read_yaml_file
+from rcmcal.documents import FieldReader, quote, read_yaml_file
 
 #: Ranges of the maneuver settings a protocol may hold (beyond them: a typo or a hostile file).
 MAX_REPETITIONS = 20

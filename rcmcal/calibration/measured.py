@@ -13,7 +13,7 @@ from typing import Any
 
 from rcmcal.calibration.update import PlaneResidual
 from rcmcal.errors import RcmcalError
-from rcmcal.io import out_of_range, quote, read_json_file
+from rcmcal.documents import out_of_range, quote, read_json_file
 
 #: A measured file larger than this is not an evaluate result.
 MAX_BYTES = 10_000_000

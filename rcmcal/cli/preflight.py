@@ -2,7 +2,7 @@
 maneuver, or after its banner. Each raises one line (exit code 2) and writes nothing.
 
 - :func:`check_writable`: every output (a file's folder, or a folder output's nearest existing
-  parent) is a folder this process may create files in (:func:`rcmcal.io.unwritable_reason`).
+  parent) is a folder this process may create files in (:func:`rcmcal.files.unwritable_reason`).
 - :func:`check_camera_sizes`: each opened plane camera that tells its frame size
   (``frame_size``, optional on a :class:`~rcmcal.drivers.frames.CameraDriver`) delivers the
   size its camera file was calibrated for.
@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.errors import OutputError
-from rcmcal.io import output_target, unwritable_reason
+from rcmcal.files import output_target, unwritable_reason
 
 if TYPE_CHECKING:
     from rcmcal.drivers.rig_session import RigMeasurement

@@ -19,7 +19,8 @@ import numpy as np
 
 from rcmcal.drivers.frames import CameraDeviceError, CameraDriver, Frame
 from rcmcal.errors import OutputError
-from rcmcal.io import staged_folder, to_json_text
+from rcmcal.documents import to_json_text
+from rcmcal.files import staged_folder
 
 #: Frames one recording may hold at most (a 15 fps camera for about 18 minutes).
 MAX_RECORD_FRAMES = 16384

@@ -26,29 +26,56 @@ error names the file and the key.
 
 from __future__ import annotations
 
-import difflib
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rcmcal.documents import At, Field, Schema, mapping, quote, read_yaml_file
 from rcmcal.errors import RcmcalError
-from rcmcal.io import out_of_range, quote, read_yaml_file
 
-TOP_KEYS = ("robot", "cameras", "tracker", "tolerance", "method", "max_iterations", "segmenter")
-ROBOT_KEYS = ("driver", "options", "joint_limits")
-CAMERA_KEYS = ("driver", "options", "camera_file")
-TRACKER_KEYS = ("driver", "options", "tool")
-TOLERANCE_KEYS = ("position_mm", "deviation_deg")
 #: Options whose value is a path, resolved relative to the rig file.
 PATH_OPTIONS = ("pfs", "urdf", "source", "rom")
 #: Largest rig file read, bytes (a rig is a few hundred).
 RIG_FILE_BYTES = 1 << 20
-#: Plausible tolerances: (low, high, unit) by key (beyond them, a typo).
-TOLERANCE_RANGES = {"position_mm": (1e-6, 1e3, "mm"), "deviation_deg": (1e-6, 180.0, "deg")}
 #: Options that identify a device, named in the banner (the first one given).
 IDENTITY_OPTIONS = ("serial", "topic", "source", "device", "url")
+
+_DRIVER = Field("driver", "text", nonempty=True, hint="(a driver name, see `rcmcal plugins`)")
+_OPTIONS = Field("options", "mapping", default={}, null_is_absent=True)
+
+
+def _file(key: str) -> Field:
+    """A path beside the rig (None: not given)."""
+    return Field(key, "text", default=None, null_is_absent=True)
+
+
+#: The rig file's keys, one schema per mapping (units: mm, degrees).
+TOP = Schema(
+    (
+        Field("robot", default=None),
+        Field("cameras", "mapping", default={}, means="(plane: camera)"),
+        Field("tracker", default=None),
+        Field("tolerance", "mapping", default={}),
+        Field("method", "text", default=None, null_is_absent=True),
+        Field("max_iterations", "integer", low=1, high=1000, default=None, null_is_absent=True),
+        Field("segmenter", "text", default=None, null_is_absent=True),
+    ),
+    what="the rig",
+)
+ROBOT = Schema((_DRIVER, _OPTIONS, _file("joint_limits")))
+CAMERA = Schema((_DRIVER, _OPTIONS, _file("camera_file")))
+TRACKER = Schema((_DRIVER, _OPTIONS, _file("tool")))
+#: Plausible tolerances (beyond them, a typo).
+TOLERANCE = Schema(
+    tuple(
+        Field(key, "number", unit, low=1e-6, high=high, default=None, null_is_absent=True)
+        for key, high, unit in (("position_mm", 1e3, "mm"), ("deviation_deg", 180.0, "deg"))
+    )
+)
+TOP_KEYS, ROBOT_KEYS, CAMERA_KEYS = TOP.keys, ROBOT.keys, CAMERA.keys
+TRACKER_KEYS, TOLERANCE_KEYS = TRACKER.keys, TOLERANCE.keys
 
 
 class RigError(RcmcalError):
@@ -117,93 +144,70 @@ def load_rig(path: str | os.PathLike) -> Rig:
 
 def parse_rig(document: Any, source: str, base: Path) -> Rig:
     """A :class:`Rig` from a parsed YAML document; relative paths are taken from ``base``."""
-    mapping = _mapping(document, source, "the rig")
-    _known_keys(mapping, TOP_KEYS, source, "")
-    robot = _robot(mapping["robot"], source, base) if "robot" in mapping else None
-    cameras = {}
-    for plane, entry in _mapping(mapping.get("cameras", {}), source, "cameras").items():
-        if not isinstance(plane, str) or not plane:
-            raise RigError(f"{source}: cameras: plane names must be text, got {quote(plane)}")
-        cameras[plane] = _camera(entry, source, f"cameras.{plane}", base)
-    tolerance = _mapping(mapping.get("tolerance", {}), source, "tolerance")
-    _known_keys(tolerance, TOLERANCE_KEYS, source, "tolerance.")
-    tracker = _tracker(mapping["tracker"], source, base) if "tracker" in mapping else None
+    at = At(source, RigError)
+    top = TOP.read(document, at)
+    robot = _robot(top["robot"], at, base) if "robot" in document else None
+    cameras = {
+        plane: _camera(entry, at.child(f"cameras.{plane}"), base)
+        for plane, entry in top["cameras"].items()
+    }
+    tolerance = TOLERANCE.read(top["tolerance"], at.child("tolerance"))
+    tracker = _tracker(top["tracker"], at, base) if "tracker" in document else None
     return Rig(
         source=source,
         robot=robot,
         cameras=cameras,
         tracker=tracker,
-        tolerance_mm=_tolerance(tolerance, "position_mm", source),
-        tolerance_deg=_tolerance(tolerance, "deviation_deg", source),
-        method=_text(mapping.get("method"), source, "method"),
-        max_iterations=_count(mapping.get("max_iterations"), source, "max_iterations"),
-        segmenter=_text(mapping.get("segmenter"), source, "segmenter"),
+        tolerance_mm=tolerance["position_mm"],
+        tolerance_deg=tolerance["deviation_deg"],
+        method=top["method"],
+        max_iterations=top["max_iterations"],
+        segmenter=top["segmenter"],
     )
 
 
-def _robot(entry: Any, source: str, base: Path) -> RobotChoice:
-    mapping = _mapping(entry, source, "robot")
-    _known_keys(mapping, ROBOT_KEYS, source, "robot.")
-    limits = _text(mapping.get("joint_limits"), source, "robot.joint_limits")
+def _robot(entry: Any, at: At, base: Path) -> RobotChoice:
+    at = at.child("robot")
+    values = ROBOT.read(entry, at)
+    limits = _beside(values["joint_limits"], at, "joint_limits", base)
     if limits is not None:
         from rcmcal.robot.limits import JointLimitsError, load_joint_limits
 
-        limits = str(_relative(limits, base))
-        if not Path(limits).is_file():
-            raise RigError(f"{source}: robot.joint_limits: {limits} not found")
         try:
             load_joint_limits(limits)
         except JointLimitsError as exc:
-            raise RigError(f"{source}: robot.joint_limits: {exc}") from None
-    return RobotChoice(
-        _name(mapping, source, "robot"), _options(mapping, source, "robot", base), limits
-    )
+            at.fail(f"robot.joint_limits: {exc}")
+    return RobotChoice(values["driver"], _options(values["options"], at, base), limits)
 
 
-def _camera(entry: Any, source: str, key: str, base: Path) -> CameraChoice:
-    mapping = _mapping(entry, source, key)
-    _known_keys(mapping, CAMERA_KEYS, source, f"{key}.")
-    camera_file = _text(mapping.get("camera_file"), source, f"{key}.camera_file")
-    if camera_file is not None:
-        camera_file = str(_relative(camera_file, base))
-        if not Path(camera_file).is_file():
-            raise RigError(f"{source}: {key}.camera_file: {camera_file} not found")
-    return CameraChoice(
-        _name(mapping, source, key), _options(mapping, source, key, base), camera_file
-    )
+def _camera(entry: Any, at: At, base: Path) -> CameraChoice:
+    values = CAMERA.read(entry, at)
+    camera_file = _beside(values["camera_file"], at, "camera_file", base)
+    return CameraChoice(values["driver"], _options(values["options"], at, base), camera_file)
 
 
-def _tracker(entry: Any, source: str, base: Path) -> TrackerChoice:
-    mapping = _mapping(entry, source, "tracker")
-    _known_keys(mapping, TRACKER_KEYS, source, "tracker.")
-    tool = _text(mapping.get("tool"), source, "tracker.tool")
-    if tool is not None:
-        tool = str(_relative(tool, base))
-        if not Path(tool).is_file():
-            raise RigError(f"{source}: tracker.tool: {tool} not found")
-    return TrackerChoice(
-        _name(mapping, source, "tracker"), _options(mapping, source, "tracker", base), tool
-    )
+def _tracker(entry: Any, at: At, base: Path) -> TrackerChoice:
+    at = at.child("tracker")
+    values = TRACKER.read(entry, at)
+    tool = _beside(values["tool"], at, "tool", base)
+    return TrackerChoice(values["driver"], _options(values["options"], at, base), tool)
 
 
-def _name(mapping: Mapping, source: str, key: str) -> str:
-    if "driver" not in mapping:
-        raise RigError(f"{source}: {key}.driver is missing (a driver name, see `rcmcal plugins`)")
-    name = _text(mapping["driver"], source, f"{key}.driver")
-    if not name:
-        raise RigError(f"{source}: {key}.driver must not be empty")
-    return name
+def _beside(path: str | None, at: At, key: str, base: Path) -> str | None:
+    """``path`` taken from the rig's folder, which must exist (None: not given)."""
+    if path is None:
+        return None
+    found = str(_relative(path, base))
+    if not Path(found).is_file():
+        at.fail(f"{at.name(key)}: {found} not found")
+    return found
 
 
-def _options(mapping: Mapping, source: str, key: str, base: Path) -> dict[str, Any]:
-    options = dict(_mapping(mapping.get("options", {}) or {}, source, f"{key}.options"))
+def _options(given: Mapping[str, Any], at: At, base: Path) -> dict[str, Any]:
+    options = dict(mapping(given, at, at.name("options")))
     for name, value in options.items():
-        if not isinstance(name, str):
-            raise RigError(f"{source}: {key}.options: option names must be text, got {quote(name)}")
         if isinstance(value, Mapping | list) or value is None:
-            raise RigError(
-                f"{source}: {key}.options.{name}: expected a single value, got {quote(value)}"
-            )
+            at.fail(f"{at.name('options')}.{name}: expected a single value, got {quote(value)}")
         if name in PATH_OPTIONS and isinstance(value, str) and (base / value).exists():
             options[name] = str(_relative(value, base))
     return options
@@ -212,45 +216,3 @@ def _options(mapping: Mapping, source: str, key: str, base: Path) -> dict[str, A
 def _relative(path: str, base: Path) -> Path:
     candidate = Path(os.path.expanduser(path))
     return candidate if candidate.is_absolute() else base / candidate
-
-
-def _mapping(value: Any, source: str, key: str) -> Mapping:
-    if not isinstance(value, Mapping):
-        raise RigError(f"{source}: {key} must be a mapping, got {type(value).__name__}")
-    return value
-
-
-def _known_keys(mapping: Mapping, known: tuple[str, ...], source: str, prefix: str) -> None:
-    for key in mapping:
-        if key not in known:
-            close = difflib.get_close_matches(str(key), known, n=1)
-            hint = f"; did you mean {prefix}{close[0]}?" if close else ""
-            raise RigError(f"{source}: unknown key {prefix}{key} (known: {', '.join(known)}){hint}")
-
-
-def _text(value: Any, source: str, key: str) -> str | None:
-    if value is None:
-        return None
-    if not isinstance(value, str):
-        raise RigError(f"{source}: {key} must be text, got {quote(value)}")
-    return value
-
-
-def _tolerance(tolerance: Mapping, key: str, source: str) -> float | None:
-    value = tolerance.get(key)
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise RigError(f"{source}: tolerance.{key} must be a number, got {quote(value)}")
-    problem = out_of_range(value, *TOLERANCE_RANGES[key])
-    if problem:
-        raise RigError(f"{source}: tolerance.{key} must be a finite number > 0: {problem}")
-    return float(value)
-
-
-def _count(value: Any, source: str, key: str) -> int | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 1000:
-        raise RigError(f"{source}: {key} must be an integer from 1 to 1000, got {quote(value)}")
-    return value

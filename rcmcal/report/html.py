@@ -20,7 +20,7 @@ from typing import Any
 
 from rcmcal.analysis.analyzer import Tolerance
 from rcmcal.analysis.protocol import Protocol
-from rcmcal.io import atomic_write_text
+from rcmcal.files import atomic_write_text
 from rcmcal.report.figures import (
     Errors,
     maneuver_view,

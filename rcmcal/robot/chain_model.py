@@ -7,19 +7,41 @@ exactly one configuration coordinate. Units: SI (m, rad).
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import pinocchio as pin
 
 from rcmcal.errors import RobotModelError
-from rcmcal.io import quiet_fd
 from rcmcal.robot.description import JointInfo, kinematic_copy
 
 #: Range given to continuous joints in the Pinocchio model (they become bounded revolute joints
 #: so that every movable joint has exactly one configuration coordinate), radians.
 CONTINUOUS_RANGE_RAD = 4 * math.pi
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """File descriptor 2 to the null device while the block runs (urdfdom, inside Pinocchio,
+    prints its own messages there; rcmcal reports one line), then restored. Python's own
+    ``sys.stderr`` is flushed first, so nothing of ours is lost."""
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no such descriptor (a daemon): nothing to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def build_chain_model(
@@ -28,7 +50,7 @@ def build_chain_model(
     """The Pinocchio model of ``joints`` (from ``root_link``) of the URDF ``root``. Raises
     :class:`RobotModelError` naming ``source`` when Pinocchio cannot build it."""
     try:
-        with quiet_fd(2):  # urdfdom prints its own messages; we report one line
+        with _quiet_stderr():
             model = pin.buildModelFromXML(kinematic_xml(root, joints, root_link))
     except (RuntimeError, ValueError) as exc:
         raise RobotModelError(f"Pinocchio cannot build {source}: {exc}") from None

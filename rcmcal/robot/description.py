@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from rcmcal.errors import ArgumentError, RobotModelError
-from rcmcal.io import read_file_bytes
+from rcmcal.files import read_file_bytes
 from rcmcal.robot import packages as ros_packages
 from rcmcal.robot.xacro_sandbox import expand_xacro
 

@@ -46,46 +46,55 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rcmcal.documents import At, Field, Schema, kind_of, quote, read_yaml_file
 from rcmcal.errors import RcmcalError
-from rcmcal.io import out_of_range, quote, read_yaml_file
 
 if TYPE_CHECKING:  # the model imports Pinocchio; limits files are read without it
     from rcmcal.robot.model import RobotModel
 
 #: Largest joint limits file read, bytes (a robot's limits fit in a few kB).
 LIMITS_FILE_BYTES = 1 << 20
-#: Plausible limits, (low, high, unit) in SI (rad or m per s, s^2): beyond them, a typo or a hostile
-#: file (a 5e-324 acceleration limit makes a trajectory of infinite duration).
-LIMIT_RANGES = {
-    "velocity": (1e-5, 1e3, "rad/s or m/s"),
-    "acceleration": (1e-5, 1e5, "rad/s^2 or m/s^2"),
-}
 #: Plausible joint positions (``min_position``, ``max_position``): rad or m, within this of 0.
 POSITION_RANGE = 100.0
 #: Margin kept below a joint's acceleration limit when a maneuver's timing is stretched.
 ACCELERATION_MARGIN = 1.05
-#: Keys of one joint's entry in a joint_limits.yaml (MoveIt's; the unused ones are accepted).
-JOINT_KEYS = (
-    "has_velocity_limits",
-    "max_velocity",
-    "has_acceleration_limits",
-    "max_acceleration",
-    "has_deceleration_limits",
-    "max_deceleration",
-    "has_jerk_limits",
-    "max_jerk",
-    "has_effort_limits",
-    "max_effort",
-    "has_position_limits",
-    "min_position",
-    "max_position",
-    "angle_wraparound",
+#: The limits rcmcal uses, checked when their ``has_*_limits`` flag is true (or absent and the
+#: value given): plausible in SI (rad or m per s, s^2), beyond them a typo or a hostile file (a
+#: 5e-324 acceleration limit makes a trajectory of infinite duration). MoveIt writes
+#: ``max_acceleration: 0`` beside ``has_acceleration_limits: false``: then it is not read.
+LIMITS = {
+    "velocity": Field("max_velocity", "number", "rad/s or m/s", low=1e-5, high=1e3),
+    "acceleration": Field("max_acceleration", "number", "rad/s^2 or m/s^2", low=1e-5, high=1e5),
+}
+LIMIT_RANGES = {kind: (f.low, f.high, f.unit) for kind, f in LIMITS.items()}
+_POSITION = {"kind": "number", "unit": "rad or m", "low": -POSITION_RANGE, "high": POSITION_RANGE}
+#: One joint's entry in a joint_limits.yaml (MoveIt's keys; the unused ones are accepted).
+JOINT = Schema(
+    (
+        Field("has_velocity_limits", "boolean", default=None),
+        Field("max_velocity", default=None),
+        Field("has_acceleration_limits", "boolean", default=None),
+        Field("max_acceleration", default=None),
+        Field("has_deceleration_limits", default=None),
+        Field("max_deceleration", default=None),
+        Field("has_jerk_limits", default=None),
+        Field("max_jerk", default=None),
+        Field("has_effort_limits", default=None),
+        Field("max_effort", default=None),
+        Field("has_position_limits", "boolean", default=None),
+        Field("min_position", default=None, **_POSITION),
+        Field("max_position", default=None, **_POSITION),
+        Field("angle_wraparound", default=None),
+    )
 )
-TOP_KEYS = (
-    "joint_limits",
-    "default_velocity_scaling_factor",
-    "default_acceleration_scaling_factor",
+TOP = Schema(
+    (
+        Field("joint_limits", "mapping", means="of joint names"),
+        Field("default_velocity_scaling_factor", default=None),
+        Field("default_acceleration_scaling_factor", default=None),
+    )
 )
+JOINT_KEYS, TOP_KEYS = JOINT.keys, TOP.keys
 
 
 class JointLimitsError(RcmcalError):
@@ -177,84 +186,36 @@ def parse_joint_limits(document: Any, source: str = "joint limits") -> JointLimi
     {NAME: {...}}}``), or from its inner ``{NAME: {...}}`` mapping (a driver's declaration)."""
     if isinstance(document, JointLimits):
         return document
+    at = At(source, JointLimitsError)
     if not isinstance(document, Mapping):
-        raise JointLimitsError(
-            f"{source}: expected a mapping with joint_limits, got {_kind(document)}"
-        )
-    if "joint_limits" in document:
-        _known(document, TOP_KEYS, source, "")
-        joints = document["joint_limits"]
-        if not isinstance(joints, Mapping):
-            raise JointLimitsError(
-                f"{source}: joint_limits must be a mapping of joint names, got {_kind(joints)}"
-            )
-    else:
-        joints = document
+        at.fail(f"expected a mapping with joint_limits, got {kind_of(document)}")
+    joints = TOP.read(document, at)["joint_limits"] if "joint_limits" in document else document
     velocity: dict[str, float] = {}
     acceleration: dict[str, float] = {}
     for name, entry in joints.items():
-        key = f"joint_limits.{name}"
         if not isinstance(name, str) or not name:
-            raise JointLimitsError(
-                f"{source}: joint_limits: joint names must be text, got {quote(name)}"
-            )
-        if not isinstance(entry, Mapping):
-            raise JointLimitsError(f"{source}: {key} must be a mapping, got {_kind(entry)}")
-        _known(entry, JOINT_KEYS, source, f"{key}.")
-        _positions(entry, source, key)
+            at.fail(f"joint_limits: joint names must be text, got {quote(name)}")
+        joint = at.child(f"joint_limits.{name}")
+        values = JOINT.read(entry, joint)
+        low, high = values["min_position"], values["max_position"]
+        if low is not None and high is not None and low > high:
+            at.fail(f"{joint.name('min_position')} is above {joint.name('max_position')}")
         for kind, target in (("velocity", velocity), ("acceleration", acceleration)):
-            value = _limit(entry, kind, source, key)
+            value = _limit(values, kind, joint)
             if value is not None:
                 target[name] = value
     return JointLimits(velocity, acceleration, source)
 
 
-def _limit(entry: Mapping, kind: str, source: str, key: str) -> float | None:
-    flag, name = f"has_{kind}_limits", f"max_{kind}"
-    has = entry.get(flag, name in entry)
-    if not isinstance(has, bool):
-        raise JointLimitsError(f"{source}: {key}.{flag} must be true or false, got {quote(has)}")
+def _limit(values: Mapping[str, Any], kind: str, at: At) -> float | None:
+    """The joint's ``max_KIND`` when its ``has_KIND_limits`` flag says it has one."""
+    flag, limit = f"has_{kind}_limits", LIMITS[kind]
+    has = values[flag] if values[flag] is not None else values[limit.key] is not None
     if not has:
         return None
-    if name not in entry:
-        raise JointLimitsError(f"{source}: {key}.{flag} is true but {key}.{name} is missing")
-    value = entry[name]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise JointLimitsError(f"{source}: {key}.{name} must be a number, got {quote(value)}")
-    problem = out_of_range(value, *LIMIT_RANGES[kind])
-    if problem:
-        raise JointLimitsError(f"{source}: {key}.{name} must be a finite number > 0: {problem}")
-    return float(value)
-
-
-def _positions(entry: Mapping, source: str, key: str) -> None:
-    """``min_position`` and ``max_position`` (not used) must still be plausible and ordered."""
-    has = entry.get("has_position_limits", "min_position" in entry or "max_position" in entry)
-    if not isinstance(has, bool):
-        raise JointLimitsError(
-            f"{source}: {key}.has_position_limits must be true or false, got {quote(has)}"
-        )
-    values = {}
-    for name in ("min_position", "max_position"):
-        if name in entry:
-            problem = out_of_range(entry[name], -POSITION_RANGE, POSITION_RANGE, "rad or m")
-            if problem:
-                raise JointLimitsError(f"{source}: {key}.{name} {problem}")
-            values[name] = entry[name]
-    if len(values) == 2 and values["min_position"] > values["max_position"]:
-        raise JointLimitsError(f"{source}: {key}.min_position is above {key}.max_position")
-
-
-def _known(mapping: Mapping, known: tuple[str, ...], source: str, prefix: str) -> None:
-    for key in mapping:
-        if key not in known:
-            close = difflib.get_close_matches(str(key), known, n=1)
-            hint = f"; did you mean {prefix}{close[0]}?" if close else ""
-            raise JointLimitsError(f"{source}: unknown key {prefix}{key}{hint}")
-
-
-def _kind(value: Any) -> str:
-    return "nothing" if value is None else type(value).__name__
+    if values[limit.key] is None:
+        at.fail(f"{at.name(flag)} is true but {at.name(limit.key)} is missing")
+    return limit.check(values[limit.key], at)
 
 
 # -- accelerations of a sampled trajectory ------------------------------------------------------

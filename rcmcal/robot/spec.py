@@ -44,7 +44,7 @@ import yaml
 
 from rcmcal.errors import ArgumentError, RcmcalError
 from rcmcal.geometry.plane import PlaneSpec, parse_axis
-from rcmcal.io import FieldReader, quote, read_yaml_file
+from rcmcal.documents import FieldReader, quote, read_yaml_file
 from rcmcal.robot.model import RobotModel
 from rcmcal.units import joint_scale
 
@@ -554,7 +554,7 @@ def dump_robot_spec(
     comments += "# home: degrees for revolute joints, millimetres for prismatic joints\n"
     text = comments + body
     if path is not None and write:
-        from rcmcal.io import atomic_write_text
+        from rcmcal.files import atomic_write_text
 
         atomic_write_text(path, text)
     return text

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from rcmcal.errors import OutputError
-from rcmcal.io import output_target, publish_file
+from rcmcal.files import output_target, publish_file
 from rcmcal.ros import require
 
 #: ``format`` names: ROS 2 MCAP and ROS 1 bag.

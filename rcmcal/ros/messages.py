@@ -99,7 +99,7 @@ def joint_trajectory(
 
 def text(typestore: Any, document: Any) -> tuple[str, Any]:
     """A ``std_msgs/String`` holding ``document`` as JSON (floats to the last bit)."""
-    from rcmcal.io import finite_or_none
+    from rcmcal.documents import finite_or_none
 
     return STRING, typestore.types[STRING](data=json.dumps(finite_or_none(document)))
 

@@ -458,7 +458,8 @@ def _render(
     progress: Callable[[int, int], None] | None,
 ) -> dict[str, Any]:
     from rcmcal.geometry.estimate import estimate_rcm
-    from rcmcal.io import atomic_write_text, to_json_text
+    from rcmcal.documents import to_json_text
+    from rcmcal.files import atomic_write_text
     from rcmcal.sim.render import NeedleRenderer, write_frames
     from rcmcal.vision.camera_files import save_camera_model
 
@@ -539,7 +540,7 @@ def simulate_maneuver(
             (see :func:`check_frame_folder`) or cannot be written.
     """
     from rcmcal.errors import OutputError
-    from rcmcal.io import staged_folder
+    from rcmcal.files import staged_folder
 
     job.check(setup)
     out = Path(output)

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.io import out_of_range, parse_yaml, quote, read_yaml_file
+from rcmcal.documents import out_of_range, parse_yaml, quote, read_yaml_file
 
 DEFAULT_MODEL_FILE = "fast_model_default.yaml"
 #: Largest fast-model file read, bytes.

@@ -84,7 +84,7 @@ def fit_fast_model(
 
 def write_residuals(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     """The measured-minus-exact rows a fit used, for the record (CSV; mm, deg)."""
-    from rcmcal.io import atomic_write_text
+    from rcmcal.files import atomic_write_text
 
     if not rows:
         return
@@ -97,7 +97,7 @@ def write_residuals(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
 
 def read_residuals(path: Path) -> list[dict[str, Any]]:
     """Rows written by :func:`write_residuals`. Raises RcmcalError."""
-    from rcmcal.io import open_text_file
+    from rcmcal.files import open_text_file
     from rcmcal.study.store import parse_value
 
     with open_text_file(path, "residuals file", RcmcalError) as handle:

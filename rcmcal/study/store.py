@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.io import atomic_write_text, open_text_file, quote, read_json_file, to_json_text
+from rcmcal.documents import quote, read_json_file, to_json_text
+from rcmcal.files import atomic_write_text, open_text_file
 
 META = "study.json"
 SAMPLES = "samples.csv"

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from rcmcal.errors import RcmcalError
-from rcmcal.io import out_of_range, quote, read_yaml_file
+from rcmcal.documents import out_of_range, quote, read_yaml_file
 
 #: Default half-width of an instrument parameter's uniform assembly error (mm or deg).
 INSTRUMENT_HALF_WIDTH = 2.0

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rcmcal.io import read_file_bytes
+from rcmcal.files import read_file_bytes
 from rcmcal.tracking.poses import (
     CSV_EXTENSIONS,
     MATRIX_EXTENSIONS,

@@ -79,7 +79,7 @@ def _vector(document: dict, key: str, source: str) -> np.ndarray:
 
 def load_tool(path: str | os.PathLike) -> ToolDefinition:
     """Read and check a tool file (one line naming the file and the key otherwise)."""
-    from rcmcal.io import read_yaml_file
+    from rcmcal.documents import read_yaml_file
 
     source = str(path)
     document = read_yaml_file(path, "tool file", TrackingError)
@@ -107,7 +107,7 @@ def save_tool(path: str | os.PathLike, tool: ToolDefinition, pivot: dict | None 
     """Write ``tool`` (and, under ``pivot``, how it was calibrated) as YAML, atomically."""
     import yaml
 
-    from rcmcal.io import atomic_write_text
+    from rcmcal.files import atomic_write_text
 
     document = tool.to_dict()
     if pivot:

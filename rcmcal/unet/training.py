@@ -223,7 +223,7 @@ def weights_document(
 
 def save_weights(path: str | os.PathLike, document: dict[str, Any]) -> Path:
     """Write a weights document or a checkpoint atomically (never a half-written file)."""
-    from rcmcal.io import atomic_write
+    from rcmcal.files import atomic_write
 
     return atomic_write(path, lambda tmp: torch.save(document, tmp))
 
@@ -235,7 +235,7 @@ def safe_load(path: str | os.PathLike, what: str, device: str = "cpu") -> Any:
     Raises:
         RcmcalError: one line naming the file: missing, not a torch file, or refused.
     """
-    from rcmcal.io import check_regular_file
+    from rcmcal.files import check_regular_file
 
     p = Path(path)
     if not p.exists():

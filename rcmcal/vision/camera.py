@@ -21,7 +21,7 @@ import numpy as np
 
 from rcmcal.errors import RcmcalError
 from rcmcal.geometry.plane import Plane
-from rcmcal.io import quote
+from rcmcal.documents import quote
 
 #: Format version of camera YAML files written by rcmcal.
 CAMERA_FORMAT_VERSION = 1

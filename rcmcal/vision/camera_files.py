@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rcmcal.io import atomic_write_text, parse_yaml, read_text_file, yaml_loader
+from rcmcal.documents import parse_yaml, yaml_loader
+from rcmcal.files import atomic_write_text, read_text_file
 from rcmcal.vision.camera import Camera, CameraModelError, camera_file_error
 from rcmcal.vision.camera_model import DIST_SIZES, CameraModel
 
@@ -42,7 +43,7 @@ MAX_IMAGE_SIDE_PX = 65536
 
 @functools.cache
 def _loader() -> type:
-    """The documents' safe loader (:func:`rcmcal.io.yaml_loader`), which also knows OpenCV's
+    """The documents' safe loader (:func:`rcmcal.documents.yaml_loader`), which also knows OpenCV's
     ``!!opencv-matrix`` (as a plain mapping)."""
 
     class CameraLoader(yaml_loader()):  # type: ignore[misc]

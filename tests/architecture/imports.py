@@ -10,7 +10,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 #: The packages, lowest first: each may import only from its own layer and those before it.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("rcmcal", "rcmcal.errors", "rcmcal.units", "rcmcal.io"),
+    ("rcmcal", "rcmcal.errors", "rcmcal.units", "rcmcal.files", "rcmcal.documents"),
     ("rcmcal.geometry",),
     ("rcmcal.robot",),
     ("rcmcal.analysis",),

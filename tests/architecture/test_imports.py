@@ -30,9 +30,14 @@ def test_the_cycle_finder_finds_a_cycle():
     assert len(LAYERS) > 10
 
 
-def test_the_top_level_holds_at_most_six_modules():
+#: The top-level modules the design card allows (besides the packages).
+TOP_LEVEL = {"__init__.py", "__main__.py", "errors.py", "units.py", "testing.py", "files.py",
+             "documents.py", "contracts.py"}  # fmt: skip
+
+
+def test_the_top_level_holds_only_the_design_cards_modules():
     top = sorted(p.name for p in (ROOT / "rcmcal").glob("*.py"))
-    assert len(top) <= 6, top
+    assert set(top) <= TOP_LEVEL and len(top) <= 8, top
 
 
 def _imported_by(*argv: str) -> set[str]:

@@ -400,7 +400,7 @@ def test_the_sample_columns_are_a_sample_rows_keys(fast_config):
 
 def test_yaml_1_2_floats_are_read_as_floats(tmp_path):
     from rcmcal.errors import RcmcalError
-    from rcmcal.io import read_yaml_file
+    from rcmcal.documents import read_yaml_file
 
     path = tmp_path / "f.yaml"
     path.write_text("a: 1.0e308\nb: 1e5\nc: -2E-3\nd: 1_000\ne: 1e\n")
@@ -422,7 +422,7 @@ def test_a_fixed_joint_with_a_mimic_is_accepted(cli, tmp_path):
 
 
 def test_quote_is_bounded_whatever_the_value():
-    from rcmcal.io import quote
+    from rcmcal.documents import quote
 
     started = time.monotonic()
     shared = [1] * 9

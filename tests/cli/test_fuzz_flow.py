@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from rcmcal.errors import OutputError
-from rcmcal.io import OutputTransaction
+from rcmcal.files import OutputTransaction
 from rcmcal.plugin.manager import default_registry
 from tests.plugin_fixtures import activate, make_distribution
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from rcmcal.errors import OutputError
-from rcmcal.io import atomic_write_text, output_target
+from rcmcal.files import atomic_write_text, output_target
 from tests.cli.test_fuzz_files import cli  # noqa: F401 - the in-process CLI, bounded
 from tests.tracking.synthetic import pivot_poses, write_matrix_folder
 

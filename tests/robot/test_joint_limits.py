@@ -109,7 +109,11 @@ def test_a_moveit_joint_limits_file_is_read(tmp_path):
         ),
         (
             {"theta2": {"max_acceleraton": 1}},
-            "unknown key joint_limits.theta2.max_acceleraton; did you mean joint_limits.theta2.max_acceleration?",
+            "unknown key joint_limits.theta2.max_acceleraton (known: has_velocity_limits, "
+            "max_velocity, has_acceleration_limits, max_acceleration, has_deceleration_limits, "
+            "max_deceleration, has_jerk_limits, max_jerk, has_effort_limits, max_effort, "
+            "has_position_limits, min_position, max_position, angle_wraparound); "
+            "did you mean joint_limits.theta2.max_acceleration?",
         ),
         ({"theta2": 3}, "joint_limits.theta2 must be a mapping"),
     ],

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from rcmcal.io import to_json_text
+from rcmcal.documents import to_json_text
 from rcmcal.study.report import render_report
 from rcmcal.study.store import ResultStore, StudyColumns
 from rcmcal.study.summary import summarise

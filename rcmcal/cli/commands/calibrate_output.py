@@ -106,10 +106,10 @@ def write_outputs(
     rehearsal: Rehearsal | None = None,
 ) -> None:
     """The calibrated URDF (``-o``) and the HTML report (``--report``): both written or
-    neither (:class:`~rcmcal.io.OutputTransaction`); ``document["report"]`` names the report.
+    neither (:class:`~rcmcal.files.OutputTransaction`); ``document["report"]`` names the report.
     A dry run's ``rehearsal`` marks both (the URDF's comment, the report's title)."""
     from rcmcal.calibration.safety import verified_urdf
-    from rcmcal.io import OutputTransaction
+    from rcmcal.files import OutputTransaction
 
     urdf = verified_urdf(result.software) if output_urdf else None
     with OutputTransaction() as outputs:

@@ -1,4 +1,4 @@
-"""Helpers shared by the CLI commands: tables for people (JSON and files: :mod:`rcmcal.io`)."""
+"""Helpers shared by the CLI commands: tables for people (JSON and files: :mod:`rcmcal.files`, :mod:`rcmcal.cli.output`)."""
 
 from __future__ import annotations
 

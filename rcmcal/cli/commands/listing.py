@@ -6,7 +6,7 @@ import argparse
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands.common import print_table
-from rcmcal.io import print_json
+from rcmcal.cli.output import print_json
 
 if TYPE_CHECKING:  # the registry loads every plugin: when a command runs
     from rcmcal.plugin.manager import PluginRegistry

@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import finite, positive
 from rcmcal.errors import RcmcalError
-from rcmcal.io import OutputTransaction, check_outputs, output_target, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import OutputTransaction, check_outputs, output_target
 
 if TYPE_CHECKING:
     from rcmcal.robot.model import RobotModel

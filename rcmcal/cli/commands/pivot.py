@@ -13,7 +13,8 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands.argtypes import positive, seed
-from rcmcal.io import check_outputs, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import check_outputs
 
 if TYPE_CHECKING:
     from rcmcal.tracking.pivot import PivotResult

@@ -10,7 +10,8 @@ from typing import TextIO
 from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, tolerance_mm
 from rcmcal.cli.commands.common import print_table
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
-from rcmcal.io import atomic_write_text, check_outputs, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import atomic_write_text, check_outputs
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -6,7 +6,7 @@ import argparse
 
 from rcmcal.cli.commands import argtypes
 from rcmcal.cli.progress import Progress
-from rcmcal.io import print_json
+from rcmcal.cli.output import print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -196,7 +196,9 @@ def run_study(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return run_replay(args)
     from rcmcal.cli.preflight import passed
-    from rcmcal.io import atomic_write_text, print_json, to_json_text
+    from rcmcal.cli.output import print_json
+    from rcmcal.documents import to_json_text
+    from rcmcal.files import atomic_write_text
     from rcmcal.study.fast_model import load_fast_model
     from rcmcal.study.report import write_report
     from rcmcal.study.store import ResultStore
@@ -297,7 +299,7 @@ def _start_store(
     args: argparse.Namespace, store: ResultStore, config: StudyConfig, meta: dict, done: set[int]
 ) -> Sequence[int]:
     """Write the study's metadata and protocol; the seeds still to run."""
-    from rcmcal.io import atomic_write_text
+    from rcmcal.files import atomic_write_text
     from rcmcal.study.runner import dump_protocol
 
     meta["samples"] = args.samples
@@ -504,7 +506,8 @@ def _replay_settings_of_args(
 
 
 def run_fit_model(args: argparse.Namespace) -> int:
-    from rcmcal.io import atomic_write_text, print_json
+    from rcmcal.cli.output import print_json
+    from rcmcal.files import atomic_write_text
     from rcmcal.study.fit import fit_fast_model, read_residuals, write_residuals
     from rcmcal.study.runner import render_residuals
 

@@ -15,7 +15,9 @@ from typing import TYPE_CHECKING
 from rcmcal.cli.commands.argtypes import count, fraction, integer, positive, seed
 from rcmcal.cli.progress import Progress, Tick
 from rcmcal.errors import RcmcalError
-from rcmcal.io import atomic_write_text, check_outputs, print_json, to_json_text
+from rcmcal.cli.output import print_json
+from rcmcal.documents import to_json_text
+from rcmcal.files import atomic_write_text, check_outputs
 
 if TYPE_CHECKING:
     from rcmcal.unet.training import TrainResult

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING
 from rcmcal.cli.commands.argtypes import count, plugin_name, positive
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
 from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
-from rcmcal.io import check_outputs, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import check_outputs
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
 if TYPE_CHECKING:

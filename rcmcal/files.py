@@ -28,6 +28,7 @@ from typing import Any, NoReturn, TextIO
 
 from rcmcal.errors import OutputError
 
+
 def check_outputs(outputs: Iterable[str | os.PathLike | None], inputs: Iterable[Any] = ()) -> None:
     """Refuse outputs that would destroy an input or each other, before anything is computed.
 
@@ -338,7 +339,6 @@ class OutputTransaction:
                     kept.unlink()
 
 
-
 #: Largest document read by default, bytes (rcmcal's documents are a few kB; a protocol ~30 kB).
 MAX_DOCUMENT_BYTES = 8 << 20
 
@@ -473,4 +473,3 @@ def read_text_file(
     if "\x00" in text:
         _refuse(error, f"{what} {os.fspath(path)} is not text (binary data: a NUL byte)")
     return text
-

@@ -26,8 +26,8 @@ from rcmcal.analysis.protocol import (
     Sensitivity,
     Step,
 )
-from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.documents import FieldReader, quote, read_yaml_file
+from rcmcal.geometry.plane import PlaneSpec
 
 #: Ranges of the maneuver settings a protocol may hold (beyond them: a typo or a hostile file).
 MAX_REPETITIONS = 20

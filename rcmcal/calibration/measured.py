@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from rcmcal.calibration.update import PlaneResidual
-from rcmcal.errors import RcmcalError
 from rcmcal.documents import out_of_range, quote, read_json_file
+from rcmcal.errors import RcmcalError
 
 #: A measured file larger than this is not an evaluate result.
 MAX_BYTES = 10_000_000

@@ -17,7 +17,16 @@ from rcmcal.documents.parse import (
     to_json_text,
     yaml_loader,
 )
-from rcmcal.documents.schema import REQUIRED, At, Field, FieldReader, Schema, is_number, kind_of, mapping
+from rcmcal.documents.schema import (
+    REQUIRED,
+    At,
+    Field,
+    FieldReader,
+    Schema,
+    is_number,
+    kind_of,
+    mapping,
+)
 
 __all__ = [
     "MAX_DEPTH",

@@ -70,7 +70,6 @@ def quote(value: Any, limit: int = QUOTE_CHARS) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-
 def _jsonable(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
@@ -98,7 +97,6 @@ def finite_or_none(document: Any) -> Any:
 def to_json_text(document: Any) -> str:
     """Strict JSON text (non-finite numbers as null), indented, with a final newline."""
     return json.dumps(finite_or_none(document), indent=2, default=_jsonable, allow_nan=False) + "\n"
-
 
 
 def _yaml_loader() -> type:

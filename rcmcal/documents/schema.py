@@ -107,8 +107,10 @@ class Field:
         if self.kind == "number":
             return self._number(value, name, at)
         if self.kind == "integer":
-            if isinstance(value, bool) or not isinstance(value, int) or not (
-                self.low <= value <= self.high
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int)
+                or not (self.low <= value <= self.high)
             ):
                 at.fail(
                     f"{name} must be an integer from {self.low:g} to {self.high:g}, "
@@ -211,7 +213,9 @@ class Schema:
             given = document.get(field.key)
             if field.key not in document or (given is None and field.null_is_absent):
                 if field.default is REQUIRED:
-                    at.fail(f"{at.name(field.key)} is missing{f' {field.hint}' if field.hint else ''}")
+                    at.fail(
+                        f"{at.name(field.key)} is missing{f' {field.hint}' if field.hint else ''}"
+                    )
                 values[field.key] = field.default
             else:
                 values[field.key] = field.check(given, at)

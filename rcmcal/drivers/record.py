@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from rcmcal.documents import to_json_text
 from rcmcal.drivers.frames import CameraDeviceError, CameraDriver, Frame
 from rcmcal.errors import OutputError
-from rcmcal.documents import to_json_text
 from rcmcal.files import staged_folder
 
 #: Frames one recording may hold at most (a 15 fps camera for about 18 minutes).

@@ -42,9 +42,9 @@ from typing import Any
 
 import yaml
 
+from rcmcal.documents import FieldReader, quote, read_yaml_file
 from rcmcal.errors import ArgumentError, RcmcalError
 from rcmcal.geometry.plane import PlaneSpec, parse_axis
-from rcmcal.documents import FieldReader, quote, read_yaml_file
 from rcmcal.robot.model import RobotModel
 from rcmcal.units import joint_scale
 

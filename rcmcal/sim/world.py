@@ -457,9 +457,9 @@ def _render(
     look: Any,
     progress: Callable[[int, int], None] | None,
 ) -> dict[str, Any]:
-    from rcmcal.geometry.estimate import estimate_rcm
     from rcmcal.documents import to_json_text
     from rcmcal.files import atomic_write_text
+    from rcmcal.geometry.estimate import estimate_rcm
     from rcmcal.sim.render import NeedleRenderer, write_frames
     from rcmcal.vision.camera_files import save_camera_model
 

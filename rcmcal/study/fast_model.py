@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.errors import RcmcalError
 from rcmcal.documents import out_of_range, parse_yaml, quote, read_yaml_file
+from rcmcal.errors import RcmcalError
 
 DEFAULT_MODEL_FILE = "fast_model_default.yaml"
 #: Largest fast-model file read, bytes.

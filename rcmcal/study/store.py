@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.errors import RcmcalError
 from rcmcal.documents import quote, read_json_file, to_json_text
+from rcmcal.errors import RcmcalError
 from rcmcal.files import atomic_write_text, open_text_file
 
 META = "study.json"

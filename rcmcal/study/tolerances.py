@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.errors import RcmcalError
 from rcmcal.documents import out_of_range, quote, read_yaml_file
+from rcmcal.errors import RcmcalError
 
 #: Default half-width of an instrument parameter's uniform assembly error (mm or deg).
 INSTRUMENT_HALF_WIDTH = 2.0

@@ -19,9 +19,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from rcmcal.documents import quote
 from rcmcal.errors import RcmcalError
 from rcmcal.geometry.plane import Plane
-from rcmcal.documents import quote
 
 #: Format version of camera YAML files written by rcmcal.
 CAMERA_FORMAT_VERSION = 1

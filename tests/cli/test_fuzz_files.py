@@ -399,8 +399,8 @@ def test_the_sample_columns_are_a_sample_rows_keys(fast_config):
 
 
 def test_yaml_1_2_floats_are_read_as_floats(tmp_path):
-    from rcmcal.errors import RcmcalError
     from rcmcal.documents import read_yaml_file
+    from rcmcal.errors import RcmcalError
 
     path = tmp_path / "f.yaml"
     path.write_text("a: 1.0e308\nb: 1e5\nc: -2E-3\nd: 1_000\ne: 1e\n")

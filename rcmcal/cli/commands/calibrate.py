@@ -24,8 +24,8 @@ from rcmcal.cli.commands.argtypes import (
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
 from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
-from rcmcal.cli.progress import Progress
 from rcmcal.cli.output import print_json
+from rcmcal.cli.progress import Progress
 from rcmcal.files import atomic_write_text, check_outputs
 
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up

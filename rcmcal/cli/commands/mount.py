@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import finite, positive
-from rcmcal.errors import RcmcalError
 from rcmcal.cli.output import print_json
+from rcmcal.errors import RcmcalError
 from rcmcal.files import OutputTransaction, check_outputs, output_target
 
 if TYPE_CHECKING:

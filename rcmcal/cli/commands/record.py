@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from rcmcal.cli.commands import argtypes
-from rcmcal.cli.progress import Progress
 from rcmcal.cli.output import print_json
+from rcmcal.cli.progress import Progress
 
 
 def register(sub: argparse._SubParsersAction) -> None:

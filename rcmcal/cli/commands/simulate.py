@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING
 from rcmcal.cli.commands.argtypes import finite, integer, positive
 from rcmcal.cli.commands.robot_args import add_robot_arguments
 from rcmcal.cli.commands.seeds import add_seed_arguments
-from rcmcal.errors import RcmcalError
 from rcmcal.cli.output import print_json
+from rcmcal.errors import RcmcalError
 
 if TYPE_CHECKING:
     from rcmcal.robot.setup import RobotSetup

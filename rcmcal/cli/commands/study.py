@@ -195,8 +195,8 @@ def _executor(args: argparse.Namespace) -> Executor:
 def run_study(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return run_replay(args)
-    from rcmcal.cli.preflight import passed
     from rcmcal.cli.output import print_json
+    from rcmcal.cli.preflight import passed
     from rcmcal.documents import to_json_text
     from rcmcal.files import atomic_write_text
     from rcmcal.study.fast_model import load_fast_model

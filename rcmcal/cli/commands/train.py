@@ -13,10 +13,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import count, fraction, integer, positive, seed
-from rcmcal.cli.progress import Progress, Tick
-from rcmcal.errors import RcmcalError
 from rcmcal.cli.output import print_json
+from rcmcal.cli.progress import Progress, Tick
 from rcmcal.documents import to_json_text
+from rcmcal.errors import RcmcalError
 from rcmcal.files import atomic_write_text, check_outputs
 
 if TYPE_CHECKING:

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import count, positive
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
-from rcmcal.geometry.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
 from rcmcal.files import atomic_write_text
+from rcmcal.geometry.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
 
 if TYPE_CHECKING:
     from rcmcal.robot.rcm import Maneuver

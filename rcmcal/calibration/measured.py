@@ -12,40 +12,25 @@ from pathlib import Path
 from typing import Any
 
 from rcmcal.calibration.update import PlaneResidual
-from rcmcal.documents import out_of_range, quote, read_json_file
+from rcmcal.documents import At, Field, Schema, quote, read_json_file
 from rcmcal.errors import RcmcalError
 
 #: A measured file larger than this is not an evaluate result.
 MAX_BYTES = 10_000_000
-KEYS = ("rcm_to_tip_mm", "deviation_deg")
 #: Plausible magnitudes (high, unit) of a measured result: beyond them, not a measurement.
 RANGES = {"rcm_to_tip_mm": (10_000.0, "mm"), "deviation_deg": (180.0, "deg")}
+_HINT = "(needs rcm_to_tip_mm and deviation_deg, the JSON of `rcmcal evaluate`)"
+#: The two keys of an ``rcmcal evaluate`` result that an update reads (the rest is left).
+RESULT = Schema(
+    tuple(Field(k, "number", unit, -high, high, hint=_HINT) for k, (high, unit) in RANGES.items()),
+    what="an `rcmcal evaluate` result",
+    others=True,
+)
+KEYS = RESULT.keys
 
 
 def _read_json(file: Path) -> Any:
     return read_json_file(file, "measurement file", RcmcalError, limit=MAX_BYTES)
-
-
-def _value(file: Path, plane: str, result: Any, key: str) -> float:
-    if not isinstance(result, dict):
-        raise RcmcalError(
-            f"{file}: plane {plane}: expected an `rcmcal evaluate` result (a mapping), "
-            f"got {type(result).__name__}"
-        )
-    if key not in result:
-        raise RcmcalError(
-            f"{file}: plane {plane}: {key} missing (needs rcm_to_tip_mm and deviation_deg, "
-            "the JSON of `rcmcal evaluate`)"
-        )
-    value = result[key]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise RcmcalError(
-            f"{file}: plane {plane}: {key}: expected a finite number, got {quote(value)}"
-        )
-    problem = out_of_range(value, -RANGES[key][0], *RANGES[key])
-    if problem:
-        raise RcmcalError(f"{file}: plane {plane}: {key}: expected a finite number; {problem}")
-    return float(value)
 
 
 def read_measured(
@@ -68,6 +53,7 @@ def read_measured(
                 )
             if name in errors:
                 raise RcmcalError(f"{file}: plane {name} is measured twice")
-            rcm, deviation = (_value(file, name, result, k) for k in KEYS)
+            values = RESULT.read(result, At(f"{file}: plane {name}", RcmcalError))
+            rcm, deviation = (values[k] for k in KEYS)
             errors[name] = PlaneResidual(rcm - rcm_distance_mm, deviation)
     return errors

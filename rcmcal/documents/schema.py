@@ -183,11 +183,14 @@ class Schema:
         what: what the mapping is, for the message when it is not one (``the rig``); by
             default its dotted key.
         means: what it holds, for that message (``of joint names``).
+        others: other keys are accepted and left alone (an ``rcmcal evaluate`` result, of
+            which a reader needs two keys).
     """
 
     fields: tuple[Field, ...]
     what: str = ""
     means: str = ""
+    others: bool = False
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -197,7 +200,7 @@ class Schema:
         """Refuse the first key that is not a field: ``unknown key PREFIX.KEY (known: ...);
         did you mean PREFIX.CLOSE?``."""
         for key in value:
-            if key not in self.keys:
+            if key not in self.keys and not self.others:
                 close = difflib.get_close_matches(str(key), self.keys, n=1)
                 hint = f"; did you mean {at.name(close[0])}?" if close else ""
                 at.fail(f"unknown key {at.name(key)} (known: {', '.join(self.keys)}){hint}")

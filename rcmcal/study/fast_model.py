@@ -17,7 +17,6 @@ Units: mm and degrees.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
@@ -25,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.documents import out_of_range, parse_yaml, quote, read_yaml_file
+from rcmcal.documents import At, Field, Schema, parse_yaml, read_yaml_file
 from rcmcal.errors import RcmcalError
 
 DEFAULT_MODEL_FILE = "fast_model_default.yaml"
@@ -36,15 +35,47 @@ MODEL_FILE_BYTES = 1 << 20
 SIZE_RANGE = (1e-12, 100.0)
 GAIN_RANGE = (1e-12, 1.0, "(a fraction)")
 RCM_DISTANCE_RANGE = (1e-3, 1000.0, "mm")
-FIELDS = (
-    "position_gain",
-    "deviation_gain",
-    "position_bias_mm",
-    "position_sigma_mm",
-    "position_sample_sigma_mm",
-    "deviation_bias_deg",
-    "deviation_sigma_deg",
-    "deviation_sample_sigma_deg",
+
+
+def _noise_field(key: str) -> Field:
+    """A gain (a fraction, either sign), a bias (mm or deg, either sign) or a sigma (>= 0)."""
+    low, high, unit = (
+        GAIN_RANGE
+        if key.endswith("_gain")
+        else (*SIZE_RANGE, "mm" if key.endswith("_mm") else "deg")
+    )
+    signed = "sigma" not in key
+    return Field(key, "number", unit, low, high, zero=True, magnitude=signed, default=0.0)
+
+
+#: One plane's noise (every key defaults to 0).
+NOISE = Schema(
+    tuple(
+        _noise_field(key)
+        for key in (
+            "position_gain",
+            "deviation_gain",
+            "position_bias_mm",
+            "position_sigma_mm",
+            "position_sample_sigma_mm",
+            "deviation_bias_deg",
+            "deviation_sigma_deg",
+            "deviation_sample_sigma_deg",
+        )
+    )
+)
+FIELDS = NOISE.keys
+#: The fast-model file: per plane noise, and what it was fitted for.
+SCHEMA = Schema(
+    (
+        Field("format_version", "integer", low=1, high=1, default=1),
+        Field("camera", "mapping", default={}),
+        Field("planes", "mapping", means="(plane: noise)"),
+        Field("default", default=None),
+        Field("fit", "mapping", default={}),
+        Field("rcm_distance_mm", "number", "mm", *RCM_DISTANCE_RANGE[:2], default=20.0),
+    ),
+    what="a fast-model file",
 )
 
 
@@ -130,49 +161,20 @@ class FastModel:
         }
 
 
-def _noise(doc: Any, where: str) -> PlaneNoise:
-    if not isinstance(doc, Mapping):
-        raise RcmcalError(f"{where}: expected a mapping of {', '.join(FIELDS)}")
-    values = {}
-    for key in FIELDS:
-        value = doc.get(key, 0.0)
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise RcmcalError(f"{where}: {key} must be a number, got {quote(value)}")
-        if "sigma" in key and value < 0:
-            raise RcmcalError(f"{where}: {key} must not be negative")
-        low, high, unit = _range(key)
-        problem = None if value == 0 else out_of_range(abs(value), low, high, unit)
-        if problem:
-            sign = "|value| " if "sigma" not in key else ""
-            raise RcmcalError(f"{where}: {key} must be 0 or its {sign}{problem[len('must be ') :]}")
-        values[key] = float(value)
-    return PlaneNoise(**values)
-
-
-def _range(key: str) -> tuple[float, float, str]:
-    """The plausible magnitude of a field (besides 0): gains are fractions, the rest mm/deg."""
-    if key.endswith("_gain"):
-        return GAIN_RANGE
-    return (SIZE_RANGE[0], SIZE_RANGE[1], "mm" if key.endswith("_mm") else "deg")
-
-
 def from_document(doc: Any, source: str = "fast model") -> FastModel:
-    if not isinstance(doc, Mapping) or not isinstance(doc.get("planes"), Mapping):
-        raise RcmcalError(f"{source}: expected a fast-model file (`planes:` per plane noise)")
-    planes = {str(p): _noise(n, f"{source}: plane {quote(p)}") for p, n in doc["planes"].items()}
-    if "default" in doc:
-        default = _noise(doc["default"], f"{source}: default")
+    """The :class:`FastModel` of a parsed fast-model document (:data:`SCHEMA`)."""
+    at = At(source, RcmcalError)
+    values = SCHEMA.read(doc, at)
+    planes = {
+        plane: PlaneNoise(**NOISE.read(noise, at.child(f"planes.{plane}")))
+        for plane, noise in values["planes"].items()
+    }
+    if values["default"] is not None:
+        default = PlaneNoise(**NOISE.read(values["default"], at.child("default")))
     else:
         default = mean_noise(list(planes.values()))
-    distance = doc.get("rcm_distance_mm", 20.0)
-    problem = out_of_range(distance, *RCM_DISTANCE_RANGE)
-    if problem:
-        raise RcmcalError(f"{source}: rcm_distance_mm {problem}")
-    for key in ("camera", "fit"):
-        if not isinstance(doc.get(key, {}), Mapping):
-            raise RcmcalError(f"{source}: {key} must be a mapping, got {quote(doc[key])}")
     return FastModel(
-        dict(doc.get("camera", {})), planes, default, dict(doc.get("fit", {})), float(distance)
+        dict(values["camera"]), planes, default, dict(values["fit"]), values["rcm_distance_mm"]
     )
 
 

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.documents import out_of_range, quote, read_yaml_file
+from rcmcal.documents import At, Field, Schema, read_yaml_file
 from rcmcal.errors import RcmcalError
 
 #: Default half-width of an instrument parameter's uniform assembly error (mm or deg).
@@ -33,6 +33,24 @@ ARM_SIGMA = 0.05
 DISTRIBUTIONS = ("normal", "uniform")
 #: Plausible sigma or half-width (low, high, unit) besides 0: beyond, a typo or a hostile file.
 SIZE_RANGE = (1e-6, 100.0, "mm or deg")
+_DISTRIBUTION = Field("distribution", "choice", choices=DISTRIBUTIONS)
+#: One parameter's entry, by distribution: its size is a sigma or a half-width (mm or deg).
+ENTRY = {
+    distribution: Schema(
+        (
+            _DISTRIBUTION,
+            Field(
+                key, "number", SIZE_RANGE[2], *SIZE_RANGE[:2], zero=True, hint=f"({distribution})"
+            ),
+        )
+    )
+    for distribution, key in (("normal", "sigma"), ("uniform", "half_width"))
+}
+#: The tolerance file: parameters by alias or ``<joint>.<component>``.
+SCHEMA = Schema(
+    (Field("parameters", "mapping", means="(parameter: distribution)"),),
+    what="a tolerance file",
+)
 #: Largest tolerance file read, bytes.
 TOLERANCE_FILE_BYTES = 1 << 20
 
@@ -89,40 +107,29 @@ def parse_tolerances(
     setup: Any, document: Any, source: str = "tolerances"
 ) -> list[ParameterTolerance]:
     """Validate a tolerance document (see the module docstring). Raises RcmcalError."""
-    if not isinstance(document, Mapping) or not isinstance(document.get("parameters"), Mapping):
-        raise RcmcalError(f"{source}: expected a mapping with a `parameters:` mapping")
+    at = At(source, RcmcalError)
     known = [setup.display(p.name) for p in setup.model.parameters]
     tolerances: list[ParameterTolerance] = []
-    for name, spec in document["parameters"].items():
-        where = f"{source}: parameter {name}"
+    for name, spec in SCHEMA.read(document, at)["parameters"].items():
+        entry = at.child(f"parameters.{name}")
         try:
-            setup.canonical(str(name))
+            setup.canonical(name)
         except RcmcalError:
             hint = ", ".join(a for a in setup.aliases) or ", ".join(known[:6])
-            raise RcmcalError(
-                f"{where}: unknown parameter of robot {setup.name} (e.g. {hint}; or "
+            at.fail(
+                f"parameters.{name}: unknown parameter of robot {setup.name} (e.g. {hint}; or "
                 "<urdf joint>.<x|y|z|roll|pitch|yaw|offset>)"
-            ) from None
+            )
         if not isinstance(spec, Mapping):
-            raise RcmcalError(f"{where}: expected {{distribution: normal, sigma: S}}")
+            at.fail(f"parameters.{name} must be a mapping ({{distribution: normal, sigma: S}})")
         distribution = spec.get("distribution", "normal" if "sigma" in spec else "uniform")
-        if distribution not in DISTRIBUTIONS:
-            raise RcmcalError(f"{where}: distribution must be normal or uniform")
-        key = "sigma" if distribution == "normal" else "half_width"
-        size = spec.get(key)
-        if isinstance(size, bool) or not isinstance(size, int | float) or not math.isfinite(size):
-            raise RcmcalError(f"{where}: {distribution} needs a finite number `{key}` (mm or deg)")
-        if size < 0:
-            raise RcmcalError(f"{where}: {key} must not be negative (got {size:g})")
-        problem = out_of_range(size, *SIZE_RANGE) if size != 0 else None
-        if problem:
-            raise RcmcalError(f"{where}: {key} must be 0 or {problem[len('must be ') :]}")
-        unknown = set(spec) - {"distribution", key}
-        if unknown:
-            raise RcmcalError(f"{where}: unknown key {quote(sorted(unknown)[0])} (use {key})")
-        tolerances.append(_make(setup, str(name), distribution, size))
+        _DISTRIBUTION.check(distribution, entry)
+        schema = ENTRY[distribution]
+        key = schema.keys[1]
+        size = schema.read({**spec, "distribution": distribution}, entry)[key]
+        tolerances.append(_make(setup, name, distribution, size))
     if len({t.parameter for t in tolerances}) != len(tolerances):
-        raise RcmcalError(f"{source}: a parameter is listed twice (alias and URDF name?)")
+        at.fail("a parameter is listed twice (alias and URDF name?)")
     return tolerances
 
 

@@ -19,11 +19,23 @@ from typing import Any
 
 import numpy as np
 
+from rcmcal.documents import At, Field, Schema
 from rcmcal.tracking.poses import TrackingError
 
-KEYS = ("tool", "tip_in_marker_mm", "axis_in_marker", "needle_length_mm", "pivot")
 #: Largest coordinate or length accepted (mm): beyond it, a typo or metres for millimetres.
 MAX_MM = 10_000.0
+#: The tool file's keys (``pivot``: how it was calibrated, kept for the record, not read).
+SCHEMA = Schema(
+    (
+        Field("tool", "text", default="tool", nonempty=True),
+        Field("tip_in_marker_mm", "vector3", "mm", low=-MAX_MM, high=MAX_MM),
+        Field("axis_in_marker", "vector3", low=-MAX_MM, high=MAX_MM),
+        Field("needle_length_mm", "number", "mm", low=1e-3, high=MAX_MM),
+        Field("pivot", default=None),
+    ),
+    what="a tool file",
+)
+KEYS = SCHEMA.keys
 
 
 @dataclass(frozen=True)
@@ -63,41 +75,20 @@ class ToolDefinition:
         }
 
 
-def _vector(document: dict, key: str, source: str) -> np.ndarray:
-    value = document.get(key)
-    if (
-        not isinstance(value, list)
-        or len(value) != 3
-        or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
-    ):
-        raise TrackingError(f"{source}: {key}: expected a list of 3 numbers, got {value!r}")
-    vector = np.array(value, dtype=float)
-    if not np.all(np.isfinite(vector)) or np.max(np.abs(vector)) > MAX_MM:
-        raise TrackingError(f"{source}: {key}: expected finite numbers within +-{MAX_MM:g}")
-    return vector
-
-
 def load_tool(path: str | os.PathLike) -> ToolDefinition:
     """Read and check a tool file (one line naming the file and the key otherwise)."""
     from rcmcal.documents import read_yaml_file
 
     source = str(path)
-    document = read_yaml_file(path, "tool file", TrackingError)
-    if not isinstance(document, dict):
-        raise TrackingError(f"{source}: a tool file is a mapping ({', '.join(KEYS[:4])})")
-    unknown = sorted(str(k) for k in document if k not in KEYS)
-    if unknown:
-        raise TrackingError(f"{source}: unknown key {unknown[0]} (known: {', '.join(KEYS)})")
-    length = document.get("needle_length_mm")
-    if isinstance(length, bool) or not isinstance(length, int | float):
-        raise TrackingError(f"{source}: needle_length_mm: expected a number, got {length!r}")
-    name = document.get("tool", "tool")
+    values = SCHEMA.read(
+        read_yaml_file(path, "tool file", TrackingError), At(source, TrackingError)
+    )
     try:
         return ToolDefinition(
-            _vector(document, "tip_in_marker_mm", source),
-            _vector(document, "axis_in_marker", source),
-            float(length),
-            str(name),
+            np.array(values["tip_in_marker_mm"]),
+            np.array(values["axis_in_marker"]),
+            values["needle_length_mm"],
+            values["tool"],
         )
     except TrackingError as exc:
         raise TrackingError(f"{source}: {exc}") from None

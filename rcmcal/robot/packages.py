@@ -10,9 +10,12 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from rcmcal.errors import ArgumentError
+from rcmcal.files import read_file_bytes
 
 #: How many folder levels below a search root a package is looked for.
 SEARCH_DEPTH = 2
+#: Largest ``package.xml`` read, bytes (a manifest is a few kB).
+MANIFEST_BYTES = 1_000_000
 
 
 def search_roots(package_paths: Iterable[str]) -> list[tuple[str, Path]]:
@@ -27,14 +30,20 @@ def search_roots(package_paths: Iterable[str]) -> list[tuple[str, Path]]:
     return roots
 
 
+class _Unreadable(Exception):
+    """A manifest that is no regular file, or too large: the folder is no package."""
+
+
 def package_name(folder: Path) -> str | None:
-    """The name a folder's ``package.xml`` gives, or None (no manifest, or unreadable)."""
+    """The name a folder's ``package.xml`` gives, or None (no manifest, or unreadable: not a
+    regular file, over :data:`MANIFEST_BYTES`, not XML). A FIFO or a device is never opened."""
     manifest = folder / "package.xml"
-    if not manifest.is_file() or manifest.stat().st_size > 1_000_000:
+    if not manifest.is_file():
         return None
     try:
-        name = ET.fromstring(manifest.read_bytes()).find("name")
-    except (OSError, ET.ParseError):
+        data = read_file_bytes(manifest, "package.xml", _Unreadable, limit=MANIFEST_BYTES)
+        name = ET.fromstring(data).find("name")
+    except (_Unreadable, ET.ParseError):
         return None
     return None if name is None or not name.text else name.text.strip()
 

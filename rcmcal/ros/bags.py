@@ -24,10 +24,15 @@ from types import TracebackType
 from typing import Any
 
 from rcmcal.errors import RcmcalError
+from rcmcal.files import check_regular_file
 from rcmcal.ros import require
 
 #: What a path must end with to be read as a bag (a folder: holding ``metadata.yaml``).
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
+#: Largest bag file read, bytes (hours of two cameras' frames; beyond it, not a recording).
+MAX_BAG_BYTES = 1 << 40
+#: Largest ``metadata.yaml`` of a ROS 2 bag folder read, bytes (a few kB).
+MAX_METADATA_BYTES = 1 << 20
 
 
 class BagError(RcmcalError):
@@ -40,6 +45,48 @@ def is_bag(path: str | os.PathLike) -> bool:
     if p.is_dir():
         return (p / "metadata.yaml").is_file()
     return p.suffix.lower() in BAG_SUFFIXES
+
+
+def _regular(path: Path, what: str, limit: int) -> None:
+    """Refuse ``path`` unless it is a regular file of at most ``limit`` bytes (from ``os.stat``:
+    a FIFO would block the reader forever, a device would feed it without end)."""
+    size = check_regular_file(path, what, BagError).st_size
+    if size > limit:
+        shown = next(
+            f"{limit >> s} {u}" for s, u in ((30, "GiB"), (20, "MiB"), (0, "B")) if limit >> s
+        )
+        raise BagError(f"{what} {path} is larger than {shown}: not a bag rcmcal reads")
+
+
+def check_bag_files(path: Path) -> None:
+    """Check, before any is opened, every file a reader of the bag ``path`` would open: a bag
+    file, or a ROS 2 folder's ``metadata.yaml`` and the storage files in it and it names.
+
+    Raises:
+        BagError: one line naming the file: not a regular file, or over :data:`MAX_BAG_BYTES`
+            (:data:`MAX_METADATA_BYTES` for the metadata).
+    """
+    if not path.is_dir():
+        _regular(path, "bag", MAX_BAG_BYTES)
+        if (
+            path.suffix.lower() not in (".db3", ".mcap")
+            or not (path.parent / "metadata.yaml").exists()
+        ):
+            return
+        path = path.parent  # a file of a ROS 2 bag: the folder is read
+    metadata = path / "metadata.yaml"
+    if not metadata.exists():
+        return  # refused by the reader as "no ROS 2 bag"
+    _regular(metadata, "bag metadata", MAX_METADATA_BYTES)
+    from rcmcal.documents import read_yaml_file
+
+    document = read_yaml_file(metadata, "bag metadata", BagError, limit=MAX_METADATA_BYTES)
+    info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
+    named = info.get("relative_file_paths") if isinstance(info, dict) else None
+    files = {f for f in path.iterdir() if f.suffix.lower() in (".db3", ".mcap")}
+    files |= {path / str(n) for n in named or () if isinstance(n, str | os.PathLike)}
+    for file in sorted(files):
+        _regular(file, "bag file", MAX_BAG_BYTES)
 
 
 @dataclass(frozen=True)
@@ -59,6 +106,7 @@ class Bag:
         self.path = Path(path)
         if not self.path.exists():
             raise BagError(f"bag {self.path} does not exist")
+        check_bag_files(self.path)
         self._reader: Any = None
         self._mcap: Any = None
         self._typestore: Any = None

@@ -155,10 +155,10 @@ class Field:
             lead = "0 or " if self.zero else ""
             what = "a finite number of magnitude" if self.magnitude else "a finite number"
             positive = " > 0," if self.low > 0 and not self.magnitude else ""
-            at.fail(
-                f"{name} must be {lead}{what}{positive} within [{self.low:g}, {self.high:g}]"
-                f"{unit}, got {quote(value)}"
-            )
+            bounds = f" within [{self.low:g}, {self.high:g}]{unit}"
+            if math.isinf(self.low) and math.isinf(self.high):
+                what, bounds = "a finite number", ""
+            at.fail(f"{name} must be {lead}{what}{positive}{bounds}, got {quote(value)}")
         return float(value)
 
 

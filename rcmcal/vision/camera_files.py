@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rcmcal.documents import parse_yaml, yaml_loader
+from rcmcal.documents import At, Field, Schema, parse_yaml, yaml_loader
 from rcmcal.files import atomic_write_text, read_text_file
 from rcmcal.vision.camera import Camera, CameraModelError, camera_file_error
 from rcmcal.vision.camera_model import DIST_SIZES, CameraModel
@@ -39,6 +39,30 @@ from rcmcal.vision.camera_model import DIST_SIZES, CameraModel
 MAX_CAMERA_FILE_BYTES = 1 << 20
 #: Largest image side accepted, pixels.
 MAX_IMAGE_SIDE_PX = 65536
+_SIDE = {"kind": "integer", "unit": "px", "low": 1, "high": MAX_IMAGE_SIDE_PX}
+_OPTIONAL = {"default": None, "null_is_absent": True}
+#: The scalar keys of a camera file (pixels, mm); the matrices are read by :func:`_matrix`,
+#: and other keys (a ROS camera_info's camera_name, projection_matrix ...) are left alone.
+SCALARS = Schema(
+    (
+        Field("image_width", **_SIDE),
+        Field("image_height", **_SIDE),
+        Field(
+            "distortion_model",
+            "choice",
+            choices=("plumb_bob", "rational_polynomial", "radtan"),
+            default="plumb_bob",
+        ),  # fmt: skip
+        Field("pixel_size_mm", "number", "mm", 1e-6, 1e3, **_OPTIONAL),
+        Field("rms_px", "number", "px", 0.0, 1e6, **_OPTIONAL),
+        Field("intrinsics_std", "mapping", means="(name: standard deviation)", **_OPTIONAL),
+    ),
+    others=True,
+)
+#: A matrix's rows and columns, and a standard deviation of ``intrinsics_std``.
+_ROWS = Field("rows", "integer", low=0, high=64)
+_COLS = Field("cols", "integer", low=0, high=64)
+_STD = Field("std", "number", low=0.0, high=math.inf)
 
 
 @functools.cache
@@ -91,21 +115,13 @@ def load_camera(path: str | os.PathLike) -> Camera:
 # ---- values ------------------------------------------------------------------------------------
 
 
+def _at(source: str) -> At:
+    return At(f"camera file {source}", CameraModelError)
+
+
 def _number(value: Any, source: str, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise camera_file_error(source, key, value, "not a number")
-    x = float(value)
-    if not math.isfinite(x):
-        raise camera_file_error(source, key, value, "not a finite number")
-    return x
-
-
-def _integer(value: Any, source: str, key: str, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise camera_file_error(source, key, value, "not an integer")
-    if not low <= value <= high:
-        raise camera_file_error(source, key, value, f"must lie between {low} and {high}")
-    return int(value)
+    """A finite number (a matrix value)."""
+    return Field(key, "number").check(value, _at(source))
 
 
 def _matrix(doc: dict, key: str, source: str, sizes: tuple[int, ...]) -> np.ndarray:
@@ -118,8 +134,8 @@ def _matrix(doc: dict, key: str, source: str, sizes: tuple[int, ...]) -> np.ndar
         data = value["data"]
         rows, cols = value.get("rows"), value.get("cols")
         if rows is not None or cols is not None:
-            rows = _integer(rows, source, f"{key}.rows", 0, 64)
-            cols = _integer(cols, source, f"{key}.cols", 0, 64)
+            rows = _ROWS.check(rows, _at(source).child(key))
+            cols = _COLS.check(cols, _at(source).child(key))
             if not isinstance(data, list) or len(data) != rows * cols:
                 raise camera_file_error(
                     source, f"{key}.data", data, f"needs {rows} x {cols} values"
@@ -142,18 +158,30 @@ def _optional_matrix(doc: dict, key: str, source: str, sizes: tuple[int, ...]) -
     return _matrix(doc, key, source, sizes)
 
 
+def _missing(doc: dict, source: str) -> None:
+    missing = [k for k in ("image_width", "image_height", "camera_matrix") if k not in doc]
+    if missing:
+        raise CameraModelError(f"camera file {source}: missing key(s) {', '.join(missing)}")
+
+
+def _scalars(doc: dict, source: str) -> dict[str, Any]:
+    """The typed scalar keys (:data:`SCALARS`; ``avg_reprojection_error``: ``rms_px``)."""
+    if "rms_px" not in doc and "avg_reprojection_error" in doc:
+        doc = {**doc, "rms_px": doc["avg_reprojection_error"]}
+    values = SCALARS.read(doc, _at(source))
+    stds = values["intrinsics_std"]
+    if stds is not None:
+        at = _at(source).child("intrinsics_std")
+        values["intrinsics_std"] = {name: _STD.check(v, at) for name, v in stds.items()}
+    return values
+
+
 def model_from_dict(doc: dict, source: str = "camera") -> CameraModel:
     """A :class:`CameraModel` from a parsed camera file (any supported format)."""
     if "format_version" in doc or "dist_coeffs" in doc:
         return _legacy_model(doc, source)
-    missing = [k for k in ("image_width", "image_height", "camera_matrix") if k not in doc]
-    if missing:
-        raise CameraModelError(f"camera file {source}: missing key(s) {', '.join(missing)}")
-    model = str(doc.get("distortion_model", "plumb_bob"))
-    if model not in ("plumb_bob", "rational_polynomial", "radtan"):
-        raise camera_file_error(
-            source, "distortion_model", model, "only plumb_bob and rational_polynomial"
-        )
+    _missing(doc, source)
+    values = _scalars(doc, source)
     dist = _optional_matrix(doc, "distortion_coefficients", source, DIST_SIZES)
     rvec = _optional_matrix(doc, "plane_rvec", source, (3,))
     tvec = _optional_matrix(doc, "plane_tvec", source, (3,))
@@ -161,51 +189,20 @@ def model_from_dict(doc: dict, source: str = "camera") -> CameraModel:
         raise CameraModelError(f"camera file {source}: plane_rvec and plane_tvec go together")
     rig_rvec = _optional_matrix(doc, "rig_rvec", source, (3,))
     rig_tvec = _optional_matrix(doc, "rig_tvec", source, (3,))
-    rms = doc.get("rms_px", doc.get("avg_reprojection_error"))
-    if rms is not None:
-        rms = _number(rms, source, "rms_px")
-        if rms < 0:
-            raise camera_file_error(source, "rms_px", rms, "must not be negative")
     return CameraModel(
-        width=_integer(doc["image_width"], source, "image_width", 1, MAX_IMAGE_SIDE_PX),
-        height=_integer(doc["image_height"], source, "image_height", 1, MAX_IMAGE_SIDE_PX),
+        width=values["image_width"],
+        height=values["image_height"],
         K=_matrix(doc, "camera_matrix", source, (9,)),
         dist=np.zeros(5) if dist is None else dist,
         plane_rvec=rvec,
         plane_tvec=tvec,
-        rms_px=rms,
-        pixel_size_mm=_pixel_size(doc, source),
+        rms_px=values["rms_px"],
+        pixel_size_mm=values["pixel_size_mm"],
         source=source,
-        intrinsics_std=_intrinsics_std(doc, source),
+        intrinsics_std=values["intrinsics_std"],
         rig_rvec=rig_rvec,
         rig_tvec=rig_tvec,
     )
-
-
-def _intrinsics_std(doc: dict, source: str) -> dict[str, float] | None:
-    """``intrinsics_std``: a mapping of names to non-negative standard deviations."""
-    value = doc.get("intrinsics_std")
-    if value is None:
-        return None
-    if not isinstance(value, dict):
-        raise camera_file_error(source, "intrinsics_std", value, "must map names to numbers")
-    out = {}
-    for name, std in value.items():
-        number = _number(std, source, f"intrinsics_std.{name}")
-        if number < 0:
-            raise camera_file_error(source, f"intrinsics_std.{name}", std, "must not be negative")
-        out[str(name)] = number
-    return out
-
-
-def _pixel_size(doc: dict, source: str) -> float | None:
-    pixel = doc.get("pixel_size_mm")
-    if pixel is None:
-        return None
-    pixel = _number(pixel, source, "pixel_size_mm")
-    if not 1e-6 <= pixel <= 1e3:
-        raise camera_file_error(source, "pixel_size_mm", pixel, "must lie between 1e-6 and 1000")
-    return pixel
 
 
 def _legacy_model(doc: dict, source: str) -> CameraModel:
@@ -213,20 +210,18 @@ def _legacy_model(doc: dict, source: str) -> CameraModel:
     version = doc.get("format_version", 1)
     if version != 1 or isinstance(version, bool):
         raise camera_file_error(source, "format_version", version, "unsupported (expected 1)")
-    missing = [k for k in ("image_width", "image_height", "camera_matrix") if k not in doc]
-    if missing:
-        raise CameraModelError(f"camera file {source}: missing key(s) {', '.join(missing)}")
+    _missing(doc, source)
+    values = _scalars(doc, source)
     dist = _optional_matrix(doc, "dist_coeffs", source, DIST_SIZES)
-    pixel = _pixel_size(doc, source)
     for key, size in (("rotation", 9), ("translation_m", 3)):
         if doc.get(key) is not None:
             _matrix(doc, key, source, (size,))  # checked, as before; not used for measuring
     return CameraModel(
-        width=_integer(doc["image_width"], source, "image_width", 1, MAX_IMAGE_SIDE_PX),
-        height=_integer(doc["image_height"], source, "image_height", 1, MAX_IMAGE_SIDE_PX),
+        width=values["image_width"],
+        height=values["image_height"],
         K=_matrix(doc, "camera_matrix", source, (9,)),
         dist=np.zeros(5) if dist is None else dist,
-        pixel_size_mm=pixel,
+        pixel_size_mm=values["pixel_size_mm"],
         source=source,
     )
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from rcmcal.documents import quote, read_json_file, to_json_text
+from rcmcal.documents import At, Field, Schema, quote, read_json_file, to_json_text
 from rcmcal.errors import RcmcalError
 from rcmcal.files import atomic_write_text, open_text_file
 
@@ -36,22 +36,46 @@ FORMAT_VERSION = 1
 TEXT_COLUMNS = ("cause", "stop_reason")
 #: Largest ``study.json`` read, bytes (a study's is a few kB).
 META_BYTES = 1 << 20
-#: What ``study.json`` must hold (dotted paths) for a study to resume, summarise or replay.
-META_KEYS = (
-    "robot",
-    "urdf_checksum",
-    "protocol_digest",
-    "settings.tolerance.position_mm",
-    "settings.tolerance.deviation_deg",
-    "settings.method",
-    "settings.max_iterations",
-    "settings.max_step.mm",
-    "settings.max_step.deg",
-    "settings.camera.width",
-    "settings.camera.height",
-    "settings.camera.pixel_size_mm",
-    "settings.camera.segmenter",
-    "settings.tolerances",
+#: What ``study.json`` must hold for a study to resume, summarise or replay, mapping by
+#: mapping (a study writes more: the sample count, the command ... which are left alone).
+_NUMBER, _TEXT = {"kind": "number"}, {"kind": "text", "nonempty": True}
+META_SCHEMAS = {
+    "": Schema(
+        (
+            Field("robot", **_TEXT),
+            Field("urdf_checksum", **_TEXT),
+            Field("protocol_digest", **_TEXT),
+            Field("settings", "mapping"),
+        ),
+        others=True,
+    ),
+    "settings": Schema(
+        (
+            Field("tolerance", "mapping"),
+            Field("method", **_TEXT),
+            Field("max_iterations", "integer", low=1, high=10**6),
+            Field("max_step", "mapping"),
+            Field("camera", "mapping"),
+            Field("tolerances", "mapping"),
+        ),
+        others=True,
+    ),
+    "settings.tolerance": Schema(
+        (Field("position_mm", **_NUMBER), Field("deviation_deg", **_NUMBER)), others=True
+    ),
+    "settings.max_step": Schema((Field("mm", **_NUMBER), Field("deg", **_NUMBER)), others=True),
+    "settings.camera": Schema(
+        (
+            Field("width", "integer", low=1, high=1 << 16),
+            Field("height", "integer", low=1, high=1 << 16),
+            Field("pixel_size_mm", **_NUMBER),
+            Field("segmenter", **_TEXT),
+        ),
+        others=True,
+    ),
+}
+META_KEYS = tuple(
+    f"{path}.{key}".lstrip(".") for path, schema in META_SCHEMAS.items() for key in schema.keys
 )
 #: Bytes read at a time, from the end, to find a torn last line.
 REPAIR_BLOCK = 1 << 16
@@ -217,12 +241,12 @@ class ResultStore:
                 f"{where} (format_version {quote(meta.get('format_version'))}, "
                 f"expected {FORMAT_VERSION})"
             )
-        for path in META_KEYS:
+        at = At(where, RcmcalError)
+        for path, schema in META_SCHEMAS.items():
             node: Any = meta
-            for key in path.split("."):
-                if not isinstance(node, dict) or key not in node:
-                    raise RcmcalError(f"{where} ({path} is missing)")
-                node = node[key]
+            for key in path.split(".") if path else ():
+                node = node[key]  # a mapping: checked by the schema of the level above
+            schema.read(node, at.child(path) if path else at)
         return meta
 
     def write_meta(self, meta: Mapping[str, Any]) -> None:

@@ -26,7 +26,7 @@ from rcmcal.analysis.protocol import (
     Sensitivity,
     Step,
 )
-from rcmcal.documents import FieldReader, quote, read_yaml_file
+from rcmcal.documents import EXPECTED, At, Field, Schema, quote, read_yaml_file
 from rcmcal.geometry.plane import PlaneSpec
 
 #: Ranges of the maneuver settings a protocol may hold (beyond them: a typo or a hostile file).
@@ -42,75 +42,175 @@ MAX_STRING = 1000  #: characters of a name
 PROTOCOL_FILE_BYTES = 8 << 20
 
 
-# -- reading -------------------------------------------------------------------------------
+# -- reading: one schema per mapping of the document -------------------------------------------
+
+_AT_MOST = {"low": -MAX_ABS_VALUE, "high": MAX_ABS_VALUE}  #: a gain, nominal, effect, sensitivity
+_NAME = {"kind": "text", "nonempty": True, "most": MAX_STRING}
+_UNIT = Field("unit", "choice", choices=("mm", "deg"))
+#: The top level; other keys (which later versions add) are left alone.
+TOP = Schema(
+    (
+        Field("robot", **_NAME),
+        Field("urdf", "text", default="", most=10_000),
+        Field("urdf_checksum", **_NAME),
+        Field("dof", "integer", low=1, high=MAX_DOF),
+        Field("tip_frame", **_NAME),
+        Field("tip_frame_reason", "text", default="", most=10_000),
+        Field("needle_axis", "vector3", default=(0.0, 0.0, 1.0), **_AT_MOST),
+        Field("home", "list", default=[], most=MAX_DOF),
+        Field("rcm_distance_mm", "number", positive=True, high=MAX_LENGTH_MM),
+        Field("needle_length_mm", "number", positive=True, high=MAX_LENGTH_MM),
+        Field("amplitude_deg", "number", positive=True, high=MAX_AMPLITUDE_DEG),
+        Field("repetitions", "integer", low=1, high=MAX_REPETITIONS, default=None),
+        Field(
+            "samples_per_cycle",
+            "integer",
+            low=SAMPLES_PER_CYCLE[0],
+            high=SAMPLES_PER_CYCLE[1],
+            default=None,
+        ),  # fmt: skip
+        Field("delta_mm", "number", positive=True, high=MAX_LENGTH_MM, default=None),
+        Field("delta_deg", "number", positive=True, high=180.0, default=None),
+        Field("thresholds", "mapping", default={}),
+        Field("planes", "list", most=100),
+        Field("parameters", "list", most=MAX_PARAMETERS),
+        Field("coupled", "list", default=[], most=MAX_PARAMETERS),
+        Field("identifiability", "mapping"),
+        Field("steps", "list", most=2),
+        Field("tolerance", "mapping"),
+        Field("sensitivity", "mapping"),
+        Field("warnings", "list", default=[], most=MAX_PARAMETERS),
+    ),
+    others=True,
+)
+THRESHOLDS = Schema(
+    (
+        Field("position_mm", "number", positive=True, high=MAX_ABS_VALUE, default=None),
+        Field("deviation_deg", "number", positive=True, high=MAX_ABS_VALUE, default=None),
+    ),
+    others=True,
+)
+PLANE = Schema((Field("name", **_NAME), Field("normal", "vector3", **_AT_MOST)), others=True)
+EFFECT = Schema(
+    (
+        Field("position_mm", "number", **_AT_MOST),
+        Field("deviation_deg", "number", **_AT_MOST),
+        Field("class", "choice", choices=CLASSES),
+    ),
+    others=True,
+)
+PARAMETER = Schema(
+    (
+        Field("name", **_NAME),
+        Field("urdf_parameter", **_NAME),
+        Field("joint", default=None, **_NAME),
+        Field("component", default=None, **_NAME),
+        _UNIT,
+        Field("nominal", "number", default=0.0, **_AT_MOST),
+        Field("instrument", "boolean"),
+        Field("effects", "mapping"),
+    ),
+    others=True,
+)
+HOME = Schema(
+    (Field("joint", **_NAME), Field("value", "number", low=-1e5, high=1e5), _UNIT), others=True
+)
+STEP = Schema(
+    (
+        Field("plane"),
+        Field("position", "list", default=[], most=MAX_PARAMETERS),
+        Field("deviation", "list", default=[], most=MAX_PARAMETERS),
+        Field("gains", "mapping", default={}),
+    ),
+    others=True,
+)
+IDENTIFIABILITY = Schema(
+    (
+        Field("parameters", "list", default=[], most=MAX_PARAMETERS),
+        Field("rank", "integer", low=0, high=MAX_PARAMETERS, default=0),
+        Field("singular_values", "list", default=[], most=MAX_PARAMETERS),
+        Field(
+            "condition_number", "number", low=0.0, high=math.inf, default=None, null_is_absent=True
+        ),  # fmt: skip
+        Field("identifiable", "list", most=MAX_PARAMETERS),
+        Field("not_identifiable", "list", default=[], most=MAX_PARAMETERS),
+        Field("observed_by", "mapping", default={}),
+    ),
+    others=True,
+)
+TOLERANCE = Schema(
+    (
+        Field("position_mm", "number", positive=True, high=1e3),
+        Field("deviation_deg", "number", positive=True, high=180.0),
+    ),
+    others=True,
+)
+SENSITIVITY = Schema(
+    (
+        Field("rows", "list", most=4),
+        Field("parameters", "list", most=MAX_PARAMETERS),
+        Field("matrix", "list", most=4),
+    ),
+    others=True,
+)
+_VALUE = Field("value", "number", **_AT_MOST)
+_STRING = Field("value", **_NAME)
 
 
-def _planes(r: FieldReader, doc: dict) -> tuple[PlaneSpec, PlaneSpec]:
-    planes = r.list(r.key(doc, "planes", ""), "planes", most=100)
+def _entries(schema: Schema, items: list, at: At, key: str) -> list[dict[str, Any]]:
+    """Each mapping of the list ``items`` (under ``key``) read with ``schema``."""
+    return [schema.read(item, at.child(f"{key}[{i}]")) for i, item in enumerate(items)]
+
+
+def _planes(at: At, doc: dict) -> tuple[PlaneSpec, PlaneSpec]:
+    planes = _entries(PLANE, doc["planes"], at, "planes")
     if len(planes) != 2:
-        r.fail("planes", f"expected exactly two planes, got {len(planes)}")
+        at.fail(f"planes: expected exactly two planes, got {len(planes)}")
     entries = []
     for i, plane in enumerate(planes):
-        plane = r.mapping(plane, f"planes[{i}]")
-        name = r.string(r.key(plane, "name", f"planes[{i}]."), f"planes[{i}].name")
-        normal = r.vector(r.key(plane, "normal", f"planes[{i}]."), f"planes[{i}].normal")
+        normal = plane["normal"]
+        if not any(normal):
+            at.fail(f"planes[{i}].normal: must not be zero")
         if not math.isclose(math.hypot(*normal), 1.0, abs_tol=1e-6):
-            r.fail(f"planes[{i}].normal", f"must be a unit vector, got {list(normal)}")
-        entries.append(PlaneSpec(name, normal))
+            at.fail(f"planes[{i}].normal: must be a unit vector, got {list(normal)}")
+        entries.append(PlaneSpec(plane["name"], normal))
     if entries[0].name == entries[1].name:
-        r.fail("planes", f"two planes are named {quote(entries[0].name)}")
+        at.fail(f"planes: two planes are named {quote(entries[0].name)}")
     return tuple(entries)
 
 
-def _effects(r: FieldReader, value: Any, where: str, planes: tuple[str, ...]) -> dict:
-    effects = r.mapping(value, where)
+def _effects(value: dict, at: At, planes: tuple[str, ...]) -> dict:
     out = {}
     for plane in planes:
-        e = r.mapping(r.key(effects, plane, f"{where}."), f"{where}.{plane}")
-        cls = r.key(e, "class", f"{where}.{plane}.")
-        if cls not in CLASSES:
-            r.fail(
-                f"{where}.{plane}.class", f"must be one of {', '.join(CLASSES)}, got {r.got(cls)}"
-            )
-        out[plane] = EffectEntry(
-            r.number(r.key(e, "position_mm", f"{where}.{plane}."), f"{where}.{plane}.position_mm"),
-            r.number(
-                r.key(e, "deviation_deg", f"{where}.{plane}."), f"{where}.{plane}.deviation_deg"
-            ),
-            cls,
-        )
-    for plane in effects:
+        if plane not in value:
+            at.missing(plane)
+        e = EFFECT.read(value[plane], at.child(plane))
+        out[plane] = EffectEntry(e["position_mm"], e["deviation_deg"], e["class"])
+    for plane in value:
         if plane not in planes:
-            r.fail(where, f"unknown plane {r.got(plane)}")
+            at.fail(f"{at.prefix[:-1]}: unknown plane {quote(plane)}")
     return out
 
 
-def _parameters(r: FieldReader, doc: dict, planes: tuple[str, ...]) -> tuple[ParameterEntry, ...]:
-    items = r.list(r.key(doc, "parameters", ""), "parameters")
+def _parameters(at: At, doc: dict, planes: tuple[str, ...]) -> tuple[ParameterEntry, ...]:
     entries, seen = [], set()
-    for i, item in enumerate(items):
+    for i, item in enumerate(_entries(PARAMETER, doc["parameters"], at, "parameters")):
         w = f"parameters[{i}]"
-        item = r.mapping(item, w)
-        display = r.string(r.key(item, "name", f"{w}."), f"{w}.name")
-        name = r.string(r.key(item, "urdf_parameter", f"{w}."), f"{w}.urdf_parameter")
-        unit = r.key(item, "unit", f"{w}.")
-        if unit not in ("mm", "deg"):
-            r.fail(f"{w}.unit", f"must be mm or deg, got {r.got(unit)}")
+        display, name = item["name"], item["urdf_parameter"]
         if display in seen or name in seen - {display}:
-            r.fail(f"{w}.name", f"parameter {quote(display)} appears twice")
+            at.fail(f"{w}.name: parameter {quote(display)} appears twice")
         seen.update({display, name})
+        joint, _, component = name.rpartition(".")
         entries.append(
             ParameterEntry(
                 name=name,
                 display=display,
-                joint=r.string(r.key(item, "joint", f"{w}.", name.rsplit(".", 1)[0]), f"{w}.joint"),
-                component=r.string(
-                    r.key(item, "component", f"{w}.", name.rsplit(".", 1)[-1]), f"{w}.component"
-                ),
-                unit=unit,
-                nominal=r.number(r.key(item, "nominal", f"{w}.", 0.0), f"{w}.nominal"),
-                instrument=r.boolean(r.key(item, "instrument", f"{w}."), f"{w}.instrument"),
-                effects=_effects(r, r.key(item, "effects", f"{w}."), f"{w}.effects", planes),
+                joint=item["joint"] if item["joint"] is not None else joint or component,
+                component=item["component"] if item["component"] is not None else component,
+                unit=item["unit"],
+                nominal=item["nominal"],
+                instrument=item["instrument"],
+                effects=_effects(item["effects"], at.child(f"{w}.effects"), planes),
             )
         )
     return tuple(entries)
@@ -119,8 +219,8 @@ def _parameters(r: FieldReader, doc: dict, planes: tuple[str, ...]) -> tuple[Par
 class _Names:
     """Display or canonical names -> canonical names, with the protocol's instrument set."""
 
-    def __init__(self, r: FieldReader, parameters: tuple[ParameterEntry, ...]) -> None:
-        self.r = r
+    def __init__(self, at: At, parameters: tuple[ParameterEntry, ...]) -> None:
+        self.at = at
         self.canonical = {p.display: p.name for p in parameters} | {
             p.name: p.name for p in parameters
         }
@@ -128,213 +228,164 @@ class _Names:
 
     def one(self, value: Any, where: str, instrument: bool = False) -> str:
         if not isinstance(value, str) or value not in self.canonical:
-            self.r.fail(where, f"unknown parameter {self.r.got(value)}")
+            self.at.fail(f"{where}: unknown parameter {quote(value)}")
         name = self.canonical[value]
         if instrument and name not in self.instrument:
-            self.r.fail(
-                where,
-                f"{quote(value)} is not an instrument parameter (an update moves only parameters "
-                "with instrument: true)",
+            self.at.fail(
+                f"{where}: {quote(value)} is not an instrument parameter (an update moves only "
+                "parameters with instrument: true)"
             )
         return name
 
     def many(self, value: Any, where: str, instrument: bool = False) -> tuple[str, ...]:
-        items = self.r.list(value, where)
+        items = Field(where, "list", most=MAX_PARAMETERS).check(value, self.at)
         return tuple(self.one(v, f"{where}[{j}]", instrument) for j, v in enumerate(items))
 
 
-def _steps(r: FieldReader, doc: dict, planes: tuple[str, ...], names: _Names) -> tuple[Step, ...]:
-    items = r.list(r.key(doc, "steps", ""), "steps", most=2)
-    steps = []
-    for i, item in enumerate(items):
+def _steps(at: At, doc: dict, planes: tuple[str, ...], names: _Names) -> tuple[Step, ...]:
+    steps: list[Step] = []
+    for i, item in enumerate(_entries(STEP, doc["steps"], at, "steps")):
         w = f"steps[{i}]"
-        item = r.mapping(item, w)
-        plane = r.key(item, "plane", f"{w}.")
+        plane = item["plane"]
         if plane not in planes:
-            r.fail(f"{w}.plane", f"unknown plane {r.got(plane)} (planes: {', '.join(planes)})")
+            at.fail(f"{w}.plane: unknown plane {quote(plane)} (planes: {', '.join(planes)})")
         if any(s.plane == plane for s in steps):
-            r.fail(f"{w}.plane", f"a second step for plane {quote(plane)}")
+            at.fail(f"{w}.plane: a second step for plane {quote(plane)}")
         chosen = {
-            role: names.many(item.get(role, []), f"{w}.{role}", instrument=True)
-            for role in ROLE_QUANTITY
+            role: names.many(item[role], f"{w}.{role}", instrument=True) for role in ROLE_QUANTITY
         }
-        gains_doc = r.mapping(item.get("gains", {}), f"{w}.gains")
         gains = {}
         for role in ROLE_QUANTITY:
-            table = r.mapping(gains_doc.get(role, {}), f"{w}.gains.{role}")
+            key = f"{w}.gains.{role}"
+            table = Field(key, "mapping").check(item["gains"].get(role, {}), at)
             gains[role] = {
-                names.one(k, f"{w}.gains.{role}", instrument=True): r.number(
-                    v, f"{w}.gains.{role}.{k}"
-                )
+                names.one(k, key, instrument=True): _VALUE.check(v, at, f"{key}.{k}")
                 for k, v in table.items()
             }
             for name in chosen[role]:
                 if name not in gains[role]:
-                    r.fail(f"{w}.gains.{role}", f"no gain for {quote(name)}")
+                    at.fail(f"{key}: no gain for {quote(name)}")
         steps.append(Step(plane, chosen["position"], chosen["deviation"], gains))
     return tuple(steps)
 
 
-def _sensitivity(r: FieldReader, doc: dict, planes: tuple[str, ...], names: _Names) -> Sensitivity:
-    sens = r.mapping(r.key(doc, "sensitivity", ""), "sensitivity")
-    rows_doc = r.list(r.key(sens, "rows", "sensitivity."), "sensitivity.rows", most=4)
+def _sensitivity(at: At, doc: dict, planes: tuple[str, ...], names: _Names) -> Sensitivity:
+    sens = SENSITIVITY.read(doc["sensitivity"], at.child("sensitivity"))
     rows = []
-    for i, row in enumerate(rows_doc):
-        row = r.mapping(row, f"sensitivity.rows[{i}]")
+    for i, row in enumerate(sens["rows"]):
+        row = Field(f"sensitivity.rows[{i}]", "mapping").check(row, at)
         plane, quantity = row.get("plane"), row.get("quantity")
         if plane not in planes or quantity not in QUANTITIES:
-            r.fail(
-                f"sensitivity.rows[{i}]",
-                f"expected a plane of the protocol and a quantity ({', '.join(QUANTITIES)}), "
-                f"got {r.got(row)}",
+            at.fail(
+                f"sensitivity.rows[{i}]: expected a plane of the protocol and a quantity "
+                f"({', '.join(QUANTITIES)}), got {quote(row)}"
             )
         rows.append((plane, quantity))
     if sorted(rows) != sorted((p, q) for p in planes for q in QUANTITIES):
-        r.fail("sensitivity.rows", "expected one row per plane and quantity")
-    columns = names.many(r.key(sens, "parameters", "sensitivity."), "sensitivity.parameters")
-    matrix = r.list(r.key(sens, "matrix", "sensitivity."), "sensitivity.matrix", most=4)
+        at.fail("sensitivity.rows: expected one row per plane and quantity")
+    columns = names.many(sens["parameters"], "sensitivity.parameters")
+    matrix = sens["matrix"]
     if len(matrix) != len(rows) or any(
         not isinstance(row, list) or len(row) != len(columns) for row in matrix
     ):
-        r.fail(
-            "sensitivity.matrix",
-            f"expected {len(rows)} rows of {len(columns)} numbers (rows x parameters)",
+        at.fail(
+            f"sensitivity.matrix: expected {len(rows)} rows of {len(columns)} numbers "
+            "(rows x parameters)"
         )
     values = tuple(
-        tuple(r.number(v, f"sensitivity.matrix[{i}][{j}]") for j, v in enumerate(row))
+        tuple(_VALUE.check(v, at, f"sensitivity.matrix[{i}][{j}]") for j, v in enumerate(row))
         for i, row in enumerate(matrix)
     )
     return Sensitivity(tuple(rows), columns, values)
 
 
-def _identifiability(r: FieldReader, doc: dict, names: _Names) -> Identifiability:
+def _identifiability(at: At, doc: dict, names: _Names) -> Identifiability:
     w = "identifiability"
-    ident = r.mapping(r.key(doc, w, ""), w)
-    condition = ident.get("condition_number")
-    observed = r.mapping(ident.get("observed_by", {}), f"{w}.observed_by")
+    ident = IDENTIFIABILITY.read(doc[w], at.child(w))
     return Identifiability(
-        parameters=names.many(ident.get("parameters", []), f"{w}.parameters", instrument=True),
-        rank=r.integer(ident.get("rank", 0), f"{w}.rank", 0, MAX_PARAMETERS),
+        parameters=names.many(ident["parameters"], f"{w}.parameters", instrument=True),
+        rank=ident["rank"],
         singular_values=tuple(
-            r.number(v, f"{w}.singular_values[{i}]")
-            for i, v in enumerate(r.list(ident.get("singular_values", []), f"{w}.singular_values"))
+            _VALUE.check(v, at, f"{w}.singular_values[{i}]")
+            for i, v in enumerate(ident["singular_values"])
         ),
-        condition_number=None
-        if condition is None
-        else r.number(condition, f"{w}.condition_number", low=0.0, high=math.inf),
-        identifiable=names.many(
-            r.key(ident, "identifiable", f"{w}."), f"{w}.identifiable", instrument=True
-        ),
-        not_identifiable=names.many(ident.get("not_identifiable", []), f"{w}.not_identifiable"),
+        condition_number=ident["condition_number"],
+        identifiable=names.many(ident["identifiable"], f"{w}.identifiable", instrument=True),
+        not_identifiable=names.many(ident["not_identifiable"], f"{w}.not_identifiable"),
         observed_by={
-            r.string(k, f"{w}.observed_by"): names.many(v, f"{w}.observed_by.{k}")
-            for k, v in observed.items()
+            _STRING.check(k, at, f"{w}.observed_by"): names.many(v, f"{w}.observed_by.{k}")
+            for k, v in ident["observed_by"].items()
         },
     )
 
 
-def _maneuver(r: FieldReader, doc: dict) -> AnalysisSettings:
+def _maneuver(at: At, doc: dict) -> AnalysisSettings:
     base = AnalysisSettings()
-    thresholds = r.mapping(doc.get("thresholds", {}), "thresholds")
+    thresholds = THRESHOLDS.read(doc["thresholds"], at.child("thresholds"))
+
+    def given(value: Any, default: Any) -> Any:
+        return default if value is None else value
+
     return AnalysisSettings(
-        amplitude_deg=r.positive(
-            r.key(doc, "amplitude_deg", ""), "amplitude_deg", MAX_AMPLITUDE_DEG
-        ),
-        repetitions=r.integer(
-            doc.get("repetitions", base.repetitions), "repetitions", 1, MAX_REPETITIONS
-        ),
-        samples_per_cycle=r.integer(
-            doc.get("samples_per_cycle", base.samples_per_cycle),
-            "samples_per_cycle",
-            *SAMPLES_PER_CYCLE,
-        ),
-        delta_mm=r.positive(doc.get("delta_mm", base.delta_mm), "delta_mm", MAX_LENGTH_MM),
-        delta_deg=r.positive(doc.get("delta_deg", base.delta_deg), "delta_deg", 180.0),
-        position_threshold_mm=r.positive(
-            thresholds.get("position_mm", base.position_threshold_mm), "thresholds.position_mm"
-        ),
-        deviation_threshold_deg=r.positive(
-            thresholds.get("deviation_deg", base.deviation_threshold_deg),
-            "thresholds.deviation_deg",
-        ),
+        amplitude_deg=doc["amplitude_deg"],
+        repetitions=given(doc["repetitions"], base.repetitions),
+        samples_per_cycle=given(doc["samples_per_cycle"], base.samples_per_cycle),
+        delta_mm=given(doc["delta_mm"], base.delta_mm),
+        delta_deg=given(doc["delta_deg"], base.delta_deg),
+        position_threshold_mm=given(thresholds["position_mm"], base.position_threshold_mm),
+        deviation_threshold_deg=given(thresholds["deviation_deg"], base.deviation_threshold_deg),
     )
 
 
-def _home(r: FieldReader, doc: dict) -> tuple[HomeValue, ...]:
-    items = r.list(doc.get("home", []), "home", most=MAX_DOF)
-    home = []
-    for i, item in enumerate(items):
-        item = r.mapping(item, f"home[{i}]")
-        unit = r.key(item, "unit", f"home[{i}].")
-        if unit not in ("mm", "deg"):
-            r.fail(f"home[{i}].unit", f"must be mm or deg, got {r.got(unit)}")
-        home.append(
-            HomeValue(
-                r.string(r.key(item, "joint", f"home[{i}]."), f"home[{i}].joint"),
-                r.number(r.key(item, "value", f"home[{i}]."), f"home[{i}].value", -1e5, 1e5),
-                unit,
-            )
-        )
-    return tuple(home)
-
-
-def _tolerance(r: FieldReader, doc: dict) -> Tolerance:
-    tol = r.mapping(r.key(doc, "tolerance", ""), "tolerance")
-    return Tolerance(
-        r.positive(r.key(tol, "position_mm", "tolerance."), "tolerance.position_mm", 1e3),
-        r.positive(r.key(tol, "deviation_deg", "tolerance."), "tolerance.deviation_deg", 180.0),
+def _home(at: At, doc: dict) -> tuple[HomeValue, ...]:
+    return tuple(
+        HomeValue(h["joint"], h["value"], h["unit"])
+        for h in _entries(HOME, doc["home"], at, "home")
     )
-
-
-def _optional_string(r: FieldReader, doc: dict, key: str) -> str:
-    value = doc.get(key, "")
-    if not isinstance(value, str) or len(value) > 10_000:
-        r.fail(key, f"expected a string, got {r.got(value)}")
-    return value
 
 
 def parse_protocol(document: Any, source: str = "<protocol>") -> Protocol:
     """Validate and type a protocol document. Raises ProtocolError at the first problem."""
-    r = FieldReader(f"protocol {source}", ProtocolError, MAX_ABS_VALUE, MAX_PARAMETERS, MAX_STRING)
+    at = At(f"protocol {source}", ProtocolError, phrasing=EXPECTED)
     if not isinstance(document, dict):
-        r.fail("expected a mapping at the top level")
-    version = r.key(document, "format_version", "")
+        at.fail("expected a mapping at the top level")
+    version = document.get("format_version", ...)
+    if version is ...:
+        at.missing("format_version")
     if version != FORMAT_VERSION or isinstance(version, bool):
-        r.fail(
-            "format_version",
-            f"{r.got(version)} is not supported (this rcmcal reads {FORMAT_VERSION})",
+        at.fail(
+            f"format_version: {quote(version)} is not supported (this rcmcal reads "
+            f"{FORMAT_VERSION})"
         )
-    planes = _planes(r, document)
+    doc = TOP.read(document, at)
+    planes = _planes(at, doc)
     plane_names = tuple(p.name for p in planes)
-    parameters = _parameters(r, document, plane_names)
-    names = _Names(r, parameters)
-    coupled = r.list(document.get("coupled", []), "coupled")
+    parameters = _parameters(at, doc, plane_names)
+    names = _Names(at, parameters)
+    needle_axis = doc["needle_axis"]
+    if not any(needle_axis):
+        at.fail("needle_axis: must not be zero")
     return Protocol(
-        robot=r.string(r.key(document, "robot", ""), "robot"),
-        urdf=_optional_string(r, document, "urdf"),
-        urdf_checksum=r.string(r.key(document, "urdf_checksum", ""), "urdf_checksum"),
-        dof=r.integer(r.key(document, "dof", ""), "dof", 1, MAX_DOF),
-        tip_frame=r.string(r.key(document, "tip_frame", ""), "tip_frame"),
-        tip_frame_reason=_optional_string(r, document, "tip_frame_reason"),
-        needle_axis=r.vector(document.get("needle_axis", [0.0, 0.0, 1.0]), "needle_axis"),
-        home=_home(r, document),
-        rcm_distance_mm=r.positive(
-            r.key(document, "rcm_distance_mm", ""), "rcm_distance_mm", MAX_LENGTH_MM
-        ),
-        needle_length_mm=r.positive(
-            r.key(document, "needle_length_mm", ""), "needle_length_mm", MAX_LENGTH_MM
-        ),
-        maneuver=_maneuver(r, document),
+        robot=doc["robot"],
+        urdf=doc["urdf"],
+        urdf_checksum=doc["urdf_checksum"],
+        dof=doc["dof"],
+        tip_frame=doc["tip_frame"],
+        tip_frame_reason=doc["tip_frame_reason"],
+        needle_axis=tuple(float(v) for v in needle_axis),
+        home=_home(at, doc),
+        rcm_distance_mm=doc["rcm_distance_mm"],
+        needle_length_mm=doc["needle_length_mm"],
+        maneuver=_maneuver(at, doc),
         planes=planes,
         parameters=parameters,
-        coupled=tuple(names.many(g, f"coupled[{i}]") for i, g in enumerate(coupled)),
-        identifiability=_identifiability(r, document, names),
-        steps=_steps(r, document, plane_names, names),
-        tolerance=_tolerance(r, document),
-        sensitivity=_sensitivity(r, document, plane_names, names),
+        coupled=tuple(names.many(g, f"coupled[{i}]") for i, g in enumerate(doc["coupled"])),
+        identifiability=_identifiability(at, doc, names),
+        steps=_steps(at, doc, plane_names, names),
+        tolerance=Tolerance(**TOLERANCE.read(doc["tolerance"], at.child("tolerance"))),
+        sensitivity=_sensitivity(at, doc, plane_names, names),
         warnings=tuple(
-            r.string(w, f"warnings[{i}]")
-            for i, w in enumerate(r.list(document.get("warnings", []), "warnings"))
+            _STRING.check(w, at, f"warnings[{i}]") for i, w in enumerate(doc["warnings"])
         ),
     )
 

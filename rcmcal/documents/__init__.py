@@ -18,24 +18,33 @@ from rcmcal.documents.parse import (
     yaml_loader,
 )
 from rcmcal.documents.schema import (
+    EXPECTED,
+    MUST,
+    QUOTED,
     REQUIRED,
     At,
     Field,
-    FieldReader,
+    Phrasing,
+    Said,
     Schema,
     is_number,
     kind_of,
     mapping,
+    shown,
 )
 
 __all__ = [
+    "EXPECTED",
     "MAX_DEPTH",
     "MAX_NODES",
+    "MUST",
+    "QUOTED",
     "QUOTE_CHARS",
     "REQUIRED",
     "At",
     "Field",
-    "FieldReader",
+    "Phrasing",
+    "Said",
     "Schema",
     "finite_or_none",
     "is_number",
@@ -47,6 +56,7 @@ __all__ = [
     "quote",
     "read_json_file",
     "read_yaml_file",
+    "shown",
     "to_json_text",
     "yaml_loader",
 ]

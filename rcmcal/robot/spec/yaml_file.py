@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from rcmcal.documents import FieldReader, quote, read_yaml_file
+from rcmcal.documents import QUOTED, At, Field, Schema, quote, read_yaml_file, shown
 from rcmcal.errors import ArgumentError, RcmcalError
 from rcmcal.geometry.plane import PlaneSpec, parse_axis
 from rcmcal.robot.model import RobotModel
@@ -18,32 +18,49 @@ from rcmcal.robot.spec.declaration import (
     DEFAULT_NEEDLE_LENGTH_MM,
     DEFAULT_RCM_DISTANCE_MM,
     FORMAT_VERSION,
-    KNOWN_KEYS,
     REQUIRED_KEYS,
     SPEC_FILE_BYTES,
     RobotSpec,
     RobotSpecError,
 )
-from rcmcal.robot.spec.declaration import suggest as _suggest
 from rcmcal.robot.spec.validation import spec_problems
 from rcmcal.units import joint_scale
 
+_TEXT = {"kind": "text", "nonempty": True}
+_LENGTH = {"kind": "number", "unit": "mm"}
+#: The spec file's keys (the spec against its URDF is checked by :func:`spec_problems`).
+SCHEMA = Schema(
+    (
+        Field("name", **_TEXT),
+        Field("urdf", **_TEXT),
+        Field("tip_frame", **_TEXT),
+        Field("format_version", default=FORMAT_VERSION),
+        Field("description", default=None, **_TEXT),
+        Field("needle_axis", default="z"),
+        Field("home", "mapping", default={}, null_is_absent=True, means="(name: value)"),
+        Field("aliases", "mapping", default={}, null_is_absent=True, means="(name: value)"),
+        Field("instrument_parameters", default=None, null_is_absent=True),
+        Field("planes", default=None),
+        Field("needle_length_mm", default=DEFAULT_NEEDLE_LENGTH_MM, **_LENGTH),
+        Field("rcm_distance_mm", default=DEFAULT_RCM_DISTANCE_MM, **_LENGTH),
+    )
+)
+_FINITE = Field("value", "number")
 
-def _reader(path: Path) -> FieldReader:
-    """The field reader of the spec file ``path``: every error prefixed with the file name."""
-    return FieldReader(f"robot spec {path}", RobotSpecError)
+
+def _at(path: Path) -> At:
+    """Where the spec file ``path``'s messages point: every one prefixed with the file name."""
+    return At(f"robot spec {path}", RobotSpecError, phrasing=QUOTED)
 
 
-def _axis(value: Any, where: str, reader: FieldReader) -> tuple[float, float, float]:
+def _axis(value: Any, where: str, at: At) -> tuple[float, float, float]:
     """A unit axis through the one axis parser (:func:`rcmcal.geometry.plane.parse_axis`)."""
     if not isinstance(value, str | list | tuple):
-        reader.fail(
-            f"{where} must be x, y, z, -x, -y, -z or [ax, ay, az], got {reader.shown(value)}"
-        )
+        at.fail(f"{where} must be x, y, z, -x, -y, -z or [ax, ay, az], got {shown(value)}")
     try:
         return parse_axis(value, where)
     except ArgumentError as exc:
-        reader.fail(f"{where}: {exc.message}")
+        at.fail(f"{where}: {exc.message}")
 
 
 # -- the YAML edge ---------------------------------------------------------------------------
@@ -87,84 +104,60 @@ def robot_spec_from_dict(data: Any, path: str | os.PathLike = "<robot spec>") ->
 
 def _spec_and_model(data: Any, path: str | os.PathLike) -> tuple[RobotSpec, RobotModel]:
     path = Path(path)
-    reader = _reader(path)
-    data = _checked_keys(data, reader)
-    name = reader.text(data, "name")
-    description = reader.text(data, "description", f"robot spec {path.name}")
-    urdf, model = _urdf(reader, data, path)
+    at = _at(path)
+    if not isinstance(data, Mapping):
+        at.fail(f"expected a mapping of keys ({', '.join(REQUIRED_KEYS)}, ...), got {shown(data)}")
+    SCHEMA.known(data, at)
+    version = data.get("format_version", FORMAT_VERSION)
+    if type(version) is not int or version != FORMAT_VERSION:
+        at.fail(
+            f"format_version {quote(data['format_version'])} is not supported "
+            f"(this rcmcal reads version {FORMAT_VERSION})"
+        )
+    values = SCHEMA.read(data, at)
+    urdf, model = _urdf(at, values["urdf"].strip(), path)
     spec = RobotSpec(
-        name=name,
-        description=description,
+        name=values["name"].strip(),
+        description=(values["description"] or f"robot spec {path.name}").strip(),
         urdf=str(urdf.resolve()),
-        tip_frame=reader.text(data, "tip_frame"),
-        needle_axis=_axis(data.get("needle_axis", "z"), "'needle_axis'", reader),
-        home=_home_si(reader, data, model),
-        aliases=_aliases(reader, data),
-        instrument_parameters=_instrument(reader, data),
-        planes=_planes(reader, data.get("planes")),
-        needle_length_m=_millimetres(reader, data, "needle_length_mm", DEFAULT_NEEDLE_LENGTH_MM),
-        rcm_distance_m=_millimetres(reader, data, "rcm_distance_mm", DEFAULT_RCM_DISTANCE_MM),
+        tip_frame=values["tip_frame"].strip(),
+        needle_axis=_axis(values["needle_axis"], "'needle_axis'", at),
+        home=_home_si(at, values["home"], model),
+        aliases=_aliases(at, values["aliases"]),
+        instrument_parameters=_instrument(at, values["instrument_parameters"]),
+        planes=_planes(at, values["planes"]),
+        needle_length_m=values["needle_length_mm"] * 1e-3,
+        rcm_distance_m=values["rcm_distance_mm"] * 1e-3,
     )
     problems = spec_problems(spec, model)
     if problems:
         key = problems[0].key
-        reader.fail(f"{_YAML_KEYS.get(key, repr(key))}: {problems[0].message}")
+        at.fail(f"{_YAML_KEYS.get(key, repr(key))}: {problems[0].message}")
     return spec, model
 
 
-def _millimetres(reader: FieldReader, data: Mapping[str, Any], key: str, default: float) -> float:
-    """The length ``data[key]`` (mm; ``default`` when absent) in metres."""
-    return reader.finite(data.get(key, default), repr(key)) * 1e-3
-
-
-def _checked_keys(data: Any, reader: FieldReader) -> Mapping[str, Any]:
-    """``data`` when it is a mapping with known keys, the required ones and our version."""
-    if not isinstance(data, Mapping):
-        reader.fail(
-            f"expected a mapping of keys ({', '.join(REQUIRED_KEYS)}, ...), "
-            f"got {reader.shown(data)}"
-        )
-    for key in data:
-        if key not in KNOWN_KEYS:
-            reader.fail(
-                f"unknown key {quote(key)}{_suggest(str(key), KNOWN_KEYS)}; "
-                f"known keys: {', '.join(KNOWN_KEYS)}"
-            )
-    version = data.get("format_version", FORMAT_VERSION)
-    if type(version) is not int or version != FORMAT_VERSION:
-        reader.fail(
-            f"format_version {quote(data['format_version'])} is not supported "
-            f"(this rcmcal reads version {FORMAT_VERSION})"
-        )
-    for key in REQUIRED_KEYS:
-        if key not in data:
-            reader.fail(f"missing required key {quote(key)}")
-    return data
-
-
-def _urdf(reader: FieldReader, data: Mapping[str, Any], path: Path) -> tuple[Path, RobotModel]:
+def _urdf(at: At, urdf_text: str, path: Path) -> tuple[Path, RobotModel]:
     """The URDF path (relative to the spec) and its model."""
-    urdf_text = reader.text(data, "urdf")
     urdf = Path(urdf_text).expanduser()
     if not urdf.is_absolute():
         urdf = path.parent / urdf
     if not urdf.is_file():
-        reader.fail(
+        at.fail(
             f"'urdf': file {quote(urdf_text)} not found (looked for {urdf}; "
             "a relative path is relative to the robot spec)"
         )
     try:
         return urdf, RobotModel.load(urdf)
     except RcmcalError as exc:
-        reader.fail(f"'urdf': {exc}")
+        at.fail(f"'urdf': {exc}")
 
 
-def _home_si(reader: FieldReader, data: Mapping[str, Any], model: RobotModel) -> dict[str, float]:
+def _home_si(at: At, home_given: Mapping[str, Any], model: RobotModel) -> dict[str, float]:
     """``home`` in SI: degrees -> rad for revolute joints, mm -> m for prismatic ones (an
     unknown joint is kept as given, for :func:`spec_problems` to name)."""
     home: dict[str, float] = {}
-    for joint_name, value in reader.table(data, "home").items():
-        number = reader.finite(value, f"'home.{joint_name}'")
+    for joint_name, value in home_given.items():
+        number = _FINITE.check(value, at.child("home"), joint_name)
         if joint_name not in model.joint_names:
             home[joint_name] = number
             continue
@@ -172,43 +165,42 @@ def _home_si(reader: FieldReader, data: Mapping[str, Any], model: RobotModel) ->
     return home
 
 
-def _aliases(reader: FieldReader, data: Mapping[str, Any]) -> dict[str, str]:
+def _aliases(at: At, given: Mapping[str, Any]) -> dict[str, str]:
     aliases = {}
-    for alias, target in reader.table(data, "aliases").items():
+    for alias, target in given.items():
         if not isinstance(target, str):
-            reader.fail(f"'aliases.{alias}' must be a parameter name, got {reader.shown(target)}")
+            at.fail(f"'aliases.{alias}' must be a parameter name, got {shown(target)}")
         aliases[alias] = target
     return aliases
 
 
-def _instrument(reader: FieldReader, data: Mapping[str, Any]) -> tuple[str, ...]:
-    instrument = data.get("instrument_parameters") or []
+def _instrument(at: At, instrument: Any) -> tuple[str, ...]:
+    instrument = instrument or []
     if not isinstance(instrument, list | tuple) or not all(isinstance(v, str) for v in instrument):
-        reader.fail(
-            "'instrument_parameters' must be a list of parameter names, "
-            f"got {reader.shown(instrument)}"
+        at.fail(
+            f"'instrument_parameters' must be a list of parameter names, got {shown(instrument)}"
         )
     return tuple(instrument)
 
 
-def _planes(reader: FieldReader, value: Any) -> tuple[PlaneSpec, ...]:
+def _planes(at: At, value: Any) -> tuple[PlaneSpec, ...]:
     """The planes' shape (a list of {name, normal}); how many, and their names, are checked
     by :func:`spec_problems`."""
     if value is None or value == []:
         return ()
     if not isinstance(value, list):
-        reader.fail(
+        at.fail(
             "'planes' must be a list of exactly two {name, normal} entries (or left out to "
-            f"derive them from the needle), got {reader.shown(value)}"
+            f"derive them from the needle), got {shown(value)}"
         )
     planes = []
     for index, item in enumerate(value):
         where = f"'planes[{index}]'"
         if not isinstance(item, Mapping) or set(item) != {"name", "normal"}:
-            reader.fail(f"{where} must be a mapping with keys name and normal, got {quote(item)}")
+            at.fail(f"{where} must be a mapping with keys name and normal, got {quote(item)}")
         if not isinstance(item["name"], str) or not item["name"]:
-            reader.fail(f"{where}.name must be a string, got {reader.shown(item['name'])}")
-        planes.append(PlaneSpec(item["name"], _axis(item["normal"], f"{where}.normal", reader)))
+            at.fail(f"{where}.name must be a string, got {shown(item['name'])}")
+        planes.append(PlaneSpec(item["name"], _axis(item["normal"], f"{where}.normal", at)))
     return tuple(planes)
 
 

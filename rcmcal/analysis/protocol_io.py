@@ -2,7 +2,8 @@
 
 :func:`parse_protocol` checks every field (presence, type, range; booleans are not numbers,
 NaN and infinities are refused) and reports the first problem as
-``protocol FILE: KEY: what is wrong (got VALUE)``. :func:`protocol_document` writes the same
+``protocol FILE: KEY: expected ..., got VALUE`` (the fields: :mod:`.protocol_fields`).
+:func:`protocol_document` writes the same
 document back (the file format of ``format_version`` 1). The files: :func:`load_protocol`
 reads one (YAML or JSON), :func:`dump_yaml` gives its text.
 """
@@ -13,7 +14,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from rcmcal.analysis.analyzer import CLASSES, QUANTITIES, AnalysisSettings, Tolerance
+from rcmcal.analysis.analyzer import QUANTITIES, AnalysisSettings, Tolerance
 from rcmcal.analysis.protocol import (
     FORMAT_VERSION,
     ROLE_QUANTITY,
@@ -26,135 +27,26 @@ from rcmcal.analysis.protocol import (
     Sensitivity,
     Step,
 )
+from rcmcal.analysis.protocol_fields import (
+    EFFECT,
+    HOME,
+    IDENTIFIABILITY,
+    MAX_PARAMETERS,
+    PARAMETER,
+    PLANE,
+    PROTOCOL_FILE_BYTES,
+    SENSITIVITY,
+    STEP,
+    THRESHOLDS,
+    TOLERANCE,
+    TOP,
+    VALUE,
+    WORD,
+)
 from rcmcal.documents import EXPECTED, At, Field, Schema, quote, read_yaml_file
 from rcmcal.geometry.plane import PlaneSpec
 
-#: Ranges of the maneuver settings a protocol may hold (beyond them: a typo or a hostile file).
-MAX_REPETITIONS = 20
-SAMPLES_PER_CYCLE = (8, 2000)
-MAX_AMPLITUDE_DEG = 60.0
-MAX_LENGTH_MM = 10_000.0
-MAX_DOF = 100
-MAX_PARAMETERS = 10_000
-MAX_ABS_VALUE = 1e9  #: gains, sensitivities, nominal values, effects
-MAX_STRING = 1000  #: characters of a name
-#: Largest protocol file read, bytes (a protocol is some 30 kB).
-PROTOCOL_FILE_BYTES = 8 << 20
-
-
-# -- reading: one schema per mapping of the document -------------------------------------------
-
-_AT_MOST = {"low": -MAX_ABS_VALUE, "high": MAX_ABS_VALUE}  #: a gain, nominal, effect, sensitivity
-_NAME = {"kind": "text", "nonempty": True, "most": MAX_STRING}
-_UNIT = Field("unit", "choice", choices=("mm", "deg"))
-#: The top level; other keys (which later versions add) are left alone.
-TOP = Schema(
-    (
-        Field("robot", **_NAME),
-        Field("urdf", "text", default="", most=10_000),
-        Field("urdf_checksum", **_NAME),
-        Field("dof", "integer", low=1, high=MAX_DOF),
-        Field("tip_frame", **_NAME),
-        Field("tip_frame_reason", "text", default="", most=10_000),
-        Field("needle_axis", "vector3", default=(0.0, 0.0, 1.0), **_AT_MOST),
-        Field("home", "list", default=[], most=MAX_DOF),
-        Field("rcm_distance_mm", "number", positive=True, high=MAX_LENGTH_MM),
-        Field("needle_length_mm", "number", positive=True, high=MAX_LENGTH_MM),
-        Field("amplitude_deg", "number", positive=True, high=MAX_AMPLITUDE_DEG),
-        Field("repetitions", "integer", low=1, high=MAX_REPETITIONS, default=None),
-        Field(
-            "samples_per_cycle",
-            "integer",
-            low=SAMPLES_PER_CYCLE[0],
-            high=SAMPLES_PER_CYCLE[1],
-            default=None,
-        ),  # fmt: skip
-        Field("delta_mm", "number", positive=True, high=MAX_LENGTH_MM, default=None),
-        Field("delta_deg", "number", positive=True, high=180.0, default=None),
-        Field("thresholds", "mapping", default={}),
-        Field("planes", "list", most=100),
-        Field("parameters", "list", most=MAX_PARAMETERS),
-        Field("coupled", "list", default=[], most=MAX_PARAMETERS),
-        Field("identifiability", "mapping"),
-        Field("steps", "list", most=2),
-        Field("tolerance", "mapping"),
-        Field("sensitivity", "mapping"),
-        Field("warnings", "list", default=[], most=MAX_PARAMETERS),
-    ),
-    others=True,
-)
-THRESHOLDS = Schema(
-    (
-        Field("position_mm", "number", positive=True, high=MAX_ABS_VALUE, default=None),
-        Field("deviation_deg", "number", positive=True, high=MAX_ABS_VALUE, default=None),
-    ),
-    others=True,
-)
-PLANE = Schema((Field("name", **_NAME), Field("normal", "vector3", **_AT_MOST)), others=True)
-EFFECT = Schema(
-    (
-        Field("position_mm", "number", **_AT_MOST),
-        Field("deviation_deg", "number", **_AT_MOST),
-        Field("class", "choice", choices=CLASSES),
-    ),
-    others=True,
-)
-PARAMETER = Schema(
-    (
-        Field("name", **_NAME),
-        Field("urdf_parameter", **_NAME),
-        Field("joint", default=None, **_NAME),
-        Field("component", default=None, **_NAME),
-        _UNIT,
-        Field("nominal", "number", default=0.0, **_AT_MOST),
-        Field("instrument", "boolean"),
-        Field("effects", "mapping"),
-    ),
-    others=True,
-)
-HOME = Schema(
-    (Field("joint", **_NAME), Field("value", "number", low=-1e5, high=1e5), _UNIT), others=True
-)
-STEP = Schema(
-    (
-        Field("plane"),
-        Field("position", "list", default=[], most=MAX_PARAMETERS),
-        Field("deviation", "list", default=[], most=MAX_PARAMETERS),
-        Field("gains", "mapping", default={}),
-    ),
-    others=True,
-)
-IDENTIFIABILITY = Schema(
-    (
-        Field("parameters", "list", default=[], most=MAX_PARAMETERS),
-        Field("rank", "integer", low=0, high=MAX_PARAMETERS, default=0),
-        Field("singular_values", "list", default=[], most=MAX_PARAMETERS),
-        Field(
-            "condition_number", "number", low=0.0, high=math.inf, default=None, null_is_absent=True
-        ),  # fmt: skip
-        Field("identifiable", "list", most=MAX_PARAMETERS),
-        Field("not_identifiable", "list", default=[], most=MAX_PARAMETERS),
-        Field("observed_by", "mapping", default={}),
-    ),
-    others=True,
-)
-TOLERANCE = Schema(
-    (
-        Field("position_mm", "number", positive=True, high=1e3),
-        Field("deviation_deg", "number", positive=True, high=180.0),
-    ),
-    others=True,
-)
-SENSITIVITY = Schema(
-    (
-        Field("rows", "list", most=4),
-        Field("parameters", "list", most=MAX_PARAMETERS),
-        Field("matrix", "list", most=4),
-    ),
-    others=True,
-)
-_VALUE = Field("value", "number", **_AT_MOST)
-_STRING = Field("value", **_NAME)
+# -- reading: the fields are declared in protocol_fields -----------------------------------------
 
 
 def _entries(schema: Schema, items: list, at: At, key: str) -> list[dict[str, Any]]:
@@ -259,7 +151,7 @@ def _steps(at: At, doc: dict, planes: tuple[str, ...], names: _Names) -> tuple[S
             key = f"{w}.gains.{role}"
             table = Field(key, "mapping").check(item["gains"].get(role, {}), at)
             gains[role] = {
-                names.one(k, key, instrument=True): _VALUE.check(v, at, f"{key}.{k}")
+                names.one(k, key, instrument=True): VALUE.check(v, at, f"{key}.{k}")
                 for k, v in table.items()
             }
             for name in chosen[role]:
@@ -293,7 +185,7 @@ def _sensitivity(at: At, doc: dict, planes: tuple[str, ...], names: _Names) -> S
             "(rows x parameters)"
         )
     values = tuple(
-        tuple(_VALUE.check(v, at, f"sensitivity.matrix[{i}][{j}]") for j, v in enumerate(row))
+        tuple(VALUE.check(v, at, f"sensitivity.matrix[{i}][{j}]") for j, v in enumerate(row))
         for i, row in enumerate(matrix)
     )
     return Sensitivity(tuple(rows), columns, values)
@@ -306,14 +198,14 @@ def _identifiability(at: At, doc: dict, names: _Names) -> Identifiability:
         parameters=names.many(ident["parameters"], f"{w}.parameters", instrument=True),
         rank=ident["rank"],
         singular_values=tuple(
-            _VALUE.check(v, at, f"{w}.singular_values[{i}]")
+            VALUE.check(v, at, f"{w}.singular_values[{i}]")
             for i, v in enumerate(ident["singular_values"])
         ),
         condition_number=ident["condition_number"],
         identifiable=names.many(ident["identifiable"], f"{w}.identifiable", instrument=True),
         not_identifiable=names.many(ident["not_identifiable"], f"{w}.not_identifiable"),
         observed_by={
-            _STRING.check(k, at, f"{w}.observed_by"): names.many(v, f"{w}.observed_by.{k}")
+            WORD.check(k, at, f"{w}.observed_by"): names.many(v, f"{w}.observed_by.{k}")
             for k, v in ident["observed_by"].items()
         },
     )
@@ -384,9 +276,7 @@ def parse_protocol(document: Any, source: str = "<protocol>") -> Protocol:
         steps=_steps(at, doc, plane_names, names),
         tolerance=Tolerance(**TOLERANCE.read(doc["tolerance"], at.child("tolerance"))),
         sensitivity=_sensitivity(at, doc, plane_names, names),
-        warnings=tuple(
-            _STRING.check(w, at, f"warnings[{i}]") for i, w in enumerate(doc["warnings"])
-        ),
+        warnings=tuple(WORD.check(w, at, f"warnings[{i}]") for i, w in enumerate(doc["warnings"])),
     )
 
 

@@ -50,7 +50,7 @@ def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
         DEVIATION_THRESHOLD_DEG,
         POSITION_THRESHOLD_MM,
     )
-    from rcmcal.analysis.protocol_io import MAX_REPETITIONS
+    from rcmcal.analysis.protocol_fields import MAX_REPETITIONS
 
     parser.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
     parser.add_argument(

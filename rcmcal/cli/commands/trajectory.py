@@ -74,7 +74,11 @@ def maneuver_csv(maneuver: Maneuver) -> str:
 
 def _check_bounds(args: argparse.Namespace) -> None:
     """The protocol file's bounds (imported here: ``--help`` stays free of Pinocchio)."""
-    from rcmcal.analysis.protocol_io import MAX_AMPLITUDE_DEG, MAX_REPETITIONS, SAMPLES_PER_CYCLE
+    from rcmcal.analysis.protocol_fields import (
+        MAX_AMPLITUDE_DEG,
+        MAX_REPETITIONS,
+        SAMPLES_PER_CYCLE,
+    )
     from rcmcal.errors import ArgumentError
 
     low, high = SAMPLES_PER_CYCLE

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.errors import OutputError
-from rcmcal.files import output_target, unwritable_reason
+from rcmcal.files import open_regular_file, output_target, unwritable_reason
 
 if TYPE_CHECKING:
     from rcmcal.drivers.rig_session import RigMeasurement
@@ -106,9 +106,12 @@ def check_frame_size(folder: str | os.PathLike, camera: Any, camera_file: str | 
     if camera is None:
         return
     first = list_frames(folder)[0]
-    try:
-        with open(first, "rb") as handle:
-            size = header_size(handle.read(HEADER_BYTES))
+    try:  # a regular file only, never blocking (a FIFO swapped in after the listing)
+        fd = open_regular_file(first, "frame", VisionInputError)
+        try:
+            size = header_size(os.read(fd, HEADER_BYTES))
+        finally:
+            os.close(fd)
     except OSError:
         return  # the evaluation names an unreadable file
     if size is not None and size != (camera.width, camera.height):

@@ -23,6 +23,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from rcmcal.documents import Field, Schema
 from rcmcal.errors import RcmcalError
 from rcmcal.files import check_regular_file
 from rcmcal.ros import require
@@ -33,6 +34,13 @@ BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 MAX_BAG_BYTES = 1 << 40
 #: Largest ``metadata.yaml`` of a ROS 2 bag folder read, bytes (a few kB).
 MAX_METADATA_BYTES = 1 << 20
+#: What rcmcal reads of a ROS 2 bag's ``metadata.yaml`` (the files it names: each is checked
+#: before the reader opens it); the rest is the reader's (``rosbags``).
+METADATA = Schema((Field("rosbag2_bagfile_information", "mapping", default={}),), others=True)
+BAG_INFORMATION = Schema(
+    (Field("relative_file_paths", "list", default=[], most=100_000),), others=True
+)
+_FILE = Field("file", "text", nonempty=True)
 
 
 class BagError(RcmcalError):
@@ -78,13 +86,15 @@ def check_bag_files(path: Path) -> None:
     if not metadata.exists():
         return  # refused by the reader as "no ROS 2 bag"
     _regular(metadata, "bag metadata", MAX_METADATA_BYTES)
-    from rcmcal.documents import read_yaml_file
+    from rcmcal.documents import At, read_yaml_file
 
     document = read_yaml_file(metadata, "bag metadata", BagError, limit=MAX_METADATA_BYTES)
-    info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
-    named = info.get("relative_file_paths") if isinstance(info, dict) else None
+    at = At(f"bag metadata {metadata}", BagError)
+    info = METADATA.read(document, at)["rosbag2_bagfile_information"]
+    at = at.child("rosbag2_bagfile_information")
+    named = BAG_INFORMATION.read(info, at)["relative_file_paths"]
     files = {f for f in path.iterdir() if f.suffix.lower() in (".db3", ".mcap")}
-    files |= {path / str(n) for n in named or () if isinstance(n, str | os.PathLike)}
+    files |= {path / _FILE.check(n, at, f"relative_file_paths[{i}]") for i, n in enumerate(named)}
     for file in sorted(files):
         _regular(file, "bag file", MAX_BAG_BYTES)
 

@@ -4,8 +4,8 @@ In the code a protocol is a typed, frozen :class:`Protocol`; parameter names ins
 canonical URDF parameter names (``d5.x``), with an alias map for display (``d5``). Dicts exist
 only at the file edge, :mod:`rcmcal.analysis.protocol_io`: ``protocol_document`` /
 ``dump_yaml`` write the document (YAML on disk, the same content as JSON with ``--json``), and
-``load_protocol`` reads it through one validation layer whose messages name the file, key and
-value.
+``load_protocol`` reads it through the documents' one schema layer (:mod:`rcmcal.documents`),
+whose messages name the file, key and value.
 User units throughout the document: mm and degrees.
 """
 

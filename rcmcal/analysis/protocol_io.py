@@ -1,11 +1,11 @@
-"""The protocol document <-> :class:`rcmcal.analysis.protocol.Protocol`: the one validation layer.
+"""The protocol document <-> :class:`rcmcal.analysis.protocol.Protocol`, read through the schemas.
 
 :func:`parse_protocol` checks every field (presence, type, range; booleans are not numbers,
 NaN and infinities are refused) and reports the first problem as
-``protocol FILE: KEY: expected ..., got VALUE`` (the fields: :mod:`.protocol_fields`).
-:func:`protocol_document` writes the same
-document back (the file format of ``format_version`` 1). The files: :func:`load_protocol`
-reads one (YAML or JSON), :func:`dump_yaml` gives its text.
+``protocol FILE: KEY: expected ..., got VALUE`` (the fields are declared in
+:mod:`.protocol_fields`). :func:`protocol_document` writes the same document back (the file
+format of ``format_version`` 1). The files: :func:`load_protocol` reads one (YAML or JSON),
+:func:`dump_yaml` gives its text.
 """
 
 from __future__ import annotations

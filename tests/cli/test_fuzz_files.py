@@ -132,6 +132,8 @@ READERS: dict[str, Callable[[Path, dict, Path], list[object]]] = {
     "camera": lambda p, g, o: ["evaluate", g["frames"], "--camera", p, "--needle-length-mm", "35"],
     "tolerances": lambda p, g, o: _study(g, o / "s", "--tolerances", p),
     "fast model": lambda p, g, o: _study(g, o / "s", "--fast-model", p),
+    "bag": lambda p, g, o: ["evaluate", p, "--image-topic", "/x", "--pixel-size-mm", "0.1",
+                            "--needle-length-mm", "35"],
 }  # fmt: skip
 YAML_READERS = (
     "rig",
@@ -165,7 +167,7 @@ def _paths(tmp_path: Path, suffix: str) -> dict[str, Path]:
 
 
 def _suffix(reader: str) -> str:
-    return {"URDF": ".urdf", "measured": ".json"}.get(reader, ".yaml")
+    return {"URDF": ".urdf", "measured": ".json", "bag": ".mcap"}.get(reader, ".yaml")
 
 
 def _file_case(cli, tmp_path: Path, good: dict, reader: str, kind: str) -> None:

@@ -123,6 +123,7 @@ class At:
         self.fail(self.phrasing.wrong.format(name=self.name(key), what=what, value=shown_value))
 
     def missing(self, key: str, hint: str = "") -> NoReturn:
+        """Raise ``SOURCE: KEY is missing HINT`` in the document's phrasing."""
         self.fail(self.phrasing.missing.format(name=self.name(key), hint=f" {hint}" * bool(hint)))
 
 
@@ -315,7 +316,8 @@ class Schema:
             if field.key not in document or (given is None and field.null_is_absent):
                 if field.default is REQUIRED:
                     at.missing(field.key, field.hint)
-                values[field.key] = field.default
+                default = field.default
+                values[field.key] = default.copy() if isinstance(default, dict | list) else default
             else:
                 values[field.key] = field.check(given, at)
         return values

@@ -123,3 +123,11 @@ def test_the_robot_spec_phrasing():
 def test_an_unknown_kind_is_a_programming_error():
     with pytest.raises(ValueError, match="unknown kind"):
         Field("x", "float")
+
+
+def test_a_default_mapping_or_list_is_a_fresh_copy_each_read():
+    first = SCHEMA.read({"name": "a"}, AT)
+    first["table"]["x"] = 1
+    first["items"].append(1)
+    again = SCHEMA.read({"name": "a"}, AT)
+    assert again["table"] == {} and again["items"] == []

@@ -2,7 +2,7 @@
 maneuver, or after its banner. Each raises one line (exit code 2) and writes nothing.
 
 - :func:`check_writable`: every output (a file's folder, or a folder output's nearest existing
-  parent) is a folder this process may create files in (:func:`rcmcal.io.unwritable_reason`).
+  parent) is a folder this process may create files in (:func:`rcmcal.files.unwritable_reason`).
 - :func:`check_camera_sizes`: each opened plane camera that tells its frame size
   (``frame_size``, optional on a :class:`~rcmcal.drivers.frames.CameraDriver`) delivers the
   size its camera file was calibrated for.
@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 from rcmcal.contracts import complete
 from rcmcal.errors import OutputError
-from rcmcal.io import output_target, unwritable_reason
+from rcmcal.files import open_regular_file, output_target, unwritable_reason
 
 if TYPE_CHECKING:
     from rcmcal.drivers.rig_session import RigMeasurement
@@ -107,9 +107,12 @@ def check_frame_size(folder: str | os.PathLike, camera: Any, camera_file: str | 
     if camera is None:
         return
     first = list_frames(folder)[0]
-    try:
-        with open(first, "rb") as handle:
-            size = header_size(handle.read(HEADER_BYTES))
+    try:  # a regular file only, never blocking (a FIFO swapped in after the listing)
+        fd = open_regular_file(first, "frame", VisionInputError)
+        try:
+            size = header_size(os.read(fd, HEADER_BYTES))
+        finally:
+            os.close(fd)
     except OSError:
         return  # the evaluation names an unreadable file
     if size is not None and size != (camera.width, camera.height):

@@ -17,8 +17,9 @@ from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import finite, positive
 from rcmcal.cli.commands.robot_args import add_package_path_argument
+from rcmcal.cli.output import print_json
 from rcmcal.errors import RcmcalError
-from rcmcal.io import OutputTransaction, check_outputs, output_target, print_json
+from rcmcal.files import OutputTransaction, check_outputs, output_target
 
 if TYPE_CHECKING:
     from rcmcal.robot.model import RobotModel

@@ -10,7 +10,8 @@ from typing import TextIO
 from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, tolerance_mm
 from rcmcal.cli.commands.common import print_table
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
-from rcmcal.io import atomic_write_text, check_outputs, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import atomic_write_text, check_outputs
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,7 +50,7 @@ def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
         DEVIATION_THRESHOLD_DEG,
         POSITION_THRESHOLD_MM,
     )
-    from rcmcal.analysis.protocol_io import MAX_REPETITIONS
+    from rcmcal.analysis.protocol_fields import MAX_REPETITIONS
 
     parser.add_argument("--amplitude-deg", type=positive, default=6.0, help="pivot amplitude (6)")
     parser.add_argument(

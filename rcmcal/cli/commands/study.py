@@ -139,8 +139,10 @@ def _fit_arguments(fit: argparse.ArgumentParser) -> None:
 def run_study(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return run_replay(args)
+    from rcmcal.cli.output import print_json
     from rcmcal.cli.preflight import passed
-    from rcmcal.io import atomic_write_text, print_json, to_json_text
+    from rcmcal.documents import to_json_text
+    from rcmcal.files import atomic_write_text
     from rcmcal.study.fast_model import load_fast_model
     from rcmcal.study.report import write_report
     from rcmcal.study.store import ResultStore
@@ -241,7 +243,7 @@ def _start_store(
     args: argparse.Namespace, store: ResultStore, config: StudyConfig, meta: dict, done: set[int]
 ) -> Sequence[int]:
     """Write the study's metadata and protocol; the seeds still to run."""
-    from rcmcal.io import atomic_write_text
+    from rcmcal.files import atomic_write_text
     from rcmcal.study.runner import dump_protocol
 
     meta["samples"] = args.samples

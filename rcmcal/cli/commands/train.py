@@ -13,9 +13,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import count, fraction, integer, positive, seed
+from rcmcal.cli.output import print_json
 from rcmcal.cli.progress import Progress, Tick
+from rcmcal.documents import to_json_text
 from rcmcal.errors import RcmcalError
-from rcmcal.io import atomic_write_text, check_outputs, print_json, to_json_text
+from rcmcal.files import atomic_write_text, check_outputs
 
 if TYPE_CHECKING:
     from rcmcal.unet.train_config import TrainResult

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import count, positive
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
+from rcmcal.files import atomic_write_text
 from rcmcal.geometry.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
-from rcmcal.io import atomic_write_text
 
 if TYPE_CHECKING:
     from rcmcal.robot.rcm import Maneuver
@@ -74,7 +74,11 @@ def maneuver_csv(maneuver: Maneuver) -> str:
 
 def _check_bounds(args: argparse.Namespace) -> None:
     """The protocol file's bounds (imported here: ``--help`` stays free of Pinocchio)."""
-    from rcmcal.analysis.protocol_io import MAX_AMPLITUDE_DEG, MAX_REPETITIONS, SAMPLES_PER_CYCLE
+    from rcmcal.analysis.protocol_fields import (
+        MAX_AMPLITUDE_DEG,
+        MAX_REPETITIONS,
+        SAMPLES_PER_CYCLE,
+    )
     from rcmcal.errors import ArgumentError
 
     low, high = SAMPLES_PER_CYCLE

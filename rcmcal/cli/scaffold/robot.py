@@ -39,7 +39,7 @@ from rcmcal.cli.scaffold.common import (
 )
 from rcmcal.cli.scaffold.common import q as _q
 from rcmcal.cli.scaffold.common import shown as _shown
-from rcmcal.io import read_file_bytes
+from rcmcal.files import read_file_bytes
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.spec import RobotSpec
 from rcmcal.units import joint_scale, joint_unit

@@ -1,0 +1,62 @@
+"""rcmcal's documents: YAML and JSON parsed safely (:mod:`.parse`) and the one declarative
+schema of their fields (:mod:`.schema`). Files themselves are read and written by
+:mod:`rcmcal.files`; this package imports only it, :mod:`rcmcal.errors`, the standard library,
+numpy and PyYAML."""
+
+from rcmcal.documents.parse import (
+    MAX_DEPTH,
+    MAX_NODES,
+    QUOTE_CHARS,
+    finite_or_none,
+    out_of_range,
+    parse_json,
+    parse_yaml,
+    quote,
+    read_json_file,
+    read_yaml_file,
+    to_json_text,
+    yaml_loader,
+)
+from rcmcal.documents.schema import (
+    EXPECTED,
+    MUST,
+    QUOTED,
+    REQUIRED,
+    At,
+    Field,
+    Phrasing,
+    Said,
+    Schema,
+    is_number,
+    kind_of,
+    mapping,
+    shown,
+)
+
+__all__ = [
+    "EXPECTED",
+    "MAX_DEPTH",
+    "MAX_NODES",
+    "MUST",
+    "QUOTED",
+    "QUOTE_CHARS",
+    "REQUIRED",
+    "At",
+    "Field",
+    "Phrasing",
+    "Said",
+    "Schema",
+    "finite_or_none",
+    "is_number",
+    "kind_of",
+    "mapping",
+    "out_of_range",
+    "parse_json",
+    "parse_yaml",
+    "quote",
+    "read_json_file",
+    "read_yaml_file",
+    "shown",
+    "to_json_text",
+    "yaml_loader",
+]

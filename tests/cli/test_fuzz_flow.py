@@ -307,10 +307,13 @@ def _camera_file(path: Path, width: int, height: int) -> Path:
     return path
 
 
-def _camera_cases(frames: Path, inputs: Path) -> dict[str, list[str]]:
+def _camera_cases(frames: Path, inputs: Path, write: bool = True) -> dict[str, list[str]]:
+    """The cases by name; ``write=False`` only names them (no camera file is written)."""
     pattern = str(frames / "frame_%04d.png")
-    wrong = str(_camera_file(inputs / "wrong.yaml", 640, 480))
-    right = str(_camera_file(inputs / "right.yaml", 64, 48))
+    wrong, right = str(inputs / "wrong.yaml"), str(inputs / "right.yaml")
+    if write:
+        _camera_file(inputs / "wrong.yaml", 640, 480)
+        _camera_file(inputs / "right.yaml", 64, 48)
     rig = ["calibrate", "eye5dof", "-o", "{out}/arm.urdf", "--camera-driver", "opencv"]
     return {
         "missing source": [*rig, "--camera-option", "source=/nonexistent/video.mp4"],
@@ -334,7 +337,7 @@ def _camera_cases(frames: Path, inputs: Path) -> dict[str, list[str]]:
     }  # fmt: skip
 
 
-CAMERA_CASES = list(_camera_cases(Path("f"), Path("i")))
+CAMERA_CASES = list(_camera_cases(Path("f"), Path("i"), write=False))
 #: ``calibrate`` analyses the robot before it makes the cameras (seconds): these are the fast part
 FAST_CAMERA_CASES = ("size mismatch on one plane", "evaluate size mismatch")
 

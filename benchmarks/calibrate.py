@@ -20,7 +20,8 @@ from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 import rcmcal.calibration.loop as calibration_module
 from rcmcal.analysis.analyzer import PlaneAnalyzer, Tolerance, analyse
 from rcmcal.analysis.protocol import build_protocol
-from rcmcal.calibration import CalibrationLoop, FrameMeasurement, LoopSettings
+from rcmcal.calibration import CalibrationLoop, LoopSettings
+from rcmcal.drivers.rig_session import RigMeasurement
 from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.sim.world import (
@@ -63,7 +64,7 @@ def scenario(setup, protocol, deltas, camera, method, tol_mm, tol_deg, label):  
     session = SimulatedSession(setup, deltas, camera)
     start = time.perf_counter()
     protocol = protocol.with_tolerance(Tolerance(tol_mm, tol_deg))
-    source = FrameMeasurement(session, setup.needle_length_m * 1e3, OpenCVSegmenter())
+    source = RigMeasurement.of_session(session, setup.needle_length_m * 1e3, OpenCVSegmenter())
     result = CalibrationLoop(setup, protocol, source, LoopSettings(method, 8)).run()
     wall = time.perf_counter() - start
     physical = session.truth()

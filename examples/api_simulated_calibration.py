@@ -15,7 +15,8 @@ import argparse
 
 from rcmcal.analysis.analyzer import analyse
 from rcmcal.analysis.protocol import build_protocol
-from rcmcal.calibration import CalibrationPlan, FrameMeasurement, LoopSettings, parameter_table
+from rcmcal.calibration import CalibrationPlan, LoopSettings, parameter_table
+from rcmcal.drivers.rig_session import RigMeasurement
 from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
@@ -39,7 +40,8 @@ def main() -> None:
     camera = CameraSettings(args.width, args.height, args.pixel_size_mm)
     session = SimulatedSession(setup, parse_perturbation(setup, args.perturb), camera)
     segmenter = default_registry().segmenter("opencv").factory()
-    source = FrameMeasurement(session, setup.needle_length_m * 1e3, segmenter)
+    # the one frame-measurement source, `rcmcal calibrate`'s, over the simulator's session
+    source = RigMeasurement.of_session(session, setup.needle_length_m * 1e3, segmenter)
     settings = LoopSettings(method="gauss-newton")  # the tolerance is the protocol's
     result = CalibrationPlan(setup, protocol, source, settings).run(progress=print)
 

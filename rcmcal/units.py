@@ -7,18 +7,28 @@ joint offsets of revolute joints and revolute joints. Inside: metres and radians
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from rcmcal.errors import RcmcalError
-
-if TYPE_CHECKING:
-    from rcmcal.robot.model import RobotModel
 
 MM = 1e-3  #: metres per millimetre
 DEG = math.pi / 180.0  #: radians per degree
 #: SI units per user unit.
 SCALES = {"mm": MM, "deg": DEG}
 PRISMATIC = "prismatic"
+
+
+class _Kind(Protocol):
+    @property
+    def is_angular(self) -> bool: ...
+
+
+class HasParameters(Protocol):
+    """What the parameter units need of a robot model
+    (:class:`rcmcal.robot.model.RobotModel`): its parameters by name. Structural, so that this
+    bottom floor names no robot type."""
+
+    def parameter(self, name: str) -> _Kind: ...
 
 
 def unit_scale(unit: str) -> float:
@@ -39,11 +49,11 @@ def joint_scale(joint_type: str) -> float:
     return unit_scale(joint_unit(joint_type))
 
 
-def user_unit(model: RobotModel, name: str) -> str:
+def user_unit(model: HasParameters, name: str) -> str:
     """``deg`` for an angular kinematic parameter, ``mm`` for a translation."""
     return "deg" if model.parameter(name).is_angular else "mm"
 
 
-def user_scale(model: RobotModel, name: str) -> float:
+def user_scale(model: HasParameters, name: str) -> float:
     """SI per user unit of a kinematic parameter: 1e-3 (mm) or pi/180 (degree)."""
     return unit_scale(user_unit(model, name))

@@ -13,7 +13,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -21,12 +21,15 @@ from rcmcal.errors import RcmcalError
 from rcmcal.geometry.estimate import estimate_rcm
 from rcmcal.geometry.plane import Plane
 from rcmcal.robot.model import RobotModel
-from rcmcal.robot.rcm import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS, Maneuver, Needle
+from rcmcal.robot.rcm import (
+    DEFAULT_AMPLITUDE_RAD,
+    DEFAULT_REPETITIONS,
+    Maneuver,
+    Needle,
+    RcmController,
+)
 from rcmcal.robot.setup import RobotSetup
 from rcmcal.units import user_scale
-
-if TYPE_CHECKING:
-    from rcmcal.analysis.maneuver_cache import ManeuverCache
 
 #: A parameter changed by +delta "affects the position" in a plane when the RCM distance from
 #: the tip moves by more than this (mm); "affects the deviation" above this many degrees.
@@ -191,11 +194,28 @@ class Analysis:
     maneuvers: dict[str, Maneuver] = field(default_factory=dict)
 
 
+class SolvedManeuvers(Protocol):
+    """Where a software model's maneuvers may already be solved: a
+    :class:`~rcmcal.analysis.maneuver_cache.ManeuverCache` (declared here, structurally, since
+    the cache builds analyzers: the analyzer must not import it back)."""
+
+    def maneuver(
+        self,
+        controller: RcmController,
+        plane_name: str,
+        normal: np.ndarray | tuple[float, float, float],
+        **settings: Any,
+    ) -> Maneuver:
+        """``controller.maneuver(plane_name, normal, **settings)``, perhaps already solved."""
+        ...
+
+
 class PlaneAnalyzer:
     """The nominal maneuvers of a software model, and measurements of physical variants.
 
     ``software``: the software model (default: the setup's); ``cache``: where its maneuvers
-    may already be (:class:`~rcmcal.analysis.maneuver_cache.ManeuverCache`; default: solved).
+    may already be (a :class:`SolvedManeuvers`, e.g. the
+    :class:`~rcmcal.analysis.maneuver_cache.ManeuverCache`; default: solved here).
     """
 
     def __init__(
@@ -203,7 +223,7 @@ class PlaneAnalyzer:
         setup: RobotSetup,
         settings: AnalysisSettings,
         software: RobotModel | None = None,
-        cache: ManeuverCache | None = None,
+        cache: SolvedManeuvers | None = None,
     ) -> None:
         self.setup = setup
         self.settings = settings

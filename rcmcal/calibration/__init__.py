@@ -1,6 +1,8 @@
 """Calibration: the plan (:mod:`.plan`), the loop (:mod:`.loop`), the update methods
 (:mod:`.update`), the one safety envelope (:mod:`.safety`), the measurement seam
-(:mod:`.measure`) and the likely-cause diagnosis (:mod:`.diagnosis`).
+(:mod:`.measure`; the frame-measurement source that implements it on a rig or a simulator is
+:class:`rcmcal.drivers.rig_session.RigMeasurement`) and the likely-cause diagnosis
+(:mod:`.diagnosis`).
 
 The entry point::
 
@@ -20,13 +22,7 @@ from rcmcal.calibration.loop import (
     parameter_table,
     run_calibration,
 )
-from rcmcal.calibration.measure import (
-    FrameMeasurement,
-    FrameSession,
-    GeometricMeasurement,
-    MeasurementSource,
-    PlaneReading,
-)
+from rcmcal.calibration.measure import GeometricMeasurement, MeasurementSource, PlaneReading
 from rcmcal.calibration.plan import CalibrationPlan
 from rcmcal.calibration.safety import (
     MAX_STEP_DEG,
@@ -51,8 +47,6 @@ __all__ = [
     "CalibrationLoop",
     "CalibrationPlan",
     "CalibrationResult",
-    "FrameMeasurement",
-    "FrameSession",
     "GeometricMeasurement",
     "LoopSettings",
     "Measurement",

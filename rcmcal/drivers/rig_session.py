@@ -1,42 +1,41 @@
-"""A robot driver and one camera driver per plane, composed into the loop's measurement source.
+"""The one frame-measurement source: a robot driver and one camera driver per plane, composed
+into the loop's measurement source. ``rcmcal calibrate`` and the study (its ``render`` model,
+through the simulator's session, :meth:`RigMeasurement.of_session`) both measure through it.
 
 :class:`RigMeasurement` opens every camera before anything moves (a missing camera stops the
 run while the robot is still), then per maneuver: the plane's camera starts capturing, the
 robot driver executes the trajectory, the camera stops; meanwhile the shared vision pipeline
-measures each frame as it arrives (:class:`~rcmcal.calibration.measure.FrameFeed`), through the
+measures each frame as it arrives (:class:`~rcmcal.drivers.feed.FrameFeed`), through the
 plane's camera model when one is given (:class:`~rcmcal.vision.camera_model.CameraModel`), else
-with the plane's pixel size. Each frame goes to disk as it arrives
-(:class:`~rcmcal.drivers.spool.FrameSpool`) and is measured as it is read back, so a camera
-faster than the measuring piles its frames up on disk, not in memory.
+with the plane's pixel size. With spooling (``spool=True``, ``rcmcal calibrate``'s) each frame
+goes to disk as it arrives (:class:`~rcmcal.drivers.spool.FrameSpool`) and is measured as it
+is read back, so a camera faster than the measuring piles its frames up on disk, not in
+memory; without (a simulated camera, which renders a frame only when it is asked for), the
+frames go straight to the measuring.
 
 The rig's joint limits (:class:`~rcmcal.robot.limits.JointLimits`: a joint limits file and what
 the robot driver declares) are :attr:`RigMeasurement.joint_limits`; the loop slows every
 maneuver to fit them and refuses what exceeds them before anything moves.
 
 Ctrl-C or SIGTERM (a ``KeyboardInterrupt``) mid-maneuver calls the robot driver's ``stop()``,
-ends the capture with the camera's ``abort()`` (no waiting for the rest of the maneuver) and
-holds the frames grabbed so far, unmeasured, as :attr:`RigMeasurement.interrupted` for the
-caller to keep (``rcmcal calibrate`` writes them to a folder ``rcmcal evaluate`` reads): they
-wait in a :class:`~rcmcal.drivers.spool.FrameSpool` on disk, not in memory. The interrupt itself
-goes on.
+ends the capture with the camera's ``abort()`` (no waiting for the rest of the maneuver) and,
+when spooling, holds the frames grabbed so far, unmeasured, as
+:attr:`RigMeasurement.interrupted` for the caller to keep (``rcmcal calibrate`` writes them to a
+folder ``rcmcal evaluate`` reads): they wait in a :class:`~rcmcal.drivers.spool.FrameSpool` on
+disk, not in memory. The interrupt itself goes on.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from rcmcal.calibration.measure import (
-    FrameFeed,
-    MeasurementSource,
-    PlaneReading,
-    evaluate_with_depth,
-    side_camera_name,
-)
+from rcmcal.calibration.measure import MeasurementSource, PlaneReading
+from rcmcal.drivers.feed import FrameFeed, evaluate_with_depth, side_camera_name
 from rcmcal.drivers.frames import CameraDriver, Frame
 from rcmcal.drivers.spool import FrameSpool
 from rcmcal.errors import RcmcalError
@@ -70,6 +69,26 @@ class PlaneCamera:
         if self.camera_model is None and self.pixel_size_mm is None:
             raise RcmcalError("a plane camera needs a camera model or a pixel size")
 
+    @classmethod
+    def declared(cls, driver: CameraDriver, label: str = "") -> PlaneCamera:
+        """A camera driver scaled as it declares itself: its ``pixel_size_mm``, else (a
+        simulated lens) its own true ``camera_model``, as ``rcmcal calibrate`` scales a plane
+        without a camera file."""
+        pixel_size = driver.pixel_size_mm
+        model = driver.camera_model if pixel_size is None else None
+        return cls(driver, model, pixel_size, label=label)
+
+
+class FrameSession(Protocol):
+    """A robot driver and its cameras in one object (the simulator's
+    :class:`~rcmcal.sim.world.SimulatedSession`): ``robot`` executes joint trajectories (rad or
+    m per joint, the robot driver's ``execute``); ``cameras`` has one camera driver per plane
+    (the camera contract, :class:`~rcmcal.drivers.frames.CameraDriver`), each declaring its
+    own scale (:meth:`PlaneCamera.declared`)."""
+
+    robot: Any
+    cameras: Mapping[str, CameraDriver]
+
 
 @dataclass(frozen=True)
 class InterruptedManeuver:
@@ -97,9 +116,11 @@ class InterruptedManeuver:
 class RigMeasurement(MeasurementSource):
     """The loop's measurement source on a rig (see the module docstring).
 
-    ``spool_dir``: where the running maneuver's frames wait on disk to be measured, or for an
-    interrupt to keep them (:mod:`rcmcal.drivers.spool`; None: the system's temporary folder,
-    or ``/var/tmp`` when that is a tmpfs).
+    ``spool``: each frame goes to disk as it arrives and is measured as it is read back (a
+    live camera's frames never pile up in memory; an interrupt keeps them); False: measured as
+    they arrive, kept nowhere (a simulated camera renders each when it is asked for).
+    ``spool_dir``: where the running maneuver's frames wait on disk (:mod:`rcmcal.drivers.spool`;
+    None: the system's temporary folder, or ``/var/tmp`` when that is a tmpfs).
     """
 
     def __init__(
@@ -113,6 +134,7 @@ class RigMeasurement(MeasurementSource):
         robot_label: str = "",
         spool_dir: str | os.PathLike | None = None,
         depth_from_side: bool = True,
+        spool: bool = True,
     ) -> None:
         self.robot_driver = robot
         #: measure the needle's depth through another plane's camera where both camera files
@@ -124,12 +146,39 @@ class RigMeasurement(MeasurementSource):
         self.needle_length_mm = needle_length_mm
         self.segmenter = segmenter
         self.joint_limits = joint_limits  #: the rig's limits, for the loop (None: the URDF's)
+        self.spool = spool  #: spool each frame to disk before it is measured
         self.spool_dir = spool_dir
         #: called as ``progress(frames measured, None, note)`` while a maneuver is measured
         self.progress: Callable[..., None] | None = None
         self.interrupted: InterruptedManeuver | None = None  #: set by an interrupt mid-maneuver
         self._numbers: dict[str, int] = {}
         self._opened: list[Any] = []
+
+    @classmethod
+    def of_session(
+        cls,
+        session: FrameSession,
+        needle_length_mm: float,
+        segmenter: Segmenter,
+        track: bool = True,
+        spool: bool = False,
+    ) -> RigMeasurement:
+        """The source of a :class:`FrameSession` (the simulator's: the study's ``render`` model),
+        each camera scaled as it declares itself (:meth:`PlaneCamera.declared`); not spooled by
+        default (the simulator renders a frame only when it is measured).
+
+        Args:
+            session: the robot and its cameras.
+            needle_length_mm: shoulder-to-tip length (mm).
+            segmenter: the segmentation backend (an instance, e.g. a
+                :class:`~rcmcal.plugin.specs.SegmenterSpec`'s ``factory()``).
+            track: follow the needle's window from frame to frame (:mod:`rcmcal.vision.live`;
+                the same result as measuring every frame on its own, at about half the CPU
+                time); ``False`` measures every frame on the full frame.
+            spool: as :class:`RigMeasurement`'s.
+        """
+        cameras = {name: PlaneCamera.declared(c) for name, c in session.cameras.items()}
+        return cls(session.robot, cameras, needle_length_mm, segmenter, track=track, spool=spool)
 
     def open(self) -> None:
         """Open every camera; on any failure close those opened, so nothing is left held."""
@@ -156,8 +205,9 @@ class RigMeasurement(MeasurementSource):
         self.close()
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
-        """Execute ``maneuver`` while the plane's camera captures it; each frame is spooled to
-        disk as it arrives and measured as it is read back, only its observation kept."""
+        """Execute ``maneuver`` while the plane's camera (and the camera that measures the
+        needle's depth, :meth:`side_camera`) captures it; each frame is measured as it arrives
+        (spooled to disk first, when the rig spools), only its observation kept."""
         if plane not in self.plane_cameras:
             known = ", ".join(sorted(self.plane_cameras)) or "none"
             raise RcmcalError(f"no camera watches plane {plane!r} (cameras: {known})")
@@ -201,7 +251,7 @@ class RigMeasurement(MeasurementSource):
 
     def side_camera(self, plane: str) -> str | None:
         """The other plane whose camera measures this plane's needle depth (None: no
-        correction; :func:`~rcmcal.calibration.measure.side_camera_name`)."""
+        correction; :func:`~rcmcal.drivers.feed.side_camera_name`)."""
         return side_camera_name(self.plane_cameras, plane) if self.depth_from_side else None
 
     def _evaluate(
@@ -266,8 +316,9 @@ def _raise_camera_error(feed: FrameFeed) -> None:
 
 
 class _Capture:
-    """One camera capturing a maneuver: started at once, each frame spooled to disk as it
-    arrives and measured as it is read back (a :class:`FrameFeed`)."""
+    """One camera capturing a maneuver: started at once, each frame measured as it arrives (a
+    :class:`FrameFeed`); when the rig spools, written to disk first and measured as it is read
+    back."""
 
     def __init__(
         self,
@@ -277,33 +328,53 @@ class _Capture:
     ) -> None:
         self.camera = camera
         self.evaluator = rig._evaluator(camera)
-        self.spool = FrameSpool(rig.spool_dir)
+        self.spool = FrameSpool(rig.spool_dir) if rig.spool else None
         camera.driver.start()
-        self.spool.take(camera.driver.frames())  # on disk as they arrive, measured as read back
-        self.feed = FrameFeed(self.spool.replay(ticker), self.evaluator)
+        frames: Iterator[Frame]
+        if self.spool is None:
+            frames = _ticked(camera.driver.frames(), ticker)
+        else:
+            self.spool.take(camera.driver.frames())  # on disk as they arrive, measured as read
+            frames = self.spool.replay(ticker)
+        self.feed = FrameFeed(frames, self.evaluator)
 
     def abandon(self) -> None:
         self.feed.abandon(self.camera.driver)
 
     def close(self) -> None:
         self.evaluator.close()
-        self.spool.close()
+        if self.spool is not None:
+            self.spool.close()
+
+
+def _ticked(frames: Iterator[Frame], ticker: Callable[[int], None] | None) -> Iterator[Frame]:
+    """``frames``, calling ``ticker(count)`` as each has been handed on (as the spool's replay
+    does)."""
+    if ticker is None:
+        yield from frames
+        return
+    for count, frame in enumerate(frames, 1):
+        yield frame
+        ticker(count)
 
 
 @dataclass(frozen=True)
 class _Held:
-    """What an interrupt of one maneuver keeps: the frames its camera delivered, spooled."""
+    """What an interrupt of one maneuver keeps: the frames its camera delivered, spooled (None:
+    not spooled, nothing is kept)."""
 
     rig: RigMeasurement
     plane: str
     number: int
     maneuver: Maneuver
     camera: PlaneCamera
-    spool: FrameSpool
+    spool: FrameSpool | None
 
     def keep_if(self, interrupted: bool, complete: bool) -> None:
         """Hand the spooled frames to ``rig.interrupted`` (an interrupt, some frames), else
         remove them."""
+        if self.spool is None:
+            return
         frames = self.spool.frames() if interrupted else ()
         if frames:
             self.rig.interrupted = InterruptedManeuver(

@@ -8,8 +8,10 @@ module (see docs/study.md, "The seam"), so a change of that API is re-pointed he
 - :func:`run_sample` draws the seed's assembly, builds the simulated physical robot
   (:class:`rcmcal.sim.world.SimulatedSession`) and runs
   :func:`rcmcal.calibration.run_calibration` unchanged, with its measurement source:
-  ``render`` uses the session's cameras and the image pipeline with the segmenter it is
-  given (exactly what ``rcmcal calibrate --perturb ... --noise-seed SEED`` runs); ``fast`` is
+  ``render`` measures the session's cameras through the one frame-measurement source
+  (:meth:`rcmcal.drivers.rig_session.RigMeasurement.of_session`, not spooled) and the image
+  pipeline with the segmenter it is given (exactly what ``rcmcal calibrate --perturb ...
+  --noise-seed SEED`` runs); ``fast`` is
   :class:`FastMeasurement`, the loop's geometric source
   (:class:`~rcmcal.calibration.GeometricMeasurement`) with the fitted noise and bias of
   :class:`~rcmcal.study.fast_model.FastModel` added;
@@ -53,7 +55,6 @@ from rcmcal.calibration import (
     MAX_STEP_DEG,
     MAX_STEP_MM,
     CalibrationResult,
-    FrameMeasurement,
     GeometricMeasurement,
     LoopSettings,
     MeasurementSource,
@@ -61,6 +62,7 @@ from rcmcal.calibration import (
     run_calibration,
 )
 from rcmcal.calibration.loop import DEFAULT_MAX_ITERATIONS
+from rcmcal.drivers.rig_session import RigMeasurement
 from rcmcal.errors import RcmcalError
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import Maneuver
@@ -256,7 +258,7 @@ def calibrate_sample(
     elif segmenter is None:
         raise RcmcalError(f"the render model needs the segmenter {c.segmenter!r}, not given")
     else:
-        source = FrameMeasurement(session, context.setup.needle_length_m * 1e3, segmenter)
+        source = RigMeasurement.of_session(session, context.setup.needle_length_m * 1e3, segmenter)
     result = run_calibration(
         context.setup, context.protocol, source, settings, lambda text: None, context.cache
     )

@@ -16,7 +16,7 @@ KNOWN_DUPLICATES: set[str] = set()
 def _classes() -> list[tuple[str, ast.ClassDef]]:
     """(module, class) for every class statement in rcmcal, nested ones included."""
     found = []
-    for module, path in modules().items():
+    for module, path in modules("rcmcal").items():
         tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
         found += [(module, node) for node in ast.walk(tree) if isinstance(node, ast.ClassDef)]
     return found

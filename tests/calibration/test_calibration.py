@@ -14,7 +14,6 @@ from rcmcal.analysis.protocol import build_protocol
 from rcmcal.analysis.protocol_io import load_protocol
 from rcmcal.calibration import (
     CalibrationLoop,
-    FrameMeasurement,
     GeometricMeasurement,
     LoopSettings,
     MeasurementSource,
@@ -24,6 +23,7 @@ from rcmcal.calibration import (
     rules_update,
     run_calibration,
 )
+from rcmcal.drivers.rig_session import RigMeasurement
 from rcmcal.errors import ManeuverError
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.rcm import check_trajectory
@@ -49,7 +49,9 @@ def vs_protocol(vs060):
 
 def frames_of(session):
     """The session's frames, measured by the OpenCV segmenter and the estimator."""
-    return FrameMeasurement(session, session.setup.needle_length_m * 1e3, OpenCVSegmenter())
+    return RigMeasurement.of_session(
+        session, session.setup.needle_length_m * 1e3, OpenCVSegmenter()
+    )
 
 
 def run(setup, protocol, perturb, method="gauss-newton", **settings):

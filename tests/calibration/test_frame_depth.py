@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
-from rcmcal.calibration.measure import FrameMeasurement, GeometricMeasurement
+from rcmcal.calibration.measure import GeometricMeasurement
+from rcmcal.drivers.rig_session import RigMeasurement
 from rcmcal.sim.world import CameraSettings, SimulatedSession, random_assembly
 
 
@@ -15,7 +16,7 @@ from rcmcal.sim.world import CameraSettings, SimulatedSession, random_assembly
 def test_a_frame_session_measures_through_the_other_camera(eye5dof, rig_frame):
     settings = CameraSettings(1006, 759, 0.064, needle_depth_mm=2.0, rig_frame=rig_frame)
     session = SimulatedSession(eye5dof, random_assembly(eye5dof, 3), settings)
-    source = FrameMeasurement(session, eye5dof.needle_length_m * 1e3, OpenCVSegmenter())
+    source = RigMeasurement.of_session(session, eye5dof.needle_length_m * 1e3, OpenCVSegmenter())
     spec = eye5dof.plane_specs[0]
     maneuver = eye5dof.controller().maneuver(
         spec.name, np.asarray(spec.normal, float), samples_per_cycle=12

@@ -127,18 +127,26 @@ def test_the_arguments_become_one_plan(tmp_path):
     assert plan.joint_limits is None and source.truth() is not None  # the hidden sim robot
 
 
-def test_a_frame_measurement_takes_its_segmenter_and_tracking():
+def test_a_session_measurement_takes_its_segmenter_and_tracking():
     from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
-    from rcmcal.calibration import FrameMeasurement
+    from rcmcal.drivers.rig_session import RigMeasurement
+
+    class Camera:
+        pixel_size_mm, camera_model = 0.04, None
 
     class Session:
-        robot, cameras = object(), object()
+        robot, cameras = object(), {"xz": Camera()}
 
     segmenter = OpenCVSegmenter()
-    source = FrameMeasurement(Session(), 35.0, segmenter, track=False)
+    session = Session()
+    source = RigMeasurement.of_session(session, 35.0, segmenter, track=False)
     assert source.segmenter is segmenter and source.track is False
-    assert source.joint_limits is None
+    assert source.joint_limits is None and source.spool is False
+    assert source.robot_driver is session.robot
+    camera = source.plane_cameras["xz"]
+    assert camera.driver is session.cameras["xz"] and camera.pixel_size_mm == 0.04
+    assert RigMeasurement.of_session(session, 35.0, segmenter, spool=True).spool is True
 
 
 # -- rigs are exact: no plane is measured by a camera nobody asked for ------------------------

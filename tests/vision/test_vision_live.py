@@ -189,7 +189,7 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
     measures on a rendered maneuver is the untracked one, exactly."""
     import math
 
-    from rcmcal.calibration.measure import FrameMeasurement
+    from rcmcal.drivers.rig_session import RigMeasurement
     from rcmcal.sim.world import CameraSettings, SimulatedSession, parse_perturbation
     from rcmcal.vision import live
 
@@ -213,8 +213,9 @@ def test_frame_measurement_tracks_by_default_same_rcm(eye5dof, monkeypatch):
 
     monkeypatch.setattr(live.LiveTracker, "__init__", spy)
     length = eye5dof.needle_length_m * 1e3
-    tracked = FrameMeasurement(replay, length, SEGMENTER).measure(plane, maneuver)
-    full = FrameMeasurement(replay, length, SEGMENTER, track=False).measure(plane, maneuver)
+    tracked = RigMeasurement.of_session(replay, length, SEGMENTER).measure(plane, maneuver)
+    untracked = RigMeasurement.of_session(replay, length, SEGMENTER, track=False)
+    full = untracked.measure(plane, maneuver)
     # one tracker per lane (a lane per core by default), each tracking all but its first frame
     assert len(stats) >= 1
     assert sum(s.tracked for s in stats) == len(replay.grabbed) - len(stats)

@@ -21,7 +21,8 @@ The rules (:data:`LAYERS`, :data:`PUBLIC_API`):
   manager finds them through their entry points).
 - The examples sit above everything, and import only rcmcal's public API
   (:data:`PUBLIC_API`: the plugin API and the contract kit) and themselves, their tests
-  included: what a third-party author may rely on.
+  included: what a third-party author may rely on. (The scripts ``examples/api_*.py`` show the
+  library's own API, not a plugin's, and are not held to it.)
 """
 
 from __future__ import annotations

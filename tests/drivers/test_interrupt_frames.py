@@ -346,15 +346,39 @@ def test_an_error_of_the_camera_while_unwinding_never_hides_the_interrupt(maneuv
     camera._stopping.set()  # end the grab thread
 
 
-def test_a_driver_error_is_not_an_interrupt(maneuver):
+@pytest.mark.parametrize("spool", [True, False])
+def test_a_driver_error_is_not_an_interrupt(maneuver, spool):
     from rcmcal.errors import ManeuverError
 
     class Refusing(_Robot):
         def execute(self, *args):
             raise ManeuverError("dry run: links 'a' and 'b' collide at sample 3")
 
-    robot = Refusing()
-    rig = RigMeasurement(robot, {"xz": PlaneCamera(_Camera(), pixel_size_mm=0.1)}, 35.0, SEGMENTER)
+    robot, camera = Refusing(), _Camera()
+    cameras = {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}
+    rig = RigMeasurement(robot, cameras, 35.0, SEGMENTER, spool=spool)
     with pytest.raises(ManeuverError, match="collide"):
         rig.measure("xz", maneuver)
     assert robot.stops == 1 and rig.interrupted is None
+    assert camera._stopping.is_set()  # the capture was aborted, not left running
+
+
+def test_an_interrupt_without_a_spool_stops_the_robot_and_keeps_nothing(maneuver):
+    """Without a spool (the study's simulator) an interrupt still stops the robot driver and
+    aborts the camera; there are no frames to keep."""
+    import time
+
+    robot, camera = _Robot(interrupt=True), _Camera()
+    cameras = {"xz": PlaneCamera(camera, pixel_size_mm=0.1)}
+    rig = RigMeasurement(robot, cameras, 35.0, SEGMENTER, spool=False)
+    original = robot.execute
+
+    def slow_execute(*args):
+        time.sleep(0.3)  # the camera grabs meanwhile
+        return original(*args)
+
+    robot.execute = slow_execute
+    with pytest.raises(KeyboardInterrupt):
+        rig.measure("xz", maneuver)
+    assert robot.stops == 1 and rig.interrupted is None
+    assert camera.grabbed == 5 and camera._stopping.is_set()

@@ -169,3 +169,54 @@ def test_the_dry_run_calibrates_like_the_sim_robot(eye5dof):
         assert abs(sim_true[plane].position_mm) < 0.05, plane
     lags = [m.evaluation.get("tracking_error_max", 0.0) for m in bullet.measurements]
     assert max(lags) > 0  # the physics did lag behind the commanded trajectory
+
+
+# -- one source for every caller: a driver session, spooled or not ----------------------------
+
+
+class _Declared(_Camera):
+    def __init__(self, pixel_size_mm=None, camera_model=None):
+        super().__init__()
+        self.pixel_size_mm, self.camera_model = pixel_size_mm, camera_model
+
+
+def test_a_plane_camera_is_scaled_as_its_driver_declares():
+    model = object()  # the driver's own true camera file (a simulated lens)
+    by_size = PlaneCamera.declared(_Declared(0.04, model), label="sim xz")
+    assert (by_size.pixel_size_mm, by_size.camera_model, by_size.label) == (0.04, None, "sim xz")
+    by_model = PlaneCamera.declared(_Declared(None, model))
+    assert by_model.pixel_size_mm is None and by_model.camera_model is model
+    with pytest.raises(RcmcalError, match="needs a camera model or a pixel size"):
+        PlaneCamera.declared(_Declared())
+
+
+def test_spooled_or_not_a_session_measures_the_same(eye5dof, tmp_path):
+    """The study's source (a simulator session, not spooled) and calibrate's (spooled) are the
+    same source: the same reading, the same progress, the spool emptied after."""
+    from rcmcal.sim.world import CameraSettings, SimulatedSession, random_assembly
+
+    spec = eye5dof.plane_specs[0]
+    maneuver = eye5dof.controller().maneuver(
+        spec.name, np.asarray(spec.normal, float), samples_per_cycle=12
+    )
+    settings = CameraSettings(1006, 759, 0.064)
+    readings, ticks = {}, {}
+    for spool in (False, True):  # a fresh session each: the same noise in the same frames
+        session = SimulatedSession(eye5dof, random_assembly(eye5dof, 3), settings)
+        source = RigMeasurement.of_session(
+            session, eye5dof.needle_length_m * 1e3, make_segmenter("opencv"), spool=spool
+        )
+        source.spool_dir = tmp_path
+        seen = ticks[spool] = []
+        source.progress = lambda count, total, note, seen=seen: seen.append((count, note))
+        readings[spool] = source.measure(spec.name, maneuver)
+    unspooled, spooled = readings[False], readings[True]
+    assert unspooled.details["frames_used"] == spooled.details["frames_used"] == len(maneuver.q)
+    assert unspooled.rcm_to_tip_mm == spooled.rcm_to_tip_mm
+    assert unspooled.deviation_deg == spooled.deviation_deg
+    assert len(unspooled.details["timestamps_s"]) == len(maneuver.q)
+    assert ticks[False] == ticks[True] and ticks[False][-1] == (
+        len(maneuver.q),
+        f"plane {spec.name}",
+    )
+    assert list(tmp_path.iterdir()) == []  # the spooled frames are removed once measured

@@ -139,18 +139,26 @@ def test_no_track_stays_the_older_name_of_no_follow(command):
     assert build_parser().parse_args([*command, "--no-follow"]).follow is False
 
 
-def test_a_frame_measurement_takes_its_segmenter_and_following():
+def test_a_session_measurement_takes_its_segmenter_and_following():
     from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 
-    from rcmcal.calibration import FrameMeasurement
+    from rcmcal.drivers.rig_session import RigMeasurement
+
+    class Camera:
+        pixel_size_mm, camera_model = 0.04, None
 
     class Session:
-        robot, cameras = object(), object()
+        robot, cameras = object(), {"xz": Camera()}
 
     segmenter = OpenCVSegmenter()
-    source = FrameMeasurement(Session(), 35.0, segmenter, follow=False)
+    session = Session()
+    source = RigMeasurement.of_session(session, 35.0, segmenter, follow=False)
     assert source.segmenter is segmenter and source.follow is False
-    assert source.joint_limits is None
+    assert source.joint_limits is None and source.spool is False
+    assert source.robot_driver is session.robot
+    camera = source.plane_cameras["xz"]
+    assert camera.driver is session.cameras["xz"] and camera.pixel_size_mm == 0.04
+    assert RigMeasurement.of_session(session, 35.0, segmenter, spool=True).spool is True
 
 
 # -- rigs are exact: no plane is measured by a camera nobody asked for ------------------------

@@ -189,7 +189,7 @@ def test_frame_measurement_follows_by_default_same_rcm(eye5dof, monkeypatch):
     measures on a rendered maneuver is the full-frame one, exactly."""
     import math
 
-    from rcmcal.calibration.measure import FrameMeasurement
+    from rcmcal.drivers.rig_session import RigMeasurement
     from rcmcal.sim.scene import CameraSettings
     from rcmcal.sim.world import SimulatedSession, parse_perturbation
     from rcmcal.vision import live
@@ -214,8 +214,9 @@ def test_frame_measurement_follows_by_default_same_rcm(eye5dof, monkeypatch):
 
     monkeypatch.setattr(live.NeedleFollower, "__init__", spy)
     length = eye5dof.needle_length_m * 1e3
-    followed = FrameMeasurement(replay, length, SEGMENTER).measure(plane, maneuver)
-    full = FrameMeasurement(replay, length, SEGMENTER, follow=False).measure(plane, maneuver)
+    followed = RigMeasurement.of_session(replay, length, SEGMENTER).measure(plane, maneuver)
+    unfollowed = RigMeasurement.of_session(replay, length, SEGMENTER, follow=False)
+    full = unfollowed.measure(plane, maneuver)
     # one follower per lane (a lane per core by default), each following all but its first frame
     assert len(stats) >= 1
     assert sum(s.followed for s in stats) == len(replay.grabbed) - len(stats)

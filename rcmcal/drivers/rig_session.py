@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from rcmcal.calibration.measure import MeasurementSource, PlaneReading
-from rcmcal.contracts import CameraDriver, Frame, RobotDriver
+from rcmcal.contracts import CameraDriver, Frame, RobotDriver, complete
 from rcmcal.drivers.feed import FrameFeed, evaluate_with_depth, side_camera_name
 from rcmcal.drivers.spool import FrameSpool
 from rcmcal.errors import RcmcalError
@@ -193,7 +193,7 @@ class RigMeasurement(MeasurementSource):
     def close(self) -> None:
         while self._opened:
             self._opened.pop().close()
-        close_robot = getattr(self.robot_driver, "close", None)
+        close_robot = complete(self.robot_driver, "robot driver").close
         if close_robot is not None:
             close_robot()
 
@@ -293,7 +293,7 @@ class RigMeasurement(MeasurementSource):
     def _stop_robot(self) -> None:
         """Ask the robot driver to stop (drivers that can, have ``stop()``); never raises, so
         the interrupt or error that caused it is the one reported."""
-        stop = getattr(self.robot_driver, "stop", None)
+        stop = complete(self.robot_driver, "robot driver").stop
         if stop is not None:
             try:
                 stop()
@@ -302,7 +302,7 @@ class RigMeasurement(MeasurementSource):
 
     def truth(self) -> RobotModel | None:
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""
-        return getattr(self.robot_driver, "physical", None)
+        return complete(self.robot_driver, "robot driver").physical
 
 
 def _raise_camera_error(feed: FrameFeed) -> None:

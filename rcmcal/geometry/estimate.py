@@ -191,15 +191,24 @@ def bootstrap_std(
     needle_length: float,
     samples: int = 200,
     seed: int = 0,
+    max_resample: int | None = None,
 ) -> tuple[float, float]:
-    """Bootstrap (over observations) standard deviations of RCM distance and deviation (rad)."""
+    """Bootstrap (over observations) standard deviations of RCM distance and deviation (rad).
+
+    ``max_resample``: with more observations than this (a tracker's 10^5-10^6 poses), each
+    resample holds ``m = max_resample`` of them and the deviations are scaled by
+    ``sqrt(m / n)`` (the m-out-of-n bootstrap; the estimate is a smooth function of means, so
+    its spread falls as ``1 / sqrt(n)``): the same figure at a fraction of the cost.
+    """
     shoulders = np.asarray(shoulders, dtype=float)
     directions = np.asarray(directions, dtype=float)
     rng = np.random.default_rng(seed)
     n = len(shoulders)
+    m = n if max_resample is None or n <= max_resample else max_resample
+    scale = math.sqrt(m / n) if n else 1.0
     distances, deviations = [], []
     for _ in range(samples):
-        pick = rng.integers(0, n, n)
+        pick = rng.integers(0, n, m)
         try:
             est = estimate_rcm(shoulders[pick], directions[pick], needle_length)
         except EstimationError:
@@ -208,4 +217,4 @@ def bootstrap_std(
         deviations.append(est.deviation_rad)
     if len(distances) < 2:
         return float("nan"), float("nan")
-    return float(np.std(distances, ddof=1)), float(np.std(deviations, ddof=1))
+    return scale * float(np.std(distances, ddof=1)), scale * float(np.std(deviations, ddof=1))

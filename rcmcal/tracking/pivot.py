@@ -10,7 +10,8 @@ Units: millimetres (the poses' translations), degrees for the orientation spread
 - Orientation spread: the largest angle between a pose's orientation and the mean orientation.
 - ``ransac``: seeded; minimal fits on 4 random poses, the one with most poses within
   ``threshold_mm`` wins (ties: the smaller residual), refitted on its inliers; the rest are
-  reported as outliers.
+  reported as outliers. The candidates are scored over blocks of :data:`RANSAC_BLOCK` poses,
+  so its memory stays a few tens of MB for any number of poses.
 
 Degenerate data is refused in one line (:class:`~rcmcal.tracking.poses.TrackingError`): fewer
 than :data:`MIN_POSES` poses, too little rotation, rotation about one axis only.
@@ -34,6 +35,8 @@ MIN_AXIS_SPREAD_DEG = 1.0
 RANSAC_SAMPLE = 4
 RANSAC_ITERATIONS = 200
 DEFAULT_THRESHOLD_MM = 1.0
+#: Poses scored at once against every RANSAC candidate: a (200, 16384) table of 26 MB.
+RANSAC_BLOCK = 16_384
 METHODS = ("lsq", "ransac")
 
 
@@ -194,12 +197,21 @@ def _ransac_inliers(
     """The inlier mask of the best minimal fit (see the module docstring)."""
     rng = np.random.default_rng(seed)
     x = _minimal_fits(rotations, translations, _samples(len(rotations), rng))
-    d2 = _squared_distances(rotations, translations, x)
     limit = threshold_mm * threshold_mm
-    inside = d2 < limit
-    cost = np.minimum(d2, limit).sum(axis=1)
-    best = np.lexsort((cost, -inside.sum(axis=1)))[0]
-    return inside[best]
+    inliers, cost = np.zeros(len(x), np.int64), np.zeros(len(x))
+    for start in range(0, len(rotations), RANSAC_BLOCK):
+        block = slice(start, start + RANSAC_BLOCK)
+        d2 = _squared_distances(rotations[block], translations[block], x)
+        inliers += (d2 < limit).sum(axis=1)
+        cost += np.minimum(d2, limit).sum(axis=1)
+    best = int(np.lexsort((cost, -inliers))[0])
+    inside = np.empty(len(rotations), bool)
+    for start in range(0, len(rotations), RANSAC_BLOCK):
+        block = slice(start, start + RANSAC_BLOCK)
+        inside[block] = (
+            _squared_distances(rotations[block], translations[block], x[best : best + 1])[0] < limit
+        )
+    return inside
 
 
 def pivot_calibration(

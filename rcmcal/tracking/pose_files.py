@@ -7,8 +7,6 @@ the line (or frame) of anything malformed, in one line.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import os
 import re
@@ -18,49 +16,63 @@ from pathlib import Path
 import numpy as np
 
 from rcmcal.io import read_file_bytes
+from rcmcal.tracking.pose_csv import numbers as _numbers
+from rcmcal.tracking.pose_csv import read_csv_bytes
 from rcmcal.tracking.poses import (
     CSV_EXTENSIONS,
     MATRIX_EXTENSIONS,
     MAX_POSES,
     OK_STATUSES,
     PLUS_EXTENSIONS,
+    ChainedLabels,
     PoseSeries,
     TrackingError,
     check_all_rigid,
     check_rigid,
-    quaternion_matrix,
 )
 
-#: Largest pose file read (bytes): a PLUS header, a CSV of a long recording.
-MAX_FILE_BYTES = 512 * 1024 * 1024
-_TIME_COLUMNS = ("timestamp", "time", "time_s", "time (s)", "system time", "host time")
-_STATUS_COLUMNS = ("state", "status", "transformstatus")
-_QUATERNION = (("q0", "qw"), ("qx",), ("qy",), ("qz",))
-_TRANSLATION = (("tx", "x"), ("ty", "y"), ("tz", "z"))
+#: Largest pose file read (bytes): a CSV of 10^6 NDI rows is about 130 MB, so this holds the
+#: :data:`~rcmcal.tracking.poses.MAX_POSES` of a CSV and keeps the file and its poses within
+#: 1 GB. A larger file is refused from its size, before it is read.
+MAX_FILE_BYTES = 256 * 1024 * 1024
 _PLUS_KEY = re.compile(r"^Seq_Frame(\d+)_(\w+?)ToTrackerTransform(Status)?$")
 _PLUS_TIME = re.compile(r"^Seq_Frame(\d+)_Timestamp$")
 
 
-def _read_text(path: Path) -> str:
-    """The text of a pose file (a PLUS metafile: its header, the pixel data after it left out),
-    through rcmcal's one bounded reader (regular files only, UTF-8)."""
+def _read_bytes(path: Path) -> bytes:
+    """The bytes of a pose file (a PLUS metafile: its header, the pixel data after it left
+    out, a byte-order mark dropped), through rcmcal's one bounded reader (regular files only).
+    A file over :data:`MAX_FILE_BYTES` is refused from its size, before a byte is read."""
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        size = 0  # the reader names what is wrong
+    if size > MAX_FILE_BYTES:
+        raise TrackingError(
+            f"pose file {path} is {size / 2**20:.0f} MiB, larger than "
+            f"{MAX_FILE_BYTES // 2**20} MiB (about {MAX_POSES} poses): one pivot or maneuver at "
+            "a time"
+        )
     data = read_file_bytes(path, "pose file", TrackingError, MAX_FILE_BYTES)
     if path.suffix.lower() in (".mha", ".mhd"):  # the header only; pixel data may follow
         data = data.split(b"ElementDataFile", 1)[0]
+    return data.removeprefix(b"\xef\xbb\xbf")
+
+
+def _read_text(path: Path) -> str:
+    """The UTF-8 text of a pose file (see :func:`_read_bytes`)."""
+    data = _read_bytes(path)
+    if path.suffix.lower() in (".mha", ".mhd"):
+        transforms = data.count(b"ToTrackerTransform") - data.count(b"ToTrackerTransformStatus")
+        if transforms > MAX_POSES:
+            raise TrackingError(
+                f"{path}: {transforms} transforms: more than {MAX_POSES} poses; one pivot or "
+                "maneuver at a time"
+            )
     try:
-        return data.decode("utf-8-sig")
+        return data.decode("utf-8")
     except UnicodeDecodeError:
         raise TrackingError(f"pose file {path} is not UTF-8 text (binary data?)") from None
-
-
-def _numbers(text: str, where: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.replace(",", " ").replace(";", " ").split()]
-    except ValueError:
-        raise TrackingError(f"{where}: expected numbers, got {text.strip()[:40]!r}") from None
-    if not all(math.isfinite(v) for v in values):
-        raise TrackingError(f"{where}: holds NaN or infinite values")
-    return values
 
 
 def read_matrix_file(path: Path) -> PoseSeries:
@@ -81,78 +93,10 @@ def read_matrix_file(path: Path) -> PoseSeries:
     return PoseSeries(matrix[None], np.array([np.nan]), (str(path),), 0)
 
 
-def _column(header: list[str], names: tuple[str, ...]) -> int | None:
-    for name in names:
-        if name in header:
-            return header.index(name)
-    return None
-
-
-def _csv_columns(header: list[str], path: Path) -> dict[str, int | None] | None:
-    """Column indices of a header row (None: the row is data, not a header)."""
-    lowered = [h.strip().lower() for h in header]
-    translation = [_column(lowered, names) for names in _TRANSLATION]
-    quaternion = [_column(lowered, names) for names in _QUATERNION]
-    if all(i is None for i in translation + quaternion):
-        return None
-    if any(i is None for i in translation + quaternion):
-        raise TrackingError(
-            f"{path}: line 1: the header must name Tx, Ty, Tz and Q0 (or Qw), Qx, Qy, Qz"
-        )
-    columns: dict[str, int | None] = {f"t{i}": c for i, c in enumerate(translation)}
-    columns.update({f"q{i}": c for i, c in enumerate(quaternion)})
-    columns["time"] = _column(lowered, _TIME_COLUMNS)
-    columns["status"] = _column(lowered, _STATUS_COLUMNS)
-    return columns
-
-
-#: Columns of a CSV without a header: time_s, tx, ty, tz, qw, qx, qy, qz.
-_PLAIN = {"time": 0, "t0": 1, "t1": 2, "t2": 3, "q0": 4, "q1": 5, "q2": 6, "q3": 7, "status": None}
-
-
 def read_csv(path: Path) -> PoseSeries:
-    """NDI Track's CSV export (see :mod:`rcmcal.tracking.poses`)."""
-    rows = list(csv.reader(io.StringIO(_read_text(path))))
-    if not rows:
-        raise TrackingError(f"{path}: empty CSV file")
-    columns = _csv_columns(rows[0], path)
-    start = 1 if columns is not None else 0
-    columns = columns or _PLAIN
-    matrices, times, labels, skipped = [], [], [], 0
-    for number, row in enumerate(rows[start:], start=start + 1):
-        if not any(cell.strip() for cell in row):
-            continue
-        where = f"{path}: line {number}"
-        pose = _csv_pose(row, columns, where)
-        if pose is None:
-            skipped += 1
-            continue
-        matrices.append(pose[0])
-        times.append(pose[1])
-        labels.append(where.replace(": line ", ":"))
-    if not matrices:
-        raise TrackingError(f"{path}: no tracked poses ({skipped} rows not tracked)")
-    return PoseSeries(np.array(matrices), np.array(times), tuple(labels), skipped)
-
-
-def _csv_pose(
-    row: list[str], columns: dict[str, int | None], where: str
-) -> tuple[np.ndarray, float] | None:
-    """A row's pose and time (NaN: none), or None for a row that is not tracked."""
-    needed = max(i for i in columns.values() if i is not None)
-    if len(row) <= needed:
-        raise TrackingError(f"{where}: expected at least {needed + 1} columns, got {len(row)}")
-    status = columns["status"]
-    if status is not None and row[status].strip().lower() not in OK_STATUSES:
-        return None
-    cells = [row[columns[k]].strip() for k in ("t0", "t1", "t2", "q0", "q1", "q2", "q3")]
-    if any(c.lower() in ("", "nan", "missing") for c in cells):
-        return None
-    values = _numbers(",".join(cells), where)
-    time = math.nan
-    if columns["time"] is not None and row[columns["time"]].strip():
-        time = _numbers(row[columns["time"]], where)[0]
-    return quaternion_matrix(values[3:], values[:3], where), time
+    """NDI Track's CSV export (see :mod:`rcmcal.tracking.poses` and
+    :mod:`rcmcal.tracking.pose_csv`)."""
+    return read_csv_bytes(_read_bytes(path), path)
 
 
 def read_plus(path: Path, tool: str | None = None) -> PoseSeries:
@@ -220,6 +164,8 @@ def read_poses(paths: Sequence[str | os.PathLike], tool: str | None = None) -> P
             )
             if not files:
                 raise TrackingError(f"{p}: no pose files ({', '.join(MATRIX_EXTENSIONS)}) in it")
+            if len(files) > MAX_POSES:
+                raise TrackingError(f"{p}: {len(files)} pose files: more than {MAX_POSES} poses")
             parts += [read_matrix_file(f) for f in files]
         elif not p.is_file():
             raise TrackingError(f"{p}: no such pose file or folder")
@@ -243,10 +189,16 @@ def concatenate(parts: Sequence[PoseSeries]) -> PoseSeries:
     total = sum(len(p) for p in parts)
     if total > MAX_POSES:
         raise TrackingError(f"{total} poses: more than {MAX_POSES} (one maneuver, one pivot)")
+    if len(parts) == 1:
+        return parts[0]
+    if all(isinstance(p.labels, tuple) for p in parts):  # a folder's files: one label each
+        labels: Sequence[str] = tuple(label for p in parts for label in p.labels)
+    else:
+        labels = ChainedLabels([p.labels for p in parts])
     return PoseSeries(
         np.concatenate([p.matrices.reshape(-1, 4, 4) for p in parts]),
         np.concatenate([p.times_s for p in parts]),
-        tuple(label for p in parts for label in p.labels),
+        labels,
         sum(p.skipped for p in parts),
     )
 

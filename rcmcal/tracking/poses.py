@@ -11,15 +11,17 @@
   ``Seq_Frame####_<Tool>ToTrackerTransform`` (16 numbers, row-major) and
   ``..._<Tool>ToTrackerTransformStatus``; frames whose status is not OK are skipped and counted.
 
-Every pose must be rigid (a rotation and a translation; a last row ``0 0 0 1``): one line naming
-the file and the line (or frame) otherwise, a :class:`TrackingError` (exit code 2).
-Translations are millimetres (the trackers' unit).
+Every pose must be rigid (a rotation and a translation; a last row ``0 0 0 1``) with a
+translation within :data:`MAX_TRANSLATION_MM` of the tracker: one line naming the file and the
+line (or frame) otherwise, a :class:`TrackingError` (exit code 2). Translations are millimetres
+(the trackers' unit).
 """
 
 from __future__ import annotations
 
+import bisect
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,14 +34,67 @@ CSV_EXTENSIONS = (".csv",)
 PLUS_EXTENSIONS = (".mha", ".mhd")
 #: Largest deviation of a pose's rotation block from orthonormal (R^T R - I, any entry).
 RIGID_TOLERANCE = 1e-3
-#: Most poses one series holds (beyond it: a hostile file, not a maneuver).
-MAX_POSES = 2_000_000
+#: Most poses one series holds: 4.6 hours of a 60 Hz tracker (beyond it: a hostile file, not a
+#: maneuver). ``rcmcal pivot`` and ``evaluate --poses`` handle this many within 10 s and 1 GB.
+MAX_POSES = 1_000_000
+#: Largest distance (mm) of a pose from the tracker: 10 m, beyond any optical or
+#: electromagnetic tracker's working volume (a few metres); more is a corrupt or hostile file.
+MAX_TRANSLATION_MM = 10_000.0
 #: Statuses of a CSV or PLUS row that count as tracked.
 OK_STATUSES = ("ok", "enabled", "valid", "tracked", "visible")
 
 
 class TrackingError(RcmcalError):
     """Tracked poses that cannot be used: a malformed file, non-rigid or degenerate data."""
+
+
+class RowLabels(Sequence[str]):
+    """Pose labels ``{prefix}{line}`` (or ``{prefix}{line} (frame {frame})``) held as arrays of
+    line (and frame) numbers: a million poses' labels without a million strings."""
+
+    def __init__(self, prefix: str, lines: np.ndarray, frames: np.ndarray | None = None) -> None:
+        self.prefix, self.lines, self.frames = prefix, np.asarray(lines, np.int64), frames
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+    def __getitem__(self, key):  # noqa: ANN001, ANN204 - an int gives a str, else RowLabels
+        if isinstance(key, int | np.integer):
+            text = f"{self.prefix}{self.lines[key]}"
+            return text if self.frames is None else f"{text} (frame {self.frames[key]})"
+        frames = None if self.frames is None else self.frames[key]
+        return RowLabels(self.prefix, self.lines[key], frames)
+
+
+class ChainedLabels(Sequence[str]):
+    """The labels of several series, one after the other (no copy of any)."""
+
+    def __init__(self, parts: Sequence[Sequence[str]]) -> None:
+        self.parts = list(parts)
+        self.starts = np.cumsum([0] + [len(p) for p in self.parts])
+
+    def __len__(self) -> int:
+        return int(self.starts[-1])
+
+    def __getitem__(self, key):  # noqa: ANN001, ANN204 - an int gives a str, else a tuple
+        if isinstance(key, int | np.integer):
+            key = int(key) + len(self) if key < 0 else int(key)
+            if not 0 <= key < len(self):
+                raise IndexError(key)
+            part = bisect.bisect_right(self.starts, key) - 1
+            return self.parts[part][key - int(self.starts[part])]
+        return tuple(self[int(i)] for i in np.arange(len(self))[key])
+
+    def __iter__(self) -> Iterator[str]:
+        for part in self.parts:
+            yield from part
+
+
+def labels_subset(labels: Sequence[str], index: np.ndarray) -> Sequence[str]:
+    """The labels at ``index`` (integer indices), lazily where ``labels`` allows."""
+    if isinstance(labels, RowLabels):
+        return labels[index]
+    return tuple(labels[int(i)] for i in index)
 
 
 @dataclass(frozen=True)
@@ -50,7 +105,7 @@ class PoseSeries:
 
     matrices: np.ndarray
     times_s: np.ndarray
-    labels: tuple[str, ...]
+    labels: Sequence[str]
     skipped: int = 0
 
     def __len__(self) -> int:
@@ -72,7 +127,7 @@ class PoseSeries:
         return PoseSeries(
             self.matrices[index],
             self.times_s[index],
-            tuple(self.labels[i] for i in index),
+            labels_subset(self.labels, index),
             self.skipped,
         )
 
@@ -94,6 +149,12 @@ def check_rigid(matrix: np.ndarray, where: str) -> None:
         raise TrackingError(f"{where}: not a finite 4x4 matrix")
     if np.max(np.abs(matrix[3] - (0.0, 0.0, 0.0, 1.0))) > 1e-6:
         raise TrackingError(f"{where}: the last row is not 0 0 0 1: not a rigid transform")
+    distance = math.hypot(*(float(v) for v in matrix[:3, 3]))
+    if distance > MAX_TRANSLATION_MM:
+        raise TrackingError(
+            f"{where}: the translation is {distance:.3g} mm from the tracker, beyond "
+            f"{MAX_TRANSLATION_MM:g} mm (10 m, any tracker's reach): not a tracked pose"
+        )
     rotation = matrix[:3, :3]
     error = float(np.max(np.abs(rotation.T @ rotation - np.eye(3))))
     if error > RIGID_TOLERANCE or np.linalg.det(rotation) <= 0:
@@ -109,16 +170,30 @@ def check_all_rigid(matrices: np.ndarray, labels: Sequence[str]) -> None:
         return
     finite = np.all(np.isfinite(matrices.reshape(len(matrices), -1)), axis=1)
     rotations = matrices[:, :3, :3]
-    gram = np.einsum("nji,njk->nik", rotations, rotations) - np.eye(3)
-    bad = (
-        ~finite
-        | (np.max(np.abs(matrices[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) > 1e-6)
-        | (np.max(np.abs(gram).reshape(len(matrices), -1), axis=1) > RIGID_TOLERANCE)
-        | (np.linalg.det(rotations) <= 0)
-    )
+    with np.errstate(all="ignore"):  # a non-finite or huge pose is named below, not warned of
+        gram = np.einsum("nji,njk->nik", rotations, rotations) - np.eye(3)
+        far = np.einsum("ni,ni->n", matrices[:, :3, 3], matrices[:, :3, 3]) > MAX_TRANSLATION_MM**2
+        bad = (
+            ~finite
+            | far
+            | (np.max(np.abs(matrices[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) > 1e-6)
+            | (np.max(np.abs(gram).reshape(len(matrices), -1), axis=1) > RIGID_TOLERANCE)
+            | ~(np.linalg.det(rotations) > 0)
+        )
     if bad.any():
         first = int(np.argmax(bad))
         check_rigid(matrices[first], labels[first])
+
+
+def check_translations(translations: np.ndarray, labels: Sequence[str]) -> None:
+    """Refuse (N, 3) translations (mm) beyond :data:`MAX_TRANSLATION_MM`; the first is named."""
+    with np.errstate(all="ignore"):
+        far = ~(np.einsum("ni,ni->n", translations, translations) <= MAX_TRANSLATION_MM**2)
+    if far.any():
+        first = int(np.argmax(far))
+        matrix = np.eye(4)
+        matrix[:3, 3] = translations[first]
+        check_rigid(matrix, labels[first])
 
 
 def quaternion_matrix(q: Sequence[float], t: Sequence[float], where: str) -> np.ndarray:

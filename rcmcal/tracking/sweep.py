@@ -31,6 +31,9 @@ from rcmcal.tracking.poses import PoseSeries, TrackingError
 from rcmcal.tracking.tool import ToolDefinition
 
 BOOTSTRAP_SAMPLES = 200
+#: Poses in one bootstrap resample (more: m-out-of-n, see
+#: :func:`~rcmcal.geometry.estimate.bootstrap_std`): 10^6 poses' spread in well under a second.
+BOOTSTRAP_MAX_RESAMPLE = 5_000
 #: Ratio of the second-smallest to the smallest rotation-axis eigenvalue below which the
 #: poses turn about more than one axis (not one plane's sweep): a warning.
 ONE_AXIS_RATIO = 20.0
@@ -39,9 +42,11 @@ ONE_AXIS_RATIO = 20.0
 def sweep_normal(rotations: np.ndarray) -> tuple[np.ndarray, float]:
     """The unit axis (tracker frame, sign arbitrary) the rotations turn about, and how much
     more the second-best axis is violated than it (large: one clean axis)."""
+    total = rotations.sum(axis=0)
     mean = mean_rotation(rotations)
-    relative = rotations @ mean.T - np.eye(3)
-    scatter = np.einsum("nji,njk->ik", relative, relative)
+    # sum of (Q_k - I)^T (Q_k - I) over Q_k = R_k M^T: 2 I - M R_k^T - R_k M^T each, so the
+    # sum needs only sum R_k (no (N, 3, 3) temporaries for 10^6 poses)
+    scatter = 2.0 * len(rotations) * np.eye(3) - mean @ total.T - total @ mean.T
     values, vectors = np.linalg.eigh(scatter)
     ratio = values[1] / max(values[0], 1e-300)
     return vectors[:, 0], float(ratio)
@@ -114,7 +119,9 @@ def evaluate_poses(
     directions_2d = directions @ basis.T
     length = tool.needle_length_mm
     est = estimate_rcm(shoulders_2d, directions_2d, length)
-    std_mm, std_rad = bootstrap_std(shoulders_2d, directions_2d, length, bootstrap_samples)
+    std_mm, std_rad = bootstrap_std(
+        shoulders_2d, directions_2d, length, bootstrap_samples, max_resample=BOOTSTRAP_MAX_RESAMPLE
+    )
     rcm_3d = least_squares_point(tips, directions)
     rel = rcm_3d - tips
     across = rel - np.einsum("ij,ij->i", rel, directions)[:, None] * directions

@@ -52,7 +52,8 @@ class ToolDefinition:
     def lines(self, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tips (N, 3, mm) and unit directions (N, 3) in the tracker frame of marker poses."""
         rotations, translations = matrices[:, :3, :3], matrices[:, :3, 3]
-        return rotations @ self.tip_mm + translations, rotations @ self.axis
+        tips = np.einsum("nij,j->ni", rotations, self.tip_mm) + translations
+        return tips, np.einsum("nij,j->ni", rotations, self.axis)
 
     def to_dict(self) -> dict[str, Any]:
         return {

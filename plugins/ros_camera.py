@@ -24,7 +24,13 @@ OPTIONS = (
         "pixel_size_mm", "float", None, "mm", "mm per pixel at the plane", minimum=1e-6, maximum=1e3
     ),
     DriverOption(
-        "timeout_s", "float", 5.0, "s", "longest wait to connect and for a frame", minimum=0.1
+        "timeout_s",
+        "float",
+        5.0,
+        "s",
+        "longest wait to connect and for a frame",
+        minimum=0.1,
+        maximum=600.0,
     ),
     DriverOption(
         "settle_s",
@@ -33,6 +39,7 @@ OPTIONS = (
         "s",
         "the capture ends after this long without a frame",
         minimum=0.0,
+        maximum=600.0,
     ),
 )
 

@@ -32,6 +32,7 @@ OPTIONS = (
         "s",
         "longest wait to connect, for joint states, and for a result after the motion",
         minimum=0.1,
+        maximum=600.0,
     ),
 )
 

@@ -83,6 +83,15 @@ def check_camera_sizes(rig: RigMeasurement | Any) -> None:
             )
 
 
+def connect_robot(rig: RigMeasurement | Any) -> None:
+    """Connect a robot driver that can connect ahead of its first move (``connect()``, e.g.
+    the ``ros`` driver's rosbridge), so that a bridge that is not there is one line before
+    the banner."""
+    connect = getattr(getattr(rig, "robot_driver", None), "connect", None)
+    if callable(connect):
+        connect()
+
+
 def _frame_size(driver: Any) -> tuple[int, int] | None:
     """A driver's ``frame_size`` as two positive ints, or None (not reported or not sane)."""
     size = getattr(driver, "frame_size", None)

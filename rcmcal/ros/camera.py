@@ -10,8 +10,10 @@ the capture once none has arrived for ``settle_s`` (a camera that publishes all 
 topic; empty: none) gives K and the distortion when the plane has no camera file, with
 ``pixel_size_mm`` the scale (a ``CameraInfo`` has no plane pose); without it,
 ``pixel_size_mm`` alone scales the pixels. A frame that does not decode (an unknown encoding),
-no frame at all between ``start()`` and ``stop()``, and a lost connection end the capture with
-one line naming the topic.
+no frame at all between ``start()`` and ``stop()`` or within ``timeout_s`` of ``start()``, and a
+lost connection end the capture with one line naming the topic (a watchdog thread ends it
+while a consumer waits for frames that will not come: ``rcmcal record`` against a silent or
+hostile server). ``timeout_s`` lies within (0, 600] s and ``settle_s`` within [0, 600] s.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.drivers.frames import CameraDeviceError, Frame, FrameQueue, now_s
-from rcmcal.ros.bridge import Bridge, BridgeError, guarded
+from rcmcal.ros.bridge import MAX_TIMEOUT_S, POLL_S, Bridge, BridgeError, guarded
 from rcmcal.ros.images import decode_compressed, decode_image, stamp_s
 
 if TYPE_CHECKING:
@@ -60,9 +62,14 @@ class RosCamera:
         self.topic = topic.replace("{plane}", plane)
         self.info_topic = info_topic_of(self.topic, camera_info_topic.replace("{plane}", plane))
         self.compressed = self.topic.endswith("/compressed")
-        self.timeout_s, self.settle_s = float(timeout_s), float(settle_s)
+        self.bridge = Bridge(url, f"camera driver 'ros' ({self.topic})", timeout_s)
+        self.timeout_s, self.settle_s = self.bridge.timeout_s, float(settle_s)
+        if not 0.0 <= self.settle_s <= MAX_TIMEOUT_S:
+            raise CameraDeviceError(
+                f"camera driver 'ros': settle_s {settle_s!r} must lie within 0 and "
+                f"{MAX_TIMEOUT_S:g} s"
+            )
         self._pixel_size_mm = pixel_size_mm
-        self.bridge = Bridge(url, f"camera driver 'ros' ({self.topic})", self.timeout_s)
         self._model: CameraModel | None = None
         self._subscriber: Any = None
         self._queue = FrameQueue(live=True)
@@ -136,6 +143,30 @@ class RosCamera:
         kind = COMPRESSED_TYPE if self.compressed else IMAGE_TYPE
         self._subscriber = roslibpy.Topic(ros, self.topic, kind, queue_length=0)
         self._subscriber.subscribe(guarded(self._on_image, self._fail))
+        self._watching = threading.Event()
+        self._watching.set()
+        threading.Thread(target=self._watch, args=(self._watching,), daemon=True).start()
+
+    def _watch(self, watching: threading.Event) -> None:
+        """End the capture when the connection is lost, or when no frame at all has come
+        within ``timeout_s`` of :meth:`start`, while it runs."""
+        started = time.monotonic()
+        while watching.is_set():
+            time.sleep(POLL_S)
+            if not watching.is_set():
+                return
+            if self.bridge.lost.is_set():
+                self._fail(self.bridge.lost_error(f"the capture on {self.topic}"))
+                return
+            if self._count == 0 and time.monotonic() - started > self.timeout_s:
+                self._fail(
+                    CameraDeviceError(
+                        f"camera driver 'ros': no frame on {self.topic} within "
+                        f"{self.timeout_s:g} s of the start (does the camera publish? check with "
+                        "ros2 topic hz)"
+                    )
+                )
+                return
 
     def _on_image(self, msg: Mapping[str, Any]) -> None:
         where = f"camera driver 'ros' topic {self.topic}"
@@ -145,8 +176,14 @@ class RosCamera:
         self._count += 1
 
     def _fail(self, exc: BaseException) -> None:
+        self._stop_watching()
         self._unsubscribe()
         self._queue.end(exc)
+
+    def _stop_watching(self) -> None:
+        watching = getattr(self, "_watching", None)
+        if watching is not None:
+            watching.clear()
 
     def frames(self) -> Iterator[Frame]:
         return self._queue.frames()
@@ -168,10 +205,12 @@ class RosCamera:
             )
         elif self.bridge.lost.is_set():
             self._fail(self.bridge.lost_error(f"the capture on {self.topic}"))
+        self._stop_watching()
         self._unsubscribe()
         self._queue.end()
 
     def abort(self) -> None:
+        self._stop_watching()
         self._unsubscribe()
         self._queue.end()
 

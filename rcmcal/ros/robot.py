@@ -108,9 +108,9 @@ class RosRobot:
     ) -> None:
         self.setup, self.limits = setup, joint_limits
         self.action, self.topic, self.states_topic = action, topic, joint_states
-        self.timeout_s = float(timeout_s)
         self.joint_map = parse_joint_map(joint_map, list(setup.model.joint_names))
-        self.bridge = Bridge(url, "robot driver 'ros'", self.timeout_s)
+        self.bridge = Bridge(url, "robot driver 'ros'", timeout_s)  # checks url and timeout_s
+        self.timeout_s = self.bridge.timeout_s
         self.states = JointStates()
         self.reached: np.ndarray | None = None
         self._client: Any = None
@@ -122,6 +122,13 @@ class RosRobot:
     def target(self) -> str:
         """What the trajectories go to: the action, or ``topic``."""
         return f"topic {self.topic}" if self.topic else f"action {self.action}"
+
+    def connect(self) -> None:
+        """Connect to rosbridge and wait for the first joint state (``calibrate`` does so
+        before its banner): a bridge that is not there, not a rosbridge, or without joint
+        states is one line before anything is shown or moved."""
+        self._connect()
+        self._wait_for_joint_states()
 
     def _connect(self) -> Any:
         import roslibpy
@@ -158,13 +165,17 @@ class RosRobot:
         self.reached = resample(self.states.since(mark), names, times_s)
         return self.reached
 
-    def _check_joint_states(self, names: Sequence[str]) -> None:
+    def _wait_for_joint_states(self) -> None:
         topic = self.states_topic
         if not self.bridge.wait(self.states.latest, self.timeout_s, f"the wait for {topic}"):
             raise BridgeError(
                 f"robot driver 'ros': no {topic} within {self.timeout_s:g} s (is the "
                 "joint_state_broadcaster running?); nothing sent"
             )
+
+    def _check_joint_states(self, names: Sequence[str]) -> None:
+        topic = self.states_topic
+        self._wait_for_joint_states()
         last = self.states.last() or {}
         missing = [n for n in names if n not in last]
         if missing:

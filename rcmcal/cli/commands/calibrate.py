@@ -291,6 +291,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         # every camera opens, at its calibrated size, before the banner and any move
         with rig, progress:
             preflight.check_camera_sizes(rig)
+            preflight.connect_robot(rig)
             preflight.passed()
             if not args.json:
                 output.print_banner(plan)

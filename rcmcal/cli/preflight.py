@@ -2,7 +2,8 @@
 maneuver, or after its banner. Each raises one line (exit code 2) and writes nothing.
 
 - :func:`check_writable`: every output (a file's folder, or a folder output's nearest existing
-  parent) is a folder this process may create files in (:func:`rcmcal.io.unwritable_reason`).
+  parent) is a folder this process may create files in (:func:`rcmcal.io.unwritable_reason`),
+  on a file system with at least :data:`MIN_FREE_BYTES` free (:func:`full_reason`).
 - :func:`check_camera_sizes`: each opened plane camera that tells its frame size
   (``frame_size``, optional on a :class:`~rcmcal.drivers.frames.CameraDriver`) delivers the
   size its camera file was calibrated for.
@@ -26,6 +27,8 @@ from rcmcal.io import output_target, unwritable_reason
 if TYPE_CHECKING:
     from rcmcal.drivers.rig_session import RigMeasurement
 
+#: Fewest bytes free on an output's file system (an HTML report with its figures is ~1 MB).
+MIN_FREE_BYTES = 1 << 20
 #: Bytes of an image file read to find its size in the header.
 HEADER_BYTES = 1 << 16
 
@@ -46,7 +49,7 @@ def check_writable(outputs: Iterable[tuple[str, str | os.PathLike | None]]) -> N
             continue
         target = Path(os.path.expanduser(os.fspath(path)))
         if target.is_dir():  # a folder output (simulate, record, study): its own files
-            reason = unwritable_reason(target)
+            reason = unwritable_reason(target) or full_reason(target)
         else:
             try:
                 leads_to = output_target(target)
@@ -56,8 +59,30 @@ def check_writable(outputs: Iterable[tuple[str, str | os.PathLike | None]]) -> N
                 reason = None if os.access(leads_to.path, os.W_OK) else "not writable"
             else:
                 reason = unwritable_reason(leads_to.path.parent)
+                reason = reason or full_reason(leads_to.path.parent)
         if reason:
             raise OutputError(f"{flag} {path}: {reason}; nothing was run")
+
+
+def full_reason(folder: str | os.PathLike) -> str | None:
+    """Why the file system of ``folder`` (or of its nearest existing parent) cannot take an
+    output: less than :data:`MIN_FREE_BYTES` free to this process. An empty file can still be
+    made on a full file system, so :func:`~rcmcal.io.unwritable_reason` alone passes it, and
+    the write would fail after the work."""
+    path = Path(os.path.abspath(folder))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    try:
+        fs = os.statvfs(path)
+    except (OSError, AttributeError):  # no statvfs (Windows) or gone: the write will tell
+        return None
+    free = fs.f_bavail * fs.f_frsize
+    if free < MIN_FREE_BYTES:
+        return (
+            f"its file system is full ({free} bytes free, at least {MIN_FREE_BYTES // 2**20} MiB "
+            "needed)"
+        )
+    return None
 
 
 def check_camera_sizes(rig: RigMeasurement | Any) -> None:

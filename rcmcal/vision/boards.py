@@ -23,6 +23,9 @@ from rcmcal.errors import RcmcalError
 
 #: Most inner corners (or squares) per side a board may have.
 MAX_BOARD_SIDE = 200
+#: Smallest and largest square (and marker) of a board (mm): a printed board's squares lie
+#: between a tenth of a millimetre and a metre; beyond them, a typo (OpenCV fails on 1e300).
+MIN_SQUARE_MM, MAX_SQUARE_MM = 0.1, 1000.0
 #: Fewest ChArUco corners a view needs (not all on one line).
 MIN_CHARUCO_CORNERS = 6
 #: A corner nearer the frame's edge than this (px, beyond the refinement window) is refused.
@@ -85,8 +88,10 @@ def _mm(text: str, what: str, whole: str) -> float:
         value = float(text)
     except ValueError:
         raise BoardError(f"{what} must be a number of mm, got {text!r} in {whole!r}") from None
-    if not (np.isfinite(value) and value > 0):
-        raise BoardError(f"{what} must be a positive number of mm, got {text!r}")
+    if not (np.isfinite(value) and MIN_SQUARE_MM <= value <= MAX_SQUARE_MM):
+        raise BoardError(
+            f"{what} must lie between {MIN_SQUARE_MM:g} and {MAX_SQUARE_MM:g} mm, got {text!r}"
+        )
     return value
 
 

@@ -53,13 +53,33 @@ def fraction(text: str) -> float:
     return value
 
 
-def within(low: float, high: float) -> Callable[[str], float]:
-    """A finite number in ``(low, high]`` (a physical bound: beyond it, a typo)."""
+def within(low: float, high: float, unit: str = "") -> Callable[[str], float]:
+    """A finite number in ``(low, high]`` (a physical bound: beyond it, a typo); ``unit``
+    names the bound's unit in the message."""
+    suffix = f" {unit}" if unit else ""
 
     def convert(text: str) -> float:
         value = _number(text)
         if not low < value <= high:
-            raise argparse.ArgumentTypeError(f"{text!r} must be above {low:g} and at most {high:g}")
+            raise argparse.ArgumentTypeError(
+                f"{text!r} must be above {low:g} and at most {high:g}{suffix}"
+            )
+        return value
+
+    convert.__name__ = "number"
+    return convert
+
+
+def between(low: float, high: float, unit: str = "") -> Callable[[str], float]:
+    """A finite number in ``[low, high]`` (a physical bound); ``unit`` as in :func:`within`."""
+    suffix = f" {unit}" if unit else ""
+
+    def convert(text: str) -> float:
+        value = _number(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} must lie between {low:g} and {high:g}{suffix}"
+            )
         return value
 
     convert.__name__ = "number"
@@ -87,6 +107,18 @@ count = integer(1)
 tolerance_mm = within(1e-6, 1e3)
 tolerance_deg = within(1e-6, 180.0)
 seed = integer(0, 2**32 - 1)
+#: Lengths and offsets on the command line (mm): 10 m, beyond any robot's reach or needle;
+#: more is a typo (``1e300`` overflowed in the geometry before this bound).
+MAX_LENGTH_MM = 10_000.0
+length_mm = within(0.0, MAX_LENGTH_MM, "mm")
+offset_mm = between(-MAX_LENGTH_MM, MAX_LENGTH_MM, "mm")
+#: Times into a recording (s): 30 days, beyond any maneuver's bag.
+MAX_RECORDING_S = 30 * 86_400.0
+recording_s = between(0.0, MAX_RECORDING_S, "s")
+#: Worker processes a command starts: 256, beyond the cores of any one machine (each worker
+#: is a process of a few hundred MB; a million of them grew one process until it was killed).
+MAX_WORKERS = 256
+workers = integer(1, MAX_WORKERS)
 
 
 def plugin_name(text: str) -> str:

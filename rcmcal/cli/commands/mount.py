@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rcmcal.cli.commands.argtypes import finite, positive
+from rcmcal.cli.commands.argtypes import finite, length_mm, offset_mm
 from rcmcal.errors import RcmcalError
 from rcmcal.io import OutputTransaction, check_outputs, output_target, print_json
 
@@ -44,6 +44,15 @@ def _triple(text: str) -> tuple[float, float, float]:
     return x, y, z
 
 
+def _offset(text: str) -> tuple[float, float, float]:
+    """``X,Y,Z`` in mm, each within +-10 m (:data:`~rcmcal.cli.commands.argtypes.MAX_LENGTH_MM`)."""
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,Z (three numbers)")
+    x, y, z = (offset_mm(p) for p in parts)
+    return x, y, z
+
+
 def add_mount_arguments(parser: argparse.ArgumentParser, needle_length: bool = True) -> None:
     """The instrument's options (``--tip-frame`` is the command's own)."""
     from rcmcal.robot.mount import DEFAULT_NEEDLE_DIAMETER_MM, DEFAULT_NEEDLE_LENGTH_MM
@@ -51,7 +60,7 @@ def add_mount_arguments(parser: argparse.ArgumentParser, needle_length: bool = T
     group = parser.add_argument_group("the instrument (holder and needle)")
     group.add_argument(
         "--offset-mm",
-        type=_triple,
+        type=_offset,
         default=(0.0, 0.0, 0.0),
         metavar="X,Y,Z",
         help="the holder's position in the link's frame, mm (0,0,0)",
@@ -67,13 +76,13 @@ def add_mount_arguments(parser: argparse.ArgumentParser, needle_length: bool = T
     if needle_length:
         group.add_argument(
             "--needle-length-mm",
-            type=positive,
+            type=length_mm,
             default=DEFAULT_NEEDLE_LENGTH_MM,
             help=f"holder to tip ({DEFAULT_NEEDLE_LENGTH_MM:g})",
         )
     group.add_argument(
         "--needle-diameter-mm",
-        type=positive,
+        type=length_mm,
         default=DEFAULT_NEEDLE_DIAMETER_MM,
         help=f"the needle's diameter ({DEFAULT_NEEDLE_DIAMETER_MM:g})",
     )
@@ -117,7 +126,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_mount_arguments(parser)
     parser.add_argument(
-        "--rcm-distance-mm", type=positive, help="the spec's RCM distance from the tip (20)"
+        "--rcm-distance-mm", type=length_mm, help="the spec's RCM distance from the tip (20)"
     )
     parser.add_argument("--name", help="the spec's robot name (default: the URDF's)")
     parser.add_argument(

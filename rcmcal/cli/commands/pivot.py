@@ -12,7 +12,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
-from rcmcal.cli.commands.argtypes import positive, seed
+from rcmcal.cli.commands.argtypes import length_mm, positive, seed
 from rcmcal.io import check_outputs, print_json
 
 if TYPE_CHECKING:
@@ -54,7 +54,7 @@ def _pivot_arguments(pv: argparse.ArgumentParser) -> None:
         help="-o: poses of a second pivot about a point further back on the needle axis",
     )
     axis.add_argument("--axis", help="-o: the needle axis (hub -> tip) in the marker frame")
-    pv.add_argument("--needle-length-mm", type=positive, help="-o: shoulder-to-tip length")
+    pv.add_argument("--needle-length-mm", type=length_mm, help="-o: shoulder-to-tip length")
     pv.add_argument("-o", "--output", metavar="TOOL.yaml", help="write the tool definition")
     pv.add_argument("--json", action="store_true", help="print one JSON document")
     pv.set_defaults(func=run_pivot)

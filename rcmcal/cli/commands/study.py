@@ -74,7 +74,7 @@ def _loop_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=argtypes.seed, default=0, help="first sample's seed (0)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=argtypes.count, default=1, help="embedded LocalCluster processes (1)"
+        "--workers", type=argtypes.workers, default=1, help="embedded LocalCluster processes (1)"
     )
     where.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler")
 

@@ -6,7 +6,14 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from rcmcal.cli.commands.argtypes import count, plugin_name, positive
+from rcmcal.cli.commands.argtypes import (
+    between,
+    length_mm,
+    plugin_name,
+    positive,
+    recording_s,
+    workers,
+)
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
 from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
 from rcmcal.io import check_outputs, print_json
@@ -48,16 +55,16 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help="camera file (OpenCV FileStorage or ROS camera_info YAML, e.g. from `rcmcal "
         "camera-calibrate`): undistorts, then measures in the plane through its plane pose",
     )
-    ev.add_argument("--needle-length-mm", type=positive, help="shoulder-to-tip needle length")
+    ev.add_argument("--needle-length-mm", type=length_mm, help="shoulder-to-tip needle length")
     ev.add_argument(
         "--needle-diameter-mm",
-        type=positive,
+        type=length_mm,
         default=NEEDLE_DIAMETER_MM,
         help=f"needle outer diameter, for the depth check (default {NEEDLE_DIAMETER_MM}: 23G)",
     )
     ev.add_argument(
         "--hub-diameter-mm",
-        type=positive,
+        type=length_mm,
         help="diameter of the hub's front face: with --camera, the shoulder is found under the "
         "pinhole from the face's silhouette (thick-part model; off by default)",
     )
@@ -75,7 +82,7 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
     )
     ev.add_argument(
         "--workers",
-        type=count,
+        type=workers,
         help="processes decoding and measuring the frames (default: one per available core); "
         "the same result as 1",
     )
@@ -89,8 +96,8 @@ def _bag_arguments(ev: argparse.ArgumentParser) -> None:
     bag = ev.add_argument_group("a bag instead of a folder (the ros extra)")
     bag.add_argument("--image-topic", help="sensor_msgs/Image or CompressedImage topic")
     bag.add_argument("--camera-info-topic", help="CameraInfo topic: K and the distortion")
-    bag.add_argument("--start-s", type=float, help="from this many s after the first message")
-    bag.add_argument("--end-s", type=float, help="until this many s after the first message")
+    bag.add_argument("--start-s", type=recording_s, help="from this many s after the first message")
+    bag.add_argument("--end-s", type=recording_s, help="until this many s after the first message")
 
 
 def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
@@ -105,7 +112,11 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
     cc.add_argument(
         "--pattern", help="chessboard: inner corners per row x per column (default 9x7)"
     )
-    cc.add_argument("--square-mm", type=positive, help="chessboard: square size (default 1.0)")
+    cc.add_argument(
+        "--square-mm",
+        type=between(0.1, 1000.0, "mm"),  # rcmcal.vision.boards' MIN_SQUARE_MM, MAX_SQUARE_MM
+        help="chessboard: square size (default 1.0)",
+    )
     cc.add_argument(
         "--board",
         help="the board: chessboard:COLSxROWS:SQUARE_MM (inner corners, like --pattern) or "

@@ -2,7 +2,9 @@
 
 The first thing :func:`main` does is take SIGINT and SIGTERM: a signal while the parser is
 built (about 0.4 s), while plugins import or while a command runs ends every time with
-``rcmcal: interrupted`` and exit code 130, never a traceback. This module imports nothing but
+``rcmcal: interrupted`` and exit code 130, never a traceback. A signal inherited as ignored
+(``nohup``, ``&`` without job control) stays ignored, for every command alike: this is the one
+place that decides (docs/user-guide.md, "Signals"). This module imports nothing but
 :mod:`signal` and :mod:`rcmcal.errors` at its top, so the window before is a few milliseconds
 of interpreter start-up. Warnings and what native libraries print on stderr are held while a
 command runs (:mod:`rcmcal.cli.chatter`): a refusal is one line.

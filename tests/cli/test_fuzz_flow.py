@@ -26,6 +26,7 @@ from rcmcal.errors import OutputError
 from rcmcal.io import OutputTransaction
 from rcmcal.plugin.manager import default_registry
 from tests.plugin_fixtures import activate, make_distribution
+from tests.signals import default_signals
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Bounds of every refusal: seconds and bytes of the largest child process. In-process cases
@@ -91,6 +92,7 @@ def _start(argv: list[str], folder: Path, env: dict | None = None) -> tuple[subp
             stderr=handle,
             env=env or {**os.environ, "PYTHONPATH": str(ROOT)},
             cwd=folder,
+            preexec_fn=default_signals,  # a known disposition, even from a background job
         )
     return process, err
 

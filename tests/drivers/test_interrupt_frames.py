@@ -18,6 +18,7 @@ from rcmcal_plugins.opencv_segmenter import OpenCVSegmenter
 from rcmcal.drivers.frames import BackgroundCapture, Frame
 from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
 from tests.plugin_fixtures import make_distribution
+from tests.signals import default_signals
 
 SEGMENTER = OpenCVSegmenter()
 
@@ -103,7 +104,12 @@ def _start(plugin_path: Path, *argv: str) -> subprocess.Popen:
     command = [sys.executable, "-m", "rcmcal", "calibrate", "eye5dof"]
     command += ["--robot-driver", "stoppable", "--camera-driver", "stalling", *argv]
     return subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        preexec_fn=default_signals,  # a known disposition, even from a background job
     )
 
 

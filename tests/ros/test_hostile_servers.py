@@ -1,6 +1,6 @@
 """The ``ros`` drivers against servers that are not rosbridges (issue 36): one line naming the
 URL, exit code 2, within seconds, no traceback and nothing left behind; a URL and a timeout
-checked before any connection."""
+checked before any connection. ``rcmcal record`` against each server: tests/cli/test_fuzz_edge3.py."""
 
 from __future__ import annotations
 
@@ -28,32 +28,6 @@ def _one_line(err: str) -> str:
     assert len(lines) == 1, err[-2000:]
     assert "Traceback" not in err
     return lines[0]
-
-
-@pytest.mark.parametrize("kind", sorted(REASONS))
-def test_record_from_a_hostile_server_is_one_line(cli, tmp_path, kind):
-    with HostileServer(kind) as server:
-        started = time.monotonic()
-        result = cli(
-            "record",
-            "--camera-driver",
-            "ros",
-            "--camera-option",
-            f"url={server.url}",
-            "--camera-option",
-            "topic=/cam/image_raw",
-            "--camera-option",
-            "timeout_s=1",
-            "--frames",
-            "3",
-            "-o",
-            tmp_path / "out",
-        )
-        seconds = time.monotonic() - started
-    line = _one_line(result.err)
-    assert result.code == 2 and seconds < 6, (result.code, seconds)
-    assert server.url in line and REASONS[kind] in line, line
-    assert list(tmp_path.iterdir()) == []  # no .part folder, no output
 
 
 @pytest.mark.parametrize("kind", ["binary", "malformed_json", "garbage_handshake"])

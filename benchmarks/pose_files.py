@@ -1,6 +1,7 @@
 """Pose files at scale: ``rcmcal pivot`` (least squares and RANSAC) and ``rcmcal evaluate
 --poses`` on NDI Track CSV exports of 10^6 poses, and the refusal of a file over the limit.
-Prints one JSON document: per case the wall time (s) and the peak RSS (MB) of the ``rcmcal``
+Prints one JSON document: per case the wall time (s), the CPU time (s, user + system: the
+figure a loaded machine distorts least) and the peak RSS (MB) of the ``rcmcal``
 child process (``os.wait4``'s resource usage of that child alone). The files are written by
 another child: Linux carries a parent's peak RSS over into its children (``fork``, ``exec``),
 so this process stays small (no numpy) to keep the figures the commands' own.
@@ -124,6 +125,7 @@ def measure(argv: list[str]) -> dict:
     error = process.stderr.read().decode(errors="replace").strip() if process.stderr else ""
     return {
         "seconds": round(seconds, 2),
+        "cpu_s": round(usage.ru_utime + usage.ru_stime, 2),
         "peak_rss_mb": round(usage.ru_maxrss / 1024, 1),
         "exit_code": os.waitstatus_to_exitcode(status),
         "stderr": error[-300:],

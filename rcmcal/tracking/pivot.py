@@ -11,7 +11,9 @@ Units: millimetres (the poses' translations), degrees for the orientation spread
 - ``ransac``: seeded; minimal fits on 4 random poses, the one with most poses within
   ``threshold_mm`` wins (ties: the smaller residual), refitted on its inliers; the rest are
   reported as outliers. The candidates are scored over blocks of :data:`RANSAC_BLOCK` poses,
-  so its memory stays a few tens of MB for any number of poses.
+  so its memory stays a few tens of MB for any number of poses; beyond
+  :data:`RANSAC_SCORE_POSES` poses they are ranked on an evenly spaced subset first and the
+  finalists decided on every pose.
 
 Degenerate data is refused in one line (:class:`~rcmcal.tracking.poses.TrackingError`): fewer
 than :data:`MIN_POSES` poses, too little rotation, rotation about one axis only.
@@ -37,6 +39,10 @@ RANSAC_ITERATIONS = 200
 DEFAULT_THRESHOLD_MM = 1.0
 #: Poses scored at once against every RANSAC candidate: a (200, 16384) table of 26 MB.
 RANSAC_BLOCK = 16_384
+#: Beyond this many poses the candidates are ranked on every k-th pose (this many), and the
+#: best :data:`RANSAC_FINALISTS` are then scored on all of them (10^6 poses: ~15x less work).
+RANSAC_SCORE_POSES = 65_536
+RANSAC_FINALISTS = 8
 METHODS = ("lsq", "ransac")
 
 
@@ -172,22 +178,37 @@ def _minimal_fits(rotations: np.ndarray, translations: np.ndarray, picks: np.nda
     return np.linalg.solve(lhs[good], rhs[good][..., None])[..., 0]
 
 
+def _pose_features(rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
+    """(N, 17) ``[1, |t|^2, t, R^T t, vec(R)]`` of each pose (see :func:`_squared_distances`)."""
+    n = len(rotations)
+    features = np.empty((n, 17))
+    features[:, 0] = 1.0
+    features[:, 1] = np.einsum("ni,ni->n", translations, translations)
+    features[:, 2:5] = translations
+    features[:, 5:8] = np.einsum("nji,nj->ni", rotations, translations)
+    features[:, 8:17] = rotations.reshape(n, 9)
+    return features
+
+
+def _candidate_weights(x: np.ndarray) -> np.ndarray:
+    """(K, 17) weights of each candidate ``[tip, pivot]`` against :func:`_pose_features`."""
+    tips, pivots = x[:, :3], x[:, 3:]
+    weights = np.empty((len(x), 17))
+    weights[:, 0] = (tips * tips).sum(axis=1) + (pivots * pivots).sum(axis=1)
+    weights[:, 1] = 1.0
+    weights[:, 2:5] = -2.0 * pivots
+    weights[:, 5:8] = 2.0 * tips
+    weights[:, 8:17] = -2.0 * np.einsum("ki,kj->kij", pivots, tips).reshape(len(x), 9)
+    return weights
+
+
 def _squared_distances(
     rotations: np.ndarray, translations: np.ndarray, x: np.ndarray
 ) -> np.ndarray:
-    """(K, N) ``|R_n tip_k + t_n - pivot_k|^2``, expanded into matrix products (no (N, 3, K)
-    temporary): ``|tip|^2 + |t - p|^2 + 2 tip . R^T t - 2 vec(R) . vec(p tip^T)``."""
-    tips, pivots = x[:, :3], x[:, 3:]
-    cross = np.einsum("ki,kj->kij", pivots, tips).reshape(len(x), 9)  # vec(p tip^T)
-    rotated_t = np.einsum("nji,nj->ni", rotations, translations)  # R^T t
-    d2 = (
-        (tips * tips).sum(axis=1)[:, None]
-        + (pivots * pivots).sum(axis=1)[:, None]
-        + (translations * translations).sum(axis=1)[None, :]
-        - 2.0 * pivots @ translations.T
-        + 2.0 * tips @ rotated_t.T
-        - 2.0 * cross @ rotations.reshape(len(rotations), 9).T
-    )
+    """(K, N) ``|R_n tip_k + t_n - pivot_k|^2``, expanded into one matrix product (no
+    (N, 3, K) temporary): ``|tip|^2 + |p|^2 + |t|^2 - 2 p . t + 2 tip . R^T t
+    - 2 vec(p tip^T) . vec(R)``."""
+    d2 = _candidate_weights(x) @ _pose_features(rotations, translations).T
     return np.maximum(d2, 0.0)
 
 
@@ -198,20 +219,29 @@ def _ransac_inliers(
     rng = np.random.default_rng(seed)
     x = _minimal_fits(rotations, translations, _samples(len(rotations), rng))
     limit = threshold_mm * threshold_mm
+    candidates = np.arange(len(x))
+    if len(rotations) > RANSAC_SCORE_POSES:  # rank on every k-th pose, decide on all
+        every = slice(None, None, -(-len(rotations) // RANSAC_SCORE_POSES))
+        inliers, cost = _scores(rotations[every], translations[every], x, limit)
+        candidates = np.lexsort((cost, -inliers))[:RANSAC_FINALISTS]
+    inliers, cost = _scores(rotations, translations, x[candidates], limit)
+    best = x[candidates[int(np.lexsort((cost, -inliers))[0])]]
+    r = _residuals(rotations, translations, best)
+    return np.einsum("ni,ni->n", r, r) < limit
+
+
+def _scores(
+    rotations: np.ndarray, translations: np.ndarray, x: np.ndarray, limit: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per candidate ``[tip, pivot]``: the poses within ``sqrt(limit)`` mm, and the truncated
+    cost ``sum min(d^2, limit)`` (mm^2), over blocks of :data:`RANSAC_BLOCK` poses."""
     inliers, cost = np.zeros(len(x), np.int64), np.zeros(len(x))
     for start in range(0, len(rotations), RANSAC_BLOCK):
         block = slice(start, start + RANSAC_BLOCK)
         d2 = _squared_distances(rotations[block], translations[block], x)
-        inliers += (d2 < limit).sum(axis=1)
+        inliers += np.count_nonzero(d2 < limit, axis=1)
         cost += np.minimum(d2, limit).sum(axis=1)
-    best = int(np.lexsort((cost, -inliers))[0])
-    inside = np.empty(len(rotations), bool)
-    for start in range(0, len(rotations), RANSAC_BLOCK):
-        block = slice(start, start + RANSAC_BLOCK)
-        inside[block] = (
-            _squared_distances(rotations[block], translations[block], x[best : best + 1])[0] < limit
-        )
-    return inside
+    return inliers, cost
 
 
 def pivot_calibration(

@@ -43,7 +43,6 @@ _TRANSLATION = (("tx", "x"), ("ty", "y"), ("tz", "z"))
 _POSE_KEYS = ("t0", "t1", "t2", "q0", "q1", "q2", "q3")
 #: Columns of a CSV without a header: time_s, tx, ty, tz, qw, qx, qy, qz.
 _PLAIN = {"time": 0, "t0": 1, "t1": 2, "t2": 3, "q0": 4, "q1": 5, "q2": 6, "q3": 7, "status": None}
-_BLANKS = np.array([9, 13, 32], np.uint8)  # tab, CR, space
 
 
 def numbers(text: str, where: str) -> list[float]:
@@ -71,7 +70,7 @@ def read_csv_bytes(data: bytes, path: Path) -> PoseSeries:
             f"{path}: {lines} lines: more than {MAX_POSES} poses (one a line); "
             "one pivot or maneuver at a time"
         )
-    if not data.strip():
+    if not data or data.isspace():
         raise TrackingError(f"{path}: empty CSV file")
     end = data.find(b"\n")
     end = len(data) if end < 0 else end
@@ -239,7 +238,7 @@ def _fast(
         field = cells(columns[key], at_least=3)  # room for the "nan" of an empty cell
         if field is None:
             return None
-        empty[:, k] = np.isin(field, _BLANKS).all(axis=1)
+        empty[:, k] = ((field == 32) | (field == 9) | (field == 13)).all(axis=1)  # blanks
         field[empty[:, k], :3] = np.frombuffer(b"nan", np.uint8)
         gathered += [field, np.full((lines, 1), 32, np.uint8)]
     try:

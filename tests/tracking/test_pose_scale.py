@@ -112,14 +112,18 @@ def test_row_labels_index_and_subset_without_strings():
     assert framed[0] == "f.mha: line 9 (frame 4)"
 
 
-def test_ransac_in_blocks_finds_the_same_inliers(monkeypatch):
+def test_ransac_in_blocks_and_on_a_subset_finds_the_same_inliers(monkeypatch):
     poses = pivot_poses(300, noise_mm=0.1, seed=3)
     poses[::7, :3, 3] += 15.0
     whole = pivot_calibration(series_of(poses), "ransac")
     monkeypatch.setattr("rcmcal.tracking.pivot.RANSAC_BLOCK", 17)
     blocks = pivot_calibration(series_of(poses), "ransac")
-    assert np.array_equal(whole.used, blocks.used) and whole.used.sum() == 300 - 43
-    assert np.allclose(whole.tip_in_marker_mm, blocks.tip_in_marker_mm)
+    monkeypatch.setattr("rcmcal.tracking.pivot.RANSAC_SCORE_POSES", 50)  # ranked on a subset
+    ranked = pivot_calibration(series_of(poses), "ransac")
+    assert whole.used.sum() == 300 - 43
+    for other in (blocks, ranked):
+        assert np.array_equal(whole.used, other.used)
+        assert np.allclose(whole.tip_in_marker_mm, other.tip_in_marker_mm)
 
 
 def test_the_m_out_of_n_bootstrap_gives_the_spread_of_the_whole():

@@ -35,6 +35,10 @@ from rcmcal.tracking.poses import (
 #: :data:`~rcmcal.tracking.poses.MAX_POSES` of a CSV and keeps the file and its poses within
 #: 1 GB. A larger file is refused from its size, before it is read.
 MAX_FILE_BYTES = 256 * 1024 * 1024
+#: Largest PLUS metafile header read (bytes): about 200,000 frames (55 minutes at 60 Hz). Its
+#: reader goes line by line (not vectorised like the CSV's), and this bound keeps ``pivot``
+#: within about 5 s of CPU and 450 MB (190,000 frames measured: 4.6 s, 412 MB).
+MAX_PLUS_BYTES = 64 * 1024 * 1024
 _PLUS_KEY = re.compile(r"^Seq_Frame(\d+)_(\w+?)ToTrackerTransform(Status)?$")
 _PLUS_TIME = re.compile(r"^Seq_Frame(\d+)_Timestamp$")
 
@@ -43,6 +47,7 @@ def _read_bytes(path: Path) -> bytes:
     """The bytes of a pose file (a PLUS metafile: its header, the pixel data after it left
     out, a byte-order mark dropped), through rcmcal's one bounded reader (regular files only).
     A file over :data:`MAX_FILE_BYTES` is refused from its size, before a byte is read."""
+    plus = path.suffix.lower() in (".mha", ".mhd")
     try:
         size = os.stat(path).st_size
     except OSError:
@@ -54,8 +59,14 @@ def _read_bytes(path: Path) -> bytes:
             "a time"
         )
     data = read_file_bytes(path, "pose file", TrackingError, MAX_FILE_BYTES)
-    if path.suffix.lower() in (".mha", ".mhd"):  # the header only; pixel data may follow
+    if plus:  # the header only; pixel data may follow
         data = data.split(b"ElementDataFile", 1)[0]
+        if len(data) > MAX_PLUS_BYTES:
+            raise TrackingError(
+                f"PLUS file {path}: its header is {len(data) / 2**20:.0f} MiB, larger than "
+                f"{MAX_PLUS_BYTES // 2**20} MiB (about 200,000 frames): one pivot or maneuver "
+                "at a time (or export it as CSV)"
+            )
     return data.removeprefix(b"\xef\xbb\xbf")
 
 

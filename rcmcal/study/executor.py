@@ -68,7 +68,33 @@ def _import_distributed() -> ModuleType:
         ) from None
     for name in ("distributed", "tornado", "asyncio"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
+    _quiet_cluster_exit()
     return distributed
+
+
+def _quiet_cluster_exit() -> None:
+    """distributed closes its clusters at exit; one interrupted while it started (Ctrl-C in
+    its first seconds) fails that close with a traceback after ``rcmcal: interrupted``. The
+    close is run as before, its failure kept off stderr (the workers are daemonic processes:
+    they end with this one)."""
+    import atexit
+
+    from distributed.deploy import spec
+
+    close = getattr(spec, "close_clusters", None)
+    if close is None or getattr(close, "_rcmcal_quiet", False):
+        return
+
+    def quiet() -> None:
+        try:
+            close()
+        except BaseException:  # noqa: BLE001, S110 - at exit, after the run's own line
+            pass
+
+    quiet._rcmcal_quiet = True  # type: ignore[attr-defined]
+    atexit.unregister(close)
+    atexit.register(quiet)
+    spec.close_clusters = quiet
 
 
 def _client_class(distributed: ModuleType) -> type[Client]:

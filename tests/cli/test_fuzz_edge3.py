@@ -310,3 +310,18 @@ def test_an_inherited_ignored_sigint_stays_ignored(tmp_path, signum, code):
         assert err.strip() == "rcmcal: interrupted"
     else:
         assert err.strip() == ""
+
+
+def test_an_interrupted_cluster_start_closes_quietly_at_exit():
+    """Ctrl-C in study's first seconds left distributed's exit-time close failing with a
+    traceback after ``rcmcal: interrupted``: that close now keeps its failure off stderr."""
+    pytest.importorskip("distributed")
+    from rcmcal.study.executor import _import_distributed
+
+    _import_distributed()
+    from distributed.deploy import spec
+
+    quiet = spec.close_clusters
+    assert getattr(quiet, "_rcmcal_quiet", False)
+    _import_distributed()
+    assert spec.close_clusters is quiet  # wrapped once only

@@ -18,6 +18,7 @@ import numpy as np
 from rcmcal.io import read_file_bytes
 from rcmcal.tracking.pose_csv import numbers as _numbers
 from rcmcal.tracking.pose_csv import read_csv_bytes
+from rcmcal.tracking.pose_plus import read_plus_bytes
 from rcmcal.tracking.poses import (
     CSV_EXTENSIONS,
     MATRIX_EXTENSIONS,
@@ -35,9 +36,9 @@ from rcmcal.tracking.poses import (
 #: :data:`~rcmcal.tracking.poses.MAX_POSES` of a CSV and keeps the file and its poses within
 #: 1 GB. A larger file is refused from its size, before it is read.
 MAX_FILE_BYTES = 256 * 1024 * 1024
-#: Largest PLUS metafile header read (bytes): about 200,000 frames (55 minutes at 60 Hz). Its
-#: reader goes line by line (not vectorised like the CSV's), and this bound keeps ``pivot``
-#: within about 5 s of CPU and 450 MB (190,000 frames measured: 4.6 s, 412 MB).
+#: Largest PLUS metafile header read (bytes): about 200,000 frames (55 minutes at 60 Hz).
+#: ``pivot`` on 190,000 frames (63 MiB): 2.3 s of CPU and 420 MB vectorised; 4.6 s and 412 MB
+#: for a file left to the line-by-line reader.
 MAX_PLUS_BYTES = 64 * 1024 * 1024
 _PLUS_KEY = re.compile(r"^Seq_Frame(\d+)_(\w+?)ToTrackerTransform(Status)?$")
 _PLUS_TIME = re.compile(r"^Seq_Frame(\d+)_Timestamp$")
@@ -70,9 +71,9 @@ def _read_bytes(path: Path) -> bytes:
     return data.removeprefix(b"\xef\xbb\xbf")
 
 
-def _read_text(path: Path) -> str:
-    """The UTF-8 text of a pose file (see :func:`_read_bytes`)."""
-    data = _read_bytes(path)
+def _read_text(path: Path, data: bytes | None = None) -> str:
+    """The UTF-8 text of a pose file (see :func:`_read_bytes`; ``data``: its bytes, read)."""
+    data = _read_bytes(path) if data is None else data
     if path.suffix.lower() in (".mha", ".mhd"):
         transforms = data.count(b"ToTrackerTransform") - data.count(b"ToTrackerTransformStatus")
         if transforms > MAX_POSES:
@@ -111,10 +112,16 @@ def read_csv(path: Path) -> PoseSeries:
 
 
 def read_plus(path: Path, tool: str | None = None) -> PoseSeries:
-    """A PLUS sequence metafile's ``<Tool>ToTrackerTransform`` frames (see the module)."""
+    """A PLUS sequence metafile's ``<Tool>ToTrackerTransform`` frames (see the module):
+    vectorised (:mod:`rcmcal.tracking.pose_plus`), else line by line, naming the line."""
+    data = _read_bytes(path)
+    text = _read_text(path, data)  # the limits and the UTF-8 check
+    fast = read_plus_bytes(data, path, tool, _plus_tool)
+    if fast is not None:
+        return fast
     fields: dict[tuple[int, str, bool], tuple[str, int]] = {}
     stamps: dict[int, tuple[str, int]] = {}
-    for number, line in enumerate(_read_text(path).splitlines(), start=1):
+    for number, line in enumerate(text.splitlines(), start=1):
         key, sep, value = line.partition("=")
         if not sep:
             continue

@@ -46,6 +46,29 @@ def test_the_vectorised_reader_gives_the_row_by_row_poses(tmp_path, monkeypatch)
     assert list(fast.labels) == list(slow.labels) and fast.labels[3].endswith("t.csv:5")
 
 
+def test_the_vectorised_plus_reader_gives_the_line_by_line_poses(tmp_path, monkeypatch):
+    import rcmcal.tracking.pose_plus as pose_plus
+
+    stylus = write_plus(tmp_path / "a.mha", POSES[:60], invalid=(3, 9), tool="Stylus")
+    other = write_plus(tmp_path / "b.mha", POSES[60:90], tool="Reference").read_bytes()
+    both = tmp_path / "both.mha"  # frames 0-29 stamped twice: the line-by-line reader decides
+    both.write_bytes(stylus.read_bytes().split(b"ElementDataFile")[0] + other)
+    real = pose_plus.read_plus_bytes
+    for path, vectorised in ((stylus, True), (both, False)):
+        fast = read_poses([path], "Stylus")
+        calls: list = []
+        monkeypatch.setattr(
+            pose_files, "read_plus_bytes", lambda *a, seen=calls: seen.append(real(*a))
+        )
+        slow = read_poses([path], "Stylus")
+        monkeypatch.undo()
+        assert (calls[0] is not None) == vectorised
+        assert (len(fast), fast.skipped) == (len(slow), slow.skipped) == (58, 2)
+        assert np.abs(fast.matrices - slow.matrices).max() == 0.0
+        assert np.array_equal(fast.times_s, slow.times_s, equal_nan=True)
+        assert list(fast.labels) == list(slow.labels) and "(frame 4)" in fast.labels[3]
+
+
 def test_a_bad_row_deep_in_a_large_file_is_named_by_its_line(tmp_path, monkeypatch):
     path = write_ndi_csv(tmp_path / "t.csv", POSES)
     lines = path.read_text().splitlines()

@@ -30,6 +30,8 @@ named in the docs and typed ``Any`` here.
 
 from __future__ import annotations
 
+import bisect
+import inspect
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -83,6 +85,55 @@ class Frame:
         }
 
 
+class RowLabels(Sequence[str]):
+    """Pose labels ``{prefix}{line}`` (or ``{prefix}{line} (frame {frame})``) held as arrays of
+    line (and frame) numbers: a million poses' labels without a million strings."""
+
+    def __init__(self, prefix: str, lines: np.ndarray, frames: np.ndarray | None = None) -> None:
+        self.prefix, self.lines, self.frames = prefix, np.asarray(lines, np.int64), frames
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+    def __getitem__(self, key):  # noqa: ANN001, ANN204 - an int gives a str, else RowLabels
+        if isinstance(key, int | np.integer):
+            text = f"{self.prefix}{self.lines[key]}"
+            return text if self.frames is None else f"{text} (frame {self.frames[key]})"
+        frames = None if self.frames is None else self.frames[key]
+        return RowLabels(self.prefix, self.lines[key], frames)
+
+
+class ChainedLabels(Sequence[str]):
+    """The labels of several series, one after the other (no copy of any)."""
+
+    def __init__(self, parts: Sequence[Sequence[str]]) -> None:
+        self.parts = list(parts)
+        self.starts = np.cumsum([0] + [len(p) for p in self.parts])
+
+    def __len__(self) -> int:
+        return int(self.starts[-1])
+
+    def __getitem__(self, key):  # noqa: ANN001, ANN204 - an int gives a str, else a tuple
+        if isinstance(key, int | np.integer):
+            key = int(key) + len(self) if key < 0 else int(key)
+            if not 0 <= key < len(self):
+                raise IndexError(key)
+            part = bisect.bisect_right(self.starts, key) - 1
+            return self.parts[part][key - int(self.starts[part])]
+        return tuple(self[int(i)] for i in np.arange(len(self))[key])
+
+    def __iter__(self) -> Iterator[str]:
+        for part in self.parts:
+            yield from part
+
+
+def labels_subset(labels: Sequence[str], index: np.ndarray) -> Sequence[str]:
+    """The labels at ``index`` (integer indices), lazily where ``labels`` allows."""
+    if isinstance(labels, RowLabels):
+        return labels[index]
+    return tuple(labels[int(i)] for i in index)
+
+
 @dataclass(frozen=True)
 class PoseSeries:
     """Tracked poses of one marker: ``matrices`` (N, 4, 4) marker-to-tracker (mm), ``times_s``
@@ -91,7 +142,7 @@ class PoseSeries:
 
     matrices: np.ndarray
     times_s: np.ndarray
-    labels: tuple[str, ...]
+    labels: Sequence[str]
     skipped: int = 0
 
     def __len__(self) -> int:
@@ -113,7 +164,7 @@ class PoseSeries:
         return PoseSeries(
             self.matrices[index],
             self.times_s[index],
-            tuple(self.labels[i] for i in index),
+            labels_subset(self.labels, index),
             self.skipped,
         )
 
@@ -181,7 +232,8 @@ class ToolDefinition:
     def lines(self, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tips (N, 3, mm) and unit directions (N, 3) in the tracker frame of marker poses."""
         rotations, translations = matrices[:, :3, :3], matrices[:, :3, 3]
-        return rotations @ self.tip_mm + translations, rotations @ self.axis
+        tips = np.einsum("nij,j->ni", rotations, self.tip_mm) + translations
+        return tips, np.einsum("nij,j->ni", rotations, self.axis)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -299,6 +351,12 @@ OPTIONAL: Mapping[str, tuple[OptionalMember, ...]] = {
         ),
         OptionalMember("close", None, "release the robot when the run ends, after an error too"),
         OptionalMember(
+            "connect",
+            None,
+            "connect ahead of the first move (e.g. a rosbridge), so that a robot that is not "
+            "there is one line before the banner",
+        ),
+        OptionalMember(
             "joint_limits",
             None,
             "limits the robot declares: a JointLimits or the inner mapping of a MoveIt "
@@ -348,6 +406,22 @@ def missing_methods(obj: Any, kind: str) -> list[str]:
     return [name for name in REQUIRED[kind] if not callable(getattr(obj, name, None))]
 
 
+def _has(obj: Any, name: str) -> bool:
+    """Whether ``obj`` has ``name``, found without running it: a property that works only once
+    the device is open (a camera's ``pixel_size_mm``) is there, and is not called here."""
+    try:
+        inspect.getattr_static(obj, name)
+        return True
+    except AttributeError:
+        pass
+    if inspect.getattr_static(type(obj), "__getattr__", None) is None:
+        return False
+    try:
+        return hasattr(obj, name)  # a proxy that makes its members on demand
+    except Exception:  # noqa: BLE001 - it is there, it just cannot be read yet
+        return True
+
+
 def complete(obj: Any, kind: str) -> Any:
     """``obj`` with every optional member of ``kind`` present: each one it lacks is set to its
     default (the one place that looks them up). Idempotent; returns ``obj`` itself.
@@ -357,7 +431,7 @@ def complete(obj: Any, kind: str) -> Any:
             the kind's base class instead.
     """
     for member in OPTIONAL[kind]:
-        if hasattr(obj, member.name):
+        if _has(obj, member.name):
             continue
         value = getattr(obj, member.like) if member.like else member.default
         try:
@@ -379,6 +453,7 @@ class RobotDriverBase:
 
     stop: Any = None
     close: Any = None
+    connect: Any = None
     joint_limits: Any = None
     physical: Any = None
     reached: np.ndarray | None = None

@@ -38,7 +38,7 @@ all; rcmcal gives an object that lacks one the default):
 
 - :class:`RobotDriver`, built as ``factory(setup=RobotSetup, **options)``: requires
   ``execute(joint_names, times_s, q) -> q_reached | None`` (rad or m, s); optional ``stop``,
-  ``close``, ``joint_limits``, ``rehearsal``, and for simulated robots ``physical`` and
+  ``close``, ``connect`` (ahead of the first move), ``joint_limits``, ``rehearsal``, and for simulated robots ``physical`` and
   ``reached`` (:class:`RobotDriverBase`);
 - :class:`CameraDriver`, built as ``factory(**options)``: requires ``open()``, ``close()``,
   ``start()``, ``frames() -> Iterator[Frame]`` (pulled as they arrive), ``stop()``; optional

@@ -11,9 +11,10 @@
   ``Seq_Frame####_<Tool>ToTrackerTransform`` (16 numbers, row-major) and
   ``..._<Tool>ToTrackerTransformStatus``; frames whose status is not OK are skipped and counted.
 
-Every pose must be rigid (a rotation and a translation; a last row ``0 0 0 1``): one line naming
-the file and the line (or frame) otherwise, a :class:`TrackingError` (exit code 2).
-Translations are millimetres (the trackers' unit).
+Every pose must be rigid (a rotation and a translation; a last row ``0 0 0 1``) with a
+translation within :data:`MAX_TRANSLATION_MM` of the tracker: one line naming the file and the
+line (or frame) otherwise, a :class:`TrackingError` (exit code 2). Translations are millimetres
+(the trackers' unit).
 """
 
 from __future__ import annotations
@@ -23,9 +24,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rcmcal.contracts import PoseSeries, TrackingError
+from rcmcal.contracts import ChainedLabels, PoseSeries, RowLabels, TrackingError, labels_subset
 
-__all__ = ["PoseSeries", "TrackingError", "check_all_rigid", "check_rigid", "series_of"]
+__all__ = [
+    "ChainedLabels",
+    "PoseSeries",
+    "RowLabels",
+    "TrackingError",
+    "check_all_rigid",
+    "check_rigid",
+    "labels_subset",
+    "series_of",
+]
 
 #: Matrix files of a pose folder.
 MATRIX_EXTENSIONS = (".txt", ".4x4")
@@ -33,8 +43,12 @@ CSV_EXTENSIONS = (".csv",)
 PLUS_EXTENSIONS = (".mha", ".mhd")
 #: Largest deviation of a pose's rotation block from orthonormal (R^T R - I, any entry).
 RIGID_TOLERANCE = 1e-3
-#: Most poses one series holds (beyond it: a hostile file, not a maneuver).
-MAX_POSES = 2_000_000
+#: Most poses one series holds: 4.6 hours of a 60 Hz tracker (beyond it: a hostile file, not a
+#: maneuver). ``rcmcal pivot`` and ``evaluate --poses`` handle this many within 10 s and 1 GB.
+MAX_POSES = 1_000_000
+#: Largest distance (mm) of a pose from the tracker: 10 m, beyond any optical or
+#: electromagnetic tracker's working volume (a few metres); more is a corrupt or hostile file.
+MAX_TRANSLATION_MM = 10_000.0
 #: Statuses of a CSV or PLUS row that count as tracked.
 OK_STATUSES = ("ok", "enabled", "valid", "tracked", "visible")
 
@@ -56,6 +70,12 @@ def check_rigid(matrix: np.ndarray, where: str) -> None:
         raise TrackingError(f"{where}: not a finite 4x4 matrix")
     if np.max(np.abs(matrix[3] - (0.0, 0.0, 0.0, 1.0))) > 1e-6:
         raise TrackingError(f"{where}: the last row is not 0 0 0 1: not a rigid transform")
+    distance = math.hypot(*(float(v) for v in matrix[:3, 3]))
+    if distance > MAX_TRANSLATION_MM:
+        raise TrackingError(
+            f"{where}: the translation is {distance:.3g} mm from the tracker, beyond "
+            f"{MAX_TRANSLATION_MM:g} mm (10 m, any tracker's reach): not a tracked pose"
+        )
     rotation = matrix[:3, :3]
     error = float(np.max(np.abs(rotation.T @ rotation - np.eye(3))))
     if error > RIGID_TOLERANCE or np.linalg.det(rotation) <= 0:
@@ -71,16 +91,30 @@ def check_all_rigid(matrices: np.ndarray, labels: Sequence[str]) -> None:
         return
     finite = np.all(np.isfinite(matrices.reshape(len(matrices), -1)), axis=1)
     rotations = matrices[:, :3, :3]
-    gram = np.einsum("nji,njk->nik", rotations, rotations) - np.eye(3)
-    bad = (
-        ~finite
-        | (np.max(np.abs(matrices[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) > 1e-6)
-        | (np.max(np.abs(gram).reshape(len(matrices), -1), axis=1) > RIGID_TOLERANCE)
-        | (np.linalg.det(rotations) <= 0)
-    )
+    with np.errstate(all="ignore"):  # a non-finite or huge pose is named below, not warned of
+        gram = np.einsum("nji,njk->nik", rotations, rotations) - np.eye(3)
+        far = np.einsum("ni,ni->n", matrices[:, :3, 3], matrices[:, :3, 3]) > MAX_TRANSLATION_MM**2
+        bad = (
+            ~finite
+            | far
+            | (np.max(np.abs(matrices[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) > 1e-6)
+            | (np.max(np.abs(gram).reshape(len(matrices), -1), axis=1) > RIGID_TOLERANCE)
+            | ~(np.linalg.det(rotations) > 0)
+        )
     if bad.any():
         first = int(np.argmax(bad))
         check_rigid(matrices[first], labels[first])
+
+
+def check_translations(translations: np.ndarray, labels: Sequence[str]) -> None:
+    """Refuse (N, 3) translations (mm) beyond :data:`MAX_TRANSLATION_MM`; the first is named."""
+    with np.errstate(all="ignore"):
+        far = ~(np.einsum("ni,ni->n", translations, translations) <= MAX_TRANSLATION_MM**2)
+    if far.any():
+        first = int(np.argmax(far))
+        matrix = np.eye(4)
+        matrix[:3, 3] = translations[first]
+        check_rigid(matrix, labels[first])
 
 
 def quaternion_matrix(q: Sequence[float], t: Sequence[float], where: str) -> np.ndarray:

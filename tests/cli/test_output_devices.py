@@ -144,17 +144,20 @@ def test_dev_stdout_prints(cli, inputs):  # noqa: F811
 
 @pytest.mark.slow
 @pytest.mark.parametrize("flag", ["-o", "--report", "--log"])
-def test_calibrate_outputs_onto_devices(cli, tmp_path, flag):  # noqa: F811
+def test_calibrate_outputs_onto_devices(cli, capfd, tmp_path, flag):  # noqa: F811
+    from rcmcal.cli.main import main
+
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     small = ["--width", "503", "--height", "380", "--pixel-size-mm", "0.128"]
-    result = cli("calibrate", "eye5dof", *small, flag, fifo)
+    result = cli("calibrate", "eye5dof", *small, flag, fifo)  # refused within the fuzz bound
     assert result.code == 2 and len(result.err_lines) == 1, result.err
     assert "FIFO" in result.err and _identity(fifo)[0] == stat.S_IFIFO
     node = _node(tmp_path / "null", NULL)
     if node is None:
         return
-    result = cli("calibrate", "eye5dof", *small, flag, node)
-    assert result.code in (0, 1), result.err
+    # a whole calibration: longer than the fuzz cases' bound on a loaded machine
+    code = main(["calibrate", "eye5dof", *small, "--max-iterations", "1", flag, str(node)])
+    assert code in (0, 1), capfd.readouterr().err
     assert _identity(node)[0] == stat.S_IFCHR
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo", "null"]

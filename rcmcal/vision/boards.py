@@ -129,19 +129,24 @@ class BoardView:
     image_points: np.ndarray
 
 
-def detect(board: BoardSpec, gray: np.ndarray) -> BoardView | str:
-    """The board in a grey 8-bit image, or why there is none (a short reason)."""
+def detect(board: BoardSpec, gray: np.ndarray, subpix_half: int | None = None) -> BoardView | str:
+    """The board in a grey 8-bit image, or why there is none (a short reason).
+
+    ``subpix_half``: a chessboard's corner refinement half-window (px; OpenCV's samples use 5,
+    an 11 x 11 window); None: sized from the corner spacing."""
     if board.kind == "charuco":
         return _detect_charuco(board, gray)
-    return _detect_chessboard(board, gray)
+    return _detect_chessboard(board, gray, subpix_half)
 
 
 # -- chessboards ---------------------------------------------------------------------------------
 
 
-def _detect_chessboard(board: BoardSpec, gray: np.ndarray) -> BoardView | str:
+def _detect_chessboard(
+    board: BoardSpec, gray: np.ndarray, subpix_half: int | None = None
+) -> BoardView | str:
     pattern = (board.cols, board.rows)
-    found = find_chessboard(gray, pattern)
+    found = find_chessboard(gray, pattern, subpix_half)
     if found is None:
         return _why_no_chessboard(board, gray)
     corners, half = found
@@ -190,12 +195,15 @@ def _find(small: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
     return corners.reshape(-1, 2).astype(np.float64) if ok and corners is not None else None
 
 
-def find_chessboard(gray: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray, int] | None:
+def find_chessboard(
+    gray: np.ndarray, pattern: tuple[int, int], half: int | None = None
+) -> tuple[np.ndarray, int] | None:
     """Sub-pixel inner corners (N, 2) of a chessboard, OpenCV's order, and the refinement
     half-window (px); or None.
 
     The board is found on a reduced copy (fast), then every corner is refined at full
-    resolution (``cornerSubPix``, window sized from the corner spacing).
+    resolution (``cornerSubPix``, half-window ``half`` px, default sized from the corner
+    spacing).
     """
     import cv2
 
@@ -212,7 +220,8 @@ def find_chessboard(gray: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
         float(np.median(np.linalg.norm(np.diff(grid, axis=1), axis=2))),
         float(np.median(np.linalg.norm(np.diff(grid, axis=0), axis=2))),
     )
-    half = int(max(3, min(0.3 * spacing, 40)))
+    if half is None:
+        half = int(max(3, min(0.3 * spacing, 40)))
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-5)
     refined = cv2.cornerSubPix(
         gray, pts.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1), crit

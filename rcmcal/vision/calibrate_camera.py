@@ -1,10 +1,16 @@
 """Camera calibration from checkerboard images (Zhang's method through OpenCV).
 
 The paper's board: 9 x 7 inner corners (OpenCV's pattern convention: corners, not squares) of
-1 mm squares. The resulting camera model's plane pose is the board pose of the first image, and its
-pixel size is the one at that board: put the board in the needle's plane for the first image
-(a board 1 mm off the needle's plane at 150 mm gives a 0.67 % scale error; see
-docs/vision.md and :mod:`rcmcal.vision.camera_model`).
+1 mm squares. The resulting camera model's plane pose is the board pose of the *plane image*
+(``plane_image``; default the first image given, and the result says which), and its pixel size
+is the one at that board: put the board in the needle's plane for that image (a board 1 mm off
+the needle's plane at 150 mm gives a 0.67 % scale error; see docs/vision.md and
+:mod:`rcmcal.vision.camera_model`).
+
+The lens model is chosen by held-out evidence or forced (:mod:`rcmcal.vision.lens`); the views
+are fitted in a canonical order, so the model and K do not depend on the order of the images.
+A calibration whose focal length is known to worse than :data:`WEAK_FOCAL_SIGMA` (one sigma,
+relative) is ``quality: weak``.
 """
 
 from __future__ import annotations
@@ -27,7 +33,13 @@ from rcmcal.vision.calibration_quality import (
 )
 from rcmcal.vision.camera import Camera, CameraModelError
 from rcmcal.vision.camera_model import CameraModel
-from rcmcal.vision.lens import choose_lens_model
+from rcmcal.vision.lens import (
+    MODEL_NAMES,
+    LensChoice,
+    canonical_order,
+    choose_lens_model,
+    model_spread,
+)
 
 #: Fewest usable board views Zhang's method gets a full intrinsic matrix from.
 MIN_VIEWS = 3
@@ -35,6 +47,8 @@ MIN_VIEWS = 3
 MIN_TILT_SPREAD_DEG = 3.0
 #: A fitted focal length above this many image diagonals is parallel views' runaway fit.
 RUNAWAY_FOCAL_DIAGONALS = 10.0
+#: A calibration whose focal length's sigma exceeds this fraction of it is ``quality: weak``.
+WEAK_FOCAL_SIGMA = 0.01
 
 
 class CalibrationError(RcmcalError):
@@ -60,8 +74,14 @@ class CameraCalibration:
     flagged_views: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     board: str = ""
+    lens: LensChoice | None = None
+    intrinsics_std_fit: dict[str, float] = field(default_factory=dict)
+    plane_image: str = ""
+    plane_image_chosen_by: str = ""
+    quality: str = "good"
 
     def to_json(self) -> dict:
+        lens = self.lens
         return {
             "images_used": self.images_used,
             "images_total": self.images_total,
@@ -78,6 +98,16 @@ class CameraCalibration:
             "warnings": list(self.warnings),
             "board": self.board,
             "distortion_model": self.distortion_model,
+            "lens_model": self.distortion_model,
+            "lens_model_chosen_by": None if lens is None else lens.how,
+            "lens_candidates": []
+            if lens is None
+            else [c.to_json() for c in lens.candidates.values()],
+            "plausible_models": [] if lens is None else list(lens.plausible),
+            "intrinsics_std_fit": dict(self.intrinsics_std_fit),
+            "quality": self.quality,
+            "plane_image": self.plane_image,
+            "plane_image_chosen_by": self.plane_image_chosen_by,
             "holdout_rms_px": self.holdout_rms_px,
             "plane_rvec": None if self.model is None else self.model.plane_rvec.tolist(),
             "plane_tvec_mm": None if self.model is None else (self.model.plane_tvec * 1e3).tolist(),
@@ -144,8 +174,8 @@ def _labels(images: Sequence, names: Sequence[str] | None) -> list[str]:
     ]
 
 
-def _load_view(item: np.ndarray | str | os.PathLike, label: str, first: bool) -> np.ndarray | None:
-    """The image of one view (None: unreadable, skipped); the first view must be readable."""
+def _load_view(item: np.ndarray | str | os.PathLike, label: str, plane: bool) -> np.ndarray | None:
+    """The image of one view (None: unreadable, skipped); the plane image must be readable."""
     from rcmcal.vision.frames import read_frame
 
     if not isinstance(item, (str, os.PathLike)):
@@ -154,20 +184,37 @@ def _load_view(item: np.ndarray | str | os.PathLike, label: str, first: bool) ->
     if image is None:
         if not Path(item).exists():
             raise CalibrationError(f"{item}: no such file")
-        if first:
+        if plane:
             raise CalibrationError(f"{label} cannot be decoded (it sets the plane pose)")
     return image
 
 
+def _plane_index(images: Sequence, labels: list[str], plane_image: str | None) -> int:
+    """Which image sets the plane pose: ``plane_image`` (a label or a path to one of the
+    images), else the first."""
+    if plane_image is None:
+        return 0
+    for i, (item, label) in enumerate(zip(images, labels)):
+        if label == str(plane_image):
+            return i
+        if isinstance(item, (str, os.PathLike)) and Path(plane_image).exists():
+            try:
+                if Path(item).exists() and os.path.samefile(item, plane_image):
+                    return i
+            except OSError:
+                continue
+    raise CalibrationError(f"--plane-image {plane_image} is not one of the images given")
+
+
 def _board_views(
-    images: Sequence, board: BoardSpec, labels: list[str]
+    images: Sequence, board: BoardSpec, labels: list[str], plane: int, subpix_half: int | None
 ) -> tuple[list[BoardView], list[int], list[str], tuple[int, int]]:
     """The board of every view that shows one: (views, used indices, rejected with the
     reason, image size)."""
     views, used, rejected = [], [], []
     size = None
     for i, item in enumerate(images):
-        image = _load_view(item, labels[i], i == 0)
+        image = _load_view(item, labels[i], i == plane)
         if image is None:
             rejected.append(f"{labels[i]}: unreadable image")
             continue
@@ -179,11 +226,11 @@ def _board_views(
                 f"images of different sizes: {labels[i]} is {w}x{h}, the first is "
                 f"{size[0]}x{size[1]}"
             )
-        found = detect(board, _to_gray8(image))
+        found = detect(board, _to_gray8(image), subpix_half)
         if isinstance(found, str):
-            if i == 0:
+            if i == plane:
                 raise CalibrationError(
-                    f"{labels[0]}, the first image (its board sets the plane pose): {found}; "
+                    f"{labels[i]}, the plane image (its board sets the plane pose): {found}; "
                     "check the board (--board, inner corners for a chessboard) and the image"
                 )
             rejected.append(f"{labels[i]}: {found}")
@@ -203,45 +250,82 @@ def _to_gray8(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(g)
 
 
+@dataclass(frozen=True)
+class LensOptions:
+    """How the lens is fitted: ``model`` (a name of :data:`rcmcal.vision.lens.MODEL_NAMES`, or
+    None: chosen by held-out evidence), ``fix_aspect_ratio`` (fx = fy, OpenCV's
+    ``CALIB_FIX_ASPECT_RATIO``) and ``subpix_half`` (the corner refinement half-window, px;
+    None: sized from the corner spacing)."""
+
+    model: str | None = None
+    fix_aspect_ratio: bool = False
+    subpix_half: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.model is not None and self.model not in MODEL_NAMES:
+            raise CalibrationError(f"--model {self.model!r}: not one of {', '.join(MODEL_NAMES)}")
+        if self.subpix_half is not None and not 1 <= self.subpix_half <= 64:
+            raise CalibrationError(f"--subpix-window half-size {self.subpix_half}: 1 .. 64 px")
+
+
 def calibrate_camera(
     images: Sequence[np.ndarray | str | os.PathLike],
     pattern: tuple[int, int] = (9, 7),
     square_mm: float = 1.0,
     names: Sequence[str] | None = None,
     board: BoardSpec | None = None,
+    lens: LensOptions | None = None,
+    plane_image: str | None = None,
 ) -> CameraCalibration:
-    """Zhang calibration from board images (arrays or files); plane pose of the first board.
+    """Zhang calibration from board images (arrays or files); plane pose of the plane image.
 
     ``board``: the board (:func:`rcmcal.vision.boards.parse_board`); default a chessboard of
-    ``pattern`` inner corners and ``square_mm`` squares. Raises :class:`CalibrationError`
-    when the first image shows no board, when fewer than :data:`MIN_VIEWS` images do, when
-    the views are all parallel, or when the images differ in size.
+    ``pattern`` inner corners and ``square_mm`` squares. ``lens``: :class:`LensOptions`.
+    ``plane_image``: the label (file name) of the image whose board sets the plane pose;
+    default the first. Raises :class:`CalibrationError` when the plane image shows no board,
+    when fewer than :data:`MIN_VIEWS` images do, when the views are all parallel, when no lens
+    model (or not the forced one) is usable, or when the images differ in size.
     """
     if not images:
         raise CalibrationError("no images given")
+    lens = lens or LensOptions()
     if board is None:
         if not (np.isfinite(square_mm) and square_mm > 0):
             raise CalibrationError(f"square_mm must be a positive number, got {square_mm}")
         board = BoardSpec("chessboard", pattern[0], pattern[1], float(square_mm))
     labels = _labels(images, names)
-    views, used, rejected, size = _board_views(images, board, labels)
+    plane = _plane_index(images, labels, plane_image)
+    views, used, rejected, size = _board_views(images, board, labels, plane, lens.subpix_half)
     if len(used) < MIN_VIEWS:
         raise CalibrationError(
             f"only {len(used)} image(s) with a {board.label}; at least {MIN_VIEWS} views "
             "at different tilts are needed"
             + (f" ({rejected[0]}{', ...' if len(rejected) > 1 else ''})" if rejected else "")
         )
+    order = canonical_order([v.image_points for v in views])
+    views, used = [views[i] for i in order], [used[i] for i in order]
     object_points = [v.object_points.astype(np.float32) for v in views]
     image_points = [v.image_points.astype(np.float32).reshape(-1, 1, 2) for v in views]
-    lens = choose_lens_model(object_points, image_points, size)
-    fit = _calibrate_extended(object_points, image_points, size, lens.flags)
-    rms, K, dist, rvecs, tvecs, std, per_view = fit
+    choice = _choose(object_points, image_points, size, lens)
+    rms, K, dist, rvecs, tvecs, std, per_view = choice.chosen.fit
+    per_view = [float(v) for v in np.asarray(per_view, float).ravel()]
     _check_tilts(rvecs, K, size)
-    sigmas = intrinsics_std(std, np.asarray(dist).size)
-    pixel = _pixel_size_at(K, rvecs[0], tvecs[0], board.centre_m())
-    model = _model(size, K, dist, rvecs[0], tvecs[0], float(rms), pixel, sigmas)
+    fit_sigmas = choice.chosen.sigmas
+    sigmas = _with_model_spread(fit_sigmas, choice)
+    p = used.index(plane)
+    pixel = _pixel_size_at(K, rvecs[p], tvecs[p], board.centre_m())
+    model = _model(size, K, dist, rvecs[p], tvecs[p], float(rms), pixel, sigmas)
     view_labels = [labels[i] for i in used]
     warnings, flagged = _quality(sigmas, K, size, rvecs, image_points, per_view, view_labels)
+    given = sorted(range(len(used)), key=used.__getitem__)  # report in the order given
+    view_labels, per_view = [view_labels[i] for i in given], [per_view[i] for i in given]
+    quality = _weakness(sigmas, K)
+    if quality == "weak":
+        warnings.append(
+            f"weak calibration: the focal length is known to +- "
+            f"{100 * max(sigmas['fx'], sigmas['fy']) / K[0, 0]:.1f} % (over "
+            f"{100 * WEAK_FOCAL_SIGMA:g} %); its camera file is marked quality: weak"
+        )
     return CameraCalibration(
         camera=model.to_camera(),
         rms_px=float(rms),
@@ -251,14 +335,59 @@ def calibrate_camera(
         rejected=rejected,
         per_view_rms_px=per_view,
         model=model,
-        distortion_model=lens.name,
-        holdout_rms_px=lens.holdout_rms_px,
+        distortion_model=choice.name,
+        holdout_rms_px=choice.holdout_rms_px,
         intrinsics_std=sigmas,
         views=view_labels,
         flagged_views=flagged,
         warnings=warnings,
         board=board.text(),
+        lens=choice,
+        intrinsics_std_fit=dict(fit_sigmas),
+        plane_image=labels[plane],
+        plane_image_chosen_by="--plane-image" if plane_image is not None else "the first image",
+        quality=quality,
     )
+
+
+def _choose(obj: list, img: list, size: tuple[int, int], lens: LensOptions) -> LensChoice:
+    """The lens model (:func:`rcmcal.vision.lens.choose_lens_model`), every fit checked to be a
+    usable camera."""
+    import cv2
+
+    def check(fit: tuple) -> str:
+        try:
+            CameraModel(width=int(size[0]), height=int(size[1]), K=fit[1],
+                        dist=np.asarray(fit[2], float).ravel(), source="the calibration")  # fmt: skip
+        except CameraModelError as exc:
+            return str(exc).removeprefix("the calibration: ")
+        return ""
+
+    def sigmas_of(fit: tuple) -> dict[str, float]:
+        return intrinsics_std(fit[5], np.asarray(fit[2]).size)
+
+    extra = cv2.CALIB_FIX_ASPECT_RATIO if lens.fix_aspect_ratio else 0
+    try:
+        return choose_lens_model(
+            obj, img, size, extra_flags=extra, forced=lens.model, check=check, sigmas_of=sigmas_of
+        )
+    except ValueError as exc:
+        raise CalibrationError(f"the calibration gave no usable camera: {exc}") from None
+
+
+def _with_model_spread(sigmas: dict[str, float], choice: LensChoice) -> dict[str, float]:
+    """The fit's sigmas with the model choice's spread (:func:`rcmcal.vision.lens.model_spread`)
+    added in quadrature to fx, fy, cx, cy."""
+    out = dict(sigmas)
+    for key, spread in model_spread(choice).items():
+        out[key] = float(np.hypot(out.get(key, 0.0), spread))
+    return out
+
+
+def _weakness(sigmas: dict[str, float], K: np.ndarray) -> str:
+    """``weak`` when a focal length's sigma exceeds :data:`WEAK_FOCAL_SIGMA` of it."""
+    rel = max(sigmas["fx"] / K[0, 0], sigmas["fy"] / K[1, 1])
+    return "weak" if rel > WEAK_FOCAL_SIGMA else "good"
 
 
 def _quality(
@@ -279,23 +408,6 @@ def _quality(
             "calibrate again): " + ", ".join(flagged)
         )
     return warnings, flagged
-
-
-def _calibrate_extended(obj: list, img: list, size: tuple[int, int], flags: int) -> tuple:
-    """(rms, K, dist, rvecs, tvecs, intrinsic deviations, per-view RMS list) or raises."""
-    import cv2
-
-    crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-12)
-    try:
-        rms, K, dist, rvecs, tvecs, std, _, per_view = cv2.calibrateCameraExtended(
-            obj, img, size, None, None, flags=flags, criteria=crit
-        )
-    except cv2.error:
-        rms = float("nan")
-    if not np.isfinite(rms) or K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise CalibrationError("the calibration did not converge: add views at different tilts")
-    per_view_rms = [float(v) for v in np.asarray(per_view, float).ravel()]
-    return float(rms), K, dist, rvecs, tvecs, np.asarray(std, float).ravel(), per_view_rms
 
 
 def _check_tilts(rvecs: Sequence[np.ndarray], K: np.ndarray, size: tuple[int, int]) -> None:
@@ -353,5 +465,23 @@ def calibration_yaml_extra(cal: CameraCalibration, board: BoardSpec) -> dict:
         "board": board.text(),
         "square_mm": float(board.square_mm),
         "pixel_size_mm": float(cal.pixel_size_mm),
-        "plane_note": "plane pose = the board of the first image (board -> camera, metres)",
+        "plane_note": "plane pose = the board of the plane image (board -> camera, metres)",
+        "plane_image": cal.plane_image,
+        "lens_model": cal.distortion_model,
+        "quality": cal.quality,
+        "lens_candidates": _candidates_for_file(cal),
     }
+
+
+def _candidates_for_file(cal: CameraCalibration) -> dict:
+    """Each candidate lens model's held-out RMS (px), principal point and sigmas (px), and why
+    it was refused, for the camera file."""
+    out: dict = {}
+    for cand in [] if cal.lens is None else cal.lens.candidates.values():
+        doc = cand.to_json()
+        keys = ("holdout_rms_px", "holdout_standard_error_px", "cx", "cx_std", "cy", "cy_std")
+        entry = {k: doc[k] for k in keys if doc.get(k) is not None}
+        if cand.refused:
+            entry["refused"] = cand.refused
+        out[cand.name] = entry
+    return out

@@ -39,8 +39,10 @@ class CameraModelError(RcmcalError):
 
 
 def camera_file_error(source: str, key: str, value: object, why: str) -> CameraModelError:
-    """The one-line error naming a camera file's ``source``, ``key`` and (shortened) ``value``."""
-    return CameraModelError(f"camera file {source}: {key} = {quote(value)}: {why}")
+    """The one-line error naming a camera file's ``source``, ``key`` and (shortened) ``value``
+    (a ``source`` that is no file, "the calibration", is named as it is)."""
+    where = source if source.startswith("the ") else f"camera file {source}"
+    return CameraModelError(f"{where}: {key} = {quote(value)}: {why}")
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,8 @@ SCALARS = Schema(
         Field("pixel_size_mm", "number", "mm", 1e-6, 1e3, **_OPTIONAL),
         Field("rms_px", "number", "px", 0.0, 1e6, **_OPTIONAL),
         Field("intrinsics_std", "mapping", means="(name: standard deviation)", **_OPTIONAL),
+        Field("quality", "choice", choices=("good", "weak"), **_OPTIONAL),
+        Field("lens_model", "text", **_OPTIONAL),
     ),
     others=True,
 )
@@ -202,6 +204,19 @@ def model_from_dict(doc: dict, source: str = "camera") -> CameraModel:
         intrinsics_std=values["intrinsics_std"],
         rig_rvec=rig_rvec,
         rig_tvec=rig_tvec,
+        quality=values["quality"],
+        lens_model=values["lens_model"],
+    )
+
+
+def weak_camera_warning(m: CameraModel) -> str | None:
+    """The warning for a camera file marked ``quality: weak`` (None for any other)."""
+    if m.quality != "weak":
+        return None
+    return (
+        f"camera file {m.source} is marked quality: weak (its calibration left the focal length "
+        "uncertain by over 1 %): measurements through it carry that scale error; calibrate "
+        "the camera again with more tilted views"
     )
 
 
@@ -263,8 +278,16 @@ def camera_model_text(m: CameraModel, extra: dict | None = None) -> str:
         parts.append("intrinsics_std:\n")
         parts.extend("   " + _fs_scalar(k, float(v)) for k, v in m.intrinsics_std.items())
     for key, value in (extra or {}).items():
-        parts.append(_fs_scalar(key, value))
+        parts.append(_fs_value(key, value, ""))
     return "".join(parts)
+
+
+def _fs_value(name: str, value: Any, indent: str) -> str:
+    """A scalar, or a mapping of them (nested), as FileStorage YAML; None values are left out."""
+    if not isinstance(value, dict):
+        return indent + _fs_scalar(name, value)
+    inner = [_fs_value(k, v, indent + "   ") for k, v in value.items() if v is not None]
+    return f"{indent}{name}:\n" + "".join(inner) if inner else ""
 
 
 def save_camera_model(path: str | os.PathLike, m: CameraModel, extra: dict | None = None) -> Path:

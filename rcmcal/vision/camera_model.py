@@ -62,6 +62,9 @@ class CameraModel:
         rig_rvec, rig_tvec: the board's pose in the rig's common frame (board -> rig,
             Rodrigues vector and metres), or None. Cameras whose files share one rig frame
             can measure the needle together (:mod:`rcmcal.vision.needle_offset`).
+        quality: ``"weak"`` when its calibration left the focal length uncertain by over 1 %
+            (``camera-calibrate`` writes it), ``"good"``, or None (unknown).
+        lens_model: the lens model its calibration chose (``k1k2`` ...), or None.
     """
 
     width: int
@@ -76,6 +79,8 @@ class CameraModel:
     intrinsics_std: dict[str, float] | None = field(default=None, compare=False)
     rig_rvec: np.ndarray | None = None
     rig_tvec: np.ndarray | None = None
+    quality: str | None = field(default=None, compare=False)
+    lens_model: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "K", np.asarray(self.K, float).reshape(3, 3))

@@ -114,9 +114,38 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
         "charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT (squares, e.g. "
         "charuco:5x7:40:20:DICT_6X6_250; partial views are used)",
     )
+    _lens_arguments(cc)
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
     cc.set_defaults(func=run_camera_calibrate)
+
+
+def _lens_arguments(cc: argparse.ArgumentParser) -> None:
+    from rcmcal.vision.lens import MODEL_NAMES
+
+    cc.add_argument(
+        "--model",
+        choices=MODEL_NAMES,
+        help="force the lens model (default: the simplest valid one the held-out views "
+        "support; docs/vision.md, Lens models)",
+    )
+    cc.add_argument(
+        "--plane-image",
+        metavar="IMAGE",
+        help="the image whose board sets the plane pose (default: the first image given)",
+    )
+    cc.add_argument(
+        "--fix-aspect-ratio",
+        action="store_true",
+        help="fit one focal length (fx = fy), as OpenCV's CALIB_FIX_ASPECT_RATIO",
+    )
+    cc.add_argument(
+        "--subpix-window",
+        type=count,
+        metavar="N",
+        help="corner refinement window N x N px, odd (OpenCV's samples: 11; default: sized "
+        "from the corner spacing)",
+    )
 
 
 def segmenter_rows() -> list[dict]:
@@ -273,6 +302,16 @@ def _board(args: argparse.Namespace) -> BoardSpec:
     return BoardSpec("chessboard", cols, rows, args.square_mm or 1.0)
 
 
+def _lens_options(args: argparse.Namespace):  # noqa: ANN202 - LensOptions, imported late
+    from rcmcal.vision.calibrate_camera import CalibrationError, LensOptions
+
+    window = args.subpix_window
+    if window is not None and (window % 2 == 0 or window < 3):
+        raise CalibrationError(f"--subpix-window {window}: an odd number of pixels, 3 or more")
+    half = None if window is None else (window - 1) // 2
+    return LensOptions(args.model, args.fix_aspect_ratio, half)
+
+
 def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
     from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
@@ -285,7 +324,9 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         check_writable([("-o", args.output)])  # before the images are searched
     try:
         board = _board(args)
-        cal = calibrate_camera(args.images, board=board)
+        cal = calibrate_camera(
+            args.images, board=board, lens=_lens_options(args), plane_image=args.plane_image
+        )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None
     doc = cal.to_json()
@@ -298,7 +339,9 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         return 0
     print(f"images used   {cal.images_used} of {cal.images_total}")
     print(f"RMS error     {cal.rms_px:.3f} px")
-    print(f"pixel size    {cal.pixel_size_mm:.5f} mm at the first image's board")
+    print(f"lens model    {cal.distortion_model} ({cal.lens.how}; quality {cal.quality})")
+    print(f"plane image   {cal.plane_image} ({cal.plane_image_chosen_by})")
+    print(f"pixel size    {cal.pixel_size_mm:.5f} mm at the plane image's board")
     K = cal.camera.K
     print(f"focal length  {K[0, 0]:.1f}, {K[1, 1]:.1f} px; centre {K[0, 2]:.1f}, {K[1, 2]:.1f}")
     print("distortion    " + ", ".join(f"{v:.4g}" for v in cal.camera.dist))
@@ -307,6 +350,15 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         f"1 sigma       focal {sd['fx']:.2f}, {sd['fy']:.2f} px; centre {sd['cx']:.2f}, "
         f"{sd['cy']:.2f} px"
     )
+    print("models        held-out RMS px (+- s.e.), centre px; * chosen, ~ plausible")
+    for cand in cal.lens.candidates.values():
+        mark = "*" if cand.name == cal.distortion_model else (
+            "~" if cand.name in cal.lens.plausible else " ")  # fmt: skip
+        doc = cand.to_json()
+        score = "-" if doc["holdout_rms_px"] is None else f"{doc['holdout_rms_px']:.4f}"
+        centre = f"{doc['cx']:.1f}, {doc['cy']:.1f}" if "cx" in doc else "-"
+        why = f"  refused: {cand.refused}" if cand.refused else ""
+        print(f"  {mark} {cand.name:<9} {score} (+- {cand.standard_error_px:.4f})  {centre}{why}")
     for view, rms in zip(cal.views, cal.per_view_rms_px):
         flag = "  (far above the others)" if view in cal.flagged_views else ""
         print(f"  {rms:.3f} px  {view}{flag}")

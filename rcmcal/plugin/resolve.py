@@ -128,9 +128,14 @@ def _plane_camera(
     )
     model = None
     if choice.camera_file:
-        from rcmcal.vision.camera_files import load_camera_model
+        from rcmcal.vision.camera_files import load_camera_model, weak_camera_warning
 
         model = load_camera_model(choice.camera_file)
+        weak = weak_camera_warning(model)
+        if weak:
+            import sys
+
+            print(f"warning: plane {plane}: {weak}", file=sys.stderr)
     pixel_size = driver.pixel_size_mm
     if model is None and pixel_size is None:  # a simulated lens: its own, true camera file
         model = driver.camera_model

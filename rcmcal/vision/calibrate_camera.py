@@ -100,7 +100,7 @@ class CameraCalibration:
             "distortion_model": self.distortion_model,
             "lens_model": self.distortion_model,
             "lens_model_chosen_by": None if lens is None else lens.how,
-            "lens_candidates": []
+            "model_candidates": []
             if lens is None
             else [c.to_json() for c in lens.candidates.values()],
             "plausible_models": [] if lens is None else list(lens.plausible),
@@ -469,7 +469,7 @@ def calibration_yaml_extra(cal: CameraCalibration, board: BoardSpec) -> dict:
         "plane_image": cal.plane_image,
         "lens_model": cal.distortion_model,
         "quality": cal.quality,
-        "lens_candidates": _candidates_for_file(cal),
+        "model_candidates": _candidates_for_file(cal),
     }
 
 
@@ -479,7 +479,7 @@ def _candidates_for_file(cal: CameraCalibration) -> dict:
     out: dict = {}
     for cand in [] if cal.lens is None else cal.lens.candidates.values():
         doc = cand.to_json()
-        keys = ("holdout_rms_px", "holdout_standard_error_px", "cx", "cx_std", "cy", "cy_std")
+        keys = ("cv_rms_px", "cv_rms_se_px", "cx", "cx_std", "cy", "cy_std")
         entry = {k: doc[k] for k in keys if doc.get(k) is not None}
         if cand.refused:
             entry["refused"] = cand.refused

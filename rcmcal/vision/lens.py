@@ -98,8 +98,8 @@ class Candidate:
         doc: dict = {
             "model": self.name,
             "fits": MODEL_MEANING[self.name],
-            "holdout_rms_px": _finite(self.holdout_rms_px),
-            "holdout_standard_error_px": self.standard_error_px,
+            "cv_rms_px": _finite(self.holdout_rms_px),
+            "cv_rms_se_px": self.standard_error_px,
             "refused": self.refused or None,
         }
         if self.fit is not None:

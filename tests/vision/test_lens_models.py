@@ -49,16 +49,16 @@ def test_image_order_does_not_change_the_model_or_K(numeric):
 
 def test_every_candidate_is_listed_and_sigma_covers_the_plausible_ones(numeric):
     doc = numeric.to_json()
-    names = [c["model"] for c in doc["lens_candidates"]]
+    names = [c["model"] for c in doc["model_candidates"]]
     assert names == list(MODEL_NAMES)
     assert doc["lens_model"] in doc["plausible_models"]
     K, sd = numeric.camera.K, numeric.intrinsics_std
-    best = min(c["holdout_rms_px"] for c in doc["lens_candidates"] if not c["refused"])
-    for cand in doc["lens_candidates"]:
-        assert "cx" in cand and "cx_std" in cand and cand["holdout_rms_px"] is not None
+    best = min(c["cv_rms_px"] for c in doc["model_candidates"] if not c["refused"])
+    for cand in doc["model_candidates"]:
+        assert "cx" in cand and "cx_std" in cand and cand["cv_rms_px"] is not None
         if cand["model"] in doc["plausible_models"]:
             assert not cand["refused"]
-            assert cand["holdout_rms_px"] >= best
+            assert cand["cv_rms_px"] >= best
             for key in ("cx", "cy", "fx", "fy"):
                 i, j = ENTRIES[key]
                 assert abs(cand[key] - K[i, j]) <= 3 * sd[key] + 1e-9, (cand["model"], key)
@@ -70,7 +70,7 @@ def test_ros_answer_is_the_plausible_opencv5_candidate(numeric):
     """ROS's 5-coefficient answer is rcmcal's opencv5 candidate (within 1.5 px: another corner
     refinement), which is plausible, so covered by the reported 3 sigma (test above)."""
     doc = numeric.to_json()
-    opencv5 = next(c for c in doc["lens_candidates"] if c["model"] == "opencv5")
+    opencv5 = next(c for c in doc["model_candidates"] if c["model"] == "opencv5")
     assert "opencv5" in doc["plausible_models"]
     assert len(opencv5["dist_coeffs"]) == 5
     for key, value in ROS.items():
@@ -87,7 +87,7 @@ def test_forced_model_and_the_camera_file(cli, tmp_path):
     assert doc["plane_image"] == str(NUMERIC[3]) and doc["plane_image_chosen_by"] == "--plane-image"
     assert len(doc["dist_coeffs"]) == 5 and abs(doc["dist_coeffs"][0]) > 0
     text = out.read_text()
-    assert 'lens_model: "opencv5"' in text and "lens_candidates:" in text and "k1k2p:" in text
+    assert 'lens_model: "opencv5"' in text and "model_candidates:" in text and "k1k2p:" in text
     model = load_camera_model(out)
     assert model.quality == "good" and model.lens_model == "opencv5"
     assert weak_camera_warning(model) is None

@@ -212,7 +212,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.ros.bags import is_bag
-    from rcmcal.vision.camera_files import load_camera_model
+    from rcmcal.vision.camera_files import load_camera_model, weak_camera_warning
     from rcmcal.vision.evaluate import evaluate_folder
 
     if args.poses:
@@ -253,6 +253,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     result["segmenter"] = args.segmenter
+    weak = None if camera is None else weak_camera_warning(camera)
+    if weak and "warnings" in result:
+        result["warnings"].append(weak)
     if args.json:
         print_json(result)
         return 0
@@ -355,7 +358,7 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         mark = "*" if cand.name == cal.distortion_model else (
             "~" if cand.name in cal.lens.plausible else " ")  # fmt: skip
         doc = cand.to_json()
-        score = "-" if doc["holdout_rms_px"] is None else f"{doc['holdout_rms_px']:.4f}"
+        score = "-" if doc["cv_rms_px"] is None else f"{doc['cv_rms_px']:.4f}"
         centre = f"{doc['cx']:.1f}, {doc['cy']:.1f}" if "cx" in doc else "-"
         why = f"  refused: {cand.refused}" if cand.refused else ""
         print(f"  {mark} {cand.name:<9} {score} (+- {cand.standard_error_px:.4f})  {centre}{why}")

@@ -1,13 +1,16 @@
-"""``rcmcal evaluate BAG``: one maneuver's frames read from a bag's image topic.
+"""``rcmcal evaluate BAG``: each maneuver's frames read from a bag's image topic.
 
-The frames of ``image_topic`` (``sensor_msgs/Image`` or ``CompressedImage``), in log-time
-order within ``[start_s, end_s)`` s of the bag's first message, are measured one at a time
-exactly as the same frames in a folder (:class:`~rcmcal.vision.evaluate.FrameEvaluator`): the
-result is the folder's. ``camera_info_topic`` gives K and the distortion (the first
-``CameraInfo``, REP 104); the scale is still ``pixel_size_mm`` or the camera file. The joint
-states the bag holds in the same window (every ``sensor_msgs/JointState`` topic) are
-summarised under ``joint_states`` (rad or m per joint), the frames' header stamps (s) under
-``bag.stamps_s``.
+The maneuvers of ``image_topic`` (``sensor_msgs/Image`` or ``CompressedImage``) are found
+(:mod:`rcmcal.ros.bag_maneuvers`: rcmcal's log topics, else pauses in the images or the joint
+states). Each maneuver's frames, in log-time order within its window (s from the bag's first
+message), are measured one at a time exactly as the same frames in a folder
+(:class:`~rcmcal.vision.evaluate.FrameEvaluator`): the result is the folder's. Several
+maneuvers give ``{maneuvers: [...]}``; ``maneuver`` picks one; an explicit window
+``[start_s, end_s)`` must lie within one. ``camera_info_topic`` gives K and the distortion (the
+first ``CameraInfo``, REP 104); the scale is still ``pixel_size_mm`` or the camera file;
+``camera`` in the result names what was used. The joint states the bag holds in the same window
+(every ``sensor_msgs/JointState`` topic) are summarised under ``joint_states`` (rad or m per
+joint), the frames' header stamps (s) under ``stamps_s``.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rcmcal.errors import RcmcalError
 from rcmcal.ros.bags import Bag, BagError
 from rcmcal.ros.images import decode_compressed, decode_raw_image, stamp_s
 
@@ -110,6 +114,23 @@ def joint_states(bag: Bag, start_s: float | None, end_s: float | None) -> dict[s
     return summary
 
 
+def camera_summary(
+    camera: CameraModel | None, source: str, where: str | None, pixel_size_mm: float | None
+) -> dict[str, Any]:
+    """What the frames were measured through: ``source`` (``file``, ``camera_info_topic`` or
+    ``pixel_size``), where from, the lens model, K and the distortion (px), the pixel size (mm)."""
+    doc: dict[str, Any] = {"source": source, "from": where, "pixel_size_mm": pixel_size_mm}
+    if camera is not None:
+        doc.update(
+            K=camera.K.tolist(),
+            dist_coeffs=camera.dist.tolist(),
+            lens_model=camera.lens_model,
+            quality=camera.quality,
+            plane_pose=camera.has_plane,
+        )
+    return doc
+
+
 def evaluate_bag(
     path: str | os.PathLike,
     image_topic: str | None = None,
@@ -121,37 +142,108 @@ def evaluate_bag(
     camera_info_topic: str | None = None,
     start_s: float | None = None,
     end_s: float | None = None,
+    maneuver: int | None = None,
     **settings: Any,
 ) -> dict[str, Any]:
     """The ``rcmcal evaluate`` result of a bag's image topic (see the module docstring);
     ``settings``: :class:`~rcmcal.vision.evaluate.FrameEvaluator`'s other arguments
-    (``needle_diameter_mm``, ``hub_diameter_mm``, ``follow``)."""
-    from rcmcal.vision.evaluate import FrameEvaluator
+    (``needle_diameter_mm``, ``hub_diameter_mm``, ``follow``).
+
+    The maneuvers of the topic are found (:mod:`rcmcal.ros.bag_maneuvers`); one RCM is never
+    fitted through two of them: ``maneuver`` (1-based) picks one, a window
+    (``start_s``, ``end_s``) must lie in one, and otherwise each is measured:
+    ``{maneuvers: [...]}`` when there are several."""
+    from rcmcal.ros.bag_maneuvers import describe, find_maneuvers
 
     if start_s is not None and end_s is not None and end_s <= start_s:
         raise BagError(f"--end-s {end_s:g} must come after --start-s {start_s:g}")
+    if maneuver is not None and (start_s is not None or end_s is not None):
+        raise BagError("give --maneuver K or --start-s/--end-s, not both")
     with Bag(path) as bag:
         topic = image_topic_of(bag, image_topic)
+        source = ("file", camera.source) if camera is not None else ("pixel_size", None)
         if camera is None and camera_info_topic:
             camera = bag_camera_model(bag, camera_info_topic, pixel_size_mm)
-        evaluator = FrameEvaluator(pixel_size_mm, needle_length_mm, segmenter, camera, **settings)
-        stamps: list[float | None] = []
-        try:
-            for stamp, image in bag_frames(bag, topic, start_s, end_s):
-                evaluator.add(image)
-                stamps.append(stamp)
-            if not stamps:
-                raise BagError(f"bag {bag.path}: topic {topic} holds no frame in the window")
-            result = evaluator.result()
-        finally:
-            evaluator.close()
-        result["joint_states"] = joint_states(bag, start_s, end_s)
+            source = ("camera_info_topic", camera_info_topic)
+        windows = find_maneuvers(bag, topic)
+        listed = describe(windows)
+        if maneuver is not None:
+            if not 1 <= maneuver <= len(windows):
+                raise BagError(
+                    f"--maneuver {maneuver}: bag {bag.path} holds {len(windows)} maneuver(s) on "
+                    f"{topic}" + (f": {listed}" if windows else "")
+                )
+            chosen = [windows[maneuver - 1]]
+        elif start_s is not None or end_s is not None:
+            spanned = [w for w in windows if w.overlaps(start_s, end_s)]
+            if len(spanned) > 1:
+                raise BagError(
+                    f"the window spans {len(spanned)} maneuvers of {topic} "
+                    f"({describe(spanned)}): give --maneuver K or a window inside one"
+                )
+            chosen = []
+        else:
+            chosen = windows
+        context = (bag, topic, camera, segmenter, needle_length_mm, pixel_size_mm, settings)
+        if not chosen:  # an explicit window (inside one maneuver at most)
+            result = _measure(*context, start_s, end_s)
+        else:
+            results = []
+            for window in chosen:
+                try:
+                    one = _measure(*context, window.start_s, window.end_s)
+                except RcmcalError as exc:
+                    raise BagError(
+                        f"bag {bag.path} holds {len(windows)} maneuver(s) on {topic} ({listed}); "
+                        f"maneuver {window.number} cannot be measured ({exc}): pick another "
+                        "with --maneuver K"
+                    ) from None
+                one.update(window.to_json())
+                if window.estimate is not None:
+                    one["log_estimate"] = window.estimate
+                results.append(one)
+            result = results[0] if len(results) == 1 else {"maneuvers": results}
+        result["maneuvers_found"] = [w.to_json() for w in windows]
+    result["camera"] = camera_summary(camera, source[0], source[1], pixel_size_mm)
     result["bag"] = {
         "path": str(path),
         "image_topic": topic,
         "camera_info_topic": camera_info_topic,
         "start_s": start_s,
         "end_s": end_s,
-        "stamps_s": stamps,
+        "maneuver": maneuver,
+        **({"stamps_s": result.pop("stamps_s")} if "stamps_s" in result else {}),
     }
+    if "maneuvers" in result:
+        result["warnings"] = sorted({w for m in result["maneuvers"] for w in m["warnings"]})
+    return result
+
+
+def _measure(
+    bag: Bag,
+    topic: str,
+    camera: CameraModel | None,
+    segmenter: Segmenter,
+    needle_length_mm: float,
+    pixel_size_mm: float | None,
+    settings: dict[str, Any],
+    start_s: float | None,
+    end_s: float | None,
+) -> dict[str, Any]:
+    """One window's frames measured as a folder's; its joint states and frame stamps (s)."""
+    from rcmcal.vision.evaluate import FrameEvaluator
+
+    evaluator = FrameEvaluator(pixel_size_mm, needle_length_mm, segmenter, camera, **settings)
+    stamps: list[float | None] = []
+    try:
+        for stamp, image in bag_frames(bag, topic, start_s, end_s):
+            evaluator.add(image)
+            stamps.append(stamp)
+        if not stamps:
+            raise BagError(f"bag {bag.path}: topic {topic} holds no frame in the window")
+        result = evaluator.result()
+    finally:
+        evaluator.close()
+    result["joint_states"] = joint_states(bag, start_s, end_s)
+    result["stamps_s"] = stamps
     return result

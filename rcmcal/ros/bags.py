@@ -204,6 +204,19 @@ class Bag:
     def count(self, topic: str) -> int:
         return sum(c.msgcount for c in self._connections if c.topic == topic)
 
+    def log_times_ns(self, topics: Sequence[str]) -> list[int]:
+        """The log times (ns) of the messages of ``topics``, in order, none deserialised."""
+        connections = [c for c in self._connections if c.topic in topics]
+        if not connections:
+            return []
+        owner = self._mcap if self._mcap is not None else self._reader
+        try:
+            return [int(time_ns) for _, time_ns, _ in owner.messages(connections)]
+        except RcmcalError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a corrupt chunk or record deep in rosbags
+            raise BagError(f"bag {self.path}: a message cannot be read: {exc}") from None
+
     def messages(
         self,
         topics: Sequence[str],

@@ -13,9 +13,9 @@ Topics (stamps: the camera's clock for frames, else the host's wall clock):
   (``Vector3Stamped``): each used frame's observation in the plane's coordinates (m; frame_id
   ``rcmcal_plane_PLANE``);
 - ``/rcmcal/PLANE/rcm_estimate`` (``std_msgs/String``, JSON): each maneuver's estimate (mm,
-  degrees) with the window (``start_s``, ``end_s`` from the log's first message) of its frames, so
-  ``rcmcal evaluate LOG --image-topic /rcmcal/PLANE/image/compressed --start-s S --end-s E``
-  measures them again;
+  degrees) with its window (``start_s``, ``end_s`` from the log's first message), which holds its
+  trajectory, its joint states and its frames, so ``rcmcal evaluate LOG --image-topic
+  /rcmcal/PLANE/image/compressed`` measures each maneuver again (``--maneuver K``: one);
 - ``/rcmcal/progress``, ``/rcmcal/updates`` and ``/rcmcal/parameters`` (``std_msgs/String``):
   the loop's progress lines, each update and the final parameters (JSON); ``/rcmcal/error``: what
   ended a failed or interrupted run.
@@ -85,6 +85,7 @@ class LoggedRobot:
 
     def __init__(self, inner: Any, log: SessionLog) -> None:
         self._inner, self._log = inner, log
+        self.window_ns: list[int] = []  #: log times of the running maneuver's messages
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)
@@ -92,18 +93,17 @@ class LoggedRobot:
     def execute(self, joint_names: Sequence[str], times_s: np.ndarray, q: np.ndarray) -> Any:
         store, start = self._log.store, time.time()
         times = np.asarray(times_s, float) - float(times_s[0])
-        self._log.write(
-            "/rcmcal/trajectory", messages.joint_trajectory(store, joint_names, times, q, start)
-        )
+        window = self.window_ns = []
+        built = messages.joint_trajectory(store, joint_names, times, q, start)
+        window.append(self._log.write("/rcmcal/trajectory", built))
         for t, row in zip(times, np.asarray(q, float)):
             built = messages.joint_state(store, joint_names, row, start + t)
-            self._log.write("/rcmcal/joint_states/commanded", built)
+            window.append(self._log.write("/rcmcal/joint_states/commanded", built))
         reached = self._inner.execute(joint_names, times_s, q)
         if reached is not None:
             for t, row in zip(times, np.asarray(reached, float)):
-                self._log.write(
-                    "/joint_states", messages.joint_state(store, joint_names, row, start + t)
-                )
+                built = messages.joint_state(store, joint_names, row, start + t)
+                window.append(self._log.write("/joint_states", built))
         return reached
 
 
@@ -169,9 +169,10 @@ class LoggedSource(MeasurementSource):
             rcm_to_tip_mm=reading.rcm_to_tip_mm,
             deviation_deg=reading.deviation_deg,
         )
-        if window:
-            estimate["start_s"] = self.log.since_start_s(window[0])
-            estimate["end_s"] = self.log.since_start_s(window[-1] + 1)
+        window = [*window, *getattr(self.rig.robot_driver, "window_ns", [])]
+        if window:  # the maneuver's frames and joint states (sent, then reached) all lie in it
+            estimate["start_s"] = self.log.since_start_s(min(window))
+            estimate["end_s"] = self.log.since_start_s(max(window) + 1)
         self.log.text(f"/rcmcal/{plane}/rcm_estimate", estimate)
         return reading
 

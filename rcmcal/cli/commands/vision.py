@@ -93,6 +93,12 @@ def _bag_arguments(ev: argparse.ArgumentParser) -> None:
     bag.add_argument("--camera-info-topic", help="CameraInfo topic: K and the distortion")
     bag.add_argument("--start-s", type=float, help="from this many s after the first message")
     bag.add_argument("--end-s", type=float, help="until this many s after the first message")
+    bag.add_argument(
+        "--maneuver",
+        type=count,
+        metavar="K",
+        help="measure the bag's K-th maneuver only (default: each; docs/ros.md)",
+    )
 
 
 def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
@@ -232,7 +238,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "follow": args.follow,
     }
     bag = {"camera_info_topic": args.camera_info_topic, "start_s": args.start_s}
-    bag.update(end_s=args.end_s)
+    bag.update(end_s=args.end_s, maneuver=args.maneuver)
     progress = Progress.of(args)
     try:
         if is_bag(args.dir):
@@ -276,6 +282,17 @@ def _check_frame_arguments(args: argparse.Namespace) -> None:
 
 
 def _print_evaluation(result: dict) -> None:
+    if "maneuvers" in result:
+        for one in result["maneuvers"]:
+            print(
+                f"maneuver {one['maneuver']}  [{one['start_s']:.3f}, {one['end_s']:.3f}) s  "
+                f"{one['rcm_to_tip_mm']:.3f} mm (+- {one['rcm_to_tip_std_mm']:.3f}), "
+                f"{one['deviation_deg']:+.3f} deg (+- {one['deviation_std_deg']:.3f}), "
+                f"{one['frames_used']} of {one['frames']} frames"
+            )
+        for text in result["warnings"]:
+            print(f"warning: {text}", file=sys.stderr)
+        return
     print(f"frames            {result['frames_used']} used of {result['frames']}")
     print(
         f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm (+- {result['rcm_to_tip_std_mm']:.3f})"

@@ -100,6 +100,33 @@ def test_the_logged_frames_evaluate_to_the_logged_estimate(cli, session):
         assert abs(doc["deviation_deg"] - estimate["deviation_deg"]) < 1e-6
 
 
+def test_evaluate_finds_each_logged_maneuver(cli, session):
+    """2 planes x 2 maneuvers: each plane's topic gives its 2 maneuvers, each equal to the log's
+    own estimate, each window holding its joint states; no one fit spans two."""
+    log, _, _ = session
+    topics = read_log(log)
+    for plane in ("xz", "xy"):
+        estimates = [json.loads(m.data) for _, m in topics[f"/rcmcal/{plane}/rcm_estimate"]]
+        assert len(estimates) == 2
+        args = ["evaluate", log, "--image-topic", f"/rcmcal/{plane}/image/compressed"]
+        args += ["--pixel-size-mm", PIXEL_SIZE_MM, "--needle-length-mm", "35", "--json"]
+        result = cli(*args)
+        assert result.code == 0, result.err
+        doc = json.loads(result.out)
+        assert len(doc["maneuvers"]) == 2
+        for one, estimate in zip(doc["maneuvers"], estimates):
+            assert one["found_by"] == "the log's rcm_estimate"
+            assert one["frames"] == estimate["frames"]
+            assert abs(one["rcm_to_tip_mm"] - estimate["rcm_to_tip_mm"]) < 1e-6
+            assert abs(one["deviation_deg"] - estimate["deviation_deg"]) < 1e-6
+            states = one["joint_states"]
+            assert states["/joint_states"]["messages"] > 0
+            assert states["/rcmcal/joint_states/commanded"]["messages"] > 0
+        spanning = cli(*args[:-1], "--start-s", "0", "--end-s", "1000")
+        assert spanning.code == 2 and len(spanning.err_lines) == 1, spanning.err
+        assert "spans 2 maneuvers" in spanning.err
+
+
 def test_the_log_is_written_when_the_run_fails(cli, tmp_path, eye5dof):
     pytest.importorskip("roslibpy")
     from tests.ros.test_calibrate import _ros_args, _server

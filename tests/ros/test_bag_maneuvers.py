@@ -121,3 +121,20 @@ def test_joint_state_pauses_split_a_continuous_image_stream(tmp_path):
     assert windows[0].end_s == pytest.approx(24 * PERIOD_NS / 1e9, abs=1e-6)  # its last frame
     assert windows[1].start_s == pytest.approx(25 * PERIOD_NS / 1e9)
     assert not windows[0].overlaps(windows[1].start_s, windows[1].end_s)
+
+
+def test_the_camera_used_is_named_and_a_weak_file_warns(cli, paused_bag, tmp_path):
+    camera = tmp_path / "weak.yaml"
+    camera.write_text(
+        "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+        "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+        "   data: [ 1500.0, 0.0, 320.0, 0.0, 1500.0, 240.0, 0.0, 0.0, 1.0 ]\n"
+        f'pixel_size_mm: {PIXEL_SIZE_MM}\nlens_model: "pinhole"\nquality: "weak"\n'
+    )
+    args = ["evaluate", paused_bag, "--camera", camera, "--needle-length-mm", NEEDLE_LENGTH_MM]
+    r = cli(*args, "--maneuver", "1", "--json")
+    assert r.code == 0, r.err
+    doc = json.loads(r.out)
+    assert doc["camera"]["source"] == "file" and doc["camera"]["from"] == str(camera)
+    assert doc["camera"]["K"][0][0] == 1500.0 and doc["camera"]["lens_model"] == "pinhole"
+    assert any("quality: weak" in w for w in doc["warnings"])

@@ -247,7 +247,7 @@ def _displacement(model_or_cam, pts):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("shift, allowed", [(0.0, {"none", "k1"}), (-0.01, {"k1", "k1 k2"})])
+@pytest.mark.parametrize("shift, allowed", [(0.0, {"pinhole", "k1"}), (-0.01, {"k1", "k1k2"})])
 def test_distortion_model_chosen_by_evidence(shift, allowed):
     """No spurious k2/k3: the implied undistortion is within 0.5 px over the central 80 %."""
     cam = _camera(corner_shift=shift)

@@ -106,10 +106,10 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
         "camera-calibrate",
         help="calibrate a camera from checkerboard images (Zhang)",
         description="Zhang calibration from checkerboard images. The camera file (OpenCV "
-        "FileStorage YAML) holds K, the distortion and the pose of the first image's board: "
-        "put that board in the needle's plane.",
+        "FileStorage YAML) holds K, the distortion, the lens model and the pose of the plane "
+        "image's board (--plane-image, default the first): put that board in the needle's plane.",
     )
-    cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (first: at the plane)")
+    cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (any order)")
     cc.add_argument(
         "--pattern", help="chessboard: inner corners per row x per column (default 9x7)"
     )

@@ -144,3 +144,13 @@ def test_weak_camera_file_warns():
 def test_lens_options_are_checked():
     with pytest.raises(CalibrationError, match="not one of"):
         LensOptions(model="fisheye")
+
+
+def test_opencv_settings_fix_the_aspect_ratio_and_the_window(numeric):
+    """``--fix-aspect-ratio --subpix-window 11`` as OpenCV's calibration sample: fx = fy, and
+    the corners (so K) move by less than a pixel from the default window's."""
+    cal = calibrate_camera(NUMERIC, board=_board(), lens=LensOptions("opencv5", True, 5))
+    K = cal.camera.K
+    assert K[0, 0] == K[1, 1] and cal.distortion_model == "opencv5"
+    opencv5 = next(c for c in numeric.to_json()["model_candidates"] if c["model"] == "opencv5")
+    assert 0 < abs(K[0, 2] - opencv5["cx"]) < 5 and abs(K[0, 0] - opencv5["fx"]) / K[0, 0] < 0.02

@@ -31,7 +31,8 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help="measure the RCM of one recorded pivot maneuver from its camera frames",
         description="Measure the RCM distance from the tip and the radial deviation of one "
         "pivot maneuver from its frames (every image file of DIR, in file-name order, or the "
-        "image topic of a ROS 1 or ROS 2 bag, docs/ros.md).",
+        "image topic of a ROS 1 or ROS 2 bag, docs/ros.md: each maneuver the bag holds, or "
+        "--maneuver K).",
     )
     ev.add_argument(
         "dir",

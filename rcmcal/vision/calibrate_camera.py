@@ -36,9 +36,10 @@ from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.lens import (
     MODEL_NAMES,
     LensChoice,
+    candidates_for_file,
     canonical_order,
     choose_lens_model,
-    model_spread,
+    with_model_spread,
 )
 
 #: Fewest usable board views Zhang's method gets a full intrinsic matrix from.
@@ -311,7 +312,7 @@ def calibrate_camera(
     per_view = [float(v) for v in np.asarray(per_view, float).ravel()]
     _check_tilts(rvecs, K, size)
     fit_sigmas = choice.chosen.sigmas
-    sigmas = _with_model_spread(fit_sigmas, choice)
+    sigmas = with_model_spread(fit_sigmas, choice)
     p = used.index(plane)
     pixel = _pixel_size_at(K, rvecs[p], tvecs[p], board.centre_m())
     model = _model(size, K, dist, rvecs[p], tvecs[p], float(rms), pixel, sigmas)
@@ -373,15 +374,6 @@ def _choose(obj: list, img: list, size: tuple[int, int], lens: LensOptions) -> L
         )
     except ValueError as exc:
         raise CalibrationError(f"the calibration gave no usable camera: {exc}") from None
-
-
-def _with_model_spread(sigmas: dict[str, float], choice: LensChoice) -> dict[str, float]:
-    """The fit's sigmas with the model choice's spread (:func:`rcmcal.vision.lens.model_spread`)
-    added in quadrature to fx, fy, cx, cy."""
-    out = dict(sigmas)
-    for key, spread in model_spread(choice).items():
-        out[key] = float(np.hypot(out.get(key, 0.0), spread))
-    return out
 
 
 def _weakness(sigmas: dict[str, float], K: np.ndarray) -> str:
@@ -469,19 +461,5 @@ def calibration_yaml_extra(cal: CameraCalibration, board: BoardSpec) -> dict:
         "plane_image": cal.plane_image,
         "lens_model": cal.distortion_model,
         "quality": cal.quality,
-        "model_candidates": _candidates_for_file(cal),
+        "model_candidates": {} if cal.lens is None else candidates_for_file(cal.lens),
     }
-
-
-def _candidates_for_file(cal: CameraCalibration) -> dict:
-    """Each candidate lens model's held-out RMS (px), principal point and sigmas (px), and why
-    it was refused, for the camera file."""
-    out: dict = {}
-    for cand in [] if cal.lens is None else cal.lens.candidates.values():
-        doc = cand.to_json()
-        keys = ("cv_rms_px", "cv_rms_se_px", "cx", "cx_std", "cy", "cy_std")
-        entry = {k: doc[k] for k in keys if doc.get(k) is not None}
-        if cand.refused:
-            entry["refused"] = cand.refused
-        out[cand.name] = entry
-    return out

@@ -272,3 +272,22 @@ def model_spread(choice: LensChoice) -> dict[str, float]:
         for key, ij in names.items():
             spread[key] = max(spread[key], abs(float(cand.K[ij] - K[ij])) / 3.0)
     return spread
+
+
+def with_model_spread(sigmas: dict[str, float], choice: LensChoice) -> dict[str, float]:
+    """The fit's sigmas with :func:`model_spread` added in quadrature to fx, fy, cx, cy."""
+    out = dict(sigmas)
+    for key, spread in model_spread(choice).items():
+        out[key] = float(np.hypot(out.get(key, 0.0), spread))
+    return out
+
+
+def candidates_for_file(choice: LensChoice) -> dict:
+    """Each candidate's cross-validated RMS and standard error, principal point and sigmas (px)
+    and why it was refused, for the camera file."""
+    out: dict = {}
+    keys = ("cv_rms_px", "cv_rms_se_px", "cx", "cx_std", "cy", "cy_std", "refused")
+    for cand in choice.candidates.values():
+        doc = cand.to_json()
+        out[cand.name] = {k: doc[k] for k in keys if doc.get(k) is not None}
+    return out

@@ -16,6 +16,7 @@ A bag with none of these is one maneuver: all its frames.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,9 +58,14 @@ class ManeuverWindow:
         return lo < self.end_s and self.start_s < hi
 
 
+#: At most this many maneuvers are listed in a message.
+LISTED = 20
+
+
 def describe(windows: list[ManeuverWindow]) -> str:
-    """``1 [0.280, 2.831) s, 2 [7.322, 9.458) s`` for messages."""
-    return ", ".join(f"{w.number} [{w.start_s:.3f}, {w.end_s:.3f}) s" for w in windows)
+    """``1 [0.280, 2.831) s, 2 [7.322, 9.458) s`` for messages (the first :data:`LISTED`)."""
+    text = ", ".join(f"{w.number} [{w.start_s:.3f}, {w.end_s:.3f}) s" for w in windows[:LISTED])
+    return text + (f", ... ({len(windows)} in all)" if len(windows) > LISTED else "")
 
 
 def find_maneuvers(bag: Bag, image_topic: str) -> list[ManeuverWindow]:
@@ -98,13 +104,23 @@ def _from_estimates(bag: Bag, image_topic: str) -> list[ManeuverWindow]:
         if not isinstance(doc, dict) or doc.get("image_topic") != image_topic:
             continue
         start_s, end_s = doc.get("start_s"), doc.get("end_s")
-        if isinstance(start_s, (int, float)) and isinstance(end_s, (int, float)):
+        if _seconds(start_s) and _seconds(end_s) and start_s < end_s:
             found.append((float(start_s), float(end_s), doc))
     found.sort(key=lambda f: f[0])
     return [
         ManeuverWindow(i, a, b, "the log's rcm_estimate", doc)
         for i, (a, b, doc) in enumerate(found, 1)
     ]
+
+
+def _seconds(value: Any) -> bool:
+    """A finite number of seconds within a century (not a boolean)."""
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and abs(value) < 3.2e9
+    )
 
 
 def _runs(times_ns: list[int]) -> list[tuple[int, int]]:

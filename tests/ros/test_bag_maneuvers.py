@@ -138,3 +138,40 @@ def test_the_camera_used_is_named_and_a_weak_file_warns(cli, paused_bag, tmp_pat
     assert doc["camera"]["source"] == "file" and doc["camera"]["from"] == str(camera)
     assert doc["camera"]["K"][0][0] == 1500.0 and doc["camera"]["lens_model"] == "pinhole"
     assert any("quality: weak" in w for w in doc["warnings"])
+
+
+def test_logged_windows_are_preferred_and_bad_ones_ignored(tmp_path):
+    from mcap_ros2.writer import Writer
+
+    from rcmcal.ros.bag_maneuvers import find_maneuvers
+    from rcmcal.ros.bags import Bag
+
+    path = tmp_path / "logged.mcap"
+    frame_ns = [START_NS + k * PERIOD_NS for k in range(10)]
+    write_bag(path, [np.zeros((8, 8), np.uint8)] * 10, frame_ns, [])
+    estimates = [
+        {"image_topic": TOPIC, "start_s": 0.0, "end_s": 0.2, "rcm_to_tip_mm": 17.0},
+        {"image_topic": TOPIC, "start_s": 0.2, "end_s": 0.5},
+        {"image_topic": TOPIC, "start_s": float("nan"), "end_s": 1.0},  # ignored
+        {"image_topic": TOPIC, "start_s": True, "end_s": 1e300},  # ignored
+        {"image_topic": "/other", "start_s": 0.0, "end_s": 0.5},  # another topic's
+    ]
+    with path.open("wb") as stream:  # the same frames, and the log's estimates
+        writer = Writer(stream)
+        images = writer.register_msgdef("sensor_msgs/msg/Image", IMAGE_DEF)
+        strings = writer.register_msgdef("std_msgs/msg/String", "string data\n")
+        for t in frame_ns:
+            msg = {"header": {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": ""},
+                   "height": 8, "width": 8, "encoding": "mono8", "is_bigendian": 0, "step": 8,
+                   "data": bytes(64)}  # fmt: skip
+            writer.write_message(TOPIC, images, msg, log_time=t, publish_time=t)
+        for doc in estimates:
+            t = frame_ns[-1] + 1
+            writer.write_message("/rcmcal/xz/rcm_estimate", strings, {"data": json.dumps(doc)},
+                                 log_time=t, publish_time=t)  # fmt: skip
+        writer.finish()
+    with Bag(path) as bag:
+        windows = find_maneuvers(bag, TOPIC)
+    assert [(w.start_s, w.end_s) for w in windows] == [(0.0, 0.2), (0.2, 0.5)]
+    assert windows[0].found_by == "the log's rcm_estimate"
+    assert windows[0].estimate["rcm_to_tip_mm"] == 17.0

@@ -154,3 +154,25 @@ def test_opencv_settings_fix_the_aspect_ratio_and_the_window(numeric):
     assert K[0, 0] == K[1, 1] and cal.distortion_model == "opencv5"
     opencv5 = next(c for c in numeric.to_json()["model_candidates"] if c["model"] == "opencv5")
     assert 0 < abs(K[0, 2] - opencv5["cx"]) < 5 and abs(K[0, 0] - opencv5["fx"]) / K[0, 0] < 0.02
+
+
+def test_calibrate_warns_of_a_weak_camera_file(cli, tmp_path):
+    """``calibrate`` names the weak file as it loads it (here before refusing the other plane's
+    camera file, made for another resolution)."""
+    import cv2
+
+    from rcmcal.geometry.plane import Plane
+    from rcmcal.vision.camera import plane_camera
+    from rcmcal.vision.camera_files import save_camera_model
+
+    for i in range(2):
+        cv2.imwrite(str(tmp_path / f"frame_{i:04d}.png"), np.zeros((48, 64), np.uint8))
+    plane = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    for name, (w, h), extra in (("weak", (64, 48), {"quality": "weak"}), ("big", (640, 480), {})):
+        model = CameraModel.from_camera(plane_camera(plane, 1e-4, w, h, 0.15))
+        save_camera_model(tmp_path / f"{name}.yaml", model, extra)
+    r = cli("calibrate", "eye5dof", "-o", tmp_path / "arm.urdf", "--camera-driver", "opencv",
+            "--camera-option", f"source={tmp_path}/frame_%04d.png",
+            "--camera", f"xz={tmp_path}/weak.yaml", "--camera", f"xy={tmp_path}/big.yaml")  # fmt: skip
+    assert r.code == 2 and not (tmp_path / "arm.urdf").exists()
+    assert "plane xz: camera file" in r.err and "quality: weak" in r.err

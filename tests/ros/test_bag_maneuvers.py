@@ -175,3 +175,11 @@ def test_logged_windows_are_preferred_and_bad_ones_ignored(tmp_path):
     assert [(w.start_s, w.end_s) for w in windows] == [(0.0, 0.2), (0.2, 0.5)]
     assert windows[0].found_by == "the log's rcm_estimate"
     assert windows[0].estimate["rcm_to_tip_mm"] == 17.0
+
+
+def test_the_text_output_has_a_line_per_maneuver(cli, paused_bag):
+    args = ["evaluate", paused_bag, "--pixel-size-mm", PIXEL_SIZE_MM]
+    r = cli(*args, "--needle-length-mm", NEEDLE_LENGTH_MM)
+    assert r.code == 0, r.err
+    lines = [line for line in r.out.splitlines() if line.startswith("maneuver ")]
+    assert len(lines) == 2 and "mm" in lines[0] and "20 of 20 frames" in lines[1]

@@ -256,7 +256,8 @@ def _fs_scalar(name: str, value: Any) -> str:
         return f"{name}: {int(value)}\n"
     if isinstance(value, (float, np.floating)):
         return f"{name}: {float(value)!r}\n"
-    return f'{name}: "{str(value)}"\n'
+    text = " ".join(str(value).split()).replace("\\", "/").replace('"', "'")  # one YAML line
+    return f'{name}: "{text}"\n'
 
 
 def camera_model_text(m: CameraModel, extra: dict | None = None) -> str:

@@ -132,8 +132,8 @@ class BoardView:
 def detect(board: BoardSpec, gray: np.ndarray, subpix_half: int | None = None) -> BoardView | str:
     """The board in a grey 8-bit image, or why there is none (a short reason).
 
-    ``subpix_half``: a chessboard's corner refinement half-window (px; OpenCV's samples use 5,
-    an 11 x 11 window); None: sized from the corner spacing."""
+    ``subpix_half``: a chessboard's corner refinement half-window (px; OpenCV's calibration
+    sample uses 11, a 23 x 23 window); None: sized from the corner spacing."""
     if board.kind == "charuco":
         return _detect_charuco(board, gray)
     return _detect_chessboard(board, gray, subpix_half)

@@ -150,8 +150,8 @@ def _lens_arguments(cc: argparse.ArgumentParser) -> None:
         "--subpix-window",
         type=count,
         metavar="N",
-        help="corner refinement window N x N px, odd (OpenCV's samples: 11; default: sized "
-        "from the corner spacing)",
+        help="corner refinement window N x N px, odd (OpenCV's calibration sample: 23, its "
+        "cornerSubPix half-size 11; default: sized from the corner spacing)",
     )
 
 

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from rcmcal.cli.commands.argtypes import (
     between,
+    count,
     length_mm,
     plugin_name,
     positive,
@@ -38,7 +39,8 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help="measure the RCM of one recorded pivot maneuver from its camera frames",
         description="Measure the RCM distance from the tip and the radial deviation of one "
         "pivot maneuver from its frames (every image file of DIR, in file-name order, or the "
-        "image topic of a ROS 1 or ROS 2 bag, docs/ros.md).",
+        "image topic of a ROS 1 or ROS 2 bag, docs/ros.md: each maneuver the bag holds, or "
+        "--maneuver K).",
     )
     ev.add_argument(
         "dir",
@@ -100,6 +102,12 @@ def _bag_arguments(ev: argparse.ArgumentParser) -> None:
     bag.add_argument("--camera-info-topic", help="CameraInfo topic: K and the distortion")
     bag.add_argument("--start-s", type=recording_s, help="from this many s after the first message")
     bag.add_argument("--end-s", type=recording_s, help="until this many s after the first message")
+    bag.add_argument(
+        "--maneuver",
+        type=count,
+        metavar="K",
+        help="measure the bag's K-th maneuver only (default: each; docs/ros.md)",
+    )
 
 
 def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
@@ -107,10 +115,10 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
         "camera-calibrate",
         help="calibrate a camera from checkerboard images (Zhang)",
         description="Zhang calibration from checkerboard images. The camera file (OpenCV "
-        "FileStorage YAML) holds K, the distortion and the pose of the first image's board: "
-        "put that board in the needle's plane.",
+        "FileStorage YAML) holds K, the distortion, the lens model and the pose of the plane "
+        "image's board (--plane-image, default the first): put that board in the needle's plane.",
     )
-    cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (first: at the plane)")
+    cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (any order)")
     cc.add_argument(
         "--pattern", help="chessboard: inner corners per row x per column (default 9x7)"
     )
@@ -125,9 +133,38 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
         "charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT (squares, e.g. "
         "charuco:5x7:40:20:DICT_6X6_250; partial views are used)",
     )
+    _lens_arguments(cc)
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
     cc.set_defaults(func=run_camera_calibrate)
+
+
+def _lens_arguments(cc: argparse.ArgumentParser) -> None:
+    from rcmcal.vision.lens import MODEL_NAMES
+
+    cc.add_argument(
+        "--model",
+        choices=MODEL_NAMES,
+        help="force the lens model (default: the simplest valid one the held-out views "
+        "support; docs/vision.md, Lens models)",
+    )
+    cc.add_argument(
+        "--plane-image",
+        metavar="IMAGE",
+        help="the image whose board sets the plane pose (default: the first image given)",
+    )
+    cc.add_argument(
+        "--fix-aspect-ratio",
+        action="store_true",
+        help="fit one focal length (fx = fy), as OpenCV's CALIB_FIX_ASPECT_RATIO",
+    )
+    cc.add_argument(
+        "--subpix-window",
+        type=count,
+        metavar="N",
+        help="corner refinement window N x N px, odd (OpenCV's calibration sample: 23, its "
+        "cornerSubPix half-size 11; default: sized from the corner spacing)",
+    )
 
 
 def segmenter_rows() -> list[dict]:
@@ -194,7 +231,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.ros.bags import is_bag
-    from rcmcal.vision.camera_files import load_camera_model
+    from rcmcal.vision.camera_files import load_camera_model, weak_camera_warning
     from rcmcal.vision.evaluate import evaluate_folder
 
     if args.poses:
@@ -214,7 +251,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "follow": args.follow,
     }
     bag = {"camera_info_topic": args.camera_info_topic, "start_s": args.start_s}
-    bag.update(end_s=args.end_s)
+    bag.update(end_s=args.end_s, maneuver=args.maneuver)
     progress = Progress.of(args)
     try:
         if is_bag(args.dir):
@@ -235,6 +272,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     result["segmenter"] = args.segmenter
+    weak = None if camera is None else weak_camera_warning(camera)
+    if weak and "warnings" in result:
+        result["warnings"].append(weak)
     if args.json:
         print_json(result)
         return 0
@@ -255,6 +295,17 @@ def _check_frame_arguments(args: argparse.Namespace) -> None:
 
 
 def _print_evaluation(result: dict) -> None:
+    if "maneuvers" in result:
+        for one in result["maneuvers"]:
+            print(
+                f"maneuver {one['maneuver']}  [{one['start_s']:.3f}, {one['end_s']:.3f}) s  "
+                f"{one['rcm_to_tip_mm']:.3f} mm (+- {one['rcm_to_tip_std_mm']:.3f}), "
+                f"{one['deviation_deg']:+.3f} deg (+- {one['deviation_std_deg']:.3f}), "
+                f"{one['frames_used']} of {one['frames']} frames"
+            )
+        for text in result["warnings"]:
+            print(f"warning: {text}", file=sys.stderr)
+        return
     print(f"frames            {result['frames_used']} used of {result['frames']}")
     print(
         f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm (+- {result['rcm_to_tip_std_mm']:.3f})"
@@ -284,6 +335,16 @@ def _board(args: argparse.Namespace) -> BoardSpec:
     return BoardSpec("chessboard", cols, rows, args.square_mm or 1.0)
 
 
+def _lens_options(args: argparse.Namespace):  # noqa: ANN202 - LensOptions, imported late
+    from rcmcal.vision.calibrate_camera import CalibrationError, LensOptions
+
+    window = args.subpix_window
+    if window is not None and (window % 2 == 0 or window < 3):
+        raise CalibrationError(f"--subpix-window {window}: an odd number of pixels, 3 or more")
+    half = None if window is None else (window - 1) // 2
+    return LensOptions(args.model, args.fix_aspect_ratio, half)
+
+
 def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
     from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
@@ -296,7 +357,9 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         check_writable([("-o", args.output)])  # before the images are searched
     try:
         board = _board(args)
-        cal = calibrate_camera(args.images, board=board)
+        cal = calibrate_camera(
+            args.images, board=board, lens=_lens_options(args), plane_image=args.plane_image
+        )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None
     doc = cal.to_json()
@@ -309,7 +372,9 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         return 0
     print(f"images used   {cal.images_used} of {cal.images_total}")
     print(f"RMS error     {cal.rms_px:.3f} px")
-    print(f"pixel size    {cal.pixel_size_mm:.5f} mm at the first image's board")
+    print(f"lens model    {cal.distortion_model} ({cal.lens.how}; quality {cal.quality})")
+    print(f"plane image   {cal.plane_image} ({cal.plane_image_chosen_by})")
+    print(f"pixel size    {cal.pixel_size_mm:.5f} mm at the plane image's board")
     K = cal.camera.K
     print(f"focal length  {K[0, 0]:.1f}, {K[1, 1]:.1f} px; centre {K[0, 2]:.1f}, {K[1, 2]:.1f}")
     print("distortion    " + ", ".join(f"{v:.4g}" for v in cal.camera.dist))
@@ -318,6 +383,15 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         f"1 sigma       focal {sd['fx']:.2f}, {sd['fy']:.2f} px; centre {sd['cx']:.2f}, "
         f"{sd['cy']:.2f} px"
     )
+    print("models        held-out RMS px (+- s.e.), centre px; * chosen, ~ plausible")
+    for cand in cal.lens.candidates.values():
+        mark = "*" if cand.name == cal.distortion_model else (
+            "~" if cand.name in cal.lens.plausible else " ")  # fmt: skip
+        doc = cand.to_json()
+        score = "-" if doc["cv_rms_px"] is None else f"{doc['cv_rms_px']:.4f}"
+        centre = f"{doc['cx']:.1f}, {doc['cy']:.1f}" if "cx" in doc else "-"
+        why = f"  refused: {cand.refused}" if cand.refused else ""
+        print(f"  {mark} {cand.name:<9} {score} (+- {cand.standard_error_px:.4f})  {centre}{why}")
     for view, rms in zip(cal.views, cal.per_view_rms_px):
         flag = "  (far above the others)" if view in cal.flagged_views else ""
         print(f"  {rms:.3f} px  {view}{flag}")

@@ -11,6 +11,15 @@ from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 
 
+@pytest.fixture(autouse=True)
+def _history_in_tmp(tmp_path_factory, monkeypatch):
+    """Every test records into its own SQLite history, never the user's (subprocesses
+    inherit the variable); a test that wants another store sets ``RCMCAL_HISTORY`` itself."""
+    folder = tmp_path_factory.mktemp("history")
+    monkeypatch.setenv("RCMCAL_HISTORY", str(folder / "history.sqlite"))
+    monkeypatch.setenv("XDG_DATA_HOME", str(folder / "xdg"))
+
+
 @pytest.fixture(scope="session")
 def eye5dof():
     return resolve_robot("eye5dof", default_registry().robots)

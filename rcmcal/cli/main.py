@@ -82,6 +82,7 @@ def _main(argv: list[str] | None) -> int:
     with held_chatter() as chatter:
         parser = build_parser()
         args = parser.parse_args(argv)
+        args.argv = list(sys.argv[1:] if argv is None else argv)  # the provenance's command
         logging.basicConfig(
             level=logging.INFO if args.verbose else logging.WARNING,
             format="rcmcal: %(message)s",

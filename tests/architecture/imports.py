@@ -21,6 +21,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("rcmcal.ros",),
     ("rcmcal.sim",),
     ("rcmcal.report",),
+    ("rcmcal.history",),
     ("rcmcal.unet",),
     ("rcmcal.study",),
     ("rcmcal.plugin",),

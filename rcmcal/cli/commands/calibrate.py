@@ -22,6 +22,7 @@ from rcmcal.cli.commands.argtypes import (
     tolerance_mm,
 )
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
+from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
 from rcmcal.cli.progress import Progress
@@ -102,6 +103,7 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
         "written even when the run fails (docs/ros.md; the ros extra)",
     )
     cal.add_argument("--json", action="store_true", help="print one JSON document")
+    add_history_arguments(cal)
     cal.set_defaults(func=run_calibrate)
 
 
@@ -274,7 +276,11 @@ def _loop_settings(args: argparse.Namespace, rig: Rig | None) -> LoopSettings:
 def run_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.cli import preflight
     from rcmcal.cli.commands import calibrate_output as output
+    from rcmcal.cli.commands.run_provenance import rig_provenance
+    from rcmcal.history.provenance import utc_now
 
+    started = utc_now()
+    history = history_location(args)  # a malformed --history is bad input, before any work
     check_outputs(
         [args.output, args.report, args.log],
         _inputs(args.protocol, args.urdf, args.robot, args.rig),
@@ -303,7 +309,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
     document = output.calibration_document(plan, result, rig.truth(), args.output)
     if rehearsal:
         document["rehearsal"] = rehearsal.document()
+    document["provenance"] = rig_provenance(args, plan, rehearsal, started)
     output.write_outputs(plan, result, document, args.output, args.report, rehearsal)  # all or none
+    document["history"] = output.record_calibration(history, args, plan, result, document)
     if args.json:
         print_json(document)
     else:

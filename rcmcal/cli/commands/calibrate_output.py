@@ -16,6 +16,7 @@ if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at
     from rcmcal.calibration.plan import CalibrationPlan
     from rcmcal.cli.commands.rehearsal import Rehearsal
     from rcmcal.drivers.rig_session import PlaneCamera, RigMeasurement
+    from rcmcal.history.location import StoreLocation
     from rcmcal.robot.model import RobotModel
     from rcmcal.robot.setup import RobotSetup
 
@@ -107,11 +108,17 @@ def write_outputs(
 ) -> None:
     """The calibrated URDF (``-o``) and the HTML report (``--report``): both written or
     neither (:class:`~rcmcal.io.OutputTransaction`); ``document["report"]`` names the report.
-    A dry run's ``rehearsal`` marks both (the URDF's comment, the report's title)."""
+    A dry run's ``rehearsal`` marks both (the URDF's comment, the report's title);
+    ``document["provenance"]`` goes into the URDF's header comment and the report, whose title
+    says the mode (simulation, rehearsal, hardware)."""
     from rcmcal.calibration.safety import verified_urdf
+    from rcmcal.history.provenance import MODE_WORDS, mark_urdf
     from rcmcal.io import OutputTransaction
 
+    prov = document.get("provenance")
     urdf = verified_urdf(result.software) if output_urdf else None
+    if urdf is not None and prov:
+        urdf = mark_urdf(urdf, prov)
     with OutputTransaction() as outputs:
         if output_urdf and urdf is not None:
             outputs.write_text(output_urdf, rehearsal.mark(urdf) if rehearsal else urdf)
@@ -119,10 +126,39 @@ def write_outputs(
             from rcmcal.report.html import write_report
 
             title = rehearsal.title(plan.setup.name) if rehearsal else None
+            if title is None and prov:
+                title = f"RCM calibration of {plan.setup.name} ({MODE_WORDS[prov['mode']]})"
             write_report(
                 outputs.stage(report), plan.setup, plan.protocol, result, document, title=title
             )
             document["report"] = report
+
+
+def record_calibration(
+    history: StoreLocation | None,
+    args: Any,
+    plan: CalibrationPlan[RigMeasurement],
+    result: CalibrationResult,
+    document: dict[str, Any],
+) -> dict[str, Any] | None:
+    """Record the run in the history (``{store, run_id}``, or None: not recorded)."""
+    from rcmcal.cli.commands.history_args import rcm_results, record_run
+    from rcmcal.history.record import RunRecord
+
+    results = rcm_results(
+        result.final, result.measurements, result.software.values, plan.protocol.tolerance
+    )
+    record = RunRecord(
+        "calibrate",
+        document["provenance"],
+        plan.setup.name,
+        args.robot_serial,
+        args.instrument_id,
+        "within" if result.converged else "out",
+        results,
+        0 if result.converged else 1,
+    )
+    return record_run(history, record)
 
 
 def print_calibration(doc: dict[str, Any]) -> None:
@@ -159,6 +195,8 @@ def print_calibration(doc: dict[str, Any]) -> None:
         print(f"calibrated URDF: {doc['output_urdf']}")
     if doc.get("report"):
         print(f"report: {doc['report']}")
+    if doc.get("history"):
+        print(f"history: run {doc['history']['run_id']} in {doc['history']['store']}")
 
 
 def _print_parameters(doc: dict[str, Any]) -> None:

@@ -25,6 +25,8 @@ COMMAND_MODULES = (
     "rcmcal.cli.commands.pivot",
     "rcmcal.cli.commands.simulate",
     "rcmcal.cli.commands.calibrate",
+    "rcmcal.cli.commands.verify",
+    "rcmcal.cli.commands.history",
     "rcmcal.cli.commands.record",
     "rcmcal.cli.commands.study",
     "rcmcal.cli.commands.train",

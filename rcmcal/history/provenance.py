@@ -175,3 +175,19 @@ def from_urdf(urdf_text: str) -> dict[str, Any] | None:
         return json.loads(last)
     except ValueError:
         return None
+
+
+def inputs_checksum(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """``{path, sha256}`` of each input (a folder: of its files' names and contents, sorted)."""
+    found = []
+    for path in paths:
+        p = Path(path)
+        if p.is_dir():
+            digest = hashlib.sha256()
+            for child in sorted(c for c in p.rglob("*") if c.is_file()):
+                entry = file_checksum(child)
+                digest.update(f"{child.relative_to(p)}\0{entry and entry['sha256']}\n".encode())
+            found.append({"path": str(path), "sha256": digest.hexdigest()})
+        else:
+            found.append(file_checksum(p) or {"path": str(path), "sha256": None})
+    return found

@@ -55,7 +55,9 @@ results = Table(
     "results",
     metadata,
     Column("id", Integer, primary_key=True, autoincrement=True),
-    Column("run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), nullable=False, index=True),
+    Column(
+        "run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), nullable=False, index=True
+    ),
     Column("plane", String(64)),
     Column("position_error_mm", Float),
     Column("deviation_deg", Float),
@@ -71,7 +73,9 @@ devices = Table(
     "devices",
     metadata,
     Column("id", Integer, primary_key=True, autoincrement=True),
-    Column("run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), nullable=False, index=True),
+    Column(
+        "run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), nullable=False, index=True
+    ),
     Column("role", String(64), nullable=False),
     Column("driver", String(200)),
     Column("label", String(400)),

@@ -80,6 +80,22 @@ def record_run(location: StoreLocation | None, record: RunRecord) -> dict[str, A
     return {"store": location.shown, "run_id": run_id}
 
 
+def offline_provenance(
+    args: argparse.Namespace,
+    inputs: list[str],
+    drivers: list[dict[str, Any]],
+    seeds: dict[str, Any] | None = None,
+    utc: str | None = None,
+) -> dict[str, Any]:
+    """The provenance of a command that reads recorded files (``pivot``, ``camera-calibrate``):
+    mode ``hardware`` (what a recording shows is a real device's, as far as rcmcal can know),
+    the input files' checksums under ``checksums.inputs``."""
+    from rcmcal.history.provenance import checksums, inputs_checksum, provenance
+
+    files = {**checksums(), "inputs": inputs_checksum(inputs)}
+    return provenance(command_argv(args), "hardware", files, drivers, seeds, utc)
+
+
 def _reason(exc: BaseException) -> str:
     """One line saying why a store failed (a driver's message, without SQLAlchemy's SQL)."""
     if isinstance(exc, ModuleNotFoundError) and exc.name and "psycopg" in exc.name:

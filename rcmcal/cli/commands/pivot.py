@@ -13,6 +13,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands.argtypes import positive, seed
+from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.io import check_outputs, print_json
 
 if TYPE_CHECKING:
@@ -57,13 +58,16 @@ def _pivot_arguments(pv: argparse.ArgumentParser) -> None:
     pv.add_argument("--needle-length-mm", type=positive, help="-o: shoulder-to-tip length")
     pv.add_argument("-o", "--output", metavar="TOOL.yaml", help="write the tool definition")
     pv.add_argument("--json", action="store_true", help="print one JSON document")
+    add_history_arguments(pv, ("instrument_id", "tracker_serial"))
     pv.set_defaults(func=run_pivot)
 
 
 def run_pivot(args: argparse.Namespace) -> int:
+    from rcmcal.history.provenance import utc_now
     from rcmcal.tracking.pivot import pivot_calibration
     from rcmcal.tracking.pose_files import read_poses
 
+    started, history = utc_now(), history_location(args)
     if args.output:
         check_outputs([args.output], args.poses)
         if args.needle_length_mm is None or not (args.axis or args.axis_from):
@@ -74,11 +78,30 @@ def run_pivot(args: argparse.Namespace) -> int:
     if args.output:
         document["output"] = args.output
         document["tool"] = _write_tool(args, result)
+    document["history"] = _record(args, document, history, started)
     if args.json:
         print_json(document)
     else:
         _print_pivot(document)
     return 0
+
+
+def _record(args: argparse.Namespace, document: dict, history: Any, utc: str) -> Any:
+    """Provenance into ``document``; the run into the history (``{store, run_id}`` or None)."""
+    from rcmcal.cli.commands.history_args import offline_provenance, record_run
+    from rcmcal.history.provenance import device
+    from rcmcal.history.record import RunRecord
+
+    tracker = device("tracker", "pose files", "pose files", args.tracker_serial)
+    seeds = {"seed": args.seed} if args.method == "ransac" else {}
+    inputs = list(args.poses) + list(args.axis_from or [])
+    document["provenance"] = offline_provenance(args, inputs, [tracker], seeds, utc)
+    keys = ("tip_in_marker_mm", "tip_std_mm", "pivot_in_tracker_mm", "pivot_std_mm", "rms_mm")
+    tool = {k: document[k] for k in (*keys, "poses_used") if k in document}
+    record = RunRecord(
+        "pivot", document["provenance"], instrument_id=args.instrument_id, results={"tool": tool}
+    )
+    return record_run(history, record)
 
 
 def _usage(message: str) -> Exception:

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands.argtypes import count, plugin_name, positive
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
+from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
 from rcmcal.io import check_outputs, print_json
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
@@ -115,6 +116,7 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
     )
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
+    add_history_arguments(cc, ("camera_serial",))
     cc.set_defaults(func=run_camera_calibrate)
 
 
@@ -272,11 +274,29 @@ def _board(args: argparse.Namespace) -> BoardSpec:
     return BoardSpec("chessboard", cols, rows, args.square_mm or 1.0)
 
 
+def _record_camera(args: argparse.Namespace, doc: dict, history: Any, utc: str) -> Any:
+    """Provenance into ``doc``; the run into the history (``{store, run_id}`` or None)."""
+    from rcmcal.cli.commands.history_args import offline_provenance, record_run
+    from rcmcal.history.provenance import device
+    from rcmcal.history.record import RunRecord
+
+    camera = device("camera", "image files", "image files", args.camera_serial)
+    doc["provenance"] = offline_provenance(args, list(args.images), [camera], None, utc)
+    keys = ("rms_px", "pixel_size_mm", "images_used", "intrinsics_std", "distortion_model")
+    K = doc["camera_matrix"]
+    result = {k: doc[k] for k in keys if k in doc}
+    result.update(fx_px=K[0][0], fy_px=K[1][1], cx_px=K[0][2], cy_px=K[1][2])
+    record = RunRecord("camera-calibrate", doc["provenance"], results={"camera": result})
+    return record_run(history, record)
+
+
 def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
+    from rcmcal.history.provenance import utc_now
     from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
     from rcmcal.vision.camera_files import save_camera_model
 
+    started, history = utc_now(), history_location(args)
     if args.output:
         from rcmcal.cli.preflight import check_writable
 
@@ -292,6 +312,7 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         extra = calibration_yaml_extra(cal, board)
         save_camera_model(args.output, cal.model, extra)
         doc["output"] = args.output
+    doc["history"] = _record_camera(args, doc, history, started)
     if args.json:
         print_json(doc)
         return 0

@@ -70,11 +70,13 @@ class Series:
         runs = self.runs_to_tolerance
         if runs is None or runs > WARN_WITHIN_RUNS:
             return None
-        return (
-            f"plane {self.plane}: the {self.words} trend (last {min(len(self.values), TREND_RUNS)}"
-            f" runs) leaves the tolerance of ±{self.tolerance:g} {self.unit} within "
-            f"{math.ceil(runs)} run{'s' if math.ceil(runs) != 1 else ''}"
-        )
+        trend = f"plane {self.plane}: the {self.words} trend (last "
+        trend += f"{min(len(self.values), TREND_RUNS)} runs)"
+        tolerance = f"the tolerance of ±{self.tolerance:g} {self.unit}"
+        if runs == 0:
+            return f"{trend} is already beyond {tolerance}"
+        count = math.ceil(runs)
+        return f"{trend} leaves {tolerance} within {count} run{'s' if count != 1 else ''}"
 
 
 def individuals_limits(values: np.ndarray) -> tuple[float, float, float] | None:

@@ -59,7 +59,9 @@ def test_the_urdf_comment_holds_the_provenance_and_no_double_dash(tmp_path):
 
 def test_a_second_calibration_replaces_the_first_comment():
     first = mark_urdf(URDF, provenance(["calibrate", "r"], "hardware", utc="2026-01-01T00:00:00Z"))
-    second = mark_urdf(first, provenance(["calibrate", "r"], "hardware", utc="2026-02-01T00:00:00Z"))
+    second = mark_urdf(
+        first, provenance(["calibrate", "r"], "hardware", utc="2026-02-01T00:00:00Z")
+    )
     assert second.count("rcmcal provenance") == 1
     assert from_urdf(second)["utc"] == "2026-02-01T00:00:00Z"
     assert "the vendor's own comment" in second

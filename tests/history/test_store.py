@@ -39,7 +39,11 @@ def test_runs_come_back_newest_first_with_their_results(location):
         assert [r["id"] for r in runs] == [other, second, first]
         xz = runs[2]["results"]["xz"]
         assert xz["position_error_mm"] == pytest.approx(0.1)
-        assert xz["uncertainty"] == {"position_mm": 0.02, "deviation_deg": 0.05, "kind": "bootstrap_sigma"}
+        assert xz["uncertainty"] == {
+            "position_mm": 0.02,
+            "deviation_deg": 0.05,
+            "kind": "bootstrap_sigma",
+        }
         assert xz["tolerance"] == {"position_mm": 0.5, "deviation_deg": 1.0}
         assert runs[2]["provenance"]["mode"] == "simulation"
         assert [r["id"] for r in store.runs(robot="eye5dof")] == [second, first]

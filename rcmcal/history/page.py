@@ -49,7 +49,7 @@ def _chart(ax: Any, s: Series) -> None:
         ax.axhspan(-s.tolerance, s.tolerance, color=TOLERANCE, alpha=0.06)
         for sign in (-1, 1):
             ax.axhline(
-                sign * s.tolerance, color=TOLERANCE, lw=1.2, label="tolerance" if sign > 0 else None
+                sign * s.tolerance, color=TOLERANCE, lw=2.2, label="tolerance" if sign > 0 else None
             )
     limits = s.limits
     if limits is not None:

@@ -72,10 +72,9 @@ class RunRecord:
             u = result.get("uncertainty") or {}
             t = result.get("tolerance") or {}
             typed = ("position_error_mm", "deviation_deg", "uncertainty", "tolerance")
-            is_rcm = "position_error_mm" in result
             rows.append(
                 {
-                    "plane": name if is_rcm else None,
+                    "plane": name,
                     "position_error_mm": result.get("position_error_mm"),
                     "deviation_deg": result.get("deviation_deg"),
                     "position_uncertainty_mm": u.get("position_mm"),

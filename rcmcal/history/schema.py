@@ -6,8 +6,8 @@
   ``rehearsal``, ``hardware``), ``verdict`` (``within``, ``out``, ``undecided`` or NULL),
   ``exit_code``, ``rcmcal_version`` and the whole ``provenance`` (JSON);
 - ``results``: per run, one row per plane (RCM results: errors in mm and degrees, their
-  uncertainty and its kind, the tolerance) or one row for a pivot's tip or a camera
-  (``plane`` NULL); ``quantities`` holds the result's other numbers (JSON);
+  uncertainty and its kind, the tolerance) or one row for a pivot's tool or a camera
+  (``plane`` is then ``tool`` or ``camera``); ``quantities`` holds its other numbers (JSON);
 - ``devices``: per run, the robot, each camera and the tracker: ``role`` (``robot``,
   ``camera:PLANE``, ``tracker``, ``camera``), ``driver``, ``label``, ``serial``.
 

@@ -11,6 +11,16 @@ from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _session_history_in_tmp(tmp_path_factory):
+    """The same for what runs before a test's own fixture (module and session fixtures)."""
+    folder = tmp_path_factory.mktemp("session-history")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("RCMCAL_HISTORY", str(folder / "history.sqlite"))
+        patch.setenv("XDG_DATA_HOME", str(folder / "xdg"))
+        yield
+
+
 @pytest.fixture(autouse=True)
 def _history_in_tmp(tmp_path_factory, monkeypatch):
     """Every test records into its own SQLite history, never the user's (subprocesses

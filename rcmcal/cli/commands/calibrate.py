@@ -369,7 +369,13 @@ def run_update(args: argparse.Namespace) -> int:
     software = check_update(
         setup.model, changes, bounds, protocol.instrument_parameters, protocol.display
     )
-    atomic_write_text(args.output, verified_urdf(software))
+    from rcmcal.cli.commands.history_args import offline_provenance
+    from rcmcal.history.provenance import mark_urdf
+
+    prov = offline_provenance(
+        args, measured_files, [], description=args.urdf, protocol=args.protocol
+    )
+    atomic_write_text(args.output, mark_urdf(verified_urdf(software), prov))
     document = {
         "method": args.method,
         "measured": {
@@ -380,6 +386,7 @@ def run_update(args: argparse.Namespace) -> int:
         "parameters": update_parameters(setup, software, list(changes), args.urdf),
         **tolerance_verdict(protocol, errors),
         "output_urdf": args.output,
+        "provenance": prov,
     }
     if args.json:
         print_json(document)

@@ -86,14 +86,18 @@ def offline_provenance(
     drivers: list[dict[str, Any]],
     seeds: dict[str, Any] | None = None,
     utc: str | None = None,
+    mode: str = "hardware",
+    **files: Any,
 ) -> dict[str, Any]:
-    """The provenance of a command that reads recorded files (``pivot``, ``camera-calibrate``):
-    mode ``hardware`` (what a recording shows is a real device's, as far as rcmcal can know),
-    the input files' checksums under ``checksums.inputs``."""
+    """The provenance of a command that reads recorded or given files (``pivot``,
+    ``camera-calibrate``, ``evaluate``, ``update``, ``protocol``): mode ``hardware`` unless the
+    recording says it is simulated (what it shows is a real device's, as far as rcmcal can
+    know); ``files``: :func:`~rcmcal.history.provenance.checksums`' keywords; the other input
+    files' checksums under ``checksums.inputs``."""
     from rcmcal.history.provenance import checksums, inputs_checksum, provenance
 
-    files = {**checksums(), "inputs": inputs_checksum(inputs)}
-    return provenance(command_argv(args), "hardware", files, drivers, seeds, utc)
+    sums = {**checksums(**files), "inputs": inputs_checksum(inputs)}
+    return provenance(command_argv(args), mode, sums, drivers, seeds, utc)
 
 
 def _reason(exc: BaseException) -> str:

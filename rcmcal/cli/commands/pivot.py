@@ -184,6 +184,9 @@ def run_pose_evaluate(args: argparse.Namespace) -> int:
         )
     tool = load_tool(args.tool)
     result = evaluate_poses(read_poses(args.poses, args.tool_name), tool, args.plane)
+    from rcmcal.cli.commands.history_args import offline_provenance
+
+    result["provenance"] = offline_provenance(args, list(args.poses), [], tool=args.tool)
     if args.json:
         print_json(result)
         return 0

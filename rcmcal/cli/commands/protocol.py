@@ -123,7 +123,14 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         atomic_write_text(args.output, dump_yaml(protocol))
     if args.json:
-        print_json(protocol_document(protocol))
+        from rcmcal.cli.commands.history_args import offline_provenance
+
+        description = args.robot if Path(args.robot).is_file() else setup.spec.urdf
+        document = protocol_document(protocol)
+        document["provenance"] = offline_provenance(
+            args, [], [], mode="simulation", description=description
+        )
+        print_json(document)
     else:
         print_human(protocol_document(protocol), show_all=args.all)
         if args.output:

@@ -182,11 +182,13 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.cli.preflight import check_frame_size
     from rcmcal.cli.progress import Progress
     from rcmcal.errors import RcmcalError
+    from rcmcal.history.provenance import utc_now
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.ros.bags import is_bag
     from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import evaluate_folder
 
+    started = utc_now()
     if args.poses:
         return run_pose_evaluate(args)
     _check_frame_arguments(args)
@@ -225,11 +227,25 @@ def run_evaluate(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     result["segmenter"] = args.segmenter
+    result["provenance"] = _evaluate_provenance(args, started)
     if args.json:
         print_json(result)
         return 0
     _print_evaluation(result)
     return 0
+
+
+def _evaluate_provenance(args: argparse.Namespace, utc: str) -> dict[str, Any]:
+    """The recording's checksum and camera file; ``simulation`` for ``rcmcal simulate``'s
+    frames (their ``truth.json``)."""
+    from pathlib import Path
+
+    from rcmcal.cli.commands.history_args import offline_provenance
+
+    simulated = (Path(args.dir) / "truth.json").is_file()
+    mode = "simulation" if simulated else "hardware"
+    cameras = {"camera": args.camera} if args.camera else {}
+    return offline_provenance(args, [args.dir], [], None, utc, mode, cameras=cameras)
 
 
 def _check_frame_arguments(args: argparse.Namespace) -> None:

@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from rcmcal.files import atomic_write_text
 from rcmcal.history.charts import EWMA_LAMBDA, Series, robot_series
 from rcmcal.history.summary import by_robot, days_since_calibration
-from rcmcal.io import atomic_write_text
 from rcmcal.report.figures import pyplot
 from rcmcal.report.html import STYLE, figure_png
 

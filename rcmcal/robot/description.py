@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rcmcal.errors import ArgumentError, RobotModelError
-from rcmcal.io import read_file_bytes
+from rcmcal.files import read_file_bytes
 from rcmcal.robot import packages as ros_packages
 from rcmcal.robot.urdf_joints import chain_to, read_structure
 from rcmcal.robot.urdf_xml import MAX_URDF_BYTES, parse_xml

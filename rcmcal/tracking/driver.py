@@ -1,4 +1,5 @@
-"""The tracker driver contract, and the driver of recorded pose files.
+"""The tracker driver contract explained (declared in :mod:`rcmcal.contracts`, re-exported
+here), and the driver of recorded pose files.
 
 A tracker driver (a plugin's ``TrackerDriverSpec.factory(**options)``) provides:
 
@@ -7,8 +8,9 @@ A tracker driver (a plugin's ``TrackerDriverSpec.factory(**options)``) provides:
 - ``stop()``: end tracking (the robot's motion is over);
 - ``poses() -> PoseSeries``: the marker's poses tracked between them (mm; frames the tracker
   did not see are counted in ``skipped``);
-- optionally ``tool``: the :class:`~rcmcal.tracking.tool.ToolDefinition` it knows to be true
-  (a simulated tracker), used when no ``--tool`` file is given.
+- optionally ``tool`` (default None, as :class:`~rcmcal.contracts.TrackerDriverBase` declares
+  it): the :class:`~rcmcal.contracts.ToolDefinition` it knows to be true (a simulated
+  tracker), used when no ``--tool`` file is given.
 
 :class:`RecordedTracker` replays pose files, one recording per maneuver.
 """
@@ -17,8 +19,8 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Protocol, runtime_checkable
 
+from rcmcal.contracts import TrackerDriver, TrackerDriverBase
 from rcmcal.tracking.pose_files import read_poses
 from rcmcal.tracking.poses import (
     CSV_EXTENSIONS,
@@ -29,24 +31,7 @@ from rcmcal.tracking.poses import (
 )
 from rcmcal.tracking.tool import ToolDefinition
 
-
-@runtime_checkable
-class TrackerDriver(Protocol):
-    """What the loop needs of a tracker (see the module docstring)."""
-
-    #: Optional. The tool definition the tracker knows to be true (a simulated tracker); the
-    #: loop uses it when no ``--tool`` file is given.
-    tool: ToolDefinition | None
-
-    def open(self) -> None: ...
-
-    def close(self) -> None: ...
-
-    def start(self) -> None: ...
-
-    def stop(self) -> None: ...
-
-    def poses(self) -> PoseSeries: ...
+__all__ = ["RecordedTracker", "TrackerDriver", "recordings"]
 
 
 def recordings(source: str | os.PathLike) -> list[Path]:
@@ -75,7 +60,7 @@ def _is_matrix_folder(path: Path) -> bool:
     )
 
 
-class RecordedTracker:
+class RecordedTracker(TrackerDriverBase):
     """Replays recorded pose files: maneuver ``k`` gets the ``k``-th recording of ``source``
     (:func:`recordings`); a single recording is replayed for every maneuver."""
 

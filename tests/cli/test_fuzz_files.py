@@ -132,6 +132,8 @@ READERS: dict[str, Callable[[Path, dict, Path], list[object]]] = {
     "camera": lambda p, g, o: ["evaluate", g["frames"], "--camera", p, "--needle-length-mm", "35"],
     "tolerances": lambda p, g, o: _study(g, o / "s", "--tolerances", p),
     "fast model": lambda p, g, o: _study(g, o / "s", "--fast-model", p),
+    "bag": lambda p, g, o: ["evaluate", p, "--image-topic", "/x", "--pixel-size-mm", "0.1",
+                            "--needle-length-mm", "35"],
 }  # fmt: skip
 YAML_READERS = (
     "rig",
@@ -165,7 +167,7 @@ def _paths(tmp_path: Path, suffix: str) -> dict[str, Path]:
 
 
 def _suffix(reader: str) -> str:
-    return {"URDF": ".urdf", "measured": ".json"}.get(reader, ".yaml")
+    return {"URDF": ".urdf", "measured": ".json", "bag": ".mcap"}.get(reader, ".yaml")
 
 
 def _file_case(cli, tmp_path: Path, good: dict, reader: str, kind: str) -> None:
@@ -399,8 +401,8 @@ def test_the_sample_columns_are_a_sample_rows_keys(fast_config):
 
 
 def test_yaml_1_2_floats_are_read_as_floats(tmp_path):
+    from rcmcal.documents import read_yaml_file
     from rcmcal.errors import RcmcalError
-    from rcmcal.io import read_yaml_file
 
     path = tmp_path / "f.yaml"
     path.write_text("a: 1.0e308\nb: 1e5\nc: -2E-3\nd: 1_000\ne: 1e\n")
@@ -422,7 +424,7 @@ def test_a_fixed_joint_with_a_mimic_is_accepted(cli, tmp_path):
 
 
 def test_quote_is_bounded_whatever_the_value():
-    from rcmcal.io import quote
+    from rcmcal.documents import quote
 
     started = time.monotonic()
     shared = [1] * 9

@@ -23,9 +23,10 @@ import numpy as np
 import pytest
 
 from rcmcal.errors import OutputError
-from rcmcal.io import OutputTransaction
+from rcmcal.files import OutputTransaction
 from rcmcal.plugin.manager import default_registry
 from tests.plugin_fixtures import activate, make_distribution
+from tests.signals import default_signals
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Bounds of every refusal: seconds and bytes of the largest child process. In-process cases
@@ -91,6 +92,7 @@ def _start(argv: list[str], folder: Path, env: dict | None = None) -> tuple[subp
             stderr=handle,
             env=env or {**os.environ, "PYTHONPATH": str(ROOT)},
             cwd=folder,
+            preexec_fn=default_signals,  # a known disposition, even from a background job
         )
     return process, err
 
@@ -307,10 +309,13 @@ def _camera_file(path: Path, width: int, height: int) -> Path:
     return path
 
 
-def _camera_cases(frames: Path, inputs: Path) -> dict[str, list[str]]:
+def _camera_cases(frames: Path, inputs: Path, write: bool = True) -> dict[str, list[str]]:
+    """The cases by name; ``write=False`` only names them (no camera file is written)."""
     pattern = str(frames / "frame_%04d.png")
-    wrong = str(_camera_file(inputs / "wrong.yaml", 640, 480))
-    right = str(_camera_file(inputs / "right.yaml", 64, 48))
+    wrong, right = str(inputs / "wrong.yaml"), str(inputs / "right.yaml")
+    if write:
+        _camera_file(inputs / "wrong.yaml", 640, 480)
+        _camera_file(inputs / "right.yaml", 64, 48)
     rig = ["calibrate", "eye5dof", "-o", "{out}/arm.urdf", "--camera-driver", "opencv"]
     return {
         "missing source": [*rig, "--camera-option", "source=/nonexistent/video.mp4"],
@@ -334,7 +339,7 @@ def _camera_cases(frames: Path, inputs: Path) -> dict[str, list[str]]:
     }  # fmt: skip
 
 
-CAMERA_CASES = list(_camera_cases(Path("f"), Path("i")))
+CAMERA_CASES = list(_camera_cases(Path("f"), Path("i"), write=False))
 #: ``calibrate`` analyses the robot before it makes the cameras (seconds): these are the fast part
 FAST_CAMERA_CASES = ("size mismatch on one plane", "evaluate size mismatch")
 

@@ -25,8 +25,9 @@ from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
 from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
+from rcmcal.cli.output import print_json
 from rcmcal.cli.progress import Progress
-from rcmcal.io import atomic_write_text, check_outputs, print_json
+from rcmcal.files import atomic_write_text, check_outputs
 
 if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at start-up
     from rcmcal.analysis.analyzer import Tolerance
@@ -297,6 +298,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         # every camera opens, at its calibrated size, before the banner and any move
         with rig, progress:
             preflight.check_camera_sizes(rig)
+            preflight.connect_robot(rig)
             preflight.passed()
             if not args.json:
                 output.print_banner(plan)

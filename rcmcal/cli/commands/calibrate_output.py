@@ -107,13 +107,13 @@ def write_outputs(
     rehearsal: Rehearsal | None = None,
 ) -> None:
     """The calibrated URDF (``-o``) and the HTML report (``--report``): both written or
-    neither (:class:`~rcmcal.io.OutputTransaction`); ``document["report"]`` names the report.
+    neither (:class:`~rcmcal.files.OutputTransaction`); ``document["report"]`` names the report.
     A dry run's ``rehearsal`` marks both (the URDF's comment, the report's title);
     ``document["provenance"]`` goes into the URDF's header comment and the report, whose title
     says the mode (simulation, rehearsal, hardware)."""
     from rcmcal.calibration.safety import verified_urdf
+    from rcmcal.files import OutputTransaction
     from rcmcal.history.provenance import MODE_WORDS, mark_urdf
-    from rcmcal.io import OutputTransaction
 
     prov = document.get("provenance")
     urdf = verified_urdf(result.software) if output_urdf else None

@@ -12,7 +12,8 @@ import sys
 from datetime import datetime, timezone
 from typing import Any
 
-from rcmcal.io import check_outputs, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import check_outputs
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -12,9 +12,10 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
-from rcmcal.cli.commands.argtypes import positive, seed
+from rcmcal.cli.commands.argtypes import length_mm, positive, seed
 from rcmcal.cli.commands.history_args import add_history_arguments, history_location
-from rcmcal.io import check_outputs, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import check_outputs
 
 if TYPE_CHECKING:
     from rcmcal.tracking.pivot import PivotResult
@@ -55,7 +56,7 @@ def _pivot_arguments(pv: argparse.ArgumentParser) -> None:
         help="-o: poses of a second pivot about a point further back on the needle axis",
     )
     axis.add_argument("--axis", help="-o: the needle axis (hub -> tip) in the marker frame")
-    pv.add_argument("--needle-length-mm", type=positive, help="-o: shoulder-to-tip length")
+    pv.add_argument("--needle-length-mm", type=length_mm, help="-o: shoulder-to-tip length")
     pv.add_argument("-o", "--output", metavar="TOOL.yaml", help="write the tool definition")
     pv.add_argument("--json", action="store_true", help="print one JSON document")
     add_history_arguments(pv, ("instrument_id", "tracker_serial"))

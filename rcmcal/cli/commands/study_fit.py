@@ -23,7 +23,8 @@ if TYPE_CHECKING:
 
 
 def run_fit_model(args: argparse.Namespace) -> int:
-    from rcmcal.io import atomic_write_text, print_json
+    from rcmcal.cli.output import print_json
+    from rcmcal.files import atomic_write_text
     from rcmcal.study.fit import fit_fast_model, read_residuals, write_residuals
     from rcmcal.study.runner import render_residuals
 

@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING, Any
 from rcmcal.cli.commands.argtypes import integer, plugin_name, tolerance_deg, tolerance_mm
 from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.cli.commands.rig_args import add_rig_arguments
-from rcmcal.io import check_outputs, print_json
+from rcmcal.cli.output import print_json
+from rcmcal.files import check_outputs
 
 if TYPE_CHECKING:
     from rcmcal.calibration.loop import Measurement

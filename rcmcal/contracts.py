@@ -343,6 +343,7 @@ REQUIRED: Mapping[str, tuple[str, ...]] = {
     "segmenter": ("segment",),
 }
 
+SERIAL = OptionalMember("serial", None, "its device's serial number, for the provenance")
 #: The members each kind may have, with their defaults (the docs and the checks read this).
 OPTIONAL: Mapping[str, tuple[OptionalMember, ...]] = {
     "robot driver": (
@@ -380,11 +381,13 @@ OPTIONAL: Mapping[str, tuple[OptionalMember, ...]] = {
         OptionalMember("pixel_size_mm", None, "mm per pixel at the needle's plane, if it knows"),
         OptionalMember("camera_model", None, "its own calibrated CameraModel (a simulated lens)"),
         OptionalMember("frame_size", None, "(width, height) px once opened, checked before moving"),
+        SERIAL,
     ),
     "tracker driver": (
         OptionalMember(
             "tool", None, "the ToolDefinition it knows to be true (a simulated tracker)"
         ),
+        SERIAL,
     ),
     "segmenter": (
         OptionalMember("image_need", "stored", 'the image it wants: "grey", "colour" or "stored"'),
@@ -466,6 +469,7 @@ class CameraDriverBase:
     pixel_size_mm: float | None = None
     camera_model: Any = None
     frame_size: tuple[int, int] | None = None
+    serial: str | None = None
 
     def abort(self) -> None:
         """End capturing after an interrupt; by default as the subclass's ``stop()`` does."""
@@ -476,6 +480,7 @@ class TrackerDriverBase:
     """Defaults of a tracker driver's optional members: no true tool."""
 
     tool: ToolDefinition | None = None
+    serial: str | None = None
 
 
 class SegmenterBase:

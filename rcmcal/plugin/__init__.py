@@ -42,13 +42,13 @@ all; rcmcal gives an object that lacks one the default):
   ``reached`` (:class:`RobotDriverBase`);
 - :class:`CameraDriver`, built as ``factory(**options)``: requires ``open()``, ``close()``,
   ``start()``, ``frames() -> Iterator[Frame]`` (pulled as they arrive), ``stop()``; optional
-  ``abort()`` (default: ``stop()``), ``pixel_size_mm``, ``camera_model``, ``frame_size``
-  (:class:`CameraDriverBase`). :class:`BackgroundCapture` gives ``start``/``frames``/``stop``/
+  ``abort()`` (default: ``stop()``), ``pixel_size_mm``, ``camera_model``, ``frame_size``,
+  ``serial`` (:class:`CameraDriverBase`). :class:`BackgroundCapture` gives ``start``/``frames``/``stop``/
   ``abort`` to a driver that can ``grab(count, timeout_s) -> [Frame]``; :func:`now_s` is the
   host clock of :attr:`Frame.host_time_s`;
 - :class:`TrackerDriver`, built as ``factory(**options)``: requires ``open()``, ``close()``,
   ``start()``, ``stop()``, ``poses() -> PoseSeries`` ((N, 4, 4) marker poses, mm); optional
-  ``tool`` (a :class:`ToolDefinition`, :class:`TrackerDriverBase`);
+  ``tool`` (a :class:`ToolDefinition`), ``serial`` (:class:`TrackerDriverBase`);
 - :class:`Segmenter`, built as ``factory()``: requires ``segment(image) -> Segmentation``
   (coarse needle and shoulder masks); optional ``image_need``, ``thread_safe``,
   ``segment_window`` (:class:`SegmenterBase`).

@@ -2,8 +2,8 @@
 
 The mode: ``rehearsal`` for a dry run, ``simulation`` when the robot driver simulates a hidden
 robot (its ``truth()``), else ``hardware``. The devices: the robot driver, each plane's camera
-(or the tracker), with a serial where the driver knows one (a ``serial`` attribute once open,
-else a ``serial`` option) or a flag gives it (``--robot-serial``).
+(or the tracker), with a serial where the driver knows one (the contracts' optional ``serial``
+of a camera or tracker driver, once open) or a flag gives it (``--robot-serial``).
 """
 
 from __future__ import annotations
@@ -17,42 +17,34 @@ from rcmcal.history.provenance import checksums, device, provenance
 
 if TYPE_CHECKING:
     from rcmcal.calibration.plan import CalibrationPlan
+    from rcmcal.calibration.tracked import TrackerMeasurement
     from rcmcal.cli.commands.rehearsal import Rehearsal
+    from rcmcal.drivers.rig_session import RigMeasurement
 
 
-def run_mode(source: Any, rehearsal: Rehearsal | None) -> str:
+def run_mode(source: RigMeasurement | TrackerMeasurement, rehearsal: Rehearsal | None) -> str:
     """``rehearsal``, ``simulation`` or ``hardware`` (see the module docstring)."""
     if rehearsal is not None:
         return "rehearsal"
-    truth = getattr(source, "truth", None)
-    return "simulation" if callable(truth) and truth() is not None else "hardware"
+    return "simulation" if source.truth() is not None else "hardware"
 
 
-def rig_devices(source: Any, robot_serial: str | None = None) -> list[dict[str, Any]]:
+def rig_devices(
+    source: RigMeasurement | TrackerMeasurement, robot_serial: str | None = None
+) -> list[dict[str, Any]]:
     """The robot, each plane's camera, the tracker (see the module docstring)."""
-    robot = getattr(source, "robot_driver", None)
-    found = [
-        device(
-            "robot",
-            _driver_name(robot),
-            getattr(source, "robot_label", ""),
-            robot_serial or _serial(robot),
-        )
-    ]
-    tracker = getattr(source, "tracker", None)
-    if tracker is not None:
-        label = getattr(source, "tracker_label", "")
-        found.append(device("tracker", _driver_name(tracker), label, _serial(tracker)))
+    from rcmcal.calibration.tracked import TrackerMeasurement
+
+    robot = source.robot_driver
+    found = [device("robot", _driver_name(robot), source.robot_label, robot_serial)]
+    if isinstance(source, TrackerMeasurement):
+        tracker = source.tracker
+        serial = _serial(tracker, "tracker driver")
+        found.append(device("tracker", _driver_name(tracker), source.tracker_label, serial))
         return found
-    for plane, camera in getattr(source, "plane_cameras", {}).items():
-        found.append(
-            device(
-                f"camera:{plane}",
-                _driver_name(camera.driver),
-                camera.label,
-                _serial(camera.driver),
-            )
-        )
+    for plane, camera in source.plane_cameras.items():
+        serial = _serial(camera.driver, "camera driver")
+        found.append(device(f"camera:{plane}", _driver_name(camera.driver), camera.label, serial))
     return found
 
 
@@ -60,9 +52,14 @@ def _driver_name(driver: Any) -> str | None:
     return None if driver is None else type(driver).__name__
 
 
-def _serial(driver: Any) -> str | None:
-    serial = getattr(driver, "serial", None)
-    return serial if isinstance(serial, str | int) and not isinstance(serial, bool) else None
+def _serial(driver: Any, kind: str) -> str | None:
+    """The driver's ``serial`` (an optional member of the contracts), as text; None if none."""
+    from rcmcal.contracts import complete
+
+    if driver is None:
+        return None
+    serial = complete(driver, kind).serial
+    return str(serial) if isinstance(serial, str | int) and not isinstance(serial, bool) else None
 
 
 def rig_seeds(args: argparse.Namespace, mode: str) -> dict[str, Any]:
@@ -89,18 +86,18 @@ def rig_provenance(
     """The provenance document of a ``calibrate`` or ``verify`` run on ``plan``'s rig."""
     source = plan.source
     mode = run_mode(source, rehearsal)
-    cameras = {
-        plane: camera.camera_file
-        for plane, camera in getattr(source, "plane_cameras", {}).items()
-        if getattr(source, "tracker", None) is None
-    }
+    from rcmcal.drivers.rig_session import RigMeasurement
+
+    cameras = {}
+    if isinstance(source, RigMeasurement):
+        cameras = {plane: camera.camera_file for plane, camera in source.plane_cameras.items()}
     files = checksums(
         description or _description(args, plan),
         args.protocol,
         cameras,
         args.tool or _rig_tool(args),
     )
-    devices = rig_devices(source, getattr(args, "robot_serial", None))
+    devices = rig_devices(source, args.robot_serial)
     return provenance(command_argv(args), mode, files, devices, rig_seeds(args, mode), utc)
 
 

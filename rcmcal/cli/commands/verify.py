@@ -104,7 +104,7 @@ def run_verify(args: argparse.Namespace) -> int:
     check_outputs([], _inputs(args.protocol, args.urdf, args.robot, args.rig))
     plan = verify_plan(args)
     rig = plan.source
-    rehearsal = rehearsal_of(getattr(rig, "robot_driver", None))
+    rehearsal = rehearsal_of(rig.robot_driver)
     progress = Progress.of(args)
     rig.progress = progress.counter("frames measured")
     with rig, progress:

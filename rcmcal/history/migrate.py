@@ -2,7 +2,9 @@
 
 The migration scripts ship inside the package (``migrations/``); they run on the caller's
 connection, no ``alembic.ini`` needed. :func:`current_revision` is one ``SELECT`` (a normal run
-pays only that); :func:`upgrade` imports Alembic, and runs only when the store is new or older.
+pays only that); a new store is created at the newest schema and stamped
+(:func:`create_or_upgrade`); :func:`upgrade` imports Alembic and runs only for an older store.
+``tests/history`` checks that both paths give the same schema.
 Two processes migrating one store at once are serialised: on PostgreSQL by an advisory lock
 held for the migration's transaction, on SQLite by ``BEGIN IMMEDIATE``
 (:mod:`rcmcal.history.store`); the second then finds the schema current and does nothing.
@@ -43,6 +45,31 @@ def known_revisions() -> set[str]:
     from alembic.script import ScriptDirectory
 
     return {s.revision for s in ScriptDirectory(str(scripts())).walk_revisions()}
+
+
+def create_or_upgrade(engine: Engine) -> None:
+    """A new store: the newest schema created at once and stamped with its revision (Alembic's
+    "create, then stamp" for a new database; no migration runs, Alembic is not imported). A
+    store with a schema: :func:`upgrade`. Both inside the lock of the module docstring, so of
+    two processes on one new store the second finds the first's schema."""
+    from sqlalchemy import inspect, text
+
+    from rcmcal.history.schema import HEAD, metadata
+
+    with engine.begin() as connection:
+        _lock(connection)
+        tables = set(inspect(connection).get_table_names())
+        if not tables & {"alembic_version", *metadata.tables}:
+            metadata.create_all(connection)
+            connection.execute(
+                text(
+                    "CREATE TABLE alembic_version (version_num VARCHAR(32) NOT NULL, "
+                    "CONSTRAINT alembic_version_pkc PRIMARY KEY (version_num))"
+                )
+            )
+            connection.execute(text("INSERT INTO alembic_version VALUES (:v)"), {"v": HEAD})
+            return
+    upgrade(engine)
 
 
 def upgrade(engine: Engine) -> None:

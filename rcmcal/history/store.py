@@ -58,7 +58,7 @@ class Store:
                 f"the history {self.location.shown} has schema revision {revision}, newer than "
                 f"this rcmcal's ({HEAD}): upgrade rcmcal to use it"
             )
-        migrate.upgrade(self.engine)
+        migrate.create_or_upgrade(self.engine)
 
     def add(self, record: RunRecord) -> int:
         """Write one run (its row, results and devices) in one transaction; its id."""

@@ -153,3 +153,42 @@ def test_a_read_only_store_is_read(location):
         assert len(read_runs(location)) == 1
     finally:
         os.chmod(path, 0o644)
+
+
+def _schema(location) -> dict:
+    from sqlalchemy import create_engine, inspect
+
+    engine = create_engine(location.url)
+    try:
+        found = inspect(engine)
+        return {
+            table: (
+                [(c["name"], str(c["type"]), c["nullable"]) for c in found.get_columns(table)],
+                sorted((i["name"], tuple(i["column_names"])) for i in found.get_indexes(table)),
+                [
+                    (f["constrained_columns"], f["referred_table"])
+                    for f in found.get_foreign_keys(table)
+                ],
+            )
+            for table in sorted(found.get_table_names())
+        }
+    finally:
+        engine.dispose()
+
+
+def test_a_new_store_has_the_schema_the_migrations_make(tmp_path, monkeypatch):
+    """A new store is created at the newest schema and stamped, without running Alembic; the
+    migrations from nothing give the same tables, columns, indexes and keys."""
+    from sqlalchemy import create_engine
+
+    created = resolve_location(str(tmp_path / "created.sqlite"))
+    with monkeypatch.context() as patch:
+        patch.setattr(migrate, "upgrade", lambda engine: pytest.fail("Alembic ran"))
+        open_store(created).close()
+    migrated = resolve_location(str(tmp_path / "migrated.sqlite"))
+    engine = create_engine(migrated.url)
+    migrate.upgrade(engine)
+    engine.dispose()
+    assert _schema(created) == _schema(migrated)
+    assert set(_schema(created)) == {"alembic_version", "runs", "results", "devices"}
+    assert migrate.current_revision(create_engine(created.url)) == HEAD

@@ -5,8 +5,8 @@ Run: ``python benchmarks/history.py [--repeats 3] [--full-size]``.
 
 - ``recording_s``: in a fresh process that has already loaded what a ``calibrate`` run has
   (numpy, Pinocchio, OpenCV, matplotlib, the loop), the wall time of recording one run
-  (importing SQLAlchemy, opening the store, checking its schema revision, one transaction):
-  into an existing SQLite store, and into a new one (the Alembic migration included). Its
+  (importing SQLAlchemy, opening the store, checking its schema revision, one transaction),
+  wall and CPU: into an existing SQLite store, and into a new one (created and stamped). Its
   floor, measured in the same process: the same record written with the standard library's
   ``sqlite3`` (no SQLAlchemy).
 - ``verify_vs_calibrate``: wall and CPU time of ``rcmcal calibrate eye5dof`` and of ``rcmcal
@@ -43,20 +43,20 @@ prov = provenance(["calibrate", "eye5dof"], "simulation")
 results = {p: rcm_result(0.01, 0.02, {"rcm_to_tip_std_mm": 0.001, "deviation_std_deg": 0.03},
                          0.5, 1.0) for p in ("xz", "xy")}
 record = RunRecord("calibrate", prov, "eye5dof", None, None, "within", results)
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 assert record_run(resolve_location(sys.argv[1]), record) is not None
-took = time.perf_counter() - start
+took, took_cpu = time.perf_counter() - start, time.process_time() - cpu
 start = time.perf_counter()
 with sqlite3.connect(sys.argv[2]) as db:
     db.execute("CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, doc TEXT)")
     db.execute("INSERT INTO runs (doc) VALUES (?)", (json.dumps(record.run_row()),))
 floor = time.perf_counter() - start
-print(json.dumps({"recording_s": took, "floor_s": floor}))
+print(json.dumps({"recording_s": took, "recording_cpu_s": took_cpu, "floor_s": floor}))
 """
 
 
 def _recording(folder: Path, repeats: int) -> dict:
-    existing, new, floor = [], [], []
+    existing, new, floor, cpu = [], [], [], {"existing": [], "new": []}
     store = folder / "existing.sqlite"
     for index in range(repeats + 1):
         done = subprocess.run(
@@ -65,6 +65,7 @@ def _recording(folder: Path, repeats: int) -> dict:
         )  # fmt: skip
         found = json.loads(done.stdout)
         (new if index == 0 else existing).append(found["recording_s"])
+        cpu["new" if index == 0 else "existing"].append(found["recording_cpu_s"])
         floor.append(found["floor_s"])
     for index in range(repeats):
         fresh = folder / f"new{index}.sqlite"
@@ -73,9 +74,12 @@ def _recording(folder: Path, repeats: int) -> dict:
             capture_output=True, text=True, check=True,
         )  # fmt: skip
         new.append(json.loads(done.stdout)["recording_s"])
+        cpu["new"].append(json.loads(done.stdout)["recording_cpu_s"])
     return {
         "existing_store_s": {"min": min(existing), "median": statistics.median(existing)},
-        "new_store_with_migration_s": {"min": min(new), "median": statistics.median(new)},
+        "new_store_s": {"min": min(new), "median": statistics.median(new)},
+        "existing_store_cpu_s": min(cpu["existing"]),
+        "new_store_cpu_s": min(cpu["new"]),
         "floor_stdlib_sqlite3_s": min(floor),
     }
 

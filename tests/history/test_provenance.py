@@ -71,3 +71,30 @@ def test_the_headline_says_the_mode():
     base = provenance(["verify", "r"], "hardware")
     assert "HARDWARE" in headline(base) and "not a calibration" not in headline(base)
     assert "dry run" in headline(provenance(["verify", "r"], "rehearsal"))
+
+
+def test_a_camera_driver_that_knows_its_serial_is_named_by_it():
+    """The contracts' optional ``serial`` of a camera driver reaches the provenance; a driver
+    without one gets None; the robot's serial is the flag's."""
+    from types import SimpleNamespace
+
+    from rcmcal.cli.commands.run_provenance import rig_devices
+
+    class Plain:  # a camera driver's required members, as far as completing it needs
+        def stop(self) -> None: ...
+
+    class Basler(Plain):
+        serial = "40012345"
+
+    source = SimpleNamespace(
+        robot_driver=Plain(),
+        robot_label="ros (url ws://arm:9090)",
+        plane_cameras={
+            "xz": SimpleNamespace(driver=Basler(), label="basler (serial 40012345)"),
+            "xy": SimpleNamespace(driver=Plain(), label="opencv"),
+        },
+    )
+    devices = {d["role"]: d for d in rig_devices(source, robot_serial="ARM-7")}
+    assert devices["robot"]["serial"] == "ARM-7" and devices["robot"]["driver"] == "Plain"
+    assert devices["camera:xz"]["serial"] == "40012345"
+    assert devices["camera:xy"]["serial"] is None and devices["camera:xy"]["label"] == "opencv"

@@ -180,3 +180,18 @@ def test_help_imports_neither_pinocchio_nor_opencv():
 @pytest.mark.slow
 def test_robots_imports_no_opencv():
     assert "cv2" not in _imported_by("robots")
+
+
+def test_every_package_is_in_the_wheel():
+    """pyproject lists the packages by hand: one left out installs without it (only an
+    editable install would hide that)."""
+    import tomllib
+
+    settings = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(settings["packages"])
+    for name, folder in (("rcmcal", ROOT / "rcmcal"), ("rcmcal_plugins", ROOT / "plugins")):
+        found = {
+            ".".join((name, *init.parent.relative_to(folder).parts))
+            for init in folder.rglob("__init__.py")
+        }
+        assert found <= listed, sorted(found - listed)

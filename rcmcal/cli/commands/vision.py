@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rcmcal.cli.commands.argtypes import (
     between,
@@ -16,6 +16,7 @@ from rcmcal.cli.commands.argtypes import (
     workers,
 )
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
+from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
 from rcmcal.cli.output import print_json
 from rcmcal.files import check_outputs
@@ -136,6 +137,7 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
     _lens_arguments(cc)
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
+    add_history_arguments(cc, ("camera_serial",))
     cc.set_defaults(func=run_camera_calibrate)
 
 
@@ -229,11 +231,13 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.cli.preflight import check_frame_size
     from rcmcal.cli.progress import Progress
     from rcmcal.errors import RcmcalError
+    from rcmcal.history.provenance import utc_now
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.ros.bags import is_bag
     from rcmcal.vision.camera_files import load_camera_model, weak_camera_warning
     from rcmcal.vision.evaluate import evaluate_folder
 
+    started = utc_now()
     if args.poses:
         return run_pose_evaluate(args)
     _check_frame_arguments(args)
@@ -275,11 +279,25 @@ def run_evaluate(args: argparse.Namespace) -> int:
     weak = None if camera is None else weak_camera_warning(camera)
     if weak and "warnings" in result:
         result["warnings"].append(weak)
+    result["provenance"] = _evaluate_provenance(args, started)
     if args.json:
         print_json(result)
         return 0
     _print_evaluation(result)
     return 0
+
+
+def _evaluate_provenance(args: argparse.Namespace, utc: str) -> dict[str, Any]:
+    """The recording's checksum and camera file; ``simulation`` for ``rcmcal simulate``'s
+    frames (their ``truth.json``)."""
+    from pathlib import Path
+
+    from rcmcal.cli.commands.history_args import offline_provenance
+
+    simulated = (Path(args.dir) / "truth.json").is_file()
+    mode = "simulation" if simulated else "hardware"
+    cameras = {"camera": args.camera} if args.camera else {}
+    return offline_provenance(args, [args.dir], [], None, utc, mode, cameras=cameras)
 
 
 def _check_frame_arguments(args: argparse.Namespace) -> None:
@@ -345,11 +363,29 @@ def _lens_options(args: argparse.Namespace):  # noqa: ANN202 - LensOptions, impo
     return LensOptions(args.model, args.fix_aspect_ratio, half)
 
 
+def _record_camera(args: argparse.Namespace, doc: dict, history: Any, utc: str) -> Any:
+    """Provenance into ``doc``; the run into the history (``{store, run_id}`` or None)."""
+    from rcmcal.cli.commands.history_args import offline_provenance, record_run
+    from rcmcal.history.provenance import device
+    from rcmcal.history.record import RunRecord
+
+    camera = device("camera", "image files", "image files", args.camera_serial)
+    doc["provenance"] = offline_provenance(args, list(args.images), [camera], None, utc)
+    keys = ("rms_px", "pixel_size_mm", "images_used", "intrinsics_std", "distortion_model")
+    K = doc["camera_matrix"]
+    result = {k: doc[k] for k in keys if k in doc}
+    result.update(fx_px=K[0][0], fy_px=K[1][1], cx_px=K[0][2], cy_px=K[1][2])
+    record = RunRecord("camera-calibrate", doc["provenance"], results={"camera": result})
+    return record_run(history, record)
+
+
 def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
+    from rcmcal.history.provenance import utc_now
     from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
     from rcmcal.vision.camera_files import save_camera_model
 
+    started, history = utc_now(), history_location(args)
     if args.output:
         from rcmcal.cli.preflight import check_writable
 
@@ -367,6 +403,7 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         extra = calibration_yaml_extra(cal, board)
         save_camera_model(args.output, cal.model, extra)
         doc["output"] = args.output
+    doc["history"] = _record_camera(args, doc, history, started)
     if args.json:
         print_json(doc)
         return 0

@@ -54,3 +54,33 @@ def test_evaluating_simulated_frames_says_simulation(cli, tmp_path):
     prov = json.loads(done.out)["provenance"]
     assert prov["mode"] == "simulation"
     assert prov["checksums"]["inputs"][0]["path"] == str(frames)
+
+
+def test_mount_names_its_description(cli, tmp_path):
+    from pathlib import Path
+
+    vs060 = Path(__file__).parents[2] / "robots" / "urdf" / "vs060.urdf"
+    flags = ["--link", "link_6", "--tip-frame", "tip2", "--json"]
+    done = cli("mount", vs060, *flags, "-o", tmp_path / "out.urdf")
+    assert done.code == 0, done.err
+    prov = json.loads(done.out)["provenance"]
+    assert prov["command"].startswith("rcmcal mount") and prov["mode"] == "simulation"
+    assert prov["checksums"]["description"]["path"] == str(vs060)
+
+
+@pytest.mark.slow
+def test_simulate_and_record_name_their_seeds_and_camera(cli, tmp_path):
+    frames = tmp_path / "frames"
+    small = ["--frames", "41", "--width", "200", "--height", "150", "--pixel-size-mm", "0.4"]
+    done = cli("simulate", "eye5dof", "--plane", "xz", *small, "--noise-seed", "7", "-o", frames,
+               "--json")  # fmt: skip
+    assert done.code == 0, done.err
+    prov = json.loads(done.out)["provenance"]
+    assert prov["mode"] == "simulation" and prov["seeds"]["noise_seed"] == 7
+    assert prov["checksums"]["description"]["path"].endswith("eye5dof.urdf")
+    source = f"source={frames}/frame_%04d.png"
+    done = cli("record", "--camera-driver", "opencv", "--camera-option", source, "--frames", "3",
+               "-o", tmp_path / "rec", "--json")  # fmt: skip
+    assert done.code == 0, done.err
+    prov = json.loads(done.out)["provenance"]
+    assert prov["mode"] == "hardware" and prov["drivers"][0]["driver"] == "opencv"

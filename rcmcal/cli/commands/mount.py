@@ -170,6 +170,12 @@ def run(args: argparse.Namespace) -> int:
         "instrument_parameters": list(spec.instrument_parameters),
     }
     if args.json:
+        from rcmcal.cli.commands.history_args import offline_provenance
+
+        # a model operation, as protocol's: nothing was measured
+        document["provenance"] = offline_provenance(
+            args, [], [], mode="simulation", description=args.description
+        )
         print_json(document)
     else:
         print(

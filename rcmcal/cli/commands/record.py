@@ -81,6 +81,14 @@ def run_record(args: argparse.Namespace) -> int:
             },
         )
     if args.json:
+        from rcmcal.cli.commands.history_args import offline_provenance
+        from rcmcal.contracts import complete
+        from rcmcal.history.provenance import device
+
+        serial = complete(camera, "camera driver").serial
+        mode = "simulation" if spec.name == "sim" else "hardware"
+        cameras = [device("camera", spec.name, spec.name, serial)]
+        document["provenance"] = offline_provenance(args, [], cameras, mode=mode)
         print_json(document)
     else:
         where = "frames.json" if args.format == "folder" else f"topic {args.topic}"

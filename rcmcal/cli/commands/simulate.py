@@ -153,6 +153,16 @@ def run_simulate(args: argparse.Namespace) -> int:
         tick = progress.counter("rendering")
         truth = simulate_maneuver(setup, job, args.output, args.overwrite, progress=tick)
     if args.json:
+        from rcmcal.cli.commands.history_args import offline_provenance
+        from rcmcal.history.provenance import device
+
+        seeds = {"noise_seed": args.noise_seed, "assembly_seed": args.assembly_seed}
+        if args.perturb:
+            seeds["perturb"] = args.perturb
+        cameras = [device("camera", "sim", "rendered frames")]
+        truth["provenance"] = offline_provenance(
+            args, [], cameras, seeds, mode="simulation", description=setup.spec.urdf
+        )
         print_json(truth)
     else:
         print(

@@ -181,6 +181,10 @@ def run_study(args: argparse.Namespace) -> int:
     atomic_write_text(out / "summary.json", to_json_text(document))
     write_report(out / "report.html", meta, summary, columns)
     if args.json:
+        from rcmcal.cli.commands.history_args import offline_provenance
+
+        first = {"first_seed": args.seed}
+        document["provenance"] = offline_provenance(args, [], [], first, mode="simulation")
         print_json(document)
     else:
         print_summary(document)

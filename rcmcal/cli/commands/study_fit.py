@@ -51,7 +51,10 @@ def run_fit_model(args: argparse.Namespace) -> int:
     document = model.to_document()
     atomic_write_text(args.output, yaml.safe_dump(document, sort_keys=False))
     if args.json:
-        print_json({**document, "output": args.output})
+        from rcmcal.cli.commands.history_args import offline_provenance
+
+        prov = offline_provenance(args, [], [], mode="simulation")
+        print_json({**document, "output": args.output, "provenance": prov})
     else:
         for plane, n in document["planes"].items():
             print(

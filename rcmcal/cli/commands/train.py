@@ -192,6 +192,7 @@ def _write_dataset(args: argparse.Namespace) -> int:
     )
     doc = {"dataset": str(root), "samples": args.synthetic, "seed": args.seed}
     if args.json:
+        doc["provenance"] = _provenance(args)
         print_json(doc)
     else:
         print(f"wrote {args.synthetic} images and labels to {root}")
@@ -258,11 +259,21 @@ def _meta(
     }
 
 
+def _provenance(args: argparse.Namespace) -> dict:
+    """Synthetic data is a simulation; frames from a folder are what a real camera gave, as
+    far as rcmcal can know (``offline_provenance``'s rule)."""
+    from rcmcal.cli.commands.history_args import offline_provenance
+
+    mode = "simulation" if getattr(args, "synthetic", 0) else "hardware"
+    return offline_provenance(args, [], [], {"seed": getattr(args, "seed", None)}, mode=mode)
+
+
 def _report(
     args: argparse.Namespace, result: TrainResult, meta: dict, out: Path, checkpoint: str
 ) -> None:
     doc = {"output": str(out), "checkpoint": checkpoint, **meta}
     if args.json:
+        doc["provenance"] = _provenance(args)
         print_json(doc)
     else:
         print(f"wrote {out} ({meta['parameters']} parameters, {result.seconds:.0f} s)")

@@ -153,6 +153,7 @@ def evaluate_observations(
         "needle_diameter_measured_mm": depth.measured_diameter_mm,
         "needle_depth_mm": depth.depth_mm,
         "needle_depth_std_mm": depth.depth_std_mm,
+        "needle_depth": depth.as_dict(),
     }
     if include_observations:  # the estimator's input, for figures (plane mm, right-handed)
         result["observations"] = {

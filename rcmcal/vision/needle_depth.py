@@ -13,6 +13,12 @@ and in the plane) it reads 0.03-0.16 px wide on 40 px needles (0.1-0.6 mm of dep
 the scale with (0.02 mm on the RCM distance needs the depth to about 0.1 mm), so the depth is
 reported (``needle_depth_mm`` with ``needle_depth_std_mm``: the spread over frames and the
 bias bound) and warned about when it matters; the correction comes from a second camera.
+
+A polished needle's silhouette can carry light rims (:mod:`rcmcal.vision.needle_rims`): its
+width between the steepest points then reads the dark core, not the silhouette. Such a profile
+gets no depth: ``status`` "unknown", with the range of depths between the core's width and the
+silhouette's foot (where it leaves the background: wider than the silhouette by the blur) (``range_mm``, its largest magnitude ``bound_mm``), and no depth or scale
+warning is printed from it. Every other profile (a matte needle always) is "measured".
 """
 
 from __future__ import annotations
@@ -23,6 +29,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from rcmcal.vision.needle_rims import is_specular
 
 if TYPE_CHECKING:
     from rcmcal.vision.camera_model import CameraModel
@@ -57,9 +65,35 @@ class NeedleDepth:
     scale: float | None  # lengths read this many times too long (pixel size: measured / nominal)
     depth_mm: float | None  # off the plane towards the camera
     depth_std_mm: float | None = None
+    rim_px: float | None = None  # light rims inside the silhouette, px per side (median)
+    range_mm: tuple[float, float] | None = None  # a specular profile's depth range
+
+    @property
+    def status(self) -> str:
+        """ "measured" (a depth with its sigma), "unknown" (a specular profile: only
+        :attr:`range_mm`), or "none" (no working distance, or no usable frame)."""
+        if self.range_mm is not None:
+            return "unknown"
+        return "measured" if self.depth_mm is not None else "none"
+
+    def as_dict(self) -> dict:
+        """The JSON ``needle_depth`` entry: what the single camera knows of the depth (mm)."""
+        out: dict = {"status": self.status, "rim_px": self.rim_px}
+        if self.status == "measured":
+            out.update(depth_mm=self.depth_mm, std_mm=self.depth_std_mm)
+        elif self.status == "unknown":
+            lo, hi = self.range_mm
+            out.update(
+                reason="specular profile: light rims inside the silhouette",
+                range_mm=[lo, hi],
+                bound_mm=max(abs(lo), abs(hi)),
+            )
+        return out
 
     def significant(self) -> bool:
         """The depth (or, without one, the scale) is far enough off to warn about."""
+        if self.status == "unknown":
+            return False
         if self.scale is None:
             return False
         if self.depth_mm is None:
@@ -69,6 +103,15 @@ class NeedleDepth:
         return far or (std is not None and std > 0 and abs(self.depth_mm) > WARN_SIGMAS * std)
 
     def warnings(self, shoulder_to_rcm_mm: float) -> list[str]:
+        if self.status == "unknown":
+            lo, hi = self.range_mm
+            return [
+                f"the needle's depth off the calibrated plane is unknown: its silhouette shows "
+                f"light rims {self.rim_px:.1f} px wide (polished metal mirroring the surround), "
+                f"so its width cannot be read; from this camera alone the depth lies anywhere "
+                f"in {lo:+.1f} .. {hi:+.1f} mm; measure it through the other plane's camera "
+                "(evaluate --side), or put the board in the needle's plane"
+            ]
         if self.measured_diameter_mm is None or self.scale is None or not self.significant():
             return []
         # lengths come out `scale` times too long: the RCM distance (length - shoulder-to-RCM)
@@ -152,9 +195,34 @@ def needle_depth(
     mids = [0.5 * (np.asarray(o.shoulder_px) + np.asarray(o.tip_px)) for o in frames]
     mm_px = np.array([plane_map.mm_per_px(m) for m in mids])
     measured = float(np.median(np.array([o.diameter_px for o in frames]) * mm_px))
+    rims = np.array([o.rim_px for o in frames], float)
+    blurs = np.array([o.blur_px for o in frames], float)
+    rim = float(np.median(rims)) if np.isfinite(rims).any() else None
+    if rim is not None:
+        rim = float(np.median(rims[np.isfinite(rims)]))
+    specular = rim is not None and is_specular(rim, float(np.nanmedian(blurs)))
     model = getattr(plane_map, "model", None)
     if model is None or plane_map.working_distance_mm() is None:
-        return NeedleDepth(measured, diameter_mm, measured / diameter_mm, None)
+        if specular:  # no depth without a working distance; no scale from this width either
+            return NeedleDepth(None, diameter_mm, None, None, rim_px=rim)
+        return NeedleDepth(measured, diameter_mm, measured / diameter_mm, None, rim_px=rim)
+    if specular:
+        ends = [
+            float(
+                np.median(
+                    [
+                        pinhole_depth(
+                            model, m, o.direction_px, o.diameter_px + extra, 0.5 * diameter_mm
+                        )[0]
+                        for m, o in zip(mids, frames)
+                    ]
+                )
+            )
+            for extra in (0.0, 2.0 * float(np.nanmedian([o.foot_px for o in frames])))
+        ]
+        return NeedleDepth(
+            measured, diameter_mm, None, None, rim_px=rim, range_mm=(min(ends), max(ends))
+        )
     per_frame = np.array(
         [
             [
@@ -170,5 +238,5 @@ def needle_depth(
     sem = 1.2533 * spread / math.sqrt(depths.size)  # the median's standard error
     bias = float(np.median(np.abs(per_frame[1, :, 0] - depths)))
     return NeedleDepth(
-        measured, diameter_mm, float(np.median(scales)), depth, math.hypot(sem, bias)
+        measured, diameter_mm, float(np.median(scales)), depth, math.hypot(sem, bias), rim
     )

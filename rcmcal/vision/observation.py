@@ -35,6 +35,10 @@ class FrameObservation:
         face_points: face-edge points used for the shoulder.
         face_px: (N, 2) those face-edge points (for the thick-part model).
         axis_px: a point of the center line (with ``direction_px``, the line).
+        rim_px: light rims inside the silhouette, px per side (about 0 for a matte needle;
+            :func:`rcmcal.vision.needle_rims.rim_width`).
+        foot_px: how far outside the steepest point each edge leaves the background, px.
+        blur_px: the shaft edges' blur (Gaussian sigma), px.
     """
 
     ok: bool
@@ -49,6 +53,9 @@ class FrameObservation:
     face_points: int = 0
     face_px: np.ndarray | None = None
     axis_px: np.ndarray | None = None
+    rim_px: float = float("nan")
+    foot_px: float = float("nan")
+    blur_px: float = float("nan")
 
 
 class FrameRejected(Exception):
@@ -82,3 +89,5 @@ class CenterLine:
     blur: float
     diameter: float  # silhouette width for the depth check (:func:`silhouette_width`)
     rms: float  # of the fit through ``points`` that gave ``p_line``, ``e_line``
+    rim: float = float("nan")  # light rims inside the silhouette, px per side (needle_rims)
+    foot: float = float("nan")  # the silhouette's foot outside its steepest point, px per side

@@ -40,6 +40,7 @@ from rcmcal.vision.hub_face import (
     refine_crossings,
     shoulder_on_line,
 )
+from rcmcal.vision.needle_rims import rim_width
 from rcmcal.vision.needle_strips import edge_centers, gray_of, silhouette_width, warp_strip
 from rcmcal.vision.observation import (
     REASON_BORDER,
@@ -153,7 +154,9 @@ def _center_line(img: np.ndarray, co: CoarseNeedle, r0: float) -> CenterLine:
         if drift < 1.0 and moved < 1.0:
             break
     assert line is not None
-    return replace(line, diameter=silhouette_width(*edges))  # of the final strip only
+    diameter = silhouette_width(*edges)  # of the final strip only
+    rim, foot = rim_width(*edges, diameter)
+    return replace(line, diameter=diameter, rim=rim, foot=foot)
 
 
 def _tip_point(img: np.ndarray, line: CenterLine, co: CoarseNeedle, r0: float) -> np.ndarray:
@@ -233,6 +236,9 @@ def observe_frame(
         tip_px=undistort(tip_px[None, :])[0],
         width_px=median_1d(line.widths),
         diameter_px=line.diameter,
+        rim_px=line.rim,
+        foot_px=line.foot,
+        blur_px=line.blur,
         line_rms_px=rms,
         points=int(len(pts_u)),
         face_points=int(rows_f.size),

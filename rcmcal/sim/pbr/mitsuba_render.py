@@ -3,7 +3,7 @@
 The world holds, at once: the needle (a cylinder of the gauge's diameter with a hemispherical
 tip; chrome, Mitsuba's measured ``Cr`` conductor, or matte grey), the hub (a rough blue plastic
 cylinder with a flat front face at the shoulder), each camera's backlight (an emitting
-rectangle 25 mm behind the needle, facing that camera) and a room-like surround (a constant
+rectangle 15 mm behind the needle, facing that camera) and a room-like surround (a constant
 environment at :data:`ROOM` of the backlight's radiance). Polished metal mirrors the bright
 surround at grazing angles (light rims along the silhouette) and the other camera's backlight
 (a bright stripe inside it).
@@ -38,15 +38,20 @@ READ_NOISE_DN = 1.0
 GAIN_DN = 0.03
 #: Traced pixels around the box of the needle and hub (the optics' blur is well inside it).
 CROP_MARGIN_PX = 12
-#: Distance of each backlight behind the needle, metres.
-BACKLIGHT_BEHIND_M = 0.025
+#: Distance of each backlight behind the needle and its half-size, metres: a panel that fills
+#: about 80 degrees about the view's axis behind the needle (what polished metal mirrors at
+#: grazing angles: the light rims, about a quarter of the radius wide).
+BACKLIGHT_BEHIND_M = 0.015
+BACKLIGHT_HALF_M = 0.1
 
 
 def _mitsuba():
     try:
         import mitsuba as mi
     except ImportError as exc:  # a test tool's extra
-        raise ImportError("the physically based renders need mitsuba: pip install 'rcmcal[pbr]'") from exc
+        raise ImportError(
+            "the physically based renders need mitsuba: pip install 'rcmcal[pbr]'"
+        ) from exc
     if mi.variant() != "scalar_rgb":
         mi.set_variant("scalar_rgb")
     return mi
@@ -90,8 +95,7 @@ def scene_dict(rig: RigScene, i: int) -> dict:
     }
     face = _frame_of(mi, s, d) @ mi.ScalarTransform4f().scale([hub_r, hub_r, 1.0])
     back_face = _frame_of(mi, back, -d) @ mi.ScalarTransform4f().scale([hub_r, hub_r, 1.0])
-    half = 0.5 * 1e-3 * (rig.needle_length_mm + rig.hub_length_mm) + 0.02
-    behind = BACKLIGHT_BEHIND_M
+    half, behind = BACKLIGHT_HALF_M, BACKLIGHT_BEHIND_M
     return {
         "type": "scene",
         "integrator": {"type": "path", "max_depth": 6},
@@ -109,8 +113,13 @@ def scene_dict(rig: RigScene, i: int) -> dict:
             "radius": r,
             "bsdf": _needle_bsdf(rig.polished),
         },
-        "hub": {"type": "cylinder", "p0": back.tolist(), "p1": s.tolist(), "radius": hub_r,
-                "bsdf": hub_bsdf},
+        "hub": {
+            "type": "cylinder",
+            "p0": back.tolist(),
+            "p1": s.tolist(),
+            "radius": hub_r,
+            "bsdf": hub_bsdf,
+        },
         "hub_face": {"type": "disk", "to_world": face, "bsdf": hub_bsdf},
         "hub_back": {"type": "disk", "to_world": back_face, "bsdf": hub_bsdf},
         "backlight_A": _backlight(mi, np.array([0.0, 0.0, -behind]), np.array([0, 0, 1.0]), half),
@@ -187,14 +196,17 @@ def render_linear(rig: RigScene, name: str, i: int, spp: int = 16) -> np.ndarray
     x0, y0 = np.clip(np.floor(uv.min(axis=0)).astype(int) - CROP_MARGIN_PX, 0, None)
     x1, y1 = np.minimum(np.ceil(uv.max(axis=0)).astype(int) + CROP_MARGIN_PX, [w, h])
     world = scene_dict(rig, i)
-    world["sensor"] = _sensor(mi, camera, w, h, K, spp, (int(x0), int(y0), int(x1 - x0), int(y1 - y0)))
+    world["sensor"] = _sensor(
+        mi, camera, w, h, K, spp, (int(x0), int(y0), int(x1 - x0), int(y1 - y0))
+    )
     rgb = np.array(mi.render(mi.load_dict(world), seed=i), dtype=np.float32)
     grey = np.ones((h, w), np.float32)
     grey[y0:y1, x0:x1] = rgb[..., 0] * 0.299 + rgb[..., 1] * 0.587 + rgb[..., 2] * 0.114
     grey = cv2.GaussianBlur(grey, (0, 0), OPTICS_BLUR_PX, borderType=cv2.BORDER_REPLICATE)
     if warp is not None:
-        grey = cv2.remap(grey, warp[..., 0], warp[..., 1], cv2.INTER_CUBIC,
-                         borderMode=cv2.BORDER_REPLICATE)
+        grey = cv2.remap(
+            grey, warp[..., 0], warp[..., 1], cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
+        )
     return grey
 
 

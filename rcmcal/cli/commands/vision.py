@@ -82,6 +82,7 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         "the same result as 1",
     )
     _bag_arguments(ev)
+    _side_arguments(ev)
     ev.add_argument("--json", action="store_true", help="print one JSON document")
     add_pose_arguments(ev)
     ev.set_defaults(func=run_evaluate)
@@ -93,6 +94,16 @@ def _bag_arguments(ev: argparse.ArgumentParser) -> None:
     bag.add_argument("--camera-info-topic", help="CameraInfo topic: K and the distortion")
     bag.add_argument("--start-s", type=float, help="from this many s after the first message")
     bag.add_argument("--end-s", type=float, help="until this many s after the first message")
+
+
+def _side_arguments(ev: argparse.ArgumentParser) -> None:
+    side = ev.add_argument_group(
+        "the needle's depth through the other camera (docs/vision.md; both camera files in "
+        "one rig frame)"
+    )
+    side.add_argument("--side", metavar="DIR_B|BAG", help="the other camera's frames")
+    side.add_argument("--side-camera", metavar="CAMERA_B.yaml", help="the other camera's file")
+    side.add_argument("--side-topic", help="with a bag: the other camera's image topic")
 
 
 def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
@@ -189,6 +200,10 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.poses:
         return run_pose_evaluate(args)
     _check_frame_arguments(args)
+    if args.side or args.side_camera or args.side_topic:
+        from rcmcal.cli.commands.side import run_side_evaluate
+
+        return run_side_evaluate(args, _cli_message, _print_evaluation)
     camera = load_camera_model(args.camera) if args.camera else None
     if not is_bag(args.dir):
         check_frame_size(args.dir, camera, args.camera)  # before any frame is decoded

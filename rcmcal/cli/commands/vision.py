@@ -126,6 +126,21 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
         "charuco:5x7:40:20:DICT_6X6_250; partial views are used)",
     )
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
+    cc.add_argument(
+        "--stereo",
+        metavar="IMAGE_B",
+        nargs="+",
+        help="the shared rig frame (docs/vision.md): IMAGEs are camera A's views of one board, "
+        "these camera B's views of it taken at the same instants (paired by order); needs "
+        "--cameras, writes -o and --side-output with rig_rvec / rig_tvec",
+    )
+    cc.add_argument(
+        "--cameras",
+        metavar=("CAMERA_A.yaml", "CAMERA_B.yaml"),
+        nargs=2,
+        help="with --stereo: each camera's own calibration (intrinsics, plane pose)",
+    )
+    cc.add_argument("--side-output", metavar="CAMERA_B.yaml", help="with --stereo: camera B's file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
     cc.set_defaults(func=run_camera_calibrate)
 
@@ -293,6 +308,10 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
     from rcmcal.vision.camera_files import save_camera_model
 
+    if args.stereo or args.cameras or args.side_output:
+        from rcmcal.cli.commands.stereo import run_stereo
+
+        return run_stereo(args, _board, _cli_message)
     if args.output:
         from rcmcal.cli.preflight import check_writable
 

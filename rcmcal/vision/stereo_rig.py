@@ -6,10 +6,13 @@ makes that frame from views of one board that both cameras see at once:
 
 1. each camera is calibrated on its own first (``rcmcal camera-calibrate``: its intrinsics and
    its plane pose, the first image's board in that camera's needle plane);
-2. the stereo views: the same board, seen by both cameras in the same instant (for two cameras
+2. the stereo views: the same board, its printed face towards both cameras, seen by both cameras in the same instant (for two cameras
    at right angles: the board turned about 45 degrees to both), paired by order;
    ``cv2.stereoCalibrate`` with both cameras' intrinsics fixed gives the pose of camera B in
-   camera A's frame (R, T);
+   camera A's frame (R, T). A chessboard's corners are numbered only up to a half turn, and
+   two cameras can number them differently: each view's numbering in camera B is aligned
+   with the first view's by the cameras' own board poses, and of that set and its opposite
+   the one that fits better is kept;
 3. the rig frame is camera A's frame: camera A's board -> rig is its plane pose, camera B's is
    ``R^T (R_B, t_B - T)``.
 
@@ -110,7 +113,6 @@ def stereo_rig(
             wrong size, or fewer than :data:`MIN_STEREO_VIEWS` views in which both cameras
             found the board.
     """
-    import cv2
 
     if len(images_a) != len(images_b):
         raise StereoError(
@@ -151,22 +153,64 @@ def stereo_rig(
             f"a rig frame needs {MIN_STEREO_VIEWS} views in which both cameras see the board, "
             f"got {len(obj)}{detail}"
         )
+    flips = [False] * len(obj)
+    if board.kind == "chessboard":
+        flips = _numbering(obj, pts_a, pts_b, camera_a, camera_b)
+    best = None
+    for choice in (flips, [not f for f in flips]) if board.kind == "chessboard" else (flips,):
+        b_pts = [p[::-1].copy() if f else p for p, f in zip(pts_b, choice)]
+        solved = _stereo(obj, pts_a, b_pts, camera_a, camera_b)
+        if best is None or solved[0] < best[0]:
+            best = solved
+    rms, R, T = best
+    R, T = np.asarray(R, float), np.asarray(T, float).ravel()
+    a, b = with_rig_frame(camera_a, camera_b, R, T)
+    return StereoRig(R, T, float(rms), len(obj), rejected, a, b)
+
+
+def _stereo(obj: list, pts_a: list, pts_b: list, a: CameraModel, b: CameraModel) -> tuple:
+    """(RMS px, R, T) of ``cv2.stereoCalibrate`` with both cameras' intrinsics fixed."""
+    import cv2
+
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 200, 1e-12)
     rms, *_, R, T, _, _ = cv2.stereoCalibrate(
         obj,
         pts_a,
         pts_b,
-        camera_a.K,
-        camera_a.dist,
-        camera_b.K,
-        camera_b.dist,
-        (camera_a.width, camera_a.height),
+        a.K,
+        a.dist,
+        b.K,
+        b.dist,
+        (a.width, a.height),
         flags=cv2.CALIB_FIX_INTRINSIC,
         criteria=criteria,
     )
-    R, T = np.asarray(R, float), np.asarray(T, float).ravel()
-    a, b = with_rig_frame(camera_a, camera_b, R, T)
-    return StereoRig(R, T, float(rms), len(obj), rejected, a, b)
+    return float(rms), R, T
+
+
+def _numbering(obj: list, pts_a: list, pts_b: list, a: CameraModel, b: CameraModel) -> list:
+    """Per view, whether camera B numbered the chessboard's corners turned by 180 degrees
+    relative to camera B's numbering in the first view: a chessboard's corner order is fixed
+    only up to that turn, and two cameras seeing it from different sides can differ. Each
+    view's B numbering is the one (as found, or reversed) whose relative pose B-to-A (from
+    each camera's own pose of the board) lies nearer the first view's; the caller tries that
+    set and its opposite and keeps the better fit."""
+    import cv2
+
+    def relative(i: int, reverse: bool) -> np.ndarray:
+        pb = pts_b[i][::-1] if reverse else pts_b[i]
+        _, ra, _ = cv2.solvePnP(obj[i], pts_a[i], a.K, a.dist)
+        _, rb, _ = cv2.solvePnP(obj[i], pb, b.K, b.dist)
+        return cv2.Rodrigues(rb)[0] @ cv2.Rodrigues(ra)[0].T
+
+    def angle(r1: np.ndarray, r2: np.ndarray) -> float:
+        return float(np.linalg.norm(cv2.Rodrigues(r1 @ r2.T)[0]))
+
+    reference = relative(0, False)
+    return [False] + [
+        angle(relative(i, True), reference) < angle(relative(i, False), reference)
+        for i in range(1, len(obj))
+    ]
 
 
 def with_rig_frame(

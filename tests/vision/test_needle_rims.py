@@ -67,8 +67,8 @@ def test_a_step_edge_has_no_rim():
 
 
 def test_specular_depth_is_unknown_with_a_range_and_no_depth_warning():
-    from rcmcal.vision.needle_depth import needle_depth
     from rcmcal.vision.evaluate import plane_map_for
+    from rcmcal.vision.needle_depth import needle_depth
 
     plane_map = plane_map_for(None, _model(), None)
     rims = [_observe(_frame(2.5, seed)) for seed in range(5)]

@@ -143,6 +143,27 @@ def _observe(folder: str | os.PathLike, model: CameraModel, plane_map: Any, run:
     return paths, names, observations, warnings, extra
 
 
+def _precheck(folder: str | os.PathLike, side_folder: str | os.PathLike) -> None:
+    """Before any frame is decoded: the side folder has frames and, where both folders carry
+    time stamps, enough of them match."""
+    from rcmcal.vision.frames import VisionInputError, list_frames
+
+    try:
+        names = [p.name for p in list_frames(folder)]
+        side_names = [p.name for p in list_frames(side_folder)]
+    except VisionInputError as exc:
+        raise SideCameraError(f"--side: {exc}") from None
+    stamps, side_stamps = folder_stamps(folder, names), folder_stamps(side_folder, side_names)
+    if stamps is not None and side_stamps is not None:
+        pairs, _, unmatched = match_frames(stamps, side_stamps, len(names), len(side_names))
+        if len(pairs) < MIN_PAIRS:
+            raise SideCameraError(
+                f"the needle's depth through the other camera needs {MIN_PAIRS} matched frame "
+                f"pairs: {unmatched} of the {len(names)} frames of {folder} have no frame of "
+                f"{side_folder} within half a frame interval (frames.json host_time_s)"
+            )
+
+
 def evaluate_folders(
     folder: str | os.PathLike,
     side_folder: str | os.PathLike,
@@ -174,6 +195,7 @@ def evaluate_folders(
     plane_map = plane_map_for(None, camera, hub_diameter_mm)
     side_map = plane_map_for(None, side_camera, None)
     run = {"segmenter": segmenter, "workers": workers, "follow": follow, "on_frame": on_frame}
+    _precheck(folder, side_folder)
     paths, names, obs, warnings, extra = _observe(folder, camera, plane_map, run, "DIR")
     run["on_frame"] = None
     _, s_names, s_obs, s_warnings, _ = _observe(side_folder, side_camera, side_map, run, "--side")

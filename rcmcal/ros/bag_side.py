@@ -67,7 +67,7 @@ def evaluate_bag_side(
         pairs, pairing, unmatched = match_frames(
             stamps if both else None, s_stamps if both else None, len(plane_obs), len(side_obs)
         )
-        offset = side_offset(plane_obs, camera, side_obs, side_camera, pairs, s_topic)
+        offset = side_offset(plane_obs, camera, side_obs, side_camera, pairs, s_topic, pairing)
         result = plane.result(offset)
     finally:
         plane.close()

@@ -57,6 +57,8 @@ class NeedleOffset:
         spread_mm: the pairs' own scatter (1.4826 MAD), mm.
         pairs: frame pairs used.
         side: the name of the camera (its plane) that measured it.
+        matched_by: how the frames were paired: "order" (the loop's) or "time_stamp"
+            (:mod:`rcmcal.vision.side_camera`).
     """
 
     depth_mm: float
@@ -64,6 +66,7 @@ class NeedleOffset:
     spread_mm: float
     pairs: int
     side: str
+    matched_by: str = "order"
 
     def as_dict(self) -> dict:
         return {
@@ -72,6 +75,7 @@ class NeedleOffset:
             "spread_mm": self.spread_mm,
             "pairs": self.pairs,
             "from_camera": self.side,
+            "matched_by": self.matched_by,
         }
 
 

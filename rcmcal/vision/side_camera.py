@@ -85,9 +85,10 @@ def side_offset(
     side_model: CameraModel,
     pairs: Sequence[tuple[int, int]],
     side: str = "side",
+    matched_by: str = "order",
 ) -> NeedleOffset:
     """The depth of :func:`needle_offset` on the given frame pairs (lists put in pair order, so
-    that its own pairing is the identity)."""
+    that its own pairing is the identity), ``matched_by`` as the pairs were made."""
     if len(pairs) < MIN_PAIRS:
         raise SideCameraError(
             f"the needle's depth through camera {side} needs {MIN_PAIRS} matched frame pairs, "
@@ -95,7 +96,9 @@ def side_offset(
         )
     a = [plane_obs[i] for i, _ in pairs]
     b = [side_obs[j] for _, j in pairs]
-    return needle_offset(a, plane_model, b, side_model, side)
+    from dataclasses import replace
+
+    return replace(needle_offset(a, plane_model, b, side_model, side), matched_by=matched_by)
 
 
 def check_side_models(plane_model: Any, side_model: Any, plane_file: str, side_file: str) -> None:
@@ -202,7 +205,7 @@ def evaluate_folders(
     pairs, pairing, unmatched = match_frames(
         folder_stamps(folder, names), folder_stamps(side_folder, s_names), len(obs), len(s_obs)
     )
-    offset = side_offset(obs, camera, s_obs, side_camera, pairs, side_name)
+    offset = side_offset(obs, camera, s_obs, side_camera, pairs, side_name, pairing)
     warnings = warnings + [f"side camera: {w}" for w in s_warnings]
     if unmatched:
         warnings.append(

@@ -59,6 +59,7 @@ def test_both_cameras_offline_give_the_truth_and_the_loops_numbers(polished, cap
     assert rc == 0, result
     truth = _truth(polished)["truth"]
     assert result["side"]["pairing"] == "time_stamp" and result["side"]["pairs"] == 12
+    assert result["depth_correction"]["matched_by"] == "time_stamp"
     assert result["depth_correction"]["depth_mm"] == pytest.approx(2.0, abs=0.01)
     assert result["rcm_to_tip_mm"] == pytest.approx(truth["rcm_to_tip_mm"], abs=0.02)
     assert result["deviation_deg"] == pytest.approx(truth["deviation_deg"], abs=0.05)
@@ -74,6 +75,7 @@ def test_both_cameras_offline_give_the_truth_and_the_loops_numbers(polished, cap
     assert loop["rcm_to_tip_mm"] == result["rcm_to_tip_mm"]
     assert loop["deviation_deg"] == result["deviation_deg"]
     assert loop["depth_correction"]["depth_mm"] == result["depth_correction"]["depth_mm"]
+    assert loop["depth_correction"]["matched_by"] == "order"  # the same pairs: equal counts
 
 
 def test_unmatched_or_missing_side_frames_are_one_line_before_any_measurement(

@@ -57,6 +57,7 @@ def test_both_cameras_offline_give_the_truth_and_the_loops_numbers(polished, cap
     side = ["--side", str(polished / "B"), "--side-camera", str(polished / "B.yaml")]
     rc, result = _evaluate(capsys, polished, *side)
     assert rc == 0, result
+    (polished / "offline.json").write_text(json.dumps(result))
     truth = _truth(polished)["truth"]
     assert result["side"]["pairing"] == "time_stamp" and result["side"]["pairs"] == 12
     assert result["depth_correction"]["matched_by"] == "time_stamp"
@@ -107,6 +108,76 @@ def test_unmatched_or_missing_side_frames_are_one_line_before_any_measurement(
         capsys, polished, "--side", str(polished / "B"), "--side-camera", str(tmp_path / "B.yaml")
     )
     assert rc == 2 and "rig pose" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_bag_with_both_cameras_topics_gives_the_folders_numbers(polished, tmp_path, capsys):
+    pytest.importorskip("mcap_ros2")
+    from mcap_ros2.writer import Writer
+
+    from tests.ros.test_bags import IMAGE_DEF
+
+    path = tmp_path / "both.mcap"
+    start_ns = 1_700_000_000 * 10**9
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        schema = writer.register_msgdef("sensor_msgs/msg/Image", IMAGE_DEF)
+        for name in "AB":
+            rows = json.loads((polished / name / "frames.json").read_text())["frames"]
+            for row in rows:
+                image = cv2.imread(str(polished / name / row["file"]), cv2.IMREAD_UNCHANGED)
+                t = start_ns + int(round(row["host_time_s"] * 1e9))
+                h, w = image.shape
+                stamp = {"sec": t // 10**9, "nanosec": t % 10**9}
+                msg = {
+                    "header": {"stamp": stamp, "frame_id": f"cam_{name}"},
+                    "height": h,
+                    "width": w,
+                    "encoding": "mono8",
+                    "is_bigendian": 0,
+                    "step": w,
+                    "data": image.tobytes(),
+                }
+                writer.write_message(
+                    f"/cam_{name}/image_raw", schema, msg, log_time=t, publish_time=t
+                )
+        writer.finish()
+    rc, result = _bag(capsys, polished, path)
+    assert rc == 0, result
+    if not (polished / "offline.json").exists():  # run alone: the folder's result first
+        side = ["--side", str(polished / "B"), "--side-camera", str(polished / "B.yaml")]
+        (polished / "offline.json").write_text(json.dumps(_evaluate(capsys, polished, *side)[1]))
+    folder = json.loads((polished / "offline.json").read_text())
+    assert result["side"]["pairing"] == "time_stamp"
+    assert result["rcm_to_tip_mm"] == folder["rcm_to_tip_mm"]
+    assert result["depth_correction"]["depth_mm"] == folder["depth_correction"]["depth_mm"]
+    rc, err = _bag(capsys, polished, path, side_topic="/cam_C/image_raw")
+    assert rc == 2 and len(err.strip().splitlines()) == 1
+
+
+def _bag(capsys, polished: Path, path: Path, side_topic: str = "/cam_B/image_raw"):
+    from rcmcal.cli.main import main
+
+    rc = main(
+        [
+            "evaluate",
+            str(path),
+            "--image-topic",
+            "/cam_A/image_raw",
+            "--camera",
+            str(polished / "A.yaml"),
+            "--needle-length-mm",
+            "12",
+            "--hub-diameter-mm",
+            "2.2",
+            "--side-topic",
+            side_topic,
+            "--side-camera",
+            str(polished / "B.yaml"),
+            "--json",
+        ]
+    )
+    out = capsys.readouterr()
+    return rc, (json.loads(out.out) if rc == 0 else out.err)
 
 
 @pytest.mark.slow

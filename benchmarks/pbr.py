@@ -93,6 +93,9 @@ def summarise(set_dir: Path, seeds: int) -> dict:
                 "single_rcm_err_mm": s["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
                 "single_dev_err_deg": s["deviation_deg"] - truth["deviation_deg"],
                 "single_depth": s["needle_depth"],
+                "single_rcm_std_mm": s["rcm_to_tip_std_mm"],
+                "single_dev_std_deg": s["deviation_std_deg"],
+                "both_rcm_std_mm": b["rcm_to_tip_std_mm"],
                 "both_rcm_err_mm": b["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
                 "both_dev_err_deg": b["deviation_deg"] - truth["deviation_deg"],
                 "both_depth_mm": b["depth_correction"]["depth_mm"],
@@ -136,6 +139,13 @@ def summarise(set_dir: Path, seeds: int) -> dict:
             (d["range_mm"] for d in depths if d["status"] == "unknown"), None
         ),
         "loop_equals_offline": all(row["loop_equals_offline"] for row in rows),
+        "single_rcm_std_mm_median": float(np.median([r["single_rcm_std_mm"] for r in rows])),
+        "single_dev_std_deg_median": float(np.median([r["single_dev_std_deg"] for r in rows])),
+        "single_within_0p01_or_2_sigma": all(
+            (abs(r["single_rcm_err_mm"]) <= max(0.01, 2 * r["single_rcm_std_mm"]))
+            and (abs(r["single_dev_err_deg"]) <= max(0.01, 2 * r["single_dev_std_deg"]))
+            for r in rows
+        ),
         "warnings_beyond_3_sigma": sum(len(row["warnings_beyond_3_sigma"]) for row in rows),
         "rows": rows,
     }

@@ -5,7 +5,7 @@
 Each set is a noise-free two-camera maneuver (``tests/data/pbr/*`` by default; ``--render``
 renders the full-size sets first: the 35 mm needle pivoting 20 mm from its tip, 24 frames,
 windows of 2012 x 1518 px at 0.032 mm/px (``--scale 2``) or of 4024 x 3036 at 0.016
-(``--scale 1``), needle +-2 mm off camera A's board, polished and matte). Per noise seed the
+(``--scale 1``), needle +-2 mm off camera A's board and in it, polished and matte). Per noise seed the
 frames are exposed (read and shot noise) and measured three ways: camera A alone through its
 camera file and the hub model; with camera B (``evaluate --side``, offline); and as the
 calibration loop measures them (``evaluate_with_depth``). Prints one JSON document: per set,
@@ -153,8 +153,8 @@ def summarise(set_dir: Path, seeds: int) -> dict:
 
 def render_full(out: Path, scale: int) -> list[Path]:
     """Render a polished and a matte set with the needle 2 mm in front of camera A's board;
-    the sets 2 mm behind it are the same frames (the needle is where it was, the board moved)
-    with camera A's file and the truth of that board."""
+    the sets with the needle 2 mm behind it and in its plane are the same frames (the needle is
+    where it was, the board moved) with camera A's file and the truth of that board."""
     import dataclasses
     import shutil
 
@@ -171,13 +171,15 @@ def render_full(out: Path, scale: int) -> list[Path]:
         t0 = time.perf_counter()
         truth = write_set(rig, out / f"{kind}_p2_s{scale}", spp=16, noise_seed=None)
         print(f"rendered {kind} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-        other = dataclasses.replace(rig, depth_mm=-2.0, _cache={})
-        target = out / f"{kind}_m2_s{scale}"
-        shutil.copytree(out / f"{kind}_p2_s{scale}", target, dirs_exist_ok=True)
-        save_camera_model(target / "A.yaml", other.camera_model("A"))
-        truth.update(scene=scene_settings(other), truth=other.truth())
-        (target / "truth.json").write_text(json.dumps(truth, indent=1))
-        made += [out / f"{kind}_p2_s{scale}", target]
+        made.append(out / f"{kind}_p2_s{scale}")
+        for depth, tag in ((-2.0, "m2"), (0.0, "0")):
+            other = dataclasses.replace(rig, depth_mm=depth, _cache={})
+            target = out / f"{kind}_{tag}_s{scale}"
+            shutil.copytree(out / f"{kind}_p2_s{scale}", target, dirs_exist_ok=True)
+            save_camera_model(target / "A.yaml", other.camera_model("A"))
+            truth.update(scene=scene_settings(other), truth=other.truth())
+            (target / "truth.json").write_text(json.dumps(truth, indent=1))
+            made.append(target)
     return made
 
 

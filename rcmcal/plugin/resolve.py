@@ -43,7 +43,7 @@ def build_rig_measurement(
     robot: RobotChoice,
     cameras: Mapping[str, CameraChoice],
     segmenter: Segmenter,
-    track: bool = True,
+    follow: bool = True,
 ) -> RigMeasurement:
     """A :class:`~rcmcal.drivers.rig_session.RigMeasurement` from driver choices (not yet
     opened).
@@ -53,7 +53,7 @@ def build_rig_measurement(
         registry: where the drivers come from.
         robot: the robot driver's name, raw options and joint limits file.
         cameras: ``{plane: CameraChoice}``, one per plane of the robot.
-        segmenter, track: how frames are measured (:func:`rcmcal.vision.evaluate.evaluate_frames`).
+        segmenter, follow: how frames are measured (:func:`rcmcal.vision.evaluate.evaluate_frames`).
 
     The joint limits are the file's (checked against the robot's joints) and what the robot
     driver declares (its ``joint_limits`` attribute), per joint the smaller.
@@ -79,7 +79,7 @@ def build_rig_measurement(
         built[plane] = _plane_camera(setup, registry, plane, cameras[plane], robot_driver)
     needle_length_mm = setup.needle_length_m * 1e3
     return RigMeasurement(
-        robot_driver, built, needle_length_mm, segmenter, limits, track, robot_label=label
+        robot_driver, built, needle_length_mm, segmenter, limits, follow, robot_label=label
     )
 
 
@@ -128,9 +128,14 @@ def _plane_camera(
     )
     model = None
     if choice.camera_file:
-        from rcmcal.vision.camera_files import load_camera_model
+        from rcmcal.vision.camera_files import load_camera_model, weak_camera_warning
 
         model = load_camera_model(choice.camera_file)
+        weak = weak_camera_warning(model)
+        if weak:
+            import sys
+
+            print(f"warning: plane {plane}: {weak}", file=sys.stderr)
     pixel_size = driver.pixel_size_mm
     if model is None and pixel_size is None:  # a simulated lens: its own, true camera file
         model = driver.camera_model

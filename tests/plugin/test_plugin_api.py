@@ -147,8 +147,8 @@ def _members(protocol: type) -> set[str]:
 
 
 def _read_attributes() -> Iterator[tuple[type, str, str]]:
-    """``(protocol, attribute, where)`` of every ``getattr(driver, "name", ...)`` and
-    ``driver.name`` of the rig's modules."""
+    """``(protocol, attribute, where)`` of every ``getattr(driver, "name", ...)``,
+    ``driver.name`` and ``complete(driver, kind).name`` of the rig's modules."""
     for module in RIG_MODULES:
         yield from _read_attributes_of(module)
 
@@ -163,6 +163,8 @@ def _read_attributes_of(module: str) -> Iterator[tuple[type, str, str]]:
             target, attribute = node.value, node.attr
         else:
             continue
+        if isinstance(target, ast.Call) and getattr(target.func, "id", None) == "complete":
+            target = target.args[0]  # complete(driver, kind).name reads driver.name
         variable = target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", "")
         if variable in DRIVER_VARIABLES and isinstance(attribute, str):
             yield DRIVER_VARIABLES[variable], attribute, f"{module}:{node.lineno}"

@@ -22,6 +22,7 @@ from rcmcal.cli.commands.argtypes import (
     tolerance_mm,
 )
 from rcmcal.cli.commands.calibrate_output import INTERRUPTED_SUFFIX
+from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.cli.commands.rehearsal import rehearsal_of
 from rcmcal.cli.commands.rig_args import add_rig_arguments
 from rcmcal.cli.output import print_json
@@ -103,6 +104,7 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
         "written even when the run fails (docs/ros.md; the ros extra)",
     )
     cal.add_argument("--json", action="store_true", help="print one JSON document")
+    add_history_arguments(cal)
     cal.set_defaults(func=run_calibrate)
 
 
@@ -275,7 +277,11 @@ def _loop_settings(args: argparse.Namespace, rig: Rig | None) -> LoopSettings:
 def run_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.cli import preflight
     from rcmcal.cli.commands import calibrate_output as output
+    from rcmcal.cli.commands.run_provenance import rig_provenance
+    from rcmcal.history.provenance import utc_now
 
+    started = utc_now()
+    history = history_location(args)  # a malformed --history is bad input, before any work
     check_outputs(
         [args.output, args.report, args.log],
         _inputs(args.protocol, args.urdf, args.robot, args.rig),
@@ -292,6 +298,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         # every camera opens, at its calibrated size, before the banner and any move
         with rig, progress:
             preflight.check_camera_sizes(rig)
+            preflight.connect_robot(rig)
             preflight.passed()
             if not args.json:
                 output.print_banner(plan)
@@ -304,7 +311,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
     document = output.calibration_document(plan, result, rig.truth(), args.output)
     if rehearsal:
         document["rehearsal"] = rehearsal.document()
+    document["provenance"] = rig_provenance(args, plan, rehearsal, started)
     output.write_outputs(plan, result, document, args.output, args.report, rehearsal)  # all or none
+    document["history"] = output.record_calibration(history, args, plan, result, document)
     if args.json:
         print_json(document)
     else:
@@ -362,7 +371,13 @@ def run_update(args: argparse.Namespace) -> int:
     software = check_update(
         setup.model, changes, bounds, protocol.instrument_parameters, protocol.display
     )
-    atomic_write_text(args.output, verified_urdf(software))
+    from rcmcal.cli.commands.history_args import offline_provenance
+    from rcmcal.history.provenance import mark_urdf
+
+    prov = offline_provenance(
+        args, measured_files, [], description=args.urdf, protocol=args.protocol
+    )
+    atomic_write_text(args.output, mark_urdf(verified_urdf(software), prov))
     document = {
         "method": args.method,
         "measured": {
@@ -373,6 +388,7 @@ def run_update(args: argparse.Namespace) -> int:
         "parameters": update_parameters(setup, software, list(changes), args.urdf),
         **tolerance_verdict(protocol, errors),
         "output_urdf": args.output,
+        "provenance": prov,
     }
     if args.json:
         print_json(document)

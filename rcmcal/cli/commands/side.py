@@ -26,16 +26,19 @@ def _check(args: argparse.Namespace, bag: bool) -> None:
 
 
 def run_side_evaluate(
-    args: argparse.Namespace, message: Callable[[Exception], str], show: Callable[[dict], None]
+    args: argparse.Namespace,
+    message: Callable[[Exception], str],
+    show: Callable[[dict], None],
+    provenance: Callable[[], dict],
 ) -> int:
     """Run ``evaluate`` with the other camera; ``message`` turns errors into the CLI's words,
-    ``show`` prints a result for people."""
+    ``show`` prints a result for people, ``provenance`` gives the result's provenance."""
     from rcmcal.cli.preflight import check_frame_size
     from rcmcal.cli.progress import Progress
     from rcmcal.errors import RcmcalError
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.ros.bags import is_bag
-    from rcmcal.vision.camera_files import load_camera_model
+    from rcmcal.vision.camera_files import load_camera_model, weak_camera_warning
 
     bag = is_bag(args.dir)
     _check(args, bag)
@@ -82,6 +85,11 @@ def run_side_evaluate(
     finally:
         progress.close()
     result["segmenter"] = args.segmenter
+    for model in (camera, side_camera):
+        weak = weak_camera_warning(model)
+        if weak:
+            result["warnings"].append(weak)
+    result["provenance"] = provenance()
     if args.json:
         print_json(result)
         return 0

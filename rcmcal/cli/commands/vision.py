@@ -4,10 +4,19 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from rcmcal.cli.commands.argtypes import count, plugin_name, positive
+from rcmcal.cli.commands.argtypes import (
+    between,
+    count,
+    length_mm,
+    plugin_name,
+    positive,
+    recording_s,
+    workers,
+)
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
+from rcmcal.cli.commands.history_args import add_history_arguments, history_location
 from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
 from rcmcal.cli.output import print_json
 from rcmcal.files import check_outputs
@@ -31,7 +40,8 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help="measure the RCM of one recorded pivot maneuver from its camera frames",
         description="Measure the RCM distance from the tip and the radial deviation of one "
         "pivot maneuver from its frames (every image file of DIR, in file-name order, or the "
-        "image topic of a ROS 1 or ROS 2 bag, docs/ros.md).",
+        "image topic of a ROS 1 or ROS 2 bag, docs/ros.md: each maneuver the bag holds, or "
+        "--maneuver K).",
     )
     ev.add_argument(
         "dir",
@@ -49,16 +59,16 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         help="camera file (OpenCV FileStorage or ROS camera_info YAML, e.g. from `rcmcal "
         "camera-calibrate`): undistorts, then measures in the plane through its plane pose",
     )
-    ev.add_argument("--needle-length-mm", type=positive, help="shoulder-to-tip needle length")
+    ev.add_argument("--needle-length-mm", type=length_mm, help="shoulder-to-tip needle length")
     ev.add_argument(
         "--needle-diameter-mm",
-        type=positive,
+        type=length_mm,
         default=NEEDLE_DIAMETER_MM,
         help=f"needle outer diameter, for the depth check (default {NEEDLE_DIAMETER_MM}: 23G)",
     )
     ev.add_argument(
         "--hub-diameter-mm",
-        type=positive,
+        type=length_mm,
         help="diameter of the hub's front face: with --camera, the shoulder is found under the "
         "pinhole from the face's silhouette (thick-part model; off by default)",
     )
@@ -77,7 +87,7 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
     )
     ev.add_argument(
         "--workers",
-        type=count,
+        type=workers,
         help="processes decoding and measuring the frames (default: one per available core); "
         "the same result as 1",
     )
@@ -92,8 +102,14 @@ def _bag_arguments(ev: argparse.ArgumentParser) -> None:
     bag = ev.add_argument_group("a bag instead of a folder (the ros extra)")
     bag.add_argument("--image-topic", help="sensor_msgs/Image or CompressedImage topic")
     bag.add_argument("--camera-info-topic", help="CameraInfo topic: K and the distortion")
-    bag.add_argument("--start-s", type=float, help="from this many s after the first message")
-    bag.add_argument("--end-s", type=float, help="until this many s after the first message")
+    bag.add_argument("--start-s", type=recording_s, help="from this many s after the first message")
+    bag.add_argument("--end-s", type=recording_s, help="until this many s after the first message")
+    bag.add_argument(
+        "--maneuver",
+        type=count,
+        metavar="K",
+        help="measure the bag's K-th maneuver only (default: each; docs/ros.md)",
+    )
 
 
 def _side_arguments(ev: argparse.ArgumentParser) -> None:
@@ -111,20 +127,25 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
         "camera-calibrate",
         help="calibrate a camera from checkerboard images (Zhang)",
         description="Zhang calibration from checkerboard images. The camera file (OpenCV "
-        "FileStorage YAML) holds K, the distortion and the pose of the first image's board: "
-        "put that board in the needle's plane.",
+        "FileStorage YAML) holds K, the distortion, the lens model and the pose of the plane "
+        "image's board (--plane-image, default the first): put that board in the needle's plane.",
     )
-    cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (first: at the plane)")
+    cc.add_argument("images", metavar="IMAGE", nargs="+", help="board images (any order)")
     cc.add_argument(
         "--pattern", help="chessboard: inner corners per row x per column (default 9x7)"
     )
-    cc.add_argument("--square-mm", type=positive, help="chessboard: square size (default 1.0)")
+    cc.add_argument(
+        "--square-mm",
+        type=between(0.1, 1000.0, "mm"),  # rcmcal.vision.boards' MIN_SQUARE_MM, MAX_SQUARE_MM
+        help="chessboard: square size (default 1.0)",
+    )
     cc.add_argument(
         "--board",
         help="the board: chessboard:COLSxROWS:SQUARE_MM (inner corners, like --pattern) or "
         "charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT (squares, e.g. "
         "charuco:5x7:40:20:DICT_6X6_250; partial views are used)",
     )
+    _lens_arguments(cc)
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
     cc.add_argument(
         "--stereo",
@@ -142,7 +163,36 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
     )
     cc.add_argument("--side-output", metavar="CAMERA_B.yaml", help="with --stereo: camera B's file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
+    add_history_arguments(cc, ("camera_serial",))
     cc.set_defaults(func=run_camera_calibrate)
+
+
+def _lens_arguments(cc: argparse.ArgumentParser) -> None:
+    from rcmcal.vision.lens import MODEL_NAMES
+
+    cc.add_argument(
+        "--model",
+        choices=MODEL_NAMES,
+        help="force the lens model (default: the simplest valid one the held-out views "
+        "support; docs/vision.md, Lens models)",
+    )
+    cc.add_argument(
+        "--plane-image",
+        metavar="IMAGE",
+        help="the image whose board sets the plane pose (default: the first image given)",
+    )
+    cc.add_argument(
+        "--fix-aspect-ratio",
+        action="store_true",
+        help="fit one focal length (fx = fy), as OpenCV's CALIB_FIX_ASPECT_RATIO",
+    )
+    cc.add_argument(
+        "--subpix-window",
+        type=count,
+        metavar="N",
+        help="corner refinement window N x N px, odd (OpenCV's calibration sample: 23, its "
+        "cornerSubPix half-size 11; default: sized from the corner spacing)",
+    )
 
 
 def segmenter_rows() -> list[dict]:
@@ -207,18 +257,22 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from rcmcal.cli.preflight import check_frame_size
     from rcmcal.cli.progress import Progress
     from rcmcal.errors import RcmcalError
+    from rcmcal.history.provenance import utc_now
     from rcmcal.plugin.resolve import make_segmenter
     from rcmcal.ros.bags import is_bag
-    from rcmcal.vision.camera_files import load_camera_model
+    from rcmcal.vision.camera_files import load_camera_model, weak_camera_warning
     from rcmcal.vision.evaluate import evaluate_folder
 
+    started = utc_now()
     if args.poses:
         return run_pose_evaluate(args)
     _check_frame_arguments(args)
     if args.side or args.side_camera or args.side_topic:
         from rcmcal.cli.commands.side import run_side_evaluate
 
-        return run_side_evaluate(args, _cli_message, _print_evaluation)
+        return run_side_evaluate(
+            args, _cli_message, _print_evaluation, lambda: _evaluate_provenance(args, started)
+        )
     camera = load_camera_model(args.camera) if args.camera else None
     if not is_bag(args.dir):
         check_frame_size(args.dir, camera, args.camera)  # before any frame is decoded
@@ -233,7 +287,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "follow": args.follow,
     }
     bag = {"camera_info_topic": args.camera_info_topic, "start_s": args.start_s}
-    bag.update(end_s=args.end_s)
+    bag.update(end_s=args.end_s, maneuver=args.maneuver)
     progress = Progress.of(args)
     try:
         if is_bag(args.dir):
@@ -254,11 +308,28 @@ def run_evaluate(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     result["segmenter"] = args.segmenter
+    weak = None if camera is None else weak_camera_warning(camera)
+    if weak and "warnings" in result:
+        result["warnings"].append(weak)
+    result["provenance"] = _evaluate_provenance(args, started)
     if args.json:
         print_json(result)
         return 0
     _print_evaluation(result)
     return 0
+
+
+def _evaluate_provenance(args: argparse.Namespace, utc: str) -> dict[str, Any]:
+    """The recording's checksum and camera file; ``simulation`` for ``rcmcal simulate``'s
+    frames (their ``truth.json``)."""
+    from pathlib import Path
+
+    from rcmcal.cli.commands.history_args import offline_provenance
+
+    simulated = (Path(args.dir) / "truth.json").is_file()
+    mode = "simulation" if simulated else "hardware"
+    cameras = {"camera": args.camera} if args.camera else {}
+    return offline_provenance(args, [args.dir], [], None, utc, mode, cameras=cameras)
 
 
 def _check_frame_arguments(args: argparse.Namespace) -> None:
@@ -274,6 +345,17 @@ def _check_frame_arguments(args: argparse.Namespace) -> None:
 
 
 def _print_evaluation(result: dict) -> None:
+    if "maneuvers" in result:
+        for one in result["maneuvers"]:
+            print(
+                f"maneuver {one['maneuver']}  [{one['start_s']:.3f}, {one['end_s']:.3f}) s  "
+                f"{one['rcm_to_tip_mm']:.3f} mm (+- {one['rcm_to_tip_std_mm']:.3f}), "
+                f"{one['deviation_deg']:+.3f} deg (+- {one['deviation_std_deg']:.3f}), "
+                f"{one['frames_used']} of {one['frames']} frames"
+            )
+        for text in result["warnings"]:
+            print(f"warning: {text}", file=sys.stderr)
+        return
     print(f"frames            {result['frames_used']} used of {result['frames']}")
     print(
         f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm (+- {result['rcm_to_tip_std_mm']:.3f})"
@@ -303,8 +385,35 @@ def _board(args: argparse.Namespace) -> BoardSpec:
     return BoardSpec("chessboard", cols, rows, args.square_mm or 1.0)
 
 
+def _lens_options(args: argparse.Namespace):  # noqa: ANN202 - LensOptions, imported late
+    from rcmcal.vision.calibrate_camera import CalibrationError, LensOptions
+
+    window = args.subpix_window
+    if window is not None and (window % 2 == 0 or window < 3):
+        raise CalibrationError(f"--subpix-window {window}: an odd number of pixels, 3 or more")
+    half = None if window is None else (window - 1) // 2
+    return LensOptions(args.model, args.fix_aspect_ratio, half)
+
+
+def _record_camera(args: argparse.Namespace, doc: dict, history: Any, utc: str) -> Any:
+    """Provenance into ``doc``; the run into the history (``{store, run_id}`` or None)."""
+    from rcmcal.cli.commands.history_args import offline_provenance, record_run
+    from rcmcal.history.provenance import device
+    from rcmcal.history.record import RunRecord
+
+    camera = device("camera", "image files", "image files", args.camera_serial)
+    doc["provenance"] = offline_provenance(args, list(args.images), [camera], None, utc)
+    keys = ("rms_px", "pixel_size_mm", "images_used", "intrinsics_std", "distortion_model")
+    K = doc["camera_matrix"]
+    result = {k: doc[k] for k in keys if k in doc}
+    result.update(fx_px=K[0][0], fy_px=K[1][1], cx_px=K[0][2], cy_px=K[1][2])
+    record = RunRecord("camera-calibrate", doc["provenance"], results={"camera": result})
+    return record_run(history, record)
+
+
 def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.errors import RcmcalError
+    from rcmcal.history.provenance import utc_now
     from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
     from rcmcal.vision.camera_files import save_camera_model
 
@@ -312,6 +421,7 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         from rcmcal.cli.commands.stereo import run_stereo
 
         return run_stereo(args, _board, _cli_message)
+    started, history = utc_now(), history_location(args)
     if args.output:
         from rcmcal.cli.preflight import check_writable
 
@@ -319,7 +429,9 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         check_writable([("-o", args.output)])  # before the images are searched
     try:
         board = _board(args)
-        cal = calibrate_camera(args.images, board=board)
+        cal = calibrate_camera(
+            args.images, board=board, lens=_lens_options(args), plane_image=args.plane_image
+        )
     except RcmcalError as exc:
         raise type(exc)(_cli_message(exc)) from None
     doc = cal.to_json()
@@ -327,12 +439,15 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         extra = calibration_yaml_extra(cal, board)
         save_camera_model(args.output, cal.model, extra)
         doc["output"] = args.output
+    doc["history"] = _record_camera(args, doc, history, started)
     if args.json:
         print_json(doc)
         return 0
     print(f"images used   {cal.images_used} of {cal.images_total}")
     print(f"RMS error     {cal.rms_px:.3f} px")
-    print(f"pixel size    {cal.pixel_size_mm:.5f} mm at the first image's board")
+    print(f"lens model    {cal.distortion_model} ({cal.lens.how}; quality {cal.quality})")
+    print(f"plane image   {cal.plane_image} ({cal.plane_image_chosen_by})")
+    print(f"pixel size    {cal.pixel_size_mm:.5f} mm at the plane image's board")
     K = cal.camera.K
     print(f"focal length  {K[0, 0]:.1f}, {K[1, 1]:.1f} px; centre {K[0, 2]:.1f}, {K[1, 2]:.1f}")
     print("distortion    " + ", ".join(f"{v:.4g}" for v in cal.camera.dist))
@@ -341,6 +456,15 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
         f"1 sigma       focal {sd['fx']:.2f}, {sd['fy']:.2f} px; centre {sd['cx']:.2f}, "
         f"{sd['cy']:.2f} px"
     )
+    print("models        held-out RMS px (+- s.e.), centre px; * chosen, ~ plausible")
+    for cand in cal.lens.candidates.values():
+        mark = "*" if cand.name == cal.distortion_model else (
+            "~" if cand.name in cal.lens.plausible else " ")  # fmt: skip
+        doc = cand.to_json()
+        score = "-" if doc["cv_rms_px"] is None else f"{doc['cv_rms_px']:.4f}"
+        centre = f"{doc['cx']:.1f}, {doc['cy']:.1f}" if "cx" in doc else "-"
+        why = f"  refused: {cand.refused}" if cand.refused else ""
+        print(f"  {mark} {cand.name:<9} {score} (+- {cand.standard_error_px:.4f})  {centre}{why}")
     for view, rms in zip(cal.views, cal.per_view_rms_px):
         flag = "  (far above the others)" if view in cal.flagged_views else ""
         print(f"  {rms:.3f} px  {view}{flag}")

@@ -36,7 +36,7 @@ def _frames(folder: Path) -> list:
 
 
 def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float) -> dict:
-    from rcmcal.calibration.measure import evaluate_with_depth
+    from rcmcal.drivers.feed import evaluate_with_depth
     from rcmcal.plugin.manager import default_registry
     from rcmcal.sim.pbr.sets import expose_set
     from rcmcal.vision.camera_files import load_camera_model

@@ -2,7 +2,7 @@
 
 A lab that recorded both cameras' frames of a maneuver (two folders, or two topics of a bag)
 measures the plane camera's RCM on the plane at the needle's depth that the side camera sees,
-exactly as the calibration loop does (:func:`rcmcal.calibration.measure.evaluate_with_depth`):
+exactly as the calibration loop does (:func:`rcmcal.drivers.feed.evaluate_with_depth`):
 the same observations, :func:`rcmcal.vision.needle_offset.needle_offset` on the frame pairs,
 the plane's observations measured on the plane moved to that depth, ``depth_correction`` in
 the result.

@@ -49,7 +49,7 @@ def _evaluate(capsys, folder: Path, *extra: str) -> tuple[int, dict | str]:
 
 
 def test_both_cameras_offline_give_the_truth_and_the_loops_numbers(polished, capsys):
-    from rcmcal.calibration.measure import evaluate_with_depth
+    from rcmcal.drivers.feed import evaluate_with_depth
     from rcmcal.plugin.manager import default_registry
     from rcmcal.vision.camera_files import load_camera_model
     from rcmcal.vision.evaluate import FrameEvaluator

@@ -92,6 +92,7 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         "the same result as 1",
     )
     _bag_arguments(ev)
+    _side_arguments(ev)
     ev.add_argument("--json", action="store_true", help="print one JSON document")
     add_pose_arguments(ev)
     ev.set_defaults(func=run_evaluate)
@@ -109,6 +110,16 @@ def _bag_arguments(ev: argparse.ArgumentParser) -> None:
         metavar="K",
         help="measure the bag's K-th maneuver only (default: each; docs/ros.md)",
     )
+
+
+def _side_arguments(ev: argparse.ArgumentParser) -> None:
+    side = ev.add_argument_group(
+        "the needle's depth through the other camera (docs/vision.md; both camera files in "
+        "one rig frame)"
+    )
+    side.add_argument("--side", metavar="DIR_B|BAG", help="the other camera's frames")
+    side.add_argument("--side-camera", metavar="CAMERA_B.yaml", help="the other camera's file")
+    side.add_argument("--side-topic", help="with a bag: the other camera's image topic")
 
 
 def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
@@ -136,6 +147,21 @@ def _register_camera_calibrate(sub: argparse._SubParsersAction) -> None:
     )
     _lens_arguments(cc)
     cc.add_argument("-o", "--output", metavar="CAMERA.yaml", help="write the camera file")
+    cc.add_argument(
+        "--stereo",
+        metavar="IMAGE_B",
+        nargs="+",
+        help="the shared rig frame (docs/vision.md): IMAGEs are camera A's views of one board, "
+        "these camera B's views of it taken at the same instants (paired by order); needs "
+        "--cameras, writes -o and --side-output with rig_rvec / rig_tvec",
+    )
+    cc.add_argument(
+        "--cameras",
+        metavar=("CAMERA_A.yaml", "CAMERA_B.yaml"),
+        nargs=2,
+        help="with --stereo: each camera's own calibration (intrinsics, plane pose)",
+    )
+    cc.add_argument("--side-output", metavar="CAMERA_B.yaml", help="with --stereo: camera B's file")
     cc.add_argument("--json", action="store_true", help="print one JSON document")
     add_history_arguments(cc, ("camera_serial",))
     cc.set_defaults(func=run_camera_calibrate)
@@ -241,6 +267,12 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.poses:
         return run_pose_evaluate(args)
     _check_frame_arguments(args)
+    if args.side or args.side_camera or args.side_topic:
+        from rcmcal.cli.commands.side import run_side_evaluate
+
+        return run_side_evaluate(
+            args, _cli_message, _print_evaluation, lambda: _evaluate_provenance(args, started)
+        )
     camera = load_camera_model(args.camera) if args.camera else None
     if not is_bag(args.dir):
         check_frame_size(args.dir, camera, args.camera)  # before any frame is decoded
@@ -385,6 +417,10 @@ def run_camera_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.vision.calibrate_camera import calibrate_camera, calibration_yaml_extra
     from rcmcal.vision.camera_files import save_camera_model
 
+    if args.stereo or args.cameras or args.side_output:
+        from rcmcal.cli.commands.stereo import run_stereo
+
+        return run_stereo(args, _board, _cli_message)
     started, history = utc_now(), history_location(args)
     if args.output:
         from rcmcal.cli.preflight import check_writable

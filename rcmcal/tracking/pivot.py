@@ -1,49 +1,84 @@
 """Pivot calibration of a tracked tool's tip: the tip in the marker frame and the pivot point in
-the tracker frame, by linear least squares over the poses (``R_i tip + t_i = pivot``).
+the tracker frame (or the reference marker's), by linear least squares over the poses
+(``R_i tip + t_i = pivot``). Units: millimetres (the poses' translations), degrees.
 
-Units: millimetres (the poses' translations), degrees for the orientation spread.
-
+- The rotation blocks are orthonormalised first (the nearest rotation, see
+  :mod:`rcmcal.tracking.pivot_fit`); the JSON reports the largest ``|R^T R - I|`` read and the
+  largest shift of the tip in the tracker that the correction made.
 - Residual of pose ``i``: ``|R_i tip + t_i - pivot|``; the RMS residual is the square root of
   the mean of the squared residual components (3 per pose).
 - Uncertainty: the least-squares covariance ``s^2 (A^T A)^-1`` with ``s^2`` the residual sum of
   squares over ``3N - 6`` degrees of freedom (exact for isotropic noise on the translations).
 - Orientation spread: the largest angle between a pose's orientation and the mean orientation.
-- ``ransac``: seeded; minimal fits on 4 random poses, the one with most poses within
-  ``threshold_mm`` wins (ties: the smaller residual), refitted on its inliers; the rest are
-  reported as outliers. The candidates are scored over blocks of :data:`RANSAC_BLOCK` poses,
-  so its memory stays a few tens of MB for any number of poses; beyond
-  :data:`RANSAC_SCORE_POSES` poses they are ranked on an evenly spaced subset first and the
-  finalists decided on every pose.
+- ``ransac``: :mod:`rcmcal.tracking.pivot_ransac` (seeded, adaptive draws); the poses beyond
+  ``threshold_mm`` of its fit are reported as outliers. A fit that keeps less than
+  :data:`MIN_KEPT_SHARE` of the poses warns.
+- Several pivots in one recording (:mod:`rcmcal.tracking.pivot_segments`) are refused with
+  their count; :func:`segment_calibration` fits each.
 
-Degenerate data is refused in one line (:class:`~rcmcal.tracking.poses.TrackingError`): fewer
-than :data:`MIN_POSES` poses, too little rotation, rotation about one axis only.
+Refused in one line (:class:`~rcmcal.tracking.poses.TrackingError`): fewer than
+:data:`MIN_POSES` poses, too little rotation, rotation about one axis only, poses that share
+no pivot (least squares leaves an RMS residual over :data:`MAX_UNEXPLAINED` of the tool's
+motion and over :data:`SHARED_PIVOT_FLOOR_MM`), RANSAC finding no consistent set of
+:data:`MIN_CONSENSUS` poses, several pivots.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from rcmcal.tracking.pivot_fit import (
+    MIN_POSES,
+    MIN_SPREAD_DEG,
+    ORTHONORMAL_TOLERANCE,
+    axis_spread_deg,
+    check_rotation,
+    fit_pivot,
+    mean_rotation,
+    motion_mm,
+    orthonormalise,
+    pivots,
+    residuals,
+    rotation_spread_deg,
+)
+from rcmcal.tracking.pivot_ransac import RANSAC_MAX_DRAWS, RANSAC_SAMPLE, Consensus, ransac
+from rcmcal.tracking.pivot_segments import (
+    MIN_SEGMENT_POSES,
+    SEGMENT_RADIUS_MM,
+    Split,
+    clusters,
+    split_pivots,
+)
 from rcmcal.tracking.poses import PoseSeries, TrackingError
 
-MIN_POSES = 4
-#: Smallest orientation spread accepted (largest angle from the mean orientation), degrees.
-MIN_SPREAD_DEG = 5.0
-#: Smallest RMS rotation about the weakest pair of axes, degrees (below: one-axis rotation).
-MIN_AXIS_SPREAD_DEG = 1.0
-RANSAC_SAMPLE = 4
-RANSAC_ITERATIONS = 200
+__all__ = [
+    "MIN_POSES",
+    "PivotResult",
+    "check_rotation",
+    "fit_pivot",
+    "mean_rotation",
+    "pivot_calibration",
+    "rotation_spread_deg",
+    "segment_calibration",
+]
+
 DEFAULT_THRESHOLD_MM = 1.0
-#: Poses scored at once against every RANSAC candidate: a (200, 16384) table of 26 MB.
-RANSAC_BLOCK = 16_384
-#: Beyond this many poses the candidates are ranked on every k-th pose (this many), and the
-#: best :data:`RANSAC_FINALISTS` are then scored on all of them (10^6 poses: ~15x less work).
-RANSAC_SCORE_POSES = 65_536
-RANSAC_FINALISTS = 8
 METHODS = ("lsq", "ransac")
+#: Fewest poses RANSAC must find within the threshold of one pivot.
+MIN_CONSENSUS = 2 * RANSAC_SAMPLE
+#: Largest share of the tool's motion (RMS translation component about its mean) that the
+#: least-squares RMS residual may leave unexplained: a real pivot leaves 1-4 %, poses that
+#: touch points without pivoting 50-90 %, a recording of several pivots 30-50 %.
+MAX_UNEXPLAINED = 0.2
+#: An RMS residual at or under this (mm) is never taken for poses without a shared pivot:
+#: a tip close to the marker (an electromagnetic sensor) barely moves the marker at all.
+SHARED_PIVOT_FLOOR_MM = 1.0
+#: A RANSAC fit keeping less than this share of the poses warns.
+MIN_KEPT_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -59,17 +94,27 @@ class PivotResult:
     residuals_mm: np.ndarray
     rotation_spread_deg: float
     used: np.ndarray  #: boolean mask of the poses used
-    labels: tuple[str, ...]
+    labels: Any  #: a label per pose (a sequence of str)
     method: str = "lsq"
     threshold_mm: float | None = None
     skipped: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    #: the index of each pose in the series it came from (a segment's poses), None: itself
+    indices: np.ndarray | None = None
+    consensus: Consensus | None = None  #: RANSAC's best minimal fit
 
     @property
     def outliers(self) -> list[dict[str, Any]]:
+        where = np.flatnonzero(~self.used)
+        index = where if self.indices is None else self.indices[where]
         return [
-            {"index": int(i), "pose": self.labels[i], "residual_mm": float(self.residuals_mm[i])}
-            for i in np.flatnonzero(~self.used)
+            {
+                "index": int(k),
+                "pose": self.labels[int(i)],
+                "residual_mm": float(self.residuals_mm[i]),
+            }
+            for i, k in zip(where, index, strict=True)
         ]
 
     def to_json(self) -> dict[str, Any]:
@@ -89,168 +134,11 @@ class PivotResult:
             "method": self.method,
             "threshold_mm": self.threshold_mm,
             **self.extra,
+            "warnings": list(self.warnings),
         }
 
 
-def mean_rotation(rotations: np.ndarray) -> np.ndarray:
-    """The chordal mean of (N, 3, 3) rotations: the rotation nearest to their sum."""
-    u, _, vt = np.linalg.svd(rotations.sum(axis=0))
-    return u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
-
-
-def rotation_spread_deg(rotations: np.ndarray) -> float:
-    """The largest angle (degrees) between a rotation and the mean rotation."""
-    mean = mean_rotation(rotations)
-    cosines = (np.einsum("ij,nij->n", mean, rotations) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)).max()))
-
-
-def _normal_equations(rotations: np.ndarray, translations: np.ndarray) -> tuple:
-    """``A^T A`` (6, 6) and ``A^T b`` (6,) of ``[R_i, -I] [tip; pivot] = -t_i``."""
-    n = len(rotations)
-    sum_r = rotations.sum(axis=0)
-    lhs = np.zeros((6, 6))
-    lhs[:3, :3] = n * np.eye(3)
-    lhs[:3, 3:] = -sum_r.T
-    lhs[3:, :3] = -sum_r
-    lhs[3:, 3:] = n * np.eye(3)
-    rhs = np.concatenate([-np.einsum("nji,nj->i", rotations, translations), translations.sum(0)])
-    return lhs, rhs
-
-
-def _residuals(rotations: np.ndarray, translations: np.ndarray, x: np.ndarray) -> np.ndarray:
-    return np.einsum("nij,j->ni", rotations, x[:3]) + translations - x[3:]
-
-
-def check_rotation(rotations: np.ndarray) -> float:
-    """The orientation spread (degrees); refuses too little rotation or one axis only."""
-    spread = rotation_spread_deg(rotations)
-    if spread < MIN_SPREAD_DEG:
-        raise TrackingError(
-            f"too little rotation: the orientations spread {spread:.2f} deg from their mean "
-            f"(at least {MIN_SPREAD_DEG:g} deg needed); pivot the tool further"
-        )
-    mean = rotations.mean(axis=0)
-    weakest = np.linalg.eigvalsh(np.eye(3) - mean.T @ mean)[0]
-    axis_deg = math.degrees(math.sqrt(max(weakest, 0.0)))
-    if axis_deg < MIN_AXIS_SPREAD_DEG:
-        raise TrackingError(
-            f"the tool turned about one axis only ({axis_deg:.2f} deg about the others, at "
-            f"least {MIN_AXIS_SPREAD_DEG:g} needed): the tip along that axis is undetermined; "
-            "pivot it in two directions"
-        )
-    return spread
-
-
-def fit_pivot(rotations: np.ndarray, translations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares ``[tip, pivot]`` (6,) and its covariance (6, 6), mm."""
-    lhs, rhs = _normal_equations(rotations, translations)
-    x = np.linalg.solve(lhs, rhs)
-    r = _residuals(rotations, translations, x)
-    dof = max(3 * len(rotations) - 6, 1)
-    covariance = float(np.sum(r * r)) / dof * np.linalg.inv(lhs)
-    return x, covariance
-
-
-def _samples(n: int, rng: np.random.Generator) -> np.ndarray:
-    """(RANSAC_ITERATIONS, RANSAC_SAMPLE) indices, distinct within each row."""
-    picks = rng.integers(0, n, (RANSAC_ITERATIONS, RANSAC_SAMPLE))
-    while True:
-        ordered = np.sort(picks, axis=1)
-        repeated = np.any(ordered[:, 1:] == ordered[:, :-1], axis=1)
-        if not repeated.any():
-            return picks
-        picks[repeated] = rng.integers(0, n, (int(repeated.sum()), RANSAC_SAMPLE))
-
-
-def _minimal_fits(rotations: np.ndarray, translations: np.ndarray, picks: np.ndarray) -> np.ndarray:
-    """(K, 6) ``[tip, pivot]`` of each sample of poses (degenerate samples left out)."""
-    r, t = rotations[picks], translations[picks]  # (K, 4, 3, 3), (K, 4, 3)
-    lhs = np.zeros((len(picks), 6, 6))
-    sum_r = r.sum(axis=1)
-    lhs[:, :3, :3] = lhs[:, 3:, 3:] = RANSAC_SAMPLE * np.eye(3)
-    lhs[:, :3, 3:] = -np.transpose(sum_r, (0, 2, 1))
-    lhs[:, 3:, :3] = -sum_r
-    rhs = np.concatenate([-np.einsum("knji,knj->ki", r, t), t.sum(axis=1)], axis=1)
-    good = np.abs(np.linalg.det(lhs)) > 1e-9
-    if not good.any():
-        raise TrackingError("RANSAC: every sample of 4 poses was degenerate")
-    return np.linalg.solve(lhs[good], rhs[good][..., None])[..., 0]
-
-
-def _pose_features(rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
-    """(N, 17) ``[1, |t|^2, t, R^T t, vec(R)]`` of each pose (see :func:`_squared_distances`)."""
-    n = len(rotations)
-    features = np.empty((n, 17))
-    features[:, 0] = 1.0
-    features[:, 1] = np.einsum("ni,ni->n", translations, translations)
-    features[:, 2:5] = translations
-    features[:, 5:8] = np.einsum("nji,nj->ni", rotations, translations)
-    features[:, 8:17] = rotations.reshape(n, 9)
-    return features
-
-
-def _candidate_weights(x: np.ndarray) -> np.ndarray:
-    """(K, 17) weights of each candidate ``[tip, pivot]`` against :func:`_pose_features`."""
-    tips, pivots = x[:, :3], x[:, 3:]
-    weights = np.empty((len(x), 17))
-    weights[:, 0] = (tips * tips).sum(axis=1) + (pivots * pivots).sum(axis=1)
-    weights[:, 1] = 1.0
-    weights[:, 2:5] = -2.0 * pivots
-    weights[:, 5:8] = 2.0 * tips
-    weights[:, 8:17] = -2.0 * np.einsum("ki,kj->kij", pivots, tips).reshape(len(x), 9)
-    return weights
-
-
-def _squared_distances(
-    rotations: np.ndarray, translations: np.ndarray, x: np.ndarray
-) -> np.ndarray:
-    """(K, N) ``|R_n tip_k + t_n - pivot_k|^2``, expanded into one matrix product (no
-    (N, 3, K) temporary): ``|tip|^2 + |p|^2 + |t|^2 - 2 p . t + 2 tip . R^T t
-    - 2 vec(p tip^T) . vec(R)``."""
-    d2 = _candidate_weights(x) @ _pose_features(rotations, translations).T
-    return np.maximum(d2, 0.0)
-
-
-def _ransac_inliers(
-    rotations: np.ndarray, translations: np.ndarray, threshold_mm: float, seed: int
-) -> np.ndarray:
-    """The inlier mask of the best minimal fit (see the module docstring)."""
-    rng = np.random.default_rng(seed)
-    x = _minimal_fits(rotations, translations, _samples(len(rotations), rng))
-    limit = threshold_mm * threshold_mm
-    candidates = np.arange(len(x))
-    if len(rotations) > RANSAC_SCORE_POSES:  # rank on every k-th pose, decide on all
-        every = slice(None, None, -(-len(rotations) // RANSAC_SCORE_POSES))
-        inliers, cost = _scores(rotations[every], translations[every], x, limit)
-        candidates = np.lexsort((cost, -inliers))[:RANSAC_FINALISTS]
-    inliers, cost = _scores(rotations, translations, x[candidates], limit)
-    best = x[candidates[int(np.lexsort((cost, -inliers))[0])]]
-    r = _residuals(rotations, translations, best)
-    return np.einsum("ni,ni->n", r, r) < limit
-
-
-def _scores(
-    rotations: np.ndarray, translations: np.ndarray, x: np.ndarray, limit: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per candidate ``[tip, pivot]``: the poses within ``sqrt(limit)`` mm, and the truncated
-    cost ``sum min(d^2, limit)`` (mm^2), over blocks of :data:`RANSAC_BLOCK` poses."""
-    inliers, cost = np.zeros(len(x), np.int64), np.zeros(len(x))
-    for start in range(0, len(rotations), RANSAC_BLOCK):
-        block = slice(start, start + RANSAC_BLOCK)
-        d2 = _squared_distances(rotations[block], translations[block], x)
-        inliers += np.count_nonzero(d2 < limit, axis=1)
-        cost += np.minimum(d2, limit).sum(axis=1)
-    return inliers, cost
-
-
-def pivot_calibration(
-    poses: PoseSeries,
-    method: str = "lsq",
-    threshold_mm: float = DEFAULT_THRESHOLD_MM,
-    seed: int = 0,
-) -> PivotResult:
-    """Pivot calibration of ``poses`` (see the module docstring)."""
+def _check_arguments(poses: PoseSeries, method: str, threshold_mm: float) -> None:
     if method not in METHODS:
         raise TrackingError(f"unknown pivot method {method!r} (methods: {', '.join(METHODS)})")
     if len(poses) < MIN_POSES:
@@ -259,36 +147,181 @@ def pivot_calibration(
         raise TrackingError(
             f"the RANSAC threshold must be a positive number of mm, got {threshold_mm}"
         )
-    rotations, translations = poses.rotations, poses.translations
-    spread = check_rotation(rotations)
-    used = np.ones(len(poses), bool)
-    if method == "ransac":
-        used = _ransac_inliers(rotations, translations, threshold_mm, seed)
-        for _ in range(2):  # refit on the inliers, then take those of the refit
-            if used.sum() < MIN_POSES:
-                break
-            x, _ = fit_pivot(rotations[used], translations[used])
-            used = np.linalg.norm(_residuals(rotations, translations, x), axis=1) < threshold_mm
-        if used.sum() < MIN_POSES:
-            raise TrackingError(
-                f"RANSAC: only {int(used.sum())} poses lie within {threshold_mm:g} mm of a pivot; "
-                "raise --threshold-mm"
-            )
-        check_rotation(rotations[used])
+
+
+def _result(
+    poses: PoseSeries,
+    rotations: np.ndarray,
+    used: np.ndarray,
+    method: str,
+    threshold_mm: float,
+    spread: float,
+    deviation: float,
+    found: Consensus | None = None,
+) -> PivotResult:
+    """The least-squares fit on the ``used`` poses, with every pose's residual."""
+    translations = poses.translations
     x, covariance = fit_pivot(rotations[used], translations[used])
-    residuals = _residuals(rotations, translations, x)
+    r = residuals(rotations, translations, x)
     std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    shift = 0.0
+    if deviation > ORTHONORMAL_TOLERANCE:  # what orthonormalising moved the tip by
+        moved = np.einsum("nij,j->ni", rotations - poses.rotations, x[:3])
+        shift = float(np.sqrt(np.einsum("ni,ni->n", moved, moved).max()))
+    extra: dict[str, Any] = {
+        "orthonormalisation": {
+            "largest_deviation": deviation,
+            "largest_tip_shift_mm": shift,
+        }
+    }
+    if found is not None:
+        extra["ransac"] = found.to_json()
     return PivotResult(
         tip_in_marker_mm=x[:3],
         tip_std_mm=std[:3],
         pivot_in_tracker_mm=x[3:],
         pivot_std_mm=std[3:],
-        rms_mm=float(np.sqrt(np.mean(residuals[used] ** 2))),
-        residuals_mm=np.linalg.norm(residuals, axis=1),
+        rms_mm=float(np.sqrt(np.mean(r[used] ** 2))),
+        residuals_mm=np.linalg.norm(r, axis=1),
         rotation_spread_deg=spread,
         used=used,
         labels=poses.labels,
         method=method,
         threshold_mm=threshold_mm if method == "ransac" else None,
         skipped=poses.skipped,
+        extra=extra,
+        consensus=found,
     )
+
+
+def _fit(
+    poses: PoseSeries,
+    rotations: np.ndarray,
+    method: str,
+    threshold_mm: float,
+    seed: int,
+    deviation: float,
+) -> PivotResult:
+    """One pivot's fit (least squares or RANSAC), its consensus checked; no test for several
+    pivots or for poses without a shared one."""
+    spread = check_rotation(rotations)
+    if method == "lsq":
+        used = np.ones(len(poses), bool)
+        return _result(poses, rotations, used, method, threshold_mm, spread, deviation)
+    used, found = ransac(rotations, poses.translations, threshold_mm, seed)
+    kept = int(used.sum())
+    if kept < MIN_CONSENSUS or not pivots(rotations[used]):
+        turned = ""
+        if kept >= MIN_POSES:
+            turned = (
+                f", turning {rotation_spread_deg(rotations[used]):.2f} deg "
+                f"({axis_spread_deg(rotations[used]):.2f} about the weakest axes)"
+            )
+        raise TrackingError(
+            f"RANSAC found no consistent set: at most {kept} of the {len(poses)} poses lie "
+            f"within --threshold-mm {threshold_mm:g} mm of one pivot{turned} ({found.draws} "
+            f"draws of {RANSAC_SAMPLE} poses; a pivot needs {MIN_CONSENSUS} poses turning "
+            f"{MIN_SPREAD_DEG:g} deg, about two axes): raise the threshold to the tracker's noise, "
+            "or pivot the tip in a divot"
+        )
+    result = _result(poses, rotations, used, method, threshold_mm, spread, deviation, found)
+    if kept < MIN_KEPT_SHARE * len(poses):
+        everything = _result(poses, rotations, np.ones(len(poses), bool), "lsq", 0, spread, 0.0)
+        result = replace(
+            result,
+            warnings=(
+                f"RANSAC kept {kept} of {len(poses)} poses ({100 * kept / len(poses):.1f} %, "
+                f"less than half) within {threshold_mm:g} mm of the pivot; least squares on "
+                f"all of them leaves an RMS of {everything.rms_mm:.3f} mm: check "
+                "--threshold-mm against the tracker's noise",
+            ),
+        )
+    return result
+
+
+def _spans(split: Split) -> str:
+    return ", ".join(f"poses {int(s[0])}-{int(s[-1])} ({len(s)})" for s in split.segments)
+
+
+def _several(split: Split, radius_mm: float) -> TrackingError:
+    return TrackingError(
+        f"the poses hold {len(split.segments)} pivots (the tip stationary within {radius_mm:g} "
+        f"mm of {len(split.segments)} points while the tool turns: {_spans(split)}): "
+        "--segments reports each, or give one pivot's poses"
+    )
+
+
+def pivot_calibration(
+    poses: PoseSeries,
+    method: str = "lsq",
+    threshold_mm: float = DEFAULT_THRESHOLD_MM,
+    seed: int = 0,
+    radius_mm: float = SEGMENT_RADIUS_MM,
+) -> PivotResult:
+    """Pivot calibration of ``poses``, one pivot (see the module docstring); ``radius_mm``:
+    the radius of a pivot when the poses hold several (:mod:`rcmcal.tracking.pivot_segments`)."""
+    _check_arguments(poses, method, threshold_mm)
+    rotations, deviation = orthonormalise(poses.rotations)
+    translations = poses.translations
+    result = _fit(poses, rotations, method, threshold_mm, seed, deviation)
+    if method == "lsq":
+        motion = motion_mm(translations)
+        if result.rms_mm > max(MAX_UNEXPLAINED * motion, SHARED_PIVOT_FLOOR_MM):
+            split = split_pivots(rotations, translations, threshold_mm, seed, radius_mm)
+            if len(split.segments) > 1:
+                raise _several(split, radius_mm)
+            hint = ": a recording that only touches points? pivot the tip in a divot"
+            if split.segments:
+                hint = (
+                    f"; one pivot of {len(split.segments[0])} poses lies among them "
+                    f"({_spans(split)}): --method ransac keeps it"
+                )
+            raise TrackingError(
+                f"the poses share no pivot: least squares leaves an RMS residual of "
+                f"{result.rms_mm:.2f} mm of the tool's {motion:.2f} mm of motion (more than "
+                f"{100 * MAX_UNEXPLAINED:g} %; a pivot leaves a few %){hint}"
+            )
+        return result
+    out = np.flatnonzero(~result.used)
+    points = np.einsum("nij,j->ni", rotations[out], result.tip_in_marker_mm) + translations[out]
+    if any(pivots(rotations[out[c]]) for c in clusters(points, radius_mm)):
+        split = split_pivots(
+            rotations, translations, threshold_mm, seed, radius_mm, result.consensus
+        )
+        if len(split.segments) > 1:
+            raise _several(split, radius_mm)
+    return result
+
+
+def segment_calibration(
+    poses: PoseSeries,
+    method: str = "lsq",
+    threshold_mm: float = DEFAULT_THRESHOLD_MM,
+    seed: int = 0,
+    radius_mm: float = SEGMENT_RADIUS_MM,
+) -> tuple[list[PivotResult], Split]:
+    """Each pivot of a recording of several (:mod:`rcmcal.tracking.pivot_segments`), fitted
+    alone by ``method``, in the order of their first poses; and the split."""
+    _check_arguments(poses, method, threshold_mm)
+    if not (math.isfinite(radius_mm) and radius_mm > 0):
+        raise TrackingError(f"the segment radius must be a positive number of mm, got {radius_mm}")
+    rotations, _ = orthonormalise(poses.rotations)
+    split = split_pivots(rotations, poses.translations, threshold_mm, seed, radius_mm)
+    if not split.segments:
+        raise TrackingError(
+            f"no pivot found: no {MIN_SEGMENT_POSES} poses whose tip stays within {radius_mm:g} "
+            f"mm of one point while the tool turns ({split.still} poses held still; RANSAC at "
+            f"{threshold_mm:g} mm, up to {RANSAC_MAX_DRAWS} draws)"
+        )
+    results = []
+    for number, index in enumerate(split.segments):
+        part = poses.subset(index)
+        try:
+            deviation = orthonormalise(part.rotations)[1]
+            fitted = _fit(part, rotations[index], method, threshold_mm, seed, deviation)
+        except TrackingError as error:
+            raise TrackingError(
+                f"segment {number} (poses {index[0]}-{index[-1]}): {error}"
+            ) from None
+        results.append(replace(fitted, indices=index))
+    return results, split

@@ -147,9 +147,9 @@ def test_ransac_in_blocks_and_on_a_subset_finds_the_same_inliers(monkeypatch):
     poses = pivot_poses(300, noise_mm=0.1, seed=3)
     poses[::7, :3, 3] += 15.0
     whole = pivot_calibration(series_of(poses), "ransac")
-    monkeypatch.setattr("rcmcal.tracking.pivot.RANSAC_BLOCK", 17)
+    monkeypatch.setattr("rcmcal.tracking.pivot_ransac.RANSAC_BLOCK", 17)
     blocks = pivot_calibration(series_of(poses), "ransac")
-    monkeypatch.setattr("rcmcal.tracking.pivot.RANSAC_SCORE_POSES", 50)  # ranked on a subset
+    monkeypatch.setattr("rcmcal.tracking.pivot_ransac.RANSAC_SCORE_POSES", 50)  # ranked on a subset
     ranked = pivot_calibration(series_of(poses), "ransac")
     assert whole.used.sum() == 300 - 43
     for other in (blocks, ranked):

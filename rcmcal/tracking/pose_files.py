@@ -27,9 +27,11 @@ from rcmcal.tracking.poses import (
     PLUS_EXTENSIONS,
     ChainedLabels,
     PoseSeries,
+    RowLabels,
     TrackingError,
     check_all_rigid,
     check_rigid,
+    relative_poses,
 )
 
 #: Largest pose file read (bytes): a CSV of 10^6 NDI rows is about 130 MB, so this holds the
@@ -40,7 +42,7 @@ MAX_FILE_BYTES = 256 * 1024 * 1024
 #: ``pivot`` on 190,000 frames (63 MiB): 2.3 s of CPU and 420 MB vectorised; 4.6 s and 412 MB
 #: for a file left to the line-by-line reader.
 MAX_PLUS_BYTES = 64 * 1024 * 1024
-_PLUS_KEY = re.compile(r"^Seq_Frame(\d+)_(\w+?)ToTrackerTransform(Status)?$")
+_PLUS_FRAME = re.compile(rb"^[ \t]*Seq_Frame\d+_\w+?To([A-Z]\w*?)Transform(?:Status)?[ \t]*=", re.M)
 _PLUS_TIME = re.compile(r"^Seq_Frame(\d+)_Timestamp$")
 
 
@@ -111,50 +113,101 @@ def read_csv(path: Path) -> PoseSeries:
     return read_csv_bytes(_read_bytes(path), path)
 
 
-def read_plus(path: Path, tool: str | None = None) -> PoseSeries:
-    """A PLUS sequence metafile's ``<Tool>ToTrackerTransform`` frames (see the module):
-    vectorised (:mod:`rcmcal.tracking.pose_plus`), else line by line, naming the line."""
+def read_plus(path: Path, tool: str | None = None, reference: str | None = None) -> PoseSeries:
+    """A PLUS sequence metafile's ``<Tool>ToTrackerTransform`` frames (see the module), or
+    the ``<Tool>To<Frame>Transform`` of the one other frame a file without ``ToTracker``
+    transforms names. With ``reference`` (a tool's name), the tool's poses in that tool's
+    frame, as PLUS pivots: its ``<Tool>To<reference>Transform`` when the file carries them,
+    else ``<reference>ToTracker^-1 <Tool>ToTracker`` at each frame where both are tracked."""
     data = _read_bytes(path)
     text = _read_text(path, data)  # the limits and the UTF-8 check
-    fast = read_plus_bytes(data, path, tool, _plus_tool)
+    if reference is None:
+        return _read_plus_frame(path, data, text, tool, _plus_frame(path, data))
+    if not re.fullmatch(r"[A-Za-z]\w*", reference):
+        raise TrackingError(f"--reference-tool {reference!r}: not a PLUS tool name")
+    if b"To" + reference.encode("ascii") + b"Transform" in data:
+        return _read_plus_frame(path, data, text, tool, reference)
+    frame = _read_plus_frame(path, data, text, reference, "Tracker")
+    marker = _read_plus_frame(path, data, text, tool, "Tracker", exclude=reference)
+    return relative_poses(marker, frame, f"{path}: {reference}")
+
+
+def _plus_frame(path: Path, data: bytes) -> str:
+    """``Tracker``, or the one other frame of a file without ``...ToTrackerTransform``."""
+    if b"ToTrackerTransform" in data:
+        return "Tracker"
+    frames = sorted({m.decode("ascii") for m in _PLUS_FRAME.findall(data)})
+    if len(frames) > 1:
+        raise TrackingError(
+            f"{path}: no ...ToTrackerTransform; transforms to {', '.join(frames)}: name the "
+            "frame to pivot in (--reference-tool)"
+        )
+    return frames[0] if frames else "Tracker"
+
+
+def _read_plus_frame(
+    path: Path, data: bytes, text: str, tool: str | None, frame: str, exclude: str | None = None
+) -> PoseSeries:
+    """The ``<Tool>To<frame>Transform`` frames: vectorised (:mod:`rcmcal.tracking.pose_plus`),
+    else line by line, naming the line. ``exclude``: a tool never chosen (the reference)."""
+    target = b"To" + frame.encode("ascii") + b"Transform"
+    transforms = data.count(target) - data.count(target + b"Status")
+    if transforms > MAX_POSES:
+        raise TrackingError(
+            f"{path}: {transforms} transforms: more than {MAX_POSES} poses; one pivot or "
+            "maneuver at a time"
+        )
+
+    def pick(where: Path, tools: list[str], chosen: str | None) -> str:
+        others = [t for t in tools if t != exclude]
+        if not others:
+            raise TrackingError(
+                f"{where}: no tool besides {exclude} (its tools: {', '.join(tools)})"
+            )
+        return _plus_tool(where, others, chosen)
+
+    fast = read_plus_bytes(data, path, tool, pick, frame)
     if fast is not None:
         return fast
+    key = re.compile(rf"^Seq_Frame(\d+)_(\w+?)To{frame}Transform(Status)?$")
     fields: dict[tuple[int, str, bool], tuple[str, int]] = {}
     stamps: dict[int, tuple[str, int]] = {}
     for number, line in enumerate(text.splitlines(), start=1):
-        key, sep, value = line.partition("=")
+        name, sep, value = line.partition("=")
         if not sep:
             continue
-        key = key.strip()
-        match = _PLUS_KEY.match(key)
+        name = name.strip()
+        match = key.match(name)
         if match:
             fields[(int(match[1]), match[2], bool(match[3]))] = (value.strip(), number)
-        elif _PLUS_TIME.match(key):
-            stamps[int(_PLUS_TIME.match(key)[1])] = (value.strip(), number)
+        elif _PLUS_TIME.match(name):
+            stamps[int(_PLUS_TIME.match(name)[1])] = (value.strip(), number)
     tools = sorted({t for _, t, _ in fields})
     if not tools:
-        raise TrackingError(f"{path}: no Seq_Frame####_<Tool>ToTrackerTransform fields")
-    tool = _plus_tool(path, tools, tool)
+        raise TrackingError(f"{path}: no Seq_Frame####_<Tool>To{frame}Transform fields")
+    tool = pick(path, tools, tool)
     frames = sorted(f for f, t, status in fields if t == tool and not status)
-    matrices, times, labels, skipped = [], [], [], 0
-    for frame in frames:
-        status = fields.get((frame, tool, True), ("OK", 0))[0]
+    matrices, times, lines, numbers, skipped = [], [], [], [], 0
+    for number in frames:
+        status = fields.get((number, tool, True), ("OK", 0))[0]
         if status.strip().lower() not in OK_STATUSES:
             skipped += 1
             continue
-        text, number = fields[(frame, tool, False)]
-        where = f"{path}: line {number} (frame {frame})"
-        values = _numbers(text, where)
+        value, line = fields[(number, tool, False)]
+        where = f"{path}: line {line} (frame {number})"
+        values = _numbers(value, where)
         if len(values) != 16:
             raise TrackingError(f"{where}: expected 16 numbers, got {len(values)}")
         matrices.append(np.array(values).reshape(4, 4))
-        stamp = stamps.get(frame)
+        stamp = stamps.get(number)
         times.append(_numbers(stamp[0], f"{path}: line {stamp[1]}")[0] if stamp else math.nan)
-        labels.append(where)
+        lines.append(line)
+        numbers.append(number)
     if not matrices:
         raise TrackingError(f"{path}: no {tool} frame has status OK ({skipped} skipped)")
+    labels = RowLabels(f"{path}: line ", np.array(lines), np.array(numbers, np.int64))
     check_all_rigid(np.array(matrices), labels)
-    return PoseSeries(np.array(matrices), np.array(times), tuple(labels), skipped)
+    return PoseSeries(np.array(matrices), np.array(times), labels, skipped)
 
 
 def _plus_tool(path: Path, tools: list[str], tool: str | None) -> str:
@@ -167,14 +220,21 @@ def _plus_tool(path: Path, tools: list[str], tool: str | None) -> str:
     return tools[0]
 
 
-def read_poses(paths: Sequence[str | os.PathLike], tool: str | None = None) -> PoseSeries:
+def read_poses(
+    paths: Sequence[str | os.PathLike], tool: str | None = None, reference: str | None = None
+) -> PoseSeries:
     """The poses of every path, in order: a folder of matrix files, a matrix file, a CSV
     export, a PLUS metafile (``tool``: which ``<Tool>ToTrackerTransform``, when it holds
-    several)."""
+    several; ``reference``: the tool whose frame the poses are given in, PLUS files only)."""
     parts: list[PoseSeries] = []
     for path in paths:
         p = Path(path)
         name = p.name.lower()
+        if reference is not None and not (p.is_file() and name.endswith(PLUS_EXTENSIONS)):
+            raise TrackingError(
+                f"{p}: --reference-tool reads PLUS sequence files (.mha, .mhd) only, where "
+                "each frame holds every tool's transform"
+            )
         if p.is_dir():
             files = sorted(
                 (f for f in p.iterdir() if f.suffix.lower() in MATRIX_EXTENSIONS and f.is_file()),
@@ -190,7 +250,7 @@ def read_poses(paths: Sequence[str | os.PathLike], tool: str | None = None) -> P
         elif name.endswith(CSV_EXTENSIONS):
             parts.append(read_csv(p))
         elif name.endswith(PLUS_EXTENSIONS):
-            parts.append(read_plus(p, tool))
+            parts.append(read_plus(p, tool, reference))
         elif name.endswith(MATRIX_EXTENSIONS):
             parts.append(read_matrix_file(p))
         else:

@@ -4,13 +4,14 @@ found by one regular expression over the whole header, the numbers converted by 
 
 :func:`read_plus_bytes` returns None for anything it does not read exactly as the
 line-by-line reference reader (:func:`rcmcal.tracking.pose_files.read_plus`) would: non-ASCII
-text, a field named twice, a ``ToTrackerTransform`` anywhere but in a field's name, a
+text, a field named twice, a ``To<Frame>Transform`` anywhere but in a field's name, a
 transform without exactly 16 finite numbers, a timestamp that is not one finite number, no
 tool or no tracked frame. The reference reader then reads the file and names the line.
 """
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 
@@ -18,9 +19,15 @@ import numpy as np
 
 from rcmcal.tracking.poses import OK_STATUSES, PoseSeries, RowLabels, check_all_rigid
 
-_FIELD = re.compile(
-    rb"^[ \t]*Seq_Frame(\d+)_(\w+?)ToTrackerTransform(Status)?[ \t]*=([^\n]*)$", re.M
-)
+
+@functools.lru_cache(maxsize=8)
+def _field(frame: bytes) -> re.Pattern:
+    """The fields ``Seq_Frame####_<Tool>To<frame>Transform[Status] = ...``."""
+    return re.compile(
+        rb"^[ \t]*Seq_Frame(\d+)_(\w+?)To" + frame + rb"Transform(Status)?[ \t]*=([^\n]*)$", re.M
+    )
+
+
 _STAMP = re.compile(rb"^[ \t]*Seq_Frame(\d+)_Timestamp[ \t]*=([^\n]*)$", re.M)
 
 
@@ -42,19 +49,23 @@ def _numbers(values: list[bytes], each: int) -> np.ndarray | None:
     return table[:, :each]
 
 
-def read_plus_bytes(data: bytes, path: Path, tool: str | None, pick_tool) -> PoseSeries | None:  # noqa: ANN001
+def read_plus_bytes(  # noqa: ANN001 - pick_tool
+    data: bytes, path: Path, tool: str | None, pick_tool, frame: str = "Tracker"
+) -> PoseSeries | None:
     """The poses of a PLUS header's bytes, or None (see the module docstring). ``pick_tool``:
-    ``(path, tools, tool) -> tool``, the reference reader's choice of the tool."""
+    ``(path, tools, tool) -> tool``, the reference reader's choice of the tool; ``frame``: the
+    ``<Tool>To<frame>Transform`` read."""
     if not data.isascii():
         return None
     frames, tools, statuses, values, starts = [], [], [], [], []
-    for match in _FIELD.finditer(data):
+    target = b"To" + frame.encode("ascii") + b"Transform"
+    for match in _field(frame.encode("ascii")).finditer(data):
         frames.append(int(match[1]))
         tools.append(match[2])
         statuses.append(match[3] is not None)
         values.append(match[4].strip())
         starts.append(match.start())
-    if not frames or data.count(b"ToTrackerTransform") != len(frames):
+    if not frames or data.count(target) != len(frames):
         return None
     stamp_frames, stamp_values = [], []
     for match in _STAMP.finditer(data):

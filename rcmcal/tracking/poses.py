@@ -32,6 +32,7 @@ __all__ = [
     "RowLabels",
     "TrackingError",
     "check_all_rigid",
+    "relative_poses",
     "check_rigid",
     "labels_subset",
     "series_of",
@@ -132,3 +133,23 @@ def quaternion_matrix(q: Sequence[float], t: Sequence[float], where: str) -> np.
     ]
     matrix[:3, 3] = [float(v) for v in t]
     return matrix
+
+
+def relative_poses(marker: PoseSeries, frame: PoseSeries, where: str) -> PoseSeries:
+    """``marker``'s poses in ``frame``'s coordinates, ``frame^-1 marker`` (a general inverse,
+    as PLUS composes its transforms), at the frames both series hold (their labels' frame
+    numbers: a PLUS file's). Frames tracked in one only count as skipped."""
+    ours, theirs = getattr(marker.labels, "frames", None), getattr(frame.labels, "frames", None)
+    if ours is None or theirs is None:
+        raise TrackingError(f"{where}: the poses carry no frame numbers to pair them by")
+    common, mine, other = np.intersect1d(ours, theirs, assume_unique=True, return_indices=True)
+    if not len(common):
+        raise TrackingError(f"{where}: no frame has both tools tracked")
+    matrices = np.linalg.inv(frame.matrices[other]) @ marker.matrices[mine]
+    matrices[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    return PoseSeries(
+        matrices,
+        marker.times_s[mine],
+        labels_subset(marker.labels, mine),
+        marker.skipped + len(marker) - len(common),
+    )

@@ -72,3 +72,48 @@ def write_plus(
     lines.append("ElementDataFile = LOCAL")
     path.write_bytes(("\n".join(lines) + "\n").encode() + b"\x00\x01binary")
     return path
+
+
+def skewed(poses: np.ndarray, deviation: float, seed: int = 0) -> np.ndarray:
+    """``poses`` whose rotation blocks are ``R (I + E)``, ``E`` symmetric with entries up to
+    ``deviation / 2``, mostly one ``E`` for every pose (a tracker's systematic rounding) and
+    a tenth of it varying: ``|R^T R - I|`` up to about ``deviation``."""
+    rng = np.random.default_rng(seed)
+    e = rng.uniform(-0.45, 0.45, (1, 3, 3)) + rng.uniform(-0.05, 0.05, (len(poses), 3, 3))
+    e = 0.5 * deviation * (e + np.transpose(e, (0, 2, 1)))
+    out = poses.copy()
+    out[:, :3, :3] = poses[:, :3, :3] @ (np.eye(3) + e)
+    return out
+
+
+def several_pivots(
+    pivots_mm: np.ndarray, count: int = 100, transit: int = 30, noise_mm: float = 0.1
+) -> np.ndarray:
+    """One tool (tip ``TIP_MM``) pivoted in turn about each of ``pivots_mm`` (K, 3), ``count``
+    poses each, with ``transit`` poses moving from one to the next between them."""
+    parts = []
+    for k, pivot in enumerate(pivots_mm):
+        poses = pivot_poses(count, noise_mm, seed=10 + k)
+        poses[:, :3, 3] += pivot - PIVOT_MM
+        parts.append(poses)
+        if k + 1 < len(pivots_mm):
+            moving = np.tile(poses[-1], (transit, 1, 1))
+            steps = np.linspace(0.0, 1.0, transit + 2)[1:-1, None]
+            moving[:, :3, 3] += steps * (pivots_mm[k + 1] - pivot)
+            parts.append(moving)
+    return np.concatenate(parts)
+
+
+def write_plus_tools(path: Path, tools: dict[str, np.ndarray], frame: str = "Tracker") -> Path:
+    """A PLUS header with every tool's ``<Tool>To<frame>Transform`` in each frame."""
+    lines = ["ObjectType = Image", "NDims = 3"]
+    count = len(next(iter(tools.values())))
+    for k in range(count):
+        for tool, poses in tools.items():
+            values = " ".join(f"{v:.12f}" for v in poses[k].ravel())
+            lines.append(f"Seq_Frame{k:04d}_{tool}To{frame}Transform = {values}")
+            lines.append(f"Seq_Frame{k:04d}_{tool}To{frame}TransformStatus = OK")
+        lines.append(f"Seq_Frame{k:04d}_Timestamp = {0.02 * k:.3f}")
+    lines.append("ElementDataFile = LOCAL")
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -110,7 +110,7 @@ def test_a_file_of_more_lines_than_poses_is_refused_before_it_is_parsed(tmp_path
 def test_a_plus_header_over_its_limit_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
     plus = write_plus(tmp_path / "long.mha", POSES[:50])
     monkeypatch.setattr(pose_files, "MAX_PLUS_BYTES", 4096)
-    monkeypatch.setattr(pose_files, "_PLUS_KEY", None)  # a parse would fail on it
+    monkeypatch.setattr(pose_files, "read_plus_bytes", lambda *a: pytest.fail("parsed"))
     with pytest.raises(TrackingError, match=r"long\.mha: its header is 0 MiB, larger than 0 MiB"):
         read_poses([plus])
 

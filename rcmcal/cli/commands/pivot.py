@@ -36,6 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _pivot_arguments(pv: argparse.ArgumentParser) -> None:
     from rcmcal.tracking.pivot import DEFAULT_THRESHOLD_MM, METHODS
+    from rcmcal.tracking.pivot_segments import SEGMENT_RADIUS_MM
 
     pv.add_argument("poses", metavar="POSES", nargs="+", help="pose files or folders")
     pv.add_argument("--method", choices=METHODS, default="lsq", help="lsq (default) or ransac")
@@ -47,6 +48,23 @@ def _pivot_arguments(pv: argparse.ArgumentParser) -> None:
     )
     pv.add_argument("--seed", type=seed, default=0, help="ransac: random seed (0)")
     pv.add_argument("--tool-name", help="the PLUS tool (<Tool>ToTrackerTransform) when several")
+    pv.add_argument(
+        "--reference-tool",
+        metavar="NAME",
+        help="PLUS: pivot in this tool's frame (<Tool>ToNAMETransform, or NAME's and the "
+        "tool's ToTrackerTransform frame by frame), as PLUS does",
+    )
+    pv.add_argument(
+        "--segments",
+        action="store_true",
+        help="a recording of several pivots: split it, and fit and report each pivot",
+    )
+    pv.add_argument(
+        "--segment-radius-mm",
+        type=positive,
+        default=SEGMENT_RADIUS_MM,
+        help=f"the radius a pivot's tip stays within ({SEGMENT_RADIUS_MM:g} mm)",
+    )
     axis = pv.add_mutually_exclusive_group()
     axis.add_argument(
         "--axis-from",
@@ -65,21 +83,85 @@ def run_pivot(args: argparse.Namespace) -> int:
     from rcmcal.tracking.pivot import pivot_calibration
     from rcmcal.tracking.pose_files import read_poses
 
+    if args.segments:
+        if args.output:
+            raise _usage("--segments reports each pivot; -o writes one tool: give one pivot")
+        return _run_segments(args)
     if args.output:
         check_outputs([args.output], args.poses)
         if args.needle_length_mm is None or not (args.axis or args.axis_from):
             raise _usage("-o needs --needle-length-mm and the axis (--axis-from or --axis)")
-    poses = read_poses(args.poses, args.tool_name)
-    result = pivot_calibration(poses, args.method, args.threshold_mm, args.seed)
-    document = result.to_json()
+    poses = read_poses(args.poses, args.tool_name, args.reference_tool)
+    result = pivot_calibration(
+        poses, args.method, args.threshold_mm, args.seed, args.segment_radius_mm
+    )
+    document = {**result.to_json(), "reference_tool": args.reference_tool}
     if args.output:
         document["output"] = args.output
         document["tool"] = _write_tool(args, result)
+    _warn(document["warnings"])
     if args.json:
         print_json(document)
     else:
         _print_pivot(document)
     return 0
+
+
+def _run_segments(args: argparse.Namespace) -> int:
+    """``pivot --segments``: ``{segments: [...]}``, one pivot calibration each."""
+    from rcmcal.tracking.pivot import segment_calibration
+    from rcmcal.tracking.pose_files import read_poses
+
+    poses = read_poses(args.poses, args.tool_name, args.reference_tool)
+    results, split = segment_calibration(
+        poses, args.method, args.threshold_mm, args.seed, args.segment_radius_mm
+    )
+    segments = []
+    for number, result in enumerate(results):
+        index = result.indices
+        segments.append(
+            {
+                "segment": number,
+                "first_pose": int(index[0]),
+                "last_pose": int(index[-1]),
+                "first_label": result.labels[0],
+                "last_label": result.labels[len(index) - 1],
+                **result.to_json(),
+            }
+        )
+    assigned = sum(len(s) for s in split.segments)
+    document = {
+        "segments": segments,
+        "poses": len(poses),
+        "poses_in_segments": assigned,
+        "still_poses": split.still,
+        "segment_radius_mm": args.segment_radius_mm,
+        "method": args.method,
+        "reference_tool": args.reference_tool,
+    }
+    for number, segment in enumerate(segments):
+        _warn(f"segment {number}: {text}" for text in segment["warnings"])
+    if args.json:
+        print_json(document)
+        return 0
+    print(
+        f"{len(segments)} pivots in {len(poses)} poses ({assigned} in pivots, "
+        f"{split.still} held still; tip within {args.segment_radius_mm:g} mm)"
+    )
+    for segment in segments:
+        tip = ", ".join(f"{v:.3f}" for v in segment["tip_in_marker_mm"])
+        pivot = ", ".join(f"{v:.2f}" for v in segment["pivot_in_tracker_mm"])
+        print(
+            f"pivot {segment['segment']}  poses {segment['first_pose']}-{segment['last_pose']}"
+            f" ({segment['poses_used']} used)  tip ({tip}) mm  pivot ({pivot}) mm  "
+            f"RMS {segment['rms_mm']:.3f} mm"
+        )
+    return 0
+
+
+def _warn(texts) -> None:  # noqa: ANN001 - an iterable of str
+    for text in texts:
+        print(f"rcmcal: warning: {text}", file=sys.stderr)
 
 
 def _usage(message: str) -> Exception:
@@ -98,8 +180,10 @@ def _write_tool(args: argparse.Namespace, result: PivotResult) -> dict[str, Any]
 
     tip = result.tip_in_marker_mm
     if args.axis_from:
-        back = read_poses(args.axis_from, args.tool_name)
-        other = pivot_calibration(back, args.method, args.threshold_mm, args.seed)
+        back = read_poses(args.axis_from, args.tool_name, args.reference_tool)
+        other = pivot_calibration(
+            back, args.method, args.threshold_mm, args.seed, args.segment_radius_mm
+        )
         base = tip - other.tip_in_marker_mm
         if np.linalg.norm(base) < MIN_AXIS_BASE_MM:
             raise _usage(
@@ -119,19 +203,23 @@ def _print_pivot(doc: dict[str, Any]) -> None:
     def triple(values: list[float]) -> str:
         return ", ".join(f"{v:.3f}" for v in values)
 
+    frame = doc.get("reference_tool") or "tracker"
     print(f"poses              {doc['poses_used']} used of {doc['poses']} ({doc['method']})")
     print(
         f"tip in marker      ({triple(doc['tip_in_marker_mm'])}) mm "
         f"+- ({triple(doc['tip_std_mm'])})"
     )
     print(
-        f"pivot in tracker   ({triple(doc['pivot_in_tracker_mm'])}) mm "
+        f"pivot in {frame:<10}({triple(doc['pivot_in_tracker_mm'])}) mm "
         f"+- ({triple(doc['pivot_std_mm'])})"
     )
     print(f"RMS residual       {doc['rms_mm']:.3f} mm")
     print(f"rotation spread    {doc['rotation_spread_deg']:.1f} deg")
-    for outlier in doc["outliers"]:
-        print(f"outlier            {outlier['pose']} ({outlier['residual_mm']:.2f} mm)")
+    if doc["outliers"]:
+        print(
+            f"outliers           {len(doc['outliers'])} beyond {doc['threshold_mm']:g} mm "
+            "(--json lists them)"
+        )
     if doc.get("output"):
         print(f"wrote {doc['output']}")
 

@@ -3,7 +3,7 @@ inlier share found asks for. Units: mm.
 
 - A sample whose 4 poses turn by less than :data:`MIN_SAMPLE_AXIS_DEG` about their weakest
   pair of axes is degenerate (a tool held still fits any tip) and left out.
-- Draws come in batches of :data:`RANSAC_BATCH`. After each, the best inlier share ``w`` so
+- Draws come in batches, of :data:`RANSAC_BATCH` first. After each, the best inlier share ``w`` so
   far sets the draws needed for :data:`CONFIDENCE` that one sample was all inliers:
   ``log(1 - p) / log(1 - w^4)`` (Fischler and Bolles; Hartley and Zisserman, 4.7.1), capped
   at :data:`RANSAC_MAX_DRAWS`. At ``w = 0.9`` that is 7 draws, at 0.5 107, at 0.1 69,000
@@ -29,12 +29,15 @@ from rcmcal.tracking.poses import TrackingError
 RANSAC_SAMPLE = 4
 #: Probability that at least one draw was all inliers, at the inlier share found.
 CONFIDENCE = 0.999
+#: Draws of the first batch; each next one doubles, up to :data:`RANSAC_MAX_BATCH` (few
+#: large matrix products: a BLAS call costs its threads' start-up on a loaded machine).
 RANSAC_BATCH = 128
+RANSAC_MAX_BATCH = 2048
 #: Most draws (the cap of the adaptive count): 20,000 samples of 4 poses.
 RANSAC_MAX_DRAWS = 20_000
 #: Smallest rotation (degrees) of a sample's 4 poses about their weakest pair of axes.
 MIN_SAMPLE_AXIS_DEG = 1.0
-#: Poses scored at once against a batch of candidates: a (128, 16384) table of 17 MB.
+#: Poses scored at once against 128 candidates (fewer for more): a table of 17 MB.
 RANSAC_BLOCK = 16_384
 #: Beyond this many poses the candidates are ranked on every k-th pose (this many), and the
 #: best :data:`RANSAC_FINALISTS` are then scored on all of them (10^6 poses: ~15x less work).
@@ -154,8 +157,9 @@ def _scores(
     vec(R)``."""
     inliers, cost = np.zeros(len(x), np.int64), np.zeros(len(x))
     weights = _candidate_weights(x)
-    for start in range(0, len(rotations), RANSAC_BLOCK):
-        block = slice(start, start + RANSAC_BLOCK)
+    size = max(RANSAC_BLOCK * RANSAC_BATCH // max(len(x), 1), 1)  # tables of 17 MB at most
+    for start in range(0, len(rotations), size):
+        block = slice(start, start + size)
         if features is None:
             table = _pose_features(rotations[block], translations[block])
         else:
@@ -185,8 +189,10 @@ def consensus(
     features = _pose_features(ranked_r, ranked_t)  # at most 65,536 x 17: 9 MB
     fits, counts, costs = [], [], []
     drawn, usable, best, needed = 0, 0, 0, math.inf
+    batch = RANSAC_BATCH
     while drawn < min(needed, max_draws):
-        picks = _samples(n, int(min(RANSAC_BATCH, max_draws - drawn)), rng)
+        picks = _samples(n, int(min(batch, max_draws - drawn, needed - drawn)), rng)
+        batch = min(2 * batch, RANSAC_MAX_BATCH)
         drawn += len(picks)
         x = _minimal_fits(rotations, translations, picks)
         if not len(x):

@@ -51,6 +51,7 @@ from rcmcal.tracking.pivot_segments import (
     SEGMENT_RADIUS_MM,
     Split,
     clusters,
+    runs,
     split_pivots,
 )
 from rcmcal.tracking.poses import PoseSeries, TrackingError
@@ -284,7 +285,14 @@ def pivot_calibration(
         return result
     out = np.flatnonzero(~result.used)
     points = np.einsum("nij,j->ni", rotations[out], result.tip_in_marker_mm) + translations[out]
-    if any(pivots(rotations[out[c]]) for c in clusters(points, radius_mm)):
+    pivot = result.pivot_in_tracker_mm
+    others = [  # clusters of outliers off this pivot (near it: its own wobble)
+        c
+        for c in clusters(points, radius_mm)
+        if np.linalg.norm(np.median(points[c], axis=0) - pivot) > radius_mm
+    ]
+    stretches = [run for c in others for run in runs(out[c]) if len(run) >= MIN_SEGMENT_POSES]
+    if any(pivots(rotations[run]) for run in stretches):
         split = split_pivots(
             rotations, translations, threshold_mm, seed, radius_mm, result.consensus
         )

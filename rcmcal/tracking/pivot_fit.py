@@ -29,20 +29,31 @@ ORTHONORMAL_TOLERANCE = 1e-13
 ORTHONORMALISE_STEPS = 6
 
 
+def _largest_deviation(r: np.ndarray) -> float:
+    """The largest ``|R^T R - I|`` entry of (N, 3, 3) blocks, from the 6 distinct entries as
+    column dot products (no (N, 3, 3) temporary: a million poses in tens of ms)."""
+    if not len(r):
+        return 0.0
+    largest = 0.0
+    for i in range(3):
+        for k in range(i, 3):
+            entry = np.einsum("nj,nj->n", r[:, :, i], r[:, :, k])
+            largest = max(largest, float(np.max(np.abs(entry - (1.0 if i == k else 0.0)))))
+    return largest
+
+
 def orthonormalise(rotations: np.ndarray) -> tuple[np.ndarray, float]:
     """The nearest rotations to (N, 3, 3) near-rotation blocks, and the largest ``|R^T R - I|``
     (any entry) of the blocks as given. Newton-Schulz: ``R <- R (3 I - R^T R) / 2`` converges
     quadratically to the orthogonal polar factor while ``|R^T R - I| < 1``."""
     r = np.asarray(rotations, float)
-    deviation = 0.0
-    for step in range(ORTHONORMALISE_STEPS + 1):
-        gram = np.matmul(np.transpose(r, (0, 2, 1)), r)
-        left = float(np.max(np.abs(gram - np.eye(3)))) if len(r) else 0.0
-        deviation = left if step == 0 else deviation
-        if left <= ORTHONORMAL_TOLERANCE or step == ORTHONORMALISE_STEPS:
-            return r, deviation
-        r = 0.5 * np.matmul(r, 3.0 * np.eye(3) - gram)
-    return r, deviation  # pragma: no cover - the loop returns
+    deviation = left = _largest_deviation(r)
+    for _ in range(ORTHONORMALISE_STEPS):
+        if left <= ORTHONORMAL_TOLERANCE:
+            break
+        r = 0.5 * np.einsum("nij,njk->nik", r, 3.0 * np.eye(3) - np.einsum("nji,njk->nik", r, r))
+        left = _largest_deviation(r)
+    return r, deviation
 
 
 def normal_equations(rotations: np.ndarray, translations: np.ndarray) -> tuple:

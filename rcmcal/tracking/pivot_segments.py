@@ -163,10 +163,3 @@ def split_pivots(
         if not new:
             break
     return Split(sorted(segments, key=lambda s: int(s[0])), still)
-
-
-def describe(split: Split, labels) -> str:  # noqa: ANN001
-    """``92 poses (frame 80 to ...), ...``: each pivot's size and its first and last pose."""
-    return "; ".join(
-        f"{len(s)} poses, {labels[int(s[0])]} to {labels[int(s[-1])]}" for s in split.segments
-    )

@@ -10,6 +10,9 @@
 - PLUS sequence metafiles (``.mha``, ``.seq.mha``, ``.mhd``): the header's
   ``Seq_Frame####_<Tool>ToTrackerTransform`` (16 numbers, row-major) and
   ``..._<Tool>ToTrackerTransformStatus``; frames whose status is not OK are skipped and counted.
+  A file without ``ToTracker`` transforms is read in the one other frame it names; a reference
+  tool's frame is read as ``<Tool>To<Reference>Transform`` or composed
+  (:func:`relative_poses`).
 
 Every pose must be rigid (a rotation and a translation; a last row ``0 0 0 1``) with a
 translation within :data:`MAX_TRANSLATION_MM` of the tracker: one line naming the file and the

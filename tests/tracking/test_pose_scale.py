@@ -110,7 +110,7 @@ def test_a_file_of_more_lines_than_poses_is_refused_before_it_is_parsed(tmp_path
 def test_a_plus_header_over_its_limit_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
     plus = write_plus(tmp_path / "long.mha", POSES[:50])
     monkeypatch.setattr(pose_files, "MAX_PLUS_BYTES", 4096)
-    monkeypatch.setattr(pose_files, "_PLUS_KEY", None)  # a parse would fail on it
+    monkeypatch.setattr(pose_files, "read_plus_bytes", lambda *a: pytest.fail("parsed"))
     with pytest.raises(TrackingError, match=r"long\.mha: its header is 0 MiB, larger than 0 MiB"):
         read_poses([plus])
 
@@ -147,9 +147,9 @@ def test_ransac_in_blocks_and_on_a_subset_finds_the_same_inliers(monkeypatch):
     poses = pivot_poses(300, noise_mm=0.1, seed=3)
     poses[::7, :3, 3] += 15.0
     whole = pivot_calibration(series_of(poses), "ransac")
-    monkeypatch.setattr("rcmcal.tracking.pivot.RANSAC_BLOCK", 17)
+    monkeypatch.setattr("rcmcal.tracking.pivot_ransac.RANSAC_BLOCK", 17)
     blocks = pivot_calibration(series_of(poses), "ransac")
-    monkeypatch.setattr("rcmcal.tracking.pivot.RANSAC_SCORE_POSES", 50)  # ranked on a subset
+    monkeypatch.setattr("rcmcal.tracking.pivot_ransac.RANSAC_SCORE_POSES", 50)  # ranked on a subset
     ranked = pivot_calibration(series_of(poses), "ransac")
     assert whole.used.sum() == 300 - 43
     for other in (blocks, ranked):

@@ -51,6 +51,8 @@ log = logging.getLogger(__name__)
 
 DEFAULT_MAX_ITERATIONS = 6
 MAX_ITERATIONS = 100
+#: The most verifying repeats per plane.
+MAX_REPEATS = 20
 #: The Gauss-Newton loop stops when an update leaves more than this fraction of the error.
 NO_PROGRESS_FRACTION = 0.9
 
@@ -66,8 +68,19 @@ class LoopSettings:
     max_iterations: int = DEFAULT_MAX_ITERATIONS
     max_step_mm: float = MAX_STEP_MM  #: bound of one update of a translation (mm)
     max_step_deg: float = MAX_STEP_DEG  #: bound of one update of a rotation (degrees)
+    #: verifying maneuvers per plane of the converged model (their spread: the repeatability)
+    verify_repeats: int = 1
 
     def __post_init__(self) -> None:
+        if (
+            isinstance(self.verify_repeats, bool)
+            or not isinstance(self.verify_repeats, int)
+            or not 1 <= self.verify_repeats <= MAX_REPEATS
+        ):
+            raise RcmcalError(
+                f"verify_repeats must be an integer within [1, {MAX_REPEATS}], "
+                f"got {self.verify_repeats!r}"
+            )
         if self.method not in METHODS:
             raise RcmcalError(f"unknown method {self.method!r} ({' or '.join(METHODS)})")
         if (
@@ -111,6 +124,16 @@ class CalibrationResult:
     measurements: list[Measurement] = field(default_factory=list)
     stop_reason: str = ""
     last_software: RobotModel | None = None  #: the model of the last update (may be worse)
+
+    def verification(self) -> dict[str, list[Measurement]]:
+        """Per plane, every maneuver measured with ``software`` (the verifying ones, repeats
+        included), in order; a plane never measured with it is absent."""
+        values = self.software.values
+        out: dict[str, list[Measurement]] = {}
+        for m in self.measurements:
+            if m.software == values:
+                out.setdefault(m.plane, []).append(m)
+        return out
 
 
 class _Stop(Exception):
@@ -236,6 +259,9 @@ class CalibrationLoop:
                 "updates": {self.protocol.display(n): v for n, v in updates.items()},
             }
         )
+        budget = m.evaluation.get("uncertainty")
+        if budget:
+            self.iterations[-1]["uncertainty"] = budget
         depth = m.evaluation.get("depth_correction")
         if depth:  # measured through the other plane's camera, and corrected for
             self.iterations[-1]["needle_depth_mm"] = depth["depth_mm"]
@@ -276,6 +302,10 @@ class CalibrationLoop:
     def _converged(self, latest: Mapping[str, Measurement]) -> CalibrationResult:
         for plane, m in latest.items():
             self._record(plane, m, {})
+        for plane in latest:  # the repeats of the verifying maneuver, for the repeatability
+            for _ in range(self.settings.verify_repeats - 1):
+                self._record(plane, self.measure(plane), {})
+                self.iterations[-1]["repeat"] = True
         return self._result(True, {p: m.error for p, m in latest.items()}, "within tolerance")
 
     def _run_gauss_newton(self) -> CalibrationResult:
@@ -338,6 +368,11 @@ class CalibrationLoop:
                 self._record(plane, m, {})
                 final[plane] = m.error
         ok = all(self._ok(e) for e in final.values())
+        if ok:
+            for plane in self.plane_order:
+                for _ in range(self.settings.verify_repeats - 1):
+                    self._record(plane, self.measure(plane), {})
+                    self.iterations[-1]["repeat"] = True
         return self._result(
             ok, final, "within tolerance" if ok else "an earlier plane left its tolerance"
         )

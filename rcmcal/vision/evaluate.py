@@ -25,6 +25,7 @@ from rcmcal.geometry.estimate import EstimationError, RcmEstimate, bootstrap_std
 from rcmcal.vision.camera import Camera
 from rcmcal.vision.camera_model import CameraModel
 from rcmcal.vision.frames import VisionInputError, as_needed, image_need, list_frames
+from rcmcal.vision.measurement_budget import camera_budget, weak_camera
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM, needle_depth
 from rcmcal.vision.needle_offset import NeedleOffset
 from rcmcal.vision.observation import FrameObservation
@@ -112,11 +113,16 @@ def evaluate_observations(
     include_observations: bool = False,
     plane_map: PlaneMap | None = None,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
+    pixel_size_rel_std: float | None = None,
+    depth_correction_std_mm: float | None = None,
 ) -> dict[str, Any]:
     """RCM result (``rcmcal evaluate``'s JSON) from per-frame observations (ideal pixels).
 
     ``plane_map`` turns pixels into plane millimetres; without it, ``pixel_size_mm`` (mm per
     pixel at the needle's plane) does. ``needle_length_mm``: shoulder to tip.
+    ``pixel_size_rel_std``: the relative sigma of a hand-given pixel size (None: exact);
+    ``depth_correction_std_mm``: the sigma of a depth correction the plane map holds. Both go
+    into ``uncertainty`` (:mod:`rcmcal.vision.measurement_budget`).
     """
     plane_map = plane_map or PixelScale(_checked_pixel_size(pixel_size_mm))
     _check_length(needle_length_mm)
@@ -138,6 +144,16 @@ def evaluate_observations(
     warnings += _quality_warnings(used, measured, est.rcm_to_tip, needle_length_mm)
     depth = needle_depth(used, plane_map, needle_diameter_mm)
     warnings += depth.warnings(est.shoulder_to_rcm)
+    budget = camera_budget(
+        used,
+        plane_map,
+        est,
+        (std_mm, std_rad),
+        needle_length_mm,
+        depth,
+        pixel_size_rel_std,
+        depth_correction_std_mm,
+    )
     result = {
         "frames": int(total),
         "frames_used": len(used),
@@ -153,6 +169,7 @@ def evaluate_observations(
         "needle_diameter_measured_mm": depth.measured_diameter_mm,
         "needle_depth_mm": depth.depth_mm,
         "needle_depth_std_mm": depth.depth_std_mm,
+        "uncertainty": {**budget.as_dict(), "weak": weak_camera(plane_map)},
     }
     if include_observations:  # the estimator's input, for figures (plane mm, right-handed)
         result["observations"] = {
@@ -304,6 +321,8 @@ class FrameEvaluator:
         needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
         hub_diameter_mm: float | None = None,
         follow: bool = True,
+        *,
+        pixel_size_rel_std: float | None = None,
     ) -> None:
         self.plane_map = plane_map_for(pixel_size_mm, camera, hub_diameter_mm)
         _check_length(needle_length_mm)
@@ -321,6 +340,7 @@ class FrameEvaluator:
             "bootstrap_samples": bootstrap_samples,
             "include_observations": include_observations,
             "needle_diameter_mm": needle_diameter_mm,
+            "pixel_size_rel_std": pixel_size_rel_std,
         }
 
     def add(self, image: np.ndarray) -> None:
@@ -351,7 +371,12 @@ class FrameEvaluator:
         on the plane at that depth, and the offset under ``depth_correction``."""
         observations = self.observations()
         plane_map = self.plane_map if offset is None else self.plane_map.at_depth(offset.depth_mm)
-        result = evaluate_observations(observations, plane_map=plane_map, **self._estimate)
+        result = evaluate_observations(
+            observations,
+            plane_map=plane_map,
+            depth_correction_std_mm=None if offset is None else offset.std_mm,
+            **self._estimate,
+        )
         if offset is not None:
             result["depth_correction"] = offset.as_dict()
         return result
@@ -419,6 +444,7 @@ def evaluate_folder(
     hub_diameter_mm: float | None = None,
     follow: bool = True,
     on_frame: FrameCallback | None = None,
+    pixel_size_rel_std: float | None = None,
 ) -> dict[str, Any]:
     """Evaluate a recorded maneuver: every image file of ``folder`` in file-name order;
     ``progress(done, total)`` is called as each file has been measured.
@@ -456,6 +482,7 @@ def evaluate_folder(
         bootstrap_samples=bootstrap_samples,
         plane_map=plane_map,
         needle_diameter_mm=needle_diameter_mm,
+        pixel_size_rel_std=pixel_size_rel_std,
     )
 
 

@@ -62,6 +62,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "rcmcal.contracts",
         "rcmcal_robots",
     ),
+    ("rcmcal.uncertainty",),
     ("rcmcal.geometry",),
     ("rcmcal.robot",),
     ("rcmcal.analysis",),

@@ -135,6 +135,34 @@ def _loop_arguments(cal: argparse.ArgumentParser) -> None:
         "--max-iterations", type=integer(1, 100), help="updates per plane at most (default 6)"
     )
     _step_arguments(cal)
+    _verdict_arguments(cal)
+
+
+def _verdict_arguments(cal: argparse.ArgumentParser) -> None:
+    from rcmcal.calibration.loop import MAX_REPEATS
+    from rcmcal.uncertainty.decision import DECISION_RULES
+
+    cal.add_argument(
+        "--decision",
+        choices=DECISION_RULES,
+        default="guarded",
+        help="the verdict's rule: guarded (ISO 14253-1: within when |error| + U <= tolerance, "
+        "out when |error| - U > tolerance, else undecided, exit 3) or simple (|error| < "
+        "tolerance, the uncertainty ignored; default guarded)",
+    )
+    cal.add_argument(
+        "--verify-repeats",
+        type=integer(1, MAX_REPEATS),
+        default=1,
+        metavar="N",
+        help="verifying maneuvers per plane of the converged model; their spread is the "
+        "robot's repeatability in the budget (default 1)",
+    )
+    cal.add_argument(
+        "--keep-unconverged",
+        action="store_true",
+        help="write -o even when the loop did not converge (marked so in its header)",
+    )
 
 
 def _update_arguments(up: argparse.ArgumentParser) -> None:
@@ -266,6 +294,7 @@ def _loop_settings(args: argparse.Namespace, rig: Rig | None) -> LoopSettings:
         _first(args.max_iterations, rig and rig.max_iterations, defaults.max_iterations),
         args.max_step_mm,
         args.max_step_deg,
+        getattr(args, "verify_repeats", 1),
     )
 
 
@@ -302,15 +331,21 @@ def run_calibrate(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
-    document = output.calibration_document(plan, result, rig.truth(), args.output)
+    keep = result.converged or args.keep_unconverged
+    urdf_out = args.output if keep else None
+    document = output.calibration_document(
+        plan, result, rig.truth(), urdf_out, args.decision
+    )
     if rehearsal:
         document["rehearsal"] = rehearsal.document()
-    output.write_outputs(plan, result, document, args.output, args.report, rehearsal)  # all or none
+    output.write_outputs(plan, result, document, urdf_out, args.report, rehearsal)  # all or none
+    if args.output and not keep:
+        document["output_urdf_withheld"] = args.output
     if args.json:
         print_json(document)
     else:
         output.print_calibration(document)
-    return 0 if result.converged else 1
+    return output.exit_code(result, document)
 
 
 def _outputs(args: argparse.Namespace) -> list[tuple[str, str | None]]:

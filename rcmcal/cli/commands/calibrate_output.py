@@ -62,10 +62,13 @@ def calibration_document(
     result: CalibrationResult,
     physical: RobotModel | None,
     output_urdf: str | None,
+    decision_rule: str = "guarded",
 ) -> dict[str, Any]:
     """The ``--json`` document; ``physical``: the hidden robot of a simulated or dry-run robot
-    driver (its values go to ``simulation`` and ``parameters.NAME.true``), else None."""
+    driver (its values go to ``simulation`` and ``parameters.NAME.true``), else None;
+    ``decision_rule``: the verdict's (:mod:`rcmcal.calibration.verdict`)."""
     from rcmcal.calibration.loop import parameter_table
+    from rcmcal.calibration.verdict import decide_calibration, verdict_document, verifications
 
     setup, protocol = plan.setup, plan.protocol
     tolerance = protocol.tolerance
@@ -87,6 +90,20 @@ def calibration_document(
             "deviation_deg": tolerance.deviation_deg,
         },
     }
+    planes = verifications(result)
+    decision = decide_calibration(
+        planes, tolerance.position_mm, tolerance.deviation_deg, decision_rule
+    )
+    document.update(verdict_document(planes, decision))
+    for p in planes:
+        document["final"][p.plane]["uncertainty"] = p.budget.as_dict()
+        document["final"][p.plane]["verdict"] = document["verification"][p.plane]["verdict"]
+    if any(len(p.readings) > 1 for p in planes):
+        document["repeats"] = [
+            {"plane": p.plane, "position_error_mm": e, "deviation_deg": d}
+            for p in planes
+            for e, d in p.readings
+        ]
     if physical is not None:
         from rcmcal.sim.world import simulation_truth
 
@@ -109,9 +126,12 @@ def write_outputs(
     neither (:class:`~rcmcal.files.OutputTransaction`); ``document["report"]`` names the report.
     A dry run's ``rehearsal`` marks both (the URDF's comment, the report's title)."""
     from rcmcal.calibration.safety import verified_urdf
+    from rcmcal.calibration.verdict import mark_unconverged
     from rcmcal.files import OutputTransaction
 
     urdf = verified_urdf(result.software) if output_urdf else None
+    if urdf is not None and not result.converged:  # written only under --keep-unconverged
+        urdf = mark_unconverged(urdf, result.stop_reason)
     with OutputTransaction() as outputs:
         if output_urdf and urdf is not None:
             outputs.write_text(output_urdf, rehearsal.mark(urdf) if rehearsal else urdf)
@@ -155,10 +175,41 @@ def print_calibration(doc: dict[str, Any]) -> None:
             t = sim["true_final"][plane]
             line += f" (true: {t['position_error_mm']:+.3f} mm, {t['deviation_deg']:+.3f} deg)"
         print(line)
+    _print_verdict(doc)
     if doc.get("output_urdf"):
         print(f"calibrated URDF: {doc['output_urdf']}")
+    if doc.get("output_urdf_withheld"):
+        print(
+            f"no calibrated URDF written to {doc['output_urdf_withheld']}: the loop did not "
+            "converge (--keep-unconverged writes it, marked as not converged)"
+        )
     if doc.get("report"):
         print(f"report: {doc['report']}")
+
+
+def _print_verdict(doc: dict[str, Any]) -> None:
+    from rcmcal.cli.commands.budget_text import plus_minus, print_budget
+
+    for plane, v in doc.get("verification", {}).items():
+        n = len(v["repeats"])
+        print(
+            f"verified {plane}: position error {v['position_error_mm']:+.3f} mm, deviation "
+            f"{v['deviation_deg']:+.3f} deg, {plus_minus(v['uncertainty'])}"
+            + (f", mean of {n} repeats" if n > 1 else "")
+            + f": {v['verdict']}"
+        )
+        print_budget(v["uncertainty"])
+    rule = doc.get("decision_rule", "guarded")
+    print(f"verdict ({rule} rule): {doc.get('verdict')}")
+    if doc.get("verdict_reason"):
+        print(doc["verdict_reason"])
+
+
+def exit_code(result: CalibrationResult, doc: dict[str, Any]) -> int:
+    """0 within, 1 not converged (or out), 3 undecided (SPEC.md's exit codes)."""
+    if not result.converged or doc.get("verdict") == "out":
+        return 1
+    return 3 if doc.get("verdict") == "undecided" else 0
 
 
 def _print_parameters(doc: dict[str, Any]) -> None:

@@ -14,10 +14,12 @@ from rcmcal.cli.commands.argtypes import (
     recording_s,
     workers,
 )
+from rcmcal.cli.commands.budget_text import print_budget
 from rcmcal.cli.commands.common import DEFAULT_SEGMENTER, print_table
 from rcmcal.cli.commands.pivot import add_pose_arguments, run_pose_evaluate
 from rcmcal.cli.output import print_json
 from rcmcal.files import check_outputs
+from rcmcal.uncertainty.budget import DEFAULT_PIXEL_SIZE_REL_STD
 from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
 if TYPE_CHECKING:
@@ -62,6 +64,13 @@ def _register_evaluate(sub: argparse._SubParsersAction) -> None:
         type=length_mm,
         default=NEEDLE_DIAMETER_MM,
         help=f"needle outer diameter, for the depth check (default {NEEDLE_DIAMETER_MM}: 23G)",
+    )
+    ev.add_argument(
+        "--pixel-size-std-pct",
+        type=between(0.0, 50.0, "%"),
+        default=100 * DEFAULT_PIXEL_SIZE_REL_STD,
+        help="one sigma of --pixel-size-mm, in percent, for the uncertainty budget "
+        f"(default {100 * DEFAULT_PIXEL_SIZE_REL_STD:g})",
     )
     ev.add_argument(
         "--hub-diameter-mm",
@@ -224,9 +233,11 @@ def run_evaluate(args: argparse.Namespace) -> int:
         elif args.image_topic or any(v is not None for v in bag.values()):
             raise RcmcalError(f"{args.dir} is not a bag: --image-topic and the like need one")
         else:
+            hand_given = args.pixel_size_mm is not None
             result = evaluate_folder(
                 args.dir,
                 workers=args.workers,
+                pixel_size_rel_std=args.pixel_size_std_pct / 100 if hand_given else None,
                 on_frame=progress.counter("measuring"),
                 **settings,
             )
@@ -256,13 +267,14 @@ def _check_frame_arguments(args: argparse.Namespace) -> None:
 
 def _print_evaluation(result: dict) -> None:
     print(f"frames            {result['frames_used']} used of {result['frames']}")
-    print(
-        f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm (+- {result['rcm_to_tip_std_mm']:.3f})"
-    )
-    print(
-        f"radial deviation  {result['deviation_deg']:+.3f} deg "
-        f"(+- {result['deviation_std_deg']:.3f})"
-    )
+    budget = result.get("uncertainty")
+    u_mm = budget["U_mm"] if budget else 2 * result["rcm_to_tip_std_mm"]
+    u_deg = budget["U_deg"] if budget else 2 * result["deviation_std_deg"]
+    k = f"U, k = {budget['k']:g}" if budget else "2 sigma"
+    print(f"RCM to tip        {result['rcm_to_tip_mm']:.3f} mm +- {u_mm:.3f} ({k})")
+    print(f"radial deviation  {result['deviation_deg']:+.3f} deg +- {u_deg:.3f} ({k})")
+    if budget:
+        print_budget(budget)
     print(f"RCM in the image  ({result['rcm_px'][0]:.1f}, {result['rcm_px'][1]:.1f}) px")
     print(
         f"measured through  {'the camera model' if result['scale'] == 'camera' else 'the pixel size'}"

@@ -113,16 +113,14 @@ def evaluate_observations(
     include_observations: bool = False,
     plane_map: PlaneMap | None = None,
     needle_diameter_mm: float = NEEDLE_DIAMETER_MM,
-    pixel_size_rel_std: float | None = None,
-    depth_correction_std_mm: float | None = None,
+    scale_sigmas: tuple[float | None, float | None] = (None, None),
 ) -> dict[str, Any]:
     """RCM result (``rcmcal evaluate``'s JSON) from per-frame observations (ideal pixels).
 
     ``plane_map`` turns pixels into plane millimetres; without it, ``pixel_size_mm`` (mm per
-    pixel at the needle's plane) does. ``needle_length_mm``: shoulder to tip.
-    ``pixel_size_rel_std``: the relative sigma of a hand-given pixel size (None: exact);
-    ``depth_correction_std_mm``: the sigma of a depth correction the plane map holds. Both go
-    into ``uncertainty`` (:mod:`rcmcal.vision.measurement_budget`).
+    pixel at the needle's plane) does. ``needle_length_mm``: shoulder to tip. ``scale_sigmas``:
+    a hand-given pixel size's relative sigma and a depth correction's sigma (mm), None when
+    exact or absent, for ``uncertainty`` (:mod:`rcmcal.vision.measurement_budget`).
     """
     plane_map = plane_map or PixelScale(_checked_pixel_size(pixel_size_mm))
     _check_length(needle_length_mm)
@@ -144,16 +142,8 @@ def evaluate_observations(
     warnings += _quality_warnings(used, measured, est.rcm_to_tip, needle_length_mm)
     depth = needle_depth(used, plane_map, needle_diameter_mm)
     warnings += depth.warnings(est.shoulder_to_rcm)
-    budget = camera_budget(
-        used,
-        plane_map,
-        est,
-        (std_mm, std_rad),
-        needle_length_mm,
-        depth,
-        pixel_size_rel_std,
-        depth_correction_std_mm,
-    )
+    std = (std_mm, std_rad)
+    budget = camera_budget(used, plane_map, est, std, needle_length_mm, depth, *scale_sigmas)
     result = {
         "frames": int(total),
         "frames_used": len(used),
@@ -340,8 +330,8 @@ class FrameEvaluator:
             "bootstrap_samples": bootstrap_samples,
             "include_observations": include_observations,
             "needle_diameter_mm": needle_diameter_mm,
-            "pixel_size_rel_std": pixel_size_rel_std,
         }
+        self._pixel_size_rel_std = pixel_size_rel_std
 
     def add(self, image: np.ndarray) -> None:
         """Check and observe the next frame, (H, W) grey or (H, W, 3) BGR."""
@@ -371,12 +361,9 @@ class FrameEvaluator:
         on the plane at that depth, and the offset under ``depth_correction``."""
         observations = self.observations()
         plane_map = self.plane_map if offset is None else self.plane_map.at_depth(offset.depth_mm)
-        result = evaluate_observations(
-            observations,
-            plane_map=plane_map,
-            depth_correction_std_mm=None if offset is None else offset.std_mm,
-            **self._estimate,
-        )
+        sigmas = (self._pixel_size_rel_std, None if offset is None else offset.std_mm)
+        kwargs = {**self._estimate, "plane_map": plane_map, "scale_sigmas": sigmas}
+        result = evaluate_observations(observations, **kwargs)
         if offset is not None:
             result["depth_correction"] = offset.as_dict()
         return result
@@ -482,7 +469,7 @@ def evaluate_folder(
         bootstrap_samples=bootstrap_samples,
         plane_map=plane_map,
         needle_diameter_mm=needle_diameter_mm,
-        pixel_size_rel_std=pixel_size_rel_std,
+        scale_sigmas=(pixel_size_rel_std, None),
     )
 
 

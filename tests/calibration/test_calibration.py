@@ -197,11 +197,13 @@ def test_cli_not_converged_exits_1(tmp_path, cli, fast_protocol_file):
         "0.01",
         "-o",
         str(target),
+        "--keep-unconverged",  # issue 32: without it an unconverged loop writes no URDF
         "--json",
     )
     doc = json.loads(res.out)
     assert res.code == 1 and not doc["converged"]
     assert RobotModel.load(target).checksum  # the best verified parameters, a loadable URDF
+    assert "NOT CONVERGED" in target.read_text() and doc["output_urdf"] == str(target)
 
 
 @pytest.mark.parametrize(

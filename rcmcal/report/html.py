@@ -21,6 +21,7 @@ from typing import Any
 from rcmcal.analysis.analyzer import Tolerance
 from rcmcal.analysis.protocol import Protocol
 from rcmcal.files import atomic_write_text
+from rcmcal.report.budget import budget_section
 from rcmcal.report.figures import (
     Errors,
     maneuver_view,
@@ -223,6 +224,8 @@ def _verdict(setup: Any, protocol: Protocol, document: Mapping[str, Any]) -> str
     tol = _tolerance(document)
     ok = document["converged"]
     status = "Calibrated: within tolerance" if ok else "NOT calibrated: outside tolerance"
+    if ok and document.get("verdict") == "undecided":
+        ok, status = False, "Undecided: this measurement cannot tell (see the uncertainty)"
     reason = document["stop_reason"]
     why = "" if reason == "within tolerance" else f" ({e(reason)})"
     maneuvers = ", ".join(f"{e(p)} {n}" for p, n in document["maneuvers"].items())
@@ -295,6 +298,7 @@ def render_report(
     parts += [
         "<h2>Result of the verifying maneuver</h2>",
         _final_table(document),
+        *budget_section(document),
         "<h2>Parameters: before, after and change</h2>",
         _parameters_table(document),
         "<h2>Every maneuver</h2>",

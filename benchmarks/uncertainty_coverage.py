@@ -94,12 +94,26 @@ def main() -> None:
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     start = time.perf_counter()
     rows = [
-        r for robot in args.robots for r in maneuvers(robot, seeds, camera, args.samples_per_cycle)
+        r
+        for state in args.states
+        for robot in args.robots
+        for r in maneuvers(robot, seeds, camera, args.samples_per_cycle, state)
     ]
     n = len(rows)
 
-    def share(key: str) -> float:
-        return sum(bool(r[key]) for r in rows) / n
+    def share(key: str, subset: list[dict] | None = None) -> float:
+        subset = rows if subset is None else subset
+        return sum(bool(r[key]) for r in subset) / max(len(subset), 1)
+
+    by_state = {
+        state: {
+            "maneuvers": len(part),
+            "coverage_mm": share("covered_mm", part),
+            "coverage_deg": share("covered_deg", part),
+        }
+        for state in args.states
+        for part in [[r for r in rows if r["state"] == state]]
+    }
 
     print(
         json.dumps(

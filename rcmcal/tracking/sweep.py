@@ -152,6 +152,7 @@ def evaluate_poses(
         "line_residual_rms_mm": float(est.line_residual_rms),
         "needle_length_mm": float(length),
         "scale": "tracker",
+        "uncertainty": tracker_budget(std_mm, std_rad, len(poses)),
         "warnings": warnings,
     }
     if include_observations:
@@ -160,3 +161,17 @@ def evaluate_poses(
             "directions": directions_2d.tolist(),
         }
     return result
+
+
+def tracker_budget(std_mm: float, std_rad: float, poses: int) -> dict[str, Any]:
+    """The budget of a tracked sweep (:mod:`rcmcal.uncertainty`): the tracker's noise, which
+    differs from pose to pose, is what the bootstrap over the poses measures (mm, degrees)."""
+    from rcmcal.uncertainty.budget import Budget, Component
+
+    mm = std_mm if math.isfinite(std_mm) else 0.0
+    deg = math.degrees(std_rad) if math.isfinite(std_rad) else 0.0
+    budget = Budget.of(
+        [Component("tracker", mm, deg, f"bootstrap over {poses} poses: the tracker's noise")],
+        ["the tool file carries no tip sigma: the pivot calibration's error is not counted"],
+    )
+    return {**budget.as_dict(), "weak": []}

@@ -28,6 +28,7 @@ DECISION_RULES = ("guarded", "simple")
 #: What shrinks each component, for the "what would decide it" line.
 REMEDIES = {
     "line_fit": "more frames or a wider sweep",
+    "segmentation": "a finer pixel size at the needle (a closer camera or more pixels)",
     "camera_intrinsics": "a better camera calibration (more board views, `rcmcal camera-calibrate`)",
     "needle_depth": "the other camera's depth (camera files sharing a rig frame) or the board "
     "in the needle's plane",

@@ -47,7 +47,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run the adjust-test calibration loop (simulated robot by default)",
         description="Maneuver in each plane, measure the RCM from the camera frames, update the "
         "software's instrument parameters, repeat until within tolerance; writes the calibrated "
-        "URDF (the best verified parameters when the loop stops without converging).",
+        "URDF (without converging: only with --keep-unconverged, the best verified parameters, "
+        "marked). The verdict is guard-banded by the measurement's uncertainty (exit 3: "
+        "undecided).",
         configure=_calibrate_arguments,
     )
     sub.add_parser(

@@ -335,9 +335,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         raise
     keep = result.converged or args.keep_unconverged
     urdf_out = args.output if keep else None
-    document = output.calibration_document(
-        plan, result, rig.truth(), urdf_out, args.decision
-    )
+    document = output.calibration_document(plan, result, rig.truth(), urdf_out, args.decision)
     if rehearsal:
         document["rehearsal"] = rehearsal.document()
     output.write_outputs(plan, result, document, urdf_out, args.report, rehearsal)  # all or none

@@ -25,7 +25,7 @@ from typing import Any
 
 from rcmcal.analysis.maneuver_cache import NO_CACHE, ManeuverCache
 from rcmcal.analysis.protocol import Protocol
-from rcmcal.calibration.diagnosis import likely_causes
+from rcmcal.calibration.diagnosis import likely_causes, rank_candidates
 from rcmcal.calibration.measure import MeasurementSource
 from rcmcal.calibration.safety import (
     MAX_STEP_DEG,
@@ -124,6 +124,8 @@ class CalibrationResult:
     measurements: list[Measurement] = field(default_factory=list)
     stop_reason: str = ""
     last_software: RobotModel | None = None  #: the model of the last update (may be worse)
+    #: when the instrument parameters cannot explain the errors: the ranked candidates
+    diagnosis: list[dict[str, Any]] = field(default_factory=list)
 
     def verification(self) -> dict[str, list[Measurement]]:
         """Per plane, every maneuver measured with ``software`` (the verifying ones, repeats
@@ -190,6 +192,7 @@ class CalibrationLoop:
         self.maneuvers = {p: 0 for p in self.plane_order}
         self.iterations: list[dict[str, Any]] = []
         self.measurements: list[Measurement] = []
+        self.diagnosis: list[dict[str, Any]] = []
         self.joint_limits = source.joint_limits  # a rig's; None: the URDF's only
 
     # -- one maneuver --------------------------------------------------------------------
@@ -338,7 +341,9 @@ class CalibrationLoop:
         if _grew_twice(history):
             return "the error grew on two consecutive iterations"
         if unexplained > 1.0:
-            suspects = likely_causes(self.protocol, {p: m.error for p, m in latest.items()})
+            errors = {p: m.error for p, m in latest.items()}
+            self.diagnosis = rank_candidates(self.protocol, errors)
+            suspects = likely_causes(self.protocol, errors)
             hint = (
                 f"; the remaining error looks like {' or '.join(suspects)}"
                 if suspects
@@ -449,6 +454,7 @@ class CalibrationLoop:
             self.measurements,
             reason,
             self.software,
+            self.diagnosis,
         )
 
     def _stopped(self, latest: Mapping[str, Measurement], reason: str) -> CalibrationResult:

@@ -85,3 +85,14 @@ def test_an_unconverged_urdf_is_marked_after_the_declaration():
     text = mark_unconverged('<?xml version="1.0"?>\n<robot/>', "iteration limit -- reached")
     assert text.startswith('<?xml version="1.0"?>\n<!-- NOT CONVERGED')
     assert "- -" in text and "-- reached" not in text
+
+
+def test_the_diagnosis_ranks_what_explains_both_planes(eye):
+    setup, protocol = eye
+    physical = setup.model.with_deltas(parse_perturbation(setup, "o1=2"))  # not an instrument's
+    result = run_calibration(setup, protocol, GeometricMeasurement(setup, physical))
+    assert not result.converged and result.diagnosis
+    best = result.diagnosis[0]
+    assert best["parameters"] == ["o1"] and best["residual_mm"] < 1e-6 and best["tied"]
+    norms = [abs(c["residual_mm"]) + abs(c["residual_deg"]) for c in result.diagnosis]
+    assert all(np.isfinite(norms)) and len(result.diagnosis) <= 5

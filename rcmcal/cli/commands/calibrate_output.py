@@ -90,6 +90,8 @@ def calibration_document(
             "deviation_deg": tolerance.deviation_deg,
         },
     }
+    if result.diagnosis:
+        document["diagnosis"] = result.diagnosis
     planes = verifications(result)
     decision = decide_calibration(
         planes, tolerance.position_mm, tolerance.deviation_deg, decision_rule
@@ -175,6 +177,7 @@ def print_calibration(doc: dict[str, Any]) -> None:
             t = sim["true_final"][plane]
             line += f" (true: {t['position_error_mm']:+.3f} mm, {t['deviation_deg']:+.3f} deg)"
         print(line)
+    _print_diagnosis(doc)
     _print_verdict(doc)
     if doc.get("output_urdf"):
         print(f"calibrated URDF: {doc['output_urdf']}")
@@ -203,6 +206,19 @@ def _print_verdict(doc: dict[str, Any]) -> None:
     print(f"verdict ({rule} rule): {doc.get('verdict')}")
     if doc.get("verdict_reason"):
         print(doc["verdict_reason"])
+
+
+def _print_diagnosis(doc: dict[str, Any]) -> None:
+    ranked = doc.get("diagnosis")
+    if not ranked:
+        return
+    print("diagnosis (what explains both planes' errors, with the instrument parameters):")
+    for c in ranked:
+        tie = " (cannot be told apart from the best)" if c["tied"] and c is not ranked[0] else ""
+        print(
+            f"  {' + '.join(c['parameters'])}: leaves {c['residual_mm']:.3f} mm, "
+            f"{c['residual_deg']:.3f} deg{tie}"
+        )
 
 
 def exit_code(result: CalibrationResult, doc: dict[str, Any]) -> int:

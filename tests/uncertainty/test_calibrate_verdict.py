@@ -68,3 +68,23 @@ def test_an_unconverged_loop_writes_no_urdf_without_the_flag(cli, protocol_file,
     res, doc = calibrate(cli, protocol_file, *argv)
     assert res.code == 1 and not doc["converged"] and not target.exists()
     assert doc["output_urdf"] is None and doc["output_urdf_withheld"] == str(target)
+
+
+@pytest.mark.slow
+def test_evaluate_prints_plus_minus_U_and_flags_a_weak_camera_file(cli, tmp_path):
+    frames = tmp_path / "xz"
+    argv = ["--frames", "40", "--width", "1006", "--height", "759", "--pixel-size-mm", "0.064"]
+    done = cli("simulate", "eye5dof", "--plane", "xz", *argv, "--tilt-deg", "0.001,0", "-o", frames)
+    assert done.code == 0, done.err
+    weak = tmp_path / "weak.yaml"
+    fx = 2343.75 * 0.015  # 1.5 % of the simulated focal length
+    weak.write_text(
+        (frames / "camera.yaml").read_text()
+        + f"intrinsics_std:\n   fx: {fx}\n   fy: {fx}\n   cx: 1.0\n   cy: 1.0\n"
+    )
+    res = cli("evaluate", frames, "--camera", weak, "--needle-length-mm", "35", "--json")
+    doc = json.loads(res.out)["uncertainty"]
+    assert res.code == 0 and any("exceeds 1 %" in w for w in doc["weak"])
+    assert doc["components"]["camera_intrinsics"]["mm"] > 0.1  # 1.5 % of ~15 mm
+    text = cli("evaluate", frames, "--pixel-size-mm", "0.064", "--needle-length-mm", "35")
+    assert "mm +- " in text.out and "pixel_size" in text.out and "expanded U (k = 2)" in text.out

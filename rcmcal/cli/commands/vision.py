@@ -279,7 +279,7 @@ def _print_evaluation(result: dict) -> None:
     print(
         f"measured through  {'the camera model' if result['scale'] == 'camera' else 'the pixel size'}"
     )
-    for text in result["warnings"]:
+    for text in result["warnings"] + list((budget or {}).get("weak", ())):
         print(f"warning: {text}", file=sys.stderr)
 
 

@@ -96,3 +96,13 @@ def test_scale_rectangular_and_spread():
     assert scale_mm(-15.0, 0.01) == pytest.approx(0.15)
     assert rectangular(math.sqrt(3)) == pytest.approx(1.0)
     assert spread([1.0]) == 0.0 and spread([1.0, 3.0]) == pytest.approx(math.sqrt(2))
+
+
+def test_a_tracked_sweep_counts_the_tracker_noise_and_notes_the_tip():
+    from rcmcal.tracking.sweep import tracker_budget
+
+    doc = tracker_budget(0.01, math.radians(0.05), 500)
+    assert doc["components"]["tracker"]["mm"] == pytest.approx(0.01)
+    assert doc["U_deg"] == pytest.approx(0.1) and doc["weak"] == []
+    assert any("tip sigma" in n for n in doc["notes"])
+    assert tracker_budget(math.nan, math.nan, 3)["u_mm"] == 0.0

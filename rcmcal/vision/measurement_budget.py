@@ -16,11 +16,14 @@ deviation, degrees; combined in :mod:`rcmcal.uncertainty.budget`, ``U = 2 u``):
 - ``needle_depth``: the needle off the plane the scale holds for scales every length by
   ``dz / Z``: with a depth correction through the other camera, its ``std_mm / Z``; through a
   camera model without one, the measured depth and its sigma (``sqrt(dz^2 + s^2) / Z``,
-  uncorrected); with a pixel size only, the bound of the apparent needle diameter against the
-  gauge (``|scale - 1|`` plus :data:`~rcmcal.vision.needle_depth.DIAMETER_BIAS_PX` over its
-  width in px), taken as rectangular (``bound / sqrt(3)``);
-- ``pixel_size`` (a pixel size given by hand): its relative sigma, :data:`~rcmcal.uncertainty.budget.DEFAULT_PIXEL_SIZE_REL_STD`
-  (0.5 %) unless stated; a camera driver's own pixel size (the simulator's, exact) has none.
+  uncorrected); with a pixel size only, none (a pixel size holds at the needle's plane by
+  definition: its depth is part of the pixel size's own sigma) unless the apparent diameter
+  is off by more than :data:`~rcmcal.vision.needle_depth.WARN_SCALE`: then the bound
+  ``|scale - 1|`` plus :data:`~rcmcal.vision.needle_depth.DIAMETER_BIAS_PX` over the width in
+  px, taken as rectangular (``bound / sqrt(3)``);
+- ``pixel_size`` (a pixel size given by hand): its relative sigma,
+  :data:`~rcmcal.uncertainty.budget.DEFAULT_PIXEL_SIZE_REL_STD` (0.5 %) unless stated; a
+  camera driver's own pixel size (the simulator's, exact) has none.
 
 A uniform scale error changes no angle, so the two scale components carry 0 degrees.
 """
@@ -103,13 +106,15 @@ def _segmentation(
 
 def weak_camera(plane_map: PlaneMap) -> list[str]:
     """Why the plane map's camera calibration is too weak to sign (focal sigma over 1 %)."""
-    model = getattr(plane_map, "model", None) if isinstance(plane_map, PlaneMetric) else None
-    std = getattr(model, "intrinsics_std", None) or {}
+    if not isinstance(plane_map, PlaneMetric):
+        return []
+    model = plane_map.model
+    std = model.intrinsics_std or {}
     reasons = []
     for name in ("fx", "fy"):
         sigma = std.get(name)
         i, j = _INTRINSICS[name]
-        if sigma is not None and model is not None and sigma / model.K[i, j] > WEAK_FOCAL_REL_STD:
+        if sigma is not None and sigma / model.K[i, j] > WEAK_FOCAL_REL_STD:
             reasons.append(
                 f"{model.source}: focal sigma {name} {100 * sigma / model.K[i, j]:.1f} % exceeds "
                 f"{100 * WEAK_FOCAL_REL_STD:g} % (a weak camera calibration)"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, tolerance_mm
 from rcmcal.cli.commands.common import print_table
@@ -83,6 +83,7 @@ def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEVIATION_THRESHOLD_DEG,
         help=f"deviation effect counted above this ({DEVIATION_THRESHOLD_DEG:g} deg)",
     )
+    _prediction_arguments(parser)
     parser.add_argument(
         "--tolerance-mm",
         type=tolerance_mm,
@@ -95,6 +96,61 @@ def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_TOLERANCE_DEG,
         help=f"calibration tolerance on the deviation ({DEFAULT_TOLERANCE_DEG:g})",
     )
+
+
+def _prediction_arguments(parser: argparse.ArgumentParser) -> None:
+    from rcmcal.uncertainty.predict import DEFAULT_LINE_NOISE_PX
+
+    parser.add_argument(
+        "--pixel-size-mm",
+        type=positive,
+        default=0.016,
+        help="the rig's mm per pixel at the needle, for the predicted uncertainty (0.016)",
+    )
+    parser.add_argument(
+        "--line-noise-px",
+        type=positive,
+        default=DEFAULT_LINE_NOISE_PX,
+        help="the rig's per-frame scatter of the needle's centre line, px (an evaluate's "
+        f"line_residual_rms_mm over the pixel size; default {DEFAULT_LINE_NOISE_PX:g})",
+    )
+    parser.add_argument(
+        "--target-uncertainty-mm",
+        type=positive,
+        help="the wanted u of the RCM distance: the frames per maneuver that reach it",
+    )
+
+
+def _prediction(args: argparse.Namespace, protocol: Any, setup: Any) -> dict[str, Any]:
+    """``prediction``: the predicted budget of each plane's maneuver, and the target's frames
+    (the joint and velocity limits of more frames are not checked here)."""
+    from rcmcal.uncertainty.predict import frames_for, predict_camera
+
+    m = protocol.maneuver
+    frames = m.samples_per_cycle * m.repetitions + 1
+    shoulder_to_rcm = setup.needle_length_m * 1e3 - protocol.rcm_distance_mm
+    budget = predict_camera(
+        args.pixel_size_mm, frames, m.amplitude_deg, shoulder_to_rcm, args.line_noise_px
+    )
+    doc: dict[str, Any] = {
+        "frames": frames,
+        "amplitude_deg": m.amplitude_deg,
+        "pixel_size_mm": args.pixel_size_mm,
+        "line_noise_px": args.line_noise_px,
+        "uncertainty": budget.as_dict(),
+    }
+    target = args.target_uncertainty_mm
+    if target is not None:
+        need = frames_for(target, args.pixel_size_mm, m.amplitude_deg, args.line_noise_px)
+        doc["target"] = {
+            "u_mm": target,
+            "frames": need,
+            "reachable": need is not None,
+            "reason": ""
+            if need is not None
+            else "the segmentation bias alone exceeds it: a finer pixel size is needed",
+        }
+    return doc
 
 
 def run(args: argparse.Namespace) -> int:
@@ -123,10 +179,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {len(written)} figures to {args.plot}", file=sys.stderr)
     if args.output:
         atomic_write_text(args.output, dump_yaml(protocol))
+    prediction = _prediction(args, protocol, setup)
     if args.json:
-        print_json(protocol_document(protocol))
+        print_json({**protocol_document(protocol), "prediction": prediction})
     else:
         print_human(protocol_document(protocol), show_all=args.all)
+        u = prediction["uncertainty"]
+        print(
+            f"\npredicted per plane: u = {u['u_mm']:.4f} mm, U = {u['U_mm']:.4f} mm (k = 2) "
+            f"from {prediction['frames']} frames at +-{prediction['amplitude_deg']:g} deg"
+        )
+        if "target" in prediction:
+            t = prediction["target"]
+            print(
+                f"target u {t['u_mm']:g} mm: "
+                + (f"{t['frames']} frames" if t["reachable"] else f"cannot: {t['reason']}")
+            )
         if args.output:
             print(f"\nprotocol written to {args.output}")
     return 0

@@ -17,6 +17,7 @@ its bootstrap standard deviations when it has them, else nothing.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -124,10 +125,10 @@ def decide_calibration(
 
 def mark_unconverged(urdf_text: str, reason: str) -> str:
     """``urdf_text`` with a comment after the XML declaration saying the loop did not converge."""
-    safe = reason.replace("--", "- -")
+    safe = re.sub(r"-{2,}", "-", reason).rstrip("-")  # "--" may not appear in a comment
     comment = (
         "<!-- NOT CONVERGED: rcmcal calibrate stopped without converging (" + safe + "); "
-        "kept by --keep-unconverged: not a calibration to use -->\n"
+        "kept by the keep-unconverged flag: not a calibration to use -->\n"
     )
     head, sep, rest = urdf_text.partition("?>\n")
     if sep and head.startswith("<?xml"):

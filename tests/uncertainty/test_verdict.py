@@ -82,9 +82,13 @@ def test_verify_repeats_is_bounded():
 
 
 def test_an_unconverged_urdf_is_marked_after_the_declaration():
-    text = mark_unconverged('<?xml version="1.0"?>\n<robot/>', "iteration limit -- reached")
+    text = mark_unconverged('<?xml version="1.0"?>\n<robot/>', "limit --- reached (--max-x) -")
     assert text.startswith('<?xml version="1.0"?>\n<!-- NOT CONVERGED')
-    assert "- -" in text and "-- reached" not in text
+    comment = text.split("<!--", 1)[1].split("-->", 1)[0]
+    assert "--" not in comment and "limit - reached (-max-x)" in comment
+    import xml.dom.minidom
+
+    xml.dom.minidom.parseString(text)  # well-formed
 
 
 def test_the_diagnosis_ranks_what_explains_both_planes(eye):

@@ -73,6 +73,13 @@ def budget_section(document: Mapping[str, Any]) -> list[str]:
             f"<span class='{_CLASS.get(verdict, 'bad')}'>{e(verdict)}</span></h3>"
         )
         parts.append(_rows(u))
+        predicted = document.get("prediction", {}).get(plane)
+        if predicted:
+            parts.append(
+                f"<p><small>Predicted before moving: u = {predicted['u_mm']:.4f} mm, "
+                f"{predicted['u_deg']:.4f} deg (measured: {u['u_mm']:.4f} mm, "
+                f"{u['u_deg']:.4f} deg).</small></p>"
+            )
         for text in list(v.get("reasons", ())) + list(u.get("notes", ())):
             parts.append(f"<p><small>{e(text)}</small></p>")
         parts.append(_repeats(v.get("repeats", [])))

@@ -48,6 +48,13 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
             + "; the camera files share a rig frame)",
             file=sys.stderr,
         )
+    predicted = predictions(plan)
+    if predicted:
+        print(
+            "predicted before moving (line fit and segmentation, k = 2): "
+            + ", ".join(f"{p} U = {u['U_mm']:.4f} mm" for p, u in predicted.items()),
+            file=sys.stderr,
+        )
     limits = rig.joint_limits
     if limits:
         print(
@@ -55,6 +62,26 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
             f"{', '.join(limits.max_acceleration) or 'no joint'}; maneuvers slowed to fit)",
             file=sys.stderr,
         )
+
+
+def predictions(plan: CalibrationPlan[RigMeasurement]) -> dict[str, dict[str, Any]]:
+    """Each camera plane's predicted budget (:mod:`rcmcal.uncertainty.predict`) from its pixel
+    size (or its camera model's at the plane), the protocol's frames and amplitude, at the
+    default line noise; none for a tracker."""
+    from rcmcal.uncertainty.predict import predict_camera
+
+    m, setup = plan.protocol.maneuver, plan.setup
+    frames = m.samples_per_cycle * m.repetitions + 1
+    shoulder_to_rcm = setup.needle_length_m * 1e3 - plan.protocol.rcm_distance_mm
+    out = {}
+    for plane, camera in plan.source.plane_cameras.items():
+        pixel = camera.pixel_size_mm
+        if pixel is None and camera.camera_model is not None and camera.camera_model.has_plane:
+            pixel = camera.camera_model.nominal_pixel_size_mm()
+        if pixel:
+            budget = predict_camera(pixel, frames, m.amplitude_deg, shoulder_to_rcm)
+            out[plane] = budget.as_dict()
+    return out
 
 
 def calibration_document(
@@ -92,6 +119,9 @@ def calibration_document(
     }
     if result.diagnosis:
         document["diagnosis"] = result.diagnosis
+    predicted = predictions(plan)
+    if predicted:
+        document["prediction"] = predicted
     planes = verifications(result)
     decision = decide_calibration(
         planes, tolerance.position_mm, tolerance.deviation_deg, decision_rule

@@ -42,6 +42,7 @@ def test_a_clear_pass_is_within_with_its_budget_and_repeats(cli, protocol_file, 
     assert len(doc["repeats"]) == 4 and all("uncertainty" in it for it in doc["iterations"])
     page = report.read_text()
     assert "Uncertainty and verdict" in page and "expanded U" in page and "Repeats" in page
+    assert set(doc["prediction"]) == set(doc["final"]) and "Predicted before moving" in page
 
 
 @pytest.mark.slow

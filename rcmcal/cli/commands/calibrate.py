@@ -338,6 +338,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
     document = output.calibration_document(plan, result, rig.truth(), urdf_out, args.decision)
     if rehearsal:
         document["rehearsal"] = rehearsal.document()
+    predicted = output.predictions(plan)
+    if predicted:
+        document["prediction"] = predicted
     output.write_outputs(plan, result, document, urdf_out, args.report, rehearsal)  # all or none
     if args.output and not keep:
         document["output_urdf_withheld"] = args.output

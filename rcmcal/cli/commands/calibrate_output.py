@@ -119,9 +119,6 @@ def calibration_document(
     }
     if result.diagnosis:
         document["diagnosis"] = result.diagnosis
-    predicted = predictions(plan)
-    if predicted:
-        document["prediction"] = predicted
     planes = verifications(result)
     decision = decide_calibration(
         planes, tolerance.position_mm, tolerance.deviation_deg, decision_rule

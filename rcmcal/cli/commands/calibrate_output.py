@@ -36,7 +36,7 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
     print(
         f"calibrating {plan.setup.name} with robot driver {robot}, {measured}, "
         f"method {plan.settings.method}, tolerance "
-        f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
+        f"{t.position_mm:g} mm / {t.deviation_deg:g} deg" + _predicted_words(plan),
         file=sys.stderr,
     )
     side = getattr(rig, "side_camera", None)
@@ -48,13 +48,6 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
             + "; the camera files share a rig frame)",
             file=sys.stderr,
         )
-    predicted = predictions(plan)
-    if predicted:
-        print(
-            "predicted before moving (line fit and segmentation, k = 2): "
-            + ", ".join(f"{p} U = {u['U_mm']:.4f} mm" for p, u in predicted.items()),
-            file=sys.stderr,
-        )
     limits = rig.joint_limits
     if limits:
         print(
@@ -62,6 +55,16 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
             f"{', '.join(limits.max_acceleration) or 'no joint'}; maneuvers slowed to fit)",
             file=sys.stderr,
         )
+
+
+def _predicted_words(plan: CalibrationPlan[RigMeasurement]) -> str:
+    """``; predicted U 0.0160 mm (xz), ...`` (the banner's, before anything moves)."""
+    predicted = predictions(plan)
+    if not predicted:
+        return ""
+    return "; predicted U (k = 2) " + ", ".join(
+        f"{u['U_mm']:.4f} mm ({p})" for p, u in predicted.items()
+    )
 
 
 def predictions(plan: CalibrationPlan[RigMeasurement]) -> dict[str, dict[str, Any]]:

@@ -16,7 +16,10 @@ and ``covered_both`` when for both.
 
 The camera is the simulator's own pixel size (exact), so the budget holds the line fit and the
 segmentation bias; the intrinsics and a hand-given pixel size are not exercised here, and the
-camera is not recalibrated per batch (the issue's fuller protocol; not done yet).
+camera is not recalibrated per batch (the issue's fuller protocol; not done yet). The
+prediction before moving (:mod:`rcmcal.uncertainty.predict`, from the maneuver's own measured
+line noise, frames and amplitude) is set against the measured ``u_mm``: the median ratio
+and the share within 30 %.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.sim.scene import CameraSettings
 from rcmcal.sim.world import SimulatedSession, random_assembly
+from rcmcal.uncertainty.predict import predict_camera
 
 
 def maneuvers(
@@ -58,6 +62,15 @@ def maneuvers(
             m = loop.measure(plane)
             t = truth.measure(plane, loop._maneuver(plane))
             u = m.evaluation["uncertainty"]
+            ev = m.evaluation
+            noise_px = ev["line_residual_rms_mm"] / ev["pixel_size_mm"]
+            predicted = predict_camera(
+                ev["pixel_size_mm"],
+                ev["frames_used"],
+                protocol.maneuver.amplitude_deg,
+                ev["shoulder_to_rcm_mm"],
+                noise_px,
+            )
             err_mm = m.evaluation["rcm_to_tip_mm"] - t.rcm_to_tip_mm
             err_deg = m.evaluation["deviation_deg"] - t.deviation_deg
             rows.append(
@@ -69,6 +82,8 @@ def maneuvers(
                     "error_mm": err_mm,
                     "error_deg": err_deg,
                     "U_mm": u["U_mm"],
+                    "u_mm": u["u_mm"],
+                    "predicted_u_mm": predicted.u_mm,
                     "U_deg": u["U_deg"],
                     "covered_mm": abs(err_mm) <= u["U_mm"],
                     "covered_deg": abs(err_deg) <= u["U_deg"],
@@ -131,6 +146,13 @@ def main() -> None:
                 "coverage_deg": share("covered_deg"),
                 "coverage_both": sum(r["covered_mm"] and r["covered_deg"] for r in rows) / n,
                 "by_state": by_state,
+                "predicted_over_measured_u_mm": sorted(
+                    r["predicted_u_mm"] / r["u_mm"] for r in rows
+                )[n // 2],
+                "prediction_within_30_percent": sum(
+                    abs(r["predicted_u_mm"] / r["u_mm"] - 1) <= 0.3 for r in rows
+                )
+                / n,
                 "wall_s": time.perf_counter() - start,
                 "rows": rows,
             },

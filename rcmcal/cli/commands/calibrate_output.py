@@ -37,7 +37,7 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
     print(
         f"calibrating {plan.setup.name} with robot driver {robot}, {measured}, "
         f"method {plan.settings.method}, tolerance "
-        f"{t.position_mm:g} mm / {t.deviation_deg:g} deg",
+        f"{t.position_mm:g} mm / {t.deviation_deg:g} deg" + _predicted_words(plan),
         file=sys.stderr,
     )
     side = getattr(rig, "side_camera", None)
@@ -58,15 +58,48 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
         )
 
 
+def _predicted_words(plan: CalibrationPlan[RigMeasurement]) -> str:
+    """``; predicted U 0.0160 mm (xz), ...`` (the banner's, before anything moves)."""
+    predicted = predictions(plan)
+    if not predicted:
+        return ""
+    return "; predicted U (k = 2) " + ", ".join(
+        f"{u['U_mm']:.4f} mm ({p})" for p, u in predicted.items()
+    )
+
+
+def predictions(plan: CalibrationPlan[RigMeasurement]) -> dict[str, dict[str, Any]]:
+    """Each camera plane's predicted budget (:mod:`rcmcal.uncertainty.predict`) from its pixel
+    size (or its camera model's at the plane), the protocol's frames and amplitude, at the
+    default line noise; none for a tracker."""
+    from rcmcal.uncertainty.predict import predict_camera
+
+    m, setup = plan.protocol.maneuver, plan.setup
+    frames = m.samples_per_cycle * m.repetitions + 1
+    shoulder_to_rcm = setup.needle_length_m * 1e3 - plan.protocol.rcm_distance_mm
+    out = {}
+    for plane, camera in plan.source.plane_cameras.items():
+        pixel = camera.pixel_size_mm
+        if pixel is None and camera.camera_model is not None and camera.camera_model.has_plane:
+            pixel = camera.camera_model.nominal_pixel_size_mm()
+        if pixel:
+            budget = predict_camera(pixel, frames, m.amplitude_deg, shoulder_to_rcm)
+            out[plane] = budget.as_dict()
+    return out
+
+
 def calibration_document(
     plan: CalibrationPlan[RigMeasurement],
     result: CalibrationResult,
     physical: RobotModel | None,
     output_urdf: str | None,
+    decision_rule: str = "guarded",
 ) -> dict[str, Any]:
     """The ``--json`` document; ``physical``: the hidden robot of a simulated or dry-run robot
-    driver (its values go to ``simulation`` and ``parameters.NAME.true``), else None."""
+    driver (its values go to ``simulation`` and ``parameters.NAME.true``), else None;
+    ``decision_rule``: the verdict's (:mod:`rcmcal.calibration.verdict`)."""
     from rcmcal.calibration.loop import parameter_table
+    from rcmcal.calibration.verdict import decide_calibration, verdict_document, verifications
 
     setup, protocol = plan.setup, plan.protocol
     tolerance = protocol.tolerance
@@ -88,6 +121,22 @@ def calibration_document(
             "deviation_deg": tolerance.deviation_deg,
         },
     }
+    if result.diagnosis:
+        document["diagnosis"] = result.diagnosis
+    planes = verifications(result)
+    decision = decide_calibration(
+        planes, tolerance.position_mm, tolerance.deviation_deg, decision_rule
+    )
+    document.update(verdict_document(planes, decision))
+    for p in planes:
+        document["final"][p.plane]["uncertainty"] = p.budget.as_dict()
+        document["final"][p.plane]["verdict"] = document["verification"][p.plane]["verdict"]
+    if any(len(p.readings) > 1 for p in planes):
+        document["repeats"] = [
+            {"plane": p.plane, "position_error_mm": e, "deviation_deg": d}
+            for p in planes
+            for e, d in p.readings
+        ]
     if physical is not None:
         from rcmcal.sim.world import simulation_truth
 
@@ -112,11 +161,14 @@ def write_outputs(
     ``document["provenance"]`` goes into the URDF's header comment and the report, whose title
     says the mode (simulation, rehearsal, hardware)."""
     from rcmcal.calibration.safety import verified_urdf
+    from rcmcal.calibration.verdict import mark_unconverged
     from rcmcal.files import OutputTransaction
     from rcmcal.history.provenance import MODE_WORDS, mark_urdf
 
     prov = document.get("provenance")
     urdf = verified_urdf(result.software) if output_urdf else None
+    if urdf is not None and not result.converged:  # written only under --keep-unconverged
+        urdf = mark_unconverged(urdf, result.stop_reason)
     if urdf is not None and prov:
         urdf = mark_urdf(urdf, prov)
     with OutputTransaction() as outputs:
@@ -191,12 +243,57 @@ def print_calibration(doc: dict[str, Any]) -> None:
             t = sim["true_final"][plane]
             line += f" (true: {t['position_error_mm']:+.3f} mm, {t['deviation_deg']:+.3f} deg)"
         print(line)
+    _print_diagnosis(doc)
+    _print_verdict(doc)
     if doc.get("output_urdf"):
         print(f"calibrated URDF: {doc['output_urdf']}")
+    if doc.get("output_urdf_withheld"):
+        print(
+            f"no calibrated URDF written to {doc['output_urdf_withheld']}: the loop did not "
+            "converge (--keep-unconverged writes it, marked as not converged)"
+        )
     if doc.get("report"):
         print(f"report: {doc['report']}")
     if doc.get("history"):
         print(f"history: run {doc['history']['run_id']} in {doc['history']['store']}")
+
+
+def _print_verdict(doc: dict[str, Any]) -> None:
+    from rcmcal.cli.commands.budget_text import plus_minus, print_budget
+
+    for plane, v in doc.get("verification", {}).items():
+        n = len(v["repeats"])
+        print(
+            f"verified {plane}: position error {v['position_error_mm']:+.3f} mm, deviation "
+            f"{v['deviation_deg']:+.3f} deg, {plus_minus(v['uncertainty'])}"
+            + (f", mean of {n} repeats" if n > 1 else "")
+            + f": {v['verdict']}"
+        )
+        print_budget(v["uncertainty"])
+    rule = doc.get("decision_rule", "guarded")
+    print(f"verdict ({rule} rule): {doc.get('verdict')}")
+    if doc.get("verdict_reason"):
+        print(doc["verdict_reason"])
+
+
+def _print_diagnosis(doc: dict[str, Any]) -> None:
+    ranked = doc.get("diagnosis")
+    if not ranked:
+        return
+    print("diagnosis (what explains both planes' errors, with the instrument parameters):")
+    for c in ranked:
+        tie = " (cannot be told apart from the best)" if c["tied"] and c is not ranked[0] else ""
+        print(
+            f"  {' + '.join(c['parameters'])}: leaves {c['residual_mm']:.3f} mm, "
+            f"{c['residual_deg']:.3f} deg{tie}"
+        )
+
+
+def exit_code(result: CalibrationResult, doc: dict[str, Any]) -> int:
+    """0 within, 1 not converged (or out), 3 undecided (SPEC.md's exit codes)."""
+    if not result.converged or doc.get("verdict") == "out":
+        return 1
+    return 3 if doc.get("verdict") == "undecided" else 0
 
 
 def _print_parameters(doc: dict[str, Any]) -> None:

@@ -57,7 +57,7 @@ def test_two_calibrations_and_a_verify_are_in_the_history_with_provenance(lab):
         assert prov["command"].startswith(f"rcmcal {run['kind']} eye5dof")
         assert len(prov["checksums"]["description"]["sha256"]) == 64
         assert set(run["results"]) == {"xz", "xy"}
-        assert run["results"]["xz"]["uncertainty"]["kind"] == "bootstrap_sigma"
+        assert run["results"]["xz"]["uncertainty"]["kind"] == "expanded"  # issue 32's U
     assert runs[0]["verdict"] == "within" and runs[0]["robot_serial"] == "S1"
     assert runs[0]["provenance"]["checksums"]["description"]["path"] == str(root / "cal.urdf")
     assert {d["role"] for d in runs[0]["devices"]} == {"robot", "camera:xz", "camera:xy"}
@@ -91,7 +91,7 @@ def test_the_calibrated_urdf_and_the_report_name_where_they_came_from(lab):
 def test_verify_runs_one_maneuver_per_plane_and_updates_nothing(lab):
     root, _, first, _, verify = lab
     doc = json.loads(verify[1])
-    assert doc["verdict"] == "within" and doc["decision_rule"] == "simple"
+    assert doc["verdict"] == "within" and doc["decision_rule"] == "guarded"
     assert doc["maneuvers"] == {"xz": 1, "xy": 1}
     assert doc["provenance"]["checksums"]["description"]["path"] == str(root / "cal.urdf")
     assert set(doc["simulation"]["true_final"]) == {"xz", "xy"}

@@ -6,9 +6,11 @@ description under test (default: the robot's own). The rig, driver and tracker o
 ROBOT with ``--perturb`` or ``--assembly-seed`` (not ``--urdf``): a verify of a calibrated URDF
 with the calibration's own seed measures the robot that calibration calibrated.
 
-Each plane's maneuver runs ``--repeats`` times (1); the verdict is ``calibrate``'s simple
-rule on the mean of the repeats: ``within`` when every plane's error is inside the tolerance,
-else ``out`` (exit 1); ``undecided`` (exit 3) when a measurement is not a number. Duration: one
+Each plane's maneuver runs ``--repeats`` times (1); the verdict is ``calibrate``'s rule
+(:mod:`rcmcal.calibration.verdict`) on the mean of the repeats, their spread counted as the
+robot's repeatability: ``--decision guarded`` (the default, ISO 14253-1: within when |error| + U
+<= tolerance, out when |error| - U > tolerance, else undecided, exit 3) or ``simple`` (|error| <
+tolerance). A measurement that is not a number is undecided (exit 3). Duration: one
 maneuver per plane and repeat; on hardware each maneuver lasts the protocol's pivot time (the
 ``trajectory`` command prints it) plus the measurement of its frames.
 """
@@ -64,6 +66,14 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--tolerance-mm", type=tolerance_mm, help="position tolerance (0.5)")
     parser.add_argument("--tolerance-deg", type=tolerance_deg, help="deviation tolerance (1.0)")
+    from rcmcal.uncertainty.decision import DECISION_RULES
+
+    parser.add_argument(
+        "--decision",
+        choices=DECISION_RULES,
+        default="guarded",
+        help="the verdict's rule, as calibrate's: guarded (default) or simple",
+    )
     add_rig_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON document")
     add_history_arguments(parser)
@@ -113,7 +123,7 @@ def run_verify(args: argparse.Namespace) -> int:
         if not args.json and rehearsal:
             print(rehearsal.line(), file=sys.stderr)
         measured, undecided = _measure(plan, args.repeats, progress.line)
-    document = verify_document(plan, measured, undecided, rig.truth(), args.urdf)
+    document = verify_document(plan, measured, undecided, rig.truth(), args.urdf, args.decision)
     document["duration_s"] = time.perf_counter() - clock
     document["provenance"] = rig_provenance(args, plan, rehearsal, started)
     document["history"] = _record(history, args, plan, document)
@@ -146,13 +156,16 @@ def verify_document(
     undecided: bool,
     physical: Any,
     urdf: str | None,
+    decision_rule: str = "guarded",
 ) -> dict[str, Any]:
-    """The ``--json`` document: the verdict, each plane's mean error and its repeats."""
+    """The ``--json`` document: the verdict (``decision_rule``'s, on every plane's repeats),
+    each plane's mean error with its budget, and the repeats."""
     from rcmcal.calibration.update import PlaneResidual, error_norm
+    from rcmcal.calibration.verdict import decide_calibration, verdict_document, verify_plane
     from rcmcal.history.record import measurement_uncertainty
 
     protocol, t = plan.protocol, plan.protocol.tolerance
-    final, maneuvers = {}, {}
+    final, maneuvers, planes = {}, {}, []
     for plane in protocol.plane_names:
         mine = [m for m in measured if m.plane == plane]
         maneuvers[plane] = len(mine)
@@ -162,21 +175,26 @@ def verify_document(
             sum(m.error.position_error_mm for m in mine) / len(mine),
             sum(m.error.deviation_deg for m in mine) / len(mine),
         )
+        readings = [
+            (m.error.position_error_mm, m.error.deviation_deg, m.evaluation) for m in mine
+        ]
+        planes.append(verify_plane(plane, readings))
         final[plane] = {
             "position_error_mm": mean.position_error_mm,
             "deviation_deg": mean.deviation_deg,
             "within_tolerance": error_norm(mean, protocol) < 1.0,
-            "uncertainty": measurement_uncertainty(mine[-1].evaluation),
+            # the error bars the history keeps: U of the plane's whole budget, repeats included
+            "uncertainty": measurement_uncertainty({"uncertainty": planes[-1].budget.as_dict()}),
         }
+    decision = decide_calibration(planes, t.position_mm, t.deviation_deg, decision_rule)
+    verdict_keys = verdict_document(planes, decision)
     if undecided or len(final) < len(protocol.plane_names):
-        verdict = "undecided"
-    else:
-        verdict = "within" if all(f["within_tolerance"] for f in final.values()) else "out"
+        verdict_keys["verdict"] = "undecided"
+        verdict_keys["verdict_reason"] = "a plane's measurement is missing or not a number"
     document: dict[str, Any] = {
         "robot": plan.setup.name,
         "urdf": urdf,
-        "verdict": verdict,
-        "decision_rule": "simple",
+        **verdict_keys,
         "maneuvers": maneuvers,
         "final": final,
         "repeats": [

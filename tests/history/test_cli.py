@@ -109,7 +109,8 @@ def test_the_history_page_shows_a_chart_per_plane(lab, tmp_path):
     assert code == 0, err
     text = page.read_text()
     assert text.count("data:image/png;base64,") == 2  # planes xz and xy
-    assert "days since the last calibration" in text and "bootstrap standard deviation" in text
+    assert "days since the last calibration" in text
+    assert "the expanded uncertainty U = k·u" in text  # the runs carry issue 32's budget
     assert "eye5dof #S1" in text and "3 runs" in out
 
 

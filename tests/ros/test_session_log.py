@@ -52,7 +52,7 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int, Path]:
 
 def test_the_log_lists_every_topic(session):
     log, code, _ = session
-    assert code in (0, 1)
+    assert code in (0, 1, 3)  # one iteration: within, not converged, or undecided (issue 32)
     topics = read_log(log)
     kinds = {topic: entries[0][0] for topic, entries in topics.items()}
     for plane in ("xz", "xy"):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -12,7 +11,7 @@ from rcmcal.history.location import resolve_location
 from rcmcal.history.page import CALIBRATE, TOLERANCE, VERIFY, render_page, write_page
 from rcmcal.history.store import open_store
 from tests.history.helpers import rcm_record
-from tests.report.test_report import _chromium, _share
+from tests.report.test_report import _chromium, _share, screenshot
 
 
 @pytest.fixture()
@@ -52,21 +51,7 @@ def test_the_page_renders_in_chromium(drifting, tmp_path):
     if browser is None:
         pytest.skip("no Chromium: the browser check needs it")
     page = write_page(tmp_path / "page.html", drifting, "h.sqlite")
-    shot = tmp_path / "page.png"
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             "--hide-scrollbars", f"--user-data-dir={tmp_path / 'profile'}"]  # fmt: skip
-    done = subprocess.run(
-        [browser, *flags, f"--screenshot={shot}", "--window-size=1280,1400", page.as_uri()],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert shot.is_file() and shot.stat().st_size > 0, done.stderr[-2000:]
-    import cv2
-
-    image = cv2.imread(str(shot))
-    assert image.shape[:2] == (1400, 1280)
+    image = screenshot(browser, page, tmp_path)
 
     def bgr(colour: str) -> tuple[int, int, int]:
         r, g, b = (int(colour[i : i + 2], 16) for i in (1, 3, 5))
@@ -78,4 +63,4 @@ def test_the_page_renders_in_chromium(drifting, tmp_path):
     dark = float((image.min(axis=2) < 100).mean())
     assert 0.005 < dark < 0.5, dark
     if os.environ.get("RCMCAL_HISTORY_SHOT"):  # a copy to look at
-        Path(os.environ["RCMCAL_HISTORY_SHOT"]).write_bytes(shot.read_bytes())
+        Path(os.environ["RCMCAL_HISTORY_SHOT"]).write_bytes((tmp_path / "page.png").read_bytes())

@@ -80,15 +80,14 @@ def _chromium() -> str | None:
     return found
 
 
-def test_the_report_renders_in_chromium(calibrated, tmp_path):
-    browser = _chromium()
-    if browser is None:
-        pytest.skip(f"no Chromium ({CHROMIUM} absent, none on PATH): the browser check needs it")
-    page = write_report(tmp_path / "report.html", *calibrated)
-    shot = tmp_path / "report.png"
+def screenshot(browser: str, page: Path, folder: Path) -> np.ndarray:
+    """A 1280 x 1400 px headless screenshot of ``page`` (BGR), taken in a fresh profile."""
+    import cv2
+
+    shot = folder / (page.stem + ".png")
     flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
              "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             "--hide-scrollbars", f"--user-data-dir={tmp_path / 'profile'}"]  # fmt: skip
+             "--hide-scrollbars", f"--user-data-dir={folder / 'profile'}"]  # fmt: skip
     done = subprocess.run(
         [browser, *flags, f"--screenshot={shot}", "--window-size=1280,1400", page.as_uri()],
         capture_output=True,
@@ -96,10 +95,17 @@ def test_the_report_renders_in_chromium(calibrated, tmp_path):
         timeout=120,
     )
     assert shot.is_file() and shot.stat().st_size > 0, done.stderr[-2000:]
-    import cv2
-
     image = cv2.imread(str(shot))
     assert image.shape[:2] == (1400, 1280)
+    return image
+
+
+def test_the_report_renders_in_chromium(calibrated, tmp_path):
+    browser = _chromium()
+    if browser is None:
+        pytest.skip(f"no Chromium ({CHROMIUM} absent, none on PATH): the browser check needs it")
+    page = write_report(tmp_path / "report.html", *calibrated)
+    image = screenshot(browser, page, tmp_path)
     red = _share(image, (0x2B, 0x39, 0xC0))  # BGR of the figures' "before" red
     green = _share(image, (0x49, 0x84, 0x1E))  # and "after" green
     # above the fold: the summary's "before" bars (errors of several tolerances) fill an area,
@@ -108,7 +114,7 @@ def test_the_report_renders_in_chromium(calibrated, tmp_path):
     dark = float((image.min(axis=2) < 100).mean())  # text and lines
     assert 0.005 < dark < 0.5, dark  # neither blank nor a black page
     if os.environ.get("RCMCAL_REPORT_SHOT"):  # a copy to look at
-        Path(os.environ["RCMCAL_REPORT_SHOT"]).write_bytes(shot.read_bytes())
+        Path(os.environ["RCMCAL_REPORT_SHOT"]).write_bytes((tmp_path / "report.png").read_bytes())
 
 
 def _share(image: np.ndarray, bgr: tuple[int, int, int], tolerance: int = 40) -> float:

@@ -22,7 +22,7 @@ Instrument parameters (what a new cannula changes): d5, o2, l2.
 
 from __future__ import annotations
 
-from rcmcal.plugin import PlaneSpec, RobotSpec, hookimpl, shipped_urdf
+from rcmcal.plugin import ArmAccuracy, PlaneSpec, RobotSpec, hookimpl, shipped_urdf
 
 ALIASES = {
     "d1": "d1.z",
@@ -50,5 +50,7 @@ def rcmcal_robots() -> list[RobotSpec]:
             planes=(PlaneSpec("xz", (0.0, 1.0, 0.0)), PlaneSpec("xy", (0.0, 0.0, 1.0))),
             needle_length_m=0.035,
             rcm_distance_m=0.020,
+            # no published accuracy: the vendor-arm default, a conservative assumption (ArmAccuracy)
+            arm_accuracy=ArmAccuracy(joint_offset_deg=0.05, link_length_mm=0.1),
         )
     ]

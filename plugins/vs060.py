@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from rcmcal.plugin import PlaneSpec, RobotSpec, hookimpl, shipped_urdf
+from rcmcal.plugin import ArmAccuracy, PlaneSpec, RobotSpec, hookimpl, shipped_urdf
 
 ALIASES = {
     "d1": "joint_1.z",
@@ -63,5 +63,8 @@ def rcmcal_robots() -> list[RobotSpec]:
             planes=(PlaneSpec("xz", (0.0, 1.0, 0.0)), PlaneSpec("yz", (1.0, 0.0, 0.0))),
             needle_length_m=0.035,
             rcm_distance_m=0.020,
+            # the vendor states a repeatability, not a kinematic accuracy: the vendor-arm
+            # default, a conservative assumption (see ArmAccuracy)
+            arm_accuracy=ArmAccuracy(joint_offset_deg=0.05, link_length_mm=0.1),
         )
     ]

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from rcmcal.analysis.analyzer import QUANTITIES, Analysis, AnalysisSettings, Tolerance
+from rcmcal.analysis.arm_accuracy import arm_accuracy_warnings
 from rcmcal.errors import RcmcalError
 from rcmcal.geometry.plane import PlaneSpec
 from rcmcal.robot.model import RobotModel, structure_mismatch
@@ -244,8 +245,10 @@ def _identifiability(analysis: Analysis) -> Identifiability:
 
 
 def build_protocol(analysis: Analysis, tolerance: Tolerance | None = None) -> Protocol:
-    """The protocol of an analysis, with ``tolerance`` (default 0.5 mm / 1 degree)."""
+    """The protocol of an analysis, with ``tolerance`` (default 0.5 mm / 1 degree); its
+    warnings add the arm accuracy class's (:mod:`rcmcal.analysis.arm_accuracy`)."""
     setup, model = analysis.setup, analysis.setup.model
+    tolerance = tolerance or Tolerance()
     home = tuple(
         HomeValue(
             n,
@@ -280,13 +283,14 @@ def build_protocol(analysis: Analysis, tolerance: Tolerance | None = None) -> Pr
         coupled=tuple(tuple(group) for group in analysis.coupled),
         identifiability=_identifiability(analysis),
         steps=_steps(analysis),
-        tolerance=tolerance or Tolerance(),
+        tolerance=tolerance,
         sensitivity=Sensitivity(
             rows=tuple(analysis.sensitivity_rows),
             parameters=tuple(analysis.parameters),
             matrix=tuple(tuple(_r(v, 9) for v in row) for row in analysis.sensitivity),
         ),
-        warnings=tuple(analysis.warnings),
+        warnings=tuple(analysis.warnings)
+        + tuple(arm_accuracy_warnings(analysis, tolerance, setup.spec.arm_accuracy)),
     )
 
 

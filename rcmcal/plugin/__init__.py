@@ -103,9 +103,10 @@ from rcmcal.robot.limits import JointLimits
 from rcmcal.robot.model import shipped_urdf
 from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.setup import RobotSetup
-from rcmcal.robot.spec import RobotSpec
+from rcmcal.robot.spec import ArmAccuracy, RobotSpec
 
 __all__ = [
+    "ArmAccuracy",
     "BackgroundCapture",
     "CameraDeviceError",
     "CameraDriver",

@@ -20,6 +20,9 @@ use (millimetres and degrees)::
       - {name: yz, normal: [1, 0, 0]}
     needle_length_mm: 35         # optional (default 35)
     rcm_distance_mm: 20          # optional (default 20)
+    arm_accuracy:                # optional: the arm's accuracy class (half-widths)
+      joint_offset_deg: 0.05     #   default 0.05 deg per joint zero offset
+      link_length_mm: 0.1        #   default 0.1 mm per link length
 
 :func:`load_robot_spec` checks the YAML's shape (unknown keys, types, units) and then the
 spec against its URDF with :func:`spec_problems`, raising :class:`RobotSpecError` naming the
@@ -34,6 +37,8 @@ one validation), :mod:`.yaml_file` (the YAML edge); everything is imported from 
 """
 
 from rcmcal.robot.spec.declaration import (
+    DEFAULT_JOINT_OFFSET_DEG,
+    DEFAULT_LINK_LENGTH_MM,
     DEFAULT_NEEDLE_LENGTH_MM,
     DEFAULT_RCM_DISTANCE_MM,
     FORMAT_VERSION,
@@ -43,6 +48,7 @@ from rcmcal.robot.spec.declaration import (
     OPTIONAL_KEYS,
     REQUIRED_KEYS,
     SPEC_FILE_BYTES,
+    ArmAccuracy,
     RobotSpec,
     RobotSpecError,
 )
@@ -56,6 +62,9 @@ from rcmcal.robot.spec.yaml_file import (
 )
 
 __all__ = [
+    "DEFAULT_JOINT_OFFSET_DEG",
+    "DEFAULT_LINK_LENGTH_MM",
+    "ArmAccuracy",
     "DEFAULT_NEEDLE_LENGTH_MM",
     "DEFAULT_RCM_DISTANCE_MM",
     "FORMAT_VERSION",

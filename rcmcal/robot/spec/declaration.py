@@ -17,6 +17,42 @@ MIN_MOVABLE_JOINTS = 5
 SPEC_FILE_BYTES = 1 << 20
 
 
+#: Default arm accuracy class of a vendor arm: a joint's zero offset, degrees, and a link's
+#: length, mm. A conservative assumption, not a vendor figure: industrial arms state a
+#: repeatability of 0.02-0.05 mm (ISO 9283) but no absolute kinematic accuracy; an arm that is
+#: not kinematically calibrated commonly deviates from its nominal model by a few hundredths of
+#: a degree per joint and about 0.1 mm per link (the figure the issue 32 study used).
+DEFAULT_JOINT_OFFSET_DEG = 0.05
+DEFAULT_LINK_LENGTH_MM = 0.1
+#: Largest class a spec may declare: beyond, a unit mistake (a radian for a degree).
+MAX_JOINT_OFFSET_DEG = 10.0
+MAX_LINK_LENGTH_MM = 50.0
+
+
+@dataclass(frozen=True)
+class ArmAccuracy:
+    """The arm's accuracy class: how far its joints' zero offsets (degrees) and its links'
+    lengths (the translations of its joint origins, mm) may differ from the URDF, as a
+    half-width (the arm is within +- these of its model). The instrument's parameters are
+    calibrated; these are not, so their effect must stay well within the tolerance."""
+
+    joint_offset_deg: float = DEFAULT_JOINT_OFFSET_DEG
+    link_length_mm: float = DEFAULT_LINK_LENGTH_MM
+
+    @property
+    def is_default(self) -> bool:
+        return (self.joint_offset_deg, self.link_length_mm) == (
+            DEFAULT_JOINT_OFFSET_DEG,
+            DEFAULT_LINK_LENGTH_MM,
+        )
+
+    def describe(self) -> str:
+        """``0.05 deg joint offsets, 0.1 mm link lengths``."""
+        return (
+            f"{self.joint_offset_deg:g} deg joint offsets, {self.link_length_mm:g} mm link lengths"
+        )
+
+
 @dataclass(frozen=True)
 class RobotSpec:
     """A robot as a plugin registers it.
@@ -34,6 +70,8 @@ class RobotSpec:
         planes: optional fixed working planes (exactly two); derived when empty.
         needle_length_m: shoulder-to-tip needle length.
         rcm_distance_m: RCM distance from the tip.
+        arm_accuracy: the arm's accuracy class (:class:`ArmAccuracy`; default: a vendor
+            arm's, :data:`DEFAULT_JOINT_OFFSET_DEG` and :data:`DEFAULT_LINK_LENGTH_MM`).
     """
 
     name: str
@@ -47,6 +85,7 @@ class RobotSpec:
     planes: tuple[PlaneSpec, ...] = ()
     needle_length_m: float = 0.035
     rcm_distance_m: float = 0.020
+    arm_accuracy: ArmAccuracy = field(default_factory=ArmAccuracy)
 
 
 FORMAT_VERSION = 1
@@ -61,6 +100,7 @@ OPTIONAL_KEYS = (
     "planes",
     "needle_length_mm",
     "rcm_distance_mm",
+    "arm_accuracy",
 )
 KNOWN_KEYS = REQUIRED_KEYS + OPTIONAL_KEYS
 DEFAULT_NEEDLE_LENGTH_MM = 35.0

@@ -15,11 +15,16 @@ from rcmcal.errors import ArgumentError, RcmcalError
 from rcmcal.geometry.plane import PlaneSpec, parse_axis
 from rcmcal.robot.model import RobotModel
 from rcmcal.robot.spec.declaration import (
+    DEFAULT_JOINT_OFFSET_DEG,
+    DEFAULT_LINK_LENGTH_MM,
     DEFAULT_NEEDLE_LENGTH_MM,
     DEFAULT_RCM_DISTANCE_MM,
     FORMAT_VERSION,
+    MAX_JOINT_OFFSET_DEG,
+    MAX_LINK_LENGTH_MM,
     REQUIRED_KEYS,
     SPEC_FILE_BYTES,
+    ArmAccuracy,
     RobotSpec,
     RobotSpecError,
 )
@@ -43,8 +48,18 @@ SCHEMA = Schema(
         Field("planes", default=None),
         Field("needle_length_mm", default=DEFAULT_NEEDLE_LENGTH_MM, **_LENGTH),
         Field("rcm_distance_mm", default=DEFAULT_RCM_DISTANCE_MM, **_LENGTH),
+        Field("arm_accuracy", "mapping", default={}, null_is_absent=True, means="(class)"),
     )
 )
+#: ``arm_accuracy``: the arm's accuracy class (half-widths; 0: exact).
+ARM_ACCURACY = Schema(
+    (
+        Field("joint_offset_deg", "number", "deg", 0.0, MAX_JOINT_OFFSET_DEG,
+              default=DEFAULT_JOINT_OFFSET_DEG),
+        Field("link_length_mm", "number", "mm", 0.0, MAX_LINK_LENGTH_MM,
+              default=DEFAULT_LINK_LENGTH_MM),
+    )
+)  # fmt: skip
 _FINITE = Field("value", "number")
 
 
@@ -128,6 +143,9 @@ def _spec_and_model(data: Any, path: str | os.PathLike) -> tuple[RobotSpec, Robo
         planes=_planes(at, values["planes"]),
         needle_length_m=values["needle_length_mm"] * 1e-3,
         rcm_distance_m=values["rcm_distance_mm"] * 1e-3,
+        arm_accuracy=ArmAccuracy(
+            **ARM_ACCURACY.read(values["arm_accuracy"], at.child("arm_accuracy"))
+        ),
     )
     problems = spec_problems(spec, model)
     if problems:
@@ -232,6 +250,11 @@ def robot_spec_to_dict(
         "needle_length_mm": round(spec.needle_length_m * 1e3, 9),
         "rcm_distance_mm": round(spec.rcm_distance_m * 1e3, 9),
     }
+    if not spec.arm_accuracy.is_default:
+        document["arm_accuracy"] = {
+            "joint_offset_deg": spec.arm_accuracy.joint_offset_deg,
+            "link_length_mm": spec.arm_accuracy.link_length_mm,
+        }
     if spec.planes:
         document["planes"] = [
             {"name": p.name, "normal": [float(v) for v in p.normal]} for p in spec.planes

@@ -100,6 +100,25 @@ def sensitivity(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return sorted(result, key=lambda r: -r["failure_index"])
 
 
+def _failure_causes(rows: Sequence[Mapping[str, Any]], n: int) -> dict[str, Any]:
+    """The failed rows' ``cause_parameter`` (``arm:NAME``) by source, then by name (most first)."""
+    out: dict[str, Any] = {}
+    for source in ("instrument", "arm"):
+        names = [
+            str(r.get("cause_parameter") or "")[len(source) + 1 :]
+            for r in rows
+            if r.get("success") == 0
+            and str(r.get("cause_parameter") or "").startswith(f"{source}:")
+        ]
+        counts = {name: names.count(name) for name in dict.fromkeys(names)}
+        out[source] = {
+            "samples": len(names),
+            "share": len(names) / n if n else 0.0,
+            "parameters": dict(sorted(counts.items(), key=lambda kv: -kv[1])),
+        }
+    return out
+
+
 def summarise(
     rows: Sequence[Mapping[str, Any]],
     planes: Sequence[str],
@@ -139,6 +158,8 @@ def summarise(
         "maneuvers": maneuvers,
         "residual": residual,
         "failures": failures,
+        "failure_share": (n - wins) / n if n else None,
+        "failure_causes": _failure_causes(rows, n),
         "worst": worst_samples(rows, planes, tolerance_mm, tolerance_deg),
         "sensitivity": sensitivity(rows),
         "worker_samples_per_s": _rate(rows),

@@ -30,7 +30,7 @@ import json
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from typing import Any
 
@@ -71,6 +71,7 @@ from rcmcal.robot.setup import RobotSetup
 from rcmcal.robot.spec import RobotSpec
 from rcmcal.sim.scene import CAMERA_HEIGHT, CAMERA_PIXEL_SIZE_MM, CAMERA_WIDTH, CameraSettings
 from rcmcal.sim.world import SimulatedSession
+from rcmcal.study.contributors import largest_contributor
 from rcmcal.study.fast_model import FastModel, from_document
 from rcmcal.study.tolerances import Assembly, ParameterTolerance, draw_assembly, parse_tolerances
 from rcmcal.vision.segment import Segmenter
@@ -157,6 +158,9 @@ def build_protocol(
         protocol = protocol_of(analyse(analysed, tolerance=tolerance), tolerance)
         # the workers' setup, from the protocol, on the model already loaded
         setup = resolve_declared(declared_robot(protocol), robot, registered, analysed.model)
+        # the protocol does not carry the arm's class: the spec's, for the default tolerances
+        spec = replace(setup.spec, arm_accuracy=analysed.spec.arm_accuracy)
+        setup = replace(setup, spec=spec)
     document = json.loads(json.dumps(protocol_document(protocol)))
     return document, setup
 
@@ -288,7 +292,7 @@ def sample_columns(config: StudyConfig) -> list[str]:
     """The header of ``config``'s samples table: the keys of each :func:`run_sample` row, in
     order (a resumed study's table must have exactly these)."""
     planes = [s["plane"] for s in config.protocol["steps"]]
-    columns = ["seed", "success", "converged", "cause", "stop_reason"]
+    columns = ["seed", "success", "converged", "cause", "stop_reason", "cause_parameter"]
     columns += [f"maneuvers_{p}" for p in planes]
     for p in planes:
         columns += [f"true_position_mm_{p}", f"true_deviation_deg_{p}"]
@@ -310,7 +314,7 @@ def run_sample(
         assembly, session, result = calibrate_sample(context, seed, segmenter)
     except Exception as exc:  # noqa: BLE001 - a sample's failure is a row, never the study's
         text = str(exc) if isinstance(exc, RcmcalError) else f"{type(exc).__name__}: {exc}"
-        row.update(success=0, converged=0, cause="error", stop_reason=text)
+        row.update(success=0, converged=0, cause="error", stop_reason=text, cause_parameter="")
         row.update({f"maneuvers_{p}": math.nan for p in planes})
         for p in planes:
             row.update({f"true_position_mm_{p}": math.nan, f"true_deviation_deg_{p}": math.nan})
@@ -323,12 +327,17 @@ def run_sample(
         cause = cause_of(result.stop_reason)
         if cause == "none" and not truly_ok:
             cause = "false_convergence"
+        success = int(result.converged and truly_ok)
         row.update(
-            success=int(result.converged and truly_ok),
+            success=success,
             converged=int(result.converged),
             cause=cause,
             stop_reason=result.stop_reason,
-        )
+            cause_parameter="" if success else largest_contributor(
+                context.protocol, context.tolerances, result.software, session.truth(),
+                config.tolerance_mm, config.tolerance_deg,
+            ),
+        )  # fmt: skip
         row.update({f"maneuvers_{p}": result.maneuvers.get(p, 0) for p in planes})
         for p in planes:
             row[f"true_position_mm_{p}"] = true[p][0]

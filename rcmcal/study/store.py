@@ -33,7 +33,7 @@ META = "study.json"
 SAMPLES = "samples.csv"
 FORMAT_VERSION = 1
 #: Columns kept as text (everything else is read as a number, NaN where empty or not one).
-TEXT_COLUMNS = ("cause", "stop_reason")
+TEXT_COLUMNS = ("cause", "stop_reason", "cause_parameter")
 #: Largest ``study.json`` read, bytes (a study's is a few kB).
 META_BYTES = 1 << 20
 #: What ``study.json`` must hold for a study to resume, summarise or replay, mapping by

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from rcmcal.study.contributors import failure_causes
 from rcmcal.study.runner import CAUSES
 from rcmcal.study.store import StudyColumns
 
@@ -139,6 +140,8 @@ def summarise(
         "maneuvers": maneuvers,
         "residual": residual,
         "failures": failures_by_cause(columns),
+        "failure_share": (n - wins) / n if n else None,
+        "failure_causes": failure_causes(_cause_parameters(columns), n),
         "worst": worst_samples(columns, planes, tolerance_mm, tolerance_deg),
         "sensitivity": sensitivity(columns),
         "worker_samples_per_s": _rate(columns),
@@ -156,6 +159,14 @@ def failures_by_cause(columns: StudyColumns) -> dict[str, int]:
         name = columns.causes[codes[i]]
         failures[name] = failures.get(name, 0) + int(counts[i])
     return failures
+
+
+def _cause_parameters(columns: StudyColumns) -> list[str]:
+    """The failed rows' ``cause_parameter`` (``arm:NAME``; only those rows are read whole)."""
+    failed = np.flatnonzero(columns.column("success") == 0)
+    if not len(failed) or "cause_parameter" not in columns.names:
+        return []
+    return [str(r.get("cause_parameter") or "") for r in columns.rows(failed)]
 
 
 def _code(columns: StudyColumns, cause: str) -> int:

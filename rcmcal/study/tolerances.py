@@ -10,7 +10,11 @@ distribution in the parameter's user unit (mm for translations, degrees for rota
 Defaults (:func:`default_tolerances`, the paper's setting): every instrument parameter uniform
 within +-:data:`INSTRUMENT_HALF_WIDTH` (mm or deg, the range of the paper's re-assembly
 experiment, Fig. 10), every other named (aliased) arm parameter normal with sigma
-:data:`ARM_SIGMA` (mm or deg, machining). Parameters not listed stay exact.
+:data:`ARM_SIGMA` (mm or deg, machining), and the arm's accuracy class (issue 32; the robot
+spec's ``arm_accuracy``, :class:`rcmcal.robot.spec.ArmAccuracy`): every movable joint's offset
+uniform within +- the class's ``joint_offset_deg`` (a prismatic joint's: ``link_length_mm``),
+and every other non-zero translation (x, y, z: a link's length) of a movable joint's origin
+uniform within +- ``link_length_mm``. Parameters not listed stay exact.
 """
 
 from __future__ import annotations
@@ -95,12 +99,35 @@ def _make(setup: Any, name: str, distribution: str, size: float) -> ParameterTol
 
 
 def default_tolerances(setup: Any) -> list[ParameterTolerance]:
-    """The paper's tolerances: instrument uniform +-2, named arm parameters normal sigma 0.05."""
+    """The paper's tolerances (instrument uniform +-2, named arm parameters normal sigma
+    0.05), then the arm's accuracy class (:func:`arm_class_tolerances`)."""
     instrument = list(setup.instrument_parameters)
     arm = [p for p in setup.aliases.values() if p not in instrument]
-    return [_make(setup, n, "uniform", INSTRUMENT_HALF_WIDTH) for n in instrument] + [
+    paper = [_make(setup, n, "uniform", INSTRUMENT_HALF_WIDTH) for n in instrument] + [
         _make(setup, n, "normal", ARM_SIGMA) for n in arm
     ]
+    return paper + arm_class_tolerances(setup, {t.parameter for t in paper})
+
+
+def arm_class_tolerances(setup: Any, listed: set[str] = frozenset()) -> list[ParameterTolerance]:
+    """The arm's accuracy class as uniform tolerances (see the module docstring), in URDF
+    order, leaving out the instrument's parameters and those already ``listed``."""
+    accuracy = setup.spec.arm_accuracy
+    model = setup.model
+    skip = set(listed) | {setup.canonical(n) for n in setup.instrument_parameters}
+    out = []
+    for p in model.parameters:
+        if p.name in skip or p.joint not in model.joint_names:
+            continue
+        if p.component == "offset":
+            size = accuracy.joint_offset_deg if p.is_angular else accuracy.link_length_mm
+        elif p.component in ("x", "y", "z") and p.nominal != 0:
+            size = accuracy.link_length_mm
+        else:
+            continue
+        if size > 0:
+            out.append(_make(setup, p.name, "uniform", size))
+    return out
 
 
 def parse_tolerances(

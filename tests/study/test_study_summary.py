@@ -33,6 +33,8 @@ def synthetic_rows(n: int, seed: int = 0, failures: float = 0.3) -> list[dict]:
         cause = str(rng.choice(CAUSES + ("odd_cause",))) if fail else "none"
         row.update(success=int(not fail), converged=int(not fail or rng.random() < 0.3))
         row.update(cause=cause, stop_reason=f"stopped, because {cause}, at {s}")
+        # the failure's largest contributor (no draw from rng: the other columns stay as they were)
+        row["cause_parameter"] = ("arm:theta6", "instrument:d5", "")[s % 3] if fail else ""
         for p in PLANES:
             row[f"maneuvers_{p}"] = math.nan if cause == "error" else int(rng.integers(1, 5))
         for p in PLANES:

@@ -310,6 +310,17 @@ def print_summary(doc: dict[str, Any]) -> None:
     print_table(["plane", "maneuvers mean", "max", "|pos| p95 mm", "|dev| p95 deg"], rows)
     failures = ", ".join(f"{c} {n}" for c, n in doc["failures"].items() if n) or "none"
     print(f"\nfailures: {failures}")
+    causes = doc.get("failure_causes") or {}
+    named = [
+        f"{source} {c['samples']} ({100 * c['share']:.1f} %"
+        + (f", most {next(iter(c['parameters']))}" if c["parameters"] else "")
+        + ")"
+        for source, c in causes.items()
+        if c["samples"]
+    ]
+    if named:
+        share = doc.get("failure_share") or 0.0
+        print(f"failure share {100 * share:.1f} %, caused by: {', '.join(named)}")
     if doc["sensitivity"] and any(doc["failures"].values()):  # nothing to attribute otherwise
         top = doc["sensitivity"][0]
         print(f"drives failures most: {top['parameter']} (index {top['failure_index']:.2f})")

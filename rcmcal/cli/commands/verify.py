@@ -175,9 +175,7 @@ def verify_document(
             sum(m.error.position_error_mm for m in mine) / len(mine),
             sum(m.error.deviation_deg for m in mine) / len(mine),
         )
-        readings = [
-            (m.error.position_error_mm, m.error.deviation_deg, m.evaluation) for m in mine
-        ]
+        readings = [(m.error.position_error_mm, m.error.deviation_deg, m.evaluation) for m in mine]
         planes.append(verify_plane(plane, readings))
         final[plane] = {
             "position_error_mm": mean.position_error_mm,

@@ -28,14 +28,17 @@ from typing import TYPE_CHECKING
 
 from rcmcal.errors import RobotModelError
 from rcmcal.robot.urdf_xml import parse_xml
+from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
 if TYPE_CHECKING:
     from rcmcal.robot.model import RobotModel
 
 DEFAULT_TIP_FRAME = "needle_tip"
-#: Default needle: 35 mm shoulder to tip (the robot spec's default), 1.2 mm across (18 G).
+#: Default needle: 35 mm shoulder to tip (the robot spec's default), 0.642 mm across (23G:
+#: the one default of ``mount``, ``simulate`` and ``evaluate``,
+#: :data:`~rcmcal.vision.needle_depth.NEEDLE_DIAMETER_MM`).
 DEFAULT_NEEDLE_LENGTH_MM = 35.0
-DEFAULT_NEEDLE_DIAMETER_MM = 1.2
+DEFAULT_NEEDLE_DIAMETER_MM = NEEDLE_DIAMETER_MM
 #: The holder's stated mass (kg) and inertia (kg m^2, each diagonal term).
 HOLDER_MASS_KG = 0.05
 HOLDER_INERTIA_KG_M2 = 1e-5
@@ -53,7 +56,8 @@ class Mount:
         link: the link the holder is fixed to (the flange).
         offset_m: the holder's position in the link's frame.
         rpy_rad: the holder's rotation from the link (roll, pitch, yaw).
-        needle_length_m: holder (the needle's hub) to tip, along the holder's +z.
+        needle_length_m: shoulder (the hub's front face, at the holder) to tip, along the
+            holder's +z.
         needle_diameter_m: the needle's diameter (its visual and mass only).
         tip_frame: the name of the new tip link.
     """

@@ -11,14 +11,16 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from rcmcal.errors import ArgumentError
+from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
-#: Outer diameters of common needle gauges, metres.
+#: Outer diameters of common needle gauges, metres (23G, the default of ``mount``, ``simulate``
+#: and ``evaluate``, is :data:`~rcmcal.vision.needle_depth.NEEDLE_DIAMETER_MM`).
 GAUGE_DIAMETER_M = {
     18: 1.27e-3,
     20: 0.908e-3,
     21: 0.819e-3,
     22: 0.718e-3,
-    23: 0.642e-3,
+    23: NEEDLE_DIAMETER_MM * 1e-3,
     25: 0.514e-3,
     27: 0.413e-3,
     30: 0.311e-3,

@@ -132,3 +132,24 @@ def test_a_mount_that_fails_writes_nothing(cli, tmp_path, flags):
     result = cli("mount", vs060, *link, *tip, *flags, "-o", tmp_path / "out.urdf")
     assert result.code == 2 and len(result.err_lines) == 1, result.err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_mount_simulate_and_evaluate_share_one_23g_needle(cli):
+    """One needle default (0.642 mm, 23G): mount's, the simulator's and evaluate's, and the
+    help calls the length shoulder to tip, as the report does."""
+    import inspect
+
+    from rcmcal.robot.mount import DEFAULT_NEEDLE_DIAMETER_MM
+    from rcmcal.sim.looks import Look
+    from rcmcal.vision.evaluate import evaluate_observations
+    from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
+
+    assert NEEDLE_DIAMETER_MM == pytest.approx(0.642)
+    assert DEFAULT_NEEDLE_DIAMETER_MM == NEEDLE_DIAMETER_MM
+    assert Mount("link").needle_diameter_m == pytest.approx(NEEDLE_DIAMETER_MM * 1e-3)
+    assert 2 * Look().needle_radius_m == pytest.approx(NEEDLE_DIAMETER_MM * 1e-3)
+    defaults = inspect.signature(evaluate_observations).parameters
+    assert defaults["needle_diameter_mm"].default == NEEDLE_DIAMETER_MM
+    result = cli("mount", "--help")
+    assert "shoulder" in result.out and "holder to tip" not in result.out
+    assert "0.642" in result.out

@@ -80,13 +80,16 @@ def add_mount_arguments(parser: argparse.ArgumentParser, needle_length: bool = T
             "--needle-length-mm",
             type=length_mm,
             default=DEFAULT_NEEDLE_LENGTH_MM,
-            help=f"holder to tip ({DEFAULT_NEEDLE_LENGTH_MM:g})",
+            help=f"shoulder (the hub's front face) to tip ({DEFAULT_NEEDLE_LENGTH_MM:g})",
         )
     group.add_argument(
         "--needle-diameter-mm",
         type=length_mm,
         default=DEFAULT_NEEDLE_DIAMETER_MM,
-        help=f"the needle's diameter ({DEFAULT_NEEDLE_DIAMETER_MM:g})",
+        help=(
+            f"the needle's outer diameter ({DEFAULT_NEEDLE_DIAMETER_MM:g}: 23G, "
+            "the default of simulate and evaluate too)"
+        ),
     )
 
 

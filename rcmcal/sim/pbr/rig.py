@@ -20,6 +20,7 @@ from rcmcal.geometry.plane import Plane
 from rcmcal.sim.maneuver import PlaneManeuver, stage_maneuver, truth_of
 from rcmcal.vision.camera import Camera, plane_camera
 from rcmcal.vision.camera_model import CameraModel
+from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class RigScene:
     working_distance_mm: float = 150.0
     needle_length_mm: float = 35.0
     rcm_to_tip_mm: float = 20.0
-    diameter_mm: float = 0.642
+    diameter_mm: float = NEEDLE_DIAMETER_MM
     hub_diameter_mm: float = 2.2
     hub_length_mm: float = 4.0
     lateral_offset_mm: float = 0.5

@@ -16,6 +16,10 @@ DEG = math.pi / 180.0  #: radians per degree
 #: SI units per user unit.
 SCALES = {"mm": MM, "deg": DEG}
 PRISMATIC = "prismatic"
+#: The one default needle's outer diameter, millimetres: the paper's 23G cannula (nominal 23G:
+#: 0.642 mm), for ``mount``, ``simulate`` and ``evaluate``
+#: (:data:`rcmcal.vision.needle_depth.NEEDLE_DIAMETER_MM` is this one).
+NEEDLE_DIAMETER_MM = 0.642
 
 
 class _Kind(Protocol):

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 from rcmcal.errors import RobotModelError
 from rcmcal.robot.urdf_xml import parse_xml
-from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
+from rcmcal.units import NEEDLE_DIAMETER_MM
 
 if TYPE_CHECKING:
     from rcmcal.robot.model import RobotModel

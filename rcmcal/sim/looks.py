@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from rcmcal.errors import ArgumentError
-from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
+from rcmcal.units import NEEDLE_DIAMETER_MM
 
 #: Outer diameters of common needle gauges, metres (23G, the default of ``mount``, ``simulate``
 #: and ``evaluate``, is :data:`~rcmcal.vision.needle_depth.NEEDLE_DIAMETER_MM`).

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rcmcal.units import NEEDLE_DIAMETER_MM as UNITS_NEEDLE_DIAMETER_MM
 from rcmcal.vision.needle_rims import is_specular
 
 if TYPE_CHECKING:
@@ -37,8 +38,9 @@ if TYPE_CHECKING:
     from rcmcal.vision.observation import FrameObservation
     from rcmcal.vision.plane_map import PlaneMap
 
-#: Outer diameter of the paper's 23G cannula, millimetres (nominal 23G: 0.642 mm).
-NEEDLE_DIAMETER_MM = 0.642
+#: Outer diameter of the paper's 23G cannula, millimetres (nominal 23G: 0.642 mm): the one
+#: needle default of ``mount``, ``simulate`` and ``evaluate``, kept in :mod:`rcmcal.units`.
+NEEDLE_DIAMETER_MM = UNITS_NEEDLE_DIAMETER_MM
 #: Without a working distance (pixel size only): warn when the apparent diameter differs from
 #: the gauge by more than this fraction.
 WARN_SCALE = 0.12

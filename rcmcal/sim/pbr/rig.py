@@ -18,9 +18,9 @@ import numpy as np
 
 from rcmcal.geometry.plane import Plane
 from rcmcal.sim.maneuver import PlaneManeuver, stage_maneuver, truth_of
+from rcmcal.units import NEEDLE_DIAMETER_MM
 from rcmcal.vision.camera import Camera, plane_camera
 from rcmcal.vision.camera_model import CameraModel
-from rcmcal.vision.needle_depth import NEEDLE_DIAMETER_MM
 
 
 @dataclass(frozen=True)

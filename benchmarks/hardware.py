@@ -155,7 +155,7 @@ def dry_run_calibration() -> dict:
             result = run_calibration(setup, protocol, source, LoopSettings())
             truth = source.truth()
         true = PlaneAnalyzer(setup, protocol.maneuver, software=result.software).measure(truth)
-        lags = [m.evaluation.get("tracking_error_max", 0.0) for m in result.measurements]
+        lags = [m.evaluation.get("tracking_error_max_deg", 0.0) for m in result.measurements]
         out[robot] = {
             "converged": result.converged,
             "maneuvers": result.maneuvers,

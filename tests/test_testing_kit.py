@@ -247,7 +247,8 @@ def test_sim_rig_measures_a_plane_through_the_driver(eye5dof):
     maneuver = controller.maneuver(plane.name, plane.normal)
     with sim_rig(eye5dof, _ArmPlugin(), "kit-perfect", {"offset": "0.001"}) as rig:
         reading = rig.measure(plane.name, maneuver)
-    assert reading.details["tracking_error_max"] == pytest.approx(0.001)
+    assert reading.details["tracking_error_max_mm"] == pytest.approx(1.0)  # x, y, z: 1 mm
+    assert reading.details["tracking_error_max_deg"] == pytest.approx(0.0573, abs=1e-4)  # 1 mrad
     assert reading.rcm_to_tip_mm == pytest.approx(eye5dof.rcm_distance_m * 1e3, abs=0.5)
     with pytest.raises(RcmcalError, match="unknown robot driver 'nope'"):
         sim_rig(eye5dof, _ArmPlugin(), "nope")

@@ -135,8 +135,11 @@ class RigMeasurement(MeasurementSource):
         spool_dir: str | os.PathLike | None = None,
         depth_from_side: bool = True,
         spool: bool = True,
+        joint_types: Mapping[str, str] | None = None,
     ) -> None:
         self.robot_driver = robot
+        #: joint name -> URDF type, for the joint lag's units (None or a missing name: revolute)
+        self.joint_types = dict(joint_types or {})
         #: measure the needle's depth through another plane's camera where both camera files
         #: share a rig frame (:mod:`rcmcal.vision.needle_offset`), and correct the scale
         self.depth_from_side = depth_from_side
@@ -245,9 +248,24 @@ class RigMeasurement(MeasurementSource):
         details = dict(evaluation)
         details["timestamps_s"] = list(capture.feed.timestamps_s)
         if reached is not None:
-            lag = np.abs(np.asarray(reached) - maneuver.q)
-            details["tracking_error_max"] = float(lag.max()) if lag.size else 0.0
+            details.update(self.tracking_error(maneuver, reached))
         return PlaneReading(evaluation["rcm_to_tip_mm"], evaluation["deviation_deg"], details)
+
+    def tracking_error(self, maneuver: Maneuver, reached: Any) -> dict[str, float]:
+        """The joint lag, reached against commanded, at its worst sample and joint:
+        ``tracking_error_max_deg`` over the revolute joints (degrees) and, where the robot has
+        prismatic joints, ``tracking_error_max_mm`` over those (millimetres)."""
+        lag = np.abs(np.asarray(reached, dtype=float) - maneuver.q)
+        prismatic = np.array(
+            [self.joint_types.get(n) == "prismatic" for n in maneuver.joint_names], dtype=bool
+        )
+        revolute, linear = lag[..., ~prismatic], lag[..., prismatic]
+        out = {
+            "tracking_error_max_deg": float(np.degrees(revolute.max())) if revolute.size else 0.0
+        }
+        if prismatic.any():
+            out["tracking_error_max_mm"] = float(linear.max() * 1e3) if linear.size else 0.0
+        return out
 
     def side_camera(self, plane: str) -> str | None:
         """The other plane whose camera measures this plane's needle depth (None: no

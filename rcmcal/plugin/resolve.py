@@ -78,8 +78,17 @@ def build_rig_measurement(
             )
         built[plane] = _plane_camera(setup, registry, plane, cameras[plane], robot_driver)
     needle_length_mm = setup.needle_length_m * 1e3
+    model = setup.model
+    types = {j.name: j.type for j in model.all_joints if j.movable}
     return RigMeasurement(
-        robot_driver, built, needle_length_mm, segmenter, limits, follow, robot_label=label
+        robot_driver,
+        built,
+        needle_length_mm,
+        segmenter,
+        limits,
+        follow,
+        robot_label=label,
+        joint_types=types,
     )
 
 

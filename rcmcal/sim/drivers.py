@@ -94,6 +94,10 @@ class SimRobotDriver(RobotDriverBase):
         self.setup = setup
         deltas = parse_perturbation(setup, perturb) if perturb else random_assembly(setup, seed)
         self.physical = setup.model.with_deltas(deltas)
+        #: the drawn assembly's seed, for the banner (None: ``perturb`` gave the errors)
+        self.assembly_seed: int | None = None if perturb else seed
+        self.perturb = perturb
+        self.gravity_m_s2 = 0.0  #: kinematic: no gravity, no lag (the banner says so)
         self.limits = joint_limits
         self.reached: np.ndarray | None = None
 

@@ -213,7 +213,8 @@ def test_composes_with_the_rig_measurement(
         reading = rig.measure(maneuver.plane_name, maneuver)
     assert camera.started == 1
     assert (tmp_path / "out" / "maneuver_001.yaml").is_file()
-    assert "tracking_error_max" not in reading.details  # the manual robot reports no states
+    # the manual robot reports no states
+    assert not any(k.startswith("tracking_error_max") for k in reading.details)
     truth = json.loads((frames / "truth.json").read_text())
     assert reading.details["rcm_to_tip_mm"] == pytest.approx(truth["rcm_to_tip_mm"], abs=0.1)
 

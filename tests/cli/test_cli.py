@@ -36,12 +36,12 @@ def test_trajectory_csv(tmp_path, cli):
     assert rows[0] == [
         "time_s",
         "angle_deg",
-        "joint_1",
-        "joint_2",
-        "joint_3",
-        "joint_4",
-        "joint_5",
-        "joint_6",
+        "joint_1_rad",
+        "joint_2_rad",
+        "joint_3_rad",
+        "joint_4_rad",
+        "joint_5_rad",
+        "joint_6_rad",
     ]
     assert len(rows) == 122
     angles = [float(r[1]) for r in rows[1:]]
@@ -55,7 +55,7 @@ def test_trajectory_of_a_urdf_path(cli):
         cli("trajectory", "robots/urdf/eye5dof.urdf", "--plane", "xy", "--home", "0,0,0,0,0")
     )
     assert code == 0
-    assert out.splitlines()[0] == "time_s,angle_deg,x,y,z,theta2,theta4"
+    assert out.splitlines()[0] == "time_s,angle_deg,x_m,y_m,z_m,theta2_rad,theta4_rad"
 
 
 @pytest.mark.parametrize(

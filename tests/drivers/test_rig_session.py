@@ -54,7 +54,8 @@ def test_the_dry_run_robot_feeds_the_sim_cameras(eye5dof):
     with source:
         reading = source.measure(spec.name, maneuver)
     assert reading.details["frames_used"] == len(maneuver.q)
-    assert 0 < reading.details["tracking_error_max"] < 0.01  # the physics lags a little
+    lag_deg, lag_mm = (reading.details[f"tracking_error_max_{u}"] for u in ("deg", "mm"))
+    assert 0 < max(lag_deg, lag_mm) and lag_deg < 0.573 and lag_mm < 10  # the physics lags a little
     assert abs(reading.rcm_to_tip_mm - 20.0) > 0.05  # the drawn assembly moves the RCM
 
 
@@ -167,7 +168,10 @@ def test_the_dry_run_calibrates_like_the_sim_robot(eye5dof):
     for plane, true in bullet_true.items():  # the hidden robot's errors after calibration
         assert abs(true.position_mm) < 0.05 and abs(true.deviation_deg) < 0.1, plane
         assert abs(sim_true[plane].position_mm) < 0.05, plane
-    lags = [m.evaluation.get("tracking_error_max", 0.0) for m in bullet.measurements]
+    lags = [
+        max(m.evaluation.get(f"tracking_error_max_{u}", 0.0) for u in ("deg", "mm"))
+        for m in bullet.measurements
+    ]
     assert max(lags) > 0  # the physics did lag behind the commanded trajectory
 
 

@@ -324,7 +324,7 @@ def test_a_mimic_robot_runs_a_maneuver_through_the_cli(tmp_path, cli):
     path = write(tmp_path, parallelogram(True))
     result = cli("trajectory", path, "--plane", "xz", "--tip-frame", "tip")
     assert result.code == 0, result.err
-    assert result.out.splitlines()[0] == "time_s,angle_deg,yaw,a,c,d,e,f"
+    assert result.out.splitlines()[0] == "time_s,angle_deg,yaw_rad,a_rad,c_rad,d_rad,e_rad,f_rad"
 
 
 # -- velocity limits, names and paths ----------------------------------------------------------

@@ -180,7 +180,7 @@ def test_a_yaml_spec_is_a_robot_on_the_command_line(folder, cli, monkeypatch):
     done = cli("trajectory", "robot.yaml", "--plane", "yz", "-o", "traj.csv")
     assert done.code == 0, done.err
     header = (folder / "traj.csv").read_text().splitlines()[0]
-    assert header.startswith("time_s,angle_deg,waist,shoulder")
+    assert header.startswith("time_s,angle_deg,waist_rad,shoulder_rad")
 
 
 def test_a_bad_yaml_spec_on_the_command_line_is_one_line_and_exit_2(folder, cli, monkeypatch):

@@ -282,5 +282,5 @@ def test_a_plane_is_measured_through_the_tcp_driver(server, setup, maneuver):
     with sim_rig(setup, _WatchedPlugin(), "example-tcp-watched", options) as rig:
         reading = rig.measure(maneuver.plane_name, maneuver)
     assert [r["cmd"] for r in server.requests] == ["hello", "trajectory"]
-    assert reading.details["tracking_error_max"] == 0.0
+    assert reading.details["tracking_error_max_deg"] == 0.0
     assert reading.rcm_to_tip_mm == pytest.approx(setup.rcm_distance_m * 1e3, abs=0.2)

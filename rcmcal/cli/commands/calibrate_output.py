@@ -24,6 +24,25 @@ if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at
 INTERRUPTED_SUFFIX = ".interrupted-frames"
 
 
+def simulated_robot_words(driver: object) -> str:
+    """``assembly seed 3, gravity off`` for a simulated robot (``sim``, ``pybullet``), which
+    assembly it rehearses and whether gravity (m/s^2) acts; "" for a real robot's driver."""
+    if not hasattr(driver, "assembly_seed"):
+        return ""
+    seed = driver.assembly_seed
+    rehearsal = getattr(driver, "rehearsal", None) or {}
+    if seed is not None:
+        assembly = f"assembly seed {seed}"
+    elif rehearsal.get("physical_urdf"):
+        assembly = f"assembly of {rehearsal['physical_urdf']}"
+    elif getattr(driver, "perturb", None):
+        assembly = f"assembly perturbed by {driver.perturb}"
+    else:
+        assembly = "the nominal assembly (perfect)"
+    gravity = float(getattr(driver, "gravity_m_s2", 0.0) or 0.0)
+    return f"{assembly}, gravity " + (f"on ({gravity:g} m/s^2)" if gravity else "off")
+
+
 def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
     """The robot, its drivers and devices, the method, the tolerance and the joint limits."""
     rig, t = plan.source, plan.protocol.tolerance
@@ -40,6 +59,9 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
         f"{t.position_mm:g} mm / {t.deviation_deg:g} deg" + _predicted_words(plan),
         file=sys.stderr,
     )
+    simulated = simulated_robot_words(rig.robot_driver)
+    if simulated:
+        print(f"simulated robot: {simulated}", file=sys.stderr)
     side = getattr(rig, "side_camera", None)
     depth = {p: side(p) for p in rig.plane_cameras} if side and not tracker else {}
     if any(depth.values()):
@@ -213,23 +235,31 @@ def record_calibration(
     return record_run(history, record)
 
 
+def _iteration_rows(doc: dict[str, Any]) -> list[list[Any]]:
+    """The console's iteration rows. A Gauss-Newton update is fitted to every plane's latest
+    measurement at once: it gets its own row (plane ``all: xz+xy``), not the first plane's."""
+    joint = doc.get("method") == "gauss-newton"
+    planes = "+".join(doc["maneuvers"])
+    rows: list[list[Any]] = []
+    for i, it in enumerate(doc["iterations"]):
+        text = ", ".join(f"{n} {v:+.3f}" for n, v in it["updates"].items()) or "-"
+        row = [i + 1, it["plane"], f"{it['position_error_mm']:+.3f}", f"{it['deviation_deg']:+.3f}"]
+        if joint and it["updates"]:
+            rows += [[*row, "-"], ["", f"all: {planes}", "", "", text]]
+        else:
+            rows.append([*row, text])
+    return rows
+
+
 def print_calibration(doc: dict[str, Any]) -> None:
     print(
         f"\n{'converged' if doc['converged'] else 'NOT converged'} ({doc['stop_reason']}); "
         f"maneuvers per plane: " + ", ".join(f"{p} {n}" for p, n in doc["maneuvers"].items())
     )
-    rows = [
-        [
-            i + 1,
-            it["plane"],
-            f"{it['position_error_mm']:+.3f}",
-            f"{it['deviation_deg']:+.3f}",
-            ", ".join(f"{n} {v:+.3f}" for n, v in it["updates"].items()) or "-",
-        ]
-        for i, it in enumerate(doc["iterations"])
-    ]
     print()
-    print_table(["#", "plane", "position error mm", "deviation deg", "updates"], rows)
+    print_table(
+        ["#", "plane", "position error mm", "deviation deg", "updates"], _iteration_rows(doc)
+    )
     print()
     _print_parameters(doc)
     print()

@@ -282,16 +282,19 @@ def _print_steps(protocol: dict, out: TextIO) -> None:
         f"{protocol['tolerance']['deviation_deg']:g} deg):",
         file=out,
     )
+    units = {p["name"]: p.get("unit") or "mm" for p in protocol["parameters"]}
     for i, step in enumerate(protocol["steps"], start=1):
+        # a gain is the parameter's change (mm or deg) per mm of position / deg of deviation
         pos = (
             ", ".join(
-                f"{n} (gain {step['gains']['position'][n]:+.3g} mm/mm)" for n in step["position"]
+                f"{n} (gain {step['gains']['position'][n]:+.3g} {units.get(n, 'mm')}/mm)"
+                for n in step["position"]
             )
             or "nothing"
         )
         dev = (
             ", ".join(
-                f"{n} (gain {step['gains']['deviation'][n]:+.3g} per deg)"
+                f"{n} (gain {step['gains']['deviation'][n]:+.3g} {units.get(n, 'mm')}/deg)"
                 for n in step["deviation"]
             )
             or "nothing"

@@ -16,6 +16,8 @@ from rcmcal.files import atomic_write_text
 from rcmcal.geometry.pivot import DEFAULT_AMPLITUDE_RAD, DEFAULT_REPETITIONS
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from rcmcal.robot.rcm import Maneuver
 
 
@@ -63,10 +65,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def maneuver_csv(maneuver: Maneuver) -> str:
+def maneuver_csv(maneuver: Maneuver, joint_types: Sequence[str]) -> str:
+    """The maneuver as CSV: ``time_s``, ``angle_deg`` (the pivot's), then one column per joint
+    in SI units, the unit in its name (``<joint>_rad`` revolute, ``<joint>_m`` prismatic)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["time_s", "angle_deg", *maneuver.joint_names])
+    units = ["m" if kind == "prismatic" else "rad" for kind in joint_types]
+    columns = [f"{name}_{unit}" for name, unit in zip(maneuver.joint_names, units)]
+    writer.writerow(["time_s", "angle_deg", *columns])
     for t, angle, q in zip(maneuver.times_s, maneuver.angles_rad, maneuver.q):
         writer.writerow([f"{t:.6f}", f"{math.degrees(angle):.9f}", *(repr(float(v)) for v in q)])
     return buffer.getvalue()
@@ -132,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 0
-    text = maneuver_csv(maneuver)
+    types = [setup.model.movable_joint(name).type for name in maneuver.joint_names]
+    text = maneuver_csv(maneuver, types)
     if args.output:
         atomic_write_text(args.output, text)
         print(

@@ -288,6 +288,42 @@ def _figure_sections(
     return parts
 
 
+#: The joint lag's keys in a measurement's evaluation, with their units.
+TRACKING_KEYS = (("tracking_error_max_deg", "deg"), ("tracking_error_max_mm", "mm"))
+
+
+def _tracking_error(measurements: Any) -> list[str]:
+    """The joint tracking error the robot driver measured (its read-back states against the
+    commanded trajectory; degrees for revolute joints, mm for prismatic ones): the largest, and
+    per maneuver; nothing when the driver reads back no states."""
+    rows = []
+    for i, m in enumerate(measurements, start=1):
+        lag = {unit: m.evaluation[key] for key, unit in TRACKING_KEYS if key in m.evaluation}
+        if lag:
+            rows.append((i, m.plane, lag))
+    if not rows:
+        return []
+    worst = {
+        unit: max(lag[unit] for _, _, lag in rows if unit in lag)
+        for _, unit in TRACKING_KEYS
+        if any(unit in lag for _, _, lag in rows)
+    }
+    text = " and ".join(f"{v:.4g} {unit}" for unit, v in worst.items())
+    cells = "".join(
+        f"<tr><td>{i}</td><td>{html.escape(plane)}</td>"
+        + "".join(f"<td>{lag[u]:.4g}</td>" if u in lag else "<td>-</td>" for u in worst)
+        + "</tr>"
+        for i, plane, lag in rows
+    )
+    head = "".join(f"<th>largest joint lag, {unit}</th>" for unit in worst)
+    return [
+        "<h2>Joint tracking error</h2>",
+        f"<p>The robot's joints, read back during each maneuver, lagged the commanded "
+        f"trajectory by at most {text} (revolute joints in degrees, prismatic in mm).</p>",
+        f"<table><tr><th>#</th><th>plane</th>{head}</tr>{cells}</table>",
+    ]
+
+
 def render_report(
     setup: Any,
     protocol: Protocol,
@@ -318,6 +354,7 @@ def render_report(
             "<p class='rehearsal'><b>Rehearsal.</b> A dry run: the robot was simulated, no real "
             "robot moved, and the calibrated URDF is marked as a rehearsal.</p>"
         )
+    parts += _tracking_error(result.measurements)
     parts.append(_verdict(setup, protocol, document))
     parts += _figure_sections(result.measurements, document, length_mm, target)
     parts += [

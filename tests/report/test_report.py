@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import os
 import shutil
 import subprocess
@@ -71,6 +72,27 @@ def test_a_rehearsal_says_so_in_its_title(calibrated):
     assert "<title>Rehearsal (dry run): RCM calibration of eye5dof</title>" in page
     assert "no real robot moved" in page
     assert "<h1>My lab</h1>" in render_report(*calibrated, title="My lab")
+
+
+def test_the_report_shows_the_joint_tracking_error_the_driver_measured(calibrated):
+    """A driver that reads joint states back (a dry run's, a real robot's) has its lag in each
+    measurement; the report shows the largest and every maneuver's, with units."""
+    from dataclasses import replace
+
+    setup, protocol, result, document = calibrated
+    assert "Joint tracking error" not in render_report(*calibrated)  # no states read back
+    lags = [
+        replace(m, evaluation={**m.evaluation, "tracking_error_max_deg": 0.01 * (i + 1)})
+        for i, m in enumerate(result.measurements)
+    ]
+    lags[0] = replace(lags[0], evaluation={**lags[0].evaluation, "tracking_error_max_mm": 0.25})
+    page = render_report(setup, protocol, replace(result, measurements=lags), document, None, True)
+    worst = 0.01 * len(lags)
+    assert "<h2>Joint tracking error</h2>" in page
+    assert f"by at most {worst:.4g} deg and 0.25 mm" in page
+    assert "<th>largest joint lag, deg</th><th>largest joint lag, mm</th>" in page
+    plane = html.escape(lags[1].plane)
+    assert f"<tr><td>2</td><td>{plane}</td><td>0.02</td><td>-</td></tr>" in page
 
 
 def _chromium() -> str | None:

@@ -11,7 +11,9 @@ vendor shipped:
 - a link without ``<inertial>`` gets :data:`DEFAULT_LINK_MASS_KG` and
   :data:`DEFAULT_LINK_INERTIA_KG_M2` (PyBullet's own default is 1 kg and 1 kg m^2, which a
   flange or a needle cannot carry), with a note;
-- ``<dynamics damping friction>`` stay as the description gives them (PyBullet applies them).
+- ``<dynamics damping friction>`` stay as the description gives them (PyBullet applies them);
+- a link whose ``<inertial>`` no body can have (not positive definite, or principal moments
+  breaking the triangle inequality: :mod:`rcmcal.robot.inertia`) gets a warning line naming it.
 
 :func:`captured_output` keeps PyBullet's C-level prints (its build-time banner, its parser's
 reasons) off stdout and stderr and hands them back, so an error passes PyBullet's reason on in
@@ -47,6 +49,8 @@ class PreparedUrdf:
     text: str
     dropped_meshes: list[str] = field(default_factory=list)
     default_inertia: list[str] = field(default_factory=list)
+    #: one line per link whose ``<inertial>`` no body can have (its name, why)
+    impossible_inertia: list[str] = field(default_factory=list)
 
     def notes(self) -> list[str]:
         """One line per kind of change, for the user."""
@@ -64,6 +68,11 @@ class PreparedUrdf:
                 f"({_listed(self.default_inertia)}) get {DEFAULT_LINK_MASS_KG:g} kg and "
                 f"{DEFAULT_LINK_INERTIA_KG_M2:g} kg m^2 (give them their real <inertial>)"
             )
+        notes += [
+            f"dry run: the URDF's inertia of {line} (fix the vendor's <inertial>: the physics "
+            "of this link is not to be trusted)"
+            for line in self.impossible_inertia
+        ]
         return notes
 
 
@@ -120,10 +129,11 @@ def _default_inertial() -> ET.Element:
 def prepare_urdf(text: str, source: str, package_paths: Sequence[str] = ()) -> PreparedUrdf:
     """The URDF ``text`` (of the file ``source``, for relative meshes) ready for PyBullet
     (see the module docstring)."""
+    from rcmcal.robot.inertia import impossible_inertias
     from rcmcal.robot.urdf_xml import parse_xml
 
     root = parse_xml(text, source).getroot()
-    prepared = PreparedUrdf("")
+    prepared = PreparedUrdf("", impossible_inertia=impossible_inertias(root))
     for link in root.findall("link"):
         _resolve_meshes(link, source, package_paths, prepared.dropped_meshes)
         if link.find("inertial") is None:

@@ -34,6 +34,7 @@ from rcmcal.calibration.safety import (
     UnsafeUpdateError,
     check_update,
 )
+from rcmcal.calibration.tracked import tracker_figures, tracker_words
 from rcmcal.calibration.update import (
     METHODS,
     PlaneResidual,
@@ -238,6 +239,8 @@ class CalibrationLoop:
         depth = reading.details.get("depth_correction")
         if depth:
             frames += f", needle {depth['depth_mm']:+.2f} mm off the board (camera {depth['from_camera']})"
+        tracked = tracker_figures(reading.details)
+        frames += f"; {tracker_words(tracked)}" if tracked else ""
         self.progress(
             f"plane {plane} maneuver {self.maneuvers[plane]}: position error "
             f"{error.position_error_mm:+.3f} mm, deviation {error.deviation_deg:+.3f} deg{frames}"
@@ -268,6 +271,9 @@ class CalibrationLoop:
         depth = m.evaluation.get("depth_correction")
         if depth:  # measured through the other plane's camera, and corrected for
             self.iterations[-1]["needle_depth_mm"] = depth["depth_mm"]
+        tracked = tracker_figures(m.evaluation)
+        if tracked:  # the 3-D RCM, its scatter and the out-of-plane motion (mm, deg)
+            self.iterations[-1]["tracker"] = tracked
 
     def _apply(self, updates: Mapping[str, float]) -> None:
         """Verify ``updates`` with the safety envelope, then make them the software model."""

@@ -22,6 +22,8 @@ from rcmcal.robot.rcm import Maneuver
 from rcmcal.tracking.sweep import evaluate_poses
 
 if TYPE_CHECKING:
+    from collections.abc import Mapping
+
     from rcmcal.robot.model import RobotModel
 
 
@@ -108,3 +110,30 @@ class TrackerMeasurement(MeasurementSource):
     def truth(self) -> RobotModel | None:
         """The hidden physical robot, when the robot driver is a simulation or a dry run."""
         return self.robot_driver.physical
+
+
+#: What a tracker's measurement adds to a maneuver (:func:`rcmcal.tracking.sweep.evaluate_poses`;
+#: mm and degrees, in the tracker's frame): the 3-D RCM, its scatter, the out-of-plane motion.
+TRACKER_FIGURES = (
+    "rcm_point_mm",
+    "rcm_scatter_mm",
+    "out_of_plane_deviation_deg",
+    "out_of_plane_range_mm",
+)
+
+
+def tracker_figures(evaluation: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The tracker's figures of one maneuver's evaluation (None: not measured by a tracker)."""
+    if evaluation.get("scale") != "tracker" or "rcm_point_mm" not in evaluation:
+        return None
+    return {key: evaluation[key] for key in TRACKER_FIGURES if key in evaluation}
+
+
+def tracker_words(figures: Mapping[str, Any]) -> str:
+    """``tracker RCM (x, y, z) mm, scatter s mm, out of plane d deg (r mm)``, for the console."""
+    point = ", ".join(f"{v:.2f}" for v in figures["rcm_point_mm"])
+    return (
+        f"tracker RCM ({point}) mm, scatter {figures['rcm_scatter_mm']:.3f} mm, out of plane "
+        f"{figures['out_of_plane_deviation_deg']:.3f} deg "
+        f"({figures['out_of_plane_range_mm']:.3f} mm range)"
+    )

@@ -29,6 +29,7 @@ from rcmcal.report.figures import (
     pyplot,
     summary_figure,
 )
+from rcmcal.report.tracker import source_words, tracker_section
 
 STYLE = """
 body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1200px;color:#222;padding:0 1em}
@@ -197,10 +198,11 @@ def _parameter_glossary(protocol: Protocol, names: list[str]) -> list[str]:
 
 def _glossary(protocol: Protocol, document: Mapping[str, Any]) -> str:
     target, tol = protocol.rcm_distance_mm, _tolerance(document)
+    seen, watched = source_words(document)
     terms = [
         "<dt>RCM (remote centre of motion)</dt><dd>the point the needle pivots about. rcmcal "
         "measures it from one maneuver: the least-squares crossing point of the needle's centre "
-        "lines, seen by the plane's camera.</dd>",
+        f"lines, {seen}.</dd>",
         f"<dt>RCM-to-tip</dt><dd>the RCM's distance from the needle tip along the needle (mm). "
         f"Target {target:g} mm; the <i>RCM-to-tip error</i> (position error) is the measured "
         f"distance minus the target, within +-{tol.position_mm:g} mm to pass.</dd>",
@@ -209,7 +211,7 @@ def _glossary(protocol: Protocol, document: Mapping[str, Any]) -> str:
         f"the pivot and the circle about the RCM it would follow. 0 is a perfect pivot; within "
         f"+-{tol.deviation_deg:g} deg to pass.</dd>",
         "<dt>maneuver</dt><dd>one pivot of the needle in one working plane (the robot rocks the "
-        "needle back and forth about the commanded RCM while a camera films it).</dd>",
+        f"needle back and forth about the commanded RCM while {watched}).</dd>",
         "<dt>verifying maneuver</dt><dd>the last maneuver of each plane, commanded with the "
         "calibrated parameters: the result after calibration.</dd>",
         "<dt>nominal / calibrated</dt><dd>the parameter values of the URDF before calibration, "
@@ -365,6 +367,7 @@ def render_report(
         _parameters_table(document),
         "<h2>Every maneuver</h2>",
         _iterations_table(document),
+        *tracker_section(document),
         "<h2>Glossary</h2>",
         _glossary(protocol, document),
         _provenance(document.get("provenance")),

@@ -38,6 +38,11 @@ def test_the_loop_converges_through_the_sim_tracker(eye5dof):
     """Default tracker noise (0.1 mm, 0.05 deg, 2 % dropped frames)."""
     result, truth = calibrate(eye5dof, PAPER_CORRECTIONS, drop_fraction=0.02)
     assert result.converged and all(n <= 3 for n in result.maneuvers.values())
+    for it in result.iterations:  # the tracker's figures, every maneuver (issue 35)
+        shown = it["tracker"]
+        assert len(shown["rcm_point_mm"]) == 3 and 0 <= shown["rcm_scatter_mm"] < 1.0
+        assert abs(shown["out_of_plane_deviation_deg"]) < 1.0, it["plane"]  # signed
+        assert shown["out_of_plane_range_mm"] >= 0
     for plane, error in truth["true_final"].items():
         assert abs(error["position_error_mm"]) < 0.05, plane
         assert abs(error["deviation_deg"]) < 1.0, plane
@@ -132,3 +137,27 @@ def test_calibrate_with_the_sim_tracker_command(cli, tmp_path):
     assert all(abs(e["position_error_mm"]) < 0.05 for e in doc["simulation"]["true_final"].values())
     bad = cli("calibrate", "eye5dof", "--tool", tmp_path / "t.yaml")
     assert bad.code == 2 and "--tracker-driver" in bad.err
+
+
+def test_the_tracker_is_shown_in_the_console_and_the_report(eye5dof):
+    """The console line of each maneuver and the report name the tracker and its figures."""
+    from types import SimpleNamespace
+
+    from rcmcal.cli.commands.calibrate_output import calibration_document
+    from rcmcal.report.html import render_report
+
+    protocol = build_protocol(analyse(eye5dof, AnalysisSettings()))
+    robot = SimRobotDriver(eye5dof, PAPER_CORRECTIONS)
+    source = TrackerMeasurement(robot, SimTracker(eye5dof, robot))
+    lines: list[str] = []
+    loop = CalibrationLoop(eye5dof, protocol, source, LoopSettings(), progress=lines.append)
+    result = loop.run()
+    measured = [line for line in lines if "position error" in line and "maneuver" in line]
+    assert measured and all("tracker RCM (" in line and "out of plane" in line for line in measured)
+    plan = SimpleNamespace(setup=eye5dof, protocol=protocol)
+    document = calibration_document(plan, result, None, None)
+    assert all("tracker" in it for it in document["iterations"])
+    page = render_report(eye5dof, protocol, result, document)
+    assert "<h2>What the tracker measured</h2>" in page
+    assert "measured by the tracker" in page and "seen by the plane's camera" not in page
+    assert "while the tracker follows the marker" in page

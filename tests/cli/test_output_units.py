@@ -47,10 +47,10 @@ def test_a_gauss_newton_update_is_its_own_row_not_the_first_planes():
             {"plane": "xy", **iteration, "updates": {}},
         ],
     }
-    rows = _iteration_rows(doc)
+    rows = _iteration_rows(doc)  # fitted to both planes: shown after the round's xy
     assert rows[0][1] == "xz" and rows[0][-1] == "-"
-    assert rows[1][1] == "all: xz+xy" and rows[1][-1] == "d5 +0.200"
-    assert rows[2][1] == "xy" and len(rows) == 3
+    assert rows[1][1] == "xy" and rows[1][-1] == "-"
+    assert rows[2][1] == "all: xz+xy" and rows[2][-1] == "d5 +0.200" and len(rows) == 3
     rules = _iteration_rows({**doc, "method": "rules"})  # a rule's update is its plane's
     assert rules[0][-1] == "d5 +0.200" and len(rules) == 2
 

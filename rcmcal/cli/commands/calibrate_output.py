@@ -241,13 +241,17 @@ def _iteration_rows(doc: dict[str, Any]) -> list[list[Any]]:
     joint = doc.get("method") == "gauss-newton"
     planes = "+".join(doc["maneuvers"])
     rows: list[list[Any]] = []
+    pending: dict[int, str] = {}  # row index after which an update row goes
     for i, it in enumerate(doc["iterations"]):
         text = ", ".join(f"{n} {v:+.3f}" for n, v in it["updates"].items()) or "-"
         row = [i + 1, it["plane"], f"{it['position_error_mm']:+.3f}", f"{it['deviation_deg']:+.3f}"]
-        if joint and it["updates"]:
-            rows += [[*row, "-"], ["", f"all: {planes}", "", "", text]]
-        else:
-            rows.append([*row, text])
+        if joint and it["updates"]:  # fitted after the round's last plane was measured
+            last = min(i + len(doc["maneuvers"]) - 1, len(doc["iterations"]) - 1)
+            pending[last] = text
+            text = "-"
+        rows.append([*row, text])
+        if i in pending:
+            rows.append(["", f"all: {planes}", "", "", pending.pop(i)])
     return rows
 
 

@@ -29,6 +29,7 @@ from rcmcal.report.figures import (
     pyplot,
     summary_figure,
 )
+from rcmcal.report.tracker import source_words, tracker_section
 
 STYLE = """
 body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1200px;color:#222;padding:0 1em}
@@ -197,10 +198,11 @@ def _parameter_glossary(protocol: Protocol, names: list[str]) -> list[str]:
 
 def _glossary(protocol: Protocol, document: Mapping[str, Any]) -> str:
     target, tol = protocol.rcm_distance_mm, _tolerance(document)
+    seen, watched = source_words(document)
     terms = [
         "<dt>RCM (remote centre of motion)</dt><dd>the point the needle pivots about. rcmcal "
         "measures it from one maneuver: the least-squares crossing point of the needle's centre "
-        "lines, seen by the plane's camera.</dd>",
+        f"lines, {seen}.</dd>",
         f"<dt>RCM-to-tip</dt><dd>the RCM's distance from the needle tip along the needle (mm). "
         f"Target {target:g} mm; the <i>RCM-to-tip error</i> (position error) is the measured "
         f"distance minus the target, within +-{tol.position_mm:g} mm to pass.</dd>",
@@ -209,7 +211,7 @@ def _glossary(protocol: Protocol, document: Mapping[str, Any]) -> str:
         f"the pivot and the circle about the RCM it would follow. 0 is a perfect pivot; within "
         f"+-{tol.deviation_deg:g} deg to pass.</dd>",
         "<dt>maneuver</dt><dd>one pivot of the needle in one working plane (the robot rocks the "
-        "needle back and forth about the commanded RCM while a camera films it).</dd>",
+        f"needle back and forth about the commanded RCM while {watched}).</dd>",
         "<dt>verifying maneuver</dt><dd>the last maneuver of each plane, commanded with the "
         "calibrated parameters: the result after calibration.</dd>",
         "<dt>nominal / calibrated</dt><dd>the parameter values of the URDF before calibration, "
@@ -288,6 +290,42 @@ def _figure_sections(
     return parts
 
 
+#: The joint lag's keys in a measurement's evaluation, with their units.
+TRACKING_KEYS = (("tracking_error_max_deg", "deg"), ("tracking_error_max_mm", "mm"))
+
+
+def _tracking_error(measurements: Any) -> list[str]:
+    """The joint tracking error the robot driver measured (its read-back states against the
+    commanded trajectory; degrees for revolute joints, mm for prismatic ones): the largest, and
+    per maneuver; nothing when the driver reads back no states."""
+    rows = []
+    for i, m in enumerate(measurements, start=1):
+        lag = {unit: m.evaluation[key] for key, unit in TRACKING_KEYS if key in m.evaluation}
+        if lag:
+            rows.append((i, m.plane, lag))
+    if not rows:
+        return []
+    worst = {
+        unit: max(lag[unit] for _, _, lag in rows if unit in lag)
+        for _, unit in TRACKING_KEYS
+        if any(unit in lag for _, _, lag in rows)
+    }
+    text = " and ".join(f"{v:.4g} {unit}" for unit, v in worst.items())
+    cells = "".join(
+        f"<tr><td>{i}</td><td>{html.escape(plane)}</td>"
+        + "".join(f"<td>{lag[u]:.4g}</td>" if u in lag else "<td>-</td>" for u in worst)
+        + "</tr>"
+        for i, plane, lag in rows
+    )
+    head = "".join(f"<th>largest joint lag, {unit}</th>" for unit in worst)
+    return [
+        "<h2>Joint tracking error</h2>",
+        f"<p>The robot's joints, read back during each maneuver, lagged the commanded "
+        f"trajectory by at most {text} (revolute joints in degrees, prismatic in mm).</p>",
+        f"<table><tr><th>#</th><th>plane</th>{head}</tr>{cells}</table>",
+    ]
+
+
 def render_report(
     setup: Any,
     protocol: Protocol,
@@ -318,6 +356,7 @@ def render_report(
             "<p class='rehearsal'><b>Rehearsal.</b> A dry run: the robot was simulated, no real "
             "robot moved, and the calibrated URDF is marked as a rehearsal.</p>"
         )
+    parts += _tracking_error(result.measurements)
     parts.append(_verdict(setup, protocol, document))
     parts += _figure_sections(result.measurements, document, length_mm, target)
     parts += [
@@ -328,6 +367,7 @@ def render_report(
         _parameters_table(document),
         "<h2>Every maneuver</h2>",
         _iterations_table(document),
+        *tracker_section(document),
         "<h2>Glossary</h2>",
         _glossary(protocol, document),
         _provenance(document.get("provenance")),

@@ -133,7 +133,10 @@ linux = pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs
 def _signal_case(tmp_path: Path, signum: int, delay_s: float) -> None:
     out = tmp_path / "out"
     out.mkdir()
-    argv = ["trajectory", "eye5dof", "--plane", "xz", "-o", str(out / "t.csv")]
+    # a maneuver long enough (1.5 s on an idle CI core) that the last signal, 0.4 s after the
+    # first line, still lands before the output is written: a shorter one finished first
+    plan = ["--plane", "xz", "--repetitions", "20", "--samples-per-cycle", "2000"]
+    argv = ["trajectory", "vs060", *plan, "-o", str(out / "t.csv")]
     _assert_interrupted(*_signalled(argv, out, signum, delay_s), out)
 
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TextIO
 
 from rcmcal.cli.commands.argtypes import integer, positive, tolerance_deg, tolerance_mm
 from rcmcal.cli.commands.common import print_table
+from rcmcal.cli.commands.protocol_prediction import add_prediction_arguments, print_prediction
+from rcmcal.cli.commands.protocol_prediction import prediction as _prediction
 from rcmcal.cli.commands.robot_args import add_robot_arguments, robot_from_args
 from rcmcal.cli.output import print_json
 from rcmcal.files import atomic_write_text, check_outputs
@@ -28,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     _analysis_arguments(parser)
+    add_prediction_arguments(parser)
     parser.add_argument(
         "--all", action="store_true", help="list every parameter, not only those with an effect"
     )
@@ -83,7 +86,6 @@ def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEVIATION_THRESHOLD_DEG,
         help=f"deviation effect counted above this ({DEVIATION_THRESHOLD_DEG:g} deg)",
     )
-    _prediction_arguments(parser)
     parser.add_argument(
         "--tolerance-mm",
         type=tolerance_mm,
@@ -98,67 +100,13 @@ def _analysis_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _prediction_arguments(parser: argparse.ArgumentParser) -> None:
-    from rcmcal.uncertainty.predict import DEFAULT_LINE_NOISE_PX
-
-    parser.add_argument(
-        "--pixel-size-mm",
-        type=positive,
-        default=0.016,
-        help="the rig's mm per pixel at the needle, for the predicted uncertainty (0.016)",
-    )
-    parser.add_argument(
-        "--line-noise-px",
-        type=positive,
-        default=DEFAULT_LINE_NOISE_PX,
-        help="the rig's per-frame scatter of the needle's centre line, px (an evaluate's "
-        f"line_residual_rms_mm over the pixel size; default {DEFAULT_LINE_NOISE_PX:g})",
-    )
-    parser.add_argument(
-        "--target-uncertainty-mm",
-        type=positive,
-        help="the wanted u of the RCM distance: the frames per maneuver that reach it",
-    )
-
-
-def _prediction(args: argparse.Namespace, protocol: Any, setup: Any) -> dict[str, Any]:
-    """``prediction``: the predicted budget of each plane's maneuver, and the target's frames
-    (the joint and velocity limits of more frames are not checked here)."""
-    from rcmcal.uncertainty.predict import frames_for, predict_camera
-
-    m = protocol.maneuver
-    frames = m.samples_per_cycle * m.repetitions + 1
-    shoulder_to_rcm = setup.needle_length_m * 1e3 - protocol.rcm_distance_mm
-    budget = predict_camera(
-        args.pixel_size_mm, frames, m.amplitude_deg, shoulder_to_rcm, args.line_noise_px
-    )
-    doc: dict[str, Any] = {
-        "frames": frames,
-        "amplitude_deg": m.amplitude_deg,
-        "pixel_size_mm": args.pixel_size_mm,
-        "line_noise_px": args.line_noise_px,
-        "uncertainty": budget.as_dict(),
-    }
-    target = args.target_uncertainty_mm
-    if target is not None:
-        need = frames_for(target, args.pixel_size_mm, m.amplitude_deg, args.line_noise_px)
-        doc["target"] = {
-            "u_mm": target,
-            "frames": need,
-            "reachable": need is not None,
-            "reason": ""
-            if need is not None
-            else "the segmentation bias alone exceeds it: a finer pixel size is needed",
-        }
-    return doc
-
-
 def run(args: argparse.Namespace) -> int:
     from rcmcal.analysis.analyzer import AnalysisSettings, Tolerance, analyse
     from rcmcal.analysis.protocol import build_protocol
     from rcmcal.analysis.protocol_io import dump_yaml, protocol_document
 
-    inputs = [p for p in (args.robot, getattr(args, "spec", None)) if p and Path(p).is_file()]
+    given = (args.robot, getattr(args, "spec", None), args.rig, args.tool, args.joint_limits)
+    inputs = [p for p in given if p and Path(p).is_file()]
     check_outputs([args.output], inputs)
     setup = robot_from_args(args)
     settings = AnalysisSettings(
@@ -172,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     tolerance = Tolerance(args.tolerance_mm, args.tolerance_deg)
     analysis = analyse(setup, settings, tolerance)
     protocol = build_protocol(analysis, tolerance)
+    prediction = _prediction(args, protocol, setup)  # its inputs refused before any output
     if args.plot:
         from rcmcal.report.plots import plot_ablation
 
@@ -179,7 +128,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {len(written)} figures to {args.plot}", file=sys.stderr)
     if args.output:
         atomic_write_text(args.output, dump_yaml(protocol))
-    prediction = _prediction(args, protocol, setup)
     if args.json:
         from rcmcal.cli.commands.history_args import offline_provenance
 
@@ -191,17 +139,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(document)
     else:
         print_human(protocol_document(protocol), show_all=args.all)
-        u = prediction["uncertainty"]
-        print(
-            f"\npredicted per plane: u = {u['u_mm']:.4f} mm, U = {u['U_mm']:.4f} mm (k = 2) "
-            f"from {prediction['frames']} frames at +-{prediction['amplitude_deg']:g} deg"
-        )
-        if "target" in prediction:
-            t = prediction["target"]
-            print(
-                f"target u {t['u_mm']:g} mm: "
-                + (f"{t['frames']} frames" if t["reachable"] else f"cannot: {t['reason']}")
-            )
+        print_prediction(prediction)
         if args.output:
             print(f"\nprotocol written to {args.output}")
     return 0

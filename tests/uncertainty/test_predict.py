@@ -25,3 +25,65 @@ def test_frames_for_a_target_and_a_target_no_frame_count_reaches():
     assert predict_camera(0.016, need, 6.0, 15.0, 0.05).u_mm <= 0.002
     assert predict_camera(0.016, need - 1, 6.0, 15.0, 0.05).u_mm > 0.002
     assert frames_for(0.001, 0.016, 6.0) is None  # the 0.1 px bias alone is 0.0016 mm
+
+
+def _sweep_scatter(amplitude_deg, lines, radius_mm, across_mm, along_mm, sine, repeats=300):
+    """The standard deviations (mm, deg) of the estimator's RCM distance and deviation over
+    ``repeats`` synthetic sweeps whose lines scatter ``across_mm`` at the RCM (a pivot of the
+    direction about the shoulder) and whose shoulders scatter ``along_mm`` along the needle."""
+    import numpy as np
+
+    from rcmcal.geometry.estimate import estimate_rcm
+
+    rng = np.random.default_rng(7)
+    phase = np.arange(lines) / (lines - 1)
+    theta = np.radians(amplitude_deg) * (
+        np.sin(2 * np.pi * phase) if sine else np.linspace(-1, 1, lines)
+    )
+    d = np.stack([np.sin(theta), -np.cos(theta)], axis=1)
+    n = np.stack([np.cos(theta), np.sin(theta)], axis=1)  # across the needle
+    distances, deviations = [], []
+    for _ in range(repeats):
+        shoulders = np.array([1.0, 2.0]) - radius_mm * d
+        shoulders += d * rng.normal(0, along_mm, (lines, 1))
+        tilt = rng.normal(0, across_mm / radius_mm, (lines, 1))  # offset at the RCM
+        est = estimate_rcm(shoulders, d + tilt * n, radius_mm + 20.0)
+        distances.append(est.rcm_to_tip)
+        deviations.append(np.degrees(est.deviation_rad))
+    return float(np.std(distances)), float(np.std(deviations))
+
+
+@pytest.mark.parametrize("sine", [False, True])
+def test_the_line_fit_and_the_deviation_against_a_monte_carlo_of_the_estimator(sine):
+    import math
+
+    from rcmcal.uncertainty.predict import UNIFORM_SWEEP_RMS
+
+    rms = 1 / math.sqrt(2) if sine else UNIFORM_SWEEP_RMS
+    pixel, across, along = 0.016, 0.5, 0.2  # px
+    measured = _sweep_scatter(8.0, 121, 15.0, across * pixel, along * pixel, sine)
+    predicted = predict_camera(
+        pixel, 121, 8.0, 15.0, across, sweep_rms=rms, shoulder_noise_px=along
+    ).components[0]
+    assert predicted.mm == pytest.approx(measured[0], rel=0.3)
+    assert predicted.deg == pytest.approx(measured[1], rel=0.3)
+    # without the shoulder's own figure the line noise stands for it: larger
+    assert predict_camera(pixel, 121, 8.0, 15.0, across, sweep_rms=rms).components[0].deg > (
+        1.5 * predicted.deg
+    )
+
+
+def test_a_tracker_prediction_counts_the_lever_and_the_tool_tip():
+    from rcmcal.uncertainty.predict import predict_tracker, tracker_line_noise_mm
+
+    s_e, s_r = tracker_line_noise_mm(0.1, 0.05, 70.0)
+    assert s_r == pytest.approx(0.1 / 3**0.5)
+    assert s_e > s_r  # the orientation noise over the 70 mm lever adds to the position's
+    assert tracker_line_noise_mm(0.1, 0.0, 70.0)[0] == pytest.approx(s_r)
+    bare = predict_tracker(0.1, 0.05, 70.0, 480, 6.0, 15.0)
+    tipped = predict_tracker(0.1, 0.05, 70.0, 480, 6.0, 15.0, tip_sigma_mm=0.05)
+    assert "tool_tip" not in bare.as_dict()["components"] and bare.notes
+    assert tipped.as_dict()["components"]["tool_tip"]["mm"] == 0.05
+    assert tipped.u_mm == pytest.approx((bare.u_mm**2 + 0.05**2) ** 0.5)
+    more = predict_tracker(0.1, 0.05, 70.0, 4 * 480, 6.0, 15.0)
+    assert more.u_mm == pytest.approx(bare.u_mm / 2)

@@ -114,6 +114,22 @@ def _predictor(
 
     tracker = rig.tracker if rig is not None else None
     if args.tracker_noise_mm is None and tracker is None:
+        given = [
+            flag
+            for flag, value in (
+                ("--tool", args.tool),
+                ("--tracker-noise-deg", args.tracker_noise_deg),
+                ("--tracker-poses-per-frame", args.tracker_poses_per_frame),
+            )
+            if value is not None
+        ]
+        if given:
+            from rcmcal.errors import RcmcalError
+
+            raise RcmcalError(
+                f"{', '.join(given)}: a tracker's; give --tracker-noise-mm (or a rig with a "
+                "tracker) to predict a tracker"
+            )
 
         def camera(frames: int, amplitude: float) -> Any:
             return predict_camera(

@@ -9,6 +9,9 @@ the tracker frame (or the reference marker's), by linear least squares over the 
   the mean of the squared residual components (3 per pose).
 - Uncertainty: the least-squares covariance ``s^2 (A^T A)^-1`` with ``s^2`` the residual sum of
   squares over ``3N - 6`` degrees of freedom (exact for isotropic noise on the translations).
+  The tip's budget (:func:`tip_budget`, ``uncertainty`` in the JSON) has one component,
+  ``pivot_fit``: the tip's 3-D standard uncertainty ``sqrt(sx^2 + sy^2 + sz^2)`` from that
+  covariance (its RMS distance from the true tip), ``U = 2 u``.
 - Orientation spread: the largest angle between a pose's orientation and the mean orientation.
 - ``ransac``: :mod:`rcmcal.tracking.pivot_ransac` (seeded, adaptive draws); the poses beyond
   ``threshold_mm`` of its fit are reported as outliers. A fit that keeps less than
@@ -55,6 +58,7 @@ from rcmcal.tracking.pivot_segments import (
     split_pivots,
 )
 from rcmcal.tracking.poses import PoseSeries, TrackingError
+from rcmcal.uncertainty.budget import Budget, Component
 
 __all__ = [
     "MIN_POSES",
@@ -65,6 +69,7 @@ __all__ = [
     "pivot_calibration",
     "rotation_spread_deg",
     "segment_calibration",
+    "tip_budget",
 ]
 
 DEFAULT_THRESHOLD_MM = 1.0
@@ -135,8 +140,24 @@ class PivotResult:
             "method": self.method,
             "threshold_mm": self.threshold_mm,
             **self.extra,
+            "uncertainty": tip_budget(self).as_dict(),
             "warnings": list(self.warnings),
         }
+
+
+def tip_budget(result: PivotResult) -> Budget:
+    """The tip's uncertainty budget (mm; no angle): the fit's covariance, from its residuals
+    (see the module docstring)."""
+    std = np.asarray(result.tip_std_mm, float)
+    u = float(np.sqrt(np.sum(std**2))) if np.isfinite(std).all() else 0.0
+    basis = (
+        f"least-squares covariance over {int(result.used.sum())} poses, RMS residual "
+        f"{result.rms_mm:.3g} mm"
+    )
+    return Budget.of(
+        [Component("pivot_fit", u, 0.0, basis)],
+        ["the tracker's own calibration error (common to every pose) is not counted"],
+    )
 
 
 def _check_arguments(poses: PoseSeries, method: str, threshold_mm: float) -> None:

@@ -131,7 +131,7 @@ def choose_sweep(
         )
     floor = predict(_UNLIMITED_FRAMES, amplitude_deg)
     if floor.u_mm >= target_u_mm:
-        part = floor.dominant()
+        part = max(floor.components, key=lambda c: c.mm, default=None)
         name = part.name if part else "the rest"
         return TargetChoice(
             target_u_mm,

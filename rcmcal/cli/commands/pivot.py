@@ -102,7 +102,9 @@ def run_pivot(args: argparse.Namespace) -> int:
     document = {**result.to_json(), "reference_tool": args.reference_tool}
     if args.output:
         document["output"] = args.output
-        document["tool"] = _write_tool(args, result)
+        document["tool"], axis = _write_tool(args, result)
+        if axis is not None:  # the axis from a second pivot: its direction's uncertainty
+            document["uncertainty"] = _with_axis(document["uncertainty"], axis)
     _warn(document["warnings"])
     document["history"] = _record(args, document, history, started)
     if args.json:
@@ -182,7 +184,8 @@ def _run_segments(args: argparse.Namespace) -> int:
         pivot = ", ".join(f"{v:.2f}" for v in segment["pivot_in_tracker_mm"])
         print(
             f"pivot {segment['segment']}  poses {segment['first_pose']}-{segment['last_pose']}"
-            f" ({segment['poses_used']} used)  tip ({tip}) mm  pivot ({pivot}) mm  "
+            f" ({segment['poses_used']} used)  tip ({tip}) mm "
+            f"+- {segment['uncertainty']['U_mm']:.3f} (U, k = 2)  pivot ({pivot}) mm  "
             f"RMS {segment['rms_mm']:.3f} mm"
         )
     return 0
@@ -199,13 +202,24 @@ def _usage(message: str) -> Exception:
     return RcmcalError(f"pivot: {message}")
 
 
-def _write_tool(args: argparse.Namespace, result: PivotResult) -> dict[str, Any]:
+def _with_axis(budget: dict[str, Any], axis: Any) -> dict[str, Any]:
+    from rcmcal.uncertainty.budget import Budget
+
+    return Budget.from_dict(budget).with_component(axis).as_dict()
+
+
+def _write_tool(args: argparse.Namespace, result: PivotResult) -> tuple[dict[str, Any], Any]:
+    """Write the tool file; its definition, and the axis's uncertainty component (degrees:
+    both tips' sigmas across the base between them; None for a given ``--axis``)."""
+    import math
+
     import numpy as np
 
     from rcmcal.geometry.plane import parse_axis
-    from rcmcal.tracking.pivot import pivot_calibration
+    from rcmcal.tracking.pivot import pivot_calibration, tip_budget
     from rcmcal.tracking.pose_files import read_poses
     from rcmcal.tracking.tool import ToolDefinition, save_tool
+    from rcmcal.uncertainty.budget import Component
 
     tip = result.tip_in_marker_mm
     if args.axis_from:
@@ -220,12 +234,28 @@ def _write_tool(args: argparse.Namespace, result: PivotResult) -> dict[str, Any]
                 f"(at least {MIN_AXIS_BASE_MM:g} mm needed for an axis)"
             )
         axis = base
+        spread = math.hypot(tip_budget(result).u_mm, tip_budget(other).u_mm)
+        length = float(np.linalg.norm(base))
+        component = Component(
+            "axis",
+            0.0,
+            math.degrees(math.atan2(spread, length)),
+            f"both pivots' tips over the {length:.1f} mm between them",
+        )
     else:
         axis = np.array(parse_axis(args.axis, "axis"))
+        component = None
     tool = ToolDefinition(tip, axis, args.needle_length_mm, "tool")
-    provenance = {"rms_mm": float(result.rms_mm), "poses_used": int(result.used.sum())}
+    budget = tip_budget(result)
+    provenance = {
+        "rms_mm": float(result.rms_mm),
+        "poses_used": int(result.used.sum()),
+        "tip_std_mm": [float(v) for v in result.tip_std_mm],
+        "tip_u_mm": budget.u_mm,
+        "tip_U_mm": budget.U_mm,
+    }
     save_tool(args.output, tool, provenance)
-    return tool.to_dict()
+    return tool.to_dict(), component
 
 
 def _print_pivot(doc: dict[str, Any]) -> None:
@@ -241,6 +271,11 @@ def _print_pivot(doc: dict[str, Any]) -> None:
     print(
         f"pivot in {frame:<10}({triple(doc['pivot_in_tracker_mm'])}) mm "
         f"+- ({triple(doc['pivot_std_mm'])})"
+    )
+    u = doc["uncertainty"]
+    print(
+        f"tip uncertainty    u = {u['u_mm']:.3f} mm, +- {u['U_mm']:.3f} mm (U, k = {u['k']:g})"
+        + (f"; axis +- {u['U_deg']:.3f} deg" if u["u_deg"] else "")
     )
     print(f"RMS residual       {doc['rms_mm']:.3f} mm")
     print(f"rotation spread    {doc['rotation_spread_deg']:.1f} deg")

@@ -10,7 +10,10 @@ maneuvers give ``{maneuvers: [...]}``; ``maneuver`` picks one; an explicit windo
 first ``CameraInfo``, REP 104); the scale is still ``pixel_size_mm`` or the camera file;
 ``camera`` in the result names what was used. The joint states the bag holds in the same window
 (every ``sensor_msgs/JointState`` topic) are summarised under ``joint_states`` (rad or m per
-joint), the frames' header stamps (s) under ``stamps_s``.
+joint), the frames' header stamps (s) under ``stamps_s``. The uncertainty budget is the
+folder's (:mod:`rcmcal.vision.measurement_budget`), its ``pixel_size`` component included: a
+hand-given ``pixel_size_mm`` counts its relative sigma ``pixel_size_rel_std`` (``evaluate``'s
+``--pixel-size-std-pct``, 0.5 % unless stated), by the folder's rule.
 """
 
 from __future__ import annotations
@@ -143,11 +146,14 @@ def evaluate_bag(
     start_s: float | None = None,
     end_s: float | None = None,
     maneuver: int | None = None,
+    pixel_size_rel_std: float | None = None,
     **settings: Any,
 ) -> dict[str, Any]:
     """The ``rcmcal evaluate`` result of a bag's image topic (see the module docstring);
-    ``settings``: :class:`~rcmcal.vision.evaluate.FrameEvaluator`'s other arguments
-    (``needle_diameter_mm``, ``hub_diameter_mm``, ``follow``).
+    ``pixel_size_rel_std``: the relative sigma of ``pixel_size_mm`` when it is hand-given
+    (None: exact; ignored without a pixel size, as a folder's); ``settings``:
+    :class:`~rcmcal.vision.evaluate.FrameEvaluator`'s other arguments (``needle_diameter_mm``,
+    ``hub_diameter_mm``, ``follow``).
 
     The maneuvers of the topic are found (:mod:`rcmcal.ros.bag_maneuvers`); one RCM is never
     fitted through two of them: ``maneuver`` (1-based) picks one, a window
@@ -184,6 +190,8 @@ def evaluate_bag(
             chosen = []
         else:
             chosen = windows
+        if pixel_size_mm is not None and pixel_size_rel_std is not None:
+            settings = {**settings, "pixel_size_rel_std": pixel_size_rel_std}
         context = (bag, topic, camera, segmenter, needle_length_mm, pixel_size_mm, settings)
         if not chosen:  # an explicit window (inside one maneuver at most)
             result = _measure(*context, start_s, end_s)

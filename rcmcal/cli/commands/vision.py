@@ -298,19 +298,22 @@ def run_evaluate(args: argparse.Namespace) -> int:
     bag = {"camera_info_topic": args.camera_info_topic, "start_s": args.start_s}
     bag.update(end_s=args.end_s, maneuver=args.maneuver)
     progress = Progress.of(args)
+    hand_given = args.pixel_size_mm is not None
+    rel_std = args.pixel_size_std_pct / 100 if hand_given else None
     try:
         if is_bag(args.dir):
             from rcmcal.ros.bag_evaluate import evaluate_bag
 
-            result = evaluate_bag(args.dir, args.image_topic, **settings, **bag)
+            result = evaluate_bag(
+                args.dir, args.image_topic, **settings, **bag, pixel_size_rel_std=rel_std
+            )
         elif args.image_topic or any(v is not None for v in bag.values()):
             raise RcmcalError(f"{args.dir} is not a bag: --image-topic and the like need one")
         else:
-            hand_given = args.pixel_size_mm is not None
             result = evaluate_folder(
                 args.dir,
                 workers=args.workers,
-                pixel_size_rel_std=args.pixel_size_std_pct / 100 if hand_given else None,
+                pixel_size_rel_std=rel_std,
                 on_frame=progress.counter("measuring"),
                 **settings,
             )

@@ -17,6 +17,7 @@ import numpy as np
 
 from rcmcal.files import atomic_write_text
 from rcmcal.report.html import STYLE, figure_png
+from rcmcal.study.report import failure_causes_section
 from rcmcal.study.runner import CAUSES
 
 #: z of the two-sided 95 % interval.
@@ -389,6 +390,7 @@ def _failures_section(summary: Mapping[str, Any]) -> list[str]:
     return [
         "<h2>Failures by cause</h2>",
         _table(["cause", "samples"], [[c, n] for c, n in summary["failures"].items()]),
+        *failure_causes_section(summary),  # the summary's table: the same code
         "<h2>Worst samples</h2><p>Re-run one with "
         "<code>rcmcal study ROBOT -o DIR --replay SEED</code>.</p>",
         _table(["seed", "success", "cause", "residual / tolerance", "drawn errors"], worst),

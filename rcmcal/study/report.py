@@ -230,10 +230,42 @@ def _failures_section(summary: Mapping[str, Any]) -> list[str]:
     return [
         "<h2>Failures by cause</h2>",
         _table(["cause", "samples"], [[c, n] for c, n in summary["failures"].items()]),
+        *failure_causes_section(summary),
         "<h2>Worst samples</h2><p>Re-run one with "
         "<code>rcmcal study ROBOT -o DIR --replay SEED</code>.</p>",
         _table(["seed", "success", "cause", "residual / tolerance", "drawn errors"], worst),
     ]
+
+
+def failure_causes_section(summary: Mapping[str, Any]) -> list[str]:
+    """The failures by what caused them (``summary["failure_causes"]``: the drawn error, an
+    instrument or an arm parameter, that left the largest error the loop could not correct):
+    one row per parameter with its failures, its share of the failures and of all samples (%),
+    each source's total first."""
+    causes = summary.get("failure_causes") or {}
+    failed = sum(c["samples"] for c in causes.values())
+    samples = summary.get("samples") or 0
+    head = [
+        "<h2>What caused the failures</h2>",
+        "<p>Each failure's cause: the drawn error (an instrument or an arm parameter) whose "
+        "effect left the largest share of the tolerance uncorrected.</p>",
+    ]
+    if not failed:
+        return [*head, "<p>No failure to attribute.</p>"]
+
+    def pct(count: int, total: int) -> str:
+        return _fmt(100 * count / total, 1) if total else "-"
+
+    rows = []
+    for source, entry in causes.items():
+        if not entry["samples"]:
+            continue
+        n = entry["samples"]
+        rows.append([source, "(all)", n, pct(n, failed), pct(n, samples)])
+        for name, count in entry["parameters"].items():
+            rows.append([source, name, count, pct(count, failed), pct(count, samples)])
+    headers = ["source", "parameter", "failures", "% of failures", "% of samples"]
+    return [*head, _table(headers, rows)]
 
 
 def _sensitivity_section(summary: Mapping[str, Any], figs: Mapping[str, str]) -> list[str]:

@@ -136,7 +136,7 @@ def choose_sweep(
         return TargetChoice(
             target_u_mm,
             None,
-            f"the {name} alone ({floor.u_mm:.4g} mm) exceeds it: no frame count or sweep "
+            f"the {name} component alone ({floor.u_mm:.4g} mm) exceeds it: no frame count or sweep "
             "reaches it" + (" (a finer pixel size is needed)" if name == "segmentation" else ""),
         )
 

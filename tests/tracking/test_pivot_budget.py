@@ -70,4 +70,4 @@ def test_pivot_prints_and_writes_its_budget_and_the_protocol_predicts_with_it(cl
     )  # fmt: skip
     target = json.loads(floor.out)["prediction"]["target"]
     assert not target["reachable"]
-    assert all("tool_tip alone" in p["reason"] for p in target["planes"].values())
+    assert all("tool_tip component alone" in p["reason"] for p in target["planes"].values())

@@ -45,7 +45,7 @@ def test_a_wider_sweep_only_when_the_repetitions_cannot_and_the_narrowest_that_c
 
 def test_unreachable_by_the_floor_and_by_the_limits():
     floor = choose_sweep(0.009, toy, frames, 6.0, free, 60.0)
-    assert not floor.reachable and "the bias alone (0.01 mm) exceeds it" in floor.reason
+    assert not floor.reachable and "the bias component alone (0.01 mm) exceeds it" in floor.reason
 
     def stops_at_7_23(amplitude: float) -> str | None:
         return "joint j2 over its velocity limit" if amplitude > 7.23 else None

@@ -294,6 +294,7 @@ def _joint_limits(args: argparse.Namespace, rig: Any, setup: Any) -> tuple[Any, 
 def _limit_check(setup: Any, plane: str, samples_per_cycle: int, limits: Any) -> Any:
     """``problem(amplitude_deg)`` of one plane's maneuver (cached per amplitude)."""
     from rcmcal.errors import ManeuverError
+    from rcmcal.geometry.pivot import DEFAULT_PERIOD_S
     from rcmcal.robot.rcm import check_trajectory
 
     controller = setup.controller()
@@ -316,8 +317,7 @@ def _limit_check(setup: Any, plane: str, samples_per_cycle: int, limits: Any) ->
             if maneuver.velocity_stretch > 1.0:
                 seen[key] = (
                     f"joint {maneuver.limiting_joint} would exceed its {maneuver.limited_by} "
-                    f"limit at the protocol's period: it needs "
-                    f"{maneuver.velocity_stretch:.2f} times longer"
+                    f"limit at the protocol's {DEFAULT_PERIOD_S:g} s per pivot"
                 )
             else:
                 check_trajectory(

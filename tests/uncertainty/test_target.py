@@ -115,3 +115,26 @@ def test_bad_prediction_inputs_are_one_line_and_write_nothing(cli, tmp_path):
     assert not out.exists()
     missing = cli("protocol", "eye5dof", "--tool", tmp_path / "none.yaml", "-o", out)
     assert missing.code == 2 and len(missing.err_lines) == 1 and not out.exists()
+
+
+def test_a_rigs_tracker_is_predicted_from_its_options(cli, tmp_path):
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(
+        "tracker:\n  driver: sim\n"
+        "  options: {noise_mm: 0.1, noise_deg: 0.05, oversample: 4, drop_fraction: 0.02}\n"
+    )
+    done = cli("protocol", "eye5dof", "--rig", rig, "--target-uncertainty-mm", 0.02, "--json")
+    assert done.code == 0, done.err
+    p = json.loads(done.out)["prediction"]
+    t = p["tracker"]
+    assert p["source"] == "tracker" and (t["noise_mm"], t["poses_per_frame"]) == (0.1, 4)
+    assert t["lever_mm"] == pytest.approx(70.0) and "90 mm behind the tip" in t["notes"][0]
+    line = p["uncertainty"]["components"]["line_fit"]
+    assert line["basis"].startswith(f"{int(121 * 4 * 0.98)} poses")
+    planes = p["target"]["planes"]
+    assert all(x["amplitude_deg"] == 6.0 and x["u_mm"] <= 0.02 for x in planes.values())
+    rig.write_text("tracker:\n  driver: sim\n  options: {noise_mm: loud}\n")
+    bad = cli("protocol", "eye5dof", "--rig", rig)
+    assert bad.code == 2 and len(bad.err_lines) == 1 and "noise_mm" in bad.err
+    lone = cli("protocol", "eye5dof", "--tracker-noise-deg", "0.05")
+    assert lone.code == 2 and "--tracker-noise-mm" in lone.err

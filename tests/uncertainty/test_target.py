@@ -138,3 +138,46 @@ def test_a_rigs_tracker_is_predicted_from_its_options(cli, tmp_path):
     assert bad.code == 2 and len(bad.err_lines) == 1 and "noise_mm" in bad.err
     lone = cli("protocol", "eye5dof", "--tracker-noise-deg", "0.05")
     assert lone.code == 2 and "--tracker-noise-mm" in lone.err
+
+
+#: Narrower position limits (rad) that stop each plane's sweep short of the +-9.5 deg it needs.
+NARROW = {
+    "eye5dof": {"theta2": (-0.15, 0.15), "theta4": (-0.15, 0.15)},
+    "vs060": {"joint_5": (-2.0943951023931953, -0.35), "joint_6": (-0.2, 0.2)},
+}
+
+
+def _narrowed(setup, tmp_path, limits: dict) -> str:
+    """A spec of ``setup``'s robot whose URDF holds ``limits`` (lower, upper) on those joints."""
+    import dataclasses
+    import re
+    from pathlib import Path
+
+    from rcmcal.robot.spec import dump_robot_spec
+
+    text = Path(setup.spec.urdf).read_text()
+    for joint, (low, high) in limits.items():
+        pattern = rf'(<joint name="{joint}".*?<limit )lower="[^"]*" upper="[^"]*"'
+        text, n = re.subn(pattern, rf'\g<1>lower="{low}" upper="{high}"', text, flags=re.S)
+        assert n == 1, joint
+    urdf = tmp_path / "narrow.urdf"
+    urdf.write_text(text)
+    spec = dataclasses.replace(setup.spec, name=f"{setup.spec.name}-narrow", urdf=str(urdf))
+    dump_robot_spec(spec, tmp_path / "narrow.yaml")
+    return str(tmp_path / "narrow.yaml")
+
+
+@pytest.mark.parametrize("robot", sorted(NARROW))
+def test_a_target_the_joint_position_limits_stop(robot, cli, tmp_path, request):
+    spec = _narrowed(request.getfixturevalue(robot), tmp_path, NARROW[robot])
+    rig = ["--pixel-size-mm", "0.064", "--line-noise-px", "0.3", "--target-uncertainty-mm", "0.008"]
+    free = json.loads(cli("protocol", robot, *rig, "--json").out)["prediction"]["target"]
+    assert all(p["amplitude_deg"] == 9.5 for p in free["planes"].values())  # reachable there
+    done = cli("protocol", spec, *rig, "--json")
+    assert done.code == 0, done.err
+    target = json.loads(done.out)["prediction"]["target"]
+    assert not target["reachable"]
+    for plane, t in target["planes"].items():
+        assert 6.0 <= t["widest_amplitude_deg"] < 9.5, plane
+        assert "leaves the joint limits" in t["limit"], t["limit"]
+        assert f"stop the sweep at +-{t['widest_amplitude_deg']:.1f} deg" in t["reason"]

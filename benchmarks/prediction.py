@@ -1,7 +1,7 @@
 """The uncertainty predicted before moving (``rcmcal protocol``'s ``prediction``) against the u
 measured by the maneuvers (a tracker source). Prints one JSON document.
 
-    python benchmarks/prediction.py              # 2 robots x 3 sweeps x 6 seeds (~3 minutes)
+    python benchmarks/prediction.py              # 2 robots x 3 sweeps x 6 seeds (about 70 s here)
     python benchmarks/prediction.py --seeds 2    # quicker
 
 For eye5dof and vs060, and for three sweeps (the protocol's +-6 deg x 2; a wider +-12 deg x 2;

@@ -7,7 +7,10 @@ from collections.abc import Mapping
 import numpy as np
 
 from rcmcal.analysis.protocol import Protocol
+from rcmcal.calibration.diagnosis_groups import equivalents, plausible_size
 from rcmcal.calibration.update import PlaneResidual
+from rcmcal.robot.model import RobotModel
+from rcmcal.robot.spec import ArmAccuracy
 
 #: A non-instrument parameter "looks like" the remaining error when its sensitivity column,
 #: outside the instrument parameters' span, is this parallel to it (cosine).
@@ -60,13 +63,26 @@ TIED = 0.05
 
 
 def rank_candidates(
-    protocol: Protocol, errors: Mapping[str, PlaneResidual], most: int = 5
+    protocol: Protocol,
+    errors: Mapping[str, PlaneResidual],
+    most: int = 5,
+    model: RobotModel | None = None,
+    accuracy: ArmAccuracy | None = None,
 ) -> list[dict]:
     """``diagnosis``: non-instrument parameters, alone or in pairs, ranked by how well they
     explain every plane's error together with the instrument parameters (a least-squares fit
-    over the protocol's sensitivity matrix, rows scaled by the tolerance), best first:
-    ``[{parameters, residual_mm, residual_deg, tied}]``, the residuals the largest that the
-    fit leaves in any plane (mm, degrees); ``tied``: it cannot be told apart from the best."""
+    over the protocol's sensitivity matrix, rows scaled by the tolerance), best first.
+
+    Each entry: ``parameters`` (display names); ``equivalent`` (``{parameter: [the origin
+    rotations that are the same error]}``, :func:`~.diagnosis_groups.equivalents`, given
+    ``model``); ``sizes`` (``{parameter: the error the fit needs}``, mm or degrees);
+    ``class_multiple`` (those sizes in units of each one's plausible size,
+    :func:`~.diagnosis_groups.plausible_size`, root-sum-square; the plausible size is 1 mm or
+    1 degree without ``model``); ``residual_mm``, ``residual_deg`` (the largest the fit leaves
+    in any plane); ``tied`` (the measurements cannot tell it from the best: within
+    :data:`TIED` tolerance units). Tied candidates come first: single parameters, then the
+    smallest ``class_multiple`` (the most plausible), then the robot's named (aliased) ones;
+    the rest by residual. A pair's fit is the one of smallest ``class_multiple``."""
     sens = protocol.sensitivity
     keep = [i for i, (plane, _) in enumerate(sens.rows) if plane in errors]
     rows = [sens.rows[i] for i in keep]
@@ -75,35 +91,74 @@ def rank_candidates(
     residual = np.array([errors[p].of(q) for p, q in rows]) / scale
     if not np.all(np.isfinite(residual)):
         return []
+    names = sens.parameters
     instrument = set(protocol.instrument_parameters)
-    inst = [j for j, n in enumerate(sens.parameters) if n in instrument]
+    groups = equivalents(model, names) if model is not None else {}
+    merged = {name for same in groups.values() for name in same}
+    inst = [j for j, n in enumerate(names) if n in instrument]
     others = [
         j
-        for j, n in enumerate(sens.parameters)
-        if n not in instrument and np.linalg.norm(matrix[:, j]) > 1e-9
+        for j, n in enumerate(names)
+        if n not in instrument and n not in merged and np.linalg.norm(matrix[:, j]) > 1e-9
     ]
+    accuracy = accuracy or ArmAccuracy()
+    plausible = {
+        j: plausible_size(model, names[j], accuracy) if model is not None else 1.0 for j in others
+    }
     sets = [(j,) for j in others] + [(a, b) for i, a in enumerate(others) for b in others[i + 1 :]]
-    ranked = []
-    for combo in sets:
-        cols = matrix[:, inst + list(combo)]
-        x = np.linalg.lstsq(cols, residual, rcond=None)[0]
-        left = (residual - cols @ x) * scale
-        mm = max((abs(v) for v, (_, q) in zip(left, rows) if q == "position_mm"), default=0.0)
-        deg = max((abs(v) for v, (_, q) in zip(left, rows) if q != "position_mm"), default=0.0)
-        norm = float(np.linalg.norm(left / scale))
-        named = sum(protocol.display(sens.parameters[j]) == sens.parameters[j] for j in combo)
-        ranked.append((round(norm, 6), len(combo), named, combo, float(mm), float(deg)))
-    # ties (as good a fit): fewer parameters first, then the robot's named (aliased) ones
-    ranked.sort(key=lambda r: (round(r[0] / TIED), r[1], r[2], r[0]))
-    if not ranked:
+    fits = [_fit(matrix, residual, scale, rows, inst, combo, plausible) for combo in sets]
+    if not fits:
         return []
-    best = min(r[0] for r in ranked)
-    return [
-        {
-            "parameters": [protocol.display(sens.parameters[j]) for j in combo],
-            "residual_mm": mm,
-            "residual_deg": deg,
-            "tied": norm - best <= TIED,
-        }
-        for norm, _, _, combo, mm, deg in ranked[:most]
-    ]
+    best = min(f["norm"] for f in fits)
+    for f in fits:
+        f["tied"] = f["norm"] - best <= TIED
+        f["unnamed"] = sum(protocol.display(names[j]) == names[j] for j in f["combo"])
+    fits.sort(
+        key=lambda f: (
+            (0, 0.0, len(f["combo"]), round(f["multiple"], 6), f["unnamed"])
+            if f["tied"]
+            else (1, f["norm"], len(f["combo"]), round(f["multiple"], 6), f["unnamed"])
+        )
+    )
+    return [_entry(protocol, names, groups, f) for f in fits[:most]]
+
+
+def _fit(matrix, residual, scale, rows, inst, combo, plausible) -> dict:
+    """The instrument parameters and ``combo`` fitted to ``residual`` (tolerance units), the
+    candidates' columns in units of their plausible size (so a pair's minimum-norm fit is its
+    most plausible one)."""
+    sizes = np.array([plausible[j] for j in combo])
+    cols = np.hstack([matrix[:, inst], matrix[:, list(combo)] * sizes])
+    x = np.linalg.lstsq(cols, residual, rcond=None)[0]
+    left = (residual - cols @ x) * scale
+    mm = max((abs(v) for v, (_, q) in zip(left, rows) if q == "position_mm"), default=0.0)
+    deg = max((abs(v) for v, (_, q) in zip(left, rows) if q != "position_mm"), default=0.0)
+    multiples = x[len(inst) :]
+    return {
+        "combo": combo,
+        "norm": float(np.linalg.norm(left / scale)),
+        "mm": float(mm),
+        "deg": float(deg),
+        "values": (multiples * sizes).tolist(),
+        "multiple": float(np.linalg.norm(multiples)),
+    }
+
+
+def _entry(protocol: Protocol, names, groups, fit: dict) -> dict:
+    shown = [protocol.display(names[j]) for j in fit["combo"]]
+    entry = {
+        "parameters": shown,
+        "sizes": {s: round(v, 6) for s, v in zip(shown, fit["values"])},
+        "class_multiple": round(fit["multiple"], 6),
+        "residual_mm": fit["mm"],
+        "residual_deg": fit["deg"],
+        "tied": fit["tied"],
+    }
+    same = {
+        protocol.display(names[j]): [protocol.display(n) for n in groups[names[j]]]
+        for j in fit["combo"]
+        if names[j] in groups
+    }
+    if same:
+        entry["equivalent"] = same
+    return entry

@@ -348,8 +348,12 @@ class CalibrationLoop:
             return "the error grew on two consecutive iterations"
         if unexplained > 1.0:
             errors = {p: m.error for p, m in latest.items()}
-            self.diagnosis = rank_candidates(self.protocol, errors)
-            suspects = likely_causes(self.protocol, errors)
+            self.diagnosis = rank_candidates(
+                self.protocol, errors, model=self.setup.model, accuracy=self.setup.spec.arm_accuracy
+            )
+            suspects = [" + ".join(c["parameters"]) for c in self.diagnosis[:2]] or likely_causes(
+                self.protocol, errors
+            )
             hint = (
                 f"; the remaining error looks like {' or '.join(suspects)}"
                 if suspects

@@ -75,7 +75,7 @@ def rank_candidates(
 
     Each entry: ``parameters`` (display names); ``equivalent`` (``{parameter: [the origin
     rotations that are the same error]}``, :func:`~.diagnosis_groups.equivalents`, given
-    ``model``); ``sizes`` (``{parameter: the error the fit needs}``, mm or degrees);
+    ``model``); ``sizes`` (``{parameter: the error the fit needs}``, in ``units``: mm or deg);
     ``class_multiple`` (those sizes in units of each one's plausible size,
     :func:`~.diagnosis_groups.plausible_size`, root-sum-square; the plausible size is 1 mm or
     1 degree without ``model``); ``residual_mm``, ``residual_deg`` (the largest the fit leaves
@@ -149,6 +149,7 @@ def _entry(protocol: Protocol, names, groups, fit: dict) -> dict:
     entry = {
         "parameters": shown,
         "sizes": {s: round(v, 6) for s, v in zip(shown, fit["values"])},
+        "units": {s: protocol.parameter(names[j]).unit for s, j in zip(shown, fit["combo"])},
         "class_multiple": round(fit["multiple"], 6),
         "residual_mm": fit["mm"],
         "residual_deg": fit["deg"],

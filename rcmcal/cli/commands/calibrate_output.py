@@ -318,9 +318,26 @@ def _print_diagnosis(doc: dict[str, Any]) -> None:
     for c in ranked:
         tie = " (cannot be told apart from the best)" if c["tied"] and c is not ranked[0] else ""
         print(
-            f"  {' + '.join(c['parameters'])}: leaves {c['residual_mm']:.3f} mm, "
-            f"{c['residual_deg']:.3f} deg{tie}"
+            f"  {_candidate(c)}: leaves {c['residual_mm']:.3f} mm, {c['residual_deg']:.3f} deg{tie}"
         )
+    if sum(c["tied"] for c in ranked) > 1:
+        print(
+            "  (the measurements cannot tell the tied ones apart: they are ranked by the error "
+            "each needs against the arm's accuracy class)"
+        )
+
+
+def _candidate(c: dict[str, Any]) -> str:
+    """``name (same error: other) +0.200 deg (4.0 x its class)``, its parameters joined."""
+    parts = []
+    for name in c["parameters"]:
+        same = c.get("equivalent", {}).get(name)
+        shown = f"{name} (same error: {', '.join(same)})" if same else name
+        if name in c.get("sizes", {}):
+            shown += f" {c['sizes'][name]:+.3f} {c.get('units', {}).get(name, '')}".rstrip()
+        parts.append(shown)
+    multiple = f" ({c['class_multiple']:.1f} x its class)" if "class_multiple" in c else ""
+    return " + ".join(parts) + multiple
 
 
 def exit_code(result: CalibrationResult, doc: dict[str, Any]) -> int:

@@ -17,6 +17,7 @@ from rcmcal.analysis.protocol_io import dump_yaml
 from rcmcal.calibration.diagnosis import rank_candidates
 from rcmcal.calibration.diagnosis_groups import equivalents, plausible_size
 from rcmcal.calibration.update import PlaneResidual
+from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.robot.spec import ArmAccuracy
 
@@ -123,22 +124,30 @@ def test_a_joint_offset_and_its_origin_rotation_are_one_error(tmp_path, cli):
 
 #: (arm folder, URDF, needle link, hidden joint offset, tolerance mm): a joint offset of
 #: 0.2 deg that the instrument cannot absorb within the tolerance (docs/calibration.md, "The
-#: diagnosis": at 0.5 mm every 0.2 deg offset on these arms is absorbed)
+#: diagnosis": at 0.5 mm every 0.2 deg offset on these arms is absorbed); folder None: the
+#: shipped VS060, its axis 5 (the issue's case), 1 mm on its d4
 CASES = [
     ("ur5e", "ur5e.urdf", "wrist_3_link", "shoulder_lift_joint.offset", 0.2),
     ("kinova_gen3_6dof", "gen3_6dof.urdf", "end_effector_link", "joint_5.offset", 0.2),
     ("franka_fr3", "fr3.urdf", "fr3_link8", "fr3_joint3.offset", 0.2),
+    (None, None, None, "joint_5.offset", 0.1),
 ]
 SMALL = ["--width", "640", "--height", "480", "--pixel-size-mm", "0.1"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("folder,urdf,link,joint,tolerance", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize(
+    "folder,urdf,link,joint,tolerance", CASES, ids=[c[0] or "vs060" for c in CASES]
+)
 def test_a_hidden_joint_offset_is_among_the_first_two(
     tmp_path, cli, folder, urdf, link, joint, tolerance
 ):
-    spec = _mounted(tmp_path, cli, folder, urdf, link)
-    setup = resolve_robot(str(spec), {})
+    if folder:
+        spec, needle = _mounted(tmp_path, cli, folder, urdf, link), "needle_tip_needle_joint.x"
+        setup = resolve_robot(str(spec), {})
+    else:
+        spec, needle = "vs060", "d4"
+        setup = resolve_robot(spec, default_registry().robots)
     t = Tolerance(tolerance, 1.0)
     protocol = build_protocol(analyse(setup, AnalysisSettings(samples_per_cycle=24), t), t)
     protocol_file = tmp_path / "protocol.yaml"
@@ -150,7 +159,7 @@ def test_a_hidden_joint_offset_is_among_the_first_two(
         "--protocol",
         protocol_file,
         "--perturb",
-        f"{joint}=0.2,needle_tip_needle_joint.x=1",
+        f"{joint}=0.2,{needle}=1",
         *SMALL,
         "--no-history",
         "-o",

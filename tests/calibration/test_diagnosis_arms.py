@@ -176,3 +176,16 @@ def test_a_hidden_joint_offset_is_among_the_first_two(
     assert hit["sizes"][joint] == pytest.approx(0.2, abs=0.03)
     assert hit["residual_mm"] < 0.05 and hit["residual_deg"] < 0.1 and hit["tied"]
     assert joint in doc["stop_reason"]
+
+
+def test_perturb_hides_an_arm_parameter_in_the_simulated_robot():
+    """``--perturb`` takes any parameter of the model, an arm's joint offset too (degrees),
+    and only the simulated physical robot has it: the software model stays nominal."""
+    from rcmcal.sim.world import SimulatedSession, parse_perturbation
+
+    setup = resolve_robot("vs060", default_registry().robots)
+    deltas = parse_perturbation(setup, "joint_5.offset=0.2,d4=1")
+    assert deltas == {"joint_5.offset": pytest.approx(np.radians(0.2)), "joint_6.z": 1e-3}
+    session = SimulatedSession(setup, deltas)
+    assert session.truth().values["joint_5.offset"] == pytest.approx(np.radians(0.2))
+    assert setup.model.values["joint_5.offset"] == 0.0

@@ -189,3 +189,38 @@ def test_perturb_hides_an_arm_parameter_in_the_simulated_robot():
     session = SimulatedSession(setup, deltas)
     assert session.truth().values["joint_5.offset"] == pytest.approx(np.radians(0.2))
     assert setup.model.values["joint_5.offset"] == 0.0
+
+
+def test_the_text_names_candidates_with_sizes_equivalents_and_ties(capsys):
+    from rcmcal.cli.commands.calibrate_output import _print_diagnosis
+
+    def candidate(name, size, multiple, tied, **extra):
+        return {
+            "parameters": [name],
+            "sizes": {name: size},
+            "units": {name: "deg"},
+            "class_multiple": multiple,
+            "residual_mm": 0.0,
+            "residual_deg": 0.0,
+            "tied": tied,
+            **extra,
+        }
+
+    same = {"equivalent": {"a.offset": ["a.pitch"]}}
+    _print_diagnosis(
+        {
+            "diagnosis": [
+                candidate("a.offset", 0.2, 4.0, True, **same),
+                candidate("b.roll", -0.24, 4.9, True),
+            ]
+        }
+    )
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1] == (
+        "  a.offset (same error: a.pitch) +0.200 deg (4.0 x its class): leaves 0.000 mm, 0.000 deg"
+    )
+    assert lines[2].startswith("  b.roll -0.240 deg (4.9 x its class)")
+    assert lines[2].endswith("(cannot be told apart from the best)")
+    assert "cannot tell the tied ones apart" in lines[3]
+    _print_diagnosis({"diagnosis": [candidate("a.offset", 0.2, 4.0, True)]})
+    assert "tied ones" not in capsys.readouterr().out

@@ -122,34 +122,54 @@ def test_a_joint_offset_and_its_origin_rotation_are_one_error(tmp_path, cli):
 
 # -- end to end: the simulated cameras, small frames, few frames ---------------------------
 
-#: (arm folder, URDF, needle link, hidden joint offset, tolerance mm): a joint offset of
-#: 0.2 deg that the instrument cannot absorb within the tolerance (docs/calibration.md, "The
-#: diagnosis": at 0.5 mm every 0.2 deg offset on these arms is absorbed); folder None: the
-#: shipped VS060, its axis 5 (the issue's case), 1 mm on its d4
+#: (arm folder, URDF, needle link); None: the shipped VS060 (1 mm on its d4). The hidden joint
+#: is the one whose 0.2 deg offset the instrument absorbs least (today: the UR5e's
+#: shoulder_lift_joint, the Gen3's joint_5, the FR3's fr3_joint3, the VS060's joint_5), the
+#: tolerance below what it leaves (at 0.5 mm every 0.2 deg offset on these arms is absorbed:
+#: docs/calibration.md, "The diagnosis"), so that a new home pose keeps the case meaningful.
 CASES = [
-    ("ur5e", "ur5e.urdf", "wrist_3_link", "shoulder_lift_joint.offset", 0.2),
-    ("kinova_gen3_6dof", "gen3_6dof.urdf", "end_effector_link", "joint_5.offset", 0.2),
-    ("franka_fr3", "fr3.urdf", "fr3_link8", "fr3_joint3.offset", 0.2),
-    (None, None, None, "joint_5.offset", 0.1),
+    ("ur5e", "ur5e.urdf", "wrist_3_link"),
+    ("kinova_gen3_6dof", "gen3_6dof.urdf", "end_effector_link"),
+    ("franka_fr3", "fr3.urdf", "fr3_link8"),
+    (None, None, None),
 ]
 SMALL = ["--width", "640", "--height", "480", "--pixel-size-mm", "0.1"]
+#: The tolerance is what the hidden offset leaves divided by this.
+BREAK = 1.6
+
+
+def least_absorbed(protocol, setup) -> tuple[str, float]:
+    """The movable joint whose 0.2 deg offset the instrument absorbs least: its offset's name
+    and the largest position error per plane the instrument's best fit leaves of it (mm)."""
+    sens = protocol.sensitivity
+    matrix, scale = sens.array(), protocol.tolerance.scale(sens.rows)
+    basis = matrix[:, [sens.parameters.index(n) for n in protocol.instrument_parameters]]
+    basis = basis / scale[:, None]
+    best = ("", 0.0)
+    for joint in setup.model.joint_names:
+        name = f"{joint}.offset"
+        if name not in sens.parameters or not setup.model.parameter(name).is_angular:
+            continue
+        v = 0.2 * matrix[:, sens.parameters.index(name)] / scale
+        left = (v - basis @ np.linalg.lstsq(basis, v, rcond=None)[0]) * scale
+        mm = max(abs(x) for x, (_, q) in zip(left, sens.rows) if q == "position_mm")
+        best = max(best, (name, float(mm)), key=lambda b: b[1])
+    return best
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "folder,urdf,link,joint,tolerance", CASES, ids=[c[0] or "vs060" for c in CASES]
-)
-def test_a_hidden_joint_offset_is_among_the_first_two(
-    tmp_path, cli, folder, urdf, link, joint, tolerance
-):
+@pytest.mark.parametrize("folder,urdf,link", CASES, ids=[c[0] or "vs060" for c in CASES])
+def test_a_hidden_joint_offset_is_among_the_first_two(tmp_path, cli, folder, urdf, link):
     if folder:
         spec, needle = _mounted(tmp_path, cli, folder, urdf, link), "needle_tip_needle_joint.x"
         setup = resolve_robot(str(spec), {})
     else:
         spec, needle = "vs060", "d4"
         setup = resolve_robot(spec, default_registry().robots)
-    t = Tolerance(tolerance, 1.0)
-    protocol = build_protocol(analyse(setup, AnalysisSettings(samples_per_cycle=24), t), t)
+    protocol = build_protocol(analyse(setup, AnalysisSettings(samples_per_cycle=24)))
+    joint, left_mm = least_absorbed(protocol, setup)
+    assert left_mm > 0.05, (joint, left_mm)
+    protocol = protocol.with_tolerance(Tolerance(round(left_mm / BREAK, 3), 1.0))
     protocol_file = tmp_path / "protocol.yaml"
     protocol_file.write_text(dump_yaml(protocol))
     target = tmp_path / "cal.urdf"
@@ -172,7 +192,7 @@ def test_a_hidden_joint_offset_is_among_the_first_two(
     assert not doc["converged"] and "cannot explain" in doc["stop_reason"]
     first_two = doc["diagnosis"][:2]
     hit = next((c for c in first_two if c["parameters"] == [joint]), None)
-    assert hit is not None, first_two
+    assert hit is not None, (joint, first_two)
     assert hit["sizes"][joint] == pytest.approx(0.2, abs=0.03)
     assert hit["residual_mm"] < 0.05 and hit["residual_deg"] < 0.1 and hit["tied"]
     assert joint in doc["stop_reason"]

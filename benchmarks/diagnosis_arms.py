@@ -2,7 +2,7 @@
 needle, in simulation. Prints JSON.
 
     python benchmarks/diagnosis_arms.py [--width 1006 --height 759 --pixel-size-mm 0.064]
-        [--samples-per-cycle 60] [--only-absorbed]
+        [--samples-per-cycle 60] [--roll-deg 30] [--only-absorbed]
 
 Two parts:
 
@@ -17,6 +17,12 @@ Two parts:
   largest unabsorbed error, at a tolerance below it: the exit code, whether a URDF was written,
   the first two candidates of ``diagnosis`` and the rank of the true joint (or its equivalent);
   the wall time of each run.
+- ``rolled`` (exact geometry, no cameras; a look at what more readings would give, not part of
+  ``calibrate``): the same hidden errors measured also with the tool rolled about the needle
+  by +-``--roll-deg`` at the same RCM (three arm configurations, 12 readings); every
+  non-instrument parameter alone fitted with the instrument parameters to all of them; the
+  rank of the true joint by residual, and the first three (residual in tolerance units, size
+  in units of its class).
 """
 
 from __future__ import annotations
@@ -27,16 +33,20 @@ import io
 import json
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from rcmcal.analysis.analyzer import AnalysisSettings, Tolerance, analyse
+from rcmcal.analysis.analyzer import AnalysisSettings, PlaneAnalyzer, Tolerance, analyse
 from rcmcal.analysis.protocol import build_protocol
 from rcmcal.analysis.protocol_io import dump_yaml
+from rcmcal.calibration.diagnosis_groups import equivalents, plausible_size
 from rcmcal.cli.main import main
 from rcmcal.plugin.manager import default_registry
+from rcmcal.robot.rcm import rotation_about, solve_needle_pose
 from rcmcal.robot.resolve import resolve_robot
+from rcmcal.sim.world import parse_perturbation
 
 ARMS = Path(__file__).parents[1] / "tests" / "data" / "vendor_arms"
 #: (name, folder, URDF, needle link, needle parameter, joint, tolerance mm); folder None: the
@@ -136,18 +146,63 @@ def case(robot: str, needle: str, joint: str, tolerance: float, args, where: Pat
     }
 
 
+def rolled(robot: str, needle: str, joint: str, tolerance: float, roll_deg: float) -> dict:
+    """The hidden errors seen at home and with the tool rolled by +-roll_deg about the needle."""
+    setup = _setup(robot)
+    model, names = setup.model, [p.name for p in setup.model.parameters]
+    physical = model.with_deltas(parse_perturbation(setup, f"{joint}={OFFSET_DEG},{needle}=1"))
+    pose = model.frame_pose(setup.home, setup.needle.frame_id)
+    direction = pose.rotation @ setup.needle.axis
+    blocks, readings = [], []
+    for roll in (0.0, roll_deg, -roll_deg):
+        rotation = pose.rotation @ rotation_about(setup.needle.axis, np.radians(roll))
+        home = solve_needle_pose(
+            setup.needle, pose.translation, direction, setup.home, target_rotation=rotation
+        )
+        analyzer = PlaneAnalyzer(replace(setup, home=home), AnalysisSettings(samples_per_cycle=24))
+        blocks.append(analyzer.sensitivity(names))
+        seen = analyzer.measure(physical)
+        readings += [
+            v
+            for p in analyzer.planes
+            for v in (seen[p.name].position_mm, seen[p.name].deviation_deg)
+        ]
+    scale = np.tile([tolerance, 1.0], len(readings) // 2)
+    matrix, r = np.vstack(blocks) / scale[:, None], np.array(readings) / scale
+    inst = [names.index(n) for n in setup.instrument_parameters]
+    merged = {n for same in equivalents(model, names).values() for n in same}
+    fits = []
+    for j, name in enumerate(names):
+        if j in inst or name in merged or np.linalg.norm(matrix[:, j]) < 1e-9:
+            continue
+        cols = matrix[:, inst + [j]]
+        x = np.linalg.lstsq(cols, r, rcond=None)[0]
+        size = x[-1] / plausible_size(model, name, setup.spec.arm_accuracy)
+        fits.append((float(np.linalg.norm(r - cols @ x)), round(float(size), 1), name))
+    fits.sort()
+    return {
+        "roll_deg": roll_deg,
+        "rank_of_truth": [n for _, _, n in fits].index(joint) + 1,
+        "first_three": [
+            {"parameter": n, "residual": round(a, 3), "x_class": b} for a, b, n in fits[:3]
+        ],
+    }
+
+
 def run(args: argparse.Namespace) -> dict:
     result: dict = {
         "resolution": f"{args.width} x {args.height} px at {args.pixel_size_mm} mm/px",
         "samples_per_cycle": args.samples_per_cycle,
         "absorbed": {},
         "cases": {},
+        "rolled": {},
     }
     with tempfile.TemporaryDirectory() as tmp:
         where = Path(tmp)
         for entry in CASES:
             robot = _robot(entry, where)
             result["absorbed"][entry[0]] = absorbed(robot)
+            result["rolled"][entry[0]] = rolled(robot, *entry[4:], args.roll_deg)
             if not args.only_absorbed:
                 result["cases"][entry[0]] = case(robot, *entry[4:], args, where)
     return result
@@ -159,7 +214,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--height", type=int, default=3036)
     parser.add_argument("--pixel-size-mm", type=float, default=0.016)
     parser.add_argument("--samples-per-cycle", type=int, default=60)
-    parser.add_argument("--only-absorbed", action="store_true")
+    parser.add_argument("--roll-deg", type=float, default=30.0)
+    parser.add_argument("--only-absorbed", action="store_true", help="no calibrate runs")
     return parser.parse_args(argv)
 
 

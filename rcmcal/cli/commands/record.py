@@ -1,10 +1,18 @@
-"""``rcmcal record``: grab frames from a camera driver into a folder ``evaluate`` reads."""
+"""``rcmcal record``: grab frames from a camera driver into a folder ``evaluate`` reads, or
+(``--tracker-driver``, :mod:`rcmcal.cli.commands.record_tracker`) one maneuver's tracker poses
+into a CSV file ``evaluate --poses`` reads."""
 
 from __future__ import annotations
 
 import argparse
 
 from rcmcal.cli.commands import argtypes
+from rcmcal.cli.commands.record_tracker import (
+    TRACKER_ONLY,
+    add_tracker_arguments,
+    given_flag,
+    run_tracker_record,
+)
 from rcmcal.cli.output import print_json
 from rcmcal.cli.progress import Progress
 
@@ -12,13 +20,16 @@ from rcmcal.cli.progress import Progress
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "record",
-        help="grab frames from a camera into a folder (for evaluate, or to check a rig)",
+        help="grab camera frames into a folder, or a maneuver's tracker poses into a file "
+        "(for evaluate, or to check a rig)",
         description="Grab N frames from a camera driver (see `rcmcal plugins` for the drivers "
-        "and their options) into DIR/frame_0000.png ... with DIR/frames.json (timestamps).",
+        "and their options) into DIR/frame_0000.png ... with DIR/frames.json (timestamps); or, "
+        "with --tracker-driver, record the tracker's poses of one maneuver into POSES.csv "
+        "(NDI Track's CSV: time in s, mm, quaternions) while rcmcal moves --robot through "
+        "--plane's maneuver, or for --duration seconds while the lab moves it.",
     )
     parser.add_argument(
         "--camera-driver",
-        required=True,
         metavar="NAME",
         type=argtypes.plugin_name,
         help="e.g. basler, opencv",
@@ -30,9 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="K=V",
         help="a driver option (repeatable), e.g. serial=40012345 or source=video.mp4",
     )
-    parser.add_argument("--frames", type=argtypes.count, required=True, help="frames to grab")
+    parser.add_argument("--frames", type=argtypes.count, help="frames to grab (a camera)")
     parser.add_argument(
-        "-o", "--output", metavar="DIR|FILE.mcap", required=True, help="new or empty folder"
+        "-o",
+        "--output",
+        metavar="DIR|FILE.mcap|POSES.csv",
+        required=True,
+        help="a camera: new or empty folder (or the bag); a tracker: the pose file",
     )
     parser.add_argument(
         "--format",
@@ -41,11 +56,23 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="folder: PNG files and frames.json; mcap: a ROS 2 bag file (the ros extra)",
     )
     parser.add_argument("--topic", default="/rcmcal/image_raw", help="--format mcap: image topic")
-    parser.add_argument("--json", action="store_true", help="print frames.json's content")
+    parser.add_argument("--json", action="store_true", help="print what was recorded")
+    add_tracker_arguments(parser)
     parser.set_defaults(func=run_record)
 
 
 def run_record(args: argparse.Namespace) -> int:
+    from rcmcal.errors import RcmcalError
+
+    if args.tracker_driver is not None:
+        return run_tracker_record(args)
+    if args.camera_driver is None:
+        raise RcmcalError("record: give --camera-driver NAME (frames) or --tracker-driver NAME")
+    if args.frames is None:
+        raise RcmcalError("record --camera-driver: give --frames N")
+    tracker_only = [f for f in TRACKER_ONLY if given_flag(args, f)]
+    if tracker_only:
+        raise RcmcalError(f"record: {tracker_only[0]} is for --tracker-driver")
     from rcmcal.cli.preflight import check_writable
     from rcmcal.drivers.options import parse_options, split_option
     from rcmcal.drivers.record import record

@@ -163,11 +163,13 @@ def run_tracker_record(args: argparse.Namespace) -> int:
         print_json(document)
     else:
         plane = f" of plane {args.plane}" if args.plane else ""
-        tool_file = args.tool or args.save_tool or "TOOL.yaml"
+        tool_file = args.tool or args.save_tool or "TOOL.yaml (keep this one with --save-tool)"
         print(
             f"wrote {len(poses)} poses{plane} to {args.output} ({poses.skipped} frames not "
             f"seen; tool {tool.name}); measure them with: rcmcal evaluate --poses "
-            f"{args.output} --tool {tool_file}" + (f" --plane {args.plane}" if args.plane else "")
+            f"{args.output}"
+            + (f" --plane {args.plane}" if args.plane else "")
+            + f" --tool {tool_file}"
         )
     return 0
 

@@ -1,9 +1,10 @@
 """The calibration report's figures (matplotlib, imported only when drawing); lengths in mm.
 
-- :func:`summary_figure`: every plane's position error and deviation before and after, as
-  fractions of the tolerance, on one axis: what changed, at a glance.
 - :func:`plane_figure`: one plane's needle centre lines around the target RCM before and after,
-  and the measured RCM point against its target, all three panels on one scale.
+  and the measured RCM point against its target, all three panels on one scale, one legend
+  below them (none over the plot), each panel's measured errors in its title.
+
+The before/after charts of every plane are in :mod:`rcmcal.report.charts`.
 
 Each maneuver is drawn in its own frame: the origin is its target RCM (on the needle's centre
 line at the middle of the pivot, the protocol's RCM-to-tip distance from the tip), ``along``
@@ -125,8 +126,9 @@ def _target(ax: Axes, tolerance: Tolerance, target_mm: float, half: float) -> No
 
 
 def _rcm_label(name: str, view: ManeuverView, target_mm: float) -> str:
-    error = view.rcm_to_tip_mm - target_mm
-    return f"{name} RCM: {error:+.3f} mm, deviation {view.deviation_deg:+.2f} deg"
+    error = round(view.rcm_to_tip_mm - target_mm, 3) + 0.0  # never -0.000
+    deviation = round(view.deviation_deg, 2) + 0.0
+    return f"{name}: RCM {error:+.3f} mm, deviation {deviation:+.2f} deg"
 
 
 def _maneuver_panel(
@@ -134,16 +136,8 @@ def _maneuver_panel(
 ) -> None:
     _lines(ax, view, colour, f"{which}: needle centre lines", scene["length_mm"])
     _target(ax, scene["tolerance"], scene["target_mm"], scene["half"])
-    ax.plot(
-        *view.rcm,
-        "o",
-        color=colour,
-        mec="k",
-        ms=8,
-        label=_rcm_label(f"{which}: measured", view, scene["target_mm"]),
-    )
-    ax.set_title(f"{which}: the lines cross at the measured RCM")
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    ax.plot(*view.rcm, "o", color=colour, mec="k", ms=8, label=f"{which}: measured RCM")
+    ax.set_title(f"{_rcm_label(which, view, scene['target_mm'])}\nthe lines cross at the RCM")
 
 
 def plane_figure(
@@ -154,11 +148,16 @@ def plane_figure(
     target_mm: float,
     length_mm: float,
 ) -> Figure:
-    """One plane: before, after, and both RCM points against the target, on one scale."""
+    """One plane: before, after, and both RCM points against the target, on one scale; one
+    legend for the three panels, below them."""
+    from rcmcal.report.svg import MAX_WIDTH_IN
+
     plt = pyplot()
     half = _half_width([before, after], tolerance)
     scene = {"tolerance": tolerance, "target_mm": target_mm, "half": half, "length_mm": length_mm}
-    fig, axes = plt.subplots(1, 3, figsize=(15, 5.4), sharex=True, sharey=True)
+    fig, axes = plt.subplots(
+        1, 3, figsize=(MAX_WIDTH_IN - 0.3, 5.4), sharex=True, sharey=True, layout="constrained"
+    )
     _maneuver_panel(axes[0], before, "before", BEFORE, scene)
     _maneuver_panel(axes[1], after, "after", AFTER, scene)
     ax = axes[2]
@@ -169,59 +168,20 @@ def plane_figure(
         xytext=before.rcm,
         arrowprops={"arrowstyle": "->", "color": "0.3", "lw": 1.2},
     )
-    ax.plot(
-        *before.rcm, "o", color=BEFORE, mec="k", ms=9, label=_rcm_label("before", before, target_mm)
-    )
-    ax.plot(
-        *after.rcm, "o", color=AFTER, mec="k", ms=9, label=_rcm_label("after", after, target_mm)
-    )
-    ax.set_title("the RCM point against its target")
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    ax.plot(*before.rcm, "o", color=BEFORE, mec="k", ms=9)
+    ax.plot(*after.rcm, "o", color=AFTER, mec="k", ms=9)
+    ax.set_title("the RCM point against its target\n(before to after)")
     axes[0].set_ylabel("across the needle (mm from the target)")
-    fig.supxlabel("along the needle, toward the tip (mm from the target)", fontsize=10)
-    fig.tight_layout()
-    return fig
-
-
-def summary_figure(
-    before: Mapping[str, Errors], after: Mapping[str, Errors], tolerance: Tolerance
-) -> Figure:
-    """Per plane, |position error| and |deviation| before and after in tolerance units."""
-    plt = pyplot()
-    rows = [
-        (
-            f"{plane}: {what}",
-            abs(getattr(before[plane], key)) / limit,
-            abs(getattr(after[plane], key)) / limit,
-            f"{getattr(before[plane], key):+.3f} {unit}",
-            f"{getattr(after[plane], key):+.3f} {unit}",
-        )
-        for plane in before
-        if plane in after
-        for what, key, limit, unit in (
-            ("RCM-to-tip error", "position_mm", tolerance.position_mm, "mm"),
-            ("deviation", "deviation_deg", tolerance.deviation_deg, "deg"),
-        )
-    ]
-    fig, ax = plt.subplots(figsize=(11, 0.7 + 0.62 * len(rows)))
-    y = np.arange(len(rows))[::-1]
-    ax.barh(y + 0.18, [r[1] for r in rows], 0.36, color=BEFORE, label="before calibration")
-    ax.barh(y - 0.18, [r[2] for r in rows], 0.36, color=AFTER, label="after calibration")
-    for yy, row in zip(y, rows):
-        ax.text(row[1], yy + 0.18, f" before {row[3]}", va="center", fontsize=8, color=BEFORE)
-        ax.text(row[2], yy - 0.18, f" after {row[4]}", va="center", fontsize=8, color=AFTER)
-    ax.axvline(
-        1.0,
-        color=TARGET,
-        ls="--",
-        lw=1.5,
-        label=f"tolerance ({tolerance.position_mm:g} mm, {tolerance.deviation_deg:g} deg)",
+    axes[1].set_xlabel("along the needle, toward the tip (mm from the target)")
+    handles, names = axes[0].get_legend_handles_labels()
+    more, more_names = axes[1].get_legend_handles_labels()
+    keep = [i for i, n in enumerate(more_names) if n.startswith("after")]
+    legend = fig.legend(
+        handles + [more[i] for i in keep],
+        names + [more_names[i] for i in keep],
+        loc="outside lower center",
+        ncol=3,
+        frameon=False,
     )
-    ax.set_yticks(y, [r[0] for r in rows])
-    ax.set_xlabel("error as a multiple of its tolerance (left of the dashed line: within)")
-    ax.set_xlim(0, max(1.5, 1.25 * max(max(r[1], r[2]) for r in rows)))
-    ax.grid(True, axis="x", lw=0.3)
-    ax.legend(fontsize=8, loc="lower right", framealpha=0.9)
-    ax.set_title("before and after, every plane on one scale")
-    fig.tight_layout()
+    legend.set_gid(f"plane-{plane}-legend")
     return fig

@@ -1,7 +1,9 @@
-"""The calibration report: one self-contained HTML page (figures embedded as PNG data).
+"""The calibration report: one self-contained HTML page (figures inline as SVG, their text
+text: :mod:`rcmcal.report.svg`).
 
 What a reader meets, in order: the verdict with the target and the tolerance stated; a summary
-figure of every plane's errors before and after, in tolerance units; per plane, the needle's
+figure of every plane's errors before and after, in tolerance units, and one of each plane's
+deviation before and after, in degrees (:mod:`rcmcal.report.charts`); per plane, the needle's
 centre lines around the target RCM before and after and the RCM point against its target, on
 one scale (:mod:`rcmcal.report.figures`); the verifying maneuver's result; the parameters
 (nominal, calibrated, change); the iterations; a glossary of the parameters and the terms.
@@ -22,20 +24,16 @@ from rcmcal.analysis.analyzer import Tolerance
 from rcmcal.analysis.protocol import Protocol
 from rcmcal.files import atomic_write_text
 from rcmcal.report.budget import budget_section
-from rcmcal.report.figures import (
-    Errors,
-    maneuver_view,
-    plane_figure,
-    pyplot,
-    summary_figure,
-)
+from rcmcal.report.charts import deviation_figure, summary_figure
+from rcmcal.report.figures import Errors, maneuver_view, plane_figure, pyplot
+from rcmcal.report.svg import figure_svg, page_style
 from rcmcal.report.tracker import source_words, tracker_section
 
 STYLE = """
 body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1200px;color:#222;padding:0 1em}
 table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}
 th{background:#eee}td:first-child,th:first-child{text-align:left}.ok{color:#080}.bad{color:#b00}
-img{max-width:100%}.verdict{font-size:1.15em;padding:.6em 1em;border-radius:6px;background:#f4f6f8}
+img{max-width:100%}svg.figure{display:block;max-width:100%;height:auto;margin:.5em 0}.verdict{font-size:1.15em;padding:.6em 1em;border-radius:6px;background:#f4f6f8}
 .rehearsal{background:#fff3cd;border:1px solid #e0b400;padding:.6em 1em;border-radius:6px}
 dl dt{font-weight:bold;margin-top:.5em}dl dd{margin-left:1.5em}
 """
@@ -70,7 +68,7 @@ def _final_errors(document: Mapping[str, Any]) -> dict[str, Errors]:
 def plane_figures(
     measurements: list, needle_length_mm: float, target_mm: float, tolerance: Tolerance
 ) -> dict[str, str]:
-    """Base64 PNG per plane: its first (before) and last (after) maneuver on one scale."""
+    """Inline SVG per plane: its first (before) and last (after) maneuver on one scale."""
     plt = pyplot()
     figures = {}
     planes = list(dict.fromkeys(m.plane for m in measurements))
@@ -82,20 +80,29 @@ def plane_figures(
             maneuver_view(m.evaluation["observations"], needle_length_mm, target_mm)
             for m in (runs[0], runs[-1])
         )
-        fig = plane_figure(plane, before, after, tolerance, target_mm, needle_length_mm)
-        figures[plane] = figure_png(fig)
+        with page_style():
+            fig = plane_figure(plane, before, after, tolerance, target_mm, needle_length_mm)
+        figures[plane] = figure_svg(fig, f"plane {plane}: before, after and the RCM point")
         plt.close(fig)
     return figures
 
 
-def _summary_png(measurements: list, document: Mapping[str, Any]) -> str | None:
+def _chart_svgs(measurements: list, document: Mapping[str, Any]) -> dict[str, str]:
+    """The before/after charts as inline SVG: ``summary`` (every error, in tolerances) and
+    ``deviation`` (degrees); none when no plane has both."""
     before, after = _first_errors(measurements), _final_errors(document)
     if not set(before) & set(after):
-        return None
-    fig = summary_figure(before, after, _tolerance(document))
-    data = figure_png(fig)
-    pyplot().close(fig)
-    return data
+        return {}
+    charts = {}
+    for name, draw, label in (
+        ("summary", summary_figure, "errors before and after, in tolerances"),
+        ("deviation", deviation_figure, "each plane's deviation before and after"),
+    ):
+        with page_style():
+            fig = draw(before, after, _tolerance(document))
+        charts[name] = figure_svg(fig, label)
+        pyplot().close(fig)
+    return charts
 
 
 def _table(headers: list[str], rows: list[list[Any]]) -> str:
@@ -272,10 +279,13 @@ def _figure_sections(
     """The summary figure and one figure per plane, with their headings."""
     e = html.escape
     parts = []
-    summary = _summary_png(measurements, document)
-    if summary:
-        parts.append("<h2>Before and after at a glance</h2>")
-        parts.append(f"<img alt='errors before and after' src='data:image/png;base64,{summary}'>")
+    charts = _chart_svgs(measurements, document)
+    if charts:
+        parts += ["<h2>Before and after at a glance</h2>", charts["summary"]]
+        parts += [
+            "<h3>The deviation of each plane, before and after (deg)</h3>",
+            charts["deviation"],
+        ]
     figures = plane_figures(measurements, length_mm, target_mm, _tolerance(document))
     if figures:
         parts.append("<h2>The needle's centre lines around the target RCM</h2>")
@@ -285,7 +295,8 @@ def _figure_sections(
         )
         for plane, data in figures.items():
             parts.append(
-                f"<h3>plane {e(plane)}: before, after and the RCM point, on one scale (mm)</h3><img alt='plane {e(plane)}' src='data:image/png;base64,{data}'>"
+                f"<h3>plane {e(plane)}: before, after and the RCM point, on one scale (mm)</h3>"
+                + data
             )
     return parts
 

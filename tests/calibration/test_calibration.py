@@ -177,7 +177,7 @@ def test_cli_calibrate_json_urdf_and_report(tmp_path, cli, fast_protocol_file):
     assert RobotModel.from_xml(calibrated.to_xml()).values == calibrated.values
     text = report.read_text()
     assert "<table>" in text and "Every maneuver" in text and "Calibrated: within tolerance" in text
-    assert text.count("data:image/png;base64,") == 3  # the summary, one figure per plane
+    assert text.count("<svg class='figure'") == 4  # 2 before/after charts, a figure per plane
 
 
 @pytest.mark.slow

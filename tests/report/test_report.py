@@ -63,7 +63,9 @@ def test_the_report_states_target_tolerance_and_explains_its_terms(calibrated):
     ):
         assert term in page, term
     assert "Table" not in page and "Fig." not in page  # words, not the paper's numbers
-    assert page.count("data:image/png;base64,") == 1 + 2  # the summary, one figure per plane
+    # the two before/after charts and one figure per plane, inline SVG whose text is text
+    assert page.count("<svg class='figure'") == 2 + 2 and "data:image/png" not in page
+    assert "<text " in page
     assert "Rehearsal" not in page
 
 

@@ -186,7 +186,24 @@ def _run_block(doc: str, index: int, block: str, work: Path, env: dict[str, str]
 
 
 def _is_vendor_block(block: str) -> bool:
-    return "rcmcal mount" in block
+    return "rcmcal mount" in block and block not in sequence_blocks()
+
+
+#: The user guide's section that takes a 6-axis arm through every command, and the files it
+#: starts from (copied into its folder, as the section says).
+SEQUENCE = "## 8. The whole sequence on a 6-axis arm"
+SEQUENCE_DATA = (
+    "tests/data/vendor_arms/ur5e/ur5e.urdf",
+    "tests/data/bard_pivot/PivotCalibration",
+    "tests/data/opencv_left",
+)
+
+
+def sequence_blocks() -> list[str]:
+    """The ``sh`` blocks of the user guide's :data:`SEQUENCE` section, in order."""
+    text = (DOCS / "user-guide.md").read_text()
+    section = text.split(SEQUENCE, 1)[1].split("\n## ", 1)[0]
+    return [body for lang, body in FENCE.findall(section) if lang == "sh"]
 
 
 @pytest.mark.slow
@@ -204,8 +221,8 @@ def test_the_shell_commands_of_the_docs_work(doc, tmp_path):
         if missing:
             skipped.append((index, missing))  # a command that has not landed yet
             continue
-        if _is_vendor_block(block):
-            continue  # the test below runs it, from the vendor's packages
+        if _is_vendor_block(block) or block in sequence_blocks():
+            continue  # the tests below run them, from the vendor's files
         _run_block(doc, index, block, work, env)
         ran += 1
     assert ran >= 3, (ran, skipped)
@@ -242,3 +259,49 @@ def test_the_guide_takes_a_vendors_description_to_a_rehearsed_calibration(tmp_pa
     from rcmcal.plugin.manager import default_registry
 
     assert "med7-needle" not in default_registry().robots  # installed in the clean env only
+
+
+@pytest.mark.slow
+def test_the_guide_takes_a_6_axis_arm_through_every_command(tmp_path):
+    """The user guide's section 8, followed literally from the vendored UR5e, bard pivot and
+    OpenCV chessboard files: mount to study, every output checked for what the text says."""
+    import json
+    import shutil
+
+    pytest.importorskip("pybullet", reason="the pybullet extra is not installed")
+    pytest.importorskip("mcap", reason="the ros extra is not installed")
+    env = _shell_env(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    for source in SEQUENCE_DATA:
+        path = ROOT / source
+        copy = shutil.copytree if path.is_dir() else shutil.copyfile
+        copy(path, work / path.name)
+    found = sequence_blocks()
+    assert len(found) >= 6 and all(re.search(r"^rcmcal ", b, re.M) for b in found)
+    stderr = "".join(_run_block("user-guide.md", k, b, work, env) for k, b in enumerate(found))
+    used = set(re.findall(r"^rcmcal\s+([a-z][\w-]*)", "".join(found), re.M))
+    assert used >= {"mount", "new-plugin", "protocol", "calibrate", "evaluate", "pivot",
+                    "record", "update", "study", "camera-calibrate"}  # fmt: skip
+    assert "rehearsal (pybullet dry run" in stderr
+    for report in ("ur5e.report.html", "ur5e.rehearsal.html", "ur5e.tracked.html"):
+        assert (work / report).read_text().count("<svg class='figure'") == 4, report
+    assert "What the tracker measured" in (work / "ur5e.tracked.html").read_text()
+    assert "REHEARSAL" in (work / "ur5e.rehearsal.urdf").read_text().splitlines()[1]
+    bag = json.loads((work / "bag_xz.json").read_text())
+    assert bag["maneuver"] == 1 and bag["log_estimate"]["plane"] == "xz"
+    assert abs(bag["rcm_to_tip_mm"] - bag["log_estimate"]["rcm_to_tip_mm"]) < 1e-6
+    for plane in ("xz", "xy"):
+        poses = json.loads((work / f"{plane}_poses.json").read_text())
+        assert poses["frames_used"] > 200 and 0 < poses["rcm_to_tip_std_mm"] < 0.2
+    from rcmcal.robot.model import RobotModel
+
+    software = RobotModel.load(work / "ur5e_needle.urdf").values
+    names = [f"needle_tip_needle_joint.{a}" for a in "xyz"]
+    for output in ("ur5e.calibrated.urdf", "ur5e.tracked.urdf", "ur5e.next.urdf"):
+        values = RobotModel.load(work / output).values
+        assert any(abs(values[n] - software[n]) > 1e-4 for n in names), output  # updated
+    summary = json.loads((work / "ur5e-study" / "summary.json").read_text())
+    assert summary["samples"] == 4 and summary["successes"] >= 1
+    assert "pixel_size_mm" in (work / "camera_left.yaml").read_text()
+    assert "tip_in_marker_mm" in (work / "pointer.yaml").read_text()

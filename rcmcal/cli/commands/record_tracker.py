@@ -209,7 +209,10 @@ def _record_robot(args: argparse.Namespace, tool: Any) -> tuple[dict, Any, Any]:
     source = build_tracker_measurement(setup, registry, robot, tracker)
     tool = tool if tool is not None else source.tool  # no tool at all: refused when built
     maneuver = _maneuver(setup, args.plane, settings, source.joint_limits)
+    from rcmcal.cli.preflight import connect_robot
+
     with source:  # the tracker opens before anything moves; both are released after
+        connect_robot(source)  # a robot that is not there: one line, before any move
         poses = record_maneuver(source.tracker, source.robot_driver, maneuver)
     document: dict[str, Any] = {
         "tracker_driver": args.tracker_driver,
@@ -251,11 +254,11 @@ def _setup_and_settings(args: argparse.Namespace) -> tuple[RobotSetup, Any]:
 def _maneuver(setup: RobotSetup, plane: str, settings: Any, limits: Any) -> Maneuver:
     import math
 
-    from rcmcal.robot.rcm import ManeuverError
+    from rcmcal.robot.rcm import ManeuverError, check_trajectory
 
     spec = setup.plane_spec(plane)
     try:
-        return setup.controller().maneuver(
+        maneuver = setup.controller().maneuver(
             spec.name,
             spec.normal,
             amplitude_rad=math.radians(settings.amplitude_deg),
@@ -263,6 +266,9 @@ def _maneuver(setup: RobotSetup, plane: str, settings: Any, limits: Any) -> Mane
             samples_per_cycle=settings.samples_per_cycle,
             joint_limits=limits,
         )
+        # the loop's own check before any move: joint, velocity and acceleration limits
+        check_trajectory(setup.model, maneuver.joint_names, maneuver.q, maneuver.times_s, limits)
+        return maneuver
     except ManeuverError as exc:
         raise RcmcalError(f"record: plane {plane}: {exc}") from None
 

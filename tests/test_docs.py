@@ -288,6 +288,7 @@ def test_the_guide_takes_a_6_axis_arm_through_every_command(tmp_path):
         assert (work / report).read_text().count("<svg class='figure'") == 4, report
     assert "What the tracker measured" in (work / "ur5e.tracked.html").read_text()
     assert "REHEARSAL" in (work / "ur5e.rehearsal.urdf").read_text().splitlines()[1]
+    assert "<h2>Joint tracking error</h2>" in (work / "ur5e.rehearsal.html").read_text()
     bag = json.loads((work / "bag_xz.json").read_text())
     assert bag["maneuver"] == 1 and bag["log_estimate"]["plane"] == "xz"
     assert abs(bag["rcm_to_tip_mm"] - bag["log_estimate"]["rcm_to_tip_mm"]) < 1e-6

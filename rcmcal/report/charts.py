@@ -75,7 +75,7 @@ def _bar(ax: Axes, y: float, value: float, reach: float, which: str, k: int, tex
         for dx in (-0.035, -0.02):
             x = reach * (1 + dx)
             ax.plot([x - 0.01 * reach, x + 0.01 * reach], [y - 0.2, y + 0.2], color="white", lw=2.2)
-        text += f" ({value:.1f} x, bar cut)"
+        text += f" ({value:.1f} tolerances, bar cut)"
     label = ax.annotate(
         f"{which} {text}",
         xy=(shown, y),

@@ -71,6 +71,14 @@ def test_a_recording_replayed_for_a_duration(cli, tmp_path):
     assert "wrote" in done.out and "rcmcal evaluate --poses" in done.out
     again = (tmp_path / "again.csv").read_text().splitlines()
     assert len(again) == len(source.read_text().splitlines())
+    # a tracker without a true tool, on a robot rcmcal moves: --tool's tool is the one used
+    done = cli(
+        "record", "--tracker-driver", "recorded", "--tracker-option", f"source={source}",
+        "--tool", tmp_path / "tool.yaml", "--robot", "eye5dof", "--plane", "xz",
+        "-o", tmp_path / "moved.csv", "--json",
+    )  # fmt: skip
+    assert done.code == 0, done.err
+    assert json.loads(done.out)["tool"]["tool"] == "sim" and (tmp_path / "moved.csv").is_file()
 
 
 def _refused(cli, tmp_path, *argv, match):

@@ -96,7 +96,10 @@ def add_tracker_arguments(parser: argparse.ArgumentParser) -> None:
 def check_tracker_flags(args: argparse.Namespace) -> None:
     """Refuse flag combinations that mean nothing (one line, before any work)."""
     if args.camera_driver or args.camera_option or args.frames is not None:
-        raise RcmcalError("record: give --camera-driver (frames) or --tracker-driver (poses)")
+        raise RcmcalError(
+            "record: --camera-driver, --camera-option and --frames grab a camera's frames; "
+            "--tracker-driver records poses: give one or the other"
+        )
     if (args.robot is None) == (args.duration is None):
         raise RcmcalError(
             "record --tracker-driver: give --robot ROBOT --plane P (rcmcal moves the robot) "
@@ -205,9 +208,9 @@ def _record_robot(args: argparse.Namespace, tool: Any) -> tuple[dict, Any, Any]:
         options["seed"] = args.assembly_seed
     registry = default_registry()
     robot = RobotChoice(args.robot_driver, options)
-    tracker = TrackerChoice(args.tracker_driver, _tracker_options(args), None)
+    tracker = TrackerChoice(args.tracker_driver, _tracker_options(args), args.tool)
     source = build_tracker_measurement(setup, registry, robot, tracker)
-    tool = tool if tool is not None else source.tool  # no tool at all: refused when built
+    tool = source.tool  # --tool's, else the tracker's own; neither: refused when built
     maneuver = _maneuver(setup, args.plane, settings, source.joint_limits)
     from rcmcal.cli.preflight import connect_robot
 

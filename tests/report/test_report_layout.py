@@ -177,3 +177,24 @@ def test_the_layout_check_finds_what_it_looks_for():
         "runs under x-legend",
     ):
         assert expected in faults, faults
+
+
+#: The page's column for figures: max-width 1200 px less 1 em padding each side (CSS px).
+COLUMN_PX = 1200 - 2 * 16
+
+
+def test_every_figures_type_is_9_pt_at_its_size_in_the_column(large_deviation):
+    """Without a browser: each inline SVG's own size (pt) and viewBox give the scale at which
+    the page's column shows it (never wider than the column), and every font size in it
+    (``font-size: Npx`` in viewBox units) is at least 9 pt at that scale."""
+    svgs = re.findall(r"<svg class='figure'.*?</svg>", large_deviation, re.S)
+    assert len(svgs) == 4
+    for svg in svgs:
+        width_pt = float(re.search(r'width="([\d.]+)pt"', svg).group(1))
+        view_width = float(re.search(r'viewBox="[\d.]+ [\d.]+ ([\d.]+) ', svg).group(1))
+        shown_px = min(width_pt * 4 / 3, COLUMN_PX)  # max-width: 100% of the column
+        assert shown_px == width_pt * 4 / 3, "a figure wider than the column is scaled down"
+        pt_per_unit = shown_px * 0.75 / view_width
+        sizes = [float(v) for v in re.findall(r"<text style=\"font-size: ([\d.]+)px", svg)]
+        assert len(sizes) == svg.count("<text ") > 10  # every text has its size
+        assert min(sizes) * pt_per_unit >= MIN_PT, (min(sizes), pt_per_unit)

@@ -110,6 +110,10 @@ def test_bad_inputs_are_one_line_and_write_nothing(cli, tmp_path):
         (("--tracker-driver", "sim", "-o", out), "--duration S"),
         (("--tracker-driver", "sim", "--robot", "eye5dof", "-o", out), "--plane"),
         (("--tracker-driver", "sim", "--duration", "1", "--plane", "xz", "-o", out), "--plane"),
+        (
+            ("--tracker-driver", "ndi", "--duration", "1", "--robot-driver", "x", "-o", out),
+            "--robot",
+        ),
         ((*sim, "--robot-driver", "pybullet", "--perturb", "d5=1", "-o", out), "sim robot"),
         ((*sim, "--frames", "3", "-o", out), "--camera-driver"),
         (("--camera-driver", "opencv", "--frames", "3", "--tool", "t.yaml", "-o", out), "--tool"),

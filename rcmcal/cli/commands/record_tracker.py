@@ -31,12 +31,15 @@ if TYPE_CHECKING:
     from rcmcal.robot.setup import RobotSetup
 
 
+#: The robot driver that executes the maneuver unless --robot-driver names one.
+SIM = "sim"
 #: The tracker mode's flags that a camera recording refuses (given, they would be ignored).
 TRACKER_ONLY = (
     "--tracker-option",
     "--tool",
     "--save-tool",
     "--robot",
+    "--robot-driver",
     "--plane",
     "--protocol",
     "--robot-option",
@@ -75,7 +78,6 @@ def add_tracker_arguments(parser: argparse.ArgumentParser) -> None:
         "--robot-driver",
         metavar="NAME",
         type=argtypes.plugin_name,
-        default="sim",
         help="who executes it (with --robot; default sim)",
     )
     group.add_argument(
@@ -105,14 +107,21 @@ def check_tracker_flags(args: argparse.Namespace) -> None:
             "record --tracker-driver: give --robot ROBOT --plane P (rcmcal moves the robot) "
             "or --duration S (the lab moves it)"
         )
-    robot_only = ("--plane", "--protocol", "--robot-option", "--perturb", "--assembly-seed")
+    robot_only = (
+        "--plane",
+        "--protocol",
+        "--robot-driver",
+        "--robot-option",
+        "--perturb",
+        "--assembly-seed",
+    )
     given = [flag for flag in robot_only if given_flag(args, flag)]
     if args.robot is None and given:
         raise RcmcalError(f"record: {given[0]} moves a robot: give --robot ROBOT (no --duration)")
     if args.robot is not None and not args.plane:
         raise RcmcalError("record --robot: give the maneuver's --plane (see `rcmcal protocol`)")
     sim_only = [f for f in ("--perturb", "--assembly-seed") if given_flag(args, f)]
-    if sim_only and args.robot_driver != "sim":
+    if sim_only and (args.robot_driver or SIM) != SIM:
         raise RcmcalError(f"record: {sim_only[0]} is an option of the sim robot driver")
     if args.format != "folder" or args.topic != "/rcmcal/image_raw":
         raise RcmcalError("record --tracker-driver writes a CSV pose file: no --format/--topic")
@@ -207,7 +216,7 @@ def _record_robot(args: argparse.Namespace, tool: Any) -> tuple[dict, Any, Any]:
     if args.assembly_seed is not None:
         options["seed"] = args.assembly_seed
     registry = default_registry()
-    robot = RobotChoice(args.robot_driver, options)
+    robot = RobotChoice(args.robot_driver or SIM, options)
     tracker = TrackerChoice(args.tracker_driver, _tracker_options(args), args.tool)
     source = build_tracker_measurement(setup, registry, robot, tracker)
     tool = source.tool  # --tool's, else the tracker's own; neither: refused when built
@@ -220,7 +229,7 @@ def _record_robot(args: argparse.Namespace, tool: Any) -> tuple[dict, Any, Any]:
     document: dict[str, Any] = {
         "tracker_driver": args.tracker_driver,
         "robot": setup.name,
-        "robot_driver": args.robot_driver,
+        "robot_driver": args.robot_driver or SIM,
         "plane": args.plane,
         "samples": len(maneuver.q),
         "amplitude_deg": round(settings.amplitude_deg, 9),

@@ -82,7 +82,8 @@ def plane_figures(
         )
         with page_style():
             fig = plane_figure(plane, before, after, tolerance, target_mm, needle_length_mm)
-        figures[plane] = figure_svg(fig, f"plane {plane}: before, after and the RCM point")
+        label = f"plane {plane}: before, after and the RCM point"
+        figures[plane] = figure_svg(fig, label, f"plane{len(figures)}")
         plt.close(fig)
     return figures
 
@@ -100,7 +101,7 @@ def _chart_svgs(measurements: list, document: Mapping[str, Any]) -> dict[str, st
     ):
         with page_style():
             fig = draw(before, after, _tolerance(document))
-        charts[name] = figure_svg(fig, label)
+        charts[name] = figure_svg(fig, label, name)
         pyplot().close(fig)
     return charts
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import html
 import io
+import re
 from typing import Any
 
 #: The page's column width for figures (inches at 72 pt per inch; 1168 CSS px).
@@ -39,15 +40,21 @@ def page_style() -> Any:
     return matplotlib.rc_context(PAGE_RC)
 
 
-def figure_svg(fig: Any, label: str) -> str:
+#: matplotlib's own ids (``figure_1``, ``patch_3``, a clip path's ``p1a2b...``) and the
+#: references to them; the report's ids (``summary-bar-before-0``) hold a hyphen.
+_OWN_ID = re.compile(r'(id="|url\(#|href="#)([A-Za-z_][\w.]*)(?=[")])')
+
+
+def figure_svg(fig: Any, label: str, key: str) -> str:
     """``fig`` as an inline ``<svg class='figure'>`` element (no XML prolog), its accessible
-    name ``label``; its ``width``/``height`` are its own size in points."""
+    name ``label``; its ``width``/``height`` are its own size in points. matplotlib's ids
+    are prefixed with ``key`` (unique on the page), so that the page's figures share none."""
     import matplotlib
 
     buffer = io.StringIO()
     with matplotlib.rc_context(SVG_RC):
         fig.savefig(buffer, format="svg", bbox_inches="tight", metadata={"Date": None})
     text = buffer.getvalue()
-    text = text[text.index("<svg") :]
+    text = _OWN_ID.sub(lambda m: f"{m.group(1)}{key}-{m.group(2)}", text[text.index("<svg") :])
     name = html.escape(label, quote=True)
     return text.replace("<svg ", f"<svg class='figure' role='img' aria-label='{name}' ", 1)

@@ -198,3 +198,13 @@ def test_every_figures_type_is_9_pt_at_its_size_in_the_column(large_deviation):
         sizes = [float(v) for v in re.findall(r"<text style=\"font-size: ([\d.]+)px", svg)]
         assert len(sizes) == svg.count("<text ") > 10  # every text has its size
         assert min(sizes) * pt_per_unit >= MIN_PT, (min(sizes), pt_per_unit)
+
+
+def test_the_figures_share_no_id_and_every_reference_resolves(large_deviation):
+    """Four inline SVGs on one page: matplotlib numbers each figure's ids from 1, so they are
+    prefixed per figure; a clip path or marker referenced is defined once."""
+    ids = re.findall(r' id="([^"]+)"', large_deviation)
+    assert len(ids) == len(set(ids)) > 100
+    refs = set(re.findall(r"url\(#([^)]+)\)", large_deviation))
+    refs |= set(re.findall(r'href="#([^"]+)"', large_deviation))
+    assert refs and refs <= set(ids)

@@ -10,14 +10,11 @@ planes. Units: SI.
 
 from __future__ import annotations
 
-import logging
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import pinocchio as pin
 
 from rcmcal.errors import ArgumentError, RcmcalError, RobotModelError
 from rcmcal.geometry.plane import (
@@ -28,18 +25,12 @@ from rcmcal.geometry.plane import (
     plane_name,
 )
 from rcmcal.robot.description import DescriptionOptions
+from rcmcal.robot.home import well_conditioned_home
+from rcmcal.robot.home_report import HomeReport
 from rcmcal.robot.model import RobotModel
-from rcmcal.robot.rcm import DIRECTION_WEIGHT_M, Needle, RcmController, perpendicular_basis
+from rcmcal.robot.rcm import Needle, RcmController
 from rcmcal.robot.spec import MIN_MOVABLE_JOINTS, RobotSpec
 from rcmcal.units import joint_scale
-
-logger = logging.getLogger(__name__)
-
-#: Random candidates tried by :func:`well_conditioned_home`, and the fraction of each joint
-#: range (about its middle) they are drawn from, so the maneuver keeps room to move.
-HOME_CANDIDATES = 400
-HOME_RANGE_FRACTION = 0.6
-HOME_SEED = 0
 
 
 @dataclass
@@ -72,6 +63,21 @@ class RobotSetup:
         needle = self.needle if model is None else self.needle.on(model)
         distance = self.rcm_distance_m if rcm_distance_m is None else rcm_distance_m
         return RcmController(needle, self.home, distance)
+
+    def home_report(self) -> HomeReport:
+        """The home pose's figures: needle tip and RCM in the base frame, clearance,
+        singularity measure, each plane's joint travel (:mod:`rcmcal.robot.home_report`)."""
+        from rcmcal.robot.home_report import home_report
+
+        normals = {s.name: np.array(s.normal, dtype=float) for s in self.plane_specs}
+        return home_report(
+            self.model,
+            self.needle,
+            self.home,
+            self.rcm_distance_m,
+            self.needle_length_m,
+            normals,
+        )
 
     def planes(self, controller: RcmController) -> tuple[Plane, Plane]:
         direction = controller.home_state.direction
@@ -138,157 +144,6 @@ def parse_home(text: str, model: RobotModel) -> dict[str, float]:
     return home
 
 
-def task_conditioning(needle: Needle, q: np.ndarray) -> float:
-    """Smallest singular value of the needle task Jacobian at ``q`` (m per unit joint): the
-    5-D task (tip, needle direction), or the 6-D one (roll held) for six or more joints."""
-    state = needle.state(q)
-    basis = np.eye(3) if needle.robot.dof >= 6 else perpendicular_basis(state.direction)
-    jac = needle.task_jacobian(q, basis)
-    return float(np.linalg.svd(jac, compute_uv=False)[-1])
-
-
-#: A home is rejected when its needle, mostly horizontal (direction's vertical part below
-#: this), points toward the base's vertical axis within :data:`HOME_COLUMN_ANGLE_DEG`.
-HOME_HORIZONTAL_NEEDLE = 0.7
-HOME_COLUMN_ANGLE_DEG = 45.0
-
-
-def home_rejection(model: RobotModel, needle: Needle, q: np.ndarray) -> str | None:
-    """The rule a home candidate breaks, or None: ``"below the mounting plane"`` (a moving
-    link or the tip on the other side of the base's xy plane than the robot stands on),
-    ``"pointing into the robot's column"`` (the needle aims at the base's vertical axis)."""
-    pin_model, data = model.model, model.data
-    pin.forwardKinematics(pin_model, data, model.pinocchio_q(q))
-    pin.updateFramePlacements(pin_model, data)
-    side = 1.0 if pin_model.jointPlacements[1].translation[2] >= 0 else -1.0
-    for fid, frame in enumerate(pin_model.frames):
-        if frame.parentJoint > 0 and side * data.oMf[fid].translation[2] < -1e-9:
-            return "below the mounting plane"
-    state = needle.state(q)
-    toward_axis = -state.tip[:2]
-    horizontal = state.direction[:2]
-    if (
-        abs(state.direction[2]) < HOME_HORIZONTAL_NEEDLE
-        and np.linalg.norm(toward_axis) > 1e-9
-        and horizontal @ toward_axis
-        > math.cos(math.radians(HOME_COLUMN_ANGLE_DEG))
-        * np.linalg.norm(horizontal)
-        * np.linalg.norm(toward_axis)
-    ):
-        return "pointing into the robot's column"
-    return None
-
-
-def well_conditioned_home(model: RobotModel, needle: Needle, seed: int = HOME_SEED) -> np.ndarray:
-    """A sensible home pose within the joint limits, away from singularities of the needle task.
-
-    Candidates are the zero pose and the middle of the joint ranges (when within limits) and
-    :data:`HOME_CANDIDATES` seeded random poses drawn from the middle :data:`HOME_RANGE_FRACTION`
-    of every range (continuous joints: +-pi), less those :func:`home_rejection` refuses (the
-    rules and counts are logged; when every candidate breaks a rule, the rules are waived with
-    a warning). The winner maximises the smallest singular value of the task Jacobian
-    (:func:`task_conditioning`; angular rows weighted by :data:`~rcmcal.robot.rcm.DIRECTION_WEIGHT_M`):
-    the direction the needle task is weakest in.
-    """
-    lower = np.maximum(model.lower, -math.pi)
-    upper = np.minimum(model.upper, math.pi)
-    middle, half = 0.5 * (lower + upper), 0.5 * (upper - lower) * HOME_RANGE_FRACTION
-    rng = np.random.default_rng(seed)
-    candidates = [np.zeros(model.dof), middle]
-    candidates += list(middle + half * rng.uniform(-1.0, 1.0, (HOME_CANDIDATES, model.dof)))
-    candidates = [q for q in candidates if not model.limit_violations(q)]
-    rejected: dict[str, int] = {}
-    sensible = []
-    for q in candidates:
-        rule = home_rejection(model, needle, q)
-        if rule is None:
-            sensible.append(q)
-        else:
-            rejected[rule] = rejected.get(rule, 0) + 1
-    if rejected:
-        counts = ", ".join(f"{n} {rule}" for rule, n in rejected.items())
-        logger.info(
-            "home: %d of %d candidates rejected (%s)",
-            sum(rejected.values()),
-            len(candidates),
-            counts,
-        )
-    if not sensible and candidates:
-        warnings.warn(
-            f"{model.source}: every home candidate is {', or '.join(rejected)}; "
-            "choosing among them anyway (give a home pose)",
-            stacklevel=2,
-        )
-    ranked = _ranked(needle, sensible or candidates)
-    if not ranked or ranked[0][0] < 1e-6 * DIRECTION_WEIGHT_M:
-        raise RcmcalError(
-            f"{model.source}: found no pose where the needle can be moved in all 5 task "
-            "directions (tip position and needle direction); give a home pose"
-        )
-    best_score = ranked[0][0]
-    for score, q in ranked[:HOME_ALIGNED_TRIES]:
-        if score < HOME_ALIGNED_KEEP * best_score:
-            break
-        aligned = _axis_aligned(model, needle, q)
-        if (
-            aligned is not None
-            and task_conditioning(needle, aligned) >= HOME_ALIGNED_KEEP * best_score
-            and (not sensible or home_rejection(model, needle, aligned) is None)
-        ):
-            return aligned
-    return ranked[0][1]
-
-
-def _ranked(needle: Needle, candidates: list[np.ndarray]) -> list[tuple[float, np.ndarray]]:
-    """The candidates with their task conditioning, best first."""
-    scored = [(task_conditioning(needle, q), k) for k, q in enumerate(candidates)]
-    return [(score, candidates[k]) for score, k in sorted(scored, key=lambda t: -t[0])]
-
-
-#: An axis-aligned home is preferred when it keeps this fraction of the best conditioning; the
-#: best :data:`HOME_ALIGNED_TRIES` candidates are tried in turn.
-HOME_ALIGNED_KEEP = 0.5
-HOME_ALIGNED_TRIES = 8
-
-
-def _snap_rotation(rotation: np.ndarray) -> np.ndarray | None:
-    """The signed permutation matrix nearest to ``rotation`` (None when ambiguous)."""
-    snapped = np.zeros((3, 3))
-    used = set()
-    for col in range(3):
-        row = int(np.argmax(np.abs(rotation[:, col])))
-        if row in used:
-            return None
-        used.add(row)
-        snapped[row, col] = np.sign(rotation[row, col])
-    return snapped if np.linalg.det(snapped) > 0 else None
-
-
-def _axis_aligned(model: RobotModel, needle: Needle, q: np.ndarray) -> np.ndarray | None:
-    """``q`` turned, tip in place, so the tip frame's axes lie along world axes: the working
-    planes then get names (xz, yz, ...) and the tool's own axes lie in them."""
-    from rcmcal.errors import ManeuverError
-    from rcmcal.robot.rcm import solve_needle_pose
-
-    pose = model.frame_pose(q, needle.frame_id)
-    target = _snap_rotation(pose.rotation)
-    if target is None:
-        return None
-    direction = target @ needle.axis
-    try:
-        aligned = solve_needle_pose(
-            needle,
-            pose.translation.copy(),
-            direction,
-            q,
-            "the axis-aligned home",
-            target if model.dof >= 6 else None,
-        )
-    except ManeuverError:
-        return None
-    return None if model.limit_violations(aligned) else aligned
-
-
 @dataclass(frozen=True)
 class Overrides:
     """What the user may override on any robot (SI units; ``None``: the spec's or the default).
@@ -341,7 +196,9 @@ def setup_robot(
     elif registered and not derive_home:
         q_home = model.configuration(spec.home)
     else:
-        q_home = well_conditioned_home(model, needle)
+        q_home = well_conditioned_home(
+            model, needle, rcm_distance_m=spec.rcm_distance_m, needle_length_m=spec.needle_length_m
+        )
     problems = model.limit_violations(q_home)
     if problems:
         raise RcmcalError(f"the home pose is outside the joint limits: {problems[0]}")

@@ -390,7 +390,7 @@ def test_the_kinematic_model_is_pinocchio_s_of_the_chain(vs060):
     ],
 )
 def test_the_default_home_is_sensible(urdf):
-    from rcmcal.robot.setup import home_rejection
+    from rcmcal.robot.home import home_rejection
 
     setup = resolve_robot(urdf, {})
     assert home_rejection(setup.model, setup.needle, setup.home) is None
@@ -398,7 +398,7 @@ def test_the_default_home_is_sensible(urdf):
 
 
 def test_home_rules_reject_a_wrist_below_the_mounting_plane_and_a_needle_into_the_column(vs060):
-    from rcmcal.robot.setup import home_rejection
+    from rcmcal.robot.home import home_rejection
 
     model, needle = vs060.model, vs060.needle
     down = model.configuration({"joint_2": math.radians(110), "joint_3": math.radians(90)})

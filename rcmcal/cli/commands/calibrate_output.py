@@ -44,7 +44,8 @@ def simulated_robot_words(driver: object) -> str:
 
 
 def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
-    """The robot, its drivers and devices, the method, the tolerance and the joint limits."""
+    """The robot, its drivers and devices, the method, the tolerance, the home pose (needle tip,
+    RCM, clearance, singularity measure, joint travel) and the joint limits."""
     rig, t = plan.source, plan.protocol.tolerance
     cameras = ", ".join(
         f"{plane} {camera.label or type(camera.driver).__name__}"
@@ -59,6 +60,7 @@ def print_banner(plan: CalibrationPlan[RigMeasurement]) -> None:
         f"{t.position_mm:g} mm / {t.deviation_deg:g} deg" + _predicted_words(plan),
         file=sys.stderr,
     )
+    print(plan.setup.home_report().line(), file=sys.stderr)
     simulated = simulated_robot_words(rig.robot_driver)
     if simulated:
         print(f"simulated robot: {simulated}", file=sys.stderr)

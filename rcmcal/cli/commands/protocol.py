@@ -121,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
     analysis = analyse(setup, settings, tolerance)
     protocol = build_protocol(analysis, tolerance)
     prediction = _prediction(args, protocol, setup)  # its inputs refused before any output
+    home = setup.home_report()
     if args.plot:
         from rcmcal.report.plots import plot_ablation
 
@@ -133,12 +134,14 @@ def run(args: argparse.Namespace) -> int:
 
         description = args.robot if Path(args.robot).is_file() else setup.spec.urdf
         document = {**protocol_document(protocol), "prediction": prediction}
+        document["home_pose"] = home.as_dict()
         document["provenance"] = offline_provenance(
             args, [], [], mode="simulation", description=description
         )
         print_json(document)
     else:
         print_human(protocol_document(protocol), show_all=args.all)
+        print(f"\n{home.line()}")
         print_prediction(prediction)
         if args.output:
             print(f"\nprotocol written to {args.output}")

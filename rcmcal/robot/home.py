@@ -85,8 +85,9 @@ def home_rejection(model: RobotModel, needle: Needle, q: np.ndarray) -> str | No
     return None
 
 
-class _Judge:
-    """Clearance and travel of candidates (the capsules built once)."""
+class HomeJudge:
+    """Rules 2 and 3 of the module docstring, for candidate homes (the capsules built once);
+    :attr:`worst` counts the candidates each rule passed over."""
 
     def __init__(
         self, model: RobotModel, needle: Needle, rcm_distance_m: float, needle_length_m: float
@@ -171,7 +172,7 @@ def well_conditioned_home(
             f"{model.source}: found no pose where the needle can be moved in all 5 task "
             "directions (tip position and needle direction); give a home pose"
         )
-    judge = _Judge(model, needle, rcm_distance_m, needle_length_m)
+    judge = HomeJudge(model, needle, rcm_distance_m, needle_length_m)
     chosen = _choose(model, needle, ranked, judge, bool(sensible))
     if judge.worst:
         counts = ", ".join(f"{n} {rule}" for rule, n in judge.worst.items())
@@ -183,7 +184,7 @@ def _choose(
     model: RobotModel,
     needle: Needle,
     ranked: list[tuple[float, np.ndarray]],
-    judge: _Judge,
+    judge: HomeJudge,
     sensible: bool,
 ) -> np.ndarray:
     """The first good candidate: an axis-aligned one among the best, else the best plain one,

@@ -560,9 +560,12 @@ def test_an_unslowed_maneuver_is_refused_by_the_cli_before_anything_moves(
     path = limits_file(tmp_path, {"theta2": {"max_acceleration": THETA2_LIMIT}})
     out = tmp_path / "calibrated.urdf"
     result = cli("calibrate", "eye5dof", *SMALL, "--joint-limits", path, "-o", out)
-    # the banner (the run, the simulated robot, the joint limits: 3 lines), then the error
-    assert result.code == 2 and len(result.err_lines) == 4, result.err
-    assert not any(re.match(r"plane \w+ maneuver \d", line) for line in result.err_lines), result.err
+    # the banner (the run, the home pose: 2 lines, the simulated robot, the joint limits: 5
+    # lines), then the error
+    assert result.code == 2 and len(result.err_lines) == 6, result.err
+    assert not any(re.match(r"plane \w+ maneuver \d", line) for line in result.err_lines), (
+        result.err
+    )
     assert re.match(
         r"rcmcal: error: refusing to move: joint 'theta2' accelerates at 2.463 rad/s\^2 at "
         r"sample (0|120) .*above its acceleration limit 0.5 rad/s\^2",

@@ -146,7 +146,9 @@ class HomeReport:
             "singularity": {
                 "measure": "smallest singular value of the needle task Jacobian",
                 "sigma_min_mm_per_rad": self.sigma_min_m * 1e3,
-                "condition_number": self.condition_number,
+                "condition_number": (
+                    self.condition_number if math.isfinite(self.condition_number) else None
+                ),
             },
             "travel": {
                 p: {

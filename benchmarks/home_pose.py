@@ -6,11 +6,12 @@ Run: ``python benchmarks/home_pose.py [--repeats N]``. The vendor arms
 (``tests/data/vendor_arms``) get their needle from ``rcmcal mount`` in a temporary folder.
 Times are medians over ``--repeats`` runs, in ms (``time.perf_counter``):
 
-- ``choose_ms``: :func:`rcmcal.robot.home.well_conditioned_home` (the automatic home's search;
-  eye5dof and vs060 declare their homes and never run it: timed for comparison);
+- ``choose_ms``: :func:`rcmcal.robot.home.well_conditioned_home` (the automatic home's search,
+  its memory emptied first; eye5dof and vs060 declare their homes and never run it: timed for
+  comparison); ``remembered_ms``: the same call answered from its memory;
 - ``report_ms``: :meth:`RobotSetup.home_report` (what protocol and calibrate print);
 - ``resolve_ms``: resolving the robot as the commands do (a vendor arm's bare mounted URDF:
-  the search included; a registered robot: its declared home).
+  the search included, its memory emptied first; a registered robot: its declared home).
 
 The figures are those of the home in use: the declared one for eye5dof and vs060, the mounted
 spec's (the automatic one) for the vendor arms.
@@ -30,7 +31,7 @@ from pathlib import Path
 
 from rcmcal.cli.main import main
 from rcmcal.plugin.manager import default_registry
-from rcmcal.robot.home import well_conditioned_home
+from rcmcal.robot.home import forget_homes, well_conditioned_home
 from rcmcal.robot.resolve import resolve_robot
 from rcmcal.units import joint_scale
 
@@ -49,6 +50,11 @@ def median_ms(fn, repeats: int) -> float:  # noqa: ANN001
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times) * 1e3
+
+
+def resolve(robot: str, registry) -> None:  # noqa: ANN001
+    forget_homes()
+    resolve_robot(robot, registry)
 
 
 def figures(setup) -> dict:  # noqa: ANN001
@@ -95,7 +101,9 @@ def run(repeats: int) -> dict:
                 setup = resolve_robot(f"{folder}/{name}.yaml", registry)
             spec = setup.spec
 
-            def choose(setup=setup, spec=spec) -> None:  # noqa: ANN001
+            def choose(setup=setup, spec=spec, forget=True) -> None:  # noqa: ANN001
+                if forget:
+                    forget_homes()
                 well_conditioned_home(
                     setup.model,
                     setup.needle,
@@ -106,10 +114,9 @@ def run(repeats: int) -> dict:
             robots[name] = {
                 "dof": setup.model.dof,
                 "choose_ms": round(median_ms(choose, repeats), 1),
+                "remembered_ms": round(median_ms(lambda c=choose: c(forget=False), repeats), 2),
                 "report_ms": round(median_ms(setup.home_report, repeats), 1),
-                "resolve_ms": round(
-                    median_ms(lambda r=robot: resolve_robot(r, registry), repeats), 1
-                ),
+                "resolve_ms": round(median_ms(lambda r=robot: resolve(r, registry), repeats), 1),
                 **figures(setup),
             }
     out["robots"] = robots

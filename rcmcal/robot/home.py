@@ -5,8 +5,9 @@ best conditioned first, that
 
 1. breaks no placement rule (:func:`home_rejection`: no moving link below the mounting plane,
    the needle not aimed into the robot's column);
-2. keeps the needle at least :data:`HOME_MIN_CLEARANCE_M` from the base plane and from the
-   robot's own links (:func:`rcmcal.robot.home_clearance.needle_clearance`);
+2. keeps the needle at least :data:`HOME_MIN_BASE_CLEARANCE_M` from the base plane and
+   :data:`HOME_MIN_LINK_CLEARANCE_M` from the robot's own links (their capsules:
+   :func:`rcmcal.robot.home_clearance.needle_clearance`);
 3. plans both planes' default maneuvers with no joint travelling more than
    :data:`HOME_MAX_TRAVEL_RATIO` times the pivot's sweep (peak to peak) and none jumping more
    than a driver accepts at ``simulate``'s default frame count
@@ -20,9 +21,11 @@ along the world axes (so the planes are xz, yz, ...) is preferred when it keeps
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 import warnings
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pinocchio as pin
@@ -46,8 +49,10 @@ HOME_SEED = 0
 #: this), points toward the base's vertical axis within :data:`HOME_COLUMN_ANGLE_DEG`.
 HOME_HORIZONTAL_NEEDLE = 0.7
 HOME_COLUMN_ANGLE_DEG = 45.0
-#: Least clearance (m) of the needle from the base plane and the links at home.
-HOME_MIN_CLEARANCE_M = 0.03
+#: Least clearance (m) of the needle at home from the base plane (room for a table, a camera
+#: or a trocar below it) and from the links' capsules (already as wide as the links).
+HOME_MIN_BASE_CLEARANCE_M = 0.05
+HOME_MIN_LINK_CLEARANCE_M = 0.01
 #: Most peak-to-peak travel of a revolute joint over the pivot's, in a default maneuver (the
 #: issue's bound is 2; the margin covers another sampling).
 HOME_MAX_TRAVEL_RATIO = 1.75
@@ -57,6 +62,9 @@ HOME_ALIGNED_KEEP = 0.5
 HOME_ALIGNED_TRIES = 8
 #: Ranked candidates checked for clearance and travel before the least bad one is taken.
 HOME_TRAVEL_TRIES = 40
+#: Homes remembered by :func:`well_conditioned_home` (a process resolves the same file often).
+HOME_CACHE_SIZE = 64
+_cache: dict[tuple, np.ndarray] = {}
 
 
 def home_rejection(model: RobotModel, needle: Needle, q: np.ndarray) -> str | None:
@@ -103,8 +111,14 @@ class HomeJudge:
         clearance = needle_clearance(
             self.model, self.needle, q, self.needle_length_m, self.capsules
         )
-        if clearance.clearance_m < HOME_MIN_CLEARANCE_M:
-            return self._count(f"closer than {HOME_MIN_CLEARANCE_M * 1e3:g} mm to {clearance.to}")
+        if clearance.base_plane_m < HOME_MIN_BASE_CLEARANCE_M:
+            return self._count(
+                f"closer than {HOME_MIN_BASE_CLEARANCE_M * 1e3:g} mm to the base plane"
+            )
+        if clearance.links_m < HOME_MIN_LINK_CLEARANCE_M:
+            return self._count(
+                f"closer than {HOME_MIN_LINK_CLEARANCE_M * 1e3:g} mm to link {clearance.nearest_link}"
+            )
         direction = self.needle.state(q).direction
         normals = {s.name: np.array(s.normal) for s in derive_plane_specs(direction)}
         travel = home_travel(self.needle, q, self.rcm_distance_m, normals).values()
@@ -142,7 +156,52 @@ def well_conditioned_home(
     joints: +-pi), the zero pose and the middle, ranked by the task Jacobian's smallest
     singular value; the first that keeps the clearance and travel rules wins. When every
     candidate breaks a placement rule, the rules are waived with a warning; when none keeps
-    clearance and travel, the one with the least travel is taken, with a warning."""
+    clearance and travel, the one with the least travel is taken, with a warning. The result
+    is remembered for the same description, parameter values, tip, needle and seed."""
+    key = _cache_key(model, needle, seed, rcm_distance_m, needle_length_m)
+    if key in _cache:
+        return _cache[key].copy()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        home = _search(model, needle, seed, rcm_distance_m, needle_length_m)
+    for warning in caught:  # shown to the caller; a home chosen with a warning is not kept
+        warnings.warn_explicit(warning.message, warning.category, warning.filename, warning.lineno)
+    if not caught:
+        if len(_cache) >= HOME_CACHE_SIZE:
+            _cache.pop(next(iter(_cache)))
+        _cache[key] = home.copy()
+    return home
+
+
+def forget_homes() -> None:
+    """Empty :func:`well_conditioned_home`'s memory (benchmarks time the search itself)."""
+    _cache.clear()
+
+
+def _cache_key(
+    model: RobotModel, needle: Needle, seed: int, rcm_distance_m: float, needle_length_m: float
+) -> tuple:
+    text = hashlib.sha256(ET.tostring(model.root)).hexdigest()
+    values = tuple(sorted(model.values.items()))
+    limits = (tuple(model.lower), tuple(model.upper))
+    axis = tuple(needle.axis)
+    return (
+        text,
+        model.tip_frame,
+        needle.tip_frame,
+        values,
+        limits,
+        axis,
+        seed,
+        rcm_distance_m,
+        needle_length_m,
+    )
+
+
+def _search(
+    model: RobotModel, needle: Needle, seed: int, rcm_distance_m: float, needle_length_m: float
+) -> np.ndarray:
+    """:func:`well_conditioned_home` without its cache."""
     candidates = _candidates(model, seed)
     rejected: dict[str, int] = {}
     sensible = []
@@ -211,8 +270,9 @@ def _choose(
         tried.append((badness, q))
     badness, q = min(tried, key=lambda t: t[0])
     warnings.warn(
-        f"{model.source}: no home candidate keeps the needle {HOME_MIN_CLEARANCE_M * 1e3:g} mm "
-        f"clear and every joint's travel within {HOME_MAX_TRAVEL_RATIO:g}x the pivot's; "
+        f"{model.source}: no home candidate keeps the needle {HOME_MIN_BASE_CLEARANCE_M * 1e3:g} "
+        f"mm above the base plane, {HOME_MIN_LINK_CLEARANCE_M * 1e3:g} mm from the links and "
+        f"every joint's travel within {HOME_MAX_TRAVEL_RATIO:g}x the pivot's; "
         "taking the least bad (give a home pose)",
         stacklevel=3,
     )

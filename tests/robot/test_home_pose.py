@@ -16,7 +16,7 @@ import pytest
 
 from rcmcal.cli.main import main
 from rcmcal.plugin.manager import default_registry
-from rcmcal.robot.home import HOME_MIN_CLEARANCE_M, HomeJudge
+from rcmcal.robot.home import HOME_MIN_BASE_CLEARANCE_M, HOME_MIN_LINK_CLEARANCE_M, HomeJudge
 from rcmcal.robot.home_clearance import (
     LINK_RADIUS_M,
     link_capsules,
@@ -99,7 +99,8 @@ def test_the_needle_clears_the_base_plane_and_the_links_at_home(setups, name):
     assert report.clearance.base_plane_m > 0 and report.clearance.links_m > 0
     assert report.sigma_min_m > 0 and math.isfinite(report.condition_number)
     if name in ARMS:  # derived homes keep the selection's margin
-        assert report.clearance.clearance_m >= HOME_MIN_CLEARANCE_M
+        assert report.clearance.base_plane_m >= HOME_MIN_BASE_CLEARANCE_M
+        assert report.clearance.links_m >= HOME_MIN_LINK_CLEARANCE_M
 
 
 def low_hanging_needle(setup) -> np.ndarray:

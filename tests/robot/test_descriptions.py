@@ -416,7 +416,8 @@ def test_the_software_urdf_of_a_humanoid_arm_is_read_on_its_chain(tmp_path, cli)
     )
     # its automatic home is not axis-aligned: the aligned one's xz pivot turns rarmj4 2.3x
     # the pivot (rcmcal.robot.home), so its planes are plane1 and plane2
-    plane = resolve_robot(path, {}).plane_specs[0].name
+    with pytest.warns(UserWarning, match="no needle-like link"):
+        plane = resolve_robot(path, {}).plane_specs[0].name
     result = cli("trajectory", path, "--urdf", current, "--plane", plane, "-o", tmp_path / "t.csv")
     assert result.code == 0, result.err
 

@@ -90,6 +90,19 @@ def test_every_plane_runs_at_the_default_frames_and_no_joint_turns_twice_the_piv
 
 
 @pytest.mark.parametrize("name", ROBOTS)
+def test_simulate_renders_every_plane_at_the_default_frame_count(
+    setups, mounted, tmp_path, cli, name
+):
+    for spec in setups[name].plane_specs:
+        folder = tmp_path / spec.name
+        argv = ["simulate", robot_arg(name, mounted), "--plane", spec.name, "-o", folder]
+        done = cli(*argv, "--width", "160", "--height", "120", "--json")
+        assert done.code == 0, done.err
+        assert json.loads(done.out)["frames"] == ManeuverFrames(spec.name).frames
+        assert len(list(folder.glob("frame_*.png"))) == ManeuverFrames(spec.name).frames
+
+
+@pytest.mark.parametrize("name", ROBOTS)
 def test_the_needle_clears_the_base_plane_and_the_links_at_home(setups, name):
     setup = setups[name]
     report = setup.home_report()

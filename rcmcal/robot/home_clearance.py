@@ -61,13 +61,19 @@ class Clearance:
         }
 
 
-def _origin(element) -> pin.SE3:
+def _origin(element) -> pin.SE3 | None:
+    """An element's ``<origin>`` (identity when it has none; None when it is malformed)."""
     origin = element.find("origin") if element is not None else None
     if origin is None:
         return pin.SE3.Identity()
-    xyz = [float(v) for v in (origin.get("xyz") or "0 0 0").split()]
-    rpy = [float(v) for v in (origin.get("rpy") or "0 0 0").split()]
-    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz))
+    try:
+        xyz = np.array([float(v) for v in (origin.get("xyz") or "0 0 0").split()])
+        rpy = [float(v) for v in (origin.get("rpy") or "0 0 0").split()]
+        if xyz.shape != (3,) or len(rpy) != 3 or not np.isfinite([*xyz, *rpy]).all():
+            return None
+        return pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
+    except ValueError:
+        return None
 
 
 def primitive_capsule(shape, placement: pin.SE3) -> tuple[np.ndarray, np.ndarray, float] | None:
@@ -107,7 +113,8 @@ def _link_primitives(link) -> tuple[list[tuple[np.ndarray, np.ndarray, float]], 
             geometry = element.find("geometry")
             if geometry is None or not len(geometry):
                 continue
-            capsule = primitive_capsule(geometry[0], _origin(element))
+            placement = _origin(element)
+            capsule = None if placement is None else primitive_capsule(geometry[0], placement)
             if capsule is not None:
                 found.append(capsule)
         if found:
@@ -135,9 +142,14 @@ def link_capsules(model: RobotModel, needle: Needle) -> list[Capsule]:
         if not shapes:
             for joint in children.get(frame.name, []):
                 child = joint.find("child")
-                if child is not None and model.model.existFrame(child.get("link")):
-                    end = _origin(joint).translation
-                    shapes.append((np.zeros(3), end, LINK_RADIUS_M))
+                placement = _origin(joint)
+                if (
+                    child is None
+                    or placement is None
+                    or not pin_model.existFrame(child.get("link"))
+                ):
+                    continue
+                shapes.append((np.zeros(3), placement.translation.copy(), LINK_RADIUS_M))
         capsules += [Capsule(frame.name, fid, a, b, r, source) for a, b, r in shapes]
     return capsules
 

@@ -87,7 +87,7 @@ def plane_travel(
             repetitions=1,
             samples_per_cycle=samples_per_cycle,
         )
-    except ManeuverError as exc:
+    except (ManeuverError, np.linalg.LinAlgError) as exc:
         return PlaneTravel(plane, {}, None, math.inf, math.inf, str(exc))
     sweep = float(np.ptp(maneuver.angles_rad))
     travel = np.ptp(maneuver.q, axis=0)

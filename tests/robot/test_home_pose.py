@@ -256,3 +256,25 @@ def test_meshes_give_skeleton_capsules_and_the_needles_own_links_are_skipped(set
     }
     assert "forearm_link" in links and "base_link_inertia" in links
     assert not links & {"wrist_3_link", "wrist_2_link", "needle_tip_holder", "needle_tip"}
+
+
+def test_a_collision_primitive_is_used_and_a_malformed_one_falls_back_to_the_skeleton():
+    from rcmcal.robot.model import RobotModel
+    from rcmcal.robot.mount import Mount, mount_instrument
+    from rcmcal.robot.rcm import Needle
+
+    mesh = '<mesh filename="package://ur_description/meshes/ur5e/collision/forearm.stl"/>'
+    text = (VENDOR / ARMS["ur5e"][0]).read_text()
+    assert text.count(mesh) == 1
+
+    def forearm(replaced: str) -> list:
+        mounted = mount_instrument(replaced, "ur5e", Mount("wrist_3_link"))
+        model = RobotModel.from_xml(mounted, "ur5e", "needle_tip")
+        capsules = link_capsules(model, Needle(model, "needle_tip"))
+        return [c for c in capsules if c.link == "forearm_link"]
+
+    (cylinder,) = forearm(text.replace(mesh, '<cylinder radius="0.06" length="0.39"/>'))
+    assert cylinder.source == "collision" and cylinder.radius_m == 0.06
+    assert np.linalg.norm(cylinder.b - cylinder.a) == pytest.approx(0.39)
+    broken = text.replace(mesh, '<box size="0.1 0.1"/>')  # a malformed box is no shape
+    assert [c.source for c in forearm(broken)] == ["skeleton"]

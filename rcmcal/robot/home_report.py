@@ -167,10 +167,7 @@ class HomeReport:
         clearance, the singularity measure and the largest joint travel per plane."""
         tip = ", ".join(f"{v * 1e3:.1f}" for v in self.tip_m)
         rcm = ", ".join(f"{v * 1e3:.1f}" for v in self.rcm_m)
-        travel = ", ".join(
-            f"{p} {t.worst_ratio:.2f}x ({t.worst_joint})" if t.problem is None else f"{p} fails"
-            for p, t in self.travel.items()
-        )
+        travel = ", ".join(_travel_words(p, t) for p, t in self.travel.items())
         return (
             f"home pose (base frame): needle tip ({tip}) mm, RCM ({rcm}) mm\n"
             f"  clearance {self.clearance.clearance_m * 1e3:.1f} mm (to {self.clearance.to}); "
@@ -178,6 +175,15 @@ class HomeReport:
             f"(condition number {self.condition_number:.3g}); largest joint travel / pivot "
             f"sweep: {travel}"
         )
+
+
+def _travel_words(plane: str, travel: PlaneTravel) -> str:
+    """``xz 1.31x (joint_5)``; ``, jumps`` when a driver would refuse it at the default
+    frames; ``xz fails`` when it cannot be planned."""
+    if travel.problem is not None:
+        return f"{plane} fails"
+    jumps = "" if travel.runs else ", jumps"
+    return f"{plane} {travel.worst_ratio:.2f}x ({travel.worst_joint}{jumps})"
 
 
 def home_report(

@@ -144,6 +144,9 @@ def test_the_issues_low_hanging_needle_is_caught_and_home_still_overrides(
     assert max(t["max_ratio"] for t in travel.values()) > MAX_TRAVEL_RATIO
     assert not all(t["runs_at_default_frames"] for t in travel.values())
     planes = [p for p, t in travel.items() if not t["runs_at_default_frames"]]
+    text = cli("protocol", spec, f"--home={home}").out
+    assert "clearance 10.4 mm (to the base plane)" in text
+    assert re.search(rf"{planes[0]} \d+\.\d\dx \(\w+, jumps\)", text), text
     refused = cli("simulate", spec, f"--home={home}", "--plane", planes[0], "-o", tmp_path / "f")
     assert refused.code != 0 and re.search(r"joint '\w+' jumps by", refused.err), refused.err
     assert not (tmp_path / "f").exists()

@@ -182,37 +182,31 @@ def test_protocol_prints_the_home_tip_rcm_clearance_and_conditioning(setups, mou
 
 
 @pytest.mark.slow
-def test_calibrate_banner_prints_the_home_pose(tmp_path):
+def test_calibrate_banner_and_json_give_the_home_pose(tmp_path):
     import subprocess
     import sys
 
-    out = tmp_path / "c.urdf"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rcmcal",
-            "calibrate",
-            "eye5dof",
-            "--max-iterations",
-            "1",
-            "--width",
-            "320",
-            "--height",
-            "240",
-            "--no-history",
-            "-o",
-            str(out),
-        ],
+    argv = [sys.executable, "-m", "rcmcal", "calibrate", "eye5dof", "--max-iterations", "1"]
+    argv += ["--width", "640", "--height", "480", "--pixel-size-mm", "0.1", "--no-history"]
+    text = subprocess.run(
+        [*argv, "-o", str(tmp_path / "text.urdf")], capture_output=True, text=True, timeout=300
+    )
+    assert text.returncode == 0, text.stderr
+    lines = text.stderr.splitlines()
+    assert lines[1].startswith("home pose (base frame): needle tip (-70.4, 112.1, 112.8) mm"), (
+        text.stderr
+    )
+    assert lines[2].lstrip().startswith("clearance "), text.stderr
+    as_json = subprocess.run(
+        [*argv, "-o", str(tmp_path / "json.urdf"), "--json"],
         capture_output=True,
         text=True,
         timeout=300,
     )
-    lines = done.stderr.splitlines()
-    assert lines[1].startswith("home pose (base frame): needle tip (-70.4, 112.1, 112.8) mm"), (
-        done.stderr
-    )
-    assert lines[2].lstrip().startswith("clearance "), done.stderr
+    assert as_json.returncode == 0, as_json.stderr
+    pose = json.loads(as_json.stdout)["home_pose"]
+    assert pose["needle_tip_mm"] == pytest.approx([-70.4, 112.1, 112.8], abs=0.05)
+    assert pose["clearance"]["clearance_mm"] > 0
 
 
 # -- the geometry ----------------------------------------------------------------------------

@@ -144,6 +144,7 @@ def calibration_document(
             "position_mm": tolerance.position_mm,
             "deviation_deg": tolerance.deviation_deg,
         },
+        "home_pose": setup.home_report().as_dict(),  # the software model's, base frame, mm
     }
     if result.diagnosis:
         document["diagnosis"] = result.diagnosis

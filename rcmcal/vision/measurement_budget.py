@@ -16,7 +16,8 @@ deviation, degrees; combined in :mod:`rcmcal.uncertainty.budget`, ``U = 2 u``):
 - ``needle_depth``: the needle off the plane the scale holds for scales every length by
   ``dz / Z``: with a depth correction through the other camera, its ``std_mm / Z``; through a
   camera model without one, the measured depth and its sigma (``sqrt(dz^2 + s^2) / Z``,
-  uncorrected); with a pixel size only, none (a pixel size holds at the needle's plane by
+  uncorrected); an unknown depth (a specular profile) with its stated bound ``bound_mm``,
+  taken as rectangular (``bound / sqrt(3) / Z``); with a pixel size only, none (a pixel size holds at the needle's plane by
   definition: its depth is part of the pixel size's own sigma) unless the apparent diameter
   is off by more than :data:`~rcmcal.vision.needle_depth.WARN_SCALE`: then the bound
   ``|scale - 1|`` plus :data:`~rcmcal.vision.needle_depth.DIAMETER_BIAS_PX` over the width in
@@ -185,6 +186,13 @@ def _depth(
         basis = (
             f"needle {depth.depth_mm:+.2f} +- {depth.depth_std_mm or 0:.2f} mm off the plane "
             f"(its apparent diameter), uncorrected, at {z:.0f} mm"
+        )
+    elif depth.status == "unknown" and z:
+        bound = max(abs(v) for v in depth.range_mm)
+        rel = rectangular(bound) / z
+        basis = (
+            f"needle's depth unknown (specular profile): within +-{bound:.3g} mm of the plane "
+            f"(rectangular), uncorrected, at {z:.0f} mm"
         )
     elif depth.significant() and depth.measured_diameter_mm:
         width_px = depth.measured_diameter_mm / plane_map.pixel_size_mm

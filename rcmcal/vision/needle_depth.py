@@ -15,9 +15,13 @@ reported (``needle_depth_mm`` with ``needle_depth_std_mm``: the spread over fram
 bias bound) and warned about when it matters; the correction comes from a second camera.
 
 A polished needle's silhouette can carry light rims (:mod:`rcmcal.vision.needle_rims`): its
-width between the steepest points then reads the dark core, not the silhouette. Such a profile
-gets no depth: ``status`` "unknown", with the range of depths between the core's width and the
-silhouette's foot (where it leaves the background: wider than the silhouette by the blur) (``range_mm``, its largest magnitude ``bound_mm``), and no depth or scale
+width between the steepest points then reads the dark core, not the silhouette; or a light
+stripe, the other camera's backlight mirrored, beside Fresnel ramps that move the steepest
+points by a tenth of a pixel. Such a profile gets no depth: ``status`` "unknown", with the range
+of depths between the narrower of the core's width and the half-level width, and the
+silhouette's foot (where it leaves the background: wider than the silhouette by the blur)
+(``range_mm``, its largest magnitude ``bound_mm``, which
+:mod:`rcmcal.vision.measurement_budget` takes as a rectangular bound), and no depth or scale
 warning is printed from it. Every other profile (a matte needle always) is "measured".
 """
 
@@ -31,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rcmcal.units import NEEDLE_DIAMETER_MM as UNITS_NEEDLE_DIAMETER_MM
-from rcmcal.vision.needle_rims import is_specular
+from rcmcal.vision.needle_rims import STRIPE_FRACTION, is_specular
 
 if TYPE_CHECKING:
     from rcmcal.vision.camera_model import CameraModel
@@ -68,6 +72,7 @@ class NeedleDepth:
     depth_mm: float | None  # off the plane towards the camera
     depth_std_mm: float | None = None
     rim_px: float | None = None  # light rims inside the silhouette, px per side (median)
+    stripe_frac: float | None = None  # the interior's lit part (median; needle_rims)
     range_mm: tuple[float, float] | None = None  # a specular profile's depth range
 
     @property
@@ -80,17 +85,26 @@ class NeedleDepth:
 
     def as_dict(self) -> dict:
         """The JSON ``needle_depth`` entry: what the single camera knows of the depth (mm)."""
-        out: dict = {"status": self.status, "rim_px": self.rim_px}
+        out: dict = {"status": self.status, "rim_px": self.rim_px, "stripe": self.stripe_frac}
         if self.status == "measured":
             out.update(depth_mm=self.depth_mm, std_mm=self.depth_std_mm)
         elif self.status == "unknown":
             lo, hi = self.range_mm
             out.update(
-                reason="specular profile: light rims inside the silhouette",
+                reason=f"specular profile: {self._sign()} inside the silhouette",
                 range_mm=[lo, hi],
                 bound_mm=max(abs(lo), abs(hi)),
             )
         return out
+
+    def _sign(self) -> str:
+        """What marked the profile specular, in words."""
+        if self.rim_px is not None and self.rim_px > 0 and not self._striped():
+            return f"light rims {self.rim_px:.1f} px wide"
+        return f"a mirrored light stripe over {100 * (self.stripe_frac or 0):.0f} % of its width"
+
+    def _striped(self) -> bool:
+        return self.stripe_frac is not None and self.stripe_frac > STRIPE_FRACTION
 
     def significant(self) -> bool:
         """The depth (or, without one, the scale) is far enough off to warn about."""
@@ -109,7 +123,7 @@ class NeedleDepth:
             lo, hi = self.range_mm
             return [
                 f"the needle's depth off the calibrated plane is unknown: its silhouette shows "
-                f"light rims {self.rim_px:.1f} px wide (polished metal mirroring the surround), "
+                f"{self._sign()} (polished metal mirroring the surround), "
                 f"so its width cannot be read; from this camera alone the depth lies anywhere "
                 f"in {lo:+.1f} .. {hi:+.1f} mm; measure it through the other plane's camera "
                 "(evaluate --side), or put the board in the needle's plane"
@@ -199,31 +213,36 @@ def needle_depth(
     measured = float(np.median(np.array([o.diameter_px for o in frames]) * mm_px))
     rims = np.array([o.rim_px for o in frames], float)
     blurs = np.array([o.blur_px for o in frames], float)
-    rim = float(np.median(rims)) if np.isfinite(rims).any() else None
-    if rim is not None:
-        rim = float(np.median(rims[np.isfinite(rims)]))
-    specular = rim is not None and is_specular(rim, float(np.nanmedian(blurs)))
+    rim, stripe = _median_of(rims), _median_of([o.stripe_frac for o in frames])
+    specular = (rim is not None or stripe is not None) and is_specular(
+        np.nan if rim is None else rim,
+        float(np.nanmedian(blurs)),
+        np.nan if stripe is None else stripe,
+    )
+    marks = {"rim_px": rim, "stripe_frac": stripe}
     model = getattr(plane_map, "model", None)
     if model is None or plane_map.working_distance_mm() is None:
         if specular:  # no depth without a working distance; no scale from this width either
-            return NeedleDepth(None, diameter_mm, None, None, rim_px=rim)
-        return NeedleDepth(measured, diameter_mm, measured / diameter_mm, None, rim_px=rim)
+            return NeedleDepth(None, diameter_mm, None, None, **marks)
+        return NeedleDepth(measured, diameter_mm, measured / diameter_mm, None, **marks)
     if specular:
+        foot = 2.0 * float(np.nanmedian([o.foot_px for o in frames]))
         ends = [
             float(
                 np.median(
                     [
-                        pinhole_depth(
-                            model, m, o.direction_px, o.diameter_px + extra, 0.5 * diameter_mm
-                        )[0]
+                        pinhole_depth(model, m, o.direction_px, width(o), 0.5 * diameter_mm)[0]
                         for m, o in zip(mids, frames)
                     ]
                 )
             )
-            for extra in (0.0, 2.0 * float(np.nanmedian([o.foot_px for o in frames])))
+            for width in (
+                lambda o: min(o.diameter_px, o.width_px),
+                lambda o: o.diameter_px + foot,
+            )
         ]
         return NeedleDepth(
-            measured, diameter_mm, None, None, rim_px=rim, range_mm=(min(ends), max(ends))
+            measured, diameter_mm, None, None, **marks, range_mm=(min(ends), max(ends))
         )
     per_frame = np.array(
         [
@@ -240,5 +259,12 @@ def needle_depth(
     sem = 1.2533 * spread / math.sqrt(depths.size)  # the median's standard error
     bias = float(np.median(np.abs(per_frame[1, :, 0] - depths)))
     return NeedleDepth(
-        measured, diameter_mm, float(np.median(scales)), depth, math.hypot(sem, bias), rim
+        measured, diameter_mm, float(np.median(scales)), depth, math.hypot(sem, bias), **marks
     )
+
+
+def _median_of(values) -> float | None:
+    """The median of the finite ``values``; None when there is none."""
+    v = np.asarray(list(values), float)
+    v = v[np.isfinite(v)]
+    return float(np.median(v)) if v.size else None

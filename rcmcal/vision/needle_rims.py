@@ -13,6 +13,19 @@ step, negative for a matte cylinder's shading, about the rims' width on polished
 :func:`is_specular`: a rim wider than :data:`SPECULAR_RIM_PX` (and half a blur) marks a
 specular profile, whose width the single camera cannot read (:mod:`rcmcal.vision.needle_depth`
 then reports the depth as unknown, with a stated range).
+
+Rims are not the only sign. In a lab with both cameras' backlights lit, polished metal mirrors
+the *other* backlight over the half of the needle that faces it: a light stripe (on the
+physically based renders 155-160 of 240, over about 45 % of the width, against a core of 111),
+and beside the far edge a light band where it mirrors its own backlight at angles of incidence
+over about 50 degrees. Those rims are Fresnel ramps, not plateaus (:func:`rim_width` reads them
+as about -5 px), yet they move the steepest points by 0.1 px: 0.8 mm of depth.
+:func:`light_stripe` measures the lit part of the interior: the fraction of the silhouette's
+width, a blur inside each edge, that lies more than :data:`STRIPE_LEVEL` of the contrast above
+its darkest level. A matte needle's interior is its shading, darkest or brightest at the
+centre, and at most a narrow highlight: on the project's renderer's looks (0.016-0.064 mm/px)
+at most 0.26, on the physically based matte needle 0; on the polished one 0.41-0.43. More than
+:data:`STRIPE_FRACTION` marks a specular profile (:func:`is_specular`).
 """
 
 from __future__ import annotations
@@ -32,11 +45,65 @@ RIM_BLURS = 0.5
 #: Rims are looked for only on needles wider than this many edge blurs (Gaussian sigmas): on
 #: narrower, blurrier ones the profile has no core plateau and its shape is the blur's.
 MIN_DIAMETER_BLURS = 5.0
+#: A light stripe: interior levels more than this fraction of the contrast (background to the
+#: darkest interior level) above the darkest level ...
+STRIPE_LEVEL = 0.3
+#: ... over more than this fraction of the interior marks a specular profile.
+STRIPE_FRACTION = 0.3
+#: Samples across the needle of the profile :func:`light_stripe` reads.
+STRIPE_SAMPLES = 201
 
 
-def is_specular(rim_px: float, blur_px: float) -> bool:
-    """Whether a (median) rim of ``rim_px`` marks a specular profile at edge blur ``blur_px``."""
-    return bool(np.isfinite(rim_px) and rim_px > max(SPECULAR_RIM_PX, RIM_BLURS * blur_px))
+def is_specular(rim_px: float, blur_px: float, stripe_frac: float = float("nan")) -> bool:
+    """Whether a (median) rim of ``rim_px`` at edge blur ``blur_px``, or a (median) lit part
+    ``stripe_frac`` of the interior (:func:`light_stripe`), marks a specular profile."""
+    rims = np.isfinite(rim_px) and rim_px > max(SPECULAR_RIM_PX, RIM_BLURS * blur_px)
+    return bool(rims or (np.isfinite(stripe_frac) and stripe_frac > STRIPE_FRACTION))
+
+
+def light_stripe(
+    gray: np.ndarray, top: np.ndarray, width: np.ndarray, valid: np.ndarray, blur: float
+) -> float:
+    """The fraction (0..1) of the needle's interior that is lit: more than
+    :data:`STRIPE_LEVEL` of the contrast above the darkest interior level; nan where the
+    needle is narrower than :data:`MIN_DIAMETER_BLURS` blurs, or bright on a dark background.
+
+    The strip's columns (smoothed over 15 along the needle) are resampled at the same
+    fractions of their half-level width ``width`` about their centre (``top + width / 2``,
+    strip rows) and their median profile is read; the interior is that profile without
+    ``max(blur, 1)`` px at each edge (``blur``: the edges' Gaussian sigma, px), where the
+    background's blur leaks in.
+    """
+    import cv2
+
+    if valid.sum() < 5:
+        return float("nan")
+    w = float(median_1d(width[valid]))
+    if not np.isfinite(w) or w < MIN_DIAMETER_BLURS * blur:
+        return float("nan")
+    rows = gray.shape[0]
+    nb = max(3, rows // 12)
+    band = cv2.blur(
+        np.ascontiguousarray(gray, np.float32), (15, 1), borderType=cv2.BORDER_REPLICATE
+    )
+    cols = np.flatnonzero(valid)
+    bg = float(median_1d(0.5 * (band[:nb, cols].mean(axis=0) + band[-nb:, cols].mean(axis=0))))
+    inner = 0.5 - max(blur, 1.0) / w
+    if inner <= 0.1:
+        return float("nan")
+    u = np.linspace(-inner, inner, STRIPE_SAMPLES)
+    r = (top[cols] + 0.5 * width[cols])[None, :] + u[:, None] * width[cols][None, :]
+    r = np.clip(r, 0.0, rows - 1.001)
+    i = np.floor(r).astype(int)
+    f = (r - i).astype(np.float32)
+    at = band[:, cols]
+    lo = np.take_along_axis(at, i, axis=0)
+    hi = np.take_along_axis(at, i + 1, axis=0)
+    profile = np.median(lo + f * (hi - lo), axis=1)
+    dark = float(profile.min())
+    if bg - dark <= 0:
+        return float("nan")  # a bright needle
+    return float(np.mean(profile > dark + STRIPE_LEVEL * (bg - dark)))
 
 
 def _crossings(band: np.ndarray, level: np.ndarray, valid: np.ndarray) -> np.ndarray:

@@ -38,6 +38,8 @@ class FrameObservation:
         rim_px: light rims inside the silhouette, px per side (about 0 for a matte needle;
             :func:`rcmcal.vision.needle_rims.rim_width`).
         foot_px: how far outside the steepest point each edge leaves the background, px.
+        stripe_frac: the part of the silhouette's interior lit far above its darkest level (a
+            mirrored light on polished metal; :func:`rcmcal.vision.needle_rims.light_stripe`).
         blur_px: the shaft edges' blur (Gaussian sigma), px.
     """
 
@@ -55,6 +57,7 @@ class FrameObservation:
     axis_px: np.ndarray | None = None
     rim_px: float = float("nan")
     foot_px: float = float("nan")
+    stripe_frac: float = float("nan")
     blur_px: float = float("nan")
 
 
@@ -91,3 +94,4 @@ class CenterLine:
     rms: float  # of the fit through ``points`` that gave ``p_line``, ``e_line``
     rim: float = float("nan")  # light rims inside the silhouette, px per side (needle_rims)
     foot: float = float("nan")  # the silhouette's foot outside its steepest point, px per side
+    stripe: float = float("nan")  # the interior's lit part (needle_rims.light_stripe), 0..1

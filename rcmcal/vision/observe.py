@@ -40,7 +40,7 @@ from rcmcal.vision.hub_face import (
     refine_crossings,
     shoulder_on_line,
 )
-from rcmcal.vision.needle_rims import rim_width
+from rcmcal.vision.needle_rims import light_stripe, rim_width
 from rcmcal.vision.needle_strips import edge_centers, gray_of, silhouette_width, warp_strip
 from rcmcal.vision.observation import (
     REASON_BORDER,
@@ -156,7 +156,7 @@ def _center_line(img: np.ndarray, co: CoarseNeedle, r0: float) -> CenterLine:
     assert line is not None
     diameter = silhouette_width(*edges)  # of the final strip only
     rim, foot = rim_width(*edges, diameter)
-    return replace(line, diameter=diameter, rim=rim, foot=foot)
+    return replace(line, diameter=diameter, rim=rim, foot=foot, stripe=light_stripe(*edges))
 
 
 def _tip_point(img: np.ndarray, line: CenterLine, co: CoarseNeedle, r0: float) -> np.ndarray:
@@ -238,6 +238,7 @@ def observe_frame(
         diameter_px=line.diameter,
         rim_px=line.rim,
         foot_px=line.foot,
+        stripe_frac=line.stripe,
         blur_px=line.blur,
         line_rms_px=rms,
         points=int(len(pts_u)),

@@ -2,7 +2,9 @@
 
 World = rig frame, metres. The needle pivots on a rotation stage in the plane ``z = 0``
 (camera A's working plane, seen from ``+z``); camera B looks along ``-y`` from ``+y``, so it
-sees the same needle side-on, its depth off A's board in its image rows. Camera A's board lies
+sees the same needle side-on, its depth off A's board in its image rows. With
+``maneuver_plane="B"`` the stage is turned to the other plane: the needle pivots in ``y = 0``
+(camera B's working plane) and camera A sees it side-on. Camera A's board lies
 ``depth_mm`` behind the needle (``z = -depth``), camera B's ``side_depth_mm`` behind it
 (``y = -side_depth``). Each camera is a window (a region of interest, as machine-vision cameras
 read out) of a ``sensor`` sized sensor at ``pixel_size_mm`` per pixel in its plane: its camera
@@ -41,6 +43,7 @@ class RigScene:
         polished: a chrome (conductor) needle; else a matte grey one.
         k1: camera A's radial distortion (0: a pinhole).
         margin_px: free pixels around the needle and hub in each window.
+        maneuver_plane: the camera whose working plane the stage pivots in ("A" or "B").
     """
 
     pixel_size_mm: float = 0.032
@@ -60,13 +63,15 @@ class RigScene:
     polished: bool = True
     k1: float = 0.0
     margin_px: int = 160
+    maneuver_plane: str = "A"
     _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     # ---- the maneuver ---------------------------------------------------------------------
 
     @property
     def maneuver(self) -> PlaneManeuver:
-        """The stage's maneuver in plane A's coordinates (x, y; m); the needle along -x."""
+        """The stage's maneuver in its plane's coordinates (m; :attr:`maneuver_plane`'s
+        :meth:`plane`); the needle along -x."""
         if "maneuver" not in self._cache:
             self._cache["maneuver"] = stage_maneuver(
                 needle_angle=math.pi,
@@ -81,17 +86,20 @@ class RigScene:
 
     def needle(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Frame ``i``'s shoulder (world, m) and unit direction hub -> tip."""
-        m = self.maneuver
-        return np.array([*m.shoulders[i], 0.0]), np.array([*m.directions[i], 0.0])
+        m, plane = self.maneuver, self.plane(self.maneuver_plane)
+        d = m.directions[i, 0] * plane.e1 + m.directions[i, 1] * plane.e2
+        return plane.to_world(np.asarray(m.shoulders[i], float))[0], d
 
     def truth(self) -> dict:
-        """The geometric truth: the shared estimator on the exact geometry (plane A, mm) and
-        the depths off both boards (mm)."""
+        """The geometric truth: the shared estimator on the exact geometry (in the maneuver's
+        plane, mm) and the depths off both boards (mm)."""
         t = truth_of(self.maneuver)
+        rcm = self.plane(self.maneuver_plane).to_world(np.asarray(t["rcm_m"], float))[0]
         return {
             "rcm_to_tip_mm": t["rcm_to_tip_mm"],
             "deviation_deg": t["deviation_deg"],
-            "rcm_world_m": [*t["rcm_m"], 0.0],
+            "rcm_world_m": rcm.tolist(),
+            "maneuver_plane": self.maneuver_plane,
             "needle_depth_mm": self.depth_mm,
             "side_depth_mm": self.side_depth_mm,
             "diameter_mm": self.diameter_mm,

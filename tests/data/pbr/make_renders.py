@@ -4,7 +4,8 @@
 
 Each set is a two-camera maneuver of :class:`rcmcal.sim.pbr.rig.RigScene` (a 12 mm needle
 pivoting about a point 7 mm from its tip, 12 frames, windows of a 2012 x 1518 sensor at
-0.032 mm/px, 16 samples per pixel), noise-free as 16-bit PNG; tests add the noise
+0.032 mm/px, 16 samples per pixel; in camera A's plane, or with ``planeB`` in camera B's),
+noise-free as 16-bit PNG; tests add the noise
 (:func:`rcmcal.sim.pbr.sets.expose_set`). Needs ``pip install 'rcmcal[pbr]'``.
 """
 
@@ -24,6 +25,8 @@ SETS = {
     "polished_m2": RigScene(**SMALL, depth_mm=-2.0, polished=True),
     "matte_p2": RigScene(**SMALL, depth_mm=2.0, polished=False),
     "polished_k1_0": RigScene(**SMALL, depth_mm=0.0, polished=True, k1=-0.5),
+    # the stage turned to the other plane: the needle pivots in camera B's board plane
+    "polished_planeB_0": RigScene(**SMALL, polished=True, maneuver_plane="B"),
 }
 
 

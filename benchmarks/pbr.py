@@ -5,9 +5,11 @@
 Each set is a noise-free two-camera maneuver (``tests/data/pbr/*`` by default; ``--render``
 renders the full-size sets first: the 35 mm needle pivoting 20 mm from its tip, 24 frames,
 windows of 2012 x 1518 px at 0.032 mm/px (``--scale 2``) or of 4024 x 3036 at 0.016
-(``--scale 1``), needle +-2 mm off camera A's board and in it, polished and matte). Per noise seed the
-frames are exposed (read and shot noise) and measured three ways: camera A alone through its
-camera file and the hub model; with camera B (``evaluate --side``, offline); and as the
+(``--scale 1``), needle +-2 mm off camera A's board and in it, polished and matte; and with the
+stage turned to camera B's plane, the needle in B's board plane, polished and matte). Per noise
+seed the frames are exposed (read and shot noise) and measured three ways: the plane's camera
+(A, or B for a set in B's plane: ``truth.json``'s ``maneuver_plane``) alone through its camera
+file and the hub model; with the other camera (``evaluate --side``, offline); and as the
 calibration loop measures them (``evaluate_with_depth``). Prints one JSON document: per set,
 the errors against the truth (mm, deg), the single camera's depth (status, value, sigma), and
 whether any warning stated a depth more than 3 sigma off the truth.
@@ -35,7 +37,7 @@ def _frames(folder: Path) -> list:
     return [cv2.imread(str(p), cv2.IMREAD_UNCHANGED) for p in sorted(folder.glob("frame_*.png"))]
 
 
-def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float) -> dict:
+def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float, plane: str = "A") -> dict:
     from rcmcal.drivers.feed import evaluate_with_depth
     from rcmcal.plugin.manager import default_registry
     from rcmcal.sim.pbr.sets import expose_set
@@ -46,15 +48,16 @@ def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float) -> dict:
     seg = default_registry().segmenter("opencv").factory()
     with tempfile.TemporaryDirectory() as tmp:
         d = expose_set(set_dir, Path(tmp) / "set", seed)
-        a, b = load_camera_model(d / "A.yaml"), load_camera_model(d / "B.yaml")
+        pa, pb = ("A", "B") if plane == "A" else ("B", "A")  # the plane's camera, the side's
+        a, b = load_camera_model(d / f"{pa}.yaml"), load_camera_model(d / f"{pb}.yaml")
         t0 = time.perf_counter()
         single = evaluate_folder(
-            d / "A", camera=a, needle_length_mm=length_mm, segmenter=seg, hub_diameter_mm=hub_mm
+            d / pa, camera=a, needle_length_mm=length_mm, segmenter=seg, hub_diameter_mm=hub_mm
         )
         t1 = time.perf_counter()
         both = evaluate_folders(
-            d / "A",
-            d / "B",
+            d / pa,
+            d / pb,
             segmenter=seg,
             camera=a,
             side_camera=b,
@@ -63,11 +66,11 @@ def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float) -> dict:
         )
         t2 = time.perf_counter()
         ev = {}
-        for name, model in (("A", a), ("B", b)):
+        for name, model in ((pa, a), (pb, b)):
             ev[name] = FrameEvaluator(None, length_mm, seg, model, hub_diameter_mm=hub_mm)
             for f in _frames(d / name):
                 ev[name].add(f)
-        loop = evaluate_with_depth(ev["A"], a, ("B", ev["B"], b))
+        loop = evaluate_with_depth(ev[pa], a, (pb, ev[pb], b))
     return {"single": single, "both": both, "loop": loop, "seconds": [t1 - t0, t2 - t1]}
 
 
@@ -77,15 +80,17 @@ _STATED = re.compile(r"it lies ([+-][0-9.]+) \+- ([0-9.]+) mm off")
 def summarise(set_dir: Path, seeds: int) -> dict:
     truth_doc = json.loads((set_dir / "truth.json").read_text())
     truth, scene = truth_doc["truth"], truth_doc["scene"]
+    plane = scene.get("maneuver_plane", "A")
+    depth_key = "needle_depth_mm" if plane == "A" else "side_depth_mm"
     rows = []
     for seed in range(seeds):
-        r = measure(set_dir, seed, scene["hub_diameter_mm"], scene["needle_length_mm"])
+        r = measure(set_dir, seed, scene["hub_diameter_mm"], scene["needle_length_mm"], plane)
         s, b, loop = r["single"], r["both"], r["loop"]
         stated = [_STATED.search(w) for w in s["warnings"]]
         bad = [
             m.group(0)
             for m in stated
-            if m and abs(float(m.group(1)) - truth["needle_depth_mm"]) > 3 * float(m.group(2))
+            if m and abs(float(m.group(1)) - truth[depth_key]) > 3 * float(m.group(2))
         ]
         rows.append(
             {
@@ -113,6 +118,7 @@ def summarise(set_dir: Path, seeds: int) -> dict:
     measured = [d["depth_mm"] for d in depths if d["status"] == "measured"]
     return {
         "set": set_dir.name,
+        "plane_camera": plane,
         "truth": truth,
         "render": truth_doc["render"],
         "seeds": seeds,
@@ -126,7 +132,7 @@ def summarise(set_dir: Path, seeds: int) -> dict:
             )
         },
         "both_depth_err_mm_max": float(
-            max(abs(row["both_depth_mm"] - truth["needle_depth_mm"]) for row in rows)
+            max(abs(row["both_depth_mm"] - truth[depth_key]) for row in rows)
         ),
         "single_depth_status": sorted({d["status"] for d in depths}),
         "single_depth_mm_median": float(np.median(measured)) if measured else None,
@@ -137,6 +143,14 @@ def summarise(set_dir: Path, seeds: int) -> dict:
         else None,
         "single_depth_range_mm": next(
             (d["range_mm"] for d in depths if d["status"] == "unknown"), None
+        ),
+        "single_depth_ranges_hold_truth": all(
+            d["range_mm"][0] <= truth[depth_key] <= d["range_mm"][1]
+            for d in depths
+            if d["status"] == "unknown"
+        ),
+        "single_depth_stripe_median": float(
+            np.median([d["stripe"] for d in depths if d.get("stripe") is not None] or [np.nan])
         ),
         "loop_equals_offline": all(row["loop_equals_offline"] for row in rows),
         "single_rcm_std_mm_median": float(np.median([r["single_rcm_std_mm"] for r in rows])),
@@ -151,10 +165,12 @@ def summarise(set_dir: Path, seeds: int) -> dict:
     }
 
 
-def render_full(out: Path, scale: int) -> list[Path]:
+def render_full(out: Path, scale: int, planes: tuple[str, ...] = ("A", "B")) -> list[Path]:
     """Render a polished and a matte set with the needle 2 mm in front of camera A's board;
     the sets with the needle 2 mm behind it and in its plane are the same frames (the needle is
-    where it was, the board moved) with camera A's file and the truth of that board."""
+    where it was, the board moved) with camera A's file and the truth of that board. With
+    ``"B"`` in ``planes``, also a polished and a matte set with the stage in camera B's plane,
+    the needle in B's board plane (``*_planeB_0_s*``)."""
     import dataclasses
     import shutil
 
@@ -165,7 +181,14 @@ def render_full(out: Path, scale: int) -> list[Path]:
     px = 0.016 * scale
     sensor = (4024 // scale, 3036 // scale)
     made = []
-    for polished in (True, False):
+    for polished in (True, False) if "B" in planes else ():
+        kind = "polished" if polished else "matte"
+        rig = RigScene(pixel_size_mm=px, sensor=sensor, polished=polished, maneuver_plane="B")
+        t0 = time.perf_counter()
+        write_set(rig, out / f"{kind}_planeB_0_s{scale}", spp=16, noise_seed=None)
+        print(f"rendered {kind}, plane B, in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        made.append(out / f"{kind}_planeB_0_s{scale}")
+    for polished in (True, False) if "A" in planes else ():
         kind = "polished" if polished else "matte"
         rig = RigScene(pixel_size_mm=px, sensor=sensor, depth_mm=2.0, polished=polished)
         t0 = time.perf_counter()
@@ -189,12 +212,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--render", type=Path, help="render the full-size sets into this folder")
     ap.add_argument("--scale", type=int, default=2, choices=(1, 2))
+    ap.add_argument("--planes", default="AB", help="with --render: the stage's planes (A, B)")
     args = ap.parse_args()
     sets = args.sets or [
         Path(p).parent for p in sorted(glob.glob(str(ROOT / "tests/data/pbr/*/truth.json")))
     ]
     if args.render:
-        sets = render_full(args.render, args.scale)
+        sets = render_full(args.render, args.scale, tuple(args.planes))
     out = [summarise(s, args.seeds) for s in sets]
     for doc in out:
         doc.pop("rows") if len(out) > 1 and args.seeds > 3 else None

@@ -23,9 +23,9 @@ as about -5 px), yet they move the steepest points by 0.1 px: 0.8 mm of depth.
 :func:`light_stripe` measures the lit part of the interior: the fraction of the silhouette's
 width, a blur inside each edge, that lies more than :data:`STRIPE_LEVEL` of the contrast above
 its darkest level. A matte needle's interior is its shading, darkest or brightest at the
-centre, and at most a narrow highlight: on the project's renderer's looks (0.016-0.064 mm/px)
-at most 0.21 (+-2 mm and in the plane), on the physically based matte needle 0; on the polished one 0.41-0.43. More than
-:data:`STRIPE_FRACTION` marks a specular profile (:func:`is_specular`).
+centre, and at most a narrow highlight: on the project's renderer's looks (0.016-0.064 mm/px,
++-2 mm and in the plane) at most 0.21, on the physically based matte needle 0; on the polished
+one 0.41-0.43. More than :data:`STRIPE_FRACTION` marks a specular profile (:func:`is_specular`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """The measurement on physically based renders (rcmcal.sim.pbr), against the geometric truth.
 
-    python benchmarks/pbr.py [--sets DIR ...] [--seeds 10] [--render OUT --scale 1|2]
+    python benchmarks/pbr.py [--sets DIR ...] [--seeds 10] [--single-only]
+        [--render OUT --scale 1|2 --planes AB]
 
 Each set is a noise-free two-camera maneuver (``tests/data/pbr/*`` by default; ``--render``
 renders the full-size sets first: the 35 mm needle pivoting 20 mm from its tip, 24 frames,
@@ -10,9 +11,11 @@ stage turned to camera B's plane, the needle in B's board plane, polished and ma
 seed the frames are exposed (read and shot noise) and measured three ways: the plane's camera
 (A, or B for a set in B's plane: ``truth.json``'s ``maneuver_plane``) alone through its camera
 file and the hub model; with the other camera (``evaluate --side``, offline); and as the
-calibration loop measures them (``evaluate_with_depth``). Prints one JSON document: per set,
-the errors against the truth (mm, deg), the single camera's depth (status, value, sigma), and
-whether any warning stated a depth more than 3 sigma off the truth.
+calibration loop measures them (``evaluate_with_depth``; ``--single-only``: the first way
+only). Prints one JSON document: per set, the errors against the truth (mm, deg), the single
+camera's depth (status, value, sigma; or its range, and whether the ranges hold the truth), and
+whether any warning stated a depth more than 3 sigma off the truth. Progress (seconds per
+seed) goes to stderr.
 """
 
 from __future__ import annotations
@@ -37,7 +40,14 @@ def _frames(folder: Path) -> list:
     return [cv2.imread(str(p), cv2.IMREAD_UNCHANGED) for p in sorted(folder.glob("frame_*.png"))]
 
 
-def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float, plane: str = "A") -> dict:
+def measure(
+    set_dir: Path,
+    seed: int,
+    hub_mm: float,
+    length_mm: float,
+    plane: str = "A",
+    single_only: bool = False,
+) -> dict:
     from rcmcal.drivers.feed import evaluate_with_depth
     from rcmcal.plugin.manager import default_registry
     from rcmcal.sim.pbr.sets import expose_set
@@ -55,6 +65,8 @@ def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float, plane: st
             d / pa, camera=a, needle_length_mm=length_mm, segmenter=seg, hub_diameter_mm=hub_mm
         )
         t1 = time.perf_counter()
+        if single_only:
+            return {"single": single, "both": None, "loop": None, "seconds": [t1 - t0, None]}
         both = evaluate_folders(
             d / pa,
             d / pb,
@@ -77,14 +89,17 @@ def measure(set_dir: Path, seed: int, hub_mm: float, length_mm: float, plane: st
 _STATED = re.compile(r"it lies ([+-][0-9.]+) \+- ([0-9.]+) mm off")
 
 
-def summarise(set_dir: Path, seeds: int) -> dict:
+def summarise(set_dir: Path, seeds: int, single_only: bool = False) -> dict:
     truth_doc = json.loads((set_dir / "truth.json").read_text())
     truth, scene = truth_doc["truth"], truth_doc["scene"]
     plane = scene.get("maneuver_plane", "A")
     depth_key = "needle_depth_mm" if plane == "A" else "side_depth_mm"
     rows = []
     for seed in range(seeds):
-        r = measure(set_dir, seed, scene["hub_diameter_mm"], scene["needle_length_mm"], plane)
+        r = measure(
+            set_dir, seed, scene["hub_diameter_mm"], scene["needle_length_mm"], plane, single_only
+        )
+        print(f"{set_dir.name} seed {seed}: {r['seconds']} s", file=sys.stderr, flush=True)
         s, b, loop = r["single"], r["both"], r["loop"]
         stated = [_STATED.search(w) for w in s["warnings"]]
         bad = [
@@ -92,27 +107,30 @@ def summarise(set_dir: Path, seeds: int) -> dict:
             for m in stated
             if m and abs(float(m.group(1)) - truth[depth_key]) > 3 * float(m.group(2))
         ]
-        rows.append(
-            {
-                "seed": seed,
-                "single_rcm_err_mm": s["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
-                "single_dev_err_deg": s["deviation_deg"] - truth["deviation_deg"],
-                "single_depth": s["needle_depth"],
-                "single_rcm_std_mm": s["rcm_to_tip_std_mm"],
-                "single_dev_std_deg": s["deviation_std_deg"],
-                "both_rcm_std_mm": b["rcm_to_tip_std_mm"],
-                "both_rcm_err_mm": b["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
-                "both_dev_err_deg": b["deviation_deg"] - truth["deviation_deg"],
-                "both_depth_mm": b["depth_correction"]["depth_mm"],
-                "loop_equals_offline": loop["rcm_to_tip_mm"] == b["rcm_to_tip_mm"]
+        row = {
+            "seed": seed,
+            "single_rcm_err_mm": s["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
+            "single_dev_err_deg": s["deviation_deg"] - truth["deviation_deg"],
+            "single_depth": s["needle_depth"],
+            "single_rcm_std_mm": s["rcm_to_tip_std_mm"],
+            "single_dev_std_deg": s["deviation_std_deg"],
+            "warnings_beyond_3_sigma": bad,
+            "seconds_single_both": r["seconds"],
+        }
+        if b is not None:
+            row.update(
+                both_rcm_std_mm=b["rcm_to_tip_std_mm"],
+                both_rcm_err_mm=b["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"],
+                both_dev_err_deg=b["deviation_deg"] - truth["deviation_deg"],
+                both_depth_mm=b["depth_correction"]["depth_mm"],
+                loop_equals_offline=loop["rcm_to_tip_mm"] == b["rcm_to_tip_mm"]
                 and loop["deviation_deg"] == b["deviation_deg"],
-                "warnings_beyond_3_sigma": bad,
-                "seconds_single_both": r["seconds"],
-            }
-        )
+            )
+        rows.append(row)
 
-    def worst(key: str) -> float:
-        return float(max(abs(row[key]) for row in rows))
+    def worst(key: str) -> float | None:
+        values = [abs(row[key]) for row in rows if key in row]
+        return float(max(values)) if values else None
 
     depths = [row["single_depth"] for row in rows]
     measured = [d["depth_mm"] for d in depths if d["status"] == "measured"]
@@ -131,9 +149,9 @@ def summarise(set_dir: Path, seeds: int) -> dict:
                 "both_dev_err_deg",
             )
         },
-        "both_depth_err_mm_max": float(
-            max(abs(row["both_depth_mm"] - truth[depth_key]) for row in rows)
-        ),
+        "both_depth_err_mm_max": None
+        if single_only
+        else float(max(abs(row["both_depth_mm"] - truth[depth_key]) for row in rows)),
         "single_depth_status": sorted({d["status"] for d in depths}),
         "single_depth_mm_median": float(np.median(measured)) if measured else None,
         "single_depth_std_mm_median": float(
@@ -152,7 +170,9 @@ def summarise(set_dir: Path, seeds: int) -> dict:
         "single_depth_stripe_median": float(
             np.median([d["stripe"] for d in depths if d.get("stripe") is not None] or [np.nan])
         ),
-        "loop_equals_offline": all(row["loop_equals_offline"] for row in rows),
+        "loop_equals_offline": None
+        if single_only
+        else all(row["loop_equals_offline"] for row in rows),
         "single_rcm_std_mm_median": float(np.median([r["single_rcm_std_mm"] for r in rows])),
         "single_dev_std_deg_median": float(np.median([r["single_dev_std_deg"] for r in rows])),
         "single_within_0p01_or_2_sigma": all(
@@ -213,13 +233,16 @@ def main() -> None:
     ap.add_argument("--render", type=Path, help="render the full-size sets into this folder")
     ap.add_argument("--scale", type=int, default=2, choices=(1, 2))
     ap.add_argument("--planes", default="AB", help="with --render: the stage's planes (A, B)")
+    ap.add_argument(
+        "--single-only", action="store_true", help="measure the plane's camera alone (faster)"
+    )
     args = ap.parse_args()
     sets = args.sets or [
         Path(p).parent for p in sorted(glob.glob(str(ROOT / "tests/data/pbr/*/truth.json")))
     ]
     if args.render:
         sets = render_full(args.render, args.scale, tuple(args.planes))
-    out = [summarise(s, args.seeds) for s in sets]
+    out = [summarise(s, args.seeds, args.single_only) for s in sets]
     for doc in out:
         doc.pop("rows") if len(out) > 1 and args.seeds > 3 else None
     print(json.dumps(out, indent=1))

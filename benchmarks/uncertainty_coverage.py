@@ -1,164 +1,112 @@
 """Coverage of the uncertainty budget in simulation with known truth (issue 32). Prints JSON.
 
-    python benchmarks/uncertainty_coverage.py [--seeds 10] [--width 1006 --height 759
-        --pixel-size-mm 0.064] [--samples-per-cycle 24] [--robots eye5dof vs060]
+    python benchmarks/uncertainty_coverage.py [--seeds 100] [--batch 10] [--workers 2]
+        [--robots eye5dof vs060] [--states calibrated nominal] [--width 1006 --height 759
+        --pixel-size-mm 0.064] [--samples-per-cycle 24] [--views 10] [--rows]
 
-For every robot, seed and plane: the physical robot is a random instrument assembly
-(``random_assembly(setup, seed)``, every instrument parameter within +-3 mm or deg), the
-simulated camera's noise and lighting are seeded by the seed, and the nominal software model
-commands one pivot maneuver (``--states nominal``: the nominal software, so the needle does not
-pivot about one point; ``calibrated``: the software holds the physical values, as the
-verifying maneuver of a converged loop does). The cameras' frames are measured (OpenCV segmenter, the
-estimator, the budget of :mod:`rcmcal.vision.measurement_budget`); the truth is the exact
-geometry of the same maneuver of the physical robot (``GeometricMeasurement``). A maneuver is
-covered when ``|measured - true| <= U`` (k = 2), for the RCM distance and the deviation each,
-and ``covered_both`` when for both.
+For every robot, state and seed, and each plane: the physical robot is a random instrument
+assembly (``random_assembly(setup, seed)``, every instrument parameter within +-3 mm or deg),
+the simulated camera's noise and lighting are seeded by the seed, and the software commands
+one pivot maneuver (``calibrated``: the software holds the physical values, a true pivot, as
+the verifying maneuver of a converged loop; ``nominal``: the nominal software, the needle does
+not pivot about one point). The seeds go in batches of ``--batch`` (10 seeds, both planes: 20
+maneuvers); for every batch each plane's camera is **calibrated afresh** from newly rendered
+boards (:mod:`coverage_cameras`) and the batch is measured through that camera file, and
+again with the calibration's pixel size typed by hand (:mod:`coverage_maneuvers`). The truth
+is the exact geometry of the same maneuver. A maneuver is covered when
+``|measured - true| <= U`` (k = 2), for the RCM distance and the deviation each.
 
-The camera is the simulator's own pixel size (exact), so the budget holds the line fit and the
-segmentation bias; the intrinsics and a hand-given pixel size are not exercised here, and the
-camera is not recalibrated per batch (the issue's fuller protocol; not done yet). The
-prediction before moving (:mod:`rcmcal.uncertainty.predict`, from the maneuver's own measured
-line noise, frames and amplitude) is set against the measured ``u_mm``: the median ratio
-and the share within 30 %.
+The prediction before moving (:mod:`rcmcal.uncertainty.predict`, from the maneuver's own
+line noise, frames and amplitude) is set against the measured ``u_mm``: the median ratio and
+the share within 30 %. Batches run in ``--workers`` processes (2 at most).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
+import sys
 import time
+from pathlib import Path
 
-from rcmcal.analysis.analyzer import AnalysisSettings, analyse
-from rcmcal.analysis.protocol import build_protocol
-from rcmcal.calibration import GeometricMeasurement
-from rcmcal.calibration.loop import CalibrationLoop
-from rcmcal.drivers.rig_session import RigMeasurement
-from rcmcal.plugin.manager import default_registry
-from rcmcal.robot.resolve import resolve_robot
-from rcmcal.sim.scene import CameraSettings
-from rcmcal.sim.world import SimulatedSession, random_assembly
-from rcmcal.uncertainty.predict import predict_camera
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from coverage_maneuvers import batch_rows  # noqa: E402
+from coverage_summary import summary  # noqa: E402
+
+MAX_WORKERS = 2
 
 
-def maneuvers(
-    robot: str, seeds: range, camera: CameraSettings, samples: int, state: str
-) -> list[dict]:
-    registry = default_registry()
-    setup = resolve_robot(robot, registry.robots)
-    protocol = build_protocol(analyse(setup, AnalysisSettings(samples_per_cycle=samples)))
-    segmenter = registry.segmenter("opencv").factory()
-    rows = []
-    for seed in seeds:
-        deltas = random_assembly(setup, seed)
-        physical = setup.model.with_deltas(deltas)
-        looks = CameraSettings(**{**camera.__dict__, "look_seed": seed})
-        session = SimulatedSession(setup, deltas, looks)
-        source = RigMeasurement.of_session(session, setup.needle_length_m * 1e3, segmenter)
-        truth = GeometricMeasurement(setup, physical)
-        loop = CalibrationLoop(setup, protocol, source, progress=lambda _: None)
-        if state == "calibrated":  # the software knows the physical robot: a true pivot
-            loop.software = physical
-        for plane in loop.plane_order:
-            m = loop.measure(plane)
-            t = truth.measure(plane, loop._maneuver(plane))
-            u = m.evaluation["uncertainty"]
-            ev = m.evaluation
-            noise_px = ev["line_residual_rms_mm"] / ev["pixel_size_mm"]
-            predicted = predict_camera(
-                ev["pixel_size_mm"],
-                ev["frames_used"],
-                protocol.maneuver.amplitude_deg,
-                ev["shoulder_to_rcm_mm"],
-                noise_px,
-            )
-            err_mm = m.evaluation["rcm_to_tip_mm"] - t.rcm_to_tip_mm
-            err_deg = m.evaluation["deviation_deg"] - t.deviation_deg
-            rows.append(
-                {
-                    "robot": robot,
-                    "state": state,
-                    "seed": seed,
-                    "plane": plane,
-                    "error_mm": err_mm,
-                    "error_deg": err_deg,
-                    "U_mm": u["U_mm"],
-                    "u_mm": u["u_mm"],
-                    "predicted_u_mm": predicted.u_mm,
-                    "U_deg": u["U_deg"],
-                    "covered_mm": abs(err_mm) <= u["U_mm"],
-                    "covered_deg": abs(err_deg) <= u["U_deg"],
-                }
-            )
-    return rows
+def tasks(args: argparse.Namespace) -> list[dict]:
+    """One task per robot, state and batch of seeds."""
+    camera = {"width": args.width, "height": args.height, "pixel_size_mm": args.pixel_size_mm}
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    out = []
+    for state in args.states:
+        for robot in args.robots:
+            for b in range(0, len(seeds), args.batch):
+                out.append(
+                    {
+                        "robot": robot,
+                        "state": state,
+                        "seeds": seeds[b : b + args.batch],
+                        "batch": len(out) + 1,
+                        "camera": camera,
+                        "samples": args.samples_per_cycle,
+                        "views": args.views,
+                    }
+                )
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--seeds", type=int, default=10, help="seeds per robot and state")
     parser.add_argument("--first-seed", type=int, default=1)
+    parser.add_argument("--batch", type=int, default=10, help="seeds per camera calibration")
+    parser.add_argument("--workers", type=int, default=MAX_WORKERS)
     parser.add_argument("--width", type=int, default=1006)
     parser.add_argument("--height", type=int, default=759)
     parser.add_argument("--pixel-size-mm", type=float, default=0.064)
     parser.add_argument("--samples-per-cycle", type=int, default=24)
+    parser.add_argument("--views", type=int, default=10, help="board views per calibration")
     parser.add_argument("--robots", nargs="+", default=["eye5dof", "vs060"])
     parser.add_argument(
-        "--states", nargs="+", default=["nominal", "calibrated"], choices=["nominal", "calibrated"]
+        "--states", nargs="+", default=["calibrated", "nominal"], choices=["nominal", "calibrated"]
     )
+    parser.add_argument("--rows", action="store_true", help="print every maneuver's row too")
     args = parser.parse_args()
-    camera = CameraSettings(width=args.width, height=args.height, pixel_size_mm=args.pixel_size_mm)
-    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    if not 1 <= args.workers <= MAX_WORKERS or args.batch < 1 or args.seeds < 1:
+        parser.error(f"--workers 1..{MAX_WORKERS}, --batch and --seeds at least 1")
     start = time.perf_counter()
-    rows = [
-        r
-        for state in args.states
-        for robot in args.robots
-        for r in maneuvers(robot, seeds, camera, args.samples_per_cycle, state)
-    ]
-    n = len(rows)
-
-    def share(key: str, subset: list[dict] | None = None) -> float:
-        subset = rows if subset is None else subset
-        return sum(bool(r[key]) for r in subset) / max(len(subset), 1)
-
-    by_state = {
-        state: {
-            "maneuvers": len(part),
-            "coverage_mm": share("covered_mm", part),
-            "coverage_deg": share("covered_deg", part),
-        }
-        for state in args.states
-        for part in [[r for r in rows if r["state"] == state]]
+    work = tasks(args)
+    if args.workers == 1:
+        parts = [batch_rows(t) for t in work]
+    else:
+        with multiprocessing.Pool(args.workers) as pool:
+            parts = pool.map(batch_rows, work, chunksize=1)
+    rows = [r for part in parts for r in part]
+    doc = {
+        "command": " ".join(["python", "benchmarks/uncertainty_coverage.py", *sys.argv[1:]]),
+        "robots": args.robots,
+        "states": args.states,
+        "seeds": [args.first_seed, args.first_seed + args.seeds - 1],
+        "batches": len(work),
+        "camera": {
+            "width": args.width,
+            "height": args.height,
+            "pixel_size_mm": args.pixel_size_mm,
+            "views_per_calibration": args.views,
+        },
+        "k": 2,
+        **summary(rows),
+        "wall_s": time.perf_counter() - start,
+        "workers": args.workers,
     }
-
-    print(
-        json.dumps(
-            {
-                "maneuvers": n,
-                "robots": args.robots,
-                "seeds": [seeds.start, seeds.stop - 1],
-                "camera": {
-                    "width": args.width,
-                    "height": args.height,
-                    "pixel_size_mm": args.pixel_size_mm,
-                },
-                "k": 2,
-                "coverage_mm": share("covered_mm"),
-                "coverage_deg": share("covered_deg"),
-                "coverage_both": sum(r["covered_mm"] and r["covered_deg"] for r in rows) / n,
-                "by_state": by_state,
-                "predicted_over_measured_u_mm": sorted(
-                    r["predicted_u_mm"] / r["u_mm"] for r in rows
-                )[n // 2],
-                "prediction_within_30_percent": sum(
-                    abs(r["predicted_u_mm"] / r["u_mm"] - 1) <= 0.3 for r in rows
-                )
-                / n,
-                "wall_s": time.perf_counter() - start,
-                "rows": rows,
-            },
-            indent=1,
-        )
-    )
+    if args.rows:
+        doc["rows"] = rows
+    print(json.dumps(doc, indent=1))
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ from rcmcal.uncertainty.budget import (
     Component,
 )
 from rcmcal.uncertainty.propagate import linearised, rectangular, root_sum_square, scale_mm
-from rcmcal.vision.needle_depth import DIAMETER_BIAS_PX, NeedleDepth
+from rcmcal.vision.needle_depth import DIAMETER_BIAS_PX, WARN_SIGMAS, NeedleDepth
 from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.plane_map import PlaneMap, PlaneMetric, directions_mm, shoulders_mm
 
@@ -50,6 +50,8 @@ from rcmcal.vision.plane_map import PlaneMap, PlaneMetric, directions_mm, should
 #: ``benchmarks/uncertainty_coverage.py`` for the coverage it gives).
 SHOULDER_BIAS_PX = 0.1
 _INTRINSICS = {"fx": (0, 0), "fy": (1, 1), "cx": (0, 2), "cy": (1, 2)}
+_GRID = 5  # board points a side where the plane pose is re-fitted
+_BOARD = (9, 7)  # the plane image's board corners, for the plane pose's own error
 
 
 def camera_budget(
@@ -76,6 +78,7 @@ def camera_budget(
         f"bootstrap over {len(used)} frames",
     )
     intrinsics = _intrinsics(used, plane_map, needle_length_mm, notes)
+    pose = _plane_pose(used, plane_map, needle_length_mm, notes)
     depth_c = _depth(plane_map, est, depth, depth_correction_std_mm, notes)
     pixel = None
     if plane_map.kind == "pixel_size" and pixel_size_rel_std:
@@ -86,21 +89,26 @@ def camera_budget(
             f"hand-given pixel size, {100 * pixel_size_rel_std:g} % (1 sigma)",
         )
     seg = _segmentation(plane_map, used, est)
-    return Budget.of((line, seg, intrinsics, depth_c, pixel), notes)
+    return Budget.of((line, seg, intrinsics, pose, depth_c, pixel), notes)
 
 
 def _segmentation(
     plane_map: PlaneMap, used: Sequence[FrameObservation], est: RcmEstimate
 ) -> Component:
-    """A bias of the shoulder point common to every frame (the hub's edge read a little off,
-    by :data:`SHOULDER_BIAS_PX` as one sigma): the bootstrap cannot see it, as it does not vary
-    from frame to frame. Along the needle it moves the RCM distance one to one; across it, it
-    turns the shoulder-to-RCM line by its ratio to that distance."""
+    """A bias of the shoulder point along the needle common to every frame (the hub's edge
+    read a little off, by :data:`SHOULDER_BIAS_PX` as one sigma): the bootstrap cannot see it,
+    as it does not vary from frame to frame. It slides every shoulder along its own centre
+    line, so the lines, hence the RCM point, stay where they are and the RCM distance moves one
+    to one; the shoulders' arc about the RCM only changes its radius, so its tangent stays
+    perpendicular to the shoulder-to-RCM line: the deviation does not change (0 degrees). A
+    bias across the needle shifts every line and the RCM point alike: neither changes."""
     mid = np.median(np.array([o.shoulder_px for o in used]), axis=0)
     bias_mm = SHOULDER_BIAS_PX * plane_map.mm_per_px(mid)
-    deg = float(np.degrees(bias_mm / max(abs(est.shoulder_to_rcm), 1e-9)))
     return Component(
-        "segmentation", bias_mm, deg, f"shoulder bias {SHOULDER_BIAS_PX:g} px common to all frames"
+        "segmentation",
+        bias_mm,
+        0.0,
+        f"shoulder bias {SHOULDER_BIAS_PX:g} px along the needle, common to all frames",
     )
 
 
@@ -141,12 +149,17 @@ def _intrinsics(
         return None
     shoulders_px = np.array([o.shoulder_px for o in used])
     dirs_px = np.array([o.direction_px for o in used])
+    try:
+        board_m, ideal_px = _plane_image_points(model, plane_map, used, needle_length_mm)
+    except (EstimationError, ValueError) as exc:
+        notes.append(f"the camera intrinsics could not be propagated ({exc})")
+        return None
 
     def measured(deltas: Mapping[str, float]) -> np.ndarray:
         K = model.K.copy()
         for name, delta in deltas.items():
             K[_INTRINSICS[name]] += delta
-        changed = PlaneMetric(dataclasses.replace(model, K=K), plane_map.hub_diameter_mm)
+        changed = PlaneMetric(_refitted(model, K, board_m, ideal_px), plane_map.hub_diameter_mm)
         s = shoulders_mm(changed, list(used))
         d = directions_mm(changed, shoulders_px, dirs_px)
         est = estimate_rcm(s, d, needle_length_mm)
@@ -161,9 +174,114 @@ def _intrinsics(
         "camera_intrinsics",
         float(total[0]),
         float(total[1]),
-        "linearised through the plane mapping, "
+        "linearised through the plane mapping, the plane pose re-fitted to the plane image, "
         + ", ".join(f"{k} +-{v:.3g} px" for k, v in sigmas.items()),
     )
+
+
+def _plane_image_points(
+    model,
+    plane_map: PlaneMap,
+    used: Sequence[FrameObservation],
+    needle_length_mm: float,
+    grid_shape: tuple[int, int] = (_GRID, _GRID),
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the plane image's board stood: a grid of ``grid_shape`` points over the square
+    that holds the maneuver's shoulders and its RCM (plane mm, at least 2 mm a side), as board
+    points (m, z = 0) and the ideal pixels the camera file puts them at."""
+    shoulders = shoulders_mm(plane_map, list(used))
+    dirs = directions_mm(
+        plane_map,
+        np.array([o.shoulder_px for o in used]),
+        np.array([o.direction_px for o in used]),
+    )
+    est = estimate_rcm(shoulders, dirs, needle_length_mm)
+    pts = np.vstack([shoulders, est.rcm_point[None, :]])
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    half = max(float(np.max(pts.max(axis=0) - pts.min(axis=0))) / 2.0, 1.0)
+    xs, ys = (np.linspace(-half, half, n) for n in grid_shape)
+    grid = np.array([[centre[0] + a, centre[1] + b] for a in xs for b in ys])
+    h = model.homography() @ np.vstack([grid.T, np.ones(len(grid))])
+    ideal = (h[:2] / h[2]).T
+    flip = model._flip
+    board = np.column_stack([grid[:, 0] * 1e-3, flip * grid[:, 1] * 1e-3, np.zeros(len(grid))])
+    return board, ideal
+
+
+def _plane_pose(
+    used: Sequence[FrameObservation], plane_map: PlaneMap, needle_length_mm: float, notes: list[str]
+) -> Component | None:
+    """The plane pose's own uncertainty: the plane image's corners, each off by the file's
+    ``rms_px``, fix the pose to ``rms^2 (J^T J)^-1`` (``J``: the corners' pixels against the
+    six pose parameters; the board taken as the paper's 9 x 7 corners over the square that
+    holds the maneuver); each principal direction of that covariance, one sigma, linearised
+    through the plane mapping and the estimator as the intrinsics are."""
+    import cv2
+
+    if not isinstance(plane_map, PlaneMetric):
+        return None
+    model = plane_map.model
+    rms = model.rms_px
+    if rms is None or not np.isfinite(rms) or rms <= 0:
+        notes.append(f"{model.source} gives no rms_px: the plane pose's own error is not counted")
+        return None
+    shoulders_px = np.array([o.shoulder_px for o in used])
+    dirs_px = np.array([o.direction_px for o in used])
+    try:
+        board_m, _ = _plane_image_points(model, plane_map, used, needle_length_mm, _BOARD)
+    except (EstimationError, ValueError) as exc:
+        notes.append(f"the plane pose could not be propagated ({exc})")
+        return None
+    rvec0 = np.asarray(model.plane_rvec, float).ravel()
+    tvec0 = np.asarray(model.plane_tvec, float).ravel()
+    _, jac = cv2.projectPoints(board_m, rvec0, tvec0, model.K, None)
+    J = jac[:, :6]
+    w, V = np.linalg.eigh(float(rms) ** 2 * np.linalg.inv(J.T @ J))
+    sigmas = {f"p{i}": float(np.sqrt(max(w[i], 0.0))) for i in range(6)}
+
+    def measured(deltas: Mapping[str, float]) -> np.ndarray:
+        pose = np.concatenate([rvec0, tvec0])
+        for name, delta in deltas.items():
+            pose = pose + delta * V[:, int(name[1:])]
+        changed = dataclasses.replace(model, plane_rvec=pose[:3], plane_tvec=pose[3:])
+        pm = PlaneMetric(changed, plane_map.hub_diameter_mm)
+        est = estimate_rcm(
+            shoulders_mm(pm, list(used)), directions_mm(pm, shoulders_px, dirs_px), needle_length_mm
+        )
+        return np.array([est.rcm_to_tip, np.degrees(est.deviation_rad)])
+
+    try:
+        total = root_sum_square(linearised(measured, sigmas))
+    except (EstimationError, ValueError) as exc:
+        notes.append(f"the plane pose could not be propagated ({exc})")
+        return None
+    return Component(
+        "plane_pose",
+        float(total[0]),
+        float(total[1]),
+        f"the plane image's {_BOARD[0]} x {_BOARD[1]} corners at rms {rms:.3g} px, linearised",
+    )
+
+
+def _refitted(model, K: np.ndarray, board_m: np.ndarray, ideal_px: np.ndarray):
+    """The camera file with intrinsics ``K`` and its plane pose fitted anew (``solvePnP``) to
+    the plane image's board points where the file saw them: the plane image fixed the plane's
+    homography, so a focal error is largely taken up by the pose, as in the calibration."""
+    import cv2
+
+    ok, rvec, tvec = cv2.solvePnP(
+        board_m.astype(np.float64),
+        ideal_px.astype(np.float64),
+        K,
+        None,
+        np.asarray(model.plane_rvec, float).reshape(3, 1).copy(),
+        np.asarray(model.plane_tvec, float).reshape(3, 1).copy(),
+        useExtrinsicGuess=True,
+        flags=cv2.SOLVEPNP_ITERATIVE,
+    )
+    if not ok:
+        raise ValueError("the plane pose could not be re-fitted")
+    return dataclasses.replace(model, K=K, plane_rvec=rvec.ravel(), plane_tvec=tvec.ravel())
 
 
 def _depth(
@@ -179,6 +297,14 @@ def _depth(
         basis = (
             f"depth corrected through the other camera, +-{correction_std_mm:.3g} mm at {z:.0f} mm"
         )
+    elif depth.depth_mm is not None and z and not _off_plane(depth):
+        notes.append(
+            f"the needle's apparent diameter puts it {depth.depth_mm:+.2f} +- "
+            f"{depth.depth_std_mm or 0:.2f} mm off the camera file's plane, within "
+            f"{WARN_SIGMAS:g} sigma of it: the plane image's board is taken to lie in the "
+            "needle's plane (camera-calibrate's rule), its placement not counted"
+        )
+        return None
     elif depth.depth_mm is not None and z:
         sigma = float(np.hypot(depth.depth_mm, depth.depth_std_mm or 0.0))
         rel = sigma / z
@@ -198,3 +324,11 @@ def _depth(
         )
         return None
     return Component("needle_depth", scale_mm(est.shoulder_to_rcm, rel), 0.0, basis)
+
+
+def _off_plane(depth: NeedleDepth) -> bool:
+    """The apparent diameter puts the needle off the camera file's plane by more than
+    :data:`~rcmcal.vision.needle_depth.WARN_SIGMAS` of its own sigma (a depth within its noise
+    and the diameter's bias says nothing of where the needle lies)."""
+    std = depth.depth_std_mm or 0.0
+    return std > 0 and abs(depth.depth_mm) > WARN_SIGMAS * std

@@ -5,22 +5,34 @@ deviation, degrees; combined in :mod:`rcmcal.uncertainty.budget`, ``U = 2 u``):
 
 - ``line_fit``: the bootstrap over frames (``rcm_to_tip_std_mm``, ``deviation_std_deg``):
   segmentation noise and everything else that differs from frame to frame;
-- ``segmentation``: a shoulder bias common to all frames, which no bootstrap sees
-  (:data:`SHOULDER_BIAS_PX` px, type B);
+- ``segmentation``: a shoulder bias along the needle common to all frames, which no
+  bootstrap sees (:data:`SHOULDER_BIAS_PX` px, type B): the RCM distance one to one, the
+  deviation not at all (it slides each shoulder along its own centre line);
 - ``camera_intrinsics`` (a camera file with a plane pose and ``intrinsics_std``): the sigmas of
   ``fx fy cx cy`` propagated **linearised** (central differences, one sigma each) through the
-  plane mapping and the estimator, the plane pose held as the file gives it. Holding the pose
-  fixed does not let the board's own scale absorb a focal error, so for lengths in the board's
-  plane this errs on the large side; the distortion coefficients' sigmas are not propagated
-  (they act through the undistortion of the raw pixels, which happened before);
+  plane mapping and the estimator, the plane pose **re-fitted** (``solvePnP``) to where the
+  file puts a 5 x 5 grid over the maneuver's square: the plane image fixed the plane's
+  homography, and the calibration's pose takes up most of a focal error (in the coverage
+  benchmark, focal errors of 0.1-0.2 % left the plane's scale within 2e-4). The fx, fy
+  sigmas are taken as independent (the file holds no correlation); the distortion
+  coefficients' sigmas are not propagated (they act through the undistortion of the raw
+  pixels, which happened before);
+- ``plane_pose`` (a camera file with ``rms_px``): the plane pose's own error, the plane
+  image's corners each off by ``rms_px``: the pose covariance ``rms^2 (J^T J)^-1`` over the
+  paper's 9 x 7 board spread over the maneuver's square, each principal direction linearised
+  as above;
 - ``needle_depth``: the needle off the plane the scale holds for scales every length by
   ``dz / Z``: with a depth correction through the other camera, its ``std_mm / Z``; through a
-  camera model without one, the measured depth and its sigma (``sqrt(dz^2 + s^2) / Z``,
-  uncorrected); with a pixel size only, none (a pixel size holds at the needle's plane by
-  definition: its depth is part of the pixel size's own sigma) unless the apparent diameter
-  is off by more than :data:`~rcmcal.vision.needle_depth.WARN_SCALE`: then the bound
-  ``|scale - 1|`` plus :data:`~rcmcal.vision.needle_depth.DIAMETER_BIAS_PX` over the width in
-  px, taken as rectangular (``bound / sqrt(3)``);
+  camera model without one, the depth the apparent diameter gives and its sigma
+  (``sqrt(dz^2 + s^2) / Z``, uncorrected) when it lies more than
+  :data:`~rcmcal.vision.needle_depth.WARN_SIGMAS` sigma off the plane; within them it says
+  nothing of the depth (at 10 px across the needle ``s`` is about 3 mm) and the plane image's
+  board is taken to lie in the needle's plane, as camera-calibrate requires (a note says so:
+  the board's placement is not counted); with a pixel size only, none (a pixel size holds at
+  the needle's plane by definition: its depth is part of the pixel size's own sigma) unless
+  the apparent diameter is off by more than :data:`~rcmcal.vision.needle_depth.WARN_SCALE`:
+  then the bound ``|scale - 1|`` plus :data:`~rcmcal.vision.needle_depth.DIAMETER_BIAS_PX`
+  over the width in px, taken as rectangular (``bound / sqrt(3)``);
 - ``pixel_size`` (a pixel size given by hand): its relative sigma,
   :data:`~rcmcal.uncertainty.budget.DEFAULT_PIXEL_SIZE_REL_STD` (0.5 %) unless stated; a
   camera driver's own pixel size (the simulator's, exact) has none.

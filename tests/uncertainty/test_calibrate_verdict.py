@@ -86,6 +86,7 @@ def test_evaluate_prints_plus_minus_U_and_flags_a_weak_camera_file(cli, tmp_path
     res = cli("evaluate", frames, "--camera", weak, "--needle-length-mm", "35", "--json")
     doc = json.loads(res.out)["uncertainty"]
     assert res.code == 0 and any("exceeds 1 %" in w for w in doc["weak"])
-    assert doc["components"]["camera_intrinsics"]["mm"] > 0.1  # 1.5 % of ~15 mm
+    # the plane pose, re-fitted to the plane image, takes up most of a focal error
+    assert 0.005 < doc["components"]["camera_intrinsics"]["mm"] < 0.1  # under 1.5 % of ~15 mm
     text = cli("evaluate", frames, "--pixel-size-mm", "0.064", "--needle-length-mm", "35")
     assert "mm +- " in text.out and "pixel_size" in text.out and "expanded U (k = 2)" in text.out

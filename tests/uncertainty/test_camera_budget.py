@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -37,19 +39,82 @@ def observations(model: CameraModel, seed: int = 0) -> list[FrameObservation]:
     return out
 
 
-def test_focal_sigma_goes_through_the_plane_mapping_as_a_relative_scale():
-    model = camera(fx_std=0.004 * FOCAL_PX)  # 0.4 %
-    result = evaluate_observations(
-        observations(model), needle_length_mm=35.0, plane_map=_map(model)
-    )
+def _fitted_file(true: CameraModel, K: np.ndarray, noise_px: float = 0.0, seed: int = 0):
+    """The camera file a calibration with intrinsics ``K`` writes: its plane pose fitted
+    (``solvePnP``) to the plane image's board, 9 x 7 corners of 2 mm around the maneuver
+    (plane mm, centred on (1, 9.5)), seen through the ``true`` camera with ``noise_px``."""
+    import cv2
+
+    xs, ys = np.meshgrid(np.arange(9) * 2.0 - 8.0 + 1.0, np.arange(7) * 2.0 - 6.0 + 9.5)
+    grid = np.column_stack([xs.ravel(), ys.ravel()])
+    px = true.plane_mm_to_image(grid)
+    px = px + np.random.default_rng(seed).normal(0, noise_px, px.shape)
+    flip = true._flip
+    board = np.column_stack([grid[:, 0] * 1e-3, flip * grid[:, 1] * 1e-3, np.zeros(len(grid))])
+    _, rvec, tvec = cv2.solvePnP(board, px, K, None, true.plane_rvec.reshape(3, 1).copy(),
+                                 true.plane_tvec.reshape(3, 1).copy(), useExtrinsicGuess=True)  # fmt: skip
+    return dataclasses.replace(true, K=K, plane_rvec=rvec.ravel(), plane_tvec=tvec.ravel())
+
+
+def _through(model: CameraModel, obs) -> dict:
+    return evaluate_observations(obs, needle_length_mm=35.0, plane_map=_map(model))
+
+
+def test_a_focal_error_is_taken_up_by_the_plane_pose_as_in_the_calibration():
+    """Files whose fx is off by +-0.4 %, each plane pose fitted to the plane image with that
+    fx, measure the RCM distance and the deviation off by an RMS that the component states
+    for fx +-0.4 % (the pose takes up more of one sign than of the other: a central
+    difference); the plane pose held as given would state the whole 0.4 % of 15 mm."""
+    true = camera(None)
+    obs = observations(true)
+    exact = _through(true, obs)
+    errors = []
+    for sign in (1, -1):
+        K = true.K.copy()
+        K[0, 0] *= 1 + sign * 0.004
+        off = _through(_fitted_file(true, K), obs)
+        errors.append(
+            [
+                off["rcm_to_tip_mm"] - exact["rcm_to_tip_mm"],
+                off["deviation_deg"] - exact["deviation_deg"],
+            ]
+        )
+    actual = np.sqrt(np.mean(np.square(errors), axis=0))
+    stated = dataclasses.replace(true, intrinsics_std={"fx": 0.004 * FOCAL_PX})
+    result = _through(stated, obs)
     budget = result["uncertainty"]
-    intrinsics = budget["components"]["camera_intrinsics"]
-    # fx and fy each scale one plane axis by 0.4 %; the needle lies near one axis: ~0.4 % of 15 mm
-    assert intrinsics["mm"] == pytest.approx(0.004 * SHOULDER_TO_RCM_MM, rel=0.15)
+    component = budget["components"]["camera_intrinsics"]
+    assert component["mm"] == pytest.approx(actual[0], rel=0.3)
+    assert component["deg"] == pytest.approx(actual[1], rel=0.3)
+    assert component["mm"] < 0.5 * 0.004 * SHOULDER_TO_RCM_MM
+    assert "re-fitted" in component["basis"]
     assert budget["U_mm"] == pytest.approx(2 * budget["u_mm"]) and budget["k"] == 2
-    assert budget["u_mm"] >= intrinsics["mm"] and result["uncertainty"]["weak"] == []
     line = budget["components"]["line_fit"]
     assert line["mm"] == pytest.approx(result["rcm_to_tip_std_mm"])
+
+
+def test_the_plane_pose_component_matches_the_spread_of_refitted_poses():
+    """Monte Carlo: plane images whose 63 corners carry the file's rms (0.2 px) give plane
+    poses whose spread of the RCM distance and deviation the ``plane_pose`` component states
+    (within 35 %); the segmentation bias, common to all frames, carries no degrees."""
+    true = camera(None)
+    obs = observations(true)
+    exact = _through(true, obs)
+    errors = []
+    for seed in range(40):
+        r = _through(_fitted_file(true, true.K, noise_px=true.rms_px, seed=seed), obs)
+        errors.append(
+            [
+                r["rcm_to_tip_mm"] - exact["rcm_to_tip_mm"],
+                r["deviation_deg"] - exact["deviation_deg"],
+            ]
+        )
+    spread = np.sqrt(np.mean(np.square(errors), axis=0))
+    components = exact["uncertainty"]["components"]
+    pose = components["plane_pose"]
+    assert pose["mm"] == pytest.approx(spread[0], rel=0.35)
+    assert pose["deg"] == pytest.approx(spread[1], rel=0.35)
+    assert components["segmentation"]["deg"] == 0.0 and components["segmentation"]["mm"] > 0
 
 
 def test_a_focal_sigma_over_one_percent_is_weak_and_no_std_is_a_note():
@@ -79,3 +144,34 @@ def _map(model: CameraModel):
     from rcmcal.vision.plane_map import PlaneMetric
 
     return PlaneMetric(model)
+
+
+def _budget_with_depth(depth_mm: float, std_mm: float):
+    from rcmcal.geometry.estimate import estimate_rcm
+    from rcmcal.vision.measurement_budget import camera_budget
+    from rcmcal.vision.needle_depth import NeedleDepth
+    from rcmcal.vision.plane_map import directions_mm, shoulders_mm
+
+    model = camera(None)
+    obs = observations(model)
+    pm = _map(model)
+    s = shoulders_mm(pm, obs)
+    d = directions_mm(pm, np.array([o.shoulder_px for o in obs]), [o.direction_px for o in obs])
+    est = estimate_rcm(s, d, 35.0)
+    depth = NeedleDepth(0.64, 0.642, 1.0, depth_mm, std_mm)
+    return camera_budget(obs, pm, est, (0.001, 0.0), 35.0, depth), est
+
+
+def test_a_depth_within_its_own_noise_is_not_counted_a_significant_one_is():
+    """At 10 px across the needle its diameter gives the depth to +-3 mm: a reading of -2 mm
+    says nothing of where it lies (the board in its plane, by the camera file's rule, noted);
+    -2 +- 0.2 mm puts it off the plane: ``sqrt(dz^2 + s^2) / Z`` of the shoulder-to-RCM."""
+    vague, _ = _budget_with_depth(-2.0, 3.0)
+    assert "needle_depth" not in {c.name for c in vague.components}
+    assert any("within 3 sigma" in n for n in vague.notes)
+    sure, est = _budget_with_depth(-2.0, 0.2)
+    depth = {c.name: c for c in sure.components}["needle_depth"]
+    assert depth.mm == pytest.approx(
+        np.hypot(2.0, 0.2) / 150.0 * abs(est.shoulder_to_rcm), rel=1e-3
+    )
+    assert depth.deg == 0.0

@@ -34,6 +34,8 @@ from rcmcal.calibration.loop import CalibrationLoop
 from rcmcal.drivers.rig_session import RigMeasurement
 from rcmcal.plugin.manager import default_registry
 from rcmcal.robot.resolve import resolve_robot
+from rcmcal.sim.looks import LOOKS
+from rcmcal.sim.render import NeedleRenderer
 from rcmcal.sim.scene import CameraSettings
 from rcmcal.sim.world import SimulatedSession, random_assembly
 from rcmcal.uncertainty.budget import DEFAULT_PIXEL_SIZE_REL_STD
@@ -57,7 +59,8 @@ def _robot(robot: str, samples: int):
 
 def batch_rows(task: dict) -> list[dict]:
     """The rows of one batch: ``task`` = ``{robot, state, seeds, batch, camera, samples,
-    views}`` (``camera``: the :class:`CameraSettings` fields)."""
+    views, look}`` (``camera``: the :class:`CameraSettings` fields; ``look``: a name of
+    :data:`rcmcal.sim.looks.LOOKS`, the batch's lighting and needle, as a lab's)."""
     setup, protocol, segmenter = _robot(task["robot"], task["samples"])
     camera = CameraSettings(**task["camera"])
     length = setup.needle_length_m * 1e3
@@ -81,8 +84,16 @@ def batch_rows(task: dict) -> list[dict]:
                 model, summary = files[plane]
                 maneuver = loop._maneuver(plane)
                 true = truth.measure(plane, maneuver)
-                row = _measure(session, plane, maneuver, model, summary, segmenter, length)
+                renderer = NeedleRenderer(
+                    session.scene.camera(plane),
+                    session.scene.world_plane(plane),
+                    look=LOOKS[task["look"]],
+                    seed=seed * 1000 + list(session.planes).index(plane),  # the scene's own
+                )
+                frames = session.scene.render_with(renderer, plane, np.asarray(maneuver.q))
+                row = _measure(session, plane, frames, model, summary, segmenter, length)
                 row.update(robot=task["robot"], state=task["state"], seed=seed, plane=plane)
+                row["look"] = task["look"]
                 row["batch"] = task["batch"]
                 row["camera_file"] = summary
                 for way in ("file", "hand"):
@@ -107,11 +118,11 @@ def _calibrate(session, setup, plane: str, task: dict, index: int, folder: Path)
     return model, summary
 
 
-def _measure(session, plane, maneuver, model, summary, segmenter, length) -> dict:
+def _measure(session, plane, frames, model, summary, segmenter, length) -> dict:
     """The maneuver's frames segmented once, measured through the file, a hand-given pixel
     size and the exact camera."""
     evaluator = FrameEvaluator(camera=model, needle_length_mm=length, segmenter=segmenter)
-    for image in session.scene.render(plane, np.asarray(maneuver.q)):
+    for image in frames:
         evaluator.add(image)
     by_file = evaluator.result()
     observations = evaluator.observations()

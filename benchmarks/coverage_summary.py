@@ -45,7 +45,7 @@ def summary(rows: list[dict]) -> dict:
     for way in WAYS:
         readings = [r[way] for r in rows]
         part = {"pooled": _figures(readings), "median_components": _components(readings)}
-        for key in ("state", "robot", "plane"):
+        for key in ("state", "robot", "plane", "look"):
             for value in sorted({r[key] for r in rows}):
                 subset = [r[way] for r in rows if r[key] == value]
                 part[f"{key}={value}"] = _figures(subset)

@@ -68,7 +68,9 @@ def _measure(setup, rig, samples: int) -> dict:
         "wall_s": round(wall, 2),
         "needle_depth_mm": d.get("needle_depth_mm"),
         "needle_depth_std_mm": d.get("needle_depth_std_mm"),
-        "depth_warning": any("off the calibrated plane" in w or "depth" in w for w in d["warnings"]),
+        "depth_warning": any(
+            "off the calibrated plane" in w or "depth" in w for w in d["warnings"]
+        ),
     }
     if "depth_correction" in d:
         out["depth_mm"] = round(d["depth_correction"]["depth_mm"], 4)

@@ -35,6 +35,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from coverage_maneuvers import batch_rows  # noqa: E402
 from coverage_summary import summary  # noqa: E402
 
+from rcmcal.sim.looks import LOOKS  # noqa: E402
+
 MAX_WORKERS = 2
 
 
@@ -43,9 +45,9 @@ def tasks(args: argparse.Namespace) -> list[dict]:
     camera = {"width": args.width, "height": args.height, "pixel_size_mm": args.pixel_size_mm}
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     out = []
-    for state in args.states:
-        for robot in args.robots:
-            for b in range(0, len(seeds), args.batch):
+    for b in range(0, len(seeds), args.batch):  # interleaved: any run of batches is balanced
+        for state in args.states:
+            for robot in args.robots:
                 out.append(
                     {
                         "robot": robot,
@@ -55,6 +57,7 @@ def tasks(args: argparse.Namespace) -> list[dict]:
                         "camera": camera,
                         "samples": args.samples_per_cycle,
                         "views": args.views,
+                        "look": args.looks[len(out) % len(args.looks)],
                     }
                 )
     return out
@@ -75,24 +78,44 @@ def main() -> None:
     parser.add_argument(
         "--states", nargs="+", default=["calibrated", "nominal"], choices=["nominal", "calibrated"]
     )
+    parser.add_argument(
+        "--looks",
+        nargs="+",
+        default=["default"],
+        choices=sorted(LOOKS),
+        help="the batches' looks, in turn (a lab's lighting)",
+    )
+    parser.add_argument("--partial", help="write each batch's rows to this file as it ends")
+    parser.add_argument("--summarise", metavar="PARTIAL", help="only the figures of a --partial")
     parser.add_argument("--rows", action="store_true", help="print every maneuver's row too")
     args = parser.parse_args()
+    if args.summarise:  # the figures of a --partial file (a run cut short, or to re-read)
+        with open(args.summarise) as f:
+            rows = [r for line in f if line.strip() for r in json.loads(line)]
+        print(json.dumps({"from": args.summarise, "k": 2, **summary(rows)}, indent=1))
+        return
     if not 1 <= args.workers <= MAX_WORKERS or args.batch < 1 or args.seeds < 1:
         parser.error(f"--workers 1..{MAX_WORKERS}, --batch and --seeds at least 1")
     start = time.perf_counter()
     work = tasks(args)
-    if args.workers == 1:
-        parts = [batch_rows(t) for t in work]
-    else:
-        with multiprocessing.Pool(args.workers) as pool:
-            parts = pool.map(batch_rows, work, chunksize=1)
-    rows = [r for part in parts for r in part]
+    partial = open(args.partial, "w") if args.partial else None  # noqa: SIM115
+    parts = []
+    with multiprocessing.Pool(args.workers) as pool:
+        for part in pool.imap_unordered(batch_rows, work, chunksize=1):
+            parts.append(part)
+            if partial is not None:  # each batch's rows as it ends, one JSON line each
+                partial.write(json.dumps(part) + "\n")
+                partial.flush()
+    if partial is not None:
+        partial.close()
+    rows = sorted((r for part in parts for r in part), key=lambda r: (r["batch"], r["seed"]))
     doc = {
         "command": " ".join(["python", "benchmarks/uncertainty_coverage.py", *sys.argv[1:]]),
         "robots": args.robots,
         "states": args.states,
         "seeds": [args.first_seed, args.first_seed + args.seeds - 1],
         "batches": len(work),
+        "looks": args.looks,
         "camera": {
             "width": args.width,
             "height": args.height,

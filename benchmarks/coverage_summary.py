@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rcmcal.uncertainty.predict import SHOULDER_BIAS_PX
+
 WAYS = ("file", "hand")
 
 
@@ -25,7 +27,17 @@ def _figures(readings: list[dict]) -> dict:
     ratio = np.array([r["predicted_u_mm"] / r["u_mm"] for r in readings])
     out["predicted_over_measured_u_mm"] = float(np.median(ratio))
     out["prediction_within_30_percent"] = float(np.mean(np.abs(ratio - 1) <= 0.3))
+    line = np.array([_predicted_line_mm(r) / r["components"]["line_fit"][0] for r in readings])
+    out["predicted_over_measured_line_fit_mm"] = float(np.median(line))
+    out["line_fit_prediction_within_30_percent"] = float(np.mean(np.abs(line - 1) <= 0.3))
     return out
+
+
+def _predicted_line_mm(reading: dict) -> float:
+    """The prediction's line-fit term: its u without its segmentation term (the prediction
+    holds those two, the segmentation ``SHOULDER_BIAS_PX`` times the pixel size)."""
+    seg = SHOULDER_BIAS_PX * reading["pixel_size_mm"]
+    return float(np.sqrt(max(reading["predicted_u_mm"] ** 2 - seg**2, 0.0)))
 
 
 def _components(readings: list[dict]) -> dict:

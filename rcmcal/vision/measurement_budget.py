@@ -7,7 +7,9 @@ deviation, degrees; combined in :mod:`rcmcal.uncertainty.budget`, ``U = 2 u``):
   segmentation noise and everything else that differs from frame to frame;
 - ``segmentation``: a shoulder bias along the needle common to all frames, which no
   bootstrap sees (:data:`SHOULDER_BIAS_PX` px, type B): the RCM distance one to one, the
-  deviation not at all (it slides each shoulder along its own centre line);
+  deviation not at all (it slides each shoulder along its own centre line; a common offset
+  across the needle, which would turn it, cancels between the two edges and is neglected:
+  see :func:`_segmentation`);
 - ``camera_intrinsics`` (a camera file with a plane pose and ``intrinsics_std``): the sigmas of
   ``fx fy cx cy`` propagated **linearised** (central differences, one sigma each) through the
   plane mapping and the estimator, the plane pose **re-fitted** (``solvePnP``) to where the
@@ -112,8 +114,12 @@ def _segmentation(
     as it does not vary from frame to frame. It slides every shoulder along its own centre
     line, so the lines, hence the RCM point, stay where they are and the RCM distance moves one
     to one; the shoulders' arc about the RCM only changes its radius, so its tangent stays
-    perpendicular to the shoulder-to-RCM line: the deviation does not change (0 degrees). A
-    bias across the needle shifts every line and the RCM point alike: neither changes."""
+    perpendicular to the shoulder-to-RCM line: the deviation does not change (0 degrees).
+    A common offset across the needle (of the centre line) would turn the deviation by its
+    ratio to the shoulder-to-RCM distance; the centre line is the middle of the silhouette's
+    two edges, whose blur and shading biases cancel there: on the renderer's looks 0.008 to
+    0.027 px across against -0.18 to +0.03 px along (-1.6 px at 3 px of blur), under 0.007
+    deg at 15 mm and 0.064 mm/px, so it is neglected."""
     mid = np.median(np.array([o.shoulder_px for o in used]), axis=0)
     bias_mm = SHOULDER_BIAS_PX * plane_map.mm_per_px(mid)
     return Component(

@@ -175,3 +175,27 @@ def test_a_depth_within_its_own_noise_is_not_counted_a_significant_one_is():
         np.hypot(2.0, 0.2) / 150.0 * abs(est.shoulder_to_rcm), rel=1e-3
     )
     assert depth.deg == 0.0
+
+
+def test_a_common_shoulder_bias_moves_the_distance_one_to_one_and_not_the_deviation():
+    """What the ``segmentation`` component claims: every shoulder read b too far along its
+    needle moves the RCM distance by b and the deviation only by b / r of itself (second
+    order: under 5 % of ``b / r`` rad); read b across it (a centre line's common offset, which
+    the budget neglects), the deviation turns by ``b / r`` and the distance stays."""
+    from rcmcal.geometry.estimate import estimate_rcm
+
+    theta = np.radians(np.linspace(-6, 6, 61))
+    d = np.column_stack([np.sin(theta), -np.cos(theta)])
+    across = np.column_stack([np.cos(theta), np.sin(theta)])
+    # a shoulder arc that is not a circle about the RCM: a deviation to keep
+    shoulders = np.array([1.0, 2.0]) - (SHOULDER_TO_RCM_MM + 0.3 * theta)[:, None] * d
+    base = estimate_rcm(shoulders, d, 35.0)
+    b = 0.01
+    along = estimate_rcm(shoulders + b * d, d, 35.0)
+    side = estimate_rcm(shoulders + b * across, d, 35.0)
+    assert along.rcm_to_tip - base.rcm_to_tip == pytest.approx(b, rel=1e-3)
+    first_order = b / SHOULDER_TO_RCM_MM
+    assert abs(along.deviation_rad - base.deviation_rad) < 0.05 * first_order
+    assert abs(side.rcm_to_tip - base.rcm_to_tip) < 1e-3 * b
+    assert abs(side.deviation_rad - base.deviation_rad) == pytest.approx(first_order, rel=0.05)
+    assert abs(np.degrees(base.deviation_rad)) > 0.1

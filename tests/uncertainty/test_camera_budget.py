@@ -56,8 +56,10 @@ def _fitted_file(true: CameraModel, K: np.ndarray, noise_px: float = 0.0, seed: 
     return dataclasses.replace(true, K=K, plane_rvec=rvec.ravel(), plane_tvec=tvec.ravel())
 
 
-def _through(model: CameraModel, obs) -> dict:
-    return evaluate_observations(obs, needle_length_mm=35.0, plane_map=_map(model))
+def _through(model: CameraModel, obs, bootstrap: int = 200) -> dict:
+    return evaluate_observations(
+        obs, needle_length_mm=35.0, plane_map=_map(model), bootstrap_samples=bootstrap
+    )
 
 
 def test_a_focal_error_is_taken_up_by_the_plane_pose_as_in_the_calibration():
@@ -102,7 +104,7 @@ def test_the_plane_pose_component_matches_the_spread_of_refitted_poses():
     exact = _through(true, obs)
     errors = []
     for seed in range(40):
-        r = _through(_fitted_file(true, true.K, noise_px=true.rms_px, seed=seed), obs)
+        r = _through(_fitted_file(true, true.K, noise_px=true.rms_px, seed=seed), obs, 5)
         errors.append(
             [
                 r["rcm_to_tip_mm"] - exact["rcm_to_tip_mm"],

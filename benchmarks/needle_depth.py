@@ -18,14 +18,6 @@ on the wrong plane; towards the camera: +). For each depth:
 
 Truth: :class:`~rcmcal.calibration.measure.GeometricMeasurement` of the hidden physical robot
 on the commanded joints (the shared estimator on exact geometry).
-
-    python benchmarks/needle_depth.py --looks [--pixel-sizes 0.016 0.032 0.064]
-
-instead surveys the single camera's depth status on every look of the renderer
-(:data:`rcmcal.sim.looks.LOOKS`): a pinhole at 150 mm, the needle ``--depths`` mm off the
-board, two noise seeds, three frames each; per case the status ("measured" for a matte needle,
-always), the median light stripe and rim (:mod:`rcmcal.vision.needle_rims`) and the depth, and
-the largest stripe of all.
 """
 
 from __future__ import annotations
@@ -76,71 +68,12 @@ def _measure(setup, rig, samples: int) -> dict:
         "wall_s": round(wall, 2),
         "needle_depth_mm": d.get("needle_depth_mm"),
         "needle_depth_std_mm": d.get("needle_depth_std_mm"),
-        "depth_warning": any(
-            "off the calibrated plane" in w or "depth" in w for w in d["warnings"]
-        ),
+        "depth_warning": any("off the calibrated plane" in w or "depth" in w for w in d["warnings"]),
     }
     if "depth_correction" in d:
         out["depth_mm"] = round(d["depth_correction"]["depth_mm"], 4)
         out["depth_std_mm"] = round(d["depth_correction"]["std_mm"], 5)
     return out
-
-
-def survey_looks(pixel_sizes: list[float], depths: list[float]) -> dict:
-    """The depth status, stripe and rim of every look (see the module docstring)."""
-    from rcmcal.geometry.plane import Plane
-    from rcmcal.plugin.manager import default_registry
-    from rcmcal.sim.looks import LOOKS
-    from rcmcal.sim.maneuver import stage_maneuver
-    from rcmcal.sim.render import NeedleRenderer
-    from rcmcal.vision.camera import plane_camera
-    from rcmcal.vision.camera_model import CameraModel
-    from rcmcal.vision.evaluate import plane_map_for
-    from rcmcal.vision.needle_depth import needle_depth
-    from rcmcal.vision.observe import observe_frame
-
-    seg = default_registry().segmenter("opencv").factory()
-    board = Plane(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
-    m = stage_maneuver(needle_angle=np.pi, lateral_offset=0.8e-3, frames=3)
-    mid = tuple(np.mean(m.shoulders + 0.5 * m.needle_length * m.directions, axis=0))
-    rows = []
-    for px in pixel_sizes:
-        scale = px / 0.016
-        cam = plane_camera(board, px * 1e-3, int(4024 / scale), int(3036 / scale), 0.150, mid)
-        model = CameraModel.from_camera(cam)
-        for name, look in LOOKS.items():
-            for depth_mm in depths:
-                plane = Plane(np.array([0.0, 0.0, depth_mm * 1e-3]), board.e1, board.e2)
-                for seed in (3, 4):
-                    renderer = NeedleRenderer(cam, plane, look, seed=seed, solids=True)
-                    obs = []
-                    for s, d in zip(m.shoulders, m.directions):
-                        frame = renderer.render(s, d, m.needle_length)
-                        obs.append(observe_frame(frame, seg.segment(frame), model))
-                    dep = needle_depth(
-                        [o for o in obs if o.ok],
-                        plane_map_for(None, model, None),
-                        2e3 * look.needle_radius_m,
-                    )
-                    rows.append(
-                        {
-                            "pixel_size_mm": px,
-                            "look": name,
-                            "depth_mm": depth_mm,
-                            "seed": seed,
-                            "status": dep.status,
-                            "stripe": dep.stripe_frac,
-                            "rim_px": dep.rim_px,
-                            "depth_read_mm": dep.depth_mm,
-                        }
-                    )
-    stripes = [r["stripe"] for r in rows if r["stripe"] is not None]
-    return {
-        "cases": len(rows),
-        "all_measured": all(r["status"] == "measured" for r in rows),
-        "stripe_max": max(stripes) if stripes else None,
-        "rows": rows,
-    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,12 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robot", default="eye5dof")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--samples-per-cycle", type=int, default=24)
-    ap.add_argument("--looks", action="store_true", help="survey every look's depth status")
-    ap.add_argument("--pixel-sizes", type=float, nargs="+", default=[0.016, 0.032, 0.064])
     args = ap.parse_args(argv)
-    if args.looks:
-        print(json.dumps(survey_looks(args.pixel_sizes, args.depths), indent=1))
-        return 0
     from rcmcal.plugin.manager import default_registry
     from rcmcal.robot.resolve import resolve_robot
 

@@ -67,15 +67,25 @@ class BagWriter:
         writer.open()
         return writer
 
+    def declare(self, topic: str, msgtype: str) -> None:
+        """List ``topic`` (of ``msgtype``) in the bag even if no message comes for it."""
+        with self._lock:
+            if self._writer is not None:
+                self._connection(topic, msgtype)
+
+    def _connection(self, topic: str, msgtype: str) -> Any:
+        connection = self._connections.get(topic)
+        if connection is None:
+            connection = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+            self._connections[topic] = connection
+        return connection
+
     def write(self, topic: str, msgtype: str, msg: Any, time_ns: int) -> None:
         """Add one message (a ``rosbags`` object of ``msgtype``) at log time ``time_ns``."""
         with self._lock:
             if self._writer is None:
                 return  # closed (an interrupt ends the run while a thread still delivers)
-            connection = self._connections.get(topic)
-            if connection is None:
-                connection = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
-                self._connections[topic] = connection
+            connection = self._connection(topic, msgtype)
             if self.format == "mcap":
                 data = self.typestore.serialize_cdr(msg, msgtype)
             else:

@@ -126,16 +126,39 @@ def image_fields(image: np.ndarray) -> dict[str, Any]:
     }
 
 
-def png_bytes(image: np.ndarray) -> bytes:
-    """A frame as PNG (lossless; the session log's ``CompressedImage``)."""
+#: The session log's PNG: zlib level 1, Huffman coding only (no LZ77 match search), each row
+#: filtered by its left neighbour (PNG's Sub filter, not libpng's per-row trial of all five).
+#: Measured (CPU time per frame, ``python benchmarks/log_cost.py --codecs``; docs/ros.md): on
+#: the simulator's 1000 x 750 mono8 frames 5.4 ms and 423 KB, against 17.6 ms and 462 KB for
+#: level 1 with the library's filters and strategy, and 24 ms and 457 KB at OpenCV's default
+#: level 3 (a camera's noise leaves LZ77 little to find); on the 640 x 480 webcam frames of
+#: tests/data 3.9 bits a pixel against 4.1. PNG is lossless whatever the settings.
+PNG_LEVEL = 1
+
+
+def png_bytes(image: np.ndarray) -> np.ndarray:
+    """A frame as PNG bytes (uint8 array; lossless, its own sample depth kept: mono8, mono16,
+    bgr8 or bgra8; :data:`PNG_LEVEL`): the session log's ``CompressedImage``."""
     import cv2
 
-    ok, encoded = cv2.imencode(
-        ".png", np.ascontiguousarray(image), [cv2.IMWRITE_PNG_COMPRESSION, 1]
-    )
+    params = [
+        cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL,
+        cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY,
+        cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
+    ]  # fmt: skip
+    array = np.ascontiguousarray(image)
+    what = f"a frame of shape {array.shape} ({array.dtype})"
+    if array.dtype not in (np.uint8, np.uint16) or array.size == 0:  # PNG would round it
+        raise RosMessageError(f"{what} does not encode as PNG: not 8- or 16-bit samples")
+    if array.ndim not in (2, 3) or (array.ndim == 3 and array.shape[2] not in (1, 3, 4)):
+        raise RosMessageError(f"{what} does not encode as PNG: not an image")
+    try:
+        ok, encoded = cv2.imencode(".png", array, params)
+    except cv2.error:
+        ok = False
     if not ok:
-        raise RosMessageError(f"a frame of shape {image.shape} does not encode as PNG")
-    return encoded.tobytes()
+        raise RosMessageError(f"{what} does not encode as PNG")
+    return encoded.reshape(-1)
 
 
 def stamp_s(header: Any) -> float | None:

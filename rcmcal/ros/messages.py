@@ -46,14 +46,12 @@ def image(typestore: Any, frame: np.ndarray, stamp_s: float, frame_id: str = "")
 
 
 def png_image(
-    typestore: Any, frame: np.ndarray, stamp_s: float, frame_id: str = ""
+    typestore: Any, data: np.ndarray, stamp_s: float, frame_id: str = ""
 ) -> tuple[str, Any]:
-    """A frame as a PNG ``sensor_msgs/CompressedImage`` (lossless)."""
-    from rcmcal.ros.images import png_bytes
-
-    data = np.frombuffer(png_bytes(frame), np.uint8)
+    """A ``sensor_msgs/CompressedImage`` of PNG bytes ``data`` (uint8;
+    :func:`rcmcal.ros.images.png_bytes`)."""
     msg = typestore.types[COMPRESSED](
-        header=header(typestore, stamp_s, frame_id), format="png", data=data
+        header=header(typestore, stamp_s, frame_id), format="png", data=np.asarray(data, np.uint8)
     )
     return COMPRESSED, msg
 

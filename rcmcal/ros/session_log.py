@@ -4,8 +4,10 @@ The log wraps the rig's robot driver and cameras and the loop's measurement sour
 itself is untouched; ``ros2 bag play``, Foxglove, rerun and the ``mcap`` tools open the file.
 Topics (stamps: the camera's clock for frames, else the host's wall clock):
 
-- ``/rcmcal/PLANE/image/compressed`` (``sensor_msgs/CompressedImage``, PNG: lossless): every
-  frame the plane's camera delivered;
+- ``/rcmcal/PLANE/image/compressed`` (``sensor_msgs/CompressedImage``, PNG: lossless, the
+  camera's own sample depth): every frame the plane's camera delivered, or those ``--log-frames``
+  keeps (:mod:`rcmcal.ros.log_frames`), encoded off the measuring thread
+  (:mod:`rcmcal.ros.frame_encoder`: every message written in log-time order, memory bounded);
 - ``/rcmcal/joint_states/commanded`` and ``/joint_states`` (``sensor_msgs/JointState``, rad or m):
   each maneuver's samples as commanded and as the robot driver says it reached them;
 - ``/rcmcal/trajectory`` (``trajectory_msgs/JointTrajectory``): each maneuver as sent;
@@ -14,7 +16,8 @@ Topics (stamps: the camera's clock for frames, else the host's wall clock):
   ``rcmcal_plane_PLANE``);
 - ``/rcmcal/PLANE/rcm_estimate`` (``std_msgs/String``, JSON): each maneuver's estimate (mm,
   degrees) with its window (``start_s``, ``end_s`` from the log's first message), which holds its
-  trajectory, its joint states and its frames, so ``rcmcal evaluate LOG --image-topic
+  trajectory, its joint states and its frames (``log_frames``, ``frames_delivered``,
+  ``frames_logged``: how many the log kept), so ``rcmcal evaluate LOG --image-topic
   /rcmcal/PLANE/image/compressed`` measures each maneuver again (``--maneuver K``: one);
 - ``/rcmcal/progress``, ``/rcmcal/updates`` and ``/rcmcal/parameters`` (``std_msgs/String``):
   the loop's progress lines, each update and the final parameters (JSON); ``/rcmcal/error``: what
@@ -37,6 +40,8 @@ from rcmcal.calibration.measure import MeasurementSource, PlaneReading
 from rcmcal.drivers.frames import CameraDriver, Frame
 from rcmcal.ros import messages
 from rcmcal.ros.bag_write import BagWriter
+from rcmcal.ros.frame_encoder import OrderedLog
+from rcmcal.ros.log_frames import ALL, LogFrames
 
 if TYPE_CHECKING:
     import os
@@ -53,20 +58,38 @@ def image_topic(plane: str) -> str:
 
 
 class SessionLog:
-    """The MCAP being written (thread-safe: frames arrive in the measuring thread)."""
+    """The MCAP being written (thread-safe: frames arrive in the measuring thread); ``frames``:
+    which frames it keeps; ``workers``, ``max_pending``: :class:`OrderedLog`'s (None: its
+    defaults)."""
 
-    def __init__(self, path: str | os.PathLike) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        frames: LogFrames = ALL,
+        workers: int | None = None,
+        max_pending: int | None = None,
+    ) -> None:
         self.writer = BagWriter(path, "mcap")
         self.store = self.writer.typestore
-        self.first_ns: int | None = None
+        self.frames = frames
+        self.queue = OrderedLog(self.writer.write, workers, max_pending)
+
+    @property
+    def first_ns(self) -> int | None:
+        return self.queue.first_ns
 
     def write(self, topic: str, built: tuple[str, Any], time_ns: int | None = None) -> int:
-        """Write one built message (``messages.*``); its log time (ns)."""
-        stamp = time.time_ns() if time_ns is None else time_ns
-        if self.first_ns is None:
-            self.first_ns = stamp
-        self.writer.write(topic, built[0], built[1], stamp)
-        return stamp
+        """Queue one built message (``messages.*``); its log time (ns)."""
+        return self.queue.message(topic, built, time_ns)
+
+    def image(self, plane: str, image: np.ndarray, stamp_s: float) -> int:
+        """Queue a frame of ``plane``'s camera (encoded as PNG in the pool); its log time (ns)."""
+        store, frame_id = self.store, f"cam_{plane}"
+        return self.queue.frame(
+            image_topic(plane),
+            image,
+            lambda data: messages.png_image(store, data, stamp_s, frame_id),
+        )
 
     def text(self, topic: str, document: Any) -> None:
         self.write(topic, messages.text(self.store, document))
@@ -75,8 +98,13 @@ class SessionLog:
         """A log time as s from the log's first message (what ``--start-s`` counts)."""
         return (time_ns - (self.first_ns or time_ns)) / 1e9
 
-    def close(self) -> None:
-        self.writer.close()
+    def close(self, failed: bool = False) -> None:
+        """Write what is queued and finish the file; an encode or write error is raised unless
+        the run already ``failed`` (its own error is the one reported)."""
+        try:
+            self.queue.close(raise_error=not failed)
+        finally:
+            self.writer.close()
 
 
 class LoggedRobot:
@@ -108,11 +136,14 @@ class LoggedRobot:
 
 
 class LoggedCamera:
-    """A plane's camera whose frames go to the log (PNG) as they pass to the measuring."""
+    """A plane's camera whose frames go to the log (PNG; those ``log.frames`` keeps, by their
+    index within the maneuver) as they pass to the measuring."""
 
     def __init__(self, inner: CameraDriver, log: SessionLog, plane: str) -> None:
         self._inner, self._log, self.plane = inner, log, plane
-        self.window_ns: list[int] = []  #: log times of the running maneuver's frames
+        self.window_ns: list[int] = []  #: log times of the running maneuver's logged frames
+        self.delivered = 0  #: frames the running maneuver's camera delivered
+        log.writer.declare(image_topic(plane), messages.COMPRESSED)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)
@@ -124,7 +155,7 @@ class LoggedCamera:
         self._inner.close()
 
     def start(self) -> None:
-        self.window_ns = []
+        self.window_ns, self.delivered = [], 0
         self._inner.start()
 
     def stop(self) -> None:
@@ -134,10 +165,12 @@ class LoggedCamera:
         self._inner.abort()
 
     def frames(self) -> Iterator[Frame]:
+        keeps = self._log.frames.keeps
         for frame in self._inner.frames():
-            stamp = frame.camera_time_s if frame.camera_time_s is not None else time.time()
-            built = messages.png_image(self._log.store, frame.image, stamp, f"cam_{self.plane}")
-            self.window_ns.append(self._log.write(image_topic(self.plane), built))
+            index, self.delivered = self.delivered, self.delivered + 1
+            if keeps(index):
+                stamp = frame.camera_time_s if frame.camera_time_s is not None else time.time()
+                self.window_ns.append(self._log.image(self.plane, frame.image, stamp))
             yield frame
 
 
@@ -151,6 +184,7 @@ class LoggedSource(MeasurementSource):
 
     def measure(self, plane: str, maneuver: Maneuver) -> PlaneReading:
         reading = self.rig.measure(plane, maneuver)
+        self.log.queue.raise_error()  # a frame of this maneuver that did not encode
         number = self.numbers[plane] = self.numbers.get(plane, 0) + 1
         camera = self.rig.plane_cameras[plane].driver
         window = getattr(camera, "window_ns", [])
@@ -168,6 +202,9 @@ class LoggedSource(MeasurementSource):
             image_topic=image_topic(plane),
             rcm_to_tip_mm=reading.rcm_to_tip_mm,
             deviation_deg=reading.deviation_deg,
+            log_frames=str(self.log.frames),
+            frames_delivered=getattr(camera, "delivered", None),
+            frames_logged=len(window),
         )
         window = [*window, *getattr(self.rig.robot_driver, "window_ns", [])]
         if window:  # the maneuver's frames and joint states (sent, then reached) all lie in it
@@ -204,9 +241,12 @@ def run_logged(
     plan: CalibrationPlan[RigMeasurement],
     path: str | os.PathLike,
     progress: Callable[[str], None],
+    frames: LogFrames = ALL,
 ) -> CalibrationResult:
-    """Run ``plan`` (its rig already open) with the session log written to ``path``."""
-    log = SessionLog(path)
+    """Run ``plan`` (its rig already open) with the session log written to ``path``, keeping
+    the frames ``frames`` says."""
+    log = SessionLog(path, frames)
+    failed = False
     try:
         source = attach(log, plan.source)
 
@@ -216,12 +256,14 @@ def run_logged(
 
         result = dataclasses.replace(plan, source=source).run(logged_progress)
         _finish(log, plan, result)
+        log.queue.flush()  # every frame encoded: an encoder error fails the run here
         return result
     except BaseException as exc:
+        failed = True
         log.text("/rcmcal/error", {"type": type(exc).__name__, "message": str(exc)})
         raise
     finally:
-        log.close()
+        log.close(failed)
 
 
 def _finish(

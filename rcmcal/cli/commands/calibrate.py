@@ -38,6 +38,7 @@ if TYPE_CHECKING:  # the kinematics (Pinocchio) load when a command runs, not at
     from rcmcal.drivers.rig import Rig
     from rcmcal.drivers.rig_session import RigMeasurement
     from rcmcal.robot.setup import RobotSetup
+    from rcmcal.ros.log_frames import LogFrames
 
 T = TypeVar("T")
 
@@ -105,9 +106,25 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
         help="record the run as ROS 2 messages (frames, joint states, estimates, updates), "
         "written even when the run fails (docs/ros.md; the ros extra)",
     )
+    cal.add_argument(
+        "--log-frames",
+        metavar="all|every:N|none",
+        type=_log_frames,
+        help="which frames --log keeps: all (default), every:N (each maneuver's frames 0, N, "
+        "2N, ...) or none (the observations and estimates still logged)",
+    )
     cal.add_argument("--json", action="store_true", help="print one JSON document")
     add_history_arguments(cal)
     cal.set_defaults(func=run_calibrate)
+
+
+def _log_frames(text: str) -> LogFrames:
+    from rcmcal.ros.log_frames import parse_log_frames
+
+    try:
+        return parse_log_frames(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _loop_arguments(cal: argparse.ArgumentParser) -> None:
@@ -312,6 +329,10 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from rcmcal.history.provenance import utc_now
 
     started = utc_now()
+    if args.log_frames is not None and not args.log:
+        from rcmcal.errors import RcmcalError
+
+        raise RcmcalError("--log-frames needs --log SESSION.mcap")
     history = history_location(args)  # a malformed --history is bad input, before any work
     check_outputs(
         [args.output, args.report, args.log],
@@ -335,7 +356,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
                 output.print_banner(plan)
                 if rehearsal:
                     print(rehearsal.line(), file=sys.stderr)
-            result = _run(plan, args.log, progress.line)
+            result = _run(plan, args.log, progress.line, args.log_frames)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the robot has been told to stop
         output.keep_interrupted_frames(rig, plan.setup, args.keep_frames, args.output)
         raise
@@ -372,12 +393,14 @@ def _run(
     plan: CalibrationPlan[RigMeasurement | TrackerMeasurement],
     log: str | None,
     progress: ReportLine,
+    log_frames: LogFrames | None = None,
 ) -> CalibrationResult:
-    """The loop, with ``--log``'s session log around it when given."""
+    """The loop, with ``--log``'s session log around it when given (``--log-frames``)."""
     if log:
+        from rcmcal.ros.log_frames import ALL
         from rcmcal.ros.session_log import run_logged
 
-        return run_logged(plan, log, progress)
+        return run_logged(plan, log, progress, log_frames or ALL)
     return plan.run(progress)
 
 

@@ -154,6 +154,7 @@ def evaluate_bag(
     (``start_s``, ``end_s``) must lie in one, and otherwise each is measured:
     ``{maneuvers: [...]}`` when there are several."""
     from rcmcal.ros.bag_maneuvers import describe, find_maneuvers
+    from rcmcal.ros.log_frames import note_frames, refuse_unlogged
 
     if start_s is not None and end_s is not None and end_s <= start_s:
         raise BagError(f"--end-s {end_s:g} must come after --start-s {start_s:g}")
@@ -167,6 +168,7 @@ def evaluate_bag(
             source = ("camera_info_topic", camera_info_topic)
         windows = find_maneuvers(bag, topic)
         listed = describe(windows)
+        spanned: list = []
         if maneuver is not None:
             if not 1 <= maneuver <= len(windows):
                 raise BagError(
@@ -186,10 +188,15 @@ def evaluate_bag(
             chosen = windows
         context = (bag, topic, camera, segmenter, needle_length_mm, pixel_size_mm, settings)
         if not chosen:  # an explicit window (inside one maneuver at most)
+            for window in spanned:  # a maneuver whose frames the log thinned: said so
+                refuse_unlogged(window.number, topic, window.estimate)
             result = _measure(*context, start_s, end_s)
+            for window in spanned:
+                note_frames(result, window.number, window.estimate)
         else:
             results = []
             for window in chosen:
+                refuse_unlogged(window.number, topic, window.estimate)
                 try:
                     one = _measure(*context, window.start_s, window.end_s)
                 except RcmcalError as exc:
@@ -199,6 +206,7 @@ def evaluate_bag(
                         "with --maneuver K"
                     ) from None
                 one.update(window.to_json())
+                note_frames(one, window.number, window.estimate)
                 if window.estimate is not None:
                     one["log_estimate"] = window.estimate
                 results.append(one)

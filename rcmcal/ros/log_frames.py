@@ -73,6 +73,17 @@ def thinned_warning(number: int, estimate: dict[str, Any] | None) -> str | None:
     )
 
 
+def note_frames(result: dict[str, Any], number: int, estimate: dict[str, Any] | None) -> None:
+    """Mark ``result`` (a maneuver re-measured from the log) with ``frames_complete`` where the
+    log states its counts, and with :func:`thinned_warning` when it kept only some frames."""
+    if not estimate or not isinstance(estimate.get("frames_logged"), int):
+        return
+    warning = thinned_warning(number, estimate)
+    result["frames_complete"] = warning is None
+    if warning is not None:
+        result.setdefault("warnings", []).append(warning)
+
+
 def refuse_unlogged(number: int, topic: str, estimate: dict[str, Any] | None) -> None:
     """Raise a one-line :class:`BagError` when the log kept none of maneuver ``number``'s
     frames (``--log-frames none``), naming the loop's own reading instead."""

@@ -52,7 +52,7 @@ def parse_log_frames(text: str) -> LogFrames:
     kind, sep, count = value.partition(":")
     if kind == "every" and sep and count.isdigit() and 1 <= int(count) <= MAX_EVERY:
         return LogFrames(int(count))
-    raise ValueError(f"--log-frames {text!r} is not all, every:N (N from 1 to {MAX_EVERY}) or none")
+    raise ValueError(f"{text!r} is not all, every:N (N from 1 to {MAX_EVERY}) or none")
 
 
 def thinned_warning(number: int, estimate: dict[str, Any] | None) -> str | None:

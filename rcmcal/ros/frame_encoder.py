@@ -4,9 +4,9 @@ message written in log-time order, memory bounded.
 :class:`OrderedLog` takes two kinds of messages, from any thread:
 
 - :meth:`OrderedLog.message`: one already built (``messages.*``: joint states, estimates, text);
-- :meth:`OrderedLog.frame`: a camera frame, encoded as PNG (lossless, the camera's own sample
-  depth: :func:`rcmcal.ros.images.png_bytes`) by a pool of :data:`WORKERS` threads (OpenCV's encoder
-  releases the GIL, so the measuring goes on meanwhile).
+- :meth:`OrderedLog.frame`: a camera frame, encoded as PNG (lossless, the camera's own
+  sample depth: :func:`rcmcal.ros.images.png_bytes`) by a pool of :data:`WORKERS` threads
+  (OpenCV's encoder releases the GIL, so the measuring goes on meanwhile).
 
 Each is given its log time (ns, the host's wall clock, made strictly increasing) and its place
 in one queue under the same lock, so a single writer thread writes them in log-time order,
@@ -35,9 +35,9 @@ import numpy as np
 
 from rcmcal.errors import OutputError
 
-#: Encoding threads: one core left to the measuring thread, at most 4. Measured
-#: (``benchmarks/log_cost.py``, docs/ros.md): on 2 cores the one encoder keeps up with the
-#: simulator's frames.
+#: Encoding threads: one core left to the measuring thread, at most 4. On 2 cores one encoder
+#: keeps up: 6.5 ms of CPU a 1000 x 750 frame (``benchmarks/log_cost.py --codecs``) against
+#: 7.5 s for the 484 frames of the run without the log (docs/ros.md).
 WORKERS = max(1, min(4, (os.cpu_count() or 2) - 1))
 #: Frames held at most (queued or being encoded) before :meth:`OrderedLog.frame` waits.
 MAX_PENDING = 8

@@ -128,11 +128,10 @@ def image_fields(image: np.ndarray) -> dict[str, Any]:
 
 #: The session log's PNG: zlib level 1, Huffman coding only (no LZ77 match search), each row
 #: filtered by its left neighbour (PNG's Sub filter, not libpng's per-row trial of all five).
-#: Measured (CPU time per frame, ``python benchmarks/log_cost.py --codecs``; docs/ros.md): on
-#: the simulator's 1000 x 750 mono8 frames 5.4 ms and 423 KB, against 17.6 ms and 462 KB for
-#: level 1 with the library's filters and strategy, and 24 ms and 457 KB at OpenCV's default
-#: level 3 (a camera's noise leaves LZ77 little to find); on the 640 x 480 webcam frames of
-#: tests/data 3.9 bits a pixel against 4.1. PNG is lossless whatever the settings.
+#: Measured (``python benchmarks/log_cost.py --codecs``, docs/ros.md): a third to a half of
+#: the CPU time of level 1 with libpng's filters (6.5 against 20.3 ms a 1000 x 750 simulator
+#: frame), and smaller (4.5 against 4.9 bits a pixel); a camera's noise leaves LZ77 little to
+#: find. PNG is lossless whatever the settings.
 PNG_LEVEL = 1
 
 

@@ -37,7 +37,8 @@ from rcmcal.errors import OutputError
 
 #: Encoding threads: one core left to the measuring thread, at most 4. On 2 cores one encoder
 #: keeps up: 6.5 ms of CPU a 1000 x 750 frame (``benchmarks/log_cost.py --codecs``) against
-#: 7.5 s for the 484 frames of the run without the log (docs/ros.md).
+#: 7.5 s for the 484 frames of the run without the log; a second one gained nothing there
+#: (``--workers 2``: 1.26 times the run without the log, against 1.19; docs/ros.md).
 WORKERS = max(1, min(4, (os.cpu_count() or 2) - 1))
 #: Frames held at most (queued or being encoded) before :meth:`OrderedLog.frame` waits.
 MAX_PENDING = 8

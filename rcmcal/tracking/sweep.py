@@ -106,9 +106,12 @@ def evaluate_poses(
     commanded_rad: np.ndarray | None = None,
     bootstrap_samples: int = BOOTSTRAP_SAMPLES,
     include_observations: bool = False,
+    tip_std_along_mm: float | None = None,
 ) -> dict[str, Any]:
     """The RCM of one maneuver's tracked poses (``rcmcal evaluate --poses``'s JSON; see the
-    module docstring). ``commanded_rad``: the commanded pivot angle at each pose."""
+    module docstring). ``commanded_rad``: the commanded pivot angle at each pose;
+    ``tip_std_along_mm``: the tool's tip sigma along the needle (from its pivot calibration,
+    :func:`rcmcal.tracking.tool.tip_sigma_along_mm`), None when unknown."""
     tips, directions = tool.lines(poses.matrices)
     shoulders = tips - tool.needle_length_mm * directions
     normal, ratio = sweep_normal(poses.rotations)
@@ -152,7 +155,7 @@ def evaluate_poses(
         "line_residual_rms_mm": float(est.line_residual_rms),
         "needle_length_mm": float(length),
         "scale": "tracker",
-        "uncertainty": tracker_budget(std_mm, std_rad, len(poses)),
+        "uncertainty": tracker_budget(std_mm, std_rad, len(poses), tip_std_along_mm),
         "warnings": warnings,
     }
     if include_observations:
@@ -163,15 +166,33 @@ def evaluate_poses(
     return result
 
 
-def tracker_budget(std_mm: float, std_rad: float, poses: int) -> dict[str, Any]:
+def tracker_budget(
+    std_mm: float, std_rad: float, poses: int, tip_std_along_mm: float | None = None
+) -> dict[str, Any]:
     """The budget of a tracked sweep (:mod:`rcmcal.uncertainty`): the tracker's noise, which
-    differs from pose to pose, is what the bootstrap over the poses measures (mm, degrees)."""
+    differs from pose to pose, is what the bootstrap over the poses measures (mm, degrees);
+    the tool's tip sigma along the needle, common to every pose, moves the RCM-to-tip
+    distance one to one and turns no line (``tool_tip``, 0 degrees)."""
     from rcmcal.uncertainty.budget import Budget, Component
 
     mm = std_mm if math.isfinite(std_mm) else 0.0
     deg = math.degrees(std_rad) if math.isfinite(std_rad) else 0.0
-    budget = Budget.of(
-        [Component("tracker", mm, deg, f"bootstrap over {poses} poses: the tracker's noise")],
-        ["the tool file carries no tip sigma: the pivot calibration's error is not counted"],
-    )
+    components = [
+        Component("tracker", mm, deg, f"bootstrap over {poses} poses: the tracker's noise")
+    ]
+    notes = []
+    if tip_std_along_mm is None:
+        notes.append(
+            "the tool file carries no tip sigma: the pivot calibration's error is not counted"
+        )
+    else:
+        components.append(
+            Component(
+                "tool_tip",
+                tip_std_along_mm,
+                0.0,
+                "the tool's tip sigma along the needle (its pivot calibration)",
+            )
+        )
+    budget = Budget.of(components, notes)
     return {**budget.as_dict(), "weak": []}

@@ -56,6 +56,25 @@ def load_tool(path: str | os.PathLike) -> ToolDefinition:
         raise TrackingError(f"{source}: {exc}") from None
 
 
+def tip_sigma_along_mm(path: str | os.PathLike, tool: ToolDefinition) -> float | None:
+    """The tool's tip sigma along its needle (mm) from the file's ``pivot.tip_std_mm`` (the
+    per-axis sigmas ``rcmcal pivot`` writes, in the marker frame), or None when the file has
+    none or they are not three numbers >= 0."""
+    from rcmcal.documents import read_yaml_file
+
+    pivot = read_yaml_file(path, "tool file", TrackingError).get("pivot") or {}
+    std = pivot.get("tip_std_mm") if isinstance(pivot, dict) else None
+    if not (isinstance(std, list) and len(std) == 3):
+        return None
+    try:
+        values = np.array([float(v) for v in std])
+    except (TypeError, ValueError):
+        return None
+    if not (np.isfinite(values).all() and (values >= 0).all()):
+        return None
+    return float(np.sqrt(np.sum((np.asarray(tool.axis, float) * values) ** 2)))
+
+
 def save_tool(path: str | os.PathLike, tool: ToolDefinition, pivot: dict | None = None) -> None:
     """Write ``tool`` (and, under ``pivot``, how it was calibrated) as YAML, atomically."""
     import yaml

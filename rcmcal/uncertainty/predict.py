@@ -14,8 +14,9 @@ maneuvers ``Theta / sqrt(2)`` (``sweep_rms``: ``theta_rms / Theta``, the maneuve
   its angle noise times the lever, which moves no shoulder, so this errs on the large side
   for the deviation). Both held against the estimator by a Monte-Carlo of synthetic sweeps
   (tests/uncertainty/test_predict.py: within 30 %);
-- the segmentation bias common to all frames (the budget's ``segmentation`` term):
-  ``b px`` times the pixel size along the needle, ``atan(b p / R)`` across it;
+- the segmentation biases common to all frames (the budget's ``segmentation`` term, the same
+  figures): ``b px`` along the needle times the pixel size on the RCM distance, and
+  ``atan(c p / R)`` on the deviation, ``c`` px the centre line's bias across the needle;
 - a tracker (:func:`predict_tracker`): per pose, the marker's position noise ``sigma_p`` per
   axis and its orientation noise ``sigma_o`` per axis (3-D RMS figures over ``sqrt(3)``, as
   trackers state them) give ``s_e = sqrt(sigma_p^2 + (sigma_o L)^2)``, ``L`` the marker's
@@ -32,8 +33,10 @@ import math
 
 from rcmcal.uncertainty.budget import Budget, Component
 
-#: One sigma of the shoulder bias common to all frames, px (the budget's, the same figure).
+#: One sigma of the shoulder bias along the needle and of the centre line's across it, common
+#: to all frames, px (the budget's figures).
 SHOULDER_BIAS_PX = 0.1
+SHOULDER_ACROSS_BIAS_PX = 0.03
 #: Per-frame scatter of a needle's centre line across itself, px, when the rig's is unknown.
 DEFAULT_LINE_NOISE_PX = 0.05
 #: ``theta_rms / Theta`` of angles spread uniformly over +-Theta.
@@ -78,6 +81,7 @@ def predict_camera(
     s_e = line_noise_px * pixel_size_mm
     s_r = (line_noise_px if shoulder_noise_px is None else shoulder_noise_px) * pixel_size_mm
     bias = shoulder_bias_px * pixel_size_mm
+    across = SHOULDER_ACROSS_BIAS_PX * pixel_size_mm
     basis = f"{frames} frames, +-{amplitude_deg:g} deg, {line_noise_px:g} px"
     return Budget.of(
         [
@@ -85,8 +89,9 @@ def predict_camera(
             Component(
                 "segmentation",
                 bias,
-                math.degrees(math.atan2(bias, abs(shoulder_to_rcm_mm))),
-                f"shoulder bias {shoulder_bias_px:g} px",
+                math.degrees(math.atan2(across, abs(shoulder_to_rcm_mm))),
+                f"shoulder bias {shoulder_bias_px:g} px along, "
+                f"{SHOULDER_ACROSS_BIAS_PX:g} px across the needle",
             ),
         ]
     )

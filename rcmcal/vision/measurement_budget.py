@@ -5,11 +5,11 @@ deviation, degrees; combined in :mod:`rcmcal.uncertainty.budget`, ``U = 2 u``):
 
 - ``line_fit``: the bootstrap over frames (``rcm_to_tip_std_mm``, ``deviation_std_deg``):
   segmentation noise and everything else that differs from frame to frame;
-- ``segmentation``: a shoulder bias along the needle common to all frames, which no
-  bootstrap sees (:data:`SHOULDER_BIAS_PX` px, type B): the RCM distance one to one, the
-  deviation not at all (it slides each shoulder along its own centre line; a common offset
-  across the needle, which would turn it, cancels between the two edges and is neglected:
-  see :func:`_segmentation`);
+- ``segmentation``: biases of the needle's image common to all frames, which no bootstrap
+  sees (type B): the shoulder along the needle (:data:`SHOULDER_BIAS_PX` px) moves the RCM
+  distance one to one and the deviation not at all (it slides each shoulder along its own
+  centre line); the centre line across the needle (:data:`SHOULDER_ACROSS_BIAS_PX` px, the
+  two edges' biases mostly cancel there) turns the deviation (see :func:`_segmentation`);
 - ``camera_intrinsics`` (a camera file with a plane pose and ``intrinsics_std``): the sigmas of
   ``fx fy cx cy`` propagated **linearised** (central differences, one sigma each) through the
   plane mapping and the estimator, the plane pose **re-fitted** (``solvePnP``) to where the
@@ -46,6 +46,7 @@ A uniform scale error changes no angle, so the two scale components carry 0 degr
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -64,6 +65,9 @@ from rcmcal.vision.plane_map import PlaneMap, PlaneMetric, directions_mm, should
 #: One sigma of a shoulder-point bias common to all frames (px; type B, see the benchmark
 #: ``benchmarks/uncertainty_coverage.py`` for the coverage it gives).
 SHOULDER_BIAS_PX = 0.1
+#: One sigma of the centre line's offset across the needle common to all frames, px (the
+#: deviation's share of the segmentation term; see :func:`_segmentation`).
+SHOULDER_ACROSS_BIAS_PX = 0.03
 _INTRINSICS = {"fx": (0, 0), "fy": (1, 1), "cx": (0, 2), "cy": (1, 2)}
 _GRID = 5  # board points a side where the plane pose is re-fitted
 _BOARD = (9, 7)  # the plane image's board corners, for the plane pose's own error
@@ -116,18 +120,21 @@ def _segmentation(
     line, so the lines, hence the RCM point, stay where they are and the RCM distance moves one
     to one; the shoulders' arc about the RCM only changes its radius, so its tangent stays
     perpendicular to the shoulder-to-RCM line: the deviation does not change (0 degrees).
-    A common offset across the needle (of the centre line) would turn the deviation by its
-    ratio to the shoulder-to-RCM distance; the centre line is the middle of the silhouette's
-    two edges, whose blur and shading biases cancel there: on the renderer's looks 0.008 to
-    0.027 px across against -0.18 to +0.03 px along (-1.6 px at 3 px of blur), under 0.007
-    deg at 15 mm and 0.064 mm/px, so it is neglected."""
+    A common offset of the centre line across the needle turns the deviation by its ratio to
+    the shoulder-to-RCM distance; the centre line is the middle of the silhouette's two edges,
+    whose blur and shading biases mostly cancel there: on the renderer's looks 0.008 to 0.027
+    px across against -0.18 to +0.03 px along (-1.6 px at 3 px of blur;
+    ``benchmarks/shoulder_bias.py``), so the deviation carries
+    :data:`SHOULDER_ACROSS_BIAS_PX` (the largest measured, rounded up) as one sigma."""
     mid = np.median(np.array([o.shoulder_px for o in used]), axis=0)
-    bias_mm = SHOULDER_BIAS_PX * plane_map.mm_per_px(mid)
+    mm_per_px = plane_map.mm_per_px(mid)
+    across_mm = SHOULDER_ACROSS_BIAS_PX * mm_per_px
     return Component(
         "segmentation",
-        bias_mm,
-        0.0,
-        f"shoulder bias {SHOULDER_BIAS_PX:g} px along the needle, common to all frames",
+        SHOULDER_BIAS_PX * mm_per_px,
+        math.degrees(math.atan2(across_mm, max(abs(est.shoulder_to_rcm), 1e-9))),
+        f"shoulder bias {SHOULDER_BIAS_PX:g} px along the needle and "
+        f"{SHOULDER_ACROSS_BIAS_PX:g} px across it, common to all frames",
     )
 
 

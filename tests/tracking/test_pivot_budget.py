@@ -71,3 +71,39 @@ def test_pivot_prints_and_writes_its_budget_and_the_protocol_predicts_with_it(cl
     target = json.loads(floor.out)["prediction"]["target"]
     assert not target["reachable"]
     assert all("tool_tip component alone" in p["reason"] for p in target["planes"].values())
+
+
+def test_a_tracked_sweeps_budget_counts_the_tools_tip_sigma_along_the_needle():
+    """``tool_tip``: the tip sigma along the needle moves the RCM distance one to one and turns
+    no line; a tool without a pivot calibration gets a note instead."""
+    from rcmcal.tracking.sweep import tracker_budget
+
+    with_tip = tracker_budget(0.01, np.radians(0.02), 120, tip_std_along_mm=0.05)
+    components = with_tip["components"]
+    assert components["tool_tip"]["mm"] == pytest.approx(0.05)
+    assert components["tool_tip"]["deg"] == 0.0
+    assert with_tip["u_mm"] == pytest.approx(np.hypot(0.01, 0.05))
+    without = tracker_budget(0.01, np.radians(0.02), 120)
+    assert "tool_tip" not in without["components"]
+    assert any("no tip sigma" in note for note in without["notes"])
+
+
+def test_the_tip_sigma_along_the_needle_is_read_from_the_tool_file(tmp_path):
+    from rcmcal.tracking.tool import load_tool, tip_sigma_along_mm
+
+    path = tmp_path / "tool.yaml"
+    document = {
+        "tool": "needle",
+        "tip_in_marker_mm": [0.0, 0.0, 120.0],
+        "axis_in_marker": [0.0, 0.0, 1.0],
+        "needle_length_mm": 35.0,
+    }
+    path.write_text(yaml.safe_dump(document))
+    tool = load_tool(path)
+    assert tip_sigma_along_mm(path, tool) is None
+    document["pivot"] = {"tip_std_mm": [0.3, 0.4, 0.05]}
+    path.write_text(yaml.safe_dump(document))
+    assert tip_sigma_along_mm(path, load_tool(path)) == pytest.approx(0.05)
+    document["pivot"] = {"tip_std_mm": [0.3, "x", 0.05]}
+    path.write_text(yaml.safe_dump(document))
+    assert tip_sigma_along_mm(path, load_tool(path)) is None

@@ -98,7 +98,8 @@ def test_a_focal_error_is_taken_up_by_the_plane_pose_as_in_the_calibration():
 def test_the_plane_pose_component_matches_the_spread_of_refitted_poses():
     """Monte Carlo: plane images whose 63 corners carry the file's rms (0.2 px) give plane
     poses whose spread of the RCM distance and deviation the ``plane_pose`` component states
-    (within 35 %); the segmentation bias, common to all frames, carries no degrees."""
+    (within 35 %); the segmentation bias, common to all frames, turns the deviation only by
+    its part across the needle (0.03 px over the shoulder-to-RCM distance)."""
     true = camera(None)
     obs = observations(true)
     exact = _through(true, obs)
@@ -116,7 +117,13 @@ def test_the_plane_pose_component_matches_the_spread_of_refitted_poses():
     pose = components["plane_pose"]
     assert pose["mm"] == pytest.approx(spread[0], rel=0.35)
     assert pose["deg"] == pytest.approx(spread[1], rel=0.35)
-    assert components["segmentation"]["deg"] == 0.0 and components["segmentation"]["mm"] > 0
+    from rcmcal.vision.measurement_budget import SHOULDER_ACROSS_BIAS_PX, SHOULDER_BIAS_PX
+
+    seg = components["segmentation"]
+    across_deg = np.degrees(
+        seg["mm"] * SHOULDER_ACROSS_BIAS_PX / SHOULDER_BIAS_PX / SHOULDER_TO_RCM_MM
+    )
+    assert seg["mm"] > 0 and seg["deg"] == pytest.approx(across_deg, rel=0.05)
 
 
 def test_a_focal_sigma_over_one_percent_is_weak_and_no_std_is_a_note():
@@ -183,7 +190,7 @@ def test_a_common_shoulder_bias_moves_the_distance_one_to_one_and_not_the_deviat
     """What the ``segmentation`` component claims: every shoulder read b too far along its
     needle moves the RCM distance by b and the deviation only by b / r of itself (second
     order: under 5 % of ``b / r`` rad); read b across it (a centre line's common offset, which
-    the budget neglects), the deviation turns by ``b / r`` and the distance stays."""
+    the budget's ``SHOULDER_ACROSS_BIAS_PX``), the deviation turns by ``b / r`` and the distance stays."""
     from rcmcal.geometry.estimate import estimate_rcm
 
     theta = np.radians(np.linspace(-6, 6, 61))

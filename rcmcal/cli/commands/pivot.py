@@ -304,7 +304,7 @@ def run_pose_evaluate(args: argparse.Namespace) -> int:
     """``rcmcal evaluate --poses POSES --tool tool.yaml``."""
     from rcmcal.tracking.pose_files import read_poses
     from rcmcal.tracking.sweep import evaluate_poses
-    from rcmcal.tracking.tool import load_tool
+    from rcmcal.tracking.tool import load_tool, tip_sigma_along_mm
 
     if not args.tool:
         raise _evaluate_usage("--poses needs --tool TOOL.yaml (from `rcmcal pivot -o`)")
@@ -313,7 +313,12 @@ def run_pose_evaluate(args: argparse.Namespace) -> int:
             "--poses measures poses: give no frame folder, --pixel-size-mm or --camera"
         )
     tool = load_tool(args.tool)
-    result = evaluate_poses(read_poses(args.poses, args.tool_name), tool, args.plane)
+    result = evaluate_poses(
+        read_poses(args.poses, args.tool_name),
+        tool,
+        args.plane,
+        tip_std_along_mm=tip_sigma_along_mm(args.tool, tool),
+    )
     from rcmcal.cli.commands.history_args import offline_provenance
 
     result["provenance"] = offline_provenance(args, list(args.poses), [], tool=args.tool)

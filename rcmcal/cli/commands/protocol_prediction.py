@@ -234,23 +234,12 @@ def _tool_lever(path: str, rcm_distance_mm: float) -> tuple[float, float | None]
     needle from the file's ``pivot.tip_std_mm`` (None when the file has none)."""
     import numpy as np
 
-    from rcmcal.documents import read_yaml_file
-    from rcmcal.tracking.poses import TrackingError
-    from rcmcal.tracking.tool import load_tool
+    from rcmcal.tracking.tool import load_tool, tip_sigma_along_mm
 
     tool = load_tool(path)
     axis = np.asarray(tool.axis, float)
     lever = float(np.asarray(tool.tip_mm, float) @ axis) - rcm_distance_mm
-    pivot = read_yaml_file(path, "tool file", TrackingError).get("pivot") or {}
-    std = pivot.get("tip_std_mm") if isinstance(pivot, dict) else None
-    sigma = None
-    if isinstance(std, list) and len(std) == 3:
-        try:
-            values = np.array([float(v) for v in std])
-        except (TypeError, ValueError):
-            values = np.array([math.nan])
-        if np.isfinite(values).all() and (values >= 0).all():
-            sigma = float(np.sqrt(np.sum((axis * values) ** 2)))
+    sigma = tip_sigma_along_mm(path, tool)
     return lever, sigma
 
 

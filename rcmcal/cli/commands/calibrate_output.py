@@ -95,19 +95,28 @@ def _predicted_words(plan: CalibrationPlan[RigMeasurement]) -> str:
 def predictions(plan: CalibrationPlan[RigMeasurement]) -> dict[str, dict[str, Any]]:
     """Each camera plane's predicted budget (:mod:`rcmcal.uncertainty.predict`) from its pixel
     size (or its camera model's at the plane), the protocol's frames and amplitude, at the
-    default line noise; none for a tracker."""
+    default line noise and the maneuver's own RMS angle (as ``protocol`` predicts); none for a
+    tracker."""
+    import math
+
+    from rcmcal.geometry.pivot import pivot_angles
     from rcmcal.uncertainty.predict import predict_camera
 
     m, setup = plan.protocol.maneuver, plan.setup
     frames = m.samples_per_cycle * m.repetitions + 1
     shoulder_to_rcm = setup.needle_length_m * 1e3 - plan.protocol.rcm_distance_mm
+    amplitude = math.radians(m.amplitude_deg)
+    angles = pivot_angles(amplitude, m.repetitions, m.samples_per_cycle)[1]
+    sweep_rms = math.sqrt(float((angles**2).mean())) / amplitude
     out = {}
     for plane, camera in plan.source.plane_cameras.items():
         pixel = camera.pixel_size_mm
         if pixel is None and camera.camera_model is not None and camera.camera_model.has_plane:
             pixel = camera.camera_model.nominal_pixel_size_mm()
         if pixel:
-            budget = predict_camera(pixel, frames, m.amplitude_deg, shoulder_to_rcm)
+            budget = predict_camera(
+                pixel, frames, m.amplitude_deg, shoulder_to_rcm, sweep_rms=sweep_rms
+            )
             out[plane] = budget.as_dict()
     return out
 

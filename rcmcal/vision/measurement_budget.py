@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -191,15 +191,11 @@ def _intrinsics(
         est = estimate_rcm(s, d, needle_length_mm)
         return np.array([est.rcm_to_tip, np.degrees(est.deviation_rad)])
 
-    try:
-        total = root_sum_square(linearised(measured, sigmas))
-    except (EstimationError, ValueError) as exc:
-        notes.append(f"the camera intrinsics could not be propagated ({exc})")
-        return None
-    return Component(
+    return _propagated(
         "camera_intrinsics",
-        float(total[0]),
-        float(total[1]),
+        measured,
+        sigmas,
+        notes,
         "linearised through the plane mapping, the plane pose re-fitted to the plane image, "
         + ", ".join(f"{k} +-{v:.3g} px" for k, v in sigmas.items()),
     )
@@ -276,17 +272,30 @@ def _plane_pose(
         )
         return np.array([est.rcm_to_tip, np.degrees(est.deviation_rad)])
 
+    return _propagated(
+        "plane_pose",
+        measured,
+        sigmas,
+        notes,
+        f"the plane image's {_BOARD[0]} x {_BOARD[1]} corners at rms {rms:.3g} px, linearised",
+    )
+
+
+def _propagated(
+    name: str,
+    measured: Callable[[Mapping[str, float]], np.ndarray],
+    sigmas: Mapping[str, float],
+    notes: list[str],
+    basis: str,
+) -> Component | None:
+    """The component ``name``: ``measured`` (deltas -> [mm, deg]) linearised over ``sigmas``
+    and combined in quadrature; None, with a note, when it cannot be propagated."""
     try:
         total = root_sum_square(linearised(measured, sigmas))
     except (EstimationError, ValueError) as exc:
-        notes.append(f"the plane pose could not be propagated ({exc})")
+        notes.append(f"the {name.replace('_', ' ')} could not be propagated ({exc})")
         return None
-    return Component(
-        "plane_pose",
-        float(total[0]),
-        float(total[1]),
-        f"the plane image's {_BOARD[0]} x {_BOARD[1]} corners at rms {rms:.3g} px, linearised",
-    )
+    return Component(name, float(total[0]), float(total[1]), basis)
 
 
 def _refitted(model, K: np.ndarray, board_m: np.ndarray, ideal_px: np.ndarray):

@@ -81,7 +81,9 @@ def test_the_trajectory_as_a_bag_matches_the_csv(cli, tmp_path, fmt):
     msg = message.msg
     assert message.msgtype == "trajectory_msgs/msg/JointTrajectory"
     # the CSV's columns name each joint with its unit (issue 35): x_m, theta2_rad, ...
-    assert [f"{n}_{'rad' if n.startswith('theta') else 'm'}" for n in msg.joint_names] == rows[0][2:]
+    assert [f"{n}_{'rad' if n.startswith('theta') else 'm'}" for n in msg.joint_names] == rows[0][
+        2:
+    ]
     q = np.array([[float(v) for v in row[2:]] for row in rows[1:]])
     positions = np.array([p.positions for p in msg.points])
     assert np.array_equal(positions, q)

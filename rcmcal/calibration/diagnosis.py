@@ -17,6 +17,20 @@ from rcmcal.robot.spec import ArmAccuracy
 SUSPECT_COSINE = 0.95
 
 
+def _scaled_system(
+    protocol: Protocol, errors: Mapping[str, PlaneResidual]
+) -> tuple[list[tuple[str, str]], np.ndarray, np.ndarray, np.ndarray]:
+    """The sensitivity rows of the planes in ``errors``, their tolerance scale, and the
+    sensitivity matrix and the errors divided by it (tolerance units)."""
+    sens = protocol.sensitivity
+    keep = [i for i, (plane, _) in enumerate(sens.rows) if plane in errors]
+    rows = [sens.rows[i] for i in keep]
+    scale = protocol.tolerance.scale(rows)
+    matrix = sens.array()[keep] / scale[:, None]
+    residual = np.array([errors[p].of(q) for p, q in rows]) / scale
+    return rows, scale, matrix, residual
+
+
 def likely_causes(
     protocol: Protocol, errors: Mapping[str, PlaneResidual], most: int = 3
 ) -> list[str]:
@@ -24,17 +38,13 @@ def likely_causes(
     matrix, outside the span of the instrument parameters) matches the remaining error's
     pattern; named (aliased) parameters first, then by cosine."""
     sens = protocol.sensitivity
-    keep = [i for i, (plane, _) in enumerate(sens.rows) if plane in errors]
-    rows = [sens.rows[i] for i in keep]
-    scale = protocol.tolerance.scale(rows)
-    matrix = sens.array()[keep] / scale[:, None]
-    residual = np.array([errors[p].of(q) for p, q in rows]) / scale
+    rows, _, matrix, residual = _scaled_system(protocol, errors)
     instrument = set(protocol.instrument_parameters)
     inst_cols = matrix[:, [j for j, n in enumerate(sens.parameters) if n in instrument]]
     basis = (
         np.linalg.svd(inst_cols, full_matrices=False)[0]
         if inst_cols.size
-        else np.zeros((len(keep), 0))
+        else np.zeros((len(rows), 0))
     )
 
     def outside(v: np.ndarray) -> np.ndarray:
@@ -84,11 +94,7 @@ def rank_candidates(
     smallest ``class_multiple`` (the most plausible), then the robot's named (aliased) ones;
     the rest by residual. A pair's fit is the one of smallest ``class_multiple``."""
     sens = protocol.sensitivity
-    keep = [i for i, (plane, _) in enumerate(sens.rows) if plane in errors]
-    rows = [sens.rows[i] for i in keep]
-    scale = protocol.tolerance.scale(rows)
-    matrix = sens.array()[keep] / scale[:, None]
-    residual = np.array([errors[p].of(q) for p, q in rows]) / scale
+    rows, scale, matrix, residual = _scaled_system(protocol, errors)
     if not np.all(np.isfinite(residual)):
         return []
     names = sens.parameters

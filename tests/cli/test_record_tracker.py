@@ -75,7 +75,7 @@ def test_a_recording_replayed_for_a_duration(cli, tmp_path):
     done = cli(
         "record", "--tracker-driver", "recorded", "--tracker-option", f"source={source}",
         "--tool", tmp_path / "tool.yaml", "--robot", "eye5dof", "--plane", "xz",
-        "-o", tmp_path / "moved.csv", "--json",
+        "--robot-driver", "sim", "-o", tmp_path / "moved.csv", "--json",
     )  # fmt: skip
     assert done.code == 0, done.err
     assert json.loads(done.out)["tool"]["tool"] == "sim" and (tmp_path / "moved.csv").is_file()
@@ -115,6 +115,10 @@ def test_bad_inputs_are_one_line_and_write_nothing(cli, tmp_path):
             "--robot",
         ),
         ((*sim, "--robot-driver", "pybullet", "--perturb", "d5=1", "-o", out), "sim robot"),
+        (
+            ("--tracker-driver", "ndi", "--robot", "eye5dof", "--plane", "xz", "-o", out),
+            "--robot-driver NAME",
+        ),
         ((*sim, "--frames", "3", "-o", out), "--camera-driver"),
         (("--camera-driver", "opencv", "--frames", "3", "--tool", "t.yaml", "-o", out), "--tool"),
         (("--frames", "3", "-o", out), "--tracker-driver"),

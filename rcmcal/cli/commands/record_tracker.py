@@ -78,7 +78,7 @@ def add_tracker_arguments(parser: argparse.ArgumentParser) -> None:
         "--robot-driver",
         metavar="NAME",
         type=argtypes.plugin_name,
-        help="who executes it (with --robot; default sim)",
+        help="who executes it (with --robot; default sim for the sim tracker, required otherwise)",
     )
     group.add_argument(
         "--robot-option", action="append", default=[], metavar="K=V", help="robot driver option"
@@ -123,6 +123,13 @@ def check_tracker_flags(args: argparse.Namespace) -> None:
     sim_only = [f for f in ("--perturb", "--assembly-seed") if given_flag(args, f)]
     if sim_only and (args.robot_driver or SIM) != SIM:
         raise RcmcalError(f"record: {sim_only[0]} is an option of the sim robot driver")
+    if args.robot is not None and not args.robot_driver and args.tracker_driver != SIM:
+        # a lab's tracker beside a simulated robot would record a needle that never moved
+        raise RcmcalError(
+            f"record --tracker-driver {args.tracker_driver} --robot: name the driver that moves "
+            "the robot (--robot-driver NAME, see `rcmcal plugins`; the simulated robot moves "
+            "by itself only for the sim tracker: --robot-driver sim to ask for it)"
+        )
     if args.format != "folder" or args.topic != "/rcmcal/image_raw":
         raise RcmcalError("record --tracker-driver writes a CSV pose file: no --format/--topic")
     if not _is_stream(args.output) and not args.output.lower().endswith(".csv"):

@@ -155,7 +155,13 @@ def test_a_signal_in_the_first_half_second_is_exit_130(tmp_path, signum, delay):
     _signal_case(tmp_path, signum, delay)
 
 
-SLOW_IMPORT = "import time\nopen({started!r}, 'w').close()\ntime.sleep(30)\n"
+#: A plugin whose import takes 30 s. In short sleeps: a signal that lands after the import's
+#: last bytecode and before ``nanosleep`` begins is handled only when the call returns (CPython
+#: checks for signals after an interrupted call, not before it starts), so one 30 s sleep made
+#: the test wait 30 s once in a CI run. Every other moment ends the import at once.
+SLOW_IMPORT = (
+    "import time\nopen({started!r}, 'w').close()\nfor _ in range(3000):\n    time.sleep(0.01)\n"
+)
 
 
 @linux

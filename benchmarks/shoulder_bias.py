@@ -34,8 +34,15 @@ from rcmcal.vision.evaluate import FrameEvaluator
 SHARP_LOOKS = ["default", "color-orange-hub", "color-blue-hub", "dim-noisy", "dark-hub"]
 
 
-def offsets(robot: str, look: str, seeds: list[int]) -> np.ndarray:
-    """(frames, 2): each used frame's shoulder minus the exact one, along and across, px."""
+def offsets(
+    robot: str,
+    look: str,
+    seeds: list[int],
+    size: tuple[int, int] = (1006, 759),
+    mm_px: float = 0.064,
+) -> np.ndarray:
+    """(frames, 2): each used frame's shoulder minus the exact one, along and across, px, at
+    ``size`` (width, height) px and ``mm_px`` mm per pixel."""
     registry = default_registry()
     setup = resolve_robot(robot, registry.robots)
     protocol = build_protocol(analyse(setup, AnalysisSettings(samples_per_cycle=24)))
@@ -45,7 +52,7 @@ def offsets(robot: str, look: str, seeds: list[int]) -> np.ndarray:
     for seed in seeds:
         deltas = random_assembly(setup, seed)
         physical = setup.model.with_deltas(deltas)
-        camera = CameraSettings(width=1006, height=759, pixel_size_mm=0.064, look_seed=seed)
+        camera = CameraSettings(width=size[0], height=size[1], pixel_size_mm=mm_px, look_seed=seed)
         session = SimulatedSession(setup, deltas, camera)
         source = RigMeasurement.of_session(session, length * 1e3, segmenter)
         loop = CalibrationLoop(setup, protocol, source, progress=lambda _: None)
@@ -54,7 +61,7 @@ def offsets(robot: str, look: str, seeds: list[int]) -> np.ndarray:
             q = np.asarray(loop._maneuver(plane).q)
             cam = session.scene.camera(plane)
             renderer = NeedleRenderer(cam, session.scene.world_plane(plane), LOOKS[look], seed)
-            evaluator = FrameEvaluator(0.064, length * 1e3, segmenter)
+            evaluator = FrameEvaluator(mm_px, length * 1e3, segmenter)
             for image in session.scene.render_with(renderer, plane, q):
                 evaluator.add(image)
             tips, dirs = setup.needle.on(physical).states(q)
@@ -77,12 +84,16 @@ def main() -> None:
     parser.add_argument(
         "--looks", nargs="+", default=[*SHARP_LOOKS, "bright-blurry"], choices=sorted(LOOKS)
     )
+    parser.add_argument("--width", type=int, default=1006)
+    parser.add_argument("--height", type=int, default=759)
+    parser.add_argument("--pixel-size-mm", type=float, default=0.064)
     args = parser.parse_args()
     start = time.perf_counter()
     rows = []
     for robot in args.robots:
         for look in args.looks:
-            e = offsets(robot, look, list(range(1, args.seeds + 1)))
+            seeds = list(range(1, args.seeds + 1))
+            e = offsets(robot, look, seeds, (args.width, args.height), args.pixel_size_mm)
             rows.append(
                 {
                     "robot": robot,

@@ -5,6 +5,15 @@ edge is where the colour changes half-way from the background to the hub (projec
 background-to-hub colour difference, so a hub that differs only in colour works as well as
 one that differs in brightness). A line through these face points, intersected with the
 center line, is the shoulder point. Image pixels; strip rows and columns.
+
+Which rows: those clear of the shaft by its blur (:func:`far_margin_px`), where the face gives
+:data:`MIN_FACE_ROWS` on each side; on a face too small for that (a coarse pixel size, a
+strong blur) the rows right beside the shaft (:data:`NEAR_MARGIN_PX`). Their crossing is not
+shifted by the shaft's blur, which runs along each row and moves both of its levels alike; the
+corner rows alone, which a wide margin leaves on a small face, read the crossing behind the
+face (0.74 px at 0.1 mm/px on the project's renderer; 0.09 px with the near rows). The near
+rows are not the first choice because a polished shaft's optics beside the face read its
+crossing 0.2-0.4 px forward on the physically based renders (tests/data/pbr).
 """
 
 from __future__ import annotations
@@ -16,6 +25,16 @@ import numpy as np
 from rcmcal.vision.needle_strips import warp_strip
 from rcmcal.vision.observation import REASON_NO_FACE, CenterLine, CoarseNeedle, FrameRejected
 from rcmcal.vision.robust_line import median_1d
+
+#: Face rows wanted on each side of the shaft with the blur margin before nearer rows are used.
+MIN_FACE_ROWS = 3
+#: The near rows: from this far outside the shaft's measured edge, px.
+NEAR_MARGIN_PX = 1.0
+
+
+def far_margin_px(blur: float) -> float:
+    """The first choice of rows: this far outside the shaft's measured edge (its blur), px."""
+    return 2.5 * max(blur, 0.5) + 2.0
 
 
 @dataclass(frozen=True)
@@ -29,9 +48,12 @@ class _FaceStrip:
     t: np.ndarray  # crossing column per row (sub-pixel)
 
 
-def face_crossings(img: np.ndarray, line: CenterLine, co: CoarseNeedle, r0: float) -> _FaceStrip:
-    """Section 3a: per strip row beside the shaft, where the colour turns hub -> background."""
-    p_line, e_line, k, blur = line.p_line, line.e_line, co.k, line.blur
+def face_crossings(
+    img: np.ndarray, line: CenterLine, co: CoarseNeedle, r0: float, margin_px: float
+) -> _FaceStrip:
+    """Section 3a: per strip row ``margin_px`` or more outside the shaft's edge, where the
+    colour turns hub -> background."""
+    p_line, e_line, k = line.p_line, line.e_line, co.k
     e_s = np.array([-e_line[1], e_line[0]])
     r_fine = 0.5 * median_1d(line.widths)
     hub_s = np.abs((co.hub - p_line) @ e_s)
@@ -53,7 +75,7 @@ def face_crossings(img: np.ndarray, line: CenterLine, co: CoarseNeedle, r0: floa
     lum = np.maximum(np.abs(bg_row.mean(axis=1)), 1e-6)
     noise = 1.2533 * np.abs(np.diff(front, axis=1)).mean(axis=(1, 2)) / np.sqrt(2) + 1e-6
     s_rows = np.arange(2 * rows_half + 1) - rows_half
-    clear = np.abs(s_rows) > r_fine + 2.5 * max(blur, 0.5) + 2.0  # clear of the shaft
+    clear = np.abs(s_rows) > r_fine + margin_px  # beside the shaft
     distinct = np.sqrt(v2) > np.maximum(6 * noise, 0.03 * lum)
     rows_ok = np.flatnonzero(clear & distinct)
     if rows_ok.size < 3:
@@ -74,13 +96,40 @@ def face_crossings(img: np.ndarray, line: CenterLine, co: CoarseNeedle, r0: floa
     return _FaceStrip(fstrip, f_origin, rows_half, rows_ok[found], t_face[found])
 
 
+def face_of(
+    img: np.ndarray, line: CenterLine, co: CoarseNeedle, r0: float
+) -> tuple[_FaceStrip, np.ndarray, bool]:
+    """Sections 3a and 3b: the face strip, the indices of its face rows and whether they are
+    the near ones. Rows clear of the shaft's blur where the face has :data:`MIN_FACE_ROWS` of
+    them a side whose crossing is not behind the nearer rows' (rows on the taper behind a small
+    face are), else the rows right beside the shaft (module docstring)."""
+    face = face_crossings(img, line, co, r0, NEAR_MARGIN_PX)
+    near = face_rows(face.rows, face.t, face.rows_half, line.blur)
+    r_fine = 0.5 * median_1d(line.widths)
+    far = np.flatnonzero(np.abs(face.rows - face.rows_half) > r_fine + far_margin_px(line.blur))
+    try:
+        kept = far[face_rows(face.rows[far], face.t[far], face.rows_half, line.blur)]
+    except FrameRejected:
+        return face, near, True
+    above = np.count_nonzero(face.rows[kept] > face.rows_half)
+    behind = median_1d(face.t[near]) - median_1d(face.t[kept])
+    if min(above, kept.size - above) >= MIN_FACE_ROWS and behind <= _level_tol(line.blur):
+        return face, kept, False
+    return face, near, True
+
+
+def _level_tol(blur: float) -> float:
+    """How far (px) a face row's crossing may stray from the rows before it and be level."""
+    return 0.5 + 0.3 * max(blur, 0.0)
+
+
 def face_rows(rows_f: np.ndarray, tf: np.ndarray, rows_half: int, blur: float) -> np.ndarray:
     """Section 3b: indices of the face rows, grown outwards from the shaft on each side.
 
     Rows are added while the crossing stays level with the rows before; growth stops at the
     hub's corner, where the crossing runs back along its side.
     """
-    tol = 0.5 + 0.3 * max(blur, 0.0)
+    tol = _level_tol(blur)
     keep: list[int] = []
     for sign in (1, -1):
         side = np.flatnonzero(np.sign(rows_f - rows_half) == sign)

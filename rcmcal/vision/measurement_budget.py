@@ -65,6 +65,11 @@ from rcmcal.vision.plane_map import PlaneMap, PlaneMetric, directions_mm, should
 #: One sigma of a shoulder-point bias common to all frames (px; type B, see the benchmark
 #: ``benchmarks/uncertainty_coverage.py`` for the coverage it gives).
 SHOULDER_BIAS_PX = 0.1
+#: One sigma of the shoulder's bias along the needle where the hub's face was too small for rows
+#: clear of the shaft's blur (:attr:`FrameObservation.face_near_shaft`), px per px of blur
+#: sigma: measured on the project's renderer at 0.08-0.15 mm/px, 0.05-0.17 px at a blur of 1.2
+#: px and 0.61 px at 2.2 px (``benchmarks/shoulder_bias.py --pixel-size-mm``).
+NEAR_FACE_BIAS_PER_BLUR = 0.25
 #: One sigma of the centre line's offset across the needle common to all frames, px (the
 #: deviation's share of the segmentation term; see :func:`_segmentation`).
 SHOULDER_ACROSS_BIAS_PX = 0.03
@@ -123,19 +128,32 @@ def _segmentation(
     A common offset of the centre line across the needle turns the deviation by its ratio to
     the shoulder-to-RCM distance; the centre line is the middle of the silhouette's two edges,
     whose blur and shading biases mostly cancel there: on the renderer's looks 0.008 to 0.027
-    px across against -0.18 to +0.03 px along (-1.6 px at 3 px of blur;
-    ``benchmarks/shoulder_bias.py``), so the deviation carries
+    px across against -0.17 to +0.03 px along at 0.064 mm/px (``benchmarks/shoulder_bias.py``;
+    a small hub face: :func:`_along_bias_px`), so the deviation carries
     :data:`SHOULDER_ACROSS_BIAS_PX` (the largest measured, rounded up) as one sigma."""
     mid = np.median(np.array([o.shoulder_px for o in used]), axis=0)
     mm_per_px = plane_map.mm_per_px(mid)
     across_mm = SHOULDER_ACROSS_BIAS_PX * mm_per_px
+    along_px, basis = _along_bias_px(used)
     return Component(
         "segmentation",
-        SHOULDER_BIAS_PX * mm_per_px,
+        along_px * mm_per_px,
         math.degrees(math.atan2(across_mm, max(abs(est.shoulder_to_rcm), 1e-9))),
-        f"shoulder bias {SHOULDER_BIAS_PX:g} px along the needle and "
+        f"shoulder bias {basis} along the needle and "
         f"{SHOULDER_ACROSS_BIAS_PX:g} px across it, common to all frames",
     )
+
+
+def _along_bias_px(used: Sequence[FrameObservation]) -> tuple[float, str]:
+    """One sigma of the shoulder's common bias along the needle, px, and how it was set:
+    :data:`SHOULDER_BIAS_PX`, or, where most frames read a face too small for rows clear of
+    the shaft's blur, :data:`NEAR_FACE_BIAS_PER_BLUR` times their median blur if larger."""
+    near = [o for o in used if o.face_near_shaft]
+    if 2 * len(near) <= len(used):
+        return SHOULDER_BIAS_PX, f"{SHOULDER_BIAS_PX:g} px"
+    blur = float(np.median([o.blur_px for o in near]))  # always measured on a used frame
+    along = max(SHOULDER_BIAS_PX, NEAR_FACE_BIAS_PER_BLUR * blur)
+    return along, f"{along:.2g} px (a small hub face, read beside the shaft: {blur:.2g} px blur)"
 
 
 def weak_camera(plane_map: PlaneMap) -> list[str]:

@@ -41,6 +41,8 @@ class FrameObservation:
         stripe_frac: the part of the silhouette's interior lit far above its darkest level (a
             mirrored light on polished metal; :func:`rcmcal.vision.needle_rims.light_stripe`).
         blur_px: the shaft edges' blur (Gaussian sigma), px.
+        face_near_shaft: the face too small for rows clear of the shaft's blur: the shoulder
+            was read on the rows right beside the shaft (:func:`rcmcal.vision.hub_face.face_of`).
     """
 
     ok: bool
@@ -59,6 +61,7 @@ class FrameObservation:
     foot_px: float = float("nan")
     stripe_frac: float = float("nan")
     blur_px: float = float("nan")
+    face_near_shaft: bool = False
 
 
 class FrameRejected(Exception):

@@ -34,12 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rcmcal.vision.hub_face import (
-    face_crossings,
-    face_rows,
-    refine_crossings,
-    shoulder_on_line,
-)
+from rcmcal.vision.hub_face import face_of, refine_crossings, shoulder_on_line
 from rcmcal.vision.needle_rims import light_stripe, rim_width
 from rcmcal.vision.needle_strips import edge_centers, gray_of, silhouette_width, warp_strip
 from rcmcal.vision.observation import (
@@ -211,8 +206,7 @@ def observe_frame(
         r0 = max(0.5 * co.width0, 1.5)
         line = _center_line(img, co, r0)
         tip_px = _tip_point(img, line, co, r0)
-        face = face_crossings(img, line, co, r0)
-        keep = face_rows(face.rows, face.t, face.rows_half, line.blur)
+        face, keep, near_shaft = face_of(img, line, co, r0)
         rows_f, tf = refine_crossings(face.strip, face.rows[keep], face.t[keep], line.blur)
     except FrameRejected as exc:
         return _reject(exc.reason)
@@ -240,6 +234,7 @@ def observe_frame(
         foot_px=line.foot,
         stripe_frac=line.stripe,
         blur_px=line.blur,
+        face_near_shaft=near_shaft,
         line_rms_px=rms,
         points=int(len(pts_u)),
         face_points=int(rows_f.size),

@@ -111,9 +111,9 @@ def test_fast_model_fitted_for_a_camera_agrees_with_its_render(cli, render_study
     assert fast["success"] == render["success"]
     for plane in ("xz", "xy"):
         assert fast[f"maneuvers_{plane}"] == render[f"maneuvers_{plane}"]
-        # the camera's 0.25 mm bias reaches the true residual in both
+        # the camera's bias (0.016 mm; 0.25 mm before the hub face's near rows) reaches both
         assert fast[f"true_position_mm_{plane}"] == pytest.approx(
-            render[f"true_position_mm_{plane}"], abs=0.02
+            render[f"true_position_mm_{plane}"], abs=0.01
         )
 
 

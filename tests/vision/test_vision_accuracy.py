@@ -83,18 +83,20 @@ def test_rotation_stage_validation_scenario():
     assert abs(truth["deviation_deg"]) < 1e-9
 
 
+@pytest.mark.parametrize("blur", [0.4, 1.2])
 @pytest.mark.parametrize("scale", [6, 8])
-def test_coarse_pixels_stay_close_and_warn(scale):
-    """A needle only 5-7 px wide: no silent bias beyond a fraction of a pixel, and a warning."""
+def test_coarse_pixels_stay_close_and_warn(scale, blur):
+    """A needle only 5-7 px wide and a hub face of 7-9 px: the RCM within 0.15 px (the shoulder
+    read beside the shaft, the face being too small for rows clear of its blur: its corner rows
+    alone were 0.3-0.6 px behind at 0.4 px of blur, 1.9 px at 1.2), and a warning."""
     m = stage_maneuver(needle_angle=np.pi, lateral_offset=1e-3, frames=30)
     truth = truth_of(m)
     px = 0.016e-3 * scale
-    frames, _, _ = render_plane_maneuver(
-        m, px, 4024 // scale, 3036 // scale, look=LOOKS["default"].with_(blur_sigma_px=0.4), seed=1
-    )
+    look = LOOKS["default"].with_(blur_sigma_px=blur)
+    frames, _, _ = render_plane_maneuver(m, px, 4024 // scale, 3036 // scale, look=look, seed=1)
     result = evaluate_frames(
         frames, pixel_size_mm=px * 1e3, needle_length_mm=35.0, segmenter=SEGMENTER
     )
-    assert abs(result["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]) < 0.5 * px * 1e3
-    assert abs(result["deviation_deg"] - truth["deviation_deg"]) < 0.15
+    assert abs(result["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]) < 0.15 * px * 1e3
+    assert abs(result["deviation_deg"] - truth["deviation_deg"]) < 0.2
     assert any("px wide" in w for w in result["warnings"])

@@ -208,3 +208,21 @@ def test_a_common_shoulder_bias_moves_the_distance_one_to_one_and_not_the_deviat
     assert abs(side.rcm_to_tip - base.rcm_to_tip) < 1e-3 * b
     assert abs(side.deviation_rad - base.deviation_rad) == pytest.approx(first_order, rel=0.05)
     assert abs(np.degrees(base.deviation_rad)) > 0.1
+
+
+@pytest.mark.parametrize(
+    ("near", "blur", "along_px"), [(0, 2.0, 0.1), (40, 2.0, 0.5), (61, 0.2, 0.1)]
+)
+def test_a_small_hub_face_widens_the_shoulder_term_with_the_blur(near, blur, along_px):
+    """Where most frames read the hub face beside the shaft (``face_near_shaft``), the
+    shoulder's along-needle sigma is 0.25 px per px of blur (never under the 0.1 px of a face
+    with rows clear of the blur); a minority of such frames leaves it at 0.1 px."""
+    model = camera(None)
+    obs = [
+        dataclasses.replace(o, face_near_shaft=i < near, blur_px=blur)
+        for i, o in enumerate(observations(model))
+    ]
+    seg = _through(model, obs, bootstrap=20)["uncertainty"]["components"]["segmentation"]
+    mm_per_px = 1e3 * 0.15 / FOCAL_PX  # the plane at 150 mm
+    assert seg["mm"] == pytest.approx(along_px * mm_per_px, rel=0.02)
+    assert ("small hub face" in seg["basis"]) == (near > 30)

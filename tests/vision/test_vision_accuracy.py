@@ -36,6 +36,8 @@ def _check(maneuver, pixel_size_m, width, height, look, seed):
     err_deg = result["deviation_deg"] - truth["deviation_deg"]
     assert abs(err_mm) < TOL_MM, (err_mm, truth, result)
     assert abs(err_deg) < TOL_DEG, (err_deg, truth, result)
+    # a hub face of many pixels: its rows clear of the shaft's blur, the 0.1 px term
+    assert "small hub face" not in result["uncertainty"]["components"]["segmentation"]["basis"]
     return result, truth
 
 
@@ -99,4 +101,5 @@ def test_coarse_pixels_stay_close_and_warn(scale, blur):
     )
     assert abs(result["rcm_to_tip_mm"] - truth["rcm_to_tip_mm"]) < 0.15 * px * 1e3
     assert abs(result["deviation_deg"] - truth["deviation_deg"]) < 0.2
+    assert "small hub face" in result["uncertainty"]["components"]["segmentation"]["basis"]
     assert any("px wide" in w for w in result["warnings"])

@@ -20,7 +20,9 @@ from rcmcal.robot.rcm import check_trajectory
 from rcmcal.robot.setup import RobotSetup
 
 if TYPE_CHECKING:
+    from rcmcal.sim.looks import Look
     from rcmcal.sim.render import NeedleRenderer
+    from rcmcal.uncertainty.face_size import FaceSize
     from rcmcal.vision.camera import Camera
     from rcmcal.vision.camera_model import CameraModel
 
@@ -116,6 +118,22 @@ class SimulatedCameras:
             )
         return self._world_planes[plane_name]
 
+    @property
+    def look(self) -> Look:
+        """How the needle and hub are drawn (the renderer's default look)."""
+        from rcmcal.sim.looks import Look
+
+        return Look()
+
+    def face_size(self) -> FaceSize:
+        """The needle and hub face as the cameras see them, for a prediction before moving."""
+        from rcmcal.uncertainty.face_size import FaceSize
+
+        look = self.look
+        return FaceSize(
+            2e3 * look.needle_radius_m, 2e3 * look.hub_front_radius_m, look.blur_sigma_px
+        )
+
     def camera(self, plane_name: str) -> Camera:
         from rcmcal.vision.camera import plane_camera
 
@@ -164,6 +182,7 @@ class SimulatedCameras:
             self._renderers[plane_name] = NeedleRenderer(
                 self.camera(plane_name),
                 self.world_plane(plane_name),
+                look=self.look,
                 seed=seed,
                 solids=self.settings.solids,
             )
@@ -220,6 +239,10 @@ class SimulatedCamera:
         self.camera_model = scene.camera_model(plane)  #: the true camera file
         self._over = threading.Event()  # stop() or abort() was called
         self._aborted = False
+
+    def face_size(self) -> FaceSize:
+        """The needle and hub face as this camera sees them (:meth:`SimulatedCameras.face_size`)."""
+        return self.scene.face_size()
 
     def open(self) -> None:
         pass

@@ -5,7 +5,10 @@
 - :mod:`rcmcal.uncertainty.propagate`: linearised propagation of input sigmas through any
   function (the camera intrinsics through the plane mapping) and the scale components;
 - :mod:`rcmcal.uncertainty.decision`: ISO 14253-1's conformity rule: within, out, or
-  undecided (this measurement cannot tell), with what would decide it.
+  undecided (this measurement cannot tell), with what would decide it;
+- :mod:`rcmcal.uncertainty.face_size`: which hub-face rows the observer reads, and the
+  shoulder bias that follows (the measurement's and the prediction's one rule);
+- :mod:`rcmcal.uncertainty.predict`: the budget predicted before the robot moves.
 """
 
 from rcmcal.uncertainty.budget import COVERAGE_FACTOR, Budget, Component

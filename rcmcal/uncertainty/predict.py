@@ -32,10 +32,10 @@ from __future__ import annotations
 import math
 
 from rcmcal.uncertainty.budget import Budget, Component
+from rcmcal.uncertainty.face_size import SHOULDER_BIAS_PX, FaceSize
 
-#: One sigma of the shoulder bias along the needle and of the centre line's across it, common
-#: to all frames, px (the budget's figures).
-SHOULDER_BIAS_PX = 0.1
+#: One sigma of the centre line's bias across the needle, common to all frames, px (the
+#: budget's figure; the shoulder's along it: :mod:`rcmcal.uncertainty.face_size`).
 SHOULDER_ACROSS_BIAS_PX = 0.03
 #: Per-frame scatter of a needle's centre line across itself, px, when the rig's is unknown.
 DEFAULT_LINE_NOISE_PX = 0.05
@@ -74,15 +74,23 @@ def predict_camera(
     shoulder_bias_px: float = SHOULDER_BIAS_PX,
     sweep_rms: float = UNIFORM_SWEEP_RMS,
     shoulder_noise_px: float | None = None,
+    face: FaceSize | None = None,
 ) -> Budget:
     """The predicted budget of one plane's maneuver seen by a camera (mm, degrees; see the
     module docstring); ``shoulder_noise_px``: the shoulder's per-frame scatter along the
-    needle (None: the line noise's figure)."""
+    needle (None: the line noise's figure); ``face``: the needle and hub as the camera sees
+    them: a hub face too small at this pixel size for rows clear of the blur gets the
+    measurement's larger shoulder bias (:mod:`rcmcal.uncertainty.face_size`) instead of
+    ``shoulder_bias_px``."""
     s_e = line_noise_px * pixel_size_mm
     s_r = (line_noise_px if shoulder_noise_px is None else shoulder_noise_px) * pixel_size_mm
+    small = face is not None and face.is_small(pixel_size_mm)
+    if small:
+        shoulder_bias_px = face.shoulder_bias_px(pixel_size_mm)
     bias = shoulder_bias_px * pixel_size_mm
     across = SHOULDER_ACROSS_BIAS_PX * pixel_size_mm
     basis = f"{frames} frames, +-{amplitude_deg:g} deg, {line_noise_px:g} px"
+    why = f" (a small hub face at {face.blur_px:g} px blur)" if small else ""
     return Budget.of(
         [
             line_fit(s_e, s_r, frames, amplitude_deg, shoulder_to_rcm_mm, sweep_rms, basis),
@@ -90,7 +98,7 @@ def predict_camera(
                 "segmentation",
                 bias,
                 math.degrees(math.atan2(across, abs(shoulder_to_rcm_mm))),
-                f"shoulder bias {shoulder_bias_px:g} px along, "
+                f"shoulder bias {shoulder_bias_px:.2g} px along{why}, "
                 f"{SHOULDER_ACROSS_BIAS_PX:g} px across the needle",
             ),
         ]

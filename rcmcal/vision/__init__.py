@@ -11,7 +11,8 @@ Submodules are imported on demand (OpenCV is only loaded by the modules that nee
 - :mod:`rcmcal.vision.segment`: the segmenter protocol and :class:`Segmentation`.
 - :mod:`rcmcal.vision.observe`: per-frame needle line, shoulder point, tip (an
   :mod:`~rcmcal.vision.observation`), by :mod:`~rcmcal.vision.needle_strips`,
-  :mod:`~rcmcal.vision.hub_face` and :mod:`~rcmcal.vision.robust_line`.
+  :mod:`~rcmcal.vision.hub_face` (which face rows: :mod:`rcmcal.uncertainty.face_size`) and
+  :mod:`~rcmcal.vision.robust_line`.
 - :mod:`rcmcal.vision.plane_map`: observations (pixels) -> plane millimetres.
 - :mod:`rcmcal.vision.thick_parts`: the hub face seen obliquely, undone under the pinhole.
 - :mod:`rcmcal.vision.needle_depth`: the needle's distance from the plane, from its width.

@@ -6,9 +6,9 @@ background-to-hub colour difference, so a hub that differs only in colour works 
 one that differs in brightness). A line through these face points, intersected with the
 center line, is the shoulder point. Image pixels; strip rows and columns.
 
-Which rows: those clear of the shaft by its blur (:func:`far_margin_px`), where the face gives
-:data:`MIN_FACE_ROWS` on each side; on a face too small for that (a coarse pixel size, a
-strong blur) the rows right beside the shaft (:data:`NEAR_MARGIN_PX`). Their crossing is not
+Which rows (the rule in :mod:`rcmcal.uncertainty.face_size`): those clear of the shaft by its
+blur, where the face gives enough of them on each side; on a face too small for that (a
+coarse pixel size, a strong blur) the rows right beside the shaft. Their crossing is not
 shifted by the shaft's blur, which runs along each row and moves both of its levels alike; the
 corner rows alone, which a wide margin leaves on a small face, read the crossing behind the
 face (0.74 px at 0.1 mm/px on the project's renderer; 0.09 px with the near rows). The near
@@ -22,19 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rcmcal.uncertainty.face_size import MIN_FACE_ROWS, NEAR_MARGIN_PX, far_margin_px
 from rcmcal.vision.needle_strips import warp_strip
 from rcmcal.vision.observation import REASON_NO_FACE, CenterLine, CoarseNeedle, FrameRejected
 from rcmcal.vision.robust_line import median_1d
-
-#: Face rows wanted on each side of the shaft with the blur margin before nearer rows are used.
-MIN_FACE_ROWS = 3
-#: The near rows: from this far outside the shaft's measured edge, px.
-NEAR_MARGIN_PX = 1.0
-
-
-def far_margin_px(blur: float) -> float:
-    """The first choice of rows: this far outside the shaft's measured edge (its blur), px."""
-    return 2.5 * max(blur, 0.5) + 2.0
 
 
 @dataclass(frozen=True)

@@ -57,19 +57,12 @@ from rcmcal.uncertainty.budget import (
     Budget,
     Component,
 )
+from rcmcal.uncertainty.face_size import SHOULDER_BIAS_PX, near_face_bias_px
 from rcmcal.uncertainty.propagate import linearised, rectangular, root_sum_square, scale_mm
 from rcmcal.vision.needle_depth import DIAMETER_BIAS_PX, WARN_SIGMAS, NeedleDepth
 from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.plane_map import PlaneMap, PlaneMetric, directions_mm, shoulders_mm
 
-#: One sigma of a shoulder-point bias common to all frames (px; type B, see the benchmark
-#: ``benchmarks/uncertainty_coverage.py`` for the coverage it gives).
-SHOULDER_BIAS_PX = 0.1
-#: One sigma of the shoulder's bias along the needle where the hub's face was too small for rows
-#: clear of the shaft's blur (:attr:`FrameObservation.face_near_shaft`), px per px of blur
-#: sigma: measured on the project's renderer at 0.08-0.15 mm/px, 0.05-0.17 px at a blur of 1.2
-#: px and 0.61 px at 2.2 px (``benchmarks/shoulder_bias.py --pixel-size-mm``).
-NEAR_FACE_BIAS_PER_BLUR = 0.25
 #: One sigma of the centre line's offset across the needle common to all frames, px (the
 #: deviation's share of the segmentation term; see :func:`_segmentation`).
 SHOULDER_ACROSS_BIAS_PX = 0.03
@@ -146,13 +139,14 @@ def _segmentation(
 
 def _along_bias_px(used: Sequence[FrameObservation]) -> tuple[float, str]:
     """One sigma of the shoulder's common bias along the needle, px, and how it was set:
-    :data:`SHOULDER_BIAS_PX`, or, where most frames read a face too small for rows clear of
-    the shaft's blur, :data:`NEAR_FACE_BIAS_PER_BLUR` times their median blur if larger."""
+    :data:`~rcmcal.uncertainty.face_size.SHOULDER_BIAS_PX`, or, where most frames read a face too
+    small for rows clear of the shaft's blur, what their median blur gives
+    (:func:`~rcmcal.uncertainty.face_size.near_face_bias_px`)."""
     near = [o for o in used if o.face_near_shaft]
     if 2 * len(near) <= len(used):
         return SHOULDER_BIAS_PX, f"{SHOULDER_BIAS_PX:g} px"
     blur = float(np.median([o.blur_px for o in near]))  # always measured on a used frame
-    along = max(SHOULDER_BIAS_PX, NEAR_FACE_BIAS_PER_BLUR * blur)
+    along = near_face_bias_px(blur)
     return along, f"{along:.2g} px (a small hub face, read beside the shaft: {blur:.2g} px blur)"
 
 

@@ -90,3 +90,22 @@ def test_evaluate_prints_plus_minus_U_and_flags_a_weak_camera_file(cli, tmp_path
     assert 0.005 < doc["components"]["camera_intrinsics"]["mm"] < 0.1  # under 1.5 % of ~15 mm
     text = cli("evaluate", frames, "--pixel-size-mm", "0.064", "--needle-length-mm", "35")
     assert "mm +- " in text.out and "pixel_size" in text.out and "expanded U (k = 2)" in text.out
+
+
+@pytest.mark.slow
+def test_at_coarse_pixels_the_prediction_and_the_budget_agree_and_cover_the_truth(cli, tmp_path):
+    """640 x 480 px at 0.1 mm/px: the hub face is too small for rows clear of the blur; the
+    banner's prediction and each verified reading's budget both carry the wider shoulder term,
+    and the reading's U covers its true error (0.074 mm beyond a U of 0.020 before)."""
+    coarse = ["--width", "640", "--height", "480", "--pixel-size-mm", "0.1"]
+    res = cli("calibrate", "eye5dof", "--assembly-seed", "2", *coarse, "-o", tmp_path / "a.urdf",
+              "--json")  # fmt: skip
+    assert res.code == 0, res.err
+    doc = json.loads(res.out)
+    for plane, final in doc["final"].items():
+        u, predicted = final["uncertainty"], doc["prediction"][plane]
+        assert "small hub face" in u["components"]["segmentation"]["basis"]
+        assert "small hub face" in predicted["components"]["segmentation"]["basis"]
+        assert predicted["U_mm"] == pytest.approx(u["U_mm"], rel=0.25)
+        true = doc["simulation"]["true_final"][plane]
+        assert abs(final["position_error_mm"] - true["position_error_mm"]) <= u["U_mm"]

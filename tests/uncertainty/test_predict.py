@@ -87,3 +87,40 @@ def test_a_tracker_prediction_counts_the_lever_and_the_tool_tip():
     assert tipped.u_mm == pytest.approx((bare.u_mm**2 + 0.05**2) ** 0.5)
     more = predict_tracker(0.1, 0.05, 70.0, 4 * 480, 6.0, 15.0)
     assert more.u_mm == pytest.approx(bare.u_mm / 2)
+
+
+def test_a_small_hub_face_is_predicted_as_the_measurement_reads_it():
+    """The renderer's hub (a 1.8 mm face on a 0.642 mm needle, 1.2 px of blur) leaves rows clear
+    of the blur at 0.064 mm/px and not at 0.08 (docs/vision.md: the measured shoulder changed
+    from 0.08 mm/px on): there the shoulder term is 0.25 px per px of blur, as the budget's."""
+    from rcmcal.uncertainty.face_size import SHOULDER_BIAS_PX, FaceSize, near_face_bias_px
+
+    face = FaceSize(0.642, 1.8, 1.2)
+    assert not face.is_small(0.064) and face.is_small(0.08) and face.is_small(0.1)
+    assert face.shoulder_bias_px(0.064) == SHOULDER_BIAS_PX
+    assert face.shoulder_bias_px(0.1) == pytest.approx(near_face_bias_px(1.2)) == 0.3
+    plain = predict_camera(0.1, 121, 6.0, 15.0)
+    small = predict_camera(0.1, 121, 6.0, 15.0, face=face)
+    [seg] = [c for c in small.components if c.name == "segmentation"]
+    [seg_plain] = [c for c in plain.components if c.name == "segmentation"]
+    assert seg.mm == pytest.approx(0.3 * 0.1) and "small hub face" in seg.basis
+    assert seg_plain.mm == pytest.approx(SHOULDER_BIAS_PX * 0.1)
+    large = predict_camera(0.1, 121, 6.0, 15.0, face=FaceSize(0.642, 5.0, 1.2))
+    assert large.u_mm == pytest.approx(plain.u_mm)
+
+
+def test_protocol_predicts_a_small_hub_face_and_refuses_one_narrower_than_the_needle(cli):
+    import json
+
+    argv = ["protocol", "eye5dof", "--pixel-size-mm", "0.1", "--json"]
+    plain = json.loads(cli(*argv).out)["prediction"]
+    small = json.loads(cli(*argv, "--hub-face-diameter-mm", "1.8").out)["prediction"]
+    assert small["hub_face_diameter_mm"] == 1.8 and small["blur_px"] == 1.2
+    seg = small["uncertainty"]["components"]["segmentation"]
+    assert seg["mm"] == pytest.approx(0.03) and small["uncertainty"]["U_mm"] > 2 * plain[
+        "uncertainty"]["U_mm"]  # fmt: skip
+    done = cli(*argv, "--hub-face-diameter-mm", "0.5")
+    assert done.code == 2 and done.err_lines == [
+        "rcmcal: error: --hub-face-diameter-mm 0.5: the hub's face must be wider than the "
+        "needle (0.642 mm)"
+    ]

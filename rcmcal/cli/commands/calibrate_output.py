@@ -95,8 +95,8 @@ def _predicted_words(plan: CalibrationPlan[RigMeasurement]) -> str:
 def predictions(plan: CalibrationPlan[RigMeasurement]) -> dict[str, dict[str, Any]]:
     """Each camera plane's predicted budget (:mod:`rcmcal.uncertainty.predict`) from its pixel
     size (or its camera model's at the plane), the protocol's frames and amplitude, at the
-    default line noise and the maneuver's own RMS angle (as ``protocol`` predicts); none for a
-    tracker."""
+    default line noise and the maneuver's own RMS angle (as ``protocol`` predicts), and a
+    simulated camera's hub face (:mod:`rcmcal.uncertainty.face_size`); none for a tracker."""
     import math
 
     from rcmcal.geometry.pivot import pivot_angles
@@ -114,9 +114,11 @@ def predictions(plan: CalibrationPlan[RigMeasurement]) -> dict[str, dict[str, An
         if pixel is None and camera.camera_model is not None and camera.camera_model.has_plane:
             pixel = camera.camera_model.nominal_pixel_size_mm()
         if pixel:
+            face = getattr(camera.driver, "face_size", None)  # a simulated camera's hub
             budget = predict_camera(
-                pixel, frames, m.amplitude_deg, shoulder_to_rcm, sweep_rms=sweep_rms
-            )
+                pixel, frames, m.amplitude_deg, shoulder_to_rcm, sweep_rms=sweep_rms,
+                face=face() if callable(face) else None,
+            )  # fmt: skip
             out[plane] = budget.as_dict()
     return out
 

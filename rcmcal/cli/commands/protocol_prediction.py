@@ -25,6 +25,7 @@ from rcmcal.cli.commands.argtypes import count, positive
 
 
 def add_prediction_arguments(parser: argparse.ArgumentParser) -> None:
+    from rcmcal.uncertainty.face_size import DEFAULT_BLUR_PX
     from rcmcal.uncertainty.predict import DEFAULT_LINE_NOISE_PX
 
     group = parser.add_argument_group("the predicted uncertainty (before moving)")
@@ -40,6 +41,20 @@ def add_prediction_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_LINE_NOISE_PX,
         help="the rig's per-frame scatter of the needle's centre line, px (an evaluate's "
         f"line_residual_rms_mm over the pixel size; default {DEFAULT_LINE_NOISE_PX:g})",
+    )
+    group.add_argument(
+        "--hub-face-diameter-mm",
+        type=positive,
+        help="the hub's flat front face across, mm: a face too small at this pixel size for "
+        "rows clear of the blur widens the shoulder's term as the measurement will (a 23G "
+        "needle; unset: a face large enough)",
+    )
+    group.add_argument(
+        "--blur-px",
+        type=positive,
+        default=DEFAULT_BLUR_PX,
+        help=f"the rig's edge blur (Gaussian sigma, px; {DEFAULT_BLUR_PX:g}), with "
+        "--hub-face-diameter-mm",
     )
     group.add_argument(
         "--target-uncertainty-mm",
@@ -98,6 +113,23 @@ def prediction(args: argparse.Namespace, protocol: Any, setup: Any) -> dict[str,
     return doc
 
 
+def _face_size(args: argparse.Namespace) -> Any:
+    """The needle and hub face the camera will see (``--hub-face-diameter-mm``), or None."""
+    if args.hub_face_diameter_mm is None:
+        return None
+    from rcmcal.uncertainty.face_size import FaceSize
+    from rcmcal.units import NEEDLE_DIAMETER_MM
+
+    if args.hub_face_diameter_mm <= NEEDLE_DIAMETER_MM:
+        from rcmcal.errors import RcmcalError
+
+        raise RcmcalError(
+            f"--hub-face-diameter-mm {args.hub_face_diameter_mm:g}: the hub's face must be "
+            f"wider than the needle ({NEEDLE_DIAMETER_MM:g} mm)"
+        )
+    return FaceSize(NEEDLE_DIAMETER_MM, args.hub_face_diameter_mm, args.blur_px)
+
+
 def _rig(args: argparse.Namespace) -> Any:
     if not args.rig:
         return None
@@ -131,6 +163,8 @@ def _predictor(
                 "tracker) to predict a tracker"
             )
 
+        face = _face_size(args)
+
         def camera(frames: int, amplitude: float) -> Any:
             return predict_camera(
                 args.pixel_size_mm,
@@ -139,12 +173,16 @@ def _predictor(
                 shoulder_to_rcm,
                 args.line_noise_px,
                 sweep_rms=sweep_rms,
+                face=face,
             )
 
+        faces = {} if face is None else {"hub_face_diameter_mm": face.face_diameter_mm,
+                                         "blur_px": face.blur_px}  # fmt: skip
         return camera, {
             "source": "camera",
             "pixel_size_mm": args.pixel_size_mm,
             "line_noise_px": args.line_noise_px,
+            **faces,
         }
     t = _tracker_settings(args, tracker, protocol.rcm_distance_mm)
 

@@ -25,6 +25,10 @@ SHOULDER_BIAS_PX = 0.1
 #: px per px of blur sigma: measured on the project's renderer at 0.08-0.15 mm/px, 0.05-0.17 px
 #: at a blur of 1.2 px and 0.61 px at 2.2 px (``benchmarks/shoulder_bias.py --pixel-size-mm``).
 NEAR_FACE_BIAS_PER_BLUR = 0.25
+#: One sigma of the centre line's offset across the needle common to all frames, px (the
+#: deviation's share of the budget's segmentation term; measured 0.008-0.027 px on the
+#: renderer's looks, ``benchmarks/shoulder_bias.py``).
+SHOULDER_ACROSS_BIAS_PX = 0.03
 #: The edge blur a prediction assumes when the rig's is not given (the renderer's), px.
 DEFAULT_BLUR_PX = 1.2
 

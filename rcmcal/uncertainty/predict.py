@@ -32,11 +32,8 @@ from __future__ import annotations
 import math
 
 from rcmcal.uncertainty.budget import Budget, Component
-from rcmcal.uncertainty.face_size import SHOULDER_BIAS_PX, FaceSize
+from rcmcal.uncertainty.face_size import SHOULDER_ACROSS_BIAS_PX, SHOULDER_BIAS_PX, FaceSize
 
-#: One sigma of the centre line's bias across the needle, common to all frames, px (the
-#: budget's figure; the shoulder's along it: :mod:`rcmcal.uncertainty.face_size`).
-SHOULDER_ACROSS_BIAS_PX = 0.03
 #: Per-frame scatter of a needle's centre line across itself, px, when the rig's is unknown.
 DEFAULT_LINE_NOISE_PX = 0.05
 #: ``theta_rms / Theta`` of angles spread uniformly over +-Theta.

@@ -35,6 +35,7 @@ class _FaceStrip:
     strip: np.ndarray  # (rows, cols, C)
     origin: np.ndarray
     rows_half: int
+    r_fine: float  # the shaft's half-width at its half-level edges, px
     rows: np.ndarray  # strip rows with a crossing
     t: np.ndarray  # crossing column per row (sub-pixel)
 
@@ -84,7 +85,7 @@ def face_crossings(
     found &= (ci > 2) & (ci < fcols - 3)
     if found.sum() < 3:
         raise FrameRejected(REASON_NO_FACE)
-    return _FaceStrip(fstrip, f_origin, rows_half, rows_ok[found], t_face[found])
+    return _FaceStrip(fstrip, f_origin, rows_half, r_fine, rows_ok[found], t_face[found])
 
 
 def face_of(
@@ -96,8 +97,8 @@ def face_of(
     face are), else the rows right beside the shaft (module docstring)."""
     face = face_crossings(img, line, co, r0, NEAR_MARGIN_PX)
     near = face_rows(face.rows, face.t, face.rows_half, line.blur)
-    r_fine = 0.5 * median_1d(line.widths)
-    far = np.flatnonzero(np.abs(face.rows - face.rows_half) > r_fine + far_margin_px(line.blur))
+    clear = face.r_fine + far_margin_px(line.blur)
+    far = np.flatnonzero(np.abs(face.rows - face.rows_half) > clear)
     try:
         kept = far[face_rows(face.rows[far], face.t[far], face.rows_half, line.blur)]
     except FrameRejected:

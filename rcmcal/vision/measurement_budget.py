@@ -57,15 +57,16 @@ from rcmcal.uncertainty.budget import (
     Budget,
     Component,
 )
-from rcmcal.uncertainty.face_size import SHOULDER_BIAS_PX, near_face_bias_px
+from rcmcal.uncertainty.face_size import (
+    SHOULDER_ACROSS_BIAS_PX,
+    SHOULDER_BIAS_PX,
+    near_face_bias_px,
+)
 from rcmcal.uncertainty.propagate import linearised, rectangular, root_sum_square, scale_mm
 from rcmcal.vision.needle_depth import DIAMETER_BIAS_PX, WARN_SIGMAS, NeedleDepth
 from rcmcal.vision.observation import FrameObservation
 from rcmcal.vision.plane_map import PlaneMap, PlaneMetric, directions_mm, shoulders_mm
 
-#: One sigma of the centre line's offset across the needle common to all frames, px (the
-#: deviation's share of the segmentation term; see :func:`_segmentation`).
-SHOULDER_ACROSS_BIAS_PX = 0.03
 _INTRINSICS = {"fx": (0, 0), "fy": (1, 1), "cx": (0, 2), "cy": (1, 2)}
 _GRID = 5  # board points a side where the plane pose is re-fitted
 _BOARD = (9, 7)  # the plane image's board corners, for the plane pose's own error

@@ -110,8 +110,10 @@ class At:
         return replace(self, prefix=f"{self.prefix}{key}.")
 
     def name(self, key: Any) -> str:
-        """``key`` as messages name it: the path from the document's root, phrased."""
-        return self.phrasing.name(f"{self.prefix}{key}")
+        """``key`` as messages name it: the path from the document's root, phrased; quoted
+        when a key holds a newline or another unprintable character (a refusal is one line)."""
+        path = f"{self.prefix}{key}"
+        return self.phrasing.name(path) if path.isprintable() else quote(path)
 
     def fail(self, message: str) -> NoReturn:
         """Raise ``SOURCE: MESSAGE`` (one line, no chained cause)."""

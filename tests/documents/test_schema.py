@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from rcmcal.documents import EXPECTED, QUOTED, REQUIRED, At, Field, Schema
+from rcmcal.documents import EXPECTED, MUST, QUOTED, REQUIRED, At, Field, Schema
 from rcmcal.errors import RcmcalError
 
 AT = At("doc.yaml", RcmcalError)
@@ -131,3 +131,16 @@ def test_a_default_mapping_or_list_is_a_fresh_copy_each_read():
     first["items"].append(1)
     again = SCHEMA.read({"name": "a"}, AT)
     assert again["table"] == {} and again["items"] == []
+
+
+@pytest.mark.parametrize("phrasing", [MUST, EXPECTED, QUOTED], ids=["must", "expected", "quoted"])
+def test_a_key_with_a_newline_is_named_on_one_line(phrasing):
+    """A key that holds a newline (found by tests/analysis/test_fuzz_protocol.py: a parameter
+    named ``'0\\n'`` under ``identifiability.observed_by``) is quoted, so the refusal stays one
+    line."""
+    at = At("fuzz.yaml", ValueError, "identifiability.observed_by.", phrasing)
+    with pytest.raises(ValueError) as caught:
+        at.wrong("0\n", "a list", None)
+    message = str(caught.value)
+    assert "\n" not in message and "\\n" in message and message.startswith("fuzz.yaml: ")
+    assert at.name("plain") == phrasing.name("identifiability.observed_by.plain")
